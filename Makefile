@@ -1,0 +1,31 @@
+# Two commands set up a fresh machine: `make demo` and `make test` (see README.md).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed-stamp
+# SymPy's output order must not depend on Python's hash seed.
+DERIVE_ENV := PYTHONHASHSEED=0
+
+.PHONY: venv derive demo test bench clean
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	touch $(STAMP)
+
+venv: $(STAMP)
+
+derive: $(STAMP)
+	$(DERIVE_ENV) $(BIN)/python -m derive generated
+
+demo: $(STAMP)
+	$(BIN)/rrrt demo --plot out/figures
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python -m bench
+
+clean:
+	rm -rf $(VENV) out

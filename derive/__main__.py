@@ -1,0 +1,29 @@
+"""`python -m derive OUTDIR`: run every derivation and write the generated modules (make derive)."""
+import sys
+import time
+from pathlib import Path
+
+from . import codegen, kinematics
+
+MODULES = (
+    ("kinematics", kinematics, "Kinematics of one 3-RRRT leg: D-H frames, closed-form IK, FK constraint."),
+)
+
+
+def main(argv):
+    out = Path(argv[1] if len(argv) > 1 else "generated")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "__init__.py").write_text(
+        codegen.BANNER.format(source="derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n'
+    )
+    for name, module, doc in MODULES:
+        start = time.perf_counter()
+        text, counts = codegen.emit_module(f"derive/{name}.py", doc, module.derive())
+        (out / f"{name}.py").write_text(text)
+        for fname, ops in counts.items():
+            print(f"  rrrt_{fname}: {ops} ops")
+        print(f"{name}: {time.perf_counter() - start:.1f} s -> {out / (name + '.py')}")
+
+
+if __name__ == "__main__":
+    main(sys.argv)

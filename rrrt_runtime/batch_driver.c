@@ -1,0 +1,34 @@
+/* Loop driver appended to CasADi-generated code by rrrt_runtime/batch.py.
+ * RRRT_FN, RRRT_N_IN and RRRT_N_OUT are defined before this file is included.
+ * Input j of sample i starts at in[j] + i * in_stride[j] (stride 0: shared by all samples). */
+#include <stdlib.h>
+
+#define RRRT_CAT_(a, b) a##b
+#define RRRT_CAT(a, b) RRRT_CAT_(a, b)
+
+int rrrt_batch(const double **in, const long *in_stride, double **out, const long *out_stride,
+               long n, int threads) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  RRRT_CAT(RRRT_FN, _work)(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  int failed = 0;
+#pragma omp parallel num_threads(threads) reduction(| : failed)
+  {
+    /* Work arrays per thread: generated functions write scratch into them. */
+    const casadi_real **arg = malloc(sizeof(*arg) * (sz_arg > 0 ? sz_arg : 1));
+    casadi_real **res = malloc(sizeof(*res) * (sz_res > 0 ? sz_res : 1));
+    casadi_int *iw = malloc(sizeof(*iw) * (sz_iw > 0 ? sz_iw : 1));
+    casadi_real *w = malloc(sizeof(*w) * (sz_w > 0 ? sz_w : 1));
+    if (!arg || !res || !iw || !w) {
+      failed = 1;
+    } else {
+#pragma omp for schedule(static)
+      for (long i = 0; i < n; ++i) {
+        for (int j = 0; j < RRRT_N_IN; ++j) arg[j] = in[j] + i * in_stride[j];
+        for (int j = 0; j < RRRT_N_OUT; ++j) res[j] = out[j] + i * out_stride[j];
+        failed |= RRRT_FN(arg, res, iw, w, 0) != 0;
+      }
+    }
+    free(arg); free(res); free(iw); free(w);
+  }
+  return failed;
+}

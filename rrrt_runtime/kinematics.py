@@ -1,0 +1,342 @@
+"""Inverse and forward kinematics, Jacobian and singularity measures of the 3-RRRT robot.
+
+Conventions (spec §2-4): joint vector q = (θ1..θ5) per leg, angles in radians in (−π, π];
+branch signs per leg: elbow = +1 takes θ2 ≥ 0 (the default), wrist = +1 takes cos θ3 ≥ 0
+(the thesis's only choice).
+"""
+from dataclasses import dataclass
+from functools import cache
+
+import numpy as np
+
+from . import model
+from .batch import Batch
+from .errors import ConvergenceError, InputError, UnreachableError
+from .robot import PHI
+
+#: |cos θ2| or |sin θ3| beyond 1 by more than this is unreachable; round-off stays far below it.
+REACH_TOL = 1e-12
+#: Branches closer than this in cos θ2 (or sin θ3) are reported as merged: a singular pose.
+SINGULAR_TOL = 1e-9
+#: FK residual tolerance on F / scale² (F is a squared length).
+FK_TOL = 1e-14
+
+
+@dataclass(frozen=True)
+class Branch:
+    elbow: int
+    wrist: int
+    q: np.ndarray  # (5,) θ1..θ5, rad
+
+
+@dataclass(frozen=True)
+class LegSolution:
+    leg: int  # 1, 2, 3
+    branches: tuple  # of Branch, elbow + first, then wrist + before wrist −
+    singular: bool  # two branches merge (stretched or folded leg, or |y_k| = L3)
+
+
+@dataclass(frozen=True)
+class IKSolution:
+    p: np.ndarray
+    legs: tuple  # of LegSolution
+
+    @property
+    def singular(self):
+        return any(leg.singular for leg in self.legs)
+
+    def actuated(self, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+        """θ1 of each leg for one branch combination (one of the 8 solutions of the thesis)."""
+        return np.array([_pick(leg, e, w).q[0] for leg, e, w in zip(self.legs, elbow, wrist)])
+
+
+def _pick(leg, elbow, wrist):
+    for b in leg.branches:
+        if b.elbow == elbow and b.wrist == wrist:
+            return b
+    raise InputError(f"leg {leg.leg} has no reachable branch elbow {elbow:+d}, wrist {wrist:+d}")
+
+
+def as_pose(p, what="pose"):
+    p = np.asarray(p, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise InputError(f"{what} must be three finite numbers (x, y, z), got {np.asarray(p).tolist()}")
+    return p
+
+
+@cache
+def _ik_batch():
+    return Batch(model.robot_ik(), shared=("geom", "branch"))
+
+
+def _classify(reach):
+    """Reachable and singular masks from (sin θ3, cos θ2) per leg."""
+    s3, c2 = reach[..., 0], reach[..., 1]
+    reachable = (np.abs(s3) <= 1 + REACH_TOL) & (np.abs(c2) <= 1 + REACH_TOL)
+    singular = reachable & ((np.abs(c2) >= 1 - SINGULAR_TOL) | (np.abs(s3) >= 1 - SINGULAR_TOL))
+    return reachable, singular
+
+
+def _why_unreachable(robot, p, k, s3, c2, wrist):
+    g = robot.geometry
+    y = s3 * g.L3[k]
+    if abs(s3) > 1 + REACH_TOL:
+        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {abs(y):.6g} "
+                f"exceeds L3 = {g.L3[k]:.6g}")
+    side = "too far from" if c2 > 1 else "too close to"
+    return (f"leg {k + 1} cannot reach p = {p.tolist()} (wrist {'+' if wrist > 0 else '-'}): the platform "
+            f"joint is {side} the base joint (cos θ2 = {c2:.6g}, outside [-1, 1])")
+
+
+def inverse_kinematics(robot, p, negative_cos3=False):
+    """Every branch of every leg at platform position p.
+
+    Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
+    branches with cos θ3 < 0, which the thesis excludes.
+    Returns an IKSolution; raises UnreachableError naming the leg and why.
+
+    >>> from rrrt_runtime import preset
+    >>> sol = inverse_kinematics(preset("thesis-kinematics"), [0, 0, 495])
+    >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 6)
+    (True, 90.0)
+    """
+    p = as_pose(p)
+    wrists = (1, -1) if negative_cos3 else (1,)
+    combos = [(e, w) for w in wrists for e in (1, -1)]
+    branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
+    geom = robot.geometry.vector()
+    qs, reaches = [], []
+    for b in branch:
+        q, reach = _ik_batch()(p[None], geom, b)
+        qs.append(q[0])
+        reaches.append(reach[0])
+    legs = []
+    for k in range(3):
+        branches, singular, reasons = [], False, []
+        for (e, w), q, reach in zip(combos, qs, reaches):
+            ok, sing = _classify(reach[k])
+            if ok:
+                branches.append(Branch(e, w, q[k].copy()))
+                singular |= bool(sing)
+            elif e == 1:
+                reasons.append(_why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
+        if not branches:
+            raise UnreachableError("; ".join(reasons))
+        legs.append(LegSolution(k + 1, tuple(branches), singular))
+    return IKSolution(p, tuple(legs))
+
+
+@dataclass(frozen=True)
+class IKBatch:
+    q: np.ndarray  # (N, 3, 5), NaN where unreachable
+    reachable: np.ndarray  # (N, 3) bool
+    singular: np.ndarray  # (N, 3) bool
+
+    @property
+    def ok(self):
+        """(N,) True where every leg reaches the pose."""
+        return self.reachable.all(axis=1)
+
+
+def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads=None):
+    """One branch of the IK for N poses; unreachable poses are marked, not fatal.
+
+    >>> from rrrt_runtime import preset
+    >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[60, 60, 300], [0, 0, 900]])
+    >>> b.ok.tolist()
+    [True, False]
+    """
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
+    finite = np.isfinite(P).all(axis=1)
+    branch = np.array([list(elbow), list(wrist)], dtype=float)
+    q, reach = _ik_batch()(np.where(finite[:, None], P, 0.0), robot.geometry.vector(), branch, threads=threads)
+    reachable, singular = _classify(reach)
+    reachable &= finite[:, None]
+    q[~reachable] = np.nan
+    return IKBatch(q, reachable, singular & reachable)
+
+
+@cache
+def _fk_constraint():
+    return Batch(model.robot_fk_constraint(), shared=("geom", "wrist"))
+
+
+@dataclass(frozen=True)
+class FKSolution:
+    p: np.ndarray  # (3,)
+    residual: float  # max |F_k| / scale², at p
+    iterations: int
+
+
+def _newton(robot, theta1, P0, wrist, max_iter):
+    """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)).
+
+    Returns (p, scaled residual, iterations). Each iteration takes the longest step 2^-k
+    (k = 0..30) that lowers max |F|, all candidates evaluated in one batch, so a start need not be
+    close to converge.
+    """
+    geom, scale2 = robot.geometry.vector(), robot.geometry.scale ** 2
+    wrist = np.asarray(wrist, dtype=float)
+    alphas = 0.5 ** np.arange(31)
+
+    def residual(P, theta):
+        F, J, _ = _fk_constraint()(P, theta, geom, wrist)
+        r = np.abs(F).max(axis=1) / scale2
+        return F, J, np.where(np.isfinite(r), r, np.inf)
+
+    P = np.array(P0, dtype=float)
+    F, J, res = residual(P, theta1)
+    iters = np.zeros(len(P), dtype=int)
+    active = res > FK_TOL
+    for _ in range(max_iter):
+        if not active.any():
+            break
+        iters[active] += 1
+        with np.errstate(all="ignore"):
+            step = -np.linalg.solve(_regularised(J[active]), F[active][..., None])[..., 0]
+        trial = P[active][:, None] + alphas[None, :, None] * step[:, None]  # (A, K, 3)
+        a, k = trial.shape[:2]
+        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[active], k, 0))
+        r = r.reshape(a, k)
+        better = r < res[active][:, None]
+        first = np.argmax(better, axis=1)  # longest decreasing step
+        moved = better[np.arange(a), first]
+        idx = np.flatnonzero(active)
+        P[idx[moved]] = trial[moved, first[moved]]
+        F[idx], J[idx], res[idx] = residual(P[idx], theta1[idx])
+        active[idx[~moved]] = False  # stalled: no step lowers the residual
+        active &= res > FK_TOL
+    return P, res, iters
+
+
+def _regularised(J):
+    """A tiny diagonal shift only where J is exactly singular, so the solve never raises."""
+    bad = ~np.isfinite(J).all(axis=(1, 2)) | (np.abs(np.linalg.det(np.nan_to_num(J))) == 0)
+    J = np.nan_to_num(J)
+    J[bad] += np.eye(3) * 1e-12
+    return J
+
+
+def as_angles(theta1):
+    theta1 = np.asarray(theta1, dtype=float)
+    if theta1.shape != (3,) or not np.all(np.isfinite(theta1)):
+        raise InputError(f"actuated angles must be three finite numbers, got {np.asarray(theta1).tolist()}")
+    return theta1
+
+
+def default_guess(robot):
+    """The platform above the base, legs half folded: the assembly mode a user usually means."""
+    g = robot.geometry
+    return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
+
+
+def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=100):
+    """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
+
+    Raises ConvergenceError if Newton does not reach the residual tolerance.
+
+    >>> from rrrt_runtime import preset
+    >>> fk = forward_kinematics(preset("thesis-kinematics"), np.radians([90, 90, 90]), guess=[2, 2, 495])
+    >>> np.round(fk.p, 9).tolist()
+    [0.0, 0.0, 495.0]
+    """
+    theta1 = as_angles(theta1)
+    guess = default_guess(robot) if guess is None else as_pose(guess, "guess")
+    P, res, iters = _newton(robot, theta1[None], guess[None], wrist, max_iter)
+    if not res[0] <= FK_TOL:
+        raise ConvergenceError(
+            f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
+            f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
+            "iterations): the angles may be unreachable; try another --guess or --all"
+        )
+    return FKSolution(P[0], float(res[0]), int(iters[0]))
+
+
+def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
+    """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
+
+    Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
+    """
+    theta1 = as_angles(theta1)
+    g = robot.geometry
+    s = g.L1 + g.L2 + max(g.L3)
+    # Starts fill the prism where every leg's sideways offset |y_k| < L3 (F is defined there).
+    a = 2 * min(g.L3) / np.sqrt(3)
+    xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
+    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
+    xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
+    z = np.linspace(-s, s, 2 * starts_per_axis + 1)
+    starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
+    P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, 100)
+    found = []
+    for p, r, it in sorted(zip(P[res <= FK_TOL], res[res <= FK_TOL], iters[res <= FK_TOL]),
+                           key=lambda x: -x[0][2]):
+        if all(np.linalg.norm(p - f.p) > 1e-6 * s for f in found):
+            found.append(FKSolution(p, float(r), int(it)))
+    return found
+
+
+@cache
+def _fk_tracker(steps):
+    # mapaccum would be sequential in CasADi; the compiled batch loops over samples in C instead,
+    # so tracking is done as steps of a Newton map from the previous sample's solution.
+    return model.fk_newton(steps)
+
+
+def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
+    """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
+
+    p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
+    steps do not converge are solved again by damped Newton; ConvergenceError if that fails too.
+    """
+    theta1 = np.asarray(theta1, dtype=float)
+    if theta1.ndim != 2 or theta1.shape[1] != 3 or not np.isfinite(theta1).all():
+        raise InputError(f"actuated-angle samples must be a finite (N, 3) array, got shape {theta1.shape}")
+    f = _accumulated(steps, len(theta1))
+    P, F = f(as_pose(p0, "p0"), theta1.T, robot.geometry.vector(), np.asarray(wrist, dtype=float))
+    P, F = np.asarray(P).T, np.asarray(F).T
+    res = np.abs(F).max(axis=1) / robot.geometry.scale ** 2
+    for i in np.flatnonzero(~(res <= FK_TOL)):
+        start = P[i - 1] if i > 0 else as_pose(p0, "p0")
+        Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, 100)
+        if not ri[0] <= FK_TOL:
+            raise ConvergenceError(f"forward kinematics lost track at sample {i} (θ1 = "
+                                   f"{np.degrees(theta1[i]).round(6).tolist()} deg)")
+        P[i] = Pi[0]
+    return P
+
+
+@cache
+def _accumulated(steps, n):
+    return model.fk_newton(steps).mapaccum(n)
+
+
+@dataclass(frozen=True)
+class JacobianReport:
+    J: np.ndarray  # (3, 3): θ̇1 = J ṗ (rad per length unit)
+    det_direct: float  # det dF/dp: zero at a direct (FK) singularity
+    det_inverse: float  # Π dF_k/dθ1_k: zero at an inverse (IK) singularity
+    cond: float  # 2-norm condition number of J, inf at an inverse singularity
+
+    @property
+    def singular(self):
+        return not np.isfinite(self.cond) or self.cond > 1e8
+
+
+def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
+    sol = inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist))
+    theta1 = sol.actuated(elbow, wrist)
+    wrist = np.asarray(wrist, dtype=float)
+    _, dF_dp, dF_dt = _fk_constraint()(sol.p[None], theta1, robot.geometry.vector(), wrist)
+    dF_dp, dF_dt = dF_dp[0], dF_dt[0]
+    det_inverse = float(np.prod(dF_dt))
+    scale = robot.geometry.scale
+    if np.min(np.abs(dF_dt)) <= 1e-12 * scale ** 2:
+        J, cond = np.full((3, 3), np.inf), np.inf
+    else:
+        J = -dF_dp / dF_dt[:, None]
+        cond = float(np.linalg.cond(J))
+    return JacobianReport(J, float(np.linalg.det(dF_dp)), det_inverse, cond)

@@ -1,0 +1,247 @@
+"""Immutable, validated description of a 3-RRRT robot, read from TOML presets or a user's file.
+
+File format (every section but [geometry] is optional; units: one consistent length unit for
+kinematics, SI for dynamics):
+
+    [geometry]
+    L1 = 0.4            # link 1 (actuated crank)
+    L2 = 0.1            # link 2
+    L3 = 0.8            # link 3, or a list of three for per-leg values
+    R = 0.4             # radius of the base joint circle
+    r = 0.1             # radius of the platform joint circle
+    [masses]            # kg; needed for dynamics only
+    link1 = 2.0
+    link2 = 0.5
+    link3 = 2.0
+    platform = 3.0
+    [centre_of_mass]    # optional, frame j of link j; default (L_j/2, 0, 0)
+    link1 = [0.2, 0.0, 0.0]
+    [inertia]           # optional, kg m^2 about the centre of mass, frame j; a 3x3 list or a
+    link1 = [0.0, 0.0267, 0.0267]   # diagonal; default diag(0, m L^2/12, m L^2/12)
+    [environment]
+    gravity = [0.0, 0.0, -9.81]     # m/s^2, base frame
+    platform_force = [0.0, 0.0, 0.0]  # N, external force on the platform, base frame
+"""
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+#: Angular positions of the three legs about the base z axis (spec §1).
+PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
+LINKS = ("link1", "link2", "link3")
+PRESETS = ("thesis-kinematics", "thesis-dynamics")
+
+_SCHEMA = {
+    "geometry": ("L1", "L2", "L3", "R", "r"),
+    "masses": LINKS + ("platform",),
+    "centre_of_mass": LINKS,
+    "inertia": LINKS,
+    "environment": ("gravity", "platform_force"),
+}
+
+
+@dataclass(frozen=True)
+class Geometry:
+    """Link lengths and joint-circle radii; L3 per leg (all equal in the thesis)."""
+
+    L1: float
+    L2: float
+    L3: tuple
+    R: float
+    r: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "L3", tuple(float(v) for v in self.L3))
+        if len(self.L3) != 3:
+            raise InputError(f"L3 must be one number or a list of 3 (one per leg), got {len(self.L3)} values")
+        for name, value in (("L1", self.L1), ("L2", self.L2), ("R", self.R), ("r", self.r)) + tuple(
+            (f"L3 of leg {k + 1}", v) for k, v in enumerate(self.L3)
+        ):
+            _require_positive(name, value)
+
+    def vector(self):
+        """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
+        return np.array([self.L1, self.L2, *self.L3, self.R, self.r])
+
+    def leg(self, k):
+        """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
+        return np.array([self.L1, self.L2, self.L3[k], self.R, self.r, PHI[k]])
+
+    @property
+    def scale(self):
+        """A length of the robot's size, for tolerances that must not depend on the unit."""
+        return self.L1 + self.L2 + max(self.L3) + self.R + self.r
+
+
+@dataclass(frozen=True)
+class Inertial:
+    """Masses (kg), centres of mass and inertias per link; None means the slender-rod default."""
+
+    masses: tuple  # (m1, m2, m3), the same on every leg
+    platform_mass: float
+    com: tuple = (None, None, None)  # per link: (3,) in frame j, or None for (L_j/2, 0, 0)
+    inertia: tuple = (None, None, None)  # per link: (3, 3) about the COM in frame j, or None
+
+    def __post_init__(self):
+        for name, m in zip(LINKS + ("platform",), (*self.masses, self.platform_mass)):
+            if not (math.isfinite(m) and m >= 0):
+                raise InputError(f"mass of {name} must be a finite number >= 0 kg, got {m}")
+        for name, I in zip(LINKS, self.inertia):
+            if I is not None:
+                _check_inertia(name, I)
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A 3-RRRT robot: geometry, and optionally the inertial data and environment of dynamics."""
+
+    name: str
+    geometry: Geometry
+    inertial: Inertial | None = None
+    gravity: tuple = (0.0, 0.0, -9.81)
+    platform_force: tuple = (0.0, 0.0, 0.0)
+
+    def with_geometry(self, **changes):
+        """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
+        values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
+        values.update(changes)
+        if not isinstance(values["L3"], (tuple, list, np.ndarray)):
+            values["L3"] = (values["L3"],) * 3
+        return Robot(self.name, Geometry(**values), self.inertial, self.gravity, self.platform_force)
+
+    def require_inertial(self):
+        if self.inertial is None:
+            raise InputError(
+                f"robot '{self.name}' has no [masses] section: dynamics needs the link and platform "
+                "masses (kg) and SI lengths; try --preset thesis-dynamics"
+            )
+        return self.inertial
+
+
+def _require_positive(name, value):
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value <= 0:
+        raise InputError(f"{name} must be a finite length > 0, got {value!r}")
+
+
+def _check_inertia(name, I):
+    I = np.asarray(I, dtype=float)
+    scale = max(np.abs(I).max(), 1e-300)
+    if I.shape != (3, 3) or not np.all(np.isfinite(I)):
+        raise InputError(f"inertia of {name} must be a finite 3x3 matrix, got {I.tolist()}")
+    if np.abs(I - I.T).max() > 1e-12 * scale:
+        raise InputError(f"inertia of {name} must be symmetric, got {I.tolist()}")
+    eig = np.linalg.eigvalsh(I)
+    if eig.min() < -1e-12 * scale:
+        raise InputError(
+            f"inertia of {name} must be positive semidefinite, got eigenvalues {eig.tolist()} kg m^2"
+        )
+
+
+def _number(where, value):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise InputError(f"{where} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(f"{where} must be finite, got {value!r}")
+    return float(value)
+
+
+def _vector(where, value, n=3):
+    if not isinstance(value, list) or len(value) != n:
+        raise InputError(f"{where} must be a list of {n} numbers, got {value!r}")
+    return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
+
+
+def robot_from_dict(data, name, origin):
+    """Validate a parsed TOML document; `origin` names the file in messages."""
+    for section, body in data.items():
+        if section not in _SCHEMA:
+            raise InputError(f"{origin}: unknown section [{section}]; expected one of {', '.join(_SCHEMA)}")
+        if not isinstance(body, dict):
+            raise InputError(f"{origin}: '{section}' must be a [section] table")
+        for key in body:
+            if key not in _SCHEMA[section]:
+                raise InputError(
+                    f"{origin}: unknown key '{key}' in [{section}]; expected {', '.join(_SCHEMA[section])}"
+                )
+    geo = data.get("geometry")
+    if geo is None:
+        raise InputError(f"{origin}: missing section [geometry] with keys L1, L2, L3, R, r")
+    missing = [k for k in _SCHEMA["geometry"] if k not in geo]
+    if missing:
+        raise InputError(f"{origin}: [geometry] is missing {', '.join(missing)}")
+    L3 = geo["L3"]
+    L3 = _vector(f"{origin}: [geometry] L3", L3) if isinstance(L3, list) else (
+        _number(f"{origin}: [geometry] L3", L3),) * 3
+    geometry = Geometry(
+        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),
+        L3,
+        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("R", "r")),
+    )
+    inertial = None
+    if "masses" in data:
+        masses = data["masses"]
+        missing = [k for k in _SCHEMA["masses"] if k not in masses]
+        if missing:
+            raise InputError(f"{origin}: [masses] is missing {', '.join(missing)}")
+        com = data.get("centre_of_mass", {})
+        inertia = data.get("inertia", {})
+        inertial = Inertial(
+            tuple(_number(f"{origin}: [masses] {k}", masses[k]) for k in LINKS),
+            _number(f"{origin}: [masses] platform", masses["platform"]),
+            tuple(_vector(f"{origin}: [centre_of_mass] {k}", com[k]) if k in com else None for k in LINKS),
+            tuple(_inertia_matrix(f"{origin}: [inertia] {k}", inertia[k]) if k in inertia else None
+                  for k in LINKS),
+        )
+    elif "centre_of_mass" in data or "inertia" in data:
+        raise InputError(f"{origin}: [centre_of_mass] and [inertia] need a [masses] section")
+    env = data.get("environment", {})
+    return Robot(
+        name,
+        geometry,
+        inertial,
+        _vector(f"{origin}: [environment] gravity", env["gravity"]) if "gravity" in env else (0.0, 0.0, -9.81),
+        _vector(f"{origin}: [environment] platform_force", env["platform_force"])
+        if "platform_force" in env else (0.0, 0.0, 0.0),
+    )
+
+
+def _inertia_matrix(where, value):
+    if isinstance(value, list) and len(value) == 3 and all(isinstance(v, list) for v in value):
+        return tuple(_vector(f"{where}[{i}]", row) for i, row in enumerate(value))
+    diag = _vector(where + " (a 3x3 list or a diagonal of 3)", value)
+    return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
+
+
+def load_robot(path):
+    """Read and validate a robot TOML file.
+
+    >>> load_robot("robot.toml")  # doctest: +SKIP
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read robot file {path}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    return robot_from_dict(data, path.stem, str(path))
+
+
+def preset(name):
+    """One of the robots shipped with the package: 'thesis-kinematics' (mm) or 'thesis-dynamics' (SI).
+
+    >>> preset("thesis-kinematics").geometry.L1
+    185.0
+    """
+    if name not in PRESETS:
+        raise InputError(f"unknown preset '{name}'; expected one of {', '.join(PRESETS)}")
+    text = resources.files(__package__).joinpath("presets", f"{name}.toml").read_text(encoding="utf-8")
+    return robot_from_dict(tomllib.loads(text), name, f"preset {name}")

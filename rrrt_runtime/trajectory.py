@@ -1,0 +1,420 @@
+"""Platform trajectories of the 3-RRRT robot: sampled position, velocity and acceleration.
+
+SI units throughout (m, s), base frame, z up. A trajectory is a list of samples, not a function:
+the dynamics evaluates the model at each sample time.
+
+CSV format (`from_csv` / `to_csv`): optional comment lines starting with '#', then the header
+`t,x,y,z,vx,vy,vz,ax,ay,az`, then one sample per line:
+
+    # t in s, position in m, velocity in m/s, acceleration in m/s^2
+    t,x,y,z,vx,vy,vz,ax,ay,az
+    0.0,0.2,0.0,1.0,0.0,0.6283185307179586,0.0,-1.9739208802178716,0.0,0.0
+"""
+import math
+import numbers
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
+HEADER = ",".join(COLUMNS)
+LAWS = ("cycloidal", "quintic")
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value; compare with np.array_equal
+class Trajectory:
+    """Samples of a platform trajectory, validated and read-only.
+
+    Parameters
+    ----------
+    name : str
+        Label used in reports and plots (for a CSV file: its stem).
+    t : array_like, shape (N,)
+        Sample times in s, strictly increasing, N >= 2.
+    p, pd, pdd : array_like, shape (N, 3)
+        Platform position (m), velocity (m/s) and acceleration (m/s^2) in the base frame.
+
+    Example
+    -------
+    >>> tr = Trajectory("still", [0.0, 1.0], [[0, 0, 1]] * 2, [[0, 0, 0]] * 2, [[0, 0, 0]] * 2)
+    >>> tr.duration
+    1.0
+    """
+
+    name: str
+    t: np.ndarray
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
+
+    def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise InputError(f"trajectory name must be a string, got {self.name!r}")
+        where = f"trajectory '{self.name}'"
+        t = _float_array(where, "t", self.t)
+        if t.ndim != 1 or t.size < 2:
+            raise InputError(f"{where}: t must be a 1-D array of N >= 2 sample times, got shape {t.shape}")
+        for field in ("t", "p", "pd", "pdd"):
+            value = t if field == "t" else _float_array(where, field, getattr(self, field))
+            if field != "t" and value.shape != (t.size, 3):
+                raise InputError(
+                    f"{where}: {field} has shape {value.shape}; expected (N, 3) = ({t.size}, 3) to match t"
+                )
+            bad = np.argwhere(~np.isfinite(value))
+            if bad.size:
+                raise InputError(f"{where}: {field} is not finite at index {tuple(bad[0].tolist())}; expected finite numbers")
+            value.setflags(write=False)
+            object.__setattr__(self, field, value)
+        steps = np.flatnonzero(np.diff(t) <= 0)
+        if steps.size:
+            i = int(steps[0]) + 1
+            raise InputError(
+                f"{where}: t must be strictly increasing, but t[{i}] = {t[i]!r} s follows t[{i - 1}] = {t[i - 1]!r} s"
+            )
+
+    def __repr__(self):
+        return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
+
+    @property
+    def duration(self):
+        """Time from the first to the last sample, in s."""
+        return float(self.t[-1] - self.t[0])
+
+
+def evenly_spaced(t0, t1, samples):
+    """Sample times from t0 to t1, both included.
+
+    Parameters
+    ----------
+    t0, t1 : float
+        First and last time in s, t1 > t0.
+    samples : int
+        Number of samples, >= 2.
+
+    Returns
+    -------
+    numpy.ndarray, shape (samples,)
+
+    Example
+    -------
+    >>> evenly_spaced(0.0, 1.0, 3).tolist()
+    [0.0, 0.5, 1.0]
+    """
+    t0, t1 = _number("t0", t0), _number("t1", t1)
+    if t1 <= t0:
+        raise InputError(f"the end time t1 = {t1!r} s must be greater than the start time t0 = {t0!r} s")
+    return np.linspace(t0, t1, _samples(samples))
+
+
+def circle(radius=0.2, height=1.0, omega=math.pi, duration=2.0, samples=201, centre=(0.0, 0.0)):
+    """The thesis circle (spec §6): x = cx + radius cos(omega t), y = cy + radius sin(omega t), z = height.
+
+    The defaults are the thesis example: one revolution of radius 0.2 m at z = 1 m in 2 s.
+
+    Parameters
+    ----------
+    radius : float
+        Circle radius in m, >= 0.
+    height : float
+        Constant z of the platform in m.
+    omega : float
+        Angular rate in rad/s (negative: clockwise seen from above).
+    duration : float
+        Length of the trajectory in s, > 0.
+    samples : int
+        Number of samples, evenly spaced over [0, duration], both ends included; >= 2.
+    centre : (float, float)
+        (cx, cy) of the circle in m.
+
+    Returns
+    -------
+    Trajectory
+        Named "circle", with the exact velocity and acceleration.
+
+    Example
+    -------
+    >>> tr = circle()
+    >>> tr.p.shape, tr.duration
+    ((201, 3), 2.0)
+    """
+    radius = _number("radius", radius)
+    if radius < 0:
+        raise InputError(f"radius must be >= 0 m, got {radius!r}")
+    height, omega = _number("height", height), _number("omega", omega)
+    duration = _positive("duration", duration)
+    cx, cy = _centre(centre)
+    t = evenly_spaced(0.0, duration, samples)
+    c, s = np.cos(omega * t), np.sin(omega * t)
+    zero, one = np.zeros_like(t), np.ones_like(t)
+    p = np.column_stack([cx + radius * c, cy + radius * s, height * one])
+    pd = np.column_stack([-radius * omega * s, radius * omega * c, zero])
+    pdd = np.column_stack([-radius * omega**2 * c, -radius * omega**2 * s, zero])
+    return Trajectory("circle", t, p, pd, pdd)
+
+
+def pick_and_place(lift=0.025, span=0.305, height=1.0, cycle_time=1.0, samples=201, law="cycloidal",
+                   direction_deg=0.0, centre=(0.0, 0.0), vertical_share=0.25):
+    """The classic pick-and-place cycle: up `lift`, across `span`, down; then up, back, down.
+
+    The path lies in the vertical plane through `centre` at angle `direction_deg` about z. It starts
+    at the pick point centre - span/2 u (u = (cos d, sin d, 0)) at z = `height`, rises to
+    z = height + lift, moves across to centre + span/2 u, descends to the place point, and returns
+    the same way, ending where it started. The six moves follow one after the other without dwell;
+    each is a point-to-point motion law with zero velocity and acceleration at both ends, so p, pd
+    and pdd are continuous over the cycle and periodic (jerk is not continuous).
+
+    Timing: each half cycle (cycle_time / 2) spends `vertical_share` of its time on its two
+    vertical moves together (each gets vertical_share * cycle_time / 4) and the rest on the
+    horizontal move ((1 - vertical_share) * cycle_time / 2).
+
+    Parameters
+    ----------
+    lift : float
+        Height of the vertical moves in m, >= 0 (default 25 mm).
+    span : float
+        Length of the horizontal move in m, >= 0 (default 305 mm).
+    height : float
+        z of the pick and place points in m.
+    cycle_time : float
+        Duration of the whole closed cycle in s, > 0.
+    samples : int
+        Number of samples, evenly spaced over [0, cycle_time], both ends included; >= 2.
+    law : {"cycloidal", "quintic"}
+        Motion law of each move, s(tau) for tau in [0, 1]: cycloidal tau - sin(2 pi tau) / (2 pi),
+        or quintic 10 tau^3 - 15 tau^4 + 6 tau^5.
+    direction_deg : float
+        Direction of the horizontal move, degrees about z from the base x axis.
+    centre : (float, float)
+        (x, y) of the middle of the horizontal move in m.
+    vertical_share : float
+        Fraction of each half cycle spent on its two vertical moves, 0 < vertical_share < 1.
+
+    Returns
+    -------
+    Trajectory
+        Named "pick_and_place", with the exact velocity and acceleration.
+
+    Example
+    -------
+    >>> tr = pick_and_place(law="quintic")
+    >>> round(float(tr.p[:, 2].max() - tr.p[:, 2].min()), 12), round(float(tr.p[:, 0].max() - tr.p[:, 0].min()), 12)
+    (0.025, 0.305)
+    """
+    lift, span = _number("lift", lift), _number("span", span)
+    if lift < 0 or span < 0:
+        raise InputError(f"lift and span must be >= 0 m, got lift = {lift!r}, span = {span!r}")
+    height = _number("height", height)
+    cycle_time = _positive("cycle_time", cycle_time)
+    if law not in LAWS:
+        raise InputError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
+    share = _number("vertical_share", vertical_share)
+    if not 0 < share < 1:
+        raise InputError(f"vertical_share must lie strictly between 0 and 1, got {share!r}")
+    angle = math.radians(_number("direction_deg", direction_deg))
+    cx, cy = _centre(centre)
+
+    u = np.array([math.cos(angle), math.sin(angle), 0.0])
+    up = np.array([0.0, 0.0, lift])
+    pick = np.array([cx, cy, height]) - 0.5 * span * u
+    place = np.array([cx, cy, height]) + 0.5 * span * u
+    waypoints = np.array([pick, pick + up, place + up, place, place + up, pick + up, pick])
+    tv, th = share * cycle_time / 4.0, (1.0 - share) * cycle_time / 2.0
+    durations = np.array([tv, th, tv, tv, th, tv])
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+
+    t = evenly_spaced(0.0, cycle_time, samples)
+    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, 5)
+    T = durations[k]
+    # clip: rounding in the cumulative sum must not push tau past the ends of its segment
+    s, sd, sdd = _LAW_FUNCTIONS[law](np.clip((t - starts[k]) / T, 0.0, 1.0))
+    delta = waypoints[k + 1] - waypoints[k]
+    p = waypoints[k] + delta * s[:, None]
+    pd = delta * (sd / T)[:, None]
+    pdd = delta * (sdd / T**2)[:, None]
+    return Trajectory("pick_and_place", t, p, pd, pdd)
+
+
+def _cycloidal(tau):
+    a = 2.0 * math.pi * tau
+    return tau - np.sin(a) / (2.0 * math.pi), 1.0 - np.cos(a), 2.0 * math.pi * np.sin(a)
+
+
+def _quintic(tau):
+    return (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2), 30.0 * tau**2 * (1.0 - tau) ** 2,
+            60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau))
+
+
+_LAW_FUNCTIONS = {"cycloidal": _cycloidal, "quintic": _quintic}
+
+
+def from_csv(path):
+    """Read a trajectory from a CSV file (format in the module docstring).
+
+    Whitespace around fields, blank lines at the end and '#' comment lines before the header are
+    accepted; anything else that is wrong raises InputError naming the file, the line and the column.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The CSV file.
+
+    Returns
+    -------
+    Trajectory
+        Named after the file stem.
+
+    Example
+    -------
+    >>> tr = from_csv("circle.csv")  # doctest: +SKIP
+    """
+    where = os.fspath(path)
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            lines = [line.rstrip("\r\n") for line in f]
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file; expected a trajectory CSV with header '{HEADER}'") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{where}: not a UTF-8 text file ({e.reason}); expected a trajectory CSV") from None
+    except OSError as e:
+        raise InputError(f"{where}: cannot read the file ({e.strerror}); expected a trajectory CSV") from None
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise InputError(f"{where}: the file is empty; expected the header '{HEADER}' and at least 2 samples")
+
+    n = 0  # index of the header line
+    while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
+        n += 1
+    if n == len(lines):
+        raise InputError(f"{where}: the file has only comments and no header; expected the header '{HEADER}'")
+    found = [field.strip() for field in lines[n].split(",")]
+    for i, column in enumerate(COLUMNS):
+        if i >= len(found) or found[i] != column:
+            what = "is missing" if i >= len(found) else f"is '{found[i]}'"
+            raise InputError(
+                f"{where}: line {n + 1}, column '{column}': the header field {what}; "
+                f"expected the header '{HEADER}', found '{lines[n].strip()}'"
+            )
+    if len(found) > len(COLUMNS):
+        raise InputError(
+            f"{where}: line {n + 1}: extra header field '{found[len(COLUMNS)]}' after column 'az'; "
+            f"expected the header '{HEADER}', found '{lines[n].strip()}'"
+        )
+
+    rows = []
+    for number, line in enumerate(lines[n + 1:], start=n + 2):
+        rows.append(_parse_row(where, number, line, rows[-1][0] if rows else None))
+    if len(rows) < 2:
+        raise InputError(
+            f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a trajectory needs at least 2"
+        )
+    data = np.array(rows)
+    return Trajectory(Path(path).stem, data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10])
+
+
+def _parse_row(where, number, line, previous_t):
+    fields = [field.strip() for field in line.split(",")]
+    if not line.strip():
+        raise InputError(f"{where}: line {number} is blank; expected a sample from column 't' to column 'az' "
+                         "(only blank lines at the end of the file are ignored)")
+    if len(fields) < len(COLUMNS):
+        raise InputError(f"{where}: line {number}, column '{COLUMNS[len(fields)]}': missing; "
+                         f"found {len(fields)} fields, expected {len(COLUMNS)} ({HEADER})")
+    if len(fields) > len(COLUMNS):
+        raise InputError(f"{where}: line {number}: extra field '{fields[len(COLUMNS)]}' after column 'az'; "
+                         f"found {len(fields)} fields, expected {len(COLUMNS)} ({HEADER})")
+    row = []
+    for column, field in zip(COLUMNS, fields):
+        try:
+            value = float(field)
+        except ValueError:
+            raise InputError(f"{where}: line {number}, column '{column}': '{field}' is not a number; "
+                             "expected a finite decimal number") from None
+        if not math.isfinite(value):
+            raise InputError(f"{where}: line {number}, column '{column}': '{field}' is not finite; "
+                             "expected a finite decimal number")
+        row.append(value)
+    if previous_t is not None and row[0] <= previous_t:
+        raise InputError(f"{where}: line {number}, column 't': t = {row[0]!r} s does not follow the previous "
+                         f"t = {previous_t!r} s; expected strictly increasing times")
+    return row
+
+
+def to_csv(trajectory, path, overwrite=False):
+    """Write a trajectory as CSV (format in the module docstring), floats in full precision.
+
+    `from_csv` reads the file back to exactly the same samples (the name becomes the file stem).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    path : str or os.PathLike
+        File to write; its directory must exist.
+    overwrite : bool
+        Replace an existing file; without it an existing file raises InputError.
+
+    Returns
+    -------
+    pathlib.Path
+        The file written.
+
+    Example
+    -------
+    >>> to_csv(circle(), "circle.csv")  # doctest: +SKIP
+    """
+    where = os.fspath(path)
+    data = np.column_stack([trajectory.t, trajectory.p, trajectory.pd, trajectory.pdd])
+    text = "".join(
+        ["# t in s, position in m, velocity in m/s, acceleration in m/s^2\n", HEADER, "\n"]
+        + [",".join(repr(float(v)) for v in row) + "\n" for row in data]
+    )
+    try:
+        with open(path, "w" if overwrite else "x", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+    except FileExistsError:
+        raise InputError(f"{where}: the file already exists; refusing to overwrite it "
+                         "(pass overwrite=True to replace it)") from None
+    except OSError as e:
+        raise InputError(f"{where}: cannot write the file ({e.strerror}); expected a writable path "
+                         "in an existing directory") from None
+    return Path(path)
+
+
+def _float_array(where, field, value):
+    try:
+        return np.array(value, dtype=float)  # a copy: freezing it must not freeze the caller's array
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: {field} must be an array of numbers, got {value!r}") from None
+
+
+def _number(name, value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _positive(name, value):
+    value = _number(name, value)
+    if value <= 0:
+        raise InputError(f"{name} must be > 0 s, got {value!r}")
+    return value
+
+
+def _samples(value):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 2:
+        raise InputError(f"samples must be an integer >= 2, got {value!r}")
+    return int(value)
+
+
+def _centre(value):
+    try:
+        cx, cy = value
+    except (TypeError, ValueError):
+        raise InputError(f"centre must be a pair (x, y) of numbers in m, got {value!r}") from None
+    return _number("centre x", cx), _number("centre y", cy)
