@@ -3,10 +3,11 @@ import sys
 import time
 from pathlib import Path
 
-from . import codegen, kinematics
+from . import codegen, dynamics, kinematics
 
 MODULES = (
     ("kinematics", kinematics, "Kinematics of one 3-RRRT leg: D-H frames, closed-form IK, FK constraint."),
+    ("dynamics", dynamics, "Dynamics of one cut-open 3-RRRT leg: joint motion from the platform's, Newton-Euler."),
 )
 
 

@@ -278,13 +278,6 @@ def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
     return found
 
 
-@cache
-def _fk_tracker(steps):
-    # mapaccum would be sequential in CasADi; the compiled batch loops over samples in C instead,
-    # so tracking is done as steps of a Newton map from the previous sample's solution.
-    return model.fk_newton(steps)
-
-
 def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
     """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
 
@@ -310,6 +303,7 @@ def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
 
 @cache
 def _accumulated(steps, n):
+    # mapaccum feeds each sample's solution to the next as its start, in one CasADi call.
     return model.fk_newton(steps).mapaccum(n)
 
 

@@ -1,0 +1,173 @@
+"""Newton–Euler inverse dynamics of one cut-open leg (thesis eq. 3-17) and its joint motion.
+
+The leg is cut at the platform (Hooke) joint: the platform's wrench on the leg is an input. The
+closed-chain assembly (platform balance, zero passive torques) is done in the runtime from these
+pieces, in CasADi, so that everything stays differentiable.
+
+Frames and bodies: body j moves with joint j and is described in D-H frame j; bodies 1-3 are the
+links L1, L2, L3; bodies 4 (Hooke cross) and 5 are massless; frame 5's origin is the Hooke centre.
+"""
+import sympy as sp
+
+from .codegen import FunctionSpec
+from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, q, r, rot_z
+from .kinematics import closed_form_orientation, leg_coordinates, wrap
+
+qd = sp.Matrix(sp.symbols("dtheta1:6", real=True))
+qdd = sp.Matrix(sp.symbols("ddtheta1:6", real=True))
+pd = sp.Matrix(sp.symbols("pd1:4", real=True))
+pdd = sp.Matrix(sp.symbols("pdd1:4", real=True))
+gravity = sp.Matrix(sp.symbols("g1:4", real=True))
+wrench = sp.Matrix(sp.symbols("wf1:4", real=True) + sp.symbols("wn1:4", real=True))
+elbow, wrist = sp.symbols("elbow wrist", real=True)
+
+LINK_COUNT = 3
+masses = sp.symbols("m1:4", real=True)
+coms = [sp.Matrix(sp.symbols(f"c{j}x c{j}y c{j}z", real=True)) for j in range(1, 4)]
+_inertia_names = ("xx", "yy", "zz", "xy", "xz", "yz")
+inertias = [sp.symbols(" ".join(f"I{j}{n}" for n in _inertia_names), real=True) for j in range(1, 4)]
+
+
+def inertia_matrix(I):
+    xx, yy, zz, xy, xz, yz = I
+    return sp.Matrix([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
+
+
+def inertial_vector():
+    """Per-leg inertial parameters: m1..m3, COMs c1..c3 (frame j), inertias (xx yy zz xy xz yz) 1..3."""
+    return sp.Matrix(list(masses) + [c for com in coms for c in com] + [i for I in inertias for i in I])
+
+
+def hooke_local(theta):
+    """Hooke centre in the leg plane coordinates (x_k, y_k, z) as a function of θ1, θ2, θ3 (spec §3)."""
+    b = L2 + L3 * sp.cos(theta[2])
+    return sp.Matrix([
+        L1 * sp.cos(theta[0]) + b * sp.cos(theta[0] + theta[1]),
+        L3 * sp.sin(theta[2]),
+        L1 * sp.sin(theta[0]) + b * sp.sin(theta[0] + theta[1]),
+    ])
+
+
+def prove_hooke_local(chain):
+    """hooke_local is the chain's platform position (less R − r) under the orientation closure."""
+    from .kinematics import chain_position
+
+    if sp.simplify(chain_position(chain) - hooke_local(q[:3])) != sp.zeros(3, 1):
+        raise AssertionError("hooke_local disagrees with the D-H chain")
+
+
+def joint_motion():
+    """q, q̇, q̈ of one leg from (p, ṗ, p̈): closed-form IK and the inverse of the chain Jacobian.
+
+    The Hooke centre h(θ1, θ2, θ3) moves with the platform, so J θ̇ = Rz(−φ) ṗ and
+    J θ̈ = Rz(−φ) p̈ − J̇ θ̇ with J = ∂h/∂θ; θ4 = −θ3 and θ5 = −π − θ1 − θ2 give the rest.
+    """
+    x, y, z = leg_coordinates(p)
+    s3 = y / L3
+    c3 = wrist * sp.sqrt(1 - s3**2)
+    b = L2 + L3 * c3
+    c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
+    s2 = elbow * sp.sqrt(1 - c2**2)
+    u, v = b * s2, L1 + b * c2
+    theta = sp.Matrix([sp.atan2(z * v - x * u, x * v + z * u), sp.atan2(s2, c2), sp.atan2(s3, c3)])
+
+    t = sp.Matrix(sp.symbols("t1:4", real=True))  # stand-ins for θ1..θ3 while differentiating
+    td = sp.Matrix(sp.symbols("td1:4", real=True))
+    h = hooke_local(t)
+    J = h.jacobian(t)
+    Jdot_td = (J * td).jacobian(t) * td  # J̇ θ̇
+    rot = rot_z(-phi)[:3, :3]
+    # J is 2R-planar in (θ1, θ2) plus θ3 alone: its determinant is L1 b L3 sin θ2 cos θ3.
+    Jinv = sp.simplify(J.inv())
+    vel = Jinv * (rot * pd)
+    acc = Jinv * (rot * pdd - Jdot_td.subs(dict(zip(td, vel))))
+    sub = dict(zip(t, theta))
+    vel, acc = vel.subs(sub), acc.subs(sub)
+    # θ5 = −π − θ1 − θ2, as atan2 so that wrap() keeps it in (−π, π].
+    q_out = [theta[0], theta[1], theta[2], -theta[2],
+             sp.atan2(sp.sin(theta[0] + theta[1]), -sp.cos(theta[0] + theta[1]))]
+    qd_out = [vel[0], vel[1], vel[2], -vel[2], -vel[0] - vel[1]]
+    qdd_out = [acc[0], acc[1], acc[2], -acc[2], -acc[0] - acc[1]]
+    return (sp.Matrix([wrap(a) for a in q_out]), sp.Matrix(qd_out), sp.Matrix(qdd_out))
+
+
+def newton_euler(a_mats):
+    """Thesis eq. 3-17 for joints 1..5 with bodies 1..3 massive; the platform wrench at frame 5.
+
+    Forward: ω, ω̇, v̇ of every frame (gravity as a base acceleration −g), then the inertial force
+    F = m v̇_c and moment N = I ω̇ + ω × I ω of each link. Backward: f_i, n_i, the force and moment
+    body i−1 exerts on body i at joint i (frame i), and τ_i = n_i · z_i.
+    """
+    z = sp.Matrix([0, 0, 1])
+    rots = [A[:3, :3] for A in a_mats[:5]]  # R_{i-1,i}
+    offsets = [A[:3, 3] for A in a_mats[:5]]  # origin of frame i in frame i-1
+    base = rot_z(phi)[:3, :3]
+    omega, omegad = sp.zeros(3, 1), sp.zeros(3, 1)
+    vd = base.T * (-gravity)
+    Fs, Ns, omegas = [], [], []
+    for i in range(5):
+        Rt = rots[i].T  # R_{i,i-1}
+        vd = Rt * (omegad.cross(offsets[i]) + omega.cross(omega.cross(offsets[i])) + vd)
+        omegad = Rt * omegad + (Rt * omega).cross(qd[i] * z) + qdd[i] * z
+        omega = Rt * omega + qd[i] * z
+        omegas.append(omega)
+        if i < LINK_COUNT:
+            vc = omegad.cross(coms[i]) + omega.cross(omega.cross(coms[i])) + vd
+            I = inertia_matrix(inertias[i])
+            Fs.append(masses[i] * vc)
+            Ns.append(I * omegad + omega.cross(I * omega))
+    # Frames 0..5 in the base: rotations to express the tip wrench and report base-frame values.
+    frame_rot = [base * T[:3, :3] for T in frames_in_leg(a_mats)[:5]]
+    f_next = -(frame_rot[4].T * wrench[:3, 0])  # what body 5 exerts on the platform
+    n_next = -(frame_rot[4].T * wrench[3:, 0])
+    R_next, P_next = sp.eye(3), sp.zeros(3, 1)  # the tip wrench acts at frame 5's origin
+    f_out, n_out = [None] * 5, [None] * 5
+    for i in reversed(range(5)):
+        F = Fs[i] if i < LINK_COUNT else sp.zeros(3, 1)
+        N = Ns[i] if i < LINK_COUNT else sp.zeros(3, 1)
+        c = coms[i] if i < LINK_COUNT else sp.zeros(3, 1)
+        f = R_next * f_next + F
+        n = N + R_next * n_next + c.cross(F) + P_next.cross(R_next * f_next)
+        f_out[i], n_out[i] = f, n
+        f_next, n_next = f, n
+        R_next, P_next = rots[i], offsets[i]
+    tau = sp.Matrix([n[2] for n in n_out])
+    f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
+    n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
+    hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
+    return {
+        "tau": tau,
+        "f": sp.Matrix.hstack(*f_out), "n": sp.Matrix.hstack(*n_out),
+        "f_base": f_base, "n_base": n_base,
+        "F": sp.Matrix.hstack(*Fs), "N": sp.Matrix.hstack(*Ns),
+        "F_base": sp.Matrix.hstack(*(frame_rot[i] * Fs[i] for i in range(LINK_COUNT))),
+        "N_base": sp.Matrix.hstack(*(frame_rot[i] * Ns[i] for i in range(LINK_COUNT))),
+        "hooke_axis": hooke_axis,
+    }
+
+
+def derive():
+    a_mats = a_matrices()
+    prove_hooke_local(frames_in_leg(a_mats)[-1])
+    leg = sp.Matrix(LEG_GEOMETRY)
+    q_out, qd_out, qdd_out = joint_motion()
+    ne = newton_euler(a_mats)
+    ne_inputs = (("q", q), ("qd", qd), ("qdd", qdd), ("leg", leg), ("inertial", inertial_vector()),
+                 ("gravity", gravity), ("wrench", wrench))
+    return [
+        FunctionSpec(
+            "leg_joint_motion",
+            "Joint angles, velocities, accelerations (5 each) of one leg from the platform's p, pd, pdd.",
+            (("p", p), ("pd", pd), ("pdd", pdd), ("leg", leg), ("branch", sp.Matrix([elbow, wrist]))),
+            (("q", q_out), ("qd", qd_out), ("qdd", qdd_out)),
+        ),
+        FunctionSpec(
+            "leg_newton_euler",
+            "Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke "
+            "centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base), link "
+            "inertial forces/moments F, N (3x3), and the Hooke cross's moment axis z4 x z5 (base).",
+            ne_inputs,
+            tuple((name, ne[name]) for name in
+                  ("tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis")),
+        ),
+    ]
