@@ -2,10 +2,14 @@
 
 Each leg is cut at its Hooke joint (spec §6). The platform's wrench on leg k there is a force f_k
 and a moment μ_k u_k along u_k = z4 × z5 (the cross carries no moment about its own axes): 12
-unknowns. Twelve equations fix them: zero torque at each leg's passive joints 2 and 3 (joints 4
-and 5 are torque-free by the choice of u_k) and the platform's Newton and Euler equations
-(it only translates, so Euler's equation is a moment balance about its centre). The actuator
-torques and every joint's reaction then follow from the legs' Newton–Euler recursions.
+unknowns, fixed by zero torque at the passive joints 2 and 3 of each leg (joints 4 and 5 are
+torque-free by the choice of u_k) and the platform's Newton and Euler equations (it only
+translates, so Euler's equation is a moment balance about its centre).
+
+The system is solved by its structure rather than as a dense 12x12: u_k is perpendicular to z2
+(= z5) and z3 (= z4), so μ_k does not enter the passive torques, which are affine in f_k:
+A_k f_k = β_k (2x3). Hence f_k = f_k⁰ + s_k d_k with the minimum-norm f_k⁰ and d_k = a_k1 × a_k2
+spanning the null space; Newton's equation Σ f_k = known gives s (3x3), then Euler's gives μ (3x3).
 """
 from dataclasses import dataclass
 from functools import cache
@@ -94,32 +98,34 @@ def inverse_dynamics_function():
     geom, masses, gravity, force, leg_inertial = _split(params)
     motion, newton_euler = _leg("leg_joint_motion"), _leg("leg_newton_euler")
 
-    unknowns = ca.SX.sym("x", 12)  # per leg: f_k (3), μ_k
-    legs, residual = [], []
-    newton = -force - masses[3] * gravity + masses[3] * pdd  # = Σ_k (−f_k): what the legs must supply
-    euler = ca.SX.zeros(3)
+    f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns
+    legs, particular, null = [], [], []
     for k in range(3):
         leg = leg_geometry(geom, k)
         q, qd, qdd = motion(p, pd, pdd, leg, branch[:, k])
         inertial = ca.vertcat(masses[:3], leg_inertial[k])
-        f, mu = unknowns[4 * k:4 * k + 3], unknowns[4 * k + 3]
         axis = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.SX.zeros(6))[-1]
-        out = dict(zip(newton_euler.name_out(),
-                       newton_euler(q, qd, qdd, leg, inertial, gravity, ca.vertcat(f, mu * axis))))
-        residual.append(out["tau"][1:3])
-        newton += f
-        arm = ca.vertcat(geom[6] * np.cos(PHI[k]), geom[6] * np.sin(PHI[k]), 0)  # Hooke centre − p
-        euler += ca.cross(arm, f) + mu * axis
-        legs.append((q, qd, qdd, f, mu, axis, out))
-    residual = ca.vertcat(*residual, newton, euler)
-    M = ca.jacobian(residual, unknowns)  # the equations are affine in the unknowns
-    x = ca.solve(M, -ca.substitute(residual, unknowns, ca.SX.zeros(12)))
+        wrench = ca.vertcat(f_sym[:, k], mu_sym[k] * axis)
+        out = dict(zip(newton_euler.name_out(), newton_euler(q, qd, qdd, leg, inertial, gravity, wrench)))
+        passive = out["tau"][1:3]
+        A = ca.jacobian(passive, f_sym[:, k])  # the torques are affine in f_k
+        beta = -ca.substitute(passive, ca.vertcat(f_sym[:, k], mu_sym[k]), ca.SX.zeros(4))
+        particular.append(A.T @ ca.solve(A @ A.T, beta))
+        null.append(ca.cross(A[0, :].T, A[1, :].T))
+        legs.append((q, qd, qdd, axis, out))
+    arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
+    # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
+    s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
+    f = [particular[k] + s[k] * null[k] for k in range(3)]
+    # Euler about the platform centre: Σ_k arm_k × f_k + μ_k u_k = 0.
+    mu = ca.solve(ca.horzcat(*(leg[3] for leg in legs)), -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
+    legs = [(q, qd, qdd, axis, out, fk, mu[k]) for k, ((q, qd, qdd, axis, out), fk) in enumerate(zip(legs, f))]
 
-    def stack(key, rows):
-        # per leg (3 x cols) blocks -> ((leg·rows + i) x 3)
-        return ca.vertcat(*(leg[6][key].T for leg in legs)) if rows else None
+    def stack(key):
+        # per leg 3 x cols blocks -> ((leg·cols + i) x 3)
+        return ca.vertcat(*(leg[4][key].T for leg in legs))
 
-    tau_joint = ca.horzcat(*(leg[6]["tau"] for leg in legs)).T
+    tau_joint = ca.horzcat(*(leg[4]["tau"] for leg in legs)).T
     outputs = {
         "tau": tau_joint[:, 0],
         "power": tau_joint[:, 0] * ca.vertcat(*(leg[1][0] for leg in legs)),
@@ -127,12 +133,84 @@ def inverse_dynamics_function():
         "qd": ca.horzcat(*(leg[1] for leg in legs)).T,
         "qdd": ca.horzcat(*(leg[2] for leg in legs)).T,
         "tau_joint": tau_joint,
-        "f": stack("f", 5), "n": stack("n", 5), "f_base": stack("f_base", 5), "n_base": stack("n_base", 5),
-        "F_inertial": stack("F", 3), "N_inertial": stack("N", 3),
-        "F_inertial_base": stack("F_base", 3), "N_inertial_base": stack("N_base", 3),
-        "wrench": ca.horzcat(*(ca.vertcat(leg[3], leg[4] * leg[5]) for leg in legs)).T,
+        "f": stack("f"), "n": stack("n"), "f_base": stack("f_base"), "n_base": stack("n_base"),
+        "F_inertial": stack("F"), "N_inertial": stack("N"),
+        "F_inertial_base": stack("F_base"), "N_inertial_base": stack("N_base"),
+        "wrench": ca.horzcat(*(ca.vertcat(leg[5], leg[6] * leg[3]) for leg in legs)).T,
     }
     names = [name for name, _ in OUTPUTS]
-    values = ca.substitute([outputs[n] for n in names], [unknowns], [x])
+    values = ca.substitute([outputs[n] for n in names], [ca.vec(f_sym), mu_sym],
+                           [ca.vertcat(*f), mu])
     return ca.Function("rrrt_inverse_dynamics", [p, pd, pdd, params, branch], values,
                        ["p", "pd", "pdd", "params", "branch"], names)
+
+
+@cache
+def _batch():
+    return Batch(inverse_dynamics_function(), shared=("params", "branch"))
+
+
+def check_reachable(robot, trajectory, branch=DEFAULT_BRANCH):
+    """Raise UnreachableError at the first sample some leg cannot reach, or reaches only singularly."""
+    ik = inverse_kinematics_batch(robot, trajectory.p, elbow=branch[0], wrist=branch[1])
+    bad = ~ik.reachable | ik.singular
+    if bad.any():
+        i, k = np.argwhere(bad)[0]
+        where = (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
+                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
+        if ik.reachable[i, k]:
+            raise UnreachableError(f"{where}: leg {k + 1} is singular (fully stretched or folded, or "
+                                   "|y_k| = L3); the dynamics is undefined there")
+        from .kinematics import inverse_kinematics
+
+        try:
+            inverse_kinematics(robot, trajectory.p[i])
+        except UnreachableError as exc:
+            raise UnreachableError(f"{where} leaves the workspace: {exc}") from None
+        raise UnreachableError(f"{where} leaves the workspace of the chosen branch of leg {k + 1}")
+    return ik
+
+
+@dataclass(frozen=True)
+class DynamicsResult:
+    """Outputs of the inverse dynamics at every sample; `values[name]` has the samples first."""
+
+    robot: object
+    trajectory: object
+    values: dict
+
+    def __getattr__(self, name):
+        try:
+            return self.__dict__["values"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def energies(self):
+        from .energy import energies
+
+        return energies(self.trajectory.t, self.values["tau"], self.values["power"])
+
+
+def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
+    """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
+
+    Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
+    (elbow, wrist) per leg. Returns a DynamicsResult; raises UnreachableError naming the first
+    sample and leg that cannot reach.
+
+    >>> from rrrt_runtime import preset
+    >>> from rrrt_runtime.trajectory import circle
+    >>> res = inverse_dynamics(preset("thesis-dynamics"), circle(samples=5))
+    >>> res.tau.shape
+    (5, 3)
+    """
+    params = np.asarray(parameter_vector(robot)).ravel()
+    branch = np.asarray(branch, dtype=float)
+    check_reachable(robot, trajectory, branch)
+    outs = _batch()(trajectory.p, trajectory.pd, trajectory.pdd, params, branch, threads=threads)
+    values = {}
+    for (name, _), value in zip(OUTPUTS, outs):
+        if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
+            value = value.reshape(value.shape[0], 3, -1, 3)
+        values[name] = value
+    return DynamicsResult(robot, trajectory, values)
