@@ -20,6 +20,10 @@ import casadi as ca
 import numpy as np
 
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fopenmp", "-fno-math-errno")
+#: Fewer samples than this per thread cost more in thread start-up than they gain.
+MIN_SAMPLES_PER_THREAD = 2000
+# Idle OpenMP threads must not spin on a shared 2-core machine; read when libgomp loads.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 _DOUBLE_PP = ctypes.POINTER(ctypes.POINTER(ctypes.c_double))
 
 
@@ -53,7 +57,7 @@ class Batch:
     def __call__(self, *args, threads=None):
         arrays, n = self._inputs(args)
         outs = [np.empty((n, r * c)) for r, c in self._out_shapes]
-        threads = threads or default_threads()
+        threads = max(1, min(threads or default_threads(), n // MIN_SAMPLES_PER_THREAD))
         if n:
             if self._lib is not None:
                 self._run_compiled(arrays, outs, n, threads)

@@ -38,15 +38,24 @@ def _leg(name):
 
 
 def parameter_vector(robot, geom=None):
-    """The `params` input of the dynamics functions, as a CasADi column.
+    """The `params` input of the dynamics functions: NumPy for numeric `geom`, else CasADi.
 
-    `geom` (7, numeric or symbolic; default the robot's) sets the lengths; the slender-rod defaults
-    of the COMs and inertias follow it, so the optimiser can differentiate through them.
+    `geom` (7; default the robot's) sets the lengths; the slender-rod defaults of the COMs and
+    inertias follow it, so the optimiser can differentiate through them.
     """
-    inertial = robot.require_inertial()
-    geom = ca.DM(robot.geometry.vector()) if geom is None else geom
+    f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force)
+    if geom is None:
+        geom = robot.geometry.vector()
+    if isinstance(geom, (ca.SX, ca.MX)):
+        return f(geom)
+    return np.asarray(f(np.asarray(geom, dtype=float))).ravel()
+
+
+@cache
+def _parameter_function(inertial, gravity, platform_force):
+    geom = ca.SX.sym("geom", N_GEOM)
     m = inertial.masses
-    parts = [geom, ca.DM([*m, inertial.platform_mass]), ca.DM(robot.gravity), ca.DM(robot.platform_force)]
+    parts = [geom, ca.DM([*m, inertial.platform_mass]), ca.DM(gravity), ca.DM(platform_force)]
     for k in range(3):
         lengths = (geom[0], geom[1], geom[2 + k])
         coms, inertias = [], []
@@ -58,7 +67,7 @@ def parameter_vector(robot, geom=None):
             inertias.append(ca.vertcat(0, rod, rod, 0, 0, 0) if I is None else
                             ca.DM([I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]))
         parts += coms + inertias
-    return ca.vertcat(*parts)
+    return ca.Function("rrrt_parameters", [geom], [ca.vertcat(*parts)], ["geom"], ["params"])
 
 
 def _split(params):
@@ -204,7 +213,7 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
     >>> res.tau.shape
     (5, 3)
     """
-    params = np.asarray(parameter_vector(robot)).ravel()
+    params = parameter_vector(robot)
     branch = np.asarray(branch, dtype=float)
     check_reachable(robot, trajectory, branch)
     outs = _batch()(trajectory.p, trajectory.pd, trajectory.pdd, params, branch, threads=threads)

@@ -1,0 +1,392 @@
+"""Energy-optimal design: gradient-based optimisation of link lengths with IPOPT (spec §7).
+
+The objective is an energy metric of the drives, integrated along one or several trajectories by
+the trapezoidal rule, as a CasADi expression of the design parameters; derivatives come from
+CasADi through the whole model (IK, joint motion, Newton–Euler, closed-chain solve).
+
+Non-smooth metrics are reformulated exactly with epigraph slacks: `positive` minimises Σ w_i s_ik
+subject to s_ik ≥ P_ik, s_ik ≥ 0 (so s_ik = max(P_ik, 0) at the optimum); `absolute` uses
+s_ik ≥ ±P_ik; `bus` one slack per sample, s_i ≥ Σ_k P_ik, s_i ≥ 0. `net` and `quadratic` are smooth.
+
+Feasibility (every sample reachable by every leg, away from the singular stretched or folded leg
+and from |y_k| = L3) is a constraint, never a penalty: per sample and leg
+cos²θ2 ≤ (1 − δ)² and y_k² ≤ (L3_k − δ_y)²; optionally |τ| ≤ τ_max and a bound on the Frobenius
+condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
+"""
+import time
+from dataclasses import dataclass, field
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from . import model
+from .batch import Batch
+from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
+from .energy import DEFAULT_METRIC, METRICS, energies, trapezoid_weights
+from .errors import ConvergenceError, InputError, UnreachableError
+
+#: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
+#: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
+#: dimensionless cosines or squared lengths).
+FEASIBILITY_TOL = 1e-9
+PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,)}
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Distance kept from the singular and unreachable configurations, and optional bounds."""
+
+    cos_theta2: float = 0.01  # |cos θ2| ≤ 1 − δ
+    y: float = 0.01  # |y_k| ≤ L3 − δ_y, in the robot's length unit
+    max_torque: float | None = None  # N·m, per drive and sample
+    max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
+
+    def __post_init__(self):
+        if not 0 <= self.cos_theta2 < 1:
+            raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
+        if not self.y >= 0:
+            raise InputError(f"y margin must be >= 0, got {self.y}")
+        if self.max_torque is not None and not self.max_torque > 0:
+            raise InputError(f"torque bound must be > 0 N·m, got {self.max_torque}")
+        if self.max_condition is not None and not self.max_condition >= np.sqrt(3) * np.sqrt(3):
+            raise InputError(f"condition-number bound must be >= 3 (the Frobenius bound's minimum), "
+                             f"got {self.max_condition}")
+
+
+@dataclass(frozen=True)
+class DesignProblem:
+    robot: object
+    trajectories: tuple
+    parameters: tuple = ("L3",)
+    lower: tuple = (0.5,)
+    upper: tuple = (1.5,)
+    metric: str = DEFAULT_METRIC
+    margins: Margins = field(default_factory=Margins)
+    branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
+
+    def __post_init__(self):
+        self.robot.require_inertial()
+        if self.metric not in METRICS:
+            raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join(METRICS)}")
+        if not self.parameters:
+            raise InputError("at least one design parameter is needed")
+        for name in self.parameters:
+            if name not in PARAMETERS:
+                raise InputError(f"unknown design parameter '{name}'; expected one of {', '.join(PARAMETERS)}")
+        used = [i for name in self.parameters for i in PARAMETERS[name]]
+        if len(used) != len(set(used)):
+            raise InputError(f"design parameters {', '.join(self.parameters)} set the same length twice")
+        if not (len(self.lower) == len(self.upper) == len(self.parameters)):
+            raise InputError("give one lower and one upper bound per design parameter")
+        for name, lo, hi in zip(self.parameters, self.lower, self.upper):
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+                raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
+        if not self.trajectories:
+            raise InputError("at least one trajectory is needed")
+
+    @property
+    def start(self):
+        """The robot's own design, clipped into the bounds."""
+        g = self.robot.geometry.vector()
+        return np.clip([g[PARAMETERS[n][0]] for n in self.parameters], self.lower, self.upper)
+
+    def geometry(self, x):
+        """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
+        base = self.robot.geometry.vector()
+        entries = [ca.DM(v) if not isinstance(x, (ca.SX, ca.MX)) else v for v in base]
+        entries = list(base) if not isinstance(x, (ca.SX, ca.MX)) else entries
+        for j, name in enumerate(self.parameters):
+            for i in PARAMETERS[name]:
+                entries[i] = x[j]
+        return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
+
+
+@cache
+def torque_function():
+    """(p, pd, pdd, params, branch) -> (tau, power): the part of the dynamics the energies need."""
+    f = inverse_dynamics_function()
+    ins = f.sx_in()
+    tau, power = f.call(ins)[:2]
+    return ca.Function("rrrt_torques", ins, [tau, power], f.name_in(), ["tau", "power"])
+
+
+@cache
+def sample_margins():
+    """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""
+    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
+    _, reach = model.robot_ik()(p, geom, branch)
+    L3 = geom[2:5]
+    cos2 = reach[:, 1] ** 2 - (1 - delta[0]) ** 2
+    y = (reach[:, 0] * L3) ** 2 - (L3 - delta[1]) ** 2
+    return ca.Function("rrrt_sample_margins", [p, geom, branch, delta], [ca.horzcat(cos2, y)],
+                       ["p", "geom", "branch", "delta"], ["g"])
+
+
+@cache
+def condition_function():
+    """(p, geom, branch) -> squared Frobenius condition number of θ̇1 = J ṗ."""
+    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    q, _ = model.robot_ik()(p, geom, branch)
+    J = model.robot_jacobian()(p, q[:, 0], geom, branch[1, :].T)
+    return ca.Function("rrrt_condition2", [p, geom, branch], [ca.sumsqr(J) * ca.sumsqr(ca.inv(J))],
+                       ["p", "geom", "branch"], ["kappa2"])
+
+
+def _samples(problem):
+    """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
+    t = [tr for tr in problem.trajectories]
+    return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
+            np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
+
+
+def constraints(problem, x, n):
+    """Stacked constraint values g(x) ≤ 0 over the n samples (symbolic or numeric x)."""
+    P, _, _, _ = _samples(problem)
+    geom = problem.geometry(x)
+    m = problem.margins
+    g = sample_margins().map(n)(P.T, geom, problem.branch, [m.cos_theta2, m.y])
+    parts = [ca.vec(g)]
+    if m.max_condition is not None:
+        parts.append(ca.vec(condition_function().map(n)(P.T, geom, problem.branch)) - m.max_condition ** 2)
+    return parts
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    x: np.ndarray
+    feasible: bool
+    energy: float | None  # exact metric, None where infeasible
+    per_trajectory: dict  # name -> {metric: value}
+    worst_margin: float  # max of the constraints g ≤ 0
+
+
+@cache
+def _torque_batch():
+    return Batch(torque_function(), shared=("params", "branch"))
+
+
+@cache
+def _margin_batch():
+    return Batch(sample_margins(), shared=("geom", "branch", "delta"))
+
+
+def evaluate(problem, x):
+    """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    geom = problem.geometry(x)
+    m = problem.margins
+    P, PD, PDD, _ = _samples(problem)
+    g = _margin_batch()(P, geom, problem.branch, [m.cos_theta2, m.y])[0]
+    worst = float(np.max(g)) if np.all(np.isfinite(g)) else np.inf
+    if m.max_condition is not None:
+        kappa2 = Batch(condition_function(), shared=("geom", "branch"))(P, geom, problem.branch)[0]
+        worst = max(worst, float(np.max(kappa2 - m.max_condition ** 2)))
+    if not worst <= FEASIBILITY_TOL:
+        return Evaluation(x, False, None, {}, worst)
+    params = parameter_vector(problem.robot, geom)
+    tau, power = _torque_batch()(P, PD, PDD, params, problem.branch)
+    if m.max_torque is not None:
+        worst = max(worst, float(np.max(tau ** 2 - m.max_torque ** 2)))
+        if not worst <= FEASIBILITY_TOL:
+            return Evaluation(x, False, None, {}, worst)
+    per, start = {}, 0
+    for tr in problem.trajectories:
+        end = start + len(tr.t)
+        per[tr.name] = energies(tr.t, tau[start:end], power[start:end])
+        start = end
+    return Evaluation(x, True, sum(e[problem.metric] for e in per.values()), per, worst)
+
+
+@dataclass(frozen=True)
+class GridPoint:
+    value: float
+    energy: float | None
+    feasible: bool
+
+
+def grid_search(problem, values, progress=None):
+    """The exact metric at each value of the single design parameter; infeasible points get None."""
+    if len(problem.parameters) != 1:
+        raise InputError("a grid search varies one design parameter")
+    points = []
+    for i, v in enumerate(values):
+        e = evaluate(problem, [v])
+        points.append(GridPoint(float(v), e.energy, e.feasible))
+        if progress:
+            progress(i + 1, len(values), f"{problem.parameters[0]} = {v:.6g}")
+    return points
+
+
+@dataclass(frozen=True)
+class OptimizationResult:
+    problem: DesignProblem
+    x: np.ndarray
+    energy: float  # exact metric at x
+    objective: float  # the NLP's objective at x (equals energy for an exact reformulation)
+    iterations: int
+    seconds: float
+    start: Evaluation
+    active: tuple  # names of the active bounds and constraints
+    status: str
+
+    @property
+    def saved(self):
+        """Energy saved against the starting design (None if that design is infeasible)."""
+        return None if self.start.energy is None else self.start.energy - self.energy
+
+
+def _nlp(problem):
+    """The NLP in variables [x, slacks], its bounds and the sample count."""
+    P, PD, PDD, w = _samples(problem)
+    n = len(P)
+    x = ca.MX.sym("x", len(problem.parameters))
+    geom = problem.geometry(x)
+    robot_params = parameter_vector(problem.robot, geom)
+    tau, power = torque_function().map(n, "thread", 2)(P.T, PD.T, PDD.T, robot_params, problem.branch)
+    w = ca.DM(w).T  # 1 x n
+    g = constraints(problem, x, n)
+    g_ub = [np.zeros(gi.shape[0]) for gi in g]
+    metric = problem.metric
+    slack = ca.MX.sym("s", 0)
+    if metric == "net":
+        objective = ca.sum2(w * ca.sum1(power))
+    elif metric == "quadratic":
+        objective = ca.sum2(w * ca.sum1(tau ** 2))
+    elif metric in ("positive", "absolute"):
+        slack = ca.MX.sym("s", 3, n)
+        objective = ca.sum2(w * ca.sum1(slack))
+        g.append(ca.vec(power - slack))
+        g_ub.append(np.zeros(3 * n))
+        if metric == "absolute":
+            g.append(ca.vec(-power - slack))
+            g_ub.append(np.zeros(3 * n))
+    else:  # bus
+        slack = ca.MX.sym("s", 1, n)
+        objective = ca.sum2(w * slack)
+        g.append(ca.vec(ca.sum1(power) - slack))
+        g_ub.append(np.zeros(n))
+    if problem.margins.max_torque is not None:
+        g.append(ca.vec(tau ** 2) - problem.margins.max_torque ** 2)
+        g_ub.append(np.zeros(3 * n))
+    z = ca.vertcat(x, ca.vec(slack))
+    slack_lb = 0.0 if metric in ("positive", "absolute", "bus") else -np.inf
+    lbz = np.concatenate([problem.lower, np.full(slack.numel(), slack_lb)])
+    ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
+    nlp = {"x": z, "f": objective, "g": ca.vertcat(*g)}
+    power_fn = ca.Function("power", [x], [power])
+    return nlp, lbz, ubz, np.concatenate(g_ub), power_fn, slack.numel()
+
+
+def _slack_start(metric, power):
+    """Slacks strictly inside s ≥ P, s ≥ 0: an interior start saves IPOPT most of its iterations."""
+    power = np.asarray(power)
+    push = 0.05 * np.max(np.abs(power))
+    if metric == "positive":
+        return np.maximum(power, 0).ravel(order="F") + push
+    if metric == "absolute":
+        return np.abs(power).ravel(order="F") + push
+    if metric == "bus":
+        return np.maximum(power.sum(axis=0), 0) + push
+    return np.zeros(0)
+
+
+def default_starts(problem, samples=11, keep=1, progress=None):
+    """Start designs for IPOPT: the best feasible points of a coarse scan of the box.
+
+    One parameter: `samples` evenly spaced values (the thesis's own 0.1 m grid over [0.5, 1.5]
+    by default); several: a seeded Latin-hypercube sample of `samples` × n points. Energy
+    landscapes here have several local minima (the thesis circle has two), so a local solver
+    needs this globalisation. The robot's own design is one of the scanned points.
+    """
+    lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
+    n = len(lo)
+    if n == 1:
+        candidates = np.linspace(lo, hi, samples)
+    else:
+        rng = np.random.default_rng(0)
+        m = samples * n
+        cells = np.stack([rng.permutation(m) for _ in range(n)], 1)
+        candidates = lo + (cells + rng.random((m, n))) / m * (hi - lo)
+    candidates = np.vstack([problem.start[None], candidates])
+    scored = []
+    for i, c in enumerate(candidates):
+        e = evaluate(problem, c)
+        if e.feasible:
+            scored.append((e.energy, i, c))
+        if progress:
+            progress(i + 1, len(candidates), f"scan {np.round(c, 6).tolist()}")
+    scored.sort(key=lambda t: t[:2])
+    return [c for _, _, c in scored[:keep]]
+
+
+def optimize(problem, starts=None, progress=None, tol=1e-10):
+    """Minimise the metric over the design parameters with IPOPT, from one or several starts.
+
+    starts: list of start designs (default: default_starts, a coarse scan of the box).
+    Returns the best feasible OptimizationResult; raises ConvergenceError if no start converges
+    to a feasible design, UnreachableError if the trajectory is out of reach for every start.
+    """
+    begin = time.perf_counter()
+    nlp, lbz, ubz, g_ub, power_fn, n_slack = _nlp(problem)
+    solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
+        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
+    })
+    starts = default_starts(problem, progress=progress) if starts is None else [
+        np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
+    if not starts:
+        raise UnreachableError(
+            f"no design in the scan of {', '.join(problem.parameters)} over "
+            f"{[list(b) for b in zip(problem.lower, problem.upper)]} reaches every sample of the trajectory "
+            f"with the margins (|cos θ2| ≤ {1 - problem.margins.cos_theta2:g}, |y| ≤ L3 − {problem.margins.y:g})"
+        )
+    best = None
+    for i, x0 in enumerate(starts):
+        with np.errstate(all="ignore"):
+            s0 = _slack_start(problem.metric, power_fn(x0))
+        if not np.all(np.isfinite(s0)):
+            s0 = np.zeros(n_slack)
+        sol = solver(x0=np.concatenate([x0, s0]), lbx=lbz, ubx=ubz, ubg=g_ub)
+        stats = solver.stats()
+        x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
+        ev = evaluate(problem, x)
+        if progress:
+            progress(i + 1, len(starts), f"start {np.round(x0, 6).tolist()} -> {np.round(x, 6).tolist()} "
+                                         f"({stats['return_status']})")
+        if stats["success"] and ev.feasible and (best is None or ev.energy < best[1].energy):
+            best = (sol, ev, stats)
+    if best is None:
+        grid_hint = "" if len(problem.parameters) > 1 else " (run with a grid to see which values are feasible)"
+        raise ConvergenceError(
+            f"no feasible design found for {', '.join(problem.parameters)} in "
+            f"{[list(b) for b in zip(problem.lower, problem.upper)]}: the trajectory may be out of reach of "
+            f"every design in the range{grid_hint}"
+        )
+    sol, ev, stats = best
+    active = _active(problem, sol, lbz, ubz, g_ub)
+    return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),
+                              time.perf_counter() - begin, evaluate(problem, problem.start), active,
+                              stats["return_status"])
+
+
+def _active(problem, sol, lbz, ubz, g_ub, tol=1e-6):
+    """Bounds and margin constraints that hold with equality at the optimum."""
+    x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
+    names = []
+    for j, name in enumerate(problem.parameters):
+        span = problem.upper[j] - problem.lower[j]
+        if x[j] - problem.lower[j] <= tol * span:
+            names.append(f"{name} at its lower bound")
+        if problem.upper[j] - x[j] <= tol * span:
+            names.append(f"{name} at its upper bound")
+    P, _, _, _ = _samples(problem)
+    n = len(P)
+    g = np.asarray(sol["g"]).ravel()[:6 * n].reshape(2, 3, n)  # (kind, leg, sample), column-major map
+    labels = ("|cos θ2| margin", "|y| margin")
+    for kind in range(2):
+        for k in range(3):
+            hit = np.flatnonzero(g[kind, k] > -tol)
+            if hit.size:
+                names.append(f"{labels[kind]} of leg {k + 1} at {hit.size} sample(s), first {hit[0]}")
+    return tuple(names)
