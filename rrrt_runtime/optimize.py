@@ -335,12 +335,30 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     })
     starts = default_starts(problem, progress=progress) if starts is None else [
         np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
-    if not starts:
+    infeasible_scan = not starts
+    if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
+        starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
+    best = _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress)
+    if best is None and infeasible_scan:
         raise UnreachableError(
             f"no design in the scan of {', '.join(problem.parameters)} over "
             f"{[list(b) for b in zip(problem.lower, problem.upper)]} reaches every sample of the trajectory "
             f"with the margins (|cos θ2| ≤ {1 - problem.margins.cos_theta2:g}, |y| ≤ L3 − {problem.margins.y:g})"
         )
+    if best is None:
+        raise ConvergenceError(
+            f"no start converged to a feasible design for {', '.join(problem.parameters)} in "
+            f"{[list(b) for b in zip(problem.lower, problem.upper)]}"
+        )
+    sol, ev, stats = best
+    active = _active(problem, sol)
+    return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),
+                              time.perf_counter() - begin, evaluate(problem, problem.start), active,
+                              stats["return_status"])
+
+
+def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress):
+    """IPOPT from every start; the feasible converged solution of least exact energy, or None."""
     best = None
     for i, x0 in enumerate(starts):
         with np.errstate(all="ignore"):
@@ -356,21 +374,10 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
                                          f"({stats['return_status']})")
         if stats["success"] and ev.feasible and (best is None or ev.energy < best[1].energy):
             best = (sol, ev, stats)
-    if best is None:
-        grid_hint = "" if len(problem.parameters) > 1 else " (run with a grid to see which values are feasible)"
-        raise ConvergenceError(
-            f"no feasible design found for {', '.join(problem.parameters)} in "
-            f"{[list(b) for b in zip(problem.lower, problem.upper)]}: the trajectory may be out of reach of "
-            f"every design in the range{grid_hint}"
-        )
-    sol, ev, stats = best
-    active = _active(problem, sol, lbz, ubz, g_ub)
-    return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),
-                              time.perf_counter() - begin, evaluate(problem, problem.start), active,
-                              stats["return_status"])
+    return best
 
 
-def _active(problem, sol, lbz, ubz, g_ub, tol=1e-6):
+def _active(problem, sol, tol=1e-6):
     """Bounds and margin constraints that hold with equality at the optimum."""
     x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
     names = []

@@ -1,0 +1,154 @@
+"""`rrrt optimize`: energy-optimal link lengths (thesis §3.5), by IPOPT, beside a grid search."""
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .cli import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
+from .cli_dynamics import add_trajectory_options, trajectories_from_args
+from .errors import InputError
+
+#: The thesis's answer (its program used placeholder torques, spec §7): shown beside ours.
+THESIS_L3 = 0.8
+
+
+def add_parser(subparsers):
+    from .energy import METRICS
+    from .optimize import PARAMETERS
+
+    p = subparsers.add_parser(
+        "optimize", help="energy-optimal design: link lengths that minimise the drives' energy",
+        description="Minimise an energy metric of the drives along the trajectories over design parameters "
+                    "(IPOPT, derivatives by CasADi through the whole model), subject to every sample being "
+                    "reachable by every leg with a margin from the singular configurations. For one "
+                    "parameter, a grid search over the same range is reported beside the optimum.")
+    add_common_options(p, default_preset="thesis-dynamics")
+    add_trajectory_options(p, multiple=True)
+    p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
+                   help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each); repeat for several")
+    p.add_argument("--lower", action="append", type=finite_float,
+                   help="lower bound, m (default 0.5); one per --parameter, or one for all")
+    p.add_argument("--upper", action="append", type=finite_float,
+                   help="upper bound, m (default 1.5); one per --parameter, or one for all")
+    p.add_argument("--metric", choices=tuple(METRICS), default="positive",
+                   help="energy metric (default positive: drives that cannot regenerate)")
+    p.add_argument("--grid-step", type=finite_float, default=0.01,
+                   help="step of the grid search reported beside the optimum, m (default 0.01)")
+    p.add_argument("--margin-cos", type=finite_float, default=0.01,
+                   help="keep |cos theta2| <= 1 - margin on every sample (default 0.01)")
+    p.add_argument("--margin-y", type=finite_float, default=0.01,
+                   help="keep |y_k| <= L3 - margin on every sample, m (default 0.01)")
+    p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
+    p.add_argument("--max-condition", type=finite_float,
+                   help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot")
+    p.add_argument("--plot", metavar="DIR", type=Path,
+                   help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def _bounds(values, default, n, name):
+    values = values or [default]
+    if len(values) == 1:
+        return tuple(values * n)
+    if len(values) != n:
+        raise InputError(f"give one --{name} per --parameter ({n}), or one for all; got {len(values)}")
+    return tuple(values)
+
+
+def problem_from_args(args):
+    from .optimize import DesignProblem, Margins
+
+    parameters = tuple(args.parameter or ["L3"])
+    return DesignProblem(
+        robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
+        _bounds(args.lower, 0.5, len(parameters), "lower"), _bounds(args.upper, 1.5, len(parameters), "upper"),
+        args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition))
+
+
+def run(args):
+    from .energy import UNITS
+    from .optimize import grid_search, optimize
+
+    problem = problem_from_args(args)
+    single = len(problem.parameters) == 1
+    if args.plot is not None and not single:
+        raise InputError("--plot draws energy against one parameter; give a single --parameter")
+    figure = None if args.plot is None else refuse_overwrite(args.plot / "fig3-11_energy.png", args.force)
+
+    def report(done, total, message):
+        progress(f"optimize: [{done}/{total}] {message}")
+
+    result = optimize(problem, progress=report)
+    grid, grid_seconds = [], None
+    if single:
+        if not args.grid_step > 0:
+            raise InputError(f"--grid-step must be > 0, got {args.grid_step}")
+        lo, hi = problem.lower[0], problem.upper[0]
+        values = np.linspace(lo, hi, int(round((hi - lo) / args.grid_step)) + 1)
+        begin = time.perf_counter()
+        grid = grid_search(problem, values, progress=lambda d, n, m: report(d, n, f"grid {m}") if d % 10 == 0 or d == n else None)
+        grid_seconds = time.perf_counter() - begin
+    written = []
+    if figure is not None:
+        from .plots import energy_figure
+
+        if args.plot.exists() and not args.plot.is_dir():
+            raise InputError(f"--plot {args.plot}: exists and is not a directory")
+        args.plot.mkdir(parents=True, exist_ok=True)
+        claim = THESIS_L3 if problem.parameters[0] == "L3" else None
+        written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
+                                     UNITS[problem.metric], figure, claim))
+    unit = UNITS[problem.metric]
+    feasible = [g for g in grid if g.feasible]
+    best = min(feasible, key=lambda g: g.energy) if feasible else None
+    data = {
+        "robot": robot_json(args, problem.robot),
+        "trajectories": [t.name for t in problem.trajectories],
+        "parameter": problem.parameters[0] if single else list(problem.parameters),
+        "optimum": float(result.x[0]) if single else result.x.tolist(),
+        "energy": result.energy,
+        "energy_unit": unit,
+        "objective": result.objective,
+        "metric": problem.metric,
+        "per_trajectory": evaluate_per_trajectory(problem, result.x),
+        "active_constraints": list(result.active),
+        "start": {"value": problem.start.tolist(), "energy": result.start.energy,
+                  "feasible": result.start.feasible},
+        "saved": result.saved,
+        "grid": [{"value": g.value, "energy": g.energy, "feasible": g.feasible} for g in grid],
+        "grid_seconds": grid_seconds,
+        "iterations": result.iterations,
+        "seconds": result.seconds,
+        "status": result.status,
+        "files": [str(p) for p in written],
+    }
+    names = ", ".join(problem.parameters)
+    lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
+             f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
+    for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
+        lines.append(f"  {name:5s} = {x:.6f} m   (range [{lo:g}, {hi:g}])")
+    lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
+              f"{result.iterations} IPOPT iterations, {result.seconds:.2f} s)"]
+    if result.start.feasible:
+        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}; "
+                     f"saved {result.saved:.6f} {unit} ({100 * result.saved / result.start.energy:.1f} %)"
+                     if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
+    else:
+        lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
+    lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
+    if single:
+        lines += ["", f"Grid search, step {args.grid_step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
+                  + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
+                     f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
+        if problem.parameters[0] == "L3":
+            lines.append(f"The thesis claims L3 = {THESIS_L3} m, from a program with placeholder torques (spec §7).")
+    if written:
+        lines += ["", "Files written:"] + [f"  {p}" for p in written]
+    return Result(data, "\n".join(lines))
+
+
+def evaluate_per_trajectory(problem, x):
+    from .optimize import evaluate
+
+    return evaluate(problem, x).per_trajectory
