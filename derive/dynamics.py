@@ -132,6 +132,8 @@ def newton_euler(a_mats):
         f_next, n_next = f, n
         R_next, P_next = rots[i], offsets[i]
     tau = sp.Matrix([n[2] for n in n_out])
+    # Fs carry the weight through the base acceleration −g; the inertial force itself is m a_c.
+    inertial_forces = [F + masses[i] * frame_rot[i].T * gravity for i, F in enumerate(Fs)]
     f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
     n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
     hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
@@ -139,8 +141,8 @@ def newton_euler(a_mats):
         "tau": tau,
         "f": sp.Matrix.hstack(*f_out), "n": sp.Matrix.hstack(*n_out),
         "f_base": f_base, "n_base": n_base,
-        "F": sp.Matrix.hstack(*Fs), "N": sp.Matrix.hstack(*Ns),
-        "F_base": sp.Matrix.hstack(*(frame_rot[i] * Fs[i] for i in range(LINK_COUNT))),
+        "F": sp.Matrix.hstack(*inertial_forces), "N": sp.Matrix.hstack(*Ns),
+        "F_base": sp.Matrix.hstack(*(frame_rot[i] * F for i, F in enumerate(inertial_forces))),
         "N_base": sp.Matrix.hstack(*(frame_rot[i] * Ns[i] for i in range(LINK_COUNT))),
         "hooke_axis": hooke_axis,
     }

@@ -236,46 +236,63 @@ class OptimizationResult:
         return None if self.start.energy is None else self.start.energy - self.energy
 
 
-def _nlp(problem):
-    """The NLP in variables [x, slacks], its bounds and the sample count."""
+def _drive_terms(problem, x):
+    """τ and P (3 x n) over all samples, and the trapezoid weights (1 x n), for symbolic x."""
     P, PD, PDD, w = _samples(problem)
-    n = len(P)
+    params = parameter_vector(problem.robot, problem.geometry(x))
+    tau, power = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
+    return tau, power, ca.DM(w).T
+
+
+def exact_energy(metric, tau, power, w):
+    """The metric of energy.METRICS as a CasADi expression (max and |.| kept: not for the NLP)."""
+    integrand = {
+        "positive": lambda: ca.sum1(ca.fmax(power, 0)),
+        "net": lambda: ca.sum1(power),
+        "absolute": lambda: ca.sum1(ca.fabs(power)),
+        "bus": lambda: ca.fmax(ca.sum1(power), 0),
+        "quadratic": lambda: ca.sum1(tau ** 2),
+    }[metric]()
+    return ca.sum2(w * integrand)
+
+
+def energy_function(problem):
+    """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
-    geom = problem.geometry(x)
-    robot_params = parameter_vector(problem.robot, geom)
-    tau, power = torque_function().map(n, "thread", 2)(P.T, PD.T, PDD.T, robot_params, problem.branch)
-    w = ca.DM(w).T  # 1 x n
+    energy = exact_energy(problem.metric, *_drive_terms(problem, x))
+    return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
+
+
+def _nlp(problem):
+    """The NLP in variables [x, slacks]: bounds, constraint upper bounds, P(x), slack count."""
+    x = ca.MX.sym("x", len(problem.parameters))
+    tau, power, w = _drive_terms(problem, x)
+    n = power.shape[1]
     g = constraints(problem, x, n)
-    g_ub = [np.zeros(gi.shape[0]) for gi in g]
     metric = problem.metric
     slack = ca.MX.sym("s", 0)
-    if metric == "net":
-        objective = ca.sum2(w * ca.sum1(power))
-    elif metric == "quadratic":
-        objective = ca.sum2(w * ca.sum1(tau ** 2))
+    if metric in ("net", "quadratic"):  # smooth already
+        objective = exact_energy(metric, tau, power, w)
     elif metric in ("positive", "absolute"):
         slack = ca.MX.sym("s", 3, n)
         objective = ca.sum2(w * ca.sum1(slack))
         g.append(ca.vec(power - slack))
-        g_ub.append(np.zeros(3 * n))
         if metric == "absolute":
             g.append(ca.vec(-power - slack))
-            g_ub.append(np.zeros(3 * n))
     else:  # bus
         slack = ca.MX.sym("s", 1, n)
         objective = ca.sum2(w * slack)
         g.append(ca.vec(ca.sum1(power) - slack))
-        g_ub.append(np.zeros(n))
     if problem.margins.max_torque is not None:
         g.append(ca.vec(tau ** 2) - problem.margins.max_torque ** 2)
-        g_ub.append(np.zeros(3 * n))
+    g = ca.vertcat(*g)
     z = ca.vertcat(x, ca.vec(slack))
     slack_lb = 0.0 if metric in ("positive", "absolute", "bus") else -np.inf
     lbz = np.concatenate([problem.lower, np.full(slack.numel(), slack_lb)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
-    nlp = {"x": z, "f": objective, "g": ca.vertcat(*g)}
+    nlp = {"x": z, "f": objective, "g": g}
     power_fn = ca.Function("power", [x], [power])
-    return nlp, lbz, ubz, np.concatenate(g_ub), power_fn, slack.numel()
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), power_fn, slack.numel()
 
 
 def _slack_start(metric, power):

@@ -89,6 +89,16 @@ class Inertial:
     inertia: tuple = (None, None, None)  # per link: (3, 3) about the COM in frame j, or None
 
     def __post_init__(self):
+        # Tuples throughout: the description is immutable and hashable (it keys cached Functions).
+        object.__setattr__(self, "masses", tuple(float(m) for m in self.masses))
+        object.__setattr__(self, "platform_mass", float(self.platform_mass))
+        object.__setattr__(self, "com", tuple(None if c is None else tuple(float(v) for v in c)
+                                              for c in self.com))
+        object.__setattr__(self, "inertia", tuple(None if I is None else tuple(tuple(float(v) for v in row)
+                                                                               for row in np.asarray(I))
+                                                  for I in self.inertia))
+        if len(self.masses) != 3 or len(self.com) != 3 or len(self.inertia) != 3:
+            raise InputError("masses, centres of mass and inertias are needed for exactly 3 links")
         for name, m in zip(LINKS + ("platform",), (*self.masses, self.platform_mass)):
             if not (math.isfinite(m) and m >= 0):
                 raise InputError(f"mass of {name} must be a finite number >= 0 kg, got {m}")
@@ -106,6 +116,13 @@ class Robot:
     inertial: Inertial | None = None
     gravity: tuple = (0.0, 0.0, -9.81)
     platform_force: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self):
+        for name in ("gravity", "platform_force"):
+            value = tuple(float(v) for v in getattr(self, name))
+            if len(value) != 3 or not all(math.isfinite(v) for v in value):
+                raise InputError(f"{name} must be three finite numbers, got {list(value)}")
+            object.__setattr__(self, name, value)
 
     def with_geometry(self, **changes):
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
@@ -159,6 +176,14 @@ def _vector(where, value, n=3):
 
 def robot_from_dict(data, name, origin):
     """Validate a parsed TOML document; `origin` names the file in messages."""
+    try:
+        return _robot_from_dict(data, name, origin)
+    except InputError as exc:
+        message = str(exc)
+        raise InputError(message if message.startswith(origin) else f"{origin}: {message}") from None
+
+
+def _robot_from_dict(data, name, origin):
     for section, body in data.items():
         if section not in _SCHEMA:
             raise InputError(f"{origin}: unknown section [{section}]; expected one of {', '.join(_SCHEMA)}")

@@ -1,0 +1,241 @@
+"""Validation of the robot description for dynamics (rrrt_runtime/robot.py) and the `params` vector
+the dynamics is evaluated with (rrrt_runtime/dynamics.py: parameter_vector).
+
+Bad inertial data must be refused early, from the constructor and from a TOML file alike, with a
+message naming what was wrong and what was expected; a robot without masses cannot run the dynamics;
+a trajectory that leaves the workspace is refused at its first bad sample, naming the leg. The
+slender-rod defaults of the COMs and inertias follow the lengths (spec section 6).
+"""
+import re
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from rrrt_runtime import InputError, Inertial, UnreachableError, load_robot
+from rrrt_runtime.dynamics import N_GEOM, N_LEG_INERTIAL, N_PARAMS, inverse_dynamics, parameter_vector
+from rrrt_runtime.trajectory import Trajectory, circle
+
+# The thesis's Table 3-1 robot, as a TOML file; the tests append sections to it or replace lines.
+BASE_TOML = """\
+[geometry]
+L1 = 0.4
+L2 = 0.1
+L3 = 0.8
+R = 0.4
+r = 0.1
+[masses]
+link1 = 2.0
+link2 = 0.5
+link3 = 2.0
+platform = 3.0
+"""
+MASSES = (2.0, 0.5, 2.0)
+NON_SYMMETRIC = [[0.01, 0.001, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]]
+# symmetric, eigenvalues 0.03, -0.01 and 0.01: not positive semidefinite
+INDEFINITE = [[0.01, 0.02, 0.0], [0.02, 0.01, 0.0], [0.0, 0.0, 0.01]]
+
+
+def write(tmp_path, text, name="robot.toml"):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def toml_matrix(rows):
+    return "[" + ", ".join("[" + ", ".join(repr(v) for v in row) + "]" for row in rows) + "]"
+
+
+def still(p):
+    """A trajectory of platform positions p (N, 3) at rest, 0.01 s apart."""
+    p = np.asarray(p, dtype=float)
+    return Trajectory("line", np.arange(len(p)) * 0.01, p, np.zeros_like(p), np.zeros_like(p))
+
+
+# --- masses ----------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("link, index", [("link2", 1), ("platform", 3)])
+def test_negative_mass_is_refused_by_the_constructor(link, index):
+    masses = [*MASSES, 3.0]
+    masses[index] = -0.5
+    with pytest.raises(InputError, match=rf"mass of {link} must be a finite number >= 0 kg, got -0\.5"):
+        Inertial(tuple(masses[:3]), masses[3])
+
+
+def test_negative_mass_is_refused_from_a_file(tmp_path):
+    path = write(tmp_path, BASE_TOML.replace("link2 = 0.5", "link2 = -0.5"))
+    with pytest.raises(InputError, match=r"mass of link2 must be a finite number >= 0 kg, got -0\.5"):
+        load_robot(path)
+
+
+def test_non_finite_mass_is_refused():
+    with pytest.raises(InputError, match="mass of link1"):
+        Inertial((float("nan"), 0.5, 2.0), 3.0)
+
+
+# --- inertia tensors -------------------------------------------------------------------------------
+
+def test_non_symmetric_inertia_is_refused_by_the_constructor():
+    with pytest.raises(InputError, match=r"inertia of link1 must be symmetric, got \[\[0\.01, 0\.001"):
+        Inertial(MASSES, 3.0, inertia=(NON_SYMMETRIC, None, None))
+
+
+def test_non_symmetric_inertia_is_refused_from_a_file(tmp_path):
+    path = write(tmp_path, BASE_TOML + f"[inertia]\nlink1 = {toml_matrix(NON_SYMMETRIC)}\n")
+    with pytest.raises(InputError, match="inertia of link1 must be symmetric"):
+        load_robot(path)
+
+
+def test_indefinite_inertia_is_refused_by_the_constructor():
+    with pytest.raises(InputError, match=r"inertia of link3 must be positive semidefinite, got eigenvalues") as info:
+        Inertial(MASSES, 3.0, inertia=(None, None, INDEFINITE))
+    # the message shows the offending eigenvalue
+    eigenvalues = [float(v) for v in re.findall(r"-?\d+\.\d+(?:e-?\d+)?", str(info.value).split("eigenvalues")[1])]
+    assert min(eigenvalues) == pytest.approx(-0.01)
+
+
+@pytest.mark.parametrize("value", [toml_matrix(INDEFINITE), "[-0.001, 0.02, 0.02]"], ids=["3x3", "diagonal"])
+def test_indefinite_inertia_is_refused_from_a_file(tmp_path, value):
+    path = write(tmp_path, BASE_TOML + f"[inertia]\nlink2 = {value}\n")
+    with pytest.raises(InputError, match="inertia of link2 must be positive semidefinite"):
+        load_robot(path)
+
+
+def test_valid_inertia_from_a_file_reaches_the_params(tmp_path):
+    """A full 3x3 tensor and a diagonal, as the file documents, land in params as xx yy zz xy xz yz."""
+    full = [[0.003, 1e-4, 2e-4], [1e-4, 0.03, 3e-4], [2e-4, 3e-4, 0.028]]
+    path = write(tmp_path, BASE_TOML + f"[inertia]\nlink1 = {toml_matrix(full)}\nlink3 = [0.001, 0.1, 0.11]\n"
+                 "[centre_of_mass]\nlink2 = [0.05, -0.01, 0.015]\n")
+    robot = load_robot(path)
+    params = np.asarray(parameter_vector(robot)).ravel()
+    for k in range(3):
+        block = params[N_GEOM + 10 + k * N_LEG_INERTIAL:][:N_LEG_INERTIAL]
+        np.testing.assert_array_equal(block[3:6], [0.05, -0.01, 0.015])
+        np.testing.assert_array_equal(block[9:15], [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
+        np.testing.assert_array_equal(block[21:27], [0.001, 0.1, 0.11, 0.0, 0.0, 0.0])
+
+
+# --- robots and trajectories the dynamics cannot use -----------------------------------------------
+
+def test_dynamics_of_a_robot_without_masses_says_masses_are_needed(thesis_kinematics):
+    with pytest.raises(InputError, match=r"no \[masses\] section: dynamics needs the link and platform masses"):
+        inverse_dynamics(thesis_kinematics, circle(samples=5))
+    with pytest.raises(InputError, match="masses"):
+        parameter_vector(thesis_kinematics)
+
+
+def test_trajectory_leaving_the_workspace_names_the_first_sample_and_the_leg(thesis_dynamics, np_model):
+    """Sideways along +y at z = 1 m: leg 3 runs out of reach first (the conftest NumPy twin of the IK,
+    independent of the runtime, says at which sample), then leg 1."""
+    y = np.linspace(0.0, 0.8, 81)
+    P = np.column_stack([np.zeros_like(y), y, np.ones_like(y)])
+    first = {}
+    for k in range(3):
+        q, _, _ = np_model.leg_ik(P, np_model.leg_vector(thesis_dynamics.geometry, k))
+        bad = np.flatnonzero(np.isnan(q).any(axis=1))
+        if bad.size:
+            first[k + 1] = int(bad[0])
+    leg = min(first, key=first.get)
+    sample = first[leg]
+    assert leg == 3 and 0 < sample < first[1]  # a single leg fails first, well inside the trajectory
+    with pytest.raises(UnreachableError) as info:
+        inverse_dynamics(thesis_dynamics, still(P))
+    message = str(info.value)
+    assert f"at sample {sample} " in message and "leaves the workspace" in message, message
+    assert f"leg {leg} " in message and "leg 1 " not in message, message
+    assert f"t = {sample * 0.01:.6g} s" in message, message
+
+
+def test_trajectory_through_a_singular_pose_is_refused(thesis_dynamics):
+    """Straight up to the fully stretched pose (every leg singular at once): refused at that sample."""
+    # on the axis x_k = r - R for every leg; stretched when x_k^2 + z^2 = (L1 + L2 + L3)^2
+    z = np.sqrt(1.3**2 - 0.3**2)
+    P = np.column_stack([np.zeros(5), np.zeros(5), np.linspace(1.0, z, 5)])
+    with pytest.raises(UnreachableError, match=r"at sample 4 .*leg 1 is singular"):
+        inverse_dynamics(thesis_dynamics, still(P))
+
+
+# --- slender-rod defaults in the parameter vector --------------------------------------------------
+
+def _blocks(params):
+    """Per leg: COMs (3, 3) and inertias (3, 6: xx yy zz xy xz yz) of links 1..3."""
+    params = np.asarray(params, dtype=float).ravel()
+    assert params.shape == (N_PARAMS,)
+    out = []
+    for k in range(3):
+        block = params[N_GEOM + 10 + k * N_LEG_INERTIAL:][:N_LEG_INERTIAL]
+        out.append((block[:9].reshape(3, 3), block[9:].reshape(3, 6)))
+    return out
+
+
+def rod(m, L):
+    """Spec section 6: COM (L/2, 0, 0) and inertia diag(0, m L^2/12, m L^2/12) in frame j."""
+    return np.array([L / 2, 0.0, 0.0]), np.array([0.0, m * L**2 / 12, m * L**2 / 12, 0.0, 0.0, 0.0])
+
+
+def test_default_coms_and_inertias_follow_the_lengths(thesis_dynamics):
+    robot = thesis_dynamics.with_geometry(L3=0.9)
+    params = np.asarray(parameter_vector(robot)).ravel()
+    np.testing.assert_array_equal(params[:N_GEOM], [0.4, 0.1, 0.9, 0.9, 0.9, 0.4, 0.1])
+    np.testing.assert_array_equal(params[N_GEOM:N_GEOM + 10], [2.0, 0.5, 2.0, 3.0, 0, 0, -9.81, 0, 0, 0])
+    for coms, inertias in _blocks(params):
+        for j, L in enumerate((0.4, 0.1, 0.9)):
+            com, inertia = rod(MASSES[j], L)
+            np.testing.assert_allclose(coms[j], com, rtol=1e-15, atol=0)
+            np.testing.assert_allclose(inertias[j], inertia, rtol=1e-15, atol=0)
+    # link 3: COM at 0.45 m, inertia 2 kg * 0.81 m^2 / 12 = 0.135 kg m^2
+    assert _blocks(params)[0][0][2, 0] == pytest.approx(0.45, rel=1e-15)
+    assert _blocks(params)[0][1][2, 1] == pytest.approx(0.135, rel=1e-15)
+
+
+def test_default_coms_and_inertias_follow_each_legs_own_L3(thesis_dynamics):
+    robot = thesis_dynamics.with_geometry(L3=(0.7, 0.8, 0.9))
+    for k, (coms, inertias) in enumerate(_blocks(parameter_vector(robot))):
+        com, inertia = rod(MASSES[2], (0.7, 0.8, 0.9)[k])
+        np.testing.assert_allclose(coms[2], com, rtol=1e-15, atol=0)
+        np.testing.assert_allclose(inertias[2], inertia, rtol=1e-15, atol=0)
+
+
+def test_default_coms_and_inertias_follow_a_given_or_symbolic_geometry(thesis_dynamics):
+    """parameter_vector(robot, geom): the defaults follow geom (the optimiser differentiates them)."""
+    geom = ca.DM([0.5, 0.2, 1.0, 1.1, 1.2, 0.4, 0.1])
+    for k, (coms, inertias) in enumerate(_blocks(parameter_vector(thesis_dynamics, geom))):
+        for j, L in enumerate((0.5, 0.2, (1.0, 1.1, 1.2)[k])):
+            com, inertia = rod(MASSES[j], L)
+            np.testing.assert_allclose(coms[j], com, rtol=1e-15, atol=0)
+            np.testing.assert_allclose(inertias[j], inertia, rtol=1e-15, atol=0)
+    sym = ca.SX.sym("geom", 7)
+    params = parameter_vector(thesis_dynamics, sym)
+    d = ca.Function("d", [sym], [ca.jacobian(params, sym)])(ca.DM(thesis_dynamics.geometry.vector()))
+    d = np.asarray(d)
+    leg2_link3 = N_GEOM + 10 + N_LEG_INERTIAL + 21  # leg 2, inertia of link 3, xx
+    assert d[leg2_link3 + 1, 3] == pytest.approx(2 * MASSES[2] * 0.8 / 12, rel=1e-15)  # d(m L^2/12)/dL3_2
+    assert d[leg2_link3 + 1, 2] == 0.0 and d[leg2_link3 + 1, 4] == 0.0  # not the other legs' L3
+
+
+def test_given_coms_and_inertias_do_not_follow_the_lengths(thesis_dynamics):
+    I1 = ((0.003, 1e-4, 0.0), (1e-4, 0.03, 0.0), (0.0, 0.0, 0.028))
+    robot = type(thesis_dynamics)(
+        "given", thesis_dynamics.geometry, Inertial(MASSES, 3.0, com=((0.1, 0.01, 0.0), None, None),
+                                                    inertia=(I1, None, None)))
+    for geom in (None, ca.DM([0.5, 0.2, 1.0, 1.0, 1.0, 0.4, 0.1])):
+        for coms, inertias in _blocks(parameter_vector(robot, geom)):
+            np.testing.assert_array_equal(coms[0], [0.1, 0.01, 0.0])
+            np.testing.assert_array_equal(inertias[0], [0.003, 0.03, 0.028, 1e-4, 0.0, 0.0])
+
+
+def test_a_robot_built_from_lists_or_arrays_gives_the_same_params(thesis_dynamics):
+    """The constructors accept lists and arrays (they validate them as such); the dynamics must too,
+    and give the same params as for the tuples a TOML file produces."""
+    from rrrt_runtime import Robot
+
+    expected = np.asarray(parameter_vector(type(thesis_dynamics)(
+        "tuples", thesis_dynamics.geometry,
+        Inertial(MASSES, 3.0, com=((0.2, 0.01, 0.0), None, None),
+                 inertia=(((0.01, 0, 0), (0, 0.02, 0), (0, 0, 0.02)), None, None)),
+        (0.0, 0.0, -9.81), (1.0, 0.0, 0.0)))).ravel()
+    robot = Robot("lists", thesis_dynamics.geometry,
+                  Inertial(list(MASSES), 3.0, com=[np.array([0.2, 0.01, 0.0]), None, None],
+                           inertia=[np.diag([0.01, 0.02, 0.02]), None, None]),
+                  [0.0, 0.0, -9.81], np.array([1.0, 0.0, 0.0]))
+    np.testing.assert_array_equal(np.asarray(parameter_vector(robot)).ravel(), expected)
