@@ -238,9 +238,10 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=100)
     Raises ConvergenceError if Newton does not reach the residual tolerance.
 
     >>> from rrrt_runtime import preset
-    >>> fk = forward_kinematics(preset("thesis-kinematics"), np.radians([90, 90, 90]), guess=[2, 2, 495])
-    >>> np.round(fk.p, 9).tolist()
-    [0.0, 0.0, 495.0]
+    >>> robot = preset("thesis-kinematics")
+    >>> theta1 = inverse_kinematics(robot, [60, 60, 300]).actuated()
+    >>> np.round(forward_kinematics(robot, theta1, guess=[50, 50, 320]).p, 9).tolist()
+    [60.0, 60.0, 300.0]
     """
     theta1 = as_angles(theta1)
     guess = default_guess(robot) if guess is None else as_pose(guess, "guess")

@@ -253,6 +253,8 @@ def load_robot(path):
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot read robot file {path}: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file (expected UTF-8 TOML)") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

@@ -1,0 +1,443 @@
+"""The report printed by `rrrt demo`: the thesis's examples recomputed from the model, section by section.
+
+A section is a function `section(ctx) -> Section` (or a plain `str`, which becomes the text of a
+section with no data). It computes from the runtime, compares with the thesis's printed claims
+(`presets/thesis-examples.toml` for kinematics) and returns text; it may also draw figures, by
+asking `ctx.figures.path("name.png")` for where to write each one (only when `ctx.figures.enabled`:
+`--plot DIR` was given). The directory is created only when a section writes into it, and only
+files a section names are replaced. `ctx.progress(msg)` reports long work (on stderr at the CLI).
+
+Adding a section (dynamics, optimisation): write the function, here or in its own module, and
+append `("name", function)` to SECTIONS (or call `register_section`). Keep imports of heavy modules
+(matplotlib) inside the function so that `import rrrt_runtime.report` stays fast.
+
+>>> rep = build_report()  # doctest: +SKIP
+>>> print(render_text(rep))  # doctest: +SKIP
+"""
+import itertools
+import math
+import textwrap
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from . import kinematics as kin
+from .errors import ConvergenceError, InputError, RRRTError
+
+#: Where the thesis's printed kinematics numbers live (package data).
+EXAMPLES_FILE = ("presets", "thesis-examples.toml")
+
+
+# --- the framework --------------------------------------------------------------------------------
+
+@dataclass
+class Section:
+    """One part of the report: a title, its text, and the same results as JSON-ready data."""
+
+    title: str
+    text: str
+    data: dict | None = None
+
+
+class FigureDir:
+    """The --plot directory: created on first use; hands out paths for files a section names."""
+
+    def __init__(self, path=None):
+        self.root = None if path is None else Path(path)
+        self.written = []  # paths handed out, in order
+        if self.root is not None and self.root.exists() and not self.root.is_dir():
+            raise InputError(f"--plot {self.root}: exists and is not a directory; expected a directory "
+                             "(it is created if missing)")
+
+    @property
+    def enabled(self):
+        return self.root is not None
+
+    def path(self, name):
+        """Path for the figure file `name` (a plain file name such as 'ik-workspace.png')."""
+        if self.root is None:
+            raise InputError("no --plot directory was given; check figures.enabled before drawing")
+        if Path(name).name != name or name in ("", ".", ".."):
+            raise InputError(f"figure name must be a plain file name, got {name!r}")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"--plot {self.root}: cannot create the directory: {exc.strerror}") from None
+        target = self.root / name
+        self.written.append(target)
+        return target
+
+
+@dataclass
+class ReportContext:
+    figures: FigureDir = field(default_factory=FigureDir)
+    progress: object = lambda message: None  # callable(str)
+
+
+@dataclass
+class Report:
+    sections: list  # of (name, Section)
+    figures: list  # of Path
+
+    def data(self):
+        return {"sections": [{"name": name, "title": s.title, "text": s.text, "data": s.data}
+                             for name, s in self.sections],
+                "figures": [str(p) for p in self.figures]}
+
+
+def build_report(plot_dir=None, progress=None, only=None):
+    """Run every section (or those named in `only`) and collect their text, data and figures."""
+    ctx = ReportContext(FigureDir(plot_dir), progress or (lambda message: None))
+    chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
+    sections = []
+    for i, (name, function) in enumerate(chosen, 1):
+        ctx.progress(f"[{i}/{len(chosen)}] {name}")
+        result = function(ctx)
+        if isinstance(result, str):
+            result = Section(name, result)
+        sections.append((name, result))
+    return Report(sections, list(ctx.figures.written))
+
+
+def render_text(report):
+    parts = []
+    for _, s in report.sections:
+        parts.append(f"{s.title}\n{'=' * len(s.title)}\n\n{s.text.rstrip()}\n")
+    return "\n".join(parts)
+
+
+def register_section(name, function):
+    """Append a section (for modules other than this one); names are unique."""
+    global SECTIONS
+    if any(n == name for n, _ in SECTIONS):
+        raise ValueError(f"report section {name!r} is already registered")
+    SECTIONS = SECTIONS + ((name, function),)
+
+
+# --- formatting helpers (also used by the CLI) ----------------------------------------------------
+
+def fmt(x, digits=4):
+    """A number for a table: fixed decimals, no '-0.0000', 'inf'/'nan' spelt out."""
+    if x is None:
+        return "-"
+    x = float(x)
+    if not math.isfinite(x):
+        return "inf" if x > 0 else "-inf" if x < 0 else "nan"
+    text = f"{x:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
+def fmt_vec(v, digits=4):
+    return "(" + ", ".join(fmt(x, digits) for x in v) + ")"
+
+
+def fmt_g(x, digits=4):
+    """A number of any magnitude (determinants, residuals)."""
+    x = float(x)
+    if not math.isfinite(x):
+        return fmt(x)
+    return f"{x:.{digits}g}"
+
+
+def table(headers, rows, align=None):
+    """A plain aligned text table; `align` is a string of 'l'/'r' per column (default: 'l' then 'r')."""
+    rows = [[str(c) for c in row] for row in rows]
+    n = len(headers)
+    align = align or "l" + "r" * (n - 1)
+    widths = [max(len(str(headers[j])), *(len(r[j]) for r in rows)) if rows else len(str(headers[j]))
+              for j in range(n)]
+
+    def line(cells):
+        out = [c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align)]
+        return "  ".join(out).rstrip()
+
+    return "\n".join([line([str(h) for h in headers]), line(["-" * w for w in widths])]
+                     + [line(r) for r in rows])
+
+
+def wrap_deg(a):
+    """Angles in degrees mapped to (-180, 180]."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + 180.0, 360.0) - 180.0
+    return np.where(w == -180.0, 180.0, w)
+
+
+def finite_or_none(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+# --- the thesis's data ----------------------------------------------------------------------------
+
+def thesis_examples():
+    """The thesis's printed kinematics numbers (presets/thesis-examples.toml), as a dict."""
+    text = resources.files(__package__).joinpath(*EXAMPLES_FILE).read_text(encoding="utf-8")
+    return tomllib.loads(text)
+
+
+# --- kinematics -----------------------------------------------------------------------------------
+
+def kinematics_section(ctx):
+    """Thesis chapter 2: IK table, singular pose, FK examples, Table 2-6 and Jacobians, vs the thesis."""
+    from .robot import preset
+
+    data = thesis_examples()
+    robot = preset(data["robot"]["preset"])
+    g = robot.geometry
+    for key in ("L1", "L2", "L3", "R", "r"):
+        value = g.L3[0] if key == "L3" else getattr(g, key)
+        if value != data["robot"][key]:
+            raise InputError(f"preset {robot.name}: {key} = {value} differs from Table 2-2 ({data['robot'][key]})")
+    lines = [f"Robot: preset {robot.name} (thesis Table 2-2): L1 = {fmt(g.L1, 0)}, L2 = {fmt(g.L2, 0)}, "
+             f"L3 = {fmt(g.L3[0], 0)}, R = {fmt(g.R, 0)}, r = {fmt(g.r, 0)} mm. Angles in deg.", ""]
+    result = {"robot": robot.name}
+    parts = (("ik", "inverse kinematics table", _ik_table), ("singular_pose", "singular pose", _singular_pose),
+             ("fk", "forward kinematics", _fk_examples), ("ik_check", "Table 2-6", _ik_check),
+             ("jacobian", "Jacobians", _jacobians))
+    for key, what, part in parts:
+        ctx.progress(f"kinematics: {what}")
+        text, result[key] = part(robot, data, result)
+        lines += text + [""]
+    return Section("Kinematics (thesis chapter 2)", "\n".join(lines), result)
+
+
+def _ik_table(robot, data, _):
+    decimals = data["ik"]["decimals"]
+    tol = 0.5 * 10.0 ** -decimals
+    rows, out = [], []
+    for ex in data["ik"]["examples"]:
+        sol = kin.inverse_kinematics(robot, ex["p"])
+        for leg, thesis in zip(sol.legs, ex["theta1_deg"]):
+            listed = {j: e["note"] for e in ex.get("errata", []) if e["leg"] == leg.leg for j in e["values"]}
+            notes = list(dict.fromkeys(listed.values()))
+            model = _theta1(leg)
+            diff = [m - t for m, t in zip(model, thesis)]
+            differs = [j for j, d in enumerate(diff, 1) if not abs(d) <= tol + 1e-9]
+            remarks = [] if differs else ["agrees"]
+            for note in notes:
+                values = [j for j in differs if listed.get(j) == note]
+                if values:
+                    remarks.append(f"erratum, {_values(values)}: {note}")
+            unknown = [j for j in differs if j not in listed]
+            if unknown:
+                remarks.append(f"{_values(unknown)}: differ, not a known erratum")
+            agreeing = [j for j in listed if j not in differs]
+            if agreeing:
+                remarks.append(f"{_values(agreeing)}: listed as an erratum, yet agree")
+            if leg.singular:
+                remarks.append("singular: the branches merge")
+            rows.append([fmt_vec(ex["p"], 0) if leg.leg == 1 else "", leg.leg,
+                         *(fmt(t, decimals) for t in thesis), *(fmt(m) for m in model),
+                         *(fmt(d) for d in diff), "; ".join(remarks)])
+            out.append({"p": ex["p"], "leg": leg.leg, "thesis_deg": thesis, "model_deg": model,
+                        "difference_deg": diff, "agrees": not differs, "differs": differs,
+                        "errata": [{"values": [j for j in listed if listed[j] == n], "note": n} for n in notes],
+                        "singular": leg.singular})
+    text = ["Inverse kinematics (thesis section 2.4.2): theta1 of each leg, elbow + and elbow -, cos theta3 >= 0",
+            "",
+            table(["p", "leg", "thesis +", "thesis -", "model +", "model -", "diff +", "diff -", "remark"],
+                  rows, "lrrrrrrrl"),
+            "",
+            f"diff = model - thesis; a value agrees when |diff| <= {tol:g} deg (the thesis prints {decimals} "
+            "decimals)."]
+    return text, out
+
+
+def _singular_pose(robot, data, _):
+    ex = next(e for e in data["ik"]["examples"] if e.get("singular"))
+    sol = kin.inverse_kinematics(robot, ex["p"])
+    g = robot.geometry
+    q = [np.degrees(leg.branches[0].q) for leg in sol.legs]
+    merged = all(np.allclose(leg.branches[0].q, leg.branches[1].q, atol=1e-6)
+                 for leg in sol.legs if len(leg.branches) > 1)
+    text = [_para(
+        f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(g.L1 + g.L2 + g.L3[0], 0)}, every "
+        f"leg fully stretched (theta2 = {', '.join(fmt(x[1], 4) for x in q)}; theta3 = "
+        f"{', '.join(fmt(x[2], 4) for x in q)}). The elbow + and - branches "
+        + ("merge" if merged else "do NOT merge")
+        + f" (theta1 = {', '.join(fmt(x[0], 4) for x in q)} on legs 1, 2, 3): one solution instead of 8. "
+        f"IK reports singular = {sol.singular}.", 0)]
+    return text, {"p": ex["p"], "singular": bool(sol.singular), "branches_merge": bool(merged),
+                  "legs_singular": [leg.singular for leg in sol.legs]}
+
+
+def _fk_examples(robot, data, _):
+    g = robot.geometry
+    text, out = ["Forward kinematics (thesis Tables 2-3, 2-4, 2-5)"], []
+    for n, ex in enumerate(data["fk"]["examples"], 1):
+        theta = np.radians(ex["theta1_deg"])
+        thesis_p = np.array(ex["p"], dtype=float)
+        entry = {"theta1_deg": ex["theta1_deg"], "start": ex["start"], "thesis_p": ex["p"]}
+        text += ["", f"{n}. Inputs {fmt_vec(ex['theta1_deg'], 2)} from the start {fmt_vec(ex['start'], 0)}; "
+                     f"the thesis's result {fmt_vec(thesis_p)}."]
+        modes = kin.forward_kinematics_all(robot, theta)
+        dist = [float(np.linalg.norm(m.p - thesis_p)) for m in modes]
+        best = int(np.argmin(dist)) if modes else None
+        try:
+            fk = kin.forward_kinematics(robot, theta, guess=ex["start"])
+            d = float(np.linalg.norm(fk.p - thesis_p))
+            same = best is not None and float(np.linalg.norm(fk.p - modes[best].p)) <= 1e-6 * g.scale
+            entry["from_start"] = {"p": fk.p.tolist(), "iterations": fk.iterations, "distance": d,
+                                   "is_nearest_mode": same}
+            msg = (f"Newton from the thesis's start converges in {fk.iterations} iterations to "
+                   f"{fmt_vec(fk.p)}, {fmt_g(d)} mm from the thesis's result")
+            if not same:
+                msg += (": another assembly mode. Newton from the thesis's own start does not reproduce "
+                        "Table 2-5 (the thesis used steepest descent with a line search).")
+            elif _singular_at(robot, thesis_p):
+                msg += (". The pose is singular (every leg stretched): F grows only quadratically away from "
+                        "it, so Newton converges linearly and the residual tolerance leaves an error of this "
+                        "size in p.")
+            else:
+                msg += "."
+            text.append(_para(msg))
+        except ConvergenceError as exc:
+            text.append(_para(f"Newton from the thesis's start does not converge: {exc}"))
+            entry["from_start"] = None
+        entry["all"] = [{"p": m.p.tolist(), "distance": d} for m, d in zip(modes, dist)]
+        if not modes:
+            text.append("   No assembly mode found.")
+            entry["nearest"] = None
+        else:
+            rows = [[i + 1, fmt(m.p[0]), fmt(m.p[1]), fmt(m.p[2]), fmt_g(d),
+                     "<- nearest the thesis's result" if i == best else ""]
+                    for i, (m, d) in enumerate(zip(modes, dist))]
+            text += [f"   All assembly modes (forward_kinematics_all, {len(modes)} found):",
+                     _indent(table(["mode", "x", "y", "z", "distance", ""], rows, "rrrrrl"), 6)]
+            entry["nearest"] = {"p": modes[best].p.tolist(), "distance": dist[best]}
+            text += _nearest_commentary(robot, ex, modes[best].p, dist[best], entry)
+        out.append(entry)
+    return text, out
+
+
+def _nearest_commentary(robot, ex, p_model, distance, entry):
+    """What the nearest mode says about the thesis's result: rounding bound, branches, IK of its point."""
+    theta = np.radians(ex["theta1_deg"])
+    thesis_p = np.array(ex["p"], dtype=float)
+    text = [_para(f"The nearest mode is {fmt_vec(p_model)}, {fmt_g(distance)} mm from the thesis's result.")]
+    if distance < 1e-6 * robot.geometry.scale:
+        return text
+    # How far can the printed rounding of the inputs (0.01 deg) move the solution? The box's corners.
+    half = np.radians(0.005)
+    moved = []
+    for corner in np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T:
+        try:
+            moved.append(float(np.linalg.norm(
+                kin.forward_kinematics(robot, theta + half * corner, guess=p_model).p - p_model)))
+        except ConvergenceError:
+            moved.append(math.inf)
+    bound = max(moved)
+    entry["rounding_bound"] = finite_or_none(bound)
+    entry["rounding_explains"] = bool(distance <= bound)
+    msg = f"Changing the inputs by up to 0.005 deg (their rounding) moves it by at most {fmt_g(bound)} mm, so "
+    msg += ("rounding explains the distance." if distance <= bound else
+            f"rounding alone does not explain the {fmt_g(distance)} mm; the thesis does not state the "
+            "tolerance its iteration stopped at.")
+    # Which branch of each leg this mode is, and what the IK of the thesis's own point gives.
+    sol = kin.inverse_kinematics(robot, p_model)
+    elbows, theta2 = [], []
+    for leg, t in zip(sol.legs, ex["theta1_deg"]):
+        b = min((b for b in leg.branches if b.wrist == 1),
+                key=lambda b: abs(float(wrap_deg(np.degrees(b.q[0]) - t))))
+        elbows.append(b.elbow)
+        theta2.append(float(np.degrees(b.q[1])))
+    signs = ["+" if e > 0 else "-" for e in elbows]
+    entry["nearest"]["elbows"] = signs
+    msg += (f" It is the elbow ({', '.join(signs)}) branch of legs 1, 2, 3, with theta2 = {fmt_vec(theta2, 1)}"
+            + (": the legs are nearly folded, where the IK is very sensitive to p."
+               if min(abs(t) for t in theta2) > 150 else "."))
+    try:
+        back = wrap_deg(np.degrees(kin.inverse_kinematics(robot, thesis_p).actuated(tuple(elbows))))
+        msg += (f" The IK of the thesis's point on these branches gives theta1 = {fmt_vec(back, 2)}, "
+                f"not the inputs {fmt_vec(ex['theta1_deg'], 2)}.")
+        entry["thesis_point_ik_deg"] = back.tolist()
+    except RRRTError as exc:
+        msg += f" The thesis's point is not reachable on these branches: {exc}"
+        entry["thesis_point_ik_deg"] = None
+    return text + [_para(msg)]
+
+
+def _ik_check(robot, data, done):
+    chk = data["ik_check"]
+    at_thesis = kin.inverse_kinematics(robot, chk["p"])
+    solved = next((e["nearest"] for e in done.get("fk", []) if e["thesis_p"] == chk["p"] and e["nearest"]), None)
+    at_model = kin.inverse_kinematics(robot, solved["p"]) if solved else None
+    headers = ["leg", "thesis", "", "model at the thesis's p: +", "-"]
+    if at_model is not None:
+        headers += ["model at the FK solution: +", "-"]
+    rows, nearest_diffs = [], []
+    for j, thesis in enumerate(chk["theta1_deg"]):
+        row = [j + 1, *(fmt(t) for t in thesis), *(fmt(m) for m in _theta1(at_thesis.legs[j]))]
+        if at_model is not None:
+            model = _theta1(at_model.legs[j])
+            row += [fmt(m) for m in model]
+            nearest_diffs.append(_paired(thesis, model))
+        rows.append(row)
+    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} (only approximate)", "",
+            _indent(table(headers, rows, "r" * len(headers)), 3)]
+    if nearest_diffs:
+        text += ["", _para("The printed values against the model's at the FK solution, paired to match best "
+                           "(model - thesis, deg): " + "; ".join(f"leg {j + 1}: " + ", ".join(f"{d:+.4f}" for d in ds)
+                                                         for j, ds in enumerate(nearest_diffs)) + ".")]
+    return text, {"p": chk["p"], "thesis_deg": chk["theta1_deg"],
+                  "model_deg": [_theta1(leg) for leg in at_thesis.legs],
+                  "model_at_fk_solution_deg": None if at_model is None else [_theta1(leg) for leg in at_model.legs],
+                  "nearest_difference_deg": nearest_diffs or None}
+
+
+def _jacobians(robot, data, _):
+    rows, out = [], []
+    for ex in data["ik"]["examples"]:
+        rep = kin.jacobian(robot, ex["p"])
+        rows.append([fmt_vec(ex["p"], 0), fmt_g(rep.cond), fmt_g(rep.det_direct), fmt_g(rep.det_inverse),
+                     "yes" if rep.singular else "no"])
+        out.append({"p": ex["p"], "J": [[finite_or_none(v) for v in row] for row in rep.J],
+                    "J_finite": bool(np.isfinite(rep.J).all()),
+                    "cond": finite_or_none(rep.cond), "cond_infinite": not math.isfinite(rep.cond),
+                    "det_direct": finite_or_none(rep.det_direct), "det_inverse": finite_or_none(rep.det_inverse),
+                    "singular": bool(rep.singular)})
+    text = ["Jacobian theta1_dot = J p_dot (rad/mm), elbow + on every leg, at the three IK poses", "",
+            _indent(table(["p", "cond(J)", "det dF/dp", "prod dF_k/dtheta1_k", "singular"], rows, "lrrrl"), 3),
+            "",
+            _para("det dF/dp = 0 marks a direct (FK) singularity, prod dF_k/dtheta1_k = 0 an inverse (IK) "
+                  "singularity, where J is unbounded and cond(J) infinite. At the stretched pose both vanish "
+                  "(to round-off).")]
+    return text, out
+
+
+def _singular_at(robot, p):
+    try:
+        return kin.inverse_kinematics(robot, p).singular
+    except RRRTError:
+        return False
+
+
+def _theta1(leg):
+    """theta1 of a LegSolution's cos theta3 >= 0 branches, elbow + first, in degrees."""
+    return [float(wrap_deg(np.degrees(b.q[0]))) for b in leg.branches if b.wrist == 1]
+
+
+def _paired(thesis, model):
+    """model - thesis for the pairing of the two lists (any order) with the least total difference."""
+    pairings = ([model[i] - t for i, t in zip(order, thesis)] for order in itertools.permutations(range(len(model))))
+    return min(pairings, key=lambda ds: sum(abs(d) for d in ds))
+
+
+def _values(js):
+    return ("values " if len(js) > 1 else "value ") + " and ".join(str(j) for j in js)
+
+
+def _para(text, n=3, width=100):
+    """A paragraph wrapped to `width`, indented by n spaces."""
+    return textwrap.fill(text, width, initial_indent=" " * n, subsequent_indent=" " * n)
+
+
+def _indent(text, n):
+    return "\n".join(" " * n + line if line else line for line in text.splitlines())
+
+
+#: The report's sections, in order: (name, function(ctx) -> Section | str).
+SECTIONS = (("kinematics", kinematics_section),)
