@@ -441,3 +441,117 @@ def _indent(text, n):
 
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section),)
+
+
+# --- dynamics -------------------------------------------------------------------------------------
+
+def dynamics_section(ctx):
+    """Thesis §3.4: drive torques and powers of the Table 3-1 robot along the thesis circle."""
+    from .dynamics import inverse_dynamics
+    from .energy import METRICS, UNITS
+    from .robot import preset
+    from .trajectory import circle
+
+    robot = preset("thesis-dynamics")
+    g, m = robot.geometry, robot.inertial
+    traj = circle()
+    ctx.progress("dynamics: inverse dynamics along the thesis circle")
+    res = inverse_dynamics(robot, traj)
+    tau, power = res.tau, res.power
+    # Leg k lags leg 1 by k/3 of the period: 100 k samples of 301 over one period.
+    tau301 = inverse_dynamics(robot, circle(samples=301)).tau
+    shift = max(float(np.max(np.abs(tau301[100 * k:, k] - tau301[:301 - 100 * k, 0]))) for k in (1, 2))
+    lines = [
+        f"Robot: preset {robot.name} (thesis Table 3-1): L1 = {g.L1}, L2 = {g.L2}, L3 = {g.L3[0]}, R = {g.R}, "
+        f"r = {g.r} m; M1 = {m.masses[0]}, M2 = {m.masses[1]}, M3 = {m.masses[2]}, m_p = {m.platform_mass} kg; "
+        f"g = {list(robot.gravity)} m/s².",
+        f"Trajectory: the thesis circle x = 0.2 cos(πt), y = 0.2 sin(πt), z = 1 m, 0 ≤ t ≤ 2 s, "
+        f"{len(traj.t)} samples. Links are slender rods, the cross massless (spec §6 defaults).",
+        "",
+        table(["leg", "min τ (N·m)", "max τ (N·m)", "min P (W)", "max P (W)", "thesis figures"],
+              [[k + 1, fmt(tau[:, k].min()), fmt(tau[:, k].max()), fmt(power[:, k].min()), fmt(power[:, k].max()),
+                f"3-{4 + k}, 3-{7 + k}"] for k in range(3)]),
+        "",
+        _para("The thesis prints these curves without numbers, so they cannot be compared value by value. "
+              "Checks that hold here: the three legs' torques are copies of each other shifted by a third of "
+              f"the period (largest difference {fmt_g(shift, 2)} N·m), the passive joints carry no torque "
+              f"(largest {fmt_g(np.abs(res.tau_joint[:, :, 1:]).max(), 2)} N·m), and the net work over the closed "
+              "cycle is zero, as it must be without friction.", 0),
+        "",
+        "Energies over the circle (trapezoidal rule, spec §7):",
+    ]
+    energies = res.energies()
+    lines += [f"  {name:10s} {energies[name]:12.6g} {UNITS[name]:8s}  {METRICS[name]}" for name in METRICS]
+    f0 = res.f_base[0, :, 0]
+    lines += ["", "Reaction forces the base exerts on link 1 at t = 0 (base frame, N):"]
+    lines += [f"  leg {k + 1}: {fmt_vec(f0[k])}" for k in range(3)]
+    data = {"robot": robot.name, "samples": len(traj.t), "energy": energies,
+            "tau_range": [[float(tau[:, k].min()), float(tau[:, k].max())] for k in range(3)],
+            "third_period_shift_error": shift}
+    if ctx.figures.enabled:
+        from .plots import dynamics_figures
+
+        dynamics_figures(res, ctx.figures.path)
+    return Section("Dynamics (thesis §3.4)", "\n".join(lines), data)
+
+
+# --- optimisation ---------------------------------------------------------------------------------
+
+def optimisation_section(ctx):
+    """Thesis §3.5: the L3 that minimises the drives' energy on the circle, and beyond the thesis."""
+    from .cli_optimize import THESIS_L3
+    from .optimize import DesignProblem, evaluate, grid_search, optimize
+    from .robot import preset
+    from .trajectory import circle, pick_and_place
+
+    robot = preset("thesis-dynamics")
+    problem = DesignProblem(robot, (circle(),))
+    ctx.progress("optimisation: L3 on the thesis circle (IPOPT)")
+    result = optimize(problem)
+    thesis_grid = grid_search(problem, np.linspace(0.5, 1.5, 11))
+    at_claim = evaluate(problem, [THESIS_L3])
+    lines = [
+        _para("The thesis searches L3 in [0.5, 1.5] m on a 0.1 m grid and claims L3 = 0.8 m; its printed program "
+              "integrates placeholder torques (T11 = sin(t)*L13, ...), not the dynamic model, so the claim is "
+              "not evidence (spec §7). Here the metric is the energy drawn by drives that cannot regenerate, "
+              "Σ_k ∫ max(P_k, 0) dt, minimised by IPOPT with CasADi derivatives through the whole model, subject "
+              "to every sample being reachable with |cos θ2| ≤ 0.99 and |y_k| ≤ L3 − 0.01 m.", 0),
+        "",
+        f"Optimum: L3 = {result.x[0]:.6f} m, energy {result.energy:.6f} J "
+        f"({result.iterations} IPOPT iterations, {result.seconds:.2f} s); active constraints: "
+        + ("; ".join(result.active) if result.active else "none (interior optimum)") + ".",
+        f"The thesis's L3 = {THESIS_L3} m needs {at_claim.energy:.6f} J: "
+        f"{at_claim.energy - result.energy:.4f} J ({100 * (at_claim.energy - result.energy) / at_claim.energy:.1f} %) "
+        "more than the optimum.",
+        "",
+        "The thesis's own grid, recomputed with the model:",
+        table(["L3 (m)", "energy (J)", "feasible"],
+              [[fmt(p.value, 1), fmt(p.energy) if p.feasible else "-", "yes" if p.feasible else "no"]
+               for p in thesis_grid]),
+    ]
+    ctx.progress("optimisation: L1 and L3 over the circle and a pick-and-place cycle")
+    both = DesignProblem(robot, (circle(), pick_and_place()), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5))
+    multi = optimize(both)
+    lines += [
+        "",
+        _para("Beyond the thesis: L1 and L3 together, over the circle and a pick-and-place cycle (25 mm up, "
+              "305 mm across, 25 mm down and back at z = 1 m, cycloidal law, 1 s):", 0),
+        f"  L1 = {multi.x[0]:.6f} m, L3 = {multi.x[1]:.6f} m, energy {multi.energy:.6f} J; the starting design "
+        + (f"needs {multi.start.energy:.6f} J, saving {multi.saved:.4f} J" if multi.start.feasible
+           else "is infeasible")
+        + "; active: " + ("; ".join(multi.active) if multi.active else "none") + ".",
+    ]
+    data = {"optimum": float(result.x[0]), "energy": result.energy, "thesis_claim": THESIS_L3,
+            "energy_at_thesis_claim": at_claim.energy, "active": list(result.active),
+            "two_parameters": {"L1": float(multi.x[0]), "L3": float(multi.x[1]), "energy": multi.energy}}
+    if ctx.figures.enabled:
+        from .energy import UNITS
+        from .plots import energy_figure
+
+        fine = grid_search(problem, np.linspace(0.5, 1.5, 201))
+        energy_figure(fine, (result.x[0], result.energy), "L3", problem.metric, UNITS[problem.metric],
+                      ctx.figures.path("fig3-11_energy.png"), THESIS_L3)
+    return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
+
+
+SECTIONS = SECTIONS + (("dynamics", dynamics_section), ("optimisation", optimisation_section))
