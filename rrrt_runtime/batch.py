@@ -77,9 +77,9 @@ class Batch:
                 # Matrices are column-major in CasADi.
                 a = np.ascontiguousarray(a.reshape(r, c).T.reshape(size))
             else:
-                a = a.reshape(a.shape[0], -1) if a.ndim > 1 else a.reshape(-1, size)
-                if a.shape[1] != size:
+                if a.size != (len(a) if a.ndim > 1 else a.size // size) * size or a.size % size:
                     raise ValueError(f"input {self.function.name_in(i)} needs {size} values per sample")
+                a = a.reshape(len(a) if a.ndim > 1 else -1, size)
                 if n is not None and a.shape[0] != n:
                     raise ValueError("batched inputs have different numbers of samples")
                 n = a.shape[0]

@@ -311,11 +311,8 @@ def run_demo(args):
 
     report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"))
     text = render_text(report)
-    if args.plot is not None:
-        if report.figures:
-            text += "\nFigures written:\n" + "\n".join(f"  {p}" for p in report.figures) + "\n"
-        else:
-            progress(f"demo: no section drew a figure; {args.plot} was not created or changed")
+    if report.figures:
+        text += "\nFigures written:\n" + "\n".join(f"  {p}" for p in report.figures) + "\n"
     return Result(report.data(), text.rstrip("\n"))
 
 

@@ -135,15 +135,27 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+def _label(name, idx):
+    """Column suffix for entry idx of an output: leg, then joint or link, then component."""
+    parts = [f"leg{idx[0] + 1}"]
+    if len(idx) > 1:
+        if name == "wrench":
+            parts.append(("fx", "fy", "fz", "nx", "ny", "nz")[idx[1]])
+        else:
+            parts.append(f"{'link' if name.startswith(('F_', 'N_')) else 'joint'}{idx[1] + 1}")
+    if len(idx) > 2:
+        parts.append("xyz"[idx[2]])
+    return "_".join(parts)
+
+
 def write_csv(result, path):
     """Every output per sample, one row per sample, SI units (see OUTPUTS for each column group)."""
     traj, v = result.trajectory, result.values
     cols, blocks = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"], [
         traj.t[:, None], traj.p, traj.pd, traj.pdd]
     for name, value in v.items():
-        flat = value.reshape(len(traj.t), -1)
-        blocks.append(flat)
-        cols += [f"{name}[{','.join(map(str, idx))}]" for idx in np.ndindex(*value.shape[1:])]
+        blocks.append(value.reshape(len(traj.t), -1))
+        cols += [f"{name}_{_label(name, idx)}" for idx in np.ndindex(*value.shape[1:])]
     table = np.hstack(blocks)
     try:
         with open(path, "w", encoding="utf-8") as fh:

@@ -23,6 +23,7 @@ kinematics, SI for dynamics):
     platform_force = [0.0, 0.0, 0.0]  # N, external force on the platform, base frame
 """
 import math
+import numbers
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -57,13 +58,12 @@ class Geometry:
     r: float
 
     def __post_init__(self):
-        object.__setattr__(self, "L3", tuple(float(v) for v in self.L3))
-        if len(self.L3) != 3:
-            raise InputError(f"L3 must be one number or a list of 3 (one per leg), got {len(self.L3)} values")
-        for name, value in (("L1", self.L1), ("L2", self.L2), ("R", self.R), ("r", self.r)) + tuple(
-            (f"L3 of leg {k + 1}", v) for k, v in enumerate(self.L3)
-        ):
-            _require_positive(name, value)
+        L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * 3
+        if len(L3) != 3:
+            raise InputError(f"L3 must be one number or a list of 3 (one per leg), got {len(L3)} values")
+        for name in ("L1", "L2", "R", "r"):
+            object.__setattr__(self, name, _require_positive(name, getattr(self, name)))
+        object.__setattr__(self, "L3", tuple(_require_positive(f"L3 of leg {k + 1}", v) for k, v in enumerate(L3)))
 
     def vector(self):
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
@@ -128,8 +128,6 @@ class Robot:
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
         values.update(changes)
-        if not isinstance(values["L3"], (tuple, list, np.ndarray)):
-            values["L3"] = (values["L3"],) * 3
         return Robot(self.name, Geometry(**values), self.inertial, self.gravity, self.platform_force)
 
     def require_inertial(self):
@@ -142,8 +140,10 @@ class Robot:
 
 
 def _require_positive(name, value):
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value) or value <= 0:
+    if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (
+            math.isfinite(value) and value > 0):
         raise InputError(f"{name} must be a finite length > 0, got {value!r}")
+    return float(value)
 
 
 def _check_inertia(name, I):

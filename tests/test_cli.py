@@ -321,10 +321,15 @@ def test_demo_json_is_strict_and_flags_the_errata():
     assert jac[(60.0, 60.0, 300.0)]["cond"] > 1
 
 
-def test_demo_plot_dir_is_not_created_without_figures(tmp_path):
+def test_demo_writes_the_thesis_figures_as_png(tmp_path):
     target = tmp_path / "figures"
-    code, _, err = run("demo", "--plot", target)
-    assert code == 0 and not target.exists() and "not created" in err
+    code, out, _ = run("demo", "--plot", target)
+    assert code == 0
+    names = sorted(p.name for p in target.iterdir())
+    assert names == sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
+                            for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"])
+    for p in target.iterdir():
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and str(p) in out
 
 
 def test_demo_plot_must_be_a_directory(tmp_path):
