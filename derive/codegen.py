@@ -25,6 +25,30 @@ class FunctionSpec:
     outputs: tuple  # ((name, sp.Matrix), ...)
 
 
+class Wrap(sp.Function):
+    """An angle in [−3π, 3π] moved into (−π, π] by whole turns; opaque to SymPy, emitted as `_wrap`."""
+
+    nargs = 1
+
+    @staticmethod
+    def _imp_(angle):  # numeric twin, for sympy.lambdify in the tests
+        import numpy as np
+
+        return angle + 2 * np.pi * np.floor((np.pi - angle) / (2 * np.pi))
+
+
+#: Emitted once into every generated module that wraps angles.
+WRAP_SOURCE = '''
+
+def _wrap(angle):
+    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
+    for _ in range(2):
+        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
+        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+    return angle
+'''
+
+
 class CasadiPrinter(StrPrinter):
     """Python source over `ca` (casadi) for the functions the derivations use."""
 
@@ -61,11 +85,8 @@ class CasadiPrinter(StrPrinter):
             return f"1/{b}**{-int(exp)}" if exp < 0 else f"{b}**{int(exp)}"
         return f"{b}**({self._print(sp.Float(exp, 17))})"
 
-    def _print_Piecewise(self, expr):
-        (value, cond), (otherwise, default) = expr.args
-        if default is not sp.true:
-            raise NotImplementedError("only two-piece Piecewise with a default is emitted")
-        return f"ca.if_else({self._print(cond)}, {self._print(value)}, {self._print(otherwise)})"
+    def _print_Wrap(self, expr):
+        return f"_wrap({self._print(expr.args[0])})"
 
     def _print_Rational(self, expr):
         return f"({expr.p}/{expr.q})"
@@ -135,4 +156,7 @@ def emit_module(source: str, doc: str, specs):
         text, ops = emit_function(spec)
         parts.append("\n\n" + text)
         counts[spec.name] = ops
-    return "".join(parts), counts
+    body = "".join(parts)
+    if "_wrap(" in body:
+        body = body.replace("import casadi as ca\n", "import casadi as ca\n" + WRAP_SOURCE, 1)
+    return body, counts

@@ -83,9 +83,7 @@ def joint_motion():
     acc = Jinv * (rot * pdd - Jdot_td.subs(dict(zip(td, vel))))
     sub = dict(zip(t, theta))
     vel, acc = vel.subs(sub), acc.subs(sub)
-    # θ5 = −π − θ1 − θ2, as atan2 so that wrap() keeps it in (−π, π].
-    q_out = [theta[0], theta[1], theta[2], -theta[2],
-             sp.atan2(sp.sin(theta[0] + theta[1]), -sp.cos(theta[0] + theta[1]))]
+    q_out = [theta[0], theta[1], theta[2], -theta[2], -sp.pi - theta[0] - theta[1]]
     qd_out = [vel[0], vel[1], vel[2], -vel[2], -vel[0] - vel[1]]
     qdd_out = [acc[0], acc[1], acc[2], -acc[2], -acc[0] - acc[1]]
     return (sp.Matrix([wrap(a) for a in q_out]), sp.Matrix(qd_out), sp.Matrix(qdd_out))

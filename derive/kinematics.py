@@ -5,7 +5,7 @@ an error if one fails.
 """
 import sympy as sp
 
-from .codegen import FunctionSpec
+from .codegen import FunctionSpec, Wrap
 from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, platform_pose, q, r, rot_z
 
 elbow, wrist = sp.symbols("elbow wrist", real=True)  # branch signs: ±1
@@ -94,17 +94,14 @@ def closed_form_ik(p_vec):
     s2 = elbow * sp.sqrt(sp.Max(0, 1 - c2**2))
     u, v = b * s2, L1 + b * c2
     Y, X = z * v - x * u, x * v + z * u  # ρ² (sin θ1, cos θ1)
-    th1 = sp.atan2(Y, X)
-    th2 = sp.atan2(s2, c2)
-    th3 = sp.atan2(s3, c3)
-    # θ5 = −π − (θ1 + θ2) = atan2(sin(θ1 + θ2), −cos(θ1 + θ2)), scaled by ρ² > 0.
-    th5 = sp.atan2(Y * c2 + X * s2, -(X * c2 - Y * s2))
-    return sp.Matrix([wrap(a) for a in (th1, th2, th3, -th3, th5)]), sp.Matrix([s3, c2])
+    th1, th2, th3 = sp.atan2(Y, X), sp.atan2(s2, c2), sp.atan2(s3, c3)
+    # θ5 = −π − θ1 − θ2 by wrapping, not by another atan2: this is the hot loop of batch IK.
+    return sp.Matrix([wrap(a) for a in (th1, th2, th3, -th3, -sp.pi - th1 - th2)]), sp.Matrix([s3, c2])
 
 
 def wrap(angle):
-    """atan2 gives [−π, π]; move −π to π so every joint angle lies in (−π, π]."""
-    return sp.Piecewise((angle + 2 * sp.pi, angle <= -sp.pi), (angle, True))
+    """The angle in (−π, π] (atan2 alone gives [−π, π])."""
+    return Wrap(angle)
 
 
 def fk_constraint(chain):

@@ -4,9 +4,17 @@
 import casadi as ca
 
 
+def _wrap(angle):
+    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
+    for _ in range(2):
+        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
+        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+    return angle
+
+
 def leg_joint_motion() -> ca.Function:
     """Joint angles, velocities, accelerations (5 each) of one leg from the platform's p, pd, pdd."""
-    # Total ops: 227
+    # Total ops: 219
     # Inputs
     p = ca.SX.sym("p", 3)
     p1, p2, p3 = ca.vertsplit(p)
@@ -18,95 +26,92 @@ def leg_joint_motion() -> ca.Function:
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     branch = ca.SX.sym("branch", 2)
     elbow, wrist = ca.vertsplit(branch)
-    # Intermediate terms (84)
-    x0 = 2*ca.pi
-    x1 = 1/(L1)**1
-    x2 = (L1)**2
-    x3 = ca.cos(phi)
-    x4 = ca.sin(phi)
-    x5 = -R + p1*x3 + p2*x4 + r
-    x6 = 1/(L3)**2
-    x7 = -p1*x4 + p2*x3
-    x8 = x6*(x7)**2
-    x9 = 1 - x8
-    x10 = ca.sqrt(x9)
-    x11 = wrist*x10
-    x12 = L3*x11
-    x13 = L2 + x12
-    x14 = (x13)**2
-    x15 = (p3)**2 - x14 - x2 + (x5)**2
-    x16 = x15/2
-    x17 = x1*x16
-    x18 = L1 + x17
-    x19 = (x15)**2/(4*x14*x2)
-    x20 = 1 - x19
-    x21 = ca.sqrt(x20)
-    x22 = elbow*x21
-    x23 = x13*x22
-    x24 = p3*x18 - x23*x5
-    x25 = p3*x23 + x18*x5
-    x26 = ca.atan2(x24, x25)
-    x27 = -ca.pi
-    x28 = 1/(x13)**1
-    x29 = ca.atan2(x22, x17*x28)
-    x30 = 1/(L3)**1
-    x31 = x30*x7
-    x32 = ca.atan2(x31, x11)
-    x33 = x26 + x29
-    x34 = ca.sin(x33)
-    x35 = ca.cos(x33)
-    x36 = ca.atan2(x34, -x35)
-    x37 = -pd1*x4 + pd2*x3
-    x38 = 1/(wrist)**1
-    x39 = 1/(x10)**1
-    x40 = x38*x39
-    x41 = x31*x40
-    x42 = ca.sqrt((elbow)**2*x20 + x19)
-    x43 = x1*x42/(elbow*x21)
-    x44 = x41*x43
-    x45 = x34*x43
-    x46 = pd1*x3 + pd2*x4
-    x47 = x35*x43
-    x48 = pd3*x45 + x37*x44 + x46*x47
-    x49 = (wrist)**2
-    x50 = ca.sqrt(x49*x9 + x8)
-    x51 = 1/(x50)**1
-    x52 = x51*x7
-    x53 = x12*x51
-    x54 = L2 + x53
-    x55 = x43/x54
-    x56 = x55*(L2*x41 + x16*x28*x41/x42 + x52)
-    x57 = x37*x56
-    x58 = L1/ca.sqrt((x24)**2 + (x25)**2)
-    x59 = x24*x58
-    x60 = x55*(L2*x34 + x34*x53 + x59)
-    x61 = pd3*x60
-    x62 = x25*x58
-    x63 = x55*(L2*x35 + x35*x53 + x62)
-    x64 = x46*x63
-    x65 = -x57 - x61 - x64
-    x66 = x30*x40*x50
-    x67 = x37*x66
-    x68 = -pdd1*x4 + pdd2*x3 + (x37)**2*x50*x6*x7/(x49*x9)
-    x69 = x34*x37
-    x70 = x35*x52
-    x71 = x34*x54
-    x72 = x35*x37
-    x73 = x41*x72 + x65*x71
-    x74 = pdd3 - x48*(x48*(-x59 - x71) - x73) - x65*(-x48*x71 - x73) - x67*(-x48*x70 - x65*x70 - x69)
-    x75 = x34*x52
-    x76 = x35*x54
-    x77 = x65*x76
-    x78 = pdd1*x3 + pdd2*x4 - x48*(x41*x69 + x48*(-x62 - x76) - x77) - x65*(x30*x34*x37*x38*x39*x7 - x48*x76 - x77) - x67*(x48*x75 + x65*x75 - x72)
-    x79 = x44*x68 + x45*x74 + x47*x78
-    x80 = x56*x68
-    x81 = x60*x74
-    x82 = x63*x78
-    x83 = x66*x68
+    # Intermediate terms (81)
+    x0 = 1/(L1)**1
+    x1 = (L1)**2
+    x2 = ca.cos(phi)
+    x3 = ca.sin(phi)
+    x4 = -R + p1*x2 + p2*x3 + r
+    x5 = 1/(L3)**2
+    x6 = -p1*x3 + p2*x2
+    x7 = x5*(x6)**2
+    x8 = 1 - x7
+    x9 = ca.sqrt(x8)
+    x10 = wrist*x9
+    x11 = L3*x10
+    x12 = L2 + x11
+    x13 = (x12)**2
+    x14 = (p3)**2 - x1 - x13 + (x4)**2
+    x15 = x14/2
+    x16 = x0*x15
+    x17 = L1 + x16
+    x18 = (x14)**2/(4*x1*x13)
+    x19 = 1 - x18
+    x20 = ca.sqrt(x19)
+    x21 = elbow*x20
+    x22 = x12*x21
+    x23 = p3*x17 - x22*x4
+    x24 = p3*x22 + x17*x4
+    x25 = ca.atan2(x23, x24)
+    x26 = 1/(x12)**1
+    x27 = ca.atan2(x21, x16*x26)
+    x28 = 1/(L3)**1
+    x29 = x28*x6
+    x30 = ca.atan2(x29, x10)
+    x31 = x25 + x27
+    x32 = -pd1*x3 + pd2*x2
+    x33 = 1/(wrist)**1
+    x34 = 1/(x9)**1
+    x35 = x33*x34
+    x36 = x29*x35
+    x37 = ca.sqrt((elbow)**2*x19 + x18)
+    x38 = x0*x37/(elbow*x20)
+    x39 = x36*x38
+    x40 = ca.sin(x31)
+    x41 = x38*x40
+    x42 = pd1*x2 + pd2*x3
+    x43 = ca.cos(x31)
+    x44 = x38*x43
+    x45 = pd3*x41 + x32*x39 + x42*x44
+    x46 = (wrist)**2
+    x47 = ca.sqrt(x46*x8 + x7)
+    x48 = 1/(x47)**1
+    x49 = x48*x6
+    x50 = x11*x48
+    x51 = L2 + x50
+    x52 = x38/x51
+    x53 = x52*(L2*x36 + x15*x26*x36/x37 + x49)
+    x54 = x32*x53
+    x55 = L1/ca.sqrt((x23)**2 + (x24)**2)
+    x56 = x23*x55
+    x57 = x52*(L2*x40 + x40*x50 + x56)
+    x58 = pd3*x57
+    x59 = x24*x55
+    x60 = x52*(L2*x43 + x43*x50 + x59)
+    x61 = x42*x60
+    x62 = -x54 - x58 - x61
+    x63 = x28*x35*x47
+    x64 = x32*x63
+    x65 = -pdd1*x3 + pdd2*x2 + (x32)**2*x47*x5*x6/(x46*x8)
+    x66 = x32*x40
+    x67 = x43*x49
+    x68 = x40*x51
+    x69 = x32*x43
+    x70 = x36*x69 + x62*x68
+    x71 = pdd3 - x45*(x45*(-x56 - x68) - x70) - x62*(-x45*x68 - x70) - x64*(-x45*x67 - x62*x67 - x66)
+    x72 = x40*x49
+    x73 = x43*x51
+    x74 = x62*x73
+    x75 = pdd1*x2 + pdd2*x3 - x45*(x36*x66 + x45*(-x59 - x73) - x74) - x62*(x28*x32*x33*x34*x40*x6 - x45*x73 - x74) - x64*(x45*x72 + x62*x72 - x69)
+    x76 = x39*x65 + x41*x71 + x44*x75
+    x77 = x53*x65
+    x78 = x57*x71
+    x79 = x60*x75
+    x80 = x63*x65
     # Outputs
-    q = ca.densify(ca.vertcat(ca.if_else(x26 <= x27, x0 + x26, x26), ca.if_else(x27 >= x29, x0 + x29, x29), ca.if_else(x27 >= x32, x0 + x32, x32), ca.if_else(x32 >= ca.pi, -x32 + 2*ca.pi, -x32), ca.if_else(x27 >= x36, x0 + x36, x36)))
-    qd = ca.densify(ca.vertcat(x48, x65, x67, -x67, -x48 + x57 + x61 + x64))
-    qdd = ca.densify(ca.vertcat(x79, -x80 - x81 - x82, x83, -x83, -x79 + x80 + x81 + x82))
+    q = ca.densify(ca.vertcat(_wrap(x25), _wrap(x27), _wrap(x30), _wrap(-x30), _wrap(-x31 - ca.pi)))
+    qd = ca.densify(ca.vertcat(x45, x62, x64, -x64, -x45 + x54 + x58 + x61))
+    qdd = ca.densify(ca.vertcat(x76, -x77 - x78 - x79, x80, -x80, -x76 + x77 + x78 + x79))
     return ca.Function("rrrt_leg_joint_motion", [p, pd, pdd, leg, branch], [q, qd, qdd], ["p", "pd", "pdd", "leg", "branch"], ["q", "qd", "qdd"])
 
 

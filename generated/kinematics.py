@@ -4,6 +4,14 @@
 import casadi as ca
 
 
+def _wrap(angle):
+    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
+    for _ in range(2):
+        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
+        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+    return angle
+
+
 def leg_frames() -> ca.Function:
     """Poses of D-H frames 1..6 of one leg in the base frame (4x4 each), frame 6 at the platform centre."""
     # Total ops: 131
@@ -114,7 +122,7 @@ def leg_platform_pose() -> ca.Function:
 
 def leg_ik() -> ca.Function:
     """Closed-form IK of one leg: q = theta1..theta5 of branch (elbow, wrist), reach = (sin theta3, cos theta2)."""
-    # Total ops: 72
+    # Total ops: 60
     # Inputs
     p = ca.SX.sym("p", 3)
     p1, p2, p3 = ca.vertsplit(p)
@@ -122,33 +130,28 @@ def leg_ik() -> ca.Function:
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     branch = ca.SX.sym("branch", 2)
     elbow, wrist = ca.vertsplit(branch)
-    # Intermediate terms (23)
-    x0 = 2*ca.pi
-    x1 = (L1)**2
-    x2 = ca.cos(phi)
-    x3 = ca.sin(phi)
-    x4 = -R + p1*x2 + p2*x3 + r
-    x5 = -p1*x3 + p2*x2
-    x6 = wrist*ca.sqrt(ca.fmax(0, 1 - (x5)**2/(L3)**2))
-    x7 = L2 + L3*x6
-    x8 = (x7)**2
-    x9 = (p3)**2 - x1 + (x4)**2 - x8
-    x10 = x9/(2*L1)
-    x11 = L1 + x10
-    x12 = elbow*ca.sqrt(ca.fmax(0, 1 - (x9)**2/(4*x1*x8)))
-    x13 = x12*x7
-    x14 = p3*x11 - x13*x4
-    x15 = p3*x13 + x11*x4
-    x16 = ca.atan2(x14, x15)
-    x17 = -ca.pi
-    x18 = x10/x7
-    x19 = ca.atan2(x12, x18)
-    x20 = x5/L3
-    x21 = ca.atan2(x20, x6)
-    x22 = ca.atan2(x12*x15 + x14*x18, x12*x14 - x15*x18)
+    # Intermediate terms (18)
+    x0 = (L1)**2
+    x1 = ca.cos(phi)
+    x2 = ca.sin(phi)
+    x3 = -R + p1*x1 + p2*x2 + r
+    x4 = -p1*x2 + p2*x1
+    x5 = wrist*ca.sqrt(ca.fmax(0, 1 - (x4)**2/(L3)**2))
+    x6 = L2 + L3*x5
+    x7 = (x6)**2
+    x8 = (p3)**2 - x0 + (x3)**2 - x7
+    x9 = x8/(2*L1)
+    x10 = L1 + x9
+    x11 = elbow*ca.sqrt(ca.fmax(0, 1 - (x8)**2/(4*x0*x7)))
+    x12 = x11*x6
+    x13 = ca.atan2(p3*x10 - x12*x3, p3*x12 + x10*x3)
+    x14 = x9/x6
+    x15 = ca.atan2(x11, x14)
+    x16 = x4/L3
+    x17 = ca.atan2(x16, x5)
     # Outputs
-    q = ca.densify(ca.vertcat(ca.if_else(x16 <= x17, x0 + x16, x16), ca.if_else(x17 >= x19, x0 + x19, x19), ca.if_else(x17 >= x21, x0 + x21, x21), ca.if_else(x21 >= ca.pi, -x21 + 2*ca.pi, -x21), ca.if_else(x17 >= x22, x0 + x22, x22)))
-    reach = ca.densify(ca.vertcat(x20, x18))
+    q = ca.densify(ca.vertcat(_wrap(x13), _wrap(x15), _wrap(x17), _wrap(-x17), _wrap(-x13 - x15 - ca.pi)))
+    reach = ca.densify(ca.vertcat(x16, x14))
     return ca.Function("rrrt_leg_ik", [p, leg, branch], [q, reach], ["p", "leg", "branch"], ["q", "reach"])
 
 

@@ -21,7 +21,7 @@ from rrrt_generated import dynamics as gen
 
 from .batch import Batch
 from .errors import UnreachableError
-from .kinematics import inverse_kinematics_batch, SINGULAR_TOL
+from .kinematics import inverse_kinematics_batch
 from .model import leg_geometry
 from .robot import PHI
 

@@ -10,14 +10,11 @@ from functools import cache
 import numpy as np
 
 from . import model
+from .model import REACH_TOL
 from .batch import Batch
 from .errors import ConvergenceError, InputError, UnreachableError
 from .robot import PHI
 
-#: |cos θ2| or |sin θ3| beyond 1 by more than this is unreachable; round-off stays far below it.
-REACH_TOL = 1e-12
-#: Branches closer than this in cos θ2 (or sin θ3) are reported as merged: a singular pose.
-SINGULAR_TOL = 1e-9
 #: FK residual tolerance on F / scale² (F is a squared length).
 FK_TOL = 1e-14
 
@@ -65,16 +62,13 @@ def as_pose(p, what="pose"):
 
 
 @cache
-def _ik_batch():
+def _ik():
     return Batch(model.robot_ik(), shared=("geom", "branch"))
 
 
-def _classify(reach):
-    """Reachable and singular masks from (sin θ3, cos θ2) per leg."""
-    s3, c2 = reach[..., 0], reach[..., 1]
-    reachable = (np.abs(s3) <= 1 + REACH_TOL) & (np.abs(c2) <= 1 + REACH_TOL)
-    singular = reachable & ((np.abs(c2) >= 1 - SINGULAR_TOL) | (np.abs(s3) >= 1 - SINGULAR_TOL))
-    return reachable, singular
+@cache
+def _ik_batch():
+    return Batch(model.robot_ik_batch(), shared=("geom", "branch"))
 
 
 def _why_unreachable(robot, p, k, s3, c2, wrist):
@@ -105,19 +99,14 @@ def inverse_kinematics(robot, p, negative_cos3=False):
     combos = [(e, w) for w in wrists for e in (1, -1)]
     branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
     geom = robot.geometry.vector()
-    qs, reaches = [], []
-    for b in branch:
-        q, reach = _ik_batch()(p[None], geom, b)
-        qs.append(q[0])
-        reaches.append(reach[0])
+    solved = [[out[0] for out in _ik()(p[None], geom, b)] for b in branch]  # (q, reach, status)
     legs = []
     for k in range(3):
         branches, singular, reasons = [], False, []
-        for (e, w), q, reach in zip(combos, qs, reaches):
-            ok, sing = _classify(reach[k])
-            if ok:
+        for (e, w), (q, reach, status) in zip(combos, solved):
+            if status[k] > 0:
                 branches.append(Branch(e, w, q[k].copy()))
-                singular |= bool(sing)
+                singular |= bool(status[k] > 1)
             elif e == 1:
                 reasons.append(_why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
         if not branches:
@@ -149,13 +138,9 @@ def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
-    finite = np.isfinite(P).all(axis=1)
     branch = np.array([list(elbow), list(wrist)], dtype=float)
-    q, reach = _ik_batch()(np.where(finite[:, None], P, 0.0), robot.geometry.vector(), branch, threads=threads)
-    reachable, singular = _classify(reach)
-    reachable &= finite[:, None]
-    q[~reachable] = np.nan
-    return IKBatch(q, reachable, singular & reachable)
+    q, status = _ik_batch()(P, robot.geometry.vector(), branch, threads=threads)
+    return IKBatch(q, status > 0, status > 1)
 
 
 @cache

@@ -23,13 +23,41 @@ def leg_function(name):
     return getattr(gen, name)()
 
 
+#: |cos θ2| or |sin θ3| beyond 1 by more than this is unreachable; round-off stays far below it.
+REACH_TOL = 1e-12
+#: Branches closer than this in cos θ2 (or sin θ3) are reported as merged: a singular pose.
+SINGULAR_TOL = 1e-9
+
+
 @cache
 def robot_ik():
-    """(p, geom, branch 2x3: elbow and wrist signs per leg) -> (q 3x5, reach 3x2: sin θ3, cos θ2)."""
+    """(p, geom, branch 2x3: elbow and wrist signs per leg) -> q 3x5 (NaN where unreachable),
+    reach 3x2 (sin θ3, cos θ2), status 3x1 per leg: 0 unreachable, 1 reachable, 2 singular.
+
+    Classifying here keeps batch IK one pass over the data; NaN inputs are unreachable since
+    every comparison with NaN is false.
+    """
     p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
-    q, reach = zip(*(leg_function("leg_ik")(p, leg_geometry(geom, k), branch[:, k]) for k in range(3)))
-    return ca.Function("rrrt_robot_ik", [p, geom, branch], [ca.horzcat(*q).T, ca.horzcat(*reach).T],
-                       ["p", "geom", "branch"], ["q", "reach"])
+    qs, reaches, flags = [], [], []
+    for k in range(3):
+        q, reach = leg_function("leg_ik")(p, leg_geometry(geom, k), branch[:, k])
+        s3, c2 = ca.fabs(reach[0]), ca.fabs(reach[1])
+        ok = ca.logic_and(s3 <= 1 + REACH_TOL, c2 <= 1 + REACH_TOL)
+        singular = ca.logic_and(ok, ca.logic_or(c2 >= 1 - SINGULAR_TOL, s3 >= 1 - SINGULAR_TOL))
+        qs.append(ca.if_else(ok, q, ca.DM.nan(5, 1)))
+        reaches.append(reach)
+        flags.append(ok + singular)
+    return ca.Function("rrrt_robot_ik", [p, geom, branch],
+                       [ca.horzcat(*qs).T, ca.horzcat(*reaches).T, ca.vertcat(*flags)],
+                       ["p", "geom", "branch"], ["q", "reach", "status"])
+
+
+@cache
+def robot_ik_batch():
+    """robot_ik without `reach`: batch IK writes only what it returns."""
+    f = robot_ik()
+    q, _, status = f.call(f.sx_in())
+    return ca.Function("rrrt_robot_ik_batch", f.sx_in(), [q, status], f.name_in(), ["q", "status"])
 
 
 @cache

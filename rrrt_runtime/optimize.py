@@ -115,7 +115,7 @@ def torque_function():
 def sample_margins():
     """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""
     p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
-    _, reach = model.robot_ik()(p, geom, branch)
+    _, reach, _ = model.robot_ik()(p, geom, branch)
     L3 = geom[2:5]
     cos2 = reach[:, 1] ** 2 - (1 - delta[0]) ** 2
     y = (reach[:, 0] * L3) ** 2 - (L3 - delta[1]) ** 2
@@ -127,7 +127,7 @@ def sample_margins():
 def condition_function():
     """(p, geom, branch) -> squared Frobenius condition number of θ̇1 = J ṗ."""
     p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
-    q, _ = model.robot_ik()(p, geom, branch)
+    q, _, _ = model.robot_ik()(p, geom, branch)
     J = model.robot_jacobian()(p, q[:, 0], geom, branch[1, :].T)
     return ca.Function("rrrt_condition2", [p, geom, branch], [ca.sumsqr(J) * ca.sumsqr(ca.inv(J))],
                        ["p", "geom", "branch"], ["kappa2"])

@@ -153,7 +153,8 @@ def test_thesis_fk_second_example(thesis, thesis_kinematics, np_model):
     # the solution is exact for the rounded inputs: some branch of its IK gives them back
     sol = inverse_kinematics(thesis_kinematics, best.p)
     for k, leg in enumerate(sol.legs):
-        assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in leg.branches) <= 1e-9
+        assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in leg.branches) <= \
+            theta1_bound(thesis_kinematics, best.p, theta1, np_model)[k]
 
 
 # --- IK closes the chain --------------------------------------------------------------------------
@@ -251,6 +252,14 @@ def fk_bound(robot, p, theta1, np_model, wrist=(1, 1, 1)):
     return 2 * F / sigma_min + 8 * EPS * g.scale
 
 
+def theta1_bound(robot, p, theta1, np_model):
+    """How far theta1 of an exact IK at an FK answer p may be from the FK's input theta1, per leg:
+    F_k(p, theta1_k) <= FK_TOL s^2 while F_k(p, IK) = 0, so |dtheta1_k| <= FK_TOL s^2 / |dF_k/dtheta1|
+    (x2 for linearisation), plus the IK's own round-off."""
+    _, dF_dt = np_model.robot_fk_jacobians(np.atleast_2d(p), np.atleast_2d(theta1), robot.geometry)
+    return 2 * FK_TOL * robot.geometry.scale**2 / np.abs(dF_dt[0]) + 1e-13
+
+
 def test_fk_ik_round_trip(cases, np_model):
     rng = np.random.default_rng(5)
     for robot, P in cases:
@@ -293,8 +302,9 @@ def test_fk_all_contains_the_pose(cases, np_model):
             # every mode found is genuine: some branch of its IK gives the same theta1
             for f in found:
                 sol = inverse_kinematics(robot, f.p)
+                bound = theta1_bound(robot, f.p, theta1, np_model)
                 for k in range(3):
-                    assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in sol.legs[k].branches) <= 1e-7
+                    assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in sol.legs[k].branches) <= bound[k]
             # highest platform first, distinct
             z = [f.p[2] for f in found]
             assert z == sorted(z, reverse=True)

@@ -1,0 +1,230 @@
+"""Shared fixtures: presets, a seeded random generator, random geometries and reachable poses, and a
+plain-NumPy twin of the kinematics written from the spec (docs: /work/shared/spec/3RRRT-model.md
+sections 2-4), independent of derive/, generated/ and rrrt_runtime's own arithmetic.
+
+The NumPy twin is reached through the `np_model` fixture (pytest discourages importing conftest).
+"""
+import math
+import types
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rrrt_runtime import Geometry, Robot, preset
+from rrrt_runtime.kinematics import inverse_kinematics_batch
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Leg angles about the base z axis, written again from spec section 1 (not imported).
+PHI = np.radians([0.0, 120.0, 240.0])
+SEED = 20160301
+
+
+# --- plain NumPy model, from the spec ------------------------------------------------------------
+
+def wrap(angle):
+    """Angles into (-pi, pi]."""
+    angle = np.asarray(angle, dtype=float)
+    return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
+
+
+def angle_diff(a, b):
+    """a - b as the shortest signed angle, so that pi and -pi compare equal."""
+    return wrap(np.asarray(a) - np.asarray(b))
+
+
+def rot_x(alpha):
+    c, s = np.cos(alpha), np.sin(alpha)
+    return np.array([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1.0]])
+
+
+def rot_z(theta):
+    """Rot(z, theta) for a scalar or an array of angles (..., 4, 4)."""
+    theta = np.asarray(theta, dtype=float)
+    c, s, o, i = np.cos(theta), np.sin(theta), np.zeros_like(theta), np.ones_like(theta)
+    return np.stack([np.stack([c, -s, o, o], -1), np.stack([s, c, o, o], -1),
+                     np.stack([o, o, i, o], -1), np.stack([o, o, o, i], -1)], -2)
+
+
+def trans(x, y, z):
+    T = np.eye(4)
+    T[:3, 3] = x, y, z
+    return T
+
+
+def dh_matrix(alpha_prev, a_prev, theta, d):
+    """Craig's A_j = Rot(x, alpha_{j-1}) Trans(a_{j-1}, 0, 0) Rot(z, theta_j) Trans(0, 0, d_j)."""
+    return rot_x(alpha_prev) @ trans(a_prev, 0, 0) @ rot_z(theta) @ trans(0, 0, d)
+
+
+def dh_rows(q, leg):
+    """The spec's D-H table (theta_j, alpha_{j-1}, a_{j-1}, d_j), j = 1..6; q (..., 5), leg 6 values."""
+    L1, L2, L3, R, r, _ = leg
+    q = np.asarray(q, dtype=float)
+    h = np.pi / 2
+    return ((q[..., 0], h, R, 0.0), (q[..., 1], 0.0, L1, 0.0), (q[..., 2], -h, L2, 0.0),
+            (q[..., 3], 0.0, L3, 0.0), (q[..., 4], h, 0.0, 0.0), (np.zeros(q.shape[:-1]), h, r, 0.0))
+
+
+def leg_frames(q, leg):
+    """Frames 1..6 of one leg in the base frame, Rz(phi) A1 ... Aj: list of (..., 4, 4)."""
+    T = rot_z(np.full(np.shape(q)[:-1], leg[5]))
+    out = []
+    for theta, alpha, a, d in dh_rows(q, leg):
+        T = T @ dh_matrix(alpha, a, theta, d)
+        out.append(T)
+    return out
+
+
+def leg_platform_pose(q, leg):
+    """Rz(phi) A1 ... A6 Rz(-phi): the platform pose reached through one leg, (..., 4, 4)."""
+    return leg_frames(q, leg)[-1] @ rot_z(-leg[5])
+
+
+def leg_coordinates(p, leg):
+    """(x_k, y_k, z) of spec section 3 for platform positions p (..., 3)."""
+    _, _, _, R, r, ph = leg
+    p = np.asarray(p, dtype=float)
+    x = np.cos(ph) * p[..., 0] + np.sin(ph) * p[..., 1] + r - R
+    y = -np.sin(ph) * p[..., 0] + np.cos(ph) * p[..., 1]
+    return x, y, p[..., 2]
+
+
+def leg_ik(p, leg, elbow=1, wrist=1):
+    """Spec section 3, literally: full joint vector (..., 5) and (sin theta3, cos theta2).
+
+    NaN where the leg cannot reach p. theta4 = -theta3, theta5 = -pi - theta1 - theta2 (spec section 2).
+    """
+    L1, L2, L3 = leg[:3]
+    x, y, z = leg_coordinates(p, leg)
+    with np.errstate(invalid="ignore"):
+        s3 = y / L3
+        c3 = wrist * np.sqrt(1 - s3**2)
+        b = L2 + L3 * c3
+        c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
+        th2 = elbow * np.arccos(c2)
+        th1 = np.arctan2(z, x) - np.arctan2(b * np.sin(th2), L1 + b * np.cos(th2))
+        th3 = np.arctan2(s3, c3)
+    q = np.stack([wrap(th1), wrap(th2), wrap(th3), wrap(-th3), wrap(-np.pi - th1 - th2)], -1)
+    return q, s3, c2
+
+
+def robot_ik(p, geometry, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    """(N, 3, 5) joint vectors of the three legs; NaN where unreachable."""
+    return np.stack([leg_ik(p, leg_vector(geometry, k), elbow[k], wrist[k])[0] for k in range(3)], -2)
+
+
+def leg_vector(geometry, k):
+    """[L1, L2, L3_k, R, r, phi_k] for leg k = 0, 1, 2."""
+    return np.array([geometry.L1, geometry.L2, geometry.L3[k], geometry.R, geometry.r, PHI[k]])
+
+
+def fk_constraint(p, theta1, leg, wrist=1):
+    """Spec section 4: F(p, theta1) and its analytic derivatives dF/dp (..., 3), dF/dtheta1."""
+    L1, L2, L3, _, _, ph = leg
+    x, y, z = leg_coordinates(p, leg)
+    c1, s1 = np.cos(theta1), np.sin(theta1)
+    S = np.sqrt(L3**2 - y**2)
+    ex, ey = np.array([np.cos(ph), np.sin(ph), 0.0]), np.array([-np.sin(ph), np.cos(ph), 0.0])
+    F = (x - L1 * c1) ** 2 + (z - L1 * s1) ** 2 - (L2 + wrist * S) ** 2
+    dF_dp = (2 * (x - L1 * c1))[..., None] * ex + (2 * (z - L1 * s1))[..., None] * np.array([0, 0, 1.0]) \
+        + (2 * (L2 + wrist * S) * wrist * y / S)[..., None] * ey
+    dF_dtheta1 = 2 * L1 * (x * s1 - z * c1)
+    return F, dF_dp, dF_dtheta1
+
+
+def robot_fk_jacobians(p, theta1, geometry, wrist=(1, 1, 1)):
+    """dF/dp (N, 3, 3) and dF/dtheta1 (N, 3) of the robot, rows per leg."""
+    rows = [fk_constraint(p, theta1[..., k], leg_vector(geometry, k), wrist[k]) for k in range(3)]
+    return np.stack([r[1] for r in rows], -2), np.stack([r[2] for r in rows], -1)
+
+
+@pytest.fixture(scope="session")
+def np_model():
+    """The plain-NumPy twin of the model (functions above)."""
+    return types.SimpleNamespace(
+        PHI=PHI, wrap=wrap, angle_diff=angle_diff, rot_x=rot_x, rot_z=rot_z, trans=trans,
+        dh_matrix=dh_matrix, dh_rows=dh_rows, leg_frames=leg_frames, leg_platform_pose=leg_platform_pose,
+        leg_coordinates=leg_coordinates, leg_ik=leg_ik, robot_ik=robot_ik, leg_vector=leg_vector,
+        fk_constraint=fk_constraint, robot_fk_jacobians=robot_fk_jacobians,
+    )
+
+
+# --- presets and random data ---------------------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def thesis_kinematics():
+    """The thesis's kinematics example (mm): L1 = L2 = 185, L3 = 125, R = r = 87."""
+    return preset("thesis-kinematics")
+
+
+@pytest.fixture(scope="session")
+def thesis_dynamics():
+    """The thesis's dynamics example (SI, Table 3-1)."""
+    return preset("thesis-dynamics")
+
+
+@pytest.fixture
+def rng():
+    """A fresh generator with a fixed seed per test, so every test is reproducible on its own."""
+    return np.random.default_rng(SEED)
+
+
+def random_geometry(rng, unequal_L3=None):
+    """Lengths in a sensible range, in a random unit (0.1 .. 1000), L3 per leg half of the time.
+
+    Relative to the unit: L1 in [0.6, 1.4], L2 in [0.3, 1.4], L3 in [0.3, 1.2] (per-leg values within
+    +-15 %), R in [0.2, 1.0], r in [0.05, 0.8].
+    """
+    unit = 10.0 ** rng.uniform(-1, 3)
+    L3 = rng.uniform(0.3, 1.2)
+    if unequal_L3 if unequal_L3 is not None else rng.random() < 0.5:
+        L3s = tuple(L3 * rng.uniform(0.85, 1.15, 3) * unit)
+    else:
+        L3s = (L3 * unit,) * 3
+    return Geometry(rng.uniform(0.6, 1.4) * unit, rng.uniform(0.3, 1.4) * unit, L3s,
+                    rng.uniform(0.2, 1.0) * unit, rng.uniform(0.05, 0.8) * unit)
+
+
+def random_robot(rng, unequal_L3=None):
+    return Robot("random", random_geometry(rng, unequal_L3))
+
+
+def reachable_poses(robot, n, rng, inverse_margin=0.05, direct_margin=0.02, max_rounds=200):
+    """n platform positions that the batch IK (elbow +, wrist +) reports reachable on every leg.
+
+    Kept only away from singularities: |sin theta2| and cos theta3 >= inverse_margin on every leg
+    (both elbow branches share them), and the dF/dp of the elbow + assembly with
+    sigma_min / sigma_max >= direct_margin (away from direct, FK singularities). The margins are
+    judged with the NumPy twin, not the runtime.
+    """
+    g = robot.geometry
+    reach = g.L1 + g.L2 + max(g.L3)
+    # every |y_k| <= L3_k lies in the hexagon of circumradius 2 L3 / sqrt(3)
+    a = 2 * max(g.L3) / math.sqrt(3)
+    found = []
+    count = 0
+    for _ in range(max_rounds):
+        P = np.column_stack([rng.uniform(-a, a, (4 * n, 2)), rng.uniform(-reach, reach, 4 * n)])
+        batch = inverse_kinematics_batch(robot, P)
+        keep = batch.ok & ~batch.singular.any(axis=1)
+        q = batch.q
+        with np.errstate(invalid="ignore"):
+            keep &= (np.abs(np.sin(q[..., 1])) >= inverse_margin).all(axis=1)
+            keep &= (np.cos(q[..., 2]) >= inverse_margin).all(axis=1)
+        P, q = P[keep], q[keep]
+        if len(P):
+            dF_dp, _ = robot_fk_jacobians(P, q[..., 0], g)
+            sv = np.linalg.svd(dF_dp, compute_uv=False)
+            good = sv[:, -1] >= direct_margin * sv[:, 0]
+            found.append(P[good])
+            count += int(good.sum())
+        if count >= n:
+            return np.concatenate(found)[:n]
+    raise AssertionError(f"only {count} of {n} reachable non-singular poses found for {g}")
+
+
+@pytest.fixture(scope="session")
+def random_data():
+    """Helpers to draw random geometries, robots and reachable poses (functions above)."""
+    return types.SimpleNamespace(geometry=random_geometry, robot=random_robot, poses=reachable_poses)
