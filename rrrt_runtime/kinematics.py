@@ -173,6 +173,15 @@ def _newton(robot, theta1, P0, wrist, max_iter):
 
     P = np.array(P0, dtype=float)
     F, J, res = residual(P, theta1)
+    outside = np.flatnonzero(~np.isfinite(res))
+    if outside.size:
+        # F needs |y_k| < L3: pull such starts towards the z axis (shrink = 0 always qualifies).
+        shrink = np.linspace(0.9, 0.0, 10)
+        trial = P[outside][:, None] * np.stack([shrink, shrink, np.ones_like(shrink)], -1)
+        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[outside], len(shrink), 0))
+        first = np.argmax(np.isfinite(r.reshape(len(outside), -1)), axis=1)
+        P[outside] = trial[np.arange(len(outside)), first]
+        F, J, res = residual(P, theta1)
     iters = np.zeros(len(P), dtype=int)
     active = res > FK_TOL
     for _ in range(max_iter):
@@ -235,7 +244,8 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=100)
         raise ConvergenceError(
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
-            "iterations): the angles may be unreachable; try another --guess or --all"
+            "iterations): the angles may place no platform; try another guess, or search every "
+            "assembly mode (forward_kinematics_all, rrrt fk --all)"
         )
     return FKSolution(P[0], float(res[0]), int(iters[0]))
 

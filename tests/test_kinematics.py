@@ -520,3 +520,14 @@ def test_batch_marks_bad_poses_without_failing(thesis_kinematics):
 def test_batch_of_no_poses(thesis_kinematics):
     batch = inverse_kinematics_batch(thesis_kinematics, np.empty((0, 3)))
     assert batch.q.shape == (0, 3, 5) and batch.ok.shape == (0,)
+
+
+def test_fk_starts_outside_the_domain_of_F_are_pulled_in(thesis_kinematics):
+    # F needs |y_k| < L3 for every leg; a guess beyond that is moved towards the z axis, and the
+    # answer is verified by the IK reproducing the actuated angles.
+    theta1 = inverse_kinematics(thesis_kinematics, [0.0, 120.0, 300.0]).actuated()
+    for guess in ([0.0, 126.0, 300.0], [0.0, 500.0, 300.0], [400.0, -400.0, 0.0]):
+        fk = forward_kinematics(thesis_kinematics, theta1, guess=guess)
+        sol = inverse_kinematics(thesis_kinematics, fk.p)
+        got = [min((b.q[0] for b in leg.branches), key=lambda a: abs(a - t)) for leg, t in zip(sol.legs, theta1)]
+        np.testing.assert_allclose(got, theta1, atol=1e-9)
