@@ -200,7 +200,7 @@ def _why_singular(leg):
 
 def run_ik(args):
     from .kinematics import inverse_kinematics
-    from .report import fmt, table, wrap_deg
+    from .report import fmt, table
 
     robot = robot_from_args(args)
     p = np.array([args.X, args.Y, args.Z])
@@ -208,7 +208,7 @@ def run_ik(args):
     sign = {1: "+", -1: "-"}
     legs, rows = [], []
     for leg in sol.legs:
-        joints = [wrap_deg(np.degrees(b.q)) for b in leg.branches]
+        joints = [np.degrees(b.q) for b in leg.branches]  # q is in (-π, π] already
         legs.append({"leg": leg.leg,
                      "theta1_deg": [float(q[0]) for q in joints],
                      "joints_deg": [q.tolist() for q in joints],

@@ -159,7 +159,7 @@ def table(headers, rows, align=None):
 
 
 def wrap_deg(a):
-    """Angles in degrees mapped to (-180, 180]."""
+    """Angles in degrees mapped to (-180, 180] (for differences of angles)."""
     a = np.asarray(a, dtype=float)
     w = np.mod(a + 180.0, 360.0) - 180.0
     return np.where(w == -180.0, 180.0, w)
@@ -350,7 +350,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             + (": the legs are nearly folded, where the IK is very sensitive to p."
                if min(abs(t) for t in theta2) > 150 else "."))
     try:
-        back = wrap_deg(np.degrees(kin.inverse_kinematics(robot, thesis_p).actuated(tuple(elbows))))
+        back = np.degrees(kin.inverse_kinematics(robot, thesis_p).actuated(tuple(elbows)))
         msg += (f" The IK of the thesis's point on these branches gives theta1 = {fmt_vec(back, 2)}, "
                 f"not the inputs {fmt_vec(ex['theta1_deg'], 2)}.")
         entry["thesis_point_ik_deg"] = back.tolist()
@@ -417,7 +417,7 @@ def _singular_at(robot, p):
 
 def _theta1(leg):
     """theta1 of a LegSolution's cos theta3 >= 0 branches, elbow + first, in degrees."""
-    return [float(wrap_deg(np.degrees(b.q[0]))) for b in leg.branches if b.wrist == 1]
+    return [float(np.degrees(b.q[0])) for b in leg.branches if b.wrist == 1]
 
 
 def _paired(thesis, model):
