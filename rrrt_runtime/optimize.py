@@ -141,15 +141,20 @@ def _samples(problem):
 
 
 def constraints(problem, x, n):
-    """Stacked constraint values g(x) ≤ 0 over the n samples (symbolic or numeric x)."""
+    """The design constraints g(x) ≤ 0 as (label, rows x n matrix, scale of g) blocks, symbolic x.
+
+    Columns are samples, rows legs (one row for a per-sample quantity); `scale` sets what counts
+    as active (g within 1e-6 scale of zero).
+    """
     P, _, _, _ = _samples(problem)
     geom = problem.geometry(x)
     m = problem.margins
-    g = sample_margins().map(n)(P.T, geom, problem.branch, [m.cos_theta2, m.y])
-    parts = [ca.vec(g)]
+    g = sample_margins().map(n)(P.T, geom, problem.branch, [m.cos_theta2, m.y])  # 3 x 2n
+    blocks = [("|cos θ2| margin", g[:, 0::2], 1.0), ("|y| margin", g[:, 1::2], max(problem.robot.geometry.L3) ** 2)]
     if m.max_condition is not None:
-        parts.append(ca.vec(condition_function().map(n)(P.T, geom, problem.branch)) - m.max_condition ** 2)
-    return parts
+        kappa2 = condition_function().map(n)(P.T, geom, problem.branch)
+        blocks.append(("condition-number bound", kappa2 - m.max_condition ** 2, m.max_condition ** 2))
+    return blocks
 
 
 @dataclass(frozen=True)
@@ -268,7 +273,11 @@ def _nlp(problem):
     x = ca.MX.sym("x", len(problem.parameters))
     tau, power, w = _drive_terms(problem, x)
     n = power.shape[1]
-    g = constraints(problem, x, n)
+    blocks = constraints(problem, x, n)
+    if problem.margins.max_torque is not None:
+        bound = problem.margins.max_torque ** 2
+        blocks.append(("torque bound", tau ** 2 - bound, bound))
+    g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
     metric = problem.metric
     slack = ca.MX.sym("s", 0)
     if metric in ("net", "quadratic"):  # smooth already
@@ -283,8 +292,6 @@ def _nlp(problem):
         slack = ca.MX.sym("s", 1, n)
         objective = ca.sum2(w * slack)
         g.append(ca.vec(ca.sum1(power) - slack))
-    if problem.margins.max_torque is not None:
-        g.append(ca.vec(tau ** 2) - problem.margins.max_torque ** 2)
     g = ca.vertcat(*g)
     z = ca.vertcat(x, ca.vec(slack))
     slack_lb = 0.0 if metric in ("positive", "absolute", "bus") else -np.inf
@@ -292,7 +299,8 @@ def _nlp(problem):
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
     nlp = {"x": z, "f": objective, "g": g}
     power_fn = ca.Function("power", [x], [power])
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), power_fn, slack.numel()
+    layout = [(label, expr.shape[0], scale) for label, expr, scale in blocks]
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), power_fn, slack.numel(), layout
 
 
 def _slack_start(metric, power):
@@ -345,7 +353,7 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     to a feasible design, UnreachableError if the trajectory is out of reach for every start.
     """
     begin = time.perf_counter()
-    nlp, lbz, ubz, g_ub, power_fn, n_slack = _nlp(problem)
+    nlp, lbz, ubz, g_ub, power_fn, n_slack, layout = _nlp(problem)
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
@@ -368,7 +376,7 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
             f"{[list(b) for b in zip(problem.lower, problem.upper)]}"
         )
     sol, ev, stats = best
-    active = _active(problem, sol)
+    active = _active(problem, sol, layout)
     return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),
                               time.perf_counter() - begin, evaluate(problem, problem.start), active,
                               stats["return_status"])
@@ -394,8 +402,8 @@ def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, p
     return best
 
 
-def _active(problem, sol, tol=1e-6):
-    """Bounds and margin constraints that hold with equality at the optimum."""
+def _active(problem, sol, layout, tol=1e-6):
+    """Bounds and design constraints that hold with equality at the optimum."""
     x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
     names = []
     for j, name in enumerate(problem.parameters):
@@ -404,13 +412,15 @@ def _active(problem, sol, tol=1e-6):
             names.append(f"{name} at its lower bound")
         if problem.upper[j] - x[j] <= tol * span:
             names.append(f"{name} at its upper bound")
-    P, _, _, _ = _samples(problem)
-    n = len(P)
-    g = np.asarray(sol["g"]).ravel()[:6 * n].reshape(2, 3, n)  # (kind, leg, sample), column-major map
-    labels = ("|cos θ2| margin", "|y| margin")
-    for kind in range(2):
-        for k in range(3):
-            hit = np.flatnonzero(g[kind, k] > -tol)
+    g = np.asarray(sol["g"]).ravel()
+    n = len(_samples(problem)[0])
+    start = 0
+    for label, rows, scale in layout:
+        values = g[start:start + rows * n].reshape(n, rows)  # column-major: sample by sample
+        start += rows * n
+        for k in range(rows):
+            hit = np.flatnonzero(values[:, k] > -tol * scale)
             if hit.size:
-                names.append(f"{labels[kind]} of leg {k + 1} at {hit.size} sample(s), first {hit[0]}")
+                who = f" of leg {k + 1}" if rows == 3 else ""
+                names.append(f"{label}{who} at {hit.size} sample(s), first sample {hit[0]}")
     return tuple(names)

@@ -120,3 +120,30 @@ def test_cli_json_and_infeasible_exit(capsys):
 def test_margins_are_validated():
     with pytest.raises(ValueError, match="cos θ2 margin"):
         Margins(cos_theta2=1.5)
+
+
+def _peaks(problem, x):
+    """Largest |τ| and Frobenius condition number along the trajectory at design x (numeric)."""
+    from rrrt_runtime.batch import Batch
+    from rrrt_runtime.dynamics import inverse_dynamics
+    from rrrt_runtime.optimize import condition_function
+
+    geom = problem.geometry(np.atleast_1d(x))
+    robot = problem.robot.with_geometry(L3=tuple(geom[2:5]))
+    traj = problem.trajectories[0]
+    tau = inverse_dynamics(robot, traj).tau
+    kappa2 = Batch(condition_function(), shared=("geom", "branch"))(traj.p, geom, problem.branch)[0]
+    return np.abs(tau).max(), np.sqrt(kappa2.max())
+
+
+def test_torque_and_condition_bounds_hold_at_the_optimum(robot, thesis_problem, thesis_optimum):
+    tau_free, kappa_free = _peaks(thesis_problem, thesis_optimum.x)
+    for margins in (Margins(max_torque=0.9 * tau_free), Margins(max_condition=0.9 * kappa_free)):
+        problem = DesignProblem(robot, (circle(),), margins=margins)
+        result = optimize(problem)
+        tau, kappa = _peaks(problem, result.x)
+        if margins.max_torque is not None:
+            assert tau <= margins.max_torque * (1 + 1e-7)
+        else:
+            assert kappa <= margins.max_condition * (1 + 1e-7)
+        assert result.energy >= thesis_optimum.energy - 1e-9  # a tighter problem cannot do better
