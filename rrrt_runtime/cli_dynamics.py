@@ -129,7 +129,9 @@ def run(args):
                      f"power {v['power'][:, k].min():9.4f} .. {v['power'][:, k].max():9.4f} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]
     lines += [f"  {name:10s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in METRICS]
-    lines += ["", f"Largest passive-joint torque: {passive:.3g} N·m (zero up to round-off)"]
+    relative = passive / max(float(np.max(np.abs(v["tau"]))), 1e-300)
+    lines += ["", f"Largest passive-joint torque: {passive:.3g} N·m ("
+              + ("zero up to round-off)" if relative <= 1e-9 else f"NOT zero: {relative:.2g} of the largest drive torque)")]
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))

@@ -21,7 +21,7 @@ from rrrt_generated import dynamics as gen
 
 from .batch import Batch
 from .errors import UnreachableError
-from .kinematics import inverse_kinematics_batch
+from .kinematics import as_branch, inverse_kinematics_batch
 from .model import leg_geometry
 from .robot import PHI
 
@@ -96,7 +96,11 @@ OUTPUTS = (
     ("F_inertial_base", "inertial forces in the base frame (9x3), N"),
     ("N_inertial_base", "inertial moments in the base frame (9x3), N·m"),
     ("wrench", "force and moment the platform exerts on leg k at its Hooke centre, base frame (3x6)"),
+    ("closure", "|det| of the unit force directions d_k (actuation) and of the Hooke axes u_k "
+                "(constraint) (2): zero at a parallel singularity"),
 )
+#: Below this |det| of unit columns the closed-chain solve is singular: torques are unbounded.
+PARALLEL_SINGULAR_TOL = 1e-6
 
 
 @cache
@@ -124,10 +128,12 @@ def inverse_dynamics_function():
         legs.append((q, qd, qdd, axis, out))
     arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
     # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
-    s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
+    D, U = ca.horzcat(*null), ca.horzcat(*(leg[3] for leg in legs))
+    closure = ca.fabs(ca.vertcat(ca.det(D / ca.repmat(ca.sqrt(ca.sum1(D ** 2)), 3, 1)), ca.det(U)))
+    s = ca.solve(D, force + masses[3] * (gravity - pdd) - sum(particular))
     f = [particular[k] + s[k] * null[k] for k in range(3)]
     # Euler about the platform centre: Σ_k arm_k × f_k + μ_k u_k = 0.
-    mu = ca.solve(ca.horzcat(*(leg[3] for leg in legs)), -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
+    mu = ca.solve(U, -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
     legs = [(q, qd, qdd, axis, out, fk, mu[k]) for k, ((q, qd, qdd, axis, out), fk) in enumerate(zip(legs, f))]
 
     def stack(key):
@@ -146,6 +152,7 @@ def inverse_dynamics_function():
         "F_inertial": stack("F"), "N_inertial": stack("N"),
         "F_inertial_base": stack("F_base"), "N_inertial_base": stack("N_base"),
         "wrench": ca.horzcat(*(ca.vertcat(leg[5], leg[6] * leg[3]) for leg in legs)).T,
+        "closure": closure,
     }
     names = [name for name, _ in OUTPUTS]
     values = ca.substitute([outputs[n] for n in names], [ca.vec(f_sym), mu_sym],
@@ -214,7 +221,7 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
     (5, 3)
     """
     params = parameter_vector(robot)
-    branch = np.asarray(branch, dtype=float)
+    branch = as_branch(branch)
     check_reachable(robot, trajectory, branch)
     outs = _batch()(trajectory.p, trajectory.pd, trajectory.pdd, params, branch, threads=threads)
     values = {}
@@ -222,4 +229,18 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
         if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
             value = value.reshape(value.shape[0], 3, -1, 3)
         values[name] = value
+    check_closure(trajectory, values["closure"])
     return DynamicsResult(robot, trajectory, values)
+
+
+def check_closure(trajectory, closure):
+    """Raise UnreachableError at the first sample near a parallel (actuation or constraint) singularity."""
+    bad = ~(closure >= PARALLEL_SINGULAR_TOL)
+    if bad.any():
+        i, kind = np.argwhere(bad)[0]
+        what = ("actuation singularity: the drives cannot resist some platform force" if kind == 0 else
+                "constraint singularity: the legs cannot stop the platform rotating")
+        raise UnreachableError(
+            f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
+            f"p = {np.round(trajectory.p[i], 9).tolist()} m) is at a parallel {what} "
+            f"(|det| = {closure[i, kind]:.3g} < {PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")

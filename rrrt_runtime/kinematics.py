@@ -127,6 +127,14 @@ class IKBatch:
         return self.reachable.all(axis=1)
 
 
+def as_branch(branch):
+    """A 2x3 array of branch signs (elbow row, wrist row), each +1 or -1."""
+    b = np.asarray(branch, dtype=float)
+    if b.shape != (2, 3) or not np.all(np.abs(b) == 1):
+        raise InputError(f"branch must be 2x3 signs (elbow and wrist of each leg), each +1 or -1, got {b.tolist()}")
+    return b
+
+
 def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads=None):
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
 
@@ -138,7 +146,7 @@ def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
-    branch = np.array([list(elbow), list(wrist)], dtype=float)
+    branch = as_branch([list(elbow), list(wrist)])
     q, status = _ik_batch()(P, robot.geometry.vector(), branch, threads=threads)
     return IKBatch(q, status > 0, status > 1)
 

@@ -21,8 +21,9 @@ import casadi as ca
 import numpy as np
 
 from . import model
+from .kinematics import as_branch
 from .batch import Batch
-from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
+from .dynamics import DEFAULT_BRANCH, PARALLEL_SINGULAR_TOL, inverse_dynamics_function, parameter_vector
 from .energy import DEFAULT_METRIC, METRICS, energies, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 
@@ -84,6 +85,14 @@ class DesignProblem:
                 raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
         if not self.trajectories:
             raise InputError("at least one trajectory is needed")
+        object.__setattr__(self, "branch", as_branch(self.branch))
+        # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
+        smallest = self.robot.geometry.vector()[2:5].copy()
+        for name, lo in zip(self.parameters, self.lower):
+            smallest[[i - 2 for i in PARAMETERS[name] if 2 <= i <= 4]] = lo
+        if not np.all(smallest > self.margins.y):
+            raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
+                             f"the smallest is {smallest.min():g}")
 
     @property
     def start(self):
@@ -104,11 +113,12 @@ class DesignProblem:
 
 @cache
 def torque_function():
-    """(p, pd, pdd, params, branch) -> (tau, power): the part of the dynamics the energies need."""
+    """(p, pd, pdd, params, branch) -> (tau, power, closure): what energies and feasibility need."""
     f = inverse_dynamics_function()
     ins = f.sx_in()
-    tau, power = f.call(ins)[:2]
-    return ca.Function("rrrt_torques", ins, [tau, power], f.name_in(), ["tau", "power"])
+    out = dict(zip(f.name_out(), f.call(ins)))
+    names = ["tau", "power", "closure"]
+    return ca.Function("rrrt_torques", ins, [out[n] for n in names], f.name_in(), names)
 
 
 @cache
@@ -182,25 +192,35 @@ def evaluate(problem, x):
     geom = problem.geometry(x)
     m = problem.margins
     P, PD, PDD, _ = _samples(problem)
-    g = _margin_batch()(P, geom, problem.branch, [m.cos_theta2, m.y])[0]
-    worst = float(np.max(g)) if np.all(np.isfinite(g)) else np.inf
+    checks = [_margin_batch()(P, geom, problem.branch, [m.cos_theta2, m.y])[0]]
     if m.max_condition is not None:
         kappa2 = Batch(condition_function(), shared=("geom", "branch"))(P, geom, problem.branch)[0]
-        worst = max(worst, float(np.max(kappa2 - m.max_condition ** 2)))
+        checks.append(kappa2 - m.max_condition ** 2)
+    worst = _worst(checks)
     if not worst <= FEASIBILITY_TOL:
         return Evaluation(x, False, None, {}, worst)
-    params = parameter_vector(problem.robot, geom)
-    tau, power = _torque_batch()(P, PD, PDD, params, problem.branch)
+    tau, power, closure = _torque_batch()(P, PD, PDD, parameter_vector(problem.robot, geom), problem.branch)
+    # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
+    checks = [PARALLEL_SINGULAR_TOL - closure, np.where(np.isfinite(power), -1.0, np.inf)]
     if m.max_torque is not None:
-        worst = max(worst, float(np.max(tau ** 2 - m.max_torque ** 2)))
-        if not worst <= FEASIBILITY_TOL:
-            return Evaluation(x, False, None, {}, worst)
-    per, start = {}, 0
-    for tr in problem.trajectories:
+        checks.append(tau ** 2 - m.max_torque ** 2)
+    worst = max(worst, _worst(checks))
+    if not worst <= FEASIBILITY_TOL:
+        return Evaluation(x, False, None, {}, worst)
+    per, total, start = {}, 0.0, 0
+    for i, tr in enumerate(problem.trajectories):
         end = start + len(tr.t)
-        per[tr.name] = energies(tr.t, tau[start:end], power[start:end])
+        e = energies(tr.t, tau[start:end], power[start:end])
+        per[tr.name if tr.name not in per else f"{tr.name} ({i + 1})"] = e
+        total += e[problem.metric]
         start = end
-    return Evaluation(x, True, sum(e[problem.metric] for e in per.values()), per, worst)
+    return Evaluation(x, True, total, per, worst)
+
+
+def _worst(arrays):
+    """The largest constraint value; +inf if any is not finite (NaN must not pass as feasible)."""
+    values = np.concatenate([np.ravel(a) for a in arrays])
+    return float(values.max()) if np.all(np.isfinite(values)) else np.inf
 
 
 @dataclass(frozen=True)
@@ -245,7 +265,7 @@ def _drive_terms(problem, x):
     """τ and P (3 x n) over all samples, and the trapezoid weights (1 x n), for symbolic x."""
     P, PD, PDD, w = _samples(problem)
     params = parameter_vector(problem.robot, problem.geometry(x))
-    tau, power = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
+    tau, power, _ = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
     return tau, power, ca.DM(w).T
 
 
@@ -316,8 +336,8 @@ def _slack_start(metric, power):
     return np.zeros(0)
 
 
-def default_starts(problem, samples=11, keep=1, progress=None):
-    """Start designs for IPOPT: the best feasible points of a coarse scan of the box.
+def default_starts(problem, samples=11, progress=None):
+    """Start designs for IPOPT: the feasible points of a coarse scan of the box, best first.
 
     One parameter: `samples` evenly spaced values (the thesis's own 0.1 m grid over [0.5, 1.5]
     by default); several: a seeded Latin-hypercube sample of `samples` × n points. Energy
@@ -342,7 +362,7 @@ def default_starts(problem, samples=11, keep=1, progress=None):
         if progress:
             progress(i + 1, len(candidates), f"scan {np.round(c, 6).tolist()}")
     scored.sort(key=lambda t: t[:2])
-    return [c for _, _, c in scored[:keep]]
+    return [c for _, _, c in scored]
 
 
 def optimize(problem, starts=None, progress=None, tol=1e-10):
@@ -358,12 +378,14 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
     })
+    # From a scan: the best start (two for several parameters), and further ones only if those fail.
+    enough = (1 if len(problem.parameters) == 1 else 2) if starts is None else None
     starts = default_starts(problem, progress=progress) if starts is None else [
         np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    best = _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress)
+    best = _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress, enough)
     if best is None and infeasible_scan:
         raise UnreachableError(
             f"no design in the scan of {', '.join(problem.parameters)} over "
@@ -382,10 +404,15 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
                               stats["return_status"])
 
 
-def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress):
-    """IPOPT from every start; the feasible converged solution of least exact energy, or None."""
+def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress, enough=None):
+    """IPOPT from the starts in turn; the feasible converged solution of least exact energy, or None.
+
+    With `enough`, stop once that many starts have been tried and one of them succeeded.
+    """
     best = None
     for i, x0 in enumerate(starts):
+        if enough is not None and i >= enough and best is not None:
+            break
         with np.errstate(all="ignore"):
             s0 = _slack_start(problem.metric, power_fn(x0))
         if not np.all(np.isfinite(s0)):
