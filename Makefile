@@ -19,7 +19,7 @@ derive: $(STAMP)
 	$(DERIVE_ENV) $(BIN)/python -m derive generated
 
 demo: $(STAMP)
-	$(BIN)/rrrt demo --plot out/figures
+	$(BIN)/rrrt demo --plot out/figures --force
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -70,6 +70,8 @@ def jsonable(obj):
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
+        if obj.dtype.kind == "f" and np.all(np.isfinite(obj)):
+            return obj.tolist()  # the common case, without a Python-level walk
         return jsonable(obj.tolist())
     if isinstance(obj, (bool, np.bool_)):
         return bool(obj)
@@ -85,6 +87,8 @@ def jsonable(obj):
 def refuse_overwrite(path, force):
     """Raise InputError if `path` exists and --force was not given (for commands that write files)."""
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a directory; expected a file name")
     if path.exists() and not force:
         raise InputError(f"{path} exists; not overwriting it (use --force to replace it)")
     return path
@@ -275,6 +279,11 @@ def run_fk(args):
     else:
         guess = kin.default_guess(robot) if args.guess is None else np.array(args.guess)
         solutions = [kin.forward_kinematics(robot, theta, guess=guess)]
+    singular = [_fk_singular(robot, s.p) for s in solutions]
+    if any(singular):
+        warn("solution(s) " + ", ".join(str(i + 1) for i, s in enumerate(singular) if s)
+             + " lie at a singular pose: the FK is ill-conditioned there and the position accurate only to "
+               "about the square root of the solver's tolerance")
     rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
             for i, s in enumerate(solutions)]
     start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)}"
@@ -288,8 +297,19 @@ def run_fk(args):
             "guess": None if guess is None else guess.tolist(),
             "solutions": [s.p.tolist() for s in solutions],
             "residuals": [s.residual for s in solutions],
+            "singular": singular,
             "iterations": [s.iterations for s in solutions]}
     return Result(data, text)
+
+
+def _fk_singular(robot, p):
+    """Whether an FK solution is a singular pose of the thesis's branches (IK or Jacobian)."""
+    from . import kinematics as kin
+
+    try:
+        return bool(kin.inverse_kinematics(robot, p).singular or kin.jacobian(robot, p).singular)
+    except RRRTError:  # another branch combination reaches it; the Jacobian check does not apply
+        return False
 
 
 # --- demo -------------------------------------------------------------------------------------------
@@ -299,9 +319,10 @@ def _add_demo(subparsers):
         "demo", help="the thesis's examples recomputed from the model, beside the thesis's numbers",
         description="Print the report: each section recomputes the thesis's examples and compares them "
                     "with the thesis's printed numbers, naming its errata. With --plot DIR, sections that "
-                    "draw figures write them into DIR (created if needed; only files rrrt names are "
-                    "replaced).")
+                    "draw figures write them into DIR (created if needed); figures already there are "
+                    "replaced only with --force.")
     p.add_argument("--plot", metavar="DIR", type=Path, help="directory for the figures")
+    p.add_argument("--force", action="store_true", help="replace figures that already exist in DIR")
     add_common_options(p)
     p.set_defaults(handler=run_demo)
 
@@ -309,7 +330,7 @@ def _add_demo(subparsers):
 def run_demo(args):
     from .report import build_report, render_text
 
-    report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"))
+    report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"), force=args.force)
     text = render_text(report)
     if report.figures:
         text += "\nFigures written:\n" + "\n".join(f"  {p}" for p in report.figures) + "\n"
@@ -359,6 +380,10 @@ def main(argv=None):
         result = args.handler(args)
     except RRRTError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr, flush=True)
+        return 2
+    except OverflowError as exc:  # a value beyond double precision that no check caught earlier
+        print(f"{PROG}: error: a number is too large to compute with ({exc}); use smaller inputs",
+              file=sys.stderr, flush=True)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)

@@ -9,14 +9,7 @@ from .cli import Result, add_common_options, finite_float, progress, refuse_over
 from .errors import InputError
 
 TRAJECTORIES = ("circle", "pick-and-place")
-
-
-def positive_int(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise InputError(f"expected a whole number of samples, got {text!r}") from None
-    return value
+MAX_SAMPLES = 1_000_000
 
 
 def add_trajectory_options(parser, multiple=False):
@@ -57,6 +50,8 @@ def trajectories_from_args(args):
     if files and not names and args.samples is not None:
         raise InputError("--samples applies to planned trajectories; a file's samples are its rows")
     samples = 201 if args.samples is None else args.samples
+    if samples > MAX_SAMPLES:
+        raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), got {samples}")
     if not names and not files:
         names = ["circle"]
     out = []
@@ -90,21 +85,21 @@ def run(args):
     from .dynamics import OUTPUTS, inverse_dynamics
     from .energy import METRICS, UNITS
 
+    from .plots import dynamics_figure_names, dynamics_figures, figure_paths
+
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
+    # Every output file is checked before any work, so a refusal leaves nothing half-written.
+    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
+    figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     result = inverse_dynamics(robot, traj)
     energies = result.energies()
     written = []
-    if args.csv is not None:
-        written.append(write_csv(result, refuse_overwrite(args.csv, args.force)))
-    if args.plot is not None:
-        from .plots import dynamics_figures
-
-        if args.plot.exists() and not args.plot.is_dir():
-            raise InputError(f"--plot {args.plot}: exists and is not a directory")
-        args.plot.mkdir(parents=True, exist_ok=True)
+    if csv is not None:
+        written.append(write_csv(result, csv))
+    if figures is not None:
         progress(f"dynamics: writing figures into {args.plot}")
-        written += dynamics_figures(result, lambda name: refuse_overwrite(args.plot / name, args.force))
+        written += dynamics_figures(result, figures.__getitem__)
     v = result.values
     passive = float(np.max(np.abs(v["tau_joint"][:, :, 1:])))
     data = {

@@ -4,7 +4,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
+from .cli import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
 from .cli_dynamics import add_trajectory_options, trajectories_from_args
 from .errors import InputError
 
@@ -70,32 +70,32 @@ def run(args):
     from .energy import UNITS
     from .optimize import grid_search, optimize
 
+    from .plots import ENERGY_FIGURE, figure_paths
+
     problem = problem_from_args(args)
     single = len(problem.parameters) == 1
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
-    figure = None if args.plot is None else refuse_overwrite(args.plot / "fig3-11_energy.png", args.force)
+    values = _grid_values(problem, args.grid_step) if single else None
+    figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
 
     def report(done, total, message):
         progress(f"optimize: [{done}/{total}] {message}")
 
-    result = optimize(problem, progress=report)
-    grid, grid_seconds = [], None
+    grid, grid_seconds, starts = [], None, None
     if single:
-        if not args.grid_step > 0:
-            raise InputError(f"--grid-step must be > 0, got {args.grid_step}")
-        lo, hi = problem.lower[0], problem.upper[0]
-        values = np.linspace(lo, hi, int(round((hi - lo) / args.grid_step)) + 1)
+        # The grid comes first: its best feasible point also starts IPOPT (a global start in 1-D).
         begin = time.perf_counter()
-        grid = grid_search(problem, values, progress=lambda d, n, m: report(d, n, f"grid {m}") if d % 10 == 0 or d == n else None)
+        grid = grid_search(problem, values,
+                           progress=lambda d, n, m: report(d, n, f"grid {m}") if d % 10 == 0 or d == n else None)
         grid_seconds = time.perf_counter() - begin
+        feasible = sorted((g for g in grid if g.feasible), key=lambda g: g.energy)
+        starts = [[g.value] for g in feasible[:2]] or None
+    result = optimize(problem, starts=starts, progress=report)
     written = []
     if figure is not None:
         from .plots import energy_figure
 
-        if args.plot.exists() and not args.plot.is_dir():
-            raise InputError(f"--plot {args.plot}: exists and is not a directory")
-        args.plot.mkdir(parents=True, exist_ok=True)
         claim = THESIS_L3 if problem.parameters[0] == "L3" else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
                                      UNITS[problem.metric], figure, claim))
@@ -143,9 +143,27 @@ def run(args):
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
             lines.append(f"The thesis claims L3 = {THESIS_L3} m, from a program with placeholder torques (spec §7).")
+    if problem.metric == "net":
+        lines += ["", "Note: the net work over a closed cycle is zero for every design (no friction), so this "
+                  "metric cannot rank designs on closed trajectories; its optimum is round-off."]
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
+
+
+#: A grid search evaluates the whole trajectory per value: beyond this it is the wrong tool.
+MAX_GRID_POINTS = 100_001
+
+
+def _grid_values(problem, step):
+    lo, hi = problem.lower[0], problem.upper[0]
+    if not 0 < step <= hi - lo:
+        raise InputError(f"--grid-step must be > 0 and at most the range {hi - lo:g}, got {step:g}")
+    n = int(round((hi - lo) / step)) + 1
+    if n > MAX_GRID_POINTS:
+        raise InputError(f"--grid-step {step:g} over [{lo:g}, {hi:g}] needs {n} grid values; at most "
+                         f"{MAX_GRID_POINTS} are allowed (IPOPT finds the optimum itself)")
+    return np.linspace(lo, hi, n)
 
 
 def evaluate_per_trajectory(problem, x):

@@ -20,7 +20,7 @@ import numpy as np
 from rrrt_generated import dynamics as gen
 
 from .batch import Batch
-from .errors import UnreachableError
+from .errors import InputError, UnreachableError
 from .kinematics import as_branch, inverse_kinematics_batch
 from .model import leg_geometry
 from .robot import PHI
@@ -230,7 +230,20 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
             value = value.reshape(value.shape[0], 3, -1, 3)
         values[name] = value
     check_closure(trajectory, values["closure"])
+    check_finite(trajectory, values)
     return DynamicsResult(robot, trajectory, values)
+
+
+def check_finite(trajectory, values):
+    """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
+    bad = np.zeros(len(trajectory.t), dtype=bool)
+    for value in values.values():
+        bad |= ~np.isfinite(value.reshape(len(bad), -1)).all(axis=1)
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise InputError(f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s): the "
+                         "dynamics overflows double precision; check the magnitudes of the trajectory and "
+                         "of the robot's masses, inertias and gravity")
 
 
 def check_closure(trajectory, closure):

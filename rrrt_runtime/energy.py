@@ -6,11 +6,11 @@ Over a closed frictionless cycle the net work is zero, so it cannot be minimised
 import numpy as np
 
 METRICS = {
-    "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate, J",
-    "net": "Σ_k ∫ P_k dt: signed work, J (zero over a closed cycle)",
-    "absolute": "Σ_k ∫ |P_k| dt: J",
-    "bus": "∫ max(Σ_k P_k, 0) dt: drives sharing a DC bus, J",
-    "quadratic": "Σ_k ∫ τ_k² dt: copper-loss proxy, N²·m²·s",
+    "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
+    "net": "Σ_k ∫ P_k dt: signed work (zero over a closed cycle)",
+    "absolute": "Σ_k ∫ |P_k| dt: energy through the drives, both ways",
+    "bus": "∫ max(Σ_k P_k, 0) dt: drives sharing a DC bus",
+    "quadratic": "Σ_k ∫ τ_k² dt: copper-loss proxy",
 }
 UNITS = {"positive": "J", "net": "J", "absolute": "J", "bus": "J", "quadratic": "N²·m²·s"}
 DEFAULT_METRIC = "positive"

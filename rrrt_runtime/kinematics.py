@@ -75,8 +75,8 @@ def _why_unreachable(robot, p, k, s3, c2, wrist):
     g = robot.geometry
     y = s3 * g.L3[k]
     if abs(s3) > 1 + REACH_TOL:
-        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {abs(y):.6g} "
-                f"exceeds L3 = {g.L3[k]:.6g}")
+        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {abs(y):.12g} "
+                f"exceeds L3 = {g.L3[k]:.12g}")
     side = "too far from" if c2 > 1 else "too close to"
     return (f"leg {k + 1} cannot reach p = {p.tolist()} (wrist {'+' if wrist > 0 else '-'}): the platform "
             f"joint is {side} the base joint (cos θ2 = {c2:.6g}, outside [-1, 1])")

@@ -43,6 +43,16 @@ class Margins:
     max_torque: float | None = None  # N·m, per drive and sample
     max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
 
+    def describe(self):
+        """The constraints in words, for messages."""
+        parts = [f"reachable with |cos θ2| ≤ {1 - self.cos_theta2:g} and |y_k| ≤ L3 − {self.y:g}"]
+        if self.max_torque is not None:
+            parts.append(f"|τ| ≤ {self.max_torque:g} N·m")
+        if self.max_condition is not None:
+            parts.append(f"Frobenius condition number ≤ {self.max_condition:g}")
+        parts.append("clear of parallel singularities")
+        return "; ".join(parts)
+
     def __post_init__(self):
         if not 0 <= self.cos_theta2 < 1:
             raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
@@ -377,6 +387,8 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
+        # IPOPT backs off from trial points where the model is undefined; that is not news.
+        "show_eval_warnings": False,
     })
     # From a scan: the best start (two for several parameters), and further ones only if those fail.
     enough = (1 if len(problem.parameters) == 1 else 2) if starts is None else None
@@ -389,8 +401,8 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     if best is None and infeasible_scan:
         raise UnreachableError(
             f"no design in the scan of {', '.join(problem.parameters)} over "
-            f"{[list(b) for b in zip(problem.lower, problem.upper)]} reaches every sample of the trajectory "
-            f"with the margins (|cos θ2| ≤ {1 - problem.margins.cos_theta2:g}, |y| ≤ L3 − {problem.margins.y:g})"
+            f"{[list(b) for b in zip(problem.lower, problem.upper)]} meets every constraint on every sample: "
+            f"{problem.margins.describe()}"
         )
     if best is None:
         raise ConvergenceError(

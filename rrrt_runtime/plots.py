@@ -1,9 +1,34 @@
 """Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
 from pathlib import Path
 
+from .errors import InputError
+
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
 POWER_FIGURES = ("3-7", "3-8", "3-9")
+ENERGY_FIGURE = "fig3-11_energy.png"
+
+
+def dynamics_figure_names():
+    return [f"fig{figs[k]}_{quantity}_leg{k + 1}.png" for k in range(3)
+            for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+
+
+def figure_paths(directory, names, force):
+    """Paths for `names` in --plot DIR, checked before anything is drawn: DIR is created if
+    missing, and an existing file is replaced only with --force."""
+    directory = Path(directory)
+    if directory.exists() and not directory.is_dir():
+        raise InputError(f"--plot {directory}: exists and is not a directory; expected a directory")
+    paths = [directory / name for name in names]
+    existing = [str(p) for p in paths if p.exists()]
+    if existing and not force:
+        raise InputError(f"{', '.join(existing)} exist(s); not overwriting (use --force to replace them)")
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--plot {directory}: cannot create the directory: {exc.strerror}") from None
+    return dict(zip(names, paths))
 
 
 def _pyplot():
@@ -16,7 +41,7 @@ def _pyplot():
 
 
 def dynamics_figures(result, directory):
-    """Torque and power of each leg against time; returns the paths, one per figure.
+    """Torque and power of each leg against time (names: dynamics_figure_names); returns the paths.
 
     `directory` is a callable name -> Path (so the caller decides about overwriting).
     """

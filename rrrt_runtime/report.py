@@ -4,8 +4,9 @@ A section is a function `section(ctx) -> Section` (or a plain `str`, which becom
 section with no data). It computes from the runtime, compares with the thesis's printed claims
 (`presets/thesis-examples.toml` for kinematics) and returns text; it may also draw figures, by
 asking `ctx.figures.path("name.png")` for where to write each one (only when `ctx.figures.enabled`:
-`--plot DIR` was given). The directory is created only when a section writes into it, and only
-files a section names are replaced. `ctx.progress(msg)` reports long work (on stderr at the CLI).
+`--plot DIR` was given). Figure names are declared in plots.py, so that every one is checked
+(not overwritten without --force) before any section runs. `ctx.progress(msg)` reports long work
+(on stderr at the CLI).
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
 append `("name", function)` to SECTIONS (or call `register_section`). Keep imports of heavy modules
@@ -45,12 +46,13 @@ class Section:
 class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
-    def __init__(self, path=None):
+    def __init__(self, path=None, force=False):
+        from .plots import ENERGY_FIGURE, dynamics_figure_names, figure_paths
+
         self.root = None if path is None else Path(path)
         self.written = []  # paths handed out, in order
-        if self.root is not None and self.root.exists() and not self.root.is_dir():
-            raise InputError(f"--plot {self.root}: exists and is not a directory; expected a directory "
-                             "(it is created if missing)")
+        # Every figure the report may draw is checked before any work starts.
+        self._paths = {} if path is None else figure_paths(path, dynamics_figure_names() + [ENERGY_FIGURE], force)
 
     @property
     def enabled(self):
@@ -60,15 +62,10 @@ class FigureDir:
         """Path for the figure file `name` (a plain file name such as 'ik-workspace.png')."""
         if self.root is None:
             raise InputError("no --plot directory was given; check figures.enabled before drawing")
-        if Path(name).name != name or name in ("", ".", ".."):
-            raise InputError(f"figure name must be a plain file name, got {name!r}")
-        try:
-            self.root.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            raise InputError(f"--plot {self.root}: cannot create the directory: {exc.strerror}") from None
-        target = self.root / name
-        self.written.append(target)
-        return target
+        if name not in self._paths:
+            raise ValueError(f"figure {name!r} is not among the names plots.py declares")
+        self.written.append(self._paths[name])
+        return self._paths[name]
 
 
 @dataclass
@@ -88,9 +85,9 @@ class Report:
                 "figures": [str(p) for p in self.figures]}
 
 
-def build_report(plot_dir=None, progress=None, only=None):
+def build_report(plot_dir=None, progress=None, only=None, force=False):
     """Run every section (or those named in `only`) and collect their text, data and figures."""
-    ctx = ReportContext(FigureDir(plot_dir), progress or (lambda message: None))
+    ctx = ReportContext(FigureDir(plot_dir, force), progress or (lambda message: None))
     chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
     sections = []
     for i, (name, function) in enumerate(chosen, 1):
@@ -546,11 +543,11 @@ def optimisation_section(ctx):
             "two_parameters": {"L1": float(multi.x[0]), "L3": float(multi.x[1]), "energy": multi.energy}}
     if ctx.figures.enabled:
         from .energy import UNITS
-        from .plots import energy_figure
+        from .plots import ENERGY_FIGURE, energy_figure
 
         fine = grid_search(problem, np.linspace(0.5, 1.5, 201))
         energy_figure(fine, (result.x[0], result.energy), "L3", problem.metric, UNITS[problem.metric],
-                      ctx.figures.path("fig3-11_energy.png"), THESIS_L3)
+                      ctx.figures.path(ENERGY_FIGURE), THESIS_L3)
     return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
 
 

@@ -37,6 +37,8 @@ from .errors import InputError
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 LINKS = ("link1", "link2", "link3")
 PRESETS = ("thesis-kinematics", "thesis-dynamics")
+#: Larger magnitudes overflow squared lengths and products of the model in double precision.
+MAX_MAGNITUDE = 1e100
 
 _SCHEMA = {
     "geometry": ("L1", "L2", "L3", "R", "r"),
@@ -141,8 +143,8 @@ class Robot:
 
 def _require_positive(name, value):
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (
-            math.isfinite(value) and value > 0):
-        raise InputError(f"{name} must be a finite length > 0, got {value!r}")
+            math.isfinite(float(value)) and 0 < float(value) <= MAX_MAGNITUDE):
+        raise InputError(f"{name} must be a finite length > 0 (and at most {MAX_MAGNITUDE:g}), got {value!r}")
     return float(value)
 
 
@@ -163,9 +165,13 @@ def _check_inertia(name, I):
 def _number(where, value):
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise InputError(f"{where} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise InputError(f"{where} must be finite, got {value!r}")
-    return float(value)
+    try:
+        value = float(value)
+    except OverflowError:
+        raise InputError(f"{where} is too large for a double, got an integer of {len(str(value))} digits") from None
+    if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
+        raise InputError(f"{where} must be finite and at most {MAX_MAGNITUDE:g} in size, got {value!r}")
+    return value
 
 
 def _vector(where, value, n=3):
@@ -249,8 +255,10 @@ def load_robot(path):
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
     path = Path(path)
+    if path.exists() and not path.is_file():
+        raise InputError(f"robot file {path} is not a regular file; expected a TOML file")
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
         raise InputError(f"cannot read robot file {path}: {exc.strerror}") from None
     except UnicodeDecodeError:

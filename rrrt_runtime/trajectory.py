@@ -272,6 +272,8 @@ def from_csv(path):
     >>> tr = from_csv("circle.csv")  # doctest: +SKIP
     """
     where = os.fspath(path)
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise InputError(f"{where}: not a regular file; expected a trajectory CSV with header '{HEADER}'")
     try:
         with open(path, encoding="utf-8-sig") as f:
             lines = [line.rstrip("\r\n") for line in f]

@@ -263,7 +263,7 @@ def test_fk_guess_and_all_are_mutually_exclusive():
 
 def test_fk_default_guess_and_human_output():
     code, out, err = run("fk", 90, 90, 90)
-    assert code == 0 and err == ""
+    assert code == 0 and "singular pose" in err  # (0, 0, 495): every leg stretched
     row = next(line.split() for line in out.splitlines() if line.startswith("1 "))
     np.testing.assert_allclose([float(v) for v in row[1:4]], [0, 0, 495], atol=1e-4)
 

@@ -101,7 +101,7 @@ def test_several_parameters_and_trajectories(robot):
 
 
 def test_a_range_that_cannot_reach_the_trajectory_fails_clearly(robot):
-    with pytest.raises(UnreachableError, match="reaches every sample"):
+    with pytest.raises(UnreachableError, match="meets every constraint"):
         optimize(DesignProblem(robot, (circle(),), lower=(0.5,), upper=(0.55,)))
 
 
@@ -114,7 +114,7 @@ def test_cli_json_and_infeasible_exit(capsys):
     assert all((g["energy"] is None) == (not g["feasible"]) for g in data["grid"])
     assert main(["optimize", "--lower", "0.5", "--upper", "0.55"]) == 2
     err = capsys.readouterr().err
-    assert "reaches every sample" in err and "Traceback" not in err
+    assert "meets every constraint" in err and "Traceback" not in err
 
 
 def test_margins_are_validated():
