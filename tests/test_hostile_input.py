@@ -1,0 +1,83 @@
+"""Input a careless or hostile user gives: each gets a clear error, never a traceback or a wrong answer."""
+import numpy as np
+import pytest
+
+from rrrt_runtime import InputError, UnreachableError, preset
+from rrrt_runtime.dynamics import inverse_dynamics
+from rrrt_runtime.optimize import DesignProblem, Margins, evaluate
+from rrrt_runtime.trajectory import Trajectory, circle, pick_and_place
+from test_cli import assert_user_error, run
+
+VALID = "[geometry]\nL1 = 0.4\nL2 = 0.1\nL3 = 0.8\nR = 0.4\nr = 0.1\n"
+
+
+def still(p):
+    return Trajectory("still", [0.0, 1.0], [p, p], np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+def test_parallel_singularity_is_refused_not_computed():
+    # The three legs' force directions are coplanar here (found by searching det D = 0).
+    with pytest.raises(UnreachableError, match="parallel actuation singularity"):
+        inverse_dynamics(preset("thesis-dynamics"), still([-0.53422989, -0.5923891, 0.42069547]))
+
+
+def test_trajectories_with_the_same_name_all_count():
+    robot = preset("thesis-dynamics")
+    one = evaluate(DesignProblem(robot, (circle(),)), [0.8])
+    both = evaluate(DesignProblem(robot, (circle(), circle())), [0.8])
+    assert both.energy == pytest.approx(2 * one.energy) and len(both.per_trajectory) == 2
+    mixed = evaluate(DesignProblem(robot, (circle(), pick_and_place())), [0.8])
+    assert mixed.energy == pytest.approx(sum(e["positive"] for e in mixed.per_trajectory.values()))
+
+
+def test_y_margin_must_stay_below_every_L3():
+    with pytest.raises(InputError, match="y margin"):
+        DesignProblem(preset("thesis-dynamics"), (circle(),), margins=Margins(y=0.6))
+
+
+def test_branch_signs_are_validated():
+    with pytest.raises(InputError, match="branch"):
+        inverse_dynamics(preset("thesis-dynamics"), circle(samples=3), branch=[[1, 0, 1], [1, 1, 1]])
+
+
+def test_demo_does_not_overwrite_figures_without_force(tmp_path):
+    mine = tmp_path / "fig3-4_torque_leg1.png"
+    mine.write_text("my own file\n")
+    assert_user_error(*run("demo", "--plot", tmp_path), "--force")
+    assert mine.read_text() == "my own file\n"
+
+
+def test_dynamics_checks_every_output_before_writing(tmp_path):
+    (tmp_path / "fig3-7_power_leg1.png").write_text("mine\n")
+    csv = tmp_path / "new.csv"
+    assert_user_error(*run("dynamics", "--samples", "5", "--plot", tmp_path, "--csv", csv), "--force")
+    assert not csv.exists() and not (tmp_path / "fig3-4_torque_leg1.png").exists()
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (VALID.replace("L1 = 0.4", "L1 = " + "9" * 400), "too large"),
+    (VALID.replace("L1 = 0.4", "L1 = 1e300"), "at most"),
+    (VALID + "[masses]\nlink1 = 2.0\nlink2 = 0.5\nlink3 = 2.0\nplatform = 1e200\n", "at most"),
+])
+def test_absurd_magnitudes_in_robot_files(tmp_path, text, fragment):
+    path = tmp_path / "robot.toml"
+    path.write_text(text)
+    assert_user_error(*run("ik", 0, 0, 1, "--robot", path), fragment)
+
+
+def test_files_that_are_not_regular_files(tmp_path):
+    assert_user_error(*run("ik", 0, 0, 1, "--robot", "/dev/zero"), "not a regular file")
+    assert_user_error(*run("dynamics", "--trajectory-file", tmp_path), "not a regular file")
+
+
+@pytest.mark.parametrize("step", ["0", "-0.1", "5", "1e-9"])
+def test_grid_steps_outside_reason_are_refused_before_work(step):
+    assert_user_error(*run("optimize", "--grid-step", step), "--grid-step")
+
+
+def test_samples_are_bounded():
+    assert_user_error(*run("dynamics", "--samples", "100000000"), "at most")
+
+
+def test_overflowing_trajectory_is_an_error():
+    assert_user_error(*run("dynamics", "--omega", "1e200", "--samples", "3"))
