@@ -10,8 +10,8 @@ links L1, L2, L3; bodies 4 (Hooke cross) and 5 are massless; frame 5's origin is
 import sympy as sp
 
 from .codegen import FunctionSpec
-from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, q, r, rot_z
-from .kinematics import closed_form_orientation, leg_coordinates, wrap
+from .dh import L1, L2, L3, LEG_GEOMETRY, a_matrices, frames_in_leg, p, phi, q, rot_z
+from .kinematics import closed_form_orientation, ik_terms, leg_coordinates, plain_sqrt, raw_angles, wrap
 
 qd = sp.Matrix(sp.symbols("dtheta1:6", real=True))
 qdd = sp.Matrix(sp.symbols("ddtheta1:6", real=True))
@@ -62,14 +62,7 @@ def joint_motion():
     The Hooke centre h(θ1, θ2, θ3) moves with the platform, so J θ̇ = Rz(−φ) ṗ and
     J θ̈ = Rz(−φ) p̈ − J̇ θ̇ with J = ∂h/∂θ; θ4 = −θ3 and θ5 = −π − θ1 − θ2 give the rest.
     """
-    x, y, z = leg_coordinates(p)
-    s3 = y / L3
-    c3 = wrist * sp.sqrt(1 - s3**2)
-    b = L2 + L3 * c3
-    c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
-    s2 = elbow * sp.sqrt(1 - c2**2)
-    u, v = b * s2, L1 + b * c2
-    theta = sp.Matrix([sp.atan2(z * v - x * u, x * v + z * u), sp.atan2(s2, c2), sp.atan2(s3, c3)])
+    theta = sp.Matrix(raw_angles(ik_terms(*leg_coordinates(p), plain_sqrt)))  # the proved closed form
 
     t = sp.Matrix(sp.symbols("t1:4", real=True))  # stand-ins for θ1..θ3 while differentiating
     td = sp.Matrix(sp.symbols("td1:4", real=True))
@@ -77,7 +70,7 @@ def joint_motion():
     J = h.jacobian(t)
     Jdot_td = (J * td).jacobian(t) * td  # J̇ θ̇
     rot = rot_z(-phi)[:3, :3]
-    # J is 2R-planar in (θ1, θ2) plus θ3 alone: its determinant is L1 b L3 sin θ2 cos θ3.
+    # J is 2R-planar in (θ1, θ2) plus θ3 alone: det J = −L1 b L3 sin θ2 cos θ3.
     Jinv = sp.simplify(J.inv())
     vel = Jinv * (rot * pd)
     acc = Jinv * (rot * pdd - Jdot_td.subs(dict(zip(td, vel))))
@@ -135,6 +128,11 @@ def newton_euler(a_mats):
     f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
     n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
     hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
+    # The runtime's closed-chain solve relies on this moment doing no work at joints 2 and 3.
+    closure = closed_form_orientation()
+    for j in (1, 2):
+        if sp.simplify(hooke_axis.dot(frame_rot[j][:, 2]).subs(closure)) != 0:
+            raise AssertionError(f"z4 × z5 is not perpendicular to z{j + 1}")
     return {
         "tau": tau,
         "f": sp.Matrix.hstack(*f_out), "n": sp.Matrix.hstack(*n_out),

@@ -1,7 +1,7 @@
 """Kinematics of one leg: chain, closed-form IK (proved against the chain), FK constraint, Jacobians.
 
-Every identity used by the generated code is checked here symbolically; `make derive` stops with
-an error if one fails.
+The identities behind the generated IK and FK are checked here symbolically, on the expressions
+that are emitted; `make derive` stops with an error if one fails.
 """
 import sympy as sp
 
@@ -38,65 +38,87 @@ def chain_position(chain):
     return sp.Matrix([pos[0] - R + r, pos[1], pos[2]])
 
 
-def prove_position(local):
-    """The closed form closes the chain: local position == (x_k, y_k, z) identically.
+def clamped_sqrt(value, name):
+    """√max(0, value): the stretched pose (|cos θ2| = 1) still gives its solution."""
+    return sp.sqrt(sp.Max(0, value))
 
-    θ1 = atan2(z v − x u, x v + z u) with u = b sin θ2, v = L1 + b cos θ2 (the difference
-    atan2(z, x) − atan2(u, v) in one atan2), so cos θ1 = (x v + z u)/(ρ σ) and
-    sin θ1 = (z v − x u)/(ρ σ) with ρ² = x² + z², σ² = u² + v². The cos θ2 equation makes σ = ρ.
+
+def plain_sqrt(value, name):
+    """√value, for derivatives inside the workspace, where the clamp is inactive."""
+    return sp.sqrt(value)
+
+
+def ik_terms(x, y, z, root):
+    """Intermediate terms of the closed form (spec §3) in leg coordinates (x_k, y_k, z).
+
+    `root(value, name)` supplies the two square roots, so that the proof can use symbols C3, S2
+    with C3² = 1 − sin²θ3 and S2² = 1 − cos²θ2 on exactly the expressions that are emitted.
+    θ1 = atan2(Y, X) is atan2(z, x) − atan2(b sin θ2, L1 + b cos θ2) in one atan2.
     """
-    x, z, b, rho = sp.symbols("x z b rho", real=True)
-    S = sp.Symbol("S", real=True)  # |sin θ2|
+    s3 = y / L3
+    c3 = wrist * root(1 - s3**2, "C3")
+    b = L2 + L3 * c3
     c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
-    s2 = elbow * S
+    s2 = elbow * root(1 - c2**2, "S2")
     u, v = b * s2, L1 + b * c2
-    relations = {S**2: 1 - c2**2, elbow**2: 1}
+    return {"s3": s3, "c3": c3, "b": b, "c2": c2, "s2": s2, "Y": z * v - x * u, "X": x * v + z * u}
+
+
+def raw_angles(terms):
+    """θ1, θ2, θ3 from the terms, each from one atan2 (in [−π, π])."""
+    return (sp.atan2(terms["Y"], terms["X"]), sp.atan2(terms["s2"], terms["c2"]),
+            sp.atan2(terms["s3"], terms["c3"]))
+
+
+def prove_closed_form(chain):
+    """The emitted closed form closes the chain identically, wherever the pose is reachable.
+
+    With C3, S2 the square roots (C3² = 1 − s3², S2² = 1 − c2², elbow² = wrist² = 1):
+    (c3, s3) and (c2, s2) are unit vectors, so atan2 gives angles with exactly these cosines and
+    sines; X² + Y² = (x² + z²)² (Lagrange's identity and the cos θ2 equation), so cos θ1 =
+    X/(x² + z²) and sin θ1 = Y/(x² + z²). Substituted into the chain's position (with θ4 = −θ3,
+    θ5 = −π − θ1 − θ2) they give (x_k, y_k, z) identically. Domain: x² + z² > 0, b ≠ 0 and the
+    radicands ≥ 0 (the runtime reports the rest as unreachable).
+    """
+    x, y, z, C3, S2 = sp.symbols("x y z C3 S2", real=True)
+    t = ik_terms(x, y, z, lambda value, name: {"C3": C3, "S2": S2}[name])
+    rules = ((S2, 1 - t["c2"] ** 2), (C3, 1 - t["s3"] ** 2), (elbow, 1), (wrist, 1))  # symbol² = value
 
     def reduce(expr):
-        expr = sp.expand(expr)
-        for _ in range(4):  # powers of S and elbow up to 4 appear
-            expr = sp.expand(expr.subs({S**4: (1 - c2**2) ** 2, elbow**4: 1}).subs(relations))
-        return sp.simplify(expr)
+        """expr with every power of a rule's symbol in its numerator brought to 0 or 1; then 0 or not."""
+        for _ in range(4):  # S2² brings in C3 (through b); a few rounds bring every power to 0 or 1
+            for sym, square in rules:
+                num, den = sp.fraction(sp.together(expr))
+                poly = sp.Poly(sp.expand(num), sym)
+                expr = sum(c * square ** (k // 2) * sym ** (k % 2) for (k,), c in poly.terms()) / den
+        return sp.simplify(sp.fraction(sp.together(expr))[0])
 
-    if reduce(u**2 + v**2 - (x**2 + z**2)) != 0:
-        raise AssertionError("sigma != rho: the cos θ2 equation is wrong")
-    c1 = (x * v + z * u) / rho**2
-    s1 = (z * v - x * u) / rho**2
-    c12, s12 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
-    th2, th3 = sp.symbols("theta2 theta3", real=True)
-    bsym = L2 + L3 * sp.cos(th3)
-    expected = (x, z)
-    got = (local[0], local[2])
-    for g, e in zip(got, expected):
-        g = g.subs({sp.cos(q[0] + q[1]): c12, sp.sin(q[0] + q[1]): s12})
-        g = sp.expand_trig(g).subs({sp.cos(q[0]): c1, sp.sin(q[0]): c1 * 0 + s1})
-        g = g.subs(bsym.subs(th3, q[2]), b).subs(sp.cos(q[2]), (b - L2) / L3)
-        residual = reduce(sp.expand(g - e) * rho**2)
-        residual = sp.simplify(sp.expand(residual).subs(rho**2, x**2 + z**2))
-        if residual != 0:
-            raise AssertionError(f"closed-form IK does not close the chain: residual {residual}")
-    # y: L3 sin θ3 = y_k is the definition of θ3.
-    if sp.simplify(local[1] - L3 * sp.sin(q[2])) != 0:
-        raise AssertionError("chain y is not L3 sin θ3")
+    rho2 = x**2 + z**2
+    checks = {
+        "cos²θ3 + sin²θ3 = 1": t["c3"] ** 2 + t["s3"] ** 2 - 1,
+        "cos²θ2 + sin²θ2 = 1": t["c2"] ** 2 + t["s2"] ** 2 - 1,
+        "X² + Y² = (x² + z²)²": t["X"] ** 2 + t["Y"] ** 2 - rho2**2,
+    }
+    trig = {sp.cos(q[0]): t["X"] / rho2, sp.sin(q[0]): t["Y"] / rho2, sp.cos(q[1]): t["c2"],
+            sp.sin(q[1]): t["s2"], sp.cos(q[2]): t["c3"], sp.sin(q[2]): t["s3"]}
+    local = sp.expand_trig(chain_position(chain))
+    for axis, coordinate, value in zip("xyz", (x, y, z), local):
+        checks[f"chain {axis} = {axis}_k"] = value.subs(trig) - coordinate
+    for what, residual in checks.items():
+        if reduce(residual) != 0:
+            raise AssertionError(f"closed-form IK: {what} does not hold identically")
 
 
 def closed_form_ik(p_vec):
     """Joint vector θ1..θ5 of the branch (elbow, wrist), and (sin θ3, cos θ2) for reachability.
 
-    Square roots are clamped at zero so the singular, stretched pose (|cos θ2| = 1) gives its
-    solution; the runtime judges reachability from the returned sin θ3 and cos θ2.
+    The runtime judges reachability from the returned sin θ3 and cos θ2.
     """
-    x, y, z = leg_coordinates(p_vec)
-    s3 = y / L3
-    c3 = wrist * sp.sqrt(sp.Max(0, 1 - s3**2))
-    b = L2 + L3 * c3
-    c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
-    s2 = elbow * sp.sqrt(sp.Max(0, 1 - c2**2))
-    u, v = b * s2, L1 + b * c2
-    Y, X = z * v - x * u, x * v + z * u  # ρ² (sin θ1, cos θ1)
-    th1, th2, th3 = sp.atan2(Y, X), sp.atan2(s2, c2), sp.atan2(s3, c3)
+    terms = ik_terms(*leg_coordinates(p_vec), clamped_sqrt)
+    th1, th2, th3 = raw_angles(terms)
     # θ5 = −π − θ1 − θ2 by wrapping, not by another atan2: this is the hot loop of batch IK.
-    return sp.Matrix([wrap(a) for a in (th1, th2, th3, -th3, -sp.pi - th1 - th2)]), sp.Matrix([s3, c2])
+    return (sp.Matrix([wrap(a) for a in (th1, th2, th3, -th3, -sp.pi - th1 - th2)]),
+            sp.Matrix([terms["s3"], terms["c2"]]))
 
 
 def wrap(angle):
@@ -126,7 +148,7 @@ def derive():
     frames = frames_in_leg(a_mats)
     chain = frames[-1]
     prove_orientation(chain)
-    prove_position(chain_position(chain))
+    prove_closed_form(chain)
 
     leg = sp.Matrix(LEG_GEOMETRY)
     base = rot_z(phi)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rrrt_runtime import ConvergenceError, Geometry, InputError, Robot, UnreachableError, load_robot
+from rrrt_runtime import ConvergenceError, Geometry, InputError, UnreachableError, load_robot
 from rrrt_runtime.kinematics import (
     FK_TOL, forward_kinematics, forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
     inverse_kinematics_batch, jacobian,
