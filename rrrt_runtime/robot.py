@@ -20,7 +20,7 @@ kinematics, SI for dynamics):
     link1 = [0.0, 0.0267, 0.0267]   # diagonal; default diag(0, m L^2/12, m L^2/12)
     [environment]
     gravity = [0.0, 0.0, -9.81]     # m/s^2, base frame
-    platform_force = [0.0, 0.0, 0.0]  # N, external force on the platform, base frame
+    platform_force = [0.0, 0.0, 0.0]  # N, external force on the platform at its centre, base frame
 """
 import math
 import numbers
