@@ -238,7 +238,8 @@ def check_finite(trajectory, values):
     """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
     bad = np.zeros(len(trajectory.t), dtype=bool)
     for value in values.values():
-        bad |= ~np.isfinite(value.reshape(len(bad), -1)).all(axis=1)
+        if not np.isfinite(value).all():  # the common case costs one pass and no per-sample work
+            bad |= ~np.isfinite(value.reshape(len(bad), -1)).all(axis=1)
     if bad.any():
         i = int(np.argmax(bad))
         raise InputError(f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s): the "
