@@ -129,7 +129,10 @@ def inverse_dynamics_function():
     arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
     # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
     D, U = ca.horzcat(*null), ca.horzcat(*(leg[3] for leg in legs))
-    closure = ca.fabs(ca.vertcat(ca.det(D / ca.repmat(ca.sqrt(ca.sum1(D ** 2)), 3, 1)), ca.det(U)))
+    axes = [leg[3] for leg in legs]  # unit vectors already
+    closure = ca.fabs(ca.vertcat(
+        ca.dot(null[0], ca.cross(null[1], null[2])) / (ca.norm_2(null[0]) * ca.norm_2(null[1]) * ca.norm_2(null[2])),
+        ca.dot(axes[0], ca.cross(axes[1], axes[2]))))
     s = ca.solve(D, force + masses[3] * (gravity - pdd) - sum(particular))
     f = [particular[k] + s[k] * null[k] for k in range(3)]
     # Euler about the platform centre: Σ_k arm_k × f_k + μ_k u_k = 0.
