@@ -12,41 +12,53 @@ TRAJECTORIES = ("circle", "pick-and-place")
 MAX_SAMPLES = 1_000_000
 
 
+#: Options of each planned trajectory: (option, attribute, default).
+PLANNED_OPTIONS = {
+    "circle": (("--radius", "radius", 0.2), ("--omega", "omega", math.pi), ("--duration", "duration", 2.0)),
+    "pick-and-place": (("--lift", "lift", 0.025), ("--span", "span", 0.305), ("--cycle-time", "cycle_time", 1.0),
+                       ("--law", "law", "cycloidal")),
+}
+
+
 def add_trajectory_options(parser, multiple=False):
     """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
     group = parser.add_argument_group("trajectory")
-    action = "append" if multiple else "store"
-    group.add_argument("--trajectory", choices=TRAJECTORIES, action=action,
-                       help="a planned trajectory (default: circle, the thesis's)"
-                       + ("; repeat to use several" if multiple else ""))
-    group.add_argument("--trajectory-file", metavar="F.csv", type=Path, action=action,
-                       help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file"
-                       + ("; repeat to use several" if multiple else ""))
+    several = "; repeat to use several" if multiple else ""
+    group.add_argument("--trajectory", choices=TRAJECTORIES, action="append",
+                       help="a planned trajectory (default: circle, the thesis's)" + several)
+    group.add_argument("--trajectory-file", metavar="F.csv", type=Path, action="append",
+                       help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file" + several)
+    group.set_defaults(several_trajectories=multiple)
     group.add_argument("--samples", type=int, default=None,
                        help="samples of a planned trajectory, evenly spaced, both ends included (default 201)")
-    group.add_argument("--radius", type=finite_float, default=0.2, help="circle radius, m (default 0.2)")
     group.add_argument("--height", type=finite_float, default=1.0,
                        help="circle height z / pick-and-place working height, m (default 1.0)")
-    group.add_argument("--omega", type=finite_float, default=math.pi,
-                       help="circle angular speed, rad/s (default pi)")
-    group.add_argument("--duration", type=finite_float, default=2.0, help="circle duration, s (default 2)")
-    group.add_argument("--lift", type=finite_float, default=0.025, help="pick-and-place lift, m (default 0.025)")
-    group.add_argument("--span", type=finite_float, default=0.305, help="pick-and-place span, m (default 0.305)")
-    group.add_argument("--cycle-time", type=finite_float, default=1.0,
-                       help="pick-and-place cycle time, s (default 1)")
-    group.add_argument("--law", choices=("cycloidal", "quintic"), default="cycloidal",
-                       help="pick-and-place motion law (default cycloidal)")
+    units = {"radius": "circle radius, m", "omega": "circle angular speed, rad/s", "duration": "circle duration, s",
+             "lift": "pick-and-place lift, m", "span": "pick-and-place span, m",
+             "cycle_time": "pick-and-place cycle time, s"}
+    for options in PLANNED_OPTIONS.values():
+        for option, attribute, default in options:
+            if attribute == "law":
+                group.add_argument(option, choices=("cycloidal", "quintic"), default=None,
+                                   help=f"pick-and-place motion law (default {default})")
+            else:
+                group.add_argument(option, type=finite_float, default=None,
+                                   help=f"{units[attribute]} (default {default:g})")
+
+
+def _planned(args, name):
+    """The options of planned trajectory `name`, defaults filled in."""
+    return {attribute: default if getattr(args, attribute) is None else getattr(args, attribute)
+            for _, attribute, default in PLANNED_OPTIONS[name]}
 
 
 def trajectories_from_args(args):
     """The trajectories the options name, in the order given (circle if none)."""
     from . import trajectory
 
-    names = args.trajectory if isinstance(args.trajectory, list) else [args.trajectory] if args.trajectory else []
-    files = (args.trajectory_file if isinstance(args.trajectory_file, list)
-             else [args.trajectory_file] if args.trajectory_file else [])
-    if not isinstance(args.trajectory, list) and names and files:
-        raise InputError("give either --trajectory or --trajectory-file, not both")
+    names, files = args.trajectory or [], args.trajectory_file or []
+    if not args.several_trajectories and len(names) + len(files) > 1:
+        raise InputError("give one --trajectory or --trajectory-file (rrrt optimize takes several)")
     if files and not names and args.samples is not None:
         raise InputError("--samples applies to planned trajectories; a file's samples are its rows")
     samples = 201 if args.samples is None else args.samples
@@ -54,13 +66,18 @@ def trajectories_from_args(args):
         raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), got {samples}")
     if not names and not files:
         names = ["circle"]
+    for other, options in PLANNED_OPTIONS.items():
+        given = [option for option, attribute, _ in options if getattr(args, attribute) is not None]
+        if given and other not in names:
+            raise InputError(f"{', '.join(given)} applies to --trajectory {other}, which is not used here")
     out = []
     for name in names:
+        o = _planned(args, name)
         if name == "circle":
-            out.append(trajectory.circle(args.radius, args.height, args.omega, args.duration, samples))
+            out.append(trajectory.circle(o["radius"], args.height, o["omega"], o["duration"], samples))
         else:
-            out.append(trajectory.pick_and_place(args.lift, args.span, args.height, args.cycle_time, samples,
-                                                 args.law))
+            out.append(trajectory.pick_and_place(o["lift"], o["span"], args.height, o["cycle_time"], samples,
+                                                 o["law"]))
     out += [trajectory.from_csv(f) for f in files]
     return out
 
