@@ -81,3 +81,8 @@ def test_samples_are_bounded():
 
 def test_overflowing_trajectory_is_an_error():
     assert_user_error(*run("dynamics", "--omega", "1e200", "--samples", "3"))
+
+
+def test_trajectory_options_are_not_silently_ignored():
+    assert_user_error(*run("dynamics", "--trajectory", "pick-and-place", "--radius", "0.3"), "--radius")
+    assert_user_error(*run("dynamics", "--trajectory", "circle", "--trajectory", "pick-and-place"), "one")
