@@ -5,7 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
+from .cli import (Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args,
+                  robot_json, warn)
 from .errors import InputError
 
 TRAJECTORIES = ("circle", "pick-and-place")
@@ -118,6 +119,7 @@ def run(args):
         progress(f"dynamics: writing figures into {args.plot}")
         written += dynamics_figures(result, figures.__getitem__)
     v = result.values
+    _warn_if_near_singular(traj, v)
     passive = float(np.max(np.abs(v["tau_joint"][:, :, 1:])))
     data = {
         "robot": robot_json(args, robot),
@@ -147,6 +149,25 @@ def run(args):
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
+
+
+#: Below this the joint motion or the closed-chain solve is ill-conditioned: say so.
+NEAR_SINGULAR = 1e-3
+
+
+def _warn_if_near_singular(traj, v):
+    """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
+    q = v["q"]
+    # det of the leg's chain Jacobian is −L1 b L3 sin θ2 cos θ3; closure holds the parallel measures.
+    measures = {"|sin θ2|": np.abs(np.sin(q[:, :, 1])), "|cos θ3|": np.abs(np.cos(q[:, :, 2])),
+                "parallel |det|": v["closure"]}
+    for name, values in measures.items():
+        i, k = np.unravel_index(np.argmin(values), values.shape)
+        if values[i, k] < NEAR_SINGULAR:
+            where = f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k]
+            warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
+                 f"{values[i, k]:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
+                 "ill-conditioned and may be very large")
 
 
 def _label(name, idx):

@@ -86,3 +86,15 @@ def test_overflowing_trajectory_is_an_error():
 def test_trajectory_options_are_not_silently_ignored():
     assert_user_error(*run("dynamics", "--trajectory", "pick-and-place", "--radius", "0.3"), "--radius")
     assert_user_error(*run("dynamics", "--trajectory", "circle", "--trajectory", "pick-and-place"), "one")
+
+
+def test_near_singular_trajectory_is_warned_about(tmp_path):
+    import math
+
+    z = math.sqrt(1.3**2 - 0.3**2) - 1e-7  # 0.1 µm below the stretched pose of the Table 3-1 robot
+    path = tmp_path / "near.csv"
+    path.write_text(f"t,x,y,z,vx,vy,vz,ax,ay,az\n0,0,0,{z!r},0,0,0,0,0,0\n1,0,0,{z!r},0,0,0,0,0,0\n")
+    code, out, err = run("dynamics", "--trajectory-file", path)
+    assert code == 0 and "close to a singular configuration" in err and "sin θ2" in err
+    code, _, err = run("dynamics", "--samples", "11")
+    assert code == 0 and "singular" not in err
