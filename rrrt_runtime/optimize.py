@@ -21,16 +21,16 @@ import casadi as ca
 import numpy as np
 
 from . import model
-from .kinematics import as_branch
 from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, PARALLEL_SINGULAR_TOL, inverse_dynamics_function, parameter_vector
 from .energy import DEFAULT_METRIC, METRICS, energies, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
+from .kinematics import as_branch
 
-#: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 #: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
 #: dimensionless cosines or squared lengths).
 FEASIBILITY_TOL = 1e-9
+#: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,)}
 
 
@@ -60,7 +60,8 @@ class Margins:
             raise InputError(f"y margin must be >= 0, got {self.y}")
         if self.max_torque is not None and not self.max_torque > 0:
             raise InputError(f"torque bound must be > 0 N·m, got {self.max_torque}")
-        if self.max_condition is not None and not self.max_condition >= np.sqrt(3) * np.sqrt(3):
+        # ||J||_F ||J⁻¹||_F ≥ 3 for every 3x3 J (Cauchy–Schwarz on the singular values).
+        if self.max_condition is not None and not self.max_condition >= 3:
             raise InputError(f"condition-number bound must be >= 3 (the Frobenius bound's minimum), "
                              f"got {self.max_condition}")
 
@@ -112,9 +113,7 @@ class DesignProblem:
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
-        base = self.robot.geometry.vector()
-        entries = [ca.DM(v) if not isinstance(x, (ca.SX, ca.MX)) else v for v in base]
-        entries = list(base) if not isinstance(x, (ca.SX, ca.MX)) else entries
+        entries = list(self.robot.geometry.vector())
         for j, name in enumerate(self.parameters):
             for i in PARAMETERS[name]:
                 entries[i] = x[j]
@@ -155,7 +154,7 @@ def condition_function():
 
 def _samples(problem):
     """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
-    t = [tr for tr in problem.trajectories]
+    t = problem.trajectories
     return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
             np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
 
@@ -196,6 +195,11 @@ def _margin_batch():
     return Batch(sample_margins(), shared=("geom", "branch", "delta"))
 
 
+@cache
+def _condition_batch():
+    return Batch(condition_function(), shared=("geom", "branch"))
+
+
 def evaluate(problem, x):
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
     x = np.atleast_1d(np.asarray(x, dtype=float))
@@ -204,7 +208,7 @@ def evaluate(problem, x):
     P, PD, PDD, _ = _samples(problem)
     checks = [_margin_batch()(P, geom, problem.branch, [m.cos_theta2, m.y])[0]]
     if m.max_condition is not None:
-        kappa2 = Batch(condition_function(), shared=("geom", "branch"))(P, geom, problem.branch)[0]
+        kappa2 = _condition_batch()(P, geom, problem.branch)[0]
         checks.append(kappa2 - m.max_condition ** 2)
     worst = _worst(checks)
     if not worst <= FEASIBILITY_TOL:
@@ -272,11 +276,11 @@ class OptimizationResult:
 
 
 def _drive_terms(problem, x):
-    """τ and P (3 x n) over all samples, and the trapezoid weights (1 x n), for symbolic x."""
+    """τ and P (3 x n), the closure measures (2 x n) and the trapezoid weights (1 x n), symbolic x."""
     P, PD, PDD, w = _samples(problem)
     params = parameter_vector(problem.robot, problem.geometry(x))
-    tau, power, _ = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
-    return tau, power, ca.DM(w).T
+    tau, power, closure = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
+    return tau, power, closure, ca.DM(w).T
 
 
 def exact_energy(metric, tau, power, w):
@@ -294,16 +298,18 @@ def exact_energy(metric, tau, power, w):
 def energy_function(problem):
     """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
-    energy = exact_energy(problem.metric, *_drive_terms(problem, x))
+    tau, power, _, w = _drive_terms(problem, x)
+    energy = exact_energy(problem.metric, tau, power, w)
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
 def _nlp(problem):
     """The NLP in variables [x, slacks]: bounds, constraint upper bounds, P(x), slack count."""
     x = ca.MX.sym("x", len(problem.parameters))
-    tau, power, w = _drive_terms(problem, x)
+    tau, power, closure, w = _drive_terms(problem, x)
     n = power.shape[1]
-    blocks = constraints(problem, x, n)
+    # The same feasibility as evaluate(): margins, optional bounds, clear of parallel singularities.
+    blocks = constraints(problem, x, n) + [("parallel-singularity margin", PARALLEL_SINGULAR_TOL - closure, 1.0)]
     if problem.margins.max_torque is not None:
         bound = problem.margins.max_torque ** 2
         blocks.append(("torque bound", tau ** 2 - bound, bound))
