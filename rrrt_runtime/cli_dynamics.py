@@ -92,6 +92,8 @@ def add_parser(subparsers):
                     "(trapezoidal rule). SI units.")
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p)
+    p.add_argument("--brief", action="store_true",
+                   help="JSON with t, tau, power and energy only (the full document is ~14 kB per sample)")
     p.add_argument("--csv", metavar="FILE", type=Path, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
@@ -129,13 +131,17 @@ def run(args):
         "energy": energies,
         "energy_units": UNITS,
         "max_passive_torque": passive,
-        "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
-        "reactions": {k: v[k] for k in ("f", "n", "f_base", "n_base")},
-        "inertial": {k: v[k] for k in ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")},
-        "wrench": v["wrench"],
-        "descriptions": dict(OUTPUTS),
         "files": [str(p) for p in written],
     }
+    if not args.brief:
+        data.update({
+            "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
+            "reactions": {k: v[k] for k in ("f", "n", "f_base", "n_base")},
+            "inertial": {k: v[k] for k in ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")},
+            "wrench": v["wrench"],
+            "closure": v["closure"],
+            "descriptions": dict(OUTPUTS),
+        })
     lines = [f"Inverse dynamics of robot {robot.name} along '{traj.name}' ({len(traj.t)} samples, "
              f"{traj.t[0]:g}..{traj.t[-1]:g} s)", ""]
     for k in range(3):

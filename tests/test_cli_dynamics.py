@@ -70,3 +70,11 @@ def test_malformed_trajectory_file_names_line_and_column(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("t,x,y,z,vx,vy,vz,ax,ay,az\n0,0,0,1,0,0,0,0,0,0\n0.1,0,0,one,0,0,0,0,0,0\n")
     assert_user_error(*run("dynamics", "--trajectory-file", path), "line 3", "'z'")
+
+
+def test_brief_json_keeps_the_required_keys_only(circle_json):
+    from test_cli import run_json
+
+    brief, _ = run_json("dynamics", "--samples", "201", "--brief")
+    assert {"t", "tau", "power", "energy"} <= set(brief) and "reactions" not in brief
+    assert brief["tau"] == circle_json["tau"] and brief["energy"] == circle_json["energy"]
