@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from rrrt_runtime import preset
-from rrrt_runtime.dynamics import DEFAULT_BRANCH, _batch, inverse_dynamics, parameter_vector
+from rrrt_runtime.dynamics import DEFAULT_BRANCH, _batch, inverse_dynamics, inverse_dynamics_function, parameter_vector
 from rrrt_runtime.trajectory import circle
 
 TARGET_US = 2.0
@@ -57,7 +57,8 @@ def run():
     agree = float(np.max(np.abs(tau - tau_ref)) / np.max(np.abs(tau_ref)))
 
     per_kernel, per_full, per_pin = kernel / SAMPLES * 1e6, full / SAMPLES * 1e6, pin * 1e6
-    print(f"inverse dynamics, {SAMPLES} samples of the thesis circle (median of {REPEATS}):")
+    print(f"inverse dynamics, {SAMPLES} samples of the thesis circle (median of {REPEATS}); the assembled "
+          f"closed-chain function has {inverse_dynamics_function().n_instructions()} CasADi instructions:")
     print(f"  compiled batch (all outputs)      {per_kernel:9.3f} µs/sample   "
           f"{'PASS' if per_kernel <= TARGET_US else 'FAIL'} (target ≤ {TARGET_US} µs)")
     print(f"  inverse_dynamics() incl. checks  {per_full:9.3f} µs/sample")
