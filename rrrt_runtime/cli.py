@@ -377,13 +377,16 @@ def main(argv=None):
     except SystemExit as exc:  # --help, --version, or a usage error already printed
         return exc.code if isinstance(exc.code, int) else 2
     try:
-        result = args.handler(args)
+        # Overflow and invalid operations are caught by explicit checks on every output, with a
+        # message; NumPy's own warnings would only add noise.
+        with np.errstate(all="ignore"):
+            result = args.handler(args)
     except RRRTError as exc:
         print(f"{PROG}: error: {exc}", file=sys.stderr, flush=True)
         return 2
-    except OverflowError as exc:  # a value beyond double precision that no check caught earlier
-        print(f"{PROG}: error: a number is too large to compute with ({exc}); use smaller inputs",
-              file=sys.stderr, flush=True)
+    except OverflowError:  # a value beyond double precision that no check caught earlier
+        print(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
+              "inputs (lengths, times and rates well below 1e100)", file=sys.stderr, flush=True)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)

@@ -32,7 +32,7 @@ def add_trajectory_options(parser, multiple=False):
     group.set_defaults(several_trajectories=multiple)
     group.add_argument("--samples", type=int, default=None,
                        help="samples of a planned trajectory, evenly spaced, both ends included (default 201)")
-    group.add_argument("--height", type=finite_float, default=1.0,
+    group.add_argument("--height", type=finite_float, default=None,
                        help="circle height z / pick-and-place working height, m (default 1.0)")
     units = {"radius": "circle radius, m", "omega": "circle angular speed, rad/s", "duration": "circle duration, s",
              "lift": "pick-and-place lift, m", "span": "pick-and-place span, m",
@@ -62,6 +62,8 @@ def trajectories_from_args(args):
         raise InputError("give one --trajectory or --trajectory-file (rrrt optimize takes several)")
     if files and not names and args.samples is not None:
         raise InputError("--samples applies to planned trajectories; a file's samples are its rows")
+    if files and not names and args.height is not None:
+        raise InputError("--height applies to planned trajectories; a file's samples give the height")
     samples = 201 if args.samples is None else args.samples
     if samples > MAX_SAMPLES:
         raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), got {samples}")
@@ -71,13 +73,14 @@ def trajectories_from_args(args):
         given = [option for option, attribute, _ in options if getattr(args, attribute) is not None]
         if given and other not in names:
             raise InputError(f"{', '.join(given)} applies to --trajectory {other}, which is not used here")
+    height = 1.0 if args.height is None else args.height
     out = []
     for name in names:
         o = _planned(args, name)
         if name == "circle":
-            out.append(trajectory.circle(o["radius"], args.height, o["omega"], o["duration"], samples))
+            out.append(trajectory.circle(o["radius"], height, o["omega"], o["duration"], samples))
         else:
-            out.append(trajectory.pick_and_place(o["lift"], o["span"], args.height, o["cycle_time"], samples,
+            out.append(trajectory.pick_and_place(o["lift"], o["span"], height, o["cycle_time"], samples,
                                                  o["law"]))
     out += [trajectory.from_csv(f) for f in files]
     return out
@@ -111,6 +114,9 @@ def run(args):
     (traj,) = trajectories_from_args(args)
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
     csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
+    if csv is not None and args.plot is not None and csv.resolve() in {
+            (args.plot / name).resolve() for name in dynamics_figure_names()}:
+        raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     result = inverse_dynamics(robot, traj)
     energies = result.energies()

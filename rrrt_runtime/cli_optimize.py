@@ -32,8 +32,8 @@ def add_parser(subparsers):
                    help="upper bound, m (default 1.5); one per --parameter, or one for all")
     p.add_argument("--metric", choices=tuple(METRICS), default="positive",
                    help="energy metric (default positive: drives that cannot regenerate)")
-    p.add_argument("--grid-step", type=finite_float, default=0.01,
-                   help="step of the grid search reported beside the optimum, m (default 0.01)")
+    p.add_argument("--grid-step", type=finite_float, default=None,
+                   help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
     p.add_argument("--margin-cos", type=finite_float, default=0.01,
                    help="keep |cos theta2| <= 1 - margin on every sample (default 0.01)")
     p.add_argument("--margin-y", type=finite_float, default=0.01,
@@ -77,6 +77,7 @@ def run(args):
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
     values = _grid_values(problem, args.grid_step) if single else None
+    step = None if values is None else values[1] - values[0]
     figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
 
     def report(done, total, message):
@@ -138,7 +139,7 @@ def run(args):
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     if single:
-        lines += ["", f"Grid search, step {args.grid_step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
+        lines += ["", f"Grid search, step {step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
                   + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
@@ -157,6 +158,8 @@ MAX_GRID_POINTS = 100_001
 
 def _grid_values(problem, step):
     lo, hi = problem.lower[0], problem.upper[0]
+    if step is None:
+        return np.linspace(lo, hi, 101)
     if not 0 < step <= hi - lo:
         raise InputError(f"--grid-step must be > 0 and at most the range {hi - lo:g}, got {step:g}")
     n = int(round((hi - lo) / step)) + 1

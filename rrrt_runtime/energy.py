@@ -5,6 +5,8 @@ Over a closed frictionless cycle the net work is zero, so it cannot be minimised
 """
 import numpy as np
 
+from .errors import InputError
+
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
     "net": "Σ_k ∫ P_k dt: signed work (zero over a closed cycle)",
@@ -40,4 +42,10 @@ def sample_integrands(tau, power):
 def energies(t, tau, power):
     """Every metric of METRICS over the samples, as {name: value}."""
     w = trapezoid_weights(t)
-    return {name: float(w @ y) for name, y in sample_integrands(tau, power).items()}
+    with np.errstate(all="ignore"):
+        values = {name: float(w @ y) for name, y in sample_integrands(tau, power).items()}
+    bad = [name for name, v in values.items() if not np.isfinite(v)]
+    if bad:
+        raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "
+                         "the trajectory (times, accelerations) and of the robot's masses and gravity")
+    return values

@@ -225,7 +225,7 @@ def evaluate(problem, x):
     for i, tr in enumerate(problem.trajectories):
         end = start + len(tr.t)
         e = energies(tr.t, tau[start:end], power[start:end])
-        per[tr.name if tr.name not in per else f"{tr.name} ({i + 1})"] = e
+        per[f"{tr.name} #{i + 1}" if sum(t.name == tr.name for t in problem.trajectories) > 1 else tr.name] = e
         total += e[problem.metric]
         start = end
     return Evaluation(x, True, total, per, worst)
@@ -393,6 +393,7 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
+        "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
     })
@@ -404,17 +405,12 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
     best = _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress, enough)
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
     if best is None and infeasible_scan:
-        raise UnreachableError(
-            f"no design in the scan of {', '.join(problem.parameters)} over "
-            f"{[list(b) for b in zip(problem.lower, problem.upper)]} meets every constraint on every sample: "
-            f"{problem.margins.describe()}"
-        )
+        raise UnreachableError(f"no design with {box} meets every constraint on every sample: "
+                               f"{problem.margins.describe()}")
     if best is None:
-        raise ConvergenceError(
-            f"no start converged to a feasible design for {', '.join(problem.parameters)} in "
-            f"{[list(b) for b in zip(problem.lower, problem.upper)]}"
-        )
+        raise ConvergenceError(f"no start converged to a feasible design with {box}")
     sol, ev, stats = best
     active = _active(problem, sol, layout)
     return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),

@@ -21,7 +21,10 @@ def figure_paths(directory, names, force):
     if directory.exists() and not directory.is_dir():
         raise InputError(f"--plot {directory}: exists and is not a directory; expected a directory")
     paths = [directory / name for name in names]
-    existing = [str(p) for p in paths if p.exists()]
+    blocked = [str(p) for p in paths if p.is_dir()]
+    if blocked:
+        raise InputError(f"{', '.join(blocked)} is a directory; expected a figure file name there")
+    existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
     if existing and not force:
         raise InputError(f"{', '.join(existing)} exist(s); not overwriting (use --force to replace them)")
     try:

@@ -98,3 +98,28 @@ def test_near_singular_trajectory_is_warned_about(tmp_path):
     assert code == 0 and "close to a singular configuration" in err and "sin θ2" in err
     code, _, err = run("dynamics", "--samples", "11")
     assert code == 0 and "singular" not in err
+
+
+def test_figure_names_that_are_directories_or_links_and_csv_clashes(tmp_path):
+    (tmp_path / "fig3-4_torque_leg1.png").mkdir()
+    csv = tmp_path / "out.csv"
+    assert_user_error(*run("dynamics", "--plot", tmp_path, "--force", "--csv", csv), "is a directory")
+    assert not csv.exists()
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "fig3-11_energy.png").symlink_to(tmp_path / "missing")
+    assert_user_error(*run("optimize", "--plot", other), "--force")
+    assert_user_error(*run("dynamics", "--plot", tmp_path / "new", "--csv", tmp_path / "new" / "fig3-7_power_leg1.png"),
+                      "also the name of a figure")
+
+
+def test_overflowing_energies_are_errors():
+    assert_user_error(*run("dynamics", "--omega", "1e100"), "overflows")
+
+
+def test_optimum_stays_inside_the_bounds():
+    from rrrt_runtime.optimize import optimize
+
+    problem = DesignProblem(preset("thesis-dynamics"), (circle(samples=21),), ("r",), (0.01,), (0.5,))
+    result = optimize(problem)
+    assert 0.01 <= result.x[0] <= 0.5
