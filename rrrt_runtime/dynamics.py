@@ -21,7 +21,8 @@ from rrrt_generated import dynamics as gen
 
 from .batch import Batch
 from .errors import InputError, UnreachableError
-from .kinematics import as_branch, inverse_kinematics_batch
+from .energy import energies
+from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_geometry
 from .robot import PHI
 
@@ -117,6 +118,7 @@ def inverse_dynamics_function():
         leg = leg_geometry(geom, k)
         q, qd, qdd = motion(p, pd, pdd, leg, branch[:, k])
         inertial = ca.vertcat(masses[:3], leg_inertial[k])
+        # The Hooke axis depends on q only: this call's other outputs are unused and pruned.
         axis = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.SX.zeros(6))[-1]
         wrench = ca.vertcat(f_sym[:, k], mu_sym[k] * axis)
         out = dict(zip(newton_euler.name_out(), newton_euler(q, qd, qdd, leg, inertial, gravity, wrench)))
@@ -127,16 +129,15 @@ def inverse_dynamics_function():
         null.append(ca.cross(A[0, :].T, A[1, :].T))
         legs.append((q, qd, qdd, axis, out))
     arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
-    # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
-    D, U = ca.horzcat(*null), ca.horzcat(*(leg[3] for leg in legs))
     axes = [leg[3] for leg in legs]  # unit vectors already
     closure = ca.fabs(ca.vertcat(
         ca.dot(null[0], ca.cross(null[1], null[2])) / (ca.norm_2(null[0]) * ca.norm_2(null[1]) * ca.norm_2(null[2])),
         ca.dot(axes[0], ca.cross(axes[1], axes[2]))))
-    s = ca.solve(D, force + masses[3] * (gravity - pdd) - sum(particular))
+    # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
+    s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
     f = [particular[k] + s[k] * null[k] for k in range(3)]
     # Euler about the platform centre: Σ_k arm_k × f_k + μ_k u_k = 0.
-    mu = ca.solve(U, -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
+    mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
     legs = [(q, qd, qdd, axis, out, fk, mu[k]) for k, ((q, qd, qdd, axis, out), fk) in enumerate(zip(legs, f))]
 
     def stack(key):
@@ -180,8 +181,6 @@ def check_reachable(robot, trajectory, branch=DEFAULT_BRANCH):
         if ik.reachable[i, k]:
             raise UnreachableError(f"{where}: leg {k + 1} is singular (fully stretched or folded, or "
                                    "|y_k| = L3); the dynamics is undefined there")
-        from .kinematics import inverse_kinematics
-
         try:
             inverse_kinematics(robot, trajectory.p[i])
         except UnreachableError as exc:
@@ -205,8 +204,6 @@ class DynamicsResult:
             raise AttributeError(name) from None
 
     def energies(self):
-        from .energy import energies
-
         return energies(self.trajectory.t, self.values["tau"], self.values["power"])
 
 

@@ -1,4 +1,6 @@
 """Errors a user can cause. The CLI prints their message and exits non-zero; nothing else is caught."""
+import math
+import numbers
 
 
 class RRRTError(ValueError):
@@ -15,3 +17,17 @@ class UnreachableError(RRRTError):
 
 class ConvergenceError(RRRTError):
     """An iterative solver (forward kinematics, optimisation) that did not converge."""
+
+
+def finite_number(where, value, limit=None):
+    """`value` as a float; InputError unless it is a finite number (at most `limit` in size)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InputError(f"{where} must be a number, got {value!r}")
+    try:
+        number = float(value)
+    except OverflowError:
+        raise InputError(f"{where} is too large for a double, got an integer of {len(str(value))} digits") from None
+    if not math.isfinite(number) or (limit is not None and abs(number) > limit):
+        bound = "" if limit is None else f" and at most {limit:g} in size"
+        raise InputError(f"{where} must be finite{bound}, got {value!r}")
+    return number

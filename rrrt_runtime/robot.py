@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, finite_number
 
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
@@ -163,15 +163,7 @@ def _check_inertia(name, I):
 
 
 def _number(where, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise InputError(f"{where} must be a number, got {value!r}")
-    try:
-        value = float(value)
-    except OverflowError:
-        raise InputError(f"{where} is too large for a double, got an integer of {len(str(value))} digits") from None
-    if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
-        raise InputError(f"{where} must be finite and at most {MAX_MAGNITUDE:g} in size, got {value!r}")
-    return value
+    return finite_number(where, value, MAX_MAGNITUDE)
 
 
 def _vector(where, value, n=3):

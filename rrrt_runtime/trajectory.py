@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, finite_number
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)
@@ -104,7 +104,7 @@ def evenly_spaced(t0, t1, samples):
     >>> evenly_spaced(0.0, 1.0, 3).tolist()
     [0.0, 0.5, 1.0]
     """
-    t0, t1 = _number("t0", t0), _number("t1", t1)
+    t0, t1 = finite_number("t0", t0), finite_number("t1", t1)
     if t1 <= t0:
         raise InputError(f"the end time t1 = {t1!r} s must be greater than the start time t0 = {t0!r} s")
     return np.linspace(t0, t1, _samples(samples))
@@ -141,10 +141,10 @@ def circle(radius=0.2, height=1.0, omega=math.pi, duration=2.0, samples=201, cen
     >>> tr.p.shape, tr.duration
     ((201, 3), 2.0)
     """
-    radius = _number("radius", radius)
+    radius = finite_number("radius", radius)
     if radius < 0:
         raise InputError(f"radius must be >= 0 m, got {radius!r}")
-    height, omega = _number("height", height), _number("omega", omega)
+    height, omega = finite_number("height", height), finite_number("omega", omega)
     duration = _positive("duration", duration)
     cx, cy = _centre(centre)
     t = evenly_spaced(0.0, duration, samples)
@@ -204,17 +204,17 @@ def pick_and_place(lift=0.025, span=0.305, height=1.0, cycle_time=1.0, samples=2
     >>> round(float(tr.p[:, 2].max() - tr.p[:, 2].min()), 12), round(float(tr.p[:, 0].max() - tr.p[:, 0].min()), 12)
     (0.025, 0.305)
     """
-    lift, span = _number("lift", lift), _number("span", span)
+    lift, span = finite_number("lift", lift), finite_number("span", span)
     if lift < 0 or span < 0:
         raise InputError(f"lift and span must be >= 0 m, got lift = {lift!r}, span = {span!r}")
-    height = _number("height", height)
+    height = finite_number("height", height)
     cycle_time = _positive("cycle_time", cycle_time)
     if law not in LAWS:
         raise InputError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
-    share = _number("vertical_share", vertical_share)
+    share = finite_number("vertical_share", vertical_share)
     if not 0 < share < 1:
         raise InputError(f"vertical_share must lie strictly between 0 and 1, got {share!r}")
-    angle = math.radians(_number("direction_deg", direction_deg))
+    angle = math.radians(finite_number("direction_deg", direction_deg))
     cx, cy = _centre(centre)
 
     u = np.array([math.cos(angle), math.sin(angle), 0.0])
@@ -393,16 +393,8 @@ def _float_array(where, field, value):
         raise InputError(f"{where}: {field} must be an array of numbers, got {value!r}") from None
 
 
-def _number(name, value):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    if not math.isfinite(value):
-        raise InputError(f"{name} must be finite, got {value!r}")
-    return float(value)
-
-
 def _positive(name, value):
-    value = _number(name, value)
+    value = finite_number(name, value)
     if value <= 0:
         raise InputError(f"{name} must be > 0 s, got {value!r}")
     return value
@@ -419,4 +411,4 @@ def _centre(value):
         cx, cy = value
     except (TypeError, ValueError):
         raise InputError(f"centre must be a pair (x, y) of numbers in m, got {value!r}") from None
-    return _number("centre x", cx), _number("centre y", cy)
+    return finite_number("centre x", cx), finite_number("centre y", cy)
