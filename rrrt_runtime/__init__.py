@@ -1,12 +1,45 @@
 """rrrt: kinematics, dynamics and energy-optimal design of the 3-RRRT translational parallel robot.
 
+The whole public API, from one place (`import rrrt_runtime as rrrt`):
+
+>>> import rrrt_runtime as rrrt
+>>> robot = rrrt.preset("thesis-dynamics")
+>>> ik = rrrt.inverse_kinematics(robot, [0.2, 0.0, 1.0])
+>>> result = rrrt.inverse_dynamics(robot, rrrt.circle())
+>>> round(result.energies()["positive"], 3)
+31.821
+
 The runtime evaluates CasADi functions derived by SymPy (`make derive`, see generated/); it never
-imports SymPy.
+imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
+from ._version import __version__
+from .dynamics import (DynamicsOutputs, DynamicsResult, DynamicsState, OUTPUTS, inverse_dynamics,
+                       inverse_dynamics_at, parameter_vector)
+from .energy import METRICS, UNITS, energies
 from .errors import ConvergenceError, InputError, RRRTError, UnreachableError
-from .robot import Geometry, Inertial, Robot, load_robot, preset
+from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forward_kinematics,
+                         forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
+                         inverse_kinematics_batch, jacobian)
+from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, OptimizationResult, evaluate,
+                       grid_search, optimize)
+from .robot import PRESETS, Geometry, Inertial, Robot, load_robot, preset
+from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
 
 __all__ = [
-    "ConvergenceError", "InputError", "RRRTError", "UnreachableError",
-    "Geometry", "Inertial", "Robot", "load_robot", "preset",
+    "__version__",
+    # robots
+    "PRESETS", "Geometry", "Inertial", "Robot", "load_robot", "preset",
+    # kinematics
+    "FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics", "forward_kinematics_all",
+    "forward_kinematics_trajectory", "inverse_kinematics", "inverse_kinematics_batch", "jacobian",
+    # trajectories
+    "Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",
+    # dynamics and energy
+    "OUTPUTS", "DynamicsOutputs", "DynamicsResult", "DynamicsState", "inverse_dynamics", "inverse_dynamics_at",
+    "parameter_vector", "METRICS", "UNITS", "energies",
+    # design
+    "PARAMETERS", "DesignProblem", "Evaluation", "Margins", "OptimizationResult", "evaluate", "grid_search",
+    "optimize",
+    # errors
+    "RRRTError", "InputError", "UnreachableError", "ConvergenceError",
 ]

@@ -17,25 +17,19 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from rrrt_generated import dynamics as gen
-
 from .batch import Batch
 from .errors import InputError, UnreachableError
 from .energy import energies
-from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
-from .model import leg_geometry
+from .kinematics import as_branch, as_pose, inverse_kinematics, inverse_kinematics_batch
+from .model import leg_function, leg_geometry
 from .robot import PHI
+from .tolerances import PARALLEL_SINGULAR_TOL
 
 #: params = [geom (7), m1, m2, m3, m_platform, gravity (3), platform force (3), then per leg:
 #:           COM of links 1..3 (3 each, frame j), inertia of links 1..3 (xx yy zz xy xz yz)].
 N_GEOM, N_LEG_INERTIAL = 7, 27
 N_PARAMS = N_GEOM + 4 + 3 + 3 + 3 * N_LEG_INERTIAL
 DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
-
-
-@cache
-def _leg(name):
-    return getattr(gen, name)()
 
 
 def parameter_vector(robot, geom=None):
@@ -100,8 +94,7 @@ OUTPUTS = (
     ("closure", "|det| of the unit force directions d_k (actuation) and of the Hooke axes u_k "
                 "(constraint) (2): zero at a parallel singularity"),
 )
-#: Below this |det| of unit columns the closed-chain solve is singular: torques are unbounded.
-PARALLEL_SINGULAR_TOL = 1e-6
+OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
 
 
 @cache
@@ -110,7 +103,7 @@ def inverse_dynamics_function():
     p, pd, pdd = (ca.SX.sym(n, 3) for n in ("p", "pd", "pdd"))
     params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
     geom, masses, gravity, force, leg_inertial = _split(params)
-    motion, newton_euler = _leg("leg_joint_motion"), _leg("leg_newton_euler")
+    motion, newton_euler = leg_function("leg_joint_motion"), leg_function("leg_newton_euler")
 
     f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns
     legs, particular, null = [], [], []
@@ -170,41 +163,115 @@ def _batch():
     return Batch(inverse_dynamics_function(), shared=("params", "branch"))
 
 
-def check_reachable(robot, trajectory, branch=DEFAULT_BRANCH):
+def _check_reachable(robot, P, branch, where):
     """Raise UnreachableError at the first sample some leg cannot reach, or reaches only singularly."""
-    ik = inverse_kinematics_batch(robot, trajectory.p, elbow=branch[0], wrist=branch[1])
+    ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
     bad = ~ik.reachable | ik.singular
     if bad.any():
         i, k = np.argwhere(bad)[0]
-        where = (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
-                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
         if ik.reachable[i, k]:
-            raise UnreachableError(f"{where}: leg {k + 1} is singular (fully stretched or folded, or "
+            raise UnreachableError(f"{where(i)}: leg {k + 1} is singular (fully stretched or folded, or "
                                    "|y_k| = L3); the dynamics is undefined there")
         try:
-            inverse_kinematics(robot, trajectory.p[i])
+            inverse_kinematics(robot, P[i])
         except UnreachableError as exc:
-            raise UnreachableError(f"{where} leaves the workspace: {exc}") from None
-        raise UnreachableError(f"{where} leaves the workspace of the chosen branch of leg {k + 1}")
-    return ik
+            raise UnreachableError(f"{where(i)} leaves the workspace: {exc}") from None
+        raise UnreachableError(f"{where(i)} leaves the workspace of the chosen branch of leg {k + 1}")
 
 
-@dataclass(frozen=True)
-class DynamicsResult:
-    """Outputs of the inverse dynamics at every sample; `values[name]` has the samples first."""
+def _check_finite(values, where):
+    """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
+    n = len(values["tau"])
+    bad = np.zeros(n, dtype=bool)
+    for value in values.values():
+        if not np.isfinite(value).all():  # the common case costs one pass and no per-sample work
+            bad |= ~np.isfinite(value.reshape(n, -1)).all(axis=1)
+    if bad.any():
+        raise InputError(f"{where(int(np.argmax(bad)))}: the dynamics overflows double precision; check the "
+                         "magnitudes of the motion and of the robot's masses, inertias and gravity")
 
-    robot: object
-    trajectory: object
-    values: dict
 
-    def __getattr__(self, name):
-        try:
-            return self.__dict__["values"][name]
-        except KeyError:
-            raise AttributeError(name) from None
+def _check_closure(closure, where):
+    """Raise UnreachableError at the first sample near a parallel (actuation or constraint) singularity."""
+    bad = ~(closure >= PARALLEL_SINGULAR_TOL)
+    if bad.any():
+        i, kind = np.argwhere(bad)[0]
+        what = ("actuation singularity: the drives cannot resist some platform force" if kind == 0 else
+                "constraint singularity: the legs cannot stop the platform rotating")
+        raise UnreachableError(f"{where(i)} is at a parallel {what} (|det| = {closure[i, kind]:.3g} < "
+                               f"{PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
+
+
+def _solve(robot, P, PD, PDD, branch, where, threads=None):
+    """Every output of OUTPUTS at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array}."""
+    params = parameter_vector(robot)
+    branch = as_branch(branch)
+    _check_reachable(robot, P, branch, where)
+    outs = _batch()(P, PD, PDD, params, branch, threads=threads)
+    values = {}
+    for (name, _), value in zip(OUTPUTS, outs):
+        if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
+            value = value.reshape(value.shape[0], 3, -1, 3)
+        values[name] = value
+    _check_closure(values["closure"], where)
+    _check_finite(values, where)
+    return values
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
+class DynamicsOutputs:
+    """The inverse dynamics' outputs (OUTPUTS says what each is, with its unit), read-only arrays.
+
+    Along a trajectory every array has the samples first; at one state (DynamicsState) it has not.
+    Per-joint arrays are (leg, joint, xyz), per-link arrays (leg, link, xyz).
+    """
+
+    tau: np.ndarray
+    power: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    tau_joint: np.ndarray
+    f: np.ndarray
+    n: np.ndarray
+    f_base: np.ndarray
+    n_base: np.ndarray
+    F_inertial: np.ndarray
+    N_inertial: np.ndarray
+    F_inertial_base: np.ndarray
+    N_inertial_base: np.ndarray
+    wrench: np.ndarray
+    closure: np.ndarray
+
+    def __post_init__(self):
+        for name in OUTPUT_NAMES:
+            getattr(self, name).setflags(write=False)
+
+    @property
+    def values(self):
+        """{output name: array}, in the order of OUTPUTS."""
+        return {name: getattr(self, name) for name in OUTPUT_NAMES}
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicsResult(DynamicsOutputs):
+    """The inverse dynamics at every sample of a trajectory."""
+
+    robot: object = None
+    trajectory: object = None
 
     def energies(self):
-        return energies(self.trajectory.t, self.values["tau"], self.values["power"])
+        """Every energy metric of energy.METRICS over the trajectory, {name: value}."""
+        return energies(self.trajectory.t, self.tau, self.power)
+
+
+@dataclass(frozen=True, eq=False)
+class DynamicsState(DynamicsOutputs):
+    """The inverse dynamics at one state (p, pd, pdd) of the platform."""
+
+    p: np.ndarray = None
+    pd: np.ndarray = None
+    pdd: np.ndarray = None
 
 
 def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
@@ -220,41 +287,31 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
     >>> res.tau.shape
     (5, 3)
     """
-    params = parameter_vector(robot)
-    branch = as_branch(branch)
-    check_reachable(robot, trajectory, branch)
-    outs = _batch()(trajectory.p, trajectory.pd, trajectory.pdd, params, branch, threads=threads)
-    values = {}
-    for (name, _), value in zip(OUTPUTS, outs):
-        if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
-            value = value.reshape(value.shape[0], 3, -1, 3)
-        values[name] = value
-    check_closure(trajectory, values["closure"])
-    check_finite(trajectory, values)
-    return DynamicsResult(robot, trajectory, values)
+    def where(i):
+        return (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
+                f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
+
+    values = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads)
+    return DynamicsResult(**values, robot=robot, trajectory=trajectory)
 
 
-def check_finite(trajectory, values):
-    """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
-    bad = np.zeros(len(trajectory.t), dtype=bool)
-    for value in values.values():
-        if not np.isfinite(value).all():  # the common case costs one pass and no per-sample work
-            bad |= ~np.isfinite(value.reshape(len(bad), -1)).all(axis=1)
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise InputError(f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s): the "
-                         "dynamics overflows double precision; check the magnitudes of the trajectory and "
-                         "of the robot's masses, inertias and gravity")
+def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
+    """The inverse dynamics at one state: the analogue of Pinocchio's rnea(model, data, q, v, a).
 
+    Parameters: robot with inertial data (SI), platform position p (m), velocity pd (m/s) and
+    acceleration pdd (m/s²), each (3,); branch: 2x3 signs (elbow, wrist) per leg.
+    Returns a DynamicsState (τ, powers, joint motion, every reaction, without a sample axis).
 
-def check_closure(trajectory, closure):
-    """Raise UnreachableError at the first sample near a parallel (actuation or constraint) singularity."""
-    bad = ~(closure >= PARALLEL_SINGULAR_TOL)
-    if bad.any():
-        i, kind = np.argwhere(bad)[0]
-        what = ("actuation singularity: the drives cannot resist some platform force" if kind == 0 else
-                "constraint singularity: the legs cannot stop the platform rotating")
-        raise UnreachableError(
-            f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
-            f"p = {np.round(trajectory.p[i], 9).tolist()} m) is at a parallel {what} "
-            f"(|det| = {closure[i, kind]:.3g} < {PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
+    >>> from rrrt_runtime import preset
+    >>> state = inverse_dynamics_at(preset("thesis-dynamics"), [0.2, 0, 1], [0, 0.6, 0], [-2, 0, 0])
+    >>> state.tau.shape, state.f.shape
+    ((3,), (3, 5, 3))
+    """
+    state = [as_pose(v, name)[None] for v, name in ((p, "p"), (pd, "pd"), (pdd, "pdd"))]
+
+    def where(_):
+        return f"the state p = {state[0][0].tolist()} m"
+
+    values = _solve(robot, *state, branch, where, threads=1)
+    return DynamicsState(**{name: value[0] for name, value in values.items()}, p=state[0][0], pd=state[1][0],
+                         pdd=state[2][0])

@@ -1,10 +1,21 @@
-"""Energy metrics of the drives over a sampled trajectory (spec §7), trapezoidal rule.
+"""Energy metrics of the drives over a sampled trajectory (spec §7), each defined once.
+
+A metric's integrand is a sum of terms, each the maximum of a few affine pieces of the drive
+torques τ_k and powers P_k (a term of one piece is that piece). That single definition serves
+every use:
+- sampled evaluation (`energies`): the integrand as a compiled CasADi Function, trapezoidal rule;
+- the exact metric as a CasADi expression of the design (`exact_integrand`);
+- the NLP's smooth epigraph form (optimize.py): one slack per term and sample, s ≥ every piece.
 
 Over a closed frictionless cycle the net work is zero, so it cannot be minimised; `positive`
 (drives that cannot regenerate) is the default objective.
 """
+from functools import cache, reduce
+
+import casadi as ca
 import numpy as np
 
+from . import defaults
 from .errors import InputError
 
 METRICS = {
@@ -15,7 +26,49 @@ METRICS = {
     "quadratic": "Σ_k ∫ τ_k² dt: copper-loss proxy",
 }
 UNITS = {"positive": "J", "net": "J", "absolute": "J", "bus": "J", "quadratic": "N²·m²·s"}
-DEFAULT_METRIC = "positive"
+DEFAULT_METRIC = defaults.METRIC
+#: A piece that is identically zero: in the epigraph form it becomes the bound s ≥ 0.
+ZERO = 0.0
+
+
+def terms(metric, tau, power):
+    """The integrand of `metric` as a list of terms, each a tuple of pieces whose maximum it is.
+
+    tau, power: 3 x n (rows: drives), CasADi or NumPy; pieces are 1 x n rows or ZERO.
+    """
+    P = [power[k, :] for k in range(3)]
+    if metric == "positive":
+        return [(p, ZERO) for p in P]
+    if metric == "net":
+        return [(P[0] + P[1] + P[2],)]
+    if metric == "absolute":
+        return [(p, -p) for p in P]
+    if metric == "bus":
+        return [(P[0] + P[1] + P[2], ZERO)]
+    if metric == "quadratic":
+        return [(tau[k, :] * tau[k, :],) for k in range(3)]
+    raise InputError(f"unknown metric '{metric}'; expected one of {', '.join(METRICS)}")
+
+
+def exact_integrand(metric, tau, power):
+    """Σ over the terms of the max of their pieces (1 x n), with CasADi's fmax: the exact metric."""
+    return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power))
+
+
+@cache
+def integrand_function():
+    """(tau (3), power (3)) -> the integrand of every metric of METRICS, one sample."""
+    tau, power = ca.SX.sym("tau", 3), ca.SX.sym("power", 3)
+    values = [exact_integrand(m, tau, power) for m in METRICS]
+    return ca.Function("rrrt_energy_integrands", [tau, power], [ca.vertcat(*values)], ["tau", "power"],
+                       ["integrand"])
+
+
+@cache
+def _integrand_batch():
+    from .batch import Batch
+
+    return Batch(integrand_function())
 
 
 def trapezoid_weights(t):
@@ -28,22 +81,11 @@ def trapezoid_weights(t):
     return w
 
 
-def sample_integrands(tau, power):
-    """Per-sample integrand of every metric, from τ (N, 3) and P (N, 3)."""
-    return {
-        "positive": np.maximum(power, 0).sum(axis=1),
-        "net": power.sum(axis=1),
-        "absolute": np.abs(power).sum(axis=1),
-        "bus": np.maximum(power.sum(axis=1), 0),
-        "quadratic": (tau**2).sum(axis=1),
-    }
-
-
 def energies(t, tau, power):
-    """Every metric of METRICS over the samples, as {name: value}."""
-    w = trapezoid_weights(t)
+    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}."""
+    (integrand,) = _integrand_batch()(tau, power)
     with np.errstate(all="ignore"):
-        values = {name: float(w @ y) for name, y in sample_integrands(tau, power).items()}
+        values = dict(zip(METRICS, (float(v) for v in trapezoid_weights(t) @ integrand)))
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

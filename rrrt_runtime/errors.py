@@ -4,7 +4,15 @@ import numbers
 
 
 class RRRTError(ValueError):
-    """Bad input or a request the model cannot satisfy; the message says what and what was expected."""
+    """Bad input or a request the model cannot satisfy; the message says what and what was expected.
+
+    `topic` names the kind of failure, so that a front end (the CLI) can add its own hint, such as
+    the option that would help, to a message that speaks only of the library.
+    """
+
+    def __init__(self, message: str, topic: str | None = None):
+        super().__init__(message)
+        self.topic = topic
 
 
 class InputError(RRRTError):

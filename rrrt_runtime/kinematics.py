@@ -10,13 +10,11 @@ from functools import cache
 import numpy as np
 
 from . import model
-from .model import REACH_TOL
 from .batch import Batch
+from .defaults import FK_MAX_ITER
 from .errors import ConvergenceError, InputError, UnreachableError
 from .robot import PHI
-
-#: FK residual tolerance on F / scale² (F is a squared length).
-FK_TOL = 1e-14
+from .tolerances import FK_DISTINCT, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 
 
 @dataclass(frozen=True)
@@ -234,7 +232,7 @@ def default_guess(robot):
     return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
 
 
-def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=100):
+def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):
     """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
 
     Raises ConvergenceError if Newton does not reach the residual tolerance.
@@ -253,8 +251,7 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=100)
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
-            "assembly mode (forward_kinematics_all, rrrt fk --all)"
-        )
+            "assembly mode (forward_kinematics_all)", topic="fk-guess")
     return FKSolution(P[0], float(res[0]), int(iters[0]))
 
 
@@ -273,11 +270,11 @@ def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
     xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
     z = np.linspace(-s, s, 2 * starts_per_axis + 1)
     starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
-    P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, 100)
+    P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, FK_MAX_ITER)
     found = []
     for p, r, it in sorted(zip(P[res <= FK_TOL], res[res <= FK_TOL], iters[res <= FK_TOL]),
                            key=lambda x: -x[0][2]):
-        if all(np.linalg.norm(p - f.p) > 1e-6 * s for f in found):
+        if all(np.linalg.norm(p - f.p) > FK_DISTINCT * s for f in found):
             found.append(FKSolution(p, float(r), int(it)))
     return found
 
@@ -297,7 +294,7 @@ def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
     res = np.abs(F).max(axis=1) / robot.geometry.scale ** 2
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
-        Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, 100)
+        Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
         if not ri[0] <= FK_TOL:
             raise ConvergenceError(f"forward kinematics lost track at sample {i} (θ1 = "
                                    f"{np.degrees(theta1[i]).round(6).tolist()} deg)")
@@ -320,7 +317,7 @@ class JacobianReport:
 
     @property
     def singular(self):
-        return not np.isfinite(self.cond) or self.cond > 1e8
+        return not np.isfinite(self.cond) or self.cond > JACOBIAN_SINGULAR_COND
 
 
 def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
@@ -332,7 +329,7 @@ def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     dF_dp, dF_dt = dF_dp[0], dF_dt[0]
     det_inverse = float(np.prod(dF_dt))
     scale = robot.geometry.scale
-    if np.min(np.abs(dF_dt)) <= 1e-12 * scale ** 2:
+    if np.min(np.abs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2:
         J, cond = np.full((3, 3), np.inf), np.inf
     else:
         J = -dF_dp / dF_dt[:, None]

@@ -7,9 +7,10 @@ from functools import cache
 
 import casadi as ca
 
-from rrrt_generated import kinematics as gen
+from rrrt_generated import dynamics, kinematics
 
 from .robot import PHI
+from .tolerances import REACH_TOL, SINGULAR_TOL
 
 
 def leg_geometry(geom, k):
@@ -19,14 +20,9 @@ def leg_geometry(geom, k):
 
 @cache
 def leg_function(name):
-    """A generated leg Function (e.g. 'leg_ik'), built on first use."""
-    return getattr(gen, name)()
-
-
-#: |cos θ2| or |sin θ3| beyond 1 by more than this is unreachable; round-off stays far below it.
-REACH_TOL = 1e-12
-#: Branches closer than this in cos θ2 (or sin θ3) are reported as merged: a singular pose.
-SINGULAR_TOL = 1e-9
+    """A generated leg Function (e.g. 'leg_ik', 'leg_newton_euler'), built on first use."""
+    module = dynamics if hasattr(dynamics, name) else kinematics
+    return getattr(module, name)()
 
 
 @cache

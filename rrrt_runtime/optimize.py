@@ -15,21 +15,20 @@ condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇
 """
 import time
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, partial
 
 import casadi as ca
 import numpy as np
 
 from . import model
 from .batch import Batch
-from .dynamics import DEFAULT_BRANCH, PARALLEL_SINGULAR_TOL, inverse_dynamics_function, parameter_vector
-from .energy import DEFAULT_METRIC, METRICS, energies, trapezoid_weights
+from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
+from . import defaults
+from .energy import DEFAULT_METRIC, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
+from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
-#: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
-#: dimensionless cosines or squared lengths).
-FEASIBILITY_TOL = 1e-9
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,)}
 
@@ -38,8 +37,8 @@ PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,
 class Margins:
     """Distance kept from the singular and unreachable configurations, and optional bounds."""
 
-    cos_theta2: float = 0.01  # |cos θ2| ≤ 1 − δ
-    y: float = 0.01  # |y_k| ≤ L3 − δ_y, in the robot's length unit
+    cos_theta2: float = defaults.MARGIN_COS_THETA2  # |cos θ2| ≤ 1 − δ
+    y: float = defaults.MARGIN_Y  # |y_k| ≤ L3 − δ_y, in the robot's length unit
     max_torque: float | None = None  # N·m, per drive and sample
     max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
 
@@ -70,9 +69,9 @@ class Margins:
 class DesignProblem:
     robot: object
     trajectories: tuple
-    parameters: tuple = ("L3",)
-    lower: tuple = (0.5,)
-    upper: tuple = (1.5,)
+    parameters: tuple = defaults.DESIGN_PARAMETERS
+    lower: tuple = (defaults.DESIGN_LOWER,)
+    upper: tuple = (defaults.DESIGN_UPPER,)
     metric: str = DEFAULT_METRIC
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
@@ -283,28 +282,17 @@ def _drive_terms(problem, x):
     return tau, power, closure, ca.DM(w).T
 
 
-def exact_energy(metric, tau, power, w):
-    """The metric of energy.METRICS as a CasADi expression (max and |.| kept: not for the NLP)."""
-    integrand = {
-        "positive": lambda: ca.sum1(ca.fmax(power, 0)),
-        "net": lambda: ca.sum1(power),
-        "absolute": lambda: ca.sum1(ca.fabs(power)),
-        "bus": lambda: ca.fmax(ca.sum1(power), 0),
-        "quadratic": lambda: ca.sum1(tau ** 2),
-    }[metric]()
-    return ca.sum2(w * integrand)
-
-
 def energy_function(problem):
     """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
     tau, power, _, w = _drive_terms(problem, x)
-    energy = exact_energy(problem.metric, tau, power, w)
+    energy = ca.sum2(w * exact_integrand(problem.metric, tau, power))
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
 def _nlp(problem):
-    """The NLP in variables [x, slacks]: bounds, constraint upper bounds, P(x), slack count."""
+    """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds, the
+    slack start, and the constraint layout that _active reads."""
     x = ca.MX.sym("x", len(problem.parameters))
     tau, power, closure, w = _drive_terms(problem, x)
     n = power.shape[1]
@@ -314,45 +302,39 @@ def _nlp(problem):
         bound = problem.margins.max_torque ** 2
         blocks.append(("torque bound", tau ** 2 - bound, bound))
     g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
-    metric = problem.metric
-    slack = ca.MX.sym("s", 0)
-    if metric in ("net", "quadratic"):  # smooth already
-        objective = exact_energy(metric, tau, power, w)
-    elif metric in ("positive", "absolute"):
-        slack = ca.MX.sym("s", 3, n)
-        objective = ca.sum2(w * ca.sum1(slack))
-        g.append(ca.vec(power - slack))
-        if metric == "absolute":
-            g.append(ca.vec(-power - slack))
-    else:  # bus
-        slack = ca.MX.sym("s", 1, n)
-        objective = ca.sum2(w * slack)
-        g.append(ca.vec(ca.sum1(power) - slack))
+    # Epigraph form of the metric's terms (energy.terms): a term that is a max of pieces gets one
+    # slack per sample, s ≥ each piece (s ≥ 0 as a bound), and the objective integrates s.
+    pieces_of = terms(problem.metric, tau, power)
+    slack = ca.MX.sym("s", sum(len(pieces) > 1 for pieces in pieces_of), n)
+    objective, slack_lb = 0, []
+    for pieces in pieces_of:
+        if len(pieces) == 1:
+            objective += ca.sum2(w * pieces[0])
+            continue
+        s = slack[len(slack_lb), :]
+        objective += ca.sum2(w * s)
+        g += [ca.vec(piece - s) for piece in pieces if piece is not ZERO]
+        slack_lb.append(0.0 if any(piece is ZERO for piece in pieces) else -np.inf)
     g = ca.vertcat(*g)
-    z = ca.vertcat(x, ca.vec(slack))
-    slack_lb = 0.0 if metric in ("positive", "absolute", "bus") else -np.inf
-    lbz = np.concatenate([problem.lower, np.full(slack.numel(), slack_lb)])
+    lbz = np.concatenate([problem.lower, np.tile(slack_lb, n)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
-    nlp = {"x": z, "f": objective, "g": g}
-    power_fn = ca.Function("power", [x], [power])
+    nlp = {"x": ca.vertcat(x, ca.vec(slack)), "f": objective, "g": g}
+    drives = ca.Function("rrrt_drives", [x], [tau, power])
     layout = [(label, expr.shape[0], scale) for label, expr, scale in blocks]
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), power_fn, slack.numel(), layout
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), partial(_slack_start, problem.metric, drives), layout
 
 
-def _slack_start(metric, power):
-    """Slacks strictly inside s ≥ P, s ≥ 0: an interior start saves IPOPT most of its iterations."""
-    power = np.asarray(power)
+def _slack_start(metric, drives, x0):
+    """Slacks strictly inside their epigraph at design x0 (the max of each term's pieces, pushed in):
+    an interior start saves IPOPT most of its iterations."""
+    tau, power = (np.asarray(v) for v in drives(x0))
     push = 0.05 * np.max(np.abs(power))
-    if metric == "positive":
-        return np.maximum(power, 0).ravel(order="F") + push
-    if metric == "absolute":
-        return np.abs(power).ravel(order="F") + push
-    if metric == "bus":
-        return np.maximum(power.sum(axis=0), 0) + push
-    return np.zeros(0)
+    rows = [np.max([np.broadcast_to(np.asarray(p, dtype=float), (power.shape[1],)) for p in pieces], axis=0)
+            for pieces in terms(metric, tau, power) if len(pieces) > 1]
+    return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
 
 
-def default_starts(problem, samples=11, progress=None):
+def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None):
     """Start designs for IPOPT: the feasible points of a coarse scan of the box, best first.
 
     One parameter: `samples` evenly spaced values (the thesis's own 0.1 m grid over [0.5, 1.5]
@@ -381,7 +363,7 @@ def default_starts(problem, samples=11, progress=None):
     return [c for _, _, c in scored]
 
 
-def optimize(problem, starts=None, progress=None, tol=1e-10):
+def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL):
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
     starts: list of start designs (default: default_starts, a coarse scan of the box).
@@ -389,10 +371,10 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     to a feasible design, UnreachableError if the trajectory is out of reach for every start.
     """
     begin = time.perf_counter()
-    nlp, lbz, ubz, g_ub, power_fn, n_slack, layout = _nlp(problem)
+    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
-        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": 500, "ipopt.mu_strategy": "adaptive",
+        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.mu_strategy": "adaptive",
         "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
@@ -404,7 +386,7 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    best = _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress, enough)
+    best = _best_solution(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
     if best is None and infeasible_scan:
         raise UnreachableError(f"no design with {box} meets every constraint on every sample: "
@@ -418,7 +400,7 @@ def optimize(problem, starts=None, progress=None, tol=1e-10):
                               stats["return_status"])
 
 
-def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, progress, enough=None):
+def _best_solution(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough=None):
     """IPOPT from the starts in turn; the feasible converged solution of least exact energy, or None.
 
     With `enough`, stop once that many starts have been tried and one of them succeeded.
@@ -428,9 +410,9 @@ def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, p
         if enough is not None and i >= enough and best is not None:
             break
         with np.errstate(all="ignore"):
-            s0 = _slack_start(problem.metric, power_fn(x0))
+            s0 = slack_start(x0)
         if not np.all(np.isfinite(s0)):
-            s0 = np.zeros(n_slack)
+            s0 = np.zeros(len(lbz) - len(x0))
         sol = solver(x0=np.concatenate([x0, s0]), lbx=lbz, ubx=ubz, ubg=g_ub)
         stats = solver.stats()
         x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
@@ -443,7 +425,7 @@ def _best_solution(problem, solver, power_fn, n_slack, lbz, ubz, g_ub, starts, p
     return best
 
 
-def _active(problem, sol, layout, tol=1e-6):
+def _active(problem, sol, layout, tol=ACTIVE_TOL):
     """Bounds and design constraints that hold with equality at the optimum."""
     x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
     names = []

@@ -19,18 +19,18 @@ def figure_paths(directory, names, force):
     missing, and an existing file is replaced only with --force."""
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
-        raise InputError(f"--plot {directory}: exists and is not a directory; expected a directory")
+        raise InputError(f"figure directory {directory} exists and is not a directory; expected a directory")
     paths = [directory / name for name in names]
     blocked = [str(p) for p in paths if p.is_dir()]
     if blocked:
         raise InputError(f"{', '.join(blocked)} is a directory; expected a figure file name there")
     existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
     if existing and not force:
-        raise InputError(f"{', '.join(existing)} exist(s); not overwriting (use --force to replace them)")
+        raise InputError(f"{', '.join(existing)} exist(s); not overwriting", topic="exists")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise InputError(f"--plot {directory}: cannot create the directory: {exc.strerror}") from None
+        raise InputError(f"cannot create the figure directory {directory}: {exc.strerror}") from None
     return dict(zip(names, paths))
 
 

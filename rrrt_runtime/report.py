@@ -2,14 +2,14 @@
 
 A section is a function `section(ctx) -> Section` (or a plain `str`, which becomes the text of a
 section with no data). It computes from the runtime, compares with the thesis's printed claims
-(`presets/thesis-examples.toml` for kinematics) and returns text; it may also draw figures, by
+(`presets/thesis-examples.toml`, read by thesis.py) and returns text; it may also draw figures, by
 asking `ctx.figures.path("name.png")` for where to write each one (only when `ctx.figures.enabled`:
 `--plot DIR` was given). Figure names are declared in plots.py, so that every one is checked
 (not overwritten without --force) before any section runs. `ctx.progress(msg)` reports long work
 (on stderr at the CLI).
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
-append `("name", function)` to SECTIONS (or call `register_section`). Keep imports of heavy modules
+append `("name", function)` to SECTIONS. Keep imports of heavy modules
 (matplotlib) inside the function so that `import rrrt_runtime.report` stays fast.
 
 >>> rep = build_report()  # doctest: +SKIP
@@ -17,19 +17,16 @@ append `("name", function)` to SECTIONS (or call `register_section`). Keep impor
 """
 import itertools
 import math
-import textwrap
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from . import defaults
 from . import kinematics as kin
 from .errors import ConvergenceError, InputError, RRRTError
-
-#: Where the thesis's printed kinematics numbers live (package data).
-EXAMPLES_FILE = ("presets", "thesis-examples.toml")
+from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
+from .thesis import thesis_examples
 
 
 # --- the framework --------------------------------------------------------------------------------
@@ -61,7 +58,7 @@ class FigureDir:
     def path(self, name):
         """Path for the figure file `name` (a plain file name such as 'ik-workspace.png')."""
         if self.root is None:
-            raise InputError("no --plot directory was given; check figures.enabled before drawing")
+            raise InputError("the report has no figure directory; check figures.enabled before drawing")
         if name not in self._paths:
             raise ValueError(f"figure {name!r} is not among the names plots.py declares")
         self.written.append(self._paths[name])
@@ -104,75 +101,6 @@ def render_text(report):
     for _, s in report.sections:
         parts.append(f"{s.title}\n{'=' * len(s.title)}\n\n{s.text.rstrip()}\n")
     return "\n".join(parts)
-
-
-def register_section(name, function):
-    """Append a section (for modules other than this one); names are unique."""
-    global SECTIONS
-    if any(n == name for n, _ in SECTIONS):
-        raise ValueError(f"report section {name!r} is already registered")
-    SECTIONS = SECTIONS + ((name, function),)
-
-
-# --- formatting helpers (also used by the CLI) ----------------------------------------------------
-
-def fmt(x, digits=4):
-    """A number for a table: fixed decimals, no '-0.0000', 'inf'/'nan' spelt out."""
-    if x is None:
-        return "-"
-    x = float(x)
-    if not math.isfinite(x):
-        return "inf" if x > 0 else "-inf" if x < 0 else "nan"
-    text = f"{x:.{digits}f}"
-    return text[1:] if text.startswith("-") and float(text) == 0 else text
-
-
-def fmt_vec(v, digits=4):
-    return "(" + ", ".join(fmt(x, digits) for x in v) + ")"
-
-
-def fmt_g(x, digits=4):
-    """A number of any magnitude (determinants, residuals)."""
-    x = float(x)
-    if not math.isfinite(x):
-        return fmt(x)
-    return f"{x:.{digits}g}"
-
-
-def table(headers, rows, align=None):
-    """A plain aligned text table; `align` is a string of 'l'/'r' per column (default: 'l' then 'r')."""
-    rows = [[str(c) for c in row] for row in rows]
-    n = len(headers)
-    align = align or "l" + "r" * (n - 1)
-    widths = [max(len(str(headers[j])), *(len(r[j]) for r in rows)) if rows else len(str(headers[j]))
-              for j in range(n)]
-
-    def line(cells):
-        out = [c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align)]
-        return "  ".join(out).rstrip()
-
-    return "\n".join([line([str(h) for h in headers]), line(["-" * w for w in widths])]
-                     + [line(r) for r in rows])
-
-
-def wrap_deg(a):
-    """Angles in degrees mapped to (-180, 180] (for differences of angles)."""
-    a = np.asarray(a, dtype=float)
-    w = np.mod(a + 180.0, 360.0) - 180.0
-    return np.where(w == -180.0, 180.0, w)
-
-
-def finite_or_none(x):
-    x = float(x)
-    return x if math.isfinite(x) else None
-
-
-# --- the thesis's data ----------------------------------------------------------------------------
-
-def thesis_examples():
-    """The thesis's printed kinematics numbers (presets/thesis-examples.toml), as a dict."""
-    text = resources.files(__package__).joinpath(*EXAMPLES_FILE).read_text(encoding="utf-8")
-    return tomllib.loads(text)
 
 
 # --- kinematics -----------------------------------------------------------------------------------
@@ -250,7 +178,7 @@ def _singular_pose(robot, data, _):
     q = [np.degrees(leg.branches[0].q) for leg in sol.legs]
     merged = all(np.allclose(leg.branches[0].q, leg.branches[1].q, atol=1e-6)
                  for leg in sol.legs if len(leg.branches) > 1)
-    text = [_para(
+    text = [para(
         f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(g.L1 + g.L2 + g.L3[0], 0)}, every "
         f"leg fully stretched (theta2 = {', '.join(fmt(x[1], 4) for x in q)}; theta3 = "
         f"{', '.join(fmt(x[2], 4) for x in q)}). The elbow + and - branches "
@@ -290,9 +218,9 @@ def _fk_examples(robot, data, _):
                         "size in p.")
             else:
                 msg += "."
-            text.append(_para(msg))
+            text.append(para(msg))
         except ConvergenceError as exc:
-            text.append(_para(f"Newton from the thesis's start does not converge: {exc}"))
+            text.append(para(f"Newton from the thesis's start does not converge: {exc}"))
             entry["from_start"] = None
         entry["all"] = [{"p": m.p.tolist(), "distance": d} for m, d in zip(modes, dist)]
         if not modes:
@@ -303,7 +231,7 @@ def _fk_examples(robot, data, _):
                      "<- nearest the thesis's result" if i == best else ""]
                     for i, (m, d) in enumerate(zip(modes, dist))]
             text += [f"   All assembly modes (forward_kinematics_all, {len(modes)} found):",
-                     _indent(table(["mode", "x", "y", "z", "distance", ""], rows, "rrrrrl"), 6)]
+                     indent(table(["mode", "x", "y", "z", "distance", ""], rows, "rrrrrl"), 6)]
             entry["nearest"] = {"p": modes[best].p.tolist(), "distance": dist[best]}
             text += _nearest_commentary(robot, ex, modes[best].p, dist[best], entry)
         out.append(entry)
@@ -314,7 +242,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
     """What the nearest mode says about the thesis's result: rounding bound, branches, IK of its point."""
     theta = np.radians(ex["theta1_deg"])
     thesis_p = np.array(ex["p"], dtype=float)
-    text = [_para(f"The nearest mode is {fmt_vec(p_model)}, {fmt_g(distance)} mm from the thesis's result.")]
+    text = [para(f"The nearest mode is {fmt_vec(p_model)}, {fmt_g(distance)} mm from the thesis's result.")]
     if distance < 1e-6 * robot.geometry.scale:
         return text
     # How far can the printed rounding of the inputs (0.01 deg) move the solution? The box's corners.
@@ -354,7 +282,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
     except RRRTError as exc:
         msg += f" The thesis's point is not reachable on these branches: {exc}"
         entry["thesis_point_ik_deg"] = None
-    return text + [_para(msg)]
+    return text + [para(msg)]
 
 
 def _ik_check(robot, data, done):
@@ -374,9 +302,9 @@ def _ik_check(robot, data, done):
             nearest_diffs.append(_paired(thesis, model))
         rows.append(row)
     text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} (only approximate)", "",
-            _indent(table(headers, rows, "r" * len(headers)), 3)]
+            indent(table(headers, rows, "r" * len(headers)), 3)]
     if nearest_diffs:
-        text += ["", _para("The printed values against the model's at the FK solution, paired to match best "
+        text += ["", para("The printed values against the model's at the FK solution, paired to match best "
                            "(model - thesis, deg): " + "; ".join(f"leg {j + 1}: " + ", ".join(f"{d:+.4f}" for d in ds)
                                                          for j, ds in enumerate(nearest_diffs)) + ".")]
     return text, {"p": chk["p"], "thesis_deg": chk["theta1_deg"],
@@ -397,9 +325,9 @@ def _jacobians(robot, data, _):
                     "det_direct": finite_or_none(rep.det_direct), "det_inverse": finite_or_none(rep.det_inverse),
                     "singular": bool(rep.singular)})
     text = ["Jacobian theta1_dot = J p_dot (rad/mm), elbow + on every leg, at the three IK poses", "",
-            _indent(table(["p", "cond(J)", "det dF/dp", "prod dF_k/dtheta1_k", "singular"], rows, "lrrrl"), 3),
+            indent(table(["p", "cond(J)", "det dF/dp", "prod dF_k/dtheta1_k", "singular"], rows, "lrrrl"), 3),
             "",
-            _para("det dF/dp = 0 marks a direct (FK) singularity, prod dF_k/dtheta1_k = 0 an inverse (IK) "
+            para("det dF/dp = 0 marks a direct (FK) singularity, prod dF_k/dtheta1_k = 0 an inverse (IK) "
                   "singularity, where J is unbounded and cond(J) infinite. At the stretched pose both vanish "
                   "(to round-off).")]
     return text, out
@@ -427,15 +355,6 @@ def _values(js):
     return ("values " if len(js) > 1 else "value ") + " and ".join(str(j) for j in js)
 
 
-def _para(text, n=3, width=100):
-    """A paragraph wrapped to `width`, indented by n spaces."""
-    return textwrap.fill(text, width, initial_indent=" " * n, subsequent_indent=" " * n)
-
-
-def _indent(text, n):
-    return "\n".join(" " * n + line if line else line for line in text.splitlines())
-
-
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section),)
 
@@ -452,6 +371,7 @@ def dynamics_section(ctx):
     robot = preset("thesis-dynamics")
     g, m = robot.geometry, robot.inertial
     traj = circle()
+    c = defaults.CIRCLE
     ctx.progress("dynamics: inverse dynamics along the thesis circle")
     res = inverse_dynamics(robot, traj)
     tau, power = res.tau, res.power
@@ -462,14 +382,15 @@ def dynamics_section(ctx):
         f"Robot: preset {robot.name} (thesis Table 3-1): L1 = {g.L1}, L2 = {g.L2}, L3 = {g.L3[0]}, R = {g.R}, "
         f"r = {g.r} m; M1 = {m.masses[0]}, M2 = {m.masses[1]}, M3 = {m.masses[2]}, m_p = {m.platform_mass} kg; "
         f"g = {list(robot.gravity)} m/s².",
-        f"Trajectory: the thesis circle x = 0.2 cos(πt), y = 0.2 sin(πt), z = 1 m, 0 ≤ t ≤ 2 s, "
+        f"Trajectory: the thesis circle x = {c['radius']:g} cos({c['omega']:.6g} t), y = {c['radius']:g} "
+        f"sin({c['omega']:.6g} t), z = {c['height']:g} m, 0 ≤ t ≤ {c['duration']:g} s, "
         f"{len(traj.t)} samples. Links are slender rods, the cross massless (spec §6 defaults).",
         "",
         table(["leg", "min τ (N·m)", "max τ (N·m)", "min P (W)", "max P (W)", "thesis figures"],
               [[k + 1, fmt(tau[:, k].min()), fmt(tau[:, k].max()), fmt(power[:, k].min()), fmt(power[:, k].max()),
                 f"3-{4 + k}, 3-{7 + k}"] for k in range(3)]),
         "",
-        _para("The thesis prints these curves without numbers, so they cannot be compared value by value. "
+        para("The thesis prints these curves without numbers, so they cannot be compared value by value. "
               "Checks that hold here: the three legs' torques are copies of each other shifted by a third of "
               f"the period (largest difference {fmt_g(shift, 2)} N·m), the passive joints carry no torque "
               f"(largest {fmt_g(np.abs(res.tau_joint[:, :, 1:]).max(), 2)} N·m), and the net work over the closed "
@@ -496,58 +417,62 @@ def dynamics_section(ctx):
 
 def optimisation_section(ctx):
     """Thesis §3.5: the L3 that minimises the drives' energy on the circle, and beyond the thesis."""
-    from .cli_optimize import THESIS_L3
+    from .energy import METRICS, UNITS
     from .optimize import DesignProblem, evaluate, grid_search, optimize
     from .robot import preset
     from .trajectory import circle, pick_and_place
 
+    claim = thesis_examples()["optimisation"]["L3"]
     robot = preset("thesis-dynamics")
     problem = DesignProblem(robot, (circle(),))
+    lo, hi, unit = problem.lower[0], problem.upper[0], UNITS[problem.metric]
     ctx.progress("optimisation: L3 on the thesis circle (IPOPT)")
     result = optimize(problem)
-    thesis_grid = grid_search(problem, np.linspace(0.5, 1.5, 11))
-    at_claim = evaluate(problem, [THESIS_L3])
+    thesis_grid = grid_search(problem, np.linspace(lo, hi, defaults.SCAN_SAMPLES))
+    at_claim = evaluate(problem, [claim])
+    m = problem.margins
     lines = [
-        _para("The thesis searches L3 in [0.5, 1.5] m on a 0.1 m grid and claims L3 = 0.8 m; its printed program "
-              "integrates placeholder torques (T11 = sin(t)*L13, ...), not the dynamic model, so the claim is "
-              "not evidence (spec §7). Here the metric is the energy drawn by drives that cannot regenerate, "
-              "Σ_k ∫ max(P_k, 0) dt, minimised by IPOPT with CasADi derivatives through the whole model, subject "
-              "to every sample being reachable with |cos θ2| ≤ 0.99 and |y_k| ≤ L3 − 0.01 m.", 0),
+        para(f"The thesis searches L3 in [{lo:g}, {hi:g}] m on a {(hi - lo) / (defaults.SCAN_SAMPLES - 1):g} m grid "
+             f"and claims L3 = {claim:g} m; its printed program integrates placeholder torques (T11 = sin(t)*L13, "
+             "...), not the dynamic model, so the claim is not evidence (spec §7). Here the metric is "
+             f"'{problem.metric}', {METRICS[problem.metric]}, minimised by IPOPT with CasADi derivatives through "
+             f"the whole model, subject to every sample being {m.describe()}.", 0),
         "",
-        f"Optimum: L3 = {result.x[0]:.6f} m, energy {result.energy:.6f} J "
+        f"Optimum: L3 = {result.x[0]:.6f} m, energy {result.energy:.6f} {unit} "
         f"({result.iterations} IPOPT iterations, {result.seconds:.2f} s); active constraints: "
         + ("; ".join(result.active) if result.active else "none (interior optimum)") + ".",
-        f"The thesis's L3 = {THESIS_L3} m needs {at_claim.energy:.6f} J: "
-        f"{at_claim.energy - result.energy:.4f} J ({100 * (at_claim.energy - result.energy) / at_claim.energy:.1f} %) "
-        "more than the optimum.",
+        f"The thesis's L3 = {claim:g} m needs {at_claim.energy:.6f} {unit}: "
+        f"{at_claim.energy - result.energy:.4f} {unit} "
+        f"({100 * (at_claim.energy - result.energy) / at_claim.energy:.1f} %) more than the optimum.",
         "",
         "The thesis's own grid, recomputed with the model:",
-        table(["L3 (m)", "energy (J)", "feasible"],
+        table(["L3 (m)", f"energy ({unit})", "feasible"],
               [[fmt(p.value, 1), fmt(p.energy) if p.feasible else "-", "yes" if p.feasible else "no"]
                for p in thesis_grid]),
     ]
     ctx.progress("optimisation: L1 and L3 over the circle and a pick-and-place cycle")
-    both = DesignProblem(robot, (circle(), pick_and_place()), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5))
+    both = DesignProblem(robot, (circle(), pick_and_place()), ("L1", "L3"), (0.2, lo), (0.8, hi))
     multi = optimize(both)
+    pp = defaults.PICK_AND_PLACE
     lines += [
         "",
-        _para("Beyond the thesis: L1 and L3 together, over the circle and a pick-and-place cycle (25 mm up, "
-              "305 mm across, 25 mm down and back at z = 1 m, cycloidal law, 1 s):", 0),
-        f"  L1 = {multi.x[0]:.6f} m, L3 = {multi.x[1]:.6f} m, energy {multi.energy:.6f} J; the starting design "
-        + (f"needs {multi.start.energy:.6f} J, saving {multi.saved:.4f} J" if multi.start.feasible
+        para(f"Beyond the thesis: L1 and L3 together, over the circle and a pick-and-place cycle "
+             f"({1000 * pp['lift']:g} mm up, {1000 * pp['span']:g} mm across, {1000 * pp['lift']:g} mm down and "
+             f"back at z = {pp['height']:g} m, {pp['law']} law, {pp['cycle_time']:g} s):", 0),
+        f"  L1 = {multi.x[0]:.6f} m, L3 = {multi.x[1]:.6f} m, energy {multi.energy:.6f} {unit}; the starting design "
+        + (f"needs {multi.start.energy:.6f} {unit}, saving {multi.saved:.4f} {unit}" if multi.start.feasible
            else "is infeasible")
         + "; active: " + ("; ".join(multi.active) if multi.active else "none") + ".",
     ]
-    data = {"optimum": float(result.x[0]), "energy": result.energy, "thesis_claim": THESIS_L3,
+    data = {"optimum": float(result.x[0]), "energy": result.energy, "thesis_claim": claim,
             "energy_at_thesis_claim": at_claim.energy, "active": list(result.active),
             "two_parameters": {"L1": float(multi.x[0]), "L3": float(multi.x[1]), "energy": multi.energy}}
     if ctx.figures.enabled:
-        from .energy import UNITS
         from .plots import ENERGY_FIGURE, energy_figure
 
-        fine = grid_search(problem, np.linspace(0.5, 1.5, 201))
-        energy_figure(fine, (result.x[0], result.energy), "L3", problem.metric, UNITS[problem.metric],
-                      ctx.figures.path(ENERGY_FIGURE), THESIS_L3)
+        fine = grid_search(problem, np.linspace(lo, hi, 2 * defaults.GRID_POINTS - 1))
+        energy_figure(fine, (result.x[0], result.energy), "L3", problem.metric, unit,
+                      ctx.figures.path(ENERGY_FIGURE), claim)
     return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
 
 

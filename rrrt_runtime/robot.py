@@ -31,6 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .defaults import GRAVITY, PLATFORM_FORCE
 from .errors import InputError, finite_number
 
 #: Angular positions of the three legs about the base z axis (spec §1).
@@ -116,8 +117,8 @@ class Robot:
     name: str
     geometry: Geometry
     inertial: Inertial | None = None
-    gravity: tuple = (0.0, 0.0, -9.81)
-    platform_force: tuple = (0.0, 0.0, 0.0)
+    gravity: tuple = GRAVITY
+    platform_force: tuple = PLATFORM_FORCE
 
     def __post_init__(self):
         for name in ("gravity", "platform_force"):
@@ -136,8 +137,7 @@ class Robot:
         if self.inertial is None:
             raise InputError(
                 f"robot '{self.name}' has no [masses] section: dynamics needs the link and platform "
-                "masses (kg) and SI lengths; try --preset thesis-dynamics"
-            )
+                "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic="no-inertial")
         return self.inertial
 
 
@@ -228,9 +228,9 @@ def _robot_from_dict(data, name, origin):
         name,
         geometry,
         inertial,
-        _vector(f"{origin}: [environment] gravity", env["gravity"]) if "gravity" in env else (0.0, 0.0, -9.81),
+        _vector(f"{origin}: [environment] gravity", env["gravity"]) if "gravity" in env else GRAVITY,
         _vector(f"{origin}: [environment] platform_force", env["platform_force"])
-        if "platform_force" in env else (0.0, 0.0, 0.0),
+        if "platform_force" in env else PLATFORM_FORCE,
     )
 
 

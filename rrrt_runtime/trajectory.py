@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from .errors import InputError, finite_number
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
@@ -110,7 +111,8 @@ def evenly_spaced(t0, t1, samples):
     return np.linspace(t0, t1, _samples(samples))
 
 
-def circle(radius=0.2, height=1.0, omega=math.pi, duration=2.0, samples=201, centre=(0.0, 0.0)):
+def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega"], duration=CIRCLE["duration"],
+           samples=SAMPLES, centre=(0.0, 0.0)):
     """The thesis circle (spec §6): x = cx + radius cos(omega t), y = cy + radius sin(omega t), z = height.
 
     The defaults are the thesis example: one revolution of radius 0.2 m at z = 1 m in 2 s.
@@ -156,7 +158,8 @@ def circle(radius=0.2, height=1.0, omega=math.pi, duration=2.0, samples=201, cen
     return Trajectory("circle", t, p, pd, pdd)
 
 
-def pick_and_place(lift=0.025, span=0.305, height=1.0, cycle_time=1.0, samples=201, law="cycloidal",
+def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], height=PICK_AND_PLACE["height"],
+                   cycle_time=PICK_AND_PLACE["cycle_time"], samples=SAMPLES, law=PICK_AND_PLACE["law"],
                    direction_deg=0.0, centre=(0.0, 0.0), vertical_share=0.25):
     """The classic pick-and-place cycle: up `lift`, across `span`, down; then up, back, down.
 

@@ -1,4 +1,4 @@
-"""Tests of the `rrrt` command line (rrrt_runtime/cli.py) and the demo report (rrrt_runtime/report.py).
+"""Tests of the `rrrt` command line (rrrt_runtime/cli/) and the demo report (rrrt_runtime/report.py).
 
 The CLI runs in-process through main(argv), with stdout and stderr captured; one test runs the
 installed console script. Expected IK values come from the NumPy twin of the spec's closed form
@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import cli
+from rrrt_runtime.cli import common
 
 #: The thesis's kinematics robot, written again from spec section 5 (mm).
 SPEC_GEOMETRY = types.SimpleNamespace(L1=185.0, L2=185.0, L3=(125.0, 125.0, 125.0), R=87.0, r=87.0)
@@ -344,10 +345,11 @@ def test_demo_plot_must_be_a_directory(tmp_path):
 def test_command_modules_add_their_own_subcommands(monkeypatch):
     def add_parser(subparsers):
         p = subparsers.add_parser("hello")
-        cli.add_common_options(p, default_preset="thesis-dynamics")
-        p.set_defaults(handler=lambda args: cli.Result({"robot": cli.robot_from_args(args).name}, "hi"))
+        common.add_common_options(p, default_preset="thesis-dynamics")
+        p.set_defaults(handler=lambda args: common.Result({"robot": common.robot_from_args(args).name}, "hi"))
 
-    monkeypatch.setattr(cli, "command_modules", lambda: [types.SimpleNamespace(add_parser=add_parser)])
+    monkeypatch.setitem(sys.modules, "rrrt_runtime.cli.hello", types.SimpleNamespace(add_parser=add_parser))
+    monkeypatch.setattr(cli, "COMMANDS", (*cli.COMMANDS, "hello"))
     data, _ = run_json("hello")
     assert data == {"robot": "thesis-dynamics"}
 

@@ -4,17 +4,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .cli import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
-from .cli_dynamics import add_trajectory_options, trajectories_from_args
-from .errors import InputError
-
-#: The thesis's answer (its program used placeholder torques, spec §7): shown beside ours.
-THESIS_L3 = 0.8
+from .. import defaults
+from ..errors import InputError
+from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, robot_from_args,
+                     robot_json, trajectories_from_args)
 
 
 def add_parser(subparsers):
-    from .energy import METRICS
-    from .optimize import PARAMETERS
+    from ..energy import METRICS
+    from ..optimize import PARAMETERS
 
     p = subparsers.add_parser(
         "optimize", help="energy-optimal design: link lengths that minimise the drives' energy",
@@ -27,17 +25,17 @@ def add_parser(subparsers):
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
                    help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each); repeat for several")
     p.add_argument("--lower", action="append", type=finite_float,
-                   help="lower bound, m (default 0.5); one per --parameter, or one for all")
+                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}); one per --parameter, or one for all")
     p.add_argument("--upper", action="append", type=finite_float,
-                   help="upper bound, m (default 1.5); one per --parameter, or one for all")
-    p.add_argument("--metric", choices=tuple(METRICS), default="positive",
-                   help="energy metric (default positive: drives that cannot regenerate)")
+                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}); one per --parameter, or one for all")
+    p.add_argument("--metric", choices=tuple(METRICS), default=defaults.METRIC,
+                   help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]})")
     p.add_argument("--grid-step", type=finite_float, default=None,
                    help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
-    p.add_argument("--margin-cos", type=finite_float, default=0.01,
-                   help="keep |cos theta2| <= 1 - margin on every sample (default 0.01)")
-    p.add_argument("--margin-y", type=finite_float, default=0.01,
-                   help="keep |y_k| <= L3 - margin on every sample, m (default 0.01)")
+    p.add_argument("--margin-cos", type=finite_float, default=defaults.MARGIN_COS_THETA2,
+                   help=f"keep |cos theta2| <= 1 - margin on every sample (default {defaults.MARGIN_COS_THETA2:g})")
+    p.add_argument("--margin-y", type=finite_float, default=defaults.MARGIN_Y,
+                   help=f"keep |y_k| <= L3 - margin on every sample, m (default {defaults.MARGIN_Y:g})")
     p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
     p.add_argument("--max-condition", type=finite_float,
                    help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot")
@@ -57,20 +55,21 @@ def _bounds(values, default, n, name):
 
 
 def problem_from_args(args):
-    from .optimize import DesignProblem, Margins
+    from ..optimize import DesignProblem, Margins
 
-    parameters = tuple(args.parameter or ["L3"])
+    parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
     return DesignProblem(
         robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
-        _bounds(args.lower, 0.5, len(parameters), "lower"), _bounds(args.upper, 1.5, len(parameters), "upper"),
+        _bounds(args.lower, defaults.DESIGN_LOWER, len(parameters), "lower"),
+        _bounds(args.upper, defaults.DESIGN_UPPER, len(parameters), "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition))
 
 
 def run(args):
-    from .energy import UNITS
-    from .optimize import grid_search, optimize
-
-    from .plots import ENERGY_FIGURE, figure_paths
+    from ..energy import UNITS
+    from ..optimize import grid_search, optimize
+    from ..plots import ENERGY_FIGURE, figure_paths
+    from ..thesis import thesis_examples
 
     problem = problem_from_args(args)
     single = len(problem.parameters) == 1
@@ -95,9 +94,9 @@ def run(args):
     result = optimize(problem, starts=starts, progress=report)
     written = []
     if figure is not None:
-        from .plots import energy_figure
+        from ..plots import energy_figure
 
-        claim = THESIS_L3 if problem.parameters[0] == "L3" else None
+        claim = thesis_examples()["optimisation"]["L3"] if problem.parameters[0] == "L3" else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
                                      UNITS[problem.metric], figure, claim))
     unit = UNITS[problem.metric]
@@ -143,7 +142,7 @@ def run(args):
                   + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
-            lines.append(f"The thesis claims L3 = {THESIS_L3} m, from a program with placeholder torques (spec §7).")
+            lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
     if problem.metric == "net":
         lines += ["", "Note: the net work over a closed cycle is zero for every design (no friction), so this "
                   "metric cannot rank designs on closed trajectories; its optimum is round-off."]
@@ -159,7 +158,7 @@ MAX_GRID_POINTS = 100_001
 def _grid_values(problem, step):
     lo, hi = problem.lower[0], problem.upper[0]
     if step is None:
-        return np.linspace(lo, hi, 101)
+        return np.linspace(lo, hi, defaults.GRID_POINTS)
     if not 0 < step <= hi - lo:
         raise InputError(f"--grid-step must be > 0 and at most the range {hi - lo:g}, got {step:g}")
     n = int(round((hi - lo) / step)) + 1
@@ -170,6 +169,6 @@ def _grid_values(problem, step):
 
 
 def evaluate_per_trajectory(problem, x):
-    from .optimize import evaluate
+    from ..optimize import evaluate
 
     return evaluate(problem, x).per_trajectory

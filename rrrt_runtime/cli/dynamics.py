@@ -1,89 +1,11 @@
-"""`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4), and the trajectory options
-that `rrrt optimize` shares."""
-import math
+"""`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
 from pathlib import Path
 
 import numpy as np
 
-from .cli import (Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args,
-                  robot_json, warn)
-from .errors import InputError
-
-TRAJECTORIES = ("circle", "pick-and-place")
-MAX_SAMPLES = 1_000_000
-
-
-#: Options of each planned trajectory: (option, attribute, default).
-PLANNED_OPTIONS = {
-    "circle": (("--radius", "radius", 0.2), ("--omega", "omega", math.pi), ("--duration", "duration", 2.0)),
-    "pick-and-place": (("--lift", "lift", 0.025), ("--span", "span", 0.305), ("--cycle-time", "cycle_time", 1.0),
-                       ("--law", "law", "cycloidal")),
-}
-
-
-def add_trajectory_options(parser, multiple=False):
-    """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
-    group = parser.add_argument_group("trajectory")
-    several = "; repeat to use several" if multiple else ""
-    group.add_argument("--trajectory", choices=TRAJECTORIES, action="append",
-                       help="a planned trajectory (default: circle, the thesis's)" + several)
-    group.add_argument("--trajectory-file", metavar="F.csv", type=Path, action="append",
-                       help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file" + several)
-    group.set_defaults(several_trajectories=multiple)
-    group.add_argument("--samples", type=int, default=None,
-                       help="samples of a planned trajectory, evenly spaced, both ends included (default 201)")
-    group.add_argument("--height", type=finite_float, default=None,
-                       help="circle height z / pick-and-place working height, m (default 1.0)")
-    units = {"radius": "circle radius, m", "omega": "circle angular speed, rad/s", "duration": "circle duration, s",
-             "lift": "pick-and-place lift, m", "span": "pick-and-place span, m",
-             "cycle_time": "pick-and-place cycle time, s"}
-    for options in PLANNED_OPTIONS.values():
-        for option, attribute, default in options:
-            if attribute == "law":
-                group.add_argument(option, choices=("cycloidal", "quintic"), default=None,
-                                   help=f"pick-and-place motion law (default {default})")
-            else:
-                group.add_argument(option, type=finite_float, default=None,
-                                   help=f"{units[attribute]} (default {default:g})")
-
-
-def _planned(args, name):
-    """The options of planned trajectory `name`, defaults filled in."""
-    return {attribute: default if getattr(args, attribute) is None else getattr(args, attribute)
-            for _, attribute, default in PLANNED_OPTIONS[name]}
-
-
-def trajectories_from_args(args):
-    """The trajectories the options name, in the order given (circle if none)."""
-    from . import trajectory
-
-    names, files = args.trajectory or [], args.trajectory_file or []
-    if not args.several_trajectories and len(names) + len(files) > 1:
-        raise InputError("give one --trajectory or --trajectory-file (rrrt optimize takes several)")
-    if files and not names and args.samples is not None:
-        raise InputError("--samples applies to planned trajectories; a file's samples are its rows")
-    if files and not names and args.height is not None:
-        raise InputError("--height applies to planned trajectories; a file's samples give the height")
-    samples = 201 if args.samples is None else args.samples
-    if samples > MAX_SAMPLES:
-        raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), got {samples}")
-    if not names and not files:
-        names = ["circle"]
-    for other, options in PLANNED_OPTIONS.items():
-        given = [option for option, attribute, _ in options if getattr(args, attribute) is not None]
-        if given and other not in names:
-            raise InputError(f"{', '.join(given)} applies to --trajectory {other}, which is not used here")
-    height = 1.0 if args.height is None else args.height
-    out = []
-    for name in names:
-        o = _planned(args, name)
-        if name == "circle":
-            out.append(trajectory.circle(o["radius"], height, o["omega"], o["duration"], samples))
-        else:
-            out.append(trajectory.pick_and_place(o["lift"], o["span"], height, o["cycle_time"], samples,
-                                                 o["law"]))
-    out += [trajectory.from_csv(f) for f in files]
-    return out
+from ..errors import InputError
+from .common import (Result, add_common_options, add_trajectory_options, progress, refuse_overwrite, robot_from_args,
+                     robot_json, trajectories_from_args, warn)
 
 
 def add_parser(subparsers):
@@ -105,10 +27,9 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from .dynamics import OUTPUTS, inverse_dynamics
-    from .energy import METRICS, UNITS
-
-    from .plots import dynamics_figure_names, dynamics_figures, figure_paths
+    from ..dynamics import OUTPUTS, inverse_dynamics
+    from ..energy import METRICS, UNITS
+    from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)

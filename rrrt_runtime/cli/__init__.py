@@ -1,0 +1,79 @@
+"""The `rrrt` command line: one module per command in this package, shared options in `common`.
+
+The CLI imports the library; no module of the library imports the CLI.
+
+Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
+
+    def add_parser(subparsers):
+        p = subparsers.add_parser("name", help="...", description="...")
+        add_common_options(p, default_preset="thesis-dynamics")   # --preset | --robot, --json
+        p.add_argument(...)                                       # angle_deg, finite_float, ...
+        p.set_defaults(handler=run)
+
+    def run(args):                    # -> Result(data, text); raise RRRTError for user errors
+        robot = robot_from_args(args)
+        ...
+        return Result({"robot": robot_json(args, robot), ...}, text)
+
+and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
+"""
+import importlib
+import json
+import sys
+
+import numpy as np
+
+from .._version import __version__
+from ..errors import RRRTError
+from .common import PROG, Parser, jsonable
+
+#: The commands, in the order of `rrrt --help`.
+COMMANDS = ("ik", "fk", "dynamics", "optimize", "demo")
+#: What the command line adds to a library error of each topic (RRRTError.topic).
+HINTS = {
+    "exists": "use --force to replace it",
+    "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
+    "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
+}
+
+
+def build_parser():
+    parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
+                                            "translational parallel robot.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
+    for name in COMMANDS:
+        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+    return parser
+
+
+def main(argv=None):
+    """Run the CLI; returns the exit status (0, or 2 for a user error)."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version, or a usage error already printed
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        # Overflow and invalid operations are caught by explicit checks on every output, with a
+        # message; NumPy's own warnings would only add noise.
+        with np.errstate(all="ignore"):
+            result = args.handler(args)
+    except RRRTError as exc:
+        hint = HINTS.get(exc.topic)
+        print(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""), file=sys.stderr, flush=True)
+        return 2
+    except OverflowError:  # a value beyond double precision that no check caught earlier
+        print(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
+              "inputs (lengths, times and rates well below 1e100)", file=sys.stderr, flush=True)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        return 130
+    out = json.dumps(jsonable(result.data), indent=2, allow_nan=False) if args.json else result.text
+    try:
+        print(out, flush=True)
+    except BrokenPipeError:  # e.g. `rrrt demo | head`: the reader has gone; not an error of ours
+        sys.stdout = None
+    return 0
+

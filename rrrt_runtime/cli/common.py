@@ -1,0 +1,230 @@
+"""What every command shares: the Result type, output helpers, argument types and the robot and
+trajectory options.
+
+Conventions every command follows:
+- angles at the command line are in degrees, in (-180, 180]; lengths in the robot's unit;
+- `--json` prints exactly one JSON document on stdout (non-finite numbers become null, with a
+  flag saying why); the text output is for people and may change;
+- a user error (any RRRTError) prints `rrrt: error: <what was wrong and what was expected>` on
+  stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr;
+- output files are never overwritten unless `--force` is given (`refuse_overwrite`).
+"""
+import argparse
+import json
+import math
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import defaults
+from ..errors import InputError
+from ..trajectory import LAWS
+
+PROG = "rrrt"
+
+
+@dataclass
+class Result:
+    """What a command produced: `data` for --json (a JSON-ready dict), `text` for people."""
+
+    data: dict
+    text: str
+
+
+# --- output helpers -------------------------------------------------------------------------------
+
+def warn(message):
+    print(f"{PROG}: warning: {message}", file=sys.stderr, flush=True)
+
+
+def progress(message):
+    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
+
+
+def jsonable(obj):
+    """A copy of obj that json.dumps accepts: NumPy values converted, nan/inf replaced by None.
+
+    Producers should add a flag beside a value that can be non-finite (e.g. "cond_infinite");
+    this is the last line of defence so that no NaN ever reaches stdout.
+    """
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind == "f" and np.all(np.isfinite(obj)):
+            return obj.tolist()  # the common case, without a Python-level walk
+        return jsonable(obj.tolist())
+    if isinstance(obj, (bool, np.bool_)):
+        return bool(obj)
+    if isinstance(obj, (int, np.integer)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def refuse_overwrite(path, force):
+    """Raise InputError if `path` exists and --force was not given (for commands that write files)."""
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a directory; expected a file name")
+    if path.exists() and not force:
+        raise InputError(f"{path} exists; not overwriting it", topic="exists")
+    return path
+
+
+# --- argument types -------------------------------------------------------------------------------
+
+def finite_float(text):
+    """argparse type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def angle_deg(text):
+    """argparse type: an angle in degrees in (-180, 180]."""
+    value = finite_float(text)
+    if not -180.0 < value <= 180.0:
+        wrapped = math.remainder(value, 360.0)
+        wrapped = 180.0 if wrapped == -180.0 else wrapped
+        raise argparse.ArgumentTypeError(
+            f"expected an angle in degrees in (-180, 180], got {text!r} (the same angle is {wrapped:g})")
+    return value
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with 'rrrt: error: ...' messages, and numbers like -1e3 or -inf read as values."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse only recognises -5 and -.5 as negative numbers; -1e3, -inf and -nan would be taken
+        # for options. (Private attribute; harmless if a future argparse drops it.)
+        self._negative_number_matcher = re.compile(
+            r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
+
+
+# --- robot options, shared by every command that takes a robot ------------------------------------
+
+def add_common_options(parser, default_preset=None):
+    """--preset NAME | --robot FILE.toml (mutually exclusive) and --json.
+
+    default_preset: the preset used when neither is given; None for a command that takes no robot
+    (then only --json is added).
+    """
+    if default_preset is not None:
+        from ..robot import PRESETS
+
+        group = parser.add_mutually_exclusive_group()
+        group.add_argument("--preset", metavar="NAME",
+                           help=f"a robot shipped with rrrt: {', '.join(PRESETS)} (default: {default_preset})")
+        group.add_argument("--robot", metavar="FILE.toml", type=Path,
+                           help="a robot description file (format: README.md, 'Robot files')")
+        parser.set_defaults(default_preset=default_preset)
+    parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+
+
+def robot_from_args(args):
+    """The Robot chosen by --preset / --robot (or the command's default preset)."""
+    from ..robot import load_robot, preset
+
+    if getattr(args, "robot", None) is not None:
+        return load_robot(args.robot)
+    return preset(args.preset or args.default_preset)
+
+
+def robot_json(args, robot):
+    """How the robot is named in JSON output: its name, where it came from and its geometry."""
+    g = robot.geometry
+    source = ({"file": str(args.robot)} if getattr(args, "robot", None) is not None
+              else {"preset": robot.name})
+    return {"name": robot.name, **source,
+            "geometry": {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r}}
+
+
+# --- trajectory options, shared by the commands that take a trajectory ------------------------------
+
+TRAJECTORIES = ("circle", "pick-and-place")
+MAX_SAMPLES = 1_000_000
+
+
+#: Options of each planned trajectory: (option, attribute, default).
+PLANNED_OPTIONS = {
+    "circle": tuple((f"--{a}", a, defaults.CIRCLE[a]) for a in ("radius", "omega", "duration")),
+    "pick-and-place": tuple((f"--{a.replace('_', '-')}", a, defaults.PICK_AND_PLACE[a])
+                            for a in ("lift", "span", "cycle_time", "law")),
+}
+
+
+def add_trajectory_options(parser, multiple=False):
+    """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
+    group = parser.add_argument_group("trajectory")
+    several = "; repeat to use several" if multiple else ""
+    group.add_argument("--trajectory", choices=TRAJECTORIES, action="append",
+                       help="a planned trajectory (default: circle, the thesis's)" + several)
+    group.add_argument("--trajectory-file", metavar="F.csv", type=Path, action="append",
+                       help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file" + several)
+    group.set_defaults(several_trajectories=multiple)
+    group.add_argument("--samples", type=int, default=None,
+                       help=f"samples of a planned trajectory, evenly spaced, both ends included (default {defaults.SAMPLES})")
+    group.add_argument("--height", type=finite_float, default=None,
+                       help=f"circle height z / pick-and-place working height, m (default {defaults.CIRCLE['height']:g} / "
+                            f"{defaults.PICK_AND_PLACE['height']:g})")
+    units = {"radius": "circle radius, m", "omega": "circle angular speed, rad/s", "duration": "circle duration, s",
+             "lift": "pick-and-place lift, m", "span": "pick-and-place span, m",
+             "cycle_time": "pick-and-place cycle time, s"}
+    for options in PLANNED_OPTIONS.values():
+        for option, attribute, default in options:
+            if attribute == "law":
+                group.add_argument(option, choices=LAWS, default=None,
+                                   help=f"pick-and-place motion law (default {default})")
+            else:
+                group.add_argument(option, type=finite_float, default=None,
+                                   help=f"{units[attribute]} (default {default:g})")
+
+
+def _planned(args, name):
+    """The options of planned trajectory `name` that the user gave (the library has the defaults)."""
+    given = {attribute: getattr(args, attribute) for _, attribute, _ in PLANNED_OPTIONS[name]}
+    given.update(height=args.height, samples=args.samples)
+    return {key: value for key, value in given.items() if value is not None}
+
+
+def trajectories_from_args(args):
+    """The trajectories the options name, in the order given (circle if none)."""
+    from .. import trajectory
+
+    names, files = args.trajectory or [], args.trajectory_file or []
+    if not args.several_trajectories and len(names) + len(files) > 1:
+        raise InputError("give one --trajectory or --trajectory-file (rrrt optimize takes several)")
+    if files and not names and args.samples is not None:
+        raise InputError("--samples applies to planned trajectories; a file's samples are its rows")
+    if files and not names and args.height is not None:
+        raise InputError("--height applies to planned trajectories; a file's samples give the height")
+    if args.samples is not None and args.samples > MAX_SAMPLES:
+        raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), "
+                         f"got {args.samples}")
+    if not names and not files:
+        names = ["circle"]
+    for other, options in PLANNED_OPTIONS.items():
+        given = [option for option, attribute, _ in options if getattr(args, attribute) is not None]
+        if given and other not in names:
+            raise InputError(f"{', '.join(given)} applies to --trajectory {other}, which is not used here")
+    planned = {"circle": trajectory.circle, "pick-and-place": trajectory.pick_and_place}
+    out = [planned[name](**_planned(args, name)) for name in names]
+    out += [trajectory.from_csv(f) for f in files]
+    return out

@@ -1,0 +1,26 @@
+"""`rrrt demo`: the report of the thesis's examples recomputed from the model."""
+from pathlib import Path
+
+from .common import Result, add_common_options, progress
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "demo", help="the thesis's examples recomputed from the model, beside the thesis's numbers",
+        description="Print the report: each section recomputes the thesis's examples and compares them "
+                    "with the thesis's printed numbers, naming its errata. With --plot DIR, sections that "
+                    "draw figures write them into DIR (created if needed); figures already there are "
+                    "replaced only with --force.")
+    p.add_argument("--plot", metavar="DIR", type=Path, help="directory for the figures")
+    p.add_argument("--force", action="store_true", help="replace figures that already exist in DIR")
+    add_common_options(p)
+    p.set_defaults(handler=run)
+
+
+def run(args):
+    from ..report import build_report, render_text
+
+    report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"), force=args.force)
+    text = render_text(report)
+    if report.figures:
+        text += "\nFigures written:\n" + "\n".join(f"  {p}" for p in report.figures) + "\n"
+    return Result(report.data(), text.rstrip("\n"))

@@ -1,0 +1,72 @@
+"""`rrrt fk`: platform position for three actuated angles, one assembly mode or all of them."""
+import numpy as np
+
+from ..errors import ConvergenceError, RRRTError
+from ..text import fmt, fmt_g, fmt_input, table
+from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "fk", help="forward kinematics: platform position for three actuated angles",
+        description="Platform position for actuated angles T1 T2 T3 (degrees, in (-180, 180]), by Newton "
+                    "iteration from --guess (default: the platform above the base, legs half folded), or "
+                    "every assembly mode with --all. cos theta3 >= 0 on every leg.")
+    for name in ("T1", "T2", "T3"):
+        p.add_argument(name, type=angle_deg, help=f"theta1 of leg {name[1]}, deg")
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--guess", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
+                     help="start point of the Newton iteration (robot length unit)")
+    how.add_argument("--all", action="store_true",
+                     help="every assembly mode found from a grid of start points, highest platform first")
+    add_common_options(p, default_preset="thesis-kinematics")
+    p.set_defaults(handler=run)
+
+
+def run(args):
+    from .. import kinematics as kin
+
+    robot = robot_from_args(args)
+    theta_deg = [args.T1, args.T2, args.T3]
+    theta = np.radians(theta_deg)
+    if args.all:
+        progress("fk: searching every assembly mode from a grid of start points")
+        solutions = kin.forward_kinematics_all(robot, theta)
+        if not solutions:
+            raise ConvergenceError(
+                f"no assembly mode found for theta1 = {theta_deg} deg: Newton converged from none of the "
+                "start points, so these angles most likely place no platform (check the angles and the robot)")
+        guess = None
+    else:
+        guess = kin.default_guess(robot) if args.guess is None else np.array(args.guess)
+        solutions = [kin.forward_kinematics(robot, theta, guess=guess)]
+    singular = [_fk_singular(robot, s.p) for s in solutions]
+    if any(singular):
+        warn("solution(s) " + ", ".join(str(i + 1) for i, s in enumerate(singular) if s)
+             + " lie at a singular pose: the FK is ill-conditioned there and the position accurate only to "
+               "about the square root of the solver's tolerance")
+    rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
+            for i, s in enumerate(solutions)]
+    start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)}"
+    text = "\n".join([
+        f"FK of robot {robot.name} for theta1 = {fmt_input(theta_deg)} deg, {start}",
+        "",
+        table(["solution", "x", "y", "z", "residual", "iterations"], rows),
+    ])
+    data = {"theta1_deg": theta_deg, "robot": robot_json(args, robot),
+            "mode": "all" if args.all else "newton",
+            "guess": None if guess is None else guess.tolist(),
+            "solutions": [s.p.tolist() for s in solutions],
+            "residuals": [s.residual for s in solutions],
+            "singular": singular,
+            "iterations": [s.iterations for s in solutions]}
+    return Result(data, text)
+
+
+def _fk_singular(robot, p):
+    """Whether an FK solution is a singular pose of the thesis's branches (IK or Jacobian)."""
+    from .. import kinematics as kin
+
+    try:
+        return bool(kin.inverse_kinematics(robot, p).singular or kin.jacobian(robot, p).singular)
+    except RRRTError:  # another branch combination reaches it; the Jacobian check does not apply
+        return False

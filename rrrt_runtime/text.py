@@ -1,0 +1,81 @@
+"""Plain-text formatting shared by the report and the command line: numbers, vectors and tables."""
+import math
+import textwrap
+
+import numpy as np
+
+
+def fmt(x, digits=4):
+    """A number for a table: fixed decimals, no '-0.0000', 'inf'/'nan' spelt out.
+
+    >>> fmt(-0.00001), fmt(float("inf")), fmt(None)
+    ('0.0000', 'inf', '-')
+    """
+    if x is None:
+        return "-"
+    x = float(x)
+    if not math.isfinite(x):
+        return "inf" if x > 0 else "-inf" if x < 0 else "nan"
+    text = f"{x:.{digits}f}"
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
+def fmt_vec(v, digits=4):
+    """A vector as '(x, y, z)' with fixed decimals."""
+    return "(" + ", ".join(fmt(x, digits) for x in v) + ")"
+
+
+def fmt_g(x, digits=4):
+    """A number of any magnitude (determinants, residuals)."""
+    x = float(x)
+    if not math.isfinite(x):
+        return fmt(x)
+    return f"{x:.{digits}g}"
+
+
+def fmt_input(values):
+    """Numbers a user gave, as they would type them: (60, 60, 300)."""
+    return "(" + ", ".join(f"{float(v):.10g}" for v in values) + ")"
+
+
+def table(headers, rows, align=None):
+    """A plain aligned text table; `align` is a string of 'l'/'r' per column (default: 'l' then 'r').
+
+    >>> print(table(["a", "b"], [[1, 22]]))
+    a   b
+    -  --
+    1  22
+    """
+    rows = [[str(c) for c in row] for row in rows]
+    n = len(headers)
+    align = align or "l" + "r" * (n - 1)
+    widths = [max(len(str(headers[j])), *(len(r[j]) for r in rows)) if rows else len(str(headers[j]))
+              for j in range(n)]
+
+    def line(cells):
+        out = [c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(cells, widths, align)]
+        return "  ".join(out).rstrip()
+
+    return "\n".join([line([str(h) for h in headers]), line(["-" * w for w in widths])]
+                     + [line(r) for r in rows])
+
+
+def wrap_deg(a):
+    """Angles in degrees mapped to (-180, 180] (for differences of angles)."""
+    a = np.asarray(a, dtype=float)
+    w = np.mod(a + 180.0, 360.0) - 180.0
+    return np.where(w == -180.0, 180.0, w)
+
+
+def finite_or_none(x):
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def para(text, n=3, width=100):
+    """A paragraph wrapped to `width`, indented by n spaces."""
+    return textwrap.fill(text, width, initial_indent=" " * n, subsequent_indent=" " * n)
+
+
+def indent(text, n):
+    return "\n".join(" " * n + line if line else line for line in text.splitlines())

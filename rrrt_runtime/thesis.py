@@ -1,0 +1,18 @@
+"""The thesis's printed numbers and claims (presets/thesis-examples.toml), kept to compare against."""
+import tomllib
+from functools import cache
+from importlib import resources
+
+
+@cache
+def _text():
+    return resources.files(__package__).joinpath("presets", "thesis-examples.toml").read_text(encoding="utf-8")
+
+
+def thesis_examples():
+    """The thesis's examples and claims as a fresh dict (kinematics of chapter 2, the L3 of §3.5).
+
+    >>> thesis_examples()["optimisation"]["L3"]
+    0.8
+    """
+    return tomllib.loads(_text())

@@ -1,0 +1,29 @@
+"""Numerical tolerances, each defined once with the reason for its value."""
+
+#: |cos θ2| or |sin θ3| beyond 1 by more than this is unreachable: round-off of the closed form
+#: stays near 1e-15, far below it.
+REACH_TOL = 1e-12
+#: Branches closer than this in cos θ2 (or sin θ3) are reported as merged (a singular pose): the
+#: IK's angles are then only accurate to about its square root, 3e-5 rad.
+SINGULAR_TOL = 1e-9
+#: FK converged when max |F_k| / scale² is below this (F is a squared length): 100 ulp of the
+#: squared lengths it subtracts.
+FK_TOL = 1e-14
+#: A Jacobian whose 2-norm condition number exceeds this is reported singular: velocities lose
+#: half of double precision's digits there.
+JACOBIAN_SINGULAR_COND = 1e8
+#: |dF_k/dθ1_k| below this times scale² is an inverse singularity: J is not formed there.
+INVERSE_SINGULAR_TOL = 1e-12
+#: Below this |det| of unit directions the closed-chain solve is singular: torques are unbounded
+#: (they grow like 1/|det|, so 1e-6 means a million times the load).
+PARALLEL_SINGULAR_TOL = 1e-6
+#: Below this a singularity measure (|sin θ2|, |cos θ3|, a parallel |det|) is close enough to
+#: zero to warn: torques there exceed a thousand times the load.
+NEAR_SINGULAR = 1e-3
+#: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
+#: dimensionless cosines or squared lengths).
+FEASIBILITY_TOL = 1e-9
+#: A design constraint within this (relative to its scale) of its bound is reported active.
+ACTIVE_TOL = 1e-6
+#: Distinct FK assembly modes are farther apart than this times the robot's size.
+FK_DISTINCT = 1e-6
