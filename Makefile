@@ -8,7 +8,7 @@ DERIVE_ENV := PYTHONHASHSEED=0
 
 .PHONY: venv derive demo test bench clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml rrrt_runtime/_version.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	touch $(STAMP)
@@ -22,10 +22,11 @@ demo: $(STAMP)
 	$(BIN)/rrrt demo --plot out/figures --force
 
 test: $(STAMP)
+	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest -q
 
 bench: $(STAMP)
 	$(BIN)/python -m bench
 
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out .mypy_cache

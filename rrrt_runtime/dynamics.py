@@ -22,13 +22,23 @@ from .errors import InputError, UnreachableError
 from .energy import energies
 from .kinematics import as_branch, as_pose, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_function, leg_geometry
-from .robot import PHI
+from .robot import PHI, Robot
 from .tolerances import PARALLEL_SINGULAR_TOL
+from .trajectory import Trajectory
 
-#: params = [geom (7), m1, m2, m3, m_platform, gravity (3), platform force (3), then per leg:
-#:           COM of links 1..3 (3 each, frame j), inertia of links 1..3 (xx yy zz xy xz yz)].
-N_GEOM, N_LEG_INERTIAL = 7, 27
-N_PARAMS = N_GEOM + 4 + 3 + 3 + 3 * N_LEG_INERTIAL
+#: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
+#: Per leg: the COMs of links 1..3 (frame j), then their inertias about the COM (frame j).
+PARAMETER_BLOCKS = (
+    ("geom", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
+    ("masses", ("m1", "m2", "m3", "m_platform")),
+    ("gravity", ("gravity_x", "gravity_y", "gravity_z")),
+    ("force", ("platform_force_x", "platform_force_y", "platform_force_z")),
+) + tuple((f"leg{k}", tuple(f"leg{k}_link{j}_com_{c}" for j in (1, 2, 3) for c in "xyz")
+                       + tuple(f"leg{k}_link{j}_I{c}" for j in (1, 2, 3) for c in ("xx", "yy", "zz", "xy", "xz", "yz")))
+          for k in (1, 2, 3))
+#: The name of every entry of `params`, in order: the index of a parameter is PARAMETER_NAMES.index(name).
+PARAMETER_NAMES = tuple(name for _, names in PARAMETER_BLOCKS for name in names)
+N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BLOCKS[-1][1]), len(PARAMETER_NAMES)
 DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
 
 
@@ -66,12 +76,12 @@ def _parameter_function(inertial, gravity, platform_force):
 
 
 def _split(params):
-    geom = params[:N_GEOM]
-    masses = params[N_GEOM:N_GEOM + 4]
-    gravity = params[N_GEOM + 4:N_GEOM + 7]
-    force = params[N_GEOM + 7:N_GEOM + 10]
-    legs = [params[N_GEOM + 10 + k * N_LEG_INERTIAL:N_GEOM + 10 + (k + 1) * N_LEG_INERTIAL] for k in range(3)]
-    return geom, masses, gravity, force, legs
+    """The blocks of PARAMETER_BLOCKS: geom, masses, gravity, force, [leg 1, leg 2, leg 3]."""
+    blocks, start = {}, 0
+    for block, names in PARAMETER_BLOCKS:
+        blocks[block] = params[start:start + len(names)]
+        start += len(names)
+    return blocks["geom"], blocks["masses"], blocks["gravity"], blocks["force"], [blocks[f"leg{k}"] for k in (1, 2, 3)]
 
 
 OUTPUTS = (
@@ -257,8 +267,8 @@ class DynamicsOutputs:
 class DynamicsResult(DynamicsOutputs):
     """The inverse dynamics at every sample of a trajectory."""
 
-    robot: object = None
-    trajectory: object = None
+    robot: Robot
+    trajectory: Trajectory
 
     def energies(self):
         """Every energy metric of energy.METRICS over the trajectory, {name: value}."""
@@ -269,9 +279,9 @@ class DynamicsResult(DynamicsOutputs):
 class DynamicsState(DynamicsOutputs):
     """The inverse dynamics at one state (p, pd, pdd) of the platform."""
 
-    p: np.ndarray = None
-    pd: np.ndarray = None
-    pdd: np.ndarray = None
+    p: np.ndarray
+    pd: np.ndarray
+    pdd: np.ndarray
 
 
 def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):

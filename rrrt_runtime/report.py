@@ -355,10 +355,6 @@ def _values(js):
     return ("values " if len(js) > 1 else "value ") + " and ".join(str(j) for j in js)
 
 
-#: The report's sections, in order: (name, function(ctx) -> Section | str).
-SECTIONS = (("kinematics", kinematics_section),)
-
-
 # --- dynamics -------------------------------------------------------------------------------------
 
 def dynamics_section(ctx):
@@ -476,4 +472,6 @@ def optimisation_section(ctx):
     return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
 
 
-SECTIONS = SECTIONS + (("dynamics", dynamics_section), ("optimisation", optimisation_section))
+#: The report's sections, in order: (name, function(ctx) -> Section | str).
+SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
+            ("optimisation", optimisation_section))

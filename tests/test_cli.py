@@ -271,9 +271,20 @@ def test_fk_default_guess_and_human_output():
 
 # --- demo -----------------------------------------------------------------------------------------
 
+FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
+                  for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"])
+
+
 @pytest.fixture(scope="module")
-def demo():
-    return run("demo")
+def demo(tmp_path_factory):
+    """One run of `rrrt demo --plot DIR --json` (the demo is the slowest command): its JSON document,
+    stderr, the figure directory and the report's text as `rrrt demo` prints it."""
+    from rrrt_runtime.report import Report, Section, render_text
+
+    target = tmp_path_factory.mktemp("demo") / "figures"
+    data, err = run_json("demo", "--plot", target)
+    report = Report([(s["name"], Section(s["title"], s["text"], s["data"])) for s in data["sections"]], [])
+    return types.SimpleNamespace(data=data, err=err, figures=target, text=render_text(report))
 
 
 def _row(text, first, leg):
@@ -290,8 +301,9 @@ def _row(text, first, leg):
 
 
 def test_demo_prints_the_errata_beside_the_thesis_values(demo):
-    code, out, err = demo
-    assert code == 0 and "Traceback" not in err
+    out = demo.text
+    assert "Traceback" not in demo.err
+    assert "Kinematics (thesis chapter 2)\n=============================" in out
     row = _row(out, "(60, 60, 300)", 1)
     assert "-12.21" in row and "169.59" in row and "9.9259" in row
     assert "erratum, values 1 and 2: not what the thesis's own model gives" in row
@@ -302,16 +314,15 @@ def test_demo_prints_the_errata_beside_the_thesis_values(demo):
 
 
 def test_demo_reports_the_fk_examples_and_jacobians(demo):
-    _, out, _ = demo
+    out = demo.text
     assert "nearest the thesis's result" in out
     assert "another assembly mode" in out  # Newton from the thesis's start (60, 60, 300)
     assert "Table 2-6" in out and "cond(J)" in out
     assert "singular" in out
 
 
-def test_demo_json_is_strict_and_flags_the_errata():
-    data, _ = run_json("demo")
-    assert data["figures"] == []
+def test_demo_json_is_strict_and_flags_the_errata(demo):
+    data = demo.data
     kin = next(s for s in data["sections"] if s["name"] == "kinematics")["data"]
     wrong = {(tuple(r["p"]), r["leg"]) for r in kin["ik"] if not r["agrees"]}
     assert wrong == {((60.0, 60.0, 300.0), 1), ((-60.0, 80.0, 350.0), 2)}
@@ -322,15 +333,17 @@ def test_demo_json_is_strict_and_flags_the_errata():
     assert jac[(60.0, 60.0, 300.0)]["cond"] > 1
 
 
-def test_demo_writes_the_thesis_figures_as_png(tmp_path):
-    target = tmp_path / "figures"
-    code, out, _ = run("demo", "--plot", target)
-    assert code == 0
-    names = sorted(p.name for p in target.iterdir())
-    assert names == sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
-                            for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"])
-    for p in target.iterdir():
-        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and str(p) in out
+def test_demo_writes_the_thesis_figures_as_png(demo):
+    assert sorted(p.name for p in demo.figures.iterdir()) == FIGURES
+    assert sorted(demo.data["figures"]) == sorted(str(demo.figures / name) for name in FIGURES)
+    for p in demo.figures.iterdir():
+        assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_demo_without_plot_writes_no_figure():
+    from rrrt_runtime.report import build_report
+
+    assert build_report(only=("kinematics",)).figures == []
 
 
 def test_demo_plot_must_be_a_directory(tmp_path):

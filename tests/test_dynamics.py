@@ -353,7 +353,11 @@ def test_passive_joints_carry_no_torque(thesis_dynamics, make):
     # tau_joint[:, :, 1:] is set to zero by a linear solve; what remains is round-off of the joint
     # moments, which are of the size of the actuator torques
     assert np.abs(res.tau_joint[:, :, 1:]).max() <= 1e-10 * scale
-    np.testing.assert_array_equal(res.tau_joint[:, :, 0], res.tau)
+    # The drive torque is the base's moment on link 1 about the actuated axis, which by the D-H table
+    # (alpha_0 = 90 deg) is Rz(phi_k) (0, -1, 0) = (sin phi_k, -cos phi_k, 0) in the base frame.
+    axes = np.array([[math.sin(phi), -math.cos(phi), 0.0] for phi in (0, 2 * math.pi / 3, 4 * math.pi / 3)])
+    about_axis = np.einsum("nkc,kc->nk", res.n_base[:, :, 0], axes)
+    assert np.abs(about_axis - res.tau).max() <= 1e-12 * scale
 
 
 # --- 7. internal consistency of the recursion ------------------------------------------------------

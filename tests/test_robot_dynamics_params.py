@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import InputError, Inertial, UnreachableError, load_robot
-from rrrt_runtime.dynamics import N_GEOM, N_LEG_INERTIAL, N_PARAMS, inverse_dynamics, parameter_vector
+from rrrt_runtime.dynamics import PARAMETER_NAMES, inverse_dynamics, parameter_vector
 from rrrt_runtime.trajectory import Trajectory, circle
 
 # The thesis's Table 3-1 robot, as a TOML file; the tests append sections to it or replace lines.
@@ -34,6 +34,15 @@ MASSES = (2.0, 0.5, 2.0)
 NON_SYMMETRIC = [[0.01, 0.001, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.02]]
 # symmetric, eigenvalues 0.03, -0.01 and 0.01: not positive semidefinite
 INDEFINITE = [[0.01, 0.02, 0.0], [0.02, 0.01, 0.0], [0.0, 0.0, 0.01]]
+
+#: Components of an inertia entry, as its parameter names spell them.
+INERTIA = ("xx", "yy", "zz", "xy", "xz", "yz")
+
+
+def entries(params, prefix, suffixes):
+    """The entries of `params` named prefix + suffix, looked up in PARAMETER_NAMES (no offsets)."""
+    params = np.asarray(params, dtype=float).ravel()
+    return params[[PARAMETER_NAMES.index(prefix + s) for s in suffixes]]
 
 
 def write(tmp_path, text, name="robot.toml"):
@@ -108,11 +117,10 @@ def test_valid_inertia_from_a_file_reaches_the_params(tmp_path):
                  "[centre_of_mass]\nlink2 = [0.05, -0.01, 0.015]\n")
     robot = load_robot(path)
     params = np.asarray(parameter_vector(robot)).ravel()
-    for k in range(3):
-        block = params[N_GEOM + 10 + k * N_LEG_INERTIAL:][:N_LEG_INERTIAL]
-        np.testing.assert_array_equal(block[3:6], [0.05, -0.01, 0.015])
-        np.testing.assert_array_equal(block[9:15], [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
-        np.testing.assert_array_equal(block[21:27], [0.001, 0.1, 0.11, 0.0, 0.0, 0.0])
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(entries(params, f"leg{k}_link2_com_", "xyz"), [0.05, -0.01, 0.015])
+        np.testing.assert_array_equal(entries(params, f"leg{k}_link1_I", INERTIA), [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
+        np.testing.assert_array_equal(entries(params, f"leg{k}_link3_I", INERTIA), [0.001, 0.1, 0.11, 0.0, 0.0, 0.0])
 
 
 # --- robots and trajectories the dynamics cannot use -----------------------------------------------
@@ -158,14 +166,11 @@ def test_trajectory_through_a_singular_pose_is_refused(thesis_dynamics):
 # --- slender-rod defaults in the parameter vector --------------------------------------------------
 
 def _blocks(params):
-    """Per leg: COMs (3, 3) and inertias (3, 6: xx yy zz xy xz yz) of links 1..3."""
+    """Per leg: COMs (3, 3) and inertias (3, 6: xx yy zz xy xz yz) of links 1..3, found by name."""
     params = np.asarray(params, dtype=float).ravel()
-    assert params.shape == (N_PARAMS,)
-    out = []
-    for k in range(3):
-        block = params[N_GEOM + 10 + k * N_LEG_INERTIAL:][:N_LEG_INERTIAL]
-        out.append((block[:9].reshape(3, 3), block[9:].reshape(3, 6)))
-    return out
+    assert params.shape == (len(PARAMETER_NAMES),)
+    return [(np.array([entries(params, f"leg{k}_link{j}_com_", "xyz") for j in (1, 2, 3)]),
+             np.array([entries(params, f"leg{k}_link{j}_I", INERTIA) for j in (1, 2, 3)])) for k in (1, 2, 3)]
 
 
 def rod(m, L):
@@ -176,8 +181,11 @@ def rod(m, L):
 def test_default_coms_and_inertias_follow_the_lengths(thesis_dynamics):
     robot = thesis_dynamics.with_geometry(L3=0.9)
     params = np.asarray(parameter_vector(robot)).ravel()
-    np.testing.assert_array_equal(params[:N_GEOM], [0.4, 0.1, 0.9, 0.9, 0.9, 0.4, 0.1])
-    np.testing.assert_array_equal(params[N_GEOM:N_GEOM + 10], [2.0, 0.5, 2.0, 3.0, 0, 0, -9.81, 0, 0, 0])
+    np.testing.assert_array_equal(entries(params, "", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
+                                  [0.4, 0.1, 0.9, 0.9, 0.9, 0.4, 0.1])
+    np.testing.assert_array_equal(entries(params, "", ("m1", "m2", "m3", "m_platform")), [2.0, 0.5, 2.0, 3.0])
+    np.testing.assert_array_equal(entries(params, "gravity_", "xyz"), [0, 0, -9.81])
+    np.testing.assert_array_equal(entries(params, "platform_force_", "xyz"), [0, 0, 0])
     for coms, inertias in _blocks(params):
         for j, L in enumerate((0.4, 0.1, 0.9)):
             com, inertia = rod(MASSES[j], L)
@@ -208,9 +216,9 @@ def test_default_coms_and_inertias_follow_a_given_or_symbolic_geometry(thesis_dy
     params = parameter_vector(thesis_dynamics, sym)
     d = ca.Function("d", [sym], [ca.jacobian(params, sym)])(ca.DM(thesis_dynamics.geometry.vector()))
     d = np.asarray(d)
-    leg2_link3 = N_GEOM + 10 + N_LEG_INERTIAL + 21  # leg 2, inertia of link 3, xx
-    assert d[leg2_link3 + 1, 3] == pytest.approx(2 * MASSES[2] * 0.8 / 12, rel=1e-15)  # d(m L^2/12)/dL3_2
-    assert d[leg2_link3 + 1, 2] == 0.0 and d[leg2_link3 + 1, 4] == 0.0  # not the other legs' L3
+    row, L3 = PARAMETER_NAMES.index("leg2_link3_Iyy"), [PARAMETER_NAMES.index(f"L3_{k}") for k in (1, 2, 3)]
+    assert d[row, L3[1]] == pytest.approx(2 * MASSES[2] * 0.8 / 12, rel=1e-15)  # d(m L^2/12)/dL3_2
+    assert d[row, L3[0]] == 0.0 and d[row, L3[2]] == 0.0  # not the other legs' L3
 
 
 def test_given_coms_and_inertias_do_not_follow_the_lengths(thesis_dynamics):

@@ -1,0 +1,174 @@
+"""The public API: one front door, layers that run one way, and the single-state inverse dynamics.
+
+- `import rrrt_runtime as rrrt` exposes every name of __all__, __version__ is the installed one,
+  `python -m rrrt_runtime` is the `rrrt` command;
+- no module of the library imports the CLI, and no import circle exists anywhere in the package
+  (read from the source with `ast`, function-level imports included);
+- `inverse_dynamics_at` agrees with the virtual-work reference (tests/reference/), which shares no
+  code with the runtime, and with `inverse_dynamics` along a trajectory;
+- the README's Python example runs as printed.
+"""
+import ast
+import importlib.metadata
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_runtime.dynamics import OUTPUT_NAMES, DynamicsOutputs
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGE = ROOT / "rrrt_runtime"
+_REFERENCE = str(Path(__file__).resolve().parent / "reference")
+if _REFERENCE not in sys.path:
+    sys.path.insert(0, _REFERENCE)
+import virtual_work as vw_ref  # noqa: E402
+
+
+# --- the front door --------------------------------------------------------------------------------
+
+def test_every_public_name_is_exported_and_documented():
+    assert len(set(rrrt.__all__)) == len(rrrt.__all__)
+    for name in rrrt.__all__:
+        obj = getattr(rrrt, name)
+        if callable(obj):
+            assert obj.__doc__ and obj.__doc__.strip(), f"{name} has no docstring"
+
+
+def test_version_is_single_sourced():
+    assert rrrt.__version__ == importlib.metadata.version("rrrt")
+
+
+def test_python_dash_m_is_the_rrrt_command():
+    args = ["ik", "60", "60", "300", "--json"]
+    module = subprocess.run([sys.executable, "-m", "rrrt_runtime", *args], capture_output=True, text=True,
+                            timeout=60, cwd="/")
+    script = subprocess.run([Path(sys.executable).with_name("rrrt"), *args], capture_output=True, text=True,
+                            timeout=60, cwd="/")
+    assert module.returncode == script.returncode == 0, module.stderr + script.stderr
+    assert json.loads(module.stdout) == json.loads(script.stdout)
+
+
+# --- layers ----------------------------------------------------------------------------------------
+
+def _module_name(path):
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules():
+    return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
+
+
+def _imports(name, path, modules):
+    """The package modules that `name` imports explicitly (anywhere in its source)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            targets = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = package
+            for _ in range(node.level - 1):
+                base = base.rpartition(".")[0]
+            base = f"{base}.{node.module}" if node.level and node.module else (base if node.level else node.module)
+            # `from . import x` imports the module x when there is one, else a name of the package
+            targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in modules else base for a in node.names]
+        else:
+            continue
+        found |= {t for t in targets if t in modules and t != name}
+    return found
+
+
+def test_the_library_never_imports_the_cli():
+    modules = _modules()
+    for name, path in modules.items():
+        if not name.startswith("rrrt_runtime.cli") and name != "rrrt_runtime.__main__":
+            cli = {m for m in _imports(name, path, modules) if m.startswith("rrrt_runtime.cli")}
+            assert not cli, f"{name} imports {sorted(cli)}"
+
+
+def test_no_import_circle():
+    modules = _modules()
+    graph = {name: _imports(name, path, modules) for name, path in modules.items()}
+    state = {}
+
+    def visit(node, stack):
+        state[node] = "open"
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == "open":
+                raise AssertionError("import circle: " + " -> ".join(stack[stack.index(nxt):] + [nxt]))
+            if nxt not in state:
+                visit(nxt, stack + [nxt])
+        state[node] = "done"
+
+    assert len(graph) > 20  # the walk sees the whole package
+    for name in sorted(graph):
+        if name not in state:
+            visit(name, [name])
+
+
+def test_the_import_graph_sees_known_edges():
+    """The circle check is only as good as its graph: known imports must appear in it."""
+    modules = _modules()
+    assert "rrrt_runtime.kinematics" in _imports("rrrt_runtime.dynamics", modules["rrrt_runtime.dynamics"], modules)
+    assert "rrrt_runtime.report" in _imports("rrrt_runtime.cli.demo", modules["rrrt_runtime.cli.demo"], modules)
+    assert "rrrt_runtime.cli.common" in _imports("rrrt_runtime.cli.ik", modules["rrrt_runtime.cli.ik"], modules)
+
+
+# --- inverse dynamics at one state ----------------------------------------------------------------
+
+def test_output_fields_are_the_outputs():
+    fields = [f for f in DynamicsOutputs.__dataclass_fields__]
+    assert fields == list(OUTPUT_NAMES)
+
+
+def test_inverse_dynamics_at_against_virtual_work(thesis_dynamics):
+    # Table 3-1 as the reference's own parameters (slender rods are its documented default)
+    vw_params = {"L1": 0.4, "L2": 0.1, "L3": 0.8, "R": 0.4, "r": 0.1, "m": [2.0, 0.5, 2.0], "mp": 3.0}
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        p = np.array([0.15, -0.1, 1.0]) + rng.uniform(-0.05, 0.05, 3)
+        pd, pdd = rng.normal(size=3), rng.normal(size=3)
+        state = rrrt.inverse_dynamics_at(thesis_dynamics, p, pd, pdd)
+        ref = vw_ref.inverse_dynamics(vw_params, p, pd, pdd)
+        scale = np.abs(ref["tau"]).max()
+        assert np.abs(state.tau - ref["tau"]).max() <= 1e-9 * scale
+        np.testing.assert_array_equal(state.p, p)
+        assert state.f.shape == (3, 5, 3) and state.q.shape == (3, 5)
+
+
+def test_inverse_dynamics_at_is_the_trajectory_result_at_one_sample(thesis_dynamics):
+    tr = rrrt.circle(samples=9)
+    res = rrrt.inverse_dynamics(thesis_dynamics, tr)
+    for i in (0, 4):
+        state = rrrt.inverse_dynamics_at(thesis_dynamics, tr.p[i], tr.pd[i], tr.pdd[i])
+        for name in OUTPUT_NAMES:
+            np.testing.assert_allclose(getattr(state, name), getattr(res, name)[i], rtol=1e-13, atol=1e-13)
+
+
+def test_results_are_read_only(thesis_dynamics):
+    state = rrrt.inverse_dynamics_at(thesis_dynamics, [0.2, 0, 1], [0, 0, 0], [0, 0, 0])
+    with pytest.raises(ValueError):
+        state.tau[0] = 1.0
+
+
+def test_inverse_dynamics_at_refuses_an_unreachable_state(thesis_dynamics):
+    with pytest.raises(rrrt.UnreachableError, match="the state p = "):
+        rrrt.inverse_dynamics_at(thesis_dynamics, [0, 0, 5], [0, 0, 0], [0, 0, 0])
+
+
+# --- the README's example --------------------------------------------------------------------------
+
+def test_readme_python_example_runs():
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("## Python API"):]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    namespace = {}
+    exec(compile(code, "README.md", "exec"), namespace)
+    assert namespace["optimum"].energy < namespace["result"].energies()["positive"]
