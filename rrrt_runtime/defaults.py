@@ -37,3 +37,6 @@ IPOPT_MAX_ITER = 500
 IPOPT_TOL = 1e-10
 #: Damped-Newton iteration limit of the forward kinematics.
 FK_MAX_ITER = 100
+
+#: Warn when an energy's estimated integration error exceeds this fraction of it.
+ENERGY_ERROR_WARN = 0.01

@@ -19,7 +19,7 @@ import numpy as np
 
 from .batch import Batch
 from .errors import InputError, UnreachableError
-from .energy import energies
+from .energy import energies, integration_errors
 from .kinematics import as_branch, as_pose, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_function, leg_geometry
 from .robot import PHI, Robot
@@ -273,6 +273,10 @@ class DynamicsResult(DynamicsOutputs):
     def energies(self):
         """Every energy metric of energy.METRICS over the trajectory, {name: value}."""
         return energies(self.trajectory.t, self.tau, self.power)
+
+    def energy_errors(self):
+        """An estimate of each metric's integration error, {name: value} (energy.integration_errors)."""
+        return integration_errors(self.trajectory.t, self.tau, self.power)
 
 
 @dataclass(frozen=True, eq=False)

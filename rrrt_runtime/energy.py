@@ -10,6 +10,7 @@ every use:
 Over a closed frictionless cycle the net work is zero, so it cannot be minimised; `positive`
 (drives that cannot regenerate) is the default objective.
 """
+import math
 from functools import cache, reduce
 
 import casadi as ca
@@ -81,11 +82,36 @@ def trapezoid_weights(t):
     return w
 
 
-def energies(t, tau, power):
-    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}."""
+def _integrals(t, tau, power, magnitude=False):
+    """Every metric's trapezoidal integral over the samples, {name: value}; with `magnitude`, the
+    integral of the integrand's absolute value instead (the scale of its round-off)."""
     (integrand,) = _integrand_batch()(tau, power)
     with np.errstate(all="ignore"):
-        values = dict(zip(METRICS, (float(v) for v in trapezoid_weights(t) @ integrand)))
+        values = trapezoid_weights(t) @ (np.abs(integrand) if magnitude else integrand)
+    return dict(zip(METRICS, (float(v) for v in values)))
+
+
+def integration_errors(t, tau, power):
+    """An estimate of each metric's integration error: the change when every other sample is dropped.
+
+    For a smooth integrand the trapezoidal rule's error is a third of that change (Richardson);
+    max(P, 0) and |P| have kinks, so the whole change is taken, plus the sum's round-off (N ulp of
+    the integral of the absolute integrand: a periodic smooth integrand is integrated exactly by
+    both rules). Fewer than 3 samples leave nothing to compare: the estimate is then inf.
+    """
+    t = np.asarray(t, dtype=float)
+    if len(t) < 3:
+        return dict.fromkeys(METRICS, math.inf)
+    keep = np.unique(np.r_[np.arange(0, len(t), 2), len(t) - 1])
+    fine, coarse = _integrals(t, tau, power), _integrals(t[keep], np.asarray(tau)[keep], np.asarray(power)[keep])
+    rounding = _integrals(t, tau, power, magnitude=True)
+    eps = np.finfo(float).eps * len(t)
+    return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in METRICS}
+
+
+def energies(t, tau, power):
+    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}."""
+    values = _integrals(t, tau, power)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

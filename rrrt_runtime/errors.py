@@ -1,6 +1,16 @@
-"""Errors a user can cause. The CLI prints their message and exits non-zero; nothing else is caught."""
+"""Errors a user can cause, and the validators that raise them. The CLI prints their message and
+exits non-zero; nothing else is caught."""
 import math
 import numbers
+import reprlib
+
+import numpy as np
+
+#: Long values are abbreviated in messages (a million-element list is not echoed).
+_REPR = reprlib.Repr()
+_REPR.maxlist = _REPR.maxtuple = 8
+_REPR.maxstring = _REPR.maxother = 60
+_REPR.maxlevel = 3
 
 
 class RRRTError(ValueError):
@@ -27,15 +37,51 @@ class ConvergenceError(RRRTError):
     """An iterative solver (forward kinematics, optimisation) that did not converge."""
 
 
+class RRRTWarning(UserWarning):
+    """A result that is computed but deserves doubt (e.g. an inaccurate integral); the CLI prints it."""
+
+
+def describe(value):
+    """A short repr of a value a user gave, for messages: NumPy scalars as plain numbers, long
+    sequences abbreviated."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    elif isinstance(value, np.generic):
+        value = value.item()
+    return _REPR.repr(value)
+
+
 def finite_number(where, value, limit=None):
     """`value` as a float; InputError unless it is a finite number (at most `limit` in size)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InputError(f"{where} must be a number, got {value!r}")
+        raise InputError(f"{where} must be a number, got {describe(value)}")
     try:
         number = float(value)
     except OverflowError:
         raise InputError(f"{where} is too large for a double, got an integer of {len(str(value))} digits") from None
     if not math.isfinite(number) or (limit is not None and abs(number) > limit):
         bound = "" if limit is None else f" and at most {limit:g} in size"
-        raise InputError(f"{where} must be finite{bound}, got {value!r}")
+        raise InputError(f"{where} must be finite{bound}, got {describe(value)}")
     return number
+
+
+def finite_array(where, value, shape, limit=None):
+    """`value` as a float array of `shape` (None: any length on that axis); InputError unless every
+    entry is a finite number (at most `limit` in size). The result is a copy: the caller's array is
+    never aliased."""
+    try:
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise InputError(f"{where} must be an array of numbers of shape {_shape(shape)}, got {describe(value)}") from None
+    if array.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, array.shape)):
+        raise InputError(f"{where} must have shape {_shape(shape)}, got shape {array.shape}: {describe(value)}")
+    bad = ~np.isfinite(array) if limit is None else ~(np.abs(array) <= limit)
+    if bad.any():
+        index = tuple(int(i) for i in np.argwhere(bad)[0])
+        bound = "" if limit is None else f" and at most {limit:g} in size"
+        raise InputError(f"{where} must be finite{bound}, got {float(array[index])!r} at index {index}")
+    return array
+
+
+def _shape(shape):
+    return "(" + ", ".join("N" if n is None else str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"

@@ -32,7 +32,8 @@ from pathlib import Path
 import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
-from .errors import InputError, finite_number
+from .errors import InputError, describe, finite_array, finite_number
+from .tolerances import INERTIA_TOL
 
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
@@ -93,21 +94,24 @@ class Inertial:
 
     def __post_init__(self):
         # Tuples throughout: the description is immutable and hashable (it keys cached Functions).
-        object.__setattr__(self, "masses", tuple(float(m) for m in self.masses))
-        object.__setattr__(self, "platform_mass", float(self.platform_mass))
-        object.__setattr__(self, "com", tuple(None if c is None else tuple(float(v) for v in c)
-                                              for c in self.com))
-        object.__setattr__(self, "inertia", tuple(None if I is None else tuple(tuple(float(v) for v in row)
-                                                                               for row in np.asarray(I))
-                                                  for I in self.inertia))
-        if len(self.masses) != 3 or len(self.com) != 3 or len(self.inertia) != 3:
-            raise InputError("masses, centres of mass and inertias are needed for exactly 3 links")
-        for name, m in zip(LINKS + ("platform",), (*self.masses, self.platform_mass)):
-            if not (math.isfinite(m) and m >= 0):
-                raise InputError(f"mass of {name} must be a finite number >= 0 kg, got {m}")
-        for name, I in zip(LINKS, self.inertia):
-            if I is not None:
-                _check_inertia(name, I)
+        if not isinstance(self.masses, (tuple, list, np.ndarray)) or len(self.masses) != 3:
+            raise InputError(f"masses must be 3 numbers (link1, link2, link3), got {describe(self.masses)}")
+        masses = [finite_number(f"mass of {name}", m, MAX_MAGNITUDE) for name, m in zip(LINKS, self.masses)]
+        platform = finite_number("mass of platform", self.platform_mass, MAX_MAGNITUDE)
+        for name, m in zip(LINKS + ("platform",), (*masses, platform)):
+            if not m >= 0:
+                raise InputError(f"mass of {name} must be a finite number >= 0 kg, got {m!r}")
+        com, inertia = (tuple(value) if isinstance(value, (tuple, list)) else value for value in (self.com, self.inertia))
+        if not (isinstance(com, tuple) and len(com) == 3 and isinstance(inertia, tuple) and len(inertia) == 3):
+            raise InputError("centres of mass and inertias are needed for exactly 3 links (None for a default), "
+                             f"got {describe(self.com)} and {describe(self.inertia)}")
+        object.__setattr__(self, "masses", tuple(float(m) for m in masses))
+        object.__setattr__(self, "platform_mass", platform)
+        object.__setattr__(self, "com", tuple(
+            None if c is None else tuple(finite_array(f"centre of mass of {name}", c, (3,), MAX_MAGNITUDE).tolist())
+            for name, c in zip(LINKS, com)))
+        object.__setattr__(self, "inertia", tuple(
+            None if I is None else tuple(map(tuple, _checked_inertia(name, I).tolist())) for name, I in zip(LINKS, inertia)))
 
 
 @dataclass(frozen=True)
@@ -121,11 +125,13 @@ class Robot:
     platform_force: tuple = PLATFORM_FORCE
 
     def __post_init__(self):
+        if not isinstance(self.geometry, Geometry):
+            raise InputError(f"geometry must be a Geometry, got {describe(self.geometry)}")
+        if self.inertial is not None and not isinstance(self.inertial, Inertial):
+            raise InputError(f"inertial must be an Inertial or None, got {describe(self.inertial)}")
         for name in ("gravity", "platform_force"):
-            value = tuple(float(v) for v in getattr(self, name))
-            if len(value) != 3 or not all(math.isfinite(v) for v in value):
-                raise InputError(f"{name} must be three finite numbers, got {list(value)}")
-            object.__setattr__(self, name, value)
+            value = finite_array(name, getattr(self, name), (3,), MAX_MAGNITUDE)
+            object.__setattr__(self, name, tuple(value.tolist()))
 
     def with_geometry(self, **changes):
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
@@ -144,22 +150,28 @@ class Robot:
 def _require_positive(name, value):
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (
             math.isfinite(float(value)) and 0 < float(value) <= MAX_MAGNITUDE):
-        raise InputError(f"{name} must be a finite length > 0 (and at most {MAX_MAGNITUDE:g}), got {value!r}")
+        raise InputError(f"{name} must be a finite length > 0 (and at most {MAX_MAGNITUDE:g}), got {describe(value)}")
     return float(value)
 
 
-def _check_inertia(name, I):
-    I = np.asarray(I, dtype=float)
-    scale = max(np.abs(I).max(), 1e-300)
-    if I.shape != (3, 3) or not np.all(np.isfinite(I)):
-        raise InputError(f"inertia of {name} must be a finite 3x3 matrix, got {I.tolist()}")
-    if np.abs(I - I.T).max() > 1e-12 * scale:
+def _checked_inertia(name, I):
+    """A physical inertia tensor about the centre of mass: symmetric, positive semidefinite, and
+    with principal moments obeying the triangle inequality (each at most the sum of the other two,
+    as for every real body; equality for a rod or a lamina)."""
+    I = finite_array(f"inertia of {name}", I, (3, 3), MAX_MAGNITUDE)
+    tol = INERTIA_TOL * max(np.abs(I).max(), 1e-300)
+    if np.abs(I - I.T).max() > tol:
         raise InputError(f"inertia of {name} must be symmetric, got {I.tolist()}")
     eig = np.linalg.eigvalsh(I)
-    if eig.min() < -1e-12 * scale:
+    if eig.min() < -tol:
         raise InputError(
             f"inertia of {name} must be positive semidefinite, got eigenvalues {eig.tolist()} kg m^2"
         )
+    if eig[2] > eig[0] + eig[1] + tol:
+        raise InputError(
+            f"inertia of {name} is not a body's: its largest principal moment {eig[2]:.6g} kg m^2 exceeds the sum "
+            f"of the other two ({eig[0]:.6g} + {eig[1]:.6g}); a rigid body has I1 <= I2 + I3 for every axis")
+    return I
 
 
 def _number(where, value):
@@ -168,7 +180,7 @@ def _number(where, value):
 
 def _vector(where, value, n=3):
     if not isinstance(value, list) or len(value) != n:
-        raise InputError(f"{where} must be a list of {n} numbers, got {value!r}")
+        raise InputError(f"{where} must be a list of {n} numbers, got {describe(value)}")
     return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
 
 
@@ -259,6 +271,9 @@ def load_robot(path):
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise InputError(f"{path}: values are nested too deeply; a robot file holds numbers and lists of "
+                         "at most two levels") from None
     return robot_from_dict(data, path.stem, str(path))
 
 

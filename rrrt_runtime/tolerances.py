@@ -27,3 +27,13 @@ FEASIBILITY_TOL = 1e-9
 ACTIVE_TOL = 1e-6
 #: Distinct FK assembly modes are farther apart than this times the robot's size.
 FK_DISTINCT = 1e-6
+#: An inertia tensor's asymmetry, negative eigenvalue or triangle-inequality excess below this
+#: times its largest entry is round-off of the numbers written in a file.
+INERTIA_TOL = 1e-12
+#: A trajectory file whose velocities miss its positions by more than this (relative, corrected
+#: trapezoidal rule, error O(h⁵)) is inconsistent: smooth motion at six samples per period stays
+#: below 1e-3.
+TRAJECTORY_VELOCITY_TOL = 1e-2
+#: The same for accelerations against velocities (plain trapezoidal rule, error O(h³)): smooth
+#: motion at six samples per period stays below 0.1.
+TRAJECTORY_ACCELERATION_TOL = 0.2

@@ -13,13 +13,15 @@ CSV format (`from_csv` / `to_csv`): optional comment lines starting with '#', th
 import math
 import numbers
 import os
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
-from .errors import InputError, finite_number
+from .errors import InputError, RRRTWarning, describe, finite_number
+from .tolerances import TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)
@@ -54,7 +56,7 @@ class Trajectory:
 
     def __post_init__(self):
         if not isinstance(self.name, str):
-            raise InputError(f"trajectory name must be a string, got {self.name!r}")
+            raise InputError(f"trajectory name must be a string, got {describe(self.name)}")
         where = f"trajectory '{self.name}'"
         t = _float_array(where, "t", self.t)
         if t.ndim != 1 or t.size < 2:
@@ -74,7 +76,7 @@ class Trajectory:
         if steps.size:
             i = int(steps[0]) + 1
             raise InputError(
-                f"{where}: t must be strictly increasing, but t[{i}] = {t[i]!r} s follows t[{i - 1}] = {t[i - 1]!r} s"
+                f"{where}: t must be strictly increasing, but t[{i}] = {float(t[i])!r} s follows t[{i - 1}] = {float(t[i - 1])!r} s"
             )
 
     def __repr__(self):
@@ -84,6 +86,29 @@ class Trajectory:
     def duration(self):
         """Time from the first to the last sample, in s."""
         return float(self.t[-1] - self.t[0])
+
+    def inconsistency(self):
+        """How far the velocities and accelerations contradict the positions and velocities.
+
+        Returns {"velocity": (relative mismatch, sample i), "acceleration": (..., i)}: the largest
+        mismatch between samples i and i + 1, relative to the largest step of the motion. The
+        velocity check is the corrected trapezoidal rule p_i+1 − p_i = h (v_i + v_i+1)/2 −
+        h² (a_i+1 − a_i)/12, exact to O(h⁵); the acceleration check the plain trapezoidal rule
+        v_i+1 − v_i = h (a_i + a_i+1)/2, exact to O(h³). Smooth motion sampled at six or more
+        samples per period stays below 1e-3 and 0.1 respectively.
+        """
+        h = np.diff(self.t)[:, None]
+        steps = np.diff(self.p, axis=0), np.diff(self.pd, axis=0)
+        residuals = (steps[0] - h * (self.pd[1:] + self.pd[:-1]) / 2 + h ** 2 * (self.pdd[1:] - self.pdd[:-1]) / 12,
+                     steps[1] - h * (self.pdd[1:] + self.pdd[:-1]) / 2)
+        rates = (h * np.abs(self.pd).max(), h * np.abs(self.pdd).max())
+        out = {}
+        for name, step, residual, rate in zip(("velocity", "acceleration"), steps, residuals, rates):
+            scale = max(np.abs(step).max(), rate.max(), np.finfo(float).tiny)
+            worst = np.abs(residual).max(axis=1)
+            i = int(np.argmax(worst))
+            out[name] = (float(worst[i] / scale), i)
+        return out
 
 
 def evenly_spaced(t0, t1, samples):
@@ -213,7 +238,7 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     height = finite_number("height", height)
     cycle_time = _positive("cycle_time", cycle_time)
     if law not in LAWS:
-        raise InputError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
+        raise InputError(f"law must be one of {', '.join(LAWS)}; got {describe(law)}")
     share = finite_number("vertical_share", vertical_share)
     if not 0 < share < 1:
         raise InputError(f"vertical_share must lie strictly between 0 and 1, got {share!r}")
@@ -318,7 +343,24 @@ def from_csv(path):
             f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a trajectory needs at least 2"
         )
     data = np.array(rows)
-    return Trajectory(Path(path).stem, data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10])
+    trajectory = Trajectory(Path(path).stem, data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10])
+    _warn_if_inconsistent(where, trajectory)
+    return trajectory
+
+
+def _warn_if_inconsistent(where, trajectory):
+    """Warn when a file's velocities or accelerations contradict its positions (wrong columns, units)."""
+    limits = {"velocity": TRAJECTORY_VELOCITY_TOL, "acceleration": TRAJECTORY_ACCELERATION_TOL}
+    against = {"velocity": ("velocities", "positions"), "acceleration": ("accelerations", "velocities")}
+    for name, (mismatch, i) in trajectory.inconsistency().items():
+        if mismatch > limits[name]:
+            t = trajectory.t
+            warnings.warn(
+                f"{where}: the {' and the '.join(against[name])} disagree between t = {t[i]:.6g} s and "
+                f"{t[i + 1]:.6g} s (samples {i + 1} and {i + 2} of {len(t)}) by {100 * mismatch:.3g} % of the motion "
+                f"(trapezoidal rule; well-sampled smooth motion stays below {100 * limits[name]:g} %): the columns "
+                "contradict each other (check their order and units: m, m/s, m/s^2), or the samples are too "
+                "far apart to resolve the motion", RRRTWarning, stacklevel=3)
 
 
 def _parse_row(where, number, line, previous_t):
@@ -393,7 +435,7 @@ def _float_array(where, field, value):
     try:
         return np.array(value, dtype=float)  # a copy: freezing it must not freeze the caller's array
     except (TypeError, ValueError):
-        raise InputError(f"{where}: {field} must be an array of numbers, got {value!r}") from None
+        raise InputError(f"{where}: {field} must be an array of numbers, got {describe(value)}") from None
 
 
 def _positive(name, value):
@@ -405,7 +447,7 @@ def _positive(name, value):
 
 def _samples(value):
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 2:
-        raise InputError(f"samples must be an integer >= 2, got {value!r}")
+        raise InputError(f"samples must be an integer >= 2, got {describe(value)}")
     return int(value)
 
 
@@ -413,5 +455,5 @@ def _centre(value):
     try:
         cx, cy = value
     except (TypeError, ValueError):
-        raise InputError(f"centre must be a pair (x, y) of numbers in m, got {value!r}") from None
+        raise InputError(f"centre must be a pair (x, y) of numbers in m, got {describe(value)}") from None
     return finite_number("centre x", cx), finite_number("centre y", cy)

@@ -53,10 +53,12 @@ OMEGA, CIRCLE_SAMPLES, THIRD = math.pi, 301, 100
 # --- random robots, their reference parameters, and reachable states ------------------------------
 
 def random_spd(rng, scale):
-    """A random symmetric positive definite 3x3 matrix with eigenvalues in [0.2, 1] * scale,
-    exactly symmetric (built as Q diag Q^T, then symmetrised)."""
+    """A random inertia tensor a rigid body can have, with principal moments in [0.2, 1] * scale:
+    from second moments s in [0.1, 0.5] * scale, I = (s2 + s3, s1 + s3, s1 + s2) (so each moment is
+    at most the sum of the other two), rotated and exactly symmetric (Q diag Q^T, symmetrised)."""
     Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
-    I = Q @ np.diag(rng.uniform(0.2, 1.0, 3) * scale) @ Q.T
+    s = rng.uniform(0.1, 0.5, 3) * scale
+    I = Q @ np.diag([s[1] + s[2], s[0] + s[2], s[0] + s[1]]) @ Q.T
     return (I + I.T) / 2
 
 

@@ -113,14 +113,14 @@ def test_indefinite_inertia_is_refused_from_a_file(tmp_path, value):
 def test_valid_inertia_from_a_file_reaches_the_params(tmp_path):
     """A full 3x3 tensor and a diagonal, as the file documents, land in params as xx yy zz xy xz yz."""
     full = [[0.003, 1e-4, 2e-4], [1e-4, 0.03, 3e-4], [2e-4, 3e-4, 0.028]]
-    path = write(tmp_path, BASE_TOML + f"[inertia]\nlink1 = {toml_matrix(full)}\nlink3 = [0.001, 0.1, 0.11]\n"
+    path = write(tmp_path, BASE_TOML + f"[inertia]\nlink1 = {toml_matrix(full)}\nlink3 = [0.001, 0.1, 0.1005]\n"
                  "[centre_of_mass]\nlink2 = [0.05, -0.01, 0.015]\n")
     robot = load_robot(path)
     params = np.asarray(parameter_vector(robot)).ravel()
     for k in (1, 2, 3):
         np.testing.assert_array_equal(entries(params, f"leg{k}_link2_com_", "xyz"), [0.05, -0.01, 0.015])
         np.testing.assert_array_equal(entries(params, f"leg{k}_link1_I", INERTIA), [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
-        np.testing.assert_array_equal(entries(params, f"leg{k}_link3_I", INERTIA), [0.001, 0.1, 0.11, 0.0, 0.0, 0.0])
+        np.testing.assert_array_equal(entries(params, f"leg{k}_link3_I", INERTIA), [0.001, 0.1, 0.1005, 0.0, 0.0, 0.0])
 
 
 # --- robots and trajectories the dynamics cannot use -----------------------------------------------

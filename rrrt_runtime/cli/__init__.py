@@ -20,12 +20,13 @@ and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules i
 import importlib
 import json
 import sys
+import warnings
 
 import numpy as np
 
 from .._version import __version__
-from ..errors import RRRTError
-from .common import PROG, Parser, jsonable
+from ..errors import RRRTError, RRRTWarning
+from .common import PROG, Parser, jsonable, warn
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "dynamics", "optimize", "demo")
@@ -35,6 +36,11 @@ HINTS = {
     "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
     "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
 }
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    """Warnings as `rrrt: warning: ...` lines, without the source location."""
+    warn(str(message))
 
 
 def build_parser():
@@ -56,8 +62,10 @@ def main(argv=None):
         return exc.code if isinstance(exc.code, int) else 2
     try:
         # Overflow and invalid operations are caught by explicit checks on every output, with a
-        # message; NumPy's own warnings would only add noise.
-        with np.errstate(all="ignore"):
+        # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("always", RRRTWarning)
+            warnings.showwarning = _show_warning
             result = args.handler(args)
     except RRRTError as exc:
         hint = HINTS.get(exc.topic)

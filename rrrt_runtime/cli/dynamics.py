@@ -49,6 +49,7 @@ def run(args):
         written += dynamics_figures(result, figures.__getitem__)
     v = result.values
     _warn_if_near_singular(traj, v)
+    errors = _warn_if_inaccurate(traj, energies, result.energy_errors())
     passive = float(np.max(np.abs(v["tau_joint"][:, :, 1:])))
     data = {
         "robot": robot_json(args, robot),
@@ -56,6 +57,7 @@ def run(args):
         "t": traj.t,
         "tau": v["tau"], "power": v["power"],
         "energy": energies,
+        "energy_error": errors,
         "energy_units": UNITS,
         "max_passive_torque": passive,
         "files": [str(p) for p in written],
@@ -101,6 +103,26 @@ def _warn_if_near_singular(traj, v):
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
                  f"{values[i, k]:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
+
+
+def _warn_if_inaccurate(traj, energies, errors):
+    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it."""
+    from ..defaults import ENERGY_ERROR_WARN
+    from ..energy import UNITS
+
+    def relative(name):
+        # the net work of a closed cycle is near zero: measure it against the energy through the drives
+        scale = abs(energies["absolute"]) if UNITS[name] == "J" else abs(energies[name])
+        return errors[name] / scale if scale > 0 else (0.0 if errors[name] == 0 else np.inf)
+
+    worst = max(errors, key=relative)
+    if relative(worst) > ENERGY_ERROR_WARN:
+        size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
+                f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
+        warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
+             f"'{worst}' energy {size}; use more samples (--samples) for energies accurate to "
+             f"{100 * ENERGY_ERROR_WARN:g} %")
+    return errors
 
 
 def _label(name, idx):

@@ -1,0 +1,172 @@
+"""Input the physics contradicts, and API misuse: each refused or flagged, never used without a word.
+
+Third hostile-input round (see also test_hostile_input.py): inertias no body can have, trajectory
+files whose columns disagree, energy integrals from too few samples, and wrong types, shapes and
+signs given to the Python API.
+"""
+import warnings
+
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_runtime import Geometry, Inertial, InputError, Robot
+from rrrt_runtime.errors import RRRTWarning, describe, finite_array
+from test_cli import assert_user_error, run, run_json
+
+GEOMETRY = Geometry(0.4, 0.1, 0.8, 0.4, 0.1)
+
+
+# --- inertias ------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("inertia", [np.diag([1.0, 1.0, 2.5]), np.diag([0.0, 0.0, 1.0]),
+                                     # rotated: the check is on the principal moments, not the diagonal
+                                     np.array([[2.0, 1.5, 0], [1.5, 2.0, 0], [0, 0, 0.2]])])
+def test_an_inertia_breaking_the_triangle_inequality_is_refused(inertia):
+    eig = np.linalg.eigvalsh(inertia)
+    assert eig[2] > eig[0] + eig[1]  # the case is what it claims
+    with pytest.raises(InputError, match="not a body's.*I1 <= I2 \\+ I3"):
+        Inertial((1, 1, 1), 1, inertia=(inertia, None, None))
+
+
+@pytest.mark.parametrize("inertia", [np.diag([0.0, 1.0, 1.0]),  # a rod: equality
+                                     np.diag([1.0, 2.0, 3.0]),  # a lamina: equality
+                                     np.diag([1.0, 1.0, 1.0])])
+def test_bodies_at_the_triangle_limit_are_accepted(inertia):
+    assert Inertial((1, 1, 1), 1, inertia=(inertia, None, None)).inertia[0] == tuple(map(tuple, inertia.tolist()))
+
+
+def test_the_triangle_check_also_reads_robot_files(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("[geometry]\nL1 = 0.4\nL2 = 0.1\nL3 = 0.8\nR = 0.4\nr = 0.1\n[masses]\nlink1 = 2.0\n"
+                    "link2 = 0.5\nlink3 = 2.0\nplatform = 3.0\n[inertia]\nlink1 = [0.01, 0.01, 0.05]\n")
+    assert_user_error(*run("dynamics", "--robot", path), "bad.toml", "link1", "not a body's")
+
+
+# --- wrong types, shapes and signs in the Python API ----------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(gravity=9.81), "gravity must have shape \\(3,\\)"),
+    (dict(gravity=[0, -9.81]), "gravity must have shape \\(3,\\)"),
+    (dict(gravity=[0, 0, float("nan")]), "gravity must be finite"),
+    (dict(platform_force="abc"), "platform_force must be an array of numbers"),
+    (dict(geometry=(0.4, 0.1, 0.8, 0.4, 0.1)), "geometry must be a Geometry"),
+    (dict(inertial={"m": 1}), "inertial must be an Inertial"),
+])
+def test_robot_arguments_are_validated(kwargs, fragment):
+    with pytest.raises(InputError, match=fragment):
+        Robot("r", **{"geometry": GEOMETRY, **kwargs})
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    (dict(com=([0.2, 0.0], None, None)), "centre of mass of link1 must have shape"),
+    (dict(com=([0.2, 0.0, float("inf")], None, None)), "centre of mass of link1 must be finite"),
+    (dict(com=(None, None)), "exactly 3 links"),
+    (dict(inertia=(5.0, None, None)), "inertia of link1 must have shape \\(3, 3\\)"),
+    (dict(masses=(1, 2)), "masses must be 3 numbers"),
+    (dict(masses=(1, 2, -3)), "mass of link3 must be a finite number >= 0 kg"),
+    (dict(masses=(1, 2, "x")), "mass of link3 must be a number"),
+])
+def test_inertial_arguments_are_validated(kwargs, fragment):
+    with pytest.raises(InputError, match=fragment):
+        Inertial(**{"masses": (1, 1, 1), "platform_mass": 1.0, **kwargs})
+
+
+def test_inertial_does_not_alias_the_callers_arrays():
+    com = np.array([0.2, 0.0, 0.0])
+    inertial = Inertial((1, 1, 1), 1, com=(com, None, None))
+    com[0] = 99.0
+    assert inertial.com[0] == (0.2, 0.0, 0.0)
+
+
+def test_zero_sample_and_one_sample_trajectories_are_refused():
+    for n in (0, 1):
+        with pytest.raises(InputError, match="N >= 2 sample times"):
+            rrrt.Trajectory("t", np.arange(n, dtype=float), np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3)))
+
+
+def test_messages_abbreviate_long_values_and_hide_numpy_types():
+    with pytest.raises(InputError) as err:
+        finite_array("p", list(range(10 ** 6)), (3,))
+    assert len(str(err.value)) < 200 and "..." in str(err.value)
+    assert describe(np.float64(0.0)) == "0.0" and "np." not in describe(np.array([1.0, 2.0]))
+    with pytest.raises(InputError) as err:
+        Geometry(np.float64(-1.0), 0.1, 0.8, 0.4, 0.1)
+    assert "np.float64" not in str(err.value) and "-1.0" in str(err.value)
+
+
+def test_deeply_nested_toml_is_refused_clearly(tmp_path):
+    path = tmp_path / "deep.toml"
+    path.write_text("[geometry]\nL1 = " + "[" * 50_000 + "]" * 50_000 + "\n")
+    assert_user_error(*run("ik", "0", "0", "1", "--robot", path), "deep.toml", "nested too deeply")
+
+
+# --- trajectory files whose columns disagree ------------------------------------------------------------
+
+def _csv(tmp_path, tr, name="motion.csv"):
+    path = tmp_path / name
+    rrrt.to_csv(tr, path)
+    return path
+
+
+@pytest.mark.parametrize("change, which", [
+    (lambda tr: (tr.p, 2 * tr.pd, tr.pdd), "velocities and the positions"),        # velocities in the wrong unit
+    (lambda tr: (tr.p, np.zeros_like(tr.pd), tr.pdd), "velocities and the positions"),
+    (lambda tr: (tr.p, tr.pd, np.zeros_like(tr.pdd)), "accelerations and the velocities"),
+    (lambda tr: (tr.p, tr.pd[:, [1, 0, 2]], tr.pdd), "velocities and the positions"),  # columns swapped
+])
+def test_a_file_whose_columns_contradict_each_other_is_flagged(tmp_path, change, which):
+    tr = rrrt.circle()
+    path = _csv(tmp_path, rrrt.Trajectory("bad", tr.t, *change(tr)))
+    with pytest.warns(RRRTWarning, match=which):
+        rrrt.from_csv(path)
+    code, _, err = run("dynamics", "--trajectory-file", path, "--brief", "--json")
+    assert code == 0 and f"rrrt: warning: {path}: the {which}" in err
+
+
+@pytest.mark.parametrize("make", [lambda: rrrt.circle(samples=11), lambda: rrrt.circle(),
+                                  lambda: rrrt.pick_and_place(), lambda: rrrt.pick_and_place(law="quintic")])
+def test_consistent_files_are_not_flagged(tmp_path, make):
+    path = _csv(tmp_path, make())
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RRRTWarning)
+        rrrt.from_csv(path)
+
+
+def test_inconsistency_measures_against_a_closed_form():
+    """A circle at radius a, rate w, sampled at step h: the corrected trapezoidal rule misses the chord
+    by a h^5 w^5 / 720 to leading order, the plain one the velocity step by a h^3 w^3 / 12."""
+    a, w, n = 0.2, np.pi, 401
+    tr = rrrt.circle(radius=a, omega=w, samples=n)
+    h = tr.t[1]
+    (velocity, _), (acceleration, _) = tr.inconsistency()["velocity"], tr.inconsistency()["acceleration"]
+    step = 2 * a * np.sin(w * h / 2)  # the chord, the largest step of the motion
+    assert velocity == pytest.approx(a * (h * w) ** 5 / 720 / step, rel=0.05)
+    assert acceleration == pytest.approx(a * w * (h * w) ** 3 / 12 / (a * w * 2 * np.sin(w * h / 2)), rel=0.05)
+
+
+# --- energy integrals from too few samples --------------------------------------------------------------
+
+def test_energy_error_estimate_bounds_the_real_error(thesis_dynamics):
+    """The estimate from halving the samples is at least the real error against a fine reference."""
+    fine = rrrt.inverse_dynamics(thesis_dynamics, rrrt.circle(samples=20001))
+    exact, exact_error = fine.energies(), fine.energy_errors()
+    for n in (5, 11, 21, 51):
+        res = rrrt.inverse_dynamics(thesis_dynamics, rrrt.circle(samples=n))
+        values, errors = res.energies(), res.energy_errors()
+        for name in ("positive", "absolute", "quadratic"):
+            assert abs(values[name] - exact[name]) <= errors[name] + exact_error[name], (n, name)
+    two = rrrt.inverse_dynamics(thesis_dynamics, rrrt.circle(samples=2))
+    assert two.energy_errors()["positive"] == np.inf
+
+
+@pytest.mark.parametrize("samples", ["2", "5"])
+def test_too_few_samples_for_the_energy_warn(samples):
+    code, _, err = run("dynamics", "--samples", samples, "--brief", "--json")
+    assert code == 0 and "rrrt: warning:" in err and "integration error" in err and "--samples" in err
+
+
+def test_enough_samples_do_not_warn():
+    data, err = run_json("dynamics", "--brief")
+    assert "integration error" not in err
+    assert data["energy_error"]["positive"] < 0.01 * data["energy"]["positive"]
