@@ -40,3 +40,7 @@ FK_MAX_ITER = 100
 
 #: Warn when an energy's estimated integration error exceeds this fraction of it.
 ENERGY_ERROR_WARN = 0.01
+#: Fixed-point iterations allowed for a load-dependent joint friction.
+FRICTION_MAX_ITER = 50
+#: Gear ratios searched by the sizing (motor turns per joint turn).
+GEAR_RATIO_RANGE = (1.0, 300.0)

@@ -11,6 +11,7 @@ The system is solved by its structure rather than as a dense 12x12: u_k is perpe
 A_k f_k = β_k (2x3). Hence f_k = f_k⁰ + s_k d_k with the minimum-norm f_k⁰ and d_k = a_k1 × a_k2
 spanning the null space; Newton's equation Σ f_k = known gives s (3x3), then Euler's gives μ (3x3).
 """
+import warnings
 from dataclasses import dataclass
 from functools import cache
 
@@ -18,12 +19,14 @@ import casadi as ca
 import numpy as np
 
 from .batch import Batch
-from .errors import InputError, UnreachableError
-from .energy import energies, integration_errors
+from .defaults import FRICTION_MAX_ITER
+from .errors import InputError, RRRTWarning, UnreachableError
+from .drives import MotorOutputs, motor_outputs
+from .energy import energies, integration_errors, trapezoid_weights
 from .kinematics import as_branch, as_pose, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_function, leg_geometry
 from .robot import PHI, Robot
-from .tolerances import PARALLEL_SINGULAR_TOL
+from .tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
@@ -91,7 +94,8 @@ OUTPUTS = (
     ("q", "joint angles (leg x joint, 3x5), rad"),
     ("qd", "joint velocities (3x5), rad/s"),
     ("qdd", "joint accelerations (3x5), rad/s²"),
-    ("tau_joint", "torque about every joint axis (3x5), N·m; joints 2-5 are passive and carry zero"),
+    ("tau_joint", "torque about every joint axis (3x5), N·m; joints 2-5 are passive: zero, or their friction"),
+    ("tau_friction", "friction torque at every joint (3x5), N·m, opposing its motion (zero without friction)"),
     ("f", "force on body i from body i-1 at joint i, frame i ((leg·5 + joint) x 3), N"),
     ("n", "moment on body i from body i-1 at joint i, about its origin, frame i (15x3), N·m"),
     ("f_base", "the same forces in the base frame (15x3), N"),
@@ -108,29 +112,39 @@ OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
 
 
 @cache
-def inverse_dynamics_function():
-    """(p, pd, pdd, params, branch 2x3) -> the OUTPUTS, one differentiable CasADi Function."""
+def inverse_dynamics_function(friction=False):
+    """(p, pd, pdd, params, branch 2x3) -> the OUTPUTS, one differentiable CasADi Function.
+
+    With `friction`, two more inputs: `friction` (Friction.vector(): F_c0 and F_v of the actuated
+    and the passive joints, ω_s, μ ρ) and `load` (3x5: the reaction-force magnitude |f| at each
+    joint that the load-dependent Coulomb part uses; the caller iterates it to a fixed point).
+    """
     p, pd, pdd = (ca.SX.sym(n, 3) for n in ("p", "pd", "pdd"))
     params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
+    friction_in, load = ca.SX.sym("friction", N_FRICTION), ca.SX.sym("load", 3, 5)
     geom, masses, gravity, force, leg_inertial = _split(params)
     motion, newton_euler = leg_function("leg_joint_motion"), leg_function("leg_newton_euler")
 
     f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns
+    m_sym = ca.SX.sym("m", 3)
     legs, particular, null = [], [], []
     for k in range(3):
         leg = leg_geometry(geom, k)
         q, qd, qdd = motion(p, pd, pdd, leg, branch[:, k])
         inertial = ca.vertcat(masses[:3], leg_inertial[k])
+        tau_f = _friction_torques(qd, friction_in, load[k, :].T) if friction else ca.SX.zeros(5)
         # The Hooke axis depends on q only: this call's other outputs are unused and pruned.
         axis = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.SX.zeros(6))[-1]
-        wrench = ca.vertcat(f_sym[:, k], mu_sym[k] * axis)
+        hooke_moment = _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau_f, m_sym) \
+            if friction else ca.SX.zeros(3)
+        wrench = ca.vertcat(f_sym[:, k], hooke_moment + mu_sym[k] * axis)
         out = dict(zip(newton_euler.name_out(), newton_euler(q, qd, qdd, leg, inertial, gravity, wrench)))
-        passive = out["tau"][1:3]
+        passive = out["tau"][1:3] - tau_f[1:3]
         A = ca.jacobian(passive, f_sym[:, k])  # the torques are affine in f_k
         beta = -ca.substitute(passive, ca.vertcat(f_sym[:, k], mu_sym[k]), ca.SX.zeros(4))
         particular.append(A.T @ ca.solve(A @ A.T, beta))
         null.append(ca.cross(A[0, :].T, A[1, :].T))
-        legs.append((q, qd, qdd, axis, out))
+        legs.append((q, qd, qdd, axis, out, tau_f, hooke_moment))
     arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
     axes = [leg[3] for leg in legs]  # unit vectors already
     closure = ca.fabs(ca.vertcat(
@@ -139,38 +153,68 @@ def inverse_dynamics_function():
     # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
     s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
     f = [particular[k] + s[k] * null[k] for k in range(3)]
-    # Euler about the platform centre: Σ_k arm_k × f_k + μ_k u_k = 0.
-    mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) for a, fk in zip(arms, f)))
-    legs = [(q, qd, qdd, axis, out, fk, mu[k]) for k, ((q, qd, qdd, axis, out), fk) in enumerate(zip(legs, f))]
+    # Euler about the platform centre: Σ_k arm_k × f_k + m_k + μ_k u_k = 0 (m_k: the Hooke joint's friction).
+    mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) + leg[6] for a, fk, leg in zip(arms, f, legs)))
 
     def stack(key):
         # per leg 3 x cols blocks -> ((leg·cols + i) x 3)
         return ca.vertcat(*(leg[4][key].T for leg in legs))
 
     tau_joint = ca.horzcat(*(leg[4]["tau"] for leg in legs)).T
+    tau_friction = ca.horzcat(*(leg[5] for leg in legs)).T
+    # The drive supplies what the joint needs less what friction already contributes (spec §9).
+    tau = tau_joint[:, 0] - tau_friction[:, 0]
     outputs = {
-        "tau": tau_joint[:, 0],
-        "power": tau_joint[:, 0] * ca.vertcat(*(leg[1][0] for leg in legs)),
+        "tau": tau,
+        "power": tau * ca.vertcat(*(leg[1][0] for leg in legs)),
         "q": ca.horzcat(*(leg[0] for leg in legs)).T,
         "qd": ca.horzcat(*(leg[1] for leg in legs)).T,
         "qdd": ca.horzcat(*(leg[2] for leg in legs)).T,
         "tau_joint": tau_joint,
+        "tau_friction": tau_friction,
         "f": stack("f"), "n": stack("n"), "f_base": stack("f_base"), "n_base": stack("n_base"),
         "F_inertial": stack("F"), "N_inertial": stack("N"),
         "F_inertial_base": stack("F_base"), "N_inertial_base": stack("N_base"),
-        "wrench": ca.horzcat(*(ca.vertcat(leg[5], leg[6] * leg[3]) for leg in legs)).T,
+        "wrench": ca.horzcat(*(ca.vertcat(fk, leg[6] + mu[k] * leg[3]) for k, (fk, leg) in enumerate(zip(f, legs)))).T,
         "closure": closure,
     }
-    names = [name for name, _ in OUTPUTS]
+    names = list(OUTPUT_NAMES)
     values = ca.substitute([outputs[n] for n in names], [ca.vec(f_sym), mu_sym],
                            [ca.vertcat(*f), mu])
-    return ca.Function("rrrt_inverse_dynamics", [p, pd, pdd, params, branch], values,
-                       ["p", "pd", "pdd", "params", "branch"], names)
+    inputs, input_names = [p, pd, pdd, params, branch], ["p", "pd", "pdd", "params", "branch"]
+    if friction:
+        inputs, input_names = inputs + [friction_in, load], input_names + ["friction", "load"]
+    return ca.Function("rrrt_inverse_dynamics_friction" if friction else "rrrt_inverse_dynamics", inputs, values,
+                       input_names, names)
+
+
+#: Entries of the friction input (Friction.vector()).
+N_FRICTION = 6
+
+
+def _friction_torques(qd, friction, load):
+    """τ_f = −(F_c tanh(q̇ / ω_s) + F_v q̇) at joints 1..5 of a leg (spec §9), F_c = F_c0 + μ ρ |f|."""
+    coulomb0 = ca.vertcat(friction[0], *([friction[2]] * 4))
+    viscous = ca.vertcat(friction[1], *([friction[3]] * 4))
+    coulomb = coulomb0 + friction[5] * load
+    return -(coulomb * ca.tanh(qd / friction[4]) + viscous * qd)
+
+
+def _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau_f, m):
+    """The moment the Hooke joint's friction adds to the platform's wrench: the minimum-norm m
+    (perpendicular to the free axis u = z4 × z5) whose torques about joints 4 and 5 are τ_f4, τ_f5.
+
+    The cross is massless and the force acts at its centre, so those torques depend on the moment
+    only, linearly."""
+    tau45 = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.vertcat(ca.SX.zeros(3), m))[0][3:5]
+    B = ca.jacobian(tau45, m)
+    rest = ca.substitute(tau45, m, ca.SX.zeros(3))
+    return B.T @ ca.solve(B @ B.T, tau_f[3:5] - rest)
 
 
 @cache
-def _batch():
-    return Batch(inverse_dynamics_function(), shared=("params", "branch"))
+def _batch(friction=False):
+    return Batch(inverse_dynamics_function(friction), shared=("params", "branch", "friction"))
 
 
 def _check_reachable(robot, P, branch, where):
@@ -213,19 +257,49 @@ def _check_closure(closure, where):
 
 
 def _solve(robot, P, PD, PDD, branch, where, threads=None):
-    """Every output of OUTPUTS at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array}."""
+    """Every output of OUTPUTS at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array},
+    and the fixed-point iterations of a load-dependent friction (0 without)."""
     params = parameter_vector(robot)
     branch = as_branch(branch)
     _check_reachable(robot, P, branch, where)
-    outs = _batch()(P, PD, PDD, params, branch, threads=threads)
+    if robot.friction is None:
+        values, iterations = _outputs(_batch()(P, PD, PDD, params, branch, threads=threads)), 0
+    else:
+        values, iterations = _solve_with_friction(robot.friction, P, PD, PDD, params, branch, where, threads)
+    _check_closure(values["closure"], where)
+    _check_finite(values, where)
+    return values, iterations
+
+
+def _outputs(outs):
     values = {}
-    for (name, _), value in zip(OUTPUTS, outs):
+    for name, value in zip(OUTPUT_NAMES, outs):
         if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
             value = value.reshape(value.shape[0], 3, -1, 3)
         values[name] = value
-    _check_closure(values["closure"], where)
-    _check_finite(values, where)
     return values
+
+
+def _solve_with_friction(friction, P, PD, PDD, params, branch, where, threads):
+    """The dynamics with joint friction; a load-dependent Coulomb part makes it implicit: iterate the
+    reaction magnitudes |f| it depends on to a fixed point (a contraction: the friction moments
+    are small against the loads that cause them)."""
+    batch, vector = _batch(True), friction.vector()
+    load = np.zeros((len(P), 3, 5))
+    for iteration in range(1, (FRICTION_MAX_ITER if friction.load_dependent else 1) + 1):
+        values = _outputs(batch(P, PD, PDD, params, branch, vector, load, threads=threads))
+        if not friction.load_dependent:
+            return values, 0
+        new = np.linalg.norm(values["f"], axis=-1)
+        change = np.abs(new - load).max(axis=(1, 2))
+        load = new
+        if np.all(change <= FRICTION_TOL * (1 + new.max(axis=(1, 2)))):
+            return values, iteration
+    i = int(np.argmax(change))
+    warnings.warn(f"{where(i)}: the load-dependent friction did not converge in {FRICTION_MAX_ITER} iterations "
+                  f"(the joint loads still change by {change[i]:.3g} N); its torques there are approximate",
+                  RRRTWarning, stacklevel=4)
+    return values, FRICTION_MAX_ITER
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
@@ -242,6 +316,7 @@ class DynamicsOutputs:
     qd: np.ndarray
     qdd: np.ndarray
     tau_joint: np.ndarray
+    tau_friction: np.ndarray
     f: np.ndarray
     n: np.ndarray
     f_base: np.ndarray
@@ -269,14 +344,28 @@ class DynamicsResult(DynamicsOutputs):
 
     robot: Robot
     trajectory: Trajectory
+    friction_iterations: int = 0  # fixed-point iterations of a load-dependent friction
+    motor: MotorOutputs | None = None  # the motor side, for a robot with a drive
+
+    def _drive(self):
+        return None if self.motor is None else (self.robot.drive, self.motor.electrical_power)
 
     def energies(self):
-        """Every energy metric of energy.METRICS over the trajectory, {name: value}."""
-        return energies(self.trajectory.t, self.tau, self.power)
+        """Every energy metric of energy.METRICS over the trajectory, {name: value} (the electrical
+        ones for a robot with a drive)."""
+        return energies(self.trajectory.t, self.tau, self.power, self._drive())
 
     def energy_errors(self):
         """An estimate of each metric's integration error, {name: value} (energy.integration_errors)."""
-        return integration_errors(self.trajectory.t, self.tau, self.power)
+        return integration_errors(self.trajectory.t, self.tau, self.power, self._drive())
+
+    def friction_dissipation(self):
+        """Energy the joints' friction turns into heat over the trajectory, J: {total, actuated,
+        passive}; never negative, since friction opposes the motion (−τ_f q̇ ≥ 0)."""
+        heat = -self.tau_friction * self.qd  # (N, leg, joint) W
+        w = trapezoid_weights(self.trajectory.t)
+        actuated, passive = float(w @ heat[:, :, 0].sum(axis=1)), float(w @ heat[:, :, 1:].sum(axis=(1, 2)))
+        return {"total": actuated + passive, "actuated": actuated, "passive": passive}
 
 
 @dataclass(frozen=True, eq=False)
@@ -286,6 +375,7 @@ class DynamicsState(DynamicsOutputs):
     p: np.ndarray
     pd: np.ndarray
     pdd: np.ndarray
+    friction_iterations: int = 0
 
 
 def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
@@ -305,8 +395,10 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
         return (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
 
-    values = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads)
-    return DynamicsResult(**values, robot=robot, trajectory=trajectory)
+    values, iterations = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads)
+    motor = None if robot.drive is None else motor_outputs(robot.drive, values["tau"], values["qd"][:, :, 0],
+                                                           values["qdd"][:, :, 0])
+    return DynamicsResult(**values, robot=robot, trajectory=trajectory, friction_iterations=iterations, motor=motor)
 
 
 def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
@@ -326,6 +418,6 @@ def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
     def where(_):
         return f"the state p = {state[0][0].tolist()} m"
 
-    values = _solve(robot, *state, branch, where, threads=1)
+    values, iterations = _solve(robot, *state, branch, where, threads=1)
     return DynamicsState(**{name: value[0] for name, value in values.items()}, p=state[0][0], pd=state[1][0],
-                         pdd=state[2][0])
+                         pdd=state[2][0], friction_iterations=iterations)

@@ -25,17 +25,25 @@ METRICS = {
     "absolute": "Σ_k ∫ |P_k| dt: energy through the drives, both ways",
     "bus": "∫ max(Σ_k P_k, 0) dt: drives sharing a DC bus",
     "quadratic": "Σ_k ∫ τ_k² dt: copper-loss proxy",
+    "electrical": "what the supply delivers to the motors, Σ_k ∫ max(P_el,k, η_r P_el,k) dt "
+                  "(or the bus form if the drives share a DC bus): needs a [drive]",
+    "electrical_bus": "∫ max(Σ_k P_el,k, η_r Σ_k P_el,k) dt: motors sharing a DC bus; needs a [drive]",
 }
-UNITS = {"positive": "J", "net": "J", "absolute": "J", "bus": "J", "quadratic": "N²·m²·s"}
+UNITS = {"positive": "J", "net": "J", "absolute": "J", "bus": "J", "quadratic": "N²·m²·s", "electrical": "J",
+         "electrical_bus": "J"}
+#: Metrics of the motors' electrical power, defined only for a robot with a drive.
+ELECTRICAL = ("electrical", "electrical_bus")
+MECHANICAL = tuple(m for m in METRICS if m not in ELECTRICAL)
 DEFAULT_METRIC = defaults.METRIC
 #: A piece that is identically zero: in the epigraph form it becomes the bound s ≥ 0.
 ZERO = 0.0
 
 
-def terms(metric, tau, power):
+def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
     """The integrand of `metric` as a list of terms, each a tuple of pieces whose maximum it is.
 
-    tau, power: 3 x n (rows: drives), CasADi or NumPy; pieces are 1 x n rows or ZERO.
+    tau, power, electrical (the motors' electrical power, for ELECTRICAL metrics): 3 x n (rows:
+    drives), CasADi or NumPy; regeneration: η_r; pieces are 1 x n rows or ZERO.
     """
     P = [power[k, :] for k in range(3)]
     if metric == "positive":
@@ -48,28 +56,46 @@ def terms(metric, tau, power):
         return [(P[0] + P[1] + P[2], ZERO)]
     if metric == "quadratic":
         return [(tau[k, :] * tau[k, :],) for k in range(3)]
+    if metric in ELECTRICAL:
+        if electrical is None:
+            raise InputError(f"the {metric} energy needs the robot's drive (gear and motor); it has none",
+                             topic="no-drive")
+        E = [electrical[k, :] for k in range(3)]
+        # Braking power P < 0 comes back scaled by η_r: max(P, η_r P) for η_r in [0, 1].
+        back = (lambda e: ZERO) if regeneration is ZERO else (lambda e: regeneration * e)
+        if metric == "electrical_bus" or shared_bus:
+            return [(E[0] + E[1] + E[2], back(E[0] + E[1] + E[2]))]
+        return [(e, back(e)) for e in E]
     raise InputError(f"unknown metric '{metric}'; expected one of {', '.join(METRICS)}")
 
 
-def exact_integrand(metric, tau, power):
+def exact_integrand(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
     """Σ over the terms of the max of their pieces (1 x n), with CasADi's fmax: the exact metric."""
-    return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power))
+    return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power, electrical, regeneration, shared_bus))
 
 
 @cache
-def integrand_function():
-    """(tau (3), power (3)) -> the integrand of every metric of METRICS, one sample."""
+def integrand_function(shared_bus=None):
+    """(tau (3), power (3)) -> the integrand of every mechanical metric, one sample; with
+    `shared_bus` (True/False: a robot with a drive), also (electrical_power (3), regeneration) ->
+    the ELECTRICAL metrics after the mechanical ones."""
     tau, power = ca.SX.sym("tau", 3), ca.SX.sym("power", 3)
-    values = [exact_integrand(m, tau, power) for m in METRICS]
-    return ca.Function("rrrt_energy_integrands", [tau, power], [ca.vertcat(*values)], ["tau", "power"],
-                       ["integrand"])
+    inputs, names = [tau, power], ["tau", "power"]
+    values = [exact_integrand(m, tau, power) for m in MECHANICAL]
+    if shared_bus is not None:
+        electrical, regeneration = ca.SX.sym("electrical_power", 3), ca.SX.sym("regeneration")
+        inputs, names = inputs + [electrical, regeneration], names + ["electrical_power", "regeneration"]
+        values += [exact_integrand(m, tau, power, electrical, regeneration, shared_bus) for m in ELECTRICAL]
+    return ca.Function("rrrt_energy_integrands" if shared_bus is None else
+                       f"rrrt_energy_integrands_{'bus' if shared_bus else 'drives'}", inputs,
+                       [ca.vertcat(*values)], names, ["integrand"])
 
 
 @cache
-def _integrand_batch():
+def _integrand_batch(shared_bus=None):
     from .batch import Batch
 
-    return Batch(integrand_function())
+    return Batch(integrand_function(shared_bus), shared=("regeneration",))
 
 
 def trapezoid_weights(t):
@@ -82,16 +108,22 @@ def trapezoid_weights(t):
     return w
 
 
-def _integrals(t, tau, power, magnitude=False):
-    """Every metric's trapezoidal integral over the samples, {name: value}; with `magnitude`, the
-    integral of the integrand's absolute value instead (the scale of its round-off)."""
-    (integrand,) = _integrand_batch()(tau, power)
+def _integrals(t, tau, power, drive=None, magnitude=False):
+    """Every metric's trapezoidal integral over the samples, {name: value} (the ELECTRICAL ones only
+    with `drive` = (Drive, electrical power (N, 3))); with `magnitude`, the integral of the
+    integrand's absolute value instead (the scale of its round-off)."""
+    if drive is None:
+        names, (integrand,) = MECHANICAL, _integrand_batch()(tau, power)
+    else:
+        spec, electrical = drive
+        names = MECHANICAL + ELECTRICAL
+        (integrand,) = _integrand_batch(spec.shared_bus)(tau, power, electrical, spec.regeneration)
     with np.errstate(all="ignore"):
         values = trapezoid_weights(t) @ (np.abs(integrand) if magnitude else integrand)
-    return dict(zip(METRICS, (float(v) for v in values)))
+    return dict(zip(names, (float(v) for v in values)))
 
 
-def integration_errors(t, tau, power):
+def integration_errors(t, tau, power, drive=None):
     """An estimate of each metric's integration error: the change when every other sample is dropped.
 
     For a smooth integrand the trapezoidal rule's error is a third of that change (Richardson);
@@ -100,18 +132,22 @@ def integration_errors(t, tau, power):
     both rules). Fewer than 3 samples leave nothing to compare: the estimate is then inf.
     """
     t = np.asarray(t, dtype=float)
+    names = MECHANICAL + (ELECTRICAL if drive is not None else ())
     if len(t) < 3:
-        return dict.fromkeys(METRICS, math.inf)
+        return dict.fromkeys(names, math.inf)
     keep = np.unique(np.r_[np.arange(0, len(t), 2), len(t) - 1])
-    fine, coarse = _integrals(t, tau, power), _integrals(t[keep], np.asarray(tau)[keep], np.asarray(power)[keep])
-    rounding = _integrals(t, tau, power, magnitude=True)
+    coarse_drive = None if drive is None else (drive[0], np.asarray(drive[1])[keep])
+    fine = _integrals(t, tau, power, drive)
+    coarse = _integrals(t[keep], np.asarray(tau)[keep], np.asarray(power)[keep], coarse_drive)
+    rounding = _integrals(t, tau, power, drive, magnitude=True)
     eps = np.finfo(float).eps * len(t)
-    return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in METRICS}
+    return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
 
-def energies(t, tau, power):
-    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}."""
-    values = _integrals(t, tau, power)
+def energies(t, tau, power, drive=None):
+    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
+    ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3))."""
+    values = _integrals(t, tau, power, drive)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

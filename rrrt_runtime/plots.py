@@ -98,3 +98,39 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+MOTOR_FIGURE = "motor_operating_points.png"
+
+
+def motor_figure(sizing, motor_samples, path):
+    """The motors' operating points over the cycle on the torque–speed plane, with the drive's
+    continuous (rated torque) and peak limits up to its maximum speed; one colour per leg.
+
+    motor_samples: MotorOutputs of the cycle (motor_torque, motor_speed: (N, 3))."""
+    plt = _pyplot()
+    drive = sizing.robot.drive
+    fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=120)
+    # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
+    for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4))):
+        ax.plot(motor_samples.motor_speed[:, k], motor_samples.motor_torque[:, k], marker, ms=size, color=f"C{k}",
+                mfc="none" if marker == "o" else f"C{k}", mew=0.8, alpha=0.8,
+                label=f"leg {k + 1} (RMS {sizing.motors[k].rms_torque:.3g} N·m)")
+    speed = drive.max_speed or float(abs(motor_samples.motor_speed).max())
+    for name, style in (("rated_torque", "--"), ("peak_torque", "-")):
+        value = getattr(drive, name)
+        if value is not None:
+            label = f"{name.replace('_', ' ')} ±{value:g} N·m"
+            ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
+                    color="0.3", lw=1, label=label + (f", up to {speed:g} rad/s" if drive.max_speed else ""))
+    ax.axhline(0, color="0.7", lw=0.6)
+    ax.axvline(0, color="0.7", lw=0.6)
+    ax.set_xlabel("motor speed ω_m (rad/s)")
+    ax.set_ylabel("motor torque τ_m (N·m)")
+    ax.set_title(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8, loc="best")
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

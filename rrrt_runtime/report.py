@@ -395,7 +395,7 @@ def dynamics_section(ctx):
         "Energies over the circle (trapezoidal rule, spec §7):",
     ]
     energies = res.energies()
-    lines += [f"  {name:10s} {energies[name]:12.6g} {UNITS[name]:8s}  {METRICS[name]}" for name in METRICS]
+    lines += [f"  {name:10s} {energies[name]:12.6g} {UNITS[name]:8s}  {METRICS[name]}" for name in energies]
     f0 = res.f_base[0, :, 0]
     lines += ["", "Reaction forces the base exerts on link 1 at t = 0 (base frame, N):"]
     lines += [f"  leg {k + 1}: {fmt_vec(f0[k])}" for k in range(3)]

@@ -25,7 +25,7 @@ kinematics, SI for dynamics):
 import math
 import numbers
 import tomllib
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -38,7 +38,7 @@ from .tolerances import INERTIA_TOL
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 LINKS = ("link1", "link2", "link3")
-PRESETS = ("thesis-kinematics", "thesis-dynamics")
+PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
 #: Larger magnitudes overflow squared lengths and products of the model in double precision.
 MAX_MAGNITUDE = 1e100
 
@@ -48,7 +48,13 @@ _SCHEMA = {
     "centre_of_mass": LINKS,
     "inertia": LINKS,
     "environment": ("gravity", "platform_force"),
+    "friction": ("actuated", "passive", "smoothing", "load_dependent"),
+    "drive": ("gear_ratio", "gear_efficiency", "rotor_inertia", "torque_constant", "resistance", "regeneration",
+              "shared_bus", "rated_torque", "peak_torque", "max_speed"),
 }
+#: Keys of the tables inside [friction].
+_FRICTION_TABLES = {"actuated": ("coulomb", "viscous"), "passive": ("coulomb", "viscous"),
+                    "load_dependent": ("mu", "pin_radius")}
 
 
 @dataclass(frozen=True)
@@ -115,6 +121,87 @@ class Inertial:
 
 
 @dataclass(frozen=True)
+class Friction:
+    """Friction at every joint (spec §9): τ_f = −(F_c tanh(q̇ / ω_s) + F_v q̇), opposing the motion,
+    with F_c = F_c0 + μ ρ |f| when load-dependent (f: the joint's reaction force). The actuated
+    joints (θ1) and the passive ones (θ2..θ5) have their own F_c0 and F_v. SI units."""
+
+    actuated_coulomb: float = 0.0  # F_c0 of the actuated joints, N·m
+    actuated_viscous: float = 0.0  # F_v of the actuated joints, N·m·s/rad
+    passive_coulomb: float = 0.0  # F_c0 of the passive joints, N·m
+    passive_viscous: float = 0.0  # F_v of the passive joints, N·m·s/rad
+    smoothing: float = 0.01  # ω_s, rad/s: tanh replaces sign(q̇) below about this speed
+    mu: float = 0.0  # coefficient of the load-dependent Coulomb part
+    pin_radius: float = 0.0  # ρ, m
+
+    def __post_init__(self):
+        for name in ("actuated_coulomb", "actuated_viscous", "passive_coulomb", "passive_viscous", "mu",
+                     "pin_radius"):
+            value = finite_number(f"friction {name}", getattr(self, name), MAX_MAGNITUDE)
+            if value < 0:
+                raise InputError(f"friction {name} must be >= 0 (friction opposes the motion), got {value!r}")
+            object.__setattr__(self, name, value)
+        smoothing = finite_number("friction smoothing", self.smoothing, MAX_MAGNITUDE)
+        if not smoothing > 0:
+            raise InputError(f"friction smoothing must be a speed > 0 rad/s, got {smoothing!r}")
+        object.__setattr__(self, "smoothing", smoothing)
+
+    @property
+    def load_dependent(self):
+        """Whether the Coulomb part grows with the joint load (the dynamics is then implicit)."""
+        return self.mu * self.pin_radius > 0
+
+    def vector(self):
+        """[F_c0 actuated, F_v actuated, F_c0 passive, F_v passive, ω_s, μ ρ]: the dynamics' friction input."""
+        return np.array([self.actuated_coulomb, self.actuated_viscous, self.passive_coulomb,
+                         self.passive_viscous, self.smoothing, self.mu * self.pin_radius])
+
+
+@dataclass(frozen=True)
+class Drive:
+    """The drive of each leg (spec §9): gearbox, motor, and optionally its ratings. SI units; the
+    same drive on every leg."""
+
+    gear_ratio: float = 1.0  # n, motor turns per joint turn
+    gear_efficiency: float = 1.0  # η_g in (0, 1]
+    rotor_inertia: float = 0.0  # J_m, kg m², motor side
+    torque_constant: float = 1.0  # k_t, N·m/A
+    resistance: float = 0.0  # R_w, ohm (winding)
+    regeneration: float = 0.0  # η_r in [0, 1]: share of braking energy returned (0: braking resistor)
+    shared_bus: bool = False  # the drives share a DC bus (braking of one feeds the others)
+    rated_torque: float | None = None  # N·m, motor side, continuous (RMS)
+    peak_torque: float | None = None  # N·m, motor side
+    max_speed: float | None = None  # rad/s, motor side
+
+    def __post_init__(self):
+        checks = {"gear_ratio": "> 0", "gear_efficiency": "in (0, 1]", "rotor_inertia": ">= 0",
+                  "torque_constant": "> 0", "resistance": ">= 0", "regeneration": "in [0, 1]"}
+        for name, rule in checks.items():
+            value = finite_number(f"drive {name}", getattr(self, name), MAX_MAGNITUDE)
+            ok = {"> 0": value > 0, ">= 0": value >= 0, "in (0, 1]": 0 < value <= 1,
+                  "in [0, 1]": 0 <= value <= 1}[rule]
+            if not ok:
+                raise InputError(f"drive {name} must be {rule}, got {value!r}")
+            object.__setattr__(self, name, value)
+        if not isinstance(self.shared_bus, (bool, np.bool_)):
+            raise InputError(f"drive shared_bus must be true or false, got {describe(self.shared_bus)}")
+        object.__setattr__(self, "shared_bus", bool(self.shared_bus))
+        for name in ("rated_torque", "peak_torque", "max_speed"):
+            value = getattr(self, name)
+            if value is not None:
+                value = finite_number(f"drive {name}", value, MAX_MAGNITUDE)
+                if not value > 0:
+                    raise InputError(f"drive {name} must be > 0, got {value!r}")
+                object.__setattr__(self, name, value)
+
+    @property
+    def ratings(self):
+        """{name: value} of the ratings given (rated_torque, peak_torque, max_speed)."""
+        return {name: getattr(self, name) for name in ("rated_torque", "peak_torque", "max_speed")
+                if getattr(self, name) is not None}
+
+
+@dataclass(frozen=True)
 class Robot:
     """A 3-RRRT robot: geometry, and optionally the inertial data and environment of dynamics."""
 
@@ -123,12 +210,17 @@ class Robot:
     inertial: Inertial | None = None
     gravity: tuple = GRAVITY
     platform_force: tuple = PLATFORM_FORCE
+    friction: Friction | None = None  # None: frictionless joints (the thesis's model)
+    drive: Drive | None = None  # None: ideal drives (torque at the joint is the motor's)
 
     def __post_init__(self):
         if not isinstance(self.geometry, Geometry):
             raise InputError(f"geometry must be a Geometry, got {describe(self.geometry)}")
         if self.inertial is not None and not isinstance(self.inertial, Inertial):
             raise InputError(f"inertial must be an Inertial or None, got {describe(self.inertial)}")
+        for name, kind in (("friction", Friction), ("drive", Drive)):
+            if getattr(self, name) is not None and not isinstance(getattr(self, name), kind):
+                raise InputError(f"{name} must be a {kind.__name__} or None, got {describe(getattr(self, name))}")
         for name in ("gravity", "platform_force"):
             value = finite_array(name, getattr(self, name), (3,), MAX_MAGNITUDE)
             object.__setattr__(self, name, tuple(value.tolist()))
@@ -137,7 +229,7 @@ class Robot:
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
         values.update(changes)
-        return Robot(self.name, Geometry(**values), self.inertial, self.gravity, self.platform_force)
+        return replace(self, geometry=Geometry(**values))
 
     def require_inertial(self):
         if self.inertial is None:
@@ -243,7 +335,35 @@ def _robot_from_dict(data, name, origin):
         _vector(f"{origin}: [environment] gravity", env["gravity"]) if "gravity" in env else GRAVITY,
         _vector(f"{origin}: [environment] platform_force", env["platform_force"])
         if "platform_force" in env else PLATFORM_FORCE,
+        _friction(origin, data["friction"]) if "friction" in data else None,
+        _drive(origin, data["drive"]) if "drive" in data else None,
     )
+
+
+def _friction(origin, table):
+    values = {}
+    for key, fields in _FRICTION_TABLES.items():
+        if key not in table:
+            continue
+        sub = table[key]
+        if not isinstance(sub, dict):
+            raise InputError(f"{origin}: [friction] {key} must be a table {{ {', '.join(f'{f} = ...' for f in fields)} }}")
+        unknown = [k for k in sub if k not in fields]
+        if unknown:
+            raise InputError(f"{origin}: unknown key '{unknown[0]}' in [friction] {key}; expected {', '.join(fields)}")
+        for field in fields:
+            if field in sub:
+                name = field if key == "load_dependent" else f"{key}_{field}"
+                values[name] = _number(f"{origin}: [friction] {key}.{field}", sub[field])
+    if "smoothing" in table:
+        values["smoothing"] = _number(f"{origin}: [friction] smoothing", table["smoothing"])
+    return Friction(**values)
+
+
+def _drive(origin, table):
+    values = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
+              for key, value in table.items()}
+    return Drive(**values)
 
 
 def _inertia_matrix(where, value):

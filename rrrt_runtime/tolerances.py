@@ -37,3 +37,9 @@ TRAJECTORY_VELOCITY_TOL = 1e-2
 #: The same for accelerations against velocities (plain trapezoidal rule, error O(h³)): smooth
 #: motion at six samples per period stays below 0.1.
 TRAJECTORY_ACCELERATION_TOL = 0.2
+#: A load-dependent friction has converged when the joint loads change by less than this
+#: (relative to the largest, in N): its torques are then exact to about μ ρ times that.
+FRICTION_TOL = 1e-12
+#: The gear-ratio searches stop when the bracket spans less than this in log n: n to 1e-8 relative,
+#: far below any gearbox's tolerance.
+GOLDEN_TOL = 1e-8

@@ -77,7 +77,7 @@ def run(args):
         lines.append(f"  leg {k + 1}: torque {v['tau'][:, k].min():9.4f} .. {v['tau'][:, k].max():9.4f} N·m, "
                      f"power {v['power'][:, k].min():9.4f} .. {v['power'][:, k].max():9.4f} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]
-    lines += [f"  {name:10s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in METRICS]
+    lines += [f"  {name:14s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in energies]
     relative = passive / max(float(np.max(np.abs(v["tau"]))), 1e-300)
     lines += ["", f"Largest passive-joint torque: {passive:.3g} N·m ("
               + ("zero up to round-off)" if relative <= 1e-9 else f"NOT zero: {relative:.2g} of the largest drive torque)")]

@@ -1,0 +1,160 @@
+"""Motor sizing (spec §9): a drive's ratings against a cycle of trajectories, and the gear ratios
+that suit the cycle best (least RMS motor torque, least electrical energy)."""
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from . import defaults
+from .drives import motor_outputs
+from .dynamics import inverse_dynamics
+from .energy import energies, trapezoid_weights
+from .errors import InputError
+from .tolerances import GOLDEN_TOL
+
+
+@dataclass(frozen=True)
+class Check:
+    """A rating against what the cycle needs: ok when rating ≥ value; margin = (rating − value) / rating."""
+
+    rating: float
+    value: float
+
+    @property
+    def margin(self) -> float:
+        return (self.rating - self.value) / self.rating
+
+    @property
+    def ok(self) -> bool:
+        return self.value <= self.rating
+
+
+@dataclass(frozen=True)
+class MotorDuty:
+    """What one leg's motor sees over the cycle (motor side, SI)."""
+
+    leg: int  # 1..3
+    peak_torque: float  # max |τ_m|, N·m
+    rms_torque: float  # N·m
+    peak_speed: float  # max |ω_m|, rad/s
+    peak_power: float  # max P_el, W
+    mean_power: float  # ∫ P_el dt / cycle time (the energy this motor's supply delivers, signed), W
+    checks: dict  # rating name -> Check, for the ratings the drive has
+
+
+@dataclass(frozen=True)
+class Sizing:
+    """The ratings check of a drive over a cycle, and the gear ratios that suit the cycle best."""
+
+    robot: object
+    cycle_time: float  # s, one cycle (the trajectories one after the other)
+    cycles: int
+    motors: tuple  # MotorDuty per leg
+    energies: dict  # per cycle, every metric (energy.METRICS)
+    gear_ratio_min_rms: float  # the n minimising the largest RMS motor torque of the legs
+    rms_at_min: float  # N·m, that RMS torque
+    gear_ratio_min_energy: float  # the n minimising the electrical energy (metric `electrical`)
+    energy_at_min: float  # J per cycle
+
+    @property
+    def ok(self) -> bool:
+        return all(check.ok for m in self.motors for check in m.checks.values())
+
+
+def _cycle(robot, trajectories):
+    """Joint-side τ, θ̇1, θ̈1 and time weights of the trajectories run one after the other."""
+    results = [inverse_dynamics(robot, tr) for tr in trajectories]
+    stack = lambda f: np.concatenate([f(r) for r in results])  # noqa: E731
+    weights = np.concatenate([trapezoid_weights(r.trajectory.t) for r in results])
+    return results, stack(lambda r: r.tau), stack(lambda r: r.qd[:, :, 0]), stack(lambda r: r.qdd[:, :, 0]), weights
+
+
+def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
+    """Check the robot's drive against the cycle formed by `trajectories`, repeated `cycles` times.
+
+    The RMS and peak values of a repeated cycle are those of one cycle; energies are per cycle
+    (multiply by `cycles` for the run). The gear ratio of least RMS torque has the closed form
+    n⁴ = mean(a²) / mean(b²) per leg for τ_m = a / n + b n (a: the load through the gear, b = J_m θ̈1:
+    the rotor's inertia), taken for the worst leg by a bounded scalar search; the one of least
+    electrical energy is found by a golden-section search over log n. Both searches stay within
+    `gear_range` (default defaults.GEAR_RATIO_RANGE) and below the ratio at which the motor would
+    exceed its maximum speed.
+    """
+    drive = robot.drive
+    if drive is None:
+        raise InputError(f"robot '{robot.name}' has no [drive] section: sizing needs its gear and motor",
+                         topic="no-drive")
+    cycles = int(cycles)
+    if cycles < 1:
+        raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
+    lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
+    if not 0 < lo < hi:
+        raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
+    results, tau, qd1, qdd1, w = _cycle(robot, trajectories)
+    if drive.max_speed is not None:  # a faster gear would overspeed the motor
+        hi = min(hi, drive.max_speed / float(np.abs(qd1).max()))
+        if not hi > lo:
+            raise InputError(f"no gear ratio of at least {lo:g} keeps the motor within its maximum speed "
+                             f"{drive.max_speed:g} rad/s on this cycle (joint speed up to {np.abs(qd1).max():.4g} rad/s)")
+    cycle_time = float(w.sum())
+    m = motor_outputs(drive, tau, qd1, qdd1)
+    motors = []
+    for k in range(3):
+        rms = math.sqrt(float(w @ m.motor_torque[:, k] ** 2) / cycle_time)
+        duty = dict(peak_torque=float(np.abs(m.motor_torque[:, k]).max()), rms_torque=rms,
+                    peak_speed=float(np.abs(m.motor_speed[:, k]).max()))
+        ratings = {"rated_torque": "rms_torque", "peak_torque": "peak_torque", "max_speed": "peak_speed"}
+        checks = {name: Check(value, duty[ratings[name]]) for name, value in drive.ratings.items()}
+        motors.append(MotorDuty(k + 1, peak_power=float(m.electrical_power[:, k].max()),
+                                mean_power=float(w @ m.electrical_power[:, k]) / cycle_time, checks=checks, **duty))
+    total = _cycle_energies(drive, results, tau, qd1, qdd1)
+    if progress:
+        progress("gear ratio of least RMS torque")
+    n_rms, rms = _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi)
+    if progress:
+        progress("gear ratio of least electrical energy")
+    n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
+                                                             qdd1)["electrical"], lo, hi)
+    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy)
+
+
+def _cycle_energies(drive, results, tau, qd1, qdd1):
+    """Every metric over the cycle for `drive` (each trajectory's samples integrated on their own)."""
+    electrical = motor_outputs(drive, tau, qd1, qdd1).electrical_power
+    total, start = {}, 0
+    for r in results:
+        end = start + len(r.trajectory.t)
+        part = energies(r.trajectory.t, tau[start:end], r.power, (drive, electrical[start:end]))
+        total = {name: total.get(name, 0.0) + value for name, value in part.items()}
+        start = end
+    return total
+
+
+def _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi):
+    """The n in [lo, hi] minimising the largest leg's RMS motor torque, and that RMS (N·m)."""
+    def worst_rms(n):
+        torque = motor_outputs(replace(drive, gear_ratio=n), tau, qd1, qdd1).motor_torque
+        return math.sqrt(float((w @ torque ** 2).max()) / float(w.sum()))
+
+    # Each leg's RMS² = A / n² + 2 C + B n² is convex in n² with its minimum at n⁴ = A / B; the
+    # worst leg's is a maximum of such, unimodal in log n: a golden-section search finds it.
+    return _golden_log(worst_rms, lo, hi)
+
+
+def _golden_log(f, lo, hi, rel=GOLDEN_TOL):
+    """(x, f(x)) minimising a unimodal f over [lo, hi] by golden-section search on log x."""
+    a, b = math.log(lo), math.log(hi)
+    ratio = (math.sqrt(5) - 1) / 2
+    c, d = b - ratio * (b - a), a + ratio * (b - a)
+    fc, fd = f(math.exp(c)), f(math.exp(d))
+    while b - a > rel:
+        if fc <= fd:
+            b, d, fd = d, c, fc
+            c = b - ratio * (b - a)
+            fc = f(math.exp(c))
+        else:
+            a, c, fc = c, d, fd
+            d = a + ratio * (b - a)
+            fd = f(math.exp(d))
+    x = math.exp((a + b) / 2)
+    return x, f(x)
