@@ -13,8 +13,9 @@ The runtime evaluates CasADi functions derived by SymPy (`make derive`, see gene
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
 from ._version import __version__
-from .dynamics import (DynamicsOutputs, DynamicsResult, DynamicsState, OUTPUTS, inverse_dynamics,
-                       inverse_dynamics_at, parameter_vector)
+from .drives import MotorOutputs
+from .dynamics import (DEFAULT_BRANCH, OUTPUTS, PARAMETER_NAMES, DynamicsOutputs, DynamicsResult, DynamicsState,
+                       inverse_dynamics, inverse_dynamics_at, parameter_vector)
 from .energy import METRICS, UNITS, energies
 from .errors import ConvergenceError, InputError, RRRTError, UnreachableError
 from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forward_kinematics,
@@ -22,21 +23,27 @@ from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forwar
                          inverse_kinematics_batch, jacobian)
 from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, OptimizationResult, evaluate,
                        grid_search, optimize)
-from .robot import PRESETS, Geometry, Inertial, Robot, load_robot, preset
+from .functions import functions
+from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Robot, load_robot, preset
+from .sizing import Sizing, size
 from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
 
 __all__ = [
     "__version__",
     # robots
-    "PRESETS", "Geometry", "Inertial", "Robot", "load_robot", "preset",
+    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Robot", "load_robot", "preset",
     # kinematics
     "FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics", "forward_kinematics_all",
     "forward_kinematics_trajectory", "inverse_kinematics", "inverse_kinematics_batch", "jacobian",
     # trajectories
     "Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",
     # dynamics and energy
-    "OUTPUTS", "DynamicsOutputs", "DynamicsResult", "DynamicsState", "inverse_dynamics", "inverse_dynamics_at",
-    "parameter_vector", "METRICS", "UNITS", "energies",
+    "DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
+    "inverse_dynamics", "inverse_dynamics_at", "parameter_vector", "METRICS", "UNITS", "energies",
+    # drives
+    "MotorOutputs", "Sizing", "size",
+    # the model's CasADi functions
+    "functions",
     # design
     "PARAMETERS", "DesignProblem", "Evaluation", "Margins", "OptimizationResult", "evaluate", "grid_search",
     "optimize",

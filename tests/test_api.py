@@ -16,6 +16,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 import pytest
 
@@ -172,3 +173,42 @@ def test_readme_python_example_runs():
     namespace = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["optimum"].energy < namespace["result"].energies()["positive"]
+
+
+def test_readme_opti_example_finds_the_least_static_torque():
+    """The README's casadi.Opti example: its optimum beats every point of a grid over the same disc."""
+    text = (ROOT / "README.md").read_text()
+    section = text[text.index("### The model's CasADi functions in your own problem"):]
+    namespace = {}
+    exec(compile(re.search(r"```python\n(.*?)```", section, re.S).group(1), "README.md", "exec"), namespace)
+    best = namespace["best"]
+    robot = rrrt.preset("thesis-dynamics")
+    cost = lambda p: float(np.sum(rrrt.inverse_dynamics_at(robot, p, [0, 0, 0], [0, 0, 0]).tau ** 2))  # noqa: E731
+    assert best[2] == pytest.approx(1.0) and np.hypot(*best[:2]) <= 0.3 + 1e-7
+    grid = [(x, y, 1.0) for x in np.linspace(-0.3, 0.3, 13) for y in np.linspace(-0.3, 0.3, 13) if x * x + y * y <= 0.09]
+    assert cost(best) <= min(cost(p) for p in grid) + 1e-9
+
+
+def test_functions_are_the_runtimes_and_bind_the_robot(thesis_dynamics):
+    unbound, bound = rrrt.functions(), rrrt.functions(thesis_dynamics)
+    from rrrt_runtime import dynamics, model
+
+    assert unbound["inverse_dynamics"] is dynamics.inverse_dynamics_function()
+    assert unbound["ik"] is model.robot_ik()
+    assert "params" in unbound["inverse_dynamics"].name_in() and "params" not in bound["inverse_dynamics"].name_in()
+    state = ([0.15, -0.05, 1.0], [0.3, -0.2, 0.1], [1.0, 0.5, -2.0])
+    expected = rrrt.inverse_dynamics_at(thesis_dynamics, *state)
+    out = bound["inverse_dynamics"](p=state[0], pd=state[1], pdd=state[2], branch=rrrt.DEFAULT_BRANCH)
+    for name in ("tau", "power", "wrench"):
+        np.testing.assert_allclose(np.asarray(out[name]).reshape(getattr(expected, name).shape),
+                                   getattr(expected, name), rtol=1e-12, atol=1e-12)
+    # differentiable with respect to the design: dτ/dL3_1 by CasADi (the slender-rod COMs and
+    # inertias follow the lengths through parameter_vector) against a central difference
+    geom = ca.SX.sym("geom", 7)
+    tau = unbound["inverse_dynamics"](p=state[0], pd=state[1], pdd=state[2],
+                                      params=rrrt.parameter_vector(thesis_dynamics, geom), branch=rrrt.DEFAULT_BRANCH)["tau"]
+    d = ca.Function("d", [geom], [ca.jacobian(tau, geom[2])])(thesis_dynamics.geometry.vector())
+    h = 1e-6
+    plus = rrrt.inverse_dynamics_at(thesis_dynamics.with_geometry(L3=(0.8 + h, 0.8, 0.8)), *state).tau
+    minus = rrrt.inverse_dynamics_at(thesis_dynamics.with_geometry(L3=(0.8 - h, 0.8, 0.8)), *state).tau
+    np.testing.assert_allclose(np.asarray(d).ravel(), (plus - minus) / (2 * h), rtol=1e-6, atol=1e-6)
