@@ -44,3 +44,13 @@ ENERGY_ERROR_WARN = 0.01
 FRICTION_MAX_ITER = 50
 #: Gear ratios searched by the sizing (motor turns per joint turn).
 GEAR_RATIO_RANGE = (1.0, 300.0)
+
+#: Collocation intervals of a motion plan, and the most accepted (each adds a dynamics evaluation).
+PLAN_INTERVALS = 50
+PLAN_MAX_INTERVALS = 2000
+#: A time-optimal plan starts from its reference motion at this duration, s.
+PLAN_TIME_GUESS = 1.0
+#: Shortest duration a time-optimal plan may take, s (keeps h = T / N away from zero).
+PLAN_MIN_DURATION = 1e-3
+#: IPOPT's optimality tolerance for motion plans.
+PLAN_TOL = 1e-8

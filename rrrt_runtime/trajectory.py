@@ -251,11 +251,21 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     place = np.array([cx, cy, height]) + 0.5 * span * u
     waypoints = np.array([pick, pick + up, place + up, place, place + up, pick + up, pick])
     tv, th = share * cycle_time / 4.0, (1.0 - share) * cycle_time / 2.0
-    durations = np.array([tv, th, tv, tv, th, tv])
-    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    return point_to_point(waypoints, [tv, th, tv, tv, th, tv], evenly_spaced(0.0, cycle_time, samples), law,
+                          "pick_and_place")
 
-    t = evenly_spaced(0.0, cycle_time, samples)
-    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, 5)
+
+def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_point"):
+    """Straight moves from waypoint to waypoint, each by a motion law from rest to rest.
+
+    waypoints (M + 1, 3) in m, durations (M,) of the moves in s, sampled at times t (from 0 to
+    their sum); law as in pick_and_place.
+    """
+    waypoints = np.asarray(waypoints, dtype=float)
+    durations = np.asarray(durations, dtype=float)
+    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    t = np.asarray(t, dtype=float)
+    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(durations) - 1)
     T = durations[k]
     # clip: rounding in the cumulative sum must not push tau past the ends of its segment
     s, sd, sdd = _LAW_FUNCTIONS[law](np.clip((t - starts[k]) / T, 0.0, 1.0))
@@ -263,7 +273,7 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     p = waypoints[k] + delta * s[:, None]
     pd = delta * (sd / T)[:, None]
     pdd = delta * (sdd / T**2)[:, None]
-    return Trajectory("pick_and_place", t, p, pd, pdd)
+    return Trajectory(name, t, p, pd, pdd)
 
 
 def _cycloidal(tau):
