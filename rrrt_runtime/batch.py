@@ -1,38 +1,171 @@
 """Fast evaluation of a CasADi Function over many samples.
 
 Generate, build and load are separate steps (as PyBaMM does): CasADi writes C for the Function,
-a small driver loops over the samples with OpenMP, gcc builds a shared library cached under
-$RRRT_CACHE_DIR (default ~/.cache/rrrt) by a hash of the source, and ctypes calls it on NumPy
-arrays without copies. Without a working C compiler, CasADi's own threaded map is used instead.
+a small driver loops over the samples with OpenMP, a C compiler builds a shared library into a
+cache directory, and ctypes calls it on NumPy arrays without copies. Whenever no library can be
+had, CasADi's own threaded map (the interpreter, slower) is used instead, with one warning per
+process on the "rrrt.batch" logger (a single line on stderr when logging is not configured).
+
+Environment:
+
+- RRRT_CACHE_DIR: the cache directory, an absolute path (``~`` is expanded), created if missing;
+  default ``~/.cache/rrrt``. If it is empty, relative (it would depend on the working directory),
+  a file, under a file, or cannot be created or written, a private temporary directory is used
+  for the rest of the process (removed at exit), so evaluators are compiled again on every run.
+- RRRT_THREADS: threads per batch, a whole number from 1 to MAX_THREADS; default: all CPUs.
+  Anything else raises InputError when a batch runs.
+- CC: the compiler command, split like shell words (e.g. ``ccache gcc``); unset or empty: gcc.
+  One that is missing, or fails or hangs on ``--version`` (VERSION_TIMEOUT), is not used.
+
+Cache entries are ``<function>-<key>.so`` with ``<function>-<key>.sum`` beside it (the library's
+SHA-256, size and mtime). The key hashes the serialized Function, the driver, the compiler
+command and the first line of its ``--version``, the flags, CasADi's version and the platform, so
+a change to any of them builds a new entry. An entry is used only if its size matches the .sum
+and so do its mtime or else its SHA-256 (a hit hashes nothing), and, once loaded, its embedded
+``rrrt_signature()`` returns the key. A bad entry is rebuilt once. A build runs in a
+``rrrt-build-*`` folder in the cache, limited to COMPILE_TIMEOUT, with -fopenmp and then, if that
+fails, without it (single-threaded); the result is loaded and checked before it replaces the
+entry atomically, so concurrent builders are safe. A failed build leaves
+``<function>-<key>.failed`` (the compiler's output) so that later runs go straight to the
+interpreter, until the key changes or the marker is removed (``clear_cache``). Build folders
+older than STALE_BUILD_SECONDS, left by a killed process, are removed by the next build.
+``cache_info`` and ``clear_cache`` serve the ``rrrt cache`` command.
 """
+import atexit
 import ctypes
 import hashlib
+import logging
 import os
+import platform
+import re
+import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
-import warnings
+import time
+from functools import cache
 from importlib import resources
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-CFLAGS = ("-O3", "-fPIC", "-shared", "-fopenmp", "-fno-math-errno")
+from .errors import InputError
+
+OPENMP = "-fopenmp"
+CFLAGS = ("-O3", "-fPIC", "-shared", OPENMP, "-fno-math-errno")
 #: Fewer samples than this per thread cost more in thread start-up than they gain.
 MIN_SAMPLES_PER_THREAD = 2000
+#: More threads than this in RRRT_THREADS is taken for a mistake.
+MAX_THREADS = 1024
+#: Seconds; the largest evaluator compiles in about 1 s on one core.
+COMPILE_TIMEOUT = 120
+VERSION_TIMEOUT = 10
+#: Build folders older than this (well above COMPILE_TIMEOUT) belong to no running build.
+STALE_BUILD_SECONDS = 600
+BUILD_PREFIX = "rrrt-build-"
+SIGNATURE_PREFIX = b"rrrt-signature:"
+#: Files rrrt writes into the cache directory; `clear_cache` removes these and nothing else.
+ENTRY = re.compile(r"(?P<name>\w+)-(?P<key>[0-9a-f]{20})\.(?P<kind>so|sum|failed)")
 # Idle OpenMP threads must not spin on a shared 2-core machine; read when libgomp loads.
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-_DOUBLE_PP = ctypes.POINTER(ctypes.POINTER(ctypes.c_double))
+log = logging.getLogger("rrrt.batch")
 
 
-def cache_dir():
-    return Path(os.environ.get("RRRT_CACHE_DIR", Path.home() / ".cache" / "rrrt"))
+class _Process:
+    """What is worked out once per process: tests replace it to simulate a new run."""
+
+    def __init__(self):
+        self.warned = set()
+        self.compilers = {}  # CC value -> (argv, version line) or None
+        self.locations = {}  # RRRT_CACHE_DIR value -> (directory or None, is the fallback)
+        self.private = None
+
+
+_process = _Process()
+
+
+def _warn(topic, message):
+    """Log `message` unless a warning on `topic` was already given in this process."""
+    if topic not in _process.warned:
+        _process.warned.add(topic)
+        log.warning("rrrt: warning: %s", message)
 
 
 def default_threads():
-    return int(os.environ.get("RRRT_THREADS", os.cpu_count() or 1))
+    """RRRT_THREADS, or the number of CPUs when it is unset; InputError unless 1..MAX_THREADS."""
+    value = os.environ.get("RRRT_THREADS")
+    if value is None:
+        return os.cpu_count() or 1
+    if re.fullmatch(r"\s*[0-9]+\s*", value) and 1 <= int(value) <= MAX_THREADS:
+        return int(value)
+    raise InputError(f"RRRT_THREADS must be a whole number of threads from 1 to {MAX_THREADS}, got {value!r}")
+
+
+def cache_dir():
+    """The cache directory in use (see the module docstring); None if not even a temporary one can be made."""
+    return _cache_location()[0]
+
+
+def _cache_location():
+    value = os.environ.get("RRRT_CACHE_DIR")
+    if value not in _process.locations:
+        _process.locations[value] = _resolve_cache(value)
+    return _process.locations[value]
+
+
+def _resolve_cache(value):
+    path = None
+    if value is None:
+        try:
+            path = Path.home() / ".cache" / "rrrt"
+        except RuntimeError:
+            problem = "the home directory is unknown, so there is no default cache directory"
+    elif not value:
+        problem = "RRRT_CACHE_DIR is set but empty"
+    else:
+        try:
+            path = Path(value).expanduser()
+        except RuntimeError:  # ~user of an unknown user
+            problem = f"RRRT_CACHE_DIR={value!r} names the home directory of an unknown user"
+        else:
+            if not path.is_absolute():
+                path, problem = None, f"RRRT_CACHE_DIR={value!r} is a relative path"
+    if path is not None:
+        problem = _unusable(path, f"RRRT_CACHE_DIR={value}" if value else f"the default cache directory {path}")
+        if problem is None:
+            return path, False
+    private = _private_cache()
+    then = (f"compiled evaluators go to the private temporary cache {private} for this process and are compiled "
+            "again on every run" if private else "no temporary directory can be made either, so batch evaluation "
+                                                 "uses CasADi's interpreter (slower)")
+    _warn("cache", f"{problem}; expected an absolute path to a writable directory; {then}")
+    return private, True
+
+
+def _unusable(path, label):
+    """Why `path` cannot hold the cache, or None if it can (it is created and written to)."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        os.rmdir(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=path))
+    except OSError as exc:
+        existing = next(p for p in (path, *path.parents) if p.exists())
+        if existing.is_dir():
+            return f"{label} cannot be used ({exc.strerror or exc})"
+        return f"{label} is a file" if existing == path else f"{label} is under the file {existing}"
+    return None
+
+
+def _private_cache():
+    if _process.private is None:
+        try:
+            _process.private = Path(tempfile.mkdtemp(prefix="rrrt-cache-"))
+        except OSError:
+            return None
+        atexit.register(shutil.rmtree, _process.private, ignore_errors=True)
+    return _process.private
 
 
 class Batch:
@@ -120,44 +253,256 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _source(function):
+def _source(function, key):
     name = function.name()
     with tempfile.TemporaryDirectory() as tmp:
         gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
         gen.add(function)
         gen.generate(tmp + os.sep)
         code = Path(tmp, f"{name}.c").read_text()
-    driver = resources.files(__package__).joinpath("batch_driver.c").read_text()
     return (f"{code}\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
-            f"#define RRRT_N_OUT {function.n_out()}\n{driver}")
+            f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+
+
+@cache
+def _driver():
+    return resources.files(__package__).joinpath("batch_driver.c").read_text()
+
+
+def _key(function, compiler):
+    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), driver, compiler, platform."""
+    argv, version = compiler
+    parts = (function.serialize(), _driver(), *argv, version, *CFLAGS, ca.__version__, sys.platform, platform.machine())
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
+
+
+def _run(argv, timeout, cwd=None):
+    """(exit status, output) of `argv`; the whole process group is killed on a timeout (gcc runs cc1, as, ld)."""
+    with subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                          text=True, errors="replace", start_new_session=True) as proc:
+        try:
+            out, _ = proc.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            raise
+    return proc.returncode, out
+
+
+def _compiler():
+    """(argv, first line of `--version`) for $CC, probed once per process; None (warned) if it is unusable."""
+    value = os.environ.get("CC") or "gcc"
+    if value not in _process.compilers:
+        _process.compilers[value] = _probe(value)
+    return _process.compilers[value]
+
+
+def _probe(value):
+    try:
+        argv = shlex.split(value)
+        status, out = _run([*argv, "--version"], VERSION_TIMEOUT)
+        version = out.strip().splitlines()[0] if out.strip() else ""
+        problem = None if status == 0 and version else f"`{value} --version` exited with status {status}{_last_line(out)}"
+    except ValueError as exc:
+        problem = f"it cannot be split into words ({exc})"
+    except OSError as exc:
+        problem = f"it cannot be run ({exc.strerror or exc})"
+    except subprocess.TimeoutExpired:
+        problem = f"`{value} --version` did not finish within {VERSION_TIMEOUT} s"
+    if problem is None:
+        return tuple(argv), version
+    _warn("compiler", f"C compiler CC={value!r} is not usable: {problem}; expected a C compiler such as gcc or clang; "
+                      "batch evaluation uses CasADi's interpreter (slower)")
+    return None
+
+
+def _last_line(output):
+    lines = output.strip().splitlines()
+    return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
 def _build(function):
-    """The loaded library for `function`, compiled once per distinct source; None without a compiler."""
-    compiler = os.environ.get("CC", "gcc")
-    if shutil.which(compiler) is None:
-        _warn_fallback(f"no C compiler '{compiler}' found")
+    """The loaded library for `function` from the cache, built if need be; None (warned) for the interpreter."""
+    compiler = _compiler()
+    if compiler is None:
         return None
-    source = _source(function)
-    key = hashlib.sha256("\0".join((source, compiler, *CFLAGS, ca.__version__)).encode()).hexdigest()[:20]
-    lib_path = cache_dir() / f"{function.name()}-{key}.so"
-    if not lib_path.exists():
-        lib_path.parent.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryDirectory(dir=lib_path.parent) as tmp:
-            c_path = Path(tmp, f"{function.name()}.c")
-            c_path.write_text(source)
-            tmp_lib = Path(tmp, lib_path.name)
-            proc = subprocess.run([compiler, *CFLAGS, str(c_path), "-o", str(tmp_lib), "-lm"],
-                                  capture_output=True, text=True)
-            if proc.returncode != 0:
-                _warn_fallback(f"compiling {function.name()} failed:\n{proc.stderr[-2000:]}")
-                return None
-            os.replace(tmp_lib, lib_path)  # atomic: concurrent builders never see half a file
-    lib = ctypes.CDLL(str(lib_path))
+    cache = cache_dir()
+    if cache is None:
+        return None
+    name = function.name()
+    key = _key(function, compiler)
+    lib_path = cache / f"{name}-{key}.so"
+    lib = _load_entry(lib_path, key)
+    if lib is not None:
+        return lib
+    marker = lib_path.with_suffix(".failed")
+    if marker.exists():
+        _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
+                          "to retry); batch evaluation uses CasADi's interpreter (slower)")
+        return None
+    return _rebuild(compiler[0], name, _source(function, key), lib_path, key)
+
+
+def _load_entry(lib_path, key):
+    """The cached library at `lib_path` if it is intact and is the one for `key`, else None."""
+    try:
+        st = lib_path.stat()
+        digest, size, mtime = lib_path.with_suffix(".sum").read_text().split()
+        if st.st_size != int(size) or (st.st_mtime_ns != int(mtime) and _sha256(lib_path) != digest):
+            return None
+    except (OSError, ValueError):  # missing, unreadable or malformed: not a usable entry
+        return None
+    return _open(lib_path, key)
+
+
+def _sha256(path):
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def _open(path, key):
+    """The library at `path` if it loads and carries the signature of `key`, else None."""
+    try:
+        lib = ctypes.CDLL(str(path))
+        signature = lib.rrrt_signature
+    except (OSError, AttributeError):
+        return None
+    signature.restype = ctypes.c_char_p
+    if signature() != SIGNATURE_PREFIX + key.encode():
+        return None
     lib.rrrt_batch.restype = ctypes.c_int
     return lib
 
 
-def _warn_fallback(reason):
-    warnings.warn(f"{reason}; using CasADi's interpreter (slower)", RuntimeWarning, stacklevel=3)
-    print(f"rrrt: {reason}; batch evaluation falls back to CasADi's interpreter", file=sys.stderr)
+def _rebuild(argv, name, source, lib_path, key):
+    """Compile `source` into `lib_path` (once with OpenMP, once without); None and a .failed marker on failure."""
+    cache = lib_path.parent
+    _remove_stale_builds(cache)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=cache))
+    except OSError as exc:
+        _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); batch evaluation uses "
+                       "CasADi's interpreter (slower)")
+        return None
+    try:
+        (tmp / f"{name}.c").write_text(source)
+        failures = []
+        for flags in (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)):
+            # Relative paths: the build folder's name must not end up in the library.
+            command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
+            problem, hung = _compile(command, tmp / lib_path.name)
+            # Loaded from the build folder: a bad library once loaded from lib_path would shadow the new one.
+            lib = _open(tmp / lib_path.name, key) if problem is None else None
+            if lib is not None:
+                if failures:
+                    _warn("openmp", f"`{shlex.join(argv)}` cannot compile with {OPENMP} ({failures[0][1]}); compiled "
+                                    "batch evaluation runs single-threaded")
+                _publish(tmp / lib_path.name, lib_path)
+                return lib
+            failures.append((shlex.join(command), problem or "it exited with status 0 but wrote no loadable library "
+                                                                "with the expected signature"))
+            if hung:
+                break  # a hanging compiler would only hang again
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    marker = lib_path.with_suffix(".failed")
+    try:
+        lib_path.unlink(missing_ok=True)  # a bad entry must not be checked again on every run
+        marker.write_text("".join(f"{command}: {problem}\n" for command, problem in failures))
+    except OSError:
+        pass  # the warning below says what happened; only the retry on the next run is not avoided
+    _warn("compiler", f"compiling {name} failed: {failures[0][0]}: {failures[0][1][:300]} (details in {marker}); "
+                      "batch evaluation uses CasADi's interpreter (slower)")
+    return None
+
+
+def _compile(command, output):
+    """(what went wrong in one line or None if `output` was written, whether the compiler hung); runs in output's folder."""
+    try:
+        status, out = _run(command, COMPILE_TIMEOUT, cwd=output.parent)
+    except OSError as exc:
+        return f"it cannot be run ({exc.strerror or exc})", False
+    except subprocess.TimeoutExpired:
+        return f"it did not finish within {COMPILE_TIMEOUT} s", True
+    if status:
+        return f"it exited with status {status}{_last_line(out)}", False
+    if not output.is_file():
+        return "it exited with status 0 but wrote no library", False
+    return None, False
+
+
+def _publish(built, lib_path):
+    """Move a checked library into the cache with its .sum; atomic renames, so readers never see half a file."""
+    st = built.stat()
+    summary = built.with_suffix(".sum")
+    summary.write_text(f"{_sha256(built)} {st.st_size} {st.st_mtime_ns}\n")
+    os.replace(built, lib_path)  # keeps the mtime recorded above
+    os.replace(summary, lib_path.with_suffix(".sum"))
+
+
+def _remove_stale_builds(cache):
+    cutoff = time.time() - STALE_BUILD_SECONDS
+    for path in cache.glob(BUILD_PREFIX + "*"):
+        try:
+            if path.is_dir() and path.stat().st_mtime < cutoff:
+                shutil.rmtree(path, ignore_errors=True)
+        except OSError:
+            pass  # removed meanwhile by another process
+
+
+def cache_info():
+    """The cache for `rrrt cache`: location, whether it is the private fallback, entries, failure markers, size.
+
+    Entries are valid when their .sum matches (the whole file is hashed) and they embed the
+    signature of the key in their name. Build folders are those of running or killed builds.
+    """
+    location, fallback = _cache_location()
+    info = {"location": None if location is None else str(location), "fallback": fallback,
+            "entries": [], "failed": [], "builds": [], "total_size": 0}
+    for path in _own_files(location):
+        st = path.stat()
+        size = st.st_size if path.is_file() else sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+        info["total_size"] += size
+        item = {"name": path.name, "size": size, "mtime": st.st_mtime}
+        m = ENTRY.fullmatch(path.name)
+        if m is None:
+            info["builds"].append(item)
+        elif m["kind"] == "so":
+            info["entries"].append({**item, "valid": _intact(path, m["key"])})
+        elif m["kind"] == "failed":
+            lines = path.read_text(errors="replace").splitlines()
+            info["failed"].append({**item, "reason": lines[0] if lines else ""})
+    return info
+
+
+def _intact(lib_path, key):
+    try:
+        digest, size, _ = lib_path.with_suffix(".sum").read_text().split()
+        data = lib_path.read_bytes()
+    except (OSError, ValueError):
+        return False
+    return (len(data) == int(size) and hashlib.sha256(data).hexdigest() == digest
+            and SIGNATURE_PREFIX + key.encode() in data)
+
+
+def clear_cache():
+    """Remove what rrrt put in the cache directory (libraries, .sum, .failed, build folders); the number removed."""
+    removed = 0
+    for path in _own_files(cache_dir()):
+        try:
+            if path.is_dir():
+                shutil.rmtree(path)
+            else:
+                path.unlink()
+        except FileNotFoundError:
+            continue  # removed meanwhile by another process
+        removed += 1
+    return removed
+
+
+def _own_files(location):
+    if location is None:
+        return []
+    return sorted(p for p in location.iterdir()
+                  if (ENTRY.fullmatch(p.name) and p.is_file())
+                  or (p.name.startswith(BUILD_PREFIX) and p.is_dir() and not p.is_symlink()))

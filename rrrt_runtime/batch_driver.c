@@ -1,10 +1,15 @@
 /* Loop driver appended to CasADi-generated code by rrrt_runtime/batch.py.
- * RRRT_FN, RRRT_N_IN and RRRT_N_OUT are defined before this file is included.
+ * RRRT_FN, RRRT_N_IN, RRRT_N_OUT and RRRT_SIGNATURE (the cache key) are defined before this file
+ * is included.
  * Input j of sample i starts at in[j] + i * in_stride[j] (stride 0: shared by all samples). */
 #include <stdlib.h>
 
 #define RRRT_CAT_(a, b) a##b
 #define RRRT_CAT(a, b) RRRT_CAT_(a, b)
+
+/* batch.py checks this after loading a cached library: a file under the wrong name, or a stale one,
+ * must not be used. The whole string is also searched for in the file's bytes by cache_info(). */
+const char *rrrt_signature(void) { return "rrrt-signature:" RRRT_SIGNATURE; }
 
 int rrrt_batch(const double **in, const long *in_stride, double **out, const long *out_stride,
                long n, int threads) {

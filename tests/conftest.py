@@ -5,8 +5,13 @@ sections 2-4), independent of derive/, generated/ and rrrt_runtime's own arithme
 The NumPy twin is reached through the `np_model` fixture (pytest discourages importing conftest).
 """
 import math
+import os
+import tempfile
 import types
 from pathlib import Path
+
+# Before anything compiles: the suite never writes into the user's cache, yet stays warm across runs.
+os.environ["RRRT_CACHE_DIR"] = os.path.join(tempfile.gettempdir(), f"rrrt-test-cache-{os.getuid()}")
 
 import numpy as np
 import pytest
