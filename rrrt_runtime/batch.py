@@ -253,15 +253,15 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _source(function, key):
+def _write_source(function, key, folder):
+    """Write `<name>.c` into `folder`: CasADi's C for `function`, then the driver, signed with `key`."""
     name = function.name()
-    with tempfile.TemporaryDirectory() as tmp:
-        gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-        gen.add(function)
-        gen.generate(tmp + os.sep)
-        code = Path(tmp, f"{name}.c").read_text()
-    return (f"{code}\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
-            f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+    gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    gen.add(function)
+    gen.generate(f"{folder}{os.sep}")
+    with open(folder / f"{name}.c", "a") as f:
+        f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
+                f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
 
 
 @cache
@@ -291,7 +291,7 @@ def _run(argv, timeout, cwd=None):
 
 def _compiler():
     """(argv, first line of `--version`) for $CC, probed once per process; None (warned) if it is unusable."""
-    value = os.environ.get("CC") or "gcc"
+    value = os.environ.get("CC", "").strip() or "gcc"
     if value not in _process.compilers:
         _process.compilers[value] = _probe(value)
     return _process.compilers[value]
@@ -340,7 +340,7 @@ def _build(function):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           "to retry); batch evaluation uses CasADi's interpreter (slower)")
         return None
-    return _rebuild(compiler[0], name, _source(function, key), lib_path, key)
+    return _rebuild(compiler[0], function, lib_path, key)
 
 
 def _load_entry(lib_path, key):
@@ -374,9 +374,9 @@ def _open(path, key):
     return lib
 
 
-def _rebuild(argv, name, source, lib_path, key):
-    """Compile `source` into `lib_path` (once with OpenMP, once without); None and a .failed marker on failure."""
-    cache = lib_path.parent
+def _rebuild(argv, function, lib_path, key):
+    """Compile `function` into `lib_path` (with OpenMP, else without); None and a .failed marker on failure."""
+    cache, name = lib_path.parent, function.name()
     _remove_stale_builds(cache)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=cache))
@@ -385,22 +385,26 @@ def _rebuild(argv, name, source, lib_path, key):
                        "CasADi's interpreter (slower)")
         return None
     try:
-        (tmp / f"{name}.c").write_text(source)
+        _write_source(function, key, tmp)
         failures = []
         for flags in (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)):
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
-            problem, hung = _compile(command, tmp / lib_path.name)
+            problem, hung, output = _compile(command, tmp / lib_path.name)
             # Loaded from the build folder: a bad library once loaded from lib_path would shadow the new one.
             lib = _open(tmp / lib_path.name, key) if problem is None else None
             if lib is not None:
                 if failures:
                     _warn("openmp", f"`{shlex.join(argv)}` cannot compile with {OPENMP} ({failures[0][1]}); compiled "
                                     "batch evaluation runs single-threaded")
-                _publish(tmp / lib_path.name, lib_path)
+                try:
+                    _publish(tmp / lib_path.name, lib_path)
+                except OSError as exc:  # the library is loaded; only later runs lose it
+                    _warn("cache", f"cannot store {lib_path.name} in the cache directory {cache} "
+                                   f"({exc.strerror or exc}); it will be compiled again on the next run")
                 return lib
-            failures.append((shlex.join(command), problem or "it exited with status 0 but wrote no loadable library "
-                                                                "with the expected signature"))
+            failures.append((shlex.join(command), problem or "it wrote no loadable library with the expected "
+                                                                "signature", output))
             if hung:
                 break  # a hanging compiler would only hang again
     finally:
@@ -408,27 +412,31 @@ def _rebuild(argv, name, source, lib_path, key):
     marker = lib_path.with_suffix(".failed")
     try:
         lib_path.unlink(missing_ok=True)  # a bad entry must not be checked again on every run
-        marker.write_text("".join(f"{command}: {problem}\n" for command, problem in failures))
+        # The first line is the summary cache_info() reports.
+        marker.write_text(f"{failures[0][0]}: {failures[0][1]}\n" +
+                          "".join(f"\n$ {command}\n{output}" for command, _, output in failures))
     except OSError:
         pass  # the warning below says what happened; only the retry on the next run is not avoided
-    _warn("compiler", f"compiling {name} failed: {failures[0][0]}: {failures[0][1][:300]} (details in {marker}); "
+    _warn("compiler", f"compiling {name} with `{shlex.join(argv)}` failed: {failures[0][1]} (details in {marker}); "
                       "batch evaluation uses CasADi's interpreter (slower)")
     return None
 
 
-def _compile(command, output):
-    """(what went wrong in one line or None if `output` was written, whether the compiler hung); runs in output's folder."""
+def _compile(command, library):
+    """(what went wrong in one line, or None if `library` was written; whether it hung; the compiler's output).
+
+    Runs in the library's folder."""
     try:
-        status, out = _run(command, COMPILE_TIMEOUT, cwd=output.parent)
+        status, out = _run(command, COMPILE_TIMEOUT, cwd=library.parent)
     except OSError as exc:
-        return f"it cannot be run ({exc.strerror or exc})", False
+        return f"it cannot be run ({exc.strerror or exc})", False, ""
     except subprocess.TimeoutExpired:
-        return f"it did not finish within {COMPILE_TIMEOUT} s", True
+        return f"it did not finish within {COMPILE_TIMEOUT} s", True, ""
     if status:
-        return f"it exited with status {status}{_last_line(out)}", False
-    if not output.is_file():
-        return "it exited with status 0 but wrote no library", False
-    return None, False
+        return f"it exited with status {status}{_last_line(out)}", False, out
+    if not library.is_file():
+        return "it exited with status 0 but wrote no library", False, out
+    return None, False, out
 
 
 def _publish(built, lib_path):
@@ -460,18 +468,21 @@ def cache_info():
     info = {"location": None if location is None else str(location), "fallback": fallback,
             "entries": [], "failed": [], "builds": [], "total_size": 0}
     for path in _own_files(location):
-        st = path.stat()
-        size = st.st_size if path.is_file() else sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+        try:
+            st = path.stat()
+            size = st.st_size if path.is_file() else sum(p.stat().st_size for p in path.rglob("*") if p.is_file())
+            item = {"name": path.name, "size": size, "mtime": st.st_mtime}
+            m = ENTRY.fullmatch(path.name)
+            if m is None:
+                info["builds"].append(item)
+            elif m["kind"] == "so":
+                info["entries"].append({**item, "valid": _intact(path, m["key"])})
+            elif m["kind"] == "failed":
+                lines = path.read_text(errors="replace").splitlines()
+                info["failed"].append({**item, "reason": lines[0] if lines else ""})
+        except FileNotFoundError:
+            continue  # a build that has just finished, or another process clearing the cache
         info["total_size"] += size
-        item = {"name": path.name, "size": size, "mtime": st.st_mtime}
-        m = ENTRY.fullmatch(path.name)
-        if m is None:
-            info["builds"].append(item)
-        elif m["kind"] == "so":
-            info["entries"].append({**item, "valid": _intact(path, m["key"])})
-        elif m["kind"] == "failed":
-            lines = path.read_text(errors="replace").splitlines()
-            info["failed"].append({**item, "reason": lines[0] if lines else ""})
     return info
 
 
@@ -501,7 +512,7 @@ def clear_cache():
 
 
 def _own_files(location):
-    if location is None:
+    if location is None or not location.is_dir():
         return []
     return sorted(p for p in location.iterdir()
                   if (ENTRY.fullmatch(p.name) and p.is_file())

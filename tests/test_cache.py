@@ -82,10 +82,19 @@ def fake_cc(tmp_path, monkeypatch, body):
     return path
 
 
-def compiles(tmp_path):
-    """How many times the fake compiler was asked to compile (not for --version)."""
+def calls(tmp_path):
     log = tmp_path / "calls.log"
-    return sum(line != "--version" for line in log.read_text().splitlines()) if log.exists() else 0
+    return log.read_text().splitlines() if log.exists() else []
+
+
+def compiles(tmp_path):
+    """How many times the fake compiler was asked to compile."""
+    return sum(line != "--version" for line in calls(tmp_path))
+
+
+def probes(tmp_path):
+    """How many times the fake compiler was asked for its version."""
+    return calls(tmp_path).count("--version")
 
 
 def entry(cache, function):
@@ -98,11 +107,17 @@ def entry(cache, function):
 def test_warm_cache_loads_without_compiling(cache, tmp_path, monkeypatch, compiled):
     fake_cc(tmp_path, monkeypatch, f'exec {GCC} "$@"\n')
     assert_same(Batch(small()), compiled)
-    assert compiles(tmp_path) == 1
+    Batch(small())
+    assert compiles(tmp_path) == 1 and probes(tmp_path) == 1
     new_run(monkeypatch)
     b = Batch(small())
-    assert b._lib is not None and compiles(tmp_path) == 1
+    assert b._lib is not None and compiles(tmp_path) == 1 and probes(tmp_path) == 2
     assert_same(b, compiled)
+
+
+def test_blank_cc_means_gcc(cache, monkeypatch):
+    monkeypatch.setenv("CC", "  ")
+    assert batch._compiler()[0] == ("gcc",)
 
 
 def truncate(lib):
@@ -117,6 +132,22 @@ def garbage(lib):
     lib.write_bytes(os.urandom(size))  # same size: caught by the SHA-256, as the mtime changed
 
 
+def appended(lib):
+    """Still loadable and signed, same mtime: only the size in the .sum tells."""
+    data, mtime = lib.read_bytes(), lib.stat().st_mtime_ns
+    lib.unlink()
+    lib.write_bytes(data + bytes(64))
+    os.utime(lib, ns=(mtime, mtime))
+
+
+def patched(lib):
+    """Still loadable and signed, same size: only the SHA-256 in the .sum tells."""
+    data = lib.read_bytes()
+    assert b"GCC: (" in data
+    lib.unlink()
+    lib.write_bytes(data.replace(b"GCC: (", b"XCC: (", 1))
+
+
 def foreign(lib):
     """Another Function's valid library and .sum under this name, with their mtime: only the signature tells."""
     other = Batch(small(-1.0))
@@ -128,7 +159,7 @@ def foreign(lib):
 
 
 @needs_gcc
-@pytest.mark.parametrize("damage", [truncate, garbage, foreign])
+@pytest.mark.parametrize("damage", [truncate, garbage, appended, patched, foreign])
 def test_bad_entry_is_rebuilt_once(cache, tmp_path, monkeypatch, caplog, compiled, damage):
     fake_cc(tmp_path, monkeypatch, f'exec {GCC} "$@"\n')
     Batch(small())
@@ -156,8 +187,10 @@ def test_bad_entry_and_a_compiler_broken_since_fall_back_with_one_warning(cache,
     assert b._lib is None
     assert_same(b, compiled)
     (message,) = warnings_of(caplog)
-    assert "compiling rrrt_test_small failed" in message and "internal compiler error" in message
-    assert not list(cache.glob("*.so")) and len(list(cache.glob("*.failed"))) == 1
+    assert "compiling rrrt_test_small with" in message and "internal compiler error" in message
+    (marker,) = cache.glob("*.failed")
+    assert str(marker) in message and marker.read_text().count("internal compiler error") == 3  # summary, 2 outputs
+    assert not list(cache.glob("*.so"))
     built = compiles(tmp_path)
     new_run(monkeypatch)
     assert Batch(small())._lib is None and compiles(tmp_path) == built
@@ -364,9 +397,13 @@ def test_cache_info_and_clear_cache_touch_only_rrrt_files(cache, tmp_path, monke
     assert [b["name"] for b in info["builds"]] == ["rrrt-build-left"]
     own = [p for p in cache.iterdir() if p not in others]
     assert info["total_size"] == sum(p.stat().st_size for p in own if p.is_file()) + 6
-    garbage(entry(cache, small()))
-    assert [e["valid"] for e in cache_info()["entries"]] == [False]
-    assert clear_cache() == len(own) == 4  # library, .sum, .failed, build folder
+    lib = entry(cache, small())
+    renamed = lib.with_name(f"rrrt_test_small-{'0' * 20}.so")  # intact, but signed for another key
+    shutil.copy2(lib, renamed)
+    shutil.copy2(lib.with_suffix(".sum"), renamed.with_suffix(".sum"))
+    garbage(lib)
+    assert [e["valid"] for e in cache_info()["entries"]] == [False, False]
+    assert clear_cache() == len(own) + 2 == 6  # 2 libraries and their .sum, .failed, build folder
     assert sorted(cache.iterdir()) == sorted(others)
     assert cache_info()["entries"] == [] and cache_info()["total_size"] == 0
 
