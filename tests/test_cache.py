@@ -115,6 +115,7 @@ def test_warm_cache_loads_without_compiling(cache, tmp_path, monkeypatch, compil
     assert_same(b, compiled)
 
 
+@needs_gcc
 def test_blank_cc_means_gcc(cache, monkeypatch):
     monkeypatch.setenv("CC", "  ")
     assert batch._compiler()[0] == ("gcc",)
@@ -292,6 +293,7 @@ def test_unusable_cache_location_falls_back_to_a_private_cache(cache, tmp_path, 
     (message,) = warnings_of(caplog)
     info = cache_info()
     assert info["fallback"] and info["location"] in message and "RRRT_CACHE_DIR" in message
+    assert "expected an absolute path to a writable directory" in message
     private = Path(info["location"])
     assert private.parent == Path(tempfile.gettempdir()) and len(info["entries"]) == 2
     assert (tmp_path / "file").read_text() == "not a cache" and not (tmp_path / "rel-cache").exists()
