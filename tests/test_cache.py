@@ -422,3 +422,21 @@ def test_fallback_warning_is_one_line_on_stderr(tmp_path):
 
 def test_the_suite_caches_in_a_temporary_directory():
     assert Path(os.environ["RRRT_CACHE_DIR"]).parent == Path(tempfile.gettempdir())
+
+
+def test_rrrt_cache_command_lists_and_clears_only_its_own_files(tmp_path, monkeypatch):
+    from test_cli import run, run_json
+
+    monkeypatch.setenv("RRRT_CACHE_DIR", str(tmp_path))
+    x = ca.SX.sym("x", 2)
+    Batch(ca.Function("rrrt_cache_cli", [x], [ca.sumsqr(x)]))
+    (tmp_path / "notes.txt").write_text("mine\n")
+    data, _ = run_json("cache")
+    assert data["location"] == str(tmp_path) and data["fallback"] is False and data["removed"] is None
+    names = [e["name"] for e in data["entries"]]
+    assert len(names) == 1 and names[0].startswith("rrrt_cache_cli-") and data["entries"][0]["valid"] is True
+    code, out, _ = run("cache")
+    assert code == 0 and names[0] in out and "yes" in out
+    data, _ = run_json("cache", "--clear")
+    assert data["removed"] == 2 and data["entries"] == []  # the library and its .sum
+    assert (tmp_path / "notes.txt").read_text() == "mine\n"
