@@ -108,10 +108,11 @@ def trapezoid_weights(t):
     return w
 
 
-def _integrals(t, tau, power, drive=None, magnitude=False):
-    """Every metric's trapezoidal integral over the samples, {name: value} (the ELECTRICAL ones only
-    with `drive` = (Drive, electrical power (N, 3))); with `magnitude`, the integral of the
-    integrand's absolute value instead (the scale of its round-off)."""
+def _integrals(t, tau, power, drive=None, magnitude=False, weights=None):
+    """Every metric's integral over the samples, {name: value} (the ELECTRICAL ones only with
+    `drive` = (Drive, electrical power (N, 3))); with `magnitude`, the integral of the integrand's
+    absolute value instead (the scale of its round-off). The quadrature weights are the
+    trapezoidal rule's on t unless given."""
     if drive is None:
         names, (integrand,) = MECHANICAL, _integrand_batch()(tau, power)
     else:
@@ -119,7 +120,8 @@ def _integrals(t, tau, power, drive=None, magnitude=False):
         names = MECHANICAL + ELECTRICAL
         (integrand,) = _integrand_batch(spec.shared_bus)(tau, power, electrical, spec.regeneration)
     with np.errstate(all="ignore"):
-        values = trapezoid_weights(t) @ (np.abs(integrand) if magnitude else integrand)
+        w = trapezoid_weights(t) if weights is None else np.asarray(weights, dtype=float)
+        values = w @ (np.abs(integrand) if magnitude else integrand)
     return dict(zip(names, (float(v) for v in values)))
 
 
@@ -144,10 +146,11 @@ def integration_errors(t, tau, power, drive=None):
     return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
 
-def energies(t, tau, power, drive=None):
+def energies(t, tau, power, drive=None, weights=None):
     """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
-    ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3))."""
-    values = _integrals(t, tau, power, drive)
+    ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
+    trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
+    values = _integrals(t, tau, power, drive, weights=weights)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

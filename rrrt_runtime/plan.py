@@ -28,7 +28,7 @@ import numpy as np
 from . import defaults, model
 from .drives import drive_vector, motor_side
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics, inverse_dynamics_function, parameter_vector
-from .energy import METRICS, ZERO, exact_integrand, terms
+from .energy import METRICS, ZERO, energies, exact_integrand, terms
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import inverse_kinematics_batch
 from .robot import Robot
@@ -169,7 +169,7 @@ def plan(problem: PlanProblem, progress=None) -> PlanResult:
     robot, N, W = problem.robot, problem.intervals, problem.waypoints
     opti = ca.Opti()
     P, V, A = opti.variable(3, N + 1), opti.variable(3, N + 1), opti.variable(3, N + 1)
-    T = opti.variable() if problem.time_optimal else ca.DM(problem.duration)
+    T = opti.variable() if problem.duration is None else ca.DM(problem.duration)
     h = T / N
     opti.subject_to(V[:, 1:] == V[:, :-1] + h * (A[:, :-1] + A[:, 1:]) / 2)
     opti.subject_to(P[:, 1:] == P[:, :-1] + h * (V[:, :-1] + V[:, 1:]) / 2 - h ** 2 * (A[:, 1:] - A[:, :-1]) / 12)
@@ -216,7 +216,7 @@ def plan(problem: PlanProblem, progress=None) -> PlanResult:
     planned = Trajectory("plan", t, *(np.asarray(sol.value(X)).T for X in (Ps, Vs, As)))
     energy = float(sol.value(energy))
     active = tuple(label for label, g, scale in bounds if np.max(sol.value(g)) > -ACTIVE_TOL * scale)
-    ref = reference(problem, t)
+    ref = reference(problem, t)  # at the plan's knots and midpoints
     return PlanResult(problem, planned, energy, duration, int(stats["iter_count"]), time.perf_counter() - begin,
                       active, stats["return_status"], ref, _reference_energy(problem, ref))
 
@@ -311,4 +311,7 @@ def _reference_energy(problem, ref):
     if (problem.max_torque is not None and np.abs(torque).max() > problem.max_torque) or \
             (problem.max_speed is not None and np.abs(speed).max() > problem.max_speed):
         return None
-    return res.energies()[problem.metric]
+    drive = None if res.motor is None else (problem.robot.drive, res.motor.electrical_power)
+    # the plan's own quadrature (Simpson on knots and midpoints), so that the two compare fairly
+    weights = np.asarray(_simpson_weights(problem.intervals, ref.t[-1] / problem.intervals)).ravel()
+    return energies(ref.t, res.tau, res.power, drive, weights)[problem.metric]

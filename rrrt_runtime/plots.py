@@ -134,3 +134,53 @@ def motor_figure(sizing, motor_samples, path):
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+PLAN_FIGURES = ("plan_path.png", "plan_profiles.png")
+
+
+def plan_figures(result, paths):
+    """The planned platform path in 3-D against the cycloidal reference's, and the velocity and drive
+    torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
+    import numpy as np
+
+    from .dynamics import inverse_dynamics
+    from .plan import reference
+
+    plt = _pyplot()
+    planned = result.resample(400)
+    ref = reference(result.problem, planned.t)
+    W = result.problem.waypoints
+    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    for tr, label, style in ((ref, "cycloidal reference", "--"), (planned, "planned", "-")):
+        ax.plot(*(1000 * tr.p.T), style, label=label)
+    ax.plot(*(1000 * W.T), "o", color="C3", label="waypoints")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.set_title(f"Planned platform path ({result.problem.metric} energy, {result.duration:.4g} s)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(paths[PLAN_FIGURES[0]])
+    plt.close(fig)
+
+    robot = result.problem.robot
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=120, sharex=True)
+    for tr, label, style in ((ref, "cycloidal", "--"), (planned, "planned", "-")):
+        top.plot(tr.t, np.linalg.norm(tr.pd, axis=1), style, label=f"{label}")
+        tau = inverse_dynamics(robot, tr).tau
+        for k in range(3):
+            bottom.plot(tr.t, tau[:, k], style, color=f"C{k}", label=f"leg {k + 1}, {label}")
+    top.set_ylabel("platform speed |ṗ| (m/s)")
+    top.legend(fontsize=8)
+    top.grid(True, alpha=0.3)
+    bottom.set_xlabel("time t (s)")
+    bottom.set_ylabel("drive torque τ (N·m)")
+    bottom.legend(fontsize=7, ncol=2)
+    bottom.grid(True, alpha=0.3)
+    top.set_title("Planned motion against the cycloidal law")
+    fig.tight_layout()
+    fig.savefig(paths[PLAN_FIGURES[1]])
+    plt.close(fig)
+    return [Path(paths[name]) for name in PLAN_FIGURES]

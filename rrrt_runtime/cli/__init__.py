@@ -29,7 +29,7 @@ from ..errors import RRRTError, RRRTWarning
 from .common import PROG, Parser, jsonable, warn
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "demo", "cache")
+COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",

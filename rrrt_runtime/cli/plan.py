@@ -1,0 +1,82 @@
+"""`rrrt plan`: energy- or time-optimal platform motion through waypoints."""
+from pathlib import Path
+
+import numpy as np
+
+from .. import defaults
+from ..errors import InputError
+from .common import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
+
+
+def add_parser(subparsers):
+    from ..energy import METRICS
+
+    p = subparsers.add_parser(
+        "plan", help="optimal motion: the platform path and timing through waypoints of least energy or time",
+        description="Direct collocation (casadi.Opti + IPOPT, exact derivatives) of the platform's motion through "
+                    "the waypoints, in order: with --duration the motion of least energy (--metric), with "
+                    "--time-optimal the fastest one under --max-torque / --max-speed (motor side for a robot "
+                    "with a [drive]). Every knot stays reachable with the optimiser's margins and clear of "
+                    "singularities. The result is compared with cycloidal moves through the same waypoints in "
+                    "the same time. SI units.")
+    add_common_options(p, default_preset="thesis-dynamics")
+    p.add_argument("--waypoint", nargs=3, type=finite_float, action="append", metavar=("X", "Y", "Z"), required=True,
+                   help="a point the platform passes, m (repeat: at least 2, in order)")
+    how = p.add_mutually_exclusive_group(required=True)
+    how.add_argument("--duration", type=finite_float, help="duration of the motion, s (minimise the energy)")
+    how.add_argument("--time-optimal", action="store_true", help="minimise the duration under the bounds")
+    p.add_argument("--metric", choices=tuple(m for m in METRICS if m != "net"), default=defaults.METRIC,
+                   help=f"energy metric to minimise (default {defaults.METRIC})")
+    p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
+    p.add_argument("--max-speed", type=finite_float, help="bound on every drive speed, rad/s")
+    p.add_argument("--intervals", type=int, default=defaults.PLAN_INTERVALS,
+                   help=f"collocation intervals (default {defaults.PLAN_INTERVALS})")
+    p.add_argument("--rest", action="store_true", help="start and end at rest (zero velocity and acceleration)")
+    p.add_argument("--csv", metavar="FILE", type=Path,
+                   help="write the planned trajectory (the format of --trajectory-file: rrrt dynamics reads it)")
+    p.add_argument("--plot", metavar="DIR", type=Path, help="write the path and the profiles as PNG files")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def run(args):
+    from ..plan import PlanProblem, plan
+    from ..plots import PLAN_FIGURES, figure_paths, plan_figures
+    from ..trajectory import to_csv
+
+    robot = robot_from_args(args)
+    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
+    figures = None if args.plot is None else figure_paths(args.plot, list(PLAN_FIGURES), args.force)
+    if csv is not None and figures is not None and csv.resolve() in {p.resolve() for p in figures.values()}:
+        raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
+    problem = PlanProblem(robot, np.array(args.waypoint), args.duration, args.time_optimal, args.metric,
+                          args.max_torque, args.max_speed, args.intervals, args.rest)
+    result = plan(problem, progress=lambda m: progress(f"plan: {m}"))
+    written = []
+    if csv is not None:
+        written.append(to_csv(result.trajectory, csv, overwrite=True))
+    if figures is not None:
+        written += plan_figures(result, figures)
+    tr = result.trajectory
+    saving = (None if result.reference_energy is None or result.reference_energy == 0
+              else 1 - result.energy / result.reference_energy)
+    data = {"robot": robot_json(args, robot), "waypoints": problem.waypoints.tolist(), "metric": problem.metric,
+            "energy": result.energy, "duration": result.duration, "iterations": result.iterations,
+            "seconds": result.seconds, "status": result.status, "active_bounds": list(result.active),
+            "intervals": problem.intervals, "rest": problem.rest,
+            "cycloidal": {"energy": result.reference_energy, "feasible": result.reference_energy is not None},
+            "saving": saving,
+            "trajectory": {"t": tr.t, "p": tr.p, "pd": tr.pd, "pdd": tr.pdd},
+            "files": [str(p) for p in written]}
+    goal = "time-optimal" if problem.time_optimal else f"least '{problem.metric}' energy"
+    lines = [f"Motion plan of robot {robot.name} through {len(problem.waypoints)} waypoints, {goal} "
+             f"({problem.intervals} intervals{', at rest at the ends' if problem.rest else ''})", "",
+             f"  duration {result.duration:.6g} s, {problem.metric} energy {result.energy:.6g} J "
+             f"({result.iterations} IPOPT iterations, {result.seconds:.2f} s, {result.status})",
+             "  cycloidal moves through the same waypoints in the same time: "
+             + (f"{result.reference_energy:.6g} J" + (f" (the plan saves {100 * saving:.1f} %)" if saving is not None else "")
+                if result.reference_energy is not None else "break a bound (no comparison)"),
+             "  active bounds: " + (", ".join(result.active) if result.active else "none")]
+    if written:
+        lines += ["", "Files written:"] + [f"  {p}" for p in written]
+    return Result(data, "\n".join(lines))
