@@ -112,6 +112,7 @@ class PlanResult:
     status: str
     reference: Trajectory  # the cycloidal motion through the same waypoints, at the same knots
     reference_energy: float | None  # None where the reference breaks a bound
+    kkt: dict | None = None  # first-order optimality residuals, with plan(..., check_kkt=True)
 
     def resample(self, samples):
         """The planned continuous motion (linear acceleration between knots) at `samples` times."""
@@ -163,8 +164,11 @@ def _knot_values(problem, P, V, A):
     return tau, power, qd1, qdd1, closure
 
 
-def plan(problem: PlanProblem, progress=None) -> PlanResult:
-    """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion."""
+def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
+    """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
+
+    With `check_kkt`, the result's `kkt` holds the first-order optimality residuals of the NLP at
+    the solution, evaluated from the problem's own derivatives and IPOPT's multipliers (see kkt_residuals)."""
     begin = time.perf_counter()
     robot, N, W = problem.robot, problem.intervals, problem.waypoints
     opti = ca.Opti()
@@ -218,7 +222,26 @@ def plan(problem: PlanProblem, progress=None) -> PlanResult:
     active = tuple(label for label, g, scale in bounds if np.max(sol.value(g)) > -ACTIVE_TOL * scale)
     ref = reference(problem, t)  # at the plan's knots and midpoints
     return PlanResult(problem, planned, energy, duration, int(stats["iter_count"]), time.perf_counter() - begin,
-                      active, stats["return_status"], ref, _reference_energy(problem, ref))
+                      active, stats["return_status"], ref, _reference_energy(problem, ref),
+                      kkt_residuals(opti, sol) if check_kkt else None)
+
+
+def kkt_residuals(opti, sol):
+    """First-order optimality at IPOPT's solution: the stationarity ‖∇f + Jᵀλ‖∞ relative to ‖∇f‖∞,
+    the largest constraint violation, and the largest |λ_i g_i| of the inequalities (complementarity,
+    g measured from its nearest bound), from the NLP's own derivatives."""
+    x, lam = opti.x, opti.lam_g
+    grad = ca.Function("kkt", [x, lam], [ca.gradient(opti.f, x) + ca.jacobian(opti.g, x).T @ lam, ca.gradient(opti.f, x),
+                                         opti.g])
+    xs, ls = sol.value(x), sol.value(lam)
+    stationarity, gradient, g = (np.asarray(v).ravel() for v in grad(xs, ls))
+    lbg, ubg = (np.asarray(sol.value(b)).ravel() for b in (opti.lbg, opti.ubg))
+    violation = np.maximum(np.maximum(lbg - g, g - ubg), 0)
+    slack = np.minimum(np.abs(g - lbg), np.abs(ubg - g))
+    inequality = lbg < ubg
+    return {"stationarity": float(np.abs(stationarity).max() / max(np.abs(gradient).max(), 1e-300)),
+            "violation": float(violation.max(initial=0.0)),
+            "complementarity": float(np.max(np.abs(ls * slack)[inequality], initial=0.0))}
 
 
 def _epigraph(opti, pieces_of, w):

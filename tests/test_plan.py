@@ -1,0 +1,142 @@
+"""Energy- and time-optimal motion planning (rrrt_runtime/plan.py, `rrrt plan`).
+
+Checked against what does not share the planner's code:
+- the inverse dynamics (`rrrt dynamics --trajectory-file`) of the planned CSV gives the plan's
+  torques at its samples and its energy to the quadrature error, which shrinks with the intervals;
+- the planned continuous motion resampled ten times finer than the optimiser's grid keeps every
+  bound (reach, singularities) and its energy converges to the plan's;
+- the plan is never worse than the cycloidal moves through the same waypoints in the same time
+  (a feasible motion of the same problem); the time-optimal plan is no slower than the cycloidal
+  motion slowed down until it meets the torque bound (found by bisection);
+- IPOPT's solution satisfies the NLP's first-order optimality conditions (KKT), evaluated from the
+  problem's own derivatives.
+"""
+import json
+
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_runtime import ConvergenceError, InputError, UnreachableError
+from rrrt_runtime.plan import PlanProblem, plan, reference
+from test_cli import assert_user_error, run
+
+WAYPOINTS = np.array([[-0.1, 0.0, 1.0], [0.1, 0.05, 1.02]])
+DURATION = 0.4
+TORQUE_BOUND = 30.0  # N·m: the cycloidal motion needs more at DURATION
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return rrrt.preset("thesis-dynamics")
+
+
+@pytest.fixture(scope="module")
+def plans(robot):
+    """The same plan on 6 and 12 intervals, with the KKT residuals."""
+    return {n: plan(PlanProblem(robot, WAYPOINTS, DURATION, intervals=n, rest=True), check_kkt=True)
+            for n in (6, 12)}
+
+
+def test_the_plan_beats_the_cycloidal_moves(plans):
+    for result in plans.values():
+        assert result.status == "Solve_Succeeded"
+        assert result.reference_energy is not None and result.energy < result.reference_energy
+        assert result.duration == DURATION
+        tr = result.trajectory
+        np.testing.assert_allclose(tr.p[0], WAYPOINTS[0], atol=1e-9)
+        np.testing.assert_allclose(tr.p[-1], WAYPOINTS[-1], atol=1e-9)
+        assert np.abs(tr.pd[[0, -1]]).max() <= 1e-9 and np.abs(tr.pdd[[0, -1]]).max() <= 1e-9  # --rest
+
+
+def test_kkt_conditions_hold_at_the_solution(plans):
+    for result in plans.values():
+        assert result.kkt["stationarity"] <= 1e-6
+        assert result.kkt["violation"] <= 1e-8
+        assert result.kkt["complementarity"] <= 1e-6
+
+
+def test_the_csv_through_rrrt_dynamics_gives_the_plans_torques_and_energy(plans, robot, tmp_path):
+    errors = []
+    for n, result in plans.items():
+        path = tmp_path / f"plan{n}.csv"
+        rrrt.to_csv(result.trajectory, path)
+        code, out, err = run("dynamics", "--trajectory-file", path, "--brief", "--json")
+        assert code == 0 and "disagree" not in err, err  # the collocation is exact: the columns agree
+        data = json.loads(out)
+        own = rrrt.inverse_dynamics(robot, result.trajectory)
+        np.testing.assert_allclose(data["tau"], own.tau, rtol=1e-12, atol=1e-12)
+        errors.append(abs(data["energy"]["positive"] - result.energy))
+    assert errors[1] < errors[0]  # trapezoid against Simpson on the same samples: shrinks with N
+
+
+def test_the_continuous_motion_keeps_the_bounds_and_converges(plans, robot):
+    gaps = []
+    for n, result in plans.items():
+        fine = result.resample(20 * n + 1)
+        ik = rrrt.inverse_kinematics_batch(robot, fine.p)
+        assert ik.ok.all() and not ik.singular.any()
+        res = rrrt.inverse_dynamics(robot, fine)  # raises at a parallel singularity
+        gaps.append(abs(res.energies()["positive"] - result.energy))
+    assert gaps[1] < gaps[0]
+
+
+def test_reference_is_the_cycloidal_law_through_the_waypoints(robot):
+    problem = PlanProblem(robot, np.array([[0, 0, 1.0], [0.1, 0, 1.0], [0.1, 0.1, 1.05]]), 0.5, intervals=9)
+    n = problem.segment_intervals()
+    assert n.sum() == 9 and np.all(n >= 1)
+    ref = reference(problem, np.linspace(0, 0.5, 1001))
+    t_mid = 0.5 * n[0] / 9
+    i = int(np.argmin(np.abs(ref.t - t_mid)))
+    np.testing.assert_allclose(ref.p[i], [0.1, 0, 1.0], atol=1e-4)  # at the second waypoint, at rest
+    assert np.abs(ref.pd[i]).max() < 1e-2
+
+
+def test_time_optimal_plan_is_no_slower_than_the_slowed_cycloidal_motion(robot):
+    result = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, intervals=6, rest=True))
+    assert "torque bound" in result.active
+    # the cycloidal moves at duration T meet the bound from some T on (bisection on T)
+    problem = PlanProblem(robot, WAYPOINTS, 1.0, intervals=6, rest=True)
+
+    def peak(T):
+        return np.abs(rrrt.inverse_dynamics(robot, reference(problem, np.linspace(0, T, 13))).tau).max()
+
+    lo, hi = 0.05, 2.0
+    assert peak(hi) <= TORQUE_BOUND < peak(lo)
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if peak(mid) <= TORQUE_BOUND else (mid, hi)
+    assert result.duration <= hi
+    assert np.abs(rrrt.inverse_dynamics(robot, result.trajectory).tau).max() <= TORQUE_BOUND * (1 + 1e-6)
+
+
+# --- bad input -------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kwargs, error, fragment", [
+    (dict(waypoints=[[0, 0, 1.0]], duration=1.0), InputError, "at least 2 waypoints"),
+    (dict(waypoints=[[0, 0, 1.0], [0, 0, 1.0]], duration=1.0), InputError, "consecutive waypoints must differ"),
+    (dict(waypoints=[[0, 0, 1.0], [0, 0, 5.0]], duration=1.0), UnreachableError, "waypoint 2 \\[0.0, 0.0, 5.0\\]"),
+    (dict(waypoints=WAYPOINTS, duration=-1.0), InputError, "duration must be > 0"),
+    (dict(waypoints=WAYPOINTS, duration=1.0, time_optimal=True), InputError, "either a duration or"),
+    (dict(waypoints=WAYPOINTS, time_optimal=True), InputError, "needs a torque or speed bound"),
+    (dict(waypoints=WAYPOINTS, duration=1.0, metric="net"), InputError, "net work cannot be minimised"),
+    (dict(waypoints=WAYPOINTS, duration=1.0, metric="electrical"), InputError, "needs the robot's drive"),
+    (dict(waypoints=WAYPOINTS, duration=1.0, intervals=0), InputError, "intervals must be an integer"),
+])
+def test_bad_plans_are_refused(robot, kwargs, error, fragment):
+    with pytest.raises(error, match=fragment):
+        PlanProblem(robot, **kwargs)
+
+
+def test_bounds_no_motion_can_meet_fail_clearly(robot):
+    with pytest.raises(ConvergenceError, match="no feasible motion found.*\\|τ\\| ≤ 1 N·m"):
+        plan(PlanProblem(robot, WAYPOINTS, 0.4, max_torque=1.0, intervals=4, rest=True))
+
+
+def test_cli_refuses_both_duration_and_time_optimal_and_too_few_waypoints():
+    code, out, err = run("plan", "--waypoint", "0", "0", "1", "--waypoint", "0.1", "0", "1", "--duration", "1",
+                         "--time-optimal")
+    assert code == 2 and out == "" and "not allowed with argument" in err
+    assert_user_error(*run("plan", "--waypoint", "0", "0", "1", "--duration", "1"), "at least 2 waypoints")
+    assert_user_error(*run("plan", "--waypoint", "0", "0", "1", "--waypoint", "0", "0", "9", "--duration", "1"),
+                      "waypoint 2", "outside the workspace")
