@@ -52,7 +52,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .errors import InputError
+from .errors import InputError, describe
 
 OPENMP = "-fopenmp"
 CFLAGS = ("-O3", "-fPIC", "-shared", OPENMP, "-fno-math-errno")
@@ -102,6 +102,14 @@ def default_threads():
     if re.fullmatch(r"\s*[0-9]+\s*", value) and 1 <= int(value) <= MAX_THREADS:
         return int(value)
     raise InputError(f"RRRT_THREADS must be a whole number of threads from 1 to {MAX_THREADS}, got {value!r}")
+
+
+def as_threads(value):
+    """A thread count given to the API: a whole number from 1 to MAX_THREADS, else InputError."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_THREADS:
+        raise InputError(f"threads must be a whole number from 1 to {MAX_THREADS} (or None: all cores), "
+                         f"got {describe(value)}")
+    return int(value)
 
 
 def cache_dir():
@@ -190,7 +198,7 @@ class Batch:
     def __call__(self, *args, threads=None):
         arrays, n = self._inputs(args)
         outs = [np.empty((n, r * c)) for r, c in self._out_shapes]
-        threads = max(1, min(threads or default_threads(), n // MIN_SAMPLES_PER_THREAD))
+        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // MIN_SAMPLES_PER_THREAD))
         if n:
             if self._lib is not None:
                 self._run_compiled(arrays, outs, n, threads)

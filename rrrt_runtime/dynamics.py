@@ -20,10 +20,10 @@ import numpy as np
 
 from .batch import Batch
 from .defaults import FRICTION_MAX_ITER
-from .errors import InputError, RRRTWarning, UnreachableError
+from .errors import InputError, RRRTWarning, UnreachableError, finite_array, instance
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
-from .kinematics import as_branch, as_pose, inverse_kinematics, inverse_kinematics_batch
+from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_function, leg_geometry
 from .robot import PHI, Robot
 from .tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
@@ -391,6 +391,9 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
     >>> res.tau.shape
     (5, 3)
     """
+    instance("robot", robot, Robot)
+    instance("trajectory", trajectory, Trajectory)
+
     def where(i):
         return (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
@@ -413,7 +416,8 @@ def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
     >>> state.tau.shape, state.f.shape
     ((3,), (3, 5, 3))
     """
-    state = [as_pose(v, name)[None] for v, name in ((p, "p"), (pd, "pd"), (pdd, "pdd"))]
+    instance("robot", robot, Robot)
+    state = [finite_array(name, v, (3,))[None] for v, name in ((p, "p"), (pd, "pd"), (pdd, "pdd"))]
 
     def where(_):
         return f"the state p = {state[0][0].tolist()} m"

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from . import defaults
-from .errors import InputError
+from .errors import InputError, finite_array
 
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
@@ -150,6 +150,8 @@ def energies(t, tau, power, drive=None, weights=None):
     """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
     ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
+    t = finite_array("t", t, (None,))
+    tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
     values = _integrals(t, tau, power, drive, weights=weights)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:

@@ -85,3 +85,11 @@ def finite_array(where, value, shape, limit=None):
 
 def _shape(shape):
     return "(" + ", ".join("N" if n is None else str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
+
+
+def instance(where, value, kind):
+    """`value` if it is a `kind` (a class or a tuple of classes), else InputError naming what was expected."""
+    if not isinstance(value, kind):
+        names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
+        raise InputError(f"{where} must be a {names}, got {describe(value)}")
+    return value

@@ -34,6 +34,7 @@ from . import model
 from .drives import drive_function, drive_vector
 from .dynamics import inverse_dynamics_function, parameter_vector
 from .energy import integrand_function
+from .errors import instance
 from .robot import Robot
 
 
@@ -73,6 +74,7 @@ def functions(robot: Robot | None = None) -> dict:
     }
     if robot is None:
         return out
+    instance("robot", robot, Robot)
     geom = robot.geometry.vector()
     bound = {name: _bind(out[name], {"geom": geom}) for name in ("ik", "jacobian", "fk_constraint", "joint_motion")}
     bound["energy_integrands"] = out["energy_integrands"]

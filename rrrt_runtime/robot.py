@@ -24,6 +24,7 @@ kinematics, SI for dynamics):
 """
 import math
 import numbers
+import os
 import tomllib
 from dataclasses import dataclass, replace
 from importlib import resources
@@ -32,7 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
-from .errors import InputError, describe, finite_array, finite_number
+from .errors import InputError, describe, finite_array, finite_number, instance
 from .tolerances import INERTIA_TOL
 
 #: Angular positions of the three legs about the base z axis (spec §1).
@@ -228,6 +229,9 @@ class Robot:
     def with_geometry(self, **changes):
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
+        unknown = [name for name in changes if name not in values]
+        if unknown:
+            raise InputError(f"unknown geometry '{unknown[0]}'; expected one of {', '.join(values)}")
         values.update(changes)
         return replace(self, geometry=Geometry(**values))
 
@@ -378,7 +382,7 @@ def load_robot(path):
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
-    path = Path(path)
+    path = Path(instance("robot file", path, (str, os.PathLike)))
     if path.exists() and not path.is_file():
         raise InputError(f"robot file {path} is not a regular file; expected a TOML file")
     try:

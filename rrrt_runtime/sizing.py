@@ -9,7 +9,7 @@ from . import defaults
 from .drives import motor_outputs
 from .dynamics import inverse_dynamics
 from .energy import energies, trapezoid_weights
-from .errors import InputError
+from .errors import InputError, instance
 from .tolerances import GOLDEN_TOL
 
 
@@ -80,12 +80,20 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     `gear_range` (default defaults.GEAR_RATIO_RANGE) and below the ratio at which the motor would
     exceed its maximum speed.
     """
+    from .robot import Robot
+    from .trajectory import Trajectory
+
+    instance("robot", robot, Robot)
+    trajectories = tuple(instance("trajectories", trajectories, (list, tuple)))
+    if not trajectories:
+        raise InputError("sizing needs at least one trajectory")
+    for tr in trajectories:
+        instance("each trajectory", tr, Trajectory)
     drive = robot.drive
     if drive is None:
         raise InputError(f"robot '{robot.name}' has no [drive] section: sizing needs its gear and motor",
                          topic="no-drive")
-    cycles = int(cycles)
-    if cycles < 1:
+    if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
     lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
     if not 0 < lo < hi:

@@ -170,3 +170,24 @@ def test_enough_samples_do_not_warn():
     data, err = run_json("dynamics", "--brief")
     assert "integration error" not in err
     assert data["energy_error"]["positive"] < 0.01 * data["energy"]["positive"]
+
+
+@pytest.mark.parametrize("call, fragment", [
+    (lambda rb: rrrt.inverse_dynamics(rb, rrrt.circle(samples=5), threads="2"), "threads must be a whole number"),
+    (lambda rb: rrrt.inverse_dynamics(rb, rrrt.circle(samples=5), threads=0), "threads must be a whole number"),
+    (lambda rb: rrrt.inverse_dynamics(rb, rrrt.circle(samples=5), threads=True), "threads must be a whole number"),
+    (lambda rb: rrrt.inverse_dynamics("robot", rrrt.circle()), "robot must be a Robot"),
+    (lambda rb: rrrt.inverse_dynamics(rb, "circle"), "trajectory must be a Trajectory"),
+    (lambda rb: rrrt.inverse_dynamics_at(rb, [0.2, 0, 1], "x", [0, 0, 0]), "pd must be an array of numbers"),
+    (lambda rb: rrrt.inverse_dynamics_at(rb, [0.2, 0, 1], [0, 0], [0, 0, 0]), "pd must have shape \\(3,\\)"),
+    (lambda rb: rrrt.energies([0, 1], [[1, 2, 3]], [[1, 2, 3]]), "tau must have shape \\(2, 3\\)"),
+    (lambda rb: rb.with_geometry(L4=1.0), "unknown geometry 'L4'"),
+    (lambda rb: rrrt.load_robot(5), "robot file must be a str or PathLike"),
+    (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), "circle"), "trajectories must be a list or tuple"),
+    (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), ["circle"]), "each trajectory must be a Trajectory"),
+    (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), [rrrt.circle()], cycles=1.5), "cycles must be an integer"),
+    (lambda rb: rrrt.functions("robot"), "robot must be a Robot"),
+])
+def test_the_python_api_refuses_wrong_types_and_shapes(thesis_dynamics, call, fragment):
+    with pytest.raises(InputError, match=fragment):
+        call(thesis_dynamics)
