@@ -11,7 +11,9 @@ import sympy as sp
 
 from .codegen import FunctionSpec
 from .dh import L1, L2, L3, LEG_GEOMETRY, a_matrices, frames_in_leg, p, phi, q, rot_z
-from .kinematics import closed_form_orientation, ik_terms, leg_coordinates, plain_sqrt, raw_angles, wrap
+from .identities import matrix_vanishes, vanishes
+from .kinematics import (chain_position, closed_form_orientation, hooke_local, ik_terms, leg_coordinates,
+                         plain_sqrt, raw_angles, wrap)
 
 qd = sp.Matrix(sp.symbols("dtheta1:6", real=True))
 qdd = sp.Matrix(sp.symbols("ddtheta1:6", real=True))
@@ -38,22 +40,21 @@ def inertial_vector():
     return sp.Matrix(list(masses) + [c for com in coms for c in com] + [i for I in inertias for i in I])
 
 
-def hooke_local(theta):
-    """Hooke centre in the leg plane coordinates (x_k, y_k, z) as a function of θ1, θ2, θ3 (spec §3)."""
+def jacobian_inverse(theta):
+    """(∂h/∂θ)⁻¹ for h = hooke_local(θ), as a block inverse (joint_motion proves it).
+
+    Rows x, z depend on (θ1, θ2) like a planar 2R arm (determinant L1 b sin θ2, b = L2 + L3 cos θ3),
+    row y on θ3 alone (L3 cos θ3): det J = −L1 b L3 sin θ2 cos θ3.
+    """
+    h = hooke_local(theta)
     b = L2 + L3 * sp.cos(theta[2])
+    planar = L1 * b * sp.sin(theta[1])
+    c12, s12, t3 = sp.cos(theta[0] + theta[1]), sp.sin(theta[0] + theta[1]), sp.tan(theta[2])
     return sp.Matrix([
-        L1 * sp.cos(theta[0]) + b * sp.cos(theta[0] + theta[1]),
-        L3 * sp.sin(theta[2]),
-        L1 * sp.sin(theta[0]) + b * sp.sin(theta[0] + theta[1]),
+        [b * c12 / planar, b * t3 / planar, b * s12 / planar],
+        [-h[0] / planar, -(L1 * sp.cos(theta[1]) + b) * t3 / planar, -h[2] / planar],
+        [0, 1 / (L3 * sp.cos(theta[2])), 0],
     ])
-
-
-def prove_hooke_local(chain):
-    """hooke_local is the chain's platform position (less R − r) under the orientation closure."""
-    from .kinematics import chain_position
-
-    if sp.simplify(chain_position(chain) - hooke_local(q[:3])) != sp.zeros(3, 1):
-        raise AssertionError("hooke_local disagrees with the D-H chain")
 
 
 def joint_motion():
@@ -70,8 +71,9 @@ def joint_motion():
     J = h.jacobian(t)
     Jdot_td = (J * td).jacobian(t) * td  # J̇ θ̇
     rot = rot_z(-phi)[:3, :3]
-    # J is 2R-planar in (θ1, θ2) plus θ3 alone: det J = −L1 b L3 sin θ2 cos θ3.
-    Jinv = sp.simplify(J.inv())
+    Jinv = jacobian_inverse(t)
+    if not matrix_vanishes(J * Jinv - sp.eye(3)):
+        raise AssertionError("jacobian_inverse is not the inverse of dh/dtheta")
     vel = Jinv * (rot * pd)
     acc = Jinv * (rot * pdd - Jdot_td.subs(dict(zip(td, vel))))
     sub = dict(zip(t, theta))
@@ -131,7 +133,7 @@ def newton_euler(a_mats):
     # The runtime's closed-chain solve relies on this moment doing no work at joints 2 and 3.
     closure = closed_form_orientation()
     for j in (1, 2):
-        if sp.simplify(hooke_axis.dot(frame_rot[j][:, 2]).subs(closure)) != 0:
+        if not vanishes(hooke_axis.dot(frame_rot[j][:, 2]).subs(closure)):
             raise AssertionError(f"z4 × z5 is not perpendicular to z{j + 1}")
     return {
         "tau": tau,
@@ -146,7 +148,7 @@ def newton_euler(a_mats):
 
 def derive():
     a_mats = a_matrices()
-    prove_hooke_local(frames_in_leg(a_mats)[-1])
+    chain_position(frames_in_leg(a_mats)[-1])  # proves hooke_local, which joint_motion differentiates
     leg = sp.Matrix(LEG_GEOMETRY)
     q_out, qd_out, qdd_out = joint_motion()
     ne = newton_euler(a_mats)

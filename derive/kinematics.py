@@ -4,9 +4,11 @@ The identities behind the generated IK and FK are checked here symbolically, on 
 that are emitted; `make derive` stops with an error if one fails.
 """
 import sympy as sp
+from sympy.simplify.fu import TR10i
 
 from .codegen import FunctionSpec, Wrap
 from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, platform_pose, q, r, rot_z
+from .identities import matrix_vanishes, vanishes
 
 elbow, wrist = sp.symbols("elbow wrist", real=True)  # branch signs: ±1
 theta1 = sp.Symbol("theta1", real=True)
@@ -26,16 +28,33 @@ def closed_form_orientation():
 
 def prove_orientation(chain):
     """A1⋯A6 with θ4 = −θ3, θ5 = −π − θ1 − θ2 has the platform's rotation diag(−1, −1, 1)."""
-    rot = sp.simplify(chain[:3, :3].subs(closed_form_orientation()))
+    rot = chain[:3, :3].subs(closed_form_orientation())
     expected = platform_pose(p)[:3, :3]
-    if sp.simplify(rot - expected) != sp.zeros(3, 3):
+    if not matrix_vanishes(rot - expected):
         raise AssertionError(f"orientation of the closed form is {rot}, expected {expected}")
 
 
+def hooke_local(theta):
+    """Hooke centre in the leg plane coordinates (x_k, y_k, z) as a function of θ1, θ2, θ3 (spec §3)."""
+    b = L2 + L3 * sp.cos(theta[2])
+    return sp.Matrix([
+        L1 * sp.cos(theta[0]) + b * sp.cos(theta[0] + theta[1]),
+        L3 * sp.sin(theta[2]),
+        L1 * sp.sin(theta[0]) + b * sp.sin(theta[0] + theta[1]),
+    ])
+
+
 def chain_position(chain):
-    """Platform centre in the leg frame, minus the constant R − r, as a function of θ1, θ2, θ3."""
-    pos = sp.simplify(chain[:3, 3].subs(closed_form_orientation()))
-    return sp.Matrix([pos[0] - R + r, pos[1], pos[2]])
+    """Platform centre in the leg frame, minus the constant R − r: hooke_local(θ1, θ2, θ3).
+
+    Proved on the chain with θ4 = −θ3, θ5 = −π − θ1 − θ2; the compact form keeps the proofs
+    that use it cheap.
+    """
+    pos = chain[:3, 3].subs(closed_form_orientation())
+    local = hooke_local(q[:3])
+    if not matrix_vanishes(sp.Matrix([pos[0] - R + r, pos[1], pos[2]]) - local):
+        raise AssertionError("hooke_local disagrees with the D-H chain")
+    return local
 
 
 def clamped_sqrt(value, name):
@@ -70,28 +89,27 @@ def raw_angles(terms):
             sp.atan2(terms["s3"], terms["c3"]))
 
 
-def prove_closed_form(chain):
+def prove_closed_form(local, terms=ik_terms):
     """The emitted closed form closes the chain identically, wherever the pose is reachable.
 
+    `local` is chain_position(chain); `terms` the closed form under test (the emitted one).
     With C3, S2 the square roots (C3² = 1 − s3², S2² = 1 − c2², elbow² = wrist² = 1):
     (c3, s3) and (c2, s2) are unit vectors, so atan2 gives angles with exactly these cosines and
     sines; X² + Y² = (x² + z²)² (Lagrange's identity and the cos θ2 equation), so cos θ1 =
     X/(x² + z²) and sin θ1 = Y/(x² + z²). Substituted into the chain's position (with θ4 = −θ3,
     θ5 = −π − θ1 − θ2) they give (x_k, y_k, z) identically. Domain: x² + z² > 0, b ≠ 0 and the
     radicands ≥ 0 (the runtime reports the rest as unreachable).
-    """
-    x, y, z, C3, S2 = sp.symbols("x y z C3 S2", real=True)
-    t = ik_terms(x, y, z, lambda value, name: {"C3": C3, "S2": S2}[name])
-    rules = ((S2, 1 - t["c2"] ** 2), (C3, 1 - t["s3"] ** 2), (elbow, 1), (wrist, 1))  # symbol² = value
 
-    def reduce(expr):
-        """expr with every power of a rule's symbol in its numerator brought to 0 or 1; then 0 or not."""
-        for _ in range(4):  # S2² brings in C3 (through b); a few rounds bring every power to 0 or 1
-            for sym, square in rules:
-                num, den = sp.fraction(sp.together(expr))
-                poly = sp.Poly(sp.expand(num), sym)
-                expr = sum(c * square ** (k // 2) * sym ** (k % 2) for (k,), c in poly.terms()) / den
-        return sp.simplify(sp.fraction(sp.together(expr))[0])
+    Each identity is decided exactly: with B = 1/b, its numerator must lie in the ideal of those
+    relations and B b − 1, i.e. reduce to 0 modulo their Gröbner basis.
+    """
+    x, y, z, C3, S2, B = sp.symbols("x y z C3 S2 B", real=True)
+    t = terms(x, y, z, lambda value, name: {"C3": C3, "S2": S2}[name])
+
+    def numerator(expr):
+        """Numerator of expr over denominators free of the roots (1/b^k written as B^k)."""
+        expr = expr.replace(lambda u: u.is_Pow and u.base == t["b"] and u.exp.is_negative, lambda u: B ** -u.exp)
+        return sp.expand(sp.fraction(sp.together(expr))[0])
 
     rho2 = x**2 + z**2
     checks = {
@@ -101,11 +119,17 @@ def prove_closed_form(chain):
     }
     trig = {sp.cos(q[0]): t["X"] / rho2, sp.sin(q[0]): t["Y"] / rho2, sp.cos(q[1]): t["c2"],
             sp.sin(q[1]): t["s2"], sp.cos(q[2]): t["c3"], sp.sin(q[2]): t["s3"]}
-    local = sp.expand_trig(chain_position(chain))
-    for axis, coordinate, value in zip("xyz", (x, y, z), local):
+    for axis, coordinate, value in zip("xyz", (x, y, z), sp.expand_trig(local)):
         checks[f"chain {axis} = {axis}_k"] = value.subs(trig) - coordinate
-    for what, residual in checks.items():
-        if reduce(residual) != 0:
+    residuals = {what: numerator(residual) for what, residual in checks.items()}
+    roots = (S2, B, C3, elbow, wrist)
+    relations = [numerator(S2**2 - 1 + t["c2"] ** 2), B * t["b"] - 1, numerator(C3**2 - 1 + t["s3"] ** 2),
+                 elbow**2 - 1, wrist**2 - 1]
+    others = set().union(*(e.free_symbols for e in [*relations, *residuals.values()])) - set(roots)
+    basis = sp.groebner(relations, *roots, order="lex",
+                        domain=sp.QQ.frac_field(*sorted(others, key=sp.default_sort_key)))
+    for what, residual in residuals.items():
+        if basis.reduce(residual)[1] != 0:
             raise AssertionError(f"closed-form IK: {what} does not hold identically")
 
 
@@ -126,20 +150,31 @@ def wrap(angle):
     return Wrap(angle)
 
 
-def fk_constraint(chain):
+def fk_constraint(local):
     """F(p, θ1) = 0 of the thesis: derived by eliminating θ2 from the chain position.
 
     (x − L1 cos θ1)² + (z − L1 sin θ1)² = (L2 + L3 cos θ3)² holds identically on the chain; with
     L3 cos θ3 = wrist·sqrt(L3² − y²) it becomes an equation in p and θ1 alone.
     """
-    local = chain_position(chain)
     lhs = (local[0] - L1 * sp.cos(q[0])) ** 2 + (local[2] - L1 * sp.sin(q[0])) ** 2
-    if sp.simplify(lhs - (L2 + L3 * sp.cos(q[2])) ** 2) != 0:
+    if not vanishes(lhs - (L2 + L3 * sp.cos(q[2])) ** 2):
         raise AssertionError("eliminating θ2 failed")
     x, y, z = leg_coordinates(p)
     return (x - L1 * sp.cos(theta1)) ** 2 + (z - L1 * sp.sin(theta1)) ** 2 - (
         L2 + wrist * sp.sqrt(L3**2 - y**2)
     ) ** 2
+
+
+def folded(mat):
+    """mat with sin a cos b ± cos a sin b folded into sin(a ± b) (fu's TR10i), proved equal to mat.
+
+    Frames 1..6 cost 155 operations as a plain product and 131 folded, the platform pose 114 and
+    92 (sp.simplify: 131 and 93, in ~16 s instead of a fraction of a second).
+    """
+    out = mat.applyfunc(TR10i)
+    if not matrix_vanishes(out - mat):
+        raise AssertionError("folding sums of angles changed the matrix")
+    return out
 
 
 def derive():
@@ -148,7 +183,8 @@ def derive():
     frames = frames_in_leg(a_mats)
     chain = frames[-1]
     prove_orientation(chain)
-    prove_closed_form(chain)
+    local = chain_position(chain)
+    prove_closed_form(local)
 
     leg = sp.Matrix(LEG_GEOMETRY)
     base = rot_z(phi)
@@ -156,7 +192,7 @@ def derive():
     platform = base * chain * rot_z(-phi)
 
     q_ik, reach = closed_form_ik(p)
-    F = fk_constraint(chain)
+    F = fk_constraint(local)
     dF_dp = sp.Matrix([[sp.diff(F, pi) for pi in p]])
     dF_dtheta1 = sp.Matrix([sp.diff(F, theta1)])
     branch = sp.Matrix([elbow, wrist])
@@ -165,13 +201,13 @@ def derive():
             "leg_frames",
             "Poses of D-H frames 1..6 of one leg in the base frame (4x4 each), frame 6 at the platform centre.",
             (("q", q), ("leg", leg)),
-            tuple((f"T{j + 1}", sp.simplify(T)) for j, T in enumerate(frames_base)),
+            tuple((f"T{j + 1}", folded(T)) for j, T in enumerate(frames_base)),
         ),
         FunctionSpec(
             "leg_platform_pose",
             "Platform pose Rz(phi) A1..A6 Rz(-phi) reached through one leg (4x4).",
             (("q", q), ("leg", leg)),
-            (("P", sp.simplify(platform)),),
+            (("P", folded(platform)),),
         ),
         FunctionSpec(
             "leg_ik",

@@ -14,7 +14,7 @@ def _wrap(angle):
 
 def leg_joint_motion() -> ca.Function:
     """Joint angles, velocities, accelerations (5 each) of one leg from the platform's p, pd, pdd."""
-    # Total ops: 219
+    # Total ops: 207
     # Inputs
     p = ca.SX.sym("p", 3)
     p1, p2, p3 = ca.vertsplit(p)
@@ -26,7 +26,7 @@ def leg_joint_motion() -> ca.Function:
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     branch = ca.SX.sym("branch", 2)
     elbow, wrist = ca.vertsplit(branch)
-    # Intermediate terms (81)
+    # Intermediate terms (76)
     x0 = 1/(L1)**1
     x1 = (L1)**2
     x2 = ca.cos(phi)
@@ -63,55 +63,50 @@ def leg_joint_motion() -> ca.Function:
     x33 = 1/(wrist)**1
     x34 = 1/(x9)**1
     x35 = x33*x34
-    x36 = x29*x35
+    x36 = x32*x35
     x37 = ca.sqrt((elbow)**2*x19 + x18)
     x38 = x0*x37/(elbow*x20)
-    x39 = x36*x38
+    x39 = x29*x38
     x40 = ca.sin(x31)
     x41 = x38*x40
     x42 = pd1*x2 + pd2*x3
     x43 = ca.cos(x31)
     x44 = x38*x43
-    x45 = pd3*x41 + x32*x39 + x42*x44
+    x45 = pd3*x41 + x36*x39 + x42*x44
     x46 = (wrist)**2
     x47 = ca.sqrt(x46*x8 + x7)
     x48 = 1/(x47)**1
-    x49 = x48*x6
-    x50 = x11*x48
-    x51 = L2 + x50
-    x52 = x38/x51
-    x53 = x52*(L2*x36 + x15*x26*x36/x37 + x49)
-    x54 = x32*x53
-    x55 = L1/ca.sqrt((x23)**2 + (x24)**2)
-    x56 = x23*x55
-    x57 = x52*(L2*x40 + x40*x50 + x56)
-    x58 = pd3*x57
-    x59 = x24*x55
-    x60 = x52*(L2*x43 + x43*x50 + x59)
-    x61 = x42*x60
-    x62 = -x54 - x58 - x61
-    x63 = x28*x35*x47
-    x64 = x32*x63
-    x65 = -pdd1*x3 + pdd2*x2 + (x32)**2*x47*x5*x6/(x46*x8)
-    x66 = x32*x40
-    x67 = x43*x49
-    x68 = x40*x51
-    x69 = x32*x43
-    x70 = x36*x69 + x62*x68
-    x71 = pdd3 - x45*(x45*(-x56 - x68) - x70) - x62*(-x45*x68 - x70) - x64*(-x45*x67 - x62*x67 - x66)
-    x72 = x40*x49
-    x73 = x43*x51
-    x74 = x62*x73
-    x75 = pdd1*x2 + pdd2*x3 - x45*(x36*x66 + x45*(-x59 - x73) - x74) - x62*(x28*x32*x33*x34*x40*x6 - x45*x73 - x74) - x64*(x45*x72 + x62*x72 - x69)
-    x76 = x39*x65 + x41*x71 + x44*x75
-    x77 = x53*x65
-    x78 = x57*x71
-    x79 = x60*x75
-    x80 = x63*x65
+    x49 = L2 + x11*x48
+    x50 = x38/x49
+    x51 = x29*x50*(-x15*x26/x37 - x49)
+    x52 = L1/ca.sqrt((x23)**2 + (x24)**2)
+    x53 = x40*x49
+    x54 = -x23*x52 - x53
+    x55 = x50*x54
+    x56 = x43*x49
+    x57 = -x24*x52 - x56
+    x58 = x50*x57
+    x59 = pd3*x55 + x36*x51 + x42*x58
+    x60 = x28*x47
+    x61 = x36*x60
+    x62 = x35*(-pdd1*x3 + pdd2*x2 + (x32)**2*x47*x5*x6/(x46*x8))
+    x63 = x32*x40
+    x64 = x48*x6
+    x65 = x43*x64
+    x66 = x32*x43
+    x67 = x29*x35
+    x68 = x53*x59 + x66*x67
+    x69 = pdd3 - x45*(x45*x54 - x68) - x59*(-x45*x53 - x68) - x61*(-x45*x65 - x59*x65 - x63)
+    x70 = x40*x64
+    x71 = x56*x59
+    x72 = pdd1*x2 + pdd2*x3 - x45*(x45*x57 + x63*x67 - x71) - x59*(x28*x32*x33*x34*x40*x6 - x45*x56 - x71) - x61*(x45*x70 + x59*x70 - x66)
+    x73 = x39*x62 + x41*x69 + x44*x72
+    x74 = x51*x62 + x55*x69 + x58*x72
+    x75 = x60*x62
     # Outputs
     q = ca.densify(ca.vertcat(_wrap(x25), _wrap(x27), _wrap(x30), _wrap(-x30), _wrap(-x31 - ca.pi)))
-    qd = ca.densify(ca.vertcat(x45, x62, x64, -x64, -x45 + x54 + x58 + x61))
-    qdd = ca.densify(ca.vertcat(x76, -x77 - x78 - x79, x80, -x80, -x76 + x77 + x78 + x79))
+    qd = ca.densify(ca.vertcat(x45, x59, x61, -x61, -x45 - x59))
+    qdd = ca.densify(ca.vertcat(x73, x74, x75, -x75, -x73 - x74))
     return ca.Function("rrrt_leg_joint_motion", [p, pd, pdd, leg, branch], [q, qd, qdd], ["p", "pd", "pdd", "leg", "branch"], ["q", "qd", "qdd"])
 
 

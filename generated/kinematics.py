@@ -20,7 +20,7 @@ def leg_frames() -> ca.Function:
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
     leg = ca.SX.sym("leg", 6)
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
-    # Intermediate terms (47)
+    # Intermediate terms (48)
     x0 = ca.cos(phi)
     x1 = ca.cos(theta1)
     x2 = ca.sin(phi)
@@ -57,36 +57,37 @@ def leg_frames() -> ca.Function:
     x33 = L3*x18 + x20
     x34 = ca.cos(theta5)
     x35 = ca.sin(theta5)
-    x36 = -x24*x34*x6 + x35*x9
-    x37 = -x0*x36 - x23*x34
-    x38 = x0*x22*x34 - x2*x36
+    x36 = x24*x34*x6 - x35*x9
+    x37 = x0*x36 - x23*x34
+    x38 = x2*x36 + x25*x34
     x39 = x35*x6
     x40 = x26*x34 + x39
-    x41 = x24*x39 + x34*x9
-    x42 = x0*x41 - x2*x22*x35
-    x43 = x2*x41 + x25*x35
-    x44 = x26*x35 - x34*x6
-    x45 = L3*x14 + r*x22*x34
-    x46 = -r*x36 + x30
+    x41 = x23*x35
+    x42 = x24*x39 + x34*x9
+    x43 = -x42
+    x44 = x25*x35
+    x45 = x26*x35 - x34*x6
+    x46 = L3*x14 + r*x22*x34
+    x47 = r*x36 + x30
     # Outputs
     T1 = ca.densify(ca.reshape(ca.vertcat(x0*x1, x1*x2, x3, 0, -x0*x3, -x2*x3, x1, 0, x2, x4, 0, 0, R*x0, R*x2, 0, 1), 4, 4))
     T2 = ca.densify(ca.reshape(ca.vertcat(x7, x8, x9, 0, x10, x11, x6, 0, x2, x4, 0, 0, x0*x12, x12*x2, x13, 1), 4, 4))
     T3 = ca.densify(ca.reshape(ca.vertcat(x0*x16*x6 - x15, x16*x8 + x17, x18, 0, -x14*x7 - x16*x2, x0*x16 - x14*x8, -x14*x9, 0, x10, x11, x6, 0, x0*x19, x19*x2, x20, 1), 4, 4))
     T4 = ca.densify(ca.reshape(ca.vertcat(x0*x24*x6 - x23, x24*x8 + x25, x26, 0, -x27, -x28, -x29, 0, x10, x11, x6, 0, x31, x32, x33, 1), 4, 4))
-    T5 = ca.densify(ca.reshape(ca.vertcat(x37, x38, x40, 0, -x42, -x43, -x44, 0, x27, x28, x29, 0, x31, x32, x33, 1), 4, 4))
-    T6 = ca.densify(ca.reshape(ca.vertcat(x37, x38, x40, 0, x27, x28, x29, 0, x42, x43, x44, 0, x0*x46 - x2*x45, x0*x45 + x2*x46, r*x40 + x33, 1), 4, 4))
+    T5 = ca.densify(ca.reshape(ca.vertcat(x37, x38, x40, 0, x0*x43 + x41, x2*x43 - x44, -x45, 0, x27, x28, x29, 0, x31, x32, x33, 1), 4, 4))
+    T6 = ca.densify(ca.reshape(ca.vertcat(x37, x38, x40, 0, x27, x28, x29, 0, x0*x42 - x41, x2*x42 + x44, x45, 0, x0*x47 - x2*x46, x0*x46 + x2*x47, r*x40 + x33, 1), 4, 4))
     return ca.Function("rrrt_leg_frames", [q, leg], [T1, T2, T3, T4, T5, T6], ["q", "leg"], ["T1", "T2", "T3", "T4", "T5", "T6"])
 
 
 def leg_platform_pose() -> ca.Function:
     """Platform pose Rz(phi) A1..A6 Rz(-phi) reached through one leg (4x4)."""
-    # Total ops: 93
+    # Total ops: 92
     # Inputs
     q = ca.SX.sym("q", 5)
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
     leg = ca.SX.sym("leg", 6)
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
-    # Intermediate terms (28)
+    # Intermediate terms (27)
     x0 = ca.sin(phi)
     x1 = theta3 + theta4
     x2 = ca.cos(x1)
@@ -101,22 +102,21 @@ def leg_platform_pose() -> ca.Function:
     x11 = ca.sin(theta5)
     x12 = ca.sin(x4)
     x13 = x11*x12
-    x14 = x5*x9
-    x15 = x13 - x14*x2
-    x16 = x0*x10 + x15*x3
-    x17 = x0*x7 - x2*x3
-    x18 = x0*x15 - x10*x3
-    x19 = x12*x6
-    x20 = x11*x5
-    x21 = x12*x9
-    x22 = x2*x21 + x20
-    x23 = x11*x6
-    x24 = x2*x20 + x21
-    x25 = L3*ca.sin(theta3) + r*x10
-    x26 = L3*ca.cos(theta3)
-    x27 = L1*ca.cos(theta1) + L2*x5 + R - r*x15 + x26*x5
+    x14 = -x13 + x2*x5*x9
+    x15 = -x0*x10 + x14*x3
+    x16 = x0*x7 - x2*x3
+    x17 = x0*x14 + x10*x3
+    x18 = x12*x6
+    x19 = x11*x5
+    x20 = x12*x9
+    x21 = x19 + x2*x20
+    x22 = x11*x6
+    x23 = x19*x2 + x20
+    x24 = L3*ca.sin(theta3) + r*x10
+    x25 = L3*ca.cos(theta3)
+    x26 = L1*ca.cos(theta1) + L2*x5 + R + r*x14 + x25*x5
     # Outputs
-    P = ca.densify(ca.reshape(ca.vertcat(-x0*x8 - x16*x3, -x0*x17 - x18*x3, -x0*x19 + x22*x3, 0, -x0*x16 + x3*x8, -x0*x18 + x17*x3, x0*x22 + x19*x3, 0, -x0*x23 + x24*x3, x0*x24 + x23*x3, x13*x2 - x14, 0, -x0*x25 + x27*x3, x0*x27 + x25*x3, L1*ca.sin(theta1) + L2*x12 + r*x22 + x12*x26, 1), 4, 4))
+    P = ca.densify(ca.reshape(ca.vertcat(-x0*x8 + x15*x3, -x0*x16 + x17*x3, -x0*x18 + x21*x3, 0, x0*x15 + x3*x8, x0*x17 + x16*x3, x0*x21 + x18*x3, 0, -x0*x22 + x23*x3, x0*x23 + x22*x3, x13*x2 - x5*x9, 0, -x0*x24 + x26*x3, x0*x26 + x24*x3, L1*ca.sin(theta1) + L2*x12 + r*x21 + x12*x25, 1), 4, 4))
     return ca.Function("rrrt_leg_platform_pose", [q, leg], [P], ["q", "leg"], ["P"])
 
 
