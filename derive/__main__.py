@@ -14,9 +14,8 @@ MODULES = (
 def main(argv):
     out = Path(argv[1] if len(argv) > 1 else "generated")
     out.mkdir(parents=True, exist_ok=True)
-    (out / "__init__.py").write_text(
-        codegen.BANNER.format(source="derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n'
-    )
+    (out / "__init__.py").write_text(codegen.banner("derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n')
+    (out / "_helpers.py").write_text(codegen.emit_helpers())
     for name, module, doc in MODULES:
         start = time.perf_counter()
         text, counts = codegen.emit_module(f"derive/{name}.py", doc, module.derive())

@@ -297,8 +297,19 @@ def test_runtime_sources_do_not_import_sympy():
                 assert name.split(".")[0] not in ("sympy", "derive"), f"{path.relative_to(ROOT)} imports {name}"
 
 
+def _load_generated(directory, monkeypatch):
+    """The package in `directory` (its modules import each other), as `fresh_generated`."""
+    spec = importlib.util.spec_from_file_location("fresh_generated", directory / "__init__.py",
+                                                  submodule_search_locations=[str(directory)])
+    package = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, "fresh_generated", package)
+    spec.loader.exec_module(package)
+    importlib.import_module("fresh_generated.kinematics")
+    return package
+
+
 # Last in the file: by now the subprocess started by `regeneration` has run alongside the tests above.
-def test_generated_is_up_to_date(regeneration):
+def test_generated_is_up_to_date(regeneration, monkeypatch):
     proc, out = regeneration
     stdout, stderr = proc.communicate(timeout=300)
     assert proc.returncode == 0, f"`python -m derive` failed:\n{stderr[-3000:]}"
@@ -314,8 +325,6 @@ def test_generated_is_up_to_date(regeneration):
 
     # Load what was just generated and evaluate a known case: leg 2 at the thesis's (60, 60, 300)
     # mm has theta_21 = 20.60 deg printed (to 0.01 deg).
-    spec = importlib.util.spec_from_file_location("fresh_kinematics", out / "kinematics.py")
-    fresh_gen = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(fresh_gen)
+    fresh_gen = _load_generated(out, monkeypatch).kinematics
     q, _ = fresh_gen.leg_ik()([60, 60, 300], [185, 185, 125, 87, 87, 2 * np.pi / 3], [1, 1])
     assert abs(np.degrees(float(q[0])) - 20.60) <= 0.005
