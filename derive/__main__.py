@@ -11,18 +11,29 @@ MODULES = (
 )
 
 
-def main(argv):
-    out = Path(argv[1] if len(argv) > 1 else "generated")
+def generate(out):
+    """Write generated/ into `out` and print each function's op count; returns {module: FunctionSpecs}.
+
+    The tests keep the returned expressions, so that one derivation serves all of them.
+    """
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "__init__.py").write_text(codegen.banner("derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n')
     (out / "_helpers.py").write_text(codegen.emit_helpers())
+    specs = {}
     for name, module, doc in MODULES:
         start = time.perf_counter()
-        text, counts = codegen.emit_module(f"derive/{name}.py", doc, module.derive())
+        specs[name] = module.derive()
+        text, counts = codegen.emit_module(f"derive/{name}.py", doc, specs[name])
         (out / f"{name}.py").write_text(text)
         for fname, ops in counts.items():
             print(f"  rrrt_{fname}: {ops} ops")
         print(f"{name}: {time.perf_counter() - start:.1f} s -> {out / (name + '.py')}")
+    return specs
+
+
+def main(argv):
+    generate(argv[1] if len(argv) > 1 else "generated")
 
 
 if __name__ == "__main__":

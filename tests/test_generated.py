@@ -3,23 +3,30 @@
 - `make derive` reproduces generated/ byte for byte (as SymForce's codegen tests do);
 - the SymPy expressions of derive.kinematics.derive(), the generated CasADi builders and a plain
   NumPy product of the spec's D-H matrices (tests/conftest.py) agree at random points;
+- the proofs in derive/ reject wrong identities;
 - the runtime never imports SymPy.
 
-The derivation takes ~23 s and runs twice (a subprocess for the byte comparison, in-process for the
-expressions); the `regeneration` fixture starts the subprocess first so that the two overlap.
+The derivation runs once (the `derivation` fixture, a subprocess as `make derive` runs it); its
+files serve the byte comparison and its pickled FunctionSpecs the expression checks.
 """
 import ast
+import contextlib
+import difflib
+import importlib
 import importlib.util
 import os
+import pickle
 import subprocess
 import sys
-import tempfile
+import types
 from pathlib import Path
 
 import numpy as np
 import pytest
 import sympy as sp
 
+from derive import dh, kinematics
+from derive.identities import matrix_vanishes, vanishes
 from rrrt_generated import kinematics as gen
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,18 +41,26 @@ N_POINTS = 40
 
 # --- generated/ is what `make derive` writes -------------------------------------------------------
 
+#: What `make derive` runs (derive.__main__.generate) into argv[1]; its FunctionSpecs pickled to argv[2].
+_DERIVE = (
+    "import pickle, sys\n"
+    "from derive.__main__ import generate\n"
+    "specs = generate(sys.argv[1])\n"
+    "with open(sys.argv[2], 'wb') as f:\n"
+    "    pickle.dump(specs, f)\n"
+)
+
+
 @pytest.fixture(scope="module")
-def regeneration():
-    """`python -m derive <tmpdir>` under PYTHONHASHSEED=0 (as the Makefile runs it), started now."""
-    tmp = tempfile.TemporaryDirectory(prefix="rrrt-derive-")
-    env = dict(os.environ, PYTHONHASHSEED="0")
-    proc = subprocess.Popen([sys.executable, "-m", "derive", tmp.name], cwd=ROOT, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    yield proc, Path(tmp.name)
-    if proc.poll() is None:
-        proc.kill()
-    proc.communicate()
-    tmp.cleanup()
+def derivation(tmp_path_factory):
+    """The session's one derivation, under PYTHONHASHSEED=0 as the Makefile runs it: its stdout,
+    the directory it wrote generated/ into, and its FunctionSpecs ({module: [spec, ...]})."""
+    tmp = tmp_path_factory.mktemp("derive")
+    out, pickled = tmp / "generated", tmp / "specs.pickle"
+    proc = subprocess.run([sys.executable, "-c", _DERIVE, str(out), str(pickled)], cwd=ROOT,
+                          env=dict(os.environ, PYTHONHASHSEED="0"), capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, f"the derivation (`make derive`) failed:\n{proc.stderr[-3000:]}"
+    return types.SimpleNamespace(stdout=proc.stdout, out=out, specs=pickle.loads(pickled.read_bytes()))
 
 
 def _files(directory):
@@ -63,14 +78,9 @@ def test_generated_files_carry_the_banner():
 # --- SymPy vs CasADi vs NumPy -------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def sympy_specs(request):
-    """FunctionSpecs of derive.kinematics.derive(), by name (~23 s)."""
-    # Start the regeneration subprocess first, if its test is selected, so that the two overlap.
-    if any(item.name == "test_generated_is_up_to_date" for item in request.session.items):
-        request.getfixturevalue("regeneration")
-    from derive import kinematics
-
-    return {spec.name: spec for spec in kinematics.derive()}
+def sympy_specs(derivation):
+    """FunctionSpecs of derive.kinematics.derive(), by name."""
+    return {spec.name: spec for spec in derivation.specs["kinematics"]}
 
 
 def _lambdified(spec, outputs=None):
@@ -119,8 +129,6 @@ def _printed_a_matrices(q, leg):
 
 def test_dh_table_gives_the_printed_matrices(rng, random_data, np_model):
     """Closed-form check: the D-H table of the spec, multiplied out, gives the printed A1..A6."""
-    from derive import dh
-
     # symbolically, derive/dh.py's matrices are the printed ones
     C = [sp.cos(t) for t in dh.q]
     S = [sp.sin(t) for t in dh.q]
@@ -265,6 +273,58 @@ def test_fk_constraint_vanishes_on_the_chain(rng, random_data, np_model):
         assert abs(F_other.item()) > 1e-6 * _scale(leg) ** 2
 
 
+# --- the proofs in derive/ can fail ----------------------------------------------------------------
+
+def test_vanishes_decides_trigonometric_identities():
+    a, b = sp.symbols("a b", real=True)
+    assert vanishes(sp.sin(a) ** 2 + sp.cos(a) ** 2 - 1)
+    assert vanishes(sp.sin(a + b) - sp.sin(a) * sp.cos(b) - sp.cos(a) * sp.sin(b))
+    assert vanishes(sp.tan(a) * sp.cos(a) - sp.sin(a))
+    assert not vanishes(sp.sin(a) ** 2 - sp.cos(a) ** 2 - 1)
+    assert not vanishes(sp.sin(a + b) - sp.sin(a) * sp.cos(b))
+    with pytest.raises(ValueError, match="non-symbol angles"):
+        vanishes(sp.sin(a / 2))
+
+
+@pytest.fixture(scope="module")
+def chain():
+    return dh.frames_in_leg(dh.a_matrices())[-1]
+
+
+def test_orientation_proof_rejects_a_wrong_closure(chain):
+    def residual(closure):
+        return chain[:3, :3].subs(closure) - dh.platform_pose(dh.p)[:3, :3]
+
+    theta1, theta2, theta3, theta4, theta5 = dh.q
+    assert matrix_vanishes(residual(kinematics.closed_form_orientation()))
+    assert not matrix_vanishes(residual({theta4: theta3, theta5: -sp.pi - theta1 - theta2}))
+    assert not matrix_vanishes(residual({theta4: -theta3, theta5: -theta1 - theta2}))
+
+
+def _ik_terms_other_sign(x, y, z, root):
+    """theta1 = atan2(z, x) + atan2(b sin theta2, L1 + b cos theta2): the second angle's sign flipped."""
+    t = kinematics.ik_terms(x, y, z, root)
+    u, v = t["b"] * t["s2"], dh.L1 + t["b"] * t["c2"]
+    return {**t, "Y": z * v + x * u, "X": x * v - z * u}
+
+
+def _ik_terms_wrong_cos_theta2(x, y, z, root):
+    """cos theta2 with +L1^2 where the law of cosines has -L1^2."""
+    t = kinematics.ik_terms(x, y, z, root)
+    c2 = (x**2 + z**2 + dh.L1**2 - t["b"] ** 2) / (2 * dh.L1 * t["b"])
+    s2 = kinematics.elbow * root(1 - c2**2, "S2")
+    u, v = t["b"] * s2, dh.L1 + t["b"] * c2
+    return {**t, "c2": c2, "s2": s2, "Y": z * v - x * u, "X": x * v + z * u}
+
+
+@pytest.mark.parametrize("terms, failing", [(_ik_terms_other_sign, "chain x = x_k"),
+                                            (_ik_terms_wrong_cos_theta2, "X² \\+ Y² = ")])
+def test_closed_form_proof_rejects_a_broken_closed_form(chain, terms, failing):
+    """The deliberately broken closed forms fail the proof that the emitted one passes (derivation)."""
+    with pytest.raises(AssertionError, match=failing):
+        kinematics.prove_closed_form(kinematics.chain_position(chain), terms)
+
+
 # --- the runtime does not need SymPy ----------------------------------------------------------------
 
 def test_runtime_does_not_import_sympy():
@@ -297,34 +357,45 @@ def test_runtime_sources_do_not_import_sympy():
                 assert name.split(".")[0] not in ("sympy", "derive"), f"{path.relative_to(ROOT)} imports {name}"
 
 
-def _load_generated(directory, monkeypatch):
-    """The package in `directory` (its modules import each other), as `fresh_generated`."""
+@contextlib.contextmanager
+def _fresh_package(directory):
+    """generated/ as written into `directory`, imported as the package `fresh_generated`."""
     spec = importlib.util.spec_from_file_location("fresh_generated", directory / "__init__.py",
                                                   submodule_search_locations=[str(directory)])
     package = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "fresh_generated", package)
-    spec.loader.exec_module(package)
-    importlib.import_module("fresh_generated.kinematics")
-    return package
+    sys.modules["fresh_generated"] = package
+    try:
+        spec.loader.exec_module(package)
+        yield package
+    finally:
+        for name in [m for m in sys.modules if m.split(".")[0] == "fresh_generated"]:
+            del sys.modules[name]
 
 
-# Last in the file: by now the subprocess started by `regeneration` has run alongside the tests above.
-def test_generated_is_up_to_date(regeneration, monkeypatch):
-    proc, out = regeneration
-    stdout, stderr = proc.communicate(timeout=300)
-    assert proc.returncode == 0, f"`python -m derive` failed:\n{stderr[-3000:]}"
+def _diff(path, out):
+    """Unified diff from the committed generated/<path> to what derive/ writes now."""
+    committed = (GENERATED / path).read_bytes().decode().splitlines(keepends=True)
+    fresh = (out / path).read_bytes().decode().splitlines(keepends=True)
+    return "".join(difflib.unified_diff(committed, fresh, f"generated/{path} (committed)",
+                                        f"generated/{path} (make derive)"))
+
+
+def test_generated_is_up_to_date(derivation):
+    out = derivation.out
     fresh, committed = _files(out), _files(GENERATED)
     assert fresh == committed, (
         f"generated/ holds {[str(f) for f in committed]} but `make derive` writes {[str(f) for f in fresh]}: "
         "run `make derive`")
-    stale = [str(f) for f in fresh if (out / f).read_bytes() != (GENERATED / f).read_bytes()]
-    assert not stale, f"generated/{', generated/'.join(stale)} differ from what derive/ writes: run `make derive`"
+    stale = [f for f in fresh if (out / f).read_bytes() != (GENERATED / f).read_bytes()]
+    assert not stale, ("generated/ differs from what derive/ writes; run `make derive` to update it:\n"
+                       + "\n".join(_diff(f, out) for f in stale))
     # every function reports its op count (the banner promise of STYLE.md)
     for name in ("leg_frames", "leg_platform_pose", "leg_ik", "leg_fk_constraint"):
-        assert f"rrrt_{name}:" in stdout and " ops" in stdout
+        assert f"rrrt_{name}:" in derivation.stdout and " ops" in derivation.stdout
 
     # Load what was just generated and evaluate a known case: leg 2 at the thesis's (60, 60, 300)
     # mm has theta_21 = 20.60 deg printed (to 0.01 deg).
-    fresh_gen = _load_generated(out, monkeypatch).kinematics
-    q, _ = fresh_gen.leg_ik()([60, 60, 300], [185, 185, 125, 87, 87, 2 * np.pi / 3], [1, 1])
+    with _fresh_package(out):
+        fresh_gen = importlib.import_module("fresh_generated.kinematics")
+        q, _ = fresh_gen.leg_ik()([60, 60, 300], [185, 185, 125, 87, 87, 2 * np.pi / 3], [1, 1])
     assert abs(np.degrees(float(q[0])) - 20.60) <= 0.005
