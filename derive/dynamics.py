@@ -75,9 +75,9 @@ def joint_motion():
     if not matrix_vanishes(J * Jinv - sp.eye(3)):
         raise AssertionError("jacobian_inverse is not the inverse of dh/dtheta")
     vel = Jinv * (rot * pd)
-    acc = Jinv * (rot * pdd - Jdot_td.subs(dict(zip(td, vel))))
+    acc = Jinv * (rot * pdd - Jdot_td.xreplace(dict(zip(td, vel))))
     sub = dict(zip(t, theta))
-    vel, acc = vel.subs(sub), acc.subs(sub)
+    vel, acc = vel.xreplace(sub), acc.xreplace(sub)  # symbols for expressions: xreplace, not the slower subs
     q_out = [theta[0], theta[1], theta[2], -theta[2], -sp.pi - theta[0] - theta[1]]
     qd_out = [vel[0], vel[1], vel[2], -vel[2], -vel[0] - vel[1]]
     qdd_out = [acc[0], acc[1], acc[2], -acc[2], -acc[0] - acc[1]]

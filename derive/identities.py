@@ -16,9 +16,10 @@ def vanishes(expr):
         raise ValueError(f"expand_trig left non-symbol angles in {angles}")
     cosines = [sp.Dummy(f"c_{a}") for a in angles]
     sines = [sp.Dummy(f"s_{a}") for a in angles]
-    polynomial = expr.xreplace({**{sp.cos(a): c for a, c in zip(angles, cosines)},
-                                **{sp.sin(a): s for a, s in zip(angles, sines)}})
-    numerator = sp.expand(sp.fraction(sp.together(polynomial))[0])
+    numerator = sp.expand(expr.xreplace({**{sp.cos(a): c for a, c in zip(angles, cosines)},
+                                         **{sp.sin(a): s for a, s in zip(angles, sines)}}))
+    if any(power.exp.is_negative for power in numerator.atoms(sp.Pow)):  # together() is the slow part
+        numerator = sp.expand(sp.fraction(sp.together(numerator))[0])
     if not angles:
         return numerator == 0
     basis = [s**2 + c**2 - 1 for s, c in zip(sines, cosines)]
