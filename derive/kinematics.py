@@ -120,7 +120,7 @@ def prove_closed_form(local, terms=ik_terms):
     trig = {sp.cos(q[0]): t["X"] / rho2, sp.sin(q[0]): t["Y"] / rho2, sp.cos(q[1]): t["c2"],
             sp.sin(q[1]): t["s2"], sp.cos(q[2]): t["c3"], sp.sin(q[2]): t["s3"]}
     for axis, coordinate, value in zip("xyz", (x, y, z), sp.expand_trig(local)):
-        checks[f"chain {axis} = {axis}_k"] = value.subs(trig) - coordinate
+        checks[f"chain {axis} = {axis}_k"] = value.xreplace(trig) - coordinate
     residuals = {what: numerator(residual) for what, residual in checks.items()}
     roots = (S2, B, C3, elbow, wrist)
     relations = [numerator(S2**2 - 1 + t["c2"] ** 2), B * t["b"] - 1, numerator(C3**2 - 1 + t["s3"] ** 2),
