@@ -20,7 +20,7 @@ def vanishes(expr):
                                          **{sp.sin(a): s for a, s in zip(angles, sines)}}))
     if any(power.exp.is_negative for power in numerator.atoms(sp.Pow)):  # together() is the slow part
         numerator = sp.expand(sp.fraction(sp.together(numerator))[0])
-    if not angles:
+    if numerator == 0 or not angles:  # most identities need no reduction
         return numerator == 0
     basis = [s**2 + c**2 - 1 for s, c in zip(sines, cosines)]
     return sp.reduced(numerator, basis, *sines, *cosines, order="lex")[1] == 0
