@@ -45,7 +45,7 @@ N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BL
 DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
 
 
-def parameter_vector(robot, geom=None):
+def parameter_vector(robot: Robot, geom=None):
     """The `params` input of the dynamics functions: NumPy for numeric `geom`, else CasADi.
 
     `geom` (7; default the robot's) sets the lengths; the slender-rod defaults of the COMs and
@@ -112,7 +112,7 @@ OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
 
 
 @cache
-def inverse_dynamics_function(friction=False):
+def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     """(p, pd, pdd, params, branch 2x3) -> the OUTPUTS, one differentiable CasADi Function.
 
     With `friction`, two more inputs: `friction` (Friction.vector(): F_c0 and F_v of the actuated
@@ -333,7 +333,7 @@ class DynamicsOutputs:
             getattr(self, name).setflags(write=False)
 
     @property
-    def values(self):
+    def values(self) -> dict:
         """{output name: array}, in the order of OUTPUTS."""
         return {name: getattr(self, name) for name in OUTPUT_NAMES}
 
@@ -350,16 +350,16 @@ class DynamicsResult(DynamicsOutputs):
     def _drive(self):
         return None if self.motor is None else (self.robot.drive, self.motor.electrical_power)
 
-    def energies(self):
+    def energies(self) -> dict:
         """Every energy metric of energy.METRICS over the trajectory, {name: value} (the electrical
         ones for a robot with a drive)."""
         return energies(self.trajectory.t, self.tau, self.power, self._drive())
 
-    def energy_errors(self):
+    def energy_errors(self) -> dict:
         """An estimate of each metric's integration error, {name: value} (energy.integration_errors)."""
         return integration_errors(self.trajectory.t, self.tau, self.power, self._drive())
 
-    def friction_dissipation(self):
+    def friction_dissipation(self) -> dict:
         """Energy the joints' friction turns into heat over the trajectory, J: {total, actuated,
         passive}; never negative, since friction opposes the motion (−τ_f q̇ ≥ 0)."""
         heat = -self.tau_friction * self.qd  # (N, leg, joint) W
@@ -378,7 +378,8 @@ class DynamicsState(DynamicsOutputs):
     friction_iterations: int = 0
 
 
-def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
+def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH,
+                     threads: int | None = None) -> "DynamicsResult":
     """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
 
     Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
@@ -404,7 +405,7 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
     return DynamicsResult(**values, robot=robot, trajectory=trajectory, friction_iterations=iterations, motor=motor)
 
 
-def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
+def inverse_dynamics_at(robot: Robot, p, pd, pdd, branch=DEFAULT_BRANCH) -> "DynamicsState":
     """The inverse dynamics at one state: the analogue of Pinocchio's rnea(model, data, q, v, a).
 
     Parameters: robot with inertial data (SI), platform position p (m), velocity pd (m/s) and
@@ -422,6 +423,6 @@ def inverse_dynamics_at(robot, p, pd, pdd, branch=DEFAULT_BRANCH):
     def where(_):
         return f"the state p = {state[0][0].tolist()} m"
 
-    values, iterations = _solve(robot, *state, branch, where, threads=1)
+    values, iterations = _solve(robot, state[0], state[1], state[2], branch, where, threads=1)
     return DynamicsState(**{name: value[0] for name, value in values.items()}, p=state[0][0], pd=state[1][0],
                          pdd=state[2][0], friction_iterations=iterations)

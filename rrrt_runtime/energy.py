@@ -75,7 +75,7 @@ def exact_integrand(metric, tau, power, electrical=None, regeneration=ZERO, shar
 
 
 @cache
-def integrand_function(shared_bus=None):
+def integrand_function(shared_bus: bool | None = None) -> ca.Function:
     """(tau (3), power (3)) -> the integrand of every mechanical metric, one sample; with
     `shared_bus` (True/False: a robot with a drive), also (electrical_power (3), regeneration) ->
     the ELECTRICAL metrics after the mechanical ones."""
@@ -98,7 +98,7 @@ def _integrand_batch(shared_bus=None):
     return Batch(integrand_function(shared_bus), shared=("regeneration",))
 
 
-def trapezoid_weights(t):
+def trapezoid_weights(t) -> np.ndarray:
     """w with Σ_i w_i y_i = the trapezoidal integral of samples y_i at times t_i."""
     t = np.asarray(t, dtype=float)
     dt = np.diff(t)
@@ -125,7 +125,7 @@ def _integrals(t, tau, power, drive=None, magnitude=False, weights=None):
     return dict(zip(names, (float(v) for v in values)))
 
 
-def integration_errors(t, tau, power, drive=None):
+def integration_errors(t, tau, power, drive=None) -> dict:
     """An estimate of each metric's integration error: the change when every other sample is dropped.
 
     For a smooth integrand the trapezoidal rule's error is a third of that change (Richardson);
@@ -146,7 +146,7 @@ def integration_errors(t, tau, power, drive=None):
     return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
 
-def energies(t, tau, power, drive=None, weights=None):
+def energies(t, tau, power, drive=None, weights=None) -> dict:
     """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
     ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""

@@ -76,16 +76,16 @@ class Geometry:
             object.__setattr__(self, name, _require_positive(name, getattr(self, name)))
         object.__setattr__(self, "L3", tuple(_require_positive(f"L3 of leg {k + 1}", v) for k, v in enumerate(L3)))
 
-    def vector(self):
+    def vector(self) -> np.ndarray:
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
         return np.array([self.L1, self.L2, *self.L3, self.R, self.r])
 
-    def leg(self, k):
+    def leg(self, k: int) -> np.ndarray:
         """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
         return np.array([self.L1, self.L2, self.L3[k], self.R, self.r, PHI[k]])
 
     @property
-    def scale(self):
+    def scale(self) -> float:
         """A length of the robot's size, for tolerances that must not depend on the unit."""
         return self.L1 + self.L2 + max(self.L3) + self.R + self.r
 
@@ -148,7 +148,7 @@ class Friction:
         object.__setattr__(self, "smoothing", smoothing)
 
     @property
-    def load_dependent(self):
+    def load_dependent(self) -> bool:
         """Whether the Coulomb part grows with the joint load (the dynamics is then implicit)."""
         return self.mu * self.pin_radius > 0
 
@@ -196,7 +196,7 @@ class Drive:
                 object.__setattr__(self, name, value)
 
     @property
-    def ratings(self):
+    def ratings(self) -> dict:
         """{name: value} of the ratings given (rated_torque, peak_torque, max_speed)."""
         return {name: getattr(self, name) for name in ("rated_torque", "peak_torque", "max_speed")
                 if getattr(self, name) is not None}
@@ -226,7 +226,7 @@ class Robot:
             value = finite_array(name, getattr(self, name), (3,), MAX_MAGNITUDE)
             object.__setattr__(self, name, tuple(value.tolist()))
 
-    def with_geometry(self, **changes):
+    def with_geometry(self, **changes) -> "Robot":
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
         unknown = [name for name in changes if name not in values]
@@ -235,7 +235,7 @@ class Robot:
         values.update(changes)
         return replace(self, geometry=Geometry(**values))
 
-    def require_inertial(self):
+    def require_inertial(self) -> Inertial:
         if self.inertial is None:
             raise InputError(
                 f"robot '{self.name}' has no [masses] section: dynamics needs the link and platform "
@@ -377,7 +377,7 @@ def _inertia_matrix(where, value):
     return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
 
 
-def load_robot(path):
+def load_robot(path: str | os.PathLike) -> Robot:
     """Read and validate a robot TOML file.
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
@@ -401,7 +401,7 @@ def load_robot(path):
     return robot_from_dict(data, path.stem, str(path))
 
 
-def preset(name):
+def preset(name: str) -> Robot:
     """One of the robots shipped with the package: 'thesis-kinematics' (mm) or 'thesis-dynamics' (SI).
 
     >>> preset("thesis-kinematics").geometry.L1

@@ -83,11 +83,11 @@ class Trajectory:
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         """Time from the first to the last sample, in s."""
         return float(self.t[-1] - self.t[0])
 
-    def inconsistency(self):
+    def inconsistency(self) -> dict:
         """How far the velocities and accelerations contradict the positions and velocities.
 
         Returns {"velocity": (relative mismatch, sample i), "acceleration": (..., i)}: the largest
@@ -111,7 +111,7 @@ class Trajectory:
         return out
 
 
-def evenly_spaced(t0, t1, samples):
+def evenly_spaced(t0: float, t1: float, samples: int) -> np.ndarray:
     """Sample times from t0 to t1, both included.
 
     Parameters
@@ -289,7 +289,7 @@ def _quintic(tau):
 _LAW_FUNCTIONS = {"cycloidal": _cycloidal, "quintic": _quintic}
 
 
-def from_csv(path):
+def from_csv(path: str | os.PathLike) -> Trajectory:
     """Read a trajectory from a CSV file (format in the module docstring).
 
     Whitespace around fields, blank lines at the end and '#' comment lines before the header are
@@ -345,7 +345,7 @@ def from_csv(path):
             f"expected the header '{HEADER}', found '{lines[n].strip()}'"
         )
 
-    rows = []
+    rows: list = []
     for number, line in enumerate(lines[n + 1:], start=n + 2):
         rows.append(_parse_row(where, number, line, rows[-1][0] if rows else None))
     if len(rows) < 2:
