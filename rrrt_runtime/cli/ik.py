@@ -1,7 +1,10 @@
 """`rrrt ik`: every inverse-kinematics branch of every leg at a platform position."""
+import math
+
 import numpy as np
 
 from ..text import fmt, fmt_input, table
+from ..tolerances import SINGULAR_TOL
 from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, warn
 
 def add_parser(subparsers):
@@ -19,13 +22,14 @@ def add_parser(subparsers):
 
 
 def _why_singular(leg):
-    """Which singularity a singular LegSolution is at, from its first branch's joint angles."""
-    q = np.degrees(leg.branches[0].q)
-    if abs(q[1]) < 1e-3:
-        return "fully stretched (theta2 = 0)"
-    if abs(abs(q[1]) - 180.0) < 1e-3:
-        return "fully folded (theta2 = 180)"
-    return "with |y_k| = L3 (theta3 = +-90)"
+    """Which singularity a singular LegSolution is at: the test the IK flags it by (model.robot_ik:
+    cos θ2 or sin θ3 within SINGULAR_TOL of ±1), on its first branch, with the angle it found."""
+    q = leg.branches[0].q
+    c2, s3 = math.cos(q[1]), math.sin(q[2])
+    if abs(c2) >= 1 - SINGULAR_TOL:
+        state = "fully stretched" if c2 > 0 else "fully folded"
+        return f"{state} (theta2 = {math.degrees(q[1]):.6g} deg)"
+    return f"with |y_k| = L3 (theta3 = {math.degrees(q[2]):.6g} deg)"
 
 
 def run(args):
