@@ -37,3 +37,11 @@ IPOPT_MAX_ITER = 500
 IPOPT_TOL = 1e-10
 #: Damped-Newton iteration limit of the forward kinematics.
 FK_MAX_ITER = 100
+
+#: Workspace grid: points along the longest side of the box around W+ (about 10^6 points).
+WORKSPACE_RESOLUTION = 100
+#: Boundary refinements of the workspace grid (each halves the cut cells' size).
+WORKSPACE_LEVELS = 3
+#: Largest condition number κ(J) of the usable workspace: velocities amplified at most tenfold
+#: more in one direction than in another.
+MAX_CONDITION = 10.0

@@ -1,0 +1,567 @@
+"""Reachable workspace W+, singularities and dexterity of the 3-RRRT robot (spec §8).
+
+W+ is sampled on a uniform grid of cubic cells over a box that contains it; one compiled CasADi
+Function gives, per point, whether every leg reaches (the batch IK), κ(J) and the three
+singularity measures. Cells cut by the boundary are split in eight, level after level, so that
+the volume converges; its error estimate is the change made by the last level.
+
+Conventions the spec leaves open (see `workspace`): the grid counts W+'s closure (p3 ≥ 0, same
+volume); the singularity measures are unit-free and signed; a grid point is singular when its
+measure is below NEAR_SINGULAR or changes sign towards a neighbour; the usable cylinder is the one
+of largest volume.
+"""
+import math
+import os
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from . import defaults, model
+from .batch import Batch
+from .errors import InputError, UnreachableError
+from .kinematics import as_branch
+from .model import leg_function, leg_geometry
+from .tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+
+#: The singularity kinds of spec §8, in the order of every per-kind array.
+KINDS = ("inverse", "direct", "constraint")
+#: Bytes held per grid point: the stored fields (a flag, κ, three measures, the singular and
+#: usable flags) and the evaluation's temporaries, measured at resolution 100.
+BYTES_PER_POINT = 120
+#: Points evaluated per batch call, so that temporaries stay bounded whatever the resolution.
+CHUNK = 1 << 20
+#: Fewer grid points along the longest side than this cannot resolve W+.
+MIN_RESOLUTION = 8
+
+
+# --- per-point evaluation -------------------------------------------------------------------------
+
+def _condition_number(J):
+    """σmax/σmin of a 3x3 J in closed form: the largest eigenvalue of JᵀJ by the trigonometric
+    method, the other two from det(JᵀJ) = det(J)², which keeps the smallest one accurate."""
+    J = J / ca.mmax(ca.fabs(J))  # κ is scale-free; this avoids overflow in JᵀJ
+    A = J.T @ J
+    q = ca.trace(A) / 3
+    B = A - q * ca.SX.eye(3)
+    p = ca.sqrt(ca.sumsqr(B) / 6)
+    r = ca.fmin(ca.fmax(ca.det(B) / (2 * p ** 3), -1), 1)
+    lmax = ca.if_else(p > 0, q + 2 * p * ca.cos(ca.acos(r) / 3), q)
+    pair_sum, pair_product = 3 * q - lmax, ca.det(J) ** 2 / lmax
+    lmid = pair_sum / 2 + ca.sqrt(ca.fmax(pair_sum ** 2 / 4 - pair_product, 0))
+    return ca.sqrt(lmax * lmid / pair_product)
+
+
+@cache
+def point_function():
+    """(p, geom, branch 2x3) -> reachable, kappa, inverse, direct, constraint (one value each).
+
+    reachable: 1 where every leg reaches p with its wrist branch (robot_ik's status), else 0.
+    kappa: 2-norm condition number of J (θ̇1 = J ṗ), inf at an inverse singularity, NaN where
+    unreachable. Singularity measures, unit-free and signed, zero at the singularity:
+    inverse: min over legs of |sin θ2| and |cos θ3|, continued negatively outside the reach
+    (sign(m)·sqrt|m(2 − m)| with m = 1 − |cos θ2| or 1 − |sin θ3|); direct: det ∂F/∂p over the
+    product of its row norms (in [−1, 1]); constraint: det[u1 u2 u3] of the unit Hooke axes.
+    """
+    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    q, reach, status = model.robot_ik()(p, geom, branch)
+    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    margin = ca.mmin(ca.vertcat(1 - ca.fabs(reach[:, 0]), 1 - ca.fabs(reach[:, 1])))
+    inverse = ca.sign(margin) * ca.sqrt(ca.fabs(margin * (2 - margin)))
+
+    _, dF_dp, dF_dt = model.robot_fk_constraint()(p, q[:, 0], geom, branch[1, :].T)
+    J = -ca.diag(1 / dF_dt) @ dF_dp
+    scale = geom[0] + geom[1] + ca.mmax(geom[2:5]) + geom[5] + geom[6]  # Geometry.scale
+    at_inverse = ca.mmin(ca.fabs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2
+    kappa = ca.if_else(reachable, ca.if_else(at_inverse, ca.inf, _condition_number(J)), np.nan)
+    rows = [ca.norm_2(dF_dp[k, :]) for k in range(3)]
+    direct = ca.det(dF_dp) / (rows[0] * rows[1] * rows[2])
+
+    frames = leg_function("leg_frames")
+    # Hooke axis u_k = z4 × z5 (unit: the axes are perpendicular), as in the dynamics' closure.
+    axes = []
+    for k in range(3):
+        T = frames(q[k, :].T, leg_geometry(geom, k))
+        axes.append(ca.cross(T[3][:3, 2], T[4][:3, 2]))
+    constraint = ca.det(ca.horzcat(*axes))
+    return ca.Function("rrrt_workspace_point", [p, geom, branch],
+                       [reachable, kappa, inverse, direct, constraint],
+                       ["p", "geom", "branch"], ["reachable", "kappa", *KINDS], {"cse": True})
+
+
+@cache
+def reach_function():
+    """(p, geom, branch) -> 1 where every leg reaches p: the boundary refinement needs no more."""
+    f = model.robot_ik()
+    _, _, status = f.call(f.sx_in())
+    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    return ca.Function("rrrt_workspace_reach", f.sx_in(), [reachable], f.name_in(), ["reachable"])
+
+
+@cache
+def _point_batch():
+    return Batch(point_function(), shared=("geom", "branch"))
+
+
+@cache
+def _reach_batch():
+    return Batch(reach_function(), shared=("geom", "branch"))
+
+
+@dataclass(frozen=True, eq=False)
+class PointMeasures:
+    """What point_function gives at N points, (N,) arrays (see point_function)."""
+
+    reachable: np.ndarray  # bool
+    kappa: np.ndarray
+    inverse: np.ndarray
+    direct: np.ndarray
+    constraint: np.ndarray
+
+    def measure(self, kind):
+        return getattr(self, kind)
+
+
+def _branch(wrist, elbow):
+    if wrist not in (1, -1):
+        raise InputError(f"wrist must be +1 (cos θ3 ≥ 0) or -1 (cos θ3 < 0), got {wrist!r}")
+    elbow = tuple(elbow)
+    if len(elbow) != 3 or any(e not in (1, -1) for e in elbow):
+        raise InputError(f"elbow must be three signs (one per leg), each +1 or -1, got {list(elbow)}")
+    return as_branch([list(elbow), [wrist] * 3])
+
+
+def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
+    """Reachability, κ and the singularity measures at the points P (N, 3), robot length unit."""
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise InputError(f"points must be an (N, 3) array, got shape {P.shape}")
+    branch, geom = _branch(wrist, elbow), robot.geometry.vector()
+    out = [np.empty(len(P)) for _ in range(5)]
+    for start in range(0, len(P), CHUNK):
+        chunk = _point_batch()(P[start:start + CHUNK], geom, branch, threads=threads)
+        for o, c in zip(out, chunk):
+            o[start:start + CHUNK] = c
+    reachable = out[0] > 0
+    kappa = np.where(reachable & ~np.isfinite(out[1]), np.inf, out[1])  # |y_k| = L3 exactly: J unbounded
+    return PointMeasures(reachable, kappa, *out[2:])
+
+
+def _reachable(robot, P, wrist, threads=None):
+    branch, geom = _branch(wrist, (1, 1, 1)), robot.geometry.vector()
+    out = np.empty(len(P), dtype=bool)
+    for start in range(0, len(P), CHUNK):
+        out[start:start + CHUNK] = _reach_batch()(P[start:start + CHUNK], geom, branch, threads=threads)[0] > 0
+    return out
+
+
+# --- the grid and its refinement ------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Cylinder:
+    """An upright cylinder about the base z axis: radius and z range in the robot's length unit."""
+
+    radius: float
+    z_min: float
+    z_max: float
+
+    @property
+    def volume(self):
+        return math.pi * self.radius ** 2 * (self.z_max - self.z_min)
+
+
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
+class WorkspaceResult:
+    """W+ on the grid, its volume, singularities and dexterity (see `workspace`); read-only arrays.
+
+    Grid fields are (nu, nv, nz) over the axes u, v, z (step `step`; u, v are x, y turned by
+    GRID_ANGLE about the base axis, `points` gives the base frame); kappa, direct and constraint
+    are NaN outside W+, inverse is negative there. `singular` is (3, nx, ny, nz) in KINDS order.
+    """
+
+    robot: object
+    wrist: int
+    elbow: tuple
+    resolution: int
+    max_condition: float
+    levels: int
+    u: np.ndarray
+    v: np.ndarray
+    z: np.ndarray
+    step: float
+    inside: np.ndarray
+    kappa: np.ndarray
+    inverse: np.ndarray
+    direct: np.ndarray
+    constraint: np.ndarray
+    singular: np.ndarray
+    usable: np.ndarray
+    volume: float
+    volume_error: float
+    bounds: np.ndarray  # [[xmin, ymin, zmin], [xmax, ymax, zmax]]
+    z_axis: np.ndarray  # [zmin, zmax] of W+ on x = y = 0; NaN if W+ misses the axis
+    gci: float
+    condition: np.ndarray  # min, median, max of κ over the grid points of W+
+    cylinder: Cylinder | None  # the usable cylinder; None if there is none
+    boundary: np.ndarray  # (M, 3) points on the boundary of W+ (centres of the finest cut cells)
+
+    def __post_init__(self):
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+
+    @property
+    def singular_counts(self):
+        """{kind: number of singular grid points of W+}."""
+        return {kind: int(self.singular[i].sum()) for i, kind in enumerate(KINDS)}
+
+    def measure(self, kind):
+        return getattr(self, kind)
+
+    def points(self, mask=None):
+        """Base-frame coordinates of the grid points (where `mask`, e.g. self.inside), (M, 3)."""
+        P = _grid_points(self.u, self.v, self.z)
+        return P if mask is None else P[np.asarray(mask).ravel()]
+
+
+def _box(robot, resolution):
+    """Grid axes over a box that contains W+: |y_k| ≤ L3 bounds p1, p2 by the hexagon of
+    circumradius 2 L3/√3, and p3 ≤ L1 + L2 + L3; widened so that no face touches W+."""
+    g = robot.geometry
+    half = 2 * max(g.L3) / math.sqrt(3) * (1 + BOX_MARGIN)
+    top = (g.L1 + g.L2 + max(g.L3)) * (1 + BOX_MARGIN)
+    h = max(2 * half, top) / (resolution - 1)
+    n_half = math.ceil(half / h)
+    uv = (np.arange(2 * n_half + 1) - n_half) * h  # odd count: the axis x = y = 0 is on the grid
+    z = np.arange(math.ceil(top / h) + 1) * h
+    return uv, uv.copy(), z, h
+
+
+#: Relative widening of the box beyond the bounds of W+.
+BOX_MARGIN = 0.01
+#: Boundary points kept for figures (an even subsample of the finest cut cells).
+BOUNDARY_POINTS = 40_000
+
+
+def _check_resolution(robot, resolution):
+    if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < MIN_RESOLUTION:
+        raise InputError(f"resolution must be an integer of at least {MIN_RESOLUTION} grid points along the "
+                         f"longest side of the box, got {resolution!r}")
+    u, v, z, _ = _box(robot, int(resolution))
+    points = len(u) * len(v) * len(z)
+    need = points * BYTES_PER_POINT
+    available = _available_memory()
+    if available is not None and need > available:
+        largest = int(resolution * (available / need) ** (1 / 3))
+        raise InputError(f"resolution {resolution} needs a grid of {len(u)} x {len(v)} x {len(z)} = {points:,} "
+                         f"points, about {need / 1e9:.3g} GB of memory ({BYTES_PER_POINT} bytes per point), "
+                         f"more than the {available / 1e9:.3g} GB available; expected a resolution of at most "
+                         f"about {largest}")
+
+
+def _available_memory():
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):  # not every platform reports it
+        return None
+
+
+def _check_condition(max_condition):
+    if isinstance(max_condition, bool) or not isinstance(max_condition, (int, float, np.floating, np.integer)) \
+            or not math.isfinite(max_condition) or max_condition < 1:
+        raise InputError(f"the condition-number bound K must be a finite number >= 1 (κ = σmax/σmin is never "
+                         f"below 1), got {max_condition!r}")
+    return float(max_condition)
+
+
+#: The grid is turned by this about the base axis (rad): the faces |y_k| = L3 of W+ are planes,
+#: and a plane parallel to the grid planes biases a lattice count to first order in the step.
+GRID_ANGLE = math.radians(10.0)
+
+
+def to_base(Q):
+    """Grid coordinates (u, v, z) of points (M, 3) to the base frame (x, y, z)."""
+    c, s = math.cos(GRID_ANGLE), math.sin(GRID_ANGLE)
+    return np.column_stack([c * Q[:, 0] - s * Q[:, 1], s * Q[:, 0] + c * Q[:, 1], Q[:, 2]])
+
+
+def _grid_points(u, v, z):
+    """The grid points in the base frame, (u, v, z) order flattened, (M, 3)."""
+    U, V, Z = np.meshgrid(u, v, z, indexing="ij")
+    return to_base(np.column_stack([U.ravel(), V.ravel(), Z.ravel()]))
+
+
+def _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report):
+    """point_function on every grid point, a few z layers at a time; {field: (nu, nv, nz)}."""
+    shape = (len(u), len(v), len(z))
+    fields = {name: np.empty(shape) for name in ("kappa", *KINDS)}
+    inside = np.empty(shape, dtype=bool)
+    layers = max(1, CHUNK // (shape[0] * shape[1]))
+    for k0 in range(0, shape[2], layers):
+        k1 = min(k0 + layers, shape[2])
+        m = measures(robot, _grid_points(u, v, z[k0:k1]), wrist, elbow, threads)
+        inside[:, :, k0:k1] = m.reachable.reshape(shape[0], shape[1], -1)
+        for name, value in fields.items():
+            value[:, :, k0:k1] = m.measure(name).reshape(shape[0], shape[1], -1)
+        report(f"grid: z layers {k1}/{shape[2]}")
+    return inside, fields
+
+
+def _corners(a):
+    """The 8 corner views of the cells of an n-d grid field, keyed by (dx, dy, dz)."""
+    n = a.shape
+    return {(i, j, k): a[i:n[0] - 1 + i, j:n[1] - 1 + j, k:n[2] - 1 + k]
+            for i in (0, 1) for j in (0, 1) for k in (0, 1)}
+
+
+#: Sub-grid offsets of a split cell that are not corners of the parent (19 of 27).
+_NEW = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)
+                 if a % 2 or b % 2 or c % 2])
+
+
+def _refine(robot, wrist, origin, h, inside, levels, threads, report):
+    """Split the cells cut by the boundary of W+ in eight, `levels` times.
+
+    Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), the
+    extremes of the inside points seen, centres of the finest cut cells). A cell's volume estimate
+    is its share of inside corners, so each level's total is a lattice count of W+ that is exact
+    away from the boundary.
+    """
+    counts = sum(c.astype(np.uint8) for c in _corners(inside).values())
+    cell_shape = counts.shape
+    cut = (counts > 0) & (counts < 8)
+    per_cell = np.where(counts == 8, h ** 3, 0.0).ravel()
+    full = float(per_cell.sum())
+    volumes = [float(counts.sum()) / 8 * h ** 3]
+    idx = np.argwhere(cut)
+    roots = np.ravel_multi_index(idx.T, cell_shape)
+    corners = np.stack([inside[idx[:, 0] + i, idx[:, 1] + j, idx[:, 2] + k]
+                        for i in (0, 1) for j in (0, 1) for k in (0, 1)], axis=1).reshape(-1, 2, 2, 2)
+    lo = np.full(3, np.inf)
+    hi = -lo
+    step = h
+    for level in range(1, levels + 1):
+        step /= 2
+        if not len(idx):  # no cell is cut: the count is already exact
+            volumes.append(volumes[-1])
+            continue
+        next_idx, next_roots, next_corners = [], [], []
+        level_full = np.zeros_like(per_cell)
+        for start in range(0, len(idx), REFINE_CHUNK):
+            c_idx, c_roots = idx[start:start + REFINE_CHUNK], roots[start:start + REFINE_CHUNK]
+            G = np.empty((len(c_idx), 3, 3, 3), dtype=bool)
+            G[:, ::2, ::2, ::2] = corners[start:start + REFINE_CHUNK]
+            sub = 2 * c_idx[:, None, :] + _NEW[None]  # (M, 19, 3) in units of the new step
+            P = to_base(origin + sub.reshape(-1, 3) * step)
+            status = _reachable(robot, P, wrist, threads)
+            if status.any():
+                lo, hi = np.minimum(lo, P[status].min(axis=0)), np.maximum(hi, P[status].max(axis=0))
+            G[:, _NEW[:, 0], _NEW[:, 1], _NEW[:, 2]] = status.reshape(len(c_idx), -1)
+            windows = np.lib.stride_tricks.sliding_window_view(G, (2, 2, 2), axis=(1, 2, 3))  # (M,2,2,2,2,2,2)
+            child_counts = windows.sum(axis=(4, 5, 6))
+            level_full += np.bincount(c_roots, (child_counts == 8).sum(axis=(1, 2, 3)) * step ** 3, len(per_cell))
+            m, a, b, c = np.nonzero((child_counts > 0) & (child_counts < 8))
+            next_idx.append(2 * c_idx[m] + np.column_stack([a, b, c]))
+            next_roots.append(c_roots[m])
+            next_corners.append(windows[m, a, b, c])
+        per_cell += level_full
+        full += float(level_full.sum())
+        idx, roots = np.concatenate(next_idx), np.concatenate(next_roots)
+        corners = np.concatenate(next_corners)
+        volumes.append(full + float(corners.sum()) / 8 * step ** 3)
+        report(f"boundary refinement: level {level}/{levels}, {len(idx):,} cut cells")
+    per_cell += np.bincount(roots, corners.sum(axis=(1, 2, 3)) / 8 * step ** 3, len(per_cell))
+    keep = idx[:: max(1, len(idx) // BOUNDARY_POINTS)]
+    return volumes, per_cell, (lo, hi), to_base(origin + (keep + 0.5) * step)
+
+
+#: Cut cells split per batch call in the refinement (19 new points each).
+REFINE_CHUNK = 50_000
+
+
+def singular_mask(inside, measure):
+    """Grid points of W+ where `measure` is below NEAR_SINGULAR or has the opposite sign at a
+    neighbour along some axis (the zero lies between them); any number of dimensions."""
+    mask = inside & (np.abs(measure) < NEAR_SINGULAR)
+    for axis in range(measure.ndim):
+        a = [slice(None)] * measure.ndim
+        b = list(a)
+        a[axis], b[axis] = slice(None, -1), slice(1, None)
+        flip = measure[tuple(a)] * measure[tuple(b)] < 0  # False where either is NaN
+        mask[tuple(a)] |= flip
+        mask[tuple(b)] |= flip
+    return mask & inside
+
+
+def _axis_range(robot, wrist, top):
+    """[zmin, zmax] of W+ on the base axis: a fine scan, then bisection of each transition."""
+    z = np.linspace(0.0, top, AXIS_SAMPLES)
+    line = lambda zs: _reachable(robot, np.column_stack([np.zeros_like(zs), np.zeros_like(zs), zs]), wrist)  # noqa: E731
+    ok = line(z)
+    if not ok.any():
+        return np.full(2, np.nan)
+    first, last = np.argmax(ok), len(ok) - 1 - np.argmax(ok[::-1])
+    # Each end lies between an outside sample (or the base plane) and an inside one.
+    ends = []
+    for inner, outer in ((first, first - 1), (last, last + 1)):
+        if outer < 0 or outer >= len(z):
+            ends.append(z[inner])
+            continue
+        a, b = z[inner], z[outer]
+        for _ in range(AXIS_BISECTIONS):
+            mid = 0.5 * (a + b)
+            a, b = (mid, b) if line(np.array([mid]))[0] else (a, mid)
+        ends.append(a)
+    return np.array(ends)
+
+
+#: Samples of the base axis before bisection, and bisection steps (2^-50 of a sample spacing).
+AXIS_SAMPLES = 4097
+AXIS_BISECTIONS = 50
+
+
+def _layer_radii(good, rho, h):
+    """Per z layer, the largest disc radius about the axis whose grid cells have only good corners:
+    the nearest bad point's radius less one cell diagonal."""
+    nearest_bad = np.where(good, np.inf, rho[:, :, None]).min(axis=(0, 1))
+    return nearest_bad - h * math.sqrt(2)
+
+
+def _best_cylinder(radii, z):
+    """The largest-volume cylinder over consecutive layers, each no wider than its layer allows."""
+    best = None
+    for k0 in range(len(z) - 1):
+        r = np.minimum.accumulate(radii[k0:])
+        volume = np.where(r > 0, np.pi * np.maximum(r, 0) ** 2 * (z[k0:] - z[k0]), 0.0)
+        k = int(np.argmax(volume))
+        if volume[k] > 0 and (best is None or volume[k] > best[0]):
+            best = (volume[k], Cylinder(float(r[k]), float(z[k0]), float(z[k0 + k])))
+    return None if best is None else best[1]
+
+
+def cylinder_samples(cylinder, n_radial=6, n_angle=36, n_z=41):
+    """Points filling a cylinder and covering its surface, for checking it: (M, 3)."""
+    radii = cylinder.radius * np.linspace(0.0, 1.0, n_radial)
+    angles = np.linspace(0.0, 2 * np.pi, n_angle, endpoint=False)
+    zs = np.linspace(cylinder.z_min, cylinder.z_max, n_z)
+    R, A, Z = np.meshgrid(radii, angles, zs, indexing="ij")
+    return np.column_stack([(R * np.cos(A)).ravel(), (R * np.sin(A)).ravel(), Z.ravel()])
+
+
+def _failures(robot, P, wrist, elbow, max_condition):
+    """Which sample points of a candidate cylinder are not usable: unreachable, κ > K, near a
+    singularity, or on the other side of a singular surface than the first point."""
+    m = measures(robot, P, wrist, elbow)
+    bad = ~m.reachable | ~(m.kappa <= max_condition)
+    for kind in KINDS:
+        value = m.measure(kind)
+        bad |= ~(np.abs(value) >= NEAR_SINGULAR) | (np.sign(value) != np.sign(value[0]))
+    return bad
+
+
+def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
+    """The largest-volume cylinder on the grid, then checked on samples between the grid points;
+    a failing sample narrows its layers as a bad grid point would, until every sample passes."""
+    U, V = np.meshgrid(u, v, indexing="ij")
+    rho = np.hypot(U, V)
+    radii = _layer_radii(good, rho, h)
+    for _ in range(CYLINDER_CHECKS):
+        cylinder = _best_cylinder(radii, z)
+        if cylinder is None:
+            return None
+        P = cylinder_samples(cylinder, n_z=2 * int(round((cylinder.z_max - cylinder.z_min) / h)) + 1)
+        bad = _failures(robot, P, wrist, elbow, max_condition)
+        if not bad.any():
+            return cylinder
+        for p in P[bad]:
+            layer = int(np.floor(p[2] / h))
+            r = math.hypot(p[0], p[1]) - h * math.sqrt(2)
+            radii[layer:layer + 2] = np.minimum(radii[layer:layer + 2], r)
+    return None
+
+
+#: Rounds of checking and narrowing the usable cylinder before giving up on it.
+CYLINDER_CHECKS = 20
+
+
+def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RESOLUTION,
+              max_condition=defaults.MAX_CONDITION, levels=defaults.WORKSPACE_LEVELS, progress=None,
+              threads=None):
+    """The reachable workspace W+ of the platform centre and its singularities and dexterity.
+
+    Parameters: robot; wrist: +1 (cos θ3 ≥ 0, the thesis's) or -1, decides reachability; elbow:
+    the sign of each leg's elbow for the Jacobian; resolution: grid points along the longest
+    side of the box that contains W+ (cubic cells); max_condition K ≥ 1 for the usable
+    cylinder; levels: boundary refinements (cut cells split in eight each time);
+    progress(done, total, message), optional.
+
+    Returns a WorkspaceResult:
+    - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
+      change in the last level, |V_L − V_{L−1}|, and its change from the same count on a grid of
+      half the resolution; each bounds the error its refinement leaves when it at least halves it;
+    - bounds, z_axis (by bisection along the axis); the grid points of W+ with κ, the measures
+      and the singular points of each kind (KINDS; `singular_mask`);
+    - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
+      refined inside volume; condition: min, median, max of κ over the grid points of W+;
+    - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
+      on which every point is in W+, κ ≤ K and no measure is below NEAR_SINGULAR or changes
+      sign; None if there is none.
+    Raises UnreachableError if no grid point is in W+.
+    """
+    branch = _branch(wrist, elbow)
+    elbow = tuple(int(e) for e in branch[0])
+    _check_resolution(robot, resolution)
+    max_condition = _check_condition(max_condition)
+    if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
+        raise InputError(f"refinement levels must be an integer >= 1, got {levels!r}")
+    u, v, z, h = _box(robot, int(resolution))
+    layers = max(1, CHUNK // (len(u) * len(v)))
+    total, done = -(-len(z) // layers) + levels + 3, [0]
+
+    def report(message):
+        done[0] += 1
+        if progress is not None:
+            progress(done[0], total, message)
+
+    inside, fields = _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report)
+    if not inside.any():
+        raise UnreachableError(
+            f"the workspace W+ is empty: no point of the {len(u)} x {len(v)} x {len(z)} grid (step {h:.6g}) "
+            f"above the base is reached by every leg with wrist {'+' if wrist > 0 else '-'}; expected "
+            "link lengths that let the three legs meet", topic="empty-workspace")
+    origin = np.array([u[0], v[0], z[0]])
+    volumes, per_cell, (lo, hi), boundary = _refine(robot, wrist, origin, h, inside, levels, threads, report)
+    # The same count on a grid of half the resolution: W+ has slivers thinner than a cell (near
+    # |y_k| = L3 the folded-leg hole shrinks to nothing) that a grid misses, by O(step²).
+    cu, cv, cz, ch = _box(robot, -(-int(resolution) // 2))
+    coarse_inside = _reachable(robot, _grid_points(cu, cv, cz), wrist, threads).reshape(len(cu), len(cv), len(cz))
+    coarse = _refine(robot, wrist, np.array([cu[0], cv[0], cz[0]]), ch, coarse_inside, levels, threads,
+                     lambda message: None)[0][-1]
+    report("volume on the half-resolution grid")
+    grid_points = _grid_points(u, v, z)[inside.ravel()]
+    bounds = np.array([np.minimum(lo, grid_points.min(axis=0)), np.maximum(hi, grid_points.max(axis=0))])
+    del grid_points
+    z_axis = _axis_range(robot, wrist, z[-1])
+    report("base axis")
+
+    kappa = fields["kappa"]
+    singular = np.stack([singular_mask(inside, fields[kind]) for kind in KINDS])
+    dexterity = np.where(inside, 1 / kappa, 0.0)  # 1/inf = 0 at inverse singularities
+    inside_corners = sum(c.astype(np.uint8) for c in _corners(inside).values())
+    corner_sum = sum(_corners(dexterity).values())
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cell_dexterity = np.where(inside_corners > 0, corner_sum / inside_corners, 0.0).ravel()
+    volume = volumes[-1]
+    gci = float(per_cell @ cell_dexterity / volume)
+    values = kappa[inside]
+    condition = np.array([values.min(), np.median(values), values.max()])
+    usable = inside & (kappa <= max_condition) & ~singular.any(axis=0)
+    cylinder = _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, usable)
+    report("usable cylinder")
+    return WorkspaceResult(
+        robot=robot, wrist=int(wrist), elbow=elbow, resolution=int(resolution), max_condition=max_condition,
+        levels=int(levels), u=u, v=v, z=z, step=h, inside=inside, kappa=kappa, inverse=fields["inverse"],
+        direct=fields["direct"], constraint=fields["constraint"], singular=singular, usable=usable,
+        volume=volume, volume_error=max(abs(volume - volumes[-2]), abs(volume - coarse)), bounds=bounds, z_axis=z_axis, gci=gci,
+        condition=condition, cylinder=cylinder, boundary=boundary)
