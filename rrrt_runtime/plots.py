@@ -98,3 +98,155 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+#: Figures of `rrrt workspace --plot`.
+WORKSPACE_FIGURES = ("workspace_slices_z.png", "workspace_slice_xz.png", "workspace_3d.png",
+                     "workspace_dexterity.png")
+#: Grid points per side of a workspace slice.
+SLICE_POINTS = 241
+#: Marker colour and label of each singularity kind on the slices.
+SINGULAR_STYLE = {"inverse": ("k", "inverse (leg stretched/folded, |y_k| = L3)"),
+                  "direct": ("C3", "direct (det dF/dp = 0)"),
+                  "constraint": ("C0", "constraint (Hooke axes coplanar)")}
+
+
+def workspace_figure_names():
+    return list(WORKSPACE_FIGURES)
+
+
+def _slice(result, U, V, plane):
+    """Measures on a plane grid (U, V in the plane's coordinates): (inside, kappa, singular masks)."""
+    import numpy as np
+
+    from .workspace import KINDS, measures, singular_mask
+
+    zeros = np.zeros_like(U)
+    P = np.stack([U, zeros, V] if plane == "xz" else [U, V, zeros + plane], axis=-1).reshape(-1, 3)
+    m = measures(result.robot, P, result.wrist, result.elbow)
+    inside = (m.reachable & (P[:, 2] >= 0)).reshape(U.shape)
+    kappa = np.where(inside, m.kappa.reshape(U.shape), np.nan)
+    singular = {kind: singular_mask(inside, m.measure(kind).reshape(U.shape)) for kind in KINDS}
+    return inside, kappa, singular
+
+
+def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title):
+    import numpy as np
+
+    mesh = ax.pcolormesh(U, V, np.ma.masked_invalid(kappa), norm=norm, cmap="viridis", shading="auto")
+    for kind, mask in singular.items():
+        colour, label = SINGULAR_STYLE[kind]
+        ax.scatter(U[mask], V[mask], s=1.5, color=colour, lw=0, label=label)
+    ax.set_xlabel(label_u)
+    ax.set_ylabel(label_v)
+    ax.set_title(title, fontsize=9)
+    ax.set_aspect("equal")
+    return mesh
+
+
+def workspace_figures(result, directory, unit):
+    """Slices coloured by κ with the singular points and the usable cylinder, a 3-D view of the
+    boundary of W+, and a histogram of 1/κ (names: workspace_figure_names); returns the paths.
+
+    `directory` is a callable name -> Path (so the caller decides about overwriting).
+    """
+    import numpy as np
+    from matplotlib.colors import LogNorm
+    from matplotlib.lines import Line2D
+
+    plt = _pyplot()
+    lo, hi = result.bounds
+    half = max(np.abs(lo[:2]).max(), np.abs(hi[:2]).max()) * 1.05
+    u = np.linspace(-half, half, SLICE_POINTS)
+    kappa_all = result.kappa[result.inside]
+    finite = kappa_all[np.isfinite(kappa_all)]
+    norm = LogNorm(vmin=max(1.0, finite.min()), vmax=max(finite.max(), 10 * result.max_condition, 2.0))
+    cyl = result.cylinder
+    cyl_label = (f"usable cylinder (κ ≤ {result.max_condition:g})" if cyl else None)
+    paths = []
+
+    # horizontal slices
+    zs = lo[2] + (hi[2] - lo[2]) * np.array([0.2, 0.4, 0.6, 0.8])
+    fig, axes = plt.subplots(2, 2, figsize=(9.5, 9), dpi=120)
+    U, V = np.meshgrid(u, u, indexing="ij")
+    for ax, z in zip(axes.ravel(), zs):
+        inside, kappa, singular = _slice(result, U, V, float(z))
+        mesh = _kappa_panel(ax, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"z = {z:.4g} {unit}")
+        if cyl and cyl.z_min <= z <= cyl.z_max:
+            t = np.linspace(0, 2 * np.pi, 200)
+            ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), "--", color="C1", lw=1.5)
+        ax.set_xlim(-half, half)
+        ax.set_ylim(-half, half)
+    handles = [Line2D([], [], marker="o", ls="", color=SINGULAR_STYLE[k][0], label=SINGULAR_STYLE[k][1])
+               for k in SINGULAR_STYLE]
+    if cyl:
+        handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.colorbar(mesh, ax=axes, label="condition number κ of J (log scale)", shrink=0.8)
+    fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
+    fig.subplots_adjust(bottom=0.12, right=0.78, top=0.93, hspace=0.25, wspace=0.3)
+    path = Path(directory(WORKSPACE_FIGURES[0]))
+    fig.savefig(path)
+    plt.close(fig)
+    paths.append(path)
+
+    # vertical slice through the axis, plane y = 0
+    w = np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS)
+    U, W = np.meshgrid(u, w, indexing="ij")
+    inside, kappa, singular = _slice(result, U, W, "xz")
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=120)
+    mesh = _kappa_panel(ax, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
+                        f"W+ of {result.robot.name}: vertical slice y = 0 through the base axis, coloured by κ")
+    if cyl:
+        ax.add_patch(plt.Rectangle((-cyl.radius, cyl.z_min), 2 * cyl.radius, cyl.z_max - cyl.z_min, fill=False,
+                                   ls="--", ec="C1", lw=1.5, label=cyl_label))
+    fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)")
+    ax.legend(fontsize=7, loc="upper right", markerscale=5)
+    fig.tight_layout()
+    path = Path(directory(WORKSPACE_FIGURES[1]))
+    fig.savefig(path)
+    plt.close(fig)
+    paths.append(path)
+
+    # 3-D view of the boundary
+    B = result.boundary
+    fig = plt.figure(figsize=(7.5, 6.5), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    sc = ax.scatter(B[:, 0], B[:, 1], B[:, 2], c=B[:, 2], s=0.5, cmap="plasma", alpha=0.5)
+    if cyl:
+        t = np.linspace(0, 2 * np.pi, 60)
+        for z in (cyl.z_min, cyl.z_max):
+            ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), z, color="C2", lw=1.5)
+        for a in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+            ax.plot([cyl.radius * np.cos(a)] * 2, [cyl.radius * np.sin(a)] * 2, [cyl.z_min, cyl.z_max],
+                    color="C2", lw=1)
+        ax.plot([], [], color="C2", label=cyl_label)
+        ax.legend(fontsize=8, loc="upper left")
+    ax.set_xlabel(f"x ({unit})")
+    ax.set_ylabel(f"y ({unit})")
+    ax.set_zlabel(f"z ({unit})")
+    ax.set_title(f"Boundary of W+ of {result.robot.name} ({len(B):,} points)", fontsize=10)
+    fig.colorbar(sc, ax=ax, label=f"z ({unit})", shrink=0.6, pad=0.1)
+    fig.tight_layout()
+    path = Path(directory(WORKSPACE_FIGURES[2]))
+    fig.savefig(path)
+    plt.close(fig)
+    paths.append(path)
+
+    # histogram of the local dexterity
+    dexterity = np.where(np.isfinite(kappa_all), 1 / kappa_all, 0.0)
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
+    ax.hist(dexterity, bins=60, range=(0, 1), color="C0", label="grid points of W+")
+    ax.axvline(result.gci, color="C3", lw=1.5, label=f"GCI = {result.gci:.4f}")
+    ax.axvline(1 / result.max_condition, color="C1", ls="--", lw=1.5, label=f"1/K = {1 / result.max_condition:.3g}")
+    ax.set_xlabel("local dexterity 1/κ (unit-free)")
+    ax.set_ylabel("grid points")
+    ax.set_title(f"Dexterity over W+ of {result.robot.name}")
+    ax.legend(fontsize=8)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    path = Path(directory(WORKSPACE_FIGURES[3]))
+    fig.savefig(path)
+    plt.close(fig)
+    paths.append(path)
+    return paths

@@ -529,7 +529,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
         raise UnreachableError(
             f"the workspace W+ is empty: no point of the {len(u)} x {len(v)} x {len(z)} grid (step {h:.6g}) "
             f"above the base is reached by every leg with wrist {'+' if wrist > 0 else '-'}; expected "
-            "link lengths that let the three legs meet", topic="empty-workspace")
+            "link lengths that let the three legs meet")
     origin = np.array([u[0], v[0], z[0]])
     volumes, per_cell, (lo, hi), boundary = _refine(robot, wrist, origin, h, inside, levels, threads, report)
     # The same count on a grid of half the resolution: W+ has slivers thinner than a cell (near

@@ -1,0 +1,112 @@
+"""`rrrt workspace`: the reachable workspace W+, its singularities and dexterity (spec §8)."""
+import argparse
+from pathlib import Path
+
+from .. import defaults
+from ..text import fmt_g
+from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
+
+SIGNS = {"+": 1, "-": -1}
+#: Length units of the presets (a robot file's unit is the one its lengths are written in).
+PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m"}
+
+
+def sign(text):
+    """argparse type: '+' or '-'."""
+    if text not in SIGNS:
+        raise argparse.ArgumentTypeError(f"expected + or -, got {text!r}")
+    return SIGNS[text]
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "workspace", help="reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)",
+        description="The reachable workspace W+ of the platform centre (p3 > 0, every leg reaches with the "
+                    "chosen wrist) on a grid refined at its boundary: volume with an error estimate, bounding "
+                    "box, z range on the base axis; inverse, direct and constraint singular points; the "
+                    "condition number kappa of the Jacobian, the global conditioning index GCI, and the usable "
+                    "workspace: the upright cylinder about the base axis of largest volume inside W+ with "
+                    "kappa <= K and no singularity. Lengths in the robot's unit.")
+    add_common_options(p, default_preset="thesis-kinematics")
+    p.add_argument("--wrist", type=sign, default=1, metavar="{+,-}",
+                   help="wrist branch of every leg: + (cos theta3 >= 0, the thesis's; default) or -")
+    p.add_argument("--elbow", type=sign, nargs=3, default=[1, 1, 1], metavar="S",
+                   help="elbow branch of legs 1 2 3 for the Jacobian, each + (theta2 >= 0) or - (default + + +); "
+                        "reachability does not depend on it")
+    p.add_argument("--resolution", type=int, default=defaults.WORKSPACE_RESOLUTION, metavar="N",
+                   help=f"grid points along the longest side of the box around W+ (default "
+                        f"{defaults.WORKSPACE_RESOLUTION}; at most N^3 points, 10^6 take about a second)")
+    p.add_argument("--max-condition", type=finite_float, default=defaults.MAX_CONDITION, metavar="K",
+                   help=f"largest kappa in the usable cylinder, >= 1 (default {defaults.MAX_CONDITION:g})")
+    p.add_argument("--plot", metavar="DIR", type=Path,
+                   help="write slices coloured by kappa, a 3-D view of W+ and a histogram of 1/kappa (PNG)")
+    p.add_argument("--force", action="store_true", help="overwrite existing figures")
+    p.set_defaults(handler=run)
+
+
+def unit_of(args, robot):
+    if getattr(args, "robot", None) is not None:
+        return "m" if robot.inertial is not None else "length unit of " + str(args.robot)
+    return PRESET_UNITS.get(robot.name, "robot length unit")
+
+
+def run(args):
+    from ..plots import figure_paths, workspace_figure_names, workspace_figures
+    from ..workspace import KINDS, workspace
+
+    robot = robot_from_args(args)
+    figures = None if args.plot is None else figure_paths(args.plot, workspace_figure_names(), args.force)
+    result = workspace(robot, wrist=args.wrist, elbow=tuple(args.elbow), resolution=args.resolution,
+                       max_condition=args.max_condition,
+                       progress=lambda done, total, message: progress(f"workspace: [{done}/{total}] {message}"))
+    written = []
+    unit = unit_of(args, robot)
+    if figures is not None:
+        progress(f"workspace: writing figures into {args.plot}")
+        written = workspace_figures(result, figures.__getitem__, unit)
+    cyl = result.cylinder
+    kmin, kmed, kmax = (float(v) for v in result.condition)
+    signs = {1: "+", -1: "-"}
+    data = {
+        "robot": robot_json(args, robot),
+        "wrist": signs[result.wrist],
+        "elbow": [signs[e] for e in result.elbow],
+        "volume": result.volume,
+        "volume_error": result.volume_error,
+        "bounds": result.bounds,
+        "z_axis": result.z_axis,
+        "gci": result.gci,
+        "condition": {"min": kmin, "median": kmed, "max": kmax},
+        "condition_max_infinite": kmax == float("inf"),
+        "max_condition": result.max_condition,
+        "usable_cylinder": None if cyl is None else {"radius": cyl.radius, "z_min": cyl.z_min,
+                                                     "z_max": cyl.z_max, "volume": cyl.volume},
+        "singular_points": result.singular_counts,
+        "resolution": result.resolution,
+        "grid_step": result.step,
+        "unit": unit,
+        "files": [str(p) for p in written],
+    }
+    lo, hi = result.bounds
+    lines = [f"Workspace W+ of robot {robot.name} (wrist {signs[result.wrist]}, elbow "
+             f"{' '.join(signs[e] for e in result.elbow)}; lengths in {unit})", "",
+             f"  volume        {fmt_g(result.volume, 6)} ± {fmt_g(result.volume_error, 2)} {unit}^3 "
+             f"(grid of {result.inside.size:,} points, step {fmt_g(result.step)}, {result.levels} boundary "
+             "refinements)",
+             f"  bounds        x [{fmt_g(lo[0])}, {fmt_g(hi[0])}], y [{fmt_g(lo[1])}, {fmt_g(hi[1])}], "
+             f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}]",
+             "  on the axis   " + ("W+ misses the base axis" if not result.z_axis[0] == result.z_axis[0] else
+                                  f"z [{fmt_g(result.z_axis[0], 8)}, {fmt_g(result.z_axis[1], 8)}]"),
+             f"  kappa         min {fmt_g(kmin)}, median {fmt_g(kmed)}, max {fmt_g(kmax)} (grid points of W+)",
+             f"  GCI           {result.gci:.4f}",
+             "  singular grid points: " + ", ".join(f"{kind} {result.singular_counts[kind]}" for kind in KINDS)]
+    if cyl is None:
+        lines.append(f"  usable cylinder: none (no disc about the axis with kappa <= {result.max_condition:g} "
+                     "and no singularity)")
+    else:
+        lines.append(f"  usable cylinder (largest volume, kappa <= {result.max_condition:g}, no singularity): "
+                     f"radius {fmt_g(cyl.radius)}, z [{fmt_g(cyl.z_min)}, {fmt_g(cyl.z_max)}], volume "
+                     f"{fmt_g(cyl.volume)} {unit}^3")
+    if written:
+        lines += ["", "Files written:"] + [f"  {p}" for p in written]
+    return Result(data, "\n".join(lines))
