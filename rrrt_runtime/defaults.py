@@ -40,8 +40,9 @@ FK_MAX_ITER = 100
 
 #: Workspace grid: points along the longest side of the box around W+ (about 10^6 points).
 WORKSPACE_RESOLUTION = 100
-#: Boundary refinements of the workspace grid (each halves the cut cells' size).
-WORKSPACE_LEVELS = 3
+#: Boundary refinements of the workspace grid (each halves the cut cells' size; a third costs
+#: four times the first two for a volume about twice as accurate).
+WORKSPACE_LEVELS = 2
 #: Largest condition number κ(J) of the usable workspace: velocities amplified at most tenfold
 #: more in one direction than in another.
 MAX_CONDITION = 10.0

@@ -201,7 +201,7 @@ def workspace_figures(result, directory, unit):
         ax.add_patch(plt.Rectangle((-cyl.radius, cyl.z_min), 2 * cyl.radius, cyl.z_max - cyl.z_min, fill=False,
                                    ls="--", ec="C1", lw=1.5, label=cyl_label))
     fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)")
-    ax.legend(fontsize=7, loc="upper right", markerscale=5)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, markerscale=5)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[1]))
     fig.savefig(path)

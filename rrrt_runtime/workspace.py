@@ -283,7 +283,11 @@ GRID_ANGLE = math.radians(10.0)
 def to_base(Q):
     """Grid coordinates (u, v, z) of points (M, 3) to the base frame (x, y, z)."""
     c, s = math.cos(GRID_ANGLE), math.sin(GRID_ANGLE)
-    return np.column_stack([c * Q[:, 0] - s * Q[:, 1], s * Q[:, 0] + c * Q[:, 1], Q[:, 2]])
+    P = np.empty(Q.shape)  # elementwise: a (M, 3) x (3, 3) BLAS product is slower here
+    P[:, 0] = c * Q[:, 0] - s * Q[:, 1]
+    P[:, 1] = s * Q[:, 0] + c * Q[:, 1]
+    P[:, 2] = Q[:, 2]
+    return P
 
 
 def _grid_points(u, v, z):
@@ -323,23 +327,20 @@ _NEW = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)
 def _refine(robot, wrist, origin, h, inside, levels, threads, report):
     """Split the cells cut by the boundary of W+ in eight, `levels` times.
 
-    Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), the
-    extremes of the inside points seen, centres of the finest cut cells). A cell's volume estimate
-    is its share of inside corners, so each level's total is a lattice count of W+ that is exact
-    away from the boundary.
+    Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), the inside
+    corners of the finest cut cells (base frame), centres of the finest cut cells). A cell's volume
+    estimate is its share of inside corners, so each level's total is a lattice count of W+ that is
+    exact away from the boundary.
     """
     counts = sum(c.astype(np.uint8) for c in _corners(inside).values())
     cell_shape = counts.shape
-    cut = (counts > 0) & (counts < 8)
     per_cell = np.where(counts == 8, h ** 3, 0.0).ravel()
     full = float(per_cell.sum())
     volumes = [float(counts.sum()) / 8 * h ** 3]
-    idx = np.argwhere(cut)
+    idx = np.argwhere((counts > 0) & (counts < 8))
     roots = np.ravel_multi_index(idx.T, cell_shape)
-    corners = np.stack([inside[idx[:, 0] + i, idx[:, 1] + j, idx[:, 2] + k]
-                        for i in (0, 1) for j in (0, 1) for k in (0, 1)], axis=1).reshape(-1, 2, 2, 2)
-    lo = np.full(3, np.inf)
-    hi = -lo
+    corners = np.stack([inside[idx[:, 0] + i, idx[:, 1] + j, idx[:, 2] + k] for i, j, k in _OFFSETS],
+                       axis=1).reshape(-1, 2, 2, 2).astype(np.uint8)
     step = h
     for level in range(1, levels + 1):
         step /= 2
@@ -347,35 +348,34 @@ def _refine(robot, wrist, origin, h, inside, levels, threads, report):
             volumes.append(volumes[-1])
             continue
         next_idx, next_roots, next_corners = [], [], []
-        level_full = np.zeros_like(per_cell)
         for start in range(0, len(idx), REFINE_CHUNK):
             c_idx, c_roots = idx[start:start + REFINE_CHUNK], roots[start:start + REFINE_CHUNK]
-            G = np.empty((len(c_idx), 3, 3, 3), dtype=bool)
+            G = np.empty((len(c_idx), 3, 3, 3), dtype=np.uint8)  # the parent's 3x3x3 sub-grid
             G[:, ::2, ::2, ::2] = corners[start:start + REFINE_CHUNK]
             sub = 2 * c_idx[:, None, :] + _NEW[None]  # (M, 19, 3) in units of the new step
-            P = to_base(origin + sub.reshape(-1, 3) * step)
-            status = _reachable(robot, P, wrist, threads)
-            if status.any():
-                lo, hi = np.minimum(lo, P[status].min(axis=0)), np.maximum(hi, P[status].max(axis=0))
+            status = _reachable(robot, to_base(origin + sub.reshape(-1, 3) * step), wrist, threads)
             G[:, _NEW[:, 0], _NEW[:, 1], _NEW[:, 2]] = status.reshape(len(c_idx), -1)
-            windows = np.lib.stride_tricks.sliding_window_view(G, (2, 2, 2), axis=(1, 2, 3))  # (M,2,2,2,2,2,2)
-            child_counts = windows.sum(axis=(4, 5, 6))
-            level_full += np.bincount(c_roots, (child_counts == 8).sum(axis=(1, 2, 3)) * step ** 3, len(per_cell))
-            m, a, b, c = np.nonzero((child_counts > 0) & (child_counts < 8))
+            child = sum(G[:, i:i + 2, j:j + 2, k:k + 2] for i, j, k in _OFFSETS)  # (M, 2, 2, 2) counts
+            per_cell += np.bincount(c_roots, (child == 8).sum(axis=(1, 2, 3)) * step ** 3, len(per_cell))
+            m, a, b, c = np.nonzero((child > 0) & (child < 8))
             next_idx.append(2 * c_idx[m] + np.column_stack([a, b, c]))
             next_roots.append(c_roots[m])
-            next_corners.append(windows[m, a, b, c])
-        per_cell += level_full
-        full += float(level_full.sum())
+            next_corners.append(np.stack([G[m, a + i, b + j, c + k] for i, j, k in _OFFSETS],
+                                         axis=1).reshape(-1, 2, 2, 2))
+        full = float(per_cell.sum())
         idx, roots = np.concatenate(next_idx), np.concatenate(next_roots)
         corners = np.concatenate(next_corners)
         volumes.append(full + float(corners.sum()) / 8 * step ** 3)
         report(f"boundary refinement: level {level}/{levels}, {len(idx):,} cut cells")
     per_cell += np.bincount(roots, corners.sum(axis=(1, 2, 3)) / 8 * step ** 3, len(per_cell))
+    flat = corners.reshape(len(idx), 8).astype(bool)
+    inner = np.concatenate([idx[flat[:, n]] + offset for n, offset in enumerate(_OFFSETS)])
     keep = idx[:: max(1, len(idx) // BOUNDARY_POINTS)]
-    return volumes, per_cell, (lo, hi), to_base(origin + (keep + 0.5) * step)
+    return volumes, per_cell, to_base(origin + inner * step), to_base(origin + (keep + 0.5) * step)
 
 
+#: Corner offsets of a cell, in the order of the flattened (2, 2, 2) corner arrays.
+_OFFSETS = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 #: Cut cells split per batch call in the refinement (19 new points each).
 REFINE_CHUNK = 50_000
 
@@ -531,7 +531,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
             f"above the base is reached by every leg with wrist {'+' if wrist > 0 else '-'}; expected "
             "link lengths that let the three legs meet")
     origin = np.array([u[0], v[0], z[0]])
-    volumes, per_cell, (lo, hi), boundary = _refine(robot, wrist, origin, h, inside, levels, threads, report)
+    volumes, per_cell, inner, boundary = _refine(robot, wrist, origin, h, inside, levels, threads, report)
     # The same count on a grid of half the resolution: W+ has slivers thinner than a cell (near
     # |y_k| = L3 the folded-leg hole shrinks to nothing) that a grid misses, by O(step²).
     cu, cv, cz, ch = _box(robot, -(-int(resolution) // 2))
@@ -539,9 +539,9 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     coarse = _refine(robot, wrist, np.array([cu[0], cv[0], cz[0]]), ch, coarse_inside, levels, threads,
                      lambda message: None)[0][-1]
     report("volume on the half-resolution grid")
-    grid_points = _grid_points(u, v, z)[inside.ravel()]
-    bounds = np.array([np.minimum(lo, grid_points.min(axis=0)), np.maximum(hi, grid_points.max(axis=0))])
-    del grid_points
+    # The extremes of W+ lie in the finest cut cells, or on the box's base plane.
+    extremes = np.concatenate([inner, _grid_points(u, v, z[:1])[inside[:, :, 0].ravel()]])
+    bounds = np.array([extremes.min(axis=0), extremes.max(axis=0)])
     z_axis = _axis_range(robot, wrist, z[-1])
     report("base axis")
 
