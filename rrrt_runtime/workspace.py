@@ -28,7 +28,8 @@ from .tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
 #: Bytes held per grid point: the stored fields (a flag, κ, three measures, the singular and
-#: usable flags) and the evaluation's temporaries, measured at resolution 100.
+#: usable flags) and the temporaries; peak memory grew by 104 bytes per point from resolution
+#: 100 to 200 (the boundary refinement grows more slowly than the grid).
 BYTES_PER_POINT = 120
 #: Points evaluated per batch call, so that temporaries stay bounded whatever the resolution.
 CHUNK = 1 << 20
@@ -327,8 +328,9 @@ _NEW = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)
 def _refine(robot, wrist, origin, h, inside, levels, threads, report):
     """Split the cells cut by the boundary of W+ in eight, `levels` times.
 
-    Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), the inside
-    corners of the finest cut cells (base frame), centres of the finest cut cells). A cell's volume
+    Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), points
+    whose box is that of the inside corners of the finest cut cells (base frame), centres of the
+    finest cut cells). A cell's volume
     estimate is its share of inside corners, so each level's total is a lattice count of W+ that is
     exact away from the boundary.
     """
@@ -346,6 +348,7 @@ def _refine(robot, wrist, origin, h, inside, levels, threads, report):
         step /= 2
         if not len(idx):  # no cell is cut: the count is already exact
             volumes.append(volumes[-1])
+            report(f"boundary refinement: level {level}/{levels}, no cut cells")
             continue
         next_idx, next_roots, next_corners = [], [], []
         for start in range(0, len(idx), REFINE_CHUNK):
@@ -369,9 +372,13 @@ def _refine(robot, wrist, origin, h, inside, levels, threads, report):
         report(f"boundary refinement: level {level}/{levels}, {len(idx):,} cut cells")
     per_cell += np.bincount(roots, corners.sum(axis=(1, 2, 3)) / 8 * step ** 3, len(per_cell))
     flat = corners.reshape(len(idx), 8).astype(bool)
-    inner = np.concatenate([idx[flat[:, n]] + offset for n, offset in enumerate(_OFFSETS)])
+    extremes = []  # per corner offset, the extreme inside corners: no array of all of them
+    for n, offset in enumerate(_OFFSETS):
+        if flat[:, n].any():
+            P = to_base(origin + (idx[flat[:, n]] + offset) * step)
+            extremes += [P.min(axis=0), P.max(axis=0)]
     keep = idx[:: max(1, len(idx) // BOUNDARY_POINTS)]
-    return volumes, per_cell, to_base(origin + inner * step), to_base(origin + (keep + 0.5) * step)
+    return volumes, per_cell, np.array(extremes).reshape(-1, 3), to_base(origin + (keep + 0.5) * step)
 
 
 #: Corner offsets of a cell, in the order of the flattened (2, 2, 2) corner arrays.
@@ -505,8 +512,9 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
       refined inside volume; condition: min, median, max of κ over the grid points of W+;
     - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
-      on which every point is in W+, κ ≤ K and no measure is below NEAR_SINGULAR or changes
-      sign; None if there is none.
+      in W+ with κ ≤ K and no measure below NEAR_SINGULAR or changing sign: every grid cell it
+      touches has only such corners, and samples between the grid points are checked (a failing
+      one narrows it); None if there is none.
     Raises UnreachableError if no grid point is in W+.
     """
     branch = _branch(wrist, elbow)
@@ -539,11 +547,13 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     coarse = _refine(robot, wrist, np.array([cu[0], cv[0], cz[0]]), ch, coarse_inside, levels, threads,
                      lambda message: None)[0][-1]
     report("volume on the half-resolution grid")
-    # The extremes of W+ lie in the finest cut cells, or on the box's base plane.
-    extremes = np.concatenate([inner, _grid_points(u, v, z[:1])[inside[:, :, 0].ravel()]])
-    bounds = np.array([extremes.min(axis=0), extremes.max(axis=0)])
     z_axis = _axis_range(robot, wrist, z[-1])
     report("base axis")
+    # The extremes of W+ lie in the finest cut cells, on the base plane, or at the axis's ends.
+    axis_ends = np.column_stack([np.zeros(2), np.zeros(2), z_axis])
+    extremes = np.concatenate([inner, _grid_points(u, v, z[:1])[inside[:, :, 0].ravel()],
+                               axis_ends[np.isfinite(z_axis)]])
+    bounds = np.array([extremes.min(axis=0), extremes.max(axis=0)])
 
     kappa = fields["kappa"]
     singular = np.stack([singular_mask(inside, fields[kind]) for kind in KINDS])
