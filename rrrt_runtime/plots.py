@@ -160,7 +160,8 @@ def workspace_figures(result, directory, unit):
     u = np.linspace(-half, half, SLICE_POINTS)
     kappa_all = result.kappa[result.inside]
     finite = kappa_all[np.isfinite(kappa_all)]
-    norm = LogNorm(vmin=max(1.0, finite.min()), vmax=max(finite.max(), 10 * result.max_condition, 2.0))
+    # κ beyond 10 K is near a singularity: one colour there keeps the usable range readable.
+    norm = LogNorm(vmin=max(1.0, finite.min()), vmax=10 * result.max_condition)
     cyl = result.cylinder
     cyl_label = (f"usable cylinder (κ ≤ {result.max_condition:g})" if cyl else None)
     paths = []
@@ -182,7 +183,7 @@ def workspace_figures(result, directory, unit):
     if cyl:
         handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.colorbar(mesh, ax=axes, label="condition number κ of J (log scale)", shrink=0.8)
+    fig.colorbar(mesh, ax=axes, label="condition number κ of J (log scale)", shrink=0.8, extend="max")
     fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
     fig.subplots_adjust(bottom=0.12, right=0.78, top=0.93, hspace=0.25, wspace=0.3)
     path = Path(directory(WORKSPACE_FIGURES[0]))
@@ -200,7 +201,7 @@ def workspace_figures(result, directory, unit):
     if cyl:
         ax.add_patch(plt.Rectangle((-cyl.radius, cyl.z_min), 2 * cyl.radius, cyl.z_max - cyl.z_min, fill=False,
                                    ls="--", ec="C1", lw=1.5, label=cyl_label))
-    fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)")
+    fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)", shrink=0.7, extend="max")
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, markerscale=5)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[1]))

@@ -12,7 +12,7 @@ import pytest
 from rrrt_runtime import (Geometry, InputError, Robot, UnreachableError, forward_kinematics, inverse_dynamics_at,
                           inverse_kinematics, jacobian, preset)
 from rrrt_runtime.cli import main
-from rrrt_runtime.workspace import cylinder_samples, measures, workspace
+from rrrt_runtime.workspace import cylinder_samples, measures, singular_mask, workspace
 
 PHI = np.radians([0.0, 120.0, 240.0])
 SEED = 20161208
@@ -190,6 +190,24 @@ def test_singularity_measures_agree_with_the_dynamics_closure():
     closure = np.array([inverse_dynamics_at(robot, p, np.zeros(3), np.zeros(3)).closure for p in P])
     np.testing.assert_allclose(np.abs(m.direct), closure[:, 0], rtol=1e-9)
     np.testing.assert_allclose(np.abs(m.constraint), closure[:, 1], rtol=1e-9)
+
+
+def test_elbow_changes_the_jacobian_but_not_reachability(kin, coarse):
+    P = coarse.points()[::7]
+    plus, mixed = measures(kin, P), measures(kin, P, elbow=(-1, 1, 1))
+    assert np.array_equal(plus.reachable, mixed.reachable)
+    both = plus.reachable & (plus.inverse > 0.05)
+    assert np.abs(mixed.kappa[both] / plus.kappa[both] - 1).max() > 0.1
+    some = np.flatnonzero(both)[::50]
+    np.testing.assert_allclose(mixed.kappa[some], [jacobian(kin, p, elbow=(-1, 1, 1)).cond for p in P[some]],
+                               rtol=1e-6)
+
+
+def test_singular_mask_marks_both_sides_of_a_sign_change_and_small_values():
+    measure = np.array([0.5, 0.2, -0.3, -0.4, -1e-4, -0.6, np.nan, 0.5])
+    inside = np.array([True] * 6 + [False, True])
+    np.testing.assert_array_equal(singular_mask(inside, measure),
+                                  [False, True, True, False, True, False, False, False])
 
 
 def test_result_is_read_only_and_counts_singular_points(coarse):

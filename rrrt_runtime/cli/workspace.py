@@ -3,6 +3,7 @@ import argparse
 from pathlib import Path
 
 from .. import defaults
+from ..errors import InputError
 from ..text import fmt_g
 from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
 
@@ -55,6 +56,9 @@ def run(args):
     from ..workspace import KINDS, workspace
 
     robot = robot_from_args(args)
+    if args.max_condition < 1:
+        raise InputError(f"--max-condition must be >= 1 (kappa = sigma_max/sigma_min is never below 1), "
+                         f"got {args.max_condition:g}")
     figures = None if args.plot is None else figure_paths(args.plot, workspace_figure_names(), args.force)
     result = workspace(robot, wrist=args.wrist, elbow=tuple(args.elbow), resolution=args.resolution,
                        max_condition=args.max_condition,
