@@ -1,5 +1,6 @@
 """`rrrt workspace`: the reachable workspace W+, its singularities and dexterity (spec §8)."""
 import argparse
+import math
 from pathlib import Path
 
 from .. import defaults
@@ -36,7 +37,7 @@ def add_parser(subparsers):
                         "reachability does not depend on it")
     p.add_argument("--resolution", type=int, default=defaults.WORKSPACE_RESOLUTION, metavar="N",
                    help=f"grid points along the longest side of the box around W+ (default "
-                        f"{defaults.WORKSPACE_RESOLUTION}; at most N^3 points, 10^6 take about a second)")
+                        f"{defaults.WORKSPACE_RESOLUTION}; the grid has at most N^3 points)")
     p.add_argument("--max-condition", type=finite_float, default=defaults.MAX_CONDITION, metavar="K",
                    help=f"largest kappa in the usable cylinder, >= 1 (default {defaults.MAX_CONDITION:g})")
     p.add_argument("--plot", metavar="DIR", type=Path,
@@ -99,7 +100,7 @@ def run(args):
              "refinements)",
              f"  bounds        x [{fmt_g(lo[0])}, {fmt_g(hi[0])}], y [{fmt_g(lo[1])}, {fmt_g(hi[1])}], "
              f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}]",
-             "  on the axis   " + ("W+ misses the base axis" if not result.z_axis[0] == result.z_axis[0] else
+             "  on the axis   " + ("W+ misses the base axis" if math.isnan(result.z_axis[0]) else
                                   f"z [{fmt_g(result.z_axis[0], 8)}, {fmt_g(result.z_axis[1], 8)}]"),
              f"  kappa         min {fmt_g(kmin)}, median {fmt_g(kmed)}, max {fmt_g(kmax)} (grid points of W+)",
              f"  GCI           {result.gci:.4f}",
