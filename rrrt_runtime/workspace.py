@@ -1,9 +1,10 @@
 """Reachable workspace W+, singularities and dexterity of the 3-RRRT robot (spec §8).
 
-W+ is sampled on a uniform grid of cubic cells over a box that contains it; one compiled CasADi
-Function gives, per point, whether every leg reaches (the batch IK), κ(J) and the three
-singularity measures. Cells cut by the boundary are split in eight, level after level, so that
-the volume converges; its error estimate is the change made by the last level.
+W+ is sampled on a uniform grid of cubic cells (turned by GRID_ANGLE about the base axis) over a
+box that contains it; one compiled CasADi Function gives, per point, whether every leg reaches
+(the batch IK), κ(J) and the three singularity measures. Cells cut by the boundary are split in
+eight, level after level, so that the volume converges; its error estimate is the larger of the
+changes made by the last level and by halving the grid's resolution.
 
 Conventions the spec leaves open (see `workspace`): the grid counts W+'s closure (p3 ≥ 0, same
 volume); the singularity measures are unit-free and signed; a grid point is singular when its
@@ -216,9 +217,6 @@ class WorkspaceResult:
     def singular_counts(self):
         """{kind: number of singular grid points of W+}."""
         return {kind: int(self.singular[i].sum()) for i, kind in enumerate(KINDS)}
-
-    def measure(self, kind):
-        return getattr(self, kind)
 
     def points(self, mask=None):
         """Base-frame coordinates of the grid points (where `mask`, e.g. self.inside), (M, 3)."""
