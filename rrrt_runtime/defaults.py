@@ -54,3 +54,11 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+#: Workspace grid: points along the longest side of the box around W+ (about 10^6 points).
+WORKSPACE_RESOLUTION = 100
+#: Boundary refinements of the workspace grid (each halves the cut cells' size; a third costs
+#: four times the first two for a volume about twice as accurate).
+WORKSPACE_LEVELS = 2
+#: Largest condition number κ(J) of the usable workspace: velocities amplified at most tenfold
+#: more in one direction than in another.
+MAX_CONDITION = 10.0
