@@ -28,7 +28,7 @@ from ..errors import RRRTError
 from .common import PROG, Parser, jsonable
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "dynamics", "optimize", "demo")
+COMMANDS = ("ik", "fk", "dynamics", "optimize", "export", "demo")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",
