@@ -1,0 +1,354 @@
+"""Tests of the standalone C export (rrrt_runtime/export/c.py, `rrrt export --format c`).
+
+Each parameter mode is exported once into a temporary directory and built by its own Makefile
+with -std=c99 -Wall -Werror; the example program and a generic driver (below: it reads a
+function's inputs from stdin, sized by the function's own _sparsity_in, and prints its outputs)
+are compared with the Python runtime on the thesis-dynamics robot. Skipped only without a C
+compiler.
+"""
+import json
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_runtime import cli
+from rrrt_runtime.dynamics import OUTPUT_NAMES, inverse_dynamics_at, parameter_vector
+from rrrt_runtime.errors import InputError
+from rrrt_runtime.export import export
+from rrrt_runtime.export.c import FILES, export_c
+from rrrt_runtime.tolerances import FK_TOL
+
+CFLAGS = "-std=c99 -O2 -Wall -Werror"
+#: C and Python evaluate the same CasADi expressions in IEEE double; only the order of a few
+#: operations may differ. Relative to the largest entry of each output, so exact zeros compare.
+RTOL = 1e-12
+#: Reachable poses of thesis-dynamics (m), away from singularities.
+POSES = ([0.2, 0.0, 1.0], [-0.1, 0.15, 0.9], [0.05, -0.2, 1.1], [0.3, 0.1, 0.7])
+#: Platform states (p, pd, pdd), SI.
+STATES = (([0.2, 0.0, 1.0], [0.0, 0.6, 0.0], [-2.0, 0.0, 0.0]),
+          ([-0.1, 0.15, 0.9], [0.3, -0.2, 0.5], [1.0, 2.0, -3.0]),
+          ([0.05, -0.2, 1.1], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]))
+#: Far above the base: no leg reaches.
+UNREACHABLE = [0.0, 0.0, 5.0]
+#: Leg 1 reaches, legs 2 and 3 do not (checked against Python in the test).
+PARTLY_REACHABLE = [0.9, 0.0, 0.3]
+#: Every leg fully stretched: sqrt(x_k^2 + z^2) = L1 + L2 + L3 with x_k = r - R, y_k = 0.
+STRETCHED = [0.0, 0.0, float(np.sqrt(1.3 ** 2 - 0.3 ** 2))]
+
+DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include "rrrt.h"
+
+typedef struct {
+  const char *name;
+  int (*eval)(const casadi_real **, casadi_real **, casadi_int *, casadi_real *, int);
+  int (*work)(casadi_int *, casadi_int *, casadi_int *, casadi_int *);
+  casadi_int (*n_in)(void), (*n_out)(void);
+  const casadi_int *(*sparsity_in)(casadi_int), *(*sparsity_out)(casadi_int);
+  int (*checkout)(void);
+  void (*release)(int);
+} entry;
+#define ENTRY(f) {#f, f, f##_work, f##_n_in, f##_n_out, f##_sparsity_in, f##_sparsity_out, f##_checkout, f##_release}
+static const entry table[] = {ENTRY(rrrt_ik), ENTRY(rrrt_jacobian), ENTRY(rrrt_fk), ENTRY(rrrt_inverse_dynamics),
+                              ENTRY(rrrt_inverse_dynamics_reactions)};
+
+/* Elements of a dense column vector, -1 otherwise (the header promises dense vectors). CasADi's
+ * compact sparsity of a dense matrix is {rows, cols, 1}; a sparse one has colind[0] = 0 there. */
+static casadi_int numel(const casadi_int *sp) {
+  return sp[1] == 1 && sp[2] == 1 ? sp[0] : -1;
+}
+
+int main(int argc, char **argv) {
+  const entry *f = NULL;
+  for (size_t i = 0; argc == 2 && i < sizeof table / sizeof table[0]; ++i)
+    if (strcmp(argv[1], table[i].name) == 0) f = &table[i];
+  if (!f) { fprintf(stderr, "usage: driver FUNCTION < inputs\n"); return 2; }
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  f->work(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real **arg = calloc(sz_arg + 1, sizeof *arg);
+  casadi_real **res = calloc(sz_res + 1, sizeof *res);
+  casadi_int *iw = calloc(sz_iw + 1, sizeof *iw);
+  casadi_real *w = calloc(sz_w + 1, sizeof *w);
+  for (casadi_int i = 0; i < f->n_in(); ++i) {
+    casadi_int n = numel(f->sparsity_in(i));
+    if (n < 0) { fprintf(stderr, "input %lld is not a dense vector\n", (long long)i); return 3; }
+    casadi_real *x = calloc(n + 1, sizeof *x);
+    for (casadi_int j = 0; j < n; ++j)
+      if (scanf("%lf", &x[j]) != 1) { fprintf(stderr, "input %lld: too few numbers\n", (long long)i); return 3; }
+    arg[i] = x;
+  }
+  double extra;
+  if (scanf("%lf", &extra) == 1) { fprintf(stderr, "more numbers than the inputs take\n"); return 3; }
+  for (casadi_int i = 0; i < f->n_out(); ++i) {
+    casadi_int n = numel(f->sparsity_out(i));
+    if (n < 0) { fprintf(stderr, "output %lld is not a dense vector\n", (long long)i); return 3; }
+    res[i] = calloc(n + 1, sizeof *res[i]);
+  }
+  int mem = f->checkout();
+  if (f->eval(arg, res, iw, w, mem)) { fprintf(stderr, "evaluation failed\n"); return 1; }
+  f->release(mem);
+  for (casadi_int i = 0; i < f->n_out(); ++i) {
+    casadi_int n = numel(f->sparsity_out(i));
+    for (casadi_int j = 0; j < n; ++j) printf(j ? " %.17g" : "%.17g", res[i][j]);
+    printf("\n");
+  }
+  return 0;
+}
+"""
+
+
+@pytest.fixture(scope="module")
+def compiler():
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc) is None:
+        pytest.skip(f"no C compiler '{cc}' found (set CC to one)")
+    return cc
+
+
+class Build:
+    """An exported, built directory: the example and the driver, with Python-side input helpers."""
+
+    def __init__(self, directory, robot, parameters):
+        self.directory, self.robot, self.parameters = directory, robot, parameters
+
+    def example(self, *args):
+        return subprocess.run([str(self.directory / "example"), *map(str, args)], capture_output=True, text=True)
+
+    def example_json(self, *args):
+        proc = self.example(*args)
+        assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+        return json.loads(proc.stdout)
+
+    def call(self, name, *inputs, robot=None):
+        """Outputs of C function `name` (flat arrays); in argument mode `robot`'s numbers (default
+        the exported robot's) are appended as its last input."""
+        robot = robot or self.robot
+        if self.parameters == "argument":
+            dynamics = name.startswith("rrrt_inverse_dynamics")
+            inputs += (parameter_vector(robot) if dynamics else robot.geometry.vector(),)
+        text = " ".join(repr(float(v)) for x in inputs for v in np.ravel(x))
+        proc = subprocess.run([str(self.directory / "driver"), name], input=text, capture_output=True, text=True)
+        assert proc.returncode == 0, proc.stderr
+        return [np.array([float(v) for v in line.split()]) for line in proc.stdout.splitlines()]
+
+
+@pytest.fixture(scope="module", params=["baked", "argument"])
+def build(request, compiler, tmp_path_factory):
+    robot = rrrt.preset("thesis-dynamics")
+    directory = tmp_path_factory.mktemp(f"export-{request.param}")
+    export_c(robot, directory, parameters=request.param)
+    make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={CFLAGS}"],
+                          capture_output=True, text=True)
+    assert make.returncode == 0, make.stdout + make.stderr
+    (directory / "driver.c").write_text(DRIVER)
+    cc = subprocess.run([compiler, *CFLAGS.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
+                         str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
+    assert cc.returncode == 0, cc.stderr
+    return Build(directory, robot, request.param)
+
+
+def assert_close(actual, expected, what):
+    actual, expected = np.asarray(actual, dtype=float), np.asarray(expected, dtype=float)
+    assert actual.shape == expected.shape, f"{what}: shape {actual.shape}, expected {expected.shape}"
+    np.testing.assert_allclose(actual, expected, rtol=RTOL, atol=RTOL * np.max(np.abs(expected)), err_msg=what)
+
+
+def python_theta1(robot, p):
+    """[[elbow +, elbow -] per leg] (wrist +) from the runtime's IK."""
+    legs = rrrt.inverse_kinematics(robot, p).legs
+    return [[next(b.q[0] for b in leg.branches if b.elbow == e and b.wrist == 1) for e in (1, -1)] for leg in legs]
+
+
+def python_status(robot, p):
+    batch = rrrt.inverse_kinematics_batch(robot, [p])
+    return (batch.reachable[0].astype(int) + batch.singular[0]).tolist()
+
+
+# --- inverse kinematics ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("p", POSES + (STRETCHED,))
+def test_example_ik_matches_python(build, p):
+    out = build.example_json("ik", *p)
+    assert out["status"] == python_status(build.robot, p)
+    assert_close(out["theta1"], python_theta1(build.robot, p), f"theta1 at {p}")
+
+
+def test_stretched_pose_is_singular(build):
+    assert build.example_json("ik", *STRETCHED)["status"] == [2, 2, 2]
+
+
+def test_unreachable_pose_has_status_0_and_no_angles(build):
+    assert python_status(build.robot, UNREACHABLE) == [0, 0, 0]
+    with pytest.raises(rrrt.UnreachableError):
+        rrrt.inverse_kinematics(build.robot, UNREACHABLE)
+    assert build.example_json("ik", *UNREACHABLE) == {"theta1": [[None, None]] * 3, "status": [0, 0, 0]}
+
+
+def test_status_is_per_leg(build):
+    expected = python_status(build.robot, PARTLY_REACHABLE)
+    assert expected == [1, 0, 0]
+    theta1, status = build.call("rrrt_ik", PARTLY_REACHABLE)
+    assert status.tolist() == expected
+    assert np.isfinite(theta1[:2]).all() and np.isnan(theta1[2:]).all()
+
+
+# --- Jacobian -------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("elbow", [(1, 1, 1), (-1, 1, -1)])
+@pytest.mark.parametrize("p", POSES)
+def test_jacobian_matches_python(build, p, elbow):
+    theta1 = rrrt.inverse_kinematics(build.robot, p).actuated(elbow)
+    J, det_direct, det_inverse = build.call("rrrt_jacobian", p, theta1)
+    expected = rrrt.jacobian(build.robot, p, elbow=elbow)
+    assert_close(J.reshape(3, 3), expected.J, "J")
+    assert_close(det_direct, [expected.det_direct], "det dF/dp")
+    assert_close(det_inverse, [expected.det_inverse], "prod dF_k/dtheta1_k")
+
+
+# --- forward kinematics ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("offset", [[0.03, -0.02, 0.05], [-0.1, 0.1, -0.15]])
+@pytest.mark.parametrize("p", POSES)
+def test_fk_matches_python(build, p, offset):
+    theta1 = rrrt.inverse_kinematics(build.robot, p).actuated()
+    start = np.add(p, offset)
+    pc, residual, status = build.call("rrrt_fk", start, theta1)
+    assert status.tolist() == [1] and residual[0] <= FK_TOL
+    assert_close(pc, rrrt.forward_kinematics(build.robot, theta1, guess=start).p, f"FK from {start.tolist()}")
+
+
+def test_fk_from_outside_its_domain_does_not_move(build):
+    theta1 = rrrt.inverse_kinematics(build.robot, POSES[0]).actuated()
+    start = [0.0, 2.0, 1.0]  # |y_k| > L3 for every leg: F is undefined there
+    pc, residual, status = build.call("rrrt_fk", start, theta1)
+    assert status.tolist() == [0] and residual.tolist() == [np.inf]
+    assert pc.tolist() == start
+
+
+# --- inverse dynamics -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("state", STATES)
+def test_example_id_matches_python(build, state):
+    out = build.example_json("id", *np.concatenate(state))
+    assert out["status"] == 1
+    assert_close(out["tau"], inverse_dynamics_at(build.robot, *state).tau, f"tau at {state}")
+
+
+@pytest.mark.parametrize("state", STATES)
+def test_reactions_match_python(build, state):
+    *outputs, status = build.call("rrrt_inverse_dynamics_reactions", *state)
+    expected = inverse_dynamics_at(build.robot, *state).values
+    assert status.tolist() == [1]
+    assert len(outputs) == len(OUTPUT_NAMES)
+    for name, value in zip(OUTPUT_NAMES, outputs):
+        assert_close(value, expected[name].reshape(-1), name)  # row-major, as documented
+
+
+@pytest.mark.parametrize("p, status", [(UNREACHABLE, 0), (PARTLY_REACHABLE, 0), (STRETCHED, 2)])
+def test_id_status_where_python_refuses(build, p, status):
+    with pytest.raises(rrrt.UnreachableError):
+        inverse_dynamics_at(build.robot, p, [0, 0, 0], [0, 0, 0])
+    assert build.example_json("id", *p, 0, 0, 0, 0, 0, 0)["status"] == status
+
+
+# --- argument mode: the numbers really are inputs ----------------------------------------------------
+
+def test_argument_mode_takes_another_robot(build):
+    if build.parameters != "argument":
+        pytest.skip("the geometry and parameters are inputs in argument mode only")
+    other = rrrt.Robot("other", rrrt.Geometry(L1=0.45, L2=0.12, L3=(0.8, 0.85, 0.9), R=0.38, r=0.11),
+                       rrrt.Inertial((2.5, 0.4, 1.8), 4.0, com=(None, (0.05, 0.01, 0.0), None),
+                                     inertia=(None, None, ((0.1, 0.0, 0.01), (0.0, 0.12, 0.0), (0.01, 0.0, 0.05)))),
+                       gravity=(0.5, 0.0, -9.7), platform_force=(1.0, -2.0, 3.0))
+    p, pd, pdd = STATES[1]
+    assert not np.allclose(build.call("rrrt_ik", p, robot=other)[0], build.call("rrrt_ik", p)[0])
+    theta1, status = build.call("rrrt_ik", p, robot=other)
+    assert status.tolist() == python_status(other, p)
+    assert_close(theta1.reshape(3, 2), python_theta1(other, p), "theta1")
+    actuated = rrrt.inverse_kinematics(other, p).actuated()
+    assert_close(build.call("rrrt_jacobian", p, actuated, robot=other)[0].reshape(3, 3),
+                 rrrt.jacobian(other, p).J, "J")
+    start = np.add(p, [0.03, -0.02, 0.05])
+    assert_close(build.call("rrrt_fk", start, actuated, robot=other)[0],
+                 rrrt.forward_kinematics(other, actuated, guess=start).p, "FK")
+    *outputs, status = build.call("rrrt_inverse_dynamics_reactions", p, pd, pdd, robot=other)
+    expected = inverse_dynamics_at(other, p, pd, pdd).values
+    for name, value in zip(OUTPUT_NAMES, outputs):
+        assert_close(value, expected[name].reshape(-1), name)
+
+
+# --- the example's command line -----------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, fragment", [
+    ((), "expected a command"),
+    (("fk", 1, 2, 3), "unknown command 'fk'"),
+    (("ik", 1, 2), "ik takes 3 numbers"),
+    (("ik", 1, 2, "z"), "expected a finite number, got 'z'"),
+    (("ik", 1, 2, "nan"), "expected a finite number, got 'nan'"),
+    (("id", *[0.1] * 8), "id takes 9 numbers"),
+    (("id", *[0.1] * 8, "1e999"), "expected a finite number, got '1e999'"),
+])
+def test_example_refuses_bad_arguments(build, args, fragment):
+    proc = build.example(*args)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert fragment in proc.stderr and "usage: example ik X Y Z" in proc.stderr
+
+
+# --- writing files -------------------------------------------------------------------------------------
+
+def test_existing_files_are_kept_without_force(tmp_path):
+    robot = rrrt.preset("thesis-dynamics")
+    (tmp_path / "rrrt.h").write_text("mine")
+    with pytest.raises(InputError, match="rrrt.h exist") as exc:
+        export_c(robot, tmp_path)
+    assert exc.value.topic == "exists"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["rrrt.h"]  # nothing else written either
+    assert (tmp_path / "rrrt.h").read_text() == "mine"
+    written = export_c(robot, tmp_path, force=True)
+    assert [p.name for p in written] == list(FILES)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(FILES)  # no temporary file left
+    assert "rrrt_inverse_dynamics_reactions" in (tmp_path / "rrrt.h").read_text()
+
+
+def test_output_that_is_a_file_or_holds_a_directory_is_refused(tmp_path):
+    robot = rrrt.preset("thesis-dynamics")
+    (tmp_path / "file").write_text("")
+    with pytest.raises(InputError, match="is not a directory"):
+        export_c(robot, tmp_path / "file")
+    (tmp_path / "dir" / "Makefile").mkdir(parents=True)
+    with pytest.raises(InputError, match="Makefile is a directory"):
+        export_c(robot, tmp_path / "dir", force=True)
+
+
+def test_bad_parameter_mode_and_format_are_refused(tmp_path):
+    robot = rrrt.preset("thesis-dynamics")
+    with pytest.raises(InputError, match="parameters must be one of baked, argument, got 'both'"):
+        export_c(robot, tmp_path, parameters="both")
+    with pytest.raises(InputError, match="unknown export format 'urdf'; expected one of c"):
+        export(robot, tmp_path, "urdf")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_kinematics_only_robot_is_refused(tmp_path):
+    with pytest.raises(InputError, match="no \\[masses\\] section"):
+        export_c(rrrt.preset("thesis-kinematics"), tmp_path)
+
+
+def test_cli_export(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert cli.main(["export", "--format", "c", "--output", str(out), "--parameters", "argument", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["format"] == "c" and data["parameters"] == "argument"
+    assert data["files"] == [str(out / name) for name in FILES]
+    assert "params layout" in (out / "rrrt.h").read_text()
+    assert cli.main(["export", "--format", "c", "--output", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "exist(s); not overwriting (use --force to replace it)" in err
+    assert cli.main(["export", "--format", "c", "--output", str(out), "--force"]) == 0
+    assert "params layout" not in (out / "rrrt.h").read_text()  # baked now
