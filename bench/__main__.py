@@ -12,6 +12,7 @@ MODULES = (
     "kinematics",
     "dynamics",
     "optimize",
+    "export_c",
 )
 
 
