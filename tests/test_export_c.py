@@ -352,3 +352,13 @@ def test_cli_export(tmp_path, capsys):
     assert "exist(s); not overwriting (use --force to replace it)" in err
     assert cli.main(["export", "--format", "c", "--output", str(out), "--force"]) == 0
     assert "params layout" not in (out / "rrrt.h").read_text()  # baked now
+
+
+def test_write_failure_is_an_input_error_and_leaves_no_temporary_file(tmp_path, monkeypatch):
+    def refuse(src, dst):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(InputError, match="cannot write .*rrrt.c: Permission denied; expected a writable directory"):
+        export_c(rrrt.preset("thesis-dynamics"), tmp_path)
+    assert list(tmp_path.iterdir()) == []

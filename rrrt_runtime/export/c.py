@@ -123,8 +123,10 @@ def _fk():
 def _dynamics_status(p, params, closure):
     legs = model.robot_ik()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
     unreachable = ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0)
-    singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == 2, legs[1] == 2), legs[2] == 2),
-                           ca.logic_not(ca.mmin(closure) >= PARALLEL_SINGULAR_TOL))
+    # Each closure measure compared on its own: C's fmin would ignore a NaN.
+    parallel = ca.logic_or(ca.logic_not(closure[0] >= PARALLEL_SINGULAR_TOL),
+                           ca.logic_not(closure[1] >= PARALLEL_SINGULAR_TOL))
+    singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == 2, legs[1] == 2), legs[2] == 2), parallel)
     return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
 
 
@@ -276,7 +278,8 @@ def _header(robot, parameters, funcs, declarations):
              "use. The functions allocate nothing and keep no state: call them from any real-time thread.",
              "Every input and output is a dense vector of doubles (matrices row-major); f_sparsity_in/out",
              "say so. Legs k = 1, 2, 3 at 0, 120, 240 deg about the base z axis; angles in rad; SI units.",
-             "Leg-local sideways offset y_k = -sin(phi_k) p_x + cos(phi_k) p_y."]
+             "Leg-local sideways offset y_k = -sin(phi_k) p_x + cos(phi_k) p_y. Inputs are not checked:",
+             "give finite numbers of sensible size (each status says where the model is undefined)."]
     if parameters == "argument":
         lines += [""] + _params_layout()
     text = _comment(lines)
@@ -543,5 +546,8 @@ def export_c(robot, directory, parameters="baked", force=False):
     except OSError as exc:
         raise InputError(f"cannot create the output directory {directory}: {exc.strerror}") from None
     for path, text in zip(paths, texts):
-        _write(path, text)
+        try:
+            _write(path, text)
+        except OSError as exc:
+            raise InputError(f"cannot write {path}: {exc.strerror}; expected a writable directory") from None
     return paths
