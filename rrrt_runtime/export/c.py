@@ -38,6 +38,7 @@ import re
 import tempfile
 import textwrap
 import uuid
+from functools import cache
 from pathlib import Path
 
 import casadi as ca
@@ -150,45 +151,50 @@ def _reaction_docs():
     return docs
 
 
-#: Per function: what it computes, and a line per input and output (unit, layout).
-DOCS = {
-    "rrrt_ik": (
-        "Inverse kinematics of one pose: theta1 of every leg on both elbow branches (cos theta3 >= 0).",
-        {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT},
-        {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
-                   "rad in (-pi, pi]; NaN where the leg cannot reach",
-         "status": "per leg: 0 unreachable, 1 reachable, 2 singular (the branches merge: the leg is stretched "
-                   "or folded, or |y_k| = L3)"}),
-    "rrrt_jacobian": (
-        "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
-        "with the singularity measures.",
-        {"p": "platform centre, m", "theta1": "actuated angles of the legs (e.g. from rrrt_ik), rad",
-         "geom": _GEOM_TEXT},
-        {"J": "3x3 row-major, J[3i + j] = d thetadot1_i / d pdot_j, rad/m; not finite where det_inverse = 0",
-         "det_direct": "det dF/dp, m^3: zero at a direct (parallel, FK) singularity",
-         "det_inverse": "prod_k dF_k/dtheta1_k, m^6: zero at an inverse (serial, IK) singularity"}),
-    "rrrt_fk": (
-        f"Forward kinematics, bounded time: {FK_STEPS} damped Newton steps on F(p, theta1) = 0 from p0 "
-        f"(cos theta3 >= 0); each step takes the longest of the lengths 1, 1/2, ..., 2^-{FK_HALVINGS - 1} that "
-        "lowers max |F|, and none once converged.",
-        {"p0": "start, m, with |y_k| < L3 on every leg (e.g. the previous solution)",
-         "theta1": "actuated angles, rad", "geom": _GEOM_TEXT},
-        {"p": "platform centre, m (p0 if no step lowered the residual)",
-         "residual": "max_k |F_k| / s^2 at p, dimensionless, s = L1 + L2 + max L3 + R + r; "
-                     "+inf where F is undefined",
-         "status": f"1 converged (residual <= {FK_TOL:g}), 0 not converged"}),
-    "rrrt_inverse_dynamics": (
-        "Inverse dynamics at one state: the actuator torques (elbow +, cos theta3 >= 0 on every leg).",
-        {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
-         "params": _PARAMS_TEXT},
-        {"tau": "actuator torques tau_k of legs 1..3, N m", "status": _ID_STATUS}),
-    "rrrt_inverse_dynamics_reactions": (
-        "Inverse dynamics at one state, every output (elbow +, cos theta3 >= 0 on every leg). Per-joint rows "
-        "are leg * 5 + joint, per-link rows leg * 3 + link (0-based).",
-        {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
-         "params": _PARAMS_TEXT},
-        {**_reaction_docs(), "status": _ID_STATUS}),
-}
+@cache
+def docs():
+    """Per function: what it computes, and a line per input and output (unit, layout); built on
+    first use, since the reactions' shapes come from the dynamics Function."""
+    return {
+        "rrrt_ik": (
+            "Inverse kinematics of one pose: theta1 of every leg on both elbow branches (cos theta3 >= 0).",
+            {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT},
+            {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
+                       "rad in (-pi, pi]; NaN where the leg cannot reach",
+             "status": "per leg: 0 unreachable, 1 reachable, 2 singular (the branches merge: the leg is stretched "
+                       "or folded, or |y_k| = L3)"}),
+        "rrrt_jacobian": (
+            "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
+            "with the singularity measures.",
+            {"p": "platform centre, m", "theta1": "actuated angles of the legs (e.g. from rrrt_ik), rad",
+             "geom": _GEOM_TEXT},
+            {"J": "3x3 row-major, J[3i + j] = d thetadot1_i / d pdot_j, rad/m; not finite where det_inverse = 0",
+             "det_direct": "det dF/dp, m^3: zero at a direct (parallel, FK) singularity",
+             "det_inverse": "prod_k dF_k/dtheta1_k, m^6: zero at an inverse (serial, IK) singularity"}),
+        "rrrt_fk": (
+            f"Forward kinematics, bounded time: {FK_STEPS} damped Newton steps on F(p, theta1) = 0 from p0 "
+            f"(cos theta3 >= 0); each step takes the longest of the lengths 1, 1/2, ..., 2^-{FK_HALVINGS - 1} that "
+            "lowers max |F|, and none once converged.",
+            {"p0": "start, m, with |y_k| < L3 on every leg (e.g. the previous solution)",
+             "theta1": "actuated angles, rad", "geom": _GEOM_TEXT},
+            {"p": "platform centre, m (p0 if no step lowered the residual)",
+             "residual": "max_k |F_k| / s^2 at p, dimensionless, s = L1 + L2 + max L3 + R + r; "
+                         "+inf where F is undefined",
+             "status": f"1 converged (residual <= {FK_TOL:g}), 0 not converged"}),
+        "rrrt_inverse_dynamics": (
+            "Inverse dynamics at one state: the actuator torques (elbow +, cos theta3 >= 0 on every leg).",
+            {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
+             "params": _PARAMS_TEXT},
+            {"tau": "actuator torques tau_k of legs 1..3, N m", "status": _ID_STATUS}),
+        "rrrt_inverse_dynamics_reactions": (
+            "Inverse dynamics at one state, every output (elbow +, cos theta3 >= 0 on every leg). Per-joint rows "
+            "are leg * 5 + joint, per-link rows leg * 3 + link (0-based).",
+            {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
+             "params": _PARAMS_TEXT},
+            {**_reaction_docs(), "status": _ID_STATUS}),
+    }
+
+
 _BUILDERS = {"rrrt_ik": _ik, "rrrt_jacobian": _jacobian, "rrrt_fk": _fk,
              "rrrt_inverse_dynamics": lambda: _dynamics(False),
              "rrrt_inverse_dynamics_reactions": lambda: _dynamics(True)}
@@ -286,7 +292,7 @@ def _header(robot, parameters, funcs, declarations):
     head, body, tail = _split_declarations(declarations, list(funcs))
     text += "#ifndef RRRT_H\n#define RRRT_H\n" + head
     for name, f in funcs.items():
-        text += "\n" + _comment(_function_doc(f, DOCS[name])) + body[name]
+        text += "\n" + _comment(_function_doc(f, docs()[name])) + body[name]
     return text + tail + "#endif /* RRRT_H */\n"
 
 
