@@ -143,12 +143,10 @@ def _dynamics(reactions):
 
 
 def _reaction_docs():
+    """dynamics.OUTPUTS' descriptions, with the row-major layout of the matrices."""
     f = inverse_dynamics_function()
-    docs = {}
-    for name, text in OUTPUTS:
-        rows, cols = f.size_out(name)
-        docs[name] = f"{text}; {rows}x{cols}" + (" row-major" if cols > 1 else "")
-    return docs
+    return {name: text + (f"; {f.size_out(name)[0]}x{f.size_out(name)[1]} row-major" if f.size_out(name)[1] > 1
+                          else "") for name, text in OUTPUTS}
 
 
 @cache
