@@ -28,10 +28,11 @@ With `parameters="baked"` (default) the robot's numbers are constants in the cod
 robot's. Units: those of the robot, which dynamics requires to be SI (m, kg, s, rad, N, N·m).
 
 >>> from rrrt_runtime import preset
->>> import tempfile
->>> with tempfile.TemporaryDirectory() as tmp:
-...     [p.name for p in export_c(preset("thesis-dynamics"), tmp)]
-['rrrt.c', 'rrrt.h', 'Makefile', 'example.c', 'README.md']
+>>> f = functions(preset("thesis-dynamics"), parameters="argument")  # the CasADi Functions export_c writes
+>>> list(f)
+['rrrt_ik', 'rrrt_jacobian', 'rrrt_fk', 'rrrt_inverse_dynamics', 'rrrt_inverse_dynamics_reactions']
+>>> f["rrrt_ik"].name_in(), f["rrrt_ik"].name_out()
+(['p', 'geom'], ['theta1', 'status'])
 """
 import os
 import re
