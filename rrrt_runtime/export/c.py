@@ -313,10 +313,9 @@ def _split_declarations(declarations, names):
 
 _MAKEFILE = """\
 # Builds librrrt.a (the exported functions) and the example program: `make`, or e.g.
-# `make CC=clang CFLAGS='-std=c99 -O2 -Wall -Werror'`. Needs only a C99 compiler and libm.
-CC ?= cc
+# `make CC=clang CFLAGS='-std=c99 -O2 -Wall -Werror'` (CC and AR: make's defaults, cc and ar).
+# Needs only a C99 compiler and libm.
 CFLAGS ?= -std=c99 -O2 -Wall
-AR ?= ar
 LDLIBS = -lm
 
 all: librrrt.a example
