@@ -259,9 +259,8 @@ def test_id_status_where_python_refuses(build, p, status):
 
 # --- argument mode: the numbers really are inputs ----------------------------------------------------
 
+@pytest.mark.parametrize("build", ["argument"], indirect=True)  # geometry and parameters are inputs there only
 def test_argument_mode_takes_another_robot(build):
-    if build.parameters != "argument":
-        pytest.skip("the geometry and parameters are inputs in argument mode only")
     other = rrrt.Robot("other", rrrt.Geometry(L1=0.45, L2=0.12, L3=(0.8, 0.85, 0.9), R=0.38, r=0.11),
                        rrrt.Inertial((2.5, 0.4, 1.8), 4.0, com=(None, (0.05, 0.01, 0.0), None),
                                      inertia=(None, None, ((0.1, 0.0, 0.01), (0.0, 0.12, 0.0), (0.01, 0.0, 0.05)))),
