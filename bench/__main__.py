@@ -13,6 +13,7 @@ MODULES = (
     "dynamics",
     "optimize",
     "workspace",
+    "export_c",
 )
 
 
