@@ -14,7 +14,7 @@ from .batch import Batch
 from .defaults import FK_MAX_ITER
 from .errors import ConvergenceError, InputError, UnreachableError
 from .robot import PHI
-from .tolerances import FK_DISTINCT, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
+from .tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 
 
 @dataclass(frozen=True)
@@ -156,9 +156,34 @@ def _fk_constraint():
 
 @dataclass(frozen=True)
 class FKSolution:
+    """One assembly mode, with unit-free singularity measures of that mode itself (its own θ1).
+
+    direct: |det| of dF/dp with unit rows, in [0, 1]; 0 at a direct (FK) singularity, where the
+    legs' constraint gradients are coplanar. inverse: min over legs of |dF_k/dθ1_k| / (L1 |dF_k/dp|)
+    = |sin θ2 cos θ3|, in [0, 1]; 0 at an inverse singularity (a leg stretched or folded, or
+    |y_k| = L3), where θ̇1 = J ṗ has no finite J.
+    """
+
     p: np.ndarray  # (3,)
     residual: float  # max |F_k| / scale², at p
     iterations: int
+    direct: float
+    inverse: float
+
+    @property
+    def singular(self):
+        return not (self.direct > FK_SINGULAR and self.inverse > FK_SINGULAR)
+
+
+def _fk_measures(robot, P, theta1, wrist):
+    """(direct, inverse) singularity measures (FKSolution) at solutions P (M, 3) of θ1 (M, 3)."""
+    _, dF_dp, dF_dt = _fk_constraint()(P, theta1, robot.geometry.vector(), np.asarray(wrist, dtype=float))
+    with np.errstate(all="ignore"):
+        norms = np.linalg.norm(dF_dp, axis=2)  # (M, 3)
+        direct = np.abs(np.linalg.det(dF_dp / norms[..., None]))
+        inverse = (np.abs(dF_dt) / (robot.geometry.L1 * norms)).min(axis=1)
+    # A zero or non-finite gradient is no direction at all: as singular as it gets.
+    return np.nan_to_num(direct, nan=0.0), np.nan_to_num(inverse, nan=0.0)
 
 
 def _newton(robot, theta1, P0, wrist, max_iter):
@@ -252,7 +277,8 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=FK_M
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
             "assembly mode (forward_kinematics_all)", topic="fk-guess")
-    return FKSolution(P[0], float(res[0]), int(iters[0]))
+    direct, inverse = _fk_measures(robot, P, theta1[None], wrist)
+    return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
 def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
@@ -271,11 +297,13 @@ def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
     z = np.linspace(-s, s, 2 * starts_per_axis + 1)
     starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
     P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, FK_MAX_ITER)
+    ok = res <= FK_TOL
+    P, res, iters = P[ok], res[ok], iters[ok]
+    direct, inverse = _fk_measures(robot, P, np.repeat(theta1[None], len(P), 0), wrist)
     found = []
-    for p, r, it in sorted(zip(P[res <= FK_TOL], res[res <= FK_TOL], iters[res <= FK_TOL]),
-                           key=lambda x: -x[0][2]):
-        if all(np.linalg.norm(p - f.p) > FK_DISTINCT * s for f in found):
-            found.append(FKSolution(p, float(r), int(it)))
+    for i in np.argsort(-P[:, 2], kind="stable"):
+        if all(np.linalg.norm(P[i] - f.p) > FK_DISTINCT * s for f in found):
+            found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
     return found
 
 

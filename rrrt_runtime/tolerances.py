@@ -9,6 +9,9 @@ SINGULAR_TOL = 1e-9
 #: FK converged when max |F_k| / scale² is below this (F is a squared length): 100 ulp of the
 #: squared lengths it subtracts.
 FK_TOL = 1e-14
+#: An FK solution whose unit-free direct or inverse measure (FKSolution) is below this is singular:
+#: Newton stops about √FK_TOL robot sizes from a singular pose, where the measures are that small.
+FK_SINGULAR = 10 * FK_TOL ** 0.5
 #: A Jacobian whose 2-norm condition number exceeds this is reported singular: velocities lose
 #: half of double precision's digits there.
 JACOBIAN_SINGULAR_COND = 1e8

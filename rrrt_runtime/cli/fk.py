@@ -1,8 +1,9 @@
 """`rrrt fk`: platform position for three actuated angles, one assembly mode or all of them."""
 import numpy as np
 
-from ..errors import ConvergenceError, RRRTError
+from ..errors import ConvergenceError
 from ..text import fmt, fmt_g, fmt_input, table
+from ..tolerances import FK_SINGULAR
 from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
 
 def add_parser(subparsers):
@@ -39,11 +40,16 @@ def run(args):
     else:
         guess = kin.default_guess(robot) if args.guess is None else np.array(args.guess)
         solutions = [kin.forward_kinematics(robot, theta, guess=guess)]
-    singular = [_fk_singular(robot, s.p) for s in solutions]
-    if any(singular):
-        warn("solution(s) " + ", ".join(str(i + 1) for i, s in enumerate(singular) if s)
-             + " lie at a singular pose: the FK is ill-conditioned there and the position accurate only to "
-               "about the square root of the solver's tolerance")
+    singular = [s.singular for s in solutions]
+    direct = [str(i + 1) for i, s in enumerate(solutions) if not s.direct > FK_SINGULAR]
+    inverse = [str(i + 1) for i, s in enumerate(solutions) if not s.inverse > FK_SINGULAR]
+    if direct:
+        warn(f"solution(s) {', '.join(direct)} lie at a singular pose, a direct singularity (the legs' "
+             "constraints are degenerate there): the FK is ill-conditioned and the position accurate only to about the square "
+             "root of the solver's tolerance")
+    if inverse:
+        warn(f"solution(s) {', '.join(inverse)} lie at a singular pose, an inverse singularity (a leg "
+             "stretched or folded, or |y_k| = L3): the actuated angles do not determine the platform's velocity there")
     rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
             for i, s in enumerate(solutions)]
     start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)}"
@@ -58,15 +64,7 @@ def run(args):
             "solutions": [s.p.tolist() for s in solutions],
             "residuals": [s.residual for s in solutions],
             "singular": singular,
+            "singularity_measures": [{"direct": s.direct, "inverse": s.inverse} for s in solutions],
             "iterations": [s.iterations for s in solutions]}
     return Result(data, text)
 
-
-def _fk_singular(robot, p):
-    """Whether an FK solution is a singular pose of the thesis's branches (IK or Jacobian)."""
-    from .. import kinematics as kin
-
-    try:
-        return bool(kin.inverse_kinematics(robot, p).singular or kin.jacobian(robot, p).singular)
-    except RRRTError:  # another branch combination reaches it; the Jacobian check does not apply
-        return False
