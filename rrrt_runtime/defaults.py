@@ -24,13 +24,24 @@ DESIGN_PARAMETERS = ("L3",)
 MARGIN_COS_THETA2 = 0.01
 #: Keep |y_k| ≤ L3 − this on every sample, in the robot's length unit (away from |y_k| = L3).
 MARGIN_Y = 0.01
+#: Keep |det| of the legs' unit force directions and Hooke axes ≥ this on every sample: torques
+#: grow like 1/|det|, so designs beside a parallel singularity (where energy can look low at
+#: hundreds of times the load) are not designs.
+MARGIN_PARALLEL = 0.01
 #: Energy metric minimised by default (spec §7: drives that cannot regenerate).
 METRIC = "positive"
 #: Grid values reported beside a one-parameter optimum (1/100 of the range).
 GRID_POINTS = 101
 #: Designs scanned per parameter for IPOPT's starts (the thesis's own 0.1 m grid in 1-D).
 SCAN_SAMPLES = 11
+#: With several parameters, Latin-hypercube designs scanned per parameter: each costs milliseconds
+#: beside an IPOPT run's seconds, and feasible windows between singularities can be 2 % wide.
+SCAN_POINTS_PER_PARAMETER = 200
 
+#: A multi-start search starts no IPOPT run after this many seconds, and cuts each run off there.
+OPTIMIZE_TIME_BUDGET = 300.0
+#: At most this many IPOPT starts per search.
+OPTIMIZE_MAX_STARTS = 6
 #: IPOPT iteration limit per start.
 IPOPT_MAX_ITER = 500
 #: IPOPT's optimality tolerance.

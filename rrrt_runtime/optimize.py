@@ -13,7 +13,10 @@ and from |y_k| = L3) is a constraint, never a penalty: per sample and leg
 cos²θ2 ≤ (1 − δ)² and y_k² ≤ (L3_k − δ_y)²; optionally |τ| ≤ τ_max and a bound on the Frobenius
 condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
 """
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import cache, partial
 
@@ -25,7 +28,7 @@ from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
 from .energy import DEFAULT_METRIC, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
-from .errors import ConvergenceError, InputError, UnreachableError
+from .errors import InputError, UnreachableError
 from .kinematics import as_branch
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
@@ -41,6 +44,7 @@ class Margins:
     y: float = defaults.MARGIN_Y  # |y_k| ≤ L3 − δ_y, in the robot's length unit
     max_torque: float | None = None  # N·m, per drive and sample
     max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
+    parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
 
     def describe(self):
         """The constraints in words, for messages."""
@@ -49,14 +53,23 @@ class Margins:
             parts.append(f"|τ| ≤ {self.max_torque:g} N·m")
         if self.max_condition is not None:
             parts.append(f"Frobenius condition number ≤ {self.max_condition:g}")
-        parts.append("clear of parallel singularities")
+        parts.append(f"|det| ≥ {self.closure:g} of the legs' unit force directions and Hooke axes "
+                     "(clear of parallel singularities)")
         return "; ".join(parts)
+
+    @property
+    def closure(self):
+        """The least |det| accepted: the margin, never below where the closed-chain solve is singular."""
+        return max(self.parallel, PARALLEL_SINGULAR_TOL)
 
     def __post_init__(self):
         if not 0 <= self.cos_theta2 < 1:
             raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
         if not self.y >= 0:
             raise InputError(f"y margin must be >= 0, got {self.y}")
+        # |det| of three unit vectors is at most 1.
+        if not 0 <= self.parallel < 1:
+            raise InputError(f"parallel-singularity margin must lie in [0, 1), got {self.parallel}")
         if self.max_torque is not None and not self.max_torque > 0:
             raise InputError(f"torque bound must be > 0 N·m, got {self.max_torque}")
         # ||J||_F ||J⁻¹||_F ≥ 3 for every 3x3 J (Cauchy–Schwarz on the singular values).
@@ -214,7 +227,7 @@ def evaluate(problem, x):
         return Evaluation(x, False, None, {}, worst)
     tau, power, closure = _torque_batch()(P, PD, PDD, parameter_vector(problem.robot, geom), problem.branch)
     # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
-    checks = [PARALLEL_SINGULAR_TOL - closure, np.where(np.isfinite(power), -1.0, np.inf)]
+    checks = [m.closure - closure, np.where(np.isfinite(power), -1.0, np.inf)]
     if m.max_torque is not None:
         checks.append(tau ** 2 - m.max_torque ** 2)
     worst = max(worst, _worst(checks))
@@ -257,16 +270,41 @@ def grid_search(problem, values, progress=None):
 
 
 @dataclass(frozen=True)
+class StartOutcome:
+    """One IPOPT run: where it started and ended, how, and the exact metric where it ended."""
+
+    x0: np.ndarray
+    x: np.ndarray
+    status: str  # IPOPT's return status
+    success: bool  # IPOPT's own verdict: Solve_Succeeded or Solved_To_Acceptable_Level
+    iterations: int
+    seconds: float
+    energy: float | None  # exact metric at x, None where x is infeasible
+
+    @property
+    def accepted(self):
+        """Converged to a feasible design."""
+        return self.success and self.energy is not None
+
+
+@dataclass(frozen=True)
 class OptimizationResult:
     problem: DesignProblem
     x: np.ndarray
     energy: float  # exact metric at x
     objective: float  # the NLP's objective at x (equals energy for an exact reformulation)
-    iterations: int
+    iterations: int  # IPOPT iterations of the start that gave x (0 for a scanned design)
     seconds: float
     start: Evaluation
     active: tuple  # names of the active bounds and constraints
-    status: str
+    status: str  # IPOPT's status of the start that gave x, or SCANNED
+    starts: tuple = ()  # StartOutcome of every start run, in order
+    unexplored: tuple = ()  # start designs left untried when the time or start budget ran out
+    note: str | None = None  # why x is a scanned design and not an IPOPT optimum
+
+    @property
+    def from_scan(self):
+        return self.status == SCANNED
 
     @property
     def saved(self):
@@ -297,7 +335,7 @@ def _nlp(problem):
     tau, power, closure, w = _drive_terms(problem, x)
     n = power.shape[1]
     # The same feasibility as evaluate(): margins, optional bounds, clear of parallel singularities.
-    blocks = constraints(problem, x, n) + [("parallel-singularity margin", PARALLEL_SINGULAR_TOL - closure, 1.0)]
+    blocks = constraints(problem, x, n) + [("parallel-singularity margin", problem.margins.closure - closure, 1.0)]
     if problem.margins.max_torque is not None:
         bound = problem.margins.max_torque ** 2
         blocks.append(("torque bound", tau ** 2 - bound, bound))
@@ -334,13 +372,15 @@ def _slack_start(metric, drives, x0):
     return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
 
 
-def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None):
-    """Start designs for IPOPT: the feasible points of a coarse scan of the box, best first.
+def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
+                   per_parameter=defaults.SCAN_POINTS_PER_PARAMETER):
+    """Start designs for IPOPT: the feasible points of a scan of the box, best first.
 
     One parameter: `samples` evenly spaced values (the thesis's own 0.1 m grid over [0.5, 1.5]
-    by default); several: a seeded Latin-hypercube sample of `samples` × n points. Energy
-    landscapes here have several local minima (the thesis circle has two), so a local solver
-    needs this globalisation. The robot's own design is one of the scanned points.
+    by default); several: a seeded Latin-hypercube sample of `per_parameter` × n points. Energy
+    landscapes here have several local minima (the thesis circle has two) and feasible windows
+    a few per cent of the range wide (between parallel singularities), so a local solver needs
+    this globalisation. The robot's own design is one of the scanned points.
     """
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     n = len(lo)
@@ -348,7 +388,7 @@ def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None):
         candidates = np.linspace(lo, hi, samples)
     else:
         rng = np.random.default_rng(0)
-        m = samples * n
+        m = per_parameter * n
         cells = np.stack([rng.permutation(m) for _ in range(n)], 1)
         candidates = lo + (cells + rng.random((m, n))) / m * (hi - lo)
     candidates = np.vstack([problem.start[None], candidates])
@@ -363,12 +403,21 @@ def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None):
     return [c for _, _, c in scored]
 
 
-def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL):
+#: OptimizationResult.status of a design taken from the scanned starts because IPOPT did not beat it.
+SCANNED = "best scanned design"
+
+
+def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
+             time_budget=defaults.OPTIMIZE_TIME_BUDGET, max_starts=defaults.OPTIMIZE_MAX_STARTS):
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
     starts: list of start designs (default: default_starts, a coarse scan of the box).
-    Returns the best feasible OptimizationResult; raises ConvergenceError if no start converges
-    to a feasible design, UnreachableError if the trajectory is out of reach for every start.
+    Starts run in turn while fewer than `max_starts` have run and less than `time_budget` seconds
+    have passed (the first always runs; each is cut off at the budget); the rest are reported
+    as unexplored. The result is never worse than the feasible starts and the robot's own
+    design (all evaluated exactly): if no IPOPT start beats the best of them, that design is
+    returned with status SCANNED and a note saying why.
+    Raises UnreachableError if no start and no IPOPT run is feasible.
     """
     begin = time.perf_counter()
     nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
@@ -376,6 +425,7 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL):
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.mu_strategy": "adaptive",
         "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
+        "ipopt.max_wall_time": float(time_budget),
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
     })
@@ -386,48 +436,116 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL):
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    best = _best_solution(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough)
+    known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
+    outcomes, unexplored, best_sol = _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress,
+                                                 enough, begin + time_budget, max_starts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
-    if best is None and infeasible_scan:
+    best_known = min(known, key=lambda e: e.energy, default=None)
+    accepted = [o for o in outcomes if o.accepted]
+    best = min(accepted, key=lambda o: o.energy, default=None)
+    start_eval = evaluate(problem, problem.start)
+    if best is not None and (best_known is None or best.energy <= best_known.energy):
+        sol = best_sol[id(best)]
+        return OptimizationResult(problem, best.x, best.energy, float(sol["f"]), best.iterations,
+                                  time.perf_counter() - begin, start_eval,
+                                  _active(problem, best.x, np.asarray(sol["g"]).ravel(), layout),
+                                  best.status, tuple(outcomes), tuple(unexplored))
+    if best_known is None:
         raise UnreachableError(f"no design with {box} meets every constraint on every sample: "
-                               f"{problem.margins.describe()}")
-    if best is None:
-        raise ConvergenceError(f"no start converged to a feasible design with {box}")
-    sol, ev, stats = best
-    active = _active(problem, sol, layout)
-    return OptimizationResult(problem, ev.x, ev.energy, float(sol["f"]), int(stats["iter_count"]),
-                              time.perf_counter() - begin, evaluate(problem, problem.start), active,
-                              stats["return_status"])
+                               f"{problem.margins.describe()}; {_summary(outcomes)}")
+    x = best_known.x
+    g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(
+        np.concatenate([x, np.zeros(len(lbz) - len(x))]))).ravel()
+    note = (f"no IPOPT start improved on the best feasible start ({best_known.energy:.6g}, exact metric): "
+            f"{_summary(outcomes)}" + (f"; {len(unexplored)} start(s) left unexplored" if unexplored else ""))
+    # With the slacks at their optimum the NLP's objective is the exact metric.
+    return OptimizationResult(problem, x, best_known.energy, best_known.energy, 0, time.perf_counter() - begin,
+                              start_eval, _active(problem, x, g, layout), SCANNED, tuple(outcomes),
+                              tuple(unexplored), note)
 
 
-def _best_solution(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough=None):
-    """IPOPT from the starts in turn; the feasible converged solution of least exact energy, or None.
+def _summary(outcomes):
+    """What the IPOPT starts came to, in words."""
+    if not outcomes:
+        return "no IPOPT start ran"
+    counts = {}
+    for o in outcomes:
+        counts[o.status] = counts.get(o.status, 0) + 1
+    text = f"{len(outcomes)} IPOPT start(s) ended " + ", ".join(f"{n} × {status}" for status, n in counts.items())
+    worse = [o.energy for o in outcomes if o.accepted]
+    failed = sum(o.success and o.energy is None for o in outcomes)
+    if worse:
+        text += f"; the converged ones reached {', '.join(f'{e:.6g}' for e in sorted(worse))}, a local optimum no better"
+    if failed:
+        text += f"; {failed} converged to a design the exact check finds infeasible"
+    return text
 
-    With `enough`, stop once that many starts have been tried and one of them succeeded.
+
+def _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough, deadline, max_starts):
+    """IPOPT from the starts in turn: (StartOutcome per start run, start designs left unexplored,
+    {id(outcome): IPOPT solution} of the accepted ones).
+
+    With `enough`, stop once that many starts have run and one of them is accepted; past the
+    deadline or `max_starts` the remaining starts are unexplored.
     """
-    best = None
+    outcomes, solutions, total = [], {}, min(len(starts), max_starts)
     for i, x0 in enumerate(starts):
-        if enough is not None and i >= enough and best is not None:
+        if enough is not None and i >= enough and solutions:
             break
+        if i > 0 and (i >= max_starts or time.perf_counter() >= deadline):
+            if progress:
+                progress(i, total, f"budget used ({i} start(s)): {len(starts) - i} left unexplored")
+            return outcomes, starts[i:], solutions
+        if progress:
+            progress(i, total, f"start {i + 1} from {np.round(x0, 6).tolist()}: running IPOPT")
         with np.errstate(all="ignore"):
             s0 = slack_start(x0)
         if not np.all(np.isfinite(s0)):
             s0 = np.zeros(len(lbz) - len(x0))
-        sol = solver(x0=np.concatenate([x0, s0]), lbx=lbz, ubx=ubz, ubg=g_ub)
+        t0 = time.perf_counter()
+        with _interrupt_noted() as interrupted:
+            sol = solver(x0=np.concatenate([x0, s0]), lbx=lbz, ubx=ubz, ubg=g_ub)
+        if interrupted:
+            raise KeyboardInterrupt
         stats = solver.stats()
         x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
         ev = evaluate(problem, x)
+        outcome = StartOutcome(x0, x, stats["return_status"], bool(stats["success"]), int(stats["iter_count"]),
+                               time.perf_counter() - t0, ev.energy)
+        outcomes.append(outcome)
+        if outcome.accepted:
+            solutions[id(outcome)] = sol
         if progress:
-            progress(i + 1, len(starts), f"start {np.round(x0, 6).tolist()} -> {np.round(x, 6).tolist()} "
-                                         f"({stats['return_status']})")
-        if stats["success"] and ev.feasible and (best is None or ev.energy < best[1].energy):
-            best = (sol, ev, stats)
-    return best
+            progress(i + 1, total, f"start {i + 1} {np.round(x0, 6).tolist()} -> {np.round(x, 6).tolist()} "
+                                         f"({outcome.status}, {outcome.iterations} iterations, {outcome.seconds:.1f} s"
+                                         + (", infeasible)" if ev.energy is None else f", {ev.energy:.6g})"))
+    return outcomes, [], solutions
 
 
-def _active(problem, sol, layout, tol=ACTIVE_TOL):
-    """Bounds and design constraints that hold with equality at the optimum."""
-    x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
+@contextmanager
+def _interrupt_noted():
+    """Note a SIGINT during the block: CasADi catches the KeyboardInterrupt raised inside IPOPT and
+    ends the solve as NonIpopt_Exception_Thrown, so the caller re-raises it from the note."""
+    noted = []
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGINT) if main else None
+    if not callable(previous):  # not the main thread, or SIGINT ignored or left to the OS
+        yield noted
+        return
+
+    def handler(signum, frame):
+        noted.append(signum)
+        previous(signum, frame)
+
+    signal.signal(signal.SIGINT, handler)
+    try:
+        yield noted
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _active(problem, x, g, layout, tol=ACTIVE_TOL):
+    """Bounds and design constraints that hold with equality at design x (g: the NLP's constraints there)."""
     names = []
     for j, name in enumerate(problem.parameters):
         span = problem.upper[j] - problem.lower[j]
@@ -435,7 +553,6 @@ def _active(problem, sol, layout, tol=ACTIVE_TOL):
             names.append(f"{name} at its lower bound")
         if problem.upper[j] - x[j] <= tol * span:
             names.append(f"{name} at its upper bound")
-    g = np.asarray(sol["g"]).ravel()
     n = len(_samples(problem)[0])
     start = 0
     for label, rows, scale in layout:

@@ -439,7 +439,8 @@ def optimisation_section(ctx):
              f"the whole model, subject to every sample being {m.describe()}.", 0),
         "",
         f"Optimum: L3 = {result.x[0]:.6f} m, energy {result.energy:.6f} {unit} "
-        f"({result.iterations} IPOPT iterations, {result.seconds:.2f} s); active constraints: "
+        + (f"(the best scanned design: {result.note}; " if result.from_scan else
+           f"({result.iterations} IPOPT iterations, ") + f"{result.seconds:.2f} s); active constraints: "
         + ("; ".join(result.active) if result.active else "none (interior optimum)") + ".",
         f"The thesis's L3 = {claim:g} m needs {at_claim.energy:.6f} {unit}: "
         f"{at_claim.energy - result.energy:.4f} {unit} "
@@ -459,7 +460,8 @@ def optimisation_section(ctx):
         para(f"Beyond the thesis: L1 and L3 together, over the circle and a pick-and-place cycle "
              f"({1000 * pp['lift']:g} mm up, {1000 * pp['span']:g} mm across, {1000 * pp['lift']:g} mm down and "
              f"back at z = {pp['height']:g} m, {pp['law']} law, {pp['cycle_time']:g} s):", 0),
-        f"  L1 = {multi.x[0]:.6f} m, L3 = {multi.x[1]:.6f} m, energy {multi.energy:.6f} {unit}; the starting design "
+        f"  L1 = {multi.x[0]:.6f} m, L3 = {multi.x[1]:.6f} m, energy {multi.energy:.6f} {unit}"
+        + (f" (the best scanned design: {multi.note})" if multi.from_scan else "") + "; the starting design "
         + (f"needs {multi.start.energy:.6f} {unit}, saving {multi.saved:.4f} {unit}" if multi.start.feasible
            else "is infeasible")
         + "; active: " + ("; ".join(multi.active) if multi.active else "none") + ".",

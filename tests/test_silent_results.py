@@ -59,3 +59,98 @@ def test_fk_measures_do_not_depend_on_the_length_unit(thesis_kinematics):
         sol = forward_kinematics(robot, theta1, guess=base.p * s)
         assert sol.direct == pytest.approx(base.direct, rel=1e-9)
         assert sol.inverse == pytest.approx(base.inverse, rel=1e-9)
+
+
+def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
+    """SIGINT while IPOPT runs ends the command (CasADi would turn it into a failed start and go on)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    # 1001 samples: an IPOPT start takes seconds, so the signal arrives while it runs
+    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "1001"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines = []
+    for line in proc.stderr:  # wait until IPOPT is running
+        lines.append(line)
+        if "start 1 from" in line and "running IPOPT" in line:
+            break
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        raise
+    err = "".join(lines) + err
+    assert proc.returncode == 130, err
+    assert err.rstrip().endswith("rrrt: interrupted") and "no start converged" not in err
+    assert "start 2 from" not in err and out == ""
+
+
+# --- optimisation: never worse than what is already known ------------------------------------------
+
+from rrrt_runtime import defaults, preset  # noqa: E402
+from rrrt_runtime.optimize import SCANNED, DesignProblem, Margins, evaluate, optimize  # noqa: E402
+from rrrt_runtime.trajectory import circle  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def base_radii():
+    """R and r on a coarse circle: the case that returned a design worse than its start."""
+    return DesignProblem(preset("thesis-dynamics"), (circle(samples=41),), ("R", "r"), (0.1, 0.05), (1.0, 0.5))
+
+
+def test_base_radii_optimum_against_an_independent_grid(base_radii):
+    result = optimize(base_radii)
+    # 41 x 41: its step in R − r (which is all the model sees of R and r) is finer than the feasible windows
+    grid = [evaluate(base_radii, [R, r]) for R in np.linspace(0.1, 1.0, 41) for r in np.linspace(0.05, 0.5, 41)]
+    best = min((e for e in grid if e.feasible), key=lambda e: e.energy)
+    assert evaluate(base_radii, result.x).energy == pytest.approx(result.energy, rel=1e-12)
+    assert result.energy <= best.energy + 1e-6 * best.energy
+    assert result.energy <= result.start.energy
+    assert all(o.status for o in result.starts) and result.starts
+    assert not result.from_scan and result.starts[0].accepted
+
+
+def test_failed_starts_fall_back_to_the_best_scanned_design(base_radii, monkeypatch):
+    monkeypatch.setattr(defaults, "IPOPT_MAX_ITER", 1)  # no start can converge
+    result = optimize(base_radii, starts=[[0.3, 0.1], [0.4, 0.1], [0.6, 0.2]])
+    known = [evaluate(base_radii, x) for x in ([0.3, 0.1], [0.4, 0.1], [0.6, 0.2], base_radii.start)]
+    best = min((e for e in known if e.feasible), key=lambda e: e.energy)
+    assert result.status == SCANNED and result.from_scan
+    np.testing.assert_array_equal(result.x, best.x)
+    assert result.energy == best.energy <= result.start.energy
+    assert [o.status for o in result.starts] == ["Maximum_Iterations_Exceeded"] * len(result.starts)
+    assert "Maximum_Iterations_Exceeded" in result.note and "no IPOPT start improved" in result.note
+
+
+def test_time_budget_leaves_starts_unexplored_and_says_so(base_radii):
+    starts = [[0.3, 0.1], [0.4, 0.1], [0.6, 0.2]]
+    result = optimize(base_radii, starts=starts, time_budget=1e-3)
+    assert len(result.starts) == 1  # the first always runs
+    assert [np.asarray(x).tolist() for x in result.unexplored] == starts[1:]
+    assert result.energy <= min(evaluate(base_radii, x).energy for x in starts)
+    result = optimize(base_radii, starts=starts, max_starts=2)
+    assert len(result.starts) + len(result.unexplored) == 3 and len(result.starts) <= 2
+
+
+def test_designs_beside_a_parallel_singularity_are_not_designs(base_radii):
+    # The independent grid's cheapest design at |det| ≈ 5e-4: accepted only without the margin.
+    x = [0.1225, 0.5]
+    loose = DesignProblem(base_radii.robot, base_radii.trajectories, ("R", "r"), base_radii.lower,
+                          base_radii.upper, margins=Margins(parallel=0.0))
+    assert evaluate(loose, x).feasible and not evaluate(base_radii, x).feasible
+    with pytest.raises(ValueError, match="parallel-singularity margin"):
+        Margins(parallel=1.0)
+
+
+def test_cli_reports_every_start_and_the_budget():
+    data, _ = run_json("optimize", "--parameter", "R", "--parameter", "r", "--lower", "0.1", "--lower", "0.05",
+                       "--upper", "1.0", "--upper", "0.5", "--samples", "41", "--max-starts", "1")
+    assert len(data["starts"]) == 1 and data["starts"][0]["status"] == data["status"]
+    assert data["starts"][0]["converged"] and data["note"] is None
+    assert data["energy"] <= data["start"]["energy"]

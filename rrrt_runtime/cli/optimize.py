@@ -36,9 +36,17 @@ def add_parser(subparsers):
                    help=f"keep |cos theta2| <= 1 - margin on every sample (default {defaults.MARGIN_COS_THETA2:g})")
     p.add_argument("--margin-y", type=finite_float, default=defaults.MARGIN_Y,
                    help=f"keep |y_k| <= L3 - margin on every sample, m (default {defaults.MARGIN_Y:g})")
+    p.add_argument("--margin-parallel", type=finite_float, default=defaults.MARGIN_PARALLEL,
+                   help="keep |det| of the legs' unit force directions and Hooke axes >= margin on every sample, "
+                        f"away from parallel singularities (default {defaults.MARGIN_PARALLEL:g})")
     p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
     p.add_argument("--max-condition", type=finite_float,
                    help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot")
+    p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
+                   help="seconds after which no further IPOPT start runs, and a running one stops "
+                        f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
+    p.add_argument("--max-starts", type=int, default=defaults.OPTIMIZE_MAX_STARTS,
+                   help=f"at most this many IPOPT starts (default {defaults.OPTIMIZE_MAX_STARTS})")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -62,7 +70,8 @@ def problem_from_args(args):
         robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
         _bounds(args.lower, defaults.DESIGN_LOWER, len(parameters), "lower"),
         _bounds(args.upper, defaults.DESIGN_UPPER, len(parameters), "upper"),
-        args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition))
+        args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
+                                    args.margin_parallel))
 
 
 def run(args):
@@ -72,6 +81,10 @@ def run(args):
     from ..thesis import thesis_examples
 
     problem = problem_from_args(args)
+    if not args.time_budget > 0:
+        raise InputError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
+    if not args.max_starts >= 1:
+        raise InputError(f"--max-starts must be at least 1, got {args.max_starts}")
     single = len(problem.parameters) == 1
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
@@ -91,7 +104,8 @@ def run(args):
         grid_seconds = time.perf_counter() - begin
         feasible = sorted((g for g in grid if g.feasible), key=lambda g: g.energy)
         starts = [[g.value] for g in feasible[:2]] or None
-    result = optimize(problem, starts=starts, progress=report)
+    result = optimize(problem, starts=starts, progress=report, time_budget=args.time_budget,
+                      max_starts=args.max_starts)
     written = []
     if figure is not None:
         from ..plots import energy_figure
@@ -121,6 +135,10 @@ def run(args):
         "iterations": result.iterations,
         "seconds": result.seconds,
         "status": result.status,
+        "note": result.note,
+        "starts": [{"start": o.x0.tolist(), "end": o.x.tolist(), "status": o.status, "converged": o.accepted,
+                    "iterations": o.iterations, "seconds": o.seconds, "energy": o.energy} for o in result.starts],
+        "unexplored": [np.asarray(x).tolist() for x in result.unexplored],
         "files": [str(p) for p in written],
     }
     names = ", ".join(problem.parameters)
@@ -128,8 +146,12 @@ def run(args):
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
         lines.append(f"  {name:5s} = {x:.6f} m   (range [{lo:g}, {hi:g}])")
-    lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
-              f"{result.iterations} IPOPT iterations, {result.seconds:.2f} s)"]
+    if result.from_scan:
+        lines += [f"  energy = {result.energy:.6f} {unit} (exact; {result.seconds:.2f} s)",
+                  f"  this is the best scanned design, not an IPOPT optimum: {result.note}"]
+    else:
+        lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
+                  f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
     if result.start.feasible:
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}; "
                      f"saved {result.saved:.6f} {unit} ({100 * result.saved / result.start.energy:.1f} %)"
@@ -137,6 +159,13 @@ def run(args):
     else:
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
+    lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
+    for i, o in enumerate(result.starts, 1):
+        end = "infeasible" if o.energy is None else f"{o.energy:.6f} {unit}"
+        lines.append(f"  {i}. {np.round(o.x0, 6).tolist()} -> {np.round(o.x, 6).tolist()}: {o.status}, "
+                     f"{o.iterations} iterations, {o.seconds:.2f} s, {end}")
+    if result.unexplored:
+        lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in result.unexplored))
     if single:
         lines += ["", f"Grid search, step {step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
                   + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
