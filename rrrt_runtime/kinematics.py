@@ -3,6 +3,10 @@
 Conventions (spec §2-4): joint vector q = (θ1..θ5) per leg, angles in radians in (−π, π];
 branch signs per leg: elbow = +1 takes θ2 ≥ 0 (the default), wrist = +1 takes cos θ3 ≥ 0
 (the thesis's only choice).
+
+The kinematics is homogeneous in length: the generated functions see positions and geometry in
+units of the robot's size (Geometry.scale), so squared and fourth powers of lengths neither
+overflow nor underflow whatever the robot's unit, and results are scaled back.
 """
 from dataclasses import dataclass
 from functools import cache
@@ -59,6 +63,15 @@ def as_pose(p, what="pose"):
     return p
 
 
+def _unit(robot):
+    """(s, geometry vector / s): the robot's size and its geometry in units of it."""
+    s = robot.geometry.scale
+    if not s >= np.finfo(float).tiny:
+        raise InputError(f"robot '{robot.name}' is too small to compute with: its size (sum of its lengths) "
+                         f"{s:.3g} is below {np.finfo(float).tiny:.3g}, where doubles lose significant digits")
+    return s, robot.geometry.vector() / s
+
+
 @cache
 def _ik():
     return Batch(model.robot_ik(), shared=("geom", "branch"))
@@ -96,8 +109,8 @@ def inverse_kinematics(robot, p, negative_cos3=False):
     wrists = (1, -1) if negative_cos3 else (1,)
     combos = [(e, w) for w in wrists for e in (1, -1)]
     branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
-    geom = robot.geometry.vector()
-    solved = [[out[0] for out in _ik()(p[None], geom, b)] for b in branch]  # (q, reach, status)
+    s, geom = _unit(robot)
+    solved = [[out[0] for out in _ik()(p[None] / s, geom, b)] for b in branch]  # (q, reach, status)
     legs = []
     for k in range(3):
         branches, singular, reasons = [], False, []
@@ -145,7 +158,8 @@ def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
     branch = as_branch([list(elbow), list(wrist)])
-    q, status = _ik_batch()(P, robot.geometry.vector(), branch, threads=threads)
+    s, geom = _unit(robot)
+    q, status = _ik_batch()(P / s, geom, branch, threads=threads)
     return IKBatch(q, status > 0, status > 1)
 
 
@@ -177,11 +191,12 @@ class FKSolution:
 
 def _fk_measures(robot, P, theta1, wrist):
     """(direct, inverse) singularity measures (FKSolution) at solutions P (M, 3) of θ1 (M, 3)."""
-    _, dF_dp, dF_dt = _fk_constraint()(P, theta1, robot.geometry.vector(), np.asarray(wrist, dtype=float))
+    s, geom = _unit(robot)
+    _, dF_dp, dF_dt = _fk_constraint()(P / s, theta1, geom, np.asarray(wrist, dtype=float))
     with np.errstate(all="ignore"):
         norms = np.linalg.norm(dF_dp, axis=2)  # (M, 3)
         direct = np.abs(np.linalg.det(dF_dp / norms[..., None]))
-        inverse = (np.abs(dF_dt) / (robot.geometry.L1 * norms)).min(axis=1)
+        inverse = (np.abs(dF_dt) / (geom[0] * norms)).min(axis=1)
     # A zero or non-finite gradient is no direction at all: as singular as it gets.
     return np.nan_to_num(direct, nan=0.0), np.nan_to_num(inverse, nan=0.0)
 
@@ -191,18 +206,18 @@ def _newton(robot, theta1, P0, wrist, max_iter):
 
     Returns (p, scaled residual, iterations). Each iteration takes the longest step 2^-k
     (k = 0..30) that lowers max |F|, all candidates evaluated in one batch, so a start need not be
-    close to converge.
+    close to converge. Works in units of the robot's size, where |F| is the scaled residual.
     """
-    geom, scale2 = robot.geometry.vector(), robot.geometry.scale ** 2
+    s, geom = _unit(robot)
     wrist = np.asarray(wrist, dtype=float)
     alphas = 0.5 ** np.arange(31)
 
     def residual(P, theta):
         F, J, _ = _fk_constraint()(P, theta, geom, wrist)
-        r = np.abs(F).max(axis=1) / scale2
+        r = np.abs(F).max(axis=1)
         return F, J, np.where(np.isfinite(r), r, np.inf)
 
-    P = np.array(P0, dtype=float)
+    P = np.array(P0, dtype=float) / s
     F, J, res = residual(P, theta1)
     outside = np.flatnonzero(~np.isfinite(res))
     if outside.size:
@@ -233,7 +248,7 @@ def _newton(robot, theta1, P0, wrist, max_iter):
         F[idx], J[idx], res[idx] = residual(P[idx], theta1[idx])
         active[idx[~moved]] = False  # stalled: no step lowers the residual
         active &= res > FK_TOL
-    return P, res, iters
+    return P * s, res, iters
 
 
 def _regularised(J):
@@ -317,9 +332,10 @@ def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
     if theta1.ndim != 2 or theta1.shape[1] != 3 or not np.isfinite(theta1).all():
         raise InputError(f"actuated-angle samples must be a finite (N, 3) array, got shape {theta1.shape}")
     f = _accumulated(steps, len(theta1))
-    P, F = f(as_pose(p0, "p0"), theta1.T, robot.geometry.vector(), np.asarray(wrist, dtype=float))
-    P, F = np.asarray(P).T, np.asarray(F).T
-    res = np.abs(F).max(axis=1) / robot.geometry.scale ** 2
+    s, geom = _unit(robot)
+    P, F = f(as_pose(p0, "p0") / s, theta1.T, geom, np.asarray(wrist, dtype=float))
+    P, F = np.asarray(P).T * s, np.asarray(F).T
+    res = np.abs(F).max(axis=1)  # F in units of the robot's size: the scaled residual
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
         Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
@@ -339,8 +355,8 @@ def _accumulated(steps, n):
 @dataclass(frozen=True)
 class JacobianReport:
     J: np.ndarray  # (3, 3): θ̇1 = J ṗ (rad per length unit)
-    det_direct: float  # det dF/dp: zero at a direct (FK) singularity
-    det_inverse: float  # Π dF_k/dθ1_k: zero at an inverse (IK) singularity
+    det_direct: float  # det dF/dp (length³; over- or underflows for robots far from unit size)
+    det_inverse: float  # Π dF_k/dθ1_k (length⁶; likewise): zero at an inverse (IK) singularity
     cond: float  # 2-norm condition number of J, inf at an inverse singularity
 
     @property
@@ -353,13 +369,14 @@ def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     sol = inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist))
     theta1 = sol.actuated(elbow, wrist)
     wrist = np.asarray(wrist, dtype=float)
-    _, dF_dp, dF_dt = _fk_constraint()(sol.p[None], theta1, robot.geometry.vector(), wrist)
-    dF_dp, dF_dt = dF_dp[0], dF_dt[0]
-    det_inverse = float(np.prod(dF_dt))
-    scale = robot.geometry.scale
-    if np.min(np.abs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2:
+    s, geom = _unit(robot)
+    _, dF_dp, dF_dt = _fk_constraint()(sol.p[None] / s, theta1, geom, wrist)
+    dF_dp, dF_dt = dF_dp[0], dF_dt[0]  # in units of the robot's size: dF/dp / s, dF/dθ1 / s²
+    if np.min(np.abs(dF_dt)) <= INVERSE_SINGULAR_TOL:
         J, cond = np.full((3, 3), np.inf), np.inf
     else:
-        J = -dF_dp / dF_dt[:, None]
+        J = -dF_dp / dF_dt[:, None] / s
         cond = float(np.linalg.cond(J))
-    return JacobianReport(J, float(np.linalg.det(dF_dp)), det_inverse, cond)
+    with np.errstate(over="ignore", under="ignore"):
+        s = np.float64(s)  # NumPy under- and overflow, not OverflowError
+        return JacobianReport(J, float(np.linalg.det(dF_dp) * s ** 3), float(np.prod(dF_dt) * s ** 6), cond)

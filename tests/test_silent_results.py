@@ -154,3 +154,64 @@ def test_cli_reports_every_start_and_the_budget():
     assert len(data["starts"]) == 1 and data["starts"][0]["status"] == data["status"]
     assert data["starts"][0]["converged"] and data["note"] is None
     assert data["energy"] <= data["start"]["energy"]
+
+
+# --- kinematics of robots of any size ----------------------------------------------------------------
+
+from rrrt_runtime import InputError, Robot  # noqa: E402
+from rrrt_runtime.kinematics import (forward_kinematics_all, forward_kinematics_trajectory,  # noqa: E402
+                                     inverse_kinematics_batch, jacobian)
+
+
+def _scaled(robot, s):
+    g = robot.geometry
+    return robot.with_geometry(L1=g.L1 * s, L2=g.L2 * s, L3=tuple(np.multiply(g.L3, s)), R=g.R * s, r=g.r * s)
+
+
+@pytest.mark.parametrize("exponent", [-150, -120, -90, -60, -30, -3, 3, 30, 60, 90])
+def test_kinematics_is_the_same_at_every_scale(thesis_kinematics, exponent):
+    """The kinematics is homogeneous in length: angles equal, positions scaled, J scaled by 1/s."""
+    s = 10.0 ** exponent
+    robot = _scaled(thesis_kinematics, s)
+    poses = np.array([[60.0, 60.0, 300.0], [-60.0, 80.0, 350.0], [0.0, 0.0, 495.0]])  # the last singular
+    for p in poses:
+        ref, got = inverse_kinematics(thesis_kinematics, p), inverse_kinematics(robot, p * s)
+        assert got.singular == ref.singular
+        for a, b in zip(ref.legs, got.legs):
+            assert a.singular == b.singular and len(a.branches) == len(b.branches)
+            # at a singular leg an ulp of rounding in p / s moves θ2 by √ulp ~ 1e-8, at any scale
+            atol = 1e-7 if a.singular else 1e-12
+            for x, y in zip(a.branches, b.branches):
+                np.testing.assert_allclose(y.q, x.q, rtol=0, atol=atol)
+        Jr, Jg = jacobian(thesis_kinematics, p), jacobian(robot, p * s)
+        assert Jg.singular == Jr.singular
+        if np.isfinite(Jr.J).all():
+            np.testing.assert_allclose(Jg.J * s, Jr.J, rtol=1e-12, atol=0)
+            assert Jg.cond == pytest.approx(Jr.cond, rel=1e-10)
+    batch_ref, batch = inverse_kinematics_batch(thesis_kinematics, poses), inverse_kinematics_batch(robot, poses * s)
+    np.testing.assert_allclose(batch.q[:2], batch_ref.q[:2], rtol=0, atol=1e-12)
+    assert (batch.singular == batch_ref.singular).all()
+    for elbow in [(1, 1, 1), (-1, 1, -1)]:
+        theta1 = inverse_kinematics(thesis_kinematics, poses[0]).actuated(elbow)
+        ref = forward_kinematics(thesis_kinematics, theta1, guess=poses[0] + 5)
+        got = forward_kinematics(robot, theta1, guess=(poses[0] + 5) * s)
+        np.testing.assert_allclose(got.p / s, ref.p, rtol=1e-12, atol=0)
+        assert got.singular == ref.singular and got.direct == pytest.approx(ref.direct, rel=1e-9)
+    theta1 = inverse_kinematics(thesis_kinematics, poses[0]).actuated()
+    modes_ref, modes = forward_kinematics_all(thesis_kinematics, theta1), forward_kinematics_all(robot, theta1)
+    assert len(modes) == len(modes_ref)
+    for a, b in zip(modes_ref, modes):
+        np.testing.assert_allclose(b.p / s, a.p, rtol=0, atol=1e-12 * thesis_kinematics.geometry.scale)
+        assert a.singular == b.singular
+    path = poses[0] + np.linspace(0, 1, 5)[:, None] * [5.0, -5.0, 10.0]
+    angles = inverse_kinematics_batch(thesis_kinematics, path).q[:, :, 0]
+    np.testing.assert_allclose(forward_kinematics_trajectory(robot, angles, path[0] * s) / s,
+                               forward_kinematics_trajectory(thesis_kinematics, angles, path[0]), rtol=1e-12)
+
+
+def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics):
+    tiny = _scaled(thesis_kinematics, 1e-320)
+    with pytest.raises(InputError, match="too small to compute with.*below 2.2"):
+        inverse_kinematics(tiny, [0.0, 0.0, 1e-318])
+    with pytest.raises(InputError, match="too small"):
+        forward_kinematics(tiny, [0.0, 0.0, 0.0])
