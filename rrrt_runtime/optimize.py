@@ -28,7 +28,7 @@ from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
 from .energy import DEFAULT_METRIC, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
-from .errors import InputError, UnreachableError
+from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
@@ -116,6 +116,17 @@ class DesignProblem:
         if not np.all(smallest > self.margins.y):
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
+
+    @property
+    def notes(self):
+        """Facts about the problem that a reader of its optimum needs."""
+        if {"R", "r"} <= set(self.parameters):
+            # The legs see only x_k's offset r − R (spec §3); the Hooke moment μ_k u_k is normal to
+            # every joint axis it could load (u_k ⊥ joints 1, 2, 5 and 3, 4), so τ ignores the arms r.
+            return ("R and r enter the model only through R − r (kinematics, torques and every constraint), "
+                    "so each design with the same R − r is as good: the optimum is a segment of the box, and the "
+                    "design reported one point of it",)
+        return ()
 
     @property
     def start(self):
@@ -451,8 +462,12 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
                                   _active(problem, best.x, np.asarray(sol["g"]).ravel(), layout),
                                   best.status, tuple(outcomes), tuple(unexplored))
     if best_known is None:
-        raise UnreachableError(f"no design with {box} meets every constraint on every sample: "
-                               f"{problem.margins.describe()}; {_summary(outcomes)}")
+        # Only an empty scan says something of the whole box; given starts speak only for themselves.
+        tried = ("no scanned design does" if infeasible_scan else
+                 f"neither the robot's own design nor any of the {len(starts)} start designs given does")
+        error = UnreachableError if infeasible_scan else ConvergenceError
+        raise error(f"no design found with {box} that meets every constraint on every sample "
+                    f"({problem.margins.describe()}): {tried}, and {_summary(outcomes)}")
     x = best_known.x
     g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(
         np.concatenate([x, np.zeros(len(lbz) - len(x))]))).ravel()

@@ -215,3 +215,36 @@ def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics):
         inverse_kinematics(tiny, [0.0, 0.0, 1e-318])
     with pytest.raises(InputError, match="too small"):
         forward_kinematics(tiny, [0.0, 0.0, 0.0])
+
+
+# --- further cases of the class, found by hunting --------------------------------------------------
+
+def test_failing_given_starts_do_not_claim_the_box_is_infeasible():
+    """IPOPT failing from infeasible starts proves nothing of the box: the message says what was tried."""
+    from rrrt_runtime import ConvergenceError
+
+    problem = DesignProblem(preset("thesis-dynamics"), (circle(samples=41),), ("R", "r"), (0.1, 0.05), (1.0, 0.5))
+    box = DesignProblem(problem.robot, problem.trajectories, ("R", "r"), (0.95, 0.05), (1.0, 0.1))
+    starts = [[0.97, 0.06]]
+    assert not evaluate(box, starts[0]).feasible and not evaluate(box, box.start).feasible
+    with pytest.raises(ConvergenceError, match="start designs given does") as caught:
+        optimize(box, starts=starts)  # IPOPT cannot even evaluate the model there
+    assert "no scanned design" not in str(caught.value) and "1 IPOPT start(s) ended 1 × " in str(caught.value)
+
+
+def test_base_radii_enter_only_as_their_difference(random_data, rng):
+    """The note on R and r is a fact of the model: random robots, designs shifted along R − r."""
+    base = preset("thesis-dynamics")
+    for _ in range(3):
+        g = random_data.geometry(rng)
+        scale = (base.geometry.L1 + base.geometry.L2) / (g.L1 + g.L2)  # SI lengths near the preset's
+        robot = base.with_geometry(L1=g.L1 * scale, L2=g.L2 * scale, L3=base.geometry.L3)
+        problem = DesignProblem(robot, (circle(samples=21),), ("R", "r"), (0.1, 0.05), (1.0, 0.9),
+                                margins=Margins(parallel=0.0))
+        assert problem.notes and "R − r" in problem.notes[0]
+        for R, r in rng.uniform([0.2, 0.1], [0.5, 0.4], (6, 2)):
+            a, b = evaluate(problem, [R, r]), evaluate(problem, [R + 0.3, r + 0.3])
+            assert a.feasible == b.feasible and a.worst_margin == pytest.approx(b.worst_margin, rel=1e-9, abs=1e-12)
+            if a.feasible:
+                assert b.energy == pytest.approx(a.energy, rel=1e-9)
+    assert not DesignProblem(base, (circle(samples=21),), ("R",), (0.1,), (1.0,)).notes

@@ -136,6 +136,7 @@ def run(args):
         "seconds": result.seconds,
         "status": result.status,
         "note": result.note,
+        "notes": list(problem.notes),
         "starts": [{"start": o.x0.tolist(), "end": o.x.tolist(), "status": o.status, "converged": o.accepted,
                     "iterations": o.iterations, "seconds": o.seconds, "energy": o.energy} for o in result.starts],
         "unexplored": [np.asarray(x).tolist() for x in result.unexplored],
@@ -172,6 +173,7 @@ def run(args):
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
+    lines += [f"  note: {note}" for note in problem.notes]
     if problem.metric == "net":
         lines += ["", "Note: the net work over a closed cycle is zero for every design (no friction), so this "
                   "metric cannot rank designs on closed trajectories; its optimum is round-off."]
