@@ -10,8 +10,9 @@ s_ik ≥ ±P_ik; `bus` one slack per sample, s_i ≥ Σ_k P_ik, s_i ≥ 0. `net`
 
 Feasibility (every sample reachable by every leg, away from the singular stretched or folded leg
 and from |y_k| = L3) is a constraint, never a penalty: per sample and leg
-cos²θ2 ≤ (1 − δ)² and y_k² ≤ (L3_k − δ_y)²; optionally |τ| ≤ τ_max and a bound on the Frobenius
-condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
+cos²θ2 ≤ (1 − δ)² and y_k² ≤ (L3_k − δ_y)², and the parallel-singularity measures (|det| of the
+legs' unit force directions and of the Hooke axes) ≥ a margin; optionally |τ| ≤ τ_max and a bound
+on the Frobenius condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
 """
 import signal
 import threading
@@ -428,8 +429,12 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
     as unexplored. The result is never worse than the feasible starts and the robot's own
     design (all evaluated exactly): if no IPOPT start beats the best of them, that design is
     returned with status SCANNED and a note saying why.
-    Raises UnreachableError if no start and no IPOPT run is feasible.
+    Raises UnreachableError if the default scan finds no feasible design and IPOPT finds none
+    either, ConvergenceError if neither the given starts nor IPOPT's results are feasible.
     """
+    if not time_budget > 0 or not max_starts >= 1:
+        raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
+                         f"{max_starts} start(s)")
     begin = time.perf_counter()
     nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
@@ -490,7 +495,7 @@ def _summary(outcomes):
     worse = [o.energy for o in outcomes if o.accepted]
     failed = sum(o.success and o.energy is None for o in outcomes)
     if worse:
-        text += f"; the converged ones reached {', '.join(f'{e:.6g}' for e in sorted(worse))}, a local optimum no better"
+        text += f"; the converged ones reached {', '.join(f'{e:.6g}' for e in sorted(worse))} (local optima, no better)"
     if failed:
         text += f"; {failed} converged to a design the exact check finds infeasible"
     return text

@@ -128,6 +128,16 @@ def test_failed_starts_fall_back_to_the_best_scanned_design(base_radii, monkeypa
     assert "Maximum_Iterations_Exceeded" in result.note and "no IPOPT start improved" in result.note
 
 
+def test_a_converged_local_optimum_worse_than_the_start_is_not_returned(base_radii):
+    """The reported case in small: IPOPT succeeds at a local optimum above the robot's own design."""
+    result = optimize(base_radii, starts=[[0.8, 0.3]])
+    (run,) = result.starts
+    assert run.accepted and run.energy > result.start.energy  # the trap is there
+    np.testing.assert_array_equal(result.x, base_radii.start)
+    assert result.from_scan and result.energy == result.start.energy and result.saved == 0
+    assert "Solve_Succeeded" in result.note and f"{run.energy:.6g}" in result.note
+
+
 def test_time_budget_leaves_starts_unexplored_and_says_so(base_radii):
     starts = [[0.3, 0.1], [0.4, 0.1], [0.6, 0.2]]
     result = optimize(base_radii, starts=starts, time_budget=1e-3)
@@ -136,6 +146,9 @@ def test_time_budget_leaves_starts_unexplored_and_says_so(base_radii):
     assert result.energy <= min(evaluate(base_radii, x).energy for x in starts)
     result = optimize(base_radii, starts=starts, max_starts=2)
     assert len(result.starts) + len(result.unexplored) == 3 and len(result.starts) <= 2
+    for budget in ({"time_budget": 0.0}, {"max_starts": 0}):
+        with pytest.raises(InputError, match="time budget > 0 s and at least one start"):
+            optimize(base_radii, starts=starts, **budget)
 
 
 def test_designs_beside_a_parallel_singularity_are_not_designs(base_radii):
@@ -158,7 +171,7 @@ def test_cli_reports_every_start_and_the_budget():
 
 # --- kinematics of robots of any size ----------------------------------------------------------------
 
-from rrrt_runtime import InputError, Robot  # noqa: E402
+from rrrt_runtime import InputError  # noqa: E402
 from rrrt_runtime.kinematics import (forward_kinematics_all, forward_kinematics_trajectory,  # noqa: E402
                                      inverse_kinematics_batch, jacobian)
 

@@ -166,7 +166,10 @@ def run(args):
         lines.append(f"  {i}. {np.round(o.x0, 6).tolist()} -> {np.round(o.x, 6).tolist()}: {o.status}, "
                      f"{o.iterations} iterations, {o.seconds:.2f} s, {end}")
     if result.unexplored:
-        lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in result.unexplored))
+        shown = result.unexplored[:SHOWN_UNEXPLORED]
+        more = len(result.unexplored) - len(shown)
+        lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in shown)
+                     + (f" and {more} more (all in the JSON output)" if more else ""))
     if single:
         lines += ["", f"Grid search, step {step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
                   + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
@@ -182,6 +185,8 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+#: Unexplored starts listed in the text output; the JSON lists every one.
+SHOWN_UNEXPLORED = 5
 #: A grid search evaluates the whole trajectory per value: beyond this it is the wrong tool.
 MAX_GRID_POINTS = 100_001
 
