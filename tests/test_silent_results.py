@@ -71,8 +71,10 @@ def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
 
     # 1001 samples: an IPOPT start takes seconds, so the signal arrives while it runs
     cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "1001"]
+    # A shell without job control starts background jobs with SIGINT ignored: give rrrt the default.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines = []
     for line in proc.stderr:  # wait until IPOPT is running
         lines.append(line)
