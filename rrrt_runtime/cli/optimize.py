@@ -71,7 +71,7 @@ def problem_from_args(args):
         _bounds(args.lower, defaults.DESIGN_LOWER, len(parameters), "lower"),
         _bounds(args.upper, defaults.DESIGN_UPPER, len(parameters), "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
-                                    args.margin_parallel))
+                             args.margin_parallel))
 
 
 def run(args):
@@ -81,6 +81,7 @@ def run(args):
     from ..thesis import thesis_examples
 
     problem = problem_from_args(args)
+    # Checked here too so that a bad budget fails before the grid search, in the options' words.
     if not args.time_budget > 0:
         raise InputError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
     if not args.max_starts >= 1:
