@@ -16,8 +16,8 @@ import numpy as np
 from . import model
 from .batch import Batch
 from .defaults import FK_MAX_ITER
-from .errors import ConvergenceError, InputError, UnreachableError
-from .robot import PHI
+from .errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, instance
+from .robot import PHI, Robot
 from .tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 
 
@@ -46,6 +46,7 @@ class IKSolution:
 
     def actuated(self, elbow=(1, 1, 1), wrist=(1, 1, 1)):
         """θ1 of each leg for one branch combination (one of the 8 solutions of the thesis)."""
+        elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
         return np.array([_pick(leg, e, w).q[0] for leg, e, w in zip(self.legs, elbow, wrist)])
 
 
@@ -53,14 +54,34 @@ def _pick(leg, elbow, wrist):
     for b in leg.branches:
         if b.elbow == elbow and b.wrist == wrist:
             return b
-    raise InputError(f"leg {leg.leg} has no reachable branch elbow {elbow:+d}, wrist {wrist:+d}")
+    raise InputError(f"leg {leg.leg} has no reachable branch elbow {int(elbow):+d}, wrist {int(wrist):+d}")
 
 
 def as_pose(p, what="pose"):
-    p = np.asarray(p, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise InputError(f"{what} must be three finite numbers (x, y, z), got {np.asarray(p).tolist()}")
-    return p
+    """A position given to the API: three finite numbers (x, y, z), copied."""
+    return _three(p, f"{what} must be three finite numbers (x, y, z)")
+
+
+def _three(value, expected):
+    try:
+        return finite_array("", value, (3,))
+    except InputError:
+        raise InputError(f"{expected}, got {describe(value)}") from None
+
+
+def as_signs(what, value):
+    """Branch signs given to the API: one +1 or -1 per leg."""
+    signs = finite_array(what, value, (3,))
+    if not np.all(np.abs(signs) == 1):
+        raise InputError(f"{what} must be one sign per leg, each +1 or -1, got {describe(value)}")
+    return signs
+
+
+def _count(what, value, least):
+    """A whole number >= least given to the API."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+        raise InputError(f"{what} must be a whole number >= {least}, got {describe(value)}")
+    return int(value)
 
 
 def _unit(robot):
@@ -86,11 +107,11 @@ def _why_unreachable(robot, p, k, s3, c2, wrist):
     g = robot.geometry
     y = s3 * g.L3[k]
     if abs(s3) > 1 + REACH_TOL:
-        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {abs(y):.12g} "
-                f"exceeds L3 = {g.L3[k]:.12g}")
+        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {float(abs(y))!r} "
+                f"exceeds L3 = {g.L3[k]!r}")
     side = "too far from" if c2 > 1 else "too close to"
     return (f"leg {k + 1} cannot reach p = {p.tolist()} (wrist {'+' if wrist > 0 else '-'}): the platform "
-            f"joint is {side} the base joint (cos θ2 = {c2:.6g}, outside [-1, 1])")
+            f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
 
 
 def inverse_kinematics(robot, p, negative_cos3=False):
@@ -105,6 +126,7 @@ def inverse_kinematics(robot, p, negative_cos3=False):
     >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 6)
     (True, 90.0)
     """
+    instance("robot", robot, Robot)
     p = as_pose(p)
     wrists = (1, -1) if negative_cos3 else (1,)
     combos = [(e, w) for w in wrists for e in (1, -1)]
@@ -140,8 +162,8 @@ class IKBatch:
 
 def as_branch(branch):
     """A 2x3 array of branch signs (elbow row, wrist row), each +1 or -1."""
-    b = np.asarray(branch, dtype=float)
-    if b.shape != (2, 3) or not np.all(np.abs(b) == 1):
+    b = finite_array("branch (elbow and wrist sign of each leg)", branch, (2, 3))
+    if not np.all(np.abs(b) == 1):
         raise InputError(f"branch must be 2x3 signs (elbow and wrist of each leg), each +1 or -1, got {b.tolist()}")
     return b
 
@@ -154,10 +176,14 @@ def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads
     >>> b.ok.tolist()
     [True, False]
     """
-    P = np.asarray(P, dtype=float)
+    try:
+        P = np.asarray(P, dtype=float)  # no copy of a large array; NaN rows are marked unreachable
+    except (TypeError, ValueError):
+        raise InputError(f"poses must be an (N, 3) array of numbers, got {describe(P)}") from None
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
-    branch = as_branch([list(elbow), list(wrist)])
+    instance("robot", robot, Robot)
+    branch = as_branch([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
     q, status = _ik_batch()(P / s, geom, branch, threads=threads)
     return IKBatch(q, status > 0, status > 1)
@@ -260,10 +286,8 @@ def _regularised(J):
 
 
 def as_angles(theta1):
-    theta1 = np.asarray(theta1, dtype=float)
-    if theta1.shape != (3,) or not np.all(np.isfinite(theta1)):
-        raise InputError(f"actuated angles must be three finite numbers, got {np.asarray(theta1).tolist()}")
-    return theta1
+    """Actuated angles given to the API: three finite numbers (rad), copied."""
+    return _three(theta1, "actuated angles must be three finite numbers")
 
 
 def default_guess(robot):
@@ -283,9 +307,10 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=FK_M
     >>> np.round(forward_kinematics(robot, theta1, guess=[50, 50, 320]).p, 9).tolist()
     [60.0, 60.0, 300.0]
     """
-    theta1 = as_angles(theta1)
+    instance("robot", robot, Robot)
+    theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
     guess = default_guess(robot) if guess is None else as_pose(guess, "guess")
-    P, res, iters = _newton(robot, theta1[None], guess[None], wrist, max_iter)
+    P, res, iters = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
     if not res[0] <= FK_TOL:
         raise ConvergenceError(
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
@@ -301,7 +326,9 @@ def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
 
     Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
     """
-    theta1 = as_angles(theta1)
+    instance("robot", robot, Robot)
+    theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
+    starts_per_axis = _count("starts_per_axis", starts_per_axis, 2)
     g = robot.geometry
     s = g.L1 + g.L2 + max(g.L3)
     # Starts fill the prism where every leg's sideways offset |y_k| < L3 (F is defined there).
@@ -328,9 +355,9 @@ def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
     p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
     steps do not converge are solved again by damped Newton; ConvergenceError if that fails too.
     """
-    theta1 = np.asarray(theta1, dtype=float)
-    if theta1.ndim != 2 or theta1.shape[1] != 3 or not np.isfinite(theta1).all():
-        raise InputError(f"actuated-angle samples must be a finite (N, 3) array, got shape {theta1.shape}")
+    instance("robot", robot, Robot)
+    theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, 3))
+    wrist, steps = as_signs("wrist", wrist), _count("steps", steps, 1)
     f = _accumulated(steps, len(theta1))
     s, geom = _unit(robot)
     P, F = f(as_pose(p0, "p0") / s, theta1.T, geom, np.asarray(wrist, dtype=float))
@@ -366,7 +393,8 @@ class JacobianReport:
 
 def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
-    sol = inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist))
+    elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
+    sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))
     theta1 = sol.actuated(elbow, wrist)
     wrist = np.asarray(wrist, dtype=float)
     s, geom = _unit(robot)

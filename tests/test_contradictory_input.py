@@ -199,3 +199,30 @@ def test_singular_messages_state_what_is_true_of_the_pose():
     assert "fully stretched (theta2 = 0.00238" in err and "|y_k| = L3" not in err
     _, _, err = run("ik", "0", "125", "200")
     assert "leg(s) 1 with |y_k| = L3 (theta3 = 90 deg)" in err
+
+
+@pytest.mark.parametrize("call, fragment", [
+    (lambda rk: rrrt.forward_kinematics(rk, [1, 1, 1], wrist="abc"), "wrist must be an array of numbers"),
+    (lambda rk: rrrt.forward_kinematics(rk, [1, 1, 1], wrist=(2, 1, 1)), "wrist must be one sign per leg"),
+    (lambda rk: rrrt.forward_kinematics(rk, [1, 1, 1], max_iter=-1), "max_iter must be a whole number >= 1"),
+    (lambda rk: rrrt.inverse_kinematics_batch(rk, [[60, 60, 300]], elbow=(1, 1)), "elbow must have shape \\(3,\\)"),
+    (lambda rk: rrrt.inverse_kinematics_batch(rk, "abc"), "poses must be an \\(N, 3\\) array of numbers"),
+    (lambda rk: rrrt.inverse_kinematics(rk, "abc"), "pose must be three finite numbers \\(x, y, z\\), got 'abc'"),
+    (lambda rk: rrrt.inverse_kinematics("robot", [1, 2, 3]), "robot must be a Robot"),
+    (lambda rk: rrrt.jacobian(rk, [60, 60, 300], elbow=(0, 1, 1)), "elbow must be one sign per leg"),
+    (lambda rk: rrrt.forward_kinematics_all(rk, [1, 1, 1], starts_per_axis="x"), "starts_per_axis must be a whole"),
+    (lambda rk: rrrt.forward_kinematics_trajectory(rk, [[1, 1, 1]], [0, 0, 400], steps=0), "steps must be a whole"),
+    (lambda rk: rrrt.inverse_kinematics(rk, [60, 60, 300]).actuated(elbow=(1,)), "elbow must have shape \\(3,\\)"),
+])
+def test_the_kinematics_api_refuses_wrong_types_shapes_and_signs(thesis_kinematics, call, fragment):
+    with pytest.raises(InputError, match=fragment):
+        call(thesis_kinematics)
+
+
+def test_unreachable_messages_print_enough_digits(thesis_kinematics):
+    """cos θ2 just past −1 prints as a value past −1, not as −1."""
+    with pytest.raises(rrrt.UnreachableError) as err:
+        rrrt.inverse_kinematics(thesis_kinematics, [0, 0, 124.99999])  # folded, just out of reach
+    import re
+    value = float(re.search(r"cos θ2 = (-?[0-9.e+-]+)", str(err.value)).group(1))
+    assert -1.0001 < value < -1  # past -1 by 2e-8, and printed so
