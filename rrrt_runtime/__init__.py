@@ -23,6 +23,8 @@ from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forwar
                          inverse_kinematics_batch, jacobian)
 from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, OptimizationResult, evaluate,
                        grid_search, optimize)
+from .forward import (Simulation, forward_dynamics_at, forward_dynamics_function, mass_matrix_function,
+                      simulate)
 from .functions import functions
 from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Robot, load_robot, preset
 from .sizing import Sizing, size
@@ -40,6 +42,8 @@ __all__ = [
     # dynamics and energy
     "DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
     "inverse_dynamics", "inverse_dynamics_at", "parameter_vector", "METRICS", "UNITS", "energies",
+    # forward dynamics and simulation
+    "Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",
     # drives
     "MotorOutputs", "Sizing", "size",
     # the model's CasADi functions

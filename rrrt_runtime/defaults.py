@@ -54,3 +54,17 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+
+#: Forward simulation (rrrt simulate): CasADi integrator plugin and its relative and absolute
+#: tolerances (absolute: m and m/s of the platform state).
+SIM_METHOD = "cvodes"
+SIM_RTOL = 1e-8
+SIM_ATOL = 1e-10
+#: Gains of the closed-loop controllers, 1/s² and 1/s: critically damped (kd = 2 √kp), 20 rad/s.
+SIM_KP = 400.0
+SIM_KD = 40.0
+#: Largest drive torque accepted from a torque file or a controller, N·m: beyond it the input is
+#: surely in the wrong unit (no drive of a robot this size delivers it).
+SIM_TORQUE_LIMIT = 1e6
+#: Frames of an animation at most (the GIF stays small; the motion stays readable).
+ANIMATION_FRAMES = 100

@@ -14,7 +14,7 @@ import math
 import numbers
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +53,10 @@ class Trajectory:
     p: np.ndarray
     pd: np.ndarray
     pdd: np.ndarray
+    #: The motion as a function of time, motion(t, xp) -> (p, pd, pdd), for a planned trajectory
+    #: (None for samples from a file): xp = numpy gives (N, 3) arrays at times t (N,), xp = casadi
+    #: 3x1 expressions of a symbolic t (the forward dynamics' reference).
+    motion: object = field(default=None, repr=False)
 
     def __post_init__(self):
         if not isinstance(self.name, str):
@@ -174,13 +178,21 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
     height, omega = finite_number("height", height), finite_number("omega", omega)
     duration = _positive("duration", duration)
     cx, cy = _centre(centre)
+
+    def motion(t, xp):
+        c, s = xp.cos(omega * t), xp.sin(omega * t)
+        zero = 0.0 * t
+        return (_stack(xp, cx + radius * c, cy + radius * s, height + zero),
+                _stack(xp, -radius * omega * s, radius * omega * c, zero),
+                _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
+
     t = evenly_spaced(0.0, duration, samples)
-    c, s = np.cos(omega * t), np.sin(omega * t)
-    zero, one = np.zeros_like(t), np.ones_like(t)
-    p = np.column_stack([cx + radius * c, cy + radius * s, height * one])
-    pd = np.column_stack([-radius * omega * s, radius * omega * c, zero])
-    pdd = np.column_stack([-radius * omega**2 * c, -radius * omega**2 * s, zero])
-    return Trajectory("circle", t, p, pd, pdd)
+    return Trajectory("circle", t, *motion(t, np), motion=motion)
+
+
+def _stack(xp, *components):
+    """Components (N,) as columns of an (N, 3) array (NumPy), or scalar expressions as a 3x1 (CasADi)."""
+    return np.column_stack(components) if xp is np else xp.vertcat(*components)
 
 
 def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], height=PICK_AND_PLACE["height"],
@@ -264,24 +276,32 @@ def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_poin
     waypoints = np.asarray(waypoints, dtype=float)
     durations = np.asarray(durations, dtype=float)
     starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+
+    def motion(t, xp):
+        if xp is np:
+            k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(durations) - 1)
+            t, start, T = t[:, None], starts[k][:, None], durations[k][:, None]
+            w, delta = waypoints[k], waypoints[k + 1] - waypoints[k]
+        else:  # the same move lookup as a piecewise-constant expression of t
+            def lookup(values):
+                values = np.asarray(values, dtype=float).reshape(len(durations), -1)
+                return xp.vertcat(*(xp.pw_const(t, xp.DM(starts[1:]), xp.DM(values[:, i]))
+                                    for i in range(values.shape[1])))
+            start, T, w, delta = lookup(starts), lookup(durations), lookup(waypoints[:-1]), lookup(np.diff(waypoints, axis=0))
+        # clip: rounding in the cumulative sum must not push tau past the ends of its segment
+        s, sd, sdd = _LAW_FUNCTIONS[law](xp.fmin(xp.fmax((t - start) / T, 0.0), 1.0), xp)
+        return w + delta * s, delta * (sd / T), delta * (sdd / T**2)
+
     t = np.asarray(t, dtype=float)
-    k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(durations) - 1)
-    T = durations[k]
-    # clip: rounding in the cumulative sum must not push tau past the ends of its segment
-    s, sd, sdd = _LAW_FUNCTIONS[law](np.clip((t - starts[k]) / T, 0.0, 1.0))
-    delta = waypoints[k + 1] - waypoints[k]
-    p = waypoints[k] + delta * s[:, None]
-    pd = delta * (sd / T)[:, None]
-    pdd = delta * (sdd / T**2)[:, None]
-    return Trajectory(name, t, p, pd, pdd)
+    return Trajectory(name, t, *motion(t, np), motion=motion)
 
 
-def _cycloidal(tau):
+def _cycloidal(tau, xp=np):
     a = 2.0 * math.pi * tau
-    return tau - np.sin(a) / (2.0 * math.pi), 1.0 - np.cos(a), 2.0 * math.pi * np.sin(a)
+    return tau - xp.sin(a) / (2.0 * math.pi), 1.0 - xp.cos(a), 2.0 * math.pi * xp.sin(a)
 
 
-def _quintic(tau):
+def _quintic(tau, xp=np):
     return (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2), 30.0 * tau**2 * (1.0 - tau) ** 2,
             60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau))
 

@@ -1,0 +1,408 @@
+"""Forward dynamics of the closed chain and its simulation, from the same generated model as the
+inverse dynamics (no second model).
+
+The drive torques of the inverse dynamics are affine in the platform acceleration,
+τ = A(p) p̈ + b(p, ṗ), with A = ∂τ/∂p̈ (CasADi's jacobian of inverse_dynamics_function's τ) and
+b = τ(p, ṗ, 0). With θ̇1 = J ṗ (J = ∂θ̇1/∂ṗ of the same model), the drives' power τᵀ θ̇1 = ṗᵀ Jᵀ τ
+gives the equations of motion in platform coordinates
+
+    M(p) p̈ + h(p, ṗ) = Jᵀ τ,    M = Jᵀ A,  h = Jᵀ b,
+
+with M the (symmetric, positive definite away from singularities) mass matrix. Joint friction
+that depends on the joint speeds only keeps τ affine in p̈ and enters b; a load-dependent Coulomb
+part does not (its torque depends on p̈ through the joint loads) and is refused.
+
+The simulation integrates x = (p, ṗ) with CasADi's integrators, in chunks between the output
+times; after each chunk it checks that every leg still reaches the platform away from a singular
+configuration, and stops with a message naming the time and the leg otherwise.
+
+Controllers (torque laws, e = p_ref − p, gains kp in 1/s², kd in 1/s; "the controller's model" is
+`controller_robot`, by default the plant itself):
+- feedforward: τ = τ_ID(p_ref, ṗ_ref, p̈_ref), the inverse dynamics of the reference at the
+  integrator's own times, open loop;
+- computed-torque: τ = τ_ID(p, ṗ, p̈_ref + kd ė + kp e) at the measured state: with an exact model
+  the error obeys ë + kd ė + kp e = 0;
+- pd: τ = τ_ID(p_ref, ṗ_ref, p̈_ref) + A(p_ref) (kp e + kd ė), the feedforward plus a platform PD
+  whose acceleration command is mapped to torques by the reference's A = J⁻ᵀ M (a gain schedule
+  along the reference: no model evaluation at the measured state);
+- none: τ = 0 (the robot falls under gravity, or coasts);
+- given torques (t, τ) samples: linear interpolation in t.
+The reference is the trajectory's own motion as a CasADi expression of t (circle, pick-and-place)
+or, for samples from a file, the C² quintic Hermite interpolant of their (p, ṗ, p̈).
+
+τ is the torque at the actuated joint: a robot's [drive] (gearbox, rotor inertia) is not part of
+the plant.
+"""
+import math
+from dataclasses import dataclass
+from functools import cache
+
+import casadi as ca
+import numpy as np
+
+from .defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
+from .dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
+from .energy import energies
+from .errors import InputError, UnreachableError, finite_array, finite_number, instance
+from .kinematics import as_branch
+from .model import robot_ik
+from .robot import Robot
+from .tolerances import PARALLEL_SINGULAR_TOL
+from .trajectory import Trajectory
+
+METHODS = ("cvodes", "idas")
+CONTROLLERS = ("feedforward", "computed-torque", "pd", "none")
+
+
+def _symbols(friction):
+    p, pd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3)
+    params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
+    extra = [ca.SX.sym("friction", N_FRICTION)] if friction else []
+    return p, pd, params, branch, extra
+
+
+def _inverse(friction, p, pd, pdd, params, branch, extra):
+    """Every output of the inverse dynamics as expressions ({name: SX}); no load-dependent friction."""
+    args = dict(p=p, pd=pd, pdd=pdd, params=params, branch=branch)
+    if friction:
+        args.update(friction=extra[0], load=ca.DM.zeros(3, 5))
+    return inverse_dynamics_function(friction).call(args)
+
+
+@cache
+def mass_matrix_function(friction=False):
+    """(p, pd, params, branch 2x3[, friction]) -> M, h, A, b, J, closure: M p̈ + h = Jᵀ τ with
+    M = Jᵀ A, h = Jᵀ b, τ = A p̈ + b the inverse dynamics' torques and θ̇1 = J ṗ; closure as in
+    the inverse dynamics (zero at a parallel singularity). Every parameter is symbolic."""
+    p, pd, params, branch, extra = _symbols(friction)
+    pdd = ca.SX.sym("pdd", 3)
+    out = _inverse(friction, p, pd, pdd, params, branch, extra)
+    A = ca.jacobian(out["tau"], pdd)
+    b = ca.substitute(out["tau"], pdd, ca.DM.zeros(3))
+    J = ca.jacobian(out["qd"][:, 0], pd)  # θ̇1 is linear in ṗ
+    values = [J.T @ A, J.T @ b, A, b, J, out["closure"]]
+    names = ["p", "pd", "params", "branch"] + (["friction"] if friction else [])
+    return ca.Function("rrrt_mass_matrix_friction" if friction else "rrrt_mass_matrix",
+                       [p, pd, params, branch, *extra], values, names, ["M", "h", "A", "b", "J", "closure"])
+
+
+@cache
+def forward_dynamics_function(friction=False):
+    """(p, pd, tau, params, branch 2x3[, friction]) -> pdd = M⁻¹ (Jᵀ τ − h), differentiable."""
+    p, pd, params, branch, extra = _symbols(friction)
+    tau = ca.SX.sym("tau", 3)
+    M, h, _, _, J, _ = mass_matrix_function(friction)(p, pd, params, branch, *extra)
+    names = ["p", "pd", "tau", "params", "branch"] + (["friction"] if friction else [])
+    return ca.Function("rrrt_forward_dynamics_friction" if friction else "rrrt_forward_dynamics",
+                       [p, pd, tau, params, branch, *extra], [ca.solve(M, J.T @ tau - h)], names, ["pdd"])
+
+
+def model_inputs(robot):
+    """(params, [friction vector]) of a robot for the functions above; refuses load-dependent friction."""
+    instance("robot", robot, Robot)
+    friction = robot.friction
+    if friction is not None and friction.load_dependent:
+        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): its torques "
+                         "depend on the joint loads and so on the acceleration, and the forward dynamics needs "
+                         "them affine in it; set [friction] load_dependent to zero for a simulation")
+    return parameter_vector(robot), ([] if friction is None else [friction.vector()])
+
+
+def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
+    """The platform acceleration p̈ (3,) under drive torques tau (3,) at the state (p, pd).
+
+    >>> from rrrt_runtime import preset, inverse_dynamics_at
+    >>> robot = preset("thesis-dynamics")
+    >>> tau = inverse_dynamics_at(robot, [0.2, 0, 1], [0, 0.6, 0], [-2, 0, 0]).tau
+    >>> bool(np.abs(forward_dynamics_at(robot, [0.2, 0, 1], [0, 0.6, 0], tau) - [-2, 0, 0]).max() < 1e-12)
+    True
+    """
+    params, extra = model_inputs(robot)
+    p, pd, tau = (finite_array(name, v, (3,)) for name, v in (("p", p), ("pd", pd), ("tau", tau)))
+    _check_state(robot, p, as_branch(branch), "the state")
+    return np.asarray(forward_dynamics_function(bool(extra))(p, pd, tau, params, as_branch(branch), *extra)).ravel()
+
+
+def _check_state(robot, p, branch, where):
+    _, _, status = robot_ik()(p, robot.geometry.vector(), branch)
+    status = np.asarray(status).ravel()
+    if not (status == 1).all():
+        k = int(np.argmax(status != 1))
+        what = "cannot reach" if status[k] == 0 else "reaches only singularly (stretched or folded, or |y_k| = L3)"
+        raise UnreachableError(f"{where}: leg {k + 1} {what} the platform at p = {np.round(p, 9).tolist()} m")
+
+
+# --- the reference and the torque laws -------------------------------------------------------------
+
+def hermite_motion(trajectory):
+    """motion(t, casadi) of a sampled trajectory: per interval the quintic matching p, ṗ, p̈ at both
+    ends, so p, ṗ and p̈ are continuous (C²) and the samples are reproduced exactly."""
+    t, P, V, A = (np.asarray(getattr(trajectory, f)) for f in ("t", "p", "pd", "pdd"))
+    h = np.diff(t)[:, None]
+    dp = P[1:] - P[:-1]
+    v0, v1, a0, a1 = h * V[:-1], h * V[1:], h * h * A[:-1], h * h * A[1:]
+    coeffs = [P[:-1], v0, a0 / 2, 10 * dp - 6 * v0 - 4 * v1 - (3 * a0 - a1) / 2,
+              -15 * dp + 8 * v0 + 7 * v1 + (3 * a0 - 2 * a1) / 2, 6 * dp - 3 * (v0 + v1) - (a0 - a1) / 2]
+
+    def motion(time, xp):
+        def lookup(values):  # the interval's value, piecewise constant in time
+            return xp.pw_const(time, xp.DM(t[1:-1]), xp.DM(values))
+
+        step = lookup(h[:, 0])
+        s = (time - lookup(t[:-1])) / step
+        c = [xp.vertcat(*(lookup(cj[:, i]) for i in range(3))) for cj in coeffs]
+        p = sum(c[j] * s**j for j in range(6))
+        pd = sum(j * c[j] * s**(j - 1) for j in range(1, 6)) / step
+        pdd = sum(j * (j - 1) * c[j] * s**(j - 2) for j in range(2, 6)) / step**2
+        return p, pd, pdd
+
+    return motion
+
+
+def _reference(trajectory, t):
+    """(p_ref, pd_ref, pdd_ref) as expressions of t, and whether they are the trajectory's own."""
+    if trajectory.motion is not None:
+        return trajectory.motion(t, ca), "exact"
+    return hermite_motion(trajectory)(t, ca), "quintic Hermite interpolation of the samples (C²)"
+
+
+def _torque_law(controller, plant, controller_robot, branch, reference, t, x, kp, kd, torques):
+    """τ as an expression of t and the state x = (p, ṗ)."""
+    p, pd = x[:3], x[3:]
+    if controller == "torques":
+        samples_t, samples_tau = torques
+        return ca.vertcat(*(ca.interpolant(f"tau{k + 1}", "linear", [samples_t], samples_tau[:, k])(t)
+                            for k in range(3)))
+    if controller == "none":
+        return ca.SX.zeros(3)
+    params, extra = model_inputs(controller_robot)
+    friction = bool(extra)
+    pr, pdr, pddr = reference
+    if controller == "computed-torque":
+        return _inverse(friction, p, pd, pddr + kd * (pdr - pd) + kp * (pr - p), params, branch, extra)["tau"]
+    tau = _inverse(friction, pr, pdr, pddr, params, branch, extra)["tau"]
+    if controller == "pd":
+        A = mass_matrix_function(friction)(pr, pdr, params, branch, *extra)[2]
+        tau = tau + A @ (kp * (pr - p) + kd * (pdr - pd))
+    return tau
+
+
+# --- simulation -------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class Simulation:
+    """A simulated motion: samples at the output times t (N,), SI units."""
+
+    robot: Robot
+    trajectory: Trajectory  # the reference
+    controller: str
+    reference: str  # how the reference is evaluated: exactly, or interpolated from samples
+    t: np.ndarray
+    p: np.ndarray  # (N, 3) m
+    pd: np.ndarray  # (N, 3) m/s
+    p_ref: np.ndarray  # (N, 3) m
+    tau: np.ndarray  # (N, 3) N·m, the torques applied
+    theta1: np.ndarray  # (N, 3) rad
+    theta1d: np.ndarray  # (N, 3) rad/s
+    integrator: dict  # method, rtol, atol, steps
+
+    @property
+    def error(self):
+        """‖p − p_ref‖ per sample, m."""
+        return np.linalg.norm(self.p - self.p_ref, axis=1)
+
+    @property
+    def max_error(self):
+        return float(self.error.max())
+
+    @property
+    def rms_error(self):
+        """The root mean square of the error over the samples, m."""
+        return float(np.sqrt(np.mean(self.error ** 2)))
+
+    @property
+    def power(self):
+        return self.tau * self.theta1d
+
+    def energies(self):
+        """Every mechanical energy metric of the applied torques (energy.energies, trapezoidal rule)."""
+        return energies(self.t, self.tau, self.power)
+
+
+def read_torques(path):
+    """(t (N,), tau (N, 3)) from a CSV file with header t,tau1,tau2,tau3 (s, N·m); '#' lines are comments."""
+    where = str(path)
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            lines = [(n, line.strip()) for n, line in enumerate(f, start=1)]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: cannot read the torque file ({getattr(exc, 'strerror', None) or exc}); "
+                         "expected a CSV with header t,tau1,tau2,tau3") from None
+    lines = [(n, line) for n, line in lines if line and not line.startswith("#")]
+    if not lines or [c.strip() for c in lines[0][1].split(",")] != ["t", "tau1", "tau2", "tau3"]:
+        raise InputError(f"{where}: expected the header t,tau1,tau2,tau3 (s, N·m) on the first line that is not "
+                         "a comment")
+    rows = []
+    for n, line in lines[1:]:
+        fields = line.split(",")
+        try:
+            row = [float(v) for v in fields]
+        except ValueError:
+            raise InputError(f"{where}: line {n}: expected 4 numbers t,tau1,tau2,tau3, got '{line}'") from None
+        if len(row) != 4 or not all(math.isfinite(v) for v in row):
+            raise InputError(f"{where}: line {n}: expected 4 finite numbers t,tau1,tau2,tau3, got '{line}'")
+        rows.append(row)
+    if len(rows) < 2:
+        raise InputError(f"{where}: a torque file needs at least 2 samples, got {len(rows)}")
+    data = np.array(rows)
+    return data[:, 0], data[:, 1:]
+
+
+def _checked_torques(torques, t0, t1):
+    t, tau = torques
+    t = finite_array("torque sample times", t, (None,))
+    tau = finite_array("torques", tau, (len(t), 3), SIM_TORQUE_LIMIT)
+    if len(t) < 2 or not (np.diff(t) > 0).all():
+        raise InputError("torque sample times must be at least 2 and strictly increasing")
+    if t[0] > t0 or t[-1] < t1:
+        raise InputError(f"the torques cover t = {t[0]:g}..{t[-1]:g} s, but the simulation runs over "
+                         f"{t0:g}..{t1:g} s; give torques over the whole duration", topic="torque-range")
+    return t, tau
+
+
+def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_offset=(0.0, 0.0, 0.0),
+             controller_robot=None, torques=None, duration=None, method=SIM_METHOD, rtol=SIM_RTOL,
+             atol=SIM_ATOL, branch=DEFAULT_BRANCH):
+    """Simulate the robot tracking `trajectory` (the reference) under a controller (module docstring).
+
+    controller: one of CONTROLLERS (default feedforward), or None with `torques` = (t (M,), tau (M, 3))
+    to apply given torques; kp (1/s²), kd (1/s) > 0; initial_offset: p(0) − p_ref(0), m (the plant
+    starts at rest relative to the reference: ṗ(0) = ṗ_ref(0)); controller_robot: the controller's
+    model (same geometry; other masses, inertias, gravity or friction); duration (s, default the
+    trajectory's); output at the trajectory's sample times (evenly spaced over `duration` if given).
+    Raises UnreachableError naming the time and the leg if the motion meets a singular configuration.
+
+    >>> from rrrt_runtime import preset
+    >>> from rrrt_runtime.trajectory import circle
+    >>> sim = simulate(preset("thesis-dynamics"), circle(samples=11), duration=0.2)
+    >>> bool(sim.max_error < 1e-6)
+    True
+    """
+    instance("robot", robot, Robot)
+    instance("trajectory", trajectory, Trajectory)
+    branch = as_branch(branch)
+    if method not in METHODS:
+        raise InputError(f"integrator method must be one of {', '.join(METHODS)}, got {method!r}")
+    rtol, atol = (finite_number(name, v) for name, v in (("rtol", rtol), ("atol", atol)))
+    if not (0 < rtol < 1 and atol > 0):
+        raise InputError(f"integrator tolerances must satisfy 0 < rtol < 1 and atol > 0, got rtol = {rtol!r}, "
+                         f"atol = {atol!r}")
+    if controller is None:
+        controller = "feedforward" if torques is None else "torques"
+    elif torques is not None:
+        raise InputError(f"given torques replace the controller; do not also ask for controller '{controller}'")
+    if controller not in CONTROLLERS + ("torques",):
+        raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
+    kp, kd = (finite_number(name, v) for name, v in (("kp", kp), ("kd", kd)))
+    if controller in ("computed-torque", "pd") and not (kp > 0 and kd > 0):
+        raise InputError(f"the gains must be > 0 (kp in 1/s², kd in 1/s), got kp = {kp!r}, kd = {kd!r}",
+                         topic="gains")
+    if controller_robot is None:
+        controller_robot = robot
+    else:
+        instance("controller_robot", controller_robot, Robot)
+        if controller in ("none", "torques"):
+            raise InputError(f"controller '{controller}' uses no model; a controller robot makes no difference")
+        if controller_robot.geometry != robot.geometry:
+            raise InputError(f"the controller robot '{controller_robot.name}' has another geometry than the plant "
+                             f"'{robot.name}' ({controller_robot.geometry} vs {robot.geometry}): the controller "
+                             "measures the plant's platform and commands its drives, so its joint angles and "
+                             "Jacobian would belong to another mechanism; vary masses, inertias, gravity or friction "
+                             "only", topic="controller-geometry")
+    offset = finite_array("initial offset", initial_offset, (3,))
+    t0 = float(trajectory.t[0])
+    if duration is None:
+        grid = np.array(trajectory.t, dtype=float)
+    else:
+        duration = finite_number("duration", duration)
+        if not duration > 0:
+            raise InputError(f"duration must be > 0 s, got {duration!r}")
+        grid = np.linspace(t0, t0 + duration, len(trajectory.t))
+    if trajectory.motion is None and grid[-1] > trajectory.t[-1]:
+        raise InputError(f"trajectory '{trajectory.name}' has samples up to t = {trajectory.t[-1]:g} s only; "
+                         f"the simulation cannot run to {grid[-1]:g} s")
+    if torques is not None:
+        torques = _checked_torques(torques, grid[0], grid[-1])
+    model_inputs(robot)  # refuses load-dependent friction before any work
+
+    t, x = ca.SX.sym("t"), ca.SX.sym("x", 6)
+    reference, how = _reference(trajectory, t)
+    tau = _torque_law(controller, robot, controller_robot, branch, reference, t, x, kp, kd, torques)
+    params, extra = model_inputs(robot)
+    pdd = forward_dynamics_function(bool(extra))(x[:3], x[3:], tau, params, branch, *extra)
+    start, step, s = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("s")
+    # The chunk [t0, t0 + dt] in the unit time s, so one integrator serves every chunk.
+    ode = ca.substitute(step * ca.vertcat(x[3:], pdd), t, start + s * step)
+    opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 100000}
+    integrator = ca.integrator("rrrt_simulate", method, {"t": s, "x": x, "p": ca.vertcat(start, step), "ode": ode},
+                               0.0, 1.0, opts)
+    mm = mass_matrix_function(bool(extra))(x[:3], x[3:], params, branch, *extra)
+    ik = robot_ik()(x[:3], robot.geometry.vector(), branch)
+    observe = ca.Function("rrrt_observe", [t, x], [tau, ik[0][:, 0], mm[4] @ x[3:], ik[0], ik[2], mm[5],
+                                                   ca.vertcat(*reference)])
+
+    def look(ti, xi):
+        return [np.asarray(v) for v in observe(ti, xi)]
+
+    p0 = np.asarray(look(grid[0], np.zeros(6))[-1]).ravel()
+    state = np.concatenate([p0[:3] + offset, p0[3:6]])
+    _check_state(robot, state[:3], branch, f"the initial state (reference plus offset {offset.tolist()} m)")
+    states, steps = [state], 0
+    for i in range(len(grid) - 1):
+        _check_sample(look(grid[i], state), grid[i], controller)
+        try:
+            state = np.asarray(integrator(x0=state, p=[grid[i], grid[i + 1] - grid[i]])["xf"]).ravel()
+        except RuntimeError:
+            raise UnreachableError(f"the simulation stopped between t = {grid[i]:.6g} s and {grid[i + 1]:.6g} s: "
+                                   f"the integrator ({method}) failed; {_closest(look(grid[i], state))}") from None
+        steps += int(integrator.stats()["nsteps"])
+        states.append(state)
+    _check_sample(look(grid[-1], state), grid[-1], controller)
+    X = np.array(states)
+    obs = [look(ti, xi) for ti, xi in zip(grid, X)]
+    tau_s, theta1, theta1d = (np.array([o[j].ravel() for o in obs]) for j in range(3))
+    p_ref = np.array([o[6].ravel()[:3] for o in obs])
+    return Simulation(robot, trajectory, controller, how, grid, X[:, :3], X[:, 3:], p_ref, tau_s, theta1, theta1d,
+                      {"method": method, "rtol": rtol, "atol": atol, "steps": steps})
+
+
+def _closest(obs):
+    """Which leg is closest to a singular configuration, for a message."""
+    q = obs[3]
+    if not np.isfinite(q).all():
+        k = int(np.argmax(~np.isfinite(q).all(axis=1)))
+        return f"leg {k + 1} cannot reach the platform"
+    sin2, cos3 = np.abs(np.sin(q[:, 1])), np.abs(np.cos(q[:, 2]))
+    k = int(np.argmin(np.minimum(sin2, cos3)))
+    return (f"leg {k + 1} is closest to a singular configuration (|sin θ2| = {sin2[k]:.3g}, "
+            f"|cos θ3| = {cos3[k]:.3g}; parallel |det| = {np.asarray(obs[5]).ravel().min():.3g})")
+
+
+def _check_sample(obs, t, controller):
+    """Stop at a sample where a leg cannot reach or is singular, or the torques are unusable."""
+    status, closure = np.asarray(obs[4]).ravel(), np.asarray(obs[5]).ravel()
+    p = np.round(np.asarray(obs[6]).ravel()[:3], 6).tolist()
+    if not (status == 1).all():
+        k = int(np.argmax(status != 1))
+        what = ("cannot reach the platform (it left the workspace)" if status[k] == 0 else
+                "is at a singular configuration (fully stretched or folded, or |y_k| = L3)")
+        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: leg {k + 1} {what}")
+    if not (closure >= PARALLEL_SINGULAR_TOL).all():
+        kind = ("actuation", "constraint")[int(np.argmin(closure))]
+        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: the robot is at a parallel {kind} "
+                               f"singularity (|det| = {closure.min():.3g}; {_closest(obs)})")
+    tau = np.asarray(obs[0]).ravel()
+    if not (np.abs(tau) <= SIM_TORQUE_LIMIT).all():
+        raise InputError(f"the {controller} torques at t = {t:.6g} s are {tau.tolist()} N·m, beyond "
+                         f"{SIM_TORQUE_LIMIT:g} N·m or not finite (reference near p = {p} m); check the gains and "
+                         "the robot's masses")
