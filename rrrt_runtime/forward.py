@@ -52,6 +52,11 @@ from .trajectory import Trajectory
 
 METHODS = ("cvodes", "idas")
 CONTROLLERS = ("feedforward", "computed-torque", "pd", "none")
+#: Integrator steps per output interval at most: a smooth motion needs tens; thousands mean the
+#: motion runs into a singular configuration, where accelerations grow without bound.
+MAX_STEPS = 2000
+#: Halvings of an output interval where the integrator fails, to locate the failure (to 1/64).
+BISECTIONS = 6
 
 
 def _symbols(friction):
@@ -343,7 +348,8 @@ def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_o
     start, step, s = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("s")
     # The chunk [t0, t0 + dt] in the unit time s, so one integrator serves every chunk.
     ode = ca.substitute(step * ca.vertcat(x[3:], pdd), t, start + s * step)
-    opts = {"reltol": rtol, "abstol": atol, "max_num_steps": 100000}
+    opts = {"reltol": rtol, "abstol": atol, "max_num_steps": MAX_STEPS, "show_eval_warnings": False,
+            "disable_internal_warnings": True}
     integrator = ca.integrator("rrrt_simulate", method, {"t": s, "x": x, "p": ca.vertcat(start, step), "ode": ode},
                                0.0, 1.0, opts)
     mm = mass_matrix_function(bool(extra))(x[:3], x[3:], params, branch, *extra)
@@ -357,15 +363,26 @@ def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_o
     p0 = np.asarray(look(grid[0], np.zeros(6))[-1]).ravel()
     state = np.concatenate([p0[:3] + offset, p0[3:6]])
     _check_state(robot, state[:3], branch, f"the initial state (reference plus offset {offset.tolist()} m)")
-    states, steps = [state], 0
+    steps = 0
+
+    def advance(ta, tb, xa, depth=BISECTIONS):
+        """The state at tb from xa at ta; where the integrator fails, halve the interval to locate it."""
+        nonlocal steps
+        try:
+            xb = np.asarray(integrator(x0=xa, p=[ta, tb - ta])["xf"]).ravel()
+        except RuntimeError:
+            if depth == 0:
+                raise UnreachableError(f"the simulation stopped at t = {ta:.6g} s: the integrator ({method}) cannot "
+                                       f"continue; {_closest(look(ta, xa))}") from None
+            mid = (ta + tb) / 2
+            return advance(mid, tb, advance(ta, mid, xa, depth - 1), depth - 1)
+        steps += int(integrator.stats()["nsteps"])
+        return xb
+
+    states = [state]
     for i in range(len(grid) - 1):
         _check_sample(look(grid[i], state), grid[i], controller)
-        try:
-            state = np.asarray(integrator(x0=state, p=[grid[i], grid[i + 1] - grid[i]])["xf"]).ravel()
-        except RuntimeError:
-            raise UnreachableError(f"the simulation stopped between t = {grid[i]:.6g} s and {grid[i + 1]:.6g} s: "
-                                   f"the integrator ({method}) failed; {_closest(look(grid[i], state))}") from None
-        steps += int(integrator.stats()["nsteps"])
+        state = advance(grid[i], grid[i + 1], state)
         states.append(state)
     _check_sample(look(grid[-1], state), grid[-1], controller)
     X = np.array(states)
