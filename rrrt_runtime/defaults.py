@@ -66,5 +66,6 @@ SIM_KD = 40.0
 #: Largest drive torque accepted from a torque file or a controller, N·m: beyond it the input is
 #: surely in the wrong unit (no drive of a robot this size delivers it).
 SIM_TORQUE_LIMIT = 1e6
-#: Frames of an animation at most (the GIF stays small; the motion stays readable).
-ANIMATION_FRAMES = 100
+#: Frames of an animation at most: the GIF stays small and quick to draw (~0.2 s a frame), the
+#: motion readable.
+ANIMATION_FRAMES = 60

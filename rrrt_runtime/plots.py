@@ -184,3 +184,51 @@ def plan_figures(result, paths):
     fig.savefig(paths[PLAN_FIGURES[1]])
     plt.close(fig)
     return [Path(paths[name]) for name in PLAN_FIGURES]
+
+
+SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_path.png")
+
+
+def simulation_figures(sim, paths):
+    """The tracking error against time, the applied drive torques, and the platform path in 3-D against
+    the reference; `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
+    plt = _pyplot()
+    label = f"{sim.controller} on '{sim.trajectory.name}'"
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+    ax.semilogy(sim.t, 1000 * sim.error, color="C0", label="‖p − p_ref‖")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("tracking error (mm)")
+    ax.set_title(f"Tracking error, {label} (max {1000 * sim.max_error:.3g} mm)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(paths[SIMULATION_FIGURES[0]])
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+    for k in range(3):
+        ax.plot(sim.t, sim.tau[:, k], color=f"C{k}", label=f"τ{k + 1} (leg {k + 1})")
+    ax.axhline(0, color="0.6", lw=0.8)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("drive torque τ (N·m)")
+    ax.set_title(f"Applied drive torques, {label}")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(paths[SIMULATION_FIGURES[1]])
+    plt.close(fig)
+
+    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
+    ax = fig.add_subplot(projection="3d")
+    ax.plot(*(1000 * sim.p_ref.T), "--", color="0.4", label="reference")
+    ax.plot(*(1000 * sim.p.T), "-", color="C0", label="simulated")
+    ax.plot(*(1000 * sim.p[:1].T), "o", color="C3", label="start")
+    ax.set_xlabel("x (mm)")
+    ax.set_ylabel("y (mm)")
+    ax.set_zlabel("z (mm)")
+    ax.set_title(f"Platform path, {label}")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(paths[SIMULATION_FIGURES[2]])
+    plt.close(fig)
+    return [Path(paths[name]) for name in SIMULATION_FIGURES]

@@ -206,3 +206,110 @@ def test_bad_simulation_input(thesis_dynamics, tmp_path):
     path.write_text("t,tau1,tau2,tau3\n0,1,2,3\n1,1,2,inf\n")
     with pytest.raises(InputError, match="line 3"):
         read_torques(path)
+
+
+# --- the animation ----------------------------------------------------------------------------------
+
+def test_animation_draws_the_models_joints_and_bounds_its_frames(thesis_dynamics, np_model, tmp_path):
+    from PIL import Image
+
+    from rrrt_runtime.animate import StickAnimation
+
+    tr = pick_and_place(samples=30)
+    anim = StickAnimation(thesis_dynamics, tr.t, tr.p, reference=tr.p, max_frames=7)
+    assert len(anim.frames) == 7 and anim.frames[0] == 0 and anim.frames[-1] == 29
+    q = np_model.robot_ik(tr.p, thesis_dynamics.geometry)
+    for j in (0, 4):
+        anim.draw(j)
+        i = anim.frames[j]
+        hooke = []
+        for k in range(3):
+            frames = np_model.leg_frames(q[i, k], np_model.leg_vector(thesis_dynamics.geometry, k))
+            expected = np.array([T[:3, 3] for T in frames[:4]])  # joints 1..4
+            drawn = np.array(anim.lines[f"leg{k + 1}"].get_data_3d()).T
+            np.testing.assert_allclose(drawn, expected, rtol=0, atol=1e-12)
+            hooke.append(expected[3])
+        np.testing.assert_allclose(np.array(anim.lines["platform"].get_data_3d()).T[:3], hooke, atol=1e-12)
+        # the Hooke centres sit at p + Rz(phi_k) (r, 0, 0) (spec section 2)
+        r = thesis_dynamics.geometry.r
+        np.testing.assert_allclose(hooke, tr.p[i] + r * np.column_stack([np.cos(np_model.PHI), np.sin(np_model.PHI),
+                                                                        np.zeros(3)]), atol=1e-12)
+    path = anim.save(tmp_path / "a.gif")
+    assert Image.open(path).n_frames == 7
+
+
+# --- the command line ---------------------------------------------------------------------------------
+
+def test_simulate_json_reports_the_tracking_and_the_integrator(tmp_path):
+    data, _ = run_json("simulate", "--controller", "computed-torque", "--initial-offset", "0.005", "0", "0",
+                       "--samples", "41", "--csv", tmp_path / "s.csv", "--plot", tmp_path / "figs")
+    assert data["controller"] == "computed-torque" and len(data["t"]) == 41
+    error = np.linalg.norm(np.array(data["p"]) - np.array(data["p_ref"]), axis=1)
+    np.testing.assert_allclose(data["error"], error, rtol=1e-12)
+    assert data["max_error"] == pytest.approx(0.005) and data["rms_error"] < data["max_error"]
+    assert data["integrator"]["method"] == "cvodes" and data["integrator"]["steps"] > 0
+    assert set(data["energy"]) >= {"positive", "net", "quadratic"}
+    assert np.array(data["tau"]).shape == (41, 3) and np.array(data["theta1"]).shape == (41, 3)
+    assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(
+        ["simulate_error.png", "simulate_torques.png", "simulate_path.png"])
+    rows = (tmp_path / "s.csv").read_text().splitlines()
+    assert rows[0].startswith("t,x,y,z") and len(rows) == 42
+
+
+def test_simulate_applies_a_torque_file(thesis_dynamics, tmp_path):
+    tr = circle(samples=401)
+    tau = inverse_dynamics(thesis_dynamics, tr).tau
+    path = tmp_path / "tau.csv"
+    path.write_text("t,tau1,tau2,tau3\n" + "".join(",".join(repr(float(v)) for v in row) + "\n"
+                                                   for row in np.column_stack([tr.t, tau])))
+    data, _ = run_json("simulate", "--torques", path, "--samples", "41")
+    # at the file's own times the applied torques are the file's; between them the linear
+    # interpolation of the feedforward torques leaves the platform close to, not on, the reference
+    # (open loop the circle is unstable: an error e-folds in ~0.3 s, so 2 s amplify it ~1000 times)
+    np.testing.assert_allclose(data["tau"], tau[::10], rtol=1e-12)
+    print(f"linearly interpolated feedforward torques: max error {data['max_error']:.2e} m")
+    assert data["controller"] == "torques" and 1e-5 < data["max_error"] < 0.05
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--controller", "pd", "--kp", "0"], ["gains must be > 0", "--kp and --kd > 0"]),
+    (["--initial-offset", "0", "0", "3"], ["initial state", "leg"]),
+    (["--trajectory", "pick-and-place", "--duration", "0"], ["duration must be > 0"]),
+    (["--animate", "x.mp4"], ["ending in .gif"]),
+])
+def test_simulate_bad_input_is_a_clear_error(argv, fragments):
+    assert_user_error(*run("simulate", "--samples", "11", *argv), *fragments)
+
+
+def test_simulate_refuses_a_controller_robot_of_another_geometry_and_short_torques(tmp_path):
+    other = tmp_path / "other.toml"
+    source = Path(__file__).resolve().parents[1] / "rrrt_runtime" / "presets" / "thesis-dynamics.toml"
+    other.write_text(source.read_text().replace("L3 = 0.8", "L3 = 0.9"))
+    assert "L3 = 0.9" in other.read_text()
+    assert_user_error(*run("simulate", "--controller-robot", other, "--samples", "11"),
+                      "another geometry", "only [masses]")
+    short = tmp_path / "tau.csv"
+    short.write_text("t,tau1,tau2,tau3\n0,1,1,1\n1,1,1,1\n")
+    assert_user_error(*run("simulate", "--torques", short, "--samples", "11"), "cover t = 0..1 s",
+                      "extend the --torques file")
+    short.write_text("t,tau1,tau2,tau3\n0,1,1,1\n3,1,1,nan\n")
+    assert_user_error(*run("simulate", "--torques", short, "--samples", "11"), "line 3", "finite")
+
+
+def test_outputs_are_refused_before_any_work_without_force(tmp_path):
+    for name in ("s.csv", "a.gif"):
+        (tmp_path / name).write_text("keep")
+    for option, name in (("--csv", "s.csv"), ("--animate", "a.gif")):
+        assert_user_error(*run("simulate", option, tmp_path / name), "exists", "--force")
+        assert_user_error(*run("dynamics", option, tmp_path / name), "exists", "--force")
+        assert (tmp_path / name).read_text() == "keep"
+
+
+def test_dynamics_animate_writes_a_bounded_gif(tmp_path):
+    from PIL import Image
+
+    from rrrt_runtime.defaults import ANIMATION_FRAMES
+
+    code, _, err = run("dynamics", "--samples", "9", "--animate", tmp_path / "d.gif")
+    assert code == 0, err
+    assert Image.open(tmp_path / "d.gif").n_frames == min(9, ANIMATION_FRAMES)

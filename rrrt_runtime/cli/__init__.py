@@ -29,13 +29,17 @@ from ..errors import RRRTError, RRRTWarning
 from .common import PROG, Parser, jsonable, warn
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "demo", "cache")
+COMMANDS = ("ik", "fk", "dynamics", "simulate", "optimize", "size", "plan", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",
     "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
     "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
     "no-drive": "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
+    "controller-geometry": "give --controller-robot a copy of the plant's file with only [masses], gravity or "
+                           "[friction] changed",
+    "torque-range": "extend the --torques file, or shorten the simulation with --duration",
+    "gains": "give --kp and --kd > 0",
 }
 
 

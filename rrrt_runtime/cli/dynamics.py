@@ -22,14 +22,17 @@ def add_parser(subparsers):
     p.add_argument("--csv", metavar="FILE", type=Path, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
+    p.add_argument("--animate", metavar="FILE.gif", type=Path, help="write a stick-model animation of the motion (GIF)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 
 
 def run(args):
+    from ..animate import animate
     from ..dynamics import OUTPUTS, inverse_dynamics
     from ..energy import METRICS, UNITS
     from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
+    from .simulate import checked_animation_path
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
@@ -39,6 +42,7 @@ def run(args):
             (args.plot / name).resolve() for name in dynamics_figure_names()}:
         raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
+    gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
     result = inverse_dynamics(robot, traj)
     energies = result.energies()
     written = []
@@ -47,6 +51,8 @@ def run(args):
     if figures is not None:
         progress(f"dynamics: writing figures into {args.plot}")
         written += dynamics_figures(result, figures.__getitem__)
+    if gif is not None:
+        written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
     _warn_if_near_singular(traj, v)
     errors = _warn_if_inaccurate(traj, energies, result.energy_errors())

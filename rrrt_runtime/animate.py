@@ -1,0 +1,105 @@
+"""A 3-D stick-model animation of the robot along a motion, as a GIF (matplotlib, Pillow writer).
+
+Drawn per frame: the base triangle through the actuated joints, each leg's links 1-3 from the
+origins of D-H frames 1..4 (the model's own joint positions: generated leg_frames), the platform
+triangle through the Hooke centres, and the platform path traced so far (and a reference path, dashed).
+"""
+from pathlib import Path
+
+import numpy as np
+
+from .defaults import ANIMATION_FRAMES
+from .dynamics import DEFAULT_BRANCH
+from .errors import InputError, UnreachableError
+from .kinematics import inverse_kinematics_batch
+from .model import leg_function
+
+
+def frame_indices(n, max_frames=ANIMATION_FRAMES):
+    """At most max_frames sample indices, evenly spread, first and last included."""
+    return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
+
+
+def joint_positions(robot, P, branch=DEFAULT_BRANCH):
+    """Origins of D-H frames 1..6 of every leg at the platform positions P (N, 3): (N, leg, frame, xyz)."""
+    ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
+    if not ik.ok.all():
+        i = int(np.argmin(ik.ok))
+        raise UnreachableError(f"the platform at p = {np.round(P[i], 9).tolist()} (sample {i}) is out of reach; "
+                               "nothing to draw there")
+    frames = leg_function("leg_frames").map(len(P))
+    out = np.empty((len(P), 3, 6, 3))
+    for k in range(3):
+        T = frames(ik.q[:, k, :].T, robot.geometry.leg(k))
+        out[:, k] = np.stack([np.asarray(Tj)[:3, 3::4].T for Tj in T], axis=1)
+    return out
+
+
+class StickAnimation:
+    """The figure and its per-frame drawing; `draw(j)` sets frame j, `save(path)` writes the GIF."""
+
+    def __init__(self, robot, t, P, reference=None, title="", branch=DEFAULT_BRANCH, max_frames=ANIMATION_FRAMES):
+        from .plots import _pyplot
+
+        plt = _pyplot()
+        self.t, self.P = np.asarray(t, dtype=float), np.asarray(P, dtype=float)
+        self.frames = frame_indices(len(self.t), max_frames)
+        self.joints = joint_positions(robot, self.P[self.frames], branch)
+        self.fig = plt.figure(figsize=(6.0, 5.6), dpi=80)
+        ax = self.fig.add_subplot(projection="3d")
+        corners = np.concatenate([self.joints.reshape(-1, 3), self.P])
+        low, high = corners.min(axis=0), corners.max(axis=0)
+        centre, half = (low + high) / 2, (high - low).max() / 2 * 1.05
+        for setter, c in zip((ax.set_xlim, ax.set_ylim, ax.set_zlim), centre):
+            setter(c - half, c + half)
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+        self.title = ax.set_title(title)
+        self.heading = title
+        if reference is not None:
+            ax.plot(*np.asarray(reference, dtype=float).T, "--", color="0.6", lw=1, label="reference path")
+        self.lines = {"base": ax.plot([], [], [], "-", color="0.3", lw=2, label="base")[0],
+                      "platform": ax.plot([], [], [], "-", color="C3", lw=2, label="platform")[0],
+                      "path": ax.plot([], [], [], "-", color="C4", lw=1, label="platform path")[0]}
+        for k in range(3):
+            self.lines[f"leg{k + 1}"] = ax.plot([], [], [], "o-", color=f"C{k}", lw=2, ms=3,
+                                                label=f"leg {k + 1}")[0]
+        ax.legend(fontsize=7, loc="upper left")
+        self.draw(0)
+
+    def draw(self, j):
+        """Set the lines to frame j (an index into `frames`); returns the artists."""
+        J = self.joints[j]
+        base = J[:, 0][[0, 1, 2, 0]]
+        platform = J[:, 3][[0, 1, 2, 0]]
+        self.lines["base"].set_data_3d(*base.T)
+        self.lines["platform"].set_data_3d(*platform.T)
+        self.lines["path"].set_data_3d(*self.P[:self.frames[j] + 1].T)
+        for k in range(3):
+            self.lines[f"leg{k + 1}"].set_data_3d(*J[k, :4].T)  # joints 1..4: links 1, 2, 3
+        self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
+        return list(self.lines.values()) + [self.title]
+
+    def save(self, path, duration=None):
+        """Write the GIF, in real time if the motion lasts `duration` s (default: the samples' span)."""
+        from matplotlib.animation import FuncAnimation, PillowWriter
+
+        from .plots import _pyplot
+
+        span = duration if duration is not None else float(self.t[-1] - self.t[0])
+        fps = max(1.0, min(25.0, len(self.frames) / span)) if span > 0 else 10.0
+        animation = FuncAnimation(self.fig, self.draw, frames=len(self.frames), blit=False)
+        try:
+            animation.save(path, writer=PillowWriter(fps=fps))
+        except OSError as exc:
+            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        finally:
+            _pyplot().close(self.fig)
+        return Path(path)
+
+
+def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH):
+    """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif)."""
+    return StickAnimation(robot, t, P, reference, title, branch).save(path)

@@ -1,0 +1,147 @@
+"""`rrrt simulate`: forward dynamics of the closed chain under a controller, along a reference."""
+from pathlib import Path
+
+import numpy as np
+
+from .. import defaults
+from ..errors import InputError
+from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, refuse_overwrite,
+                     robot_from_args, robot_json, trajectories_from_args)
+
+
+def add_parser(subparsers):
+    from ..forward import CONTROLLERS, METHODS
+
+    p = subparsers.add_parser(
+        "simulate", help="forward dynamics: simulate the robot under a controller along a reference",
+        description="Integrates the closed-chain equations of motion M(p) p'' + h(p, p') = J^T tau (from the "
+                    "same model as 'rrrt dynamics') with a CasADi integrator. Controllers: feedforward (the "
+                    "inverse-dynamics torques of the reference, open loop), computed-torque (tau = ID(p, p', "
+                    "p''_ref + kd e' + kp e) at the measured state), pd (the feedforward plus A(p_ref) (kp e + "
+                    "kd e'), A = d tau / d p''), none (zero torque). A planned reference is evaluated exactly; a "
+                    "--trajectory-file is interpolated by C2 quintic Hermite pieces; --torques are interpolated "
+                    "linearly. SI units.")
+    add_common_options(p, default_preset="thesis-dynamics")
+    add_trajectory_options(p)
+    for action in p._actions:  # the circle's --duration is also the simulated time
+        if action.dest == "duration":
+            action.help = ("simulated time, s (default: the trajectory's); for the circle also its duration "
+                           f"(default {defaults.CIRCLE['duration']:g})")
+    group = p.add_argument_group("simulation")
+    group.add_argument("--controller", choices=CONTROLLERS, default=None,
+                       help="torque law (default feedforward; none with --torques)")
+    group.add_argument("--kp", type=finite_float, default=defaults.SIM_KP,
+                       help=f"position gain, 1/s² (default {defaults.SIM_KP:g})")
+    group.add_argument("--kd", type=finite_float, default=defaults.SIM_KD,
+                       help=f"velocity gain, 1/s (default {defaults.SIM_KD:g})")
+    group.add_argument("--initial-offset", nargs=3, type=finite_float, metavar=("DX", "DY", "DZ"),
+                       default=(0.0, 0.0, 0.0), help="start the plant this far from the reference, m")
+    group.add_argument("--controller-robot", metavar="FILE.toml", type=Path,
+                       help="the controller's model (same geometry; other masses, gravity or friction)")
+    group.add_argument("--torques", metavar="CSV", type=Path,
+                       help="apply these torques instead of a controller: header t,tau1,tau2,tau3 (s, N·m), "
+                            "interpolated linearly")
+    group.add_argument("--method", choices=METHODS, default=defaults.SIM_METHOD,
+                       help=f"CasADi integrator (default {defaults.SIM_METHOD})")
+    group.add_argument("--rtol", type=finite_float, default=defaults.SIM_RTOL,
+                       help=f"integrator relative tolerance (default {defaults.SIM_RTOL:g})")
+    group.add_argument("--atol", type=finite_float, default=defaults.SIM_ATOL,
+                       help=f"integrator absolute tolerance, m and m/s (default {defaults.SIM_ATOL:g})")
+    p.add_argument("--csv", metavar="FILE", type=Path, help="write the simulated samples to a CSV file")
+    p.add_argument("--plot", metavar="DIR", type=Path,
+                   help="write the tracking error, the torques and the 3-D path as PNG files")
+    p.add_argument("--animate", metavar="FILE.gif", type=Path, help="write a stick-model animation (GIF)")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def checked_animation_path(path, force):
+    """--animate FILE.gif, checked before any work: a .gif, not existing unless --force."""
+    if path.suffix.lower() != ".gif":
+        raise InputError(f"--animate {path}: an animation is written as GIF; expected a file name ending in .gif")
+    return refuse_overwrite(path, force)
+
+
+def check_outputs(args, figure_names):
+    """Every output file of --csv, --plot and --animate, checked before any work: (csv, figures, gif)."""
+    from ..plots import figure_paths
+
+    csv = None if getattr(args, "csv", None) is None else refuse_overwrite(args.csv, args.force)
+    gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
+    taken = [] if args.plot is None else [(args.plot / name).resolve() for name in figure_names]
+    for option, path in (("--csv", csv), ("--animate", gif)):
+        if path is not None and path.resolve() in taken:
+            raise InputError(f"{option} {path} is also the name of another output; choose another file")
+        if path is not None:
+            taken.append(path.resolve())
+    figures = None if args.plot is None else figure_paths(args.plot, figure_names, args.force)
+    return csv, figures, gif
+
+
+def run(args):
+    from ..forward import read_torques, simulate
+    from ..plots import SIMULATION_FIGURES, simulation_figures
+    from ..robot import load_robot
+
+    robot = robot_from_args(args)
+    duration = args.duration
+    if args.trajectory not in (None, ["circle"]) or args.trajectory_file:
+        args.duration = None  # not a circle: --duration is the simulated time only
+    else:
+        duration = None  # the circle's own duration
+    (traj,) = trajectories_from_args(args)
+    csv, figures, gif = check_outputs(args, SIMULATION_FIGURES)
+    controller_robot = None if args.controller_robot is None else load_robot(args.controller_robot)
+    torques = None if args.torques is None else read_torques(args.torques)
+    sim = simulate(robot, traj, controller=args.controller, kp=args.kp, kd=args.kd,
+                   initial_offset=args.initial_offset, controller_robot=controller_robot, torques=torques,
+                   duration=duration, method=args.method, rtol=args.rtol, atol=args.atol)
+    energies = sim.energies()
+    written = []
+    if csv is not None:
+        written.append(write_csv(sim, csv))
+    if figures is not None:
+        progress(f"simulate: writing figures into {args.plot}")
+        written += simulation_figures(sim, figures)
+    if gif is not None:
+        from ..animate import animate
+
+        progress(f"simulate: writing the animation {gif}")
+        written.append(animate(robot, sim.t, sim.p, gif, reference=sim.p_ref,
+                               title=f"{sim.controller} on '{traj.name}'"))
+    data = {
+        "robot": robot_json(args, robot),
+        "trajectory": traj.name,
+        "controller": sim.controller,
+        "reference": sim.reference,
+        "t": sim.t, "p": sim.p, "pd": sim.pd, "p_ref": sim.p_ref,
+        "error": sim.error, "max_error": sim.max_error, "rms_error": sim.rms_error,
+        "tau": sim.tau, "theta1": sim.theta1,
+        "energy": energies,
+        "integrator": sim.integrator,
+        "files": [str(p) for p in written],
+    }
+    lines = [f"Simulation of robot {robot.name}, controller {sim.controller}, reference '{traj.name}' "
+             f"({sim.reference}), {sim.t[0]:g}..{sim.t[-1]:g} s",
+             f"  integrator {sim.integrator['method']} (rtol {sim.integrator['rtol']:g}, atol "
+             f"{sim.integrator['atol']:g}): {sim.integrator['steps']} steps",
+             f"  tracking error: max {sim.max_error:.6g} m, rms {sim.rms_error:.6g} m, final {sim.error[-1]:.6g} m"]
+    for k in range(3):
+        lines.append(f"  leg {k + 1}: torque {sim.tau[:, k].min():9.4f} .. {sim.tau[:, k].max():9.4f} N·m")
+    lines.append(f"  positive energy {energies['positive']:.6g} J, net {energies['net']:.6g} J")
+    if written:
+        lines += ["", "Files written:"] + [f"  {p}" for p in written]
+    return Result(data, "\n".join(lines))
+
+
+def write_csv(sim, path):
+    """One row per output time, SI units; the text is built first and written whole."""
+    cols = (["t", "x", "y", "z", "vx", "vy", "vz", "x_ref", "y_ref", "z_ref", "error"]
+            + [f"tau{k}" for k in (1, 2, 3)] + [f"theta1_leg{k}" for k in (1, 2, 3)])
+    table = np.column_stack([sim.t, sim.p, sim.pd, sim.p_ref, sim.error, sim.tau, sim.theta1])
+    text = ",".join(cols) + "\n" + "".join(",".join(f"{v:.17g}" for v in row) + "\n" for row in table)
+    try:
+        Path(path).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror}") from None
+    return path
