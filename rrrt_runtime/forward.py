@@ -171,7 +171,7 @@ def _reference(trajectory, t):
     return hermite_motion(trajectory)(t, ca), "quintic Hermite interpolation of the samples (C²)"
 
 
-def _torque_law(controller, plant, controller_robot, branch, reference, t, x, kp, kd, torques):
+def _torque_law(controller, controller_robot, branch, reference, t, x, kp, kd, torques):
     """τ as an expression of t and the state x = (p, ṗ)."""
     p, pd = x[:3], x[3:]
     if controller == "torques":
@@ -342,7 +342,7 @@ def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_o
 
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 6)
     reference, how = _reference(trajectory, t)
-    tau = _torque_law(controller, robot, controller_robot, branch, reference, t, x, kp, kd, torques)
+    tau = _torque_law(controller, controller_robot, branch, reference, t, x, kp, kd, torques)
     params, extra = model_inputs(robot)
     pdd = forward_dynamics_function(bool(extra))(x[:3], x[3:], tau, params, branch, *extra)
     start, step, s = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("s")
@@ -360,7 +360,7 @@ def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_o
     def look(ti, xi):
         return [np.asarray(v) for v in observe(ti, xi)]
 
-    p0 = np.asarray(look(grid[0], np.zeros(6))[-1]).ravel()
+    p0 = np.asarray(ca.Function("rrrt_reference", [t], [ca.vertcat(*reference)])(grid[0])).ravel()
     state = np.concatenate([p0[:3] + offset, p0[3:6]])
     _check_state(robot, state[:3], branch, f"the initial state (reference plus offset {offset.tolist()} m)")
     steps = 0

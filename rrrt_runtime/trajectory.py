@@ -301,7 +301,7 @@ def _cycloidal(tau, xp=np):
     return tau - xp.sin(a) / (2.0 * math.pi), 1.0 - xp.cos(a), 2.0 * math.pi * xp.sin(a)
 
 
-def _quintic(tau, xp=np):
+def _quintic(tau, xp=np):  # a polynomial: the same arithmetic in either namespace
     return (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2), 30.0 * tau**2 * (1.0 - tau) ** 2,
             60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau))
 
