@@ -56,10 +56,11 @@ PLAN_MIN_DURATION = 1e-3
 PLAN_TOL = 1e-8
 
 #: Forward simulation (rrrt simulate): CasADi integrator plugin and its relative and absolute
-#: tolerances (absolute: m and m/s of the platform state).
+#: tolerances (absolute: m and m/s of the platform state). Tight, because open loop the thesis
+#: circle amplifies an error about 1000 times in 2 s; they cost under 2 s for it.
 SIM_METHOD = "cvodes"
-SIM_RTOL = 1e-8
-SIM_ATOL = 1e-10
+SIM_RTOL = 1e-10
+SIM_ATOL = 1e-12
 #: Gains of the closed-loop controllers, 1/s² and 1/s: critically damped (kd = 2 √kp), 20 rad/s.
 SIM_KP = 400.0
 SIM_KD = 40.0
