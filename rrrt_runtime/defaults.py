@@ -73,3 +73,19 @@ WORKSPACE_LEVELS = 2
 #: Largest condition number κ(J) of the usable workspace: velocities amplified at most tenfold
 #: more in one direction than in another.
 MAX_CONDITION = 10.0
+
+#: Forward simulation (rrrt simulate): CasADi integrator plugin and its relative and absolute
+#: tolerances (absolute: m and m/s of the platform state). Tight, because open loop the thesis
+#: circle amplifies an error about 1000 times in 2 s; they cost under 2 s for it.
+SIM_METHOD = "cvodes"
+SIM_RTOL = 1e-10
+SIM_ATOL = 1e-12
+#: Gains of the closed-loop controllers, 1/s² and 1/s: critically damped (kd = 2 √kp), 20 rad/s.
+SIM_KP = 400.0
+SIM_KD = 40.0
+#: Largest drive torque accepted from a torque file or a controller, N·m: beyond it the input is
+#: surely in the wrong unit (no drive of a robot this size delivers it).
+SIM_TORQUE_LIMIT = 1e6
+#: Frames of an animation at most: the GIF stays small and quick to draw (~0.2 s a frame), the
+#: motion readable.
+ANIMATION_FRAMES = 60
