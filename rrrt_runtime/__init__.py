@@ -13,6 +13,8 @@ The runtime evaluates CasADi functions derived by SymPy (`make derive`, see gene
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
 from ._version import __version__
+from .accuracy import (AccuracyMap, MonteCarlo, Sensitivity, ToleranceAnalysis, Tolerances, accuracy_map,
+                       load_tolerances, monte_carlo, sensitivity, tolerance_analysis)
 from .drives import MotorOutputs
 from .dynamics import (DEFAULT_BRANCH, OUTPUTS, PARAMETER_NAMES, DynamicsOutputs, DynamicsResult, DynamicsState,
                        inverse_dynamics, inverse_dynamics_at, parameter_vector)
@@ -40,6 +42,9 @@ __all__ = [
     # dynamics and energy
     "DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
     "inverse_dynamics", "inverse_dynamics_at", "parameter_vector", "METRICS", "UNITS", "energies",
+    # accuracy
+    "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
+    "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",
     # drives
     "MotorOutputs", "Sizing", "size",
     # the model's CasADi functions

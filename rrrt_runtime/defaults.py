@@ -54,3 +54,8 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+
+#: Monte Carlo samples of a tolerance analysis (the std then has a relative standard error of 1.6 %).
+ACCURACY_SAMPLES = 2000
+#: Points per axis of an accuracy or stiffness map on a workspace slice.
+ACCURACY_GRID = 41

@@ -184,3 +184,28 @@ def plan_figures(result, paths):
     fig.savefig(paths[PLAN_FIGURES[1]])
     plt.close(fig)
     return [Path(paths[name]) for name in PLAN_FIGURES]
+
+
+ACCURACY_FIGURE = "accuracy_slice.png"
+
+
+def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
+    """A scalar map on the horizontal slice at height z: colour for `values` (ny, nx; NaN blank,
+    outside the workspace or singular), labelled `quantity`, the pose marked if given."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 5.0), dpi=120)
+    mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(values), shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=quantity)
+    if pose is not None:
+        ax.plot(pose[0], pose[1], "r+", ms=12, mew=2, label=f"pose ({pose[0]:.4g}, {pose[1]:.4g})")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlabel(f"platform x ({unit})")
+    ax.set_ylabel(f"platform y ({unit})")
+    ax.set_aspect("equal")
+    ax.set_title(f"{title}, z = {z:.4g} {unit}\n(blank: outside the workspace or singular)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

@@ -1,0 +1,243 @@
+"""Accuracy of the platform position (spec §11): sensitivity to every leg's geometry, tolerance
+analysis (worst case, statistical, Monte Carlo) and the effect of joint clearance.
+
+Parameters ξ, leg-major: L1_k, L2_k, L3_k, R_k, r_k, phi_k, theta1_offset_k (k = 1, 2, 3); lengths
+in the robot's unit, angles in rad. The actuated angles are held at their commanded values; the
+true actuated angle of leg k is θ1_k + theta1_offset_k.
+
+Clearance convention: a clearance c at a passive joint (R2, R3 or the Hooke joint's centre) lets
+the joint's centre, and with it every later link of the leg, move by a displacement δ, |δ| ≤ c,
+without rotating. The platform joint then sits at δ plus what the undisturbed chain reaches, so
+leg k's closure becomes F_k(p − δ, θ1) = 0 whichever of its passive joints moved, and
+∂p/∂δ = (∂F/∂p)⁻¹ e_k ∂F_k/∂p (a rank-1 3x3 matrix per leg). Its worst case on axis a over the
+ball |δ| ≤ c is c ‖row a‖; the bound adds that over the three passive joints of every leg.
+"""
+import os
+import tomllib
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from . import kinematics as kin
+from .batch import Batch
+from .defaults import ACCURACY_GRID, ACCURACY_SAMPLES, FK_MAX_ITER
+from .errors import ConvergenceError, InputError, RRRTError, describe, finite_number, instance
+from .model import leg_function
+from .robot import PHI
+from .tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
+
+#: Parameters of one leg, in the order of the leg vector of the generated functions, then the offset.
+LEG_PARAMETERS = ("L1", "L2", "L3", "R", "r", "phi", "theta1_offset")
+#: Every parameter, leg-major.
+PARAMETERS = tuple(f"{name}_{k + 1}" for k in range(3) for name in LEG_PARAMETERS)
+#: Passive joints with a centre of their own per leg: R2, R3 and the Hooke joint (R4 R5).
+PASSIVE_JOINTS = 3
+_N = len(LEG_PARAMETERS)
+
+
+def nominal(robot):
+    """ξ of the robot as designed (offsets zero), (21,)."""
+    g = robot.geometry
+    return np.concatenate([[*g.leg(k), 0.0] for k in range(3)])
+
+
+@cache
+def _constraint():
+    """(p, theta1, xi, wrist) -> F (3), dF/dp (3x3), dF/dxi (3x21)."""
+    p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
+    F = ca.vertcat(*(leg_function("leg_fk_constraint")(p, theta1[k] + xi[_N * k + _N - 1],
+                                                       xi[_N * k:_N * k + _N - 1], wrist[k])[0] for k in range(3)))
+    return ca.Function("rrrt_accuracy_constraint", [p, theta1, xi, wrist],
+                       [F, ca.densify(ca.jacobian(F, p)), ca.densify(ca.jacobian(F, xi))],  # Batch writes dense
+                       ["p", "theta1", "xi", "wrist"], ["F", "dF_dp", "dF_dxi"])
+
+
+@cache
+def _batch():
+    return Batch(_constraint(), shared=("wrist",))
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Half-widths t_i of the parameters' error intervals (21, same units as ξ) and the clearance c
+    of every passive joint (length unit)."""
+
+    values: tuple
+    clearance: float = 0.0
+
+    def __post_init__(self):
+        values = np.asarray(self.values, dtype=float) if isinstance(self.values, (tuple, list, np.ndarray)) else None
+        if values is None or values.shape != (len(PARAMETERS),):
+            raise InputError(f"tolerances must be {len(PARAMETERS)} numbers ({', '.join(PARAMETERS)}), "
+                             f"got {describe(self.values)}")
+        checked = [finite_number(f"tolerance of {name}", v) for name, v in zip(PARAMETERS, values)]
+        for name, v in zip(PARAMETERS + ("clearance",), checked + [finite_number("clearance", self.clearance)]):
+            if v < 0:
+                raise InputError(f"tolerance of {name} must be >= 0 (a half-width of the error interval), got {v!r}")
+        object.__setattr__(self, "values", tuple(checked))
+        object.__setattr__(self, "clearance", float(self.clearance))
+
+    @classmethod
+    def from_mapping(cls, table, where="tolerances"):
+        """From {name: value}: a name of LEG_PARAMETERS sets it on every leg, name_k on leg k only
+        (overriding the former), `clearance` the passive joints' clearance; missing names are 0."""
+        instance(where, table, dict)
+        values = dict.fromkeys(PARAMETERS, 0.0)
+        for key in sorted(table, key=lambda k: k in PARAMETERS):  # per-leg names last: they override
+            if key in LEG_PARAMETERS:
+                for k in range(3):
+                    values[f"{key}_{k + 1}"] = finite_number(f"{where}: {key}", table[key])
+            elif key in PARAMETERS:
+                values[key] = finite_number(f"{where}: {key}", table[key])
+            elif key != "clearance":
+                raise InputError(f"{where}: unknown tolerance '{key}'; expected clearance, one of "
+                                 f"{', '.join(LEG_PARAMETERS)} (every leg) or such a name with _1, _2, _3 (one leg)")
+        return cls(tuple(values.values()), finite_number(f"{where}: clearance", table.get("clearance", 0.0)))
+
+
+def load_tolerances(path):
+    """A TOML file with a [tolerances] table (format: Tolerances.from_mapping)."""
+    path = Path(instance("tolerance file", path, (str, os.PathLike)))
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except OSError as exc:
+        raise InputError(f"cannot read tolerance file {path}: {exc.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    extra = [key for key in data if key != "tolerances"]
+    if "tolerances" not in data or extra:
+        raise InputError(f"{path}: expected exactly one section, [tolerances]"
+                         + (f"; found [{extra[0]}]" if extra else ""))
+    return Tolerances.from_mapping(data["tolerances"], f"{path}: [tolerances]")
+
+
+@dataclass(frozen=True)
+class Sensitivity:
+    p: np.ndarray  # (3,) nominal platform position
+    theta1: np.ndarray  # (3,) actuated angles held fixed, rad
+    S: np.ndarray  # (3, 21): ∂p/∂ξ
+    clearance: np.ndarray  # (3, 3, 3): ∂p/∂δ_k of leg k's joint displacement δ_k
+
+
+def _solve(p, theta1, xi, wrist):
+    """S and the clearance matrices for rows of p, θ1 (N, 3); NaN where ∂F/∂p is singular."""
+    _, dF_dp, dF_dxi = _batch()(p, theta1, np.broadcast_to(xi, (len(p), xi.size)), wrist)
+    ok = np.linalg.cond(dF_dp) < JACOBIAN_SINGULAR_COND
+    A = np.where(ok[:, None, None], dF_dp, np.eye(3))
+    S = -np.linalg.solve(A, dF_dxi)
+    inv = np.linalg.inv(A)
+    G = np.einsum("nak,nkb->nkab", inv, dF_dp)  # (∂F/∂p)⁻¹ e_k ∂F_k/∂p
+    S[~ok], G[~ok] = np.nan, np.nan
+    return S, G, ok
+
+
+def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    """∂p/∂ξ at platform position p, with the actuated angles of the given branches held fixed.
+
+    Raises UnreachableError outside the workspace, RRRTError at a direct singularity (det ∂F/∂p = 0),
+    where the sensitivity is unbounded.
+    """
+    p = kin.as_pose(p)
+    theta1 = kin.inverse_kinematics(robot, p).actuated(elbow, wrist)
+    S, G, ok = _solve(p[None], theta1[None], nominal(robot), np.asarray(wrist, dtype=float))
+    if not ok[0]:
+        raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
+                        "is not determined by the actuated angles there, and its sensitivity is unbounded",
+                        topic="singular")
+    return Sensitivity(p, theta1, S[0], G[0])
+
+
+@dataclass(frozen=True)
+class ToleranceAnalysis:
+    worst_case: np.ndarray  # (3,) Σ |S_ai| t_i per axis
+    std: np.ndarray  # (3,) sqrt of diag(S diag(t²/3) Sᵀ)
+    covariance: np.ndarray  # (3, 3)
+    clearance_worst_case: np.ndarray  # (3,) linear in the clearance
+
+
+def tolerance_analysis(sens, tolerances):
+    """The linear error bounds of a Sensitivity under Tolerances."""
+    t = np.asarray(tolerances.values)
+    cov = sens.S @ np.diag(t ** 2 / 3) @ sens.S.T
+    clearance = PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(sens.clearance, axis=2).sum(axis=0)
+    return ToleranceAnalysis(np.abs(sens.S) @ t, np.sqrt(np.diag(cov)), cov, clearance)
+
+
+def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):
+    """Platform positions of robots with parameters ξ (N, 21) at actuated angles θ1 (3,), by Newton
+    from p0 (3,); ConvergenceError if some sample does not converge."""
+    xi = np.atleast_2d(np.asarray(xi, dtype=float))
+    n, scale2 = len(xi), robot.geometry.scale ** 2
+    P, theta = np.tile(kin.as_pose(p0, "p0"), (n, 1)), np.tile(kin.as_angles(theta1), (n, 1))
+    wrist = np.asarray(wrist, dtype=float)
+    for _ in range(max_iter):
+        F, dF_dp, _ = _batch()(P, theta, xi, wrist)
+        res = np.abs(F).max(axis=1) / scale2
+        if np.all(res <= FK_TOL):
+            return P
+        with np.errstate(all="ignore"):
+            P = P - np.linalg.solve(np.nan_to_num(dF_dp) + np.eye(3) * (~np.isfinite(F).all(1))[:, None, None],
+                                    np.nan_to_num(F)[..., None])[..., 0]
+    bad = int(np.count_nonzero(~(res <= FK_TOL)))
+    raise ConvergenceError(f"forward kinematics of {bad} of {n} perturbed robots did not converge: the tolerances "
+                           "are too large for the pose (a perturbed leg may no longer reach it)")
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    samples: int
+    max: np.ndarray  # (3,) largest |error| per axis
+    std: np.ndarray  # (3,) sample standard deviation per axis
+    errors: np.ndarray  # (samples, 3)
+
+
+def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist=(1, 1, 1)):
+    """Errors of the platform position of robots with uniform parameter errors in [−t_i, t_i],
+    through the full nonlinear FK at the sensitivity's actuated angles."""
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
+        raise InputError(f"Monte Carlo samples must be an integer >= 2, got {describe(samples)}")
+    t = np.asarray(tolerances.values)
+    rng = np.random.default_rng(seed)
+    xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t
+    errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist) - sens.p
+    return MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
+
+
+@dataclass(frozen=True)
+class AccuracyMap:
+    x: np.ndarray  # (nx,)
+    y: np.ndarray  # (ny,)
+    z: float
+    worst_case: np.ndarray  # (ny, nx) Euclidean norm of the per-axis worst-case bound; NaN outside
+    reachable: np.ndarray  # (ny, nx) bool
+    singular: np.ndarray  # (ny, nx) bool: direct singularity (unbounded)
+
+
+def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    """The worst-case error bound (parameters and clearance, norm over the axes) on the slice
+    |x|, |y| <= extent at height z (default extent: the smallest L3)."""
+    z = finite_number("slice height z", z)
+    extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
+    if not extent > 0:
+        raise InputError(f"slice extent must be > 0, got {extent!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
+    x = y = np.linspace(-extent, extent, int(grid))
+    X, Y = np.meshgrid(x, y)
+    P = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)
+    ok = ik.ok & ~ik.singular.any(axis=1)
+    bound = np.full(len(P), np.nan)
+    singular = np.zeros(len(P), dtype=bool)
+    if ok.any():
+        S, G, fine = _solve(P[ok], ik.q[ok][:, :, 0], nominal(robot), np.asarray(wrist, dtype=float))
+        t = np.asarray(tolerances.values)
+        per_axis = (np.abs(S) @ t
+                    + PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(G, axis=3).sum(axis=1))
+        bound[ok] = np.linalg.norm(per_axis, axis=1)
+        singular[np.flatnonzero(ok)[~fine]] = True
+    shape = X.shape
+    return AccuracyMap(x, y, z, bound.reshape(shape), ik.ok.reshape(shape), singular.reshape(shape))

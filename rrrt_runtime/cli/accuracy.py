@@ -1,0 +1,125 @@
+"""`rrrt accuracy`: sensitivity of the platform position to the legs' geometry, and tolerance analysis."""
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from .. import defaults
+from ..errors import InputError
+from ..text import fmt_g, fmt_input, table
+from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser(
+        "accuracy", help="accuracy: sensitivity of the platform position to every leg's geometry, tolerances",
+        description="Sensitivity of the platform position to the 21 geometric parameters (L1_k, L2_k, L3_k, R_k, "
+                    "r_k, phi_k, theta1_offset_k of legs k = 1..3) at fixed actuated angles, and with tolerances "
+                    "the worst-case (linear) and statistical (uniform errors) error bounds, checked by Monte "
+                    "Carlo through the full forward kinematics, and the worst-case effect of a clearance at "
+                    "every passive joint. Lengths in the robot's unit, angles in rad.")
+    add_common_options(p, default_preset="thesis-dynamics")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
+                       help="platform position to analyse")
+    where.add_argument("--slice", type=finite_float, metavar="Z",
+                       help="map the worst-case error bound on the horizontal slice at height Z")
+    p.add_argument("--tolerances", metavar="FILE.toml", type=Path,
+                   help="tolerances in a [tolerances] table (format: README.md, 'rrrt accuracy')")
+    p.add_argument("--tolerance", action="append", metavar="NAME=VALUE", default=[],
+                   help="a tolerance (half-width): L1 (every leg) or L1_2 (leg 2), ..., theta1_offset; "
+                        "overrides --tolerances; repeat")
+    p.add_argument("--clearance", type=finite_float, help="clearance of every passive joint (length)")
+    p.add_argument("--samples", type=int, default=defaults.ACCURACY_SAMPLES,
+                   help=f"Monte Carlo samples (default {defaults.ACCURACY_SAMPLES})")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo random seed (default 0)")
+    p.add_argument("--extent", type=finite_float, help="half-width of the slice (default: the smallest L3)")
+    p.add_argument("--grid", type=int, default=defaults.ACCURACY_GRID,
+                   help=f"slice points per axis (default {defaults.ACCURACY_GRID})")
+    p.add_argument("--unit", default="m", help="name of the robot's length unit, for labels (default m)")
+    p.add_argument("--plot", metavar="DIR", type=Path, help="write the slice's error-bound map as a PNG file")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def tolerances_from_args(args):
+    from ..accuracy import PARAMETERS, Tolerances, load_tolerances
+
+    table_ = {}
+    if args.tolerances is not None:
+        base = load_tolerances(args.tolerances)
+        table_ = dict(zip(PARAMETERS, base.values), clearance=base.clearance)
+    for item in args.tolerance:
+        name, sep, value = item.partition("=")
+        if not sep:
+            raise InputError(f"--tolerance expects NAME=VALUE, got {item!r}")
+        try:
+            number = finite_float(value)
+        except argparse.ArgumentTypeError:
+            raise InputError(f"--tolerance {name}: expected a finite number, got {value!r}") from None
+        table_[name.strip()] = number
+    if args.clearance is not None:
+        table_["clearance"] = args.clearance
+    return Tolerances.from_mapping(table_, "tolerances")
+
+
+def run(args):
+    from .. import accuracy as acc
+    from ..plots import ACCURACY_FIGURE, figure_paths, slice_figure
+
+    robot = robot_from_args(args)
+    tol = tolerances_from_args(args)
+    figure = None if args.plot is None else figure_paths(args.plot, [ACCURACY_FIGURE], args.force)[ACCURACY_FIGURE]
+    data = {"robot": robot_json(args, robot), "unit": args.unit, "parameters": list(acc.PARAMETERS),
+            "tolerances": dict(zip(acc.PARAMETERS, tol.values)), "clearance_value": tol.clearance}
+    lines = []
+    tolerated = any(tol.values) or tol.clearance > 0
+    if args.pose is not None:
+        sens = acc.sensitivity(robot, args.pose)
+        analysis = acc.tolerance_analysis(sens, tol)
+        data.update(pose=sens.p, theta1=sens.theta1, sensitivity=sens.S, worst_case=analysis.worst_case,
+                    std=analysis.std, covariance=analysis.covariance, monte_carlo=None)
+        if any(tol.values):
+            progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
+            mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)
+            data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std}
+        if tol.clearance > 0:
+            data["clearance"] = {"value": tol.clearance, "worst_case": analysis.clearance_worst_case}
+        rows = [[name, *(fmt_g(v, 4) for v in sens.S[:, i]), fmt_g(t, 3)]
+                for i, (name, t) in enumerate(zip(acc.PARAMETERS, tol.values))]
+        lines += [f"Accuracy of robot {robot.name} at p = {fmt_input(sens.p)} {args.unit}, actuated angles held at "
+                  f"{fmt_input(np.degrees(sens.theta1).round(6))} deg", "",
+                  "Sensitivity dp/dxi (length per length, length per rad):", "",
+                  table(["parameter", "dx", "dy", "dz", "tolerance"], rows), ""]
+        if tolerated:
+            lines.append(table(["axis", "worst case", "std (uniform)", "MC max", "MC std", "clearance worst case"],
+                               [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.std[a], 4),
+                                 *((fmt_g(data["monte_carlo"]["max"][a], 4), fmt_g(data["monte_carlo"]["std"][a], 4))
+                                   if data["monte_carlo"] else ("-", "-")),
+                                 fmt_g(analysis.clearance_worst_case[a], 4)] for a, axis in enumerate("xyz")]))
+        else:
+            lines.append("No tolerances given (--tolerances, --tolerance, --clearance): sensitivities only.")
+    z = args.pose[2] if args.pose is not None else args.slice
+    if args.slice is not None or figure is not None:
+        progress(f"accuracy: worst-case bound on the slice z = {z:g}")
+        amap = acc.accuracy_map(robot, tol, z, args.extent, args.grid)
+        if args.slice is not None:
+            inside = amap.reachable & ~amap.singular
+            data.update(slice={"z": z, "x": amap.x, "y": amap.y, "worst_case_norm": amap.worst_case,
+                               "reachable": amap.reachable, "singular": amap.singular})
+            lines += [f"Worst-case error bound (norm over x, y, z) of robot {robot.name} on the slice z = {z:g} "
+                      f"{args.unit}, {args.grid} x {args.grid} points:",
+                      f"  reachable points {int(amap.reachable.sum())}, direct singularities "
+                      f"{int(amap.singular.sum())} (unbounded, left out)"]
+            if inside.any() and tolerated:
+                lines.append(f"  bound from {np.nanmin(amap.worst_case):.4g} to {np.nanmax(amap.worst_case):.4g} "
+                             f"{args.unit}")
+            elif not tolerated:
+                lines.append("  no tolerances given: the bound is zero everywhere")
+        if figure is not None:
+            slice_figure(amap.x, amap.y, amap.worst_case, z, args.unit, f"worst-case error bound |e| ({args.unit})",
+                         f"Position error bound of robot {robot.name}", figure,
+                         None if args.pose is None else args.pose)
+            data["files"] = [str(figure)]
+            lines += ["", "Files written:", f"  {figure}"]
+    return Result(data, "\n".join(lines))

@@ -1,0 +1,201 @@
+"""Tests of the accuracy analysis (rrrt_runtime/accuracy.py, `rrrt accuracy`).
+
+The reference for every sensitivity is the full nonlinear forward kinematics of perturbed robots:
+either rrrt.forward_kinematics (parameters shared by the legs) or a per-leg Newton solve written
+here on the generated leg constraint F and its ∂F/∂p, which never touches the derivative ∂F/∂ξ that
+the library differentiates.
+"""
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_generated.kinematics import leg_fk_constraint
+from rrrt_runtime import accuracy as acc
+from rrrt_runtime.robot import PHI
+from test_cli import assert_user_error, run, run_json
+
+ROBOT = rrrt.preset("thesis-dynamics")
+POSES = ([0.2, 0.0, 1.0], [-0.15, 0.1, 0.8])
+LEG = leg_fk_constraint()
+H = 1e-7  # relative step of the central differences (absolute for angles, in rad)
+
+
+def fk_per_leg(legs, offsets, theta1, p0):
+    """Platform position of a robot with per-leg vectors [L1, L2, L3, R, r, phi] (3, 6) and encoder
+    offsets (3,), by Newton on the three leg constraints."""
+    p = np.array(p0, dtype=float)
+    for _ in range(50):
+        rows = [LEG(p, theta1[k] + offsets[k], legs[k], 1.0) for k in range(3)]
+        F = np.array([float(r[0]) for r in rows])
+        J = np.vstack([np.asarray(r[1]).ravel() for r in rows])
+        p = p - np.linalg.solve(J, F)
+        if np.abs(F).max() < 1e-15:
+            break
+    return p
+
+
+def split(xi):
+    xi = np.asarray(xi).reshape(3, len(acc.LEG_PARAMETERS))
+    return xi[:, :6], xi[:, 6]
+
+
+def fk_xi(xi, sens):
+    return fk_per_leg(*split(xi), sens.theta1, sens.p)
+
+
+@pytest.mark.parametrize("pose", POSES)
+def test_sensitivity_matches_central_differences_of_per_leg_fk(pose):
+    sens = acc.sensitivity(ROBOT, pose)
+    xi0 = acc.nominal(ROBOT)
+    assert np.allclose(split(xi0)[0][:, 5], PHI)
+    fd = np.empty((3, xi0.size))
+    for i in range(xi0.size):
+        h = H * (abs(xi0[i]) if xi0[i] != 0 else 1.0)
+        step = np.zeros_like(xi0)
+        step[i] = h
+        fd[:, i] = (fk_xi(xi0 + step, sens) - fk_xi(xi0 - step, sens)) / (2 * h)
+    assert np.abs(sens.S - fd).max() < 1e-6 * np.abs(fd).max()
+
+
+@pytest.mark.parametrize("name", ["L1", "L2", "R", "r"])
+def test_shared_parameters_match_the_full_fk(name):
+    """A parameter shared by the legs moves p by the sum of its per-leg sensitivities."""
+    pose = POSES[0]
+    sens = acc.sensitivity(ROBOT, pose)
+    value = getattr(ROBOT.geometry, name)
+    h = H * value
+    fk = [rrrt.forward_kinematics(ROBOT.with_geometry(**{name: value + s}), sens.theta1, guess=pose).p
+          for s in (h, -h)]
+    cols = [acc.PARAMETERS.index(f"{name}_{k + 1}") for k in range(3)]
+    assert np.allclose(sens.S[:, cols].sum(axis=1), (fk[0] - fk[1]) / (2 * h), rtol=0, atol=1e-6)
+
+
+def test_per_leg_L3_matches_the_full_fk():
+    sens = acc.sensitivity(ROBOT, POSES[1])
+    for k in range(3):
+        L3 = np.array(ROBOT.geometry.L3)
+        h = H * L3[k]
+        fk = []
+        for s in (h, -h):
+            L3s = L3.copy()
+            L3s[k] += s
+            fk.append(rrrt.forward_kinematics(ROBOT.with_geometry(L3=tuple(L3s)), sens.theta1, guess=POSES[1]).p)
+        assert np.allclose(sens.S[:, acc.PARAMETERS.index(f"L3_{k + 1}")], (fk[0] - fk[1]) / (2 * h), atol=1e-6)
+
+
+def tolerances(scale):
+    """Different tolerances on every parameter: lengths relative to the robot, angles in rad."""
+    t = np.array([scale * (1 + 0.1 * i) for i in range(len(acc.PARAMETERS))])
+    return acc.Tolerances(tuple(t), clearance=scale)
+
+
+def test_worst_case_is_attained_at_the_corner_the_signs_pick():
+    sens = acc.sensitivity(ROBOT, POSES[1])
+    tol = tolerances(1e-7)
+    analysis = acc.tolerance_analysis(sens, tol)
+    t = np.array(tol.values)
+    for a in range(3):
+        corner = acc.nominal(ROBOT) + np.sign(sens.S[a]) * t
+        reached = fk_xi(corner, sens)[a] - sens.p[a]
+        assert reached == pytest.approx(analysis.worst_case[a], rel=1e-4)
+
+
+def test_monte_carlo_agrees_with_the_covariance_and_stays_inside_the_bound():
+    sens = acc.sensitivity(ROBOT, POSES[0])
+    tol = tolerances(1e-6)
+    analysis = acc.tolerance_analysis(sens, tol)
+    mc = acc.monte_carlo(ROBOT, sens, tol, samples=2000, seed=1)
+    # Standard error of a sample std: at most std / sqrt(2 (n - 1)) for sums of uniforms (kurtosis < 3).
+    assert np.all(np.abs(mc.std - analysis.std) < 4 * analysis.std / np.sqrt(2 * (mc.samples - 1)))
+    assert np.all(mc.max <= analysis.worst_case * (1 + 1e-3))
+    # The full covariance too, not only its diagonal.
+    cov = np.cov(mc.errors.T)
+    scale = np.sqrt(np.outer(analysis.std, analysis.std))
+    assert np.abs(cov - analysis.covariance).max() < 4 * scale.max() ** 2 * np.sqrt(2 / mc.samples)
+
+
+def test_clearance_bound_is_the_worst_displacement_through_the_nonlinear_closure():
+    """Leg k's closure with its joint centre displaced by δ is F_k(p − δ) = 0; the worst δ on the
+    ball |δ| <= c, for axis a, is along row a of ∂p/∂δ_k, and moves p_a by c times its norm."""
+    sens = acc.sensitivity(ROBOT, POSES[1])
+    c = 1e-7
+    legs, offsets = split(acc.nominal(ROBOT))
+    total = np.zeros(3)
+    for k in range(3):
+        for a in range(3):
+            row = sens.clearance[k, a]
+            delta = c * row / np.linalg.norm(row)
+            p = np.array(sens.p)
+            for _ in range(20):
+                rows = [LEG(p - (delta if j == k else 0), sens.theta1[j], legs[j], 1.0) for j in range(3)]
+                F = np.array([float(r[0]) for r in rows])
+                p = p - np.linalg.solve(np.vstack([np.asarray(r[1]).ravel() for r in rows]), F)
+            assert p[a] - sens.p[a] == pytest.approx(c * np.linalg.norm(row), rel=1e-4)
+            total[a] += acc.PASSIVE_JOINTS * c * np.linalg.norm(row)
+    analysis = acc.tolerance_analysis(sens, acc.Tolerances((0.0,) * len(acc.PARAMETERS), clearance=c))
+    assert np.allclose(analysis.clearance_worst_case, total, rtol=1e-12)
+
+
+def test_map_matches_pointwise_analysis_and_blanks_unreachable_points():
+    tol = tolerances(1e-5)
+    amap = acc.accuracy_map(ROBOT, tol, 1.0, extent=0.9, grid=7)
+    assert amap.reachable.any() and not amap.reachable.all()
+    assert np.isnan(amap.worst_case[~amap.reachable]).all()
+    j, i = np.argwhere(amap.reachable & ~amap.singular)[0]
+    analysis = acc.tolerance_analysis(acc.sensitivity(ROBOT, [amap.x[i], amap.y[j], 1.0]), tol)
+    assert amap.worst_case[j, i] == pytest.approx(np.linalg.norm(analysis.worst_case + analysis.clearance_worst_case))
+
+
+def test_direct_singularity_is_an_error_not_a_number():
+    # Platform joints level with joint 2 on every leg: the three constraint gradients are horizontal.
+    robot = ROBOT.with_geometry(L3=0.2)
+    with pytest.raises(rrrt.RRRTError, match="direct singularity"):
+        acc.sensitivity(robot, [0, 0, 0.4])
+
+
+def test_tolerance_mapping_per_leg_overrides_every_leg():
+    tol = acc.Tolerances.from_mapping({"L1_2": 3e-4, "L1": 1e-4, "clearance": 2e-5})
+    values = dict(zip(acc.PARAMETERS, tol.values))
+    assert (values["L1_1"], values["L1_2"], values["L1_3"], values["L2_1"]) == (1e-4, 3e-4, 1e-4, 0.0)
+    assert tol.clearance == 2e-5
+
+
+@pytest.mark.parametrize("table, fragment", [({"L1": -1e-4}, ">= 0"), ({"clearance": -1.0}, ">= 0"),
+                                             ({"L4": 1e-4}, "unknown tolerance"), ({"L1": "x"}, "number")])
+def test_bad_tolerances(table, fragment):
+    with pytest.raises(rrrt.InputError, match=fragment):
+        acc.Tolerances.from_mapping(table)
+
+
+def test_cli_json_at_a_pose(tmp_path):
+    file = tmp_path / "tol.toml"
+    file.write_text("[tolerances]\nL1 = 1e-4\nphi = 1e-4\ntheta1_offset = 2e-4\nclearance = 1e-5\n")
+    data, _ = run_json("accuracy", "--pose", 0.2, 0, 1, "--tolerances", file, "--tolerance", "L3_1=5e-4",
+                       "--samples", 200)
+    assert data["parameters"] == list(acc.PARAMETERS)
+    S = np.array(data["sensitivity"])
+    assert S.shape == (3, 21)
+    t = np.array([data["tolerances"][n] for n in acc.PARAMETERS])
+    assert t[acc.PARAMETERS.index("L3_1")] == 5e-4 and t[acc.PARAMETERS.index("L3_2")] == 0
+    assert np.allclose(data["worst_case"], np.abs(S) @ t)
+    assert data["monte_carlo"]["samples"] == 200 and len(data["clearance"]["worst_case"]) == 3
+
+
+def test_cli_slice_and_figure(tmp_path):
+    data, _ = run_json("accuracy", "--slice", 1.0, "--grid", 5, "--tolerance", "R=1e-4", "--plot", tmp_path)
+    assert (tmp_path / "accuracy_slice.png").stat().st_size > 0
+    assert np.array(data["slice"]["reachable"]).shape == (5, 5)
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--pose", 0, 0, 9], "cannot reach"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=-1"], ">= 0"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1"], "NAME=VALUE"),
+    (["--pose", 0, 0, 0.4, "--robot", "SINGULAR"], "direct singularity"),
+])
+def test_cli_bad_input(argv, fragment, tmp_path):
+    robot = tmp_path / "singular.toml"
+    robot.write_text("[geometry]\nL1 = 0.4\nL2 = 0.1\nL3 = 0.2\nR = 0.4\nr = 0.1\n")
+    code, out, err = run("accuracy", *[robot if a == "SINGULAR" else a for a in argv])
+    assert_user_error(code, out, err, fragment)
+    assert fragment in err
