@@ -26,14 +26,15 @@ from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forwar
 from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, OptimizationResult, evaluate,
                        grid_search, optimize)
 from .functions import functions
-from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Robot, load_robot, preset
+from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Material, Robot, Section, load_robot, preset
+from .structure import Stiffness, StiffnessMap, TrajectoryDeflection, compliance, stiffness_map, trajectory_deflection
 from .sizing import Sizing, size
 from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
 
 __all__ = [
     "__version__",
     # robots
-    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Robot", "load_robot", "preset",
+    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot", "preset",
     # kinematics
     "FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics", "forward_kinematics_all",
     "forward_kinematics_trajectory", "inverse_kinematics", "inverse_kinematics_batch", "jacobian",
@@ -45,6 +46,8 @@ __all__ = [
     # accuracy
     "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
     "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",
+    # stiffness
+    "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "stiffness_map", "trajectory_deflection",
     # drives
     "MotorOutputs", "Sizing", "size",
     # the model's CasADi functions

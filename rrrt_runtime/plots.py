@@ -209,3 +209,27 @@ def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+STIFFNESS_FIGURE = "stiffness_slice.png"
+DEFLECTION_FIGURE = "deflection.png"
+
+
+def deflection_figure(result, name, path):
+    """Quasi-static platform deflection (components and magnitude, µm) against time."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
+    for a, axis in enumerate("xyz"):
+        ax.plot(result.t, 1e6 * result.deflection[:, a], label=f"δ{axis}")
+    ax.plot(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "k--", label="|δ|")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("platform deflection (µm)")
+    ax.set_title(f"Quasi-static deflection under the platform's inertial load — {name}", fontsize=10)
+    ax.legend(fontsize=8, ncol=4)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

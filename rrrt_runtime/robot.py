@@ -21,6 +21,19 @@ kinematics, SI for dynamics):
     [environment]
     gravity = [0.0, 0.0, -9.81]     # m/s^2, base frame
     platform_force = [0.0, 0.0, 0.0]  # N, external force on the platform at its centre, base frame
+    [sections]          # optional: link cross-sections (frame j's y-z plane), m
+    link1 = { shape = "tube", outer = 0.03, inner = 0.026 }   # rod: diameter; rectangle: width (y), height (z)
+    [material]          # needed with [sections]: E (Pa), nu or G (Pa), density (kg/m^3), yield (Pa)
+    E = 2.1e11
+    nu = 0.3
+    density = 7850
+    yield = 2.35e8
+    [stiffness]
+    actuated = 1e4      # torsional stiffness of every actuated joint, N m/rad
+
+With [sections] and a density, a link's mass, centre of mass and inertia follow from its section
+(a uniform beam along x) unless [masses], [centre_of_mass] or [inertia] give them; the platform's
+mass is then [masses] platform, or 0 kg without it.
 """
 import math
 import numbers
@@ -50,10 +63,15 @@ _SCHEMA = {
     "inertia": LINKS,
     "environment": ("gravity", "platform_force"),
     "friction": ("actuated", "passive", "smoothing", "load_dependent"),
+    "sections": LINKS,
+    "material": ("E", "nu", "G", "density", "yield"),
+    "stiffness": ("actuated",),
     "drive": ("gear_ratio", "gear_efficiency", "rotor_inertia", "torque_constant", "resistance", "regeneration",
               "shared_bus", "rated_torque", "peak_torque", "max_speed"),
 }
 #: Keys of the tables inside [friction].
+#: Dimensions of each section shape, m.
+SHAPES = {"rod": ("diameter",), "tube": ("outer", "inner"), "rectangle": ("width", "height")}
 _FRICTION_TABLES = {"actuated": ("coulomb", "viscous"), "passive": ("coulomb", "viscous"),
                     "load_dependent": ("mu", "pin_radius")}
 
@@ -203,6 +221,104 @@ class Drive:
 
 
 @dataclass(frozen=True)
+class Section:
+    """A link's cross-section in frame j's y-z plane (spec §10), SI: `rod` (diameter), `tube`
+    (outer, inner diameters) or `rectangle` (width along y, height along z)."""
+
+    shape: str
+    dims: tuple  # the dimensions SHAPES names for the shape, m
+
+    def __post_init__(self):
+        if self.shape not in SHAPES:
+            raise InputError(f"section shape must be one of {', '.join(SHAPES)}, got {describe(self.shape)}")
+        names = SHAPES[self.shape]
+        if not isinstance(self.dims, (tuple, list)) or len(self.dims) != len(names):
+            raise InputError(f"a {self.shape} section needs {', '.join(names)}, got {describe(self.dims)}")
+        dims = tuple(_require_positive(f"{self.shape} {n}", v) for n, v in zip(names, self.dims))
+        if self.shape == "tube" and not dims[1] < dims[0]:
+            raise InputError(f"a tube's inner diameter must be smaller than its outer one, got inner {dims[1]!r} "
+                             f">= outer {dims[0]!r}")
+        object.__setattr__(self, "dims", dims)
+
+    @property
+    def area(self):
+        if self.shape == "rectangle":
+            return self.dims[0] * self.dims[1]
+        D, d = self.dims[0], self.dims[1] if self.shape == "tube" else 0.0
+        return math.pi * (D ** 2 - d ** 2) / 4
+
+    @property
+    def second_moments(self):
+        """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴: bending about frame j's y and z axes."""
+        if self.shape == "rectangle":
+            b, h = self.dims
+            return b * h ** 3 / 12, h * b ** 3 / 12
+        D, d = self.dims[0], self.dims[1] if self.shape == "tube" else 0.0
+        I = math.pi * (D ** 4 - d ** 4) / 64
+        return I, I
+
+    @property
+    def torsion_constant(self):
+        """Saint-Venant's J, m⁴: the polar moment for round sections; for a rectangle with sides
+        a >= b, a b³ (1/3 − 0.21 (b/a)(1 − (b/a)⁴/12)) (Roark, within 0.5 %)."""
+        if self.shape != "rectangle":
+            return sum(self.second_moments)
+        a, b = max(self.dims), min(self.dims)
+        return a * b ** 3 * (1 / 3 - 0.21 * (b / a) * (1 - (b / a) ** 4 / 12))
+
+    @property
+    def outer_fibre(self):
+        """(c_y, c_z): the largest |y| and |z| of the section, m."""
+        if self.shape == "rectangle":
+            return self.dims[0] / 2, self.dims[1] / 2
+        return self.dims[0] / 2, self.dims[0] / 2
+
+
+@dataclass(frozen=True)
+class Material:
+    """Elastic and strength data of the links (spec §10), SI. G = E / (2 (1 + ν)) unless given."""
+
+    E: float  # Young's modulus, Pa
+    G: float  # shear modulus, Pa
+    density: float | None = None  # kg/m³: needed for masses from sections
+    yield_strength: float | None = None  # Pa: needed for safety factors
+
+    def __post_init__(self):
+        for name in ("E", "G", "density", "yield_strength"):
+            value = getattr(self, name)
+            if value is None and name in ("density", "yield_strength"):
+                continue
+            value = finite_number(f"material {name}", value, MAX_MAGNITUDE)
+            if not value > 0:
+                raise InputError(f"material {name.replace('_strength', '')} must be > 0, got {value!r}")
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def from_nu(cls, E, nu, density=None, yield_strength=None):
+        nu = finite_number("material nu", nu)
+        if not -1 < nu <= 0.5:
+            raise InputError(f"material nu (Poisson's ratio) must be in (-1, 0.5], got {nu!r}")
+        return cls(E, finite_number("material E", E, MAX_MAGNITUDE) / (2 * (1 + nu)), density, yield_strength)
+
+
+def section_inertial(sections, density, lengths, platform_mass, given=None):
+    """Inertial data of uniform beams along x with the given sections: m = ρ A L, centre of mass at
+    L/2, inertia diag(ρ L (I_y + I_z), m L²/12 + ρ L I_y, m L²/12 + ρ L I_z) about it. `given`: an
+    Inertial-like (masses, com, inertia) per link whose non-None entries win."""
+    masses, com, inertia = [], [], []
+    for j, (section, L) in enumerate(zip(sections, lengths)):
+        m = density * section.area * L
+        Iy, Iz = section.second_moments
+        own = (m, (L / 2, 0.0, 0.0), np.diag([density * L * (Iy + Iz), m * L ** 2 / 12 + density * L * Iy,
+                                              m * L ** 2 / 12 + density * L * Iz]).tolist())
+        chosen = own if given is None else tuple(o if g is None else g for o, g in zip(own, given[j]))
+        masses.append(chosen[0])
+        com.append(chosen[1])
+        inertia.append(chosen[2])
+    return Inertial(tuple(masses), platform_mass, tuple(com), tuple(inertia))
+
+
+@dataclass(frozen=True)
 class Robot:
     """A 3-RRRT robot: geometry, and optionally the inertial data and environment of dynamics."""
 
@@ -213,6 +329,9 @@ class Robot:
     platform_force: tuple = PLATFORM_FORCE
     friction: Friction | None = None  # None: frictionless joints (the thesis's model)
     drive: Drive | None = None  # None: ideal drives (torque at the joint is the motor's)
+    sections: tuple | None = None  # (Section,) * 3 per link, the same on every leg; None: rigid links
+    material: Material | None = None
+    actuated_stiffness: float | None = None  # k_θ of every actuated joint, N·m/rad; None: not given
 
     def __post_init__(self):
         if not isinstance(self.geometry, Geometry):
@@ -225,6 +344,20 @@ class Robot:
         for name in ("gravity", "platform_force"):
             value = finite_array(name, getattr(self, name), (3,), MAX_MAGNITUDE)
             object.__setattr__(self, name, tuple(value.tolist()))
+        if self.sections is not None:
+            if not (isinstance(self.sections, (tuple, list)) and len(self.sections) == 3
+                    and all(isinstance(s, Section) for s in self.sections)):
+                raise InputError(f"sections must be 3 Sections (link1, link2, link3), got {describe(self.sections)}")
+            object.__setattr__(self, "sections", tuple(self.sections))
+            if self.material is None:
+                raise InputError("link sections need a material (E, and nu or G)")
+        if self.material is not None and not isinstance(self.material, Material):
+            raise InputError(f"material must be a Material or None, got {describe(self.material)}")
+        if self.actuated_stiffness is not None:
+            k = finite_number("actuated stiffness", self.actuated_stiffness, MAX_MAGNITUDE)
+            if not k > 0:
+                raise InputError(f"actuated stiffness must be > 0 N·m/rad, got {k!r}")
+            object.__setattr__(self, "actuated_stiffness", k)
 
     def with_geometry(self, **changes):
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
@@ -314,23 +447,36 @@ def _robot_from_dict(data, name, origin):
         L3,
         *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("R", "r")),
     )
+    sections = _sections(origin, data["sections"]) if "sections" in data else None
+    material = _material(origin, data["material"]) if "material" in data else None
+    if sections is not None and material is None:
+        raise InputError(f"{origin}: [sections] needs a [material] section (E, and nu or G)")
+    from_sections = sections is not None and material.density is not None
     inertial = None
-    if "masses" in data:
-        masses = data["masses"]
-        missing = [k for k in _SCHEMA["masses"] if k not in masses]
+    if "masses" in data or from_sections:
+        masses = data.get("masses", {})
+        needed = ("platform",) if from_sections else _SCHEMA["masses"]
+        missing = [k for k in needed if k not in masses]
         if missing:
             raise InputError(f"{origin}: [masses] is missing {', '.join(missing)}")
         com = data.get("centre_of_mass", {})
         inertia = data.get("inertia", {})
-        inertial = Inertial(
-            tuple(_number(f"{origin}: [masses] {k}", masses[k]) for k in LINKS),
-            _number(f"{origin}: [masses] platform", masses["platform"]),
-            tuple(_vector(f"{origin}: [centre_of_mass] {k}", com[k]) if k in com else None for k in LINKS),
-            tuple(_inertia_matrix(f"{origin}: [inertia] {k}", inertia[k]) if k in inertia else None
-                  for k in LINKS),
-        )
+        given = [(_number(f"{origin}: [masses] {k}", masses[k]) if k in masses else None,
+                  _vector(f"{origin}: [centre_of_mass] {k}", com[k]) if k in com else None,
+                  _inertia_matrix(f"{origin}: [inertia] {k}", inertia[k]) if k in inertia else None) for k in LINKS]
+        platform = _number(f"{origin}: [masses] platform", masses["platform"]) if "platform" in masses else 0.0
+        if from_sections:
+            if len(set(geometry.L3)) > 1 and given[2][0] is None:
+                raise InputError(f"{origin}: link3's mass cannot follow from its section with a different L3 per "
+                                 "leg (the legs share their inertial data); give [masses] link3")
+            inertial = section_inertial(sections, material.density, (geometry.L1, geometry.L2, geometry.L3[0]),
+                                        platform, given)
+        else:
+            inertial = Inertial(tuple(g[0] for g in given), platform, tuple(g[1] for g in given),
+                                tuple(g[2] for g in given))
     elif "centre_of_mass" in data or "inertia" in data:
         raise InputError(f"{origin}: [centre_of_mass] and [inertia] need a [masses] section")
+    stiffness = data.get("stiffness", {})
     env = data.get("environment", {})
     return Robot(
         name,
@@ -341,7 +487,46 @@ def _robot_from_dict(data, name, origin):
         if "platform_force" in env else PLATFORM_FORCE,
         _friction(origin, data["friction"]) if "friction" in data else None,
         _drive(origin, data["drive"]) if "drive" in data else None,
+        sections,
+        material,
+        _number(f"{origin}: [stiffness] actuated", stiffness["actuated"]) if "actuated" in stiffness else None,
     )
+
+
+def _sections(origin, table):
+    missing = [k for k in LINKS if k not in table]
+    if missing:
+        raise InputError(f"{origin}: [sections] is missing {', '.join(missing)} (give every link a section, or none)")
+    out = []
+    for link in LINKS:
+        where = f"{origin}: [sections] {link}"
+        sub = table[link]
+        if not isinstance(sub, dict) or sub.get("shape") not in SHAPES:
+            raise InputError(f"{where} must be a table {{ shape = ..., ... }} with shape one of {', '.join(SHAPES)}, "
+                             f"got {describe(sub)}")
+        names = SHAPES[sub["shape"]]
+        wrong = [k for k in sub if k not in ("shape",) + names]
+        absent = [k for k in names if k not in sub]
+        if wrong or absent:
+            raise InputError(f"{where}: a {sub['shape']} takes {', '.join(names)}"
+                             + (f"; unknown key '{wrong[0]}'" if wrong else f"; missing {', '.join(absent)}"))
+        try:
+            out.append(Section(sub["shape"], tuple(_number(f"{where} {k}", sub[k]) for k in names)))
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+    return tuple(out)
+
+
+def _material(origin, table):
+    if "E" not in table or ("nu" in table) == ("G" in table):
+        raise InputError(f"{origin}: [material] needs E and exactly one of nu and G")
+    optional = {"density": "density", "yield": "yield_strength"}
+    extra = {field: _number(f"{origin}: [material] {key}", table[key]) for key, field in optional.items()
+             if key in table}
+    E = _number(f"{origin}: [material] E", table["E"])
+    if "nu" in table:
+        return Material.from_nu(E, _number(f"{origin}: [material] nu", table["nu"]), **extra)
+    return Material(E, _number(f"{origin}: [material] G", table["G"]), **extra)
 
 
 def _friction(origin, table):

@@ -43,3 +43,6 @@ FRICTION_TOL = 1e-12
 #: The gear-ratio searches stop when the bracket spans less than this in log n: n to 1e-8 relative,
 #: far below any gearbox's tolerance.
 GOLDEN_TOL = 1e-8
+#: A platform stiffness matrix (6x6, SI) whose condition number exceeds this is singular: its
+#: inverse keeps fewer than four significant digits in double precision.
+STIFFNESS_SINGULAR_COND = 1e12

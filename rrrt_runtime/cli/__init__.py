@@ -29,13 +29,14 @@ from ..errors import RRRTError, RRRTWarning
 from .common import PROG, Parser, jsonable, warn
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "accuracy", "demo", "cache")
+COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "accuracy", "stiffness", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",
     "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
     "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
     "singular": "choose a pose away from the singularity (see rrrt ik / the Jacobian's condition number)",
+    "no-stiffness": "use a --robot file with a [stiffness] section (actuated = k, N·m/rad)",
     "no-drive": "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
 }
 

@@ -1,0 +1,181 @@
+"""Stiffness of the platform (spec §10): the links as Euler–Bernoulli beams and the actuated
+joints as torsional springs, the passive joints frictionless hinges, the platform rigid.
+
+Method (the serial-chain compliance of each leg with its passive joints released): for a wrench
+w = (f, m) at leg k's Hooke-joint centre O (base frame, m about O), the leg without passive motion
+deflects by C_e w, C_e = Σ_j A_jᵀ C_j A_j + J_θ J_θᵀ / k_θ, with C_j link j's cantilever compliance
+at its far end and A_j the wrench transfer from O to it; the passive joints add motions J_q λ and
+carry no torque, J_qᵀ w = 0. The leg's stiffness at O is then the top-left 6x6 block of
+[[C_e, J_q], [J_qᵀ, 0]]⁻¹. The platform's stiffness about its centre is Σ_k B_kᵀ K_k B_k (B_k: the
+rigid platform's twist at O_k), and its Cartesian compliance the force-to-translation block of the
+inverse: the platform may tilt elastically, no moment acts on it. With rigid links the legs admit
+no tilt and the compliance is J⁻¹ K_θ⁻¹ J⁻ᵀ (J: the Jacobian, θ̇1 = J ṗ).
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kinematics as kin
+from .defaults import ACCURACY_GRID
+from .errors import InputError, RRRTError, describe, finite_array, finite_number
+from .model import leg_function
+from .tolerances import STIFFNESS_SINGULAR_COND
+
+
+def _require_stiffness(robot):
+    if robot.actuated_stiffness is None:
+        raise InputError(f"robot '{robot.name}' has no [stiffness] section: the compliance needs the actuated "
+                         "joints' torsional stiffness (actuated, N·m/rad)", topic="no-stiffness")
+    return robot.actuated_stiffness
+
+
+def _cross(d):
+    return np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
+
+
+def _transfer(d):
+    """A(d): wrench (f, m about O) to the same wrench about O + d; its transpose maps the twist at
+    O + d to the twist at O."""
+    A = np.eye(6)
+    A[3:, :3] = -_cross(d)
+    return A
+
+
+def cantilever_compliance(section, material, L):
+    """6x6 compliance of a beam clamped at s = 0, at s = L (its x axis along the beam), for a wrench
+    (f, m) there: twist (v, ω) = C (f, m), Euler–Bernoulli bending, Saint-Venant torsion."""
+    E, G = material.E, material.G
+    Iy, Iz = section.second_moments
+    C = np.zeros((6, 6))
+    C[0, 0] = L / (E * section.area)
+    C[3, 3] = L / (G * section.torsion_constant)
+    C[1, 1], C[5, 5] = L ** 3 / (3 * E * Iz), L / (E * Iz)
+    C[1, 5] = C[5, 1] = L ** 2 / (2 * E * Iz)
+    C[2, 2], C[4, 4] = L ** 3 / (3 * E * Iy), L / (E * Iy)
+    C[2, 4] = C[4, 2] = -L ** 2 / (2 * E * Iy)  # a force along +z bends the end about −y
+    return C
+
+
+def leg_frames(robot, q, k):
+    """Poses (6, 4, 4) of D-H frames 1..6 of leg k (0-based) in the base frame at joint angles q (5,)."""
+    frames = leg_function("leg_frames")(q, robot.geometry.leg(k))
+    return np.array([np.asarray(T) for T in frames])
+
+
+def _leg_stiffness(robot, frames, k):
+    """6x6 stiffness of leg k at its Hooke-joint centre (frame 4's origin), base frame."""
+    o, z = frames[:, :3, 3], frames[:, :3, 2]
+    O = o[3]
+    twist = [np.concatenate([np.cross(z[j], O - o[j]), z[j]]) for j in range(5)]  # unit rotation about joint j
+    C = np.outer(twist[0], twist[0]) / _require_stiffness(robot)
+    g = robot.geometry
+    for j, (section, L) in enumerate(zip(robot.sections, (g.L1, g.L2, g.L3[k]))):
+        Rb = np.kron(np.eye(2), frames[j, :3, :3])
+        A = _transfer(o[j + 1] - O)
+        C += A.T @ Rb @ cantilever_compliance(section, robot.material, L) @ Rb.T @ A
+    Jq = np.column_stack(twist[1:])
+    kkt = np.block([[C, Jq], [Jq.T, np.zeros((4, 4))]])
+    return np.linalg.inv(kkt)[:6, :6]
+
+
+@dataclass(frozen=True)
+class Stiffness:
+    p: np.ndarray  # (3,)
+    compliance: np.ndarray  # (3, 3), m/N; NaN if singular
+    singular: bool  # a singularity: the compliance is unbounded
+
+    @property
+    def stiffness(self):
+        return np.full((3, 3), np.nan) if self.singular else np.linalg.inv(self.compliance)
+
+    @property
+    def principal(self):
+        """(stiffnesses (3,) ascending, N/m; directions (3, 3) as columns, unit)."""
+        if self.singular:
+            return np.full(3, np.nan), np.full((3, 3), np.nan)
+        values, vectors = np.linalg.eigh(self.stiffness)
+        return values, vectors
+
+    def deflection(self, load):
+        """Platform displacement (3,) under a force (3,) at its centre, m."""
+        return self.compliance @ finite_array("load", load, (3,))
+
+
+def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    """The platform's Cartesian compliance at position p (SI) for the given branches."""
+    k_theta = _require_stiffness(robot)
+    p = kin.as_pose(p)
+    jac = kin.jacobian(robot, p, elbow, wrist)
+    if jac.singular:
+        return Stiffness(p, np.full((3, 3), np.nan), True)
+    if robot.sections is None:
+        Jinv = np.linalg.inv(jac.J)
+        return Stiffness(p, Jinv @ Jinv.T / k_theta, False)
+    sol = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist))
+    K = np.zeros((6, 6))
+    for k, (leg, e, w) in enumerate(zip(sol.legs, elbow, wrist)):
+        frames = leg_frames(robot, kin._pick(leg, e, w).q, k)
+        B = _transfer(p - frames[3, :3, 3]).T  # twist of the platform at its centre -> at O_k
+        K += B.T @ _leg_stiffness(robot, frames, k) @ B
+    if np.linalg.cond(K) > STIFFNESS_SINGULAR_COND:
+        return Stiffness(p, np.full((3, 3), np.nan), True)
+    C = np.linalg.inv(K)[:3, :3]
+    return Stiffness(p, (C + C.T) / 2, False)
+
+
+def require_regular(result):
+    """The result, or RRRTError if it is at a singularity."""
+    if result.singular:
+        raise RRRTError(f"p = {result.p.tolist()} is a singular pose: the platform's compliance is unbounded there",
+                        topic="singular")
+    return result
+
+
+@dataclass(frozen=True)
+class TrajectoryDeflection:
+    t: np.ndarray  # (N,)
+    load: np.ndarray  # (N, 3) force on the platform, N: m_p (g − p̈) + the external force
+    deflection: np.ndarray  # (N, 3), m
+    least_stiffness: np.ndarray  # (N,) least principal stiffness, N/m
+
+
+def trajectory_deflection(robot, trajectory):
+    """Quasi-static deflection of the platform along a trajectory under its own inertial load."""
+    m = robot.require_inertial().platform_mass
+    load = m * (np.asarray(robot.gravity) - trajectory.pdd) + np.asarray(robot.platform_force)
+    results = [require_regular(compliance(robot, p)) for p in trajectory.p]
+    return TrajectoryDeflection(trajectory.t, load, np.array([r.compliance @ f for r, f in zip(results, load)]),
+                                np.array([r.principal[0][0] for r in results]))
+
+
+@dataclass(frozen=True)
+class StiffnessMap:
+    x: np.ndarray
+    y: np.ndarray
+    z: float
+    least_stiffness: np.ndarray  # (ny, nx) N/m; NaN outside the workspace or singular
+    reachable: np.ndarray  # (ny, nx) bool
+    singular: np.ndarray  # (ny, nx) bool
+
+
+def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
+    """The least principal stiffness on the slice |x|, |y| <= extent at height z (default extent:
+    the smallest L3)."""
+    _require_stiffness(robot)
+    z = finite_number("slice height z", z)
+    extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
+    if not extent > 0:
+        raise InputError(f"slice extent must be > 0, got {extent!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
+    x = y = np.linspace(-extent, extent, int(grid))
+    X, Y = np.meshgrid(x, y)
+    P = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    ok = kin.inverse_kinematics_batch(robot, P).ok
+    least = np.full(len(P), np.nan)
+    singular = np.zeros(len(P), dtype=bool)
+    for i in np.flatnonzero(ok):
+        r = compliance(robot, P[i])
+        singular[i] = r.singular
+        least[i] = r.principal[0][0]
+    return StiffnessMap(x, y, z, least.reshape(X.shape), ok.reshape(X.shape), singular.reshape(X.shape))
