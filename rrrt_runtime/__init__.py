@@ -27,7 +27,8 @@ from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, Optimizat
                        grid_search, optimize)
 from .functions import functions
 from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Material, Robot, Section, load_robot, preset
-from .structure import Stiffness, StiffnessMap, TrajectoryDeflection, compliance, stiffness_map, trajectory_deflection
+from .structure import (LinkLoads, Loads, Stiffness, StiffnessMap, TrajectoryDeflection, compliance, link_loads,
+                        stiffness_map, trajectory_deflection)
 from .sizing import Sizing, size
 from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
 
@@ -48,6 +49,8 @@ __all__ = [
     "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",
     # stiffness
     "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "stiffness_map", "trajectory_deflection",
+    # link loads and stress
+    "LinkLoads", "Loads", "link_loads",
     # drives
     "MotorOutputs", "Sizing", "size",
     # the model's CasADi functions

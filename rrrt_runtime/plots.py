@@ -233,3 +233,51 @@ def deflection_figure(result, name, path):
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
+
+
+STRESS_FIGURE = "link_stress.png"
+DIAGRAM_FIGURE = "critical_link_diagrams.png"
+
+
+def stress_figure(loads, name, path):
+    """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), dpi=120, sharex=True)
+    for link in loads.links:
+        ax = axes[link.leg - 1]
+        ax.plot(loads.t, link.von_mises.max(axis=1) / 1e6, label=f"link {link.link}")
+    for k, ax in enumerate(axes):
+        ax.set_ylabel(f"leg {k + 1}: σ_vm (MPa)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time t (s)")
+    axes[0].set_title(f"Largest von Mises stress along each link — {name}\n(yield {loads.yield_strength / 1e6:.4g} MPa)",
+                      fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def diagram_figure(link, sample, t, path):
+    """Internal forces and moments along a link at one sample (frame j)."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
+    values = link.loads[sample]
+    for i, label in enumerate(("axial N", "shear V_y", "shear V_z")):
+        top.plot(link.s, values[:, i], label=label)
+    for i, label in enumerate(("torsion T", "bending M_y", "bending M_z")):
+        bottom.plot(link.s, values[:, 3 + i], label=label)
+    top.set_ylabel("force (N)")
+    bottom.set_ylabel("moment (N·m)")
+    bottom.set_xlabel(f"position s along link {link.link} (m, from joint {link.link})")
+    for ax in (top, bottom):
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
+                  fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)

@@ -179,3 +179,157 @@ def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
         singular[i] = r.singular
         least[i] = r.principal[0][0]
     return StiffnessMap(x, y, z, least.reshape(X.shape), ok.reshape(X.shape), singular.reshape(X.shape))
+
+
+# --- loads and stress (spec §10) -------------------------------------------------------------------
+
+#: Internal loads along a link, in frame j: axial force, shears, torsion, bending moments.
+LOAD_NAMES = ("N", "Vy", "Vz", "T", "My", "Mz")
+
+
+def _torsion_stress_factor(section):
+    """τ_max / T, 1/m³: c / J for round sections; (3a + 1.8b) / (a² b²) for a rectangle with sides
+    a >= b (Roark, within 4 %)."""
+    if section.shape != "rectangle":
+        return section.dims[0] / 2 / section.torsion_constant
+    a, b = max(section.dims), min(section.dims)
+    return (3 * a + 1.8 * b) / (a ** 2 * b ** 2)
+
+
+def von_mises(section, loads):
+    """Von Mises stress (Pa) at the outer fibre for internal loads (..., 6) (LOAD_NAMES): the largest
+    axial-plus-bending stress there, with the torsional shear at the outer fibre (the transverse
+    shear vanishes at the outer fibre and is left out)."""
+    N, T, My, Mz = loads[..., 0], loads[..., 3], loads[..., 4], loads[..., 5]
+    Iy, Iz = section.second_moments
+    cy, cz = section.outer_fibre
+    if section.shape == "rectangle":
+        bending = np.abs(My) * cz / Iy + np.abs(Mz) * cy / Iz  # at a corner
+    else:
+        bending = np.hypot(My, Mz) * cy / Iy
+    sigma = np.abs(N) / section.area + bending
+    tau = np.abs(T) * _torsion_stress_factor(section)
+    return np.sqrt(sigma ** 2 + 3 * tau ** 2)
+
+
+def _link_motion(frames, qd, qdd):
+    """Angular velocity ω, acceleration α of links 1..3 and the acceleration of their origins, base
+    frame, (N, 3, 3) each, from the D-H frames (N, 6, 4, 4) and the joint rates (N, 5). The dynamics
+    outputs give each link's centre-of-mass acceleration only; the distributed inertia needs the
+    acceleration along the whole link."""
+    z, o = frames[:, :, :3, 2], frames[:, :, :3, 3]
+    n = len(frames)
+    omega, alpha, acc = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
+    w, dw, a = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))  # the base: at rest; joint 1 fixed to it
+    for j in range(3):
+        if j > 0:
+            r = o[:, j] - o[:, j - 1]
+            a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+        dw = dw + z[:, j] * qdd[:, j, None] + np.cross(w, z[:, j] * qd[:, j, None])
+        w = w + z[:, j] * qd[:, j, None]
+        omega[:, j], alpha[:, j], acc[:, j] = w, dw, a
+    return omega, alpha, acc
+
+
+@dataclass(frozen=True)
+class LinkLoads:
+    leg: int  # 1..3
+    link: int  # 1..3
+    s: np.ndarray  # (S,) stations along the link, m
+    loads: np.ndarray  # (N, S, 6) LOAD_NAMES in frame j, N and N·m
+    von_mises: np.ndarray  # (N, S) Pa
+    deflection: np.ndarray  # (N,) largest bending deflection from the line through the ends, m
+
+    def worst(self):
+        """(sample index, station index) of the largest von Mises stress."""
+        i, j = np.unravel_index(np.argmax(self.von_mises), self.von_mises.shape)
+        return int(i), int(j)
+
+
+@dataclass(frozen=True)
+class Loads:
+    t: np.ndarray  # (N,)
+    links: tuple  # of LinkLoads, leg-major
+    yield_strength: float
+
+    def safety_factor(self, link):
+        return self.yield_strength / link.von_mises.max()
+
+    @property
+    def critical(self):
+        """The LinkLoads of least safety factor."""
+        return max(self.links, key=lambda link: link.von_mises.max())
+
+
+def _require_structure(robot):
+    if robot.sections is None:
+        raise InputError(f"robot '{robot.name}' has no [sections]: link stresses need the links' cross-sections",
+                         topic="no-sections")
+    if robot.material.yield_strength is None:
+        raise InputError(f"robot '{robot.name}': [material] has no yield strength (yield, Pa) for the safety factors")
+    inertial = robot.require_inertial()
+    if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for c, L in
+           zip(inertial.com, (robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[0]))):
+        raise InputError(f"robot '{robot.name}': link loads assume uniform links (centre of mass at (L/2, 0, 0)); "
+                         "its [centre_of_mass] places one elsewhere")
+    return inertial
+
+
+def link_loads(robot, trajectory, stations=41):
+    """Internal loads and stresses of every link along a trajectory (spec §10), from the joint
+    reactions of the inverse dynamics and each link's own weight and inertia, distributed uniformly.
+
+    At station s of link j (frame j's x axis, from its origin o_j) the loads are those the part
+    beyond s exerts on the part before it (N > 0: tension), from the balance of [0, s]: the
+    reaction (f_j, n_j) of joint j at s = 0, the line load μ (g − a(s')) (μ = m / L), and a uniform
+    rotary-inertia moment for the part of the link's inertia a line of mass lacks.
+    """
+    from .dynamics import inverse_dynamics
+
+    inertial = _require_structure(robot)
+    if isinstance(stations, bool) or not isinstance(stations, (int, np.integer)) or stations < 2:
+        raise InputError(f"stations must be an integer >= 2, got {describe(stations)}")
+    result = inverse_dynamics(robot, trajectory)
+    g = np.asarray(robot.gravity)
+    n_samples = len(trajectory.t)
+    frames_fn = leg_function("leg_frames")
+    links = []
+    for k in range(3):
+        frames = np.array([[np.asarray(T) for T in frames_fn(q, robot.geometry.leg(k))] for q in result.q[:, k]])
+        omega, alpha, acc = _link_motion(frames, result.qd[:, k], result.qdd[:, k])
+        for j, L in enumerate((robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[k])):
+            section = robot.sections[j]
+            R = frames[:, j, :3, :3]
+            x = R[:, :, 0]
+            m = inertial.masses[j]
+            mu = m / L
+            b = np.cross(alpha[:, j], x) + np.cross(omega[:, j], np.cross(omega[:, j], x))
+            rod = np.diag([0.0, m * L ** 2 / 12, m * L ** 2 / 12])
+            dI = (rod if inertial.inertia[j] is None else np.array(inertial.inertia[j])) - rod
+            dI_base = R @ dI @ R.transpose(0, 2, 1)
+            rotary = -(np.einsum("nab,nb->na", dI_base, alpha[:, j])
+                       + np.cross(omega[:, j], np.einsum("nab,nb->na", dI_base, omega[:, j]))) / L
+            f, nm = result.f_base[:, k, j], result.n_base[:, k, j]
+            s = np.linspace(0.0, L, stations)
+            q0 = mu * (g - acc[:, j])  # line load at s = 0; it falls by μ b per unit length
+            S = s[None, :, None]
+            F = -f[:, None] - (q0[:, None] * S - mu * b[:, None] * S ** 2 / 2)
+            moment_of_line = np.cross(x[:, None], -q0[:, None] * S ** 2 / 2 + mu * b[:, None] * S ** 3 / 6)
+            M = -nm[:, None] + S * np.cross(x[:, None], f[:, None]) - moment_of_line - S * rotary[:, None]
+            local = np.concatenate([np.einsum("nba,nsb->nsa", R, F), np.einsum("nba,nsb->nsa", R, M)], axis=2)
+            links.append(LinkLoads(k + 1, j + 1, s, local, von_mises(section, local),
+                                   _bending_deflection(section, robot.material, s, local)))
+    return Loads(trajectory.t, tuple(links), robot.material.yield_strength)
+
+
+def _bending_deflection(section, material, s, loads):
+    """Largest |w(s)| over the link from v'' = M_z / (E I_z), w'' = −M_y / (E I_y) with zero deflection
+    at both ends (deflection relative to the line through the deformed ends), trapezoidal rule."""
+    Iy, Iz = section.second_moments
+    curvature = np.stack([loads[..., 5] / (material.E * Iz), -loads[..., 4] / (material.E * Iy)], axis=-1)
+    h = np.diff(s)[None, :, None]
+    slope = np.concatenate([np.zeros_like(curvature[:, :1]),
+                            np.cumsum((curvature[:, 1:] + curvature[:, :-1]) / 2 * h, axis=1)], axis=1)
+    w = np.concatenate([np.zeros_like(slope[:, :1]), np.cumsum((slope[:, 1:] + slope[:, :-1]) / 2 * h, axis=1)], axis=1)
+    w = w - w[:, -1:] * (s / s[-1])[None, :, None]
+    return np.linalg.norm(w, axis=2).max(axis=1)

@@ -237,3 +237,95 @@ def test_cli_stiffness_singular_pose_is_an_error(tmp_path):
     data = {k: v for k, v in data.items() if k != "sections"}
     data["material"] = BASE["material"]
     assert_user_error(*run("stiffness", "--robot", write_robot(tmp_path, data), "--pose", 0, 0, 0.4), "singular")
+
+
+# --- loads and stress ----------------------------------------------------------------------------------
+
+def _frame_rotation(robot, q, k, j):
+    return np.asarray(leg_frames()(q, robot.geometry.leg(k))[j])[:3, :3]
+
+
+def test_internal_loads_equal_the_joint_reactions_at_both_ends():
+    """Statics of each beam: at s = 0 the loads are minus joint j's reaction on the link, at s = L the
+    reaction of joint j + 1 on the next body (the link pulls it as much as it pulls the link)."""
+    traj = rrrt.circle(samples=7)
+    loads = structure.link_loads(ROBOT, traj, stations=11)
+    dyn = rrrt.inverse_dynamics(ROBOT, traj)
+    for link in loads.links:
+        k, j = link.leg - 1, link.link - 1
+        for i in range(len(traj.t)):
+            R = _frame_rotation(ROBOT, dyn.q[i, k], k, j)
+            for station, joint in ((0, j), (-1, j + 1)):
+                expected = -np.concatenate([R.T @ dyn.f_base[i, k, joint], R.T @ dyn.n_base[i, k, joint]])
+                assert np.allclose(link.loads[i, station], expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+
+
+def test_static_horizontal_link_carries_the_parabola_of_its_weight():
+    """Link 1 of leg 1 horizontal (θ1 = 0) at rest: relative to the chord of its end moments, the bending
+    moment is the uniformly loaded beam's w s (L − s) / 2, w = m g / L; the shear falls linearly by w L."""
+    L1, L23 = ROBOT.geometry.L1, ROBOT.geometry.L2 + ROBOT.geometry.L3[0]
+    z = 0.8
+    x = ROBOT.geometry.R + L1 - ROBOT.geometry.r - math.sqrt(L23 ** 2 - z ** 2)
+    p = [[x, 0.0, z]] * 2
+    assert abs(rrrt.inverse_kinematics(ROBOT, p[0]).actuated()[0]) < 1e-12
+    still = rrrt.Trajectory("still", [0.0, 1.0], p, [[0.0] * 3] * 2, [[0.0] * 3] * 2)
+    link = structure.link_loads(ROBOT, still, stations=21).links[0]
+    s, L = link.s, L1
+    w = ROBOT.inertial.masses[0] * 9.81 / L
+    Mz = link.loads[0, :, 5]
+    chord = Mz[0] + (Mz[-1] - Mz[0]) * s / L
+    assert np.allclose(np.abs(Mz - chord), w * s * (L - s) / 2, rtol=0, atol=1e-12 * np.abs(Mz).max())
+    Vy = link.loads[0, :, 1]
+    assert np.allclose(np.abs(Vy - Vy[0]), w * s, atol=1e-12 * np.abs(Vy).max())
+    # Gravity is in the link's x-y plane: no torsion, no out-of-plane bending from the weight alone.
+    assert np.allclose(link.loads[0, :, 3], 0, atol=1e-9) and np.allclose(link.loads[0, :, 4], 0, atol=1e-9)
+
+
+def test_von_mises_of_simple_load_cases():
+    from rrrt_runtime.robot import Section
+
+    tube = Section("tube", (0.03, 0.026))
+    A = math.pi * (0.03 ** 2 - 0.026 ** 2) / 4
+    I = math.pi * (0.03 ** 4 - 0.026 ** 4) / 64
+    assert structure.von_mises(tube, np.array([100.0, 0, 0, 0, 0, 0])) == pytest.approx(100 / A)
+    assert structure.von_mises(tube, np.array([0, 0, 0, 0, 3.0, 4.0])) == pytest.approx(5 * 0.015 / I)
+    assert structure.von_mises(tube, np.array([0, 0, 0, 2.0, 0, 0])) == pytest.approx(
+        math.sqrt(3) * 2 * 0.015 / (2 * I))
+    box = Section("rectangle", (0.02, 0.04))  # width along y, height along z
+    assert structure.von_mises(box, np.array([0, 0, 0, 0, 1.0, 0])) == pytest.approx(1 * 0.02 / (0.02 * 0.04 ** 3 / 12))
+
+
+def test_bending_deflection_of_a_constant_moment_is_the_circular_arc():
+    from rrrt_runtime.robot import Section
+
+    rod = Section("rod", (0.02,))
+    L, M = 0.5, 10.0
+    s = np.linspace(0, L, 401)
+    loads = np.zeros((1, len(s), 6))
+    loads[..., 5] = M
+    EI = ROBOT.material.E * math.pi * 0.02 ** 4 / 64
+    assert structure._bending_deflection(rod, ROBOT.material, s, loads)[0] == pytest.approx(M * L ** 2 / (8 * EI),
+                                                                                            rel=1e-9)
+
+
+def test_loads_need_sections_and_yield():
+    with pytest.raises(rrrt.InputError, match="sections"):
+        structure.link_loads(replace(ROBOT, sections=None), rrrt.circle(samples=3))
+    no_yield = replace(ROBOT, material=Material(ROBOT.material.E, ROBOT.material.G, 7850.0))
+    with pytest.raises(rrrt.InputError, match="yield"):
+        structure.link_loads(no_yield, rrrt.circle(samples=3))
+
+
+def test_cli_loads_json_and_figures(tmp_path):
+    data, _ = run_json("loads", "--robot", write_robot(tmp_path), "--samples", 9, "--stations", 11, "--full",
+                       "--plot", tmp_path)
+    assert len(data["links"]) == 9
+    worst = max(data["links"], key=lambda e: e["max_von_mises"])
+    assert data["min_safety_factor"] == pytest.approx(2.35e8 / worst["max_von_mises"])
+    assert (worst["leg"], worst["link"]) == (data["critical"]["leg"], data["critical"]["link"])
+    assert len(worst["diagram"]["Mz"]) == 11 and max(worst["diagram"]["von_mises"]) == worst["max_von_mises"]
+    assert (tmp_path / "link_stress.png").exists() and (tmp_path / "critical_link_diagrams.png").exists()
+
+
+def test_cli_loads_without_sections_is_a_user_error():
+    assert_user_error(*run("loads", "--preset", "thesis-dynamics", "--samples", 3), "[sections]")

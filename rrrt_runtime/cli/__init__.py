@@ -29,7 +29,7 @@ from ..errors import RRRTError, RRRTWarning
 from .common import PROG, Parser, jsonable, warn
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "accuracy", "stiffness", "demo", "cache")
+COMMANDS = ("ik", "fk", "dynamics", "optimize", "size", "plan", "accuracy", "stiffness", "loads", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",
@@ -37,6 +37,7 @@ HINTS = {
     "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
     "singular": "choose a pose away from the singularity (see rrrt ik / the Jacobian's condition number)",
     "no-stiffness": "use a --robot file with a [stiffness] section (actuated = k, N·m/rad)",
+    "no-sections": "use a --robot file with [sections] and a [material] with yield",
     "no-drive": "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
 }
 
