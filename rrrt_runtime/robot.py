@@ -501,7 +501,7 @@ def _sections(origin, table):
     for link in LINKS:
         where = f"{origin}: [sections] {link}"
         sub = table[link]
-        if not isinstance(sub, dict) or sub.get("shape") not in SHAPES:
+        if not isinstance(sub, dict) or not isinstance(sub.get("shape"), str) or sub["shape"] not in SHAPES:
             raise InputError(f"{where} must be a table {{ shape = ..., ... }} with shape one of {', '.join(SHAPES)}, "
                              f"got {describe(sub)}")
         names = SHAPES[sub["shape"]]
