@@ -26,7 +26,6 @@ from .batch import Batch
 from .defaults import ACCURACY_GRID, ACCURACY_SAMPLES, FK_MAX_ITER
 from .errors import ConvergenceError, InputError, RRRTError, describe, finite_number, instance
 from .model import leg_function
-from .robot import PHI
 from .tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 
 #: Parameters of one leg, in the order of the leg vector of the generated functions, then the offset.
@@ -178,9 +177,11 @@ def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):
         res = np.abs(F).max(axis=1) / scale2
         if np.all(res <= FK_TOL):
             return P
+        # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
+        lost = ~np.isfinite(F).all(axis=1)
         with np.errstate(all="ignore"):
-            P = P - np.linalg.solve(np.nan_to_num(dF_dp) + np.eye(3) * (~np.isfinite(F).all(1))[:, None, None],
-                                    np.nan_to_num(F)[..., None])[..., 0]
+            P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
+                                    np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
     bad = int(np.count_nonzero(~(res <= FK_TOL)))
     raise ConvergenceError(f"forward kinematics of {bad} of {n} perturbed robots did not converge: the tolerances "
                            "are too large for the pose (a perturbed leg may no longer reach it)")

@@ -59,3 +59,5 @@ PLAN_TOL = 1e-8
 ACCURACY_SAMPLES = 2000
 #: Points per axis of an accuracy or stiffness map on a workspace slice.
 ACCURACY_GRID = 41
+#: Stations along each link at which the internal loads are evaluated, both ends included.
+LOAD_STATIONS = 41

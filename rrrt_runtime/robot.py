@@ -32,8 +32,8 @@ kinematics, SI for dynamics):
     actuated = 1e4      # torsional stiffness of every actuated joint, N m/rad
 
 With [sections] and a density, a link's mass, centre of mass and inertia follow from its section
-(a uniform beam along x) unless [masses], [centre_of_mass] or [inertia] give them; the platform's
-mass is then [masses] platform, or 0 kg without it.
+(a uniform beam along x) unless [masses], [centre_of_mass] or [inertia] give them (a given mass
+scales the section's inertia); the platform's mass is then [masses] platform, or 0 kg without it.
 """
 import math
 import numbers
@@ -303,18 +303,19 @@ class Material:
 
 def section_inertial(sections, density, lengths, platform_mass, given=None):
     """Inertial data of uniform beams along x with the given sections: m = ρ A L, centre of mass at
-    L/2, inertia diag(ρ L (I_y + I_z), m L²/12 + ρ L I_y, m L²/12 + ρ L I_z) about it. `given`: an
-    Inertial-like (masses, com, inertia) per link whose non-None entries win."""
+    L/2, inertia m diag((I_y + I_z) / A, L²/12 + I_y / A, L²/12 + I_z / A) about it. `given`: per link
+    (mass, com, inertia) whose non-None entries win; a given mass scales the section's inertia (the
+    same beam, of another density)."""
     masses, com, inertia = [], [], []
     for j, (section, L) in enumerate(zip(sections, lengths)):
-        m = density * section.area * L
+        mass, centre, I = (None, None, None) if given is None else given[j]
+        m = density * section.area * L if mass is None else mass
         Iy, Iz = section.second_moments
-        own = (m, (L / 2, 0.0, 0.0), np.diag([density * L * (Iy + Iz), m * L ** 2 / 12 + density * L * Iy,
-                                              m * L ** 2 / 12 + density * L * Iz]).tolist())
-        chosen = own if given is None else tuple(o if g is None else g for o, g in zip(own, given[j]))
-        masses.append(chosen[0])
-        com.append(chosen[1])
-        inertia.append(chosen[2])
+        A = section.area
+        masses.append(m)
+        com.append((L / 2, 0.0, 0.0) if centre is None else centre)
+        inertia.append(np.diag([m * (Iy + Iz) / A, m * (L ** 2 / 12 + Iy / A), m * (L ** 2 / 12 + Iz / A)]).tolist()
+                       if I is None else I)
     return Inertial(tuple(masses), platform_mass, tuple(com), tuple(inertia))
 
 

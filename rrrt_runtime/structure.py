@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kinematics as kin
-from .defaults import ACCURACY_GRID
+from .defaults import ACCURACY_GRID, LOAD_STATIONS
 from .errors import InputError, RRRTError, describe, finite_array, finite_number
 from .model import leg_function
 from .tolerances import STIFFNESS_SINGULAR_COND
@@ -275,7 +275,7 @@ def _require_structure(robot):
     return inertial
 
 
-def link_loads(robot, trajectory, stations=41):
+def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     """Internal loads and stresses of every link along a trajectory (spec §10), from the joint
     reactions of the inverse dynamics and each link's own weight and inertia, distributed uniformly.
 

@@ -329,3 +329,9 @@ def test_cli_loads_json_and_figures(tmp_path):
 
 def test_cli_loads_without_sections_is_a_user_error():
     assert_user_error(*run("loads", "--preset", "thesis-dynamics", "--samples", 3), "[sections]")
+
+
+def test_a_given_mass_scales_the_section_inertia():
+    robot = robot_with(masses={"platform": 3.0, "link3": 4.0})
+    scale = 4.0 / ROBOT.inertial.masses[2]
+    assert np.allclose(robot.inertial.inertia[2], scale * np.array(ROBOT.inertial.inertia[2]))

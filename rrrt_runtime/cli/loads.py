@@ -1,13 +1,10 @@
 """`rrrt loads`: internal loads and stresses of every link along a trajectory, and safety factors."""
 from pathlib import Path
 
-import numpy as np
-
+from ..defaults import LOAD_STATIONS
 from ..text import fmt_g, table
-from .common import Result, add_common_options, add_trajectory_options, progress, robot_from_args, robot_json, \
-    trajectories_from_args
-
-STATIONS = 41
+from .common import (Result, add_common_options, add_trajectory_options, progress, robot_from_args, robot_json,
+                     trajectories_from_args)
 
 
 def add_parser(subparsers):
@@ -20,7 +17,8 @@ def add_parser(subparsers):
                     "the safety factor against the [material] yield, and the largest bending deflection. SI.")
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p)
-    p.add_argument("--stations", type=int, default=STATIONS, help=f"points along each link (default {STATIONS})")
+    p.add_argument("--stations", type=int, default=LOAD_STATIONS,
+                   help=f"points along each link, both ends included (default {LOAD_STATIONS})")
     p.add_argument("--full", action="store_true", help="JSON: add the load diagrams of every link at its worst instant")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the stress against time and the critical link's load diagrams as PNG files")
