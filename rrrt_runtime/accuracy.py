@@ -140,7 +140,7 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     where the sensitivity is unbounded.
     """
     p = kin.as_pose(p)
-    theta1 = kin.inverse_kinematics(robot, p).actuated(elbow, wrist)
+    theta1 = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist)).actuated(elbow, wrist)
     S, G, ok = _solve(p[None], theta1[None], nominal(robot), np.asarray(wrist, dtype=float))
     if not ok[0]:
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "

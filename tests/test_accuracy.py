@@ -199,3 +199,16 @@ def test_cli_bad_input(argv, fragment, tmp_path):
     code, out, err = run("accuracy", *[robot if a == "SINGULAR" else a for a in argv])
     assert_user_error(code, out, err, fragment)
     assert fragment in err
+
+
+def test_other_branches_hold_their_own_actuated_angles():
+    """Elbow − on every leg: the sensitivity still matches the per-leg FK differences there."""
+    pose, elbow = POSES[0], (-1, -1, -1)
+    sens = acc.sensitivity(ROBOT, pose, elbow=elbow)
+    assert np.allclose(sens.theta1, rrrt.inverse_kinematics(ROBOT, pose).actuated(elbow))
+    xi0 = acc.nominal(ROBOT)
+    i = acc.PARAMETERS.index("L2_2")
+    step = np.zeros_like(xi0)
+    step[i] = H * xi0[i]
+    fd = (fk_xi(xi0 + step, sens) - fk_xi(xi0 - step, sens)) / (2 * step[i])
+    assert np.allclose(sens.S[:, i], fd, atol=1e-6 * np.abs(fd).max())
