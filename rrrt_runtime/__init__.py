@@ -13,6 +13,8 @@ The runtime evaluates CasADi functions derived by SymPy (`make derive`, see gene
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
 from ._version import __version__
+from .accuracy import (AccuracyMap, MonteCarlo, Sensitivity, ToleranceAnalysis, Tolerances, accuracy_map,
+                       load_tolerances, monte_carlo, sensitivity, tolerance_analysis)
 from .drives import MotorOutputs
 from .dynamics import (DEFAULT_BRANCH, OUTPUTS, PARAMETER_NAMES, DynamicsOutputs, DynamicsResult, DynamicsState,
                        inverse_dynamics, inverse_dynamics_at, parameter_vector)
@@ -26,14 +28,16 @@ from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, Optimizat
 from .forward import (Simulation, forward_dynamics_at, forward_dynamics_function, mass_matrix_function,
                       simulate)
 from .functions import functions
-from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Robot, load_robot, preset
+from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Material, Robot, Section, load_robot, preset
+from .structure import (LinkLoads, Loads, Stiffness, StiffnessMap, TrajectoryDeflection, compliance, link_loads,
+                        stiffness_map, trajectory_deflection)
 from .sizing import Sizing, size
 from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
 
 __all__ = [
     "__version__",
     # robots
-    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Robot", "load_robot", "preset",
+    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot", "preset",
     # kinematics
     "FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics", "forward_kinematics_all",
     "forward_kinematics_trajectory", "inverse_kinematics", "inverse_kinematics_batch", "jacobian",
@@ -44,6 +48,13 @@ __all__ = [
     "inverse_dynamics", "inverse_dynamics_at", "parameter_vector", "METRICS", "UNITS", "energies",
     # forward dynamics and simulation
     "Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",
+    # accuracy
+    "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
+    "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",
+    # stiffness
+    "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "stiffness_map", "trajectory_deflection",
+    # link loads and stress
+    "LinkLoads", "Loads", "link_loads",
     # drives
     "MotorOutputs", "Sizing", "size",
     # the model's CasADi functions

@@ -89,3 +89,10 @@ SIM_TORQUE_LIMIT = 1e6
 #: Frames of an animation at most: the GIF stays small and quick to draw (~0.2 s a frame), the
 #: motion readable.
 ANIMATION_FRAMES = 60
+
+#: Monte Carlo samples of a tolerance analysis (the std then has a relative standard error of 1.6 %).
+ACCURACY_SAMPLES = 2000
+#: Points per axis of an accuracy or stiffness map on a workspace slice.
+ACCURACY_GRID = 41
+#: Stations along each link at which the internal loads are evaluated, both ends included.
+LOAD_STATIONS = 41

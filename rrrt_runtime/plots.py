@@ -383,3 +383,100 @@ def simulation_figures(sim, paths):
     fig.savefig(paths[SIMULATION_FIGURES[2]])
     plt.close(fig)
     return [Path(paths[name]) for name in SIMULATION_FIGURES]
+
+
+ACCURACY_FIGURE = "accuracy_slice.png"
+
+
+def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
+    """A scalar map on the horizontal slice at height z: colour for `values` (ny, nx; NaN blank,
+    outside the workspace or singular), labelled `quantity`, the pose marked if given."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 5.0), dpi=120)
+    mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(values), shading="nearest", cmap="viridis")
+    fig.colorbar(mesh, ax=ax, label=quantity)
+    if pose is not None:
+        ax.plot(pose[0], pose[1], "r+", ms=12, mew=2, label=f"pose ({pose[0]:.4g}, {pose[1]:.4g})")
+        ax.legend(loc="upper right", fontsize=8)
+    ax.set_xlabel(f"platform x ({unit})")
+    ax.set_ylabel(f"platform y ({unit})")
+    ax.set_aspect("equal")
+    ax.set_title(f"{title}, z = {z:.4g} {unit}\n(blank: outside the workspace or singular)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+STIFFNESS_FIGURE = "stiffness_slice.png"
+DEFLECTION_FIGURE = "deflection.png"
+
+
+def deflection_figure(result, name, path):
+    """Quasi-static platform deflection (components and magnitude, µm) against time."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
+    for a, axis in enumerate("xyz"):
+        ax.plot(result.t, 1e6 * result.deflection[:, a], label=f"δ{axis}")
+    ax.plot(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "k--", label="|δ|")
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel("platform deflection (µm)")
+    ax.set_title(f"Quasi-static deflection under the platform's inertial load — {name}", fontsize=10)
+    ax.legend(fontsize=8, ncol=4)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+STRESS_FIGURE = "link_stress.png"
+DIAGRAM_FIGURE = "critical_link_diagrams.png"
+
+
+def stress_figure(loads, name, path):
+    """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), dpi=120, sharex=True)
+    for link in loads.links:
+        ax = axes[link.leg - 1]
+        ax.plot(loads.t, link.von_mises.max(axis=1) / 1e6, label=f"link {link.link}")
+    for k, ax in enumerate(axes):
+        ax.set_ylabel(f"leg {k + 1}: σ_vm (MPa)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time t (s)")
+    axes[0].set_title(f"Largest von Mises stress along each link — {name}\n(yield {loads.yield_strength / 1e6:.4g} MPa)",
+                      fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
+def diagram_figure(link, sample, t, path):
+    """Internal forces and moments along a link at one sample (frame j)."""
+    plt = _pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
+    values = link.loads[sample]
+    for i, label in enumerate(("axial N", "shear V_y", "shear V_z")):
+        top.plot(link.s, values[:, i], label=label)
+    for i, label in enumerate(("torsion T", "bending M_y", "bending M_z")):
+        bottom.plot(link.s, values[:, 3 + i], label=label)
+    top.set_ylabel("force (N)")
+    bottom.set_ylabel("moment (N·m)")
+    bottom.set_xlabel(f"position s along link {link.link} (m, from joint {link.link})")
+    for ax in (top, bottom):
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
+                  fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
