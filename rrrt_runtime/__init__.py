@@ -12,56 +12,61 @@ The whole public API, from one place (`import rrrt_runtime as rrrt`):
 The runtime evaluates CasADi functions derived by SymPy (`make derive`, see generated/); it never
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
-from ._version import __version__
-from .accuracy import (AccuracyMap, MonteCarlo, Sensitivity, ToleranceAnalysis, Tolerances, accuracy_map,
-                       load_tolerances, monte_carlo, sensitivity, tolerance_analysis)
-from .drives import MotorOutputs
-from .dynamics import (DEFAULT_BRANCH, OUTPUTS, PARAMETER_NAMES, DynamicsOutputs, DynamicsResult, DynamicsState,
-                       inverse_dynamics, inverse_dynamics_at, parameter_vector)
-from .energy import METRICS, UNITS, energies
-from .errors import ConvergenceError, InputError, RRRTError, UnreachableError
-from .kinematics import (FKSolution, IKBatch, IKSolution, JacobianReport, forward_kinematics,
-                         forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
-                         inverse_kinematics_batch, jacobian)
-from .optimize import (PARAMETERS, DesignProblem, Evaluation, Margins, OptimizationResult, evaluate,
-                       grid_search, optimize)
-from .forward import (Simulation, forward_dynamics_at, forward_dynamics_function, mass_matrix_function,
-                      simulate)
-from .functions import functions
-from .robot import PRESETS, Drive, Friction, Geometry, Inertial, Material, Robot, Section, load_robot, preset
-from .structure import (LinkLoads, Loads, Stiffness, StiffnessMap, TrajectoryDeflection, compliance, link_loads,
-                        stiffness_map, trajectory_deflection)
-from .sizing import Sizing, size
-from .trajectory import Trajectory, circle, from_csv, pick_and_place, to_csv
+import importlib
+import sys
+import types
 
-__all__ = [
-    "__version__",
-    # robots
-    "PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot", "preset",
-    # kinematics
-    "FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics", "forward_kinematics_all",
-    "forward_kinematics_trajectory", "inverse_kinematics", "inverse_kinematics_batch", "jacobian",
-    # trajectories
-    "Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",
-    # dynamics and energy
-    "DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
-    "inverse_dynamics", "inverse_dynamics_at", "parameter_vector", "METRICS", "UNITS", "energies",
-    # forward dynamics and simulation
-    "Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",
-    # accuracy
-    "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
-    "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",
-    # stiffness
-    "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "stiffness_map", "trajectory_deflection",
-    # link loads and stress
-    "LinkLoads", "Loads", "link_loads",
-    # drives
-    "MotorOutputs", "Sizing", "size",
-    # the model's CasADi functions
-    "functions",
-    # design
-    "PARAMETERS", "DesignProblem", "Evaluation", "Margins", "OptimizationResult", "evaluate", "grid_search",
-    "optimize",
-    # errors
-    "RRRTError", "InputError", "UnreachableError", "ConvergenceError",
-]
+#: Where each public name lives, module by module. `import rrrt_runtime` stays cheap: a module is
+#: imported the first time one of its names is used (PEP 562).
+_EXPORTS = {
+    "robot": ("PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot",
+              "preset",),
+    "kinematics": ("FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics",
+                   "forward_kinematics_all", "forward_kinematics_trajectory", "inverse_kinematics",
+                   "inverse_kinematics_batch", "jacobian",),
+    "trajectory": ("Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",),
+    "dynamics": ("DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
+                 "inverse_dynamics", "inverse_dynamics_at", "parameter_vector",),
+    "energy": ("METRICS", "UNITS", "energies",),
+    "drives": ("MotorOutputs",),
+    "sizing": ("Sizing", "size",),
+    "forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
+    "functions": ("functions",),
+    "optimize": ("PARAMETERS", "DesignProblem", "Evaluation", "Margins", "OptimizationResult", "evaluate",
+                 "grid_search", "optimize",),
+    "accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
+                 "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
+    "structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
+                  "stiffness_map", "trajectory_deflection",),
+    "errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
+}
+_MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
+
+from ._version import __version__  # noqa: E402  (cheap, and pyproject reads it)
+
+__all__ = ["__version__", *_MODULE]
+
+
+def __getattr__(name):
+    module = _MODULE.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{module}"), name)
+    globals()[name] = value  # later lookups skip this function
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
+
+class _Package(types.ModuleType):
+    """The import system binds every imported submodule as an attribute of its package; where a
+    public name is spelt like its module (`optimize`, `functions`), the name must stay the function."""
+
+    def __setattr__(self, name, value):
+        if not (name in _MODULE and isinstance(value, types.ModuleType)):
+            super().__setattr__(name, value)
+
+
+sys.modules[__name__].__class__ = _Package

@@ -52,19 +52,27 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     warn(str(message))
 
 
-def build_parser():
+def build_parser(argv=()):
+    """The parser; only the command named in `argv` gets its full arguments (whose definitions may
+    import its library), the others their one-line help, so that start-up stays cheap."""
+    chosen = next((a for a in argv if not a.startswith("-")), None)
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
     for name in COMMANDS:
-        importlib.import_module(f"{__name__}.{name}").add_parser(sub)
+        module = importlib.import_module(f"{__name__}.{name}")
+        if name == chosen:
+            module.add_parser(sub)
+        else:
+            sub.add_parser(name, help=module.HELP)
     return parser
 
 
 def main(argv=None):
     """Run the CLI; returns the exit status (0, or 2 for a user error)."""
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already printed

@@ -10,9 +10,13 @@ from ..text import fmt_g, fmt_input, table
 from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "accuracy: sensitivity of the platform position to every leg's geometry, tolerances"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "accuracy", help="accuracy: sensitivity of the platform position to every leg's geometry, tolerances",
+        "accuracy", help=HELP,
         description="Sensitivity of the platform position to the 21 geometric parameters (L1_k, L2_k, L3_k, R_k, "
                     "r_k, phi_k, theta1_offset_k of legs k = 1..3) at fixed actuated angles, and with tolerances "
                     "the worst-case (linear) and statistical (uniform errors) error bounds, checked by Monte "

@@ -5,9 +5,13 @@ from ..text import table
 from .common import Result, add_common_options
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "the compiled-evaluator cache: location and contents, or --clear"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "cache", help="the compiled-evaluator cache: location and contents, or --clear",
+        "cache", help=HELP,
         description="Show where rrrt caches its compiled evaluators ($RRRT_CACHE_DIR, default ~/.cache/rrrt) and "
                     "what is there: each library with its size, age and whether it is intact, the compiles that "
                     "failed (not retried until the marker is removed) and unfinished build folders. --clear "

@@ -3,9 +3,13 @@ from pathlib import Path
 
 from .common import Result, add_common_options, progress
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "the thesis's examples recomputed from the model, beside the thesis's numbers"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "demo", help="the thesis's examples recomputed from the model, beside the thesis's numbers",
+        "demo", help=HELP,
         description="Print the report: each section recomputes the thesis's examples and compares them "
                     "with the thesis's printed numbers, naming its errata. With --plot DIR, sections that "
                     "draw figures write them into DIR (created if needed); figures already there are "

@@ -8,9 +8,13 @@ from .common import (Result, add_common_options, add_trajectory_options, progres
                      robot_json, trajectories_from_args, warn)
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "inverse dynamics: drive torques, powers, joint reactions along a trajectory"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "dynamics", help="inverse dynamics: drive torques, powers, joint reactions along a trajectory",
+        "dynamics", help=HELP,
         description="Newton-Euler inverse dynamics of the closed chain (spec section 6) at every sample of "
                     "a trajectory: actuator torques, drive powers, passive joint motion, the reaction force "
                     "and moment at every joint, inertial forces, and the energies of every metric "

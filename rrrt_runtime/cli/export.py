@@ -2,13 +2,18 @@
 from pathlib import Path
 
 from ..export import FORMATS
-from ..export.c import PARAMETER_MODES
 from .common import Result, add_common_options, robot_from_args, robot_json
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "write the model as standalone code (C for real-time controllers)"
+
+
 def add_parser(subparsers):
+    from ..export.c import PARAMETER_MODES
+
     p = subparsers.add_parser(
-        "export", help="write the model as standalone code (C for real-time controllers)",
+        "export", help=HELP,
         description="Write self-contained C (CasADi's code generator; no CasADi at run time) for the "
                     "robot's inverse kinematics, Jacobian, bounded-time forward kinematics and inverse "
                     "dynamics into DIR: rrrt.c, rrrt.h (every input and output documented), a Makefile "

@@ -6,9 +6,13 @@ from ..text import fmt, fmt_g, fmt_input, table
 from ..tolerances import FK_SINGULAR
 from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "forward kinematics: platform position for three actuated angles"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "fk", help="forward kinematics: platform position for three actuated angles",
+        "fk", help=HELP,
         description="Platform position for actuated angles T1 T2 T3 (degrees, in (-180, 180]), by Newton "
                     "iteration from --guess (default: the platform above the base, legs half folded), or "
                     "every assembly mode with --all. cos theta3 >= 0 on every leg.")

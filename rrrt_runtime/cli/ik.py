@@ -7,9 +7,13 @@ from ..text import fmt, fmt_input, table
 from ..tolerances import SINGULAR_TOL
 from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, warn
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "inverse kinematics: actuated and passive joint angles for a platform position"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "ik", help="inverse kinematics: actuated and passive joint angles for a platform position",
+        "ik", help=HELP,
         description="Every branch of every leg at platform position (X, Y, Z), in the robot's length "
                     "unit. Angles are printed in degrees in (-180, 180]. The elbow + branch (theta2 >= 0) "
                     "comes first; the thesis's branches have cos theta3 >= 0.")

@@ -7,9 +7,13 @@ from .common import (Result, add_common_options, add_trajectory_options, progres
                      trajectories_from_args)
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "link loads: internal forces, moments and von Mises stress of every link, safety factors"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "loads", help="link loads: internal forces, moments and von Mises stress of every link, safety factors",
+        "loads", help=HELP,
         description="Each link as a straight beam along its D-H x axis: at every sample of the trajectory the "
                     "axial force, two shears, torsion and two bending moments along it (frame j), from the "
                     "joint reactions of the inverse dynamics and the link's own weight and inertia; the von "

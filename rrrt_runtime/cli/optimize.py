@@ -10,12 +10,16 @@ from .common import (Result, add_common_options, add_trajectory_options, finite_
                      robot_json, trajectories_from_args)
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "energy-optimal design: link lengths that minimise the drives' energy"
+
+
 def add_parser(subparsers):
     from ..energy import METRICS
     from ..optimize import PARAMETERS
 
     p = subparsers.add_parser(
-        "optimize", help="energy-optimal design: link lengths that minimise the drives' energy",
+        "optimize", help=HELP,
         description="Minimise an energy metric of the drives along the trajectories over design parameters "
                     "(IPOPT, derivatives by CasADi through the whole model), subject to every sample being "
                     "reachable by every leg with a margin from the singular configurations. For one "

@@ -8,11 +8,15 @@ from ..errors import InputError
 from .common import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "optimal motion: the platform path and timing through waypoints of least energy or time"
+
+
 def add_parser(subparsers):
     from ..energy import METRICS
 
     p = subparsers.add_parser(
-        "plan", help="optimal motion: the platform path and timing through waypoints of least energy or time",
+        "plan", help=HELP,
         description="Direct collocation (casadi.Opti + IPOPT, exact derivatives) of the platform's motion through "
                     "the waypoints, in order: with --duration the motion of least energy (--metric), with "
                     "--time-optimal the fastest one under --max-torque / --max-speed (motor side for a robot "

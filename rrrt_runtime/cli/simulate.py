@@ -9,11 +9,15 @@ from .common import (Result, add_common_options, add_trajectory_options, finite_
                      robot_from_args, robot_json, trajectories_from_args)
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "forward dynamics: simulate the robot under a controller along a reference"
+
+
 def add_parser(subparsers):
     from ..forward import CONTROLLERS, METHODS
 
     p = subparsers.add_parser(
-        "simulate", help="forward dynamics: simulate the robot under a controller along a reference",
+        "simulate", help=HELP,
         description="Integrates the closed-chain equations of motion M(p) p'' + h(p, p') = J^T tau (from the "
                     "same model as 'rrrt dynamics') with a CasADi integrator. Controllers: feedforward (the "
                     "inverse-dynamics torques of the reference, open loop), computed-torque (tau = ID(p, p', "

@@ -6,9 +6,13 @@ from .common import (Result, add_common_options, add_trajectory_options, progres
                      trajectories_from_args)
 
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "motor sizing: peak and RMS motor torque, speed and power against the drive's ratings"
+
+
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "size", help="motor sizing: peak and RMS motor torque, speed and power against the drive's ratings",
+        "size", help=HELP,
         description="Run the trajectories one after the other as a cycle (repeated --cycles times) through the "
                     "inverse dynamics and the robot's drive (its [drive] section: gear and motor), and report per "
                     "motor the peak and RMS torque and the peak speed (motor side) against the rated torque, "

@@ -10,12 +10,16 @@ from ..text import fmt_g, fmt_input, table
 from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, robot_from_args,
                      robot_json, trajectories_from_args)
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "stiffness: the platform's compliance from elastic links and actuated joints"
+
+
 UNIT = {"compliance": "m/N", "stiffness": "N/m", "deflection": "m", "load": "N"}
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "stiffness", help="stiffness: the platform's compliance from elastic links and actuated joints",
+        "stiffness", help=HELP,
         description="The platform's 3x3 Cartesian compliance (m/N) and stiffness: the links as Euler-Bernoulli "
                     "beams of the robot file's [sections] and [material] (rigid without them), the actuated "
                     "joints' torsional stiffness ([stiffness] actuated), frictionless passive joints, a rigid "

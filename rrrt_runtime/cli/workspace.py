@@ -8,6 +8,10 @@ from ..errors import InputError
 from ..text import fmt_g
 from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
 
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)"
+
+
 SIGNS = {"+": 1, "-": -1}
 #: Length units of the presets (a robot file's unit is the one its lengths are written in).
 PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m"}
@@ -22,7 +26,7 @@ def sign(text):
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "workspace", help="reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)",
+        "workspace", help=HELP,
         description="The reachable workspace W+ of the platform centre (p3 > 0, every leg reaches with the "
                     "chosen wrist) on a grid refined at its boundary: volume with an error estimate, bounding "
                     "box, z range on the base axis; inverse, direct and constraint singular points; the "
