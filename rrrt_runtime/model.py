@@ -25,6 +25,12 @@ def leg_function(name):
     return getattr(module, name)()
 
 
+def geometry_scale(geom):
+    """L1 + L2 + max L3 + R + r of a geometry vector (CasADi): Geometry.scale, summed in the same
+    order, so that computations in units of the robot's size round alike everywhere."""
+    return geom[0] + geom[1] + ca.fmax(ca.fmax(geom[2], geom[3]), geom[4]) + geom[5] + geom[6]
+
+
 @cache
 def robot_ik():
     """(p, geom, branch 2x3: elbow and wrist signs per leg) -> q 3x5 (NaN where unreachable),

@@ -76,8 +76,9 @@ def _flat(matrix):
 def _ik():
     p, geom = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM)
     ik = model.robot_ik()
-    q_plus, _, status = ik(p, geom, ca.DM([[1] * 3, [1] * 3]))
-    q_minus, _, _ = ik(p, geom, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
+    s = model.geometry_scale(geom)  # in units of the robot's size, as the runtime's IK
+    q_plus, _, status = ik(p / s, geom / s, ca.DM([[1] * 3, [1] * 3]))
+    q_minus, _, _ = ik(p / s, geom / s, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
     theta1 = _flat(ca.horzcat(q_plus[:, 0], q_minus[:, 0]))  # leg k: [2k] elbow +, [2k + 1] elbow -
     return ca.Function("rrrt_ik", [p, geom], [theta1, status], ["p", "geom"], ["theta1", "status"])
 
@@ -96,7 +97,7 @@ def _fk():
     FK_HALVINGS step lengths that lowers max |F|; none once the residual is below FK_TOL."""
     p0, theta1, geom = ca.SX.sym("p0", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM)
     constraint = model.robot_fk_constraint()
-    scale2 = (geom[0] + geom[1] + ca.fmax(ca.fmax(geom[2], geom[3]), geom[4]) + geom[5] + geom[6]) ** 2
+    scale2 = model.geometry_scale(geom) ** 2
 
     def residual(F):
         # C's fmax ignores NaN, so an undefined F (|y_k| > L3) is caught first: NaN < inf is false.
