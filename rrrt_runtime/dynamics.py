@@ -158,9 +158,31 @@ def inverse_dynamics_function():
                        ["p", "pd", "pdd", "params", "branch"], names)
 
 
+def output_subset(outputs):
+    """The output names in `outputs`, in the order of OUTPUTS, with closure added (every result is
+    checked against it); InputError for a name that is not an output."""
+    unknown = [name for name in outputs if name not in OUTPUT_NAMES]
+    if unknown:
+        raise InputError(f"unknown dynamics outputs {unknown}; expected names among {', '.join(OUTPUT_NAMES)}")
+    return tuple(name for name in OUTPUT_NAMES if name in outputs or name == "closure")
+
+
 @cache
-def _batch():
-    return Batch(inverse_dynamics_function(), shared=("params", "branch"))
+def inverse_dynamics_subset_function(names):
+    """inverse_dynamics_function() with only the outputs `names` (from output_subset): what they
+    do not need is not computed."""
+    full = inverse_dynamics_function()
+    if names == OUTPUT_NAMES:
+        return full
+    inputs = full.sx_in()
+    values = dict(zip(OUTPUT_NAMES, full.call(inputs)))
+    return ca.Function(f"{full.name()}_{'_'.join(names)}", inputs, [values[n] for n in names],
+                       full.name_in(), list(names))
+
+
+@cache
+def _batch(names=OUTPUT_NAMES):
+    return Batch(inverse_dynamics_subset_function(names), shared=("params", "branch"))
 
 
 def _check_reachable(robot, P, branch, where):
@@ -181,7 +203,7 @@ def _check_reachable(robot, P, branch, where):
 
 def _check_finite(values, where):
     """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
-    n = len(values["tau"])
+    n = len(values["closure"])  # the one output always computed
     bad = np.zeros(n, dtype=bool)
     for value in values.values():
         if not np.isfinite(value).all():  # the common case costs one pass and no per-sample work
@@ -202,14 +224,15 @@ def _check_closure(closure, where):
                                f"{PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
 
 
-def _solve(robot, P, PD, PDD, branch, where, threads=None):
-    """Every output of OUTPUTS at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array}."""
+def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES):
+    """The outputs named (output_subset) at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array}."""
+    names = output_subset(outputs)
     params = parameter_vector(robot)
     branch = as_branch(branch)
     _check_reachable(robot, P, branch, where)
-    outs = _batch()(P, PD, PDD, params, branch, threads=threads)
+    outs = _batch(names)(P, PD, PDD, params, branch, threads=threads)
     values = {}
-    for (name, _), value in zip(OUTPUTS, outs):
+    for name, value in zip(names, outs):
         if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
             value = value.reshape(value.shape[0], 3, -1, 3)
         values[name] = value
@@ -223,34 +246,35 @@ class DynamicsOutputs:
     """The inverse dynamics' outputs (OUTPUTS says what each is, with its unit), read-only arrays.
 
     Along a trajectory every array has the samples first; at one state (DynamicsState) it has not.
-    Per-joint arrays are (leg, joint, xyz), per-link arrays (leg, link, xyz).
+    Per-joint arrays are (leg, joint, xyz), per-link arrays (leg, link, xyz). An output that was
+    not asked for (`outputs=` of inverse_dynamics) is None.
     """
 
-    tau: np.ndarray
-    power: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau_joint: np.ndarray
-    f: np.ndarray
-    n: np.ndarray
-    f_base: np.ndarray
-    n_base: np.ndarray
-    F_inertial: np.ndarray
-    N_inertial: np.ndarray
-    F_inertial_base: np.ndarray
-    N_inertial_base: np.ndarray
-    wrench: np.ndarray
-    closure: np.ndarray
+    tau: np.ndarray = None
+    power: np.ndarray = None
+    q: np.ndarray = None
+    qd: np.ndarray = None
+    qdd: np.ndarray = None
+    tau_joint: np.ndarray = None
+    f: np.ndarray = None
+    n: np.ndarray = None
+    f_base: np.ndarray = None
+    n_base: np.ndarray = None
+    F_inertial: np.ndarray = None
+    N_inertial: np.ndarray = None
+    F_inertial_base: np.ndarray = None
+    N_inertial_base: np.ndarray = None
+    wrench: np.ndarray = None
+    closure: np.ndarray = None
 
     def __post_init__(self):
-        for name in OUTPUT_NAMES:
-            getattr(self, name).setflags(write=False)
+        for value in self.values.values():
+            value.setflags(write=False)
 
     @property
     def values(self):
-        """{output name: array}, in the order of OUTPUTS."""
-        return {name: getattr(self, name) for name in OUTPUT_NAMES}
+        """{output name: array} of the outputs computed, in the order of OUTPUTS."""
+        return {name: getattr(self, name) for name in OUTPUT_NAMES if getattr(self, name) is not None}
 
 
 @dataclass(frozen=True, eq=False)
@@ -274,12 +298,14 @@ class DynamicsState(DynamicsOutputs):
     pdd: np.ndarray = None
 
 
-def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
+def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None, outputs=OUTPUT_NAMES):
     """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
 
     Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
-    (elbow, wrist) per leg. Returns a DynamicsResult; raises UnreachableError naming the first
-    sample and leg that cannot reach.
+    (elbow, wrist) per leg, outputs: the names of OUTPUTS to compute (default all; closure is
+    always computed, the others are None in the result, which saves time and memory).
+    Returns a DynamicsResult; raises UnreachableError naming the first sample and leg that
+    cannot reach.
 
     >>> from rrrt_runtime import preset
     >>> from rrrt_runtime.trajectory import circle
@@ -291,7 +317,7 @@ def inverse_dynamics(robot, trajectory, branch=DEFAULT_BRANCH, threads=None):
         return (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
 
-    values = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads)
+    values = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads, outputs)
     return DynamicsResult(**values, robot=robot, trajectory=trajectory)
 
 

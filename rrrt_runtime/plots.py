@@ -2,6 +2,7 @@
 from pathlib import Path
 
 from .errors import InputError
+from .files import atomic_write, check_output
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -15,23 +16,28 @@ def dynamics_figure_names():
 
 
 def figure_paths(directory, names, force):
-    """Paths for `names` in --plot DIR, checked before anything is drawn: DIR is created if
-    missing, and an existing file is replaced only with --force."""
+    """Paths for `names` in the figure directory, checked before anything is drawn
+    (files.check_output): the directory is created if missing and must be writable, and an
+    existing file is replaced only with `force`."""
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise InputError(f"figure directory {directory} exists and is not a directory; expected a directory")
-    paths = [directory / name for name in names]
-    blocked = [str(p) for p in paths if p.is_dir()]
-    if blocked:
-        raise InputError(f"{', '.join(blocked)} is a directory; expected a figure file name there")
-    existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
-    if existing and not force:
-        raise InputError(f"{', '.join(existing)} exist(s); not overwriting", topic="exists")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the figure directory {directory}: {exc.strerror}") from None
-    return dict(zip(names, paths))
+    return {name: check_output(directory / name, overwrite=force) for name in names}
+
+
+def _save(fig, path):
+    """Draw `fig` into `path` whole or not at all (files.atomic_write), then free it."""
+    plt = _pyplot()
+    try:
+        with atomic_write(path, "wb") as fh:
+            fig.savefig(fh, format="png")
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def _pyplot():
@@ -63,10 +69,7 @@ def dynamics_figures(result, directory):
             ax.set_title(f"Fig. {figs[k]}: drive {quantity} of leg {k + 1} — {result.trajectory.name}")
             ax.grid(True, alpha=0.3)
             fig.tight_layout()
-            path = Path(directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png"))
-            fig.savefig(path)
-            plt.close(fig)
-            paths.append(path)
+            paths.append(_save(fig, directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png")))
     return paths
 
 
@@ -95,6 +98,4 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)

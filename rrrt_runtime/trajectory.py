@@ -20,6 +20,7 @@ import numpy as np
 
 from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from .errors import InputError, finite_number
+from .files import atomic_write, check_output
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)
@@ -358,9 +359,11 @@ def to_csv(trajectory, path, overwrite=False):
     ----------
     trajectory : Trajectory
     path : str or os.PathLike
-        File to write; its directory must exist.
+        File to write; its directory must exist and be writable. It is written whole or not at
+        all (files.atomic_write), checked first by files.check_output.
     overwrite : bool
-        Replace an existing file; without it an existing file raises InputError.
+        Replace an existing file (a symbolic link is itself replaced, never written through);
+        without it an existing file raises InputError.
 
     Returns
     -------
@@ -371,22 +374,14 @@ def to_csv(trajectory, path, overwrite=False):
     -------
     >>> to_csv(circle(), "circle.csv")  # doctest: +SKIP
     """
-    where = os.fspath(path)
+    path = check_output(path, overwrite, remedy="pass overwrite=True to replace it")
     data = np.column_stack([trajectory.t, trajectory.p, trajectory.pd, trajectory.pdd])
-    text = "".join(
-        ["# t in s, position in m, velocity in m/s, acceleration in m/s^2\n", HEADER, "\n"]
-        + [",".join(repr(float(v)) for v in row) + "\n" for row in data]
-    )
-    try:
-        with open(path, "w" if overwrite else "x", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-    except FileExistsError:
-        raise InputError(f"{where}: the file already exists; refusing to overwrite it "
-                         "(pass overwrite=True to replace it)") from None
-    except OSError as e:
-        raise InputError(f"{where}: cannot write the file ({e.strerror}); expected a writable path "
-                         "in an existing directory") from None
-    return Path(path)
+    with atomic_write(path, "w", encoding="utf-8", newline="\n") as f:
+        f.write("# t in s, position in m, velocity in m/s, acceleration in m/s^2\n" + HEADER + "\n")
+        rows = 10_000  # formatted at a time: bounded memory for long trajectories
+        for start in range(0, len(data), rows):
+            f.write("".join(",".join(repr(float(v)) for v in row) + "\n" for row in data[start:start + rows]))
+    return path
 
 
 def _float_array(where, field, value):

@@ -17,15 +17,17 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
 and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
 """
+import contextlib
 import importlib
-import json
+import signal
 import sys
+import threading
 
 import numpy as np
 
 from .._version import __version__
 from ..errors import RRRTError
-from .common import PROG, Parser, jsonable
+from .common import PROG, Parser, write_json
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "dynamics", "optimize", "demo")
@@ -48,17 +50,19 @@ def build_parser():
 
 
 def main(argv=None):
-    """Run the CLI; returns the exit status (0, or 2 for a user error)."""
+    """Run the CLI; returns the exit status (0, 2 for a user error, 130 when interrupted)."""
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
     except SystemExit as exc:  # --help, --version, or a usage error already printed
         return exc.code if isinstance(exc.code, int) else 2
     try:
-        # Overflow and invalid operations are caught by explicit checks on every output, with a
-        # message; NumPy's own warnings would only add noise.
-        with np.errstate(all="ignore"):
-            result = args.handler(args)
+        with _terminate_as_interrupt():
+            # Overflow and invalid operations are caught by explicit checks on every output, with a
+            # message; NumPy's own warnings would only add noise.
+            with np.errstate(all="ignore"):
+                result = args.handler(args)
+            return _print(result, args.json)
     except RRRTError as exc:
         hint = HINTS.get(exc.topic)
         print(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""), file=sys.stderr, flush=True)
@@ -70,10 +74,42 @@ def main(argv=None):
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
         return 130
-    out = json.dumps(jsonable(result.data), indent=2, allow_nan=False) if args.json else result.text
+
+
+def _print(result, as_json):
+    """Write the result on stdout (JSON streamed: common.write_json); the exit status."""
     try:
-        print(out, flush=True)
+        if as_json:
+            write_json(result.data, sys.stdout)
+            sys.stdout.write("\n")
+        else:
+            sys.stdout.write(result.text + "\n")
+        sys.stdout.flush()
     except BrokenPipeError:  # e.g. `rrrt demo | head`: the reader has gone; not an error of ours
+        sys.stdout = None  # nor is the flush at exit
+        return 0
+    except OSError as exc:  # e.g. a full disk
+        print(f"{PROG}: error: cannot write the output: {exc.strerror or exc}", file=sys.stderr, flush=True)
         sys.stdout = None
+        return 2
     return 0
 
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """SIGTERM (kill, timeout) and SIGHUP handled as Ctrl-C is, so that partial output files are
+    removed; only the main thread can set signal handlers, elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    signals = (signal.SIGTERM, signal.SIGHUP)
+    previous = [signal.signal(s, _interrupt) for s in signals]
+    try:
+        yield
+    finally:
+        for s, handler in zip(signals, previous):
+            signal.signal(s, handler)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt

@@ -7,7 +7,8 @@ Conventions every command follows:
   flag saying why); the text output is for people and may change;
 - a user error (any RRRTError) prints `rrrt: error: <what was wrong and what was expected>` on
   stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr;
-- output files are never overwritten unless `--force` is given (`refuse_overwrite`).
+- output files are checked before any work and never overwritten unless `--force` is given
+  (`refuse_overwrite`); they are written whole or not at all (`files.atomic_write`).
 """
 import argparse
 import json
@@ -69,14 +70,45 @@ def jsonable(obj):
     return obj
 
 
+#: Values of a NumPy array formatted at a time by write_json.
+JSON_CHUNK_VALUES = 1 << 16
+
+
+def write_json(obj, out, indent=""):
+    """Write jsonable(obj) as one strict JSON document (no NaN) to the text stream `out`.
+
+    The layout is json.dumps(..., indent=2)'s, except that a NumPy array has one row (sample) per
+    line and is formatted a chunk of rows at a time: a large output never exists as one string or
+    as a list of Python floats, so memory stays bounded whatever the number of samples.
+    """
+    if isinstance(obj, dict) and obj:
+        inner = indent + "  "
+        out.write("{")
+        for i, (key, value) in enumerate(obj.items()):
+            out.write(("," if i else "") + "\n" + inner + json.dumps(str(key)) + ": ")
+            write_json(value, out, inner)
+        out.write("\n" + indent + "}")
+    elif isinstance(obj, np.ndarray) and obj.ndim and len(obj):
+        inner = indent + "  "
+        # Rows are separated in json.dumps's text by the only ", " with ndim - 1 brackets either side.
+        close, opening = "]" * (obj.ndim - 1), "[" * (obj.ndim - 1)
+        step = max(1, JSON_CHUNK_VALUES // max(1, obj[0].size))
+        out.write("[")
+        for start in range(0, len(obj), step):
+            text = json.dumps(jsonable(obj[start:start + step]), allow_nan=False)[1:-1]
+            out.write(("," if start else "") + "\n" + inner
+                      + text.replace(f"{close}, {opening}", f"{close},\n{inner}{opening}"))
+        out.write("\n" + indent + "]")
+    else:
+        out.write(json.dumps(jsonable(obj), indent=2, allow_nan=False).replace("\n", "\n" + indent))
+
+
 def refuse_overwrite(path, force):
-    """Raise InputError if `path` exists and --force was not given (for commands that write files)."""
-    path = Path(path)
-    if path.is_dir():
-        raise InputError(f"{path} is a directory; expected a file name")
-    if path.exists() and not force:
-        raise InputError(f"{path} exists; not overwriting it", topic="exists")
-    return path
+    """`path` as a Path, checked before any work (files.check_output): an existing file is
+    refused unless --force was given, and so is a name that cannot be written."""
+    from ..files import check_output
+
+    return check_output(path, overwrite=force)
 
 
 # --- argument types -------------------------------------------------------------------------------

@@ -1,9 +1,11 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
+import json
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
+from ..files import atomic_write
 from .common import (Result, add_common_options, add_trajectory_options, progress, refuse_overwrite, robot_from_args,
                      robot_json, trajectories_from_args, warn)
 
@@ -18,7 +20,7 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
-                   help="JSON with t, tau, power and energy only (the full document is ~14 kB per sample)")
+                   help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
     p.add_argument("--csv", metavar="FILE", type=Path, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
@@ -26,20 +28,32 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
+#: What the text, --brief and --plot outputs need (closure is always computed).
+BRIEF_OUTPUTS = ("tau", "power", "q", "tau_joint")
+#: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
+#: 24 characters, so other trajectories differ little).
+JSON_BYTES_PER_SAMPLE = {"full": 7190, "brief": 144}
+#: The largest JSON document printed: more is beyond what a JSON reader loads in memory comfortably.
+MAX_JSON_BYTES = 1_000_000_000
+
+
 def run(args):
-    from ..dynamics import OUTPUTS, inverse_dynamics
+    from ..dynamics import OUTPUT_NAMES, OUTPUTS, inverse_dynamics
     from ..energy import METRICS, UNITS
     from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
+    full_json = args.json and not args.brief
+    if full_json:
+        _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
-    if csv is not None and args.plot is not None and csv.resolve() in {
+    if args.csv is not None and args.plot is not None and args.csv.resolve() in {
             (args.plot / name).resolve() for name in dynamics_figure_names()}:
-        raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
+        raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
+    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
-    result = inverse_dynamics(robot, traj)
+    result = inverse_dynamics(robot, traj, outputs=OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS)
     energies = result.energies()
     written = []
     if csv is not None:
@@ -60,7 +74,7 @@ def run(args):
         "max_passive_torque": passive,
         "files": [str(p) for p in written],
     }
-    if not args.brief:
+    if full_json:
         data.update({
             "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
             "reactions": {k: v[k] for k in ("f", "n", "f_base", "n_base")},
@@ -84,6 +98,16 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+def _refuse_huge_json(samples):
+    """InputError, before any work, when the full JSON document would be larger than MAX_JSON_BYTES."""
+    size = samples * JSON_BYTES_PER_SAMPLE["full"]
+    if size > MAX_JSON_BYTES:
+        raise InputError(
+            f"the full JSON document of {samples} samples would be about {size / 1e9:.1f} GB "
+            f"({JSON_BYTES_PER_SAMPLE['full'] / 1e3:.1f} kB a sample), more than the {MAX_JSON_BYTES / 1e9:g} GB "
+            f"printed at most; use --brief (about {JSON_BYTES_PER_SAMPLE['brief']} bytes a sample) or --csv FILE")
+
+
 #: Below this the joint motion or the closed-chain solve is ill-conditioned: say so.
 NEAR_SINGULAR = 1e-3
 
@@ -105,6 +129,8 @@ def _warn_if_near_singular(traj, v):
 
 def _label(name, idx):
     """Column suffix for entry idx of an output: leg, then joint or link, then component."""
+    if name == "closure":  # not per leg: the actuation and the constraint singularity measures
+        return ("actuation", "constraint")[idx[0]]
     parts = [f"leg{idx[0] + 1}"]
     if len(idx) > 1:
         if name == "wrench":
@@ -116,19 +142,33 @@ def _label(name, idx):
     return "_".join(parts)
 
 
-def write_csv(result, path):
-    """Every output per sample, one row per sample, SI units (see OUTPUTS for each column group)."""
-    traj, v = result.trajectory, result.values
-    cols, blocks = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"], [
-        traj.t[:, None], traj.p, traj.pd, traj.pdd]
-    for name, value in v.items():
-        blocks.append(value.reshape(len(traj.t), -1))
+#: Values of the CSV table formatted at a time.
+CSV_CHUNK_VALUES = 1 << 18
+
+
+def csv_columns(result):
+    """The CSV header's column names: the trajectory's, then each output's entries (see _label)."""
+    cols = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
+    for name, value in result.values.items():
         cols += [f"{name}_{_label(name, idx)}" for idx in np.ndindex(*value.shape[1:])]
-    table = np.hstack(blocks)
-    try:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(",".join(cols) + "\n")
-            np.savetxt(fh, table, delimiter=",", fmt="%.17g")
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror}") from None
+    return cols
+
+
+def write_csv(result, path):
+    """Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
+
+    Written a chunk of rows at a time into a temporary file renamed into place at the end
+    (files.atomic_write): memory stays bounded, and a failure leaves no partial file.
+    """
+    traj, n = result.trajectory, len(result.trajectory.t)
+    blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
+    cols = csv_columns(result)
+    rows = max(1, CSV_CHUNK_VALUES // len(cols))
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(",".join(cols) + "\n")
+        for start in range(0, n, rows):
+            table = np.hstack([b[start:start + rows] for b in blocks])
+            # json's C encoder prints each float as its shortest exact repr, far faster than
+            # np.savetxt's per-row formatting; the values are finite (checked by the dynamics).
+            fh.write(json.dumps(table.tolist(), separators=(",", ":"))[2:-2].replace("],[", "\n") + "\n")
     return path

@@ -1,0 +1,98 @@
+"""Output files: checked before any work, then written whole or not at all.
+
+`check_output` is the one check of a name that will be written (every writer calls it before it
+starts working); `atomic_write` writes the new content to a temporary file in the same directory
+and renames it over the name only once it is complete, so that an error, a full disk or an
+interrupt leaves the previous file as it was and no partial file behind.
+
+Symbolic links: a link to an existing file is followed (the file it names is replaced, the link
+stays, as `cp` does); a link to nothing counts as an existing file, and replacing it replaces the
+link itself: writing through it would create a file somewhere else.
+"""
+import os
+import secrets
+import stat
+from contextlib import contextmanager
+from pathlib import Path
+
+from .errors import InputError
+
+
+def _target(path):
+    """The name a write to `path` replaces: where a link to an existing file points, else `path`."""
+    return Path(os.path.realpath(path)) if path.is_symlink() and path.exists() else path
+
+
+def check_output(path, overwrite=False, remedy=None):
+    """`path` as a Path, once it is known that a file can be written there; InputError otherwise.
+
+    Refused: an existing file or link unless `overwrite` (topic "exists"; `remedy`, if given, is
+    added to the message), a directory, a device, pipe or socket, a link whose target has no name
+    (such as /proc's), and a name whose directory is missing or not writable (tried by creating
+    and removing a file there).
+    """
+    path = Path(path)
+    try:
+        link_mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        link_mode = None
+    except OSError as exc:  # e.g. a component of the name is a file
+        raise InputError(f"cannot write {path}: {exc.strerror}; expected a file name in a directory") from None
+    if link_mode is not None:
+        try:
+            mode = os.stat(path).st_mode
+        except OSError:  # a link to nothing: the link itself would be replaced
+            mode = link_mode
+        if stat.S_ISDIR(mode):
+            raise InputError(f"{path} is a directory; expected a file name")
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+            raise InputError(f"{path} is not a regular file (a device, pipe or socket); expected a file name")
+        target = _target(path)
+        if stat.S_ISREG(mode) and target != path and not (target.exists() and os.path.samefile(target, path)):
+            raise InputError(f"{path} is a symbolic link to a file without a name ({os.readlink(path)}); "
+                             "expected a file name")
+        if not overwrite:
+            what = f"exists (a symbolic link to {os.readlink(path)})" if stat.S_ISLNK(link_mode) else "exists"
+            raise InputError(f"{path} {what}; not overwriting it" + (f" ({remedy})" if remedy else ""),
+                             topic="exists")
+    directory = _target(path).parent
+    if not directory.is_dir():
+        raise InputError(f"cannot write {path}: the directory {directory} does not exist; expected an "
+                         "existing directory")
+    probe = _temporary_name(directory, ".probe")
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
+        os.unlink(probe)
+    except OSError as exc:
+        raise InputError(f"cannot write in {directory}: {exc.strerror}; expected a writable directory") from None
+    return path
+
+
+def _temporary_name(directory, what):
+    # Hidden and random: never mistaken for an output, never clashing with a concurrent writer.
+    return directory / f".rrrt-{secrets.token_hex(6)}{what}"
+
+
+@contextmanager
+def atomic_write(path, mode="w", **open_options):
+    """A file object open on a temporary file beside `path`; renamed to `path` when the block ends.
+
+    On any exception (including KeyboardInterrupt) the temporary is removed and `path` is left as
+    it was; an OSError (disk full, I/O error) becomes an InputError naming `path`. `mode` is "w" or
+    "wb"; `open_options` go to open() (encoding, newline). Check `path` with check_output first.
+    """
+    path = Path(path)
+    target = _target(path)
+    temporary = _temporary_name(target.parent, f"-{target.name}.part")
+    try:
+        # 0o666 as open() uses, so that the umask decides the permissions as for any new file.
+        with open(os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666), mode, **open_options) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())  # the content is on disk before the name points to it
+        os.replace(temporary, target)
+    except BaseException as exc:
+        temporary.unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+        raise
