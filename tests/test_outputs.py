@@ -226,8 +226,10 @@ def test_signal_during_a_large_csv_keeps_the_old_file(tmp_path, sig):
     csv = tmp_path / "big.csv"
     assert run("dynamics", "--samples", "5", "--csv", csv)[0] == 0
     before = csv.read_bytes()
+    # Ctrl-C as at a terminal: a background job of a shell would start with SIGINT ignored.
     proc = subprocess.Popen(RRRT + ["dynamics", "--samples", "200000", "--csv", str(csv), "--force"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 300
     while not any(name.endswith(".part") for name in os.listdir(tmp_path)):  # writing has begun
         assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
@@ -236,6 +238,24 @@ def test_signal_during_a_large_csv_keeps_the_old_file(tmp_path, sig):
     err = proc.communicate(timeout=120)[1]
     assert proc.returncode == 130 and "rrrt: interrupted" in err and "Traceback" not in err
     assert csv.read_bytes() == before and leftovers(tmp_path, csv) == []
+
+
+def test_ignored_hangups_stay_ignored(monkeypatch):
+    import rrrt_runtime.dynamics
+
+    seen = []
+
+    def record(*args, **kwargs):
+        seen.append((signal.getsignal(signal.SIGHUP), signal.getsignal(signal.SIGTERM)))
+        raise InputError("stop here")
+    monkeypatch.setattr(rrrt_runtime.dynamics, "inverse_dynamics", record)
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
+    try:
+        assert_user_error(*run("dynamics", "--samples", "5"), "stop here")
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+    (hangup, terminate), = seen
+    assert hangup is signal.SIG_IGN and callable(terminate)
 
 
 # --- stdout: full disks, closed pipes ----------------------------------------------------------------
@@ -350,3 +370,34 @@ def test_csv_columns_name_what_they_hold(tmp_path):
     np.testing.assert_array_equal(rows[:, header.index("tau_leg3")], result.tau[:, 2])
     np.testing.assert_array_equal(rows[:, header.index("f_base_leg2_joint4_z")], result.f_base[:, 1, 3, 2])
     np.testing.assert_array_equal(rows[:, header.index("wrench_leg1_nz")], result.wrench[:, 0, 5])
+
+
+# --- chunked evaluation: the same outputs, the same sample numbers ------------------------------------
+
+def _still_file(path, special, at):
+    """A CSV trajectory of 20 still samples at height 1 m, but at height `special` at sample `at`."""
+    from rrrt_runtime.trajectory import Trajectory
+
+    p = np.tile([0.0, 0.0, 1.0], (20, 1))
+    p[at, 2] = special
+    return to_csv(Trajectory("still", np.arange(20.0), p, np.zeros((20, 3)), np.zeros((20, 3))), path)
+
+
+def test_chunks_give_the_whole_trajectory_outputs(tmp_path, monkeypatch):
+    whole = run("dynamics", "--samples", "41", "--csv", tmp_path / "whole.csv", "--json", "--brief")
+    text = run("dynamics", "--samples", "41")[1]
+    monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 8)  # 41 = 5 x 8 + 1: the last sample joins a chunk
+    chunked = run("dynamics", "--samples", "41", "--csv", tmp_path / "chunked.csv", "--json", "--brief")
+    assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "chunked.csv").read_bytes()
+    assert strict_json(whole[1]) | {"files": None} == strict_json(chunked[1]) | {"files": None}
+    assert run("dynamics", "--samples", "41")[1] == text
+
+
+def test_chunks_name_samples_of_the_whole_trajectory(tmp_path, monkeypatch):
+    import math
+
+    monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 4)
+    assert_user_error(*run("dynamics", "--trajectory-file", _still_file(tmp_path / "far.csv", 5.0, 13)), "at sample 13 ")
+    near = math.sqrt(1.3**2 - 0.3**2) - 1e-7  # 0.1 µm below the stretched pose of the Table 3-1 robot
+    code, _, err = run("dynamics", "--trajectory-file", _still_file(tmp_path / "near.csv", near, 13))
+    assert code == 0 and "close to a singular configuration" in err and "at sample 13 " in err

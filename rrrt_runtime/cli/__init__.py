@@ -19,6 +19,7 @@ and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules i
 """
 import contextlib
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -97,19 +98,27 @@ def _print(result, as_json):
 
 @contextlib.contextmanager
 def _terminate_as_interrupt():
-    """SIGTERM (kill, timeout) and SIGHUP handled as Ctrl-C is, so that partial output files are
-    removed; only the main thread can set signal handlers, elsewhere nothing changes."""
+    """Ctrl-C, SIGTERM (kill, timeout) and SIGHUP raise KeyboardInterrupt, again every second until
+    it is handled (CasADi's argument conversion swallows exceptions raised while it runs), so that
+    partial output files are removed. Signals ignored on entry (nohup, background jobs) stay
+    ignored; only the main thread can set handlers, elsewhere nothing changes."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    signals = (signal.SIGTERM, signal.SIGHUP)
-    previous = [signal.signal(s, _interrupt) for s in signals]
+    timers = []
+
+    def interrupt(signum, frame):
+        timers.append(threading.Timer(1.0, os.kill, (os.getpid(), signum)))
+        timers[-1].daemon = True
+        timers[-1].start()
+        raise KeyboardInterrupt
+
+    signals = [s for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is not signal.SIG_IGN]
+    previous = [signal.signal(s, interrupt) for s in signals]
     try:
         yield
     finally:
+        for timer in timers:
+            timer.cancel()
         for s, handler in zip(signals, previous):
             signal.signal(s, handler)
-
-
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt

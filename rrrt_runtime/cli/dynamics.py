@@ -30,6 +30,8 @@ def add_parser(subparsers):
 
 #: What the text, --brief and --plot outputs need (closure is always computed).
 BRIEF_OUTPUTS = ("tau", "power", "q", "tau_joint")
+#: Samples computed at a time unless the full JSON document needs them all: bounded memory.
+CHUNK_SAMPLES = 1 << 15
 #: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
 #: 24 characters, so other trajectories differ little).
 JSON_BYTES_PER_SAMPLE = {"full": 7190, "brief": 144}
@@ -38,7 +40,7 @@ MAX_JSON_BYTES = 1_000_000_000
 
 
 def run(args):
-    from ..dynamics import OUTPUT_NAMES, OUTPUTS, inverse_dynamics
+    from ..dynamics import OUTPUT_NAMES, OUTPUTS
     from ..energy import METRICS, UNITS
     from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
 
@@ -53,17 +55,21 @@ def run(args):
         raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
     csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
-    result = inverse_dynamics(robot, traj, outputs=OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS)
-    energies = result.energies()
+    outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS
+    # The full JSON document needs every output whole; anything else is computed a chunk at a time.
+    chunk = len(traj.t) if full_json else CHUNK_SAMPLES
     written = []
-    if csv is not None:
-        written.append(write_csv(result, csv))
+    if csv is None:
+        result, passive = _dynamics(robot, traj, outputs, chunk)
+    else:
+        with atomic_write(csv, "w", encoding="utf-8") as fh:
+            result, passive = _dynamics(robot, traj, outputs, chunk, rows=_csv_writer(fh))
+        written.append(csv)
+    energies = result.energies()
     if figures is not None:
         progress(f"dynamics: writing figures into {args.plot}")
         written += dynamics_figures(result, figures.__getitem__)
     v = result.values
-    _warn_if_near_singular(traj, v)
-    passive = float(np.max(np.abs(v["tau_joint"][:, :, 1:])))
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
@@ -98,6 +104,48 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+def _dynamics(robot, traj, outputs, chunk, rows=None):
+    """inverse_dynamics(robot, traj, outputs=outputs), `chunk` samples at a time, so that memory
+    stays bounded: (result, largest passive-joint torque), warning near singular samples.
+
+    With more than one chunk the result holds only tau, power and closure, for every sample (what
+    the energies, the text and the figures need). `rows`, if given, receives each chunk's result.
+    """
+    from ..dynamics import DynamicsResult, inverse_dynamics
+    from ..errors import RRRTError
+    from ..trajectory import Trajectory
+
+    n = len(traj.t)
+    edges = list(range(0, n, chunk)) + [n]
+    if len(edges) > 2 and edges[-1] - edges[-2] < 2:  # a trajectory has at least 2 samples
+        del edges[-2]
+    kept = {name: None for name in ("tau", "power", "closure")}
+    passive, nearest = 0.0, {}
+    for start, stop in zip(edges[:-1], edges[1:]):
+        part = traj if stop - start == n else Trajectory(
+            traj.name, traj.t[start:stop], traj.p[start:stop], traj.pd[start:stop], traj.pdd[start:stop])
+        try:
+            result = inverse_dynamics(robot, part, outputs=outputs)
+        except RRRTError:
+            if start:  # the chunk's message counts samples from its start: the whole one names the sample
+                inverse_dynamics(robot, traj, outputs=outputs)
+            raise
+        if rows is not None:
+            rows(result)
+        for name in kept:
+            if kept[name] is None:
+                kept[name] = np.empty((n, *result.values[name].shape[1:]))
+            kept[name][start:stop] = result.values[name]
+        passive = max(passive, float(np.max(np.abs(result.tau_joint[:, :, 1:]))))
+        for name, (value, i, where) in _nearest_singularities(result).items():
+            if name not in nearest or value < nearest[name][0]:
+                nearest[name] = (value, start + i, where)
+    _warn_if_near_singular(traj, nearest)
+    if len(edges) == 2:
+        return result, passive
+    return DynamicsResult(**kept, robot=robot, trajectory=traj), passive
+
+
 def _refuse_huge_json(samples):
     """InputError, before any work, when the full JSON document would be larger than MAX_JSON_BYTES."""
     size = samples * JSON_BYTES_PER_SAMPLE["full"]
@@ -112,18 +160,25 @@ def _refuse_huge_json(samples):
 NEAR_SINGULAR = 1e-3
 
 
-def _warn_if_near_singular(traj, v):
-    """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
-    q = v["q"]
+def _nearest_singularities(result):
+    """{measure: (smallest value, its sample, where)} of the measures of closeness to a singularity."""
+    q = result.q
     # det of the leg's chain Jacobian is −L1 b L3 sin θ2 cos θ3; closure holds the parallel measures.
     measures = {"|sin θ2|": np.abs(np.sin(q[:, :, 1])), "|cos θ3|": np.abs(np.cos(q[:, :, 2])),
-                "parallel |det|": v["closure"]}
+                "parallel |det|": result.closure}
+    nearest = {}
     for name, values in measures.items():
         i, k = np.unravel_index(np.argmin(values), values.shape)
-        if values[i, k] < NEAR_SINGULAR:
-            where = f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k]
+        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k])
+    return nearest
+
+
+def _warn_if_near_singular(traj, nearest):
+    """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
+    for name, (value, i, where) in nearest.items():
+        if value < NEAR_SINGULAR:
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
-                 f"{values[i, k]:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
+                 f"{value:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
 
 
@@ -154,21 +209,23 @@ def csv_columns(result):
     return cols
 
 
-def write_csv(result, path):
-    """Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
+def _csv_writer(fh):
+    """A function that writes each chunk's DynamicsResult as CSV rows to `fh`, the header first.
 
-    Written a chunk of rows at a time into a temporary file renamed into place at the end
-    (files.atomic_write): memory stays bounded, and a failure leaves no partial file.
+    Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
     """
-    traj, n = result.trajectory, len(result.trajectory.t)
-    blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
-    cols = csv_columns(result)
-    rows = max(1, CSV_CHUNK_VALUES // len(cols))
-    with atomic_write(path, "w", encoding="utf-8") as fh:
-        fh.write(",".join(cols) + "\n")
-        for start in range(0, n, rows):
-            table = np.hstack([b[start:start + rows] for b in blocks])
+    header = []
+
+    def rows(result):
+        traj, n = result.trajectory, len(result.trajectory.t)
+        if not header:
+            header[:] = csv_columns(result)
+            fh.write(",".join(header) + "\n")
+        blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
+        step = max(1, CSV_CHUNK_VALUES // sum(b.shape[1] for b in blocks))
+        for start in range(0, n, step):
+            table = np.hstack([b[start:start + step] for b in blocks])
             # json's C encoder prints each float as its shortest exact repr, far faster than
             # np.savetxt's per-row formatting; the values are finite (checked by the dynamics).
             fh.write(json.dumps(table.tolist(), separators=(",", ":"))[2:-2].replace("],[", "\n") + "\n")
-    return path
+    return rows
