@@ -168,6 +168,18 @@ def test_csv_in_a_missing_directory_or_onto_a_device_is_refused_before_the_work(
     assert_user_error(*run("dynamics", "--csv", "/dev/zero", "--force"), "not a regular file")
 
 
+def test_csv_onto_an_input_file_is_refused_even_with_force(tmp_path, never_computes):
+    path = to_csv(circle(samples=5), tmp_path / "input.csv")
+    before = path.read_bytes()
+    assert_user_error(*run("dynamics", "--trajectory-file", path, "--csv", path, "--force"), "reads")
+    (tmp_path / "link.csv").symlink_to(path)
+    assert_user_error(*run("dynamics", "--trajectory-file", tmp_path / "link.csv", "--csv", path, "--force"), "reads")
+    robot = tmp_path / "robot.toml"
+    robot.write_text((Path(__file__).parents[1] / "rrrt_runtime" / "presets" / "thesis-dynamics.toml").read_text())
+    assert_user_error(*run("dynamics", "--robot", robot, "--csv", robot, "--force"), "reads")
+    assert path.read_bytes() == before
+
+
 def test_to_csv_refuses_a_missing_directory(tmp_path):
     with pytest.raises(InputError, match="does not exist"):
         to_csv(circle(samples=3), tmp_path / "missing" / "out.csv")
@@ -289,6 +301,21 @@ def test_failing_stdout_in_process(monkeypatch):
     monkeypatch.setattr(sys, "stderr", err)
     assert cli.main(["ik", "60", "60", "300"]) == 2
     assert err.getvalue() == f"rrrt: error: cannot write the output: {os.strerror(errno.EIO)}\n"
+
+
+@pytest.mark.parametrize("stderr", ["closed", "full"])
+def test_a_stderr_that_cannot_be_written_changes_neither_stdout_nor_the_status(monkeypatch, stderr):
+    from rrrt_runtime import cli
+
+    class Full(io.StringIO):
+        def write(self, text):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(sys, "stderr", None if stderr == "closed" else Full())
+    out = io.StringIO()
+    monkeypatch.setattr(sys, "stdout", out)
+    assert cli.main(["ik", "0", "0", "495", "--json"]) == 0  # a singular pose: a warning on stderr
+    assert strict_json(out.getvalue())["singular"] is True
+    assert cli.main(["ik", "0", "0", "900"]) == 2
 
 
 # --- streamed JSON -----------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._version import __version__
 from ..errors import RRRTError
-from .common import PROG, Parser, write_json
+from .common import PROG, Parser, to_stderr, write_json
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "dynamics", "optimize", "demo")
@@ -66,14 +66,14 @@ def main(argv=None):
             return _print(result, args.json)
     except RRRTError as exc:
         hint = HINTS.get(exc.topic)
-        print(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""), file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""))
         return 2
     except OverflowError:  # a value beyond double precision that no check caught earlier
-        print(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
-              "inputs (lengths, times and rates well below 1e100)", file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
+                  "inputs (lengths, times and rates well below 1e100)")
         return 2
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: interrupted")
         return 130
 
 
@@ -90,7 +90,7 @@ def _print(result, as_json):
         sys.stdout = None  # nor is the flush at exit
         return 0
     except OSError as exc:  # e.g. a full disk
-        print(f"{PROG}: error: cannot write the output: {exc.strerror or exc}", file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: error: cannot write the output: {exc.strerror or exc}")
         sys.stdout = None
         return 2
     return 0

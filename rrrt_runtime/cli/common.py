@@ -37,12 +37,23 @@ class Result:
 
 # --- output helpers -------------------------------------------------------------------------------
 
+def to_stderr(line):
+    """Print a line on stderr. A stderr that is closed or cannot be written (a full disk) must
+    neither stop the command nor, as print(file=None) would, send the line into stdout."""
+    if sys.stderr is None:
+        return
+    try:
+        print(line, file=sys.stderr, flush=True)
+    except OSError:
+        pass
+
+
 def warn(message):
-    print(f"{PROG}: warning: {message}", file=sys.stderr, flush=True)
+    to_stderr(f"{PROG}: warning: {message}")
 
 
 def progress(message):
-    print(f"{PROG}: {message}", file=sys.stderr, flush=True)
+    to_stderr(f"{PROG}: {message}")
 
 
 def jsonable(obj):

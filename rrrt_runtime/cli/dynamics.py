@@ -54,6 +54,9 @@ def run(args):
             (args.plot / name).resolve() for name in dynamics_figure_names()}:
         raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
     csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
+    inputs = [f for f in [args.robot, *(args.trajectory_file or [])] if f is not None]
+    if csv is not None and csv.exists() and any(csv.samefile(f) for f in inputs):  # --force would lose it
+        raise InputError(f"--csv {csv} is a file this command reads; choose another file for the output")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS
     # The full JSON document needs every output whole; anything else is computed a chunk at a time.
