@@ -187,16 +187,17 @@ def test_to_csv_refuses_a_missing_directory(tmp_path):
 
 # --- interrupted or failing writes leave the old files ------------------------------------------------
 
-def _failing_json(monkeypatch, failure, after=1):
-    """Make the CSV writer's formatter fail on its call number `after` + 1 (earlier chunks are written)."""
+def _failing_writes(monkeypatch, failure, after=1):
+    """Make the CSV writer fail on its chunk number `after` + 1 (earlier chunks are written)."""
     calls = []
+    savetxt = np.savetxt
 
-    def dumps(*args, **kwargs):
+    def failing(*args, **kwargs):
         calls.append(1)
         if len(calls) > after:
             raise failure
-        return json.dumps(*args, **kwargs)
-    monkeypatch.setattr(cli_dynamics, "json", types.SimpleNamespace(dumps=dumps))
+        return savetxt(*args, **kwargs)
+    monkeypatch.setattr(np, "savetxt", failing)
     monkeypatch.setattr(cli_dynamics, "CSV_CHUNK_VALUES", 2000)  # several chunks for a few samples
 
 
@@ -208,7 +209,7 @@ def test_failed_csv_leaves_the_previous_file(tmp_path, monkeypatch, failure, cod
     csv = tmp_path / "out.csv"
     assert run("dynamics", "--samples", "21", "--csv", csv)[0] == 0
     before = csv.read_bytes()
-    _failing_json(monkeypatch, failure)
+    _failing_writes(monkeypatch, failure)
     got, out, err = run("dynamics", "--samples", "41", "--csv", csv, "--force")
     assert got == code and message in err and "Traceback" not in err
     assert csv.read_bytes() == before and leftovers(tmp_path, csv) == []

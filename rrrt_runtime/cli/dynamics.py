@@ -1,5 +1,4 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
-import json
 from pathlib import Path
 
 import numpy as np
@@ -227,8 +226,5 @@ def _csv_writer(fh):
         blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
         step = max(1, CSV_CHUNK_VALUES // sum(b.shape[1] for b in blocks))
         for start in range(0, n, step):
-            table = np.hstack([b[start:start + step] for b in blocks])
-            # json's C encoder prints each float as its shortest exact repr, far faster than
-            # np.savetxt's per-row formatting; the values are finite (checked by the dynamics).
-            fh.write(json.dumps(table.tolist(), separators=(",", ":"))[2:-2].replace("],[", "\n") + "\n")
+            np.savetxt(fh, np.hstack([b[start:start + step] for b in blocks]), delimiter=",", fmt="%.17g")
     return rows
