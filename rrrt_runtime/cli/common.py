@@ -259,7 +259,7 @@ def trajectories_from_args(args):
     if files and not names and args.height is not None:
         raise InputError("--height applies to planned trajectories; a file's samples give the height")
     if args.samples is not None and args.samples > MAX_SAMPLES:
-        raise InputError(f"--samples must be at most {MAX_SAMPLES} (about 3 GB of outputs per million), "
+        raise InputError(f"--samples must be at most {MAX_SAMPLES} (the CSV of a million samples is about 7 GB), "
                          f"got {args.samples}")
     if not names and not files:
         names = ["circle"]
