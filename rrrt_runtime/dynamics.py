@@ -212,9 +212,31 @@ def _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau
     return B.T @ ca.solve(B @ B.T, tau_f[3:5] - rest)
 
 
+def output_subset(outputs):
+    """The output names in `outputs`, in the order of OUTPUTS, with closure added (every result is
+    checked against it); InputError for a name that is not an output."""
+    unknown = [name for name in outputs if name not in OUTPUT_NAMES]
+    if unknown:
+        raise InputError(f"unknown dynamics outputs {unknown}; expected names among {', '.join(OUTPUT_NAMES)}")
+    return tuple(name for name in OUTPUT_NAMES if name in outputs or name == "closure")
+
+
 @cache
-def _batch(friction=False):
-    return Batch(inverse_dynamics_function(friction), shared=("params", "branch", "friction"))
+def inverse_dynamics_subset_function(names, friction=False):
+    """inverse_dynamics_function(friction) with only the outputs `names` (from output_subset): what
+    they do not need is not computed."""
+    full = inverse_dynamics_function(friction)
+    if names == OUTPUT_NAMES:
+        return full
+    inputs = full.sx_in()
+    values = dict(zip(OUTPUT_NAMES, full.call(inputs)))
+    return ca.Function(f"{full.name()}_{'_'.join(names)}", inputs, [values[n] for n in names],
+                       full.name_in(), list(names))
+
+
+@cache
+def _batch(names=OUTPUT_NAMES, friction=False):
+    return Batch(inverse_dynamics_subset_function(names, friction), shared=("params", "branch", "friction"))
 
 
 def _check_reachable(robot, P, branch, where):
@@ -235,7 +257,7 @@ def _check_reachable(robot, P, branch, where):
 
 def _check_finite(values, where):
     """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
-    n = len(values["tau"])
+    n = len(values["closure"])  # the one output always computed
     bad = np.zeros(n, dtype=bool)
     for value in values.values():
         if not np.isfinite(value).all():  # the common case costs one pass and no per-sample work
@@ -256,38 +278,41 @@ def _check_closure(closure, where):
                                f"{PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
 
 
-def _solve(robot, P, PD, PDD, branch, where, threads=None):
-    """Every output of OUTPUTS at the samples (rows of P, PD, PDD), checked; {name: (N, ...) array},
-    and the fixed-point iterations of a load-dependent friction (0 without)."""
+def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES):
+    """The outputs named (output_subset) at the samples (rows of P, PD, PDD), checked: {name: (N, ...)
+    array}, and the fixed-point iterations of a load-dependent friction (0 without)."""
+    names = output_subset(outputs)
     params = parameter_vector(robot)
     branch = as_branch(branch)
     _check_reachable(robot, P, branch, where)
     if robot.friction is None:
-        values, iterations = _outputs(_batch()(P, PD, PDD, params, branch, threads=threads)), 0
+        values, iterations = _outputs(names, _batch(names)(P, PD, PDD, params, branch, threads=threads)), 0
     else:
-        values, iterations = _solve_with_friction(robot.friction, P, PD, PDD, params, branch, where, threads)
+        values, iterations = _solve_with_friction(robot.friction, names, P, PD, PDD, params, branch, where, threads)
     _check_closure(values["closure"], where)
     _check_finite(values, where)
     return values, iterations
 
 
-def _outputs(outs):
+def _outputs(names, outs):
     values = {}
-    for name, value in zip(OUTPUT_NAMES, outs):
+    for name, value in zip(names, outs):
         if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
             value = value.reshape(value.shape[0], 3, -1, 3)
         values[name] = value
     return values
 
 
-def _solve_with_friction(friction, P, PD, PDD, params, branch, where, threads):
+def _solve_with_friction(friction, names, P, PD, PDD, params, branch, where, threads):
     """The dynamics with joint friction; a load-dependent Coulomb part makes it implicit: iterate the
     reaction magnitudes |f| it depends on to a fixed point (a contraction: the friction moments
     are small against the loads that cause them)."""
-    batch, vector = _batch(True), friction.vector()
+    if friction.load_dependent:
+        names = output_subset((*names, "f"))  # the iteration reads the reactions
+    batch, vector = _batch(names, True), friction.vector()
     load = np.zeros((len(P), 3, 5))
     for iteration in range(1, (FRICTION_MAX_ITER if friction.load_dependent else 1) + 1):
-        values = _outputs(batch(P, PD, PDD, params, branch, vector, load, threads=threads))
+        values = _outputs(names, batch(P, PD, PDD, params, branch, vector, load, threads=threads))
         if not friction.load_dependent:
             return values, 0
         new = np.linalg.norm(values["f"], axis=-1)
@@ -307,38 +332,39 @@ class DynamicsOutputs:
     """The inverse dynamics' outputs (OUTPUTS says what each is, with its unit), read-only arrays.
 
     Along a trajectory every array has the samples first; at one state (DynamicsState) it has not.
-    Per-joint arrays are (leg, joint, xyz), per-link arrays (leg, link, xyz).
+    Per-joint arrays are (leg, joint, xyz), per-link arrays (leg, link, xyz). An output that was
+    not asked for (`outputs=` of inverse_dynamics) is None.
     """
 
-    tau: np.ndarray
-    power: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    tau_joint: np.ndarray
-    tau_friction: np.ndarray
-    f: np.ndarray
-    n: np.ndarray
-    f_base: np.ndarray
-    n_base: np.ndarray
-    F_inertial: np.ndarray
-    N_inertial: np.ndarray
-    F_inertial_base: np.ndarray
-    N_inertial_base: np.ndarray
-    wrench: np.ndarray
-    closure: np.ndarray
+    tau: np.ndarray | None = None
+    power: np.ndarray | None = None
+    q: np.ndarray | None = None
+    qd: np.ndarray | None = None
+    qdd: np.ndarray | None = None
+    tau_joint: np.ndarray | None = None
+    tau_friction: np.ndarray | None = None
+    f: np.ndarray | None = None
+    n: np.ndarray | None = None
+    f_base: np.ndarray | None = None
+    n_base: np.ndarray | None = None
+    F_inertial: np.ndarray | None = None
+    N_inertial: np.ndarray | None = None
+    F_inertial_base: np.ndarray | None = None
+    N_inertial_base: np.ndarray | None = None
+    wrench: np.ndarray | None = None
+    closure: np.ndarray | None = None
 
     def __post_init__(self):
-        for name in OUTPUT_NAMES:
-            getattr(self, name).setflags(write=False)
+        for value in self.values.values():
+            value.setflags(write=False)
 
     @property
     def values(self) -> dict:
-        """{output name: array}, in the order of OUTPUTS."""
-        return {name: getattr(self, name) for name in OUTPUT_NAMES}
+        """{output name: array} of the outputs computed, in the order of OUTPUTS."""
+        return {name: getattr(self, name) for name in OUTPUT_NAMES if getattr(self, name) is not None}
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class DynamicsResult(DynamicsOutputs):
     """The inverse dynamics at every sample of a trajectory."""
 
@@ -362,13 +388,16 @@ class DynamicsResult(DynamicsOutputs):
     def friction_dissipation(self) -> dict:
         """Energy the joints' friction turns into heat over the trajectory, J: {total, actuated,
         passive}; never negative, since friction opposes the motion (−τ_f q̇ ≥ 0)."""
+        if self.tau_friction is None or self.qd is None:
+            raise InputError("the friction's heat needs the outputs tau_friction and qd; compute them "
+                             "(inverse_dynamics(..., outputs=...))")
         heat = -self.tau_friction * self.qd  # (N, leg, joint) W
         w = trapezoid_weights(self.trajectory.t)
         actuated, passive = float(w @ heat[:, :, 0].sum(axis=1)), float(w @ heat[:, :, 1:].sum(axis=(1, 2)))
         return {"total": actuated + passive, "actuated": actuated, "passive": passive}
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, kw_only=True)
 class DynamicsState(DynamicsOutputs):
     """The inverse dynamics at one state (p, pd, pdd) of the platform."""
 
@@ -379,12 +408,14 @@ class DynamicsState(DynamicsOutputs):
 
 
 def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH,
-                     threads: int | None = None) -> "DynamicsResult":
+                     threads: int | None = None, outputs=OUTPUT_NAMES) -> "DynamicsResult":
     """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
 
     Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
-    (elbow, wrist) per leg. Returns a DynamicsResult; raises UnreachableError naming the first
-    sample and leg that cannot reach.
+    (elbow, wrist) per leg, outputs: the names of OUTPUTS to compute (default all; closure is
+    always computed, the others are None in the result, which saves time and memory).
+    Returns a DynamicsResult; raises UnreachableError naming the first sample and leg that
+    cannot reach.
 
     >>> from rrrt_runtime import preset
     >>> from rrrt_runtime.trajectory import circle
@@ -399,7 +430,9 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
         return (f"trajectory '{trajectory.name}' at sample {i} (t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
 
-    values, iterations = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads)
+    if robot.drive is not None:  # the motor side needs the drive torque and the actuated joint's motion
+        outputs = (*outputs, "tau", "qd", "qdd")
+    values, iterations = _solve(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch, where, threads, outputs)
     motor = None if robot.drive is None else motor_outputs(robot.drive, values["tau"], values["qd"][:, :, 0],
                                                            values["qdd"][:, :, 0])
     return DynamicsResult(**values, robot=robot, trajectory=trajectory, friction_iterations=iterations, motor=motor)

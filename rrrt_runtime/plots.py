@@ -2,6 +2,7 @@
 from pathlib import Path
 
 from .errors import InputError
+from .files import atomic_write, check_output
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -15,23 +16,28 @@ def dynamics_figure_names():
 
 
 def figure_paths(directory, names, force):
-    """Paths for `names` in --plot DIR, checked before anything is drawn: DIR is created if
-    missing, and an existing file is replaced only with --force."""
+    """Paths for `names` in the figure directory, checked before anything is drawn
+    (files.check_output): the directory is created if missing and must be writable, and an
+    existing file is replaced only with `force`."""
     directory = Path(directory)
     if directory.exists() and not directory.is_dir():
         raise InputError(f"figure directory {directory} exists and is not a directory; expected a directory")
-    paths = [directory / name for name in names]
-    blocked = [str(p) for p in paths if p.is_dir()]
-    if blocked:
-        raise InputError(f"{', '.join(blocked)} is a directory; expected a figure file name there")
-    existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
-    if existing and not force:
-        raise InputError(f"{', '.join(existing)} exist(s); not overwriting", topic="exists")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the figure directory {directory}: {exc.strerror}") from None
-    return dict(zip(names, paths))
+    return {name: check_output(directory / name, overwrite=force) for name in names}
+
+
+def _save(fig, path):
+    """Draw `fig` into `path` whole or not at all (files.atomic_write), then free it."""
+    plt = _pyplot()
+    try:
+        with atomic_write(path, "wb") as fh:
+            fig.savefig(fh, format="png")
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def _pyplot():
@@ -63,10 +69,7 @@ def dynamics_figures(result, directory):
             ax.set_title(f"Fig. {figs[k]}: drive {quantity} of leg {k + 1} — {result.trajectory.name}")
             ax.grid(True, alpha=0.3)
             fig.tight_layout()
-            path = Path(directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png"))
-            fig.savefig(path)
-            plt.close(fig)
-            paths.append(path)
+            paths.append(_save(fig, directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png")))
     return paths
 
 
@@ -95,9 +98,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 MOTOR_FIGURE = "motor_operating_points.png"
@@ -131,9 +132,7 @@ def motor_figure(sizing, motor_samples, path):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 PLAN_FIGURES = ("plan_path.png", "plan_profiles.png")
@@ -162,8 +161,7 @@ def plan_figures(result, paths):
     ax.set_title(f"Planned platform path ({result.problem.metric} energy, {result.duration:.4g} s)")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(paths[PLAN_FIGURES[0]])
-    plt.close(fig)
+    _save(fig, paths[PLAN_FIGURES[0]])
 
     robot = result.problem.robot
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=120, sharex=True)
@@ -181,9 +179,10 @@ def plan_figures(result, paths):
     bottom.grid(True, alpha=0.3)
     top.set_title("Planned motion against the cycloidal law")
     fig.tight_layout()
-    fig.savefig(paths[PLAN_FIGURES[1]])
-    plt.close(fig)
+    _save(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]
+
+
 #: Figures of `rrrt workspace --plot`.
 WORKSPACE_FIGURES = ("workspace_slices_z.png", "workspace_slice_xz.png", "workspace_3d.png",
                      "workspace_dexterity.png")
@@ -271,8 +270,7 @@ def workspace_figures(result, directory, unit):
     fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
     fig.subplots_adjust(bottom=0.12, right=0.78, top=0.93, hspace=0.25, wspace=0.3)
     path = Path(directory(WORKSPACE_FIGURES[0]))
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path)
     paths.append(path)
 
     # vertical slice through the axis, plane y = 0
@@ -289,8 +287,7 @@ def workspace_figures(result, directory, unit):
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, markerscale=5)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[1]))
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path)
     paths.append(path)
 
     # 3-D view of the boundary
@@ -314,8 +311,7 @@ def workspace_figures(result, directory, unit):
     fig.colorbar(sc, ax=ax, label=f"z ({unit})", shrink=0.6, pad=0.1)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[2]))
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path)
     paths.append(path)
 
     # histogram of the local dexterity
@@ -331,8 +327,7 @@ def workspace_figures(result, directory, unit):
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[3]))
-    fig.savefig(path)
-    plt.close(fig)
+    _save(fig, path)
     paths.append(path)
     return paths
 
@@ -353,8 +348,7 @@ def simulation_figures(sim, paths):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(paths[SIMULATION_FIGURES[0]])
-    plt.close(fig)
+    _save(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
     for k in range(3):
@@ -366,8 +360,7 @@ def simulation_figures(sim, paths):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(paths[SIMULATION_FIGURES[1]])
-    plt.close(fig)
+    _save(fig, paths[SIMULATION_FIGURES[1]])
 
     fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
     ax = fig.add_subplot(projection="3d")
@@ -380,8 +373,7 @@ def simulation_figures(sim, paths):
     ax.set_title(f"Platform path, {label}")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(paths[SIMULATION_FIGURES[2]])
-    plt.close(fig)
+    _save(fig, paths[SIMULATION_FIGURES[2]])
     return [Path(paths[name]) for name in SIMULATION_FIGURES]
 
 
@@ -405,9 +397,7 @@ def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
     ax.set_aspect("equal")
     ax.set_title(f"{title}, z = {z:.4g} {unit}\n(blank: outside the workspace or singular)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 STIFFNESS_FIGURE = "stiffness_slice.png"
@@ -429,9 +419,7 @@ def deflection_figure(result, name, path):
     ax.legend(fontsize=8, ncol=4)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 STRESS_FIGURE = "link_stress.png"
@@ -453,9 +441,7 @@ def stress_figure(loads, name, path):
     axes[0].set_title(f"Largest von Mises stress along each link — {name}\n(yield {loads.yield_strength / 1e6:.4g} MPa)",
                       fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def diagram_figure(link, sample, t, path):
@@ -477,6 +463,4 @@ def diagram_figure(link, sample, t, path):
     top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
                   fontsize=10)
     fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)

@@ -17,16 +17,19 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
 and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
 """
+import contextlib
 import importlib
-import json
+import os
+import signal
 import sys
+import threading
 import warnings
 
 import numpy as np
 
 from .._version import __version__
 from ..errors import RRRTError, RRRTWarning
-from .common import PROG, Parser, jsonable, warn
+from .common import PROG, Parser, to_stderr, warn, write_json
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
@@ -70,7 +73,7 @@ def build_parser(argv=()):
 
 
 def main(argv=None):
-    """Run the CLI; returns the exit status (0, or 2 for a user error)."""
+    """Run the CLI; returns the exit status (0, 2 for a user error, 130 when interrupted)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
     try:
@@ -78,27 +81,69 @@ def main(argv=None):
     except SystemExit as exc:  # --help, --version, or a usage error already printed
         return exc.code if isinstance(exc.code, int) else 2
     try:
-        # Overflow and invalid operations are caught by explicit checks on every output, with a
-        # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
-        with np.errstate(all="ignore"), warnings.catch_warnings():
-            warnings.simplefilter("always", RRRTWarning)
-            warnings.showwarning = _show_warning
-            result = args.handler(args)
+        with _terminate_as_interrupt():
+            # Overflow and invalid operations are caught by explicit checks on every output, with a
+            # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
+            with np.errstate(all="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("always", RRRTWarning)
+                warnings.showwarning = _show_warning
+                result = args.handler(args)
+            return _print(result, args.json)
     except RRRTError as exc:
         hint = HINTS.get(exc.topic)
-        print(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""), file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: error: {exc}" + (f" ({hint})" if hint else ""))
         return 2
     except OverflowError:  # a value beyond double precision that no check caught earlier
-        print(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
-              "inputs (lengths, times and rates well below 1e100)", file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: error: a number is too large to compute with in double precision; use smaller "
+                  "inputs (lengths, times and rates well below 1e100)")
         return 2
     except KeyboardInterrupt:
-        print(f"{PROG}: interrupted", file=sys.stderr, flush=True)
+        to_stderr(f"{PROG}: interrupted")
         return 130
-    out = json.dumps(jsonable(result.data), indent=2, allow_nan=False) if args.json else result.text
+
+
+def _print(result, as_json):
+    """Write the result on stdout (JSON streamed: common.write_json); the exit status."""
     try:
-        print(out, flush=True)
+        if as_json:
+            write_json(result.data, sys.stdout)
+            sys.stdout.write("\n")
+        else:
+            sys.stdout.write(result.text + "\n")
+        sys.stdout.flush()
     except BrokenPipeError:  # e.g. `rrrt demo | head`: the reader has gone; not an error of ours
+        sys.stdout = None  # nor is the flush at exit
+        return 0
+    except OSError as exc:  # e.g. a full disk
+        to_stderr(f"{PROG}: error: cannot write the output: {exc.strerror or exc}")
         sys.stdout = None
+        return 2
     return 0
 
+
+@contextlib.contextmanager
+def _terminate_as_interrupt():
+    """Ctrl-C, SIGTERM (kill, timeout) and SIGHUP raise KeyboardInterrupt, again every second until
+    it is handled (CasADi's argument conversion swallows exceptions raised while it runs), so that
+    partial output files are removed. Signals ignored on entry (nohup, background jobs) stay
+    ignored; only the main thread can set handlers, elsewhere nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    timers = []
+
+    def interrupt(signum, frame):
+        timers.append(threading.Timer(1.0, os.kill, (os.getpid(), signum)))
+        timers[-1].daemon = True
+        timers[-1].start()
+        raise KeyboardInterrupt
+
+    signals = [s for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is not signal.SIG_IGN]
+    previous = [signal.signal(s, interrupt) for s in signals]
+    try:
+        yield
+    finally:
+        for timer in timers:
+            timer.cancel()
+        for s, handler in zip(signals, previous):
+            signal.signal(s, handler)

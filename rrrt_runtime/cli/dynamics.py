@@ -4,6 +4,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..files import atomic_write
 from .common import (Result, add_common_options, add_trajectory_options, progress, refuse_overwrite, robot_from_args,
                      robot_json, trajectories_from_args, warn)
 
@@ -22,7 +23,7 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
-                   help="JSON with t, tau, power and energy only (the full document is ~14 kB per sample)")
+                   help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
     p.add_argument("--csv", metavar="FILE", type=Path, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
@@ -31,36 +32,57 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
+#: What the text, --brief and --plot outputs need (closure is always computed).
+BRIEF_OUTPUTS = ("tau", "power", "q", "tau_joint")
+#: Samples computed at a time unless the full JSON document needs them all: bounded memory.
+CHUNK_SAMPLES = 1 << 15
+#: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
+#: 24 characters, so other trajectories differ little).
+JSON_BYTES_PER_SAMPLE = {"full": 7190, "brief": 144}
+#: The largest JSON document printed: more is beyond what a JSON reader loads in memory comfortably.
+MAX_JSON_BYTES = 1_000_000_000
+
+
 def run(args):
     from ..animate import animate
-    from ..dynamics import OUTPUTS, inverse_dynamics
+    from ..dynamics import OUTPUT_NAMES, OUTPUTS
     from ..energy import METRICS, UNITS
     from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
     from .simulate import checked_animation_path
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
+    full_json = args.json and not args.brief
+    if full_json:
+        _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
-    if csv is not None and args.plot is not None and csv.resolve() in {
+    if args.csv is not None and args.plot is not None and args.csv.resolve() in {
             (args.plot / name).resolve() for name in dynamics_figure_names()}:
-        raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
+        raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
+    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
+    inputs = [f for f in [args.robot, *(args.trajectory_file or [])] if f is not None]
+    if csv is not None and csv.exists() and any(csv.samefile(f) for f in inputs):  # --force would lose it
+        raise InputError(f"--csv {csv} is a file this command reads; choose another file for the output")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
-    result = inverse_dynamics(robot, traj)
-    energies = result.energies()
+    outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS
+    # The full JSON document needs every output whole; anything else is computed a chunk at a time.
+    chunk = len(traj.t) if full_json else CHUNK_SAMPLES
     written = []
-    if csv is not None:
-        written.append(write_csv(result, csv))
+    if csv is None:
+        result, passive = _dynamics(robot, traj, outputs, chunk)
+    else:
+        with atomic_write(csv, "w", encoding="utf-8") as fh:
+            result, passive = _dynamics(robot, traj, outputs, chunk, rows=_csv_writer(fh))
+        written.append(csv)
+    energies = result.energies()
     if figures is not None:
         progress(f"dynamics: writing figures into {args.plot}")
         written += dynamics_figures(result, figures.__getitem__)
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
-    _warn_if_near_singular(traj, v)
     errors = _warn_if_inaccurate(traj, energies, result.energy_errors())
-    passive = float(np.max(np.abs(v["tau_joint"][:, :, 1:])))
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
@@ -72,7 +94,7 @@ def run(args):
         "max_passive_torque": passive,
         "files": [str(p) for p in written],
     }
-    if not args.brief:
+    if full_json:
         data.update({
             "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
             "reactions": {k: v[k] for k in ("f", "n", "f_base", "n_base")},
@@ -96,22 +118,81 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+def _dynamics(robot, traj, outputs, chunk, rows=None):
+    """inverse_dynamics(robot, traj, outputs=outputs), `chunk` samples at a time, so that memory
+    stays bounded: (result, largest passive-joint torque), warning near singular samples.
+
+    With more than one chunk the result holds only tau, power and closure, for every sample (what
+    the energies, the text and the figures need). `rows`, if given, receives each chunk's result.
+    """
+    from ..dynamics import DynamicsResult, inverse_dynamics
+    from ..errors import RRRTError
+    from ..trajectory import Trajectory
+
+    n = len(traj.t)
+    edges = list(range(0, n, chunk)) + [n]
+    if len(edges) > 2 and edges[-1] - edges[-2] < 2:  # a trajectory has at least 2 samples
+        del edges[-2]
+    kept = {name: None for name in ("tau", "power", "closure")}
+    passive, nearest = 0.0, {}
+    for start, stop in zip(edges[:-1], edges[1:]):
+        part = traj if stop - start == n else Trajectory(
+            traj.name, traj.t[start:stop], traj.p[start:stop], traj.pd[start:stop], traj.pdd[start:stop])
+        try:
+            result = inverse_dynamics(robot, part, outputs=outputs)
+        except RRRTError:
+            if start:  # the chunk's message counts samples from its start: the whole one names the sample
+                inverse_dynamics(robot, traj, outputs=outputs)
+            raise
+        if rows is not None:
+            rows(result)
+        for name in kept:
+            if kept[name] is None:
+                kept[name] = np.empty((n, *result.values[name].shape[1:]))
+            kept[name][start:stop] = result.values[name]
+        passive = max(passive, float(np.max(np.abs(result.tau_joint[:, :, 1:]))))
+        for name, (value, i, where) in _nearest_singularities(result).items():
+            if name not in nearest or value < nearest[name][0]:
+                nearest[name] = (value, start + i, where)
+    _warn_if_near_singular(traj, nearest)
+    if len(edges) == 2:
+        return result, passive
+    return DynamicsResult(**kept, robot=robot, trajectory=traj), passive
+
+
+def _refuse_huge_json(samples):
+    """InputError, before any work, when the full JSON document would be larger than MAX_JSON_BYTES."""
+    size = samples * JSON_BYTES_PER_SAMPLE["full"]
+    if size > MAX_JSON_BYTES:
+        raise InputError(
+            f"the full JSON document of {samples} samples would be about {size / 1e9:.1f} GB "
+            f"({JSON_BYTES_PER_SAMPLE['full'] / 1e3:.1f} kB a sample), more than the {MAX_JSON_BYTES / 1e9:g} GB "
+            f"printed at most; use --brief (about {JSON_BYTES_PER_SAMPLE['brief']} bytes a sample) or --csv FILE")
+
+
 #: Below this the joint motion or the closed-chain solve is ill-conditioned: say so.
 NEAR_SINGULAR = 1e-3
 
 
-def _warn_if_near_singular(traj, v):
-    """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
-    q = v["q"]
+def _nearest_singularities(result):
+    """{measure: (smallest value, its sample, where)} of the measures of closeness to a singularity."""
+    q = result.q
     # det of the leg's chain Jacobian is −L1 b L3 sin θ2 cos θ3; closure holds the parallel measures.
     measures = {"|sin θ2|": np.abs(np.sin(q[:, :, 1])), "|cos θ3|": np.abs(np.cos(q[:, :, 2])),
-                "parallel |det|": v["closure"]}
+                "parallel |det|": result.closure}
+    nearest = {}
     for name, values in measures.items():
         i, k = np.unravel_index(np.argmin(values), values.shape)
-        if values[i, k] < NEAR_SINGULAR:
-            where = f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k]
+        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k])
+    return nearest
+
+
+def _warn_if_near_singular(traj, nearest):
+    """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
+    for name, (value, i, where) in nearest.items():
+        if value < NEAR_SINGULAR:
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
-                 f"{values[i, k]:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
+                 f"{value:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
 
 
@@ -137,6 +218,8 @@ def _warn_if_inaccurate(traj, energies, errors):
 
 def _label(name, idx):
     """Column suffix for entry idx of an output: leg, then joint or link, then component."""
+    if name == "closure":  # not per leg: the actuation and the constraint singularity measures
+        return ("actuation", "constraint")[idx[0]]
     parts = [f"leg{idx[0] + 1}"]
     if len(idx) > 1:
         if name == "wrench":
@@ -148,19 +231,32 @@ def _label(name, idx):
     return "_".join(parts)
 
 
-def write_csv(result, path):
-    """Every output per sample, one row per sample, SI units (see OUTPUTS for each column group)."""
-    traj, v = result.trajectory, result.values
-    cols, blocks = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"], [
-        traj.t[:, None], traj.p, traj.pd, traj.pdd]
-    for name, value in v.items():
-        blocks.append(value.reshape(len(traj.t), -1))
+#: Values of the CSV table formatted at a time.
+CSV_CHUNK_VALUES = 1 << 18
+
+
+def csv_columns(result):
+    """The CSV header's column names: the trajectory's, then each output's entries (see _label)."""
+    cols = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
+    for name, value in result.values.items():
         cols += [f"{name}_{_label(name, idx)}" for idx in np.ndindex(*value.shape[1:])]
-    table = np.hstack(blocks)
-    try:
-        with open(path, "w", encoding="utf-8") as fh:
-            fh.write(",".join(cols) + "\n")
-            np.savetxt(fh, table, delimiter=",", fmt="%.17g")
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror}") from None
-    return path
+    return cols
+
+
+def _csv_writer(fh):
+    """A function that writes each chunk's DynamicsResult as CSV rows to `fh`, the header first.
+
+    Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
+    """
+    header = []
+
+    def rows(result):
+        traj, n = result.trajectory, len(result.trajectory.t)
+        if not header:
+            header[:] = csv_columns(result)
+            fh.write(",".join(header) + "\n")
+        blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
+        step = max(1, CSV_CHUNK_VALUES // sum(b.shape[1] for b in blocks))
+        for start in range(0, n, step):
+            np.savetxt(fh, np.hstack([b[start:start + step] for b in blocks]), delimiter=",", fmt="%.17g")
+    return rows
