@@ -18,7 +18,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache, partial
 
 import casadi as ca
@@ -28,13 +28,16 @@ from . import model
 from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
-from .energy import DEFAULT_METRIC, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
+from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
+from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
-PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,)}
+#: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].
+PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,),
+              "gear_ratio": ()}
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,7 @@ class Margins:
     max_torque: float | None = None  # N·m, per drive and sample
     max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
     parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
+    ratings: bool = False  # keep the motors within the drive's ratings (peak and RMS torque, speed)
 
     def describe(self):
         """The constraints in words, for messages."""
@@ -54,6 +58,8 @@ class Margins:
             parts.append(f"|τ| ≤ {self.max_torque:g} N·m")
         if self.max_condition is not None:
             parts.append(f"Frobenius condition number ≤ {self.max_condition:g}")
+        if self.ratings:
+            parts.append("the motors within their rated RMS torque, peak torque and maximum speed")
         parts.append(f"|det| ≥ {self.closure:g} of the legs' unit force directions and Hooke axes "
                      "(clear of parallel singularities)")
         return "; ".join(parts)
@@ -92,6 +98,17 @@ class DesignProblem:
 
     def __post_init__(self):
         self.robot.require_inertial()
+        drive, friction = self.robot.drive, self.robot.friction
+        if drive is None and ("gear_ratio" in self.parameters or self.metric in ELECTRICAL or self.margins.ratings):
+            raise InputError(f"robot '{self.robot.name}' has no drive: the gear ratio, the electrical energies and "
+                             "the motor ratings need one", topic="no-drive")
+        if self.margins.ratings and not drive.ratings:
+            raise InputError(f"robot '{self.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
+                             "max_speed) to keep the motors within")
+        if friction is not None and friction.load_dependent:
+            raise InputError("design optimisation with a load-dependent friction is not supported (its fixed point "
+                             "would have to be solved inside the NLP); optimise without its load-dependent part and "
+                             "check the design with the dynamics")
         if self.metric not in METRICS:
             raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join(METRICS)}")
         if not self.parameters:
@@ -133,7 +150,25 @@ class DesignProblem:
     def start(self):
         """The robot's own design, clipped into the bounds."""
         g = self.robot.geometry.vector()
-        return np.clip([g[PARAMETERS[n][0]] for n in self.parameters], self.lower, self.upper)
+        return np.clip([self.robot.drive.gear_ratio if n == "gear_ratio" else g[PARAMETERS[n][0]]
+                        for n in self.parameters], self.lower, self.upper)
+
+    def drive(self, x):
+        """The drive parameters (drives.DRIVE_NAMES) with a gear-ratio design parameter from x
+        (numeric or symbolic); None for a robot without a drive."""
+        if self.robot.drive is None:
+            return None
+        entries = list(drive_vector(self.robot.drive))
+        if "gear_ratio" in self.parameters:
+            entries[DRIVE_NAMES.index("gear_ratio")] = x[self.parameters.index("gear_ratio")]
+        return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
+
+    def dynamics_inputs(self, geom):
+        """The inputs of torque_function after p, pd, pdd, for design geometry `geom`."""
+        args = [parameter_vector(self.robot, geom), self.branch]
+        if self.robot.friction is not None:
+            args += [self.robot.friction.vector(), np.zeros((3, 5))]  # no load-dependent part (refused above)
+        return args
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -145,13 +180,15 @@ class DesignProblem:
 
 
 @cache
-def torque_function():
-    """(p, pd, pdd, params, branch) -> (tau, power, closure): what energies and feasibility need."""
-    f = inverse_dynamics_function()
+def torque_function(friction=False):
+    """(p, pd, pdd, params, branch[, friction, load]) -> (tau, power, closure, qd1, qdd1): what energies,
+    feasibility and the drives need (qd1, qdd1: the actuated joints' θ̇1, θ̈1)."""
+    f = inverse_dynamics_function(friction)
     ins = f.sx_in()
     out = dict(zip(f.name_out(), f.call(ins)))
-    names = ["tau", "power", "closure"]
-    return ca.Function("rrrt_torques", ins, [out[n] for n in names], f.name_in(), names)
+    values = [out["tau"], out["power"], out["closure"], out["qd"][:, 0], out["qdd"][:, 0]]
+    return ca.Function("rrrt_torques_friction" if friction else "rrrt_torques", ins, values, f.name_in(),
+                       ["tau", "power", "closure", "qd1", "qdd1"])
 
 
 @cache
@@ -210,8 +247,8 @@ class Evaluation:
 
 
 @cache
-def _torque_batch():
-    return Batch(torque_function(), shared=("params", "branch"))
+def _torque_batch(friction=False):
+    return Batch(torque_function(friction), shared=("params", "branch", "friction", "load"))
 
 
 @cache
@@ -237,18 +274,27 @@ def evaluate(problem, x):
     worst = _worst(checks)
     if not worst <= FEASIBILITY_TOL:
         return Evaluation(x, False, None, {}, worst)
-    tau, power, closure = _torque_batch()(P, PD, PDD, parameter_vector(problem.robot, geom), problem.branch)
+    tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
+        P, PD, PDD, *problem.dynamics_inputs(geom))
+    drive = problem.robot.drive
+    if drive is not None:
+        drive = replace(drive, gear_ratio=float(problem.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
+        motor = motor_outputs(drive, tau, qd1, qdd1)
     # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
     checks = [m.closure - closure, np.where(np.isfinite(power), -1.0, np.inf)]
     if m.max_torque is not None:
         checks.append(tau ** 2 - m.max_torque ** 2)
+    if m.ratings:
+        checks += [g for _, g, _ in _rating_blocks(drive, motor.motor_torque.T, motor.motor_speed.T,
+                                                   ca.DM(_samples(problem)[3]).T, np)]
     worst = max(worst, _worst(checks))
     if not worst <= FEASIBILITY_TOL:
         return Evaluation(x, False, None, {}, worst)
     per, total, start = {}, 0.0, 0
     for i, tr in enumerate(problem.trajectories):
         end = start + len(tr.t)
-        e = energies(tr.t, tau[start:end], power[start:end])
+        e = energies(tr.t, tau[start:end], power[start:end],
+                     None if drive is None else (drive, motor.electrical_power[start:end]))
         per[f"{tr.name} #{i + 1}" if sum(t.name == tr.name for t in problem.trajectories) > 1 else tr.name] = e
         total += e[problem.metric]
         start = end
@@ -325,18 +371,49 @@ class OptimizationResult:
 
 
 def _drive_terms(problem, x):
-    """τ and P (3 x n), the closure measures (2 x n) and the trapezoid weights (1 x n), symbolic x."""
+    """The drives along every sample as symbolic expressions of x (3 x n, rows legs): a dict of tau,
+    power, closure (2 x n), and for a robot with a drive motor_torque, motor_speed and
+    electrical_power; and the trapezoid weights (1 x n)."""
     P, PD, PDD, w = _samples(problem)
-    params = parameter_vector(problem.robot, problem.geometry(x))
-    tau, power, closure = torque_function().map(len(P))(P.T, PD.T, PDD.T, params, problem.branch)
-    return tau, power, closure, ca.DM(w).T
+    f = torque_function(problem.robot.friction is not None).map(len(P))
+    tau, power, closure, qd1, qdd1 = f(P.T, PD.T, PDD.T, *problem.dynamics_inputs(problem.geometry(x)))
+    out = {"tau": tau, "power": power, "closure": closure}
+    if problem.robot.drive is not None:
+        out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(tau, qd1, qdd1,
+                                                                                         problem.drive(x))
+    return out, ca.DM(w).T
+
+
+def _metric_args(problem, drives):
+    """The arguments of energy.terms and energy.exact_integrand for the problem's metric, from
+    _drive_terms' expressions."""
+    drive = problem.robot.drive
+    if drive is None:
+        return problem.metric, drives["tau"], drives["power"]
+    return (problem.metric, drives["tau"], drives["power"], drives["electrical_power"], drive.regeneration,
+            drive.shared_bus)
+
+
+def _rating_blocks(drive, torque, speed, w, lib):
+    """The drive's ratings as constraints g ≤ 0 (label, rows x n, scale): peak torque and speed at every
+    sample, the RMS torque of each motor over all the trajectories; torque, speed: 3 x n (lib: ca or np)."""
+    blocks = []
+    if drive.peak_torque is not None:
+        blocks.append(("motor peak-torque rating", torque ** 2 - drive.peak_torque ** 2, drive.peak_torque ** 2))
+    if drive.max_speed is not None:
+        blocks.append(("motor speed rating", speed ** 2 - drive.max_speed ** 2, drive.max_speed ** 2))
+    if drive.rated_torque is not None:
+        w = lib.asarray(w) if lib is np else w
+        mean_square = (torque ** 2 @ w.T) / float(np.sum(np.asarray(w)))
+        blocks.append(("motor RMS-torque rating", mean_square - drive.rated_torque ** 2, drive.rated_torque ** 2))
+    return blocks
 
 
 def energy_function(problem):
     """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
-    tau, power, _, w = _drive_terms(problem, x)
-    energy = ca.sum2(w * exact_integrand(problem.metric, tau, power))
+    drives, w = _drive_terms(problem, x)
+    energy = ca.sum2(w * exact_integrand(*_metric_args(problem, drives)))
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
@@ -344,17 +421,20 @@ def _nlp(problem):
     """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds, the
     slack start, and the constraint layout that _active reads."""
     x = ca.MX.sym("x", len(problem.parameters))
-    tau, power, closure, w = _drive_terms(problem, x)
+    drives, w = _drive_terms(problem, x)
+    tau, power, closure = drives["tau"], drives["power"], drives["closure"]
     n = power.shape[1]
     # The same feasibility as evaluate(): margins, optional bounds, clear of parallel singularities.
     blocks = constraints(problem, x, n) + [("parallel-singularity margin", problem.margins.closure - closure, 1.0)]
     if problem.margins.max_torque is not None:
         bound = problem.margins.max_torque ** 2
         blocks.append(("torque bound", tau ** 2 - bound, bound))
+    if problem.margins.ratings:
+        blocks += _rating_blocks(problem.robot.drive, drives["motor_torque"], drives["motor_speed"], w, ca)
     g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
     # Epigraph form of the metric's terms (energy.terms): a term that is a max of pieces gets one
     # slack per sample, s ≥ each piece (s ≥ 0 as a bound), and the objective integrates s.
-    pieces_of = terms(problem.metric, tau, power)
+    pieces_of = terms(*_metric_args(problem, drives))
     slack = ca.MX.sym("s", sum(len(pieces) > 1 for pieces in pieces_of), n)
     objective, slack_lb = 0, []
     for pieces in pieces_of:
@@ -369,18 +449,20 @@ def _nlp(problem):
     lbz = np.concatenate([problem.lower, np.tile(slack_lb, n)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
     nlp = {"x": ca.vertcat(x, ca.vec(slack)), "f": objective, "g": g}
-    drives = ca.Function("rrrt_drives", [x], [tau, power])
-    layout = [(label, expr.shape[0], scale) for label, expr, scale in blocks]
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), partial(_slack_start, problem.metric, drives), layout
+    names = list(drives)
+    numeric = ca.Function("rrrt_drives", [x], [drives[name] for name in names])
+    layout = [(label, *expr.shape, scale) for label, expr, scale in blocks]
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), partial(_slack_start, problem, numeric, names), layout
 
 
-def _slack_start(metric, drives, x0):
+def _slack_start(problem, numeric, names, x0):
     """Slacks strictly inside their epigraph at design x0 (the max of each term's pieces, pushed in):
     an interior start saves IPOPT most of its iterations."""
-    tau, power = (np.asarray(v) for v in drives(x0))
+    drives = dict(zip(names, (np.asarray(v) for v in numeric(x0))))
+    power = drives["electrical_power"] if problem.metric in ELECTRICAL else drives["power"]
     push = 0.05 * np.max(np.abs(power))
     rows = [np.max([np.broadcast_to(np.asarray(p, dtype=float), (power.shape[1],)) for p in pieces], axis=0)
-            for pieces in terms(metric, tau, power) if len(pieces) > 1]
+            for pieces in terms(*_metric_args(problem, drives)) if len(pieces) > 1]
     return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
 
 
@@ -573,14 +655,14 @@ def _active(problem, x, g, layout, tol=ACTIVE_TOL):
             names.append(f"{name} at its lower bound")
         if problem.upper[j] - x[j] <= tol * span:
             names.append(f"{name} at its upper bound")
-    n = len(_samples(problem)[0])
     start = 0
-    for label, rows, scale in layout:
-        values = g[start:start + rows * n].reshape(n, rows)  # column-major: sample by sample
-        start += rows * n
+    for label, rows, cols, scale in layout:
+        values = g[start:start + rows * cols].reshape(cols, rows)  # column-major: sample by sample
+        start += rows * cols
         for k in range(rows):
             hit = np.flatnonzero(values[:, k] > -tol * scale)
             if hit.size:
                 who = f" of leg {k + 1}" if rows == 3 else ""
-                names.append(f"{label}{who} at {hit.size} sample(s), first sample {hit[0]}")
+                where = f" at {hit.size} sample(s), first sample {hit[0]}" if cols > 1 else ""
+                names.append(f"{label}{who}{where}")
     return tuple(names)

@@ -203,7 +203,9 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
     opti.set_initial(A, ref.pdd.T)
     if problem.time_optimal:
         opti.set_initial(T, t0)
-    opti.solver("ipopt", {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+    # expand=False: the SX expansion's setup (a symbolic Hessian of 2N + 1 copies of the dynamics)
+    # costs more than its faster iterations save (twice as fast on 8 intervals, 1.3 times on 50)
+    opti.solver("ipopt", {"expand": False, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                           "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL})
     if progress:
         progress(f"IPOPT on {N} intervals ({'time-optimal' if problem.time_optimal else f'{t0:g} s'})")

@@ -75,6 +75,7 @@ def dynamics_figures(result, directory):
 
 def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=None):
     """Fig. 3-11: energy against the design parameter, infeasible ranges shaded, optimum marked."""
+    ratio = parameter == "gear_ratio"  # the only design parameter that is not a length
     import numpy as np
 
     plt = _pyplot()
@@ -89,10 +90,10 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
         if bad:
             ax.axvspan(v - step / 2, v + step / 2, color="0.85", lw=0, label=None if shaded else "infeasible")
             shaded = True
-    ax.plot([optimum[0]], [optimum[1]], "o", color="C3", label=f"optimum {parameter} = {optimum[0]:.4f} m")
+    ax.plot([optimum[0]], [optimum[1]], "o", color="C3", label=f"optimum {parameter} = {optimum[0]:.4f}{'' if ratio else ' m'}")
     if thesis_claim is not None:
         ax.axvline(thesis_claim, color="C2", ls="--", lw=1, label=f"thesis's claim {thesis_claim} m")
-    ax.set_xlabel(f"{parameter} (m)")
+    ax.set_xlabel("gear ratio (motor turns per joint turn)" if ratio else f"{parameter} (m)")
     ax.set_ylabel(f"{metric} energy over the trajectory ({unit})")
     ax.set_title(f"Fig. 3-11: energy against {parameter}")
     ax.grid(True, alpha=0.3)

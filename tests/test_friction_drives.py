@@ -315,3 +315,69 @@ def test_size_needs_a_drive_with_ratings(tmp_path, servo):
     path.write_text(ROBOT + "[drive]\ngear_ratio = 20.0\n")
     assert_user_error(*run("size", "--robot", path), "has no ratings")
     assert_user_error(*run("size", "--cycles", "0"), "cycles must be an integer >= 1")
+
+
+# --- energy-optimal design with friction and drives ---------------------------------------------------
+
+def test_design_evaluation_with_friction_and_drive_is_the_dynamics(servo):
+    """evaluate() of a design equals the energies of inverse_dynamics on the robot with that design."""
+    from rrrt_runtime.optimize import DesignProblem, evaluate
+
+    problem = DesignProblem(servo, (rrrt.circle(),), ("L3", "gear_ratio"), (0.5, 5.0), (1.5, 100.0), "electrical")
+    for x in ([0.8, 30.0], [1.0, 60.0]):
+        robot = servo.with_geometry(L3=x[0])
+        robot = dataclasses.replace(robot, drive=dataclasses.replace(robot.drive, gear_ratio=x[1]))
+        expected = rrrt.inverse_dynamics(robot, rrrt.circle()).energies()
+        e = evaluate(problem, x)
+        assert e.feasible
+        for name in ("positive", "electrical", "electrical_bus", "quadratic"):
+            assert e.per_trajectory["circle"][name] == pytest.approx(expected[name], rel=1e-12), name
+
+
+def test_gear_ratio_of_least_electrical_energy_agrees_with_the_sizing(servo):
+    """IPOPT on the NLP (exact derivatives) and the sizing's golden-section search on the dynamics."""
+    from rrrt_runtime.optimize import DesignProblem, optimize
+    from rrrt_runtime.sizing import size
+
+    result = optimize(DesignProblem(servo, (rrrt.circle(),), ("gear_ratio",), (1.0,), (300.0,), metric="electrical"))
+    sizing = size(servo, [rrrt.circle()])
+    assert result.x[0] == pytest.approx(sizing.gear_ratio_min_energy, rel=1e-5)
+    assert result.energy == pytest.approx(sizing.energy_at_min, rel=1e-9)
+
+
+def test_ratings_hold_at_the_optimum(servo):
+    from rrrt_runtime.optimize import DesignProblem, Margins, optimize
+
+    problem = DesignProblem(servo, (rrrt.circle(), rrrt.pick_and_place()), ("gear_ratio",), (5.0,), (300.0,),
+                            metric="electrical", margins=Margins(ratings=True))
+    result = optimize(problem)
+    drive = dataclasses.replace(servo.drive, gear_ratio=float(result.x[0]))
+    robot = dataclasses.replace(servo, drive=drive)
+    torques, weights = [], []
+    for tr in problem.trajectories:
+        m = rrrt.inverse_dynamics(robot, tr).motor
+        assert np.abs(m.motor_torque).max() <= drive.peak_torque * (1 + 1e-6)
+        assert np.abs(m.motor_speed).max() <= drive.max_speed * (1 + 1e-6)
+        torques.append(m.motor_torque)
+        weights.append(rrrt.energy.trapezoid_weights(tr.t))
+    rms = np.sqrt(np.concatenate(weights) @ np.concatenate(torques) ** 2 / sum(w.sum() for w in weights))
+    assert np.all(rms <= drive.rated_torque * (1 + 1e-6))
+
+
+@pytest.mark.parametrize("robot, kwargs, fragment", [
+    ("thesis-dynamics", dict(parameters=("gear_ratio",), lower=(1.0,), upper=(10.0,)), "has no drive"),
+    ("thesis-dynamics", dict(metric="electrical"), "has no drive"),
+])
+def test_design_problems_that_need_a_drive_say_so(robot, kwargs, fragment):
+    from rrrt_runtime.optimize import DesignProblem
+
+    with pytest.raises(InputError, match=fragment):
+        DesignProblem(rrrt.preset(robot), (rrrt.circle(),), **kwargs)
+
+
+def test_design_with_load_dependent_friction_is_refused(servo):
+    from rrrt_runtime.optimize import DesignProblem
+
+    robot = dataclasses.replace(servo, friction=dataclasses.replace(servo.friction, mu=0.1, pin_radius=0.01))
+    with pytest.raises(InputError, match="load-dependent friction is not supported"):
+        DesignProblem(robot, (rrrt.circle(),))

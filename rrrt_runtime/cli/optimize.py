@@ -29,9 +29,11 @@ def add_parser(subparsers):
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
                    help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each); repeat for several")
     p.add_argument("--lower", action="append", type=finite_float,
-                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}); one per --parameter, or one for all")
+                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[0]:g}); "
+                        "one per --parameter, or one for all")
     p.add_argument("--upper", action="append", type=finite_float,
-                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}); one per --parameter, or one for all")
+                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}); "
+                        "one per --parameter, or one for all")
     p.add_argument("--metric", choices=tuple(METRICS), default=defaults.METRIC,
                    help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]})")
     p.add_argument("--grid-step", type=finite_float, default=None,
@@ -40,6 +42,8 @@ def add_parser(subparsers):
                    help=f"keep |cos theta2| <= 1 - margin on every sample (default {defaults.MARGIN_COS_THETA2:g})")
     p.add_argument("--margin-y", type=finite_float, default=defaults.MARGIN_Y,
                    help=f"keep |y_k| <= L3 - margin on every sample, m (default {defaults.MARGIN_Y:g})")
+    p.add_argument("--ratings", action="store_true",
+                   help="keep the motors within the drive's rated RMS torque, peak torque and maximum speed")
     p.add_argument("--margin-parallel", type=finite_float, default=defaults.MARGIN_PARALLEL,
                    help="keep |det| of the legs' unit force directions and Hooke axes >= margin on every sample, "
                         f"away from parallel singularities (default {defaults.MARGIN_PARALLEL:g})")
@@ -57,8 +61,16 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def _bounds(values, default, n, name):
-    values = values or [default]
+def _unit(parameter):
+    """The unit a design parameter is printed with (lengths in m; the gear ratio has none)."""
+    return "" if parameter == "gear_ratio" else " m"
+
+
+def _bounds(values, defaults_, name):
+    """One bound per parameter: as given (one for all, or one each), else each parameter's default."""
+    n = len(defaults_)
+    if not values:
+        return tuple(defaults_)
     if len(values) == 1:
         return tuple(values * n)
     if len(values) != n:
@@ -70,12 +82,14 @@ def problem_from_args(args):
     from ..optimize import DesignProblem, Margins
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
+    # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
+    lower, upper = zip(*(defaults.GEAR_RATIO_RANGE if name == "gear_ratio" else
+                         (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER) for name in parameters))
     return DesignProblem(
         robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
-        _bounds(args.lower, defaults.DESIGN_LOWER, len(parameters), "lower"),
-        _bounds(args.upper, defaults.DESIGN_UPPER, len(parameters), "upper"),
+        _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
-                             args.margin_parallel))
+                             args.margin_parallel, args.ratings))
 
 
 def run(args):
@@ -151,7 +165,7 @@ def run(args):
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
-        lines.append(f"  {name:5s} = {x:.6f} m   (range [{lo:g}, {hi:g}])")
+        lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}])")
     if result.from_scan:
         lines += [f"  energy = {result.energy:.6f} {unit} (exact; {result.seconds:.2f} s)",
                   f"  this is the best scanned design, not an IPOPT optimum: {result.note}"]
@@ -176,8 +190,9 @@ def run(args):
         lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in shown)
                      + (f" and {more} more (all in the JSON output)" if more else ""))
     if single:
-        lines += ["", f"Grid search, step {step:g} m ({len(grid)} values, {grid_seconds:.2f} s): "
-                  + (f"best {best.value:.6f} m with {best.energy:.6f} {unit}; "
+        u = _unit(problem.parameters[0])
+        lines += ["", f"Grid search, step {step:g}{u} ({len(grid)} values, {grid_seconds:.2f} s): "
+                  + (f"best {best.value:.6f}{u} with {best.energy:.6f} {unit}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
