@@ -1,26 +1,34 @@
-"""`rrrt export`: the robot's model as code for use outside Python (standalone C for controllers)."""
+"""`rrrt export`: the robot's model for use outside Python (C for controllers, MJCF, URDF)."""
 from pathlib import Path
 
+from ..errors import InputError
 from ..export import FORMATS
 from ..export.c import PARAMETER_MODES
-from .common import Result, add_common_options, robot_from_args, robot_json
+from .common import Result, add_common_options, finite_float, robot_from_args, robot_json
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser(
-        "export", help="write the model as standalone code (C for real-time controllers)",
-        description="Write self-contained C (CasADi's code generator; no CasADi at run time) for the "
-                    "robot's inverse kinematics, Jacobian, bounded-time forward kinematics and inverse "
-                    "dynamics into DIR: rrrt.c, rrrt.h (every input and output documented), a Makefile "
-                    "building librrrt.a and an example program, and README.md. Existing files are "
-                    "replaced only with --force.")
-    p.add_argument("--format", required=True, choices=FORMATS, help="what to write: c (standalone C)")
-    p.add_argument("--output", required=True, metavar="DIR", type=Path,
-                   help="directory to write into (created if missing)")
-    p.add_argument("--parameters", choices=PARAMETER_MODES, default="baked",
-                   help="baked (default): the robot's numbers are constants in the code; argument: the "
-                        "geometry and the dynamics parameters are inputs of the functions")
-    p.add_argument("--force", action="store_true", help="replace files that already exist in DIR")
+        "export", help="write the model as standalone code (C), MJCF (MuJoCo) or URDF (RViz)",
+        description="c: self-contained C (CasADi's code generator; no CasADi at run time) for the robot's "
+                    "inverse kinematics, Jacobian, bounded-time forward kinematics and inverse dynamics "
+                    "into the directory OUTPUT: rrrt.c, rrrt.h (every input and output documented), a "
+                    "Makefile building librrrt.a and an example program, and README.md. mjcf: the closed "
+                    "chain for MuJoCo in the file OUTPUT (legs as hinge chains welded to the platform, "
+                    "motors on the θ1 joints, keyframe home at --pose). urdf: the spanning tree for RViz "
+                    "in the file OUTPUT (URDF has no loops; the closure frames are named links). Existing "
+                    "files are replaced only with --force.")
+    p.add_argument("--format", required=True, choices=FORMATS,
+                   help="what to write: c (standalone C), mjcf (MuJoCo), urdf (RViz, Pinocchio)")
+    p.add_argument("--output", required=True, metavar="OUTPUT", type=Path,
+                   help="c: directory to write into (created if missing); mjcf, urdf: the file to write")
+    p.add_argument("--parameters", choices=PARAMETER_MODES, default=None,
+                   help="c only. baked (default): the robot's numbers are constants in the code; argument: "
+                        "the geometry and the dynamics parameters are inputs of the functions")
+    p.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), default=None,
+                   help="mjcf only: the platform position of keyframe home, m (default: the thesis circle's "
+                        "start, 0.2 0 1), elbow + on every leg")
+    p.add_argument("--force", action="store_true", help="replace files that already exist")
     add_common_options(p, default_preset="thesis-dynamics")
     p.set_defaults(handler=run)
 
@@ -28,10 +36,23 @@ def add_parser(subparsers):
 def run(args):
     from ..export import export
 
+    for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
+        if value is not None and args.format != format:
+            raise InputError(f"{option} applies to --format {format} only, got --format {args.format}")
     robot = robot_from_args(args)
-    written = export(robot, args.output, args.format, parameters=args.parameters, force=args.force)
-    text = "\n".join([f"Exported robot {robot.name} as {args.format} (parameters {args.parameters}) into "
-                      f"{args.output}:", *(f"  {path}" for path in written), "",
-                      f"Build with: make -C {args.output}"])
-    return Result({"robot": robot_json(args, robot), "format": args.format, "parameters": args.parameters,
-                   "files": [str(path) for path in written]}, text)
+    data = {"robot": robot_json(args, robot), "format": args.format}
+    if args.format == "c":
+        parameters = args.parameters or "baked"
+        written = export(robot, args.output, "c", parameters=parameters, force=args.force)
+        data["parameters"] = parameters
+        text = [f"Exported robot {robot.name} as c (parameters {parameters}) into {args.output}:",
+                *(f"  {path}" for path in written), "", f"Build with: make -C {args.output}"]
+    else:
+        written = export(robot, args.output, "mjcf", pose=args.pose, force=args.force)
+        from ..export.mjcf import default_pose
+
+        pose = default_pose() if args.pose is None else args.pose
+        data["pose"] = [float(x) for x in pose]
+        text = [f"Exported robot {robot.name} as mjcf (keyframe home at p = {data['pose']} m) to {written[0]}"]
+    data["files"] = [str(path) for path in written]
+    return Result(data, "\n".join(text))

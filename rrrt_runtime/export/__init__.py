@@ -2,22 +2,24 @@
 
 `FORMATS` lists every export format (the CLI's `--format` choices); `export` dispatches to the
 format's module, imported on first use. Formats: `c` (rrrt_runtime.export.c: standalone C for
-real-time controllers).
+real-time controllers, into a directory), and `mjcf` (rrrt_runtime.export.mjcf: the closed chain
+for MuJoCo, one file).
 """
 import importlib
 
-#: Export formats, each a module rrrt_runtime.export.<name> with export_<name>(robot, directory, ...).
-FORMATS = ("c",)
+#: Export formats, each a module rrrt_runtime.export.<name> with export_<name>(robot, output, ...).
+FORMATS = ("c", "mjcf")
 
 
-def export(robot, directory, format, **options):
-    """Write `robot` into `directory` in `format` (one of FORMATS); returns the written paths.
+def export(robot, output, format, **options):
+    """Write `robot` to `output` (c: a directory; mjcf: a file) in `format` (one of FORMATS);
+    returns the written paths.
 
-    `options` are the format's own keywords (for `c`: parameters, force).
+    `options` are the format's own keywords (c: parameters, force; mjcf: pose, force).
     """
     from ..errors import InputError
 
     if format not in FORMATS:
         raise InputError(f"unknown export format {format!r}; expected one of {', '.join(FORMATS)}")
     module = importlib.import_module(f"{__name__}.{format}")
-    return getattr(module, f"export_{format}")(robot, directory, **options)
+    return getattr(module, f"export_{format}")(robot, output, **options)

@@ -511,13 +511,31 @@ def _output_paths(directory, force):
     if directory.exists() and not directory.is_dir():
         raise InputError(f"output directory {directory} exists and is not a directory; expected a directory")
     paths = [directory / name for name in FILES]
+    check_paths(paths, force)
+    return directory, paths
+
+
+def check_paths(paths, force):
+    """Before anything is written: no path is a directory, and none exists unless `force`."""
     blocked = [str(p) for p in paths if p.is_dir()]
     if blocked:
         raise InputError(f"{', '.join(blocked)} is a directory; expected a file name there (or no file)")
     existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
     if existing and not force:
         raise InputError(f"{', '.join(existing)} exist(s); not overwriting", topic="exists")
-    return directory, paths
+
+
+def write_files(directory, paths, texts):
+    """Create `directory` if missing and write each text to its path atomically (_write)."""
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the output directory {directory}: {exc.strerror}") from None
+    for path, text in zip(paths, texts):
+        try:
+            _write(path, text)
+        except OSError as exc:
+            raise InputError(f"cannot write {path}: {exc.strerror}; expected a writable directory") from None
 
 
 def _write(path, text):
@@ -545,13 +563,5 @@ def export_c(robot, directory, parameters="baked", force=False):
     code, declarations = _generated(funcs)
     texts = [code, _header(robot, parameters, funcs, declarations), _MAKEFILE, _example(robot, parameters),
              _readme(robot, parameters)]
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the output directory {directory}: {exc.strerror}") from None
-    for path, text in zip(paths, texts):
-        try:
-            _write(path, text)
-        except OSError as exc:
-            raise InputError(f"cannot write {path}: {exc.strerror}; expected a writable directory") from None
+    write_files(directory, paths, texts)
     return paths
