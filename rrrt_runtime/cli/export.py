@@ -47,12 +47,15 @@ def run(args):
         data["parameters"] = parameters
         text = [f"Exported robot {robot.name} as c (parameters {parameters}) into {args.output}:",
                 *(f"  {path}" for path in written), "", f"Build with: make -C {args.output}"]
-    else:
+    elif args.format == "mjcf":
         written = export(robot, args.output, "mjcf", pose=args.pose, force=args.force)
         from ..export.mjcf import default_pose
 
         pose = default_pose() if args.pose is None else args.pose
         data["pose"] = [float(x) for x in pose]
         text = [f"Exported robot {robot.name} as mjcf (keyframe home at p = {data['pose']} m) to {written[0]}"]
+    else:
+        written = export(robot, args.output, "urdf", force=args.force)
+        text = [f"Exported robot {robot.name} as urdf to {written[0]}"]
     data["files"] = [str(path) for path in written]
     return Result(data, "\n".join(text))

@@ -2,20 +2,20 @@
 
 `FORMATS` lists every export format (the CLI's `--format` choices); `export` dispatches to the
 format's module, imported on first use. Formats: `c` (rrrt_runtime.export.c: standalone C for
-real-time controllers, into a directory), and `mjcf` (rrrt_runtime.export.mjcf: the closed chain
-for MuJoCo, one file).
+real-time controllers, into a directory), `mjcf` (rrrt_runtime.export.mjcf: the closed chain
+for MuJoCo, one file) and `urdf` (rrrt_runtime.export.urdf: the spanning tree for RViz, one file).
 """
 import importlib
 
 #: Export formats, each a module rrrt_runtime.export.<name> with export_<name>(robot, output, ...).
-FORMATS = ("c", "mjcf")
+FORMATS = ("c", "mjcf", "urdf")
 
 
 def export(robot, output, format, **options):
-    """Write `robot` to `output` (c: a directory; mjcf: a file) in `format` (one of FORMATS);
+    """Write `robot` to `output` (c: a directory; mjcf, urdf: a file) in `format` (one of FORMATS);
     returns the written paths.
 
-    `options` are the format's own keywords (c: parameters, force; mjcf: pose, force).
+    `options` are the format's own keywords (c: parameters, force; mjcf: pose, force; urdf: force).
     """
     from ..errors import InputError
 

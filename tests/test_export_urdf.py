@@ -1,0 +1,82 @@
+"""Tests of the URDF export (rrrt_runtime/export/urdf.py, `rrrt export --format urdf`) with Pinocchio's
+URDF parser: its forward kinematics at the IK joint angles against rrrt's generated leg_frames."""
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+
+from rrrt_runtime import cli, preset  # noqa: E402
+from rrrt_runtime.dynamics import PARAMETER_NAMES, parameter_vector  # noqa: E402
+from rrrt_runtime.errors import InputError  # noqa: E402
+from rrrt_runtime.export import FORMATS, export  # noqa: E402
+from rrrt_runtime.export.mjcf import home_configuration  # noqa: E402
+from rrrt_runtime.export.urdf import urdf  # noqa: E402
+from rrrt_runtime.structure import leg_frames  # noqa: E402
+
+#: (robot, poses in its unit) away from singularities.
+CASES = (("thesis-dynamics", ([0.2, 0.0, 1.0], [-0.1, 0.15, 0.9], [0.05, -0.2, 1.1])),
+         ("thesis-kinematics", ([60.0, 60.0, 300.0], [-60.0, 80.0, 350.0])))
+
+
+def _configuration(model, q, p):
+    """Pinocchio's q for the joint angles q (3x5) and the platform position p (continuous joints: cos, sin)."""
+    values = {f"leg{k + 1}_theta{j + 1}": q[k, j] for k in range(3) for j in range(5)}
+    values.update({f"platform_{c}": x for c, x in zip("xyz", p)})
+    config = pin.neutral(model)
+    for name, value in values.items():
+        joint = model.joints[model.getJointId(name)]
+        config[joint.idx_q:joint.idx_q + joint.nq] = [np.cos(value), np.sin(value)] if joint.nq == 2 else [value]
+    return config
+
+
+@pytest.mark.parametrize("name, poses", CASES)
+def test_pinocchio_forward_kinematics_matches_the_model(name, poses):
+    robot = preset(name)
+    model = pin.buildModelFromXML(urdf(robot))
+    data = model.createData()
+    assert model.nv == 18
+    for pose in poses:
+        q, p = home_configuration(robot, pose)
+        pin.framesForwardKinematics(model, data, _configuration(model, q, p))
+        tol = 1e-12 * robot.geometry.scale
+        assert np.allclose(data.oMf[model.getFrameId("platform")].translation, p, rtol=0, atol=tol)
+        for k in range(3):
+            frames = leg_frames(robot, q[k], k)
+            for j, link in enumerate([f"leg{k + 1}_link{i}" for i in range(1, 6)] + [f"leg{k + 1}_hooke"]):
+                pose_j = data.oMf[model.getFrameId(link)]
+                T = frames[min(j, 4)]  # the Hooke centre is frame 5's origin
+                assert np.allclose(pose_j.translation, T[:3, 3], rtol=0, atol=tol), (pose, link)
+                assert np.allclose(pose_j.rotation, T[:3, :3], rtol=0, atol=1e-12), (pose, link)
+            closure = data.oMf[model.getFrameId(f"platform_leg{k + 1}")]
+            assert np.allclose(closure.translation, frames[4][:3, 3], rtol=0, atol=tol)
+            assert np.allclose(closure.rotation, frames[4][:3, :3], rtol=0, atol=1e-12)
+
+
+def test_inertials_are_the_models():
+    robot = preset("thesis-dynamics")
+    model = pin.buildModelFromXML(urdf(robot))
+    values = dict(zip(PARAMETER_NAMES, parameter_vector(robot)))
+    for k in (1, 2, 3):
+        for j in (1, 2, 3):
+            inertia = model.inertias[model.getJointId(f"leg{k}_theta{j}")]
+            assert inertia.mass == values[f"m{j}"]
+            assert np.array_equal(inertia.lever, [values[f"leg{k}_link{j}_com_{c}"] for c in "xyz"])
+            assert np.allclose(np.diag(inertia.inertia), [values[f"leg{k}_link{j}_I{c}"] for c in ("xx", "yy", "zz")],
+                               rtol=1e-15, atol=0)
+    assert model.inertias[model.getJointId("platform_z")].mass == values["m_platform"]
+
+
+def test_kinematics_only_robot_has_no_masses():
+    model = pin.buildModelFromXML(urdf(preset("thesis-kinematics")))
+    assert all(inertia.mass == 0 for inertia in model.inertias)
+
+
+def test_existing_output_needs_force_and_cli(tmp_path, capsys):
+    path = tmp_path / "robot.urdf"
+    assert "urdf" in FORMATS
+    assert cli.main(["export", "--format", "urdf", "--output", str(path)]) == 0
+    assert pin.buildModelFromUrdf(str(path)).nq == 33  # 15 continuous joints (cos, sin) + 3 prismatic
+    with pytest.raises(InputError, match="not overwriting"):
+        export(preset("thesis-dynamics"), path, "urdf")
+    assert cli.main(["export", "--format", "urdf", "--output", str(path), "--force"]) == 0
+    assert str(path) in capsys.readouterr().out
