@@ -201,3 +201,10 @@ def test_cli_says_why_a_pose_is_unreachable(tmp_path, capsys):
     assert cli.main(["export", "--format", "mjcf", "--pose", "0", "0", "5", "--output", str(path)]) == 2
     assert "reach" in capsys.readouterr().err
     assert not path.exists()
+
+
+def test_robot_with_friction_or_platform_force_is_refused():
+    with pytest.raises(InputError, match="joint friction, which the MJCF export does not model"):
+        mjcf(preset("thesis-dynamics-servo"))
+    with pytest.raises(InputError, match="platform force \\[0.0, 0.0, -5.0\\] N"):
+        mjcf(replace(ROBOT, platform_force=(0.0, 0.0, -5.0)))
