@@ -156,7 +156,7 @@ def mjcf(robot, pose=None):
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="home", qpos=_fmt(np.concatenate([q.ravel(), p])))
     ET.indent(root)
     comment = (f"<!-- rrrt: the 3-RRRT robot '{robot.name}' for MuJoCo (rrrt_runtime.export.mjcf). "
-               f"Legs at phi = {_fmt(np.degrees(PHI))} deg; SI units; keyframe home at p = {_fmt(p)} m. "
+               f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(PHI))} deg; SI units; keyframe home at p = {_fmt(p)} m. "
                f"Stand-ins: mass {STANDIN_MASS:g} kg where the robot has none, {STANDIN_INERTIA:g} kg m^2 "
                f"added to every principal inertia, fork inertia {FORK_INERTIA:g} kg m^2. -->\n")
     return comment + ET.tostring(root, encoding="unicode") + "\n"
