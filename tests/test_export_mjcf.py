@@ -53,6 +53,7 @@ def test_home_keyframe_is_assembled_at_the_pose(pose):
     q, p = home_configuration(ROBOT, pose)
     J, residual = _equality_rows(model, data)
     assert len(residual) == 18 and np.abs(residual).max() < 1e-9
+    assert np.linalg.matrix_rank(J) == 15  # one redundant rotation row per weld (the slides forbid it)
     assert np.allclose(data.body("platform").xpos, p, rtol=0, atol=1e-12)
     for k in range(3):
         frames = leg_frames(ROBOT, q[k], k)
