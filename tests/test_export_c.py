@@ -329,8 +329,8 @@ def test_bad_parameter_mode_and_format_are_refused(tmp_path):
     robot = rrrt.preset("thesis-dynamics")
     with pytest.raises(InputError, match="parameters must be one of baked, argument, got 'both'"):
         export_c(robot, tmp_path, parameters="both")
-    with pytest.raises(InputError, match="unknown export format 'urdf'; expected one of c"):
-        export(robot, tmp_path, "urdf")
+    with pytest.raises(InputError, match="unknown export format 'sdf'; expected one of c, mjcf, urdf"):
+        export(robot, tmp_path, "sdf")
     assert list(tmp_path.iterdir()) == []
 
 
