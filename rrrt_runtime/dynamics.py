@@ -391,10 +391,19 @@ class DynamicsResult(DynamicsOutputs):
         if self.tau_friction is None or self.qd is None:
             raise InputError("the friction's heat needs the outputs tau_friction and qd; compute them "
                              "(inverse_dynamics(..., outputs=...))")
-        heat = -self.tau_friction * self.qd  # (N, leg, joint) W
-        w = trapezoid_weights(self.trajectory.t)
-        actuated, passive = float(w @ heat[:, :, 0].sum(axis=1)), float(w @ heat[:, :, 1:].sum(axis=(1, 2)))
-        return {"total": actuated + passive, "actuated": actuated, "passive": passive}
+        return dissipated(self.trajectory.t, friction_heat(self.tau_friction, self.qd))
+
+
+def friction_heat(tau_friction, qd):
+    """The friction's heat power at each sample, W: (N, 2) for the actuated and the passive joints."""
+    heat = -tau_friction * qd  # (N, leg, joint)
+    return np.stack([heat[:, :, 0].sum(axis=1), heat[:, :, 1:].sum(axis=(1, 2))], axis=1)
+
+
+def dissipated(t, heat):
+    """{total, actuated, passive} J: friction_heat integrated over the sample times t (trapezoidal rule)."""
+    actuated, passive = (float(v) for v in trapezoid_weights(t) @ heat)
+    return {"total": actuated + passive, "actuated": actuated, "passive": passive}
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)

@@ -381,3 +381,23 @@ def test_design_with_load_dependent_friction_is_refused(servo):
     robot = dataclasses.replace(servo, friction=dataclasses.replace(servo.friction, mu=0.1, pin_radius=0.01))
     with pytest.raises(InputError, match="load-dependent friction is not supported"):
         DesignProblem(robot, (rrrt.circle(),))
+
+
+# --- rrrt dynamics with friction and a drive ----------------------------------------------------------
+
+def test_rrrt_dynamics_reports_friction_motor_and_electrical_energy(monkeypatch):
+    from test_cli import run_json
+
+    from rrrt_runtime.cli import dynamics as cli_dynamics
+
+    data, _ = run_json("dynamics", "--preset", "thesis-dynamics-servo", "--samples", "101")
+    heat = data["friction"]["dissipated"]
+    assert heat["total"] == pytest.approx(data["energy"]["net"], rel=1e-9)  # closed cycle: the work is heat
+    assert heat["actuated"] > 0 and heat["passive"] > 0 and "torque" in data["friction"]
+    assert np.shape(data["motor"]["torque"]) == (101, 3) and "electrical" in data["energy"]
+    brief, _ = run_json("dynamics", "--preset", "thesis-dynamics-servo", "--samples", "101", "--brief")
+    monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 16)  # the chunked path gives the same report
+    chunked, _ = run_json("dynamics", "--preset", "thesis-dynamics-servo", "--samples", "101", "--brief")
+    assert chunked["friction"]["dissipated"] == pytest.approx(brief["friction"]["dissipated"], rel=1e-12)
+    assert chunked["energy"] == pytest.approx(brief["energy"], rel=1e-12)
+    np.testing.assert_allclose(chunked["motor"]["power"], data["motor"]["power"], rtol=1e-12, atol=1e-12)

@@ -34,6 +34,8 @@ def add_parser(subparsers):
 
 #: What the text, --brief and --plot outputs need (closure is always computed).
 BRIEF_OUTPUTS = ("tau", "power", "q", "tau_joint")
+#: What the friction's report needs beside them.
+FRICTION_OUTPUTS = ("tau_friction", "qd")
 #: Samples computed at a time unless the full JSON document needs them all: bounded memory.
 CHUNK_SAMPLES = 1 << 15
 #: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
@@ -45,7 +47,7 @@ MAX_JSON_BYTES = 1_000_000_000
 
 def run(args):
     from ..animate import animate
-    from ..dynamics import OUTPUT_NAMES, OUTPUTS
+    from ..dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
     from ..energy import METRICS, UNITS
     from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
     from .simulate import checked_animation_path
@@ -65,15 +67,15 @@ def run(args):
         raise InputError(f"--csv {csv} is a file this command reads; choose another file for the output")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
-    outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS
+    outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
     # The full JSON document needs every output whole; anything else is computed a chunk at a time.
     chunk = len(traj.t) if full_json else CHUNK_SAMPLES
     written = []
     if csv is None:
-        result, passive = _dynamics(robot, traj, outputs, chunk)
+        result, passive, heat = _dynamics(robot, traj, outputs, chunk)
     else:
         with atomic_write(csv, "w", encoding="utf-8") as fh:
-            result, passive = _dynamics(robot, traj, outputs, chunk, rows=_csv_writer(fh))
+            result, passive, heat = _dynamics(robot, traj, outputs, chunk, rows=_csv_writer(fh))
         written.append(csv)
     energies = result.energies()
     if figures is not None:
@@ -94,6 +96,14 @@ def run(args):
         "max_passive_torque": passive,
         "files": [str(p) for p in written],
     }
+    if heat is not None:
+        data["friction"] = {"dissipated": dissipated(traj.t, heat), "iterations": result.friction_iterations}
+        if full_json:
+            data["friction"]["torque"] = v["tau_friction"]
+    if result.motor is not None:
+        m = result.motor
+        data["motor"] = {"torque": m.motor_torque, "speed": m.motor_speed, "current": m.current,
+                         "power": m.electrical_power}
     if full_json:
         data.update({
             "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
@@ -110,9 +120,18 @@ def run(args):
                      f"power {v['power'][:, k].min():9.4f} .. {v['power'][:, k].max():9.4f} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]
     lines += [f"  {name:14s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in energies]
-    relative = passive / max(float(np.max(np.abs(v["tau"]))), 1e-300)
-    lines += ["", f"Largest passive-joint torque: {passive:.3g} N·m ("
-              + ("zero up to round-off)" if relative <= 1e-9 else f"NOT zero: {relative:.2g} of the largest drive torque)")]
+    if heat is None:
+        relative = passive / max(float(np.max(np.abs(v["tau"]))), 1e-300)
+        lines += ["", f"Largest passive-joint torque: {passive:.3g} N·m ("
+                  + ("zero up to round-off)" if relative <= 1e-9 else f"NOT zero: {relative:.2g} of the largest drive torque)")]
+    else:
+        d = data["friction"]["dissipated"]
+        lines += ["", f"Friction: {d['total']:.6g} J dissipated ({d['actuated']:.6g} J at the actuated joints, "
+                  f"{d['passive']:.6g} J at the passive ones); largest passive-joint torque {passive:.3g} N·m"]
+    if result.motor is not None:
+        m = result.motor
+        lines += [f"Motors: peak torque {np.abs(m.motor_torque).max():.4g} N·m, peak speed "
+                  f"{np.abs(m.motor_speed).max():.4g} rad/s, peak electrical power {m.electrical_power.max():.4g} W"]
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
@@ -125,7 +144,8 @@ def _dynamics(robot, traj, outputs, chunk, rows=None):
     With more than one chunk the result holds only tau, power and closure, for every sample (what
     the energies, the text and the figures need). `rows`, if given, receives each chunk's result.
     """
-    from ..dynamics import DynamicsResult, inverse_dynamics
+    from ..drives import MOTOR_OUTPUTS, MotorOutputs
+    from ..dynamics import DynamicsResult, friction_heat, inverse_dynamics
     from ..errors import RRRTError
     from ..trajectory import Trajectory
 
@@ -134,6 +154,8 @@ def _dynamics(robot, traj, outputs, chunk, rows=None):
     if len(edges) > 2 and edges[-1] - edges[-2] < 2:  # a trajectory has at least 2 samples
         del edges[-2]
     kept = {name: None for name in ("tau", "power", "closure")}
+    motor = {name: np.empty((n, 3)) for name in MOTOR_OUTPUTS} if robot.drive is not None else None
+    heat = np.empty((n, 2)) if robot.friction is not None else None
     passive, nearest = 0.0, {}
     for start, stop in zip(edges[:-1], edges[1:]):
         part = traj if stop - start == n else Trajectory(
@@ -150,14 +172,20 @@ def _dynamics(robot, traj, outputs, chunk, rows=None):
             if kept[name] is None:
                 kept[name] = np.empty((n, *result.values[name].shape[1:]))
             kept[name][start:stop] = result.values[name]
+        if motor is not None:
+            for name in motor:
+                motor[name][start:stop] = getattr(result.motor, name)
+        if heat is not None:
+            heat[start:stop] = friction_heat(result.tau_friction, result.qd)
         passive = max(passive, float(np.max(np.abs(result.tau_joint[:, :, 1:]))))
         for name, (value, i, where) in _nearest_singularities(result).items():
             if name not in nearest or value < nearest[name][0]:
                 nearest[name] = (value, start + i, where)
     _warn_if_near_singular(traj, nearest)
-    if len(edges) == 2:
-        return result, passive
-    return DynamicsResult(**kept, robot=robot, trajectory=traj), passive
+    if len(edges) > 2:
+        result = DynamicsResult(**kept, robot=robot, trajectory=traj,
+                                motor=None if motor is None else MotorOutputs(**motor))
+    return result, passive, heat
 
 
 def _refuse_huge_json(samples):
