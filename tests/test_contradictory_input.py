@@ -226,3 +226,11 @@ def test_unreachable_messages_print_enough_digits(thesis_kinematics):
     import re
     value = float(re.search(r"cos θ2 = (-?[0-9.e+-]+)", str(err.value)).group(1))
     assert -1.0001 < value < -1  # past -1 by 2e-8, and printed so
+
+
+def test_grid_step_is_the_step_given():
+    """--grid-step 0.3 over [0.5, 1.5] steps by 0.3 (the upper bound closes the grid), not by 0.333."""
+    data, _ = run_json("optimize", "--grid-step", "0.3")
+    values = [g["value"] for g in data["grid"]]
+    np.testing.assert_allclose(np.diff(values[:-1]), 0.3, rtol=1e-12)
+    assert values[0] == 0.5 and values[-1] == 1.5 and len(values) == 5

@@ -22,7 +22,7 @@ from rrrt_runtime.export import export
 from rrrt_runtime.export.c import FILES, export_c
 from rrrt_runtime.tolerances import FK_TOL
 
-CFLAGS = "-std=c99 -O2 -Wall -Werror"
+CFLAGS = "-std=c99 -O1 -Wall -Werror"  # -O1: a fraction of -O2's compile time, and -Wall still sees the data flow
 #: C and Python evaluate the same CasADi expressions in IEEE double; only the order of a few
 #: operations may differ. Relative to the largest entry of each output, so exact zeros compare.
 RTOL = 1e-12

@@ -108,7 +108,7 @@ def run(args):
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
     values = _grid_values(problem, args.grid_step) if single else None
-    step = None if values is None else values[1] - values[0]
+    step = None if values is None else (args.grid_step or values[1] - values[0])
     figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
 
     def report(done, total, message):
@@ -217,11 +217,14 @@ def _grid_values(problem, step):
         return np.linspace(lo, hi, defaults.GRID_POINTS)
     if not 0 < step <= hi - lo:
         raise InputError(f"--grid-step must be > 0 and at most the range {hi - lo:g}, got {step:g}")
-    n = int(round((hi - lo) / step)) + 1
+    # the step as given, from the lower bound; the upper bound closes the grid where the step does
+    # not divide the range (a step within 1e-9 of dividing it counts as dividing it)
+    k = int(np.floor((hi - lo) / step * (1 + 1e-9)))
+    n = k + 1 + (lo + k * step < hi * (1 - 1e-12))
     if n > MAX_GRID_POINTS:
         raise InputError(f"--grid-step {step:g} over [{lo:g}, {hi:g}] needs {n} grid values; at most "
                          f"{MAX_GRID_POINTS} are allowed (IPOPT finds the optimum itself)")
-    return np.linspace(lo, hi, n)
+    return np.unique(np.minimum(np.r_[lo + step * np.arange(k + 1), hi], hi))
 
 
 def evaluate_per_trajectory(problem, x):
