@@ -114,7 +114,7 @@ def _why_unreachable(robot, p, k, s3, c2, wrist):
             f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
 
 
-def inverse_kinematics(robot, p, negative_cos3=False):
+def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
     Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
@@ -168,7 +168,8 @@ def as_branch(branch):
     return b
 
 
-def inverse_kinematics_batch(robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1), threads=None):
+def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
+                             threads: int | None = None) -> "IKBatch":
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
 
     >>> from rrrt_runtime import preset
@@ -290,13 +291,13 @@ def as_angles(theta1):
     return _three(theta1, "actuated angles must be three finite numbers")
 
 
-def default_guess(robot):
+def default_guess(robot: Robot) -> np.ndarray:
     """The platform above the base, legs half folded: the assembly mode a user usually means."""
     g = robot.geometry
     return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
 
 
-def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):
+def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_iter: int = FK_MAX_ITER) -> "FKSolution":
     """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
 
     Raises ConvergenceError if Newton does not reach the residual tolerance.
@@ -321,7 +322,7 @@ def forward_kinematics(robot, theta1, guess=None, wrist=(1, 1, 1), max_iter=FK_M
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
-def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
+def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:
     """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
 
     Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
@@ -342,14 +343,14 @@ def forward_kinematics_all(robot, theta1, wrist=(1, 1, 1), starts_per_axis=6):
     ok = res <= FK_TOL
     P, res, iters = P[ok], res[ok], iters[ok]
     direct, inverse = _fk_measures(robot, P, np.repeat(theta1[None], len(P), 0), wrist)
-    found = []
+    found: list = []
     for i in np.argsort(-P[:, 2], kind="stable"):
         if all(np.linalg.norm(P[i] - f.p) > FK_DISTINCT * s for f in found):
             found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
     return found
 
 
-def forward_kinematics_trajectory(robot, theta1, p0, wrist=(1, 1, 1), steps=3):
+def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), steps: int = 3) -> np.ndarray:
     """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
 
     p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
@@ -391,7 +392,7 @@ class JacobianReport:
         return not np.isfinite(self.cond) or self.cond > JACOBIAN_SINGULAR_COND
 
 
-def jacobian(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+def jacobian(robot: Robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)) -> "JacobianReport":
     """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
     elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
     sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))

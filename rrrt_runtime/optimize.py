@@ -32,6 +32,7 @@ from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
+from .robot import Robot
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
@@ -87,7 +88,10 @@ class Margins:
 
 @dataclass(frozen=True)
 class DesignProblem:
-    robot: object
+    """A design problem: the robot, the trajectories, the design parameters with their bounds, the
+    metric to minimise and the constraints (margins and bounds)."""
+
+    robot: Robot
     trajectories: tuple
     parameters: tuple = defaults.DESIGN_PARAMETERS
     lower: tuple = (defaults.DESIGN_LOWER,)
@@ -261,7 +265,7 @@ def _condition_batch():
     return Batch(condition_function(), shared=("geom", "branch"))
 
 
-def evaluate(problem, x):
+def evaluate(problem: "DesignProblem", x) -> "Evaluation":
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
     x = np.atleast_1d(np.asarray(x, dtype=float))
     geom = problem.geometry(x)
@@ -314,7 +318,7 @@ class GridPoint:
     feasible: bool
 
 
-def grid_search(problem, values, progress=None):
+def grid_search(problem: "DesignProblem", values, progress=None) -> list:
     """The exact metric at each value of the single design parameter; infeasible points get None."""
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
@@ -409,7 +413,7 @@ def _rating_blocks(drive, torque, speed, w, lib):
     return blocks
 
 
-def energy_function(problem):
+def energy_function(problem: "DesignProblem") -> ca.Function:
     """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
     drives, w = _drive_terms(problem, x)
@@ -501,8 +505,9 @@ def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
 SCANNED = "best scanned design"
 
 
-def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
-             time_budget=defaults.OPTIMIZE_TIME_BUDGET, max_starts=defaults.OPTIMIZE_MAX_STARTS):
+def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = defaults.IPOPT_TOL,
+             time_budget: float = defaults.OPTIMIZE_TIME_BUDGET,
+             max_starts: int = defaults.OPTIMIZE_MAX_STARTS) -> "OptimizationResult":
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
     starts: list of start designs (default: default_starts, a coarse scan of the box).
@@ -538,7 +543,7 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
     outcomes, unexplored, best_sol = _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress,
                                                  enough, begin + time_budget, max_starts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
-    best_known = min(known, key=lambda e: e.energy, default=None)
+    best_known = min(known, key=lambda e: np.inf if e.energy is None else e.energy, default=None)
     accepted = [o for o in outcomes if o.accepted]
     best = min(accepted, key=lambda o: o.energy, default=None)
     start_eval = evaluate(problem, problem.start)
@@ -555,13 +560,14 @@ def optimize(problem, starts=None, progress=None, tol=defaults.IPOPT_TOL,
         error = UnreachableError if infeasible_scan else ConvergenceError
         raise error(f"no design found with {box} that meets every constraint on every sample "
                     f"({problem.margins.describe()}): {tried}, and {_summary(outcomes)}")
-    x = best_known.x
+    x, energy = best_known.x, best_known.energy
+    assert energy is not None  # a feasible evaluation has its energy
     g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(
         np.concatenate([x, np.zeros(len(lbz) - len(x))]))).ravel()
     note = (f"no IPOPT start improved on the best feasible start ({best_known.energy:.6g}, exact metric): "
             f"{_summary(outcomes)}" + (f"; {len(unexplored)} start(s) left unexplored" if unexplored else ""))
     # With the slacks at their optimum the NLP's objective is the exact metric.
-    return OptimizationResult(problem, x, best_known.energy, best_known.energy, 0, time.perf_counter() - begin,
+    return OptimizationResult(problem, x, energy, energy, 0, time.perf_counter() - begin,
                               start_eval, _active(problem, x, g, layout), SCANNED, tuple(outcomes),
                               tuple(unexplored), note)
 
