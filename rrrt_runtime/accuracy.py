@@ -28,6 +28,20 @@ from .errors import ConvergenceError, InputError, RRRTError, describe, finite_nu
 from .model import leg_function
 from .tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 
+
+def slice_points(robot, z, extent=None, grid=ACCURACY_GRID):
+    """The grid of a horizontal slice for the maps: (x, y, P (grid², 3)) over |x|, |y| <= extent
+    at height z (default extent: the smallest L3), validated."""
+    z = finite_number("slice height z", z)
+    extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
+    if not extent > 0:
+        raise InputError(f"slice extent must be > 0, got {extent!r}")
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
+    x = y = np.linspace(-extent, extent, int(grid))
+    X, Y = np.meshgrid(x, y)
+    return x, y, np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+
 #: Parameters of one leg, in the order of the leg vector of the generated functions, then the offset.
 LEG_PARAMETERS = ("L1", "L2", "L3", "R", "r", "phi", "theta1_offset")
 #: Every parameter, leg-major.
@@ -220,15 +234,7 @@ class AccuracyMap:
 def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """The worst-case error bound (parameters and clearance, norm over the axes) on the slice
     |x|, |y| <= extent at height z (default extent: the smallest L3)."""
-    z = finite_number("slice height z", z)
-    extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
-    if not extent > 0:
-        raise InputError(f"slice extent must be > 0, got {extent!r}")
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
-        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
-    x = y = np.linspace(-extent, extent, int(grid))
-    X, Y = np.meshgrid(x, y)
-    P = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    x, y, P = slice_points(robot, z, extent, grid)
     ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)
     ok = ik.ok & ~ik.singular.any(axis=1)
     bound = np.full(len(P), np.nan)
@@ -240,5 +246,5 @@ def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1
                     + PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(G, axis=3).sum(axis=1))
         bound[ok] = np.linalg.norm(per_axis, axis=1)
         singular[np.flatnonzero(ok)[~fine]] = True
-    shape = X.shape
+    shape = (len(y), len(x))
     return AccuracyMap(x, y, z, bound.reshape(shape), ik.ok.reshape(shape), singular.reshape(shape))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import kinematics as kin
+from .accuracy import slice_points
 from .defaults import ACCURACY_GRID, LOAD_STATIONS
 from .errors import InputError, RRRTError, describe, finite_array, finite_number
 from .model import leg_function
@@ -162,15 +163,7 @@ def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
     """The least principal stiffness on the slice |x|, |y| <= extent at height z (default extent:
     the smallest L3)."""
     _require_stiffness(robot)
-    z = finite_number("slice height z", z)
-    extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
-    if not extent > 0:
-        raise InputError(f"slice extent must be > 0, got {extent!r}")
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
-        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
-    x = y = np.linspace(-extent, extent, int(grid))
-    X, Y = np.meshgrid(x, y)
-    P = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    x, y, P = slice_points(robot, z, extent, grid)
     ok = kin.inverse_kinematics_batch(robot, P).ok
     least = np.full(len(P), np.nan)
     singular = np.zeros(len(P), dtype=bool)
@@ -178,7 +171,8 @@ def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
         r = compliance(robot, P[i])
         singular[i] = r.singular
         least[i] = r.principal[0][0]
-    return StiffnessMap(x, y, z, least.reshape(X.shape), ok.reshape(X.shape), singular.reshape(X.shape))
+    return StiffnessMap(x, y, z, least.reshape(len(y), len(x)), ok.reshape(len(y), len(x)),
+                        singular.reshape(len(y), len(x)))
 
 
 # --- loads and stress (spec §10) -------------------------------------------------------------------
