@@ -1,2 +1,19 @@
 """Benchmarks, run by `make bench` (`python -m bench`): each module in bench.__main__.MODULES has a
 `run()` that prints its figures as aligned text lines."""
+import statistics
+import time
+
+
+def line(label, value, unit="", note="", width=52):
+    """One aligned figure: label, value, unit and a note."""
+    print(f"  {label:<{width}} {value:>12} {unit:<8} {note}".rstrip())
+
+
+def median_time(fn, repeats=5):
+    """Median wall time of fn() over `repeats` calls, and the last result."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        result = fn()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times), result

@@ -15,10 +15,13 @@ import statistics
 import subprocess
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
 import casadi
 import numpy as np
+
+from bench import line as _line
 
 from rrrt_runtime import forward_kinematics, inverse_dynamics_at, inverse_kinematics, preset
 from rrrt_runtime.export.c import FK_STEPS, export_c, functions
@@ -29,6 +32,7 @@ CALLS = {"ik": 200_000, "fk": 20_000, "id": 50_000}
 PYTHON_CALLS = 200
 REPEATS = 7
 WIDTH = 56
+line = partial(_line, width=WIDTH)
 
 TIMER = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -109,9 +113,6 @@ int main(int argc, char **argv) {
 }
 """
 
-
-def line(label, value, unit="", note=""):
-    print(f"  {label:<{WIDTH}} {value:>12} {unit:<8} {note}".rstrip())
 
 
 def per_call(fn, items, repeats=REPEATS):

@@ -13,11 +13,11 @@ is involved); the runtime's batch uses RRRT_THREADS threads (default: all CPUs),
 on one thread. Targets missed print FAIL but do not change the exit status.
 """
 import os
-import statistics
-import time
 
 import casadi
 import numpy as np
+
+from bench import line, median_time
 
 from rrrt_runtime import preset
 from rrrt_runtime.batch import default_threads
@@ -32,21 +32,8 @@ FK_SUBSET = 400
 FK_TARGET_US = 20.0
 REPEATS = 5
 PHI = np.radians([0.0, 120.0, 240.0])
-WIDTH = 52
 
 
-def line(label, value, unit="", note=""):
-    print(f"  {label:<{WIDTH}} {value:>12} {unit:<8} {note}".rstrip())
-
-
-def median_time(fn, repeats=REPEATS):
-    """Median wall time of fn() over `repeats` calls, and the last result."""
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
 
 
 def numpy_ik(P, geometry):

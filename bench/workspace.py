@@ -11,10 +11,10 @@ Medians of several repeats, first-call build and compile times excluded (one war
 Targets missed print FAIL but do not change the exit status.
 """
 import os
-import statistics
-import time
 
 import numpy as np
+
+from bench import line, median_time
 
 from rrrt_runtime import defaults, preset
 from rrrt_runtime.batch import default_threads
@@ -25,20 +25,8 @@ TARGET_S = 2.0
 REPEATS = 5
 WHOLE_REPEATS = 3
 PHI = np.radians([0.0, 120.0, 240.0])
-WIDTH = 52
 
 
-def line(label, value, unit="", note=""):
-    print(f"  {label:<{WIDTH}} {value:>12} {unit:<8} {note}".rstrip())
-
-
-def median_time(fn, repeats=REPEATS):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times), result
 
 
 def numpy_kappa(P, g):
