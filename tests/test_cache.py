@@ -340,7 +340,7 @@ def test_concurrent_builders_share_one_entry(cache, compiled):
         assert b._lib is not None
         np.save(sys.stdout.buffer, np.concatenate([o.ravel() for o in b(X, AS)]))
     """)
-    start = time.time() + 5  # all three past their imports, then building at once
+    start = time.time() + 3  # all three past their imports (about 1 s), then building at once
     procs = [subprocess.Popen([sys.executable, "-c", script, str(start)], stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, env={**os.environ, "RRRT_CACHE_DIR": str(cache)})
              for _ in range(3)]
