@@ -74,6 +74,31 @@ def exact_integrand(metric, tau, power, electrical=None, regeneration=ZERO, shar
     return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power, electrical, regeneration, shared_bus))
 
 
+def epigraph(pieces_of, w, slack):
+    """The smooth epigraph form of a metric's terms (`terms`): a term that is a max of pieces gets a
+    row of slacks s ≥ each piece, and the objective integrates the slacks (and the single pieces).
+
+    slack: the slack variables, one row per term of several pieces (epigraph_rows) and one column per
+    sample; w: the quadrature weights (1 x n). Returns the objective, the constraints piece − s ≤ 0
+    (1 x n each), and per slack row whether s ≥ 0 holds as its bound (a ZERO piece).
+    """
+    objective, constraints, nonnegative = 0, [], []
+    for pieces in pieces_of:
+        if len(pieces) == 1:
+            objective += ca.sum2(w * pieces[0])
+            continue
+        s = slack[len(nonnegative), :]
+        objective += ca.sum2(w * s)
+        constraints += [piece - s for piece in pieces if piece is not ZERO]
+        nonnegative.append(any(piece is ZERO for piece in pieces))
+    return objective, constraints, nonnegative
+
+
+def epigraph_rows(pieces_of):
+    """The slack rows `epigraph` needs: one per term of several pieces."""
+    return sum(len(pieces) > 1 for pieces in pieces_of)
+
+
 @cache
 def integrand_function(shared_bus: bool | None = None) -> ca.Function:
     """(tau (3), power (3)) -> the integrand of every mechanical metric, one sample; with

@@ -29,7 +29,8 @@ from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
 from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
-from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, ZERO, energies, exact_integrand, terms, trapezoid_weights
+from .energy import (DEFAULT_METRIC, ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms,
+                     trapezoid_weights)
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
 from .robot import Robot
@@ -169,10 +170,7 @@ class DesignProblem:
 
     def dynamics_inputs(self, geom):
         """The inputs of torque_function after p, pd, pdd, for design geometry `geom`."""
-        args = [parameter_vector(self.robot, geom), self.branch]
-        if self.robot.friction is not None:
-            args += [self.robot.friction.vector(), np.zeros((3, 5))]  # no load-dependent part (refused above)
-        return args
+        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom), self.branch)
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -181,6 +179,15 @@ class DesignProblem:
             for i in PARAMETERS[name]:
                 entries[i] = x[j]
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
+
+
+def dynamics_inputs(robot, params, branch):
+    """The inputs of torque_function(robot.friction is not None) after p, pd, pdd: params, branch and,
+    with friction, its vector and a zero load (a load-dependent part is refused by the callers)."""
+    args = [params, branch]
+    if robot.friction is not None:
+        args += [robot.friction.vector(), np.zeros((3, 5))]
+    return args
 
 
 @cache
@@ -436,19 +443,12 @@ def _nlp(problem):
     if problem.margins.ratings:
         blocks += _rating_blocks(problem.robot.drive, drives["motor_torque"], drives["motor_speed"], w, ca)
     g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
-    # Epigraph form of the metric's terms (energy.terms): a term that is a max of pieces gets one
-    # slack per sample, s ≥ each piece (s ≥ 0 as a bound), and the objective integrates s.
+    # Epigraph form of the metric's terms (energy.epigraph): s ≥ 0 becomes a bound of the slacks.
     pieces_of = terms(*_metric_args(problem, drives))
-    slack = ca.MX.sym("s", sum(len(pieces) > 1 for pieces in pieces_of), n)
-    objective, slack_lb = 0, []
-    for pieces in pieces_of:
-        if len(pieces) == 1:
-            objective += ca.sum2(w * pieces[0])
-            continue
-        s = slack[len(slack_lb), :]
-        objective += ca.sum2(w * s)
-        g += [ca.vec(piece - s) for piece in pieces if piece is not ZERO]
-        slack_lb.append(0.0 if any(piece is ZERO for piece in pieces) else -np.inf)
+    slack = ca.MX.sym("s", epigraph_rows(pieces_of), n)
+    objective, pieces_below, nonnegative = epigraph(pieces_of, w, slack)
+    g += [ca.vec(c) for c in pieces_below]
+    slack_lb = [0.0 if nn else -np.inf for nn in nonnegative]
     g = ca.vertcat(*g)
     lbz = np.concatenate([problem.lower, np.tile(slack_lb, n)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])

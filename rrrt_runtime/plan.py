@@ -20,17 +20,17 @@ That reference is also the comparison and the start: the planned motion is never
 import math
 import time
 from dataclasses import dataclass
-from functools import cache
 
 import casadi as ca
 import numpy as np
 
 from . import defaults, model
 from .drives import drive_vector, motor_side
-from .dynamics import DEFAULT_BRANCH, inverse_dynamics, inverse_dynamics_function, parameter_vector
-from .energy import METRICS, ZERO, energies, exact_integrand, terms
+from .dynamics import DEFAULT_BRANCH, inverse_dynamics, parameter_vector
+from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, exact_integrand, terms
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import inverse_kinematics_batch
+from .optimize import dynamics_inputs, torque_function
 from .robot import Robot
 from .tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory, point_to_point
@@ -76,6 +76,9 @@ class PlanProblem:
         if self.metric in ("net",):
             raise InputError("the net work cannot be minimised (it is the change of potential energy plus "
                              "losses); choose positive, absolute, bus, quadratic or electrical")
+        if self.robot.friction is not None and self.robot.friction.load_dependent:
+            raise InputError("planning with a load-dependent friction is not supported; plan without its "
+                             "load-dependent part and check the result with the dynamics")
         if self.metric.startswith("electrical") and self.robot.drive is None:
             raise InputError(f"the {self.metric} energy needs the robot's drive; robot '{self.robot.name}' has "
                              "none", topic="no-drive")
@@ -137,33 +140,6 @@ def reference(problem, t):
     return point_to_point(problem.waypoints, n / n.sum() * t[-1], t, "cycloidal", "cycloidal")
 
 
-@cache
-def _knot_function(friction):
-    """(p, pd, pdd, params, branch[, friction, load]) -> tau, power, qd, qdd, closure at one knot."""
-    f = inverse_dynamics_function(friction)
-    ins = f.sx_in()
-    out = dict(zip(f.name_out(), f.call(ins)))
-    names = ["tau", "power", "qd", "qdd", "closure"]
-    return ca.Function("rrrt_plan_knot", ins, [out[name] for name in names], f.name_in(), names)
-
-
-def _knot_values(problem, P, V, A):
-    """τ, P, θ̇1, θ̈1 (3 x n each) and the closure measures (2 x n), symbolic knots."""
-    robot = problem.robot
-    n = P.shape[1]
-    args = [P, V, A, parameter_vector(robot), DEFAULT_BRANCH]
-    if robot.friction is not None:
-        if robot.friction.load_dependent:
-            raise InputError("planning with a load-dependent friction is not supported; plan without its "
-                             "load-dependent part and check the result with the dynamics")
-        args += [robot.friction.vector(), np.zeros((3, 5))]
-    tau, power, qd, qdd, closure = _knot_function(robot.friction is not None).map(n)(*args)
-    # qd, qdd come back as 3x5 per knot, stacked column-wise: the actuated joint is column 0 of each
-    qd1 = qd[:, 0::5]
-    qdd1 = qdd[:, 0::5]
-    return tau, power, qd1, qdd1, closure
-
-
 def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
     """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
 
@@ -184,7 +160,9 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
         opti.subject_to([V[:, 0] == 0, V[:, N] == 0, A[:, 0] == 0, A[:, N] == 0])
     # the motion at the knots and the interval midpoints (2N + 1 samples, h/2 apart), in time order
     Ps, Vs, As = _with_midpoints(P, V, A, h)
-    tau, power, qd1, qdd1, closure = _knot_values(problem, Ps, Vs, As)
+    robot_inputs = dynamics_inputs(robot, parameter_vector(robot), DEFAULT_BRANCH)
+    tau, power, closure, qd1, qdd1 = torque_function(robot.friction is not None).map(Ps.shape[1])(
+        Ps, Vs, As, *robot_inputs)
     bounds = _bounds(problem, opti, Ps, tau, qd1, qdd1, closure)
     w = _simpson_weights(N, h)
     electrical, regeneration, shared = _electrical(robot, tau, qd1, qdd1)
@@ -194,7 +172,13 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
         opti.subject_to(T >= defaults.PLAN_MIN_DURATION)
         opti.minimize(T)
     else:
-        opti.minimize(_epigraph(opti, terms(problem.metric, tau, power, *drive_terms), w))
+        pieces_of = terms(problem.metric, tau, power, *drive_terms)
+        slack = opti.variable(epigraph_rows(pieces_of), w.shape[1])
+        objective, pieces_below, nonnegative = epigraph(pieces_of, w, slack)
+        epigraph_bounds = [c <= 0 for c in pieces_below] + [slack[i, :] >= 0 for i, nn in enumerate(nonnegative) if nn]
+        if epigraph_bounds:  # a smooth metric (quadratic) has no slacks
+            opti.subject_to(epigraph_bounds)
+        opti.minimize(objective)
     # the start: the cycloidal reference at a duration (for time-optimal planning, the longest allowed)
     t0 = problem.duration if problem.duration is not None else defaults.PLAN_TIME_GUESS
     ref = reference(problem, np.linspace(0.0, t0, N + 1))
@@ -244,20 +228,6 @@ def kkt_residuals(opti, sol):
     return {"stationarity": float(np.abs(stationarity).max() / max(np.abs(gradient).max(), 1e-300)),
             "violation": float(violation.max(initial=0.0)),
             "complementarity": float(np.max(np.abs(ls * slack)[inequality], initial=0.0))}
-
-
-def _epigraph(opti, pieces_of, w):
-    """The smooth epigraph form of a metric's terms (energy.terms): a term that is a max of pieces gets
-    a slack per sample, s ≥ each piece; the objective integrates the slacks (and single pieces)."""
-    objective = 0
-    for pieces in pieces_of:
-        if len(pieces) == 1:
-            objective += ca.sum2(w * pieces[0])
-            continue
-        s = opti.variable(1, w.shape[1])
-        objective += ca.sum2(w * s)
-        opti.subject_to([(0 if piece is ZERO else piece) <= s for piece in pieces])
-    return objective
 
 
 def _with_midpoints(P, V, A, h):

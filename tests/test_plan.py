@@ -49,6 +49,13 @@ def test_the_plan_beats_the_cycloidal_moves(plans):
         assert np.abs(tr.pd[[0, -1]]).max() <= 1e-9 and np.abs(tr.pdd[[0, -1]]).max() <= 1e-9  # --rest
 
 
+def test_a_smooth_metric_needs_no_slacks_and_beats_the_cycloidal_moves(robot):
+    # 8 intervals: on 4 the piecewise-linear acceleration cannot follow the cycloidal law closely
+    # enough (it is then not a feasible point of the plan's NLP) and the plan comes out 2 % worse
+    result = plan(PlanProblem(robot, WAYPOINTS, DURATION, metric="quadratic", intervals=8, rest=True))
+    assert result.status == "Solve_Succeeded" and result.energy < result.reference_energy
+
+
 def test_kkt_conditions_hold_at_the_solution(plans):
     for result in plans.values():
         assert result.kkt["stationarity"] <= 1e-6
