@@ -13,26 +13,28 @@ and from |y_k| = L3) is a constraint, never a penalty: per sample and leg
 cos²θ2 ≤ (1 − δ)² and y_k² ≤ (L3_k − δ_y)², and the parallel-singularity measures (|det| of the
 legs' unit force directions and of the Hooke axes) ≥ a margin; optionally |τ| ≤ τ_max and a bound
 on the Frobenius condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
+
+The problem is assembled from pieces (objectives.py): one objective, the margins' constraints and
+any further ones; the solver here only stacks what they build.
 """
 import signal
 import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from functools import cache, partial
+from functools import cache
 
 import casadi as ca
 import numpy as np
 
-from . import model
 from .batch import Batch
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
 from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
-from .energy import (DEFAULT_METRIC, ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms,
-                     trapezoid_weights)
+from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
+from .objectives import Condition, Energy, ParallelClearance, Ratings, Reach, TorqueBound
 from .robot import Robot
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
@@ -53,18 +55,20 @@ class Margins:
     parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
     ratings: bool = False  # keep the motors within the drive's ratings (peak and RMS torque, speed)
 
+    def pieces(self):
+        """The constraints these margins and bounds stand for (objectives.py)."""
+        pieces = [Reach(self.cos_theta2, self.y)]
+        if self.max_torque is not None:
+            pieces.append(TorqueBound(self.max_torque))
+        if self.max_condition is not None:
+            pieces.append(Condition(self.max_condition))
+        if self.ratings:
+            pieces.append(Ratings())
+        return pieces + [ParallelClearance(self.closure)]
+
     def describe(self):
         """The constraints in words, for messages."""
-        parts = [f"reachable with |cos θ2| ≤ {1 - self.cos_theta2:g} and |y_k| ≤ L3 − {self.y:g}"]
-        if self.max_torque is not None:
-            parts.append(f"|τ| ≤ {self.max_torque:g} N·m")
-        if self.max_condition is not None:
-            parts.append(f"Frobenius condition number ≤ {self.max_condition:g}")
-        if self.ratings:
-            parts.append("the motors within their rated RMS torque, peak torque and maximum speed")
-        parts.append(f"|det| ≥ {self.closure:g} of the legs' unit force directions and Hooke axes "
-                     "(clear of parallel singularities)")
-        return "; ".join(parts)
+        return "; ".join(piece.describe() for piece in self.pieces())
 
     @property
     def closure(self):
@@ -100,6 +104,7 @@ class DesignProblem:
     metric: str = DEFAULT_METRIC
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
+    constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
 
     def __post_init__(self):
         self.robot.require_inertial()
@@ -139,6 +144,20 @@ class DesignProblem:
         if not np.all(smallest > self.margins.y):
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
+
+    @property
+    def objective(self):
+        """The objective piece (objectives.py) the metric names."""
+        return Energy(self.metric)
+
+    @property
+    def constraint_pieces(self):
+        """Every constraint g ≤ 0 of the problem: the margins' and the further ones."""
+        return (*self.margins.pieces(), *self.constraints)
+
+    def describe_constraints(self):
+        """The constraints in words, for messages."""
+        return "; ".join(piece.describe() for piece in self.constraint_pieces)
 
     @property
     def notes(self):
@@ -202,52 +221,6 @@ def torque_function(friction=False):
                        ["tau", "power", "closure", "qd1", "qdd1"])
 
 
-@cache
-def sample_margins():
-    """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""
-    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
-    _, reach, _ = model.robot_ik()(p, geom, branch)
-    L3 = geom[2:5]
-    cos2 = reach[:, 1] ** 2 - (1 - delta[0]) ** 2
-    y = (reach[:, 0] * L3) ** 2 - (L3 - delta[1]) ** 2
-    return ca.Function("rrrt_sample_margins", [p, geom, branch, delta], [ca.horzcat(cos2, y)],
-                       ["p", "geom", "branch", "delta"], ["g"])
-
-
-@cache
-def condition_function():
-    """(p, geom, branch) -> squared Frobenius condition number of θ̇1 = J ṗ."""
-    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
-    q, _, _ = model.robot_ik()(p, geom, branch)
-    J = model.robot_jacobian()(p, q[:, 0], geom, branch[1, :].T)
-    return ca.Function("rrrt_condition2", [p, geom, branch], [ca.sumsqr(J) * ca.sumsqr(ca.inv(J))],
-                       ["p", "geom", "branch"], ["kappa2"])
-
-
-def _samples(problem):
-    """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
-    t = problem.trajectories
-    return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
-            np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
-
-
-def constraints(problem, x, n):
-    """The design constraints g(x) ≤ 0 as (label, rows x n matrix, scale of g) blocks, symbolic x.
-
-    Columns are samples, rows legs (one row for a per-sample quantity); `scale` sets what counts
-    as active (g within 1e-6 scale of zero).
-    """
-    P, _, _, _ = _samples(problem)
-    geom = problem.geometry(x)
-    m = problem.margins
-    g = sample_margins().map(n)(P.T, geom, problem.branch, [m.cos_theta2, m.y])  # 3 x 2n
-    blocks = [("|cos θ2| margin", g[:, 0::2], 1.0), ("|y| margin", g[:, 1::2], max(problem.robot.geometry.L3) ** 2)]
-    if m.max_condition is not None:
-        kappa2 = condition_function().map(n)(P.T, geom, problem.branch)
-        blocks.append(("condition-number bound", kappa2 - m.max_condition ** 2, m.max_condition ** 2))
-    return blocks
-
-
 @dataclass(frozen=True)
 class Evaluation:
     x: np.ndarray
@@ -262,54 +235,21 @@ def _torque_batch(friction=False):
     return Batch(torque_function(friction), shared=("params", "branch", "friction", "load"))
 
 
-@cache
-def _margin_batch():
-    return Batch(sample_margins(), shared=("geom", "branch", "delta"))
-
-
-@cache
-def _condition_batch():
-    return Batch(condition_function(), shared=("geom", "branch"))
-
-
 def evaluate(problem: "DesignProblem", x) -> "Evaluation":
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
-    x = np.atleast_1d(np.asarray(x, dtype=float))
-    geom = problem.geometry(x)
-    m = problem.margins
-    P, PD, PDD, _ = _samples(problem)
-    checks = [_margin_batch()(P, geom, problem.branch, [m.cos_theta2, m.y])[0]]
-    if m.max_condition is not None:
-        kappa2 = _condition_batch()(P, geom, problem.branch)[0]
-        checks.append(kappa2 - m.max_condition ** 2)
-    worst = _worst(checks)
+    d = Design(problem, np.atleast_1d(np.asarray(x, dtype=float)))
+    # The kinematic constraints first: where they fail the dynamics is not defined.
+    kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
+    worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
+    if worst <= FEASIBILITY_TOL:
+        # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
+        checks = [np.where(np.isfinite(d.drives["power"]), -1.0, np.inf)]
+        checks += [g for piece in problem.constraint_pieces if piece.needs_drives for _, g, _ in piece.blocks(d)]
+        worst = max(worst, _worst(checks))
     if not worst <= FEASIBILITY_TOL:
-        return Evaluation(x, False, None, {}, worst)
-    tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
-        P, PD, PDD, *problem.dynamics_inputs(geom))
-    drive = problem.robot.drive
-    if drive is not None:
-        drive = replace(drive, gear_ratio=float(problem.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
-        motor = motor_outputs(drive, tau, qd1, qdd1)
-    # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
-    checks = [m.closure - closure, np.where(np.isfinite(power), -1.0, np.inf)]
-    if m.max_torque is not None:
-        checks.append(tau ** 2 - m.max_torque ** 2)
-    if m.ratings:
-        checks += [g for _, g, _ in _rating_blocks(drive, motor.motor_torque.T, motor.motor_speed.T,
-                                                   ca.DM(_samples(problem)[3]).T, np)]
-    worst = max(worst, _worst(checks))
-    if not worst <= FEASIBILITY_TOL:
-        return Evaluation(x, False, None, {}, worst)
-    per, total, start = {}, 0.0, 0
-    for i, tr in enumerate(problem.trajectories):
-        end = start + len(tr.t)
-        e = energies(tr.t, tau[start:end], power[start:end],
-                     None if drive is None else (drive, motor.electrical_power[start:end]))
-        per[f"{tr.name} #{i + 1}" if sum(t.name == tr.name for t in problem.trajectories) > 1 else tr.name] = e
-        total += e[problem.metric]
-        start = end
-    return Evaluation(x, True, total, per, worst)
+        return Evaluation(d.x, False, None, {}, worst)
+    total, per = problem.objective.value(d)
+    return Evaluation(d.x, True, total, per, worst)
 
 
 def _worst(arrays):
@@ -381,93 +321,83 @@ class OptimizationResult:
         return None if self.start.energy is None else self.start.energy - self.energy
 
 
-def _drive_terms(problem, x):
-    """The drives along every sample as symbolic expressions of x (3 x n, rows legs): a dict of tau,
-    power, closure (2 x n), and for a robot with a drive motor_torque, motor_speed and
-    electrical_power; and the trapezoid weights (1 x n)."""
-    P, PD, PDD, w = _samples(problem)
-    f = torque_function(problem.robot.friction is not None).map(len(P))
-    tau, power, closure, qd1, qdd1 = f(P.T, PD.T, PDD.T, *problem.dynamics_inputs(problem.geometry(x)))
-    out = {"tau": tau, "power": power, "closure": closure}
-    if problem.robot.drive is not None:
-        out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(tau, qd1, qdd1,
-                                                                                         problem.drive(x))
-    return out, ca.DM(w).T
+def _samples(problem):
+    """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
+    t = problem.trajectories
+    return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
+            np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
 
 
-def _metric_args(problem, drives):
-    """The arguments of energy.terms and energy.exact_integrand for the problem's metric, from
-    _drive_terms' expressions."""
-    drive = problem.robot.drive
-    if drive is None:
-        return problem.metric, drives["tau"], drives["power"]
-    return (problem.metric, drives["tau"], drives["power"], drives["electrical_power"], drive.regeneration,
-            drive.shared_bus)
+class Design:
+    """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
+    NLP, numeric (x an array) through the compiled functions for checks."""
 
+    def __init__(self, problem, x):
+        self.problem, self.x = problem, x
+        self.symbolic = isinstance(x, ca.MX)
+        self.geom = problem.geometry(x)
+        self.p, self.pd, self.pdd, w = _samples(problem)
+        self.n = len(self.p)
+        self.weights = ca.DM(w).T if self.symbolic else w[None, :]
+        drive = problem.robot.drive
+        #: the robot's drive with the design's gear ratio (numeric designs; None without a drive)
+        self.drive = None if drive is None or self.symbolic else replace(
+            drive, gear_ratio=float(problem.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
+        self._drives = None
 
-def _rating_blocks(drive, torque, speed, w, lib):
-    """The drive's ratings as constraints g ≤ 0 (label, rows x n, scale): peak torque and speed at every
-    sample, the RMS torque of each motor over all the trajectories; torque, speed: 3 x n (lib: ca or np)."""
-    blocks = []
-    if drive.peak_torque is not None:
-        blocks.append(("motor peak-torque rating", torque ** 2 - drive.peak_torque ** 2, drive.peak_torque ** 2))
-    if drive.max_speed is not None:
-        blocks.append(("motor speed rating", speed ** 2 - drive.max_speed ** 2, drive.max_speed ** 2))
-    if drive.rated_torque is not None:
-        w = lib.asarray(w) if lib is np else w
-        mean_square = (torque ** 2 @ w.T) / float(np.sum(np.asarray(w)))
-        blocks.append(("motor RMS-torque rating", mean_square - drive.rated_torque ** 2, drive.rated_torque ** 2))
-    return blocks
+    @property
+    def drives(self):
+        """tau, power (3 x n), closure (2 x n) along every sample and, for a robot with a drive,
+        motor_torque, motor_speed and electrical_power (3 x n); rows legs."""
+        if self._drives is None:
+            self._drives = self._symbolic_drives() if self.symbolic else self._numeric_drives()
+        return self._drives
+
+    def _symbolic_drives(self):
+        problem = self.problem
+        f = torque_function(problem.robot.friction is not None).map(self.n)
+        tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T, *problem.dynamics_inputs(self.geom))
+        out = {"tau": tau, "power": power, "closure": closure}
+        if problem.robot.drive is not None:
+            out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(
+                tau, qd1, qdd1, problem.drive(self.x))
+        return out
+
+    def _numeric_drives(self):
+        problem = self.problem
+        tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
+            self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom))
+        out = {"tau": tau.T, "power": power.T, "closure": closure.T}
+        if self.drive is not None:
+            motor = motor_outputs(self.drive, tau, qd1, qdd1)
+            out.update(motor_torque=motor.motor_torque.T, motor_speed=motor.motor_speed.T,
+                       electrical_power=motor.electrical_power.T)
+        return out
 
 
 def energy_function(problem: "DesignProblem") -> ca.Function:
     """x -> (exact metric, its gradient by CasADi AD through the whole model)."""
     x = ca.MX.sym("x", len(problem.parameters))
-    drives, w = _drive_terms(problem, x)
-    energy = ca.sum2(w * exact_integrand(*_metric_args(problem, drives)))
+    energy = problem.objective.exact(Design(problem, x))
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
 def _nlp(problem):
     """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds, the
-    slack start, and the constraint layout that _active reads."""
+    slack start (numeric design -> slacks), and the constraint layout that _active reads."""
     x = ca.MX.sym("x", len(problem.parameters))
-    drives, w = _drive_terms(problem, x)
-    tau, power, closure = drives["tau"], drives["power"], drives["closure"]
-    n = power.shape[1]
-    # The same feasibility as evaluate(): margins, optional bounds, clear of parallel singularities.
-    blocks = constraints(problem, x, n) + [("parallel-singularity margin", problem.margins.closure - closure, 1.0)]
-    if problem.margins.max_torque is not None:
-        bound = problem.margins.max_torque ** 2
-        blocks.append(("torque bound", tau ** 2 - bound, bound))
-    if problem.margins.ratings:
-        blocks += _rating_blocks(problem.robot.drive, drives["motor_torque"], drives["motor_speed"], w, ca)
+    d = Design(problem, x)
+    # The same feasibility as evaluate(): every constraint piece on every sample.
+    blocks = [block for piece in problem.constraint_pieces for block in piece.blocks(d)]
     g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
-    # Epigraph form of the metric's terms (energy.epigraph): s ≥ 0 becomes a bound of the slacks.
-    pieces_of = terms(*_metric_args(problem, drives))
-    slack = ca.MX.sym("s", epigraph_rows(pieces_of), n)
-    objective, pieces_below, nonnegative = epigraph(pieces_of, w, slack)
-    g += [ca.vec(c) for c in pieces_below]
-    slack_lb = [0.0 if nn else -np.inf for nn in nonnegative]
-    g = ca.vertcat(*g)
-    lbz = np.concatenate([problem.lower, np.tile(slack_lb, n)])
+    objective, slack, slack_lb, below, slack_start = problem.objective.nlp(d)
+    g = ca.vertcat(*g, *(ca.vec(c) for c in below))
+    n_slack_cols = slack.shape[1]
+    lbz = np.concatenate([problem.lower, np.tile(slack_lb, n_slack_cols)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
     nlp = {"x": ca.vertcat(x, ca.vec(slack)), "f": objective, "g": g}
-    names = list(drives)
-    numeric = ca.Function("rrrt_drives", [x], [drives[name] for name in names])
     layout = [(label, *expr.shape, scale) for label, expr, scale in blocks]
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), partial(_slack_start, problem, numeric, names), layout
-
-
-def _slack_start(problem, numeric, names, x0):
-    """Slacks strictly inside their epigraph at design x0 (the max of each term's pieces, pushed in):
-    an interior start saves IPOPT most of its iterations."""
-    drives = dict(zip(names, (np.asarray(v) for v in numeric(x0))))
-    power = drives["electrical_power"] if problem.metric in ELECTRICAL else drives["power"]
-    push = 0.05 * np.max(np.abs(power))
-    rows = [np.max([np.broadcast_to(np.asarray(p, dtype=float), (power.shape[1],)) for p in pieces], axis=0)
-            for pieces in terms(*_metric_args(problem, drives)) if len(pieces) > 1]
-    return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: slack_start(Design(problem, x0)), layout
 
 
 def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
@@ -559,7 +489,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                  f"neither the robot's own design nor any of the {len(starts)} start designs given does")
         error = UnreachableError if infeasible_scan else ConvergenceError
         raise error(f"no design found with {box} that meets every constraint on every sample "
-                    f"({problem.margins.describe()}): {tried}, and {_summary(outcomes)}")
+                    f"({problem.describe_constraints()}): {tried}, and {_summary(outcomes)}")
     x, energy = best_known.x, best_known.energy
     assert energy is not None  # a feasible evaluation has its energy
     g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(

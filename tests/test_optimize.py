@@ -126,7 +126,7 @@ def _peaks(problem, x):
     """Largest |τ| and Frobenius condition number along the trajectory at design x (numeric)."""
     from rrrt_runtime.batch import Batch
     from rrrt_runtime.dynamics import inverse_dynamics
-    from rrrt_runtime.optimize import condition_function
+    from rrrt_runtime.objectives import condition_function
 
     geom = problem.geometry(np.atleast_1d(x))
     robot = problem.robot.with_geometry(L3=tuple(geom[2:5]))
