@@ -58,6 +58,17 @@ def _condition_batch():
     return Batch(condition_function(), shared=("geom", "branch"))
 
 
+def _at_samples(d, function, batch, *shared):
+    """function(p, *shared) at every trajectory sample of design d, symbolic (mapped) or numeric (the
+    compiled batch): one rows x n matrix per column of its first output."""
+    rows, cols = function.size_out(0)
+    if d.symbolic:
+        out = function.map(d.n)(d.p.T, *shared)  # rows x (cols n), sample by sample
+        return [out[:, j::cols] for j in range(cols)]
+    out = np.reshape(batch(d.p, *shared)[0], (d.n, rows, cols))
+    return [out[:, :, j].T for j in range(cols)]
+
+
 @dataclass(frozen=True)
 class Reach:
     """Every sample reachable by every leg, clear of the stretched or folded leg and of |y_k| = L3:
@@ -68,13 +79,7 @@ class Reach:
     needs_drives = False
 
     def blocks(self, d):
-        delta = [self.cos_theta2, self.y]
-        if d.symbolic:
-            g = sample_margins().map(d.n)(d.p.T, d.geom, d.problem.branch, delta)  # 3 x 2n
-            cos2, y = g[:, 0::2], g[:, 1::2]
-        else:
-            g = _margin_batch()(d.p, d.geom, d.problem.branch, delta)[0]  # n x 3 x 2
-            cos2, y = g[:, :, 0].T, g[:, :, 1].T
+        cos2, y = _at_samples(d, sample_margins(), _margin_batch(), d.geom, d.problem.branch, [self.cos_theta2, self.y])
         return [("|cos θ2| margin", cos2, 1.0), ("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
 
     def describe(self):
@@ -89,10 +94,7 @@ class Condition:
     needs_drives = False
 
     def blocks(self, d):
-        if d.symbolic:
-            kappa2 = condition_function().map(d.n)(d.p.T, d.geom, d.problem.branch)
-        else:
-            kappa2 = _condition_batch()(d.p, d.geom, d.problem.branch)[0][None, :]
+        kappa2, = _at_samples(d, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return [("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
 
     def describe(self):
