@@ -4,8 +4,10 @@ sections 2-4), independent of derive/, generated/ and rrrt_runtime's own arithme
 
 The NumPy twin is reached through the `np_model` fixture (pytest discourages importing conftest).
 """
+import fcntl
 import math
 import os
+import pickle
 import tempfile
 import types
 from pathlib import Path
@@ -153,6 +155,30 @@ def np_model():
         leg_coordinates=leg_coordinates, leg_ik=leg_ik, robot_ik=robot_ik, leg_vector=leg_vector,
         fk_constraint=fk_constraint, robot_fk_jacobians=robot_fk_jacobians,
     )
+
+
+# --- expensive fixtures, once per run -----------------------------------------------------------
+
+@pytest.fixture(scope="session")
+def once(tmp_path_factory):
+    """once(name, produce): produce() computed once per test run and shared by pytest-xdist's workers
+    (the first computes and pickles it under a lock, the others wait and load it), so a module whose
+    tests are spread over the workers does not repeat its expensive fixture on each."""
+    base = tmp_path_factory.getbasetemp()
+    # Under xdist each worker's base is a folder of the run's own; without it the base is the run's.
+    root = base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+    def run(name, produce):
+        path = root / f"once-{name}.pickle"
+        with open(root / f"once-{name}.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if path.exists():
+                return pickle.loads(path.read_bytes())
+            value = produce()
+            path.write_bytes(pickle.dumps(value))
+            return value
+
+    return run
 
 
 # --- presets and random data ---------------------------------------------------------------------

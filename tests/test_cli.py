@@ -276,15 +276,18 @@ FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6))
 
 
 @pytest.fixture(scope="module")
-def demo(tmp_path_factory):
-    """One run of `rrrt demo --plot DIR --json` (the demo is the slowest command): its JSON document,
-    stderr, the figure directory and the report's text as `rrrt demo` prints it."""
+def demo(tmp_path_factory, once):
+    """One run of `rrrt demo --plot DIR --json` per test run (the demo is the slowest command): its
+    JSON document, stderr, the figure directory and the report's text as `rrrt demo` prints it."""
     from rrrt_runtime.report import Report, Section, render_text
 
-    target = tmp_path_factory.mktemp("demo") / "figures"
-    data, err = run_json("demo", "--plot", target)
-    report = Report([(s["name"], Section(s["title"], s["text"], s["data"])) for s in data["sections"]], [])
-    return types.SimpleNamespace(data=data, err=err, figures=target, text=render_text(report))
+    def produce():
+        target = tmp_path_factory.mktemp("demo") / "figures"
+        data, err = run_json("demo", "--plot", target)
+        report = Report([(s["name"], Section(s["title"], s["text"], s["data"])) for s in data["sections"]], [])
+        return types.SimpleNamespace(data=data, err=err, figures=target, text=render_text(report))
+
+    return once("demo", produce)
 
 
 def _row(text, first, leg):

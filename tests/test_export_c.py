@@ -139,18 +139,21 @@ class Build:
 
 
 @pytest.fixture(scope="module", params=["baked", "argument"])
-def build(request, compiler, tmp_path_factory):
-    robot = rrrt.preset("thesis-dynamics")
-    directory = tmp_path_factory.mktemp(f"export-{request.param}")
-    export_c(robot, directory, parameters=request.param)
-    make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={CFLAGS}"],
-                          capture_output=True, text=True)
-    assert make.returncode == 0, make.stdout + make.stderr
-    (directory / "driver.c").write_text(DRIVER)
-    cc = subprocess.run([compiler, *CFLAGS.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
-                         str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
-    assert cc.returncode == 0, cc.stderr
-    return Build(directory, robot, request.param)
+def build(request, compiler, tmp_path_factory, once):
+    def produce():
+        robot = rrrt.preset("thesis-dynamics")
+        directory = tmp_path_factory.mktemp(f"export-{request.param}")
+        export_c(robot, directory, parameters=request.param)
+        make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={CFLAGS}"],
+                              capture_output=True, text=True)
+        assert make.returncode == 0, make.stdout + make.stderr
+        (directory / "driver.c").write_text(DRIVER)
+        cc = subprocess.run([compiler, *CFLAGS.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
+                             str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
+        assert cc.returncode == 0, cc.stderr
+        return Build(directory, robot, request.param)
+
+    return once(f"export-c-{request.param}", produce)
 
 
 def assert_close(actual, expected, what):

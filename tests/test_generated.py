@@ -52,15 +52,19 @@ _DERIVE = (
 
 
 @pytest.fixture(scope="module")
-def derivation(tmp_path_factory):
-    """The session's one derivation, under PYTHONHASHSEED=0 as the Makefile runs it: its stdout,
+def derivation(tmp_path_factory, once):
+    """The run's one derivation, under PYTHONHASHSEED=0 as the Makefile runs it: its stdout,
     the directory it wrote generated/ into, and its FunctionSpecs ({module: [spec, ...]})."""
-    tmp = tmp_path_factory.mktemp("derive")
-    out, pickled = tmp / "generated", tmp / "specs.pickle"
-    proc = subprocess.run([sys.executable, "-c", _DERIVE, str(out), str(pickled)], cwd=ROOT,
-                          env=dict(os.environ, PYTHONHASHSEED="0"), capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, f"the derivation (`make derive`) failed:\n{proc.stderr[-3000:]}"
-    return types.SimpleNamespace(stdout=proc.stdout, out=out, specs=pickle.loads(pickled.read_bytes()))
+
+    def produce():
+        tmp = tmp_path_factory.mktemp("derive")
+        out, pickled = tmp / "generated", tmp / "specs.pickle"
+        proc = subprocess.run([sys.executable, "-c", _DERIVE, str(out), str(pickled)], cwd=ROOT,
+                              env=dict(os.environ, PYTHONHASHSEED="0"), capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, f"the derivation (`make derive`) failed:\n{proc.stderr[-3000:]}"
+        return types.SimpleNamespace(stdout=proc.stdout, out=out, specs=pickle.loads(pickled.read_bytes()))
+
+    return once("derivation", produce)
 
 
 def _files(directory):
