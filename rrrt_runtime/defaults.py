@@ -96,3 +96,11 @@ ACCURACY_SAMPLES = 2000
 ACCURACY_GRID = 41
 #: Stations along each link at which the internal loads are evaluated, both ends included.
 LOAD_STATIONS = 41
+
+#: Sample spacing of a design's prescribed region, m (Cylinder.samples, Box.samples): the demo's
+#: cylinder r 0.25 m, 0.2 m high gets 5 levels of 6 rings, 588 samples.
+REGION_SPACING = 0.05
+#: The report's region design: the thesis circle and this cylinder (radius, z_min, z_max, m) with
+#: L1, L2 and L3 free over these bounds, m.
+DEMO_REGION = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
+               "lower": (0.2, 0.05, 0.5), "upper": (0.8, 0.5, 1.5)}

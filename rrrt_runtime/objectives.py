@@ -24,6 +24,8 @@ import numpy as np
 from . import model
 from .batch import Batch
 from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
+from .errors import InputError
+from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 
 
 @cache
@@ -207,3 +209,162 @@ class Energy:
 
     def describe(self):
         return METRICS[self.metric]
+
+
+# --- a prescribed region (spec §8) -----------------------------------------------------------------
+
+#: The objectives of a region, beside the energy metrics: their names and what they maximise or minimise.
+REGION_METRICS = {"gci": "maximise the mean of 3/κ_F over the region's samples (κ_F: the Frobenius condition number)",
+                  "size": "minimise L1 + L2 + L3 (the mean of the three L3) for the region"}
+
+
+@cache
+def region_function():
+    """(p, geom, branch, [δ, δ_y]) -> 9 values at one point: the margins of sample_margins (3 of
+    cos²θ2 − (1 − δ)², then 3 of y² − (L3 − δ_y)²), the squared Frobenius condition number, and
+    the signed direct and constraint singularity measures of workspace.point_function
+    (det ∂F/∂p over its rows' norms, det of the unit Hooke axes): everything a point decides."""
+    from .workspace import point_function
+
+    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
+    margins = sample_margins()(p, geom, branch, delta)
+    measures = point_function()(p, geom, branch)
+    g = ca.vertcat(margins[:, 0], margins[:, 1], condition_function()(p, geom, branch), measures[3], measures[4])
+    return ca.Function("rrrt_region_point", [p, geom, branch, delta], [g], ["p", "geom", "branch", "delta"], ["g"])
+
+
+@cache
+def _region_batch():
+    return Batch(region_function(), shared=("geom", "branch", "delta"))
+
+
+@dataclass(frozen=True, eq=False)
+class RegionCoverage:
+    """Every sample of a region (workspace.Cylinder or Box, sampled every `spacing`) reachable by
+    every leg with the margins of `margins` (an optimize.Margins), its Frobenius condition number
+    ≤ margins.max_condition (if set), and clear of the direct and constraint singularities: both
+    measures at least margins.closure in size, with the sign they have at the sample nearest the
+    region's centre (a sign change between samples is a singular surface crossing the region)."""
+
+    region: object
+    spacing: float
+    margins: object
+    needs_drives = False
+
+    def __post_init__(self):
+        points, parts = self.region.samples(self.spacing)
+        if not points[:, 2].min() > 0:
+            raise InputError(f"{self.region.describe()} reaches down to z = {points[:, 2].min():g}: a region must lie "
+                             "above the base (z > 0; below it is the mirror assembly, spec §8)")
+        object.__setattr__(self, "points", points)
+        object.__setattr__(self, "parts", parts)
+        centre = points.mean(axis=0)
+        object.__setattr__(self, "reference", int(np.argmin(np.sum((points - centre) ** 2, axis=1))))
+
+    def rows(self, d):
+        """region_function at every sample: 9 x M, CasADi for a symbolic design, NumPy for a numeric one."""
+        delta = [self.margins.cos_theta2, self.margins.y]
+        if d.symbolic:
+            return region_function().map(len(self.points))(self.points.T, d.geom, d.problem.branch, delta)
+        return _region_batch()(self.points, d.geom, d.problem.branch, delta)[0].reshape(len(self.points), 9).T
+
+    def blocks(self, d):
+        g, m = self.rows(d), self.margins
+        blocks = [("region |cos θ2| margin", g[0:3, :], 1.0),
+                  ("region |y| margin", g[3:6, :], max(d.problem.robot.geometry.L3) ** 2)]
+        if m.max_condition is not None:
+            blocks.append(("region condition-number bound", g[6:7, :] - m.max_condition ** 2, m.max_condition ** 2))
+        sign = ca.sign if d.symbolic else np.sign
+        for row, kind in ((7, "direct"), (8, "constraint")):
+            blocks.append((f"region {kind}-singularity margin", m.closure - sign(g[row, self.reference]) * g[row:row + 1, :],
+                           1.0))
+        return blocks
+
+    def parts_report(self, d, tol=ACTIVE_TOL):
+        """Per part of the region (faces, inside) at numeric design d: its sample count and, per
+        constraint, the worst g/scale (None where undefined: unreachable), and how many samples fail
+        it (g > FEASIBILITY_TOL, or undefined) and how many hold it with equality (g within tol scale of zero)."""
+        report = []
+        blocks = [(label, np.where(np.isfinite(g), g, np.inf).max(axis=0), scale) for label, g, scale in self.blocks(d)]
+        for part in dict.fromkeys(self.parts):
+            mask = self.parts == part
+            constraints = {}
+            for label, worst, scale in blocks:
+                w = worst[mask]
+                constraints[label] = {"worst": float(w.max() / scale) if np.isfinite(w.max()) else None,
+                                      "failing": int(np.sum(~(w <= FEASIBILITY_TOL))),
+                                      "active": int(np.sum(w > -tol * scale))}
+            report.append({"part": str(part), "samples": int(mask.sum()), "constraints": constraints})
+        return report
+
+    def explain(self, d):
+        """Which parts of the region fail at numeric design d, in words (None if none)."""
+        failing = []
+        for entry in self.parts_report(d):
+            n = entry["samples"]
+            bad = [f"{label} fails at {c['failing']} of {n} samples" for label, c in entry["constraints"].items()
+                   if c["failing"]]
+            if bad:
+                failing.append(f"{entry['part']} ({', '.join(bad)})")
+        return f"{self.region.describe()} fails on " + "; ".join(failing) if failing else None
+
+    def describe(self):
+        m = self.margins
+        return (f"every sample of {self.region.describe()} (spacing {self.spacing:g}, {len(self.points)} samples) "
+                f"reachable with |cos θ2| ≤ {1 - m.cos_theta2:g} and |y_k| ≤ L3 − {m.y:g}"
+                + (f", Frobenius condition number ≤ {m.max_condition:g}" if m.max_condition is not None else "")
+                + f", |direct| and |constraint| singularity measures ≥ {m.closure:g} without a change of sign")
+
+
+def _no_slack(d):
+    """The NLP form of an objective without slack variables (see the module docstring)."""
+    return ca.MX.sym("s", 0, 1), [], [], lambda design: np.zeros(0)
+
+
+@dataclass(frozen=True, eq=False)
+class Gci:
+    """The region's global conditioning index, maximised (its negative minimised): the mean over
+    the region's samples of 3/κ_F, κ_F = ||J||_F ||J⁻¹||_F. 3/κ_F is smooth where J is regular and
+    lies in [1/κ, 3/κ] ∩ (0, 1] for the spec's 2-norm κ (1 exactly at isotropy, as 1/κ), while 1/κ
+    has kinks where the two largest singular values meet, which is where isotropy lies."""
+
+    coverage: RegionCoverage
+    needs_drives = False
+
+    def _dexterity(self, d):
+        P = self.coverage.points
+        if d.symbolic:
+            return 3 / ca.sqrt(condition_function().map(len(P))(P.T, d.geom, d.problem.branch))
+        return 3 / np.sqrt(_condition_batch()(P, d.geom, d.problem.branch)[0])
+
+    def exact(self, d):
+        return -ca.sum2(self._dexterity(d)) / len(self.coverage.points)
+
+    def nlp(self, d):
+        return (self.exact(d), *_no_slack(d))
+
+    def value(self, d):
+        return -float(np.mean(self._dexterity(d))), {}
+
+    def describe(self):
+        return REGION_METRICS["gci"]
+
+
+@dataclass(frozen=True)
+class Size:
+    """L1 + L2 + the mean of the three L3, minimised."""
+
+    needs_drives = False
+
+    def exact(self, d):
+        g = d.geom
+        return g[0] + g[1] + (g[2] + g[3] + g[4]) / 3
+
+    def nlp(self, d):
+        return (self.exact(d), *_no_slack(d))
+
+    def value(self, d):
+        return float(self.exact(d)), {}
+
+    def describe(self):
+        return REGION_METRICS["size"]

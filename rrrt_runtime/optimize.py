@@ -22,7 +22,7 @@ import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from functools import cache
+from functools import cache, cached_property
 
 import casadi as ca
 import numpy as np
@@ -34,7 +34,8 @@ from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
-from .objectives import Condition, Energy, ParallelClearance, Ratings, Reach, TorqueBound
+from .objectives import (REGION_METRICS, Condition, Energy, Gci, ParallelClearance, Ratings, Reach, RegionCoverage, Size,
+                         TorqueBound)
 from .robot import Robot
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
@@ -105,6 +106,8 @@ class DesignProblem:
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
     constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
+    region: object = None  # a workspace.Cylinder or Box every sample of which the design must cover
+    region_spacing: float = defaults.REGION_SPACING  # its samples' spacing (Cylinder.samples, Box.samples)
 
     def __post_init__(self):
         self.robot.require_inertial()
@@ -119,8 +122,10 @@ class DesignProblem:
             raise InputError("design optimisation with a load-dependent friction is not supported (its fixed point "
                              "would have to be solved inside the NLP); optimise without its load-dependent part and "
                              "check the design with the dynamics")
-        if self.metric not in METRICS:
-            raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join(METRICS)}")
+        if self.metric not in METRICS and self.metric not in REGION_METRICS:
+            raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join([*METRICS, *REGION_METRICS])}")
+        if self.metric in REGION_METRICS and self.region is None:
+            raise InputError(f"the metric '{self.metric}' is a property of a region: give one")
         if not self.parameters:
             raise InputError("at least one design parameter is needed")
         for name in self.parameters:
@@ -134,8 +139,8 @@ class DesignProblem:
         for name, lo, hi in zip(self.parameters, self.lower, self.upper):
             if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
                 raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
-        if not self.trajectories:
-            raise InputError("at least one trajectory is needed")
+        if not self.trajectories and self.metric in METRICS:
+            raise InputError(f"the energy metric '{self.metric}' needs at least one trajectory")
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
         smallest = self.robot.geometry.vector()[2:5].copy()
@@ -148,12 +153,21 @@ class DesignProblem:
     @property
     def objective(self):
         """The objective piece (objectives.py) the metric names."""
+        if self.metric in REGION_METRICS:
+            return Gci(self.region_coverage) if self.metric == "gci" else Size()
         return Energy(self.metric)
+
+    @cached_property
+    def region_coverage(self):
+        """The region's constraint piece (objectives.RegionCoverage), None without a region."""
+        return None if self.region is None else RegionCoverage(self.region, self.region_spacing, self.margins)
 
     @property
     def constraint_pieces(self):
-        """Every constraint g ≤ 0 of the problem: the margins' and the further ones."""
-        return (*self.margins.pieces(), *self.constraints)
+        """Every constraint g ≤ 0 of the problem: the margins' on the trajectories' samples (if any),
+        the region's and the further ones."""
+        region = () if self.region_coverage is None else (self.region_coverage,)
+        return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.constraints)
 
     def describe_constraints(self):
         """The constraints in words, for messages."""
@@ -241,7 +255,7 @@ def evaluate(problem: "DesignProblem", x) -> "Evaluation":
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
     worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
-    if worst <= FEASIBILITY_TOL:
+    if worst <= FEASIBILITY_TOL and any(p.needs_drives for p in (*problem.constraint_pieces, problem.objective)):
         # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
         checks = [np.where(np.isfinite(d.drives["power"]), -1.0, np.inf)]
         checks += [g for piece in problem.constraint_pieces if piece.needs_drives for _, g, _ in piece.blocks(d)]
@@ -324,6 +338,8 @@ class OptimizationResult:
 def _samples(problem):
     """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
     t = problem.trajectories
+    if not t:  # a problem of a region alone
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
     return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
             np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
 
@@ -489,7 +505,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                  f"neither the robot's own design nor any of the {len(starts)} start designs given does")
         error = UnreachableError if infeasible_scan else ConvergenceError
         raise error(f"no design found with {box} that meets every constraint on every sample "
-                    f"({problem.describe_constraints()}): {tried}, and {_summary(outcomes)}")
+                    f"({problem.describe_constraints()}): {tried}, and {_summary(outcomes)}"
+                    + _explain(problem, [problem.start, *(o.x for o in outcomes)]))
     x, energy = best_known.x, best_known.energy
     assert energy is not None  # a feasible evaluation has its energy
     g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(
@@ -517,6 +534,16 @@ def _summary(outcomes):
     if failed:
         text += f"; {failed} converged to a design the exact check finds infeasible"
     return text
+
+
+def _explain(problem, designs):
+    """Where the constraints fail at the design nearest to feasible of `designs`, as the pieces that
+    can say it (an `explain(design)` method) put it; empty if none can."""
+    nearest = min((evaluate(problem, x) for x in designs), key=lambda e: e.worst_margin)
+    d = Design(problem, nearest.x)
+    words = [text for piece in problem.constraint_pieces if hasattr(piece, "explain") for text in [piece.explain(d)]
+             if text]
+    return f"; at {np.round(nearest.x, 6).tolist()}, {'; '.join(words)}" if words else ""
 
 
 def _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough, deadline, max_starts):

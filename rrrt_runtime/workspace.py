@@ -168,9 +168,115 @@ class Cylinder:
     z_min: float
     z_max: float
 
+    def __post_init__(self):
+        _check_extent("cylinder", [("radius", 0.0, self.radius), ("z", self.z_min, self.z_max)])
+
     @property
     def volume(self):
         return math.pi * self.radius ** 2 * (self.z_max - self.z_min)
+
+    def samples(self, spacing):
+        """Points filling the cylinder and covering its faces, at most `spacing` apart along z, radially
+        and along every ring: (M, 3) and the part each lies on (PARTS order: faces before the inside)."""
+        spacing = _check_spacing(spacing)
+        zs = np.linspace(self.z_min, self.z_max, math.ceil((self.z_max - self.z_min) / spacing) + 1)
+        n_rings = math.ceil(self.radius / spacing)
+        rings = [(j * self.radius / n_rings, max(1, math.ceil(2 * math.pi * j * self.radius / n_rings / spacing)))
+                 for j in range(n_rings + 1)]
+        _check_count(len(zs) * sum(n for _, n in rings), spacing)
+        disc = np.concatenate([rho * np.column_stack([np.cos(a), np.sin(a)])
+                               for rho, n in rings for a in [2 * np.pi * np.arange(n) / n]])
+        on_side = np.concatenate([np.full(n, j == n_rings) for j, (_, n) in enumerate(rings)])
+        P = np.column_stack([np.tile(disc, (len(zs), 1)), np.repeat(zs, len(disc))])
+        level = np.repeat(np.arange(len(zs)), len(disc))
+        parts = np.where(level == 0, f"bottom face z = {self.z_min:g}",
+                         np.where(level == len(zs) - 1, f"top face z = {self.z_max:g}",
+                                  np.where(np.tile(on_side, len(zs)), f"side r = {self.radius:g}", "inside")))
+        return P, parts
+
+    def describe(self):
+        return f"the cylinder r ≤ {self.radius:g}, {self.z_min:g} ≤ z ≤ {self.z_max:g} about the base axis"
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box in the base frame, robot length unit."""
+
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    z0: float
+    z1: float
+
+    def __post_init__(self):
+        _check_extent("box", [("x", self.x0, self.x1), ("y", self.y0, self.y1), ("z", self.z0, self.z1)])
+
+    @property
+    def volume(self):
+        return (self.x1 - self.x0) * (self.y1 - self.y0) * (self.z1 - self.z0)
+
+    def samples(self, spacing):
+        """The lattice of the box with both ends of every side, at most `spacing` apart along each axis:
+        (M, 3) and the part each point lies on (a face, first of x0, x1, y0, y1, z0, z1, or the inside)."""
+        spacing = _check_spacing(spacing)
+        ends = [(self.x0, self.x1), (self.y0, self.y1), (self.z0, self.z1)]
+        axes = [np.linspace(a, b, math.ceil((b - a) / spacing) + 1) for a, b in ends]
+        _check_count(math.prod(len(a) for a in axes), spacing)
+        idx = np.stack(np.meshgrid(*(np.arange(len(a)) for a in axes), indexing="ij"), -1).reshape(-1, 3)
+        P = np.column_stack([axes[i][idx[:, i]] for i in range(3)])
+        parts = np.full(len(P), "inside", dtype=object)
+        for i in reversed(range(3)):  # reversed: the first face named wins at edges
+            for end, value in ((len(axes[i]) - 1, ends[i][1]), (0, ends[i][0])):
+                parts[idx[:, i] == end] = f"face {'xyz'[i]} = {value:g}"
+        return P, parts.astype(str)
+
+    def describe(self):
+        return (f"the box {self.x0:g} ≤ x ≤ {self.x1:g}, {self.y0:g} ≤ y ≤ {self.y1:g}, "
+                f"{self.z0:g} ≤ z ≤ {self.z1:g}")
+
+
+#: A region's sampling may not exceed this many points (each adds nine constraints to a design NLP).
+MAX_REGION_SAMPLES = 20_000
+
+
+def _check_extent(kind, extents):
+    for name, lo, hi in extents:
+        if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
+            continue
+        if name == "radius":
+            raise InputError(f"degenerate {kind}: expected a finite radius > 0, got {hi!r}")
+        raise InputError(f"degenerate {kind}: expected finite {name} min < {name} max, got {lo!r} and {hi!r}")
+
+
+def _check_spacing(spacing):
+    if isinstance(spacing, bool) or not isinstance(spacing, (int, float, np.floating, np.integer)) \
+            or not (math.isfinite(spacing) and spacing > 0):
+        raise InputError(f"the region's sample spacing must be a finite number > 0, got {spacing!r}")
+    return float(spacing)
+
+
+def _check_count(count, spacing):
+    if count > MAX_REGION_SAMPLES:
+        raise InputError(f"sampling the region every {spacing:g} needs {count:,} points, more than "
+                         f"{MAX_REGION_SAMPLES:,}; expected a larger spacing")
+
+
+def parse_region(text):
+    """A region from `cylinder:RADIUS:ZMIN:ZMAX` or `box:X0:X1:Y0:Y1:Z0:Z1` (robot length unit)."""
+    kind, _, rest = str(text).partition(":")
+    kinds = {"cylinder": (Cylinder, "cylinder:RADIUS:ZMIN:ZMAX"), "box": (Box, "box:X0:X1:Y0:Y1:Z0:Z1")}
+    if kind not in kinds:
+        raise InputError(f"unknown region {text!r}; expected {' or '.join(form for _, form in kinds.values())}")
+    cls, form = kinds[kind]
+    fields = rest.split(":") if rest else []
+    try:
+        values = [float(f) for f in fields]
+    except ValueError:
+        values = None
+    if values is None or len(values) != len(cls.__dataclass_fields__):
+        raise InputError(f"region {text!r}: expected {form} with numbers")
+    return cls(*values)
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
