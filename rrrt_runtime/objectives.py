@@ -281,29 +281,50 @@ class RegionCoverage:
         return blocks
 
     def parts_report(self, d, tol=ACTIVE_TOL):
-        """Per part of the region (faces, inside) at numeric design d: its sample count and, per
-        constraint, the worst g/scale (None where undefined: unreachable), and how many samples fail
-        it (g > FEASIBILITY_TOL, or undefined) and how many hold it with equality (g within tol scale of zero)."""
+        """Per part of the region (faces, inside) at numeric design d: its sample count, how many of
+        them no leg configuration reaches (the constraints undefined there), and per constraint the
+        worst g/scale over the others (None if none), how many of them fail it (g > FEASIBILITY_TOL)
+        and how many hold it with equality (g within tol scale of zero)."""
+        blocks = [(label, g.max(axis=0), scale) for label, g, scale in self.blocks(d)]
+        undefined = ~np.all([np.isfinite(worst) for _, worst, _ in blocks], axis=0)
         report = []
-        blocks = [(label, np.where(np.isfinite(g), g, np.inf).max(axis=0), scale) for label, g, scale in self.blocks(d)]
         for part in dict.fromkeys(self.parts):
             mask = self.parts == part
             constraints = {}
             for label, worst, scale in blocks:
-                w = worst[mask]
-                constraints[label] = {"worst": float(w.max() / scale) if np.isfinite(w.max()) else None,
-                                      "failing": int(np.sum(~(w <= FEASIBILITY_TOL))),
+                w = worst[mask & ~undefined]
+                constraints[label] = {"worst": float(w.max() / scale) if len(w) else None,
+                                      "failing": int(np.sum(w > FEASIBILITY_TOL)),
                                       "active": int(np.sum(w > -tol * scale))}
-            report.append({"part": str(part), "samples": int(mask.sum()), "constraints": constraints})
+            report.append({"part": str(part), "samples": int(mask.sum()), "unreachable": int(undefined[mask].sum()),
+                           "constraints": constraints})
         return report
+
+    def dexterity(self, d):
+        """At numeric design d, over the samples: the spec's GCI (mean of 1/κ, 2-norm κ, zero where
+        singular), its Frobenius twin (mean of 3/κ_F, the gci objective) and the largest κ and κ_F;
+        the 2-norm values are None where the legs' wrist signs differ (workspace.measures takes one)."""
+        from .workspace import measures
+
+        branch, g = d.problem.branch, d.geom
+        frobenius = np.sqrt(_condition_batch()(self.points, g, branch)[0])
+        out = {"gci_frobenius": float(np.mean(3 / frobenius)), "max_condition_frobenius": float(frobenius.max()),
+               "gci": None, "max_condition": None}
+        if len(set(branch[1])) == 1:
+            robot = d.problem.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+            kappa = measures(robot, self.points, int(branch[1, 0]), tuple(int(e) for e in branch[0])).kappa
+            out.update(gci=float(np.mean(np.where(np.isfinite(kappa), 1 / kappa, 0.0))),
+                       max_condition=float(np.max(np.where(np.isnan(kappa), np.inf, kappa))))
+        return out
 
     def explain(self, d):
         """Which parts of the region fail at numeric design d, in words (None if none)."""
         failing = []
         for entry in self.parts_report(d):
             n = entry["samples"]
-            bad = [f"{label} fails at {c['failing']} of {n} samples" for label, c in entry["constraints"].items()
-                   if c["failing"]]
+            bad = [f"{entry['unreachable']} of {n} samples unreachable"] if entry["unreachable"] else []
+            bad += [f"{label} fails at {c['failing']} of {n} samples" for label, c in entry["constraints"].items()
+                    if c["failing"]]
             if bad:
                 failing.append(f"{entry['part']} ({', '.join(bad)})")
         return f"{self.region.describe()} fails on " + "; ".join(failing) if failing else None

@@ -16,6 +16,7 @@ HELP = "energy-optimal design: link lengths that minimise the drives' energy"
 
 def add_parser(subparsers):
     from ..energy import METRICS
+    from ..objectives import REGION_METRICS
     from ..optimize import PARAMETERS
 
     p = subparsers.add_parser(
@@ -34,8 +35,16 @@ def add_parser(subparsers):
     p.add_argument("--upper", action="append", type=finite_float,
                    help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}); "
                         "one per --parameter, or one for all")
-    p.add_argument("--metric", choices=tuple(METRICS), default=defaults.METRIC,
-                   help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]})")
+    p.add_argument("--metric", choices=(*METRICS, *REGION_METRICS), default=defaults.METRIC,
+                   help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]}), or with --workspace "
+                        + "; ".join(f"{name}: {what}" for name, what in REGION_METRICS.items())
+                        + " (these need no trajectory; one given is kept reachable)")
+    p.add_argument("--workspace", metavar="REGION",
+                   help="a region the design must cover, cylinder:RADIUS:ZMIN:ZMAX (about the base axis) or "
+                        "box:X0:X1:Y0:Y1:Z0:Z1, m: every sample reachable with the margins, within --max-condition "
+                        "and clear of direct and constraint singularities")
+    p.add_argument("--region-spacing", type=finite_float, default=defaults.REGION_SPACING,
+                   help=f"largest distance between neighbouring samples of the region, m (default {defaults.REGION_SPACING:g})")
     p.add_argument("--grid-step", type=finite_float, default=None,
                    help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
     p.add_argument("--margin-cos", type=finite_float, default=defaults.MARGIN_COS_THETA2,
@@ -79,21 +88,29 @@ def _bounds(values, defaults_, name):
 
 
 def problem_from_args(args):
+    from ..objectives import REGION_METRICS
     from ..optimize import DesignProblem, Margins
+    from ..workspace import parse_region
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
     # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
     lower, upper = zip(*(defaults.GEAR_RATIO_RANGE if name == "gear_ratio" else
                          (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER) for name in parameters))
+    if args.metric in REGION_METRICS and args.workspace is None:
+        raise InputError(f"--metric {args.metric} is a property of a region: give one with --workspace")
+    # A region's own metrics need no trajectory: only those given are kept.
+    given = args.trajectory or args.trajectory_file or args.metric not in REGION_METRICS
     return DesignProblem(
-        robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
+        robot_from_args(args), tuple(trajectories_from_args(args)) if given else (), parameters,
         _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
-                             args.margin_parallel, args.ratings))
+                             args.margin_parallel, args.ratings),
+        region=None if args.workspace is None else parse_region(args.workspace), region_spacing=args.region_spacing)
 
 
 def run(args):
     from ..energy import UNITS
+    from ..objectives import REGION_METRICS
     from ..optimize import grid_search, optimize
     from ..plots import ENERGY_FIGURE, figure_paths
     from ..thesis import thesis_examples
@@ -107,6 +124,8 @@ def run(args):
     single = len(problem.parameters) == 1
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
+    if args.plot is not None and problem.metric not in UNITS:
+        raise InputError(f"--plot draws an energy against the parameter; --metric {problem.metric} is none")
     values = _grid_values(problem, args.grid_step) if single else None
     step = None if values is None else (args.grid_step or values[1] - values[0])
     figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
@@ -132,7 +151,7 @@ def run(args):
         claim = thesis_examples()["optimisation"]["L3"] if problem.parameters[0] == "L3" else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
                                      UNITS[problem.metric], figure, claim))
-    unit = UNITS[problem.metric]
+    unit = UNITS.get(problem.metric, REGION_UNITS.get(problem.metric))
     feasible = [g for g in grid if g.feasible]
     best = min(feasible, key=lambda g: g.energy) if feasible else None
     data = {
@@ -161,9 +180,18 @@ def run(args):
         "unexplored": [np.asarray(x).tolist() for x in result.unexplored],
         "files": [str(p) for p in written],
     }
+    region_lines = []
+    if problem.region is not None:
+        data["value"], data["region"], region_lines = _region_report(problem, result, args, report)
     names = ", ".join(problem.parameters)
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
+    if problem.metric in REGION_METRICS:
+        lines = [f"{names} of robot {problem.robot.name} for {problem.region.describe()}, metric '{problem.metric}' "
+                 f"({REGION_METRICS[problem.metric]}; the 'energy' below is the minimised objective: "
+                 + ("−GCI" if problem.metric == "gci" else "L1 + L2 + L3") + ")"
+                 + (f", trajectories {', '.join(repr(t.name) for t in problem.trajectories)} kept reachable"
+                    if problem.trajectories else ""), ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
         lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}])")
     if result.from_scan:
@@ -196,6 +224,7 @@ def run(args):
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3":
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
+    lines += region_lines
     lines += [f"  note: {note}" for note in problem.notes]
     if problem.metric == "net":
         lines += ["", "Note: the net work over a closed cycle is zero for every design (no friction), so this "
@@ -225,6 +254,53 @@ def _grid_values(problem, step):
         raise InputError(f"--grid-step {step:g} over [{lo:g}, {hi:g}] needs {n} grid values; at most "
                          f"{MAX_GRID_POINTS} are allowed (IPOPT finds the optimum itself)")
     return np.unique(np.minimum(np.r_[lo + step * np.arange(k + 1), hi], hi))
+
+
+#: Units of the region metrics' values (GCI is unit-free).
+REGION_UNITS = {"gci": "", "size": "m"}
+
+
+def _region_report(problem, result, args, report):
+    """(the region metric's value or None, the JSON `region` entry, text lines) at the optimum; for an
+    energy metric, also the optimum without the region and what covering the region costs."""
+    from dataclasses import replace
+
+    from ..energy import UNITS
+    from ..objectives import REGION_METRICS, Size
+    from ..optimize import Design, optimize
+
+    coverage, d = problem.region_coverage, Design(problem, result.x)
+    dexterity = coverage.dexterity(d)
+    size = Size().value(d)[0]
+    value = {"gci": dexterity["gci_frobenius"], "size": size}.get(problem.metric)
+    parts = coverage.parts_report(d)
+    entry = {"kind": type(problem.region).__name__.lower(), "description": problem.region.describe(),
+             "spacing": problem.region_spacing, "samples": len(coverage.points), **dexterity, "size": size,
+             "parts": parts, "without_region": None, "energy_cost": None, "energy_cost_relative": None}
+    lines = ["", f"Region: {problem.region.describe()}, {len(coverage.points)} samples (spacing {problem.region_spacing:g} m)",
+             f"  at the optimum: GCI {_fmt(dexterity['gci'])} (mean 1/κ, 2-norm), {dexterity['gci_frobenius']:.6f} "
+             f"(mean 3/κ_F); largest κ {_fmt(dexterity['max_condition'])}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
+             f"L1 + L2 + L3 = {size:.6f} m"]
+    for part in parts:
+        active = [f"{label} ({c['active']} sample(s))" for label, c in part["constraints"].items() if c["active"]]
+        lines.append(f"  {part['part']} ({part['samples']} samples): active " + ("; ".join(active) if active else "none"))
+    if problem.metric not in REGION_METRICS:
+        report(0, 1, "the same problem without the region")
+        free = optimize(replace(problem, region=None), progress=report, time_budget=args.time_budget,
+                        max_starts=args.max_starts)
+        cost = result.energy - free.energy
+        entry.update(without_region={"optimum": free.x.tolist(), "energy": free.energy, "status": free.status,
+                                     "active_constraints": list(free.active)},
+                     energy_cost=cost, energy_cost_relative=cost / free.energy if free.energy else None)
+        unit = UNITS[problem.metric]
+        lines.append(f"  without the region: {np.round(free.x, 6).tolist()}, {free.energy:.6f} {unit} "
+                     f"({free.status}); covering the region costs {cost:.6f} {unit}"
+                     + (f" ({100 * cost / free.energy:.1f} %)" if free.energy else ""))
+    return value, entry, lines
+
+
+def _fmt(value):
+    return "-" if value is None else f"{value:.6g}"
 
 
 def evaluate_per_trajectory(problem, x):
