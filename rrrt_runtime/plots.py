@@ -333,6 +333,53 @@ def workspace_figures(result, directory, unit):
     return paths
 
 
+#: The report's region design: the optimum's workspace slices with the region drawn in.
+REGION_FIGURE = "region_design_slices.png"
+
+
+def region_figure(result, region, path, unit, title):
+    """Two slices of the W+ of `result` (a WorkspaceResult) coloured by κ with the singular points:
+    the vertical plane y = 0 and the horizontal plane through the middle of `region` (a
+    workspace.Cylinder or Box), with the region's section drawn on both."""
+    import numpy as np
+    from matplotlib.colors import LogNorm
+
+    plt = _pyplot()
+    lo, hi = result.bounds
+    half = max(np.abs(lo[:2]).max(), np.abs(hi[:2]).max()) * 1.05
+    u = np.linspace(-half, half, SLICE_POINTS)
+    finite = result.kappa[result.inside & np.isfinite(result.kappa)]
+    norm = LogNorm(vmin=max(1.0, finite.min()), vmax=10 * result.max_condition)
+    cylinder = hasattr(region, "radius")
+    z_lo, z_hi = (region.z_min, region.z_max) if cylinder else (region.z0, region.z1)
+    z_mid = 0.5 * (z_lo + z_hi)
+    fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120)
+    U, W = np.meshgrid(u, np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS), indexing="ij")
+    _, kappa, singular = _slice(result, U, W, "xz")
+    mesh = _kappa_panel(side, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
+                        "vertical slice y = 0 through the base axis")
+    U, V = np.meshgrid(u, u, indexing="ij")
+    _, kappa, singular = _slice(result, U, V, z_mid)
+    _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}")
+    style = dict(fill=False, ls="--", ec="C1", lw=2, label="prescribed region")
+    if cylinder:
+        side.add_patch(plt.Rectangle((-region.radius, z_lo), 2 * region.radius, z_hi - z_lo, **style))
+        top.add_patch(plt.Circle((0.0, 0.0), region.radius, **style))
+    else:
+        if region.y0 <= 0 <= region.y1:  # the plane y = 0 cuts the box
+            side.add_patch(plt.Rectangle((region.x0, z_lo), region.x1 - region.x0, z_hi - z_lo, **style))
+        top.add_patch(plt.Rectangle((region.x0, region.y0), region.x1 - region.x0, region.y1 - region.y0, **style))
+    top.set_xlim(-half, half)
+    top.set_ylim(-half, half)
+    handles, labels = top.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False, markerscale=5)
+    fig.suptitle(title, fontsize=10)
+    fig.subplots_adjust(left=0.06, bottom=0.2, right=0.86, top=0.88, wspace=0.2)
+    fig.colorbar(mesh, cax=fig.add_axes([0.89, 0.2, 0.015, 0.68]), label="condition number κ of J (log scale)",
+                 extend="max")
+    return _save(fig, path)
+
+
 SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_path.png")
 
 

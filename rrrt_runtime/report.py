@@ -44,12 +44,12 @@ class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
     def __init__(self, path=None, force=False):
-        from .plots import ENERGY_FIGURE, dynamics_figure_names, figure_paths
+        from .plots import ENERGY_FIGURE, REGION_FIGURE, dynamics_figure_names, figure_paths
 
         self.root = None if path is None else Path(path)
         self.written = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
-        self._paths = {} if path is None else figure_paths(path, dynamics_figure_names() + [ENERGY_FIGURE], force)
+        self._paths = {} if path is None else figure_paths(path, dynamics_figure_names() + [ENERGY_FIGURE, REGION_FIGURE], force)
 
     @property
     def enabled(self):
@@ -474,6 +474,73 @@ def optimisation_section(ctx):
     return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
 
 
+# --- design for a prescribed region ---------------------------------------------------------------
+
+def region_section(ctx):
+    """Beyond the thesis (issue 10): the energy-optimal L1, L2, L3 on the thesis circle that also
+    cover a cylinder about the axis, against the optimum without it."""
+    from dataclasses import replace
+
+    from .energy import UNITS
+    from .optimize import DesignProblem, Design, Margins, optimize
+    from .robot import preset
+    from .trajectory import circle
+    from .workspace import Cylinder, workspace
+
+    spec, robot = defaults.DEMO_REGION, preset("thesis-dynamics")
+    region = Cylinder(spec["radius"], spec["z_min"], spec["z_max"])
+    problem = DesignProblem(robot, (circle(),), spec["parameters"], spec["lower"], spec["upper"],
+                            margins=Margins(max_condition=defaults.MAX_CONDITION), region=region)
+    unit, names = UNITS[problem.metric], spec["parameters"]
+    ctx.progress("region: L1, L2, L3 on the circle covering the cylinder (IPOPT)")
+    result = optimize(problem)
+    ctx.progress("region: the same without the cylinder")
+    free = optimize(replace(problem, region=None))
+    coverage = problem.region_coverage
+    d = Design(problem, result.x)
+    dexterity, parts = coverage.dexterity(d), coverage.parts_report(d)
+    cost = result.energy - free.energy
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}] m" for n, lo, hi in zip(names, problem.lower, problem.upper))
+
+    def design(x):
+        return ", ".join(f"{n} = {v:.6f} m" for n, v in zip(names, x))
+
+    lines = [
+        para(f"The energy optimum shrinks the links towards their bounds because nothing asks it to cover a "
+             f"workspace. Here the thesis circle (metric '{problem.metric}') must be followed and "
+             f"{region.describe()} covered, {box}: {coverage.describe()}; the circle's samples keep "
+             f"{problem.margins.describe()}.", 0),
+        "",
+        f"With the region:    {design(result.x)}, energy {result.energy:.6f} {unit} ({result.status})",
+        f"Without the region: {design(free.x)}, energy {free.energy:.6f} {unit} ({free.status})",
+        f"Covering the region costs {cost:.6f} {unit} ({100 * cost / free.energy:.1f} %).",
+        "Active constraints with the region: " + ("; ".join(result.active) if result.active else "none") + ".",
+        "Active without it: " + ("; ".join(free.active) if free.active else "none") + ".",
+        "",
+        f"Over the {len(coverage.points)} samples (spacing {problem.region_spacing:g} m) at the optimum: GCI "
+        f"{fmt(dexterity['gci'], 4)} (mean 1/κ, spec §8), mean 3/κ_F {fmt(dexterity['gci_frobenius'], 4)}, largest κ "
+        f"{fmt(dexterity['max_condition'], 3)} and κ_F {fmt(dexterity['max_condition_frobenius'], 3)}.",
+        table(["part", "samples", "active constraints (samples)"],
+              [[part["part"], part["samples"],
+                "; ".join(f"{label} ({c['active']})" for label, c in part["constraints"].items() if c["active"])
+                or "-"] for part in parts]),
+    ]
+    data = {"robot": robot.name, "region": {"radius": region.radius, "z_min": region.z_min, "z_max": region.z_max},
+            "parameters": list(names), "optimum": result.x.tolist(), "energy": result.energy,
+            "active": list(result.active), "without_region": {"optimum": free.x.tolist(), "energy": free.energy,
+                                                              "active": list(free.active)},
+            "energy_cost": cost, **dexterity, "parts": parts}
+    if ctx.figures.enabled:
+        from .plots import REGION_FIGURE, region_figure
+
+        ctx.progress("region: the optimum's workspace")
+        g = problem.geometry(result.x)
+        optimum = robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]))
+        region_figure(workspace(optimum), region, ctx.figures.path(REGION_FIGURE), "m",
+                      f"W+ of the energy-optimal design covering the cylinder ({design(result.x)})")
+    return Section("Design for a prescribed workspace (beyond the thesis)", "\n".join(lines), data)
+
+
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
-            ("optimisation", optimisation_section))
+            ("optimisation", optimisation_section), ("region", region_section))
