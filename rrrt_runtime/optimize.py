@@ -149,6 +149,7 @@ class DesignProblem:
         if not np.all(smallest > self.margins.y):
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
+        self.region_coverage  # sampled now: a region below the base or too finely sampled fails here
 
     @property
     def objective(self):
