@@ -38,6 +38,7 @@ _EXPORTS = {
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
+    "workspace": ("Box", "Cylinder", "parse_region",),
     "errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
 }
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
