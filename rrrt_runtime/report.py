@@ -508,7 +508,7 @@ def region_section(ctx):
     lines = [
         para(f"The energy optimum shrinks the links towards their bounds because nothing asks it to cover a "
              f"workspace. Here the thesis circle (metric '{problem.metric}') must be followed and "
-             f"{region.describe()} covered, {box}: {coverage.describe()}; the circle's samples keep "
+             f"{region.describe()} covered, {box}: {coverage.describe()}; on the circle's samples: "
              f"{problem.margins.describe()}.", 0),
         "",
         f"With the region:    {design(result.x)}, energy {result.energy:.6f} {unit} ({result.status})",

@@ -272,7 +272,7 @@ def test_fk_default_guess_and_human_output():
 # --- demo -----------------------------------------------------------------------------------------
 
 FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
-                  for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"])
+                  for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png", "region_design_slices.png"])
 
 
 @pytest.fixture(scope="module")
