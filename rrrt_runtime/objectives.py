@@ -283,7 +283,7 @@ class RegionCoverage:
     def parts_report(self, d, tol=ACTIVE_TOL):
         """Per part of the region (faces, inside) at numeric design d: its sample count, how many of
         them no leg configuration reaches (the constraints undefined there), and per constraint the
-        worst g/scale over the others (None if none), how many of them fail it (g > FEASIBILITY_TOL)
+        worst g/scale over the others and where (None if none), how many of them fail it (g > FEASIBILITY_TOL)
         and how many hold it with equality (g within tol scale of zero)."""
         blocks = [(label, g.max(axis=0), scale) for label, g, scale in self.blocks(d)]
         undefined = ~np.all([np.isfinite(worst) for _, worst, _ in blocks], axis=0)
@@ -292,8 +292,10 @@ class RegionCoverage:
             mask = self.parts == part
             constraints = {}
             for label, worst, scale in blocks:
-                w = worst[mask & ~undefined]
+                kept = np.flatnonzero(mask & ~undefined)
+                w = worst[kept]
                 constraints[label] = {"worst": float(w.max() / scale) if len(w) else None,
+                                      "worst_point": self.points[kept[np.argmax(w)]].tolist() if len(w) else None,
                                       "failing": int(np.sum(w > FEASIBILITY_TOL)),
                                       "active": int(np.sum(w > -tol * scale))}
             report.append({"part": str(part), "samples": int(mask.sum()), "unreachable": int(undefined[mask].sum()),

@@ -522,7 +522,8 @@ def region_section(ctx):
         f"{fmt(dexterity['max_condition'], 3)} and κ_F {fmt(dexterity['max_condition_frobenius'], 3)}.",
         table(["part", "samples", "active constraints (samples)"],
               [[part["part"], part["samples"],
-                "; ".join(f"{label} ({c['active']})" for label, c in part["constraints"].items() if c["active"])
+                "; ".join(f"{label} ({c['active']}, the worst at {fmt_vec(c['worst_point'])} m)"
+                          for label, c in part["constraints"].items() if c["active"])
                 or "-"] for part in parts]),
     ]
     data = {"robot": robot.name, "region": {"radius": region.radius, "z_min": region.z_min, "z_max": region.z_max},

@@ -200,7 +200,9 @@ def run(args):
     else:
         lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
                   f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
-    if result.start.feasible:
+    if result.start.feasible and problem.metric in REGION_METRICS:
+        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}")
+    elif result.start.feasible:
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}; "
                      f"saved {result.saved:.6f} {unit} ({100 * result.saved / result.start.energy:.1f} %)"
                      if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
@@ -222,7 +224,7 @@ def run(args):
         lines += ["", f"Grid search, step {step:g}{u} ({len(grid)} values, {grid_seconds:.2f} s): "
                   + (f"best {best.value:.6f}{u} with {best.energy:.6f} {unit}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
-        if problem.parameters[0] == "L3":
+        if problem.parameters[0] == "L3" and problem.metric not in REGION_METRICS:
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
     lines += region_lines
     lines += [f"  note: {note}" for note in problem.notes]
@@ -282,7 +284,8 @@ def _region_report(problem, result, args, report):
              f"(mean 3/κ_F); largest κ {_fmt(dexterity['max_condition'])}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
              f"L1 + L2 + L3 = {size:.6f} m"]
     for part in parts:
-        active = [f"{label} ({c['active']} sample(s))" for label, c in part["constraints"].items() if c["active"]]
+        active = [f"{label} ({c['active']} sample(s), the worst at {np.round(c['worst_point'], 4).tolist()})"
+                  for label, c in part["constraints"].items() if c["active"]]
         lines.append(f"  {part['part']} ({part['samples']} samples): active " + ("; ".join(active) if active else "none"))
     if problem.metric not in REGION_METRICS:
         report(0, 1, "the same problem without the region")
