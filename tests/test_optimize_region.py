@@ -189,8 +189,9 @@ def test_other_bad_input_is_refused(robot, capsys):
                           (["--region-spacing", "-1"], "spacing")):
         assert main(["optimize", "--workspace", "cylinder:0.25:0.9:1.1", "--metric", "size", *args]) != 0
         assert message in capsys.readouterr().err
-    assert main(["optimize", "--metric", "gci"]) != 0
-    assert "--workspace" in capsys.readouterr().err
+    for args in (["--metric", "gci"], ["--region-spacing", "0.1"]):
+        assert main(["optimize", *args]) != 0
+        assert "--workspace" in capsys.readouterr().err
 
 
 def test_cli_json_reports_the_region_and_its_energy_cost(capsys):

@@ -43,7 +43,7 @@ def add_parser(subparsers):
                    help="a region the design must cover, cylinder:RADIUS:ZMIN:ZMAX (about the base axis) or "
                         "box:X0:X1:Y0:Y1:Z0:Z1, m: every sample reachable with the margins, within --max-condition "
                         "and clear of direct and constraint singularities")
-    p.add_argument("--region-spacing", type=finite_float, default=defaults.REGION_SPACING,
+    p.add_argument("--region-spacing", type=finite_float, metavar="M",
                    help=f"largest distance between neighbouring samples of the region, m (default {defaults.REGION_SPACING:g})")
     p.add_argument("--grid-step", type=finite_float, default=None,
                    help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
@@ -58,7 +58,8 @@ def add_parser(subparsers):
                         f"away from parallel singularities (default {defaults.MARGIN_PARALLEL:g})")
     p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
     p.add_argument("--max-condition", type=finite_float,
-                   help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot")
+                   help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot (on the "
+                        "trajectories and the region)")
     p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
                    help="seconds after which no further IPOPT start runs, and a running one stops "
                         f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
@@ -98,6 +99,8 @@ def problem_from_args(args):
                          (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER) for name in parameters))
     if args.metric in REGION_METRICS and args.workspace is None:
         raise InputError(f"--metric {args.metric} is a property of a region: give one with --workspace")
+    if args.region_spacing is not None and args.workspace is None:
+        raise InputError("--region-spacing applies to the region of --workspace, which is not given")
     # A region's own metrics need no trajectory: only those given are kept.
     given = args.trajectory or args.trajectory_file or args.metric not in REGION_METRICS
     return DesignProblem(
@@ -105,7 +108,7 @@ def problem_from_args(args):
         _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
                              args.margin_parallel, args.ratings),
-        region=None if args.workspace is None else parse_region(args.workspace), region_spacing=args.region_spacing)
+        region=None if args.workspace is None else parse_region(args.workspace), region_spacing=defaults.REGION_SPACING if args.region_spacing is None else args.region_spacing)
 
 
 def run(args):
