@@ -5,6 +5,7 @@ import json
 import math
 from dataclasses import replace
 
+import casadi as ca
 import numpy as np
 import pytest
 from test_workspace import fd_jacobian
@@ -131,6 +132,22 @@ def test_exact_gradients_of_the_region_objectives(robot):
         fd = [(evaluate(problem, x0 + h * e).energy - evaluate(problem, x0 - h * e).energy) / (2 * h)
               for e in np.eye(3)]
         np.testing.assert_allclose(grad, fd, rtol=1e-6, atol=1e-9)
+
+
+def test_exact_jacobian_of_the_region_constraints(robot):
+    problem = region_problem(robot, "size", **FREE)
+    coverage = problem.region_coverage
+    x = ca.MX.sym("x", 3)
+    g = ca.vertcat(*(ca.vec(block) for _, block, _ in coverage.blocks(Design(problem, x))))
+    jacobian = ca.Function("region_jacobian", [x], [ca.jacobian(g, x)])
+
+    def numeric(x0):  # the compiled batch path, which shares no derivative code with CasADi's AD
+        return np.concatenate([np.ravel(block, order="F") for _, block, _ in coverage.blocks(Design(problem, x0))])
+
+    x0, h = np.array([0.4, 0.1, 0.8]), 1e-6
+    fd = np.column_stack([(numeric(x0 + h * e) - numeric(x0 - h * e)) / (2 * h) for e in np.eye(3)])
+    exact = np.asarray(jacobian(x0))
+    np.testing.assert_allclose(exact, fd, rtol=1e-5, atol=1e-7 * np.abs(fd).max())
 
 
 def test_samples_fill_the_region_within_the_spacing():
