@@ -60,14 +60,14 @@ def _condition_batch():
     return Batch(condition_function(), shared=("geom", "branch"))
 
 
-def _at_samples(d, function, batch, *shared):
-    """function(p, *shared) at every trajectory sample of design d, symbolic (mapped) or numeric (the
+def _at_points(d, points, function, batch, *shared):
+    """function(p, *shared) at every point (n x 3) for design d, symbolic (mapped) or numeric (the
     compiled batch): one rows x n matrix per column of its first output."""
-    rows, cols = function.size_out(0)
+    (rows, cols), n = function.size_out(0), len(points)
     if d.symbolic:
-        out = function.map(d.n)(d.p.T, *shared)  # rows x (cols n), sample by sample
+        out = function.map(n)(points.T, *shared)  # rows x (cols n), point by point
         return [out[:, j::cols] for j in range(cols)]
-    out = np.reshape(batch(d.p, *shared)[0], (d.n, rows, cols))
+    out = np.reshape(batch(points, *shared)[0], (n, rows, cols))
     return [out[:, :, j].T for j in range(cols)]
 
 
@@ -81,7 +81,7 @@ class Reach:
     needs_drives = False
 
     def blocks(self, d):
-        cos2, y = _at_samples(d, sample_margins(), _margin_batch(), d.geom, d.problem.branch, [self.cos_theta2, self.y])
+        cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch, [self.cos_theta2, self.y])
         return [("|cos θ2| margin", cos2, 1.0), ("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
 
     def describe(self):
@@ -96,7 +96,7 @@ class Condition:
     needs_drives = False
 
     def blocks(self, d):
-        kappa2, = _at_samples(d, condition_function(), _condition_batch(), d.geom, d.problem.branch)
+        kappa2, = _at_points(d, d.p, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return [("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
 
     def describe(self):
@@ -266,9 +266,7 @@ class RegionCoverage:
     def rows(self, d):
         """region_function at every sample: 9 x M, CasADi for a symbolic design, NumPy for a numeric one."""
         delta = [self.margins.cos_theta2, self.margins.y]
-        if d.symbolic:
-            return region_function().map(len(self.points))(self.points.T, d.geom, d.problem.branch, delta)
-        return _region_batch()(self.points, d.geom, d.problem.branch, delta)[0].reshape(len(self.points), 9).T
+        return _at_points(d, self.points, region_function(), _region_batch(), d.geom, d.problem.branch, delta)[0]
 
     def blocks(self, d):
         g, m = self.rows(d), self.margins
@@ -357,10 +355,8 @@ class Gci:
     needs_drives = False
 
     def _dexterity(self, d):
-        P = self.coverage.points
-        if d.symbolic:
-            return 3 / ca.sqrt(condition_function().map(len(P))(P.T, d.geom, d.problem.branch))
-        return 3 / np.sqrt(_condition_batch()(P, d.geom, d.problem.branch)[0])
+        kappa2, = _at_points(d, self.coverage.points, condition_function(), _condition_batch(), d.geom, d.problem.branch)
+        return 3 / (ca.sqrt(kappa2) if d.symbolic else np.sqrt(kappa2))
 
     def exact(self, d):
         return -ca.sum2(self._dexterity(d)) / len(self.coverage.points)
