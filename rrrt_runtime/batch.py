@@ -45,6 +45,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
@@ -82,6 +84,7 @@ class _Process:
         self.compilers = {}  # CC value -> (argv, version line) or None
         self.locations = {}  # RRRT_CACHE_DIR value -> (directory or None, is the fallback)
         self.private = None
+        self.differentiable = {}  # id(Function) -> (Function, its compiled twin or the Function itself)
 
 
 _process = _Process()
@@ -264,12 +267,18 @@ def _shape(flat, rc):
 def _write_source(function, key, folder):
     """Write `<name>.c` into `folder`: CasADi's C for `function`, then the driver, signed with `key`."""
     name = function.name()
-    gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    gen.add(function)
-    gen.generate(f"{folder}{os.sep}")
+    _generate(name, [function], folder)
     with open(folder / f"{name}.c", "a") as f:
         f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
                 f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+
+
+def _generate(name, functions, folder):
+    """CasADi's C for `functions` as `<name>.c` in `folder`."""
+    gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    for function in functions:
+        gen.add(function)
+    gen.generate(f"{folder}{os.sep}")
 
 
 @cache
@@ -277,10 +286,85 @@ def _driver():
     return resources.files(__package__).joinpath("batch_driver.c").read_text()
 
 
-def _key(function, compiler):
-    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), driver, compiler, platform."""
+def _open_batch(path, key, function):
+    """The batch library at `path` if it loads and carries the signature of `key`, else None."""
+    lib = _signed(path, key)
+    if lib is None or not hasattr(lib, "rrrt_batch"):
+        return None
+    lib.rrrt_batch.restype = ctypes.c_int
+    return lib
+
+
+@dataclass(frozen=True)
+class _Target:
+    """A kind of library the cache builds from a Function: the entry's name, how its C is written
+    (write(function, key, folder) writes `<entry>.c`, signed with the key), the flag sets tried in
+    turn, how it is loaded (load(path, key, function) -> object or None), what else its key hashes,
+    what is used where no library can be had, and what a build with a later flag set loses."""
+
+    suffix: str
+    write: Callable
+    flags: tuple
+    load: Callable
+    key_parts: Callable
+    fallback: str
+    degraded: str = ""
+
+
+#: Batch evaluators: the Function and the OpenMP driver, with OpenMP and then without.
+BATCH = _Target("", _write_source, (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)), _open_batch,
+                lambda: (_driver(),), "batch evaluation uses CasADi's interpreter (slower)",
+                f"cannot compile with {OPENMP}; compiled batch evaluation runs single-threaded")
+
+
+#: -O0: the dynamics' derivative functions (0.8 MB of C) compile about five times faster than at -O1,
+#: and the design NLP then solves about 1.4 times slower, still five times faster than interpreted.
+DERIVATIVE_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-math-errno")
+
+
+def _write_derivatives(function, key, folder):
+    """`<name>_derivatives.c`: `function` with the derivatives an NLP asks of it (forward, reverse and
+    forward-over-reverse, one direction each; CasADi repeats them for more), signed with `key`."""
+    name = function.name() + DERIVATIVES.suffix
+    _generate(name, [function, function.forward(1), function.reverse(1), function.reverse(1).forward(1)], folder)
+    with open(folder / f"{name}.c", "a") as f:
+        f.write(f'\nconst char *rrrt_signature(void) {{ return "{SIGNATURE_PREFIX.decode()}{key}"; }}\n')
+
+
+def _load_derivatives(path, key, function):
+    """The compiled `function` with its derivatives (casadi.external) if the library at `path` is signed for `key`."""
+    if _signed(path, key) is None:
+        return None
+    try:
+        return ca.external(function.name(), str(path))
+    except RuntimeError:
+        return None
+
+
+#: Compiled twins of Functions for NLPs: CasADi's derivative functions come from the library.
+DERIVATIVES = _Target("_derivatives", _write_derivatives, (DERIVATIVE_CFLAGS,), _load_derivatives, lambda: (),
+                      "NLPs differentiate in CasADi's interpreter (slower)")
+
+
+def differentiable(function: ca.Function) -> ca.Function:
+    """`function` compiled with its derivatives, for symbolic use in an NLP (map it, differentiate it:
+    CasADi calls the compiled derivatives); `function` itself where no library can be had (warned).
+
+    The library depends on the Function alone, not on the problem it serves, so one compile serves
+    every design problem and plan that uses it.
+    """
+    entry = _process.differentiable.get(id(function))
+    if entry is None:
+        entry = _process.differentiable[id(function)] = (function, _build(function, DERIVATIVES) or function)
+    return entry[1]
+
+
+def _key(function, compiler, target=BATCH):
+    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), the target's
+    parts and flags, the compiler, CasADi's version, the platform."""
     argv, version = compiler
-    parts = (function.serialize(), _driver(), *argv, version, *CFLAGS, ca.__version__, sys.platform, platform.machine())
+    parts = (function.serialize(), *target.key_parts(), *argv, version, *(f for flags in target.flags for f in flags),
+             ca.__version__, sys.platform, platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -329,29 +413,29 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function):
-    """The loaded library for `function` from the cache, built if need be; None (warned) for the interpreter."""
+def _build(function, target=BATCH):
+    """The loaded library for `function` from the cache, built if need be; None (warned) for the fallback."""
     compiler = _compiler()
     if compiler is None:
         return None
     cache = cache_dir()
     if cache is None:
         return None
-    name = function.name()
-    key = _key(function, compiler)
+    name = function.name() + target.suffix
+    key = _key(function, compiler, target)
     lib_path = cache / f"{name}-{key}.so"
-    lib = _load_entry(lib_path, key)
+    lib = _load_entry(lib_path, key, target, function)
     if lib is not None:
         return lib
     marker = lib_path.with_suffix(".failed")
     if marker.exists():
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
-                          "to retry); batch evaluation uses CasADi's interpreter (slower)")
+                          f"to retry); {target.fallback}")
         return None
-    return _rebuild(compiler[0], function, lib_path, key)
+    return _rebuild(compiler[0], function, lib_path, key, target)
 
 
-def _load_entry(lib_path, key):
+def _load_entry(lib_path, key, target=BATCH, function=None):
     """The cached library at `lib_path` if it is intact and is the one for `key`, else None."""
     try:
         st = lib_path.stat()
@@ -360,7 +444,7 @@ def _load_entry(lib_path, key):
             return None
     except (OSError, ValueError):  # missing, unreadable or malformed: not a usable entry
         return None
-    return _open(lib_path, key)
+    return target.load(lib_path, key, function)
 
 
 def _sha256(path):
@@ -368,8 +452,8 @@ def _sha256(path):
         return hashlib.file_digest(f, "sha256").hexdigest()
 
 
-def _open(path, key):
-    """The library at `path` if it loads and carries the signature of `key`, else None."""
+def _signed(path, key):
+    """The library at `path` (ctypes) if it loads and carries the signature of `key`, else None."""
     try:
         lib = ctypes.CDLL(str(path))
         signature = lib.rrrt_signature
@@ -378,33 +462,30 @@ def _open(path, key):
     signature.restype = ctypes.c_char_p
     if signature() != SIGNATURE_PREFIX + key.encode():
         return None
-    lib.rrrt_batch.restype = ctypes.c_int
     return lib
 
 
-def _rebuild(argv, function, lib_path, key):
-    """Compile `function` into `lib_path` (with OpenMP, else without); None and a .failed marker on failure."""
-    cache, name = lib_path.parent, function.name()
+def _rebuild(argv, function, lib_path, key, target=BATCH):
+    """Compile `function` into `lib_path` with the target's flag sets in turn; None and a .failed marker on failure."""
+    cache, name = lib_path.parent, lib_path.name.rsplit("-", 1)[0]
     _remove_stale_builds(cache)
     try:
         tmp = Path(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=cache))
     except OSError as exc:
-        _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); batch evaluation uses "
-                       "CasADi's interpreter (slower)")
+        _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); {target.fallback}")
         return None
     try:
-        _write_source(function, key, tmp)
+        target.write(function, key, tmp)
         failures = []
-        for flags in (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)):
+        for flags in target.flags:
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
             problem, hung, output = _compile(command, tmp / lib_path.name)
             # Loaded from the build folder: a bad library once loaded from lib_path would shadow the new one.
-            lib = _open(tmp / lib_path.name, key) if problem is None else None
+            lib = target.load(tmp / lib_path.name, key, function) if problem is None else None
             if lib is not None:
                 if failures:
-                    _warn("openmp", f"`{shlex.join(argv)}` cannot compile with {OPENMP} ({failures[0][1]}); compiled "
-                                    "batch evaluation runs single-threaded")
+                    _warn("openmp", f"`{shlex.join(argv)}` {target.degraded} ({failures[0][1]})")
                 try:
                     _publish(tmp / lib_path.name, lib_path)
                 except OSError as exc:  # the library is loaded; only later runs lose it
@@ -426,7 +507,7 @@ def _rebuild(argv, function, lib_path, key):
     except OSError:
         pass  # the warning below says what happened; only the retry on the next run is not avoided
     _warn("compiler", f"compiling {name} with `{shlex.join(argv)}` failed: {failures[0][1]} (details in {marker}); "
-                      "batch evaluation uses CasADi's interpreter (slower)")
+                      f"{target.fallback}")
     return None
 
 

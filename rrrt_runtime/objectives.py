@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from . import model
-from .batch import Batch
+from .batch import Batch, differentiable
 from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from .errors import InputError
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL
@@ -65,7 +65,7 @@ def _at_points(d, points, function, batch, *shared):
     compiled batch): one rows x n matrix per column of its first output."""
     (rows, cols), n = function.size_out(0), len(points)
     if d.symbolic:
-        out = function.map(n)(points.T, *shared)  # rows x (cols n), point by point
+        out = differentiable(function).map(n)(points.T, *shared)  # rows x (cols n), point by point
         return [out[:, j::cols] for j in range(cols)]
     out = np.reshape(batch(points, *shared)[0], (n, rows, cols))
     return [out[:, :, j].T for j in range(cols)]

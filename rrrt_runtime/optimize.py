@@ -27,7 +27,7 @@ from functools import cache, cached_property
 import casadi as ca
 import numpy as np
 
-from .batch import Batch
+from .batch import Batch, differentiable
 from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from . import defaults
 from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
@@ -372,7 +372,7 @@ class Design:
 
     def _symbolic_drives(self):
         problem = self.problem
-        f = torque_function(problem.robot.friction is not None).map(self.n)
+        f = differentiable(torque_function(problem.robot.friction is not None)).map(self.n)
         tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T, *problem.dynamics_inputs(self.geom))
         out = {"tau": tau, "power": power, "closure": closure}
         if problem.robot.drive is not None:
