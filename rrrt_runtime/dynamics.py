@@ -25,7 +25,7 @@ from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
 from .model import leg_function, leg_geometry
-from .robot import PHI, Robot
+from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
 from .tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory
 
@@ -45,37 +45,61 @@ N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BL
 DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
 
 
-def parameter_vector(robot: Robot, geom=None):
-    """The `params` input of the dynamics functions: NumPy for numeric `geom`, else CasADi.
+def parameter_vector(robot: Robot, geom=None, dims=None):
+    """The `params` input of the dynamics functions: NumPy for numeric `geom` and `dims`, else CasADi.
 
     `geom` (7; default the robot's) sets the lengths; the slender-rod defaults of the COMs and
-    inertias follow it, so the optimiser can differentiate through them.
+    inertias follow it, so the optimiser can differentiate through them. `dims` (robot.section_vector
+    of its sections; default the robot's) sets the sections, from which the inertial data of a robot
+    with `given_inertial` follow (robot.beam_inertial) together with the lengths.
     """
-    f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force)
+    derived = None if robot.given_inertial is None else (
+        tuple(s.shape for s in robot.sections), robot.material.density, robot.given_inertial)
+    f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force, derived)
     if geom is None:
         geom = robot.geometry.vector()
-    if isinstance(geom, (ca.SX, ca.MX)):
-        return f(geom)
-    return np.asarray(f(np.asarray(geom, dtype=float))).ravel()
+    if dims is None:
+        dims = section_vector(robot.sections) if robot.sections is not None else np.zeros(0)
+    if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
+        return f(geom, dims)
+    return np.asarray(f(np.asarray(geom, dtype=float), np.asarray(dims, dtype=float))).ravel()
 
 
 @cache
-def _parameter_function(inertial, gravity, platform_force):
+def _parameter_function(inertial, gravity, platform_force, derived=None):
+    """derived: (shapes, density, given) of a robot whose links' inertial data follow their sections
+    (Robot.given_inertial), else None."""
     geom = ca.SX.sym("geom", N_GEOM)
-    m = inertial.masses
-    parts = [geom, ca.DM([*m, inertial.platform_mass]), ca.DM(gravity), ca.DM(platform_force)]
+    shapes = () if derived is None else derived[0]
+    slices = section_slices_of(shapes)
+    dims = ca.SX.sym("dims", slices[-1].stop if slices else 0)
+    m = list(inertial.masses)
+    com_of, inertia_of = list(inertial.com), list(inertial.inertia)
+    beams = {}
+    if derived is not None:
+        _, density, given = derived
+        for j, shape in enumerate(shapes):
+            beams[j] = (shape, dims[slices[j]])
+            L = geom[j] if j < 2 else geom[2]  # the legs share link3's mass: one L3 (Robot checks)
+            m[j] = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]
+            com_of[j], inertia_of[j] = given[j][1], given[j][2]
+    parts = [geom, ca.vertcat(*m, inertial.platform_mass), ca.DM(gravity), ca.DM(platform_force)]
     for k in range(3):
         lengths = (geom[0], geom[1], geom[2 + k])
         coms, inertias = [], []
         for j in range(3):
-            com = inertial.com[j]
+            com = com_of[j]
             coms.append(ca.vertcat(lengths[j] / 2, 0, 0) if com is None else ca.DM(com))
-            I = inertial.inertia[j]
-            rod = m[j] * lengths[j] ** 2 / 12
-            inertias.append(ca.vertcat(0, rod, rod, 0, 0, 0) if I is None else
-                            ca.DM([I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]))
+            I = inertia_of[j]
+            if I is not None:
+                inertias.append(ca.DM([I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]))
+            elif j in beams:
+                inertias.append(ca.vertcat(*beam_inertial(*beams[j], density, lengths[j], m[j])[1], 0, 0, 0))
+            else:
+                rod = m[j] * lengths[j] ** 2 / 12
+                inertias.append(ca.vertcat(0, rod, rod, 0, 0, 0))
         parts += coms + inertias
-    return ca.Function("rrrt_parameters", [geom], [ca.vertcat(*parts)], ["geom"], ["params"])
+    return ca.Function("rrrt_parameters", [geom, dims], [ca.vertcat(*parts)], ["geom", "dims"], ["params"])
 
 
 def _split(params):

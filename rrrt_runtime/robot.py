@@ -43,6 +43,7 @@ from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
+import casadi as ca
 import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
@@ -242,36 +243,90 @@ class Section:
 
     @property
     def area(self):
-        if self.shape == "rectangle":
-            return self.dims[0] * self.dims[1]
-        D, d = self.dims[0], self.dims[1] if self.shape == "tube" else 0.0
-        return math.pi * (D ** 2 - d ** 2) / 4
+        return section_area(self.shape, self.dims)
 
     @property
     def second_moments(self):
         """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴: bending about frame j's y and z axes."""
-        if self.shape == "rectangle":
-            b, h = self.dims
-            return b * h ** 3 / 12, h * b ** 3 / 12
-        D, d = self.dims[0], self.dims[1] if self.shape == "tube" else 0.0
-        I = math.pi * (D ** 4 - d ** 4) / 64
-        return I, I
+        return section_second_moments(self.shape, self.dims)
 
     @property
     def torsion_constant(self):
-        """Saint-Venant's J, m⁴: the polar moment for round sections; for a rectangle with sides
-        a >= b, a b³ (1/3 − 0.21 (b/a)(1 − (b/a)⁴/12)) (Roark, within 0.5 %)."""
-        if self.shape != "rectangle":
-            return sum(self.second_moments)
-        a, b = max(self.dims), min(self.dims)
-        return a * b ** 3 * (1 / 3 - 0.21 * (b / a) * (1 - (b / a) ** 4 / 12))
+        return section_torsion_constant(self.shape, self.dims)
 
     @property
     def outer_fibre(self):
         """(c_y, c_z): the largest |y| and |z| of the section, m."""
-        if self.shape == "rectangle":
-            return self.dims[0] / 2, self.dims[1] / 2
-        return self.dims[0] / 2, self.dims[0] / 2
+        return section_outer_fibre(self.shape, self.dims)
+
+
+# The section formulas take NumPy or CasADi dimensions alike: the design NLP differentiates them.
+
+def _symbolic(*values):
+    return any(isinstance(v, (ca.SX, ca.MX)) for v in values)
+
+
+def section_area(shape, dims):
+    if shape == "rectangle":
+        return dims[0] * dims[1]
+    D, d = dims[0], dims[1] if shape == "tube" else 0.0
+    return math.pi * (D ** 2 - d ** 2) / 4
+
+
+def section_second_moments(shape, dims):
+    """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴."""
+    if shape == "rectangle":
+        b, h = dims[0], dims[1]
+        return b * h ** 3 / 12, h * b ** 3 / 12
+    D, d = dims[0], dims[1] if shape == "tube" else 0.0
+    I = math.pi * (D ** 4 - d ** 4) / 64
+    return I, I
+
+
+def section_torsion_constant(shape, dims):
+    """Saint-Venant's J, m⁴: the polar moment for round sections; for a rectangle with sides
+    a >= b, a b³ (1/3 − 0.21 (b/a)(1 − (b/a)⁴/12)) (Roark, within 0.5 %)."""
+    if shape != "rectangle":
+        return sum(section_second_moments(shape, dims))
+    a, b = rectangle_sides(dims)
+    return a * b ** 3 * (1 / 3 - 0.21 * (b / a) * (1 - (b / a) ** 4 / 12))
+
+
+def rectangle_sides(dims):
+    """A rectangle's (longer, shorter) side."""
+    if _symbolic(*dims):
+        return ca.fmax(dims[0], dims[1]), ca.fmin(dims[0], dims[1])
+    return max(dims[0], dims[1]), min(dims[0], dims[1])
+
+
+def section_outer_fibre(shape, dims):
+    """(c_y, c_z): the largest |y| and |z| of the section, m."""
+    if shape == "rectangle":
+        return dims[0] / 2, dims[1] / 2
+    return dims[0] / 2, dims[0] / 2
+
+
+def section_vector(sections):
+    """The dimensions of the three links' sections, concatenated (the design's section input)."""
+    return np.array([v for s in sections for v in s.dims])
+
+
+def section_slices_of(shapes):
+    """Per link of the given section shapes, the slice of section_vector holding its dimensions."""
+    out, start = [], 0
+    for shape in shapes:
+        out.append(slice(start, start + len(SHAPES[shape])))
+        start += len(SHAPES[shape])
+    return out
+
+
+def beam_inertial(shape, dims, density, L, mass=None):
+    """(m, (I_xx, I_yy, I_zz)) of a uniform beam along x of length L: m = ρ A L (unless given),
+    inertia m ((I_y + I_z) / A, L²/12 + I_y / A, L²/12 + I_z / A) about its centre; NumPy or CasADi."""
+    A = section_area(shape, dims)
+    Iy, Iz = section_second_moments(shape, dims)
+    m = density * A * L if mass is None else mass
+    return m, (m * (Iy + Iz) / A, m * (L ** 2 / 12 + Iy / A), m * (L ** 2 / 12 + Iz / A))
 
 
 @dataclass(frozen=True)
@@ -302,20 +357,16 @@ class Material:
 
 
 def section_inertial(sections, density, lengths, platform_mass, given=None):
-    """Inertial data of uniform beams along x with the given sections: m = ρ A L, centre of mass at
-    L/2, inertia m diag((I_y + I_z) / A, L²/12 + I_y / A, L²/12 + I_z / A) about it. `given`: per link
-    (mass, com, inertia) whose non-None entries win; a given mass scales the section's inertia (the
-    same beam, of another density)."""
+    """Inertial data of uniform beams along x with the given sections (beam_inertial), centre of mass
+    at L/2. `given`: per link (mass, com, inertia) whose non-None entries win; a given mass scales the
+    section's inertia (the same beam, of another density)."""
     masses, com, inertia = [], [], []
     for j, (section, L) in enumerate(zip(sections, lengths)):
         mass, centre, I = (None, None, None) if given is None else given[j]
-        m = density * section.area * L if mass is None else mass
-        Iy, Iz = section.second_moments
-        A = section.area
+        m, diagonal = beam_inertial(section.shape, section.dims, density, L, mass)
         masses.append(m)
         com.append((L / 2, 0.0, 0.0) if centre is None else centre)
-        inertia.append(np.diag([m * (Iy + Iz) / A, m * (L ** 2 / 12 + Iy / A), m * (L ** 2 / 12 + Iz / A)]).tolist()
-                       if I is None else I)
+        inertia.append(np.diag(diagonal).tolist() if I is None else I)
     return Inertial(tuple(masses), platform_mass, tuple(com), tuple(inertia))
 
 
@@ -333,6 +384,10 @@ class Robot:
     sections: tuple | None = None  # (Section,) * 3 per link, the same on every leg; None: rigid links
     material: Material | None = None
     actuated_stiffness: float | None = None  # k_θ of every actuated joint, N·m/rad; None: not given
+    #: Per link the (mass, com, inertia) given explicitly, None entries following from the section and
+    #: the density; None: the inertial data are as given. With it the links' entries of `inertial` are
+    #: derived here, so a copy with other lengths or sections has consistent dynamics.
+    given_inertial: tuple | None = None
 
     def __post_init__(self):
         if not isinstance(self.geometry, Geometry):
@@ -359,6 +414,25 @@ class Robot:
             if not k > 0:
                 raise InputError(f"actuated stiffness must be > 0 N·m/rad, got {k!r}")
             object.__setattr__(self, "actuated_stiffness", k)
+        if self.given_inertial is not None:
+            self._derive_inertial()
+
+    def _derive_inertial(self):
+        if self.sections is None or self.material.density is None:
+            # A copy without sections (rigid links) or without a density keeps the data last derived.
+            object.__setattr__(self, "given_inertial", None)
+            return
+        g = self.geometry
+        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:
+            raise InputError(f"robot '{self.name}': link3's mass cannot follow from its section with a different L3 "
+                             "per leg (the legs share their inertial data); give [masses] link3")
+        platform = 0.0 if self.inertial is None else self.inertial.platform_mass
+        object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,
+                                                              (g.L1, g.L2, g.L3[0]), platform, self.given_inertial))
+
+    def with_sections(self, sections) -> "Robot":
+        """A copy with other link sections (3 Sections); derived inertial data follow them."""
+        return replace(self, sections=sections)
 
     def with_geometry(self, **changes) -> "Robot":
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
@@ -467,11 +541,7 @@ def _robot_from_dict(data, name, origin):
                   _inertia_matrix(f"{origin}: [inertia] {k}", inertia[k]) if k in inertia else None) for k in LINKS]
         platform = _number(f"{origin}: [masses] platform", masses["platform"]) if "platform" in masses else 0.0
         if from_sections:
-            if len(set(geometry.L3)) > 1 and given[2][0] is None:
-                raise InputError(f"{origin}: link3's mass cannot follow from its section with a different L3 per "
-                                 "leg (the legs share their inertial data); give [masses] link3")
-            inertial = section_inertial(sections, material.density, (geometry.L1, geometry.L2, geometry.L3[0]),
-                                        platform, given)
+            inertial = Inertial((0.0,) * 3, platform)  # the links' entries are derived by Robot
         else:
             inertial = Inertial(tuple(g[0] for g in given), platform, tuple(g[1] for g in given),
                                 tuple(g[2] for g in given))
@@ -491,6 +561,7 @@ def _robot_from_dict(data, name, origin):
         sections,
         material,
         _number(f"{origin}: [stiffness] actuated", stiffness["actuated"]) if "actuated" in stiffness else None,
+        tuple(tuple(g) for g in given) if from_sections else None,
     )
 
 

@@ -12,14 +12,19 @@ inverse: the platform may tilt elastically, no moment acts on it. With rigid lin
 no tilt and the compliance is J⁻¹ K_θ⁻¹ J⁻ᵀ (J: the Jacobian, θ̇1 = J ṗ).
 """
 from dataclasses import dataclass
+from functools import cache
 
+import casadi as ca
 import numpy as np
 
 from . import kinematics as kin
 from .accuracy import slice_points
 from .defaults import ACCURACY_GRID, LOAD_STATIONS
 from .errors import InputError, RRRTError, describe, finite_array, finite_number
-from .model import leg_function
+from .dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
+from .model import leg_function, leg_geometry
+from .robot import (rectangle_sides, section_area, section_outer_fibre, section_second_moments,
+                    section_slices_of, section_torsion_constant)
 from .tolerances import STIFFNESS_SINGULAR_COND
 
 
@@ -181,48 +186,108 @@ def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
 LOAD_NAMES = ("N", "Vy", "Vz", "T", "My", "Mz")
 
 
-def _torsion_stress_factor(section):
+def _torsion_stress_factor(shape, dims):
     """τ_max / T, 1/m³: c / J for round sections; (3a + 1.8b) / (a² b²) for a rectangle with sides
     a >= b (Roark, within 4 %)."""
-    if section.shape != "rectangle":
-        return section.dims[0] / 2 / section.torsion_constant
-    a, b = max(section.dims), min(section.dims)
+    if shape != "rectangle":
+        return dims[0] / 2 / section_torsion_constant(shape, dims)
+    a, b = rectangle_sides(dims)
     return (3 * a + 1.8 * b) / (a ** 2 * b ** 2)
 
 
+def _stress_parts(shape, dims, N, T, My, Mz):
+    """(axial stress, the bending stresses from M_y and M_z at the outer fibre, the torsional shear
+    there), NumPy or CasADi alike."""
+    Iy, Iz = section_second_moments(shape, dims)
+    cy, cz = section_outer_fibre(shape, dims)
+    return N / section_area(shape, dims), My * cz / Iy, Mz * cy / Iz, T * _torsion_stress_factor(shape, dims)
+
+
+def section_von_mises(shape, dims, N, T, My, Mz):
+    """Von Mises stress (Pa) at the outer fibre: the largest axial-plus-bending stress there (at a
+    corner of a rectangle), with the torsional shear at the outer fibre (the transverse shear vanishes
+    at the outer fibre and is left out). NumPy or CasADi loads and dimensions."""
+    a, by, bz, tau = _stress_parts(shape, dims, N, T, My, Mz)
+    bending = abs(by) + abs(bz) if shape == "rectangle" else (by ** 2 + bz ** 2) ** 0.5
+    return ((abs(a) + bending) ** 2 + 3 * tau ** 2) ** 0.5
+
+
+def stress_margins(shape, dims, N, T, My, Mz, allowable):
+    """Smooth constraints g ≤ 0 (no |.|, no sqrt: polynomial in the loads), all of them holding exactly
+    when section_von_mises ≤ allowable, in units of allowable².
+
+    A rectangle: (a ± b_y ± b_z)² + 3τ² ≤ σ² at its four corners. A round section, where the stress is
+    (|a| + b)² + 3τ² with b² = b_y² + b_z²: with D = σ² − a² − b² − 3τ², it is ≤ σ² iff 2|a| b ≤ D,
+    i.e. D ≥ 0 and 4 a² b² ≤ D².
+    """
+    a, by, bz, tau = _stress_parts(shape, dims, N, T, My, Mz)
+    s2, t = allowable ** 2, 3 * tau ** 2
+    if shape == "rectangle":
+        return [((a + ey * by + ez * bz) ** 2 + t) / s2 - 1 for ey, ez in ((1, 1), (1, -1), (-1, 1), (-1, -1))]
+    a2, b2 = a ** 2, by ** 2 + bz ** 2
+    D = s2 - a2 - b2 - t
+    return [-D / s2, (4 * a2 * b2 - D ** 2) / s2 ** 2]
+
+
 def von_mises(section, loads):
-    """Von Mises stress (Pa) at the outer fibre for internal loads (..., 6) (LOAD_NAMES): the largest
-    axial-plus-bending stress there, with the torsional shear at the outer fibre (the transverse
-    shear vanishes at the outer fibre and is left out)."""
-    N, T, My, Mz = loads[..., 0], loads[..., 3], loads[..., 4], loads[..., 5]
-    Iy, Iz = section.second_moments
-    cy, cz = section.outer_fibre
-    if section.shape == "rectangle":
-        bending = np.abs(My) * cz / Iy + np.abs(Mz) * cy / Iz  # at a corner
-    else:
-        bending = np.hypot(My, Mz) * cy / Iy
-    sigma = np.abs(N) / section.area + bending
-    tau = np.abs(T) * _torsion_stress_factor(section)
-    return np.sqrt(sigma ** 2 + 3 * tau ** 2)
+    """Von Mises stress (Pa) of a Section under internal loads (..., 6) (LOAD_NAMES)."""
+    return section_von_mises(section.shape, section.dims, loads[..., 0], loads[..., 3], loads[..., 4], loads[..., 5])
 
 
 def _link_motion(frames, qd, qdd):
     """Angular velocity ω, acceleration α of links 1..3 and the acceleration of their origins, base
-    frame, (N, 3, 3) each, from the D-H frames (N, 6, 4, 4) and the joint rates (N, 5). The dynamics
-    outputs give each link's centre-of-mass acceleration only; the distributed inertia needs the
-    acceleration along the whole link."""
-    z, o = frames[:, :, :3, 2], frames[:, :, :3, 3]
-    n = len(frames)
-    omega, alpha, acc = np.zeros((n, 3, 3)), np.zeros((n, 3, 3)), np.zeros((n, 3, 3))
-    w, dw, a = np.zeros((n, 3)), np.zeros((n, 3)), np.zeros((n, 3))  # the base: at rest; joint 1 fixed to it
+    frame, from the D-H frames (6 4x4) and the joint rates (5); CasADi. The dynamics outputs give
+    each link's centre-of-mass acceleration only; the distributed inertia needs the acceleration
+    along the whole link."""
+    z, o = [T[:3, 2] for T in frames], [T[:3, 3] for T in frames]
+    w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX.zeros(3)  # the base: at rest; joint 1 fixed to it
+    out = []
     for j in range(3):
         if j > 0:
-            r = o[:, j] - o[:, j - 1]
-            a = a + np.cross(dw, r) + np.cross(w, np.cross(w, r))
-        dw = dw + z[:, j] * qdd[:, j, None] + np.cross(w, z[:, j] * qd[:, j, None])
-        w = w + z[:, j] * qd[:, j, None]
-        omega[:, j], alpha[:, j], acc[:, j] = w, dw, a
-    return omega, alpha, acc
+            r = o[j] - o[j - 1]
+            a = a + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
+        dw = dw + z[j] * qdd[j] + ca.cross(w, z[j] * qd[j])
+        w = w + z[j] * qd[j]
+        out.append((w, dw, a))
+    return out
+
+
+@cache
+def sample_loads_function(stations=LOAD_STATIONS):
+    """(q, qd, qdd (3x5), f_base, n_base (15x3), params) -> loads (54 x stations): the internal loads
+    (LOAD_NAMES, frame j) of every link, rows leg-major then link then LOAD_NAMES, at `stations`
+    evenly spaced stations s ∈ [0, L_j] (spec §10; link_loads says how)."""
+    q, qd, qdd = (ca.SX.sym(name, 3, 5) for name in ("q", "qd", "qdd"))
+    f_base, n_base, params = ca.SX.sym("f_base", 15, 3), ca.SX.sym("n_base", 15, 3), ca.SX.sym("params", N_PARAMS)
+    geom, masses, g, _, legs = _split(params)
+    fraction = ca.DM(np.linspace(0.0, 1.0, stations)).T
+    ones = ca.DM.ones(1, stations)
+    rows = []
+    for k in range(3):
+        leg = leg_geometry(geom, k)
+        frames = leg_function("leg_frames")(q[k, :].T, leg)
+        motion = _link_motion(frames, qd[k, :].T, qdd[k, :].T)
+        for j in range(3):
+            omega, alpha, acc = motion[j]
+            R, L, m = frames[j][:3, :3], leg[j], masses[j]
+            x = R[:, 0]
+            mu = m / L
+            b = ca.cross(alpha, x) + ca.cross(omega, ca.cross(omega, x))
+            I6 = legs[k][9 + 6 * j:15 + 6 * j]  # xx, yy, zz, xy, xz, yz
+            I = ca.vertcat(ca.horzcat(I6[0], I6[3], I6[4]), ca.horzcat(I6[3], I6[1], I6[5]),
+                           ca.horzcat(I6[4], I6[5], I6[2]))
+            rod = ca.diag(ca.vertcat(0, m * L ** 2 / 12, m * L ** 2 / 12))
+            dI_base = R @ (I - rod) @ R.T
+            rotary = -(dI_base @ alpha + ca.cross(omega, dI_base @ omega)) / L
+            f, nm = f_base[5 * k + j, :].T, n_base[5 * k + j, :].T
+            S = L * fraction
+            q0 = mu * (g - acc)  # line load at s = 0; it falls by μ b per unit length
+            F = -f @ ones - (q0 @ S - mu * b @ S ** 2 / 2)
+            line = -q0 @ S ** 2 / 2 + mu * b @ S ** 3 / 6
+            M = -nm @ ones + ca.cross(x, f) @ S - ca.skew(x) @ line - rotary @ S
+            rows += [R.T @ F, R.T @ M]
+    return ca.Function("rrrt_link_loads", [q, qd, qdd, f_base, n_base, params], [ca.vertcat(*rows)],
+                       ["q", "qd", "qdd", "f_base", "n_base", "params"], ["loads"])
 
 
 @dataclass(frozen=True)
@@ -250,12 +315,17 @@ class Loads:
         return self.yield_strength / link.von_mises.max()
 
     @property
+    def min_safety_factor(self):
+        return self.safety_factor(self.critical)
+
+    @property
     def critical(self):
         """The LinkLoads of least safety factor."""
         return max(self.links, key=lambda link: link.von_mises.max())
 
 
-def _require_structure(robot):
+def require_structure(robot):
+    """The robot's inertial data, or InputError if link stresses cannot be computed for it."""
     if robot.sections is None:
         raise InputError(f"robot '{robot.name}' has no [sections]: link stresses need the links' cross-sections",
                          topic="no-sections")
@@ -269,6 +339,12 @@ def _require_structure(robot):
     return inertial
 
 
+def _check_stations(stations):
+    if isinstance(stations, bool) or not isinstance(stations, (int, np.integer)) or stations < 2:
+        raise InputError(f"stations must be an integer >= 2, got {describe(stations)}")
+    return int(stations)
+
+
 def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     """Internal loads and stresses of every link along a trajectory (spec §10), from the joint
     reactions of the inverse dynamics and each link's own weight and inertia, distributed uniformly.
@@ -278,42 +354,50 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     reaction (f_j, n_j) of joint j at s = 0, the line load μ (g − a(s')) (μ = m / L), and a uniform
     rotary-inertia moment for the part of the link's inertia a line of mass lacks.
     """
-    from .dynamics import inverse_dynamics
-
-    inertial = _require_structure(robot)
-    if isinstance(stations, bool) or not isinstance(stations, (int, np.integer)) or stations < 2:
-        raise InputError(f"stations must be an integer >= 2, got {describe(stations)}")
+    require_structure(robot)
+    stations = _check_stations(stations)
     result = inverse_dynamics(robot, trajectory)
-    g = np.asarray(robot.gravity)
-    n_samples = len(trajectory.t)
-    frames_fn = leg_function("leg_frames")
+    n = len(trajectory.t)
+
+    def columns(a):  # (n, r, c) -> the r x (c n) input of a map over the samples
+        return a.transpose(1, 0, 2).reshape(a.shape[1], -1)
+
+    loads = np.asarray(sample_loads_function(stations).map(n)(
+        columns(result.q), columns(result.qd), columns(result.qdd), columns(result.f_base.reshape(n, 15, 3)),
+        columns(result.n_base.reshape(n, 15, 3)), parameter_vector(robot)))
+    loads = loads.reshape(3, 3, 6, n, stations).transpose(0, 1, 3, 4, 2)  # leg, link, sample, station, load
     links = []
     for k in range(3):
-        frames = np.array([[np.asarray(T) for T in frames_fn(q, robot.geometry.leg(k))] for q in result.q[:, k]])
-        omega, alpha, acc = _link_motion(frames, result.qd[:, k], result.qdd[:, k])
         for j, L in enumerate((robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[k])):
-            section = robot.sections[j]
-            R = frames[:, j, :3, :3]
-            x = R[:, :, 0]
-            m = inertial.masses[j]
-            mu = m / L
-            b = np.cross(alpha[:, j], x) + np.cross(omega[:, j], np.cross(omega[:, j], x))
-            rod = np.diag([0.0, m * L ** 2 / 12, m * L ** 2 / 12])
-            dI = (rod if inertial.inertia[j] is None else np.array(inertial.inertia[j])) - rod
-            dI_base = R @ dI @ R.transpose(0, 2, 1)
-            rotary = -(np.einsum("nab,nb->na", dI_base, alpha[:, j])
-                       + np.cross(omega[:, j], np.einsum("nab,nb->na", dI_base, omega[:, j]))) / L
-            f, nm = result.f_base[:, k, j], result.n_base[:, k, j]
-            s = np.linspace(0.0, L, stations)
-            q0 = mu * (g - acc[:, j])  # line load at s = 0; it falls by μ b per unit length
-            S = s[None, :, None]
-            F = -f[:, None] - (q0[:, None] * S - mu * b[:, None] * S ** 2 / 2)
-            moment_of_line = np.cross(x[:, None], -q0[:, None] * S ** 2 / 2 + mu * b[:, None] * S ** 3 / 6)
-            M = -nm[:, None] + S * np.cross(x[:, None], f[:, None]) - moment_of_line - S * rotary[:, None]
-            local = np.concatenate([np.einsum("nba,nsb->nsa", R, F), np.einsum("nba,nsb->nsa", R, M)], axis=2)
+            section, local, s = robot.sections[j], loads[k, j], np.linspace(0.0, L, stations)
             links.append(LinkLoads(k + 1, j + 1, s, local, von_mises(section, local),
                                    _bending_deflection(section, robot.material, s, local)))
     return Loads(trajectory.t, tuple(links), robot.material.yield_strength)
+
+
+@cache
+def strength_function(shapes, stations=LOAD_STATIONS, friction=False):
+    """(p, pd, pdd, params, branch[, friction, load], dims, allowable) -> (g, von_mises) at one sample,
+    for links of the given section shapes (dims: robot.section_vector): g (column) ≤ 0 exactly when
+    every link of every leg has von Mises stress ≤ allowable at every station (stress_margins), and
+    the stresses (9 x stations, leg-major). The loads are sample_loads_function's of the inverse
+    dynamics' reactions: one definition for the NLP and for link_loads."""
+    f = inverse_dynamics_function(friction)
+    ins = f.sx_in()
+    out = dict(zip(f.name_out(), f.call(ins)))
+    slices = section_slices_of(shapes)
+    dims, allowable = ca.SX.sym("dims", slices[-1].stop), ca.SX.sym("allowable")
+    loads = sample_loads_function(stations)(out["q"], out["qd"], out["qdd"], out["f_base"], out["n_base"],
+                                            ins[f.name_in().index("params")])
+    g, stress = [], []
+    for k in range(3):
+        for j, shape in enumerate(shapes):
+            block = loads[6 * (3 * k + j):6 * (3 * k + j) + 6, :]
+            components = (shape, dims[slices[j]], block[0, :], block[3, :], block[4, :], block[5, :])
+            g += [ca.vec(row) for row in stress_margins(*components, allowable)]
+            stress.append(section_von_mises(*components))
+    return ca.Function("rrrt_strength", [*ins, dims, allowable], [ca.vertcat(*g), ca.vertcat(*stress)],
+                       [*f.name_in(), "dims", "allowable"], ["g", "von_mises"])
 
 
 def _bending_deflection(section, material, s, loads):

@@ -58,7 +58,9 @@ def test_compliance_matches_the_frame_model(p):
 
 
 def test_compliance_matches_the_frame_model_with_per_leg_L3():
-    robot = ROBOT.with_geometry(L3=(0.75, 0.8, 0.85))
+    # link3's mass given: a section-derived one would differ between the legs
+    robot = replace(ROBOT, given_inertial=ROBOT.given_inertial[:2] + ((1.0, None, None),)).with_geometry(
+        L3=(0.75, 0.8, 0.85))
     C = structure.compliance(robot, POSES[1]).compliance
     ref = frame_model_compliance(robot, np.array(POSES[1]))
     assert np.abs(C - ref).max() < 1e-8 * np.abs(ref).max()
