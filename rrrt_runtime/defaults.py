@@ -96,3 +96,5 @@ ACCURACY_SAMPLES = 2000
 ACCURACY_GRID = 41
 #: Stations along each link at which the internal loads are evaluated, both ends included.
 LOAD_STATIONS = 41
+#: Default design bounds of a section dimension, m: from a thin-walled small tube to a stout bar.
+SECTION_RANGE = (0.002, 0.1)

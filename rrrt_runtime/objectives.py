@@ -21,8 +21,10 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import model
+from . import model, structure
 from .batch import Batch
+from .defaults import LOAD_STATIONS
+from .errors import InputError, finite_number
 from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 
 
@@ -207,3 +209,56 @@ class Energy:
 
     def describe(self):
         return METRICS[self.metric]
+
+
+# --- strength (spec §10) ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SafetyFactor:
+    """Von Mises stress ≤ yield / factor in every link of every leg, at every sample and at `stations`
+    evenly spaced stations along each link (those of structure.link_loads), from the beam loads of
+    the inverse dynamics' reactions and the links' own weight and inertia (structure.strength_function,
+    in its smooth squared form)."""
+
+    factor: float
+    stations: int = LOAD_STATIONS
+    needs_drives = True
+
+    def __post_init__(self):
+        factor = finite_number("safety factor", self.factor)
+        if not factor > 0:
+            raise InputError(f"the minimum safety factor must be > 0, got {factor!r}")
+        object.__setattr__(self, "factor", factor)
+        object.__setattr__(self, "stations", structure.check_stations(self.stations))
+
+    def check(self, problem):
+        structure.require_structure(problem.robot)
+
+    def _function(self, robot):
+        return structure.strength_function(tuple(s.shape for s in robot.sections), self.stations,
+                                           robot.friction is not None)
+
+    def _args(self, d):
+        robot = d.problem.robot
+        return (*d.problem.dynamics_inputs(d.geom, d.dims), d.dims, robot.material.yield_strength / self.factor)
+
+    def blocks(self, d):
+        robot = d.problem.robot
+        g = self._function(robot).map(d.n)(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[0]
+        g = g if d.symbolic else np.asarray(g)
+        blocks, start = [], 0
+        for k in range(3):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
+            for j, section in enumerate(robot.sections):
+                rows = structure.margin_count(section.shape) * self.stations
+                blocks.append((f"safety factor of leg {k + 1} link {j + 1}", g[start:start + rows, :], 1.0))
+                start += rows
+        return blocks
+
+    def von_mises(self, d):
+        """The links' von Mises stresses (9 x stations per sample, stacked: 9 x stations n), Pa, at design d."""
+        f = self._function(d.problem.robot).map(d.n)
+        out = f(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[1]
+        return out if d.symbolic else np.asarray(out)
+
+    def describe(self):
+        return f"von Mises stress ≤ yield / {self.factor:g} along every link"

@@ -35,13 +35,19 @@ from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
 from .objectives import Condition, Energy, ParallelClearance, Ratings, Reach, TorqueBound
-from .robot import Robot
+from .robot import SHAPES, Robot, section_slices_of, section_vector
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 #: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].
 PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,),
               "gear_ratio": ()}
+#: Section dimensions as design parameters, `{shape}_{dimension}_{link}` (robot.SHAPES; the same
+#: section on every leg) -> (link index, shape, index of the dimension): they set no geometry entry
+#: but the robot's sections, hence its section-derived inertial data and its stresses.
+SECTION_PARAMETERS = {f"{shape}_{dim}_{link}": (link - 1, shape, i) for shape, dims in SHAPES.items()
+                      for i, dim in enumerate(dims) for link in (1, 2, 3)}
+PARAMETERS.update({name: () for name in SECTION_PARAMETERS})
 
 
 @dataclass(frozen=True)
@@ -136,6 +142,10 @@ class DesignProblem:
                 raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
         if not self.trajectories:
             raise InputError("at least one trajectory is needed")
+        self._check_sections()
+        for piece in self.constraints:
+            if hasattr(piece, "check"):  # a piece that needs something of the robot says so up front
+                piece.check(self)
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
         smallest = self.robot.geometry.vector()[2:5].copy()
@@ -144,6 +154,36 @@ class DesignProblem:
         if not np.all(smallest > self.margins.y):
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
+
+    def _check_sections(self):
+        """Section parameters name dimensions the robot's sections have, and every design in the box is a
+        valid section (a tube's inner diameter below its outer one); a per-leg L3 keeps link3's mass."""
+        robot = self.robot
+        derived_link3 = robot.given_inertial is not None and robot.given_inertial[2][0] is None
+        if derived_link3 and {"L3_1", "L3_2", "L3_3"} & set(self.parameters):
+            raise InputError(f"robot '{robot.name}': link3's mass follows from its section, which needs one L3 on "
+                             "every leg; optimise L3 (all legs), or give [masses] link3")
+        ranges = {}
+        for name, lo, hi in zip(self.parameters, self.lower, self.upper):
+            if name not in SECTION_PARAMETERS:
+                continue
+            link, shape, i = SECTION_PARAMETERS[name]
+            if robot.sections is None:
+                raise InputError(f"design parameter {name} is a section dimension, and robot '{robot.name}' has no "
+                                 "[sections]", topic="no-sections")
+            have = robot.sections[link].shape
+            if have != shape:
+                names = ", ".join(f"{have}_{d}_{link + 1}" for d in SHAPES[have])
+                raise InputError(f"design parameter {name} needs a {shape} link {link + 1}; robot '{robot.name}' "
+                                 f"has a {have} there, whose parameters are {names}")
+            ranges[(link, i)] = (lo, hi)
+        for link, section in enumerate(robot.sections or ()):
+            if section.shape == "tube":
+                outer = ranges.get((link, 0), (section.dims[0],) * 2)
+                inner = ranges.get((link, 1), (section.dims[1],) * 2)
+                if not inner[1] < outer[0]:
+                    raise InputError(f"link {link + 1}'s tube: the largest inner diameter in the bounds ({inner[1]:g}) "
+                                     f"must be below the smallest outer one ({outer[0]:g}) for every design to be a tube")
 
     @property
     def objective(self):
@@ -174,8 +214,16 @@ class DesignProblem:
     def start(self):
         """The robot's own design, clipped into the bounds."""
         g = self.robot.geometry.vector()
-        return np.clip([self.robot.drive.gear_ratio if n == "gear_ratio" else g[PARAMETERS[n][0]]
-                        for n in self.parameters], self.lower, self.upper)
+
+        def value(name):
+            if name == "gear_ratio":
+                return self.robot.drive.gear_ratio
+            if name in SECTION_PARAMETERS:
+                link, _, i = SECTION_PARAMETERS[name]
+                return self.robot.sections[link].dims[i]
+            return g[PARAMETERS[name][0]]
+
+        return np.clip([value(n) for n in self.parameters], self.lower, self.upper)
 
     def drive(self, x):
         """The drive parameters (drives.DRIVE_NAMES) with a gear-ratio design parameter from x
@@ -187,9 +235,39 @@ class DesignProblem:
             entries[DRIVE_NAMES.index("gear_ratio")] = x[self.parameters.index("gear_ratio")]
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
 
-    def dynamics_inputs(self, geom):
-        """The inputs of torque_function after p, pd, pdd, for design geometry `geom`."""
-        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom), self.branch)
+    def dynamics_inputs(self, geom, dims=None):
+        """The inputs of torque_function after p, pd, pdd, for design geometry `geom` and sections `dims`
+        (section_dims; default the robot's)."""
+        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom, dims), self.branch)
+
+    def section_dims(self, x):
+        """The sections' dimensions (robot.section_vector) with the design's substituted (numeric or
+        symbolic); empty for a robot without sections."""
+        sections = self.robot.sections
+        entries = [] if sections is None else list(section_vector(sections))
+        if sections is not None:
+            slices = section_slices_of(tuple(s.shape for s in sections))
+            for j, name in enumerate(self.parameters):
+                if name in SECTION_PARAMETERS:
+                    link, _, i = SECTION_PARAMETERS[name]
+                    entries[slices[link].start + i] = x[j]
+        if isinstance(x, (ca.SX, ca.MX)):
+            return ca.vertcat(*entries) if entries else ca.DM.zeros(0)
+        return np.array(entries, dtype=float)
+
+    def robot_at(self, x):
+        """The robot of design x (numeric): its lengths, sections and gear ratio."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        g = self.geometry(x)
+        robot = self.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+        if robot.sections is not None:
+            dims = self.section_dims(x)
+            slices = section_slices_of(tuple(s.shape for s in robot.sections))
+            robot = robot.with_sections(tuple(replace(s, dims=tuple(dims[sl])) for s, sl in zip(robot.sections, slices)))
+        if robot.drive is not None:
+            robot = replace(robot, drive=replace(robot.drive, gear_ratio=float(
+                self.drive(x)[DRIVE_NAMES.index("gear_ratio")])))
+        return robot
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -336,6 +414,7 @@ class Design:
         self.problem, self.x = problem, x
         self.symbolic = isinstance(x, ca.MX)
         self.geom = problem.geometry(x)
+        self.dims = problem.section_dims(x)
         self.p, self.pd, self.pdd, w = _samples(problem)
         self.n = len(self.p)
         self.weights = ca.DM(w).T if self.symbolic else w[None, :]
@@ -356,7 +435,8 @@ class Design:
     def _symbolic_drives(self):
         problem = self.problem
         f = torque_function(problem.robot.friction is not None).map(self.n)
-        tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T, *problem.dynamics_inputs(self.geom))
+        tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T,
+                                           *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau, "power": power, "closure": closure}
         if problem.robot.drive is not None:
             out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(
@@ -366,7 +446,7 @@ class Design:
     def _numeric_drives(self):
         problem = self.problem
         tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
-            self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom))
+            self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau.T, "power": power.T, "closure": closure.T}
         if self.drive is not None:
             motor = motor_outputs(self.drive, tau, qd1, qdd1)

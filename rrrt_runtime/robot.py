@@ -294,7 +294,7 @@ def section_torsion_constant(shape, dims):
 
 def rectangle_sides(dims):
     """A rectangle's (longer, shorter) side."""
-    if _symbolic(*dims):
+    if _symbolic(dims[0], dims[1]):
         return ca.fmax(dims[0], dims[1]), ca.fmin(dims[0], dims[1])
     return max(dims[0], dims[1]), min(dims[0], dims[1])
 

@@ -229,6 +229,11 @@ def stress_margins(shape, dims, N, T, My, Mz, allowable):
     return [-D / s2, (4 * a2 * b2 - D ** 2) / s2 ** 2]
 
 
+def margin_count(shape):
+    """The number of stress_margins of a section shape."""
+    return 4 if shape == "rectangle" else 2
+
+
 def von_mises(section, loads):
     """Von Mises stress (Pa) of a Section under internal loads (..., 6) (LOAD_NAMES)."""
     return section_von_mises(section.shape, section.dims, loads[..., 0], loads[..., 3], loads[..., 4], loads[..., 5])
@@ -339,7 +344,7 @@ def require_structure(robot):
     return inertial
 
 
-def _check_stations(stations):
+def check_stations(stations):
     if isinstance(stations, bool) or not isinstance(stations, (int, np.integer)) or stations < 2:
         raise InputError(f"stations must be an integer >= 2, got {describe(stations)}")
     return int(stations)
@@ -355,7 +360,7 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     rotary-inertia moment for the part of the link's inertia a line of mass lacks.
     """
     require_structure(robot)
-    stations = _check_stations(stations)
+    stations = check_stations(stations)
     result = inverse_dynamics(robot, trajectory)
     n = len(trajectory.t)
 
@@ -394,7 +399,7 @@ def strength_function(shapes, stations=LOAD_STATIONS, friction=False):
         for j, shape in enumerate(shapes):
             block = loads[6 * (3 * k + j):6 * (3 * k + j) + 6, :]
             components = (shape, dims[slices[j]], block[0, :], block[3, :], block[4, :], block[5, :])
-            g += [ca.vec(row) for row in stress_margins(*components, allowable)]
+            g += [row.T for row in stress_margins(*components, allowable)]
             stress.append(section_von_mises(*components))
     return ca.Function("rrrt_strength", [*ins, dims, allowable], [ca.vertcat(*g), ca.vertcat(*stress)],
                        [*f.name_in(), "dims", "allowable"], ["g", "von_mises"])

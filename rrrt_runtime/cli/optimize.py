@@ -27,12 +27,16 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p, multiple=True)
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
-                   help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each); repeat for several")
+                   help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each; a section dimension "
+                        "SHAPE_DIMENSION_LINK, e.g. tube_outer_3, rod_diameter_1, rectangle_height_2, the same on "
+                        "every leg); repeat for several")
     p.add_argument("--lower", action="append", type=finite_float,
-                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[0]:g}); "
+                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[0]:g}, "
+                        f"a section dimension's {defaults.SECTION_RANGE[0]:g}); "
                         "one per --parameter, or one for all")
     p.add_argument("--upper", action="append", type=finite_float,
-                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}); "
+                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}, "
+                        f"a section dimension's {defaults.SECTION_RANGE[1]:g}); "
                         "one per --parameter, or one for all")
     p.add_argument("--metric", choices=tuple(METRICS), default=defaults.METRIC,
                    help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]})")
@@ -50,6 +54,9 @@ def add_parser(subparsers):
     p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
     p.add_argument("--max-condition", type=finite_float,
                    help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot")
+    p.add_argument("--min-safety-factor", type=finite_float, metavar="S",
+                   help="keep the von Mises stress <= yield / S in every link at every sample (a robot with "
+                        "[sections] and a yield strength; the loads of rrrt loads)")
     p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
                    help="seconds after which no further IPOPT start runs, and a running one stops "
                         f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
@@ -78,18 +85,27 @@ def _bounds(values, defaults_, name):
     return tuple(values)
 
 
+def _default_range(name):
+    from ..optimize import SECTION_PARAMETERS
+
+    # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
+    if name == "gear_ratio":
+        return defaults.GEAR_RATIO_RANGE
+    return defaults.SECTION_RANGE if name in SECTION_PARAMETERS else (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER)
+
+
 def problem_from_args(args):
+    from ..objectives import SafetyFactor
     from ..optimize import DesignProblem, Margins
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
-    # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
-    lower, upper = zip(*(defaults.GEAR_RATIO_RANGE if name == "gear_ratio" else
-                         (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER) for name in parameters))
+    lower, upper = zip(*(_default_range(name) for name in parameters))
+    constraints = () if args.min_safety_factor is None else (SafetyFactor(args.min_safety_factor),)
     return DesignProblem(
         robot_from_args(args), tuple(trajectories_from_args(args)), parameters,
         _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
-                             args.margin_parallel, args.ratings))
+                             args.margin_parallel, args.ratings), constraints=constraints)
 
 
 def run(args):
@@ -161,6 +177,9 @@ def run(args):
         "unexplored": [np.asarray(x).tolist() for x in result.unexplored],
         "files": [str(p) for p in written],
     }
+    strength = _strength(problem, result.x) if args.min_safety_factor is not None else None
+    if strength is not None:
+        data["strength"] = strength
     names = ", ".join(problem.parameters)
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
@@ -178,6 +197,10 @@ def run(args):
                      if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
     else:
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
+    if strength is not None:
+        lines.append(f"  least safety factor {strength['min_safety_factor']:.6g} (at least {args.min_safety_factor:g}), "
+                     f"leg {strength['leg']} link {strength['link']}; link masses "
+                     + ", ".join(f"{m:.4g}" for m in strength["link_masses"]) + " kg")
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
     for i, o in enumerate(result.starts, 1):
@@ -225,6 +248,17 @@ def _grid_values(problem, step):
         raise InputError(f"--grid-step {step:g} over [{lo:g}, {hi:g}] needs {n} grid values; at most "
                          f"{MAX_GRID_POINTS} are allowed (IPOPT finds the optimum itself)")
     return np.unique(np.minimum(np.r_[lo + step * np.arange(k + 1), hi], hi))
+
+
+def _strength(problem, x):
+    """The link loads of the optimum, by rrrt loads's computation: the least safety factor over the
+    trajectories, where, and the links' masses."""
+    from ..structure import link_loads
+
+    robot = problem.robot_at(x)
+    worst = min((link_loads(robot, t) for t in problem.trajectories), key=lambda loads: loads.min_safety_factor)
+    return {"min_safety_factor": worst.min_safety_factor, "leg": worst.critical.leg, "link": worst.critical.link,
+            "link_masses": list(robot.require_inertial().masses)}
 
 
 def evaluate_per_trajectory(problem, x):

@@ -1,0 +1,177 @@
+"""Section dimensions as design parameters and the minimum safety factor as a design constraint
+(rrrt_runtime/optimize.py SECTION_PARAMETERS, objectives.py SafetyFactor, structure.strength_function).
+
+The references: masses and inertias by hand (ρ A L and the beam formulas), a robot given those by
+hand as plain [masses]/[inertia], structure.link_loads (the numeric loads that tests/test_structure.py
+checks against the joint reactions and the static parabola), central differences of evaluate(),
+and the von Mises stress itself for the smooth constraint form.
+"""
+import math
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+from rrrt_runtime import structure
+from rrrt_runtime.dynamics import inverse_dynamics, parameter_vector
+from rrrt_runtime.objectives import SafetyFactor
+from rrrt_runtime.optimize import Design, DesignProblem, energy_function, evaluate, optimize
+from rrrt_runtime.robot import Section, robot_from_dict
+from test_cli import assert_user_error, run
+
+RHO, YIELD = 7850.0, 2.35e8
+BASE = {"geometry": {"L1": 0.4, "L2": 0.1, "L3": 0.8, "R": 0.4, "r": 0.1},
+        "masses": {"platform": 3.0},
+        "sections": {"link1": {"shape": "tube", "outer": 0.03, "inner": 0.026},
+                     "link2": {"shape": "rectangle", "width": 0.02, "height": 0.035},
+                     "link3": {"shape": "rod", "diameter": 0.02}},
+        "material": {"E": 2.1e11, "nu": 0.3, "density": RHO, "yield": YIELD}}
+ROBOT = robot_from_dict(BASE, "strength", "test")
+TRAJ = rrrt.circle(samples=41)
+STATIONS = 11  # few stations keep the NLP small; every check below uses the same ones
+
+
+def tube_by_hand(D, d, L):
+    """(m, I_xx, I_yy) of a uniform tube of length L: ρ A L, m (D² + d²)/8, m (L²/12 + (D² + d²)/16)."""
+    m = RHO * math.pi * (D ** 2 - d ** 2) / 4 * L
+    return m, m * (D ** 2 + d ** 2) / 8, m * (L ** 2 / 12 + (D ** 2 + d ** 2) / 16)
+
+
+def test_section_masses_follow_lengths_and_sections_by_hand():
+    moved = ROBOT.with_geometry(L1=0.45, L3=0.9)
+    m1, ixx, iyy = tube_by_hand(0.03, 0.026, 0.45)
+    assert moved.inertial.masses[0] == pytest.approx(m1, rel=1e-14)
+    assert moved.inertial.masses[2] == pytest.approx(RHO * math.pi * 0.02 ** 2 / 4 * 0.9, rel=1e-14)
+    assert moved.inertial.com[2] == pytest.approx((0.45, 0, 0))
+    assert np.diag(moved.inertial.inertia[0]) == pytest.approx([ixx, iyy, iyy], rel=1e-14)
+    resized = moved.with_sections((Section("tube", (0.03, 0.026)), Section("rectangle", (0.02, 0.035)),
+                                   Section("tube", (0.025, 0.02))))
+    m3, ixx3, iyy3 = tube_by_hand(0.025, 0.02, 0.9)
+    assert resized.inertial.masses[2] == pytest.approx(m3, rel=1e-14)
+    assert np.diag(resized.inertial.inertia[2]) == pytest.approx([ixx3, iyy3, iyy3], rel=1e-14)
+    # A per-leg L3 would give the legs different link3 masses: refused, as in the robot file.
+    with pytest.raises(rrrt.InputError, match="link3's mass cannot follow"):
+        ROBOT.with_geometry(L3=(0.8, 0.85, 0.8))
+
+
+def test_design_dynamics_equal_a_robot_given_the_hand_computed_masses():
+    """The NLP's parameters (symbolic in the lengths and sections) at a design equal those of a robot
+    whose masses and inertias are given explicitly, computed by hand for that design."""
+    problem = DesignProblem(ROBOT, (TRAJ,), ("L3", "rod_diameter_3", "tube_outer_1"), (0.6, 0.005, 0.027),
+                            (1.2, 0.04, 0.05))
+    x = np.array([0.95, 0.013, 0.034])
+    m1, ixx1, iyy1 = tube_by_hand(0.034, 0.026, 0.4)
+    m3, ixx3, iyy3 = tube_by_hand(0.013, 0.0, 0.95)
+    m2 = ROBOT.inertial.masses[1]
+    data = {**BASE, "geometry": {**BASE["geometry"], "L3": 0.95},
+            "masses": {"link1": m1, "link2": m2, "link3": m3, "platform": 3.0},
+            "inertia": {"link1": [ixx1, iyy1, iyy1], "link2": list(np.diag(ROBOT.inertial.inertia[1])),
+                        "link3": [ixx3, iyy3, iyy3]}}
+    data.pop("sections")
+    by_hand = robot_from_dict(data, "by-hand", "test")
+    x_sym = ca.MX.sym("x", 3)
+    d = Design(problem, x_sym)
+    params = ca.Function("p", [x_sym], [parameter_vector(ROBOT, d.geom, d.dims)])(x)
+    assert np.allclose(np.asarray(params).ravel(), parameter_vector(by_hand), rtol=1e-13, atol=1e-16)
+    ev = evaluate(problem, x)
+    assert ev.energy == pytest.approx(inverse_dynamics(by_hand, TRAJ).energies()["positive"], rel=1e-10)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_symbolic_stress_equals_link_loads_at_random_designs(seed):
+    rng = np.random.default_rng(seed)
+    names = ("L3", "rod_diameter_3", "tube_outer_1", "tube_inner_1", "rectangle_height_2")
+    lower, upper = (0.7, 0.005, 0.028, 0.01, 0.01), (1.0, 0.04, 0.05, 0.027, 0.05)
+    problem = DesignProblem(ROBOT, (TRAJ,), names, lower, upper, constraints=(SafetyFactor(2.0, STATIONS),))
+    piece = problem.constraints[0]
+    x_sym = ca.MX.sym("x", len(names))
+    stress = ca.Function("s", [x_sym], [piece.von_mises(Design(problem, x_sym))])
+    for _ in range(2):
+        x = lower + rng.random(len(names)) * (np.array(upper) - lower)
+        loads = structure.link_loads(problem.robot_at(x), TRAJ, STATIONS)
+        # (leg, link) x (sample, station), as the piece stacks them
+        expected = np.array([link.von_mises.ravel() for link in loads.links])
+        symbolic = np.asarray(stress(x))
+        numeric = piece.von_mises(Design(problem, x))
+        for got in (symbolic, numeric):
+            assert np.allclose(got, expected, rtol=1e-10, atol=1e-12 * expected.max())
+
+
+@pytest.mark.parametrize("shape, dims", [("rod", (0.02,)), ("tube", (0.03, 0.024)), ("rectangle", (0.02, 0.035))])
+def test_smooth_margins_hold_exactly_where_the_von_mises_stress_is_allowed(shape, dims):
+    rng = np.random.default_rng(3)
+    N, T, My, Mz = rng.normal(size=(4, 2000)) * np.array([[2e4], [50], [80], [80]])
+    N[:100], My[100:200], Mz[100:200] = 0.0, 0.0, 0.0  # pure bending / no bending: the degenerate cases
+    vm = structure.section_von_mises(shape, dims, N, T, My, Mz)
+    for ratio in (1 - 1e-6, 1 + 1e-6):  # allowable just below and just above each stress
+        g = np.max(structure.stress_margins(shape, dims, N, T, My, Mz, vm * ratio), axis=0)
+        assert np.all((g <= 0) == (ratio > 1))
+
+
+def test_lightest_link_that_holds_meets_the_safety_factor_exactly():
+    S = 4.0
+    free = DesignProblem(ROBOT, (TRAJ,), ("rod_diameter_3",), (0.003,), (0.03,))
+    light = optimize(free, starts=[[0.02]])
+    # Without the constraint the lightest rod wins and breaks: the constraint has something to do.
+    assert light.x[0] == pytest.approx(0.003)
+    assert structure.link_loads(free.robot_at(light.x), TRAJ, STATIONS).min_safety_factor < S
+    problem = replace(free, constraints=(SafetyFactor(S, STATIONS),))
+    result = optimize(problem, starts=[[0.02]])
+    assert not result.from_scan
+    loads = structure.link_loads(problem.robot_at(result.x), TRAJ, STATIONS)
+    assert loads.min_safety_factor >= S * (1 - 1e-7)
+    assert loads.min_safety_factor == pytest.approx(S, rel=1e-5)  # the thinnest rod that holds
+    assert any(a.startswith("safety factor of leg") for a in result.active)
+    assert evaluate(problem, result.x * 0.99).feasible is False  # a thinner rod does not hold
+    assert result.energy < evaluate(problem, [0.02]).energy
+
+
+def test_gradients_in_a_section_parameter_match_central_differences():
+    problem = DesignProblem(ROBOT, (TRAJ,), ("tube_outer_1", "rod_diameter_3"), (0.027, 0.005), (0.05, 0.04),
+                            metric="quadratic", constraints=(SafetyFactor(2.0, STATIONS),))
+    x, h = np.array([0.036, 0.017]), 1e-6
+    value, gradient = energy_function(problem)(x)
+    assert float(value) == pytest.approx(evaluate(problem, x).energy, rel=1e-12)
+    piece = problem.constraints[0]
+    x_sym = ca.MX.sym("x", 2)
+    stress = piece.von_mises(Design(problem, x_sym))
+    dstress = ca.Function("ds", [x_sym], [ca.jacobian(ca.vec(stress), x_sym)])(x)
+    for i in range(2):
+        e = np.eye(2)[i] * h
+        fd = (evaluate(problem, x + e).energy - evaluate(problem, x - e).energy) / (2 * h)
+        assert float(gradient[i]) == pytest.approx(fd, rel=1e-6)
+        fd_stress = (piece.von_mises(Design(problem, x + e)) - piece.von_mises(Design(problem, x - e))) / (2 * h)
+        assert np.allclose(np.asarray(dstress[:, i]).ravel(), fd_stress.ravel(order="F"), rtol=1e-5,
+                           atol=1e-6 * np.abs(fd_stress).max())
+
+
+@pytest.mark.parametrize("robot, parameters, lower, upper, fragment", [
+    (rrrt.preset("thesis-dynamics"), ("tube_outer_3",), (0.01,), (0.05,), "has no [sections]"),
+    (ROBOT, ("tube_outer_3",), (0.01,), (0.05,), "has a rod there, whose parameters are rod_diameter_3"),
+    (ROBOT, ("tube_inner_1",), (0.01,), (0.031,), "largest inner diameter in the bounds (0.031)"),
+    (ROBOT, ("tube_outer_1", "tube_inner_1"), (0.028, 0.01), (0.04, 0.029), "smallest outer one (0.028)"),
+    (ROBOT, ("L3_1",), (0.6,), (1.0,), "needs one L3 on every leg"),
+])
+def test_bad_section_parameters_are_clear_errors(robot, parameters, lower, upper, fragment):
+    with pytest.raises(rrrt.InputError) as exc:
+        DesignProblem(robot, (TRAJ,), parameters, lower, upper)
+    assert fragment in str(exc.value)
+
+
+def test_safety_factor_needs_a_positive_factor_and_a_robot_with_sections():
+    with pytest.raises(rrrt.InputError, match="must be > 0"):
+        SafetyFactor(0.0)
+    with pytest.raises(rrrt.InputError, match="has no \\[sections\\]"):
+        DesignProblem(rrrt.preset("thesis-dynamics"), (TRAJ,), constraints=(SafetyFactor(2.0),))
+    no_yield = replace(ROBOT, material=replace(ROBOT.material, yield_strength=None))
+    with pytest.raises(rrrt.InputError, match="no yield strength"):
+        DesignProblem(no_yield, (TRAJ,), constraints=(SafetyFactor(2.0),))
+
+
+def test_cli_bad_section_parameter_and_safety_factor():
+    assert_user_error(*run("optimize", "--preset", "thesis-dynamics", "--parameter", "tube_outer_3",
+                           "--samples", "21"), "has no [sections]")
+    assert_user_error(*run("optimize", "--preset", "thesis-dynamics", "--min-safety-factor", "2",
+                           "--samples", "21"), "has no [sections]")
