@@ -53,8 +53,10 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     of its sections; default the robot's) sets the sections, from which the inertial data of a robot
     with `given_inertial` follow (robot.beam_inertial) together with the lengths.
     """
-    derived = None if robot.given_inertial is None else (
-        tuple(s.shape for s in robot.sections), robot.material.density, robot.given_inertial)
+    derived = None
+    if robot.given_inertial is not None:
+        assert robot.sections is not None and robot.material is not None  # Robot derives only with both
+        derived = (tuple(s.shape for s in robot.sections), robot.material.density, robot.given_inertial)
     f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force, derived)
     if geom is None:
         geom = robot.geometry.vector()
