@@ -60,8 +60,10 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force, derived)
     if geom is None:
         geom = robot.geometry.vector()
-    if dims is None:
-        dims = section_vector(robot.sections) if robot.sections is not None else np.zeros(0)
+    if derived is None:
+        dims = np.zeros(0)  # the sections do not enter the inertial data
+    elif dims is None:
+        dims = section_vector(robot.sections)
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
         return f(geom, dims)
     return np.asarray(f(np.asarray(geom, dtype=float), np.asarray(dims, dtype=float))).ravel()

@@ -175,3 +175,18 @@ def test_cli_bad_section_parameter_and_safety_factor():
                            "--samples", "21"), "has no [sections]")
     assert_user_error(*run("optimize", "--preset", "thesis-dynamics", "--min-safety-factor", "2",
                            "--samples", "21"), "has no [sections]")
+
+
+def test_sections_of_links_with_given_masses_change_the_stress_only():
+    # No density: nothing follows from the sections (a given mass alone would still scale their inertia).
+    material = {k: v for k, v in BASE["material"].items() if k != "density"}
+    given = robot_from_dict({**BASE, "material": material,
+                             "masses": {"link1": 0.5, "link2": 0.5, "link3": 2.0, "platform": 3.0}}, "given", "test")
+    problem = DesignProblem(given, (TRAJ,), ("rod_diameter_3",), (0.005,), (0.04,),
+                            constraints=(SafetyFactor(2.0, STATIONS),))
+    thin, thick = evaluate(problem, [0.01]), evaluate(problem, [0.03])
+    assert thin.energy == thick.energy  # the masses are the file's, whatever the section
+    piece = problem.constraints[0]
+    for x in (0.01, 0.03):
+        expected = [link.von_mises.ravel() for link in structure.link_loads(problem.robot_at([x]), TRAJ, STATIONS).links]
+        assert np.allclose(piece.von_mises(Design(problem, np.array([x]))), expected, rtol=1e-10)
