@@ -182,8 +182,9 @@ class DesignProblem:
                 outer = ranges.get((link, 0), (section.dims[0],) * 2)
                 inner = ranges.get((link, 1), (section.dims[1],) * 2)
                 if not inner[1] < outer[0]:
-                    raise InputError(f"link {link + 1}'s tube: the largest inner diameter in the bounds ({inner[1]:g}) "
-                                     f"must be below the smallest outer one ({outer[0]:g}) for every design to be a tube")
+                    raise InputError(f"link {link + 1}'s tube: the largest inner diameter in the bounds "
+                                     f"({inner[1]:g}) must be below the smallest outer one ({outer[0]:g}) for "
+                                     "every design to be a tube")
 
     @property
     def objective(self):
@@ -263,7 +264,8 @@ class DesignProblem:
         if robot.sections is not None:
             dims = self.section_dims(x)
             slices = section_slices_of(tuple(s.shape for s in robot.sections))
-            robot = robot.with_sections(tuple(replace(s, dims=tuple(dims[sl])) for s, sl in zip(robot.sections, slices)))
+            robot = robot.with_sections(tuple(replace(s, dims=tuple(dims[sl]))
+                                              for s, sl in zip(robot.sections, slices)))
         if robot.drive is not None:
             robot = replace(robot, drive=replace(robot.drive, gear_ratio=float(
                 self.drive(x)[DRIVE_NAMES.index("gear_ratio")])))

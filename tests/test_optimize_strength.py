@@ -19,7 +19,7 @@ from rrrt_runtime.dynamics import inverse_dynamics, parameter_vector
 from rrrt_runtime.objectives import SafetyFactor
 from rrrt_runtime.optimize import Design, DesignProblem, energy_function, evaluate, optimize
 from rrrt_runtime.robot import Section, robot_from_dict
-from test_cli import assert_user_error, run
+from test_cli import assert_user_error, run, run_json
 
 RHO, YIELD = 7850.0, 2.35e8
 BASE = {"geometry": {"L1": 0.4, "L2": 0.1, "L3": 0.8, "R": 0.4, "r": 0.1},
@@ -188,5 +188,24 @@ def test_sections_of_links_with_given_masses_change_the_stress_only():
     assert thin.energy == thick.energy  # the masses are the file's, whatever the section
     piece = problem.constraints[0]
     for x in (0.01, 0.03):
-        expected = [link.von_mises.ravel() for link in structure.link_loads(problem.robot_at([x]), TRAJ, STATIONS).links]
+        loads = structure.link_loads(problem.robot_at([x]), TRAJ, STATIONS)
+        expected = [link.von_mises.ravel() for link in loads.links]
         assert np.allclose(piece.von_mises(Design(problem, np.array([x]))), expected, rtol=1e-10)
+
+
+def test_cli_lightest_tube_meets_the_safety_factor(tmp_path):
+    robot = tmp_path / "links.toml"
+    robot.write_text('[geometry]\nL1 = 0.4\nL2 = 0.1\nL3 = 0.8\nR = 0.4\nr = 0.1\n[masses]\nplatform = 3.0\n'
+                     '[sections]\nlink1 = { shape = "tube", outer = 0.03, inner = 0.026 }\n'
+                     'link2 = { shape = "rectangle", width = 0.02, height = 0.035 }\n'
+                     'link3 = { shape = "tube", outer = 0.02, inner = 0.016 }\n'
+                     '[material]\nE = 2.1e11\nnu = 0.3\ndensity = 7850\nyield = 2.35e8\n')
+    data, _ = run_json("optimize", "--robot", robot, "--trajectory", "circle", "--samples", "11", "--parameter",
+                       "tube_inner_3", "--lower", "0.002", "--upper", "0.0195", "--min-safety-factor", "15",
+                       "--max-starts", "1", "--grid-step", "0.005")
+    # The JSON's safety factor is rrrt loads's at the optimum (41 stations, those of the constraint).
+    assert data["strength"]["min_safety_factor"] >= 15 * (1 - 1e-7)
+    assert data["strength"]["min_safety_factor"] == pytest.approx(15, rel=1e-6)
+    assert data["optimum"] < 0.0195 and any(a.startswith("safety factor") for a in data["active_constraints"])
+    D, d = 0.02, data["optimum"]
+    assert data["strength"]["link_masses"][2] == pytest.approx(7850 * math.pi * (D ** 2 - d ** 2) / 4 * 0.8, rel=1e-12)
