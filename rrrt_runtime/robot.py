@@ -34,6 +34,8 @@ kinematics, SI for dynamics):
 With [sections] and a density, a link's mass, centre of mass and inertia follow from its section
 (a uniform beam along x) unless [masses], [centre_of_mass] or [inertia] give them (a given mass
 scales the section's inertia); the platform's mass is then [masses] platform, or 0 kg without it.
+Derived data follow the lengths and sections of every copy (Robot.given_inertial: with_geometry,
+with_sections) and, as CasADi expressions, of a design (dynamics.parameter_vector).
 """
 import math
 import numbers
