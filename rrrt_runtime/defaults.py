@@ -98,3 +98,5 @@ ACCURACY_GRID = 41
 LOAD_STATIONS = 41
 #: Default design bounds of a section dimension, m: from a thin-walled small tube to a stout bar.
 SECTION_RANGE = (0.002, 0.1)
+#: A tube's least wall, as a share of its outer diameter, where the bounds of a design allow thinner.
+MIN_TUBE_WALL = 0.01

@@ -23,8 +23,9 @@ import numpy as np
 
 from . import model, structure
 from .batch import Batch
-from .defaults import LOAD_STATIONS
+from .defaults import LOAD_STATIONS, MIN_TUBE_WALL
 from .errors import InputError, finite_number
+from .robot import section_slices_of
 from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 
 
@@ -262,3 +263,24 @@ class SafetyFactor:
 
     def describe(self):
         return f"von Mises stress ≤ yield / {self.factor:g} along every link"
+
+
+@dataclass(frozen=True)
+class TubeWall:
+    """Link `link` (0-based)'s tube keeps a wall of at least `share` of its outer diameter:
+    inner ≤ (1 − 2 share) outer; the design problem adds it where the bounds allow thinner tubes."""
+
+    link: int
+    share: float = MIN_TUBE_WALL
+    needs_drives = False
+
+    def blocks(self, d):
+        sections = d.problem.robot.sections
+        start = section_slices_of(tuple(s.shape for s in sections))[self.link].start
+        outer, inner = d.dims[start], d.dims[start + 1]
+        g = inner - (1 - 2 * self.share) * outer
+        return [(f"tube wall of link {self.link + 1}", g if d.symbolic else np.array([[g]]),
+                 sections[self.link].dims[0])]
+
+    def describe(self):
+        return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"

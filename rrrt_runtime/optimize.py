@@ -34,7 +34,7 @@ from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
-from .objectives import Condition, Energy, ParallelClearance, Ratings, Reach, TorqueBound
+from .objectives import Condition, Energy, ParallelClearance, Ratings, Reach, TorqueBound, TubeWall
 from .robot import SHAPES, Robot, section_slices_of, section_vector
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
@@ -111,6 +111,8 @@ class DesignProblem:
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
     constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
+    #: TubeWall pieces where the bounds allow a tube's inner diameter to reach its outer one (set here)
+    section_pieces: tuple = field(init=False, default=(), repr=False)
 
     def __post_init__(self):
         self.robot.require_inertial()
@@ -156,8 +158,9 @@ class DesignProblem:
                              f"the smallest is {smallest.min():g}")
 
     def _check_sections(self):
-        """Section parameters name dimensions the robot's sections have, and every design in the box is a
-        valid section (a tube's inner diameter below its outer one); a per-leg L3 keeps link3's mass."""
+        """Section parameters name dimensions the robot's sections have, and some design in the box is a
+        valid section (a tube's inner diameter below its outer one; where the bounds also allow others, a
+        TubeWall constraint keeps the tube a tube); a per-leg L3 keeps link3's mass."""
         robot = self.robot
         derived_link3 = robot.given_inertial is not None and robot.given_inertial[2][0] is None
         if derived_link3 and {"L3_1", "L3_2", "L3_3"} & set(self.parameters):
@@ -177,14 +180,18 @@ class DesignProblem:
                 raise InputError(f"design parameter {name} needs a {shape} link {link + 1}; robot '{robot.name}' "
                                  f"has a {have} there, whose parameters are {names}")
             ranges[(link, i)] = (lo, hi)
+        walls = []
         for link, section in enumerate(robot.sections or ()):
-            if section.shape == "tube":
+            if section.shape == "tube" and ((link, 0) in ranges or (link, 1) in ranges):
                 outer = ranges.get((link, 0), (section.dims[0],) * 2)
                 inner = ranges.get((link, 1), (section.dims[1],) * 2)
-                if not inner[1] < outer[0]:
-                    raise InputError(f"link {link + 1}'s tube: the largest inner diameter in the bounds "
-                                     f"({inner[1]:g}) must be below the smallest outer one ({outer[0]:g}) for "
-                                     "every design to be a tube")
+                if not inner[0] < outer[1] * (1 - 2 * defaults.MIN_TUBE_WALL):
+                    raise InputError(f"link {link + 1}'s tube: no design in the bounds is a tube (inner diameter "
+                                     f"from {inner[0]:g}, outer up to {outer[1]:g}; the wall must be at least "
+                                     f"{100 * defaults.MIN_TUBE_WALL:g} % of the outer diameter)")
+                if not inner[1] < outer[0] * (1 - 2 * defaults.MIN_TUBE_WALL):
+                    walls.append(TubeWall(link))
+        object.__setattr__(self, "section_pieces", tuple(walls))
 
     @property
     def objective(self):
@@ -194,7 +201,7 @@ class DesignProblem:
     @property
     def constraint_pieces(self):
         """Every constraint g ≤ 0 of the problem: the margins' and the further ones."""
-        return (*self.margins.pieces(), *self.constraints)
+        return (*self.margins.pieces(), *self.section_pieces, *self.constraints)
 
     def describe_constraints(self):
         """The constraints in words, for messages."""

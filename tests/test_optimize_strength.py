@@ -116,7 +116,11 @@ def test_lightest_link_that_holds_meets_the_safety_factor_exactly():
     light = optimize(free, starts=[[0.02]])
     # Without the constraint the lightest rod wins and breaks: the constraint has something to do.
     assert light.x[0] == pytest.approx(0.003)
-    assert structure.link_loads(free.robot_at(light.x), TRAJ, STATIONS).min_safety_factor < S
+    weakest = structure.link_loads(free.robot_at(light.x), TRAJ, STATIONS).min_safety_factor
+    assert weakest < S
+    # A factor the lightest rod meets leaves the optimum where it was, the stress constraint inactive.
+    loose = optimize(replace(free, constraints=(SafetyFactor(weakest * 0.9, STATIONS),)), starts=[[0.02]])
+    assert loose.x[0] == pytest.approx(0.003) and not any(a.startswith("safety factor") for a in loose.active)
     problem = replace(free, constraints=(SafetyFactor(S, STATIONS),))
     result = optimize(problem, starts=[[0.02]])
     assert not result.from_scan
@@ -150,8 +154,8 @@ def test_gradients_in_a_section_parameter_match_central_differences():
 @pytest.mark.parametrize("robot, parameters, lower, upper, fragment", [
     (rrrt.preset("thesis-dynamics"), ("tube_outer_3",), (0.01,), (0.05,), "has no [sections]"),
     (ROBOT, ("tube_outer_3",), (0.01,), (0.05,), "has a rod there, whose parameters are rod_diameter_3"),
-    (ROBOT, ("tube_inner_1",), (0.01,), (0.031,), "largest inner diameter in the bounds (0.031)"),
-    (ROBOT, ("tube_outer_1", "tube_inner_1"), (0.028, 0.01), (0.04, 0.029), "smallest outer one (0.028)"),
+    (ROBOT, ("tube_inner_1",), (0.0297,), (0.031,), "no design in the bounds is a tube (inner diameter from 0.0297"),
+    (ROBOT, ("tube_outer_1", "tube_inner_1"), (0.01, 0.03), (0.029, 0.04), "outer up to 0.029"),
     (ROBOT, ("L3_1",), (0.6,), (1.0,), "needs one L3 on every leg"),
 ])
 def test_bad_section_parameters_are_clear_errors(robot, parameters, lower, upper, fragment):
@@ -209,3 +213,17 @@ def test_cli_lightest_tube_meets_the_safety_factor(tmp_path):
     assert data["optimum"] < 0.0195 and any(a.startswith("safety factor") for a in data["active_constraints"])
     D, d = 0.02, data["optimum"]
     assert data["strength"]["link_masses"][2] == pytest.approx(7850 * math.pi * (D ** 2 - d ** 2) / 4 * 0.8, rel=1e-12)
+
+
+def test_tube_bounds_that_allow_no_tube_get_a_wall_constraint():
+    """Overlapping bounds of a tube's diameters: the designs whose wall is below 1 % of the outer diameter
+    are infeasible, and the lightest tube without a strength constraint has exactly that wall."""
+    problem = DesignProblem(ROBOT, (TRAJ,), ("tube_outer_1", "tube_inner_1"), (0.02, 0.01), (0.04, 0.039))
+    assert [piece.link for piece in problem.section_pieces] == [0]
+    assert not evaluate(problem, [0.03, 0.0295]).feasible  # a valid tube, but its wall is below 1 %
+    assert evaluate(problem, [0.03, 0.029]).feasible
+    result = optimize(problem, starts=[[0.03, 0.026]])
+    outer, inner = result.x
+    assert inner == pytest.approx(0.98 * outer, rel=1e-6) and "tube wall of link 1" in result.active
+    problem.robot_at(result.x)  # a valid robot
+    assert DesignProblem(ROBOT, (TRAJ,), ("tube_outer_1",), (0.03,), (0.04,)).section_pieces == ()
