@@ -417,6 +417,15 @@ class Robot:
                 raise InputError(f"actuated stiffness must be > 0 N·m/rad, got {k!r}")
             object.__setattr__(self, "actuated_stiffness", k)
         if self.given_inertial is not None:
+            given = self.given_inertial
+            if not (isinstance(given, (tuple, list)) and len(given) == 3
+                    and all(isinstance(link, (tuple, list)) and len(link) == 3 for link in given)):
+                raise InputError("given_inertial must be 3 (mass, com, inertia) triples (None where the section "
+                                 f"decides), got {describe(given)}")
+            # Tuples throughout: it keys the cached parameter Function.
+            object.__setattr__(self, "given_inertial", tuple(
+                (m, None if c is None else tuple(c), None if I is None else tuple(map(tuple, I)))
+                for m, c, I in given))
             self._derive_inertial()
 
     def _derive_inertial(self):
