@@ -227,3 +227,9 @@ def test_tube_bounds_that_allow_no_tube_get_a_wall_constraint():
     assert inner == pytest.approx(0.98 * outer, rel=1e-6) and "tube wall of link 1" in result.active
     problem.robot_at(result.x)  # a valid robot
     assert DesignProblem(ROBOT, (TRAJ,), ("tube_outer_1",), (0.03,), (0.04,)).section_pieces == ()
+
+
+def test_safety_factor_needs_a_trajectory():
+    with pytest.raises(rrrt.InputError, match="give at least one"):
+        DesignProblem(ROBOT, (), metric="size", region=rrrt.Cylinder(0.1, 0.9, 1.0),
+                      constraints=(SafetyFactor(2.0),))
