@@ -96,6 +96,10 @@ ACCURACY_SAMPLES = 2000
 ACCURACY_GRID = 41
 #: Stations along each link at which the internal loads are evaluated, both ends included.
 LOAD_STATIONS = 41
+#: Default design bounds of a section dimension, m: from a thin-walled small tube to a stout bar.
+SECTION_RANGE = (0.002, 0.1)
+#: A tube's least wall, as a share of its outer diameter, where the bounds of a design allow thinner.
+MIN_TUBE_WALL = 0.01
 
 #: Sample spacing of a design's prescribed region, m (Cylinder.samples, Box.samples): the demo's
 #: cylinder r 0.25 m, 0.2 m high gets 5 levels of 6 rings, 588 samples.

@@ -21,10 +21,12 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import model
+from . import model, structure
 from .batch import Batch, differentiable
+from .defaults import LOAD_STATIONS, MIN_TUBE_WALL
 from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
-from .errors import InputError
+from .errors import InputError, finite_number
+from .robot import section_slices_of
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 
 
@@ -211,6 +213,83 @@ class Energy:
 
     def describe(self):
         return METRICS[self.metric]
+
+
+# --- strength (spec §10) ---------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class SafetyFactor:
+    """Von Mises stress ≤ yield / factor in every link of every leg, at every sample and at `stations`
+    evenly spaced stations along each link (those of structure.link_loads), from the beam loads of
+    the inverse dynamics' reactions and the links' own weight and inertia (structure.strength_function,
+    in its smooth squared form)."""
+
+    factor: float
+    stations: int = LOAD_STATIONS
+    needs_drives = True
+
+    def __post_init__(self):
+        factor = finite_number("safety factor", self.factor)
+        if not factor > 0:
+            raise InputError(f"the minimum safety factor must be > 0, got {factor!r}")
+        object.__setattr__(self, "factor", factor)
+        object.__setattr__(self, "stations", structure.check_stations(self.stations))
+
+    def check(self, problem):
+        structure.require_structure(problem.robot)
+        if not problem.trajectories:
+            raise InputError("the safety factor is kept along the trajectories: give at least one")
+
+    def _function(self, robot):
+        # Interpreted: its derivatives' C (6-18 MB for 11-41 stations) takes a minute to compile, for no gain.
+        return structure.strength_function(tuple(s.shape for s in robot.sections), self.stations,
+                                           robot.friction is not None)
+
+    def _args(self, d):
+        robot = d.problem.robot
+        return (*d.problem.dynamics_inputs(d.geom, d.dims), d.dims, robot.material.yield_strength / self.factor)
+
+    def blocks(self, d):
+        robot = d.problem.robot
+        g = self._function(robot).map(d.n)(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[0]
+        g = g if d.symbolic else np.asarray(g)
+        blocks, start = [], 0
+        for k in range(3):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
+            for j, section in enumerate(robot.sections):
+                rows = structure.margin_count(section.shape) * self.stations
+                blocks.append((f"safety factor of leg {k + 1} link {j + 1}", g[start:start + rows, :], 1.0))
+                start += rows
+        return blocks
+
+    def von_mises(self, d):
+        """The links' von Mises stresses (9 x stations per sample, stacked: 9 x stations n), Pa, at design d."""
+        f = self._function(d.problem.robot).map(d.n)
+        out = f(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[1]
+        return out if d.symbolic else np.asarray(out)
+
+    def describe(self):
+        return f"von Mises stress ≤ yield / {self.factor:g} along every link"
+
+
+@dataclass(frozen=True)
+class TubeWall:
+    """Link `link` (0-based)'s tube keeps a wall of at least `share` of its outer diameter:
+    inner ≤ (1 − 2 share) outer; the design problem adds it where the bounds allow thinner tubes."""
+
+    link: int
+    share: float = MIN_TUBE_WALL
+    needs_drives = False
+
+    def blocks(self, d):
+        sections = d.problem.robot.sections
+        start = section_slices_of(tuple(s.shape for s in sections))[self.link].start
+        outer, inner = d.dims[start], d.dims[start + 1]
+        g = inner - (1 - 2 * self.share) * outer
+        return [(f"tube wall of link {self.link + 1}", g if d.symbolic else np.array([[g]]),
+                 sections[self.link].dims[0])]
+
+    def describe(self):
+        return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"
 
 
 # --- a prescribed region (spec §8) -----------------------------------------------------------------

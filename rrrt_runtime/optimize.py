@@ -35,14 +35,20 @@ from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import as_branch
 from .objectives import (REGION_METRICS, Condition, Energy, Gci, ParallelClearance, Ratings, Reach, RegionCoverage, Size,
-                         TorqueBound)
-from .robot import Robot
+                         TorqueBound, TubeWall)
+from .robot import SHAPES, Robot, section_slices_of, section_vector
 from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 #: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].
 PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,),
               "gear_ratio": ()}
+#: Section dimensions as design parameters, `{shape}_{dimension}_{link}` (robot.SHAPES; the same
+#: section on every leg) -> (link index, shape, index of the dimension): they set no geometry entry
+#: but the robot's sections, hence its section-derived inertial data and its stresses.
+SECTION_PARAMETERS = {f"{shape}_{dim}_{link}": (link - 1, shape, i) for shape, dims in SHAPES.items()
+                      for i, dim in enumerate(dims) for link in (1, 2, 3)}
+PARAMETERS.update({name: () for name in SECTION_PARAMETERS})
 
 
 @dataclass(frozen=True)
@@ -108,6 +114,8 @@ class DesignProblem:
     constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
     region: object = None  # a workspace.Cylinder or Box every sample of which the design must cover
     region_spacing: float = defaults.REGION_SPACING  # its samples' spacing (Cylinder.samples, Box.samples)
+    #: TubeWall pieces where the bounds allow a tube's inner diameter to reach its outer one (set here)
+    section_pieces: tuple = field(init=False, default=(), repr=False)
 
     def __post_init__(self):
         self.robot.require_inertial()
@@ -141,6 +149,10 @@ class DesignProblem:
                 raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
         if not self.trajectories and self.metric in METRICS:
             raise InputError(f"the energy metric '{self.metric}' needs at least one trajectory")
+        self._check_sections()
+        for piece in self.constraints:
+            if hasattr(piece, "check"):  # a piece that needs something of the robot says so up front
+                piece.check(self)
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
         smallest = self.robot.geometry.vector()[2:5].copy()
@@ -150,6 +162,42 @@ class DesignProblem:
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
         self.region_coverage  # sampled now: a region below the base or too finely sampled fails here
+
+    def _check_sections(self):
+        """Section parameters name dimensions the robot's sections have, and some design in the box is a
+        valid section (a tube's inner diameter below its outer one; where the bounds also allow others, a
+        TubeWall constraint keeps the tube a tube); a per-leg L3 keeps link3's mass."""
+        robot = self.robot
+        derived_link3 = robot.given_inertial is not None and robot.given_inertial[2][0] is None
+        if derived_link3 and {"L3_1", "L3_2", "L3_3"} & set(self.parameters):
+            raise InputError(f"robot '{robot.name}': link3's mass follows from its section, which needs one L3 on "
+                             "every leg; optimise L3 (all legs), or give [masses] link3")
+        ranges = {}
+        for name, lo, hi in zip(self.parameters, self.lower, self.upper):
+            if name not in SECTION_PARAMETERS:
+                continue
+            link, shape, i = SECTION_PARAMETERS[name]
+            if robot.sections is None:
+                raise InputError(f"design parameter {name} is a section dimension, and robot '{robot.name}' has no "
+                                 "[sections]", topic="no-sections")
+            have = robot.sections[link].shape
+            if have != shape:
+                names = ", ".join(f"{have}_{d}_{link + 1}" for d in SHAPES[have])
+                raise InputError(f"design parameter {name} needs a {shape} link {link + 1}; robot '{robot.name}' "
+                                 f"has a {have} there, whose parameters are {names}")
+            ranges[(link, i)] = (lo, hi)
+        walls = []
+        for link, section in enumerate(robot.sections or ()):
+            if section.shape == "tube" and ((link, 0) in ranges or (link, 1) in ranges):
+                outer = ranges.get((link, 0), (section.dims[0],) * 2)
+                inner = ranges.get((link, 1), (section.dims[1],) * 2)
+                if not inner[0] < outer[1] * (1 - 2 * defaults.MIN_TUBE_WALL):
+                    raise InputError(f"link {link + 1}'s tube: no design in the bounds is a tube (inner diameter "
+                                     f"from {inner[0]:g}, outer up to {outer[1]:g}; the wall must be at least "
+                                     f"{100 * defaults.MIN_TUBE_WALL:g} % of the outer diameter)")
+                if not inner[1] < outer[0] * (1 - 2 * defaults.MIN_TUBE_WALL):
+                    walls.append(TubeWall(link))
+        object.__setattr__(self, "section_pieces", tuple(walls))
 
     @property
     def objective(self):
@@ -166,9 +214,10 @@ class DesignProblem:
     @property
     def constraint_pieces(self):
         """Every constraint g ≤ 0 of the problem: the margins' on the trajectories' samples (if any),
-        the region's and the further ones."""
+        the region's, the sections' and the further ones."""
         region = () if self.region_coverage is None else (self.region_coverage,)
-        return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.constraints)
+        return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.section_pieces,
+                *self.constraints)
 
     def describe_constraints(self):
         """The constraints in words, for messages."""
@@ -189,8 +238,16 @@ class DesignProblem:
     def start(self):
         """The robot's own design, clipped into the bounds."""
         g = self.robot.geometry.vector()
-        return np.clip([self.robot.drive.gear_ratio if n == "gear_ratio" else g[PARAMETERS[n][0]]
-                        for n in self.parameters], self.lower, self.upper)
+
+        def value(name):
+            if name == "gear_ratio":
+                return self.robot.drive.gear_ratio
+            if name in SECTION_PARAMETERS:
+                link, _, i = SECTION_PARAMETERS[name]
+                return self.robot.sections[link].dims[i]
+            return g[PARAMETERS[name][0]]
+
+        return np.clip([value(n) for n in self.parameters], self.lower, self.upper)
 
     def drive(self, x):
         """The drive parameters (drives.DRIVE_NAMES) with a gear-ratio design parameter from x
@@ -202,9 +259,40 @@ class DesignProblem:
             entries[DRIVE_NAMES.index("gear_ratio")] = x[self.parameters.index("gear_ratio")]
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
 
-    def dynamics_inputs(self, geom):
-        """The inputs of torque_function after p, pd, pdd, for design geometry `geom`."""
-        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom), self.branch)
+    def dynamics_inputs(self, geom, dims=None):
+        """The inputs of torque_function after p, pd, pdd, for design geometry `geom` and sections `dims`
+        (section_dims; default the robot's)."""
+        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom, dims), self.branch)
+
+    def section_dims(self, x):
+        """The sections' dimensions (robot.section_vector) with the design's substituted (numeric or
+        symbolic); empty for a robot without sections."""
+        sections = self.robot.sections
+        entries = [] if sections is None else list(section_vector(sections))
+        if sections is not None:
+            slices = section_slices_of(tuple(s.shape for s in sections))
+            for j, name in enumerate(self.parameters):
+                if name in SECTION_PARAMETERS:
+                    link, _, i = SECTION_PARAMETERS[name]
+                    entries[slices[link].start + i] = x[j]
+        if isinstance(x, (ca.SX, ca.MX)):
+            return ca.vertcat(*entries) if entries else ca.DM.zeros(0)
+        return np.array(entries, dtype=float)
+
+    def robot_at(self, x):
+        """The robot of design x (numeric): its lengths, sections and gear ratio."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        g = self.geometry(x)
+        robot = self.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+        if robot.sections is not None:
+            dims = self.section_dims(x)
+            slices = section_slices_of(tuple(s.shape for s in robot.sections))
+            robot = robot.with_sections(tuple(replace(s, dims=tuple(dims[sl]))
+                                              for s, sl in zip(robot.sections, slices)))
+        if robot.drive is not None:
+            robot = replace(robot, drive=replace(robot.drive, gear_ratio=float(
+                self.drive(x)[DRIVE_NAMES.index("gear_ratio")])))
+        return robot
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -353,6 +441,7 @@ class Design:
         self.problem, self.x = problem, x
         self.symbolic = isinstance(x, ca.MX)
         self.geom = problem.geometry(x)
+        self.dims = problem.section_dims(x)
         self.p, self.pd, self.pdd, w = _samples(problem)
         self.n = len(self.p)
         self.weights = ca.DM(w).T if self.symbolic else w[None, :]
@@ -373,7 +462,8 @@ class Design:
     def _symbolic_drives(self):
         problem = self.problem
         f = differentiable(torque_function(problem.robot.friction is not None)).map(self.n)
-        tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T, *problem.dynamics_inputs(self.geom))
+        tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T,
+                                           *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau, "power": power, "closure": closure}
         if problem.robot.drive is not None:
             out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(
@@ -383,7 +473,7 @@ class Design:
     def _numeric_drives(self):
         problem = self.problem
         tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
-            self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom))
+            self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau.T, "power": power.T, "closure": closure.T}
         if self.drive is not None:
             motor = motor_outputs(self.drive, tau, qd1, qdd1)

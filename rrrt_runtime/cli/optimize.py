@@ -28,12 +28,16 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p, multiple=True)
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
-                   help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each); repeat for several")
+                   help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each; a section dimension "
+                        "SHAPE_DIMENSION_LINK, e.g. tube_outer_3, rod_diameter_1, rectangle_height_2, the same on "
+                        "every leg); repeat for several")
     p.add_argument("--lower", action="append", type=finite_float,
-                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[0]:g}); "
+                   help=f"lower bound, m (default {defaults.DESIGN_LOWER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[0]:g}, "
+                        f"a section dimension's {defaults.SECTION_RANGE[0]:g}); "
                         "one per --parameter, or one for all")
     p.add_argument("--upper", action="append", type=finite_float,
-                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}); "
+                   help=f"upper bound, m (default {defaults.DESIGN_UPPER:g}; a gear ratio's {defaults.GEAR_RATIO_RANGE[1]:g}, "
+                        f"a section dimension's {defaults.SECTION_RANGE[1]:g}); "
                         "one per --parameter, or one for all")
     p.add_argument("--metric", choices=(*METRICS, *REGION_METRICS), default=defaults.METRIC,
                    help=f"energy metric (default {defaults.METRIC}: {METRICS[defaults.METRIC]}), or with --workspace "
@@ -60,6 +64,9 @@ def add_parser(subparsers):
     p.add_argument("--max-condition", type=finite_float,
                    help="bound on the Frobenius condition number of the Jacobian theta1dot = J pdot (on the "
                         "trajectories and the region)")
+    p.add_argument("--min-safety-factor", type=finite_float, metavar="S",
+                   help="keep the von Mises stress <= yield / S in every link at every sample (a robot with "
+                        "[sections] and a yield strength; the loads of rrrt loads)")
     p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
                    help="seconds after which no further IPOPT start runs, and a running one stops "
                         f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
@@ -88,15 +95,23 @@ def _bounds(values, defaults_, name):
     return tuple(values)
 
 
+def _default_range(name):
+    from ..optimize import SECTION_PARAMETERS
+
+    # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
+    if name == "gear_ratio":
+        return defaults.GEAR_RATIO_RANGE
+    return defaults.SECTION_RANGE if name in SECTION_PARAMETERS else (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER)
+
+
 def problem_from_args(args):
-    from ..objectives import REGION_METRICS
+    from ..objectives import REGION_METRICS, SafetyFactor
     from ..optimize import DesignProblem, Margins
     from ..workspace import parse_region
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
-    # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
-    lower, upper = zip(*(defaults.GEAR_RATIO_RANGE if name == "gear_ratio" else
-                         (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER) for name in parameters))
+    lower, upper = zip(*(_default_range(name) for name in parameters))
+    constraints = () if args.min_safety_factor is None else (SafetyFactor(args.min_safety_factor),)
     if args.metric in REGION_METRICS and args.workspace is None:
         raise InputError(f"--metric {args.metric} is a property of a region: give one with --workspace")
     if args.region_spacing is not None and args.workspace is None:
@@ -108,7 +123,8 @@ def problem_from_args(args):
         _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
         args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
                              args.margin_parallel, args.ratings),
-        region=None if args.workspace is None else parse_region(args.workspace), region_spacing=defaults.REGION_SPACING if args.region_spacing is None else args.region_spacing)
+        region=None if args.workspace is None else parse_region(args.workspace), region_spacing=defaults.REGION_SPACING if args.region_spacing is None else args.region_spacing,
+        constraints=constraints)
 
 
 def run(args):
@@ -186,6 +202,9 @@ def run(args):
     region_lines = []
     if problem.region is not None:
         data["value"], data["region"], region_lines = _region_report(problem, result, args, report)
+    strength = _strength(problem, result.x) if args.min_safety_factor is not None else None
+    if strength is not None:
+        data["strength"] = strength
     names = ", ".join(problem.parameters)
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
@@ -211,6 +230,10 @@ def run(args):
                      if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
     else:
         lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
+    if strength is not None:
+        lines.append(f"  least safety factor {strength['min_safety_factor']:.6g} (at least {args.min_safety_factor:g}), "
+                     f"leg {strength['leg']} link {strength['link']}; link masses "
+                     + ", ".join(f"{m:.4g}" for m in strength["link_masses"]) + " kg")
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
     for i, o in enumerate(result.starts, 1):
@@ -307,6 +330,17 @@ def _region_report(problem, result, args, report):
 
 def _fmt(value):
     return "-" if value is None else f"{value:.6g}"
+
+
+def _strength(problem, x):
+    """The link loads of the optimum, by rrrt loads's computation: the least safety factor over the
+    trajectories, where, and the links' masses."""
+    from ..structure import link_loads
+
+    robot = problem.robot_at(x)
+    worst = min((link_loads(robot, t) for t in problem.trajectories), key=lambda loads: loads.min_safety_factor)
+    return {"min_safety_factor": worst.min_safety_factor, "leg": worst.critical.leg, "link": worst.critical.link,
+            "link_masses": list(robot.require_inertial().masses)}
 
 
 def evaluate_per_trajectory(problem, x):
