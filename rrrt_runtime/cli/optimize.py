@@ -127,6 +127,16 @@ def problem_from_args(args):
         constraints=constraints)
 
 
+def _grid_minima(grid):
+    """The grid's local minima among its feasible points (no feasible neighbour lower), best first:
+    one start per valley (the thesis circle has two), not two neighbours of the same minimum."""
+    def energy(i):
+        return grid[i].energy if 0 <= i < len(grid) and grid[i].feasible else np.inf
+
+    minima = [g for i, g in enumerate(grid) if g.feasible and energy(i) <= min(energy(i - 1), energy(i + 1))]
+    return sorted(minima, key=lambda g: g.energy)
+
+
 def run(args):
     from ..energy import UNITS
     from ..objectives import REGION_METRICS
@@ -159,8 +169,7 @@ def run(args):
         grid = grid_search(problem, values,
                            progress=lambda d, n, m: report(d, n, f"grid {m}") if d % 10 == 0 or d == n else None)
         grid_seconds = time.perf_counter() - begin
-        feasible = sorted((g for g in grid if g.feasible), key=lambda g: g.energy)
-        starts = [[g.value] for g in feasible[:2]] or None
+        starts = [[g.value] for g in _grid_minima(grid)[:2]] or None
     result = optimize(problem, starts=starts, progress=report, time_budget=args.time_budget,
                       max_starts=args.max_starts)
     written = []
