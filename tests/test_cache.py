@@ -440,3 +440,33 @@ def test_rrrt_cache_command_lists_and_clears_only_its_own_files(tmp_path, monkey
     data, _ = run_json("cache", "--clear")
     assert data["removed"] == 2 and data["entries"] == []  # the library and its .sum
     assert (tmp_path / "notes.txt").read_text() == "mine\n"
+
+
+# --- compiled twins with derivatives, for NLPs (batch.differentiable) --------------------------------
+
+def _derivatives(f, x, A, w):
+    """f's outputs at (x, A), the Jacobian of output 0 in x, and the Hessian in x of w · output 0, all
+    by CasADi's MX AD through a call of f (which, for a compiled twin, calls its compiled derivatives)."""
+    xs, As = ca.MX.sym("x", 2), ca.MX.sym("A", 2, 3)
+    y, s = f(xs, As)
+    g = ca.Function("g", [xs, As], [y, s, ca.jacobian(y, xs), ca.hessian(ca.dot(w, ca.sin(y)), xs)[0]])
+    return [np.asarray(v) for v in g(x, A)]
+
+
+@needs_gcc
+def test_differentiable_twin_has_the_functions_derivatives(cache):
+    w = RNG.normal(size=3)
+    f = small()
+    twin = batch.differentiable(f)
+    assert twin.is_a("External") and batch.differentiable(f) is twin  # compiled, once per process
+    assert any(p.name.startswith("rrrt_test_small_derivatives-") for p in cache.iterdir())
+    for i in range(len(X)):
+        for got, want in zip(_derivatives(twin, X[i], AS[i], w), _derivatives(small(), X[i], AS[i], w)):
+            np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-14)
+
+
+def test_differentiable_without_a_compiler_is_the_function_itself(tmp_path, cache, monkeypatch, caplog):
+    monkeypatch.setenv("CC", str(fake_cc(tmp_path, monkeypatch, VERSION + "exit 1\n")))
+    f = small()
+    assert batch.differentiable(f) is f
+    assert len(warnings_of(caplog)) == 1 and "interpreter" in warnings_of(caplog)[0]
