@@ -1,44 +1,116 @@
-"""L3 optimisation on the thesis circle (201 samples): IPOPT vs a grid search of the same precision.
+"""Design optimisation (issue 9): IPOPT against SciPy's bracket and derivative-free searches on the
+same exact metric (evaluate()), measured in the same run; medians, warm (built and compiled once).
 
-Target (issue 4): converge in under 2 s. The grid search's cost is measured at 1 mm and 0.1 mm
-steps in the same run; a grid fine enough to match IPOPT's precision (1 µm here, far coarser than
-IPOPT's own tolerance) is extrapolated from the measured cost per grid point, and says so.
+1. L3 on the thesis circle (201 samples): optimize() against scipy.optimize.minimize_scalar
+   (bounded, xatol 1e-9). Target: <= 10 ms and faster than SciPy. Printed beside: the part of
+   IPOPT's time spent outside the NLP's functions (its own linear algebra), which no faster
+   evaluation can remove.
+2. L1 + L3 on the circle and a pick-and-place cycle: optimize() against Nelder-Mead and Powell
+   (bounded, xatol 1e-8). Target: <= 100 ms and >= 10 x faster than SciPy's best.
+3. `rrrt optimize` as a whole process, warm and on an empty cache. Targets: <= 0.5 s, <= 5 s.
 """
+import importlib
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
 
 import numpy as np
 
-from rrrt_runtime import preset
-from rrrt_runtime.optimize import DesignProblem, grid_search, optimize
-from rrrt_runtime.trajectory import circle
+from bench import line, median_time
 
-TARGET_S = 2.0
+from rrrt_runtime import defaults, preset
+from rrrt_runtime.trajectory import circle, pick_and_place
+
+design = importlib.import_module("rrrt_runtime.optimize")  # the package exports a function of that name
 REPEATS = 5
+TARGETS = {"L3": 0.010, "L1 + L3": 0.100}
+WHOLE_WARM_S, WHOLE_COLD_S = 0.5, 5.0
+
+
+def _exact(problem):
+    """The exact metric of a design, +inf where infeasible: what SciPy minimises."""
+    def f(x):
+        e = design.evaluate(problem, np.clip(np.atleast_1d(x), problem.lower, problem.upper))
+        return e.energy if e.feasible else np.inf
+    return f
+
+
+def _outside_functions(problem, result):
+    """Seconds of the last IPOPT start of `result` spent outside the NLP's functions, and its iterations."""
+    solver = design._solver(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET)[-1]
+    inside = sum(v for k, v in solver.stats().items() if k.startswith("t_wall_nlp_"))
+    return result.starts[-1].seconds - inside, result.starts[-1].iterations
+
+
+def one_parameter():
+    from scipy.optimize import minimize_scalar
+
+    problem = design.DesignProblem(preset("thesis-dynamics"), (circle(),))
+    design.optimize(problem)  # build and compile once
+    t_ipopt, result = median_time(lambda: design.optimize(problem), REPEATS)
+    floor, iterations = _outside_functions(problem, result)
+    f = _exact(problem)
+    t_scipy, best = median_time(lambda: minimize_scalar(f, bounds=(problem.lower[0], problem.upper[0]),
+                                                        method="bounded", options={"xatol": 1e-9}), REPEATS)
+    print(f"L3 on the thesis circle, 201 samples, metric positive (medians of {REPEATS}):")
+    line("IPOPT (optimize, scan included)", f"{t_ipopt * 1e3:.1f}", "ms",
+         f"L3 = {result.x[0]:.9f} m, E = {result.energy:.9f} J, {iterations} iterations; "
+         f"{'PASS' if t_ipopt <= TARGETS['L3'] else 'FAIL'} (target <= {TARGETS['L3'] * 1e3:g} ms)")
+    line("  of one solve, IPOPT outside the NLP functions", f"{floor * 1e3:.1f}", "ms")
+    line("scipy minimize_scalar (bounded, xatol 1e-9)", f"{t_scipy * 1e3:.1f}", "ms",
+         f"L3 = {best.x:.9f} m, E = {best.fun:.9f} J, {best.nfev} evaluations; IPOPT / SciPy "
+         f"{t_ipopt / t_scipy:.2f} {'PASS' if t_ipopt < t_scipy else 'FAIL'}")
+
+
+def two_parameters():
+    from scipy.optimize import minimize
+
+    problem = design.DesignProblem(preset("thesis-dynamics"), (circle(), pick_and_place()), ("L1", "L3"),
+                                   (0.2, 0.5), (0.8, 1.5))
+    design.optimize(problem)
+    t_ipopt, result = median_time(lambda: design.optimize(problem), 3)
+    print("L1 + L3 on the circle and a pick-and-place cycle (medians of 3):")
+    line("IPOPT (optimize, scan included)", f"{t_ipopt * 1e3:.0f}", "ms",
+         f"x = {np.round(result.x, 9).tolist()}, E = {result.energy:.9f} J; "
+         f"{'PASS' if t_ipopt <= TARGETS['L1 + L3'] else 'FAIL'} (target <= {TARGETS['L1 + L3'] * 1e3:g} ms)")
+    f, bounds = _exact(problem), list(zip(problem.lower, problem.upper))
+    best = None
+    for method in ("Nelder-Mead", "Powell"):
+        options = {"xatol": 1e-8, "fatol": 1e-10} if method == "Nelder-Mead" else {"xtol": 1e-8, "ftol": 1e-12}
+        t, r = median_time(lambda: minimize(f, problem.start, method=method, bounds=bounds, options=options), 3)
+        line(f"scipy {method} from the robot's design", f"{t * 1e3:.0f}", "ms",
+             f"x = {np.round(r.x, 9).tolist()}, E = {r.fun:.9f} J, {r.nfev} evaluations")
+        best = t if best is None else min(best, t)
+    line("SciPy's best / IPOPT", f"{best / t_ipopt:.1f}", "x", f"{'PASS' if best >= 10 * t_ipopt else 'FAIL'} "
+                                                               "(target >= 10 x)")
+
+
+def whole_process():
+    rrrt = [sys.executable, "-m", "rrrt_runtime", "optimize"]
+
+    def run(env=None):
+        start = time.perf_counter()
+        subprocess.run(rrrt, capture_output=True, check=True, env=env)
+        return time.perf_counter() - start
+
+    run()
+    warm = statistics.median(run() for _ in range(REPEATS))
+    with tempfile.TemporaryDirectory() as empty:
+        cold = run(dict(os.environ, RRRT_CACHE_DIR=empty))
+    baseline = statistics.median(
+        (lambda s: (subprocess.run([sys.executable, "-c", "import numpy, casadi"], check=True),
+                    time.perf_counter() - s)[1])(time.perf_counter()) for _ in range(REPEATS))
+    print("rrrt optimize (L3 on the thesis circle with its grid search), whole process:")
+    line("warm", f"{warm:.2f}", "s", f"{'PASS' if warm <= WHOLE_WARM_S else 'FAIL'} (target <= {WHOLE_WARM_S:g} s); "
+                                      f"python -c 'import numpy, casadi' {baseline:.2f} s")
+    line("empty cache (every compile)", f"{cold:.2f}", "s",
+         f"{'PASS' if cold <= WHOLE_COLD_S else 'FAIL'} (target <= {WHOLE_COLD_S:g} s)")
 
 
 def run():
-    problem = DesignProblem(preset("thesis-dynamics"), (circle(),))
-    optimize(problem)  # load the compiled functions once
-    times, result = [], None
-    for _ in range(REPEATS):
-        start = time.perf_counter()
-        result = optimize(problem)
-        times.append(time.perf_counter() - start)
-    t_opt = statistics.median(times)
-    print(f"L3 optimisation, thesis circle, 201 samples, metric positive (median of {REPEATS}):")
-    print(f"  IPOPT                 {t_opt:8.3f} s   L3 = {result.x[0]:.9f} m, E = {result.energy:.9f} J, "
-          f"{result.iterations} iterations   {'PASS' if t_opt < TARGET_S else 'FAIL'} (target < {TARGET_S} s)")
-    per_point = None
-    for step in (1e-3, 1e-4):
-        values = np.linspace(0.5, 1.5, int(round(1.0 / step)) + 1)
-        start = time.perf_counter()
-        grid = grid_search(problem, values)
-        t_grid = time.perf_counter() - start
-        per_point = t_grid / len(values)
-        best = min((g for g in grid if g.feasible), key=lambda g: g.energy)
-        print(f"  grid, step {step * 1e3:5.1f} mm  {t_grid:8.3f} s   L3 = {best.value:.9f} m, E = {best.energy:.9f} J "
-              f"(|ΔL3| = {abs(best.value - result.x[0]):.1e} m)   ratio {t_grid / t_opt:6.1f} x")
-    points = 1.0 / 1e-6 + 1
-    print(f"  grid, step 0.001 mm  {points * per_point:8.1f} s   extrapolated from {per_point * 1e3:.3f} ms per "
-          f"point: ratio {points * per_point / t_opt:.0f} x")
+    one_parameter()
+    two_parameters()
+    whole_process()

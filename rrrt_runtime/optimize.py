@@ -560,15 +560,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
                          f"{max_starts} start(s)")
     begin = time.perf_counter()
-    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
-    solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
-        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
-        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.mu_strategy": "adaptive",
-        "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
-        "ipopt.max_wall_time": float(time_budget),
-        # IPOPT backs off from trial points where the model is undefined; that is not news.
-        "show_eval_warnings": False,
-    })
+    nlp, lbz, ubz, g_ub, slack_start, layout, solver = _solver(problem, tol, time_budget)
     # From a scan: the best start (two for several parameters), and further ones only if those fail.
     enough = (1 if len(problem.parameters) == 1 else 2) if starts is None else None
     starts = default_starts(problem, progress=progress) if starts is None else [
@@ -608,6 +600,34 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     return OptimizationResult(problem, x, energy, energy, 0, time.perf_counter() - begin,
                               start_eval, _active(problem, x, g, layout), SCANNED, tuple(outcomes),
                               tuple(unexplored), note)
+
+
+#: The last few (problem, NLP and solver) built in this process, by (id(problem), tol, budget):
+#: building them costs more than a warm solve.
+_SOLVERS: dict = {}
+_SOLVERS_KEPT = 8
+
+
+def _solver(problem, tol, time_budget):
+    """_nlp(problem) and its IPOPT solver, built once per problem, tolerance and time budget."""
+    key = (id(problem), tol, float(time_budget))
+    kept = _SOLVERS.get(key)
+    if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
+        return kept[1]
+    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
+    solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
+        "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
+        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.mu_strategy": "adaptive",
+        "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
+        "ipopt.max_wall_time": float(time_budget),
+        # IPOPT backs off from trial points where the model is undefined; that is not news.
+        "show_eval_warnings": False,
+    })
+    built = nlp, lbz, ubz, g_ub, slack_start, layout, solver
+    _SOLVERS[key] = (problem, built)
+    while len(_SOLVERS) > _SOLVERS_KEPT:
+        del _SOLVERS[next(iter(_SOLVERS))]
+    return built
 
 
 def _summary(outcomes):
