@@ -83,7 +83,8 @@ class Reach:
     needs_drives = False
 
     def blocks(self, d):
-        cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch, [self.cos_theta2, self.y])
+        cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch,
+                             [self.cos_theta2, self.y])
         return [("|cos θ2| margin", cos2, 1.0), ("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
 
     def describe(self):

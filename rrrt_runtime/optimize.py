@@ -617,7 +617,8 @@ def _solver(problem, tol, time_budget):
     nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
     solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
-        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.mu_strategy": "adaptive",
+        "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
+        "ipopt.mu_strategy": "adaptive",
         "ipopt.bound_relax_factor": 0.0,  # the design stays inside the user's bounds exactly
         "ipopt.max_wall_time": float(time_budget),
         # IPOPT backs off from trial points where the model is undefined; that is not news.
