@@ -279,8 +279,13 @@ def _driver():
 
 def _key(function, compiler):
     """What the library must be rebuilt for: the Function (serialized, cheaper than its C), driver, compiler, platform."""
+    return _digest((function.serialize(), _driver()), compiler, CFLAGS)
+
+
+def _digest(source, compiler, flags):
+    """The cache key of a library built from `source` (strings that determine the C) with `compiler` and `flags`."""
     argv, version = compiler
-    parts = (function.serialize(), _driver(), *argv, version, *CFLAGS, ca.__version__, sys.platform, platform.machine())
+    parts = (*source, *argv, version, *flags, ca.__version__, sys.platform, platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -351,8 +356,9 @@ def _build(function):
     return _rebuild(compiler[0], function, lib_path, key)
 
 
-def _load_entry(lib_path, key):
-    """The cached library at `lib_path` if it is intact and is the one for `key`, else None."""
+def _load_entry(lib_path, key, opener=None):
+    """The cached library at `lib_path` if it is intact and is the one for `key` (`opener`, default _open,
+    loads it), else None."""
     try:
         st = lib_path.stat()
         digest, size, mtime = lib_path.with_suffix(".sum").read_text().split()
@@ -360,7 +366,7 @@ def _load_entry(lib_path, key):
             return None
     except (OSError, ValueError):  # missing, unreadable or malformed: not a usable entry
         return None
-    return _open(lib_path, key)
+    return (opener or _open)(lib_path, key)
 
 
 def _sha256(path):
@@ -369,6 +375,14 @@ def _sha256(path):
 
 
 def _open(path, key):
+    """The evaluator library at `path` if it loads and carries the signature of `key`, else None."""
+    lib = _signed(path, key)
+    if lib is not None:
+        lib.rrrt_batch.restype = ctypes.c_int
+    return lib
+
+
+def _signed(path, key):
     """The library at `path` if it loads and carries the signature of `key`, else None."""
     try:
         lib = ctypes.CDLL(str(path))
@@ -378,7 +392,6 @@ def _open(path, key):
     signature.restype = ctypes.c_char_p
     if signature() != SIGNATURE_PREFIX + key.encode():
         return None
-    lib.rrrt_batch.restype = ctypes.c_int
     return lib
 
 
@@ -464,6 +477,68 @@ def _remove_stale_builds(cache):
                 shutil.rmtree(path, ignore_errors=True)
         except OSError:
             pass  # removed meanwhile by another process
+
+
+#: Flags of compiled_library: the derivatives of an NLP are long straight-line code, which -Og
+#: compiles 2.5 times faster than -O1 and runs 15 % slower (-O0: 5 times faster, 3 times slower).
+LIBRARY_CFLAGS = ("-Og", "-fPIC", "-shared", "-fno-math-errno")
+
+
+def compiled_library(name, source, write_source, progress=None):
+    """The path of a shared library `<name>-<key>.so` in the cache, built if need be from the C file
+    `<name>.c` that `write_source(folder)` writes into `folder`; None (warned) if no compiler or cache
+    can be had or the build fails, and then a .failed marker keeps later runs from retrying (as for
+    the evaluators). `source`: strings that determine the C (e.g. a serialized Function); with the
+    compiler, LIBRARY_CFLAGS, CasADi's version and the platform they make the key. The library is
+    signed with its key and checked before it is published atomically; `progress(message)` hears of
+    a build, which can take long."""
+    compiler = _compiler()
+    cache = cache_dir()
+    if compiler is None or cache is None:
+        return None
+    key = _digest(source, compiler, LIBRARY_CFLAGS)
+    lib_path = cache / f"{name}-{key}.so"
+    if _load_entry(lib_path, key, _signed) is not None:
+        return lib_path
+    marker = lib_path.with_suffix(".failed")
+    if marker.exists():
+        _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
+                          "to retry); CasADi's interpreter is used instead (slower)")
+        return None
+    _remove_stale_builds(cache)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=BUILD_PREFIX, dir=cache))
+    except OSError as exc:
+        _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); CasADi's interpreter "
+                       "is used instead (slower)")
+        return None
+    if progress:
+        progress(f"compiling {name} into {cache} (once for this problem structure)")
+    try:
+        write_source(tmp)
+        with open(tmp / f"{name}.c", "a") as f:
+            f.write(f'\nconst char *rrrt_signature(void) {{ return "{SIGNATURE_PREFIX.decode()}{key}"; }}\n')
+        command = [*compiler[0], *LIBRARY_CFLAGS, f"{name}.c", "-o", lib_path.name, "-lm"]
+        problem, _, output = _compile(command, tmp / lib_path.name)
+        if problem is None and _signed(tmp / lib_path.name, key) is None:
+            problem = "it wrote no loadable library with the expected signature"
+        if problem is None:
+            try:
+                _publish(tmp / lib_path.name, lib_path)
+                return lib_path
+            except OSError as exc:
+                _warn("cache", f"cannot store {lib_path.name} in the cache directory {cache} ({exc.strerror or exc}); "
+                               "CasADi's interpreter is used instead (slower)")
+                return None
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        marker.write_text(f"{shlex.join(command)}: {problem}\n\n$ {shlex.join(command)}\n{output}")
+    except OSError:
+        pass  # the warning below says what happened; only the retry on the next run is not avoided
+    _warn("compiler", f"compiling {name} with `{shlex.join(compiler[0])}` failed: {problem} (details in {marker}); "
+                      "CasADi's interpreter is used instead (slower)")
+    return None
 
 
 def cache_info():

@@ -65,6 +65,9 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+#: Plans on this many intervals or more compile their NLP (once per structure, 10-30 s): the
+#: interpreter takes about 0.15 s per interval per solve, the compiled NLP a tenth of that.
+PLAN_COMPILE_INTERVALS = 20
 #: Workspace grid: points along the longest side of the box around W+ (about 10^6 points).
 WORKSPACE_RESOLUTION = 100
 #: Boundary refinements of the workspace grid (each halves the cut cells' size; a third costs

@@ -1,4 +1,4 @@
-"""Energy- and time-optimal motion between waypoints (direct collocation, casadi.Opti + IPOPT).
+"""Energy- and time-optimal motion between waypoints (direct collocation, CasADi + IPOPT).
 
 The platform's motion is discretised at N + 1 knots t_i = i h, h = T / N, with position p_i,
 velocity v_i and acceleration a_i at each. Between knots the acceleration is linear (the jerk is
@@ -16,8 +16,16 @@ Waypoints are passed at knots, each segment getting a number of intervals propor
 in the reference motion: cycloidal moves from rest to rest whose durations are proportional to the
 square root of their lengths (equal peak acceleration on every move), scaled to the duration.
 That reference is also the comparison and the start: the planned motion is never worse.
+
+Every sample (knot or midpoint) has its own variables p, ṗ, p̈, the midpoints tied to their knots
+by linear equations, so each nonlinear function sees one sample and the Lagrangian's Hessian is
+block diagonal. The waypoints, the duration, the robot's parameters and the bounds' values are
+parameters of the NLP, so one NLP serves every plan of the same structure (intervals, waypoint
+count, metric, which bounds, friction, drive): its functions and their derivatives are compiled
+once into the cache (batch.compiled_library) and loaded by later runs.
 """
 import math
+import os
 import time
 from dataclasses import dataclass
 
@@ -25,15 +33,19 @@ import casadi as ca
 import numpy as np
 
 from . import defaults, model
-from .drives import drive_vector, motor_side
-from .dynamics import DEFAULT_BRANCH, inverse_dynamics, parameter_vector
-from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, exact_integrand, terms
+from .batch import compiled_library
+from .drives import DRIVE_NAMES, drive_vector, motor_side
+from .dynamics import DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, inverse_dynamics, parameter_vector
+from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import inverse_kinematics_batch
-from .optimize import dynamics_inputs, torque_function
+from .optimize import torque_function
 from .robot import Robot
 from .tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory, point_to_point
+
+#: The compiled NLP's name in the cache (`rrrt cache` lists its entries).
+SOLVER_NAME = "rrrt_plan"
 
 
 @dataclass(frozen=True)
@@ -140,112 +152,238 @@ def reference(problem, t):
     return point_to_point(problem.waypoints, n / n.sum() * t[-1], t, "cycloidal", "cycloidal")
 
 
-def plan(problem: PlanProblem, progress=None, check_kkt=False) -> PlanResult:
+def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | None = None) -> PlanResult:
     """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
 
-    With `check_kkt`, the result's `kkt` holds the first-order optimality residuals of the NLP at
-    the solution, evaluated from the problem's own derivatives and IPOPT's multipliers (see kkt_residuals)."""
+    `compiled`: evaluate the NLP with its compiled functions (built into the cache on first use,
+    which takes seconds), or with CasADi's interpreter (the same NLP, slower); None: compiled from
+    defaults.PLAN_COMPILE_INTERVALS intervals on. With `check_kkt`, the result's `kkt` holds the
+    first-order optimality residuals at the solution (see kkt_residuals)."""
     begin = time.perf_counter()
-    robot, N, W = problem.robot, problem.intervals, problem.waypoints
-    opti = ca.Opti()
-    P, V, A = opti.variable(3, N + 1), opti.variable(3, N + 1), opti.variable(3, N + 1)
-    T = opti.variable() if problem.duration is None else ca.DM(problem.duration)
-    h = T / N
-    opti.subject_to(V[:, 1:] == V[:, :-1] + h * (A[:, :-1] + A[:, 1:]) / 2)
-    opti.subject_to(P[:, 1:] == P[:, :-1] + h * (V[:, :-1] + V[:, 1:]) / 2 - h ** 2 * (A[:, 1:] - A[:, :-1]) / 12)
-    knots = np.concatenate([[0], np.cumsum(problem.segment_intervals())])
-    for j, k in enumerate(knots):
-        opti.subject_to(P[:, int(k)] == W[j])
-    if problem.rest:
-        opti.subject_to([V[:, 0] == 0, V[:, N] == 0, A[:, 0] == 0, A[:, N] == 0])
-    # the motion at the knots and the interval midpoints (2N + 1 samples, h/2 apart), in time order
-    Ps, Vs, As = _with_midpoints(P, V, A, h)
-    robot_inputs = dynamics_inputs(robot, parameter_vector(robot), DEFAULT_BRANCH)
-    tau, power, closure, qd1, qdd1 = torque_function(robot.friction is not None).map(Ps.shape[1])(
-        Ps, Vs, As, *robot_inputs)
-    bounds = _bounds(problem, opti, Ps, tau, qd1, qdd1, closure)
-    w = _simpson_weights(N, h)
-    electrical, regeneration, shared = _electrical(robot, tau, qd1, qdd1)
-    drive_terms = (electrical, regeneration, shared)
-    energy = ca.sum2(w * exact_integrand(problem.metric, tau, power, *drive_terms))
-    if problem.time_optimal:
-        opti.subject_to(T >= defaults.PLAN_MIN_DURATION)
-        opti.minimize(T)
-    else:
-        pieces_of = terms(problem.metric, tau, power, *drive_terms)
-        slack = opti.variable(epigraph_rows(pieces_of), w.shape[1])
-        objective, pieces_below, nonnegative = epigraph(pieces_of, w, slack)
-        epigraph_bounds = [c <= 0 for c in pieces_below] + [slack[i, :] >= 0 for i, nn in enumerate(nonnegative) if nn]
-        if epigraph_bounds:  # a smooth metric (quadratic) has no slacks
-            opti.subject_to(epigraph_bounds)
-        opti.minimize(objective)
-    # the start: the cycloidal reference at a duration (for time-optimal planning, the longest allowed)
+    nlp = _transcribe(problem)
+    # the start: the cycloidal reference at a duration (for time-optimal planning, PLAN_TIME_GUESS)
     t0 = problem.duration if problem.duration is not None else defaults.PLAN_TIME_GUESS
+    N, n = problem.intervals, 2 * problem.intervals + 1
     ref = reference(problem, np.linspace(0.0, t0, N + 1))
-    opti.set_initial(P, ref.p.T)
-    opti.set_initial(V, ref.pd.T)
-    opti.set_initial(A, ref.pdd.T)
-    if problem.time_optimal:
-        opti.set_initial(T, t0)
-    # expand=False: the SX expansion's setup (a symbolic Hessian of 2N + 1 copies of the dynamics)
-    # costs more than its faster iterations save (twice as fast on 8 intervals, 1.3 times on 50)
-    opti.solver("ipopt", {"expand": False, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-                          "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL})
+    knots = np.vstack([ref.p.T, ref.pd.T, ref.pdd.T])
+    Z0 = _interleave(knots, _midpoints(knots, t0 / N))
+    x0 = np.concatenate([Z0.ravel(order="F"), np.zeros(nlp.slack_rows * n), [t0] if problem.time_optimal else []])
+    if compiled is None:
+        compiled = N >= defaults.PLAN_COMPILE_INTERVALS
+    solver = _solver(nlp, compiled, progress)
     if progress:
         progress(f"IPOPT on {N} intervals ({'time-optimal' if problem.time_optimal else f'{t0:g} s'})")
-    try:
-        sol = opti.solve()
-    except RuntimeError:
-        stats = opti.stats()
+    p = _parameters(problem)
+    sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    stats = solver.stats()
+    if not stats["success"]:
         raise ConvergenceError(f"no feasible motion found ({stats.get('return_status', 'IPOPT failed')}): the "
                                "waypoints may not be reachable within the bounds (" + _describe_bounds(problem)
-                               + "); relax a bound or give a longer duration") from None
-    stats = opti.stats()
-    duration = float(sol.value(T))
-    t = np.linspace(0.0, duration, 2 * N + 1)
-    planned = Trajectory("plan", t, *(np.asarray(sol.value(X)).T for X in (Ps, Vs, As)))
-    energy = float(sol.value(energy))
-    active = tuple(label for label, g, scale in bounds if np.max(sol.value(g)) > -ACTIVE_TOL * scale)
+                               + "); relax a bound or give a longer duration")
+    x = np.asarray(sol["x"]).ravel()
+    Z = x[:9 * n].reshape(n, 9)
+    duration = float(x[-1]) if problem.time_optimal else float(problem.duration)
+    t = np.linspace(0.0, duration, n)
+    planned = Trajectory("plan", t, Z[:, 0:3], Z[:, 3:6], Z[:, 6:9])
+    g, tau, power, electrical = (np.asarray(v) for v in nlp.sample.map(n)(Z.T, p[nlp.theta]))
+    drive = None if problem.robot.drive is None else (problem.robot.drive, electrical.T)
+    energy = energies(t, tau.T, power.T, drive, np.asarray(_simpson_weights(N, duration / N)).ravel())[problem.metric]
+    active = tuple(label for label, rows, scale in nlp.bounds if np.max(g[rows]) > -ACTIVE_TOL * scale)
     ref = reference(problem, t)  # at the plan's knots and midpoints
     return PlanResult(problem, planned, energy, duration, int(stats["iter_count"]), time.perf_counter() - begin,
                       active, stats["return_status"], ref, _reference_energy(problem, ref),
-                      kkt_residuals(opti, sol) if check_kkt else None)
+                      kkt_residuals(nlp, x, p, sol) if check_kkt else None)
 
 
-def kkt_residuals(opti, sol):
-    """First-order optimality at IPOPT's solution: the stationarity ‖∇f + Jᵀλ‖∞ relative to ‖∇f‖∞,
-    the largest constraint violation, and the largest |λ_i g_i| of the inequalities (complementarity,
-    g measured from its nearest bound), from the NLP's own derivatives."""
-    x, lam = opti.x, opti.lam_g
-    grad = ca.Function("kkt", [x, lam], [ca.gradient(opti.f, x) + ca.jacobian(opti.g, x).T @ lam, ca.gradient(opti.f, x),
-                                         opti.g])
-    xs, ls = sol.value(x), sol.value(lam)
-    stationarity, gradient, g = (np.asarray(v).ravel() for v in grad(xs, ls))
-    lbg, ubg = (np.asarray(sol.value(b)).ravel() for b in (opti.lbg, opti.ubg))
-    violation = np.maximum(np.maximum(lbg - g, g - ubg), 0)
-    slack = np.minimum(np.abs(g - lbg), np.abs(ubg - g))
-    inequality = lbg < ubg
-    return {"stationarity": float(np.abs(stationarity).max() / max(np.abs(gradient).max(), 1e-300)),
-            "violation": float(violation.max(initial=0.0)),
-            "complementarity": float(np.max(np.abs(ls * slack)[inequality], initial=0.0))}
+@dataclass(frozen=True)
+class _NLP:
+    """The transcription: x = [Z (9 x 2N + 1: p, ṗ, p̈ of every sample, column by column), slacks
+    (rows x 2N + 1), T (time-optimal)], p = [waypoints, T (fixed duration), θ (robot and bounds)]."""
+
+    x: ca.MX
+    p: ca.MX
+    f: ca.MX
+    g: ca.MX
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    sample: ca.Function  # (z, θ) -> (bounds g ≤ 0, τ, P, electrical power), one sample
+    theta: slice  # θ within p
+    slack_rows: int
+    bounds: tuple  # (label, rows of the sample's g, scale) for reporting the active ones
 
 
-def _with_midpoints(P, V, A, h):
-    """Knots and interval midpoints in time order (3 x 2N + 1): the motion of linear acceleration
-    between knots, evaluated half-way."""
+def _transcribe(problem):
+    """The NLP of `problem`. Every nonlinear function (dynamics, margins, bounds) acts on one sample's
+    own variables, so the Lagrangian's Hessian is block diagonal, 9 x 9 per sample (the midpoints are
+    variables tied to their knots by linear equations); the energy's epigraph is linear in τ and P."""
+    N, n = problem.intervals, 2 * problem.intervals + 1
+    sample, bounds = _sample_function(problem)
+    Z = ca.MX.sym("z", 9, n)
+    W = ca.MX.sym("waypoints", 3, len(problem.waypoints))
+    theta = ca.MX.sym("theta", sample.numel_in(1))
+    T = ca.MX.sym("T")
+    h = T / N
+    knots = Z[:, 0::2]
+    P, V, A = knots[0:3, :], knots[3:6, :], knots[6:9, :]
+    equalities = [V[:, 1:] - V[:, :-1] - h * (A[:, :-1] + A[:, 1:]) / 2,
+                  P[:, 1:] - P[:, :-1] - h * (V[:, :-1] + V[:, 1:]) / 2 + h ** 2 * (A[:, 1:] - A[:, :-1]) / 12,
+                  Z[:, 1::2] - _midpoints(knots, h)]
+    at = np.concatenate([[0], np.cumsum(problem.segment_intervals())])
+    equalities.append(ca.horzcat(*(P[:, int(k)] for k in at)) - W)
+    if problem.rest:
+        equalities += [V[:, 0], V[:, N], A[:, 0], A[:, N]]
+    g_bounds, tau, power, electrical = sample.map(n)(Z, theta)
+    inequalities = [g_bounds]
+    S = ca.MX.sym("slack", 0, n)
+    if problem.time_optimal:
+        f = T
+    else:
+        robot = problem.robot
+        regeneration = _theta_offsets(problem)["drive"] + DRIVE_NAMES.index("regeneration")
+        drive_terms = (None, ZERO, False) if robot.drive is None else (electrical, theta[regeneration],
+                                                                       robot.drive.shared_bus)
+        pieces_of = terms(problem.metric, tau, power, *drive_terms)
+        S = ca.MX.sym("slack", epigraph_rows(pieces_of), n)
+        f, pieces_below, nonnegative = epigraph(pieces_of, _simpson_weights(N, h), S)
+        # s ≥ 0 as constraints, not bounds: IPOPT then follows the same path as before the transcription
+        # had its own sample variables (bounds lead it to other local optima of this non-convex problem)
+        inequalities += pieces_below + [-S[i, :] for i, nn in enumerate(nonnegative) if nn]
+    equality, inequality = (ca.vertcat(*(ca.vec(e) for e in group)) for group in (equalities, inequalities))
+    g = ca.vertcat(equality, inequality)
+    lbg = np.concatenate([np.zeros(equality.numel()), np.full(inequality.numel(), -np.inf)])
+    if problem.time_optimal:
+        x, p = ca.vertcat(ca.vec(Z), ca.vec(S), T), ca.vertcat(ca.vec(W), theta)
+        lbx = np.concatenate([np.full(x.numel() - 1, -np.inf), [defaults.PLAN_MIN_DURATION]])
+    else:
+        x, p = ca.vertcat(ca.vec(Z), ca.vec(S)), ca.vertcat(ca.vec(W), T, theta)
+        lbx = np.full(x.numel(), -np.inf)
+    return _NLP(x, p, f, g, lbx, np.full(lbx.shape, np.inf), lbg, np.zeros(g.numel()), sample,
+                slice(p.numel() - theta.numel(), p.numel()), S.shape[0], bounds)
+
+
+def _theta_sizes(problem):
+    """The blocks of θ and their sizes: the dynamics' params, friction, drive, the torque and speed
+    bounds, each empty where the problem has none."""
+    robot = problem.robot
+    return {"params": N_PARAMS, "friction": N_FRICTION if robot.friction is not None else 0,
+            "drive": len(DRIVE_NAMES) if robot.drive is not None else 0,
+            "max_torque": int(problem.max_torque is not None), "max_speed": int(problem.max_speed is not None)}
+
+
+def _theta_offsets(problem):
+    sizes = _theta_sizes(problem)
+    return dict(zip(sizes, np.cumsum([0, *sizes.values()])))
+
+
+def _parameters(problem):
+    """The numeric p of _transcribe's NLP: waypoints, duration (fixed), then θ (_theta_sizes)."""
+    robot = problem.robot
+    parts = [problem.waypoints.ravel(), [] if problem.time_optimal else [problem.duration], parameter_vector(robot)]
+    if robot.friction is not None:
+        parts.append(robot.friction.vector())
+    if robot.drive is not None:
+        parts.append(drive_vector(robot.drive))
+    parts += [[b] for b in (problem.max_torque, problem.max_speed) if b is not None]
+    return np.concatenate(parts)
+
+
+def _sample_function(problem):
+    """One sample's nonlinear functions, (z = (p, ṗ, p̈), θ) -> (the bounds g ≤ 0, τ, P, the
+    motors' electrical power (0 x 1 without a drive)); the bounds' labels, rows of g and scales."""
+    robot = problem.robot
+    friction, drive = robot.friction is not None, robot.drive is not None
+    z = ca.SX.sym("z", 9)
+    sizes = _theta_sizes(problem)
+    theta = ca.SX.sym("theta", sum(sizes.values()))
+    params, friction_in, drive_in, max_torque, max_speed = ca.vertsplit(theta, [int(i) for i in np.cumsum([0, *sizes.values()])])
+    inputs = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])
+    tau, power, closure, qd1, qdd1 = torque_function(friction)(z[0:3], z[3:6], z[6:9], *inputs)
+    geom = params[:N_GEOM]
+    L3 = geom[2:5]
+    _, reach, _ = model.robot_ik()(z[0:3], geom, DEFAULT_BRANCH)
+    m = (defaults.MARGIN_COS_THETA2, defaults.MARGIN_Y)  # dynamics robots are SI: δ_y in m
+    rows = [("|cos θ2| margin", reach[:, 1] ** 2 - (1 - m[0]) ** 2, 1.0),
+            ("|y| margin", (reach[:, 0] * L3) ** 2 - (L3 - m[1]) ** 2, max(robot.geometry.L3) ** 2),
+            ("parallel-singularity margin", PARALLEL_SINGULAR_TOL - closure, 1.0)]
+    torque, speed, electrical = tau, qd1, ca.SX(0, 1)
+    if drive:
+        torque, speed, _, electrical = motor_side(tau, qd1, qdd1, drive_in)
+    if problem.max_torque is not None:
+        rows.append(("torque bound", torque ** 2 - max_torque ** 2, problem.max_torque ** 2))
+    if problem.max_speed is not None:
+        rows.append(("speed bound", speed ** 2 - max_speed ** 2, problem.max_speed ** 2))
+    bounds, start = [], 0
+    for label, expr, scale in rows:
+        bounds.append((label, slice(start, start + expr.numel()), scale))
+        start += expr.numel()
+    g = ca.vertcat(*(expr for _, expr, _ in rows))
+    # θ is data: no derivatives with respect to it (they would be most of the generated code)
+    f = ca.Function("rrrt_plan_sample", [z, theta], [g, tau, power, electrical], ["z", "theta"],
+                    ["g", "tau", "power", "electrical"], {"is_diff_in": [True, False]})
+    return f, tuple(bounds)
+
+
+def _solver(nlp, compiled, progress):
+    """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one."""
+    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+               "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
+    # expand=False: expanded to SX, the NLP's Hessian would hold 2N + 1 copies of the sample's
+    problem = {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
+    if compiled:
+        def write_source(folder):
+            solver = ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False})
+            gen = ca.CodeGenerator(f"{SOLVER_NAME}.c", {"with_header": False})
+            for f in (solver.oracle(), *(solver.get_function(name) for name in solver.get_function())):
+                gen.add(f)
+            gen.generate(f"{folder}{os.sep}")
+
+        source = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g]).serialize()
+        library = compiled_library(SOLVER_NAME, (source,), write_source, progress)
+        if library is not None:
+            return ca.nlpsol(SOLVER_NAME, "ipopt", str(library), options)
+    return ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False})
+
+
+def kkt_residuals(nlp, x, p, sol):
+    """First-order optimality at IPOPT's solution: the stationarity ‖∇f + Jᵀλ_g + λ_x‖∞ relative to
+    ‖∇f‖∞, the largest violation of a constraint or bound, and the largest |λ_i g_i| of the
+    inequalities and bounds (complementarity, g measured from its nearest bound), from the NLP's own
+    derivatives."""
+    lam = ca.MX.sym("lam_g", nlp.g.numel())
+    grad_f = ca.gradient(nlp.f, nlp.x)
+    kkt = ca.Function("kkt", [nlp.x, nlp.p, lam], [grad_f + ca.jacobian(nlp.g, nlp.x).T @ lam, grad_f, nlp.g])
+    lam_g, lam_x = (np.asarray(sol[k]).ravel() for k in ("lam_g", "lam_x"))
+    stationarity, gradient, g = (np.asarray(v).ravel() for v in kkt(x, p, lam_g))
+    stationarity = stationarity + lam_x
+    residuals = {"violation": 0.0, "complementarity": 0.0}
+    for value, lam_v, lower, upper in ((g, lam_g, nlp.lbg, nlp.ubg), (x, lam_x, nlp.lbx, nlp.ubx)):
+        residuals["violation"] = max(residuals["violation"],
+                                     float(np.maximum(np.maximum(lower - value, value - upper), 0).max(initial=0.0)))
+        slack = np.minimum(np.abs(value - lower), np.abs(upper - value))
+        bounded = (lower < upper) & np.isfinite(slack)  # the inequalities with a bound
+        residuals["complementarity"] = max(residuals["complementarity"],
+                                           float(np.max(np.abs(lam_v[bounded] * slack[bounded]), initial=0.0)))
+    return {"stationarity": float(np.abs(stationarity).max() / max(np.abs(gradient).max(), 1e-300)), **residuals}
+
+
+def _midpoints(knots, h):
+    """p, ṗ, p̈ half-way through each interval (9 x N) of the motion of linear acceleration between
+    the knots (9 x N + 1: p, ṗ, p̈); CasADi or NumPy."""
+    P, V, A = knots[0:3, :], knots[3:6, :], knots[6:9, :]
     jerk_h = A[:, 1:] - A[:, :-1]  # jerk times h
     Am = (A[:, :-1] + A[:, 1:]) / 2
     Vm = V[:, :-1] + h / 2 * A[:, :-1] + h / 8 * jerk_h
     Pm = P[:, :-1] + h / 2 * V[:, :-1] + h ** 2 / 8 * A[:, :-1] + h ** 2 / 48 * jerk_h
-    n = P.shape[1] - 1
+    return ca.vertcat(Pm, Vm, Am) if isinstance(knots, ca.MX) else np.vstack([Pm, Vm, Am])
 
-    def interleave(knots, mids):
-        columns = [knots[:, 0]]
-        for i in range(n):
-            columns += [mids[:, i], knots[:, i + 1]]
-        return ca.horzcat(*columns)
 
-    return interleave(P, Pm), interleave(V, Vm), interleave(A, Am)
+def _interleave(knots, mids):
+    """Knots and midpoints in time order (NumPy columns)."""
+    out = np.empty((knots.shape[0], knots.shape[1] + mids.shape[1]))
+    out[:, 0::2], out[:, 1::2] = knots, mids
+    return out
 
 
 def _simpson_weights(n, h):
@@ -253,35 +391,6 @@ def _simpson_weights(n, h):
     pattern = np.ones(2 * n + 1)
     pattern[1::2], pattern[2:-1:2] = 4.0, 2.0
     return h / 6 * ca.DM(pattern).T
-
-
-def _electrical(robot, tau, qd1, qdd1):
-    if robot.drive is None:
-        return None, ZERO, False
-    _, _, _, power = motor_side(tau, qd1, qdd1, ca.DM(drive_vector(robot.drive)))
-    return power, robot.drive.regeneration, robot.drive.shared_bus
-
-
-def _bounds(problem, opti, P, tau, qd1, qdd1, closure):
-    """Impose the reach, singularity and drive bounds at the knots; (label, g ≤ 0, scale) for reporting."""
-    robot, n = problem.robot, P.shape[1]
-    g = robot.geometry
-    m = (defaults.MARGIN_COS_THETA2, defaults.MARGIN_Y)  # dynamics robots are SI: δ_y in m
-    _, reach, _ = model.robot_ik().map(n)(P, g.vector(), DEFAULT_BRANCH)
-    L3 = ca.repmat(ca.DM(g.L3), 1, n)
-    out = [("|cos θ2| margin", reach[:, 1::2] ** 2 - (1 - m[0]) ** 2, 1.0),
-           ("|y| margin", (reach[:, 0::2] * L3) ** 2 - (L3 - m[1]) ** 2, max(g.L3) ** 2),
-           ("parallel-singularity margin", PARALLEL_SINGULAR_TOL - closure, 1.0)]
-    torque, speed = tau, qd1
-    if robot.drive is not None:
-        torque, speed, _, _ = motor_side(tau, qd1, qdd1, ca.DM(drive_vector(robot.drive)))
-    if problem.max_torque is not None:
-        out.append(("torque bound", torque ** 2 - problem.max_torque ** 2, problem.max_torque ** 2))
-    if problem.max_speed is not None:
-        out.append(("speed bound", speed ** 2 - problem.max_speed ** 2, problem.max_speed ** 2))
-    for _, expr, _ in out:
-        opti.subject_to(ca.vec(expr) <= 0)
-    return out
 
 
 def _describe_bounds(problem):
