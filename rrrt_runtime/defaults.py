@@ -65,6 +65,10 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+#: The demo's time-optimal pick-and-place bounds every drive torque to this, N·m: 3 % above the
+#: 72.7 N·m peak of cycloidal moves through its corners in its 1 s cycle (drives sized for that
+#: cycle), so the bound is active and the gain is what the same drives allow.
+PLAN_DEMO_MAX_TORQUE = 75.0
 #: Plans on this many intervals or more compile their NLP (once per structure, 10-30 s): the
 #: interpreter takes about 0.15 s per interval per solve, the compiled NLP a tenth of that.
 PLAN_COMPILE_INTERVALS = 20

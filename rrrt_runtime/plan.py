@@ -182,7 +182,7 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
                                + "); relax a bound or give a longer duration")
     x = np.asarray(sol["x"]).ravel()
     Z = x[:9 * n].reshape(n, 9)
-    duration = float(x[-1]) if problem.time_optimal else float(problem.duration)
+    duration = float(x[-1]) if problem.duration is None else float(problem.duration)
     t = np.linspace(0.0, duration, n)
     planned = Trajectory("plan", t, Z[:, 0:3], Z[:, 3:6], Z[:, 6:9])
     g, tau, power, electrical = (np.asarray(v) for v in nlp.sample.map(n)(Z.T, p[nlp.theta]))

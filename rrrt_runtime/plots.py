@@ -137,6 +137,9 @@ def motor_figure(sizing, motor_samples, path):
 
 
 PLAN_FIGURES = ("plan_path.png", "plan_profiles.png")
+#: The demo's planning figures: PLAN_FIGURES of the energy- and of the time-optimal pick-and-place.
+DEMO_PLAN_FIGURES = {goal: {name: f"pick_and_place_{goal}_{name}" for name in PLAN_FIGURES}
+                     for goal in ("energy", "time")}
 
 
 def plan_figures(result, paths):
@@ -156,10 +159,17 @@ def plan_figures(result, paths):
     for tr, label, style in ((ref, "cycloidal reference", "--"), (planned, "planned", "-")):
         ax.plot(*(1000 * tr.p.T), style, label=label)
     ax.plot(*(1000 * W.T), "o", color="C3", label="waypoints")
+    # one scale on every axis: a planar path must not look bent by the autoscaled third axis
+    points = 1000 * np.vstack([planned.p, ref.p, W])
+    centre, half = (points.max(axis=0) + points.min(axis=0)) / 2, np.ptp(points, axis=0).max() / 2
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
     ax.set_xlabel("x (mm)")
     ax.set_ylabel("y (mm)")
     ax.set_zlabel("z (mm)")
-    ax.set_title(f"Planned platform path ({result.problem.metric} energy, {result.duration:.4g} s)")
+    goal = "time-optimal" if result.problem.time_optimal else f"least {result.problem.metric} energy"
+    ax.set_title(f"Planned platform path ({goal}, {result.duration:.4g} s)")
     ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, paths[PLAN_FIGURES[0]])
@@ -171,6 +181,10 @@ def plan_figures(result, paths):
         tau = inverse_dynamics(robot, tr).tau
         for k in range(3):
             bottom.plot(tr.t, tau[:, k], style, color=f"C{k}", label=f"leg {k + 1}, {label}")
+    bound = result.problem.max_torque
+    if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
+        for sign in (1, -1):
+            bottom.axhline(sign * bound, color="k", lw=0.8, ls=":", label="torque bound" if sign > 0 else None)
     top.set_ylabel("platform speed |ṗ| (m/s)")
     top.legend(fontsize=8)
     top.grid(True, alpha=0.3)
@@ -178,7 +192,7 @@ def plan_figures(result, paths):
     bottom.set_ylabel("drive torque τ (N·m)")
     bottom.legend(fontsize=7, ncol=2)
     bottom.grid(True, alpha=0.3)
-    top.set_title("Planned motion against the cycloidal law")
+    top.set_title(f"Planned motion ({goal}, {result.duration:.4g} s) against the cycloidal law")
     fig.tight_layout()
     _save(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]

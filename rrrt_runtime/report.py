@@ -44,12 +44,13 @@ class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
     def __init__(self, path=None, force=False):
-        from .plots import ENERGY_FIGURE, dynamics_figure_names, figure_paths
+        from .plots import DEMO_PLAN_FIGURES, ENERGY_FIGURE, dynamics_figure_names, figure_paths
 
         self.root = None if path is None else Path(path)
         self.written = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
-        self._paths = {} if path is None else figure_paths(path, dynamics_figure_names() + [ENERGY_FIGURE], force)
+        names = dynamics_figure_names() + [ENERGY_FIGURE] + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()]
+        self._paths = {} if path is None else figure_paths(path, names, force)
 
     @property
     def enabled(self):
@@ -474,6 +475,80 @@ def optimisation_section(ctx):
     return Section("Energy-optimal design (thesis §3.5)", "\n".join(lines), data)
 
 
+# --- motion planning ------------------------------------------------------------------------------
+
+def planning_section(ctx):
+    """Beyond the thesis: the pick-and-place's motion planned for least energy at its cycle time, and
+    for least time under a torque bound (rrrt plan), against cycloidal moves through the same points."""
+    from .dynamics import inverse_dynamics
+    from .energy import UNITS
+    from .plan import PlanProblem, plan, reference
+    from .robot import preset
+    from .trajectory import pick_and_place, pick_and_place_waypoints
+
+    robot = preset("thesis-dynamics")
+    pp, W, metric, N = defaults.PICK_AND_PLACE, pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS
+    T, bound, unit = pp["cycle_time"], defaults.PLAN_DEMO_MAX_TORQUE, UNITS[metric]
+    ctx.progress("planning: the least-energy pick-and-place")
+    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True), progress=ctx.progress)
+    ctx.progress("planning: the fastest pick-and-place under the torque bound")
+    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True),
+                   progress=ctx.progress)
+
+    def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
+        return float(np.abs(inverse_dynamics(robot, reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))).tau).max())
+
+    lo, hi = 0.01 * T, 10 * T  # the cycloidal moves' peak torque falls with their duration: bisect
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if cycloidal_peak(mid) <= bound else (mid, hi)
+    cycloidal_time, peak_at_T = hi, cycloidal_peak(T)
+    demo_cycle = inverse_dynamics(robot, pick_and_place()).energies()[metric]
+    saving = 1 - least.energy / least.reference_energy
+    planned_peak = float(np.abs(inverse_dynamics(robot, fastest.trajectory).tau).max())
+    lines = [
+        para(f"Beyond the thesis: the pick-and-place cycle of the optimisation section ({len(W)} corners, "
+             f"{1000 * pp['lift']:g} mm up, {1000 * pp['span']:g} mm across, down and back at z = {pp['height']:g} m), "
+             f"robot {robot.name}, planned by `rrrt plan --rest`: at rest at the pick point at the start and the "
+             f"end, the path and timing free between the corners (the plan passes the others without stopping, "
+             f"where the cycloidal moves stop at each), {N} collocation intervals, every sample reachable with the "
+             "optimiser's margins. Both plans are local optima that IPOPT reaches from cycloidal moves through the "
+             "corners (the problems are not convex).", 0),
+        "",
+        para(f"Least '{metric}' energy in {T:g} s: {least.energy:.4f} {unit} ({least.iterations} IPOPT iterations, "
+             f"{least.seconds:.2f} s); cycloidal moves through the same corners in the same time (move times ∝ "
+             f"√length) need {least.reference_energy:.4f} {unit}: the plan saves {100 * saving:.1f} %. The "
+             f"optimisation section's cycle (a quarter of each half on the vertical moves) needs {demo_cycle:.4f} "
+             f"{unit}.", 0),
+        "",
+        para(f"Least time under |τ| ≤ {bound:g} N·m on every drive: {fastest.duration:.4f} s "
+             f"({fastest.iterations} IPOPT iterations, {fastest.seconds:.2f} s; active: "
+             + (", ".join(fastest.active) or "none") + f"; peak |τ| {planned_peak:.3f} N·m), its '{metric}' energy "
+             f"{fastest.energy:.4f} {unit}. The cycloidal moves meet the bound from {cycloidal_time:.4f} s on: the "
+             f"plan is {100 * (1 - fastest.duration / cycloidal_time):.1f} % faster with the same drives. The bound "
+             f"is {100 * (bound / peak_at_T - 1):.0f} % above the {peak_at_T:.2f} N·m the cycloidal moves need "
+             f"at {T:g} s (drives sized for that cycle).", 0),
+    ]
+    data = {"robot": robot.name, "waypoints": W.tolist(), "metric": metric, "intervals": N, "duration": T,
+            "least_energy": _plan_data(least), "cycloidal_energy": least.reference_energy, "saving": saving,
+            "demo_cycle_energy": demo_cycle,
+            "time_optimal": {**_plan_data(fastest), "max_torque": bound, "peak_torque": planned_peak,
+                             "cycloidal_duration": cycloidal_time, "cycloidal_peak_torque_at_duration": peak_at_T}}
+    if ctx.figures.enabled:
+        from .plots import DEMO_PLAN_FIGURES, plan_figures
+
+        for goal, result in (("energy", least), ("time", fastest)):
+            plan_figures(result, {name: ctx.figures.path(file) for name, file in DEMO_PLAN_FIGURES[goal].items()})
+    return Section("Motion planning: the pick-and-place (beyond the thesis)", "\n".join(lines), data)
+
+
+def _plan_data(result):
+    tr = result.trajectory
+    return {"energy": result.energy, "duration": result.duration, "iterations": result.iterations,
+            "seconds": result.seconds, "active_bounds": list(result.active),
+            "trajectory": {"t": tr.t.tolist(), "p": tr.p.tolist(), "pd": tr.pd.tolist(), "pdd": tr.pdd.tolist()}}
+
+
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
-            ("optimisation", optimisation_section))
+            ("optimisation", optimisation_section), ("planning", planning_section))

@@ -255,17 +255,22 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     share = finite_number("vertical_share", vertical_share)
     if not 0 < share < 1:
         raise InputError(f"vertical_share must lie strictly between 0 and 1, got {share!r}")
+    waypoints = pick_and_place_waypoints(lift, span, height, direction_deg, centre)
+    tv, th = share * cycle_time / 4.0, (1.0 - share) * cycle_time / 2.0
+    return point_to_point(waypoints, [tv, th, tv, tv, th, tv], evenly_spaced(0.0, cycle_time, samples), law,
+                          "pick_and_place")
+
+
+def pick_and_place_waypoints(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"],
+                             height=PICK_AND_PLACE["height"], direction_deg=0.0, centre=(0.0, 0.0)):
+    """The 7 corners (7, 3) of pick_and_place's path, in order: pick, up, across, down, up, back, down."""
     angle = math.radians(finite_number("direction_deg", direction_deg))
     cx, cy = _centre(centre)
-
     u = np.array([math.cos(angle), math.sin(angle), 0.0])
     up = np.array([0.0, 0.0, lift])
     pick = np.array([cx, cy, height]) - 0.5 * span * u
     place = np.array([cx, cy, height]) + 0.5 * span * u
-    waypoints = np.array([pick, pick + up, place + up, place, place + up, pick + up, pick])
-    tv, th = share * cycle_time / 4.0, (1.0 - share) * cycle_time / 2.0
-    return point_to_point(waypoints, [tv, th, tv, tv, th, tv], evenly_spaced(0.0, cycle_time, samples), law,
-                          "pick_and_place")
+    return np.array([pick, pick + up, place + up, place, place + up, pick + up, pick])
 
 
 def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_point"):

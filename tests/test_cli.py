@@ -272,7 +272,8 @@ def test_fk_default_guess_and_human_output():
 # --- demo -----------------------------------------------------------------------------------------
 
 FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
-                  for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"])
+                  for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png"]
+                 + [f"pick_and_place_{goal}_plan_{kind}.png" for goal in ("energy", "time") for kind in ("path", "profiles")])
 
 
 @pytest.fixture(scope="module")
@@ -338,6 +339,48 @@ def test_demo_writes_the_thesis_figures_as_png(demo):
     assert sorted(demo.data["figures"]) == sorted(str(demo.figures / name) for name in FIGURES)
     for p in demo.figures.iterdir():
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_demo_plans_are_the_motions_they_report(demo):
+    """The planning section's numbers against the runtime's inverse dynamics of its own trajectories,
+    Simpson's rule written here again, and the cycloidal moves' peak torque at the durations it names."""
+    import rrrt_runtime as rrrt
+    from rrrt_runtime.plan import PlanProblem, reference
+
+    data = next(s for s in demo.data["sections"] if s["name"] == "planning")["data"]
+    robot = rrrt.preset(data["robot"])
+    problem = PlanProblem(robot, np.array(data["waypoints"]), data["duration"], intervals=data["intervals"], rest=True)
+
+    def replay(entry):
+        tr = entry["trajectory"]
+        trajectory = rrrt.Trajectory("plan", *(np.array(tr[k]) for k in ("t", "p", "pd", "pdd")))
+        res = rrrt.inverse_dynamics(robot, trajectory)
+        simpson = np.ones(len(trajectory.t))
+        simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
+        h = trajectory.t[2] - trajectory.t[0]
+        energy = h / 6 * simpson @ np.maximum(res.power, 0).sum(axis=1)
+        np.testing.assert_allclose(trajectory.t[-1], entry["duration"], rtol=1e-12)
+        assert np.abs(trajectory.pd[[0, -1]]).max() <= 1e-9  # --rest
+        return energy, np.abs(res.tau).max()
+
+    assert data["metric"] == "positive"
+    least, _ = replay(data["least_energy"])
+    np.testing.assert_allclose(least, data["least_energy"]["energy"], rtol=1e-9)
+    assert least < data["cycloidal_energy"] and data["saving"] == pytest.approx(1 - least / data["cycloidal_energy"])
+    fast = data["time_optimal"]
+    _, peak = replay(fast)
+    bound = fast["max_torque"]
+    assert fast["active_bounds"] == ["torque bound"] and peak == pytest.approx(bound, rel=1e-6)
+    assert fast["peak_torque"] == pytest.approx(peak, rel=1e-12)
+
+    def cycloidal_peak(duration):
+        return np.abs(rrrt.inverse_dynamics(robot, reference(problem, np.linspace(0, duration, 1001))).tau).max()
+
+    # the bound binds the cycloidal moves between the 1-s cycle and the plan: meaningful, and the plan is faster
+    assert cycloidal_peak(data["duration"]) == pytest.approx(fast["cycloidal_peak_torque_at_duration"], rel=1e-9)
+    assert cycloidal_peak(data["duration"]) < bound < cycloidal_peak(fast["duration"])
+    assert cycloidal_peak(fast["cycloidal_duration"]) == pytest.approx(bound, rel=1e-9)
+    assert fast["duration"] < fast["cycloidal_duration"] < data["duration"]
 
 
 def test_demo_without_plot_writes_no_figure():

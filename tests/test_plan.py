@@ -11,6 +11,7 @@ Checked against what does not share the planner's code:
 - IPOPT's solution satisfies the NLP's first-order optimality conditions (KKT), evaluated from the
   problem's own derivatives.
 """
+import dataclasses
 import json
 
 import numpy as np
@@ -115,6 +116,25 @@ def test_time_optimal_plan_is_no_slower_than_the_slowed_cycloidal_motion(robot):
         lo, hi = (lo, mid) if peak(mid) <= TORQUE_BOUND else (mid, hi)
     assert result.duration <= hi
     assert np.abs(rrrt.inverse_dynamics(robot, result.trajectory).tau).max() <= TORQUE_BOUND * (1 + 1e-6)
+
+
+def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_structure(robot):
+    """One compiled NLP per structure: other waypoints, duration, bound value and robot parameters
+    reuse it (no second build), and it finds what CasADi's interpreter finds on the same NLP."""
+    messages = []
+    first = PlanProblem(robot, WAYPOINTS, DURATION, max_torque=60.0, intervals=4, rest=True)
+    plan(first, progress=messages.append, compiled=True)
+    heavier = dataclasses.replace(robot, inertial=dataclasses.replace(robot.inertial,
+                                                                      platform_mass=2 * robot.inertial.platform_mass))
+    other = PlanProblem(heavier, WAYPOINTS[::-1] + [0.01, 0, 0], 0.5, max_torque=80.0, intervals=4, rest=True)
+    messages.clear()
+    compiled = plan(other, progress=messages.append, compiled=True)
+    assert not any("compiling" in m for m in messages), messages
+    interpreted = plan(other, compiled=False)
+    assert compiled.status == interpreted.status == "Solve_Succeeded"
+    assert compiled.iterations == interpreted.iterations
+    np.testing.assert_allclose(compiled.energy, interpreted.energy, rtol=1e-12)
+    np.testing.assert_allclose(compiled.trajectory.p, interpreted.trajectory.p, atol=1e-12)
 
 
 # --- bad input -------------------------------------------------------------------------------------------
