@@ -11,15 +11,19 @@ Checked against what does not share the planner's code:
 - IPOPT's solution satisfies the NLP's first-order optimality conditions (KKT), evaluated from the
   problem's own derivatives.
 """
+import ctypes
 import dataclasses
+import os
+import shutil
 import json
 
 import numpy as np
 import pytest
 
 import rrrt_runtime as rrrt
-from rrrt_runtime import ConvergenceError, InputError, UnreachableError
+from rrrt_runtime import ConvergenceError, InputError, UnreachableError, batch
 from rrrt_runtime.plan import PlanProblem, plan, reference
+from test_cache import GCC, VERSION, cache, calls, compiles, fake_cc, new_run, warnings_of  # noqa: F401 (cache: a fixture)
 from test_cli import assert_user_error, run
 
 WAYPOINTS = np.array([[-0.1, 0.0, 1.0], [0.1, 0.05, 1.02]])
@@ -135,6 +139,50 @@ def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_st
     assert compiled.iterations == interpreted.iterations
     np.testing.assert_allclose(compiled.energy, interpreted.energy, rtol=1e-12)
     np.testing.assert_allclose(compiled.trajectory.p, interpreted.trajectory.p, atol=1e-12)
+
+
+def _write_twice(folder):
+    (folder / "rrrt_test_lib.c").write_text("double rrrt_twice(double x) { return 2 * x; }\n")
+
+
+def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, tmp_path, monkeypatch):
+    fake_cc(tmp_path, monkeypatch, f'exec {GCC} "$@"\n')
+    messages = []
+    path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice, messages.append)
+    twice = ctypes.CDLL(str(path)).rrrt_twice
+    twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
+    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and "compiling rrrt_test_lib" in messages[0]
+    new_run(monkeypatch)  # a later run loads it
+    assert batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice) == path and compiles(tmp_path) == 1
+    assert {e["name"] for e in batch.cache_info()["entries"]} == {path.name}  # `rrrt cache` lists it
+    # another source is another entry; made foreign (another entry's library, its .sum intact), it is rebuilt.
+    # Replaced, not rewritten: a loaded library must not change under the process
+    other = batch.compiled_library("rrrt_test_lib", ("other source",), _write_twice)
+    assert other != path and compiles(tmp_path) == 2
+    shutil.copy(path, tmp_path / "foreign.so")
+    os.replace(tmp_path / "foreign.so", other)
+    shutil.copy(path.with_suffix(".sum"), other.with_suffix(".sum"))
+    os.utime(other, ns=(path.stat().st_atime_ns, path.stat().st_mtime_ns))
+    new_run(monkeypatch)
+    assert batch.compiled_library("rrrt_test_lib", ("other source",), _write_twice) == other and compiles(tmp_path) == 3
+    assert other.stem.split("-")[1].encode() in other.read_bytes()  # signed with its own key again
+
+
+def test_a_plan_whose_nlp_does_not_compile_is_solved_by_the_interpreter(robot, cache, tmp_path, monkeypatch, caplog):
+    fake_cc(tmp_path, monkeypatch, VERSION + "exit 1\n")
+    problem = PlanProblem(robot, WAYPOINTS, DURATION, intervals=4, rest=True)
+    result = plan(problem, compiled=True)
+    (message,) = warnings_of(caplog)  # one warning per run, whichever compile fails first
+    assert "failed" in message and "interpreter" in message and len(list(cache.glob("rrrt_plan-*.failed"))) == 1
+    assert result.energy == plan(problem, compiled=False).energy
+
+    def nlp_compiles():
+        return sum("rrrt_plan.c" in line for line in calls(tmp_path))
+
+    assert nlp_compiles() == 1
+    new_run(monkeypatch)
+    plan(problem, compiled=True)
+    assert nlp_compiles() == 1  # the .failed marker keeps later runs from retrying
 
 
 # --- bad input -------------------------------------------------------------------------------------------
