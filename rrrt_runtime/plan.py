@@ -35,7 +35,7 @@ import numpy as np
 from . import defaults, model
 from .batch import compiled_library
 from .drives import DRIVE_NAMES, drive_vector, motor_side
-from .dynamics import DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, inverse_dynamics, parameter_vector
+from .dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
 from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from .errors import ConvergenceError, InputError, UnreachableError
 from .kinematics import inverse_kinematics_batch
@@ -241,14 +241,14 @@ def _transcribe(problem):
         f = T
     else:
         robot = problem.robot
-        regeneration = _theta_offsets(problem)["drive"] + DRIVE_NAMES.index("regeneration")
+        regeneration = _theta_blocks(problem)["drive"].start + DRIVE_NAMES.index("regeneration")
         drive_terms = (None, ZERO, False) if robot.drive is None else (electrical, theta[regeneration],
                                                                        robot.drive.shared_bus)
         pieces_of = terms(problem.metric, tau, power, *drive_terms)
         S = ca.MX.sym("slack", epigraph_rows(pieces_of), n)
         f, pieces_below, nonnegative = epigraph(pieces_of, _simpson_weights(N, h), S)
-        # s ≥ 0 as constraints, not bounds: IPOPT then follows the same path as before the transcription
-        # had its own sample variables (bounds lead it to other local optima of this non-convex problem)
+        # s ≥ 0 as constraints, not as bounds on s: bounds change IPOPT's path, to other local optima
+        # of this non-convex problem
         inequalities += pieces_below + [-S[i, :] for i, nn in enumerate(nonnegative) if nn]
     equality, inequality = (ca.vertcat(*(ca.vec(e) for e in group)) for group in (equalities, inequalities))
     g = ca.vertcat(equality, inequality)
@@ -263,30 +263,27 @@ def _transcribe(problem):
                 slice(p.numel() - theta.numel(), p.numel()), S.shape[0], bounds)
 
 
-def _theta_sizes(problem):
-    """The blocks of θ and their sizes: the dynamics' params, friction, drive, the torque and speed
-    bounds, each empty where the problem has none."""
+def _theta(problem):
+    """θ's blocks, in order: the dynamics' params, friction, drive, the torque and speed bounds, each
+    empty where the problem has none."""
     robot = problem.robot
-    return {"params": N_PARAMS, "friction": N_FRICTION if robot.friction is not None else 0,
-            "drive": len(DRIVE_NAMES) if robot.drive is not None else 0,
-            "max_torque": int(problem.max_torque is not None), "max_speed": int(problem.max_speed is not None)}
+    return {"params": parameter_vector(robot),
+            "friction": robot.friction.vector() if robot.friction is not None else np.zeros(0),
+            "drive": drive_vector(robot.drive) if robot.drive is not None else np.zeros(0),
+            "max_torque": np.array([] if problem.max_torque is None else [problem.max_torque]),
+            "max_speed": np.array([] if problem.max_speed is None else [problem.max_speed])}
 
 
-def _theta_offsets(problem):
-    sizes = _theta_sizes(problem)
-    return dict(zip(sizes, np.cumsum([0, *sizes.values()])))
+def _theta_blocks(problem):
+    """Where each block of _theta lies in θ."""
+    ends = np.cumsum([len(v) for v in _theta(problem).values()])
+    return {name: slice(int(end - len(v)), int(end)) for (name, v), end in zip(_theta(problem).items(), ends)}
 
 
 def _parameters(problem):
-    """The numeric p of _transcribe's NLP: waypoints, duration (fixed), then θ (_theta_sizes)."""
-    robot = problem.robot
-    parts = [problem.waypoints.ravel(), [] if problem.time_optimal else [problem.duration], parameter_vector(robot)]
-    if robot.friction is not None:
-        parts.append(robot.friction.vector())
-    if robot.drive is not None:
-        parts.append(drive_vector(robot.drive))
-    parts += [[b] for b in (problem.max_torque, problem.max_speed) if b is not None]
-    return np.concatenate(parts)
+    """The numeric p of _transcribe's NLP: waypoints, duration (fixed), then θ (_theta)."""
+    duration = [] if problem.duration is None else [problem.duration]
+    return np.concatenate([problem.waypoints.ravel(), duration, *_theta(problem).values()])
 
 
 def _sample_function(problem):
@@ -295,9 +292,9 @@ def _sample_function(problem):
     robot = problem.robot
     friction, drive = robot.friction is not None, robot.drive is not None
     z = ca.SX.sym("z", 9)
-    sizes = _theta_sizes(problem)
-    theta = ca.SX.sym("theta", sum(sizes.values()))
-    params, friction_in, drive_in, max_torque, max_speed = ca.vertsplit(theta, [int(i) for i in np.cumsum([0, *sizes.values()])])
+    blocks = _theta_blocks(problem)
+    theta = ca.SX.sym("theta", blocks["max_speed"].stop)
+    params, friction_in, drive_in, max_torque, max_speed = (theta[b] for b in blocks.values())
     inputs = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])
     tau, power, closure, qd1, qdd1 = torque_function(friction)(z[0:3], z[3:6], z[6:9], *inputs)
     geom = params[:N_GEOM]
