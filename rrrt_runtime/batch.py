@@ -5,6 +5,7 @@ a small driver loops over the samples with OpenMP, a C compiler builds a shared 
 cache directory, and ctypes calls it on NumPy arrays without copies. Whenever no library can be
 had, CasADi's own threaded map (the interpreter, slower) is used instead, with one warning per
 process on the "rrrt.batch" logger (a single line on stderr when logging is not configured).
+`compiled_library` builds other C (the motion planner's NLP) into the same cache, by the same rules.
 
 Environment:
 
