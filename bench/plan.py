@@ -51,7 +51,8 @@ def run():
     line("plan(), compiled NLP", f"{t_compiled:.3f}", "s",
          f"{compiled.iterations} iterations, E = {compiled.energy:.9f} J")
     line("plan(), interpreted NLP (baseline)", f"{t_interpreted:.3f}", "s",
-         f"{interpreted.iterations} iterations, E = {interpreted.energy:.9f} J; ratio {t_interpreted / t_compiled:.1f} x")
+         f"{interpreted.iterations} iterations, E = {interpreted.energy:.9f} J; "
+         f"ratio {t_interpreted / t_compiled:.1f} x")
     line("whole `rrrt plan` process, wall", f"{wall:.3f}", "s",
          f"{'PASS' if wall <= TARGET_S else 'FAIL'} (target <= {TARGET_S} s)")
     line("whole `rrrt plan` process, CPU (user + system)", f"{cpu:.3f}", "s",

@@ -49,7 +49,8 @@ class FigureDir:
         self.root = None if path is None else Path(path)
         self.written = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
-        names = dynamics_figure_names() + [ENERGY_FIGURE] + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()]
+        names = (dynamics_figure_names() + [ENERGY_FIGURE]
+                 + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()])
         self._paths = {} if path is None else figure_paths(path, names, force)
 
     @property
@@ -496,7 +497,8 @@ def planning_section(ctx):
                    progress=ctx.progress)
 
     def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
-        return float(np.abs(inverse_dynamics(robot, reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))).tau).max())
+        samples = reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))
+        return float(np.abs(inverse_dynamics(robot, samples).tau).max())
 
     lo, hi = 0.01 * T, 10 * T  # the cycloidal moves' peak torque falls with their duration: bisect
     for _ in range(60):

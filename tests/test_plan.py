@@ -23,7 +23,8 @@ import pytest
 import rrrt_runtime as rrrt
 from rrrt_runtime import ConvergenceError, InputError, UnreachableError, batch
 from rrrt_runtime.plan import PlanProblem, plan, reference
-from test_cache import GCC, VERSION, cache, calls, compiles, fake_cc, new_run, warnings_of  # noqa: F401 (cache: a fixture)
+from test_cache import cache  # noqa: F401 (a fixture)
+from test_cache import GCC, VERSION, calls, compiles, fake_cc, new_run, warnings_of
 from test_cli import assert_user_error, run
 
 WAYPOINTS = np.array([[-0.1, 0.0, 1.0], [0.1, 0.05, 1.02]])
