@@ -5,6 +5,7 @@ a small driver loops over the samples with OpenMP, a C compiler builds a shared 
 cache directory, and ctypes calls it on NumPy arrays without copies. Whenever no library can be
 had, CasADi's own threaded map (the interpreter, slower) is used instead, with one warning per
 process on the "rrrt.batch" logger (a single line on stderr when logging is not configured).
+`compiled_library` builds other C (the motion planner's NLP) into the same cache, by the same rules.
 
 Environment:
 
@@ -327,7 +328,12 @@ def _write_derivatives(function, key, folder):
     forward-over-reverse, one direction each; CasADi repeats them for more), signed with `key`."""
     name = function.name() + DERIVATIVES.suffix
     _generate(name, [function, function.forward(1), function.reverse(1), function.reverse(1).forward(1)], folder)
-    with open(folder / f"{name}.c", "a") as f:
+    _sign(folder / f"{name}.c", key)
+
+
+def _sign(source, key):
+    """Append `rrrt_signature()`, which returns the key, to the C file `source`."""
+    with open(source, "a") as f:
         f.write(f'\nconst char *rrrt_signature(void) {{ return "{SIGNATURE_PREFIX.decode()}{key}"; }}\n')
 
 
@@ -359,12 +365,12 @@ def differentiable(function: ca.Function) -> ca.Function:
     return entry[1]
 
 
-def _key(function, compiler, target=BATCH):
-    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), the target's
-    parts and flags, the compiler, CasADi's version, the platform."""
+def _key(source, compiler, target):
+    """What the library must be rebuilt for: `source` (strings that determine its C, such as a serialized
+    Function, cheaper than the C), the target's flags, the compiler, CasADi's version, the platform."""
     argv, version = compiler
-    parts = (function.serialize(), *target.key_parts(), *argv, version, *(f for flags in target.flags for f in flags),
-             ca.__version__, sys.platform, platform.machine())
+    parts = (*source, *argv, version, *(f for flags in target.flags for f in flags), ca.__version__, sys.platform,
+             platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -415,16 +421,22 @@ def _last_line(output):
 
 def _build(function, target=BATCH):
     """The loaded library for `function` from the cache, built if need be; None (warned) for the fallback."""
+    return _build_entry(function.name() + target.suffix, (function.serialize(), *target.key_parts()), target,
+                        function)
+
+
+def _build_entry(name, source, target, payload, progress=None):
+    """The loaded entry `<name>-<key>.so` (key from `source`) from the cache, built by `target` from
+    `payload` if need be (`progress(message)` hears of a build); None (warned) for the fallback."""
     compiler = _compiler()
     if compiler is None:
         return None
     cache = cache_dir()
     if cache is None:
         return None
-    name = function.name() + target.suffix
-    key = _key(function, compiler, target)
+    key = _key(source, compiler, target)
     lib_path = cache / f"{name}-{key}.so"
-    lib = _load_entry(lib_path, key, target, function)
+    lib = _load_entry(lib_path, key, target, payload)
     if lib is not None:
         return lib
     marker = lib_path.with_suffix(".failed")
@@ -432,7 +444,9 @@ def _build(function, target=BATCH):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           f"to retry); {target.fallback}")
         return None
-    return _rebuild(compiler[0], function, lib_path, key, target)
+    if progress:
+        progress(f"compiling {name} into {cache}")
+    return _rebuild(compiler[0], payload, lib_path, key, target)
 
 
 def _load_entry(lib_path, key, target=BATCH, function=None):
@@ -491,7 +505,9 @@ def _rebuild(argv, function, lib_path, key, target=BATCH):
                 except OSError as exc:  # the library is loaded; only later runs lose it
                     _warn("cache", f"cannot store {lib_path.name} in the cache directory {cache} "
                                    f"({exc.strerror or exc}); it will be compiled again on the next run")
-                return lib
+                    if isinstance(lib, Path):  # a path is only good once published
+                        return None
+                return lib_path if isinstance(lib, Path) else lib
             failures.append((shlex.join(command), problem or "it wrote no loadable library with the expected "
                                                                 "signature", output))
             if hung:
@@ -545,6 +561,34 @@ def _remove_stale_builds(cache):
                 shutil.rmtree(path, ignore_errors=True)
         except OSError:
             pass  # removed meanwhile by another process
+
+
+#: Flags of compiled_library: the derivatives of an NLP are long straight-line code, which -Og
+#: compiles 2.5 times faster than -O1 and runs 15 % slower (-O0: 5 times faster, 3 times slower).
+LIBRARY_CFLAGS = ("-Og", "-fPIC", "-shared", "-fno-math-errno")
+
+
+def compiled_library(name, source, write_source, progress=None):
+    """The path of a shared library `<name>-<key>.so` in the cache, built if need be (at LIBRARY_CFLAGS)
+    from the C file `<name>.c` that `write_source(folder)` writes into `folder`, by the evaluators'
+    rules (signed, checked, published atomically, a .failed marker after a failed build); None
+    (warned) if no compiler or cache can be had or the build fails. `source`: strings that determine
+    the C (e.g. a serialized Function). `progress(message)` hears of a build, which can take long."""
+    return _build_entry(name, source, _LIBRARY, (name, write_source), progress)
+
+
+def _write_library(payload, key, folder):
+    name, write_source = payload
+    write_source(folder)
+    _sign(folder / f"{name}.c", key)
+
+
+def _library_path(path, key, payload):
+    return path if _signed(path, key) is not None else None
+
+
+_LIBRARY = _Target("", _write_library, (LIBRARY_CFLAGS,), _library_path, lambda: (),
+                   "CasADi's interpreter is used instead (slower)")
 
 
 def cache_info():

@@ -602,20 +602,15 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                               tuple(unexplored), note)
 
 
-#: The last few (problem, NLP and solver) built in this process, by (id(problem), tol, budget):
-#: building them costs more than a warm solve.
+#: The last few (problem, NLP and solver) built in this process, by id(problem) and the solver's
+#: options: building them costs more than a warm solve.
 _SOLVERS: dict = {}
 _SOLVERS_KEPT = 8
 
 
 def _solver(problem, tol, time_budget):
-    """_nlp(problem) and its IPOPT solver, built once per problem, tolerance and time budget."""
-    key = (id(problem), tol, float(time_budget))
-    kept = _SOLVERS.get(key)
-    if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
-        return kept[1]
-    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
-    solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {
+    """_nlp(problem) and its IPOPT solver, built once per problem and set of options."""
+    options = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
         "ipopt.mu_strategy": "adaptive",
@@ -623,8 +618,13 @@ def _solver(problem, tol, time_budget):
         "ipopt.max_wall_time": float(time_budget),
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
-    })
-    built = nlp, lbz, ubz, g_ub, slack_start, layout, solver
+    }
+    key = (id(problem), repr(sorted(options.items())))
+    kept = _SOLVERS.get(key)
+    if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
+        return kept[1]
+    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
+    built = nlp, lbz, ubz, g_ub, slack_start, layout, ca.nlpsol("rrrt_design", "ipopt", nlp, options)
     _SOLVERS[key] = (problem, built)
     while len(_SOLVERS) > _SOLVERS_KEPT:
         del _SOLVERS[next(iter(_SOLVERS))]
