@@ -32,7 +32,7 @@ class FunctionSpec:
 
 
 class Wrap(sp.Function):
-    """An angle in [−3π, 3π] moved into (−π, π] by whole turns; opaque to SymPy, emitted as `_wrap`."""
+    """An angle in [−3π, π] moved into (−π, π] by whole turns; opaque to SymPy, emitted as `_wrap`."""
 
     nargs = 1
 
@@ -49,10 +49,10 @@ import casadi as ca
 
 
 def _wrap(angle):
-    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
+    """angle + 2πk in (-π, π], for angle in [-3π, π] (derive checks the range); a select per whole
+    turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's sum does)."""
     for _ in range(2):
-        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
-        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+        angle = angle + ca.if_else(angle <= -ca.pi, 2 * ca.pi, 0)
     return angle
 '''
 

@@ -146,8 +146,25 @@ def closed_form_ik(p_vec):
 
 
 def wrap(angle):
-    """The angle in (−π, π] (atan2 alone gives [−π, π])."""
+    """The angle in (−π, π] (atan2 alone gives [−π, π]); `angle` must lie in [−3π, π], _wrap's range."""
+    low, high = angle_range(angle)
+    if not (low >= -3 * sp.pi and high <= sp.pi):
+        raise AssertionError(f"wrap: {angle} may lie outside [-3π, π]")
     return Wrap(angle)
+
+
+def angle_range(angle):
+    """Bounds (low, high) of a sum of multiples of π and of atan2 terms (each in [−π, π])."""
+    low = high = sp.Integer(0)
+    for term in sp.Add.make_args(angle):
+        factor, rest = term.as_coeff_Mul()
+        if rest == sp.pi or rest == 1:
+            low, high = low + term, high + term
+        elif isinstance(rest, sp.atan2):
+            low, high = low - abs(factor) * sp.pi, high + abs(factor) * sp.pi
+        else:
+            raise AssertionError(f"wrap: cannot bound {term}")
+    return low, high
 
 
 def fk_constraint(local):

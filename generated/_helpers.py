@@ -5,8 +5,8 @@ import casadi as ca
 
 
 def _wrap(angle):
-    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
+    """angle + 2πk in (-π, π], for angle in [-3π, π] (derive checks the range); a select per whole
+    turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's sum does)."""
     for _ in range(2):
-        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
-        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+        angle = angle + ca.if_else(angle <= -ca.pi, 2 * ca.pi, 0)
     return angle

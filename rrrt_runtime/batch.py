@@ -52,10 +52,19 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import kernel
 from .errors import InputError, describe
 
 OPENMP = "-fopenmp"
-CFLAGS = ("-O3", "-fPIC", "-shared", OPENMP, "-fno-math-errno")
+# -fno-semantic-interposition: CasADi's helpers (casadi_sq, ...) are global functions, which -fPIC
+# would otherwise call through the PLT instead of inlining. -fopenmp-simd: kernel.py's `omp simd`
+# loop also without OpenMP. -fno-trapping-math lets GCC turn selects into blends (FP exceptions are
+# never read here); -ffp-contract=off rounds every product and sum as CasADi's own code does (no
+# FMA), so that flags computed from them do not move.
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition", OPENMP, "-fopenmp-simd", "-fno-math-errno",
+          "-fno-trapping-math", "-ffp-contract=off")
+#: (CPU flags needed, compiler flags): the first whose needs /proc/cpuinfo lists is used.
+VECTOR_ISA = ((("avx2", "fma"), ("-mavx2", "-mfma")),)
 #: Fewer samples than this per thread cost more in thread start-up than they gain.
 MIN_SAMPLES_PER_THREAD = 2000
 #: More threads than this in RRRT_THREADS is taken for a mistake.
@@ -98,10 +107,15 @@ def default_threads():
     """RRRT_THREADS, or the number of CPUs when it is unset; InputError unless 1..MAX_THREADS."""
     value = os.environ.get("RRRT_THREADS")
     if value is None:
-        return os.cpu_count() or 1
+        return _cpus()
     if re.fullmatch(r"\s*[0-9]+\s*", value) and 1 <= int(value) <= MAX_THREADS:
         return int(value)
     raise InputError(f"RRRT_THREADS must be a whole number of threads from 1 to {MAX_THREADS}, got {value!r}")
+
+
+@cache
+def _cpus():
+    return os.cpu_count() or 1
 
 
 def as_threads(value):
@@ -192,16 +206,27 @@ class Batch:
         self.function = function
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
         self._in_sizes = [function.numel_in(i) for i in range(function.n_in())]
+        self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
         self._out_shapes = [function.size_out(i) for i in range(function.n_out())]
-        self._lib = _build(function)
+        self._out_sizes = [r * c for r, c in self._out_shapes]
+        self._lib = _build(function, self.shared)
+        # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
+        self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
+                                                                                           self._in_sizes)])
+        self._out_stride = (ctypes.c_long * len(self._out_sizes))(*self._out_sizes)
 
     def __call__(self, *args, threads=None):
         arrays, n = self._inputs(args)
-        outs = [np.empty((n, r * c)) for r, c in self._out_shapes]
+        # One allocation for every output, each a contiguous (n, size) block of it.
+        buffer = np.empty(n * sum(self._out_sizes))
+        outs, offset = [], 0
+        for size in self._out_sizes:
+            outs.append(buffer[offset:offset + n * size].reshape(n, size))
+            offset += n * size
         threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // MIN_SAMPLES_PER_THREAD))
         if n:
             if self._lib is not None:
-                self._run_compiled(arrays, outs, n, threads)
+                self._run_compiled(arrays, buffer, outs, n, threads)
             else:
                 self._run_casadi(arrays, outs, n, threads)
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
@@ -211,12 +236,11 @@ class Batch:
             raise TypeError(f"{self.function.name()} takes {len(self._in_sizes)} inputs, got {len(args)}")
         n = None
         arrays = []
-        for i, (a, size, shared) in enumerate(zip(args, self._in_sizes, self.shared)):
+        for i, (a, size, shared, (r, c)) in enumerate(zip(args, self._in_sizes, self.shared, self._in_shapes)):
             a = np.asarray(a, dtype=float)
-            r, c = self.function.size_in(i)
             if shared:
                 # Matrices are column-major in CasADi.
-                a = np.ascontiguousarray(a.reshape(r, c).T.reshape(size))
+                a = np.ascontiguousarray(a.reshape(r, c).T.reshape(size)) if c > 1 else a.reshape(size)
             else:
                 if a.size != (len(a) if a.ndim > 1 else a.size // size) * size or a.size % size:
                     raise ValueError(f"input {self.function.name_in(i)} needs {size} values per sample")
@@ -232,14 +256,11 @@ class Batch:
             raise ValueError("at least one input must be batched")
         return arrays, n
 
-    def _run_compiled(self, arrays, outs, n, threads):
-        in_ptr = (ctypes.POINTER(ctypes.c_double) * len(arrays))(
-            *[a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in arrays])
-        out_ptr = (ctypes.POINTER(ctypes.c_double) * len(outs))(
-            *[o.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for o in outs])
-        in_stride = (ctypes.c_long * len(arrays))(*[0 if s else a.shape[1] for a, s in zip(arrays, self.shared)])
-        out_stride = (ctypes.c_long * len(outs))(*[o.shape[1] for o in outs])
-        if self._lib.rrrt_batch(in_ptr, in_stride, out_ptr, out_stride, ctypes.c_long(n), ctypes.c_int(threads)):
+    def _run_compiled(self, arrays, buffer, outs, n, threads):
+        in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+        out_ptr = (ctypes.c_void_p * len(outs))(*_offsets(buffer.ctypes.data, self._out_sizes, n))
+        if self._lib.rrrt_batch(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n),
+                                ctypes.c_int(threads)):
             raise RuntimeError(f"{self.function.name()} failed on some sample")
 
     def _run_casadi(self, arrays, outs, n, threads):
@@ -253,6 +274,15 @@ class Batch:
             o[:] = np.asarray(r).T
 
 
+def _offsets(base, sizes, n):
+    """Addresses of the outputs in one buffer at `base`: each n * size doubles after the last."""
+    out, address = [], base
+    for size in sizes:
+        out.append(address)
+        address += 8 * n * size
+    return out
+
+
 def _shape(flat, rc):
     r, c = rc
     n = flat.shape[0]
@@ -261,9 +291,14 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _write_source(function, key, folder):
-    """Write `<name>.c` into `folder`: CasADi's C for `function`, then the driver, signed with `key`."""
+def _write_source(function, shared, key, folder):
+    """Write `<name>.c` into `folder`, signed with `key`: the vectorised loop of kernel.source, or
+    else CasADi's C for `function` and the per-sample driver."""
     name = function.name()
+    vectorised = kernel.source(function, shared, key)
+    if vectorised is not None:
+        (folder / f"{name}.c").write_text(vectorised)
+        return
     gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     gen.add(function)
     gen.generate(f"{folder}{os.sep}")
@@ -277,10 +312,29 @@ def _driver():
     return resources.files(__package__).joinpath("batch_driver.c").read_text()
 
 
-def _key(function, compiler):
-    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), driver, compiler, platform."""
+@cache
+def _kernel_source():
+    return resources.files(__package__).joinpath("kernel.py").read_text()
+
+
+@cache
+def _cflags():
+    """CFLAGS and the widest vector instructions this CPU has that GCC's libmvec variants use (read from
+    /proc/cpuinfo, so that the flags, hence the cache key, say what the library needs)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            words = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        words = []
+    return CFLAGS + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
+
+
+def _key(function, shared, compiler):
+    """What the library must be rebuilt for: the Function (serialized, cheaper than its C), which inputs are
+    shared, the code generators (driver and kernel.py), compiler, flags, platform and vector instruction set."""
     argv, version = compiler
-    parts = (function.serialize(), _driver(), *argv, version, *CFLAGS, ca.__version__, sys.platform, platform.machine())
+    parts = (function.serialize(), str(shared), _driver(), _kernel_source(), *argv, version, *_cflags(),
+             ca.__version__, sys.platform, platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -329,7 +383,7 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function):
+def _build(function, shared):
     """The loaded library for `function` from the cache, built if need be; None (warned) for the interpreter."""
     compiler = _compiler()
     if compiler is None:
@@ -338,7 +392,7 @@ def _build(function):
     if cache is None:
         return None
     name = function.name()
-    key = _key(function, compiler)
+    key = _key(function, shared, compiler)
     lib_path = cache / f"{name}-{key}.so"
     lib = _load_entry(lib_path, key)
     if lib is not None:
@@ -348,7 +402,7 @@ def _build(function):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           "to retry); batch evaluation uses CasADi's interpreter (slower)")
         return None
-    return _rebuild(compiler[0], function, lib_path, key)
+    return _rebuild(compiler[0], function, shared, lib_path, key)
 
 
 def _load_entry(lib_path, key):
@@ -382,7 +436,7 @@ def _open(path, key):
     return lib
 
 
-def _rebuild(argv, function, lib_path, key):
+def _rebuild(argv, function, shared, lib_path, key):
     """Compile `function` into `lib_path` (with OpenMP, else without); None and a .failed marker on failure."""
     cache, name = lib_path.parent, function.name()
     _remove_stale_builds(cache)
@@ -393,9 +447,10 @@ def _rebuild(argv, function, lib_path, key):
                        "CasADi's interpreter (slower)")
         return None
     try:
-        _write_source(function, key, tmp)
+        _write_source(function, shared, key, tmp)
         failures = []
-        for flags in (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)):
+        flags = _cflags()
+        for flags in (flags, tuple(f for f in flags if f != OPENMP)):
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
             problem, hung, output = _compile(command, tmp / lib_path.name)

@@ -216,74 +216,28 @@ class FKSolution:
         return not (self.direct > FK_SINGULAR and self.inverse > FK_SINGULAR)
 
 
-def _fk_measures(robot, P, theta1, wrist):
-    """(direct, inverse) singularity measures (FKSolution) at solutions P (M, 3) of θ1 (M, 3)."""
-    s, geom = _unit(robot)
-    _, dF_dp, dF_dt = _fk_constraint()(P / s, theta1, geom, np.asarray(wrist, dtype=float))
-    with np.errstate(all="ignore"):
-        norms = np.linalg.norm(dF_dp, axis=2)  # (M, 3)
-        direct = np.abs(np.linalg.det(dF_dp / norms[..., None]))
-        inverse = (np.abs(dF_dt) / (geom[0] * norms)).min(axis=1)
-    # A zero or non-finite gradient is no direction at all: as singular as it gets.
-    return np.nan_to_num(direct, nan=0.0), np.nan_to_num(inverse, nan=0.0)
+@cache
+def _fk_solver(budget):
+    return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"))
 
 
 def _newton(robot, theta1, P0, wrist, max_iter):
-    """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)).
+    """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)), compiled
+    (model.fk_solve: one call for every start and iteration).
 
-    Returns (p, scaled residual, iterations). Each iteration takes the longest step 2^-k
-    (k = 0..30) that lowers max |F|, all candidates evaluated in one batch, so a start need not be
-    close to converge. Works in units of the robot's size, where |F| is the scaled residual.
+    Returns (p, scaled residual, iterations, direct, inverse): the solutions and the unit-free
+    singularity measures there (FKSolution). Each iteration takes the longest step 2^-k
+    (k = 0..30) that lowers max |F|, so a start need not be close to converge; starts where F
+    is undefined are first pulled towards the z axis. Works in units of the robot's size, where
+    |F| is the scaled residual.
     """
     s, geom = _unit(robot)
-    wrist = np.asarray(wrist, dtype=float)
-    alphas = 0.5 ** np.arange(31)
-
-    def residual(P, theta):
-        F, J, _ = _fk_constraint()(P, theta, geom, wrist)
-        r = np.abs(F).max(axis=1)
-        return F, J, np.where(np.isfinite(r), r, np.inf)
-
-    P = np.array(P0, dtype=float) / s
-    F, J, res = residual(P, theta1)
-    outside = np.flatnonzero(~np.isfinite(res))
-    if outside.size:
-        # F needs |y_k| < L3: pull such starts towards the z axis (shrink = 0 always qualifies).
-        shrink = np.linspace(0.9, 0.0, 10)
-        trial = P[outside][:, None] * np.stack([shrink, shrink, np.ones_like(shrink)], -1)
-        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[outside], len(shrink), 0))
-        first = np.argmax(np.isfinite(r.reshape(len(outside), -1)), axis=1)
-        P[outside] = trial[np.arange(len(outside)), first]
-        F, J, res = residual(P, theta1)
-    iters = np.zeros(len(P), dtype=int)
-    active = res > FK_TOL
-    for _ in range(max_iter):
-        if not active.any():
-            break
-        iters[active] += 1
-        with np.errstate(all="ignore"):
-            step = -np.linalg.solve(_regularised(J[active]), F[active][..., None])[..., 0]
-        trial = P[active][:, None] + alphas[None, :, None] * step[:, None]  # (A, K, 3)
-        a, k = trial.shape[:2]
-        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[active], k, 0))
-        r = r.reshape(a, k)
-        better = r < res[active][:, None]
-        first = np.argmax(better, axis=1)  # longest decreasing step
-        moved = better[np.arange(a), first]
-        idx = np.flatnonzero(active)
-        P[idx[moved]] = trial[moved, first[moved]]
-        F[idx], J[idx], res[idx] = residual(P[idx], theta1[idx])
-        active[idx[~moved]] = False  # stalled: no step lowers the residual
-        active &= res > FK_TOL
-    return P * s, res, iters
-
-
-def _regularised(J):
-    """A tiny diagonal shift only where J is exactly singular, so the solve never raises."""
-    bad = ~np.isfinite(J).all(axis=(1, 2)) | (np.abs(np.linalg.det(np.nan_to_num(J))) == 0)
-    J = np.nan_to_num(J)
-    J[bad] += np.eye(3) * 1e-12
-    return J
+    budget = model.FK_FOLD
+    while budget < max_iter:
+        budget *= model.FK_FOLD
+    P, res, iters, direct, inverse = _fk_solver(max(budget, FK_MAX_ITER))(
+        np.asarray(P0, dtype=float) / s, theta1, geom, np.asarray(wrist, dtype=float), float(max_iter))
+    return P * s, res, iters.astype(int), direct, inverse
 
 
 def as_angles(theta1):
@@ -311,14 +265,13 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
     guess = default_guess(robot) if guess is None else as_pose(guess, "guess")
-    P, res, iters = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
+    P, res, iters, direct, inverse = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
     if not res[0] <= FK_TOL:
         raise ConvergenceError(
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
             "assembly mode (forward_kinematics_all)", topic="fk-guess")
-    direct, inverse = _fk_measures(robot, P, theta1[None], wrist)
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
@@ -339,10 +292,10 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
     z = np.linspace(-s, s, 2 * starts_per_axis + 1)
     starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
-    P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, FK_MAX_ITER)
+    P, res, iters, direct, inverse = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist,
+                                             FK_MAX_ITER)
     ok = res <= FK_TOL
-    P, res, iters = P[ok], res[ok], iters[ok]
-    direct, inverse = _fk_measures(robot, P, np.repeat(theta1[None], len(P), 0), wrist)
+    P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
     found: list = []
     for i in np.argsort(-P[:, 2], kind="stable"):
         if all(np.linalg.norm(P[i] - f.p) > FK_DISTINCT * s for f in found):
@@ -366,7 +319,7 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
     res = np.abs(F).max(axis=1)  # F in units of the robot's size: the scaled residual
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
-        Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
+        Pi, ri, *_ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
         if not ri[0] <= FK_TOL:
             raise ConvergenceError(f"forward kinematics lost track at sample {i} (θ1 = "
                                    f"{np.degrees(theta1[i]).round(6).tolist()} deg)")

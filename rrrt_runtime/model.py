@@ -6,11 +6,12 @@ rows (leg 1, 2, 3).
 from functools import cache
 
 import casadi as ca
+import numpy as np
 
 from rrrt_generated import dynamics, kinematics
 
 from .robot import PHI
-from .tolerances import REACH_TOL, SINGULAR_TOL
+from .tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
 
 
 def leg_geometry(geom, k):
@@ -46,7 +47,7 @@ def robot_ik():
         s3, c2 = ca.fabs(reach[0]), ca.fabs(reach[1])
         ok = ca.logic_and(s3 <= 1 + REACH_TOL, c2 <= 1 + REACH_TOL)
         singular = ca.logic_and(ok, ca.logic_or(c2 >= 1 - SINGULAR_TOL, s3 >= 1 - SINGULAR_TOL))
-        qs.append(ca.if_else(ok, q, ca.DM.nan(5, 1)))
+        qs.append(q * ca.if_else(ok, 1, float("nan")))  # one select per leg, not per angle: q * 1 is q
         reaches.append(reach)
         flags.append(ok + singular)
     return ca.Function("rrrt_robot_ik", [p, geom, branch],
@@ -93,3 +94,114 @@ def fk_newton(steps):
     F, _, _ = robot_fk_constraint()(p, theta1, geom, wrist)
     return ca.Function(f"rrrt_fk_newton{steps}", [p0, theta1, geom, wrist], [p, F],
                        ["p0", "theta1", "geom", "wrist"], ["p", "F"])
+
+
+def fk_residual(F):
+    """max |F_k|, +inf where F is undefined (|y_k| > L3): C's fmax would ignore a NaN, so an
+    undefined F is caught first (NaN < inf is false)."""
+    defined = ca.fabs(F[0]) + ca.fabs(F[1]) + ca.fabs(F[2]) < ca.inf
+    return ca.if_else(defined, ca.mmax(ca.fabs(F)), ca.inf)
+
+
+@cache
+def fk_step(halvings):
+    """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale):
+    (p, r = fk_residual at p, theta1, geom, wrist) -> (p_next, r_next, moved). The step is the longest
+    of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that lowers r; none (moved = 0) if no
+    length does. Where dF/dp is exactly singular or not finite, non-finite entries count as 0
+    (NaN) or ±DBL_MAX and 1e-12 is added to its diagonal, so that the step exists."""
+    p, r, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("r", 1), ("theta1", 3), ("geom", 7),
+                                                               ("wrist", 3)))
+    constraint = robot_fk_constraint()
+    F, J, _ = constraint(p, theta1, geom, wrist)
+    big = float(np.finfo(float).max)
+    finite = ca.logic_and(J == J, ca.fabs(J) < ca.inf)
+    J_finite = ca.if_else(finite, J, ca.if_else(J == J, ca.sign(J) * big, 0))
+    all_finite = finite[0]
+    for e in range(1, 9):
+        all_finite = ca.logic_and(all_finite, finite[e])
+    bad = ca.logic_or(ca.logic_not(all_finite), ca.det(J_finite) == 0)
+    J_reg = J_finite + ca.if_else(bad, 1e-12, 0) * ca.SX.eye(3)
+    step = -ca.solve(J_reg, ca.if_else(F == F, F, 0))
+    best, best_r, moved = p, r, ca.SX(0)
+    for alpha in 0.5 ** np.arange(halvings)[::-1]:  # shortest first, so the longest better one wins
+        trial = p + alpha * step
+        trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
+        better = trial_r < r
+        best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
+        moved = ca.logic_or(moved, better)
+    best, best_r, moved = ca.cse([best, best_r, moved])  # the trials share sin θ1, cos θ1 and the geometry
+    return ca.Function(f"rrrt_fk_step{halvings}", [p, r, theta1, geom, wrist], [best, best_r, moved],
+                       ["p", "r", "theta1", "geom", "wrist"], ["p_next", "r_next", "moved"])
+
+
+#: Step lengths the runtime's FK tries per Newton step: 1, 1/2, ..., 2^-30.
+FK_HALVINGS = 31
+#: Iterations per fold in fk_solve.
+FK_FOLD = 10
+
+
+def _fk_start(p0, theta1, geom, wrist):
+    """The start, pulled towards the z axis where F is undefined there (|y_k| >= L3): the first of
+    the shrink factors 0.9, 0.8, ..., 0 (of x and y) where F is defined, which 0 always is."""
+    constraint = robot_fk_constraint()
+    start = p0 * ca.DM([0.9, 0.9, 1])  # where no factor helps, as kinematics did before
+    for shrink in np.linspace(0.9, 0.0, 10)[::-1]:  # last first, so the first defined one wins
+        trial = p0 * ca.DM([shrink, shrink, 1])
+        start = ca.if_else(fk_residual(constraint(trial, theta1, geom, wrist)[0]) < ca.inf, trial, start)
+    r0 = fk_residual(constraint(p0, theta1, geom, wrist)[0])
+    p = ca.if_else(r0 < ca.inf, p0, start)
+    return ca.cse([p, fk_residual(constraint(p, theta1, geom, wrist)[0])])  # one sin θ1, cos θ1 for all
+
+
+def fk_measures(p, theta1, geom, wrist):
+    """(direct, inverse) unit-free singularity measures (kinematics.FKSolution) at a solution p, in
+    units of the robot's size; 0 where a gradient is zero or not finite (no direction at all)."""
+    _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
+    norms = ca.sqrt(ca.sum2(dF_dp ** 2))
+    direct = ca.fabs(ca.det(dF_dp / ca.repmat(norms, 1, 3)))
+    ratios = ca.fabs(dF_dt) / (geom[0] * norms)
+    # Any NaN makes the measure 0, as NumPy's min would propagate it (C's fmin would not).
+    defined = ca.logic_and(ca.logic_and(ratios[0] == ratios[0], ratios[1] == ratios[1]), ratios[2] == ratios[2])
+    inverse = ca.if_else(defined, ca.fmin(ca.fmin(ratios[0], ratios[1]), ratios[2]), 0)
+    return ca.if_else(direct == direct, direct, 0), inverse
+
+
+@cache
+def fk_solve(budget):
+    """Damped Newton to convergence, in one compiled call: (p0, theta1, geom, wrist, max_iter) ->
+    (p, residual, iterations, direct, inverse), in units of the robot's size.
+
+    From the start (_fk_start), up to min(max_iter, budget) fk_step(FK_HALVINGS) steps while the
+    residual is above FK_TOL, stopping early where no step lowers it (stalled); iterations counts
+    the steps tried. Finished iterations cost a branch, not a step (Function.conditional).
+    """
+    p0, theta1, geom, wrist, max_iter = (ca.SX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7),
+                                                                      ("wrist", 3), ("max_iter", 1)))
+    x, c = ca.SX.sym("x", 6), ca.vertcat(theta1, geom, wrist, max_iter)  # x = p, r, iterations, more
+    p_next, r_next, moved = fk_step(FK_HALVINGS)(x[:3], x[3], theta1, geom, wrist)
+    iters = x[4] + 1
+    more = ca.logic_and(ca.logic_and(moved, r_next > FK_TOL), iters < max_iter)
+    step = ca.Function("rrrt_fk_iteration", [x, c], [ca.vertcat(p_next, r_next, iters, more)])
+    idle = ca.Function("rrrt_fk_idle", [x, c], [x])
+    # Nested folds of FK_FOLD each (a finished inner fold is skipped whole): after convergence an
+    # iteration costs a branch, and at most 2 FK_FOLD of them are left.
+    loop, size = step, 1
+    while size < budget:
+        xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel())
+        choose = ca.Function.conditional(f"rrrt_fk_if{size}", [idle], loop)
+        folded = ca.Function(f"rrrt_fk_choose{size}", [xm, cm], [choose(xm[5], xm, cm)]).fold(FK_FOLD)
+        loop = ca.Function(f"rrrt_fk_loop{size}", [xm, cm], [folded(xm, ca.repmat(cm, 1, FK_FOLD))])
+        size *= FK_FOLD
+
+    p, r = _fk_start(p0, theta1, geom, wrist)
+    start = ca.Function("rrrt_fk_start", [p0, theta1, geom, wrist, max_iter],
+                        [ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), c])
+    ps = ca.Function("rrrt_fk_finish", [x, theta1, geom, wrist], [x[:3], x[3], x[4], *fk_measures(x[:3], theta1, geom, wrist)])
+    inputs = [ca.MX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3), ("max_iter", 1))]
+    x0, cc = start(*inputs)
+    final = loop(x0, cc)
+    outs = ps(final, inputs[1], inputs[2], inputs[3])
+    return ca.Function(f"rrrt_fk_solve{budget}", inputs, list(outs),
+                       ["p0", "theta1", "geom", "wrist", "max_iter"],
+                       ["p", "residual", "iterations", "direct", "inverse"])

@@ -1,0 +1,163 @@
+"""C for a vectorised loop over the samples of a CasADi SX Function (used by batch.py).
+
+CasADi's code generator writes one call per sample, through pointer arrays, which no compiler
+vectorises. Here the Function's instructions become the body of one `#pragma omp simd` loop:
+locals for the work slots, batched inputs and outputs at fixed strides (rows of (N, size)
+arrays), shared inputs read once. GCC then evaluates 2, 4 or 8 samples per instruction, with the
+math functions from glibc's libmvec (declared `omp declare simd` here, since glibc declares them
+so only under -ffast-math). The arithmetic is the Function's own, operation for operation (no
+reassociation, no contraction: see batch.CFLAGS), so comparisons and selects, hence every flag,
+are those of CasADi's code; only libmvec's transcendentals may differ from libm's in the last
+bits (glibc documents at most 4 ulp).
+
+`source` returns None for a Function it cannot write this way (MX, or an operation missing from
+_OPS); batch.py then uses CasADi's code generator and its per-sample driver.
+"""
+import math
+
+import casadi as ca
+
+# C for each operation: {0}, {1} are the operands. fmin/fmax are written out with C's
+# NaN-ignoring semantics, which maxpd/minpd lack, so that they vectorise without -ffast-math.
+_OPS = {
+    ca.OP_ASSIGN: "{0}", ca.OP_ADD: "{0} + {1}", ca.OP_SUB: "{0} - {1}", ca.OP_MUL: "{0} * {1}",
+    ca.OP_DIV: "{0} / {1}", ca.OP_NEG: "-{0}", ca.OP_TWICE: "2. * {0}", ca.OP_SQ: "{0} * {0}",
+    ca.OP_INV: "1. / {0}", ca.OP_SQRT: "sqrt({0})", ca.OP_FABS: "fabs({0})",
+    ca.OP_EXP: "exp({0})", ca.OP_LOG: "log({0})", ca.OP_POW: "pow({0}, {1})", ca.OP_CONSTPOW: "pow({0}, {1})",
+    ca.OP_SIN: "sin({0})", ca.OP_COS: "cos({0})", ca.OP_TAN: "tan({0})", ca.OP_ASIN: "asin({0})",
+    ca.OP_ACOS: "acos({0})", ca.OP_ATAN: "atan({0})", ca.OP_ATAN2: "atan2({0}, {1})",
+    ca.OP_SINH: "sinh({0})", ca.OP_COSH: "cosh({0})", ca.OP_TANH: "tanh({0})",
+    ca.OP_FLOOR: "floor({0})", ca.OP_CEIL: "ceil({0})", ca.OP_FMOD: "fmod({0}, {1})",
+    # Comparisons and logic as double selects: integer and boolean temporaries of mixed widths
+    # stop GCC's vectoriser.
+    ca.OP_LT: "{0} < {1} ? 1. : 0.", ca.OP_LE: "{0} <= {1} ? 1. : 0.", ca.OP_EQ: "{0} == {1} ? 1. : 0.",
+    ca.OP_NE: "{0} != {1} ? 1. : 0.", ca.OP_NOT: "{0} == 0. ? 1. : 0.",
+    ca.OP_AND: "{0} != 0. ? ({1} != 0. ? 1. : 0.) : 0.", ca.OP_OR: "{0} != 0. ? 1. : ({1} != 0. ? 1. : 0.)",
+    ca.OP_IF_ELSE_ZERO: "{0} != 0. ? {1} : 0.", ca.OP_COPYSIGN: "copysign({0}, {1})",
+    ca.OP_SIGN: "{0} > 0. ? 1. : ({0} < 0. ? -1. : {0})",
+    ca.OP_FMIN: "rrrt_fmin({0}, {1})", ca.OP_FMAX: "rrrt_fmax({0}, {1})",
+}
+
+_PRELUDE = """\
+#include <math.h>
+/* Vector variants of libm for `omp simd` loops: glibc's libmvec (acos..tanh since 2.35). */
+#if defined(__x86_64__) && defined(__GLIBC__)
+#pragma omp declare simd notinbranch
+double sin(double);
+#pragma omp declare simd notinbranch
+double cos(double);
+#pragma omp declare simd notinbranch
+double exp(double);
+#pragma omp declare simd notinbranch
+double log(double);
+#pragma omp declare simd notinbranch
+double pow(double, double);
+#if __GLIBC_PREREQ(2, 35)
+#pragma omp declare simd notinbranch
+double atan2(double, double);
+#pragma omp declare simd notinbranch
+double tan(double);
+#pragma omp declare simd notinbranch
+double asin(double);
+#pragma omp declare simd notinbranch
+double acos(double);
+#pragma omp declare simd notinbranch
+double atan(double);
+#pragma omp declare simd notinbranch
+double sinh(double);
+#pragma omp declare simd notinbranch
+double cosh(double);
+#pragma omp declare simd notinbranch
+double tanh(double);
+#endif
+#endif
+static inline double rrrt_fmax(double x, double y) { return x >= y ? x : (y != y ? x : y); }
+static inline double rrrt_fmin(double x, double y) { return x <= y ? x : (y != y ? x : y); }
+"""
+
+
+def _constant(x):
+    if math.isnan(x):
+        return "NAN"
+    if math.isinf(x):
+        return "INFINITY" if x > 0 else "-INFINITY"
+    return f"{x.hex()}"  # exact
+
+
+def _block(doubles):
+    """Samples per block: the block's inputs and outputs fit in 32 KiB (L1), 8 to 64 of them."""
+    return max(8, min(64, 4096 // max(doubles, 1) // 8 * 8))
+
+
+def source(function, shared, signature):
+    """The C of `rrrt_batch` (batch_driver.c's interface) for an SX `function`, or None.
+
+    shared: per input, whether it is the same for every sample (stride 0). The samples go in
+    blocks: a block's batched inputs are copied into arrays of one value per sample (unit stride),
+    the vectorised loop writes the outputs likewise, and they are copied out to the rows of the
+    output arrays; GCC vectorises no strided stores of 5 or 15 values per sample."""
+    if not function.is_a("SXFunction"):
+        return None
+    f = function
+    sizes_in = [f.nnz_in(i) for i in range(f.n_in())]
+    sizes_out = [f.nnz_out(i) for i in range(f.n_out())]
+    if sizes_in != [f.numel_in(i) for i in range(f.n_in())] or sizes_out != [f.numel_out(i) for i in range(f.n_out())]:
+        return None  # sparse inputs or outputs: Batch's arrays are dense
+    batched = [j for j in range(f.n_in()) if not shared[j]]
+    block = _block(sum(sizes_in[j] for j in batched) + sum(sizes_out))
+    body, hoisted = [], []
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op == ca.OP_INPUT:
+            (slot,), (j, nz) = f.instruction_output(k), f.instruction_input(k)
+            if shared[j]:
+                hoisted.append(f"  const double s{j}_{nz} = in[{j}][{nz}];")
+                body.append(f"      w{slot} = s{j}_{nz};")
+            else:
+                body.append(f"      w{slot} = x{j}[{nz * block} + b];")
+        elif op == ca.OP_OUTPUT:
+            (slot,), (j, nz) = f.instruction_input(k), f.instruction_output(k)
+            body.append(f"      y{j}[{nz * block} + b] = w{slot};")
+        elif op == ca.OP_CONST:
+            body.append(f"      w{f.instruction_output(k)[0]} = {_constant(f.instruction_constant(k))};")
+        elif op in _OPS:
+            args = [f"w{a}" for a in f.instruction_input(k)]
+            body.append(f"      w{f.instruction_output(k)[0]} = {_OPS[op].format(*args)};")
+        else:
+            return None
+    slots = max([f.instruction_output(k)[0] for k in range(f.n_instructions())
+                 if f.instruction_id(k) != ca.OP_OUTPUT] + [0]) + 1
+    arrays = ([f"    double x{j}[{sizes_in[j] * block}];" for j in batched]
+              + [f"    double y{j}[{max(sizes_out[j], 1) * block}];" for j in range(f.n_out())])
+    copy_in = [f"      for (int k = 0; k < {sizes_in[j]}; ++k) x{j}[k * B + b] = in[{j}][src * {sizes_in[j]} + k];"
+               for j in batched]
+    copy_out = [f"      for (int k = 0; k < {sizes_out[j]}; ++k) out[{j}][(i0 + b) * {sizes_out[j]} + k] = y{j}[k * B + b];"
+                for j in range(f.n_out())]
+    locals_ = ", ".join(f"w{s}" for s in range(slots))
+    return (f"/* {f.name()}: {f.n_instructions()} instructions per sample, vectorised over the samples. */\n"
+            + _PRELUDE
+            + f'const char *rrrt_signature(void) {{ return "rrrt-signature:{signature}"; }}\n\n'
+            "int rrrt_batch(const double **in, const long *in_stride, double **out, const long *out_stride,\n"
+            "               long n, int threads) {\n"
+            "  (void)in_stride; (void)out_stride; /* rows of (N, size) arrays: the sizes are fixed here */\n"
+            f"  enum {{ B = {block} }};\n"
+            + "\n".join(hoisted) + "\n"
+            "#pragma omp parallel for schedule(static) num_threads(threads)\n"
+            "  for (long i0 = 0; i0 < n; i0 += B) {\n"
+            + "\n".join(arrays) + "\n"
+            "    const long m = n - i0 < B ? n - i0 : B;\n"
+            "    for (long b = 0; b < B; ++b) {\n"
+            "      const long src = i0 + (b < m ? b : m - 1); /* a short last block repeats its last sample */\n"
+            + "\n".join(copy_in) + "\n"
+            "    }\n"
+            "#pragma omp simd\n"
+            "    for (long b = 0; b < B; ++b) {\n"
+            f"      double {locals_};\n"
+            + "\n".join(body) + "\n"
+            "    }\n"
+            "    for (long b = 0; b < m; ++b) {\n"
+            + "\n".join(copy_out) + "\n"
+            "    }\n"
+            "  }\n"
+            "  return 0;\n"
+            "}\n")
