@@ -64,7 +64,8 @@ OPENMP = "-fopenmp"
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition", OPENMP, "-fopenmp-simd", "-fno-math-errno",
           "-fno-trapping-math", "-ffp-contract=off")
 #: (CPU flags needed, compiler flags): the first whose needs /proc/cpuinfo lists is used.
-VECTOR_ISA = ((("avx2", "fma"), ("-mavx2", "-mfma")),)
+VECTOR_ISA = ((("avx512f", "avx512dq"), ("-mavx512f", "-mavx512dq", "-mprefer-vector-width=512")),
+              (("avx2", "fma"), ("-mavx2", "-mfma")))
 #: Fewer samples than this per thread cost more in thread start-up than they gain.
 MIN_SAMPLES_PER_THREAD = 2000
 #: More threads than this in RRRT_THREADS is taken for a mistake.
@@ -202,14 +203,15 @@ class Batch:
     (4,)
     """
 
-    def __init__(self, function, shared=()):
+    def __init__(self, function, shared=(), sequential=False):
         self.function = function
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
         self._in_sizes = [function.numel_in(i) for i in range(function.n_in())]
         self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
         self._out_shapes = [function.size_out(i) for i in range(function.n_out())]
         self._out_sizes = [r * c for r, c in self._out_shapes]
-        self._lib = _build(function, self.shared)
+        # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
+        self._lib = _build(function, self.shared, vectorise=not sequential)
         # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
         self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
                                                                                            self._in_sizes)])
@@ -229,6 +231,27 @@ class Batch:
                 self._run_compiled(arrays, buffer, outs, n, threads)
             else:
                 self._run_casadi(arrays, outs, n, threads)
+        return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
+
+    def scan(self, *args):
+        """The samples in order, each one's input 0 the output 0 of the sample before (same size); input 0
+        (shared) is the first sample's. Outputs as __call__'s; needs `sequential` (at construction)."""
+        arrays, n = self._inputs(args)
+        outs = [np.empty((n, size)) for size in self._out_sizes]
+        if n and self._lib is not None:
+            in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+            out_ptr = (ctypes.c_void_p * len(outs))(*[o.ctypes.data for o in outs])
+            if self._lib.rrrt_scan(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n)):
+                raise RuntimeError(f"{self.function.name()} failed on some sample")
+        elif n:
+            f = self.function
+            xs = [ca.MX.sym(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())]
+            ys = f.call([ca.reshape(x, f.size_in(i)) for i, x in enumerate(xs)])
+            accumulated = ca.Function(f.name(), xs, [ca.vec(y) for y in ys]).mapaccum(n)
+            results = accumulated.call([a.reshape(-1, 1) if j == 0 else np.tile(a.reshape(-1, 1), n) if s else a.T
+                                        for j, (a, s) in enumerate(zip(arrays, self.shared))])
+            for o, r in zip(outs, results):
+                o[:] = np.asarray(r).T
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
 
     def _inputs(self, args):
@@ -291,20 +314,21 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _write_source(function, shared, key, folder):
+def _write_source(function, shared, vectorise, key, folder):
     """Write `<name>.c` into `folder`, signed with `key`: the vectorised loop of kernel.source, or
-    else CasADi's C for `function` and the per-sample driver."""
+    else CasADi's C for `function` and the per-sample driver. Returns the flags that C needs too."""
     name = function.name()
-    vectorised = kernel.source(function, shared, key)
+    vectorised = kernel.source(function, shared, key) if vectorise else None
     if vectorised is not None:
         (folder / f"{name}.c").write_text(vectorised)
-        return
+        return kernel.CFLAGS
     gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     gen.add(function)
     gen.generate(f"{folder}{os.sep}")
     with open(folder / f"{name}.c", "a") as f:
         f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
                 f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+    return ()
 
 
 @cache
@@ -329,11 +353,11 @@ def _cflags():
     return CFLAGS + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
 
 
-def _key(function, shared, compiler):
+def _key(function, shared, vectorise, compiler):
     """What the library must be rebuilt for: the Function (serialized, cheaper than its C), which inputs are
     shared, the code generators (driver and kernel.py), compiler, flags, platform and vector instruction set."""
     argv, version = compiler
-    parts = (function.serialize(), str(shared), _driver(), _kernel_source(), *argv, version, *_cflags(),
+    parts = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *argv, version, *_cflags(),
              ca.__version__, sys.platform, platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
@@ -383,7 +407,7 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, shared):
+def _build(function, shared, vectorise=True):
     """The loaded library for `function` from the cache, built if need be; None (warned) for the interpreter."""
     compiler = _compiler()
     if compiler is None:
@@ -392,7 +416,7 @@ def _build(function, shared):
     if cache is None:
         return None
     name = function.name()
-    key = _key(function, shared, compiler)
+    key = _key(function, shared, vectorise, compiler)
     lib_path = cache / f"{name}-{key}.so"
     lib = _load_entry(lib_path, key)
     if lib is not None:
@@ -402,7 +426,7 @@ def _build(function, shared):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           "to retry); batch evaluation uses CasADi's interpreter (slower)")
         return None
-    return _rebuild(compiler[0], function, shared, lib_path, key)
+    return _rebuild(compiler[0], function, shared, vectorise, lib_path, key)
 
 
 def _load_entry(lib_path, key):
@@ -436,7 +460,7 @@ def _open(path, key):
     return lib
 
 
-def _rebuild(argv, function, shared, lib_path, key):
+def _rebuild(argv, function, shared, vectorise, lib_path, key):
     """Compile `function` into `lib_path` (with OpenMP, else without); None and a .failed marker on failure."""
     cache, name = lib_path.parent, function.name()
     _remove_stale_builds(cache)
@@ -447,9 +471,8 @@ def _rebuild(argv, function, shared, lib_path, key):
                        "CasADi's interpreter (slower)")
         return None
     try:
-        _write_source(function, shared, key, tmp)
+        flags = _cflags() + _write_source(function, shared, vectorise, key, tmp)
         failures = []
-        flags = _cflags()
         for flags in (flags, tuple(f for f in flags if f != OPENMP)):
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]

@@ -37,3 +37,23 @@ int rrrt_batch(const double **in, const long *in_stride, double **out, const lon
   }
   return failed;
 }
+
+/* The samples in order, one thread: input 0 of sample i > 0 is output 0 of sample i - 1 (same size);
+ * sample 0 reads in[0]. For iterations warm-started from the previous solution (Batch.scan). */
+int rrrt_scan(const double **in, const long *in_stride, double **out, const long *out_stride, long n) {
+  casadi_int sz_arg, sz_res, sz_iw, sz_w;
+  RRRT_CAT(RRRT_FN, _work)(&sz_arg, &sz_res, &sz_iw, &sz_w);
+  const casadi_real **arg = malloc(sizeof(*arg) * (sz_arg > 0 ? sz_arg : 1));
+  casadi_real **res = malloc(sizeof(*res) * (sz_res > 0 ? sz_res : 1));
+  casadi_int *iw = malloc(sizeof(*iw) * (sz_iw > 0 ? sz_iw : 1));
+  casadi_real *w = malloc(sizeof(*w) * (sz_w > 0 ? sz_w : 1));
+  int failed = !arg || !res || !iw || !w;
+  for (long i = 0; i < n && !failed; ++i) {
+    for (int j = 0; j < RRRT_N_IN; ++j) arg[j] = in[j] + i * in_stride[j];
+    if (i > 0) arg[0] = out[0] + (i - 1) * out_stride[0];
+    for (int j = 0; j < RRRT_N_OUT; ++j) res[j] = out[j] + i * out_stride[j];
+    failed = RRRT_FN(arg, res, iw, w, 0) != 0;
+  }
+  free(arg); free(res); free(iw); free(w);
+  return failed;
+}

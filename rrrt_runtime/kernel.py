@@ -17,6 +17,10 @@ import math
 
 import casadi as ca
 
+#: Flags for this C (batch.py adds them): sin and cos of one angle as separate calls, each with its
+#: vector variant, not one sincos, which returns a complex double that no loop vectorises.
+CFLAGS = ("-fno-builtin-sin", "-fno-builtin-cos")
+
 # C for each operation: {0}, {1} are the operands. fmin/fmax are written out with C's
 # NaN-ignoring semantics, which maxpd/minpd lack, so that they vectorise without -ffast-math.
 _OPS = {
@@ -40,35 +44,36 @@ _OPS = {
 
 _PRELUDE = """\
 #include <math.h>
-/* Vector variants of libm for `omp simd` loops: glibc's libmvec (acos..tanh since 2.35). */
+/* Vector variants of libm for `omp simd` loops: glibc's libmvec (acos..tanh since 2.35); `const`
+ * since -fno-builtin-sin/cos (kernel.CFLAGS) takes away what GCC knows of them. */
 #if defined(__x86_64__) && defined(__GLIBC__)
 #pragma omp declare simd notinbranch
-double sin(double);
+__attribute__((const)) double sin(double);
 #pragma omp declare simd notinbranch
-double cos(double);
+__attribute__((const)) double cos(double);
 #pragma omp declare simd notinbranch
-double exp(double);
+__attribute__((const)) double exp(double);
 #pragma omp declare simd notinbranch
-double log(double);
+__attribute__((const)) double log(double);
 #pragma omp declare simd notinbranch
-double pow(double, double);
+__attribute__((const)) double pow(double, double);
 #if __GLIBC_PREREQ(2, 35)
 #pragma omp declare simd notinbranch
-double atan2(double, double);
+__attribute__((const)) double atan2(double, double);
 #pragma omp declare simd notinbranch
-double tan(double);
+__attribute__((const)) double tan(double);
 #pragma omp declare simd notinbranch
-double asin(double);
+__attribute__((const)) double asin(double);
 #pragma omp declare simd notinbranch
-double acos(double);
+__attribute__((const)) double acos(double);
 #pragma omp declare simd notinbranch
-double atan(double);
+__attribute__((const)) double atan(double);
 #pragma omp declare simd notinbranch
-double sinh(double);
+__attribute__((const)) double sinh(double);
 #pragma omp declare simd notinbranch
-double cosh(double);
+__attribute__((const)) double cosh(double);
 #pragma omp declare simd notinbranch
-double tanh(double);
+__attribute__((const)) double tanh(double);
 #endif
 #endif
 static inline double rrrt_fmax(double x, double y) { return x >= y ? x : (y != y ? x : y); }
@@ -147,9 +152,11 @@ def source(function, shared, signature):
             + "\n".join(arrays) + "\n"
             "    const long m = n - i0 < B ? n - i0 : B;\n"
             "    for (long b = 0; b < B; ++b) {\n"
-            "      const long src = i0 + (b < m ? b : m - 1); /* a short last block repeats its last sample */\n"
+            "      const long src = i0 + (b < m ? b : m - 1); /* a short block repeats its last sample */\n"
             + "\n".join(copy_in) + "\n"
             "    }\n"
+            "    /* Always B samples: no scalar remainder, whose libm calls could round otherwise than\n"
+            "     * libmvec's, so that a sample's result does not depend on its place in the batch. */\n"
             "#pragma omp simd\n"
             "    for (long b = 0; b < B; ++b) {\n"
             f"      double {locals_};\n"

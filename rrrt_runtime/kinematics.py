@@ -312,10 +312,9 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
     instance("robot", robot, Robot)
     theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, 3))
     wrist, steps = as_signs("wrist", wrist), _count("steps", steps, 1)
-    f = _accumulated(steps, len(theta1))
     s, geom = _unit(robot)
-    P, F = f(as_pose(p0, "p0") / s, theta1.T, geom, np.asarray(wrist, dtype=float))
-    P, F = np.asarray(P).T * s, np.asarray(F).T
+    P, F = _tracker(steps).scan(as_pose(p0, "p0") / s, theta1, geom, np.asarray(wrist, dtype=float))
+    P = P * s
     res = np.abs(F).max(axis=1)  # F in units of the robot's size: the scaled residual
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
@@ -328,9 +327,9 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
 
 
 @cache
-def _accumulated(steps, n):
-    # mapaccum feeds each sample's solution to the next as its start, in one CasADi call.
-    return model.fk_newton(steps).mapaccum(n)
+def _tracker(steps):
+    # Each sample's solution is the next one's start, in one compiled call (Batch.scan).
+    return Batch(model.fk_newton(steps), shared=("p0", "geom", "wrist"), sequential=True)
 
 
 @dataclass(frozen=True)
