@@ -210,6 +210,8 @@ class Batch:
         self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
         self._out_shapes = [function.size_out(i) for i in range(function.n_out())]
         self._out_sizes = [r * c for r, c in self._out_shapes]
+        #: Output values per sample (all outputs).
+        self.out_size = sum(self._out_sizes)
         # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
         self._lib = _build(function, self.shared, vectorise=not sequential)
         # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
@@ -217,10 +219,19 @@ class Batch:
                                                                                            self._in_sizes)])
         self._out_stride = (ctypes.c_long * len(self._out_sizes))(*self._out_sizes)
 
-    def __call__(self, *args, threads=None):
+    def __call__(self, *args, threads=None, out=None):
+        """The outputs at the samples. out: a float64 array of at least n * out_size values to write them
+        into (e.g. the last one's, so that chunks of a long run reuse one buffer; the outputs are then
+        views of it, overwritten by the next call); default a new one."""
         arrays, n = self._inputs(args)
-        # One allocation for every output, each a contiguous (n, size) block of it.
-        buffer = np.empty(n * sum(self._out_sizes))
+        # One buffer for every output, each a contiguous (n, size) block of it.
+        if out is None:
+            buffer = np.empty(n * self.out_size)
+        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.flags.c_contiguous
+                  and out.size >= n * self.out_size):
+            raise ValueError(f"out must be a contiguous float64 array of at least {n * self.out_size} values")
+        else:
+            buffer = out.reshape(-1)[:n * self.out_size]
         outs, offset = [], 0
         for size in self._out_sizes:
             outs.append(buffer[offset:offset + n * size].reshape(n, size))

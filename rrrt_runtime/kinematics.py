@@ -275,6 +275,19 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
+def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
+    """forward_kinematics_all's starts (M, 3): a grid filling the prism where every leg's sideways
+    offset |y_k| < L3 (F is defined there), z from -s to s (s = L1 + L2 + max L3)."""
+    g = robot.geometry
+    s = g.L1 + g.L2 + max(g.L3)
+    a = 2 * min(g.L3) / np.sqrt(3)
+    xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
+    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
+    xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
+    z = np.linspace(-s, s, 2 * starts_per_axis + 1)
+    return np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
+
+
 def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:
     """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
 
@@ -282,16 +295,8 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     """
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
-    starts_per_axis = _count("starts_per_axis", starts_per_axis, 2)
-    g = robot.geometry
-    s = g.L1 + g.L2 + max(g.L3)
-    # Starts fill the prism where every leg's sideways offset |y_k| < L3 (F is defined there).
-    a = 2 * min(g.L3) / np.sqrt(3)
-    xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
-    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
-    xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
-    z = np.linspace(-s, s, 2 * starts_per_axis + 1)
-    starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
+    starts = fk_starts(robot, _count("starts_per_axis", starts_per_axis, 2))
+    s = robot.geometry.L1 + robot.geometry.L2 + max(robot.geometry.L3)
     P, res, iters, direct, inverse = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist,
                                              FK_MAX_ITER)
     ok = res <= FK_TOL

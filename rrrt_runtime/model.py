@@ -103,17 +103,10 @@ def fk_residual(F):
     return ca.if_else(defined, ca.mmax(ca.fabs(F)), ca.inf)
 
 
-@cache
-def fk_step(halvings):
-    """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale):
-    (p, r = fk_residual at p, theta1, geom, wrist) -> (p_next, r_next, moved). The step is the longest
-    of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that lowers r; none (moved = 0) if no
-    length does. Where dF/dp is exactly singular or not finite, non-finite entries count as 0
-    (NaN) or ±DBL_MAX and 1e-12 is added to its diagonal, so that the step exists."""
-    p, r, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("r", 1), ("theta1", 3), ("geom", 7),
-                                                               ("wrist", 3)))
-    constraint = robot_fk_constraint()
-    F, J, _ = constraint(p, theta1, geom, wrist)
+def _newton_direction(p, theta1, geom, wrist):
+    """The Newton step -dF/dp⁻¹ F at p. Where dF/dp is exactly singular or not finite, non-finite
+    entries count as 0 (NaN) or ±DBL_MAX and 1e-12 is added to its diagonal, so that it exists."""
+    F, J, _ = robot_fk_constraint()(p, theta1, geom, wrist)
     big = float(np.finfo(float).max)
     finite = ca.logic_and(J == J, ca.fabs(J) < ca.inf)
     J_finite = ca.if_else(finite, J, ca.if_else(J == J, ca.sign(J) * big, 0))
@@ -121,18 +114,66 @@ def fk_step(halvings):
     for e in range(1, 9):
         all_finite = ca.logic_and(all_finite, finite[e])
     bad = ca.logic_or(ca.logic_not(all_finite), ca.det(J_finite) == 0)
-    J_reg = J_finite + ca.if_else(bad, 1e-12, 0) * ca.SX.eye(3)
-    step = -ca.solve(J_reg, ca.if_else(F == F, F, 0))
+    return -ca.solve(J_finite + ca.if_else(bad, 1e-12, 0) * ca.SX.eye(3), ca.if_else(F == F, F, 0))
+
+
+@cache
+def fk_step(halvings):
+    """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale), as
+    an MX Function of x = (p, r, iterations, more) and c = (theta1, geom, wrist, max_iter), r =
+    fk_residual at p: the longest of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that
+    lowers r, none if no length does; one more iteration; `more` while the step moved, r > FK_TOL
+    and iterations < max_iter. The full step is tried alone first (Function.conditional): the
+    shorter ones cost only where it fails."""
+    x, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("theta1", 3), ("geom", 7),
+                                                                      ("wrist", 3), ("max_iter", 1)))
+    c = ca.vertcat(theta1, geom, wrist, max_iter)
+    p, r, iters = x[:3], x[3], x[4] + 1
+    constraint = robot_fk_constraint()
+
+    def state(p_new, r_new, moved):
+        more = ca.logic_and(ca.logic_and(moved, r_new > FK_TOL), iters < max_iter)
+        return ca.vertcat(p_new, r_new, iters, more)
+
+    step = _newton_direction(p, theta1, geom, wrist)
+    full = p + step
+    r_full = fk_residual(constraint(full, theta1, geom, wrist)[0])
+    tried = ca.Function("rrrt_fk_full_step", [x, c], [r_full < r, state(full, r_full, 1)])
     best, best_r, moved = p, r, ca.SX(0)
-    for alpha in 0.5 ** np.arange(halvings)[::-1]:  # shortest first, so the longest better one wins
+    for alpha in 0.5 ** np.arange(1, halvings)[::-1]:  # shortest first, so the longest better one wins
         trial = p + alpha * step
         trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
         better = trial_r < r
         best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
         moved = ca.logic_or(moved, better)
-    best, best_r, moved = ca.cse([best, best_r, moved])  # the trials share sin θ1, cos θ1 and the geometry
-    return ca.Function(f"rrrt_fk_step{halvings}", [p, r, theta1, geom, wrist], [best, best_r, moved],
-                       ["p", "r", "theta1", "geom", "wrist"], ["p_next", "r_next", "moved"])
+    shorter = ca.Function("rrrt_fk_shorter_steps", [x, c], ca.cse([state(best, best_r, moved)]))
+
+    xm, cm, accepted = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel()), ca.MX.sym("accepted", 6)
+    take = ca.Function("rrrt_fk_take", [xm, cm, accepted], [accepted])
+    search = ca.Function("rrrt_fk_search", [xm, cm, accepted], [shorter(xm, cm)])
+    ok, after_full = tried(xm, cm)
+    choose = ca.Function.conditional(f"rrrt_fk_choose{halvings}", [search], take)
+    return ca.Function(f"rrrt_fk_step{halvings}", [xm, cm], [choose(ok, xm, cm, after_full)], ["x", "c"], ["x_next"])
+
+
+def fk_state(p0, theta1, geom, wrist, max_iter):
+    """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does."""
+    p, r = _fk_start(p0, theta1, geom, wrist)
+    return ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), ca.vertcat(theta1, geom, wrist, max_iter)
+
+
+def fk_iterate(step, budget):
+    """`step` (fk_step) repeated up to `budget` times while x's `more` is set: nested folds of FK_FOLD,
+    a finished inner fold skipped whole, so that after convergence at most 2 FK_FOLD branches are left."""
+    idle = ca.Function("rrrt_fk_idle", [x := ca.MX.sym("x", 6), c := ca.MX.sym("c", 14)], [x])
+    loop, size = step, 1
+    while size < budget:
+        xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", 14)
+        choose = ca.Function.conditional(f"rrrt_fk_if{size}", [idle], loop)
+        folded = ca.Function(f"rrrt_fk_choose{size}", [xm, cm], [choose(xm[5], xm, cm)]).fold(FK_FOLD)
+        loop = ca.Function(f"rrrt_fk_loop{size}", [xm, cm], [folded(xm, ca.repmat(cm, 1, FK_FOLD))])
+        size *= FK_FOLD
+    return loop
 
 
 #: Step lengths the runtime's FK tries per Newton step: 1, 1/2, ..., 2^-30.
@@ -174,34 +215,17 @@ def fk_solve(budget):
 
     From the start (_fk_start), up to min(max_iter, budget) fk_step(FK_HALVINGS) steps while the
     residual is above FK_TOL, stopping early where no step lowers it (stalled); iterations counts
-    the steps tried. Finished iterations cost a branch, not a step (Function.conditional).
+    the steps tried; the measures are fk_measures at the result.
     """
-    p0, theta1, geom, wrist, max_iter = (ca.SX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7),
+    p0, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("p0", 3), ("theta1", 3), ("geom", 7),
                                                                       ("wrist", 3), ("max_iter", 1)))
-    x, c = ca.SX.sym("x", 6), ca.vertcat(theta1, geom, wrist, max_iter)  # x = p, r, iterations, more
-    p_next, r_next, moved = fk_step(FK_HALVINGS)(x[:3], x[3], theta1, geom, wrist)
-    iters = x[4] + 1
-    more = ca.logic_and(ca.logic_and(moved, r_next > FK_TOL), iters < max_iter)
-    step = ca.Function("rrrt_fk_iteration", [x, c], [ca.vertcat(p_next, r_next, iters, more)])
-    idle = ca.Function("rrrt_fk_idle", [x, c], [x])
-    # Nested folds of FK_FOLD each (a finished inner fold is skipped whole): after convergence an
-    # iteration costs a branch, and at most 2 FK_FOLD of them are left.
-    loop, size = step, 1
-    while size < budget:
-        xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel())
-        choose = ca.Function.conditional(f"rrrt_fk_if{size}", [idle], loop)
-        folded = ca.Function(f"rrrt_fk_choose{size}", [xm, cm], [choose(xm[5], xm, cm)]).fold(FK_FOLD)
-        loop = ca.Function(f"rrrt_fk_loop{size}", [xm, cm], [folded(xm, ca.repmat(cm, 1, FK_FOLD))])
-        size *= FK_FOLD
-
-    p, r = _fk_start(p0, theta1, geom, wrist)
     start = ca.Function("rrrt_fk_start", [p0, theta1, geom, wrist, max_iter],
-                        [ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), c])
-    ps = ca.Function("rrrt_fk_finish", [x, theta1, geom, wrist], [x[:3], x[3], x[4], *fk_measures(x[:3], theta1, geom, wrist)])
-    inputs = [ca.MX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3), ("max_iter", 1))]
-    x0, cc = start(*inputs)
-    final = loop(x0, cc)
-    outs = ps(final, inputs[1], inputs[2], inputs[3])
-    return ca.Function(f"rrrt_fk_solve{budget}", inputs, list(outs),
+                        list(fk_state(p0, theta1, geom, wrist, max_iter)))
+    x = ca.SX.sym("x", 6)
+    finish = ca.Function("rrrt_fk_finish", [x, theta1, geom, wrist],
+                         [x[:3], x[3], x[4], *fk_measures(x[:3], theta1, geom, wrist)])
+    inputs = [ca.MX.sym(n, k) for n, k in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3), ("max_iter", 1))]
+    final = fk_iterate(fk_step(FK_HALVINGS), budget)(*start(*inputs))
+    return ca.Function(f"rrrt_fk_solve{budget}", inputs, finish(final, *inputs[1:4]),
                        ["p0", "theta1", "geom", "wrist", "max_iter"],
                        ["p", "residual", "iterations", "direct", "inverse"])
