@@ -66,7 +66,8 @@ CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition", OPENMP, "-fo
 #: (CPU flags needed, compiler flags): the first whose needs /proc/cpuinfo lists is used.
 VECTOR_ISA = ((("avx512f", "avx512dq"), ("-mavx512f", "-mavx512dq", "-mprefer-vector-width=512")),
               (("avx2", "fma"), ("-mavx2", "-mfma")))
-#: Fewer samples than this per thread cost more in thread start-up than they gain.
+#: Fewer samples than this per thread cost more in thread start-up than they gain (default of
+#: Batch's samples_per_thread, for functions of a microsecond or less a sample).
 MIN_SAMPLES_PER_THREAD = 2000
 #: More threads than this in RRRT_THREADS is taken for a mistake.
 MAX_THREADS = 1024
@@ -196,6 +197,9 @@ class Batch:
 
     Batched inputs are arrays of shape (N, *input_shape); outputs come back as (N, *output_shape),
     with the matrix layout of the Function's outputs (rows, cols), squeezed for column vectors.
+    An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
+    `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
+    with at least `samples_per_thread` samples.
 
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
@@ -203,8 +207,9 @@ class Batch:
     (4,)
     """
 
-    def __init__(self, function, shared=(), sequential=False):
+    def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD):
         self.function = function
+        self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
         self._in_sizes = [function.numel_in(i) for i in range(function.n_in())]
         self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
@@ -236,7 +241,7 @@ class Batch:
         for size in self._out_sizes:
             outs.append(buffer[offset:offset + n * size].reshape(n, size))
             offset += n * size
-        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // MIN_SAMPLES_PER_THREAD))
+        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // self.samples_per_thread))
         if n:
             if self._lib is not None:
                 self._run_compiled(arrays, buffer, outs, n, threads)

@@ -218,7 +218,8 @@ class FKSolution:
 
 @cache
 def _fk_solver(budget):
-    return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"))
+    # About 10 µs a start: a second thread pays off from a few dozen starts.
+    return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"), samples_per_thread=32)
 
 
 def _newton(robot, theta1, P0, wrist, max_iter):
@@ -302,9 +303,12 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     ok = res <= FK_TOL
     P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
     found: list = []
-    for i in np.argsort(-P[:, 2], kind="stable"):
-        if all(np.linalg.norm(P[i] - f.p) > FK_DISTINCT * s for f in found):
-            found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
+    # Highest first; each mode found takes along every later solution within FK_DISTINCT of it.
+    left = np.argsort(-P[:, 2], kind="stable")
+    while left.size:
+        i = left[0]
+        found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
+        left = left[np.linalg.norm(P[left] - P[i], axis=1) > FK_DISTINCT * s]
     return found
 
 
