@@ -43,6 +43,20 @@ class Wrap(sp.Function):
         return angle + 2 * np.pi * np.floor((np.pi - angle) / (2 * np.pi))
 
 
+class Square(sp.Function):
+    """x², kept whole: SymPy would spread (a/b)² into a²/b², a second division where the quotient a/b
+    is at hand already; emitted as `(x)**2`."""
+
+    nargs = 1
+
+    @staticmethod
+    def _imp_(x):  # numeric twin, for sympy.lambdify in the tests
+        return x**2
+
+    def fdiff(self, argindex=1):
+        return 2 * self.args[0]
+
+
 #: The generated modules' shared helpers, emitted once as generated/_helpers.py.
 HELPERS_SOURCE = '''"""Helpers shared by the generated modules."""
 import casadi as ca
@@ -94,6 +108,9 @@ class CasadiPrinter(StrPrinter):
         if exp.is_Integer:
             return f"1/{b}**{-int(exp)}" if exp < 0 else f"{b}**{int(exp)}"
         return f"{b}**({self._print(sp.Float(exp, 17))})"
+
+    def _print_Square(self, expr):
+        return f"({self._print(expr.args[0])})**2"
 
     def _print_Wrap(self, expr):
         return f"_wrap({self._print(expr.args[0])})"

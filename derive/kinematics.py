@@ -6,7 +6,7 @@ that are emitted; `make derive` stops with an error if one fails.
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
-from .codegen import FunctionSpec, Wrap
+from .codegen import FunctionSpec, Square, Wrap
 from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, platform_pose, q, r, rot_z
 from .identities import matrix_vanishes, vanishes
 
@@ -75,10 +75,10 @@ def ik_terms(x, y, z, root):
     θ1 = atan2(Y, X) is atan2(z, x) − atan2(b sin θ2, L1 + b cos θ2) in one atan2.
     """
     s3 = y / L3
-    c3 = wrist * root(1 - s3**2, "C3")
+    c3 = wrist * root(1 - Square(s3), "C3")  # Square: from s3 itself, one division fewer
     b = L2 + L3 * c3
     c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
-    s2 = elbow * root(1 - c2**2, "S2")
+    s2 = elbow * root(1 - Square(c2), "S2")
     u, v = b * s2, L1 + b * c2
     return {"s3": s3, "c3": c3, "b": b, "c2": c2, "s2": s2, "Y": z * v - x * u, "X": x * v + z * u}
 

@@ -8,7 +8,7 @@ from ._helpers import _wrap
 
 def leg_joint_motion() -> ca.Function:
     """Joint angles, velocities, accelerations (5 each) of one leg from the platform's p, pd, pdd."""
-    # Total ops: 207
+    # Total ops: 209
     # Inputs
     p = ca.SX.sym("p", 3)
     p1, p2, p3 = ca.vertsplit(p)
@@ -20,16 +20,16 @@ def leg_joint_motion() -> ca.Function:
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     branch = ca.SX.sym("branch", 2)
     elbow, wrist = ca.vertsplit(branch)
-    # Intermediate terms (76)
+    # Intermediate terms (75)
     x0 = 1/L1
     x1 = L1**2
     x2 = ca.cos(phi)
     x3 = ca.sin(phi)
     x4 = -R + p1*x2 + p2*x3 + r
-    x5 = 1/L3**2
+    x5 = 1/L3
     x6 = -p1*x3 + p2*x2
-    x7 = x5*x6**2
-    x8 = 1 - x7
+    x7 = x5*x6
+    x8 = 1 - (x7)**2
     x9 = ca.sqrt(x8)
     x10 = wrist*x9
     x11 = L3*x10
@@ -39,85 +39,84 @@ def leg_joint_motion() -> ca.Function:
     x15 = x14/2
     x16 = x0*x15
     x17 = L1 + x16
-    x18 = x14**2/(4*x1*x13)
-    x19 = 1 - x18
-    x20 = ca.sqrt(x19)
-    x21 = elbow*x20
-    x22 = x12*x21
-    x23 = p3*x17 - x22*x4
-    x24 = p3*x22 + x17*x4
-    x25 = ca.atan2(x23, x24)
-    x26 = 1/x12
-    x27 = ca.atan2(x21, x16*x26)
-    x28 = 1/L3
-    x29 = x28*x6
-    x30 = ca.atan2(x29, x10)
-    x31 = x25 + x27
-    x32 = -pd1*x3 + pd2*x2
-    x33 = 1/wrist
-    x34 = 1/x9
-    x35 = x33*x34
-    x36 = x32*x35
-    x37 = ca.sqrt(elbow**2*x19 + x18)
-    x38 = x0*x37/(elbow*x20)
-    x39 = x29*x38
-    x40 = ca.sin(x31)
-    x41 = x38*x40
-    x42 = pd1*x2 + pd2*x3
-    x43 = ca.cos(x31)
-    x44 = x38*x43
-    x45 = pd3*x41 + x36*x39 + x42*x44
-    x46 = wrist**2
-    x47 = ca.sqrt(x46*x8 + x7)
-    x48 = 1/x47
-    x49 = L2 + x11*x48
-    x50 = x38/x49
-    x51 = x29*x50*(-x15*x26/x37 - x49)
-    x52 = L1/ca.sqrt(x23**2 + x24**2)
-    x53 = x40*x49
-    x54 = -x23*x52 - x53
-    x55 = x50*x54
-    x56 = x43*x49
-    x57 = -x24*x52 - x56
-    x58 = x50*x57
-    x59 = pd3*x55 + x36*x51 + x42*x58
-    x60 = x28*x47
-    x61 = x36*x60
-    x62 = x35*(-pdd1*x3 + pdd2*x2 + x32**2*x47*x5*x6/(x46*x8))
-    x63 = x32*x40
-    x64 = x48*x6
-    x65 = x43*x64
-    x66 = x32*x43
-    x67 = x29*x35
-    x68 = x53*x59 + x66*x67
-    x69 = pdd3 - x45*(x45*x54 - x68) - x59*(-x45*x53 - x68) - x61*(-x45*x65 - x59*x65 - x63)
-    x70 = x40*x64
-    x71 = x56*x59
-    x72 = pdd1*x2 + pdd2*x3 - x45*(x45*x57 + x63*x67 - x71) - x59*(x28*x32*x33*x34*x40*x6 - x45*x56 - x71) - x61*(x45*x70 + x59*x70 - x66)
-    x73 = x39*x62 + x41*x69 + x44*x72
-    x74 = x51*x62 + x55*x69 + x58*x72
-    x75 = x60*x62
+    x18 = 1/x12
+    x19 = x16*x18
+    x20 = 1 - (x19)**2
+    x21 = ca.sqrt(x20)
+    x22 = elbow*x21
+    x23 = x12*x22
+    x24 = p3*x17 - x23*x4
+    x25 = p3*x23 + x17*x4
+    x26 = ca.atan2(x24, x25)
+    x27 = ca.atan2(x22, x19)
+    x28 = ca.atan2(x7, x10)
+    x29 = x26 + x27
+    x30 = -pd1*x3 + pd2*x2
+    x31 = 1/wrist
+    x32 = 1/x9
+    x33 = x31*x32
+    x34 = x30*x33
+    x35 = ca.sqrt(elbow**2*x20 + x14**2/(4*x1*x13))
+    x36 = x0*x35/(elbow*x21)
+    x37 = x36*x7
+    x38 = ca.sin(x29)
+    x39 = x36*x38
+    x40 = pd1*x2 + pd2*x3
+    x41 = ca.cos(x29)
+    x42 = x36*x41
+    x43 = pd3*x39 + x34*x37 + x40*x42
+    x44 = 1/L3**2
+    x45 = wrist**2
+    x46 = ca.sqrt(x44*x6**2 + x45*x8)
+    x47 = 1/x46
+    x48 = L2 + x11*x47
+    x49 = x36/x48
+    x50 = x49*x7*(-x15*x18/x35 - x48)
+    x51 = L1/ca.sqrt(x24**2 + x25**2)
+    x52 = x38*x48
+    x53 = -x24*x51 - x52
+    x54 = x49*x53
+    x55 = x41*x48
+    x56 = -x25*x51 - x55
+    x57 = x49*x56
+    x58 = pd3*x54 + x34*x50 + x40*x57
+    x59 = x46*x5
+    x60 = x34*x59
+    x61 = x33*(-pdd1*x3 + pdd2*x2 + x30**2*x44*x46*x6/(x45*x8))
+    x62 = x30*x38
+    x63 = x47*x6
+    x64 = x41*x63
+    x65 = x30*x41
+    x66 = x33*x7
+    x67 = x52*x58 + x65*x66
+    x68 = pdd3 - x43*(x43*x53 - x67) - x58*(-x43*x52 - x67) - x60*(-x43*x64 - x58*x64 - x62)
+    x69 = x38*x63
+    x70 = x55*x58
+    x71 = pdd1*x2 + pdd2*x3 - x43*(x43*x56 + x62*x66 - x70) - x58*(x30*x31*x32*x38*x5*x6 - x43*x55 - x70) - x60*(x43*x69 + x58*x69 - x65)
+    x72 = x37*x61 + x39*x68 + x42*x71
+    x73 = x50*x61 + x54*x68 + x57*x71
+    x74 = x59*x61
     # Outputs
     q = ca.densify(ca.vertcat(
-        _wrap(x25),
+        _wrap(x26),
         _wrap(x27),
-        _wrap(x30),
-        _wrap(-x30),
-        _wrap(-x31 - ca.pi),
+        _wrap(x28),
+        _wrap(-x28),
+        _wrap(-x29 - ca.pi),
     ))
     qd = ca.densify(ca.vertcat(
-        x45,
-        x59,
-        x61,
-        -x61,
-        -x45 - x59,
+        x43,
+        x58,
+        x60,
+        -x60,
+        -x43 - x58,
     ))
     qdd = ca.densify(ca.vertcat(
+        x72,
         x73,
         x74,
-        x75,
-        -x75,
-        -x73 - x74,
+        -x74,
+        -x72 - x73,
     ))
     return ca.Function("rrrt_leg_joint_motion", [p, pd, pdd, leg, branch], [q, qd, qdd], ["p", "pd", "pdd", "leg", "branch"], ["q", "qd", "qdd"])
 

@@ -235,7 +235,7 @@ def leg_platform_pose() -> ca.Function:
 
 def leg_ik() -> ca.Function:
     """Closed-form IK of one leg: q = theta1..theta5 of branch (elbow, wrist), reach = (sin theta3, cos theta2)."""
-    # Total ops: 60
+    # Total ops: 55
     # Inputs
     p = ca.SX.sym("p", 3)
     p1, p2, p3 = ca.vertsplit(p)
@@ -243,36 +243,32 @@ def leg_ik() -> ca.Function:
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     branch = ca.SX.sym("branch", 2)
     elbow, wrist = ca.vertsplit(branch)
-    # Intermediate terms (18)
-    x0 = L1**2
-    x1 = ca.cos(phi)
-    x2 = ca.sin(phi)
-    x3 = -R + p1*x1 + p2*x2 + r
-    x4 = -p1*x2 + p2*x1
-    x5 = wrist*ca.sqrt(ca.fmax(0, 1 - x4**2/L3**2))
-    x6 = L2 + L3*x5
-    x7 = x6**2
-    x8 = p3**2 - x0 + x3**2 - x7
-    x9 = x8/(2*L1)
-    x10 = L1 + x9
-    x11 = elbow*ca.sqrt(ca.fmax(0, 1 - x8**2/(4*x0*x7)))
-    x12 = x11*x6
-    x13 = ca.atan2(p3*x10 - x12*x3, p3*x12 + x10*x3)
-    x14 = x9/x6
-    x15 = ca.atan2(x11, x14)
-    x16 = x4/L3
-    x17 = ca.atan2(x16, x5)
+    # Intermediate terms (14)
+    x0 = ca.cos(phi)
+    x1 = ca.sin(phi)
+    x2 = -R + p1*x0 + p2*x1 + r
+    x3 = (-p1*x1 + p2*x0)/L3
+    x4 = wrist*ca.sqrt(ca.fmax(0, 1 - (x3)**2))
+    x5 = L2 + L3*x4
+    x6 = (-L1**2 + p3**2 + x2**2 - x5**2)/(2*L1)
+    x7 = L1 + x6
+    x8 = x6/x5
+    x9 = elbow*ca.sqrt(ca.fmax(0, 1 - (x8)**2))
+    x10 = x5*x9
+    x11 = ca.atan2(p3*x7 - x10*x2, p3*x10 + x2*x7)
+    x12 = ca.atan2(x9, x8)
+    x13 = ca.atan2(x3, x4)
     # Outputs
     q = ca.densify(ca.vertcat(
+        _wrap(x11),
+        _wrap(x12),
         _wrap(x13),
-        _wrap(x15),
-        _wrap(x17),
-        _wrap(-x17),
-        _wrap(-x13 - x15 - ca.pi),
+        _wrap(-x13),
+        _wrap(-x11 - x12 - ca.pi),
     ))
     reach = ca.densify(ca.vertcat(
-        x16,
-        x14,
+        x3,
+        x8,
     ))
     return ca.Function("rrrt_leg_ik", [p, leg, branch], [q, reach], ["p", "leg", "branch"], ["q", "reach"])
 

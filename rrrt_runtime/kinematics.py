@@ -100,7 +100,7 @@ def _ik():
 
 @cache
 def _ik_batch():
-    return Batch(model.robot_ik_batch(), shared=("geom", "branch"))
+    return Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
 
 
 def _why_unreachable(robot, p, k, s3, c2, wrist):
@@ -186,7 +186,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     instance("robot", robot, Robot)
     branch = as_branch([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
-    q, status = _ik_batch()(P / s, geom, branch, threads=threads)
+    q, status = _ik_batch()(P, s, geom, branch, threads=threads)
     return IKBatch(q, status > 0, status > 1)
 
 

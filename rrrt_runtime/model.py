@@ -57,10 +57,14 @@ def robot_ik():
 
 @cache
 def robot_ik_batch():
-    """robot_ik without `reach`: batch IK writes only what it returns."""
+    """robot_ik for batch IK: p in the robot's unit with its size `scale` (p / scale is what robot_ik
+    sees, divided here rather than in a pass of its own over the poses), and without `reach`:
+    batch IK writes only what it returns."""
     f = robot_ik()
-    q, _, status = f.call(f.sx_in())
-    return ca.Function("rrrt_robot_ik_batch", f.sx_in(), [q, status], f.name_in(), ["q", "status"])
+    p, scale, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("scale"), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    q, _, status = f(p / scale, geom, branch)
+    return ca.Function("rrrt_robot_ik_batch", [p, scale, geom, branch], [q, status],
+                       ["p", "scale", "geom", "branch"], ["q", "status"])
 
 
 @cache

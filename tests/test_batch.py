@@ -37,10 +37,10 @@ def test_compiled_dynamics_equal_casadi_evaluation():
 def test_interpreter_fallback_gives_the_same_ik():
     robot = preset("thesis-kinematics")
     P = np.array([[60.0, 60.0, 300.0], [0.0, 0.0, 900.0], [np.nan, 0.0, 300.0]])
-    batch = Batch(model.robot_ik_batch(), shared=("geom", "branch"))
-    q1, s1 = batch(P, robot.geometry.vector(), DEFAULT_BRANCH)
+    batch = Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
+    q1, s1 = batch(P, 1.0, robot.geometry.vector(), DEFAULT_BRANCH)
     batch._lib = None
-    q2, s2 = batch(P, robot.geometry.vector(), DEFAULT_BRANCH)
+    q2, s2 = batch(P, 1.0, robot.geometry.vector(), DEFAULT_BRANCH)
     np.testing.assert_array_equal(s1, s2)
     np.testing.assert_allclose(q1, q2, rtol=1e-15, equal_nan=True)
     assert s1.tolist() == [[1, 1, 1], [0, 0, 0], [0, 0, 0]]
