@@ -32,12 +32,13 @@ class FunctionSpec:
 
 
 class Wrap(sp.Function):
-    """An angle in [−3π, π] moved into (−π, π] by whole turns; opaque to SymPy, emitted as `_wrap`."""
+    """Wrap(angle, turns): an angle in [−π − 2π turns, π] moved into (−π, π] by whole turns; opaque
+    to SymPy, emitted as `_wrap`."""
 
-    nargs = 1
+    nargs = 2
 
     @staticmethod
-    def _imp_(angle):  # numeric twin, for sympy.lambdify in the tests
+    def _imp_(angle, turns):  # numeric twin, for sympy.lambdify in the tests
         import numpy as np
 
         return angle + 2 * np.pi * np.floor((np.pi - angle) / (2 * np.pi))
@@ -62,10 +63,11 @@ HELPERS_SOURCE = '''"""Helpers shared by the generated modules."""
 import casadi as ca
 
 
-def _wrap(angle):
-    """angle + 2πk in (-π, π], for angle in [-3π, π] (derive checks the range); a select per whole
-    turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's sum does)."""
-    for _ in range(2):
+def _wrap(angle, turns):
+    """angle + 2πk in (-π, π], for angle in [-π - 2π turns, π] (derive checks the range); a select
+    per whole turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's
+    sum does)."""
+    for _ in range(turns):
         angle = angle + ca.if_else(angle <= -ca.pi, 2 * ca.pi, 0)
     return angle
 '''
@@ -113,7 +115,7 @@ class CasadiPrinter(StrPrinter):
         return f"({self._print(expr.args[0])})**2"
 
     def _print_Wrap(self, expr):
-        return f"_wrap({self._print(expr.args[0])})"
+        return f"_wrap({self._print(expr.args[0])}, {int(expr.args[1])})"
 
     def _print_Rational(self, expr):
         return f"({expr.p}/{expr.q})"

@@ -146,11 +146,12 @@ def closed_form_ik(p_vec):
 
 
 def wrap(angle):
-    """The angle in (−π, π] (atan2 alone gives [−π, π]); `angle` must lie in [−3π, π], _wrap's range."""
+    """The angle in (−π, π] (atan2 alone gives [−π, π]), by as many turns as its range needs; `angle`
+    must lie in [−3π, π]."""
     low, high = angle_range(angle)
     if not (low >= -3 * sp.pi and high <= sp.pi):
         raise AssertionError(f"wrap: {angle} may lie outside [-3π, π]")
-    return Wrap(angle)
+    return Wrap(angle, 1 if low >= -sp.pi else 2)
 
 
 def angle_range(angle):

@@ -4,9 +4,10 @@
 import casadi as ca
 
 
-def _wrap(angle):
-    """angle + 2πk in (-π, π], for angle in [-3π, π] (derive checks the range); a select per whole
-    turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's sum does)."""
-    for _ in range(2):
+def _wrap(angle, turns):
+    """angle + 2πk in (-π, π], for angle in [-π - 2π turns, π] (derive checks the range); a select
+    per whole turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's
+    sum does)."""
+    for _ in range(turns):
         angle = angle + ca.if_else(angle <= -ca.pi, 2 * ca.pi, 0)
     return angle

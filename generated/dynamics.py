@@ -98,11 +98,11 @@ def leg_joint_motion() -> ca.Function:
     x74 = x59*x61
     # Outputs
     q = ca.densify(ca.vertcat(
-        _wrap(x26),
-        _wrap(x27),
-        _wrap(x28),
-        _wrap(-x28),
-        _wrap(-x29 - ca.pi),
+        _wrap(x26, 1),
+        _wrap(x27, 1),
+        _wrap(x28, 1),
+        _wrap(-x28, 1),
+        _wrap(-x29 - ca.pi, 2),
     ))
     qd = ca.densify(ca.vertcat(
         x43,

@@ -260,11 +260,11 @@ def leg_ik() -> ca.Function:
     x13 = ca.atan2(x3, x4)
     # Outputs
     q = ca.densify(ca.vertcat(
-        _wrap(x11),
-        _wrap(x12),
-        _wrap(x13),
-        _wrap(-x13),
-        _wrap(-x11 - x12 - ca.pi),
+        _wrap(x11, 1),
+        _wrap(x12, 1),
+        _wrap(x13, 1),
+        _wrap(-x13, 1),
+        _wrap(-x11 - x12 - ca.pi, 2),
     ))
     reach = ca.densify(ca.vertcat(
         x3,
