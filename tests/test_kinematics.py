@@ -13,7 +13,7 @@ import pytest
 
 from rrrt_runtime import ConvergenceError, Geometry, InputError, UnreachableError, load_robot
 from rrrt_runtime.kinematics import (
-    FK_TOL, forward_kinematics, forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
+    FK_TOL, default_guess, forward_kinematics, forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
     inverse_kinematics_batch, jacobian,
 )
 
@@ -531,3 +531,74 @@ def test_fk_starts_outside_the_domain_of_F_are_pulled_in(thesis_kinematics):
         sol = inverse_kinematics(thesis_kinematics, fk.p)
         got = [min((b.q[0] for b in leg.branches), key=lambda a: abs(a - t)) for leg, t in zip(sol.legs, theta1)]
         np.testing.assert_allclose(got, theta1, atol=1e-9)
+
+
+# --- the compiled Newton iteration (model.fk_solve) against its description in NumPy -------------
+
+def numpy_damped_newton(robot, theta1, start, np_model, max_iter):
+    """forward_kinematics' iteration as documented, in NumPy on the spec's F (np_model): a start where
+    F is undefined is first moved to the first of (0.9, 0.8, ..., 0) x, y where it is defined; each
+    step is the longest 2^-k (k = 0..30) times the Newton step that lowers max |F| / scale², and the
+    iteration stops when none does, at FK_TOL, or after max_iter steps. Returns (p, residual, steps)."""
+    g = robot.geometry
+    legs = [np_model.leg_vector(g, k) for k in range(3)]
+
+    def F_J(p):
+        with np.errstate(invalid="ignore"):
+            rows = [np_model.fk_constraint(p, theta1[k], legs[k]) for k in range(3)]
+        return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
+
+    def residual(p):
+        r = np.abs(F_J(p)[0]).max() / g.scale**2
+        return r if np.isfinite(r) else np.inf
+
+    p = np.array(start, dtype=float)
+    if residual(p) == np.inf:
+        p = next(t for t in (p * [f, f, 1] for f in np.linspace(0.9, 0.0, 10)) if residual(t) < np.inf)
+    r, steps = residual(p), 0
+    while steps < max_iter and r > FK_TOL:
+        steps += 1
+        F, J = F_J(p)
+        direction = -np.linalg.solve(J, F)
+        trial = next((p + a * direction for a in 0.5 ** np.arange(31) if residual(p + a * direction) < r), None)
+        if trial is None:
+            break
+        p, r = trial, residual(trial)
+    return p, r, steps
+
+
+def test_compiled_newton_follows_its_description(cases, np_model):
+    rng = np.random.default_rng(11)
+    compared = 0
+    for robot, P in cases[:4]:
+        s = robot.geometry.scale
+        for p in P[:6]:
+            theta1 = inverse_kinematics(robot, p).actuated()
+            for guess in (None, p + 0.05 * s * rng.standard_normal(3), p * [4.0, 4.0, 1.0]):
+                start = default_guess(robot) if guess is None else guess
+                p_ref, r_ref, steps = numpy_damped_newton(robot, theta1, start, np_model, 100)
+                if r_ref > FK_TOL:
+                    with pytest.raises(ConvergenceError):
+                        forward_kinematics(robot, theta1, guess=start)
+                    continue
+                fk = forward_kinematics(robot, theta1, guess=start)
+                assert fk.iterations == steps
+                assert np.linalg.norm(fk.p - p_ref) <= 2 * fk_bound(robot, fk.p, theta1, np_model)[0]
+                compared += 1
+    assert compared >= 40
+
+
+def test_fk_iteration_budget_beyond_the_default(thesis_kinematics):
+    """max_iter above FK_MAX_ITER compiles a longer loop; the same answer where both converge, and the
+    count of steps bounded by max_iter where they do not."""
+    robot = thesis_kinematics
+    theta1 = inverse_kinematics(robot, [60.0, 60.0, 300.0]).actuated()
+    short, long_ = forward_kinematics(robot, theta1), forward_kinematics(robot, theta1, max_iter=250)
+    np.testing.assert_array_equal(short.p, long_.p)
+    assert short.iterations == long_.iterations
+    theta1, guess = np.radians([90.0, 90.0, 90.0]), (50.0, -40.0, 300.0)
+    needed = forward_kinematics(robot, theta1, guess=guess).iterations
+    for max_iter in range(1, needed):
+        with pytest.raises(ConvergenceError, match=f"after {max_iter} iterations"):
+            forward_kinematics(robot, theta1, guess=guess, max_iter=max_iter)
+    assert forward_kinematics(robot, theta1, guess=guess, max_iter=needed).iterations == needed
