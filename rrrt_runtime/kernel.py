@@ -14,6 +14,7 @@ bits (glibc documents at most 4 ulp).
 _OPS); batch.py then uses CasADi's code generator and its per-sample driver.
 """
 import math
+import re
 
 import casadi as ca
 
@@ -94,13 +95,51 @@ def _block(doubles):
     return max(8, min(64, 4096 // max(doubles, 1) // 8 * 8))
 
 
+#: The libm functions the prelude gives vector variants (libmvec rounds them otherwise than libm): the
+#: scalar loop calls them under other names without (asm labels), so that they stay libm's.
+_VECTOR_MATH = ("sin", "cos", "exp", "log", "pow", "atan2", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh")
+_VECTOR_CALL = re.compile(r"\b(" + "|".join(_VECTOR_MATH) + r")\(")
+
+
+def _scalar_libm():
+    return "".join(f"double rrrt_libm_{name}({'double, double' if name in ('pow', 'atan2') else 'double'})"
+                   f' __asm__("{name}");\n' for name in _VECTOR_MATH)
+
+
+def _body(f, operand, result, constant_input):
+    """The instructions of `f` as C statements on locals w<slot>; operand(j, nz) and result(j, nz) are
+    where input and output nonzeros live; constant_input(j) says whether input j is shared."""
+    lines = []
+    for k in range(f.n_instructions()):
+        op = f.instruction_id(k)
+        if op == ca.OP_INPUT:
+            (slot,), (j, nz) = f.instruction_output(k), f.instruction_input(k)
+            lines.append(f"w{slot} = {f's{j}_{nz}' if constant_input(j) else operand(j, nz)};")
+        elif op == ca.OP_OUTPUT:
+            (slot,), (j, nz) = f.instruction_input(k), f.instruction_output(k)
+            lines.append(f"{result(j, nz)} = w{slot};")
+        elif op == ca.OP_CONST:
+            lines.append(f"w{f.instruction_output(k)[0]} = {_constant(f.instruction_constant(k))};")
+        elif op in _OPS:
+            args = [f"w{a}" for a in f.instruction_input(k)]
+            lines.append(f"w{f.instruction_output(k)[0]} = {_OPS[op].format(*args)};")
+        else:
+            return None
+    slots = max([f.instruction_output(k)[0] for k in range(f.n_instructions())
+                 if f.instruction_id(k) != ca.OP_OUTPUT] + [0]) + 1
+    return [f"double {', '.join(f'w{s}' for s in range(slots))};"] + lines
+
+
 def source(function, shared, signature):
     """The C of `rrrt_batch` (batch_driver.c's interface) for an SX `function`, or None.
 
-    shared: per input, whether it is the same for every sample (stride 0). The samples go in
-    blocks: a block's batched inputs are copied into arrays of one value per sample (unit stride),
-    the vectorised loop writes the outputs likewise, and they are copied out to the rows of the
-    output arrays; GCC vectorises no strided stores of 5 or 15 values per sample."""
+    shared: per input, whether it is the same for every sample (stride 0). Batches of B samples or
+    more go in blocks of B: a block's batched inputs are copied into arrays of one value per sample
+    (unit stride), the vectorised loop writes the outputs likewise, and they are copied out to the
+    rows of the output arrays (GCC vectorises no strided stores of 5 or 15 values per sample); a
+    short last block is padded, so that every sample takes the vector path. Smaller batches (a
+    single pose or state) run a scalar loop on libm, which rounds as CasADi's own C and hence as
+    the standalone C export."""
     if not function.is_a("SXFunction"):
         return None
     f = function
@@ -110,43 +149,39 @@ def source(function, shared, signature):
         return None  # sparse inputs or outputs: Batch's arrays are dense
     batched = [j for j in range(f.n_in()) if not shared[j]]
     block = _block(sum(sizes_in[j] for j in batched) + sum(sizes_out))
-    body, hoisted = [], []
-    for k in range(f.n_instructions()):
-        op = f.instruction_id(k)
-        if op == ca.OP_INPUT:
-            (slot,), (j, nz) = f.instruction_output(k), f.instruction_input(k)
-            if shared[j]:
-                hoisted.append(f"  const double s{j}_{nz} = in[{j}][{nz}];")
-                body.append(f"      w{slot} = s{j}_{nz};")
-            else:
-                body.append(f"      w{slot} = x{j}[{nz * block} + b];")
-        elif op == ca.OP_OUTPUT:
-            (slot,), (j, nz) = f.instruction_input(k), f.instruction_output(k)
-            body.append(f"      y{j}[{nz * block} + b] = w{slot};")
-        elif op == ca.OP_CONST:
-            body.append(f"      w{f.instruction_output(k)[0]} = {_constant(f.instruction_constant(k))};")
-        elif op in _OPS:
-            args = [f"w{a}" for a in f.instruction_input(k)]
-            body.append(f"      w{f.instruction_output(k)[0]} = {_OPS[op].format(*args)};")
-        else:
-            return None
-    slots = max([f.instruction_output(k)[0] for k in range(f.n_instructions())
-                 if f.instruction_id(k) != ca.OP_OUTPUT] + [0]) + 1
+    is_shared = shared.__getitem__
+    vector = _body(f, lambda j, nz: f"x{j}[{nz * block} + b]", lambda j, nz: f"y{j}[{nz * block} + b]", is_shared)
+    scalar = _body(f, lambda j, nz: f"in{j}[i * {sizes_in[j]} + {nz}]",
+                   lambda j, nz: f"out{j}[i * {sizes_out[j]} + {nz}]", is_shared)
+    if vector is None:
+        return None
+    scalar = [_VECTOR_CALL.sub(r"rrrt_libm_\1(", line) for line in scalar]
+    hoisted = sorted({f"  const double s{f.instruction_input(k)[0]}_{f.instruction_input(k)[1]} = "
+                      f"in[{f.instruction_input(k)[0]}][{f.instruction_input(k)[1]}];"
+                      for k in range(f.n_instructions())
+                      if f.instruction_id(k) == ca.OP_INPUT and shared[f.instruction_input(k)[0]]})
+    pointers = ([f"  const double *restrict in{j} = in[{j}];" for j in batched]
+                + [f"  double *restrict out{j} = out[{j}];" for j in range(f.n_out())])
     arrays = ([f"    double x{j}[{sizes_in[j] * block}];" for j in batched]
               + [f"    double y{j}[{max(sizes_out[j], 1) * block}];" for j in range(f.n_out())])
-    copy_in = [f"      for (int k = 0; k < {sizes_in[j]}; ++k) x{j}[k * B + b] = in[{j}][src * {sizes_in[j]} + k];"
+    copy_in = [f"      for (int k = 0; k < {sizes_in[j]}; ++k) x{j}[k * B + b] = in{j}[src * {sizes_in[j]} + k];"
                for j in batched]
-    copy_out = [f"      for (int k = 0; k < {sizes_out[j]}; ++k) out[{j}][(i0 + b) * {sizes_out[j]} + k] = y{j}[k * B + b];"
+    copy_out = [f"      for (int k = 0; k < {sizes_out[j]}; ++k) out{j}[(i0 + b) * {sizes_out[j]} + k] = y{j}[k * B + b];"
                 for j in range(f.n_out())]
-    locals_ = ", ".join(f"w{s}" for s in range(slots))
     return (f"/* {f.name()}: {f.n_instructions()} instructions per sample, vectorised over the samples. */\n"
-            + _PRELUDE
+            + _PRELUDE + _scalar_libm()
             + f'const char *rrrt_signature(void) {{ return "rrrt-signature:{signature}"; }}\n\n'
             "int rrrt_batch(const double **in, const long *in_stride, double **out, const long *out_stride,\n"
             "               long n, int threads) {\n"
             "  (void)in_stride; (void)out_stride; /* rows of (N, size) arrays: the sizes are fixed here */\n"
             f"  enum {{ B = {block} }};\n"
-            + "\n".join(hoisted) + "\n"
+            + "\n".join(pointers + hoisted) + "\n"
+            "  if (n < B) {\n"
+            "    for (long i = 0; i < n; ++i) {\n"
+            + "\n".join("      " + line for line in scalar) + "\n"
+            "    }\n"
+            "    return 0;\n"
+            "  }\n"
             "#pragma omp parallel for schedule(static) num_threads(threads)\n"
             "  for (long i0 = 0; i0 < n; i0 += B) {\n"
             + "\n".join(arrays) + "\n"
@@ -155,12 +190,9 @@ def source(function, shared, signature):
             "      const long src = i0 + (b < m ? b : m - 1); /* a short block repeats its last sample */\n"
             + "\n".join(copy_in) + "\n"
             "    }\n"
-            "    /* Always B samples: no scalar remainder, whose libm calls could round otherwise than\n"
-            "     * libmvec's, so that a sample's result does not depend on its place in the batch. */\n"
             "#pragma omp simd\n"
             "    for (long b = 0; b < B; ++b) {\n"
-            f"      double {locals_};\n"
-            + "\n".join(body) + "\n"
+            + "\n".join("      " + line for line in vector) + "\n"
             "    }\n"
             "    for (long b = 0; b < m; ++b) {\n"
             + "\n".join(copy_out) + "\n"

@@ -81,15 +81,22 @@ def test_vectorised_ik_keeps_flags_and_angles_of_casadis_code():
 
 
 def test_a_samples_result_does_not_depend_on_its_place_in_the_batch():
+    """In batches of a block or more (the vector path) a pose's result is the same wherever it
+    stands; smaller batches round bit for bit as CasADi's per-sample code (the C export's)."""
     robot = preset("thesis-kinematics")
     s, geom = robot.geometry.scale, robot.geometry.vector() / robot.geometry.scale
     P = _edge_poses(robot, np.random.default_rng(4), 203)  # blocks and a short last block
     batch = Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
+    per_sample = Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"), sequential=True)
     q, status = batch(P, s, geom, DEFAULT_BRANCH)
     for i in (0, 1, 63, 64, 150, 202):
-        qi, si = batch(P[i:i + 1], s, geom, DEFAULT_BRANCH)
-        np.testing.assert_array_equal(qi[0], q[i])
-        np.testing.assert_array_equal(si[0], status[i])
+        shifted = np.roll(P, 37 - i, axis=0)[:100]  # pose i at place 37 of another batch
+        qi, si = batch(shifted, s, geom, DEFAULT_BRANCH)
+        np.testing.assert_array_equal(qi[37], q[i])
+        np.testing.assert_array_equal(si[37], status[i])
+    for n in (1, 5):
+        for got, expected in zip(batch(P[:n], s, geom, DEFAULT_BRANCH), per_sample(P[:n], s, geom, DEFAULT_BRANCH)):
+            np.testing.assert_array_equal(got, expected)
 
 
 def test_vectorised_dynamics_agree_with_casadis_code():

@@ -539,12 +539,13 @@ def numpy_damped_newton(robot, theta1, start, np_model, max_iter):
     """forward_kinematics' iteration as documented, in NumPy on the spec's F (np_model): a start where
     F is undefined is first moved to the first of (0.9, 0.8, ..., 0) x, y where it is defined; each
     step is the longest 2^-k (k = 0..30) times the Newton step that lowers max |F| / scale², and the
-    iteration stops when none does, at FK_TOL, or after max_iter steps. Returns (p, residual, steps)."""
+    iteration stops when none does, at FK_TOL, or after max_iter steps. Returns (p, residual, steps,
+    the residual after each step, the start's first)."""
     g = robot.geometry
     legs = [np_model.leg_vector(g, k) for k in range(3)]
 
     def F_J(p):
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):  # outside F's domain (|y_k| >= L3)
             rows = [np_model.fk_constraint(p, theta1[k], legs[k]) for k in range(3)]
         return np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
 
@@ -556,6 +557,7 @@ def numpy_damped_newton(robot, theta1, start, np_model, max_iter):
     if residual(p) == np.inf:
         p = next(t for t in (p * [f, f, 1] for f in np.linspace(0.9, 0.0, 10)) if residual(t) < np.inf)
     r, steps = residual(p), 0
+    history = [r]
     while steps < max_iter and r > FK_TOL:
         steps += 1
         F, J = F_J(p)
@@ -564,7 +566,8 @@ def numpy_damped_newton(robot, theta1, start, np_model, max_iter):
         if trial is None:
             break
         p, r = trial, residual(trial)
-    return p, r, steps
+        history.append(r)
+    return p, r, steps, history
 
 
 def test_compiled_newton_follows_its_description(cases, np_model):
@@ -576,13 +579,15 @@ def test_compiled_newton_follows_its_description(cases, np_model):
             theta1 = inverse_kinematics(robot, p).actuated()
             for guess in (None, p + 0.05 * s * rng.standard_normal(3), p * [4.0, 4.0, 1.0]):
                 start = default_guess(robot) if guess is None else guess
-                p_ref, r_ref, steps = numpy_damped_newton(robot, theta1, start, np_model, 100)
+                p_ref, r_ref, steps, history = numpy_damped_newton(robot, theta1, start, np_model, 100)
                 if r_ref > FK_TOL:
                     with pytest.raises(ConvergenceError):
                         forward_kinematics(robot, theta1, guess=start)
                     continue
                 fk = forward_kinematics(robot, theta1, guess=start)
-                assert fk.iterations == steps
+                if fk.iterations != steps:  # only where a residual is within F's round-off (~eps) of FK_TOL
+                    assert abs(fk.iterations - steps) == 1
+                    assert abs(history[min(fk.iterations, steps)] - FK_TOL) < 16 * EPS
                 assert np.linalg.norm(fk.p - p_ref) <= 2 * fk_bound(robot, fk.p, theta1, np_model)[0]
                 compared += 1
     assert compared >= 40
