@@ -90,6 +90,11 @@ def _constant(x):
     return f"{x.hex()}"  # exact
 
 
+#: Batches of fewer samples than this run the scalar loop, whatever the function's block: the same
+#: samples take the same path (and round alike) in every function, e.g. an output subset's and the whole's.
+VECTOR_FROM = 64
+
+
 def _block(doubles):
     """Samples per block: the block's inputs and outputs fit in 32 KiB (L1), 8 to 64 of them."""
     return max(8, min(64, 4096 // max(doubles, 1) // 8 * 8))
@@ -133,13 +138,13 @@ def _body(f, operand, result, constant_input):
 def source(function, shared, signature):
     """The C of `rrrt_batch` (batch_driver.c's interface) for an SX `function`, or None.
 
-    shared: per input, whether it is the same for every sample (stride 0). Batches of B samples or
-    more go in blocks of B: a block's batched inputs are copied into arrays of one value per sample
-    (unit stride), the vectorised loop writes the outputs likewise, and they are copied out to the
-    rows of the output arrays (GCC vectorises no strided stores of 5 or 15 values per sample); a
-    short last block is padded, so that every sample takes the vector path. Smaller batches (a
-    single pose or state) run a scalar loop on libm, which rounds as CasADi's own C and hence as
-    the standalone C export."""
+    shared: per input, whether it is the same for every sample (stride 0). Batches of VECTOR_FROM
+    samples or more go in blocks of B (8 to 64): a block's batched inputs are copied into arrays of
+    one value per sample (unit stride), the vectorised loop writes the outputs likewise, and they
+    are copied out to the rows of the output arrays (GCC vectorises no strided stores of 5 or 15
+    values per sample); a short last block is padded, so that every sample takes the vector path.
+    Smaller batches (a single pose or state) run a scalar loop on libm, which rounds as CasADi's
+    own C and hence as the standalone C export."""
     if not function.is_a("SXFunction"):
         return None
     f = function
@@ -176,7 +181,7 @@ def source(function, shared, signature):
             "  (void)in_stride; (void)out_stride; /* rows of (N, size) arrays: the sizes are fixed here */\n"
             f"  enum {{ B = {block} }};\n"
             + "\n".join(pointers + hoisted) + "\n"
-            "  if (n < B) {\n"
+            f"  if (n < {VECTOR_FROM}) {{\n"
             "    for (long i = 0; i < n; ++i) {\n"
             + "\n".join("      " + line for line in scalar) + "\n"
             "    }\n"

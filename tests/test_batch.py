@@ -6,7 +6,10 @@ import pytest
 
 from rrrt_runtime import kernel, model, preset
 from rrrt_runtime.batch import Batch
-from rrrt_runtime.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
+from rrrt_runtime.dynamics import (
+    DEFAULT_BRANCH, OUTPUT_NAMES, inverse_dynamics_function, inverse_dynamics_subset_function, output_subset,
+    parameter_vector,
+)
 from rrrt_runtime.trajectory import circle
 
 
@@ -163,3 +166,15 @@ def test_scan_feeds_each_sample_the_one_before():
         P, N = batch.scan(start, A)
         np.testing.assert_allclose(P, expected_p, rtol=1e-15)
         np.testing.assert_allclose(N, expected_n, rtol=1e-15)
+
+
+def test_an_output_subset_rounds_as_the_whole_on_both_paths():
+    robot = preset("thesis-dynamics")
+    names = output_subset(("power", "f_base"))
+    for n in (9, 300):  # the scalar and the vector path
+        traj = circle(samples=n)
+        args = (traj.p, traj.pd, traj.pdd, parameter_vector(robot), DEFAULT_BRANCH)
+        whole = dict(zip(OUTPUT_NAMES, Batch(inverse_dynamics_function(), shared=("params", "branch"))(*args)))
+        some = Batch(inverse_dynamics_subset_function(names), shared=("params", "branch"))(*args)
+        for name, value in zip(names, some):
+            np.testing.assert_array_equal(value, whole[name])
