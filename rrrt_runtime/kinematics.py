@@ -286,7 +286,7 @@ def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
     offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
     xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
     z = np.linspace(-s, s, 2 * starts_per_axis + 1)
-    return np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
+    return np.column_stack([np.tile(xy, (len(z), 1)), np.repeat(z, len(xy))])  # xy at each z in turn
 
 
 def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:

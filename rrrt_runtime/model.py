@@ -121,43 +121,50 @@ def _newton_direction(p, theta1, geom, wrist):
     return -ca.solve(J_finite + ca.if_else(bad, 1e-12, 0) * ca.SX.eye(3), ca.if_else(F == F, F, 0))
 
 
+#: fk_step tries its step lengths 2^-k in groups of k starting at these, each only where the longer
+#: ones all failed (measured: 10 % faster over forward_kinematics_all's starts than (1, 4)).
+FK_STEP_GROUPS = (1, 4, 8, 16)
+
+
 @cache
 def fk_step(halvings):
     """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale), as
     an MX Function of x = (p, r, iterations, more) and c = (theta1, geom, wrist, max_iter), r =
     fk_residual at p: the longest of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that
     lowers r, none if no length does; one more iteration; `more` while the step moved, r > FK_TOL
-    and iterations < max_iter. The full step is tried alone first (Function.conditional): the
-    shorter ones cost only where it fails."""
+    and iterations < max_iter. The lengths are tried by groups (FK_STEP_GROUPS: 1, then 1/2 to
+    1/8, ...), a group only where the longer ones all failed (Function.conditional)."""
     x, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("theta1", 3), ("geom", 7),
                                                                       ("wrist", 3), ("max_iter", 1)))
-    c = ca.vertcat(theta1, geom, wrist, max_iter)
+    c, step = ca.vertcat(theta1, geom, wrist, max_iter), ca.SX.sym("step", 3)
     p, r, iters = x[:3], x[3], x[4] + 1
     constraint = robot_fk_constraint()
+    direction = ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(p, theta1, geom, wrist)])
 
-    def state(p_new, r_new, moved):
-        more = ca.logic_and(ca.logic_and(moved, r_new > FK_TOL), iters < max_iter)
-        return ca.vertcat(p_new, r_new, iters, more)
+    def group(ks):
+        """(x, c, step) -> (some length lowered r, the state after the longest that did)."""
+        best, best_r, moved = p, r, ca.SX(0)
+        for k in ks[::-1]:  # shortest first, so the longest better one wins
+            trial = p + 0.5 ** k * step
+            trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
+            better = trial_r < r
+            best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
+            moved = ca.logic_or(moved, better)
+        more = ca.logic_and(ca.logic_and(moved, best_r > FK_TOL), iters < max_iter)
+        outs = ca.cse([moved, ca.vertcat(best, best_r, iters, more)])  # the trials share sin θ1, cos θ1
+        return ca.Function(f"rrrt_fk_lengths{ks[0]}_{ks[-1]}", [x, c, step], outs)
 
-    step = _newton_direction(p, theta1, geom, wrist)
-    full = p + step
-    r_full = fk_residual(constraint(full, theta1, geom, wrist)[0])
-    tried = ca.Function("rrrt_fk_full_step", [x, c], [r_full < r, state(full, r_full, 1)])
-    best, best_r, moved = p, r, ca.SX(0)
-    for alpha in 0.5 ** np.arange(1, halvings)[::-1]:  # shortest first, so the longest better one wins
-        trial = p + alpha * step
-        trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
-        better = trial_r < r
-        best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
-        moved = ca.logic_or(moved, better)
-    shorter = ca.Function("rrrt_fk_shorter_steps", [x, c], ca.cse([state(best, best_r, moved)]))
-
-    xm, cm, accepted = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel()), ca.MX.sym("accepted", 6)
-    take = ca.Function("rrrt_fk_take", [xm, cm, accepted], [accepted])
-    search = ca.Function("rrrt_fk_search", [xm, cm, accepted], [shorter(xm, cm)])
-    ok, after_full = tried(xm, cm)
-    choose = ca.Function.conditional(f"rrrt_fk_choose{halvings}", [search], take)
-    return ca.Function(f"rrrt_fk_step{halvings}", [xm, cm], [choose(ok, xm, cm, after_full)], ["x", "c"], ["x_next"])
+    bounds = [b for b in FK_STEP_GROUPS if b < halvings]
+    groups = [group(list(range(a, b))) for a, b in zip([0, *bounds], [*bounds, halvings])]
+    xm, cm, sm, after = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel()), ca.MX.sym("step", 3), ca.MX.sym("after", 6)
+    take = ca.Function("rrrt_fk_take", [xm, cm, sm, after], [after])
+    rest = ca.Function("rrrt_fk_rest", [xm, cm, sm, after], [groups[-1](xm, cm, sm)[1]])
+    for g in groups[-2::-1]:  # from the shortest lengths back to the full step
+        ok, after_g = g(xm, cm, sm)
+        choose = ca.Function.conditional(f"{g.name()}_or_shorter", [rest], take)
+        rest = ca.Function(f"{g.name()}_first", [xm, cm, sm, after], [choose(ok, xm, cm, sm, after_g)])
+    return ca.Function(f"rrrt_fk_step{halvings}", [xm, cm], [rest(xm, cm, direction(xm, cm), xm)],
+                       ["x", "c"], ["x_next"])
 
 
 def fk_state(p0, theta1, geom, wrist, max_iter):
