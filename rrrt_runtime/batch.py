@@ -69,6 +69,8 @@ VECTOR_ISA = ((("avx512f", "avx512dq"), ("-mavx512f", "-mavx512dq", "-mprefer-ve
 #: Fewer samples than this per thread cost more in thread start-up than they gain (default of
 #: Batch's samples_per_thread, for functions of a microsecond or less a sample).
 MIN_SAMPLES_PER_THREAD = 2000
+#: Inputs of at most this many values in all are copied into one array before a call.
+PACK_INPUTS = 4096
 #: More threads than this in RRRT_THREADS is taken for a mistake.
 MAX_THREADS = 1024
 #: Seconds; the largest evaluator compiles in about 1 s on one core.
@@ -223,6 +225,7 @@ class Batch:
         self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
                                                                                            self._in_sizes)])
         self._out_stride = (ctypes.c_long * len(self._out_sizes))(*self._out_sizes)
+        self._in_total = sum(self._in_sizes)
 
     def __call__(self, *args, threads=None, out=None):
         """The outputs at the samples. out: a float64 array of at least n * out_size values to write them
@@ -296,7 +299,15 @@ class Batch:
         return arrays, n
 
     def _run_compiled(self, arrays, buffer, outs, n, threads):
-        in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+        if n * self._in_total <= PACK_INPUTS:  # one address to look up (a microsecond each), not one per input
+            packed = np.concatenate([a.reshape(-1) for a in arrays])
+            addresses, address = [], packed.ctypes.data
+            for a in arrays:
+                addresses.append(address)
+                address += 8 * a.size
+            in_ptr = (ctypes.c_void_p * len(arrays))(*addresses)
+        else:
+            in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
         out_ptr = (ctypes.c_void_p * len(outs))(*_offsets(buffer.ctypes.data, self._out_sizes, n))
         if self._lib.rrrt_batch(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n),
                                 ctypes.c_int(threads)):

@@ -72,7 +72,7 @@ def _three(value, expected):
 def as_signs(what, value):
     """Branch signs given to the API: one +1 or -1 per leg."""
     signs = finite_array(what, value, (3,))
-    if not np.all(np.abs(signs) == 1):
+    if not set(signs.tolist()) <= {1.0, -1.0}:
         raise InputError(f"{what} must be one sign per leg, each +1 or -1, got {describe(value)}")
     return signs
 
