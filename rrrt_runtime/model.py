@@ -126,6 +126,40 @@ def _newton_direction(p, theta1, geom, wrist):
 FK_STEP_GROUPS = (1, 4, 8, 16)
 
 
+def _fk_symbols():
+    """x = (p, r, iterations, more) and c = (theta1, geom, wrist, max_iter) of an FK step, with c's parts."""
+    x, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("theta1", 3), ("geom", 7),
+                                                                      ("wrist", 3), ("max_iter", 1)))
+    return x, ca.vertcat(theta1, geom, wrist, max_iter), theta1, geom, wrist, max_iter
+
+
+@cache
+def _fk_direction():
+    x, c, theta1, geom, wrist, _ = _fk_symbols()
+    return ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(x[:3], theta1, geom, wrist)])
+
+
+@cache
+def _fk_lengths(first, end):
+    """(x, c, Newton step) -> (some length lowered r, the state after the longest that did): the
+    lengths 2^-k, k = first .. end - 1; one more iteration; `more` while the step moved, r > FK_TOL
+    and iterations < max_iter."""
+    x, c, theta1, geom, wrist, max_iter = _fk_symbols()
+    step = ca.SX.sym("step", 3)
+    p, r, iters = x[:3], x[3], x[4] + 1
+    constraint = robot_fk_constraint()
+    best, best_r, moved = p, r, ca.SX(0)
+    for k in range(first, end)[::-1]:  # shortest first, so the longest better one wins
+        trial = p + 0.5 ** k * step
+        trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
+        better = trial_r < r
+        best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
+        moved = ca.logic_or(moved, better)
+    more = ca.logic_and(ca.logic_and(moved, best_r > FK_TOL), iters < max_iter)
+    outs = ca.cse([moved, ca.vertcat(best, best_r, iters, more)])  # the trials share sin θ1, cos θ1
+    return ca.Function(f"rrrt_fk_lengths{first}_{end - 1}", [x, c, step], outs)
+
+
 @cache
 def fk_step(halvings):
     """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale), as
@@ -134,42 +168,36 @@ def fk_step(halvings):
     lowers r, none if no length does; one more iteration; `more` while the step moved, r > FK_TOL
     and iterations < max_iter. The lengths are tried by groups (FK_STEP_GROUPS: 1, then 1/2 to
     1/8, ...), a group only where the longer ones all failed (Function.conditional)."""
-    x, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("theta1", 3), ("geom", 7),
-                                                                      ("wrist", 3), ("max_iter", 1)))
-    c, step = ca.vertcat(theta1, geom, wrist, max_iter), ca.SX.sym("step", 3)
-    p, r, iters = x[:3], x[3], x[4] + 1
-    constraint = robot_fk_constraint()
-    direction = ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(p, theta1, geom, wrist)])
-
-    def group(ks):
-        """(x, c, step) -> (some length lowered r, the state after the longest that did)."""
-        best, best_r, moved = p, r, ca.SX(0)
-        for k in ks[::-1]:  # shortest first, so the longest better one wins
-            trial = p + 0.5 ** k * step
-            trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
-            better = trial_r < r
-            best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
-            moved = ca.logic_or(moved, better)
-        more = ca.logic_and(ca.logic_and(moved, best_r > FK_TOL), iters < max_iter)
-        outs = ca.cse([moved, ca.vertcat(best, best_r, iters, more)])  # the trials share sin θ1, cos θ1
-        return ca.Function(f"rrrt_fk_lengths{ks[0]}_{ks[-1]}", [x, c, step], outs)
-
     bounds = [b for b in FK_STEP_GROUPS if b < halvings]
-    groups = [group(list(range(a, b))) for a, b in zip([0, *bounds], [*bounds, halvings])]
-    xm, cm, sm, after = ca.MX.sym("x", 6), ca.MX.sym("c", c.numel()), ca.MX.sym("step", 3), ca.MX.sym("after", 6)
+    groups = [_fk_lengths(a, b) for a, b in zip([0, *bounds], [*bounds, halvings])]
+    xm, cm, sm, after = ca.MX.sym("x", 6), ca.MX.sym("c", 14), ca.MX.sym("step", 3), ca.MX.sym("after", 6)
     take = ca.Function("rrrt_fk_take", [xm, cm, sm, after], [after])
     rest = ca.Function("rrrt_fk_rest", [xm, cm, sm, after], [groups[-1](xm, cm, sm)[1]])
     for g in groups[-2::-1]:  # from the shortest lengths back to the full step
         ok, after_g = g(xm, cm, sm)
         choose = ca.Function.conditional(f"{g.name()}_or_shorter", [rest], take)
         rest = ca.Function(f"{g.name()}_first", [xm, cm, sm, after], [choose(ok, xm, cm, sm, after_g)])
-    return ca.Function(f"rrrt_fk_step{halvings}", [xm, cm], [rest(xm, cm, direction(xm, cm), xm)],
+    return ca.Function(f"rrrt_fk_step{halvings}", [xm, cm], [rest(xm, cm, _fk_direction()(xm, cm), xm)],
                        ["x", "c"], ["x_next"])
 
 
-def fk_state(p0, theta1, geom, wrist, max_iter):
-    """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does."""
-    p, r = _fk_start(p0, theta1, geom, wrist)
+@cache
+def fk_step_unrolled(halvings):
+    """fk_step as one SX Function, every length evaluated (no branch; for code that must be straight:
+    the C export unrolls it), and x unchanged where its `more` is not set."""
+    x, c, *_ = _fk_symbols()
+    _, after = _fk_lengths(0, halvings)(x, c, _fk_direction()(x, c))
+    return ca.Function(f"rrrt_fk_step{halvings}_unrolled", [x, c], [ca.if_else(x[5], after, x)], ["x", "c"],
+                       ["x_next"])
+
+
+def fk_state(p0, theta1, geom, wrist, max_iter, pull=True):
+    """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does (unless not `pull`: then a
+    start where F is undefined has r = inf and is not moved)."""
+    if pull:
+        p, r = _fk_start(p0, theta1, geom, wrist)
+    else:
+        p, r = p0, fk_residual(robot_fk_constraint()(p0, theta1, geom, wrist)[0])
     return ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), ca.vertcat(theta1, geom, wrist, max_iter)
 
 

@@ -93,32 +93,16 @@ def _jacobian():
 
 
 def _fk():
-    """Damped Newton as kinematics._newton, unrolled: FK_STEPS steps, each the longest of the
-    FK_HALVINGS step lengths that lowers max |F|; none once the residual is below FK_TOL."""
+    """The runtime's damped Newton step (model.fk_step_unrolled, with FK_HALVINGS step lengths)
+    FK_STEPS times, for a bounded time; none once the residual is below FK_TOL or no length lowers
+    it; in units of the robot's size, as the runtime. A start where F is undefined is not moved."""
     p0, theta1, geom = ca.SX.sym("p0", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM)
-    constraint = model.robot_fk_constraint()
-    scale2 = model.geometry_scale(geom) ** 2
-
-    def residual(F):
-        # C's fmax ignores NaN, so an undefined F (|y_k| > L3) is caught first: NaN < inf is false.
-        defined = ca.fabs(F[0]) + ca.fabs(F[1]) + ca.fabs(F[2]) < ca.inf
-        return ca.if_else(defined, ca.mmax(ca.fabs(F)) / scale2, ca.inf)
-
-    p = p0
-    F, dF_dp, _ = constraint(p, theta1, geom, _WRIST)
-    r = residual(F)
+    s = model.geometry_scale(geom)
+    x, c = model.fk_state(p0 / s, theta1, geom / s, _WRIST, FK_STEPS, pull=False)
+    step = model.fk_step_unrolled(FK_HALVINGS)
     for _ in range(FK_STEPS):
-        step = -ca.solve(dF_dp, F)
-        best, best_r = p, r
-        for alpha in 0.5 ** np.arange(FK_HALVINGS)[::-1]:  # shortest first, so the longest better one wins
-            trial = p + alpha * step
-            trial_r = residual(constraint(trial, theta1, geom, _WRIST)[0])
-            better = trial_r < r
-            best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
-        active = r > FK_TOL
-        p, r = ca.if_else(active, best, p), ca.if_else(active, best_r, r)
-        F, dF_dp, _ = constraint(p, theta1, geom, _WRIST)
-    p, r = ca.cse([p, r])  # the steps share sin θ1, cos θ1 and the geometry terms
+        x = step(x, c)
+    p, r = ca.cse([x[:3] * s, x[3]])  # the steps share sin θ1, cos θ1 and the geometry terms
     return ca.Function("rrrt_fk", [p0, theta1, geom], [p, r, r <= FK_TOL],
                        ["p0", "theta1", "geom"], ["p", "residual", "status"])
 
