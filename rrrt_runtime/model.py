@@ -204,7 +204,8 @@ def fk_state(p0, theta1, geom, wrist, max_iter, pull=True):
 def fk_iterate(step, budget):
     """`step` (fk_step) repeated up to `budget` times while x's `more` is set: nested folds of FK_FOLD,
     a finished inner fold skipped whole, so that after convergence at most 2 FK_FOLD branches are left."""
-    idle = ca.Function("rrrt_fk_idle", [x := ca.MX.sym("x", 6), c := ca.MX.sym("c", 14)], [x])
+    x = ca.MX.sym("x", 6)
+    idle = ca.Function("rrrt_fk_idle", [x, ca.MX.sym("c", 14)], [x])
     loop, size = step, 1
     while size < budget:
         xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", 14)

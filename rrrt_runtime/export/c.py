@@ -43,7 +43,6 @@ from functools import cache
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 from .. import model
 from .._version import __version__
