@@ -214,6 +214,13 @@ def derive():
     dF_dp = sp.Matrix([[sp.diff(F, pi) for pi in p]])
     dF_dtheta1 = sp.Matrix([sp.diff(F, theta1)])
     branch = sp.Matrix([elbow, wrist])
+    # The same F and dF/dp of cos θ1 and sin θ1 given: Newton iterates in p with θ1 fixed.
+    c1, s1 = sp.symbols("c1 s1", real=True)
+    trig = {sp.cos(theta1): c1, sp.sin(theta1): s1}
+    F_cs, dF_dp_cs = F.xreplace(trig), dF_dp.xreplace(trig)
+    if (F_cs.has(theta1) or dF_dp_cs.has(theta1)
+            or not vanishes(F_cs.xreplace({c1: sp.cos(theta1), s1: sp.sin(theta1)}) - F)):
+        raise AssertionError("F is not a function of cos θ1 and sin θ1")
     return [
         FunctionSpec(
             "leg_frames",
@@ -238,5 +245,11 @@ def derive():
             "FK constraint F(p, theta1) of one leg and its derivatives dF/dp (1x3), dF/dtheta1.",
             (("p", p), ("theta1", sp.Matrix([theta1])), ("leg", leg), ("wrist", sp.Matrix([wrist]))),
             (("F", sp.Matrix([F])), ("dF_dp", dF_dp), ("dF_dtheta1", dF_dtheta1)),
+        ),
+        FunctionSpec(
+            "leg_fk_residual",
+            "FK constraint F and dF/dp (1x3) of one leg at cos theta1, sin theta1 (cs), for Newton in p.",
+            (("p", p), ("cs", sp.Matrix([c1, s1])), ("leg", leg), ("wrist", sp.Matrix([wrist]))),
+            (("F", sp.Matrix([F_cs])), ("dF_dp", dF_dp_cs)),
         ),
     ]

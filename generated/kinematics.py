@@ -308,3 +308,35 @@ def leg_fk_constraint() -> ca.Function:
         2*L1*x0*x6 - 2*x2*x5,
     ))
     return ca.Function("rrrt_leg_fk_constraint", [p, theta1, leg, wrist], [F, dF_dp, dF_dtheta1], ["p", "theta1", "leg", "wrist"], ["F", "dF_dp", "dF_dtheta1"])
+
+
+def leg_fk_residual() -> ca.Function:
+    """FK constraint F and dF/dp (1x3) of one leg at cos theta1, sin theta1 (cs), for Newton in p."""
+    # Total ops: 41
+    # Inputs
+    p = ca.SX.sym("p", 3)
+    p1, p2, p3 = ca.vertsplit(p)
+    cs = ca.SX.sym("cs", 2)
+    c1, s1 = ca.vertsplit(cs)
+    leg = ca.SX.sym("leg", 6)
+    L1, L2, L3, R, r, phi = ca.vertsplit(leg)
+    wrist = ca.SX.sym("wrist", 1)
+    # Intermediate terms (8)
+    x0 = L1*s1
+    x1 = ca.cos(phi)
+    x2 = ca.sin(phi)
+    x3 = -L1*c1 - R + p1*x1 + p2*x2 + r
+    x4 = -p1*x2 + p2*x1
+    x5 = ca.sqrt(L3**2 - x4**2)
+    x6 = L2 + wrist*x5
+    x7 = 2*wrist*x4*x6/x5
+    # Outputs
+    F = ca.densify(ca.vertcat(
+        x3**2 - x6**2 + (p3 - x0)**2,
+    ))
+    dF_dp = ca.densify(ca.reshape(ca.vertcat(
+        2*x1*x3 - x2*x7,
+        x1*x7 + 2*x2*x3,
+        2*p3 - 2*x0,
+    ), 1, 3))
+    return ca.Function("rrrt_leg_fk_residual", [p, cs, leg, wrist], [F, dF_dp], ["p", "cs", "leg", "wrist"], ["F", "dF_dp"])

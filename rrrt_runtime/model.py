@@ -78,6 +78,22 @@ def robot_fk_constraint():
 
 
 @cache
+def robot_fk_residual():
+    """(p, cs (6): cos θ1, sin θ1 of legs 1..3, geom, wrist (3)) -> (F (3), dF/dp (3x3)): the FK
+    constraint with θ1's cosines and sines given, so that Newton in p computes them once."""
+    p, cs, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("cs", 6), ca.SX.sym("geom", 7), ca.SX.sym("wrist", 3)
+    rows = [leg_function("leg_fk_residual")(p, cs[2 * k:2 * k + 2], leg_geometry(geom, k), wrist[k]) for k in range(3)]
+    F, dF_dp = (ca.vertcat(*(row[i] for row in rows)) for i in range(2))
+    return ca.Function("rrrt_robot_fk_residual", [p, cs, geom, wrist], [F, dF_dp], ["p", "cs", "geom", "wrist"],
+                       ["F", "dF_dp"])
+
+
+def cos_sin(theta1):
+    """robot_fk_residual's cs of θ1 (3)."""
+    return ca.vertcat(*(e for k in range(3) for e in (ca.cos(theta1[k]), ca.sin(theta1[k]))))
+
+
+@cache
 def robot_jacobian():
     """(p, theta1, geom, wrist) -> J (3x3) with θ̇1 = J ṗ, from implicit differentiation of F = 0."""
     p, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("geom", 7), ("wrist", 3)))
@@ -107,10 +123,10 @@ def fk_residual(F):
     return ca.if_else(defined, ca.mmax(ca.fabs(F)), ca.inf)
 
 
-def _newton_direction(p, theta1, geom, wrist):
+def _newton_direction(p, cs, geom, wrist):
     """The Newton step -dF/dp⁻¹ F at p. Where dF/dp is exactly singular or not finite, non-finite
     entries count as 0 (NaN) or ±DBL_MAX and 1e-12 is added to its diagonal, so that it exists."""
-    F, J, _ = robot_fk_constraint()(p, theta1, geom, wrist)
+    F, J = robot_fk_residual()(p, cs, geom, wrist)
     big = float(np.finfo(float).max)
     finite = ca.logic_and(J == J, ca.fabs(J) < ca.inf)
     J_finite = ca.if_else(finite, J, ca.if_else(J == J, ca.sign(J) * big, 0))
@@ -126,17 +142,21 @@ def _newton_direction(p, theta1, geom, wrist):
 FK_STEP_GROUPS = (1, 4, 8, 16)
 
 
+#: Size of c in fk_step: cos θ1, sin θ1 of each leg (6), geom (7), wrist (3), max_iter.
+_FK_C = 17
+
+
 def _fk_symbols():
-    """x = (p, r, iterations, more) and c = (theta1, geom, wrist, max_iter) of an FK step, with c's parts."""
-    x, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("theta1", 3), ("geom", 7),
-                                                                      ("wrist", 3), ("max_iter", 1)))
-    return x, ca.vertcat(theta1, geom, wrist, max_iter), theta1, geom, wrist, max_iter
+    """x = (p, r, iterations, more) and c = (cs, geom, wrist, max_iter) of an FK step, with c's parts."""
+    x, cs, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("cs", 6), ("geom", 7),
+                                                                  ("wrist", 3), ("max_iter", 1)))
+    return x, ca.vertcat(cs, geom, wrist, max_iter), cs, geom, wrist, max_iter
 
 
 @cache
 def _fk_direction():
-    x, c, theta1, geom, wrist, _ = _fk_symbols()
-    return ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(x[:3], theta1, geom, wrist)])
+    x, c, cs, geom, wrist, _ = _fk_symbols()
+    return ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(x[:3], cs, geom, wrist)])
 
 
 @cache
@@ -144,33 +164,33 @@ def _fk_lengths(first, end):
     """(x, c, Newton step) -> (some length lowered r, the state after the longest that did): the
     lengths 2^-k, k = first .. end - 1; one more iteration; `more` while the step moved, r > FK_TOL
     and iterations < max_iter."""
-    x, c, theta1, geom, wrist, max_iter = _fk_symbols()
+    x, c, cs, geom, wrist, max_iter = _fk_symbols()
     step = ca.SX.sym("step", 3)
     p, r, iters = x[:3], x[3], x[4] + 1
-    constraint = robot_fk_constraint()
+    constraint = robot_fk_residual()
     best, best_r, moved = p, r, ca.SX(0)
     for k in range(first, end)[::-1]:  # shortest first, so the longest better one wins
         trial = p + 0.5 ** k * step
-        trial_r = fk_residual(constraint(trial, theta1, geom, wrist)[0])
+        trial_r = fk_residual(constraint(trial, cs, geom, wrist)[0])
         better = trial_r < r
         best, best_r = ca.if_else(better, trial, best), ca.if_else(better, trial_r, best_r)
         moved = ca.logic_or(moved, better)
     more = ca.logic_and(ca.logic_and(moved, best_r > FK_TOL), iters < max_iter)
-    outs = ca.cse([moved, ca.vertcat(best, best_r, iters, more)])  # the trials share sin θ1, cos θ1
+    outs = ca.cse([moved, ca.vertcat(best, best_r, iters, more)])  # the trials share the geometry terms
     return ca.Function(f"rrrt_fk_lengths{first}_{end - 1}", [x, c, step], outs)
 
 
 @cache
 def fk_step(halvings):
     """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale), as
-    an MX Function of x = (p, r, iterations, more) and c = (theta1, geom, wrist, max_iter), r =
+    an MX Function of x = (p, r, iterations, more) and c = (cs, geom, wrist, max_iter), r =
     fk_residual at p: the longest of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that
     lowers r, none if no length does; one more iteration; `more` while the step moved, r > FK_TOL
     and iterations < max_iter. The lengths are tried by groups (FK_STEP_GROUPS: 1, then 1/2 to
     1/8, ...), a group only where the longer ones all failed (Function.conditional)."""
     bounds = [b for b in FK_STEP_GROUPS if b < halvings]
     groups = [_fk_lengths(a, b) for a, b in zip([0, *bounds], [*bounds, halvings])]
-    xm, cm, sm, after = ca.MX.sym("x", 6), ca.MX.sym("c", 14), ca.MX.sym("step", 3), ca.MX.sym("after", 6)
+    xm, cm, sm, after = ca.MX.sym("x", 6), ca.MX.sym("c", _FK_C), ca.MX.sym("step", 3), ca.MX.sym("after", 6)
     take = ca.Function("rrrt_fk_take", [xm, cm, sm, after], [after])
     rest = ca.Function("rrrt_fk_rest", [xm, cm, sm, after], [groups[-1](xm, cm, sm)[1]])
     for g in groups[-2::-1]:  # from the shortest lengths back to the full step
@@ -194,21 +214,22 @@ def fk_step_unrolled(halvings):
 def fk_state(p0, theta1, geom, wrist, max_iter, pull=True):
     """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does (unless not `pull`: then a
     start where F is undefined has r = inf and is not moved)."""
+    cs = cos_sin(theta1)
     if pull:
-        p, r = _fk_start(p0, theta1, geom, wrist)
+        p, r = _fk_start(p0, cs, geom, wrist)
     else:
-        p, r = p0, fk_residual(robot_fk_constraint()(p0, theta1, geom, wrist)[0])
-    return ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), ca.vertcat(theta1, geom, wrist, max_iter)
+        p, r = p0, fk_residual(robot_fk_residual()(p0, cs, geom, wrist)[0])
+    return ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), ca.vertcat(cs, geom, wrist, max_iter)
 
 
 def fk_iterate(step, budget):
     """`step` (fk_step) repeated up to `budget` times while x's `more` is set: nested folds of FK_FOLD,
     a finished inner fold skipped whole, so that after convergence at most 2 FK_FOLD branches are left."""
     x = ca.MX.sym("x", 6)
-    idle = ca.Function("rrrt_fk_idle", [x, ca.MX.sym("c", 14)], [x])
+    idle = ca.Function("rrrt_fk_idle", [x, ca.MX.sym("c", _FK_C)], [x])
     loop, size = step, 1
     while size < budget:
-        xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", 14)
+        xm, cm = ca.MX.sym("x", 6), ca.MX.sym("c", _FK_C)
         choose = ca.Function.conditional(f"rrrt_fk_if{size}", [idle], loop)
         folded = ca.Function(f"rrrt_fk_choose{size}", [xm, cm], [choose(xm[5], xm, cm)]).fold(FK_FOLD)
         loop = ca.Function(f"rrrt_fk_loop{size}", [xm, cm], [folded(xm, ca.repmat(cm, 1, FK_FOLD))])
@@ -222,17 +243,17 @@ FK_HALVINGS = 31
 FK_FOLD = 10
 
 
-def _fk_start(p0, theta1, geom, wrist):
+def _fk_start(p0, cs, geom, wrist):
     """The start, pulled towards the z axis where F is undefined there (|y_k| >= L3): the first of
     the shrink factors 0.9, 0.8, ..., 0 (of x and y) where F is defined, which 0 always is."""
-    constraint = robot_fk_constraint()
+    constraint = robot_fk_residual()
     start = p0 * ca.DM([0.9, 0.9, 1])  # where no factor helps, as kinematics did before
     for shrink in np.linspace(0.9, 0.0, 10)[::-1]:  # last first, so the first defined one wins
         trial = p0 * ca.DM([shrink, shrink, 1])
-        start = ca.if_else(fk_residual(constraint(trial, theta1, geom, wrist)[0]) < ca.inf, trial, start)
-    r0 = fk_residual(constraint(p0, theta1, geom, wrist)[0])
+        start = ca.if_else(fk_residual(constraint(trial, cs, geom, wrist)[0]) < ca.inf, trial, start)
+    r0 = fk_residual(constraint(p0, cs, geom, wrist)[0])
     p = ca.if_else(r0 < ca.inf, p0, start)
-    return ca.cse([p, fk_residual(constraint(p, theta1, geom, wrist)[0])])  # one sin θ1, cos θ1 for all
+    return ca.cse([p, fk_residual(constraint(p, cs, geom, wrist)[0])])  # the trials share the geometry terms
 
 
 def fk_measures(p, theta1, geom, wrist):
