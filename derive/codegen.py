@@ -32,15 +32,30 @@ class FunctionSpec:
 
 
 class Wrap(sp.Function):
-    """An angle in [−3π, 3π] moved into (−π, π] by whole turns; opaque to SymPy, emitted as `_wrap`."""
+    """Wrap(angle, turns): an angle in [−π − 2π turns, π] moved into (−π, π] by whole turns; opaque
+    to SymPy, emitted as `_wrap`."""
+
+    nargs = 2
+
+    @staticmethod
+    def _imp_(angle, turns):  # numeric twin, for sympy.lambdify in the tests
+        import numpy as np
+
+        return angle + 2 * np.pi * np.floor((np.pi - angle) / (2 * np.pi))
+
+
+class Square(sp.Function):
+    """x², kept whole: SymPy would spread (a/b)² into a²/b², a second division where the quotient a/b
+    is at hand already; emitted as `(x)**2`."""
 
     nargs = 1
 
     @staticmethod
-    def _imp_(angle):  # numeric twin, for sympy.lambdify in the tests
-        import numpy as np
+    def _imp_(x):  # numeric twin, for sympy.lambdify in the tests
+        return x**2
 
-        return angle + 2 * np.pi * np.floor((np.pi - angle) / (2 * np.pi))
+    def fdiff(self, argindex=1):
+        return 2 * self.args[0]
 
 
 #: The generated modules' shared helpers, emitted once as generated/_helpers.py.
@@ -48,11 +63,12 @@ HELPERS_SOURCE = '''"""Helpers shared by the generated modules."""
 import casadi as ca
 
 
-def _wrap(angle):
-    """angle + 2πk in (-π, π], for angle in [-3π, 3π]; selects, not floor(), which is a libm call."""
-    for _ in range(2):
-        angle = ca.if_else(angle <= -ca.pi, angle + 2 * ca.pi, angle)
-        angle = ca.if_else(angle > ca.pi, angle - 2 * ca.pi, angle)
+def _wrap(angle, turns):
+    """angle + 2πk in (-π, π], for angle in [-π - 2π turns, π] (derive checks the range); a select
+    per whole turn, not floor(), which is a libm call (adding a select's zero rounds as if_else's
+    sum does)."""
+    for _ in range(turns):
+        angle = angle + ca.if_else(angle <= -ca.pi, 2 * ca.pi, 0)
     return angle
 '''
 
@@ -95,8 +111,11 @@ class CasadiPrinter(StrPrinter):
             return f"1/{b}**{-int(exp)}" if exp < 0 else f"{b}**{int(exp)}"
         return f"{b}**({self._print(sp.Float(exp, 17))})"
 
+    def _print_Square(self, expr):
+        return f"({self._print(expr.args[0])})**2"
+
     def _print_Wrap(self, expr):
-        return f"_wrap({self._print(expr.args[0])})"
+        return f"_wrap({self._print(expr.args[0])}, {int(expr.args[1])})"
 
     def _print_Rational(self, expr):
         return f"({expr.p}/{expr.q})"

@@ -6,7 +6,7 @@ that are emitted; `make derive` stops with an error if one fails.
 import sympy as sp
 from sympy.simplify.fu import TR10i
 
-from .codegen import FunctionSpec, Wrap
+from .codegen import FunctionSpec, Square, Wrap
 from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, platform_pose, q, r, rot_z
 from .identities import matrix_vanishes, vanishes
 
@@ -75,10 +75,10 @@ def ik_terms(x, y, z, root):
     θ1 = atan2(Y, X) is atan2(z, x) − atan2(b sin θ2, L1 + b cos θ2) in one atan2.
     """
     s3 = y / L3
-    c3 = wrist * root(1 - s3**2, "C3")
+    c3 = wrist * root(1 - Square(s3), "C3")  # Square: from s3 itself, one division fewer
     b = L2 + L3 * c3
     c2 = (x**2 + z**2 - L1**2 - b**2) / (2 * L1 * b)
-    s2 = elbow * root(1 - c2**2, "S2")
+    s2 = elbow * root(1 - Square(c2), "S2")
     u, v = b * s2, L1 + b * c2
     return {"s3": s3, "c3": c3, "b": b, "c2": c2, "s2": s2, "Y": z * v - x * u, "X": x * v + z * u}
 
@@ -146,8 +146,26 @@ def closed_form_ik(p_vec):
 
 
 def wrap(angle):
-    """The angle in (−π, π] (atan2 alone gives [−π, π])."""
-    return Wrap(angle)
+    """The angle in (−π, π] (atan2 alone gives [−π, π]), by as many turns as its range needs; `angle`
+    must lie in [−3π, π]."""
+    low, high = angle_range(angle)
+    if not (low >= -3 * sp.pi and high <= sp.pi):
+        raise AssertionError(f"wrap: {angle} may lie outside [-3π, π]")
+    return Wrap(angle, 1 if low >= -sp.pi else 2)
+
+
+def angle_range(angle):
+    """Bounds (low, high) of a sum of multiples of π and of atan2 terms (each in [−π, π])."""
+    low = high = sp.Integer(0)
+    for term in sp.Add.make_args(angle):
+        factor, rest = term.as_coeff_Mul()
+        if rest == sp.pi or rest == 1:
+            low, high = low + term, high + term
+        elif isinstance(rest, sp.atan2):
+            low, high = low - abs(factor) * sp.pi, high + abs(factor) * sp.pi
+        else:
+            raise AssertionError(f"wrap: cannot bound {term}")
+    return low, high
 
 
 def fk_constraint(local):
@@ -196,6 +214,13 @@ def derive():
     dF_dp = sp.Matrix([[sp.diff(F, pi) for pi in p]])
     dF_dtheta1 = sp.Matrix([sp.diff(F, theta1)])
     branch = sp.Matrix([elbow, wrist])
+    # The same F and dF/dp of cos θ1 and sin θ1 given: Newton iterates in p with θ1 fixed.
+    c1, s1 = sp.symbols("c1 s1", real=True)
+    trig = {sp.cos(theta1): c1, sp.sin(theta1): s1}
+    F_cs, dF_dp_cs = F.xreplace(trig), dF_dp.xreplace(trig)
+    if (F_cs.has(theta1) or dF_dp_cs.has(theta1)
+            or not vanishes(F_cs.xreplace({c1: sp.cos(theta1), s1: sp.sin(theta1)}) - F)):
+        raise AssertionError("F is not a function of cos θ1 and sin θ1")
     return [
         FunctionSpec(
             "leg_frames",
@@ -220,5 +245,11 @@ def derive():
             "FK constraint F(p, theta1) of one leg and its derivatives dF/dp (1x3), dF/dtheta1.",
             (("p", p), ("theta1", sp.Matrix([theta1])), ("leg", leg), ("wrist", sp.Matrix([wrist]))),
             (("F", sp.Matrix([F])), ("dF_dp", dF_dp), ("dF_dtheta1", dF_dtheta1)),
+        ),
+        FunctionSpec(
+            "leg_fk_residual",
+            "FK constraint F and dF/dp (1x3) of one leg at cos theta1, sin theta1 (cs), for Newton in p.",
+            (("p", p), ("cs", sp.Matrix([c1, s1])), ("leg", leg), ("wrist", sp.Matrix([wrist]))),
+            (("F", sp.Matrix([F_cs])), ("dF_dp", dF_dp_cs)),
         ),
     ]

@@ -55,12 +55,25 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from . import kernel
 from .errors import InputError, describe
 
 OPENMP = "-fopenmp"
-CFLAGS = ("-O3", "-fPIC", "-shared", OPENMP, "-fno-math-errno")
-#: Fewer samples than this per thread cost more in thread start-up than they gain.
+# -fno-semantic-interposition: CasADi's helpers (casadi_sq, ...) are global functions, which -fPIC
+# would otherwise call through the PLT instead of inlining. -fopenmp-simd: kernel.py's `omp simd`
+# loop also without OpenMP. -fno-trapping-math lets GCC turn selects into blends (FP exceptions are
+# never read here); -ffp-contract=off rounds every product and sum as CasADi's own code does (no
+# FMA), so that flags computed from them do not move.
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition", OPENMP, "-fopenmp-simd", "-fno-math-errno",
+          "-fno-trapping-math", "-ffp-contract=off")
+#: (CPU flags needed, compiler flags): the first whose needs /proc/cpuinfo lists is used.
+VECTOR_ISA = ((("avx512f", "avx512dq"), ("-mavx512f", "-mavx512dq", "-mprefer-vector-width=512")),
+              (("avx2", "fma"), ("-mavx2", "-mfma")))
+#: Fewer samples than this per thread cost more in thread start-up than they gain (default of
+#: Batch's samples_per_thread, for functions of a microsecond or less a sample).
 MIN_SAMPLES_PER_THREAD = 2000
+#: Inputs of at most this many values in all are copied into one array before a call.
+PACK_INPUTS = 4096
 #: More threads than this in RRRT_THREADS is taken for a mistake.
 MAX_THREADS = 1024
 #: Seconds; the largest evaluator compiles in about 1 s on one core.
@@ -102,10 +115,15 @@ def default_threads():
     """RRRT_THREADS, or the number of CPUs when it is unset; InputError unless 1..MAX_THREADS."""
     value = os.environ.get("RRRT_THREADS")
     if value is None:
-        return os.cpu_count() or 1
+        return _cpus()
     if re.fullmatch(r"\s*[0-9]+\s*", value) and 1 <= int(value) <= MAX_THREADS:
         return int(value)
     raise InputError(f"RRRT_THREADS must be a whole number of threads from 1 to {MAX_THREADS}, got {value!r}")
+
+
+@cache
+def _cpus():
+    return os.cpu_count() or 1
 
 
 def as_threads(value):
@@ -185,6 +203,9 @@ class Batch:
 
     Batched inputs are arrays of shape (N, *input_shape); outputs come back as (N, *output_shape),
     with the matrix layout of the Function's outputs (rows, cols), squeezed for column vectors.
+    An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
+    `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
+    with at least `samples_per_thread` samples.
 
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
@@ -192,22 +213,68 @@ class Batch:
     (4,)
     """
 
-    def __init__(self, function, shared=()):
+    def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD):
         self.function = function
+        self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
         self._in_sizes = [function.numel_in(i) for i in range(function.n_in())]
+        self._in_shapes = [function.size_in(i) for i in range(function.n_in())]
         self._out_shapes = [function.size_out(i) for i in range(function.n_out())]
-        self._lib = _build(function)
+        self._out_sizes = [r * c for r, c in self._out_shapes]
+        #: Output values per sample (all outputs).
+        self.out_size = sum(self._out_sizes)
+        # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
+        self._lib = _build(function, self.shared, vectorise=not sequential)
+        # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
+        self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
+                                                                                           self._in_sizes)])
+        self._out_stride = (ctypes.c_long * len(self._out_sizes))(*self._out_sizes)
+        self._in_total = sum(self._in_sizes)
 
-    def __call__(self, *args, threads=None):
+    def __call__(self, *args, threads=None, out=None):
+        """The outputs at the samples. out: a float64 array of at least n * out_size values to write them
+        into (e.g. the last one's, so that chunks of a long run reuse one buffer; the outputs are then
+        views of it, overwritten by the next call); default a new one."""
         arrays, n = self._inputs(args)
-        outs = [np.empty((n, r * c)) for r, c in self._out_shapes]
-        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // MIN_SAMPLES_PER_THREAD))
+        # One buffer for every output, each a contiguous (n, size) block of it.
+        if out is None:
+            buffer = np.empty(n * self.out_size)
+        elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.flags.c_contiguous
+                  and out.size >= n * self.out_size):
+            raise ValueError(f"out must be a contiguous float64 array of at least {n * self.out_size} values")
+        else:
+            buffer = out.reshape(-1)[:n * self.out_size]
+        outs, offset = [], 0
+        for size in self._out_sizes:
+            outs.append(buffer[offset:offset + n * size].reshape(n, size))
+            offset += n * size
+        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // self.samples_per_thread))
         if n:
             if self._lib is not None:
-                self._run_compiled(arrays, outs, n, threads)
+                self._run_compiled(arrays, buffer, outs, n, threads)
             else:
                 self._run_casadi(arrays, outs, n, threads)
+        return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
+
+    def scan(self, *args):
+        """The samples in order, each one's input 0 the output 0 of the sample before (same size); input 0
+        (shared) is the first sample's. Outputs as __call__'s; needs `sequential` (at construction)."""
+        arrays, n = self._inputs(args)
+        outs = [np.empty((n, size)) for size in self._out_sizes]
+        if n and self._lib is not None:
+            in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+            out_ptr = (ctypes.c_void_p * len(outs))(*[o.ctypes.data for o in outs])
+            if self._lib.rrrt_scan(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n)):
+                raise RuntimeError(f"{self.function.name()} failed on some sample")
+        elif n:
+            f = self.function
+            xs = [ca.MX.sym(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())]
+            ys = f.call([ca.reshape(x, f.size_in(i)) for i, x in enumerate(xs)])
+            accumulated = ca.Function(f.name(), xs, [ca.vec(y) for y in ys]).mapaccum(n)
+            results = accumulated.call([a.reshape(-1, 1) if j == 0 else np.tile(a.reshape(-1, 1), n) if s else a.T
+                                        for j, (a, s) in enumerate(zip(arrays, self.shared))])
+            for o, r in zip(outs, results):
+                o[:] = np.asarray(r).T
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
 
     def _inputs(self, args):
@@ -215,12 +282,11 @@ class Batch:
             raise TypeError(f"{self.function.name()} takes {len(self._in_sizes)} inputs, got {len(args)}")
         n = None
         arrays = []
-        for i, (a, size, shared) in enumerate(zip(args, self._in_sizes, self.shared)):
+        for i, (a, size, shared, (r, c)) in enumerate(zip(args, self._in_sizes, self.shared, self._in_shapes)):
             a = np.asarray(a, dtype=float)
-            r, c = self.function.size_in(i)
             if shared:
                 # Matrices are column-major in CasADi.
-                a = np.ascontiguousarray(a.reshape(r, c).T.reshape(size))
+                a = np.ascontiguousarray(a.reshape(r, c).T.reshape(size)) if c > 1 else a.reshape(size)
             else:
                 if a.size != (len(a) if a.ndim > 1 else a.size // size) * size or a.size % size:
                     raise ValueError(f"input {self.function.name_in(i)} needs {size} values per sample")
@@ -236,14 +302,19 @@ class Batch:
             raise ValueError("at least one input must be batched")
         return arrays, n
 
-    def _run_compiled(self, arrays, outs, n, threads):
-        in_ptr = (ctypes.POINTER(ctypes.c_double) * len(arrays))(
-            *[a.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for a in arrays])
-        out_ptr = (ctypes.POINTER(ctypes.c_double) * len(outs))(
-            *[o.ctypes.data_as(ctypes.POINTER(ctypes.c_double)) for o in outs])
-        in_stride = (ctypes.c_long * len(arrays))(*[0 if s else a.shape[1] for a, s in zip(arrays, self.shared)])
-        out_stride = (ctypes.c_long * len(outs))(*[o.shape[1] for o in outs])
-        if self._lib.rrrt_batch(in_ptr, in_stride, out_ptr, out_stride, ctypes.c_long(n), ctypes.c_int(threads)):
+    def _run_compiled(self, arrays, buffer, outs, n, threads):
+        if n * self._in_total <= PACK_INPUTS:  # one address to look up (a microsecond each), not one per input
+            packed = np.concatenate([a.reshape(-1) for a in arrays])
+            addresses, address = [], packed.ctypes.data
+            for a in arrays:
+                addresses.append(address)
+                address += 8 * a.size
+            in_ptr = (ctypes.c_void_p * len(arrays))(*addresses)
+        else:
+            in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
+        out_ptr = (ctypes.c_void_p * len(outs))(*_offsets(buffer.ctypes.data, self._out_sizes, n))
+        if self._lib.rrrt_batch(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n),
+                                ctypes.c_int(threads)):
             raise RuntimeError(f"{self.function.name()} failed on some sample")
 
     def _run_casadi(self, arrays, outs, n, threads):
@@ -257,6 +328,15 @@ class Batch:
             o[:] = np.asarray(r).T
 
 
+def _offsets(base, sizes, n):
+    """Addresses of the outputs in one buffer at `base`: each n * size doubles after the last."""
+    out, address = [], base
+    for size in sizes:
+        out.append(address)
+        address += 8 * n * size
+    return out
+
+
 def _shape(flat, rc):
     r, c = rc
     n = flat.shape[0]
@@ -265,13 +345,22 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _write_source(function, key, folder):
-    """Write `<name>.c` into `folder`: CasADi's C for `function`, then the driver, signed with `key`."""
+def _write_source(payload, key, folder):
+    """Write `<name>.c` into `folder`, signed with `key`: the vectorised loop of kernel.source, or
+    else CasADi's C for the function and the per-sample driver; the flag sets to try, in turn."""
+    function, shared, vectorise = payload
     name = function.name()
-    _generate(name, [function], folder)
-    with open(folder / f"{name}.c", "a") as f:
-        f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
-                f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+    vectorised = kernel.source(function, shared, key) if vectorise else None
+    if vectorised is not None:
+        (folder / f"{name}.c").write_text(vectorised)
+        flags = _cflags() + kernel.CFLAGS
+    else:
+        _generate(name, [function], folder)
+        with open(folder / f"{name}.c", "a") as f:
+            f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
+                    f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
+        flags = _cflags()
+    return flags, tuple(f for f in flags if f != OPENMP)
 
 
 def _generate(name, functions, folder):
@@ -287,6 +376,23 @@ def _driver():
     return resources.files(__package__).joinpath("batch_driver.c").read_text()
 
 
+@cache
+def _kernel_source():
+    return resources.files(__package__).joinpath("kernel.py").read_text()
+
+
+@cache
+def _cflags():
+    """CFLAGS and the widest vector instructions this CPU has that GCC's libmvec variants use (read from
+    /proc/cpuinfo, so that the flags, hence the cache key, say what the library needs)."""
+    try:
+        with open("/proc/cpuinfo") as f:
+            words = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        words = []
+    return CFLAGS + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
+
+
 def _open_batch(path, key, function):
     """The batch library at `path` if it loads and carries the signature of `key`, else None."""
     lib = _signed(path, key)
@@ -298,23 +404,19 @@ def _open_batch(path, key, function):
 
 @dataclass(frozen=True)
 class _Target:
-    """A kind of library the cache builds from a Function: the entry's name, how its C is written
-    (write(function, key, folder) writes `<entry>.c`, signed with the key), the flag sets tried in
-    turn, how it is loaded (load(path, key, function) -> object or None), what else its key hashes,
-    what is used where no library can be had, and what a build with a later flag set loses."""
+    """A kind of library the cache builds from a payload (a Function, say): how its C is written
+    (write(payload, key, folder) writes `<entry>.c`, signed with the key, and returns the flag sets
+    to try in turn), how it is loaded (load(path, key, payload) -> object or None), what is used
+    where no library can be had, and what a build with a later flag set loses."""
 
-    suffix: str
     write: Callable
-    flags: tuple
     load: Callable
-    key_parts: Callable
     fallback: str
     degraded: str = ""
 
 
-#: Batch evaluators: the Function and the OpenMP driver, with OpenMP and then without.
-BATCH = _Target("", _write_source, (CFLAGS, tuple(f for f in CFLAGS if f != OPENMP)), _open_batch,
-                lambda: (_driver(),), "batch evaluation uses CasADi's interpreter (slower)",
+#: Batch evaluators: a vectorised loop or the Function and the OpenMP driver, with OpenMP and then without.
+BATCH = _Target(_write_source, _open_batch, "batch evaluation uses CasADi's interpreter (slower)",
                 f"cannot compile with {OPENMP}; compiled batch evaluation runs single-threaded")
 
 
@@ -326,9 +428,10 @@ DERIVATIVE_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-math-errno")
 def _write_derivatives(function, key, folder):
     """`<name>_derivatives.c`: `function` with the derivatives an NLP asks of it (forward, reverse and
     forward-over-reverse, one direction each; CasADi repeats them for more), signed with `key`."""
-    name = function.name() + DERIVATIVES.suffix
+    name = function.name() + DERIVATIVES_SUFFIX
     _generate(name, [function, function.forward(1), function.reverse(1), function.reverse(1).forward(1)], folder)
     _sign(folder / f"{name}.c", key)
+    return (DERIVATIVE_CFLAGS,)
 
 
 def _sign(source, key):
@@ -348,8 +451,8 @@ def _load_derivatives(path, key, function):
 
 
 #: Compiled twins of Functions for NLPs: CasADi's derivative functions come from the library.
-DERIVATIVES = _Target("_derivatives", _write_derivatives, (DERIVATIVE_CFLAGS,), _load_derivatives, lambda: (),
-                      "NLPs differentiate in CasADi's interpreter (slower)")
+DERIVATIVES = _Target(_write_derivatives, _load_derivatives, "NLPs differentiate in CasADi's interpreter (slower)")
+DERIVATIVES_SUFFIX = "_derivatives"
 
 
 def differentiable(function: ca.Function) -> ca.Function:
@@ -361,16 +464,17 @@ def differentiable(function: ca.Function) -> ca.Function:
     """
     entry = _process.differentiable.get(id(function))
     if entry is None:
-        entry = _process.differentiable[id(function)] = (function, _build(function, DERIVATIVES) or function)
+        built = _build_entry(function.name() + DERIVATIVES_SUFFIX, (function.serialize(), *DERIVATIVE_CFLAGS),
+                             DERIVATIVES, function)
+        entry = _process.differentiable[id(function)] = (function, built or function)
     return entry[1]
 
 
-def _key(source, compiler, target):
-    """What the library must be rebuilt for: `source` (strings that determine its C, such as a serialized
-    Function, cheaper than the C), the target's flags, the compiler, CasADi's version, the platform."""
+def _key(source, compiler):
+    """What the library must be rebuilt for: `source` (strings that determine its C and flags, such as a
+    serialized Function, cheaper than the C), the compiler, CasADi's version, the platform."""
     argv, version = compiler
-    parts = (*source, *argv, version, *(f for flags in target.flags for f in flags), ca.__version__, sys.platform,
-             platform.machine())
+    parts = (*source, *argv, version, ca.__version__, sys.platform, platform.machine())
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
@@ -419,10 +523,12 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, target=BATCH):
-    """The loaded library for `function` from the cache, built if need be; None (warned) for the fallback."""
-    return _build_entry(function.name() + target.suffix, (function.serialize(), *target.key_parts()), target,
-                        function)
+def _build(function, shared, vectorise=True):
+    """The loaded batch library for `function` from the cache, built if need be; None (warned) for the
+    interpreter. Its key: the Function (serialized, cheaper than its C), which inputs are shared, the
+    code generators (driver and kernel.py) and the flags with the vector instruction set."""
+    source = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *_cflags())
+    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise))
 
 
 def _build_entry(name, source, target, payload, progress=None):
@@ -434,7 +540,7 @@ def _build_entry(name, source, target, payload, progress=None):
     cache = cache_dir()
     if cache is None:
         return None
-    key = _key(source, compiler, target)
+    key = _key(source, compiler)
     lib_path = cache / f"{name}-{key}.so"
     lib = _load_entry(lib_path, key, target, payload)
     if lib is not None:
@@ -449,7 +555,7 @@ def _build_entry(name, source, target, payload, progress=None):
     return _rebuild(compiler[0], payload, lib_path, key, target)
 
 
-def _load_entry(lib_path, key, target=BATCH, function=None):
+def _load_entry(lib_path, key, target, payload):
     """The cached library at `lib_path` if it is intact and is the one for `key`, else None."""
     try:
         st = lib_path.stat()
@@ -458,7 +564,7 @@ def _load_entry(lib_path, key, target=BATCH, function=None):
             return None
     except (OSError, ValueError):  # missing, unreadable or malformed: not a usable entry
         return None
-    return target.load(lib_path, key, function)
+    return target.load(lib_path, key, payload)
 
 
 def _sha256(path):
@@ -479,8 +585,8 @@ def _signed(path, key):
     return lib
 
 
-def _rebuild(argv, function, lib_path, key, target=BATCH):
-    """Compile `function` into `lib_path` with the target's flag sets in turn; None and a .failed marker on failure."""
+def _rebuild(argv, payload, lib_path, key, target):
+    """Build `lib_path` from `payload` by `target` (its flag sets in turn); None and a .failed marker on failure."""
     cache, name = lib_path.parent, lib_path.name.rsplit("-", 1)[0]
     _remove_stale_builds(cache)
     try:
@@ -489,14 +595,13 @@ def _rebuild(argv, function, lib_path, key, target=BATCH):
         _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); {target.fallback}")
         return None
     try:
-        target.write(function, key, tmp)
         failures = []
-        for flags in target.flags:
+        for flags in target.write(payload, key, tmp):
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
             problem, hung, output = _compile(command, tmp / lib_path.name)
             # Loaded from the build folder: a bad library once loaded from lib_path would shadow the new one.
-            lib = target.load(tmp / lib_path.name, key, function) if problem is None else None
+            lib = target.load(tmp / lib_path.name, key, payload) if problem is None else None
             if lib is not None:
                 if failures:
                     _warn("openmp", f"`{shlex.join(argv)}` {target.degraded} ({failures[0][1]})")
@@ -574,21 +679,21 @@ def compiled_library(name, source, write_source, progress=None):
     rules (signed, checked, published atomically, a .failed marker after a failed build); None
     (warned) if no compiler or cache can be had or the build fails. `source`: strings that determine
     the C (e.g. a serialized Function). `progress(message)` hears of a build, which can take long."""
-    return _build_entry(name, source, _LIBRARY, (name, write_source), progress)
+    return _build_entry(name, (*source, *LIBRARY_CFLAGS), _LIBRARY, (name, write_source), progress)
 
 
 def _write_library(payload, key, folder):
     name, write_source = payload
     write_source(folder)
     _sign(folder / f"{name}.c", key)
+    return (LIBRARY_CFLAGS,)
 
 
 def _library_path(path, key, payload):
     return path if _signed(path, key) is not None else None
 
 
-_LIBRARY = _Target("", _write_library, (LIBRARY_CFLAGS,), _library_path, lambda: (),
-                   "CasADi's interpreter is used instead (slower)")
+_LIBRARY = _Target(_write_library, _library_path, "CasADi's interpreter is used instead (slower)")
 
 
 def cache_info():

@@ -72,7 +72,7 @@ def _three(value, expected):
 def as_signs(what, value):
     """Branch signs given to the API: one +1 or -1 per leg."""
     signs = finite_array(what, value, (3,))
-    if not np.all(np.abs(signs) == 1):
+    if not set(signs.tolist()) <= {1.0, -1.0}:
         raise InputError(f"{what} must be one sign per leg, each +1 or -1, got {describe(value)}")
     return signs
 
@@ -100,7 +100,7 @@ def _ik():
 
 @cache
 def _ik_batch():
-    return Batch(model.robot_ik_batch(), shared=("geom", "branch"))
+    return Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
 
 
 def _why_unreachable(robot, p, k, s3, c2, wrist):
@@ -186,7 +186,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     instance("robot", robot, Robot)
     branch = as_branch([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
-    q, status = _ik_batch()(P / s, geom, branch, threads=threads)
+    q, status = _ik_batch()(P, s, geom, branch, threads=threads)
     return IKBatch(q, status > 0, status > 1)
 
 
@@ -216,74 +216,29 @@ class FKSolution:
         return not (self.direct > FK_SINGULAR and self.inverse > FK_SINGULAR)
 
 
-def _fk_measures(robot, P, theta1, wrist):
-    """(direct, inverse) singularity measures (FKSolution) at solutions P (M, 3) of θ1 (M, 3)."""
-    s, geom = _unit(robot)
-    _, dF_dp, dF_dt = _fk_constraint()(P / s, theta1, geom, np.asarray(wrist, dtype=float))
-    with np.errstate(all="ignore"):
-        norms = np.linalg.norm(dF_dp, axis=2)  # (M, 3)
-        direct = np.abs(np.linalg.det(dF_dp / norms[..., None]))
-        inverse = (np.abs(dF_dt) / (geom[0] * norms)).min(axis=1)
-    # A zero or non-finite gradient is no direction at all: as singular as it gets.
-    return np.nan_to_num(direct, nan=0.0), np.nan_to_num(inverse, nan=0.0)
+@cache
+def _fk_solver(budget):
+    # About 10 µs a start: a second thread pays off from a few dozen starts.
+    return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"), samples_per_thread=32)
 
 
 def _newton(robot, theta1, P0, wrist, max_iter):
-    """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)).
+    """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)), compiled
+    (model.fk_solve: one call for every start and iteration).
 
-    Returns (p, scaled residual, iterations). Each iteration takes the longest step 2^-k
-    (k = 0..30) that lowers max |F|, all candidates evaluated in one batch, so a start need not be
-    close to converge. Works in units of the robot's size, where |F| is the scaled residual.
+    Returns (p, scaled residual, iterations, direct, inverse): the solutions and the unit-free
+    singularity measures there (FKSolution). Each iteration takes the longest step 2^-k
+    (k = 0..30) that lowers max |F|, so a start need not be close to converge; starts where F
+    is undefined are first pulled towards the z axis. Works in units of the robot's size, where
+    |F| is the scaled residual.
     """
     s, geom = _unit(robot)
-    wrist = np.asarray(wrist, dtype=float)
-    alphas = 0.5 ** np.arange(31)
-
-    def residual(P, theta):
-        F, J, _ = _fk_constraint()(P, theta, geom, wrist)
-        r = np.abs(F).max(axis=1)
-        return F, J, np.where(np.isfinite(r), r, np.inf)
-
-    P = np.array(P0, dtype=float) / s
-    F, J, res = residual(P, theta1)
-    outside = np.flatnonzero(~np.isfinite(res))
-    if outside.size:
-        # F needs |y_k| < L3: pull such starts towards the z axis (shrink = 0 always qualifies).
-        shrink = np.linspace(0.9, 0.0, 10)
-        trial = P[outside][:, None] * np.stack([shrink, shrink, np.ones_like(shrink)], -1)
-        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[outside], len(shrink), 0))
-        first = np.argmax(np.isfinite(r.reshape(len(outside), -1)), axis=1)
-        P[outside] = trial[np.arange(len(outside)), first]
-        F, J, res = residual(P, theta1)
-    iters = np.zeros(len(P), dtype=int)
-    active = res > FK_TOL
-    for _ in range(max_iter):
-        if not active.any():
-            break
-        iters[active] += 1
-        with np.errstate(all="ignore"):
-            step = -np.linalg.solve(_regularised(J[active]), F[active][..., None])[..., 0]
-        trial = P[active][:, None] + alphas[None, :, None] * step[:, None]  # (A, K, 3)
-        a, k = trial.shape[:2]
-        _, _, r = residual(trial.reshape(-1, 3), np.repeat(theta1[active], k, 0))
-        r = r.reshape(a, k)
-        better = r < res[active][:, None]
-        first = np.argmax(better, axis=1)  # longest decreasing step
-        moved = better[np.arange(a), first]
-        idx = np.flatnonzero(active)
-        P[idx[moved]] = trial[moved, first[moved]]
-        F[idx], J[idx], res[idx] = residual(P[idx], theta1[idx])
-        active[idx[~moved]] = False  # stalled: no step lowers the residual
-        active &= res > FK_TOL
-    return P * s, res, iters
-
-
-def _regularised(J):
-    """A tiny diagonal shift only where J is exactly singular, so the solve never raises."""
-    bad = ~np.isfinite(J).all(axis=(1, 2)) | (np.abs(np.linalg.det(np.nan_to_num(J))) == 0)
-    J = np.nan_to_num(J)
-    J[bad] += np.eye(3) * 1e-12
-    return J
+    budget = model.FK_FOLD
+    while budget < max_iter:
+        budget *= model.FK_FOLD
+    P, res, iters, direct, inverse = _fk_solver(max(budget, FK_MAX_ITER))(
+        np.asarray(P0, dtype=float) / s, theta1, geom, np.asarray(wrist, dtype=float), float(max_iter))
+    return P * s, res, iters.astype(int), direct, inverse
 
 
 def as_angles(theta1):
@@ -311,15 +266,27 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
     guess = default_guess(robot) if guess is None else as_pose(guess, "guess")
-    P, res, iters = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
+    P, res, iters, direct, inverse = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
     if not res[0] <= FK_TOL:
         raise ConvergenceError(
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
             "assembly mode (forward_kinematics_all)", topic="fk-guess")
-    direct, inverse = _fk_measures(robot, P, theta1[None], wrist)
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
+
+
+def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
+    """forward_kinematics_all's starts (M, 3): a grid filling the prism where every leg's sideways
+    offset |y_k| < L3 (F is defined there), z from -s to s (s = L1 + L2 + max L3)."""
+    g = robot.geometry
+    s = g.L1 + g.L2 + max(g.L3)
+    a = 2 * min(g.L3) / np.sqrt(3)
+    xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
+    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
+    xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
+    z = np.linspace(-s, s, 2 * starts_per_axis + 1)
+    return np.column_stack([np.tile(xy, (len(z), 1)), np.repeat(z, len(xy))])  # xy at each z in turn
 
 
 def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:
@@ -329,24 +296,19 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     """
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
-    starts_per_axis = _count("starts_per_axis", starts_per_axis, 2)
-    g = robot.geometry
-    s = g.L1 + g.L2 + max(g.L3)
-    # Starts fill the prism where every leg's sideways offset |y_k| < L3 (F is defined there).
-    a = 2 * min(g.L3) / np.sqrt(3)
-    xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
-    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
-    xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
-    z = np.linspace(-s, s, 2 * starts_per_axis + 1)
-    starts = np.concatenate([np.column_stack([xy, np.full(len(xy), zi)]) for zi in z])
-    P, res, iters = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist, FK_MAX_ITER)
+    starts = fk_starts(robot, _count("starts_per_axis", starts_per_axis, 2))
+    s = robot.geometry.L1 + robot.geometry.L2 + max(robot.geometry.L3)
+    P, res, iters, direct, inverse = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist,
+                                             FK_MAX_ITER)
     ok = res <= FK_TOL
-    P, res, iters = P[ok], res[ok], iters[ok]
-    direct, inverse = _fk_measures(robot, P, np.repeat(theta1[None], len(P), 0), wrist)
+    P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
     found: list = []
-    for i in np.argsort(-P[:, 2], kind="stable"):
-        if all(np.linalg.norm(P[i] - f.p) > FK_DISTINCT * s for f in found):
-            found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
+    # Highest first; each mode found takes along every later solution within FK_DISTINCT of it.
+    left = np.argsort(-P[:, 2], kind="stable")
+    while left.size:
+        i = left[0]
+        found.append(FKSolution(P[i], float(res[i]), int(iters[i]), float(direct[i]), float(inverse[i])))
+        left = left[np.linalg.norm(P[left] - P[i], axis=1) > FK_DISTINCT * s]
     return found
 
 
@@ -359,14 +321,13 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
     instance("robot", robot, Robot)
     theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, 3))
     wrist, steps = as_signs("wrist", wrist), _count("steps", steps, 1)
-    f = _accumulated(steps, len(theta1))
     s, geom = _unit(robot)
-    P, F = f(as_pose(p0, "p0") / s, theta1.T, geom, np.asarray(wrist, dtype=float))
-    P, F = np.asarray(P).T * s, np.asarray(F).T
+    P, F = _tracker(steps).scan(as_pose(p0, "p0") / s, theta1, geom, np.asarray(wrist, dtype=float))
+    P = P * s
     res = np.abs(F).max(axis=1)  # F in units of the robot's size: the scaled residual
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
-        Pi, ri, _ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
+        Pi, ri, *_ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
         if not ri[0] <= FK_TOL:
             raise ConvergenceError(f"forward kinematics lost track at sample {i} (θ1 = "
                                    f"{np.degrees(theta1[i]).round(6).tolist()} deg)")
@@ -375,9 +336,9 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
 
 
 @cache
-def _accumulated(steps, n):
-    # mapaccum feeds each sample's solution to the next as its start, in one CasADi call.
-    return model.fk_newton(steps).mapaccum(n)
+def _tracker(steps):
+    # Each sample's solution is the next one's start, in one compiled call (Batch.scan).
+    return Batch(model.fk_newton(steps), shared=("p0", "geom", "wrist"), sequential=True)
 
 
 @dataclass(frozen=True)

@@ -69,8 +69,8 @@ def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
     import sys
     import time
 
-    # 1001 samples: an IPOPT start takes seconds, so the signal arrives while it runs
-    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "1001"]
+    # 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives while it runs
+    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "4001"]
     # A shell without job control starts background jobs with SIGINT ignored: give rrrt the default.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"},
