@@ -32,13 +32,16 @@ _EXPORTS = {
     "sizing": ("Sizing", "size",),
     "forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
     "functions": ("functions",),
-    "optimize": ("PARAMETERS", "DesignProblem", "Evaluation", "Margins", "OptimizationResult", "evaluate",
-                 "grid_search", "optimize",),
+    "optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "Evaluation", "Margins",
+                 "OptimizationResult", "evaluate", "grid_search", "optimize",),
+    "objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
+                   "SafetyFactor", "Size", "TorqueBound", "TubeWall",),
+    "plan": ("PlanProblem", "PlanResult", "plan",),
     "accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
-    "workspace": ("Box", "Cylinder", "parse_region",),
+    "workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
     "errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
 }
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
@@ -63,7 +66,8 @@ def __dir__():
 
 class _Package(types.ModuleType):
     """The import system binds every imported submodule as an attribute of its package; where a
-    public name is spelt like its module (`optimize`, `functions`), the name must stay the function."""
+    public name is spelt like its module (`optimize`, `functions`, `plan`, `workspace`), the name
+    must stay the function."""
 
     def __setattr__(self, name, value):
         if not (name in _MODULE and isinstance(value, types.ModuleType)):
