@@ -133,20 +133,19 @@ def trapezoid_weights(t) -> np.ndarray:
     return w
 
 
-def _integrals(t, tau, power, drive=None, magnitude=False, weights=None):
-    """Every metric's integral over the samples, {name: value} (the ELECTRICAL ones only with
-    `drive` = (Drive, electrical power (N, 3))); with `magnitude`, the integral of the integrand's
-    absolute value instead (the scale of its round-off). The quadrature weights are the
-    trapezoidal rule's on t unless given."""
+def _integrand(tau, power, drive=None):
+    """(metric names, every metric's integrand at each sample (N, metrics)); the ELECTRICAL metrics
+    only with `drive` = (Drive, electrical power (N, 3))."""
     if drive is None:
-        names, (integrand,) = MECHANICAL, _integrand_batch()(tau, power)
-    else:
-        spec, electrical = drive
-        names = MECHANICAL + ELECTRICAL
-        (integrand,) = _integrand_batch(spec.shared_bus)(tau, power, electrical, spec.regeneration)
+        return MECHANICAL, _integrand_batch()(tau, power)[0]
+    spec, electrical = drive
+    return MECHANICAL + ELECTRICAL, _integrand_batch(spec.shared_bus)(tau, power, electrical, spec.regeneration)[0]
+
+
+def _integrals(names, integrand, w):
+    """{name: the integral of its integrand column} with quadrature weights w."""
     with np.errstate(all="ignore"):
-        w = trapezoid_weights(t) if weights is None else np.asarray(weights, dtype=float)
-        values = w @ (np.abs(integrand) if magnitude else integrand)
+        values = w @ integrand
     return dict(zip(names, (float(v) for v in values)))
 
 
@@ -162,11 +161,14 @@ def integration_errors(t, tau, power, drive=None) -> dict:
     names = MECHANICAL + (ELECTRICAL if drive is not None else ())
     if len(t) < 3:
         return dict.fromkeys(names, math.inf)
-    keep = np.unique(np.r_[np.arange(0, len(t), 2), len(t) - 1])
-    coarse_drive = None if drive is None else (drive[0], np.asarray(drive[1])[keep])
-    fine = _integrals(t, tau, power, drive)
-    coarse = _integrals(t[keep], np.asarray(tau)[keep], np.asarray(power)[keep], coarse_drive)
-    rounding = _integrals(t, tau, power, drive, magnitude=True)
+    keep = np.arange(0, len(t), 2)
+    if keep[-1] != len(t) - 1:
+        keep = np.r_[keep, len(t) - 1]
+    # The integrand is per sample: the coarse rule's is the fine one's at the kept samples.
+    names, integrand = _integrand(tau, power, drive)
+    w = trapezoid_weights(t)
+    fine, coarse = _integrals(names, integrand, w), _integrals(names, integrand[keep], trapezoid_weights(t[keep]))
+    rounding = _integrals(names, np.abs(integrand), w)
     eps = np.finfo(float).eps * len(t)
     return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
@@ -177,7 +179,8 @@ def energies(t, tau, power, drive=None, weights=None) -> dict:
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
     t = finite_array("t", t, (None,))
     tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
-    values = _integrals(t, tau, power, drive, weights=weights)
+    w = trapezoid_weights(t) if weights is None else np.asarray(weights, dtype=float)
+    values = _integrals(*_integrand(tau, power, drive), w)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

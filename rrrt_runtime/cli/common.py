@@ -88,9 +88,11 @@ JSON_CHUNK_VALUES = 1 << 16
 def write_json(obj, out, indent=""):
     """Write jsonable(obj) as one strict JSON document (no NaN) to the text stream `out`.
 
-    The layout is json.dumps(..., indent=2)'s, except that a NumPy array has one row (sample) per
-    line and is formatted a chunk of rows at a time: a large output never exists as one string or
-    as a list of Python floats, so memory stays bounded whatever the number of samples.
+    The layout is json.dumps(..., indent=2)'s, except that a NumPy array of numbers has one row
+    (sample) per line, without spaces inside the row, and is formatted a chunk of rows at a time
+    by orjson (shortest round-trip floats, as repr's, at a tenth of json's cost; nan and inf become
+    null, as in jsonable): a large output never exists as one string or as a list of Python
+    floats, so memory stays bounded whatever the number of samples.
     """
     if isinstance(obj, dict) and obj:
         inner = indent + "  "
@@ -99,16 +101,21 @@ def write_json(obj, out, indent=""):
             out.write(("," if i else "") + "\n" + inner + json.dumps(str(key)) + ": ")
             write_json(value, out, inner)
         out.write("\n" + indent + "}")
-    elif isinstance(obj, np.ndarray) and obj.ndim and len(obj):
+    elif isinstance(obj, np.ndarray) and obj.ndim and len(obj) and obj.dtype.kind in "biuf":
+        import orjson
+
         inner = indent + "  "
-        # Rows are separated in json.dumps's text by the only ", " with ndim - 1 brackets either side.
-        close, opening = "]" * (obj.ndim - 1), "[" * (obj.ndim - 1)
+        # Rows are separated in orjson's text by the only "," with ndim - 1 brackets either side.
+        separator = ("]" * (obj.ndim - 1) + "," + "[" * (obj.ndim - 1)).encode()
+        between = separator.replace(b",", b",\n" + inner.encode())
         step = max(1, JSON_CHUNK_VALUES // max(1, obj[0].size))
         out.write("[")
         for start in range(0, len(obj), step):
-            text = json.dumps(jsonable(obj[start:start + step]), allow_nan=False)[1:-1]
-            out.write(("," if start else "") + "\n" + inner
-                      + text.replace(f"{close}, {opening}", f"{close},\n{inner}{opening}"))
+            chunk = obj[start:start + step]
+            # orjson takes C-contiguous arrays; float32 would print in its own shortest form, not as the double
+            chunk = np.ascontiguousarray(chunk, dtype=float if chunk.dtype.kind == "f" else None)
+            text = orjson.dumps(chunk, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].replace(separator, between)
+            out.write(("," if start else "") + "\n" + inner + text.decode("ascii"))
         out.write("\n" + indent + "]")
     else:
         out.write(json.dumps(jsonable(obj), indent=2, allow_nan=False).replace("\n", "\n" + indent))

@@ -40,7 +40,7 @@ FRICTION_OUTPUTS = ("tau_friction", "qd")
 CHUNK_SAMPLES = 1 << 15
 #: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
 #: 24 characters, so other trajectories differ little).
-JSON_BYTES_PER_SAMPLE = {"full": 7190, "brief": 144}
+JSON_BYTES_PER_SAMPLE = {"full": 6860, "brief": 152}
 #: The largest JSON document printed: more is beyond what a JSON reader loads in memory comfortably.
 MAX_JSON_BYTES = 1_000_000_000
 
