@@ -56,14 +56,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def build_parser(argv=()):
-    """The parser; only the command named in `argv` gets its full arguments (whose definitions may
-    import its library), the others their one-line help, so that start-up stays cheap."""
-    chosen = next((a for a in argv if not a.startswith("-")), None)
+    """The parser. When `argv` starts with a command, only that command's module is imported and its
+    full arguments defined (which may import its library); otherwise (--help, --version, no or an
+    unknown command) every command gets its one-line help. Start-up stays cheap either way."""
+    chosen = argv[0] if argv and argv[0] in COMMANDS else None
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
-    for name in COMMANDS:
+    for name in (chosen,) if chosen else COMMANDS:
         module = importlib.import_module(f"{__name__}.{name}")
         if name == chosen:
             module.add_parser(sub)

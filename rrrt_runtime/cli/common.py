@@ -22,7 +22,6 @@ import numpy as np
 
 from .. import defaults
 from ..errors import InputError
-from ..trajectory import LAWS
 
 PROG = "rrrt"
 
@@ -222,6 +221,8 @@ PLANNED_OPTIONS = {
 
 def add_trajectory_options(parser, multiple=False):
     """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
+    from ..trajectory import LAWS
+
     group = parser.add_argument_group("trajectory")
     several = "; repeat to use several" if multiple else ""
     group.add_argument("--trajectory", choices=TRAJECTORIES, action="append",
