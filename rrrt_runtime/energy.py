@@ -168,7 +168,7 @@ def integration_errors(t, tau, power, drive=None) -> dict:
     names, integrand = _integrand(tau, power, drive)
     w = trapezoid_weights(t)
     fine, coarse = _integrals(names, integrand, w), _integrals(names, integrand[keep], trapezoid_weights(t[keep]))
-    rounding = _integrals(names, np.abs(integrand), w)
+    rounding = _integrals(names, np.abs(integrand, out=integrand), w)  # in place: a million samples are 40 MB
     eps = np.finfo(float).eps * len(t)
     return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
@@ -180,7 +180,8 @@ def energies(t, tau, power, drive=None, weights=None) -> dict:
     t = finite_array("t", t, (None,))
     tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
     w = trapezoid_weights(t) if weights is None else np.asarray(weights, dtype=float)
-    values = _integrals(*_integrand(tau, power, drive), w)
+    names, integrand = _integrand(tau, power, drive)
+    values = _integrals(names, integrand, w)
     bad = [name for name, v in values.items() if not np.isfinite(v)]
     if bad:
         raise InputError(f"the {', '.join(bad)} energy overflows double precision; check the magnitudes of "

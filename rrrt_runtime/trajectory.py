@@ -87,6 +87,19 @@ class Trajectory:
     def __repr__(self):
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
 
+    def part(self, start: int, stop: int) -> "Trajectory":
+        """Samples start .. stop - 1 (at least 2) as a Trajectory that shares this one's read-only
+        arrays: a run of valid samples is valid, so nothing is copied or checked again."""
+        if not 0 <= start <= stop - 2 <= self.t.size - 2:
+            raise InputError(f"trajectory '{self.name}': part({start}, {stop}) is not a run of at least 2 of its "
+                             f"{self.t.size} samples")
+        part = object.__new__(Trajectory)
+        for name in ("t", "p", "pd", "pdd"):
+            object.__setattr__(part, name, getattr(self, name)[start:stop])
+        object.__setattr__(part, "name", self.name)
+        object.__setattr__(part, "motion", self.motion)  # a function of time: the same for any run of samples
+        return part
+
     @property
     def duration(self) -> float:
         """Time from the first to the last sample, in s."""

@@ -422,6 +422,46 @@ def test_chunks_give_the_whole_trajectory_outputs(tmp_path, monkeypatch):
     assert run("dynamics", "--samples", "41")[1] == text
 
 
+@pytest.mark.parametrize("name", ["thesis-dynamics", "thesis-dynamics-servo"])  # the servo robot has friction
+def test_the_full_document_streamed_in_chunks_holds_every_sample(monkeypatch, name):
+    monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 8)  # 41 = 5 x 8 + 1: the last sample joins a chunk
+    code, out, _ = run("dynamics", "--preset", name, "--samples", "41", "--json")
+    assert code == 0
+    data = strict_json(out)
+    whole = inverse_dynamics(preset(name), circle(samples=41)).values  # the library, in one piece
+    groups = {"joints": ("q", "qd", "qdd"), "reactions": ("f", "n", "f_base", "n_base"),
+              "inertial": ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")}
+    got = {key: data[group][key] for group, keys in groups.items() for key in keys}
+    got.update(tau=data["tau"], power=data["power"], wrench=data["wrench"], closure=data["closure"])
+    if name == "thesis-dynamics-servo":
+        got["tau_friction"] = data["friction"]["torque"]
+    for key, value in got.items():
+        np.testing.assert_array_equal(np.array(value), whole[key], err_msg=key)  # JSON floats round-trip
+
+
+def test_an_array_file_gives_back_what_was_appended_in_any_chunks(monkeypatch):
+    from rrrt_runtime.errors import RRRTError
+
+    values = np.random.default_rng(3).normal(size=(23, 3, 5))
+    stored = common.ArrayFile("q")
+    for start in range(0, 23, 10):
+        stored.append(values[start:start + 10])
+    assert stored.rows == 23 and stored.shape == (3, 5)
+    np.testing.assert_array_equal(stored.read(), values)
+    np.testing.assert_array_equal(np.concatenate(list(stored.chunks(4))), values)
+    out = io.StringIO()
+    common.write_json({"q": stored}, out)
+    assert strict_json(out.getvalue()) == {"q": values.tolist()}
+    assert common.ArrayFile("empty").read().shape == (0,)
+
+    class Full:
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(stored, "_file", Full())
+    with pytest.raises(RRRTError, match="cannot keep the q output in a temporary file .*No space left"):
+        stored.append(values)
+
+
 def test_chunks_name_samples_of_the_whole_trajectory(tmp_path, monkeypatch):
     import math
 

@@ -257,3 +257,18 @@ def test_to_csv_refuses_to_overwrite(tmp_path):
 
 def test_csv_columns_and_header_agree():
     assert HEADER == "t,x,y,z,vx,vy,vz,ax,ay,az" and tuple(HEADER.split(",")) == COLUMNS
+
+
+def test_a_part_is_the_trajectory_of_its_samples_without_copies():
+    tr = circle(samples=11)
+    part = tr.part(3, 8)
+    whole = Trajectory(tr.name, tr.t[3:8], tr.p[3:8], tr.pd[3:8], tr.pdd[3:8])  # built and checked anew
+    for name in ("t", "p", "pd", "pdd"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(whole, name))
+        assert np.shares_memory(getattr(part, name), getattr(tr, name)) and not getattr(part, name).flags.writeable
+    assert part.name == tr.name and part.duration == whole.duration
+    p, pd, pdd = part.motion(part.t, np)  # the motion is a function of time: it still gives the part's samples
+    np.testing.assert_allclose(p, part.p, rtol=0, atol=1e-15)
+    for start, stop in ((0, 1), (5, 5), (-1, 3), (9, 12)):
+        with pytest.raises(InputError, match="at least 2"):
+            tr.part(start, stop)

@@ -15,13 +15,14 @@ import json
 import math
 import re
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import defaults
-from ..errors import InputError
+from ..errors import InputError, RRRTError
 
 PROG = "rrrt"
 
@@ -65,6 +66,8 @@ def jsonable(obj):
         return {str(k): jsonable(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
         return [jsonable(v) for v in obj]
+    if isinstance(obj, ArrayFile):
+        obj = obj.read()
     if isinstance(obj, np.ndarray):
         if obj.dtype.kind == "f" and np.all(np.isfinite(obj)):
             return obj.tolist()  # the common case, without a Python-level walk
@@ -80,6 +83,44 @@ def jsonable(obj):
     return obj
 
 
+class ArrayFile:
+    """A float array kept in an anonymous temporary file (gone once closed, even after a kill), filled
+    a chunk of samples at a time (`append`) and streamed back by write_json the same way, so that a
+    document of many large arrays never holds them in memory. `name` is for messages."""
+
+    def __init__(self, name):
+        self.name, self.shape, self.rows = name, (), 0
+        try:
+            self._file = tempfile.TemporaryFile()
+        except OSError as exc:
+            raise self._error(exc) from None
+
+    def _error(self, exc):
+        return RRRTError(f"cannot keep the {self.name} output in a temporary file in {tempfile.gettempdir()} "
+                         f"({exc.strerror or exc}); free some space there or set TMPDIR to another directory")
+
+    def append(self, values):
+        """Add samples: an array (samples, *shape), every call of the same shape per sample."""
+        values = np.ascontiguousarray(values, dtype=float)
+        self.shape = values.shape[1:]
+        try:
+            self._file.write(values.data)
+        except OSError as exc:
+            raise self._error(exc) from None
+        self.rows += len(values)
+
+    def chunks(self, rows):
+        """The array, `rows` samples at a time."""
+        self._file.seek(0)
+        size = 8 * math.prod(self.shape)
+        for start in range(0, self.rows, rows):
+            yield np.frombuffer(self._file.read(size * min(rows, self.rows - start))).reshape(-1, *self.shape)
+
+    def read(self):
+        """The whole array."""
+        return np.concatenate([*self.chunks(max(1, self.rows)), np.empty((0, *self.shape))])
+
+
 #: Values of a NumPy array formatted at a time by write_json.
 JSON_CHUNK_VALUES = 1 << 16
 
@@ -87,11 +128,11 @@ JSON_CHUNK_VALUES = 1 << 16
 def write_json(obj, out, indent=""):
     """Write jsonable(obj) as one strict JSON document (no NaN) to the text stream `out`.
 
-    The layout is json.dumps(..., indent=2)'s, except that a NumPy array of numbers has one row
-    (sample) per line, without spaces inside the row, and is formatted a chunk of rows at a time
-    by orjson (shortest round-trip floats, as repr's, at a tenth of json's cost; nan and inf become
-    null, as in jsonable): a large output never exists as one string or as a list of Python
-    floats, so memory stays bounded whatever the number of samples.
+    The layout is json.dumps(..., indent=2)'s, except that a NumPy array of numbers (or an
+    ArrayFile) has one row (sample) per line, without spaces inside the row, and is formatted a
+    chunk of rows at a time by orjson (shortest round-trip floats, as repr's, at a tenth of json's
+    cost; nan and inf become null, as in jsonable): a large output never exists as one string or as
+    a list of Python floats, so memory stays bounded whatever the number of samples.
     """
     if isinstance(obj, dict) and obj:
         inner = indent + "  "
@@ -101,23 +142,34 @@ def write_json(obj, out, indent=""):
             write_json(value, out, inner)
         out.write("\n" + indent + "}")
     elif isinstance(obj, np.ndarray) and obj.ndim and len(obj) and obj.dtype.kind in "biuf":
-        import orjson
-
-        inner = indent + "  "
-        # Rows are separated in orjson's text by the only "," with ndim - 1 brackets either side.
-        separator = ("]" * (obj.ndim - 1) + "," + "[" * (obj.ndim - 1)).encode()
-        between = separator.replace(b",", b",\n" + inner.encode())
-        step = max(1, JSON_CHUNK_VALUES // max(1, obj[0].size))
-        out.write("[")
-        for start in range(0, len(obj), step):
-            chunk = obj[start:start + step]
-            # orjson takes C-contiguous arrays; float32 would print in its own shortest form, not as the double
-            chunk = np.ascontiguousarray(chunk, dtype=float if chunk.dtype.kind == "f" else None)
-            text = orjson.dumps(chunk, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].replace(separator, between)
-            out.write(("," if start else "") + "\n" + inner + text.decode("ascii"))
-        out.write("\n" + indent + "]")
+        step = _json_rows(obj.shape[1:])
+        _write_rows((obj[start:start + step] for start in range(0, len(obj), step)), obj.ndim, out, indent)
+    elif isinstance(obj, ArrayFile) and obj.rows:
+        _write_rows(obj.chunks(_json_rows(obj.shape)), 1 + len(obj.shape), out, indent)
     else:
         out.write(json.dumps(jsonable(obj), indent=2, allow_nan=False).replace("\n", "\n" + indent))
+
+
+def _json_rows(shape):
+    """Rows of a shape formatted at a time: about JSON_CHUNK_VALUES values."""
+    return max(1, JSON_CHUNK_VALUES // max(1, math.prod(shape)))
+
+
+def _write_rows(chunks, ndim, out, indent):
+    """The JSON array of the rows of `chunks` (arrays of ndim dimensions), one row per line."""
+    import orjson
+
+    inner = indent + "  "
+    # Rows are separated in orjson's text by the only "," with ndim - 1 brackets either side.
+    separator = ("]" * (ndim - 1) + "," + "[" * (ndim - 1)).encode()
+    between = separator.replace(b",", b",\n" + inner.encode())
+    out.write("[")
+    for i, chunk in enumerate(chunks):
+        # orjson takes C-contiguous arrays; float32 would print in its own shortest form, not as the double
+        chunk = np.ascontiguousarray(chunk, dtype=float if chunk.dtype.kind == "f" else None)
+        text = orjson.dumps(chunk, option=orjson.OPT_SERIALIZE_NUMPY)[1:-1].replace(separator, between)
+        out.write(("," if i else "") + "\n" + inner + text.decode("ascii"))
+    out.write("\n" + indent + "]")
 
 
 def refuse_overwrite(path, force):

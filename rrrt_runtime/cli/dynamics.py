@@ -5,8 +5,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..files import atomic_write
-from .common import (Result, add_common_options, add_trajectory_options, progress, refuse_overwrite, robot_from_args,
-                     robot_json, trajectories_from_args, warn)
+from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, progress, refuse_overwrite,
+                     robot_from_args, robot_json, trajectories_from_args, warn)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -36,8 +36,12 @@ def add_parser(subparsers):
 BRIEF_OUTPUTS = ("tau", "power", "q", "tau_joint")
 #: What the friction's report needs beside them.
 FRICTION_OUTPUTS = ("tau_friction", "qd")
-#: Samples computed at a time unless the full JSON document needs them all: bounded memory.
+#: Samples computed at a time: bounded memory.
 CHUNK_SAMPLES = 1 << 15
+#: The full JSON document's outputs beyond tau, power and closure (kept in memory for every sample):
+#: each goes to a temporary file (ArrayFile) a chunk at a time and is streamed from there.
+STREAMED = ("tau_friction", "q", "qd", "qdd", "f", "n", "f_base", "n_base", "F_inertial", "N_inertial",
+            "F_inertial_base", "N_inertial_base", "wrench")
 #: Bytes a sample adds to the JSON document, measured on the thesis circle (numbers print at most
 #: 24 characters, so other trajectories differ little).
 JSON_BYTES_PER_SAMPLE = {"full": 6860, "brief": 152}
@@ -68,14 +72,15 @@ def run(args):
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
-    # The full JSON document needs every output whole; anything else is computed a chunk at a time.
-    chunk = len(traj.t) if full_json else CHUNK_SAMPLES
+    stored = {name: ArrayFile(name) for name in STREAMED if name != "tau_friction" or robot.friction is not None} \
+        if full_json else {}
+    sinks = [_storer(stored)] if stored else []
     written = []
     if csv is None:
-        result, passive, heat = _dynamics(robot, traj, outputs, chunk)
+        result, passive, heat = _dynamics(robot, traj, outputs, sinks)
     else:
         with atomic_write(csv, "w", encoding="utf-8") as fh:
-            result, passive, heat = _dynamics(robot, traj, outputs, chunk, rows=_csv_writer(fh))
+            result, passive, heat = _dynamics(robot, traj, outputs, [_csv_writer(fh), *sinks])
         written.append(csv)
     energies = result.energies()
     if figures is not None:
@@ -99,17 +104,17 @@ def run(args):
     if heat is not None:
         data["friction"] = {"dissipated": dissipated(traj.t, heat), "iterations": result.friction_iterations}
         if full_json:
-            data["friction"]["torque"] = v["tau_friction"]
+            data["friction"]["torque"] = stored["tau_friction"]
     if result.motor is not None:
         m = result.motor
         data["motor"] = {"torque": m.motor_torque, "speed": m.motor_speed, "current": m.current,
                          "power": m.electrical_power}
     if full_json:
         data.update({
-            "joints": {"q": v["q"], "qd": v["qd"], "qdd": v["qdd"]},
-            "reactions": {k: v[k] for k in ("f", "n", "f_base", "n_base")},
-            "inertial": {k: v[k] for k in ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")},
-            "wrench": v["wrench"],
+            "joints": {k: stored[k] for k in ("q", "qd", "qdd")},
+            "reactions": {k: stored[k] for k in ("f", "n", "f_base", "n_base")},
+            "inertial": {k: stored[k] for k in ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")},
+            "wrench": stored["wrench"],
             "closure": v["closure"],
             "descriptions": dict(OUTPUTS),
         })
@@ -137,20 +142,19 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
-def _dynamics(robot, traj, outputs, chunk, rows=None):
-    """inverse_dynamics(robot, traj, outputs=outputs), `chunk` samples at a time, so that memory
+def _dynamics(robot, traj, outputs, sinks=()):
+    """inverse_dynamics(robot, traj, outputs=outputs), CHUNK_SAMPLES samples at a time, so that memory
     stays bounded: (result, largest passive-joint torque), warning near singular samples.
 
     With more than one chunk the result holds only tau, power and closure, for every sample (what
-    the energies, the text and the figures need). `rows`, if given, receives each chunk's result.
+    the energies, the text and the figures need). Each of `sinks` receives each chunk's result.
     """
     from ..drives import MOTOR_OUTPUTS, MotorOutputs
     from ..dynamics import DynamicsResult, friction_heat, inverse_dynamics
     from ..errors import RRRTError
-    from ..trajectory import Trajectory
 
     n = len(traj.t)
-    edges = list(range(0, n, chunk)) + [n]
+    edges = list(range(0, n, CHUNK_SAMPLES)) + [n]
     if len(edges) > 2 and edges[-1] - edges[-2] < 2:  # a trajectory has at least 2 samples
         del edges[-2]
     kept = {name: None for name in ("tau", "power", "closure")}
@@ -158,16 +162,15 @@ def _dynamics(robot, traj, outputs, chunk, rows=None):
     heat = np.empty((n, 2)) if robot.friction is not None else None
     passive, nearest = 0.0, {}
     for start, stop in zip(edges[:-1], edges[1:]):
-        part = traj if stop - start == n else Trajectory(
-            traj.name, traj.t[start:stop], traj.p[start:stop], traj.pd[start:stop], traj.pdd[start:stop])
+        part = traj if stop - start == n else traj.part(start, stop)
         try:
             result = inverse_dynamics(robot, part, outputs=outputs)
         except RRRTError:
             if start:  # the chunk's message counts samples from its start: the whole one names the sample
                 inverse_dynamics(robot, traj, outputs=outputs)
             raise
-        if rows is not None:
-            rows(result)
+        for sink in sinks:
+            sink(result)
         for name in kept:
             if kept[name] is None:
                 kept[name] = np.empty((n, *result.values[name].shape[1:]))
@@ -186,6 +189,14 @@ def _dynamics(robot, traj, outputs, chunk, rows=None):
         result = DynamicsResult(**kept, robot=robot, trajectory=traj,
                                 motor=None if motor is None else MotorOutputs(**motor))
     return result, passive, heat
+
+
+def _storer(files):
+    """A sink for _dynamics that appends each chunk's outputs to their ArrayFile in `files`."""
+    def store(result):
+        for name, file in files.items():
+            file.append(result.values[name])
+    return store
 
 
 def _refuse_huge_json(samples):
