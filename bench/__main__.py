@@ -14,6 +14,7 @@ MODULES = (
     "optimize",
     "workspace",
     "export_c",
+    "startup",
 )
 
 

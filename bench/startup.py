@@ -1,0 +1,77 @@
+"""Whole `rrrt` processes: start-up of `rrrt ik` against the imports it cannot avoid, and the
+largest `rrrt dynamics --json --brief`.
+
+Targets (issue 9): `rrrt ik 60 60 300` at most 1.3x `python -c 'import numpy, casadi'`, both timed
+interleaved in the same run (median of RUNS each); `rrrt dynamics --samples 1000000 --json --brief`
+(stdout to /dev/null, warm cache) at most 3 s and 400 MiB peak resident memory.
+
+Python's compiled bytecode goes to a temporary directory (PYTHONPYCACHEPREFIX), as a user's
+__pycache__ would, so that every run after the first loads it; the start-up ratio is also shown
+with PYTHONDONTWRITEBYTECODE=1, where each run compiles rrrt's modules (not NumPy's or CasADi's,
+whose bytecode was written when they were installed) from source.
+"""
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from bench import line
+
+IK_RATIO = 1.3
+DYNAMICS_S = 3.0
+DYNAMICS_MIB = 400
+RUNS = 21
+DYNAMICS_RUNS = 3
+
+
+def _run(argv, env):
+    """(wall seconds, peak resident memory in MiB) of one process, stdout discarded."""
+    start = time.perf_counter()
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise RuntimeError(f"{' '.join(argv)} exited with status {proc.returncode}")
+    return time.perf_counter() - start, usage.ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
+
+
+def _interleaved(commands, env, runs):
+    """{label: median wall seconds} of the commands run in turn, `runs` rounds after one warm-up round."""
+    times = {label: [] for label in commands}
+    for round in range(runs + 1):
+        for label, argv in commands.items():
+            seconds = _run(argv, env)[0]
+            if round:
+                times[label].append(seconds)
+    return {label: statistics.median(t) for label, t in times.items()}
+
+
+def run():
+    rrrt = str(Path(sys.executable).with_name("rrrt"))
+    commands = {"rrrt ik 60 60 300": [rrrt, "ik", "60", "60", "300"],
+                "python -c 'import numpy, casadi'": [sys.executable, "-c", "import numpy, casadi"]}
+    base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    with tempfile.TemporaryDirectory(prefix="rrrt-bench-pycache-") as pycache:
+        env = {**base, "PYTHONPYCACHEPREFIX": pycache}
+        print(f"Whole processes, start-up (median of {RUNS} interleaved runs, bytecode cached):")
+        medians = _interleaved(commands, env, RUNS)
+        ik, imports = medians.values()
+        line("python -c 'import numpy, casadi'", f"{imports * 1e3:.1f}", "ms")
+        line("rrrt ik 60 60 300", f"{ik * 1e3:.1f}", "ms", f"ratio {ik / imports:.2f}  "
+             f"{'PASS' if ik <= IK_RATIO * imports else 'FAIL'} (target <= {IK_RATIO}x)")
+        ik, imports = _interleaved(commands, {**base, "PYTHONDONTWRITEBYTECODE": "1"}, RUNS).values()
+        line("the same without bytecode (PYTHONDONTWRITEBYTECODE=1)", f"{ik * 1e3:.1f}", "ms",
+             f"ratio {ik / imports:.2f} (imports {imports * 1e3:.1f} ms)")
+
+        argv = [rrrt, "dynamics", "--samples", "1000000", "--json", "--brief"]
+        _run(argv, env)  # warm: the compiled evaluators and the bytecode are cached
+        runs = [_run(argv, env) for _ in range(DYNAMICS_RUNS)]
+        seconds, mib = statistics.median(r[0] for r in runs), max(r[1] for r in runs)
+        print(f"rrrt dynamics --samples 1000000 --json --brief > /dev/null (median of {DYNAMICS_RUNS}, warm):")
+        line("wall time", f"{seconds:.2f}", "s", f"{'PASS' if seconds <= DYNAMICS_S else 'FAIL'} "
+             f"(target <= {DYNAMICS_S:g} s)")
+        line("peak resident memory", f"{mib:.0f}", "MiB", f"{'PASS' if mib <= DYNAMICS_MIB else 'FAIL'} "
+             f"(target <= {DYNAMICS_MIB} MiB)")
