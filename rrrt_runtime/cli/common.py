@@ -11,7 +11,6 @@ Conventions every command follows:
   (`refuse_overwrite`); they are written whole or not at all (`files.atomic_write`).
 """
 import argparse
-import json
 import math
 import re
 import sys
@@ -134,6 +133,8 @@ def write_json(obj, out, indent=""):
     cost; nan and inf become null, as in jsonable): a large output never exists as one string or as
     a list of Python floats, so memory stays bounded whatever the number of samples.
     """
+    import json  # here: commands without --json do not pay for its import
+
     if isinstance(obj, dict) and obj:
         inner = indent + "  "
         out.write("{")
