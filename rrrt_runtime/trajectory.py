@@ -14,7 +14,7 @@ import math
 import numbers
 import os
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -94,10 +94,9 @@ class Trajectory:
             raise InputError(f"trajectory '{self.name}': part({start}, {stop}) is not a run of at least 2 of its "
                              f"{self.t.size} samples")
         part = object.__new__(Trajectory)
-        for name in ("t", "p", "pd", "pdd"):
-            object.__setattr__(part, name, getattr(self, name)[start:stop])
-        object.__setattr__(part, "name", self.name)
-        object.__setattr__(part, "motion", self.motion)  # a function of time: the same for any run of samples
+        for f in fields(self):  # the motion is a function of time: the same for any run of samples
+            value = getattr(self, f.name)
+            object.__setattr__(part, f.name, value[start:stop] if f.name in ("t", "p", "pd", "pdd") else value)
         return part
 
     @property
