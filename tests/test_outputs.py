@@ -353,6 +353,21 @@ def test_streamed_json_is_strict_and_bounded():
     assert Sizes.largest < 2 * common.JSON_CHUNK_VALUES * 25  # a chunk of numbers at a time, not the whole
 
 
+def test_streamed_numbers_read_back_as_the_same_doubles_with_repr_digits():
+    bits = np.random.default_rng(5).integers(0, 2**64, size=20000, dtype=np.uint64)
+    values = bits.view(np.float64)  # every exponent, subnormals included
+    values = np.r_[values[np.isfinite(values)], 0.0, -0.0, 5e-324, 1e-5, 1e16, np.finfo(float).max]
+    out = io.StringIO()
+    common.write_json(values.reshape(-1, 1), out)
+    back = np.array(strict_json(out.getvalue()), dtype=float).ravel()
+    assert np.array_equal(back.view(np.uint64), values.view(np.uint64))  # bit for bit, the sign of zero too
+
+    def digits(text):  # significant digits of a decimal
+        return len(text.lower().split("e")[0].lstrip("-").replace(".", "").strip("0")) or 1
+    printed = out.getvalue().replace("[", " ").replace("]", " ").replace(",", " ").split()
+    assert [digits(t) for t in printed] == [digits(repr(v)) for v in values.tolist()]  # as few as repr's
+
+
 def test_json_sizes_per_sample_are_the_real_ones():
     sizes = {}
     for kind, extra in (("full", []), ("brief", ["--brief"])):
