@@ -200,7 +200,17 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
                 _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
 
     t = evenly_spaced(0.0, duration, samples)
-    return Trajectory("circle", t, *motion(t, np), motion=motion)
+    t.setflags(write=False)  # computed here: handed over, not copied
+    return _planned("circle", t, motion)
+
+
+def _planned(name, t, motion):
+    """The Trajectory of motion(t, np): the samples, computed here, are frozen and handed over rather
+    than copied (a million samples are 72 MB)."""
+    samples = motion(t, np)
+    for value in samples:
+        value.setflags(write=False)
+    return Trajectory(name, t, *samples, motion=motion)
 
 
 def _stack(xp, *components):
@@ -305,8 +315,7 @@ def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_poin
         s, sd, sdd = _LAW_FUNCTIONS[law](xp.fmin(xp.fmax((t - start) / T, 0.0), 1.0), xp)
         return w + delta * s, delta * (sd / T), delta * (sdd / T**2)
 
-    t = np.asarray(t, dtype=float)
-    return Trajectory(name, t, *motion(t, np), motion=motion)
+    return _planned(name, np.asarray(t, dtype=float), motion)
 
 
 def _cycloidal(tau, xp=np):
@@ -469,6 +478,8 @@ def to_csv(trajectory, path, overwrite=False):
 
 
 def _float_array(where, field, value):
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.base is None and not value.flags.writeable:
+        return value  # frozen already and no view of other memory (a planned trajectory's, see _planned): kept
     try:
         return np.array(value, dtype=float)  # a copy: freezing it must not freeze the caller's array
     except (TypeError, ValueError):

@@ -272,3 +272,19 @@ def test_a_part_is_the_trajectory_of_its_samples_without_copies():
     for start, stop in ((0, 1), (5, 5), (-1, 3), (9, 12)):
         with pytest.raises(InputError, match="at least 2"):
             tr.part(start, stop)
+
+
+def test_only_frozen_arrays_that_own_their_data_are_kept_uncopied():
+    t = np.array([0.0, 1.0, 2.0])
+    p = np.tile([0.0, 0.0, 1.0], (3, 1))
+    frozen = p.copy()
+    frozen.setflags(write=False)
+    base = np.tile([0.0, 0.0, 1.0], (3, 1))
+    view = base[:]  # frozen, but a view of memory its owner can still change
+    view.setflags(write=False)
+    tr = Trajectory("still", t, p, frozen, view)
+    assert not np.shares_memory(tr.t, t) and not np.shares_memory(tr.p, p) and t.flags.writeable
+    assert tr.pd is frozen  # cannot change: nothing to copy
+    base[0, 2] = 5.0
+    assert tr.pdd[0, 2] == 1.0
+    assert all(not getattr(tr, name).flags.writeable for name in ("t", "p", "pd", "pdd"))
