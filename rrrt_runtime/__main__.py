@@ -1,6 +1,4 @@
 """`python -m rrrt_runtime ...` works like `rrrt ...`."""
-import sys
+from .cli import console
 
-from .cli import main
-
-sys.exit(main())
+console()

@@ -8,6 +8,7 @@ import contextlib
 import io
 import json
 import math
+import os
 import subprocess
 import sys
 import types
@@ -387,3 +388,16 @@ def test_console_script():
     assert strict_json(done.stdout) == run_json("ik", 60, 60, 300)[0]
     done = subprocess.run([script, "ik", "0", "0", "900"], capture_output=True, text=True, timeout=60, cwd="/")
     assert_user_error(done.returncode, done.stdout, done.stderr, "leg 1 cannot reach")
+
+
+def test_console_script_runs_the_exit_functions_and_flushes_before_it_ends(tmp_path):
+    """The console script ends the process without the interpreter's teardown: what atexit would do
+    (here: remove the private cache an unusable RRRT_CACHE_DIR falls back to) and the flush of a
+    large stdout still happen."""
+    script = Path(sys.executable).with_name("rrrt")
+    env = {**os.environ, "RRRT_CACHE_DIR": "", "TMPDIR": str(tmp_path)}
+    done = subprocess.run([script, "dynamics", "--samples", "3000", "--json", "--brief"], capture_output=True,
+                          text=True, timeout=300, cwd="/", env=env)
+    assert done.returncode == 0, done.stderr
+    assert len(strict_json(done.stdout)["t"]) == 3000 and "private temporary cache" in done.stderr
+    assert not list(tmp_path.glob("rrrt-cache-*"))

@@ -17,6 +17,7 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
 and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
 """
+import atexit
 import contextlib
 import importlib
 import os
@@ -101,6 +102,28 @@ def main(argv=None):
     except KeyboardInterrupt:
         to_stderr(f"{PROG}: interrupted")
         return 130
+
+
+def console():
+    """The `rrrt` program (and `python -m rrrt_runtime`): main(), then the exit functions (the private
+    cache's removal, logging's flush) and the flush of stdout and stderr, then the end of the process
+    without the interpreter's teardown, which frees every module's objects one by one (CasADi's and
+    NumPy's too) for nothing: about 25 ms, a sixth of `rrrt ik`."""
+    import ctypes
+
+    status = main()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a reader that has gone, a closed stream: nothing more to say
+            pass
+    try:
+        ctypes.CDLL(None).fflush(None)  # what C code (CasADi, IPOPT) left in the C library's buffers
+    except (OSError, AttributeError):
+        pass
+    os._exit(status)
 
 
 def _print(result, as_json):
