@@ -15,6 +15,7 @@ MODULES = (
     "workspace",
     "export_c",
     "plan",
+    "startup",
 )
 
 

@@ -14,7 +14,7 @@ import math
 import numbers
 import os
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -86,6 +86,18 @@ class Trajectory:
 
     def __repr__(self):
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
+
+    def part(self, start: int, stop: int) -> "Trajectory":
+        """Samples start .. stop - 1 (at least 2) as a Trajectory that shares this one's read-only
+        arrays: a run of valid samples is valid, so nothing is copied or checked again."""
+        if not 0 <= start <= stop - 2 <= self.t.size - 2:
+            raise InputError(f"trajectory '{self.name}': part({start}, {stop}) is not a run of at least 2 of its "
+                             f"{self.t.size} samples")
+        part = object.__new__(Trajectory)
+        for f in fields(self):  # the motion is a function of time: the same for any run of samples
+            value = getattr(self, f.name)
+            object.__setattr__(part, f.name, value[start:stop] if f.name in ("t", "p", "pd", "pdd") else value)
+        return part
 
     @property
     def duration(self) -> float:
@@ -188,7 +200,17 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
                 _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
 
     t = evenly_spaced(0.0, duration, samples)
-    return Trajectory("circle", t, *motion(t, np), motion=motion)
+    t.setflags(write=False)  # computed here: handed over, not copied
+    return _planned("circle", t, motion)
+
+
+def _planned(name, t, motion):
+    """The Trajectory of motion(t, np): the samples, computed here, are frozen and handed over rather
+    than copied (a million samples are 72 MB)."""
+    samples = motion(t, np)
+    for value in samples:
+        value.setflags(write=False)
+    return Trajectory(name, t, *samples, motion=motion)
 
 
 def _stack(xp, *components):
@@ -298,8 +320,7 @@ def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_poin
         s, sd, sdd = _LAW_FUNCTIONS[law](xp.fmin(xp.fmax((t - start) / T, 0.0), 1.0), xp)
         return w + delta * s, delta * (sd / T), delta * (sdd / T**2)
 
-    t = np.asarray(t, dtype=float)
-    return Trajectory(name, t, *motion(t, np), motion=motion)
+    return _planned(name, np.asarray(t, dtype=float), motion)
 
 
 def _cycloidal(tau, xp=np):
@@ -462,6 +483,8 @@ def to_csv(trajectory, path, overwrite=False):
 
 
 def _float_array(where, field, value):
+    if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.base is None and not value.flags.writeable:
+        return value  # frozen already and no view of other memory (a planned trajectory's, see _planned): kept
     try:
         return np.array(value, dtype=float)  # a copy: freezing it must not freeze the caller's array
     except (TypeError, ValueError):

@@ -353,6 +353,21 @@ def test_streamed_json_is_strict_and_bounded():
     assert Sizes.largest < 2 * common.JSON_CHUNK_VALUES * 25  # a chunk of numbers at a time, not the whole
 
 
+def test_streamed_numbers_read_back_as_the_same_doubles_with_repr_digits():
+    bits = np.random.default_rng(5).integers(0, 2**64, size=20000, dtype=np.uint64)
+    values = bits.view(np.float64)  # every exponent, subnormals included
+    values = np.r_[values[np.isfinite(values)], 0.0, -0.0, 5e-324, 1e-5, 1e16, np.finfo(float).max]
+    out = io.StringIO()
+    common.write_json(values.reshape(-1, 1), out)
+    back = np.array(strict_json(out.getvalue()), dtype=float).ravel()
+    assert np.array_equal(back.view(np.uint64), values.view(np.uint64))  # bit for bit, the sign of zero too
+
+    def digits(text):  # significant digits of a decimal
+        return len(text.lower().split("e")[0].lstrip("-").replace(".", "").strip("0")) or 1
+    printed = out.getvalue().replace("[", " ").replace("]", " ").replace(",", " ").split()
+    assert [digits(t) for t in printed] == [digits(repr(v)) for v in values.tolist()]  # as few as repr's
+
+
 def test_json_sizes_per_sample_are_the_real_ones():
     sizes = {}
     for kind, extra in (("full", []), ("brief", ["--brief"])):
@@ -420,6 +435,46 @@ def test_chunks_give_the_whole_trajectory_outputs(tmp_path, monkeypatch):
     assert (tmp_path / "whole.csv").read_bytes() == (tmp_path / "chunked.csv").read_bytes()
     assert strict_json(whole[1]) | {"files": None} == strict_json(chunked[1]) | {"files": None}
     assert run("dynamics", "--samples", "41")[1] == text
+
+
+@pytest.mark.parametrize("name", ["thesis-dynamics", "thesis-dynamics-servo"])  # the servo robot has friction
+def test_the_full_document_streamed_in_chunks_holds_every_sample(monkeypatch, name):
+    monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 8)  # 41 = 5 x 8 + 1: the last sample joins a chunk
+    code, out, _ = run("dynamics", "--preset", name, "--samples", "41", "--json")
+    assert code == 0
+    data = strict_json(out)
+    whole = inverse_dynamics(preset(name), circle(samples=41)).values  # the library, in one piece
+    groups = {"joints": ("q", "qd", "qdd"), "reactions": ("f", "n", "f_base", "n_base"),
+              "inertial": ("F_inertial", "N_inertial", "F_inertial_base", "N_inertial_base")}
+    got = {key: data[group][key] for group, keys in groups.items() for key in keys}
+    got.update(tau=data["tau"], power=data["power"], wrench=data["wrench"], closure=data["closure"])
+    if name == "thesis-dynamics-servo":
+        got["tau_friction"] = data["friction"]["torque"]
+    for key, value in got.items():
+        np.testing.assert_array_equal(np.array(value), whole[key], err_msg=key)  # JSON floats round-trip
+
+
+def test_an_array_file_gives_back_what_was_appended_in_any_chunks(monkeypatch):
+    from rrrt_runtime.errors import RRRTError
+
+    values = np.random.default_rng(3).normal(size=(23, 3, 5))
+    stored = common.ArrayFile("q")
+    for start in range(0, 23, 10):
+        stored.append(values[start:start + 10])
+    assert stored.rows == 23 and stored.shape == (3, 5)
+    np.testing.assert_array_equal(stored.read(), values)
+    np.testing.assert_array_equal(np.concatenate(list(stored.chunks(4))), values)
+    out = io.StringIO()
+    common.write_json({"q": stored}, out)
+    assert strict_json(out.getvalue()) == {"q": values.tolist()}
+    assert common.ArrayFile("empty").read().shape == (0,)
+
+    class Full:
+        def write(self, data):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+    monkeypatch.setattr(stored, "_file", Full())
+    with pytest.raises(RRRTError, match="cannot keep the q output in a temporary file .*No space left"):
+        stored.append(values)
 
 
 def test_chunks_name_samples_of_the_whole_trajectory(tmp_path, monkeypatch):

@@ -257,3 +257,34 @@ def test_to_csv_refuses_to_overwrite(tmp_path):
 
 def test_csv_columns_and_header_agree():
     assert HEADER == "t,x,y,z,vx,vy,vz,ax,ay,az" and tuple(HEADER.split(",")) == COLUMNS
+
+
+def test_a_part_is_the_trajectory_of_its_samples_without_copies():
+    tr = circle(samples=11)
+    part = tr.part(3, 8)
+    whole = Trajectory(tr.name, tr.t[3:8], tr.p[3:8], tr.pd[3:8], tr.pdd[3:8])  # built and checked anew
+    for name in ("t", "p", "pd", "pdd"):
+        np.testing.assert_array_equal(getattr(part, name), getattr(whole, name))
+        assert np.shares_memory(getattr(part, name), getattr(tr, name)) and not getattr(part, name).flags.writeable
+    assert part.name == tr.name and part.duration == whole.duration
+    p, pd, pdd = part.motion(part.t, np)  # the motion is a function of time: it still gives the part's samples
+    np.testing.assert_allclose(p, part.p, rtol=0, atol=1e-15)
+    for start, stop in ((0, 1), (5, 5), (-1, 3), (9, 12)):
+        with pytest.raises(InputError, match="at least 2"):
+            tr.part(start, stop)
+
+
+def test_only_frozen_arrays_that_own_their_data_are_kept_uncopied():
+    t = np.array([0.0, 1.0, 2.0])
+    p = np.tile([0.0, 0.0, 1.0], (3, 1))
+    frozen = p.copy()
+    frozen.setflags(write=False)
+    base = np.tile([0.0, 0.0, 1.0], (3, 1))
+    view = base[:]  # frozen, but a view of memory its owner can still change
+    view.setflags(write=False)
+    tr = Trajectory("still", t, p, frozen, view)
+    assert not np.shares_memory(tr.t, t) and not np.shares_memory(tr.p, p) and t.flags.writeable
+    assert tr.pd is frozen  # cannot change: nothing to copy
+    base[0, 2] = 5.0
+    assert tr.pdd[0, 2] == 1.0
+    assert all(not getattr(tr, name).flags.writeable for name in ("t", "p", "pd", "pdd"))

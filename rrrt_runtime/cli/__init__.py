@@ -17,6 +17,7 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
 and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
 """
+import atexit
 import contextlib
 import importlib
 import os
@@ -56,14 +57,15 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def build_parser(argv=()):
-    """The parser; only the command named in `argv` gets its full arguments (whose definitions may
-    import its library), the others their one-line help, so that start-up stays cheap."""
-    chosen = next((a for a in argv if not a.startswith("-")), None)
+    """The parser. When `argv` starts with a command, only that command's module is imported and its
+    full arguments defined (which may import its library); otherwise (--help, --version, no or an
+    unknown command) every command gets its one-line help. Start-up stays cheap either way."""
+    chosen = argv[0] if argv and argv[0] in COMMANDS else None
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
-    for name in COMMANDS:
+    for name in (chosen,) if chosen else COMMANDS:
         module = importlib.import_module(f"{__name__}.{name}")
         if name == chosen:
             module.add_parser(sub)
@@ -100,6 +102,28 @@ def main(argv=None):
     except KeyboardInterrupt:
         to_stderr(f"{PROG}: interrupted")
         return 130
+
+
+def console():
+    """The `rrrt` program (and `python -m rrrt_runtime`): main(), then the exit functions (the private
+    cache's removal, logging's flush) and the flush of stdout and stderr, then the end of the process
+    without the interpreter's teardown, which frees every module's objects one by one (CasADi's and
+    NumPy's too) for nothing: about 25 ms, a sixth of `rrrt ik`."""
+    import ctypes
+
+    status = main()
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # a reader that has gone, a closed stream: nothing more to say
+            pass
+    try:
+        ctypes.CDLL(None).fflush(None)  # what C code (CasADi, IPOPT) left in the C library's buffers
+    except (OSError, AttributeError):
+        pass
+    os._exit(status)
 
 
 def _print(result, as_json):
