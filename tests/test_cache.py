@@ -329,21 +329,27 @@ def test_stale_build_folders_are_removed(cache, compiled):
 @needs_gcc
 def test_concurrent_builders_share_one_entry(cache, compiled):
     script = textwrap.dedent(f"""
-        import sys, time
+        import sys
         import numpy as np
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from test_cache import small, X, AS
         from rrrt_runtime.batch import Batch
         f = small()
-        time.sleep(max(0.0, float(sys.argv[1]) - time.time()))
+        sys.stdout.buffer.write(b"ready\\n")
+        sys.stdout.flush()
+        sys.stdin.readline()  # all three past their imports, then building at once
         b = Batch(f)
         assert b._lib is not None
         np.save(sys.stdout.buffer, np.concatenate([o.ravel() for o in b(X, AS)]))
     """)
-    start = time.time() + 3  # all three past their imports (about 1 s), then building at once
-    procs = [subprocess.Popen([sys.executable, "-c", script, str(start)], stdout=subprocess.PIPE,
+    procs = [subprocess.Popen([sys.executable, "-c", script], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                               stderr=subprocess.PIPE, env={**os.environ, "RRRT_CACHE_DIR": str(cache)})
              for _ in range(3)]
+    for p in procs:
+        assert p.stdout.readline() == b"ready\n", p.stderr.read().decode()
+    for p in procs:
+        p.stdin.write(b"go\n")
+        p.stdin.flush()
     results = [p.communicate(timeout=120) for p in procs]
     expected = np.concatenate([o.ravel() for o in compiled])
     for p, (out, err) in zip(procs, results):
