@@ -259,3 +259,15 @@ def reachable_poses(robot, n, rng, inverse_margin=0.05, direct_margin=0.02, max_
 def random_data():
     """Helpers to draw random geometries, robots and reachable poses (functions above)."""
     return types.SimpleNamespace(geometry=random_geometry, robot=random_robot, poses=reachable_poses)
+
+
+# --- scheduling ----------------------------------------------------------------------------------
+
+#: Modules that take longest (their expensive fixtures: the demo, the C builds, the derivation),
+#: collected first: taken last, a long one would leave the other worker idle at the end.
+SLOW_FIRST = ("test_cli.py", "test_export_c.py", "test_cache.py", "test_forward.py", "test_generated.py")
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: i for i, name in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order

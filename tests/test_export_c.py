@@ -23,6 +23,9 @@ from rrrt_runtime.export.c import FILES, export_c
 from rrrt_runtime.tolerances import FK_TOL
 
 CFLAGS = "-std=c99 -O1 -Wall -Werror"  # -O1: a fraction of -O2's compile time, and -Wall still sees the data flow
+#: The export with the parameters as an argument differs from the baked one only in where they come
+#: from: -O0 (half -O1's compile time) for it, the baked build has the data-flow warnings checked.
+CFLAGS_BY_PARAMETERS = {"baked": CFLAGS, "argument": CFLAGS.replace("-O1", "-O0")}
 #: C and Python evaluate the same CasADi expressions in IEEE double; only the order of a few
 #: operations may differ. Relative to the largest entry of each output, so exact zeros compare.
 RTOL = 1e-12
@@ -144,11 +147,12 @@ def build(request, compiler, tmp_path_factory, once):
         robot = rrrt.preset("thesis-dynamics")
         directory = tmp_path_factory.mktemp(f"export-{request.param}")
         export_c(robot, directory, parameters=request.param)
-        make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={CFLAGS}"],
+        flags = CFLAGS_BY_PARAMETERS[request.param]
+        make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={flags}"],
                               capture_output=True, text=True)
         assert make.returncode == 0, make.stdout + make.stderr
         (directory / "driver.c").write_text(DRIVER)
-        cc = subprocess.run([compiler, *CFLAGS.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
+        cc = subprocess.run([compiler, *flags.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
                              str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
         assert cc.returncode == 0, cc.stderr
         return Build(directory, robot, request.param)

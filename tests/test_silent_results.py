@@ -69,8 +69,9 @@ def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
     import sys
     import time
 
-    # 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives while it runs
-    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "4001"]
+    # 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives while it runs;
+    # a 3-point grid is enough to start it
+    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "4001", "--grid-step", "0.5"]
     # A shell without job control starts background jobs with SIGINT ignored: give rrrt the default.
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"},
@@ -80,7 +81,7 @@ def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
         lines.append(line)
         if "start 1 from" in line and "running IPOPT" in line:
             break
-    time.sleep(1.0)
+    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     try:
         out, err = proc.communicate(timeout=120)
