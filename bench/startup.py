@@ -27,15 +27,24 @@ RUNS = 21
 DYNAMICS_RUNS = 3
 
 
+#: Runs argv[1:] and prints its peak resident memory (KiB). A child forked from this (large) bench
+#: process would count the parent's pages in its peak; one forked from this small one does not.
+_PEAK = ("import os, subprocess, sys; p = subprocess.Popen(sys.argv[1:], stdout=subprocess.DEVNULL); "
+         "_, status, usage = os.wait4(p.pid, 0); print(usage.ru_maxrss); sys.exit(os.waitstatus_to_exitcode(status))")
+
+
 def _run(argv, env):
-    """(wall seconds, peak resident memory in MiB) of one process, stdout discarded."""
+    """Wall seconds of one process, stdout discarded."""
     start = time.perf_counter()
-    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, env=env)
-    _, status, usage = os.wait4(proc.pid, 0)
-    proc.returncode = os.waitstatus_to_exitcode(status)
-    if proc.returncode:
-        raise RuntimeError(f"{' '.join(argv)} exited with status {proc.returncode}")
-    return time.perf_counter() - start, usage.ru_maxrss / 1024  # ru_maxrss is in KiB on Linux
+    subprocess.run(argv, stdout=subprocess.DEVNULL, env=env, check=True)
+    return time.perf_counter() - start
+
+
+def _peak(argv, env):
+    """Peak resident memory of one process, MiB (through _PEAK)."""
+    proc = subprocess.run([sys.executable, "-S", "-c", _PEAK, *argv], stdout=subprocess.PIPE, env=env, text=True,
+                          check=True)
+    return int(proc.stdout) / 1024  # ru_maxrss is in KiB on Linux
 
 
 def _interleaved(commands, env, runs):
@@ -43,7 +52,7 @@ def _interleaved(commands, env, runs):
     times = {label: [] for label in commands}
     for round in range(runs + 1):
         for label, argv in commands.items():
-            seconds = _run(argv, env)[0]
+            seconds = _run(argv, env)
             if round:
                 times[label].append(seconds)
     return {label: statistics.median(t) for label, t in times.items()}
@@ -68,8 +77,8 @@ def run():
 
         argv = [rrrt, "dynamics", "--samples", "1000000", "--json", "--brief"]
         _run(argv, env)  # warm: the compiled evaluators and the bytecode are cached
-        runs = [_run(argv, env) for _ in range(DYNAMICS_RUNS)]
-        seconds, mib = statistics.median(r[0] for r in runs), max(r[1] for r in runs)
+        seconds = statistics.median(_run(argv, env) for _ in range(DYNAMICS_RUNS))
+        mib = max(_peak(argv, env) for _ in range(DYNAMICS_RUNS))
         print(f"rrrt dynamics --samples 1000000 --json --brief > /dev/null (median of {DYNAMICS_RUNS}, warm):")
         line("wall time", f"{seconds:.2f}", "s", f"{'PASS' if seconds <= DYNAMICS_S else 'FAIL'} "
              f"(target <= {DYNAMICS_S:g} s)")
