@@ -225,7 +225,7 @@ def test_compiler_without_openmp_builds_a_single_threaded_library(cache, tmp_pat
 
 
 def test_hanging_compiler_is_stopped_and_remembered(cache, tmp_path, monkeypatch, caplog, compiled):
-    monkeypatch.setattr(batch, "COMPILE_TIMEOUT", 1)
+    monkeypatch.setattr(batch, "COMPILE_TIMEOUT", 0.3)
     pid_file = tmp_path / "pid"
     fake_cc(tmp_path, monkeypatch, VERSION + f'sleep 60 & echo $! > "{pid_file}"\nwait\n')
     start = time.monotonic()
@@ -234,7 +234,7 @@ def test_hanging_compiler_is_stopped_and_remembered(cache, tmp_path, monkeypatch
     assert b._lib is None and compiles(tmp_path) == 1  # not tried again without -fopenmp
     assert_same(b, compiled)
     (message,) = warnings_of(caplog)
-    assert "did not finish within 1 s" in message
+    assert "did not finish within 0.3 s" in message
     stat = Path(f"/proc/{pid_file.read_text().strip()}/stat")
     assert not stat.exists() or stat.read_text().split()[2] == "Z", "the compiler's children must be killed"
     new_run(monkeypatch)
@@ -242,7 +242,7 @@ def test_hanging_compiler_is_stopped_and_remembered(cache, tmp_path, monkeypatch
 
 
 def test_compiler_hanging_on_version_is_not_used(cache, tmp_path, monkeypatch, caplog, compiled):
-    monkeypatch.setattr(batch, "VERSION_TIMEOUT", 1)
+    monkeypatch.setattr(batch, "VERSION_TIMEOUT", 0.3)
     fake_cc(tmp_path, monkeypatch, "sleep 60\n")
     start = time.monotonic()
     b = Batch(small())
@@ -251,7 +251,7 @@ def test_compiler_hanging_on_version_is_not_used(cache, tmp_path, monkeypatch, c
     assert b._lib is None
     assert_same(b, compiled)
     (message,) = warnings_of(caplog)
-    assert "--version` did not finish within 1 s" in message and "CC=" in message
+    assert "--version` did not finish within 0.3 s" in message and "CC=" in message
 
 
 @pytest.mark.parametrize("cc, expected", [
