@@ -31,6 +31,10 @@ entry atomically, so concurrent builders are safe. A failed build leaves
 interpreter, until the key changes or the marker is removed (``clear_cache``). Build folders
 older than STALE_BUILD_SECONDS, left by a killed process, are removed by the next build.
 ``cache_info`` and ``clear_cache`` serve the ``rrrt cache`` command.
+
+The same cache, by the same rules, holds the compiled twins of Functions that NLPs differentiate
+(``differentiable``: ``<function>_derivatives-<key>.so``) and whole compiled NLPs
+(``compiled_library``, the motion planner's).
 """
 import atexit
 import ctypes
@@ -393,7 +397,7 @@ def _cflags():
     return CFLAGS + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
 
 
-def _open_batch(path, key, function):
+def _open_batch(path, key, payload):
     """The batch library at `path` if it loads and carries the signature of `key`, else None."""
     lib = _signed(path, key)
     if lib is None or not hasattr(lib, "rrrt_batch"):
@@ -421,7 +425,7 @@ BATCH = _Target(_write_source, _open_batch, "batch evaluation uses CasADi's inte
 
 
 #: -O0: the dynamics' derivative functions (0.8 MB of C) compile about five times faster than at -O1,
-#: and the design NLP then solves about 1.4 times slower, still five times faster than interpreted.
+#: and the design NLP then solves about 1.4 times slower, still about three times faster than interpreted.
 DERIVATIVE_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-math-errno")
 
 
