@@ -37,6 +37,10 @@ SCAN_SAMPLES = 11
 #: With several parameters, Latin-hypercube designs scanned per parameter: each costs milliseconds
 #: beside an IPOPT run's seconds, and feasible windows between singularities can be 2 % wide.
 SCAN_POINTS_PER_PARAMETER = 200
+#: Scanned designs within this fraction of every range of a better one lie in its valley: a second
+#: IPOPT start from there would only find the same minimum (the Latin hypercube's spacing in 3-D is
+#: about 0.12 of each range).
+SCAN_VALLEY = 0.15
 
 #: A multi-start search starts no IPOPT run after this many seconds, and cuts each run off there.
 OPTIMIZE_TIME_BUDGET = 300.0

@@ -517,25 +517,42 @@ def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
     a few per cent of the range wide (between parallel singularities), so a local solver needs
     this globalisation. The robot's own design is one of the scanned points.
     """
+    return [e.x for e in _scan(problem, _candidates(problem, samples, per_parameter), progress)[0]]
+
+
+def _candidates(problem, samples=defaults.SCAN_SAMPLES, per_parameter=defaults.SCAN_POINTS_PER_PARAMETER):
+    """default_starts' scan of the box (without the robot's own design)."""
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     n = len(lo)
     if n == 1:
-        candidates = np.linspace(lo, hi, samples)
-    else:
-        rng = np.random.default_rng(0)
-        m = per_parameter * n
-        cells = np.stack([rng.permutation(m) for _ in range(n)], 1)
-        candidates = lo + (cells + rng.random((m, n))) / m * (hi - lo)
-    candidates = np.vstack([problem.start[None], candidates])
+        return np.linspace(lo, hi, samples)
+    rng = np.random.default_rng(0)
+    m = per_parameter * n
+    cells = np.stack([rng.permutation(m) for _ in range(n)], 1)
+    return lo + (cells + rng.random((m, n))) / m * (hi - lo)
+
+
+def _scan(problem, candidates, progress=None):
+    """The robot's own design and `candidates` evaluated: (the feasible ones, one per valley first (the
+    designs no feasible design within SCAN_VALLEY of each range improves on, best first) and then the
+    others, best first; the number of valleys)."""
     scored = []
-    for i, c in enumerate(candidates):
+    for i, c in enumerate(np.vstack([problem.start[None], candidates])):
         e = evaluate(problem, c)
         if e.feasible:
-            scored.append((e.energy, i, c))
+            scored.append((e.energy, i, e))
         if progress:
-            progress(i + 1, len(candidates), f"scan {np.round(c, 6).tolist()}")
+            progress(i + 1, len(candidates) + 1, f"scan {np.round(c, 6).tolist()}")
     scored.sort(key=lambda t: t[:2])
-    return [c for _, _, c in scored]
+    if not scored:
+        return [], 0
+    span = np.asarray(problem.upper) - np.asarray(problem.lower)
+    X = np.array([e.x for _, _, e in scored]) / span
+    # scored is best first: a design is a valley's minimum if no better one lies within SCAN_VALLEY
+    near = np.max(np.abs(X[:, None, :] - X[None, :, :]), axis=2) <= defaults.SCAN_VALLEY
+    minimum = [not near[i, :i].any() for i in range(len(scored))]
+    ordered = [e for (_, _, e), m in zip(scored, minimum) if m] + [e for (_, _, e), m in zip(scored, minimum) if not m]
+    return ordered, sum(minimum)
 
 
 #: OptimizationResult.status of a design taken from the scanned starts because IPOPT did not beat it.
@@ -547,7 +564,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
              max_starts: int = defaults.OPTIMIZE_MAX_STARTS) -> "OptimizationResult":
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
-    starts: list of start designs (default: default_starts, a coarse scan of the box).
+    starts: list of start designs (default: a coarse scan of the box, one start per valley of it: the
+    best scanned design and, with several parameters, the best of a second valley if there is one).
     Starts run in turn while fewer than `max_starts` have run and less than `time_budget` seconds
     have passed (the first always runs; each is cut off at the budget); the rest are reported
     as unexplored. The result is never worse than the feasible starts and the robot's own
@@ -561,14 +579,19 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                          f"{max_starts} start(s)")
     begin = time.perf_counter()
     nlp, lbz, ubz, g_ub, slack_start, layout, solver = _solver(problem, tol, time_budget)
-    # From a scan: the best start (two for several parameters), and further ones only if those fail.
-    enough = (1 if len(problem.parameters) == 1 else 2) if starts is None else None
-    starts = default_starts(problem, progress=progress) if starts is None else [
-        np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
+    if starts is None:
+        # From a scan: the best start, with several parameters also the best of a second valley if
+        # there is one; further starts only if those fail.
+        known, valleys = _scan(problem, _candidates(problem), progress)
+        starts = [e.x for e in known]
+        enough = 1 if len(problem.parameters) == 1 else min(2, max(valleys, 1))
+    else:
+        starts = [np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
+        known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
+        enough = None
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
     outcomes, unexplored, best_sol = _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress,
                                                  enough, begin + time_budget, max_starts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
