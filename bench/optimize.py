@@ -91,19 +91,26 @@ def two_parameters():
 def whole_process():
     rrrt = [sys.executable, "-m", "rrrt_runtime", "optimize"]
 
-    def run(env=None):
+    def run(env):
         start = time.perf_counter()
         subprocess.run(rrrt, capture_output=True, check=True, env=env)
         return time.perf_counter() - start
 
-    run()
-    warm = statistics.median(run() for _ in range(REPEATS))
-    with tempfile.TemporaryDirectory() as empty:
-        cold = run(dict(os.environ, RRRT_CACHE_DIR=empty))
-    baseline = statistics.median(
-        (lambda s: (subprocess.run([sys.executable, "-c", "import numpy, casadi"], check=True),
-                    time.perf_counter() - s)[1])(time.perf_counter()) for _ in range(REPEATS))
-    print("rrrt optimize (L3 on the thesis circle with its grid search), whole process:")
+    def imports(env):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import numpy, casadi"], check=True, env=env)
+        return time.perf_counter() - start
+
+    # Bytecode cached, as a user's __pycache__ would be (as bench/startup.py measures).
+    base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    with tempfile.TemporaryDirectory(prefix="rrrt-bench-pycache-") as pycache:
+        env = {**base, "PYTHONPYCACHEPREFIX": pycache}
+        run(env)
+        warm = statistics.median(run(env) for _ in range(REPEATS))
+        baseline = statistics.median(imports(env) for _ in range(REPEATS))
+        with tempfile.TemporaryDirectory() as empty:
+            cold = run({**env, "RRRT_CACHE_DIR": empty})
+    print("rrrt optimize (L3 on the thesis circle with its grid search), whole process, bytecode cached:")
     line("warm", f"{warm:.2f}", "s", f"{'PASS' if warm <= WHOLE_WARM_S else 'FAIL'} (target <= {WHOLE_WARM_S:g} s); "
                                       f"python -c 'import numpy, casadi' {baseline:.2f} s")
     line("empty cache (every compile)", f"{cold:.2f}", "s",
