@@ -393,7 +393,7 @@ class RegionCoverage:
         out = {"gci_frobenius": float(np.mean(3 / frobenius)), "max_condition_frobenius": float(frobenius.max()),
                "gci": None, "max_condition": None}
         if len(set(branch[1])) == 1:
-            robot = d.problem.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+            robot = d.problem.robot_at(d.x)
             kappa = measures(robot, self.points, int(branch[1, 0]), tuple(int(e) for e in branch[0])).kappa
             out.update(gci=float(np.mean(np.where(np.isfinite(kappa), 1 / kappa, 0.0))),
                        max_condition=float(np.max(np.where(np.isnan(kappa), np.inf, kappa))))

@@ -290,9 +290,24 @@ class DesignProblem:
             robot = robot.with_sections(tuple(replace(s, dims=tuple(dims[sl]))
                                               for s, sl in zip(robot.sections, slices)))
         if robot.drive is not None:
-            robot = replace(robot, drive=replace(robot.drive, gear_ratio=float(
-                self.drive(x)[DRIVE_NAMES.index("gear_ratio")])))
+            robot = replace(robot, drive=self.drive_at(x))
         return robot
+
+    def drive_at(self, x):
+        """The robot's drive with the gear ratio of numeric design x (None for a robot without one)."""
+        if self.robot.drive is None:
+            return None
+        return replace(self.robot.drive, gear_ratio=float(self.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
+
+    @cached_property
+    def samples(self):
+        """All trajectories' samples stacked (p, pd, pdd: n x 3), with each trajectory's trapezoid
+        weights (n): what every design is evaluated on."""
+        t = self.trajectories
+        if not t:  # a problem of a region alone
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
+                np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -424,15 +439,6 @@ class OptimizationResult:
         return None if self.start.energy is None else self.start.energy - self.energy
 
 
-def _samples(problem):
-    """All trajectories' samples stacked, with each trajectory's trapezoid weights."""
-    t = problem.trajectories
-    if not t:  # a problem of a region alone
-        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-    return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
-            np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
-
-
 class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""
@@ -442,13 +448,11 @@ class Design:
         self.symbolic = isinstance(x, ca.MX)
         self.geom = problem.geometry(x)
         self.dims = problem.section_dims(x)
-        self.p, self.pd, self.pdd, w = _samples(problem)
+        self.p, self.pd, self.pdd, w = problem.samples
         self.n = len(self.p)
         self.weights = ca.DM(w).T if self.symbolic else w[None, :]
-        drive = problem.robot.drive
         #: the robot's drive with the design's gear ratio (numeric designs; None without a drive)
-        self.drive = None if drive is None or self.symbolic else replace(
-            drive, gear_ratio=float(problem.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
+        self.drive = None if self.symbolic else problem.drive_at(x)
         self._drives = None
 
     @property

@@ -537,9 +537,7 @@ def region_section(ctx):
         from .plots import REGION_FIGURE, region_figure
 
         ctx.progress("region: the optimum's workspace")
-        g = problem.geometry(result.x)
-        optimum = robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]))
-        region_figure(workspace(optimum), region, ctx.figures.path(REGION_FIGURE), "m",
+        region_figure(workspace(problem.robot_at(result.x)), region, ctx.figures.path(REGION_FIGURE), "m",
                       f"W+ of the energy-optimal design covering the cylinder ({design(result.x)})")
     return Section("Design for a prescribed workspace (beyond the thesis)", "\n".join(lines), data)
 
