@@ -33,7 +33,7 @@ _EXPORTS = {
     "forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
     "functions": ("functions",),
     "optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "Evaluation", "Margins",
-                 "OptimizationResult", "evaluate", "grid_search", "optimize",),
+                 "OptimizationResult", "RegionOutcome", "evaluate", "grid_search", "optimize", "region_outcome",),
     "objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
                    "SafetyFactor", "Size", "TorqueBound", "TubeWall",),
     "plan": ("PlanProblem", "PlanResult", "plan",),

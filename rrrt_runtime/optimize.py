@@ -439,6 +439,32 @@ class OptimizationResult:
         return None if self.start.energy is None else self.start.energy - self.energy
 
 
+@dataclass(frozen=True)
+class RegionOutcome:
+    """A region-covering optimum beside the problem without the region: the region's dexterity
+    (RegionCoverage.dexterity), its parts' constraints (RegionCoverage.parts_report) and the links'
+    size (L1 + L2 + mean L3, m) at the optimum; for an energy metric also the optimum without the
+    region and the energy covering the region costs (None otherwise)."""
+
+    dexterity: dict
+    parts: list
+    size: float
+    without: "OptimizationResult | None"
+    cost: float | None
+
+
+def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progress=None, **search) -> RegionOutcome:
+    """RegionOutcome of `result`, an optimum of `problem` (which has a region); `progress` and `search`
+    (time_budget, max_starts) serve the search without the region."""
+    d = Design(problem, result.x)
+    coverage = problem.region_coverage
+    without = cost = None
+    if problem.metric not in REGION_METRICS:
+        without = optimize(replace(problem, region=None), progress=progress, **search)
+        cost = result.energy - without.energy
+    return RegionOutcome(coverage.dexterity(d), coverage.parts_report(d), Size().value(d)[0], without, cost)
+
+
 class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""

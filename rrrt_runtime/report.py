@@ -481,10 +481,8 @@ def optimisation_section(ctx):
 def region_section(ctx):
     """Beyond the thesis (issue 10): the energy-optimal L1, L2, L3 on the thesis circle that also
     cover a cylinder about the axis, against the optimum without it."""
-    from dataclasses import replace
-
     from .energy import UNITS
-    from .optimize import DesignProblem, Design, Margins, optimize
+    from .optimize import DesignProblem, Margins, optimize, region_outcome
     from .robot import preset
     from .trajectory import circle
     from .workspace import Cylinder, workspace
@@ -497,11 +495,9 @@ def region_section(ctx):
     ctx.progress("region: L1, L2, L3 on the circle covering the cylinder (IPOPT)")
     result = optimize(problem)
     ctx.progress("region: the same without the cylinder")
-    free = optimize(replace(problem, region=None))
-    coverage = problem.region_coverage
-    d = Design(problem, result.x)
-    dexterity, parts = coverage.dexterity(d), coverage.parts_report(d)
-    cost = result.energy - free.energy
+    outcome = region_outcome(problem, result)
+    coverage, free, cost, dexterity, parts = (problem.region_coverage, outcome.without, outcome.cost,
+                                              outcome.dexterity, outcome.parts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}] m" for n, lo, hi in zip(names, problem.lower, problem.upper))
 
     def design(x):

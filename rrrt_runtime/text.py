@@ -26,7 +26,9 @@ def fmt_vec(v, digits=4):
 
 
 def fmt_g(x, digits=4):
-    """A number of any magnitude (determinants, residuals)."""
+    """A number of any magnitude (determinants, residuals); '-' for None, as fmt."""
+    if x is None:
+        return "-"
     x = float(x)
     if not math.isfinite(x):
         return fmt(x)

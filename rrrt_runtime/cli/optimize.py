@@ -300,33 +300,29 @@ REGION_UNITS = {"gci": "", "size": "m"}
 def _region_report(problem, result, args, report):
     """(the region metric's value or None, the JSON `region` entry, text lines) at the optimum; for an
     energy metric, also the optimum without the region and what covering the region costs."""
-    from dataclasses import replace
-
     from ..energy import UNITS
-    from ..objectives import REGION_METRICS, Size
-    from ..optimize import Design, optimize
+    from ..objectives import REGION_METRICS
+    from ..optimize import region_outcome
+    from ..text import fmt_g
 
-    coverage, d = problem.region_coverage, Design(problem, result.x)
-    dexterity = coverage.dexterity(d)
-    size = Size().value(d)[0]
+    coverage = problem.region_coverage
+    if problem.metric not in REGION_METRICS:
+        report(0, 1, "the same problem without the region")
+    outcome = region_outcome(problem, result, report, time_budget=args.time_budget, max_starts=args.max_starts)
+    dexterity, size, free, cost = outcome.dexterity, outcome.size, outcome.without, outcome.cost
     value = {"gci": dexterity["gci_frobenius"], "size": size}.get(problem.metric)
-    parts = coverage.parts_report(d)
     entry = {"kind": type(problem.region).__name__.lower(), "description": problem.region.describe(),
              "spacing": problem.region_spacing, "samples": len(coverage.points), **dexterity, "size": size,
-             "parts": parts, "without_region": None, "energy_cost": None, "energy_cost_relative": None}
+             "parts": outcome.parts, "without_region": None, "energy_cost": None, "energy_cost_relative": None}
     lines = ["", f"Region: {problem.region.describe()}, {len(coverage.points)} samples (spacing {problem.region_spacing:g} m)",
-             f"  at the optimum: GCI {_fmt(dexterity['gci'])} (mean 1/κ, 2-norm), {dexterity['gci_frobenius']:.6f} "
-             f"(mean 3/κ_F); largest κ {_fmt(dexterity['max_condition'])}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
+             f"  at the optimum: GCI {fmt_g(dexterity['gci'], 6)} (mean 1/κ, 2-norm), {dexterity['gci_frobenius']:.6f} "
+             f"(mean 3/κ_F); largest κ {fmt_g(dexterity['max_condition'], 6)}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
              f"L1 + L2 + L3 = {size:.6f} m"]
-    for part in parts:
+    for part in outcome.parts:
         active = [f"{label} ({c['active']} sample(s), the worst at {np.round(c['worst_point'], 4).tolist()})"
                   for label, c in part["constraints"].items() if c["active"]]
         lines.append(f"  {part['part']} ({part['samples']} samples): active " + ("; ".join(active) if active else "none"))
-    if problem.metric not in REGION_METRICS:
-        report(0, 1, "the same problem without the region")
-        free = optimize(replace(problem, region=None), progress=report, time_budget=args.time_budget,
-                        max_starts=args.max_starts)
-        cost = result.energy - free.energy
+    if free is not None:
         entry.update(without_region={"optimum": free.x.tolist(), "energy": free.energy, "status": free.status,
                                      "active_constraints": list(free.active)},
                      energy_cost=cost, energy_cost_relative=cost / free.energy if free.energy else None)
@@ -335,10 +331,6 @@ def _region_report(problem, result, args, report):
                      f"({free.status}); covering the region costs {cost:.6f} {unit}"
                      + (f" ({100 * cost / free.energy:.1f} %)" if free.energy else ""))
     return value, entry, lines
-
-
-def _fmt(value):
-    return "-" if value is None else f"{value:.6g}"
 
 
 def _strength(problem, x):
