@@ -5,7 +5,6 @@ a small driver loops over the samples with OpenMP, a C compiler builds a shared 
 cache directory, and ctypes calls it on NumPy arrays without copies. Whenever no library can be
 had, CasADi's own threaded map (the interpreter, slower) is used instead, with one warning per
 process on the "rrrt.batch" logger (a single line on stderr when logging is not configured).
-`compiled_library` builds other C (the motion planner's NLP) into the same cache, by the same rules.
 
 Environment:
 
@@ -271,10 +270,7 @@ class Batch:
             if self._lib.rrrt_scan(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n)):
                 raise RuntimeError(f"{self.function.name()} failed on some sample")
         elif n:
-            f = self.function
-            xs = [ca.MX.sym(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())]
-            ys = f.call([ca.reshape(x, f.size_in(i)) for i, x in enumerate(xs)])
-            accumulated = ca.Function(f.name(), xs, [ca.vec(y) for y in ys]).mapaccum(n)
+            accumulated = self._vectors().mapaccum(n)
             results = accumulated.call([a.reshape(-1, 1) if j == 0 else np.tile(a.reshape(-1, 1), n) if s else a.T
                                         for j, (a, s) in enumerate(zip(arrays, self.shared))])
             for o, r in zip(outs, results):
@@ -321,12 +317,15 @@ class Batch:
                                 ctypes.c_int(threads)):
             raise RuntimeError(f"{self.function.name()} failed on some sample")
 
-    def _run_casadi(self, arrays, outs, n, threads):
+    def _vectors(self):
+        """The Function with vectors in and out, so that a map's column-per-sample layout fits every input."""
         f = self.function
-        # Vectors in and out, so that the map's column-per-sample layout fits every input.
         xs = [ca.MX.sym(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())]
         ys = f.call([ca.reshape(x, f.size_in(i)) for i, x in enumerate(xs)])
-        mapped = ca.Function(f.name(), xs, [ca.vec(y) for y in ys]).map(n, "thread", threads)
+        return ca.Function(f.name(), xs, [ca.vec(y) for y in ys])
+
+    def _run_casadi(self, arrays, outs, n, threads):
+        mapped = self._vectors().map(n, "thread", threads)
         results = mapped.call([a.reshape(-1, 1) if s else a.T for a, s in zip(arrays, self.shared)])
         for o, r in zip(outs, results):
             o[:] = np.asarray(r).T

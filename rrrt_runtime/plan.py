@@ -327,6 +327,7 @@ def _solver(nlp, compiled, progress):
     options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
     # expand=False: expanded to SX, the NLP's Hessian would hold 2N + 1 copies of the sample's
+    # derivatives, whose set-up costs more than the faster iterations save
     problem = {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
     if compiled:
         def write_source(folder):
