@@ -40,7 +40,7 @@ def _exact(problem):
 
 def _outside_functions(problem, result):
     """Seconds of the last IPOPT start of `result` spent outside the NLP's functions, and its iterations."""
-    solver = design._solver(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET)[-1]
+    solver = design._solve(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET).solver
     inside = sum(v for k, v in solver.stats().items() if k.startswith("t_wall_nlp_"))
     return result.starts[-1].seconds - inside, result.starts[-1].iterations
 

@@ -69,6 +69,10 @@ OPENMP = "-fopenmp"
 # FMA), so that flags computed from them do not move.
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-semantic-interposition", OPENMP, "-fopenmp-simd", "-fno-math-errno",
           "-fno-trapping-math", "-ffp-contract=off")
+#: In place of -O3 for `quick` batches of long straight-line code (tens of thousands of instructions),
+#: where GCC's register allocation takes most of the time: measured on the 17 000-instruction design
+#: kernel of L3, 20 s at -O3 and 5 s with these (still vectorised).
+QUICK_OPTIMISATION = ("-O1", "-fira-region=one", "-fira-algorithm=priority")
 #: (CPU flags needed, compiler flags): the first whose needs /proc/cpuinfo lists is used.
 VECTOR_ISA = ((("avx512f", "avx512dq"), ("-mavx512f", "-mavx512dq", "-mprefer-vector-width=512")),
               (("avx2", "fma"), ("-mavx2", "-mfma")))
@@ -208,7 +212,8 @@ class Batch:
     with the matrix layout of the Function's outputs (rows, cols), squeezed for column vectors.
     An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
     `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
-    with at least `samples_per_thread` samples.
+    with at least `samples_per_thread` samples. `quick`: a large function compiled at
+    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`).
 
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
@@ -216,7 +221,8 @@ class Batch:
     (4,)
     """
 
-    def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD):
+    def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD,
+                 quick=False):
         self.function = function
         self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
@@ -227,7 +233,7 @@ class Batch:
         #: Output values per sample (all outputs).
         self.out_size = sum(self._out_sizes)
         # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
-        self._lib = _build(function, self.shared, vectorise=not sequential)
+        self._lib = _build(function, self.shared, vectorise=not sequential, quick=quick)
         # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
         self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
                                                                                            self._in_sizes)])
@@ -351,18 +357,18 @@ def _shape(flat, rc):
 def _write_source(payload, key, folder):
     """Write `<name>.c` into `folder`, signed with `key`: the vectorised loop of kernel.source, or
     else CasADi's C for the function and the per-sample driver; the flag sets to try, in turn."""
-    function, shared, vectorise = payload
+    function, shared, vectorise, quick = payload
     name = function.name()
-    vectorised = kernel.source(function, shared, key) if vectorise else None
+    vectorised = kernel.source(function, shared, key, scalar=not quick) if vectorise else None
     if vectorised is not None:
         (folder / f"{name}.c").write_text(vectorised)
-        flags = _cflags() + kernel.CFLAGS
+        flags = _cflags(quick) + kernel.CFLAGS
     else:
         _generate(name, [function], folder)
         with open(folder / f"{name}.c", "a") as f:
             f.write(f"\n#define RRRT_FN {name}\n#define RRRT_N_IN {function.n_in()}\n"
                     f"#define RRRT_N_OUT {function.n_out()}\n#define RRRT_SIGNATURE \"{key}\"\n{_driver()}")
-        flags = _cflags()
+        flags = _cflags(quick)
     return flags, tuple(f for f in flags if f != OPENMP)
 
 
@@ -385,15 +391,17 @@ def _kernel_source():
 
 
 @cache
-def _cflags():
-    """CFLAGS and the widest vector instructions this CPU has that GCC's libmvec variants use (read from
-    /proc/cpuinfo, so that the flags, hence the cache key, say what the library needs)."""
+def _cflags(quick=False):
+    """CFLAGS (-O3 replaced by QUICK_OPTIMISATION if `quick`) and the widest vector instructions this CPU
+    has that GCC's libmvec variants use (read from /proc/cpuinfo, so that the flags, hence the cache
+    key, say what the library needs)."""
     try:
         with open("/proc/cpuinfo") as f:
             words = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
     except OSError:
         words = []
-    return CFLAGS + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
+    base = QUICK_OPTIMISATION + CFLAGS[1:] if quick else CFLAGS
+    return base + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
 
 
 def _open_batch(path, key, payload):
@@ -526,12 +534,12 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, shared, vectorise=True):
+def _build(function, shared, vectorise=True, quick=False):
     """The loaded batch library for `function` from the cache, built if need be; None (warned) for the
     interpreter. Its key: the Function (serialized, cheaper than its C), which inputs are shared, the
-    code generators (driver and kernel.py) and the flags with the vector instruction set."""
-    source = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *_cflags())
-    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise))
+    code generators (driver and kernel.py) and the flags (which say `quick`) with the vector instruction set."""
+    source = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *_cflags(quick))
+    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick))
 
 
 def _build_entry(name, source, target, payload, progress=None):

@@ -119,3 +119,12 @@ REGION_SPACING = 0.05
 #: L1, L2 and L3 free over these bounds, m.
 DEMO_REGION = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
                "lower": (0.2, 0.05, 0.5), "upper": (0.8, 0.5, 1.5)}
+
+#: Compiled design kernel (design_kernel.py): a constraint enters the smaller NLP at the samples
+#: where g > −KERNEL_NEAR_ACTIVE × its scale (others join if the solution violates them).
+KERNEL_NEAR_ACTIVE = 0.1
+#: A term of the metric gets an epigraph slack where its two largest pieces are within this
+#: fraction of the term's largest magnitude (a kink within reach); elsewhere its largest piece.
+KERNEL_SLACK_BAND = 0.05
+#: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
+KERNEL_MAX_ROUNDS = 8

@@ -135,7 +135,7 @@ def _body(f, operand, result, constant_input):
     return [f"double {', '.join(f'w{s}' for s in range(slots))};"] + lines
 
 
-def source(function, shared, signature):
+def source(function, shared, signature, scalar=True):
     """The C of `rrrt_batch` (batch_driver.c's interface) for an SX `function`, or None.
 
     shared: per input, whether it is the same for every sample (stride 0). Batches of VECTOR_FROM
@@ -144,7 +144,8 @@ def source(function, shared, signature):
     are copied out to the rows of the output arrays (GCC vectorises no strided stores of 5 or 15
     values per sample); a short last block is padded, so that every sample takes the vector path.
     Smaller batches (a single pose or state) run a scalar loop on libm, which rounds as CasADi's
-    own C and hence as the standalone C export."""
+    own C and hence as the standalone C export; without `scalar`, they take the vector path too
+    (half the C to compile, for large functions that only ever see whole batches)."""
     if not function.is_a("SXFunction"):
         return None
     f = function
@@ -156,11 +157,11 @@ def source(function, shared, signature):
     block = _block(sum(sizes_in[j] for j in batched) + sum(sizes_out))
     is_shared = shared.__getitem__
     vector = _body(f, lambda j, nz: f"x{j}[{nz * block} + b]", lambda j, nz: f"y{j}[{nz * block} + b]", is_shared)
-    scalar = _body(f, lambda j, nz: f"in{j}[i * {sizes_in[j]} + {nz}]",
-                   lambda j, nz: f"out{j}[i * {sizes_out[j]} + {nz}]", is_shared)
+    scalar_lines = _body(f, lambda j, nz: f"in{j}[i * {sizes_in[j]} + {nz}]",
+                         lambda j, nz: f"out{j}[i * {sizes_out[j]} + {nz}]", is_shared) if scalar else []
     if vector is None:
         return None
-    scalar = [_VECTOR_CALL.sub(r"rrrt_libm_\1(", line) for line in scalar]
+    scalar_lines = [_VECTOR_CALL.sub(r"rrrt_libm_\1(", line) for line in scalar_lines]
     hoisted = sorted({f"  const double s{f.instruction_input(k)[0]}_{f.instruction_input(k)[1]} = "
                       f"in[{f.instruction_input(k)[0]}][{f.instruction_input(k)[1]}];"
                       for k in range(f.n_instructions())
@@ -181,13 +182,13 @@ def source(function, shared, signature):
             "  (void)in_stride; (void)out_stride; /* rows of (N, size) arrays: the sizes are fixed here */\n"
             f"  enum {{ B = {block} }};\n"
             + "\n".join(pointers + hoisted) + "\n"
-            f"  if (n < {VECTOR_FROM}) {{\n"
-            "    for (long i = 0; i < n; ++i) {\n"
-            + "\n".join("      " + line for line in scalar) + "\n"
-            "    }\n"
-            "    return 0;\n"
-            "  }\n"
-            "#pragma omp parallel for schedule(static) num_threads(threads)\n"
+            + (f"  if (n < {VECTOR_FROM}) {{\n"
+               "    for (long i = 0; i < n; ++i) {\n"
+               + "\n".join("      " + line for line in scalar_lines) + "\n"
+               "    }\n"
+               "    return 0;\n"
+               "  }\n" if scalar else "")
+            + "#pragma omp parallel for schedule(static) num_threads(threads)\n"
             "  for (long i0 = 0; i0 < n; i0 += B) {\n"
             + "\n".join(arrays) + "\n"
             "    const long m = n - i0 < B ? n - i0 : B;\n"

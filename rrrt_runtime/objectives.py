@@ -8,7 +8,9 @@ A constraint's `blocks(design)` gives (label, g, scale) with g ≤ 0 feasible: g
 (columns are samples, rows legs, or one row for a per-sample quantity), CasADi for a symbolic
 design and NumPy for a numeric one; `scale` sets what counts as active (g within ACTIVE_TOL scale
 of zero). `needs_drives` says whether it reads the dynamics along the trajectories (evaluated
-only where the kinematic constraints hold). `describe()` is the constraint in words.
+only where the kinematic constraints hold). `per_sample = True` says that each sample's columns
+depend on that sample alone and `blocks` also serves a Design of one symbolic sample (the compiled
+design kernel, design_kernel.py, takes only such pieces). `describe()` is the constraint in words.
 
 The objective's `nlp(design)` gives its smooth NLP form (objective, slack variables, their lower
 bounds, constraints g ≤ 0 on them, a function giving an interior slack start at a numeric
@@ -65,9 +67,10 @@ def _condition_batch():
 def _at_points(d, points, function, batch, *shared):
     """function(p, *shared) at every point (n x 3) for design d, symbolic (mapped) or numeric (the
     compiled batch): one rows x n matrix per column of its first output."""
-    (rows, cols), n = function.size_out(0), len(points)
+    (rows, cols), n = function.size_out(0), points.shape[0]
     if d.symbolic:
-        out = differentiable(function).map(n)(points.T, *shared)  # rows x (cols n), point by point
+        f = function if d.per_sample else differentiable(function).map(n)
+        out = f(points.T, *shared)  # rows x (cols n), point by point
         return [out[:, j::cols] for j in range(cols)]
     out = np.reshape(batch(points, *shared)[0], (n, rows, cols))
     return [out[:, :, j].T for j in range(cols)]
@@ -81,6 +84,7 @@ class Reach:
     cos_theta2: float
     y: float
     needs_drives = False
+    per_sample = True
 
     def blocks(self, d):
         cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch,
@@ -97,6 +101,7 @@ class Condition:
 
     bound: float
     needs_drives = False
+    per_sample = True
 
     def blocks(self, d):
         kappa2, = _at_points(d, d.p, condition_function(), _condition_batch(), d.geom, d.problem.branch)
@@ -112,6 +117,7 @@ class ParallelClearance:
 
     margin: float
     needs_drives = True
+    per_sample = True
 
     def blocks(self, d):
         return [("parallel-singularity margin", self.margin - d.drives["closure"], 1.0)]
@@ -127,6 +133,7 @@ class TorqueBound:
 
     bound: float
     needs_drives = True
+    per_sample = True
 
     def blocks(self, d):
         return [("torque bound", d.drives["tau"] ** 2 - self.bound ** 2, self.bound ** 2)]
@@ -177,9 +184,13 @@ class Energy:
         return (self.metric, drives["tau"], drives["power"], drives["electrical_power"], drive.regeneration,
                 drive.shared_bus)
 
+    def pieces(self, d):
+        """The metric's terms at design d, each a tuple of pieces whose maximum it is (energy.terms)."""
+        return terms(*self._args(d))
+
     def nlp(self, d):
         """(objective, slack MX, slack lower bound per row, [g ≤ 0], start(numeric design) -> slacks)."""
-        pieces_of = terms(*self._args(d))
+        pieces_of = self.pieces(d)
         slack = ca.MX.sym("s", epigraph_rows(pieces_of), d.n)
         objective, pieces_below, nonnegative = epigraph(pieces_of, d.weights, slack)
         return objective, slack, [0.0 if nn else -np.inf for nn in nonnegative], list(pieces_below), self._slack_start
@@ -191,7 +202,7 @@ class Energy:
         power = drives["electrical_power"] if self.metric in ELECTRICAL else drives["power"]
         push = 0.05 * np.max(np.abs(power))
         rows = [np.max([np.broadcast_to(np.asarray(p, dtype=float), (d.n,)) for p in pieces], axis=0)
-                for pieces in terms(*self._args(d)) if len(pieces) > 1]
+                for pieces in self.pieces(d) if len(pieces) > 1]
         return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
 
     def exact(self, d):

@@ -469,14 +469,20 @@ class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""
 
-    def __init__(self, problem, x):
+    def __init__(self, problem, x, sample=None):
         self.problem, self.x = problem, x
-        self.symbolic = isinstance(x, ca.MX)
+        self.symbolic = isinstance(x, (ca.MX, ca.SX))
+        #: one symbolic sample (p, pd, pdd: 1 x 3 SX, x an SX) in place of the trajectories': the
+        #: pieces' per-sample part, which design_kernel compiles
+        self.per_sample = sample is not None
         self.geom = problem.geometry(x)
         self.dims = problem.section_dims(x)
-        self.p, self.pd, self.pdd, w = problem.samples
-        self.n = len(self.p)
-        self.weights = ca.DM(w).T if self.symbolic else w[None, :]
+        if sample is None:
+            self.p, self.pd, self.pdd, w = problem.samples
+            self.weights = ca.DM(w).T if self.symbolic else w[None, :]
+        else:
+            (self.p, self.pd, self.pdd), self.weights = sample, None
+        self.n = self.p.shape[0]
         #: the robot's drive with the design's gear ratio (numeric designs; None without a drive)
         self.drive = None if self.symbolic else problem.drive_at(x)
         self._drives = None
@@ -491,7 +497,8 @@ class Design:
 
     def _symbolic_drives(self):
         problem = self.problem
-        f = differentiable(torque_function(problem.robot.friction is not None)).map(self.n)
+        f = torque_function(problem.robot.friction is not None)
+        f = f if self.per_sample else differentiable(f).map(self.n)
         tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T,
                                            *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau, "power": power, "closure": closure}
@@ -520,8 +527,8 @@ def energy_function(problem: "DesignProblem") -> ca.Function:
 
 
 def _nlp(problem):
-    """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds, the
-    slack start (numeric design -> slacks), and the constraint layout that _active reads."""
+    """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds and
+    the slack start (numeric design -> slacks)."""
     x = ca.MX.sym("x", len(problem.parameters))
     d = Design(problem, x)
     # The same feasibility as evaluate(): every constraint piece on every sample.
@@ -533,8 +540,7 @@ def _nlp(problem):
     lbz = np.concatenate([problem.lower, np.tile(slack_lb, n_slack_cols)])
     ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
     nlp = {"x": ca.vertcat(x, ca.vec(slack)), "f": objective, "g": g}
-    layout = [(label, *expr.shape, scale) for label, expr, scale in blocks]
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: slack_start(Design(problem, x0)), layout
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: slack_start(Design(problem, x0))
 
 
 def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
@@ -591,7 +597,7 @@ SCANNED = "best scanned design"
 
 def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = defaults.IPOPT_TOL,
              time_budget: float = defaults.OPTIMIZE_TIME_BUDGET,
-             max_starts: int = defaults.OPTIMIZE_MAX_STARTS) -> "OptimizationResult":
+             max_starts: int = defaults.OPTIMIZE_MAX_STARTS, compiled: bool = False) -> "OptimizationResult":
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
     starts: list of start designs (default: a coarse scan of the box, one start per valley of it: the
@@ -601,6 +607,9 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     as unexplored. The result is never worse than the feasible starts and the robot's own
     design (all evaluated exactly): if no IPOPT start beats the best of them, that design is
     returned with status SCANNED and a note saying why.
+    compiled: solve through the problem's compiled design kernel (design_kernel.py; an energy metric
+    with per-sample constraints): the same optimum, several times faster once the kernel is in the
+    cache, which costs a compile of seconds to tens of seconds once per problem structure.
     Raises UnreachableError if the default scan finds no feasible design and IPOPT finds none
     either, ConvergenceError if neither the given starts nor IPOPT's results are feasible.
     """
@@ -608,7 +617,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
                          f"{max_starts} start(s)")
     begin = time.perf_counter()
-    nlp, lbz, ubz, g_ub, slack_start, layout, solver = _solver(problem, tol, time_budget)
+    solve = _solve(problem, tol, time_budget, compiled, progress)
     if starts is None:
         # From a scan: the best start, with several parameters also the best of a second valley if
         # there is one; further starts only if those fail.
@@ -622,18 +631,16 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    outcomes, unexplored, best_sol = _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress,
-                                                 enough, begin + time_budget, max_starts)
+    outcomes, unexplored, objectives = _run_starts(problem, solve, starts, progress, enough, begin + time_budget,
+                                                   max_starts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
     best_known = min(known, key=lambda e: np.inf if e.energy is None else e.energy, default=None)
     accepted = [o for o in outcomes if o.accepted]
     best = min(accepted, key=lambda o: o.energy, default=None)
     start_eval = evaluate(problem, problem.start)
     if best is not None and (best_known is None or best.energy <= best_known.energy):
-        sol = best_sol[id(best)]
-        return OptimizationResult(problem, best.x, best.energy, float(sol["f"]), best.iterations,
-                                  time.perf_counter() - begin, start_eval,
-                                  _active(problem, best.x, np.asarray(sol["g"]).ravel(), layout),
+        return OptimizationResult(problem, best.x, best.energy, objectives[id(best)], best.iterations,
+                                  time.perf_counter() - begin, start_eval, _active(problem, best.x),
                                   best.status, tuple(outcomes), tuple(unexplored))
     if best_known is None:
         # Only an empty scan says something of the whole box; given starts speak only for themselves.
@@ -645,24 +652,23 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                     + _explain(problem, [problem.start, *(o.x for o in outcomes)]))
     x, energy = best_known.x, best_known.energy
     assert energy is not None  # a feasible evaluation has its energy
-    g = np.asarray(ca.Function("rrrt_design_g", [nlp["x"]], [nlp["g"]])(
-        np.concatenate([x, np.zeros(len(lbz) - len(x))]))).ravel()
     note = (f"no IPOPT start improved on the best feasible start ({best_known.energy:.6g}, exact metric): "
             f"{_summary(outcomes)}" + (f"; {len(unexplored)} start(s) left unexplored" if unexplored else ""))
     # With the slacks at their optimum the NLP's objective is the exact metric.
     return OptimizationResult(problem, x, energy, energy, 0, time.perf_counter() - begin,
-                              start_eval, _active(problem, x, g, layout), SCANNED, tuple(outcomes),
+                              start_eval, _active(problem, x), SCANNED, tuple(outcomes),
                               tuple(unexplored), note)
 
 
-#: The last few (problem, NLP and solver) built in this process, by id(problem) and the solver's
+#: The last few (problem, solve) built in this process, by id(problem), the path and the solver's
 #: options: building them costs more than a warm solve.
 _SOLVERS: dict = {}
 _SOLVERS_KEPT = 8
 
 
-def _solver(problem, tol, time_budget):
-    """_nlp(problem) and its IPOPT solver, built once per problem and set of options."""
+def _solve(problem, tol, time_budget, compiled=False, progress=None):
+    """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
+    per problem, path and set of options."""
     options = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
@@ -672,16 +678,40 @@ def _solver(problem, tol, time_budget):
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
     }
-    key = (id(problem), repr(sorted(options.items())))
+    key = (id(problem), compiled, repr(sorted(options.items())))
     kept = _SOLVERS.get(key)
     if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
         return kept[1]
-    nlp, lbz, ubz, g_ub, slack_start, layout = _nlp(problem)
-    built = nlp, lbz, ubz, g_ub, slack_start, layout, ca.nlpsol("rrrt_design", "ipopt", nlp, options)
+    if compiled:
+        from .design_kernel import DesignKernel, KernelSolve
+
+        built = KernelSolve(problem, DesignKernel(problem, progress and (lambda text: progress(0, 1, text))), options)
+    else:
+        built = _FullSolve(problem, options)
     _SOLVERS[key] = (problem, built)
     while len(_SOLVERS) > _SOLVERS_KEPT:
         del _SOLVERS[next(iter(_SOLVERS))]
     return built
+
+
+class _FullSolve:
+    """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time."""
+
+    def __init__(self, problem, options):
+        self.n = len(problem.parameters)
+        self.nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
+        self.solver = ca.nlpsol("rrrt_design", "ipopt", self.nlp, options)
+
+    def run(self, x0, deadline):
+        """x0 -> (x, IPOPT's status, success, iterations, NLP objective); the deadline is the options'."""
+        with np.errstate(all="ignore"):
+            s0 = self.slack_start(x0)
+        if not np.all(np.isfinite(s0)):
+            s0 = np.zeros(len(self.lbz) - self.n)
+        sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=self.g_ub)
+        stats = self.solver.stats()
+        return (np.asarray(sol["x"]).ravel()[:self.n], stats["return_status"], bool(stats["success"]),
+                int(stats["iter_count"]), float(sol["f"]))
 
 
 def _summary(outcomes):
@@ -711,45 +741,38 @@ def _explain(problem, designs):
     return f"; at {np.round(nearest.x, 6).tolist()}, {'; '.join(words)}" if words else ""
 
 
-def _run_starts(problem, solver, slack_start, lbz, ubz, g_ub, starts, progress, enough, deadline, max_starts):
-    """IPOPT from the starts in turn: (StartOutcome per start run, start designs left unexplored,
-    {id(outcome): IPOPT solution} of the accepted ones).
+def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
+    """IPOPT (`solve`) from the starts in turn: (StartOutcome per start run, start designs left
+    unexplored, {id(outcome): NLP objective} of the accepted ones).
 
     With `enough`, stop once that many starts have run and one of them is accepted; past the
     deadline or `max_starts` the remaining starts are unexplored.
     """
-    outcomes, solutions, total = [], {}, min(len(starts), max_starts)
+    outcomes, objectives, total = [], {}, min(len(starts), max_starts)
     for i, x0 in enumerate(starts):
-        if enough is not None and i >= enough and solutions:
+        if enough is not None and i >= enough and objectives:
             break
         if i > 0 and (i >= max_starts or time.perf_counter() >= deadline):
             if progress:
                 progress(i, total, f"budget used ({i} start(s)): {len(starts) - i} left unexplored")
-            return outcomes, starts[i:], solutions
+            return outcomes, starts[i:], objectives
         if progress:
             progress(i, total, f"start {i + 1} from {np.round(x0, 6).tolist()}: running IPOPT")
-        with np.errstate(all="ignore"):
-            s0 = slack_start(x0)
-        if not np.all(np.isfinite(s0)):
-            s0 = np.zeros(len(lbz) - len(x0))
         t0 = time.perf_counter()
         with _interrupt_noted() as interrupted:
-            sol = solver(x0=np.concatenate([x0, s0]), lbx=lbz, ubx=ubz, ubg=g_ub)
+            x, status, success, iterations, objective = solve.run(x0, deadline)
         if interrupted:
             raise KeyboardInterrupt
-        stats = solver.stats()
-        x = np.asarray(sol["x"]).ravel()[:len(problem.parameters)]
         ev = evaluate(problem, x)
-        outcome = StartOutcome(x0, x, stats["return_status"], bool(stats["success"]), int(stats["iter_count"]),
-                               time.perf_counter() - t0, ev.energy)
+        outcome = StartOutcome(x0, x, status, success, iterations, time.perf_counter() - t0, ev.energy)
         outcomes.append(outcome)
         if outcome.accepted:
-            solutions[id(outcome)] = sol
+            objectives[id(outcome)] = objective
         if progress:
             progress(i + 1, total, f"start {i + 1} {np.round(x0, 6).tolist()} -> {np.round(x, 6).tolist()} "
                                          f"({outcome.status}, {outcome.iterations} iterations, {outcome.seconds:.1f} s"
                                          + (", infeasible)" if ev.energy is None else f", {ev.energy:.6g})"))
-    return outcomes, [], solutions
+    return outcomes, [], objectives
 
 
 @contextmanager
@@ -774,8 +797,8 @@ def _interrupt_noted():
         signal.signal(signal.SIGINT, previous)
 
 
-def _active(problem, x, g, layout, tol=ACTIVE_TOL):
-    """Bounds and design constraints that hold with equality at design x (g: the NLP's constraints there)."""
+def _active(problem, x, tol=ACTIVE_TOL):
+    """Bounds and design constraints that hold with equality at feasible design x."""
     names = []
     for j, name in enumerate(problem.parameters):
         span = problem.upper[j] - problem.lower[j]
@@ -783,12 +806,12 @@ def _active(problem, x, g, layout, tol=ACTIVE_TOL):
             names.append(f"{name} at its lower bound")
         if problem.upper[j] - x[j] <= tol * span:
             names.append(f"{name} at its upper bound")
-    start = 0
-    for label, rows, cols, scale in layout:
-        values = g[start:start + rows * cols].reshape(cols, rows)  # column-major: sample by sample
-        start += rows * cols
+    d = Design(problem, x)
+    for label, values, scale in (block for piece in problem.constraint_pieces for block in piece.blocks(d)):
+        values = np.asarray(values, dtype=float)
+        rows, cols = values.shape
         for k in range(rows):
-            hit = np.flatnonzero(values[:, k] > -tol * scale)
+            hit = np.flatnonzero(values[k] > -tol * scale)
             if hit.size:
                 who = f" of leg {k + 1}" if rows == 3 else ""
                 where = f" at {hit.size} sample(s), first sample {hit[0]}" if cols > 1 else ""

@@ -72,6 +72,10 @@ def add_parser(subparsers):
                         f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
     p.add_argument("--max-starts", type=int, default=defaults.OPTIMIZE_MAX_STARTS,
                    help=f"at most this many IPOPT starts (default {defaults.OPTIMIZE_MAX_STARTS})")
+    p.add_argument("--compiled", action="store_true",
+                   help="solve through the problem's compiled design kernel: the same optimum, several times "
+                        "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
+                        "energy metrics with per-sample constraints only")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -150,6 +154,10 @@ def run(args):
         raise InputError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
     if not args.max_starts >= 1:
         raise InputError(f"--max-starts must be at least 1, got {args.max_starts}")
+    if args.compiled:
+        from ..design_kernel import check
+
+        check(problem)
     single = len(problem.parameters) == 1
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
@@ -171,7 +179,7 @@ def run(args):
         grid_seconds = time.perf_counter() - begin
         starts = [[g.value] for g in _grid_minima(grid)[:2]] or None
     result = optimize(problem, starts=starts, progress=report, time_budget=args.time_budget,
-                      max_starts=args.max_starts)
+                      max_starts=args.max_starts, compiled=args.compiled)
     written = []
     if figure is not None:
         from ..plots import energy_figure
