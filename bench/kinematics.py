@@ -3,7 +3,8 @@
 1. Batch IK (three legs, elbow +, wrist +, full joint vectors (N, 3, 5)) of 10^4 poses (in cache)
    and 10^6 poses with inverse_kinematics_batch, against a plain vectorised NumPy version of the
    same closed form (spec section 3). Targets: <= 60 ns/pose at 10^6 on one thread, and >= 4x
-   faster than NumPy at both sizes.
+   faster than NumPy at both sizes. Also printed: the runtime writing into a reused out= buffer
+   (no new memory to fault in; NumPy still allocates), a variant beside the figures, not instead.
 2. FK of one pose from the default guess ("cold"), forward_kinematics, against
    scipy.optimize.fsolve with the analytic Jacobian (spec section 4 in NumPy) from the same
    guess. Targets: <= 40 us and >= 4x faster.
@@ -34,6 +35,7 @@ from rrrt_runtime.kinematics import (
 
 IK_SIZES = (10**4, 10**6)
 IK_TARGET_NS = 60.0
+IK_OUT_PER_POSE = 18  # values of inverse_kinematics_batch's out= per pose (its docstring)
 SPEEDUP_TARGET = 4.0
 FK_COLD_TARGET_US = 40.0
 FK_ALL_TARGET_MS = 1.0
@@ -89,7 +91,11 @@ def bench_ik(robot, rng):
         t_np, q_np = median_time(lambda: numpy_ik(Q, g), repeats)
         t_rt1, batch = median_time(lambda: inverse_kinematics_batch(robot, Q, threads=1), repeats)
         t_rt, _ = median_time(lambda: inverse_kinematics_batch(robot, Q), repeats)
+        buffer = np.empty(IK_OUT_PER_POSE * n)
+        t_out, reused = median_time(lambda: inverse_kinematics_batch(robot, Q, threads=1, out=buffer), repeats)
         assert batch.ok.all(), "benchmark poses must be reachable"
+        if not (np.array_equal(reused.q, batch.q) and np.array_equal(reused.singular, batch.singular)):
+            raise AssertionError("inverse_kinematics_batch with out= differs from without")
         diff = np.abs((batch.q - q_np + np.pi) % (2 * np.pi) - np.pi).max()
         if diff > 1e-12:
             raise AssertionError(f"runtime and NumPy IK disagree by {diff:.3g} rad: the benchmark is not honest")
@@ -100,10 +106,13 @@ def bench_ik(robot, rng):
         line(f"{n:.0e} poses: ratio NumPy / rrrt (1 thread)", f"{t_np / t_rt1:.2f}", "",
              f"{'PASS' if t_np / t_rt1 >= SPEEDUP_TARGET else 'FAIL'} (target >= {SPEEDUP_TARGET:.0f})")
         line(f"{n:.0e} poses: ratio NumPy / rrrt ({threads} threads)", f"{t_np / t_rt:.2f}")
+        line(f"{n:.0e} poses: rrrt, 1 thread, reused out= buffer", per(t_out), "ns/pose")
+        line(f"{n:.0e} poses: ratio NumPy (new arrays) / rrrt (out=)", f"{t_np / t_out:.2f}")
         line(f"{n:.0e} poses: max |q_rrrt - q_numpy| (agreement)", f"{diff:.2e}", "rad")
         if n == max(IK_SIZES):
-            ok = t_rt1 / n * 1e9 <= IK_TARGET_NS
-            line(f"target <= {IK_TARGET_NS:.0f} ns/pose at {n:.0e}, 1 thread", "PASS" if ok else "FAIL")
+            for label, t in (("", t_rt1), (", out=", t_out)):
+                ok = t / n * 1e9 <= IK_TARGET_NS
+                line(f"target <= {IK_TARGET_NS:.0f} ns/pose at {n:.0e}, 1 thread{label}", "PASS" if ok else "FAIL")
 
 
 def _fk_numpy(robot, theta1):

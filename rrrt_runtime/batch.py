@@ -237,14 +237,20 @@ class Batch:
     def __call__(self, *args, threads=None, out=None):
         """The outputs at the samples. out: a float64 array of at least n * out_size values to write them
         into (e.g. the last one's, so that chunks of a long run reuse one buffer; the outputs are then
-        views of it, overwritten by the next call); default a new one."""
+        views of it, overwritten by the next call), sharing no memory with the inputs; default a new one."""
         arrays, n = self._inputs(args)
         # One buffer for every output, each a contiguous (n, size) block of it.
         if out is None:
             buffer = np.empty(n * self.out_size)
         elif not (isinstance(out, np.ndarray) and out.dtype == np.float64 and out.flags.c_contiguous
-                  and out.size >= n * self.out_size):
-            raise ValueError(f"out must be a contiguous float64 array of at least {n * self.out_size} values")
+                  and out.flags.writeable and out.size >= n * self.out_size):
+            got = (f"a {'read-only ' if not out.flags.writeable else ''}{out.dtype} array of shape {out.shape}"
+                   f"{'' if out.flags.c_contiguous else ' (not contiguous)'}" if isinstance(out, np.ndarray)
+                   else describe(out))
+            raise InputError(f"out must be a writeable C-contiguous float64 array of at least {n * self.out_size} "
+                             f"values ({self.out_size} per sample), got {got}")
+        elif any(np.may_share_memory(out, a) for a in arrays):
+            raise InputError("out must not share memory with the inputs: they would be overwritten as they are read")
         else:
             buffer = out.reshape(-1)[:n * self.out_size]
         outs, offset = [], 0

@@ -169,8 +169,13 @@ def as_branch(branch):
 
 
 def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
-                             threads: int | None = None) -> "IKBatch":
+                             threads: int | None = None, out: np.ndarray | None = None) -> "IKBatch":
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
+
+    out: a C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
+    compute into instead of new memory, like a NumPy ufunc's out= (a buffer reused for the chunks
+    of a long run saves the first touch of 144 bytes a pose); q is then a view of it, overwritten
+    when it is used again. Not the poses' memory.
 
     >>> from rrrt_runtime import preset
     >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[60, 60, 300], [0, 0, 900]])
@@ -184,9 +189,9 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"poses must be an (N, 3) array, got shape {P.shape}")
     instance("robot", robot, Robot)
-    branch = as_branch([as_signs("elbow", elbow), as_signs("wrist", wrist)])
+    branch = np.array([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
-    q, status = _ik_batch()(P, s, geom, branch, threads=threads)
+    q, status = _ik_batch()(P, s, geom, branch, threads=threads, out=out)
     return IKBatch(q, status > 0, status > 1)
 
 

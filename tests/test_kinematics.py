@@ -517,6 +517,40 @@ def test_batch_marks_bad_poses_without_failing(thesis_kinematics):
         inverse_kinematics_batch(thesis_kinematics, [60.0, 60.0, 300.0])
 
 
+def test_batch_into_a_callers_buffer(thesis_kinematics):
+    """out= gives the same angles and flags as new arrays, bit for bit, in the scalar (< 64 poses)
+    and the vector loop, for reachable, unreachable, NaN, infinite and singular poses; q is a view
+    of out; 18 values a pose suffice (15 of q, 3 of the flags, as documented) and fewer do not."""
+    rng = np.random.default_rng(11)
+    special = [[60.0, 60.0, 300.0], [0.0, 0.0, 900.0], [math.nan, 0.0, 300.0], [0.0, math.inf, 300.0],
+               [0.0, 0.0, 495.0], [0.0, 0.0, 100.0], [0.0, -0.0, 300.0]]
+    P = np.vstack([special, np.column_stack([rng.uniform(-150, 150, 200), rng.uniform(-150, 150, 200),
+                                             rng.uniform(100, 600, 200)])])
+    for n in (len(special), len(P)):
+        fresh = inverse_kinematics_batch(thesis_kinematics, P[:n])
+        out = np.full(18 * n, -1.0)
+        into = inverse_kinematics_batch(thesis_kinematics, P[:n], out=out)
+        assert np.shares_memory(into.q, out)
+        np.testing.assert_array_equal(into.q, fresh.q)
+        np.testing.assert_array_equal(np.signbit(into.q), np.signbit(fresh.q))
+        assert (into.reachable == fresh.reachable).all() and (into.singular == fresh.singular).all()
+    assert fresh.singular[4].all() and not fresh.ok[1:4].any() and fresh.ok.any() and not fresh.ok.all()
+    # a larger buffer, reused for a shorter chunk
+    short = inverse_kinematics_batch(thesis_kinematics, P[10:20], out=out)
+    np.testing.assert_array_equal(short.q, inverse_kinematics_batch(thesis_kinematics, P[10:20]).q)
+    size = 18 * len(P)
+    for bad, why in ((np.empty(size - 1), f"at least {size} values"), (np.empty(size, np.float32), "float32"),
+                     (np.empty((size, 2))[:, 0], "not contiguous"), ([0.0] * size, r"got \[0\.0"),
+                     (np.frombuffer(bytes(8 * size)), "read-only")):
+        with pytest.raises(InputError, match=f"out must be a writeable C-contiguous float64 array.*{why}"):
+            inverse_kinematics_batch(thesis_kinematics, P, out=bad)
+    shared = np.zeros(size)
+    poses = shared[:3 * len(P)].reshape(-1, 3)
+    poses[:] = P
+    with pytest.raises(InputError, match="must not share memory with the inputs"):
+        inverse_kinematics_batch(thesis_kinematics, poses, out=shared)
+
+
 def test_batch_of_no_poses(thesis_kinematics):
     batch = inverse_kinematics_batch(thesis_kinematics, np.empty((0, 3)))
     assert batch.q.shape == (0, 3, 5) and batch.ok.shape == (0,)
