@@ -8,6 +8,8 @@ same exact metric (evaluate()), measured in the same run; medians, warm (built a
 2. L1 + L3 on the circle and a pick-and-place cycle: optimize() against Nelder-Mead and Powell
    (bounded, xatol 1e-8). Target: <= 100 ms and >= 10 x faster than SciPy's best.
 3. `rrrt optimize` as a whole process, warm and on an empty cache. Targets: <= 0.5 s, <= 5 s.
+Each also through the compiled design kernel (optimize(compiled=True), --compiled), printed beside
+the default path: its compile is excluded from the warm figures and included in the empty-cache one.
 """
 import importlib
 import os
@@ -52,6 +54,8 @@ def one_parameter():
     design.optimize(problem)  # build and compile once
     t_ipopt, result = median_time(lambda: design.optimize(problem), REPEATS)
     floor, iterations = _outside_functions(problem, result)
+    design.optimize(problem, compiled=True)
+    t_kernel, kernel = median_time(lambda: design.optimize(problem, compiled=True), REPEATS)
     f = _exact(problem)
     t_scipy, best = median_time(lambda: minimize_scalar(f, bounds=(problem.lower[0], problem.upper[0]),
                                                         method="bounded", options={"xatol": 1e-9}), REPEATS)
@@ -60,9 +64,13 @@ def one_parameter():
          f"L3 = {result.x[0]:.9f} m, E = {result.energy:.9f} J, {iterations} iterations; "
          f"{'PASS' if t_ipopt <= TARGETS['L3'] else 'FAIL'} (target <= {TARGETS['L3'] * 1e3:g} ms)")
     line("  of one solve, IPOPT outside the NLP functions", f"{floor * 1e3:.1f}", "ms")
+    line("IPOPT, compiled design kernel (scan included)", f"{t_kernel * 1e3:.1f}", "ms",
+         f"L3 = {kernel.x[0]:.9f} m, E = {kernel.energy:.9f} J, {kernel.iterations} iterations; "
+         f"{'PASS' if t_kernel <= TARGETS['L3'] else 'FAIL'} (target <= {TARGETS['L3'] * 1e3:g} ms)")
     line("scipy minimize_scalar (bounded, xatol 1e-9)", f"{t_scipy * 1e3:.1f}", "ms",
          f"L3 = {best.x:.9f} m, E = {best.fun:.9f} J, {best.nfev} evaluations; IPOPT / SciPy "
-         f"{t_ipopt / t_scipy:.2f} {'PASS' if t_ipopt < t_scipy else 'FAIL'}")
+         f"{t_ipopt / t_scipy:.2f} {'PASS' if t_ipopt < t_scipy else 'FAIL'}, compiled kernel / SciPy "
+         f"{t_kernel / t_scipy:.2f} {'PASS' if t_kernel < t_scipy else 'FAIL'}")
 
 
 def two_parameters():
@@ -72,10 +80,13 @@ def two_parameters():
                                    (0.2, 0.5), (0.8, 1.5))
     design.optimize(problem)
     t_ipopt, result = median_time(lambda: design.optimize(problem), 3)
+    design.optimize(problem, compiled=True)
+    t_kernel, kernel = median_time(lambda: design.optimize(problem, compiled=True), 3)
     print("L1 + L3 on the circle and a pick-and-place cycle (medians of 3):")
-    line("IPOPT (optimize, scan included)", f"{t_ipopt * 1e3:.0f}", "ms",
-         f"x = {np.round(result.x, 9).tolist()}, E = {result.energy:.9f} J; "
-         f"{'PASS' if t_ipopt <= TARGETS['L1 + L3'] else 'FAIL'} (target <= {TARGETS['L1 + L3'] * 1e3:g} ms)")
+    for label, t, r in (("IPOPT (optimize, scan included)", t_ipopt, result),
+                        ("IPOPT, compiled design kernel (scan included)", t_kernel, kernel)):
+        line(label, f"{t * 1e3:.0f}", "ms", f"x = {np.round(r.x, 9).tolist()}, E = {r.energy:.9f} J; "
+             f"{'PASS' if t <= TARGETS['L1 + L3'] else 'FAIL'} (target <= {TARGETS['L1 + L3'] * 1e3:g} ms)")
     f, bounds = _exact(problem), list(zip(problem.lower, problem.upper))
     best = None
     for method in ("Nelder-Mead", "Powell"):
@@ -84,16 +95,16 @@ def two_parameters():
         line(f"scipy {method} from the robot's design", f"{t * 1e3:.0f}", "ms",
              f"x = {np.round(r.x, 9).tolist()}, E = {r.fun:.9f} J, {r.nfev} evaluations")
         best = t if best is None else min(best, t)
-    line("SciPy's best / IPOPT", f"{best / t_ipopt:.1f}", "x", f"{'PASS' if best >= 10 * t_ipopt else 'FAIL'} "
-                                                               "(target >= 10 x)")
+    for label, t in (("IPOPT", t_ipopt), ("compiled kernel", t_kernel)):
+        line(f"SciPy's best / {label}", f"{best / t:.1f}", "x", f"{'PASS' if best >= 10 * t else 'FAIL'} (target >= 10 x)")
 
 
 def whole_process():
     rrrt = [sys.executable, "-m", "rrrt_runtime", "optimize"]
 
-    def run(env):
+    def run(env, *extra):
         start = time.perf_counter()
-        subprocess.run(rrrt, capture_output=True, check=True, env=env)
+        subprocess.run([*rrrt, *extra], capture_output=True, check=True, env=env)
         return time.perf_counter() - start
 
     def imports(env):
@@ -106,15 +117,21 @@ def whole_process():
     with tempfile.TemporaryDirectory(prefix="rrrt-bench-pycache-") as pycache:
         env = {**base, "PYTHONPYCACHEPREFIX": pycache}
         run(env)
+        run(env, "--compiled")
         warm = statistics.median(run(env) for _ in range(REPEATS))
+        warm_kernel = statistics.median(run(env, "--compiled") for _ in range(REPEATS))
         baseline = statistics.median(imports(env) for _ in range(REPEATS))
         with tempfile.TemporaryDirectory() as empty:
             cold = run({**env, "RRRT_CACHE_DIR": empty})
+        with tempfile.TemporaryDirectory() as empty:
+            cold_kernel = run({**env, "RRRT_CACHE_DIR": empty}, "--compiled")
     print("rrrt optimize (L3 on the thesis circle with its grid search), whole process, bytecode cached:")
     line("warm", f"{warm:.2f}", "s", f"{'PASS' if warm <= WHOLE_WARM_S else 'FAIL'} (target <= {WHOLE_WARM_S:g} s); "
                                       f"python -c 'import numpy, casadi' {baseline:.2f} s")
+    line("warm, --compiled", f"{warm_kernel:.2f}", "s", f"{'PASS' if warm_kernel <= WHOLE_WARM_S else 'FAIL'}")
     line("empty cache (every compile)", f"{cold:.2f}", "s",
          f"{'PASS' if cold <= WHOLE_COLD_S else 'FAIL'} (target <= {WHOLE_COLD_S:g} s)")
+    line("empty cache, --compiled (the design kernel's compile too)", f"{cold_kernel:.2f}", "s")
 
 
 def run():

@@ -126,5 +126,7 @@ KERNEL_NEAR_ACTIVE = 0.1
 #: A term of the metric gets an epigraph slack where its two largest pieces are within this
 #: fraction of the term's largest magnitude (a kink within reach); elsewhere its largest piece.
 KERNEL_SLACK_BAND = 0.05
+#: ... and starts this fraction of that magnitude above its largest piece (inside its epigraph).
+KERNEL_SLACK_PUSH = 0.05
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8

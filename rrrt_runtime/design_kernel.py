@@ -24,7 +24,6 @@ from .batch import Batch
 from .energy import ZERO
 from .errors import InputError
 from .objectives import Energy
-from .optimize import Design
 from .tolerances import FEASIBILITY_TOL, TERM_TIE_TOL
 
 
@@ -41,14 +40,15 @@ def check(problem):
 
 
 class DesignKernel:
-    """The compiled per-sample part of a design problem, evaluated over all its samples."""
+    """The compiled per-sample part of a design problem, evaluated over all its samples; `design`
+    is optimize.Design (passed in: optimize imports this module)."""
 
-    def __init__(self, problem, progress=None):
+    def __init__(self, problem, design, progress=None):
         check(problem)
         n = len(problem.parameters)
         x = ca.SX.sym("x", n)
         sample = [ca.SX.sym(name, 3) for name in ("p", "pd", "pdd")]
-        d = Design(problem, x, sample=[s.T for s in sample])
+        d = design(problem, x, sample=[s.T for s in sample])
         values, scales = [], []
         for piece in problem.constraint_pieces:
             for _, g, scale in piece.blocks(d):
@@ -217,7 +217,6 @@ class KernelSolve:
         chosen = np.argmax(values, axis=2)
         slack = self._unclear(values, kernel.piece_values(jac))
         x, s0, iterations = np.asarray(x0, dtype=float), None, 0
-        flipped = np.zeros_like(slack)
         for _ in range(defaults.KERNEL_MAX_ROUNDS):
             reduced = self._reduced(constraints, chosen, slack)
             if s0 is None or len(s0) != reduced.nz - kernel.n:
@@ -246,10 +245,7 @@ class KernelSolve:
             if not violated.any() and not moved.any():
                 return x, stats["return_status"], True, iterations, float(sol["f"])
             constraints = self._near_active(y, constraints | violated)
-            # A term whose piece changed once takes its new largest piece; again, it gets a slack.
-            slack = slack | (moved & flipped)
-            flipped = flipped | moved
-            chosen = np.where(moved, np.argmax(values, axis=2), chosen)
+            slack = slack | moved
             s0 = None
         return x, "design kernel: the NLP's active set kept changing", False, iterations, float(sol["f"])
 
@@ -288,5 +284,5 @@ class KernelSolve:
 
     def _slack_start(self, reduced, values):
         """Slacks strictly above their pieces (as Energy's start): the largest piece, pushed in."""
-        push = defaults.KERNEL_SLACK_BAND * self._term_scale(values)
+        push = defaults.KERNEL_SLACK_PUSH * self._term_scale(values)
         return values.max(axis=2)[reduced.sk, reduced.st] + push[reduced.st]

@@ -685,7 +685,8 @@ def _solve(problem, tol, time_budget, compiled=False, progress=None):
     if compiled:
         from .design_kernel import DesignKernel, KernelSolve
 
-        built = KernelSolve(problem, DesignKernel(problem, progress and (lambda text: progress(0, 1, text))), options)
+        kernel = DesignKernel(problem, Design, progress and (lambda text: progress(0, 1, text)))
+        built = KernelSolve(problem, kernel, options)
     else:
         built = _FullSolve(problem, options)
     _SOLVERS[key] = (problem, built)

@@ -20,7 +20,7 @@ design = importlib.import_module("rrrt_runtime.optimize")  # the package exports
 @pytest.fixture(scope="module")
 def thesis():
     problem = design.DesignProblem(preset("thesis-dynamics"), (circle(),))
-    return problem, DesignKernel(problem)
+    return problem, DesignKernel(problem, design.Design)
 
 
 def _stacked_blocks(problem, x):
