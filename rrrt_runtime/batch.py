@@ -213,7 +213,8 @@ class Batch:
     An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
     `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
     with at least `samples_per_thread` samples. `quick`: a large function compiled at
-    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`).
+    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`); `progress(message)`
+    hears of a build.
 
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
@@ -222,7 +223,7 @@ class Batch:
     """
 
     def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD,
-                 quick=False):
+                 quick=False, progress=None):
         self.function = function
         self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
@@ -233,7 +234,7 @@ class Batch:
         #: Output values per sample (all outputs).
         self.out_size = sum(self._out_sizes)
         # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
-        self._lib = _build(function, self.shared, vectorise=not sequential, quick=quick)
+        self._lib = _build(function, self.shared, vectorise=not sequential, quick=quick, progress=progress)
         # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
         self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
                                                                                            self._in_sizes)])
@@ -540,12 +541,12 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, shared, vectorise=True, quick=False):
+def _build(function, shared, vectorise=True, quick=False, progress=None):
     """The loaded batch library for `function` from the cache, built if need be; None (warned) for the
     interpreter. Its key: the Function (serialized, cheaper than its C), which inputs are shared, the
     code generators (driver and kernel.py) and the flags (which say `quick`) with the vector instruction set."""
     source = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *_cflags(quick))
-    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick))
+    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick), progress)
 
 
 def _build_entry(name, source, target, payload, progress=None):

@@ -76,9 +76,8 @@ class DesignKernel:
         self.pairs = [(i, j) for i in range(n) for j in range(i, n)]
         f = ca.Function("rrrt_design_kernel", [*sample, x], [y, ca.densify(jac), ca.densify(hess)],
                         ["p", "pd", "pdd", "x"], ["y", "jac", "hess"])
-        if progress:
-            progress("design kernel: compiling (once per problem structure; tens of seconds)")
-        self.batch = Batch(f, shared=("x",), quick=True)
+        # A build takes seconds to tens of seconds, once per problem structure.
+        self.batch = Batch(f, shared=("x",), quick=True, progress=progress)
         self.p, self.pd, self.pdd, self.w = problem.samples
         self.n, self.m = n, rows
         self._last = None
@@ -216,13 +215,12 @@ class KernelSolve:
         values = kernel.piece_values(y)
         chosen = np.argmax(values, axis=2)
         slack = self._unclear(values, kernel.piece_values(jac))
-        x, s0, iterations = np.asarray(x0, dtype=float), None, 0
-        for _ in range(defaults.KERNEL_MAX_ROUNDS):
+        x, iterations = np.asarray(x0, dtype=float), 0
+        for round_ in range(defaults.KERNEL_MAX_ROUNDS):
             reduced = self._reduced(constraints, chosen, slack)
-            if s0 is None or len(s0) != reduced.nz - kernel.n:
-                s0 = self._slack_start(reduced, values)
+            s0 = self._slack_start(reduced, values)
             options = {**self.options, "ipopt.max_wall_time": max(deadline - time.perf_counter(), 1e-3)}
-            if iterations:  # later rounds start next to the solution: no need to climb from μ = 0.1
+            if round_:  # later rounds start next to the solution: no need to climb from μ = 0.1
                 options.update({"ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
                                 "ipopt.mu_strategy": "monotone"})
             solver = reduced.solver(options)
@@ -246,7 +244,6 @@ class KernelSolve:
                 return x, stats["return_status"], True, iterations, float(sol["f"])
             constraints = self._near_active(y, constraints | violated)
             slack = slack | moved
-            s0 = None
         return x, "design kernel: the NLP's active set kept changing", False, iterations, float(sol["f"])
 
     def _near_active(self, y, constraints):

@@ -15,7 +15,8 @@ legs' unit force directions and of the Hooke axes) ≥ a margin; optionally |τ|
 on the Frobenius condition number ||J||_F ||J⁻¹||_F (an upper bound of the 2-norm one) of θ̇1 = J ṗ.
 
 The problem is assembled from pieces (objectives.py): one objective, the margins' constraints and
-any further ones; the solver here only stacks what they build.
+any further ones; the solver here only stacks what they build. With `compiled`, IPOPT runs instead
+through the problem's compiled design kernel on a smaller NLP with the same optimum (design_kernel.py).
 """
 import signal
 import threading
