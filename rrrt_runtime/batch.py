@@ -407,7 +407,7 @@ def _cflags(quick=False):
             words = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
     except OSError:
         words = []
-    base = QUICK_OPTIMISATION + CFLAGS[1:] if quick else CFLAGS
+    base = QUICK_OPTIMISATION + tuple(f for f in CFLAGS if f != "-O3") if quick else CFLAGS
     return base + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
 
 

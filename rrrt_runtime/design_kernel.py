@@ -204,7 +204,7 @@ class KernelSolve:
     """IPOPT through `kernel` on the smaller NLP, from one start to a verified KKT point of the full one."""
 
     def __init__(self, problem, kernel, options):
-        self.problem, self.kernel, self.options = problem, kernel, options
+        self.kernel, self.options = kernel, options
         self.lower, self.upper = np.asarray(problem.lower, dtype=float), np.asarray(problem.upper, dtype=float)
 
     def run(self, x0, deadline):

@@ -701,8 +701,8 @@ class _FullSolve:
 
     def __init__(self, problem, options):
         self.n = len(problem.parameters)
-        self.nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
-        self.solver = ca.nlpsol("rrrt_design", "ipopt", self.nlp, options)
+        nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
+        self.solver = ca.nlpsol("rrrt_design", "ipopt", nlp, options)
 
     def run(self, x0, deadline):
         """x0 -> (x, IPOPT's status, success, iterations, NLP objective); the deadline is the options'."""
