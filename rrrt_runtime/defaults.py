@@ -123,10 +123,14 @@ DEMO_REGION = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", 
 #: Compiled design kernel (design_kernel.py): a constraint enters the smaller NLP at the samples
 #: where g > −KERNEL_NEAR_ACTIVE × its scale (others join if the solution violates them).
 KERNEL_NEAR_ACTIVE = 0.1
-#: A term of the metric gets an epigraph slack where its two largest pieces are within this
-#: fraction of the term's largest magnitude (a kink within reach); elsewhere its largest piece.
-KERNEL_SLACK_BAND = 0.05
+#: ... as its linearisation predicts within ± this fraction of each parameter's range of the design.
+KERNEL_TRUST = 0.1
+#: A term whose largest piece changes this often between IPOPT's iterates stops the solve: its
+#: iterates cross a kink, and the term gets an epigraph slack for the next round.
+KERNEL_FLIPS = 2
 #: ... and starts this fraction of that magnitude above its largest piece (inside its epigraph).
 KERNEL_SLACK_PUSH = 0.05
+#: The smaller NLP has room for at least this many constraints and slack terms (see design_kernel._Oracle).
+KERNEL_MIN_SLOTS = 8
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8

@@ -23,7 +23,7 @@ import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
-from functools import cache, cached_property
+from functools import cache, cached_property, partial
 
 import casadi as ca
 import numpy as np
@@ -569,26 +569,44 @@ def _candidates(problem, samples=defaults.SCAN_SAMPLES, per_parameter=defaults.S
     return lo + (cells + rng.random((m, n))) / m * (hi - lo)
 
 
-def _scan(problem, candidates, progress=None):
-    """The robot's own design and `candidates` evaluated: (the feasible ones, one per valley first (the
-    designs no feasible design within SCAN_VALLEY of each range improves on, best first) and then the
-    others, best first; the number of valleys)."""
-    scored = []
-    for i, c in enumerate(np.vstack([problem.start[None], candidates])):
-        e = evaluate(problem, c)
+@dataclass(frozen=True)
+class _Scanned:
+    """A scanned design and its exact metric."""
+
+    x: np.ndarray
+    energy: float
+
+
+def _energies(problem, designs, progress=None):
+    """The exact metric at each of `designs`, +inf where one is infeasible (evaluate, one by one)."""
+    out = np.full(len(designs), np.inf)
+    for i, x in enumerate(designs):
+        e = evaluate(problem, x)
         if e.feasible:
-            scored.append((e.energy, i, e))
+            out[i] = e.energy
         if progress:
-            progress(i + 1, len(candidates) + 1, f"scan {np.round(c, 6).tolist()}")
-    scored.sort(key=lambda t: t[:2])
-    if not scored:
+            progress(i + 1, len(designs), f"scan {np.round(x, 6).tolist()}")
+    return out
+
+
+def _scan(problem, candidates, progress=None, energies=None):
+    """The robot's own design and `candidates` scored by `energies(designs, progress)` (default
+    _energies): (the
+    feasible ones (_Scanned), one per valley first (the designs no feasible design within
+    SCAN_VALLEY of each range improves on, best first) and then the others, best first; the
+    number of valleys)."""
+    designs = np.vstack([problem.start[None], candidates])
+    energy = (energies or partial(_energies, problem))(designs, progress)
+    order = [i for i in np.argsort(energy, kind="stable") if np.isfinite(energy[i])]
+    if not order:
         return [], 0
+    scored = [_Scanned(designs[i], float(energy[i])) for i in order]
     span = np.asarray(problem.upper) - np.asarray(problem.lower)
-    X = np.array([e.x for _, _, e in scored]) / span
+    X = designs[order] / span
     # scored is best first: a design is a valley's minimum if no better one lies within SCAN_VALLEY
     near = np.max(np.abs(X[:, None, :] - X[None, :, :]), axis=2) <= defaults.SCAN_VALLEY
     minimum = [not near[i, :i].any() for i in range(len(scored))]
-    ordered = [e for (_, _, e), m in zip(scored, minimum) if m] + [e for (_, _, e), m in zip(scored, minimum) if not m]
+    ordered = [e for e, m in zip(scored, minimum) if m] + [e for e, m in zip(scored, minimum) if not m]
     return ordered, sum(minimum)
 
 
@@ -622,7 +640,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     if starts is None:
         # From a scan: the best start, with several parameters also the best of a second valley if
         # there is one; further starts only if those fail.
-        known, valleys = _scan(problem, _candidates(problem), progress)
+        known, valleys = _scan(problem, _candidates(problem), progress, solve.energies)
         starts = [e.x for e in known]
         enough = 1 if len(problem.parameters) == 1 else min(2, max(valleys, 1))
     else:
@@ -703,6 +721,8 @@ class _FullSolve:
         self.n = len(problem.parameters)
         nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
         self.solver = ca.nlpsol("rrrt_design", "ipopt", nlp, options)
+        #: the exact metric at designs (rows), +inf where infeasible: evaluate, one by one
+        self.energies = partial(_energies, problem)
 
     def run(self, x0, deadline):
         """x0 -> (x, IPOPT's status, success, iterations, NLP objective); the deadline is the options'."""

@@ -49,7 +49,3 @@ GOLDEN_TOL = 1e-8
 #: A platform stiffness matrix (6x6, SI) whose condition number exceeds this is singular: its
 #: inverse keeps fewer than four significant digits in double precision.
 STIFFNESS_SINGULAR_COND = 1e12
-
-#: A fixed term's piece counts as its largest while within this fraction of the term's scale of it
-#: (a tie at a kink is a KKT point of the epigraph NLP either way).
-TERM_TIE_TOL = 1e-9

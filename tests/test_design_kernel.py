@@ -6,7 +6,7 @@ import importlib
 import numpy as np
 import pytest
 
-from rrrt_runtime import preset
+from rrrt_runtime import design_kernel, preset
 from rrrt_runtime.design_kernel import DesignKernel, check
 from rrrt_runtime.errors import InputError
 from rrrt_runtime.trajectory import circle
@@ -51,6 +51,15 @@ def test_gradients_and_hessians_match_central_differences(thesis):
     assert np.max(np.abs((jac_hi - jac_lo)[:, :, 0] / (2 * h) - hess[:, :, 0]) / scale) < 1e-5
 
 
+def test_scan_energies_are_the_exact_metric(thesis):
+    # 0.5, 0.6 and 1.5 m break the reach margins on the circle (infeasible), the others do not.
+    problem, kernel = thesis
+    designs = np.array([[0.5], [0.6], [1.5], [0.64], [0.7], [1.0]])
+    expected = [np.inf if e.energy is None else e.energy for e in (design.evaluate(problem, x) for x in designs)]
+    assert np.isinf(expected[:3]).all() and np.isfinite(expected[3:]).all()
+    assert kernel.energies(designs) == pytest.approx(expected, rel=1e-12)
+
+
 def _same_optimum(problem, starts=None):
     full = design.optimize(problem, starts=starts)
     compiled = design.optimize(problem, starts=starts, compiled=True)
@@ -64,6 +73,26 @@ def _same_optimum(problem, starts=None):
 
 def test_optimum_is_the_full_nlps(thesis):
     _same_optimum(thesis[0])
+
+
+def test_optimum_through_the_fallback_round_is_the_full_nlps(thesis, monkeypatch):
+    # The thesis optimum is at a kink (a drive's power crosses zero there). Without the stop on
+    # crossings the first round cannot converge; the fallback round (slacks for every term whose
+    # piece may change in the trust box) must still end at the full NLP's optimum.
+    monkeypatch.setattr(design_kernel.defaults, "KERNEL_FLIPS", 10 ** 9)
+    monkeypatch.setattr(design_kernel.defaults, "IPOPT_MAX_ITER", 40)
+    problem = design.DesignProblem(preset("thesis-dynamics"), (circle(),))
+    full, compiled = _same_optimum(problem)
+    assert compiled.starts[0].iterations > 40
+
+
+def test_deadline_stops_the_kernel_solve(thesis):
+    problem, _ = thesis
+    result = design.optimize(problem, compiled=True, time_budget=1e-4)
+    assert result.starts[0].status == "Maximum_WallTime_Exceeded" and not result.starts[0].success
+    scanned = [design.evaluate(problem, x) for x in [problem.start, *np.linspace(0.5, 1.5, 11)[:, None]]]
+    assert result.status == design.SCANNED
+    assert result.energy == pytest.approx(min(e.energy for e in scanned if e.feasible), rel=1e-12)
 
 
 def test_optimum_on_an_active_torque_bound_is_the_full_nlps():
