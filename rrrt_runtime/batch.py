@@ -264,13 +264,27 @@ class Batch:
         for size in self._out_sizes:
             outs.append(buffer[offset:offset + n * size].reshape(n, size))
             offset += n * size
-        threads = max(1, min(default_threads() if threads is None else as_threads(threads), n // self.samples_per_thread))
+        threads = self.threads(n, threads)
         if n:
             if self._lib is not None:
                 self._run_compiled(arrays, buffer, outs, n, threads)
             else:
                 self._run_casadi(arrays, outs, n, threads)
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
+
+    def threads(self, n, threads=None):
+        """The threads a batch of n samples runs on: `threads` (default RRRT_THREADS), each with at
+        least samples_per_thread samples."""
+        return max(1, min(default_threads() if threads is None else as_threads(threads), n // self.samples_per_thread))
+
+    @property
+    def compiled_loop(self):
+        """(the address of the compiled rrrt_batch(in, in_stride, out, out_stride, n, threads), in_stride,
+        out_stride (ctypes arrays: values per sample, 0 for shared inputs)), for C that calls it
+        directly on buffers laid out as __call__ lays them (matrices column-major); None if interpreted."""
+        if self._lib is None:
+            return None
+        return ctypes.cast(self._lib.rrrt_batch, ctypes.c_void_p).value, self._in_stride, self._out_stride
 
     def scan(self, *args):
         """The samples in order, each one's input 0 the output 0 of the sample before (same size); input 0

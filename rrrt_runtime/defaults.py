@@ -130,7 +130,5 @@ KERNEL_TRUST = 0.1
 KERNEL_FLIPS = 2
 #: ... and starts this fraction of that magnitude above its largest piece (inside its epigraph).
 KERNEL_SLACK_PUSH = 0.05
-#: The smaller NLP has room for at least this many constraints and slack terms (see design_kernel._Oracle).
-KERNEL_MIN_SLOTS = 8
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8

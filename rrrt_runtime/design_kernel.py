@@ -17,13 +17,17 @@ The point returned is so a KKT point of the full epigraph NLP (optimize._nlp): w
 is inactive there, with zero multipliers, and a term entering as its largest piece p has the
 multiplier w on p's epigraph row and 0 on the others' (a KKT point even where pieces tie).
 """
+import ctypes
 import time
+from functools import cache
+from importlib import resources
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
 from . import defaults
-from .batch import Batch
+from .batch import Batch, compiled_library
 from .energy import ZERO
 from .errors import InputError
 from .objectives import Energy
@@ -90,17 +94,34 @@ class DesignKernel:
                                         ["p", "pd", "pdd", "x"], ["y"]), quick=True, progress=progress)
         self.p, self.pd, self.pdd, self.w = problem.samples
         self.n, self.m = n, self.zero_row + 1
-        self._last = None
+        self.lib, self.ipopt = _native()
+        if self.batch.compiled_loop is None:
+            raise InputError("the compiled design kernel could not be built (the warning above says why): solve it "
+                             "without compiled=True (--compiled)")
+        # The kernel's inputs and outputs, which design_solve.c evaluates it on (rrrt_at).
+        address, in_stride, out_stride = self.batch.compiled_loop
+        N, pairs = len(self.p), len(self.pairs)
+        self._x, self._strides = np.zeros(n), (in_stride, out_stride)
+        self._inputs = [np.ascontiguousarray(a, dtype=float) for a in (self.p, self.pd, self.pdd)]
+        self._outputs = [np.empty(N * self.m), np.empty(N * self.m * n), np.empty(N * self.m * pairs)]
+        self._in = (ctypes.c_void_p * 4)(*map(_address, self._inputs), _address(self._x))
+        self._out = (ctypes.c_void_p * 3)(*map(_address, self._outputs))
+        self.design = _Design(kernel=address, inputs=ctypes.addressof(self._in), in_stride=ctypes.addressof(in_stride),
+                              outputs=ctypes.addressof(self._out), out_stride=ctypes.addressof(out_stride), N=N,
+                              threads=self.batch.threads(N), n=n, m=self.m, pairs=pairs, pieces=self.terms.shape[1],
+                              x_in=_address(self._x), flip_limit=defaults.KERNEL_FLIPS)
+        #: y, jac and hess as at() returns them: views of the kernel's output buffers
+        self._views = (self._outputs[0].reshape(N, self.m), self._outputs[1].reshape(N, n, self.m).transpose(0, 2, 1),
+                       self._outputs[2].reshape(N, pairs, self.m).transpose(0, 2, 1))
 
     def at(self, x):
-        """(y (N x m), jac (N x m x n), hess (N x m x pairs)) at design x, one kernel call (kept for the last x)."""
-        x = np.array(x, dtype=float).ravel()
-        if self._last is None or self._last[0] != x.tobytes():
-            y, jac, hess = self.batch(self.p, self.pd, self.pdd, x)
-            N = len(self.p)
-            self._last = (x.tobytes(), y.reshape(N, self.m), jac.reshape(N, self.m, self.n),
-                          hess.reshape(N, self.m, len(self.pairs)))
-        return self._last[1:]
+        """(y (N x m), jac (N x m x n), hess (N x m x pairs)) at design x: views of the kernel's buffers,
+        which the next call at another design (IPOPT's included) overwrites; one kernel call, none
+        if x is the last design."""
+        x = np.ascontiguousarray(x, dtype=float).ravel()
+        if self.lib.rrrt_at(ctypes.byref(self.design), _address(x)):
+            raise RuntimeError(f"the design kernel failed at {x.tolist()}")
+        return self._views
 
     def energies(self, designs, progress=None):
         """The exact metric at each of `designs` (rows), +inf where one is infeasible: every constraint
@@ -127,176 +148,66 @@ class DesignKernel:
         return y[:, self.terms]
 
 
-class _Callback(ca.Callback):
-    """A CasADi Function whose outputs' nonzeros `fn(*input nonzeros)` writes (NumPy views of CasADi's
-    own buffers: no DM on the way), for IPOPT's oracle."""
-
-    def __init__(self, name, sparsity_in, sparsity_out, fn):
-        ca.Callback.__init__(self)
-        self._in, self._out, self._fn = sparsity_in, sparsity_out, fn
-        self.construct(name, {})
-
-    def get_n_in(self):
-        return len(self._in)
-
-    def get_n_out(self):
-        return len(self._out)
-
-    def get_sparsity_in(self, i):
-        return self._in[i]
-
-    def get_sparsity_out(self, i):
-        return self._out[i]
-
-    def has_eval_buffer(self):
-        return True
-
-    def eval_buffer(self, arg, res):
-        # A NULL input is all zeros; a NULL output is one the caller does not want.
-        outputs = self._fn(*(np.zeros(sp.nnz()) if a is None else np.frombuffer(a, dtype=float)
-                             for a, sp in zip(arg, self._in)))
-        for buffer, values in zip(res, outputs):
-            if buffer is not None:
-                np.frombuffer(buffer, dtype=float)[:] = values
-        return 0
+#: IpoptSolve's return codes (IpReturnCodes_inc.h) by the names CasADi reports.
+IPOPT_STATUS = {0: "Solve_Succeeded", 1: "Solved_To_Acceptable_Level", 2: "Infeasible_Problem_Detected",
+                3: "Search_Direction_Becomes_Too_Small", 4: "Diverging_Iterates", 5: "User_Requested_Stop",
+                6: "Feasible_Point_Found", -1: "Maximum_Iterations_Exceeded", -2: "Restoration_Failed",
+                -3: "Error_In_Step_Computation", -4: "Maximum_CpuTime_Exceeded", -5: "Maximum_WallTime_Exceeded",
+                -10: "Not_Enough_Degrees_Of_Freedom", -11: "Invalid_Problem_Definition", -12: "Invalid_Option",
+                -13: "Invalid_Number_Detected", -100: "Unrecoverable_Exception", -101: "NonIpopt_Exception_Thrown",
+                -102: "Insufficient_Memory", -199: "Internal_Error"}
+SOLVER_NAME = "rrrt_design_solve"
 
 
-def _pattern(nrow, ncol, rows, cols):
-    """The sparsity with entries (rows, cols), and where each entry goes among its nonzeros."""
-    sp = ca.Sparsity.triplet(nrow, ncol, rows.tolist(), cols.tolist())
-    return sp, np.searchsorted(np.asarray(sp.find()), rows + cols * nrow)
+class _Design(ctypes.Structure):
+    """design_solve.c's rrrt_design: the kernel, its buffers and the smaller NLP, for IPOPT's callbacks."""
+
+    _p, _l, _i, _d = ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_double
+    _fields_ = [("kernel", _p), ("inputs", _p), ("in_stride", _p), ("outputs", _p), ("out_stride", _p),
+                ("N", _l), ("threads", _i), ("n", _i), ("m", _i), ("pairs", _i), ("pieces", _i), ("x_in", _p),
+                ("have", _i), ("kernel_failed", _i), ("chosen_valid", _i),
+                ("nf", _l), ("f_k", _p), ("f_rows", _p), ("fw", _p), ("chosen", _p), ("last_chosen", _p),
+                ("flips", _p), ("flip_limit", _l), ("nc", _l), ("c_k", _p), ("c_r", _p),
+                ("ne", _l), ("e_k", _p), ("e_r", _p), ("e_s", _p), ("ns", _l), ("sw", _p),
+                ("deadline", _d), ("stop", _i), ("iterations", _i)]
 
 
-class _Oracle:
-    """IPOPT's view of the smaller NLP with room for `n_constraints` constraints and `n_slacks` slack
-    terms. Which fill the slots changes between solves (select), so that one nlpsol (per kind of
-    start) serves every round and start that fits: an empty slot is the constraint 0 − 1 ≤ 0 (the
-    zero row of y), with a slack fixed at 0. Terms without a slack enter as their largest piece at each
-    iterate. Rows of y are taken flat (sample × m + row), so that y, jac and hess share the indices."""
+@cache
+def _native():
+    """(design_solve.c built into the cache (a second's compile), IPOPT 3.14's C library as CasADi
+    ships it), with their signatures; InputError if either cannot be had."""
+    source = resources.files(__package__).joinpath("design_solve.c").read_text()
+    path = compiled_library(SOLVER_NAME, (source,), lambda folder: (folder / f"{SOLVER_NAME}.c").write_text(source))
+    try:
+        ipopt = ctypes.CDLL(str(Path(ca.__file__).parent / "libipopt.so.3"))
+        version = [ctypes.c_int() for _ in range(3)]
+        ipopt.GetIpoptVersion(*(ctypes.byref(v) for v in version))
+        version = tuple(v.value for v in version)
+    except (OSError, AttributeError):
+        version = None
+    if path is None or version is None or version[:2] != (3, 14):
+        raise InputError("a compiled design kernel needs a C compiler and the IPOPT 3.14 library CasADi ships "
+                         f"({'no compiler or cache' if path is None else f'IPOPT {version}'}): solve it without "
+                         "compiled=True (--compiled)")
+    lib = ctypes.CDLL(str(path))
+    lib.rrrt_set_deadline.argtypes = [ctypes.POINTER(_Design), ctypes.c_double]
+    lib.rrrt_at.argtypes = [ctypes.POINTER(_Design), ctypes.c_void_p]
+    p = ctypes.c_void_p
+    ipopt.CreateIpoptProblem.restype = p
+    ipopt.CreateIpoptProblem.argtypes = [ctypes.c_int, p, p, ctypes.c_int, p, p, ctypes.c_int, ctypes.c_int,
+                                         ctypes.c_int, p, p, p, p, p]
+    ipopt.FreeIpoptProblem.argtypes = [p]
+    ipopt.SetIntermediateCallback.argtypes = [p, p]
+    for kind, value in (("Str", ctypes.c_char_p), ("Num", ctypes.c_double), ("Int", ctypes.c_int)):
+        getattr(ipopt, f"AddIpopt{kind}Option").argtypes = [p, ctypes.c_char_p, value]
+        getattr(ipopt, f"AddIpopt{kind}Option").restype = ctypes.c_bool
+    ipopt.IpoptSolve.restype = ctypes.c_int
+    ipopt.IpoptSolve.argtypes = [p, p, p, p, p, p, p, ctypes.POINTER(_Design)]
+    return lib, ipopt
 
-    def __init__(self, kernel, n_constraints, n_slacks):
-        self.kernel, self.capacity = kernel, (n_constraints, n_slacks)
-        n, pieces = kernel.n, kernel.terms.shape[1]
-        self.nz, self.ng = n + n_slacks, n_constraints + n_slacks * pieces
-        #: each epigraph row's slot (piece − s ≤ 0, one row per piece of a slack term)
-        self.ej = np.repeat(np.arange(n_slacks), pieces)
-        rows = np.concatenate([np.repeat(np.arange(self.ng), n), n_constraints + np.arange(len(self.ej))])
-        cols = np.concatenate([np.tile(np.arange(n), self.ng), n + self.ej])
-        self.jac_sp, self.jac_order = _pattern(self.ng, self.nz, rows, cols)
-        self.hess_sp, self.hess_order = _pattern(self.nz, self.nz, *(np.array(a) for a in zip(*kernel.pairs)))
-        self._solvers = {}
 
-    def fits(self, constraints, slack):
-        return constraints.sum() <= self.capacity[0] and slack.sum() <= self.capacity[1]
-
-    def select(self, constraints, slack, deadline):
-        """Fill the slots with `constraints` (N x c) and the `slack` terms (N x terms), for a solve that
-        stops at `deadline`: -> the slacks' lower and upper bounds."""
-        kernel, (nc, ns), m = self.kernel, self.capacity, self.kernel.m
-        ck, cr = np.nonzero(constraints)
-        sk, st = np.nonzero(slack)
-        c_used, s_used = np.arange(nc) < len(ck), np.arange(ns) < len(sk)
-        self.c_index = np.where(c_used, np.pad(ck * m + cr, (0, nc - len(ck))), kernel.zero_row)
-        self.sk, self.st = np.pad(sk, (0, ns - len(sk))), np.pad(st, (0, ns - len(sk)))
-        pieces = kernel.terms[self.st]  # slots x pieces
-        earlier = np.tril(np.ones((pieces.shape[1],) * 2, dtype=bool), -1)
-        repeated = ((pieces[:, :, None] == pieces[:, None, :]) & earlier).any(axis=2)
-        e_used = (s_used[:, None] & (pieces != kernel.zero_row) & ~repeated).ravel()
-        self.e_index = np.where(e_used, (self.sk[:, None] * m + pieces).ravel(), kernel.zero_row)
-        self.e_slack = 1.0 * e_used  # the epigraph rows' coefficient of their slack
-        self.c_empty, self.e_empty = 1.0 * ~c_used, 1.0 * ~e_used
-        self.sw = np.where(s_used, kernel.w[self.sk], 0.0)
-        fk, ft = np.nonzero(~slack)
-        self.fw, self.f_index = kernel.w[fk], fk[:, None] * m + kernel.terms[ft]
-        self._chosen_at = None, None
-        #: per entering term (fk, ft), how often its largest piece changed between IPOPT's iterates
-        self.fk_ft, self.flips, self._last_chosen = (fk, ft), np.zeros(len(fk), dtype=int), None
-        self.deadline, self.stop = deadline, None
-        lbs = np.where(s_used & (pieces == kernel.zero_row).any(axis=1), 0.0, -np.inf)  # s ≥ max(..., 0)
-        lbs[~s_used] = 0.0
-        ubs = np.where(s_used, np.inf, 0.0)
-        return lbs, ubs
-
-    def _at(self, z):
-        """y, jac, hess at z's design, flat (rows: sample × m + row), and the entering terms' largest
-        pieces there (flat rows; kept for the last y)."""
-        k = self.kernel
-        y, jac, hess = k.at(z[:k.n])
-        if self._chosen_at[0] is not y:
-            flat = y.reshape(-1)
-            largest = np.argmax(flat[self.f_index], axis=1)
-            self._chosen_at = y, self.f_index[np.arange(len(largest)), largest]
-        return y.reshape(-1), jac.reshape(-1, k.n), hess.reshape(-1, len(k.pairs)), self._chosen_at[1]
-
-    def iterate(self, z):
-        """At each IPOPT iterate: stop IPOPT (a nonzero return) past the deadline, or once some term's
-        largest piece has changed KERNEL_FLIPS times: its iterates cross a kink."""
-        chosen = self._at(z)[3]
-        if self._last_chosen is not None:
-            self.flips += chosen != self._last_chosen
-        self._last_chosen = chosen
-        if time.perf_counter() > self.deadline:
-            self.stop = "deadline"
-        elif self.flips.max(initial=0) >= defaults.KERNEL_FLIPS:
-            self.stop = "kink"
-        return float(self.stop is not None)
-
-    def objective(self, z):
-        y, _, _, chosen = self._at(z)
-        return self.fw @ y[chosen] + self.sw @ z[self.kernel.n:]
-
-    def gradient(self, z):
-        _, jac, _, chosen = self._at(z)
-        return np.concatenate([self.fw @ jac[chosen], self.sw])
-
-    def constraints(self, z):
-        y, _, _, _ = self._at(z)
-        return np.concatenate([y[self.c_index] - self.c_empty,
-                               y[self.e_index] - self.e_slack * z[self.kernel.n + self.ej] - self.e_empty])
-
-    def jacobian(self, z):
-        _, jac, _, _ = self._at(z)
-        nz = np.empty(self.jac_sp.nnz())
-        nz[self.jac_order] = np.concatenate([jac[self.c_index].ravel(), jac[self.e_index].ravel(), -self.e_slack])
-        return nz
-
-    def hessian(self, z, lam_f, lam_g):
-        _, _, hess, chosen = self._at(z)
-        nc = self.capacity[0]
-        nz = np.empty(self.hess_sp.nnz())
-        nz[self.hess_order] = (lam_f[0] * (self.fw @ hess[chosen]) + lam_g[:nc] @ hess[self.c_index]
-                               + lam_g[nc:] @ hess[self.e_index])
-        return nz
-
-    def solver(self, options, warm):
-        """IPOPT on this NLP with the callbacks as its oracle, built once per kind of start: `warm`
-        (next to the solution: no need to climb from μ = 0.1) or not."""
-        if warm not in self._solvers:
-            if warm:
-                options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
-                           "ipopt.mu_strategy": "monotone"}
-            dense = ca.Sparsity.dense
-            z, p, lf, lg = dense(self.nz, 1), dense(0, 1), dense(1, 1), dense(self.ng, 1)
-            outputs = {"x": z, "f": lf, "g": lg, "lam_x": z, "lam_g": lg}
-            callbacks = [
-                _Callback("rrrt_kernel_f", [z], [lf], lambda z: [self.objective(z)]),
-                _Callback("rrrt_kernel_g", [z], [lg], lambda z: [self.constraints(z)]),
-                _Callback("rrrt_kernel_grad_f", [z, p], [lf, z], lambda z, _: [self.objective(z), self.gradient(z)]),
-                _Callback("rrrt_kernel_jac_g", [z, p], [lg, self.jac_sp],
-                          lambda z, _: [self.constraints(z), self.jacobian(z)]),
-                _Callback("rrrt_kernel_hess_l", [z, p, lf, lg], [self.hess_sp],
-                          lambda z, _, lam_f, lam_g: [self.hessian(z, lam_f, lam_g)]),
-                _Callback("rrrt_kernel_iterate", [outputs.get(name, dense(0, 1)) for name in ca.nlpsol_out()], [lf],
-                          lambda z, *_: [self.iterate(z)]),
-            ]
-            f, g, grad_f, jac_g, hess_l, iterate = callbacks
-            Z = ca.MX.sym("z", self.nz)
-            solver = ca.nlpsol("rrrt_design_kernel", "ipopt", {"x": Z, "f": f(Z), "g": g(Z)},
-                               {**options, "grad_f": grad_f, "jac_g": jac_g, "hess_lag": hess_l,
-                                "iteration_callback": iterate, "calc_lam_p": False, "calc_lam_x": False,
-                                "no_nlp_grad": True})
-            self._solvers[warm] = solver, callbacks  # the callbacks live as long as the solver
-        return self._solvers[warm][0]
+def _address(array):
+    return array.ctypes.data
 
 
 class KernelSolve:
@@ -307,67 +218,111 @@ class KernelSolve:
         #: the exact metric at designs (rows), +inf where infeasible: the values kernel, in one call
         self.energies = kernel.energies
         self.lower, self.upper = np.asarray(problem.lower, dtype=float), np.asarray(problem.upper, dtype=float)
-        self._oracle = None
-
-    def _oracle_for(self, constraints, slack):
-        """An oracle with room for `constraints` and `slack`: the last one if it fits, else a larger one."""
-        if self._oracle is None or not self._oracle.fits(constraints, slack):
-            room = self._oracle.capacity if self._oracle else (0, 0)
-            self._oracle = _Oracle(self.kernel, *(max(int(need), 2 * had, defaults.KERNEL_MIN_SLOTS)
-                                                  for need, had in ((constraints.sum(), room[0]),
-                                                                    (slack.sum(), room[1]))))
-        return self._oracle
+        self._callbacks = [ctypes.cast(getattr(kernel.lib, f"rrrt_eval_{f}"), ctypes.c_void_p)
+                           for f in ("f", "g", "grad_f", "jac_g", "h")]
+        self._intermediate = ctypes.cast(kernel.lib.rrrt_intermediate, ctypes.c_void_p)
 
     def run(self, x0, deadline):
         """x0 -> (x, IPOPT's status, success, iterations (all rounds), NLP objective)."""
-        kernel = self.kernel
+        kernel, x0 = self.kernel, np.asarray(x0, dtype=float)
         y, jac, _ = kernel.at(x0)
-        constraints = self._near_active(y, jac, np.zeros((len(y), len(kernel.scales)), dtype=bool))
+        constraints = self._near_active(y, jac, x0, np.zeros((len(y), len(kernel.scales)), dtype=bool))
         start = kernel.piece_values(y), kernel.piece_values(jac)
         slack = np.zeros(start[0].shape[:2], dtype=bool)
-        x, iterations = np.asarray(x0, dtype=float), 0
+        x, iterations = x0, 0
         for round_ in range(defaults.KERNEL_MAX_ROUNDS):
-            oracle = self._oracle_for(constraints, slack)
-            lbs, ubs = oracle.select(constraints, slack, deadline)
-            solver = oracle.solver(self.options, warm=round_ > 0)
-            s0 = np.where(ubs == 0, 0.0, self._slack_start(oracle, kernel.piece_values(kernel.at(x)[0])))
-            sol = solver(x0=np.concatenate([x, s0]), lbx=np.concatenate([self.lower, lbs]),
-                         ubx=np.concatenate([self.upper, ubs]), ubg=0.0)
-            stats = solver.stats()
-            iterations += int(stats["iter_count"])
-            z = np.asarray(sol["x"]).ravel()
-            if oracle.stop == "deadline":
-                return z[:kernel.n], "Maximum_WallTime_Exceeded", False, iterations, float(sol["f"])
-            if oracle.stop == "kink":  # the iterates cross kinks: those terms get slacks
-                x = z[:kernel.n]
-                slack = slack.copy()
-                slack[oracle.fk_ft] |= oracle.flips >= defaults.KERNEL_FLIPS
+            values = kernel.piece_values(kernel.at(x)[0])
+            z0 = np.concatenate([x, self._slack_start(values)[slack]])
+            z, objective, status, its, stop, crossed = self._round(constraints, slack, z0, round_ > 0, deadline)
+            iterations += its
+            x = z[:kernel.n]
+            if stop == "deadline":
+                return x, "Maximum_WallTime_Exceeded", False, iterations, objective
+            if stop == "kink":  # the iterates cross kinks: those terms get slacks
+                slack = slack | crossed
                 continue
-            if not stats["success"]:
+            if status not in ("Solve_Succeeded", "Solved_To_Acceptable_Level"):
                 if slack.any() or time.perf_counter() >= deadline:
-                    return z[:kernel.n], stats["return_status"], False, iterations, float(sol["f"])
+                    return x, status, False, iterations, objective
                 # The kinks of the terms may have stalled it: again from x0, with slacks for the terms
                 # whose largest piece may change in the trust box.
-                x, slack = np.asarray(x0, dtype=float), self._unclear(*start)
+                x, slack = x0, self._unclear(*start)
                 continue
-            x = z[:kernel.n]
             y, jac, _ = kernel.at(x)
             violated = (y[:, :len(kernel.scales)] > FEASIBILITY_TOL) & ~constraints
             if not violated.any():
-                return x, stats["return_status"], True, iterations, float(sol["f"])
-            constraints = self._near_active(y, jac, constraints | violated)
-        return x, "design kernel: the NLP's active set kept changing", False, iterations, float(sol["f"])
+                return x, status, True, iterations, objective
+            constraints = self._near_active(y, jac, x, constraints | violated)
+        return x, "design kernel: the NLP's active set kept changing", False, iterations, objective
 
-    def _near_active(self, y, jac, constraints):
-        """`constraints` with every sample's constraint added that its linearisation brings within
-        NEAR_ACTIVE of its scale of active somewhere in the trust box around the design, unless
-        the same constraint at another sample stays above it there (it holds if that one does)."""
-        c, box = len(self.kernel.scales), defaults.KERNEL_TRUST * (self.upper - self.lower)
-        g, dg = y[:, :c], jac[:, :c]
-        near = g + np.abs(dg) @ box > -defaults.KERNEL_NEAR_ACTIVE * self.kernel.scales
-        peak = np.argmax(g, axis=0)[None]
-        overtakes = g - np.take_along_axis(g, peak, 0) + np.abs(dg - np.take_along_axis(dg, peak[..., None], 0)) @ box >= 0
-        return constraints | (near & overtakes)
+    def _round(self, constraints, slack, x, warm, deadline):
+        """IPOPT (its C interface, design_solve.c's callbacks: no Python between its iterations) from
+        z = design and slacks x on the NLP with `constraints` (N x c) and the `slack` terms (N x
+        terms) (the others as their largest piece), next to the solution if `warm`, until
+        `deadline` (time.perf_counter): -> (z, objective, IPOPT's status, iterations, why it stopped
+        early (None, "kink" or "deadline"), per term (N x terms) whether its largest piece changed
+        KERNEL_FLIPS times)."""
+        kernel, d, ipopt = self.kernel, self.kernel.design, self.kernel.ipopt
+        ck, cr = np.nonzero(constraints)
+        sk, st = np.nonzero(slack)
+        pieces = kernel.terms[st]  # slacks x pieces
+        earlier = np.tril(np.ones((pieces.shape[1],) * 2, dtype=bool), -1)
+        repeated = ((pieces[:, :, None] == pieces[:, None, :]) & earlier).any(axis=2)  # padding: one row
+        j, q = np.nonzero((pieces != kernel.zero_row) & ~repeated)
+        fk, ft = np.nonzero(~slack)
+        arrays = {"f_k": fk, "f_rows": kernel.terms[ft], "fw": kernel.w[fk], "chosen": np.zeros(len(fk), dtype=int),
+                  "last_chosen": np.zeros(len(fk), dtype=int), "flips": np.zeros(len(fk), dtype=int),
+                  "c_k": ck, "c_r": cr, "e_k": sk[j], "e_r": pieces[j, q], "e_s": j, "sw": kernel.w[sk]}
+        self._arrays = {k: np.ascontiguousarray(v, dtype=float if k in ("fw", "sw") else np.int64)
+                        for k, v in arrays.items()}
+        for name, array in self._arrays.items():
+            setattr(d, name, _address(array))
+        d.nf, d.nc, d.ne, d.ns, d.stop, d.iterations, d.chosen_valid = len(fk), len(ck), len(j), len(sk), 0, 0, 0
+        n, ns, ng = kernel.n, len(sk), len(ck) + len(j)
+        # s ≥ 0 where the term has a ZERO piece (s ≥ max(..., 0)); free otherwise
+        bounds = [np.concatenate([self.lower, np.where((pieces == kernel.zero_row).any(axis=1), 0.0, -np.inf)]),
+                  np.concatenate([self.upper, np.full(ns, np.inf)]), np.full(ng, -np.inf), np.zeros(ng)]
+        problem = ipopt.CreateIpoptProblem(n + ns, *map(_address, bounds[:2]), ng, *map(_address, bounds[2:]),
+                                           ng * n + len(j), len(kernel.pairs), 0, *self._callbacks)
+        try:
+            ipopt.SetIntermediateCallback(problem, self._intermediate)
+            options = self.options
+            if warm:
+                options = {**options, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6,
+                           "ipopt.mu_strategy": "monotone"}
+            for key, value in options.items():  # CasADi's names: IPOPT's own after "ipopt."
+                if key.startswith("ipopt."):
+                    kind = "Str" if isinstance(value, str) else "Int" if isinstance(value, int) else "Num"
+                    if not getattr(ipopt, f"AddIpopt{kind}Option")(problem, key[6:].encode(),
+                                                                   value.encode() if kind == "Str" else value):
+                        raise RuntimeError(f"IPOPT refused its option {key[6:]} = {value!r}")
+            kernel.lib.rrrt_set_deadline(ctypes.byref(d), deadline - time.perf_counter())
+            z, objective = np.ascontiguousarray(x, dtype=float), ctypes.c_double()
+            multipliers = [np.zeros(ng), np.zeros(n + ns), np.zeros(n + ns)]
+            status = ipopt.IpoptSolve(problem, _address(z), None, ctypes.addressof(objective),
+                                      *map(_address, multipliers), ctypes.byref(d))
+        finally:
+            ipopt.FreeIpoptProblem(problem)
+        crossed = np.zeros_like(slack)
+        crossed[fk, ft] = self._arrays["flips"] >= defaults.KERNEL_FLIPS
+        stop = {0: None, 1: "kink", 2: "deadline"}[d.stop]
+        return z, objective.value, IPOPT_STATUS.get(status, f"IPOPT status {status}"), d.iterations, stop, crossed
+
+    def _near_active(self, y, jac, x, constraints):
+        """`constraints` with, for each constraint, the samples where its linearisation at design x is
+        largest at the corners, edge midpoints or centre of the trust box around x, wherever it is
+        within NEAR_ACTIVE of its scale of active there (a sample below the largest there holds if
+        the largest does; one missed between those points joins when violated)."""
+        c = len(self.kernel.scales)
+        steps = np.stack(np.meshgrid(*[[-1.0, 0.0, 1.0]] * len(x), indexing="ij"), -1).reshape(-1, len(x))
+        box = np.clip(x + steps * defaults.KERNEL_TRUST * (self.upper - self.lower), self.lower, self.upper) - x
+        predicted = y[None, :, :c] + np.einsum("bj,kcj->bkc", box, jac[:, :c])  # box points x N x c
+        largest = np.argmax(predicted, axis=1)
+        highest = np.take_along_axis(predicted, largest[:, None], 1)[:, 0]
+        near = highest > -defaults.KERNEL_NEAR_ACTIVE * self.kernel.scales
+        added = constraints.copy()
+        added[largest[near], np.nonzero(near)[1]] = True
+        return added
 
     @staticmethod
     def _term_scale(values):
@@ -386,7 +341,6 @@ class KernelSolve:
         others = ~((gap == 0) & np.all(closing == 0, axis=-1))
         return np.any(others & (gap <= reach), axis=2)
 
-    def _slack_start(self, oracle, values):
-        """The slots' slacks strictly above their pieces (as Energy's start): the largest piece, pushed in."""
-        push = defaults.KERNEL_SLACK_PUSH * self._term_scale(values)
-        return values.max(axis=2)[oracle.sk, oracle.st] + push[oracle.st]
+    def _slack_start(self, values):
+        """Every term's slack strictly above its pieces (as Energy's start): the largest piece, pushed in."""
+        return values.max(axis=2) + defaults.KERNEL_SLACK_PUSH * self._term_scale(values)

@@ -43,8 +43,11 @@ def test_values_are_the_pieces_and_the_exact_metric(thesis, x):
 def test_gradients_and_hessians_match_central_differences(thesis):
     _, kernel = thesis
     x, h = 0.7, 1e-5
-    y, jac, hess = kernel.at([x])
-    (y_hi, jac_hi, _), (y_lo, jac_lo, _) = kernel.at([x + h]), kernel.at([x - h])
+    def at(x):  # at() returns views of the kernel's buffers, which the next call overwrites
+        return [a.copy() for a in kernel.at([x])]
+
+    y, jac, hess = at(x)
+    (y_hi, jac_hi, _), (y_lo, jac_lo, _) = at(x + h), at(x - h)
     scale = np.maximum(np.abs(jac[:, :, 0]), 1.0)
     assert np.max(np.abs((y_hi - y_lo) / (2 * h) - jac[:, :, 0]) / scale) < 1e-6
     scale = np.maximum(np.abs(hess[:, :, 0]), 1.0)
