@@ -8,8 +8,9 @@ same exact metric (evaluate()), measured in the same run; medians, warm (built a
 2. L1 + L3 on the circle and a pick-and-place cycle: optimize() against Nelder-Mead and Powell
    (bounded, xatol 1e-8). Target: <= 100 ms and >= 10 x faster than SciPy's best.
 3. `rrrt optimize` as a whole process, warm and on an empty cache. Targets: <= 0.5 s, <= 5 s.
-Each also through the compiled design kernel (optimize(compiled=True), --compiled), printed beside
-the default path: its compile is excluded from the warm figures and included in the empty-cache one.
+Each also through the compiled design kernel (optimize(compiled=True), --compiled: IPOPT through its
+C interface with compiled callbacks), printed beside the default path: its compile is excluded from
+the warm figures and included in the empty-cache one.
 """
 import importlib
 import os

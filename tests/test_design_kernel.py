@@ -12,7 +12,7 @@ from rrrt_runtime.errors import InputError
 from rrrt_runtime.trajectory import circle
 from rrrt_runtime.workspace import Cylinder
 
-from test_cli import assert_user_error, run
+from test_cli import assert_user_error, run, run_json
 
 design = importlib.import_module("rrrt_runtime.optimize")  # the package exports a function of that name
 
@@ -124,3 +124,14 @@ def test_problems_it_cannot_serve_are_refused():
 def test_cli_refuses_compiled_region_design():
     code, out, err = run("optimize", "--compiled", "--workspace", "cylinder:0.25:0.9:1.1")
     assert_user_error(code, out, err, "compiled design kernel", "not per sample")
+
+
+def test_cli_compiled_is_the_default_paths_optimum_and_ipopt_prints_nothing(thesis, capfd):
+    # IPOPT runs through its C interface: anything it printed would land on the process's stdout.
+    data, _ = run_json("optimize", "--compiled")
+    assert capfd.readouterr().out == ""
+    full = design.optimize(thesis[0])
+    assert data["status"] == "Solve_Succeeded"
+    assert data["optimum"] == pytest.approx(full.x[0], abs=1e-7)
+    assert data["energy"] == pytest.approx(full.energy, rel=1e-9)
+
