@@ -5,7 +5,8 @@ and every piece of the metric's terms, with their exact gradients and Hessians i
 parameters (SX, forward mode), compiled into one vectorised C loop over the samples (batch.Batch,
 quick) and cached like every batch evaluator: once per problem structure (robot, design
 parameters, margins, metric), whatever the trajectories. One call per IPOPT iterate gives all
-that IPOPT asks for there.
+that IPOPT asks for there. IPOPT runs through its C interface with the NLP's callbacks in C
+(design_solve.c, built into the cache like the kernel): no Python between its iterations.
 
 It also allows a smaller NLP with the same optimum. A term of the metric (the max of its pieces)
 enters the objective as its largest piece at each iterate: exact wherever the metric is smooth.
@@ -101,7 +102,7 @@ class DesignKernel:
         # The kernel's inputs and outputs, which design_solve.c evaluates it on (rrrt_at).
         address, in_stride, out_stride = self.batch.compiled_loop
         N, pairs = len(self.p), len(self.pairs)
-        self._x, self._strides = np.zeros(n), (in_stride, out_stride)
+        self._x = np.zeros(n)
         self._inputs = [np.ascontiguousarray(a, dtype=float) for a in (self.p, self.pd, self.pdd)]
         self._outputs = [np.empty(N * self.m), np.empty(N * self.m * n), np.empty(N * self.m * pairs)]
         self._in = (ctypes.c_void_p * 4)(*map(_address, self._inputs), _address(self._x))

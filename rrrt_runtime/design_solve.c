@@ -43,7 +43,16 @@ typedef struct {
 
 #define Y(o, k, r) ((o)->out[0][(k) * (o)->m + (r)])
 #define JAC(o, k, r, j) ((o)->out[1][((k) * (o)->n + (j)) * (o)->m + (r)])
-#define HESS(o, k, r, q) ((o)->out[2][((k) * (o)->pairs + (q)) * (o)->m + (r)])
+
+/* sum_i w_i out(k_i, r_i, column) over `count` rows (sample k, row r) of an output with `columns`
+ * columns per sample: y (1), jac (n) or hess (pairs). */
+static double weighted(const rrrt_design *o, const double *w, const long *k, const long *r, long count,
+                       const double *out, long columns, long column) {
+    double sum = 0;
+    for (long i = 0; i < count; i++)
+        sum += w[i] * out[(k[i] * columns + column) * o->m + r[i]];
+    return sum;
+}
 
 static double now(void) {
     struct timespec t;
@@ -83,9 +92,7 @@ bool rrrt_eval_f(int n, double *x, bool new_x, double *obj, void *data) {
     rrrt_design *o = data;
     if (!at(o, x))
         return false;
-    double f = 0;
-    for (long i = 0; i < o->nf; i++)
-        f += o->fw[i] * Y(o, o->f_k[i], o->chosen[i]);
+    double f = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[0], 1, 0);
     for (long s = 0; s < o->ns; s++)
         f += o->sw[s] * x[o->n + s];
     *obj = f;
@@ -96,12 +103,8 @@ bool rrrt_eval_grad_f(int n, double *x, bool new_x, double *grad, void *data) {
     rrrt_design *o = data;
     if (!at(o, x))
         return false;
-    for (int j = 0; j < o->n; j++) {
-        double g = 0;
-        for (long i = 0; i < o->nf; i++)
-            g += o->fw[i] * JAC(o, o->f_k[i], o->chosen[i], j);
-        grad[j] = g;
-    }
+    for (int j = 0; j < o->n; j++)
+        grad[j] = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[1], o->n, j);
     for (long s = 0; s < o->ns; s++)
         grad[o->n + s] = o->sw[s];
     return true;
@@ -157,17 +160,10 @@ bool rrrt_eval_h(int n, double *x, bool new_x, double obj_factor, int m, double 
     }
     if (!at(o, x))
         return false;
-    for (int q = 0; q < o->pairs; q++) {
-        double h = 0;
-        for (long i = 0; i < o->nf; i++)
-            h += o->fw[i] * HESS(o, o->f_k[i], o->chosen[i], q);
-        h *= obj_factor;
-        for (long i = 0; i < o->nc; i++)
-            h += lambda[i] * HESS(o, o->c_k[i], o->c_r[i], q);
-        for (long e = 0; e < o->ne; e++)
-            h += lambda[o->nc + e] * HESS(o, o->e_k[e], o->e_r[e], q);
-        values[q] = h;
-    }
+    for (int q = 0; q < o->pairs; q++)
+        values[q] = obj_factor * weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[2], o->pairs, q)
+                    + weighted(o, lambda, o->c_k, o->c_r, o->nc, o->out[2], o->pairs, q)
+                    + weighted(o, lambda + o->nc, o->e_k, o->e_r, o->ne, o->out[2], o->pairs, q);
     return true;
 }
 
