@@ -120,15 +120,18 @@ REGION_SPACING = 0.05
 DEMO_REGION = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
                "lower": (0.2, 0.05, 0.5), "upper": (0.8, 0.5, 1.5)}
 
-#: Compiled design kernel (design_kernel.py): a constraint enters the smaller NLP at the samples
-#: where g > −KERNEL_NEAR_ACTIVE × its scale (others join if the solution violates them).
-KERNEL_NEAR_ACTIVE = 0.1
-#: ... as its linearisation predicts within ± this fraction of each parameter's range of the design.
+#: Compiled design kernel (design_kernel.py): the trust box around a start is ± this fraction of
+#: each parameter's range.
 KERNEL_TRUST = 0.1
+#: A constraint enters the smaller NLP at the sample where its linearisation is largest at each of
+#: the trust box's corners, edge midpoints and centre, if g > −KERNEL_NEAR_ACTIVE × its scale there
+#: (others join if the solution violates them).
+KERNEL_NEAR_ACTIVE = 0.1
 #: A term whose largest piece changes this often between IPOPT's iterates stops the solve: its
 #: iterates cross a kink, and the term gets an epigraph slack for the next round.
 KERNEL_FLIPS = 2
-#: ... and starts this fraction of that magnitude above its largest piece (inside its epigraph).
+#: A slack starts this fraction of its term's largest magnitude above the term's largest piece
+#: (inside its epigraph).
 KERNEL_SLACK_PUSH = 0.05
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8

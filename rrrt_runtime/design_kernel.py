@@ -110,7 +110,7 @@ class DesignKernel:
         self.design = _Design(kernel=address, inputs=ctypes.addressof(self._in), in_stride=ctypes.addressof(in_stride),
                               outputs=ctypes.addressof(self._out), out_stride=ctypes.addressof(out_stride), N=N,
                               threads=self.batch.threads(N), n=n, m=self.m, pairs=pairs, pieces=self.terms.shape[1],
-                              x_in=_address(self._x), flip_limit=defaults.KERNEL_FLIPS)
+                              x_in=_address(self._x))
         #: y, jac and hess as at() returns them: views of the kernel's output buffers
         self._views = (self._outputs[0].reshape(N, self.m), self._outputs[1].reshape(N, n, self.m).transpose(0, 2, 1),
                        self._outputs[2].reshape(N, pairs, self.m).transpose(0, 2, 1))
@@ -279,6 +279,7 @@ class KernelSolve:
         for name, array in self._arrays.items():
             setattr(d, name, _address(array))
         d.nf, d.nc, d.ne, d.ns, d.stop, d.iterations, d.chosen_valid = len(fk), len(ck), len(j), len(sk), 0, 0, 0
+        d.flip_limit = defaults.KERNEL_FLIPS
         n, ns, ng = kernel.n, len(sk), len(ck) + len(j)
         # s ≥ 0 where the term has a ZERO piece (s ≥ max(..., 0)); free otherwise
         bounds = [np.concatenate([self.lower, np.where((pieces == kernel.zero_row).any(axis=1), 0.0, -np.inf)]),
@@ -305,7 +306,7 @@ class KernelSolve:
         finally:
             ipopt.FreeIpoptProblem(problem)
         crossed = np.zeros_like(slack)
-        crossed[fk, ft] = self._arrays["flips"] >= defaults.KERNEL_FLIPS
+        crossed[fk, ft] = self._arrays["flips"] >= d.flip_limit
         stop = {0: None, 1: "kink", 2: "deadline"}[d.stop]
         return z, objective.value, IPOPT_STATUS.get(status, f"IPOPT status {status}"), d.iterations, stop, crossed
 

@@ -591,10 +591,9 @@ def _energies(problem, designs, progress=None):
 
 def _scan(problem, candidates, progress=None, energies=None):
     """The robot's own design and `candidates` scored by `energies(designs, progress)` (default
-    _energies): (the
-    feasible ones (_Scanned), one per valley first (the designs no feasible design within
-    SCAN_VALLEY of each range improves on, best first) and then the others, best first; the
-    number of valleys)."""
+    _energies): (the feasible ones (_Scanned), one per valley first (the designs no feasible
+    design within SCAN_VALLEY of each range improves on, best first) and then the others, best
+    first; the number of valleys)."""
     designs = np.vstack([problem.start[None], candidates])
     energy = (energies or partial(_energies, problem))(designs, progress)
     order = [i for i in np.argsort(energy, kind="stable") if np.isfinite(energy[i])]
