@@ -121,6 +121,21 @@ def test_problems_it_cannot_serve_are_refused():
         design.optimize(region, compiled=True)
 
 
+def test_without_a_compiled_kernel_or_solver_it_says_so(thesis, monkeypatch):
+    problem, _ = thesis
+    monkeypatch.setattr(design_kernel.Batch, "compiled_loop", property(lambda self: None))
+    with pytest.raises(InputError, match="could not be built.*without compiled=True"):
+        DesignKernel(problem, design.Design)
+    monkeypatch.undo()
+    design_kernel._native.cache_clear()
+    monkeypatch.setattr(design_kernel, "compiled_library", lambda *args, **kwargs: None)
+    try:
+        with pytest.raises(InputError, match="needs a C compiler.*without compiled=True"):
+            DesignKernel(problem, design.Design)
+    finally:
+        design_kernel._native.cache_clear()  # the real one again for the other tests
+
+
 def test_cli_refuses_compiled_region_design():
     code, out, err = run("optimize", "--compiled", "--workspace", "cylinder:0.25:0.9:1.1")
     assert_user_error(code, out, err, "compiled design kernel", "not per sample")
