@@ -703,7 +703,10 @@ def _solve(problem, tol, time_budget, compiled=False, progress=None):
     if compiled:
         from .design_kernel import DesignKernel, KernelSolve
 
-        kernel = DesignKernel(problem, Design, progress and (lambda text: progress(0, 1, text)))
+        # Other options (a time budget, a tolerance) need no kernel of their own.
+        kernel = next((b.kernel for p, b in _SOLVERS.values() if p is problem and isinstance(b, KernelSolve)), None)
+        if kernel is None:
+            kernel = DesignKernel(problem, Design, progress and (lambda text: progress(0, 1, text)))
         built = KernelSolve(problem, kernel, options)
     else:
         built = _FullSolve(problem, options)
