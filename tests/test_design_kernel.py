@@ -78,6 +78,11 @@ def test_optimum_is_the_full_nlps(thesis):
     _same_optimum(thesis[0])
 
 
+def test_optimum_of_a_metric_without_a_zero_piece_is_the_full_nlps():
+    # |P| = max(P, −P): its slacks have no lower bound, and both pieces get epigraph rows at the kink.
+    _same_optimum(design.DesignProblem(preset("thesis-dynamics"), (circle(),), metric="absolute"))
+
+
 def test_optimum_through_the_fallback_round_is_the_full_nlps(thesis, monkeypatch):
     # The thesis optimum is at a kink (a drive's power crosses zero there). Without the stop on
     # crossings the first round cannot converge; the fallback round (slacks for every term whose
