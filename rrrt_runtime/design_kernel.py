@@ -228,8 +228,7 @@ class KernelSolve:
         kernel, x0 = self.kernel, np.asarray(x0, dtype=float)
         y, jac, _ = kernel.at(x0)
         constraints = self._near_active(y, jac, x0, np.zeros((len(y), len(kernel.scales)), dtype=bool))
-        start = kernel.piece_values(y), kernel.piece_values(jac)
-        slack = np.zeros(start[0].shape[:2], dtype=bool)
+        slack = np.zeros((len(y), len(kernel.terms)), dtype=bool)
         x, iterations = x0, 0
         for round_ in range(defaults.KERNEL_MAX_ROUNDS):
             values = kernel.piece_values(kernel.at(x)[0])
@@ -247,7 +246,8 @@ class KernelSolve:
                     return x, status, False, iterations, objective
                 # The kinks of the terms may have stalled it: again from x0, with slacks for the terms
                 # whose largest piece may change in the trust box.
-                x, slack = x0, self._unclear(*start)
+                y, jac, _ = kernel.at(x0)
+                x, slack = x0, self._unclear(kernel.piece_values(y), kernel.piece_values(jac))
                 continue
             y, jac, _ = kernel.at(x)
             violated = (y[:, :len(kernel.scales)] > FEASIBILITY_TOL) & ~constraints
