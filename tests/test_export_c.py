@@ -6,6 +6,7 @@ function's inputs from stdin, sized by the function's own _sparsity_in, and prin
 are compared with the Python runtime on the thesis-dynamics robot. Skipped only without a C
 compiler.
 """
+import dataclasses
 import json
 import os
 import shutil
@@ -19,7 +20,7 @@ from rrrt_runtime import cli
 from rrrt_runtime.dynamics import OUTPUT_NAMES, inverse_dynamics_at, parameter_vector
 from rrrt_runtime.errors import InputError
 from rrrt_runtime.export import export
-from rrrt_runtime.export.c import FILES, export_c
+from rrrt_runtime.export.c import FILES, export_c, friction_vector, functions
 from rrrt_runtime.tolerances import FK_TOL
 
 CFLAGS = "-std=c99 -O1 -Wall -Werror"  # -O1: a fraction of -O2's compile time, and -Wall still sees the data flow
@@ -134,7 +135,7 @@ class Build:
         robot = robot or self.robot
         if self.parameters == "argument":
             dynamics = name.startswith("rrrt_inverse_dynamics")
-            inputs += (parameter_vector(robot) if dynamics else robot.geometry.vector(),)
+            inputs += (parameter_vector(robot), friction_vector(robot)) if dynamics else (robot.geometry.vector(),)
         text = " ".join(repr(float(v)) for x in inputs for v in np.ravel(x))
         proc = subprocess.run([str(self.directory / "driver"), name], input=text, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
@@ -271,7 +272,8 @@ def test_argument_mode_takes_another_robot(build):
     other = rrrt.Robot("other", rrrt.Geometry(L1=0.45, L2=0.12, L3=(0.8, 0.85, 0.9), R=0.38, r=0.11),
                        rrrt.Inertial((2.5, 0.4, 1.8), 4.0, com=(None, (0.05, 0.01, 0.0), None),
                                      inertia=(None, None, ((0.1, 0.0, 0.01), (0.0, 0.12, 0.0), (0.01, 0.0, 0.05)))),
-                       gravity=(0.5, 0.0, -9.7), platform_force=(1.0, -2.0, 3.0))
+                       gravity=(0.5, 0.0, -9.7), platform_force=(1.0, -2.0, 3.0),
+                       friction=rrrt.Friction(0.3, 0.2, 0.05, 0.02, smoothing=0.05))
     p, pd, pdd = STATES[1]
     assert not np.allclose(build.call("rrrt_ik", p, robot=other)[0], build.call("rrrt_ik", p)[0])
     theta1, status = build.call("rrrt_ik", p, robot=other)
@@ -287,6 +289,26 @@ def test_argument_mode_takes_another_robot(build):
     expected = inverse_dynamics_at(other, p, pd, pdd).values
     for name, value in zip(OUTPUT_NAMES, outputs):
         assert_close(value, expected[name].reshape(-1), name)
+
+
+def test_baked_dynamics_carry_the_robots_friction():
+    """The baked functions of a robot with friction give the runtime's torques with friction, which
+    differ from the frictionless robot's (so the friction is really there)."""
+    servo = rrrt.preset("thesis-dynamics-servo")
+    assert servo.friction is not None and not servo.friction.load_dependent
+    for state in STATES[:2]:
+        tau = functions(servo)["rrrt_inverse_dynamics"](*state)[0].full().ravel()
+        expected = inverse_dynamics_at(servo, *state).tau
+        assert_close(tau, expected, f"tau with friction at {state}")
+        frictionless = inverse_dynamics_at(dataclasses.replace(servo, friction=None), *state).tau
+        assert np.abs(expected - frictionless).max() > 1e3 * RTOL * np.abs(expected).max()
+
+
+def test_load_dependent_friction_is_refused(tmp_path):
+    robot = dataclasses.replace(rrrt.preset("thesis-dynamics"), friction=rrrt.Friction(mu=0.1, pin_radius=0.01))
+    with pytest.raises(InputError, match="load-dependent friction .* which the C export does not write"):
+        export_c(robot, tmp_path)
+    assert list(tmp_path.iterdir()) == []
 
 
 # --- the example's command line -----------------------------------------------------------------------

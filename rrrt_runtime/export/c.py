@@ -20,12 +20,14 @@ double *w, int mem)` with the companions `f_work`, `f_n_in`, `f_n_out`, `f_spars
 - `rrrt_fk`: a fixed budget of FK_STEPS damped Newton steps from a start (bounded time), with
   the residual and a converged flag; kinematics.forward_kinematics iterates to convergence instead;
 - `rrrt_inverse_dynamics` (τ) and `rrrt_inverse_dynamics_reactions` (every output of
-  dynamics.OUTPUTS), each with a status, for the default branch (elbow +, cos θ3 ≥ 0 on every leg).
+  dynamics.OUTPUTS), each with a status, for the default branch (elbow +, cos θ3 ≥ 0 on every leg),
+  with the robot's joint friction (Coulomb and viscous; a load-dependent Coulomb part, which makes
+  the dynamics implicit, is refused).
 
 With `parameters="baked"` (default) the robot's numbers are constants in the code; with
-`"argument"` the geometry (IK, Jacobian, FK) and the dynamics parameter vector
-(dynamics.parameter_vector's layout, documented in rrrt.h) are inputs, and the example passes the
-robot's. Units: those of the robot, which dynamics requires to be SI (m, kg, s, rad, N, N·m).
+`"argument"` the geometry (IK, Jacobian, FK), the dynamics parameter vector
+(dynamics.parameter_vector's layout, documented in rrrt.h) and the friction (friction_vector) are
+inputs, and the example passes the robot's. Units: those of the robot, which dynamics requires to be SI (m, kg, s, rad, N, N·m).
 
 >>> from rrrt_runtime import preset
 >>> f = functions(preset("thesis-dynamics"), parameters="argument")  # the CasADi Functions export_c writes
@@ -46,8 +48,11 @@ import casadi as ca
 
 from .. import model
 from .._version import __version__
-from ..dynamics import DEFAULT_BRANCH, N_GEOM, N_PARAMS, OUTPUTS, inverse_dynamics_function, parameter_vector
+from ..dynamics import (
+    DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, OUTPUTS, inverse_dynamics_function, parameter_vector,
+)
 from ..errors import InputError
+from ..robot import Friction
 from ..tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
@@ -63,6 +68,9 @@ FILES = ("rrrt.c", "rrrt.h", "Makefile", "example.c", "README.md")
 _WRIST = ca.DM.ones(3)  # cos θ3 ≥ 0 on every leg, the thesis's branch
 _GEOM_TEXT = "geometry [L1, L2, L3_1, L3_2, L3_3, R, r], m (argument mode only)"
 _PARAMS_TEXT = f"dynamics parameters ({N_PARAMS}, layout below), SI (argument mode only)"
+_FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuated joints (N m), their viscous "
+                  "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
+                  "> 0), 0 (argument mode only; zeros and omega_s = 0.01 for none)")
 _ID_STATUS = ("0 some leg cannot reach p; 1 valid; 2 singular (a leg stretched or folded, |y_k| = L3, "
               f"or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs valid only where 1")
 
@@ -116,15 +124,22 @@ def _dynamics_status(p, params, closure):
     return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
 
 
+def friction_vector(robot):
+    """The dynamics functions' `friction` input for `robot`: Friction.vector(), or no friction."""
+    return (robot.friction or Friction()).vector()
+
+
 def _dynamics(reactions):
-    p, pd, pdd, params = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3), ca.SX.sym("params", N_PARAMS)
-    f = inverse_dynamics_function()
-    outs = dict(zip(f.name_out(), f(p, pd, pdd, params, ca.DM(DEFAULT_BRANCH))))
+    p, pd, pdd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3)
+    params, friction = ca.SX.sym("params", N_PARAMS), ca.SX.sym("friction", N_FRICTION)
+    f = inverse_dynamics_function(friction=True)
+    # load = 0: the Coulomb part does not depend on the joint loads (functions refuses a robot whose does)
+    outs = dict(zip(f.name_out(), f(p, pd, pdd, params, ca.DM(DEFAULT_BRANCH), friction, ca.DM.zeros(3, 5))))
     status = _dynamics_status(p, params, outs["closure"])
     names = [name for name, _ in OUTPUTS] if reactions else ["tau"]
     return ca.Function("rrrt_inverse_dynamics" + ("_reactions" if reactions else ""),
-                       [p, pd, pdd, params], [_flat(outs[n]) for n in names] + [status],
-                       ["p", "pd", "pdd", "params"], names + ["status"])
+                       [p, pd, pdd, params, friction], [_flat(outs[n]) for n in names] + [status],
+                       ["p", "pd", "pdd", "params", "friction"], names + ["status"])
 
 
 def _reaction_docs():
@@ -167,13 +182,13 @@ def docs():
         "rrrt_inverse_dynamics": (
             "Inverse dynamics at one state: the actuator torques (elbow +, cos theta3 >= 0 on every leg).",
             {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
-             "params": _PARAMS_TEXT},
-            {"tau": "actuator torques tau_k of legs 1..3, N m", "status": _ID_STATUS}),
+             "params": _PARAMS_TEXT, "friction": _FRICTION_TEXT},
+            {"tau": "actuator torques tau_k of legs 1..3, N m (friction included)", "status": _ID_STATUS}),
         "rrrt_inverse_dynamics_reactions": (
             "Inverse dynamics at one state, every output (elbow +, cos theta3 >= 0 on every leg). Per-joint rows "
             "are leg * 5 + joint, per-link rows leg * 3 + link (0-based).",
             {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
-             "params": _PARAMS_TEXT},
+             "params": _PARAMS_TEXT, "friction": _FRICTION_TEXT},
             {**_reaction_docs(), "status": _ID_STATUS}),
     }
 
@@ -181,7 +196,7 @@ def docs():
 _BUILDERS = {"rrrt_ik": _ik, "rrrt_jacobian": _jacobian, "rrrt_fk": _fk,
              "rrrt_inverse_dynamics": lambda: _dynamics(False),
              "rrrt_inverse_dynamics_reactions": lambda: _dynamics(True)}
-_PARAMETER_INPUTS = ("geom", "params")
+_PARAMETER_INPUTS = ("geom", "params", "friction")
 
 
 def _ascii(text):
@@ -196,7 +211,11 @@ def functions(robot, parameters="baked"):
     """The exported CasADi Functions, by name; with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
-    values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot)}
+    if robot.friction is not None and robot.friction.load_dependent:
+        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): its dynamics are "
+                         "implicit (runtime: a fixed-point iteration), which the C export does not write; expected "
+                         "Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
+    values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot), "friction": friction_vector(robot)}
     out = {}
     for name, build in _BUILDERS.items():
         f = build()
@@ -249,13 +268,17 @@ def _params_layout():
              "  [11..13] gravity, base frame, m/s^2",
              "  [14..16] external force on the platform at its centre, base frame, N",
              "  [17 + 27 (k - 1) ..] leg k = 1, 2, 3, 27 values each:"]
-            + [f"    {line}" for line in per_leg])
+            + [f"    {line}" for line in per_leg]
+            + ["friction layout (argument mode), 0-based; rrrt_runtime.export.c.friction_vector(robot) fills it",
+               "(tau_f = -(F_c tanh(qdot / omega_s) + F_v qdot) at every joint, spec section 9):",
+               "  [0] F_c of the actuated joints, N m; [1] their F_v, N m s/rad; [2] F_c of the passive joints, N m;",
+               "  [3] their F_v, N m s/rad; [4] omega_s, rad/s (> 0); [5] 0 (a load-dependent F_c is not exported)"])
 
 
 def _header(robot, parameters, funcs, declarations):
     g = robot.geometry
     mode = ("baked: the robot's numbers are constants in the code" if parameters == "baked" else
-            "argument: the geometry (geom) and the dynamics parameters (params) are inputs")
+            "argument: the geometry (geom), the dynamics parameters (params) and the friction are inputs")
     lines = [f"rrrt.h: standalone C for the 3-RRRT robot '{robot.name}', exported by rrrt {__version__} "
              f"(CasADi {ca.__version__}).",
              f"Parameters {mode}.",
@@ -457,7 +480,7 @@ Functions, each with CasADi's companions (`_work`, `_n_in`, `_n_out`, `_sparsity
   (0 unreachable, 1 reachable, 2 singular);
 - `rrrt_jacobian`: J with thetadot1 = J pdot, det dF/dp and prod dF_k/dtheta1_k;
 - `rrrt_fk`: @FK_STEPS@ damped Newton steps from a start (bounded time), the residual and a status;
-- `rrrt_inverse_dynamics`: the actuator torques and a status;
+- `rrrt_inverse_dynamics`: the actuator torques (joint friction included) and a status;
 - `rrrt_inverse_dynamics_reactions`: every joint's reaction, inertial loads and joint motion too.
 
 Parameters: @MODE_TEXT@
@@ -472,19 +495,23 @@ def _example(robot, parameters):
     if parameters == "baked":
         return (_EXAMPLE.replace("@ROBOT@", robot.name).replace("@PARAMETERS@", "")
                 .replace("@IK_INPUTS@", "x").replace("@ID_INPUTS@", "x, x + 3, x + 6"))
-    values = textwrap.fill(", ".join(repr(float(v)) for v in parameter_vector(robot)), 98,  # repr round-trips
-                           initial_indent="  ", subsequent_indent="  ")
-    constants = ("\n/* The robot's dynamics parameters (layout in rrrt.h); the geometry is the first "
-                 f"{N_GEOM}. */\nstatic const casadi_real params[{N_PARAMS}] = {{\n{values}}};\n")
+    def initialiser(values):
+        return textwrap.fill(", ".join(repr(float(v)) for v in values), 98,  # repr round-trips
+                             initial_indent="  ", subsequent_indent="  ")
+
+    constants = ("\n/* The robot's dynamics parameters and friction (layouts in rrrt.h); the geometry is the "
+                 f"first {N_GEOM} parameters. */\nstatic const casadi_real params[{N_PARAMS}] = {{\n"
+                 f"{initialiser(parameter_vector(robot))}}};\n"
+                 f"static const casadi_real friction[{N_FRICTION}] = {{\n{initialiser(friction_vector(robot))}}};\n")
     return (_EXAMPLE.replace("@ROBOT@", robot.name).replace("@PARAMETERS@", constants)
-            .replace("@IK_INPUTS@", "x, params").replace("@ID_INPUTS@", "x, x + 3, x + 6, params"))
+            .replace("@IK_INPUTS@", "x, params").replace("@ID_INPUTS@", "x, x + 3, x + 6, params, friction"))
 
 
 def _readme(robot, parameters):
     mode = ("baked: the robot's numbers are constants in the code; export again to change them." if parameters
             == "baked" else "argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7), the "
-            f"dynamics functions the parameter vector `params` ({N_PARAMS}; its layout is in `rrrt.h`, and "
-            "`example.c` holds this robot's).")
+            f"dynamics functions the parameter vector `params` ({N_PARAMS}) and the friction `friction` "
+            f"({N_FRICTION}; their layouts are in `rrrt.h`, and `example.c` holds this robot's).")
     return (_README.replace("@ROBOT@", robot.name).replace("@VERSION@", __version__).replace("@MODE@", parameters)
             .replace("@FK_STEPS@", str(FK_STEPS)).replace("@MODE_TEXT@", mode))
 
