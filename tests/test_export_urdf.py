@@ -1,5 +1,7 @@
 """Tests of the URDF export (rrrt_runtime/export/urdf.py, `rrrt export --format urdf`) with Pinocchio's
 URDF parser: its forward kinematics at the IK joint angles against rrrt's generated leg_frames."""
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -8,6 +10,7 @@ pin = pytest.importorskip("pinocchio")
 from rrrt_runtime import cli, preset  # noqa: E402
 from rrrt_runtime.dynamics import PARAMETER_NAMES, parameter_vector  # noqa: E402
 from rrrt_runtime.errors import InputError  # noqa: E402
+from rrrt_runtime.robot import Friction  # noqa: E402
 from rrrt_runtime.export import FORMATS, export  # noqa: E402
 from rrrt_runtime.export.mjcf import home_configuration  # noqa: E402
 from rrrt_runtime.export.urdf import urdf  # noqa: E402
@@ -64,6 +67,29 @@ def test_inertials_are_the_models():
             assert np.allclose(np.diag(inertia.inertia), [values[f"leg{k}_link{j}_I{c}"] for c in ("xx", "yy", "zz")],
                                rtol=1e-15, atol=0)
     assert model.inertias[model.getJointId("platform_z")].mass == values["m_platform"]
+
+
+def test_friction_is_urdfs_joint_dynamics():
+    """Pinocchio reads <dynamics> into model.friction and model.damping, per velocity index; the
+    frictionless robot has neither."""
+    robot = preset("thesis-dynamics-servo")
+    f = robot.friction
+    model = pin.buildModelFromXML(urdf(robot))
+    for k in (1, 2, 3):
+        for j in range(1, 6):
+            joint = model.joints[model.getJointId(f"leg{k}_theta{j}")]
+            coulomb, viscous = ((f.actuated_coulomb, f.actuated_viscous) if j == 1
+                                else (f.passive_coulomb, f.passive_viscous))
+            assert model.friction[joint.idx_v] == coulomb and model.damping[joint.idx_v] == viscous
+    assert max(f.actuated_coulomb, f.passive_coulomb, f.passive_viscous) > 0  # the check above sees something
+    frictionless = pin.buildModelFromXML(urdf(preset("thesis-dynamics")))
+    assert not frictionless.friction.any() and not frictionless.damping.any()
+
+
+def test_load_dependent_friction_is_refused():
+    robot = dataclasses.replace(preset("thesis-dynamics"), friction=Friction(mu=0.1, pin_radius=0.01))
+    with pytest.raises(InputError, match="load-dependent friction .* which URDF cannot describe"):
+        urdf(robot)
 
 
 def test_kinematics_only_robot_has_no_masses():

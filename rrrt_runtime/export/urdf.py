@@ -14,14 +14,18 @@ URDF describes trees only, so the three loops stay open and their closure frames
 
 A robot with inertial data gets URDF <inertial> elements (dynamics.parameter_vector's masses,
 COMs and inertias, without MuJoCo's stand-ins: URDF takes zero mass and inertia); a robot without
-is exported for kinematics only. Lengths are written in the robot's unit; URDF tools expect m.
+is exported for kinematics only. A robot with joint friction gets URDF <dynamics> on the legs'
+joints: `friction` its Coulomb torque F_c (N·m), `damping` its viscous coefficient F_v (N·m·s/rad),
+actuated and passive joints each their own (URDF's static friction is a plain Coulomb torque: the
+model's tanh smoothing below ω_s is the simulator's business); a load-dependent Coulomb part has
+no URDF counterpart and is refused. Lengths are written in the robot's unit; URDF tools expect m.
 """
 from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from ..errors import instance
+from ..errors import InputError, instance
 from ..robot import PHI, Robot
 from .c import check_paths, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
@@ -39,13 +43,16 @@ def _origin(parent, T):
     ET.SubElement(parent, "origin", xyz=_fmt(T[:3, 3]), rpy=_fmt(_rpy(T[:3, :3])))
 
 
-def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None):
+def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None, friction=None):
+    """friction: (Coulomb torque, viscous coefficient) of the joint, or None."""
     joint = ET.SubElement(root, "joint", name=name, type=kind)
     _origin(joint, T)
     ET.SubElement(joint, "parent", link=parent)
     ET.SubElement(joint, "child", link=child)
     if axis is not None:
         ET.SubElement(joint, "axis", xyz=_fmt(axis))
+    if friction is not None:
+        ET.SubElement(joint, "dynamics", damping=repr(float(friction[1])), friction=repr(float(friction[0])))
     if kind == "prismatic":  # URDF requires limits on a prismatic joint; the robot gives none
         ET.SubElement(joint, "limit", lower="-1e3", upper="1e3", effort="0", velocity="0")
 
@@ -74,6 +81,12 @@ def _rz(angle):
 def urdf(robot):
     """The URDF text of `robot` (see the module's description)."""
     instance("robot", robot, Robot)
+    friction = robot.friction
+    if friction is not None and friction.load_dependent:
+        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0), which URDF cannot "
+                         "describe; expected Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
+    joint_friction = None if friction is None else ([(friction.actuated_coulomb, friction.actuated_viscous)]
+                                                    + [(friction.passive_coulomb, friction.passive_viscous)] * 4)
     root = ET.Element("robot", name=f"rrrt-{robot.name}")
     _link(root, "base")
     lengths = robot.geometry.leg
@@ -84,7 +97,8 @@ def urdf(robot):
         for j in range(5):
             name = f"leg{k + 1}_link{j + 1}"
             _link(root, name, lengths(k)[j] if j < 3 else None, inertials[j] if j < 3 else None)
-            _joint(root, f"leg{k + 1}_theta{j + 1}", "continuous", parent, name, offsets[j], [0, 0, 1])
+            _joint(root, f"leg{k + 1}_theta{j + 1}", "continuous", parent, name, offsets[j], [0, 0, 1],
+                   None if joint_friction is None else joint_friction[j])
             parent = name
         _link(root, f"leg{k + 1}_hooke")
         _joint(root, f"leg{k + 1}_hooke_fixed", "fixed", parent, f"leg{k + 1}_hooke")
