@@ -14,7 +14,6 @@ condition of M, ~1e2 away from singularities): 1e-10 relative. Simulated quantit
 the integrator's tolerance times the motion's scale, with the margins stated at each test.
 """
 import dataclasses
-import math
 import sys
 from pathlib import Path
 

@@ -9,7 +9,6 @@ import stat
 import subprocess
 import sys
 import time
-import types
 from pathlib import Path
 
 import numpy as np

@@ -29,7 +29,7 @@ def _why_singular(leg):
     """Which singularity a singular LegSolution is at: the test the IK flags it by (model.robot_ik:
     cos θ2 or sin θ3 within SINGULAR_TOL of ±1), on its first branch, with the angle it found."""
     q = leg.branches[0].q
-    c2, s3 = math.cos(q[1]), math.sin(q[2])
+    c2 = math.cos(q[1])
     if abs(c2) >= 1 - SINGULAR_TOL:
         state = "fully stretched" if c2 > 0 else "fully folded"
         return f"{state} (theta2 = {math.degrees(q[1]):.6g} deg)"
