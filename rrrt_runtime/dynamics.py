@@ -53,6 +53,7 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     of its sections; default the robot's) sets the sections, from which the inertial data of a robot
     with `given_inertial` follow (robot.beam_inertial) together with the lengths.
     """
+    instance("robot", robot, Robot)
     derived = None
     if robot.given_inertial is not None:
         assert robot.sections is not None and robot.material is not None  # Robot derives only with both

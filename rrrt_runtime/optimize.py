@@ -33,7 +33,7 @@ from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vecto
 from . import defaults
 from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
-from .errors import ConvergenceError, InputError, UnreachableError
+from .errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
 from .kinematics import as_branch
 from .objectives import (REGION_METRICS, Condition, Energy, Gci, ParallelClearance, Ratings, Reach, RegionCoverage, Size,
                          TorqueBound, TubeWall)
@@ -119,6 +119,7 @@ class DesignProblem:
     section_pieces: tuple = field(init=False, default=(), repr=False)
 
     def __post_init__(self):
+        instance("robot", self.robot, Robot)
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
         if drive is None and ("gear_ratio" in self.parameters or self.metric in ELECTRICAL or self.margins.ratings):
@@ -143,6 +144,8 @@ class DesignProblem:
         used = [i for name in self.parameters for i in PARAMETERS[name]]
         if len(used) != len(set(used)):
             raise InputError(f"design parameters {', '.join(self.parameters)} set the same length twice")
+        for name in ("lower", "upper"):
+            finite_array(f"{name} bounds", getattr(self, name), (None,))  # numbers, in a sequence
         if not (len(self.lower) == len(self.upper) == len(self.parameters)):
             raise InputError("give one lower and one upper bound per design parameter")
         for name, lo, hi in zip(self.parameters, self.lower, self.upper):
@@ -354,9 +357,15 @@ def _torque_batch(friction=False):
     return Batch(torque_function(friction), shared=("params", "branch", "friction", "load"))
 
 
+def design_vector(problem, x, what="design"):
+    """x as a design of `problem`: one finite value per design parameter (a number for one), or InputError."""
+    return finite_array(f"{what} ({', '.join(problem.parameters)})", [x] if np.ndim(x) == 0 else x,
+                        (len(problem.parameters),))
+
+
 def evaluate(problem: "DesignProblem", x) -> "Evaluation":
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
-    d = Design(problem, np.atleast_1d(np.asarray(x, dtype=float)))
+    d = Design(problem, design_vector(problem, x))
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
     worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
@@ -369,6 +378,16 @@ def evaluate(problem: "DesignProblem", x) -> "Evaluation":
         return Evaluation(d.x, False, None, {}, worst)
     total, per = problem.objective.value(d)
     return Evaluation(d.x, True, total, per, worst)
+
+
+def _start(problem, x):
+    """A given start: a design within the problem's bounds, or InputError."""
+    x = design_vector(problem, x, "start")
+    outside = [f"{name} = {float(v)!r} outside [{float(lo)!r}, {float(hi)!r}]" for name, v, lo, hi in
+               zip(problem.parameters, x, problem.lower, problem.upper) if not lo <= v <= hi]
+    if outside:
+        raise InputError(f"start {x.tolist()}: {'; '.join(outside)}; expected a start within the bounds")
+    return x
 
 
 def _worst(arrays):
@@ -388,6 +407,7 @@ def grid_search(problem: "DesignProblem", values, progress=None) -> list:
     """The exact metric at each value of the single design parameter; infeasible points get None."""
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
+    values = finite_array(f"grid values of {problem.parameters[0]}", values, (None,))
     points = []
     for i, v in enumerate(values):
         e = evaluate(problem, [v])
@@ -634,6 +654,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     if not time_budget > 0 or not max_starts >= 1:
         raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
                          f"{max_starts} start(s)")
+    if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < np.inf:
+        raise InputError(f"tol must be a number > 0 (IPOPT's tolerance), got {tol!r}")
     begin = time.perf_counter()
     solve = _solve(problem, tol, time_budget, compiled, progress)
     if starts is None:
@@ -643,7 +665,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         starts = [e.x for e in known]
         enough = 1 if len(problem.parameters) == 1 else min(2, max(valleys, 1))
     else:
-        starts = [np.atleast_1d(np.asarray(s, dtype=float)) for s in starts]
+        starts = [_start(problem, s) for s in starts]
         known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
         enough = None
     infeasible_scan = not starts

@@ -37,7 +37,7 @@ from .batch import compiled_library
 from .drives import DRIVE_NAMES, drive_vector, motor_side
 from .dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
 from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
-from .errors import ConvergenceError, InputError, UnreachableError
+from .errors import ConvergenceError, InputError, UnreachableError, instance
 from .kinematics import inverse_kinematics_batch
 from .optimize import torque_function
 from .robot import Robot
@@ -65,6 +65,7 @@ class PlanProblem:
     def __post_init__(self):
         from .errors import finite_array
 
+        instance("robot", self.robot, Robot)
         self.robot.require_inertial()
         W = finite_array("waypoints", self.waypoints, (None, 3))
         if len(W) < 2:

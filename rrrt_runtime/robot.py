@@ -50,14 +50,12 @@ import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
 from .errors import InputError, describe, finite_array, finite_number, instance
-from .tolerances import INERTIA_TOL
+from .tolerances import INERTIA_TOL, MAX_MAGNITUDE
 
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 LINKS = ("link1", "link2", "link3")
 PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
-#: Larger magnitudes overflow squared lengths and products of the model in double precision.
-MAX_MAGNITUDE = 1e100
 
 _SCHEMA = {
     "geometry": ("L1", "L2", "L3", "R", "r"),

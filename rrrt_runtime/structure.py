@@ -20,12 +20,13 @@ import numpy as np
 from . import kinematics as kin
 from .accuracy import slice_points
 from .defaults import ACCURACY_GRID, LOAD_STATIONS
-from .errors import InputError, RRRTError, describe, finite_array, finite_number
+from .errors import InputError, RRRTError, describe, finite_array, instance
 from .dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
 from .model import leg_function, leg_geometry
-from .robot import (rectangle_sides, section_area, section_outer_fibre, section_second_moments,
+from .robot import (Robot, rectangle_sides, section_area, section_outer_fibre, section_second_moments,
                     section_slices_of, section_torsion_constant)
 from .tolerances import STIFFNESS_SINGULAR_COND
+from .trajectory import Trajectory
 
 
 def _require_stiffness(robot):
@@ -109,6 +110,7 @@ class Stiffness:
 
 def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """The platform's Cartesian compliance at position p (SI) for the given branches."""
+    instance("robot", robot, Robot)
     k_theta = _require_stiffness(robot)
     p = kin.as_pose(p)
     jac = kin.jacobian(robot, p, elbow, wrist)
@@ -147,6 +149,8 @@ class TrajectoryDeflection:
 
 def trajectory_deflection(robot, trajectory):
     """Quasi-static deflection of the platform along a trajectory under its own inertial load."""
+    instance("robot", robot, Robot)
+    instance("trajectory", trajectory, Trajectory)
     m = robot.require_inertial().platform_mass
     load = m * (np.asarray(robot.gravity) - trajectory.pdd) + np.asarray(robot.platform_force)
     results = [require_regular(compliance(robot, p)) for p in trajectory.p]
@@ -331,6 +335,7 @@ class Loads:
 
 def require_structure(robot):
     """The robot's inertial data, or InputError if link stresses cannot be computed for it."""
+    instance("robot", robot, Robot)
     if robot.sections is None:
         raise InputError(f"robot '{robot.name}' has no [sections]: link stresses need the links' cross-sections",
                          topic="no-sections")

@@ -49,3 +49,6 @@ GOLDEN_TOL = 1e-8
 #: A platform stiffness matrix (6x6, SI) whose condition number exceeds this is singular: its
 #: inverse keeps fewer than four significant digits in double precision.
 STIFFNESS_SINGULAR_COND = 1e12
+#: Larger magnitudes (of a robot's numbers, a trajectory's) overflow squared lengths and products of
+#: the model in double precision.
+MAX_MAGNITUDE = 1e100

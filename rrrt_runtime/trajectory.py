@@ -22,7 +22,7 @@ import numpy as np
 from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from .errors import InputError, RRRTWarning, describe, finite_number
 from .files import atomic_write, check_output
-from .tolerances import TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
+from .tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)
@@ -185,10 +185,10 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
     >>> tr.p.shape, tr.duration
     ((201, 3), 2.0)
     """
-    radius = finite_number("radius", radius)
+    radius = finite_number("radius", radius, MAX_MAGNITUDE)
     if radius < 0:
         raise InputError(f"radius must be >= 0 m, got {radius!r}")
-    height, omega = finite_number("height", height), finite_number("omega", omega)
+    height, omega = finite_number("height", height, MAX_MAGNITUDE), finite_number("omega", omega, MAX_MAGNITUDE)
     duration = _positive("duration", duration)
     cx, cy = _centre(centre)
 
@@ -267,10 +267,10 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     >>> round(float(tr.p[:, 2].max() - tr.p[:, 2].min()), 12), round(float(tr.p[:, 0].max() - tr.p[:, 0].min()), 12)
     (0.025, 0.305)
     """
-    lift, span = finite_number("lift", lift), finite_number("span", span)
+    lift, span = finite_number("lift", lift, MAX_MAGNITUDE), finite_number("span", span, MAX_MAGNITUDE)
     if lift < 0 or span < 0:
         raise InputError(f"lift and span must be >= 0 m, got lift = {lift!r}, span = {span!r}")
-    height = finite_number("height", height)
+    height = finite_number("height", height, MAX_MAGNITUDE)
     cycle_time = _positive("cycle_time", cycle_time)
     if law not in LAWS:
         raise InputError(f"law must be one of {', '.join(LAWS)}; got {describe(law)}")
@@ -492,7 +492,7 @@ def _float_array(where, field, value):
 
 
 def _positive(name, value):
-    value = finite_number(name, value)
+    value = finite_number(name, value, MAX_MAGNITUDE)
     if value <= 0:
         raise InputError(f"{name} must be > 0 s, got {value!r}")
     return value
@@ -509,4 +509,4 @@ def _centre(value):
         cx, cy = value
     except (TypeError, ValueError):
         raise InputError(f"centre must be a pair (x, y) of numbers in m, got {describe(value)}") from None
-    return finite_number("centre x", cx), finite_number("centre y", cy)
+    return finite_number("centre x", cx, MAX_MAGNITUDE), finite_number("centre y", cy, MAX_MAGNITUDE)

@@ -21,9 +21,10 @@ import numpy as np
 
 from . import defaults, model
 from .batch import Batch
-from .errors import InputError, UnreachableError
+from .errors import InputError, UnreachableError, instance
 from .kinematics import as_branch
 from .model import leg_function, leg_geometry
+from .robot import Robot
 from .tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
@@ -136,6 +137,7 @@ def _branch(wrist, elbow):
 
 def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
     """Reachability, κ and the singularity measures at the points P (N, 3), robot length unit."""
+    instance("robot", robot, Robot)
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"points must be an (N, 3) array, got shape {P.shape}")
@@ -621,6 +623,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
       one narrows it); None if there is none.
     Raises UnreachableError if no grid point is in W+.
     """
+    instance("robot", robot, Robot)
     branch = _branch(wrist, elbow)
     elbow = tuple(int(e) for e in branch[0])
     _check_resolution(robot, resolution)

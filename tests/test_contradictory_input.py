@@ -12,6 +12,7 @@ import pytest
 import rrrt_runtime as rrrt
 from rrrt_runtime import Geometry, Inertial, InputError, Robot
 from rrrt_runtime.errors import RRRTWarning, describe, finite_array
+from rrrt_runtime.export import export
 from test_cli import assert_user_error, run, run_json
 
 GEOMETRY = Geometry(0.4, 0.1, 0.8, 0.4, 0.1)
@@ -172,6 +173,10 @@ def test_enough_samples_do_not_warn():
     assert data["energy_error"]["positive"] < 0.01 * data["energy"]["positive"]
 
 
+def _problem(robot):
+    return rrrt.DesignProblem(robot, (rrrt.circle(samples=5),))
+
+
 @pytest.mark.parametrize("call, fragment", [
     (lambda rb: rrrt.inverse_dynamics(rb, rrrt.circle(samples=5), threads="2"), "threads must be a whole number"),
     (lambda rb: rrrt.inverse_dynamics(rb, rrrt.circle(samples=5), threads=0), "threads must be a whole number"),
@@ -187,6 +192,26 @@ def test_enough_samples_do_not_warn():
     (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), ["circle"]), "each trajectory must be a Trajectory"),
     (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), [rrrt.circle()], cycles=1.5), "cycles must be an integer"),
     (lambda rb: rrrt.functions("robot"), "robot must be a Robot"),
+    (lambda rb: rrrt.workspace(None), "robot must be a Robot"),
+    (lambda rb: rrrt.measures(None, [[0.2, 0, 1]]), "robot must be a Robot"),
+    (lambda rb: rrrt.parameter_vector(None), "robot must be a Robot"),
+    (lambda rb: rrrt.DesignProblem(None, (rrrt.circle(samples=5),)), "robot must be a Robot"),
+    (lambda rb: rrrt.PlanProblem(None, [[0, 0, 1], [0.1, 0, 1]]), "robot must be a Robot"),
+    (lambda rb: rrrt.compliance(None, [0.2, 0, 1]), "robot must be a Robot"),
+    (lambda rb: rrrt.link_loads(None, rrrt.circle(samples=5)), "robot must be a Robot"),
+    (lambda rb: rrrt.trajectory_deflection(None, rrrt.circle(samples=5)), "robot must be a Robot"),
+    (lambda rb: rrrt.trajectory_deflection(rb, None), "trajectory must be a Trajectory"),
+    (lambda rb: export(None, "out", "c"), "robot must be a Robot"),
+    (lambda rb: export(rb, None, "urdf"), "output must be a str or PathLike"),
+    (lambda rb: rrrt.circle(omega=1e160), "omega must be finite and at most 1e\\+100"),
+    (lambda rb: rrrt.DesignProblem(rb, (rrrt.circle(samples=5),), lower=0.5), "lower bounds must have shape"),
+    (lambda rb: rrrt.evaluate(_problem(rb), [0.6, 0.7]), "design \\(L3\\) must have shape \\(1,\\)"),
+    (lambda rb: rrrt.evaluate(_problem(rb), [np.nan]), "design \\(L3\\) must be finite"),
+    (lambda rb: rrrt.evaluate(_problem(rb), ["a"]), "design \\(L3\\) must be an array of numbers"),
+    (lambda rb: rrrt.grid_search(_problem(rb), [0.7, np.nan]), "grid values of L3 must be finite"),
+    (lambda rb: rrrt.optimize(_problem(rb), starts=[[0.6, 0.7]]), "start \\(L3\\) must have shape \\(1,\\)"),
+    (lambda rb: rrrt.optimize(_problem(rb), starts=[[5.0]]), "L3 = 5.0 outside \\[0.5, 1.5\\]"),
+    (lambda rb: rrrt.optimize(_problem(rb), tol=-1), "tol must be a number > 0"),
 ])
 def test_the_python_api_refuses_wrong_types_and_shapes(thesis_dynamics, call, fragment):
     with pytest.raises(InputError, match=fragment):

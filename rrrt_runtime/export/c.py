@@ -51,8 +51,8 @@ from .._version import __version__
 from ..dynamics import (
     DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, OUTPUTS, inverse_dynamics_function, parameter_vector,
 )
-from ..errors import InputError
-from ..robot import Friction
+from ..errors import InputError, instance
+from ..robot import Friction, Robot
 from ..tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
@@ -518,12 +518,17 @@ def _readme(robot, parameters):
 
 def _output_paths(directory, force):
     """The paths export_c writes, checked before anything is: no file replaced without `force`."""
-    directory = Path(directory)
+    directory = output_path(directory)
     if directory.exists() and not directory.is_dir():
         raise InputError(f"output directory {directory} exists and is not a directory; expected a directory")
     paths = [directory / name for name in FILES]
     check_paths(paths, force)
     return directory, paths
+
+
+def output_path(value):
+    """An export's output (a file or directory name) as a Path, or InputError."""
+    return Path(instance("output", value, (str, os.PathLike)))
 
 
 def check_paths(paths, force):
@@ -568,6 +573,7 @@ def export_c(robot, directory, parameters="baked", force=False):
     parameters are inputs). An existing file among FILES is replaced only with `force`; every path
     is checked before anything is written. Returns the written paths, in the order of FILES.
     """
+    instance("robot", robot, Robot)
     robot.require_inertial()
     directory, paths = _output_paths(directory, force)
     funcs = functions(robot, parameters)

@@ -29,7 +29,6 @@ ill-conditioned (joints 4 and 5 would carry nothing else). Their effect on τ is
 relative (tests/test_export_mjcf.py). Friction and an external platform force are not exported:
 a robot with either is refused rather than written without them.
 """
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
@@ -40,7 +39,7 @@ from ..errors import InputError, instance
 from ..robot import PHI, Robot
 from ..structure import leg_frames
 from ..trajectory import circle
-from .c import check_paths, write_files
+from .c import check_paths, output_path, write_files
 
 #: Mass of a body the robot has massless (the Hooke cross, the fork), kg.
 STANDIN_MASS = 1e-12
@@ -168,7 +167,7 @@ def export_mjcf(robot, path, pose=None, force=False):
     pose: the platform position of keyframe `home`, m (default the thesis circle's start). An
     existing file is replaced only with `force`; an unreachable pose raises UnreachableError.
     """
-    path = Path(path)
+    path = output_path(path)
     check_paths([path], force)
     text = mjcf(robot, pose)
     write_files(path.parent, [path], [text])

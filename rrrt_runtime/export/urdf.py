@@ -20,14 +20,13 @@ actuated and passive joints each their own (URDF's static friction is a plain Co
 model's tanh smoothing below ω_s is the simulator's business); a load-dependent Coulomb part has
 no URDF counterpart and is refused. Lengths are written in the robot's unit; URDF tools expect m.
 """
-from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
 
 from ..errors import InputError, instance
 from ..robot import PHI, Robot
-from .c import check_paths, write_files
+from .c import check_paths, output_path, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
@@ -124,7 +123,7 @@ def urdf(robot):
 
 def export_urdf(robot, path, force=False):
     """Write the URDF of `robot` to the file `path`; returns [path]. An existing file is replaced only with `force`."""
-    path = Path(path)
+    path = output_path(path)
     check_paths([path], force)
     text = urdf(robot)
     write_files(path.parent, [path], [text])
