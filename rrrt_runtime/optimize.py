@@ -805,10 +805,8 @@ def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
         if progress:
             progress(i, total, f"start {i + 1} from {np.round(x0, 6).tolist()}: running IPOPT")
         t0 = time.perf_counter()
-        with _interrupt_noted() as interrupted:
+        with interrupts_raised():
             x, status, success, iterations, objective = solve.run(x0, deadline)
-        if interrupted:
-            raise KeyboardInterrupt
         ev = evaluate(problem, x)
         outcome = StartOutcome(x0, x, status, success, iterations, time.perf_counter() - t0, ev.energy)
         outcomes.append(outcome)
@@ -821,26 +819,35 @@ def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
     return outcomes, [], objectives
 
 
+#: Signals whose Python handler may raise KeyboardInterrupt: SIGINT's default, and the CLI's for
+#: all three (cli._terminate_as_interrupt).
+INTERRUPTS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+
+
 @contextmanager
-def _interrupt_noted():
-    """Note a SIGINT during the block: CasADi catches the KeyboardInterrupt raised inside IPOPT and
-    ends the solve as NonIpopt_Exception_Thrown, so the caller re-raises it from the note."""
+def interrupts_raised():
+    """Around an IPOPT solve through CasADi: an interrupt (INTERRUPTS, where a Python handler is set)
+    during the block is raised again as KeyboardInterrupt when it ends. CasADi catches the one raised
+    inside IPOPT's callbacks and ends the solve as NonIpopt_Exception_Thrown, which would otherwise
+    read as a failed start (or an infeasible plan) and let the command go on."""
     noted = []
     main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGINT) if main else None
-    if not callable(previous):  # not the main thread, or SIGINT ignored or left to the OS
-        yield noted
-        return
+    previous = {s: signal.getsignal(s) for s in INTERRUPTS} if main else {}
+    handlers = {s: h for s, h in previous.items() if callable(h)}  # not ignored, not left to the OS
 
-    def handler(signum, frame):
+    def note(signum, frame):
         noted.append(signum)
-        previous(signum, frame)
+        handlers[signum](signum, frame)
 
-    signal.signal(signal.SIGINT, handler)
+    for s in handlers:
+        signal.signal(s, note)
     try:
-        yield noted
+        yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for s, handler in handlers.items():
+            signal.signal(s, handler)
+    if noted:
+        raise KeyboardInterrupt
 
 
 def _active(problem, x, tol=ACTIVE_TOL):

@@ -39,7 +39,7 @@ from .dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
 from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from .errors import ConvergenceError, InputError, UnreachableError, instance
 from .kinematics import inverse_kinematics_batch
-from .optimize import torque_function
+from .optimize import interrupts_raised, torque_function
 from .robot import Robot
 from .tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory, point_to_point
@@ -175,7 +175,8 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     if progress:
         progress(f"IPOPT on {N} intervals ({'time-optimal' if problem.time_optimal else f'{t0:g} s'})")
     p = _parameters(problem)
-    sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
+    with interrupts_raised():
+        sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = solver.stats()
     if not stats["success"]:
         raise ConvergenceError(f"no feasible motion found ({stats.get('return_status', 'IPOPT failed')}): the "

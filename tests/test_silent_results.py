@@ -1,4 +1,6 @@
 """Results that used to come out wrong without a word: each case is checked against an independent computation."""
+import signal
+
 import numpy as np
 import pytest
 
@@ -61,37 +63,53 @@ def test_fk_measures_do_not_depend_on_the_length_unit(thesis_kinematics):
         assert sol.inverse == pytest.approx(base.inverse, rel=1e-9)
 
 
-def test_ctrl_c_stops_optimize_with_status_130(tmp_path):
-    """SIGINT while IPOPT runs ends the command (CasADi would turn it into a failed start and go on)."""
+def _interrupted_while(args, running, sig):
+    """(exit status, stdout, stderr) of `rrrt args` sent `sig` half a second after a stderr line
+    containing `running` (IPOPT under way)."""
     import os
-    import signal
     import subprocess
     import sys
     import time
 
-    # 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives while it runs;
-    # a 3-point grid is enough to start it
-    cmd = [sys.executable, "-m", "rrrt_runtime", "optimize", "--samples", "4001", "--grid-step", "0.5"]
     # A shell without job control starts background jobs with SIGINT ignored: give rrrt the default.
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    proc = subprocess.Popen([sys.executable, "-m", "rrrt_runtime", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     lines = []
-    for line in proc.stderr:  # wait until IPOPT is running
+    for line in proc.stderr:
         lines.append(line)
-        if "start 1 from" in line and "running IPOPT" in line:
+        if running in line:
             break
     time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     try:
         out, err = proc.communicate(timeout=120)
     except subprocess.TimeoutExpired:
         proc.kill()
         raise
-    err = "".join(lines) + err
-    assert proc.returncode == 130, err
+    return proc.returncode, out, "".join(lines) + err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_optimize_with_status_130(sig):
+    """Ctrl-C or kill (as a hang-up) while IPOPT runs ends the command (CasADi would turn it into a failed
+    start and go on). 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives
+    while it runs; a 3-point grid is enough to start it."""
+    code, out, err = _interrupted_while(["optimize", "--samples", "4001", "--grid-step", "0.5"],
+                                        "running IPOPT", sig)
+    assert code == 130, err
     assert err.rstrip().endswith("rrrt: interrupted") and "no start converged" not in err
     assert "start 2 from" not in err and out == ""
+
+
+def test_a_signal_stops_plan_with_status_130(sig=signal.SIGTERM):
+    """SIGTERM (as SIGINT and SIGHUP) while IPOPT runs: 'interrupted', not 'no feasible motion found
+    (NonIpopt_Exception_Thrown)'."""
+    code, out, err = _interrupted_while(["plan", "--waypoint", "0.2", "0", "1", "--waypoint", "-0.1", "0.1", "1.05",
+                                         "--waypoint", "0.1", "0.1", "0.95", "--duration", "1", "--rest",
+                                         "--intervals", "400"], "IPOPT on", sig)
+    assert code == 130, err
+    assert err.rstrip().endswith("rrrt: interrupted") and "no feasible motion" not in err and out == ""
 
 
 # --- optimisation: never worse than what is already known ------------------------------------------
