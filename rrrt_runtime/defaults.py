@@ -113,7 +113,7 @@ SECTION_RANGE = (0.002, 0.1)
 MIN_TUBE_WALL = 0.01
 
 #: Sample spacing of a design's prescribed region, m (Cylinder.samples, Box.samples): the demo's
-#: cylinder r 0.25 m, 0.2 m high gets 5 levels of 6 rings, 588 samples.
+#: cylinder r 0.25 m, 0.2 m high gets 5 levels of 6 rings (98 points), 490 samples.
 REGION_SPACING = 0.05
 #: The report's region design: the thesis circle and this cylinder (radius, z_min, z_max, m) with
 #: L1, L2 and L3 free over these bounds, m.

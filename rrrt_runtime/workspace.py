@@ -181,9 +181,9 @@ class Cylinder:
         """Points filling the cylinder and covering its faces, at most `spacing` apart along z, radially
         and along every ring: (M, 3) and the part each lies on (PARTS order: faces before the inside)."""
         spacing = _check_spacing(spacing)
-        zs = np.linspace(self.z_min, self.z_max, math.ceil((self.z_max - self.z_min) / spacing) + 1)
-        n_rings = math.ceil(self.radius / spacing)
-        rings = [(j * self.radius / n_rings, max(1, math.ceil(2 * math.pi * j * self.radius / n_rings / spacing)))
+        zs = np.linspace(self.z_min, self.z_max, _intervals(self.z_max - self.z_min, spacing) + 1)
+        n_rings = _intervals(self.radius, spacing)
+        rings = [(j * self.radius / n_rings, max(1, _intervals(2 * math.pi * j * self.radius / n_rings, spacing)))
                  for j in range(n_rings + 1)]
         _check_count(len(zs) * sum(n for _, n in rings), spacing)
         disc = np.concatenate([rho * np.column_stack([np.cos(a), np.sin(a)])
@@ -223,7 +223,7 @@ class Box:
         (M, 3) and the part each point lies on (a face, first of x0, x1, y0, y1, z0, z1, or the inside)."""
         spacing = _check_spacing(spacing)
         ends = [(self.x0, self.x1), (self.y0, self.y1), (self.z0, self.z1)]
-        axes = [np.linspace(a, b, math.ceil((b - a) / spacing) + 1) for a, b in ends]
+        axes = [np.linspace(a, b, _intervals(b - a, spacing) + 1) for a, b in ends]
         _check_count(math.prod(len(a) for a in axes), spacing)
         idx = np.stack(np.meshgrid(*(np.arange(len(a)) for a in axes), indexing="ij"), -1).reshape(-1, 3)
         P = np.column_stack([axes[i][idx[:, i]] for i in range(3)])
@@ -240,6 +240,8 @@ class Box:
 
 #: A region's sampling may not exceed this many points (each adds nine constraints to a design NLP).
 MAX_REGION_SAMPLES = 20_000
+#: Slack, in spacings, for a region's side that is a whole number of spacings up to rounding.
+REGION_ROUNDING = 1e-9
 
 
 def _check_extent(kind, extents):
@@ -256,6 +258,12 @@ def _check_spacing(spacing):
             or not (math.isfinite(spacing) and spacing > 0):
         raise InputError(f"the region's sample spacing must be a finite number > 0, got {spacing!r}")
     return float(spacing)
+
+
+def _intervals(length, spacing):
+    """The fewest intervals of at most `spacing` that cover `length`: ⌈length/spacing⌉, where a
+    quotient within 1e-9 above a whole number is that number (0.2 / 0.05 = 4.000000000000001 is 4)."""
+    return math.ceil(length / spacing - REGION_ROUNDING)
 
 
 def _check_count(count, spacing):

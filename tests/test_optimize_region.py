@@ -4,6 +4,7 @@ against a grid, the gci objective against an independent sampled mean, and bad i
 import json
 import math
 from dataclasses import replace
+from fractions import Fraction
 
 import casadi as ca
 import numpy as np
@@ -17,7 +18,7 @@ from rrrt_runtime.trajectory import circle
 from rrrt_runtime.workspace import Box, Cylinder, parse_region
 
 REGION = Cylinder(0.25, 0.9, 1.1)
-SPACING = 0.1  # 136 samples: small enough for a quick test, with every part of the cylinder sampled
+SPACING = 0.1  # 102 samples (3 levels of 34): small enough for a quick test, with every part of the cylinder sampled
 K = 10.0
 FREE = dict(parameters=("L1", "L2", "L3"), lower=(0.2, 0.05, 0.5), upper=(0.8, 0.5, 1.5))
 
@@ -78,7 +79,7 @@ def spec_check(np_model, robot, P, margins, max_condition):
 def test_every_sample_of_the_region_is_feasible_at_the_optimum(np_model, size_optimum):
     problem, result = size_optimum
     P = problem.region_coverage.points
-    assert len(P) == 136 and {"inside", "side r = 0.25", "top face z = 1.1", "bottom face z = 0.9"} == set(
+    assert len(P) == 102 and {"inside", "side r = 0.25", "top face z = 1.1", "bottom face z = 0.9"} == set(
         problem.region_coverage.parts)
     frobenius = spec_check(np_model, design_robot(problem, result.x), P, problem.margins, K)
     # The smallest robot is stopped by the condition bound somewhere: the check there is tight.
@@ -168,6 +169,23 @@ def test_samples_fill_the_region_within_the_spacing():
         assert nearest.max() <= 0.04
 
 
+@pytest.mark.parametrize("region, spacing", [(Cylinder(0.25, 0.9, 1.1), 0.05), (Box(-0.1, 0.1, -0.1, 0.1, 0.95, 1.05), 0.05),
+                                             (Box(0.0, 0.3, 0.0, 0.3, 0.9, 1.2), 0.1), (Cylinder(0.2, 0.9, 1.03), 0.05)])
+def test_a_side_that_is_a_whole_number_of_spacings_gets_no_extra_level(region, spacing):
+    """The documented counts, ⌈side/h⌉ + 1 values along a side, in exact decimal arithmetic: 0.2 m at
+    0.05 m is 5 levels, though (1.1 - 0.9) / 0.05 is 4.000000000000001 in binary."""
+    def count(lo, hi):
+        return math.ceil((Fraction(str(hi)) - Fraction(str(lo))) / Fraction(str(spacing))) + 1
+
+    P, _ = region.samples(spacing)
+    if isinstance(region, Cylinder):
+        assert len(np.unique(P[:, 2])) == count(region.z_min, region.z_max)
+        assert len(np.unique(np.round(np.hypot(P[:, 0], P[:, 1]), 12))) == count(0, region.radius)
+    else:
+        for axis, (lo, hi) in enumerate(((region.x0, region.x1), (region.y0, region.y1), (region.z0, region.z1))):
+            assert len(np.unique(P[:, axis])) == count(lo, hi)
+
+
 def test_an_uncoverable_region_says_which_part_fails(robot, capsys):
     # No L3 in the box reaches 1.6 m above the base (L1 + L2 + L3 ≤ 2 m, and the legs lean out).
     problem = replace(region_problem(robot, "size"), region=Cylinder(0.6, 1.0, 1.6), region_spacing=0.3)
@@ -216,11 +234,11 @@ def test_cli_json_reports_the_region_and_its_energy_cost(capsys):
                  "--max-condition", "10", "--grid-step", "0.05", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
     region = data["region"]
-    assert region["kind"] == "cylinder" and region["samples"] == 136
+    assert region["kind"] == "cylinder" and region["samples"] == 102
     assert region["energy_cost"] == pytest.approx(data["energy"] - region["without_region"]["energy"], abs=1e-12)
     assert region["energy_cost"] > 0 and region["energy_cost_relative"] == pytest.approx(
         region["energy_cost"] / region["without_region"]["energy"])
-    assert sum(p["samples"] for p in region["parts"]) == 136
+    assert sum(p["samples"] for p in region["parts"]) == 102
     active = [label for p in region["parts"] for label, c in p["constraints"].items() if c["active"]]
     assert "region condition-number bound" in active
     assert all(c["failing"] == 0 for p in region["parts"] for c in p["constraints"].values())
