@@ -85,11 +85,9 @@ def _count(what, value, least):
 
 
 def _unit(robot):
-    """(s, geometry vector / s): the robot's size and its geometry in units of it."""
+    """(s, geometry vector / s): the robot's size (Geometry ensures it is >= MIN_ROBOT_SIZE) and its
+    geometry in units of it."""
     s = robot.geometry.scale
-    if not s >= np.finfo(float).tiny:
-        raise InputError(f"robot '{robot.name}' is too small to compute with: its size (sum of its lengths) "
-                         f"{s:.3g} is below {np.finfo(float).tiny:.3g}, where doubles lose significant digits")
     return s, robot.geometry.vector() / s
 
 

@@ -50,7 +50,7 @@ import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
 from .errors import InputError, describe, finite_array, finite_number, instance
-from .tolerances import INERTIA_TOL, MAX_MAGNITUDE
+from .tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
@@ -94,6 +94,9 @@ class Geometry:
         for name in ("L1", "L2", "R", "r"):
             object.__setattr__(self, name, _require_positive(name, getattr(self, name)))
         object.__setattr__(self, "L3", tuple(_require_positive(f"L3 of leg {k + 1}", v) for k, v in enumerate(L3)))
+        if self.scale < MIN_ROBOT_SIZE:
+            raise InputError(f"the robot's size L1 + L2 + max L3 + R + r = {self.scale:g} is below {MIN_ROBOT_SIZE:g}: "
+                             "the squares of its lengths underflow double precision; expected lengths in a larger unit")
 
     def vector(self) -> np.ndarray:
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""

@@ -52,3 +52,6 @@ STIFFNESS_SINGULAR_COND = 1e12
 #: Larger magnitudes (of a robot's numbers, a trajectory's) overflow squared lengths and products of
 #: the model in double precision.
 MAX_MAGNITUDE = 1e100
+#: Below this size (Geometry.scale) the squares of a robot's lengths, which the kinematics compares
+#: (|p|², L1², ...), leave double precision's normal range (about 1e-308).
+MIN_ROBOT_SIZE = 1e-150

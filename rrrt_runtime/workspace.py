@@ -240,6 +240,8 @@ class Box:
 
 #: A region's sampling may not exceed this many points (each adds nine constraints to a design NLP).
 MAX_REGION_SAMPLES = 20_000
+#: The smallest refined cell's volume: smaller leaves double precision's normal range (2.2e-308).
+MIN_CELL_VOLUME = 1e-300
 #: Slack, in spacings, for a region's side that is a whole number of spacings up to rounding.
 REGION_ROUNDING = 1e-9
 
@@ -639,6 +641,9 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 1:
         raise InputError(f"refinement levels must be an integer >= 1, got {levels!r}")
     u, v, z, h = _box(robot, int(resolution))
+    if (h / 2 ** levels) ** 3 < MIN_CELL_VOLUME:
+        raise InputError(f"the robot's size {robot.geometry.scale:g} makes the refined cells' volume "
+                         f"({h / 2 ** levels:g})³ underflow double precision; expected lengths in a larger unit")
     layers = max(1, CHUNK // (len(u) * len(v)))
     total, done = -(-len(z) // layers) + levels + 3, [0]
 

@@ -243,12 +243,25 @@ def test_kinematics_is_the_same_at_every_scale(thesis_kinematics, exponent):
                                forward_kinematics_trajectory(thesis_kinematics, angles, path[0]), rtol=1e-12)
 
 
-def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics):
-    tiny = _scaled(thesis_kinematics, 1e-320)
-    with pytest.raises(InputError, match="too small to compute with.*below 2.2"):
-        inverse_kinematics(tiny, [0.0, 0.0, 1e-318])
-    with pytest.raises(InputError, match="too small"):
-        forward_kinematics(tiny, [0.0, 0.0, 0.0])
+@pytest.mark.parametrize("s", [1e-160, 1e-300, 1e-320])
+def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics, s):
+    """The squares of its lengths would underflow: FK found 1 assembly mode of 2 at 1e-300."""
+    with pytest.raises(InputError, match="size L1 \\+ L2 \\+ max L3 \\+ R \\+ r = .* is below 1e-150"):
+        _scaled(thesis_kinematics, s)
+
+
+def test_the_workspace_is_the_same_at_every_scale_it_can_be_computed(thesis_kinematics):
+    """Volume scaled by s³, GCI unchanged (a robot of size 7e-98); a size whose refined
+    cells' volume underflows is refused, not reported as an empty workspace with GCI NaN."""
+    from rrrt_runtime.workspace import workspace
+
+    ref = workspace(thesis_kinematics, resolution=20, levels=1)
+    s = 1e-100
+    got = workspace(_scaled(thesis_kinematics, s), resolution=20, levels=1)
+    assert got.volume / s**3 == pytest.approx(ref.volume, rel=1e-10)
+    assert got.gci == pytest.approx(ref.gci, rel=1e-10)
+    with pytest.raises(InputError, match="refined cells' volume .* underflow double precision"):
+        workspace(_scaled(thesis_kinematics, 1e-120), resolution=20)
 
 
 # --- further cases of the class, found by hunting --------------------------------------------------
