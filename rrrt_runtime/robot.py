@@ -216,6 +216,10 @@ class Drive:
                 if not value > 0:
                     raise InputError(f"drive {name} must be > 0, got {value!r}")
                 object.__setattr__(self, name, value)
+        if self.peak_torque is not None and self.rated_torque is not None and self.peak_torque < self.rated_torque:
+            raise InputError(f"drive peak_torque ({self.peak_torque!r} N·m) must be at least rated_torque "
+                             f"({self.rated_torque!r} N·m): the peak is what the motor gives for short times, the "
+                             "rating what it gives continuously")
 
     @property
     def ratings(self) -> dict:

@@ -448,3 +448,10 @@ def test_console_script_runs_the_exit_functions_and_flushes_before_it_ends(tmp_p
     assert done.returncode == 0, done.stderr
     assert len(strict_json(done.stdout)["t"]) == 3000 and "private temporary cache" in done.stderr
     assert not list(tmp_path.glob("rrrt-cache-*"))
+
+
+@pytest.mark.parametrize("argv, usage", [(("ik", 1, 2, 3, 4), "usage: rrrt ik "),
+                                         (("optimize", "--lower", 0.5, 0.6), "usage: rrrt optimize ")])
+def test_an_extra_argument_points_to_the_commands_help(argv, usage):
+    code, out, err = run(*argv)
+    assert_user_error(code, out, err, "unrecognized arguments: ", f"(see 'rrrt {argv[0]} --help')", usage)

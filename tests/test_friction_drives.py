@@ -210,6 +210,7 @@ def test_bad_friction_is_refused(kwargs, fragment):
     (dict(resistance=-1.0), "drive resistance must be >= 0"),
     (dict(rated_torque=0.0), "drive rated_torque must be > 0"),
     (dict(shared_bus="yes"), "drive shared_bus must be true or false"),
+    (dict(rated_torque=2.0, peak_torque=1.5), "drive peak_torque \\(1.5 N·m\\) must be at least rated_torque"),
 ])
 def test_bad_drive_is_refused(kwargs, fragment):
     with pytest.raises(InputError, match=fragment):

@@ -71,6 +71,7 @@ def build_parser(argv=()):
             module.add_parser(sub)
         else:
             sub.add_parser(name, help=module.HELP)
+    parser.commands = sub.choices  # name -> its parser, whose usage a misused command prints
     return parser
 
 
@@ -79,7 +80,9 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
     try:
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:  # the command's usage and help, not the program's
+            parser.commands[args.command].error(f"unrecognized arguments: {' '.join(extras)}")
     except SystemExit as exc:  # --help, --version, or a usage error already printed
         return exc.code if isinstance(exc.code, int) else 2
     try:
