@@ -129,17 +129,22 @@ def friction_vector(robot):
     return (robot.friction or Friction()).vector()
 
 
-def _dynamics(reactions):
-    p, pd, pdd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3)
-    params, friction = ca.SX.sym("params", N_PARAMS), ca.SX.sym("friction", N_FRICTION)
-    f = inverse_dynamics_function(friction=True)
-    # load = 0: the Coulomb part does not depend on the joint loads (functions refuses a robot whose does)
-    outs = dict(zip(f.name_out(), f(p, pd, pdd, params, ca.DM(DEFAULT_BRANCH), friction, ca.DM.zeros(3, 5))))
+def _dynamics(reactions, friction):
+    """With `friction`, a friction input (the frictionless form is the smaller code: CasADi does not
+    fold the friction terms' zeros away, and a call costs 1.6 µs instead of 0.95)."""
+    p, pd, pdd, params = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3), ca.SX.sym("params", N_PARAMS)
+    inputs, names_in = [p, pd, pdd, params], ["p", "pd", "pdd", "params"]
+    f = inverse_dynamics_function(friction=friction)
+    args = [p, pd, pdd, params, ca.DM(DEFAULT_BRANCH)]
+    if friction:
+        inputs, names_in = inputs + [ca.SX.sym("friction", N_FRICTION)], names_in + ["friction"]
+        # load = 0: the Coulomb part does not depend on the joint loads (functions refuses a robot whose does)
+        args += [inputs[-1], ca.DM.zeros(3, 5)]
+    outs = dict(zip(f.name_out(), f(*args)))
     status = _dynamics_status(p, params, outs["closure"])
     names = [name for name, _ in OUTPUTS] if reactions else ["tau"]
     return ca.Function("rrrt_inverse_dynamics" + ("_reactions" if reactions else ""),
-                       [p, pd, pdd, params, friction], [_flat(outs[n]) for n in names] + [status],
-                       ["p", "pd", "pdd", "params", "friction"], names + ["status"])
+                       inputs, [_flat(outs[n]) for n in names] + [status], names_in, names + ["status"])
 
 
 def _reaction_docs():
@@ -193,9 +198,11 @@ def docs():
     }
 
 
-_BUILDERS = {"rrrt_ik": _ik, "rrrt_jacobian": _jacobian, "rrrt_fk": _fk,
-             "rrrt_inverse_dynamics": lambda: _dynamics(False),
-             "rrrt_inverse_dynamics_reactions": lambda: _dynamics(True)}
+#: name -> builder(friction): whether the dynamics take the friction (the kinematics ignore it).
+_BUILDERS = {"rrrt_ik": lambda friction: _ik(), "rrrt_jacobian": lambda friction: _jacobian(),
+             "rrrt_fk": lambda friction: _fk(),
+             "rrrt_inverse_dynamics": lambda friction: _dynamics(False, friction),
+             "rrrt_inverse_dynamics_reactions": lambda friction: _dynamics(True, friction)}
 _PARAMETER_INPUTS = ("geom", "params", "friction")
 
 
@@ -216,9 +223,11 @@ def functions(robot, parameters="baked"):
                          "implicit (runtime: a fixed-point iteration), which the C export does not write; expected "
                          "Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
     values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot), "friction": friction_vector(robot)}
+    # Argument mode takes the friction always (one build for every design); baked, only a robot with it.
+    friction = parameters == "argument" or robot.friction is not None
     out = {}
     for name, build in _BUILDERS.items():
-        f = build()
+        f = build(friction)
         if parameters == "baked":
             free = [x for x, n in zip(f.sx_in(), f.name_in()) if n not in _PARAMETER_INPUTS]
             args = [ca.DM(values[n]) if n in _PARAMETER_INPUTS else x for x, n in zip(f.sx_in(), f.name_in())]
