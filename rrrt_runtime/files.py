@@ -1,7 +1,8 @@
 """Output files: checked before any work, then written whole or not at all.
 
 `check_output` is the one check of a name that will be written (every writer calls it before it
-starts working); `atomic_write` writes the new content to a temporary file in the same directory
+starts working), `check_output_directory` that of a directory written into (figures, the C
+export), `refuse_inputs` that of an output against the files being read; `atomic_write` writes the new content to a temporary file in the same directory
 and renames it over the name only once it is complete, so that an error, a full disk or an
 interrupt leaves the previous file as it was and no partial file behind.
 
@@ -66,6 +67,38 @@ def check_output(path, overwrite=False, remedy=None):
     except OSError as exc:
         raise InputError(f"cannot write in {directory}: {exc.strerror}; expected a writable directory") from None
     return path
+
+
+def check_output_directory(directory, names, overwrite=False):
+    """The paths `names` in `directory`, once it is known that each can be written: InputError otherwise.
+
+    An existing `directory` (or a link to one) must be a directory, and each name in it passes
+    check_output; a missing one is created by create_directory, in an existing writable directory
+    (as a file's: a mistyped path does not create a tree of folders).
+    """
+    directory = Path(directory)
+    if os.path.lexists(directory) and not directory.is_dir():
+        raise InputError(f"{directory} exists and is not a directory; expected a directory")
+    if not directory.is_dir():
+        check_output(directory)  # its parent exists and is writable
+    paths = [directory / name for name in names]
+    return [check_output(p, overwrite) for p in paths] if directory.is_dir() else paths
+
+
+def create_directory(directory):
+    """Create `directory` (checked by check_output_directory) if it is missing; InputError if that fails."""
+    try:
+        Path(directory).mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the directory {directory}: {exc.strerror}") from None
+
+
+def refuse_inputs(path, inputs, option):
+    """InputError if the output `path` (named by `option`) is one of the files `inputs` being read:
+    replacing it would destroy the input (links followed)."""
+    if os.path.exists(path) and any(f is not None and os.path.exists(f) and os.path.samefile(path, f)
+                                    for f in inputs):
+        raise InputError(f"{option} {path} is a file this command reads; choose another file for the output")
 
 
 def _temporary_name(directory, what):

@@ -2,7 +2,7 @@
 from pathlib import Path
 
 from .errors import InputError
-from .files import atomic_write, check_output
+from .files import atomic_write, check_output_directory, create_directory
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -17,16 +17,11 @@ def dynamics_figure_names():
 
 def figure_paths(directory, names, force):
     """Paths for `names` in the figure directory, checked before anything is drawn
-    (files.check_output): the directory is created if missing and must be writable, and an
-    existing file is replaced only with `force`."""
-    directory = Path(directory)
-    if directory.exists() and not directory.is_dir():
-        raise InputError(f"figure directory {directory} exists and is not a directory; expected a directory")
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the figure directory {directory}: {exc.strerror}") from None
-    return {name: check_output(directory / name, overwrite=force) for name in names}
+    (files.check_output_directory: created if missing, in an existing writable directory; an
+    existing file is replaced only with `force`)."""
+    paths = check_output_directory(directory, names, force)
+    create_directory(directory)
+    return dict(zip(names, paths))
 
 
 def _save(fig, path):

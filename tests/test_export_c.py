@@ -377,7 +377,7 @@ def test_cli_export(tmp_path, capsys):
     assert "params layout" in (out / "rrrt.h").read_text()
     assert cli.main(["export", "--format", "c", "--output", str(out)]) == 2
     err = capsys.readouterr().err
-    assert "exist(s); not overwriting (use --force to replace it)" in err
+    assert "rrrt.c exists; not overwriting it (use --force to replace it)" in err
     assert cli.main(["export", "--format", "c", "--output", str(out), "--force"]) == 0
     assert "params layout" not in (out / "rrrt.h").read_text()  # baked now
 
@@ -387,6 +387,69 @@ def test_write_failure_is_an_input_error_and_leaves_no_temporary_file(tmp_path, 
         raise PermissionError(13, "Permission denied")
 
     monkeypatch.setattr(os, "replace", refuse)
-    with pytest.raises(InputError, match="cannot write .*rrrt.c: Permission denied; expected a writable directory"):
+    with pytest.raises(InputError, match="cannot write .*rrrt.c: Permission denied"):
         export_c(rrrt.preset("thesis-dynamics"), tmp_path)
     assert list(tmp_path.iterdir()) == []
+
+
+# --- every export's output passes the checks of the other outputs (files.check_output) -------------
+
+def _file_output(tmp_path, format):
+    """Where `format` writes one of its files when given `tmp_path / "out"` (c: a file in the directory)."""
+    out = tmp_path / "out"
+    return out, (out / "rrrt.c" if format == "c" else out)
+
+
+@pytest.mark.parametrize("format", ["c", "mjcf", "urdf"])
+def test_export_refuses_a_device_or_pipe_even_with_force(tmp_path, format):
+    robot = rrrt.preset("thesis-dynamics")
+    out, path = _file_output(tmp_path, format)
+    out.parent.mkdir(exist_ok=True)
+    if format == "c":
+        out.mkdir()
+    for make in (lambda p: p.symlink_to(os.devnull), lambda p: os.mkfifo(p)):
+        make(path)
+        with pytest.raises(InputError, match="not a regular file"):
+            export(robot, out, format, force=True)
+        assert path.is_symlink() or path.is_fifo()  # not replaced by a regular file
+        assert sorted(os.listdir(path.parent)) == [path.name]  # nothing else written either
+        path.unlink()
+
+
+@pytest.mark.parametrize("format", ["c", "mjcf", "urdf"])
+def test_export_follows_a_link_to_a_file_and_keeps_the_link(tmp_path, format):
+    robot = rrrt.preset("thesis-dynamics")
+    out, path = _file_output(tmp_path, format)
+    if format == "c":
+        out.mkdir()
+    target = tmp_path / "target"
+    target.write_text("old")
+    path.symlink_to(target)
+    export(robot, out, format, force=True)
+    assert path.is_symlink() and target.read_text() != "old"
+
+
+@pytest.mark.parametrize("format", ["c", "mjcf", "urdf"])
+def test_export_refuses_a_missing_parent_directory(tmp_path, format):
+    # c: DIR itself is created, but not a tree of folders above it (a mistyped path)
+    out = tmp_path / "deep" / "a" / ("c" if format == "c" else "r.xml")
+    with pytest.raises(InputError, match="does not exist; expected an existing directory"):
+        export(rrrt.preset("thesis-dynamics"), out, format)
+    assert list(tmp_path.iterdir()) == []
+    if format == "c":
+        written = export_c(rrrt.preset("thesis-dynamics"), tmp_path / "new")
+        assert [p.name for p in written] == list(FILES) and sorted(os.listdir(tmp_path / "new")) == sorted(FILES)
+
+
+@pytest.mark.parametrize("format", ["mjcf", "urdf"])
+def test_cli_export_refuses_the_robot_file_as_output(tmp_path, capsys, format):
+    robot_file = tmp_path / "rob.toml"
+    shutil.copy(os.path.join(os.path.dirname(rrrt.__file__), "presets", "thesis-dynamics.toml"), robot_file)
+    before = robot_file.read_text()
+    link = tmp_path / "link.xml"
+    link.symlink_to(robot_file)
+    for output in (robot_file, link):
+        assert cli.main(["export", "--format", format, "--robot", str(robot_file), "--output", str(output),
+                         "--force"]) == 2
+        assert "is a file this command reads" in capsys.readouterr().err
+    assert robot_file.read_text() == before

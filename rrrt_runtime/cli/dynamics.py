@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..files import atomic_write
+from ..files import atomic_write, refuse_inputs
 from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, progress, refuse_overwrite,
                      robot_from_args, robot_json, trajectories_from_args, warn)
 
@@ -67,8 +67,8 @@ def run(args):
         raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
     csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
     inputs = [f for f in [args.robot, *(args.trajectory_file or [])] if f is not None]
-    if csv is not None and csv.exists() and any(csv.samefile(f) for f in inputs):  # --force would lose it
-        raise InputError(f"--csv {csv} is a file this command reads; choose another file for the output")
+    if csv is not None:
+        refuse_inputs(csv, inputs, "--csv")
     figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
     gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)

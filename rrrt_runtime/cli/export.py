@@ -40,11 +40,15 @@ def add_parser(subparsers):
 
 def run(args):
     from ..export import export
+    from ..export.c import FILES
+    from ..files import refuse_inputs
 
     for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
         if value is not None and args.format != format:
             raise InputError(f"{option} applies to --format {format} only, got --format {args.format}")
     robot = robot_from_args(args)
+    for path in [args.output / name for name in FILES] if args.format == "c" else [args.output]:
+        refuse_inputs(path, [args.robot], "--output")  # --force would replace the robot file being read
     data = {"robot": robot_json(args, robot), "format": args.format}
     if args.format == "c":
         parameters = args.parameters or "baked"

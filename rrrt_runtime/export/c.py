@@ -40,7 +40,6 @@ import os
 import re
 import tempfile
 import textwrap
-import uuid
 from functools import cache
 from pathlib import Path
 
@@ -52,6 +51,7 @@ from ..dynamics import (
     DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, OUTPUTS, inverse_dynamics_function, parameter_vector,
 )
 from ..errors import InputError, instance
+from ..files import atomic_write, check_output_directory, create_directory
 from ..robot import Friction, Robot
 from ..tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
 
@@ -516,54 +516,16 @@ def _readme(robot, parameters):
             .replace("@FK_STEPS@", str(FK_STEPS)).replace("@MODE_TEXT@", mode))
 
 
-def _output_paths(directory, force):
-    """The paths export_c writes, checked before anything is: no file replaced without `force`."""
-    directory = output_path(directory)
-    if directory.exists() and not directory.is_dir():
-        raise InputError(f"output directory {directory} exists and is not a directory; expected a directory")
-    paths = [directory / name for name in FILES]
-    check_paths(paths, force)
-    return directory, paths
-
-
 def output_path(value):
     """An export's output (a file or directory name) as a Path, or InputError."""
     return Path(instance("output", value, (str, os.PathLike)))
 
 
-def check_paths(paths, force):
-    """Before anything is written: no path is a directory, and none exists unless `force`."""
-    blocked = [str(p) for p in paths if p.is_dir()]
-    if blocked:
-        raise InputError(f"{', '.join(blocked)} is a directory; expected a file name there (or no file)")
-    existing = [str(p) for p in paths if p.exists() or p.is_symlink()]
-    if existing and not force:
-        raise InputError(f"{', '.join(existing)} exist(s); not overwriting", topic="exists")
-
-
-def write_files(directory, paths, texts):
-    """Create `directory` if missing and write each text to its path atomically (_write)."""
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the output directory {directory}: {exc.strerror}") from None
+def write_files(paths, texts):
+    """Write each text to its path (checked by files.check_output) whole or not at all."""
     for path, text in zip(paths, texts):
-        try:
-            _write(path, text)
-        except OSError as exc:
-            raise InputError(f"cannot write {path}: {exc.strerror}; expected a writable directory") from None
-
-
-def _write(path, text):
-    """Write through a temporary file in the same directory and rename: never half a file."""
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex}.tmp")  # open(..., "x"): the umask's mode
-    try:
-        with open(tmp, "x", encoding="utf-8") as f:
+        with atomic_write(path, "w", encoding="utf-8") as f:
             f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def export_c(robot, directory, parameters="baked", force=False):
@@ -575,10 +537,12 @@ def export_c(robot, directory, parameters="baked", force=False):
     """
     instance("robot", robot, Robot)
     robot.require_inertial()
-    directory, paths = _output_paths(directory, force)
+    directory = output_path(directory)
+    paths = check_output_directory(directory, FILES, force)
     funcs = functions(robot, parameters)
     code, declarations = _generated(funcs)
     texts = [code, _header(robot, parameters, funcs, declarations), _MAKEFILE, _example(robot, parameters),
              _readme(robot, parameters)]
-    write_files(directory, paths, texts)
+    create_directory(directory)
+    write_files(paths, texts)
     return paths

@@ -36,10 +36,11 @@ import numpy as np
 from .. import kinematics as kin
 from ..dynamics import PARAMETER_NAMES, parameter_vector
 from ..errors import InputError, instance
+from ..files import check_output
 from ..robot import PHI, Robot
 from ..structure import leg_frames
 from ..trajectory import circle
-from .c import check_paths, output_path, write_files
+from .c import output_path, write_files
 
 #: Mass of a body the robot has massless (the Hooke cross, the fork), kg.
 STANDIN_MASS = 1e-12
@@ -167,8 +168,7 @@ def export_mjcf(robot, path, pose=None, force=False):
     pose: the platform position of keyframe `home`, m (default the thesis circle's start). An
     existing file is replaced only with `force`; an unreachable pose raises UnreachableError.
     """
-    path = output_path(path)
-    check_paths([path], force)
+    path = check_output(output_path(path), force)
     text = mjcf(robot, pose)
-    write_files(path.parent, [path], [text])
+    write_files([path], [text])
     return [path]

@@ -25,8 +25,9 @@ from xml.etree import ElementTree as ET
 import numpy as np
 
 from ..errors import InputError, instance
+from ..files import check_output
 from ..robot import PHI, Robot
-from .c import check_paths, output_path, write_files
+from .c import output_path, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
@@ -123,8 +124,7 @@ def urdf(robot):
 
 def export_urdf(robot, path, force=False):
     """Write the URDF of `robot` to the file `path`; returns [path]. An existing file is replaced only with `force`."""
-    path = output_path(path)
-    check_paths([path], force)
+    path = check_output(output_path(path), force)
     text = urdf(robot)
-    write_files(path.parent, [path], [text])
+    write_files([path], [text])
     return [path]
