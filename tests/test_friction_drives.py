@@ -24,7 +24,7 @@ from rrrt_runtime import InputError
 from rrrt_runtime.errors import RRRTWarning
 from rrrt_runtime.robot import Drive, Friction
 from rrrt_runtime.tolerances import GOLDEN_TOL
-from test_cli import assert_user_error, run
+from test_cli import assert_user_error, run, strict_json
 
 _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:
@@ -306,6 +306,32 @@ def test_size_command_json_and_figure(tmp_path):
     assert data["ok"] is True and data["unchecked_ratings"] == [] and len(data["motors"]) == 3
     assert data["motors"][0]["checks"]["peak_torque"]["margin_percent"] > 0
     assert (tmp_path / "motor_operating_points.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_sizing_a_robot_at_rest_is_its_holding_torque(servo, tmp_path):
+    """At rest no gear ratio overspeeds the motor, and τ_m = τ / (η n) falls with n: both best ratios are
+    the range's upper end, where the RMS torque is the present one scaled by n_now / n_max."""
+    from rrrt_runtime.defaults import GEAR_RATIO_RANGE
+    from rrrt_runtime.sizing import size
+
+    rest = rrrt.circle(omega=0.0)
+    result = size(servo, [rest])
+    tau = rrrt.inverse_dynamics(servo, rest).tau
+    n, n_max = servo.drive.gear_ratio, GEAR_RATIO_RANGE[1]
+    for m in result.motors:
+        k = m.leg - 1
+        assert m.peak_speed == 0 and m.checks["max_speed"].margin == 1.0
+        assert m.rms_torque == pytest.approx(abs(tau[0, k]) / (servo.drive.gear_efficiency * n), rel=1e-9)
+    for ratio in (result.gear_ratio_min_rms, result.gear_ratio_min_energy):
+        assert ratio == pytest.approx(n_max, rel=2 * GOLDEN_TOL)
+    assert result.rms_at_min == pytest.approx(max(m.rms_torque for m in result.motors) * n / result.gear_ratio_min_rms,
+                                              rel=1e-9)
+    rrrt.to_csv(rest, tmp_path / "still.csv")
+    for args in (["--trajectory-file", tmp_path / "still.csv"],
+                 ["--trajectory", "pick-and-place", "--span", "0", "--lift", "0"]):
+        code, out, err = run("size", *args, "--json")
+        assert code == 0, err
+        assert strict_json(out)["motors"][0]["checks"]["max_speed"]["margin_percent"] == 100.0
 
 
 def test_size_needs_a_drive_with_ratings(tmp_path, servo):
