@@ -1,7 +1,6 @@
 """Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
 from pathlib import Path
 
-from .errors import InputError
 from .files import atomic_write, check_output_directory, create_directory
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.

@@ -110,7 +110,15 @@ def test_figure_names_that_are_directories_or_links_and_csv_clashes(tmp_path):
     (other / "fig3-11_energy.png").symlink_to(tmp_path / "missing")
     assert_user_error(*run("optimize", "--plot", other), "--force")
     assert_user_error(*run("dynamics", "--plot", tmp_path / "new", "--csv", tmp_path / "new" / "fig3-7_power_leg1.png"),
-                      "also the name of a figure")
+                      "also the name of another output")
+
+
+@pytest.mark.parametrize("command", ["dynamics", "simulate"])
+def test_csv_and_animation_of_the_same_name_are_refused(tmp_path, command):
+    same = tmp_path / "same.gif"
+    assert_user_error(*run(command, "--samples", "5", "--csv", same, "--animate", same),
+                      "--animate", "also the name of another output")
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_overflowing_energies_are_errors():

@@ -181,6 +181,31 @@ def refuse_overwrite(path, force):
     return check_output(path, overwrite=force)
 
 
+def checked_animation_path(path, force):
+    """--animate FILE.gif, checked before any work: a .gif, not existing unless --force."""
+    if path.suffix.lower() != ".gif":
+        raise InputError(f"--animate {path}: an animation is written as GIF; expected a file name ending in .gif")
+    return refuse_overwrite(path, force)
+
+
+def check_outputs(args, figure_names):
+    """Every output file of --csv, --plot and --animate (those the command has), checked before any work,
+    none naming another: (csv, figures, gif)."""
+    from ..plots import figure_paths
+
+    csv, animation = getattr(args, "csv", None), getattr(args, "animate", None)
+    taken = [] if args.plot is None else [(args.plot / name).resolve() for name in figure_names]
+    for option, path in (("--csv", csv), ("--animate", animation)):
+        if path is not None and path.resolve() in taken:
+            raise InputError(f"{option} {path} is also the name of another output; choose another file")
+        if path is not None:
+            taken.append(path.resolve())
+    csv = None if csv is None else refuse_overwrite(csv, args.force)
+    gif = None if animation is None else checked_animation_path(animation, args.force)
+    figures = None if args.plot is None else figure_paths(args.plot, figure_names, args.force)
+    return csv, figures, gif
+
+
 # --- argument types -------------------------------------------------------------------------------
 
 def finite_float(text):

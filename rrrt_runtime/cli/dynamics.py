@@ -5,7 +5,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..files import atomic_write, refuse_inputs
-from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, progress, refuse_overwrite,
+from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, progress,
                      robot_from_args, robot_json, trajectories_from_args, warn)
 
 
@@ -53,8 +53,7 @@ def run(args):
     from ..animate import animate
     from ..dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
     from ..energy import METRICS, UNITS
-    from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
-    from .simulate import checked_animation_path
+    from ..plots import dynamics_figure_names, dynamics_figures
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
@@ -62,15 +61,9 @@ def run(args):
     if full_json:
         _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    if args.csv is not None and args.plot is not None and args.csv.resolve() in {
-            (args.plot / name).resolve() for name in dynamics_figure_names()}:
-        raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
-    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
-    inputs = [f for f in [args.robot, *(args.trajectory_file or [])] if f is not None]
-    if csv is not None:
-        refuse_inputs(csv, inputs, "--csv")
-    figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
-    gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
+    if args.csv is not None:
+        refuse_inputs(args.csv, [args.robot, *(args.trajectory_file or [])], "--csv")
+    csv, figures, gif = check_outputs(args, dynamics_figure_names())
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
     stored = {name: ArrayFile(name) for name in STREAMED if name != "tau_friction" or robot.friction is not None} \
         if full_json else {}

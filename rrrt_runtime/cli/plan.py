@@ -4,8 +4,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import defaults
-from ..errors import InputError
-from .common import Result, add_common_options, finite_float, progress, refuse_overwrite, robot_from_args, robot_json
+from .common import Result, add_common_options, check_outputs, finite_float, progress, robot_from_args, robot_json
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -45,14 +44,11 @@ def add_parser(subparsers):
 
 def run(args):
     from ..plan import PlanProblem, plan
-    from ..plots import PLAN_FIGURES, figure_paths, plan_figures
+    from ..plots import PLAN_FIGURES, plan_figures
     from ..trajectory import to_csv
 
     robot = robot_from_args(args)
-    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
-    figures = None if args.plot is None else figure_paths(args.plot, list(PLAN_FIGURES), args.force)
-    if csv is not None and figures is not None and csv.resolve() in {p.resolve() for p in figures.values()}:
-        raise InputError(f"--csv {csv} is also the name of a figure --plot writes; choose another file")
+    csv, figures, _ = check_outputs(args, list(PLAN_FIGURES))
     problem = PlanProblem(robot, np.array(args.waypoint), args.duration, args.time_optimal, args.metric,
                           args.max_torque, args.max_speed, args.intervals, args.rest)
     result = plan(problem, progress=lambda m: progress(f"plan: {m}"))

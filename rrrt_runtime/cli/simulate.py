@@ -5,7 +5,7 @@ import numpy as np
 
 from .. import defaults
 from ..errors import InputError
-from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, refuse_overwrite,
+from .common import (Result, add_common_options, add_trajectory_options, check_outputs, finite_float, progress,
                      robot_from_args, robot_json, trajectories_from_args)
 
 
@@ -57,29 +57,6 @@ def add_parser(subparsers):
     p.add_argument("--animate", metavar="FILE.gif", type=Path, help="write a stick-model animation (GIF)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
-
-
-def checked_animation_path(path, force):
-    """--animate FILE.gif, checked before any work: a .gif, not existing unless --force."""
-    if path.suffix.lower() != ".gif":
-        raise InputError(f"--animate {path}: an animation is written as GIF; expected a file name ending in .gif")
-    return refuse_overwrite(path, force)
-
-
-def check_outputs(args, figure_names):
-    """Every output file of --csv, --plot and --animate, checked before any work: (csv, figures, gif)."""
-    from ..plots import figure_paths
-
-    csv = None if getattr(args, "csv", None) is None else refuse_overwrite(args.csv, args.force)
-    gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
-    taken = [] if args.plot is None else [(args.plot / name).resolve() for name in figure_names]
-    for option, path in (("--csv", csv), ("--animate", gif)):
-        if path is not None and path.resolve() in taken:
-            raise InputError(f"{option} {path} is also the name of another output; choose another file")
-        if path is not None:
-            taken.append(path.resolve())
-    figures = None if args.plot is None else figure_paths(args.plot, figure_names, args.force)
-    return csv, figures, gif
 
 
 def run(args):
