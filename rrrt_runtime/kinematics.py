@@ -334,7 +334,7 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
         Pi, ri, *_ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
         if not ri[0] <= FK_TOL:
-            raise ConvergenceError(f"forward kinematics lost track at sample {i} (θ1 = "
+            raise ConvergenceError(f"forward kinematics lost track at sample {i + 1} of {len(theta1)} (θ1 = "
                                    f"{np.degrees(theta1[i]).round(6).tolist()} deg)")
         P[i] = Pi[0]
     return P

@@ -867,6 +867,6 @@ def _active(problem, x, tol=ACTIVE_TOL):
             hit = np.flatnonzero(values[k] > -tol * scale)
             if hit.size:
                 who = f" of leg {k + 1}" if rows == 3 else ""
-                where = f" at {hit.size} sample(s), first sample {hit[0]}" if cols > 1 else ""
+                where = f" at {hit.size} sample(s), first sample {hit[0] + 1} of {cols}" if cols > 1 else ""
                 names.append(f"{label}{who}{where}")
     return tuple(names)

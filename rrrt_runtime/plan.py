@@ -153,6 +153,18 @@ def reference(problem, t):
     return point_to_point(problem.waypoints, n / n.sum() * t[-1], t, "cycloidal", "cycloidal")
 
 
+def _require_reachable_start(problem, P):
+    """UnreachableError if the start's path P (2N + 1, 3) leaves the workspace: IPOPT cannot start from
+    a point where the model is undefined (it would end in Invalid_Number_Detected)."""
+    ik = inverse_kinematics_batch(problem.robot, P, elbow=DEFAULT_BRANCH[0], wrist=DEFAULT_BRANCH[1])
+    bad = np.flatnonzero(~ik.ok)
+    if bad.size:
+        segment = int(np.searchsorted(np.cumsum(problem.segment_intervals()), bad[0] // 2, side="right"))
+        raise UnreachableError(f"the straight path from waypoint {segment + 1} to waypoint {segment + 2}, where the "
+                               f"plan starts, leaves the workspace at p = {np.round(P[bad[0]], 9).tolist()} m; "
+                               "add waypoints that keep it inside the workspace")
+
+
 def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | None = None) -> PlanResult:
     """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
 
@@ -169,6 +181,7 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     knots = np.vstack([ref.p.T, ref.pd.T, ref.pdd.T])
     Z0 = _interleave(knots, _midpoints(knots, t0 / N))
     x0 = np.concatenate([Z0.ravel(order="F"), np.zeros(nlp.slack_rows * n), [t0] if problem.time_optimal else []])
+    _require_reachable_start(problem, Z0[0:3].T)
     if compiled is None:
         compiled = N >= defaults.PLAN_COMPILE_INTERVALS
     solver = _solver(nlp, compiled, progress)
@@ -326,7 +339,9 @@ def _sample_function(problem):
 
 def _solver(nlp, compiled, progress):
     """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one."""
-    options = {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+    # show_eval_warnings: a NaN at a trial point is IPOPT's to handle (it shortens the step); CasADi
+    # would print a line for each, by the thousand
+    options = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
     # expand=False: expanded to SX, the NLP's Hessian would hold 2N + 1 copies of the sample's
     # derivatives, whose set-up costs more than the faster iterations save

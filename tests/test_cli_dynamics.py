@@ -62,7 +62,7 @@ def test_csv_and_figures_are_written_and_never_overwritten(tmp_path):
 
 def test_refused_input():
     assert_user_error(*run("dynamics", "--preset", "thesis-kinematics"), "masses")
-    assert_user_error(*run("dynamics", "--radius", "0.9"), "sample 0", "leg")
+    assert_user_error(*run("dynamics", "--radius", "0.9"), "sample 1 of", "leg")
     assert_user_error(*run("dynamics", "--samples", "1"), "samples")
 
 

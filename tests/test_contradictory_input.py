@@ -167,6 +167,25 @@ def test_too_few_samples_for_the_energy_warn(samples):
     assert code == 0 and "rrrt: warning:" in err and "integration error" in err and "--samples" in err
 
 
+def test_too_few_rows_in_a_file_warn_with_advice_that_applies(tmp_path):
+    path = tmp_path / "short.csv"
+    rrrt.to_csv(rrrt.circle(samples=5), path)
+    code, _, err = run("dynamics", "--trajectory-file", path, "--brief", "--json")
+    assert code == 0 and "integration error" in err and "more rows" in err
+    assert "--samples" not in err  # refused for a file: its samples are its rows
+
+
+def test_messages_number_samples_from_1_as_the_file_rows(tmp_path):
+    """The file's 2nd row leaves the workspace: the consistency warning and the error both call it sample 2."""
+    from rrrt_runtime.trajectory import Trajectory
+
+    still = np.zeros((2, 3))
+    path = tmp_path / "out.csv"
+    rrrt.to_csv(Trajectory("out", np.array([0.0, 1.0]), np.array([[0.2, 0, 1], [0, 0.2, -5.0]]), still, still), path)
+    code, _, err = run("dynamics", "--trajectory-file", path)
+    assert code == 2 and "(samples 1 and 2 of 2)" in err and "at sample 2 of 2 (t = 1 s" in err
+
+
 def test_enough_samples_do_not_warn():
     data, err = run_json("dynamics", "--brief")
     assert "integration error" not in err

@@ -216,3 +216,28 @@ def test_cli_refuses_both_duration_and_time_optimal_and_too_few_waypoints():
     assert_user_error(*run("plan", "--waypoint", "0", "0", "1", "--duration", "1"), "at least 2 waypoints")
     assert_user_error(*run("plan", "--waypoint", "0", "0", "1", "--waypoint", "0", "0", "9", "--duration", "1"),
                       "waypoint 2", "outside the workspace")
+
+
+def test_a_failing_plan_prints_no_raw_casadi_warnings():
+    """NaNs at IPOPT's trial points are IPOPT's to handle: the user sees the error only."""
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "rrrt_runtime", "plan", "--intervals", "2", "--waypoint", "0.2", "0",
+                           "1", "--waypoint", "0", "0.2", "1", "--duration", "1e-6"], capture_output=True, text=True)
+    assert done.returncode == 2 and "no feasible motion found" in done.stderr
+    assert "CasADi" not in done.stdout + done.stderr and "WARNING" not in done.stdout + done.stderr
+
+
+def test_a_start_through_the_base_is_refused_before_ipopt(monkeypatch):
+    """Both waypoints reachable (above and below the base) but the straight start between them is not:
+    refused up front, naming the segment, instead of IPOPT's Invalid_Number_Detected."""
+    robot = rrrt.preset("thesis-dynamics")
+    waypoints = [[0.2, 0, 1], [0.2, 0, 1.1], [0, 0.2, -1]]
+    for p in waypoints:
+        rrrt.inverse_kinematics(robot, p)  # each waypoint is reachable
+    import sys
+
+    monkeypatch.setattr(sys.modules["rrrt_runtime.plan"], "_solver", lambda *a: pytest.fail("IPOPT was set up"))
+    with pytest.raises(UnreachableError, match="straight path from waypoint 2 to waypoint 3.* leaves the workspace"):
+        plan(PlanProblem(robot, np.array(waypoints, float), 1.0, intervals=8))

@@ -82,7 +82,7 @@ def run(args):
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
-    errors = _warn_if_inaccurate(traj, energies, result.energy_errors())
+    errors = _warn_if_inaccurate(traj, energies, result.energy_errors(), bool(args.trajectory_file))
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
@@ -224,12 +224,13 @@ def _warn_if_near_singular(traj, nearest):
     for name, (value, i, where) in nearest.items():
         if value < NEAR_SINGULAR:
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
-                 f"{value:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
+                 f"{value:.2g} ({where}) at sample {i + 1} of {len(traj.t)} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
 
 
-def _warn_if_inaccurate(traj, energies, errors):
-    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it."""
+def _warn_if_inaccurate(traj, energies, errors, from_file):
+    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it, with
+    the remedy that applies (a file's samples are its rows: --samples does not apply to it)."""
     from ..defaults import ENERGY_ERROR_WARN
     from ..energy import UNITS
 
@@ -242,9 +243,9 @@ def _warn_if_inaccurate(traj, energies, errors):
     if relative(worst) > ENERGY_ERROR_WARN:
         size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
                 f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
+        remedy = "sample the file more finely (more rows)" if from_file else "use more samples (--samples)"
         warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
-             f"'{worst}' energy {size}; use more samples (--samples) for energies accurate to "
-             f"{100 * ENERGY_ERROR_WARN:g} %")
+             f"'{worst}' energy {size}; {remedy} for energies accurate to {100 * ENERGY_ERROR_WARN:g} %")
     return errors
 
 
