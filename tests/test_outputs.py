@@ -418,7 +418,7 @@ def test_csv_columns_name_what_they_hold(tmp_path):
 # --- chunked evaluation: the same outputs, the same sample numbers ------------------------------------
 
 def _still_file(path, special, at):
-    """A CSV trajectory of 20 still samples at height 1 m, but at height `special` at sample `at`."""
+    """A CSV trajectory of 20 still samples at height 1 m, but at height `special` at sample `at` (from 0)."""
     from rrrt_runtime.trajectory import Trajectory
 
     p = np.tile([0.0, 0.0, 1.0], (20, 1))
@@ -480,7 +480,8 @@ def test_chunks_name_samples_of_the_whole_trajectory(tmp_path, monkeypatch):
     import math
 
     monkeypatch.setattr(cli_dynamics, "CHUNK_SAMPLES", 4)
-    assert_user_error(*run("dynamics", "--trajectory-file", _still_file(tmp_path / "far.csv", 5.0, 13)), "at sample 13 ")
+    assert_user_error(*run("dynamics", "--trajectory-file", _still_file(tmp_path / "far.csv", 5.0, 13)),
+                      "at sample 14 of 20 ")  # messages count from 1
     near = math.sqrt(1.3**2 - 0.3**2) - 1e-7  # 0.1 µm below the stretched pose of the Table 3-1 robot
     code, _, err = run("dynamics", "--trajectory-file", _still_file(tmp_path / "near.csv", near, 13))
-    assert code == 0 and "close to a singular configuration" in err and "at sample 13 " in err
+    assert code == 0 and "close to a singular configuration" in err and "at sample 14 of 20 " in err

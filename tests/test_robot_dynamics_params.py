@@ -149,7 +149,7 @@ def test_trajectory_leaving_the_workspace_names_the_first_sample_and_the_leg(the
     with pytest.raises(UnreachableError) as info:
         inverse_dynamics(thesis_dynamics, still(P))
     message = str(info.value)
-    assert f"at sample {sample} " in message and "leaves the workspace" in message, message
+    assert f"at sample {sample + 1} of 81 " in message and "leaves the workspace" in message, message  # from 1
     assert f"leg {leg} " in message and "leg 1 " not in message, message
     assert f"t = {sample * 0.01:.6g} s" in message, message
 
@@ -159,7 +159,7 @@ def test_trajectory_through_a_singular_pose_is_refused(thesis_dynamics):
     # on the axis x_k = r - R for every leg; stretched when x_k^2 + z^2 = (L1 + L2 + L3)^2
     z = np.sqrt(1.3**2 - 0.3**2)
     P = np.column_stack([np.zeros(5), np.zeros(5), np.linspace(1.0, z, 5)])
-    with pytest.raises(UnreachableError, match=r"at sample 4 .*leg 1 is singular"):
+    with pytest.raises(UnreachableError, match=r"at sample 5 of 5 .*leg 1 is singular"):
         inverse_dynamics(thesis_dynamics, still(P))
 
 
