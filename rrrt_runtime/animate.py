@@ -25,8 +25,8 @@ def joint_positions(robot, P, branch=DEFAULT_BRANCH):
     ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
     if not ik.ok.all():
         i = int(np.argmin(ik.ok))
-        raise UnreachableError(f"the platform at p = {np.round(P[i], 9).tolist()} (sample {i + 1} of {len(P)}) is out of reach; "
-                               "nothing to draw there")
+        raise UnreachableError(f"the platform at p = {np.round(P[i], 9).tolist()} (sample {i + 1} of {len(P)}) is out "
+                               "of reach; nothing to draw there")
     frames = leg_function("leg_frames").map(len(P))
     out = np.empty((len(P), 3, 6, 3))
     for k in range(3):

@@ -465,7 +465,8 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
     instance("trajectory", trajectory, Trajectory)
 
     def where(i):
-        return (f"trajectory '{trajectory.name}' at sample {i + 1} of {len(trajectory.t)} (t = {trajectory.t[i]:.6g} s, "
+        return (f"trajectory '{trajectory.name}' at sample {i + 1} of {len(trajectory.t)} "
+                f"(t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
 
     if robot.drive is not None:  # the motor side needs the drive torque and the actuated joint's motion

@@ -2,9 +2,10 @@
 
 `check_output` is the one check of a name that will be written (every writer calls it before it
 starts working), `check_output_directory` that of a directory written into (figures, the C
-export), `refuse_inputs` that of an output against the files being read; `atomic_write` writes the new content to a temporary file in the same directory
-and renames it over the name only once it is complete, so that an error, a full disk or an
-interrupt leaves the previous file as it was and no partial file behind.
+export), `refuse_inputs` that of an output against the files being read; `atomic_write` writes
+the new content to a temporary file in the same directory and renames it over the name only once
+it is complete, so that an error, a full disk or an interrupt leaves the previous file as it was
+and no partial file behind.
 
 Symbolic links: a link to an existing file is followed (the file it names is replaced, the link
 stays, as `cp` does); a link to nothing counts as an existing file, and replacing it replaces the

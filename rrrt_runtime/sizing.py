@@ -100,11 +100,13 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
     results, tau, qd1, qdd1, w = _cycle(robot, trajectories)
     peak_joint_speed = float(np.abs(qd1).max())
-    if drive.max_speed is not None and peak_joint_speed > 0:  # a faster gear would overspeed the motor; at rest none does
+    # a faster gear would overspeed the motor; at rest (no joint speed) none does
+    if drive.max_speed is not None and peak_joint_speed > 0:
         hi = min(hi, drive.max_speed / peak_joint_speed)
         if not hi > lo:
             raise InputError(f"no gear ratio of at least {lo:g} keeps the motor within its maximum speed "
-                             f"{drive.max_speed:g} rad/s on this cycle (joint speed up to {peak_joint_speed:.4g} rad/s)")
+                             f"{drive.max_speed:g} rad/s on this cycle (joint speed up to "
+                             f"{peak_joint_speed:.4g} rad/s)")
     cycle_time = float(w.sum())
     m = motor_outputs(drive, tau, qd1, qdd1)
     motors = []
