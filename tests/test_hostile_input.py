@@ -1,4 +1,7 @@
 """Input a careless or hostile user gives: each gets a clear error, never a traceback or a wrong answer."""
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -7,6 +10,8 @@ from rrrt_runtime.dynamics import inverse_dynamics
 from rrrt_runtime.optimize import DesignProblem, Margins, evaluate
 from rrrt_runtime.trajectory import Trajectory, circle, pick_and_place
 from test_cli import assert_user_error, run
+
+PRESETS = Path(__file__).resolve().parents[1] / "rrrt_runtime" / "presets"
 
 VALID = "[geometry]\nL1 = 0.4\nL2 = 0.1\nL3 = 0.8\nR = 0.4\nr = 0.1\n"
 
@@ -119,6 +124,17 @@ def test_csv_and_animation_of_the_same_name_are_refused(tmp_path, command):
     assert_user_error(*run(command, "--samples", "5", "--csv", same, "--animate", same),
                       "--animate", "also the name of another output")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [["dynamics", "--samples", "5"], ["simulate", "--samples", "5"],
+                                     ["plan", "--waypoint", "0.2", "0", "1", "--waypoint", "0", "0.2", "1",
+                                      "--duration", "1", "--intervals", "1"]])
+def test_csv_naming_the_robot_file_is_refused_even_with_force(tmp_path, command):
+    robot = tmp_path / "rob.toml"
+    shutil.copy(PRESETS / "thesis-dynamics.toml", robot)
+    before = robot.read_text()
+    assert_user_error(*run(*command, "--robot", robot, "--csv", robot, "--force"), "is a file this command reads")
+    assert robot.read_text() == before
 
 
 def test_overflowing_energies_are_errors():

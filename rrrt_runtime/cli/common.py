@@ -190,12 +190,17 @@ def checked_animation_path(path, force):
 
 def check_outputs(args, figure_names):
     """Every output file of --csv, --plot and --animate (those the command has), checked before any work,
-    none naming another: (csv, figures, gif)."""
+    none naming another or a file the command reads: (csv, figures, gif)."""
+    from ..files import refuse_inputs
     from ..plots import figure_paths
 
     csv, animation = getattr(args, "csv", None), getattr(args, "animate", None)
+    inputs = [getattr(args, name, None) for name in ("robot", "controller_robot", "torques")]
+    inputs += getattr(args, "trajectory_file", None) or []
     taken = [] if args.plot is None else [(args.plot / name).resolve() for name in figure_names]
     for option, path in (("--csv", csv), ("--animate", animation)):
+        if path is not None:
+            refuse_inputs(path, inputs, option)
         if path is not None and path.resolve() in taken:
             raise InputError(f"{option} {path} is also the name of another output; choose another file")
         if path is not None:

@@ -4,7 +4,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from ..files import atomic_write, refuse_inputs
+from ..files import atomic_write
 from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, progress,
                      robot_from_args, robot_json, trajectories_from_args, warn)
 
@@ -61,8 +61,6 @@ def run(args):
     if full_json:
         _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    if args.csv is not None:
-        refuse_inputs(args.csv, [args.robot, *(args.trajectory_file or [])], "--csv")
     csv, figures, gif = check_outputs(args, dynamics_figure_names())
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
     stored = {name: ArrayFile(name) for name in STREAMED if name != "tau_friction" or robot.friction is not None} \
