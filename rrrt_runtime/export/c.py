@@ -529,7 +529,7 @@ def write_files(paths, texts):
 
 
 def export_c(robot, directory, parameters="baked", force=False):
-    """Write the C export of `robot` (with inertial data) into `directory` (created if missing).
+    """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an existing directory).
 
     parameters: "baked" (the robot's numbers are constants) or "argument" (geometry and dynamics
     parameters are inputs). An existing file among FILES is replaced only with `force`; every path
