@@ -5,7 +5,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..files import atomic_write
-from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, progress, refuse_overwrite,
+from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, progress,
                      robot_from_args, robot_json, trajectories_from_args, warn)
 
 
@@ -53,8 +53,7 @@ def run(args):
     from ..animate import animate
     from ..dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
     from ..energy import METRICS, UNITS
-    from ..plots import dynamics_figure_names, dynamics_figures, figure_paths
-    from .simulate import checked_animation_path
+    from ..plots import dynamics_figure_names, dynamics_figures
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
@@ -62,15 +61,7 @@ def run(args):
     if full_json:
         _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    if args.csv is not None and args.plot is not None and args.csv.resolve() in {
-            (args.plot / name).resolve() for name in dynamics_figure_names()}:
-        raise InputError(f"--csv {args.csv} is also the name of a figure --plot writes; choose another file")
-    csv = None if args.csv is None else refuse_overwrite(args.csv, args.force)
-    inputs = [f for f in [args.robot, *(args.trajectory_file or [])] if f is not None]
-    if csv is not None and csv.exists() and any(csv.samefile(f) for f in inputs):  # --force would lose it
-        raise InputError(f"--csv {csv} is a file this command reads; choose another file for the output")
-    figures = None if args.plot is None else figure_paths(args.plot, dynamics_figure_names(), args.force)
-    gif = None if args.animate is None else checked_animation_path(args.animate, args.force)
+    csv, figures, gif = check_outputs(args, dynamics_figure_names())
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
     stored = {name: ArrayFile(name) for name in STREAMED if name != "tau_friction" or robot.friction is not None} \
         if full_json else {}
@@ -89,7 +80,7 @@ def run(args):
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
-    errors = _warn_if_inaccurate(traj, energies, result.energy_errors())
+    errors = _warn_if_inaccurate(traj, energies, result.energy_errors(), bool(args.trajectory_file))
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
@@ -231,12 +222,13 @@ def _warn_if_near_singular(traj, nearest):
     for name, (value, i, where) in nearest.items():
         if value < NEAR_SINGULAR:
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
-                 f"{value:.2g} ({where}) at sample {i} (t = {traj.t[i]:.6g} s); torques there are "
+                 f"{value:.2g} ({where}) at sample {i + 1} of {len(traj.t)} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
 
 
-def _warn_if_inaccurate(traj, energies, errors):
-    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it."""
+def _warn_if_inaccurate(traj, energies, errors, from_file):
+    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it, with
+    the remedy that applies (a file's samples are its rows: --samples does not apply to it)."""
     from ..defaults import ENERGY_ERROR_WARN
     from ..energy import UNITS
 
@@ -249,9 +241,9 @@ def _warn_if_inaccurate(traj, energies, errors):
     if relative(worst) > ENERGY_ERROR_WARN:
         size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
                 f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
+        remedy = "sample the file more finely (more rows)" if from_file else "use more samples (--samples)"
         warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
-             f"'{worst}' energy {size}; use more samples (--samples) for energies accurate to "
-             f"{100 * ENERGY_ERROR_WARN:g} %")
+             f"'{worst}' energy {size}; {remedy} for energies accurate to {100 * ENERGY_ERROR_WARN:g} %")
     return errors
 
 

@@ -26,7 +26,8 @@ def add_parser(subparsers):
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="what to write: c (standalone C), mjcf (MuJoCo), urdf (RViz, Pinocchio)")
     p.add_argument("--output", required=True, metavar="OUTPUT", type=Path,
-                   help="c: directory to write into (created if missing); mjcf, urdf: the file to write")
+                   help="c: directory to write into (created if missing, in an existing directory); mjcf, urdf: the "
+                        "file to write")
     p.add_argument("--parameters", choices=PARAMETER_MODES, default=None,
                    help="c only. baked (default): the robot's numbers are constants in the code; argument: "
                         "the geometry and the dynamics parameters are inputs of the functions")
@@ -40,11 +41,15 @@ def add_parser(subparsers):
 
 def run(args):
     from ..export import export
+    from ..export.c import FILES
+    from ..files import refuse_inputs
 
     for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
         if value is not None and args.format != format:
             raise InputError(f"{option} applies to --format {format} only, got --format {args.format}")
     robot = robot_from_args(args)
+    for path in [args.output / name for name in FILES] if args.format == "c" else [args.output]:
+        refuse_inputs(path, [args.robot], "--output")  # --force would replace the robot file being read
     data = {"robot": robot_json(args, robot), "format": args.format}
     if args.format == "c":
         parameters = args.parameters or "baked"
