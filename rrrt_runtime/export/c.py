@@ -540,8 +540,8 @@ def write_files(paths, texts):
 def export_c(robot, directory, parameters="baked", force=False):
     """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an existing directory).
 
-    parameters: "baked" (the robot's numbers are constants) or "argument" (geometry and dynamics
-    parameters are inputs). An existing file among FILES is replaced only with `force`; every path
+    parameters: "baked" (the robot's numbers are constants) or "argument" (geometry, dynamics
+    parameters and friction are inputs). An existing file among FILES is replaced only with `force`; every path
     is checked before anything is written. Returns the written paths, in the order of FILES.
     """
     instance("robot", robot, Robot)
