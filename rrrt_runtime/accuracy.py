@@ -23,24 +23,39 @@ import numpy as np
 
 from . import kinematics as kin
 from .batch import Batch
-from .defaults import ACCURACY_GRID, ACCURACY_SAMPLES, FK_MAX_ITER
-from .errors import ConvergenceError, InputError, RRRTError, describe, finite_number, instance
+from .defaults import ACCURACY_GRID, ACCURACY_MAX_GRID, ACCURACY_MAX_SAMPLES, ACCURACY_SAMPLES, FK_MAX_ITER
+from .errors import ConvergenceError, InputError, RRRTError, UnreachableError, count, describe, finite_number, instance
+from .files import check_input
 from .model import leg_function
 from .tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 
 
-def slice_points(robot, z, extent=None, grid=ACCURACY_GRID):
+def check_grid(grid):
+    """Points per axis of an accuracy map as an int: from 2 to ACCURACY_MAX_GRID."""
+    return count("grid (points per axis of the slice)", grid, 2, ACCURACY_MAX_GRID,
+                 "an accuracy map needs about 0.75 KB a point, 1.7 GB at the limit")
+
+
+def slice_points(robot, z, extent=None, grid=ACCURACY_GRID, check=check_grid):
     """The grid of a horizontal slice for the maps: (x, y, P (grid², 3)) over |x|, |y| <= extent
-    at height z (default extent: the smallest L3), validated."""
+    at height z (default extent: the smallest L3), validated (the grid by `check`)."""
     z = finite_number("slice height z", z)
     extent = min(robot.geometry.L3) if extent is None else finite_number("slice extent", extent)
     if not extent > 0:
         raise InputError(f"slice extent must be > 0, got {extent!r}")
-    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
-        raise InputError(f"grid must be an integer >= 2, got {describe(grid)}")
-    x = y = np.linspace(-extent, extent, int(grid))
+    x = y = np.linspace(-extent, extent, check(grid))
     X, Y = np.meshgrid(x, y)
     return x, y, np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+
+
+def require_reached(reachable, x, z):
+    """UnreachableError if no point of a slice map (axis values x, height z) is reached: the map
+    would hold nothing but its grid."""
+    if not np.any(reachable):
+        raise UnreachableError(
+            f"the slice is empty: no point of the {len(x)} x {len(x)} grid at z = {z:g}, |x|, |y| <= {x[-1]:g} is "
+            "reached by every leg; expected a height and extent inside the workspace (rrrt workspace gives its "
+            "bounds)")
 
 #: Parameters of one leg, in the order of the leg vector of the generated functions, then the offset.
 LEG_PARAMETERS = ("L1", "L2", "L3", "R", "r", "phi", "theta1_offset")
@@ -111,9 +126,20 @@ class Tolerances:
         return cls(tuple(values.values()), finite_number(f"{where}: clearance", table.get("clearance", 0.0)))
 
 
+def check_tolerances(robot, tolerances):
+    """InputError if a length's tolerance lets it reach zero or below: the analysis is over the
+    robots with every parameter in [nominal − t, nominal + t], and a robot's lengths are > 0."""
+    for name, value, t in zip(PARAMETERS, nominal(robot), tolerances.values):
+        if not name.startswith(("phi", "theta1_offset")) and t >= value:
+            raise InputError(f"tolerance of {name} is {t:g}, at least its nominal value {value:g}: perturbed robots "
+                             f"would have {name} <= 0; expected a tolerance below {value:g}")
+    return tolerances
+
+
 def load_tolerances(path):
     """A TOML file with a [tolerances] table (format: Tolerances.from_mapping)."""
-    path = Path(instance("tolerance file", path, (str, os.PathLike)))
+    path = check_input(Path(instance("tolerance file", path, (str, os.PathLike))), "tolerance file",
+                       "a TOML file")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except OSError as exc:
@@ -209,13 +235,24 @@ class MonteCarlo:
     errors: np.ndarray  # (samples, 3)
 
 
+def check_samples(samples):
+    """Monte Carlo samples as an int: from 2 to ACCURACY_MAX_SAMPLES."""
+    return count("Monte Carlo samples", samples, 2, ACCURACY_MAX_SAMPLES,
+                 "about 1.5 KB each, 1.5 GB at the limit")
+
+
+def check_seed(seed):
+    """A random seed as an int: NumPy's generators take integers >= 0."""
+    return count("random seed", seed, 0)
+
+
 def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist=(1, 1, 1)):
     """Errors of the platform position of robots with uniform parameter errors in [−t_i, t_i],
     through the full nonlinear FK at the sensitivity's actuated angles."""
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
-        raise InputError(f"Monte Carlo samples must be an integer >= 2, got {describe(samples)}")
+    samples = check_samples(samples)
+    check_tolerances(robot, tolerances)
     t = np.asarray(tolerances.values)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(check_seed(seed))
     xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t
     errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist) - sens.p
     return MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
@@ -234,8 +271,10 @@ class AccuracyMap:
 def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """The worst-case error bound (parameters and clearance, norm over the axes) on the slice
     |x|, |y| <= extent at height z (default extent: the smallest L3)."""
+    check_tolerances(robot, tolerances)
     x, y, P = slice_points(robot, z, extent, grid)
     ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)
+    require_reached(ik.ok, x, z)
     ok = ik.ok & ~ik.singular.any(axis=1)
     bound = np.full(len(P), np.nan)
     singular = np.zeros(len(P), dtype=bool)

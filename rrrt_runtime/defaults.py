@@ -105,8 +105,16 @@ ANIMATION_FRAMES = 60
 ACCURACY_SAMPLES = 2000
 #: Points per axis of an accuracy or stiffness map on a workspace slice.
 ACCURACY_GRID = 41
+#: Most Monte Carlo samples of a tolerance analysis: about 1.5 KB each, a million take 1.5 GB, 3 s.
+ACCURACY_MAX_SAMPLES = 1_000_000
+#: Most points per axis of an accuracy map: about 0.75 KB a point, 1500² points take 1.7 GB.
+ACCURACY_MAX_GRID = 1500
+#: Most points per axis of a stiffness map: about 0.6 ms a reachable point, 300² points take 55 s.
+STIFFNESS_MAX_GRID = 300
 #: Stations along each link at which the internal loads are evaluated, both ends included.
 LOAD_STATIONS = 41
+#: Most stations times trajectory samples of a link-load run: about 4 KB each, 500,000 take 2 GB.
+LOAD_MAX_STATION_SAMPLES = 500_000
 #: Default design bounds of a section dimension, m: from a thin-walled small tube to a stout bar.
 SECTION_RANGE = (0.002, 0.1)
 #: A tube's least wall, as a share of its outer diameter, where the bounds of a design allow thinner.

@@ -93,3 +93,13 @@ def instance(where, value, kind):
         names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
         raise InputError(f"{where} must be a {names}, got {describe(value)}")
     return value
+
+
+def count(where, value, low, high=None, why=""):
+    """`value` as an int; InputError unless it is an integer in [low, high] (`why`: the reason for
+    `high`, added to the message)."""
+    if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < low
+            or (high is not None and value > high)):
+        bound = f">= {low}" if high is None else f"from {low} to {high:,}" + (f" ({why})" if why else "")
+        raise InputError(f"{where} must be an integer {bound}, got {describe(value)}")
+    return int(value)

@@ -68,6 +68,15 @@ def check_output(path, overwrite=False, remedy=None):
     return path
 
 
+def check_input(path, what, expected):
+    """`path`, unless it names something other than a regular file (a directory, a device, a pipe
+    that would block the read forever): then InputError "<what> <path> is not a regular file;
+    expected <expected>". A missing file is left to the reader's own message."""
+    if os.path.exists(path) and not os.path.isfile(path):
+        raise InputError(f"{what} {os.fspath(path)} is not a regular file; expected {expected}")
+    return path
+
+
 def _temporary_name(directory, what):
     # Hidden and random: never mistaken for an output, never clashing with a concurrent writer.
     return directory / f".rrrt-{secrets.token_hex(6)}{what}"

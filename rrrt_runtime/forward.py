@@ -44,6 +44,7 @@ from .defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE
 from .dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from .energy import energies
 from .errors import InputError, UnreachableError, finite_array, finite_number, instance
+from .files import check_input
 from .kinematics import as_branch
 from .model import robot_ik
 from .robot import Robot
@@ -236,7 +237,7 @@ class Simulation:
 
 def read_torques(path):
     """(t (N,), tau (N, 3)) from a CSV file with header t,tau1,tau2,tau3 (s, N·m); '#' lines are comments."""
-    where = str(path)
+    where = str(check_input(path, "torque file", "a CSV with header t,tau1,tau2,tau3"))
     try:
         with open(path, encoding="utf-8-sig") as f:
             lines = [(n, line.strip()) for n, line in enumerate(f, start=1)]
@@ -275,13 +276,14 @@ def _checked_torques(torques, t0, t1):
     return t, tau
 
 
-def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_offset=(0.0, 0.0, 0.0),
+def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offset=(0.0, 0.0, 0.0),
              controller_robot=None, torques=None, duration=None, method=SIM_METHOD, rtol=SIM_RTOL,
              atol=SIM_ATOL, branch=DEFAULT_BRANCH):
     """Simulate the robot tracking `trajectory` (the reference) under a controller (module docstring).
 
     controller: one of CONTROLLERS (default feedforward), or None with `torques` = (t (M,), tau (M, 3))
-    to apply given torques; kp (1/s²), kd (1/s) > 0; initial_offset: p(0) − p_ref(0), m (the plant
+    to apply given torques; kp (1/s², default SIM_KP), kd (1/s, default SIM_KD) > 0, for computed-torque
+    and pd only; initial_offset: p(0) − p_ref(0), m (the plant
     starts at rest relative to the reference: ṗ(0) = ṗ_ref(0)); controller_robot: the controller's
     model (same geometry; other masses, inertias, gravity or friction); duration (s, default the
     trajectory's); output at the trajectory's sample times (evenly spaced over `duration` if given).
@@ -308,7 +310,11 @@ def simulate(robot, trajectory, controller=None, kp=SIM_KP, kd=SIM_KD, initial_o
         raise InputError(f"given torques replace the controller; do not also ask for controller '{controller}'")
     if controller not in CONTROLLERS + ("torques",):
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    kp, kd = (finite_number(name, v) for name, v in (("kp", kp), ("kd", kd)))
+    if controller not in ("computed-torque", "pd") and (kp is not None or kd is not None):
+        raise InputError(f"controller '{controller}' has no feedback; the gains kp and kd apply to computed-torque "
+                         "and pd only", topic="no-gains")
+    kp, kd = (finite_number(name, default if v is None else v)
+              for name, v, default in (("kp", kp, SIM_KP), ("kd", kd, SIM_KD)))
     if controller in ("computed-torque", "pd") and not (kp > 0 and kd > 0):
         raise InputError(f"the gains must be > 0 (kp in 1/s², kd in 1/s), got kp = {kp!r}, kd = {kd!r}",
                          topic="gains")

@@ -50,6 +50,7 @@ import numpy as np
 
 from .defaults import GRAVITY, PLATFORM_FORCE
 from .errors import InputError, describe, finite_array, finite_number, instance
+from .files import check_input
 from .tolerances import INERTIA_TOL, MAX_MAGNITUDE
 
 #: Angular positions of the three legs about the base z axis (spec §1).
@@ -648,9 +649,7 @@ def load_robot(path: str | os.PathLike) -> Robot:
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
-    path = Path(instance("robot file", path, (str, os.PathLike)))
-    if path.exists() and not path.is_file():
-        raise InputError(f"robot file {path} is not a regular file; expected a TOML file")
+    path = check_input(Path(instance("robot file", path, (str, os.PathLike))), "robot file", "a TOML file")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:

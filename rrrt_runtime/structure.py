@@ -18,14 +18,14 @@ import casadi as ca
 import numpy as np
 
 from . import kinematics as kin
-from .accuracy import slice_points
-from .defaults import ACCURACY_GRID, LOAD_STATIONS
-from .errors import InputError, RRRTError, describe, finite_array, instance
+from .accuracy import require_reached, slice_points
+from .defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
+from .errors import InputError, RRRTError, count, describe, finite_array, instance
 from .dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
 from .model import leg_function, leg_geometry
 from .robot import (Robot, rectangle_sides, section_area, section_outer_fibre, section_second_moments,
                     section_slices_of, section_torsion_constant)
-from .tolerances import STIFFNESS_SINGULAR_COND
+from .tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
 from .trajectory import Trajectory
 
 
@@ -104,8 +104,12 @@ class Stiffness:
         return values, vectors
 
     def deflection(self, load):
-        """Platform displacement (3,) under a force (3,) at its centre, m."""
-        return self.compliance @ finite_array("load", load, (3,))
+        """Platform displacement (3,) under a force (3,) at its centre (at most MAX_MAGNITUDE N), m."""
+        d = self.compliance @ finite_array("load", load, (3,), MAX_MAGNITUDE)
+        if not np.isfinite(d).all():
+            raise InputError(f"the deflection under the load {describe(load)} N overflows a double; expected a "
+                             "smaller load")
+        return d
 
 
 def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
@@ -168,12 +172,19 @@ class StiffnessMap:
     singular: np.ndarray  # (ny, nx) bool
 
 
+def check_grid(grid):
+    """Points per axis of a stiffness map as an int: from 2 to STIFFNESS_MAX_GRID."""
+    return count("grid (points per axis of the slice)", grid, 2, STIFFNESS_MAX_GRID,
+                 "a stiffness map takes about 0.6 ms a reachable point, 55 s at the limit")
+
+
 def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
     """The least principal stiffness on the slice |x|, |y| <= extent at height z (default extent:
     the smallest L3)."""
     _require_stiffness(robot)
-    x, y, P = slice_points(robot, z, extent, grid)
+    x, y, P = slice_points(robot, z, extent, grid, check_grid)
     ok = kin.inverse_kinematics_batch(robot, P).ok
+    require_reached(ok, x, z)
     least = np.full(len(P), np.nan)
     singular = np.zeros(len(P), dtype=bool)
     for i in np.flatnonzero(ok):
@@ -349,10 +360,17 @@ def require_structure(robot):
     return inertial
 
 
-def check_stations(stations):
-    if isinstance(stations, bool) or not isinstance(stations, (int, np.integer)) or stations < 2:
-        raise InputError(f"stations must be an integer >= 2, got {describe(stations)}")
-    return int(stations)
+def check_stations(stations, samples=None):
+    """Stations along each link as an int, >= 2, and (given the trajectory's samples) at most
+    LOAD_MAX_STATION_SAMPLES evaluations in all."""
+    stations = count("stations", stations, 2)
+    if samples is not None and stations * samples > LOAD_MAX_STATION_SAMPLES:
+        raise InputError(f"{stations:,} stations along {samples:,} trajectory samples are {stations * samples:,} load "
+                         f"evaluations, more than {LOAD_MAX_STATION_SAMPLES:,} (about 4 KB of memory each, 2 GB at the "
+                         "limit); " + (f"expected at most {LOAD_MAX_STATION_SAMPLES // samples:,} stations for these "
+                                       "samples" if LOAD_MAX_STATION_SAMPLES // samples >= 2 else
+                                       f"expected at most {LOAD_MAX_STATION_SAMPLES // 2:,} samples"))
+    return stations
 
 
 def link_loads(robot, trajectory, stations=LOAD_STATIONS):
@@ -365,9 +383,9 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     rotary-inertia moment for the part of the link's inertia a line of mass lacks.
     """
     require_structure(robot)
-    stations = check_stations(stations)
-    result = inverse_dynamics(robot, trajectory)
     n = len(trajectory.t)
+    stations = check_stations(stations, n)
+    result = inverse_dynamics(robot, trajectory)
 
     def columns(a):  # (n, r, c) -> the r x (c n) input of a map over the samples
         return a.transpose(1, 0, 2).reshape(a.shape[1], -1)

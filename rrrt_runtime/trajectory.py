@@ -21,7 +21,7 @@ import numpy as np
 
 from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from .errors import InputError, RRRTWarning, describe, finite_number
-from .files import atomic_write, check_output
+from .files import atomic_write, check_input, check_output
 from .tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
@@ -357,8 +357,7 @@ def from_csv(path: str | os.PathLike) -> Trajectory:
     >>> tr = from_csv("circle.csv")  # doctest: +SKIP
     """
     where = os.fspath(path)
-    if os.path.exists(path) and not os.path.isfile(path):
-        raise InputError(f"{where}: not a regular file; expected a trajectory CSV with header '{HEADER}'")
+    check_input(path, "trajectory file", f"a trajectory CSV with header '{HEADER}'")
     try:
         with open(path, encoding="utf-8-sig") as f:
             lines = [line.rstrip("\r\n") for line in f]

@@ -48,6 +48,7 @@ HINTS = {
                            "[friction] changed",
     "torque-range": "extend the --torques file, or shorten the simulation with --duration",
     "gains": "give --kp and --kd > 0",
+    "no-gains": "drop --kp and --kd, or choose --controller computed-torque or pd",
 }
 
 

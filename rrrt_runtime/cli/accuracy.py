@@ -7,7 +7,7 @@ import numpy as np
 from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g, fmt_input, table
-from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
+from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json, unit_of
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -35,12 +35,14 @@ def add_parser(subparsers):
                         "overrides --tolerances; repeat")
     p.add_argument("--clearance", type=finite_float, help="clearance of every passive joint (length)")
     p.add_argument("--samples", type=int, default=defaults.ACCURACY_SAMPLES,
-                   help=f"Monte Carlo samples (default {defaults.ACCURACY_SAMPLES})")
-    p.add_argument("--seed", type=int, default=0, help="Monte Carlo random seed (default 0)")
+                   help=f"Monte Carlo samples, 2 to {defaults.ACCURACY_MAX_SAMPLES:,} (default "
+                        f"{defaults.ACCURACY_SAMPLES})")
+    p.add_argument("--seed", type=int, default=0, help="Monte Carlo random seed, an integer >= 0 (default 0)")
     p.add_argument("--extent", type=finite_float, help="half-width of the slice (default: the smallest L3)")
     p.add_argument("--grid", type=int, default=defaults.ACCURACY_GRID,
-                   help=f"slice points per axis (default {defaults.ACCURACY_GRID})")
-    p.add_argument("--unit", default="m", help="name of the robot's length unit, for labels (default m)")
+                   help=f"slice points per axis, 2 to {defaults.ACCURACY_MAX_GRID} (default {defaults.ACCURACY_GRID})")
+    p.add_argument("--unit", help="name of the robot's length unit, for labels (default: the preset's, m for a "
+                                  "robot file with masses, else 'length unit of FILE')")
     p.add_argument("--plot", metavar="DIR", type=Path, help="write the slice's error-bound map as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
@@ -71,10 +73,15 @@ def run(args):
     from .. import accuracy as acc
     from ..plots import ACCURACY_FIGURE, figure_paths, slice_figure
 
+    # Every count is checked before any work.
+    acc.check_samples(args.samples)
+    acc.check_seed(args.seed)
+    acc.check_grid(args.grid)
     robot = robot_from_args(args)
-    tol = tolerances_from_args(args)
+    tol = acc.check_tolerances(robot, tolerances_from_args(args))
+    unit = unit_of(args, robot) if args.unit is None else args.unit
     figure = None if args.plot is None else figure_paths(args.plot, [ACCURACY_FIGURE], args.force)[ACCURACY_FIGURE]
-    data = {"robot": robot_json(args, robot), "unit": args.unit, "parameters": list(acc.PARAMETERS),
+    data = {"robot": robot_json(args, robot), "unit": unit, "parameters": list(acc.PARAMETERS),
             "tolerances": dict(zip(acc.PARAMETERS, tol.values)), "clearance_value": tol.clearance}
     lines = []
     tolerated = any(tol.values) or tol.clearance > 0
@@ -91,7 +98,7 @@ def run(args):
             data["clearance"] = {"value": tol.clearance, "worst_case": analysis.clearance_worst_case}
         rows = [[name, *(fmt_g(v, 4) for v in sens.S[:, i]), fmt_g(t, 3)]
                 for i, (name, t) in enumerate(zip(acc.PARAMETERS, tol.values))]
-        lines += [f"Accuracy of robot {robot.name} at p = {fmt_input(sens.p)} {args.unit}, actuated angles held at "
+        lines += [f"Accuracy of robot {robot.name} at p = {fmt_input(sens.p)} {unit}, actuated angles held at "
                   f"{fmt_input(np.degrees(sens.theta1).round(6))} deg", "",
                   "Sensitivity dp/dxi (length per length, length per rad):", "",
                   table(["parameter", "dx", "dy", "dz", "tolerance"], rows), ""]
@@ -112,16 +119,16 @@ def run(args):
             data.update(slice={"z": z, "x": amap.x, "y": amap.y, "worst_case_norm": amap.worst_case,
                                "reachable": amap.reachable, "singular": amap.singular})
             lines += [f"Worst-case error bound (norm over x, y, z) of robot {robot.name} on the slice z = {z:g} "
-                      f"{args.unit}, {args.grid} x {args.grid} points:",
+                      f"{unit}, {args.grid} x {args.grid} points:",
                       f"  reachable points {int(amap.reachable.sum())}, direct singularities "
                       f"{int(amap.singular.sum())} (unbounded, left out)"]
             if inside.any() and tolerated:
                 lines.append(f"  bound from {np.nanmin(amap.worst_case):.4g} to {np.nanmax(amap.worst_case):.4g} "
-                             f"{args.unit}")
+                             f"{unit}")
             elif not tolerated:
                 lines.append("  no tolerances given: the bound is zero everywhere")
         if figure is not None:
-            slice_figure(amap.x, amap.y, amap.worst_case, z, args.unit, f"worst-case error bound |e| ({args.unit})",
+            slice_figure(amap.x, amap.y, amap.worst_case, z, unit, f"worst-case error bound |e| ({unit})",
                          f"Position error bound of robot {robot.name}", figure,
                          None if args.pose is None else args.pose)
             data["files"] = [str(figure)]

@@ -249,6 +249,18 @@ def robot_from_args(args):
     return preset(args.preset or args.default_preset)
 
 
+#: Length units of the presets (a robot file's unit is the one its lengths are written in).
+PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m"}
+
+
+def unit_of(args, robot):
+    """The name of the robot's length unit, for labels: a preset's, m for a robot file with masses
+    (dynamics is SI), else the file's own."""
+    if getattr(args, "robot", None) is not None:
+        return "m" if robot.inertial is not None else "length unit of " + str(args.robot)
+    return PRESET_UNITS.get(robot.name, "robot length unit")
+
+
 def robot_json(args, robot):
     """How the robot is named in JSON output: its name, where it came from and its geometry."""
     g = robot.geometry
@@ -299,6 +311,15 @@ def add_trajectory_options(parser, multiple=False):
             else:
                 group.add_argument(option, type=finite_float, default=None,
                                    help=f"{units[attribute]} (default {default:g})")
+
+
+def trajectory_options_given(args):
+    """The trajectory options (add_trajectory_options) the user gave, by their names."""
+    given = [option for option, dest in (("--trajectory", "trajectory"), ("--trajectory-file", "trajectory_file"),
+                                         ("--samples", "samples"), ("--height", "height"))
+             if getattr(args, dest) is not None]
+    return given + [option for options in PLANNED_OPTIONS.values() for option, attribute, _ in options
+                    if getattr(args, attribute) is not None]
 
 
 def _planned(args, name):

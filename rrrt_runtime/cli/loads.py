@@ -1,7 +1,7 @@
 """`rrrt loads`: internal loads and stresses of every link along a trajectory, and safety factors."""
 from pathlib import Path
 
-from ..defaults import LOAD_STATIONS
+from ..defaults import LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS
 from ..text import fmt_g, table
 from .common import (Result, add_common_options, add_trajectory_options, progress, robot_from_args, robot_json,
                      trajectories_from_args)
@@ -22,7 +22,8 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics")
     add_trajectory_options(p)
     p.add_argument("--stations", type=int, default=LOAD_STATIONS,
-                   help=f"points along each link, both ends included (default {LOAD_STATIONS})")
+                   help=f"points along each link, both ends included (default {LOAD_STATIONS}); stations times "
+                        f"trajectory samples at most {LOAD_MAX_STATION_SAMPLES:,}")
     p.add_argument("--full", action="store_true", help="JSON: add the load diagrams of every link at its worst instant")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write the stress against time and the critical link's load diagrams as PNG files")
@@ -32,10 +33,11 @@ def add_parser(subparsers):
 
 def run(args):
     from ..plots import DIAGRAM_FIGURE, STRESS_FIGURE, diagram_figure, figure_paths, stress_figure
-    from ..structure import LOAD_NAMES, link_loads
+    from ..structure import LOAD_NAMES, check_stations, link_loads
 
     robot = robot_from_args(args)
     traj = trajectories_from_args(args)[0]
+    check_stations(args.stations, len(traj.t))
     figures = None if args.plot is None else figure_paths(args.plot, [STRESS_FIGURE, DIAGRAM_FIGURE], args.force)
     progress(f"loads: {len(traj.t)} samples of {traj.name}, {args.stations} stations per link")
     loads = link_loads(robot, traj, args.stations)

@@ -34,10 +34,10 @@ def add_parser(subparsers):
     group = p.add_argument_group("simulation")
     group.add_argument("--controller", choices=CONTROLLERS, default=None,
                        help="torque law (default feedforward; none with --torques)")
-    group.add_argument("--kp", type=finite_float, default=defaults.SIM_KP,
-                       help=f"position gain, 1/s² (default {defaults.SIM_KP:g})")
-    group.add_argument("--kd", type=finite_float, default=defaults.SIM_KD,
-                       help=f"velocity gain, 1/s (default {defaults.SIM_KD:g})")
+    group.add_argument("--kp", type=finite_float, default=None,
+                       help=f"position gain of computed-torque and pd, 1/s² (default {defaults.SIM_KP:g})")
+    group.add_argument("--kd", type=finite_float, default=None,
+                       help=f"velocity gain of computed-torque and pd, 1/s (default {defaults.SIM_KD:g})")
     group.add_argument("--initial-offset", nargs=3, type=finite_float, metavar=("DX", "DY", "DZ"),
                        default=(0.0, 0.0, 0.0), help="start the plant this far from the reference, m")
     group.add_argument("--controller-robot", metavar="FILE.toml", type=Path,

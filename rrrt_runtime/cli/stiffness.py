@@ -8,7 +8,7 @@ from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g, fmt_input, table
 from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, robot_from_args,
-                     robot_json, trajectories_from_args)
+                     robot_json, trajectories_from_args, trajectory_options_given)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "stiffness: the platform's compliance from elastic links and actuated joints"
@@ -35,9 +35,11 @@ def add_parser(subparsers):
     add_trajectory_options(p)
     p.add_argument("--load", nargs=3, type=finite_float, metavar=("FX", "FY", "FZ"),
                    help="force on the platform centre at --pose, N: print its deflection")
-    p.add_argument("--extent", type=finite_float, help="half-width of the slice, m (default: the smallest L3)")
-    p.add_argument("--grid", type=int, default=defaults.ACCURACY_GRID,
-                   help=f"slice points per axis (default {defaults.ACCURACY_GRID})")
+    p.add_argument("--extent", type=finite_float,
+                   help="half-width of the slice (--workspace, --pose with --plot), m (default: the smallest L3)")
+    p.add_argument("--grid", type=int, default=None,
+                   help=f"slice points per axis (--workspace, --pose with --plot), 2 to {defaults.STIFFNESS_MAX_GRID} "
+                        f"(default {defaults.ACCURACY_GRID})")
     p.add_argument("--plot", metavar="DIR", type=Path,
                    help="write a figure: the slice map (--pose, --workspace) or the deflection against time")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
@@ -53,6 +55,13 @@ def _mode(args):
                          + (f"; got {' and '.join(modes)}" if modes else ""))
     if args.load is not None and modes[0] != "--pose":
         raise InputError("--load applies to --pose (along a trajectory the load is the platform's inertial load)")
+    if modes[0] != "--trajectory" and trajectory_options_given(args):
+        raise InputError(f"{', '.join(trajectory_options_given(args))} applies to --trajectory, not to {modes[0]}")
+    sliced = modes[0] == "--workspace" or (modes[0] == "--pose" and args.plot is not None)
+    slice_options = [option for option in ("--grid", "--extent") if getattr(args, option[2:]) is not None]
+    if slice_options and not sliced:
+        raise InputError(f"{' and '.join(slice_options)} applies to the slice map of --workspace (or of --pose with "
+                         f"--plot), not to {modes[0]}" + (" without --plot" if modes[0] == "--pose" else ""))
     return modes[0]
 
 
@@ -61,6 +70,8 @@ def run(args):
     from ..plots import DEFLECTION_FIGURE, STIFFNESS_FIGURE, deflection_figure, figure_paths, slice_figure
 
     mode = _mode(args)
+    if args.grid is not None:
+        structure.check_grid(args.grid)  # before any work
     robot = robot_from_args(args)
     figure_name = DEFLECTION_FIGURE if mode == "--trajectory" else STIFFNESS_FIGURE
     figure = None if args.plot is None else figure_paths(args.plot, [figure_name], args.force)[figure_name]
@@ -101,12 +112,13 @@ def run(args):
     if mode == "--workspace" or (mode == "--pose" and figure is not None):
         z = args.workspace if mode == "--workspace" else args.pose[2]
         progress(f"stiffness: least principal stiffness on the slice z = {z:g} m")
-        smap = structure.stiffness_map(robot, z, args.extent, args.grid)
+        grid = defaults.ACCURACY_GRID if args.grid is None else args.grid
+        smap = structure.stiffness_map(robot, z, args.extent, grid)
         if mode == "--workspace":
             data.update(slice={"z": z, "x": smap.x, "y": smap.y, "least_stiffness": smap.least_stiffness,
                                "reachable": smap.reachable, "singular": smap.singular})
             lines += [f"Least principal stiffness of robot {robot.name} on the slice z = {z:g} m ({links}), "
-                      f"{args.grid} x {args.grid} points:",
+                      f"{grid} x {grid} points:",
                       f"  reachable {int(smap.reachable.sum())}, singular {int(smap.singular.sum())} (unbounded "
                       "compliance, left out)"]
             if np.isfinite(smap.least_stiffness).any():

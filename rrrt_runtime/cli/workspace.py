@@ -6,15 +6,13 @@ from pathlib import Path
 from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g
-from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json
+from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)"
 
 
 SIGNS = {"+": 1, "-": -1}
-#: Length units of the presets (a robot file's unit is the one its lengths are written in).
-PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m"}
 
 
 def sign(text):
@@ -48,12 +46,6 @@ def add_parser(subparsers):
                    help="write slices coloured by kappa, a 3-D view of W+ and a histogram of 1/kappa (PNG)")
     p.add_argument("--force", action="store_true", help="overwrite existing figures")
     p.set_defaults(handler=run)
-
-
-def unit_of(args, robot):
-    if getattr(args, "robot", None) is not None:
-        return "m" if robot.inertial is not None else "length unit of " + str(args.robot)
-    return PRESET_UNITS.get(robot.name, "robot length unit")
 
 
 def run(args):
