@@ -105,7 +105,8 @@ class Stiffness:
 
     def deflection(self, load):
         """Platform displacement (3,) under a force (3,) at its centre (at most MAX_MAGNITUDE N), m."""
-        d = self.compliance @ finite_array("load", load, (3,), MAX_MAGNITUDE)
+        with np.errstate(over="ignore"):  # an overflow is refused below
+            d = self.compliance @ finite_array("load", load, (3,), MAX_MAGNITUDE)
         if not np.isfinite(d).all():
             raise InputError(f"the deflection under the load {describe(load)} N overflows a double; expected a "
                              "smaller load")

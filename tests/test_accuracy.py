@@ -192,6 +192,11 @@ def test_cli_slice_and_figure(tmp_path):
     (["--pose", 0.2, 0, 1, "--tolerance", "L1=-1"], ">= 0"),
     (["--pose", 0.2, 0, 1, "--tolerance", "L1"], "NAME=VALUE"),
     (["--pose", 0, 0, 0.4, "--robot", "SINGULAR"], "direct singularity"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=1e-4", "--seed", -1], "random seed must be an integer >= 0, got -1"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=1e-4", "--samples", 10_000_000], "from 2 to 1,000,000"),
+    (["--slice", 1, "--grid", 3000], "from 2 to 1,500"),
+    (["--slice", 5, "--tolerance", "L1=1e-4"], "the slice is empty: no point of the 41 x 41 grid at z = 5"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=0.5"], "L1_1 is 0.5, at least its nominal value 0.4"),
 ])
 def test_cli_bad_input(argv, fragment, tmp_path):
     robot = tmp_path / "singular.toml"
@@ -199,6 +204,33 @@ def test_cli_bad_input(argv, fragment, tmp_path):
     code, out, err = run("accuracy", *[robot if a == "SINGULAR" else a for a in argv])
     assert_user_error(code, out, err, fragment)
     assert fragment in err
+
+
+@pytest.mark.parametrize("name", ["L1_1", "L2_3", "L3_2", "R_1", "r_2"])
+def test_a_tolerance_that_lets_a_length_reach_zero_is_refused(name):
+    """Every robot of the analysis has its lengths in [nominal − t, nominal + t], and lengths are > 0."""
+    value = acc.nominal(ROBOT)[acc.PARAMETERS.index(name)]
+    below = acc.Tolerances.from_mapping({name: value * (1 - 1e-9)})
+    assert acc.check_tolerances(ROBOT, below) is below
+    for t in (value, 2 * value):
+        with pytest.raises(rrrt.InputError, match=f"{name} is {t:g}, at least its nominal value {value:g}"):
+            acc.monte_carlo(ROBOT, acc.sensitivity(ROBOT, POSES[0]), acc.Tolerances.from_mapping({name: t}), 10)
+
+
+def test_angles_may_have_any_tolerance():
+    tol = acc.Tolerances.from_mapping({"phi": 10.0, "theta1_offset": 10.0})
+    assert acc.check_tolerances(ROBOT, tol) is tol
+
+
+def test_lengths_are_labelled_in_the_robots_unit():
+    """As `rrrt workspace` labels them (mm for thesis-kinematics, m for thesis-dynamics); --unit overrides."""
+    for preset, pose in (("thesis-kinematics", (60, 60, 300)), ("thesis-dynamics", POSES[0])):
+        unit = run_json("workspace", "--preset", preset, "--resolution", 8)[0]["unit"]
+        argv = ("accuracy", "--preset", preset, "--pose", *pose, "--tolerance", "L1=1e-6", "--samples", 10)
+        assert run_json(*argv)[0]["unit"] == unit
+        code, out, _ = run(*argv)
+        assert code == 0 and f"p = ({', '.join(f'{v:g}' for v in pose)}) {unit}," in out
+    assert run_json(*argv, "--unit", "furlong")[0]["unit"] == "furlong"
 
 
 def test_other_branches_hold_their_own_actuated_angles():

@@ -286,6 +286,9 @@ def test_simulate_applies_a_torque_file(thesis_dynamics, tmp_path):
     (["--initial-offset", "0", "0", "3"], ["initial state", "leg"]),
     (["--trajectory", "pick-and-place", "--duration", "0"], ["duration must be > 0"]),
     (["--animate", "x.mp4"], ["ending in .gif"]),
+    (["--controller", "feedforward", "--kp", "400"], ["controller 'feedforward' has no feedback", "drop --kp"]),
+    (["--kd", "40"], ["controller 'feedforward' has no feedback"]),
+    (["--controller", "none", "--kp", "400", "--kd", "40"], ["controller 'none' has no feedback"]),
 ])
 def test_simulate_bad_input_is_a_clear_error(argv, fragments):
     assert_user_error(*run("simulate", "--samples", "11", *argv), *fragments)

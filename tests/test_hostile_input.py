@@ -70,6 +70,29 @@ def test_files_that_are_not_regular_files(tmp_path):
     assert_user_error(*run("dynamics", "--trajectory-file", tmp_path), "not a regular file")
 
 
+@pytest.mark.parametrize("argv", [
+    ("ik", 0, 0, 1, "--robot", "FIFO"),
+    ("dynamics", "--trajectory-file", "FIFO"),
+    ("accuracy", "--pose", 0.2, 0, 1, "--tolerances", "FIFO"),
+    ("simulate", "--samples", 11, "--torques", "FIFO"),
+])
+def test_named_pipes_are_refused_without_reading(tmp_path, argv):
+    """A read of a FIFO waits for a writer: one that opens it and writes nothing stands by, so that a
+    command which reads it gets an empty file (another message) instead of hanging the test."""
+    import os
+    import threading
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    writer = threading.Thread(target=lambda: open(fifo, "w").close(), daemon=True)
+    writer.start()
+    try:
+        assert_user_error(*run(*[fifo if a == "FIFO" else a for a in argv]), f"{fifo} is not a regular file")
+    finally:
+        os.close(os.open(fifo, os.O_RDONLY | os.O_NONBLOCK))  # releases the writer
+        writer.join(5)
+
+
 @pytest.mark.parametrize("step", ["0", "-0.1", "5", "1e-9"])
 def test_grid_steps_outside_reason_are_refused_before_work(step):
     assert_user_error(*run("optimize", "--grid-step", step), "--grid-step")

@@ -227,6 +227,13 @@ def test_cli_stiffness_trajectory_and_workspace_figures(tmp_path):
     (["--pose", 0.2, 0, 1, "--workspace"], "exactly one"),
     ([], "exactly one"),
     (["--workspace", "--load", 1, 0, 0], "--load applies"),
+    (["--workspace", 1, "--grid", 3000], "from 2 to 300"),
+    (["--workspace", 5, "--grid", 5], "the slice is empty: no point of the 5 x 5 grid at z = 5"),
+    (["--pose", 0.2, 0, 1, "--load", 1e300, 0, 0], "at most 1e+100"),
+    (["--pose", 0.2, 0, 1, "--samples", 5, "--grid", 5], "--samples applies to --trajectory, not to --pose"),
+    (["--workspace", "--radius", 0.3], "--radius applies to --trajectory, not to --workspace"),
+    (["--pose", 0.2, 0, 1, "--grid", 5], "--grid applies to the slice map"),
+    (["--trajectory", "circle", "--samples", 5, "--extent", 0.5], "--extent applies to the slice map"),
 ])
 def test_cli_stiffness_bad_input(tmp_path, argv, fragment):
     robot = write_robot(tmp_path)
@@ -327,6 +334,22 @@ def test_cli_loads_json_and_figures(tmp_path):
     assert (worst["leg"], worst["link"]) == (data["critical"]["leg"], data["critical"]["link"])
     assert len(worst["diagram"]["Mz"]) == 11 and max(worst["diagram"]["von_mises"]) == worst["max_von_mises"]
     assert (tmp_path / "link_stress.png").exists() and (tmp_path / "critical_link_diagrams.png").exists()
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["--stations", 100_000], ["more than 500,000", "expected at most 2,487 stations for these samples"]),
+    (["--samples", 1_000_000], ["more than 500,000", "expected at most 250,000 samples"]),
+    (["--stations", 1], ["stations must be an integer >= 2"]),
+])
+def test_cli_loads_refuses_more_evaluations_than_memory_allows(tmp_path, argv, fragments):
+    assert_user_error(*run("loads", "--robot", write_robot(tmp_path), *argv), *fragments)
+
+
+def test_a_deflection_that_overflows_is_refused():
+    huge = structure.Stiffness(np.zeros(3), np.eye(3) * 1e300, False)
+    assert np.allclose(huge.deflection([1e-300, 0, 0]), [1, 0, 0])
+    with pytest.raises(rrrt.InputError, match="overflows a double"):
+        huge.deflection([1e50, 0, 0])
 
 
 def test_cli_loads_without_sections_is_a_user_error():
