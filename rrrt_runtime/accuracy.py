@@ -270,7 +270,8 @@ class AccuracyMap:
 
 def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """The worst-case error bound (parameters and clearance, norm over the axes) on the slice
-    |x|, |y| <= extent at height z (default extent: the smallest L3)."""
+    |x|, |y| <= extent at height z (default extent: the smallest L3). UnreachableError if no point
+    of the slice is reached."""
     check_tolerances(robot, tolerances)
     x, y, P = slice_points(robot, z, extent, grid)
     ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)

@@ -181,7 +181,7 @@ def check_grid(grid):
 
 def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
     """The least principal stiffness on the slice |x|, |y| <= extent at height z (default extent:
-    the smallest L3)."""
+    the smallest L3). UnreachableError if no point of the slice is reached."""
     _require_stiffness(robot)
     x, y, P = slice_points(robot, z, extent, grid, check_grid)
     ok = kin.inverse_kinematics_batch(robot, P).ok
