@@ -649,7 +649,8 @@ def load_robot(path: str | os.PathLike) -> Robot:
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
-    path = check_input(Path(instance("robot file", path, (str, os.PathLike))), "robot file", "a TOML file")
+    path = Path(instance("robot file", path, (str, os.PathLike)))
+    check_input(path, "robot file", "a TOML file")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except OSError as exc:
