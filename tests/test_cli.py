@@ -455,3 +455,13 @@ def test_console_script_runs_the_exit_functions_and_flushes_before_it_ends(tmp_p
 def test_an_extra_argument_points_to_the_commands_help(argv, usage):
     code, out, err = run(*argv)
     assert_user_error(code, out, err, "unrecognized arguments: ", f"(see 'rrrt {argv[0]} --help')", usage)
+
+
+def test_every_preset_has_its_length_unit():
+    from rrrt_runtime.cli.common import PRESET_UNITS
+    from rrrt_runtime.robot import PRESETS, preset
+
+    assert set(PRESET_UNITS) == set(PRESETS)
+    for name in PRESETS:  # dynamics is SI: a preset with masses is in m
+        robot = preset(name)
+        assert robot.inertial is None or PRESET_UNITS[name] == "m"

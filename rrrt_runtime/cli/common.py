@@ -280,7 +280,7 @@ def robot_from_args(args):
 
 
 #: Length units of the presets (a robot file's unit is the one its lengths are written in).
-PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m"}
+PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m", "thesis-dynamics-servo": "m"}
 
 
 def unit_of(args, robot):
