@@ -197,6 +197,10 @@ def test_cli_slice_and_figure(tmp_path):
     (["--slice", 1, "--grid", 3000], "from 2 to 1,500"),
     (["--slice", 5, "--tolerance", "L1=1e-4"], "the slice is empty: no point of the 41 x 41 grid at z = 5"),
     (["--pose", 0.2, 0, 1, "--tolerance", "L1=0.5"], "L1_1 is 0.5, at least its nominal value 0.4"),
+    (["--slice", 1, "--tolerance", "L1=1e-4", "--samples", 100], "--samples applies to the Monte Carlo of --pose"),
+    (["--slice", 1, "--tolerance", "L1=1e-4", "--seed", 3], "--seed applies to the Monte Carlo of --pose"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=1e-4", "--grid", 5], "--grid applies to the slice map"),
+    (["--pose", 0.2, 0, 1, "--tolerance", "L1=1e-4", "--extent", 0.3], "--extent applies to the slice map"),
 ])
 def test_cli_bad_input(argv, fragment, tmp_path):
     robot = tmp_path / "singular.toml"

@@ -34,12 +34,12 @@ def add_parser(subparsers):
                    help="a tolerance (half-width): L1 (every leg) or L1_2 (leg 2), ..., theta1_offset; "
                         "overrides --tolerances; repeat")
     p.add_argument("--clearance", type=finite_float, help="clearance of every passive joint (length)")
-    p.add_argument("--samples", type=int, default=defaults.ACCURACY_SAMPLES,
+    p.add_argument("--samples", type=int,
                    help=f"Monte Carlo samples, 2 to {defaults.ACCURACY_MAX_SAMPLES:,} (default "
                         f"{defaults.ACCURACY_SAMPLES})")
-    p.add_argument("--seed", type=int, default=0, help="Monte Carlo random seed, an integer >= 0 (default 0)")
+    p.add_argument("--seed", type=int, help="Monte Carlo random seed, an integer >= 0 (default 0)")
     p.add_argument("--extent", type=finite_float, help="half-width of the slice (default: the smallest L3)")
-    p.add_argument("--grid", type=int, default=defaults.ACCURACY_GRID,
+    p.add_argument("--grid", type=int,
                    help=f"slice points per axis, 2 to {defaults.ACCURACY_MAX_GRID} (default {defaults.ACCURACY_GRID})")
     p.add_argument("--unit", help="name of the robot's length unit, for labels (default: the preset's, m for a "
                                   "robot file with masses, else 'length unit of FILE')")
@@ -73,7 +73,18 @@ def run(args):
     from .. import accuracy as acc
     from ..plots import ACCURACY_FIGURE, figure_paths, slice_figure
 
-    # Every count is checked before any work.
+    # Options of the other analysis are refused, not ignored; every count is checked before any work.
+    given = [option for option in ("--samples", "--seed", "--grid", "--extent") if getattr(args, option[2:]) is not None]
+    monte_carlo, sliced = args.pose is not None, args.slice is not None or args.plot is not None
+    unused = [o for o in given if (o in ("--samples", "--seed") and not monte_carlo)
+              or (o in ("--grid", "--extent") and not sliced)]
+    if unused:
+        raise InputError(f"{' and '.join(unused)} applies to "
+                         + ("the Monte Carlo of --pose, not to --slice" if not monte_carlo else
+                            "the slice map of --slice (or of --pose with --plot), not to --pose without --plot"))
+    args.samples = defaults.ACCURACY_SAMPLES if args.samples is None else args.samples
+    args.seed = 0 if args.seed is None else args.seed
+    args.grid = defaults.ACCURACY_GRID if args.grid is None else args.grid
     acc.check_samples(args.samples)
     acc.check_seed(args.seed)
     acc.check_grid(args.grid)
