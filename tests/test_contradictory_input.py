@@ -186,6 +186,15 @@ def test_messages_number_samples_from_1_as_the_file_rows(tmp_path):
     assert code == 2 and "(samples 1 and 2 of 2)" in err and "at sample 2 of 2 (t = 1 s" in err
 
 
+def test_too_few_samples_for_the_metric_warn_in_optimize():
+    """0 J from 2 samples of the circle (both at its start) is no optimum: said, as in dynamics."""
+    code, _, err = run("optimize", "--samples", "2", "--max-starts", "1", "--json")
+    assert code == 0 and "rrrt: warning: trajectory 'circle': with 2 samples" in err
+    assert "'positive' energy cannot be estimated" in err and "--samples" in err
+    code, _, err = run("optimize", "--samples", "101", "--max-starts", "1", "--grid-step", "0.1", "--json")
+    assert code == 0 and "integration error" not in err
+
+
 def test_enough_samples_do_not_warn():
     data, err = run_json("dynamics", "--brief")
     assert "integration error" not in err

@@ -211,6 +211,28 @@ def check_outputs(args, figure_names):
     return csv, figures, gif
 
 
+def warn_if_inaccurate(traj, energies, errors, from_file, metrics=None):
+    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it (of
+    the `metrics` named, default every one), with the remedy that applies (a file's samples are its
+    rows: --samples does not apply to it); returns `errors`."""
+    from ..defaults import ENERGY_ERROR_WARN
+    from ..energy import UNITS
+
+    def relative(name):
+        # the net work of a closed cycle is near zero: measure it against the energy through the drives
+        scale = abs(energies["absolute"]) if UNITS[name] == "J" else abs(energies[name])
+        return errors[name] / scale if scale > 0 else (0.0 if errors[name] == 0 else np.inf)
+
+    worst = max(errors if metrics is None else metrics, key=relative)
+    if relative(worst) > ENERGY_ERROR_WARN:
+        size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
+                f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
+        remedy = "sample the file more finely (more rows)" if from_file else "use more samples (--samples)"
+        warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
+             f"'{worst}' energy {size}; {remedy} for energies accurate to {100 * ENERGY_ERROR_WARN:g} %")
+    return errors
+
+
 # --- argument types -------------------------------------------------------------------------------
 
 def finite_float(text):

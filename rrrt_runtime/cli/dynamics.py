@@ -6,7 +6,7 @@ import numpy as np
 from ..errors import InputError
 from ..files import atomic_write
 from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, progress,
-                     robot_from_args, robot_json, trajectories_from_args, warn)
+                     robot_from_args, robot_json, trajectories_from_args, warn, warn_if_inaccurate)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -80,7 +80,7 @@ def run(args):
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
-    errors = _warn_if_inaccurate(traj, energies, result.energy_errors(), bool(args.trajectory_file))
+    errors = warn_if_inaccurate(traj, energies, result.energy_errors(), bool(args.trajectory_file))
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
@@ -224,27 +224,6 @@ def _warn_if_near_singular(traj, nearest):
             warn(f"trajectory '{traj.name}' comes close to a singular configuration: {name} = "
                  f"{value:.2g} ({where}) at sample {i + 1} of {len(traj.t)} (t = {traj.t[i]:.6g} s); torques there are "
                  "ill-conditioned and may be very large")
-
-
-def _warn_if_inaccurate(traj, energies, errors, from_file):
-    """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it, with
-    the remedy that applies (a file's samples are its rows: --samples does not apply to it)."""
-    from ..defaults import ENERGY_ERROR_WARN
-    from ..energy import UNITS
-
-    def relative(name):
-        # the net work of a closed cycle is near zero: measure it against the energy through the drives
-        scale = abs(energies["absolute"]) if UNITS[name] == "J" else abs(energies[name])
-        return errors[name] / scale if scale > 0 else (0.0 if errors[name] == 0 else np.inf)
-
-    worst = max(errors, key=relative)
-    if relative(worst) > ENERGY_ERROR_WARN:
-        size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
-                f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
-        remedy = "sample the file more finely (more rows)" if from_file else "use more samples (--samples)"
-        warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
-             f"'{worst}' energy {size}; {remedy} for energies accurate to {100 * ENERGY_ERROR_WARN:g} %")
-    return errors
 
 
 def _label(name, idx):

@@ -6,8 +6,8 @@ import numpy as np
 
 from .. import defaults
 from ..errors import InputError
-from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, robot_from_args,
-                     robot_json, trajectories_from_args)
+from .common import (TRAJECTORIES, Result, add_common_options, add_trajectory_options, finite_float, progress,
+                     robot_from_args, robot_json, trajectories_from_args, warn_if_inaccurate)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -141,6 +141,26 @@ def _grid_minima(grid):
     return sorted(minima, key=lambda g: g.energy)
 
 
+def _warn_if_coarse(problem):
+    """The dynamics command's warning for a sampling too coarse for the metric, at the robot's own
+    design (where the model is defined there): an energy of 0 J from 2 samples is no optimum."""
+    from ..energy import UNITS, energies, integration_errors
+    from ..optimize import Design
+
+    if problem.metric not in UNITS or not problem.trajectories:
+        return
+    d = Design(problem, np.asarray(problem.start, dtype=float))
+    start = 0
+    for traj in problem.trajectories:
+        part = slice(start, start + len(traj.t))
+        start = part.stop
+        tau, power = d.drives["tau"][:, part].T, d.drives["power"][:, part].T
+        drive = None if d.drive is None else (d.drive, d.drives["electrical_power"][:, part].T)
+        if np.isfinite(tau).all() and np.isfinite(power).all():
+            warn_if_inaccurate(traj, energies(traj.t, tau, power, drive), integration_errors(traj.t, tau, power, drive),
+                               traj.name not in TRAJECTORIES, [problem.metric])
+
+
 def run(args):
     from ..energy import UNITS
     from ..objectives import REGION_METRICS
@@ -158,6 +178,7 @@ def run(args):
         from ..design_kernel import check
 
         check(problem)
+    _warn_if_coarse(problem)
     single = len(problem.parameters) == 1
     if args.plot is not None and not single:
         raise InputError("--plot draws energy against one parameter; give a single --parameter")
