@@ -251,6 +251,7 @@ class SafetyFactor:
         structure.require_structure(problem.robot)
         if not problem.trajectories:
             raise InputError("the safety factor is kept along the trajectories: give at least one")
+        structure.check_stations(self.stations, sum(len(t.t) for t in problem.trajectories))  # as rrrt loads
 
     def _function(self, robot):
         # Interpreted: its derivatives' C (6-18 MB for 11-41 stations) takes a minute to compile, for no gain.

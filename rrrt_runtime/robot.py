@@ -656,7 +656,9 @@ def load_robot(path: str | os.PathLike) -> Robot:
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
-    path = Path(instance("robot file", path, (str, os.PathLike)))
+    if not os.fspath(instance("robot file", path, (str, os.PathLike))):
+        raise InputError("the robot file name is empty; expected a TOML file")  # Path("") would be "."
+    path = Path(path)
     check_input(path, "robot file", "a TOML file")
     try:
         text = path.read_text(encoding="utf-8-sig")

@@ -465,3 +465,8 @@ def test_every_preset_has_its_length_unit():
     for name in PRESETS:  # dynamics is SI: a preset with masses is in m
         robot = preset(name)
         assert robot.inertial is None or PRESET_UNITS[name] == "m"
+
+
+@pytest.mark.parametrize("argv", [("ik", "--robot", "", 1, 2, 3), ("dynamics", "--csv", "")])
+def test_an_empty_file_name_is_refused_not_read_as_the_working_directory(argv):
+    assert_user_error(*run(*argv), "expected a file or directory name, got an empty one")

@@ -216,6 +216,7 @@ def _problem(robot):
     (lambda rb: rrrt.energies([0, 1], [[1, 2, 3]], [[1, 2, 3]]), "tau must have shape \\(2, 3\\)"),
     (lambda rb: rb.with_geometry(L4=1.0), "unknown geometry 'L4'"),
     (lambda rb: rrrt.load_robot(5), "robot file must be a str or PathLike"),
+    (lambda rb: rrrt.load_robot(""), "the robot file name is empty"),
     (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), "circle"), "trajectories must be a list or tuple"),
     (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), ["circle"]), "each trajectory must be a Trajectory"),
     (lambda rb: rrrt.size(rrrt.preset("thesis-dynamics-servo"), [rrrt.circle()], cycles=1.5), "cycles must be an integer"),

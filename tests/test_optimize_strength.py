@@ -172,6 +172,9 @@ def test_safety_factor_needs_a_positive_factor_and_a_robot_with_sections():
     no_yield = replace(ROBOT, material=replace(ROBOT.material, yield_strength=None))
     with pytest.raises(rrrt.InputError, match="no yield strength"):
         DesignProblem(no_yield, (TRAJ,), constraints=(SafetyFactor(2.0),))
+    # rrrt loads's memory limit (stations x samples) holds for the NLP's stress rows too
+    with pytest.raises(rrrt.InputError, match="3,000 stations along 201 trajectory samples"):
+        DesignProblem(ROBOT, (rrrt.circle(samples=201),), constraints=(SafetyFactor(2.0, stations=3000),))
 
 
 def test_cli_bad_section_parameter_and_safety_factor():

@@ -1,13 +1,12 @@
 """`rrrt accuracy`: sensitivity of the platform position to the legs' geometry, and tolerance analysis."""
 import argparse
-from pathlib import Path
 
 import numpy as np
 
 from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g, fmt_input, table
-from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json, unit_of
+from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -28,7 +27,7 @@ def add_parser(subparsers):
                        help="platform position to analyse")
     where.add_argument("--slice", type=finite_float, metavar="Z",
                        help="map the worst-case error bound on the horizontal slice at height Z")
-    p.add_argument("--tolerances", metavar="FILE.toml", type=Path,
+    p.add_argument("--tolerances", metavar="FILE.toml", type=file_name,
                    help="tolerances in a [tolerances] table (format: README.md, 'rrrt accuracy')")
     p.add_argument("--tolerance", action="append", metavar="NAME=VALUE", default=[],
                    help="a tolerance (half-width): L1 (every leg) or L1_2 (leg 2), ..., theta1_offset; "
@@ -43,7 +42,7 @@ def add_parser(subparsers):
                    help=f"slice points per axis, 2 to {defaults.ACCURACY_MAX_GRID} (default {defaults.ACCURACY_GRID})")
     p.add_argument("--unit", help="name of the robot's length unit, for labels (default: the preset's, m for a "
                                   "robot file with masses, else 'length unit of FILE')")
-    p.add_argument("--plot", metavar="DIR", type=Path, help="write the slice's error-bound map as a PNG file")
+    p.add_argument("--plot", metavar="DIR", type=file_name, help="write the slice's error-bound map as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 

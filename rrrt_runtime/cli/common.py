@@ -235,6 +235,13 @@ def warn_if_inaccurate(traj, energies, errors, from_file, metrics=None):
 
 # --- argument types -------------------------------------------------------------------------------
 
+def file_name(text):
+    """argparse type: a path, not empty (Path("") is the working directory, ".")."""
+    if not text:
+        raise argparse.ArgumentTypeError("expected a file or directory name, got an empty one")
+    return Path(text)
+
+
 def finite_float(text):
     """argparse type: a finite number."""
     try:
@@ -286,7 +293,7 @@ def add_common_options(parser, default_preset=None):
         group = parser.add_mutually_exclusive_group()
         group.add_argument("--preset", metavar="NAME",
                            help=f"a robot shipped with rrrt: {', '.join(PRESETS)} (default: {default_preset})")
-        group.add_argument("--robot", metavar="FILE.toml", type=Path,
+        group.add_argument("--robot", metavar="FILE.toml", type=file_name,
                            help="a robot description file (format: README.md, 'Robot files')")
         parser.set_defaults(default_preset=default_preset)
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
@@ -344,7 +351,7 @@ def add_trajectory_options(parser, multiple=False):
     several = "; repeat to use several" if multiple else ""
     group.add_argument("--trajectory", choices=TRAJECTORIES, action="append",
                        help="a planned trajectory (default: circle, the thesis's)" + several)
-    group.add_argument("--trajectory-file", metavar="F.csv", type=Path, action="append",
+    group.add_argument("--trajectory-file", metavar="F.csv", type=file_name, action="append",
                        help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file" + several)
     group.set_defaults(several_trajectories=multiple)
     group.add_argument("--samples", type=int, default=None,

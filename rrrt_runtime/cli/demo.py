@@ -1,7 +1,6 @@
 """`rrrt demo`: the report of the thesis's examples recomputed from the model."""
-from pathlib import Path
 
-from .common import Result, add_common_options, progress
+from .common import Result, add_common_options, file_name, progress
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "the thesis's examples recomputed from the model, beside the thesis's numbers"
@@ -14,7 +13,7 @@ def add_parser(subparsers):
                     "with the thesis's printed numbers, naming its errata. With --plot DIR, sections that "
                     "draw figures write them into DIR (created if needed); figures already there are "
                     "replaced only with --force.")
-    p.add_argument("--plot", metavar="DIR", type=Path, help="directory for the figures")
+    p.add_argument("--plot", metavar="DIR", type=file_name, help="directory for the figures")
     p.add_argument("--force", action="store_true", help="replace figures that already exist in DIR")
     add_common_options(p)
     p.set_defaults(handler=run)

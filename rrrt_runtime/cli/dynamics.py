@@ -1,11 +1,10 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError
 from ..files import atomic_write
-from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, progress,
+from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, file_name, progress,
                      robot_from_args, robot_json, trajectories_from_args, warn, warn_if_inaccurate)
 
 
@@ -24,10 +23,10 @@ def add_parser(subparsers):
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
                    help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
-    p.add_argument("--csv", metavar="FILE", type=Path, help="write every output per sample to a CSV file")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--csv", metavar="FILE", type=file_name, help="write every output per sample to a CSV file")
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
-    p.add_argument("--animate", metavar="FILE.gif", type=Path, help="write a stick-model animation of the motion (GIF)")
+    p.add_argument("--animate", metavar="FILE.gif", type=file_name, help="write a stick-model animation of the motion (GIF)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 

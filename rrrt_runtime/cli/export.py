@@ -1,9 +1,8 @@
 """`rrrt export`: the robot's model for use outside Python (C for controllers, MJCF, URDF)."""
-from pathlib import Path
 
 from ..errors import InputError
 from ..export import FORMATS
-from .common import Result, add_common_options, finite_float, robot_from_args, robot_json
+from .common import Result, add_common_options, file_name, finite_float, robot_from_args, robot_json
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -25,7 +24,7 @@ def add_parser(subparsers):
                     "files are replaced only with --force.")
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="what to write: c (standalone C), mjcf (MuJoCo), urdf (RViz, Pinocchio)")
-    p.add_argument("--output", required=True, metavar="OUTPUT", type=Path,
+    p.add_argument("--output", required=True, metavar="OUTPUT", type=file_name,
                    help="c: directory to write into (created if missing, in an existing directory); mjcf, urdf: the "
                         "file to write")
     p.add_argument("--parameters", choices=PARAMETER_MODES, default=None,

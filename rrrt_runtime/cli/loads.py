@@ -1,10 +1,9 @@
 """`rrrt loads`: internal loads and stresses of every link along a trajectory, and safety factors."""
-from pathlib import Path
 
 from ..defaults import LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS
 from ..text import fmt_g, table
-from .common import (Result, add_common_options, add_trajectory_options, progress, robot_from_args, robot_json,
-                     trajectories_from_args)
+from .common import (Result, add_common_options, add_trajectory_options, file_name, progress, robot_from_args,
+                     robot_json, trajectories_from_args)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -25,7 +24,7 @@ def add_parser(subparsers):
                    help=f"points along each link, both ends included (default {LOAD_STATIONS}); stations times "
                         f"trajectory samples at most {LOAD_MAX_STATION_SAMPLES:,}")
     p.add_argument("--full", action="store_true", help="JSON: add the load diagrams of every link at its worst instant")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the stress against time and the critical link's load diagrams as PNG files")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)

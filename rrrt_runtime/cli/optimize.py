@@ -1,13 +1,12 @@
 """`rrrt optimize`: energy-optimal link lengths (thesis §3.5), by IPOPT, beside a grid search."""
 import time
-from pathlib import Path
 
 import numpy as np
 
 from .. import defaults
 from ..errors import InputError
-from .common import (TRAJECTORIES, Result, add_common_options, add_trajectory_options, finite_float, progress,
-                     robot_from_args, robot_json, trajectories_from_args, warn_if_inaccurate)
+from .common import (Result, TRAJECTORIES, add_common_options, add_trajectory_options, file_name, finite_float,
+                     progress, robot_from_args, robot_json, trajectories_from_args, warn_if_inaccurate)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -76,7 +75,7 @@ def add_parser(subparsers):
                    help="solve through the problem's compiled design kernel: the same optimum, several times "
                         "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
                         "energy metrics with per-sample constraints only")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)

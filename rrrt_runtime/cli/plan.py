@@ -1,10 +1,10 @@
 """`rrrt plan`: energy- or time-optimal platform motion through waypoints."""
-from pathlib import Path
 
 import numpy as np
 
 from .. import defaults
-from .common import Result, add_common_options, check_outputs, finite_float, progress, robot_from_args, robot_json
+from .common import (Result, add_common_options, check_outputs, file_name, finite_float, progress, robot_from_args,
+                     robot_json)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -35,9 +35,9 @@ def add_parser(subparsers):
     p.add_argument("--intervals", type=int, default=defaults.PLAN_INTERVALS,
                    help=f"collocation intervals (default {defaults.PLAN_INTERVALS})")
     p.add_argument("--rest", action="store_true", help="start and end at rest (zero velocity and acceleration)")
-    p.add_argument("--csv", metavar="FILE", type=Path,
+    p.add_argument("--csv", metavar="FILE", type=file_name,
                    help="write the planned trajectory (the format of --trajectory-file: rrrt dynamics reads it)")
-    p.add_argument("--plot", metavar="DIR", type=Path, help="write the path and the profiles as PNG files")
+    p.add_argument("--plot", metavar="DIR", type=file_name, help="write the path and the profiles as PNG files")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 

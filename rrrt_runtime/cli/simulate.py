@@ -5,8 +5,8 @@ import numpy as np
 
 from .. import defaults
 from ..errors import InputError
-from .common import (Result, add_common_options, add_trajectory_options, check_outputs, finite_float, progress,
-                     robot_from_args, robot_json, trajectories_from_args)
+from .common import (Result, add_common_options, add_trajectory_options, check_outputs, file_name, finite_float,
+                     progress, robot_from_args, robot_json, trajectories_from_args)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -40,9 +40,9 @@ def add_parser(subparsers):
                        help=f"velocity gain of computed-torque and pd, 1/s (default {defaults.SIM_KD:g})")
     group.add_argument("--initial-offset", nargs=3, type=finite_float, metavar=("DX", "DY", "DZ"),
                        default=(0.0, 0.0, 0.0), help="start the plant this far from the reference, m")
-    group.add_argument("--controller-robot", metavar="FILE.toml", type=Path,
+    group.add_argument("--controller-robot", metavar="FILE.toml", type=file_name,
                        help="the controller's model (same geometry; other masses, gravity or friction)")
-    group.add_argument("--torques", metavar="CSV", type=Path,
+    group.add_argument("--torques", metavar="CSV", type=file_name,
                        help="apply these torques instead of a controller: header t,tau1,tau2,tau3 (s, N·m), "
                             "interpolated linearly")
     group.add_argument("--method", choices=METHODS, default=defaults.SIM_METHOD,
@@ -51,10 +51,10 @@ def add_parser(subparsers):
                        help=f"integrator relative tolerance (default {defaults.SIM_RTOL:g})")
     group.add_argument("--atol", type=finite_float, default=defaults.SIM_ATOL,
                        help=f"integrator absolute tolerance, m and m/s (default {defaults.SIM_ATOL:g})")
-    p.add_argument("--csv", metavar="FILE", type=Path, help="write the simulated samples to a CSV file")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--csv", metavar="FILE", type=file_name, help="write the simulated samples to a CSV file")
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the tracking error, the torques and the 3-D path as PNG files")
-    p.add_argument("--animate", metavar="FILE.gif", type=Path, help="write a stick-model animation (GIF)")
+    p.add_argument("--animate", metavar="FILE.gif", type=file_name, help="write a stick-model animation (GIF)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 

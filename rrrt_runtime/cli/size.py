@@ -1,9 +1,8 @@
 """`rrrt size`: the drives' ratings against a cycle, and the gear ratios that suit it best."""
-from pathlib import Path
 
 from ..text import fmt, table
-from .common import (Result, add_common_options, add_trajectory_options, progress, robot_from_args, robot_json,
-                     trajectories_from_args)
+from .common import (Result, add_common_options, add_trajectory_options, file_name, progress, robot_from_args,
+                     robot_json, trajectories_from_args)
 
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -21,7 +20,7 @@ def add_parser(subparsers):
     add_common_options(p, default_preset="thesis-dynamics-servo")
     add_trajectory_options(p, multiple=True)
     p.add_argument("--cycles", type=int, default=1, help="repetitions of the cycle (energies of the run; default 1)")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the motors' operating points on the torque-speed plane as a PNG file")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)

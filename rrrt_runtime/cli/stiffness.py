@@ -1,14 +1,13 @@
 """`rrrt stiffness`: the platform's Cartesian compliance and stiffness, at a pose, along a trajectory
 or over a workspace slice."""
-from pathlib import Path
 
 import numpy as np
 
 from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g, fmt_input, table
-from .common import (Result, add_common_options, add_trajectory_options, finite_float, progress, robot_from_args,
-                     robot_json, trajectories_from_args, trajectory_options_given)
+from .common import (Result, add_common_options, add_trajectory_options, file_name, finite_float, progress,
+                     robot_from_args, robot_json, trajectories_from_args, trajectory_options_given)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "stiffness: the platform's compliance from elastic links and actuated joints"
@@ -40,7 +39,7 @@ def add_parser(subparsers):
     p.add_argument("--grid", type=int, default=None,
                    help=f"slice points per axis (--workspace, --pose with --plot), 2 to {defaults.STIFFNESS_MAX_GRID} "
                         f"(default {defaults.ACCURACY_GRID})")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write a figure: the slice map (--pose, --workspace) or the deflection against time")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)

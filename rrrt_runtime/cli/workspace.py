@@ -1,12 +1,11 @@
 """`rrrt workspace`: the reachable workspace W+, its singularities and dexterity (spec §8)."""
 import argparse
 import math
-from pathlib import Path
 
 from .. import defaults
 from ..errors import InputError
 from ..text import fmt_g
-from .common import Result, add_common_options, finite_float, progress, robot_from_args, robot_json, unit_of
+from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)"
@@ -42,7 +41,7 @@ def add_parser(subparsers):
                         f"{defaults.WORKSPACE_RESOLUTION}; the grid has at most N^3 points)")
     p.add_argument("--max-condition", type=finite_float, default=defaults.MAX_CONDITION, metavar="K",
                    help=f"largest kappa in the usable cylinder, >= 1 (default {defaults.MAX_CONDITION:g})")
-    p.add_argument("--plot", metavar="DIR", type=Path,
+    p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write slices coloured by kappa, a 3-D view of W+ and a histogram of 1/kappa (PNG)")
     p.add_argument("--force", action="store_true", help="overwrite existing figures")
     p.set_defaults(handler=run)
