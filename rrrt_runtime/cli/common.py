@@ -199,12 +199,12 @@ def check_outputs(args, figure_names):
     inputs += getattr(args, "trajectory_file", None) or []
     taken = [] if args.plot is None else [(args.plot / name).resolve() for name in figure_names]
     for option, path in (("--csv", csv), ("--animate", animation)):
-        if path is not None:
-            refuse_inputs(path, inputs, option)
-        if path is not None and path.resolve() in taken:
+        if path is None:
+            continue
+        refuse_inputs(path, inputs, option)
+        if path.resolve() in taken:
             raise InputError(f"{option} {path} is also the name of another output; choose another file")
-        if path is not None:
-            taken.append(path.resolve())
+        taken.append(path.resolve())
     csv = None if csv is None else refuse_overwrite(csv, args.force)
     gif = None if animation is None else checked_animation_path(animation, args.force)
     figures = None if args.plot is None else figure_paths(args.plot, figure_names, args.force)

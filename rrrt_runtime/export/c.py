@@ -27,7 +27,8 @@ double *w, int mem)` with the companions `f_work`, `f_n_in`, `f_n_out`, `f_spars
 With `parameters="baked"` (default) the robot's numbers are constants in the code; with
 `"argument"` the geometry (IK, Jacobian, FK), the dynamics parameter vector
 (dynamics.parameter_vector's layout, documented in rrrt.h) and the friction (friction_vector) are
-inputs, and the example passes the robot's. Units: those of the robot, which dynamics requires to be SI (m, kg, s, rad, N, N·m).
+inputs, and the example passes the robot's. Units: those of the robot, which dynamics requires to
+be SI (m, kg, s, rad, N, N·m).
 
 >>> from rrrt_runtime import preset
 >>> f = functions(preset("thesis-dynamics"), parameters="argument")  # the CasADi Functions export_c writes
@@ -124,6 +125,16 @@ def _dynamics_status(p, params, closure):
     return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
 
 
+def explicit_friction(robot, why):
+    """robot.friction (None without), unless its Coulomb part is load-dependent, which no export
+    describes: then InputError saying `why`."""
+    friction = robot.friction
+    if friction is not None and friction.load_dependent:
+        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): {why}; "
+                         "expected Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
+    return friction
+
+
 def friction_vector(robot):
     """The dynamics functions' `friction` input for `robot`: Friction.vector(), or no friction."""
     return (robot.friction or Friction()).vector()
@@ -218,10 +229,8 @@ def functions(robot, parameters="baked"):
     """The exported CasADi Functions, by name; with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
-    if robot.friction is not None and robot.friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): its dynamics are "
-                         "implicit (runtime: a fixed-point iteration), which the C export does not write; expected "
-                         "Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
+    explicit_friction(robot, "its dynamics are implicit (runtime: a fixed-point iteration), which the C export does "
+                             "not write")
     values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot), "friction": friction_vector(robot)}
     # Argument mode takes the friction always (one build for every design); baked, only a robot with it.
     friction = parameters == "argument" or robot.friction is not None
@@ -538,7 +547,8 @@ def write_files(paths, texts):
 
 
 def export_c(robot, directory, parameters="baked", force=False):
-    """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an existing directory).
+    """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an
+    existing directory).
 
     parameters: "baked" (the robot's numbers are constants) or "argument" (geometry, dynamics
     parameters and friction are inputs). An existing file among FILES is replaced only with `force`; every path

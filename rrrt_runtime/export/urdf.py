@@ -24,10 +24,10 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from ..errors import InputError, instance
+from ..errors import instance
 from ..files import check_output
 from ..robot import PHI, Robot
-from .c import output_path, write_files
+from .c import explicit_friction, output_path, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
@@ -81,10 +81,7 @@ def _rz(angle):
 def urdf(robot):
     """The URDF text of `robot` (see the module's description)."""
     instance("robot", robot, Robot)
-    friction = robot.friction
-    if friction is not None and friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0), which URDF cannot "
-                         "describe; expected Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
+    friction = explicit_friction(robot, "a friction which URDF cannot describe")
     joint_friction = None if friction is None else ([(friction.actuated_coulomb, friction.actuated_viscous)]
                                                     + [(friction.passive_coulomb, friction.passive_viscous)] * 4)
     root = ET.Element("robot", name=f"rrrt-{robot.name}")
