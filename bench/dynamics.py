@@ -17,12 +17,16 @@ from pathlib import Path
 import numpy as np
 
 from bench import line, median_time
-
 from rrrt_runtime import preset
-from rrrt_runtime.dynamics import (
-    DEFAULT_BRANCH, OUTPUT_NAMES, _batch, inverse_dynamics, output_subset, parameter_vector,
+from rrrt_runtime.model.dynamics import (
+    DEFAULT_BRANCH,
+    OUTPUT_NAMES,
+    _batch,
+    inverse_dynamics,
+    output_subset,
+    parameter_vector,
 )
-from rrrt_runtime.trajectory import circle
+from rrrt_runtime.model.trajectory import circle
 
 SIZES = (10**4, 10**6)
 CHUNK = 10**4

@@ -22,10 +22,9 @@ import casadi
 import numpy as np
 
 from bench import line as _line
-
 from rrrt_runtime import forward_kinematics, inverse_dynamics_at, inverse_kinematics, preset
 from rrrt_runtime.export.c import FK_STEPS, export_c, functions
-from rrrt_runtime.trajectory import circle
+from rrrt_runtime.model.trajectory import circle
 
 SAMPLES = 200
 CALLS = {"ik": 200_000, "fk": 20_000, "id": 50_000}

@@ -25,11 +25,14 @@ import numpy as np
 from scipy.optimize import fsolve
 
 from bench import line, median_time
-
 from rrrt_runtime import preset
-from rrrt_runtime.batch import default_threads
-from rrrt_runtime.kinematics import (
-    default_guess, fk_starts, forward_kinematics, forward_kinematics_all, forward_kinematics_trajectory,
+from rrrt_runtime.compute.batch import default_threads
+from rrrt_runtime.model.kinematics import (
+    default_guess,
+    fk_starts,
+    forward_kinematics,
+    forward_kinematics_all,
+    forward_kinematics_trajectory,
     inverse_kinematics_batch,
 )
 

@@ -23,11 +23,11 @@ import time
 import numpy as np
 
 from bench import line, median_time
+from rrrt_runtime import preset
+from rrrt_runtime.core import defaults
+from rrrt_runtime.model.trajectory import circle, pick_and_place
 
-from rrrt_runtime import defaults, preset
-from rrrt_runtime.trajectory import circle, pick_and_place
-
-design = importlib.import_module("rrrt_runtime.optimize")  # the package exports a function of that name
+design = importlib.import_module("rrrt_runtime.design.optimize")  # the package exports a function of that name
 REPEATS = 5
 TARGETS = {"L3": 0.010, "L1 + L3": 0.100}
 WHOLE_WARM_S, WHOLE_COLD_S = 0.5, 5.0

@@ -11,9 +11,10 @@ import subprocess
 import sys
 import time
 
-from rrrt_runtime import defaults, preset
-from rrrt_runtime.plan import PlanProblem, plan
-from rrrt_runtime.trajectory import pick_and_place_waypoints
+from rrrt_runtime import preset
+from rrrt_runtime.core import defaults
+from rrrt_runtime.design.plan import PlanProblem, plan
+from rrrt_runtime.model.trajectory import pick_and_place_waypoints
 
 from . import line, median_time
 

@@ -1,7 +1,7 @@
 """Workspace benchmark: κ and the singularity measures at 10^6 grid points, against a baseline
 measured in the same run.
 
-1. The grid stage of rrrt_runtime.workspace: 10^6 points of a grid over the box around W+ through
+1. The grid stage of rrrt_runtime.analysis.workspace: 10^6 points of a grid over the box around W+ through
    the compiled point function (batch IK, Jacobian, κ in closed form, three singularity
    measures), against plain NumPy for the same points: the closed-form IK (spec §3), J from the
    analytic derivatives of F (spec §4) and np.linalg.cond, for κ alone. Target <= 2 s.
@@ -15,10 +15,10 @@ import os
 import numpy as np
 
 from bench import line, median_time
-
-from rrrt_runtime import defaults, preset
-from rrrt_runtime.batch import default_threads
-from rrrt_runtime.workspace import measures, workspace
+from rrrt_runtime import preset
+from rrrt_runtime.analysis.workspace import measures, workspace
+from rrrt_runtime.compute.batch import default_threads
+from rrrt_runtime.core import defaults
 
 POINTS_PER_SIDE = 100  # 10^6 grid points
 TARGET_S = 2.0

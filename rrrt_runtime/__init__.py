@@ -13,36 +13,34 @@ The runtime evaluates CasADi functions derived by SymPy (`make derive`, see gene
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
 import importlib
-import sys
-import types
 
-#: Where each public name lives, module by module. `import rrrt_runtime` stays cheap: a module is
+#: Where each public name lives, module by module (a layer's subpackage, then the module). `import rrrt_runtime` stays cheap: a module is
 #: imported the first time one of its names is used (PEP 562).
 _EXPORTS = {
-    "robot": ("PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot",
+    "model.robot": ("PRESETS", "Drive", "Friction", "Geometry", "Inertial", "Material", "Robot", "Section", "load_robot",
               "preset",),
-    "kinematics": ("FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics",
+    "model.kinematics": ("FKSolution", "IKBatch", "IKSolution", "JacobianReport", "forward_kinematics",
                    "forward_kinematics_all", "forward_kinematics_trajectory", "inverse_kinematics",
                    "inverse_kinematics_batch", "jacobian",),
-    "trajectory": ("Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",),
-    "dynamics": ("DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
+    "model.trajectory": ("Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",),
+    "model.dynamics": ("DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
                  "inverse_dynamics", "inverse_dynamics_at", "parameter_vector",),
-    "energy": ("METRICS", "UNITS", "energies",),
-    "drives": ("MotorOutputs",),
-    "sizing": ("Sizing", "size",),
-    "forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
-    "functions": ("functions",),
-    "optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "Evaluation", "Margins",
+    "model.energy": ("METRICS", "UNITS", "energies",),
+    "model.drives": ("MotorOutputs",),
+    "analysis.sizing": ("Sizing", "size",),
+    "analysis.forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
+    "model.functions": ("functions",),
+    "design.optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "Evaluation", "Margins",
                  "OptimizationResult", "RegionOutcome", "evaluate", "grid_search", "optimize", "region_outcome",),
-    "objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
+    "design.objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
                    "SafetyFactor", "Size", "TorqueBound", "TubeWall",),
-    "plan": ("PlanProblem", "PlanResult", "plan",),
-    "accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
+    "design.plan": ("PlanProblem", "PlanResult", "plan",),
+    "analysis.accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
-    "structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
+    "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
-    "workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
-    "errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
+    "analysis.workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
+    "core.errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
 }
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
 
@@ -63,15 +61,3 @@ def __getattr__(name):
 def __dir__():
     return sorted(set(globals()) | set(__all__))
 
-
-class _Package(types.ModuleType):
-    """The import system binds every imported submodule as an attribute of its package; where a
-    public name is spelt like its module (`optimize`, `functions`, `plan`, `workspace`), the name
-    must stay the function."""
-
-    def __setattr__(self, name, value):
-        if not (name in _MODULE and isinstance(value, types.ModuleType)):
-            super().__setattr__(name, value)
-
-
-sys.modules[__name__].__class__ = _Package

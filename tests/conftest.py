@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import Geometry, Robot, preset
-from rrrt_runtime.kinematics import inverse_kinematics_batch
+from rrrt_runtime.model.kinematics import inverse_kinematics_batch
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Leg angles about the base z axis, written again from spec section 1 (not imported).

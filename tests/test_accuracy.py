@@ -7,12 +7,12 @@ the library differentiates.
 """
 import numpy as np
 import pytest
+from rrrt_runtime._generated.kinematics import leg_fk_constraint
+from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
-from rrrt_generated.kinematics import leg_fk_constraint
-from rrrt_runtime import accuracy as acc
-from rrrt_runtime.robot import PHI
-from test_cli import assert_user_error, run, run_json
+from rrrt_runtime.analysis import accuracy as acc
+from rrrt_runtime.model.robot import PHI
 
 ROBOT = rrrt.preset("thesis-dynamics")
 POSES = ([0.2, 0.0, 1.0], [-0.15, 0.1, 0.8])

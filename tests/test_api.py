@@ -2,8 +2,9 @@
 
 - `import rrrt_runtime as rrrt` exposes every name of __all__, __version__ is the installed one,
   `python -m rrrt_runtime` is the `rrrt` command;
-- no module of the library imports the CLI, and no import circle exists anywhere in the package
-  (read from the source with `ast`, function-level imports included);
+- each layer (subpackage) imports only itself and the layers below it, so no module of the library
+  imports the CLI, and no import circle exists anywhere in the package (read from the source with
+  `ast`, function-level imports included);
 - `inverse_dynamics_at` agrees with the virtual-work reference (tests/reference/), which shares no
   code with the runtime, and with `inverse_dynamics` along a trajectory;
 - the README's Python example runs as printed.
@@ -21,7 +22,7 @@ import numpy as np
 import pytest
 
 import rrrt_runtime as rrrt
-from rrrt_runtime.dynamics import OUTPUT_NAMES, DynamicsOutputs
+from rrrt_runtime.model.dynamics import OUTPUT_NAMES, DynamicsOutputs
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "rrrt_runtime"
@@ -29,7 +30,6 @@ _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:
     sys.path.insert(0, _REFERENCE)
 import virtual_work as vw_ref  # noqa: E402
-
 
 # --- the front door --------------------------------------------------------------------------------
 
@@ -86,6 +86,26 @@ def _imports(name, path, modules):
     return found
 
 
+#: The layers, floor first: a module may import its own layer and the layers before it.
+LAYERS = ("core", "compute", "model", "analysis", "design", "export", "present", "cli")
+#: Modules at the package's top: the version is the floor, `python -m rrrt_runtime` runs the CLI; the
+#: front door imports its names lazily (importlib), so it has no edge the graph could check.
+TOP = {"rrrt_runtime._version": "core", "rrrt_runtime.__main__": "cli", "rrrt_runtime": "cli"}
+
+
+def _layer(name):
+    return TOP.get(name) or name.split(".")[1]
+
+
+def test_each_layer_imports_only_the_layers_below_it():
+    modules = _modules()
+    assert {_layer(name) for name in modules} == set(LAYERS)  # every module is in a layer
+    for name, path in modules.items():
+        for imported in _imports(name, path, modules):
+            assert LAYERS.index(_layer(imported)) <= LAYERS.index(_layer(name)), \
+                f"{name} ({_layer(name)}) imports {imported} ({_layer(imported)}), a layer above it"
+
+
 def test_the_library_never_imports_the_cli():
     modules = _modules()
     for name, path in modules.items():
@@ -117,8 +137,8 @@ def test_no_import_circle():
 def test_the_import_graph_sees_known_edges():
     """The circle check is only as good as its graph: known imports must appear in it."""
     modules = _modules()
-    assert "rrrt_runtime.kinematics" in _imports("rrrt_runtime.dynamics", modules["rrrt_runtime.dynamics"], modules)
-    assert "rrrt_runtime.report" in _imports("rrrt_runtime.cli.demo", modules["rrrt_runtime.cli.demo"], modules)
+    assert "rrrt_runtime.model.kinematics" in _imports("rrrt_runtime.model.dynamics", modules["rrrt_runtime.model.dynamics"], modules)
+    assert "rrrt_runtime.present.report" in _imports("rrrt_runtime.cli.demo", modules["rrrt_runtime.cli.demo"], modules)
     assert "rrrt_runtime.cli.common" in _imports("rrrt_runtime.cli.ik", modules["rrrt_runtime.cli.ik"], modules)
 
 
@@ -191,7 +211,8 @@ def test_readme_opti_example_finds_the_least_static_torque():
 
 def test_functions_are_the_runtimes_and_bind_the_robot(thesis_dynamics):
     unbound, bound = rrrt.functions(), rrrt.functions(thesis_dynamics)
-    from rrrt_runtime import dynamics, model
+    from rrrt_runtime.model import assembly as model
+    from rrrt_runtime.model import dynamics
 
     assert unbound["inverse_dynamics"] is dynamics.inverse_dynamics_function()
     assert unbound["ik"] is model.robot_ik()

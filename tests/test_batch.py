@@ -4,13 +4,19 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rrrt_runtime import kernel, model, preset
-from rrrt_runtime.batch import Batch
-from rrrt_runtime.dynamics import (
-    DEFAULT_BRANCH, OUTPUT_NAMES, inverse_dynamics_function, inverse_dynamics_subset_function, output_subset,
+from rrrt_runtime import preset
+from rrrt_runtime.compute import kernel
+from rrrt_runtime.compute.batch import Batch
+from rrrt_runtime.model import assembly as model
+from rrrt_runtime.model.dynamics import (
+    DEFAULT_BRANCH,
+    OUTPUT_NAMES,
+    inverse_dynamics_function,
+    inverse_dynamics_subset_function,
+    output_subset,
     parameter_vector,
 )
-from rrrt_runtime.trajectory import circle
+from rrrt_runtime.model.trajectory import circle
 
 
 def test_matrix_inputs_and_outputs_keep_their_layout():

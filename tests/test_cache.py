@@ -19,9 +19,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rrrt_runtime import batch
-from rrrt_runtime.batch import Batch, cache_info, clear_cache, default_threads
-from rrrt_runtime.errors import InputError
+from rrrt_runtime.compute import batch
+from rrrt_runtime.compute.batch import Batch, cache_info, clear_cache, default_threads
+from rrrt_runtime.core.errors import InputError
 
 needs_gcc = pytest.mark.skipif(shutil.which("gcc") is None, reason="needs gcc")
 GCC = shutil.which("gcc") or "gcc"
@@ -333,7 +333,7 @@ def test_concurrent_builders_share_one_entry(cache, compiled):
         import numpy as np
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from test_cache import small, X, AS
-        from rrrt_runtime.batch import Batch
+        from rrrt_runtime.compute.batch import Batch
         f = small()
         sys.stdout.buffer.write(b"ready\\n")
         sys.stdout.flush()
@@ -417,7 +417,7 @@ def test_cache_info_and_clear_cache_touch_only_rrrt_files(cache, tmp_path, monke
 
 
 def test_fallback_warning_is_one_line_on_stderr(tmp_path):
-    script = ("import numpy as np\nfrom test_cache import small, X, AS\nfrom rrrt_runtime.batch import Batch\n"
+    script = ("import numpy as np\nfrom test_cache import small, X, AS\nfrom rrrt_runtime.compute.batch import Batch\n"
               "Batch(small())(X, AS)\nBatch(small(-1.0))(X, AS)\n")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=Path(__file__).parent,
                           env={**os.environ, "CC": str(tmp_path / "no-cc"), "RRRT_CACHE_DIR": str(tmp_path)})

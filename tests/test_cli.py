@@ -282,7 +282,7 @@ FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6))
 def demo(tmp_path_factory, once):
     """One run of `rrrt demo --plot DIR --json` per test run (the demo is the slowest command): its
     JSON document, stderr, the figure directory and the report's text as `rrrt demo` prints it."""
-    from rrrt_runtime.report import Report, Section, render_text
+    from rrrt_runtime.present.report import Report, Section, render_text
 
     def produce():
         target = tmp_path_factory.mktemp("demo") / "figures"
@@ -350,7 +350,7 @@ def test_demo_plans_are_the_motions_they_report(demo):
     """The planning section's numbers against the runtime's inverse dynamics of its own trajectories,
     Simpson's rule written here again, and the cycloidal moves' peak torque at the durations it names."""
     import rrrt_runtime as rrrt
-    from rrrt_runtime.plan import PlanProblem, reference
+    from rrrt_runtime.design.plan import PlanProblem, reference
 
     data = next(s for s in demo.data["sections"] if s["name"] == "planning")["data"]
     robot = rrrt.preset(data["robot"])
@@ -389,7 +389,7 @@ def test_demo_plans_are_the_motions_they_report(demo):
 
 
 def test_demo_without_plot_writes_no_figure():
-    from rrrt_runtime.report import build_report
+    from rrrt_runtime.present.report import build_report
 
     assert build_report(only=("kinematics",)).figures == []
 
@@ -459,7 +459,7 @@ def test_an_extra_argument_points_to_the_commands_help(argv, usage):
 
 def test_every_preset_has_its_length_unit():
     from rrrt_runtime.cli.common import PRESET_UNITS
-    from rrrt_runtime.robot import PRESETS, preset
+    from rrrt_runtime.model.robot import PRESETS, preset
 
     assert set(PRESET_UNITS) == set(PRESETS)
     for name in PRESETS:  # dynamics is SI: a preset with masses is in m

@@ -4,7 +4,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from test_cli import assert_user_error, run, run_json
 
 sys.path.insert(0, str(Path(__file__).parent / "reference"))

@@ -8,12 +8,12 @@ import warnings
 
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
 from rrrt_runtime import Geometry, Inertial, InputError, Robot
-from rrrt_runtime.errors import RRRTWarning, describe, finite_array
+from rrrt_runtime.core.errors import RRRTWarning, describe, finite_array
 from rrrt_runtime.export import export
-from test_cli import assert_user_error, run, run_json
 
 GEOMETRY = Geometry(0.4, 0.1, 0.8, 0.4, 0.1)
 
@@ -177,7 +177,7 @@ def test_too_few_rows_in_a_file_warn_with_advice_that_applies(tmp_path):
 
 def test_messages_number_samples_from_1_as_the_file_rows(tmp_path):
     """The file's 2nd row leaves the workspace: the consistency warning and the error both call it sample 2."""
-    from rrrt_runtime.trajectory import Trajectory
+    from rrrt_runtime.model.trajectory import Trajectory
 
     still = np.zeros((2, 3))
     path = tmp_path / "out.csv"

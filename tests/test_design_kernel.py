@@ -5,16 +5,16 @@ import importlib
 
 import numpy as np
 import pytest
-
-from rrrt_runtime import design_kernel, preset
-from rrrt_runtime.design_kernel import DesignKernel, check
-from rrrt_runtime.errors import InputError
-from rrrt_runtime.trajectory import circle
-from rrrt_runtime.workspace import Cylinder
-
 from test_cli import assert_user_error, run, run_json
 
-design = importlib.import_module("rrrt_runtime.optimize")  # the package exports a function of that name
+from rrrt_runtime import preset
+from rrrt_runtime.analysis.workspace import Cylinder
+from rrrt_runtime.core.errors import InputError
+from rrrt_runtime.design import design_kernel
+from rrrt_runtime.design.design_kernel import DesignKernel, check
+from rrrt_runtime.model.trajectory import circle
+
+design = importlib.import_module("rrrt_runtime.design.optimize")  # the package exports a function of that name
 
 
 @pytest.fixture(scope="module")

@@ -25,15 +25,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rrrt_runtime._generated import kinematics as gen_kinematics
 
-from rrrt_generated import kinematics as gen_kinematics
 from rrrt_runtime import Geometry, Inertial, Robot
-from rrrt_runtime.dynamics import (
-    DEFAULT_BRANCH, OUTPUTS, inverse_dynamics, inverse_dynamics_function, parameter_vector,
+from rrrt_runtime.model.dynamics import (
+    DEFAULT_BRANCH,
+    OUTPUTS,
+    inverse_dynamics,
+    inverse_dynamics_function,
+    parameter_vector,
 )
-from rrrt_runtime.energy import energies
-from rrrt_runtime.kinematics import inverse_kinematics_batch
-from rrrt_runtime.trajectory import Trajectory, circle, pick_and_place
+from rrrt_runtime.model.energy import energies
+from rrrt_runtime.model.kinematics import inverse_kinematics_batch
+from rrrt_runtime.model.trajectory import Trajectory, circle, pick_and_place
 
 _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:

@@ -17,11 +17,11 @@ import pytest
 
 import rrrt_runtime as rrrt
 from rrrt_runtime import cli
-from rrrt_runtime.dynamics import OUTPUT_NAMES, inverse_dynamics_at, parameter_vector
-from rrrt_runtime.errors import InputError
+from rrrt_runtime.core.errors import InputError
+from rrrt_runtime.core.tolerances import FK_TOL
 from rrrt_runtime.export import export
 from rrrt_runtime.export.c import FILES, export_c, friction_vector, functions
-from rrrt_runtime.tolerances import FK_TOL
+from rrrt_runtime.model.dynamics import OUTPUT_NAMES, inverse_dynamics_at, parameter_vector
 
 CFLAGS = "-std=c99 -O1 -Wall -Werror"  # -O1: a fraction of -O2's compile time, and -Wall still sees the data flow
 #: The export with the parameters as an argument differs from the baked one only in where they come

@@ -12,15 +12,19 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from rrrt_runtime import cli, preset  # noqa: E402
-from rrrt_runtime.dynamics import (DEFAULT_BRANCH, PARAMETER_NAMES, inverse_dynamics,  # noqa: E402
-                                   inverse_dynamics_function, parameter_vector)
-from rrrt_runtime.errors import InputError, UnreachableError  # noqa: E402
+from rrrt_runtime.analysis.structure import leg_frames  # noqa: E402
+from rrrt_runtime.core.errors import InputError, UnreachableError  # noqa: E402
 from rrrt_runtime.export import FORMATS, export  # noqa: E402
-from rrrt_runtime.export.mjcf import (STANDIN_INERTIA, STANDIN_MASS, default_pose, home_configuration,  # noqa: E402
-                                      mjcf)
-from rrrt_runtime.robot import Inertial  # noqa: E402
-from rrrt_runtime.structure import leg_frames  # noqa: E402
-from rrrt_runtime.trajectory import circle  # noqa: E402
+from rrrt_runtime.export.mjcf import STANDIN_INERTIA, STANDIN_MASS, default_pose, home_configuration, mjcf  # noqa: E402
+from rrrt_runtime.model.dynamics import (  # noqa: E402
+    DEFAULT_BRANCH,
+    PARAMETER_NAMES,
+    inverse_dynamics,
+    inverse_dynamics_function,
+    parameter_vector,
+)
+from rrrt_runtime.model.robot import Inertial  # noqa: E402
+from rrrt_runtime.model.trajectory import circle  # noqa: E402
 
 ROBOT = preset("thesis-dynamics")
 #: τ relative to the largest |τ| of the sample.

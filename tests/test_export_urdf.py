@@ -8,13 +8,13 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 from rrrt_runtime import cli, preset  # noqa: E402
-from rrrt_runtime.dynamics import PARAMETER_NAMES, parameter_vector  # noqa: E402
-from rrrt_runtime.errors import InputError  # noqa: E402
-from rrrt_runtime.robot import Friction  # noqa: E402
+from rrrt_runtime.analysis.structure import leg_frames  # noqa: E402
+from rrrt_runtime.core.errors import InputError  # noqa: E402
 from rrrt_runtime.export import FORMATS, export  # noqa: E402
 from rrrt_runtime.export.mjcf import home_configuration  # noqa: E402
 from rrrt_runtime.export.urdf import urdf  # noqa: E402
-from rrrt_runtime.structure import leg_frames  # noqa: E402
+from rrrt_runtime.model.dynamics import PARAMETER_NAMES, parameter_vector  # noqa: E402
+from rrrt_runtime.model.robot import Friction  # noqa: E402
 
 #: (robot, poses in its unit) away from singularities.
 CASES = (("thesis-dynamics", ([0.2, 0.0, 1.0], [-0.1, 0.15, 0.9], [0.05, -0.2, 1.1])),

@@ -19,16 +19,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from rrrt_runtime import Friction, inverse_dynamics_at, preset
-from rrrt_runtime.dynamics import DEFAULT_BRANCH, inverse_dynamics, parameter_vector
-from rrrt_runtime.errors import InputError, UnreachableError
-from rrrt_runtime.forward import (forward_dynamics_at, forward_dynamics_function, hermite_motion, mass_matrix_function,
-                                  model_inputs, read_torques, simulate)
-from rrrt_runtime.trajectory import Trajectory, circle, pick_and_place
-
 from test_cli import assert_user_error, run, run_json
 from test_dynamics import random_case, reachable_states, reference_params
+
+from rrrt_runtime import Friction, inverse_dynamics_at, preset
+from rrrt_runtime.analysis.forward import (
+    forward_dynamics_at,
+    forward_dynamics_function,
+    hermite_motion,
+    mass_matrix_function,
+    model_inputs,
+    read_torques,
+    simulate,
+)
+from rrrt_runtime.core.errors import InputError, UnreachableError
+from rrrt_runtime.model.dynamics import DEFAULT_BRANCH, inverse_dynamics, parameter_vector
+from rrrt_runtime.model.trajectory import Trajectory, circle, pick_and_place
 
 _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:
@@ -211,7 +217,7 @@ def test_bad_simulation_input(thesis_dynamics, tmp_path):
 def test_animation_draws_the_models_joints_and_bounds_its_frames(thesis_dynamics, np_model, tmp_path):
     from PIL import Image
 
-    from rrrt_runtime.animate import StickAnimation
+    from rrrt_runtime.present.animate import StickAnimation
 
     tr = pick_and_place(samples=30)
     anim = StickAnimation(thesis_dynamics, tr.t, tr.p, reference=tr.p, max_frames=7)
@@ -255,7 +261,7 @@ def test_simulate_json_reports_the_tracking_and_the_integrator(tmp_path):
 
 
 def test_simulate_interpolates_a_trajectory_file_over_the_given_duration(tmp_path):
-    from rrrt_runtime.trajectory import to_csv
+    from rrrt_runtime.model.trajectory import to_csv
 
     path = to_csv(pick_and_place(samples=101), tmp_path / "pp.csv")
     data, _ = run_json("simulate", "--trajectory-file", path, "--duration", "0.5", "--rtol", "1e-10",
@@ -321,7 +327,7 @@ def test_outputs_are_refused_before_any_work_without_force(tmp_path):
 def test_dynamics_animate_writes_a_bounded_gif(tmp_path):
     from PIL import Image
 
-    from rrrt_runtime.defaults import ANIMATION_FRAMES
+    from rrrt_runtime.core.defaults import ANIMATION_FRAMES
 
     code, _, err = run("dynamics", "--samples", "9", "--animate", tmp_path / "d.gif")
     assert code == 0, err

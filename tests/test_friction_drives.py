@@ -18,13 +18,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run, strict_json
 
 import rrrt_runtime as rrrt
 from rrrt_runtime import InputError
-from rrrt_runtime.errors import RRRTWarning
-from rrrt_runtime.robot import Drive, Friction
-from rrrt_runtime.tolerances import GOLDEN_TOL
-from test_cli import assert_user_error, run, strict_json
+from rrrt_runtime.core.errors import RRRTWarning
+from rrrt_runtime.core.tolerances import GOLDEN_TOL
+from rrrt_runtime.model import dynamics
+from rrrt_runtime.model.energy import trapezoid_weights
+from rrrt_runtime.model.robot import Drive, Friction
 
 _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:
@@ -56,7 +58,7 @@ def test_neutral_friction_and_drive_change_nothing(thesis_dynamics):
     tr = rrrt.pick_and_place()
     ideal = rrrt.inverse_dynamics(thesis_dynamics, tr)
     neutral = rrrt.inverse_dynamics(with_(thesis_dynamics, friction=Friction(), drive=Drive()), tr)
-    for name in rrrt.dynamics.OUTPUT_NAMES:
+    for name in dynamics.OUTPUT_NAMES:
         np.testing.assert_array_equal(getattr(neutral, name), getattr(ideal, name), err_msg=name)
     e, n = ideal.energies(), neutral.energies()
     assert all(n[name] == e[name] for name in e)
@@ -176,7 +178,7 @@ def test_motor_side_against_the_closed_forms(thesis_dynamics):
 def test_electrical_energy_against_its_definition(thesis_dynamics):
     res = rrrt.inverse_dynamics(with_(thesis_dynamics, drive=DRIVE), rrrt.circle())
     P = res.motor.electrical_power
-    w = rrrt.energy.trapezoid_weights(res.trajectory.t)
+    w = trapezoid_weights(res.trajectory.t)
     per_drive = np.maximum(P, 0) - DRIVE.regeneration * np.maximum(-P, 0)
     bus = P.sum(axis=1)
     e = res.energies()
@@ -246,7 +248,7 @@ def servo():
 
 @pytest.fixture(scope="module")
 def sizing(servo):
-    from rrrt_runtime.sizing import size
+    from rrrt_runtime.analysis.sizing import size
 
     return size(servo, [rrrt.circle(), rrrt.pick_and_place()])
 
@@ -262,7 +264,7 @@ def _cycle_motor(robot, n):
         eta = np.where(tau * qd1 >= 0, 1 / d.gear_efficiency, d.gear_efficiency)
         tm = tau * eta / n + d.rotor_inertia * n * qdd1
         pe = tm * n * qd1 + d.resistance * (tm / d.torque_constant) ** 2
-        w = rrrt.energy.trapezoid_weights(tr.t)
+        w = trapezoid_weights(tr.t)
         bus = pe.sum(axis=1)  # the preset's drives share a bus
         energy += float(w @ (np.maximum(bus, 0) - d.regeneration * np.maximum(-bus, 0)))
         torques.append((w, tm))
@@ -312,8 +314,8 @@ def test_size_command_json_and_figure(tmp_path):
 def test_sizing_a_robot_at_rest_is_its_holding_torque(servo, tmp_path):
     """At rest no gear ratio overspeeds the motor, and τ_m = τ / (η n) falls with n: both best ratios are
     the range's upper end, where the RMS torque is the present one scaled by n_now / n_max."""
-    from rrrt_runtime.defaults import GEAR_RATIO_RANGE
-    from rrrt_runtime.sizing import size
+    from rrrt_runtime.analysis.sizing import size
+    from rrrt_runtime.core.defaults import GEAR_RATIO_RANGE
 
     rest = rrrt.circle(omega=0.0)
     result = size(servo, [rest])
@@ -348,7 +350,7 @@ def test_size_needs_a_drive_with_ratings(tmp_path, servo):
 
 def test_design_evaluation_with_friction_and_drive_is_the_dynamics(servo):
     """evaluate() of a design equals the energies of inverse_dynamics on the robot with that design."""
-    from rrrt_runtime.optimize import DesignProblem, evaluate
+    from rrrt_runtime.design.optimize import DesignProblem, evaluate
 
     problem = DesignProblem(servo, (rrrt.circle(),), ("L3", "gear_ratio"), (0.5, 5.0), (1.5, 100.0), "electrical")
     for x in ([0.8, 30.0], [1.0, 60.0]):
@@ -363,8 +365,8 @@ def test_design_evaluation_with_friction_and_drive_is_the_dynamics(servo):
 
 def test_gear_ratio_of_least_electrical_energy_agrees_with_the_sizing(servo):
     """IPOPT on the NLP (exact derivatives) and the sizing's golden-section search on the dynamics."""
-    from rrrt_runtime.optimize import DesignProblem, optimize
-    from rrrt_runtime.sizing import size
+    from rrrt_runtime.analysis.sizing import size
+    from rrrt_runtime.design.optimize import DesignProblem, optimize
 
     result = optimize(DesignProblem(servo, (rrrt.circle(),), ("gear_ratio",), (1.0,), (300.0,), metric="electrical"))
     sizing = size(servo, [rrrt.circle()])
@@ -373,7 +375,7 @@ def test_gear_ratio_of_least_electrical_energy_agrees_with_the_sizing(servo):
 
 
 def test_ratings_hold_at_the_optimum(servo):
-    from rrrt_runtime.optimize import DesignProblem, Margins, optimize
+    from rrrt_runtime.design.optimize import DesignProblem, Margins, optimize
 
     problem = DesignProblem(servo, (rrrt.circle(), rrrt.pick_and_place()), ("gear_ratio",), (5.0,), (300.0,),
                             metric="electrical", margins=Margins(ratings=True))
@@ -386,7 +388,7 @@ def test_ratings_hold_at_the_optimum(servo):
         assert np.abs(m.motor_torque).max() <= drive.peak_torque * (1 + 1e-6)
         assert np.abs(m.motor_speed).max() <= drive.max_speed * (1 + 1e-6)
         torques.append(m.motor_torque)
-        weights.append(rrrt.energy.trapezoid_weights(tr.t))
+        weights.append(trapezoid_weights(tr.t))
     rms = np.sqrt(np.concatenate(weights) @ np.concatenate(torques) ** 2 / sum(w.sum() for w in weights))
     assert np.all(rms <= drive.rated_torque * (1 + 1e-6))
 
@@ -396,14 +398,14 @@ def test_ratings_hold_at_the_optimum(servo):
     ("thesis-dynamics", dict(metric="electrical"), "has no drive"),
 ])
 def test_design_problems_that_need_a_drive_say_so(robot, kwargs, fragment):
-    from rrrt_runtime.optimize import DesignProblem
+    from rrrt_runtime.design.optimize import DesignProblem
 
     with pytest.raises(InputError, match=fragment):
         DesignProblem(rrrt.preset(robot), (rrrt.circle(),), **kwargs)
 
 
 def test_design_with_load_dependent_friction_is_refused(servo):
-    from rrrt_runtime.optimize import DesignProblem
+    from rrrt_runtime.design.optimize import DesignProblem
 
     robot = dataclasses.replace(servo, friction=dataclasses.replace(servo.friction, mu=0.1, pin_radius=0.01))
     with pytest.raises(InputError, match="load-dependent friction is not supported"):

@@ -24,10 +24,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import sympy as sp
+from rrrt_runtime._generated import kinematics as gen
 
 from derive import dh, kinematics
 from derive.identities import matrix_vanishes, vanishes
-from rrrt_generated import kinematics as gen
 
 ROOT = Path(__file__).resolve().parents[1]
 GENERATED = ROOT / "generated"
@@ -337,7 +337,7 @@ def test_runtime_does_not_import_sympy():
         "import numpy as np\n"
         "import rrrt_runtime\n"
         "from rrrt_runtime import preset\n"
-        "from rrrt_runtime.kinematics import inverse_kinematics, forward_kinematics\n"
+        "from rrrt_runtime.model.kinematics import inverse_kinematics, forward_kinematics\n"
         "robot = preset('thesis-kinematics')\n"
         "theta1 = inverse_kinematics(robot, [60, 60, 300]).actuated()\n"
         "p = forward_kinematics(robot, theta1, guess=[55, 55, 310]).p\n"

@@ -4,12 +4,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run
 
 from rrrt_runtime import InputError, UnreachableError, preset
-from rrrt_runtime.dynamics import inverse_dynamics
-from rrrt_runtime.optimize import DesignProblem, Margins, evaluate
-from rrrt_runtime.trajectory import Trajectory, circle, pick_and_place
-from test_cli import assert_user_error, run
+from rrrt_runtime.design.optimize import DesignProblem, Margins, evaluate
+from rrrt_runtime.model.dynamics import inverse_dynamics
+from rrrt_runtime.model.trajectory import Trajectory, circle, pick_and_place
 
 PRESETS = Path(__file__).resolve().parents[1] / "rrrt_runtime" / "presets"
 
@@ -165,7 +165,7 @@ def test_overflowing_energies_are_errors():
 
 
 def test_optimum_stays_inside_the_bounds():
-    from rrrt_runtime.optimize import optimize
+    from rrrt_runtime.design.optimize import optimize
 
     problem = DesignProblem(preset("thesis-dynamics"), (circle(samples=21),), ("r",), (0.01,), (0.5,))
     result = optimize(problem)

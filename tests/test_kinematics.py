@@ -1,4 +1,4 @@
-"""rrrt_runtime.kinematics: IK closes the chain, FK and IK invert each other, the thesis's examples
+"""rrrt_runtime.model.kinematics: IK closes the chain, FK and IK invert each other, the thesis's examples
 (spec section 5) with its errata, the Jacobian, and the errors bad input must raise.
 
 References are independent of the runtime: the plain-NumPy D-H product and closed form of
@@ -12,9 +12,15 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import ConvergenceError, Geometry, InputError, UnreachableError, load_robot
-from rrrt_runtime.kinematics import (
-    FK_TOL, default_guess, forward_kinematics, forward_kinematics_all, forward_kinematics_trajectory, inverse_kinematics,
-    inverse_kinematics_batch, jacobian,
+from rrrt_runtime.model.kinematics import (
+    FK_TOL,
+    default_guess,
+    forward_kinematics,
+    forward_kinematics_all,
+    forward_kinematics_trajectory,
+    inverse_kinematics,
+    inverse_kinematics_batch,
+    jacobian,
 )
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,8 +6,8 @@ import pytest
 
 from rrrt_runtime import UnreachableError, preset
 from rrrt_runtime.cli import main
-from rrrt_runtime.optimize import DesignProblem, Margins, energy_function, evaluate, grid_search, optimize
-from rrrt_runtime.trajectory import circle, pick_and_place
+from rrrt_runtime.design.optimize import DesignProblem, Margins, energy_function, evaluate, grid_search, optimize
+from rrrt_runtime.model.trajectory import circle, pick_and_place
 
 
 @pytest.fixture(scope="module")
@@ -124,9 +124,9 @@ def test_margins_are_validated():
 
 def _peaks(problem, x):
     """Largest |τ| and Frobenius condition number along the trajectory at design x (numeric)."""
-    from rrrt_runtime.batch import Batch
-    from rrrt_runtime.dynamics import inverse_dynamics
-    from rrrt_runtime.objectives import condition_function
+    from rrrt_runtime.compute.batch import Batch
+    from rrrt_runtime.design.objectives import condition_function
+    from rrrt_runtime.model.dynamics import inverse_dynamics
 
     geom = problem.geometry(np.atleast_1d(x))
     robot = problem.robot.with_geometry(L3=tuple(geom[2:5]))

@@ -12,10 +12,18 @@ import pytest
 from test_workspace import fd_jacobian
 
 from rrrt_runtime import InputError, UnreachableError, preset
+from rrrt_runtime.analysis.workspace import Box, Cylinder, parse_region
 from rrrt_runtime.cli import main
-from rrrt_runtime.optimize import Design, DesignProblem, Margins, energy_function, evaluate, grid_search, optimize
-from rrrt_runtime.trajectory import circle
-from rrrt_runtime.workspace import Box, Cylinder, parse_region
+from rrrt_runtime.design.optimize import (
+    Design,
+    DesignProblem,
+    Margins,
+    energy_function,
+    evaluate,
+    grid_search,
+    optimize,
+)
+from rrrt_runtime.model.trajectory import circle
 
 REGION = Cylinder(0.25, 0.9, 1.1)
 SPACING = 0.1  # 102 samples (3 levels of 34): small enough for a quick test, with every part of the cylinder sampled

@@ -12,14 +12,14 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
-from rrrt_runtime import structure
-from rrrt_runtime.dynamics import inverse_dynamics, parameter_vector
-from rrrt_runtime.objectives import SafetyFactor
-from rrrt_runtime.optimize import Design, DesignProblem, energy_function, evaluate, optimize
-from rrrt_runtime.robot import Section, robot_from_dict
-from test_cli import assert_user_error, run, run_json
+from rrrt_runtime.analysis import structure
+from rrrt_runtime.design.objectives import SafetyFactor
+from rrrt_runtime.design.optimize import Design, DesignProblem, energy_function, evaluate, optimize
+from rrrt_runtime.model.dynamics import inverse_dynamics, parameter_vector
+from rrrt_runtime.model.robot import Section, robot_from_dict
 
 RHO, YIELD = 7850.0, 2.35e8
 BASE = {"geometry": {"L1": 0.4, "L2": 0.1, "L3": 0.8, "R": 0.4, "r": 0.1},

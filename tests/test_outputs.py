@@ -13,14 +13,14 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run, strict_json
 
 from rrrt_runtime import InputError, preset
 from rrrt_runtime.cli import build_parser, common
 from rrrt_runtime.cli import dynamics as cli_dynamics
-from rrrt_runtime.dynamics import OUTPUT_NAMES, inverse_dynamics
-from rrrt_runtime.files import atomic_write, check_output
-from rrrt_runtime.trajectory import circle, from_csv, to_csv
-from test_cli import assert_user_error, run, strict_json
+from rrrt_runtime.core.files import atomic_write, check_output
+from rrrt_runtime.model.dynamics import OUTPUT_NAMES, inverse_dynamics
+from rrrt_runtime.model.trajectory import circle, from_csv, to_csv
 
 RRRT = [sys.executable, "-m", "rrrt_runtime"]
 
@@ -51,11 +51,11 @@ def unwritable_dir(tmp_path):
 @pytest.fixture
 def never_computes(monkeypatch):
     """Make the dynamics fail loudly, to show that a refusal comes before any work."""
-    import rrrt_runtime.dynamics
+    import rrrt_runtime.model.dynamics
 
     def refuse(*args, **kwargs):
         raise AssertionError("the dynamics ran before the outputs were checked")
-    monkeypatch.setattr(rrrt_runtime.dynamics, "inverse_dynamics", refuse)
+    monkeypatch.setattr(rrrt_runtime.model.dynamics, "inverse_dynamics", refuse)
 
 
 # --- atomic_write and check_output ------------------------------------------------------------------
@@ -253,14 +253,14 @@ def test_signal_during_a_large_csv_keeps_the_old_file(tmp_path, sig):
 
 
 def test_ignored_hangups_stay_ignored(monkeypatch):
-    import rrrt_runtime.dynamics
+    import rrrt_runtime.model.dynamics
 
     seen = []
 
     def record(*args, **kwargs):
         seen.append((signal.getsignal(signal.SIGHUP), signal.getsignal(signal.SIGTERM)))
         raise InputError("stop here")
-    monkeypatch.setattr(rrrt_runtime.dynamics, "inverse_dynamics", record)
+    monkeypatch.setattr(rrrt_runtime.model.dynamics, "inverse_dynamics", record)
     previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as under nohup
     try:
         assert_user_error(*run("dynamics", "--samples", "5"), "stop here")
@@ -419,7 +419,7 @@ def test_csv_columns_name_what_they_hold(tmp_path):
 
 def _still_file(path, special, at):
     """A CSV trajectory of 20 still samples at height 1 m, but at height `special` at sample `at` (from 0)."""
-    from rrrt_runtime.trajectory import Trajectory
+    from rrrt_runtime.model.trajectory import Trajectory
 
     p = np.tile([0.0, 0.0, 1.0], (20, 1))
     p[at, 2] = special
@@ -454,7 +454,7 @@ def test_the_full_document_streamed_in_chunks_holds_every_sample(monkeypatch, na
 
 
 def test_an_array_file_gives_back_what_was_appended_in_any_chunks(monkeypatch):
-    from rrrt_runtime.errors import RRRTError
+    from rrrt_runtime.core.errors import RRRTError
 
     values = np.random.default_rng(3).normal(size=(23, 3, 5))
     stored = common.ArrayFile("q")

@@ -13,19 +13,28 @@ Checked against what does not share the planner's code:
 """
 import ctypes
 import dataclasses
+import json
 import os
 import shutil
-import json
 
 import numpy as np
 import pytest
+from test_cache import (
+    GCC,
+    VERSION,
+    cache,  # noqa: F401 (a fixture)
+    calls,
+    compiles,
+    fake_cc,
+    new_run,
+    warnings_of,
+)
+from test_cli import assert_user_error, run
 
 import rrrt_runtime as rrrt
-from rrrt_runtime import ConvergenceError, InputError, UnreachableError, batch
-from rrrt_runtime.plan import PlanProblem, plan, reference
-from test_cache import cache  # noqa: F401 (a fixture)
-from test_cache import GCC, VERSION, calls, compiles, fake_cc, new_run, warnings_of
-from test_cli import assert_user_error, run
+from rrrt_runtime import ConvergenceError, InputError, UnreachableError
+from rrrt_runtime.compute import batch
+from rrrt_runtime.design.plan import PlanProblem, plan, reference
 
 WAYPOINTS = np.array([[-0.1, 0.0, 1.0], [0.1, 0.05, 1.02]])
 DURATION = 0.4
@@ -238,6 +247,6 @@ def test_a_start_through_the_base_is_refused_before_ipopt(monkeypatch):
         rrrt.inverse_kinematics(robot, p)  # each waypoint is reachable
     import sys
 
-    monkeypatch.setattr(sys.modules["rrrt_runtime.plan"], "_solver", lambda *a: pytest.fail("IPOPT was set up"))
+    monkeypatch.setattr(sys.modules["rrrt_runtime.design.plan"], "_solver", lambda *a: pytest.fail("IPOPT was set up"))
     with pytest.raises(UnreachableError, match="straight path from waypoint 2 to waypoint 3.* leaves the workspace"):
         plan(PlanProblem(robot, np.array(waypoints, float), 1.0, intervals=8))

@@ -12,9 +12,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rrrt_runtime import InputError, Inertial, UnreachableError, load_robot
-from rrrt_runtime.dynamics import PARAMETER_NAMES, inverse_dynamics, parameter_vector
-from rrrt_runtime.trajectory import Trajectory, circle
+from rrrt_runtime import Inertial, InputError, UnreachableError, load_robot
+from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics, parameter_vector
+from rrrt_runtime.model.trajectory import Trajectory, circle
 
 # The thesis's Table 3-1 robot, as a TOML file; the tests append sections to it or replace lines.
 BASE_TOML = """\

@@ -3,10 +3,10 @@ import signal
 
 import numpy as np
 import pytest
-
-from rrrt_runtime.kinematics import forward_kinematics, inverse_kinematics
-from rrrt_runtime.tolerances import FK_SINGULAR
 from test_cli import run_json
+
+from rrrt_runtime.core.tolerances import FK_SINGULAR
+from rrrt_runtime.model.kinematics import forward_kinematics, inverse_kinematics
 
 
 def _twin_measures(np_model, robot, p, theta1):
@@ -114,9 +114,10 @@ def test_a_signal_stops_plan_with_status_130(sig=signal.SIGTERM):
 
 # --- optimisation: never worse than what is already known ------------------------------------------
 
-from rrrt_runtime import defaults, preset  # noqa: E402
-from rrrt_runtime.optimize import SCANNED, DesignProblem, Margins, evaluate, optimize  # noqa: E402
-from rrrt_runtime.trajectory import circle  # noqa: E402
+from rrrt_runtime import preset  # noqa: E402
+from rrrt_runtime.core import defaults
+from rrrt_runtime.design.optimize import SCANNED, DesignProblem, Margins, evaluate, optimize  # noqa: E402
+from rrrt_runtime.model.trajectory import circle  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -193,8 +194,12 @@ def test_cli_reports_every_start_and_the_budget():
 # --- kinematics of robots of any size ----------------------------------------------------------------
 
 from rrrt_runtime import InputError  # noqa: E402
-from rrrt_runtime.kinematics import (forward_kinematics_all, forward_kinematics_trajectory,  # noqa: E402
-                                     inverse_kinematics_batch, jacobian)
+from rrrt_runtime.model.kinematics import (  # noqa: E402
+    forward_kinematics_all,
+    forward_kinematics_trajectory,
+    inverse_kinematics_batch,
+    jacobian,
+)
 
 
 def _scaled(robot, s):
@@ -253,7 +258,7 @@ def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics, s):
 def test_the_workspace_is_the_same_at_every_scale_it_can_be_computed(thesis_kinematics):
     """Volume scaled by s³, GCI unchanged (a robot of size 7e-98); a size whose refined
     cells' volume underflows is refused, not reported as an empty workspace with GCI NaN."""
-    from rrrt_runtime.workspace import workspace
+    from rrrt_runtime.analysis.workspace import workspace
 
     ref = workspace(thesis_kinematics, resolution=20, levels=1)
     s = 1e-100

@@ -10,13 +10,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from reference.frame_model import parallel_robot_compliance, section_properties
+from rrrt_runtime._generated.kinematics import leg_frames
+from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
-from rrrt_generated.kinematics import leg_frames
-from rrrt_runtime import structure
-from rrrt_runtime.robot import Material, robot_from_dict
-from reference.frame_model import parallel_robot_compliance, section_properties
-from test_cli import assert_user_error, run, run_json
+from rrrt_runtime.analysis import structure
+from rrrt_runtime.model.robot import Material, robot_from_dict
 
 BASE = {"geometry": {"L1": 0.4, "L2": 0.1, "L3": 0.8, "R": 0.4, "r": 0.1},
         "masses": {"platform": 3.0},
@@ -291,7 +291,7 @@ def test_static_horizontal_link_carries_the_parabola_of_its_weight():
 
 
 def test_von_mises_of_simple_load_cases():
-    from rrrt_runtime.robot import Section
+    from rrrt_runtime.model.robot import Section
 
     tube = Section("tube", (0.03, 0.026))
     A = math.pi * (0.03 ** 2 - 0.026 ** 2) / 4
@@ -305,7 +305,7 @@ def test_von_mises_of_simple_load_cases():
 
 
 def test_bending_deflection_of_a_constant_moment_is_the_circular_arc():
-    from rrrt_runtime.robot import Section
+    from rrrt_runtime.model.robot import Section
 
     rod = Section("rod", (0.02,))
     L, M = 0.5, 10.0

@@ -1,11 +1,11 @@
-"""Tests of rrrt_runtime.trajectory: exact derivatives, the pick-and-place cycle, CSV input/output."""
+"""Tests of rrrt_runtime.model.trajectory: exact derivatives, the pick-and-place cycle, CSV input/output."""
 import math
 
 import numpy as np
 import pytest
 
-from rrrt_runtime.errors import InputError
-from rrrt_runtime.trajectory import COLUMNS, HEADER, Trajectory, circle, from_csv, pick_and_place, to_csv
+from rrrt_runtime.core.errors import InputError
+from rrrt_runtime.model.trajectory import COLUMNS, HEADER, Trajectory, circle, from_csv, pick_and_place, to_csv
 
 EPS = np.finfo(float).eps
 # max |s'''(tau)| of each motion law on [0, 1]: cycloidal 4 pi^2 cos(2 pi tau), quintic 60 - 360 tau + 360 tau^2

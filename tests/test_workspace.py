@@ -9,10 +9,19 @@ import math
 import numpy as np
 import pytest
 
-from rrrt_runtime import (Geometry, InputError, Robot, UnreachableError, forward_kinematics, inverse_dynamics_at,
-                          inverse_kinematics, jacobian, preset)
+from rrrt_runtime import (
+    Geometry,
+    InputError,
+    Robot,
+    UnreachableError,
+    forward_kinematics,
+    inverse_dynamics_at,
+    inverse_kinematics,
+    jacobian,
+    preset,
+)
+from rrrt_runtime.analysis.workspace import cylinder_samples, measures, singular_mask, workspace
 from rrrt_runtime.cli import main
-from rrrt_runtime.workspace import cylinder_samples, measures, singular_mask, workspace
 
 PHI = np.radians([0.0, 120.0, 240.0])
 SEED = 20161208

@@ -29,7 +29,7 @@ import warnings
 import numpy as np
 
 from .._version import __version__
-from ..errors import RRRTError, RRRTWarning
+from ..core.errors import RRRTError, RRRTWarning
 from .common import PROG, Parser, to_stderr, warn, write_json
 
 #: The commands, in the order of `rrrt --help`.

@@ -3,11 +3,10 @@ import argparse
 
 import numpy as np
 
-from .. import defaults
-from ..errors import InputError
-from ..text import fmt_g, fmt_input, table
+from ..core import defaults
+from ..core.errors import InputError
+from ..present.text import fmt_g, fmt_input, table
 from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
-
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "accuracy: sensitivity of the platform position to every leg's geometry, tolerances"
@@ -48,7 +47,7 @@ def add_parser(subparsers):
 
 
 def tolerances_from_args(args):
-    from ..accuracy import PARAMETERS, Tolerances, load_tolerances
+    from ..analysis.accuracy import PARAMETERS, Tolerances, load_tolerances
 
     table_ = {}
     if args.tolerances is not None:
@@ -69,8 +68,8 @@ def tolerances_from_args(args):
 
 
 def run(args):
-    from .. import accuracy as acc
-    from ..plots import ACCURACY_FIGURE, figure_paths, slice_figure
+    from ..analysis import accuracy as acc
+    from ..present.plots import ACCURACY_FIGURE, figure_paths, slice_figure
 
     # Options of the other analysis are refused, not ignored; every count is checked before any work.
     given = [option for option in ("--samples", "--seed", "--grid", "--extent") if getattr(args, option[2:]) is not None]

@@ -1,9 +1,8 @@
 """`rrrt cache`: where the compiled evaluators are cached, what is there, and clearing it."""
 import time
 
-from ..text import table
+from ..present.text import table
 from .common import Result, add_common_options
-
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "the compiled-evaluator cache: location and contents, or --clear"
@@ -22,7 +21,7 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..batch import cache_info, clear_cache
+    from ..compute.batch import cache_info, clear_cache
 
     removed = clear_cache() if args.clear else None
     info = cache_info()

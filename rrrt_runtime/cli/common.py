@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import defaults
-from ..errors import InputError, RRRTError
+from ..core import defaults
+from ..core.errors import InputError, RRRTError
 
 PROG = "rrrt"
 
@@ -176,7 +176,7 @@ def _write_rows(chunks, ndim, out, indent):
 def refuse_overwrite(path, force):
     """`path` as a Path, checked before any work (files.check_output): an existing file is
     refused unless --force was given, and so is a name that cannot be written."""
-    from ..files import check_output
+    from ..core.files import check_output
 
     return check_output(path, overwrite=force)
 
@@ -191,8 +191,8 @@ def checked_animation_path(path, force):
 def check_outputs(args, figure_names):
     """Every output file of --csv, --plot and --animate (those the command has), checked before any work,
     none naming another or a file the command reads: (csv, figures, gif)."""
-    from ..files import refuse_inputs
-    from ..plots import figure_paths
+    from ..core.files import refuse_inputs
+    from ..present.plots import figure_paths
 
     csv, animation = getattr(args, "csv", None), getattr(args, "animate", None)
     inputs = [getattr(args, name, None) for name in ("robot", "controller_robot", "torques")]
@@ -215,8 +215,8 @@ def warn_if_inaccurate(traj, energies, errors, from_file, metrics=None):
     """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it (of
     the `metrics` named, default every one), with the remedy that applies (a file's samples are its
     rows: --samples does not apply to it); returns `errors`."""
-    from ..defaults import ENERGY_ERROR_WARN
-    from ..energy import UNITS
+    from ..core.defaults import ENERGY_ERROR_WARN
+    from ..model.energy import UNITS
 
     def relative(name):
         # the net work of a closed cycle is near zero: measure it against the energy through the drives
@@ -288,7 +288,7 @@ def add_common_options(parser, default_preset=None):
     (then only --json is added).
     """
     if default_preset is not None:
-        from ..robot import PRESETS
+        from ..model.robot import PRESETS
 
         group = parser.add_mutually_exclusive_group()
         group.add_argument("--preset", metavar="NAME",
@@ -301,7 +301,7 @@ def add_common_options(parser, default_preset=None):
 
 def robot_from_args(args):
     """The Robot chosen by --preset / --robot (or the command's default preset)."""
-    from ..robot import load_robot, preset
+    from ..model.robot import load_robot, preset
 
     if getattr(args, "robot", None) is not None:
         return load_robot(args.robot)
@@ -345,7 +345,7 @@ PLANNED_OPTIONS = {
 
 def add_trajectory_options(parser, multiple=False):
     """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
-    from ..trajectory import LAWS
+    from ..model.trajectory import LAWS
 
     group = parser.add_argument_group("trajectory")
     several = "; repeat to use several" if multiple else ""
@@ -390,7 +390,7 @@ def _planned(args, name):
 
 def trajectories_from_args(args):
     """The trajectories the options name, in the order given (circle if none)."""
-    from .. import trajectory
+    from ..model import trajectory
 
     names, files = args.trajectory or [], args.trajectory_file or []
     if not args.several_trajectories and len(names) + len(files) > 1:

@@ -20,7 +20,7 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..report import build_report, render_text
+    from ..present.report import build_report, render_text
 
     report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"), force=args.force)
     text = render_text(report)

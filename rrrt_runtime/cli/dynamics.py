@@ -2,11 +2,22 @@
 
 import numpy as np
 
-from ..errors import InputError
-from ..files import atomic_write
-from .common import (ArrayFile, Result, add_common_options, add_trajectory_options, check_outputs, file_name, progress,
-                     robot_from_args, robot_json, trajectories_from_args, warn, warn_if_inaccurate)
-
+from ..core.errors import InputError
+from ..core.files import atomic_write
+from .common import (
+    ArrayFile,
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    check_outputs,
+    file_name,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+    warn,
+    warn_if_inaccurate,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "inverse dynamics: drive torques, powers, joint reactions along a trajectory"
@@ -49,10 +60,10 @@ MAX_JSON_BYTES = 1_000_000_000
 
 
 def run(args):
-    from ..animate import animate
-    from ..dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
-    from ..energy import METRICS, UNITS
-    from ..plots import dynamics_figure_names, dynamics_figures
+    from ..model.dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
+    from ..model.energy import METRICS, UNITS
+    from ..present.animate import animate
+    from ..present.plots import dynamics_figure_names, dynamics_figures
 
     robot = robot_from_args(args)
     (traj,) = trajectories_from_args(args)
@@ -139,9 +150,9 @@ def _dynamics(robot, traj, outputs, sinks=()):
     With more than one chunk the result holds only tau, power and closure, for every sample (what
     the energies, the text and the figures need). Each of `sinks` receives each chunk's result.
     """
-    from ..drives import MOTOR_OUTPUTS, MotorOutputs
-    from ..dynamics import DynamicsResult, friction_heat, inverse_dynamics
-    from ..errors import RRRTError
+    from ..core.errors import RRRTError
+    from ..model.drives import MOTOR_OUTPUTS, MotorOutputs
+    from ..model.dynamics import DynamicsResult, friction_heat, inverse_dynamics
 
     n = len(traj.t)
     edges = list(range(0, n, CHUNK_SAMPLES)) + [n]

@@ -1,9 +1,8 @@
 """`rrrt export`: the robot's model for use outside Python (C for controllers, MJCF, URDF)."""
 
-from ..errors import InputError
+from ..core.errors import InputError
 from ..export import FORMATS
 from .common import Result, add_common_options, file_name, finite_float, robot_from_args, robot_json
-
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "write the model as standalone code (C), MJCF (MuJoCo) or URDF (RViz)"
@@ -39,9 +38,9 @@ def add_parser(subparsers):
 
 
 def run(args):
+    from ..core.files import refuse_inputs
     from ..export import export
     from ..export.c import FILES
-    from ..files import refuse_inputs
 
     for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
         if value is not None and args.format != format:

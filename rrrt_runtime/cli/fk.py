@@ -1,9 +1,9 @@
 """`rrrt fk`: platform position for three actuated angles, one assembly mode or all of them."""
 import numpy as np
 
-from ..errors import ConvergenceError
-from ..text import fmt, fmt_g, fmt_input, table
-from ..tolerances import FK_SINGULAR
+from ..core.errors import ConvergenceError
+from ..core.tolerances import FK_SINGULAR
+from ..present.text import fmt, fmt_g, fmt_input, table
 from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -28,7 +28,7 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from .. import kinematics as kin
+    from ..model import kinematics as kin
 
     robot = robot_from_args(args)
     theta_deg = [args.T1, args.T2, args.T3]

@@ -3,8 +3,8 @@ import math
 
 import numpy as np
 
-from ..text import fmt, fmt_input, table
-from ..tolerances import SINGULAR_TOL
+from ..core.tolerances import SINGULAR_TOL
+from ..present.text import fmt, fmt_input, table
 from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -37,7 +37,7 @@ def _why_singular(leg):
 
 
 def run(args):
-    from ..kinematics import inverse_kinematics
+    from ..model.kinematics import inverse_kinematics
 
     robot = robot_from_args(args)
     p = np.array([args.X, args.Y, args.Z])

@@ -1,10 +1,17 @@
 """`rrrt loads`: internal loads and stresses of every link along a trajectory, and safety factors."""
 
-from ..defaults import LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS
-from ..text import fmt_g, table
-from .common import (Result, add_common_options, add_trajectory_options, file_name, progress, robot_from_args,
-                     robot_json, trajectories_from_args)
-
+from ..core.defaults import LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS
+from ..present.text import fmt_g, table
+from .common import (
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    file_name,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "link loads: internal forces, moments and von Mises stress of every link, safety factors"
@@ -31,8 +38,8 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..plots import DIAGRAM_FIGURE, STRESS_FIGURE, diagram_figure, figure_paths, stress_figure
-    from ..structure import LOAD_NAMES, check_stations, link_loads
+    from ..analysis.structure import LOAD_NAMES, check_stations, link_loads
+    from ..present.plots import DIAGRAM_FIGURE, STRESS_FIGURE, diagram_figure, figure_paths, stress_figure
 
     robot = robot_from_args(args)
     traj = trajectories_from_args(args)[0]

@@ -3,20 +3,30 @@ import time
 
 import numpy as np
 
-from .. import defaults
-from ..errors import InputError
-from .common import (Result, TRAJECTORIES, add_common_options, add_trajectory_options, file_name, finite_float,
-                     progress, robot_from_args, robot_json, trajectories_from_args, warn_if_inaccurate)
-
+from ..core import defaults
+from ..core.errors import InputError
+from .common import (
+    TRAJECTORIES,
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    file_name,
+    finite_float,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+    warn_if_inaccurate,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "energy-optimal design: link lengths that minimise the drives' energy"
 
 
 def add_parser(subparsers):
-    from ..energy import METRICS
-    from ..objectives import REGION_METRICS
-    from ..optimize import PARAMETERS
+    from ..design.objectives import REGION_METRICS
+    from ..design.optimize import PARAMETERS
+    from ..model.energy import METRICS
 
     p = subparsers.add_parser(
         "optimize", help=HELP,
@@ -99,7 +109,7 @@ def _bounds(values, defaults_, name):
 
 
 def _default_range(name):
-    from ..optimize import SECTION_PARAMETERS
+    from ..design.optimize import SECTION_PARAMETERS
 
     # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
     if name == "gear_ratio":
@@ -108,9 +118,9 @@ def _default_range(name):
 
 
 def problem_from_args(args):
-    from ..objectives import REGION_METRICS, SafetyFactor
-    from ..optimize import DesignProblem, Margins
-    from ..workspace import parse_region
+    from ..analysis.workspace import parse_region
+    from ..design.objectives import REGION_METRICS, SafetyFactor
+    from ..design.optimize import DesignProblem, Margins
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
     lower, upper = zip(*(_default_range(name) for name in parameters))
@@ -143,8 +153,8 @@ def _grid_minima(grid):
 def _warn_if_coarse(problem):
     """The dynamics command's warning for a sampling too coarse for the metric, at the robot's own
     design (where the model is defined there): an energy of 0 J from 2 samples is no optimum."""
-    from ..energy import UNITS, energies, integration_errors
-    from ..optimize import Design
+    from ..design.optimize import Design
+    from ..model.energy import UNITS, energies, integration_errors
 
     if problem.metric not in UNITS or not problem.trajectories:
         return
@@ -161,11 +171,11 @@ def _warn_if_coarse(problem):
 
 
 def run(args):
-    from ..energy import UNITS
-    from ..objectives import REGION_METRICS
-    from ..optimize import grid_search, optimize
-    from ..plots import ENERGY_FIGURE, figure_paths
-    from ..thesis import thesis_examples
+    from ..design.objectives import REGION_METRICS
+    from ..design.optimize import grid_search, optimize
+    from ..model.energy import UNITS
+    from ..present.plots import ENERGY_FIGURE, figure_paths
+    from ..present.thesis import thesis_examples
 
     problem = problem_from_args(args)
     # Checked here too so that a bad budget fails before the grid search, in the options' words.
@@ -174,7 +184,7 @@ def run(args):
     if not args.max_starts >= 1:
         raise InputError(f"--max-starts must be at least 1, got {args.max_starts}")
     if args.compiled:
-        from ..design_kernel import check
+        from ..design.design_kernel import check
 
         check(problem)
     _warn_if_coarse(problem)
@@ -202,7 +212,7 @@ def run(args):
                       max_starts=args.max_starts, compiled=args.compiled)
     written = []
     if figure is not None:
-        from ..plots import energy_figure
+        from ..present.plots import energy_figure
 
         claim = thesis_examples()["optimisation"]["L3"] if problem.parameters[0] == "L3" else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
@@ -328,10 +338,10 @@ REGION_UNITS = {"gci": "", "size": "m"}
 def _region_report(problem, result, args, report):
     """(the region metric's value or None, the JSON `region` entry, text lines) at the optimum; for an
     energy metric, also the optimum without the region and what covering the region costs."""
-    from ..energy import UNITS
-    from ..objectives import REGION_METRICS
-    from ..optimize import region_outcome
-    from ..text import fmt_g
+    from ..design.objectives import REGION_METRICS
+    from ..design.optimize import region_outcome
+    from ..model.energy import UNITS
+    from ..present.text import fmt_g
 
     coverage = problem.region_coverage
     if problem.metric not in REGION_METRICS:
@@ -364,7 +374,7 @@ def _region_report(problem, result, args, report):
 def _strength(problem, x):
     """The link loads of the optimum, by rrrt loads's computation: the least safety factor over the
     trajectories, where, and the links' masses."""
-    from ..structure import link_loads
+    from ..analysis.structure import link_loads
 
     robot = problem.robot_at(x)
     worst = min((link_loads(robot, t) for t in problem.trajectories), key=lambda loads: loads.min_safety_factor)
@@ -373,6 +383,6 @@ def _strength(problem, x):
 
 
 def evaluate_per_trajectory(problem, x):
-    from ..optimize import evaluate
+    from ..design.optimize import evaluate
 
     return evaluate(problem, x).per_trajectory

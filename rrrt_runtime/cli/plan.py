@@ -2,17 +2,24 @@
 
 import numpy as np
 
-from .. import defaults
-from .common import (Result, add_common_options, check_outputs, file_name, finite_float, progress, robot_from_args,
-                     robot_json)
-
+from ..core import defaults
+from .common import (
+    Result,
+    add_common_options,
+    check_outputs,
+    file_name,
+    finite_float,
+    progress,
+    robot_from_args,
+    robot_json,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "optimal motion: the platform path and timing through waypoints of least energy or time"
 
 
 def add_parser(subparsers):
-    from ..energy import METRICS
+    from ..model.energy import METRICS
 
     p = subparsers.add_parser(
         "plan", help=HELP,
@@ -43,9 +50,9 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..plan import PlanProblem, plan
-    from ..plots import PLAN_FIGURES, plan_figures
-    from ..trajectory import to_csv
+    from ..design.plan import PlanProblem, plan
+    from ..model.trajectory import to_csv
+    from ..present.plots import PLAN_FIGURES, plan_figures
 
     robot = robot_from_args(args)
     csv, figures, _ = check_outputs(args, list(PLAN_FIGURES))

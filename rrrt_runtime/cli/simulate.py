@@ -3,18 +3,27 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import defaults
-from ..errors import InputError
-from .common import (Result, add_common_options, add_trajectory_options, check_outputs, file_name, finite_float,
-                     progress, robot_from_args, robot_json, trajectories_from_args)
-
+from ..core import defaults
+from ..core.errors import InputError
+from .common import (
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    check_outputs,
+    file_name,
+    finite_float,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "forward dynamics: simulate the robot under a controller along a reference"
 
 
 def add_parser(subparsers):
-    from ..forward import CONTROLLERS, METHODS
+    from ..analysis.forward import CONTROLLERS, METHODS
 
     p = subparsers.add_parser(
         "simulate", help=HELP,
@@ -60,9 +69,9 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..forward import read_torques, simulate
-    from ..plots import SIMULATION_FIGURES, simulation_figures
-    from ..robot import load_robot
+    from ..analysis.forward import read_torques, simulate
+    from ..model.robot import load_robot
+    from ..present.plots import SIMULATION_FIGURES, simulation_figures
 
     robot = robot_from_args(args)
     duration = args.duration
@@ -85,7 +94,7 @@ def run(args):
         progress(f"simulate: writing figures into {args.plot}")
         written += simulation_figures(sim, figures)
     if gif is not None:
-        from ..animate import animate
+        from ..present.animate import animate
 
         progress(f"simulate: writing the animation {gif}")
         written.append(animate(robot, sim.t, sim.p, gif, reference=sim.p_ref,

@@ -1,9 +1,16 @@
 """`rrrt size`: the drives' ratings against a cycle, and the gear ratios that suit it best."""
 
-from ..text import fmt, table
-from .common import (Result, add_common_options, add_trajectory_options, file_name, progress, robot_from_args,
-                     robot_json, trajectories_from_args)
-
+from ..present.text import fmt, table
+from .common import (
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    file_name,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "motor sizing: peak and RMS motor torque, speed and power against the drive's ratings"
@@ -31,10 +38,10 @@ NEEDS = {"rated_torque": "RMS torque", "peak_torque": "peak torque", "max_speed"
 
 
 def run(args):
-    from ..drives import motor_outputs
-    from ..sizing import size
-    from ..errors import InputError
-    from ..plots import MOTOR_FIGURE, figure_paths, motor_figure
+    from ..analysis.sizing import size
+    from ..core.errors import InputError
+    from ..model.drives import motor_outputs
+    from ..present.plots import MOTOR_FIGURE, figure_paths, motor_figure
 
     robot = robot_from_args(args)
     trajectories = trajectories_from_args(args)
@@ -46,7 +53,7 @@ def run(args):
     drive = robot.drive
     written = []
     if figure is not None:
-        from ..sizing import _cycle
+        from ..analysis.sizing import _cycle
 
         _, tau, qd1, qdd1, _ = _cycle(robot, trajectories)
         written.append(motor_figure(sizing, motor_outputs(drive, tau, qd1, qdd1), figure))

@@ -3,11 +3,21 @@ or over a workspace slice."""
 
 import numpy as np
 
-from .. import defaults
-from ..errors import InputError
-from ..text import fmt_g, fmt_input, table
-from .common import (Result, add_common_options, add_trajectory_options, file_name, finite_float, progress,
-                     robot_from_args, robot_json, trajectories_from_args, trajectory_options_given)
+from ..core import defaults
+from ..core.errors import InputError
+from ..present.text import fmt_g, fmt_input, table
+from .common import (
+    Result,
+    add_common_options,
+    add_trajectory_options,
+    file_name,
+    finite_float,
+    progress,
+    robot_from_args,
+    robot_json,
+    trajectories_from_args,
+    trajectory_options_given,
+)
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "stiffness: the platform's compliance from elastic links and actuated joints"
@@ -65,8 +75,8 @@ def _mode(args):
 
 
 def run(args):
-    from .. import structure
-    from ..plots import DEFLECTION_FIGURE, STIFFNESS_FIGURE, deflection_figure, figure_paths, slice_figure
+    from ..analysis import structure
+    from ..present.plots import DEFLECTION_FIGURE, STIFFNESS_FIGURE, deflection_figure, figure_paths, slice_figure
 
     mode = _mode(args)
     if args.grid is not None:

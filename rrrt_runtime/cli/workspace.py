@@ -2,9 +2,9 @@
 import argparse
 import math
 
-from .. import defaults
-from ..errors import InputError
-from ..text import fmt_g
+from ..core import defaults
+from ..core.errors import InputError
+from ..present.text import fmt_g
 from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -48,8 +48,8 @@ def add_parser(subparsers):
 
 
 def run(args):
-    from ..plots import figure_paths, workspace_figure_names, workspace_figures
-    from ..workspace import KINDS, workspace
+    from ..analysis.workspace import KINDS, workspace
+    from ..present.plots import figure_paths, workspace_figure_names, workspace_figures
 
     robot = robot_from_args(args)
     if args.max_condition < 1:

@@ -17,7 +17,7 @@ def export(robot, output, format, **options):
 
     `options` are the format's own keywords (c: parameters, force; mjcf: pose, force; urdf: force).
     """
-    from ..errors import InputError
+    from ..core.errors import InputError
 
     if format not in FORMATS:
         raise InputError(f"unknown export format {format!r}; expected one of {', '.join(FORMATS)}")

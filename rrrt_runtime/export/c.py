@@ -46,15 +46,21 @@ from pathlib import Path
 
 import casadi as ca
 
-from .. import model
 from .._version import __version__
-from ..dynamics import (
-    DEFAULT_BRANCH, N_FRICTION, N_GEOM, N_PARAMS, OUTPUTS, inverse_dynamics_function, parameter_vector,
+from ..core.errors import InputError, instance
+from ..core.files import atomic_write, check_output_directory, create_directory
+from ..core.tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
+from ..model import assembly as model
+from ..model.dynamics import (
+    DEFAULT_BRANCH,
+    N_FRICTION,
+    N_GEOM,
+    N_PARAMS,
+    OUTPUTS,
+    inverse_dynamics_function,
+    parameter_vector,
 )
-from ..errors import InputError, instance
-from ..files import atomic_write, check_output_directory, create_directory
-from ..robot import Friction, Robot
-from ..tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
+from ..model.robot import Friction, Robot
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
 PARAMETER_MODES = ("baked", "argument")

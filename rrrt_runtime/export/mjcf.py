@@ -33,13 +33,13 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from .. import kinematics as kin
-from ..dynamics import PARAMETER_NAMES, parameter_vector
-from ..errors import InputError, instance
-from ..files import check_output
-from ..robot import PHI, Robot
-from ..structure import leg_frames
-from ..trajectory import circle
+from ..analysis.structure import leg_frames
+from ..core.errors import InputError, instance
+from ..core.files import check_output
+from ..model import kinematics as kin
+from ..model.dynamics import PARAMETER_NAMES, parameter_vector
+from ..model.robot import PHI, Robot
+from ..model.trajectory import circle
 from .c import output_path, write_files
 
 #: Mass of a body the robot has massless (the Hooke cross, the fork), kg.

@@ -24,9 +24,9 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
-from ..errors import instance
-from ..files import check_output
-from ..robot import PHI, Robot
+from ..core.errors import instance
+from ..core.files import check_output
+from ..model.robot import PHI, Robot
 from .c import explicit_friction, output_path, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
 

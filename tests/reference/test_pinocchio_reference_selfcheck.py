@@ -8,7 +8,6 @@ routines (centre of mass, per-body kinetic energy, Coriolis matrix) than the RNE
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from pinocchio_3rrrt import LEGS, LWA, PHI, inverse_dynamics_prepared, inverse_kinematics, prepare
 
 TABLE_3_1 = {"L1": 0.4, "L2": 0.1, "L3": [0.8, 0.8, 0.8], "R": 0.4, "r": 0.1,

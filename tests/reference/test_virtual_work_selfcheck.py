@@ -7,7 +7,6 @@ the AD derivatives with the positions and energies they claim to differentiate.
 
 import numpy as np
 import pytest
-
 from virtual_work import body_kinematics, inverse_dynamics
 
 TABLE_3_1 = {"L1": 0.4, "L2": 0.1, "L3": [0.8, 0.8, 0.8], "R": 0.4, "r": 0.1,

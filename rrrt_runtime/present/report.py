@@ -10,7 +10,7 @@ asking `ctx.figures.path("name.png")` for where to write each one (only when `ct
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
 append `("name", function)` to SECTIONS. Keep imports of heavy modules
-(matplotlib) inside the function so that `import rrrt_runtime.report` stays fast.
+(matplotlib) inside the function so that `import rrrt_runtime.present.report` stays fast.
 
 >>> rep = build_report()  # doctest: +SKIP
 >>> print(render_text(rep))  # doctest: +SKIP
@@ -22,12 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import defaults
-from . import kinematics as kin
-from .errors import ConvergenceError, InputError, RRRTError
+from ..core import defaults
+from ..core.errors import ConvergenceError, InputError, RRRTError
+from ..model import kinematics as kin
 from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
 from .thesis import thesis_examples
-
 
 # --- the framework --------------------------------------------------------------------------------
 
@@ -109,7 +108,7 @@ def render_text(report):
 
 def kinematics_section(ctx):
     """Thesis chapter 2: IK table, singular pose, FK examples, Table 2-6 and Jacobians, vs the thesis."""
-    from .robot import preset
+    from ..model.robot import preset
 
     data = thesis_examples()
     robot = preset(data["robot"]["preset"])
@@ -361,10 +360,10 @@ def _values(js):
 
 def dynamics_section(ctx):
     """Thesis §3.4: drive torques and powers of the Table 3-1 robot along the thesis circle."""
-    from .dynamics import inverse_dynamics
-    from .energy import METRICS, UNITS
-    from .robot import preset
-    from .trajectory import circle
+    from ..model.dynamics import inverse_dynamics
+    from ..model.energy import METRICS, UNITS
+    from ..model.robot import preset
+    from ..model.trajectory import circle
 
     robot = preset("thesis-dynamics")
     g, m = robot.geometry, robot.inertial
@@ -415,10 +414,10 @@ def dynamics_section(ctx):
 
 def optimisation_section(ctx):
     """Thesis §3.5: the L3 that minimises the drives' energy on the circle, and beyond the thesis."""
-    from .energy import METRICS, UNITS
-    from .optimize import DesignProblem, evaluate, grid_search, optimize
-    from .robot import preset
-    from .trajectory import circle, pick_and_place
+    from ..design.optimize import DesignProblem, evaluate, grid_search, optimize
+    from ..model.energy import METRICS, UNITS
+    from ..model.robot import preset
+    from ..model.trajectory import circle, pick_and_place
 
     claim = thesis_examples()["optimisation"]["L3"]
     robot = preset("thesis-dynamics")
@@ -481,11 +480,11 @@ def optimisation_section(ctx):
 def region_section(ctx):
     """Beyond the thesis (issue 10): the energy-optimal L1, L2, L3 on the thesis circle that also
     cover a cylinder about the axis, against the optimum without it."""
-    from .energy import UNITS
-    from .optimize import DesignProblem, Margins, optimize, region_outcome
-    from .robot import preset
-    from .trajectory import circle
-    from .workspace import Cylinder, workspace
+    from ..analysis.workspace import Cylinder, workspace
+    from ..design.optimize import DesignProblem, Margins, optimize, region_outcome
+    from ..model.energy import UNITS
+    from ..model.robot import preset
+    from ..model.trajectory import circle
 
     spec, robot = defaults.DEMO_REGION, preset("thesis-dynamics")
     region = Cylinder(spec["radius"], spec["z_min"], spec["z_max"])
@@ -543,11 +542,11 @@ def region_section(ctx):
 def planning_section(ctx):
     """Beyond the thesis: the pick-and-place's motion planned for least energy at its cycle time, and
     for least time under a torque bound (rrrt plan), against cycloidal moves through the same points."""
-    from .dynamics import inverse_dynamics
-    from .energy import UNITS
-    from .plan import PlanProblem, plan, reference
-    from .robot import preset
-    from .trajectory import pick_and_place, pick_and_place_waypoints
+    from ..design.plan import PlanProblem, plan, reference
+    from ..model.dynamics import inverse_dynamics
+    from ..model.energy import UNITS
+    from ..model.robot import preset
+    from ..model.trajectory import pick_and_place, pick_and_place_waypoints
 
     robot = preset("thesis-dynamics")
     pp, W, metric, N = defaults.PICK_AND_PLACE, pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS

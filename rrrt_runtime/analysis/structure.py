@@ -17,16 +17,23 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import kinematics as kin
+from ..core.defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
+from ..core.errors import InputError, RRRTError, count, describe, finite_array, instance
+from ..core.tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
+from ..model import kinematics as kin
+from ..model.assembly import leg_function, leg_geometry
+from ..model.dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
+from ..model.robot import (
+    Robot,
+    rectangle_sides,
+    section_area,
+    section_outer_fibre,
+    section_second_moments,
+    section_slices_of,
+    section_torsion_constant,
+)
+from ..model.trajectory import Trajectory
 from .accuracy import require_reached, slice_points
-from .defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
-from .errors import InputError, RRRTError, count, describe, finite_array, instance
-from .dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
-from .model import leg_function, leg_geometry
-from .robot import (Robot, rectangle_sides, section_area, section_outer_fibre, section_second_moments,
-                    section_slices_of, section_torsion_constant)
-from .tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
-from .trajectory import Trajectory
 
 
 def _require_stiffness(robot):

@@ -6,7 +6,7 @@ from importlib import resources
 
 @cache
 def _text():
-    return resources.files(__package__).joinpath("presets", "thesis-examples.toml").read_text(encoding="utf-8")
+    return resources.files("rrrt_runtime").joinpath("presets", "thesis-examples.toml").read_text(encoding="utf-8")
 
 
 def thesis_examples():

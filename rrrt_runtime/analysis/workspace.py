@@ -19,13 +19,14 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import defaults, model
-from .batch import Batch
-from .errors import InputError, UnreachableError, instance
-from .kinematics import as_branch
-from .model import leg_function, leg_geometry
-from .robot import Robot
-from .tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+from ..compute.batch import Batch
+from ..core import defaults
+from ..core.errors import InputError, UnreachableError, instance
+from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+from ..model import assembly as model
+from ..model.assembly import leg_function, leg_geometry
+from ..model.kinematics import as_branch
+from ..model.robot import Robot
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")

@@ -32,17 +32,18 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from . import defaults, model
-from .batch import compiled_library
-from .drives import DRIVE_NAMES, drive_vector, motor_side
-from .dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
-from .energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
-from .errors import ConvergenceError, InputError, UnreachableError, instance
-from .kinematics import inverse_kinematics_batch
+from ..compute.batch import compiled_library
+from ..core import defaults
+from ..core.errors import ConvergenceError, InputError, UnreachableError, instance
+from ..core.tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
+from ..model import assembly as model
+from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
+from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
+from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
+from ..model.kinematics import inverse_kinematics_batch
+from ..model.robot import Robot
+from ..model.trajectory import Trajectory, point_to_point
 from .optimize import interrupts_raised, torque_function
-from .robot import Robot
-from .tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
-from .trajectory import Trajectory, point_to_point
 
 #: The compiled NLP's name in the cache (`rrrt cache` lists its entries).
 SOLVER_NAME = "rrrt_plan"
@@ -63,7 +64,7 @@ class PlanProblem:
     rest: bool = False  # at rest (v = a = 0) at the first and last waypoint
 
     def __post_init__(self):
-        from .errors import finite_array
+        from ..core.errors import finite_array
 
         instance("robot", self.robot, Robot)
         self.robot.require_inertial()

@@ -23,13 +23,14 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from . import model, structure
-from .batch import Batch, differentiable
-from .defaults import LOAD_STATIONS, MIN_TUBE_WALL
-from .energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
-from .errors import InputError, finite_number
-from .robot import section_slices_of
-from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL
+from ..analysis import structure
+from ..compute.batch import Batch, differentiable
+from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
+from ..core.errors import InputError, finite_number
+from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
+from ..model import assembly as model
+from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
+from ..model.robot import section_slices_of
 
 
 @cache
@@ -318,7 +319,7 @@ def region_function():
     cos²θ2 − (1 − δ)², then 3 of y² − (L3 − δ_y)²), the squared Frobenius condition number, and
     the signed direct and constraint singularity measures of workspace.point_function
     (det ∂F/∂p over its rows' norms, det of the unit Hooke axes): everything a point decides."""
-    from .workspace import point_function
+    from ..analysis.workspace import point_function
 
     p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
     margins = sample_margins()(p, geom, branch, delta)
@@ -398,7 +399,7 @@ class RegionCoverage:
         """At numeric design d, over the samples: the spec's GCI (mean of 1/κ, 2-norm κ, zero where
         singular), its Frobenius twin (mean of 3/κ_F, the gci objective) and the largest κ and κ_F;
         the 2-norm values are None where the legs' wrist signs differ (workspace.measures takes one)."""
-        from .workspace import measures
+        from ..analysis.workspace import measures
 
         branch, g = d.problem.branch, d.geom
         frobenius = np.sqrt(_condition_batch()(self.points, g, branch)[0])

@@ -18,15 +18,15 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .batch import Batch
-from .defaults import FRICTION_MAX_ITER
-from .errors import InputError, RRRTWarning, UnreachableError, finite_array, instance
+from ..compute.batch import Batch
+from ..core.defaults import FRICTION_MAX_ITER
+from ..core.errors import InputError, RRRTWarning, UnreachableError, finite_array, instance
+from ..core.tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
+from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
-from .model import leg_function, leg_geometry
 from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
-from .tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
@@ -456,7 +456,7 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
     cannot reach.
 
     >>> from rrrt_runtime import preset
-    >>> from rrrt_runtime.trajectory import circle
+    >>> from rrrt_runtime.model.trajectory import circle
     >>> res = inverse_dynamics(preset("thesis-dynamics"), circle(samples=5))
     >>> res.tau.shape
     (5, 3)

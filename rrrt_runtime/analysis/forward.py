@@ -40,16 +40,16 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
-from .dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
-from .energy import energies
-from .errors import InputError, UnreachableError, finite_array, finite_number, instance
-from .files import check_input
-from .kinematics import as_branch
-from .model import robot_ik
-from .robot import Robot
-from .tolerances import PARALLEL_SINGULAR_TOL
-from .trajectory import Trajectory
+from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
+from ..core.errors import InputError, UnreachableError, finite_array, finite_number, instance
+from ..core.files import check_input
+from ..core.tolerances import PARALLEL_SINGULAR_TOL
+from ..model.assembly import robot_ik
+from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
+from ..model.energy import energies
+from ..model.kinematics import as_branch
+from ..model.robot import Robot
+from ..model.trajectory import Trajectory
 
 METHODS = ("cvodes", "idas")
 CONTROLLERS = ("feedforward", "computed-torque", "pd", "none")
@@ -290,7 +290,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
     Raises UnreachableError naming the time and the leg if the motion meets a singular configuration.
 
     >>> from rrrt_runtime import preset
-    >>> from rrrt_runtime.trajectory import circle
+    >>> from rrrt_runtime.model.trajectory import circle
     >>> sim = simulate(preset("thesis-dynamics"), circle(samples=11), duration=0.2)
     >>> bool(sim.max_error < 1e-6)
     True

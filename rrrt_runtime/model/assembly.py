@@ -8,10 +8,10 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from rrrt_generated import dynamics, kinematics
+from rrrt_runtime._generated import dynamics, kinematics
 
+from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
 from .robot import PHI
-from .tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
 
 
 def leg_geometry(geom, k):

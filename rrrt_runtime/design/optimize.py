@@ -28,17 +28,28 @@ from functools import cache, cached_property, partial
 import casadi as ca
 import numpy as np
 
-from .batch import Batch, differentiable
-from .dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
-from . import defaults
-from .drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
-from .energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
-from .errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
-from .kinematics import as_branch
-from .objectives import (REGION_METRICS, Condition, Energy, Gci, ParallelClearance, Ratings, Reach, RegionCoverage, Size,
-                         TorqueBound, TubeWall)
-from .robot import SHAPES, Robot, section_slices_of, section_vector
-from .tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
+from ..compute.batch import Batch, differentiable
+from ..core import defaults
+from ..core.errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
+from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
+from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
+from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
+from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
+from ..model.kinematics import as_branch
+from ..model.robot import SHAPES, Robot, section_slices_of, section_vector
+from .objectives import (
+    REGION_METRICS,
+    Condition,
+    Energy,
+    Gci,
+    ParallelClearance,
+    Ratings,
+    Reach,
+    RegionCoverage,
+    Size,
+    TorqueBound,
+    TubeWall,
+)
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 #: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].

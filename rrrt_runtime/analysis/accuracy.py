@@ -21,13 +21,22 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from . import kinematics as kin
-from .batch import Batch
-from .defaults import ACCURACY_GRID, ACCURACY_MAX_GRID, ACCURACY_MAX_SAMPLES, ACCURACY_SAMPLES, FK_MAX_ITER
-from .errors import ConvergenceError, InputError, RRRTError, UnreachableError, count, describe, finite_number, instance
-from .files import check_input
-from .model import leg_function
-from .tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
+from ..compute.batch import Batch
+from ..core.defaults import ACCURACY_GRID, ACCURACY_MAX_GRID, ACCURACY_MAX_SAMPLES, ACCURACY_SAMPLES, FK_MAX_ITER
+from ..core.errors import (
+    ConvergenceError,
+    InputError,
+    RRRTError,
+    UnreachableError,
+    count,
+    describe,
+    finite_number,
+    instance,
+)
+from ..core.files import check_input
+from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
+from ..model import kinematics as kin
+from ..model.assembly import leg_function
 
 
 def check_grid(grid):

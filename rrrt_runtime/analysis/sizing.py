@@ -5,12 +5,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import defaults
-from .drives import motor_outputs
-from .dynamics import inverse_dynamics
-from .energy import energies, trapezoid_weights
-from .errors import InputError, instance
-from .tolerances import GOLDEN_TOL
+from ..core import defaults
+from ..core.errors import InputError, instance
+from ..core.tolerances import GOLDEN_TOL
+from ..model.drives import motor_outputs
+from ..model.dynamics import inverse_dynamics
+from ..model.energy import energies, trapezoid_weights
 
 
 @dataclass(frozen=True)
@@ -80,8 +80,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     `gear_range` (default defaults.GEAR_RATIO_RANGE) and below the ratio at which the motor would
     exceed its maximum speed.
     """
-    from .robot import Robot
-    from .trajectory import Trajectory
+    from ..model.robot import Robot
+    from ..model.trajectory import Trajectory
 
     instance("robot", robot, Robot)
     trajectories = tuple(instance("trajectories", trajectories, (list, tuple)))

@@ -19,10 +19,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
-from .errors import InputError, RRRTWarning, describe, finite_number
-from .files import atomic_write, check_input, check_output
-from .tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
+from ..core.defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
+from ..core.errors import InputError, RRRTWarning, describe, finite_number
+from ..core.files import atomic_write, check_input, check_output
+from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)

@@ -48,10 +48,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .defaults import GRAVITY, PLATFORM_FORCE
-from .errors import InputError, describe, finite_array, finite_number, instance
-from .files import check_input
-from .tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
+from ..core.defaults import GRAVITY, PLATFORM_FORCE
+from ..core.errors import InputError, describe, finite_array, finite_number, instance
+from ..core.files import check_input
+from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
 #: Angular positions of the three legs about the base z axis (spec §1).
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
@@ -684,5 +684,5 @@ def preset(name: str) -> Robot:
     """
     if name not in PRESETS:
         raise InputError(f"unknown preset '{name}'; expected one of {', '.join(PRESETS)}")
-    text = resources.files(__package__).joinpath("presets", f"{name}.toml").read_text(encoding="utf-8")
+    text = resources.files("rrrt_runtime").joinpath("presets", f"{name}.toml").read_text(encoding="utf-8")
     return robot_from_dict(tomllib.loads(text), name, f"preset {name}")

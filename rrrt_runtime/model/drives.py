@@ -14,7 +14,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .batch import Batch
+from ..compute.batch import Batch
 from .robot import Drive
 
 #: The drive input of the functions below: [n, η_g, J_m, k_t, R_w, η_r].

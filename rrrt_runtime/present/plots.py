@@ -1,7 +1,7 @@
 """Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
 from pathlib import Path
 
-from .files import atomic_write, check_output_directory, create_directory
+from ..core.files import atomic_write, check_output_directory, create_directory
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -141,8 +141,8 @@ def plan_figures(result, paths):
     torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
     import numpy as np
 
-    from .dynamics import inverse_dynamics
-    from .plan import reference
+    from ..design.plan import reference
+    from ..model.dynamics import inverse_dynamics
 
     plt = _pyplot()
     planned = result.resample(400)
@@ -211,7 +211,7 @@ def _slice(result, U, V, plane):
     """Measures on a plane grid (U, V in the plane's coordinates): (inside, kappa, singular masks)."""
     import numpy as np
 
-    from .workspace import KINDS, measures, singular_mask
+    from ..analysis.workspace import KINDS, measures, singular_mask
 
     zeros = np.zeros_like(U)
     P = np.stack([U, zeros, V] if plane == "xz" else [U, V, zeros + plane], axis=-1).reshape(-1, 3)

@@ -58,8 +58,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from ..core.errors import InputError, describe
 from . import kernel
-from .errors import InputError, describe
 
 OPENMP = "-fopenmp"
 # -fno-semantic-interposition: CasADi's helpers (casadi_sq, ...) are global functions, which -fPIC

@@ -13,12 +13,12 @@ from functools import cache
 
 import numpy as np
 
-from . import model
-from .batch import Batch
-from .defaults import FK_MAX_ITER
-from .errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, instance
+from ..compute.batch import Batch
+from ..core.defaults import FK_MAX_ITER
+from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, instance
+from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
+from . import assembly as model
 from .robot import PHI, Robot
-from .tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ from functools import cache, reduce
 import casadi as ca
 import numpy as np
 
-from . import defaults
-from .errors import InputError, finite_array
+from ..core import defaults
+from ..core.errors import InputError, finite_array
 
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
@@ -118,7 +118,7 @@ def integrand_function(shared_bus: bool | None = None) -> ca.Function:
 
 @cache
 def _integrand_batch(shared_bus=None):
-    from .batch import Batch
+    from ..compute.batch import Batch
 
     return Batch(integrand_function(shared_bus), shared=("regeneration",))
 

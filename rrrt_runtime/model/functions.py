@@ -30,11 +30,11 @@ Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angle
 """
 import casadi as ca
 
-from . import model
+from ..core.errors import instance
+from . import assembly as model
 from .drives import drive_function, drive_vector
 from .dynamics import inverse_dynamics_function, parameter_vector
 from .energy import integrand_function
-from .errors import instance
 from .robot import Robot
 
 

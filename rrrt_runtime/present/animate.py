@@ -8,11 +8,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .defaults import ANIMATION_FRAMES
-from .dynamics import DEFAULT_BRANCH
-from .errors import InputError, UnreachableError
-from .kinematics import inverse_kinematics_batch
-from .model import leg_function
+from ..core.defaults import ANIMATION_FRAMES
+from ..core.errors import InputError, UnreachableError
+from ..model.assembly import leg_function
+from ..model.dynamics import DEFAULT_BRANCH
+from ..model.kinematics import inverse_kinematics_batch
 
 
 def frame_indices(n, max_frames=ANIMATION_FRAMES):

@@ -27,12 +27,12 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from . import defaults
-from .batch import Batch, compiled_library
-from .energy import ZERO
-from .errors import InputError
+from ..compute.batch import Batch, compiled_library
+from ..core import defaults
+from ..core.errors import InputError
+from ..core.tolerances import FEASIBILITY_TOL
+from ..model.energy import ZERO
 from .objectives import Energy
-from .tolerances import FEASIBILITY_TOL
 
 #: A scan through the values kernel runs this many samples (designs x trajectory samples) a call.
 SCAN_CHUNK_SAMPLES = 20000
@@ -177,7 +177,7 @@ class _Design(ctypes.Structure):
 def _native():
     """(design_solve.c built into the cache (a second's compile), IPOPT 3.14's C library as CasADi
     ships it), with their signatures; InputError if either cannot be had."""
-    source = resources.files(__package__).joinpath("design_solve.c").read_text()
+    source = resources.files("rrrt_runtime.compute").joinpath("design_solve.c").read_text()
     path = compiled_library(SOLVER_NAME, (source,), lambda folder: (folder / f"{SOLVER_NAME}.c").write_text(source))
     try:
         ipopt = ctypes.CDLL(str(Path(ca.__file__).parent / "libipopt.so.3"))

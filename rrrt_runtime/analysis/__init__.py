@@ -1,0 +1,1 @@
+"""Analyses of a robot: workspace, structure (loads, stiffness), accuracy, forward dynamics, sizing."""

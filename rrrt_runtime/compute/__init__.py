@@ -1,0 +1,1 @@
+"""Compiled evaluation: batches of CasADi functions built to C and cached, vectorised kernels, C drivers."""

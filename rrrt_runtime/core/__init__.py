@@ -1,0 +1,1 @@
+"""The floor: errors, defaults, tolerances and file handling, imported by every layer."""

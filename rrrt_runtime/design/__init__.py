@@ -1,0 +1,1 @@
+"""Design: objectives and constraints as pieces, optimisation (IPOPT), the design kernel, motion plans."""

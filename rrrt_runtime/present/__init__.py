@@ -1,0 +1,1 @@
+"""Presentation: text tables, figures, animation and the demo report."""
