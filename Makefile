@@ -2,30 +2,38 @@
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.installed-stamp
+# The demo needs only the runtime's dependencies; the tests, the derivation, the benchmarks and the
+# docs add the dev extra.
+RUNTIME := $(VENV)/.runtime-stamp
+DEV := $(VENV)/.dev-stamp
 # SymPy's output order must not depend on Python's hash seed.
 DERIVE_ENV := PYTHONHASHSEED=0
 
 .PHONY: venv derive demo test bench clean
 
-$(STAMP): pyproject.toml rrrt_runtime/_version.py
+$(RUNTIME): pyproject.toml rrrt_runtime/_version.py
 	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e .
+	touch $(RUNTIME)
+
+$(DEV): $(RUNTIME)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
-	touch $(STAMP)
+	touch $(DEV)
 
-venv: $(STAMP)
+venv: $(DEV)
 
-derive: $(STAMP)
+derive: $(DEV)
 	$(DERIVE_ENV) $(BIN)/python -m derive generated
 
-demo: $(STAMP)
+demo: $(RUNTIME)
 	$(BIN)/rrrt demo --plot out/figures --force
+	@echo "Figures in out/figures. rrrt is installed in $(VENV)/bin: 'source $(VENV)/bin/activate' puts it on your PATH."
 
-test: $(STAMP)
+test: $(DEV)
 	$(BIN)/python -m mypy
 	$(BIN)/python -m pytest -q -n auto --dist worksteal
 
-bench: $(STAMP)
+bench: $(DEV)
 	$(BIN)/python -m bench
 
 clean:

@@ -1,7 +1,17 @@
 """Benchmarks, run by `make bench` (`python -m bench`): each module in bench.__main__.MODULES has a
-`run()` that prints its figures as aligned text lines."""
+`run()` that prints its figures as aligned text lines, and `verdict` for each figure that has a
+target: `python -m bench` ends with one line counting the targets passed and failed."""
 import statistics
 import time
+
+#: Every target met (True) or missed (False) in this run, in order.
+VERDICTS: list[bool] = []
+
+
+def verdict(ok):
+    """PASS or FAIL for a figure against its target, counted for the run's summary line."""
+    VERDICTS.append(bool(ok))
+    return "PASS" if ok else "FAIL"
 
 
 def line(label, value, unit="", note="", width=52):

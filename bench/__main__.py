@@ -1,12 +1,14 @@
 """`python -m bench [name ...]`: run every benchmark module (or the named ones) in turn.
 
 Add a benchmark by writing bench/<name>.py with a `run()` function and listing it in MODULES.
-Targets missed are printed (PASS/FAIL) but do not change the exit status, since timings depend on
-the machine; a benchmark that crashes does (exit 1, after the others have run).
+The run ends with one summary line (targets, passed, failed) and exits 1 if a target was missed or
+a benchmark crashed (after the others have run).
 """
 import importlib
 import sys
 import traceback
+
+from bench import VERDICTS
 
 MODULES = (
     "kinematics",
@@ -35,8 +37,10 @@ def main(argv):
         print()
     if crashed:
         print(f"benchmarks that crashed: {', '.join(crashed)}", file=sys.stderr)
-        return 1
-    return 0
+    failed = VERDICTS.count(False)
+    print(f"bench: {len(VERDICTS)} targets, {len(VERDICTS) - failed} passed, {failed} failed"
+          + (f", {len(crashed)} crashed" if crashed else ""))
+    return 1 if failed or crashed else 0
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench import line, median_time
+from bench import line, median_time, verdict
 from rrrt_runtime import preset
 from rrrt_runtime.model.dynamics import (
     DEFAULT_BRANCH,
@@ -67,7 +67,7 @@ def run():
                 t, _ = median_time(fn, REPEATS if n <= CHUNK else 3)
                 us = t / n * 1e6
                 line(f"{label}, {n:.0e} samples, {how}", f"{us:.3f}", "µs/sample",
-                     f"{'PASS' if us <= target else 'FAIL'} (target <= {target})", width=60)
+                     f"{verdict(us <= target)} (target <= {target})", width=60)
 
     traj = circle(samples=SIZES[0])
     t_api, result = median_time(lambda: inverse_dynamics(robot, traj, threads=1, outputs=("tau", "power")), REPEATS)

@@ -15,8 +15,7 @@
 
 Figures are medians of several repeats, after one warm-up call each (builds and compiles excluded).
 NumPy's elementwise ufuncs run on one thread; the runtime's batch uses RRRT_THREADS threads
-(default: all CPUs), so it is timed on one thread too. Targets missed print FAIL but do not change
-the exit status.
+(default: all CPUs), so it is timed on one thread too. Targets missed print FAIL, and the run exits 1.
 """
 import os
 
@@ -24,7 +23,7 @@ import casadi
 import numpy as np
 from scipy.optimize import fsolve
 
-from bench import line, median_time
+from bench import line, median_time, verdict
 from rrrt_runtime import preset
 from rrrt_runtime.compute.batch import default_threads
 from rrrt_runtime.model.kinematics import (
@@ -107,7 +106,7 @@ def bench_ik(robot, rng):
         line(f"{n:.0e} poses: rrrt, {threads} thread{'s' if threads > 1 else ''}", per(t_rt), "ns/pose")
         line(f"{n:.0e} poses: NumPy closed form (1 thread)", per(t_np), "ns/pose")
         line(f"{n:.0e} poses: ratio NumPy / rrrt (1 thread)", f"{t_np / t_rt1:.2f}", "",
-             f"{'PASS' if t_np / t_rt1 >= SPEEDUP_TARGET else 'FAIL'} (target >= {SPEEDUP_TARGET:.0f})")
+             f"{verdict(t_np / t_rt1 >= SPEEDUP_TARGET)} (target >= {SPEEDUP_TARGET:.0f})")
         line(f"{n:.0e} poses: ratio NumPy / rrrt ({threads} threads)", f"{t_np / t_rt:.2f}")
         line(f"{n:.0e} poses: rrrt, 1 thread, reused out= buffer", per(t_out), "ns/pose")
         line(f"{n:.0e} poses: ratio NumPy (new arrays) / rrrt (out=)", f"{t_np / t_out:.2f}")
@@ -115,7 +114,7 @@ def bench_ik(robot, rng):
         if n == max(IK_SIZES):
             for label, t in (("", t_rt1), (", out=", t_out)):
                 ok = t / n * 1e9 <= IK_TARGET_NS
-                line(f"target <= {IK_TARGET_NS:.0f} ns/pose at {n:.0e}, 1 thread{label}", "PASS" if ok else "FAIL")
+                line(f"target <= {IK_TARGET_NS:.0f} ns/pose at {n:.0e}, 1 thread{label}", verdict(ok))
 
 
 def _fk_numpy(robot, theta1):
@@ -160,12 +159,12 @@ def bench_fk_cold(robot):
     line("rrrt forward_kinematics", f"{t_rt * 1e6:.1f}", "us", f"{sol.iterations} iterations")
     line("scipy fsolve + analytic Jacobian", f"{t_fs * 1e6:.1f}", "us")
     line("ratio fsolve / rrrt", f"{t_fs / t_rt:.2f}", "",
-         f"{'PASS' if t_fs / t_rt >= SPEEDUP_TARGET else 'FAIL'} (target >= {SPEEDUP_TARGET:.0f})")
+         f"{verdict(t_fs / t_rt >= SPEEDUP_TARGET)} (target >= {SPEEDUP_TARGET:.0f})")
     scale2 = robot.geometry.scale ** 2
     line("max |F| / scale^2: rrrt, fsolve", f"{sol.residual:.1e}, {np.abs(F(p_fs)).max() / scale2:.1e}")
     line("|p_rrrt - p|, |p_fsolve - p|", f"{np.abs(sol.p - p_true).max():.1e}, "
          f"{np.abs(p_fs - p_true).max():.1e}", "mm")
-    line(f"target <= {FK_COLD_TARGET_US:.0f} us", "PASS" if t_rt * 1e6 <= FK_COLD_TARGET_US else "FAIL")
+    line(f"target <= {FK_COLD_TARGET_US:.0f} us", verdict(t_rt * 1e6 <= FK_COLD_TARGET_US))
 
 
 def bench_fk_all(robot):
@@ -184,7 +183,7 @@ def bench_fk_all(robot):
     line("rrrt forward_kinematics_all", f"{t_rt * 1e3:.2f}", "ms", f"{len(modes)} modes")
     line("scipy fsolve from the same starts", f"{t_fs * 1e3:.2f}", "ms")
     line("ratio fsolve / rrrt", f"{t_fs / t_rt:.1f}")
-    line(f"target <= {FK_ALL_TARGET_MS:.0f} ms", "PASS" if t_rt * 1e3 <= FK_ALL_TARGET_MS else "FAIL")
+    line(f"target <= {FK_ALL_TARGET_MS:.0f} ms", verdict(t_rt * 1e3 <= FK_ALL_TARGET_MS))
 
 
 def bench_fk_trajectory(robot):
@@ -211,7 +210,7 @@ def bench_fk_trajectory(robot):
     line("scipy fsolve per pose, previous as guess", f"{us_fs:.1f}", "us/pose")
     line("ratio fsolve / rrrt", f"{us_fs / us_traj:.0f}")
     line("max |p_trajectory - p_path| (accuracy check)", f"{np.abs(P - path).max():.2e}", "mm")
-    line(f"target <= {FK_TRAJ_TARGET_US} us/pose", "PASS" if us_traj <= FK_TRAJ_TARGET_US else "FAIL")
+    line(f"target <= {FK_TRAJ_TARGET_US} us/pose", verdict(us_traj <= FK_TRAJ_TARGET_US))
 
 
 def run():

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from bench import line, median_time
+from bench import line, median_time, verdict
 from rrrt_runtime import preset
 from rrrt_runtime.core import defaults
 from rrrt_runtime.model.trajectory import circle, pick_and_place
@@ -63,15 +63,15 @@ def one_parameter():
     print(f"L3 on the thesis circle, 201 samples, metric positive (medians of {REPEATS}):")
     line("IPOPT (optimize, scan included)", f"{t_ipopt * 1e3:.1f}", "ms",
          f"L3 = {result.x[0]:.9f} m, E = {result.energy:.9f} J, {iterations} iterations; "
-         f"{'PASS' if t_ipopt <= TARGETS['L3'] else 'FAIL'} (target <= {TARGETS['L3'] * 1e3:g} ms)")
+         f"{verdict(t_ipopt <= TARGETS['L3'])} (target <= {TARGETS['L3'] * 1e3:g} ms)")
     line("  of one solve, IPOPT outside the NLP functions", f"{floor * 1e3:.1f}", "ms")
     line("IPOPT, compiled design kernel (scan included)", f"{t_kernel * 1e3:.1f}", "ms",
          f"L3 = {kernel.x[0]:.9f} m, E = {kernel.energy:.9f} J, {kernel.iterations} iterations; "
-         f"{'PASS' if t_kernel <= TARGETS['L3'] else 'FAIL'} (target <= {TARGETS['L3'] * 1e3:g} ms)")
+         f"{verdict(t_kernel <= TARGETS['L3'])} (target <= {TARGETS['L3'] * 1e3:g} ms)")
     line("scipy minimize_scalar (bounded, xatol 1e-9)", f"{t_scipy * 1e3:.1f}", "ms",
          f"L3 = {best.x:.9f} m, E = {best.fun:.9f} J, {best.nfev} evaluations; IPOPT / SciPy "
-         f"{t_ipopt / t_scipy:.2f} {'PASS' if t_ipopt < t_scipy else 'FAIL'}, compiled kernel / SciPy "
-         f"{t_kernel / t_scipy:.2f} {'PASS' if t_kernel < t_scipy else 'FAIL'}")
+         f"{t_ipopt / t_scipy:.2f} {verdict(t_ipopt < t_scipy)}, compiled kernel / SciPy "
+         f"{t_kernel / t_scipy:.2f} {verdict(t_kernel < t_scipy)}")
 
 
 def two_parameters():
@@ -87,7 +87,7 @@ def two_parameters():
     for label, t, r in (("IPOPT (optimize, scan included)", t_ipopt, result),
                         ("IPOPT, compiled design kernel (scan included)", t_kernel, kernel)):
         line(label, f"{t * 1e3:.0f}", "ms", f"x = {np.round(r.x, 9).tolist()}, E = {r.energy:.9f} J; "
-             f"{'PASS' if t <= TARGETS['L1 + L3'] else 'FAIL'} (target <= {TARGETS['L1 + L3'] * 1e3:g} ms)")
+             f"{verdict(t <= TARGETS['L1 + L3'])} (target <= {TARGETS['L1 + L3'] * 1e3:g} ms)")
     f, bounds = _exact(problem), list(zip(problem.lower, problem.upper))
     best = None
     for method in ("Nelder-Mead", "Powell"):
@@ -97,7 +97,7 @@ def two_parameters():
              f"x = {np.round(r.x, 9).tolist()}, E = {r.fun:.9f} J, {r.nfev} evaluations")
         best = t if best is None else min(best, t)
     for label, t in (("IPOPT", t_ipopt), ("compiled kernel", t_kernel)):
-        line(f"SciPy's best / {label}", f"{best / t:.1f}", "x", f"{'PASS' if best >= 10 * t else 'FAIL'} (target >= 10 x)")
+        line(f"SciPy's best / {label}", f"{best / t:.1f}", "x", f"{verdict(best >= 10 * t)} (target >= 10 x)")
 
 
 def whole_process():
@@ -127,11 +127,11 @@ def whole_process():
         with tempfile.TemporaryDirectory() as empty:
             cold_kernel = run({**env, "RRRT_CACHE_DIR": empty}, "--compiled")
     print("rrrt optimize (L3 on the thesis circle with its grid search), whole process, bytecode cached:")
-    line("warm", f"{warm:.2f}", "s", f"{'PASS' if warm <= WHOLE_WARM_S else 'FAIL'} (target <= {WHOLE_WARM_S:g} s); "
+    line("warm", f"{warm:.2f}", "s", f"{verdict(warm <= WHOLE_WARM_S)} (target <= {WHOLE_WARM_S:g} s); "
                                       f"python -c 'import numpy, casadi' {baseline:.2f} s")
-    line("warm, --compiled", f"{warm_kernel:.2f}", "s", f"{'PASS' if warm_kernel <= WHOLE_WARM_S else 'FAIL'}")
+    line("warm, --compiled", f"{warm_kernel:.2f}", "s", f"{verdict(warm_kernel <= WHOLE_WARM_S)}")
     line("empty cache (every compile)", f"{cold:.2f}", "s",
-         f"{'PASS' if cold <= WHOLE_COLD_S else 'FAIL'} (target <= {WHOLE_COLD_S:g} s)")
+         f"{verdict(cold <= WHOLE_COLD_S)} (target <= {WHOLE_COLD_S:g} s)")
     line("empty cache, --compiled (the design kernel's compile too)", f"{cold_kernel:.2f}", "s")
 
 

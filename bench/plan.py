@@ -16,7 +16,7 @@ from rrrt_runtime.core import defaults
 from rrrt_runtime.design.plan import PlanProblem, plan
 from rrrt_runtime.model.trajectory import pick_and_place_waypoints
 
-from . import line, median_time
+from . import line, median_time, verdict
 
 TARGET_S = 2.0
 REPEATS = 5
@@ -55,6 +55,6 @@ def run():
          f"{interpreted.iterations} iterations, E = {interpreted.energy:.9f} J; "
          f"ratio {t_interpreted / t_compiled:.1f} x")
     line("whole `rrrt plan` process, wall", f"{wall:.3f}", "s",
-         f"{'PASS' if wall <= TARGET_S else 'FAIL'} (target <= {TARGET_S} s)")
+         f"{verdict(wall <= TARGET_S)} (target <= {TARGET_S} s)")
     line("whole `rrrt plan` process, CPU (user + system)", f"{cpu:.3f}", "s",
-         f"{'PASS' if cpu <= TARGET_S else 'FAIL'} (the wall time on an idle core)")
+         f"{verdict(cpu <= TARGET_S)} (the wall time on an idle core)")

@@ -18,7 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from bench import line
+from bench import line, verdict
 
 IK_RATIO = 1.3
 DYNAMICS_S = 3.0
@@ -70,7 +70,7 @@ def run():
         ik, imports = medians.values()
         line("python -c 'import numpy, casadi'", f"{imports * 1e3:.1f}", "ms")
         line("rrrt ik 60 60 300", f"{ik * 1e3:.1f}", "ms", f"ratio {ik / imports:.2f}  "
-             f"{'PASS' if ik <= IK_RATIO * imports else 'FAIL'} (target <= {IK_RATIO}x)")
+             f"{verdict(ik <= IK_RATIO * imports)} (target <= {IK_RATIO}x)")
         ik, imports = _interleaved(commands, {**base, "PYTHONDONTWRITEBYTECODE": "1"}, RUNS).values()
         line("the same without bytecode (PYTHONDONTWRITEBYTECODE=1)", f"{ik * 1e3:.1f}", "ms",
              f"ratio {ik / imports:.2f} (imports {imports * 1e3:.1f} ms)")
@@ -80,7 +80,7 @@ def run():
         seconds = statistics.median(_run(argv, env) for _ in range(DYNAMICS_RUNS))
         mib = max(_peak(argv, env) for _ in range(DYNAMICS_RUNS))
         print(f"rrrt dynamics --samples 1000000 --json --brief > /dev/null (median of {DYNAMICS_RUNS}, warm):")
-        line("wall time", f"{seconds:.2f}", "s", f"{'PASS' if seconds <= DYNAMICS_S else 'FAIL'} "
+        line("wall time", f"{seconds:.2f}", "s", f"{verdict(seconds <= DYNAMICS_S)} "
              f"(target <= {DYNAMICS_S:g} s)")
-        line("peak resident memory", f"{mib:.0f}", "MiB", f"{'PASS' if mib <= DYNAMICS_MIB else 'FAIL'} "
+        line("peak resident memory", f"{mib:.0f}", "MiB", f"{verdict(mib <= DYNAMICS_MIB)} "
              f"(target <= {DYNAMICS_MIB} MiB)")

@@ -8,13 +8,13 @@ measured in the same run.
 2. One whole `workspace` call at the default resolution (grid, refinement, axis, cylinder).
 
 Medians of several repeats, first-call build and compile times excluded (one warm-up call).
-Targets missed print FAIL but do not change the exit status.
+Targets missed print FAIL, and the run exits 1.
 """
 import os
 
 import numpy as np
 
-from bench import line, median_time
+from bench import line, median_time, verdict
 from rrrt_runtime import preset
 from rrrt_runtime.analysis.workspace import measures, workspace
 from rrrt_runtime.compute.batch import default_threads
@@ -81,7 +81,7 @@ def run():
     line(f"ratio NumPy / rrrt ({threads} threads)", f"{t_np / t_rt:.2f}")
     line("ratio NumPy / rrrt (1 thread)", f"{t_np / t_rt1:.2f}")
     line("max relative |kappa_rrrt / kappa_numpy - 1| (kappa < 1e6)", f"{diff:.1e}")
-    line(f"target <= {TARGET_S:g} s for 10^6 points", "PASS" if t_rt <= TARGET_S else "FAIL")
+    line(f"target <= {TARGET_S:g} s for 10^6 points", verdict(t_rt <= TARGET_S))
     if diff > 1e-6:
         raise AssertionError(f"runtime and NumPy kappa disagree by {diff:.3g}: the benchmark is not honest")
     t_ws, w = median_time(lambda: workspace(robot), WHOLE_REPEATS)

@@ -430,15 +430,17 @@ def test_export_follows_a_link_to_a_file_and_keeps_the_link(tmp_path, format):
 
 
 @pytest.mark.parametrize("format", ["c", "mjcf", "urdf"])
-def test_export_refuses_a_missing_parent_directory(tmp_path, format):
-    # c: DIR itself is created, but not a tree of folders above it (a mistyped path)
+def test_export_creates_missing_parent_folders(tmp_path, format):
     out = tmp_path / "deep" / "a" / ("c" if format == "c" else "r.xml")
-    with pytest.raises(InputError, match="does not exist; expected an existing directory"):
-        export(rrrt.preset("thesis-dynamics"), out, format)
-    assert list(tmp_path.iterdir()) == []
+    written = export(rrrt.preset("thesis-dynamics"), out, format)
     if format == "c":
-        written = export_c(rrrt.preset("thesis-dynamics"), tmp_path / "new")
-        assert [p.name for p in written] == list(FILES) and sorted(os.listdir(tmp_path / "new")) == sorted(FILES)
+        assert [p.name for p in written] == list(FILES) and sorted(os.listdir(out)) == sorted(FILES)
+    else:
+        assert out.is_file()
+    (tmp_path / "file").write_text("mine")
+    with pytest.raises(InputError, match="in the way and is not a directory"):
+        export(rrrt.preset("thesis-dynamics"), tmp_path / "file" / "sub" / ("c" if format == "c" else "r.xml"), format)
+    assert (tmp_path / "file").read_text() == "mine"
 
 
 @pytest.mark.parametrize("format", ["mjcf", "urdf"])

@@ -18,7 +18,7 @@ from test_cli import assert_user_error, run, strict_json
 from rrrt_runtime import InputError, preset
 from rrrt_runtime.cli import build_parser, common
 from rrrt_runtime.cli import dynamics as cli_dynamics
-from rrrt_runtime.core.files import atomic_write, check_output
+from rrrt_runtime.core.files import atomic_write, check_output, make_directories
 from rrrt_runtime.model.dynamics import OUTPUT_NAMES, inverse_dynamics
 from rrrt_runtime.model.trajectory import circle, from_csv, to_csv
 
@@ -108,11 +108,25 @@ def test_check_output_refuses_what_cannot_be_written(tmp_path):
         check_output(tmp_path, overwrite=True)
     with pytest.raises(InputError, match="not a regular file"):
         check_output("/dev/null", overwrite=True)
-    with pytest.raises(InputError, match="does not exist"):
-        check_output(tmp_path / "missing" / "out.csv")
-    with pytest.raises(InputError, match="expected a file name in a directory"):
-        check_output(tmp_path / "file" / "out.csv")
+    for deep in (tmp_path / "file" / "out.csv", tmp_path / "file" / "deeper" / "out.csv"):
+        with pytest.raises(InputError, match="file is in the way and is not a directory"):
+            check_output(deep)
     assert leftovers(tmp_path, "file") == []
+
+
+def test_check_output_creates_the_missing_folders_as_mkdir_p(tmp_path):
+    path = tmp_path / "a" / "b" / "out.csv"
+    assert check_output(path) == path
+    assert path.parent.is_dir() and not path.exists()  # the folders, not the file
+    (tmp_path / "a" / "b" / "c").write_text("x")
+    with pytest.raises(InputError, match="c is in the way and is not a directory"):
+        make_directories(tmp_path / "a" / "b" / "c" / "d")
+    assert (tmp_path / "a" / "b" / "c").read_text() == "x"  # the file in the way is kept
+
+
+def test_make_directories_refuses_what_it_cannot_create(unwritable_dir):
+    with pytest.raises(InputError, match="cannot create the directory"):
+        make_directories(unwritable_dir / "new" / "deeper")
 
 
 def test_check_output_tries_the_directory(unwritable_dir):
@@ -161,8 +175,7 @@ def test_unwritable_figure_directory_is_refused_before_the_work(unwritable_dir, 
     assert_user_error(*run("demo", "--plot", unwritable_dir, "--force"), "cannot write in")
 
 
-def test_csv_in_a_missing_directory_or_onto_a_device_is_refused_before_the_work(tmp_path, never_computes):
-    assert_user_error(*run("dynamics", "--csv", tmp_path / "missing" / "out.csv"), "does not exist")
+def test_csv_onto_a_device_is_refused_before_the_work(tmp_path, never_computes):
     assert_user_error(*run("dynamics", "--csv", "/dev/null", "--force"), "not a regular file")
     assert_user_error(*run("dynamics", "--csv", "/dev/zero", "--force"), "not a regular file")
 
@@ -179,9 +192,14 @@ def test_csv_onto_an_input_file_is_refused_even_with_force(tmp_path, never_compu
     assert path.read_bytes() == before
 
 
-def test_to_csv_refuses_a_missing_directory(tmp_path):
-    with pytest.raises(InputError, match="does not exist"):
-        to_csv(circle(samples=3), tmp_path / "missing" / "out.csv")
+def test_outputs_in_missing_folders_are_written_there(tmp_path):
+    to_csv(circle(samples=3), tmp_path / "missing" / "out.csv")
+    assert from_csv(tmp_path / "missing" / "out.csv").t.size == 3
+    assert run("dynamics", "--samples", "5", "--csv", tmp_path / "x" / "y" / "out.csv")[0] == 0
+    assert len(np.loadtxt(tmp_path / "x" / "y" / "out.csv", delimiter=",", skiprows=1)) == 5
+    (tmp_path / "blocker").write_text("mine")
+    assert_user_error(*run("dynamics", "--csv", tmp_path / "blocker" / "sub" / "out.csv"), "blocker")
+    assert (tmp_path / "blocker").read_text() == "mine"
 
 
 # --- interrupted or failing writes leave the old files ------------------------------------------------

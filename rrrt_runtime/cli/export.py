@@ -24,7 +24,7 @@ def add_parser(subparsers):
     p.add_argument("--format", required=True, choices=FORMATS,
                    help="what to write: c (standalone C), mjcf (MuJoCo), urdf (RViz, Pinocchio)")
     p.add_argument("--output", required=True, metavar="OUTPUT", type=file_name,
-                   help="c: directory to write into (created if missing, in an existing directory); mjcf, urdf: the "
+                   help="c: directory to write into (created with its missing parents); mjcf, urdf: the "
                         "file to write")
     p.add_argument("--parameters", choices=PARAMETER_MODES, default=None,
                    help="c only. baked (default): the robot's numbers are constants in the code; argument: "

@@ -2,7 +2,8 @@
 
 `check_output` is the one check of a name that will be written (every writer calls it before it
 starts working), `check_output_directory` that of a directory written into (figures, the C
-export), `refuse_inputs` that of an output against the files being read; `atomic_write` writes
+export): both create the missing folders of the name, as `mkdir -p` does, so that a check passed
+is a write that can happen; `refuse_inputs` checks an output against the files being read; `atomic_write` writes
 the new content to a temporary file in the same directory and renames it over the name only once
 it is complete, so that an error, a full disk or an interrupt leaves the previous file as it was
 and no partial file behind.
@@ -28,17 +29,18 @@ def _target(path):
 def check_output(path, overwrite=False, remedy=None):
     """`path` as a Path, once it is known that a file can be written there; InputError otherwise.
 
-    Refused: an existing file or link unless `overwrite` (topic "exists"; `remedy`, if given, is
-    added to the message), a directory, a device, pipe or socket, a link whose target has no name
-    (such as /proc's), and a name whose directory is missing or not writable (tried by creating
-    and removing a file there).
+    The name's missing folders are created (make_directories). Refused: an existing file or link
+    unless `overwrite` (topic "exists"; `remedy`, if given, is added to the message), a directory, a
+    device, pipe or socket, a link whose target has no name (such as /proc's), a folder that cannot
+    be created, and a directory that is not writable (tried by creating and removing a file there).
     """
     path = Path(path)
+    make_directories(path.parent)
     try:
         link_mode = os.lstat(path).st_mode
     except FileNotFoundError:
         link_mode = None
-    except OSError as exc:  # e.g. a component of the name is a file
+    except OSError as exc:
         raise InputError(f"cannot write {path}: {exc.strerror}; expected a file name in a directory") from None
     if link_mode is not None:
         try:
@@ -58,9 +60,6 @@ def check_output(path, overwrite=False, remedy=None):
             raise InputError(f"{path} {what}; not overwriting it" + (f" ({remedy})" if remedy else ""),
                              topic="exists")
     directory = _target(path).parent
-    if not directory.is_dir():
-        raise InputError(f"cannot write {path}: the directory {directory} does not exist; expected an "
-                         "existing directory")
     probe = _temporary_name(directory, ".probe")
     try:
         os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL))
@@ -73,23 +72,28 @@ def check_output(path, overwrite=False, remedy=None):
 def check_output_directory(directory, names, overwrite=False):
     """The paths `names` in `directory`, once it is known that each can be written: InputError otherwise.
 
-    An existing `directory` (or a link to one) must be a directory, and each name in it passes
-    check_output; a missing one is created by create_directory, in an existing writable directory
-    (as a file's: a mistyped path does not create a tree of folders).
+    `directory` and its missing parents are created (make_directories); an existing one (or a link
+    to one) must be a directory, and each name in it passes check_output.
     """
     directory = Path(directory)
     if os.path.lexists(directory) and not directory.is_dir():
         raise InputError(f"{directory} exists and is not a directory; expected a directory")
-    if not directory.is_dir():
-        check_output(directory)  # its parent exists and is writable
-    paths = [directory / name for name in names]
-    return [check_output(p, overwrite) for p in paths] if directory.is_dir() else paths
+    make_directories(directory)
+    return [check_output(directory / name, overwrite) for name in names]
 
 
-def create_directory(directory):
-    """Create `directory` (checked by check_output_directory) if it is missing; InputError if that fails."""
+def make_directories(directory):
+    """Create `directory` and its missing parents, as `mkdir -p` does; InputError naming what is in
+    the way (a file) or what is not allowed (no permission)."""
+    directory = Path(directory)
+    if directory.is_dir():
+        return
+    for folder in (directory, *directory.parents):
+        if os.path.lexists(folder) and not folder.is_dir():
+            raise InputError(f"cannot create the directory {directory}: {folder} is in the way and is not a "
+                             "directory; expected a directory or a missing name there")
     try:
-        Path(directory).mkdir(exist_ok=True)
+        directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create the directory {directory}: {exc.strerror}") from None
 

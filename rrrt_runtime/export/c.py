@@ -48,7 +48,7 @@ import casadi as ca
 
 from .._version import __version__
 from ..core.errors import InputError, instance
-from ..core.files import atomic_write, check_output_directory, create_directory
+from ..core.files import atomic_write, check_output_directory
 from ..core.tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.dynamics import (
@@ -553,8 +553,8 @@ def write_files(paths, texts):
 
 
 def export_c(robot, directory, parameters="baked", force=False):
-    """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an
-    existing directory).
+    """Write the C export of `robot` (with inertial data) into `directory` (created with its missing
+    parents).
 
     parameters: "baked" (the robot's numbers are constants) or "argument" (geometry, dynamics
     parameters and friction are inputs). An existing file among FILES is replaced only with `force`; every path
@@ -568,6 +568,5 @@ def export_c(robot, directory, parameters="baked", force=False):
     code, declarations = _generated(funcs)
     texts = [code, _header(robot, parameters, funcs, declarations), _MAKEFILE, _example(robot, parameters),
              _readme(robot, parameters)]
-    create_directory(directory)
     write_files(paths, texts)
     return paths

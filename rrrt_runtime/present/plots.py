@@ -1,7 +1,7 @@
 """Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
 from pathlib import Path
 
-from ..core.files import atomic_write, check_output_directory, create_directory
+from ..core.files import atomic_write, check_output_directory
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -16,10 +16,9 @@ def dynamics_figure_names():
 
 def figure_paths(directory, names, force):
     """Paths for `names` in the figure directory, checked before anything is drawn
-    (files.check_output_directory: created if missing, in an existing writable directory; an
-    existing file is replaced only with `force`)."""
+    (files.check_output_directory: created with its missing parents; an existing file is replaced
+    only with `force`)."""
     paths = check_output_directory(directory, names, force)
-    create_directory(directory)
     return dict(zip(names, paths))
 
 
