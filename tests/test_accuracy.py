@@ -12,6 +12,7 @@ from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
 from rrrt_runtime.analysis import accuracy as acc
+from rrrt_runtime.core.errors import RRRTWarning
 from rrrt_runtime.model.robot import PHI
 
 ROBOT = rrrt.preset("thesis-dynamics")
@@ -248,3 +249,42 @@ def test_other_branches_hold_their_own_actuated_angles():
     step[i] = H * xi0[i]
     fd = (fk_xi(xi0 + step, sens) - fk_xi(xi0 - step, sens)) / (2 * step[i])
     assert np.allclose(sens.S[:, i], fd, atol=1e-6 * np.abs(fd).max())
+
+
+@pytest.mark.parametrize("pair", [("L1_1", "L1_1"), ("L1_1", "L2_2"), ("phi_3", "theta1_offset_1"), ("L3_2", "r_3")])
+def test_curvature_matches_second_differences_of_per_leg_fk(pair):
+    """∂²p/∂ξi∂ξj against the mixed central second difference of the independent per-leg FK."""
+    sens = acc.sensitivity(ROBOT, [0.1, 0.05, 0.95])
+    xi0 = acc.nominal(ROBOT)
+    i, j = (acc.PARAMETERS.index(n) for n in pair)
+    ei, ej = (np.eye(xi0.size)[n] * 1e-4 for n in (i, j))
+    fd = (fk_xi(xi0 + ei + ej, sens) - fk_xi(xi0 + ei - ej, sens) - fk_xi(xi0 - ei + ej, sens)
+          + fk_xi(xi0 - ei - ej, sens)) / (4e-8)
+    assert np.allclose(sens.H[:, i, j], fd, atol=1e-5 * np.abs(fd).max() + 1e-9)
+    assert np.allclose(sens.H[:, i, j], sens.H[:, j, i])
+
+
+@pytest.mark.parametrize("t", [0.02, 0.05])
+def test_curvature_dominates_the_linear_bound_and_the_second_order_bound_holds(t):
+    """Issue 22: at (0.1, 0.05, 0.95) with L1 = ±t the linear z bound is exceeded by perturbed robots
+    (their FK), the second-order bound is not; the Monte Carlo says so in a warning."""
+    sens = acc.sensitivity(ROBOT, [0.1, 0.05, 0.95])
+    tol = acc.Tolerances.from_mapping({"L1": t})
+    analysis = acc.tolerance_analysis(sens, tol)
+    corners = acc.nominal(ROBOT) + np.array([[a, 0, 0, 0, 0, 0, 0, b, 0, 0, 0, 0, 0, 0, c, 0, 0, 0, 0, 0, 0]
+                                             for a in (-t, t) for b in (-t, t) for c in (-t, t)])
+    worst = np.abs([fk_xi(xi, sens) - sens.p for xi in corners]).max(axis=0)
+    assert worst[2] > analysis.worst_case[2] * 1.05
+    assert np.all(worst <= analysis.second_order)
+    mc = acc.monte_carlo(ROBOT, sens, tol, samples=20_000, seed=3)
+    assert np.all(mc.max <= analysis.second_order)
+    with pytest.warns(RRRTWarning, match="exceeds the linear worst case .* second-order bound is"):
+        acc.check_bounds(analysis, mc)
+
+
+def test_cli_labels_the_linear_bounds_and_warns():
+    code, out, err = run("accuracy", "--pose", 0.1, 0.05, 0.95, "--tolerance", "L1=0.05")
+    assert code == 0 and "worst case (linear)" in out and "2nd-order bound" in out
+    assert "warning: the Monte Carlo's largest z error" in err
+    data, _ = run_json("accuracy", "--pose", 0.2, 0, 1, "--tolerance", "L1=1e-6", "--samples", 50)
+    assert np.all(np.array(data["second_order"]) >= np.array(data["worst_case"]))

@@ -14,6 +14,7 @@ ball |δ| ≤ c is c ‖row a‖; the bound adds that over the three passive joi
 """
 import os
 import tomllib
+import warnings
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -27,6 +28,7 @@ from ..core.errors import (
     ConvergenceError,
     InputError,
     RRRTError,
+    RRRTWarning,
     UnreachableError,
     count,
     describe,
@@ -95,6 +97,17 @@ def _constraint():
 @cache
 def _batch():
     return Batch(_constraint(), shared=("wrist",))
+
+
+@cache
+def _curvature():
+    """(p, theta1, xi, wrist) -> the Hessians of F_1, F_2, F_3 in z = (p, ξ), stacked (72 x 24)."""
+    p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
+    F = _constraint()(p, theta1, xi, wrist)[0]
+    z = ca.vertcat(p, xi)
+    return ca.Function("rrrt_accuracy_curvature", [p, theta1, xi, wrist],
+                       [ca.densify(ca.vertcat(*(ca.hessian(F[k], z)[0] for k in range(3))))],
+                       ["p", "theta1", "xi", "wrist"], ["d2F_dz2"])
 
 
 @dataclass(frozen=True)
@@ -168,6 +181,7 @@ class Sensitivity:
     theta1: np.ndarray  # (3,) actuated angles held fixed, rad
     S: np.ndarray  # (3, 21): ∂p/∂ξ
     clearance: np.ndarray  # (3, 3, 3): ∂p/∂δ_k of leg k's joint displacement δ_k
+    H: np.ndarray  # (3, 21, 21): ∂²p/∂ξ², the curvature the linear bound leaves out
 
 
 def _solve(p, theta1, xi, wrist):
@@ -195,23 +209,58 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
                         "is not determined by the actuated angles there, and its sensitivity is unbounded",
                         topic="singular")
-    return Sensitivity(p, theta1, S[0], G[0])
+    return Sensitivity(p, theta1, S[0], G[0], _hessian(p, theta1, nominal(robot), np.asarray(wrist, dtype=float), S[0]))
+
+
+def _hessian(p, theta1, xi, wrist, S):
+    """∂²p/∂ξ² of the implicit p(ξ) with F(p, ξ) = 0: differentiating F twice along z = (p(ξ), ξ),
+    ∂F/∂p ∂²p/∂ξ² + Zᵀ ∇²F_k Z = 0 with Z = ∂z/∂ξ = [S; I]."""
+    _, dF_dp, _ = _constraint()(p, theta1, xi, wrist)
+    hessians = np.asarray(_curvature()(p, theta1, xi, wrist)).reshape(3, 3 + xi.size, 3 + xi.size)
+    Z = np.vstack([S, np.eye(xi.size)])
+    W = np.einsum("zi,kzy,yj->kij", Z, hessians, Z)
+    return -np.einsum("ak,kij->aij", np.linalg.inv(np.asarray(dF_dp)), W)
 
 
 @dataclass(frozen=True)
 class ToleranceAnalysis:
-    worst_case: np.ndarray  # (3,) Σ |S_ai| t_i per axis
+    worst_case: np.ndarray  # (3,) linear: Σ |S_ai| t_i per axis
     std: np.ndarray  # (3,) sqrt of diag(S diag(t²/3) Sᵀ)
     covariance: np.ndarray  # (3, 3)
     clearance_worst_case: np.ndarray  # (3,) linear in the clearance
+    second_order: np.ndarray  # (3,) Σ |S_ai| t_i + ½ Σ_ij |H_aij| t_i t_j per axis
 
 
 def tolerance_analysis(sens, tolerances):
-    """The linear error bounds of a Sensitivity under Tolerances."""
+    """The error bounds of a Sensitivity under Tolerances: linear (worst case, std, covariance) and
+    the bound of the second-order Taylor model over the tolerance box, which holds the linear one's
+    place where the curvature is not small against the slope (a parameter whose first-order effect
+    nearly vanishes at the pose)."""
     t = np.asarray(tolerances.values)
     cov = sens.S @ np.diag(t ** 2 / 3) @ sens.S.T
     clearance = PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(sens.clearance, axis=2).sum(axis=0)
-    return ToleranceAnalysis(np.abs(sens.S) @ t, np.sqrt(np.diag(cov)), cov, clearance)
+    linear = np.abs(sens.S) @ t
+    return ToleranceAnalysis(linear, np.sqrt(np.diag(cov)), cov, clearance,
+                             linear + 0.5 * np.einsum("aij,i,j->a", np.abs(sens.H), t, t))
+
+
+def check_bounds(analysis, mc, unit=""):
+    """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound: each sample is a
+    robot inside the tolerances, so an excess is no sampling error but a bound that does not hold."""
+    for a in range(3):
+        linear, second, seen = analysis.worst_case[a], analysis.second_order[a], mc.max[a]
+        if seen <= linear * (1 + BOUND_SLACK):
+            continue
+        excess = f"the Monte Carlo's largest {'xyz'[a]} error {seen:.4g}{unit} exceeds the linear worst case " \
+                 f"{linear:.4g}{unit} by {100 * (seen / linear - 1):.3g} %"
+        warnings.warn(excess + (f": the second-order term matters here; the second-order bound is {second:.4g}{unit}"
+                                if seen <= second * (1 + BOUND_SLACK) else
+                                f" and the second-order bound {second:.4g}{unit}: the tolerances are too large for "
+                                "a Taylor model at this pose; trust the Monte Carlo"), RRRTWarning, stacklevel=2)
+
+
+#: Relative excess of a Monte Carlo max over a bound before it is reported (rounding of the FK).
+BOUND_SLACK = 1e-6
 
 
 def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):

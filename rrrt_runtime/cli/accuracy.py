@@ -17,8 +17,9 @@ def add_parser(subparsers):
         "accuracy", help=HELP,
         description="Sensitivity of the platform position to the 21 geometric parameters (L1_k, L2_k, L3_k, R_k, "
                     "r_k, phi_k, theta1_offset_k of legs k = 1..3) at fixed actuated angles, and with tolerances "
-                    "the worst-case (linear) and statistical (uniform errors) error bounds, checked by Monte "
-                    "Carlo through the full forward kinematics, and the worst-case effect of a clearance at "
+                    "the worst-case bounds (linear, and second-order from the curvature of p in the parameters) "
+                    "and the statistical (uniform errors, linear) error, checked by Monte Carlo through the full "
+                    "forward kinematics (a warning when a sample exceeds a bound), and the worst-case effect of a clearance at "
                     "every passive joint. Lengths in the robot's unit, angles in rad.")
     add_common_options(p, default_preset="thesis-dynamics")
     where = p.add_mutually_exclusive_group(required=True)
@@ -98,11 +99,12 @@ def run(args):
         sens = acc.sensitivity(robot, args.pose)
         analysis = acc.tolerance_analysis(sens, tol)
         data.update(pose=sens.p, theta1=sens.theta1, sensitivity=sens.S, worst_case=analysis.worst_case,
-                    std=analysis.std, covariance=analysis.covariance, monte_carlo=None)
+                    second_order=analysis.second_order, std=analysis.std, covariance=analysis.covariance, monte_carlo=None)
         if any(tol.values):
             progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
             mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)
             data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std}
+            acc.check_bounds(analysis, mc, f" {unit}")
         if tol.clearance > 0:
             data["clearance"] = {"value": tol.clearance, "worst_case": analysis.clearance_worst_case}
         rows = [[name, *(fmt_g(v, 4) for v in sens.S[:, i]), fmt_g(t, 3)]
@@ -112,8 +114,10 @@ def run(args):
                   "Sensitivity dp/dxi (length per length, length per rad):", "",
                   table(["parameter", "dx", "dy", "dz", "tolerance"], rows), ""]
         if tolerated:
-            lines.append(table(["axis", "worst case", "std (uniform)", "MC max", "MC std", "clearance worst case"],
-                               [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.std[a], 4),
+            lines.append(table(["axis", "worst case (linear)", "2nd-order bound", "std (uniform, linear)", "MC max",
+                                "MC std", "clearance worst case (linear)"],
+                               [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.second_order[a], 4),
+                                 fmt_g(analysis.std[a], 4),
                                  *((fmt_g(data["monte_carlo"]["max"][a], 4), fmt_g(data["monte_carlo"]["std"][a], 4))
                                    if data["monte_carlo"] else ("-", "-")),
                                  fmt_g(analysis.clearance_worst_case[a], 4)] for a, axis in enumerate("xyz")]))
@@ -127,7 +131,7 @@ def run(args):
             inside = amap.reachable & ~amap.singular
             data.update(slice={"z": z, "x": amap.x, "y": amap.y, "worst_case_norm": amap.worst_case,
                                "reachable": amap.reachable, "singular": amap.singular})
-            lines += [f"Worst-case error bound (norm over x, y, z) of robot {robot.name} on the slice z = {z:g} "
+            lines += [f"Linear worst-case error bound (norm over x, y, z) of robot {robot.name} on the slice z = {z:g} "
                       f"{unit}, {args.grid} x {args.grid} points:",
                       f"  reachable points {int(amap.reachable.sum())}, direct singularities "
                       f"{int(amap.singular.sum())} (unbounded, left out)"]
