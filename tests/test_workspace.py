@@ -251,7 +251,7 @@ def test_cli_json_and_figures(tmp_path, capsys):
                 "singular_points", "resolution", "unit"):
         assert key in data
     assert set(data["condition"]) == {"min", "median", "max"}
-    assert set(data["usable_cylinder"]) == {"radius", "z_min", "z_max", "volume"}
+    assert set(data["usable_cylinder"]) == {"radius", "z_min", "z_max", "volume", "volume_error"}
     assert data["resolution"] == 24 and data["unit"] == "mm"
     pngs = sorted(p.name for p in tmp_path.iterdir())
     assert pngs and all(name.endswith(".png") for name in pngs)
@@ -261,3 +261,116 @@ def test_cli_json_and_figures(tmp_path, capsys):
     assert main(["workspace", "--elbow", "+", "x", "+"]) == 2
     assert main(["workspace", "--max-condition", "0.5"]) == 2
     assert "K" in capsys.readouterr().err
+
+
+def numpy_usable(robot, P, max_condition):
+    """Reachable with κ ≤ K, κ from the NumPy IK's finite-difference Jacobian."""
+    J = fd_jacobian(robot, P, 1e-7 * robot.geometry.scale)
+    ok = np.isfinite(J).all(axis=(1, 2)) & numpy_reachable(robot, P)
+    kappa = np.full(len(P), np.inf)
+    kappa[ok] = np.linalg.cond(J[ok])
+    return kappa <= max_condition
+
+
+#: The kinematics example in units of its L3 (scale-free: any unit gives the same W+ in L3's).
+UNIT_KIN = Robot("unit-kinematics", Geometry(L1=1.48, L2=1.48, L3=1.0, R=0.696, r=0.696))
+
+
+def test_bounding_box_is_that_of_w_plus_not_of_its_grid_points():
+    """Issue 22: with R = r the faces are |x| = L3/sin 60° (the hexagon |y_k| ≤ L3), |y| = L3 and
+    z = L1 + L2 + L3 (legs stretched on the axis); the grid's own extremes fall short by ~0.5 %."""
+    w = workspace(UNIT_KIN, resolution=40)
+    g = UNIT_KIN.geometry
+    exact = np.array([[-g.L3[0] / math.sin(math.pi / 3), -g.L3[0], 0.0],
+                      [g.L3[0] / math.sin(math.pi / 3), g.L3[0], g.L1 + g.L2 + g.L3[0]]])
+    assert np.all(np.abs(w.bounds - exact) <= w.bounds_error + 1e-9 * g.scale), (w.bounds, w.bounds_error)
+    assert w.bounds_error.max() < 1e-5 * g.scale
+    # W+ reaches each face: IK at the x face, at its vertex y = 0, any z of W+ there
+    inverse_kinematics(UNIT_KIN, [w.bounds[1, 0] * (1 - 1e-9), 0.0, 1.5])
+
+
+def test_bounds_of_an_offset_robot_have_nothing_of_w_plus_beyond_them():
+    """R ≠ r: no closed form; no point beyond a face (by its error) is reachable in NumPy's IK, and a
+    point of W+ lies within that distance inside each face (a fine scan of the face's layer)."""
+    robot = preset("thesis-dynamics")
+    w = workspace(robot, resolution=30)
+    lo, hi = w.bounds
+    rng = np.random.default_rng(SEED)
+    eps = 1e-7 * robot.geometry.scale
+    for axis in range(3):
+        for side, sign in ((0, -1), (1, 1)):
+            if axis == 2 and side == 0:
+                continue
+            face = w.bounds[side, axis]
+            Q = lo + (hi - lo) * rng.random((200_000, 3))
+            Q[:, axis] = face + sign * (w.bounds_error[side, axis] + eps)
+            assert not numpy_reachable(robot, Q).any()
+            # inside: a thin slab below the face holds points of W+
+            Q[:, axis] = face - sign * rng.random(len(Q)) * 0.02 * robot.geometry.scale
+            assert numpy_reachable(robot, Q).any()
+
+
+def test_gci_error_estimate_covers_a_thin_workspace():
+    """Issue 22: with L3 = 0.01 m (W+ a few cells wide) the GCI was 15 % off the Monte Carlo and
+    said nothing; its error estimate now covers the Monte Carlo."""
+    base = preset("thesis-dynamics").geometry
+    thin = Robot("thin", Geometry(L1=base.L1, L2=base.L2, L3=0.01, R=base.R, r=base.r))
+    w = workspace(thin)
+    P, _ = monte_carlo(thin, 600_000, np.random.default_rng(SEED))
+    P = P[numpy_reachable(thin, P)]
+    J = fd_jacobian(thin, P, 1e-7 * thin.geometry.scale)
+    ok = np.isfinite(J).all(axis=(1, 2))
+    dexterity = np.zeros(len(P))
+    dexterity[ok] = 1 / np.linalg.cond(J[ok])
+    mean, se = dexterity.mean(), dexterity.std() / math.sqrt(len(P))
+    assert abs(w.gci - mean) > 0.05 * mean  # the case: the grid is too coarse for this W+
+    assert abs(w.gci - mean) <= w.gci_error + 4 * se, (w.gci, w.gci_error, mean, se)
+
+
+def test_gci_error_is_honest_and_small_on_a_resolved_workspace(fine, mc_sample, kin):
+    P, _, inside = mc_sample
+    P = P[inside][:200_000]
+    J = fd_jacobian(kin, P, 1e-5 * kin.geometry.scale)
+    ok = np.isfinite(J).all(axis=(1, 2))
+    dexterity = np.zeros(len(P))
+    dexterity[ok] = 1 / np.linalg.cond(J[ok])
+    mean, se = dexterity.mean(), dexterity.std() / math.sqrt(len(P))
+    assert abs(fine.gci - mean) <= fine.gci_error + 4 * se
+    assert fine.gci_error < 0.01 * fine.gci
+
+
+def brute_force_cylinder(robot, max_condition, z_lo, z_hi, rho_max, n_z, n_rho, n_angle):
+    """The largest-volume usable cylinder on a lattice of heights and radii: per height the largest
+    lattice radius whose discs, sampled on rings, are all usable, then the best run of heights."""
+    zs, rhos = np.linspace(z_lo, z_hi, n_z), np.linspace(0, rho_max, n_rho)
+    a = 2 * np.pi * np.arange(n_angle) / n_angle
+    Z, Rr, A = np.meshgrid(zs, rhos[1:], a, indexing="ij")
+    P = np.column_stack([(Rr * np.cos(A)).ravel(), (Rr * np.sin(A)).ravel(), Z.ravel()])
+    good = numpy_usable(robot, P, max_condition).reshape(n_z, n_rho - 1, n_angle).all(axis=2)
+    axis_good = numpy_usable(robot, np.column_stack([0 * zs, 0 * zs, zs]), max_condition)
+    ok = np.concatenate([axis_good[:, None], good], axis=1)
+    first_bad = np.where(ok.all(axis=1), n_rho, np.argmin(ok, axis=1))
+    radius = np.where(first_bad > 0, rhos[np.maximum(first_bad - 1, 0)], -1.0)
+    best = 0.0
+    for i in range(n_z):
+        r = np.minimum.accumulate(radius[i:])
+        best = max(best, float(np.max(np.pi * np.maximum(r, 0) ** 2 * (zs[i:] - zs[i]))))
+    return best
+
+
+def test_usable_cylinder_is_the_largest_within_its_error():
+    """Issue 22: the grid's cylinder was ~15 % below the largest (r 86.8 against 93 of 125 in L3's
+    units); now its volume is within its error of a brute-force search on a fine lattice."""
+    w = workspace(UNIT_KIN, resolution=60)
+    cyl = w.cylinder
+    L3 = UNIT_KIN.geometry.L3[0]
+    n_z, n_rho, z_lo, z_hi, rho_max = 89, 121, 0.9 * L3, 2.9 * L3, 0.84 * L3
+    brute = brute_force_cylinder(UNIT_KIN, w.max_condition, z_lo, z_hi, rho_max, n_z, n_rho, 120)
+    # the lattice's own shortfall: a radius step on the side, a height step at each end
+    dz, drho = (z_hi - z_lo) / (n_z - 1), rho_max / (n_rho - 1)
+    lattice = 2 * math.pi * cyl.radius * drho * (cyl.z_max - cyl.z_min) + 2 * math.pi * cyl.radius ** 2 * dz
+    assert brute - w.cylinder_error <= cyl.volume <= brute + lattice + w.cylinder_error, \
+        (cyl, cyl.volume, w.cylinder_error, brute, lattice)
+    assert w.cylinder_error < 0.06 * cyl.volume
+    # and it is usable: its samples pass NumPy's κ, densely
+    assert numpy_usable(UNIT_KIN, cylinder_samples(cyl, n_radial=5, n_angle=240, n_z=121), w.max_condition).all()

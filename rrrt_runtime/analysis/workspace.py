@@ -26,7 +26,7 @@ from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch
-from ..model.robot import Robot
+from ..model.robot import PHI, Robot
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
@@ -320,11 +320,14 @@ class WorkspaceResult:
     usable: np.ndarray
     volume: float
     volume_error: float
-    bounds: np.ndarray  # [[xmin, ymin, zmin], [xmax, ymax, zmax]]
+    bounds: np.ndarray  # [[xmin, ymin, zmin], [xmax, ymax, zmax]], each attained by a point of W+
+    bounds_error: np.ndarray  # (2, 3): how far W+ may reach beyond each face (see _refine_bounds)
     z_axis: np.ndarray  # [zmin, zmax] of W+ on x = y = 0; NaN if W+ misses the axis
     gci: float
+    gci_error: float  # |GCI − the same on the half-resolution grid| (the GCI if that grid misses W+)
     condition: np.ndarray  # min, median, max of κ over the grid points of W+
     cylinder: Cylinder | None  # the usable cylinder; None if there is none
+    cylinder_error: float | None  # estimate of the error of its volume (see _usable_cylinder)
     boundary: np.ndarray  # (M, 3) points on the boundary of W+ (centres of the finest cut cells)
 
     def __post_init__(self):
@@ -518,6 +521,17 @@ def singular_mask(inside, measure):
     return mask & inside
 
 
+def _gci(inside, kappa, per_cell, volume):
+    """∫(1/κ)dV / V with the corner average of 1/κ over the inside corners of each cell, weighted
+    by the cell's inside volume (per_cell, flat)."""
+    dexterity = np.where(inside, 1 / kappa, 0.0)  # 1/inf = 0 at inverse singularities
+    inside_corners = sum(c.astype(np.uint8) for c in _corners(inside).values())
+    corner_sum = sum(_corners(dexterity).values())
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cell_dexterity = np.where(inside_corners > 0, corner_sum / inside_corners, 0.0).ravel()
+    return float(per_cell @ cell_dexterity / volume)
+
+
 def _axis_range(robot, wrist, top):
     """[zmin, zmax] of W+ on the base axis: a fine scan, then bisection of each transition."""
     z = np.linspace(0.0, top, AXIS_SAMPLES)
@@ -543,6 +557,83 @@ def _axis_range(robot, wrist, top):
 #: Samples of the base axis before bisection, and bisection steps (2^-50 of a sample spacing).
 AXIS_SAMPLES = 4097
 AXIS_BISECTIONS = 50
+
+
+@cache
+def _extreme_solver(wrist):
+    """IPOPT on: maximise d·p over W+ (p3 ≥ 0), in units of the robot's size. Leg k reaches p when
+    cos θ3 = c_k with y_k² + L3² c_k² = L3² (c_k of the wrist's sign) and, with b = L2 + L3 c_k, the
+    distance of the platform joint from the actuated axis lies in [|L1 − b|, L1 + b] (|cos θ2| ≤ 1):
+    polynomial constraints, defined everywhere (no square root to leave the reach)."""
+    x, prm = ca.SX.sym("x", 6), ca.SX.sym("prm", 10)  # x = (p, c); prm = (geom / scale, d)
+    p, c, geom, d = x[:3], x[3:], prm[:7], prm[7:]
+    g = []
+    for k in range(3):
+        L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[i] for i in range(6))
+        xk = ca.cos(phi) * p[0] + ca.sin(phi) * p[1] + r - R
+        yk = -ca.sin(phi) * p[0] + ca.cos(phi) * p[1]
+        b = L2 + L3 * c[k]
+        g += [yk ** 2 + (L3 * c[k]) ** 2 - L3 ** 2, xk ** 2 + p[2] ** 2 - (L1 + b) ** 2,
+              (L1 - b) ** 2 - xk ** 2 - p[2] ** 2]
+    c_lo, c_hi = (0.0, 1.0) if wrist > 0 else (-1.0, 0.0)
+    solver = ca.nlpsol("rrrt_workspace_extreme", "ipopt", {"x": x, "p": prm, "f": -ca.dot(d, p), "g": ca.vertcat(*g)},
+                       {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-12,
+                        "ipopt.max_iter": 200})
+    bounds = {"lbx": [-ca.inf, -ca.inf, 0.0] + [c_lo] * 3, "ubx": [ca.inf] * 3 + [c_hi] * 3,
+              "lbg": [0.0, -ca.inf, -ca.inf] * 3, "ubg": [0.0] * 9}
+    return solver, bounds
+
+
+def _extreme(robot, wrist, start, axis, sign):
+    """The largest sign·p[axis] over W+ near `start` (a point of W+): the optimum of _extreme_solver,
+    drawn back towards `start` by bisection until the runtime's own reach test accepts it.
+    Returns (a point of W+, how far the optimum lay beyond it along the axis, or None if IPOPT did
+    not converge: at a face through a singular point, such as the stretched legs' top of W+, the
+    constraints are degenerate)."""
+    g, scale = robot.geometry, robot.geometry.scale
+    solver, bounds = _extreme_solver(wrist)
+    d = np.zeros(3)
+    d[axis] = sign
+    for x0 in (start, start + EXTREME_NUDGE * scale):  # a start on a symmetry axis can stall IPOPT
+        c0 = [wrist * math.sqrt(max(0.0, 1 - ((-math.sin(phi) * x0[0] + math.cos(phi) * x0[1]) / L3) ** 2))
+              for phi, L3 in zip(PHI, g.L3)]
+        sol = solver(x0=[*(x0 / scale), *c0], p=[*(g.vector() / scale), *d], **bounds)
+        optimum = np.asarray(sol["x"]).ravel()[:3] * scale
+        if solver.stats()["success"] and np.all(np.isfinite(optimum)):
+            break
+    else:
+        return start, None
+    inner, outer = start, optimum
+    if _reachable(robot, optimum[None], wrist)[0]:
+        inner = optimum
+    else:
+        for _ in range(AXIS_BISECTIONS):
+            mid = 0.5 * (inner + outer)
+            inner, outer = (mid, outer) if _reachable(robot, mid[None], wrist)[0] else (inner, mid)
+    if sign * inner[axis] < sign * start[axis]:  # another, lesser local optimum
+        return start, None
+    return inner, abs(optimum[axis] - inner[axis])
+
+
+#: The second start of _extreme, off the start point, in units of the robot's size.
+EXTREME_NUDGE = np.array([6e-4, 4e-4, -1e-3])
+
+
+def _refine_bounds(robot, wrist, extremes, step):
+    """The box of W+: each face moved from the most extreme of the given points of W+ to the
+    extreme of W+ near it (_extreme). Returns (bounds 2x3, error 2x3): a face's error is how far
+    beyond it the optimum lay, or `step` (the finest cells' size: the extreme lies in a cut cell)
+    where the optimisation did not converge."""
+    bounds, error = np.empty((2, 3)), np.zeros((2, 3))
+    for side, sign in enumerate((-1, 1)):
+        for axis in range(3):
+            start = extremes[np.argmax(sign * extremes[:, axis])]
+            if axis == 2 and side == 0 and start[2] == 0:  # the base plane: W+ ends there
+                bounds[side, axis] = 0.0
+                continue
+            point, gap = _extreme(robot, wrist, start, axis, sign)
+            bounds[side, axis], error[side, axis] = point[axis], step if gap is None else gap
+    return bounds, error
 
 
 def _layer_radii(good, rho, h):
@@ -573,36 +664,104 @@ def cylinder_samples(cylinder, n_radial=6, n_angle=36, n_z=41):
     return np.column_stack([(R * np.cos(A)).ravel(), (R * np.sin(A)).ravel(), Z.ravel()])
 
 
-def _failures(robot, P, wrist, elbow, max_condition):
+def _failures(robot, P, wrist, elbow, max_condition, reference=None):
     """Which sample points of a candidate cylinder are not usable: unreachable, κ > K, near a
-    singularity, or on the other side of a singular surface than the first point."""
-    m = measures(robot, P, wrist, elbow)
+    singularity, or on the other side of a singular surface than `reference` (a point; default the
+    first of P)."""
+    m = measures(robot, P if reference is None else np.vstack([reference, P]), wrist, elbow)
     bad = ~m.reachable | ~(m.kappa <= max_condition)
     for kind in KINDS:
         value = m.measure(kind)
         bad |= ~(np.abs(value) >= NEAR_SINGULAR) | (np.sign(value) != np.sign(value[0]))
-    return bad
+    return bad if reference is None else bad[1:]
 
 
-def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
-    """The largest-volume cylinder on the grid, then checked on samples between the grid points;
-    a failing sample narrows its layers as a bad grid point would, until every sample passes."""
-    U, V = np.meshgrid(u, v, indexing="ij")
-    rho = np.hypot(U, V)
-    radii = _layer_radii(good, rho, h)
+def _ray_limits(robot, wrist, elbow, max_condition, angle, z, lo, hi, reference):
+    """Along the rays from the axis at heights z in directions `angle` ((n,) each), the radius at which
+    each first leaves the usable set: bisection (CYLINDER_BISECTIONS steps) between lo (taken as
+    usable) and hi; hi itself where that is usable (the search's limit)."""
+    def bad(rho):
+        P = np.column_stack([rho * np.cos(angle), rho * np.sin(angle), z])
+        return _failures(robot, P, wrist, elbow, max_condition, reference)
+
+    edge = bad(hi)
+    a, b = lo.copy(), hi.copy()
+    for _ in range(CYLINDER_BISECTIONS):
+        mid = 0.5 * (a + b)
+        out = bad(mid) & edge
+        a, b = np.where(out, a, mid), np.where(out, mid, b)
+    return np.where(edge, a, hi)
+
+
+#: Directions of the rays that refine the usable cylinder, and bisection steps along each.
+CYLINDER_RAYS = 120
+CYLINDER_BISECTIONS = 14
+
+
+def _checked_cylinder(robot, wrist, elbow, max_condition, radii, z, narrow, reference=None):
+    """The largest-volume cylinder within the layer radii (at heights z), checked on samples between
+    the layers; the layers of a failing sample p are narrowed to narrow(P) (the failing samples, (M, 3)),
+    until every sample passes. None if none does."""
+    dz = z[1] - z[0]
     for _ in range(CYLINDER_CHECKS):
         cylinder = _best_cylinder(radii, z)
         if cylinder is None:
             return None
-        P = cylinder_samples(cylinder, n_z=2 * int(round((cylinder.z_max - cylinder.z_min) / h)) + 1)
-        bad = _failures(robot, P, wrist, elbow, max_condition)
+        P = cylinder_samples(cylinder, n_z=2 * int(round((cylinder.z_max - cylinder.z_min) / dz)) + 1)
+        bad = _failures(robot, P, wrist, elbow, max_condition, reference)
         if not bad.any():
             return cylinder
-        for p in P[bad]:
-            layer = int(np.floor(p[2] / h))
-            r = math.hypot(p[0], p[1]) - h * math.sqrt(2)
+        for p, r in zip(P[bad], narrow(P[bad])):
+            layer = int(np.floor((p[2] - z[0]) / dz))
             radii[layer:layer + 2] = np.minimum(radii[layer:layer + 2], r)
     return None
+
+
+def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
+    """The largest-volume usable cylinder and an estimate of its volume's error.
+
+    First on the grid: per layer, the nearest unusable grid point's radius less a cell diagonal, a
+    cylinder whose every cell has usable corners, checked on samples between the grid points.
+    That margin costs about a cell in radius (15 % of the volume at the default resolution), so the
+    layers' radii are then refined on the rays of _layer_limits at half the grid's step in z, from
+    that grid radius (usable) to the nearest unusable grid point's radius plus a cell diagonal,
+    and the best cylinder over them checked again. Its error estimate is the change of its volume
+    from the same search on every other ray and height, plus what its ends' heights, h/2 apart,
+    can leave out."""
+    U, V = np.meshgrid(u, v, indexing="ij")
+    rho = np.hypot(U, V)
+    radii = _layer_radii(good, rho, h)
+    coarse = _checked_cylinder(robot, wrist, elbow, max_condition, radii.copy(), z,
+                               lambda P: np.hypot(P[:, 0], P[:, 1]) - h * math.sqrt(2))
+    if coarse is None:
+        return None, None
+    reference = np.array([0.0, 0.0, 0.5 * (coarse.z_min + coarse.z_max)])
+    layer_lo = np.maximum(radii, 0.0)
+    layer_hi = np.minimum(radii + h * math.sqrt(2), rho.max()) + h * math.sqrt(2)
+    zs = z[0] + 0.5 * h * np.arange(2 * len(z) - 1)
+    lo, hi = np.empty(len(zs)), np.empty(len(zs))
+    lo[::2], lo[1::2] = layer_lo, np.minimum(layer_lo[:-1], layer_lo[1:])
+    hi[::2], hi[1::2] = layer_hi, np.maximum(layer_hi[:-1], layer_hi[1:])
+    # Rays only at heights next to a usable disc of the grid: elsewhere the search has no start.
+    near = np.flatnonzero(np.convolve(lo > 0, np.ones(3), "same") > 0)
+    angles = 2 * np.pi * np.arange(CYLINDER_RAYS) / CYLINDER_RAYS
+    limits = np.zeros((len(zs), CYLINDER_RAYS))
+    rows, cols = np.repeat(near, CYLINDER_RAYS), np.tile(np.arange(CYLINDER_RAYS), len(near))
+    limits[rows, cols] = _ray_limits(robot, wrist, elbow, max_condition, angles[cols], zs[rows], lo[rows], hi[rows],
+                                     reference)
+
+    def narrow(P):  # a sample between the rays: its own ray's limit, from the axis
+        return _ray_limits(robot, wrist, elbow, max_condition, np.arctan2(P[:, 1], P[:, 0]), P[:, 2],
+                           np.zeros(len(P)), np.hypot(P[:, 0], P[:, 1]), reference)
+
+    fine = _checked_cylinder(robot, wrist, elbow, max_condition, limits.min(axis=1), zs, narrow, reference)
+    half = _checked_cylinder(robot, wrist, elbow, max_condition, limits[::2, ::2].min(axis=1), zs[::2], narrow,
+                             reference)
+    if fine is None or fine.volume < coarse.volume:  # the grid's cylinder, which errs by about its margin
+        return coarse, math.pi * ((coarse.radius + h * math.sqrt(2)) ** 2 - coarse.radius ** 2) \
+            * (coarse.z_max - coarse.z_min)
+    # Its ends lie on heights h/2 apart: each may be up to that short of the best.
+    return fine, abs(fine.volume - (half or coarse).volume) + math.pi * fine.radius ** 2 * h
 
 
 #: Rounds of checking and narrowing the usable cylinder before giving up on it.
@@ -624,14 +783,19 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
       change in the last level, |V_L − V_{L−1}|, and its change from the same count on a grid of
       half the resolution; each bounds the error its refinement leaves when it at least halves it;
-    - bounds, z_axis (by bisection along the axis); the grid points of W+ with κ, the measures
+    - bounds: the box of W+, each face the extreme of W+ found by IPOPT from the grid's most extreme
+      point, drawn back into W+ (the runtime's reach test) by bisection: W+ reaches every face;
+      bounds_error: how far W+ may reach beyond each face (see _refine_bounds);
+    - z_axis (by bisection along the axis); the grid points of W+ with κ, the measures
       and the singular points of each kind (KINDS; `singular_mask`);
     - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
-      refined inside volume; condition: min, median, max of κ over the grid points of W+;
+      refined inside volume; gci_error: its change from the half-resolution grid (it errs by
+      O(step²), so the change bounds the error once the grid resolves W+); condition: min, median, max of κ over the grid points of W+;
     - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
       in W+ with κ ≤ K and no measure below NEAR_SINGULAR or changing sign: every grid cell it
       touches has only such corners, and samples between the grid points are checked (a failing
-      one narrows it); None if there is none.
+      one narrows it), then refined along rays from the axis (_usable_cylinder); None if there is
+      none; cylinder_error: an estimate of its volume's error.
     Raises UnreachableError if no grid point is in W+.
     """
     instance("robot", robot, Robot)
@@ -663,10 +827,14 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     volumes, per_cell, inner, boundary = _refine(robot, wrist, origin, h, inside, levels, threads, report)
     # The same count on a grid of half the resolution: W+ has slivers thinner than a cell (near
     # |y_k| = L3 the folded-leg hole shrinks to nothing) that a grid misses, by O(step²).
+    # The GCI's estimate too: with cells that are large against W+'s thickness its corner averages
+    # err by O(step²) (a W+ a few cells thick errs by 15 % at the default resolution).
     cu, cv, cz, ch = _box(robot, -(-int(resolution) // 2))
-    coarse_inside = _reachable(robot, _grid_points(cu, cv, cz), wrist, threads).reshape(len(cu), len(cv), len(cz))
-    coarse = _refine(robot, wrist, np.array([cu[0], cv[0], cz[0]]), ch, coarse_inside, levels, threads,
-                     lambda message: None)[0][-1]
+    coarse_inside, coarse_fields = _evaluate_grid(robot, cu, cv, cz, wrist, elbow, threads, lambda message: None)
+    coarse_volumes, coarse_per_cell = _refine(robot, wrist, np.array([cu[0], cv[0], cz[0]]), ch, coarse_inside,
+                                              levels, threads, lambda message: None)[:2]
+    coarse = coarse_volumes[-1]
+    coarse_gci = _gci(coarse_inside, coarse_fields["kappa"], coarse_per_cell, coarse) if coarse > 0 else 0.0
     report("volume on the half-resolution grid")
     z_axis = _axis_range(robot, wrist, z[-1])
     report("base axis")
@@ -674,25 +842,22 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     axis_ends = np.column_stack([np.zeros(2), np.zeros(2), z_axis])
     extremes = np.concatenate([inner, _grid_points(u, v, z[:1])[inside[:, :, 0].ravel()],
                                axis_ends[np.isfinite(z_axis)]])
-    bounds = np.array([extremes.min(axis=0), extremes.max(axis=0)])
+    bounds, bounds_error = _refine_bounds(robot, wrist, extremes, h / 2 ** levels * math.sqrt(3))
 
     kappa = fields["kappa"]
     singular = np.stack([singular_mask(inside, fields[kind]) for kind in KINDS])
-    dexterity = np.where(inside, 1 / kappa, 0.0)  # 1/inf = 0 at inverse singularities
-    inside_corners = sum(c.astype(np.uint8) for c in _corners(inside).values())
-    corner_sum = sum(_corners(dexterity).values())
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cell_dexterity = np.where(inside_corners > 0, corner_sum / inside_corners, 0.0).ravel()
     volume = volumes[-1]
-    gci = float(per_cell @ cell_dexterity / volume)
+    gci = _gci(inside, kappa, per_cell, volume)
     values = kappa[inside]
     condition = np.array([values.min(), np.median(values), values.max()])
     usable = inside & (kappa <= max_condition) & ~singular.any(axis=0)
-    cylinder = _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, usable)
+    cylinder, cylinder_error = _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, usable)
     report("usable cylinder")
     return WorkspaceResult(
         robot=robot, wrist=int(wrist), elbow=elbow, resolution=int(resolution), max_condition=max_condition,
         levels=int(levels), u=u, v=v, z=z, step=h, inside=inside, kappa=kappa, inverse=fields["inverse"],
         direct=fields["direct"], constraint=fields["constraint"], singular=singular, usable=usable,
-        volume=volume, volume_error=max(abs(volume - volumes[-2]), abs(volume - coarse)), bounds=bounds, z_axis=z_axis, gci=gci,
-        condition=condition, cylinder=cylinder, boundary=boundary)
+        volume=volume, volume_error=max(abs(volume - volumes[-2]), abs(volume - coarse)), bounds=bounds,
+        bounds_error=bounds_error, z_axis=z_axis, gci=gci,
+        gci_error=abs(gci - coarse_gci),
+        condition=condition, cylinder=cylinder, cylinder_error=cylinder_error, boundary=boundary)

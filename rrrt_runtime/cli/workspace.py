@@ -74,13 +74,16 @@ def run(args):
         "volume": result.volume,
         "volume_error": result.volume_error,
         "bounds": result.bounds,
+        "bounds_error": result.bounds_error,
         "z_axis": result.z_axis,
         "gci": result.gci,
+        "gci_error": result.gci_error,
         "condition": {"min": kmin, "median": kmed, "max": kmax},
         "condition_max_infinite": kmax == float("inf"),
         "max_condition": result.max_condition,
         "usable_cylinder": None if cyl is None else {"radius": cyl.radius, "z_min": cyl.z_min,
-                                                     "z_max": cyl.z_max, "volume": cyl.volume},
+                                                     "z_max": cyl.z_max, "volume": cyl.volume,
+                                                     "volume_error": result.cylinder_error},
         "singular_points": result.singular_counts,
         "resolution": result.resolution,
         "grid_step": result.step,
@@ -94,11 +97,13 @@ def run(args):
              f"(grid of {result.inside.size:,} points, step {fmt_g(result.step)}, {result.levels} boundary "
              "refinements)",
              f"  bounds        x [{fmt_g(lo[0])}, {fmt_g(hi[0])}], y [{fmt_g(lo[1])}, {fmt_g(hi[1])}], "
-             f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}]",
+             f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}] (W+ reaches each face"
+             + (")" if not result.bounds_error.any() else
+                f", and may reach up to {fmt_g(result.bounds_error.max(), 2)} beyond one)"),
              "  on the axis   " + ("W+ misses the base axis" if math.isnan(result.z_axis[0]) else
                                   f"z [{fmt_g(result.z_axis[0], 8)}, {fmt_g(result.z_axis[1], 8)}]"),
              f"  kappa         min {fmt_g(kmin)}, median {fmt_g(kmed)}, max {fmt_g(kmax)} (grid points of W+)",
-             f"  GCI           {result.gci:.4f}",
+             f"  GCI           {result.gci:.4f} ± {fmt_g(result.gci_error, 2)}",
              "  singular grid points: " + ", ".join(f"{kind} {result.singular_counts[kind]}" for kind in KINDS)]
     if cyl is None:
         lines.append(f"  usable cylinder: none (no disc about the axis with kappa <= {result.max_condition:g} "
@@ -106,7 +111,7 @@ def run(args):
     else:
         lines.append(f"  usable cylinder (largest volume, kappa <= {result.max_condition:g}, no singularity): "
                      f"radius {fmt_g(cyl.radius)}, z [{fmt_g(cyl.z_min)}, {fmt_g(cyl.z_max)}], volume "
-                     f"{fmt_g(cyl.volume)} {unit}^3")
+                     f"{fmt_g(cyl.volume)} ± {fmt_g(result.cylinder_error, 2)} {unit}^3")
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
