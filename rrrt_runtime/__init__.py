@@ -40,7 +40,7 @@ _EXPORTS = {
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
     "analysis.workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
-    "core.errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
+    "core.errors": ("ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",),
 }
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
 

@@ -12,7 +12,6 @@ from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
 from rrrt_runtime.analysis import accuracy as acc
-from rrrt_runtime.core.errors import RRRTWarning
 from rrrt_runtime.model.robot import PHI
 
 ROBOT = rrrt.preset("thesis-dynamics")
@@ -276,10 +275,9 @@ def test_curvature_dominates_the_linear_bound_and_the_second_order_bound_holds(t
     worst = np.abs([fk_xi(xi, sens) - sens.p for xi in corners]).max(axis=0)
     assert worst[2] > analysis.worst_case[2] * 1.05
     assert np.all(worst <= analysis.second_order)
-    mc = acc.monte_carlo(ROBOT, sens, tol, samples=20_000, seed=3)
+    with pytest.warns(rrrt.RRRTWarning, match="exceeds the linear worst case .* second-order bound is"):
+        mc = acc.monte_carlo(ROBOT, sens, tol, samples=20_000, seed=3)
     assert np.all(mc.max <= analysis.second_order)
-    with pytest.warns(RRRTWarning, match="exceeds the linear worst case .* second-order bound is"):
-        acc.check_bounds(analysis, mc)
 
 
 def test_cli_labels_the_linear_bounds_and_warns():

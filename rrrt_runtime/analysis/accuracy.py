@@ -244,19 +244,19 @@ def tolerance_analysis(sens, tolerances):
                              linear + 0.5 * np.einsum("aij,i,j->a", np.abs(sens.H), t, t))
 
 
-def check_bounds(analysis, mc, unit=""):
+def check_bounds(analysis, mc):
     """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound: each sample is a
     robot inside the tolerances, so an excess is no sampling error but a bound that does not hold."""
     for a in range(3):
         linear, second, seen = analysis.worst_case[a], analysis.second_order[a], mc.max[a]
         if seen <= linear * (1 + BOUND_SLACK):
             continue
-        excess = f"the Monte Carlo's largest {'xyz'[a]} error {seen:.4g}{unit} exceeds the linear worst case " \
-                 f"{linear:.4g}{unit} by {100 * (seen / linear - 1):.3g} %"
-        warnings.warn(excess + (f": the second-order term matters here; the second-order bound is {second:.4g}{unit}"
+        excess = f"the Monte Carlo's largest {'xyz'[a]} error {seen:.4g} exceeds the linear worst case " \
+                 f"{linear:.4g} by {100 * (seen / linear - 1):.3g} %"
+        warnings.warn(excess + (f": the second-order term matters here; the second-order bound is {second:.4g}"
                                 if seen <= second * (1 + BOUND_SLACK) else
-                                f" and the second-order bound {second:.4g}{unit}: the tolerances are too large for "
-                                "a Taylor model at this pose; trust the Monte Carlo"), RRRTWarning, stacklevel=2)
+                                f" and the second-order bound {second:.4g}: the tolerances are too large for "
+                                "a Taylor model at this pose; trust the Monte Carlo"), RRRTWarning, stacklevel=3)
 
 
 #: Relative excess of a Monte Carlo max over a bound before it is reported (rounding of the FK).
@@ -313,7 +313,9 @@ def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist
     rng = np.random.default_rng(check_seed(seed))
     xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t
     errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist) - sens.p
-    return MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
+    mc = MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
+    check_bounds(tolerance_analysis(sens, tolerances), mc)
+    return mc
 
 
 @dataclass(frozen=True)

@@ -104,7 +104,6 @@ def run(args):
             progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
             mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)
             data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std}
-            acc.check_bounds(analysis, mc, f" {unit}")
         if tol.clearance > 0:
             data["clearance"] = {"value": tol.clearance, "worst_case": analysis.clearance_worst_case}
         rows = [[name, *(fmt_g(v, 4) for v in sens.S[:, i]), fmt_g(t, 3)]
