@@ -39,6 +39,7 @@ from ..core.files import check_input
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
+from ..model.robot import Robot
 
 
 def check_grid(grid):
@@ -151,6 +152,8 @@ class Tolerances:
 def check_tolerances(robot, tolerances):
     """InputError if a length's tolerance lets it reach zero or below: the analysis is over the
     robots with every parameter in [nominal − t, nominal + t], and a robot's lengths are > 0."""
+    instance("robot", robot, Robot)
+    instance("tolerances", tolerances, Tolerances)
     for name, value, t in zip(PARAMETERS, nominal(robot), tolerances.values):
         if not name.startswith(("phi", "theta1_offset")) and t >= value:
             raise InputError(f"tolerance of {name} is {t:g}, at least its nominal value {value:g}: perturbed robots "
@@ -202,14 +205,14 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     Raises UnreachableError outside the workspace, RRRTError at a direct singularity (det ∂F/∂p = 0),
     where the sensitivity is unbounded.
     """
-    p = kin.as_pose(p)
+    p, elbow, wrist = kin.as_pose(p), kin.as_signs("elbow", elbow), kin.as_signs("wrist", wrist)
     theta1 = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist)).actuated(elbow, wrist)
-    S, G, ok = _solve(p[None], theta1[None], nominal(robot), np.asarray(wrist, dtype=float))
+    S, G, ok = _solve(p[None], theta1[None], nominal(robot), wrist)
     if not ok[0]:
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
                         "is not determined by the actuated angles there, and its sensitivity is unbounded",
                         topic="singular")
-    return Sensitivity(p, theta1, S[0], G[0], _hessian(p, theta1, nominal(robot), np.asarray(wrist, dtype=float), S[0]))
+    return Sensitivity(p, theta1, S[0], G[0], _hessian(p, theta1, nominal(robot), wrist, S[0]))
 
 
 def _hessian(p, theta1, xi, wrist, S):
@@ -236,6 +239,8 @@ def tolerance_analysis(sens, tolerances):
     the bound of the second-order Taylor model over the tolerance box, which holds the linear one's
     place where the curvature is not small against the slope (a parameter whose first-order effect
     nearly vanishes at the pose)."""
+    instance("sensitivity", sens, Sensitivity)
+    instance("tolerances", tolerances, Tolerances)
     t = np.asarray(tolerances.values)
     cov = sens.S @ np.diag(t ** 2 / 3) @ sens.S.T
     clearance = PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(sens.clearance, axis=2).sum(axis=0)
@@ -309,6 +314,8 @@ def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist
     through the full nonlinear FK at the sensitivity's actuated angles."""
     samples = check_samples(samples)
     check_tolerances(robot, tolerances)
+    instance("sensitivity", sens, Sensitivity)
+    wrist = kin.as_signs("wrist", wrist)
     t = np.asarray(tolerances.values)
     rng = np.random.default_rng(check_seed(seed))
     xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t

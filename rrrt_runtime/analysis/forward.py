@@ -41,7 +41,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
-from ..core.errors import InputError, UnreachableError, finite_array, finite_number, instance
+from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, flag, instance
 from ..core.files import check_input
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
@@ -75,11 +75,15 @@ def _inverse(friction, p, pd, pdd, params, branch, extra):
     return inverse_dynamics_function(friction).call(args)
 
 
-@cache
 def mass_matrix_function(friction=False):
     """(p, pd, params, branch 2x3[, friction]) -> M, h, A, b, J, closure: M p̈ + h = Jᵀ τ with
     M = Jᵀ A, h = Jᵀ b, τ = A p̈ + b the inverse dynamics' torques and θ̇1 = J ṗ; closure as in
     the inverse dynamics (zero at a parallel singularity). Every parameter is symbolic."""
+    return _mass_matrix_function(flag("friction", friction))
+
+
+@cache
+def _mass_matrix_function(friction):
     p, pd, params, branch, extra = _symbols(friction)
     pdd = ca.SX.sym("pdd", 3)
     out = _inverse(friction, p, pd, pdd, params, branch, extra)
@@ -92,9 +96,13 @@ def mass_matrix_function(friction=False):
                        [p, pd, params, branch, *extra], values, names, ["M", "h", "A", "b", "J", "closure"])
 
 
-@cache
 def forward_dynamics_function(friction=False):
     """(p, pd, tau, params, branch 2x3[, friction]) -> pdd = M⁻¹ (Jᵀ τ − h), differentiable."""
+    return _forward_dynamics_function(flag("friction", friction))
+
+
+@cache
+def _forward_dynamics_function(friction):
     p, pd, params, branch, extra = _symbols(friction)
     tau = ca.SX.sym("tau", 3)
     M, h, _, _, J, _ = mass_matrix_function(friction)(p, pd, params, branch, *extra)
@@ -261,17 +269,43 @@ def read_torques(path):
     if len(rows) < 2:
         raise InputError(f"{where}: a torque file needs at least 2 samples, got {len(rows)}")
     data = np.array(rows)
-    return data[:, 0], data[:, 1:]
+    return TorqueFile(data[:, 0], data[:, 1:], where, tuple(n for n, _ in lines[1:]))
+
+
+class TorqueFile(tuple):
+    """(t, tau) read from a file, which also knows the file and the line of each sample, so that
+    the checks of simulate name the file's lines (1-based, counting the header and comments)."""
+
+    def __new__(cls, t, tau, path, lines):
+        self = super().__new__(cls, (t, tau))
+        self.path, self.lines = path, lines
+        return self
+
+    def where(self, i):
+        return f"{self.path}: line {self.lines[i]}"
 
 
 def _checked_torques(torques, t0, t1):
-    t, tau = torques
-    t = finite_array("torque sample times", t, (None,))
-    tau = finite_array("torques", tau, (len(t), 3), SIM_TORQUE_LIMIT)
-    if len(t) < 2 or not (np.diff(t) > 0).all():
-        raise InputError("torque sample times must be at least 2 and strictly increasing")
+    if not (isinstance(torques, (tuple, list)) and len(torques) == 2):
+        raise InputError(f"torques must be a pair (t (M,), tau (M, 3)), got {describe(torques)}")
+    where = torques.where if isinstance(torques, TorqueFile) else (lambda i: f"torque sample {i + 1}")
+    t = finite_array("torque sample times", torques[0], (None,))
+    tau = finite_array("torques", torques[1], (len(t), 3))
+    if len(t) < 2:
+        raise InputError(f"given torques need at least 2 samples, got {len(t)}")
+    bad = np.flatnonzero(np.diff(t) <= 0)
+    if bad.size:
+        i = int(bad[0]) + 1
+        raise InputError(f"{where(i)}: t = {t[i]:g} s is not after the previous sample's {t[i - 1]:g} s; expected "
+                         "strictly increasing sample times")
+    bad = np.argwhere(~(np.abs(tau) <= SIM_TORQUE_LIMIT))
+    if bad.size:
+        i, k = (int(v) for v in bad[0])
+        raise InputError(f"{where(i)}: tau{k + 1} = {tau[i, k]:g} N·m is beyond {SIM_TORQUE_LIMIT:g} N·m; expected "
+                         "a drive torque")
     if t[0] > t0 or t[-1] < t1:
-        raise InputError(f"the torques cover t = {t[0]:g}..{t[-1]:g} s, but the simulation runs over "
+        origin = f"{torques.path}: " if isinstance(torques, TorqueFile) else ""
+        raise InputError(f"{origin}the torques cover t = {t[0]:g}..{t[-1]:g} s, but the simulation runs over "
                          f"{t0:g}..{t1:g} s; give torques over the whole duration", topic="torque-range")
     return t, tau
 
@@ -378,8 +412,10 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
             xb = np.asarray(integrator(x0=xa, p=[ta, tb - ta])["xf"]).ravel()
         except RuntimeError:
             if depth == 0:
+                obs = look(ta, xa)
+                _check_sample(obs, ta, controller)  # the torques, as at every sample
                 raise UnreachableError(f"the simulation stopped at t = {ta:.6g} s: the integrator ({method}) cannot "
-                                       f"continue; {_closest(look(ta, xa))}") from None
+                                       f"continue; {_stall_cause(obs, controller, kp, kd)}") from None
             mid = (ta + tb) / 2
             return advance(mid, tb, advance(ta, mid, xa, depth - 1), depth - 1)
         steps += int(integrator.stats()["nsteps"])
@@ -409,6 +445,30 @@ def _closest(obs):
     k = int(np.argmin(np.minimum(sin2, cos3)))
     return (f"leg {k + 1} is closest to a singular configuration (|sin θ2| = {sin2[k]:.3g}, "
             f"|cos θ3| = {cos3[k]:.3g}; parallel |det| = {np.asarray(obs[5]).ravel().min():.3g})")
+
+
+def _stall_cause(obs, controller, kp, kd):
+    """Why the integrator may have stopped, for a message: a singular configuration only if the
+    state is near one; at a regular one, a closed loop too fast for it (the gains), or else the
+    dynamics' own time scale."""
+    q = obs[3]
+    if not np.isfinite(q).all():
+        return _closest(obs)
+    sin2, cos3, closure = np.abs(np.sin(q[:, 1])).min(), np.abs(np.cos(q[:, 2])).min(), np.asarray(obs[5]).min()
+    if min(sin2, cos3, closure) < STALL_NEAR_SINGULAR:
+        return _closest(obs)
+    regular = (f"the configuration is regular there (|sin θ2| ≥ {sin2:.3g}, |cos θ3| ≥ {cos3:.3g}, parallel "
+               f"|det| ≥ {closure:.3g})")
+    if controller in ("computed-torque", "pd"):
+        scale = min(1 / math.sqrt(kp), 1 / kd)
+        return (f"{regular}, but the gains kp = {kp:g} 1/s², kd = {kd:g} 1/s give the closed loop a time scale of "
+                f"{scale:.3g} s, too fast to integrate; lower the gains")
+    return f"{regular}; the motion is too fast for the integrator (check the robot's masses against its torques)"
+
+
+#: Below this (|sin θ2|, |cos θ3| or the parallel |det|) a stalled integrator is blamed on the
+#: singularity: the last state it reached lies up to 2^-BISECTIONS of a sample step before the stall.
+STALL_NEAR_SINGULAR = 1e-2
 
 
 def _check_sample(obs, t, controller):

@@ -6,7 +6,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..core import defaults
-from ..core.errors import InputError, instance
+from ..core.errors import InputError, callback, finite_array, instance
 from ..core.tolerances import GOLDEN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
@@ -84,6 +84,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     from ..model.trajectory import Trajectory
 
     instance("robot", robot, Robot)
+    callback("progress", progress)
+    trajectories = (trajectories,) if isinstance(trajectories, Trajectory) else trajectories
     trajectories = tuple(instance("trajectories", trajectories, (list, tuple)))
     if not trajectories:
         raise InputError("sizing needs at least one trajectory")
@@ -95,7 +97,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
                          topic="no-drive")
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
-    lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
+    lo, hi = finite_array("gear-ratio range (lower, upper)", defaults.GEAR_RATIO_RANGE if gear_range is None else gear_range,
+                          (2,))
     if not 0 < lo < hi:
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
     results, tau, qd1, qdd1, w = _cycle(robot, trajectories)

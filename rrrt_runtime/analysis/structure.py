@@ -37,6 +37,7 @@ from .accuracy import require_reached, slice_points
 
 
 def _require_stiffness(robot):
+    instance("robot", robot, Robot)
     if robot.actuated_stiffness is None:
         raise InputError(f"robot '{robot.name}' has no [stiffness] section: the compliance needs the actuated "
                          "joints' torsional stiffness (actuated, N·m/rad)", topic="no-stiffness")
@@ -137,7 +138,10 @@ def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
         frames = leg_frames(robot, kin._pick(leg, e, w).q, k)
         B = _transfer(p - frames[3, :3, 3]).T  # twist of the platform at its centre -> at O_k
         K += B.T @ _leg_stiffness(robot, frames, k) @ B
-    if np.linalg.cond(K) > STIFFNESS_SINGULAR_COND:
+    # Singular relative to the matrix's own scale: K mixes N/m, N and N·m/rad, and stiff links
+    # against soft joints spread its diagonal without making it singular (Jacobi equilibration).
+    scale = np.sqrt(np.abs(np.diag(K)))
+    if not (scale > 0).all() or np.linalg.cond(K / np.outer(scale, scale)) > STIFFNESS_SINGULAR_COND:
         return Stiffness(p, np.full((3, 3), np.nan), True)
     C = np.linalg.inv(K)[:3, :3]
     return Stiffness(p, (C + C.T) / 2, False)

@@ -21,11 +21,11 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core import defaults
-from ..core.errors import InputError, UnreachableError, instance
+from ..core.errors import InputError, UnreachableError, callback, describe, finite_number, instance
 from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
-from ..model.kinematics import as_branch
+from ..model.kinematics import as_branch, as_signs
 from ..model.robot import PHI, Robot
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
@@ -128,12 +128,9 @@ class PointMeasures:
 
 
 def _branch(wrist, elbow):
-    if wrist not in (1, -1):
-        raise InputError(f"wrist must be +1 (cos θ3 ≥ 0) or -1 (cos θ3 < 0), got {wrist!r}")
-    elbow = tuple(elbow)
-    if len(elbow) != 3 or any(e not in (1, -1) for e in elbow):
-        raise InputError(f"elbow must be three signs (one per leg), each +1 or -1, got {list(elbow)}")
-    return as_branch([list(elbow), [wrist] * 3])
+    if isinstance(wrist, (bool, np.bool_)) or wrist not in (1, -1):
+        raise InputError(f"wrist must be +1 (cos θ3 ≥ 0) or -1 (cos θ3 < 0), got {describe(wrist)}")
+    return as_branch([as_signs("elbow (one sign per leg)", elbow), [wrist] * 3])
 
 
 def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
@@ -249,6 +246,7 @@ REGION_ROUNDING = 1e-9
 
 def _check_extent(kind, extents):
     for name, lo, hi in extents:
+        lo, hi = (finite_number(f"{kind}: {name}", v) for v in (lo, hi))
         if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
             continue
         if name == "radius":
@@ -799,6 +797,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     Raises UnreachableError if no grid point is in W+.
     """
     instance("robot", robot, Robot)
+    callback("progress", progress)
     branch = _branch(wrist, elbow)
     elbow = tuple(int(e) for e in branch[0])
     _check_resolution(robot, resolution)

@@ -103,3 +103,29 @@ def count(where, value, low, high=None, why=""):
         bound = f">= {low}" if high is None else f"from {low} to {high:,}" + (f" ({why})" if why else "")
         raise InputError(f"{where} must be an integer {bound}, got {describe(value)}")
     return int(value)
+
+
+def flag(where, value):
+    """`value` as a bool; InputError unless it is True or False (a string such as "no" is truthy)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise InputError(f"{where} must be True or False, got {describe(value)}")
+    return bool(value)
+
+
+def optional_number(where, value):
+    """None, or `value` as a finite float (finite_number)."""
+    return None if value is None else finite_number(where, value)
+
+
+def callback(where, value):
+    """None or a callable, else InputError."""
+    if value is not None and not callable(value):
+        raise InputError(f"{where} must be a function or None, got {describe(value)}")
+    return value
+
+
+def choice(where, value, options):
+    """`value` if it is one of the names `options`, else InputError listing them."""
+    if not isinstance(value, str) or value not in options:
+        raise InputError(f"unknown {where} {describe(value)}; expected one of {', '.join(options)}")
+    return value

@@ -18,7 +18,7 @@ import stat
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, flag, instance
 
 
 def _target(path):
@@ -34,7 +34,8 @@ def check_output(path, overwrite=False, remedy=None):
     device, pipe or socket, a link whose target has no name (such as /proc's), a folder that cannot
     be created, and a directory that is not writable (tried by creating and removing a file there).
     """
-    path = Path(path)
+    path = Path(instance("output file name", path, (str, os.PathLike)))
+    flag("overwrite", overwrite)
     make_directories(path.parent)
     try:
         link_mode = os.lstat(path).st_mode
@@ -110,6 +111,7 @@ def check_input(path, what, expected):
     """`path`, unless it names something other than a regular file (a directory, a device, a pipe
     that would block the read forever): then InputError "<what> <path> is not a regular file;
     expected <expected>". A missing file is left to the reader's own message."""
+    instance(f"{what} name", path, (str, os.PathLike))
     if os.path.exists(path) and not os.path.isfile(path):
         raise InputError(f"{what} {os.fspath(path)} is not a regular file; expected {expected}")
     return path

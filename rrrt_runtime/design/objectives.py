@@ -26,11 +26,18 @@ import numpy as np
 from ..analysis import structure
 from ..compute.batch import Batch, differentiable
 from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
-from ..core.errors import InputError, finite_number
+from ..core.errors import InputError, choice, count, finite_number, instance
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.robot import section_slices_of
+
+
+def _number(piece, name, where):
+    """Field `name` of a frozen piece as a float, set back on it; InputError unless a finite number."""
+    value = finite_number(where, getattr(piece, name))
+    object.__setattr__(piece, name, value)
+    return value
 
 
 @cache
@@ -87,6 +94,12 @@ class Reach:
     needs_drives = False
     per_sample = True
 
+    def __post_init__(self):
+        if not 0 <= _number(self, "cos_theta2", "cos θ2 margin") < 1:
+            raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
+        if not _number(self, "y", "y margin") >= 0:
+            raise InputError(f"y margin must be >= 0 (a length), got {self.y}")
+
     def blocks(self, d):
         cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch,
                              [self.cos_theta2, self.y])
@@ -104,6 +117,11 @@ class Condition:
     needs_drives = False
     per_sample = True
 
+    def __post_init__(self):
+        # ||J||_F ||J⁻¹||_F ≥ 3 for every 3x3 J (Cauchy–Schwarz on the singular values).
+        if not _number(self, "bound", "condition-number bound") >= 3:
+            raise InputError(f"condition-number bound must be >= 3 (the Frobenius bound's minimum), got {self.bound}")
+
     def blocks(self, d):
         kappa2, = _at_points(d, d.p, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return [("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
@@ -120,6 +138,11 @@ class ParallelClearance:
     needs_drives = True
     per_sample = True
 
+    def __post_init__(self):
+        # |det| of three unit vectors is at most 1.
+        if not 0 <= _number(self, "margin", "parallel-singularity margin") < 1:
+            raise InputError(f"parallel-singularity margin must lie in [0, 1), got {self.margin}")
+
     def blocks(self, d):
         return [("parallel-singularity margin", self.margin - d.drives["closure"], 1.0)]
 
@@ -135,6 +158,10 @@ class TorqueBound:
     bound: float
     needs_drives = True
     per_sample = True
+
+    def __post_init__(self):
+        if not _number(self, "bound", "torque bound") > 0:
+            raise InputError(f"torque bound must be > 0 N·m, got {self.bound}")
 
     def blocks(self, d):
         return [("torque bound", d.drives["tau"] ** 2 - self.bound ** 2, self.bound ** 2)]
@@ -176,6 +203,9 @@ class Energy:
 
     metric: str
     needs_drives = True
+
+    def __post_init__(self):
+        choice("energy metric", self.metric, METRICS)
 
     def _args(self, d):
         """The arguments of energy.terms and energy.exact_integrand at design d."""
@@ -294,6 +324,11 @@ class TubeWall:
     share: float = MIN_TUBE_WALL
     needs_drives = False
 
+    def __post_init__(self):
+        count("tube wall's link (0-based)", self.link, 0, 2)
+        if not 0 < _number(self, "share", "tube wall share") < 0.5:
+            raise InputError(f"tube wall share must lie in (0, 0.5) of the outer diameter, got {self.share}")
+
     def blocks(self, d):
         sections = d.problem.robot.sections
         start = section_slices_of(tuple(s.shape for s in sections))[self.link].start
@@ -304,6 +339,10 @@ class TubeWall:
 
     def describe(self):
         return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"
+
+
+#: The constraint pieces a DesignProblem's `constraints` may hold (RegionCoverage below too).
+CONSTRAINT_PIECES = (Reach, Condition, ParallelClearance, TorqueBound, Ratings, SafetyFactor, TubeWall)
 
 
 # --- a prescribed region (spec §8) -----------------------------------------------------------------
@@ -347,6 +386,11 @@ class RegionCoverage:
     needs_drives = False
 
     def __post_init__(self):
+        from ..analysis.workspace import Box, Cylinder
+        from .optimize import Margins
+
+        instance("region", self.region, (Cylinder, Box))
+        instance("margins", self.margins, Margins)
         points, parts = self.region.samples(self.spacing)
         if not points[:, 2].min() > 0:
             raise InputError(f"{self.region.describe()} reaches down to z = {points[:, 2].min():g}: a region must lie "
@@ -482,3 +526,6 @@ class Size:
 
     def describe(self):
         return REGION_METRICS["size"]
+
+
+CONSTRAINTS = (*CONSTRAINT_PIECES, RegionCoverage)

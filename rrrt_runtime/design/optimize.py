@@ -18,6 +18,7 @@ The problem is assembled from pieces (objectives.py): one objective, the margins
 any further ones; the solver here only stacks what they build. With `compiled`, IPOPT runs instead
 through the problem's compiled design kernel on a smaller NLP with the same optimum (design_kernel.py).
 """
+import numbers
 import signal
 import threading
 import time
@@ -28,16 +29,32 @@ from functools import cache, cached_property, partial
 import casadi as ca
 import numpy as np
 
+from ..analysis.workspace import Box, Cylinder, parse_region
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
-from ..core.errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
+from ..core.errors import (
+    ConvergenceError,
+    InputError,
+    UnreachableError,
+    callback,
+    choice,
+    count,
+    describe,
+    finite_array,
+    finite_number,
+    flag,
+    instance,
+    optional_number,
+)
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from ..model.kinematics import as_branch
 from ..model.robot import SHAPES, Robot, section_slices_of, section_vector
+from ..model.trajectory import Trajectory
 from .objectives import (
+    CONSTRAINTS,
     REGION_METRICS,
     Condition,
     Energy,
@@ -95,19 +112,13 @@ class Margins:
         return max(self.parallel, PARALLEL_SINGULAR_TOL)
 
     def __post_init__(self):
-        if not 0 <= self.cos_theta2 < 1:
-            raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
-        if not self.y >= 0:
-            raise InputError(f"y margin must be >= 0, got {self.y}")
-        # |det| of three unit vectors is at most 1.
-        if not 0 <= self.parallel < 1:
-            raise InputError(f"parallel-singularity margin must lie in [0, 1), got {self.parallel}")
-        if self.max_torque is not None and not self.max_torque > 0:
-            raise InputError(f"torque bound must be > 0 N·m, got {self.max_torque}")
-        # ||J||_F ||J⁻¹||_F ≥ 3 for every 3x3 J (Cauchy–Schwarz on the singular values).
-        if self.max_condition is not None and not self.max_condition >= 3:
-            raise InputError(f"condition-number bound must be >= 3 (the Frobenius bound's minimum), "
-                             f"got {self.max_condition}")
+        for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"), ("parallel", "parallel-singularity margin")):
+            object.__setattr__(self, name, finite_number(where, getattr(self, name)))
+        for name, where in (("max_torque", "torque bound"), ("max_condition", "condition-number bound")):
+            object.__setattr__(self, name, optional_number(where, getattr(self, name)))
+        object.__setattr__(self, "ratings", flag("ratings", self.ratings))
+        ParallelClearance(self.parallel)
+        self.pieces()  # each piece checks its own value
 
 
 @dataclass(frozen=True)
@@ -131,6 +142,7 @@ class DesignProblem:
 
     def __post_init__(self):
         instance("robot", self.robot, Robot)
+        self._normalise()
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
         if drive is None and ("gear_ratio" in self.parameters or self.metric in ELECTRICAL or self.margins.ratings):
@@ -143,8 +155,6 @@ class DesignProblem:
             raise InputError("design optimisation with a load-dependent friction is not supported (its fixed point "
                              "would have to be solved inside the NLP); optimise without its load-dependent part and "
                              "check the design with the dynamics")
-        if self.metric not in METRICS and self.metric not in REGION_METRICS:
-            raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join([*METRICS, *REGION_METRICS])}")
         if self.metric in REGION_METRICS and self.region is None:
             raise InputError(f"the metric '{self.metric}' is a property of a region: give one")
         if not self.parameters:
@@ -177,6 +187,30 @@ class DesignProblem:
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
         self.region_coverage  # sampled now: a region below the base or too finely sampled fails here
+
+    def _normalise(self):
+        """Every field of the type it is used as: a lone trajectory, parameter name, bound or piece
+        stands for a one-element tuple, a region may be given as parse_region's text."""
+        def several(name, kind, what):
+            value = getattr(self, name)
+            if isinstance(value, kind):
+                value = (value,)
+            if not isinstance(value, (tuple, list)) or not all(isinstance(v, kind) for v in value):
+                raise InputError(f"{name} must be {what} or a tuple of them, got {describe(value)}")
+            object.__setattr__(self, name, tuple(value))
+
+        several("trajectories", Trajectory, "a Trajectory")
+        several("parameters", str, "a design parameter's name (a str)")
+        several("lower", numbers.Real, "a number")
+        several("upper", numbers.Real, "a number")
+        several("constraints", CONSTRAINTS, "a constraint piece (" + ", ".join(c.__name__ for c in CONSTRAINTS) + ")")
+        choice("metric", self.metric, [*METRICS, *REGION_METRICS])
+        instance("margins", self.margins, Margins)
+        if isinstance(self.region, str):
+            object.__setattr__(self, "region", parse_region(self.region))
+        if self.region is not None:
+            instance("region", self.region, (Cylinder, Box))
+        object.__setattr__(self, "region_spacing", finite_number("region spacing", self.region_spacing))
 
     def _check_sections(self):
         """Section parameters name dimensions the robot's sections have, and some design in the box is a
@@ -376,6 +410,7 @@ def design_vector(problem, x, what="design"):
 
 def evaluate(problem: "DesignProblem", x) -> "Evaluation":
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
+    instance("problem", problem, DesignProblem)
     d = Design(problem, design_vector(problem, x))
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
@@ -416,6 +451,7 @@ class GridPoint:
 
 def grid_search(problem: "DesignProblem", values, progress=None) -> list:
     """The exact metric at each value of the single design parameter; infeasible points get None."""
+    instance("problem", problem, DesignProblem)
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
     values = finite_array(f"grid values of {problem.parameters[0]}", values, (None,))
@@ -488,6 +524,8 @@ class RegionOutcome:
 def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progress=None, **search) -> RegionOutcome:
     """RegionOutcome of `result`, an optimum of `problem` (which has a region); `progress` and `search`
     (time_budget, max_starts) serve the search without the region."""
+    instance("problem", problem, DesignProblem)
+    instance("result", result, OptimizationResult)
     d = Design(problem, result.x)
     coverage = problem.region_coverage
     without = cost = None
@@ -662,6 +700,10 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     Raises UnreachableError if the default scan finds no feasible design and IPOPT finds none
     either, ConvergenceError if neither the given starts nor IPOPT's results are feasible.
     """
+    instance("problem", problem, DesignProblem)
+    callback("progress", progress)
+    time_budget, compiled = finite_number("time budget", time_budget), flag("compiled", compiled)
+    count("max_starts", max_starts, 1)
     if not time_budget > 0 or not max_starts >= 1:
         raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
                          f"{max_starts} start(s)")

@@ -34,7 +34,7 @@ import numpy as np
 
 from ..compute.batch import compiled_library
 from ..core import defaults
-from ..core.errors import ConvergenceError, InputError, UnreachableError, instance
+from ..core.errors import ConvergenceError, InputError, UnreachableError, callback, choice, finite_array, flag, instance, optional_number
 from ..core.tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
@@ -64,9 +64,12 @@ class PlanProblem:
     rest: bool = False  # at rest (v = a = 0) at the first and last waypoint
 
     def __post_init__(self):
-        from ..core.errors import finite_array
-
         instance("robot", self.robot, Robot)
+        for name in ("duration", "max_torque", "max_speed"):
+            object.__setattr__(self, name, optional_number(name.replace("_", " "), getattr(self, name)))
+        for name in ("time_optimal", "rest"):
+            object.__setattr__(self, name, flag(name.replace("_", "-"), getattr(self, name)))
+        choice("metric", self.metric, METRICS)
         self.robot.require_inertial()
         W = finite_array("waypoints", self.waypoints, (None, 3))
         if len(W) < 2:
@@ -85,8 +88,6 @@ class PlanProblem:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name.replace('_', ' ')} must be > 0, got {value!r}")
-        if self.metric not in METRICS:
-            raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join(METRICS)}")
         if self.metric in ("net",):
             raise InputError("the net work cannot be minimised (it is the change of potential energy plus "
                              "losses); choose positive, absolute, bus, quadratic or electrical")
@@ -166,6 +167,19 @@ def _require_reachable_start(problem, P):
                                "add waypoints that keep it inside the workspace")
 
 
+def _require_physical_duration(problem, ref):
+    """InputError if even the reference motion (cycloidal moves, ref) needs torques beyond any drive
+    in the duration: the plan would be a numerical exercise (IPOPT fails on accelerations of
+    1e10 m/s², and a bound is not what is wrong)."""
+    peak = float(np.abs(inverse_dynamics(problem.robot, ref, outputs=("tau",)).tau).max())
+    if not peak <= defaults.SIM_TORQUE_LIMIT:
+        # the inertial torques grow as 1/T²: this is about where the reference stays within it
+        shortest = problem.duration * math.sqrt(peak / defaults.SIM_TORQUE_LIMIT)
+        raise InputError(f"a duration of {problem.duration:g} s is outside the physical range: the cycloidal moves "
+                         f"through the waypoints alone need {peak:.3g} N·m in it, beyond any drive "
+                         f"({defaults.SIM_TORQUE_LIMIT:g} N·m); expected a duration of at least about {shortest:.2g} s")
+
+
 def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | None = None) -> PlanResult:
     """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
 
@@ -173,6 +187,11 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     which takes seconds), or with CasADi's interpreter (the same NLP, slower); None: compiled from
     defaults.PLAN_COMPILE_INTERVALS intervals on. With `check_kkt`, the result's `kkt` holds the
     first-order optimality residuals at the solution (see kkt_residuals)."""
+    instance("problem", problem, PlanProblem)
+    callback("progress", progress)
+    check_kkt = flag("check_kkt", check_kkt)
+    if compiled is not None:
+        flag("compiled", compiled)
     begin = time.perf_counter()
     nlp = _transcribe(problem)
     # the start: the cycloidal reference at a duration (for time-optimal planning, PLAN_TIME_GUESS)
@@ -183,6 +202,8 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     Z0 = _interleave(knots, _midpoints(knots, t0 / N))
     x0 = np.concatenate([Z0.ravel(order="F"), np.zeros(nlp.slack_rows * n), [t0] if problem.time_optimal else []])
     _require_reachable_start(problem, Z0[0:3].T)
+    if problem.duration is not None:
+        _require_physical_duration(problem, ref)
     if compiled is None:
         compiled = N >= defaults.PLAN_COMPILE_INTERVALS
     solver = _solver(nlp, compiled, progress)
@@ -193,9 +214,15 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
         sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = solver.stats()
     if not stats["success"]:
-        raise ConvergenceError(f"no feasible motion found ({stats.get('return_status', 'IPOPT failed')}): the "
-                               "waypoints may not be reachable within the bounds (" + _describe_bounds(problem)
-                               + "); relax a bound or give a longer duration")
+        status = stats.get("return_status", "IPOPT failed")
+        g0 = np.asarray(nlp.sample.map(n)(Z0, p[nlp.theta])[0])
+        if all(np.max(g0[rows]) <= 0 for _, rows, _ in nlp.bounds):  # the start itself is feasible
+            raise ConvergenceError(f"IPOPT did not converge ({status}) although its start, the cycloidal moves through "
+                                   "the waypoints, meets every constraint (" + _describe_bounds(problem) + "): a "
+                                   "numerical failure, not a bound that is too tight; a duration of a more usual "
+                                   "length, or other intervals, may converge")
+        raise ConvergenceError(f"no feasible motion found ({status}): the waypoints may not be reachable within the "
+                               "bounds (" + _describe_bounds(problem) + "); relax a bound or give a longer duration")
     x = np.asarray(sol["x"]).ravel()
     Z = x[:9 * n].reshape(n, 9)
     duration = float(x[-1]) if problem.duration is None else float(problem.duration)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
-from ..core.errors import InputError, RRRTWarning, UnreachableError, finite_array, instance
+from ..core.errors import InputError, RRRTWarning, UnreachableError, describe, finite_array, instance
 from ..core.tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
 from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
@@ -67,7 +67,8 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
         dims = section_vector(robot.sections)
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
         return f(geom, dims)
-    return np.asarray(f(np.asarray(geom, dtype=float), np.asarray(dims, dtype=float))).ravel()
+    return np.asarray(f(finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
+                        finite_array("dims (the sections' dimensions)", dims, (f.size1_in(1),)))).ravel()
 
 
 @cache
@@ -463,6 +464,9 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
     """
     instance("robot", robot, Robot)
     instance("trajectory", trajectory, Trajectory)
+    outputs = (outputs,) if isinstance(outputs, str) else outputs
+    if not isinstance(outputs, (tuple, list)) or not all(isinstance(name, str) for name in outputs):
+        raise InputError(f"outputs must be names among {', '.join(OUTPUT_NAMES)}, got {describe(outputs)}")
 
     def where(i):
         return (f"trajectory '{trajectory.name}' at sample {i + 1} of {len(trajectory.t)} "

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..core import defaults
-from ..core.errors import InputError, finite_array
+from ..core.errors import InputError, describe, finite_array
 
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
@@ -179,7 +179,13 @@ def energies(t, tau, power, drive=None, weights=None) -> dict:
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
     t = finite_array("t", t, (None,))
     tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
-    w = trapezoid_weights(t) if weights is None else np.asarray(weights, dtype=float)
+    w = trapezoid_weights(t) if weights is None else finite_array("quadrature weights", weights, (len(t),))
+    if drive is not None:
+        from .robot import Drive
+
+        if not (isinstance(drive, tuple) and len(drive) == 2 and isinstance(drive[0], Drive)):
+            raise InputError(f"drive must be None or (Drive, electrical power (N, 3)), got {describe(drive)}")
+        drive = (drive[0], finite_array("electrical power", drive[1], (len(t), 3)))
     names, integrand = _integrand(tau, power, drive)
     values = _integrals(names, integrand, w)
     bad = [name for name, v in values.items() if not np.isfinite(v)]

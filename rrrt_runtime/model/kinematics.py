@@ -15,7 +15,7 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core.defaults import FK_MAX_ITER
-from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, instance
+from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 from . import assembly as model
 from .robot import PHI, Robot
@@ -126,7 +126,7 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False) -> "IKSolut
     """
     instance("robot", robot, Robot)
     p = as_pose(p)
-    wrists = (1, -1) if negative_cos3 else (1,)
+    wrists = (1, -1) if flag("negative_cos3", negative_cos3) else (1,)
     combos = [(e, w) for w in wrists for e in (1, -1)]
     branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
     s, geom = _unit(robot)

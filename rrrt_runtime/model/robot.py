@@ -238,7 +238,7 @@ class Section:
     dims: tuple  # the dimensions SHAPES names for the shape, m
 
     def __post_init__(self):
-        if self.shape not in SHAPES:
+        if not isinstance(self.shape, str) or self.shape not in SHAPES:
             raise InputError(f"section shape must be one of {', '.join(SHAPES)}, got {describe(self.shape)}")
         names = SHAPES[self.shape]
         if not isinstance(self.dims, (tuple, list)) or len(self.dims) != len(names):
@@ -398,6 +398,8 @@ class Robot:
     given_inertial: tuple | None = None
 
     def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise InputError(f"robot name must be a string, got {describe(self.name)}")
         if not isinstance(self.geometry, Geometry):
             raise InputError(f"geometry must be a Geometry, got {describe(self.geometry)}")
         if self.inertial is not None and not isinstance(self.inertial, Inertial):

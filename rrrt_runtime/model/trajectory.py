@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..core.defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
-from ..core.errors import InputError, RRRTWarning, describe, finite_number
+from ..core.errors import InputError, RRRTWarning, describe, finite_number, instance
 from ..core.files import atomic_write, check_input, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
@@ -63,6 +63,9 @@ class Trajectory:
         if not isinstance(self.name, str):
             raise InputError(f"trajectory name must be a string, got {describe(self.name)}")
         where = f"trajectory '{self.name}'"
+        if self.motion is not None and not callable(self.motion):
+            raise InputError(f"{where}: motion must be None or a function motion(t, xp) -> (p, pd, pdd), "
+                             f"got {describe(self.motion)}")
         t = _float_array(where, "t", self.t)
         if t.ndim != 1 or t.size < 2:
             raise InputError(f"{where}: t must be a 1-D array of N >= 2 sample times, got shape {t.shape}")
@@ -356,8 +359,7 @@ def from_csv(path: str | os.PathLike) -> Trajectory:
     -------
     >>> tr = from_csv("circle.csv")  # doctest: +SKIP
     """
-    where = os.fspath(path)
-    check_input(path, "trajectory file", f"a trajectory CSV with header '{HEADER}'")
+    where = os.fspath(check_input(path, "trajectory file", f"a trajectory CSV with header '{HEADER}'"))
     try:
         with open(path, encoding="utf-8-sig") as f:
             lines = [line.rstrip("\r\n") for line in f]
@@ -471,6 +473,7 @@ def to_csv(trajectory, path, overwrite=False):
     -------
     >>> to_csv(circle(), "circle.csv")  # doctest: +SKIP
     """
+    instance("trajectory", trajectory, Trajectory)
     path = check_output(path, overwrite, remedy="pass overwrite=True to replace it")
     data = np.column_stack([trajectory.t, trajectory.p, trajectory.pd, trajectory.pdd])
     with atomic_write(path, "w", encoding="utf-8", newline="\n") as f:
