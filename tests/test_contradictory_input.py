@@ -233,7 +233,7 @@ def _problem(robot):
     (lambda rb: export(None, "out", "c"), "robot must be a Robot"),
     (lambda rb: export(rb, None, "urdf"), "output must be a str or PathLike"),
     (lambda rb: rrrt.circle(omega=1e160), "omega must be finite and at most 1e\\+100"),
-    (lambda rb: rrrt.DesignProblem(rb, (rrrt.circle(samples=5),), lower=0.5), "lower bounds must have shape"),
+    (lambda rb: rrrt.DesignProblem(rb, (rrrt.circle(samples=5),), lower="0.5"), "lower must be a number or a tuple"),
     (lambda rb: rrrt.evaluate(_problem(rb), [0.6, 0.7]), "design \\(L3\\) must have shape \\(1,\\)"),
     (lambda rb: rrrt.evaluate(_problem(rb), [np.nan]), "design \\(L3\\) must be finite"),
     (lambda rb: rrrt.evaluate(_problem(rb), ["a"]), "design \\(L3\\) must be an array of numbers"),

@@ -200,7 +200,7 @@ def test_bad_simulation_input(thesis_dynamics, tmp_path):
     t = np.linspace(0, 1, 5)
     with pytest.raises(InputError, match="cover t = 0..1 s"):
         simulate(thesis_dynamics, tr, torques=(t, np.zeros((5, 3))))
-    with pytest.raises(InputError, match="at most 1e"):
+    with pytest.raises(InputError, match=r"torque sample 1: tau1 = 1e\+09 N·m is beyond 1e\+06 N·m"):
         simulate(thesis_dynamics, tr, torques=(2 * t, np.full((5, 3), 1e9)))
     with pytest.raises(InputError, match="finite"):
         simulate(thesis_dynamics, tr, torques=(2 * t, np.full((5, 3), np.nan)))

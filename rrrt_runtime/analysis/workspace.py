@@ -21,7 +21,7 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core import defaults
-from ..core.errors import InputError, UnreachableError, callback, describe, finite_number, instance
+from ..core.errors import InputError, UnreachableError, callback, describe, finite_array, finite_number, instance
 from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
@@ -136,9 +136,7 @@ def _branch(wrist, elbow):
 def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
     """Reachability, κ and the singularity measures at the points P (N, 3), robot length unit."""
     instance("robot", robot, Robot)
-    P = np.asarray(P, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3:
-        raise InputError(f"points must be an (N, 3) array, got shape {P.shape}")
+    P = finite_array("points", P, (None, 3))
     branch, geom = _branch(wrist, elbow), robot.geometry.vector()
     out = [np.empty(len(P)) for _ in range(5)]
     for start in range(0, len(P), CHUNK):

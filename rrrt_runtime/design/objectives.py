@@ -25,9 +25,10 @@ import numpy as np
 
 from ..analysis import structure
 from ..compute.batch import Batch, differentiable
+from ..core import defaults
 from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
-from ..core.errors import InputError, choice, count, finite_number, instance
-from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
+from ..core.errors import InputError, choice, count, finite_number, flag, instance, optional_number
+from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.robot import section_slices_of
@@ -341,6 +342,47 @@ class TubeWall:
         return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"
 
 
+@dataclass(frozen=True)
+class Margins:
+    """Distance kept from the singular and unreachable configurations, and optional bounds."""
+
+    cos_theta2: float = defaults.MARGIN_COS_THETA2  # |cos θ2| ≤ 1 − δ
+    y: float = defaults.MARGIN_Y  # |y_k| ≤ L3 − δ_y, in the robot's length unit
+    max_torque: float | None = None  # N·m, per drive and sample
+    max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
+    parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
+    ratings: bool = False  # keep the motors within the drive's ratings (peak and RMS torque, speed)
+
+    def pieces(self):
+        """The constraints these margins and bounds stand for (objectives.py)."""
+        pieces = [Reach(self.cos_theta2, self.y)]
+        if self.max_torque is not None:
+            pieces.append(TorqueBound(self.max_torque))
+        if self.max_condition is not None:
+            pieces.append(Condition(self.max_condition))
+        if self.ratings:
+            pieces.append(Ratings())
+        return pieces + [ParallelClearance(self.closure)]
+
+    def describe(self):
+        """The constraints in words, for messages."""
+        return "; ".join(piece.describe() for piece in self.pieces())
+
+    @property
+    def closure(self):
+        """The least |det| accepted: the margin, never below where the closed-chain solve is singular."""
+        return max(self.parallel, PARALLEL_SINGULAR_TOL)
+
+    def __post_init__(self):
+        for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"), ("parallel", "parallel-singularity margin")):
+            object.__setattr__(self, name, finite_number(where, getattr(self, name)))
+        for name, where in (("max_torque", "torque bound"), ("max_condition", "condition-number bound")):
+            object.__setattr__(self, name, optional_number(where, getattr(self, name)))
+        object.__setattr__(self, "ratings", flag("ratings", self.ratings))
+        ParallelClearance(self.parallel)
+        self.pieces()  # each piece checks its own value
+
+
 #: The constraint pieces a DesignProblem's `constraints` may hold (RegionCoverage below too).
 CONSTRAINT_PIECES = (Reach, Condition, ParallelClearance, TorqueBound, Ratings, SafetyFactor, TubeWall)
 
@@ -375,7 +417,7 @@ def _region_batch():
 @dataclass(frozen=True, eq=False)
 class RegionCoverage:
     """Every sample of a region (workspace.Cylinder or Box, sampled every `spacing`) reachable by
-    every leg with the margins of `margins` (an optimize.Margins), its Frobenius condition number
+    every leg with the margins of `margins` (a Margins), its Frobenius condition number
     ≤ margins.max_condition (if set), and clear of the direct and constraint singularities: both
     measures at least margins.closure in size, with the sign they have at the sample nearest the
     region's centre (a sign change between samples is a singular surface crossing the region)."""
@@ -387,9 +429,9 @@ class RegionCoverage:
 
     def __post_init__(self):
         from ..analysis.workspace import Box, Cylinder
-        from .optimize import Margins
 
         instance("region", self.region, (Cylinder, Box))
+        instance("margins", self.margins, Margins)
         instance("margins", self.margins, Margins)
         points, parts = self.region.samples(self.spacing)
         if not points[:, 2].min() > 0:

@@ -38,15 +38,13 @@ from ..core.errors import (
     UnreachableError,
     callback,
     choice,
-    count,
     describe,
     finite_array,
     finite_number,
     flag,
     instance,
-    optional_number,
 )
-from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
+from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
@@ -56,15 +54,11 @@ from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
     REGION_METRICS,
-    Condition,
     Energy,
     Gci,
-    ParallelClearance,
-    Ratings,
-    Reach,
+    Margins,
     RegionCoverage,
     Size,
-    TorqueBound,
     TubeWall,
 )
 
@@ -78,47 +72,6 @@ PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,
 SECTION_PARAMETERS = {f"{shape}_{dim}_{link}": (link - 1, shape, i) for shape, dims in SHAPES.items()
                       for i, dim in enumerate(dims) for link in (1, 2, 3)}
 PARAMETERS.update({name: () for name in SECTION_PARAMETERS})
-
-
-@dataclass(frozen=True)
-class Margins:
-    """Distance kept from the singular and unreachable configurations, and optional bounds."""
-
-    cos_theta2: float = defaults.MARGIN_COS_THETA2  # |cos θ2| ≤ 1 − δ
-    y: float = defaults.MARGIN_Y  # |y_k| ≤ L3 − δ_y, in the robot's length unit
-    max_torque: float | None = None  # N·m, per drive and sample
-    max_condition: float | None = None  # Frobenius condition number of θ̇1 = J ṗ
-    parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
-    ratings: bool = False  # keep the motors within the drive's ratings (peak and RMS torque, speed)
-
-    def pieces(self):
-        """The constraints these margins and bounds stand for (objectives.py)."""
-        pieces = [Reach(self.cos_theta2, self.y)]
-        if self.max_torque is not None:
-            pieces.append(TorqueBound(self.max_torque))
-        if self.max_condition is not None:
-            pieces.append(Condition(self.max_condition))
-        if self.ratings:
-            pieces.append(Ratings())
-        return pieces + [ParallelClearance(self.closure)]
-
-    def describe(self):
-        """The constraints in words, for messages."""
-        return "; ".join(piece.describe() for piece in self.pieces())
-
-    @property
-    def closure(self):
-        """The least |det| accepted: the margin, never below where the closed-chain solve is singular."""
-        return max(self.parallel, PARALLEL_SINGULAR_TOL)
-
-    def __post_init__(self):
-        for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"), ("parallel", "parallel-singularity margin")):
-            object.__setattr__(self, name, finite_number(where, getattr(self, name)))
-        for name, where in (("max_torque", "torque bound"), ("max_condition", "condition-number bound")):
-            object.__setattr__(self, name, optional_number(where, getattr(self, name)))
-        object.__setattr__(self, "ratings", flag("ratings", self.ratings))
-        ParallelClearance(self.parallel)
-        self.pieces()  # each piece checks its own value
 
 
 @dataclass(frozen=True)
@@ -703,8 +656,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     instance("problem", problem, DesignProblem)
     callback("progress", progress)
     time_budget, compiled = finite_number("time budget", time_budget), flag("compiled", compiled)
-    count("max_starts", max_starts, 1)
-    if not time_budget > 0 or not max_starts >= 1:
+    whole = isinstance(max_starts, (int, np.integer)) and not isinstance(max_starts, bool)
+    if not time_budget > 0 or not whole or not max_starts >= 1:
         raise InputError(f"a search needs a time budget > 0 s and at least one start, got {time_budget} s and "
                          f"{max_starts} start(s)")
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < np.inf:

@@ -61,14 +61,17 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     f = _parameter_function(robot.require_inertial(), robot.gravity, robot.platform_force, derived)
     if geom is None:
         geom = robot.geometry.vector()
+    if dims is not None and not isinstance(dims, (ca.SX, ca.MX, ca.DM)):
+        dims = finite_array("dims (the sections' dimensions)", dims, (None,))
     if derived is None:
         dims = np.zeros(0)  # the sections do not enter the inertial data
     elif dims is None:
         dims = section_vector(robot.sections)
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
         return f(geom, dims)
+    geom = np.asarray(geom, dtype=float).ravel() if isinstance(geom, ca.DM) else geom
     return np.asarray(f(finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
-                        finite_array("dims (the sections' dimensions)", dims, (f.size1_in(1),)))).ravel()
+                        np.asarray(dims, dtype=float))).ravel()
 
 
 @cache
