@@ -405,6 +405,7 @@ class GridPoint:
 def grid_search(problem: "DesignProblem", values, progress=None) -> list:
     """The exact metric at each value of the single design parameter; infeasible points get None."""
     instance("problem", problem, DesignProblem)
+    callback("progress", progress)
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
     values = finite_array(f"grid values of {problem.parameters[0]}", values, (None,))

@@ -1,0 +1,143 @@
+"""Every public callable, given a wrong type or value for any one argument, raises RRRTError (the
+README's promise), never a raw Python exception: each argument of a valid call is replaced in turn
+by values of the wrong kind (issue 22)."""
+import inspect
+import warnings
+
+import numpy as np
+import pytest
+
+import rrrt_runtime as rrrt
+
+#: Results and errors: built by the library, not by its users.
+OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOutputs", "DynamicsResult",
+           "DynamicsState", "MotorOutputs", "Sizing", "Simulation", "Evaluation", "OptimizationResult",
+           "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
+           "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
+           "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
+           "Gci", "Size", "Ratings", "Design"}
+#: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
+SLOW = {"optimize", "plan", "region_outcome"}
+WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
+
+
+def valid_calls(tmp):
+    robot = rrrt.preset("thesis-dynamics")
+    circle = rrrt.circle(samples=21)
+    pose = [0.2, 0.0, 1.0]
+    theta1 = rrrt.inverse_kinematics(robot, pose).actuated()
+    sens = rrrt.sensitivity(robot, pose)
+    tol = rrrt.Tolerances.from_mapping({"L1": 1e-4})
+    problem = rrrt.DesignProblem(robot, (circle,))
+    return {
+        "Drive": ((), {}), "Friction": ((), {}), "Geometry": ((0.4, 0.1, 0.8, 0.4, 0.1), {}),
+        "Inertial": (((2.0, 0.5, 2.0), 3.0), {}), "Material": ((2.1e11, 8e10), {}),
+        "Robot": (("r", robot.geometry), {}), "Section": (("rod", (0.02,)), {}),
+        "load_robot": ((str(tmp / "none.toml"),), {}), "preset": (("thesis-dynamics",), {}),
+        "forward_kinematics": ((robot, theta1), {}), "forward_kinematics_all": ((robot, theta1), {}),
+        "forward_kinematics_trajectory": ((robot, np.tile(theta1, (2, 1)), pose), {}),
+        "inverse_kinematics": ((robot, pose), {}), "inverse_kinematics_batch": ((robot, [pose]), {}),
+        "jacobian": ((robot, pose), {}),
+        "Trajectory": (("t", circle.t, circle.p, circle.pd, circle.pdd), {}), "circle": ((), {}),
+        "from_csv": ((str(tmp / "none.csv"),), {}), "pick_and_place": ((), {}),
+        "to_csv": ((circle, str(tmp / "out.csv")), {"overwrite": True}),
+        "inverse_dynamics": ((robot, circle), {}), "inverse_dynamics_at": ((robot, pose, [0, 0, 0], [0, 0, 0]), {}),
+        "parameter_vector": ((robot,), {}), "energies": ((circle.t, np.zeros((21, 3)), np.zeros((21, 3))), {}),
+        "size": ((rrrt.preset("thesis-dynamics-servo"), [circle]), {}),
+        "forward_dynamics_at": ((robot, pose, [0, 0, 0], [0, 0, 0]), {}),
+        "forward_dynamics_function": ((), {}), "mass_matrix_function": ((), {}), "functions": ((robot,), {}),
+        "simulate": ((robot, circle), {"duration": 0.05}),
+        "DesignProblem": ((robot, (circle,)), {}), "Margins": ((), {}),
+        "evaluate": ((problem, [0.8]), {}), "grid_search": ((problem, [0.8]), {}),
+        "Condition": ((10.0,), {}), "Energy": (("positive",), {}), "ParallelClearance": ((0.01,), {}),
+        "Reach": ((0.01, 0.01), {}), "SafetyFactor": ((2.0,), {}), "TorqueBound": ((30.0,), {}),
+        "TubeWall": ((0,), {}), "RegionCoverage": ((rrrt.Cylinder(0.1, 0.9, 1.0), 0.05, rrrt.Margins()), {}),
+        "PlanProblem": ((robot, [pose, [-0.1, 0.1, 0.95]]), {"duration": 1.0}),
+        "Tolerances": (((0.0,) * 21,), {}), "accuracy_map": ((robot, tol, 1.0), {"grid": 5}),
+        "load_tolerances": ((str(tmp / "none.toml"),), {}), "monte_carlo": ((robot, sens, tol), {"samples": 10}),
+        "sensitivity": ((robot, pose), {}), "tolerance_analysis": ((sens, tol), {}),
+        "compliance": ((robot, pose), {}), "link_loads": ((robot, circle), {}),
+        "stiffness_map": ((robot, 1.0), {"grid": 5}), "trajectory_deflection": ((robot, circle), {}),
+        "Box": ((-0.1, 0.1, -0.1, 0.1, 0.9, 1.0), {}), "Cylinder": ((0.1, 0.9, 1.0), {}),
+        "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
+        "workspace": ((robot,), {"resolution": 10}),
+    }
+
+
+@pytest.fixture(scope="module")
+def calls(tmp_path_factory):
+    return valid_calls(tmp_path_factory.mktemp("api"))
+
+
+def test_every_public_callable_is_covered(calls):
+    public = {name for name in rrrt.__all__ if callable(getattr(rrrt, name))}
+    assert public - OUTPUTS - SLOW - set(calls) == set()
+
+
+def test_wrong_arguments_are_rrrt_errors(calls):
+    raw = []
+    for name, (args, kwargs) in calls.items():
+        function = getattr(rrrt, name)
+        signature = inspect.signature(function)
+        given = signature.bind_partial(*args, **kwargs).arguments
+        for parameter in signature.parameters.values():
+            if parameter.kind in (parameter.VAR_POSITIONAL, parameter.VAR_KEYWORD):
+                continue
+            for wrong in WRONG:
+                if wrong is None and parameter.default is None:
+                    continue
+                try:
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore")
+                        function(**{**given, parameter.name: wrong})
+                except rrrt.RRRTError as exc:
+                    assert str(exc), (name, parameter.name, wrong)
+                except Exception as exc:  # noqa: BLE001 (the point of the test)
+                    raw.append(f"{name}({parameter.name}={wrong!r}): {type(exc).__name__}: {exc}")
+    assert not raw, "\n".join(raw)
+
+
+def test_slow_callables_check_their_problem():
+    for function in (rrrt.optimize, rrrt.plan, rrrt.evaluate):
+        with pytest.raises(rrrt.InputError, match="problem must be a"):
+            function("problem", *([[0.8]] if function is rrrt.evaluate else []))
+
+
+@pytest.mark.parametrize("build, fragment", [
+    (lambda r, c: rrrt.DesignProblem(r, c).trajectories == (c,), None),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), constraints=rrrt.TorqueBound(30)).constraints == (rrrt.TorqueBound(30),),
+     None),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), parameters="L3").parameters == ("L3",), None),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), parameters="L3", lower=0.6, upper=1.2).lower == (0.6,), None),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), metric="size", region="cylinder:0.1:0.9:1").region
+     == rrrt.Cylinder(0.1, 0.9, 1.0), None),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), constraints=("foo",)), "constraints must be a constraint piece"),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), constraints=(rrrt.Energy("positive"),)), "constraint piece"),
+    (lambda r, c: rrrt.DesignProblem(r, (c,), region="cylinder:0.1"), "expected cylinder:RADIUS:ZMIN:ZMAX"),
+    (lambda r, c: rrrt.Margins(cos_theta2="0.01"), "cos θ2 margin must be a number, got '0.01'"),
+    (lambda r, c: rrrt.Margins(ratings="yes"), "ratings must be True or False"),
+    (lambda r, c: rrrt.PlanProblem(r, [[0.2, 0, 1], [-0.1, 0.1, 0.95]], "1"), "duration must be a number, got '1'"),
+    (lambda r, c: rrrt.PlanProblem(r, [[0.2, 0, 1], [-0.1, 0.1, 0.95]], 1.0, rest="no"), "rest must be True or False"),
+    (lambda r, c: rrrt.TorqueBound(-1), "torque bound must be > 0 N·m, got -1.0"),
+    (lambda r, c: rrrt.Condition(2), "condition-number bound must be >= 3"),
+    (lambda r, c: rrrt.ParallelClearance(1.5), r"must lie in \[0, 1\)"),
+    (lambda r, c: rrrt.Margins(parallel=-0.1), r"parallel-singularity margin must lie in \[0, 1\)"),
+    (lambda r, c: rrrt.Energy("joules"), "unknown energy metric 'joules'"),
+    (lambda r, c: rrrt.TubeWall(5), "link .* from 0 to 2"),
+])
+def test_design_and_plan_inputs(build, fragment):
+    """Issue 22's cases: a lone trajectory, piece, parameter name, bound or region text is what it
+    says; anything else names what was expected."""
+    robot, circle = rrrt.preset("thesis-dynamics"), rrrt.circle(samples=21)
+    if fragment is None:
+        assert build(robot, circle) is True
+    else:
+        with pytest.raises(rrrt.InputError, match=fragment):
+            build(robot, circle)
+
+
+def test_margins_without_a_parallel_margin_keep_the_solvable_minimum():
+    """Margins(parallel=0) is no margin, but the closed-chain solve still needs |det| above its
+    singular tolerance: the constraint says which it keeps."""
+    margins = rrrt.Margins(parallel=0)
+    assert margins.closure > 0 and f"|det| ≥ {margins.closure:g}" in margins.describe()
