@@ -5,6 +5,8 @@ either rrrt.forward_kinematics (parameters shared by the legs) or a per-leg Newt
 here on the generated leg constraint F and its ∂F/∂p, which never touches the derivative ∂F/∂ξ that
 the library differentiates.
 """
+import warnings
+
 import numpy as np
 import pytest
 from rrrt_runtime._generated.kinematics import leg_fk_constraint
@@ -286,3 +288,14 @@ def test_cli_labels_the_linear_bounds_and_warns():
     assert "warning: the Monte Carlo's largest z error" in err
     data, _ = run_json("accuracy", "--pose", 0.2, 0, 1, "--tolerance", "L1=1e-6", "--samples", 50)
     assert np.all(np.array(data["second_order"]) >= np.array(data["worst_case"]))
+
+
+def test_monte_carlo_warns_when_its_std_leaves_the_linear_one():
+    """At L1 = ±0.2 (half of L1) the curvature widens the distribution beyond the linear std by far
+    more than a sample std's error; at ±1e-6 it does not, and nothing is said."""
+    sens = acc.sensitivity(ROBOT, [0.1, 0.05, 0.95])
+    with pytest.warns(rrrt.RRRTWarning, match="std .* differs from the linear std"):
+        acc.monte_carlo(ROBOT, sens, acc.Tolerances.from_mapping({"L1": 0.2}), samples=5000, seed=2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        acc.monte_carlo(ROBOT, sens, acc.Tolerances.from_mapping({"L1": 1e-6}), samples=5000, seed=2)

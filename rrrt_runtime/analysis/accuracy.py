@@ -12,6 +12,7 @@ leg k's closure becomes F_k(p − δ, θ1) = 0 whichever of its passive joints m
 ∂p/∂δ = (∂F/∂p)⁻¹ e_k ∂F_k/∂p (a rank-1 3x3 matrix per leg). Its worst case on axis a over the
 ball |δ| ≤ c is c ‖row a‖; the bound adds that over the three passive joints of every leg.
 """
+import math
 import os
 import tomllib
 import warnings
@@ -250,9 +251,17 @@ def tolerance_analysis(sens, tolerances):
 
 
 def check_bounds(analysis, mc):
-    """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound: each sample is a
-    robot inside the tolerances, so an excess is no sampling error but a bound that does not hold."""
+    """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound (each sample is a
+    robot inside the tolerances, so an excess is no sampling error but a bound that does not hold),
+    or whose sample std differs from the linear std by more than 4 standard errors of a sample std
+    (at most std/√(2(n − 1)) for sums of uniform errors, whose kurtosis is below 3)."""
     for a in range(3):
+        std, error = analysis.std[a], analysis.std[a] / math.sqrt(2 * (mc.samples - 1))
+        if abs(mc.std[a] - std) > 4 * error + BOUND_SLACK * std:
+            warnings.warn(f"the Monte Carlo's {'xyz'[a]} std {mc.std[a]:.4g} differs from the linear std {std:.4g} "
+                          f"by {abs(mc.std[a] - std):.3g}, more than 4 standard errors of its {mc.samples} samples "
+                          f"({4 * error:.3g}): the linear model misses the curvature at this pose",
+                          RRRTWarning, stacklevel=3)
         linear, second, seen = analysis.worst_case[a], analysis.second_order[a], mc.max[a]
         if seen <= linear * (1 + BOUND_SLACK):
             continue
