@@ -58,3 +58,16 @@ def test_a_duration_far_below_the_physical_range_is_refused_as_such():
     code, out, err = run("plan", "--waypoint", 0.2, 0, 1, "--waypoint", -0.1, 0.1, 0.95, "--duration", 1e-6)
     assert_user_error(code, out, err, "outside the physical range")
     assert "relax a bound" not in err
+
+
+def test_a_waypoint_inside_the_margins_is_named_not_a_bound():
+    """(0, 0, 1.2649) is reachable, 1e-5 m below the stretched legs: within the reach margin, which
+    no duration or bound can change (it was 'relax a bound or give a longer duration')."""
+    robot = rrrt.preset("thesis-dynamics")
+    with pytest.raises(rrrt.UnreachableError, match=r"waypoint 1 .* within the plan's reach margins .* \|cos θ2\|"):
+        rrrt.PlanProblem(robot, [[0, 0, 1.2649], [0.1, 0, 1]], 1.0)
+
+
+def test_a_leg_index_is_checked():
+    with pytest.raises(rrrt.InputError, match="leg index k"):
+        rrrt.preset("thesis-dynamics").geometry.leg(3)

@@ -106,6 +106,16 @@ class PlanProblem:
             i = int(bad[0])
             raise UnreachableError(f"waypoint {i + 1} {W[i].tolist()} is outside the workspace (or singular) "
                                    "of the robot's default branches")
+        # The reach margins hold at every sample of the plan, the waypoints too: no duration or bound helps.
+        L3 = np.array(self.robot.geometry.L3)
+        cos2, y = np.abs(np.cos(ik.q[:, :, 1])), np.abs(L3 * np.sin(ik.q[:, :, 2]))
+        close = np.flatnonzero(((cos2 > 1 - defaults.MARGIN_COS_THETA2) | (y > L3 - defaults.MARGIN_Y)).any(axis=1))
+        if close.size:
+            i = int(close[0])
+            raise UnreachableError(f"waypoint {i + 1} {W[i].tolist()} is within the plan's reach margins of a singular "
+                                   f"configuration (|cos θ2| = {cos2[i].max():.6g}, at most "
+                                   f"{1 - defaults.MARGIN_COS_THETA2:g}; |y_k| = {y[i].max():.6g} m, at most L3 − "
+                                   f"{defaults.MARGIN_Y:g} m); expected a waypoint further inside the workspace")
 
     def segment_intervals(self):
         """Intervals per segment: proportional to the reference's time on it, at least one each."""

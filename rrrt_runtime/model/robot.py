@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.defaults import GRAVITY, PLATFORM_FORCE
-from ..core.errors import InputError, describe, finite_array, finite_number, instance
+from ..core.errors import InputError, count, describe, finite_array, finite_number, instance
 from ..core.files import check_input
 from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
@@ -105,6 +105,7 @@ class Geometry:
 
     def leg(self, k: int) -> np.ndarray:
         """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
+        k = count("leg index k (0-based)", k, 0, 2)
         return np.array([self.L1, self.L2, self.L3[k], self.R, self.r, PHI[k]])
 
     @property
