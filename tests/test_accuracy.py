@@ -146,6 +146,9 @@ def test_map_matches_pointwise_analysis_and_blanks_unreachable_points():
     j, i = np.argwhere(amap.reachable & ~amap.singular)[0]
     analysis = acc.tolerance_analysis(acc.sensitivity(ROBOT, [amap.x[i], amap.y[j], 1.0]), tol)
     assert amap.worst_case[j, i] == pytest.approx(np.linalg.norm(analysis.worst_case + analysis.clearance_worst_case))
+    assert amap.second_order[j, i] == pytest.approx(
+        np.linalg.norm(analysis.second_order + analysis.clearance_worst_case))
+    assert np.isnan(amap.second_order[~amap.reachable]).all()
 
 
 def test_direct_singularity_is_an_error_not_a_number():

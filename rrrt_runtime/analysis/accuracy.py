@@ -102,6 +102,11 @@ def _batch():
 
 
 @cache
+def _curvature_batch():
+    return Batch(_curvature(), shared=("wrist",))
+
+
+@cache
 def _curvature():
     """(p, theta1, xi, wrist) -> the Hessians of F_1, F_2, F_3 in z = (p, ξ), stacked (72 x 24)."""
     p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
@@ -189,15 +194,23 @@ class Sensitivity:
 
 
 def _solve(p, theta1, xi, wrist):
-    """S and the clearance matrices for rows of p, θ1 (N, 3); NaN where ∂F/∂p is singular."""
-    _, dF_dp, dF_dxi = _batch()(p, theta1, np.broadcast_to(xi, (len(p), xi.size)), wrist)
+    """S, the clearance matrices and ∂²p/∂ξ² for rows of p, θ1 (N, 3); NaN where ∂F/∂p is singular.
+
+    ∂²p/∂ξ² of the implicit p(ξ) with F(p, ξ) = 0: differentiating F twice along z = (p(ξ), ξ),
+    ∂F/∂p ∂²p/∂ξ² + Zᵀ ∇²F_k Z = 0 with Z = ∂z/∂ξ = [S; I]."""
+    xi = np.broadcast_to(xi, (len(p), xi.size))
+    _, dF_dp, dF_dxi = _batch()(p, theta1, xi, wrist)
     ok = np.linalg.cond(dF_dp) < JACOBIAN_SINGULAR_COND
     A = np.where(ok[:, None, None], dF_dp, np.eye(3))
     S = -np.linalg.solve(A, dF_dxi)
     inv = np.linalg.inv(A)
     G = np.einsum("nak,nkb->nkab", inv, dF_dp)  # (∂F/∂p)⁻¹ e_k ∂F_k/∂p
-    S[~ok], G[~ok] = np.nan, np.nan
-    return S, G, ok
+    n, m = xi.shape
+    hessians = _curvature_batch()(p, theta1, xi, wrist)[0].reshape(n, 3, 3 + m, 3 + m)
+    Z = np.concatenate([S, np.broadcast_to(np.eye(m), (n, m, m))], axis=1)
+    H = -np.einsum("nak,nkij->naij", inv, np.einsum("nzi,nkzy,nyj->nkij", Z, hessians, Z))
+    S[~ok], G[~ok], H[~ok] = np.nan, np.nan, np.nan
+    return S, G, H, ok
 
 
 def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
@@ -208,22 +221,12 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     """
     p, elbow, wrist = kin.as_pose(p), kin.as_signs("elbow", elbow), kin.as_signs("wrist", wrist)
     theta1 = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist)).actuated(elbow, wrist)
-    S, G, ok = _solve(p[None], theta1[None], nominal(robot), wrist)
+    S, G, H, ok = _solve(p[None], theta1[None], nominal(robot), wrist)
     if not ok[0]:
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
                         "is not determined by the actuated angles there, and its sensitivity is unbounded",
                         topic="singular")
-    return Sensitivity(p, theta1, S[0], G[0], _hessian(p, theta1, nominal(robot), wrist, S[0]))
-
-
-def _hessian(p, theta1, xi, wrist, S):
-    """∂²p/∂ξ² of the implicit p(ξ) with F(p, ξ) = 0: differentiating F twice along z = (p(ξ), ξ),
-    ∂F/∂p ∂²p/∂ξ² + Zᵀ ∇²F_k Z = 0 with Z = ∂z/∂ξ = [S; I]."""
-    _, dF_dp, _ = _constraint()(p, theta1, xi, wrist)
-    hessians = np.asarray(_curvature()(p, theta1, xi, wrist)).reshape(3, 3 + xi.size, 3 + xi.size)
-    Z = np.vstack([S, np.eye(xi.size)])
-    W = np.einsum("zi,kzy,yj->kij", Z, hessians, Z)
-    return -np.einsum("ak,kij->aij", np.linalg.inv(np.asarray(dF_dp)), W)
+    return Sensitivity(p, theta1, S[0], G[0], H[0])
 
 
 @dataclass(frozen=True)
@@ -339,28 +342,31 @@ class AccuracyMap:
     x: np.ndarray  # (nx,)
     y: np.ndarray  # (ny,)
     z: float
-    worst_case: np.ndarray  # (ny, nx) Euclidean norm of the per-axis worst-case bound; NaN outside
+    worst_case: np.ndarray  # (ny, nx) Euclidean norm of the per-axis linear worst-case bound; NaN outside
     reachable: np.ndarray  # (ny, nx) bool
     singular: np.ndarray  # (ny, nx) bool: direct singularity (unbounded)
+    second_order: np.ndarray  # (ny, nx) the same with the second-order bound (tolerance_analysis)
 
 
 def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
-    """The worst-case error bound (parameters and clearance, norm over the axes) on the slice
-    |x|, |y| <= extent at height z (default extent: the smallest L3). UnreachableError if no point
-    of the slice is reached."""
+    """The worst-case error bounds (parameters and clearance, norm over the axes), linear and
+    second-order (tolerance_analysis), on the slice |x|, |y| <= extent at height z (default extent:
+    the smallest L3). UnreachableError if no point of the slice is reached."""
     check_tolerances(robot, tolerances)
     x, y, P = slice_points(robot, z, extent, grid)
     ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)
     require_reached(ik.ok, x, z)
     ok = ik.ok & ~ik.singular.any(axis=1)
-    bound = np.full(len(P), np.nan)
+    bound, second = np.full(len(P), np.nan), np.full(len(P), np.nan)
     singular = np.zeros(len(P), dtype=bool)
     if ok.any():
-        S, G, fine = _solve(P[ok], ik.q[ok][:, :, 0], nominal(robot), np.asarray(wrist, dtype=float))
+        S, G, H, fine = _solve(P[ok], ik.q[ok][:, :, 0], nominal(robot), np.asarray(wrist, dtype=float))
         t = np.asarray(tolerances.values)
         per_axis = (np.abs(S) @ t
                     + PASSIVE_JOINTS * tolerances.clearance * np.linalg.norm(G, axis=3).sum(axis=1))
         bound[ok] = np.linalg.norm(per_axis, axis=1)
+        second[ok] = np.linalg.norm(per_axis + 0.5 * np.einsum("naij,i,j->na", np.abs(H), t, t), axis=1)
         singular[np.flatnonzero(ok)[~fine]] = True
     shape = (len(y), len(x))
-    return AccuracyMap(x, y, z, bound.reshape(shape), ik.ok.reshape(shape), singular.reshape(shape))
+    return AccuracyMap(x, y, z, bound.reshape(shape), ik.ok.reshape(shape), singular.reshape(shape),
+                       second.reshape(shape))

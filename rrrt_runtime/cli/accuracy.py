@@ -129,6 +129,7 @@ def run(args):
         if args.slice is not None:
             inside = amap.reachable & ~amap.singular
             data.update(slice={"z": z, "x": amap.x, "y": amap.y, "worst_case_norm": amap.worst_case,
+                               "second_order_norm": amap.second_order,
                                "reachable": amap.reachable, "singular": amap.singular})
             lines += [f"Linear worst-case error bound (norm over x, y, z) of robot {robot.name} on the slice z = {z:g} "
                       f"{unit}, {args.grid} x {args.grid} points:",
@@ -136,7 +137,8 @@ def run(args):
                       f"{int(amap.singular.sum())} (unbounded, left out)"]
             if inside.any() and tolerated:
                 lines.append(f"  bound from {np.nanmin(amap.worst_case):.4g} to {np.nanmax(amap.worst_case):.4g} "
-                             f"{unit}")
+                             f"{unit}; second-order bound from {np.nanmin(amap.second_order):.4g} to "
+                             f"{np.nanmax(amap.second_order):.4g} {unit}")
             elif not tolerated:
                 lines.append("  no tolerances given: the bound is zero everywhere")
         if figure is not None:
