@@ -227,14 +227,20 @@ def test_cli_refuses_both_duration_and_time_optimal_and_too_few_waypoints():
                       "waypoint 2", "outside the workspace")
 
 
-def test_a_failing_plan_prints_no_raw_casadi_warnings():
-    """NaNs at IPOPT's trial points are IPOPT's to handle: the user sees the error only."""
+@pytest.mark.parametrize("options, message", [
+    # 4 ms: the start meets every constraint (no bound given), IPOPT fails on the scaling alone
+    (["--duration", "0.004"], "a numerical failure, not a bound that is too tight"),
+    (["--duration", "1", "--max-torque", "0.01"], "no feasible motion found"),
+])
+def test_a_failing_plan_prints_no_raw_casadi_warnings(options, message):
+    """NaNs at IPOPT's trial points are IPOPT's to handle: the user sees the error only, and it
+    blames a bound only where the start breaks one."""
     import subprocess
     import sys
 
     done = subprocess.run([sys.executable, "-m", "rrrt_runtime", "plan", "--intervals", "2", "--waypoint", "0.2", "0",
-                           "1", "--waypoint", "0", "0.2", "1", "--duration", "1e-6"], capture_output=True, text=True)
-    assert done.returncode == 2 and "no feasible motion found" in done.stderr
+                           "1", "--waypoint", "0", "0.2", "1", *options], capture_output=True, text=True)
+    assert done.returncode == 2 and message in done.stderr
     assert "CasADi" not in done.stdout + done.stderr and "WARNING" not in done.stdout + done.stderr
 
 
