@@ -74,7 +74,8 @@ def test_every_public_callable_is_covered(calls):
     assert public - OUTPUTS - SLOW - set(calls) == set()
 
 
-def test_wrong_arguments_are_rrrt_errors(calls):
+def test_wrong_arguments_are_rrrt_errors(calls, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a wrong file name such as "x" may well be written
     raw = []
     for name, (args, kwargs) in calls.items():
         function = getattr(rrrt, name)
