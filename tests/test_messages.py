@@ -64,7 +64,8 @@ def test_a_waypoint_inside_the_margins_is_named_not_a_bound():
     """(0, 0, 1.2649) is reachable, 1e-5 m below the stretched legs: within the reach margin, which
     no duration or bound can change (it was 'relax a bound or give a longer duration')."""
     robot = rrrt.preset("thesis-dynamics")
-    with pytest.raises(rrrt.UnreachableError, match=r"waypoint 1 .* within the plan's reach margins .*\|cos θ2\| = 0.99996"):
+    margins = r"waypoint 1 .* within the plan's reach margins .*\|cos θ2\| = 0.99996"
+    with pytest.raises(rrrt.UnreachableError, match=margins):
         rrrt.PlanProblem(robot, [[0, 0, 1.2649], [0.1, 0, 1]], 1.0)
 
 

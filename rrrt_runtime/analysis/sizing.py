@@ -97,8 +97,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
                          topic="no-drive")
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
-    lo, hi = finite_array("gear-ratio range (lower, upper)", defaults.GEAR_RATIO_RANGE if gear_range is None else gear_range,
-                          (2,))
+    gear_range = defaults.GEAR_RATIO_RANGE if gear_range is None else gear_range
+    lo, hi = finite_array("gear-ratio range (lower, upper)", gear_range, (2,))
     if not 0 < lo < hi:
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
     results, tau, qd1, qdd1, w = _cycle(robot, trajectories)

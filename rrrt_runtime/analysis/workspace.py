@@ -786,7 +786,8 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
       and the singular points of each kind (KINDS; `singular_mask`);
     - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
       refined inside volume; gci_error: its change from the half-resolution grid (it errs by
-      O(step²), so the change bounds the error once the grid resolves W+); condition: min, median, max of κ over the grid points of W+;
+      O(step²), so the change bounds the error once the grid resolves W+); condition: min,
+      median, max of κ over the grid points of W+;
     - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
       in W+ with κ ≤ K and no measure below NEAR_SINGULAR or changing sign: every grid cell it
       touches has only such corners, and samples between the grid points are checked (a failing

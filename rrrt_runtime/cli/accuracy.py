@@ -19,8 +19,8 @@ def add_parser(subparsers):
                     "r_k, phi_k, theta1_offset_k of legs k = 1..3) at fixed actuated angles, and with tolerances "
                     "the worst-case bounds (linear, and second-order from the curvature of p in the parameters) "
                     "and the statistical (uniform errors, linear) error, checked by Monte Carlo through the full "
-                    "forward kinematics (a warning when a sample exceeds a bound), and the worst-case effect of a clearance at "
-                    "every passive joint. Lengths in the robot's unit, angles in rad.")
+                    "forward kinematics (a warning when a sample exceeds a bound), and the worst-case effect of a "
+                    "clearance at every passive joint. Lengths in the robot's unit, angles in rad.")
     add_common_options(p, default_preset="thesis-dynamics")
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
@@ -99,7 +99,8 @@ def run(args):
         sens = acc.sensitivity(robot, args.pose)
         analysis = acc.tolerance_analysis(sens, tol)
         data.update(pose=sens.p, theta1=sens.theta1, sensitivity=sens.S, worst_case=analysis.worst_case,
-                    second_order=analysis.second_order, std=analysis.std, covariance=analysis.covariance, monte_carlo=None)
+                    second_order=analysis.second_order, std=analysis.std, covariance=analysis.covariance,
+                    monte_carlo=None)
         if any(tol.values):
             progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
             mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)

@@ -374,7 +374,8 @@ class Margins:
         return max(self.parallel, PARALLEL_SINGULAR_TOL)
 
     def __post_init__(self):
-        for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"), ("parallel", "parallel-singularity margin")):
+        for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"),
+                            ("parallel", "parallel-singularity margin")):
             object.__setattr__(self, name, finite_number(where, getattr(self, name)))
         for name, where in (("max_torque", "torque bound"), ("max_condition", "condition-number bound")):
             object.__setattr__(self, name, optional_number(where, getattr(self, name)))

@@ -34,7 +34,17 @@ import numpy as np
 
 from ..compute.batch import compiled_library
 from ..core import defaults
-from ..core.errors import ConvergenceError, InputError, UnreachableError, callback, choice, finite_array, flag, instance, optional_number
+from ..core.errors import (
+    ConvergenceError,
+    InputError,
+    UnreachableError,
+    callback,
+    choice,
+    finite_array,
+    flag,
+    instance,
+    optional_number,
+)
 from ..core.tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
@@ -187,7 +197,8 @@ def _require_physical_duration(problem, ref):
         shortest = problem.duration * math.sqrt(peak / defaults.SIM_TORQUE_LIMIT)
         raise InputError(f"a duration of {problem.duration:g} s is outside the physical range: the cycloidal moves "
                          f"through the waypoints alone need {peak:.3g} N·m in it, beyond any drive "
-                         f"({defaults.SIM_TORQUE_LIMIT:g} N·m); expected a duration of at least about {shortest:.2g} s")
+                         f"({defaults.SIM_TORQUE_LIMIT:g} N·m); expected a duration of at least about "
+                         f"{shortest:.2g} s")
 
 
 def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | None = None) -> PlanResult:
