@@ -15,7 +15,15 @@ from rrrt_runtime import cli, preset  # noqa: E402
 from rrrt_runtime.analysis.structure import leg_frames  # noqa: E402
 from rrrt_runtime.core.errors import InputError, UnreachableError  # noqa: E402
 from rrrt_runtime.export import FORMATS, export  # noqa: E402
-from rrrt_runtime.export.mjcf import STANDIN_INERTIA, STANDIN_MASS, default_pose, home_configuration, mjcf  # noqa: E402
+from rrrt_runtime.export.mjcf import (  # noqa: E402
+    STANDIN_INERTIA,
+    STANDIN_MASS,
+    TIMESTEP,
+    WELD_TIMECONST,
+    default_pose,
+    home_configuration,
+    mjcf,
+)
 from rrrt_runtime.model.dynamics import (  # noqa: E402
     DEFAULT_BRANCH,
     PARAMETER_NAMES,
@@ -130,32 +138,46 @@ def test_standins_change_the_projects_tau_by_less_than_1e_9():
         assert 0 < np.abs(tau_standin - tau).max() < 1e-9 * np.abs(tau).max()
 
 
-def _simulate(timeconst, duration=0.5, dt=1e-4):
-    """Max platform error (m) and max weld residual of a MuJoCo run fed rrrt's torques along the circle."""
-    n = int(round(duration / dt))
+def _simulate(model, duration=0.5):
+    """Max platform error and max loop opening (m) of a run of `model` at its own time step, fed
+    rrrt's torques along the circle open loop."""
+    n = int(round(duration / model.opt.timestep))
     res = inverse_dynamics(ROBOT, circle(duration=duration, samples=n + 1))
-    model = _model()
-    model.opt.timestep, model.opt.tolerance, model.opt.iterations = dt, 1e-12, 200
-    model.eq_solref[:] = [timeconst, 1.0]  # critically damped, stiff
-    model.eq_solimp[:] = [0.9999, 0.9999, 0.001, 0.5, 2]
     data = mujoco.MjData(model)
     data.qpos[:], data.qvel[:] = _joint_state(res, 0, "q"), _joint_state(res, 0, "qd")
-    error = residual = 0.0
+    error = gap = 0.0
     for i in range(n):
         data.ctrl[:] = (res.tau[i] + res.tau[i + 1]) / 2  # the step's mean torque (trapezoid)
         mujoco.mj_step(model, data)
+        mujoco.mj_kinematics(model, data)  # the sites at the new qpos (mj_step leaves the last stage's)
         error = max(error, np.linalg.norm(data.qpos[-3:] - res.trajectory.p[i + 1]))
-        residual = max(residual, np.abs(data.efc_pos[:data.nefc]).max())
-    return error, residual
+        gap = max(gap, *(np.linalg.norm(data.site(f"leg{k}_hooke").xpos - data.site(f"platform_leg{k}").xpos)
+                         for k in (1, 2, 3)))
+    return error, gap
 
 
-def test_forward_simulation_with_the_projects_torques_tracks_the_circle():
-    """Open loop over 0.5 s (under two e-foldings of the circle's instability, about 0.3 s each):
-    the error is the soft welds' deflection, which scales with the square of their time constant."""
-    stiff, residual = _simulate(0.0005)
-    assert stiff < 1e-6 and residual < 1e-6
-    softer, _ = _simulate(0.002)
-    assert 8 < softer / stiff < 32  # 4² = 16: the constraint softness, not the time step, sets the error
+@pytest.fixture(scope="module")
+def tracking(tmp_path_factory):
+    """_simulate of the exported file as written: no setting changed in code."""
+    path = tmp_path_factory.mktemp("mjcf") / "robot.xml"
+    export(ROBOT, path, "mjcf")
+    return _simulate(mujoco.MjModel.from_xml_path(str(path)))
+
+
+def test_the_file_as_written_tracks_the_circle_open_loop(tracking):
+    """Open loop over 0.5 s (two e-foldings of the circle's instability, about 0.25 s each)."""
+    error, gap = tracking
+    assert error < 1e-7 and gap < 1e-7
+
+
+def test_the_welds_not_the_time_step_set_the_tracking_error(tracking):
+    """Twice the time step and the weld time constant: 4 times the error (WELD_TIMECONST², the
+    welds' softness), where RK4's own error would grow 16 times."""
+    model = _model()
+    model.opt.timestep = 2 * TIMESTEP
+    model.eq_solref[:, 0] = 2 * WELD_TIMECONST
+    error, _ = _simulate(model)
+    assert 3 < error / tracking[0] < 5
 
 
 def test_unreachable_pose_is_refused():

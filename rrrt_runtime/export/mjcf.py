@@ -18,6 +18,9 @@
   gearbox is not modelled).
 - gravity from the robot; keyframe `home` at `pose` (default: the thesis circle's start), elbow +,
   cos θ3 ≥ 0 on every leg.
+- the simulation settings that make the file track rrrt's motion as written: `<option
+  timestep="TIMESTEP" integrator="RK4">` and each weld's `solref` (WELD_TIMECONST, critically
+  damped) and `solimp` (WELD_IMPEDANCE); the reasons are at the constants.
 
 Masses, centres of mass and inertias are dynamics.parameter_vector's. MuJoCo refuses a moving
 body without mass or with a singular inertia, so every body gets stand-ins: STANDIN_MASS where
@@ -50,6 +53,18 @@ STANDIN_INERTIA = 1e-12
 FORK_INERTIA = 1e-4
 #: Links drawn as capsules of this radius, m (visual only: no collisions).
 LINK_RADIUS = 0.01
+#: Simulation time step, s. It bounds the welds' stiffness (WELD_TIMECONST); at this step RK4's
+#: own error is below the welds' (doubling both quadruples the tracking error: the welds set it).
+TIMESTEP = 1e-4
+#: Weld time constant, s: MuJoCo holds each loop closed by a critically damped spring on its
+#: violation, with this time constant. The velocity-dependent part of the closure's acceleration
+#: is left to that spring, so the loop opens by about that acceleration times WELD_TIMECONST²;
+#: 2 time steps is the stiffest MuJoCo accepts (its refsafe clamps shorter ones).
+WELD_TIMECONST = 2 * TIMESTEP
+#: Weld impedance (solimp's d0 = dmax): the share of the constraint's reference acceleration
+#: MuJoCo enforces, the rest softening it; MuJoCo's largest (mjMAXIMP). Constant, so solimp's
+#: width, midpoint and power do not matter.
+WELD_IMPEDANCE = 0.9999
 
 
 def _fmt(values):
@@ -134,7 +149,8 @@ def mjcf(robot, pose=None):
     q, p = home_configuration(robot, pose)
     root = ET.Element("mujoco", model=f"rrrt-{robot.name}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
-    ET.SubElement(root, "option", gravity=_fmt(robot.gravity), integrator="RK4")
+    # RK4: Euler and implicitfast, first order, drift 1e-4 m off the circle in 0.5 s at TIMESTEP.
+    ET.SubElement(root, "option", gravity=_fmt(robot.gravity), timestep=repr(TIMESTEP), integrator="RK4")
     ET.SubElement(ET.SubElement(root, "default"), "geom", contype="0", conaffinity="0", rgba="0.6 0.6 0.7 1")
     world = ET.SubElement(root, "worldbody")
     for k in range(3):
@@ -151,14 +167,17 @@ def mjcf(robot, pose=None):
         site = ET.SubElement(platform, "site", name=f"platform_leg{k + 1}")
         _frame(site, np.vstack([np.hstack([hooke[:3, :3], (hooke[:3, 3] - p)[:, None]]), [0, 0, 0, 1]]))
         ET.SubElement(equality, "weld", name=f"leg{k + 1}_closure", site1=f"leg{k + 1}_hooke",
-                      site2=f"platform_leg{k + 1}")
+                      site2=f"platform_leg{k + 1}", solref=_fmt([WELD_TIMECONST, 1.0]),
+                      solimp=_fmt([WELD_IMPEDANCE, WELD_IMPEDANCE, 0.001, 0.5, 2]))
         ET.SubElement(actuator, "motor", name=f"leg{k + 1}_motor", joint=f"leg{k + 1}_theta1")
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="home", qpos=_fmt(np.concatenate([q.ravel(), p])))
     ET.indent(root)
     comment = (f"<!-- rrrt: the 3-RRRT robot '{robot.name}' for MuJoCo (rrrt_runtime.export.mjcf). "
                f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(PHI))} deg; SI units; keyframe home at p = {_fmt(p)} m. "
                f"Stand-ins: mass {STANDIN_MASS:g} kg where the robot has none, {STANDIN_INERTIA:g} kg m^2 "
-               f"added to every principal inertia, fork inertia {FORK_INERTIA:g} kg m^2. -->\n")
+               f"added to every principal inertia, fork inertia {FORK_INERTIA:g} kg m^2. Time step "
+               f"{TIMESTEP:g} s, RK4 and weld time constant {WELD_TIMECONST:g} s (at least 2 time steps): "
+               "a larger step needs softer welds, which open the loops by more. -->\n")
     return comment + ET.tostring(root, encoding="unicode") + "\n"
 
 
