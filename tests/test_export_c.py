@@ -3,7 +3,8 @@
 Each parameter mode is exported once into a temporary directory and built by its own Makefile
 with -std=c99 -Wall -Werror; the example program and a generic driver (below: it reads a
 function's inputs from stdin, sized by the function's own _sparsity_in, and prints its outputs)
-are compared with the Python runtime on the thesis-dynamics robot. Skipped only without a C
+are compared with the Python runtime on the thesis-dynamics robot, and the kinematics-only
+export of thesis-kinematics (no masses; lengths in mm) likewise. Skipped only without a C
 compiler.
 """
 import dataclasses
@@ -20,7 +21,7 @@ from rrrt_runtime import cli
 from rrrt_runtime.core.errors import InputError
 from rrrt_runtime.core.tolerances import FK_TOL
 from rrrt_runtime.export import export
-from rrrt_runtime.export.c import FILES, export_c, friction_vector, functions
+from rrrt_runtime.export.c import FILES, KINEMATICS, export_c, friction_vector, functions
 from rrrt_runtime.model.dynamics import OUTPUT_NAMES, inverse_dynamics_at, parameter_vector
 
 CFLAGS = "-std=c99 -O1 -Wall -Werror"  # -O1: a fraction of -O2's compile time, and -Wall still sees the data flow
@@ -42,6 +43,15 @@ UNREACHABLE = [0.0, 0.0, 5.0]
 PARTLY_REACHABLE = [0.9, 0.0, 0.3]
 #: Every leg fully stretched: sqrt(x_k^2 + z^2) = L1 + L2 + L3 with x_k = r - R, y_k = 0.
 STRETCHED = [0.0, 0.0, float(np.sqrt(1.3 ** 2 - 0.3 ** 2))]
+#: FK starts: the pose plus these offsets, m.
+FK_OFFSETS = ([0.03, -0.02, 0.05], [-0.1, 0.1, -0.15])
+#: Reachable poses of thesis-kinematics (mm), away from singularities.
+KINEMATICS_POSES = ([0.0, 0.0, 250.0], [50.0, 0.0, 300.0], [-40.0, 60.0, 280.0], [30.0, -50.0, 200.0])
+#: FK starts for thesis-kinematics: the pose plus these offsets, mm (FK_OFFSETS in its scale).
+KINEMATICS_FK_OFFSETS = ([10.0, -8.0, 15.0], [-30.0, 30.0, -45.0])
+#: What the C export of a robot without masses says about its dynamics.
+LEFT_OUT = "no inertial data (no [masses] section), so the dynamics (rrrt_inverse_dynamics, " \
+           "rrrt_inverse_dynamics_reactions) are left out"
 
 DRIVER = r"""
 #include <stdio.h>
@@ -59,8 +69,7 @@ typedef struct {
   void (*release)(int);
 } entry;
 #define ENTRY(f) {#f, f, f##_work, f##_n_in, f##_n_out, f##_sparsity_in, f##_sparsity_out, f##_checkout, f##_release}
-static const entry table[] = {ENTRY(rrrt_ik), ENTRY(rrrt_jacobian), ENTRY(rrrt_fk), ENTRY(rrrt_inverse_dynamics),
-                              ENTRY(rrrt_inverse_dynamics_reactions)};
+static const entry table[] = {@ENTRIES@};
 
 /* Elements of a dense column vector, -1 otherwise (the header promises dense vectors). CasADi's
  * compact sparsity of a dense matrix is {rows, cols, 1}; a sparse one has colind[0] = 0 there. */
@@ -142,23 +151,33 @@ class Build:
         return [np.array([float(v) for v in line.split()]) for line in proc.stdout.splitlines()]
 
 
+def _build(robot, parameters, compiler, tmp_path_factory):
+    """Export `robot`, build it with its Makefile and the driver over the functions rrrt.h declares."""
+    directory = tmp_path_factory.mktemp(f"export-{robot.name}-{parameters}")
+    export_c(robot, directory, parameters=parameters)
+    flags = CFLAGS_BY_PARAMETERS[parameters]
+    make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={flags}"],
+                          capture_output=True, text=True)
+    assert make.returncode == 0, make.stdout + make.stderr
+    names = [*KINEMATICS, *(("rrrt_inverse_dynamics", "rrrt_inverse_dynamics_reactions") if robot.inertial else ())]
+    (directory / "driver.c").write_text(DRIVER.replace("@ENTRIES@", ", ".join(f"ENTRY({n})" for n in names)))
+    cc = subprocess.run([compiler, *flags.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
+                         str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
+    assert cc.returncode == 0, cc.stderr
+    return Build(directory, robot, parameters)
+
+
 @pytest.fixture(scope="module", params=["baked", "argument"])
 def build(request, compiler, tmp_path_factory, once):
-    def produce():
-        robot = rrrt.preset("thesis-dynamics")
-        directory = tmp_path_factory.mktemp(f"export-{request.param}")
-        export_c(robot, directory, parameters=request.param)
-        flags = CFLAGS_BY_PARAMETERS[request.param]
-        make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={flags}"],
-                              capture_output=True, text=True)
-        assert make.returncode == 0, make.stdout + make.stderr
-        (directory / "driver.c").write_text(DRIVER)
-        cc = subprocess.run([compiler, *flags.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
-                             str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
-        assert cc.returncode == 0, cc.stderr
-        return Build(directory, robot, request.param)
+    return once(f"export-c-{request.param}",
+                lambda: _build(rrrt.preset("thesis-dynamics"), request.param, compiler, tmp_path_factory))
 
-    return once(f"export-c-{request.param}", produce)
+
+@pytest.fixture(scope="module", params=["baked", "argument"])
+def kinematics_build(request, compiler, tmp_path_factory, once):
+    """The export of thesis-kinematics: no masses, so the kinematics only."""
+    return once(f"export-c-kinematics-{request.param}",
+                lambda: _build(rrrt.preset("thesis-kinematics"), request.param, compiler, tmp_path_factory))
 
 
 def assert_close(actual, expected, what):
@@ -180,11 +199,18 @@ def python_status(robot, p):
 
 # --- inverse kinematics ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("p", POSES + (STRETCHED,))
-def test_example_ik_matches_python(build, p):
+def check_ik(build, p):
     out = build.example_json("ik", *p)
     assert out["status"] == python_status(build.robot, p)
     assert_close(out["theta1"], python_theta1(build.robot, p), f"theta1 at {p}")
+    theta1, status = build.call("rrrt_ik", p)
+    assert status.tolist() == out["status"]
+    assert_close(theta1.reshape(3, 2), python_theta1(build.robot, p), f"rrrt_ik at {p}")
+
+
+@pytest.mark.parametrize("p", POSES + (STRETCHED,))
+def test_example_ik_matches_python(build, p):
+    check_ik(build, p)
 
 
 def test_stretched_pose_is_singular(build):
@@ -208,9 +234,10 @@ def test_status_is_per_leg(build):
 
 # --- Jacobian -------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("elbow", [(1, 1, 1), (-1, 1, -1)])
-@pytest.mark.parametrize("p", POSES)
-def test_jacobian_matches_python(build, p, elbow):
+ELBOWS = ((1, 1, 1), (-1, 1, -1))
+
+
+def check_jacobian(build, p, elbow):
     theta1 = rrrt.inverse_kinematics(build.robot, p).actuated(elbow)
     J, det_direct, det_inverse = build.call("rrrt_jacobian", p, theta1)
     expected = rrrt.jacobian(build.robot, p, elbow=elbow)
@@ -219,16 +246,26 @@ def test_jacobian_matches_python(build, p, elbow):
     assert_close(det_inverse, [expected.det_inverse], "prod dF_k/dtheta1_k")
 
 
+@pytest.mark.parametrize("elbow", ELBOWS)
+@pytest.mark.parametrize("p", POSES)
+def test_jacobian_matches_python(build, p, elbow):
+    check_jacobian(build, p, elbow)
+
+
 # --- forward kinematics ---------------------------------------------------------------------------
 
-@pytest.mark.parametrize("offset", [[0.03, -0.02, 0.05], [-0.1, 0.1, -0.15]])
-@pytest.mark.parametrize("p", POSES)
-def test_fk_matches_python(build, p, offset):
+def check_fk(build, p, offset):
     theta1 = rrrt.inverse_kinematics(build.robot, p).actuated()
     start = np.add(p, offset)
     pc, residual, status = build.call("rrrt_fk", start, theta1)
     assert status.tolist() == [1] and residual[0] <= FK_TOL
     assert_close(pc, rrrt.forward_kinematics(build.robot, theta1, guess=start).p, f"FK from {start.tolist()}")
+
+
+@pytest.mark.parametrize("offset", FK_OFFSETS)
+@pytest.mark.parametrize("p", POSES)
+def test_fk_matches_python(build, p, offset):
+    check_fk(build, p, offset)
 
 
 def test_fk_from_outside_its_domain_does_not_move(build):
@@ -363,9 +400,42 @@ def test_bad_parameter_mode_and_format_are_refused(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-def test_kinematics_only_robot_is_refused(tmp_path):
-    with pytest.raises(InputError, match="no \\[masses\\] section"):
-        export_c(rrrt.preset("thesis-kinematics"), tmp_path)
+# --- a robot without masses: the kinematics only ----------------------------------------------------
+
+@pytest.mark.parametrize("p", KINEMATICS_POSES)
+def test_kinematics_only_ik_matches_python(kinematics_build, p):
+    check_ik(kinematics_build, p)
+
+
+@pytest.mark.parametrize("elbow", ELBOWS)
+@pytest.mark.parametrize("p", KINEMATICS_POSES)
+def test_kinematics_only_jacobian_matches_python(kinematics_build, p, elbow):
+    check_jacobian(kinematics_build, p, elbow)
+
+
+@pytest.mark.parametrize("offset", KINEMATICS_FK_OFFSETS)
+@pytest.mark.parametrize("p", KINEMATICS_POSES)
+def test_kinematics_only_fk_matches_python(kinematics_build, p, offset):
+    check_fk(kinematics_build, p, offset)
+
+
+def test_kinematics_only_export_says_the_dynamics_are_left_out(kinematics_build):
+    directory = kinematics_build.directory
+    header = (directory / "rrrt.h").read_text()
+    assert LEFT_OUT in " ".join(header.replace(" * ", " ").split())  # the comment's wrapping undone
+    assert "int rrrt_inverse_dynamics" not in header and "params layout" not in header
+    for name in ("README.md", "Makefile"):
+        assert LEFT_OUT in " ".join((directory / name).read_text().replace("# ", " ").split()), name
+    proc = kinematics_build.example("id", *[0.1] * 9)
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert "id is not available: the robot has no inertial data" in proc.stderr
+
+
+def test_cli_exports_a_robot_without_masses_and_says_what_is_left_out(tmp_path, capsys):
+    out = tmp_path / "c"
+    assert cli.main(["export", "--format", "c", "--preset", "thesis-kinematics", "--output", str(out)]) == 0
+    assert LEFT_OUT in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == sorted(FILES)
 
 
 def test_cli_export(tmp_path, capsys):

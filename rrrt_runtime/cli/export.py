@@ -14,8 +14,8 @@ def add_parser(subparsers):
     p = subparsers.add_parser(
         "export", help=HELP,
         description="c: self-contained C (CasADi's code generator; no CasADi at run time) for the robot's "
-                    "inverse kinematics, Jacobian, bounded-time forward kinematics and inverse dynamics "
-                    "into the directory OUTPUT: rrrt.c, rrrt.h (every input and output documented), a "
+                    "inverse kinematics, Jacobian, bounded-time forward kinematics and (a robot with masses) "
+                    "inverse dynamics into the directory OUTPUT: rrrt.c, rrrt.h (every input and output documented), a "
                     "Makefile building librrrt.a and an example program, and README.md. mjcf: the closed "
                     "chain for MuJoCo in the file OUTPUT (legs as hinge chains welded to the platform, "
                     "motors on the θ1 joints, keyframe home at --pose). urdf: the spanning tree for RViz "
@@ -40,7 +40,7 @@ def add_parser(subparsers):
 def run(args):
     from ..core.files import refuse_inputs
     from ..export import export
-    from ..export.c import FILES
+    from ..export.c import FILES, dynamics_left_out
 
     for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
         if value is not None and args.format != format:
@@ -53,8 +53,10 @@ def run(args):
         parameters = args.parameters or "baked"
         written = export(robot, args.output, "c", parameters=parameters, force=args.force)
         data["parameters"] = parameters
+        left_out = dynamics_left_out(robot)
         text = [f"Exported robot {robot.name} as c (parameters {parameters}) into {args.output}:",
-                *(f"  {path}" for path in written), "", f"Build with: make -C {args.output}"]
+                *(f"  {path}" for path in written), *([left_out] if left_out else []), "",
+                f"Build with: make -C {args.output}"]
     elif args.format == "mjcf":
         written = export(robot, args.output, "mjcf", pose=args.pose, force=args.force)
         from ..export.mjcf import default_pose

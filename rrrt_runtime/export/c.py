@@ -24,6 +24,10 @@ double *w, int mem)` with the companions `f_work`, `f_n_in`, `f_n_out`, `f_spars
   with the robot's joint friction (Coulomb and viscous; a load-dependent Coulomb part, which makes
   the dynamics implicit, is refused).
 
+A robot without inertial data (no [masses], e.g. the preset thesis-kinematics) gets the
+kinematics only (KINEMATICS), in its own length unit; rrrt.h, README.md, example.c and the
+Makefile say that the dynamics are left out and why, and the example's `id` command says so.
+
 With `parameters="baked"` (default) the robot's numbers are constants in the code; with
 `"argument"` the geometry (IK, Jacobian, FK), the dynamics parameter vector
 (dynamics.parameter_vector's layout, documented in rrrt.h) and the friction (friction_vector) are
@@ -71,6 +75,8 @@ FK_STEPS = 20
 FK_HALVINGS = 8
 #: The files export_c writes, in this order.
 FILES = ("rrrt.c", "rrrt.h", "Makefile", "example.c", "README.md")
+#: The functions exported for a robot without inertial data.
+KINEMATICS = ("rrrt_ik", "rrrt_jacobian", "rrrt_fk")
 
 _WRIST = ca.DM.ones(3)  # cos θ3 ≥ 0 on every leg, the thesis's branch
 _GEOM_TEXT = "geometry [L1, L2, L3_1, L3_2, L3_3, R, r], m (argument mode only)"
@@ -232,17 +238,20 @@ def _ascii(text):
 
 
 def functions(robot, parameters="baked"):
-    """The exported CasADi Functions, by name; with `baked`, the robot's numbers replace geom and params."""
+    """The exported CasADi Functions, by name (KINEMATICS only for a robot without inertial data);
+    with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
-    explicit_friction(robot, "its dynamics are implicit (runtime: a fixed-point iteration), which the C export does "
-                             "not write")
-    values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot), "friction": friction_vector(robot)}
+    values = {"geom": robot.geometry.vector()}
+    if robot.inertial is not None:
+        explicit_friction(robot, "its dynamics are implicit (runtime: a fixed-point iteration), which the C export "
+                                 "does not write")
+        values.update(params=parameter_vector(robot), friction=friction_vector(robot))
     # Argument mode takes the friction always (one build for every design); baked, only a robot with it.
     friction = parameters == "argument" or robot.friction is not None
     out = {}
-    for name, build in _BUILDERS.items():
-        f = build(friction)
+    for name in _BUILDERS if robot.inertial is not None else KINEMATICS:
+        f = _BUILDERS[name](friction)
         if parameters == "baked":
             free = [x for x, n in zip(f.sx_in(), f.name_in()) if n not in _PARAMETER_INPUTS]
             args = [ca.DM(values[n]) if n in _PARAMETER_INPUTS else x for x, n in zip(f.sx_in(), f.name_in())]
@@ -299,24 +308,45 @@ def _params_layout():
                "  [3] their F_v, N m s/rad; [4] omega_s, rad/s (> 0); [5] 0 (a load-dependent F_c is not exported)"])
 
 
+def dynamics_left_out(robot):
+    """Why the C export of `robot` has no dynamics (no inertial data), or None where it has them."""
+    if robot.inertial is None:
+        return (f"Kinematics only: robot '{robot.name}' has no inertial data (no [masses] section), so the "
+                "dynamics (rrrt_inverse_dynamics, rrrt_inverse_dynamics_reactions) are left out; export a robot "
+                "with masses for them.")
+    return None
+
+
+def _mode_text(robot, parameters):
+    if parameters == "baked":
+        return "baked: the robot's numbers are constants in the code"
+    if robot.inertial is None:
+        return "argument: the geometry (geom) is an input"
+    return "argument: the geometry (geom), the dynamics parameters (params) and the friction are inputs"
+
+
 def _header(robot, parameters, funcs, declarations):
     g = robot.geometry
-    mode = ("baked: the robot's numbers are constants in the code" if parameters == "baked" else
-            "argument: the geometry (geom), the dynamics parameters (params) and the friction are inputs")
+    left_out = dynamics_left_out(robot)
+    units = "lengths in the robot's unit" if left_out else "SI units"
     lines = [f"rrrt.h: standalone C for the 3-RRRT robot '{robot.name}', exported by rrrt {__version__} "
              f"(CasADi {ca.__version__}).",
-             f"Parameters {mode}.",
-             f"Robot: L1 = {g.L1!r}, L2 = {g.L2!r}, L3 = {list(g.L3)!r}, R = {g.R!r}, r = {g.r!r} m.",
+             *([left_out, "Lengths are in the robot's own unit (need not be m, which the descriptions below say)."]
+               if left_out else []),
+             f"Parameters {_mode_text(robot, parameters)}.",
+             f"Robot: L1 = {g.L1!r}, L2 = {g.L2!r}, L3 = {list(g.L3)!r}, R = {g.R!r}, r = {g.r!r} "
+             f"{'(its length unit)' if left_out else 'm'}.",
              "",
              "Calling convention (CasADi's): int f(const casadi_real **arg, casadi_real **res, casadi_int *iw,",
              "casadi_real *w, int mem) returns 0 on success. Size arg, res, iw and w by f_work (or the",
              "f_SZ_* macros); f_checkout / f_release give a thread its `mem`; f_incref / f_decref bracket",
              "use. The functions allocate nothing and keep no state: call them from any real-time thread.",
              "Every input and output is a dense vector of doubles (matrices row-major); f_sparsity_in/out",
-             "say so. Legs k = 1, 2, 3 at 0, 120, 240 deg about the base z axis; angles in rad; SI units.",
+             "say so. Legs k = 1, 2, 3 at 0, 120, 240 deg about the base z axis; angles in rad; "
+             f"{units}.",
              "Leg-local sideways offset y_k = -sin(phi_k) p_x + cos(phi_k) p_y. Inputs are not checked:",
              "give finite numbers of sensible size (each status says where the model is undefined)."]
-    if parameters == "argument":
+    if parameters == "argument" and not left_out:
         lines += [""] + _params_layout()
     text = _comment(lines)
     head, body, tail = _split_declarations(declarations, list(funcs))
@@ -346,7 +376,7 @@ _MAKEFILE = """\
 # Builds librrrt.a (the exported functions) and the example program: `make`, or e.g.
 # `make CC=clang CFLAGS='-std=c99 -O2 -Wall -Werror'` (CC and AR: make's defaults, cc and ar).
 # Needs only a C99 compiler and libm.
-CFLAGS ?= -std=c99 -O2 -Wall
+@LEFT_OUT@CFLAGS ?= -std=c99 -O2 -Wall
 LDLIBS = -lm
 
 all: librrrt.a example
@@ -367,12 +397,11 @@ clean:
 """
 
 _EXAMPLE = """\
-/* example: inverse kinematics and inverse dynamics of the robot '@ROBOT@' as one JSON object.
+/* example: @WHAT@ of the robot '@ROBOT@' as one JSON object.
  *
  *   example ik X Y Z                        {"theta1": [[elbow +, elbow -] per leg], "status": [per leg]}
- *   example id X Y Z VX VY VZ AX AY AZ      {"tau": [tau_1, tau_2, tau_3], "status": s}
- *
- * SI units (m, m/s, m/s^2; rad, N m); status codes as in rrrt.h; a value that is not finite prints
+@ID_DOC@ *
+ * @UNITS@; status codes as in rrrt.h; a value that is not finite prints
  * as null. Bad arguments: a usage message on stderr and exit status 2. */
 #include <math.h>
 #include <stdio.h>
@@ -416,8 +445,7 @@ static int call(eval_fn eval, work_fn work, int (*checkout)(void), void (*releas
 static int usage(const char *problem) {
   fprintf(stderr, "example: %s\\n"
                   "usage: example ik X Y Z\\n"
-                  "       example id X Y Z VX VY VZ AX AY AZ\\n"
-                  "(SI units: m, m/s, m/s^2)\\n", problem);
+@ID_USAGE@                  "(@USAGE_UNITS@)\\n", problem);
   return 2;
 }
 
@@ -441,7 +469,7 @@ static void number(double x) {
 int main(int argc, char **argv) {
   char problem[256];
   double x[9];
-  if (argc < 2) return usage("expected a command, ik or id");
+  if (argc < 2) return usage("expected a command, @COMMANDS@");
   if (strcmp(argv[1], "ik") == 0) {
     if (argc != 5) return usage("ik takes 3 numbers, X Y Z");
     if (!parse(argv + 2, 3, x, problem, sizeof problem)) return usage(problem);
@@ -458,6 +486,12 @@ int main(int argc, char **argv) {
     printf("], \\"status\\": [%d, %d, %d]}\\n", (int)status[0], (int)status[1], (int)status[2]);
     return 0;
   }
+@ID_COMMAND@  snprintf(problem, sizeof problem, "unknown command '%s'; expected @COMMANDS@", argv[1]);
+  return usage(problem);
+}
+"""
+
+_EXAMPLE_ID = """\
   if (strcmp(argv[1], "id") == 0) {
     if (argc != 11) return usage("id takes 9 numbers, X Y Z VX VY VZ AX AY AZ");
     if (!parse(argv + 2, 9, x, problem, sizeof problem)) return usage(problem);
@@ -473,9 +507,6 @@ int main(int argc, char **argv) {
     printf("], \\"status\\": %d}\\n", (int)status[0]);
     return 0;
   }
-  snprintf(problem, sizeof problem, "unknown command '%s'; expected ik or id", argv[1]);
-  return usage(problem);
-}
 """
 
 _README = """\
@@ -483,19 +514,18 @@ _README = """\
 
 Exported by rrrt @VERSION@ (`rrrt export --format c --parameters @MODE@`) with CasADi's code
 generator. Needs only a C99 compiler and libm; no CasADi at run time.
-
+@LEFT_OUT@
 | file | what |
 |---|---|
 | `rrrt.h` | the declarations, with every input and output documented (units, layout) |
 | `rrrt.c` | the functions (generated; do not edit, export again) |
 | `Makefile` | `make` builds `librrrt.a` and `example` (`make CC=... CFLAGS=...`) |
-| `example.c` | a command-line example that calls `rrrt_ik` and `rrrt_inverse_dynamics` |
+| `example.c` | a command-line example that calls @EXAMPLE_CALLS@ |
 
 ```
 make
 ./example ik 0.2 0 1
-./example id 0.2 0 1  0 0.6 0  -2 0 0
-```
+@EXAMPLE_ID@```
 
 Functions, each with CasADi's companions (`_work`, `_n_in`, `_n_out`, `_sparsity_in`,
 `_checkout`, `_release`, `_incref`, `_decref`, ...):
@@ -503,9 +533,7 @@ Functions, each with CasADi's companions (`_work`, `_n_in`, `_n_out`, `_sparsity
 - `rrrt_ik`: theta1 of every leg on both elbow branches (cos theta3 >= 0), a status per leg
   (0 unreachable, 1 reachable, 2 singular);
 - `rrrt_jacobian`: J with thetadot1 = J pdot, det dF/dp and prod dF_k/dtheta1_k;
-- `rrrt_fk`: @FK_STEPS@ damped Newton steps from a start (bounded time), the residual and a status;
-- `rrrt_inverse_dynamics`: the actuator torques (joint friction included) and a status;
-- `rrrt_inverse_dynamics_reactions`: every joint's reaction, inertial loads and joint motion too.
+- `rrrt_fk`: @FK_STEPS@ damped Newton steps from a start (bounded time), the residual and a status@DYNAMICS@
 
 Parameters: @MODE_TEXT@
 
@@ -514,30 +542,75 @@ allocate nothing and keep no state, so they may run in a real-time loop; size th
 with `_work`.
 """
 
+_README_DYNAMICS = """;
+- `rrrt_inverse_dynamics`: the actuator torques (joint friction included) and a status;
+- `rrrt_inverse_dynamics_reactions`: every joint's reaction, inertial loads and joint motion too."""
+
+
+def _initialiser(values):
+    return textwrap.fill(", ".join(repr(float(v)) for v in values), 98,  # repr round-trips
+                         initial_indent="  ", subsequent_indent="  ")
+
+
+#: The example's parts that depend on whether the robot has dynamics: (without, with).
+_EXAMPLE_PARTS = {
+    "@WHAT@": ("inverse kinematics", "inverse kinematics and inverse dynamics"),
+    "@COMMANDS@": ("ik", "ik or id"),
+    "@ID_DOC@": (" *   example id ...                          not available: the robot has no inertial data "
+                 "(rrrt.h)\n",
+                 ' *   example id X Y Z VX VY VZ AX AY AZ      {"tau": [tau_1, tau_2, tau_3], "status": s}\n'),
+    "@ID_USAGE@": ("", '                  "       example id X Y Z VX VY VZ AX AY AZ\\n"\n'),
+    "@UNITS@": ("Lengths in the robot's unit, rad", "SI units (m, m/s, m/s^2; rad, N m)"),
+    "@USAGE_UNITS@": ("lengths in the robot's unit", "SI units: m, m/s, m/s^2"),
+    "@ID_COMMAND@": ('  if (strcmp(argv[1], "id") == 0) {\n'
+                     '    fputs("example: id is not available: the robot has no inertial data, so its dynamics are "\n'
+                     '          "left out (rrrt.h)\\n", stderr);\n'
+                     '    return 2;\n'
+                     '  }\n', _EXAMPLE_ID),
+}
+
 
 def _example(robot, parameters):
+    text = _EXAMPLE.replace("@ROBOT@", robot.name)
+    for key, parts in _EXAMPLE_PARTS.items():
+        text = text.replace(key, parts[robot.inertial is not None])
     if parameters == "baked":
-        return (_EXAMPLE.replace("@ROBOT@", robot.name).replace("@PARAMETERS@", "")
-                .replace("@IK_INPUTS@", "x").replace("@ID_INPUTS@", "x, x + 3, x + 6"))
-    def initialiser(values):
-        return textwrap.fill(", ".join(repr(float(v)) for v in values), 98,  # repr round-trips
-                             initial_indent="  ", subsequent_indent="  ")
-
+        return text.replace("@PARAMETERS@", "").replace("@IK_INPUTS@", "x").replace("@ID_INPUTS@", "x, x + 3, x + 6")
+    if robot.inertial is None:
+        constants = (f"\n/* The robot's geometry (layout in rrrt.h). */\nstatic const casadi_real geom[{N_GEOM}] = {{\n"
+                     f"{_initialiser(robot.geometry.vector())}}};\n")
+        return text.replace("@PARAMETERS@", constants).replace("@IK_INPUTS@", "x, geom")
     constants = ("\n/* The robot's dynamics parameters and friction (layouts in rrrt.h); the geometry is the "
                  f"first {N_GEOM} parameters. */\nstatic const casadi_real params[{N_PARAMS}] = {{\n"
-                 f"{initialiser(parameter_vector(robot))}}};\n"
-                 f"static const casadi_real friction[{N_FRICTION}] = {{\n{initialiser(friction_vector(robot))}}};\n")
-    return (_EXAMPLE.replace("@ROBOT@", robot.name).replace("@PARAMETERS@", constants)
-            .replace("@IK_INPUTS@", "x, params").replace("@ID_INPUTS@", "x, x + 3, x + 6, params, friction"))
+                 f"{_initialiser(parameter_vector(robot))}}};\n"
+                 f"static const casadi_real friction[{N_FRICTION}] = {{\n{_initialiser(friction_vector(robot))}}};\n")
+    return (text.replace("@PARAMETERS@", constants).replace("@IK_INPUTS@", "x, params")
+            .replace("@ID_INPUTS@", "x, x + 3, x + 6, params, friction"))
 
 
 def _readme(robot, parameters):
-    mode = ("baked: the robot's numbers are constants in the code; export again to change them." if parameters
-            == "baked" else "argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7), the "
-            f"dynamics functions the parameter vector `params` ({N_PARAMS}) and the friction `friction` "
-            f"({N_FRICTION}; their layouts are in `rrrt.h`, and `example.c` holds this robot's).")
+    left_out = dynamics_left_out(robot)
+    if parameters == "baked":
+        mode = "baked: the robot's numbers are constants in the code; export again to change them."
+    elif left_out:
+        mode = ("argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7; `example.c` "
+                "holds this robot's).")
+    else:
+        mode = ("argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7), the "
+                f"dynamics functions the parameter vector `params` ({N_PARAMS}) and the friction `friction` "
+                f"({N_FRICTION}; their layouts are in `rrrt.h`, and `example.c` holds this robot's).")
     return (_README.replace("@ROBOT@", robot.name).replace("@VERSION@", __version__).replace("@MODE@", parameters)
-            .replace("@FK_STEPS@", str(FK_STEPS)).replace("@MODE_TEXT@", mode))
+            .replace("@FK_STEPS@", str(FK_STEPS)).replace("@MODE_TEXT@", mode)
+            .replace("@LEFT_OUT@", f"\n{textwrap.fill(left_out, 100)}\n" if left_out else "")
+            .replace("@EXAMPLE_CALLS@", "`rrrt_ik`" if left_out else "`rrrt_ik` and `rrrt_inverse_dynamics`")
+            .replace("@EXAMPLE_ID@", "" if left_out else "./example id 0.2 0 1  0 0.6 0  -2 0 0\n")
+            .replace("@DYNAMICS@", "." if left_out else _README_DYNAMICS))
+
+
+def _makefile(robot):
+    left_out = dynamics_left_out(robot)
+    return _MAKEFILE.replace("@LEFT_OUT@", textwrap.fill(left_out, 100, initial_indent="# ", subsequent_indent="# ")
+                             + "\n" if left_out else "")
 
 
 def output_path(value):
@@ -553,20 +626,19 @@ def write_files(paths, texts):
 
 
 def export_c(robot, directory, parameters="baked", force=False):
-    """Write the C export of `robot` (with inertial data) into `directory` (created if missing, in an
-    existing directory).
+    """Write the C export of `robot` into `directory` (created if missing, in an existing directory):
+    the kinematics and, for a robot with inertial data, the dynamics (dynamics_left_out says why not).
 
     parameters: "baked" (the robot's numbers are constants) or "argument" (geometry, dynamics
     parameters and friction are inputs). An existing file among FILES is replaced only with `force`; every path
     is checked before anything is written. Returns the written paths, in the order of FILES.
     """
     instance("robot", robot, Robot)
-    robot.require_inertial()
     directory = output_path(directory)
     paths = check_output_directory(directory, FILES, force)
     funcs = functions(robot, parameters)
     code, declarations = _generated(funcs)
-    texts = [code, _header(robot, parameters, funcs, declarations), _MAKEFILE, _example(robot, parameters),
+    texts = [code, _header(robot, parameters, funcs, declarations), _makefile(robot), _example(robot, parameters),
              _readme(robot, parameters)]
     create_directory(directory)
     write_files(paths, texts)
