@@ -31,6 +31,10 @@ inertia does no work in the closed chain, and a tiny one would make MuJoCo's mas
 ill-conditioned (joints 4 and 5 would carry nothing else). Their effect on τ is below 1e-9
 relative (tests/test_export_mjcf.py). Friction and an external platform force are not exported:
 a robot with either is refused rather than written without them.
+
+Written with ElementTree, not mujoco.MjSpec: the export needs no MuJoCo (a dev dependency only),
+and MjSpec.to_xml (MuJoCo 3.3.7) writes 6 significant digits, which opens the keyframe's loops by
+3e-6 m (here: 1e-15 m).
 """
 from xml.etree import ElementTree as ET
 
