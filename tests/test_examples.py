@@ -1,0 +1,72 @@
+"""Every script in examples/ runs, from a temporary working directory, and prints what it promises."""
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+
+
+def number(label, text):
+    """The first number printed after `label`."""
+    match = re.search(re.escape(label) + r"\s*([-+0-9.e]+)", text)
+    assert match, f"{label!r} not in the output:\n{text}"
+    return float(match.group(1))
+
+
+def kinematics(out):
+    assert number("IK/FK round trip error:", out) < 1e-9
+
+
+def dynamics(out):
+    assert number("energy positive:", out) > 0 and abs(number("energy net:", out)) < 1e-3  # a closed cycle
+
+
+def design(out):
+    assert 0.5 <= number("optimal L3:", out) <= 1.5 and number("saved", out) >= 0
+
+
+def workspace(out):
+    assert number("volume:", out) > 0 and "reachable False" in out  # the point 3 m up is out of reach
+
+
+def drives_and_sizing(out):
+    assert "ratings hold:" in out and number("friction heat:", out) > 0
+
+
+def structure_and_accuracy(out):
+    assert number("least safety factor", out) > 1 and "Monte Carlo" in out
+
+
+def simulation_and_exports(out):
+    start, end = map(float, re.search(r"error ([\d.]+) mm at t = 0 s, ([\d.]+) mm", out).groups())
+    assert end < start  # computed torque pulls the platform onto the circle
+    assert all(f"{fmt}: wrote" in out for fmt in ("c", "mjcf", "urdf"))
+
+
+def planning(out):
+    assert number("planned positive energy", out) <= number("same waypoints:", out)
+
+
+def casadi_functions(out):
+    assert "static sweet spot: p =" in out and "inverse_dynamics" in out
+
+
+CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
+          simulation_and_exports, planning, casadi_functions]
+
+
+def test_every_example_is_checked():
+    assert sorted(p.stem for p in EXAMPLES.glob("*.py")) == sorted(check.__name__ for check in CHECKS)
+
+
+@pytest.mark.parametrize("check", CHECKS, ids=lambda check: check.__name__)
+def test_example(check, tmp_path):
+    script = EXAMPLES / f"{check.__name__}.py"
+    run = subprocess.run([sys.executable, str(script), str(tmp_path)], cwd=tmp_path, capture_output=True, text=True,
+                         env=os.environ | {"MPLBACKEND": "Agg"}, timeout=300)
+    assert run.returncode == 0, run.stderr
+    check(run.stdout)
