@@ -7,6 +7,12 @@ hooks:
   - docs/hooks.py
 exclude_docs: |
   hooks.py
+# A broken link or anchor is a warning, so --strict fails on it.
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn
 theme:
   name: material
   features:
