@@ -58,7 +58,7 @@ def on_config(config):
 
 def _text(value):
     """argparse help as Markdown text: HTML-escaped, Markdown's emphasis and link characters escaped."""
-    return re.sub(r"([\\`*_\[\]])", r"\\\1", html.escape(" ".join(value.split())))
+    return re.sub(r"([\\`*_\[\]])", r"\\\1", html.escape(" ".join(value.split()), quote=False))
 
 
 def _option(action, formatter):
@@ -68,7 +68,7 @@ def _option(action, formatter):
     else:
         names = formatter._format_args(action, action.dest)
     help_text = _text(formatter._expand_help(action)) if action.help else ""
-    if action.choices is not None and not isinstance(action, argparse._SubParsersAction):
+    if action.choices is not None and action.metavar is not None:  # else the usage shows them
         help_text += f" (choices: {', '.join(f'`{c}`' for c in action.choices)})"
     return f"- `{names}`: {help_text}"
 
