@@ -6,12 +6,13 @@
   (read from the source with `ast`, function-level imports included);
 - `inverse_dynamics_at` agrees with the virtual-work reference (tests/reference/), which shares no
   code with the runtime, and with `inverse_dynamics` along a trajectory;
-- the README's Python example runs as printed.
+- the README's Python example runs as printed, and the CasADi example's optimum is the least static torque.
 """
 import ast
 import importlib.metadata
 import json
 import re
+import runpy
 import subprocess
 import sys
 from pathlib import Path
@@ -168,20 +169,17 @@ def test_inverse_dynamics_at_refuses_an_unreachable_state(thesis_dynamics):
 
 def test_readme_python_example_runs():
     text = (ROOT / "README.md").read_text()
-    section = text[text.index("## Python API"):]
+    section = text[text.index("## Python"):]
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     namespace = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["optimum"].energy < namespace["result"].energies()["positive"]
 
 
-def test_readme_opti_example_finds_the_least_static_torque():
-    """The README's casadi.Opti example: its optimum beats every point of a grid over the same disc."""
-    text = (ROOT / "README.md").read_text()
-    section = text[text.index("### The model's CasADi functions in your own problem"):]
-    namespace = {}
-    exec(compile(re.search(r"```python\n(.*?)```", section, re.S).group(1), "README.md", "exec"), namespace)
-    best = namespace["best"]
+def test_opti_example_finds_the_least_static_torque():
+    """examples/casadi_functions.py's casadi.Opti problem: its optimum beats every point of a grid over
+    the same disc."""
+    best = runpy.run_path(str(ROOT / "examples" / "casadi_functions.py"))["best"]
     robot = rrrt.preset("thesis-dynamics")
     cost = lambda p: float(np.sum(rrrt.inverse_dynamics_at(robot, p, [0, 0, 0], [0, 0, 0]).tau ** 2))  # noqa: E731
     assert best[2] == pytest.approx(1.0) and np.hypot(*best[:2]) <= 0.3 + 1e-7
