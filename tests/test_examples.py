@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+import rrrt_runtime as rrrt
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 
@@ -70,3 +72,10 @@ def test_example(check, tmp_path):
                          env=os.environ | {"MPLBACKEND": "Agg"}, timeout=300)
     assert run.returncode == 0, run.stderr
     check(run.stdout)
+
+
+def test_the_documentations_robot_file_has_what_its_commands_need():
+    """docs/links.toml, which the structure and design pages run `rrrt stiffness`, `loads` and `optimize` on."""
+    robot = rrrt.load_robot(EXAMPLES.parent / "docs" / "links.toml")
+    assert robot.sections is not None and robot.material.yield_strength > 0 and robot.actuated_stiffness > 0
+    assert robot.inertial.masses[0] > 0  # from the section and the density
