@@ -27,7 +27,7 @@ def add_parser(subparsers):
     where.add_argument("--slice", type=finite_float, metavar="Z",
                        help="map the worst-case error bound on the horizontal slice at height Z")
     p.add_argument("--tolerances", metavar="FILE.toml", type=file_name,
-                   help="tolerances in a [tolerances] table (format: README.md, 'rrrt accuracy')")
+                   help="tolerances in a [tolerances] table (format: docs/structure.md, 'What is computed')")
     p.add_argument("--tolerance", action="append", metavar="NAME=VALUE", default=[],
                    help="a tolerance (half-width): L1 (every leg) or L1_2 (leg 2), ..., theta1_offset; "
                         "overrides --tolerances; repeat")

@@ -294,7 +294,7 @@ def add_common_options(parser, default_preset=None):
         group.add_argument("--preset", metavar="NAME",
                            help=f"a robot shipped with rrrt: {', '.join(PRESETS)} (default: {default_preset})")
         group.add_argument("--robot", metavar="FILE.toml", type=file_name,
-                           help="a robot description file (format: README.md, 'Robot files')")
+                           help="a robot description file (format: docs/robot-files.md)")
         parser.set_defaults(default_preset=default_preset)
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
 
