@@ -33,7 +33,6 @@ or, for samples from a file, the C² quintic Hermite interpolant of their (p, �
 τ is the torque at the actuated joint: a robot's [drive] (gearbox, rotor inertia) is not part of
 the plant.
 """
-import math
 from dataclasses import dataclass
 from functools import cache
 
@@ -42,7 +41,7 @@ import numpy as np
 
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, finite_array, finite_number, instance
-from ..core.files import check_input
+from ..core.csvfile import read_columns
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
@@ -235,32 +234,15 @@ class Simulation:
         return energies(self.t, self.tau, self.power)
 
 
+#: The columns of a torque file (core.csvfile's convention): those of `rrrt dynamics --csv` and
+#: `rrrt simulate --csv`; tau1..tau3 are the older names of the torques.
+TORQUE_COLUMNS = (("t", "s"),) + tuple((f"tau_leg{k}", "N*m") for k in (1, 2, 3))
+TORQUE_ALIASES = {f"tau{k}": f"tau_leg{k}" for k in (1, 2, 3)}
+
+
 def read_torques(path):
-    """(t (N,), tau (N, 3)) from a CSV file with header t,tau1,tau2,tau3 (s, N·m); '#' lines are comments."""
-    where = str(check_input(path, "torque file", "a CSV with header t,tau1,tau2,tau3"))
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            lines = [(n, line.strip()) for n, line in enumerate(f, start=1)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: cannot read the torque file ({getattr(exc, 'strerror', None) or exc}); "
-                         "expected a CSV with header t,tau1,tau2,tau3") from None
-    lines = [(n, line) for n, line in lines if line and not line.startswith("#")]
-    if not lines or [c.strip() for c in lines[0][1].split(",")] != ["t", "tau1", "tau2", "tau3"]:
-        raise InputError(f"{where}: expected the header t,tau1,tau2,tau3 (s, N·m) on the first line that is not "
-                         "a comment")
-    rows = []
-    for n, line in lines[1:]:
-        fields = line.split(",")
-        try:
-            row = [float(v) for v in fields]
-        except ValueError:
-            raise InputError(f"{where}: line {n}: expected 4 numbers t,tau1,tau2,tau3, got '{line}'") from None
-        if len(row) != 4 or not all(math.isfinite(v) for v in row):
-            raise InputError(f"{where}: line {n}: expected 4 finite numbers t,tau1,tau2,tau3, got '{line}'")
-        rows.append(row)
-    if len(rows) < 2:
-        raise InputError(f"{where}: a torque file needs at least 2 samples, got {len(rows)}")
-    data = np.array(rows)
+    """(t (N,), tau (N, 3)) from a CSV file with the columns t, tau_leg1..3 (s, N·m) among any others."""
+    data = read_columns(path, "torque file", TORQUE_COLUMNS, TORQUE_ALIASES)
     return data[:, 0], data[:, 1:]
 
 

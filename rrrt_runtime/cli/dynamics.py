@@ -2,6 +2,7 @@
 
 import numpy as np
 
+from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
 from .common import (
@@ -256,17 +257,22 @@ CSV_CHUNK_VALUES = 1 << 18
 
 
 def csv_columns(result):
-    """The CSV header's column names: the trajectory's, then each output's entries (see _label)."""
-    cols = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
+    """The CSV header's (name, unit) columns: the trajectory's, then each output's entries (see _label)."""
+    from ..model.dynamics import OUTPUT_UNITS
+    from ..model.trajectory import COLUMNS
+
+    cols = list(COLUMNS)
     for name, value in result.values.items():
-        cols += [f"{name}_{_label(name, idx)}" for idx in np.ndindex(*value.shape[1:])]
+        for idx in np.ndindex(*value.shape[1:]):
+            unit = OUTPUT_UNITS[name] if name != "wrench" else OUTPUT_UNITS[name][idx[1]]
+            cols.append((f"{name}_{_label(name, idx)}", unit))
     return cols
 
 
 def _csv_writer(fh):
     """A function that writes each chunk's DynamicsResult as CSV rows to `fh`, the header first.
 
-    Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
+    Every output per sample, one row per sample, SI units named in the header (core.csvfile).
     """
     header = []
 
@@ -274,7 +280,7 @@ def _csv_writer(fh):
         traj, n = result.trajectory, len(result.trajectory.t)
         if not header:
             header[:] = csv_columns(result)
-            fh.write(",".join(header) + "\n")
+            fh.write(csv_header(header) + "\n")
         blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
         step = max(1, CSV_CHUNK_VALUES // sum(b.shape[1] for b in blocks))
         for start in range(0, n, step):

@@ -1,10 +1,9 @@
 """`rrrt simulate`: forward dynamics of the closed chain under a controller, along a reference."""
-from pathlib import Path
-
 import numpy as np
 
 from ..core import defaults
-from ..core.errors import InputError
+from ..core.csvfile import header
+from ..core.files import atomic_write
 from .common import (
     Result,
     add_common_options,
@@ -52,8 +51,8 @@ def add_parser(subparsers):
     group.add_argument("--controller-robot", metavar="FILE.toml", type=file_name,
                        help="the controller's model (same geometry; other masses, gravity or friction)")
     group.add_argument("--torques", metavar="CSV", type=file_name,
-                       help="apply these torques instead of a controller: header t,tau1,tau2,tau3 (s, N·m), "
-                            "interpolated linearly")
+                       help="apply these torques instead of a controller: the columns 't [s]', 'tau_leg1 [N*m]' .. "
+                            "'tau_leg3 [N*m]' (the CSV of rrrt dynamics or simulate), interpolated linearly")
     group.add_argument("--method", choices=METHODS, default=defaults.SIM_METHOD,
                        help=f"CasADi integrator (default {defaults.SIM_METHOD})")
     group.add_argument("--rtol", type=finite_float, default=defaults.SIM_RTOL,
@@ -124,14 +123,17 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
+#: The columns of the CSV (core.csvfile's convention): the platform, the reference, the torques as
+#: `rrrt simulate --torques` reads them, the actuated angles.
+CSV_COLUMNS = ([("t", "s")] + [(a, "m") for a in ("x", "y", "z")] + [(f"v{a}", "m/s") for a in "xyz"]
+               + [(f"{a}_ref", "m") for a in "xyz"] + [("error", "m")]
+               + [(f"tau_leg{k}", "N*m") for k in (1, 2, 3)] + [(f"theta1_leg{k}", "rad") for k in (1, 2, 3)])
+
+
 def write_csv(sim, path):
-    """One row per output time, SI units; the text is built first and written whole."""
-    cols = (["t", "x", "y", "z", "vx", "vy", "vz", "x_ref", "y_ref", "z_ref", "error"]
-            + [f"tau{k}" for k in (1, 2, 3)] + [f"theta1_leg{k}" for k in (1, 2, 3)])
+    """One row per output time, SI units; written whole or not at all."""
     table = np.column_stack([sim.t, sim.p, sim.pd, sim.p_ref, sim.error, sim.tau, sim.theta1])
-    text = ",".join(cols) + "\n" + "".join(",".join(f"{v:.17g}" for v in row) + "\n" for row in table)
-    try:
-        Path(path).write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror}") from None
+    with atomic_write(path, "w", encoding="utf-8") as fh:
+        fh.write(header(CSV_COLUMNS) + "\n")
+        np.savetxt(fh, table, delimiter=",", fmt="%.17g")
     return path

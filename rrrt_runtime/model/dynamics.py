@@ -138,6 +138,11 @@ OUTPUTS = (
                 "(constraint) (2): zero at a parallel singularity"),
 )
 OUTPUT_NAMES = tuple(name for name, _ in OUTPUTS)
+#: The unit of each output (ASCII, as in CSV headers, core.csvfile); the wrench's per component.
+OUTPUT_UNITS = {"tau": "N*m", "power": "W", "q": "rad", "qd": "rad/s", "qdd": "rad/s^2", "tau_joint": "N*m",
+                "tau_friction": "N*m", "f": "N", "n": "N*m", "f_base": "N", "n_base": "N*m", "F_inertial": "N",
+                "N_inertial": "N*m", "F_inertial_base": "N", "N_inertial_base": "N*m",
+                "wrench": ("N",) * 3 + ("N*m",) * 3, "closure": "1"}
 
 
 @cache

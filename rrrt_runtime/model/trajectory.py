@@ -3,12 +3,14 @@
 SI units throughout (m, s), base frame, z up. A trajectory is a list of samples, not a function:
 the dynamics evaluates the model at each sample time.
 
-CSV format (`from_csv` / `to_csv`): optional comment lines starting with '#', then the header
-`t,x,y,z,vx,vy,vz,ax,ay,az`, then one sample per line:
+CSV format (`from_csv` / `to_csv`, the header convention of core.csvfile): optional comment lines
+starting with '#', then the header, then one sample per line:
 
-    # t in s, position in m, velocity in m/s, acceleration in m/s^2
-    t,x,y,z,vx,vy,vz,ax,ay,az
+    t [s],x [m],y [m],z [m],vx [m/s],vy [m/s],vz [m/s],ax [m/s^2],ay [m/s^2],az [m/s^2]
     0.0,0.2,0.0,1.0,0.0,0.6283185307179586,0.0,-1.9739208802178716,0.0,0.0
+
+The reader also takes the columns without their units (`t,x,y,...`: then in these units) and
+among other columns, in any order.
 """
 import math
 import numbers
@@ -21,11 +23,14 @@ import numpy as np
 
 from ..core.defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from ..core.errors import InputError, RRRTWarning, describe, finite_number
-from ..core.files import atomic_write, check_input, check_output
+from ..core.csvfile import header, read_columns
+from ..core.files import atomic_write, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
 
-COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
-HEADER = ",".join(COLUMNS)
+#: The columns of a trajectory file: (name, unit) (core.csvfile's convention).
+COLUMNS = (("t", "s"), ("x", "m"), ("y", "m"), ("z", "m"), ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"),
+           ("ax", "m/s^2"), ("ay", "m/s^2"), ("az", "m/s^2"))
+HEADER = header(COLUMNS)
 LAWS = ("cycloidal", "quintic")
 
 
@@ -339,8 +344,10 @@ _LAW_FUNCTIONS = {"cycloidal": _cycloidal, "quintic": _quintic}
 def from_csv(path: str | os.PathLike) -> Trajectory:
     """Read a trajectory from a CSV file (format in the module docstring).
 
-    Whitespace around fields, blank lines at the end and '#' comment lines before the header are
-    accepted; anything else that is wrong raises InputError naming the file, the line and the column.
+    The columns t..az are looked up by name among any others (core.csvfile: the CSV of `rrrt
+    dynamics` is a trajectory file too); whitespace around fields, blank lines at the end and '#'
+    comment lines before the header are accepted; anything else that is wrong raises InputError
+    naming the file, the line and the column.
 
     Parameters
     ----------
@@ -356,51 +363,9 @@ def from_csv(path: str | os.PathLike) -> Trajectory:
     -------
     >>> tr = from_csv("circle.csv")  # doctest: +SKIP
     """
-    where = os.fspath(path)
-    check_input(path, "trajectory file", f"a trajectory CSV with header '{HEADER}'")
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            lines = [line.rstrip("\r\n") for line in f]
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file; expected a trajectory CSV with header '{HEADER}'") from None
-    except UnicodeDecodeError as e:
-        raise InputError(f"{where}: not a UTF-8 text file ({e.reason}); expected a trajectory CSV") from None
-    except OSError as e:
-        raise InputError(f"{where}: cannot read the file ({e.strerror}); expected a trajectory CSV") from None
-    while lines and not lines[-1].strip():
-        lines.pop()
-    if not lines:
-        raise InputError(f"{where}: the file is empty; expected the header '{HEADER}' and at least 2 samples")
-
-    n = 0  # index of the header line
-    while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
-        n += 1
-    if n == len(lines):
-        raise InputError(f"{where}: the file has only comments and no header; expected the header '{HEADER}'")
-    found = [field.strip() for field in lines[n].split(",")]
-    for i, column in enumerate(COLUMNS):
-        if i >= len(found) or found[i] != column:
-            what = "is missing" if i >= len(found) else f"is '{found[i]}'"
-            raise InputError(
-                f"{where}: line {n + 1}, column '{column}': the header field {what}; "
-                f"expected the header '{HEADER}', found '{lines[n].strip()}'"
-            )
-    if len(found) > len(COLUMNS):
-        raise InputError(
-            f"{where}: line {n + 1}: extra header field '{found[len(COLUMNS)]}' after column 'az'; "
-            f"expected the header '{HEADER}', found '{lines[n].strip()}'"
-        )
-
-    rows: list = []
-    for number, line in enumerate(lines[n + 1:], start=n + 2):
-        rows.append(_parse_row(where, number, line, rows[-1][0] if rows else None))
-    if len(rows) < 2:
-        raise InputError(
-            f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a trajectory needs at least 2"
-        )
-    data = np.array(rows)
+    data = read_columns(path, "trajectory file", COLUMNS)
     trajectory = Trajectory(Path(path).stem, data[:, 0], data[:, 1:4], data[:, 4:7], data[:, 7:10])
-    _warn_if_inconsistent(where, trajectory)
+    _warn_if_inconsistent(os.fspath(path), trajectory)
     return trajectory
 
 
@@ -417,34 +382,6 @@ def _warn_if_inconsistent(where, trajectory):
                 f"(trapezoidal rule; well-sampled smooth motion stays below {100 * limits[name]:g} %): the columns "
                 "contradict each other (check their order and units: m, m/s, m/s^2), or the samples are too "
                 "far apart to resolve the motion", RRRTWarning, stacklevel=3)
-
-
-def _parse_row(where, number, line, previous_t):
-    fields = [field.strip() for field in line.split(",")]
-    if not line.strip():
-        raise InputError(f"{where}: line {number} is blank; expected a sample from column 't' to column 'az' "
-                         "(only blank lines at the end of the file are ignored)")
-    if len(fields) < len(COLUMNS):
-        raise InputError(f"{where}: line {number}, column '{COLUMNS[len(fields)]}': missing; "
-                         f"found {len(fields)} fields, expected {len(COLUMNS)} ({HEADER})")
-    if len(fields) > len(COLUMNS):
-        raise InputError(f"{where}: line {number}: extra field '{fields[len(COLUMNS)]}' after column 'az'; "
-                         f"found {len(fields)} fields, expected {len(COLUMNS)} ({HEADER})")
-    row = []
-    for column, field in zip(COLUMNS, fields):
-        try:
-            value = float(field)
-        except ValueError:
-            raise InputError(f"{where}: line {number}, column '{column}': '{field}' is not a number; "
-                             "expected a finite decimal number") from None
-        if not math.isfinite(value):
-            raise InputError(f"{where}: line {number}, column '{column}': '{field}' is not finite; "
-                             "expected a finite decimal number")
-        row.append(value)
-    if previous_t is not None and row[0] <= previous_t:
-        raise InputError(f"{where}: line {number}, column 't': t = {row[0]!r} s does not follow the previous "
-                         f"t = {previous_t!r} s; expected strictly increasing times")
-    return row
 
 
 def to_csv(trajectory, path, overwrite=False):
@@ -474,7 +411,7 @@ def to_csv(trajectory, path, overwrite=False):
     path = check_output(path, overwrite, remedy="pass overwrite=True to replace it")
     data = np.column_stack([trajectory.t, trajectory.p, trajectory.pd, trajectory.pdd])
     with atomic_write(path, "w", encoding="utf-8", newline="\n") as f:
-        f.write("# t in s, position in m, velocity in m/s, acceleration in m/s^2\n" + HEADER + "\n")
+        f.write(HEADER + "\n")
         rows = 10_000  # formatted at a time: bounded memory for long trajectories
         for start in range(0, len(data), rows):
             f.write("".join(",".join(repr(float(v)) for v in row) + "\n" for row in data[start:start + rows]))

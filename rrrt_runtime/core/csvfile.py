@@ -1,0 +1,112 @@
+"""CSV files of samples: the one header convention of every CSV rrrt writes and reads.
+
+Every column is named `name [unit]`, the unit in ASCII (`s`, `m`, `m/s`, `m/s^2`, `rad`, `rad/s`,
+`rad/s^2`, `N`, `N*m`, `W`, `1` for a pure number), e.g. `t [s],x [m],...,tau_leg1 [N*m]`. One row
+per sample, times strictly increasing. '#' lines before the header are comments.
+
+A reader looks up the columns it needs by name, in any order and among any others (so the CSV of
+`rrrt dynamics` is also a trajectory file), and checks each one's unit: a column without a label
+is taken to be in the expected unit, one labelled with another unit is refused.
+"""
+import math
+import os
+import re
+
+import numpy as np
+
+from .errors import InputError
+from .files import check_input
+
+_LABELLED = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\[\]]*)\]$")
+
+
+def label(name, unit):
+    """The header field of a column: 'x [m]'."""
+    return f"{name} [{unit}]"
+
+
+def header(columns):
+    """The header line (without newline) of (name, unit) columns."""
+    return ",".join(label(name, unit) for name, unit in columns)
+
+
+def split_label(field):
+    """(name, unit) of a header field; unit None when the field has no '[unit]'."""
+    match = _LABELLED.match(field.strip())
+    return (match["name"], match["unit"].strip()) if match else (field.strip(), None)
+
+
+def read_columns(path, what, columns, aliases=None):
+    """The `columns` ((name, unit) pairs) of the CSV file `path`, as an (N, len(columns)) array.
+
+    what: the kind of file, for messages ("trajectory file"); aliases: {other name: name} also
+    accepted for a column. The first column must be 't' (strictly increasing). Every error raises
+    InputError naming the file, the line and the column.
+    """
+    where = os.fspath(path)
+    expected = header(columns)
+    check_input(path, what, f"a CSV with the columns '{expected}'")
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            lines = [line.rstrip("\r\n") for line in f]
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file; expected a {what}: a CSV with the columns '{expected}'") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{where}: not a UTF-8 text file ({e.reason}); expected a {what} (CSV)") from None
+    except OSError as e:
+        raise InputError(f"{where}: cannot read the file ({e.strerror}); expected a {what} (CSV)") from None
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise InputError(f"{where}: the file is empty; expected the header '{expected}' and at least 2 samples")
+    n = 0  # index of the header line
+    while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
+        n += 1
+    if n == len(lines):
+        raise InputError(f"{where}: the file has only comments and no header; expected the header '{expected}'")
+    found = [split_label(field) for field in lines[n].split(",")]
+    names = [(aliases or {}).get(name, name) for name, _ in found]
+    shown = lines[n].strip() if len(lines[n].strip()) <= 200 else lines[n].strip()[:200] + "..."
+    index = []
+    for name, unit in columns:
+        if name not in names:
+            raise InputError(f"{where}: line {n + 1}, column '{name}' is missing; expected a {what} with the "
+                             f"columns '{expected}' (in any order, among others), found '{shown}'")
+        i = names.index(name)
+        if found[i][1] not in (None, unit):
+            raise InputError(f"{where}: line {n + 1}, column '{name}': the unit is [{found[i][1]}]; expected "
+                             f"[{unit}] (convert the column to {unit}, or label it '{label(name, unit)}')")
+        index.append(i)
+    last = found[-1][0]
+    rows = []
+    for number, line in enumerate(lines[n + 1:], start=n + 2):
+        if not line.strip():
+            raise InputError(f"{where}: line {number} is blank; expected a sample from column '{found[0][0]}' to "
+                             f"column '{last}' (only blank lines at the end of the file are ignored)")
+        fields = [field.strip() for field in line.split(",")]
+        if len(fields) < len(found):
+            raise InputError(f"{where}: line {number}, column '{found[len(fields)][0]}': missing; found "
+                             f"{len(fields)} fields, expected {len(found)} as in the header")
+        if len(fields) > len(found):
+            raise InputError(f"{where}: line {number}: extra field '{fields[len(found)]}' after column '{last}'; "
+                             f"found {len(fields)} fields, expected {len(found)} as in the header")
+        row = [_number(where, number, name, fields[i]) for (name, _), i in zip(columns, index)]
+        if rows and row[0] <= rows[-1][0]:
+            raise InputError(f"{where}: line {number}, column 't': t = {row[0]!r} s does not follow the previous "
+                             f"t = {rows[-1][0]!r} s; expected strictly increasing times")
+        rows.append(row)
+    if len(rows) < 2:
+        raise InputError(f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a {what} needs at least 2")
+    return np.array(rows)
+
+
+def _number(where, line, column, field):
+    try:
+        value = float(field)
+    except ValueError:
+        raise InputError(f"{where}: line {line}, column '{column}': '{field}' is not a number; "
+                         "expected a finite decimal number") from None
+    if not math.isfinite(value):
+        raise InputError(f"{where}: line {line}, column '{column}': '{field}' is not finite; "
+                         "expected a finite decimal number")
+    return value
