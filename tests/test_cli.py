@@ -406,7 +406,7 @@ def test_demo_plot_must_be_a_directory(tmp_path):
 def test_command_modules_add_their_own_subcommands(monkeypatch):
     def add_parser(subparsers):
         p = subparsers.add_parser("hello")
-        common.add_common_options(p, default_preset="thesis-dynamics")
+        common.add_common_options(p, robot=True)
         p.set_defaults(handler=lambda args: common.Result({"robot": common.robot_from_args(args).name}, "hi"))
 
     monkeypatch.setitem(sys.modules, "rrrt_runtime.cli.hello", types.SimpleNamespace(add_parser=add_parser))

@@ -20,7 +20,7 @@ def add_parser(subparsers):
                     "the worst-case (linear) and statistical (uniform errors) error bounds, checked by Monte "
                     "Carlo through the full forward kinematics, and the worst-case effect of a clearance at "
                     "every passive joint. Lengths in the robot's unit, angles in rad.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     where = p.add_mutually_exclusive_group(required=True)
     where.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
                        help="platform position to analyse")

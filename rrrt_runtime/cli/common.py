@@ -2,7 +2,9 @@
 trajectory options.
 
 Conventions every command follows:
-- angles at the command line are in degrees, in (-180, 180]; lengths in the robot's unit;
+- every command's default robot is the preset robot.DEFAULT_PRESET; every shipped robot is SI;
+- angles at the command line are in degrees, in (-180, 180]; lengths in the robot's unit (m for
+  every shipped robot); every number printed names its unit, every CSV column too (core.csvfile);
 - `--json` prints exactly one JSON document on stdout (non-finite numbers become null, with a
   flag saying why); the text output is for people and may change;
 - a user error (any RRRTError) prints `rrrt: error: <what was wrong and what was expected>` on
@@ -281,43 +283,35 @@ class Parser(argparse.ArgumentParser):
 
 # --- robot options, shared by every command that takes a robot ------------------------------------
 
-def add_common_options(parser, default_preset=None):
-    """--preset NAME | --robot FILE.toml (mutually exclusive) and --json.
-
-    default_preset: the preset used when neither is given; None for a command that takes no robot
-    (then only --json is added).
-    """
-    if default_preset is not None:
-        from ..model.robot import PRESETS
+def add_common_options(parser, robot=False):
+    """--json, and for a command that takes a robot (`robot`) --preset NAME | --robot FILE.toml
+    (mutually exclusive; neither: every command's one default robot, robot.DEFAULT_PRESET)."""
+    if robot:
+        from ..model.robot import DEFAULT_PRESET, PRESETS
 
         group = parser.add_mutually_exclusive_group()
         group.add_argument("--preset", metavar="NAME",
-                           help=f"a robot shipped with rrrt: {', '.join(PRESETS)} (default: {default_preset})")
+                           help=f"a robot shipped with rrrt: {', '.join(PRESETS)} (default: {DEFAULT_PRESET})")
         group.add_argument("--robot", metavar="FILE.toml", type=file_name,
                            help="a robot description file (format: README.md, 'Robot files')")
-        parser.set_defaults(default_preset=default_preset)
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
 
 
 def robot_from_args(args):
-    """The Robot chosen by --preset / --robot (or the command's default preset)."""
-    from ..model.robot import load_robot, preset
+    """The Robot chosen by --preset / --robot (or the default robot)."""
+    from ..model.robot import DEFAULT_PRESET, load_robot, preset
 
     if getattr(args, "robot", None) is not None:
         return load_robot(args.robot)
-    return preset(args.preset or args.default_preset)
-
-
-#: Length units of the presets (a robot file's unit is the one its lengths are written in).
-PRESET_UNITS = {"thesis-kinematics": "mm", "thesis-dynamics": "m", "thesis-dynamics-servo": "m"}
+    return preset(args.preset or DEFAULT_PRESET)
 
 
 def unit_of(args, robot):
-    """The name of the robot's length unit, for labels: a preset's, m for a robot file with masses
-    (dynamics is SI), else the file's own."""
-    if getattr(args, "robot", None) is not None:
-        return "m" if robot.inertial is not None else "length unit of " + str(args.robot)
-    return PRESET_UNITS.get(robot.name, "robot length unit")
+    """The name of the robot's length unit, for labels: m for a preset (all SI) and for a robot file
+    with masses (dynamics is SI), else the file's own."""
+    if getattr(args, "robot", None) is not None and robot.inertial is None:
+        return "length unit of " + str(args.robot)
+    return "m"
 
 
 def robot_json(args, robot):

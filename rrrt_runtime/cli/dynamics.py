@@ -31,7 +31,7 @@ def add_parser(subparsers):
                     "a trajectory: actuator torques, drive powers, passive joint motion, the reaction force "
                     "and moment at every joint, inertial forces, and the energies of every metric "
                     "(trapezoidal rule). SI units.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
                    help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")

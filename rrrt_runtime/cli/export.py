@@ -33,7 +33,7 @@ def add_parser(subparsers):
                    help="mjcf only: the platform position of keyframe home, m (default: the thesis circle's "
                         "start, 0.2 0 1), elbow + on every leg")
     p.add_argument("--force", action="store_true", help="replace files that already exist")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     p.set_defaults(handler=run)
 
 

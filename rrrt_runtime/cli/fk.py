@@ -23,7 +23,7 @@ def add_parser(subparsers):
                      help="start point of the Newton iteration (robot length unit)")
     how.add_argument("--all", action="store_true",
                      help="every assembly mode found from a grid of start points, highest platform first")
-    add_common_options(p, default_preset="thesis-kinematics")
+    add_common_options(p, robot=True)
     p.set_defaults(handler=run)
 
 

@@ -21,7 +21,7 @@ def add_parser(subparsers):
         p.add_argument(name, type=finite_float, help=f"platform centre {name.lower()} (robot length unit)")
     p.add_argument("--negative-cos3", action="store_true",
                    help="also list the cos theta3 < 0 branches (the thesis excludes them), after the others")
-    add_common_options(p, default_preset="thesis-kinematics")
+    add_common_options(p, robot=True)
     p.set_defaults(handler=run)
 
 

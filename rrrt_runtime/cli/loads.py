@@ -25,7 +25,7 @@ def add_parser(subparsers):
                     "joint reactions of the inverse dynamics and the link's own weight and inertia; the von "
                     "Mises stress at the outer fibre of its [sections] entry, its maximum with where and when, "
                     "the safety factor against the [material] yield, and the largest bending deflection. SI.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p)
     p.add_argument("--stations", type=int, default=LOAD_STATIONS,
                    help=f"points along each link, both ends included (default {LOAD_STATIONS}); stations times "

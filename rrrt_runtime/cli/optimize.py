@@ -34,7 +34,7 @@ def add_parser(subparsers):
                     "(IPOPT, derivatives by CasADi through the whole model), subject to every sample being "
                     "reachable by every leg with a margin from the singular configurations. For one "
                     "parameter, a grid search over the same range is reported beside the optimum.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p, multiple=True)
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
                    help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each; a section dimension "

@@ -29,7 +29,7 @@ def add_parser(subparsers):
                     "with a [drive]). Every knot stays reachable with the optimiser's margins and clear of "
                     "singularities. The result is compared with cycloidal moves through the same waypoints in "
                     "the same time. SI units.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     p.add_argument("--waypoint", nargs=3, type=finite_float, action="append", metavar=("X", "Y", "Z"), required=True,
                    help="a point the platform passes, m (repeat: at least 2, in order)")
     how = p.add_mutually_exclusive_group(required=True)

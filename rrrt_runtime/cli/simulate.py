@@ -33,7 +33,7 @@ def add_parser(subparsers):
                     "kd e'), A = d tau / d p''), none (zero torque). A planned reference is evaluated exactly; a "
                     "--trajectory-file is interpolated by C2 quintic Hermite pieces; --torques are interpolated "
                     "linearly. SI units.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p)
     for action in p._actions:  # the circle's --duration is also the simulated time
         if action.dest == "duration":

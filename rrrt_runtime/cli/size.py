@@ -24,7 +24,7 @@ def add_parser(subparsers):
                     "motor the peak and RMS torque and the peak speed (motor side) against the rated torque, "
                     "peak torque and maximum speed, with the margins; the peak and mean electrical power; and the "
                     "gear ratios that minimise the RMS motor torque and the electrical energy for this motor.")
-    add_common_options(p, default_preset="thesis-dynamics-servo")
+    add_common_options(p, robot=True)
     add_trajectory_options(p, multiple=True)
     p.add_argument("--cycles", type=int, default=1, help="repetitions of the cycle (energies of the run; default 1)")
     p.add_argument("--plot", metavar="DIR", type=file_name,

@@ -36,7 +36,7 @@ def add_parser(subparsers):
                     "deflection under --load; along a trajectory: the quasi-static deflection under the "
                     "platform's inertial load m (g - a) plus the external force; over the workspace: the least "
                     "principal stiffness on a slice. SI units.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     p.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), help="platform position, m")
     p.add_argument("--workspace", nargs="?", type=finite_float, const=defaults.CIRCLE["height"], metavar="Z",
                    help=f"map the least principal stiffness on the slice at height Z "

@@ -30,7 +30,7 @@ def add_parser(subparsers):
                     "condition number kappa of the Jacobian, the global conditioning index GCI, and the usable "
                     "workspace: the upright cylinder about the base axis of largest volume inside W+ with "
                     "kappa <= K and no singularity. Lengths in the robot's unit.")
-    add_common_options(p, default_preset="thesis-kinematics")
+    add_common_options(p, robot=True)
     p.add_argument("--wrist", type=sign, default=1, metavar="{+,-}",
                    help="wrist branch of every leg: + (cos theta3 >= 0, the thesis's; default) or -")
     p.add_argument("--elbow", type=sign, nargs=3, default=[1, 1, 1], metavar="S",

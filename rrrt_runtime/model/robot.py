@@ -1,7 +1,7 @@
 """Immutable, validated description of a 3-RRRT robot, read from TOML presets or a user's file.
 
-File format (every section but [geometry] is optional; units: one consistent length unit for
-kinematics, SI for dynamics):
+File format (every section but [geometry] is optional; units: SI, as in every shipped robot; a
+robot for kinematics only may use any one consistent length unit):
 
     [geometry]
     L1 = 0.4            # link 1 (actuated crank)
@@ -57,6 +57,8 @@ from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
 LINKS = ("link1", "link2", "link3")
 PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
+#: The robot of every command that is given none (the CLI's --preset default).
+DEFAULT_PRESET = "thesis-dynamics"
 
 _SCHEMA = {
     "geometry": ("L1", "L2", "L3", "R", "r"),
@@ -677,10 +679,10 @@ def load_robot(path: str | os.PathLike) -> Robot:
 
 
 def preset(name: str) -> Robot:
-    """One of the robots shipped with the package: 'thesis-kinematics' (mm) or 'thesis-dynamics' (SI).
+    """One of the robots shipped with the package (PRESETS), every one in SI units.
 
     >>> preset("thesis-kinematics").geometry.L1
-    185.0
+    0.185
     """
     if name not in PRESETS:
         raise InputError(f"unknown preset '{name}'; expected one of {', '.join(PRESETS)}")

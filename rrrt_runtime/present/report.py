@@ -26,7 +26,7 @@ from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTError
 from ..model import kinematics as kin
 from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
-from .thesis import thesis_examples
+from .thesis import THESIS_LENGTH, thesis_examples
 
 # --- the framework --------------------------------------------------------------------------------
 
@@ -114,12 +114,14 @@ def kinematics_section(ctx):
     robot = preset(data["robot"]["preset"])
     g = robot.geometry
     for key in ("L1", "L2", "L3", "R", "r"):
-        value = g.L3[0] if key == "L3" else getattr(g, key)
-        if value != data["robot"][key]:
-            raise InputError(f"preset {robot.name}: {key} = {value} differs from Table 2-2 ({data['robot'][key]})")
-    lines = [f"Robot: preset {robot.name} (thesis Table 2-2): L1 = {fmt(g.L1, 0)}, L2 = {fmt(g.L2, 0)}, "
-             f"L3 = {fmt(g.L3[0], 0)}, R = {fmt(g.R, 0)}, r = {fmt(g.r, 0)} mm. Angles in deg.", ""]
-    result = {"robot": robot.name}
+        value = mm(g.L3[0] if key == "L3" else getattr(g, key))
+        if not math.isclose(value, data["robot"][key], rel_tol=1e-12):
+            raise InputError(f"preset {robot.name}: {key} = {value} mm differs from Table 2-2 ({data['robot'][key]} mm)")
+    lines = [f"Robot: preset {robot.name} (thesis Table 2-2): L1 = {fmt(mm(g.L1), 0)}, L2 = {fmt(mm(g.L2), 0)}, "
+             f"L3 = {fmt(mm(g.L3[0]), 0)}, R = {fmt(mm(g.R), 0)}, r = {fmt(mm(g.r), 0)} mm. The preset is in m: "
+             "the thesis's positions (mm) are divided by 1000 for the model and its results multiplied by 1000 "
+             "to print them beside the thesis's, in mm. Angles in deg.", ""]
+    result = {"robot": robot.name, "length_unit": "mm"}
     parts = (("ik", "inverse kinematics table", _ik_table), ("singular_pose", "singular pose", _singular_pose),
              ("fk", "forward kinematics", _fk_examples), ("ik_check", "Table 2-6", _ik_check),
              ("jacobian", "Jacobians", _jacobians))
@@ -135,7 +137,7 @@ def _ik_table(robot, data, _):
     tol = 0.5 * 10.0 ** -decimals
     rows, out = [], []
     for ex in data["ik"]["examples"]:
-        sol = kin.inverse_kinematics(robot, ex["p"])
+        sol = kin.inverse_kinematics(robot, metres(ex["p"]))
         for leg, thesis in zip(sol.legs, ex["theta1_deg"]):
             listed = {j: e["note"] for e in ex.get("errata", []) if e["leg"] == leg.leg for j in e["values"]}
             notes = list(dict.fromkeys(listed.values()))
@@ -174,13 +176,13 @@ def _ik_table(robot, data, _):
 
 def _singular_pose(robot, data, _):
     ex = next(e for e in data["ik"]["examples"] if e.get("singular"))
-    sol = kin.inverse_kinematics(robot, ex["p"])
+    sol = kin.inverse_kinematics(robot, metres(ex["p"]))
     g = robot.geometry
     q = [np.degrees(leg.branches[0].q) for leg in sol.legs]
     merged = all(np.allclose(leg.branches[0].q, leg.branches[1].q, atol=1e-6)
                  for leg in sol.legs if len(leg.branches) > 1)
     text = [para(
-        f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(g.L1 + g.L2 + g.L3[0], 0)}, every "
+        f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(mm(g.L1 + g.L2 + g.L3[0]), 0)} mm, every "
         f"leg fully stretched (theta2 = {', '.join(fmt(x[1], 4) for x in q)}; theta3 = "
         f"{', '.join(fmt(x[2], 4) for x in q)}). The elbow + and - branches "
         + ("merge" if merged else "do NOT merge")
@@ -199,21 +201,22 @@ def _fk_examples(robot, data, _):
         entry = {"theta1_deg": ex["theta1_deg"], "start": ex["start"], "thesis_p": ex["p"]}
         text += ["", f"{n}. Inputs {fmt_vec(ex['theta1_deg'], 2)} from the start {fmt_vec(ex['start'], 0)}; "
                      f"the thesis's result {fmt_vec(thesis_p)}."]
-        modes = kin.forward_kinematics_all(robot, theta)
-        dist = [float(np.linalg.norm(m.p - thesis_p)) for m in modes]
+        modes = [mm(m.p) for m in kin.forward_kinematics_all(robot, theta)]  # in mm, as the thesis's
+        dist = [float(np.linalg.norm(p - thesis_p)) for p in modes]
         best = int(np.argmin(dist)) if modes else None
         try:
-            fk = kin.forward_kinematics(robot, theta, guess=ex["start"])
-            d = float(np.linalg.norm(fk.p - thesis_p))
-            same = best is not None and float(np.linalg.norm(fk.p - modes[best].p)) <= 1e-6 * g.scale
-            entry["from_start"] = {"p": fk.p.tolist(), "iterations": fk.iterations, "distance": d,
+            fk = kin.forward_kinematics(robot, theta, guess=metres(ex["start"]))
+            fk_p = mm(fk.p)
+            d = float(np.linalg.norm(fk_p - thesis_p))
+            same = best is not None and float(np.linalg.norm(fk_p - modes[best])) <= 1e-6 * mm(g.scale)
+            entry["from_start"] = {"p": fk_p.tolist(), "iterations": fk.iterations, "distance": d,
                                    "is_nearest_mode": same}
             msg = (f"Newton from the thesis's start converges in {fk.iterations} iterations to "
-                   f"{fmt_vec(fk.p)}, {fmt_g(d)} mm from the thesis's result")
+                   f"{fmt_vec(fk_p)} mm, {fmt_g(d)} mm from the thesis's result")
             if not same:
                 msg += (": another assembly mode. Newton from the thesis's own start does not reproduce "
                         "Table 2-5 (the thesis used steepest descent with a line search).")
-            elif _singular_at(robot, thesis_p):
+            elif _singular_at(robot, metres(thesis_p)):
                 msg += (". The pose is singular (every leg stretched): F grows only quadratically away from "
                         "it, so Newton converges linearly and the residual tolerance leaves an error of this "
                         "size in p.")
@@ -223,28 +226,29 @@ def _fk_examples(robot, data, _):
         except ConvergenceError as exc:
             text.append(para(f"Newton from the thesis's start does not converge: {exc}"))
             entry["from_start"] = None
-        entry["all"] = [{"p": m.p.tolist(), "distance": d} for m, d in zip(modes, dist)]
+        entry["all"] = [{"p": p.tolist(), "distance": d} for p, d in zip(modes, dist)]
         if not modes:
             text.append("   No assembly mode found.")
             entry["nearest"] = None
         else:
-            rows = [[i + 1, fmt(m.p[0]), fmt(m.p[1]), fmt(m.p[2]), fmt_g(d),
+            rows = [[i + 1, fmt(p[0]), fmt(p[1]), fmt(p[2]), fmt_g(d),
                      "<- nearest the thesis's result" if i == best else ""]
-                    for i, (m, d) in enumerate(zip(modes, dist))]
+                    for i, (p, d) in enumerate(zip(modes, dist))]
             text += [f"   All assembly modes (forward_kinematics_all, {len(modes)} found):",
-                     indent(table(["mode", "x", "y", "z", "distance", ""], rows, "rrrrrl"), 6)]
-            entry["nearest"] = {"p": modes[best].p.tolist(), "distance": dist[best]}
-            text += _nearest_commentary(robot, ex, modes[best].p, dist[best], entry)
+                     indent(table(["mode", "x (mm)", "y (mm)", "z (mm)", "distance (mm)", ""], rows, "rrrrrl"), 6)]
+            entry["nearest"] = {"p": modes[best].tolist(), "distance": dist[best]}
+            text += _nearest_commentary(robot, ex, modes[best], dist[best], entry)
         out.append(entry)
     return text, out
 
 
 def _nearest_commentary(robot, ex, p_model, distance, entry):
-    """What the nearest mode says about the thesis's result: rounding bound, branches, IK of its point."""
+    """What the nearest mode says about the thesis's result: rounding bound, branches, IK of its point.
+    Lengths in mm (p_model, distance), as the thesis's."""
     theta = np.radians(ex["theta1_deg"])
     thesis_p = np.array(ex["p"], dtype=float)
-    text = [para(f"The nearest mode is {fmt_vec(p_model)}, {fmt_g(distance)} mm from the thesis's result.")]
-    if distance < 1e-6 * robot.geometry.scale:
+    text = [para(f"The nearest mode is {fmt_vec(p_model)} mm, {fmt_g(distance)} mm from the thesis's result.")]
+    if distance < 1e-6 * mm(robot.geometry.scale):
         return text
     # How far can the printed rounding of the inputs (0.01 deg) move the solution? The box's corners.
     half = np.radians(0.005)
@@ -252,7 +256,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
     for corner in np.array(np.meshgrid(*[[-1.0, 1.0]] * 3, indexing="ij")).reshape(3, -1).T:
         try:
             moved.append(float(np.linalg.norm(
-                kin.forward_kinematics(robot, theta + half * corner, guess=p_model).p - p_model)))
+                mm(kin.forward_kinematics(robot, theta + half * corner, guess=metres(p_model)).p) - p_model)))
         except ConvergenceError:
             moved.append(math.inf)
     bound = max(moved)
@@ -263,7 +267,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             f"rounding alone does not explain the {fmt_g(distance)} mm; the thesis does not state the "
             "tolerance its iteration stopped at.")
     # Which branch of each leg this mode is, and what the IK of the thesis's own point gives.
-    sol = kin.inverse_kinematics(robot, p_model)
+    sol = kin.inverse_kinematics(robot, metres(p_model))
     elbows, theta2 = [], []
     for leg, t in zip(sol.legs, ex["theta1_deg"]):
         b = min((b for b in leg.branches if b.wrist == 1),
@@ -276,7 +280,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             + (": the legs are nearly folded, where the IK is very sensitive to p."
                if min(abs(t) for t in theta2) > 150 else "."))
     try:
-        back = np.degrees(kin.inverse_kinematics(robot, thesis_p).actuated(tuple(elbows)))
+        back = np.degrees(kin.inverse_kinematics(robot, metres(thesis_p)).actuated(tuple(elbows)))
         msg += (f" The IK of the thesis's point on these branches gives theta1 = {fmt_vec(back, 2)}, "
                 f"not the inputs {fmt_vec(ex['theta1_deg'], 2)}.")
         entry["thesis_point_ik_deg"] = back.tolist()
@@ -288,9 +292,9 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
 
 def _ik_check(robot, data, done):
     chk = data["ik_check"]
-    at_thesis = kin.inverse_kinematics(robot, chk["p"])
+    at_thesis = kin.inverse_kinematics(robot, metres(chk["p"]))
     solved = next((e["nearest"] for e in done.get("fk", []) if e["thesis_p"] == chk["p"] and e["nearest"]), None)
-    at_model = kin.inverse_kinematics(robot, solved["p"]) if solved else None
+    at_model = kin.inverse_kinematics(robot, metres(solved["p"])) if solved else None
     headers = ["leg", "thesis", "", "model at the thesis's p: +", "-"]
     if at_model is not None:
         headers += ["model at the FK solution: +", "-"]
@@ -302,7 +306,7 @@ def _ik_check(robot, data, done):
             row += [fmt(m) for m in model]
             nearest_diffs.append(_paired(thesis, model))
         rows.append(row)
-    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} (only approximate)", "",
+    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} mm (only approximate)", "",
             indent(table(headers, rows, "r" * len(headers)), 3)]
     if nearest_diffs:
         text += ["", para("The printed values against the model's at the FK solution, paired to match best "
@@ -317,7 +321,7 @@ def _ik_check(robot, data, done):
 def _jacobians(robot, data, _):
     rows, out = [], []
     for ex in data["ik"]["examples"]:
-        rep = kin.jacobian(robot, ex["p"])
+        rep = kin.jacobian(robot, metres(ex["p"]))
         rows.append([fmt_vec(ex["p"], 0), fmt_g(rep.cond), fmt_g(rep.det_direct), fmt_g(rep.det_inverse),
                      "yes" if rep.singular else "no"])
         out.append({"p": ex["p"], "J": [[finite_or_none(v) for v in row] for row in rep.J],
@@ -325,13 +329,24 @@ def _jacobians(robot, data, _):
                     "cond": finite_or_none(rep.cond), "cond_infinite": not math.isfinite(rep.cond),
                     "det_direct": finite_or_none(rep.det_direct), "det_inverse": finite_or_none(rep.det_inverse),
                     "singular": bool(rep.singular)})
-    text = ["Jacobian theta1_dot = J p_dot (rad/mm), elbow + on every leg, at the three IK poses", "",
-            indent(table(["p", "cond(J)", "det dF/dp", "prod dF_k/dtheta1_k", "singular"], rows, "lrrrl"), 3),
+    text = ["Jacobian theta1_dot = J p_dot, elbow + on every leg, at the three IK poses (p in mm; J, cond and the "
+            "determinants computed in SI, J in rad/m)", "",
+            indent(table(["p (mm)", "cond(J)", "det dF/dp", "prod dF_k/dtheta1_k", "singular"], rows, "lrrrl"), 3),
             "",
             para("det dF/dp = 0 marks a direct (FK) singularity, prod dF_k/dtheta1_k = 0 an inverse (IK) "
-                  "singularity, where J is unbounded and cond(J) infinite. At the stretched pose both vanish "
-                  "(to round-off).")]
+                  "singularity, where J is unbounded and cond(J) infinite (or huge, where the round-off of a "
+                  "length in m leaves the pose a hair inside). At the stretched pose both vanish (to round-off).")]
     return text, out
+
+
+def mm(length):
+    """A length of the model (m) in the thesis's unit (mm), to print beside the thesis's numbers."""
+    return np.asarray(length, dtype=float) / THESIS_LENGTH
+
+
+def metres(length):
+    """A length the thesis prints (mm) in the model's unit (m)."""
+    return np.asarray(length, dtype=float) * THESIS_LENGTH
 
 
 def _singular_at(robot, p):

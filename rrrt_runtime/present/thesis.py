@@ -3,6 +3,10 @@ import tomllib
 from functools import cache
 from importlib import resources
 
+#: The thesis's length unit in m: chapter 2 prints its kinematics in mm (thesis-examples.toml keeps
+#: them so), the presets are SI.
+THESIS_LENGTH = 1e-3
+
 
 @cache
 def _text():
