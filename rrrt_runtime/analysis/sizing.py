@@ -11,6 +11,7 @@ from ..core.tolerances import GOLDEN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
 from ..model.energy import energies, trapezoid_weights
+from ..model.robot import Drive
 
 
 @dataclass(frozen=True)
@@ -51,14 +52,21 @@ class Sizing:
     cycles: int
     motors: tuple  # MotorDuty per leg
     energies: dict  # per cycle, every metric (energy.METRICS)
-    gear_ratio_min_rms: float  # the n minimising the largest RMS motor torque of the legs
-    rms_at_min: float  # N·m, that RMS torque
-    gear_ratio_min_energy: float  # the n minimising the electrical energy (metric `electrical`)
-    energy_at_min: float  # J per cycle
+    gear_ratio_min_rms: float | None  # the n minimising the largest RMS motor torque of the legs
+    rms_at_min: float | None  # N·m, that RMS torque
+    gear_ratio_min_energy: float | None  # the n minimising the electrical energy (metric `electrical`)
+    energy_at_min: float | None  # J per cycle
+    #: The robot has no [drive]: `robot` is a copy with the ideal direct drive DIRECT_DRIVE, so the
+    #: duty is the joint side's (what any drive must deliver) and there is no gear ratio to choose.
+    direct: bool = False
 
     @property
     def ok(self) -> bool:
         return all(check.ok for m in self.motors for check in m.checks.values())
+
+
+#: A lossless 1:1 drive without a rotor: its motor side is the joint side (sizing a robot without a drive).
+DIRECT_DRIVE = Drive()
 
 
 def _cycle(robot, trajectories):
@@ -78,7 +86,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     the rotor's inertia), taken for the worst leg by a bounded scalar search; the one of least
     electrical energy is found by a golden-section search over log n. Both searches stay within
     `gear_range` (default defaults.GEAR_RATIO_RANGE) and below the ratio at which the motor would
-    exceed its maximum speed.
+    exceed its maximum speed. A robot without a [drive] gets DIRECT_DRIVE: the joint side's duty,
+    no ratings to check, no gear ratios (Sizing.direct).
     """
     from ..model.robot import Robot
     from ..model.trajectory import Trajectory
@@ -89,10 +98,10 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         raise InputError("sizing needs at least one trajectory")
     for tr in trajectories:
         instance("each trajectory", tr, Trajectory)
+    direct = robot.drive is None
+    if direct:
+        robot = replace(robot, drive=DIRECT_DRIVE)
     drive = robot.drive
-    if drive is None:
-        raise InputError(f"robot '{robot.name}' has no [drive] section: sizing needs its gear and motor",
-                         topic="no-drive")
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
     lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
@@ -119,6 +128,8 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         motors.append(MotorDuty(k + 1, peak_power=float(m.electrical_power[:, k].max()),
                                 mean_power=float(w @ m.electrical_power[:, k]) / cycle_time, checks=checks, **duty))
     total = _cycle_energies(drive, results, tau, qd1, qdd1)
+    if direct:
+        return Sizing(robot, cycle_time, cycles, tuple(motors), total, None, None, None, None, direct=True)
     if progress:
         progress("gear ratio of least RMS torque")
     n_rms, rms = _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi)

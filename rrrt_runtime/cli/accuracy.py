@@ -21,9 +21,10 @@ def add_parser(subparsers):
                     "Carlo through the full forward kinematics, and the worst-case effect of a clearance at "
                     "every passive joint. Lengths in the robot's unit, angles in rad.")
     add_common_options(p, robot=True)
-    where = p.add_mutually_exclusive_group(required=True)
+    where = p.add_mutually_exclusive_group()
     where.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
-                       help="platform position to analyse")
+                       help="platform position to analyse (default, without --slice: "
+                            f"{' '.join(f'{v:g}' for v in defaults.POSE)}, the thesis circle's centre)")
     where.add_argument("--slice", type=finite_float, metavar="Z",
                        help="map the worst-case error bound on the horizontal slice at height Z")
     p.add_argument("--tolerances", metavar="FILE.toml", type=file_name,
@@ -71,6 +72,8 @@ def run(args):
     from ..analysis import accuracy as acc
     from ..present.plots import ACCURACY_FIGURE, figure_paths, slice_figure
 
+    if args.pose is None and args.slice is None:
+        args.pose = defaults.POSE
     # Options of the other analysis are refused, not ignored; every count is checked before any work.
     given = [option for option in ("--samples", "--seed", "--grid", "--extent") if getattr(args, option[2:]) is not None]
     monte_carlo, sliced = args.pose is not None, args.slice is not None or args.plot is not None

@@ -5,6 +5,7 @@ import numpy as np
 from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
+from ..present.text import fmt
 from .common import (
     ArrayFile,
     Result,
@@ -123,8 +124,8 @@ def run(args):
     lines = [f"Inverse dynamics of robot {robot.name} along '{traj.name}' ({len(traj.t)} samples, "
              f"{traj.t[0]:g}..{traj.t[-1]:g} s)", ""]
     for k in range(3):
-        lines.append(f"  leg {k + 1}: torque {v['tau'][:, k].min():9.4f} .. {v['tau'][:, k].max():9.4f} N·m, "
-                     f"power {v['power'][:, k].min():9.4f} .. {v['power'][:, k].max():9.4f} W")
+        lines.append(f"  leg {k + 1}: torque {fmt(v['tau'][:, k].min()):>9} .. {fmt(v['tau'][:, k].max()):>9} N·m, "
+                     f"power {fmt(v['power'][:, k].min()):>9} .. {fmt(v['power'][:, k].max()):>9} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]
     lines += [f"  {name:14s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in energies]
     if heat is None:

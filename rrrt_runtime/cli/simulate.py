@@ -4,6 +4,7 @@ import numpy as np
 from ..core import defaults
 from ..core.csvfile import header
 from ..core.files import atomic_write
+from ..present.text import fmt
 from .common import (
     Result,
     add_common_options,
@@ -116,7 +117,7 @@ def run(args):
              f"{sim.integrator['atol']:g}): {sim.integrator['steps']} steps",
              f"  tracking error: max {sim.max_error:.6g} m, rms {sim.rms_error:.6g} m, final {sim.error[-1]:.6g} m"]
     for k in range(3):
-        lines.append(f"  leg {k + 1}: torque {sim.tau[:, k].min():9.4f} .. {sim.tau[:, k].max():9.4f} N·m")
+        lines.append(f"  leg {k + 1}: torque {fmt(sim.tau[:, k].min()):>9} .. {fmt(sim.tau[:, k].max()):>9} N·m")
     lines.append(f"  positive energy {energies['positive']:.6g} J, net {energies['net']:.6g} J")
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]

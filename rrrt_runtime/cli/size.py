@@ -23,7 +23,9 @@ def add_parser(subparsers):
                     "inverse dynamics and the robot's drive (its [drive] section: gear and motor), and report per "
                     "motor the peak and RMS torque and the peak speed (motor side) against the rated torque, "
                     "peak torque and maximum speed, with the margins; the peak and mean electrical power; and the "
-                    "gear ratios that minimise the RMS motor torque and the electrical energy for this motor.")
+                    "gear ratios that minimise the RMS motor torque and the electrical energy for this motor. "
+                    "A robot without a [drive] (the default robot) gets the joint side's duty instead: what any "
+                    "drive must deliver, to choose a motor and gear by (nothing to check, no gear ratio).")
     add_common_options(p, robot=True)
     add_trajectory_options(p, multiple=True)
     p.add_argument("--cycles", type=int, default=1, help="repetitions of the cycle (energies of the run; default 1)")
@@ -50,19 +52,19 @@ def run(args):
                          "to check the cycle against")
     figure = None if args.plot is None else figure_paths(args.plot, [MOTOR_FIGURE], args.force)[MOTOR_FIGURE]
     sizing = size(robot, trajectories, args.cycles, progress=lambda m: progress(f"size: {m}"))
-    drive = robot.drive
+    drive = sizing.robot.drive  # the ideal direct drive for a robot without one
     written = []
     if figure is not None:
         from ..analysis.sizing import _cycle
 
-        _, tau, qd1, qdd1, _ = _cycle(robot, trajectories)
+        _, tau, qd1, qdd1, _ = _cycle(sizing.robot, trajectories)
         written.append(motor_figure(sizing, motor_outputs(drive, tau, qd1, qdd1), figure))
     motors = [{"leg": m.leg, "peak_torque": m.peak_torque, "rms_torque": m.rms_torque, "peak_speed": m.peak_speed,
                "peak_power": m.peak_power, "mean_power": m.mean_power,
                "checks": {name: {"rating": c.rating, "value": c.value, "margin_percent": 100 * c.margin, "ok": c.ok}
                           for name, c in m.checks.items()}} for m in sizing.motors]
     missing = [name for name in UNITS if name not in drive.ratings]
-    data = {"robot": robot_json(args, robot), "trajectories": [t.name for t in trajectories],
+    data = {"robot": robot_json(args, robot), "trajectories": [t.name for t in trajectories], "direct": sizing.direct,
             "cycles": sizing.cycles, "cycle_time": sizing.cycle_time, "gear_ratio": drive.gear_ratio,
             "motors": motors, "ok": sizing.ok, "unchecked_ratings": missing,
             "energy": sizing.energies, "energy_run": {k: v * sizing.cycles for k, v in sizing.energies.items()},
@@ -76,20 +78,30 @@ def run(args):
         for name, c in m.checks.items():
             rows.append([m.leg, NEEDS[name], f"{fmt(c.value, 4)} {UNITS[name]}", f"{fmt(c.rating, 4)} {UNITS[name]}",
                          f"{100 * c.margin:+.1f} %", "ok" if c.ok else "EXCEEDED"])
-    lines = [f"Sizing of robot {robot.name}'s drives (gear {drive.gear_ratio:g}:1) over the cycle "
-             f"{' + '.join(repr(t.name) for t in trajectories)} ({sizing.cycle_time:g} s, {sizing.cycles} cycle(s)); "
-             "motor side", "",
-             table(["leg", "needs", "value", "rating", "margin", ""], rows, "lllrrl") if rows else "  (no ratings)",
-             ""]
-    lines += [f"  leg {m.leg}: peak electrical power {m.peak_power:.4g} W, mean {m.mean_power:.4g} W"
-              for m in sizing.motors]
-    if missing:
-        lines += ["", f"Not checked (no rating in the drive): {', '.join(missing)}."]
-    lines += ["", f"Verdict: {'every rating covers the cycle' if sizing.ok else 'a rating is EXCEEDED'}.", "",
-              f"Gear ratio of least RMS motor torque: {sizing.gear_ratio_min_rms:.4g} "
-              f"(worst leg's RMS {sizing.rms_at_min:.4g} N·m)",
-              f"Gear ratio of least electrical energy: {sizing.gear_ratio_min_energy:.4g} "
-              f"({sizing.energy_at_min:.6g} J per cycle, against {sizing.energies['electrical']:.6g} J now)"]
+    cycle = (f"over the cycle {' + '.join(repr(t.name) for t in trajectories)} ({sizing.cycle_time:g} s, "
+             f"{sizing.cycles} cycle(s))")
+    if sizing.direct:
+        lines = [f"Joint-side duty of robot {robot.name}'s actuated joints {cycle}: the robot has no [drive], so this "
+                 "is what any drive must deliver at the joint", "",
+                 table(["leg", "peak torque", "RMS torque", "peak speed", "peak power", "mean power"],
+                       [[m.leg, f"{fmt(m.peak_torque)} N·m", f"{fmt(m.rms_torque)} N·m", f"{fmt(m.peak_speed)} rad/s",
+                         f"{fmt(m.peak_power)} W", f"{fmt(m.mean_power)} W"] for m in sizing.motors]), "",
+                 f"Energy drawn per cycle (drives that cannot regenerate): {sizing.energies['electrical']:.6g} J.", "",
+                 "To check a motor's ratings and find the gear ratios that suit this cycle, give a robot with a "
+                 "[drive] (gear and motor), e.g. --preset thesis-dynamics-servo."]
+    else:
+        lines = [f"Sizing of robot {robot.name}'s drives (gear {drive.gear_ratio:g}:1) {cycle}; motor side", "",
+                 table(["leg", "needs", "value", "rating", "margin", ""], rows, "lllrrl") if rows else "  (no ratings)",
+                 ""]
+        lines += [f"  leg {m.leg}: peak electrical power {m.peak_power:.4g} W, mean {m.mean_power:.4g} W"
+                  for m in sizing.motors]
+        if missing:
+            lines += ["", f"Not checked (no rating in the drive): {', '.join(missing)}."]
+        lines += ["", f"Verdict: {'every rating covers the cycle' if sizing.ok else 'a rating is EXCEEDED'}.", "",
+                  f"Gear ratio of least RMS motor torque: {sizing.gear_ratio_min_rms:.4g} "
+                  f"(worst leg's RMS {sizing.rms_at_min:.4g} N·m)",
+                  f"Gear ratio of least electrical energy: {sizing.gear_ratio_min_energy:.4g} "
+                  f"({sizing.energy_at_min:.6g} J per cycle, against {sizing.energies['electrical']:.6g} J now)"]
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))

@@ -37,7 +37,9 @@ def add_parser(subparsers):
                     "platform's inertial load m (g - a) plus the external force; over the workspace: the least "
                     "principal stiffness on a slice. SI units.")
     add_common_options(p, robot=True)
-    p.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"), help="platform position, m")
+    p.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
+                   help="platform position, m (default, without --trajectory or --workspace: "
+                        f"{' '.join(f'{v:g}' for v in defaults.POSE)}, the thesis circle's centre)")
     p.add_argument("--workspace", nargs="?", type=finite_float, const=defaults.CIRCLE["height"], metavar="Z",
                    help=f"map the least principal stiffness on the slice at height Z "
                         f"(default {defaults.CIRCLE['height']:g} m)")
@@ -59,6 +61,8 @@ def _mode(args):
     trajectory = bool(args.trajectory or args.trajectory_file)
     modes = [name for name, given in (("--pose", args.pose is not None), ("--workspace", args.workspace is not None),
                                       ("--trajectory", trajectory)) if given]
+    if not modes and not trajectory_options_given(args):
+        args.pose, modes = defaults.POSE, ["--pose"]
     if len(modes) != 1:
         raise InputError("give exactly one of --pose, --trajectory (or --trajectory-file) and --workspace"
                          + (f"; got {' and '.join(modes)}" if modes else ""))
@@ -144,4 +148,4 @@ def run(args):
 
 
 def _matrix(M):
-    return "\n".join("  " + "  ".join(f"{v:>13.6g}" for v in row) for row in M)
+    return "\n".join("  " + "  ".join(f"{fmt_g(v, 6):>13}" for v in row) for row in M)

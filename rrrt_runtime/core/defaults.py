@@ -13,6 +13,9 @@ PLATFORM_FORCE = (0.0, 0.0, 0.0)
 SAMPLES = 201
 #: The thesis circle (spec §6): radius 0.2 m at z = 1 m, one revolution (ω = π rad/s) in 2 s.
 CIRCLE = {"radius": 0.2, "height": 1.0, "omega": math.pi, "duration": 2.0}
+#: The pose of an analysis at one pose when none is given (rrrt accuracy, stiffness): the thesis
+#: circle's centre, m.
+POSE = (0.0, 0.0, CIRCLE["height"])
 #: Pick-and-place cycle: 25 mm up, 305 mm across, 25 mm down and back, 1 s, cycloidal law.
 PICK_AND_PLACE = {"lift": 0.025, "span": 0.305, "height": 1.0, "cycle_time": 1.0, "law": "cycloidal"}
 

@@ -5,6 +5,12 @@ import textwrap
 import numpy as np
 
 
+def unsigned_zero(text):
+    """A formatted number without the sign of a zero: '-0.0000' and '-0' become '0.0000' and '0'.
+    Every formatter here ends with it, so that no table prints -0."""
+    return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
 def fmt(x, digits=4):
     """A number for a table: fixed decimals, no '-0.0000', 'inf'/'nan' spelt out.
 
@@ -16,8 +22,7 @@ def fmt(x, digits=4):
     x = float(x)
     if not math.isfinite(x):
         return "inf" if x > 0 else "-inf" if x < 0 else "nan"
-    text = f"{x:.{digits}f}"
-    return text[1:] if text.startswith("-") and float(text) == 0 else text
+    return unsigned_zero(f"{x:.{digits}f}")
 
 
 def fmt_vec(v, digits=4):
@@ -26,18 +31,22 @@ def fmt_vec(v, digits=4):
 
 
 def fmt_g(x, digits=4):
-    """A number of any magnitude (determinants, residuals); '-' for None, as fmt."""
+    """A number of any magnitude (determinants, residuals); '-' for None, as fmt.
+
+    >>> fmt_g(-0.0), fmt_g(-1.5e-20)
+    ('0', '-1.5e-20')
+    """
     if x is None:
         return "-"
     x = float(x)
     if not math.isfinite(x):
         return fmt(x)
-    return f"{x:.{digits}g}"
+    return unsigned_zero(f"{x:.{digits}g}")
 
 
 def fmt_input(values):
     """Numbers a user gave, as they would type them: (60, 60, 300)."""
-    return "(" + ", ".join(f"{float(v):.10g}" for v in values) + ")"
+    return "(" + ", ".join(unsigned_zero(f"{float(v):.10g}") for v in values) + ")"
 
 
 def table(headers, rows, align=None):
