@@ -349,7 +349,8 @@ def add_trajectory_options(parser, multiple=False):
                        help="samples t,x,y,z,vx,vy,vz,ax,ay,az (SI) from a CSV file" + several)
     group.set_defaults(several_trajectories=multiple)
     group.add_argument("--samples", type=int, default=None,
-                       help=f"samples of a planned trajectory, evenly spaced, both ends included (default {defaults.SAMPLES})")
+                       help="samples of a planned trajectory, evenly spaced, both ends included (default "
+                            f"{defaults.SAMPLES} for the circle, {defaults.PICK_AND_PLACE_SAMPLES} for pick-and-place)")
     group.add_argument("--height", type=finite_float, default=None,
                        help=f"circle height z / pick-and-place working height, m (default {defaults.CIRCLE['height']:g} / "
                             f"{defaults.PICK_AND_PLACE['height']:g})")

@@ -4,7 +4,7 @@ import numpy as np
 from ..core.errors import ConvergenceError
 from ..core.tolerances import FK_SINGULAR
 from ..present.text import fmt, fmt_g, fmt_input, table
-from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
+from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, unit_of, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "forward kinematics: platform position for three actuated angles"
@@ -20,7 +20,7 @@ def add_parser(subparsers):
         p.add_argument(name, type=angle_deg, help=f"theta1 of leg {name[1]}, deg")
     how = p.add_mutually_exclusive_group()
     how.add_argument("--guess", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
-                     help="start point of the Newton iteration (robot length unit)")
+                     help="start point of the Newton iteration, m (the robot's length unit)")
     how.add_argument("--all", action="store_true",
                      help="every assembly mode found from a grid of start points, highest platform first")
     add_common_options(p, robot=True)
@@ -56,11 +56,14 @@ def run(args):
              "stretched or folded, or |y_k| = L3): the actuated angles do not determine the platform's velocity there")
     rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
             for i, s in enumerate(solutions)]
-    start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)}"
+    unit = unit_of(args, robot)
+    start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)} {unit}"
     text = "\n".join([
         f"FK of robot {robot.name} for theta1 = {fmt_input(theta_deg)} deg, {start}",
         "",
-        table(["solution", "x", "y", "z", "residual", "iterations"], rows),
+        table(["solution", f"x ({unit})", f"y ({unit})", f"z ({unit})", "residual", "iterations"], rows),
+        "",
+        "residual: max |F_k| / (robot size)^2, unit-free (F: the legs' closure equations).",
     ])
     data = {"theta1_deg": theta_deg, "robot": robot_json(args, robot),
             "mode": "all" if args.all else "newton",

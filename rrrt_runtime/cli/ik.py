@@ -5,7 +5,7 @@ import numpy as np
 
 from ..core.tolerances import SINGULAR_TOL
 from ..present.text import fmt, fmt_input, table
-from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, warn
+from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, unit_of, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "inverse kinematics: actuated and passive joint angles for a platform position"
@@ -18,7 +18,7 @@ def add_parser(subparsers):
                     "unit. Angles are printed in degrees in (-180, 180]. The elbow + branch (theta2 >= 0) "
                     "comes first; the thesis's branches have cos theta3 >= 0.")
     for name in ("X", "Y", "Z"):
-        p.add_argument(name, type=finite_float, help=f"platform centre {name.lower()} (robot length unit)")
+        p.add_argument(name, type=finite_float, help=f"platform centre {name.lower()}, m (the robot's length unit)")
     p.add_argument("--negative-cos3", action="store_true",
                    help="also list the cos theta3 < 0 branches (the thesis excludes them), after the others")
     add_common_options(p, robot=True)
@@ -61,7 +61,7 @@ def run(args):
                 reasons.setdefault(_why_singular(leg), []).append(str(leg.leg))
         warn("singular pose: " + "; ".join(f"leg(s) {', '.join(which)} {why}" for why, which in reasons.items())
              + ". The solution is returned, but branches merge and the Jacobian is unbounded here")
-    lines = [f"IK of robot {robot.name} at p = {fmt_input(p)} (angles in deg"
+    lines = [f"IK of robot {robot.name} at p = {fmt_input(p)} {unit_of(args, robot)} (angles in deg"
              + ("; with the cos theta3 < 0 branches" if args.negative_cos3 else "") + ")",
              "",
              table(["leg", "elbow", "wrist", "theta1", "theta2", "theta3", "theta4", "theta5", ""], rows,

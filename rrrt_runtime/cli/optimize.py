@@ -96,6 +96,11 @@ def _unit(parameter):
     return "" if parameter == "gear_ratio" else " m"
 
 
+def _design(problem, x):
+    """A design's parameters with their units: 'L1 = 0.4 m, L3 = 0.8 m'."""
+    return ", ".join(f"{name} = {v:.6g}{_unit(name)}" for name, v in zip(problem.parameters, np.asarray(x, float)))
+
+
 def _bounds(values, defaults_, name):
     """One bound per parameter: as given (one for all, or one each), else each parameter's default."""
     n = len(defaults_)
@@ -253,30 +258,31 @@ def run(args):
     if strength is not None:
         data["strength"] = strength
     names = ", ".join(problem.parameters)
+    quantity = {"gci": "−GCI", "size": "L1 + L2 + L3"}.get(problem.metric, "energy")  # what the metric measures
+    shown = unit or "(unit-free)"
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
     if problem.metric in REGION_METRICS:
         lines = [f"{names} of robot {problem.robot.name} for {problem.region.describe()}, metric '{problem.metric}' "
-                 f"({REGION_METRICS[problem.metric]}; the 'energy' below is the minimised objective: "
-                 + ("−GCI" if problem.metric == "gci" else "L1 + L2 + L3") + ")"
+                 f"({REGION_METRICS[problem.metric]}; minimised: {quantity})"
                  + (f", trajectories {', '.join(repr(t.name) for t in problem.trajectories)} kept reachable"
                     if problem.trajectories else ""), ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
         lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}])")
     if result.from_scan:
-        lines += [f"  energy = {result.energy:.6f} {unit} (exact; {result.seconds:.2f} s)",
+        lines += [f"  {quantity} = {result.energy:.6f} {shown} (exact; {result.seconds:.2f} s)",
                   f"  this is the best scanned design, not an IPOPT optimum: {result.note}"]
     else:
-        lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
+        lines += [f"  {quantity} = {result.energy:.6f} {shown} (NLP objective {result.objective:.6f}; "
                   f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
     if result.start.feasible and problem.metric in REGION_METRICS:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}")
+        lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}")
     elif result.start.feasible:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}; "
-                     f"saved {result.saved:.6f} {unit} ({100 * result.saved / result.start.energy:.1f} %)"
-                     if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
+        lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}; "
+                     f"saved {result.saved:.6f} {shown} ({100 * result.saved / result.start.energy:.1f} %)"
+                     if result.start.energy else f"  starting design: {result.start.energy:.6g} {shown}")
     else:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
+        lines.append(f"  starting design {_design(problem, problem.start)} is infeasible")
     if strength is not None:
         lines.append(f"  least safety factor {strength['min_safety_factor']:.6g} (at least {args.min_safety_factor:g}), "
                      f"leg {strength['leg']} link {strength['link']}; link masses "
@@ -284,18 +290,18 @@ def run(args):
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
     for i, o in enumerate(result.starts, 1):
-        end = "infeasible" if o.energy is None else f"{o.energy:.6f} {unit}"
-        lines.append(f"  {i}. {np.round(o.x0, 6).tolist()} -> {np.round(o.x, 6).tolist()}: {o.status}, "
+        end = "infeasible" if o.energy is None else f"{o.energy:.6f} {shown}"
+        lines.append(f"  {i}. {_design(problem, o.x0)} -> {_design(problem, o.x)}: {o.status}, "
                      f"{o.iterations} iterations, {o.seconds:.2f} s, {end}")
     if result.unexplored:
-        shown = result.unexplored[:SHOWN_UNEXPLORED]
-        more = len(result.unexplored) - len(shown)
-        lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in shown)
+        listed = result.unexplored[:SHOWN_UNEXPLORED]
+        more = len(result.unexplored) - len(listed)
+        lines.append("  unexplored: " + "; ".join(_design(problem, x) for x in listed)
                      + (f" and {more} more (all in the JSON output)" if more else ""))
     if single:
         u = _unit(problem.parameters[0])
         lines += ["", f"Grid search, step {step:g}{u} ({len(grid)} values, {grid_seconds:.2f} s): "
-                  + (f"best {best.value:.6f}{u} with {best.energy:.6f} {unit}; "
+                  + (f"best {best.value:.6f}{u} with {best.energy:.6f} {shown}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3" and problem.metric not in REGION_METRICS:
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
@@ -365,7 +371,7 @@ def _region_report(problem, result, args, report):
                                      "active_constraints": list(free.active)},
                      energy_cost=cost, energy_cost_relative=cost / free.energy if free.energy else None)
         unit = UNITS[problem.metric]
-        lines.append(f"  without the region: {np.round(free.x, 6).tolist()}, {free.energy:.6f} {unit} "
+        lines.append(f"  without the region: {_design(problem, free.x)}, {free.energy:.6f} {unit} "
                      f"({free.status}); covering the region costs {cost:.6f} {unit}"
                      + (f" ({100 * cost / free.energy:.1f} %)" if free.energy else ""))
     return value, entry, lines

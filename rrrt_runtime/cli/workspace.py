@@ -4,7 +4,7 @@ import math
 
 from ..core import defaults
 from ..core.errors import InputError
-from ..present.text import fmt_g
+from ..present.text import fmt, fmt_g
 from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
@@ -91,21 +91,21 @@ def run(args):
     lines = [f"Workspace W+ of robot {robot.name} (wrist {signs[result.wrist]}, elbow "
              f"{' '.join(signs[e] for e in result.elbow)}; lengths in {unit})", "",
              f"  volume        {fmt_g(result.volume, 6)} ± {fmt_g(result.volume_error, 2)} {unit}^3 "
-             f"(grid of {result.inside.size:,} points, step {fmt_g(result.step)}, {result.levels} boundary "
+             f"(grid of {result.inside.size:,} points, step {fmt_g(result.step)} {unit}, {result.levels} boundary "
              "refinements)",
              f"  bounds        x [{fmt_g(lo[0])}, {fmt_g(hi[0])}], y [{fmt_g(lo[1])}, {fmt_g(hi[1])}], "
-             f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}]",
+             f"z [{fmt_g(lo[2])}, {fmt_g(hi[2])}] {unit}",
              "  on the axis   " + ("W+ misses the base axis" if math.isnan(result.z_axis[0]) else
-                                  f"z [{fmt_g(result.z_axis[0], 8)}, {fmt_g(result.z_axis[1], 8)}]"),
-             f"  kappa         min {fmt_g(kmin)}, median {fmt_g(kmed)}, max {fmt_g(kmax)} (grid points of W+)",
-             f"  GCI           {result.gci:.4f}",
+                                  f"z [{fmt_g(result.z_axis[0], 8)}, {fmt_g(result.z_axis[1], 8)}] {unit}"),
+             f"  kappa         min {fmt_g(kmin)}, median {fmt_g(kmed)}, max {fmt_g(kmax)} (grid points of W+; unit-free)",
+             f"  GCI           {fmt(result.gci)} (unit-free)",
              "  singular grid points: " + ", ".join(f"{kind} {result.singular_counts[kind]}" for kind in KINDS)]
     if cyl is None:
         lines.append(f"  usable cylinder: none (no disc about the axis with kappa <= {result.max_condition:g} "
                      "and no singularity)")
     else:
         lines.append(f"  usable cylinder (largest volume, kappa <= {result.max_condition:g}, no singularity): "
-                     f"radius {fmt_g(cyl.radius)}, z [{fmt_g(cyl.z_min)}, {fmt_g(cyl.z_max)}], volume "
+                     f"radius {fmt_g(cyl.radius)} {unit}, z [{fmt_g(cyl.z_min)}, {fmt_g(cyl.z_max)}] {unit}, volume "
                      f"{fmt_g(cyl.volume)} {unit}^3")
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]

@@ -9,8 +9,11 @@ GRAVITY = (0.0, 0.0, -9.81)
 #: No external force on the platform (spec §6).
 PLATFORM_FORCE = (0.0, 0.0, 0.0)
 
-#: Samples of a planned trajectory, evenly spaced, both ends included.
+#: Samples of a planned trajectory, evenly spaced, both ends included: the circle's (the thesis's 201)
+#: and the pick-and-place cycle's, whose jerk jumps at its corners: at 201 samples its energies'
+#: integration error exceeds ENERGY_ERROR_WARN (1.3 % cycloidal, 1.7 % quintic), at 401 it is below.
 SAMPLES = 201
+PICK_AND_PLACE_SAMPLES = 401
 #: The thesis circle (spec §6): radius 0.2 m at z = 1 m, one revolution (ω = π rad/s) in 2 s.
 CIRCLE = {"radius": 0.2, "height": 1.0, "omega": math.pi, "duration": 2.0}
 #: The pose of an analysis at one pose when none is given (rrrt accuracy, stiffness): the thesis

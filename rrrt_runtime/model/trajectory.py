@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
+from ..core.defaults import CIRCLE, PICK_AND_PLACE, PICK_AND_PLACE_SAMPLES, SAMPLES
 from ..core.errors import InputError, RRRTWarning, describe, finite_number
 from ..core.csvfile import header, read_columns
 from ..core.files import atomic_write, check_output
@@ -224,7 +224,7 @@ def _stack(xp, *components):
 
 
 def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], height=PICK_AND_PLACE["height"],
-                   cycle_time=PICK_AND_PLACE["cycle_time"], samples=SAMPLES, law=PICK_AND_PLACE["law"],
+                   cycle_time=PICK_AND_PLACE["cycle_time"], samples=PICK_AND_PLACE_SAMPLES, law=PICK_AND_PLACE["law"],
                    direction_deg=0.0, centre=(0.0, 0.0), vertical_share=0.25):
     """The classic pick-and-place cycle: up `lift`, across `span`, down; then up, back, down.
 
