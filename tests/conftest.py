@@ -183,10 +183,19 @@ def once(tmp_path_factory):
 
 # --- presets and random data ---------------------------------------------------------------------
 
+#: mm per m: the thesis prints its kinematics example in mm, the preset is in m.
+MM_PER_M = 1000.0
+
+
 @pytest.fixture(scope="session")
 def thesis_kinematics():
-    """The thesis's kinematics example (mm): L1 = L2 = 185, L3 = 125, R = r = 87."""
-    return preset("thesis-kinematics")
+    """The thesis's kinematics example in mm, the spec's (§5) and the thesis's printed unit, so that
+    its numbers are checked as printed: the preset thesis-kinematics (m) scaled by 1000 (the
+    kinematics takes any one length unit; test_kinematics checks the preset against the spec):
+    L1 = L2 = 185, L3 = 125, R = r = 87."""
+    g = preset("thesis-kinematics").geometry
+    return preset("thesis-kinematics").with_geometry(
+        **{name: MM_PER_M * (g.L3[0] if name == "L3" else getattr(g, name)) for name in ("L1", "L2", "L3", "R", "r")})
 
 
 @pytest.fixture(scope="session")

@@ -227,9 +227,10 @@ def test_angles_may_have_any_tolerance():
 
 
 def test_lengths_are_labelled_in_the_robots_unit():
-    """As `rrrt workspace` labels them (mm for thesis-kinematics, m for thesis-dynamics); --unit overrides."""
-    for preset, pose in (("thesis-kinematics", (60, 60, 300)), ("thesis-dynamics", POSES[0])):
+    """As `rrrt workspace` labels them (m: every preset is SI); --unit overrides."""
+    for preset, pose in (("thesis-kinematics", (0.06, 0.06, 0.3)), ("thesis-dynamics", POSES[0])):
         unit = run_json("workspace", "--preset", preset, "--resolution", 8)[0]["unit"]
+        assert unit == "m"
         argv = ("accuracy", "--preset", preset, "--pose", *pose, "--tolerance", "L1=1e-6", "--samples", 10)
         assert run_json(*argv)[0]["unit"] == unit
         code, out, _ = run(*argv)

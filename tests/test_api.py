@@ -46,7 +46,7 @@ def test_version_is_single_sourced():
 
 
 def test_python_dash_m_is_the_rrrt_command():
-    args = ["ik", "60", "60", "300", "--json"]
+    args = ["ik", "0", "0", "1", "--json"]
     module = subprocess.run([sys.executable, "-m", "rrrt_runtime", *args], capture_output=True, text=True,
                             timeout=60, cwd="/")
     script = subprocess.run([Path(sys.executable).with_name("rrrt"), *args], capture_output=True, text=True,

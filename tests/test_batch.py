@@ -47,7 +47,7 @@ def test_compiled_dynamics_equal_casadi_evaluation():
 
 def test_interpreter_fallback_gives_the_same_ik():
     robot = preset("thesis-kinematics")
-    P = np.array([[60.0, 60.0, 300.0], [0.0, 0.0, 900.0], [np.nan, 0.0, 300.0]])
+    P = np.array([[0.06, 0.06, 0.3], [0.0, 0.0, 0.9], [np.nan, 0.0, 0.3]])
     batch = Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
     q1, s1 = batch(P, 1.0, robot.geometry.vector(), DEFAULT_BRANCH)
     batch._lib = None
@@ -68,8 +68,9 @@ def _edge_poses(robot, rng, n):
     m = n // 4
     P[:m, 2] = np.abs(P[:m, 2])
     P[m:2 * m] = [0.0, 0.0, s - g.R + g.r] * rng.uniform(0.999999, 1.000001, (m, 1))  # stretched
-    P[2 * m:2 * m + 5] = [[np.nan, 0, 300], [0, np.inf, 300], [0, 0, -np.inf], [0, g.L3[0], 300],
-                             [-g.L3[1] * np.sin(2 * np.pi / 3), g.L3[1] * np.cos(2 * np.pi / 3), 300]]
+    z = 0.6 * s  # a height every leg reaches
+    P[2 * m:2 * m + 5] = [[np.nan, 0, z], [0, np.inf, z], [0, 0, -np.inf], [0, g.L3[0], z],
+                             [-g.L3[1] * np.sin(2 * np.pi / 3), g.L3[1] * np.cos(2 * np.pi / 3), z]]
     return P
 
 

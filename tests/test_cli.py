@@ -23,14 +23,22 @@ from rrrt_runtime.cli import common
 #: The thesis's kinematics robot, written again from spec section 5 (mm).
 SPEC_GEOMETRY = types.SimpleNamespace(L1=185.0, L2=185.0, L3=(125.0, 125.0, 125.0), R=87.0, r=87.0)
 ANGLE_TOL = 1e-9  # deg: the runtime and the twin evaluate the same closed form
+#: The preset of that robot, in m: the tests give it the spec's poses (mm) converted by metres(), and
+#: compare with the closed form in mm (angles do not depend on the length unit).
+KIN = ("--preset", "thesis-kinematics")
 VALID_ROBOT = """\
 [geometry]
-L1 = 185.0
-L2 = 185.0
-L3 = 125.0
-R = 87.0
-r = 87.0
+L1 = 0.185
+L2 = 0.185
+L3 = 0.125
+R = 0.087
+r = 0.087
 """
+
+
+def metres(p_mm):
+    """A position of the spec (mm) in m, as the CLI takes it for the preset."""
+    return [v / 1000 for v in p_mm]
 
 
 def run(*argv):
@@ -74,8 +82,8 @@ def expected_ik(np_model, p, elbow, wrist=1):
 
 @pytest.mark.parametrize("p", [(60, 60, 300), (-60, 80, 350), (10, -20, 380)])
 def test_ik_json_matches_the_spec_closed_form(np_model, p):
-    data, _ = run_json("ik", *p, "--preset", "thesis-kinematics")
-    assert data["p"] == list(map(float, p))
+    data, _ = run_json("ik", *metres(p), *KIN)
+    assert data["p"] == metres(p)
     assert data["robot"]["name"] == "thesis-kinematics" and data["singular"] is False
     assert [leg["leg"] for leg in data["legs"]] == [1, 2, 3]
     plus, minus = expected_ik(np_model, p, +1), expected_ik(np_model, p, -1)
@@ -90,14 +98,14 @@ def test_ik_json_matches_the_spec_closed_form(np_model, p):
 
 def test_ik_agrees_with_the_thesis_where_the_thesis_is_right():
     # legs 2 and 3 at (60, 60, 300): the thesis prints 20.60, 151.03 and 33.54, 177.03 (2 decimals)
-    data, _ = run_json("ik", 60, 60, 300)
+    data, _ = run_json("ik", *metres((60, 60, 300)), *KIN)
     np.testing.assert_allclose(data["legs"][1]["theta1_deg"], [20.60, 151.03], rtol=0, atol=0.005)
     np.testing.assert_allclose(data["legs"][2]["theta1_deg"], [33.54, 177.03], rtol=0, atol=0.005)
 
 
 def test_ik_negative_cos3_adds_branches_after_the_default_ones(np_model):
     p = (88.7357, -83.5172, -29.3396)  # a pose where every leg also reaches with cos theta3 < 0
-    data, _ = run_json("ik", *p, "--negative-cos3")
+    data, _ = run_json("ik", *metres(p), "--negative-cos3", *KIN)
     for k, leg in enumerate(data["legs"]):
         assert [(b["elbow"], b["wrist"]) for b in leg["branches"]] == [("+", "+"), ("-", "+"), ("+", "-"),
                                                                         ("-", "-")]
@@ -107,8 +115,12 @@ def test_ik_negative_cos3_adds_branches_after_the_default_ones(np_model):
         assert all(math.cos(math.radians(q[2])) < 0 for q in leg["joints_deg"][2:])
 
 
-def test_ik_singular_pose_returns_the_solution_with_a_warning():
-    code, out, err = run("ik", 0, 0, 495, "--json")
+def test_ik_singular_pose_returns_the_solution_with_a_warning(tmp_path):
+    # the robot in mm, as the spec: there the stretched pose is exact (in m round-off leaves the
+    # branches 1e-6 deg apart, the square root of a rounding error)
+    path = tmp_path / "mm.toml"
+    path.write_text("[geometry]\nL1 = 185.0\nL2 = 185.0\nL3 = 125.0\nR = 87.0\nr = 87.0\n", encoding="utf-8")
+    code, out, err = run("ik", 0, 0, 495, "--json", "--robot", path)
     assert code == 0
     data = strict_json(out)
     assert data["singular"] is True
@@ -119,13 +131,13 @@ def test_ik_singular_pose_returns_the_solution_with_a_warning():
 
 
 def test_ik_regular_pose_has_no_warning():
-    code, _, err = run("ik", 60, 60, 300)
+    code, _, err = run("ik", *metres((60, 60, 300)), *KIN)
     assert code == 0 and err == ""
 
 
 def test_ik_human_output_is_a_table(np_model):
-    code, out, _ = run("ik", 60, 60, 300)
-    assert code == 0
+    code, out, _ = run("ik", *metres((60, 60, 300)), *KIN)
+    assert code == 0 and "at p = (0.06, 0.06, 0.3) m (angles in deg)" in out
     lines = out.splitlines()
     header = next(i for i, line in enumerate(lines) if line.split()[:3] == ["leg", "elbow", "wrist"])
     rows = [line.split() for line in lines[header + 2:] if line.strip()]
@@ -146,7 +158,7 @@ def _first_unreachable_leg(np_model, p):
 ])
 def test_ik_unreachable_names_the_leg(np_model, p, why):
     leg = _first_unreachable_leg(np_model, p)
-    code, out, err = run("ik", *p)
+    code, out, err = run("ik", *metres(p), *KIN)
     assert_user_error(code, out, err, f"leg {leg} cannot reach", why)
 
 
@@ -172,44 +184,44 @@ def test_fk_angles_outside_the_range_are_refused(angle):
 
 
 def test_negative_numbers_in_exponent_form_are_values():
-    code, out, err = run("ik", "-6e1", "8e1", "3.5e2", "--json")
+    code, out, err = run("ik", "-6e-2", "8e-2", "3.5e-1", "--json", *KIN)
     assert code == 0, err
-    assert strict_json(out)["p"] == [-60.0, 80.0, 350.0]
+    assert strict_json(out)["p"] == [-0.06, 0.08, 0.35]
 
 
 # --- robot files and presets ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("text, fragment", [
-    ("[geometry]\nL1 = 185.0\n", "missing"),
-    (VALID_ROBOT.replace("L1 = 185.0", "L1 = -185.0"), "L1 must be"),
-    (VALID_ROBOT.replace("L1 = 185.0", 'L1 = "long"'), "must be a number"),
+    ("[geometry]\nL1 = 0.185\n", "missing"),
+    (VALID_ROBOT.replace("L1 = 0.185", "L1 = -0.185"), "L1 must be"),
+    (VALID_ROBOT.replace("L1 = 0.185", 'L1 = "long"'), "must be a number"),
     (VALID_ROBOT + "colour = 3\n", "unknown key"),
     ("[geometry\nL1 = 1", "not valid TOML"),
 ])
 def test_malformed_robot_file_is_a_clear_error(tmp_path, text, fragment):
     path = tmp_path / "robot.toml"
     path.write_text(text, encoding="utf-8")
-    code, out, err = run("ik", 60, 60, 300, "--robot", path)
+    code, out, err = run("ik", 0.06, 0.06, 0.3, "--robot", path)
     assert_user_error(code, out, err, fragment)
 
 
 def test_missing_robot_file_and_unknown_preset(tmp_path):
-    assert_user_error(*run("ik", 60, 60, 300, "--robot", tmp_path / "none.toml"), "cannot read robot file")
-    assert_user_error(*run("ik", 60, 60, 300, "--preset", "thesis-examples"), "unknown preset")
+    assert_user_error(*run("ik", 0.06, 0.06, 0.3, "--robot", tmp_path / "none.toml"), "cannot read robot file")
+    assert_user_error(*run("ik", 0.06, 0.06, 0.3, "--preset", "thesis-examples"), "unknown preset")
 
 
 def test_preset_and_robot_are_mutually_exclusive(tmp_path):
     path = tmp_path / "robot.toml"
     path.write_text(VALID_ROBOT, encoding="utf-8")
-    assert_user_error(*run("ik", 60, 60, 300, "--robot", path, "--preset", "thesis-kinematics"),
+    assert_user_error(*run("ik", 0.06, 0.06, 0.3, "--robot", path, *KIN),
                       "not allowed with")
 
 
 def test_robot_file_gives_the_same_answer_as_the_preset(tmp_path):
     path = tmp_path / "my-robot.toml"
     path.write_text(VALID_ROBOT, encoding="utf-8")
-    from_file, _ = run_json("ik", 60, 60, 300, "--robot", path)
-    from_preset, _ = run_json("ik", 60, 60, 300)
+    from_file, _ = run_json("ik", 0.06, 0.06, 0.3, "--robot", path)
+    from_preset, _ = run_json("ik", 0.06, 0.06, 0.3, *KIN)
     assert from_file["robot"]["name"] == "my-robot" and from_file["robot"]["file"] == str(path)
     assert from_file["legs"] == from_preset["legs"]
 
@@ -217,45 +229,45 @@ def test_robot_file_gives_the_same_answer_as_the_preset(tmp_path):
 def test_binary_robot_file_is_a_clear_error(tmp_path):
     path = tmp_path / "robot.toml"
     path.write_bytes(b"\xff\xfe\x00binary")
-    assert_user_error(*run("ik", 60, 60, 300, "--robot", path), "robot.toml")
+    assert_user_error(*run("ik", 0.06, 0.06, 0.3, "--robot", path), "robot.toml")
 
 
 # --- fk -------------------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("p", [(60, 60, 300), (-60, 80, 350), (10, -20, 380)])
 def test_fk_round_trip_with_ik(p):
-    ik, _ = run_json("ik", *p)
+    ik, _ = run_json("ik", *metres(p), *KIN)
     theta = [leg["theta1_deg"][0] for leg in ik["legs"]]  # elbow + on every leg
-    guess = np.array(p, float) + [3.0, -2.0, 4.0]
-    fk, _ = run_json("fk", *theta, "--guess", *guess)
+    guess = np.array(metres(p)) + [0.003, -0.002, 0.004]
+    fk, _ = run_json("fk", *theta, "--guess", *guess, *KIN)
     assert fk["theta1_deg"] == theta and fk["mode"] == "newton" and fk["guess"] == guess.tolist()
     assert len(fk["solutions"]) == len(fk["residuals"]) == 1
-    np.testing.assert_allclose(fk["solutions"][0], p, rtol=0, atol=1e-6)
+    np.testing.assert_allclose(fk["solutions"][0], metres(p), rtol=0, atol=1e-9)
     assert 0 <= fk["residuals"][0] <= 1e-14
 
 
 @pytest.mark.parametrize("p", [(60, 60, 300), (-60, 80, 350)])
 def test_fk_all_contains_the_ik_pose(p):
-    ik, _ = run_json("ik", *p)
+    ik, _ = run_json("ik", *metres(p), *KIN)
     theta = [leg["theta1_deg"][0] for leg in ik["legs"]]
-    code, out, err = run("fk", *theta, "--all", "--json")
+    code, out, err = run("fk", *theta, "--all", "--json", *KIN)
     assert code == 0
     data = strict_json(out)
     assert data["mode"] == "all" and data["guess"] is None
-    distances = np.linalg.norm(np.array(data["solutions"]) - p, axis=1)
-    assert distances.min() <= 1e-6
+    distances = np.linalg.norm(np.array(data["solutions"]) - metres(p), axis=1)
+    assert distances.min() <= 1e-9
     assert "rrrt: " in err  # progress on stderr
 
 
 def test_fk_thesis_example_from_its_start():
-    data, _ = run_json("fk", 90, 90, 90, "--guess", 2, 2, 495)
+    data, _ = run_json("fk", 90, 90, 90, "--guess", *metres((2, 2, 495)), *KIN)
     # a singular pose: Newton converges linearly, to about 1e-4 mm
-    np.testing.assert_allclose(data["solutions"][0], [0, 0, 495], rtol=0, atol=1e-4)
+    np.testing.assert_allclose(data["solutions"][0], metres((0, 0, 495)), rtol=0, atol=1e-7)
 
 
 def test_fk_all_with_no_assembly_mode_is_an_error():
     # angles that place no platform: forward_kinematics_all finds no assembly mode for them
-    code, out, err = run("fk", -90, 180, 0, "--all")
+    code, out, err = run("fk", -90, 180, 0, "--all", *KIN)
     assert_user_error(code, out, err, "no assembly mode found")
 
 
@@ -264,10 +276,11 @@ def test_fk_guess_and_all_are_mutually_exclusive():
 
 
 def test_fk_default_guess_and_human_output():
-    code, out, err = run("fk", 90, 90, 90)
+    code, out, err = run("fk", 90, 90, 90, *KIN)
     assert code == 0 and "singular pose" in err  # (0, 0, 495): every leg stretched
+    assert "x (m)" in out and "Newton from" in out and ") m" in out
     row = next(line.split() for line in out.splitlines() if line.startswith("1 "))
-    np.testing.assert_allclose([float(v) for v in row[1:4]], [0, 0, 495], atol=1e-4)
+    np.testing.assert_allclose([float(v) for v in row[1:4]], metres((0, 0, 495)), atol=1e-4)
 
 
 # --- demo -----------------------------------------------------------------------------------------
@@ -335,7 +348,7 @@ def test_demo_json_is_strict_and_flags_the_errata(demo):
     nearest = kin["fk"][1]["nearest"]
     assert 0 < nearest["distance"] < 1.0  # close to, not on, the thesis's point
     jac = {tuple(j["p"]): j for j in kin["jacobian"]}
-    assert jac[(0.0, 0.0, 495.0)]["cond"] is None and jac[(0.0, 0.0, 495.0)]["cond_infinite"] is True
+    assert jac[(0.0, 0.0, 495.0)]["singular"] is True  # cond huge or infinite: round-off of the stretch in m
     assert jac[(60.0, 60.0, 300.0)]["cond"] > 1
 
 
@@ -429,11 +442,11 @@ def test_no_command_is_a_usage_error():
 def test_console_script():
     script = Path(sys.executable).with_name("rrrt")
     assert script.exists(), f"{script} missing: run `make venv` (pip install -e .)"
-    done = subprocess.run([script, "ik", "60", "60", "300", "--json"], capture_output=True, text=True,
+    done = subprocess.run([script, "ik", "0.06", "0.06", "0.3", *KIN, "--json"], capture_output=True, text=True,
                           timeout=60, cwd="/")
     assert done.returncode == 0, done.stderr
-    assert strict_json(done.stdout) == run_json("ik", 60, 60, 300)[0]
-    done = subprocess.run([script, "ik", "0", "0", "900"], capture_output=True, text=True, timeout=60, cwd="/")
+    assert strict_json(done.stdout) == run_json("ik", 0.06, 0.06, 0.3, *KIN)[0]
+    done = subprocess.run([script, "ik", "0", "0", "9"], capture_output=True, text=True, timeout=60, cwd="/")
     assert_user_error(done.returncode, done.stdout, done.stderr, "leg 1 cannot reach")
 
 
@@ -457,14 +470,12 @@ def test_an_extra_argument_points_to_the_commands_help(argv, usage):
     assert_user_error(code, out, err, "unrecognized arguments: ", f"(see 'rrrt {argv[0]} --help')", usage)
 
 
-def test_every_preset_has_its_length_unit():
-    from rrrt_runtime.cli.common import PRESET_UNITS
-    from rrrt_runtime.model.robot import PRESETS, preset
+def test_every_preset_is_labelled_in_metres():
+    from rrrt_runtime.model.robot import PRESETS
 
-    assert set(PRESET_UNITS) == set(PRESETS)
-    for name in PRESETS:  # dynamics is SI: a preset with masses is in m
-        robot = preset(name)
-        assert robot.inertial is None or PRESET_UNITS[name] == "m"
+    for name in PRESETS:
+        data, _ = run_json("workspace", "--preset", name, "--resolution", 12)
+        assert data["unit"] == "m"
 
 
 @pytest.mark.parametrize("argv", [("ik", "--robot", "", 1, 2, 3), ("dynamics", "--csv", "")])

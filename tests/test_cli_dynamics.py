@@ -50,7 +50,7 @@ def test_csv_and_figures_are_written_and_never_overwritten(tmp_path):
     assert code == 0, err
     header = csv.read_text().splitlines()[0].split(",")
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
-    assert rows.shape == (21, len(header)) and header[:4] == ["t", "x", "y", "z"]
+    assert rows.shape == (21, len(header)) and header[:4] == ["t [s]", "x [m]", "y [m]", "z [m]"]
     assert len(list(plots.glob("fig3-*_leg*.png"))) == 6
     before = csv.read_bytes()
     assert_user_error(*run("dynamics", "--samples", "21", "--csv", csv), "exists", "--force")

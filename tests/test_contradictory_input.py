@@ -249,9 +249,9 @@ def test_the_python_api_refuses_wrong_types_and_shapes(thesis_dynamics, call, fr
 
 def test_singular_messages_state_what_is_true_of_the_pose():
     """A nearly stretched leg (θ2 ≈ 0.002°, θ3 = 0) is called stretched, not |y_k| = L3."""
-    _, _, err = run("ik", "0", "0", "494.9999999")
+    _, _, err = run("ik", "0", "0", "0.4949999999", "--preset", "thesis-kinematics")
     assert "fully stretched (theta2 = 0.00238" in err and "|y_k| = L3" not in err
-    _, _, err = run("ik", "0", "125", "200")
+    _, _, err = run("ik", "0", "0.125", "0.2", "--preset", "thesis-kinematics")
     assert "leg(s) 1 with |y_k| = L3 (theta3 = 90 deg)" in err
 
 

@@ -257,7 +257,7 @@ def test_simulate_json_reports_the_tracking_and_the_integrator(tmp_path):
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(
         ["simulate_error.png", "simulate_torques.png", "simulate_path.png"])
     rows = (tmp_path / "s.csv").read_text().splitlines()
-    assert rows[0].startswith("t,x,y,z") and len(rows) == 42
+    assert rows[0].startswith("t [s],x [m],y [m],z [m]") and len(rows) == 42
 
 
 def test_simulate_interpolates_a_trajectory_file_over_the_given_duration(tmp_path):

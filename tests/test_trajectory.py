@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime.core.errors import InputError
+from rrrt_runtime.core.csvfile import split_label
 from rrrt_runtime.model.trajectory import COLUMNS, HEADER, Trajectory, circle, from_csv, pick_and_place, to_csv
 
 EPS = np.finfo(float).eps
@@ -256,7 +257,9 @@ def test_to_csv_refuses_to_overwrite(tmp_path):
 
 
 def test_csv_columns_and_header_agree():
-    assert HEADER == "t,x,y,z,vx,vy,vz,ax,ay,az" and tuple(HEADER.split(",")) == COLUMNS
+    """The header names every column with its unit (core.csvfile's convention)."""
+    assert HEADER == "t [s],x [m],y [m],z [m],vx [m/s],vy [m/s],vz [m/s],ax [m/s^2],ay [m/s^2],az [m/s^2]"
+    assert tuple(split_label(field) for field in HEADER.split(",")) == COLUMNS
 
 
 def test_a_part_is_the_trajectory_of_its_samples_without_copies():

@@ -252,7 +252,7 @@ def test_cli_json_and_figures(tmp_path, capsys):
         assert key in data
     assert set(data["condition"]) == {"min", "median", "max"}
     assert set(data["usable_cylinder"]) == {"radius", "z_min", "z_max", "volume"}
-    assert data["resolution"] == 24 and data["unit"] == "mm"
+    assert data["resolution"] == 24 and data["unit"] == "m"
     pngs = sorted(p.name for p in tmp_path.iterdir())
     assert pngs and all(name.endswith(".png") for name in pngs)
     # figures are not overwritten without --force, checked before any work
