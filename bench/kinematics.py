@@ -84,7 +84,8 @@ def bench_ik(robot, rng):
     g = robot.geometry
     n_max = max(IK_SIZES)
     # poses in the thesis robot's working region, all reachable
-    P = np.column_stack([rng.uniform(-60, 60, n_max), rng.uniform(-60, 60, n_max), rng.uniform(250, 420, n_max)])
+    P = np.column_stack([rng.uniform(-0.06, 0.06, n_max), rng.uniform(-0.06, 0.06, n_max),
+                         rng.uniform(0.25, 0.42, n_max)])  # m
     threads = default_threads()
     inverse_kinematics_batch(robot, P[:10])  # warm up: build and compile
     print(f"batch IK: 3 legs, elbow +, wrist +, full joint vectors (N, 3, 5); median of {REPEATS}")
@@ -149,7 +150,7 @@ def _fsolve(F, J, start):
 
 
 def bench_fk_cold(robot):
-    p_true = np.array([60.0, 60.0, 300.0])
+    p_true = np.array([0.06, 0.06, 0.3])  # m
     theta1 = inverse_kinematics_batch(robot, p_true[None]).q[0, :, 0]
     guess = default_guess(robot)
     F, J = _fk_numpy(robot, theta1)
@@ -164,12 +165,12 @@ def bench_fk_cold(robot):
     scale2 = robot.geometry.scale ** 2
     line("max |F| / scale^2: rrrt, fsolve", f"{sol.residual:.1e}, {np.abs(F(p_fs)).max() / scale2:.1e}")
     line("|p_rrrt - p|, |p_fsolve - p|", f"{np.abs(sol.p - p_true).max():.1e}, "
-         f"{np.abs(p_fs - p_true).max():.1e}", "mm")
+         f"{np.abs(p_fs - p_true).max():.1e}", "m")
     line(f"target <= {FK_COLD_TARGET_US:.0f} us", "PASS" if t_rt * 1e6 <= FK_COLD_TARGET_US else "FAIL")
 
 
 def bench_fk_all(robot):
-    p_true = np.array([60.0, 60.0, 300.0])
+    p_true = np.array([0.06, 0.06, 0.3])  # m
     theta1 = inverse_kinematics_batch(robot, p_true[None]).q[0, :, 0]
     forward_kinematics_all(robot, theta1)  # warm up
     t_rt, modes = median_time(lambda: forward_kinematics_all(robot, theta1), 5 * REPEATS)
@@ -189,7 +190,7 @@ def bench_fk_all(robot):
 
 def bench_fk_trajectory(robot):
     t = np.linspace(0.0, 2 * np.pi, FK_SAMPLES)
-    path = np.column_stack([40 * np.cos(t), 40 * np.sin(2 * t), 330 + 30 * np.sin(t)])
+    path = np.column_stack([0.04 * np.cos(t), 0.04 * np.sin(2 * t), 0.33 + 0.03 * np.sin(t)])  # m
     batch = inverse_kinematics_batch(robot, path)
     assert batch.ok.all() and not batch.singular.any()
     theta1 = batch.q[..., 0]
@@ -210,7 +211,7 @@ def bench_fk_trajectory(robot):
     line("rrrt forward_kinematics_trajectory", f"{us_traj:.2f}", "us/pose")
     line("scipy fsolve per pose, previous as guess", f"{us_fs:.1f}", "us/pose")
     line("ratio fsolve / rrrt", f"{us_fs / us_traj:.0f}")
-    line("max |p_trajectory - p_path| (accuracy check)", f"{np.abs(P - path).max():.2e}", "mm")
+    line("max |p_trajectory - p_path| (accuracy check)", f"{np.abs(P - path).max():.2e}", "m")
     line(f"target <= {FK_TRAJ_TARGET_US} us/pose", "PASS" if us_traj <= FK_TRAJ_TARGET_US else "FAIL")
 
 

@@ -1,7 +1,7 @@
 """Whole `rrrt` processes: start-up of `rrrt ik` against the imports it cannot avoid, and the
 largest `rrrt dynamics --json --brief`.
 
-Targets (issue 9): `rrrt ik 60 60 300` at most 1.3x `python -c 'import numpy, casadi'`, both timed
+Targets (issue 9): `rrrt ik 0.06 0.06 0.3 --preset thesis-kinematics` (the thesis's first IK pose) at most 1.3x `python -c 'import numpy, casadi'`, both timed
 interleaved in the same run (median of RUNS each); `rrrt dynamics --samples 1000000 --json --brief`
 (stdout to /dev/null, warm cache) at most 3 s and 400 MiB peak resident memory.
 
@@ -60,7 +60,7 @@ def _interleaved(commands, env, runs):
 
 def run():
     rrrt = str(Path(sys.executable).with_name("rrrt"))
-    commands = {"rrrt ik 60 60 300": [rrrt, "ik", "60", "60", "300"],
+    commands = {"rrrt ik 0.06 0.06 0.3": [rrrt, "ik", "0.06", "0.06", "0.3", "--preset", "thesis-kinematics"],
                 "python -c 'import numpy, casadi'": [sys.executable, "-c", "import numpy, casadi"]}
     base = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     with tempfile.TemporaryDirectory(prefix="rrrt-bench-pycache-") as pycache:
@@ -69,7 +69,7 @@ def run():
         medians = _interleaved(commands, env, RUNS)
         ik, imports = medians.values()
         line("python -c 'import numpy, casadi'", f"{imports * 1e3:.1f}", "ms")
-        line("rrrt ik 60 60 300", f"{ik * 1e3:.1f}", "ms", f"ratio {ik / imports:.2f}  "
+        line("rrrt ik 0.06 0.06 0.3", f"{ik * 1e3:.1f}", "ms", f"ratio {ik / imports:.2f}  "
              f"{'PASS' if ik <= IK_RATIO * imports else 'FAIL'} (target <= {IK_RATIO}x)")
         ik, imports = _interleaved(commands, {**base, "PYTHONDONTWRITEBYTECODE": "1"}, RUNS).values()
         line("the same without bytecode (PYTHONDONTWRITEBYTECODE=1)", f"{ik * 1e3:.1f}", "ms",
