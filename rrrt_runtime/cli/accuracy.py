@@ -112,9 +112,10 @@ def run(args):
                 for i, (name, t) in enumerate(zip(acc.PARAMETERS, tol.values))]
         lines += [f"Accuracy of robot {robot.name} at p = {fmt_input(sens.p)} {unit}, actuated angles held at "
                   f"{fmt_input(np.degrees(sens.theta1).round(6))} deg", "",
-                  "Sensitivity dp/dxi (length per length, length per rad):", "",
-                  table(["parameter", "dx", "dy", "dz", "tolerance"], rows), ""]
+                  f"Sensitivity dp/dxi ({unit} per {unit}; {unit} per rad for phi and theta1_offset):", "",
+                  table(["parameter", "dx", "dy", "dz", f"tolerance ({unit} or rad)"], rows), ""]
         if tolerated:
+            lines += [f"Position error bounds ({unit}):", ""]
             lines.append(table(["axis", "worst case", "std (uniform)", "MC max", "MC std", "clearance worst case"],
                                [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.std[a], 4),
                                  *((fmt_g(data["monte_carlo"]["max"][a], 4), fmt_g(data["monte_carlo"]["std"][a], 4))

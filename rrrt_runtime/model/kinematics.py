@@ -120,8 +120,8 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False) -> "IKSolut
     Returns an IKSolution; raises UnreachableError naming the leg and why.
 
     >>> from rrrt_runtime import preset
-    >>> sol = inverse_kinematics(preset("thesis-kinematics"), [0, 0, 495])
-    >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 6)
+    >>> sol = inverse_kinematics(preset("thesis-kinematics"), [0, 0, 0.495])  # every leg stretched
+    >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 4)
     (True, 90.0)
     """
     instance("robot", robot, Robot)
@@ -176,7 +176,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     when it is used again. Not the poses' memory.
 
     >>> from rrrt_runtime import preset
-    >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[60, 60, 300], [0, 0, 900]])
+    >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[0.06, 0.06, 0.3], [0, 0, 0.9]])
     >>> b.ok.tolist()
     [True, False]
     """
@@ -262,9 +262,9 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
 
     >>> from rrrt_runtime import preset
     >>> robot = preset("thesis-kinematics")
-    >>> theta1 = inverse_kinematics(robot, [60, 60, 300]).actuated()
-    >>> np.round(forward_kinematics(robot, theta1, guess=[50, 50, 320]).p, 9).tolist()
-    [60.0, 60.0, 300.0]
+    >>> theta1 = inverse_kinematics(robot, [0.06, 0.06, 0.3]).actuated()
+    >>> np.round(forward_kinematics(robot, theta1, guess=[0.05, 0.05, 0.32]).p, 12).tolist()
+    [0.06, 0.06, 0.3]
     """
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
