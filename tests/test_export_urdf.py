@@ -18,7 +18,7 @@ from rrrt_runtime.model.robot import Friction  # noqa: E402
 
 #: (robot, poses in its unit) away from singularities.
 CASES = (("thesis-dynamics", ([0.2, 0.0, 1.0], [-0.1, 0.15, 0.9], [0.05, -0.2, 1.1])),
-         ("thesis-kinematics", ([60.0, 60.0, 300.0], [-60.0, 80.0, 350.0])))
+         ("thesis-kinematics", ([0.06, 0.06, 0.3], [-0.06, 0.08, 0.35])))
 
 
 def _configuration(model, q, p):

@@ -301,8 +301,8 @@ def test_best_gear_ratios_against_a_fine_scan(servo, sizing):
 
 
 def test_size_command_json_and_figure(tmp_path):
-    code, out, err = run("size", "--trajectory", "circle", "--trajectory", "pick-and-place", "--plot", tmp_path,
-                         "--json")
+    code, out, err = run("size", "--preset", "thesis-dynamics-servo", "--trajectory", "circle", "--trajectory",
+                         "pick-and-place", "--plot", tmp_path, "--json")
     assert code == 0, err
     import json
     data = json.loads(out)
@@ -332,14 +332,13 @@ def test_sizing_a_robot_at_rest_is_its_holding_torque(servo, tmp_path):
     rrrt.to_csv(rest, tmp_path / "still.csv")
     for args in (["--trajectory-file", tmp_path / "still.csv"],
                  ["--trajectory", "pick-and-place", "--span", "0", "--lift", "0"]):
-        code, out, err = run("size", *args, "--json")
+        code, out, err = run("size", *args, "--preset", "thesis-dynamics-servo", "--json")
         assert code == 0, err
         assert strict_json(out)["motors"][0]["checks"]["max_speed"]["margin_percent"] == 100.0
 
 
 def test_size_needs_a_drive_with_ratings(tmp_path, servo):
-    code, out, err = run("size", "--preset", "thesis-dynamics")
-    assert_user_error(code, out, err, "has no [drive] section", "--preset thesis-dynamics-servo")
+    """Without a [drive] it sizes nothing: it reports the joint side (test_units); a drive needs ratings."""
     path = tmp_path / "robot.toml"
     path.write_text(ROBOT + "[drive]\ngear_ratio = 20.0\n")
     assert_user_error(*run("size", "--robot", path), "has no ratings")

@@ -152,7 +152,7 @@ def test_gradients_in_a_section_parameter_match_central_differences():
 
 
 @pytest.mark.parametrize("robot, parameters, lower, upper, fragment", [
-    (rrrt.preset("thesis-dynamics"), ("tube_outer_3",), (0.01,), (0.05,), "has no [sections]"),
+    (rrrt.preset("thesis-dynamics-servo"), ("tube_outer_3",), (0.01,), (0.05,), "has no [sections]"),
     (ROBOT, ("tube_outer_3",), (0.01,), (0.05,), "has a rod there, whose parameters are rod_diameter_3"),
     (ROBOT, ("tube_inner_1",), (0.0297,), (0.031,), "no design in the bounds is a tube (inner diameter from 0.0297"),
     (ROBOT, ("tube_outer_1", "tube_inner_1"), (0.01, 0.03), (0.029, 0.04), "outer up to 0.029"),
@@ -168,7 +168,7 @@ def test_safety_factor_needs_a_positive_factor_and_a_robot_with_sections():
     with pytest.raises(rrrt.InputError, match="must be > 0"):
         SafetyFactor(0.0)
     with pytest.raises(rrrt.InputError, match="has no \\[sections\\]"):
-        DesignProblem(rrrt.preset("thesis-dynamics"), (TRAJ,), constraints=(SafetyFactor(2.0),))
+        DesignProblem(rrrt.preset("thesis-dynamics-servo"), (TRAJ,), constraints=(SafetyFactor(2.0),))
     no_yield = replace(ROBOT, material=replace(ROBOT.material, yield_strength=None))
     with pytest.raises(rrrt.InputError, match="no yield strength"):
         DesignProblem(no_yield, (TRAJ,), constraints=(SafetyFactor(2.0),))
@@ -178,9 +178,9 @@ def test_safety_factor_needs_a_positive_factor_and_a_robot_with_sections():
 
 
 def test_cli_bad_section_parameter_and_safety_factor():
-    assert_user_error(*run("optimize", "--preset", "thesis-dynamics", "--parameter", "tube_outer_3",
+    assert_user_error(*run("optimize", "--preset", "thesis-dynamics-servo", "--parameter", "tube_outer_3",
                            "--samples", "21"), "has no [sections]")
-    assert_user_error(*run("optimize", "--preset", "thesis-dynamics", "--min-safety-factor", "2",
+    assert_user_error(*run("optimize", "--preset", "thesis-dynamics-servo", "--min-safety-factor", "2",
                            "--samples", "21"), "has no [sections]")
 
 

@@ -18,6 +18,7 @@ from test_cli import assert_user_error, run, strict_json
 from rrrt_runtime import InputError, preset
 from rrrt_runtime.cli import build_parser, common
 from rrrt_runtime.cli import dynamics as cli_dynamics
+from rrrt_runtime.core.csvfile import split_label
 from rrrt_runtime.core.files import atomic_write, check_output
 from rrrt_runtime.model.dynamics import OUTPUT_NAMES, inverse_dynamics
 from rrrt_runtime.model.trajectory import circle, from_csv, to_csv
@@ -273,7 +274,7 @@ def test_ignored_hangups_stay_ignored(monkeypatch):
 # --- stdout: full disks, closed pipes ----------------------------------------------------------------
 
 @pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs /dev/full")
-@pytest.mark.parametrize("argv", [["ik", "60", "60", "300"], ["dynamics", "--samples", "101", "--json"]])
+@pytest.mark.parametrize("argv", [["ik", "0", "0", "1"], ["dynamics", "--samples", "101", "--json"]])
 def test_output_to_a_full_disk_is_a_clean_error(argv):
     with open("/dev/full", "w") as full:
         done = subprocess.run(RRRT + argv, stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
@@ -299,7 +300,7 @@ def test_failing_stdout_in_process(monkeypatch):
     err = io.StringIO()
     monkeypatch.setattr(sys, "stdout", Full())
     monkeypatch.setattr(sys, "stderr", err)
-    assert cli.main(["ik", "60", "60", "300"]) == 2
+    assert cli.main(["ik", "0", "0", "1"]) == 2
     assert err.getvalue() == f"rrrt: error: cannot write the output: {os.strerror(errno.EIO)}\n"
 
 
@@ -313,7 +314,8 @@ def test_a_stderr_that_cannot_be_written_changes_neither_stdout_nor_the_status(m
     monkeypatch.setattr(sys, "stderr", None if stderr == "closed" else Full())
     out = io.StringIO()
     monkeypatch.setattr(sys, "stdout", out)
-    assert cli.main(["ik", "0", "0", "495", "--json"]) == 0  # a singular pose: a warning on stderr
+    # a singular pose (every leg stretched): a warning on stderr
+    assert cli.main(["ik", "0", "0", "0.495", "--preset", "thesis-kinematics", "--json"]) == 0
     assert strict_json(out.getvalue())["singular"] is True
     assert cli.main(["ik", "0", "0", "900"]) == 2
 
@@ -402,7 +404,7 @@ def test_a_subset_of_outputs_equals_the_same_outputs_of_the_whole():
 def test_csv_columns_name_what_they_hold(tmp_path):
     csv = tmp_path / "out.csv"
     assert run("dynamics", "--samples", "9", "--csv", csv)[0] == 0
-    header = csv.read_text().splitlines()[0].split(",")
+    header = [split_label(field)[0] for field in csv.read_text().splitlines()[0].split(",")]
     rows = np.loadtxt(csv, delimiter=",", skiprows=1)
     result = inverse_dynamics(preset("thesis-dynamics"), circle(samples=9))
     assert len(header) == len(set(header)) == rows.shape[1] == len(cli_dynamics.csv_columns(result))

@@ -25,14 +25,19 @@ def _twin_measures(np_model, robot, p, theta1):
     # well conditioned in its own mode; the elbow (+, +, +) Jacobian at that p is not
     ((-23.834411336173513, 0.756159279563155, -35.27077887001976), (26, 115, -260), False),
 ])
-def test_fk_singular_flag_belongs_to_the_solution_itself(np_model, thesis_kinematics, theta1_deg, guess, singular):
+def test_fk_singular_flag_belongs_to_the_solution_itself(np_model, thesis_kinematics, theta1_deg, guess, singular,
+                                                        tmp_path):
     theta1 = np.radians(theta1_deg)
     sol = forward_kinematics(thesis_kinematics, theta1, guess=guess)
     direct, inverse, ratio = _twin_measures(np_model, thesis_kinematics, sol.p, theta1)
     assert sol.direct == pytest.approx(direct, rel=1e-6) and sol.inverse == pytest.approx(inverse, rel=1e-6)
     assert sol.singular is singular
     assert bool(ratio < FK_SINGULAR) is singular  # the twin's σ_min / σ_max of dF/dp agrees
-    data, _ = run_json("fk", *theta1_deg, "--guess", *guess)
+    path = tmp_path / "mm.toml"  # the fixture's robot, in mm, as a file
+    g = thesis_kinematics.geometry
+    path.write_text("[geometry]\n" + "".join(f"{k} = {getattr(g, k) if k != 'L3' else g.L3[0]!r}\n"
+                                             for k in ("L1", "L2", "L3", "R", "r")), encoding="utf-8")
+    data, _ = run_json("fk", *theta1_deg, "--guess", *guess, "--robot", path)
     assert data["singular"] == [singular]
     assert data["singularity_measures"] == [{"direct": sol.direct, "inverse": sol.inverse}]
 

@@ -158,8 +158,8 @@ def test_given_masses_win_over_sections():
 
 
 def test_a_robot_without_the_new_sections_is_unchanged():
-    assert rrrt.preset("thesis-dynamics").sections is None
-    assert rrrt.preset("thesis-dynamics").actuated_stiffness is None
+    for name in ("thesis-kinematics", "thesis-dynamics-servo"):
+        assert rrrt.preset(name).sections is None and rrrt.preset(name).actuated_stiffness is None
 
 
 @pytest.mark.parametrize("change, fragment", [
@@ -222,10 +222,10 @@ def test_cli_stiffness_trajectory_and_workspace_figures(tmp_path):
 
 
 @pytest.mark.parametrize("argv, fragment", [
-    (["--pose", 0.2, 0, 1, "--preset", "thesis-dynamics"], "[stiffness]"),
+    (["--pose", 0.2, 0, 1, "--preset", "thesis-dynamics-servo"], "[stiffness]"),
     (["--pose", 0, 0, 5], "cannot reach"),
     (["--pose", 0.2, 0, 1, "--workspace"], "exactly one"),
-    ([], "exactly one"),
+    (["--trajectory", "circle", "--workspace"], "exactly one"),
     (["--workspace", "--load", 1, 0, 0], "--load applies"),
     (["--workspace", 1, "--grid", 3000], "from 2 to 300"),
     (["--workspace", 5, "--grid", 5], "the slice is empty: no point of the 5 x 5 grid at z = 5"),
@@ -353,7 +353,7 @@ def test_a_deflection_that_overflows_is_refused():
 
 
 def test_cli_loads_without_sections_is_a_user_error():
-    assert_user_error(*run("loads", "--preset", "thesis-dynamics", "--samples", 3), "[sections]")
+    assert_user_error(*run("loads", "--preset", "thesis-dynamics-servo", "--samples", 3), "[sections]")
 
 
 def test_a_given_mass_scales_the_section_inertia():
