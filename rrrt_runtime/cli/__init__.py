@@ -41,8 +41,10 @@ HINTS = {
     "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
     "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
     "singular": "choose a pose away from the singularity (see rrrt ik / the Jacobian's condition number)",
-    "no-stiffness": "use a --robot file with a [stiffness] section (actuated = k, N·m/rad)",
-    "no-sections": "use a --robot file with [sections] and a [material] with yield",
+    "no-stiffness": "use --preset thesis-dynamics (the default robot), or a --robot file with a [stiffness] section "
+                    "(actuated = k, N·m/rad)",
+    "no-sections": "use --preset thesis-dynamics (the default robot), or a --robot file with [sections] and a "
+                   "[material] with yield",
     "no-drive": "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
     "controller-geometry": "give --controller-robot a copy of the plant's file with only [masses], gravity or "
                            "[friction] changed",
