@@ -20,10 +20,11 @@ def add_parser(subparsers):
                     "the worst-case (linear) and statistical (uniform errors) error bounds, checked by Monte "
                     "Carlo through the full forward kinematics, and the worst-case effect of a clearance at "
                     "every passive joint. Lengths in the robot's unit, angles in rad.")
-    add_common_options(p, default_preset="thesis-dynamics")
-    where = p.add_mutually_exclusive_group(required=True)
+    add_common_options(p, robot=True)
+    where = p.add_mutually_exclusive_group()
     where.add_argument("--pose", nargs=3, type=finite_float, metavar=("X", "Y", "Z"),
-                       help="platform position to analyse")
+                       help="platform position to analyse (default, without --slice: "
+                            f"{' '.join(f'{v:g}' for v in defaults.POSE)}, the thesis circle's centre)")
     where.add_argument("--slice", type=finite_float, metavar="Z",
                        help="map the worst-case error bound on the horizontal slice at height Z")
     p.add_argument("--tolerances", metavar="FILE.toml", type=file_name,
@@ -71,6 +72,8 @@ def run(args):
     from ..analysis import accuracy as acc
     from ..present.plots import ACCURACY_FIGURE, figure_paths, slice_figure
 
+    if args.pose is None and args.slice is None:
+        args.pose = defaults.POSE
     # Options of the other analysis are refused, not ignored; every count is checked before any work.
     given = [option for option in ("--samples", "--seed", "--grid", "--extent") if getattr(args, option[2:]) is not None]
     monte_carlo, sliced = args.pose is not None, args.slice is not None or args.plot is not None
@@ -109,9 +112,10 @@ def run(args):
                 for i, (name, t) in enumerate(zip(acc.PARAMETERS, tol.values))]
         lines += [f"Accuracy of robot {robot.name} at p = {fmt_input(sens.p)} {unit}, actuated angles held at "
                   f"{fmt_input(np.degrees(sens.theta1).round(6))} deg", "",
-                  "Sensitivity dp/dxi (length per length, length per rad):", "",
-                  table(["parameter", "dx", "dy", "dz", "tolerance"], rows), ""]
+                  f"Sensitivity dp/dxi ({unit} per {unit}; {unit} per rad for phi and theta1_offset):", "",
+                  table(["parameter", "dx", "dy", "dz", f"tolerance ({unit} or rad)"], rows), ""]
         if tolerated:
+            lines += [f"Position error bounds ({unit}):", ""]
             lines.append(table(["axis", "worst case", "std (uniform)", "MC max", "MC std", "clearance worst case"],
                                [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.std[a], 4),
                                  *((fmt_g(data["monte_carlo"]["max"][a], 4), fmt_g(data["monte_carlo"]["std"][a], 4))

@@ -2,8 +2,10 @@
 
 import numpy as np
 
+from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
+from ..present.text import fmt
 from .common import (
     ArrayFile,
     Result,
@@ -30,7 +32,7 @@ def add_parser(subparsers):
                     "a trajectory: actuator torques, drive powers, passive joint motion, the reaction force "
                     "and moment at every joint, inertial forces, and the energies of every metric "
                     "(trapezoidal rule). SI units.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
                    help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
@@ -122,8 +124,8 @@ def run(args):
     lines = [f"Inverse dynamics of robot {robot.name} along '{traj.name}' ({len(traj.t)} samples, "
              f"{traj.t[0]:g}..{traj.t[-1]:g} s)", ""]
     for k in range(3):
-        lines.append(f"  leg {k + 1}: torque {v['tau'][:, k].min():9.4f} .. {v['tau'][:, k].max():9.4f} N·m, "
-                     f"power {v['power'][:, k].min():9.4f} .. {v['power'][:, k].max():9.4f} W")
+        lines.append(f"  leg {k + 1}: torque {fmt(v['tau'][:, k].min()):>9} .. {fmt(v['tau'][:, k].max()):>9} N·m, "
+                     f"power {fmt(v['power'][:, k].min()):>9} .. {fmt(v['power'][:, k].max()):>9} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]
     lines += [f"  {name:14s} {energies[name]:14.6g} {UNITS[name]:9s} {METRICS[name]}" for name in energies]
     if heat is None:
@@ -256,17 +258,22 @@ CSV_CHUNK_VALUES = 1 << 18
 
 
 def csv_columns(result):
-    """The CSV header's column names: the trajectory's, then each output's entries (see _label)."""
-    cols = ["t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az"]
+    """The CSV header's (name, unit) columns: the trajectory's, then each output's entries (see _label)."""
+    from ..model.dynamics import OUTPUT_UNITS
+    from ..model.trajectory import COLUMNS
+
+    cols = list(COLUMNS)
     for name, value in result.values.items():
-        cols += [f"{name}_{_label(name, idx)}" for idx in np.ndindex(*value.shape[1:])]
+        for idx in np.ndindex(*value.shape[1:]):
+            unit = OUTPUT_UNITS[name] if name != "wrench" else OUTPUT_UNITS[name][idx[1]]
+            cols.append((f"{name}_{_label(name, idx)}", unit))
     return cols
 
 
 def _csv_writer(fh):
     """A function that writes each chunk's DynamicsResult as CSV rows to `fh`, the header first.
 
-    Every output per sample, one row per sample, SI units (see OUTPUTS for each column group).
+    Every output per sample, one row per sample, SI units named in the header (core.csvfile).
     """
     header = []
 
@@ -274,7 +281,7 @@ def _csv_writer(fh):
         traj, n = result.trajectory, len(result.trajectory.t)
         if not header:
             header[:] = csv_columns(result)
-            fh.write(",".join(header) + "\n")
+            fh.write(csv_header(header) + "\n")
         blocks = [traj.t[:, None], traj.p, traj.pd, traj.pdd] + [v.reshape(n, -1) for v in result.values.values()]
         step = max(1, CSV_CHUNK_VALUES // sum(b.shape[1] for b in blocks))
         for start in range(0, n, step):
