@@ -36,7 +36,8 @@ def add_parser(subparsers):
                    help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
     p.add_argument("--csv", metavar="FILE", type=file_name, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=file_name,
-                   help="write the thesis's figures 3-4..3-9 (torque and power of each leg) as PNG files")
+                   help="write the torque and power of each leg as PNG files (on the thesis circle: its figures "
+                        "3-4..3-9)")
     p.add_argument("--animate", metavar="FILE.gif", type=file_name, help="write a stick-model animation of the motion (GIF)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
@@ -71,7 +72,7 @@ def run(args):
     if full_json:
         _refuse_huge_json(len(traj.t))
     # Every output file is checked before any work, so a refusal leaves nothing half-written.
-    csv, figures, gif = check_outputs(args, dynamics_figure_names())
+    csv, figures, gif = check_outputs(args, dynamics_figure_names(traj))
     outputs = OUTPUT_NAMES if full_json or csv is not None else BRIEF_OUTPUTS + FRICTION_OUTPUTS * (robot.friction is not None)
     stored = {name: ArrayFile(name) for name in STREAMED if name != "tau_friction" or robot.friction is not None} \
         if full_json else {}

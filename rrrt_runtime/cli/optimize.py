@@ -86,7 +86,7 @@ def add_parser(subparsers):
                         "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
                         "energy metrics with per-sample constraints only")
     p.add_argument("--plot", metavar="DIR", type=file_name,
-                   help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
+                   help="write the energy against the parameter as a PNG file (L3 on the thesis circle: its figure 3-11)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 
@@ -174,7 +174,7 @@ def run(args):
     from ..design.objectives import REGION_METRICS
     from ..design.optimize import grid_search, optimize
     from ..model.energy import UNITS
-    from ..present.plots import ENERGY_FIGURE, figure_paths
+    from ..present.plots import ENERGY_FIGURE, energy_figure_name, figure_paths
     from ..present.thesis import thesis_examples
 
     problem = problem_from_args(args)
@@ -195,7 +195,8 @@ def run(args):
         raise InputError(f"--plot draws an energy against the parameter; --metric {problem.metric} is none")
     values = _grid_values(problem, args.grid_step) if single else None
     step = None if values is None else (args.grid_step or values[1] - values[0])
-    figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
+    figure_name = energy_figure_name(problem.trajectories, problem.parameters[0])
+    figure = None if args.plot is None else figure_paths(args.plot, [figure_name], args.force)[figure_name]
 
     def report(done, total, message):
         progress(f"optimize: [{done}/{total}] {message}")
@@ -214,7 +215,7 @@ def run(args):
     if figure is not None:
         from ..present.plots import energy_figure
 
-        claim = thesis_examples()["optimisation"]["L3"] if problem.parameters[0] == "L3" else None
+        claim = thesis_examples()["optimisation"]["L3"] if figure_name == ENERGY_FIGURE else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
                                      UNITS[problem.metric], figure, claim))
     unit = UNITS.get(problem.metric, REGION_UNITS.get(problem.metric))

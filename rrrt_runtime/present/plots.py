@@ -1,4 +1,5 @@
-"""Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
+"""Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11 (on
+the thesis circle only: other motions' figures carry no thesis numbers) and the others."""
 from pathlib import Path
 
 from ..core.files import atomic_write, check_output_directory, create_directory
@@ -7,11 +8,73 @@ from ..core.files import atomic_write, check_output_directory, create_directory
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
 POWER_FIGURES = ("3-7", "3-8", "3-9")
 ENERGY_FIGURE = "fig3-11_energy.png"
+#: The energy figure of any other design problem than the thesis's (L3 on its circle).
+PLAIN_ENERGY_FIGURE = "energy.png"
 
 
-def dynamics_figure_names():
-    return [f"fig{figs[k]}_{quantity}_leg{k + 1}.png" for k in range(3)
-            for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+def is_thesis_circle(trajectory):
+    """Whether `trajectory` is the thesis's circle of chapter 3 (its figures' motion), at any sampling."""
+    import numpy as np
+
+    from ..model.trajectory import circle
+
+    if trajectory.name != "circle":
+        return False
+    thesis = circle(samples=len(trajectory.t))
+    return bool(np.allclose(trajectory.t, thesis.t, rtol=0, atol=1e-12)
+                and np.allclose(trajectory.p, thesis.p, rtol=0, atol=1e-12))
+
+
+def _dynamics_figures(thesis):
+    """(file name, title prefix, quantity, leg index) of the six torque and power figures."""
+    return [(f"fig{figs[k]}_{quantity}_leg{k + 1}.png" if thesis else f"{quantity}_leg{k + 1}.png",
+             f"Fig. {figs[k]}: " if thesis else "", quantity, k)
+            for k in range(3) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+
+
+def dynamics_figure_names(trajectory=None):
+    """The torque and power figures' file names: the thesis's numbers only for its circle (the default)."""
+    return [name for name, *_ in _dynamics_figures(trajectory is None or is_thesis_circle(trajectory))]
+
+
+def energy_figure_name(trajectories, parameter):
+    """ENERGY_FIGURE for the thesis's problem (L3 over its circle alone), else PLAIN_ENERGY_FIGURE."""
+    thesis = parameter == "L3" and len(trajectories) == 1 and is_thesis_circle(trajectories[0])
+    return ENERGY_FIGURE if thesis else PLAIN_ENERGY_FIGURE
+
+
+#: Curves that differ by less than this share of the largest |value| on their axes coincide.
+COINCIDENT = 1e-9
+
+
+def plot_curves(ax, curves):
+    """Draw `curves`, (x, y, label, style) each, on `ax`. One that coincides with an earlier curve
+    (legs 2 and 3 on a path symmetric about the x axis, zero loads) would hide under it: it is drawn
+    on top dashed (a marker-only one hollow), offset so several copies all show, and its label says
+    which curve it equals, e.g. "leg 3 (= leg 2)". Returns the Line2D artists."""
+    import numpy as np
+
+    data = [(np.asarray(x, dtype=float), np.asarray(y, dtype=float)) for x, y, _, _ in curves]
+    scale = max((float(np.nanmax(np.abs(a))) for pair in data for a in pair if a.size), default=0.0)
+    tol = COINCIDENT * scale
+
+    def same(a, b):
+        return all(u.shape == v.shape and np.allclose(u, v, rtol=0, atol=tol, equal_nan=True) for u, v in zip(a, b))
+
+    lines, copies = [], {}
+    for j, ((x, y), (_, _, label, style)) in enumerate(zip(data, curves)):
+        root = next((i for i in range(j) if same(data[i], (x, y))), None)
+        style = dict(style)
+        if root is not None:
+            m = copies[root] = copies.get(root, 0) + 1
+            if style.get("ls", style.get("linestyle", "-")) in ("", "none", "None"):
+                style.update(mfc="none", ms=style.get("ms", 4) + 2 * m)
+            else:
+                style.pop("linestyle", None)
+                style.update(ls=(4 * (m - 1), (4, 4 * m)), zorder=2.5 + m)
+            label = f"{label} (= {curves[root][2]})"
+        lines.append(ax.plot(x, y, label=label, **style)[0])
+    return lines
 
 
 def figure_paths(directory, names, force):
@@ -51,24 +114,23 @@ def dynamics_figures(result, directory):
     plt = _pyplot()
     t = result.trajectory.t
     paths = []
-    for k in range(3):
-        for quantity, figs, unit, values in (("torque", TORQUE_FIGURES, "N·m", result.tau),
-                                             ("power", POWER_FIGURES, "W", result.power)):
-            fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-            ax.plot(t, values[:, k], color="C0")
-            ax.axhline(0, color="0.6", lw=0.8)
-            symbol = "τ" if quantity == "torque" else "P"
-            ax.set_xlabel("time t (s)")
-            ax.set_ylabel(f"{quantity} {symbol}{k + 1} ({unit})")
-            ax.set_title(f"Fig. {figs[k]}: drive {quantity} of leg {k + 1} — {result.trajectory.name}")
-            ax.grid(True, alpha=0.3)
-            fig.tight_layout()
-            paths.append(_save(fig, directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png")))
+    for name, number, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
+        unit, values, symbol = ("N·m", result.tau, "τ") if quantity == "torque" else ("W", result.power, "P")
+        fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+        ax.plot(t, values[:, k], color="C0")
+        ax.axhline(0, color="0.6", lw=0.8)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(f"{quantity} {symbol}{k + 1} ({unit})")
+        ax.set_title(f"{number}drive {quantity} of leg {k + 1} — {result.trajectory.name}")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        paths.append(_save(fig, directory(name)))
     return paths
 
 
 def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=None):
-    """Fig. 3-11: energy against the design parameter, infeasible ranges shaded, optimum marked."""
+    """Energy against the design parameter, infeasible ranges shaded, optimum marked; with the
+    thesis's claimed optimum `thesis_claim` (its problem: energy_figure_name) it is the thesis's Fig. 3-11."""
     ratio = parameter == "gear_ratio"  # the only design parameter that is not a length
     import numpy as np
 
@@ -89,7 +151,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
         ax.axvline(thesis_claim, color="C2", ls="--", lw=1, label=f"thesis's claim {thesis_claim} m")
     ax.set_xlabel("gear ratio (motor turns per joint turn)" if ratio else f"{parameter} (m)")
     ax.set_ylabel(f"{metric} energy over the trajectory ({unit})")
-    ax.set_title(f"Fig. 3-11: energy against {parameter}")
+    ax.set_title(("" if thesis_claim is None else "Fig. 3-11: ") + f"energy against {parameter}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -99,34 +161,58 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
 MOTOR_FIGURE = "motor_operating_points.png"
 
 
+def motor_envelope(drive, motor_samples):
+    """(speed, torque) half-widths of the drive's envelope: its peak (else rated) torque up to its
+    maximum speed; a rating the drive lacks is replaced by the samples' extreme."""
+    import numpy as np
+
+    torque = drive.peak_torque or drive.rated_torque or float(np.abs(motor_samples.motor_torque).max())
+    return drive.max_speed or float(np.abs(motor_samples.motor_speed).max()), torque
+
+
 def motor_figure(sizing, motor_samples, path):
-    """The motors' operating points over the cycle on the torque–speed plane, with the drive's
-    continuous (rated torque) and peak limits up to its maximum speed; one colour per leg.
+    """The motors' operating points over the cycle on the torque–speed plane, one colour per leg,
+    within the drive's continuous (rated torque) and peak limits up to its maximum speed: on the left
+    the whole envelope, on the right the points framed by themselves with the limits they come near.
 
     motor_samples: MotorOutputs of the cycle (motor_torque, motor_speed: (N, 3))."""
+    import numpy as np
+
     plt = _pyplot()
     drive = sizing.robot.drive
-    fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=120)
-    # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
-    for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4))):
-        ax.plot(motor_samples.motor_speed[:, k], motor_samples.motor_torque[:, k], marker, ms=size, color=f"C{k}",
-                mfc="none" if marker == "o" else f"C{k}", mew=0.8, alpha=0.8,
-                label=f"leg {k + 1} (RMS {sizing.motors[k].rms_torque:.3g} N·m)")
-    speed = drive.max_speed or float(abs(motor_samples.motor_speed).max())
-    for name, style in (("rated_torque", "--"), ("peak_torque", "-")):
-        value = getattr(drive, name)
-        if value is not None:
-            label = f"{name.replace('_', ' ')} ±{value:g} N·m"
-            ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
-                    color="0.3", lw=1, label=label + (f", up to {speed:g} rad/s" if drive.max_speed else ""))
-    ax.axhline(0, color="0.7", lw=0.6)
-    ax.axvline(0, color="0.7", lw=0.6)
-    ax.set_xlabel("motor speed ω_m (rad/s)")
-    ax.set_ylabel("motor torque τ_m (N·m)")
-    ax.set_title(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    speed, torque = motor_envelope(drive, motor_samples)
+    fig, (whole, zoom) = plt.subplots(1, 2, figsize=(12, 5.2), dpi=120, layout="constrained")
+    w, tau = motor_samples.motor_speed, motor_samples.motor_torque
+    span = np.array([[w.min(), w.max()], [tau.min(), tau.max()]])
+    pad = 0.08 * np.maximum(span[:, 1] - span[:, 0], 1e-3 * np.array([speed, torque]))
+    for ax in (whole, zoom):
+        # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
+        plot_curves(ax, [(w[:, k], tau[:, k], f"leg {k + 1} (RMS {sizing.motors[k].rms_torque:.3g} N·m)",
+                          {"marker": marker, "ls": "", "ms": size, "color": f"C{k}", "mew": 0.8, "alpha": 0.8,
+                           "mfc": "none" if marker == "o" else f"C{k}"})
+                         for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4)))])
+        for name, style in (("rated_torque", "--"), ("peak_torque", "-")):
+            value = getattr(drive, name)
+            if value is not None:
+                label = f"{name.replace('_', ' ')} ±{value:g} N·m" + (f" up to {speed:g} rad/s" if drive.max_speed else "")
+                ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
+                        color="0.3", lw=1, label=label)
+        ax.axhline(0, color="0.7", lw=0.6)
+        ax.axvline(0, color="0.7", lw=0.6)
+        ax.set_xlabel("motor speed ω_m (rad/s)")
+        ax.set_ylabel("motor torque τ_m (N·m)")
+        ax.grid(True, alpha=0.3)
+    whole.set_xlim(-1.1 * speed, 1.1 * speed)
+    whole.set_ylim(-1.15 * torque, 1.15 * torque)
+    lo, hi = span[:, 0] - pad, span[:, 1] + pad
+    zoom.set_xlim(lo[0], hi[0])
+    zoom.set_ylim(lo[1], hi[1])
+    whole.add_patch(plt.Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False, ec="C3", lw=1,
+                                  label="right: the operating points' frame"))
+    whole.set_title("the drive's envelope", fontsize=9)
+    zoom.set_title("the operating points", fontsize=9)
+    whole.legend(fontsize=8, loc="lower left")
+    fig.suptitle(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}", fontsize=10)
     return _save(fig, path)
 
 
@@ -136,9 +222,37 @@ DEMO_PLAN_FIGURES = {goal: {name: f"pick_and_place_{goal}_{name}" for name in PL
                      for goal in ("energy", "time")}
 
 
+def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
+    """A platform path seen from above (x, y at one scale) and its height z against time, beside each
+    other: a move in a plane with a small lift, flat in any 3-D view, reads on both. `tracks`:
+    (t, p (N, 3) in m, label, style) each; the points `marks` (M, 3), if given, are marked on the top view."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.6), dpi=120, layout="constrained",
+                                    gridspec_kw={"width_ratios": (1, 1.3)})
+    plot_curves(top, [(1000 * p[:, 0], 1000 * p[:, 1], label, style) for _, p, label, style in tracks])
+    plot_curves(side, [(t, 1000 * p[:, 2], label, style) for t, p, label, style in tracks])
+    if marks is not None:
+        W = 1000 * np.asarray(marks)
+        top.plot(W[:, 0], W[:, 1], "o", color="C3", mfc="none", ms=7, mew=1.5, label=marks_label)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("x (mm)")
+    top.set_ylabel("y (mm)")
+    top.set_title("top view (one scale on x and y)", fontsize=9)
+    side.set_xlabel("time t (s)")
+    side.set_ylabel("height z (mm)")
+    side.set_title("height against time", fontsize=9)
+    for ax in (top, side):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
 def plan_figures(result, paths):
-    """The planned platform path in 3-D against the cycloidal reference's, and the velocity and drive
-    torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
+    """The planned platform path against the cycloidal reference's (path_figure), and the speed and
+    drive torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
     import numpy as np
 
     from ..design.plan import reference
@@ -147,47 +261,30 @@ def plan_figures(result, paths):
     plt = _pyplot()
     planned = result.resample(400)
     ref = reference(result.problem, planned.t)
-    W = result.problem.waypoints
-    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    for tr, label, style in ((ref, "cycloidal reference", "--"), (planned, "planned", "-")):
-        ax.plot(*(1000 * tr.p.T), style, label=label)
-    ax.plot(*(1000 * W.T), "o", color="C3", label="waypoints")
-    # one scale on every axis: a planar path must not look bent by the autoscaled third axis
-    points = 1000 * np.vstack([planned.p, ref.p, W])
-    centre, half = (points.max(axis=0) + points.min(axis=0)) / 2, np.ptp(points, axis=0).max() / 2
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
     goal = "time-optimal" if result.problem.time_optimal else f"least {result.problem.metric} energy"
-    ax.set_title(f"Planned platform path ({goal}, {result.duration:.4g} s)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _save(fig, paths[PLAN_FIGURES[0]])
+    heading = f"planned motion ({goal}, {result.duration:.4g} s) against cycloidal moves through the same waypoints"
+    path_figure([(ref.t, ref.p, "cycloidal reference", {"ls": "--", "color": "0.5"}),
+                 (planned.t, planned.p, "planned", {"color": "k"})],
+                f"Platform path: {heading}", paths[PLAN_FIGURES[0]], result.problem.waypoints)
 
     robot = result.problem.robot
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=120, sharex=True)
-    for tr, label, style in ((ref, "cycloidal", "--"), (planned, "planned", "-")):
-        top.plot(tr.t, np.linalg.norm(tr.pd, axis=1), style, label=f"{label}")
-        tau = inverse_dynamics(robot, tr).tau
-        for k in range(3):
-            bottom.plot(tr.t, tau[:, k], style, color=f"C{k}", label=f"leg {k + 1}, {label}")
+    fig, (speed, *torques) = plt.subplots(3, 1, figsize=(7.2, 8.4), dpi=120, sharex=True, layout="constrained")
     bound = result.problem.max_torque
-    if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
-        for sign in (1, -1):
-            bottom.axhline(sign * bound, color="k", lw=0.8, ls=":", label="torque bound" if sign > 0 else None)
-    top.set_ylabel("platform speed |ṗ| (m/s)")
-    top.legend(fontsize=8)
-    top.grid(True, alpha=0.3)
-    bottom.set_xlabel("time t (s)")
-    bottom.set_ylabel("drive torque τ (N·m)")
-    bottom.legend(fontsize=7, ncol=2)
-    bottom.grid(True, alpha=0.3)
-    top.set_title(f"Planned motion ({goal}, {result.duration:.4g} s) against the cycloidal law")
-    fig.tight_layout()
+    for ax, tr, label, style in ((torques[0], planned, "planned", "-k"), (torques[1], ref, "cycloidal", "--")):
+        speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), style, color=None if style == "-k" else "0.5", label=label)
+        tau = inverse_dynamics(robot, tr).tau
+        plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+        if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
+            for sign in (1, -1):
+                ax.axhline(sign * bound, color="k", lw=0.8, ls=":", label=f"bound ±{bound:g} N·m" if sign > 0 else None)
+        ax.set_ylabel(f"{label}: drive torque τ (N·m)")
+    speed.set_ylabel("platform speed |ṗ| (m/s)")
+    torques[1].set_xlabel("time t (s)")
+    for ax in (speed, *torques):
+        ax.legend(fontsize=8, ncol=2)
+        ax.grid(True, alpha=0.3)
+    torques[1].sharey(torques[0])
+    fig.suptitle(heading[0].upper() + heading[1:], fontsize=10)
     _save(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]
 
@@ -392,8 +489,8 @@ SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_pa
 
 
 def simulation_figures(sim, paths):
-    """The tracking error against time, the applied drive torques, and the platform path in 3-D against
-    the reference; `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
+    """The tracking error against time, the applied drive torques, and the platform path against the
+    reference (path_figure); `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
     plt = _pyplot()
     label = f"{sim.controller} on '{sim.trajectory.name}'"
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
@@ -407,8 +504,7 @@ def simulation_figures(sim, paths):
     _save(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    for k in range(3):
-        ax.plot(sim.t, sim.tau[:, k], color=f"C{k}", label=f"τ{k + 1} (leg {k + 1})")
+    plot_curves(ax, [(sim.t, sim.tau[:, k], f"τ{k + 1} (leg {k + 1})", {"color": f"C{k}"}) for k in range(3)])
     ax.axhline(0, color="0.6", lw=0.8)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("drive torque τ (N·m)")
@@ -418,18 +514,9 @@ def simulation_figures(sim, paths):
     fig.tight_layout()
     _save(fig, paths[SIMULATION_FIGURES[1]])
 
-    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(*(1000 * sim.p_ref.T), "--", color="0.4", label="reference")
-    ax.plot(*(1000 * sim.p.T), "-", color="C0", label="simulated")
-    ax.plot(*(1000 * sim.p[:1].T), "o", color="C3", label="start")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
-    ax.set_title(f"Platform path, {label}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _save(fig, paths[SIMULATION_FIGURES[2]])
+    path_figure([(sim.t, sim.p_ref, "reference", {"ls": "--", "color": "0.4"}),
+                 (sim.t, sim.p, "simulated", {"color": "C0"})],
+                f"Platform path, {label}", paths[SIMULATION_FIGURES[2]], sim.p[:1], "start")
     return [Path(paths[name]) for name in SIMULATION_FIGURES]
 
 
@@ -465,16 +552,15 @@ def deflection_figure(result, name, path):
     import numpy as np
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
-    for a, axis in enumerate("xyz"):
-        ax.plot(result.t, 1e6 * result.deflection[:, a], label=f"δ{axis}")
-    ax.plot(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "k--", label="|δ|")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120, layout="constrained")
+    curves = [(result.t, 1e6 * result.deflection[:, a], f"δ{axis}", {"color": f"C{a}"}) for a, axis in enumerate("xyz")]
+    plot_curves(ax, curves + [(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "|δ|",
+                               {"color": "k", "ls": "--"})])
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("platform deflection (µm)")
     ax.set_title(f"Quasi-static deflection under the platform's inertial load — {name}", fontsize=10)
-    ax.legend(fontsize=8, ncol=4)
+    fig.legend(fontsize=8, ncol=4, loc="outside lower center")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -485,18 +571,16 @@ DIAGRAM_FIGURE = "critical_link_diagrams.png"
 def stress_figure(loads, name, path):
     """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
     plt = _pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), dpi=120, sharex=True)
-    for link in loads.links:
-        ax = axes[link.leg - 1]
-        ax.plot(loads.t, link.von_mises.max(axis=1) / 1e6, label=f"link {link.link}")
+    fig, axes = plt.subplots(3, 1, figsize=(7.6, 7.0), dpi=120, sharex=True, layout="constrained")
     for k, ax in enumerate(axes):
+        plot_curves(ax, [(loads.t, link.von_mises.max(axis=1) / 1e6, f"link {link.link}", {"color": f"C{link.link - 1}"})
+                         for link in loads.links if link.leg == k + 1])
         ax.set_ylabel(f"leg {k + 1}: σ_vm (MPa)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     axes[-1].set_xlabel("time t (s)")
-    axes[0].set_title(f"Largest von Mises stress along each link — {name}\n(yield {loads.yield_strength / 1e6:.4g} MPa)",
-                      fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"Largest von Mises stress along each link — {name} (yield {loads.yield_strength / 1e6:.4g} MPa)",
+                 fontsize=10)
     return _save(fig, path)
 
 
@@ -505,10 +589,9 @@ def diagram_figure(link, sample, t, path):
     plt = _pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
     values = link.loads[sample]
-    for i, label in enumerate(("axial N", "shear V_y", "shear V_z")):
-        top.plot(link.s, values[:, i], label=label)
-    for i, label in enumerate(("torsion T", "bending M_y", "bending M_z")):
-        bottom.plot(link.s, values[:, 3 + i], label=label)
+    for ax, offset, labels in ((top, 0, ("axial N", "shear V_y", "shear V_z")),
+                               (bottom, 3, ("torsion T", "bending M_y", "bending M_z"))):
+        plot_curves(ax, [(link.s, values[:, offset + i], label, {"color": f"C{i}"}) for i, label in enumerate(labels)])
     top.set_ylabel("force (N)")
     bottom.set_ylabel("moment (N·m)")
     bottom.set_xlabel(f"position s along link {link.link} (m, from joint {link.link})")
