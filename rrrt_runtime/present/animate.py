@@ -10,14 +10,40 @@ import numpy as np
 
 from ..core.defaults import ANIMATION_FRAMES
 from ..core.errors import InputError, UnreachableError
+from ..core.files import atomic_write
 from ..model.assembly import leg_function
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.kinematics import inverse_kinematics_batch
 
 
+#: GIF frame delays are whole centiseconds, and viewers slow down delays under 20 ms: frames are
+#: spaced by at least MIN_FRAME_S, by about FRAME_S when the samples allow.
+MIN_FRAME_S, FRAME_S = 0.02, 0.04
+#: Width x height of the animation, pixels.
+SIZE_PX = (960, 800)
+
+
 def frame_indices(n, max_frames=ANIMATION_FRAMES):
     """At most max_frames sample indices, evenly spread, first and last included."""
     return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
+
+
+def frame_timing(t, max_frames=ANIMATION_FRAMES):
+    """The frames of a real-time GIF of samples at times t: (sample indices, delays in ms, speed factor).
+
+    Frames are evenly spread, about FRAME_S apart (fewer if the samples or max_frames are fewer);
+    each is shown until the next one's time, rounded to the GIF's centiseconds without drift, so the
+    delays add up to the motion's duration (plus the last frame's). A motion too short for
+    MIN_FRAME_S between two frames is slowed, by the returned factor (1: real time)."""
+    t = np.asarray(t, dtype=float)
+    span = float(t[-1] - t[0])
+    n = max(2, min(len(t), max_frames, int(span / FRAME_S) + 1))
+    frames = frame_indices(len(t), n)
+    slow = max(1.0, MIN_FRAME_S * (len(frames) - 1) / span) if span > 0 else 1.0
+    shown = np.round(100 * slow * (t[frames] - t[0])).astype(int)  # centiseconds from the start
+    step = np.diff(shown)
+    delays = 10 * np.append(step, int(np.round(np.mean(step))) if step.size else 10)
+    return frames, np.maximum(delays, 10 * round(100 * MIN_FRAME_S)), slow
 
 
 def joint_positions(robot, P, branch=DEFAULT_BRANCH):
@@ -43,10 +69,10 @@ class StickAnimation:
 
         plt = _pyplot()
         self.t, self.P = np.asarray(t, dtype=float), np.asarray(P, dtype=float)
-        self.frames = frame_indices(len(self.t), max_frames)
+        self.frames, self.delays, self.slow = frame_timing(self.t, max_frames)
         self.joints = joint_positions(robot, self.P[self.frames], branch)
-        self.fig = plt.figure(figsize=(6.0, 5.6), dpi=80)
-        ax = self.fig.add_subplot(projection="3d")
+        self.fig = plt.figure(figsize=(SIZE_PX[0] / 100, SIZE_PX[1] / 100), dpi=100)
+        ax = self.fig.add_axes((0.0, 0.04, 1.0, 0.9), projection="3d")  # a 3-D view pads itself
         corners = np.concatenate([self.joints.reshape(-1, 3), self.P])
         low, high = corners.min(axis=0), corners.max(axis=0)
         centre, half = (low + high) / 2, (high - low).max() / 2 * 1.05
@@ -56,8 +82,8 @@ class StickAnimation:
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
-        self.title = ax.set_title(title)
-        self.heading = title
+        self.heading = title + (" (real time)" if self.slow == 1.0 else f" (slowed ×{self.slow:.3g}: GIF frames last ≥ 20 ms)")
+        self.title = ax.set_title(self.heading)
         if reference is not None:
             ax.plot(*np.asarray(reference, dtype=float).T, "--", color="0.6", lw=1, label="reference path")
         self.lines = {"base": ax.plot([], [], [], "-", color="0.3", lw=2, label="base")[0],
@@ -66,7 +92,7 @@ class StickAnimation:
         for k in range(3):
             self.lines[f"leg{k + 1}"] = ax.plot([], [], [], "o-", color=f"C{k}", lw=2, ms=3,
                                                 label=f"leg {k + 1}")[0]
-        ax.legend(fontsize=7, loc="upper left")
+        ax.legend(fontsize=9, loc="upper left")
         self.draw(0)
 
     def draw(self, j):
@@ -82,17 +108,21 @@ class StickAnimation:
         self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
         return list(self.lines.values()) + [self.title]
 
-    def save(self, path, duration=None):
-        """Write the GIF, in real time if the motion lasts `duration` s (default: the samples' span)."""
-        from matplotlib.animation import FuncAnimation, PillowWriter
+    def save(self, path):
+        """Write the GIF, in real time (delays: frame_timing), looping."""
+        from PIL import Image
 
         from .plots import _pyplot
 
-        span = duration if duration is not None else float(self.t[-1] - self.t[0])
-        fps = max(1.0, min(25.0, len(self.frames) / span)) if span > 0 else 10.0
-        animation = FuncAnimation(self.fig, self.draw, frames=len(self.frames), blit=False)
+        images = []
         try:
-            animation.save(path, writer=PillowWriter(fps=fps))
+            for j in range(len(self.frames)):
+                self.draw(j)
+                self.fig.canvas.draw()
+                images.append(Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())[..., :3]).quantize(colors=255))
+            with atomic_write(path, "wb") as fh:  # whole or not at all
+                images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
+                               duration=[int(d) for d in self.delays], loop=0)
         except OSError as exc:
             raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
         finally:

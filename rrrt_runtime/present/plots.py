@@ -319,10 +319,41 @@ def _slice(result, U, V, plane):
     return inside, kappa, singular
 
 
-def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title):
+#: The line of κ = K (the bound of the usable workspace): white, outlined so it shows on any colour.
+BOUND_STYLE = {"color": "w", "lw": 1.3}
+
+
+def _outlined():
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=2.6, foreground="k")]
+
+
+def _kappa_handles(bound):
+    """Legend entries of the κ slices: the singular points by kind, the bound's contour."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], marker="o", ls="", color=SINGULAR_STYLE[k][0], label=SINGULAR_STYLE[k][1])
+               for k in SINGULAR_STYLE]
+    return handles + [Line2D([], [], **BOUND_STYLE, path_effects=_outlined(), label=f"κ = K = {bound:g} (the bound)")]
+
+
+def _kappa_colorbar(fig, mesh, bound, **where):
+    """The κ colour bar with the bound K marked as on the slices."""
+    bar = fig.colorbar(mesh, **where, label=f"condition number κ of J (log scale); line: K = {bound:g}", extend="max")
+    bar.ax.axhline(bound, **BOUND_STYLE, path_effects=_outlined())
+    return bar
+
+
+def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title, bound):
+    """A slice coloured by κ, the singular points by kind, and the contour κ = bound."""
     import numpy as np
 
-    mesh = ax.pcolormesh(U, V, np.ma.masked_invalid(kappa), norm=norm, cmap="viridis", shading="auto")
+    values = np.ma.masked_invalid(kappa)
+    mesh = ax.pcolormesh(U, V, values, norm=norm, cmap="viridis", shading="auto")
+    if values.count() and values.min() < bound < values.max():
+        ax.contour(U, V, values, levels=[bound], colors=BOUND_STYLE["color"], linewidths=BOUND_STYLE["lw"]).set(
+            path_effects=_outlined())
     for kind, mask in singular.items():
         colour, label = SINGULAR_STYLE[kind]
         ax.scatter(U[mask], V[mask], s=1.5, color=colour, lw=0, label=label)
@@ -357,24 +388,23 @@ def workspace_figures(result, directory, unit):
 
     # horizontal slices
     zs = lo[2] + (hi[2] - lo[2]) * np.array([0.2, 0.4, 0.6, 0.8])
-    fig, axes = plt.subplots(2, 2, figsize=(9.5, 9), dpi=120)
+    fig, axes = plt.subplots(2, 2, figsize=(9.5, 9.4), dpi=120, layout="constrained")
     U, V = np.meshgrid(u, u, indexing="ij")
+    K = result.max_condition
     for ax, z in zip(axes.ravel(), zs):
         inside, kappa, singular = _slice(result, U, V, float(z))
-        mesh = _kappa_panel(ax, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"z = {z:.4g} {unit}")
+        mesh = _kappa_panel(ax, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"z = {z:.4g} {unit}", K)
         if cyl and cyl.z_min <= z <= cyl.z_max:
             t = np.linspace(0, 2 * np.pi, 200)
             ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), "--", color="C1", lw=1.5)
         ax.set_xlim(-half, half)
         ax.set_ylim(-half, half)
-    handles = [Line2D([], [], marker="o", ls="", color=SINGULAR_STYLE[k][0], label=SINGULAR_STYLE[k][1])
-               for k in SINGULAR_STYLE]
+    handles = _kappa_handles(K)
     if cyl:
         handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
-    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.colorbar(mesh, ax=axes, label="condition number κ of J (log scale)", shrink=0.8, extend="max")
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    _kappa_colorbar(fig, mesh, K, ax=axes, shrink=0.8)
     fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
-    fig.subplots_adjust(bottom=0.12, right=0.78, top=0.93, hspace=0.25, wspace=0.3)
     path = Path(directory(WORKSPACE_FIGURES[0]))
     _save(fig, path)
     paths.append(path)
@@ -383,41 +413,24 @@ def workspace_figures(result, directory, unit):
     w = np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS)
     U, W = np.meshgrid(u, w, indexing="ij")
     inside, kappa, singular = _slice(result, U, W, "xz")
-    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(8, 6.2), dpi=120, layout="constrained")
     mesh = _kappa_panel(ax, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
-                        f"W+ of {result.robot.name}: vertical slice y = 0 through the base axis, coloured by κ")
+                        "vertical slice y = 0 through the base axis, coloured by κ", K)
+    handles = _kappa_handles(K)
     if cyl:
         ax.add_patch(plt.Rectangle((-cyl.radius, cyl.z_min), 2 * cyl.radius, cyl.z_max - cyl.z_min, fill=False,
-                                   ls="--", ec="C1", lw=1.5, label=cyl_label))
-    fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)", shrink=0.7, extend="max")
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, markerscale=5)
-    fig.tight_layout()
+                                   ls="--", ec="C1", lw=1.5))
+        handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
+    _kappa_colorbar(fig, mesh, K, ax=ax, shrink=0.8)
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(f"W+ of {result.robot.name}")
     path = Path(directory(WORKSPACE_FIGURES[1]))
     _save(fig, path)
     paths.append(path)
 
-    # 3-D view of the boundary
-    B = result.boundary
-    fig = plt.figure(figsize=(7.5, 6.5), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    sc = ax.scatter(B[:, 0], B[:, 1], B[:, 2], c=B[:, 2], s=0.5, cmap="plasma", alpha=0.5)
-    if cyl:
-        t = np.linspace(0, 2 * np.pi, 60)
-        for z in (cyl.z_min, cyl.z_max):
-            ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), z, color="C2", lw=1.5)
-        for a in np.linspace(0, 2 * np.pi, 8, endpoint=False):
-            ax.plot([cyl.radius * np.cos(a)] * 2, [cyl.radius * np.sin(a)] * 2, [cyl.z_min, cyl.z_max],
-                    color="C2", lw=1)
-        ax.plot([], [], color="C2", label=cyl_label)
-        ax.legend(fontsize=8, loc="upper left")
-    ax.set_xlabel(f"x ({unit})")
-    ax.set_ylabel(f"y ({unit})")
-    ax.set_zlabel(f"z ({unit})")
-    ax.set_title(f"Boundary of W+ of {result.robot.name} ({len(B):,} points)", fontsize=10)
-    fig.colorbar(sc, ax=ax, label=f"z ({unit})", shrink=0.6, pad=0.1)
-    fig.tight_layout()
+    # 3-D view of the boundary surface, whole and cut open at y = 0
     path = Path(directory(WORKSPACE_FIGURES[2]))
-    _save(fig, path)
+    _surface_figure(result, unit, cyl, cyl_label, path)
     paths.append(path)
 
     # histogram of the local dexterity
@@ -436,6 +449,153 @@ def workspace_figures(result, directory, unit):
     _save(fig, path)
     paths.append(path)
     return paths
+
+
+#: The six tetrahedra of a cube around its diagonal from corner 0 to corner 7 (corner 4i + 2j + k):
+#: neighbouring cubes split their shared face alike, so the surface has no cracks.
+_TETRAHEDRA = ((0, 1, 3, 7), (0, 3, 2, 7), (0, 2, 6, 7), (0, 6, 4, 7), (0, 4, 5, 7), (0, 5, 1, 7))
+
+
+def marching_tetrahedra(values, origin, step, level=0.5):
+    """The closed surface values = level of a field sampled on the grid origin + step (i, j, k).
+
+    values: (nx, ny, nz), above `level` inside; points beyond the grid count as outside. Every cube
+    is split in six tetrahedra, each cut where its edges join an inside and an outside corner (by
+    linear interpolation) by one or two triangles, turned to face outwards. Returns (T, 3, 3):
+    triangles, vertices, xyz, counter-clockwise seen from outside (enclosed_volume needs that).
+    """
+    import numpy as np
+
+    f = np.asarray(values, dtype=float) - level
+    f = np.pad(f, 1, constant_values=min(f.min(), 0.0) - 1.0)
+    origin = np.asarray(origin, dtype=float) - step
+    corners = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    n = np.array(f.shape) - 1
+    values = np.stack([f[i:n[0] + i, j:n[1] + j, k:n[2] + k] for i, j, k in corners])
+    cells = np.argwhere(values.min(axis=0) != values.max(axis=0))  # only cut cubes
+    triangles = []
+    for tetrahedron in _TETRAHEDRA:
+        index = cells[:, None, :] + corners[list(tetrahedron)]  # (C, 4, 3)
+        value = f[index[..., 0], index[..., 1], index[..., 2]]
+        count = (value > 0).sum(axis=1)
+        for inner in (1, 2, 3):
+            chosen = count == inner
+            if not chosen.any():
+                continue
+            order = np.argsort(value[chosen] <= 0, axis=1, kind="stable")  # inside corners first
+            v = np.take_along_axis(value[chosen], order, 1)
+            q = origin + step * np.take_along_axis(index[chosen], order[..., None], 1)
+
+            def cut(a, b):
+                w = (v[:, a] / (v[:, a] - v[:, b]))[:, None]
+                return q[:, a] + w * (q[:, b] - q[:, a])
+
+            if inner == 1:
+                parts = [(cut(0, 1), cut(0, 2), cut(0, 3))]
+            elif inner == 3:
+                parts = [(cut(0, 3), cut(1, 3), cut(2, 3))]
+            else:  # the quadrilateral between the two inside and the two outside corners
+                parts = [(cut(0, 2), cut(0, 3), cut(1, 3)), (cut(0, 2), cut(1, 3), cut(1, 2))]
+            outwards = q[:, inner:].mean(axis=1) - q[:, :inner].mean(axis=1)
+            for part in parts:
+                t = np.stack(part, axis=1)
+                flip = np.einsum("ij,ij->i", np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), outwards) < 0
+                t[flip] = t[flip][:, ::-1]
+                triangles.append(t)
+    return np.concatenate(triangles) if triangles else np.empty((0, 3, 3))
+
+
+def enclosed_volume(triangles):
+    """The volume a closed, outward-facing triangle surface encloses (divergence theorem)."""
+    import numpy as np
+
+    t = np.asarray(triangles)
+    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6)
+
+
+def workspace_surface(result, stride=1):
+    """The boundary surface of W+ in the base frame, cut at the base plane z = 0 as W+ is: (T, 3, 3)
+    triangles, by marching_tetrahedra on every `stride`-th grid point's inside flag, smoothed by a
+    binomial filter [1, 2, 1]/4 along each axis (a surface through the edges' midpoints is a
+    staircase of cells)."""
+    import numpy as np
+
+    from ..analysis.workspace import to_base
+
+    step = stride * result.step
+    field = result.inside[::stride, ::stride, ::stride].astype(float)
+    field = np.pad(field, ((0, 0), (0, 0), (2, 0)), mode="edge")  # W+ goes on below z = 0: cut there below
+    field = np.pad(field, 2)
+    for axis in range(3):
+        ends = [(1, 1) if a == axis else (0, 0) for a in range(3)]
+        padded = np.pad(field, ends, mode="edge")
+        field = (np.take(padded, range(0, field.shape[axis]), axis) + 2 * field
+                 + np.take(padded, range(2, field.shape[axis] + 2), axis)) / 4
+    origin = np.array([result.u[0], result.v[0], result.z[0]]) - step * np.array([2, 2, 4])
+    T = marching_tetrahedra(field, origin, step)
+    T = to_base(T.reshape(-1, 3)).reshape(T.shape)
+    T[..., 2] = T[..., 2].clip(min=0.0)  # flattened onto the base plane: W+ holds only z ≥ 0
+    return T
+
+
+#: Triangles drawn at most in the 3-D view (matplotlib draws ~20 k per second): coarser grids beyond.
+SURFACE_TRIANGLES = 60_000
+
+
+def _surface_figure(result, unit, cyl, cyl_label, path):
+    """W+ as its boundary surface, shaded, seen whole and cut open along the plane y = 0."""
+    import numpy as np
+    from matplotlib.colors import LightSource
+    from matplotlib.ticker import MaxNLocator
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    stride = 1
+    while True:
+        T = workspace_surface(result, stride)
+        if len(T) <= SURFACE_TRIANGLES or min(result.inside.shape) // (stride + 1) < 8:
+            break
+        stride += 1
+    normals = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    shade = LightSource(azdeg=315, altdeg=45).shade_normals(normals, fraction=1.0)
+    cmap = plt.get_cmap("plasma")
+    z = T[..., 2].mean(axis=1)
+    colours = cmap(0.15 + 0.7 * z / max(z.max(), 1e-300))
+    colours[:, :3] *= (0.35 + 0.65 * shade)[:, None]
+    lo, hi = T.reshape(-1, 3).min(axis=0), T.reshape(-1, 3).max(axis=0)
+    fig = plt.figure(figsize=(12, 6), dpi=120)
+    for n, (cut, title) in enumerate(((False, "whole"), (True, "cut open at y = 0 (the half y ≥ 0 drawn)"))):
+        ax = fig.add_subplot(1, 2, n + 1, projection="3d", computed_zorder=False)
+        keep = T[..., 1].mean(axis=1) >= 0 if cut else slice(None)
+        # edges in the faces' colours: no seams between triangles
+        ax.add_collection3d(Poly3DCollection(T[keep], facecolors=colours[keep], edgecolors=colours[keep],
+                                             linewidths=0.3, zorder=1))
+        if cyl:  # drawn over the surface that hides it
+            t = np.linspace(0, np.pi if cut else 2 * np.pi, 60)
+            for zc in (cyl.z_min, cyl.z_max):
+                ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), zc, color="C2", lw=1.5, zorder=5)
+            for a in (np.linspace(0, np.pi, 5) if cut else np.linspace(0, 2 * np.pi, 8, endpoint=False)):
+                ax.plot([cyl.radius * np.cos(a)] * 2, [cyl.radius * np.sin(a)] * 2, [cyl.z_min, cyl.z_max],
+                        color="C2", lw=1, zorder=5)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(0, hi[2])
+        ax.set_box_aspect(hi - np.array([lo[0], lo[1], 0.0]))
+        ax.view_init(elev=25 if not cut else 12, azim=-60 if not cut else -75)
+        ax.set_xlabel(f"x ({unit})")
+        ax.set_ylabel(f"y ({unit})")
+        ax.set_zlabel(f"z ({unit})")
+        ax.set_title(title, fontsize=9)
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(MaxNLocator(5))
+    handles = [plt.Line2D([], [], color="C2", label=f"{cyl_label}, seen through the surface")] if cyl else []
+    handles.append(plt.Rectangle((0, 0), 1, 1, color=cmap(0.6),
+                                 label=f"boundary of W+ (volume {result.volume:.4g} {unit}³), shaded; colour: height z, dark low, light high"))
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(f"W+ of {result.robot.name}: its boundary surface (marching tetrahedra on the grid of W+)", fontsize=10)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.08, top=0.92, wspace=0.05)
+    return _save(fig, path)
 
 
 #: The report's region design: the optimum's workspace slices with the region drawn in.
@@ -458,14 +618,16 @@ def region_figure(result, region, path, unit, title):
     cylinder = hasattr(region, "radius")
     z_lo, z_hi = (region.z_min, region.z_max) if cylinder else (region.z0, region.z1)
     z_mid = 0.5 * (z_lo + z_hi)
-    fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120)
+    fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120, layout="constrained")
+    K = result.max_condition
     U, W = np.meshgrid(u, np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS), indexing="ij")
     _, kappa, singular = _slice(result, U, W, "xz")
     mesh = _kappa_panel(side, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
-                        "vertical slice y = 0 through the base axis")
+                        "vertical slice y = 0 through the base axis", K)
     U, V = np.meshgrid(u, u, indexing="ij")
     _, kappa, singular = _slice(result, U, V, z_mid)
-    _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}")
+    _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}",
+                 K)
     style = dict(fill=False, ls="--", ec="C1", lw=2, label="prescribed region")
     if cylinder:
         side.add_patch(plt.Rectangle((-region.radius, z_lo), 2 * region.radius, z_hi - z_lo, **style))
@@ -476,12 +638,10 @@ def region_figure(result, region, path, unit, title):
         top.add_patch(plt.Rectangle((region.x0, region.y0), region.x1 - region.x0, region.y1 - region.y0, **style))
     top.set_xlim(-half, half)
     top.set_ylim(-half, half)
-    handles, labels = top.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False, markerscale=5)
+    fig.legend(handles=_kappa_handles(K) + [top.patches[-1]], loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.06, bottom=0.2, right=0.86, top=0.88, wspace=0.2)
-    fig.colorbar(mesh, cax=fig.add_axes([0.89, 0.2, 0.015, 0.68]), label="condition number κ of J (log scale)",
-                 extend="max")
+    _kappa_colorbar(fig, mesh, K, ax=(side, top), shrink=0.9)
     return _save(fig, path)
 
 
