@@ -26,9 +26,9 @@ def is_thesis_circle(trajectory):
 
 
 def _dynamics_figures(thesis):
-    """(file name, title prefix, quantity, leg index) of the six torque and power figures."""
+    """(file name, title's first words, quantity, leg index) of the six torque and power figures."""
     return [(f"fig{figs[k]}_{quantity}_leg{k + 1}.png" if thesis else f"{quantity}_leg{k + 1}.png",
-             f"Fig. {figs[k]}: " if thesis else "", quantity, k)
+             f"Fig. {figs[k]}: drive" if thesis else "Drive", quantity, k)
             for k in range(3) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
 
 
@@ -43,23 +43,25 @@ def energy_figure_name(trajectories, parameter):
     return ENERGY_FIGURE if thesis else PLAIN_ENERGY_FIGURE
 
 
-#: Curves that differ by less than this share of the largest |value| on their axes coincide.
-COINCIDENT = 1e-9
+#: Curves closer than this share of their values' range coincide on the figure (less than a line's
+#: width apart at the figures' sizes).
+COINCIDENT = 1e-3
 
 
 def plot_curves(ax, curves):
     """Draw `curves`, (x, y, label, style) each, on `ax`. One that coincides with an earlier curve
-    (legs 2 and 3 on a path symmetric about the x axis, zero loads) would hide under it: it is drawn
-    on top dashed (a marker-only one hollow), offset so several copies all show, and its label says
-    which curve it equals, e.g. "leg 3 (= leg 2)". Returns the Line2D artists."""
+    (within COINCIDENT: legs 2 and 3 on a path symmetric about the x axis, zero loads) would hide
+    under it: it is drawn on top dashed (a marker-only one hollow), offset so several copies all
+    show, and its label says which curve it equals, e.g. "leg 3 (= leg 2)". Returns the Line2D artists."""
     import numpy as np
 
     data = [(np.asarray(x, dtype=float), np.asarray(y, dtype=float)) for x, y, _, _ in curves]
-    scale = max((float(np.nanmax(np.abs(a))) for pair in data for a in pair if a.size), default=0.0)
-    tol = COINCIDENT * scale
+    tol = [COINCIDENT * (max(float(np.nanmax(d[a])) for d in data) - min(float(np.nanmin(d[a])) for d in data))
+           for a in (0, 1)]
 
     def same(a, b):
-        return all(u.shape == v.shape and np.allclose(u, v, rtol=0, atol=tol, equal_nan=True) for u, v in zip(a, b))
+        return all(u.shape == v.shape and np.allclose(u, v, rtol=0, atol=e, equal_nan=True)
+                   for u, v, e in zip(a, b, tol))
 
     lines, copies = [], {}
     for j, ((x, y), (_, _, label, style)) in enumerate(zip(data, curves)):
@@ -114,14 +116,14 @@ def dynamics_figures(result, directory):
     plt = _pyplot()
     t = result.trajectory.t
     paths = []
-    for name, number, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
+    for name, heading, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
         unit, values, symbol = ("N·m", result.tau, "τ") if quantity == "torque" else ("W", result.power, "P")
         fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
         ax.plot(t, values[:, k], color="C0")
-        ax.axhline(0, color="0.6", lw=0.8)
+        ax.axhline(0, color="0.6", lw=0.8, zorder=1)
         ax.set_xlabel("time t (s)")
         ax.set_ylabel(f"{quantity} {symbol}{k + 1} ({unit})")
-        ax.set_title(f"{number}drive {quantity} of leg {k + 1} — {result.trajectory.name}")
+        ax.set_title(f"{heading} {quantity} of leg {k + 1} — {result.trajectory.name}")
         ax.grid(True, alpha=0.3)
         fig.tight_layout()
         paths.append(_save(fig, directory(name)))
@@ -151,7 +153,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
         ax.axvline(thesis_claim, color="C2", ls="--", lw=1, label=f"thesis's claim {thesis_claim} m")
     ax.set_xlabel("gear ratio (motor turns per joint turn)" if ratio else f"{parameter} (m)")
     ax.set_ylabel(f"{metric} energy over the trajectory ({unit})")
-    ax.set_title(("" if thesis_claim is None else "Fig. 3-11: ") + f"energy against {parameter}")
+    ax.set_title(f"Energy against {parameter}" if thesis_claim is None else f"Fig. 3-11: energy against {parameter}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -187,7 +189,7 @@ def motor_figure(sizing, motor_samples, path):
     pad = 0.08 * np.maximum(span[:, 1] - span[:, 0], 1e-3 * np.array([speed, torque]))
     for ax in (whole, zoom):
         # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
-        plot_curves(ax, [(w[:, k], tau[:, k], f"leg {k + 1} (RMS {sizing.motors[k].rms_torque:.3g} N·m)",
+        plot_curves(ax, [(w[:, k], tau[:, k], f"leg {k + 1}",
                           {"marker": marker, "ls": "", "ms": size, "color": f"C{k}", "mew": 0.8, "alpha": 0.8,
                            "mfc": "none" if marker == "o" else f"C{k}"})
                          for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4)))])
@@ -197,8 +199,8 @@ def motor_figure(sizing, motor_samples, path):
                 label = f"{name.replace('_', ' ')} ±{value:g} N·m" + (f" up to {speed:g} rad/s" if drive.max_speed else "")
                 ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
                         color="0.3", lw=1, label=label)
-        ax.axhline(0, color="0.7", lw=0.6)
-        ax.axvline(0, color="0.7", lw=0.6)
+        ax.axhline(0, color="0.7", lw=0.6, zorder=1)
+        ax.axvline(0, color="0.7", lw=0.6, zorder=1)
         ax.set_xlabel("motor speed ω_m (rad/s)")
         ax.set_ylabel("motor torque τ_m (N·m)")
         ax.grid(True, alpha=0.3)
@@ -210,8 +212,10 @@ def motor_figure(sizing, motor_samples, path):
     whole.add_patch(plt.Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False, ec="C3", lw=1,
                                   label="right: the operating points' frame"))
     whole.set_title("the drive's envelope", fontsize=9)
-    zoom.set_title("the operating points", fontsize=9)
-    whole.legend(fontsize=8, loc="lower left")
+    rms = ", ".join(f"{m.rms_torque:.3g}" for m in sizing.motors)
+    zoom.set_title(f"the operating points (RMS torque of legs 1, 2, 3: {rms} N·m)", fontsize=9)
+    fig.legend(handles=whole.get_legend_handles_labels()[0], loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False)
     fig.suptitle(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}", fontsize=10)
     return _save(fig, path)
 
@@ -283,7 +287,6 @@ def plan_figures(result, paths):
     for ax in (speed, *torques):
         ax.legend(fontsize=8, ncol=2)
         ax.grid(True, alpha=0.3)
-    torques[1].sharey(torques[0])
     fig.suptitle(heading[0].upper() + heading[1:], fontsize=10)
     _save(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]
@@ -343,6 +346,14 @@ def _kappa_colorbar(fig, mesh, bound, **where):
     bar = fig.colorbar(mesh, **where, label=f"condition number κ of J (log scale); line: K = {bound:g}", extend="max")
     bar.ax.axhline(bound, **BOUND_STYLE, path_effects=_outlined())
     return bar
+
+
+def _heights(lo, hi):
+    """The heights of a vertical slice: W+'s z range and a margin, not below the base plane."""
+    import numpy as np
+
+    margin = 0.05 * (hi[2] - lo[2])
+    return np.linspace(max(0.0, lo[2] - margin), hi[2] + margin, SLICE_POINTS)
 
 
 def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title, bound):
@@ -410,7 +421,7 @@ def workspace_figures(result, directory, unit):
     paths.append(path)
 
     # vertical slice through the axis, plane y = 0
-    w = np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS)
+    w = _heights(lo, hi)
     U, W = np.meshgrid(u, w, indexing="ij")
     inside, kappa, singular = _slice(result, U, W, "xz")
     fig, ax = plt.subplots(figsize=(8, 6.2), dpi=120, layout="constrained")
@@ -620,7 +631,7 @@ def region_figure(result, region, path, unit, title):
     z_mid = 0.5 * (z_lo + z_hi)
     fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120, layout="constrained")
     K = result.max_condition
-    U, W = np.meshgrid(u, np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS), indexing="ij")
+    U, W = np.meshgrid(u, _heights(lo, hi), indexing="ij")
     _, kappa, singular = _slice(result, U, W, "xz")
     mesh = _kappa_panel(side, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
                         "vertical slice y = 0 through the base axis", K)
@@ -664,8 +675,8 @@ def simulation_figures(sim, paths):
     _save(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    plot_curves(ax, [(sim.t, sim.tau[:, k], f"τ{k + 1} (leg {k + 1})", {"color": f"C{k}"}) for k in range(3)])
-    ax.axhline(0, color="0.6", lw=0.8)
+    plot_curves(ax, [(sim.t, sim.tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+    ax.axhline(0, color="0.6", lw=0.8, zorder=1)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("drive torque τ (N·m)")
     ax.set_title(f"Applied drive torques, {label}")
@@ -756,7 +767,7 @@ def diagram_figure(link, sample, t, path):
     bottom.set_ylabel("moment (N·m)")
     bottom.set_xlabel(f"position s along link {link.link} (m, from joint {link.link})")
     for ax in (top, bottom):
-        ax.axhline(0, color="0.6", lw=0.8)
+        ax.axhline(0, color="0.6", lw=0.8, zorder=1)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
