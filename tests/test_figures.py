@@ -139,3 +139,26 @@ def test_the_motor_figure_frames_the_envelope_and_the_operating_points(tmp_path,
     assert x0 < points[:, 0].min() and points[:, 0].max() < x1 and y0 < points[:, 1].min() and points[:, 1].max() < y1
     # framed by the points: they fill most of the frame
     assert np.ptp(points[:, 0]) > 0.7 * (x1 - x0) and np.ptp(points[:, 1]) > 0.7 * (y1 - y0)
+
+
+def _overhang(fig):
+    """How far (inches, left, bottom, right, top) what `fig` draws reaches beyond its edges."""
+    fig.canvas.draw()
+    drawn, frame = fig.get_tightbbox(fig.canvas.get_renderer()), fig.bbox_inches
+    return (frame.x0 - drawn.x0, frame.y0 - drawn.y0, drawn.x1 - frame.x1, drawn.y1 - frame.y1)
+
+
+@pytest.mark.parametrize("command", [
+    ("plan", "--waypoint", -0.1, 0, 1, "--waypoint", -0.1, 0, 1.025, "--waypoint", 0.1, 0, 1.025, "--duration", 1,
+     "--intervals", 12, "--rest"),
+    ("plan", "--waypoint", -0.1, 0, 1, "--waypoint", 0.1, 0, 1, "--time-optimal", "--max-torque", 80, "--intervals", 12),
+    ("size", "--preset", "thesis-dynamics-servo", "--trajectory", "pick-and-place", "--samples", 41),
+    ("simulate", "--trajectory", "pick-and-place", "--samples", 41),
+    ("workspace", "--resolution", 24),
+])
+def test_no_figure_text_is_clipped(command, tmp_path, drawn):
+    code, _, err = run(*command, "--plot", tmp_path)
+    assert code == 0, err
+    assert drawn
+    for fig in drawn:
+        assert max(_overhang(fig)) <= 0.01, [t.get_text() for t in fig.texts] or [ax.get_title() for ax in fig.axes]
