@@ -39,10 +39,10 @@ def frame_timing(t, max_frames=ANIMATION_FRAMES):
     span = float(t[-1] - t[0])
     n = max(2, min(len(t), max_frames, int(span / FRAME_S) + 1))
     frames = frame_indices(len(t), n)
-    slow = max(1.0, MIN_FRAME_S * (len(frames) - 1) / span) if span > 0 else 1.0
+    slow = max(1.0, MIN_FRAME_S * (len(frames) - 1) / span)  # t increases: span > 0
     shown = np.round(100 * slow * (t[frames] - t[0])).astype(int)  # centiseconds from the start
     step = np.diff(shown)
-    delays = 10 * np.append(step, int(np.round(np.mean(step))) if step.size else 10)
+    delays = 10 * np.append(step, round(float(np.mean(step))))
     return frames, np.maximum(delays, 10 * round(100 * MIN_FRAME_S)), slow
 
 
