@@ -86,7 +86,7 @@ def test_the_animation_plays_in_real_time_and_is_wide(thesis_dynamics, tmp_path)
 
     from rrrt_runtime.present.animate import MIN_FRAME_S, StickAnimation, frame_timing
 
-    tr = circle(samples=101)
+    tr = circle(samples=26, duration=0.5)  # a quarter turn: a few frames suffice
     anim = StickAnimation(thesis_dynamics, tr.t, tr.p, title="circle")
     assert anim.slow == 1.0 and "real time" in anim.title.get_text()
     path = anim.save(tmp_path / "a.gif")
