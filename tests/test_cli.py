@@ -319,6 +319,12 @@ def _row(text, first, leg):
     raise AssertionError(f"no row for {first} leg {leg}")
 
 
+def test_demo_warns_of_nothing(demo):
+    """The demo runs on its own presets and defaults: any warning (its own, or a library's such as
+    matplotlib's) is a defect of the demo."""
+    assert "warning" not in demo.err.lower(), demo.err
+
+
 def test_demo_prints_the_errata_beside_the_thesis_values(demo):
     out = demo.text
     assert "Traceback" not in demo.err

@@ -4,7 +4,7 @@ Each parameter mode is exported once into a temporary directory and built by its
 with -std=c99 -Wall -Werror; the example program and a generic driver (below: it reads a
 function's inputs from stdin, sized by the function's own _sparsity_in, and prints its outputs)
 are compared with the Python runtime on the thesis-dynamics robot, and the kinematics-only
-export of thesis-kinematics (no masses; lengths in mm) likewise. Skipped only without a C
+export of thesis-kinematics (no masses) likewise. Skipped only without a C
 compiler.
 """
 import dataclasses
@@ -45,10 +45,10 @@ PARTLY_REACHABLE = [0.9, 0.0, 0.3]
 STRETCHED = [0.0, 0.0, float(np.sqrt(1.3 ** 2 - 0.3 ** 2))]
 #: FK starts: the pose plus these offsets, m.
 FK_OFFSETS = ([0.03, -0.02, 0.05], [-0.1, 0.1, -0.15])
-#: Reachable poses of thesis-kinematics (mm), away from singularities.
-KINEMATICS_POSES = ([0.0, 0.0, 250.0], [50.0, 0.0, 300.0], [-40.0, 60.0, 280.0], [30.0, -50.0, 200.0])
-#: FK starts for thesis-kinematics: the pose plus these offsets, mm (FK_OFFSETS in its scale).
-KINEMATICS_FK_OFFSETS = ([10.0, -8.0, 15.0], [-30.0, 30.0, -45.0])
+#: Reachable poses of thesis-kinematics (m), away from singularities.
+KINEMATICS_POSES = ([0.0, 0.0, 0.25], [0.05, 0.0, 0.3], [-0.04, 0.06, 0.28], [0.03, -0.05, 0.2])
+#: FK starts for thesis-kinematics: the pose plus these offsets, m (FK_OFFSETS in its scale).
+KINEMATICS_FK_OFFSETS = ([0.01, -0.008, 0.015], [-0.03, 0.03, -0.045])
 #: What the C export of a robot without masses says about its dynamics.
 LEFT_OUT = "no inertial data (no [masses] section), so the dynamics (rrrt_inverse_dynamics, " \
            "rrrt_inverse_dynamics_reactions) are left out"

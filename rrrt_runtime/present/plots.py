@@ -273,8 +273,9 @@ def plan_figures(result, paths):
     robot = result.problem.robot
     fig, (speed, *torques) = plt.subplots(3, 1, figsize=(7.2, 8.4), dpi=120, sharex=True, layout="constrained")
     bound = result.problem.max_torque
-    for ax, tr, label, style in ((torques[0], planned, "planned", "-k"), (torques[1], ref, "cycloidal", "--")):
-        speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), style, color=None if style == "-k" else "0.5", label=label)
+    for ax, tr, label, style in ((torques[0], planned, "planned", {"color": "k"}),
+                                 (torques[1], ref, "cycloidal", {"ls": "--", "color": "0.5"})):
+        speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), label=label, **style)
         tau = inverse_dynamics(robot, tr).tau
         plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
         if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
