@@ -200,7 +200,7 @@ def test_bad_simulation_input(thesis_dynamics, tmp_path):
     t = np.linspace(0, 1, 5)
     with pytest.raises(InputError, match="cover t = 0..1 s"):
         simulate(thesis_dynamics, tr, torques=(t, np.zeros((5, 3))))
-    with pytest.raises(InputError, match=r"torque sample 1: tau1 = 1e\+09 N·m is beyond 1e\+06 N·m"):
+    with pytest.raises(InputError, match=r"torque sample 1: tau_leg1 = 1e\+09 N·m is beyond 1e\+06 N·m"):
         simulate(thesis_dynamics, tr, torques=(2 * t, np.full((5, 3), 1e9)))
     with pytest.raises(InputError, match="finite"):
         simulate(thesis_dynamics, tr, torques=(2 * t, np.full((5, 3), np.nan)))
@@ -257,7 +257,7 @@ def test_simulate_json_reports_the_tracking_and_the_integrator(tmp_path):
     assert sorted(p.name for p in (tmp_path / "figs").iterdir()) == sorted(
         ["simulate_error.png", "simulate_torques.png", "simulate_path.png"])
     rows = (tmp_path / "s.csv").read_text().splitlines()
-    assert rows[0].startswith("t,x,y,z") and len(rows) == 42
+    assert rows[0].startswith("t [s],x [m],y [m],z [m]") and len(rows) == 42
 
 
 def test_simulate_interpolates_a_trajectory_file_over_the_given_duration(tmp_path):

@@ -39,8 +39,9 @@ def test_a_stiff_feedback_loop_is_blamed_on_the_gains_not_a_singularity():
 
 
 @pytest.mark.parametrize("body, fragment", [
-    ("t,tau1,tau2,tau3\n0,1,2,3\n0.5,1,2,3\n0.5,1,2,3\n3,0,0,0\n", "line 4: t = 0.5 s is not after"),
-    ("# comment\nt,tau1,tau2,tau3\n0,1,2,3\n1,1,2e7,3\n3,0,0,0\n", "line 4: tau2 = 2e+07 N·m is beyond"),
+    ("t,tau1,tau2,tau3\n0,1,2,3\n0.5,1,2,3\n0.5,1,2,3\n3,0,0,0\n", "line 4, column 't': t = 0.5 s does not follow"),
+    ("# comment\nt,tau1,tau2,tau3\n0,1,2,3\n1,1,2e7,3\n3,0,0,0\n", "line 4: tau_leg2 = 2e+07 N·m is beyond"),
+    ("t [s],tau_leg1 [N*m],tau_leg2 [N*m],tau_leg3 [N*m]\n0,0,0,0\n3,-5e6,0,0\n", "line 3: tau_leg1 = -5e+06 N·m"),
 ])
 def test_torque_file_errors_name_the_file_line(tmp_path, body, fragment):
     """1-based lines of the file, counting the header and comments, as an editor shows them."""

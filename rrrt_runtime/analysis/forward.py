@@ -34,15 +34,16 @@ or, for samples from a file, the C虏 quintic Hermite interpolant of their (p, 峁
 the plant.
 """
 import math
+import os
 from dataclasses import dataclass
 from functools import cache
 
 import casadi as ca
 import numpy as np
 
+from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, flag, instance
-from ..core.files import check_input
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
@@ -243,46 +244,30 @@ class Simulation:
         return energies(self.t, self.tau, self.power)
 
 
+#: The columns of a torque file (core.csvfile's convention): those of `rrrt dynamics --csv` and
+#: `rrrt simulate --csv`; tau1..tau3 are the older names of the torques.
+TORQUE_COLUMNS = (("t", "s"),) + tuple((f"tau_leg{k}", "N*m") for k in (1, 2, 3))
+TORQUE_ALIASES = {f"tau{k}": f"tau_leg{k}" for k in (1, 2, 3)}
+
+
 def read_torques(path):
-    """(t (N,), tau (N, 3)) from a CSV file with header t,tau1,tau2,tau3 (s, N路m); '#' lines are comments."""
-    where = str(check_input(path, "torque file", "a CSV with header t,tau1,tau2,tau3"))
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            lines = [(n, line.strip()) for n, line in enumerate(f, start=1)]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{where}: cannot read the torque file ({getattr(exc, 'strerror', None) or exc}); "
-                         "expected a CSV with header t,tau1,tau2,tau3") from None
-    lines = [(n, line) for n, line in lines if line and not line.startswith("#")]
-    if not lines or [c.strip() for c in lines[0][1].split(",")] != ["t", "tau1", "tau2", "tau3"]:
-        raise InputError(f"{where}: expected the header t,tau1,tau2,tau3 (s, N路m) on the first line that is not "
-                         "a comment")
-    rows = []
-    for n, line in lines[1:]:
-        fields = line.split(",")
-        try:
-            row = [float(v) for v in fields]
-        except ValueError:
-            raise InputError(f"{where}: line {n}: expected 4 numbers t,tau1,tau2,tau3, got '{line}'") from None
-        if len(row) != 4 or not all(math.isfinite(v) for v in row):
-            raise InputError(f"{where}: line {n}: expected 4 finite numbers t,tau1,tau2,tau3, got '{line}'")
-        rows.append(row)
-    if len(rows) < 2:
-        raise InputError(f"{where}: a torque file needs at least 2 samples, got {len(rows)}")
-    data = np.array(rows)
-    return TorqueFile(data[:, 0], data[:, 1:], where, tuple(n for n, _ in lines[1:]))
+    """(t (N,), tau (N, 3)) from a CSV file with the columns t, tau_leg1..3 (s, N路m) among any others,
+    as a TorqueFile: the checks of simulate name the file's lines."""
+    data, first = read_columns(path, "torque file", TORQUE_COLUMNS, TORQUE_ALIASES, numbered=True)
+    return TorqueFile(data[:, 0], data[:, 1:], os.fspath(path), first)
 
 
 class TorqueFile(tuple):
-    """(t, tau) read from a file, which also knows the file and the line of each sample, so that
+    """(t, tau) read from a file, which also knows the file and the line of its first sample, so that
     the checks of simulate name the file's lines (1-based, counting the header and comments)."""
 
-    def __new__(cls, t, tau, path, lines):
+    def __new__(cls, t, tau, path, first_line):
         self = super().__new__(cls, (t, tau))
-        self.path, self.lines = path, lines
+        self.path, self.first_line = path, first_line
         return self
 
     def where(self, i):
-        return f"{self.path}: line {self.lines[i]}"
+        return f"{self.path}: line {self.first_line + i}"
 
 
 def _checked_torques(torques, t0, t1):
@@ -296,13 +281,13 @@ def _checked_torques(torques, t0, t1):
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
-        raise InputError(f"{where(i)}: t = {t[i]:g} s is not after the previous sample's {t[i - 1]:g} s; expected "
-                         "strictly increasing sample times")
+        raise InputError(f"{where(i)}: t = {t[i]!r} s does not follow the previous t = {t[i - 1]!r} s; expected "
+                         "strictly increasing times")
     bad = np.argwhere(~(np.abs(tau) <= SIM_TORQUE_LIMIT))
     if bad.size:
         i, k = (int(v) for v in bad[0])
-        raise InputError(f"{where(i)}: tau{k + 1} = {tau[i, k]:g} N路m is beyond {SIM_TORQUE_LIMIT:g} N路m; expected "
-                         "a drive torque")
+        raise InputError(f"{where(i)}: tau_leg{k + 1} = {tau[i, k]:g} N路m is beyond {SIM_TORQUE_LIMIT:g} N路m; "
+                         "expected a drive torque")
     if t[0] > t0 or t[-1] < t1:
         origin = f"{torques.path}: " if isinstance(torques, TorqueFile) else ""
         raise InputError(f"{origin}the torques cover t = {t[0]:g}..{t[-1]:g} s, but the simulation runs over "

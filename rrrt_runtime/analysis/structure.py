@@ -395,6 +395,7 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     rotary-inertia moment for the part of the link's inertia a line of mass lacks.
     """
     require_structure(robot)
+    instance("trajectory", trajectory, Trajectory)
     n = len(trajectory.t)
     stations = check_stations(stations, n)
     result = inverse_dynamics(robot, trajectory)

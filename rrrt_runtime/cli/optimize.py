@@ -34,7 +34,7 @@ def add_parser(subparsers):
                     "(IPOPT, derivatives by CasADi through the whole model), subject to every sample being "
                     "reachable by every leg with a margin from the singular configurations. For one "
                     "parameter, a grid search over the same range is reported beside the optimum.")
-    add_common_options(p, default_preset="thesis-dynamics")
+    add_common_options(p, robot=True)
     add_trajectory_options(p, multiple=True)
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
                    help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each; a section dimension "
@@ -86,7 +86,7 @@ def add_parser(subparsers):
                         "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
                         "energy metrics with per-sample constraints only")
     p.add_argument("--plot", metavar="DIR", type=file_name,
-                   help="write the thesis's figure 3-11 (energy against the parameter) as a PNG file")
+                   help="write the energy against the parameter as a PNG file (L3 on the thesis circle: its figure 3-11)")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
 
@@ -94,6 +94,11 @@ def add_parser(subparsers):
 def _unit(parameter):
     """The unit a design parameter is printed with (lengths in m; the gear ratio has none)."""
     return "" if parameter == "gear_ratio" else " m"
+
+
+def _design(problem, x):
+    """A design's parameters with their units: 'L1 = 0.4 m, L3 = 0.8 m'."""
+    return ", ".join(f"{name} = {v:.6g}{_unit(name)}" for name, v in zip(problem.parameters, np.asarray(x, float)))
 
 
 def _bounds(values, defaults_, name):
@@ -174,7 +179,7 @@ def run(args):
     from ..design.objectives import REGION_METRICS
     from ..design.optimize import grid_search, optimize
     from ..model.energy import UNITS
-    from ..present.plots import ENERGY_FIGURE, figure_paths
+    from ..present.plots import ENERGY_FIGURE, energy_figure_name, figure_paths
     from ..present.thesis import thesis_examples
 
     problem = problem_from_args(args)
@@ -195,7 +200,8 @@ def run(args):
         raise InputError(f"--plot draws an energy against the parameter; --metric {problem.metric} is none")
     values = _grid_values(problem, args.grid_step) if single else None
     step = None if values is None else (args.grid_step or values[1] - values[0])
-    figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
+    figure_name = energy_figure_name(problem.trajectories, problem.parameters[0])
+    figure = None if args.plot is None else figure_paths(args.plot, [figure_name], args.force)[figure_name]
 
     def report(done, total, message):
         progress(f"optimize: [{done}/{total}] {message}")
@@ -214,7 +220,7 @@ def run(args):
     if figure is not None:
         from ..present.plots import energy_figure
 
-        claim = thesis_examples()["optimisation"]["L3"] if problem.parameters[0] == "L3" else None
+        claim = thesis_examples()["optimisation"]["L3"] if figure_name == ENERGY_FIGURE else None
         written.append(energy_figure(grid, (result.x[0], result.energy), problem.parameters[0], problem.metric,
                                      UNITS[problem.metric], figure, claim))
     unit = UNITS.get(problem.metric, REGION_UNITS.get(problem.metric))
@@ -253,30 +259,31 @@ def run(args):
     if strength is not None:
         data["strength"] = strength
     names = ", ".join(problem.parameters)
+    quantity = {"gci": "−GCI", "size": "L1 + L2 + L3"}.get(problem.metric, "energy")  # what the metric measures
+    shown = unit or "(unit-free)"
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
     if problem.metric in REGION_METRICS:
         lines = [f"{names} of robot {problem.robot.name} for {problem.region.describe()}, metric '{problem.metric}' "
-                 f"({REGION_METRICS[problem.metric]}; the 'energy' below is the minimised objective: "
-                 + ("−GCI" if problem.metric == "gci" else "L1 + L2 + L3") + ")"
+                 f"({REGION_METRICS[problem.metric]}; minimised: {quantity})"
                  + (f", trajectories {', '.join(repr(t.name) for t in problem.trajectories)} kept reachable"
                     if problem.trajectories else ""), ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
         lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}])")
     if result.from_scan:
-        lines += [f"  energy = {result.energy:.6f} {unit} (exact; {result.seconds:.2f} s)",
+        lines += [f"  {quantity} = {result.energy:.6f} {shown} (exact; {result.seconds:.2f} s)",
                   f"  this is the best scanned design, not an IPOPT optimum: {result.note}"]
     else:
-        lines += [f"  energy = {result.energy:.6f} {unit} (NLP objective {result.objective:.6f}; "
+        lines += [f"  {quantity} = {result.energy:.6f} {shown} (NLP objective {result.objective:.6f}; "
                   f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
     if result.start.feasible and problem.metric in REGION_METRICS:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}")
+        lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}")
     elif result.start.feasible:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()}: {result.start.energy:.6f} {unit}; "
-                     f"saved {result.saved:.6f} {unit} ({100 * result.saved / result.start.energy:.1f} %)"
-                     if result.start.energy else f"  starting design: {result.start.energy:.6g} {unit}")
+        lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}; "
+                     f"saved {result.saved:.6f} {shown} ({100 * result.saved / result.start.energy:.1f} %)"
+                     if result.start.energy else f"  starting design: {result.start.energy:.6g} {shown}")
     else:
-        lines.append(f"  starting design {np.round(problem.start, 6).tolist()} is infeasible")
+        lines.append(f"  starting design {_design(problem, problem.start)} is infeasible")
     if strength is not None:
         lines.append(f"  least safety factor {strength['min_safety_factor']:.6g} (at least {args.min_safety_factor:g}), "
                      f"leg {strength['leg']} link {strength['link']}; link masses "
@@ -284,18 +291,18 @@ def run(args):
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
     for i, o in enumerate(result.starts, 1):
-        end = "infeasible" if o.energy is None else f"{o.energy:.6f} {unit}"
-        lines.append(f"  {i}. {np.round(o.x0, 6).tolist()} -> {np.round(o.x, 6).tolist()}: {o.status}, "
+        end = "infeasible" if o.energy is None else f"{o.energy:.6f} {shown}"
+        lines.append(f"  {i}. {_design(problem, o.x0)} -> {_design(problem, o.x)}: {o.status}, "
                      f"{o.iterations} iterations, {o.seconds:.2f} s, {end}")
     if result.unexplored:
-        shown = result.unexplored[:SHOWN_UNEXPLORED]
-        more = len(result.unexplored) - len(shown)
-        lines.append("  unexplored: " + ", ".join(str(np.round(x, 6).tolist()) for x in shown)
+        listed = result.unexplored[:SHOWN_UNEXPLORED]
+        more = len(result.unexplored) - len(listed)
+        lines.append("  unexplored: " + "; ".join(_design(problem, x) for x in listed)
                      + (f" and {more} more (all in the JSON output)" if more else ""))
     if single:
         u = _unit(problem.parameters[0])
         lines += ["", f"Grid search, step {step:g}{u} ({len(grid)} values, {grid_seconds:.2f} s): "
-                  + (f"best {best.value:.6f}{u} with {best.energy:.6f} {unit}; "
+                  + (f"best {best.value:.6f}{u} with {best.energy:.6f} {shown}; "
                      f"{len(grid) - len(feasible)} infeasible values" if best else "no feasible value")]
         if problem.parameters[0] == "L3" and problem.metric not in REGION_METRICS:
             lines.append(f"The thesis claims L3 = {thesis_examples()['optimisation']['L3']} m, from a program with placeholder torques (spec §7).")
@@ -365,7 +372,7 @@ def _region_report(problem, result, args, report):
                                      "active_constraints": list(free.active)},
                      energy_cost=cost, energy_cost_relative=cost / free.energy if free.energy else None)
         unit = UNITS[problem.metric]
-        lines.append(f"  without the region: {np.round(free.x, 6).tolist()}, {free.energy:.6f} {unit} "
+        lines.append(f"  without the region: {_design(problem, free.x)}, {free.energy:.6f} {unit} "
                      f"({free.status}); covering the region costs {cost:.6f} {unit}"
                      + (f" ({100 * cost / free.energy:.1f} %)" if free.energy else ""))
     return value, entry, lines
