@@ -73,3 +73,13 @@ def test_a_waypoint_inside_the_margins_is_named_not_a_bound():
 def test_a_leg_index_is_checked():
     with pytest.raises(rrrt.InputError, match="leg index k"):
         rrrt.preset("thesis-dynamics").geometry.leg(3)
+
+
+@pytest.mark.parametrize("argv, typed", [
+    (["optimize", "--region", "0.1"], "--region"),  # was read as --region-spacing 0.1, without a word
+    (["optimize", "--region", "cylinder:0.3:0.8:1.1"], "--region"),  # was "argument --region-spacing: ..."
+    (["workspace", "--res", "20"], "--res"),
+])
+def test_an_abbreviated_option_is_not_taken_for_another(argv, typed):
+    code, out, err = run(*argv)
+    assert_user_error(code, out, err, f"unrecognized arguments: {typed}")

@@ -267,10 +267,12 @@ def angle_deg(text):
 
 
 class Parser(argparse.ArgumentParser):
-    """argparse with 'rrrt: error: ...' messages, and numbers like -1e3 or -inf read as values."""
+    """argparse with 'rrrt: error: ...' messages, numbers like -1e3 or -inf read as values, and no
+    abbreviated options: `--region X` would silently be `--region-spacing X` (optimize's --workspace
+    is the region), and a new option would change what an old abbreviation means."""
 
     def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+        super().__init__(*args, **{"allow_abbrev": False, **kwargs})
         # argparse only recognises -5 and -.5 as negative numbers; -1e3, -inf and -nan would be taken
         # for options. (Private attribute; harmless if a future argparse drops it.)
         self._negative_number_matcher = re.compile(
