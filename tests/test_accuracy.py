@@ -303,3 +303,14 @@ def test_monte_carlo_warns_when_its_std_leaves_the_linear_one():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         acc.monte_carlo(ROBOT, sens, acc.Tolerances.from_mapping({"L1": 1e-6}), samples=5000, seed=2)
+
+
+def test_monte_carlo_std_carries_its_standard_error():
+    """The spread of the sample std over independent seeds matches its stated standard error."""
+    sens = acc.sensitivity(ROBOT, POSES[0])
+    tol = tolerances(1e-6)
+    runs = [acc.monte_carlo(ROBOT, sens, tol, samples=400, seed=s) for s in range(40)]
+    spread = np.std([r.std for r in runs], axis=0, ddof=1)
+    stated = np.mean([r.std_error for r in runs], axis=0)
+    # the std of 40 values is known to about 1/√(2·39) ≈ 11 %: within 40 % of each other
+    assert np.all(np.abs(spread / stated - 1) < 0.4), (spread, stated)

@@ -12,7 +12,6 @@ leg k's closure becomes F_k(p − δ, θ1) = 0 whichever of its passive joints m
 ∂p/∂δ = (∂F/∂p)⁻¹ e_k ∂F_k/∂p (a rank-1 3x3 matrix per leg). Its worst case on axis a over the
 ball |δ| ≤ c is c ‖row a‖; the bound adds that over the three passive joints of every leg.
 """
-import math
 import os
 import tomllib
 import warnings
@@ -256,10 +255,9 @@ def tolerance_analysis(sens, tolerances):
 def check_bounds(analysis, mc):
     """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound (each sample is a
     robot inside the tolerances, so an excess is no sampling error but a bound that does not hold),
-    or whose sample std differs from the linear std by more than 4 standard errors of a sample std
-    (at most std/√(2(n − 1)) for sums of uniform errors, whose kurtosis is below 3)."""
+    or whose sample std differs from the linear std by more than 4 of its standard errors."""
     for a in range(3):
-        std, error = analysis.std[a], analysis.std[a] / math.sqrt(2 * (mc.samples - 1))
+        std, error = analysis.std[a], mc.std_error[a]
         if abs(mc.std[a] - std) > 4 * error + BOUND_SLACK * std:
             warnings.warn(f"the Monte Carlo's {'xyz'[a]} std {mc.std[a]:.4g} differs from the linear std {std:.4g} "
                           f"by {abs(mc.std[a] - std):.3g}, more than 4 standard errors of its {mc.samples} samples "
@@ -308,6 +306,7 @@ class MonteCarlo:
     max: np.ndarray  # (3,) largest |error| per axis
     std: np.ndarray  # (3,) sample standard deviation per axis
     errors: np.ndarray  # (samples, 3)
+    std_error: np.ndarray  # (3,) standard error of std: std √((kurtosis − 1) / 4n), the sample's kurtosis
 
 
 def check_samples(samples):
@@ -332,7 +331,12 @@ def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist
     rng = np.random.default_rng(check_seed(seed))
     xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t
     errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist) - sens.p
-    mc = MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
+    centred = errors - errors.mean(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):  # no spread on an axis: no error either
+        kurtosis = np.nan_to_num((centred ** 4).mean(axis=0) / (centred ** 2).mean(axis=0) ** 2, nan=1.0)
+    std = errors.std(axis=0, ddof=1)
+    mc = MonteCarlo(int(samples), np.abs(errors).max(axis=0), std, errors,
+                    std * np.sqrt(np.maximum(kurtosis - 1, 0) / (4 * int(samples))))
     check_bounds(tolerance_analysis(sens, tolerances), mc)
     return mc
 

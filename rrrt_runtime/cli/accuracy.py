@@ -107,7 +107,7 @@ def run(args):
         if any(tol.values):
             progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
             mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)
-            data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std}
+            data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std, "std_error": mc.std_error}
         if tol.clearance > 0:
             data["clearance"] = {"value": tol.clearance, "worst_case": analysis.clearance_worst_case}
         rows = [[name, *(fmt_g(v, 4) for v in sens.S[:, i]), fmt_g(t, 3)]
@@ -122,7 +122,7 @@ def run(args):
                                 "MC std", "clearance worst case (linear)"],
                                [[axis, fmt_g(analysis.worst_case[a], 4), fmt_g(analysis.second_order[a], 4),
                                  fmt_g(analysis.std[a], 4),
-                                 *((fmt_g(data["monte_carlo"]["max"][a], 4), fmt_g(data["monte_carlo"]["std"][a], 4))
+                                 *((fmt_g(mc.max[a], 4), f"{fmt_g(mc.std[a], 4)} ± {fmt_g(mc.std_error[a], 2)}")
                                    if data["monte_carlo"] else ("-", "-")),
                                  fmt_g(analysis.clearance_worst_case[a], 4)] for a, axis in enumerate("xyz")]))
         else:
