@@ -19,6 +19,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import Geometry, Robot, preset
+from rrrt_runtime.core.progress import Bar, Progress, reporting
 from rrrt_runtime.model.kinematics import inverse_kinematics_batch
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -193,6 +194,41 @@ def thesis_kinematics():
 def thesis_dynamics():
     """The thesis's dynamics example (SI, Table 3-1)."""
     return preset("thesis-dynamics")
+
+
+class RecordedBar(Bar):
+    """A bar's label, total and unit, its updates [(n, postfix)] and whether it was closed."""
+
+    def __init__(self, label, total, unit):
+        self.label, self.total, self.unit, self.updates, self.closed = label, total, unit, [], False
+
+    def update(self, n=1, postfix=None):
+        assert not self.closed, f"bar {self.label!r} updated after its close"
+        self.updates.append((n, postfix))
+
+    def close(self):
+        self.closed = True
+
+
+class RecordingProgress(Progress):
+    """Every note and every bar (RecordedBar) reported to it, in order."""
+
+    def __init__(self):
+        self.notes, self.bars = [], []
+
+    def start(self, label, total=None, unit="it"):
+        self.bars.append(RecordedBar(label, total, unit))
+        return self.bars[-1]
+
+    def note(self, message):
+        self.notes.append(message)
+
+
+@pytest.fixture
+def recorded():
+    """A RecordingProgress, core.progress.current() during the test."""
+    with reporting(RecordingProgress()) as progress:
+        yield progress
 
 
 @pytest.fixture

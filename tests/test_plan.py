@@ -132,18 +132,24 @@ def test_time_optimal_plan_is_no_slower_than_the_slowed_cycloidal_motion(robot):
     assert np.abs(rrrt.inverse_dynamics(robot, result.trajectory).tau).max() <= TORQUE_BOUND * (1 + 1e-6)
 
 
-def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_structure(robot):
+def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_structure(robot, recorded):
     """One compiled NLP per structure: other waypoints, duration, bound value and robot parameters
-    reuse it (no second build), and it finds what CasADi's interpreter finds on the same NLP."""
-    messages = []
+    reuse it (no second build), and it finds what CasADi's interpreter finds on the same NLP; each
+    IPOPT iteration is a step of the plan's progress bar, with the objective."""
     first = PlanProblem(robot, WAYPOINTS, DURATION, max_torque=60.0, intervals=4, rest=True)
-    plan(first, progress=messages.append, compiled=True)
+    plan(first, compiled=True)
     heavier = dataclasses.replace(robot, inertial=dataclasses.replace(robot.inertial,
                                                                       platform_mass=2 * robot.inertial.platform_mass))
     other = PlanProblem(heavier, WAYPOINTS[::-1] + [0.01, 0, 0], 0.5, max_torque=80.0, intervals=4, rest=True)
-    messages.clear()
-    compiled = plan(other, progress=messages.append, compiled=True)
-    assert not any("compiling" in m for m in messages), messages
+    recorded.notes.clear()
+    recorded.bars.clear()
+    compiled = plan(other, compiled=True)
+    assert not any("compiling" in m for m in recorded.notes), recorded.notes
+    (bar,) = recorded.bars
+    assert bar.closed and "IPOPT on 4 intervals" in bar.label
+    # IPOPT calls back at the start point too: one call more than its iteration count
+    assert len(bar.updates) == compiled.iterations + 1
+    assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy
     interpreted = plan(other, compiled=False)
     assert compiled.status == interpreted.status == "Solve_Succeeded"
     assert compiled.iterations == interpreted.iterations

@@ -34,6 +34,7 @@ from ..core.errors import (
     instance,
 )
 from ..core.files import check_input
+from ..core.progress import resolve
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
@@ -214,23 +215,29 @@ def tolerance_analysis(sens, tolerances):
     return ToleranceAnalysis(np.abs(sens.S) @ t, np.sqrt(np.diag(cov)), cov, clearance)
 
 
-def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER):
+def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER, progress=None):
     """Platform positions of robots with parameters ξ (N, 21) at actuated angles θ1 (3,), by Newton
-    from p0 (3,); ConvergenceError if some sample does not converge."""
+    from p0 (3,); ConvergenceError if some sample does not converge. `progress`: a
+    core.progress.Progress (default its current()): the robots converged, a Newton step at a time."""
     xi = np.atleast_2d(np.asarray(xi, dtype=float))
     n, scale2 = len(xi), robot.geometry.scale ** 2
     P, theta = np.tile(kin.as_pose(p0, "p0"), (n, 1)), np.tile(kin.as_angles(theta1), (n, 1))
     wrist = np.asarray(wrist, dtype=float)
-    for _ in range(max_iter):
-        F, dF_dp, _ = _batch()(P, theta, xi, wrist)
-        res = np.abs(F).max(axis=1) / scale2
-        if np.all(res <= FK_TOL):
-            return P
-        # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
-        lost = ~np.isfinite(F).all(axis=1)
-        with np.errstate(all="ignore"):
-            P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
-                                    np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
+    with resolve(progress).start("Monte Carlo: forward kinematics of perturbed robots", n, "robot") as bar:
+        converged = 0
+        for step in range(max_iter):
+            F, dF_dp, _ = _batch()(P, theta, xi, wrist)
+            res = np.abs(F).max(axis=1) / scale2
+            now = int(np.count_nonzero(res <= FK_TOL))
+            bar.update(now - converged, f"Newton step {step + 1}")
+            converged = now
+            if converged == n:
+                return P
+            # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
+            lost = ~np.isfinite(F).all(axis=1)
+            with np.errstate(all="ignore"):
+                P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
+                                        np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
     bad = int(np.count_nonzero(~(res <= FK_TOL)))
     raise ConvergenceError(f"forward kinematics of {bad} of {n} perturbed robots did not converge: the tolerances "
                            "are too large for the pose (a perturbed leg may no longer reach it)")
@@ -255,15 +262,16 @@ def check_seed(seed):
     return count("random seed", seed, 0)
 
 
-def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist=(1, 1, 1)):
+def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist=(1, 1, 1), progress=None):
     """Errors of the platform position of robots with uniform parameter errors in [−t_i, t_i],
-    through the full nonlinear FK at the sensitivity's actuated angles."""
+    through the full nonlinear FK at the sensitivity's actuated angles (perturbed_fk, which reports
+    to `progress`)."""
     samples = check_samples(samples)
     check_tolerances(robot, tolerances)
     t = np.asarray(tolerances.values)
     rng = np.random.default_rng(check_seed(seed))
     xi = nominal(robot) + rng.uniform(-1, 1, (int(samples), t.size)) * t
-    errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist) - sens.p
+    errors = perturbed_fk(robot, sens.theta1, xi, sens.p, wrist, progress=progress) - sens.p
     return MonteCarlo(int(samples), np.abs(errors).max(axis=0), errors.std(axis=0, ddof=1), errors)
 
 

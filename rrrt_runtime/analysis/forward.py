@@ -43,6 +43,7 @@ import numpy as np
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, finite_array, finite_number, instance
 from ..core.files import check_input
+from ..core.progress import resolve
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
@@ -278,7 +279,7 @@ def _checked_torques(torques, t0, t1):
 
 def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offset=(0.0, 0.0, 0.0),
              controller_robot=None, torques=None, duration=None, method=SIM_METHOD, rtol=SIM_RTOL,
-             atol=SIM_ATOL, branch=DEFAULT_BRANCH):
+             atol=SIM_ATOL, branch=DEFAULT_BRANCH, progress=None):
     """Simulate the robot tracking `trajectory` (the reference) under a controller (module docstring).
 
     controller: one of CONTROLLERS (default feedforward), or None with `torques` = (t (M,), tau (M, 3))
@@ -287,6 +288,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
     starts at rest relative to the reference: ṗ(0) = ṗ_ref(0)); controller_robot: the controller's
     model (same geometry; other masses, inertias, gravity or friction); duration (s, default the
     trajectory's); output at the trajectory's sample times (evenly spaced over `duration` if given).
+    progress: a core.progress.Progress (default its current()): the simulated time, in s.
     Raises UnreachableError naming the time and the leg if the motion meets a singular configuration.
 
     >>> from rrrt_runtime import preset
@@ -386,10 +388,12 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
         return xb
 
     states = [state]
-    for i in range(len(grid) - 1):
-        _check_sample(look(grid[i], state), grid[i], controller)
-        state = advance(grid[i], grid[i + 1], state)
-        states.append(state)
+    with resolve(progress).start("simulate", float(grid[-1] - grid[0]), "s") as bar:
+        for i in range(len(grid) - 1):
+            _check_sample(look(grid[i], state), grid[i], controller)
+            state = advance(grid[i], grid[i + 1], state)
+            states.append(state)
+            bar.update(float(grid[i + 1] - grid[i]), f"{steps} integrator steps")
     _check_sample(look(grid[-1], state), grid[-1], controller)
     X = np.array(states)
     obs = [look(ti, xi) for ti, xi in zip(grid, X)]

@@ -7,6 +7,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.errors import InputError, instance
+from ..core.progress import resolve
 from ..core.tolerances import GOLDEN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
@@ -119,11 +120,10 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         motors.append(MotorDuty(k + 1, peak_power=float(m.electrical_power[:, k].max()),
                                 mean_power=float(w @ m.electrical_power[:, k]) / cycle_time, checks=checks, **duty))
     total = _cycle_energies(drive, results, tau, qd1, qdd1)
-    if progress:
-        progress("gear ratio of least RMS torque")
+    progress = resolve(progress)
+    progress.note("sizing: the gear ratio of least RMS torque")
     n_rms, rms = _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi)
-    if progress:
-        progress("gear ratio of least electrical energy")
+    progress.note("sizing: the gear ratio of least electrical energy")
     n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
                                                              qdd1)["electrical"], lo, hi)
     return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy)

@@ -22,6 +22,7 @@ import numpy as np
 from ..compute.batch import Batch
 from ..core import defaults
 from ..core.errors import InputError, UnreachableError, instance
+from ..core.progress import resolve
 from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
@@ -618,7 +619,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     the sign of each leg's elbow for the Jacobian; resolution: grid points along the longest
     side of the box that contains W+ (cubic cells); max_condition K ≥ 1 for the usable
     cylinder; levels: boundary refinements (cut cells split in eight each time);
-    progress(done, total, message), optional.
+    progress: a core.progress.Progress (default its current()): the grid's layers and the refinements.
 
     Returns a WorkspaceResult:
     - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
@@ -646,13 +647,13 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
         raise InputError(f"the robot's size {robot.geometry.scale:g} makes the refined cells' volume "
                          f"({h / 2 ** levels:g})³ underflow double precision; expected lengths in a larger unit")
     layers = max(1, CHUNK // (len(u) * len(v)))
-    total, done = -(-len(z) // layers) + levels + 3, [0]
+    with resolve(progress).start("workspace", -(-len(z) // layers) + levels + 3, "stage") as bar:
+        return _workspace(robot, wrist, elbow, resolution, max_condition, levels, threads, u, v, z, h,
+                          lambda message: bar.update(1, message))
 
-    def report(message):
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], total, message)
 
+def _workspace(robot, wrist, elbow, resolution, max_condition, levels, threads, u, v, z, h, report):
+    """workspace() on the box's grid u, v, z of step h; `report(message)` after each stage."""
     inside, fields = _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report)
     if not inside.any():
         raise UnreachableError(

@@ -30,7 +30,9 @@ import numpy as np
 
 from .._version import __version__
 from ..core.errors import RRRTError, RRRTWarning
-from .common import PROG, Parser, to_stderr, warn, write_json
+from ..core.progress import reporting
+from .common import PROG, Parser, add_quiet_option, to_stderr, warn, write_json
+from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
@@ -65,6 +67,7 @@ def build_parser(argv=()):
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    add_quiet_option(parser, default=False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
     for name in (chosen,) if chosen else COMMANDS:
         module = importlib.import_module(f"{__name__}.{name}")
@@ -90,7 +93,7 @@ def main(argv=None):
         with _terminate_as_interrupt():
             # Overflow and invalid operations are caught by explicit checks on every output, with a
             # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
-            with np.errstate(all="ignore"), warnings.catch_warnings():
+            with np.errstate(all="ignore"), warnings.catch_warnings(), reporting(TerminalProgress(quiet=args.quiet)):
                 warnings.simplefilter("always", RRRTWarning)
                 warnings.showwarning = _show_warning
                 result = args.handler(args)

@@ -6,7 +6,7 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import InputError
 from ..present.text import fmt_g, fmt_input, table
-from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
+from .common import Result, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "accuracy: sensitivity of the platform position to every leg's geometry, tolerances"
@@ -100,7 +100,6 @@ def run(args):
         data.update(pose=sens.p, theta1=sens.theta1, sensitivity=sens.S, worst_case=analysis.worst_case,
                     std=analysis.std, covariance=analysis.covariance, monte_carlo=None)
         if any(tol.values):
-            progress(f"accuracy: Monte Carlo with {args.samples} perturbed robots")
             mc = acc.monte_carlo(robot, sens, tol, args.samples, args.seed)
             data["monte_carlo"] = {"samples": mc.samples, "max": mc.max, "std": mc.std}
         if tol.clearance > 0:
@@ -121,7 +120,7 @@ def run(args):
             lines.append("No tolerances given (--tolerances, --tolerance, --clearance): sensitivities only.")
     z = args.pose[2] if args.pose is not None else args.slice
     if args.slice is not None or figure is not None:
-        progress(f"accuracy: worst-case bound on the slice z = {z:g}")
+        note(f"accuracy: worst-case bound on the slice z = {z:g}")
         amap = acc.accuracy_map(robot, tol, z, args.extent, args.grid)
         if args.slice is not None:
             inside = amap.reachable & ~amap.singular

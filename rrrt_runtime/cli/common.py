@@ -6,7 +6,8 @@ Conventions every command follows:
 - `--json` prints exactly one JSON document on stdout (non-finite numbers become null, with a
   flag saying why); the text output is for people and may change;
 - a user error (any RRRTError) prints `rrrt: error: <what was wrong and what was expected>` on
-  stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr;
+  stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr (bars
+  on a terminal only: cli.progress), progress not at all with --quiet;
 - output files are checked before any work and never overwritten unless `--force` is given
   (`refuse_overwrite`); they are written whole or not at all (`files.atomic_write`).
 """
@@ -41,8 +42,12 @@ def to_stderr(line):
     neither stop the command nor, as print(file=None) would, send the line into stdout."""
     if sys.stderr is None:
         return
+    bars = sys.modules.get("tqdm")  # imported once a progress bar is drawn (cli.progress)
     try:
-        print(line, file=sys.stderr, flush=True)
+        if bars is not None:  # above the bars, which are drawn again below it
+            bars.tqdm.write(line, file=sys.stderr)
+        else:
+            print(line, file=sys.stderr, flush=True)
     except OSError:
         pass
 
@@ -51,8 +56,11 @@ def warn(message):
     to_stderr(f"{PROG}: warning: {message}")
 
 
-def progress(message):
-    to_stderr(f"{PROG}: {message}")
+def note(message):
+    """A line about long work (core.progress: the current Progress's note; none with --quiet)."""
+    from ..core.progress import current
+
+    current().note(message)
 
 
 def jsonable(obj):
@@ -282,10 +290,10 @@ class Parser(argparse.ArgumentParser):
 # --- robot options, shared by every command that takes a robot ------------------------------------
 
 def add_common_options(parser, default_preset=None):
-    """--preset NAME | --robot FILE.toml (mutually exclusive) and --json.
+    """--preset NAME | --robot FILE.toml (mutually exclusive), --json and --quiet.
 
     default_preset: the preset used when neither is given; None for a command that takes no robot
-    (then only --json is added).
+    (then only --json and --quiet are added).
     """
     if default_preset is not None:
         from ..model.robot import PRESETS
@@ -297,6 +305,13 @@ def add_common_options(parser, default_preset=None):
                            help="a robot description file (format: README.md, 'Robot files')")
         parser.set_defaults(default_preset=default_preset)
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    add_quiet_option(parser)
+
+
+def add_quiet_option(parser, default=argparse.SUPPRESS):
+    """--quiet; a command's default is SUPPRESS, so that it does not undo the program's `rrrt --quiet`."""
+    parser.add_argument("--quiet", action="store_true", default=default,
+                        help="no progress on stderr (warnings and errors stay)")
 
 
 def robot_from_args(args):

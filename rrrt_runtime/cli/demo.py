@@ -1,6 +1,6 @@
 """`rrrt demo`: the report of the thesis's examples recomputed from the model."""
 
-from .common import Result, add_common_options, file_name, progress
+from .common import Result, add_common_options, file_name
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "the thesis's examples recomputed from the model, beside the thesis's numbers"
@@ -22,7 +22,7 @@ def add_parser(subparsers):
 def run(args):
     from ..present.report import build_report, render_text
 
-    report = build_report(plot_dir=args.plot, progress=lambda m: progress(f"demo: {m}"), force=args.force)
+    report = build_report(plot_dir=args.plot, force=args.force)
     text = render_text(report)
     if report.figures:
         text += "\nFigures written:\n" + "\n".join(f"  {p}" for p in report.figures) + "\n"

@@ -11,7 +11,7 @@ from .common import (
     add_trajectory_options,
     check_outputs,
     file_name,
-    progress,
+    note,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -85,7 +85,7 @@ def run(args):
         written.append(csv)
     energies = result.energies()
     if figures is not None:
-        progress(f"dynamics: writing figures into {args.plot}")
+        note(f"dynamics: writing figures into {args.plot}")
         written += dynamics_figures(result, figures.__getitem__)
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))

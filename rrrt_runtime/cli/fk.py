@@ -4,7 +4,7 @@ import numpy as np
 from ..core.errors import ConvergenceError
 from ..core.tolerances import FK_SINGULAR
 from ..present.text import fmt, fmt_g, fmt_input, table
-from .common import Result, add_common_options, angle_deg, finite_float, progress, robot_from_args, robot_json, warn
+from .common import Result, add_common_options, angle_deg, finite_float, note, robot_from_args, robot_json, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "forward kinematics: platform position for three actuated angles"
@@ -34,7 +34,7 @@ def run(args):
     theta_deg = [args.T1, args.T2, args.T3]
     theta = np.radians(theta_deg)
     if args.all:
-        progress("fk: searching every assembly mode from a grid of start points")
+        note("fk: searching every assembly mode from a grid of start points")
         solutions = kin.forward_kinematics_all(robot, theta)
         if not solutions:
             raise ConvergenceError(

@@ -7,7 +7,7 @@ from .common import (
     add_common_options,
     add_trajectory_options,
     file_name,
-    progress,
+    note,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -45,7 +45,7 @@ def run(args):
     traj = trajectories_from_args(args)[0]
     check_stations(args.stations, len(traj.t))
     figures = None if args.plot is None else figure_paths(args.plot, [STRESS_FIGURE, DIAGRAM_FIGURE], args.force)
-    progress(f"loads: {len(traj.t)} samples of {traj.name}, {args.stations} stations per link")
+    note(f"loads: {len(traj.t)} samples of {traj.name}, {args.stations} stations per link")
     loads = link_loads(robot, traj, args.stations)
     links, rows = [], []
     for link in loads.links:

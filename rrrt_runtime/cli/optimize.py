@@ -12,7 +12,7 @@ from .common import (
     add_trajectory_options,
     file_name,
     finite_float,
-    progress,
+    note,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -197,18 +197,14 @@ def run(args):
     step = None if values is None else (args.grid_step or values[1] - values[0])
     figure = None if args.plot is None else figure_paths(args.plot, [ENERGY_FIGURE], args.force)[ENERGY_FIGURE]
 
-    def report(done, total, message):
-        progress(f"optimize: [{done}/{total}] {message}")
-
     grid, grid_seconds, starts = [], None, None
     if single:
         # The grid comes first: its best feasible point also starts IPOPT (a global start in 1-D).
         begin = time.perf_counter()
-        grid = grid_search(problem, values,
-                           progress=lambda d, n, m: report(d, n, f"grid {m}") if d % 10 == 0 or d == n else None)
+        grid = grid_search(problem, values)
         grid_seconds = time.perf_counter() - begin
         starts = [[g.value] for g in _grid_minima(grid)[:2]] or None
-    result = optimize(problem, starts=starts, progress=report, time_budget=args.time_budget,
+    result = optimize(problem, starts=starts, time_budget=args.time_budget,
                       max_starts=args.max_starts, compiled=args.compiled)
     written = []
     if figure is not None:
@@ -248,7 +244,7 @@ def run(args):
     }
     region_lines = []
     if problem.region is not None:
-        data["value"], data["region"], region_lines = _region_report(problem, result, args, report)
+        data["value"], data["region"], region_lines = _region_report(problem, result, args)
     strength = _strength(problem, result.x) if args.min_safety_factor is not None else None
     if strength is not None:
         data["strength"] = strength
@@ -335,7 +331,7 @@ def _grid_values(problem, step):
 REGION_UNITS = {"gci": "", "size": "m"}
 
 
-def _region_report(problem, result, args, report):
+def _region_report(problem, result, args):
     """(the region metric's value or None, the JSON `region` entry, text lines) at the optimum; for an
     energy metric, also the optimum without the region and what covering the region costs."""
     from ..design.objectives import REGION_METRICS
@@ -345,8 +341,8 @@ def _region_report(problem, result, args, report):
 
     coverage = problem.region_coverage
     if problem.metric not in REGION_METRICS:
-        report(0, 1, "the same problem without the region")
-    outcome = region_outcome(problem, result, report, time_budget=args.time_budget, max_starts=args.max_starts)
+        note("optimize: the same problem without the region")
+    outcome = region_outcome(problem, result, time_budget=args.time_budget, max_starts=args.max_starts)
     dexterity, size, free, cost = outcome.dexterity, outcome.size, outcome.without, outcome.cost
     value = {"gci": dexterity["gci_frobenius"], "size": size}.get(problem.metric)
     entry = {"kind": type(problem.region).__name__.lower(), "description": problem.region.describe(),

@@ -9,7 +9,6 @@ from .common import (
     check_outputs,
     file_name,
     finite_float,
-    progress,
     robot_from_args,
     robot_json,
 )
@@ -58,7 +57,7 @@ def run(args):
     csv, figures, _ = check_outputs(args, list(PLAN_FIGURES))
     problem = PlanProblem(robot, np.array(args.waypoint), args.duration, args.time_optimal, args.metric,
                           args.max_torque, args.max_speed, args.intervals, args.rest)
-    result = plan(problem, progress=lambda m: progress(f"plan: {m}"))
+    result = plan(problem)
     written = []
     if csv is not None:
         written.append(to_csv(result.trajectory, csv, overwrite=True))

@@ -12,7 +12,7 @@ from .common import (
     check_outputs,
     file_name,
     finite_float,
-    progress,
+    note,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -91,12 +91,11 @@ def run(args):
     if csv is not None:
         written.append(write_csv(sim, csv))
     if figures is not None:
-        progress(f"simulate: writing figures into {args.plot}")
+        note(f"simulate: writing figures into {args.plot}")
         written += simulation_figures(sim, figures)
     if gif is not None:
         from ..present.animate import animate
 
-        progress(f"simulate: writing the animation {gif}")
         written.append(animate(robot, sim.t, sim.p, gif, reference=sim.p_ref,
                                title=f"{sim.controller} on '{traj.name}'"))
     data = {

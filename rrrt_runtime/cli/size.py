@@ -6,7 +6,6 @@ from .common import (
     add_common_options,
     add_trajectory_options,
     file_name,
-    progress,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -49,7 +48,7 @@ def run(args):
         raise InputError(f"robot '{robot.name}': its [drive] has no ratings (rated_torque, peak_torque, max_speed) "
                          "to check the cycle against")
     figure = None if args.plot is None else figure_paths(args.plot, [MOTOR_FIGURE], args.force)[MOTOR_FIGURE]
-    sizing = size(robot, trajectories, args.cycles, progress=lambda m: progress(f"size: {m}"))
+    sizing = size(robot, trajectories, args.cycles)
     drive = robot.drive
     written = []
     if figure is not None:

@@ -12,7 +12,7 @@ from .common import (
     add_trajectory_options,
     file_name,
     finite_float,
-    progress,
+    note,
     robot_from_args,
     robot_json,
     trajectories_from_args,
@@ -105,7 +105,7 @@ def run(args):
                           f"(|δ| = {fmt_g(np.linalg.norm(d), 4)} m)"]
     elif mode == "--trajectory":
         traj = trajectories_from_args(args)[0]
-        progress(f"stiffness: compliance at {len(traj.t)} samples of {traj.name}")
+        note(f"stiffness: compliance at {len(traj.t)} samples of {traj.name}")
         result = structure.trajectory_deflection(robot, traj)
         norm = np.linalg.norm(result.deflection, axis=1)
         i = int(np.argmax(norm))
@@ -120,7 +120,7 @@ def run(args):
             deflection_figure(result, traj.name, figure)
     if mode == "--workspace" or (mode == "--pose" and figure is not None):
         z = args.workspace if mode == "--workspace" else args.pose[2]
-        progress(f"stiffness: least principal stiffness on the slice z = {z:g} m")
+        note(f"stiffness: least principal stiffness on the slice z = {z:g} m")
         grid = defaults.ACCURACY_GRID if args.grid is None else args.grid
         smap = structure.stiffness_map(robot, z, args.extent, grid)
         if mode == "--workspace":

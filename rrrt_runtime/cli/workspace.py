@@ -5,7 +5,7 @@ import math
 from ..core import defaults
 from ..core.errors import InputError
 from ..present.text import fmt_g
-from .common import Result, add_common_options, file_name, finite_float, progress, robot_from_args, robot_json, unit_of
+from .common import Result, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)"
@@ -57,12 +57,11 @@ def run(args):
                          f"got {args.max_condition:g}")
     figures = None if args.plot is None else figure_paths(args.plot, workspace_figure_names(), args.force)
     result = workspace(robot, wrist=args.wrist, elbow=tuple(args.elbow), resolution=args.resolution,
-                       max_condition=args.max_condition,
-                       progress=lambda done, total, message: progress(f"workspace: [{done}/{total}] {message}"))
+                       max_condition=args.max_condition)
     written = []
     unit = unit_of(args, robot)
     if figures is not None:
-        progress(f"workspace: writing figures into {args.plot}")
+        note(f"workspace: writing figures into {args.plot}")
         written = workspace_figures(result, figures.__getitem__, unit)
     cyl = result.cylinder
     kmin, kmed, kmax = (float(v) for v in result.condition)

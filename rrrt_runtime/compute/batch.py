@@ -59,6 +59,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.errors import InputError, describe
+from ..core.progress import current
 from . import kernel
 
 OPENMP = "-fopenmp"
@@ -213,8 +214,8 @@ class Batch:
     An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
     `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
     with at least `samples_per_thread` samples. `quick`: a large function compiled at
-    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`); `progress(message)`
-    hears of a build.
+    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`). A build is a note
+    of core.progress.current().
 
     >>> import casadi as ca
     >>> x = ca.SX.sym("x", 2)
@@ -223,7 +224,7 @@ class Batch:
     """
 
     def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD,
-                 quick=False, progress=None):
+                 quick=False):
         self.function = function
         self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
@@ -234,7 +235,7 @@ class Batch:
         #: Output values per sample (all outputs).
         self.out_size = sum(self._out_sizes)
         # scan() needs the per-sample driver; kernel.py's loop runs the samples in parallel.
-        self._lib = _build(function, self.shared, vectorise=not sequential, quick=quick, progress=progress)
+        self._lib = _build(function, self.shared, vectorise=not sequential, quick=quick)
         # The strides never change: built once, as ctypes arrays (a call costs microseconds as it is).
         self._in_stride = (ctypes.c_long * len(self.shared))(*[0 if s else n for s, n in zip(self.shared,
                                                                                            self._in_sizes)])
@@ -555,17 +556,18 @@ def _last_line(output):
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, shared, vectorise=True, quick=False, progress=None):
+def _build(function, shared, vectorise=True, quick=False):
     """The loaded batch library for `function` from the cache, built if need be; None (warned) for the
     interpreter. Its key: the Function (serialized, cheaper than its C), which inputs are shared, the
     code generators (driver and kernel.py) and the flags (which say `quick`) with the vector instruction set."""
     source = (function.serialize(), str(shared), str(vectorise), _driver(), _kernel_source(), *_cflags(quick))
-    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick), progress)
+    return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick))
 
 
-def _build_entry(name, source, target, payload, progress=None):
+def _build_entry(name, source, target, payload):
     """The loaded entry `<name>-<key>.so` (key from `source`) from the cache, built by `target` from
-    `payload` if need be (`progress(message)` hears of a build); None (warned) for the fallback."""
+    `payload` if need be (a note of core.progress.current(): it takes seconds); None (warned) for the
+    fallback."""
     compiler = _compiler()
     if compiler is None:
         return None
@@ -582,8 +584,7 @@ def _build_entry(name, source, target, payload, progress=None):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           f"to retry); {target.fallback}")
         return None
-    if progress:
-        progress(f"compiling {name} into {cache}")
+    current().note(f"compiling {name} into {cache} (once; this takes seconds)")
     return _rebuild(compiler[0], payload, lib_path, key, target)
 
 
@@ -705,13 +706,13 @@ def _remove_stale_builds(cache):
 LIBRARY_CFLAGS = ("-Og", "-fPIC", "-shared", "-fno-math-errno")
 
 
-def compiled_library(name, source, write_source, progress=None):
+def compiled_library(name, source, write_source):
     """The path of a shared library `<name>-<key>.so` in the cache, built if need be (at LIBRARY_CFLAGS)
     from the C file `<name>.c` that `write_source(folder)` writes into `folder`, by the evaluators'
     rules (signed, checked, published atomically, a .failed marker after a failed build); None
     (warned) if no compiler or cache can be had or the build fails. `source`: strings that determine
-    the C (e.g. a serialized Function). `progress(message)` hears of a build, which can take long."""
-    return _build_entry(name, (*source, *LIBRARY_CFLAGS), _LIBRARY, (name, write_source), progress)
+    the C (e.g. a serialized Function). A build, which can take long, is a note of core.progress.current()."""
+    return _build_entry(name, (*source, *LIBRARY_CFLAGS), _LIBRARY, (name, write_source))
 
 
 def _write_library(payload, key, folder):

@@ -39,6 +39,7 @@ typedef struct {
     double deadline;            /* CLOCK_MONOTONIC seconds */
     int stop;                   /* 1: a term's piece kept changing (a kink), 2: the deadline */
     int iterations;
+    double objective;           /* at that iteration: design_kernel's progress display reads both */
 } rrrt_design;
 
 #define Y(o, k, r) ((o)->out[0][(k) * (o)->m + (r)])
@@ -173,6 +174,7 @@ bool rrrt_intermediate(int mode, int iteration, double obj, double inf_pr, doubl
                        double regularization, double alpha_du, double alpha_pr, int ls_trials, void *data) {
     rrrt_design *o = data;
     o->iterations = iteration;
+    o->objective = obj;
     long most = 0;
     for (long i = 0; i < o->nf; i++) {
         if (iteration > 0 && o->chosen[i] != o->last_chosen[i])

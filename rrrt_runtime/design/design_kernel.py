@@ -19,6 +19,7 @@ is inactive there, with zero multipliers, and a term entering as its largest pie
 multiplier w on p's epigraph row and 0 on the others' (a KKT point even where pieces tie).
 """
 import ctypes
+import threading
 import time
 from functools import cache
 from importlib import resources
@@ -30,6 +31,7 @@ import numpy as np
 from ..compute.batch import Batch, compiled_library
 from ..core import defaults
 from ..core.errors import InputError
+from ..core.progress import resolve
 from ..core.tolerances import FEASIBILITY_TOL
 from ..model.energy import ZERO
 from .objectives import Energy
@@ -54,7 +56,7 @@ class DesignKernel:
     """The compiled per-sample part of a design problem, evaluated over all its samples; `design`
     is optimize.Design (passed in: optimize imports this module)."""
 
-    def __init__(self, problem, design, progress=None):
+    def __init__(self, problem, design):
         check(problem)
         n = len(problem.parameters)
         x = ca.SX.sym("x", n)
@@ -89,10 +91,10 @@ class DesignKernel:
         f = ca.Function("rrrt_design_kernel", [*sample, x], [ca.densify(y), ca.densify(jac), ca.densify(hess)],
                         ["p", "pd", "pdd", "x"], ["y", "jac", "hess"])
         # A build takes seconds to tens of seconds, once per problem structure.
-        self.batch = Batch(f, shared=("x",), quick=True, progress=progress)
+        self.batch = Batch(f, shared=("x",), quick=True)
         # y alone, a design per sample: a scan's designs in one call.
         self.values = Batch(ca.Function("rrrt_design_values", [*sample, x], [ca.densify(y)],
-                                        ["p", "pd", "pdd", "x"], ["y"]), quick=True, progress=progress)
+                                        ["p", "pd", "pdd", "x"], ["y"]), quick=True)
         self.p, self.pd, self.pdd, self.w = problem.samples
         self.n, self.m = n, self.zero_row + 1
         self.lib, self.ipopt = _native()
@@ -126,21 +128,22 @@ class DesignKernel:
 
     def energies(self, designs, progress=None):
         """The exact metric at each of `designs` (rows), +inf where one is infeasible: every constraint
-        and every piece finite, every g ≤ FEASIBILITY_TOL (as optimize.evaluate decides)."""
+        and every piece finite, every g ≤ FEASIBILITY_TOL (as optimize.evaluate decides); `progress`: a
+        core.progress.Progress (default its current())."""
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         N, c, out = len(self.p), len(self.scales), np.empty(len(designs))
         chunk = max(1, SCAN_CHUNK_SAMPLES // N)
-        for start in range(0, len(designs), chunk):
-            X = designs[start:start + chunk]
-            tiled = [np.tile(a, (len(X), 1)) for a in (self.p, self.pd, self.pdd)]
-            y, = self.values(*tiled, np.repeat(X, N, axis=0))
-            y = y.reshape(len(X) * N, self.m)
-            energy = self.piece_values(y).max(axis=2).sum(axis=1).reshape(len(X), N) @ self.w
-            y = y.reshape(len(X), N, self.m)
-            feasible = np.all(np.isfinite(y), axis=(1, 2)) & np.all(y[:, :, :c] <= FEASIBILITY_TOL, axis=(1, 2))
-            out[start:start + len(X)] = np.where(feasible, energy, np.inf)
-            if progress:
-                progress(start + len(X), len(designs), f"scan {np.round(X[-1], 6).tolist()}")
+        with resolve(progress).start("scan of the box", len(designs), "design") as bar:
+            for start in range(0, len(designs), chunk):
+                X = designs[start:start + chunk]
+                tiled = [np.tile(a, (len(X), 1)) for a in (self.p, self.pd, self.pdd)]
+                y, = self.values(*tiled, np.repeat(X, N, axis=0))
+                y = y.reshape(len(X) * N, self.m)
+                energy = self.piece_values(y).max(axis=2).sum(axis=1).reshape(len(X), N) @ self.w
+                y = y.reshape(len(X), N, self.m)
+                feasible = np.all(np.isfinite(y), axis=(1, 2)) & np.all(y[:, :, :c] <= FEASIBILITY_TOL, axis=(1, 2))
+                out[start:start + len(X)] = np.where(feasible, energy, np.inf)
+                bar.update(len(X), f"best {out[:start + len(X)].min():.6g}")
         return out
 
     def piece_values(self, y):
@@ -170,7 +173,7 @@ class _Design(ctypes.Structure):
                 ("nf", _l), ("f_k", _p), ("f_rows", _p), ("fw", _p), ("chosen", _p), ("last_chosen", _p),
                 ("flips", _p), ("flip_limit", _l), ("nc", _l), ("c_k", _p), ("c_r", _p),
                 ("ne", _l), ("e_k", _p), ("e_r", _p), ("e_s", _p), ("ns", _l), ("sw", _p),
-                ("deadline", _d), ("stop", _i), ("iterations", _i)]
+                ("deadline", _d), ("stop", _i), ("iterations", _i), ("objective", _d)]
 
 
 @cache
@@ -211,6 +214,38 @@ def _address(array):
     return array.ctypes.data
 
 
+#: How often (s) _IterationWatch looks at IPOPT's iteration count.
+WATCH_PERIOD = 0.1
+
+
+class _IterationWatch:
+    """While IPOPT runs in C (ctypes lets go of the GIL meanwhile), a thread moves `bar` on by the
+    iterations that design_solve.c's intermediate callback counts in `design`, with its objective:
+    progress without a call into Python from IPOPT."""
+
+    def __init__(self, design, bar):
+        self.design, self.bar, self.seen = design, bar, 0
+        self._done = threading.Event()
+        self._thread = threading.Thread(target=self._watch, daemon=True)
+        self._thread.start()
+
+    def _watch(self):
+        while not self._done.wait(WATCH_PERIOD):
+            self._report()
+
+    def _report(self):
+        count = self.design.iterations
+        if count > self.seen:
+            self.bar.update(count - self.seen, f"f = {self.design.objective:.6g}")
+            self.seen = count
+
+    def stop(self):
+        """The last iterations reported, the thread gone."""
+        self._done.set()
+        self._thread.join()
+        self._report()
+
+
 class KernelSolve:
     """IPOPT through `kernel` on the smaller NLP, from one start to a verified KKT point of the full one."""
 
@@ -223,8 +258,9 @@ class KernelSolve:
                            for f in ("f", "g", "grad_f", "jac_g", "h")]
         self._intermediate = ctypes.cast(kernel.lib.rrrt_intermediate, ctypes.c_void_p)
 
-    def run(self, x0, deadline):
-        """x0 -> (x, IPOPT's status, success, iterations (all rounds), NLP objective)."""
+    def run(self, x0, deadline, bar):
+        """x0 -> (x, IPOPT's status, success, iterations (all rounds), NLP objective), each iteration a
+        step of `bar` (a core.progress.Bar)."""
         kernel, x0 = self.kernel, np.asarray(x0, dtype=float)
         y, jac, _ = kernel.at(x0)
         constraints = self._near_active(y, jac, x0, np.zeros((len(y), len(kernel.scales)), dtype=bool))
@@ -233,7 +269,7 @@ class KernelSolve:
         for round_ in range(defaults.KERNEL_MAX_ROUNDS):
             values = kernel.piece_values(kernel.at(x)[0])
             z0 = np.concatenate([x, self._slack_start(values)[slack]])
-            z, objective, status, its, stop, crossed = self._round(constraints, slack, z0, round_ > 0, deadline)
+            z, objective, status, its, stop, crossed = self._round(constraints, slack, z0, round_ > 0, deadline, bar)
             iterations += its
             x = z[:kernel.n]
             if stop == "deadline":
@@ -256,11 +292,11 @@ class KernelSolve:
             constraints = self._near_active(y, jac, x, constraints | violated)
         return x, "design kernel: the NLP's active set kept changing", False, iterations, objective
 
-    def _round(self, constraints, slack, x, warm, deadline):
+    def _round(self, constraints, slack, x, warm, deadline, bar):
         """IPOPT (its C interface, design_solve.c's callbacks: no Python between its iterations) from
         z = design and slacks x on the NLP with `constraints` (N x c) and the `slack` terms (N x
         terms) (the others as their largest piece), next to the solution if `warm`, until
-        `deadline` (time.perf_counter): -> (z, objective, IPOPT's status, iterations, why it stopped
+        `deadline` (time.perf_counter), each iteration a step of `bar`: -> (z, objective, IPOPT's status, iterations, why it stopped
         early (None, "kink" or "deadline"), per term (N x terms) whether its largest piece changed
         KERNEL_FLIPS times)."""
         kernel, d, ipopt = self.kernel, self.kernel.design, self.kernel.ipopt
@@ -301,8 +337,12 @@ class KernelSolve:
             kernel.lib.rrrt_set_deadline(ctypes.byref(d), deadline - time.perf_counter())
             z, objective = np.ascontiguousarray(x, dtype=float), ctypes.c_double()
             multipliers = [np.zeros(ng), np.zeros(n + ns), np.zeros(n + ns)]
-            status = ipopt.IpoptSolve(problem, _address(z), None, ctypes.addressof(objective),
-                                      *map(_address, multipliers), ctypes.byref(d))
+            watch = _IterationWatch(d, bar)
+            try:
+                status = ipopt.IpoptSolve(problem, _address(z), None, ctypes.addressof(objective),
+                                          *map(_address, multipliers), ctypes.byref(d))
+            finally:
+                watch.stop()
         finally:
             ipopt.FreeIpoptProblem(problem)
         crossed = np.zeros_like(slack)

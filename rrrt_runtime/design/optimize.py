@@ -31,6 +31,7 @@ import numpy as np
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
+from ..core.progress import resolve
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
@@ -415,16 +416,17 @@ class GridPoint:
 
 
 def grid_search(problem: "DesignProblem", values, progress=None) -> list:
-    """The exact metric at each value of the single design parameter; infeasible points get None."""
+    """The exact metric at each value of the single design parameter; infeasible points get None.
+    `progress`: a core.progress.Progress (default its current())."""
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
     values = finite_array(f"grid values of {problem.parameters[0]}", values, (None,))
     points = []
-    for i, v in enumerate(values):
-        e = evaluate(problem, [v])
-        points.append(GridPoint(float(v), e.energy, e.feasible))
-        if progress:
-            progress(i + 1, len(values), f"{problem.parameters[0]} = {v:.6g}")
+    with resolve(progress).start(f"grid search of {problem.parameters[0]}", len(values), "design") as bar:
+        for v in values:
+            e = evaluate(problem, [v])
+            points.append(GridPoint(float(v), e.energy, e.feasible))
+            bar.update(1, f"{problem.parameters[0]} = {v:.6g}")
     return points
 
 
@@ -611,12 +613,12 @@ class _Scanned:
 def _energies(problem, designs, progress=None):
     """The exact metric at each of `designs`, +inf where one is infeasible (evaluate, one by one)."""
     out = np.full(len(designs), np.inf)
-    for i, x in enumerate(designs):
-        e = evaluate(problem, x)
-        if e.feasible:
-            out[i] = e.energy
-        if progress:
-            progress(i + 1, len(designs), f"scan {np.round(x, 6).tolist()}")
+    with resolve(progress).start("scan of the box", len(designs), "design") as bar:
+        for i, x in enumerate(designs):
+            e = evaluate(problem, x)
+            if e.feasible:
+                out[i] = e.energy
+            bar.update(1, f"best {np.min(out[:i + 1]):.6g}")
     return out
 
 
@@ -656,6 +658,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     as unexplored. The result is never worse than the feasible starts and the robot's own
     design (all evaluated exactly): if no IPOPT start beats the best of them, that design is
     returned with status SCANNED and a note saying why.
+    progress: a core.progress.Progress (default its current()): the scan, the starts and IPOPT's
+    iterations with the objective.
     compiled: solve through the problem's compiled design kernel (design_kernel.py; an energy metric
     with per-sample constraints): the same optimum, several times faster once the kernel is in the
     cache, which costs a compile of seconds to tens of seconds once per problem structure.
@@ -668,7 +672,8 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     if isinstance(tol, bool) or not isinstance(tol, (int, float)) or not 0 < tol < np.inf:
         raise InputError(f"tol must be a number > 0 (IPOPT's tolerance), got {tol!r}")
     begin = time.perf_counter()
-    solve = _solve(problem, tol, time_budget, compiled, progress)
+    progress = resolve(progress)
+    solve = _solve(problem, tol, time_budget, compiled)
     if starts is None:
         # From a scan: the best start, with several parameters also the best of a second valley if
         # there is one; further starts only if those fail.
@@ -717,7 +722,7 @@ _SOLVERS: dict = {}
 _SOLVERS_KEPT = 8
 
 
-def _solve(problem, tol, time_budget, compiled=False, progress=None):
+def _solve(problem, tol, time_budget, compiled=False):
     """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
     per problem, path and set of options."""
     options = {
@@ -739,7 +744,7 @@ def _solve(problem, tol, time_budget, compiled=False, progress=None):
         # Other options (a time budget, a tolerance) need no kernel of their own.
         kernel = next((b.kernel for p, b in _SOLVERS.values() if p is problem and isinstance(b, KernelSolve)), None)
         if kernel is None:
-            kernel = DesignKernel(problem, Design, progress and (lambda text: progress(0, 1, text)))
+            kernel = DesignKernel(problem, Design)
         built = KernelSolve(problem, kernel, options)
     else:
         built = _FullSolve(problem, options)
@@ -749,23 +754,55 @@ def _solve(problem, tol, time_budget, compiled=False, progress=None):
     return built
 
 
+class IterationReport(ca.Callback):
+    """IPOPT's intermediate callback (nlpsol's `iteration_callback`, which CasADi calls with the
+    iterate as nlpsol's outputs x, f, g, lam_x, lam_g, lam_p): each iteration advances `bar` (set
+    for each solve; None reports nothing) with the objective f as its status."""
+
+    def __init__(self, name, nx, ng, np_=0):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
+        self.bar = None
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        if self.bar is not None:
+            self.bar.update(1, f"f = {float(arg[1]):.6g}")
+        return [0]  # 0: go on
+
+
 class _FullSolve:
     """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time."""
 
     def __init__(self, problem, options):
         self.n = len(problem.parameters)
         nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
-        self.solver = ca.nlpsol("rrrt_design", "ipopt", nlp, options)
+        self.iterations = IterationReport("rrrt_design_iterations", nlp["x"].numel(), nlp["g"].numel())
+        self.solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {**options, "iteration_callback": self.iterations})
         #: the exact metric at designs (rows), +inf where infeasible: evaluate, one by one
         self.energies = partial(_energies, problem)
 
-    def run(self, x0, deadline):
-        """x0 -> (x, IPOPT's status, success, iterations, NLP objective); the deadline is the options'."""
+    def run(self, x0, deadline, bar):
+        """x0 -> (x, IPOPT's status, success, iterations, NLP objective), each iteration a step of `bar`
+        (a core.progress.Bar); the deadline is the options'."""
         with np.errstate(all="ignore"):
             s0 = self.slack_start(x0)
         if not np.all(np.isfinite(s0)):
             s0 = np.zeros(len(self.lbz) - self.n)
-        sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=self.g_ub)
+        self.iterations.bar = bar
+        try:
+            sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=self.g_ub)
+        finally:
+            self.iterations.bar = None
         stats = self.solver.stats()
         return (np.asarray(sol["x"]).ravel()[:self.n], stats["return_status"], bool(stats["success"]),
                 int(stats["iter_count"]), float(sol["f"]))
@@ -805,28 +842,23 @@ def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
     With `enough`, stop once that many starts have run and one of them is accepted; past the
     deadline or `max_starts` the remaining starts are unexplored.
     """
-    outcomes, objectives, total = [], {}, min(len(starts), max_starts)
-    for i, x0 in enumerate(starts):
-        if enough is not None and i >= enough and objectives:
-            break
-        if i > 0 and (i >= max_starts or time.perf_counter() >= deadline):
-            if progress:
-                progress(i, total, f"budget used ({i} start(s)): {len(starts) - i} left unexplored")
-            return outcomes, starts[i:], objectives
-        if progress:
-            progress(i, total, f"start {i + 1} from {np.round(x0, 6).tolist()}: running IPOPT")
-        t0 = time.perf_counter()
-        with interrupts_raised():
-            x, status, success, iterations, objective = solve.run(x0, deadline)
-        ev = evaluate(problem, x)
-        outcome = StartOutcome(x0, x, status, success, iterations, time.perf_counter() - t0, ev.energy)
-        outcomes.append(outcome)
-        if outcome.accepted:
-            objectives[id(outcome)] = objective
-        if progress:
-            progress(i + 1, total, f"start {i + 1} {np.round(x0, 6).tolist()} -> {np.round(x, 6).tolist()} "
-                                         f"({outcome.status}, {outcome.iterations} iterations, {outcome.seconds:.1f} s"
-                                         + (", infeasible)" if ev.energy is None else f", {ev.energy:.6g})"))
+    outcomes, objectives = [], {}
+    with progress.start("IPOPT starts", min(enough or len(starts), len(starts), max_starts), "start") as bar:
+        for i, x0 in enumerate(starts):
+            if enough is not None and i >= enough and objectives:
+                break
+            if i > 0 and (i >= max_starts or time.perf_counter() >= deadline):
+                return outcomes, starts[i:], objectives
+            t0 = time.perf_counter()
+            with interrupts_raised(), progress.start(f"IPOPT from start {i + 1}", None, "iteration") as iterations:
+                x, status, success, count, objective = solve.run(x0, deadline, iterations)
+            ev = evaluate(problem, x)
+            outcome = StartOutcome(x0, x, status, success, count, time.perf_counter() - t0, ev.energy)
+            outcomes.append(outcome)
+            if outcome.accepted:
+                objectives[id(outcome)] = objective
+            best = min((o.energy for o in outcomes if o.accepted), default=None)
+            bar.update(1, "none converged yet" if best is None else f"best {best:.6g}")
     return outcomes, [], objectives
 
 

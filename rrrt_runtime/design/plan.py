@@ -35,6 +35,7 @@ import numpy as np
 from ..compute.batch import compiled_library
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, UnreachableError, instance
+from ..core.progress import resolve
 from ..core.tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
@@ -43,7 +44,7 @@ from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, ter
 from ..model.kinematics import inverse_kinematics_batch
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory, point_to_point
-from .optimize import interrupts_raised, torque_function
+from .optimize import IterationReport, interrupts_raised, torque_function
 
 #: The compiled NLP's name in the cache (`rrrt cache` lists its entries).
 SOLVER_NAME = "rrrt_plan"
@@ -172,7 +173,8 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     `compiled`: evaluate the NLP with its compiled functions (built into the cache on first use,
     which takes seconds), or with CasADi's interpreter (the same NLP, slower); None: compiled from
     defaults.PLAN_COMPILE_INTERVALS intervals on. With `check_kkt`, the result's `kkt` holds the
-    first-order optimality residuals at the solution (see kkt_residuals)."""
+    first-order optimality residuals at the solution (see kkt_residuals). `progress`: a
+    core.progress.Progress (default its current()): IPOPT's iterations with the objective."""
     begin = time.perf_counter()
     nlp = _transcribe(problem)
     # the start: the cycloidal reference at a duration (for time-optimal planning, PLAN_TIME_GUESS)
@@ -185,11 +187,12 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     _require_reachable_start(problem, Z0[0:3].T)
     if compiled is None:
         compiled = N >= defaults.PLAN_COMPILE_INTERVALS
-    solver = _solver(nlp, compiled, progress)
-    if progress:
-        progress(f"IPOPT on {N} intervals ({'time-optimal' if problem.time_optimal else f'{t0:g} s'})")
+    iterations = IterationReport("rrrt_plan_iterations", nlp.x.numel(), nlp.g.numel(), nlp.p.numel())
+    solver = _solver(nlp, compiled, iterations)
     p = _parameters(problem)
-    with interrupts_raised():
+    what = "time-optimal" if problem.time_optimal else f"{t0:g} s"
+    with interrupts_raised(), resolve(progress).start(f"IPOPT on {N} intervals ({what})", None, "iteration") as bar:
+        iterations.bar = bar
         sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = solver.stats()
     if not stats["success"]:
@@ -338,8 +341,9 @@ def _sample_function(problem):
     return f, tuple(bounds)
 
 
-def _solver(nlp, compiled, progress):
-    """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one."""
+def _solver(nlp, compiled, iterations):
+    """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one;
+    `iterations`: its iteration callback (optimize.IterationReport)."""
     # show_eval_warnings: a NaN at a trial point is IPOPT's to handle (it shortens the step); CasADi
     # would print a line for each, by the thousand
     options = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
@@ -356,10 +360,10 @@ def _solver(nlp, compiled, progress):
             gen.generate(f"{folder}{os.sep}")
 
         source = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g]).serialize()
-        library = compiled_library(SOLVER_NAME, (source,), write_source, progress)
+        library = compiled_library(SOLVER_NAME, (source,), write_source)
         if library is not None:
-            return ca.nlpsol(SOLVER_NAME, "ipopt", str(library), options)
-    return ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False})
+            return ca.nlpsol(SOLVER_NAME, "ipopt", str(library), {**options, "iteration_callback": iterations})
+    return ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False, "iteration_callback": iterations})
 
 
 def kkt_residuals(nlp, x, p, sol):

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..core.defaults import ANIMATION_FRAMES
 from ..core.errors import InputError, UnreachableError
+from ..core.progress import resolve
 from ..model.assembly import leg_function
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.kinematics import inverse_kinematics_batch
@@ -82,8 +83,9 @@ class StickAnimation:
         self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
         return list(self.lines.values()) + [self.title]
 
-    def save(self, path, duration=None):
-        """Write the GIF, in real time if the motion lasts `duration` s (default: the samples' span)."""
+    def save(self, path, duration=None, progress=None):
+        """Write the GIF, in real time if the motion lasts `duration` s (default: the samples' span), its
+        frames reported to `progress` (a core.progress.Progress, default its current())."""
         from matplotlib.animation import FuncAnimation, PillowWriter
 
         from .plots import _pyplot
@@ -92,7 +94,8 @@ class StickAnimation:
         fps = max(1.0, min(25.0, len(self.frames) / span)) if span > 0 else 10.0
         animation = FuncAnimation(self.fig, self.draw, frames=len(self.frames), blit=False)
         try:
-            animation.save(path, writer=PillowWriter(fps=fps))
+            with resolve(progress).start(f"animation {Path(path).name}", len(self.frames), "frame") as bar:
+                animation.save(path, writer=PillowWriter(fps=fps), progress_callback=lambda i, n: bar.update(1))
         except OSError as exc:
             raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
         finally:
@@ -100,6 +103,7 @@ class StickAnimation:
         return Path(path)
 
 
-def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH):
-    """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif)."""
-    return StickAnimation(robot, t, P, reference, title, branch).save(path)
+def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH, progress=None):
+    """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif),
+    its frames reported to `progress` (a core.progress.Progress, default its current())."""
+    return StickAnimation(robot, t, P, reference, title, branch).save(path, progress=progress)

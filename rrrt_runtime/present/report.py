@@ -5,8 +5,9 @@ section with no data). It computes from the runtime, compares with the thesis's 
 (`presets/thesis-examples.toml`, read by thesis.py) and returns text; it may also draw figures, by
 asking `ctx.figures.path("name.png")` for where to write each one (only when `ctx.figures.enabled`:
 `--plot DIR` was given). Figure names are declared in plots.py, so that every one is checked
-(not overwritten without --force) before any section runs. `ctx.progress(msg)` reports long work
-(on stderr at the CLI).
+(not overwritten without --force) before any section runs. `ctx.progress(msg)` says what the section
+is doing (the status of the report's progress bar, core.progress); the library's own bars (IPOPT's
+iterations, a workspace's stages) nest under it.
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
 append `("name", function)` to SECTIONS. Keep imports of heavy modules
@@ -24,6 +25,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTError
+from ..core.progress import resolve
 from ..model import kinematics as kin
 from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
 from .thesis import thesis_examples
@@ -69,7 +71,7 @@ class FigureDir:
 @dataclass
 class ReportContext:
     figures: FigureDir = field(default_factory=FigureDir)
-    progress: object = lambda message: None  # callable(str)
+    progress: object = lambda message: None  # callable(str): the running section's status
 
 
 @dataclass
@@ -84,16 +86,19 @@ class Report:
 
 
 def build_report(plot_dir=None, progress=None, only=None, force=False):
-    """Run every section (or those named in `only`) and collect their text, data and figures."""
-    ctx = ReportContext(FigureDir(plot_dir, force), progress or (lambda message: None))
+    """Run every section (or those named in `only`) and collect their text, data and figures;
+    `progress`: a core.progress.Progress (default its current()), a step per section."""
     chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
     sections = []
-    for i, (name, function) in enumerate(chosen, 1):
-        ctx.progress(f"[{i}/{len(chosen)}] {name}")
-        result = function(ctx)
-        if isinstance(result, str):
-            result = Section(name, result)
-        sections.append((name, result))
+    with resolve(progress).start("demo", len(chosen), "section") as bar:
+        ctx = ReportContext(FigureDir(plot_dir, force), lambda message: bar.update(0, message))
+        for name, function in chosen:
+            bar.update(0, name)
+            result = function(ctx)
+            if isinstance(result, str):
+                result = Section(name, result)
+            sections.append((name, result))
+            bar.update(1, f"{name} done")
     return Report(sections, list(ctx.figures.written))
 
 
@@ -552,10 +557,9 @@ def planning_section(ctx):
     pp, W, metric, N = defaults.PICK_AND_PLACE, pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS
     T, bound, unit = pp["cycle_time"], defaults.PLAN_DEMO_MAX_TORQUE, UNITS[metric]
     ctx.progress("planning: the least-energy pick-and-place")
-    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True), progress=ctx.progress)
+    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True))
     ctx.progress("planning: the fastest pick-and-place under the torque bound")
-    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True),
-                   progress=ctx.progress)
+    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True))
 
     def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
         samples = reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))

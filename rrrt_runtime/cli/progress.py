@@ -1,0 +1,87 @@
+"""The command line's Progress (core.progress): bars on stderr when it is a terminal, at most one
+line per outermost phase otherwise, nothing with --quiet."""
+import sys
+import time
+
+from ..core.progress import Bar, Progress
+from .common import PROG, to_stderr
+
+
+class TerminalProgress(Progress):
+    """tqdm bars on `stream` (stderr) if it is a terminal, a nested phase's bar under its parent's
+    and gone when it ends; elsewhere (a log, a pipe) one line as each outermost phase ends. Notes
+    are a line either way. `quiet`: nothing at all."""
+
+    def __init__(self, stream=None, quiet=False):
+        self.stream = sys.stderr if stream is None else stream
+        self.quiet = quiet
+        try:
+            self.tty = self.stream is not None and self.stream.isatty()
+        except (AttributeError, ValueError):  # no isatty, or a closed stream
+            self.tty = False
+        #: bars open now: a bar started while others are, nests under them
+        self.depth = 0
+
+    def start(self, label, total=None, unit="it"):
+        if self.quiet or self.stream is None:
+            return Bar()
+        return (_TerminalBar if self.tty else _LineBar)(self, label, total, unit)
+
+    def note(self, message):
+        if not self.quiet:
+            to_stderr(f"{PROG}: {message}")
+
+
+class _TerminalBar(Bar):
+    def __init__(self, owner, label, total, unit):
+        from tqdm import tqdm
+
+        self.owner = owner
+        # a float total (seconds) reads as 0.52/1.00 s, not with every digit of a float
+        self.bar = tqdm(total=total, desc=f"{PROG}: {label}", unit=unit, file=owner.stream, leave=owner.depth == 0,
+                        unit_scale=isinstance(total, float), dynamic_ncols=True, mininterval=0.1)
+        owner.depth += 1
+
+    def update(self, n=1, postfix=None):
+        if self.bar is None:
+            return
+        if postfix is not None:  # a status alone (n = 0) is drawn at once; tqdm's update(0) would not
+            self.bar.set_postfix_str(postfix, refresh=n == 0)
+        self.bar.update(n)
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+            self.owner.depth -= 1
+
+
+class _LineBar(Bar):
+    """A phase without a terminal: one line when an outermost one ends, none for nested phases, none
+    when it ends in an error (the error says what happened)."""
+
+    def __init__(self, owner, label, total, unit):
+        self.owner, self.label, self.total, self.unit = owner, label, total, unit
+        self.outermost = owner.depth == 0
+        self.n, self.postfix, self.begin, self.open = 0, None, time.perf_counter(), True
+        owner.depth += 1
+
+    def update(self, n=1, postfix=None):
+        self.n += n
+        if postfix is not None:
+            self.postfix = postfix
+
+    def __exit__(self, kind, *rest):
+        self.close(line=kind is None)
+
+    def close(self, line=True):
+        if not self.open:
+            return
+        self.open = False
+        self.owner.depth -= 1
+        if line and self.outermost:
+            count = f"{self.n:.6g}" + ("" if self.total is None else f"/{self.total:.6g}")
+            if isinstance(self.total, float):  # a quantity (seconds simulated), not a count of the label's things
+                count += f" {self.unit}"
+            to_stderr(f"{PROG}: {self.label}: {count} in {time.perf_counter() - self.begin:.1f} s"
+                      + (f" ({self.postfix})" if self.postfix else ""))

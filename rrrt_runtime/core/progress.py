@@ -1,0 +1,68 @@
+"""Progress of long work, as the library reports it: a small protocol that the caller implements.
+
+The library never prints. A long phase asks `progress.start(label, total, unit)` for a Bar,
+advances it (`bar.update(n, postfix)`: n steps, or seconds of simulated time, and a short status)
+and closes it (a Bar is a context manager); a one-off event that can take long, such as a compile
+into the cache, is a `progress.note(message)`. Phases nest: a Bar started while another is open
+belongs to it. SILENT reports nothing; the CLI supplies one that draws bars on a terminal.
+
+A function taking `progress=None` reports to `current()`, which is SILENT unless a caller set
+another with `reporting(progress)`: deep steps (a compile of the evaluator cache) need no
+parameter threaded through every layer above them.
+
+>>> with SILENT.start("scan", total=3, unit="design") as bar:
+...     bar.update(1, "f = 1.5")
+"""
+from contextlib import contextmanager
+
+
+class Bar:
+    """One phase's progress; this one reports nothing."""
+
+    def update(self, n=1, postfix=None):
+        """Advance by `n` (steps, or a float quantity such as seconds); `postfix`: a short status."""
+
+    def close(self):
+        """The phase is over."""
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+class Progress:
+    """Where long work reports; this one reports nothing (SILENT)."""
+
+    def start(self, label, total=None, unit="it"):
+        """A Bar for a phase `label` of `total` units (None: not known in advance)."""
+        return Bar()
+
+    def note(self, message):
+        """A one-off event worth a line, e.g. a compile that takes seconds."""
+
+
+SILENT = Progress()
+_current = SILENT
+
+
+def current():
+    """The Progress set by the innermost `reporting`, or SILENT."""
+    return _current
+
+
+def resolve(progress):
+    """`progress`, or current() for None: what a function's `progress=None` means."""
+    return current() if progress is None else progress
+
+
+@contextmanager
+def reporting(progress):
+    """Make `progress` current() for the block."""
+    global _current
+    previous, _current = _current, progress
+    try:
+        yield progress
+    finally:
+        _current = previous
