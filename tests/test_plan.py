@@ -147,8 +147,7 @@ def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_st
     assert not any("compiling" in m for m in recorded.notes), recorded.notes
     (bar,) = recorded.bars
     assert bar.closed and "IPOPT on 4 intervals" in bar.label
-    # IPOPT calls back at the start point too: one call more than its iteration count
-    assert len(bar.updates) == compiled.iterations + 1
+    assert sum(n for n, _ in bar.updates) == compiled.iterations
     assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy
     interpreted = plan(other, compiled=False)
     assert compiled.status == interpreted.status == "Solve_Succeeded"
@@ -161,15 +160,16 @@ def _write_twice(folder):
     (folder / "rrrt_test_lib.c").write_text("double rrrt_twice(double x) { return 2 * x; }\n")
 
 
-def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, tmp_path, monkeypatch):
+def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, tmp_path, monkeypatch, recorded):
     fake_cc(tmp_path, monkeypatch, f'exec {GCC} "$@"\n')
-    messages = []
-    path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice, messages.append)
+    path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice)
     twice = ctypes.CDLL(str(path)).rrrt_twice
     twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
-    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and "compiling rrrt_test_lib" in messages[0]
+    (message,) = recorded.notes  # the build is a note of the current progress
+    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and "compiling rrrt_test_lib" in message
     new_run(monkeypatch)  # a later run loads it
     assert batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice) == path and compiles(tmp_path) == 1
+    assert len(recorded.notes) == 1  # no build, no note
     assert {e["name"] for e in batch.cache_info()["entries"]} == {path.name}  # `rrrt cache` lists it
     # another source is another entry; made foreign (another entry's library, its .sum intact), it is rebuilt.
     # Replaced, not rewritten: a loaded library must not change under the process

@@ -60,10 +60,12 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
 
 
 def build_parser(argv=()):
-    """The parser. When `argv` starts with a command, only that command's module is imported and its
+    """The parser. When `argv` names a command, only that command's module is imported and its
     full arguments defined (which may import its library); otherwise (--help, --version, no or an
     unknown command) every command gets its one-line help. Start-up stays cheap either way."""
-    chosen = argv[0] if argv and argv[0] in COMMANDS else None
+    # the program's own options (--quiet, --version, --help) take no value: the first other word is the command
+    first = next((word for word in argv if not word.startswith("-")), None)
+    chosen = first if first in COMMANDS else None
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")

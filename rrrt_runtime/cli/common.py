@@ -37,17 +37,18 @@ class Result:
 
 # --- output helpers -------------------------------------------------------------------------------
 
-def to_stderr(line):
-    """Print a line on stderr. A stderr that is closed or cannot be written (a full disk) must
-    neither stop the command nor, as print(file=None) would, send the line into stdout."""
-    if sys.stderr is None:
+def to_stderr(line, stream=None):
+    """Print a line on stderr (or `stream`). A stream that is closed or cannot be written (a full
+    disk) must neither stop the command nor, as print(file=None) would, send the line into stdout."""
+    stream = sys.stderr if stream is None else stream
+    if stream is None:
         return
     bars = sys.modules.get("tqdm")  # imported once a progress bar is drawn (cli.progress)
     try:
         if bars is not None:  # above the bars, which are drawn again below it
-            bars.tqdm.write(line, file=sys.stderr)
+            bars.tqdm.write(line, file=stream)
         else:
-            print(line, file=sys.stderr, flush=True)
+            print(line, file=stream, flush=True)
     except OSError:
         pass
 

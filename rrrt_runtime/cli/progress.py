@@ -1,5 +1,6 @@
 """The command line's Progress (core.progress): bars on stderr when it is a terminal, at most one
 line per outermost phase otherwise, nothing with --quiet."""
+import os
 import sys
 import time
 
@@ -21,6 +22,9 @@ class TerminalProgress(Progress):
             self.tty = False
         #: bars open now: a bar started while others are, nests under them
         self.depth = 0
+        #: tqdm follows the terminal's size; one that says it has none (a new pseudo-terminal) gets 80 x
+        # 24, where tqdm would draw nothing
+        self.size = {"dynamic_ncols": True} if self.tty and _columns(self.stream) else {"ncols": 80, "nrows": 24}
 
     def start(self, label, total=None, unit="it"):
         if self.quiet or self.stream is None:
@@ -29,7 +33,15 @@ class TerminalProgress(Progress):
 
     def note(self, message):
         if not self.quiet:
-            to_stderr(f"{PROG}: {message}")
+            to_stderr(f"{PROG}: {message}", self.stream)
+
+
+def _columns(stream):
+    """The width of the terminal `stream` is on (0 if it does not say)."""
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (OSError, ValueError, AttributeError):
+        return 0
 
 
 class _TerminalBar(Bar):
@@ -39,7 +51,7 @@ class _TerminalBar(Bar):
         self.owner = owner
         # a float total (seconds) reads as 0.52/1.00 s, not with every digit of a float
         self.bar = tqdm(total=total, desc=f"{PROG}: {label}", unit=unit, file=owner.stream, leave=owner.depth == 0,
-                        unit_scale=isinstance(total, float), dynamic_ncols=True, mininterval=0.1)
+                        unit_scale=isinstance(total, float), mininterval=0.1, **owner.size)
         owner.depth += 1
 
     def update(self, n=1, postfix=None):
@@ -84,4 +96,4 @@ class _LineBar(Bar):
             if isinstance(self.total, float):  # a quantity (seconds simulated), not a count of the label's things
                 count += f" {self.unit}"
             to_stderr(f"{PROG}: {self.label}: {count} in {time.perf_counter() - self.begin:.1f} s"
-                      + (f" ({self.postfix})" if self.postfix else ""))
+                      + (f" ({self.postfix})" if self.postfix else ""), self.owner.stream)

@@ -756,14 +756,19 @@ def _solve(problem, tol, time_budget, compiled=False):
 
 class IterationReport(ca.Callback):
     """IPOPT's intermediate callback (nlpsol's `iteration_callback`, which CasADi calls with the
-    iterate as nlpsol's outputs x, f, g, lam_x, lam_g, lam_p): each iteration advances `bar` (set
-    for each solve; None reports nothing) with the objective f as its status."""
+    iterate as nlpsol's outputs x, f, g, lam_x, lam_g, lam_p): each iteration advances the bar that
+    `report_to` set for the solve with the objective f as its status (the start point, iteration 0,
+    shows only f)."""
 
     def __init__(self, name, nx, ng, np_=0):
         ca.Callback.__init__(self)
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
-        self.bar = None
+        self.report_to(None)
         self.construct(name, {})
+
+    def report_to(self, bar):
+        """Report the next solve's iterations to `bar` (a core.progress.Bar; None: nowhere)."""
+        self.bar, self.calls = bar, 0
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -776,7 +781,8 @@ class IterationReport(ca.Callback):
 
     def eval(self, arg):
         if self.bar is not None:
-            self.bar.update(1, f"f = {float(arg[1]):.6g}")
+            self.bar.update(1 if self.calls else 0, f"f = {float(arg[1]):.6g}")
+        self.calls += 1
         return [0]  # 0: go on
 
 
@@ -798,11 +804,11 @@ class _FullSolve:
             s0 = self.slack_start(x0)
         if not np.all(np.isfinite(s0)):
             s0 = np.zeros(len(self.lbz) - self.n)
-        self.iterations.bar = bar
+        self.iterations.report_to(bar)
         try:
             sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=self.g_ub)
         finally:
-            self.iterations.bar = None
+            self.iterations.report_to(None)
         stats = self.solver.stats()
         return (np.asarray(sol["x"]).ravel()[:self.n], stats["return_status"], bool(stats["success"]),
                 int(stats["iter_count"]), float(sol["f"]))
@@ -850,7 +856,7 @@ def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
             if i > 0 and (i >= max_starts or time.perf_counter() >= deadline):
                 return outcomes, starts[i:], objectives
             t0 = time.perf_counter()
-            with interrupts_raised(), progress.start(f"IPOPT from start {i + 1}", None, "iteration") as iterations:
+            with interrupts_raised(), progress.start(f"IPOPT from start {i + 1}", None, "it") as iterations:
                 x, status, success, count, objective = solve.run(x0, deadline, iterations)
             ev = evaluate(problem, x)
             outcome = StartOutcome(x0, x, status, success, count, time.perf_counter() - t0, ev.energy)

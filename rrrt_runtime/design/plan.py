@@ -191,8 +191,8 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     solver = _solver(nlp, compiled, iterations)
     p = _parameters(problem)
     what = "time-optimal" if problem.time_optimal else f"{t0:g} s"
-    with interrupts_raised(), resolve(progress).start(f"IPOPT on {N} intervals ({what})", None, "iteration") as bar:
-        iterations.bar = bar
+    with interrupts_raised(), resolve(progress).start(f"IPOPT on {N} intervals ({what})", None, "it") as bar:
+        iterations.report_to(bar)
         sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = solver.stats()
     if not stats["success"]:
