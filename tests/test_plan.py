@@ -141,11 +141,9 @@ def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_st
     heavier = dataclasses.replace(robot, inertial=dataclasses.replace(robot.inertial,
                                                                       platform_mass=2 * robot.inertial.platform_mass))
     other = PlanProblem(heavier, WAYPOINTS[::-1] + [0.01, 0, 0], 0.5, max_torque=80.0, intervals=4, rest=True)
-    recorded.notes.clear()
     recorded.bars.clear()
     compiled = plan(other, compiled=True)
-    assert not any("compiling" in m for m in recorded.notes), recorded.notes
-    (bar,) = recorded.bars
+    (bar,) = recorded.bars  # no compile
     assert bar.closed and "IPOPT on 4 intervals" in bar.label
     assert sum(n for n, _ in bar.updates) == compiled.iterations
     assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy
@@ -165,11 +163,12 @@ def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, t
     path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice)
     twice = ctypes.CDLL(str(path)).rrrt_twice
     twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
-    (message,) = recorded.notes  # the build is a note of the current progress
-    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and "compiling rrrt_test_lib" in message
+    (build,) = recorded.bars  # the build is a phase without steps of the current progress
+    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and build.label.startswith("compiling rrrt_test_lib")
+    assert build.unit is None and build.closed
     new_run(monkeypatch)  # a later run loads it
     assert batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice) == path and compiles(tmp_path) == 1
-    assert len(recorded.notes) == 1  # no build, no note
+    assert len(recorded.bars) == 1  # no build, no phase
     assert {e["name"] for e in batch.cache_info()["entries"]} == {path.name}  # `rrrt cache` lists it
     # another source is another entry; made foreign (another entry's library, its .sum intact), it is rebuilt.
     # Replaced, not rewritten: a loaded library must not change under the process

@@ -8,6 +8,7 @@ import re
 import subprocess
 import sys
 import tempfile
+import time
 
 import numpy as np
 import pytest
@@ -176,3 +177,29 @@ def test_monte_carlo_reports_the_robots_converged(recorded):
     (bar,) = recorded.bars
     assert bar.total == 50 and sum(n for n, _ in bar.updates) == 50
     assert [p for _, p in bar.updates] == [f"Newton step {i + 1}" for i in range(len(bar.updates))]
+
+
+def test_a_phase_without_steps_is_a_line_as_it_starts_off_a_terminal():
+    stream = io.StringIO()
+    progress = TerminalProgress(stream)
+    with progress.start("optimize", 2, "start") as outer:
+        with progress.start("compiling rrrt_x into /cache (once)", unit=None):
+            assert stream.getvalue() == "rrrt: compiling rrrt_x into /cache (once)\n"  # nested, yet said at once
+        outer.update(2)
+    assert len(stream.getvalue().splitlines()) == 2
+
+
+def test_on_a_terminal_open_bars_are_drawn_again_while_nothing_reports(monkeypatch):
+    monkeypatch.setattr("rrrt_runtime.cli.progress.TICK", 0.05)
+    master, slave = pty.openpty()
+    with os.fdopen(slave, "w") as terminal:
+        progress = TerminalProgress(terminal)
+        assert progress.tty
+        with progress.start("compiling rrrt_x (once)", unit=None):
+            time.sleep(0.5)  # a compile, an IPOPT iteration of minutes: no update meanwhile
+        os.set_blocking(master, False)
+        drawn = os.read(master, 1 << 16).decode()
+    os.close(master)
+    # the first drawing and at least a few more by the ticker, each the label and the time so far
+    assert drawn.count("\rrrrt: compiling rrrt_x (once) [00:00]") >= 3, drawn
+    assert "it/s" not in drawn and "%|" not in drawn  # a phase without steps shows its time alone

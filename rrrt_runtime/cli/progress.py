@@ -2,10 +2,15 @@
 line per outermost phase otherwise, nothing with --quiet."""
 import os
 import sys
+import threading
 import time
 
 from ..core.progress import Bar, Progress
 from .common import PROG, to_stderr
+
+
+#: Seconds between two drawings of the open bars when nothing reports.
+TICK = 1.0
 
 
 class TerminalProgress(Progress):
@@ -22,6 +27,8 @@ class TerminalProgress(Progress):
             self.tty = False
         #: bars open now: a bar started while others are, nests under them
         self.depth = 0
+        #: the tqdm bars open now, and the thread that draws them again (_tick)
+        self.open, self._ticker = [], None
         #: tqdm follows the terminal's size; one that says it has none (a new pseudo-terminal) gets 80 x
         # 24, where tqdm would draw nothing
         self.size = {"dynamic_ncols": True} if self.tty and _columns(self.stream) else {"ncols": 80, "nrows": 24}
@@ -29,7 +36,20 @@ class TerminalProgress(Progress):
     def start(self, label, total=None, unit="it"):
         if self.quiet or self.stream is None:
             return Bar()
-        return (_TerminalBar if self.tty else _LineBar)(self, label, total, unit)
+        if not self.tty:
+            return _LineBar(self, label, total, unit)
+        if self._ticker is None:
+            self._ticker = threading.Thread(target=self._tick, daemon=True)
+            self._ticker.start()
+        return _TerminalBar(self, label, total, unit)
+
+    def _tick(self):
+        """Draw the open bars again every TICK s: a step that takes minutes (IPOPT's first iteration on a
+        large NLP) still shows its time going on. CasADi and IPOPT let go of the GIL while they compute."""
+        while True:
+            time.sleep(TICK)
+            for bar in list(self.open):
+                bar.refresh()
 
     def note(self, message):
         if not self.quiet:
@@ -50,9 +70,12 @@ class _TerminalBar(Bar):
 
         self.owner = owner
         # a float total (seconds) reads as 0.52/1.00 s, not with every digit of a float
-        self.bar = tqdm(total=total, desc=f"{PROG}: {label}", unit=unit, file=owner.stream, leave=owner.depth == 0,
-                        unit_scale=isinstance(total, float), mininterval=0.1, **owner.size)
+        # a phase without steps shows its time alone
+        shape = {"bar_format": "{desc} [{elapsed}]"} if unit is None else {"unit": unit}
+        self.bar = tqdm(total=total, desc=f"{PROG}: {label}", file=owner.stream, leave=owner.depth == 0,
+                        unit_scale=isinstance(total, float), mininterval=0.1, **shape, **owner.size)
         owner.depth += 1
+        owner.open.append(self.bar)
 
     def update(self, n=1, postfix=None):
         if self.bar is None:
@@ -63,6 +86,7 @@ class _TerminalBar(Bar):
 
     def close(self):
         if self.bar is not None:
+            self.owner.open.remove(self.bar)
             self.bar.close()
             self.bar = None
             self.owner.depth -= 1
@@ -70,11 +94,14 @@ class _TerminalBar(Bar):
 
 class _LineBar(Bar):
     """A phase without a terminal: one line when an outermost one ends, none for nested phases, none
-    when it ends in an error (the error says what happened)."""
+    when it ends in an error (the error says what happened). A phase without steps (a compile: rare,
+    and long) is one line as it starts, nested or not."""
 
     def __init__(self, owner, label, total, unit):
         self.owner, self.label, self.total, self.unit = owner, label, total, unit
-        self.outermost = owner.depth == 0
+        self.outermost = owner.depth == 0 and unit is not None
+        if unit is None:
+            to_stderr(f"{PROG}: {label}", owner.stream)
         self.n, self.postfix, self.begin, self.open = 0, None, time.perf_counter(), True
         owner.depth += 1
 

@@ -214,7 +214,7 @@ class Batch:
     An SX Function runs as kernel.py's vectorised loop, others (and all with `sequential`, for
     `scan`) through CasADi's C and batch_driver.c. A batch uses up to RRRT_THREADS threads, each
     with at least `samples_per_thread` samples. `quick`: a large function compiled at
-    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`). A build is a note
+    QUICK_OPTIMISATION with the vector loop alone (kernel.source without `scalar`). A build is a phase
     of core.progress.current().
 
     >>> import casadi as ca
@@ -566,7 +566,7 @@ def _build(function, shared, vectorise=True, quick=False):
 
 def _build_entry(name, source, target, payload):
     """The loaded entry `<name>-<key>.so` (key from `source`) from the cache, built by `target` from
-    `payload` if need be (a note of core.progress.current(): it takes seconds); None (warned) for the
+    `payload` if need be (a phase of core.progress.current(): it takes seconds); None (warned) for the
     fallback."""
     compiler = _compiler()
     if compiler is None:
@@ -584,8 +584,8 @@ def _build_entry(name, source, target, payload):
         _warn("compiler", f"{name} failed to compile on an earlier run (see {marker}; remove it or clear the cache "
                           f"to retry); {target.fallback}")
         return None
-    current().note(f"compiling {name} into {cache} (once; this takes seconds)")
-    return _rebuild(compiler[0], payload, lib_path, key, target)
+    with current().start(f"compiling {name} into {cache} (once)", unit=None):
+        return _rebuild(compiler[0], payload, lib_path, key, target)
 
 
 def _load_entry(lib_path, key, target, payload):
@@ -711,7 +711,8 @@ def compiled_library(name, source, write_source):
     from the C file `<name>.c` that `write_source(folder)` writes into `folder`, by the evaluators'
     rules (signed, checked, published atomically, a .failed marker after a failed build); None
     (warned) if no compiler or cache can be had or the build fails. `source`: strings that determine
-    the C (e.g. a serialized Function). A build, which can take long, is a note of core.progress.current()."""
+    the C (e.g. a serialized Function). A build, which can take long, is a phase of
+    core.progress.current()."""
     return _build_entry(name, (*source, *LIBRARY_CFLAGS), _LIBRARY, (name, write_source))
 
 

@@ -2,9 +2,10 @@
 
 The library never prints. A long phase asks `progress.start(label, total, unit)` for a Bar,
 advances it (`bar.update(n, postfix)`: n steps, or seconds of simulated time, and a short status)
-and closes it (a Bar is a context manager); a one-off event that can take long, such as a compile
-into the cache, is a `progress.note(message)`. Phases nest: a Bar started while another is open
-belongs to it. SILENT reports nothing; the CLI supplies one that draws bars on a terminal.
+and closes it (a Bar is a context manager); a phase without steps (a compile into the cache) has
+`unit=None`; a one-off event is a `progress.note(message)`. Phases nest: a Bar started while
+another is open belongs to it. SILENT reports nothing; the CLI supplies one that draws bars on a
+terminal.
 
 A function taking `progress=None` reports to `current()`, which is SILENT unless a caller set
 another with `reporting(progress)`: deep steps (a compile of the evaluator cache) need no
@@ -36,7 +37,8 @@ class Progress:
     """Where long work reports; this one reports nothing (SILENT)."""
 
     def start(self, label, total=None, unit="it"):
-        """A Bar for a phase `label` of `total` units (None: not known in advance)."""
+        """A Bar for a phase `label` of `total` units (None: not known in advance); `unit` None: a
+        phase without steps (a compile), whose time alone can be shown."""
         return Bar()
 
     def note(self, message):
