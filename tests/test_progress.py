@@ -141,10 +141,12 @@ def thesis():
 @pytest.mark.parametrize("compiled", [False, True])
 def test_optimize_reports_the_scan_the_starts_and_every_ipopt_iteration(thesis, recorded, compiled):
     result = design.optimize(thesis, compiled=compiled)
-    labels = [bar.label for bar in recorded.bars]
-    assert labels[0] == "scan of the box" and labels[1] == "IPOPT starts", labels
-    scan, starts, *runs = recorded.bars
     assert all(bar.closed for bar in recorded.bars)
+    # the solver's set-up (first for this problem and path), compiles into the cache within it
+    assert recorded.bars[0].label.startswith("setting up IPOPT") and recorded.bars[0].unit is None
+    stepped = [bar for bar in recorded.bars if bar.unit is not None]
+    assert [bar.label for bar in stepped[:2]] == ["scan of the box", "IPOPT starts"]
+    scan, starts, *runs = stepped
     assert sum(n for n, _ in scan.updates) == scan.total == len(design._candidates(thesis)) + 1
     assert [bar.label for bar in runs] == [f"IPOPT from start {i + 1}" for i in range(len(result.starts))]
     for bar, outcome in zip(runs, result.starts):
@@ -179,12 +181,17 @@ def test_monte_carlo_reports_the_robots_converged(recorded):
     assert [p for _, p in bar.updates] == [f"Newton step {i + 1}" for i in range(len(bar.updates))]
 
 
-def test_a_phase_without_steps_is_a_line_as_it_starts_off_a_terminal():
+def test_a_long_phase_without_steps_is_a_line_as_it_ends_off_a_terminal(monkeypatch):
     stream = io.StringIO()
     progress = TerminalProgress(stream)
     with progress.start("optimize", 2, "start") as outer:
+        with progress.start("quick set-up", unit=None):
+            pass
+        assert stream.getvalue() == ""  # not worth a line
+        monkeypatch.setattr("rrrt_runtime.cli.progress.LONG", 0.0)
         with progress.start("compiling rrrt_x into /cache (once)", unit=None):
-            assert stream.getvalue() == "rrrt: compiling rrrt_x into /cache (once)\n"  # nested, yet said at once
+            pass
+        assert re.fullmatch(r"rrrt: compiling rrrt_x into /cache \(once\): 0\.0 s\n", stream.getvalue())  # nested
         outer.update(2)
     assert len(stream.getvalue().splitlines()) == 2
 

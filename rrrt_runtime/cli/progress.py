@@ -1,5 +1,5 @@
-"""The command line's Progress (core.progress): bars on stderr when it is a terminal, at most one
-line per outermost phase otherwise, nothing with --quiet."""
+"""The command line's Progress (core.progress): bars on stderr when it is a terminal, a line per
+outermost phase (and per long phase without steps) otherwise, nothing with --quiet."""
 import os
 import sys
 import threading
@@ -11,12 +11,14 @@ from .common import PROG, to_stderr
 
 #: Seconds between two drawings of the open bars when nothing reports.
 TICK = 1.0
+#: Seconds from which a phase without steps is worth a line off a terminal.
+LONG = 1.0
 
 
 class TerminalProgress(Progress):
     """tqdm bars on `stream` (stderr) if it is a terminal, a nested phase's bar under its parent's
-    and gone when it ends; elsewhere (a log, a pipe) one line as each outermost phase ends. Notes
-    are a line either way. `quiet`: nothing at all."""
+    and gone when it ends; elsewhere (a log, a pipe) a line as each outermost phase ends (_LineBar).
+    Notes are a line either way. `quiet`: nothing at all."""
 
     def __init__(self, stream=None, quiet=False):
         self.stream = sys.stderr if stream is None else stream
@@ -94,14 +96,12 @@ class _TerminalBar(Bar):
 
 class _LineBar(Bar):
     """A phase without a terminal: one line when an outermost one ends, none for nested phases, none
-    when it ends in an error (the error says what happened). A phase without steps (a compile: rare,
-    and long) is one line as it starts, nested or not."""
+    when it ends in an error (the error says what happened). A phase without steps (a compile, the
+    set-up of a large NLP) is a line when it ends if it took LONG s or more, nested or not."""
 
     def __init__(self, owner, label, total, unit):
         self.owner, self.label, self.total, self.unit = owner, label, total, unit
-        self.outermost = owner.depth == 0 and unit is not None
-        if unit is None:
-            to_stderr(f"{PROG}: {label}", owner.stream)
+        self.outermost = owner.depth == 0
         self.n, self.postfix, self.begin, self.open = 0, None, time.perf_counter(), True
         owner.depth += 1
 
@@ -118,9 +118,12 @@ class _LineBar(Bar):
             return
         self.open = False
         self.owner.depth -= 1
-        if line and self.outermost:
+        seconds = time.perf_counter() - self.begin
+        if line and self.unit is None and seconds >= LONG:
+            to_stderr(f"{PROG}: {self.label}: {seconds:.1f} s", self.owner.stream)
+        elif line and self.unit is not None and self.outermost:
             count = f"{self.n:.6g}" + ("" if self.total is None else f"/{self.total:.6g}")
             if isinstance(self.total, float):  # a quantity (seconds simulated), not a count of the label's things
                 count += f" {self.unit}"
-            to_stderr(f"{PROG}: {self.label}: {count} in {time.perf_counter() - self.begin:.1f} s"
+            to_stderr(f"{PROG}: {self.label}: {count} in {seconds:.1f} s"
                       + (f" ({self.postfix})" if self.postfix else ""), self.owner.stream)

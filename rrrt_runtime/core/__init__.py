@@ -1,1 +1,1 @@
-"""The floor: errors, defaults, tolerances and file handling, imported by every layer."""
+"""The floor: errors, defaults, tolerances, file handling and progress reports, imported by every layer."""

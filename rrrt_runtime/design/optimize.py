@@ -673,7 +673,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         raise InputError(f"tol must be a number > 0 (IPOPT's tolerance), got {tol!r}")
     begin = time.perf_counter()
     progress = resolve(progress)
-    solve = _solve(problem, tol, time_budget, compiled)
+    solve = _solve(problem, tol, time_budget, compiled, progress)
     if starts is None:
         # From a scan: the best start, with several parameters also the best of a second valley if
         # there is one; further starts only if those fail.
@@ -722,9 +722,9 @@ _SOLVERS: dict = {}
 _SOLVERS_KEPT = 8
 
 
-def _solve(problem, tol, time_budget, compiled=False):
+def _solve(problem, tol, time_budget, compiled, progress):
     """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
-    per problem, path and set of options."""
+    per problem, path and set of options (a phase of `progress`: seconds for a large NLP)."""
     options = {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
@@ -738,16 +738,18 @@ def _solve(problem, tol, time_budget, compiled=False):
     kept = _SOLVERS.get(key)
     if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
         return kept[1]
-    if compiled:
-        from .design_kernel import DesignKernel, KernelSolve
+    with progress.start("setting up IPOPT: the NLP and its derivatives", unit=None):
+        if compiled:
+            from .design_kernel import DesignKernel, KernelSolve
 
-        # Other options (a time budget, a tolerance) need no kernel of their own.
-        kernel = next((b.kernel for p, b in _SOLVERS.values() if p is problem and isinstance(b, KernelSolve)), None)
-        if kernel is None:
-            kernel = DesignKernel(problem, Design)
-        built = KernelSolve(problem, kernel, options)
-    else:
-        built = _FullSolve(problem, options)
+            # Other options (a time budget, a tolerance) need no kernel of their own.
+            kernel = next((b.kernel for p, b in _SOLVERS.values() if p is problem and isinstance(b, KernelSolve)),
+                          None)
+            if kernel is None:
+                kernel = DesignKernel(problem, Design)
+            built = KernelSolve(problem, kernel, options)
+        else:
+            built = _FullSolve(problem, options)
     _SOLVERS[key] = (problem, built)
     while len(_SOLVERS) > _SOLVERS_KEPT:
         del _SOLVERS[next(iter(_SOLVERS))]
