@@ -72,10 +72,11 @@ class _TerminalBar(Bar):
 
         self.owner = owner
         # a float total (seconds) reads as 0.52/1.00 s, not with every digit of a float
-        # a phase without steps shows its time alone
+        # a phase without steps shows its time alone, and only while it lasts
         shape = {"bar_format": "{desc} [{elapsed}]"} if unit is None else {"unit": unit}
-        self.bar = tqdm(total=total, desc=f"{PROG}: {label}", file=owner.stream, leave=owner.depth == 0,
-                        unit_scale=isinstance(total, float), mininterval=0.1, **shape, **owner.size)
+        self.bar = tqdm(total=total, desc=f"{PROG}: {label}", file=owner.stream,
+                        leave=owner.depth == 0 and unit is not None, unit_scale=isinstance(total, float),
+                        mininterval=0.1, **shape, **owner.size)
         owner.depth += 1
         owner.open.append(self.bar)
 
