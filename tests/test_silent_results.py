@@ -64,30 +64,40 @@ def test_fk_measures_do_not_depend_on_the_length_unit(thesis_kinematics):
 
 
 def _interrupted_while(args, running, sig):
-    """(exit status, stdout, stderr) of `rrrt args` sent `sig` half a second after a stderr line
-    containing `running` (IPOPT under way)."""
+    """(exit status, stdout, stderr) of `rrrt args`, its stderr on a pseudo-terminal, sent `sig` half a
+    second after the progress bars show `running` (IPOPT under way), as a person watching them would."""
     import os
+    import pty
     import subprocess
     import sys
     import time
 
+    master, slave = pty.openpty()
     # A shell without job control starts background jobs with SIGINT ignored: give rrrt the default.
-    proc = subprocess.Popen([sys.executable, "-m", "rrrt_runtime", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    proc = subprocess.Popen([sys.executable, "-m", "rrrt_runtime", *args], stdout=subprocess.PIPE, stderr=slave,
+                            stdin=subprocess.DEVNULL, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    lines = []
-    for line in proc.stderr:
-        lines.append(line)
-        if running in line:
+    os.close(slave)
+    err, sent = "", False
+    while True:
+        try:
+            data = os.read(master, 1 << 16)
+        except OSError:  # EIO: the child has gone, and with it the terminal's other end
             break
-    time.sleep(0.5)
-    proc.send_signal(sig)
+        if not data:
+            break
+        err += data.decode(errors="replace")
+        if not sent and running in err:
+            time.sleep(0.5)
+            proc.send_signal(sig)
+            sent = True
+    os.close(master)
     try:
-        out, err = proc.communicate(timeout=120)
+        out, _ = proc.communicate(timeout=120)
     except subprocess.TimeoutExpired:
         proc.kill()
         raise
-    return proc.returncode, out, "".join(lines) + err
+    return proc.returncode, out, err
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -96,10 +106,10 @@ def test_a_signal_stops_optimize_with_status_130(sig):
     start and go on). 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives
     while it runs; a 3-point grid is enough to start it."""
     code, out, err = _interrupted_while(["optimize", "--samples", "4001", "--grid-step", "0.5"],
-                                        "running IPOPT", sig)
+                                        "IPOPT from start 1", sig)
     assert code == 130, err
     assert err.rstrip().endswith("rrrt: interrupted") and "no start converged" not in err
-    assert "start 2 from" not in err and out == ""
+    assert "IPOPT from start 2" not in err and out == ""
 
 
 def test_a_signal_stops_plan_with_status_130(sig=signal.SIGTERM):
@@ -107,7 +117,7 @@ def test_a_signal_stops_plan_with_status_130(sig=signal.SIGTERM):
     (NonIpopt_Exception_Thrown)'."""
     code, out, err = _interrupted_while(["plan", "--waypoint", "0.2", "0", "1", "--waypoint", "-0.1", "0.1", "1.05",
                                          "--waypoint", "0.1", "0.1", "0.95", "--duration", "1", "--rest",
-                                         "--intervals", "400"], "IPOPT on", sig)
+                                         "--intervals", "400"], "IPOPT on 400 intervals", sig)
     assert code == 130, err
     assert err.rstrip().endswith("rrrt: interrupted") and "no feasible motion" not in err and out == ""
 
