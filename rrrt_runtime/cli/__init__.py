@@ -6,7 +6,7 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
     def add_parser(subparsers):
         p = subparsers.add_parser("name", help="...", description="...")
-        add_common_options(p, default_preset="thesis-dynamics")   # --preset | --robot, --json
+        add_common_options(p, default_preset="thesis-dynamics")   # --preset | --robot, --json, --quiet
         p.add_argument(...)                                       # angle_deg, finite_float, ...
         p.set_defaults(handler=run)
 

@@ -29,8 +29,9 @@ class TerminalProgress(Progress):
             self.tty = False
         #: bars open now: a bar started while others are, nests under them
         self.depth = 0
-        #: the tqdm bars open now, and the thread that draws them again (_tick)
-        self.open, self._ticker = [], None
+        #: the tqdm bars open now, the thread that draws them again (_tick) and the lock that keeps it
+        #: from drawing a bar as it closes
+        self.open, self._ticker, self.lock = [], None, threading.Lock()
         #: tqdm follows the terminal's size; one that says it has none (a new pseudo-terminal) gets 80 x
         # 24, where tqdm would draw nothing
         self.size = {"dynamic_ncols": True} if self.tty and _columns(self.stream) else {"ncols": 80, "nrows": 24}
@@ -50,8 +51,9 @@ class TerminalProgress(Progress):
         large NLP) still shows its time going on. CasADi and IPOPT let go of the GIL while they compute."""
         while True:
             time.sleep(TICK)
-            for bar in list(self.open):
-                bar.refresh()
+            with self.lock:
+                for bar in self.open:
+                    bar.refresh()
 
     def note(self, message):
         if not self.quiet:
@@ -78,7 +80,8 @@ class _TerminalBar(Bar):
                         leave=owner.depth == 0 and unit is not None, unit_scale=isinstance(total, float),
                         mininterval=0.1, **shape, **owner.size)
         owner.depth += 1
-        owner.open.append(self.bar)
+        with owner.lock:
+            owner.open.append(self.bar)
 
     def update(self, n=1, postfix=None):
         if self.bar is None:
@@ -89,8 +92,9 @@ class _TerminalBar(Bar):
 
     def close(self):
         if self.bar is not None:
-            self.owner.open.remove(self.bar)
-            self.bar.close()
+            with self.owner.lock:
+                self.owner.open.remove(self.bar)
+                self.bar.close()
             self.bar = None
             self.owner.depth -= 1
 

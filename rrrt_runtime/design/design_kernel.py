@@ -130,6 +130,8 @@ class DesignKernel:
         """The exact metric at each of `designs` (rows), +inf where one is infeasible: every constraint
         and every piece finite, every g ≤ FEASIBILITY_TOL (as optimize.evaluate decides); `progress`: a
         core.progress.Progress (default its current())."""
+        from .optimize import scan_status  # optimize imports this module
+
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         N, c, out = len(self.p), len(self.scales), np.empty(len(designs))
         chunk = max(1, SCAN_CHUNK_SAMPLES // N)
@@ -143,7 +145,7 @@ class DesignKernel:
                 y = y.reshape(len(X), N, self.m)
                 feasible = np.all(np.isfinite(y), axis=(1, 2)) & np.all(y[:, :, :c] <= FEASIBILITY_TOL, axis=(1, 2))
                 out[start:start + len(X)] = np.where(feasible, energy, np.inf)
-                bar.update(len(X), f"best {out[:start + len(X)].min():.6g}")
+                bar.update(len(X), scan_status(out[:start + len(X)]))
         return out
 
     def piece_values(self, y):
@@ -296,9 +298,9 @@ class KernelSolve:
         """IPOPT (its C interface, design_solve.c's callbacks: no Python between its iterations) from
         z = design and slacks x on the NLP with `constraints` (N x c) and the `slack` terms (N x
         terms) (the others as their largest piece), next to the solution if `warm`, until
-        `deadline` (time.perf_counter), each iteration a step of `bar`: -> (z, objective, IPOPT's status, iterations, why it stopped
-        early (None, "kink" or "deadline"), per term (N x terms) whether its largest piece changed
-        KERNEL_FLIPS times)."""
+        `deadline` (time.perf_counter), each iteration a step of `bar`: -> (z, objective, IPOPT's
+        status, iterations, why it stopped early (None, "kink" or "deadline"), per term (N x terms)
+        whether its largest piece changed KERNEL_FLIPS times)."""
         kernel, d, ipopt = self.kernel, self.kernel.design, self.kernel.ipopt
         ck, cr = np.nonzero(constraints)
         sk, st = np.nonzero(slack)

@@ -618,8 +618,14 @@ def _energies(problem, designs, progress=None):
             e = evaluate(problem, x)
             if e.feasible:
                 out[i] = e.energy
-            bar.update(1, f"best {np.min(out[:i + 1]):.6g}")
+            bar.update(1, scan_status(out[:i + 1]))
     return out
+
+
+def scan_status(energies):
+    """A scan's progress status: the best of the exact metrics so far (+inf: infeasible)."""
+    best = np.min(energies)
+    return f"best {best:.6g}" if np.isfinite(best) else "none feasible yet"
 
 
 def _scan(problem, candidates, progress=None, energies=None):
