@@ -34,7 +34,7 @@ from ..core.errors import InputError
 from ..core.progress import resolve
 from ..core.tolerances import FEASIBILITY_TOL
 from ..model.energy import ZERO
-from .objectives import Energy
+from .objectives import Energy, scan_status
 
 #: A scan through the values kernel runs this many samples (designs x trajectory samples) a call.
 SCAN_CHUNK_SAMPLES = 20000
@@ -130,8 +130,6 @@ class DesignKernel:
         """The exact metric at each of `designs` (rows), +inf where one is infeasible: every constraint
         and every piece finite, every g ≤ FEASIBILITY_TOL (as optimize.evaluate decides); `progress`: a
         core.progress.Progress (default its current())."""
-        from .optimize import scan_status  # optimize imports this module
-
         designs = np.atleast_2d(np.asarray(designs, dtype=float))
         N, c, out = len(self.p), len(self.scales), np.empty(len(designs))
         chunk = max(1, SCAN_CHUNK_SAMPLES // N)

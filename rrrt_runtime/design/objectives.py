@@ -33,6 +33,13 @@ from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_row
 from ..model.robot import section_slices_of
 
 
+def scan_status(energies):
+    """The progress status of a scan of designs (optimize's and the design kernel's): the best of the
+    exact metrics so far (+inf: infeasible)."""
+    best = np.min(energies)
+    return f"best {best:.6g}" if np.isfinite(best) else "none feasible yet"
+
+
 @cache
 def sample_margins():
     """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""

@@ -50,6 +50,7 @@ from .objectives import (
     Size,
     TorqueBound,
     TubeWall,
+    scan_status,
 )
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
@@ -620,12 +621,6 @@ def _energies(problem, designs, progress=None):
                 out[i] = e.energy
             bar.update(1, scan_status(out[:i + 1]))
     return out
-
-
-def scan_status(energies):
-    """A scan's progress status: the best of the exact metrics so far (+inf: infeasible)."""
-    best = np.min(energies)
-    return f"best {best:.6g}" if np.isfinite(best) else "none feasible yet"
 
 
 def _scan(problem, candidates, progress=None, energies=None):
