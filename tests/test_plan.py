@@ -143,7 +143,9 @@ def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_st
     other = PlanProblem(heavier, WAYPOINTS[::-1] + [0.01, 0, 0], 0.5, max_torque=80.0, intervals=4, rest=True)
     recorded.bars.clear()
     compiled = plan(other, compiled=True)
-    (bar,) = recorded.bars  # no compile
+    assert [bar.label for bar in recorded.bars if bar.unit is None] == [  # no compile
+        "the NLP: collocation on 4 intervals", "setting up IPOPT: the NLP's derivatives"]
+    (bar,) = [bar for bar in recorded.bars if bar.unit is not None]
     assert bar.closed and "IPOPT on 4 intervals" in bar.label
     assert sum(n for n, _ in bar.updates) == compiled.iterations
     assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy

@@ -78,9 +78,9 @@ def test_a_terminal_gets_progress_bars(argv, bars):
     for bar in bars:
         assert bar in err, err
     if argv is OPTIMIZE:  # IPOPT's iterations: their rate, and the objective as the bar's status
-        assert re.search(r"IPOPT from start 1: \d+it \[.*it/s, f = [\d.]+\]", err), err
+        assert re.search(r"IPOPT from start 1: \d+it \[[^]]*(it/s|s/it), f = [\d.]+\]", err), err
     else:  # the simulated time, in s, of the circle's 2 s
-        assert re.search(r"\d\.\d\d/2\.00 \[.*s/s", err), err
+        assert re.search(r"\d\.\d\d/2\.00 \[[^]]*s/s", err), err
 
 
 @pytest.mark.parametrize("argv", [("--quiet", *OPTIMIZE), (*OPTIMIZE, "--quiet"), (*SIMULATE, "--quiet")])

@@ -176,7 +176,9 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     first-order optimality residuals at the solution (see kkt_residuals). `progress`: a
     core.progress.Progress (default its current()): IPOPT's iterations with the objective."""
     begin = time.perf_counter()
-    nlp = _transcribe(problem)
+    progress = resolve(progress)
+    with progress.start(f"the NLP: collocation on {problem.intervals} intervals", unit=None):
+        nlp = _transcribe(problem)
     # the start: the cycloidal reference at a duration (for time-optimal planning, PLAN_TIME_GUESS)
     t0 = problem.duration if problem.duration is not None else defaults.PLAN_TIME_GUESS
     N, n = problem.intervals, 2 * problem.intervals + 1
@@ -188,10 +190,11 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     if compiled is None:
         compiled = N >= defaults.PLAN_COMPILE_INTERVALS
     iterations = IterationReport("rrrt_plan_iterations", nlp.x.numel(), nlp.g.numel(), nlp.p.numel())
-    solver = _solver(nlp, compiled, iterations)
+    with progress.start("setting up IPOPT: the NLP's derivatives", unit=None):
+        solver = _solver(nlp, compiled, iterations)
     p = _parameters(problem)
     what = "time-optimal" if problem.time_optimal else f"{t0:g} s"
-    with interrupts_raised(), resolve(progress).start(f"IPOPT on {N} intervals ({what})", None, "it") as bar:
+    with interrupts_raised(), progress.start(f"IPOPT on {N} intervals ({what})", None, "it") as bar:
         iterations.report_to(bar)
         sol = solver(x0=x0, p=p, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
     stats = solver.stats()
