@@ -210,3 +210,17 @@ def test_on_a_terminal_open_bars_are_drawn_again_while_nothing_reports(monkeypat
     # the first drawing and at least a few more by the ticker, each the label and the time so far
     assert drawn.count("\rrrrt: compiling rrrt_x (once) [00:00]") >= 3, drawn
     assert "it/s" not in drawn and "%|" not in drawn  # a phase without steps shows its time alone
+
+
+def test_the_librarys_log_records_are_written_as_the_clis_lines(monkeypatch):
+    """Through to_stderr, which writes above the bars on a terminal (logging's last resort would not)."""
+    import logging
+
+    from rrrt_runtime import cli
+
+    lines = []
+    monkeypatch.setattr(cli, "to_stderr", lines.append)
+    with cli._logged_as_ours():
+        logging.getLogger("rrrt.batch").warning("rrrt: warning: %s", "no compiler")
+    logging.getLogger("rrrt.batch").warning("rrrt: warning: after the command")  # not ours any more
+    assert lines == ["rrrt: warning: no compiler"]

@@ -20,6 +20,7 @@ and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules i
 import atexit
 import contextlib
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -59,6 +60,25 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     warn(str(message))
 
 
+class _StderrLog(logging.Handler):
+    """The library's log records (the evaluator cache's warnings) as to_stderr lines: above the
+    progress bars on a terminal, where logging's own last resort would write into a bar's line."""
+
+    def emit(self, record):
+        to_stderr(self.format(record))
+
+
+@contextlib.contextmanager
+def _logged_as_ours():
+    """The `rrrt` loggers' records through _StderrLog while a command runs."""
+    logger, handler = logging.getLogger("rrrt"), _StderrLog()
+    logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+
+
 def build_parser(argv=()):
     """The parser. When `argv` names a command, only that command's module is imported and its
     full arguments defined (which may import its library); otherwise (--help, --version, no or an
@@ -95,7 +115,8 @@ def main(argv=None):
         with _terminate_as_interrupt():
             # Overflow and invalid operations are caught by explicit checks on every output, with a
             # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
-            with np.errstate(all="ignore"), warnings.catch_warnings(), reporting(TerminalProgress(quiet=args.quiet)):
+            with np.errstate(all="ignore"), warnings.catch_warnings(), _logged_as_ours(), \
+                    reporting(TerminalProgress(quiet=args.quiet)):
                 warnings.simplefilter("always", RRRTWarning)
                 warnings.showwarning = _show_warning
                 result = args.handler(args)
