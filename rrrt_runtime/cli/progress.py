@@ -73,8 +73,8 @@ class _TerminalBar(Bar):
         from tqdm import tqdm
 
         self.owner = owner
-        # a float total (seconds) reads as 0.52/1.00 s, not with every digit of a float
-        # a phase without steps shows its time alone, and only while it lasts
+        # A phase without steps shows its time alone, and only while it lasts; a float total (seconds)
+        # reads as 0.52/1.00 s (unit_scale), not with every digit of a float.
         shape = {"bar_format": "{desc} [{elapsed}]"} if unit is None else {"unit": unit}
         self.bar = tqdm(total=total, desc=f"{PROG}: {label}", file=owner.stream,
                         leave=owner.depth == 0 and unit is not None, unit_scale=isinstance(total, float),

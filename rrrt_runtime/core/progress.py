@@ -42,7 +42,7 @@ class Progress:
         return Bar()
 
     def note(self, message):
-        """A one-off event worth a line, e.g. a compile that takes seconds."""
+        """A one-off event worth a line, e.g. which part of a command runs now."""
 
 
 SILENT = Progress()
