@@ -41,6 +41,7 @@ _EXPORTS = {
                   "stiffness_map", "trajectory_deflection",),
     "analysis.workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
     "core.errors": ("ConvergenceError", "InputError", "RRRTError", "UnreachableError",),
+    "core.progress": ("Bar", "Progress", "SILENT", "reporting",),
 }
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
 

@@ -224,3 +224,26 @@ def test_the_librarys_log_records_are_written_as_the_clis_lines(monkeypatch):
         logging.getLogger("rrrt.batch").warning("rrrt: warning: %s", "no compiler")
     logging.getLogger("rrrt.batch").warning("rrrt: warning: after the command")  # not ours any more
     assert lines == ["rrrt: warning: no compiler"]
+
+
+def test_the_demo_reports_its_sections_and_what_each_is_doing(recorded):
+    from rrrt_runtime.present.report import build_report
+
+    build_report(only=["kinematics"])
+    (bar,) = recorded.bars
+    assert (bar.label, bar.total, bar.unit) == ("demo", 1, "section") and bar.closed
+    assert sum(n for n, _ in bar.updates) == 1
+    statuses = [p for _, p in bar.updates]
+    assert statuses[0] == "kinematics" and "kinematics: inverse kinematics table" in statuses
+    assert statuses[-1] == "kinematics done"
+
+
+def test_the_gif_writer_reports_its_frames(recorded, tmp_path):
+    from rrrt_runtime.present.animate import animate
+
+    robot = preset("thesis-dynamics")
+    motion = circle(samples=7)
+    path = animate(robot, motion.t, motion.p, tmp_path / "a.gif")
+    (bar,) = recorded.bars
+    assert bar.label == "animation a.gif" and bar.total == 7 and bar.unit == "frame"
+    assert sum(n for n, _ in bar.updates) == 7 and path.stat().st_size > 0
