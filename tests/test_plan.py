@@ -132,18 +132,23 @@ def test_time_optimal_plan_is_no_slower_than_the_slowed_cycloidal_motion(robot):
     assert np.abs(rrrt.inverse_dynamics(robot, result.trajectory).tau).max() <= TORQUE_BOUND * (1 + 1e-6)
 
 
-def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_structure(robot):
+def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_structure(robot, recorded):
     """One compiled NLP per structure: other waypoints, duration, bound value and robot parameters
-    reuse it (no second build), and it finds what CasADi's interpreter finds on the same NLP."""
-    messages = []
+    reuse it (no second build), and it finds what CasADi's interpreter finds on the same NLP; each
+    IPOPT iteration is a step of the plan's progress bar, with the objective."""
     first = PlanProblem(robot, WAYPOINTS, DURATION, max_torque=60.0, intervals=4, rest=True)
-    plan(first, progress=messages.append, compiled=True)
+    plan(first, compiled=True)
     heavier = dataclasses.replace(robot, inertial=dataclasses.replace(robot.inertial,
                                                                       platform_mass=2 * robot.inertial.platform_mass))
     other = PlanProblem(heavier, WAYPOINTS[::-1] + [0.01, 0, 0], 0.5, max_torque=80.0, intervals=4, rest=True)
-    messages.clear()
-    compiled = plan(other, progress=messages.append, compiled=True)
-    assert not any("compiling" in m for m in messages), messages
+    recorded.bars.clear()
+    compiled = plan(other, compiled=True)
+    assert [bar.label for bar in recorded.bars if bar.unit is None] == [  # no compile
+        "the NLP: collocation on 4 intervals", "setting up IPOPT: the NLP's derivatives"]
+    (bar,) = [bar for bar in recorded.bars if bar.unit is not None]
+    assert bar.closed and "IPOPT on 4 intervals" in bar.label
+    assert sum(n for n, _ in bar.updates) == compiled.iterations
+    assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy
     interpreted = plan(other, compiled=False)
     assert compiled.status == interpreted.status == "Solve_Succeeded"
     assert compiled.iterations == interpreted.iterations
@@ -155,15 +160,17 @@ def _write_twice(folder):
     (folder / "rrrt_test_lib.c").write_text("double rrrt_twice(double x) { return 2 * x; }\n")
 
 
-def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, tmp_path, monkeypatch):
+def test_compiled_library_is_built_once_signed_and_rebuilt_when_foreign(cache, tmp_path, monkeypatch, recorded):
     fake_cc(tmp_path, monkeypatch, f'exec {GCC} "$@"\n')
-    messages = []
-    path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice, messages.append)
+    path = batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice)
     twice = ctypes.CDLL(str(path)).rrrt_twice
     twice.restype, twice.argtypes = ctypes.c_double, [ctypes.c_double]
-    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and "compiling rrrt_test_lib" in messages[0]
+    (build,) = recorded.bars  # the build is a phase without steps of the current progress
+    assert twice(1.5) == 3.0 and compiles(tmp_path) == 1 and build.label.startswith("compiling rrrt_test_lib")
+    assert build.unit is None and build.closed
     new_run(monkeypatch)  # a later run loads it
     assert batch.compiled_library("rrrt_test_lib", ("twice",), _write_twice) == path and compiles(tmp_path) == 1
+    assert len(recorded.bars) == 1  # no build, no phase
     assert {e["name"] for e in batch.cache_info()["entries"]} == {path.name}  # `rrrt cache` lists it
     # another source is another entry; made foreign (another entry's library, its .sum intact), it is rebuilt.
     # Replaced, not rewritten: a loaded library must not change under the process

@@ -8,7 +8,8 @@ Conventions every command follows:
 - `--json` prints exactly one JSON document on stdout (non-finite numbers become null, with a
   flag saying why); the text output is for people and may change;
 - a user error (any RRRTError) prints `rrrt: error: <what was wrong and what was expected>` on
-  stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr;
+  stderr and exits with status 2, stdout stays empty; warnings and progress go to stderr (bars
+  on a terminal only: cli.progress), progress not at all with --quiet;
 - output files are checked before any work and never overwritten unless `--force` is given
   (`refuse_overwrite`); they are written whole or not at all (`files.atomic_write`).
 """
@@ -38,13 +39,18 @@ class Result:
 
 # --- output helpers -------------------------------------------------------------------------------
 
-def to_stderr(line):
-    """Print a line on stderr. A stderr that is closed or cannot be written (a full disk) must
-    neither stop the command nor, as print(file=None) would, send the line into stdout."""
-    if sys.stderr is None:
+def to_stderr(line, stream=None):
+    """Print a line on stderr (or `stream`). A stream that is closed or cannot be written (a full
+    disk) must neither stop the command nor, as print(file=None) would, send the line into stdout."""
+    stream = sys.stderr if stream is None else stream
+    if stream is None:
         return
+    bars = sys.modules.get("tqdm")  # imported once a progress bar is drawn (cli.progress)
     try:
-        print(line, file=sys.stderr, flush=True)
+        if bars is not None:  # above the bars, which are drawn again below it
+            bars.tqdm.write(line, file=stream)
+        else:
+            print(line, file=stream, flush=True)
     except OSError:
         pass
 
@@ -53,8 +59,11 @@ def warn(message):
     to_stderr(f"{PROG}: warning: {message}")
 
 
-def progress(message):
-    to_stderr(f"{PROG}: {message}")
+def note(message):
+    """A line about long work (core.progress: the current Progress's note; none with --quiet)."""
+    from ..core.progress import current
+
+    current().note(message)
 
 
 def jsonable(obj):
@@ -284,8 +293,8 @@ class Parser(argparse.ArgumentParser):
 # --- robot options, shared by every command that takes a robot ------------------------------------
 
 def add_common_options(parser, robot=False):
-    """--json, and for a command that takes a robot (`robot`) --preset NAME | --robot FILE.toml
-    (mutually exclusive; neither: every command's one default robot, robot.DEFAULT_PRESET)."""
+    """--json and --quiet, and for a command that takes a robot (`robot`) --preset NAME | --robot
+    FILE.toml (mutually exclusive; neither: every command's one default robot, robot.DEFAULT_PRESET)."""
     if robot:
         from ..model.robot import DEFAULT_PRESET, PRESETS
 
@@ -295,6 +304,13 @@ def add_common_options(parser, robot=False):
         group.add_argument("--robot", metavar="FILE.toml", type=file_name,
                            help="a robot description file (format: docs/robot-files.md)")
     parser.add_argument("--json", action="store_true", help="print one JSON document on stdout")
+    add_quiet_option(parser)
+
+
+def add_quiet_option(parser, default=argparse.SUPPRESS):
+    """--quiet; a command's default is SUPPRESS, so that it does not undo the program's `rrrt --quiet`."""
+    parser.add_argument("--quiet", action="store_true", default=default,
+                        help="no progress on stderr (warnings and errors stay)")
 
 
 def robot_from_args(args):

@@ -11,6 +11,7 @@ import numpy as np
 from ..core.defaults import ANIMATION_FRAMES
 from ..core.errors import InputError, UnreachableError
 from ..core.files import atomic_write
+from ..core.progress import resolve
 from ..model.assembly import leg_function
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.kinematics import inverse_kinematics_batch
@@ -108,18 +109,21 @@ class StickAnimation:
         self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
         return list(self.lines.values()) + [self.title]
 
-    def save(self, path):
-        """Write the GIF, in real time (delays: frame_timing), looping."""
+    def save(self, path, progress=None):
+        """Write the GIF, in real time (delays: frame_timing), looping; its frames reported to
+        `progress` (a core.progress.Progress, default its current())."""
         from PIL import Image
 
         from .plots import _pyplot
 
         images = []
         try:
-            for j in range(len(self.frames)):
-                self.draw(j)
-                self.fig.canvas.draw()
-                images.append(Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())[..., :3]).quantize(colors=255))
+            with resolve(progress).start(f"animation {Path(path).name}", len(self.frames), "frame") as bar:
+                for j in range(len(self.frames)):
+                    self.draw(j)
+                    self.fig.canvas.draw()
+                    images.append(Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())[..., :3]).quantize(colors=255))
+                    bar.update(1)
             with atomic_write(path, "wb") as fh:  # whole or not at all
                 images[0].save(fh, format="GIF", save_all=True, append_images=images[1:],
                                duration=[int(d) for d in self.delays], loop=0)
@@ -130,6 +134,7 @@ class StickAnimation:
         return Path(path)
 
 
-def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH):
-    """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif)."""
-    return StickAnimation(robot, t, P, reference, title, branch).save(path)
+def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH, progress=None):
+    """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif),
+    its frames reported to `progress` (a core.progress.Progress, default its current())."""
+    return StickAnimation(robot, t, P, reference, title, branch).save(path, progress=progress)
