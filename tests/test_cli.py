@@ -96,7 +96,9 @@ def test_ik_agrees_with_the_thesis_where_the_thesis_is_right():
 
 
 def test_ik_negative_cos3_adds_branches_after_the_default_ones(np_model):
-    p = (88.7357, -83.5172, -29.3396)  # a pose where every leg also reaches with cos theta3 < 0
+    # a pose where every leg also reaches with cos theta3 < 0: the mirror above the base of the thesis's
+    # second FK point (spec §5), which lies below it
+    p = (88.7357, -83.5172, 29.3396)
     data, _ = run_json("ik", *p, "--negative-cos3")
     for k, leg in enumerate(data["legs"]):
         assert [(b["elbow"], b["wrist"]) for b in leg["branches"]] == [("+", "+"), ("-", "+"), ("+", "-"),

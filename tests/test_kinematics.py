@@ -156,10 +156,14 @@ def test_thesis_fk_second_example(thesis, thesis_kinematics, np_model):
     print(f"\nthesis FK point {example['p']} mm; nearest solution {best.p.round(4).tolist()} mm "
           f"at {min(distances):.4f} mm ({len(found)} assembly modes found)")
     assert min(distances) <= 0.5
-    # the solution is exact for the rounded inputs: some branch of its IK gives them back
-    sol = inverse_kinematics(thesis_kinematics, best.p)
+    # the solution is exact for the rounded inputs: it lies below the base, where the IK refuses
+    # (outside W+), so its mirror p3 -> -p3 is solved instead, whose branches have θ1 -> -θ1
+    assert best.p[2] < 0
+    with pytest.raises(UnreachableError, match="below the base"):
+        inverse_kinematics(thesis_kinematics, best.p)
+    sol = inverse_kinematics(thesis_kinematics, best.p * [1, 1, -1])
     for k, leg in enumerate(sol.legs):
-        assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in leg.branches) <= \
+        assert min(abs(np_model.angle_diff(-b.q[0], theta1[k])) for b in leg.branches) <= \
             theta1_bound(thesis_kinematics, best.p, theta1, np_model)[k]
 
 

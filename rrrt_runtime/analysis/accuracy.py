@@ -37,6 +37,7 @@ from ..core.files import check_input
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
+from ..model.pose import require_above_base
 
 
 def check_grid(grid):
@@ -54,7 +55,9 @@ def slice_points(robot, z, extent=None, grid=ACCURACY_GRID, check=check_grid):
         raise InputError(f"slice extent must be > 0, got {extent!r}")
     x = y = np.linspace(-extent, extent, check(grid))
     X, Y = np.meshgrid(x, y)
-    return x, y, np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    P = np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
+    require_above_base(P, "the slice")
+    return x, y, P
 
 
 def require_reached(reachable, x, z):

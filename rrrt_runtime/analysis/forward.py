@@ -48,6 +48,7 @@ from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
 from ..model.kinematics import as_branch
+from ..model.pose import require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 
@@ -130,6 +131,7 @@ def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
 
 
 def _check_state(robot, p, branch, where):
+    require_above_base(p, where)
     _, _, status = robot_ik()(p, robot.geometry.vector(), branch)
     status = np.asarray(status).ravel()
     if not (status == 1).all():
@@ -387,10 +389,10 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
 
     states = [state]
     for i in range(len(grid) - 1):
-        _check_sample(look(grid[i], state), grid[i], controller)
+        _check_sample(look(grid[i], state), grid[i], controller, state)
         state = advance(grid[i], grid[i + 1], state)
         states.append(state)
-    _check_sample(look(grid[-1], state), grid[-1], controller)
+    _check_sample(look(grid[-1], state), grid[-1], controller, state)
     X = np.array(states)
     obs = [look(ti, xi) for ti, xi in zip(grid, X)]
     tau_s, theta1, theta1d = (np.array([o[j].ravel() for o in obs]) for j in range(3))
@@ -411,8 +413,10 @@ def _closest(obs):
             f"|cos θ3| = {cos3[k]:.3g}; parallel |det| = {np.asarray(obs[5]).ravel().min():.3g})")
 
 
-def _check_sample(obs, t, controller):
-    """Stop at a sample where a leg cannot reach or is singular, or the torques are unusable."""
+def _check_sample(obs, t, controller, state):
+    """Stop at a sample below the base, where a leg cannot reach or is singular, or where the torques
+    are unusable."""
+    require_above_base(state[:3], f"the simulation stopped at t = {t:.6g} s: the platform")
     status, closure = np.asarray(obs[4]).ravel(), np.asarray(obs[5]).ravel()
     p = np.round(np.asarray(obs[6]).ravel()[:3], 6).tolist()
     if not (status == 1).all():

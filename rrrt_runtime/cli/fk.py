@@ -29,6 +29,7 @@ def add_parser(subparsers):
 
 def run(args):
     from ..model import kinematics as kin
+    from ..model.pose import BELOW_BASE, above_base
 
     robot = robot_from_args(args)
     theta_deg = [args.T1, args.T2, args.T3]
@@ -51,6 +52,9 @@ def run(args):
         warn(f"solution(s) {', '.join(direct)} lie at a singular pose, a direct singularity (the legs' "
              "constraints are degenerate there): the FK is ill-conditioned and the position accurate only to about the square "
              "root of the solver's tolerance")
+    below = [str(i + 1) for i, s in enumerate(solutions) if not above_base(s.p[2])]
+    if below:
+        warn(f"solution(s) {', '.join(below)} lie {BELOW_BASE}")
     if inverse:
         warn(f"solution(s) {', '.join(inverse)} lie at a singular pose, an inverse singularity (a leg "
              "stretched or folded, or |y_k| = L3): the actuated angles do not determine the platform's velocity there")
@@ -68,6 +72,7 @@ def run(args):
             "solutions": [s.p.tolist() for s in solutions],
             "residuals": [s.residual for s in solutions],
             "singular": singular,
+            "above_base": [bool(above_base(s.p[2])) for s in solutions],
             "singularity_measures": [{"direct": s.direct, "inverse": s.inverse} for s in solutions],
             "iterations": [s.iterations for s in solutions]}
     return Result(data, text)

@@ -64,26 +64,47 @@ def run(args):
         written.append(to_csv(result.trajectory, csv, overwrite=True))
     if figures is not None:
         written += plan_figures(result, figures)
-    tr = result.trajectory
+    tr, motion = result.trajectory, result.motion
     saving = (None if result.reference_energy is None or result.reference_energy == 0
               else 1 - result.energy / result.reference_energy)
+    side = "motor side" if robot.drive is not None else "joint side"
+    ends = ("at rest at both ends" if problem.rest else
+            f"free end velocities: {np.linalg.norm(tr.pd[0]):.3g} m/s at the start, {np.linalg.norm(tr.pd[-1]):.3g} "
+            "m/s at the end")
     data = {"robot": robot_json(args, robot), "waypoints": problem.waypoints.tolist(), "metric": problem.metric,
-            "energy": result.energy, "duration": result.duration, "iterations": result.iterations,
-            "seconds": result.seconds, "status": result.status, "active_bounds": list(result.active),
-            "intervals": problem.intervals, "rest": problem.rest,
-            "cycloidal": {"energy": result.reference_energy, "feasible": result.reference_energy is not None},
+            "energy": result.energy, "energy_error": motion.energy_error,
+            "quadrature_energy": result.quadrature_energy, "duration": result.duration,
+            "iterations": result.iterations, "seconds": result.seconds, "status": result.status,
+            "active_bounds": list(result.active), "intervals": problem.intervals, "rest": problem.rest,
+            "peaks": {"torque": motion.peak_torque, "speed": motion.peak_speed,
+                      "platform_speed": motion.peak_platform_speed, "side": side},
+            "bound_excess": motion.excess,
+            "cycloidal": {"energy": result.reference_energy, "compared": result.reference_energy is not None,
+                          "comparison": result.comparison,
+                          "peaks": None if result.reference_motion is None else
+                          {"torque": result.reference_motion.peak_torque, "speed": result.reference_motion.peak_speed,
+                           "platform_speed": result.reference_motion.peak_platform_speed}},
             "saving": saving,
             "trajectory": {"t": tr.t, "p": tr.p, "pd": tr.pd, "pdd": tr.pdd},
             "files": [str(p) for p in written]}
     goal = "time-optimal" if problem.time_optimal else f"least '{problem.metric}' energy"
+    excess = [f"{name} bound by {100 * v:.2g} %" for name, v in motion.excess.items() if v > 0]
     lines = [f"Motion plan of robot {robot.name} through {len(problem.waypoints)} waypoints, {goal} "
-             f"({problem.intervals} intervals{', at rest at the ends' if problem.rest else ''})", "",
-             f"  duration {result.duration:.6g} s, {problem.metric} energy {result.energy:.6g} J "
-             f"({result.iterations} IPOPT iterations, {result.seconds:.2f} s, {result.status})",
-             "  cycloidal moves through the same waypoints in the same time: "
-             + (f"{result.reference_energy:.6g} J" + (f" (the plan saves {100 * saving:.1f} %)" if saving is not None else "")
-                if result.reference_energy is not None else "break a bound (no comparison)"),
+             f"({problem.intervals} intervals, {ends})", "",
+             f"  duration {result.duration:.6g} s, {problem.metric} energy {result.energy:.6g} "
+             f"± {motion.energy_error:.2g} J of the planned motion (the optimiser's quadrature: "
+             f"{result.quadrature_energy:.6g} J; {result.iterations} IPOPT iterations, {result.seconds:.2f} s, "
+             f"{result.status})",
+             f"  peaks: drive torque {motion.peak_torque:.4g} N·m, drive speed {motion.peak_speed:.4g} rad/s ({side}), "
+             f"platform speed {motion.peak_platform_speed:.4g} m/s",
+             "  cycloidal moves: " + (
+                 f"{result.reference_energy:.6g} J, peaks {result.reference_motion.peak_torque:.4g} N·m, "
+                 f"{result.reference_motion.peak_speed:.4g} rad/s ({result.comparison})"
+                 + (f"; the plan saves {100 * saving:.1f} %" if saving is not None else "")
+                 if result.reference_energy is not None else result.comparison),
              "  active bounds: " + (", ".join(result.active) if result.active else "none")]
+    if excess:
+        lines.append("  between the knots the motion exceeds the " + ", the ".join(excess))
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))

@@ -69,6 +69,10 @@ PLAN_TIME_GUESS = 1.0
 PLAN_MIN_DURATION = 1e-3
 #: IPOPT's optimality tolerance for motion plans.
 PLAN_TOL = 1e-8
+#: A plan's motion is evaluated at this many samples per collocation interval (a multiple of 4:
+#: Simpson's rule on them and on every other one gives its energy and the energy's error), so that
+#: what happens between the knots is reported too.
+PLAN_DENSE_SAMPLES = 16
 #: The demo's time-optimal pick-and-place bounds every drive torque to this, N·m: 3 % above the
 #: 72.7 N·m peak of cycloidal moves through its corners in its 1 s cycle (drives sized for that
 #: cycle), so the bound is active and the gain is what the same drives allow.

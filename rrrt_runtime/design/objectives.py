@@ -29,6 +29,7 @@ from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
 from ..core.errors import InputError, finite_number
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 from ..model import assembly as model
+from ..model.pose import require_above_base
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.robot import section_slices_of
 
@@ -348,9 +349,7 @@ class RegionCoverage:
 
     def __post_init__(self):
         points, parts = self.region.samples(self.spacing)
-        if not points[:, 2].min() > 0:
-            raise InputError(f"{self.region.describe()} reaches down to z = {points[:, 2].min():g}: a region must lie "
-                             "above the base (z > 0; below it is the mirror assembly, spec §8)")
+        require_above_base(points, self.region.describe())
         object.__setattr__(self, "points", points)
         object.__setattr__(self, "parts", parts)
         centre = points.mean(axis=0)

@@ -24,6 +24,7 @@ parameters of the NLP, so one NLP serves every plan of the same structure (inter
 count, metric, which bounds, friction, drive): its functions and their derivatives are compiled
 once into the cache (batch.compiled_library) and loaded by later runs.
 """
+import dataclasses
 import math
 import os
 import time
@@ -35,12 +36,13 @@ import numpy as np
 from ..compute.batch import compiled_library
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, UnreachableError, instance
-from ..core.tolerances import ACTIVE_TOL, PARALLEL_SINGULAR_TOL
+from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
 from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from ..model.kinematics import inverse_kinematics_batch
+from ..model.pose import require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory, point_to_point
 from .optimize import interrupts_raised, torque_function
@@ -78,9 +80,13 @@ class PlanProblem:
             raise InputError("give either a duration or time-optimal planning, not both and not neither")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):
             raise InputError(f"the duration must be > 0 s, got {self.duration!r}")
-        if self.time_optimal and self.max_torque is None and self.max_speed is None:
-            raise InputError("time-optimal planning needs a torque or speed bound: without one the motion "
-                             "can be made arbitrarily fast")
+        if self.time_optimal and self.max_torque is None:
+            raise InputError("time-optimal planning needs a torque bound: without one the accelerations are "
+                             "unbounded and the motion can be made ever faster (no fastest motion exists)")
+        if self.time_optimal and not self.rest:
+            raise InputError("time-optimal planning needs rest at the first and last waypoint (rest=True, "
+                             "--rest): with free end velocities the motion can start and end ever faster, so no "
+                             "fastest motion exists")
         for name in ("max_torque", "max_speed"):
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
@@ -99,6 +105,7 @@ class PlanProblem:
         if not (isinstance(self.intervals, (int, np.integer)) and len(W) - 1 <= self.intervals <= defaults.PLAN_MAX_INTERVALS):
             raise InputError(f"intervals must be an integer from {len(W) - 1} (one per segment) to "
                              f"{defaults.PLAN_MAX_INTERVALS}, got {self.intervals!r}")
+        require_above_base(W, "the waypoints")
         ik = inverse_kinematics_batch(self.robot, W, elbow=DEFAULT_BRANCH[0], wrist=DEFAULT_BRANCH[1])
         bad = np.flatnonzero(~ik.ok | ik.singular.any(axis=1))
         if bad.size:
@@ -121,14 +128,18 @@ class PlanProblem:
 class PlanResult:
     problem: PlanProblem
     trajectory: Trajectory  # the knots and the interval midpoints (t, p, pd, pdd), h/2 apart
-    energy: float  # the metric over the plan (Simpson's rule on knots and midpoints)
+    energy: float  # the metric of the planned motion itself (Motion.energy: dense, not the NLP's quadrature)
     duration: float  # s
     iterations: int
     seconds: float
-    active: tuple  # the bounds that hold with equality somewhere
+    active: tuple  # the bounds that hold with equality somewhere (by IPOPT's multipliers)
     status: str
     reference: Trajectory  # the cycloidal motion through the same waypoints, at the same knots
-    reference_energy: float | None  # None where the reference breaks a bound
+    reference_energy: float | None  # None where no like-for-like comparison exists (comparison says why)
+    motion: "Motion"  # the planned motion evaluated densely: energy, its error, peaks, bound excess
+    reference_motion: "Motion | None"  # the same for the reference (None where it is not compared)
+    comparison: str  # why the reference is or is not compared
+    quadrature_energy: float  # the NLP's objective: Simpson's rule over the knots and midpoints
     kkt: dict | None = None  # first-order optimality residuals, with plan(..., check_kkt=True)
 
     def resample(self, samples):
@@ -145,6 +156,43 @@ class PlanResult:
         pd = tr.pd[i] + a0 * s + jerk * s ** 2 / 2
         p = tr.p[i] + tr.pd[i] * s + a0 * s ** 2 / 2 + jerk * s ** 3 / 6
         return Trajectory(f"{tr.name} (resampled)", t, p, pd, pdd)
+
+
+@dataclass(frozen=True)
+class Motion:
+    """A motion evaluated densely (PLAN_DENSE_SAMPLES per interval) by the inverse dynamics: its
+    metric (Simpson's rule) and that rule's error estimate (the change from half the samples), the
+    peaks of the drive torque and speed (on the side the bounds apply to) and of the platform speed,
+    and by how much (relative, > 0 only where broken) the torque and speed bounds are exceeded."""
+
+    energy: float
+    energy_error: float
+    peak_torque: float  # N·m
+    peak_speed: float  # rad/s
+    peak_platform_speed: float  # m/s
+    excess: dict  # {"torque": ..., "speed": ...} for the bounds given
+
+
+def evaluate_motion(problem, trajectory):
+    """Motion of `trajectory` (sampled PLAN_DENSE_SAMPLES per interval, an even number of intervals)."""
+    res = inverse_dynamics(problem.robot, trajectory)
+    torque, speed = res.tau, res.qd[:, :, 0]
+    if res.motor is not None:
+        torque, speed = res.motor.motor_torque, res.motor.motor_speed
+    drive = None if res.motor is None else (problem.robot.drive, res.motor.electrical_power)
+    t = trajectory.t
+
+    def simpson(step):
+        T, tau, power = t[::step], res.tau[::step], res.power[::step]
+        d = None if drive is None else (drive[0], drive[1][::step])
+        return energies(T, tau, power, d, np.asarray(_simpson_weights((len(T) - 1) // 2, T[2] - T[0])).ravel())
+
+    fine, coarse = simpson(1)[problem.metric], simpson(2)[problem.metric]
+    peaks = {"torque": float(np.abs(torque).max()), "speed": float(np.abs(speed).max())}
+    bounds = {"torque": problem.max_torque, "speed": problem.max_speed}
+    excess = {k: max(peaks[k] / b - 1, 0.0) for k, b in bounds.items() if b is not None}
+    return Motion(fine, abs(fine - coarse), peaks["torque"], peaks["speed"],
+                  float(np.linalg.norm(trajectory.pd, axis=1).max()), excess)
 
 
 def reference(problem, t):
@@ -203,12 +251,30 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     planned = Trajectory("plan", t, Z[:, 0:3], Z[:, 3:6], Z[:, 6:9])
     g, tau, power, electrical = (np.asarray(v) for v in nlp.sample.map(n)(Z.T, p[nlp.theta]))
     drive = None if problem.robot.drive is None else (problem.robot.drive, electrical.T)
-    energy = energies(t, tau.T, power.T, drive, np.asarray(_simpson_weights(N, duration / N)).ravel())[problem.metric]
-    active = tuple(label for label, rows, scale in nlp.bounds if np.max(g[rows]) > -ACTIVE_TOL * scale)
-    ref = reference(problem, t)  # at the plan's knots and midpoints
-    return PlanResult(problem, planned, energy, duration, int(stats["iter_count"]), time.perf_counter() - begin,
-                      active, stats["return_status"], ref, _reference_energy(problem, ref),
-                      kkt_residuals(nlp, x, p, sol) if check_kkt else None)
+    quadrature = energies(t, tau.T, power.T, drive, np.asarray(_simpson_weights(N, duration / N)).ravel())
+    if problem.time_optimal and duration <= defaults.PLAN_MIN_DURATION * (1 + defaults.PLAN_TOL):
+        raise ConvergenceError(f"the time-optimal plan ended on the shortest duration the planner allows "
+                               f"({defaults.PLAN_MIN_DURATION:g} s), a floor and not an optimum: the bounds ("
+                               + _describe_bounds(problem) + ") do not limit how fast the motion can be")
+    lam = np.asarray(sol["lam_g"]).ravel()[nlp.bound_rows].reshape(n, -1).T
+    active = tuple(label for label, rows, scale in nlp.bounds if _active(g[rows] / scale, lam[rows] * scale))
+    result = PlanResult(problem, planned, 0.0, duration, int(stats["iter_count"]), time.perf_counter() - begin,
+                        active, stats["return_status"], reference(problem, t), None, None, None, "",
+                        quadrature[problem.metric], kkt_residuals(nlp, x, p, sol) if check_kkt else None)
+    dense = np.linspace(0.0, duration, defaults.PLAN_DENSE_SAMPLES * N + 1)
+    motion = evaluate_motion(problem, result.resample(len(dense)))
+    ref_motion, comparison = _compare(problem, reference(problem, dense))
+    return dataclasses.replace(result, energy=motion.energy, motion=motion, reference_motion=ref_motion,
+                               reference_energy=None if ref_motion is None else ref_motion.energy,
+                               comparison=comparison)
+
+
+def _active(g, lam):
+    """Whether a bound g ≤ 0 (scaled, per sample) holds with equality somewhere: where its scaled
+    multiplier exceeds its slack. At IPOPT's solution λ (−g) is about the barrier parameter for every
+    row, so an active row has λ ≫ −g and an inactive one −g ≫ λ; a fixed tolerance on g alone
+    would call active rows inactive whenever their multiplier is small."""
+    return bool(np.any((g >= 0) | (lam > -g)))
 
 
 @dataclass(frozen=True)
@@ -225,6 +291,7 @@ class _NLP:
     lbg: np.ndarray
     ubg: np.ndarray
     sample: ca.Function  # (z, θ) -> (bounds g ≤ 0, τ, P, electrical power), one sample
+    bound_rows: slice  # the sample bounds' rows within g (sample after sample)
     theta: slice  # θ within p
     slack_rows: int
     bounds: tuple  # (label, rows of the sample's g, scale) for reporting the active ones
@@ -275,7 +342,8 @@ def _transcribe(problem):
     else:
         x, p = ca.vertcat(ca.vec(Z), ca.vec(S)), ca.vertcat(ca.vec(W), T, theta)
         lbx = np.full(x.numel(), -np.inf)
-    return _NLP(x, p, f, g, lbx, np.full(lbx.shape, np.inf), lbg, np.zeros(g.numel()), sample,
+    bound_rows = slice(equality.numel(), equality.numel() + g_bounds.numel())
+    return _NLP(x, p, f, g, lbx, np.full(lbx.shape, np.inf), lbg, np.zeros(g.numel()), sample, bound_rows,
                 slice(p.numel() - theta.numel(), p.numel()), S.shape[0], bounds)
 
 
@@ -419,19 +487,18 @@ def _describe_bounds(problem):
     return "; ".join(parts)
 
 
-def _reference_energy(problem, ref):
-    """The reference's metric, or None where it breaks a drive bound (then it is no fair comparison)."""
+def _compare(problem, ref):
+    """(the reference's Motion on the plan's dense samples, or None where it is no like-for-like
+    comparison; a sentence saying which)."""
+    if problem.time_optimal:
+        return None, "a time-optimal plan has no reference at its duration"
+    if not problem.rest:
+        return None, ("not compared: the cycloidal moves start and end at rest, the plan's end velocities are "
+                      "free (plan with rest, --rest, to compare)")
     try:
-        res = inverse_dynamics(problem.robot, ref)
-    except (UnreachableError, InputError):
-        return None
-    torque, speed = res.tau, res.qd[:, :, 0]
-    if res.motor is not None:
-        torque, speed = res.motor.motor_torque, res.motor.motor_speed
-    if (problem.max_torque is not None and np.abs(torque).max() > problem.max_torque) or \
-            (problem.max_speed is not None and np.abs(speed).max() > problem.max_speed):
-        return None
-    drive = None if res.motor is None else (problem.robot.drive, res.motor.electrical_power)
-    # the plan's own quadrature (Simpson on knots and midpoints), so that the two compare fairly
-    weights = np.asarray(_simpson_weights(problem.intervals, ref.t[-1] / problem.intervals)).ravel()
-    return energies(ref.t, res.tau, res.power, drive, weights)[problem.metric]
+        motion = evaluate_motion(problem, ref)
+    except (UnreachableError, InputError) as exc:
+        return None, f"not compared: the cycloidal moves are not a motion of the robot ({exc})"
+    if any(v > 0 for v in motion.excess.values()):
+        return None, "not compared: the cycloidal moves break a bound"
+    return motion, "cycloidal moves through the same waypoints in the same time, from rest to rest"

@@ -15,7 +15,7 @@ double *w, int mem)` with the companions `f_work`, `f_n_in`, `f_n_out`, `f_spars
 `f_incref`, `f_checkout`, ...; every input and output a dense vector, matrices row-major):
 
 - `rrrt_ik`: θ1 of every leg on both elbow branches (cos θ3 ≥ 0) and a status per leg (0
-  unreachable, 1 reachable, 2 singular), as model.robot_ik;
+  unreachable or below the base (p3 ≤ 0, outside W+), 1 reachable, 2 singular), as the runtime's IK;
 - `rrrt_jacobian`: J with θ̇1 = J ṗ, det ∂F/∂p and Π ∂F_k/∂θ1_k, as kinematics.jacobian;
 - `rrrt_fk`: a fixed budget of FK_STEPS damped Newton steps from a start (bounded time), with
   the residual and a converged flag; kinematics.forward_kinematics iterates to convergence instead;
@@ -45,6 +45,7 @@ from functools import cache
 from pathlib import Path
 
 import casadi as ca
+import numpy as np
 
 from .._version import __version__
 from ..core.errors import InputError, instance
@@ -60,6 +61,7 @@ from ..model.dynamics import (
     inverse_dynamics_function,
     parameter_vector,
 )
+from ..model.pose import above_base
 from ..model.robot import Friction, Robot
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
@@ -78,7 +80,7 @@ _PARAMS_TEXT = f"dynamics parameters ({N_PARAMS}, layout below), SI (argument mo
 _FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuated joints (N m), their viscous "
                   "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
                   "> 0), 0 (argument mode only; zeros and omega_s = 0.01 for none)")
-_ID_STATUS = ("0 some leg cannot reach p; 1 valid; 2 singular (a leg stretched or folded, |y_k| = L3, "
+_ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 valid; 2 singular (a leg stretched or folded, |y_k| = L3, "
               f"or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs valid only where 1")
 
 
@@ -94,6 +96,8 @@ def _ik():
     q_plus, _, status = ik(p / s, geom / s, ca.DM([[1] * 3, [1] * 3]))
     q_minus, _, _ = ik(p / s, geom / s, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
     theta1 = _flat(ca.horzcat(q_plus[:, 0], q_minus[:, 0]))  # leg k: [2k] elbow +, [2k + 1] elbow -
+    above = above_base(p[2])  # below the base is the mirror assembly, outside W+, as in the runtime
+    theta1, status = ca.if_else(above, theta1, np.full(6, np.nan)), ca.if_else(above, status, ca.DM.zeros(3))
     return ca.Function("rrrt_ik", [p, geom], [theta1, status], ["p", "geom"], ["theta1", "status"])
 
 
@@ -123,7 +127,8 @@ def _fk():
 
 def _dynamics_status(p, params, closure):
     legs = model.robot_ik()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
-    unreachable = ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0)
+    unreachable = ca.logic_or(ca.logic_not(above_base(p[2])),
+                              ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0))
     # Each closure measure compared on its own: C's fmin would ignore a NaN.
     parallel = ca.logic_or(ca.logic_not(closure[0] >= PARALLEL_SINGULAR_TOL),
                            ca.logic_not(closure[1] >= PARALLEL_SINGULAR_TOL))
@@ -181,7 +186,8 @@ def docs():
             {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT},
             {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
                        "rad in (-pi, pi]; NaN where the leg cannot reach",
-             "status": "per leg: 0 unreachable, 1 reachable, 2 singular (the branches merge: the leg is stretched "
+             "status": "per leg: 0 unreachable or p below the base (p3 <= 0: the mirror assembly, outside the "
+                       "workspace), 1 reachable, 2 singular (the branches merge: the leg is stretched "
                        "or folded, or |y_k| = L3)"}),
         "rrrt_jacobian": (
             "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
@@ -501,7 +507,7 @@ Functions, each with CasADi's companions (`_work`, `_n_in`, `_n_out`, `_sparsity
 `_checkout`, `_release`, `_incref`, `_decref`, ...):
 
 - `rrrt_ik`: theta1 of every leg on both elbow branches (cos theta3 >= 0), a status per leg
-  (0 unreachable, 1 reachable, 2 singular);
+  (0 unreachable or below the base (p3 <= 0), 1 reachable, 2 singular);
 - `rrrt_jacobian`: J with thetadot1 = J pdot, det dF/dp and prod dF_k/dtheta1_k;
 - `rrrt_fk`: @FK_STEPS@ damped Newton steps from a start (bounded time), the residual and a status;
 - `rrrt_inverse_dynamics`: the actuator torques (joint friction included) and a status;

@@ -23,6 +23,7 @@ from ..core.defaults import CIRCLE, PICK_AND_PLACE, SAMPLES
 from ..core.errors import InputError, RRRTWarning, describe, finite_number
 from ..core.files import atomic_write, check_input, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
+from .pose import require_above_base
 
 COLUMNS = ("t", "x", "y", "z", "vx", "vy", "vz", "ax", "ay", "az")
 HEADER = ",".join(COLUMNS)
@@ -83,6 +84,7 @@ class Trajectory:
             raise InputError(
                 f"{where}: t must be strictly increasing, but t[{i}] = {float(t[i])!r} s follows t[{i - 1}] = {float(t[i - 1])!r} s"
             )
+        require_above_base(self.p, where)
 
     def __repr__(self):
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
