@@ -144,7 +144,7 @@ def _first_unreachable_leg(np_model, p):
 @pytest.mark.parametrize("p, why", [
     ((0, 0, 900), "too far"),           # beyond the stretched legs: every leg, leg 1 is named
     ((-100, -90, 300), "sideways"),     # leg 2's sideways offset |y_2| = 131.6 > L3; legs 1, 3 reach
-    ((0, 0, 0), "too close"),
+    ((0, 0, 1), "too close"),
 ])
 def test_ik_unreachable_names_the_leg(np_model, p, why):
     leg = _first_unreachable_leg(np_model, p)
@@ -372,13 +372,16 @@ def test_demo_plans_are_the_motions_they_report(demo):
 
     assert data["metric"] == "positive"
     least, _ = replay(data["least_energy"])
-    np.testing.assert_allclose(least, data["least_energy"]["energy"], rtol=1e-9)
-    assert least < data["cycloidal_energy"] and data["saving"] == pytest.approx(1 - least / data["cycloidal_energy"])
+    np.testing.assert_allclose(least, data["least_energy"]["quadrature_energy"], rtol=1e-9)
+    energy = data["least_energy"]["energy"]  # the motion's, between the knots too
+    assert abs(energy - least) <= 0.05 * energy and data["least_energy"]["energy_error"] <= 1e-3 * energy
+    assert energy < data["cycloidal_energy"] and data["saving"] == pytest.approx(1 - energy / data["cycloidal_energy"])
     fast = data["time_optimal"]
     _, peak = replay(fast)
     bound = fast["max_torque"]
     assert fast["active_bounds"] == ["torque bound"] and peak == pytest.approx(bound, rel=1e-6)
-    assert fast["peak_torque"] == pytest.approx(peak, rel=1e-12)
+    # between the knots the motion peaks higher than at them, and says by how much
+    assert fast["peak_torque"] >= peak and fast["peak_torque"] == pytest.approx(bound * (1 + fast["bound_excess"]["torque"]))
 
     def cycloidal_peak(duration):
         return np.abs(rrrt.inverse_dynamics(robot, reference(problem, np.linspace(0, duration, 1001))).tau).max()

@@ -181,7 +181,7 @@ def test_messages_number_samples_from_1_as_the_file_rows(tmp_path):
 
     still = np.zeros((2, 3))
     path = tmp_path / "out.csv"
-    rrrt.to_csv(Trajectory("out", np.array([0.0, 1.0]), np.array([[0.2, 0, 1], [0, 0.2, -5.0]]), still, still), path)
+    rrrt.to_csv(Trajectory("out", np.array([0.0, 1.0]), np.array([[0.2, 0, 1], [0, 0.2, 5.0]]), still, still), path)
     code, _, err = run("dynamics", "--trajectory-file", path)
     assert code == 2 and "(samples 1 and 2 of 2)" in err and "at sample 2 of 2 (t = 1 s" in err
 

@@ -306,7 +306,7 @@ def test_baked_dynamics_carry_the_robots_friction():
 
 def test_load_dependent_friction_is_refused(tmp_path):
     robot = dataclasses.replace(rrrt.preset("thesis-dynamics"), friction=rrrt.Friction(mu=0.1, pin_radius=0.01))
-    with pytest.raises(InputError, match="load-dependent friction .* which the C export does not write"):
+    with pytest.raises(InputError, match="load-dependent friction .* and the C export cannot"):
         export_c(robot, tmp_path)
     assert list(tmp_path.iterdir()) == []
 

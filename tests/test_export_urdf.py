@@ -88,7 +88,7 @@ def test_friction_is_urdfs_joint_dynamics():
 
 def test_load_dependent_friction_is_refused():
     robot = dataclasses.replace(preset("thesis-dynamics"), friction=Friction(mu=0.1, pin_radius=0.01))
-    with pytest.raises(InputError, match="load-dependent friction .* which URDF cannot describe"):
+    with pytest.raises(InputError, match="load-dependent friction .* and URDF cannot"):
         urdf(robot)
 
 

@@ -408,7 +408,7 @@ def test_design_with_load_dependent_friction_is_refused(servo):
     from rrrt_runtime.design.optimize import DesignProblem
 
     robot = dataclasses.replace(servo, friction=dataclasses.replace(servo.friction, mu=0.1, pin_radius=0.01))
-    with pytest.raises(InputError, match="load-dependent friction is not supported"):
+    with pytest.raises(InputError, match="load-dependent friction .* and the design optimisation"):
         DesignProblem(robot, (rrrt.circle(),))
 
 

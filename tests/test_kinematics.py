@@ -311,7 +311,7 @@ def test_fk_all_contains_the_pose(cases, np_model):
             assert nearest <= fk_bound(robot, p, theta1, np_model)[0], (robot.geometry, p)
             # every mode found is genuine: some branch of its IK gives the same theta1
             for f in found:
-                sol = inverse_kinematics(robot, f.p)
+                sol = inverse_kinematics(robot, f.p, below_base=True)  # modes below the base too
                 bound = theta1_bound(robot, f.p, theta1, np_model)
                 for k in range(3):
                     assert min(abs(np_model.angle_diff(b.q[0], theta1[k])) for b in sol.legs[k].branches) <= bound[k]
@@ -572,7 +572,7 @@ def test_fk_starts_outside_the_domain_of_F_are_pulled_in(thesis_kinematics):
     theta1 = inverse_kinematics(thesis_kinematics, [0.0, 120.0, 300.0]).actuated()
     for guess in ([0.0, 126.0, 300.0], [0.0, 500.0, 300.0], [400.0, -400.0, 0.0]):
         fk = forward_kinematics(thesis_kinematics, theta1, guess=guess)
-        sol = inverse_kinematics(thesis_kinematics, fk.p)
+        sol = inverse_kinematics(thesis_kinematics, fk.p, below_base=True)
         got = [min((b.q[0] for b in leg.branches), key=lambda a: abs(a - t)) for leg, t in zip(sol.legs, theta1)]
         np.testing.assert_allclose(got, theta1, atol=1e-9)
 

@@ -217,7 +217,7 @@ def test_degenerate_regions_are_refused(text, message, capsys):
 
 
 def test_other_bad_input_is_refused(robot, capsys):
-    with pytest.raises(InputError, match="above the base"):
+    with pytest.raises(UnreachableError, match="below the base"):
         DesignProblem(robot, (), metric="size", region=Cylinder(0.1, -0.2, 0.5))
     with pytest.raises(InputError, match="spacing"):
         REGION.samples(0.0)

@@ -88,19 +88,50 @@ def test_the_csv_through_rrrt_dynamics_gives_the_plans_torques_and_energy(plans,
         data = json.loads(out)
         own = rrrt.inverse_dynamics(robot, result.trajectory)
         np.testing.assert_allclose(data["tau"], own.tau, rtol=1e-12, atol=1e-12)
-        errors.append(abs(data["energy"]["positive"] - result.energy))
+        errors.append(abs(data["energy"]["positive"] - result.quadrature_energy))
     assert errors[1] < errors[0]  # trapezoid against Simpson on the same samples: shrinks with N
 
 
-def test_the_continuous_motion_keeps_the_bounds_and_converges(plans, robot):
-    gaps = []
+def dense(result, per_interval):
+    """The planned motion at per_interval samples per interval, written here again from its knots:
+    the acceleration linear between them (the jerk constant)."""
+    tr = result.trajectory
+    t, p, v, a = tr.t[::2], tr.p[::2], tr.pd[::2], tr.pdd[::2]
+    h = t[1] - t[0]
+    s = np.arange(per_interval) * h / per_interval
+    i = np.repeat(np.arange(len(t) - 1), per_interval)
+    s = np.tile(s, len(t) - 1)[:, None]
+    j = (a[i + 1] - a[i]) / h
+    P = p[i] + v[i] * s + a[i] * s ** 2 / 2 + j * s ** 3 / 6
+    V = v[i] + a[i] * s + j * s ** 2 / 2
+    A = a[i] + j * s
+    T = np.append(t[i] + s[:, 0], t[-1])
+    return rrrt.Trajectory("dense", T, np.vstack([P, p[-1]]), np.vstack([V, v[-1]]), np.vstack([A, a[-1]]))
+
+
+def simpson(t, f):
+    w = np.ones(len(t))
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    return (t[2] - t[0]) / 6 * w @ f
+
+
+def test_the_continuous_motion_keeps_the_bounds_and_its_energy_is_the_motions(plans, robot):
     for n, result in plans.items():
-        fine = result.resample(20 * n + 1)
+        fine = dense(result, 64)
         ik = rrrt.inverse_kinematics_batch(robot, fine.p)
         assert ik.ok.all() and not ik.singular.any()
         res = rrrt.inverse_dynamics(robot, fine)  # raises at a parallel singularity
-        gaps.append(abs(res.energies()["positive"] - result.energy))
-    assert gaps[1] < gaps[0]
+        exact = simpson(fine.t, np.maximum(res.power, 0).sum(axis=1))
+        # the reported energy is the motion's within its stated error, not the optimiser's quadrature
+        assert abs(result.energy - exact) <= result.motion.energy_error
+        assert abs(result.quadrature_energy - exact) > result.motion.energy_error
+        assert result.motion.peak_torque == pytest.approx(np.abs(res.tau).max(), rel=1e-3)
+        assert result.motion.peak_speed == pytest.approx(np.abs(res.qd[:, :, 0]).max(), rel=1e-3)
+        assert result.motion.peak_platform_speed == pytest.approx(np.linalg.norm(fine.pd, axis=1).max(), rel=1e-3)
+        # like with like: the cycloidal moves from rest to rest, evaluated as densely
+        ref = rrrt.inverse_dynamics(robot, reference(result.problem, fine.t))
+        ref_exact = simpson(fine.t, np.maximum(ref.power, 0).sum(axis=1))
+        assert abs(result.reference_energy - ref_exact) <= max(result.reference_motion.energy_error, 1e-9 * ref_exact)
 
 
 def test_reference_is_the_cycloidal_law_through_the_waypoints(robot):
@@ -203,7 +234,10 @@ def test_a_plan_whose_nlp_does_not_compile_is_solved_by_the_interpreter(robot, c
     (dict(waypoints=[[0, 0, 1.0], [0, 0, 5.0]], duration=1.0), UnreachableError, "waypoint 2 \\[0.0, 0.0, 5.0\\]"),
     (dict(waypoints=WAYPOINTS, duration=-1.0), InputError, "duration must be > 0"),
     (dict(waypoints=WAYPOINTS, duration=1.0, time_optimal=True), InputError, "either a duration or"),
-    (dict(waypoints=WAYPOINTS, time_optimal=True), InputError, "needs a torque or speed bound"),
+    (dict(waypoints=WAYPOINTS, time_optimal=True, rest=True), InputError, "needs a torque bound"),
+    (dict(waypoints=WAYPOINTS, time_optimal=True, rest=True, max_speed=5.0), InputError, "needs a torque bound"),
+    (dict(waypoints=WAYPOINTS, time_optimal=True, max_torque=75.0), InputError, "needs rest.*no fastest motion"),
+    (dict(waypoints=[[0, 0, 1.0], [0.1, 0, -1.0]], duration=1.0), UnreachableError, "sample 2 of 2.*below the base"),
     (dict(waypoints=WAYPOINTS, duration=1.0, metric="net"), InputError, "net work cannot be minimised"),
     (dict(waypoints=WAYPOINTS, duration=1.0, metric="electrical"), InputError, "needs the robot's drive"),
     (dict(waypoints=WAYPOINTS, duration=1.0, intervals=0), InputError, "intervals must be an integer"),
@@ -238,15 +272,87 @@ def test_a_failing_plan_prints_no_raw_casadi_warnings():
     assert "CasADi" not in done.stdout + done.stderr and "WARNING" not in done.stdout + done.stderr
 
 
-def test_a_start_through_the_base_is_refused_before_ipopt(monkeypatch):
-    """Both waypoints reachable (above and below the base) but the straight start between them is not:
-    refused up front, naming the segment, instead of IPOPT's Invalid_Number_Detected."""
+def test_a_start_outside_the_workspace_is_refused_before_ipopt(monkeypatch):
+    """Every waypoint reachable but the straight start between two is not (it cuts under W+'s
+    curved floor): refused up front, naming the segment, instead of IPOPT's Invalid_Number_Detected."""
     robot = rrrt.preset("thesis-dynamics")
-    waypoints = [[0.2, 0, 1], [0.2, 0, 1.1], [0, 0.2, -1]]
+    waypoints = [[0.2, 0, 1], [0.3, 0, 0.51], [0, 0, 0.41]]
     for p in waypoints:
         rrrt.inverse_kinematics(robot, p)  # each waypoint is reachable
+    line = np.linspace(waypoints[1], waypoints[2], 101)
+    assert not rrrt.inverse_kinematics_batch(robot, line).ok.all()  # the segment between them is not
     import sys
 
     monkeypatch.setattr(sys.modules["rrrt_runtime.design.plan"], "_solver", lambda *a: pytest.fail("IPOPT was set up"))
     with pytest.raises(UnreachableError, match="straight path from waypoint 2 to waypoint 3.* leaves the workspace"):
         plan(PlanProblem(robot, np.array(waypoints, float), 1.0, intervals=8))
+
+
+# --- no answer that claims more than it knows (issue 22) -------------------------------------------------
+
+@pytest.fixture(scope="module")
+def fastest(robot):
+    """Time-optimal under a torque and a speed bound, the speed bound just below the torque-bound plan's
+    peak speed, so that both bind."""
+    free = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, intervals=6, rest=True))
+    speed = 0.95 * free.motion.peak_speed
+    both = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, max_speed=speed, intervals=6,
+                            rest=True), check_kkt=True)
+    return free, both
+
+
+def test_active_bounds_are_those_the_motion_reaches(fastest, robot):
+    """A bound is reported active exactly where the densely evaluated motion reaches it (to 1e-4),
+    whatever the size of its multiplier; a time-optimal plan always has one."""
+    for result in fastest:
+        res = rrrt.inverse_dynamics(robot, dense(result, 64))
+        peaks = {"torque bound": (np.abs(res.tau).max(), result.problem.max_torque),
+                 "speed bound": (np.abs(res.qd[:, :, 0]).max(), result.problem.max_speed)}
+        for label, (peak, bound) in peaks.items():
+            if bound is not None:
+                assert (label in result.active) == (peak >= bound * (1 - 1e-4)), (label, peak, bound, result.active)
+        assert result.active
+    assert "speed bound" in fastest[1].active and "torque bound" in fastest[1].active
+
+
+def test_the_largest_violation_between_the_knots_is_reported(fastest, robot):
+    for result in fastest:
+        res = rrrt.inverse_dynamics(robot, dense(result, 64))
+        excess = np.abs(res.tau).max() / result.problem.max_torque - 1
+        knots = np.abs(rrrt.inverse_dynamics(robot, result.trajectory).tau).max() / result.problem.max_torque - 1
+        assert knots <= 1e-6 < excess  # the optimiser's samples keep the bound, the motion between them does not
+        assert result.motion.excess["torque"] == pytest.approx(excess, rel=0.05)
+        assert result.motion.peak_torque == pytest.approx(np.abs(res.tau).max(), rel=1e-4)
+
+
+def test_a_plan_on_the_duration_floor_is_refused(robot, monkeypatch):
+    """The shortest duration the planner allows, raised above the true optimum (~0.3 s), binds: that
+    is no optimum and is refused."""
+    from rrrt_runtime.core import defaults
+
+    monkeypatch.setattr(defaults, "PLAN_MIN_DURATION", 5.0)
+    with pytest.raises(ConvergenceError, match="shortest duration the planner allows.*floor and not an optimum"):
+        plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, intervals=6, rest=True))
+
+
+def test_a_plan_with_free_ends_is_not_compared_with_moves_at_rest(robot):
+    result = plan(PlanProblem(robot, np.array([[0, 0, 1.0], [0.2, 0, 1.0]]), 0.5, intervals=6))
+    assert result.reference_energy is None and result.reference_motion is None
+    assert "start and end at rest" in result.comparison
+    fine = dense(result, 64)
+    assert result.motion.peak_platform_speed == pytest.approx(np.linalg.norm(fine.pd, axis=1).max(), rel=1e-3)
+    assert np.linalg.norm(fine.pd[0]) > 0.1  # it starts moving: free end velocities, as reported
+
+
+def test_cli_states_the_boundary_conditions_and_the_peaks():
+    code, out, err = run("plan", "--waypoint", "0", "0", "1", "--waypoint", "0.2", "0", "1", "--duration", "0.5",
+                         "--intervals", "6", "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["rest"] is False and data["cycloidal"]["compared"] is False and data["saving"] is None
+    assert data["peaks"]["torque"] > 0 and data["peaks"]["platform_speed"] > 0.1
+    code, out, err = run("plan", "--waypoint", "0", "0", "1", "--waypoint", "0.2", "0", "1", "--duration", "0.5",
+                         "--intervals", "6")
+    assert code == 0 and "free end velocities" in out and "not compared" in out and "peaks: drive torque" in out
+    assert_user_error(*run("plan", "--waypoint", "0.2", "0", "1", "--waypoint", "-0.1", "0.1", "0.95",
+                           "--time-optimal", "--max-torque", "75"), "needs rest", "no fastest motion")

@@ -4,7 +4,7 @@ import math
 import numpy as np
 import pytest
 
-from rrrt_runtime.core.errors import InputError
+from rrrt_runtime.core.errors import InputError, UnreachableError
 from rrrt_runtime.model.trajectory import COLUMNS, HEADER, Trajectory, circle, from_csv, pick_and_place, to_csv
 
 EPS = np.finfo(float).eps
@@ -154,11 +154,14 @@ def test_trajectory_validation_and_read_only():
         Trajectory("x", [1.0, 1.0], p, p, p)
     with pytest.raises(InputError, match="not finite"):
         Trajectory("x", t, p, p, np.array([[0, 0, 0], [0, np.inf, 0]]))
-    tr = Trajectory("x", t, p, p, p)
+    with pytest.raises(UnreachableError, match="sample 2 of 2.*below the base"):
+        Trajectory("x", t, [[0, 0, 1], [0, 0, 0]], p, p)  # p3 ≤ 0: outside W+ (spec §8)
+    above = p + [0, 0, 1]
+    tr = Trajectory("x", t, above, p, p)
     assert tr.duration == 1.0
     with pytest.raises(ValueError):
         tr.p[0, 0] = 1.0
-    p[0, 0] = 5.0  # the caller's array stays writable and is not shared
+    above[0, 0] = 5.0  # the caller's array stays writable and is not shared
     assert tr.p[0, 0] == 0.0
 
 
@@ -169,6 +172,7 @@ def test_csv_round_trip_is_exact(tmp_path):
     n = 50
     t = np.cumsum(rng.uniform(1e-3, 1.0, n)) / 3.0
     p, pd, pdd = (rng.normal(size=(n, 3)) * 10.0 ** rng.integers(-300, 300, (n, 3)) for _ in range(3))
+    p[:, 2] = np.abs(p[:, 2])  # above the base
     original = Trajectory("random", t, p, pd, pdd)
     path = to_csv(original, tmp_path / "sample_path.csv")
     back = from_csv(path)

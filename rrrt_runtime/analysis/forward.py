@@ -107,11 +107,7 @@ def forward_dynamics_function(friction=False):
 def model_inputs(robot):
     """(params, [friction vector]) of a robot for the functions above; refuses load-dependent friction."""
     instance("robot", robot, Robot)
-    friction = robot.friction
-    if friction is not None and friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): its torques "
-                         "depend on the joint loads and so on the acceleration, and the forward dynamics needs "
-                         "them affine in it; set [friction] load_dependent to zero for a simulation")
+    friction = robot.explicit_friction("the forward dynamics (it needs the torques affine in the acceleration)")
     return parameter_vector(robot), ([] if friction is None else [friction.vector()])
 
 

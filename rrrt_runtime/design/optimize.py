@@ -139,10 +139,7 @@ class DesignProblem:
         if self.margins.ratings and not drive.ratings:
             raise InputError(f"robot '{self.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
                              "max_speed) to keep the motors within")
-        if friction is not None and friction.load_dependent:
-            raise InputError("design optimisation with a load-dependent friction is not supported (its fixed point "
-                             "would have to be solved inside the NLP); optimise without its load-dependent part and "
-                             "check the design with the dynamics")
+        self.robot.explicit_friction("the design optimisation (its NLP would need the fixed point inside)")
         if self.metric not in METRICS and self.metric not in REGION_METRICS:
             raise InputError(f"unknown metric '{self.metric}'; expected one of {', '.join([*METRICS, *REGION_METRICS])}")
         if self.metric in REGION_METRICS and self.region is None:

@@ -96,9 +96,7 @@ class PlanProblem:
         if self.metric in ("net",):
             raise InputError("the net work cannot be minimised (it is the change of potential energy plus "
                              "losses); choose positive, absolute, bus, quadratic or electrical")
-        if self.robot.friction is not None and self.robot.friction.load_dependent:
-            raise InputError("planning with a load-dependent friction is not supported; plan without its "
-                             "load-dependent part and check the result with the dynamics")
+        self.robot.explicit_friction("motion planning (its NLP would need the fixed point inside)")
         if self.metric.startswith("electrical") and self.robot.drive is None:
             raise InputError(f"the {self.metric} energy needs the robot's drive; robot '{self.robot.name}' has "
                              "none", topic="no-drive")

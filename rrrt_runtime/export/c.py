@@ -45,7 +45,6 @@ from functools import cache
 from pathlib import Path
 
 import casadi as ca
-import numpy as np
 
 from .._version import __version__
 from ..core.errors import InputError, instance
@@ -61,7 +60,6 @@ from ..model.dynamics import (
     inverse_dynamics_function,
     parameter_vector,
 )
-from ..model.pose import above_base
 from ..model.robot import Friction, Robot
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
@@ -91,13 +89,11 @@ def _flat(matrix):
 
 def _ik():
     p, geom = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM)
-    ik = model.robot_ik()
+    ik = model.robot_ik_above_base()
     s = model.geometry_scale(geom)  # in units of the robot's size, as the runtime's IK
     q_plus, _, status = ik(p / s, geom / s, ca.DM([[1] * 3, [1] * 3]))
     q_minus, _, _ = ik(p / s, geom / s, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
     theta1 = _flat(ca.horzcat(q_plus[:, 0], q_minus[:, 0]))  # leg k: [2k] elbow +, [2k + 1] elbow -
-    above = above_base(p[2])  # below the base is the mirror assembly, outside W+, as in the runtime
-    theta1, status = ca.if_else(above, theta1, np.full(6, np.nan)), ca.if_else(above, status, ca.DM.zeros(3))
     return ca.Function("rrrt_ik", [p, geom], [theta1, status], ["p", "geom"], ["theta1", "status"])
 
 
@@ -126,24 +122,13 @@ def _fk():
 
 
 def _dynamics_status(p, params, closure):
-    legs = model.robot_ik()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
-    unreachable = ca.logic_or(ca.logic_not(above_base(p[2])),
-                              ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0))
+    legs = model.robot_ik_above_base()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
+    unreachable = ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0)
     # Each closure measure compared on its own: C's fmin would ignore a NaN.
     parallel = ca.logic_or(ca.logic_not(closure[0] >= PARALLEL_SINGULAR_TOL),
                            ca.logic_not(closure[1] >= PARALLEL_SINGULAR_TOL))
     singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == 2, legs[1] == 2), legs[2] == 2), parallel)
     return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
-
-
-def explicit_friction(robot, why):
-    """robot.friction (None without), unless its Coulomb part is load-dependent, which no export
-    describes: then InputError saying `why`."""
-    friction = robot.friction
-    if friction is not None and friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): {why}; "
-                         "expected Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
-    return friction
 
 
 def friction_vector(robot):
@@ -241,8 +226,7 @@ def functions(robot, parameters="baked"):
     """The exported CasADi Functions, by name; with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
-    explicit_friction(robot, "its dynamics are implicit (runtime: a fixed-point iteration), which the C export does "
-                             "not write")
+    robot.explicit_friction("the C export")
     values = {"geom": robot.geometry.vector(), "params": parameter_vector(robot), "friction": friction_vector(robot)}
     # Argument mode takes the friction always (one build for every design); baked, only a robot with it.
     friction = parameters == "argument" or robot.friction is not None

@@ -27,7 +27,7 @@ import numpy as np
 from ..core.errors import instance
 from ..core.files import check_output
 from ..model.robot import PHI, Robot
-from .c import explicit_friction, output_path, write_files
+from .c import output_path, write_files
 from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
@@ -81,7 +81,7 @@ def _rz(angle):
 def urdf(robot):
     """The URDF text of `robot` (see the module's description)."""
     instance("robot", robot, Robot)
-    friction = explicit_friction(robot, "a friction which URDF cannot describe")
+    friction = robot.explicit_friction("URDF")
     joint_friction = None if friction is None else ([(friction.actuated_coulomb, friction.actuated_viscous)]
                                                     + [(friction.passive_coulomb, friction.passive_viscous)] * 4)
     root = ET.Element("robot", name=f"rrrt-{robot.name}")

@@ -11,6 +11,7 @@ import numpy as np
 from rrrt_runtime._generated import dynamics, kinematics
 
 from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
+from .pose import above_base
 from .robot import PHI
 
 
@@ -56,11 +57,25 @@ def robot_ik():
 
 
 @cache
-def robot_ik_batch():
-    """robot_ik for batch IK: p in the robot's unit with its size `scale` (p / scale is what robot_ik
-    sees, divided here rather than in a pass of its own over the poses), and without `reach`:
-    batch IK writes only what it returns."""
+def robot_ik_above_base():
+    """robot_ik with every leg unreachable (q NaN, status 0) where p3 ≤ 0: below the base is the
+    mirror assembly, outside W+ (spec §8). What the batch IK, the public and the exported functions
+    give; the workspace grid takes robot_ik itself, to count W+'s closure (p3 ≥ 0)."""
     f = robot_ik()
+    p, geom, branch = f.sx_in()
+    q, reach, status = f(p, geom, branch)
+    above = above_base(p[2])
+    return ca.Function("rrrt_robot_ik_above_base", [p, geom, branch],
+                       [ca.if_else(above, q, np.full((3, 5), np.nan)), reach, ca.if_else(above, status, ca.DM.zeros(3))],
+                       f.name_in(), f.name_out())
+
+
+@cache
+def robot_ik_batch():
+    """robot_ik_above_base for batch IK: p in the robot's unit with its size `scale` (p / scale is what
+    it sees, divided here rather than in a pass of its own over the poses), and without `reach`:
+    batch IK writes only what it returns."""
+    f = robot_ik_above_base()
     p, scale, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("scale"), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
     q, _, status = f(p / scale, geom, branch)
     return ca.Function("rrrt_robot_ik_batch", [p, scale, geom, branch], [q, status],

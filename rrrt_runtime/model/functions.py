@@ -8,7 +8,7 @@ Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angle
 
 - `ik`: p (3), geom (7) [L1, L2, L3_1, L3_2, L3_3, R, r], branch (2x3: elbow and wrist sign per leg)
   -> q (3x5: θ1..θ5 per leg, NaN where unreachable), reach (3x2: sin θ3, cos θ2), status (3: 0
-  unreachable, 1 reachable, 2 singular).
+  unreachable or below the base (p3 ≤ 0: the mirror assembly, outside W+), 1 reachable, 2 singular).
 - `jacobian`: p, theta1 (3), geom, wrist (3) -> J (3x3) with θ̇1 = J ṗ (rad per length unit).
 - `fk_constraint`: p, theta1, geom, wrist -> F (3), dF_dp (3x3), dF_dtheta1 (3): F(p, θ1) = 0.
 - `joint_motion`: p, pd, pdd (3, m, m/s, m/s²), geom, branch -> q, qd, qdd (3x5: rad, rad/s, rad/s²).
@@ -30,7 +30,7 @@ Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angle
 """
 import casadi as ca
 
-from ..core.errors import instance
+from ..core.errors import InputError, instance
 from . import assembly as model
 from .drives import drive_function, drive_vector
 from .dynamics import inverse_dynamics_function, parameter_vector
@@ -57,13 +57,29 @@ def _bind(function, values):
     return ca.Function(function.name(), free, [out[n] for n in function.name_out()], names, function.name_out())
 
 
+class BoundFunctions(dict):
+    """functions(robot): a dict whose missing entries say why the robot has none (InputError)."""
+
+    def __init__(self, functions, missing):
+        super().__init__(functions)
+        self.missing = missing  # {name: the check that refuses it}
+
+    def __missing__(self, name):
+        if name in self.missing:
+            self.missing[name]()
+        raise InputError(f"no function '{name}'; expected one of {', '.join(self)}")
+
+
 def functions(robot: Robot | None = None) -> dict:
     """The model's named CasADi Functions (see the module docstring for their inputs and outputs).
 
-    Without `robot` every parameter is an input; with it, the robot's are bound.
+    Without `robot` every parameter is an input; with it, the robot's are bound. A robot's
+    `inverse_dynamics` is missing without masses, and with a load-dependent friction, whose torques
+    only the runtime's fixed point solves (a `load` input left at its default would silently drop
+    it): asking for it raises the robot's own refusal.
     """
     out = {
-        "ik": model.robot_ik(),
+        "ik": model.robot_ik_above_base(),
         "jacobian": model.robot_jacobian(),
         "fk_constraint": model.robot_fk_constraint(),
         "joint_motion": _joint_motion(),
@@ -78,7 +94,12 @@ def functions(robot: Robot | None = None) -> dict:
     geom = robot.geometry.vector()
     bound = {name: _bind(out[name], {"geom": geom}) for name in ("ik", "jacobian", "fk_constraint", "joint_motion")}
     bound["energy_integrands"] = out["energy_integrands"]
-    if robot.inertial is not None:
+    missing = {}
+    if robot.inertial is None:
+        missing["inverse_dynamics"] = robot.require_inertial
+    elif robot.friction is not None and robot.friction.load_dependent:
+        missing["inverse_dynamics"] = lambda: robot.explicit_friction("a CasADi function of the state alone")
+    else:
         params = {"params": parameter_vector(robot)}
         if robot.friction is None:
             bound["inverse_dynamics"] = _bind(out["inverse_dynamics"], params)
@@ -87,4 +108,4 @@ def functions(robot: Robot | None = None) -> dict:
                                               {**params, "friction": robot.friction.vector()})
     if robot.drive is not None:
         bound["drive"] = _bind(out["drive"], {"drive": drive_vector(robot.drive)})
-    return bound
+    return BoundFunctions(bound, missing)

@@ -18,7 +18,7 @@ from ..core.defaults import FK_MAX_ITER
 from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, instance
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
 from . import assembly as model
-from .pose import above_base, require_above_base
+from .pose import require_above_base
 from .robot import PHI, Robot
 
 
@@ -113,11 +113,12 @@ def _why_unreachable(robot, p, k, s3, c2, wrist):
             f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
 
 
-def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False) -> "IKSolution":
+def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base: bool = False) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
     Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
-    branches with cos θ3 < 0, which the thesis excludes.
+    branches with cos θ3 < 0, which the thesis excludes; below_base: also solve where p3 ≤ 0, the
+    mirror assembly outside W+ (refused otherwise), as the thesis's own Table 2-6 does.
     Returns an IKSolution; raises UnreachableError naming the leg and why.
 
     >>> from rrrt_runtime import preset
@@ -127,7 +128,8 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False) -> "IKSolut
     """
     instance("robot", robot, Robot)
     p = as_pose(p)
-    require_above_base(p)
+    if not below_base:
+        require_above_base(p)
     wrists = (1, -1) if negative_cos3 else (1,)
     combos = [(e, w) for w in wrists for e in (1, -1)]
     branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
@@ -192,10 +194,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     branch = np.array([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
     q, status = _ik_batch()(P, s, geom, branch, threads=threads, out=out)
-    above = above_base(P[:, 2])
-    q[~above] = np.nan  # below the base: not in W+, as unreachable as a pose no leg meets
-    reachable = (status > 0) & above[:, None]
-    return IKBatch(q, reachable, reachable & (status > 1))
+    return IKBatch(q, status > 0, status > 1)
 
 
 @cache

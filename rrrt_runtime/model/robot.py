@@ -467,6 +467,18 @@ class Robot:
                 "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic="no-inertial")
         return self.inertial
 
+    def explicit_friction(self, what):
+        """self.friction (None without), unless its Coulomb part is load-dependent: that friction's
+        torques depend on the joint loads, which depend on the torques, so only the runtime's
+        fixed-point iteration (inverse_dynamics) solves it; InputError naming `what` cannot."""
+        friction = self.friction
+        if friction is not None and friction.load_dependent:
+            raise InputError(f"robot '{self.name}' has load-dependent friction (mu * pin_radius > 0): its torques "
+                             "depend on the joint loads, which only the runtime's inverse dynamics solves (a "
+                             f"fixed-point iteration), and {what} cannot; expected Coulomb and viscous friction only "
+                             "(mu = 0 or pin_radius = 0), or use inverse_dynamics")
+        return friction
+
 
 def _require_positive(name, value):
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (

@@ -263,7 +263,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             f"rounding alone does not explain the {fmt_g(distance)} mm; the thesis does not state the "
             "tolerance its iteration stopped at.")
     # Which branch of each leg this mode is, and what the IK of the thesis's own point gives.
-    sol = kin.inverse_kinematics(robot, p_model)
+    sol = kin.inverse_kinematics(robot, p_model, below_base=True)
     elbows, theta2 = [], []
     for leg, t in zip(sol.legs, ex["theta1_deg"]):
         b = min((b for b in leg.branches if b.wrist == 1),
@@ -276,7 +276,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             + (": the legs are nearly folded, where the IK is very sensitive to p."
                if min(abs(t) for t in theta2) > 150 else "."))
     try:
-        back = np.degrees(kin.inverse_kinematics(robot, thesis_p).actuated(tuple(elbows)))
+        back = np.degrees(kin.inverse_kinematics(robot, thesis_p, below_base=True).actuated(tuple(elbows)))
         msg += (f" The IK of the thesis's point on these branches gives theta1 = {fmt_vec(back, 2)}, "
                 f"not the inputs {fmt_vec(ex['theta1_deg'], 2)}.")
         entry["thesis_point_ik_deg"] = back.tolist()
@@ -288,9 +288,9 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
 
 def _ik_check(robot, data, done):
     chk = data["ik_check"]
-    at_thesis = kin.inverse_kinematics(robot, chk["p"])
+    at_thesis = kin.inverse_kinematics(robot, chk["p"], below_base=True)
     solved = next((e["nearest"] for e in done.get("fk", []) if e["thesis_p"] == chk["p"] and e["nearest"]), None)
-    at_model = kin.inverse_kinematics(robot, solved["p"]) if solved else None
+    at_model = kin.inverse_kinematics(robot, solved["p"], below_base=True) if solved else None
     headers = ["leg", "thesis", "", "model at the thesis's p: +", "-"]
     if at_model is not None:
         headers += ["model at the FK solution: +", "-"]
@@ -302,7 +302,9 @@ def _ik_check(robot, data, done):
             row += [fmt(m) for m in model]
             nearest_diffs.append(_paired(thesis, model))
         rows.append(row)
-    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} (only approximate)", "",
+    below = "" if chk["p"][2] > 0 else ("; the point lies below the base, the mirror assembly outside W+, which "
+                                        "rrrt solves only for this table")
+    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} (only approximate{below})", "",
             indent(table(headers, rows, "r" * len(headers)), 3)]
     if nearest_diffs:
         text += ["", para("The printed values against the model's at the FK solution, paired to match best "
@@ -336,7 +338,7 @@ def _jacobians(robot, data, _):
 
 def _singular_at(robot, p):
     try:
-        return kin.inverse_kinematics(robot, p).singular
+        return kin.inverse_kinematics(robot, p, below_base=True).singular
     except RRRTError:
         return False
 
@@ -568,7 +570,7 @@ def planning_section(ctx):
     cycloidal_time, peak_at_T = hi, cycloidal_peak(T)
     demo_cycle = inverse_dynamics(robot, pick_and_place()).energies()[metric]
     saving = 1 - least.energy / least.reference_energy
-    planned_peak = float(np.abs(inverse_dynamics(robot, fastest.trajectory).tau).max())
+    planned_peak, excess = fastest.motion.peak_torque, fastest.motion.excess["torque"]
     lines = [
         para(f"Beyond the thesis: the pick-and-place cycle of the optimisation section ({len(W)} corners, "
              f"{1000 * pp['lift']:g} mm up, {1000 * pp['span']:g} mm across, down and back at z = {pp['height']:g} m), "
@@ -578,16 +580,22 @@ def planning_section(ctx):
              "optimiser's margins. Both plans are local optima that IPOPT reaches from cycloidal moves through the "
              "corners (the problems are not convex).", 0),
         "",
-        para(f"Least '{metric}' energy in {T:g} s: {least.energy:.4f} {unit} ({least.iterations} IPOPT iterations, "
-             f"{least.seconds:.2f} s); cycloidal moves through the same corners in the same time (move times ∝ "
-             f"√length) need {least.reference_energy:.4f} {unit}: the plan saves {100 * saving:.1f} %. The "
+        para(f"Least '{metric}' energy in {T:g} s: {least.energy:.4f} ± {least.motion.energy_error:.1g} {unit} "
+             f"(of the planned motion, evaluated {defaults.PLAN_DENSE_SAMPLES} times per interval; the optimiser's "
+             f"quadrature over its knots gives {least.quadrature_energy:.4f} {unit}; {least.iterations} IPOPT "
+             f"iterations, {least.seconds:.2f} s; peak |τ| {least.motion.peak_torque:.2f} N·m, peak drive speed "
+             f"{least.motion.peak_speed:.3f} rad/s); cycloidal moves through the same corners in the same time "
+             f"(move times ∝ √length) need {least.reference_energy:.4f} {unit} (peak |τ| "
+             f"{least.reference_motion.peak_torque:.2f} N·m, {least.reference_motion.peak_speed:.3f} rad/s): the "
+             f"plan saves {100 * saving:.1f} %. The "
              f"optimisation section's cycle (a quarter of each half on the vertical moves) needs {demo_cycle:.4f} "
              f"{unit}.", 0),
         "",
         para(f"Least time under |τ| ≤ {bound:g} N·m on every drive: {fastest.duration:.4f} s "
              f"({fastest.iterations} IPOPT iterations, {fastest.seconds:.2f} s; active: "
-             + (", ".join(fastest.active) or "none") + f"; peak |τ| {planned_peak:.3f} N·m), its '{metric}' energy "
-             f"{fastest.energy:.4f} {unit}. The cycloidal moves meet the bound from {cycloidal_time:.4f} s on: the "
+             + (", ".join(fastest.active) or "none") + f"; peak |τ| {planned_peak:.3f} N·m, "
+             + (f"{100 * excess:.2g} % over the bound between the knots" if excess > 0 else "within the bound")
+             + f"), its '{metric}' energy {fastest.energy:.4f} {unit}. The cycloidal moves meet the bound from {cycloidal_time:.4f} s on: the "
              f"plan is {100 * (1 - fastest.duration / cycloidal_time):.1f} % faster with the same drives. The bound "
              f"is {100 * (bound / peak_at_T - 1):.0f} % above the {peak_at_T:.2f} N·m the cycloidal moves need "
              f"at {T:g} s (drives sized for that cycle).", 0),
@@ -595,8 +603,7 @@ def planning_section(ctx):
     data = {"robot": robot.name, "waypoints": W.tolist(), "metric": metric, "intervals": N, "duration": T,
             "least_energy": _plan_data(least), "cycloidal_energy": least.reference_energy, "saving": saving,
             "demo_cycle_energy": demo_cycle,
-            "time_optimal": {**_plan_data(fastest), "max_torque": bound, "peak_torque": planned_peak,
-                             "cycloidal_duration": cycloidal_time, "cycloidal_peak_torque_at_duration": peak_at_T}}
+            "time_optimal": {**_plan_data(fastest), "max_torque": bound, "cycloidal_duration": cycloidal_time, "cycloidal_peak_torque_at_duration": peak_at_T}}
     if ctx.figures.enabled:
         from .plots import DEMO_PLAN_FIGURES, plan_figures
 
@@ -606,8 +613,10 @@ def planning_section(ctx):
 
 
 def _plan_data(result):
-    tr = result.trajectory
-    return {"energy": result.energy, "duration": result.duration, "iterations": result.iterations,
+    tr, motion = result.trajectory, result.motion
+    return {"energy": result.energy, "energy_error": motion.energy_error, "quadrature_energy": result.quadrature_energy,
+            "peak_torque": motion.peak_torque, "peak_speed": motion.peak_speed, "bound_excess": motion.excess,
+            "duration": result.duration, "iterations": result.iterations,
             "seconds": result.seconds, "active_bounds": list(result.active),
             "trajectory": {"t": tr.t.tolist(), "p": tr.p.tolist(), "pd": tr.pd.tolist(), "pdd": tr.pdd.tolist()}}
 
