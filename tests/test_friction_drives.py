@@ -250,15 +250,20 @@ def servo():
 def sizing(servo):
     from rrrt_runtime.analysis.sizing import size
 
-    return size(servo, [rrrt.circle(), rrrt.pick_and_place()])
+    return size(servo, list(CYCLE()))
+
+
+def CYCLE():
+    """Two pick-and-place cycles one after the other, both from rest at the same pick point: they join."""
+    return rrrt.pick_and_place(), rrrt.pick_and_place(lift=0.05)
 
 
 def _cycle_motor(robot, n):
-    """Motor torque and electrical energy of the circle + pick-and-place cycle at gear ratio n,
+    """Motor torque and electrical energy of the CYCLE at gear ratio n,
     computed again from the drive's closed forms (spec §9) on the inverse dynamics."""
     d = dataclasses.replace(robot.drive, gear_ratio=n)
     torques, energy, time = [], 0.0, 0.0
-    for tr in (rrrt.circle(), rrrt.pick_and_place()):
+    for tr in CYCLE():
         res = rrrt.inverse_dynamics(robot, tr)
         tau, qd1, qdd1 = res.tau, res.qd[:, :, 0], res.qdd[:, :, 0]
         eta = np.where(tau * qd1 >= 0, 1 / d.gear_efficiency, d.gear_efficiency)
@@ -287,7 +292,7 @@ def test_sizing_checks_each_rating_with_its_margin(servo, sizing):
 
 def test_best_gear_ratios_against_a_fine_scan(servo, sizing):
     hi = servo.drive.max_speed / max(np.abs(rrrt.inverse_dynamics(servo, tr).qd[:, :, 0]).max()
-                                     for tr in (rrrt.circle(), rrrt.pick_and_place()))
+                                     for tr in CYCLE())
     ratios = np.geomspace(1.0, min(300.0, hi), 400)
     scan = np.array([_cycle_motor(servo, n) for n in ratios])
     step = ratios[1] / ratios[0]
@@ -301,8 +306,7 @@ def test_best_gear_ratios_against_a_fine_scan(servo, sizing):
 
 
 def test_size_command_json_and_figure(tmp_path):
-    code, out, err = run("size", "--trajectory", "circle", "--trajectory", "pick-and-place", "--plot", tmp_path,
-                         "--json")
+    code, out, err = run("size", "--trajectory", "circle", "--trajectory", "circle", "--plot", tmp_path, "--json")
     assert code == 0, err
     import json
     data = json.loads(out)

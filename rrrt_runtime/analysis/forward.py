@@ -43,7 +43,7 @@ import numpy as np
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, finite_array, finite_number, instance
 from ..core.files import check_input
-from ..core.tolerances import PARALLEL_SINGULAR_TOL
+from ..core.tolerances import MASS_MATRIX_TOL, PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
@@ -127,6 +127,8 @@ def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
 
 
 def _check_state(robot, p, branch, where):
+    """UnreachableError where p is outside W+ or singular; InputError where the mass matrix there is
+    not positive definite (M p̈ = Jᵀ τ − h then gives no p̈)."""
     require_above_base(p, where)
     _, _, status = robot_ik()(p, robot.geometry.vector(), branch)
     status = np.asarray(status).ravel()
@@ -134,6 +136,13 @@ def _check_state(robot, p, branch, where):
         k = int(np.argmax(status != 1))
         what = "cannot reach" if status[k] == 0 else "reaches only singularly (stretched or folded, or |y_k| = L3)"
         raise UnreachableError(f"{where}: leg {k + 1} {what} the platform at p = {np.round(p, 9).tolist()} m")
+    params, extra = model_inputs(robot)
+    M = np.asarray(mass_matrix_function(bool(extra))(p, np.zeros(3), params, branch, *extra)[0])
+    eig = np.linalg.eigvalsh((M + M.T) / 2)
+    if not eig[0] > MASS_MATRIX_TOL * eig[-1]:
+        raise InputError(f"robot '{robot.name}': the mass matrix at {where} is not positive definite (eigenvalues "
+                         f"{np.round(eig, 12).tolist()} kg): M p̈ = Jᵀ τ − h then determines no acceleration; the "
+                         "forward dynamics needs masses > 0 ([masses]: the platform's or the links')")
 
 
 # --- the reference and the torque laws -------------------------------------------------------------

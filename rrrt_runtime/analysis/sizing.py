@@ -7,7 +7,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.errors import InputError, instance
-from ..core.tolerances import GOLDEN_TOL
+from ..core.tolerances import GOLDEN_TOL, JOIN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
 from ..model.energy import energies, trapezoid_weights
@@ -95,6 +95,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
                          topic="no-drive")
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
+    _require_joined(robot, trajectories, cycles)
     lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
     if not 0 < lo < hi:
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
@@ -127,6 +128,26 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
                                                              qdd1)["electrical"], lo, hi)
     return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy)
+
+
+def _require_joined(robot, trajectories, cycles):
+    """InputError where one trajectory of the cycle does not start where the one before it ends
+    (position and velocity, to JOIN_TOL of the robot's size and of the cycle's top speed), the last
+    back to the first too when the cycle repeats: the platform would have to jump there."""
+    n = len(trajectories)
+    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if cycles > 1 else [])
+    speed = max(float(np.linalg.norm(tr.pd, axis=1).max()) for tr in trajectories)
+    for i, j in pairs:
+        a, b = trajectories[i], trajectories[j]
+        gap, jump = float(np.linalg.norm(b.p[0] - a.p[-1])), float(np.linalg.norm(b.pd[0] - a.pd[-1]))
+        if gap > JOIN_TOL * robot.geometry.scale or jump > JOIN_TOL * speed:
+            again = " (the cycle repeats)" if j == 0 else ""
+            raise InputError(f"the cycle's trajectories do not join: trajectory {j + 1} '{b.name}' starts at "
+                             f"p = {np.round(b.p[0], 9).tolist()} m, ṗ = {np.round(b.pd[0], 9).tolist()} m/s, but "
+                             f"trajectory {i + 1} '{a.name}' before it{again} ends at p = "
+                             f"{np.round(a.p[-1], 9).tolist()} m, ṗ = {np.round(a.pd[-1], 9).tolist()} m/s: "
+                             f"{gap:.6g} m and {jump:.6g} m/s apart, a jump no drive makes; expected each to start "
+                             "where the one before it ends")
 
 
 def _cycle_energies(drive, results, tau, qd1, qdd1):

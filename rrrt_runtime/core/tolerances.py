@@ -46,6 +46,13 @@ FRICTION_TOL = 1e-12
 #: The gear-ratio searches stop when the bracket spans less than this in log n: n to 1e-8 relative,
 #: far below any gearbox's tolerance.
 GOLDEN_TOL = 1e-8
+#: Trajectories of a cycle join where one ends and the next starts within this times the robot's
+#: size (position) and the cycle's top speed (velocity): far above the rounding of a CSV file's
+#: numbers, far below any real gap.
+JOIN_TOL = 1e-6
+#: A mass matrix whose least eigenvalue is below this times its largest is not positive definite:
+#: the forward dynamics' p̈ = M⁻¹ (Jᵀ τ − h) would keep fewer than four significant digits.
+MASS_MATRIX_TOL = 1e-12
 #: A platform stiffness matrix (6x6, SI) whose condition number exceeds this is singular: its
 #: inverse keeps fewer than four significant digits in double precision.
 STIFFNESS_SINGULAR_COND = 1e12
