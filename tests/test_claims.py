@@ -169,3 +169,30 @@ def test_functions_refuse_the_inverse_dynamics_of_a_load_dependent_friction():
     assert np.abs(exact - np.asarray(without).ravel()).max() > 1e-3 * np.abs(exact).max()
     with pytest.raises(InputError, match="no function 'nope'"):
         f["nope"]
+
+
+# --- a limit reported as a result ---------------------------------------------------------------------
+
+def test_a_best_gear_ratio_on_the_end_of_its_search_says_so():
+    """The circle's least RMS motor torque lies beyond the searched range's 300:1 (the worst leg's RMS
+    still falls there, by the drive's closed form); the least electrical energy lies inside."""
+    import math
+
+    from rrrt_runtime.model.drives import motor_outputs
+
+    servo = rrrt.preset("thesis-dynamics-servo")
+    circle = rrrt.circle()
+    sizing = size(servo, [circle])
+    res = rrrt.inverse_dynamics(servo, circle)
+    w = np.gradient(circle.t)
+
+    def worst_rms(n):
+        tm = motor_outputs(dataclasses.replace(servo.drive, gear_ratio=n), res.tau, res.qd[:, :, 0],
+                           res.qdd[:, :, 0]).motor_torque
+        return math.sqrt(float((w @ tm ** 2).max()) / circle.duration)
+
+    assert worst_rms(330.0) < worst_rms(300.0)  # still falling at the range's end
+    assert "upper end of the search (n ≤ 300, the gear-ratio range)" in sizing.at_limit(sizing.gear_ratio_min_rms)
+    assert sizing.at_limit(sizing.gear_ratio_min_energy) is None
+    code, out, err = run("size", "--trajectory", "circle")
+    assert code == 0 and "at the upper end of the search" in out

@@ -55,6 +55,17 @@ class Sizing:
     rms_at_min: float  # N·m, that RMS torque
     gear_ratio_min_energy: float  # the n minimising the electrical energy (metric `electrical`)
     energy_at_min: float  # J per cycle
+    search: tuple = (0.0, math.inf, "")  # (lower, upper) gear ratio searched, and what set the upper end
+
+    def at_limit(self, n) -> str | None:
+        """Where a best gear ratio n lies on an end of the search, what ends it there (the least is
+        then beyond it, not found); None inside."""
+        lo, hi, why = self.search
+        if math.log(n / lo) <= 2 * GOLDEN_TOL:
+            return f"the lower end of the search (n ≥ {lo:g}, the gear-ratio range)"
+        if math.log(hi / n) <= 2 * GOLDEN_TOL:
+            return f"the upper end of the search (n ≤ {hi:.6g}, {why})"
+        return None
 
     @property
     def ok(self) -> bool:
@@ -101,9 +112,10 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
     results, tau, qd1, qdd1, w = _cycle(robot, trajectories)
     peak_joint_speed = float(np.abs(qd1).max())
+    why = "the gear-ratio range"
     # a faster gear would overspeed the motor; at rest (no joint speed) none does
-    if drive.max_speed is not None and peak_joint_speed > 0:
-        hi = min(hi, drive.max_speed / peak_joint_speed)
+    if drive.max_speed is not None and peak_joint_speed > 0 and drive.max_speed / peak_joint_speed < hi:
+        hi, why = drive.max_speed / peak_joint_speed, "the motor's maximum speed"
         if not hi > lo:
             raise InputError(f"no gear ratio of at least {lo:g} keeps the motor within its maximum speed "
                              f"{drive.max_speed:g} rad/s on this cycle (joint speed up to "
@@ -127,7 +139,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         progress("gear ratio of least electrical energy")
     n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
                                                              qdd1)["electrical"], lo, hi)
-    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy)
+    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy, (lo, hi, why))
 
 
 def _require_joined(robot, trajectories, cycles):

@@ -67,9 +67,12 @@ def run(args):
             "motors": motors, "ok": sizing.ok, "unchecked_ratings": missing,
             "energy": sizing.energies, "energy_run": {k: v * sizing.cycles for k, v in sizing.energies.items()},
             "best_gear_ratio": {"min_rms_torque": {"gear_ratio": sizing.gear_ratio_min_rms,
-                                                   "rms_torque": sizing.rms_at_min},
+                                                   "rms_torque": sizing.rms_at_min,
+                                                   "at_limit": sizing.at_limit(sizing.gear_ratio_min_rms)},
                                 "min_electrical_energy": {"gear_ratio": sizing.gear_ratio_min_energy,
-                                                          "energy": sizing.energy_at_min}},
+                                                          "energy": sizing.energy_at_min,
+                                                          "at_limit": sizing.at_limit(sizing.gear_ratio_min_energy)}},
+            "gear_ratio_searched": list(sizing.search[:2]),
             "files": [str(p) for p in written]}
     rows = []
     for m in sizing.motors:
@@ -87,9 +90,15 @@ def run(args):
         lines += ["", f"Not checked (no rating in the drive): {', '.join(missing)}."]
     lines += ["", f"Verdict: {'every rating covers the cycle' if sizing.ok else 'a rating is EXCEEDED'}.", "",
               f"Gear ratio of least RMS motor torque: {sizing.gear_ratio_min_rms:.4g} "
-              f"(worst leg's RMS {sizing.rms_at_min:.4g} N·m)",
+              f"(worst leg's RMS {sizing.rms_at_min:.4g} N·m){_limit(sizing, sizing.gear_ratio_min_rms)}",
               f"Gear ratio of least electrical energy: {sizing.gear_ratio_min_energy:.4g} "
-              f"({sizing.energy_at_min:.6g} J per cycle, against {sizing.energies['electrical']:.6g} J now)"]
+              f"({sizing.energy_at_min:.6g} J per cycle, against {sizing.energies['electrical']:.6g} J now)"
+              f"{_limit(sizing, sizing.gear_ratio_min_energy)}"]
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
+
+
+def _limit(sizing, n):
+    where = sizing.at_limit(n)
+    return "" if where is None else f": at {where}, so no least within the search; it lies beyond, or there is none"
