@@ -196,3 +196,33 @@ def test_a_best_gear_ratio_on_the_end_of_its_search_says_so():
     assert sizing.at_limit(sizing.gear_ratio_min_energy) is None
     code, out, err = run("size", "--trajectory", "circle")
     assert code == 0 and "at the upper end of the search" in out
+
+
+def _massless(robot):
+    return dataclasses.replace(robot, inertial=dataclasses.replace(robot.inertial, masses=(0.0, 0.0, 0.0),
+                                                                   platform_mass=0.0))
+
+
+def test_a_metric_that_does_not_depend_on_the_design_has_no_optimum(robot):
+    """A massless robot needs no torque (the inverse dynamics' closed form is 0), a still platform no
+    power: every design costs the same 0 J and none is an optimum."""
+    from rrrt_runtime.design.optimize import DesignProblem, optimize
+
+    for r, trajectory in ((_massless(robot), rrrt.circle(samples=21)), (robot, rrrt.circle(omega=0.0, samples=21))):
+        assert rrrt.inverse_dynamics(r, trajectory).energies()["positive"] == 0
+        with pytest.raises(InputError, match="'positive' metric is 0 at every one of the .* none is an optimum"):
+            optimize(DesignProblem(r, (trajectory,)))
+    # the quadratic metric of the still platform (its holding torque) does depend on L3
+    result = optimize(DesignProblem(robot, (rrrt.circle(omega=0.0, samples=21),), metric="quadratic"))
+    assert result.energy < result.start.energy
+
+
+def test_a_time_optimal_plan_of_a_massless_robot_ends_on_the_floor_and_is_refused(robot):
+    """No mass, no torque: a torque bound limits nothing, and the fastest motion is the planner's floor."""
+    from rrrt_runtime import ConvergenceError
+    from rrrt_runtime.design.plan import PlanProblem, plan
+
+    problem = PlanProblem(_massless(robot), np.array([[0.2, 0, 1.0], [0, 0.1, 1.0]]), time_optimal=True,
+                          max_torque=10.0, intervals=6, rest=True)
+    with pytest.raises(ConvergenceError, match="shortest duration the planner allows .* a floor and not an optimum"):
+        plan(problem)

@@ -26,8 +26,13 @@ NEAR_SINGULAR = 1e-3
 #: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
 #: dimensionless cosines or squared lengths).
 FEASIBILITY_TOL = 1e-9
-#: A design constraint within this (relative to its scale) of its bound is reported active.
+#: A design constraint within this (relative to its scale) of its bound is reported active: far
+#: looser than the design's IPOPT tolerance (IPOPT_TOL), at whose solutions active constraints lie
+#: within about 1e-12 of their bound.
 ACTIVE_TOL = 1e-6
+#: A metric that spans less than this (relative) over every feasible scanned design does not depend
+#: on the design: the round-off of its sums over the samples stays near 1e-14.
+FLAT_METRIC_TOL = 1e-12
 #: Distinct FK assembly modes are farther apart than this times the robot's size.
 FK_DISTINCT = 1e-6
 #: An inertia tensor's asymmetry, negative eigenvalue or triangle-inequality excess below this

@@ -31,7 +31,7 @@ import numpy as np
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, UnreachableError, finite_array, instance
-from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
+from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, FLAT_METRIC_TOL, PARALLEL_SINGULAR_TOL
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
@@ -676,6 +676,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         starts = [_start(problem, s) for s in starts]
         known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
         enough = None
+    _require_dependent(problem, known)
     infeasible_scan = not starts
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
         starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
@@ -706,6 +707,18 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
     return OptimizationResult(problem, x, energy, energy, 0, time.perf_counter() - begin,
                               start_eval, _active(problem, x), SCANNED, tuple(outcomes),
                               tuple(unexplored), note)
+
+
+def _require_dependent(problem, scanned):
+    """InputError where the metric is the same at every feasible scanned design: it then does not
+    depend on the design, every design is optimal and none is an optimum to report."""
+    values = [e.energy for e in scanned]
+    distinct = len({tuple(np.asarray(e.x, dtype=float)) for e in scanned})
+    if distinct > 1 and max(values) - min(values) <= FLAT_METRIC_TOL * max(abs(v) for v in values):
+        box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
+        raise InputError(f"the '{problem.metric}' metric is {values[0]:.6g} at every one of the {distinct} feasible "
+                         f"designs tried ({box}): it does not depend on the design, so every design is optimal and "
+                         "none is an optimum; expected a robot with masses and a trajectory that moves")
 
 
 #: The last few (problem, solve) built in this process, by id(problem), the path and the solver's
