@@ -83,6 +83,9 @@ def test_the_batch_ik_and_the_public_ik_mark_poses_below_the_base_unreachable(ro
         assert status.tolist() == [0, 0, 0] and np.isnan(theta1).all()
     for p in above:
         assert np.asarray(exported(p, robot.geometry.vector())[1]).ravel().tolist() == [1, 1, 1]
+    from rrrt_runtime.analysis.workspace import measures
+
+    assert measures(robot, np.vstack([above, mirror])).reachable.tolist() == [True] * 3 + [False] * 3
 
 
 def test_the_exported_dynamics_status_is_zero_below_the_base(robot):

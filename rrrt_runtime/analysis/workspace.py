@@ -57,11 +57,18 @@ def _condition_number(J):
     return ca.sqrt(lmax * lmid / pair_product)
 
 
+def _in_closure(p, status):
+    """Whether p lies in W+'s closure: every leg reaches (robot_ik's status) and p3 ≥ 0 (the base plane
+    itself counted, as the grid's bottom layer is: the same volume; below it lies the mirror assembly)."""
+    legs = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    return ca.logic_and(legs, p[2] >= 0)
+
+
 @cache
 def point_function():
     """(p, geom, branch 2x3) -> reachable, kappa, inverse, direct, constraint (one value each).
 
-    reachable: 1 where every leg reaches p with its wrist branch (robot_ik's status), else 0.
+    reachable: 1 where p lies in W+'s closure (_in_closure), else 0.
     kappa: 2-norm condition number of J (θ̇1 = J ṗ), inf at an inverse singularity, NaN where
     unreachable. Singularity measures, unit-free and signed, zero at the singularity:
     inverse: min over legs of |sin θ2| and |cos θ3|, continued negatively outside the reach
@@ -70,7 +77,7 @@ def point_function():
     """
     p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
     q, reach, status = model.robot_ik()(p, geom, branch)
-    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    reachable = _in_closure(p, status)
     margin = ca.mmin(ca.vertcat(1 - ca.fabs(reach[:, 0]), 1 - ca.fabs(reach[:, 1])))
     inverse = ca.sign(margin) * ca.sqrt(ca.fabs(margin * (2 - margin)))
 
@@ -99,7 +106,7 @@ def reach_function():
     """(p, geom, branch) -> 1 where every leg reaches p: the boundary refinement needs no more."""
     f = model.robot_ik()
     _, _, status = f.call(f.sx_in())
-    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    reachable = _in_closure(f.sx_in(0), status)
     return ca.Function("rrrt_workspace_reach", f.sx_in(), [reachable], f.name_in(), ["reachable"])
 
 
