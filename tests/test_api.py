@@ -215,7 +215,7 @@ def test_functions_are_the_runtimes_and_bind_the_robot(thesis_dynamics):
     from rrrt_runtime.model import dynamics
 
     assert unbound["inverse_dynamics"] is dynamics.inverse_dynamics_function()
-    assert unbound["ik"] is model.robot_ik()
+    assert unbound["ik"] is model.robot_ik_above_base()  # the batch IK's: W+ only
     assert "params" in unbound["inverse_dynamics"].name_in() and "params" not in bound["inverse_dynamics"].name_in()
     state = ([0.15, -0.05, 1.0], [0.3, -0.2, 0.1], [1.0, 0.5, -2.0])
     expected = rrrt.inverse_dynamics_at(thesis_dynamics, *state)
