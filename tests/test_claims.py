@@ -111,17 +111,17 @@ def test_a_simulation_that_falls_through_the_base_stops_there(robot):
 
 
 def test_the_thesis_table_2_6_is_solved_below_the_base_only_when_asked(robot):
-    p = [88.7357, -83.5172, -29.3396]
+    p = np.array([88.7357, -83.5172, -29.3396]) * 1e-3  # m: the thesis prints mm
     kin = rrrt.preset("thesis-kinematics")
     with pytest.raises(UnreachableError, match=re.escape(BELOW)):
         rrrt.inverse_kinematics(kin, p)
     below = rrrt.inverse_kinematics(kin, p, below_base=True).actuated()
-    mirror = rrrt.inverse_kinematics(kin, np.array(p) * [1, 1, -1]).actuated(elbow=(-1, -1, -1))
+    mirror = rrrt.inverse_kinematics(kin, p * [1, 1, -1]).actuated(elbow=(-1, -1, -1))
     np.testing.assert_allclose(below, -mirror, atol=1e-12)  # θ1 -> -θ1 with the elbow swapped
 
 
 def test_fk_says_when_its_solution_lies_below_the_base():
-    code, out, err = run("fk", 90, 90, 90, "--guess", 0, 0, -400, "--json")
+    code, out, err = run("fk", 90, 90, 90, "--preset", "thesis-kinematics", "--guess", 0, 0, -0.4, "--json")
     data = json.loads(out)
     assert code == 0 and data["solutions"][0][2] < 0 and data["above_base"] == [False]
     assert BELOW_BASE in err
@@ -197,7 +197,7 @@ def test_a_best_gear_ratio_on_the_end_of_its_search_says_so():
     assert worst_rms(330.0) < worst_rms(300.0)  # still falling at the range's end
     assert "upper end of the search (n ≤ 300, the gear-ratio range)" in sizing.at_limit(sizing.gear_ratio_min_rms)
     assert sizing.at_limit(sizing.gear_ratio_min_energy) is None
-    code, out, err = run("size", "--trajectory", "circle")
+    code, out, err = run("size", "--preset", "thesis-dynamics-servo", "--trajectory", "circle")
     assert code == 0 and "at the upper end of the search" in out
 
 
