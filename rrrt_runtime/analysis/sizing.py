@@ -152,7 +152,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
         progress("gear ratio of least electrical energy")
     n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
                                                              qdd1)["electrical"], lo, hi)
-    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy, (lo, hi, why))
+    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy, search=(lo, hi, why))
 
 
 def _require_joined(robot, trajectories, cycles):
