@@ -95,8 +95,8 @@ def run(args):
              f"± {motion.energy_error:.2g} J of the planned motion (the optimiser's quadrature: "
              f"{result.quadrature_energy:.6g} J; {result.iterations} IPOPT iterations, {result.seconds:.2f} s, "
              f"{result.status})",
-             f"  peaks: drive torque {motion.peak_torque:.4g} N·m, drive speed {motion.peak_speed:.4g} rad/s ({side}), "
-             f"platform speed {motion.peak_platform_speed:.4g} m/s",
+             f"  peaks: drive torque {motion.peak_torque:.4g} N·m, drive speed {motion.peak_speed:.4g} rad/s "
+             f"({side}), platform speed {motion.peak_platform_speed:.4g} m/s",
              "  cycloidal moves: " + (
                  f"{result.reference_energy:.6g} J, peaks {result.reference_motion.peak_torque:.4g} N·m, "
                  f"{result.reference_motion.peak_speed:.4g} rad/s ({result.comparison})"

@@ -29,8 +29,8 @@ from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
 from ..core.errors import InputError, finite_number
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL
 from ..model import assembly as model
-from ..model.pose import require_above_base
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
+from ..model.pose import require_above_base
 from ..model.robot import section_slices_of
 
 

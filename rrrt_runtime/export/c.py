@@ -85,7 +85,8 @@ _FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuate
                   "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
                   "> 0), 0 (argument mode only; zeros and omega_s = 0.01 for none)")
 _ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 valid; 2 singular (a leg stretched "
-              f"or folded, |y_k| = L3, or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs valid only where 1")
+              f"or folded, |y_k| = L3, or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs "
+              "valid only where 1")
 
 
 def _flat(matrix):

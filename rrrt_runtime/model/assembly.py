@@ -65,9 +65,8 @@ def robot_ik_above_base():
     p, geom, branch = f.sx_in()
     q, reach, status = f(p, geom, branch)
     above = above_base(p[2])
-    return ca.Function("rrrt_robot_ik_above_base", [p, geom, branch],
-                       [ca.if_else(above, q, np.full((3, 5), np.nan)), reach, ca.if_else(above, status, ca.DM.zeros(3))],
-                       f.name_in(), f.name_out())
+    q, status = ca.if_else(above, q, np.full((3, 5), np.nan)), ca.if_else(above, status, ca.DM.zeros(3))
+    return ca.Function("rrrt_robot_ik_above_base", [p, geom, branch], [q, reach, status], f.name_in(), f.name_out())
 
 
 @cache
