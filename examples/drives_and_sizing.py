@@ -15,8 +15,10 @@ energies = result.energies()
 print(f"mechanical positive energy {energies['positive']:.3f} J, electrical {energies['electrical']:.3f} J")
 print(f"friction heat: {result.friction_dissipation()['total']:.4f} J")
 
-# The drive against the cycle: the circle then the pick-and-place, repeated.
-sizing = rrrt.size(robot, [rrrt.circle(samples=101), rrrt.pick_and_place(samples=101)], cycles=10)
+# The drive against a cycle of two pick-and-place moves, 25 mm then 50 mm high, repeated: each starts at rest
+# at the pick point where the one before it ends (trajectories that do not join are refused).
+cycle = [rrrt.pick_and_place(samples=101), rrrt.pick_and_place(lift=0.05, samples=101)]
+sizing = rrrt.size(robot, cycle, cycles=10)
 for m in sizing.motors:
     checks = ", ".join(f"{name} margin {c.margin:+.0%}" for name, c in m.checks.items())
     print(f"motor {m.leg}: RMS {m.rms_torque:.3f} N·m, peak {m.peak_torque:.3f} N·m; {checks}")

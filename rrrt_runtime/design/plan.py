@@ -24,7 +24,6 @@ parameters of the NLP, so one NLP serves every plan of the same structure (inter
 count, metric, which bounds, friction, drive): its functions and their derivatives are compiled
 once into the cache (batch.compiled_library) and loaded by later runs.
 """
-import dataclasses
 import math
 import os
 import time
@@ -142,18 +141,23 @@ class PlanResult:
 
     def resample(self, samples):
         """The planned continuous motion (linear acceleration between knots) at `samples` times."""
-        knots = self.trajectory
-        tr = Trajectory(knots.name, knots.t[::2], knots.p[::2], knots.pd[::2], knots.pdd[::2])
-        t = np.linspace(0.0, tr.t[-1], samples)
-        i = np.clip(np.searchsorted(tr.t, t, side="right") - 1, 0, len(tr.t) - 2)
-        h = (tr.t[1] - tr.t[0])
-        s = (t - tr.t[i])[:, None]
-        a0, a1 = tr.pdd[i], tr.pdd[i + 1]
-        jerk = (a1 - a0) / h
-        pdd = a0 + jerk * s
-        pd = tr.pd[i] + a0 * s + jerk * s ** 2 / 2
-        p = tr.p[i] + tr.pd[i] * s + a0 * s ** 2 / 2 + jerk * s ** 3 / 6
-        return Trajectory(f"{tr.name} (resampled)", t, p, pd, pdd)
+        return _resample(self.trajectory, samples)
+
+
+def _resample(knots, samples):
+    """The motion of linear acceleration between the knots of `knots` (every other sample: the
+    others are the midpoints) at `samples` evenly spaced times."""
+    tr = Trajectory(knots.name, knots.t[::2], knots.p[::2], knots.pd[::2], knots.pdd[::2])
+    t = np.linspace(0.0, tr.t[-1], samples)
+    i = np.clip(np.searchsorted(tr.t, t, side="right") - 1, 0, len(tr.t) - 2)
+    h = (tr.t[1] - tr.t[0])
+    s = (t - tr.t[i])[:, None]
+    a0, a1 = tr.pdd[i], tr.pdd[i + 1]
+    jerk = (a1 - a0) / h
+    pdd = a0 + jerk * s
+    pd = tr.pd[i] + a0 * s + jerk * s ** 2 / 2
+    p = tr.p[i] + tr.pd[i] * s + a0 * s ** 2 / 2 + jerk * s ** 3 / 6
+    return Trajectory(f"{tr.name} (resampled)", t, p, pd, pdd)
 
 
 @dataclass(frozen=True)
@@ -256,15 +260,13 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
                                + _describe_bounds(problem) + ") do not limit how fast the motion can be")
     lam = np.asarray(sol["lam_g"]).ravel()[nlp.bound_rows].reshape(n, -1).T
     active = tuple(label for label, rows, scale in nlp.bounds if _active(g[rows] / scale, lam[rows] * scale))
-    result = PlanResult(problem, planned, 0.0, duration, int(stats["iter_count"]), time.perf_counter() - begin,
-                        active, stats["return_status"], reference(problem, t), None, None, None, "",
-                        quadrature[problem.metric], kkt_residuals(nlp, x, p, sol) if check_kkt else None)
-    dense = np.linspace(0.0, duration, defaults.PLAN_DENSE_SAMPLES * N + 1)
-    motion = evaluate_motion(problem, result.resample(len(dense)))
-    ref_motion, comparison = _compare(problem, reference(problem, dense))
-    return dataclasses.replace(result, energy=motion.energy, motion=motion, reference_motion=ref_motion,
-                               reference_energy=None if ref_motion is None else ref_motion.energy,
-                               comparison=comparison)
+    dense = defaults.PLAN_DENSE_SAMPLES * N + 1
+    motion = evaluate_motion(problem, _resample(planned, dense))
+    ref_motion, comparison = _compare(problem, reference(problem, np.linspace(0.0, duration, dense)))
+    return PlanResult(problem, planned, motion.energy, duration, int(stats["iter_count"]),
+                      time.perf_counter() - begin, active, stats["return_status"], reference(problem, t),
+                      None if ref_motion is None else ref_motion.energy, motion, ref_motion, comparison,
+                      quadrature[problem.metric], kkt_residuals(nlp, x, p, sol) if check_kkt else None)
 
 
 def _active(g, lam):
