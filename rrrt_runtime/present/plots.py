@@ -1,4 +1,5 @@
-"""Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11."""
+"""Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11 (on
+the thesis circle only: other motions' figures carry no thesis numbers) and the others."""
 from pathlib import Path
 
 from ..core.files import atomic_write, check_output_directory
@@ -7,11 +8,75 @@ from ..core.files import atomic_write, check_output_directory
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
 POWER_FIGURES = ("3-7", "3-8", "3-9")
 ENERGY_FIGURE = "fig3-11_energy.png"
+#: The energy figure of any other design problem than the thesis's (L3 on its circle).
+PLAIN_ENERGY_FIGURE = "energy.png"
 
 
-def dynamics_figure_names():
-    return [f"fig{figs[k]}_{quantity}_leg{k + 1}.png" for k in range(3)
-            for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+def is_thesis_circle(trajectory):
+    """Whether `trajectory` is the thesis's circle of chapter 3 (its figures' motion), at any sampling."""
+    import numpy as np
+
+    from ..model.trajectory import circle
+
+    if trajectory.name != "circle":
+        return False
+    thesis = circle(samples=len(trajectory.t))
+    return bool(np.allclose(trajectory.t, thesis.t, rtol=0, atol=1e-12)
+                and np.allclose(trajectory.p, thesis.p, rtol=0, atol=1e-12))
+
+
+def _dynamics_figures(thesis):
+    """(file name, title's first words, quantity, leg index) of the six torque and power figures."""
+    return [(f"fig{figs[k]}_{quantity}_leg{k + 1}.png" if thesis else f"{quantity}_leg{k + 1}.png",
+             f"Fig. {figs[k]}: drive" if thesis else "Drive", quantity, k)
+            for k in range(3) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+
+
+def dynamics_figure_names(trajectory=None):
+    """The torque and power figures' file names: the thesis's numbers only for its circle (the default)."""
+    return [name for name, *_ in _dynamics_figures(trajectory is None or is_thesis_circle(trajectory))]
+
+
+def energy_figure_name(trajectories, parameter):
+    """ENERGY_FIGURE for the thesis's problem (L3 over its circle alone), else PLAIN_ENERGY_FIGURE."""
+    thesis = parameter == "L3" and len(trajectories) == 1 and is_thesis_circle(trajectories[0])
+    return ENERGY_FIGURE if thesis else PLAIN_ENERGY_FIGURE
+
+
+#: Curves closer than this share of their values' range coincide on the figure (less than a line's
+#: width apart at the figures' sizes).
+COINCIDENT = 1e-3
+
+
+def plot_curves(ax, curves):
+    """Draw `curves`, (x, y, label, style) each, on `ax`. One that coincides with an earlier curve
+    (within COINCIDENT: legs 2 and 3 on a path symmetric about the x axis, zero loads) would hide
+    under it: it is drawn on top dashed (a marker-only one hollow), offset so several copies all
+    show, and its label says which curve it equals, e.g. "leg 3 (= leg 2)". Returns the Line2D artists."""
+    import numpy as np
+
+    data = [(np.asarray(x, dtype=float), np.asarray(y, dtype=float)) for x, y, _, _ in curves]
+    tol = [COINCIDENT * (max(float(np.nanmax(d[a])) for d in data) - min(float(np.nanmin(d[a])) for d in data))
+           for a in (0, 1)]
+
+    def same(a, b):
+        return all(u.shape == v.shape and np.allclose(u, v, rtol=0, atol=e, equal_nan=True)
+                   for u, v, e in zip(a, b, tol))
+
+    lines, copies = [], {}
+    for j, ((x, y), (_, _, label, style)) in enumerate(zip(data, curves)):
+        root = next((i for i in range(j) if same(data[i], (x, y))), None)
+        style = dict(style)
+        if root is not None:
+            m = copies[root] = copies.get(root, 0) + 1
+            if style.get("ls", style.get("linestyle", "-")) in ("", "none", "None"):
+                style.update(mfc="none", ms=style.get("ms", 4) + 2 * m)
+            else:
+                style.pop("linestyle", None)
+                style.update(ls=(4 * (m - 1), (4, 4 * m)), zorder=2.5 + m)
+            label = f"{label} (= {curves[root][2]})"
+        lines.append(ax.plot(x, y, label=label, **style)[0])
+    return lines
 
 
 def figure_paths(directory, names, force):
@@ -50,24 +115,23 @@ def dynamics_figures(result, directory):
     plt = _pyplot()
     t = result.trajectory.t
     paths = []
-    for k in range(3):
-        for quantity, figs, unit, values in (("torque", TORQUE_FIGURES, "N·m", result.tau),
-                                             ("power", POWER_FIGURES, "W", result.power)):
-            fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-            ax.plot(t, values[:, k], color="C0")
-            ax.axhline(0, color="0.6", lw=0.8)
-            symbol = "τ" if quantity == "torque" else "P"
-            ax.set_xlabel("time t (s)")
-            ax.set_ylabel(f"{quantity} {symbol}{k + 1} ({unit})")
-            ax.set_title(f"Fig. {figs[k]}: drive {quantity} of leg {k + 1} — {result.trajectory.name}")
-            ax.grid(True, alpha=0.3)
-            fig.tight_layout()
-            paths.append(_save(fig, directory(f"fig{figs[k]}_{quantity}_leg{k + 1}.png")))
+    for name, heading, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
+        unit, values, symbol = ("N·m", result.tau, "τ") if quantity == "torque" else ("W", result.power, "P")
+        fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
+        ax.plot(t, values[:, k], color="C0")
+        ax.axhline(0, color="0.6", lw=0.8, zorder=1)
+        ax.set_xlabel("time t (s)")
+        ax.set_ylabel(f"{quantity} {symbol}{k + 1} ({unit})")
+        ax.set_title(f"{heading} {quantity} of leg {k + 1} — {result.trajectory.name}")
+        ax.grid(True, alpha=0.3)
+        fig.tight_layout()
+        paths.append(_save(fig, directory(name)))
     return paths
 
 
 def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=None):
-    """Fig. 3-11: energy against the design parameter, infeasible ranges shaded, optimum marked."""
+    """Energy against the design parameter, infeasible ranges shaded, optimum marked; with the
+    thesis's claimed optimum `thesis_claim` (its problem: energy_figure_name) it is the thesis's Fig. 3-11."""
     ratio = parameter == "gear_ratio"  # the only design parameter that is not a length
     import numpy as np
 
@@ -88,7 +152,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
         ax.axvline(thesis_claim, color="C2", ls="--", lw=1, label=f"thesis's claim {thesis_claim} m")
     ax.set_xlabel("gear ratio (motor turns per joint turn)" if ratio else f"{parameter} (m)")
     ax.set_ylabel(f"{metric} energy over the trajectory ({unit})")
-    ax.set_title(f"Fig. 3-11: energy against {parameter}")
+    ax.set_title(f"Energy against {parameter}" if thesis_claim is None else f"Fig. 3-11: energy against {parameter}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -98,34 +162,60 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
 MOTOR_FIGURE = "motor_operating_points.png"
 
 
+def motor_envelope(drive, motor_samples):
+    """(speed, torque) half-widths of the drive's envelope: its peak (else rated) torque up to its
+    maximum speed; a rating the drive lacks is replaced by the samples' extreme."""
+    import numpy as np
+
+    torque = drive.peak_torque or drive.rated_torque or float(np.abs(motor_samples.motor_torque).max())
+    return drive.max_speed or float(np.abs(motor_samples.motor_speed).max()), torque
+
+
 def motor_figure(sizing, motor_samples, path):
-    """The motors' operating points over the cycle on the torque–speed plane, with the drive's
-    continuous (rated torque) and peak limits up to its maximum speed; one colour per leg.
+    """The motors' operating points over the cycle on the torque–speed plane, one colour per leg,
+    within the drive's continuous (rated torque) and peak limits up to its maximum speed: on the left
+    the whole envelope, on the right the points framed by themselves with the limits they come near.
 
     motor_samples: MotorOutputs of the cycle (motor_torque, motor_speed: (N, 3))."""
+    import numpy as np
+
     plt = _pyplot()
     drive = sizing.robot.drive
-    fig, ax = plt.subplots(figsize=(6.4, 4.8), dpi=120)
-    # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
-    for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4))):
-        ax.plot(motor_samples.motor_speed[:, k], motor_samples.motor_torque[:, k], marker, ms=size, color=f"C{k}",
-                mfc="none" if marker == "o" else f"C{k}", mew=0.8, alpha=0.8,
-                label=f"leg {k + 1} (RMS {sizing.motors[k].rms_torque:.3g} N·m)")
-    speed = drive.max_speed or float(abs(motor_samples.motor_speed).max())
-    for name, style in (("rated_torque", "--"), ("peak_torque", "-")):
-        value = getattr(drive, name)
-        if value is not None:
-            label = f"{name.replace('_', ' ')} ±{value:g} N·m"
-            ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
-                    color="0.3", lw=1, label=label + (f", up to {speed:g} rad/s" if drive.max_speed else ""))
-    ax.axhline(0, color="0.7", lw=0.6)
-    ax.axvline(0, color="0.7", lw=0.6)
-    ax.set_xlabel("motor speed ω_m (rad/s)")
-    ax.set_ylabel("motor torque τ_m (N·m)")
-    ax.set_title(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, loc="best")
-    fig.tight_layout()
+    speed, torque = motor_envelope(drive, motor_samples)
+    fig, (whole, zoom) = plt.subplots(1, 2, figsize=(12, 5.2), dpi=120, layout="constrained")
+    w, tau = motor_samples.motor_speed, motor_samples.motor_torque
+    span = np.array([[w.min(), w.max()], [tau.min(), tau.max()]])
+    pad = 0.08 * np.maximum(span[:, 1] - span[:, 0], 1e-3 * np.array([speed, torque]))
+    for ax in (whole, zoom):
+        # legs 2 and 3 often share their duty by symmetry: distinct markers keep both visible
+        plot_curves(ax, [(w[:, k], tau[:, k], f"leg {k + 1}",
+                          {"marker": marker, "ls": "", "ms": size, "color": f"C{k}", "mew": 0.8, "alpha": 0.8,
+                           "mfc": "none" if marker == "o" else f"C{k}"})
+                         for k, (marker, size) in enumerate(((".", 3), ("o", 5), ("x", 4)))])
+        for name, style in (("rated_torque", "--"), ("peak_torque", "-")):
+            value = getattr(drive, name)
+            if value is not None:
+                label = f"{name.replace('_', ' ')} ±{value:g} N·m" + (f" up to {speed:g} rad/s" if drive.max_speed else "")
+                ax.plot([-speed, speed, speed, -speed, -speed], [value, value, -value, -value, value], style,
+                        color="0.3", lw=1, label=label)
+        ax.axhline(0, color="0.7", lw=0.6, zorder=1)
+        ax.axvline(0, color="0.7", lw=0.6, zorder=1)
+        ax.set_xlabel("motor speed ω_m (rad/s)")
+        ax.set_ylabel("motor torque τ_m (N·m)")
+        ax.grid(True, alpha=0.3)
+    whole.set_xlim(-1.1 * speed, 1.1 * speed)
+    whole.set_ylim(-1.15 * torque, 1.15 * torque)
+    lo, hi = span[:, 0] - pad, span[:, 1] + pad
+    zoom.set_xlim(lo[0], hi[0])
+    zoom.set_ylim(lo[1], hi[1])
+    whole.add_patch(plt.Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False, ec="C3", lw=1,
+                                  label="right: the operating points' frame"))
+    whole.set_title("the drive's envelope", fontsize=9)
+    rms = ", ".join(f"{m.rms_torque:.3g}" for m in sizing.motors)
+    zoom.set_title(f"the operating points (RMS torque of legs 1, 2, 3: {rms} N·m)", fontsize=9)
+    fig.legend(handles=whole.get_legend_handles_labels()[0], loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False)
+    fig.suptitle(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}", fontsize=10)
     return _save(fig, path)
 
 
@@ -135,9 +225,37 @@ DEMO_PLAN_FIGURES = {goal: {name: f"pick_and_place_{goal}_{name}" for name in PL
                      for goal in ("energy", "time")}
 
 
+def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
+    """A platform path seen from above (x, y at one scale) and its height z against time, beside each
+    other: a move in a plane with a small lift, flat in any 3-D view, reads on both. `tracks`:
+    (t, p (N, 3) in m, label, style) each; the points `marks` (M, 3), if given, are marked on the top view."""
+    import numpy as np
+
+    plt = _pyplot()
+    fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.6), dpi=120, layout="constrained",
+                                    gridspec_kw={"width_ratios": (1, 1.3)})
+    plot_curves(top, [(p[:, 0], p[:, 1], label, style) for _, p, label, style in tracks])
+    plot_curves(side, [(t, p[:, 2], label, style) for t, p, label, style in tracks])
+    if marks is not None:
+        W = np.asarray(marks)
+        top.plot(W[:, 0], W[:, 1], "o", color="C3", mfc="none", ms=7, mew=1.5, label=marks_label)
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_xlabel("x (m)")
+    top.set_ylabel("y (m)")
+    top.set_title("top view (one scale on x and y)", fontsize=9)
+    side.set_xlabel("time t (s)")
+    side.set_ylabel("height z (m)")
+    side.set_title("height against time", fontsize=9)
+    for ax in (top, side):
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return _save(fig, path)
+
+
 def plan_figures(result, paths):
-    """The planned platform path in 3-D against the cycloidal reference's, and the velocity and drive
-    torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
+    """The planned platform path against the cycloidal reference's (path_figure), and the speed and
+    drive torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
     import numpy as np
 
     from ..design.plan import reference
@@ -146,47 +264,30 @@ def plan_figures(result, paths):
     plt = _pyplot()
     planned = result.resample(400)
     ref = reference(result.problem, planned.t)
-    W = result.problem.waypoints
-    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    for tr, label, style in ((ref, "cycloidal reference", "--"), (planned, "planned", "-")):
-        ax.plot(*(1000 * tr.p.T), style, label=label)
-    ax.plot(*(1000 * W.T), "o", color="C3", label="waypoints")
-    # one scale on every axis: a planar path must not look bent by the autoscaled third axis
-    points = 1000 * np.vstack([planned.p, ref.p, W])
-    centre, half = (points.max(axis=0) + points.min(axis=0)) / 2, np.ptp(points, axis=0).max() / 2
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
     goal = "time-optimal" if result.problem.time_optimal else f"least {result.problem.metric} energy"
-    ax.set_title(f"Planned platform path ({goal}, {result.duration:.4g} s)")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _save(fig, paths[PLAN_FIGURES[0]])
+    heading = f"planned motion ({goal}, {result.duration:.4g} s) against cycloidal moves through the same waypoints"
+    path_figure([(ref.t, ref.p, "cycloidal reference", {"ls": "--", "color": "0.5"}),
+                 (planned.t, planned.p, "planned", {"color": "k"})],
+                f"Platform path: {heading}", paths[PLAN_FIGURES[0]], result.problem.waypoints)
 
     robot = result.problem.robot
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), dpi=120, sharex=True)
-    for tr, label, style in ((ref, "cycloidal", "--"), (planned, "planned", "-")):
-        top.plot(tr.t, np.linalg.norm(tr.pd, axis=1), style, label=f"{label}")
-        tau = inverse_dynamics(robot, tr).tau
-        for k in range(3):
-            bottom.plot(tr.t, tau[:, k], style, color=f"C{k}", label=f"leg {k + 1}, {label}")
+    fig, (speed, *torques) = plt.subplots(3, 1, figsize=(7.2, 8.4), dpi=120, sharex=True, layout="constrained")
     bound = result.problem.max_torque
-    if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
-        for sign in (1, -1):
-            bottom.axhline(sign * bound, color="k", lw=0.8, ls=":", label="torque bound" if sign > 0 else None)
-    top.set_ylabel("platform speed |ṗ| (m/s)")
-    top.legend(fontsize=8)
-    top.grid(True, alpha=0.3)
-    bottom.set_xlabel("time t (s)")
-    bottom.set_ylabel("drive torque τ (N·m)")
-    bottom.legend(fontsize=7, ncol=2)
-    bottom.grid(True, alpha=0.3)
-    top.set_title(f"Planned motion ({goal}, {result.duration:.4g} s) against the cycloidal law")
-    fig.tight_layout()
+    for ax, tr, label, style in ((torques[0], planned, "planned", {"color": "k"}),
+                                 (torques[1], ref, "cycloidal", {"ls": "--", "color": "0.5"})):
+        speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), label=label, **style)
+        tau = inverse_dynamics(robot, tr).tau
+        plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+        if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
+            for sign in (1, -1):
+                ax.axhline(sign * bound, color="k", lw=0.8, ls=":", label=f"bound ±{bound:g} N·m" if sign > 0 else None)
+        ax.set_ylabel(f"{label}: drive torque τ (N·m)")
+    speed.set_ylabel("platform speed |ṗ| (m/s)")
+    torques[1].set_xlabel("time t (s)")
+    for ax in (speed, *torques):
+        ax.legend(fontsize=8, ncol=2)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(heading[0].upper() + heading[1:], fontsize=10)
     _save(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]
 
@@ -221,10 +322,49 @@ def _slice(result, U, V, plane):
     return inside, kappa, singular
 
 
-def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title):
+#: The line of κ = K (the bound of the usable workspace): white, outlined so it shows on any colour.
+BOUND_STYLE = {"color": "w", "lw": 1.3}
+
+
+def _outlined():
+    from matplotlib import patheffects
+
+    return [patheffects.withStroke(linewidth=2.6, foreground="k")]
+
+
+def _kappa_handles(bound):
+    """Legend entries of the κ slices: the singular points by kind, the bound's contour."""
+    from matplotlib.lines import Line2D
+
+    handles = [Line2D([], [], marker="o", ls="", color=SINGULAR_STYLE[k][0], label=SINGULAR_STYLE[k][1])
+               for k in SINGULAR_STYLE]
+    return handles + [Line2D([], [], **BOUND_STYLE, path_effects=_outlined(), label=f"κ = K = {bound:g} (the bound)")]
+
+
+def _kappa_colorbar(fig, mesh, bound, **where):
+    """The κ colour bar with the bound K marked as on the slices."""
+    bar = fig.colorbar(mesh, **where, label=f"condition number κ of J (log scale); line: K = {bound:g}", extend="max")
+    bar.ax.axhline(bound, **BOUND_STYLE, path_effects=_outlined())
+    return bar
+
+
+def _heights(lo, hi):
+    """The heights of a vertical slice: W+'s z range and a margin, not below the base plane."""
     import numpy as np
 
-    mesh = ax.pcolormesh(U, V, np.ma.masked_invalid(kappa), norm=norm, cmap="viridis", shading="auto")
+    margin = 0.05 * (hi[2] - lo[2])
+    return np.linspace(max(0.0, lo[2] - margin), hi[2] + margin, SLICE_POINTS)
+
+
+def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title, bound):
+    """A slice coloured by κ, the singular points by kind, and the contour κ = bound."""
+    import numpy as np
+
+    values = np.ma.masked_invalid(kappa)
+    mesh = ax.pcolormesh(U, V, values, norm=norm, cmap="viridis", shading="auto")
+    if values.count() and values.min() < bound < values.max():
+        ax.contour(U, V, values, levels=[bound], colors=BOUND_STYLE["color"], linewidths=BOUND_STYLE["lw"]).set(
+            path_effects=_outlined())
     for kind, mask in singular.items():
         colour, label = SINGULAR_STYLE[kind]
         ax.scatter(U[mask], V[mask], s=1.5, color=colour, lw=0, label=label)
@@ -259,67 +399,49 @@ def workspace_figures(result, directory, unit):
 
     # horizontal slices
     zs = lo[2] + (hi[2] - lo[2]) * np.array([0.2, 0.4, 0.6, 0.8])
-    fig, axes = plt.subplots(2, 2, figsize=(9.5, 9), dpi=120)
+    fig, axes = plt.subplots(2, 2, figsize=(9.5, 9.4), dpi=120, layout="constrained")
     U, V = np.meshgrid(u, u, indexing="ij")
+    K = result.max_condition
     for ax, z in zip(axes.ravel(), zs):
         inside, kappa, singular = _slice(result, U, V, float(z))
-        mesh = _kappa_panel(ax, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"z = {z:.4g} {unit}")
+        mesh = _kappa_panel(ax, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"z = {z:.4g} {unit}", K)
         if cyl and cyl.z_min <= z <= cyl.z_max:
             t = np.linspace(0, 2 * np.pi, 200)
             ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), "--", color="C1", lw=1.5)
         ax.set_xlim(-half, half)
         ax.set_ylim(-half, half)
-    handles = [Line2D([], [], marker="o", ls="", color=SINGULAR_STYLE[k][0], label=SINGULAR_STYLE[k][1])
-               for k in SINGULAR_STYLE]
+    handles = _kappa_handles(K)
     if cyl:
         handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
-    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
-    fig.colorbar(mesh, ax=axes, label="condition number κ of J (log scale)", shrink=0.8, extend="max")
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    _kappa_colorbar(fig, mesh, K, ax=axes, shrink=0.8)
     fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
-    fig.subplots_adjust(bottom=0.12, right=0.78, top=0.93, hspace=0.25, wspace=0.3)
     path = Path(directory(WORKSPACE_FIGURES[0]))
     _save(fig, path)
     paths.append(path)
 
     # vertical slice through the axis, plane y = 0
-    w = np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS)
+    w = _heights(lo, hi)
     U, W = np.meshgrid(u, w, indexing="ij")
     inside, kappa, singular = _slice(result, U, W, "xz")
-    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=120)
+    fig, ax = plt.subplots(figsize=(8, 6.2), dpi=120, layout="constrained")
     mesh = _kappa_panel(ax, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
-                        f"W+ of {result.robot.name}: vertical slice y = 0 through the base axis, coloured by κ")
+                        "vertical slice y = 0 through the base axis, coloured by κ", K)
+    handles = _kappa_handles(K)
     if cyl:
         ax.add_patch(plt.Rectangle((-cyl.radius, cyl.z_min), 2 * cyl.radius, cyl.z_max - cyl.z_min, fill=False,
-                                   ls="--", ec="C1", lw=1.5, label=cyl_label))
-    fig.colorbar(mesh, ax=ax, label="condition number κ of J (log scale)", shrink=0.7, extend="max")
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=2, markerscale=5)
-    fig.tight_layout()
+                                   ls="--", ec="C1", lw=1.5))
+        handles.append(Line2D([], [], ls="--", color="C1", label=cyl_label))
+    _kappa_colorbar(fig, mesh, K, ax=ax, shrink=0.8)
+    fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(f"W+ of {result.robot.name}")
     path = Path(directory(WORKSPACE_FIGURES[1]))
     _save(fig, path)
     paths.append(path)
 
-    # 3-D view of the boundary
-    B = result.boundary
-    fig = plt.figure(figsize=(7.5, 6.5), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    sc = ax.scatter(B[:, 0], B[:, 1], B[:, 2], c=B[:, 2], s=0.5, cmap="plasma", alpha=0.5)
-    if cyl:
-        t = np.linspace(0, 2 * np.pi, 60)
-        for z in (cyl.z_min, cyl.z_max):
-            ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), z, color="C2", lw=1.5)
-        for a in np.linspace(0, 2 * np.pi, 8, endpoint=False):
-            ax.plot([cyl.radius * np.cos(a)] * 2, [cyl.radius * np.sin(a)] * 2, [cyl.z_min, cyl.z_max],
-                    color="C2", lw=1)
-        ax.plot([], [], color="C2", label=cyl_label)
-        ax.legend(fontsize=8, loc="upper left")
-    ax.set_xlabel(f"x ({unit})")
-    ax.set_ylabel(f"y ({unit})")
-    ax.set_zlabel(f"z ({unit})")
-    ax.set_title(f"Boundary of W+ of {result.robot.name} ({len(B):,} points)", fontsize=10)
-    fig.colorbar(sc, ax=ax, label=f"z ({unit})", shrink=0.6, pad=0.1)
-    fig.tight_layout()
+    # 3-D view of the boundary surface, whole and cut open at y = 0
     path = Path(directory(WORKSPACE_FIGURES[2]))
-    _save(fig, path)
+    _surface_figure(result, unit, cyl, cyl_label, path)
     paths.append(path)
 
     # histogram of the local dexterity
@@ -338,6 +460,153 @@ def workspace_figures(result, directory, unit):
     _save(fig, path)
     paths.append(path)
     return paths
+
+
+#: The six tetrahedra of a cube around its diagonal from corner 0 to corner 7 (corner 4i + 2j + k):
+#: neighbouring cubes split their shared face alike, so the surface has no cracks.
+_TETRAHEDRA = ((0, 1, 3, 7), (0, 3, 2, 7), (0, 2, 6, 7), (0, 6, 4, 7), (0, 4, 5, 7), (0, 5, 1, 7))
+
+
+def marching_tetrahedra(values, origin, step, level=0.5):
+    """The closed surface values = level of a field sampled on the grid origin + step (i, j, k).
+
+    values: (nx, ny, nz), above `level` inside; points beyond the grid count as outside. Every cube
+    is split in six tetrahedra, each cut where its edges join an inside and an outside corner (by
+    linear interpolation) by one or two triangles, turned to face outwards. Returns (T, 3, 3):
+    triangles, vertices, xyz, counter-clockwise seen from outside (enclosed_volume needs that).
+    """
+    import numpy as np
+
+    f = np.asarray(values, dtype=float) - level
+    f = np.pad(f, 1, constant_values=min(f.min(), 0.0) - 1.0)
+    origin = np.asarray(origin, dtype=float) - step
+    corners = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+    n = np.array(f.shape) - 1
+    values = np.stack([f[i:n[0] + i, j:n[1] + j, k:n[2] + k] for i, j, k in corners])
+    cells = np.argwhere(values.min(axis=0) != values.max(axis=0))  # only cut cubes
+    triangles = []
+    for tetrahedron in _TETRAHEDRA:
+        index = cells[:, None, :] + corners[list(tetrahedron)]  # (C, 4, 3)
+        value = f[index[..., 0], index[..., 1], index[..., 2]]
+        count = (value > 0).sum(axis=1)
+        for inner in (1, 2, 3):
+            chosen = count == inner
+            if not chosen.any():
+                continue
+            order = np.argsort(value[chosen] <= 0, axis=1, kind="stable")  # inside corners first
+            v = np.take_along_axis(value[chosen], order, 1)
+            q = origin + step * np.take_along_axis(index[chosen], order[..., None], 1)
+
+            def cut(a, b):
+                w = (v[:, a] / (v[:, a] - v[:, b]))[:, None]
+                return q[:, a] + w * (q[:, b] - q[:, a])
+
+            if inner == 1:
+                parts = [(cut(0, 1), cut(0, 2), cut(0, 3))]
+            elif inner == 3:
+                parts = [(cut(0, 3), cut(1, 3), cut(2, 3))]
+            else:  # the quadrilateral between the two inside and the two outside corners
+                parts = [(cut(0, 2), cut(0, 3), cut(1, 3)), (cut(0, 2), cut(1, 3), cut(1, 2))]
+            outwards = q[:, inner:].mean(axis=1) - q[:, :inner].mean(axis=1)
+            for part in parts:
+                t = np.stack(part, axis=1)
+                flip = np.einsum("ij,ij->i", np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), outwards) < 0
+                t[flip] = t[flip][:, ::-1]
+                triangles.append(t)
+    return np.concatenate(triangles) if triangles else np.empty((0, 3, 3))
+
+
+def enclosed_volume(triangles):
+    """The volume a closed, outward-facing triangle surface encloses (divergence theorem)."""
+    import numpy as np
+
+    t = np.asarray(triangles)
+    return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6)
+
+
+def workspace_surface(result, stride=1):
+    """The boundary surface of W+ in the base frame, cut at the base plane z = 0 as W+ is: (T, 3, 3)
+    triangles, by marching_tetrahedra on every `stride`-th grid point's inside flag, smoothed by a
+    binomial filter [1, 2, 1]/4 along each axis (a surface through the edges' midpoints is a
+    staircase of cells)."""
+    import numpy as np
+
+    from ..analysis.workspace import to_base
+
+    step = stride * result.step
+    field = result.inside[::stride, ::stride, ::stride].astype(float)
+    field = np.pad(field, ((0, 0), (0, 0), (2, 0)), mode="edge")  # W+ goes on below z = 0: cut there below
+    field = np.pad(field, 2)
+    for axis in range(3):
+        ends = [(1, 1) if a == axis else (0, 0) for a in range(3)]
+        padded = np.pad(field, ends, mode="edge")
+        field = (np.take(padded, range(0, field.shape[axis]), axis) + 2 * field
+                 + np.take(padded, range(2, field.shape[axis] + 2), axis)) / 4
+    origin = np.array([result.u[0], result.v[0], result.z[0]]) - step * np.array([2, 2, 4])
+    T = marching_tetrahedra(field, origin, step)
+    T = to_base(T.reshape(-1, 3)).reshape(T.shape)
+    T[..., 2] = T[..., 2].clip(min=0.0)  # flattened onto the base plane: W+ holds only z ≥ 0
+    return T
+
+
+#: Triangles drawn at most in the 3-D view (matplotlib draws ~20 k per second): coarser grids beyond.
+SURFACE_TRIANGLES = 60_000
+
+
+def _surface_figure(result, unit, cyl, cyl_label, path):
+    """W+ as its boundary surface, shaded, seen whole and cut open along the plane y = 0."""
+    import numpy as np
+    from matplotlib.colors import LightSource
+    from matplotlib.ticker import MaxNLocator
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    plt = _pyplot()
+    stride = 1
+    while True:
+        T = workspace_surface(result, stride)
+        if len(T) <= SURFACE_TRIANGLES or min(result.inside.shape) // (stride + 1) < 8:
+            break
+        stride += 1
+    normals = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    shade = LightSource(azdeg=315, altdeg=45).shade_normals(normals, fraction=1.0)
+    cmap = plt.get_cmap("plasma")
+    z = T[..., 2].mean(axis=1)
+    colours = cmap(0.15 + 0.7 * z / max(z.max(), 1e-300))
+    colours[:, :3] *= (0.35 + 0.65 * shade)[:, None]
+    lo, hi = T.reshape(-1, 3).min(axis=0), T.reshape(-1, 3).max(axis=0)
+    fig = plt.figure(figsize=(12, 6), dpi=120)
+    for n, (cut, title) in enumerate(((False, "whole"), (True, "cut open at y = 0 (the half y ≥ 0 drawn)"))):
+        ax = fig.add_subplot(1, 2, n + 1, projection="3d", computed_zorder=False)
+        keep = T[..., 1].mean(axis=1) >= 0 if cut else slice(None)
+        # edges in the faces' colours: no seams between triangles
+        ax.add_collection3d(Poly3DCollection(T[keep], facecolors=colours[keep], edgecolors=colours[keep],
+                                             linewidths=0.3, zorder=1))
+        if cyl:  # drawn over the surface that hides it
+            t = np.linspace(0, np.pi if cut else 2 * np.pi, 60)
+            for zc in (cyl.z_min, cyl.z_max):
+                ax.plot(cyl.radius * np.cos(t), cyl.radius * np.sin(t), zc, color="C2", lw=1.5, zorder=5)
+            for a in (np.linspace(0, np.pi, 5) if cut else np.linspace(0, 2 * np.pi, 8, endpoint=False)):
+                ax.plot([cyl.radius * np.cos(a)] * 2, [cyl.radius * np.sin(a)] * 2, [cyl.z_min, cyl.z_max],
+                        color="C2", lw=1, zorder=5)
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(0, hi[2])
+        ax.set_box_aspect(hi - np.array([lo[0], lo[1], 0.0]))
+        ax.view_init(elev=25 if not cut else 12, azim=-60 if not cut else -75)
+        ax.set_xlabel(f"x ({unit})")
+        ax.set_ylabel(f"y ({unit})")
+        ax.set_zlabel(f"z ({unit})")
+        ax.set_title(title, fontsize=9)
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(MaxNLocator(5))
+    handles = [plt.Line2D([], [], color="C2", label=f"{cyl_label}, seen through the surface")] if cyl else []
+    handles.append(plt.Rectangle((0, 0), 1, 1, color=cmap(0.6),
+                                 label=f"boundary of W+ (volume {result.volume:.4g} {unit}³), shaded; colour: height z, dark low, light high"))
+    fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
+    fig.suptitle(f"W+ of {result.robot.name}: its boundary surface (marching tetrahedra on the grid of W+)", fontsize=10)
+    fig.subplots_adjust(left=0.02, right=0.98, bottom=0.08, top=0.92, wspace=0.05)
+    return _save(fig, path)
 
 
 #: The report's region design: the optimum's workspace slices with the region drawn in.
@@ -360,14 +629,16 @@ def region_figure(result, region, path, unit, title):
     cylinder = hasattr(region, "radius")
     z_lo, z_hi = (region.z_min, region.z_max) if cylinder else (region.z0, region.z1)
     z_mid = 0.5 * (z_lo + z_hi)
-    fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120)
-    U, W = np.meshgrid(u, np.linspace(0.0, hi[2] * 1.05, SLICE_POINTS), indexing="ij")
+    fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120, layout="constrained")
+    K = result.max_condition
+    U, W = np.meshgrid(u, _heights(lo, hi), indexing="ij")
     _, kappa, singular = _slice(result, U, W, "xz")
     mesh = _kappa_panel(side, U, W, kappa, singular, norm, f"x ({unit})", f"z ({unit})",
-                        "vertical slice y = 0 through the base axis")
+                        "vertical slice y = 0 through the base axis", K)
     U, V = np.meshgrid(u, u, indexing="ij")
     _, kappa, singular = _slice(result, U, V, z_mid)
-    _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}")
+    _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}",
+                 K)
     style = dict(fill=False, ls="--", ec="C1", lw=2, label="prescribed region")
     if cylinder:
         side.add_patch(plt.Rectangle((-region.radius, z_lo), 2 * region.radius, z_hi - z_lo, **style))
@@ -378,12 +649,10 @@ def region_figure(result, region, path, unit, title):
         top.add_patch(plt.Rectangle((region.x0, region.y0), region.x1 - region.x0, region.y1 - region.y0, **style))
     top.set_xlim(-half, half)
     top.set_ylim(-half, half)
-    handles, labels = top.get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False, markerscale=5)
+    fig.legend(handles=_kappa_handles(K) + [top.patches[-1]], loc="outside lower center", ncol=3, fontsize=8,
+               frameon=False)
     fig.suptitle(title, fontsize=10)
-    fig.subplots_adjust(left=0.06, bottom=0.2, right=0.86, top=0.88, wspace=0.2)
-    fig.colorbar(mesh, cax=fig.add_axes([0.89, 0.2, 0.015, 0.68]), label="condition number κ of J (log scale)",
-                 extend="max")
+    _kappa_colorbar(fig, mesh, K, ax=(side, top), shrink=0.9)
     return _save(fig, path)
 
 
@@ -391,24 +660,23 @@ SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_pa
 
 
 def simulation_figures(sim, paths):
-    """The tracking error against time, the applied drive torques, and the platform path in 3-D against
-    the reference; `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
+    """The tracking error against time, the applied drive torques, and the platform path against the
+    reference (path_figure); `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
     plt = _pyplot()
     label = f"{sim.controller} on '{sim.trajectory.name}'"
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    ax.semilogy(sim.t, 1000 * sim.error, color="C0", label="‖p − p_ref‖")
+    ax.semilogy(sim.t, sim.error, color="C0", label="‖p − p_ref‖")
     ax.set_xlabel("time t (s)")
-    ax.set_ylabel("tracking error (mm)")
-    ax.set_title(f"Tracking error, {label} (max {1000 * sim.max_error:.3g} mm)")
+    ax.set_ylabel("tracking error (m)")
+    ax.set_title(f"Tracking error, {label} (max {sim.max_error:.3g} m)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    for k in range(3):
-        ax.plot(sim.t, sim.tau[:, k], color=f"C{k}", label=f"τ{k + 1} (leg {k + 1})")
-    ax.axhline(0, color="0.6", lw=0.8)
+    plot_curves(ax, [(sim.t, sim.tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+    ax.axhline(0, color="0.6", lw=0.8, zorder=1)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("drive torque τ (N·m)")
     ax.set_title(f"Applied drive torques, {label}")
@@ -417,18 +685,9 @@ def simulation_figures(sim, paths):
     fig.tight_layout()
     _save(fig, paths[SIMULATION_FIGURES[1]])
 
-    fig = plt.figure(figsize=(6.4, 5.2), dpi=120)
-    ax = fig.add_subplot(projection="3d")
-    ax.plot(*(1000 * sim.p_ref.T), "--", color="0.4", label="reference")
-    ax.plot(*(1000 * sim.p.T), "-", color="C0", label="simulated")
-    ax.plot(*(1000 * sim.p[:1].T), "o", color="C3", label="start")
-    ax.set_xlabel("x (mm)")
-    ax.set_ylabel("y (mm)")
-    ax.set_zlabel("z (mm)")
-    ax.set_title(f"Platform path, {label}")
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    _save(fig, paths[SIMULATION_FIGURES[2]])
+    path_figure([(sim.t, sim.p_ref, "reference", {"ls": "--", "color": "0.4"}),
+                 (sim.t, sim.p, "simulated", {"color": "C0"})],
+                f"Platform path, {label}", paths[SIMULATION_FIGURES[2]], sim.p[:1], "start")
     return [Path(paths[name]) for name in SIMULATION_FIGURES]
 
 
@@ -464,16 +723,15 @@ def deflection_figure(result, name, path):
     import numpy as np
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.4, 3.8), dpi=120)
-    for a, axis in enumerate("xyz"):
-        ax.plot(result.t, 1e6 * result.deflection[:, a], label=f"δ{axis}")
-    ax.plot(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "k--", label="|δ|")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120, layout="constrained")
+    curves = [(result.t, 1e6 * result.deflection[:, a], f"δ{axis}", {"color": f"C{a}"}) for a, axis in enumerate("xyz")]
+    plot_curves(ax, curves + [(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "|δ|",
+                               {"color": "k", "ls": "--"})])
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("platform deflection (µm)")
     ax.set_title(f"Quasi-static deflection under the platform's inertial load — {name}", fontsize=10)
-    ax.legend(fontsize=8, ncol=4)
+    fig.legend(fontsize=8, ncol=4, loc="outside lower center")
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
     return _save(fig, path)
 
 
@@ -484,18 +742,16 @@ DIAGRAM_FIGURE = "critical_link_diagrams.png"
 def stress_figure(loads, name, path):
     """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
     plt = _pyplot()
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), dpi=120, sharex=True)
-    for link in loads.links:
-        ax = axes[link.leg - 1]
-        ax.plot(loads.t, link.von_mises.max(axis=1) / 1e6, label=f"link {link.link}")
+    fig, axes = plt.subplots(3, 1, figsize=(7.6, 7.0), dpi=120, sharex=True, layout="constrained")
     for k, ax in enumerate(axes):
+        plot_curves(ax, [(loads.t, link.von_mises.max(axis=1) / 1e6, f"link {link.link}", {"color": f"C{link.link - 1}"})
+                         for link in loads.links if link.leg == k + 1])
         ax.set_ylabel(f"leg {k + 1}: σ_vm (MPa)")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1))
     axes[-1].set_xlabel("time t (s)")
-    axes[0].set_title(f"Largest von Mises stress along each link — {name}\n(yield {loads.yield_strength / 1e6:.4g} MPa)",
-                      fontsize=10)
-    fig.tight_layout()
+    fig.suptitle(f"Largest von Mises stress along each link — {name} (yield {loads.yield_strength / 1e6:.4g} MPa)",
+                 fontsize=10)
     return _save(fig, path)
 
 
@@ -504,15 +760,14 @@ def diagram_figure(link, sample, t, path):
     plt = _pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
     values = link.loads[sample]
-    for i, label in enumerate(("axial N", "shear V_y", "shear V_z")):
-        top.plot(link.s, values[:, i], label=label)
-    for i, label in enumerate(("torsion T", "bending M_y", "bending M_z")):
-        bottom.plot(link.s, values[:, 3 + i], label=label)
+    for ax, offset, labels in ((top, 0, ("axial N", "shear V_y", "shear V_z")),
+                               (bottom, 3, ("torsion T", "bending M_y", "bending M_z"))):
+        plot_curves(ax, [(link.s, values[:, offset + i], label, {"color": f"C{i}"}) for i, label in enumerate(labels)])
     top.set_ylabel("force (N)")
     bottom.set_ylabel("moment (N·m)")
     bottom.set_xlabel(f"position s along link {link.link} (m, from joint {link.link})")
     for ax in (top, bottom):
-        ax.axhline(0, color="0.6", lw=0.8)
+        ax.axhline(0, color="0.6", lw=0.8, zorder=1)
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
