@@ -151,7 +151,8 @@ def _overhang(fig):
 @pytest.mark.parametrize("command", [
     ("plan", "--waypoint", -0.1, 0, 1, "--waypoint", -0.1, 0, 1.025, "--waypoint", 0.1, 0, 1.025, "--duration", 1,
      "--intervals", 12, "--rest"),
-    ("plan", "--waypoint", -0.1, 0, 1, "--waypoint", 0.1, 0, 1, "--time-optimal", "--max-torque", 80, "--intervals", 12),
+    ("plan", "--waypoint", -0.1, 0, 1, "--waypoint", 0.1, 0, 1, "--time-optimal", "--max-torque", 80, "--rest",
+     "--intervals", 12),
     ("size", "--preset", "thesis-dynamics-servo", "--trajectory", "pick-and-place", "--samples", 41),
     ("simulate", "--trajectory", "pick-and-place", "--samples", 41),
     ("workspace", "--resolution", 24),
