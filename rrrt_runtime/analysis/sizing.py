@@ -8,7 +8,7 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import InputError, instance
 from ..core.progress import resolve
-from ..core.tolerances import GOLDEN_TOL
+from ..core.tolerances import GOLDEN_TOL, JOIN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
 from ..model.energy import energies, trapezoid_weights
@@ -60,6 +60,19 @@ class Sizing:
     #: The robot has no [drive]: `robot` is a copy with the ideal direct drive DIRECT_DRIVE, so the
     #: duty is the joint side's (what any drive must deliver) and there is no gear ratio to choose.
     direct: bool = False
+    search: tuple = (0.0, math.inf, "")  # (lower, upper) gear ratio searched, and what set the upper end
+
+    def at_limit(self, n) -> str | None:
+        """Where a best gear ratio n lies on an end of the search, what ends it there (the least is
+        then beyond it, not found); None inside (and for a direct drive, which has none)."""
+        if n is None:
+            return None
+        lo, hi, why = self.search
+        if math.log(n / lo) <= 2 * GOLDEN_TOL:
+            return f"the lower end of the search (n ≥ {lo:g}, the gear-ratio range)"
+        if math.log(hi / n) <= 2 * GOLDEN_TOL:
+            return f"the upper end of the search (n ≤ {hi:.6g}, {why})"
+        return None
 
     @property
     def ok(self) -> bool:
@@ -105,14 +118,16 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     drive = robot.drive
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
+    _require_joined(robot, trajectories, cycles)
     lo, hi = gear_range or defaults.GEAR_RATIO_RANGE
     if not 0 < lo < hi:
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
     results, tau, qd1, qdd1, w = _cycle(robot, trajectories)
     peak_joint_speed = float(np.abs(qd1).max())
+    why = "the gear-ratio range"
     # a faster gear would overspeed the motor; at rest (no joint speed) none does
-    if drive.max_speed is not None and peak_joint_speed > 0:
-        hi = min(hi, drive.max_speed / peak_joint_speed)
+    if drive.max_speed is not None and peak_joint_speed > 0 and drive.max_speed / peak_joint_speed < hi:
+        hi, why = drive.max_speed / peak_joint_speed, "the motor's maximum speed"
         if not hi > lo:
             raise InputError(f"no gear ratio of at least {lo:g} keeps the motor within its maximum speed "
                              f"{drive.max_speed:g} rad/s on this cycle (joint speed up to "
@@ -137,7 +152,27 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     progress.note("sizing: the gear ratio of least electrical energy")
     n_energy, energy = _golden_log(lambda n: _cycle_energies(replace(drive, gear_ratio=n), results, tau, qd1,
                                                              qdd1)["electrical"], lo, hi)
-    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy)
+    return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy, search=(lo, hi, why))
+
+
+def _require_joined(robot, trajectories, cycles):
+    """InputError where one trajectory of the cycle does not start where the one before it ends
+    (position and velocity, to JOIN_TOL of the robot's size and of the cycle's top speed), the last
+    back to the first too when the cycle repeats: the platform would have to jump there."""
+    n = len(trajectories)
+    pairs = [(i, i + 1) for i in range(n - 1)] + ([(n - 1, 0)] if cycles > 1 else [])
+    speed = max(float(np.linalg.norm(tr.pd, axis=1).max()) for tr in trajectories)
+    for i, j in pairs:
+        a, b = trajectories[i], trajectories[j]
+        gap, jump = float(np.linalg.norm(b.p[0] - a.p[-1])), float(np.linalg.norm(b.pd[0] - a.pd[-1]))
+        if gap > JOIN_TOL * robot.geometry.scale or jump > JOIN_TOL * speed:
+            again = " (the cycle repeats)" if j == 0 else ""
+            raise InputError(f"the cycle's trajectories do not join: trajectory {j + 1} '{b.name}' starts at "
+                             f"p = {np.round(b.p[0], 9).tolist()} m, ṗ = {np.round(b.pd[0], 9).tolist()} m/s, but "
+                             f"trajectory {i + 1} '{a.name}' before it{again} ends at p = "
+                             f"{np.round(a.p[-1], 9).tolist()} m, ṗ = {np.round(a.pd[-1], 9).tolist()} m/s: "
+                             f"{gap:.6g} m and {jump:.6g} m/s apart, a jump no drive makes; expected each to start "
+                             "where the one before it ends")
 
 
 def _cycle_energies(drive, results, tau, qd1, qdd1):

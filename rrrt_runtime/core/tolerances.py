@@ -26,8 +26,13 @@ NEAR_SINGULAR = 1e-3
 #: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
 #: dimensionless cosines or squared lengths).
 FEASIBILITY_TOL = 1e-9
-#: A design constraint within this (relative to its scale) of its bound is reported active.
+#: A design constraint within this (relative to its scale) of its bound is reported active: far
+#: looser than the design's IPOPT tolerance (IPOPT_TOL), at whose solutions active constraints lie
+#: within about 1e-12 of their bound.
 ACTIVE_TOL = 1e-6
+#: A metric that spans less than this (relative) over every feasible scanned design does not depend
+#: on the design: the round-off of its sums over the samples stays near 1e-14.
+FLAT_METRIC_TOL = 1e-12
 #: Distinct FK assembly modes are farther apart than this times the robot's size.
 FK_DISTINCT = 1e-6
 #: An inertia tensor's asymmetry, negative eigenvalue or triangle-inequality excess below this
@@ -46,6 +51,13 @@ FRICTION_TOL = 1e-12
 #: The gear-ratio searches stop when the bracket spans less than this in log n: n to 1e-8 relative,
 #: far below any gearbox's tolerance.
 GOLDEN_TOL = 1e-8
+#: Trajectories of a cycle join where one ends and the next starts within this times the robot's
+#: size (position) and the cycle's top speed (velocity): far above the rounding of a CSV file's
+#: numbers, far below any real gap.
+JOIN_TOL = 1e-6
+#: A mass matrix whose least eigenvalue is below this times its largest is not positive definite:
+#: the forward dynamics' p̈ = M⁻¹ (Jᵀ τ − h) would keep fewer than four significant digits.
+MASS_MATRIX_TOL = 1e-12
 #: A platform stiffness matrix (6x6, SI) whose condition number exceeds this is singular: its
 #: inverse keeps fewer than four significant digits in double precision.
 STIFFNESS_SINGULAR_COND = 1e12

@@ -26,6 +26,7 @@ from ..core.errors import InputError, RRRTWarning, describe, finite_number
 from ..core.csvfile import header, read_columns
 from ..core.files import atomic_write, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
+from .pose import require_above_base
 
 #: The columns of a trajectory file: (name, unit) (core.csvfile's convention).
 COLUMNS = (("t", "s"), ("x", "m"), ("y", "m"), ("z", "m"), ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"),
@@ -88,6 +89,7 @@ class Trajectory:
             raise InputError(
                 f"{where}: t must be strictly increasing, but t[{i}] = {float(t[i])!r} s follows t[{i - 1}] = {float(t[i - 1])!r} s"
             )
+        require_above_base(self.p, where)
 
     def __repr__(self):
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
