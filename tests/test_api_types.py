@@ -61,6 +61,7 @@ def valid_calls(tmp):
         "Box": ((-0.1, 0.1, -0.1, 0.1, 0.9, 1.0), {}), "Cylinder": ((0.1, 0.9, 1.0), {}),
         "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
         "workspace": ((robot,), {"resolution": 10}),
+        "Progress": ((), {}), "Bar": ((), {}), "reporting": ((rrrt.SILENT,), {}),
     }
 
 

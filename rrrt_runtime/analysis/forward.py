@@ -44,11 +44,13 @@ import numpy as np
 from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, flag, instance
-from ..core.tolerances import PARALLEL_SINGULAR_TOL
+from ..core.progress import resolve
+from ..core.tolerances import MASS_MATRIX_TOL, PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
 from ..model.kinematics import as_branch
+from ..model.pose import require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 
@@ -115,11 +117,7 @@ def _forward_dynamics_function(friction):
 def model_inputs(robot):
     """(params, [friction vector]) of a robot for the functions above; refuses load-dependent friction."""
     instance("robot", robot, Robot)
-    friction = robot.friction
-    if friction is not None and friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): its torques "
-                         "depend on the joint loads and so on the acceleration, and the forward dynamics needs "
-                         "them affine in it; set [friction] load_dependent to zero for a simulation")
+    friction = robot.explicit_friction("the forward dynamics (it needs the torques affine in the acceleration)")
     return parameter_vector(robot), ([] if friction is None else [friction.vector()])
 
 
@@ -139,12 +137,22 @@ def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
 
 
 def _check_state(robot, p, branch, where):
+    """UnreachableError where p is outside W+ or singular; InputError where the mass matrix there is
+    not positive definite (M p̈ = Jᵀ τ − h then gives no p̈)."""
+    require_above_base(p, where)
     _, _, status = robot_ik()(p, robot.geometry.vector(), branch)
     status = np.asarray(status).ravel()
     if not (status == 1).all():
         k = int(np.argmax(status != 1))
         what = "cannot reach" if status[k] == 0 else "reaches only singularly (stretched or folded, or |y_k| = L3)"
         raise UnreachableError(f"{where}: leg {k + 1} {what} the platform at p = {np.round(p, 9).tolist()} m")
+    params, extra = model_inputs(robot)
+    M = np.asarray(mass_matrix_function(bool(extra))(p, np.zeros(3), params, branch, *extra)[0])
+    eig = np.linalg.eigvalsh((M + M.T) / 2)
+    if not eig[0] > MASS_MATRIX_TOL * eig[-1]:
+        raise InputError(f"robot '{robot.name}': the mass matrix at {where} is not positive definite (eigenvalues "
+                         f"{np.round(eig, 12).tolist()} kg): M p̈ = Jᵀ τ − h then determines no acceleration; the "
+                         "forward dynamics needs masses > 0 ([masses]: the platform's or the links')")
 
 
 # --- the reference and the torque laws -------------------------------------------------------------
@@ -297,7 +305,7 @@ def _checked_torques(torques, t0, t1):
 
 def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offset=(0.0, 0.0, 0.0),
              controller_robot=None, torques=None, duration=None, method=SIM_METHOD, rtol=SIM_RTOL,
-             atol=SIM_ATOL, branch=DEFAULT_BRANCH):
+             atol=SIM_ATOL, branch=DEFAULT_BRANCH, progress=None):
     """Simulate the robot tracking `trajectory` (the reference) under a controller (module docstring).
 
     controller: one of CONTROLLERS (default feedforward), or None with `torques` = (t (M,), tau (M, 3))
@@ -306,6 +314,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
     starts at rest relative to the reference: ṗ(0) = ṗ_ref(0)); controller_robot: the controller's
     model (same geometry; other masses, inertias, gravity or friction); duration (s, default the
     trajectory's); output at the trajectory's sample times (evenly spaced over `duration` if given).
+    progress: a core.progress.Progress (default its current()): the simulated time, in s.
     Raises UnreachableError naming the time and the leg if the motion meets a singular configuration.
 
     >>> from rrrt_runtime import preset
@@ -398,7 +407,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
         except RuntimeError:
             if depth == 0:
                 obs = look(ta, xa)
-                _check_sample(obs, ta, controller)  # the torques, as at every sample
+                _check_sample(obs, ta, controller, xa)  # the torques, as at every sample
                 raise UnreachableError(f"the simulation stopped at t = {ta:.6g} s: the integrator ({method}) cannot "
                                        f"continue; {_stall_cause(obs, controller, kp, kd)}") from None
             mid = (ta + tb) / 2
@@ -407,11 +416,13 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
         return xb
 
     states = [state]
-    for i in range(len(grid) - 1):
-        _check_sample(look(grid[i], state), grid[i], controller)
-        state = advance(grid[i], grid[i + 1], state)
-        states.append(state)
-    _check_sample(look(grid[-1], state), grid[-1], controller)
+    with resolve(progress).start("simulate", float(grid[-1] - grid[0]), "s") as bar:
+        for i in range(len(grid) - 1):
+            _check_sample(look(grid[i], state), grid[i], controller, state)
+            state = advance(grid[i], grid[i + 1], state)
+            states.append(state)
+            bar.update(float(grid[i + 1] - grid[i]), f"{steps} integrator steps")
+    _check_sample(look(grid[-1], state), grid[-1], controller, state)
     X = np.array(states)
     obs = [look(ti, xi) for ti, xi in zip(grid, X)]
     tau_s, theta1, theta1d = (np.array([o[j].ravel() for o in obs]) for j in range(3))
@@ -456,8 +467,10 @@ def _stall_cause(obs, controller, kp, kd):
 STALL_NEAR_SINGULAR = 1e-2
 
 
-def _check_sample(obs, t, controller):
-    """Stop at a sample where a leg cannot reach or is singular, or the torques are unusable."""
+def _check_sample(obs, t, controller, state):
+    """Stop at a sample below the base, where a leg cannot reach or is singular, or where the torques
+    are unusable."""
+    require_above_base(state[:3], f"the simulation stopped at t = {t:.6g} s: the platform")
     status, closure = np.asarray(obs[4]).ravel(), np.asarray(obs[5]).ravel()
     p = np.round(np.asarray(obs[6]).ravel()[:3], 6).tolist()
     if not (status == 1).all():

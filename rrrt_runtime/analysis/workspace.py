@@ -21,7 +21,8 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core import defaults
-from ..core.errors import InputError, UnreachableError, callback, describe, finite_array, finite_number, instance
+from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, instance
+from ..core.progress import resolve
 from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
@@ -57,11 +58,18 @@ def _condition_number(J):
     return ca.sqrt(lmax * lmid / pair_product)
 
 
+def _in_closure(p, status):
+    """Whether p lies in W+'s closure: every leg reaches (robot_ik's status) and p3 ≥ 0 (the base plane
+    itself counted, as the grid's bottom layer is: the same volume; below it lies the mirror assembly)."""
+    legs = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    return ca.logic_and(legs, p[2] >= 0)
+
+
 @cache
 def point_function():
     """(p, geom, branch 2x3) -> reachable, kappa, inverse, direct, constraint (one value each).
 
-    reachable: 1 where every leg reaches p with its wrist branch (robot_ik's status), else 0.
+    reachable: 1 where p lies in W+'s closure (_in_closure), else 0.
     kappa: 2-norm condition number of J (θ̇1 = J ṗ), inf at an inverse singularity, NaN where
     unreachable. Singularity measures, unit-free and signed, zero at the singularity:
     inverse: min over legs of |sin θ2| and |cos θ3|, continued negatively outside the reach
@@ -70,7 +78,7 @@ def point_function():
     """
     p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
     q, reach, status = model.robot_ik()(p, geom, branch)
-    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    reachable = _in_closure(p, status)
     margin = ca.mmin(ca.vertcat(1 - ca.fabs(reach[:, 0]), 1 - ca.fabs(reach[:, 1])))
     inverse = ca.sign(margin) * ca.sqrt(ca.fabs(margin * (2 - margin)))
 
@@ -99,7 +107,7 @@ def reach_function():
     """(p, geom, branch) -> 1 where every leg reaches p: the boundary refinement needs no more."""
     f = model.robot_ik()
     _, _, status = f.call(f.sx_in())
-    reachable = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
+    reachable = _in_closure(f.sx_in(0), status)
     return ca.Function("rrrt_workspace_reach", f.sx_in(), [reachable], f.name_in(), ["reachable"])
 
 
@@ -773,7 +781,7 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     the sign of each leg's elbow for the Jacobian; resolution: grid points along the longest
     side of the box that contains W+ (cubic cells); max_condition K ≥ 1 for the usable
     cylinder; levels: boundary refinements (cut cells split in eight each time);
-    progress(done, total, message), optional.
+    progress: a core.progress.Progress (default its current()): the grid's layers and the refinements.
 
     Returns a WorkspaceResult:
     - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
@@ -796,7 +804,6 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
     Raises UnreachableError if no grid point is in W+.
     """
     instance("robot", robot, Robot)
-    callback("progress", progress)
     branch = _branch(wrist, elbow)
     elbow = tuple(int(e) for e in branch[0])
     _check_resolution(robot, resolution)
@@ -808,13 +815,13 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
         raise InputError(f"the robot's size {robot.geometry.scale:g} makes the refined cells' volume "
                          f"({h / 2 ** levels:g})³ underflow double precision; expected lengths in a larger unit")
     layers = max(1, CHUNK // (len(u) * len(v)))
-    total, done = -(-len(z) // layers) + levels + 3, [0]
+    with resolve(progress).start("workspace", -(-len(z) // layers) + levels + 3, "stage") as bar:
+        return _workspace(robot, wrist, elbow, resolution, max_condition, levels, threads, u, v, z, h,
+                          lambda message: bar.update(1, message))
 
-    def report(message):
-        done[0] += 1
-        if progress is not None:
-            progress(done[0], total, message)
 
+def _workspace(robot, wrist, elbow, resolution, max_condition, levels, threads, u, v, z, h, report):
+    """workspace() on the box's grid u, v, z of step h; `report(message)` after each stage."""
     inside, fields = _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report)
     if not inside.any():
         raise UnreachableError(

@@ -6,7 +6,7 @@ Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
     def add_parser(subparsers):
         p = subparsers.add_parser("name", help="...", description="...")
-        add_common_options(p, robot=True)   # --preset | --robot, --json
+        add_common_options(p, robot=True)   # --preset | --robot, --json, --quiet
         p.add_argument(...)                                       # angle_deg, finite_float, ...
         p.set_defaults(handler=run)
 
@@ -20,6 +20,7 @@ and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules i
 import atexit
 import contextlib
 import importlib
+import logging
 import os
 import signal
 import sys
@@ -30,7 +31,9 @@ import numpy as np
 
 from .._version import __version__
 from ..core.errors import RRRTError, RRRTWarning
-from .common import PROG, Parser, to_stderr, warn, write_json
+from ..core.progress import reporting
+from .common import PROG, Parser, add_quiet_option, to_stderr, warn, write_json
+from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
@@ -59,14 +62,36 @@ def _show_warning(message, category, filename, lineno, file=None, line=None):
     warn(str(message))
 
 
+class _StderrLog(logging.Handler):
+    """The library's log records (the evaluator cache's warnings) as to_stderr lines: above the
+    progress bars on a terminal, where logging's own last resort would write into a bar's line."""
+
+    def emit(self, record):
+        to_stderr(self.format(record))
+
+
+@contextlib.contextmanager
+def _logged_as_ours():
+    """The `rrrt` loggers' records through _StderrLog while a command runs."""
+    logger, handler = logging.getLogger("rrrt"), _StderrLog()
+    logger.addHandler(handler)
+    try:
+        yield
+    finally:
+        logger.removeHandler(handler)
+
+
 def build_parser(argv=()):
-    """The parser. When `argv` starts with a command, only that command's module is imported and its
+    """The parser. When `argv` names a command, only that command's module is imported and its
     full arguments defined (which may import its library); otherwise (--help, --version, no or an
     unknown command) every command gets its one-line help. Start-up stays cheap either way."""
-    chosen = argv[0] if argv and argv[0] in COMMANDS else None
+    # the program's own options (--quiet, --version, --help) take no value: the first other word is the command
+    first = next((word for word in argv if not word.startswith("-")), None)
+    chosen = first if first in COMMANDS else None
     parser = Parser(prog=PROG, description="Kinematics, dynamics and energy-optimal design of the 3-RRRT "
                                             "translational parallel robot.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    add_quiet_option(parser, default=False)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True, parser_class=Parser)
     for name in (chosen,) if chosen else COMMANDS:
         module = importlib.import_module(f"{__name__}.{name}")
@@ -92,7 +117,8 @@ def main(argv=None):
         with _terminate_as_interrupt():
             # Overflow and invalid operations are caught by explicit checks on every output, with a
             # message; NumPy's own warnings would only add noise. The library's warnings read as ours.
-            with np.errstate(all="ignore"), warnings.catch_warnings():
+            with np.errstate(all="ignore"), warnings.catch_warnings(), _logged_as_ours(), \
+                    reporting(TerminalProgress(quiet=args.quiet)):
                 warnings.simplefilter("always", RRRTWarning)
                 warnings.showwarning = _show_warning
                 result = args.handler(args)

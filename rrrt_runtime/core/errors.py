@@ -117,13 +117,6 @@ def optional_number(where, value):
     return None if value is None else finite_number(where, value)
 
 
-def callback(where, value):
-    """None or a callable, else InputError."""
-    if value is not None and not callable(value):
-        raise InputError(f"{where} must be a function or None, got {describe(value)}")
-    return value
-
-
 def choice(where, value, options):
     """`value` if it is one of the names `options`, else InputError listing them."""
     if not isinstance(value, str) or value not in options:

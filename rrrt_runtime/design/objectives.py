@@ -31,6 +31,7 @@ from ..core.errors import InputError, choice, count, finite_number, flag, instan
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
+from ..model.pose import require_above_base
 from ..model.robot import section_slices_of
 
 
@@ -39,6 +40,13 @@ def _number(piece, name, where):
     value = finite_number(where, getattr(piece, name))
     object.__setattr__(piece, name, value)
     return value
+
+
+def scan_status(energies):
+    """The progress status of a scan of designs (optimize's and the design kernel's): the best of the
+    exact metrics so far (+inf: infeasible)."""
+    best = np.min(energies)
+    return f"best {best:.6g}" if np.isfinite(best) else "none feasible yet"
 
 
 @cache
@@ -435,9 +443,7 @@ class RegionCoverage:
         instance("margins", self.margins, Margins)
         instance("margins", self.margins, Margins)
         points, parts = self.region.samples(self.spacing)
-        if not points[:, 2].min() > 0:
-            raise InputError(f"{self.region.describe()} reaches down to z = {points[:, 2].min():g}: a region must lie "
-                             "above the base (z > 0; below it is the mirror assembly, spec §8)")
+        require_above_base(points, self.region.describe())
         object.__setattr__(self, "points", points)
         object.__setattr__(self, "parts", parts)
         centre = points.mean(axis=0)

@@ -15,7 +15,7 @@ double *w, int mem)` with the companions `f_work`, `f_n_in`, `f_n_out`, `f_spars
 `f_incref`, `f_checkout`, ...; every input and output a dense vector, matrices row-major):
 
 - `rrrt_ik`: θ1 of every leg on both elbow branches (cos θ3 ≥ 0) and a status per leg (0
-  unreachable, 1 reachable, 2 singular), as model.robot_ik;
+  unreachable or below the base (p3 ≤ 0, outside W+), 1 reachable, 2 singular), as the runtime's IK;
 - `rrrt_jacobian`: J with θ̇1 = J ṗ, det ∂F/∂p and Π ∂F_k/∂θ1_k, as kinematics.jacobian;
 - `rrrt_fk`: a fixed budget of FK_STEPS damped Newton steps from a start (bounded time), with
   the residual and a converged flag; kinematics.forward_kinematics iterates to convergence instead;
@@ -84,8 +84,9 @@ _PARAMS_TEXT = f"dynamics parameters ({N_PARAMS}, layout below), SI (argument mo
 _FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuated joints (N m), their viscous "
                   "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
                   "> 0), 0 (argument mode only; zeros and omega_s = 0.01 for none)")
-_ID_STATUS = ("0 some leg cannot reach p; 1 valid; 2 singular (a leg stretched or folded, |y_k| = L3, "
-              f"or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs valid only where 1")
+_ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 valid; 2 singular (a leg stretched "
+              f"or folded, |y_k| = L3, or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs "
+              "valid only where 1")
 
 
 def _flat(matrix):
@@ -95,7 +96,7 @@ def _flat(matrix):
 
 def _ik():
     p, geom = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM)
-    ik = model.robot_ik()
+    ik = model.robot_ik_above_base()
     s = model.geometry_scale(geom)  # in units of the robot's size, as the runtime's IK
     q_plus, _, status = ik(p / s, geom / s, ca.DM([[1] * 3, [1] * 3]))
     q_minus, _, _ = ik(p / s, geom / s, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
@@ -128,23 +129,13 @@ def _fk():
 
 
 def _dynamics_status(p, params, closure):
-    legs = model.robot_ik()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
+    legs = model.robot_ik_above_base()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
     unreachable = ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0)
     # Each closure measure compared on its own: C's fmin would ignore a NaN.
     parallel = ca.logic_or(ca.logic_not(closure[0] >= PARALLEL_SINGULAR_TOL),
                            ca.logic_not(closure[1] >= PARALLEL_SINGULAR_TOL))
     singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == 2, legs[1] == 2), legs[2] == 2), parallel)
     return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
-
-
-def explicit_friction(robot, why):
-    """robot.friction (None without), unless its Coulomb part is load-dependent, which no export
-    describes: then InputError saying `why`."""
-    friction = robot.friction
-    if friction is not None and friction.load_dependent:
-        raise InputError(f"robot '{robot.name}' has load-dependent friction (mu * pin_radius > 0): {why}; "
-                         "expected Coulomb and viscous friction only (mu = 0 or pin_radius = 0)")
-    return friction
 
 
 def friction_vector(robot):
@@ -187,7 +178,8 @@ def docs():
             {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT},
             {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
                        "rad in (-pi, pi]; NaN where the leg cannot reach",
-             "status": "per leg: 0 unreachable, 1 reachable, 2 singular (the branches merge: the leg is stretched "
+             "status": "per leg: 0 unreachable or p below the base (p3 <= 0: the mirror assembly, outside the "
+                       "workspace), 1 reachable, 2 singular (the branches merge: the leg is stretched "
                        "or folded, or |y_k| = L3)"}),
         "rrrt_jacobian": (
             "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
@@ -244,8 +236,7 @@ def functions(robot, parameters="baked"):
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
     values = {"geom": robot.geometry.vector()}
     if robot.inertial is not None:
-        explicit_friction(robot, "its dynamics are implicit (runtime: a fixed-point iteration), which the C export "
-                                 "does not write")
+        robot.explicit_friction("the C export")
         values.update(params=parameter_vector(robot), friction=friction_vector(robot))
     # Argument mode takes the friction always (one build for every design); baked, only a robot with it.
     friction = parameters == "argument" or robot.friction is not None
@@ -531,7 +522,7 @@ Functions, each with CasADi's companions (`_work`, `_n_in`, `_n_out`, `_sparsity
 `_checkout`, `_release`, `_incref`, `_decref`, ...):
 
 - `rrrt_ik`: theta1 of every leg on both elbow branches (cos theta3 >= 0), a status per leg
-  (0 unreachable, 1 reachable, 2 singular);
+  (0 unreachable or below the base (p3 <= 0), 1 reachable, 2 singular);
 - `rrrt_jacobian`: J with thetadot1 = J pdot, det dF/dp and prod dF_k/dtheta1_k;
 - `rrrt_fk`: @FK_STEPS@ damped Newton steps from a start (bounded time), the residual and a status@DYNAMICS@
 

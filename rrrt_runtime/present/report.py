@@ -5,8 +5,9 @@ section with no data). It computes from the runtime, compares with the thesis's 
 (`presets/thesis-examples.toml`, read by thesis.py) and returns text; it may also draw figures, by
 asking `ctx.figures.path("name.png")` for where to write each one (only when `ctx.figures.enabled`:
 `--plot DIR` was given). Figure names are declared in plots.py, so that every one is checked
-(not overwritten without --force) before any section runs. `ctx.progress(msg)` reports long work
-(on stderr at the CLI).
+(not overwritten without --force) before any section runs. `ctx.progress(msg)` says what the section
+is doing (the status of the report's progress bar, core.progress); the library's own bars (IPOPT's
+iterations, a workspace's stages) nest under it.
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
 append `("name", function)` to SECTIONS. Keep imports of heavy modules
@@ -24,6 +25,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTError
+from ..core.progress import resolve
 from ..model import kinematics as kin
 from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
 from .thesis import THESIS_LENGTH, thesis_examples
@@ -69,7 +71,7 @@ class FigureDir:
 @dataclass
 class ReportContext:
     figures: FigureDir = field(default_factory=FigureDir)
-    progress: object = lambda message: None  # callable(str)
+    progress: object = lambda message: None  # callable(str): the running section's status
 
 
 @dataclass
@@ -84,16 +86,19 @@ class Report:
 
 
 def build_report(plot_dir=None, progress=None, only=None, force=False):
-    """Run every section (or those named in `only`) and collect their text, data and figures."""
-    ctx = ReportContext(FigureDir(plot_dir, force), progress or (lambda message: None))
+    """Run every section (or those named in `only`) and collect their text, data and figures;
+    `progress`: a core.progress.Progress (default its current()), a step per section."""
     chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
     sections = []
-    for i, (name, function) in enumerate(chosen, 1):
-        ctx.progress(f"[{i}/{len(chosen)}] {name}")
-        result = function(ctx)
-        if isinstance(result, str):
-            result = Section(name, result)
-        sections.append((name, result))
+    with resolve(progress).start("demo", len(chosen), "section") as bar:
+        ctx = ReportContext(FigureDir(plot_dir, force), lambda message: bar.update(0, message))
+        for name, function in chosen:
+            bar.update(0, name)
+            result = function(ctx)
+            if isinstance(result, str):
+                result = Section(name, result)
+            sections.append((name, result))
+            bar.update(1, f"{name} done")
     return Report(sections, list(ctx.figures.written))
 
 
@@ -267,7 +272,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             f"rounding alone does not explain the {fmt_g(distance)} mm; the thesis does not state the "
             "tolerance its iteration stopped at.")
     # Which branch of each leg this mode is, and what the IK of the thesis's own point gives.
-    sol = kin.inverse_kinematics(robot, metres(p_model))
+    sol = kin.inverse_kinematics(robot, metres(p_model), below_base=True)
     elbows, theta2 = [], []
     for leg, t in zip(sol.legs, ex["theta1_deg"]):
         b = min((b for b in leg.branches if b.wrist == 1),
@@ -280,7 +285,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
             + (": the legs are nearly folded, where the IK is very sensitive to p."
                if min(abs(t) for t in theta2) > 150 else "."))
     try:
-        back = np.degrees(kin.inverse_kinematics(robot, metres(thesis_p)).actuated(tuple(elbows)))
+        back = np.degrees(kin.inverse_kinematics(robot, metres(thesis_p), below_base=True).actuated(tuple(elbows)))
         msg += (f" The IK of the thesis's point on these branches gives theta1 = {fmt_vec(back, 2)}, "
                 f"not the inputs {fmt_vec(ex['theta1_deg'], 2)}.")
         entry["thesis_point_ik_deg"] = back.tolist()
@@ -292,9 +297,9 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
 
 def _ik_check(robot, data, done):
     chk = data["ik_check"]
-    at_thesis = kin.inverse_kinematics(robot, metres(chk["p"]))
+    at_thesis = kin.inverse_kinematics(robot, metres(chk["p"]), below_base=True)
     solved = next((e["nearest"] for e in done.get("fk", []) if e["thesis_p"] == chk["p"] and e["nearest"]), None)
-    at_model = kin.inverse_kinematics(robot, metres(solved["p"])) if solved else None
+    at_model = kin.inverse_kinematics(robot, metres(solved["p"]), below_base=True) if solved else None
     headers = ["leg", "thesis", "", "model at the thesis's p: +", "-"]
     if at_model is not None:
         headers += ["model at the FK solution: +", "-"]
@@ -306,7 +311,9 @@ def _ik_check(robot, data, done):
             row += [fmt(m) for m in model]
             nearest_diffs.append(_paired(thesis, model))
         rows.append(row)
-    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} mm (only approximate)", "",
+    below = "" if chk["p"][2] > 0 else ("; the point lies below the base, the mirror assembly outside W+, which "
+                                        "rrrt solves only for this table")
+    text = [f"Table 2-6: the thesis's inverse check of its point {fmt_vec(chk['p'])} mm (only approximate{below})", "",
             indent(table(headers, rows, "r" * len(headers)), 3)]
     if nearest_diffs:
         text += ["", para("The printed values against the model's at the FK solution, paired to match best "
@@ -351,7 +358,7 @@ def metres(length):
 
 def _singular_at(robot, p):
     try:
-        return kin.inverse_kinematics(robot, p).singular
+        return kin.inverse_kinematics(robot, p, below_base=True).singular
     except RRRTError:
         return False
 
@@ -567,10 +574,9 @@ def planning_section(ctx):
     pp, W, metric, N = defaults.PICK_AND_PLACE, pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS
     T, bound, unit = pp["cycle_time"], defaults.PLAN_DEMO_MAX_TORQUE, UNITS[metric]
     ctx.progress("planning: the least-energy pick-and-place")
-    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True), progress=ctx.progress)
+    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True))
     ctx.progress("planning: the fastest pick-and-place under the torque bound")
-    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True),
-                   progress=ctx.progress)
+    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True))
 
     def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
         samples = reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))
@@ -583,7 +589,7 @@ def planning_section(ctx):
     cycloidal_time, peak_at_T = hi, cycloidal_peak(T)
     demo_cycle = inverse_dynamics(robot, pick_and_place()).energies()[metric]
     saving = 1 - least.energy / least.reference_energy
-    planned_peak = float(np.abs(inverse_dynamics(robot, fastest.trajectory).tau).max())
+    planned_peak, excess = fastest.motion.peak_torque, fastest.motion.excess["torque"]
     lines = [
         para(f"Beyond the thesis: the pick-and-place cycle of the optimisation section ({len(W)} corners, "
              f"{1000 * pp['lift']:g} mm up, {1000 * pp['span']:g} mm across, down and back at z = {pp['height']:g} m), "
@@ -593,16 +599,22 @@ def planning_section(ctx):
              "optimiser's margins. Both plans are local optima that IPOPT reaches from cycloidal moves through the "
              "corners (the problems are not convex).", 0),
         "",
-        para(f"Least '{metric}' energy in {T:g} s: {least.energy:.4f} {unit} ({least.iterations} IPOPT iterations, "
-             f"{least.seconds:.2f} s); cycloidal moves through the same corners in the same time (move times ∝ "
-             f"√length) need {least.reference_energy:.4f} {unit}: the plan saves {100 * saving:.1f} %. The "
+        para(f"Least '{metric}' energy in {T:g} s: {least.energy:.4f} ± {least.motion.energy_error:.1g} {unit} "
+             f"(of the planned motion, evaluated {defaults.PLAN_DENSE_SAMPLES} times per interval; the optimiser's "
+             f"quadrature over its knots gives {least.quadrature_energy:.4f} {unit}; {least.iterations} IPOPT "
+             f"iterations, {least.seconds:.2f} s; peak |τ| {least.motion.peak_torque:.2f} N·m, peak drive speed "
+             f"{least.motion.peak_speed:.3f} rad/s); cycloidal moves through the same corners in the same time "
+             f"(move times ∝ √length) need {least.reference_energy:.4f} {unit} (peak |τ| "
+             f"{least.reference_motion.peak_torque:.2f} N·m, {least.reference_motion.peak_speed:.3f} rad/s): the "
+             f"plan saves {100 * saving:.1f} %. The "
              f"optimisation section's cycle (a quarter of each half on the vertical moves) needs {demo_cycle:.4f} "
              f"{unit}.", 0),
         "",
         para(f"Least time under |τ| ≤ {bound:g} N·m on every drive: {fastest.duration:.4f} s "
              f"({fastest.iterations} IPOPT iterations, {fastest.seconds:.2f} s; active: "
-             + (", ".join(fastest.active) or "none") + f"; peak |τ| {planned_peak:.3f} N·m), its '{metric}' energy "
-             f"{fastest.energy:.4f} {unit}. The cycloidal moves meet the bound from {cycloidal_time:.4f} s on: the "
+             + (", ".join(fastest.active) or "none") + f"; peak |τ| {planned_peak:.3f} N·m, "
+             + (f"{100 * excess:.2g} % over the bound between the knots" if excess > 0 else "within the bound")
+             + f"), its '{metric}' energy {fastest.energy:.4f} {unit}. The cycloidal moves meet the bound from {cycloidal_time:.4f} s on: the "
              f"plan is {100 * (1 - fastest.duration / cycloidal_time):.1f} % faster with the same drives. The bound "
              f"is {100 * (bound / peak_at_T - 1):.0f} % above the {peak_at_T:.2f} N·m the cycloidal moves need "
              f"at {T:g} s (drives sized for that cycle).", 0),
@@ -610,8 +622,7 @@ def planning_section(ctx):
     data = {"robot": robot.name, "waypoints": W.tolist(), "metric": metric, "intervals": N, "duration": T,
             "least_energy": _plan_data(least), "cycloidal_energy": least.reference_energy, "saving": saving,
             "demo_cycle_energy": demo_cycle,
-            "time_optimal": {**_plan_data(fastest), "max_torque": bound, "peak_torque": planned_peak,
-                             "cycloidal_duration": cycloidal_time, "cycloidal_peak_torque_at_duration": peak_at_T}}
+            "time_optimal": {**_plan_data(fastest), "max_torque": bound, "cycloidal_duration": cycloidal_time, "cycloidal_peak_torque_at_duration": peak_at_T}}
     if ctx.figures.enabled:
         from .plots import DEMO_PLAN_FIGURES, plan_figures
 
@@ -621,8 +632,10 @@ def planning_section(ctx):
 
 
 def _plan_data(result):
-    tr = result.trajectory
-    return {"energy": result.energy, "duration": result.duration, "iterations": result.iterations,
+    tr, motion = result.trajectory, result.motion
+    return {"energy": result.energy, "energy_error": motion.energy_error, "quadrature_energy": result.quadrature_energy,
+            "peak_torque": motion.peak_torque, "peak_speed": motion.peak_speed, "bound_excess": motion.excess,
+            "duration": result.duration, "iterations": result.iterations,
             "seconds": result.seconds, "active_bounds": list(result.active),
             "trajectory": {"t": tr.t.tolist(), "p": tr.p.tolist(), "pd": tr.pd.tolist(), "pdd": tr.pdd.tolist()}}
 
