@@ -16,6 +16,7 @@ import dataclasses
 import json
 import os
 import shutil
+import threading
 
 import numpy as np
 import pytest
@@ -34,7 +35,7 @@ from test_cli import assert_user_error, run
 import rrrt_runtime as rrrt
 from rrrt_runtime import ConvergenceError, InputError, UnreachableError
 from rrrt_runtime.compute import batch
-from rrrt_runtime.design.plan import PlanProblem, plan, reference
+from rrrt_runtime.design.plan import PlanProblem, plan, prepare, reference
 
 WAYPOINTS = np.array([[-0.1, 0.0, 1.0], [0.1, 0.05, 1.02]])
 DURATION = 0.4
@@ -179,12 +180,27 @@ def test_the_compiled_nlp_is_the_interpreted_one_and_serves_every_plan_of_its_st
     (bar,) = [bar for bar in recorded.bars if bar.unit is not None]
     assert bar.closed and "IPOPT on 4 intervals" in bar.label
     assert sum(n for n, _ in bar.updates) == compiled.iterations
-    assert bar.updates[-1] == (1, f"f = {compiled.energy:.6g}")  # the objective is the energy
+    assert bar.updates[-1] == (1, f"f = {compiled.quadrature_energy:.6g}")  # the objective: the NLP's energy
     interpreted = plan(other, compiled=False)
     assert compiled.status == interpreted.status == "Solve_Succeeded"
     assert compiled.iterations == interpreted.iterations
     np.testing.assert_allclose(compiled.energy, interpreted.energy, rtol=1e-12)
     np.testing.assert_allclose(compiled.trajectory.p, interpreted.trajectory.p, atol=1e-12)
+
+
+def test_a_plan_built_ahead_on_another_thread_is_loaded_not_built_again(robot, recorded):
+    """prepare() builds what plan(compiled=True) loads; on its own thread it reports to that thread's
+    current progress (SILENT), not to the caller's."""
+    problem = PlanProblem(robot, WAYPOINTS, DURATION, intervals=4, rest=True)
+    built = []
+    worker = threading.Thread(target=lambda: built.append(prepare(problem)))
+    worker.start()
+    worker.join()
+    assert built[0] is not None and built[0].is_file()
+    assert recorded.bars == []
+    result = plan(problem, compiled=True)
+    assert result.status == "Solve_Succeeded"
+    assert not [bar.label for bar in recorded.bars if bar.label.startswith("compiling")]
 
 
 def _write_twice(folder):

@@ -9,12 +9,14 @@ terminal.
 
 A function taking `progress=None` reports to `current()`, which is SILENT unless a caller set
 another with `reporting(progress)`: deep steps (a compile of the evaluator cache) need no
-parameter threaded through every layer above them.
+parameter threaded through every layer above them. current() belongs to the thread (a context
+variable): work on another thread (a build ahead of time) reports nothing unless it sets its own.
 
 >>> with SILENT.start("scan", total=3, unit="design") as bar:
 ...     bar.update(1, "f = 1.5")
 """
 from contextlib import contextmanager
+from contextvars import ContextVar
 
 
 class Bar:
@@ -46,12 +48,12 @@ class Progress:
 
 
 SILENT = Progress()
-_current = SILENT
+_current: ContextVar[Progress] = ContextVar("rrrt_progress", default=SILENT)
 
 
 def current():
-    """The Progress set by the innermost `reporting`, or SILENT."""
-    return _current
+    """The Progress set by the innermost `reporting` of this thread, or SILENT."""
+    return _current.get()
 
 
 def resolve(progress):
@@ -62,9 +64,8 @@ def resolve(progress):
 @contextmanager
 def reporting(progress):
     """Make `progress` current() for the block."""
-    global _current
-    previous, _current = _current, progress
+    token = _current.set(progress)
     try:
         yield progress
     finally:
-        _current = previous
+        _current.reset(token)

@@ -412,29 +412,45 @@ def _sample_function(problem):
     return f, tuple(bounds)
 
 
+# show_eval_warnings: a NaN at a trial point is IPOPT's to handle (it shortens the step); CasADi
+# would print a line for each, by the thousand
+_OPTIONS = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+            "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
+
+
+def prepare(problem: PlanProblem):
+    """Build the compiled NLP of `plan(problem, compiled=True)` into the cache, if it is not there,
+    and return its path (None without a compiler): a caller with other work can build it ahead, on
+    another thread, while the compiler runs on another core."""
+    return _library(_transcribe(problem))
+
+
+def _library(nlp):
+    """The compiled NLP's library in the cache, built on first use; None without a compiler."""
+    def write_source(folder):
+        solver = ca.nlpsol(SOLVER_NAME, "ipopt", _problem(nlp), {**_OPTIONS, "expand": False})
+        gen = ca.CodeGenerator(f"{SOLVER_NAME}.c", {"with_header": False})
+        for f in (solver.oracle(), *(solver.get_function(name) for name in solver.get_function())):
+            gen.add(f)
+        gen.generate(f"{folder}{os.sep}")
+
+    source = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g]).serialize()
+    return compiled_library(SOLVER_NAME, (source,), write_source)
+
+
+def _problem(nlp):
+    return {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
+
+
 def _solver(nlp, compiled, iterations):
     """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one;
     `iterations`: its iteration callback (optimize.IterationReport)."""
-    # show_eval_warnings: a NaN at a trial point is IPOPT's to handle (it shortens the step); CasADi
-    # would print a line for each, by the thousand
-    options = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
-               "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
+    library = _library(nlp) if compiled else None
+    if library is not None:
+        return ca.nlpsol(SOLVER_NAME, "ipopt", str(library), {**_OPTIONS, "iteration_callback": iterations})
     # expand=False: expanded to SX, the NLP's Hessian would hold 2N + 1 copies of the sample's
     # derivatives, whose set-up costs more than the faster iterations save
-    problem = {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
-    if compiled:
-        def write_source(folder):
-            solver = ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False})
-            gen = ca.CodeGenerator(f"{SOLVER_NAME}.c", {"with_header": False})
-            for f in (solver.oracle(), *(solver.get_function(name) for name in solver.get_function())):
-                gen.add(f)
-            gen.generate(f"{folder}{os.sep}")
-
-        source = ca.Function("nlp", [nlp.x, nlp.p], [nlp.f, nlp.g]).serialize()
-        library = compiled_library(SOLVER_NAME, (source,), write_source)
-        if library is not None:
-            return ca.nlpsol(SOLVER_NAME, "ipopt", str(library), {**options, "iteration_callback": iterations})
-    return ca.nlpsol(SOLVER_NAME, "ipopt", problem, {**options, "expand": False, "iteration_callback": iterations})
+    return ca.nlpsol(SOLVER_NAME, "ipopt", _problem(nlp), {**_OPTIONS, "expand": False, "iteration_callback": iterations})
 
 
 def kkt_residuals(nlp, x, p, sol):

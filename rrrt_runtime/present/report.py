@@ -10,7 +10,9 @@ is doing (the status of the report's progress bar, core.progress); the library's
 iterations, a workspace's stages) nest under it.
 
 Adding a section (dynamics, optimisation): write the function, here or in its own module, and
-append `("name", function)` to SECTIONS. Keep imports of heavy modules
+append `("name", function)` to SECTIONS. Work a section can start early (a compile into the cache,
+which runs on another core) goes in AHEAD: it starts on another thread when the report starts, and
+the section waits for it with `ctx.ready(name)`. Keep imports of heavy modules
 (matplotlib) inside the function so that `import rrrt_runtime.present.report` stays fast.
 
 >>> rep = build_report()  # doctest: +SKIP
@@ -18,6 +20,7 @@ append `("name", function)` to SECTIONS. Keep imports of heavy modules
 """
 import itertools
 import math
+import threading
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -72,6 +75,32 @@ class FigureDir:
 class ReportContext:
     figures: FigureDir = field(default_factory=FigureDir)
     progress: object = lambda message: None  # callable(str): the running section's status
+    ahead: dict = field(default_factory=dict)  # section name -> _Ahead, its AHEAD work
+
+    def ready(self, name):
+        """Wait for the AHEAD work of section `name`, if it has any (its error, if it failed)."""
+        if name in self.ahead:
+            self.ahead.pop(name).wait()
+
+
+class _Ahead:
+    """Work started on a daemon thread (an interrupted report does not wait for it at exit)."""
+
+    def __init__(self, work):
+        self._error = None
+        self._thread = threading.Thread(target=self._run, args=(work,), daemon=True)
+        self._thread.start()
+
+    def _run(self, work):
+        try:
+            work()
+        except BaseException as exc:  # raised where the section waits for it
+            self._error = exc
+
+    def wait(self):
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
 
 
 @dataclass
@@ -91,7 +120,8 @@ def build_report(plot_dir=None, progress=None, only=None, force=False):
     chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
     sections = []
     with resolve(progress).start("demo", len(chosen), "section") as bar:
-        ctx = ReportContext(FigureDir(plot_dir, force), lambda message: bar.update(0, message))
+        ahead = {name: _Ahead(AHEAD[name]) for name, _ in chosen if name in AHEAD}
+        ctx = ReportContext(FigureDir(plot_dir, force), lambda message: bar.update(0, message), ahead)
         for name, function in chosen:
             bar.update(0, name)
             result = function(ctx)
@@ -564,19 +594,19 @@ def region_section(ctx):
 def planning_section(ctx):
     """Beyond the thesis: the pick-and-place's motion planned for least energy at its cycle time, and
     for least time under a torque bound (rrrt plan), against cycloidal moves through the same points."""
-    from ..design.plan import PlanProblem, plan, reference
+    from ..design.plan import plan, reference
     from ..model.dynamics import inverse_dynamics
     from ..model.energy import UNITS
-    from ..model.robot import preset
-    from ..model.trajectory import pick_and_place, pick_and_place_waypoints
+    from ..model.trajectory import pick_and_place
 
-    robot = preset("thesis-dynamics")
-    pp, W, metric, N = defaults.PICK_AND_PLACE, pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS
-    T, bound, unit = pp["cycle_time"], defaults.PLAN_DEMO_MAX_TORQUE, UNITS[metric]
+    least_problem, fastest_problem = _plan_problems()
+    robot, W, metric, N = least_problem.robot, least_problem.waypoints, least_problem.metric, least_problem.intervals
+    pp, T, bound, unit = defaults.PICK_AND_PLACE, least_problem.duration, fastest_problem.max_torque, UNITS[metric]
+    ctx.ready("planning")
     ctx.progress("planning: the least-energy pick-and-place")
-    least = plan(PlanProblem(robot, W, T, metric=metric, intervals=N, rest=True))
+    least = plan(least_problem)
     ctx.progress("planning: the fastest pick-and-place under the torque bound")
-    fastest = plan(PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=bound, intervals=N, rest=True))
+    fastest = plan(fastest_problem)
 
     def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
         samples = reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))
@@ -641,5 +671,29 @@ def _plan_data(result):
 
 
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
+def _plan_problems():
+    """The planning section's problems: least energy at the cycle time, least time under the bound."""
+    from ..design.plan import PlanProblem
+    from ..model.robot import preset
+    from ..model.trajectory import pick_and_place_waypoints
+
+    robot, W, metric, N = preset("thesis-dynamics"), pick_and_place_waypoints(), defaults.METRIC, defaults.PLAN_INTERVALS
+    return (PlanProblem(robot, W, defaults.PICK_AND_PLACE["cycle_time"], metric=metric, intervals=N, rest=True),
+            PlanProblem(robot, W, time_optimal=True, metric=metric, max_torque=defaults.PLAN_DEMO_MAX_TORQUE,
+                        intervals=N, rest=True))
+
+
+def _prepare_plans():
+    from ..design.plan import prepare
+
+    for problem in _plan_problems():
+        if problem.intervals >= defaults.PLAN_COMPILE_INTERVALS:  # what plan() compiles
+            prepare(problem)
+
+
+#: Work started when the report starts, by section: the planning section's compiles (tens of seconds
+#: on first use) run on another core while the sections before it compute.
+AHEAD = {"planning": _prepare_plans}
+
 SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
             ("optimisation", optimisation_section), ("region", region_section), ("planning", planning_section))
