@@ -13,6 +13,7 @@ import ast
 import importlib.metadata
 import json
 import re
+import shlex
 import runpy
 import subprocess
 import sys
@@ -194,6 +195,21 @@ def test_readme_python_example_runs():
     namespace = {}
     exec(compile(code, "README.md", "exec"), namespace)
     assert namespace["optimum"].energy < namespace["result"].energies()["positive"]
+
+
+def _shell_examples(page):
+    """The `$ rrrt ...` lines of a page's code blocks, as argument lists (comments dropped)."""
+    return [shlex.split(line[2:].split("#")[0])[1:] for line in (ROOT / page).read_text().splitlines()
+            if line.startswith("$ rrrt ")]
+
+
+@pytest.mark.parametrize("argv", [argv for page in ("README.md", "docs/getting-started.md")
+                                  for argv in _shell_examples(page)], ids=" ".join)
+def test_readme_and_getting_started_commands_run_as_written(argv, tmp_path):
+    done = subprocess.run([Path(sys.executable).with_name("rrrt"), *argv], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() and "warning" not in done.stderr.lower(), done.stderr
 
 
 def test_opti_example_finds_the_least_static_torque():
