@@ -94,8 +94,9 @@ def test_named_pipes_are_refused_without_reading(tmp_path, argv):
     try:
         assert_user_error(*run(*[fifo if a == "FIFO" else a for a in argv]), f"{fifo} is not a regular file")
     finally:
-        os.close(os.open(fifo, os.O_RDONLY | os.O_NONBLOCK))  # releases the writer
+        reader = os.open(fifo, os.O_RDONLY | os.O_NONBLOCK)  # releases the writer: held open until it has
         writer.join(5)
+        os.close(reader)
 
 
 @pytest.mark.parametrize("step", ["0", "-0.1", "5", "1e-9"])
