@@ -229,3 +229,14 @@ def test_a_time_optimal_plan_of_a_massless_robot_ends_on_the_floor_and_is_refuse
                           max_torque=10.0, intervals=6, rest=True)
     with pytest.raises(ConvergenceError, match="shortest duration the planner allows .* a floor and not an optimum"):
         plan(problem)
+
+
+@pytest.mark.parametrize("argv, says", [
+    (("simulate", "--samples", "21"), "tracking error over the 21 output samples: max"),
+    (("loads", "--samples", "21", "--stations", "9"), "maxima over 21 samples x 9 stations per link"),
+])
+def test_maxima_over_samples_say_which_samples(argv, says):
+    """A maximum taken over samples is a lower bound of the motion's own: the text says over which."""
+    code, out, err = run(*argv)
+    assert code == 0, err
+    assert says in out

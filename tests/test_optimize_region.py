@@ -132,6 +132,19 @@ def test_gci_objective_against_an_independent_sampled_mean_and_a_grid(robot):
     assert result.energy <= best.energy + 1e-12 and abs(result.x[0] - best.value) <= 0.01
 
 
+def test_the_region_gci_carries_its_sampling_error(robot):
+    """The GCI over the region's samples ± its change at half the spacing: an independent finer
+    sampling (a quarter of the spacing, central-difference Jacobians) lies within twice the
+    estimate, as a convergent mean's does (its error falls with the spacing)."""
+    problem = region_problem(robot, "size", **FREE)
+    x = problem.start
+    dexterity = problem.region_coverage.dexterity(Design(problem, x))
+    assert dexterity["gci_error"] > 0 and dexterity["gci_frobenius_error"] > 0
+    fine = REGION.samples(SPACING / 4)[0]
+    J = fd_jacobian(design_robot(problem, x), fine, 1e-6)
+    assert abs(np.mean(1 / np.linalg.cond(J)) - dexterity["gci"]) <= 2 * dexterity["gci_error"]
+
+
 def test_exact_gradients_of_the_region_objectives(robot):
     for metric in ("gci", "size"):
         problem = region_problem(robot, metric, **FREE)

@@ -66,7 +66,8 @@ def run(args):
             "yield": loads.yield_strength, "links": links,
             "min_safety_factor": min(entry["safety_factor"] for entry in links),
             "critical": {"leg": critical.leg, "link": critical.link}}
-    lines = [f"Link loads of robot {robot.name} along {traj.name} (yield {loads.yield_strength / 1e6:.4g} MPa)", "",
+    lines = [f"Link loads of robot {robot.name} along {traj.name} (yield {loads.yield_strength / 1e6:.4g} MPa); "
+             f"maxima over {len(traj.t)} samples x {args.stations} stations per link (finer ones may find more)", "",
              table(["leg", "link", "max σ_vm (MPa)", "at t (s)", "at s (m)", "safety factor", "max deflection (m)"],
                    rows),
              "", f"Least safety factor {data['min_safety_factor']:.4g}: leg {critical.leg}, link {critical.link}."]

@@ -356,8 +356,8 @@ def _region_report(problem, result, args):
              "spacing": problem.region_spacing, "samples": len(coverage.points), **dexterity, "size": size,
              "parts": outcome.parts, "without_region": None, "energy_cost": None, "energy_cost_relative": None}
     lines = ["", f"Region: {problem.region.describe()}, {len(coverage.points)} samples (spacing {problem.region_spacing:g} m)",
-             f"  at the optimum: GCI {fmt_g(dexterity['gci'], 6)} (mean 1/κ, 2-norm), {dexterity['gci_frobenius']:.6f} "
-             f"(mean 3/κ_F); largest κ {fmt_g(dexterity['max_condition'], 6)}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
+             f"  at the optimum: GCI {_plus_minus(dexterity, 'gci')} (mean 1/κ, 2-norm), "
+             f"{_plus_minus(dexterity, 'gci_frobenius')} (mean 3/κ_F; ± the change at half the spacing); largest κ {fmt_g(dexterity['max_condition'], 6)}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
              f"L1 + L2 + L3 = {size:.6f} m"]
     for part in outcome.parts:
         active = [f"{label} ({c['active']} sample(s), the worst at {np.round(c['worst_point'], 4).tolist()})"
@@ -372,6 +372,14 @@ def _region_report(problem, result, args):
                      f"({free.status}); covering the region costs {cost:.6f} {unit}"
                      + (f" ({100 * cost / free.energy:.1f} %)" if free.energy else ""))
     return value, entry, lines
+
+
+def _plus_minus(values, name):
+    """`name`'s value ± its `name_error`, for the text ('-' where it is not defined for these wrists)."""
+    from ..present.text import fmt_g
+
+    value, error = values[name], values[f"{name}_error"]
+    return fmt_g(value, 6) if value is None else f"{fmt_g(value, 6)} ± {fmt_g(error, 2)}"
 
 
 def _strength(problem, x):

@@ -114,7 +114,8 @@ def run(args):
              f"({sim.reference}), {sim.t[0]:g}..{sim.t[-1]:g} s",
              f"  integrator {sim.integrator['method']} (rtol {sim.integrator['rtol']:g}, atol "
              f"{sim.integrator['atol']:g}): {sim.integrator['steps']} steps",
-             f"  tracking error: max {sim.max_error:.6g} m, rms {sim.rms_error:.6g} m, final {sim.error[-1]:.6g} m"]
+             f"  tracking error over the {len(sim.t)} output samples: max {sim.max_error:.6g} m, rms "
+             f"{sim.rms_error:.6g} m, final {sim.error[-1]:.6g} m"]
     for k in range(3):
         lines.append(f"  leg {k + 1}: torque {fmt(sim.tau[:, k].min()):>9} .. {fmt(sim.tau[:, k].max()):>9} N·m")
     lines.append(f"  positive energy {energies['positive']:.6g} J, net {energies['net']:.6g} J")

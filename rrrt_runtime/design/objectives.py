@@ -423,6 +423,22 @@ def _region_batch():
     return Batch(region_function(), shared=("geom", "branch", "delta"))
 
 
+def _dexterity_at(d, points):
+    """RegionCoverage.dexterity's means and maxima at numeric design d over `points`."""
+    from ..analysis.workspace import measures
+
+    branch, g = d.problem.branch, d.geom
+    frobenius = np.sqrt(_condition_batch()(points, g, branch)[0])
+    out = {"gci_frobenius": float(np.mean(3 / frobenius)), "max_condition_frobenius": float(frobenius.max()),
+           "gci": None, "max_condition": None}
+    if len(set(branch[1])) == 1:
+        robot = d.problem.robot_at(d.x)
+        kappa = measures(robot, points, int(branch[1, 0]), tuple(int(e) for e in branch[0])).kappa
+        out.update(gci=float(np.mean(np.where(np.isfinite(kappa), 1 / kappa, 0.0))),
+                   max_condition=float(np.max(np.where(np.isnan(kappa), np.inf, kappa))))
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class RegionCoverage:
     """Every sample of a region (workspace.Cylinder or Box, sampled every `spacing`) reachable by
@@ -491,18 +507,13 @@ class RegionCoverage:
     def dexterity(self, d):
         """At numeric design d, over the samples: the spec's GCI (mean of 1/κ, 2-norm κ, zero where
         singular), its Frobenius twin (mean of 3/κ_F, the gci objective) and the largest κ and κ_F;
-        the 2-norm values are None where the legs' wrist signs differ (workspace.measures takes one)."""
-        from ..analysis.workspace import measures
-
-        branch, g = d.problem.branch, d.geom
-        frobenius = np.sqrt(_condition_batch()(self.points, g, branch)[0])
-        out = {"gci_frobenius": float(np.mean(3 / frobenius)), "max_condition_frobenius": float(frobenius.max()),
-               "gci": None, "max_condition": None}
-        if len(set(branch[1])) == 1:
-            robot = d.problem.robot_at(d.x)
-            kappa = measures(robot, self.points, int(branch[1, 0]), tuple(int(e) for e in branch[0])).kappa
-            out.update(gci=float(np.mean(np.where(np.isfinite(kappa), 1 / kappa, 0.0))),
-                       max_condition=float(np.max(np.where(np.isnan(kappa), np.inf, kappa))))
+        the 2-norm values are None where the legs' wrist signs differ (workspace.measures takes one).
+        Each mean over the region carries its sampling error estimate (`gci_error`,
+        `gci_frobenius_error`): its change on the region sampled at half the spacing."""
+        out = _dexterity_at(d, self.points)
+        fine = _dexterity_at(d, self.region.samples(self.spacing / 2)[0])
+        for name in ("gci", "gci_frobenius"):
+            out[f"{name}_error"] = None if out[name] is None else abs(fine[name] - out[name])
         return out
 
     def explain(self, d):

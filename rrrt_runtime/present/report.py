@@ -567,7 +567,8 @@ def region_section(ctx):
         "Active without it: " + ("; ".join(free.active) if free.active else "none") + ".",
         "",
         f"Over the {len(coverage.points)} samples (spacing {problem.region_spacing:g} m) at the optimum: GCI "
-        f"{fmt(dexterity['gci'], 4)} (mean 1/κ, spec §8), mean 3/κ_F {fmt(dexterity['gci_frobenius'], 4)}, largest κ "
+        f"{fmt(dexterity['gci'], 4)} ± {fmt_g(dexterity['gci_error'], 2)} (mean 1/κ, spec §8; ± its change at half "
+        f"the spacing), mean 3/κ_F {fmt(dexterity['gci_frobenius'], 4)} ± {fmt_g(dexterity['gci_frobenius_error'], 2)}, largest κ "
         f"{fmt(dexterity['max_condition'], 3)} and κ_F {fmt(dexterity['max_condition_frobenius'], 3)}.",
         table(["part", "samples", "active constraints (samples)"],
               [[part["part"], part["samples"],
