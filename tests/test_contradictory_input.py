@@ -167,10 +167,12 @@ def test_too_few_samples_for_the_energy_warn(samples):
     assert code == 0 and "rrrt: warning:" in err and "integration error" in err and "--samples" in err
 
 
-def test_too_few_rows_in_a_file_warn_with_advice_that_applies(tmp_path):
-    path = tmp_path / "short.csv"
+@pytest.mark.parametrize("command", [("dynamics", "--brief"), ("optimize",)])
+@pytest.mark.parametrize("name", ["short.csv", "circle.csv"])  # a file named like a built-in is still a file
+def test_too_few_rows_in_a_file_warn_with_advice_that_applies(tmp_path, command, name):
+    path = tmp_path / name
     rrrt.to_csv(rrrt.circle(samples=5), path)
-    code, _, err = run("dynamics", "--trajectory-file", path, "--brief", "--json")
+    code, _, err = run(*command, "--trajectory-file", path, "--json")
     assert code == 0 and "integration error" in err and "more rows" in err
     assert "--samples" not in err  # refused for a file: its samples are its rows
 

@@ -222,10 +222,10 @@ def check_outputs(args, figure_names):
     return csv, figures, gif
 
 
-def warn_if_inaccurate(traj, energies, errors, from_file, metrics=None):
+def warn_if_inaccurate(traj, energies, errors, metrics=None):
     """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it (of
-    the `metrics` named, default every one), with the remedy that applies (a file's samples are its
-    rows: --samples does not apply to it); returns `errors`."""
+    the `metrics` named, default every one), with the remedy that applies (samples without a motion
+    are a file's rows, whatever its name: --samples does not apply to them); returns `errors`."""
     from ..core.defaults import ENERGY_ERROR_WARN
     from ..model.energy import UNITS
 
@@ -238,7 +238,7 @@ def warn_if_inaccurate(traj, energies, errors, from_file, metrics=None):
     if relative(worst) > ENERGY_ERROR_WARN:
         size = ("cannot be estimated from fewer than 3 samples" if not np.isfinite(errors[worst]) else
                 f"is about {100 * relative(worst):.3g} % (estimated by halving the samples)")
-        remedy = "sample the file more finely (more rows)" if from_file else "use more samples (--samples)"
+        remedy = "sample the file more finely (more rows)" if traj.motion is None else "use more samples (--samples)"
         warn(f"trajectory '{traj.name}': with {len(traj.t)} samples the integration error of the "
              f"'{worst}' energy {size}; {remedy} for energies accurate to {100 * ENERGY_ERROR_WARN:g} %")
     return errors

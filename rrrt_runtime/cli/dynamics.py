@@ -93,7 +93,7 @@ def run(args):
     if gif is not None:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
-    errors = warn_if_inaccurate(traj, energies, result.energy_errors(), bool(args.trajectory_file))
+    errors = warn_if_inaccurate(traj, energies, result.energy_errors())
     data = {
         "robot": robot_json(args, robot),
         "trajectory": traj.name,

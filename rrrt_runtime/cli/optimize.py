@@ -6,7 +6,6 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import InputError
 from .common import (
-    TRAJECTORIES,
     Result,
     add_common_options,
     add_trajectory_options,
@@ -172,7 +171,7 @@ def _warn_if_coarse(problem):
         drive = None if d.drive is None else (d.drive, d.drives["electrical_power"][:, part].T)
         if np.isfinite(tau).all() and np.isfinite(power).all():
             warn_if_inaccurate(traj, energies(traj.t, tau, power, drive), integration_errors(traj.t, tau, power, drive),
-                               traj.name not in TRAJECTORIES, [problem.metric])
+                               [problem.metric])
 
 
 def run(args):
