@@ -108,6 +108,15 @@ def test_each_layer_imports_only_the_layers_below_it():
                 f"{name} ({_layer(name)}) imports {imported} ({_layer(imported)}), a layer above it"
 
 
+def test_no_module_imports_another_modules_private_names():
+    """A name a module shares is public: `from .x import _name` reaches into x's insides."""
+    for path in PACKAGE.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level and node.module not in ("_version",):
+                private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+                assert not private, f"{path.relative_to(ROOT)}:{node.lineno} imports {private} from {node.module}"
+
+
 def test_the_library_never_imports_the_cli():
     modules = _modules()
     for name, path in modules.items():

@@ -18,7 +18,7 @@ def drawn(monkeypatch):
     figures = []
     monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
     yield figures
-    plt = plots._pyplot()
+    plt = plots.pyplot()
     for fig in figures:
         plt.close(fig)
 
@@ -32,7 +32,7 @@ def _dashed(line):
 
 
 def test_coincident_legs_are_dashed_on_top_and_named_in_the_legend():
-    plt = plots._pyplot()
+    plt = plots.pyplot()
     # the pick-and-place moves in the plane y = 0, which the base's symmetry maps legs 2 and 3 onto
     tau = inverse_dynamics(preset("thesis-dynamics"), pick_and_place(samples=41)).tau
     fig, ax = plt.subplots()
@@ -45,7 +45,7 @@ def test_coincident_legs_are_dashed_on_top_and_named_in_the_legend():
 
 
 def test_distinct_curves_keep_their_style_and_copies_of_one_curve_all_show():
-    plt = plots._pyplot()
+    plt = plots.pyplot()
     x = np.linspace(0, 1, 50)
     fig, ax = plt.subplots()
     # on the circle the legs' torques are shifted copies: not equal, so nothing is marked

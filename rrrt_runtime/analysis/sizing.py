@@ -83,7 +83,7 @@ class Sizing:
 DIRECT_DRIVE = Drive()
 
 
-def _cycle(robot, trajectories):
+def cycle(robot, trajectories):
     """Joint-side τ, θ̇1, θ̈1 and time weights of the trajectories run one after the other."""
     results = [inverse_dynamics(robot, tr) for tr in trajectories]
     stack = lambda f: np.concatenate([f(r) for r in results])  # noqa: E731
@@ -124,7 +124,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     lo, hi = finite_array("gear-ratio range (lower, upper)", gear_range, (2,))
     if not 0 < lo < hi:
         raise InputError(f"the gear-ratio range must satisfy 0 < lower < upper, got [{lo}, {hi}]")
-    results, tau, qd1, qdd1, w = _cycle(robot, trajectories)
+    results, tau, qd1, qdd1, w = cycle(robot, trajectories)
     peak_joint_speed = float(np.abs(qd1).max())
     why = "the gear-ratio range"
     # a faster gear would overspeed the motor; at rest (no joint speed) none does

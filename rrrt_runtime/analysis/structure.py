@@ -22,7 +22,7 @@ from ..core.errors import InputError, RRRTError, count, describe, finite_array, 
 from ..core.tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function, leg_geometry
-from ..model.dynamics import N_PARAMS, _split, inverse_dynamics, inverse_dynamics_function, parameter_vector
+from ..model.dynamics import N_PARAMS, split_parameters, inverse_dynamics, inverse_dynamics_function, parameter_vector
 from ..model.robot import (
     Robot,
     rectangle_sides,
@@ -291,7 +291,7 @@ def sample_loads_function(stations=LOAD_STATIONS):
     evenly spaced stations s ∈ [0, L_j] (spec §10; link_loads says how)."""
     q, qd, qdd = (ca.SX.sym(name, 3, 5) for name in ("q", "qd", "qdd"))
     f_base, n_base, params = ca.SX.sym("f_base", 15, 3), ca.SX.sym("n_base", 15, 3), ca.SX.sym("params", N_PARAMS)
-    geom, masses, g, _, legs = _split(params)
+    geom, masses, g, _, legs = split_parameters(params)
     fraction = ca.DM(np.linspace(0.0, 1.0, stations)).T
     ones = ca.DM.ones(1, stations)
     rows = []

@@ -54,9 +54,9 @@ def run(args):
     drive = sizing.robot.drive  # the ideal direct drive for a robot without one
     written = []
     if figure is not None:
-        from ..analysis.sizing import _cycle
+        from ..analysis.sizing import cycle
 
-        _, tau, qd1, qdd1, _ = _cycle(sizing.robot, trajectories)
+        _, tau, qd1, qdd1, _ = cycle(sizing.robot, trajectories)
         written.append(motor_figure(sizing, motor_outputs(drive, tau, qd1, qdd1), figure))
     motors = [{"leg": m.leg, "peak_torque": m.peak_torque, "rms_torque": m.rms_torque, "peak_speed": m.peak_speed,
                "peak_power": m.peak_power, "mean_power": m.mean_power,

@@ -71,7 +71,8 @@ WELD_TIMECONST = 2 * TIMESTEP
 WELD_IMPEDANCE = 0.9999
 
 
-def _fmt(values):
+def xml_numbers(values):
+    """Numbers as MJCF and URDF attributes take them: space-separated, each with every digit (repr)."""
     return " ".join(repr(float(v)) for v in np.ravel(values))
 
 
@@ -116,14 +117,14 @@ def _require_exportable(robot):
 
 
 def _frame(element, T):
-    element.set("pos", _fmt(T[:3, 3]))
-    element.set("xyaxes", _fmt(T[:3, :2].T))
+    element.set("pos", xml_numbers(T[:3, 3]))
+    element.set("xyaxes", xml_numbers(T[:3, :2].T))
 
 
 def _inertial(body, mass, com, inertia, standin_inertia=STANDIN_INERTIA):
     I = np.asarray(inertia) + standin_inertia * np.eye(3)
-    ET.SubElement(body, "inertial", pos=_fmt(com), mass=repr(float(mass) if mass > 0 else STANDIN_MASS),
-                  fullinertia=_fmt([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
+    ET.SubElement(body, "inertial", pos=xml_numbers(com), mass=repr(float(mass) if mass > 0 else STANDIN_MASS),
+                  fullinertia=xml_numbers([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
 
 
 def _leg(parent, robot, k):
@@ -137,7 +138,7 @@ def _leg(parent, robot, k):
         if j < 3:
             _inertial(body, *links[j])
             ET.SubElement(body, "geom", type="capsule", size=repr(LINK_RADIUS),
-                          fromto=_fmt([0, 0, 0, lengths[j], 0, 0]))
+                          fromto=xml_numbers([0, 0, 0, lengths[j], 0, 0]))
         elif j == 3:  # the Hooke cross: massless in the robot
             _inertial(body, 0.0, np.zeros(3), np.zeros((3, 3)))
             ET.SubElement(body, "geom", type="sphere", size=repr(1.5 * LINK_RADIUS))
@@ -154,30 +155,30 @@ def mjcf(robot, pose=None):
     root = ET.Element("mujoco", model=f"rrrt-{robot.name}")
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
     # RK4: Euler and implicitfast, first order, drift 1e-4 m off the circle in 0.5 s at TIMESTEP.
-    ET.SubElement(root, "option", gravity=_fmt(robot.gravity), timestep=repr(TIMESTEP), integrator="RK4")
+    ET.SubElement(root, "option", gravity=xml_numbers(robot.gravity), timestep=repr(TIMESTEP), integrator="RK4")
     ET.SubElement(ET.SubElement(root, "default"), "geom", contype="0", conaffinity="0", rgba="0.6 0.6 0.7 1")
     world = ET.SubElement(root, "worldbody")
     for k in range(3):
         _leg(world, robot, k)
     platform = ET.SubElement(world, "body", name="platform")
     for axis, name in zip(np.eye(3), "xyz"):
-        ET.SubElement(platform, "joint", name=f"platform_{name}", type="slide", axis=_fmt(axis))
+        ET.SubElement(platform, "joint", name=f"platform_{name}", type="slide", axis=xml_numbers(axis))
     # It only translates: its rotational inertia never matters (spec §6).
     _inertial(platform, robot.inertial.platform_mass, np.zeros(3), np.zeros((3, 3)))
-    ET.SubElement(platform, "geom", type="cylinder", size=_fmt([robot.geometry.r, LINK_RADIUS / 2]))
+    ET.SubElement(platform, "geom", type="cylinder", size=xml_numbers([robot.geometry.r, LINK_RADIUS / 2]))
     equality, actuator = ET.SubElement(root, "equality"), ET.SubElement(root, "actuator")
     for k in range(3):
         hooke = leg_frames(robot, q[k], k)[4]  # frame 5 at home, in the base frame
         site = ET.SubElement(platform, "site", name=f"platform_leg{k + 1}")
         _frame(site, np.vstack([np.hstack([hooke[:3, :3], (hooke[:3, 3] - p)[:, None]]), [0, 0, 0, 1]]))
         ET.SubElement(equality, "weld", name=f"leg{k + 1}_closure", site1=f"leg{k + 1}_hooke",
-                      site2=f"platform_leg{k + 1}", solref=_fmt([WELD_TIMECONST, 1.0]),
-                      solimp=_fmt([WELD_IMPEDANCE, WELD_IMPEDANCE, 0.001, 0.5, 2]))
+                      site2=f"platform_leg{k + 1}", solref=xml_numbers([WELD_TIMECONST, 1.0]),
+                      solimp=xml_numbers([WELD_IMPEDANCE, WELD_IMPEDANCE, 0.001, 0.5, 2]))
         ET.SubElement(actuator, "motor", name=f"leg{k + 1}_motor", joint=f"leg{k + 1}_theta1")
-    ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="home", qpos=_fmt(np.concatenate([q.ravel(), p])))
+    ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="home", qpos=xml_numbers(np.concatenate([q.ravel(), p])))
     ET.indent(root)
     comment = (f"<!-- rrrt: the 3-RRRT robot '{robot.name}' for MuJoCo (rrrt_runtime.export.mjcf). "
-               f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(PHI))} deg; SI units; keyframe home at p = {_fmt(p)} m. "
+               f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(PHI))} deg; SI units; keyframe home at p = {xml_numbers(p)} m. "
                f"Stand-ins: mass {STANDIN_MASS:g} kg where the robot has none, {STANDIN_INERTIA:g} kg m^2 "
                f"added to every principal inertia, fork inertia {FORK_INERTIA:g} kg m^2. Time step "
                f"{TIMESTEP:g} s, RK4 and weld time constant {WELD_TIMECONST:g} s (at least 2 time steps): "

@@ -28,7 +28,7 @@ from ..core.errors import instance
 from ..core.files import check_output
 from ..model.robot import PHI, Robot
 from .c import output_path, write_files
-from .mjcf import LINK_RADIUS, _fmt, joint_offsets, link_inertials
+from .mjcf import LINK_RADIUS, xml_numbers, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
 PLATFORM_ROTATION = np.diag([-1.0, -1.0, 1.0])
@@ -40,7 +40,7 @@ def _rpy(R):
 
 
 def _origin(parent, T):
-    ET.SubElement(parent, "origin", xyz=_fmt(T[:3, 3]), rpy=_fmt(_rpy(T[:3, :3])))
+    ET.SubElement(parent, "origin", xyz=xml_numbers(T[:3, 3]), rpy=xml_numbers(_rpy(T[:3, :3])))
 
 
 def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None, friction=None):
@@ -50,7 +50,7 @@ def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None, friction=Non
     ET.SubElement(joint, "parent", link=parent)
     ET.SubElement(joint, "child", link=child)
     if axis is not None:
-        ET.SubElement(joint, "axis", xyz=_fmt(axis))
+        ET.SubElement(joint, "axis", xyz=xml_numbers(axis))
     if friction is not None:
         ET.SubElement(joint, "dynamics", damping=repr(float(friction[1])), friction=repr(float(friction[0])))
     if kind == "prismatic":  # URDF requires limits on a prismatic joint; the robot gives none
@@ -62,13 +62,13 @@ def _link(root, name, length=None, inertial=None):
     if inertial is not None:
         mass, com, I = inertial
         element = ET.SubElement(link, "inertial")
-        ET.SubElement(element, "origin", xyz=_fmt(com), rpy="0 0 0")
+        ET.SubElement(element, "origin", xyz=xml_numbers(com), rpy="0 0 0")
         ET.SubElement(element, "mass", value=repr(float(mass)))
         ET.SubElement(element, "inertia", **{f"i{'xyz'[a]}{'xyz'[b]}": repr(float(I[a, b]))
                                              for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))})
     if length is not None:  # a rod along x from the frame's origin (spec §10)
         visual = ET.SubElement(link, "visual")
-        ET.SubElement(visual, "origin", xyz=_fmt([length / 2, 0, 0]), rpy=_fmt([0, np.pi / 2, 0]))
+        ET.SubElement(visual, "origin", xyz=xml_numbers([length / 2, 0, 0]), rpy=xml_numbers([0, np.pi / 2, 0]))
         ET.SubElement(ET.SubElement(visual, "geometry"), "cylinder", radius=repr(LINK_RADIUS), length=repr(float(length)))
     return link
 

@@ -111,7 +111,7 @@ def _parameter_function(inertial, gravity, platform_force, derived=None):
     return ca.Function("rrrt_parameters", [geom, dims], [ca.vertcat(*parts)], ["geom", "dims"], ["params"])
 
 
-def _split(params):
+def split_parameters(params):
     """The blocks of PARAMETER_BLOCKS: geom, masses, gravity, force, [leg 1, leg 2, leg 3]."""
     blocks, start = {}, 0
     for block, names in PARAMETER_BLOCKS:
@@ -160,7 +160,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     p, pd, pdd = (ca.SX.sym(n, 3) for n in ("p", "pd", "pdd"))
     params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
     friction_in, load = ca.SX.sym("friction", N_FRICTION), ca.SX.sym("load", 3, 5)
-    geom, masses, gravity, force, leg_inertial = _split(params)
+    geom, masses, gravity, force, leg_inertial = split_parameters(params)
     motion, newton_euler = leg_function("leg_joint_motion"), leg_function("leg_newton_euler")
 
     f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns

@@ -66,9 +66,9 @@ class StickAnimation:
     """The figure and its per-frame drawing; `draw(j)` sets frame j, `save(path)` writes the GIF."""
 
     def __init__(self, robot, t, P, reference=None, title="", branch=DEFAULT_BRANCH, max_frames=ANIMATION_FRAMES):
-        from .plots import _pyplot
+        from .plots import pyplot
 
-        plt = _pyplot()
+        plt = pyplot()
         self.t, self.P = np.asarray(t, dtype=float), np.asarray(P, dtype=float)
         self.frames, self.delays, self.slow = frame_timing(self.t, max_frames)
         self.joints = joint_positions(robot, self.P[self.frames], branch)
@@ -114,7 +114,7 @@ class StickAnimation:
         `progress` (a core.progress.Progress, default its current())."""
         from PIL import Image
 
-        from .plots import _pyplot
+        from .plots import pyplot
 
         images = []
         try:
@@ -130,7 +130,7 @@ class StickAnimation:
         except OSError as exc:
             raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
         finally:
-            _pyplot().close(self.fig)
+            pyplot().close(self.fig)
         return Path(path)
 
 

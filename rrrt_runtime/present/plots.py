@@ -89,7 +89,7 @@ def figure_paths(directory, names, force):
 
 def _save(fig, path):
     """Draw `fig` into `path` whole or not at all (files.atomic_write), then free it."""
-    plt = _pyplot()
+    plt = pyplot()
     try:
         with atomic_write(path, "wb") as fh:
             fig.savefig(fh, format="png")
@@ -98,7 +98,8 @@ def _save(fig, path):
     return Path(path)
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib.pyplot on the Agg backend (files only: no display is needed)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -112,7 +113,7 @@ def dynamics_figures(result, directory):
 
     `directory` is a callable name -> Path (so the caller decides about overwriting).
     """
-    plt = _pyplot()
+    plt = pyplot()
     t = result.trajectory.t
     paths = []
     for name, heading, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
@@ -135,7 +136,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     ratio = parameter == "gear_ratio"  # the only design parameter that is not a length
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     values = np.array([g.value for g in grid])
     energy = np.array([np.nan if g.energy is None else g.energy for g in grid])
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=120)
@@ -179,7 +180,7 @@ def motor_figure(sizing, motor_samples, path):
     motor_samples: MotorOutputs of the cycle (motor_torque, motor_speed: (N, 3))."""
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     drive = sizing.robot.drive
     speed, torque = motor_envelope(drive, motor_samples)
     fig, (whole, zoom) = plt.subplots(1, 2, figsize=(12, 5.2), dpi=120, layout="constrained")
@@ -231,7 +232,7 @@ def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
     (t, p (N, 3) in m, label, style) each; the points `marks` (M, 3), if given, are marked on the top view."""
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, (top, side) = plt.subplots(1, 2, figsize=(11, 4.6), dpi=120, layout="constrained",
                                     gridspec_kw={"width_ratios": (1, 1.3)})
     plot_curves(top, [(p[:, 0], p[:, 1], label, style) for _, p, label, style in tracks])
@@ -261,7 +262,7 @@ def plan_figures(result, paths):
     from ..design.plan import reference
     from ..model.dynamics import inverse_dynamics
 
-    plt = _pyplot()
+    plt = pyplot()
     planned = result.resample(400)
     ref = reference(result.problem, planned.t)
     goal = "time-optimal" if result.problem.time_optimal else f"least {result.problem.metric} energy"
@@ -385,7 +386,7 @@ def workspace_figures(result, directory, unit):
     from matplotlib.colors import LogNorm
     from matplotlib.lines import Line2D
 
-    plt = _pyplot()
+    plt = pyplot()
     lo, hi = result.bounds
     half = max(np.abs(lo[:2]).max(), np.abs(hi[:2]).max()) * 1.05
     u = np.linspace(-half, half, SLICE_POINTS)
@@ -560,7 +561,7 @@ def _surface_figure(result, unit, cyl, cyl_label, path):
     from matplotlib.ticker import MaxNLocator
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    plt = _pyplot()
+    plt = pyplot()
     stride = 1
     while True:
         T = workspace_surface(result, stride)
@@ -620,7 +621,7 @@ def region_figure(result, region, path, unit, title):
     import numpy as np
     from matplotlib.colors import LogNorm
 
-    plt = _pyplot()
+    plt = pyplot()
     lo, hi = result.bounds
     half = max(np.abs(lo[:2]).max(), np.abs(hi[:2]).max()) * 1.05
     u = np.linspace(-half, half, SLICE_POINTS)
@@ -662,7 +663,7 @@ SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_pa
 def simulation_figures(sim, paths):
     """The tracking error against time, the applied drive torques, and the platform path against the
     reference (path_figure); `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
-    plt = _pyplot()
+    plt = pyplot()
     label = f"{sim.controller} on '{sim.trajectory.name}'"
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
     ax.semilogy(sim.t, sim.error, color="C0", label="‖p − p_ref‖")
@@ -699,7 +700,7 @@ def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
     outside the workspace or singular), labelled `quantity`, the pose marked if given."""
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.0, 5.0), dpi=120)
     mesh = ax.pcolormesh(x, y, np.ma.masked_invalid(values), shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label=quantity)
@@ -722,7 +723,7 @@ def deflection_figure(result, name, path):
     """Quasi-static platform deflection (components and magnitude, µm) against time."""
     import numpy as np
 
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120, layout="constrained")
     curves = [(result.t, 1e6 * result.deflection[:, a], f"δ{axis}", {"color": f"C{a}"}) for a, axis in enumerate("xyz")]
     plot_curves(ax, curves + [(result.t, 1e6 * np.linalg.norm(result.deflection, axis=1), "|δ|",
@@ -741,7 +742,7 @@ DIAGRAM_FIGURE = "critical_link_diagrams.png"
 
 def stress_figure(loads, name, path):
     """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7.6, 7.0), dpi=120, sharex=True, layout="constrained")
     for k, ax in enumerate(axes):
         plot_curves(ax, [(loads.t, link.von_mises.max(axis=1) / 1e6, f"link {link.link}", {"color": f"C{link.link - 1}"})
@@ -757,7 +758,7 @@ def stress_figure(loads, name, path):
 
 def diagram_figure(link, sample, t, path):
     """Internal forces and moments along a link at one sample (frame j)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
     values = link.loads[sample]
     for ax, offset, labels in ((top, 0, ("axial N", "shear V_y", "shear V_z")),
