@@ -147,3 +147,10 @@ def test_torque_and_condition_bounds_hold_at_the_optimum(robot, thesis_problem, 
         else:
             assert kappa <= margins.max_condition * (1 + 1e-7)
         assert result.energy >= thesis_optimum.energy - 1e-9  # a tighter problem cannot do better
+
+
+def test_bounds_may_be_numpy_arrays():
+    robot = preset("thesis-dynamics")
+    listed = DesignProblem(robot, (circle(samples=21),), ("L3",), (0.5,), (1.5,))
+    arrays = DesignProblem(robot, (circle(samples=21),), ("L3",), np.array([0.5]), np.array([1.5]))
+    assert arrays.lower == listed.lower and arrays.upper == listed.upper

@@ -125,6 +125,14 @@ def test_check_output_creates_the_missing_folders_as_mkdir_p(tmp_path):
     assert (tmp_path / "a" / "b" / "c").read_text() == "x"  # the file in the way is kept
 
 
+@pytest.mark.parametrize("name", ["~", "~user", "$HOME"])
+def test_an_unexpanded_shell_name_is_not_created(tmp_path, monkeypatch, name):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(InputError, match="shell expansion"):
+        check_output(Path(name) / "out.csv")
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_make_directories_refuses_what_it_cannot_create(unwritable_dir):
     with pytest.raises(InputError, match="cannot create the directory"):
         make_directories(unwritable_dir / "new" / "deeper")

@@ -247,3 +247,14 @@ def test_the_gif_writer_reports_its_frames(recorded, tmp_path):
     (bar,) = recorded.bars
     assert bar.label == "animation a.gif" and bar.total == 7 and bar.unit == "frame"
     assert sum(n for n, _ in bar.updates) == 7 and path.stat().st_size > 0
+
+
+def test_reporting_takes_a_progress_or_none():
+    from rrrt_runtime import SILENT, InputError, reporting
+    from rrrt_runtime.core.progress import current
+
+    with reporting(None):
+        assert current() is SILENT
+    with pytest.raises(InputError, match="progress must be a Progress"):
+        with reporting(print):  # the old callback style
+            pass

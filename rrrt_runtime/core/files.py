@@ -93,6 +93,10 @@ def make_directories(directory):
         if os.path.lexists(folder) and not folder.is_dir():
             raise InputError(f"cannot create the directory {directory}: {folder} is in the way and is not a "
                              "directory; expected a directory or a missing name there")
+        if not os.path.lexists(folder) and (folder.name.startswith("~") or "$" in folder.name):
+            # a shell expands these; created as they stand they would be a folder named '~' here
+            raise InputError(f"not creating the directory {folder}: its name {folder.name!r} looks like a shell "
+                             "expansion that did not happen; expected the full path")
     try:
         directory.mkdir(parents=True, exist_ok=True)
     except OSError as exc:

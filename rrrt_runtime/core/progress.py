@@ -61,8 +61,10 @@ def current():
 def resolve(progress):
     """`progress`, or current() for None: what a function's `progress=None` means; InputError for
     anything without a Progress's start and note."""
-    if progress is None:
-        return current()
+    return current() if progress is None else _checked(progress)
+
+
+def _checked(progress):
     if not all(callable(getattr(progress, name, None)) for name in ("start", "note")):
         raise InputError(f"progress must be a Progress (with start and note methods) or None, got "
                          f"{describe(progress)}")
@@ -71,7 +73,9 @@ def resolve(progress):
 
 @contextmanager
 def reporting(progress):
-    """Make `progress` current() for the block."""
+    """Make `progress` current() for the block (None: SILENT); InputError for anything else that is
+    not a Progress."""
+    progress = SILENT if progress is None else _checked(progress)
     token = _current.set(progress)
     try:
         yield progress

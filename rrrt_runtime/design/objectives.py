@@ -457,7 +457,6 @@ class RegionCoverage:
 
         instance("region", self.region, (Cylinder, Box))
         instance("margins", self.margins, Margins)
-        instance("margins", self.margins, Margins)
         points, parts = self.region.samples(self.spacing)
         require_above_base(points, self.region.describe())
         object.__setattr__(self, "points", points)

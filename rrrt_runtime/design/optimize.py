@@ -144,6 +144,8 @@ class DesignProblem:
         stands for a one-element tuple, a region may be given as parse_region's text."""
         def several(name, kind, what):
             value = getattr(self, name)
+            if isinstance(value, np.ndarray) and value.ndim == 1:  # e.g. bounds as an array
+                value = value.tolist()
             if isinstance(value, kind):
                 value = (value,)
             if not isinstance(value, (tuple, list)) or not all(isinstance(v, kind) for v in value):

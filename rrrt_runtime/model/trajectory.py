@@ -398,8 +398,9 @@ def to_csv(trajectory, path, overwrite=False):
     ----------
     trajectory : Trajectory
     path : str or os.PathLike
-        File to write; its directory must exist and be writable. It is written whole or not at
-        all (files.atomic_write), checked first by files.check_output.
+        File to write; its missing folders are created (as mkdir -p), and its folder must be
+        writable. It is written whole or not at all (files.atomic_write), checked first by
+        files.check_output.
     overwrite : bool
         Replace an existing file (a symbolic link is itself replaced, never written through);
         without it an existing file raises InputError.
