@@ -81,17 +81,24 @@ def cli_page():
              "`rrrt COMMAND --help` prints. Conventions every command shares (units, `--json`, errors, output "
              "files) are in [Files, environment and cache](files.md) and [Conventions](conventions.md); "
              "the tutorials show the commands at work.", ""]
+    program = build_parser([])
+    lines += _parser_section("rrrt", program, skip=argparse._SubParsersAction)
     for name in COMMANDS:
-        parser = build_parser([name]).commands[name]
-        formatter = parser._get_formatter()
-        lines += [f"## rrrt {name}", "", "```text", parser.format_usage().strip(), "```", ""]
-        if parser.description:
-            lines += [_text(parser.description), ""]
-        for group in parser._action_groups:
-            actions = [a for a in group._group_actions if a.help is not argparse.SUPPRESS]
-            if actions:
-                lines += [f"**{_text(group.title)}**", ""] + [_option(a, formatter) for a in actions] + [""]
+        lines += _parser_section(f"rrrt {name}", build_parser([name]).commands[name])
     return "\n".join(lines)
+
+
+def _parser_section(title, parser, skip=()):
+    """A parser's usage, description and options by group (actions of type `skip` left out)."""
+    formatter = parser._get_formatter()
+    lines = [f"## {title}", "", "```text", parser.format_usage().strip(), "```", ""]
+    if parser.description:
+        lines += [_text(parser.description), ""]
+    for group in parser._action_groups:
+        actions = [a for a in group._group_actions if a.help is not argparse.SUPPRESS and not isinstance(a, skip)]
+        if actions:
+            lines += [f"**{_text(group.title)}**", ""] + [_option(a, formatter) for a in actions] + [""]
+    return lines
 
 
 def _defined_at(module, name):

@@ -21,14 +21,14 @@ print(f"least safety factor {loads.min_safety_factor:.2f} (leg {worst.leg}, link
 
 stiff = rrrt.compliance(robot, p)
 values, _ = stiff.principal
-print(f"principal stiffnesses at p: {(values / 1e3).round(2)} kN/m")
-print(f"deflection under 100 N down: {(stiff.deflection([0, 0, -100]) * 1e6).round(3)} µm")
+print(f"principal stiffnesses at p: {(values / 1e3).round(2) + 0.0} kN/m")
+print(f"deflection under 100 N down: {(stiff.deflection([0, 0, -100]) * 1e6).round(3) + 0.0} µm")
 
 # Sensitivity of p to the 21 geometric parameters, then 0.1 mm / 0.1 mrad tolerances on all of them.
 sens = rrrt.sensitivity(robot, p)
 tol = rrrt.Tolerances.from_mapping({name: 1e-4 for name in ("L1", "L2", "L3", "R", "r", "phi", "theta1_offset")})
 bound = rrrt.tolerance_analysis(sens, tol)
-print(f"worst-case error per axis: {(bound.worst_case * 1e3).round(4)} mm, std {(bound.std * 1e3).round(4)} mm")
+print(f"worst-case error per axis: {(bound.worst_case * 1e3).round(4) + 0.0} mm, std {(bound.std * 1e3).round(4) + 0.0} mm")
 mc = rrrt.monte_carlo(robot, sens, tol, samples=200, seed=1)
-print(f"Monte Carlo ({mc.samples} robots): max |error| {(mc.max * 1e3).round(4)} mm, std {(mc.std * 1e3).round(4)} mm")
+print(f"Monte Carlo ({mc.samples} robots): max |error| {(mc.max * 1e3).round(4) + 0.0} mm, std {(mc.std * 1e3).round(4) + 0.0} mm")
 print(f"largest Monte Carlo error / linear worst case: {np.max(mc.max / bound.worst_case):.2f}")

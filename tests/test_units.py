@@ -200,8 +200,14 @@ def test_a_plan_csv_is_a_trajectory_file(tmp_path):
                          "--csv", path)
     assert _header(path)[:2] == ["t [s]", "x [m]"]
     data, _ = run_json("dynamics", "--trajectory-file", path, "--brief")
-    np.testing.assert_array_equal(data["t"], plan["trajectory"]["t"])
-    assert _columns(path)[0]["az"].tolist() == np.array(plan["trajectory"]["pdd"])[:, 2].tolist()
+    columns = _columns(path)[0]
+    np.testing.assert_array_equal(data["t"], columns["t"])
+    # the file holds the motion at PLAN_DENSE_SAMPLES per interval: every (PLAN_DENSE_SAMPLES/2)-th
+    # sample is a knot or a midpoint of the plan's own (its JSON trajectory)
+    step = defaults.PLAN_DENSE_SAMPLES // 2
+    np.testing.assert_allclose(columns["t"][::step], plan["trajectory"]["t"], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(columns["az"][::step], np.array(plan["trajectory"]["pdd"])[:, 2], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(columns["x"][::step], np.array(plan["trajectory"]["p"])[:, 0], rtol=0, atol=1e-9)
 
 
 @pytest.mark.parametrize("source, column, wrong", [

@@ -35,7 +35,8 @@ def add_parser(subparsers):
     add_common_options(p, robot=True)
     add_trajectory_options(p)
     p.add_argument("--brief", action="store_true",
-                   help="JSON with t, tau, power and energy only (the full document is ~7 kB per sample)")
+                   help="JSON whose per-sample outputs are t, tau and power only (and the motor side with a drive), beside "
+                        "the energies and summaries (the full document is ~7 kB per sample)")
     p.add_argument("--csv", metavar="FILE", type=file_name, help="write every output per sample to a CSV file")
     p.add_argument("--plot", metavar="DIR", type=file_name,
                    help="write the torque and power of each leg as PNG files (on the thesis circle: its figures "

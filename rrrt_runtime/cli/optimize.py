@@ -264,12 +264,12 @@ def run(args):
                  + (f", trajectories {', '.join(repr(t.name) for t in problem.trajectories)} kept reachable"
                     if problem.trajectories else ""), ""]
     for name, lo, hi, x in zip(problem.parameters, problem.lower, problem.upper, result.x):
-        lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}])")
+        lines.append(f"  {name:5s} = {x:.6f}{_unit(name)}   (range [{lo:g}, {hi:g}]{_unit(name)})")
     if result.from_scan:
         lines += [f"  {quantity} = {result.energy:.6f} {shown} (exact; {result.seconds:.2f} s)",
                   f"  this is the best scanned design, not an IPOPT optimum: {result.note}"]
     else:
-        lines += [f"  {quantity} = {result.energy:.6f} {shown} (NLP objective {result.objective:.6f}; "
+        lines += [f"  {quantity} = {result.energy:.6f} {shown} (NLP objective {result.objective:.6f} {shown}; "
                   f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
     if result.start.feasible and problem.metric in REGION_METRICS:
         lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}")

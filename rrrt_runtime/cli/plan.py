@@ -42,7 +42,8 @@ def add_parser(subparsers):
                    help=f"collocation intervals (default {defaults.PLAN_INTERVALS})")
     p.add_argument("--rest", action="store_true", help="start and end at rest (zero velocity and acceleration)")
     p.add_argument("--csv", metavar="FILE", type=file_name,
-                   help="write the planned trajectory (the format of --trajectory-file: rrrt dynamics reads it)")
+                   help="write the planned motion, sampled as densely as its energy is evaluated (PLAN_DENSE_SAMPLES per "
+                        "interval), in the format of --trajectory-file (rrrt dynamics reads it)")
     p.add_argument("--plot", metavar="DIR", type=file_name, help="write the path and the profiles as PNG files")
     p.add_argument("--force", action="store_true", help="overwrite existing output files")
     p.set_defaults(handler=run)
@@ -60,7 +61,9 @@ def run(args):
     result = plan(problem)
     written = []
     if csv is not None:
-        written.append(to_csv(result.trajectory, csv, overwrite=True))
+        # the motion itself, as densely as its energy was evaluated: the knots alone are too coarse for it
+        dense = defaults.PLAN_DENSE_SAMPLES * problem.intervals + 1
+        written.append(to_csv(result.resample(dense), csv, overwrite=True))
     if figures is not None:
         written += plan_figures(result, figures)
     tr, motion = result.trajectory, result.motion
