@@ -201,7 +201,8 @@ class Cylinder:
         return P, parts
 
     def describe(self):
-        return f"the cylinder r ≤ {self.radius:g}, {self.z_min:g} ≤ z ≤ {self.z_max:g} about the base axis"
+        return (f"the cylinder r ≤ {self.radius:g}, {self.z_min:g} ≤ z ≤ {self.z_max:g} about the base axis "
+                "(the robot's length unit)")
 
 
 @dataclass(frozen=True)
@@ -239,7 +240,7 @@ class Box:
 
     def describe(self):
         return (f"the box {self.x0:g} ≤ x ≤ {self.x1:g}, {self.y0:g} ≤ y ≤ {self.y1:g}, "
-                f"{self.z0:g} ≤ z ≤ {self.z1:g}")
+                f"{self.z0:g} ≤ z ≤ {self.z1:g} (the robot's length unit)")
 
 
 #: A region's sampling may not exceed this many points (each adds nine constraints to a design NLP).

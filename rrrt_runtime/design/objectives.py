@@ -529,7 +529,7 @@ class RegionCoverage:
 
     def describe(self):
         m = self.margins
-        return (f"every sample of {self.region.describe()} (spacing {self.spacing:g}, {len(self.points)} samples) "
+        return (f"every sample of {self.region.describe()} (spacing {self.spacing:g} in the robot's length unit, {len(self.points)} samples) "
                 f"reachable with |cos θ2| ≤ {1 - m.cos_theta2:g} and |y_k| ≤ L3 − {m.y:g}"
                 + (f", Frobenius condition number ≤ {m.max_condition:g}" if m.max_condition is not None else "")
                 + f", |direct| and |constraint| singularity measures ≥ {m.closure:g} without a change of sign")
