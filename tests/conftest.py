@@ -4,6 +4,7 @@ sections 2-4), independent of derive/, generated/ and rrrt_runtime's own arithme
 
 The NumPy twin is reached through the `np_model` fixture (pytest discourages importing conftest).
 """
+import codecs
 import fcntl
 import math
 import os
@@ -217,6 +218,20 @@ class RecordedBar(Bar):
 
     def close(self):
         self.closed = True
+
+
+def read_terminal(master):
+    """What a child writes to the pseudo-terminal `master`, decoded as it comes, until the child has
+    gone (then reading the terminal's other end fails with EIO, or gives nothing)."""
+    decoder = codecs.getincrementaldecoder("utf-8")(errors="replace")  # a bar's characters may straddle reads
+    while True:
+        try:
+            data = os.read(master, 1 << 16)
+        except OSError:
+            return
+        if not data:
+            return
+        yield decoder.decode(data)
 
 
 class RecordingProgress(Progress):

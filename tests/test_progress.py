@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import read_terminal
 
 from rrrt_runtime import preset
 from rrrt_runtime.analysis import accuracy
@@ -38,19 +39,11 @@ def run_cli(argv, terminal=False):
     with tempfile.TemporaryFile("w+") as out:
         child = subprocess.Popen(command, stdout=out, stderr=slave, stdin=subprocess.DEVNULL)
         os.close(slave)
-        chunks = []
-        while True:
-            try:
-                data = os.read(master, 1 << 16)
-            except OSError:  # EIO: the child has gone, and with it the terminal's other end
-                break
-            if not data:
-                break
-            chunks.append(data)
+        err = "".join(read_terminal(master))
         os.close(master)
         status = child.wait(timeout=300)
         out.seek(0)
-        return status, out.read(), b"".join(chunks).decode()
+        return status, out.read(), err
 
 
 # --- the command line -----------------------------------------------------------------------------

@@ -3,6 +3,7 @@ import signal
 
 import numpy as np
 import pytest
+from conftest import read_terminal
 from test_cli import run_json
 
 from rrrt_runtime.core.tolerances import FK_SINGULAR
@@ -84,14 +85,8 @@ def _interrupted_while(args, running, sig):
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     os.close(slave)
     err, sent = "", False
-    while True:
-        try:
-            data = os.read(master, 1 << 16)
-        except OSError:  # EIO: the child has gone, and with it the terminal's other end
-            break
-        if not data:
-            break
-        err += data.decode(errors="replace")
+    for text in read_terminal(master):
+        err += text
         if not sent and running in err:
             time.sleep(0.5)
             proc.send_signal(sig)
