@@ -193,7 +193,7 @@ def test_a_plan_built_ahead_on_another_thread_is_loaded_not_built_again(robot, r
     current progress (SILENT), not to the caller's."""
     problem = PlanProblem(robot, WAYPOINTS, DURATION, intervals=4, rest=True)
     built = []
-    worker = threading.Thread(target=lambda: built.append(prepare(problem)))
+    worker = threading.Thread(target=lambda: built.append(prepare(problem, compiled=True)))
     worker.start()
     worker.join()
     assert built[0] is not None and built[0].is_file()

@@ -277,8 +277,7 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
     _require_reachable_start(problem, Z0[0:3].T)
     if problem.duration is not None:
         _require_physical_duration(problem, ref)
-    if compiled is None:
-        compiled = N >= defaults.PLAN_COMPILE_INTERVALS
+    compiled = _compiles(problem, compiled)
     iterations = IterationReport("rrrt_plan_iterations", nlp.x.numel(), nlp.g.numel(), nlp.p.numel())
     with progress.start("setting up IPOPT: the NLP's derivatives", unit=None):
         solver = _solver(nlp, compiled, iterations)
@@ -464,11 +463,18 @@ _OPTIONS = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level
             "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
 
 
-def prepare(problem: PlanProblem):
-    """Build the compiled NLP of `plan(problem, compiled=True)` into the cache, if it is not there,
-    and return its path (None without a compiler): a caller with other work can build it ahead, on
-    another thread, while the compiler runs on another core."""
-    return _library(_transcribe(problem))
+def prepare(problem: PlanProblem, compiled: bool | None = None):
+    """Build the compiled NLP that `plan(problem, compiled=compiled)` uses into the cache, if it is
+    not there, and return its path (None where that plan is interpreted, or without a compiler): a
+    caller with other work can build it ahead, on another thread, while the compiler runs on
+    another core."""
+    return _library(_transcribe(problem)) if _compiles(problem, compiled) else None
+
+
+def _compiles(problem, compiled):
+    """Whether `plan(problem, compiled=compiled)` evaluates a compiled NLP (None: from
+    defaults.PLAN_COMPILE_INTERVALS intervals on)."""
+    return problem.intervals >= defaults.PLAN_COMPILE_INTERVALS if compiled is None else compiled
 
 
 def _library(nlp):

@@ -688,8 +688,7 @@ def _prepare_plans():
     from ..design.plan import prepare
 
     for problem in _plan_problems():
-        if problem.intervals >= defaults.PLAN_COMPILE_INTERVALS:  # what plan() compiles
-            prepare(problem)
+        prepare(problem)
 
 
 #: Work started when the report starts, by section: the planning section's compiles (tens of seconds
