@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from bench import line, median_time, verdict
-from rrrt_runtime import preset
+from rrrt_runtime import SILENT, preset
 from rrrt_runtime.core import defaults
 from rrrt_runtime.model.trajectory import circle, pick_and_place
 
@@ -43,7 +43,7 @@ def _exact(problem):
 
 def _outside_functions(problem, result):
     """Seconds of the last IPOPT start of `result` spent outside the NLP's functions, and its iterations."""
-    solver = design._solve(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET).solver
+    solver = design._solve(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET, False, SILENT).solver
     inside = sum(v for k, v in solver.stats().items() if k.startswith("t_wall_nlp_"))
     return result.starts[-1].seconds - inside, result.starts[-1].iterations
 
