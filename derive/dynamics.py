@@ -10,24 +10,24 @@ links L1, L2, L3; bodies 4 (Hooke cross) and 5 are massless; frame 5's origin is
 import sympy as sp
 
 from .codegen import FunctionSpec
-from .dh import L1, L2, L3, LEG_GEOMETRY, a_matrices, frames_in_leg, p, phi, q, rot_z
+from .dh import (ACTUATED, L1, L2, L3, LEG_GEOMETRY, LINKS, PLATFORM, a_matrices, close_chain, frames_in_leg,
+                 orientation_closure, p, phi, q, rot_z)
 from .identities import matrix_vanishes, vanishes
-from .kinematics import (chain_position, closed_form_orientation, hooke_local, ik_terms, leg_coordinates,
-                         plain_sqrt, raw_angles, wrap)
+from .kinematics import chain_position, hooke_local, ik_terms, leg_coordinates, plain_sqrt, raw_angles, wrap
 
-qd = sp.Matrix(sp.symbols("dtheta1:6", real=True))
-qdd = sp.Matrix(sp.symbols("ddtheta1:6", real=True))
+qd = sp.Matrix([sp.Symbol(f"d{s.name}", real=True) for s in q])
+qdd = sp.Matrix([sp.Symbol(f"dd{s.name}", real=True) for s in q])
 pd = sp.Matrix(sp.symbols("pd1:4", real=True))
 pdd = sp.Matrix(sp.symbols("pdd1:4", real=True))
 gravity = sp.Matrix(sp.symbols("g1:4", real=True))
 wrench = sp.Matrix(sp.symbols("wf1:4", real=True) + sp.symbols("wn1:4", real=True))
 elbow, wrist = sp.symbols("elbow wrist", real=True)
 
-LINK_COUNT = 3
-masses = sp.symbols("m1:4", real=True)
-coms = [sp.Matrix(sp.symbols(f"c{j}x c{j}y c{j}z", real=True)) for j in range(1, 4)]
+LINK_COUNT = len(LINKS)
+masses = sp.symbols(f"m1:{LINK_COUNT + 1}", real=True)
+coms = [sp.Matrix(sp.symbols(f"c{j}x c{j}y c{j}z", real=True)) for j in range(1, LINK_COUNT + 1)]
 _inertia_names = ("xx", "yy", "zz", "xy", "xz", "yz")
-inertias = [sp.symbols(" ".join(f"I{j}{n}" for n in _inertia_names), real=True) for j in range(1, 4)]
+inertias = [sp.symbols(" ".join(f"I{j}{n}" for n in _inertia_names), real=True) for j in range(1, LINK_COUNT + 1)]
 
 
 def inertia_matrix(I):
@@ -61,7 +61,7 @@ def joint_motion():
     """q, q̇, q̈ of one leg from (p, ṗ, p̈): closed-form IK and the inverse of the chain Jacobian.
 
     The Hooke centre h(θ1, θ2, θ3) moves with the platform, so J θ̇ = Rz(−φ) ṗ and
-    J θ̈ = Rz(−φ) p̈ − J̇ θ̇ with J = ∂h/∂θ; θ4 = −θ3 and θ5 = −π − θ1 − θ2 give the rest.
+    J θ̈ = Rz(−φ) p̈ − J̇ θ̇ with J = ∂h/∂θ; dh.orientation_closure gives the rest.
     """
     theta = sp.Matrix(raw_angles(ik_terms(*leg_coordinates(p), plain_sqrt)))  # the proved closed form
 
@@ -78,10 +78,8 @@ def joint_motion():
     acc = Jinv * (rot * pdd - Jdot_td.xreplace(dict(zip(td, vel))))
     sub = dict(zip(t, theta))
     vel, acc = vel.xreplace(sub), acc.xreplace(sub)  # symbols for expressions: xreplace, not the slower subs
-    q_out = [theta[0], theta[1], theta[2], -theta[2], -sp.pi - theta[0] - theta[1]]
-    qd_out = [vel[0], vel[1], vel[2], -vel[2], -vel[0] - vel[1]]
-    qdd_out = [acc[0], acc[1], acc[2], -acc[2], -acc[0] - acc[1]]
-    return (sp.Matrix([wrap(a) for a in q_out]), sp.Matrix(qd_out), sp.Matrix(qdd_out))
+    return (sp.Matrix([wrap(a) for a in close_chain(theta)]), sp.Matrix(close_chain(vel, rates=True)),
+            sp.Matrix(close_chain(acc, rates=True)))
 
 
 def newton_euler(a_mats):
@@ -92,13 +90,14 @@ def newton_euler(a_mats):
     body i−1 exerts on body i at joint i (frame i), and τ_i = n_i · z_i.
     """
     z = sp.Matrix([0, 0, 1])
-    rots = [A[:3, :3] for A in a_mats[:5]]  # R_{i-1,i}
-    offsets = [A[:3, 3] for A in a_mats[:5]]  # origin of frame i in frame i-1
+    joints = len(q)
+    rots = [A[:3, :3] for A in a_mats[:joints]]  # R_{i-1,i}
+    offsets = [A[:3, 3] for A in a_mats[:joints]]  # origin of frame i in frame i-1
     base = rot_z(phi)[:3, :3]
     omega, omegad = sp.zeros(3, 1), sp.zeros(3, 1)
     vd = base.T * (-gravity)
     Fs, Ns, omegas = [], [], []
-    for i in range(5):
+    for i in range(joints):
         Rt = rots[i].T  # R_{i,i-1}
         vd = Rt * (omegad.cross(offsets[i]) + omega.cross(omega.cross(offsets[i])) + vd)
         omegad = Rt * omegad + (Rt * omega).cross(qd[i] * z) + qdd[i] * z
@@ -110,12 +109,12 @@ def newton_euler(a_mats):
             Fs.append(masses[i] * vc)
             Ns.append(I * omegad + omega.cross(I * omega))
     # Frames 0..5 in the base: rotations to express the tip wrench and report base-frame values.
-    frame_rot = [base * T[:3, :3] for T in frames_in_leg(a_mats)[:5]]
-    f_next = -(frame_rot[4].T * wrench[:3, 0])  # what body 5 exerts on the platform
-    n_next = -(frame_rot[4].T * wrench[3:, 0])
+    frame_rot = [base * T[:3, :3] for T in frames_in_leg(a_mats)[:joints]]
+    f_next = -(frame_rot[-1].T * wrench[:3, 0])  # what body 5 exerts on the platform
+    n_next = -(frame_rot[-1].T * wrench[3:, 0])
     R_next, P_next = sp.eye(3), sp.zeros(3, 1)  # the tip wrench acts at frame 5's origin
-    f_out, n_out = [None] * 5, [None] * 5
-    for i in reversed(range(5)):
+    f_out, n_out = [None] * joints, [None] * joints
+    for i in reversed(range(joints)):
         F = Fs[i] if i < LINK_COUNT else sp.zeros(3, 1)
         N = Ns[i] if i < LINK_COUNT else sp.zeros(3, 1)
         c = coms[i] if i < LINK_COUNT else sp.zeros(3, 1)
@@ -129,10 +128,11 @@ def newton_euler(a_mats):
     inertial_forces = [F + masses[i] * frame_rot[i].T * gravity for i, F in enumerate(Fs)]
     f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
     n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
-    hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
-    # The runtime's closed-chain solve relies on this moment doing no work at joints 2 and 3.
-    closure = closed_form_orientation()
-    for j in (1, 2):
+    first, second = PLATFORM
+    hooke_axis = frame_rot[first][:, 2].cross(frame_rot[second][:, 2])  # z4 × z5: the moment the cross carries
+    # The runtime's closed-chain solve relies on this moment doing no work at the passive joints 2 and 3.
+    closure = orientation_closure()
+    for j in (j for j in range(joints) if j != ACTUATED and j not in PLATFORM):
         if not vanishes(hooke_axis.dot(frame_rot[j][:, 2]).subs(closure)):
             raise AssertionError(f"z4 × z5 is not perpendicular to z{j + 1}")
     return {

@@ -7,7 +7,8 @@ import sympy as sp
 from sympy.simplify.fu import TR10i
 
 from .codegen import FunctionSpec, Square, Wrap
-from .dh import L1, L2, L3, LEG_GEOMETRY, R, a_matrices, frames_in_leg, p, phi, platform_pose, q, r, rot_z
+from .dh import (L1, L2, L3, LEG_GEOMETRY, R, a_matrices, close_chain, frames_in_leg, orientation_closure, p, phi, q,
+                 r, rot_z)
 from .identities import matrix_vanishes, vanishes
 
 elbow, wrist = sp.symbols("elbow wrist", real=True)  # branch signs: ±1
@@ -19,19 +20,6 @@ def leg_coordinates(p_vec):
     x = sp.cos(phi) * p_vec[0] + sp.sin(phi) * p_vec[1] + r - R
     y = -sp.sin(phi) * p_vec[0] + sp.cos(phi) * p_vec[1]
     return x, y, p_vec[2]
-
-
-def closed_form_orientation():
-    """θ4 and θ5 that keep the platform orientation constant."""
-    return {q[3]: -q[2], q[4]: -sp.pi - q[0] - q[1]}
-
-
-def prove_orientation(chain):
-    """A1⋯A6 with θ4 = −θ3, θ5 = −π − θ1 − θ2 has the platform's rotation diag(−1, −1, 1)."""
-    rot = chain[:3, :3].subs(closed_form_orientation())
-    expected = platform_pose(p)[:3, :3]
-    if not matrix_vanishes(rot - expected):
-        raise AssertionError(f"orientation of the closed form is {rot}, expected {expected}")
 
 
 def hooke_local(theta):
@@ -47,10 +35,10 @@ def hooke_local(theta):
 def chain_position(chain):
     """Platform centre in the leg frame, minus the constant R − r: hooke_local(θ1, θ2, θ3).
 
-    Proved on the chain with θ4 = −θ3, θ5 = −π − θ1 − θ2; the compact form keeps the proofs
+    Proved on the chain closed by dh.orientation_closure; the compact form keeps the proofs
     that use it cheap.
     """
-    pos = chain[:3, 3].subs(closed_form_orientation())
+    pos = chain[:3, 3].subs(orientation_closure())
     local = hooke_local(q[:3])
     if not matrix_vanishes(sp.Matrix([pos[0] - R + r, pos[1], pos[2]]) - local):
         raise AssertionError("hooke_local disagrees with the D-H chain")
@@ -96,8 +84,8 @@ def prove_closed_form(local, terms=ik_terms):
     With C3, S2 the square roots (C3² = 1 − s3², S2² = 1 − c2², elbow² = wrist² = 1):
     (c3, s3) and (c2, s2) are unit vectors, so atan2 gives angles with exactly these cosines and
     sines; X² + Y² = (x² + z²)² (Lagrange's identity and the cos θ2 equation), so cos θ1 =
-    X/(x² + z²) and sin θ1 = Y/(x² + z²). Substituted into the chain's position (with θ4 = −θ3,
-    θ5 = −π − θ1 − θ2) they give (x_k, y_k, z) identically. Domain: x² + z² > 0, b ≠ 0 and the
+    X/(x² + z²) and sin θ1 = Y/(x² + z²). Substituted into the chain's position (closed by
+    dh.orientation_closure) they give (x_k, y_k, z) identically. Domain: x² + z² > 0, b ≠ 0 and the
     radicands ≥ 0 (the runtime reports the rest as unreachable).
 
     Each identity is decided exactly: with B = 1/b, its numerator must lie in the ideal of those
@@ -140,8 +128,8 @@ def closed_form_ik(p_vec):
     """
     terms = ik_terms(*leg_coordinates(p_vec), clamped_sqrt)
     th1, th2, th3 = raw_angles(terms)
-    # θ5 = −π − θ1 − θ2 by wrapping, not by another atan2: this is the hot loop of batch IK.
-    return (sp.Matrix([wrap(a) for a in (th1, th2, th3, -th3, -sp.pi - th1 - th2)]),
+    # The platform joints' angles by wrapping the closure, not by another atan2: the hot loop of batch IK.
+    return (sp.Matrix([wrap(a) for a in close_chain((th1, th2, th3))]),
             sp.Matrix([terms["s3"], terms["c2"]]))
 
 
@@ -200,7 +188,6 @@ def derive():
     a_mats = a_matrices()
     frames = frames_in_leg(a_mats)
     chain = frames[-1]
-    prove_orientation(chain)
     local = chain_position(chain)
     prove_closed_form(local)
 

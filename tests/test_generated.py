@@ -300,7 +300,9 @@ def test_orientation_proof_rejects_a_wrong_closure(chain):
         return chain[:3, :3].subs(closure) - dh.platform_pose(dh.p)[:3, :3]
 
     theta1, theta2, theta3, theta4, theta5 = dh.q
-    assert matrix_vanishes(residual(kinematics.closed_form_orientation()))
+    # derived from the chain, it is the spec's closure (section 2), the representative mod 2π wrap() takes
+    assert dh.orientation_closure() == {theta4: -theta3, theta5: -sp.pi - theta1 - theta2}
+    assert matrix_vanishes(residual(dh.orientation_closure()))
     assert not matrix_vanishes(residual({theta4: theta3, theta5: -sp.pi - theta1 - theta2}))
     assert not matrix_vanishes(residual({theta4: -theta3, theta5: -theta1 - theta2}))
 
