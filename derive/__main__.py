@@ -3,7 +3,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import codegen, dynamics, kinematics
+from . import codegen, dynamics, kinematics, layout
 
 MODULES = (
     ("kinematics", kinematics, "Kinematics of one 3-RRRT leg: D-H frames, closed-form IK, FK constraint."),
@@ -20,6 +20,7 @@ def generate(out):
     out.mkdir(parents=True, exist_ok=True)
     (out / "__init__.py").write_text(codegen.banner("derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n')
     (out / "_helpers.py").write_text(codegen.emit_helpers())
+    (out / "layout.py").write_text(layout.emit())
     specs = {}
     for name, module, doc in MODULES:
         start = time.perf_counter()

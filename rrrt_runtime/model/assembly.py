@@ -9,15 +9,16 @@ import casadi as ca
 import numpy as np
 
 from rrrt_runtime._generated import dynamics, kinematics
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, JOINT_COUNT, LEGS
 
 from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
 from .pose import above_base
-from .robot import PHI
+from .robot import L3_ENTRIES, leg_entries
 
 
 def leg_geometry(geom, k):
     """[L1, L2, L3_k, R, r, phi_k] from the robot geometry vector, for the generated leg functions."""
-    return ca.vertcat(geom[0], geom[1], geom[2 + k], geom[5], geom[6], PHI[k])
+    return ca.vertcat(*leg_entries(geom, k))
 
 
 @cache
@@ -30,7 +31,11 @@ def leg_function(name):
 def geometry_scale(geom):
     """L1 + L2 + max L3 + R + r of a geometry vector (CasADi): Geometry.scale, summed in the same
     order, so that computations in units of the robot's size round alike everywhere."""
-    return geom[0] + geom[1] + ca.fmax(ca.fmax(geom[2], geom[3]), geom[4]) + geom[5] + geom[6]
+    L3 = geom[L3_ENTRIES.start]
+    for k in range(1, LEGS):
+        L3 = ca.fmax(L3, geom[L3_ENTRIES.start + k])
+    return geom[GEOMETRY.index("L1")] + geom[GEOMETRY.index("L2")] + L3 + geom[GEOMETRY.index("R")] \
+        + geom[GEOMETRY.index("r")]
 
 
 @cache
@@ -41,9 +46,9 @@ def robot_ik():
     Classifying here keeps batch IK one pass over the data; NaN inputs are unreachable since
     every comparison with NaN is false.
     """
-    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE)
     qs, reaches, flags = [], [], []
-    for k in range(3):
+    for k in range(LEGS):
         q, reach = leg_function("leg_ik")(p, leg_geometry(geom, k), branch[:, k])
         s3, c2 = ca.fabs(reach[0]), ca.fabs(reach[1])
         ok = ca.logic_and(s3 <= 1 + REACH_TOL, c2 <= 1 + REACH_TOL)
@@ -65,7 +70,7 @@ def robot_ik_above_base():
     p, geom, branch = f.sx_in()
     q, reach, status = f(p, geom, branch)
     above = above_base(p[2])
-    q, status = ca.if_else(above, q, np.full((3, 5), np.nan)), ca.if_else(above, status, ca.DM.zeros(3))
+    q, status = ca.if_else(above, q, np.full((LEGS, JOINT_COUNT), np.nan)), ca.if_else(above, status, ca.DM.zeros(LEGS))
     return ca.Function("rrrt_robot_ik_above_base", [p, geom, branch], [q, reach, status], f.name_in(), f.name_out())
 
 
@@ -75,7 +80,8 @@ def robot_ik_batch():
     it sees, divided here rather than in a pass of its own over the poses), and without `reach`:
     batch IK writes only what it returns."""
     f = robot_ik_above_base()
-    p, scale, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("scale"), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    p, scale, geom, branch = (ca.SX.sym("p", 3), ca.SX.sym("scale"), ca.SX.sym("geom", len(GEOMETRY)),
+                              ca.SX.sym("branch", *BRANCH_SHAPE))
     q, _, status = f(p / scale, geom, branch)
     return ca.Function("rrrt_robot_ik_batch", [p, scale, geom, branch], [q, status],
                        ["p", "scale", "geom", "branch"], ["q", "status"])
@@ -84,8 +90,8 @@ def robot_ik_batch():
 @cache
 def robot_fk_constraint():
     """(p, theta1 (3), geom, wrist (3)) -> (F (3), dF/dp (3x3), dF/dtheta1 (3)): F(p, θ1) = 0 per leg."""
-    p, theta1, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", 7), ca.SX.sym("wrist", 3)
-    rows = [leg_function("leg_fk_constraint")(p, theta1[k], leg_geometry(geom, k), wrist[k]) for k in range(3)]
+    p, theta1, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("theta1", LEGS), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("wrist", LEGS)
+    rows = [leg_function("leg_fk_constraint")(p, theta1[k], leg_geometry(geom, k), wrist[k]) for k in range(LEGS)]
     F, dF_dp, dF_dt = (ca.vertcat(*(row[i] for row in rows)) for i in range(3))
     return ca.Function("rrrt_robot_fk_constraint", [p, theta1, geom, wrist], [F, dF_dp, dF_dt],
                        ["p", "theta1", "geom", "wrist"], ["F", "dF_dp", "dF_dtheta1"])
@@ -95,8 +101,8 @@ def robot_fk_constraint():
 def robot_fk_residual():
     """(p, cs (6): cos θ1, sin θ1 of legs 1..3, geom, wrist (3)) -> (F (3), dF/dp (3x3)): the FK
     constraint with θ1's cosines and sines given, so that Newton in p computes them once."""
-    p, cs, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("cs", 6), ca.SX.sym("geom", 7), ca.SX.sym("wrist", 3)
-    rows = [leg_function("leg_fk_residual")(p, cs[2 * k:2 * k + 2], leg_geometry(geom, k), wrist[k]) for k in range(3)]
+    p, cs, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("cs", 2 * LEGS), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("wrist", LEGS)
+    rows = [leg_function("leg_fk_residual")(p, cs[2 * k:2 * k + 2], leg_geometry(geom, k), wrist[k]) for k in range(LEGS)]
     F, dF_dp = (ca.vertcat(*(row[i] for row in rows)) for i in range(2))
     return ca.Function("rrrt_robot_fk_residual", [p, cs, geom, wrist], [F, dF_dp], ["p", "cs", "geom", "wrist"],
                        ["F", "dF_dp"])
@@ -104,13 +110,13 @@ def robot_fk_residual():
 
 def cos_sin(theta1):
     """robot_fk_residual's cs of θ1 (3)."""
-    return ca.vertcat(*(e for k in range(3) for e in (ca.cos(theta1[k]), ca.sin(theta1[k]))))
+    return ca.vertcat(*(e for k in range(LEGS) for e in (ca.cos(theta1[k]), ca.sin(theta1[k]))))
 
 
 @cache
 def robot_jacobian():
     """(p, theta1, geom, wrist) -> J (3x3) with θ̇1 = J ṗ, from implicit differentiation of F = 0."""
-    p, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("geom", 7), ("wrist", 3)))
+    p, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", LEGS), ("geom", len(GEOMETRY)), ("wrist", LEGS)))
     _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
     J = -ca.diag(1 / dF_dt) @ dF_dp
     return ca.Function("rrrt_robot_jacobian", [p, theta1, geom, wrist], [J],
@@ -120,7 +126,7 @@ def robot_jacobian():
 @cache
 def fk_newton(steps):
     """`steps` plain Newton steps on F(p, θ1) = 0 from p0; also returns F at the result."""
-    p0, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3)))
+    p0, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p0", 3), ("theta1", LEGS), ("geom", len(GEOMETRY)), ("wrist", LEGS)))
     p = p0
     for _ in range(steps):
         F, dF_dp, _ = robot_fk_constraint()(p, theta1, geom, wrist)
@@ -156,14 +162,14 @@ def _newton_direction(p, cs, geom, wrist):
 FK_STEP_GROUPS = (1, 4, 8, 16)
 
 
-#: Size of c in fk_step: cos θ1, sin θ1 of each leg (6), geom (7), wrist (3), max_iter.
-_FK_C = 17
+#: Size of c in fk_step: cos θ1, sin θ1 of each leg, geom, wrist (one per leg), max_iter.
+_FK_C = 2 * LEGS + len(GEOMETRY) + LEGS + 1
 
 
 def _fk_symbols():
     """x = (p, r, iterations, more) and c = (cs, geom, wrist, max_iter) of an FK step, with c's parts."""
-    x, cs, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("cs", 6), ("geom", 7),
-                                                                  ("wrist", 3), ("max_iter", 1)))
+    x, cs, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("cs", 2 * LEGS), ("geom", len(GEOMETRY)),
+                                                                  ("wrist", LEGS), ("max_iter", 1)))
     return x, ca.vertcat(cs, geom, wrist, max_iter), cs, geom, wrist, max_iter
 
 
@@ -276,7 +282,7 @@ def fk_measures(p, theta1, geom, wrist):
     _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
     norms = ca.sqrt(ca.sum2(dF_dp ** 2))
     direct = ca.fabs(ca.det(dF_dp / ca.repmat(norms, 1, 3)))
-    ratios = ca.fabs(dF_dt) / (geom[0] * norms)
+    ratios = ca.fabs(dF_dt) / (geom[GEOMETRY.index("L1")] * norms)
     # Any NaN makes the measure 0, as NumPy's min would propagate it (C's fmin would not).
     defined = ca.logic_and(ca.logic_and(ratios[0] == ratios[0], ratios[1] == ratios[1]), ratios[2] == ratios[2])
     inverse = ca.if_else(defined, ca.fmin(ca.fmin(ratios[0], ratios[1]), ratios[2]), 0)
@@ -292,14 +298,14 @@ def fk_solve(budget):
     residual is above FK_TOL, stopping early where no step lowers it (stalled); iterations counts
     the steps tried; the measures are fk_measures at the result.
     """
-    p0, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("p0", 3), ("theta1", 3), ("geom", 7),
-                                                                      ("wrist", 3), ("max_iter", 1)))
+    p0, theta1, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("p0", 3), ("theta1", LEGS), ("geom", len(GEOMETRY)),
+                                                                      ("wrist", LEGS), ("max_iter", 1)))
     start = ca.Function("rrrt_fk_start", [p0, theta1, geom, wrist, max_iter],
                         list(fk_state(p0, theta1, geom, wrist, max_iter)))
     x = ca.SX.sym("x", 6)
     finish = ca.Function("rrrt_fk_finish", [x, theta1, geom, wrist],
                          [x[:3], x[3], x[4], *fk_measures(x[:3], theta1, geom, wrist)])
-    inputs = [ca.MX.sym(n, k) for n, k in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3), ("max_iter", 1))]
+    inputs = [ca.MX.sym(n, k) for n, k in (("p0", 3), ("theta1", LEGS), ("geom", len(GEOMETRY)), ("wrist", LEGS), ("max_iter", 1))]
     final = fk_iterate(fk_step(FK_HALVINGS), budget)(*start(*inputs))
     return ca.Function(f"rrrt_fk_solve{budget}", inputs, finish(final, *inputs[1:4]),
                        ["p0", "theta1", "geom", "wrist", "max_iter"],

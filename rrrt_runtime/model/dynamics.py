@@ -18,6 +18,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, JOINT_COUNT, LEGS
+
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
 from ..core.errors import InputError, RRRTWarning, UnreachableError, describe, finite_array, instance
@@ -158,19 +160,19 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     joint that the load-dependent Coulomb part uses; the caller iterates it to a fixed point).
     """
     p, pd, pdd = (ca.SX.sym(n, 3) for n in ("p", "pd", "pdd"))
-    params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
-    friction_in, load = ca.SX.sym("friction", N_FRICTION), ca.SX.sym("load", 3, 5)
+    params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", *BRANCH_SHAPE)
+    friction_in, load = ca.SX.sym("friction", N_FRICTION), ca.SX.sym("load", LEGS, JOINT_COUNT)
     geom, masses, gravity, force, leg_inertial = split_parameters(params)
     motion, newton_euler = leg_function("leg_joint_motion"), leg_function("leg_newton_euler")
 
     f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns
     m_sym = ca.SX.sym("m", 3)
     legs, particular, null = [], [], []
-    for k in range(3):
+    for k in range(LEGS):
         leg = leg_geometry(geom, k)
         q, qd, qdd = motion(p, pd, pdd, leg, branch[:, k])
         inertial = ca.vertcat(masses[:3], leg_inertial[k])
-        tau_f = _friction_torques(qd, friction_in, load[k, :].T) if friction else ca.SX.zeros(5)
+        tau_f = _friction_torques(qd, friction_in, load[k, :].T) if friction else ca.SX.zeros(JOINT_COUNT)
         # The Hooke axis depends on q only: this call's other outputs are unused and pruned.
         axis = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.SX.zeros(6))[-1]
         hooke_moment = _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau_f, m_sym) \
@@ -183,14 +185,15 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
         particular.append(A.T @ ca.solve(A @ A.T, beta))
         null.append(ca.cross(A[0, :].T, A[1, :].T))
         legs.append((q, qd, qdd, axis, out, tau_f, hooke_moment))
-    arms = [ca.vertcat(geom[6] * np.cos(phi), geom[6] * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
+    r = geom[GEOMETRY.index("r")]
+    arms = [ca.vertcat(r * np.cos(phi), r * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
     axes = [leg[3] for leg in legs]  # unit vectors already
     closure = ca.fabs(ca.vertcat(
         ca.dot(null[0], ca.cross(null[1], null[2])) / (ca.norm_2(null[0]) * ca.norm_2(null[1]) * ca.norm_2(null[2])),
         ca.dot(axes[0], ca.cross(axes[1], axes[2]))))
     # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
     s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
-    f = [particular[k] + s[k] * null[k] for k in range(3)]
+    f = [particular[k] + s[k] * null[k] for k in range(LEGS)]
     # Euler about the platform centre: Σ_k arm_k × f_k + m_k + μ_k u_k = 0 (m_k: the Hooke joint's friction).
     mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) + leg[6] for a, fk, leg in zip(arms, f, legs)))
 
@@ -348,7 +351,7 @@ def _solve_with_friction(friction, names, P, PD, PDD, params, branch, where, thr
     if friction.load_dependent:
         names = output_subset((*names, "f"))  # the iteration reads the reactions
     batch, vector = _batch(names, True), friction.vector()
-    load = np.zeros((len(P), 3, 5))
+    load = np.zeros((len(P), LEGS, JOINT_COUNT))
     for iteration in range(1, (FRICTION_MAX_ITER if friction.load_dependent else 1) + 1):
         values = _outputs(names, batch(P, PD, PDD, params, branch, vector, load, threads=threads))
         if not friction.load_dependent:

@@ -16,6 +16,8 @@ from functools import cache, reduce
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core import defaults
 from ..core.errors import InputError, describe, finite_array
 
@@ -45,7 +47,7 @@ def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=Fal
     tau, power, electrical (the motors' electrical power, for ELECTRICAL metrics): 3 x n (rows:
     drives), CasADi or NumPy; regeneration: η_r; pieces are 1 x n rows or ZERO.
     """
-    P = [power[k, :] for k in range(3)]
+    P = [power[k, :] for k in range(LEGS)]
     if metric == "positive":
         return [(p, ZERO) for p in P]
     if metric == "net":
@@ -55,12 +57,12 @@ def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=Fal
     if metric == "bus":
         return [(P[0] + P[1] + P[2], ZERO)]
     if metric == "quadratic":
-        return [(tau[k, :] * tau[k, :],) for k in range(3)]
+        return [(tau[k, :] * tau[k, :],) for k in range(LEGS)]
     if metric in ELECTRICAL:
         if electrical is None:
             raise InputError(f"the {metric} energy needs the robot's drive (gear and motor); it has none",
                              topic="no-drive")
-        E = [electrical[k, :] for k in range(3)]
+        E = [electrical[k, :] for k in range(LEGS)]
         # Braking power P < 0 comes back scaled by η_r: max(P, η_r P) for η_r in [0, 1].
         back = (lambda e: ZERO) if regeneration is ZERO else (lambda e: regeneration * e)
         if metric == "electrical_bus" or shared_bus:
@@ -104,11 +106,11 @@ def integrand_function(shared_bus: bool | None = None) -> ca.Function:
     """(tau (3), power (3)) -> the integrand of every mechanical metric, one sample; with
     `shared_bus` (True/False: a robot with a drive), also (electrical_power (3), regeneration) ->
     the ELECTRICAL metrics after the mechanical ones."""
-    tau, power = ca.SX.sym("tau", 3), ca.SX.sym("power", 3)
+    tau, power = ca.SX.sym("tau", LEGS), ca.SX.sym("power", LEGS)
     inputs, names = [tau, power], ["tau", "power"]
     values = [exact_integrand(m, tau, power) for m in MECHANICAL]
     if shared_bus is not None:
-        electrical, regeneration = ca.SX.sym("electrical_power", 3), ca.SX.sym("regeneration")
+        electrical, regeneration = ca.SX.sym("electrical_power", LEGS), ca.SX.sym("regeneration")
         inputs, names = inputs + [electrical, regeneration], names + ["electrical_power", "regeneration"]
         values += [exact_integrand(m, tau, power, electrical, regeneration, shared_bus) for m in ELECTRICAL]
     return ca.Function("rrrt_energy_integrands" if shared_bus is None else
@@ -178,14 +180,14 @@ def energies(t, tau, power, drive=None, weights=None) -> dict:
     ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
     t = finite_array("t", t, (None,))
-    tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
+    tau, power = (finite_array(name, v, (len(t), LEGS)) for name, v in (("tau", tau), ("power", power)))
     w = trapezoid_weights(t) if weights is None else finite_array("quadrature weights", weights, (len(t),))
     if drive is not None:
         from .robot import Drive
 
         if not (isinstance(drive, tuple) and len(drive) == 2 and isinstance(drive[0], Drive)):
             raise InputError(f"drive must be None or (Drive, electrical power (N, 3)), got {describe(drive)}")
-        drive = (drive[0], finite_array("electrical power", drive[1], (len(t), 3)))
+        drive = (drive[0], finite_array("electrical power", drive[1], (len(t), LEGS)))
     names, integrand = _integrand(tau, power, drive)
     values = _integrals(names, integrand, w)
     bad = [name for name, v in values.items() if not np.isfinite(v)]

@@ -30,6 +30,8 @@ Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angle
 """
 import casadi as ca
 
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
+
 from ..core.errors import InputError, instance
 from . import assembly as model
 from .drives import drive_function, drive_vector
@@ -40,9 +42,9 @@ from .robot import Robot
 
 def _joint_motion():
     p, pd, pdd, geom, branch = (ca.SX.sym(n, *s) for n, s in (("p", (3,)), ("pd", (3,)), ("pdd", (3,)),
-                                                               ("geom", (7,)), ("branch", (2, 3))))
+                                                               ("geom", (len(GEOMETRY),)), ("branch", BRANCH_SHAPE)))
     motion = model.leg_function("leg_joint_motion")
-    legs = [motion(p, pd, pdd, model.leg_geometry(geom, k), branch[:, k]) for k in range(3)]
+    legs = [motion(p, pd, pdd, model.leg_geometry(geom, k), branch[:, k]) for k in range(LEGS)]
     q, qd, qdd = (ca.horzcat(*(leg[i] for leg in legs)).T for i in range(3))
     return ca.Function("rrrt_joint_motion", [p, pd, pdd, geom, branch], [q, qd, qdd],
                        ["p", "pd", "pdd", "geom", "branch"], ["q", "qd", "qdd"])

@@ -13,6 +13,8 @@ from functools import cache
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, LEGS
+
 from ..compute.batch import Batch
 from ..core.defaults import FK_MAX_ITER
 from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
@@ -72,7 +74,7 @@ def _three(value, expected):
 
 def as_signs(what, value):
     """Branch signs given to the API: one +1 or -1 per leg."""
-    signs = finite_array(what, value, (3,))
+    signs = finite_array(what, value, (LEGS,))
     if not set(signs.tolist()) <= {1.0, -1.0}:
         raise InputError(f"{what} must be one sign per leg, each +1 or -1, got {describe(value)}")
     return signs
@@ -132,11 +134,11 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base:
         require_above_base(p)
     wrists = (1, -1) if flag("negative_cos3", negative_cos3) else (1,)
     combos = [(e, w) for w in wrists for e in (1, -1)]
-    branch = np.array([[[e] * 3, [w] * 3] for e, w in combos])  # (n, 2, 3)
+    branch = np.array([[[e] * LEGS, [w] * LEGS] for e, w in combos])  # (n, 2, legs)
     s, geom = _unit(robot)
     solved = [[out[0] for out in _ik()(p[None] / s, geom, b)] for b in branch]  # (q, reach, status)
     legs = []
-    for k in range(3):
+    for k in range(LEGS):
         branches, singular, reasons = [], False, []
         for (e, w), (q, reach, status) in zip(combos, solved):
             if status[k] > 0:
@@ -164,7 +166,7 @@ class IKBatch:
 
 def as_branch(branch):
     """A 2x3 array of branch signs (elbow row, wrist row), each +1 or -1."""
-    b = finite_array("branch (elbow and wrist sign of each leg)", branch, (2, 3))
+    b = finite_array("branch (elbow and wrist sign of each leg)", branch, BRANCH_SHAPE)
     if not np.all(np.abs(b) == 1):
         raise InputError(f"branch must be 2x3 signs (elbow and wrist of each leg), each +1 or -1, got {b.tolist()}")
     return b
@@ -326,7 +328,7 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
     steps do not converge are solved again by damped Newton; ConvergenceError if that fails too.
     """
     instance("robot", robot, Robot)
-    theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, 3))
+    theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, LEGS))
     wrist, steps = as_signs("wrist", wrist), _count("steps", steps, 1)
     s, geom = _unit(robot)
     P, F = _tracker(steps).scan(as_pose(p0, "p0") / s, theta1, geom, np.asarray(wrist, dtype=float))

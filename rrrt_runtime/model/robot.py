@@ -48,14 +48,32 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import GEOMETRY, LEG_ANGLE, LEG_GEOMETRY, LEGS, LINKS, PHI
+
 from ..core.defaults import GRAVITY, PLATFORM_FORCE
 from ..core.errors import InputError, count, describe, finite_array, finite_number, instance
 from ..core.files import check_input
 from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
-#: Angular positions of the three legs about the base z axis (spec §1).
-PHI = (0.0, 2.0 * math.pi / 3.0, 4.0 * math.pi / 3.0)
-LINKS = ("link1", "link2", "link3")
+# PHI (the legs' angular positions about the base z axis, spec §1) and LINKS come from the derivation.
+
+
+def _geometry_index(name, k):
+    """Index in the robot's geometry vector (GEOMETRY) of leg k's LEG_GEOMETRY entry `name`."""
+    return GEOMETRY.index(name) if name in GEOMETRY else GEOMETRY.index(f"{name}_{k + 1}")
+
+
+#: Per leg, the geometry vector's indices of its LEG_GEOMETRY entries (None: the leg angle, PHI[k]).
+LEG_GEOMETRY_INDEX = tuple(tuple(None if name == LEG_ANGLE else _geometry_index(name, k) for name in LEG_GEOMETRY)
+                           for k in range(LEGS))
+#: The per-leg L3 entries of the geometry vector.
+L3_ENTRIES = slice(GEOMETRY.index("L3_1"), GEOMETRY.index(f"L3_{LEGS}") + 1)
+
+
+def leg_entries(geom, k):
+    """Leg k's LEG_GEOMETRY entries (a list) from a robot geometry vector `geom` (NumPy or CasADi)."""
+    return [PHI[k] if i is None else geom[i] for i in LEG_GEOMETRY_INDEX[k]]
+
 PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
 #: The robot of every command that is given none (the CLI's --preset default).
 DEFAULT_PRESET = "thesis-dynamics"
@@ -91,9 +109,9 @@ class Geometry:
     r: float
 
     def __post_init__(self):
-        L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * 3
-        if len(L3) != 3:
-            raise InputError(f"L3 must be one number or a list of 3 (one per leg), got {len(L3)} values")
+        L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * LEGS
+        if len(L3) != LEGS:
+            raise InputError(f"L3 must be one number or a list of {LEGS} (one per leg), got {len(L3)} values")
         for name in ("L1", "L2", "R", "r"):
             object.__setattr__(self, name, _require_positive(name, getattr(self, name)))
         object.__setattr__(self, "L3", tuple(_require_positive(f"L3 of leg {k + 1}", v) for k, v in enumerate(L3)))
@@ -103,12 +121,18 @@ class Geometry:
 
     def vector(self) -> np.ndarray:
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
-        return np.array([self.L1, self.L2, *self.L3, self.R, self.r])
+        return np.array([self._entry(name) for name in GEOMETRY])
+
+    def _entry(self, name):
+        """The geometry vector's entry `name` (GEOMETRY): an attribute, or L3_k of leg k."""
+        attribute, _, leg = name.partition("_")
+        value = getattr(self, attribute)
+        return value[int(leg) - 1] if leg else value
 
     def leg(self, k: int) -> np.ndarray:
         """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
-        k = count("leg index k (0-based)", k, 0, 2)
-        return np.array([self.L1, self.L2, self.L3[k], self.R, self.r, PHI[k]])
+        k = count("leg index k (0-based)", k, 0, LEGS - 1)
+        return np.array(leg_entries(self.vector(), k))
 
     @property
     def scale(self) -> float:
@@ -414,7 +438,7 @@ class Robot:
             value = finite_array(name, getattr(self, name), (3,), MAX_MAGNITUDE)
             object.__setattr__(self, name, tuple(value.tolist()))
         if self.sections is not None:
-            if not (isinstance(self.sections, (tuple, list)) and len(self.sections) == 3
+            if not (isinstance(self.sections, (tuple, list)) and len(self.sections) == len(LINKS)
                     and all(isinstance(s, Section) for s in self.sections)):
                 raise InputError(f"sections must be 3 Sections (link1, link2, link3), got {describe(self.sections)}")
             object.__setattr__(self, "sections", tuple(self.sections))
@@ -549,8 +573,8 @@ def _robot_from_dict(data, name, origin):
     if missing:
         raise InputError(f"{origin}: [geometry] is missing {', '.join(missing)}")
     L3 = geo["L3"]
-    L3 = _vector(f"{origin}: [geometry] L3", L3) if isinstance(L3, list) else (
-        _number(f"{origin}: [geometry] L3", L3),) * 3
+    L3 = _vector(f"{origin}: [geometry] L3", L3, LEGS) if isinstance(L3, list) else (
+        _number(f"{origin}: [geometry] L3", L3),) * LEGS
     geometry = Geometry(
         *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),
         L3,
