@@ -22,6 +22,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..compute.batch import Batch
 from ..core.defaults import ACCURACY_GRID, ACCURACY_MAX_GRID, ACCURACY_MAX_SAMPLES, ACCURACY_SAMPLES, FK_MAX_ITER
 from ..core.errors import (
@@ -76,7 +78,7 @@ def require_reached(reachable, x, z):
 #: Parameters of one leg, in the order of the leg vector of the generated functions, then the offset.
 LEG_PARAMETERS = ("L1", "L2", "L3", "R", "r", "phi", "theta1_offset")
 #: Every parameter, leg-major.
-PARAMETERS = tuple(f"{name}_{k + 1}" for k in range(3) for name in LEG_PARAMETERS)
+PARAMETERS = tuple(f"{name}_{k + 1}" for k in range(LEGS) for name in LEG_PARAMETERS)
 #: Passive joints with a centre of their own per leg: R2, R3 and the Hooke joint (R4 R5).
 PASSIVE_JOINTS = 3
 _N = len(LEG_PARAMETERS)
@@ -85,7 +87,7 @@ _N = len(LEG_PARAMETERS)
 def nominal(robot):
     """ξ of the robot as designed (offsets zero), (21,)."""
     g = robot.geometry
-    return np.concatenate([[*g.leg(k), 0.0] for k in range(3)])
+    return np.concatenate([[*g.leg(k), 0.0] for k in range(LEGS)])
 
 
 @cache
@@ -93,7 +95,7 @@ def _constraint():
     """(p, theta1, xi, wrist) -> F (3), dF/dp (3x3), dF/dxi (3x21)."""
     p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
     F = ca.vertcat(*(leg_function("leg_fk_constraint")(p, theta1[k] + xi[_N * k + _N - 1],
-                                                       xi[_N * k:_N * k + _N - 1], wrist[k])[0] for k in range(3)))
+                                                       xi[_N * k:_N * k + _N - 1], wrist[k])[0] for k in range(LEGS)))
     return ca.Function("rrrt_accuracy_constraint", [p, theta1, xi, wrist],
                        [F, ca.densify(ca.jacobian(F, p)), ca.densify(ca.jacobian(F, xi))],  # Batch writes dense
                        ["p", "theta1", "xi", "wrist"], ["F", "dF_dp", "dF_dxi"])
@@ -116,7 +118,7 @@ def _curvature():
     F = _constraint()(p, theta1, xi, wrist)[0]
     z = ca.vertcat(p, xi)
     return ca.Function("rrrt_accuracy_curvature", [p, theta1, xi, wrist],
-                       [ca.densify(ca.vertcat(*(ca.hessian(F[k], z)[0] for k in range(3))))],
+                       [ca.densify(ca.vertcat(*(ca.hessian(F[k], z)[0] for k in range(LEGS))))],
                        ["p", "theta1", "xi", "wrist"], ["d2F_dz2"])
 
 
@@ -148,7 +150,7 @@ class Tolerances:
         values = dict.fromkeys(PARAMETERS, 0.0)
         for key in sorted(table, key=lambda k: k in PARAMETERS):  # per-leg names last: they override
             if key in LEG_PARAMETERS:
-                for k in range(3):
+                for k in range(LEGS):
                     values[f"{key}_{k + 1}"] = finite_number(f"{where}: {key}", table[key])
             elif key in PARAMETERS:
                 values[key] = finite_number(f"{where}: {key}", table[key])

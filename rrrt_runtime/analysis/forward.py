@@ -41,6 +41,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, flag, instance
@@ -195,7 +197,7 @@ def _torque_law(controller, controller_robot, branch, reference, t, x, kp, kd, t
     if controller == "torques":
         samples_t, samples_tau = torques
         return ca.vertcat(*(ca.interpolant(f"tau{k + 1}", "linear", [samples_t], samples_tau[:, k])(t)
-                            for k in range(3)))
+                            for k in range(LEGS)))
     if controller == "none":
         return ca.SX.zeros(3)
     params, extra = model_inputs(controller_robot)

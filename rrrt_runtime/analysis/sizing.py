@@ -5,6 +5,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core import defaults
 from ..core.errors import InputError, finite_array, instance
 from ..core.progress import resolve
@@ -137,7 +139,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     cycle_time = float(w.sum())
     m = motor_outputs(drive, tau, qd1, qdd1)
     motors = []
-    for k in range(3):
+    for k in range(LEGS):
         rms = math.sqrt(float(w @ m.motor_torque[:, k] ** 2) / cycle_time)
         duty = dict(peak_torque=float(np.abs(m.motor_torque[:, k]).max()), rms_torque=rms,
                     peak_speed=float(np.abs(m.motor_speed[:, k]).max()))

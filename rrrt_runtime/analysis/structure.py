@@ -17,6 +17,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS, LINK_COUNT
+
 from ..core.defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
 from ..core.errors import InputError, RRRTError, count, describe, finite_array, instance
 from ..core.tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
@@ -274,7 +276,7 @@ def _link_motion(frames, qd, qdd):
     z, o = [T[:3, 2] for T in frames], [T[:3, 3] for T in frames]
     w, dw, a = ca.SX.zeros(3), ca.SX.zeros(3), ca.SX.zeros(3)  # the base: at rest; joint 1 fixed to it
     out = []
-    for j in range(3):
+    for j in range(LINK_COUNT):
         if j > 0:
             r = o[j] - o[j - 1]
             a = a + ca.cross(dw, r) + ca.cross(w, ca.cross(w, r))
@@ -295,11 +297,11 @@ def sample_loads_function(stations=LOAD_STATIONS):
     fraction = ca.DM(np.linspace(0.0, 1.0, stations)).T
     ones = ca.DM.ones(1, stations)
     rows = []
-    for k in range(3):
+    for k in range(LEGS):
         leg = leg_geometry(geom, k)
         frames = leg_function("leg_frames")(q[k, :].T, leg)
         motion = _link_motion(frames, qd[k, :].T, qdd[k, :].T)
-        for j in range(3):
+        for j in range(LINK_COUNT):
             omega, alpha, acc = motion[j]
             R, L, m = frames[j][:3, :3], leg[j], masses[j]
             x = R[:, 0]
@@ -408,7 +410,7 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
         columns(result.n_base.reshape(n, 15, 3)), parameter_vector(robot)))
     loads = loads.reshape(3, 3, 6, n, stations).transpose(0, 1, 3, 4, 2)  # leg, link, sample, station, load
     links = []
-    for k in range(3):
+    for k in range(LEGS):
         for j, L in enumerate((robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[k])):
             section, local, s = robot.sections[j], loads[k, j], np.linspace(0.0, L, stations)
             links.append(LinkLoads(k + 1, j + 1, s, local, von_mises(section, local),
@@ -431,7 +433,7 @@ def strength_function(shapes, stations=LOAD_STATIONS, friction=False):
     loads = sample_loads_function(stations)(out["q"], out["qd"], out["qdd"], out["f_base"], out["n_base"],
                                             ins[f.name_in().index("params")])
     g, stress = [], []
-    for k in range(3):
+    for k in range(LEGS):
         for j, shape in enumerate(shapes):
             block = loads[6 * (3 * k + j):6 * (3 * k + j) + 6, :]
             components = (shape, dims[slices[j]], block[0, :], block[3, :], block[4, :], block[5, :])

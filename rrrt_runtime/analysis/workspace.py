@@ -19,6 +19,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
+
 from ..compute.batch import Batch
 from ..core import defaults
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, instance
@@ -27,7 +29,7 @@ from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch, as_signs
-from ..model.robot import PHI, Robot
+from ..model.robot import L3_ENTRIES, PHI, Robot
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
@@ -76,7 +78,7 @@ def point_function():
     (sign(m)·sqrt|m(2 − m)| with m = 1 − |cos θ2| or 1 − |sin θ3|); direct: det ∂F/∂p over the
     product of its row norms (in [−1, 1]); constraint: det[u1 u2 u3] of the unit Hooke axes.
     """
-    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE)
     q, reach, status = model.robot_ik()(p, geom, branch)
     reachable = _in_closure(p, status)
     margin = ca.mmin(ca.vertcat(1 - ca.fabs(reach[:, 0]), 1 - ca.fabs(reach[:, 1])))
@@ -84,16 +86,16 @@ def point_function():
 
     _, dF_dp, dF_dt = model.robot_fk_constraint()(p, q[:, 0], geom, branch[1, :].T)
     J = -ca.diag(1 / dF_dt) @ dF_dp
-    scale = geom[0] + geom[1] + ca.mmax(geom[2:5]) + geom[5] + geom[6]  # Geometry.scale
+    scale = geom[0] + geom[1] + ca.mmax(geom[L3_ENTRIES]) + geom[5] + geom[6]  # Geometry.scale
     at_inverse = ca.mmin(ca.fabs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2
     kappa = ca.if_else(reachable, ca.if_else(at_inverse, ca.inf, _condition_number(J)), np.nan)
-    rows = [ca.norm_2(dF_dp[k, :]) for k in range(3)]
+    rows = [ca.norm_2(dF_dp[k, :]) for k in range(LEGS)]
     direct = ca.det(dF_dp) / (rows[0] * rows[1] * rows[2])
 
     frames = leg_function("leg_frames")
     # Hooke axis u_k = z4 × z5 (unit: the axes are perpendicular), as in the dynamics' closure.
     axes = []
-    for k in range(3):
+    for k in range(LEGS):
         T = frames(q[k, :].T, leg_geometry(geom, k))
         axes.append(ca.cross(T[3][:3, 2], T[4][:3, 2]))
     constraint = ca.det(ca.horzcat(*axes))
@@ -573,7 +575,7 @@ def _extreme_solver(wrist):
     x, prm = ca.SX.sym("x", 6), ca.SX.sym("prm", 10)  # x = (p, c); prm = (geom / scale, d)
     p, c, geom, d = x[:3], x[3:], prm[:7], prm[7:]
     g = []
-    for k in range(3):
+    for k in range(LEGS):
         L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[i] for i in range(6))
         xk = ca.cos(phi) * p[0] + ca.sin(phi) * p[1] + r - R
         yk = -ca.sin(phi) * p[0] + ca.cos(phi) * p[1]

@@ -2,6 +2,8 @@
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
@@ -125,7 +127,7 @@ def run(args):
         })
     lines = [f"Inverse dynamics of robot {robot.name} along '{traj.name}' ({len(traj.t)} samples, "
              f"{traj.t[0]:g}..{traj.t[-1]:g} s)", ""]
-    for k in range(3):
+    for k in range(LEGS):
         lines.append(f"  leg {k + 1}: torque {fmt(v['tau'][:, k].min()):>9} .. {fmt(v['tau'][:, k].max()):>9} N·m, "
                      f"power {fmt(v['power'][:, k].min()):>9} .. {fmt(v['power'][:, k].max()):>9} W")
     lines += ["", "Energies over the trajectory (trapezoidal rule):"]

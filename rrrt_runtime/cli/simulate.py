@@ -1,6 +1,8 @@
 """`rrrt simulate`: forward dynamics of the closed chain under a controller, along a reference."""
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core import defaults
 from ..core.csvfile import header
 from ..core.files import atomic_write
@@ -116,7 +118,7 @@ def run(args):
              f"{sim.integrator['atol']:g}): {sim.integrator['steps']} steps",
              f"  tracking error over the {len(sim.t)} output samples: max {sim.max_error:.6g} m, rms "
              f"{sim.rms_error:.6g} m, final {sim.error[-1]:.6g} m"]
-    for k in range(3):
+    for k in range(LEGS):
         lines.append(f"  leg {k + 1}: torque {fmt(sim.tau[:, k].min()):>9} .. {fmt(sim.tau[:, k].max()):>9} N·m")
     lines.append(f"  positive energy {energies['positive']:.6g} J, net {energies['net']:.6g} J")
     if written:

@@ -23,6 +23,8 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
+
 from ..analysis import structure
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
@@ -32,7 +34,7 @@ from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.pose import require_above_base
-from ..model.robot import section_slices_of
+from ..model.robot import L3_ENTRIES, section_slices_of
 
 
 def _number(piece, name, where):
@@ -52,9 +54,9 @@ def scan_status(energies):
 @cache
 def sample_margins():
     """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""
-    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
+    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE), ca.SX.sym("delta", 2)
     _, reach, _ = model.robot_ik()(p, geom, branch)
-    L3 = geom[2:5]
+    L3 = geom[L3_ENTRIES]
     cos2 = reach[:, 1] ** 2 - (1 - delta[0]) ** 2
     y = (reach[:, 0] * L3) ** 2 - (L3 - delta[1]) ** 2
     return ca.Function("rrrt_sample_margins", [p, geom, branch, delta], [ca.horzcat(cos2, y)],
@@ -64,7 +66,7 @@ def sample_margins():
 @cache
 def condition_function():
     """(p, geom, branch) -> squared Frobenius condition number of θ̇1 = J ṗ."""
-    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3)
+    p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE)
     q, _, _ = model.robot_ik()(p, geom, branch)
     J = model.robot_jacobian()(p, q[:, 0], geom, branch[1, :].T)
     return ca.Function("rrrt_condition2", [p, geom, branch], [ca.sumsqr(J) * ca.sumsqr(ca.inv(J))],
@@ -307,7 +309,7 @@ class SafetyFactor:
         g = self._function(robot).map(d.n)(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[0]
         g = g if d.symbolic else np.asarray(g)
         blocks, start = [], 0
-        for k in range(3):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
+        for k in range(LEGS):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
             for j, section in enumerate(robot.sections):
                 rows = structure.margin_count(section.shape) * self.stations
                 blocks.append((f"safety factor of leg {k + 1} link {j + 1}", g[start:start + rows, :], 1.0))
@@ -411,7 +413,7 @@ def region_function():
     (det ∂F/∂p over its rows' norms, det of the unit Hooke axes): everything a point decides."""
     from ..analysis.workspace import point_function
 
-    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
+    p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE), ca.SX.sym("delta", 2)
     margins = sample_margins()(p, geom, branch, delta)
     measures = point_function()(p, geom, branch)
     g = ca.vertcat(margins[:, 0], margins[:, 1], condition_function()(p, geom, branch), measures[3], measures[4])

@@ -52,7 +52,7 @@ from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter
 from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from ..model.kinematics import inverse_kinematics_batch
 from ..model.pose import require_above_base
-from ..model.robot import Robot
+from ..model.robot import L3_ENTRIES, Robot
 from ..model.trajectory import Trajectory, point_to_point
 from .optimize import IterationReport, interrupts_raised, torque_function
 
@@ -433,7 +433,7 @@ def _sample_function(problem):
     inputs = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])
     tau, power, closure, qd1, qdd1 = torque_function(friction)(z[0:3], z[3:6], z[6:9], *inputs)
     geom = params[:N_GEOM]
-    L3 = geom[2:5]
+    L3 = geom[L3_ENTRIES]
     _, reach, _ = model.robot_ik()(z[0:3], geom, DEFAULT_BRANCH)
     m = (defaults.MARGIN_COS_THETA2, defaults.MARGIN_Y)  # dynamics robots are SI: δ_y in m
     rows = [("|cos θ2| margin", reach[:, 1] ** 2 - (1 - m[0]) ** 2, 1.0),

@@ -40,6 +40,8 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+
 from ..analysis.structure import leg_frames
 from ..core.errors import InputError, instance
 from ..core.files import check_output
@@ -131,7 +133,7 @@ def _leg(parent, robot, k):
     offsets, links = joint_offsets(robot, k), link_inertials(robot, k)
     lengths = robot.geometry.leg(k)[:3]
     body = parent
-    for j in range(5):
+    for j in range(JOINT_COUNT):
         body = ET.SubElement(body, "body", name=f"leg{k + 1}_link{j + 1}")
         _frame(body, offsets[j])
         ET.SubElement(body, "joint", name=f"leg{k + 1}_theta{j + 1}", type="hinge", axis="0 0 1")
@@ -158,7 +160,7 @@ def mjcf(robot, pose=None):
     ET.SubElement(root, "option", gravity=xml_numbers(robot.gravity), timestep=repr(TIMESTEP), integrator="RK4")
     ET.SubElement(ET.SubElement(root, "default"), "geom", contype="0", conaffinity="0", rgba="0.6 0.6 0.7 1")
     world = ET.SubElement(root, "worldbody")
-    for k in range(3):
+    for k in range(LEGS):
         _leg(world, robot, k)
     platform = ET.SubElement(world, "body", name="platform")
     for axis, name in zip(np.eye(3), "xyz"):
@@ -167,7 +169,7 @@ def mjcf(robot, pose=None):
     _inertial(platform, robot.inertial.platform_mass, np.zeros(3), np.zeros((3, 3)))
     ET.SubElement(platform, "geom", type="cylinder", size=xml_numbers([robot.geometry.r, LINK_RADIUS / 2]))
     equality, actuator = ET.SubElement(root, "equality"), ET.SubElement(root, "actuator")
-    for k in range(3):
+    for k in range(LEGS):
         hooke = leg_frames(robot, q[k], k)[4]  # frame 5 at home, in the base frame
         site = ET.SubElement(platform, "site", name=f"platform_leg{k + 1}")
         _frame(site, np.vstack([np.hstack([hooke[:3, :3], (hooke[:3, 3] - p)[:, None]]), [0, 0, 0, 1]]))

@@ -24,6 +24,8 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+
 from ..core.errors import instance
 from ..core.files import check_output
 from ..model.robot import PHI, Robot
@@ -87,11 +89,11 @@ def urdf(robot):
     root = ET.Element("robot", name=f"rrrt-{robot.name}")
     _link(root, "base")
     lengths = robot.geometry.leg
-    for k in range(3):
+    for k in range(LEGS):
         offsets = joint_offsets(robot, k)
         inertials = link_inertials(robot, k) if robot.inertial is not None else [None] * 3
         parent = "base"
-        for j in range(5):
+        for j in range(JOINT_COUNT):
             name = f"leg{k + 1}_link{j + 1}"
             _link(root, name, lengths(k)[j] if j < 3 else None, inertials[j] if j < 3 else None)
             _joint(root, f"leg{k + 1}_theta{j + 1}", "continuous", parent, name, offsets[j], [0, 0, 1],
@@ -106,7 +108,7 @@ def urdf(robot):
         _link(root, child, inertial=None if mass is None else (mass, np.zeros(3), np.zeros((3, 3))))
         _joint(root, f"platform_{name}", "prismatic", parent, child, axis=axis)
         parent = child
-    for k in range(3):
+    for k in range(LEGS):
         # Frame 6 of leg k is at p with orientation P Rz(phi_k) (spec §2); frame 5 = frame 6 A6⁻¹.
         frame6 = np.eye(4)
         frame6[:3, :3] = PLATFORM_ROTATION @ _rz(PHI[k])

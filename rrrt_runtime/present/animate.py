@@ -8,6 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core.defaults import ANIMATION_FRAMES
 from ..core.errors import InputError, UnreachableError
 from ..core.files import atomic_write
@@ -56,7 +58,7 @@ def joint_positions(robot, P, branch=DEFAULT_BRANCH):
                                "of reach; nothing to draw there")
     frames = leg_function("leg_frames").map(len(P))
     out = np.empty((len(P), 3, 6, 3))
-    for k in range(3):
+    for k in range(LEGS):
         T = frames(ik.q[:, k, :].T, robot.geometry.leg(k))
         out[:, k] = np.stack([np.asarray(Tj)[:3, 3::4].T for Tj in T], axis=1)
     return out
@@ -90,7 +92,7 @@ class StickAnimation:
         self.lines = {"base": ax.plot([], [], [], "-", color="0.3", lw=2, label="base")[0],
                       "platform": ax.plot([], [], [], "-", color="C3", lw=2, label="platform")[0],
                       "path": ax.plot([], [], [], "-", color="C4", lw=1, label="platform path")[0]}
-        for k in range(3):
+        for k in range(LEGS):
             self.lines[f"leg{k + 1}"] = ax.plot([], [], [], "o-", color=f"C{k}", lw=2, ms=3,
                                                 label=f"leg {k + 1}")[0]
         ax.legend(fontsize=9, loc="upper left")
@@ -104,7 +106,7 @@ class StickAnimation:
         self.lines["base"].set_data_3d(*base.T)
         self.lines["platform"].set_data_3d(*platform.T)
         self.lines["path"].set_data_3d(*self.P[:self.frames[j] + 1].T)
-        for k in range(3):
+        for k in range(LEGS):
             self.lines[f"leg{k + 1}"].set_data_3d(*J[k, :4].T)  # joints 1..4: links 1, 2, 3
         self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
         return list(self.lines.values()) + [self.title]

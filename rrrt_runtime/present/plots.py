@@ -2,6 +2,8 @@
 the thesis circle only: other motions' figures carry no thesis numbers) and the others."""
 from pathlib import Path
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core.files import atomic_write, check_output_directory
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
@@ -29,7 +31,7 @@ def _dynamics_figures(thesis):
     """(file name, title's first words, quantity, leg index) of the six torque and power figures."""
     return [(f"fig{figs[k]}_{quantity}_leg{k + 1}.png" if thesis else f"{quantity}_leg{k + 1}.png",
              f"Fig. {figs[k]}: drive" if thesis else "Drive", quantity, k)
-            for k in range(3) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
+            for k in range(LEGS) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
 
 
 def dynamics_figure_names(trajectory=None):
@@ -278,7 +280,7 @@ def plan_figures(result, paths):
                                  (torques[1], ref, "cycloidal", {"ls": "--", "color": "0.5"})):
         speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), label=label, **style)
         tau = inverse_dynamics(robot, tr).tau
-        plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+        plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(LEGS)])
         if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
             for sign in (1, -1):
                 ax.axhline(sign * bound, color="k", lw=0.8, ls=":", label=f"bound ±{bound:g} N·m" if sign > 0 else None)
@@ -676,7 +678,7 @@ def simulation_figures(sim, paths):
     _save(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
-    plot_curves(ax, [(sim.t, sim.tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(3)])
+    plot_curves(ax, [(sim.t, sim.tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(LEGS)])
     ax.axhline(0, color="0.6", lw=0.8, zorder=1)
     ax.set_xlabel("time t (s)")
     ax.set_ylabel("drive torque τ (N·m)")

@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTError
 from ..core.progress import resolve
@@ -437,7 +439,7 @@ def dynamics_section(ctx):
         "",
         table(["leg", "min τ (N·m)", "max τ (N·m)", "min P (W)", "max P (W)", "thesis figures"],
               [[k + 1, fmt(tau[:, k].min()), fmt(tau[:, k].max()), fmt(power[:, k].min()), fmt(power[:, k].max()),
-                f"3-{4 + k}, 3-{7 + k}"] for k in range(3)]),
+                f"3-{4 + k}, 3-{7 + k}"] for k in range(LEGS)]),
         "",
         para("The thesis prints these curves without numbers, so they cannot be compared value by value. "
               "Checks that hold here: the three legs' torques are copies of each other shifted by a third of "
@@ -451,9 +453,9 @@ def dynamics_section(ctx):
     lines += [f"  {name:10s} {energies[name]:12.6g} {UNITS[name]:8s}  {METRICS[name]}" for name in energies]
     f0 = res.f_base[0, :, 0]
     lines += ["", "Reaction forces the base exerts on link 1 at t = 0 (base frame, N):"]
-    lines += [f"  leg {k + 1}: {fmt_vec(f0[k])}" for k in range(3)]
+    lines += [f"  leg {k + 1}: {fmt_vec(f0[k])}" for k in range(LEGS)]
     data = {"robot": robot.name, "samples": len(traj.t), "energy": energies,
-            "tau_range": [[float(tau[:, k].min()), float(tau[:, k].max())] for k in range(3)],
+            "tau_range": [[float(tau[:, k].min()), float(tau[:, k].max())] for k in range(LEGS)],
             "third_period_shift_error": shift}
     if ctx.figures.enabled:
         from .plots import dynamics_figures
