@@ -19,7 +19,7 @@ from rrrt_runtime import InputError, UnreachableError
 from rrrt_runtime.analysis.forward import simulate
 from rrrt_runtime.analysis.sizing import size
 from rrrt_runtime.export import c as c_export
-from rrrt_runtime.model.pose import BELOW_BASE
+from rrrt_runtime.model.feasibility import BELOW_BASE
 
 BELOW = "lies " + BELOW_BASE
 

@@ -40,7 +40,7 @@ from ..core.progress import resolve
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
-from ..model.pose import require_above_base
+from ..model.feasibility import require_above_base
 from ..model.robot import Robot
 
 

@@ -50,7 +50,7 @@ from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
 from ..model.kinematics import as_branch
-from ..model.pose import require_above_base
+from ..model.feasibility import LegStatus, inverse_measures, leg_fault, parallel_singularity, require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 
@@ -141,11 +141,10 @@ def _check_state(robot, p, branch, where):
     not positive definite (M p̈ = Jᵀ τ − h then gives no p̈)."""
     require_above_base(p, where)
     _, _, status = robot_ik()(p, robot.geometry.vector(), branch)
-    status = np.asarray(status).ravel()
-    if not (status == 1).all():
-        k = int(np.argmax(status != 1))
-        what = "cannot reach" if status[k] == 0 else "reaches only singularly (stretched or folded, or |y_k| = L3)"
-        raise UnreachableError(f"{where}: leg {k + 1} {what} the platform at p = {np.round(p, 9).tolist()} m")
+    fault = leg_fault(status)
+    if fault is not None:
+        k, what = fault
+        raise UnreachableError(f"{where}: leg {k + 1} {what} at p = {np.round(p, 9).tolist()} m")
     params, extra = model_inputs(robot)
     M = np.asarray(mass_matrix_function(bool(extra))(p, np.zeros(3), params, branch, *extra)[0])
     eig = np.linalg.eigvalsh((M + M.T) / 2)
@@ -437,7 +436,7 @@ def _closest(obs):
     if not np.isfinite(q).all():
         k = int(np.argmax(~np.isfinite(q).all(axis=1)))
         return f"leg {k + 1} cannot reach the platform"
-    sin2, cos3 = np.abs(np.sin(q[:, 1])), np.abs(np.cos(q[:, 2]))
+    sin2, cos3 = inverse_measures(q)
     k = int(np.argmin(np.minimum(sin2, cos3)))
     return (f"leg {k + 1} is closest to a singular configuration (|sin θ2| = {sin2[k]:.3g}, "
             f"|cos θ3| = {cos3[k]:.3g}; parallel |det| = {np.asarray(obs[5]).ravel().min():.3g})")
@@ -450,7 +449,7 @@ def _stall_cause(obs, controller, kp, kd):
     q = obs[3]
     if not np.isfinite(q).all():
         return _closest(obs)
-    sin2, cos3, closure = np.abs(np.sin(q[:, 1])).min(), np.abs(np.cos(q[:, 2])).min(), np.asarray(obs[5]).min()
+    (sin2, cos3), closure = (m.min() for m in inverse_measures(q)), np.asarray(obs[5]).min()
     if min(sin2, cos3, closure) < STALL_NEAR_SINGULAR:
         return _closest(obs)
     regular = (f"the configuration is regular there (|sin θ2| ≥ {sin2:.3g}, |cos θ3| ≥ {cos3:.3g}, parallel "
@@ -473,15 +472,15 @@ def _check_sample(obs, t, controller, state):
     require_above_base(state[:3], f"the simulation stopped at t = {t:.6g} s: the platform")
     status, closure = np.asarray(obs[4]).ravel(), np.asarray(obs[5]).ravel()
     p = np.round(np.asarray(obs[6]).ravel()[:3], 6).tolist()
-    if not (status == 1).all():
-        k = int(np.argmax(status != 1))
-        what = ("cannot reach the platform (it left the workspace)" if status[k] == 0 else
-                "is at a singular configuration (fully stretched or folded, or |y_k| = L3)")
-        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: leg {k + 1} {what}")
+    fault = leg_fault(status)
+    if fault is not None:
+        k, what = fault
+        left = " (it left the workspace)" if status[k] == LegStatus.UNREACHABLE else ""
+        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: leg {k + 1} {what}{left}")
     if not (closure >= PARALLEL_SINGULAR_TOL).all():
-        kind = ("actuation", "constraint")[int(np.argmin(closure))]
-        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: the robot is at a parallel {kind} "
-                               f"singularity (|det| = {closure.min():.3g}; {_closest(obs)})")
+        raise UnreachableError(f"the simulation stopped at t = {t:.6g} s: the robot is at a "
+                               f"{parallel_singularity(int(np.argmin(closure)))} (|det| = {closure.min():.3g}; "
+                               f"{_closest(obs)})")
     tau = np.asarray(obs[0]).ravel()
     if not (np.abs(tau) <= SIM_TORQUE_LIMIT).all():
         raise InputError(f"the {controller} torques at t = {t:.6g} s are {tau.tolist()} N·m, beyond "

@@ -5,6 +5,8 @@ import numpy as np
 from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
+from ..core.tolerances import NEAR_SINGULAR
+from ..model.feasibility import PARALLEL_KINDS, inverse_measures
 from ..present.text import fmt
 from .common import (
     ArrayFile,
@@ -214,20 +216,14 @@ def _refuse_huge_json(samples):
             f"printed at most; use --brief (about {JSON_BYTES_PER_SAMPLE['brief']} bytes a sample) or --csv FILE")
 
 
-#: Below this the joint motion or the closed-chain solve is ill-conditioned: say so.
-NEAR_SINGULAR = 1e-3
-
-
 def _nearest_singularities(result):
     """{measure: (smallest value, its sample, where)} of the measures of closeness to a singularity."""
-    q = result.q
-    # det of the leg's chain Jacobian is −L1 b L3 sin θ2 cos θ3; closure holds the parallel measures.
-    measures = {"|sin θ2|": np.abs(np.sin(q[:, :, 1])), "|cos θ3|": np.abs(np.cos(q[:, :, 2])),
-                "parallel |det|": result.closure}
+    sin2, cos3 = inverse_measures(result.q)
+    measures = {"|sin θ2|": sin2, "|cos θ3|": cos3, "parallel |det|": result.closure}
     nearest = {}
     for name, values in measures.items():
         i, k = np.unravel_index(np.argmin(values), values.shape)
-        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k])
+        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else PARALLEL_KINDS[k])
     return nearest
 
 
@@ -243,7 +239,7 @@ def _warn_if_near_singular(traj, nearest):
 def _label(name, idx):
     """Column suffix for entry idx of an output: leg, then joint or link, then component."""
     if name == "closure":  # not per leg: the actuation and the constraint singularity measures
-        return ("actuation", "constraint")[idx[0]]
+        return PARALLEL_KINDS[idx[0]]
     parts = [f"leg{idx[0] + 1}"]
     if len(idx) > 1:
         if name == "wrench":

@@ -29,7 +29,7 @@ def add_parser(subparsers):
 
 def run(args):
     from ..model import kinematics as kin
-    from ..model.pose import BELOW_BASE, above_base
+    from ..model.feasibility import BELOW_BASE, INVERSE_SINGULARITY, above_base
 
     robot = robot_from_args(args)
     theta_deg = [args.T1, args.T2, args.T3]
@@ -57,7 +57,7 @@ def run(args):
         warn(f"solution(s) {', '.join(below)} lie {BELOW_BASE}")
     if inverse:
         warn(f"solution(s) {', '.join(inverse)} lie at a singular pose, an inverse singularity (a leg "
-             "stretched or folded, or |y_k| = L3): the actuated angles do not determine the platform's velocity there")
+             f"{INVERSE_SINGULARITY}): the actuated angles do not determine the platform's velocity there")
     rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
             for i, s in enumerate(solutions)]
     unit = unit_of(args, robot)

@@ -31,7 +31,7 @@ from ..core.errors import InputError, choice, count, finite_number, flag, instan
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
-from ..model.pose import require_above_base
+from ..model.feasibility import require_above_base
 from ..model.robot import section_slices_of
 
 

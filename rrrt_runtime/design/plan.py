@@ -51,7 +51,7 @@ from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
 from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
 from ..model.kinematics import inverse_kinematics_batch
-from ..model.pose import require_above_base
+from ..model.feasibility import regular, require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory, point_to_point
 from .optimize import IterationReport, interrupts_raised, torque_function
@@ -115,7 +115,7 @@ class PlanProblem:
                              f"{defaults.PLAN_MAX_INTERVALS}, got {self.intervals!r}")
         require_above_base(W, "the waypoints")
         ik = inverse_kinematics_batch(self.robot, W, elbow=DEFAULT_BRANCH[0], wrist=DEFAULT_BRANCH[1])
-        bad = np.flatnonzero(~ik.ok | ik.singular.any(axis=1))
+        bad = np.flatnonzero(~regular(ik))
         if bad.size:
             i = int(bad[0])
             raise UnreachableError(f"waypoint {i + 1} {W[i].tolist()} is outside the workspace (or singular) "

@@ -64,6 +64,7 @@ from ..model.dynamics import (
     inverse_dynamics_function,
     parameter_vector,
 )
+from ..model.feasibility import INVERSE_SINGULARITY, LegStatus
 from ..model.robot import Friction, Robot
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
@@ -84,9 +85,9 @@ _PARAMS_TEXT = f"dynamics parameters ({N_PARAMS}, layout below), SI (argument mo
 _FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuated joints (N m), their viscous "
                   "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
                   "> 0), 0 (argument mode only; zeros and omega_s = 0.01 for none)")
-_ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 valid; 2 singular (a leg stretched "
-              f"or folded, |y_k| = L3, or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): outputs "
-              "valid only where 1")
+_ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 valid; 2 singular (a leg "
+              f"{INVERSE_SINGULARITY}, or a parallel singularity with |det| < {PARALLEL_SINGULAR_TOL:g}): "
+              "outputs valid only where 1")
 
 
 def _flat(matrix):
@@ -130,12 +131,14 @@ def _fk():
 
 def _dynamics_status(p, params, closure):
     legs = model.robot_ik_above_base()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
-    unreachable = ca.logic_or(ca.logic_or(legs[0] == 0, legs[1] == 0), legs[2] == 0)
+    unreachable = ca.logic_or(ca.logic_or(legs[0] == LegStatus.UNREACHABLE, legs[1] == LegStatus.UNREACHABLE),
+                              legs[2] == LegStatus.UNREACHABLE)
     # Each closure measure compared on its own: C's fmin would ignore a NaN.
     parallel = ca.logic_or(ca.logic_not(closure[0] >= PARALLEL_SINGULAR_TOL),
                            ca.logic_not(closure[1] >= PARALLEL_SINGULAR_TOL))
-    singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == 2, legs[1] == 2), legs[2] == 2), parallel)
-    return ca.if_else(unreachable, 0, ca.if_else(singular, 2, 1))
+    singular = ca.logic_or(ca.logic_or(ca.logic_or(legs[0] == LegStatus.SINGULAR, legs[1] == LegStatus.SINGULAR),
+                                       legs[2] == LegStatus.SINGULAR), parallel)
+    return ca.if_else(unreachable, LegStatus.UNREACHABLE, ca.if_else(singular, LegStatus.SINGULAR, LegStatus.REACHABLE))
 
 
 def friction_vector(robot):
@@ -179,8 +182,7 @@ def docs():
             {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
                        "rad in (-pi, pi]; NaN where the leg cannot reach",
              "status": "per leg: 0 unreachable or p below the base (p3 <= 0: the mirror assembly, outside the "
-                       "workspace), 1 reachable, 2 singular (the branches merge: the leg is stretched "
-                       "or folded, or |y_k| = L3)"}),
+                       f"workspace), 1 reachable, 2 singular (the branches merge: the leg is {INVERSE_SINGULARITY})"}),
         "rrrt_jacobian": (
             "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
             "with the singularity measures.",

@@ -11,7 +11,7 @@ import numpy as np
 from rrrt_runtime._generated import dynamics, kinematics
 
 from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
-from .pose import above_base
+from .feasibility import above_base
 from .robot import PHI
 
 
@@ -36,7 +36,7 @@ def geometry_scale(geom):
 @cache
 def robot_ik():
     """(p, geom, branch 2x3: elbow and wrist signs per leg) -> q 3x5 (NaN where unreachable),
-    reach 3x2 (sin θ3, cos θ2), status 3x1 per leg: 0 unreachable, 1 reachable, 2 singular.
+    reach 3x2 (sin θ3, cos θ2), status 3x1 per leg (feasibility.LegStatus: 0 unreachable, 1 reachable, 2 singular).
 
     Classifying here keeps batch IK one pass over the data; NaN inputs are unreachable since
     every comparison with NaN is false.
@@ -50,7 +50,7 @@ def robot_ik():
         singular = ca.logic_and(ok, ca.logic_or(c2 >= 1 - SINGULAR_TOL, s3 >= 1 - SINGULAR_TOL))
         qs.append(q * ca.if_else(ok, 1, float("nan")))  # one select per leg, not per angle: q * 1 is q
         reaches.append(reach)
-        flags.append(ok + singular)
+        flags.append(ok + singular)  # LegStatus: 0, 1 (ok) or 2 (ok and singular)
     return ca.Function("rrrt_robot_ik", [p, geom, branch],
                        [ca.horzcat(*qs).T, ca.horzcat(*reaches).T, ca.vertcat(*flags)],
                        ["p", "geom", "branch"], ["q", "reach", "status"])

@@ -20,12 +20,13 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
-from ..core.errors import InputError, RRRTWarning, UnreachableError, describe, finite_array, instance
-from ..core.tolerances import FRICTION_TOL, PARALLEL_SINGULAR_TOL
+from ..core.errors import InputError, RRRTWarning, describe, finite_array, instance
+from ..core.tolerances import FRICTION_TOL
 from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
-from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
+from .feasibility import require_clear_of_parallel, require_regular
+from .kinematics import as_branch
 from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
 from .trajectory import Trajectory
 
@@ -277,22 +278,6 @@ def _batch(names=OUTPUT_NAMES, friction=False):
     return Batch(inverse_dynamics_subset_function(names, friction), shared=("params", "branch", "friction"))
 
 
-def _check_reachable(robot, P, branch, where):
-    """Raise UnreachableError at the first sample some leg cannot reach, or reaches only singularly."""
-    ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
-    bad = ~ik.reachable | ik.singular
-    if bad.any():
-        i, k = np.argwhere(bad)[0]
-        if ik.reachable[i, k]:
-            raise UnreachableError(f"{where(i)}: leg {k + 1} is singular (fully stretched or folded, or "
-                                   "|y_k| = L3); the dynamics is undefined there")
-        try:
-            inverse_kinematics(robot, P[i])
-        except UnreachableError as exc:
-            raise UnreachableError(f"{where(i)} leaves the workspace: {exc}") from None
-        raise UnreachableError(f"{where(i)} leaves the workspace of the chosen branch of leg {k + 1}")
-
-
 def _check_finite(values, where):
     """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
     n = len(values["closure"])  # the one output always computed
@@ -305,29 +290,18 @@ def _check_finite(values, where):
                          "magnitudes of the motion and of the robot's masses, inertias and gravity")
 
 
-def _check_closure(closure, where):
-    """Raise UnreachableError at the first sample near a parallel (actuation or constraint) singularity."""
-    bad = ~(closure >= PARALLEL_SINGULAR_TOL)
-    if bad.any():
-        i, kind = np.argwhere(bad)[0]
-        what = ("actuation singularity: the drives cannot resist some platform force" if kind == 0 else
-                "constraint singularity: the legs cannot stop the platform rotating")
-        raise UnreachableError(f"{where(i)} is at a parallel {what} (|det| = {closure[i, kind]:.3g} < "
-                               f"{PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
-
-
 def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES):
     """The outputs named (output_subset) at the samples (rows of P, PD, PDD), checked: {name: (N, ...)
     array}, and the fixed-point iterations of a load-dependent friction (0 without)."""
     names = output_subset(outputs)
     params = parameter_vector(robot)
     branch = as_branch(branch)
-    _check_reachable(robot, P, branch, where)
+    require_regular(robot, P, branch, where)
     if robot.friction is None:
         values, iterations = _outputs(names, _batch(names)(P, PD, PDD, params, branch, threads=threads)), 0
     else:
         values, iterations = _solve_with_friction(robot.friction, names, P, PD, PDD, params, branch, where, threads)
-    _check_closure(values["closure"], where)
+    require_clear_of_parallel(values["closure"], where)
     _check_finite(values, where)
     return values, iterations
 

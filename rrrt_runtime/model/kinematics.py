@@ -16,9 +16,9 @@ import numpy as np
 from ..compute.batch import Batch
 from ..core.defaults import FK_MAX_ITER
 from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
-from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
+from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND
 from . import assembly as model
-from .pose import require_above_base
+from .feasibility import LegStatus, require_above_base, why_unreachable
 from .robot import PHI, Robot
 
 
@@ -102,17 +102,6 @@ def _ik_batch():
     return Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
 
 
-def _why_unreachable(robot, p, k, s3, c2, wrist):
-    g = robot.geometry
-    y = s3 * g.L3[k]
-    if abs(s3) > 1 + REACH_TOL:
-        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {float(abs(y))!r} "
-                f"exceeds L3 = {g.L3[k]!r}")
-    side = "too far from" if c2 > 1 else "too close to"
-    return (f"leg {k + 1} cannot reach p = {p.tolist()} (wrist {'+' if wrist > 0 else '-'}): the platform "
-            f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
-
-
 def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base: bool = False) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
@@ -139,11 +128,11 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base:
     for k in range(3):
         branches, singular, reasons = [], False, []
         for (e, w), (q, reach, status) in zip(combos, solved):
-            if status[k] > 0:
+            if status[k] >= LegStatus.REACHABLE:
                 branches.append(Branch(e, w, q[k].copy()))
-                singular |= bool(status[k] > 1)
+                singular |= bool(status[k] >= LegStatus.SINGULAR)
             elif e == 1:
-                reasons.append(_why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
+                reasons.append(why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
         if not branches:
             raise UnreachableError("; ".join(reasons))
         legs.append(LegSolution(k + 1, tuple(branches), singular))
@@ -194,7 +183,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     branch = np.array([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
     q, status = _ik_batch()(P, s, geom, branch, threads=threads, out=out)
-    return IKBatch(q, status > 0, status > 1)
+    return IKBatch(q, status >= LegStatus.REACHABLE, status >= LegStatus.SINGULAR)
 
 
 @cache

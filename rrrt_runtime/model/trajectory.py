@@ -26,7 +26,7 @@ from ..core.errors import InputError, RRRTWarning, describe, finite_number, inst
 from ..core.csvfile import header, read_columns
 from ..core.files import atomic_write, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
-from .pose import require_above_base
+from .feasibility import require_above_base
 
 #: The columns of a trajectory file: (name, unit) (core.csvfile's convention).
 COLUMNS = (("t", "s"), ("x", "m"), ("y", "m"), ("z", "m"), ("vx", "m/s"), ("vy", "m/s"), ("vz", "m/s"),
