@@ -9,12 +9,13 @@
 typedef int (*rrrt_kernel)(const double **in, const long *in_stride, double **out, const long *out_stride,
                            long n, int threads);
 
-/* The layout is design_kernel._Design's ctypes Structure: keep the two in step. */
+/* design_kernel.py reads its ctypes mirror from this definition (compute/cstruct.py), and checks its
+ * size against rrrt_design_size() where the library is built. */
 typedef struct {
     rrrt_kernel kernel;
-    const double **in;          /* p, pd, pdd (N x 3) and the design (in[3] == x_in) */
+    const double **inputs;      /* p, pd, pdd (N x 3) and the design (inputs[3] == x_in) */
     const long *in_stride;
-    double **out;               /* y (N x m), jac (N x m x n), hess (N x m x pairs): per sample column-major */
+    double **outputs;           /* y (N x m), jac (N x m x n), hess (N x m x pairs): per sample column-major */
     const long *out_stride;
     long N;
     int threads, n, m, pairs, pieces;
@@ -42,8 +43,8 @@ typedef struct {
     double objective;           /* at that iteration: design_kernel's progress display reads both */
 } rrrt_design;
 
-#define Y(o, k, r) ((o)->out[0][(k) * (o)->m + (r)])
-#define JAC(o, k, r, j) ((o)->out[1][((k) * (o)->n + (j)) * (o)->m + (r)])
+#define Y(o, k, r) ((o)->outputs[0][(k) * (o)->m + (r)])
+#define JAC(o, k, r, j) ((o)->outputs[1][((k) * (o)->n + (j)) * (o)->m + (r)])
 
 /* sum_i w_i out(k_i, r_i, column) over `count` rows (sample k, row r) of an output with `columns`
  * columns per sample: y (1), jac (n) or hess (pairs). */
@@ -66,7 +67,7 @@ int rrrt_at(rrrt_design *o, const double *x) {
     if (!o->have || memcmp(o->x_in, x, sizeof(double) * o->n)) {
         memcpy(o->x_in, x, sizeof(double) * o->n);
         o->have = 1, o->chosen_valid = 0;
-        o->kernel_failed = o->kernel(o->in, o->in_stride, o->out, o->out_stride, o->N, o->threads) != 0;
+        o->kernel_failed = o->kernel(o->inputs, o->in_stride, o->outputs, o->out_stride, o->N, o->threads) != 0;
     }
     return o->kernel_failed;
 }
@@ -93,7 +94,7 @@ bool rrrt_eval_f(int n, double *x, bool new_x, double *obj, void *data) {
     rrrt_design *o = data;
     if (!at(o, x))
         return false;
-    double f = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[0], 1, 0);
+    double f = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->outputs[0], 1, 0);
     for (long s = 0; s < o->ns; s++)
         f += o->sw[s] * x[o->n + s];
     *obj = f;
@@ -105,7 +106,7 @@ bool rrrt_eval_grad_f(int n, double *x, bool new_x, double *grad, void *data) {
     if (!at(o, x))
         return false;
     for (int j = 0; j < o->n; j++)
-        grad[j] = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[1], o->n, j);
+        grad[j] = weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->outputs[1], o->n, j);
     for (long s = 0; s < o->ns; s++)
         grad[o->n + s] = o->sw[s];
     return true;
@@ -162,9 +163,9 @@ bool rrrt_eval_h(int n, double *x, bool new_x, double obj_factor, int m, double 
     if (!at(o, x))
         return false;
     for (int q = 0; q < o->pairs; q++)
-        values[q] = obj_factor * weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->out[2], o->pairs, q)
-                    + weighted(o, lambda, o->c_k, o->c_r, o->nc, o->out[2], o->pairs, q)
-                    + weighted(o, lambda + o->nc, o->e_k, o->e_r, o->ne, o->out[2], o->pairs, q);
+        values[q] = obj_factor * weighted(o, o->fw, o->f_k, o->chosen, o->nf, o->outputs[2], o->pairs, q)
+                    + weighted(o, lambda, o->c_k, o->c_r, o->nc, o->outputs[2], o->pairs, q)
+                    + weighted(o, lambda + o->nc, o->e_k, o->e_r, o->ne, o->outputs[2], o->pairs, q);
     return true;
 }
 
@@ -191,6 +192,11 @@ bool rrrt_intermediate(int mode, int iteration, double obj, double inf_pr, doubl
 }
 
 /* The deadline `seconds` from now (the caller's clock need not be CLOCK_MONOTONIC). */
+/* The struct's size as this compiler lays it out, against the ctypes mirror's. */
+long rrrt_design_size(void) {
+    return sizeof(rrrt_design);
+}
+
 void rrrt_set_deadline(rrrt_design *o, double seconds) {
     o->deadline = now() + seconds;
 }

@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from ..compute.batch import Batch, compiled_library
+from ..compute.cstruct import structure
 from ..core import defaults
 from ..core.errors import InputError
 from ..core.progress import resolve
@@ -163,25 +164,17 @@ IPOPT_STATUS = {0: "Solve_Succeeded", 1: "Solved_To_Acceptable_Level", 2: "Infea
 SOLVER_NAME = "rrrt_design_solve"
 
 
-class _Design(ctypes.Structure):
-    """design_solve.c's rrrt_design: the kernel, its buffers and the smaller NLP, for IPOPT's callbacks."""
-
-    _p, _l, _i, _d = ctypes.c_void_p, ctypes.c_long, ctypes.c_int, ctypes.c_double
-    _fields_ = [("kernel", _p), ("inputs", _p), ("in_stride", _p), ("outputs", _p), ("out_stride", _p),
-                ("N", _l), ("threads", _i), ("n", _i), ("m", _i), ("pairs", _i), ("pieces", _i), ("x_in", _p),
-                ("have", _i), ("kernel_failed", _i), ("chosen_valid", _i),
-                ("nf", _l), ("f_k", _p), ("f_rows", _p), ("fw", _p), ("chosen", _p), ("last_chosen", _p),
-                ("flips", _p), ("flip_limit", _l), ("nc", _l), ("c_k", _p), ("c_r", _p),
-                ("ne", _l), ("e_k", _p), ("e_r", _p), ("e_s", _p), ("ns", _l), ("sw", _p),
-                ("deadline", _d), ("stop", _i), ("iterations", _i), ("objective", _d)]
+#: design_solve.c, whose struct rrrt_design (the kernel, its buffers and the smaller NLP, for IPOPT's
+#: callbacks) _Design mirrors, read from the C.
+_SOURCE = resources.files("rrrt_runtime.compute").joinpath("design_solve.c").read_text()
+_Design = structure(_SOURCE, "rrrt_design")
 
 
 @cache
 def _native():
     """(design_solve.c built into the cache (a second's compile), IPOPT 3.14's C library as CasADi
     ships it), with their signatures; InputError if either cannot be had."""
-    source = resources.files("rrrt_runtime.compute").joinpath("design_solve.c").read_text()
-    path = compiled_library(SOLVER_NAME, (source,), lambda folder: (folder / f"{SOLVER_NAME}.c").write_text(source))
+    path = compiled_library(SOLVER_NAME, (_SOURCE,), lambda folder: (folder / f"{SOLVER_NAME}.c").write_text(_SOURCE))
     try:
         ipopt = ctypes.CDLL(str(Path(ca.__file__).parent / "libipopt.so.3"))
         version = [ctypes.c_int() for _ in range(3)]
@@ -194,6 +187,11 @@ def _native():
                          f"({'no compiler or cache' if path is None else f'IPOPT {version}'}): solve it without "
                          "compiled=True (--compiled)")
     lib = ctypes.CDLL(str(path))
+    lib.rrrt_design_size.restype = ctypes.c_long
+    if lib.rrrt_design_size() != ctypes.sizeof(_Design):
+        raise InputError(f"the compiled design kernel's struct rrrt_design takes {lib.rrrt_design_size()} bytes in C "
+                         f"and {ctypes.sizeof(_Design)} in its ctypes mirror (compute/cstruct.py read it wrongly): "
+                         "solve it without compiled=True (--compiled)")
     lib.rrrt_set_deadline.argtypes = [ctypes.POINTER(_Design), ctypes.c_double]
     lib.rrrt_at.argtypes = [ctypes.POINTER(_Design), ctypes.c_void_p]
     p = ctypes.c_void_p
