@@ -93,8 +93,6 @@ BUILD_PREFIX = "rrrt-build-"
 SIGNATURE_PREFIX = b"rrrt-signature:"
 #: Files rrrt writes into the cache directory; `clear_cache` removes these and nothing else.
 ENTRY = re.compile(r"(?P<name>\w+)-(?P<key>[0-9a-f]{20})\.(?P<kind>so|sum|failed)")
-# Idle OpenMP threads must not spin on a shared 2-core machine; read when libgomp loads.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 log = logging.getLogger("rrrt.batch")
 
 
@@ -607,6 +605,9 @@ def _sha256(path):
 
 def _signed(path, key):
     """The library at `path` (ctypes) if it loads and carries the signature of `key`, else None."""
+    # Idle OpenMP threads must not spin on a shared 2-core machine. libgomp reads this once, when the
+    # first library built with -fopenmp loads it, here: none that the runtime loads otherwise links it.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         lib = ctypes.CDLL(str(path))
         signature = lib.rrrt_signature
