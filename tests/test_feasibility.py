@@ -49,7 +49,9 @@ def test_a_singular_leg_is_worded_alike_everywhere(thesis_dynamics):
     """The inverse and the forward dynamics refuse the stretched pose with the same words."""
     p = _stretched(thesis_dynamics)
     messages = []
-    for refuse in (lambda: require_regular(thesis_dynamics, np.array([p]), np.ones((2, 3)), lambda i: "the pose"),
+    ik = rrrt.inverse_kinematics_batch(thesis_dynamics, [p])
+    for refuse in (lambda: require_regular(ik, np.array([p]), lambda i: "the pose",
+                                           lambda p: rrrt.inverse_kinematics(thesis_dynamics, p)),
                    lambda: forward_dynamics_at(thesis_dynamics, p, [0, 0, 0], [0, 0, 0])):
         with pytest.raises(rrrt.UnreachableError) as info:
             refuse()

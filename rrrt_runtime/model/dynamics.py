@@ -26,7 +26,7 @@ from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .feasibility import require_clear_of_parallel, require_regular
-from .kinematics import as_branch
+from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
 from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
 from .trajectory import Trajectory
 
@@ -296,7 +296,8 @@ def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES)
     names = output_subset(outputs)
     params = parameter_vector(robot)
     branch = as_branch(branch)
-    require_regular(robot, P, branch, where)
+    require_regular(inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1]), P, where,
+                    lambda p: inverse_kinematics(robot, p))
     if robot.friction is None:
         values, iterations = _outputs(names, _batch(names)(P, PD, PDD, params, branch, threads=threads)), 0
     else:

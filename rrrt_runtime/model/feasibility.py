@@ -81,12 +81,10 @@ def regular(ik):
     return ik.ok & ~ik.singular.any(axis=1)
 
 
-def require_regular(robot, P, branch, where):
-    """UnreachableError at the first of the poses P (N, 3) that some leg of the branches `branch`
-    (2x3) cannot reach, or reaches only singularly; `where(i)` names sample i."""
-    from .kinematics import inverse_kinematics, inverse_kinematics_batch  # kinematics imports this module
-
-    ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
+def require_regular(ik, P, where, solve):
+    """UnreachableError at the first of the poses P (N, 3) that some leg cannot reach on the branches of
+    their batch IK `ik` (kinematics.IKBatch), or reaches only singularly; `where(i)` names sample i,
+    `solve(p)` (kinematics.inverse_kinematics, which imports this module) says why a leg cannot reach."""
     bad = ~ik.reachable | ik.singular
     if bad.any():
         i, k = np.argwhere(bad)[0]
@@ -94,7 +92,7 @@ def require_regular(robot, P, branch, where):
             raise UnreachableError(f"{where(i)}: leg {k + 1} is singular ({INVERSE_SINGULARITY}); the dynamics is "
                                    "undefined there")
         try:
-            inverse_kinematics(robot, P[i])
+            solve(P[i])
         except UnreachableError as exc:
             raise UnreachableError(f"{where(i)} leaves the workspace: {exc}") from None
         raise UnreachableError(f"{where(i)} leaves the workspace of the chosen branch of leg {k + 1}")
