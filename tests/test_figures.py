@@ -4,9 +4,11 @@ workspace's boundary surface against its volume, the motor figure's framing of t
 """
 import numpy as np
 import pytest
+from matplotlib.patches import Circle, Rectangle
 from test_cli import run
 
 from rrrt_runtime import preset
+from rrrt_runtime.analysis.workspace import Box, Cylinder, workspace
 from rrrt_runtime.model.dynamics import inverse_dynamics
 from rrrt_runtime.model.trajectory import circle, pick_and_place
 from rrrt_runtime.present import plots
@@ -163,3 +165,15 @@ def test_no_figure_text_is_clipped(command, tmp_path, drawn):
     assert drawn
     for fig in drawn:
         assert max(_overhang(fig)) <= 0.01, [t.get_text() for t in fig.texts] or [ax.get_title() for ax in fig.axes]
+
+
+@pytest.mark.parametrize("region", [Cylinder(0.2, 0.9, 1.1), Box(-0.1, 0.2, -0.15, 0.1, 0.9, 1.1)])
+def test_the_region_figure_draws_the_regions_own_section(thesis_dynamics, tmp_path, drawn, region):
+    """A cylinder's section is a circle of its radius, a box's a rectangle of its x and y extents."""
+    plots.region_figure(workspace(thesis_dynamics, resolution=12), region, tmp_path / "r.png", "m", "region")
+    top = drawn[-1].axes[1].patches[-1]
+    if isinstance(region, Cylinder):
+        assert isinstance(top, Circle) and top.radius == region.radius
+    else:
+        assert isinstance(top, Rectangle) and (top.get_width(), top.get_height()) == (region.x1 - region.x0,
+                                                                                       region.y1 - region.y0)

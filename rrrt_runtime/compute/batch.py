@@ -426,10 +426,9 @@ def _cflags(quick=False):
 
 def _open_batch(path, key, payload):
     """The batch library at `path` if it loads and carries the signature of `key`, else None."""
-    lib = _signed(path, key)
-    if lib is None or not hasattr(lib, "rrrt_batch"):
-        return None
-    lib.rrrt_batch.restype = ctypes.c_int
+    lib = _signed(path, key, "rrrt_batch")
+    if lib is not None:
+        lib.rrrt_batch.restype = ctypes.c_int
     return lib
 
 
@@ -603,14 +602,16 @@ def _sha256(path):
         return hashlib.file_digest(f, "sha256").hexdigest()
 
 
-def _signed(path, key):
-    """The library at `path` (ctypes) if it loads and carries the signature of `key`, else None."""
+def _signed(path, key, *symbols):
+    """The library at `path` (ctypes) if it loads, carries the signature of `key` and defines `symbols`, else None."""
     # Idle OpenMP threads must not spin on a shared 2-core machine. libgomp reads this once, when the
     # first library built with -fopenmp loads it, here: none that the runtime loads otherwise links it.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     try:
         lib = ctypes.CDLL(str(path))
         signature = lib.rrrt_signature
+        for symbol in symbols:  # ctypes resolves a symbol when it is looked up: AttributeError if missing
+            getattr(lib, symbol)
     except (OSError, AttributeError):
         return None
     signature.restype = ctypes.c_char_p

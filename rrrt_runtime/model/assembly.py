@@ -20,11 +20,15 @@ def leg_geometry(geom, k):
     return ca.vertcat(geom[0], geom[1], geom[2 + k], geom[5], geom[6], PHI[k])
 
 
+#: The generated leg builders by name: every leg_* function of the generated modules.
+_LEG_BUILDERS = {name: builder for module in (kinematics, dynamics) for name, builder in vars(module).items()
+                if name.startswith("leg_")}
+
+
 @cache
 def leg_function(name):
     """A generated leg Function (e.g. 'leg_ik', 'leg_newton_euler'), built on first use."""
-    module = dynamics if hasattr(dynamics, name) else kinematics
-    return getattr(module, name)()
+    return _LEG_BUILDERS[name]()
 
 
 def geometry_scale(geom):

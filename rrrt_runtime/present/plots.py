@@ -621,13 +621,15 @@ def region_figure(result, region, path, unit, title):
     import numpy as np
     from matplotlib.colors import LogNorm
 
+    from ..analysis.workspace import Cylinder
+
     plt = pyplot()
     lo, hi = result.bounds
     half = max(np.abs(lo[:2]).max(), np.abs(hi[:2]).max()) * 1.05
     u = np.linspace(-half, half, SLICE_POINTS)
     finite = result.kappa[result.inside & np.isfinite(result.kappa)]
     norm = LogNorm(vmin=max(1.0, finite.min()), vmax=10 * result.max_condition)
-    cylinder = hasattr(region, "radius")
+    cylinder = isinstance(region, Cylinder)
     z_lo, z_hi = (region.z_min, region.z_max) if cylinder else (region.z0, region.z1)
     z_mid = 0.5 * (z_lo + z_hi)
     fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120, layout="constrained")
