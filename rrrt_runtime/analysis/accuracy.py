@@ -29,6 +29,7 @@ from ..core.errors import (
     InputError,
     RRRTError,
     RRRTWarning,
+    Topic,
     UnreachableError,
     count,
     describe,
@@ -228,7 +229,7 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     if not ok[0]:
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
                         "is not determined by the actuated angles there, and its sensitivity is unbounded",
-                        topic="singular")
+                        topic=Topic.SINGULAR)
     return Sensitivity(p, theta1, S[0], G[0], H[0])
 
 

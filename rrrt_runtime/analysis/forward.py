@@ -43,7 +43,7 @@ import numpy as np
 
 from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
-from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, flag, instance
+from ..core.errors import InputError, Topic, UnreachableError, describe, finite_array, finite_number, flag, instance
 from ..core.progress import resolve
 from ..core.tolerances import MASS_MATRIX_TOL, PARALLEL_SINGULAR_TOL
 from ..model.assembly import robot_ik
@@ -298,7 +298,7 @@ def _checked_torques(torques, t0, t1):
     if t[0] > t0 or t[-1] < t1:
         origin = f"{torques.path}: " if isinstance(torques, TorqueFile) else ""
         raise InputError(f"{origin}the torques cover t = {t[0]:g}..{t[-1]:g} s, but the simulation runs over "
-                         f"{t0:g}..{t1:g} s; give torques over the whole duration", topic="torque-range")
+                         f"{t0:g}..{t1:g} s; give torques over the whole duration", topic=Topic.TORQUE_RANGE)
     return t, tau
 
 
@@ -339,12 +339,12 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
     if controller not in ("computed-torque", "pd") and (kp is not None or kd is not None):
         raise InputError(f"controller '{controller}' has no feedback; the gains kp and kd apply to computed-torque "
-                         "and pd only", topic="no-gains")
+                         "and pd only", topic=Topic.NO_GAINS)
     kp, kd = (finite_number(name, default if v is None else v)
               for name, v, default in (("kp", kp, SIM_KP), ("kd", kd, SIM_KD)))
     if controller in ("computed-torque", "pd") and not (kp > 0 and kd > 0):
         raise InputError(f"the gains must be > 0 (kp in 1/s², kd in 1/s), got kp = {kp!r}, kd = {kd!r}",
-                         topic="gains")
+                         topic=Topic.GAINS)
     if controller_robot is None:
         controller_robot = robot
     else:
@@ -356,7 +356,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
                              f"'{robot.name}' ({controller_robot.geometry} vs {robot.geometry}): the controller "
                              "measures the plant's platform and commands its drives, so its joint angles and "
                              "Jacobian would belong to another mechanism; vary masses, inertias, gravity or friction "
-                             "only", topic="controller-geometry")
+                             "only", topic=Topic.CONTROLLER_GEOMETRY)
     offset = finite_array("initial offset", initial_offset, (3,))
     t0 = float(trajectory.t[0])
     if duration is None:

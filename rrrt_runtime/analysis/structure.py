@@ -18,7 +18,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
-from ..core.errors import InputError, RRRTError, count, describe, finite_array, instance
+from ..core.errors import InputError, RRRTError, Topic, count, describe, finite_array, instance
 from ..core.tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function, leg_geometry
@@ -40,7 +40,7 @@ def _require_stiffness(robot):
     instance("robot", robot, Robot)
     if robot.actuated_stiffness is None:
         raise InputError(f"robot '{robot.name}' has no [stiffness] section: the compliance needs the actuated "
-                         "joints' torsional stiffness (actuated, N·m/rad)", topic="no-stiffness")
+                         "joints' torsional stiffness (actuated, N·m/rad)", topic=Topic.NO_STIFFNESS)
     return robot.actuated_stiffness
 
 
@@ -151,7 +151,7 @@ def require_regular(result):
     """The result, or RRRTError if it is at a singularity."""
     if result.singular:
         raise RRRTError(f"p = {result.p.tolist()} is a singular pose: the platform's compliance is unbounded there",
-                        topic="singular")
+                        topic=Topic.SINGULAR)
     return result
 
 
@@ -361,7 +361,7 @@ def require_structure(robot):
     instance("robot", robot, Robot)
     if robot.sections is None:
         raise InputError(f"robot '{robot.name}' has no [sections]: link stresses need the links' cross-sections",
-                         topic="no-sections")
+                         topic=Topic.NO_SECTIONS)
     if robot.material.yield_strength is None:
         raise InputError(f"robot '{robot.name}': [material] has no yield strength (yield, Pa) for the safety factors")
     inertial = robot.require_inertial()

@@ -30,7 +30,7 @@ import warnings
 import numpy as np
 
 from .._version import __version__
-from ..core.errors import RRRTError, RRRTWarning
+from ..core.errors import RRRTError, RRRTWarning, Topic
 from ..core.progress import reporting
 from .common import PROG, Parser, add_quiet_option, to_stderr, warn, write_json
 from .progress import TerminalProgress
@@ -38,22 +38,22 @@ from .progress import TerminalProgress
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
             "loads", "export", "demo", "cache")
-#: What the command line adds to a library error of each topic (RRRTError.topic).
+#: What the command line adds to a library error of each topic (RRRTError.topic): one for every Topic.
 HINTS = {
-    "exists": "use --force to replace it",
-    "fk-guess": "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
-    "no-inertial": "use --preset thesis-dynamics, or a --robot file with a [masses] section",
-    "singular": "choose a pose away from the singularity (see rrrt ik / the Jacobian's condition number)",
-    "no-stiffness": "use --preset thesis-dynamics (the default robot), or a --robot file with a [stiffness] section "
-                    "(actuated = k, N·m/rad)",
-    "no-sections": "use --preset thesis-dynamics (the default robot), or a --robot file with [sections] and a "
-                   "[material] with yield",
-    "no-drive": "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
-    "controller-geometry": "give --controller-robot a copy of the plant's file with only [masses], gravity or "
-                           "[friction] changed",
-    "torque-range": "extend the --torques file, or shorten the simulation with --duration",
-    "gains": "give --kp and --kd > 0",
-    "no-gains": "drop --kp and --kd, or choose --controller computed-torque or pd",
+    Topic.EXISTS: "use --force to replace it",
+    Topic.FK_GUESS: "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
+    Topic.NO_INERTIAL: "use --preset thesis-dynamics, or a --robot file with a [masses] section",
+    Topic.SINGULAR: "choose a pose away from the singularity (see rrrt ik / the Jacobian's condition number)",
+    Topic.NO_STIFFNESS: "use --preset thesis-dynamics (the default robot), or a --robot file with a [stiffness] "
+                        "section (actuated = k, N·m/rad)",
+    Topic.NO_SECTIONS: "use --preset thesis-dynamics (the default robot), or a --robot file with [sections] and a "
+                       "[material] with yield",
+    Topic.NO_DRIVE: "use --preset thesis-dynamics-servo, or a --robot file with a [drive] section",
+    Topic.CONTROLLER_GEOMETRY: "give --controller-robot a copy of the plant's file with only [masses], gravity or "
+                               "[friction] changed",
+    Topic.TORQUE_RANGE: "extend the --torques file, or shorten the simulation with --duration",
+    Topic.GAINS: "give --kp and --kd > 0",
+    Topic.NO_GAINS: "drop --kp and --kd, or choose --controller computed-torque or pd",
 }
 
 

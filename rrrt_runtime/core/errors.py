@@ -3,6 +3,7 @@ exits non-zero; nothing else is caught."""
 import math
 import numbers
 import reprlib
+from enum import Enum
 
 import numpy as np
 
@@ -13,16 +14,32 @@ _REPR.maxstring = _REPR.maxother = 60
 _REPR.maxlevel = 3
 
 
+class Topic(str, Enum):
+    """The kinds of failure a front end may add a hint to (RRRTError.topic); the values are their names."""
+
+    EXISTS = "exists"  # an output file that is there already
+    FK_GUESS = "fk-guess"  # FK did not converge from its start
+    NO_INERTIAL = "no-inertial"  # the robot has no masses
+    SINGULAR = "singular"  # a pose at a singularity of the analysis
+    NO_STIFFNESS = "no-stiffness"
+    NO_SECTIONS = "no-sections"
+    NO_DRIVE = "no-drive"
+    CONTROLLER_GEOMETRY = "controller-geometry"  # a controller robot of another geometry
+    TORQUE_RANGE = "torque-range"  # given torques that do not span the simulation
+    GAINS = "gains"
+    NO_GAINS = "no-gains"  # gains for a controller that takes none
+
+
 class RRRTError(ValueError):
     """Bad input or a request the model cannot satisfy; the message says what and what was expected.
 
-    `topic` names the kind of failure, so that a front end (the CLI) can add its own hint, such as
-    the option that would help, to a message that speaks only of the library.
+    `topic` (a Topic, or its value) names the kind of failure, so that a front end (the CLI) can add
+    its own hint, such as the option that would help, to a message that speaks only of the library.
     """
 
-    def __init__(self, message: str, topic: str | None = None):
+    def __init__(self, message: str, topic: "Topic | str | None" = None):
         super().__init__(message)
-        self.topic = topic
+        self.topic = None if topic is None else Topic(topic)
 
 
 class InputError(RRRTError):

@@ -18,7 +18,7 @@ import stat
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import InputError, flag, instance
+from .errors import InputError, Topic, flag, instance
 
 
 def _target(path):
@@ -59,7 +59,7 @@ def check_output(path, overwrite=False, remedy=None):
         if not overwrite:
             what = f"exists (a symbolic link to {os.readlink(path)})" if stat.S_ISLNK(link_mode) else "exists"
             raise InputError(f"{path} {what}; not overwriting it" + (f" ({remedy})" if remedy else ""),
-                             topic="exists")
+                             topic=Topic.EXISTS)
     directory = _target(path).parent
     probe = _temporary_name(directory, ".probe")
     try:

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..core import defaults
-from ..core.errors import InputError, describe, finite_array
+from ..core.errors import InputError, Topic, describe, finite_array
 
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
@@ -59,7 +59,7 @@ def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=Fal
     if metric in ELECTRICAL:
         if electrical is None:
             raise InputError(f"the {metric} energy needs the robot's drive (gear and motor); it has none",
-                             topic="no-drive")
+                             topic=Topic.NO_DRIVE)
         E = [electrical[k, :] for k in range(3)]
         # Braking power P < 0 comes back scaled by η_r: max(P, η_r P) for η_r in [0, 1].
         back = (lambda e: ZERO) if regeneration is ZERO else (lambda e: regeneration * e)

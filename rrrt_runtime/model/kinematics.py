@@ -15,7 +15,7 @@ import numpy as np
 
 from ..compute.batch import Batch
 from ..core.defaults import FK_MAX_ITER
-from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
+from ..core.errors import ConvergenceError, InputError, Topic, UnreachableError, describe, finite_array, flag, instance
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND
 from . import assembly as model
 from .feasibility import LegStatus, require_above_base, why_unreachable
@@ -268,7 +268,7 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
-            "assembly mode (forward_kinematics_all)", topic="fk-guess")
+            "assembly mode (forward_kinematics_all)", topic=Topic.FK_GUESS)
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 

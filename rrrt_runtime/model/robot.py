@@ -49,7 +49,7 @@ import casadi as ca
 import numpy as np
 
 from ..core.defaults import GRAVITY, PLATFORM_FORCE
-from ..core.errors import InputError, count, describe, finite_array, finite_number, instance
+from ..core.errors import InputError, Topic, count, describe, finite_array, finite_number, instance
 from ..core.files import check_input
 from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
@@ -469,7 +469,7 @@ class Robot:
         if self.inertial is None:
             raise InputError(
                 f"robot '{self.name}' has no [masses] section: dynamics needs the link and platform "
-                "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic="no-inertial")
+                "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic=Topic.NO_INERTIAL)
         return self.inertial
 
     def explicit_friction(self, what):
