@@ -31,6 +31,7 @@ from ..core.errors import (
     InputError,
     RRRTError,
     RRRTWarning,
+    Topic,
     UnreachableError,
     count,
     describe,
@@ -42,7 +43,7 @@ from ..core.progress import resolve
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
-from ..model.pose import require_above_base
+from ..model.feasibility import require_above_base
 from ..model.robot import Robot
 
 
@@ -230,7 +231,7 @@ def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     if not ok[0]:
         raise RRRTError(f"p = {p.tolist()} is a direct singularity (∂F/∂p is singular): the platform position "
                         "is not determined by the actuated angles there, and its sensitivity is unbounded",
-                        topic="singular")
+                        topic=Topic.SINGULAR)
     return Sensitivity(p, theta1, S[0], G[0], H[0])
 
 
