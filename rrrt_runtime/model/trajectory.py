@@ -62,7 +62,8 @@ class Trajectory:
     pdd: np.ndarray
     #: The motion as a function of time, motion(t, xp) -> (p, pd, pdd), for a planned trajectory
     #: (None for samples from a file): xp = numpy gives (N, 3) arrays at times t (N,), xp = casadi
-    #: 3x1 expressions of a symbolic t (the forward dynamics' reference).
+    #: 3x1 expressions of a symbolic t (the forward dynamics' reference). Planned motions are data
+    #: (CircleMotion, PointToPointMotion), so a trajectory pickles.
     motion: object = field(default=None, repr=False)
 
     def __post_init__(self):
@@ -93,6 +94,13 @@ class Trajectory:
                 f"{where}: t must be strictly increasing, but t[{i}] = {float(t[i])!r} s follows t[{i - 1}] = {float(t[i - 1])!r} s"
             )
         require_above_base(self.p, where)
+
+    def __setstate__(self, state):
+        """Unpickled: the arrays read-only again (pickle restores them writeable)."""
+        for name, value in state.items():
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(self, name, value)
 
     def __repr__(self):
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
@@ -201,17 +209,29 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
     height, omega = finite_number("height", height, MAX_MAGNITUDE), finite_number("omega", omega, MAX_MAGNITUDE)
     duration = _positive("duration", duration)
     cx, cy = _centre(centre)
-
-    def motion(t, xp):
-        c, s = xp.cos(omega * t), xp.sin(omega * t)
-        zero = 0.0 * t
-        return (_stack(xp, cx + radius * c, cy + radius * s, height + zero),
-                _stack(xp, -radius * omega * s, radius * omega * c, zero),
-                _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
-
     t = evenly_spaced(0.0, duration, samples)
     t.setflags(write=False)  # computed here: handed over, not copied
-    return _planned("circle", t, motion)
+    return _planned("circle", t, CircleMotion(radius, height, omega, cx, cy))
+
+
+@dataclass(frozen=True)
+class CircleMotion:
+    """circle's motion: x = cx + radius cos(omega t), y = cy + radius sin(omega t), z = height (m, rad/s)."""
+
+    radius: float
+    height: float
+    omega: float
+    cx: float
+    cy: float
+
+    def __call__(self, t, xp):
+        """(p, pd, pdd) at times t: (N, 3) arrays for xp = numpy, 3x1 expressions for xp = casadi."""
+        radius, omega = self.radius, self.omega
+        c, s = xp.cos(omega * t), xp.sin(omega * t)
+        zero = 0.0 * t
+        return (_stack(xp, self.cx + radius * c, self.cy + radius * s, self.height + zero),
+                _stack(xp, -radius * omega * s, radius * omega * c, zero),
+                _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
 
 
 def _planned(name, t, motion):
@@ -313,9 +333,23 @@ def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_poin
     """
     waypoints = np.asarray(waypoints, dtype=float)
     durations = np.asarray(durations, dtype=float)
-    starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+    motion = PointToPointMotion(tuple(map(tuple, waypoints.tolist())), tuple(durations.tolist()), law)
+    return _planned(name, np.asarray(t, dtype=float), motion)
 
-    def motion(t, xp):
+
+@dataclass(frozen=True)
+class PointToPointMotion:
+    """point_to_point's motion: straight moves between `waypoints` ((M + 1) x 3, m), each taking its
+    entry of `durations` (M, s), by the motion `law` (LAWS) from rest to rest."""
+
+    waypoints: tuple
+    durations: tuple
+    law: str
+
+    def __call__(self, t, xp):
+        """(p, pd, pdd) at times t: (N, 3) arrays for xp = numpy, 3x1 expressions for xp = casadi."""
+        waypoints, durations = np.array(self.waypoints), np.array(self.durations)
+        starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
         if xp is np:
             k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(durations) - 1)
             t, start, T = t[:, None], starts[k][:, None], durations[k][:, None]
@@ -327,10 +361,8 @@ def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_poin
                                     for i in range(values.shape[1])))
             start, T, w, delta = lookup(starts), lookup(durations), lookup(waypoints[:-1]), lookup(np.diff(waypoints, axis=0))
         # clip: rounding in the cumulative sum must not push tau past the ends of its segment
-        s, sd, sdd = _LAW_FUNCTIONS[law](xp.fmin(xp.fmax((t - start) / T, 0.0), 1.0), xp)
+        s, sd, sdd = _LAW_FUNCTIONS[self.law](xp.fmin(xp.fmax((t - start) / T, 0.0), 1.0), xp)
         return w + delta * s, delta * (sd / T), delta * (sdd / T**2)
-
-    return _planned(name, np.asarray(t, dtype=float), motion)
 
 
 def _cycloidal(tau, xp=np):
