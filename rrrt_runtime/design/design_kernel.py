@@ -43,7 +43,7 @@ SCAN_CHUNK_SAMPLES = 20000
 def check(problem):
     """Refuse a problem the kernel cannot serve: it takes an energy metric along trajectories and
     constraints whose samples are independent (objectives: per_sample)."""
-    others = [piece.describe() for piece in problem.constraint_pieces if not getattr(piece, "per_sample", False)]
+    others = [piece.describe() for piece in problem.constraint_pieces if not piece.per_sample]
     if not isinstance(problem.objective, Energy) or not problem.trajectories or others:
         what = (f"these constraints are not per sample: {'; '.join(others)}" if others else
                 f"its metric '{problem.metric}' is not an energy along trajectories")

@@ -4,21 +4,28 @@ A piece is evaluated at a `Design` (optimize.py): symbolically, with the design 
 MX, for IPOPT; numerically, through the compiled functions, for scans, grids, checks and reports.
 Both come from the same CasADi function, so the NLP and the exact check cannot drift apart.
 
-A constraint's `blocks(design)` gives (label, g, scale) with g ≤ 0 feasible: g is rows x n
+The two kinds of piece are declared as Protocols (ConstraintPiece, ObjectivePiece): a solver, a
+scan or a report needs nothing of a piece beyond them.
+
+A constraint's `blocks(design)` gives Blocks (label, g, scale) with g ≤ 0 feasible: g is rows x n
 (columns are samples, rows legs, or one row for a per-sample quantity), CasADi for a symbolic
 design and NumPy for a numeric one; `scale` sets what counts as active (g within ACTIVE_TOL scale
 of zero). `needs_drives` says whether it reads the dynamics along the trajectories (evaluated
 only where the kinematic constraints hold). `per_sample = True` says that each sample's columns
 depend on that sample alone and `blocks` also serves a Design of one symbolic sample (the compiled
-design kernel, design_kernel.py, takes only such pieces). `describe()` is the constraint in words.
+design kernel, design_kernel.py, takes only such pieces). `describe()` is the constraint in words,
+`explain(design)` where it fails (None: nothing to add), `check(problem)` refuses a problem the piece
+cannot serve.
 
-The objective's `nlp(design)` gives its smooth NLP form (objective, slack variables, their lower
-bounds, constraints g ≤ 0 on them, a function giving an interior slack start at a numeric
-design); `value(design)` its exact value and a breakdown by trajectory; `exact(design)` the exact
-value as a CasADi expression.
+The objective's `nlp(design)` gives its smooth NLP form (NLPForm: objective, slack variables, their
+lower bounds, constraints g ≤ 0 on them, a function giving an interior slack start at a numeric
+design); `value(design)` its exact value and a breakdown by trajectory (ObjectiveValue);
+`exact(design)` the exact value as a CasADi expression.
 """
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from typing import Any, NamedTuple, Protocol
 
 import casadi as ca
 import numpy as np
@@ -33,6 +40,82 @@ from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.pose import require_above_base
 from ..model.robot import section_slices_of
+
+
+class Block(NamedTuple):
+    """A constraint block g ≤ 0 of a piece: rows x n (CasADi for a symbolic design, NumPy for a
+    numeric one); g within ACTIVE_TOL `scale` of zero counts as active."""
+
+    label: str
+    g: Any
+    scale: float
+
+
+class ConstraintPiece(Protocol):
+    """What a design problem needs of a constraint (the module docstring); subclass it for the
+    defaults of `per_sample`, `check` and `explain`."""
+
+    #: whether it reads the dynamics along the trajectories
+    needs_drives: bool
+    #: whether each sample's columns depend on that sample alone (the design kernel takes only such pieces)
+    per_sample: bool = False
+
+    def blocks(self, d) -> list[Block]:
+        """Its blocks g ≤ 0 at design d."""
+        ...
+
+    def describe(self) -> str:
+        """The constraint in words."""
+        ...
+
+    def check(self, problem) -> None:
+        """Refuse (InputError) a problem this piece cannot serve; by default every one serves."""
+
+    def explain(self, d) -> str | None:
+        """Where it fails at numeric design d, in words; None: nothing beyond its blocks' labels."""
+        return None
+
+
+class NLPForm(NamedTuple):
+    """An objective's smooth NLP form: minimise `objective` over the design and the slack variables
+    `slack` (rows x columns MX) with their lower bounds per row `slack_lower`, subject to
+    `constraints` g ≤ 0; `slack_start(numeric design)` gives an interior start of the slacks."""
+
+    objective: Any
+    slack: Any
+    slack_lower: list
+    constraints: list
+    slack_start: Callable
+
+
+class ObjectiveValue(NamedTuple):
+    """An objective's exact value at a numeric design, and its breakdown {trajectory name: {metric:
+    value}} (empty where it has none)."""
+
+    value: float
+    per_trajectory: dict
+
+
+class ObjectivePiece(Protocol):
+    """What a design problem needs of an objective (the module docstring)."""
+
+    needs_drives: bool
+
+    def nlp(self, d) -> NLPForm:
+        """Its smooth NLP form at symbolic design d."""
+        ...
+
+    def exact(self, d) -> Any:
+        """Its exact value as a CasADi expression of symbolic design d."""
+        ...
+
+    def value(self, d) -> ObjectiveValue:
+        """Its exact value at numeric design d."""
+        ...
+
+    def describe(self) -> str:
+        """What it minimises, in words."""
+        ...
 
 
 def _number(piece, name, where):
@@ -94,7 +177,7 @@ def _at_points(d, points, function, batch, *shared):
 
 
 @dataclass(frozen=True)
-class Reach:
+class Reach(ConstraintPiece):
     """Every sample reachable by every leg, clear of the stretched or folded leg and of |y_k| = L3:
     cos²θ2 ≤ (1 − δ)², y_k² ≤ (L3_k − δ_y)²."""
 
@@ -112,14 +195,14 @@ class Reach:
     def blocks(self, d):
         cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch,
                              [self.cos_theta2, self.y])
-        return [("|cos θ2| margin", cos2, 1.0), ("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
+        return [Block("|cos θ2| margin", cos2, 1.0), Block("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
 
     def describe(self):
         return f"reachable with |cos θ2| ≤ {1 - self.cos_theta2:g} and |y_k| ≤ L3 − {self.y:g}"
 
 
 @dataclass(frozen=True)
-class Condition:
+class Condition(ConstraintPiece):
     """The Frobenius condition number ||J||_F ||J⁻¹||_F of θ̇1 = J ṗ ≤ bound at every sample."""
 
     bound: float
@@ -133,14 +216,14 @@ class Condition:
 
     def blocks(self, d):
         kappa2, = _at_points(d, d.p, condition_function(), _condition_batch(), d.geom, d.problem.branch)
-        return [("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
+        return [Block("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
 
     def describe(self):
         return f"Frobenius condition number ≤ {self.bound:g}"
 
 
 @dataclass(frozen=True)
-class ParallelClearance:
+class ParallelClearance(ConstraintPiece):
     """|det| of the legs' unit force directions and of the Hooke axes ≥ margin at every sample."""
 
     margin: float
@@ -153,7 +236,7 @@ class ParallelClearance:
             raise InputError(f"parallel-singularity margin must lie in [0, 1), got {self.margin}")
 
     def blocks(self, d):
-        return [("parallel-singularity margin", self.margin - d.drives["closure"], 1.0)]
+        return [Block("parallel-singularity margin", self.margin - d.drives["closure"], 1.0)]
 
     def describe(self):
         return (f"|det| ≥ {self.margin:g} of the legs' unit force directions and Hooke axes "
@@ -161,7 +244,7 @@ class ParallelClearance:
 
 
 @dataclass(frozen=True)
-class TorqueBound:
+class TorqueBound(ConstraintPiece):
     """|τ_k| ≤ bound, N·m, at every sample and drive."""
 
     bound: float
@@ -173,14 +256,14 @@ class TorqueBound:
             raise InputError(f"torque bound must be > 0 N·m, got {self.bound}")
 
     def blocks(self, d):
-        return [("torque bound", d.drives["tau"] ** 2 - self.bound ** 2, self.bound ** 2)]
+        return [Block("torque bound", d.drives["tau"] ** 2 - self.bound ** 2, self.bound ** 2)]
 
     def describe(self):
         return f"|τ| ≤ {self.bound:g} N·m"
 
 
 @dataclass(frozen=True)
-class Ratings:
+class Ratings(ConstraintPiece):
     """The motors within the drive's ratings: peak torque and speed at every sample, the RMS torque of
     each motor over all the trajectories."""
 
@@ -190,12 +273,12 @@ class Ratings:
         drive, torque, speed, w = d.problem.robot.drive, d.drives["motor_torque"], d.drives["motor_speed"], d.weights
         blocks = []
         if drive.peak_torque is not None:
-            blocks.append(("motor peak-torque rating", torque ** 2 - drive.peak_torque ** 2, drive.peak_torque ** 2))
+            blocks.append(Block("motor peak-torque rating", torque ** 2 - drive.peak_torque ** 2, drive.peak_torque ** 2))
         if drive.max_speed is not None:
-            blocks.append(("motor speed rating", speed ** 2 - drive.max_speed ** 2, drive.max_speed ** 2))
+            blocks.append(Block("motor speed rating", speed ** 2 - drive.max_speed ** 2, drive.max_speed ** 2))
         if drive.rated_torque is not None:
             mean_square = (torque ** 2 @ w.T) / float(np.sum(np.asarray(w)))
-            blocks.append(("motor RMS-torque rating", mean_square - drive.rated_torque ** 2, drive.rated_torque ** 2))
+            blocks.append(Block("motor RMS-torque rating", mean_square - drive.rated_torque ** 2, drive.rated_torque ** 2))
         return blocks
 
     def describe(self):
@@ -203,7 +286,7 @@ class Ratings:
 
 
 @dataclass(frozen=True)
-class Energy:
+class Energy(ObjectivePiece):
     """An energy metric of the drives (energy.METRICS) summed over the trajectories (trapezoidal rule).
 
     Its NLP form is the epigraph of the metric's terms (energy.epigraph): exact at the optimum and
@@ -229,11 +312,12 @@ class Energy:
         return terms(*self._args(d))
 
     def nlp(self, d):
-        """(objective, slack MX, slack lower bound per row, [g ≤ 0], start(numeric design) -> slacks)."""
+        """The epigraph form (NLPForm) of the metric's terms at symbolic design d."""
         pieces_of = self.pieces(d)
         slack = ca.MX.sym("s", epigraph_rows(pieces_of), d.n)
         objective, pieces_below, nonnegative = epigraph(pieces_of, d.weights, slack)
-        return objective, slack, [0.0 if nn else -np.inf for nn in nonnegative], list(pieces_below), self._slack_start
+        return NLPForm(objective, slack, [0.0 if nn else -np.inf for nn in nonnegative], list(pieces_below),
+                       self._slack_start)
 
     def _slack_start(self, d):
         """Slacks strictly inside their epigraph at numeric design d (the max of each term's pieces,
@@ -250,7 +334,7 @@ class Energy:
         return ca.sum2(d.weights * exact_integrand(*self._args(d)))
 
     def value(self, d):
-        """(exact metric, {trajectory name: {metric: value}}) at a numeric design."""
+        """The exact metric and its values per trajectory (ObjectiveValue) at a numeric design."""
         drives, trajectories = d.drives, d.problem.trajectories
         per, total, start = {}, 0.0, 0
         for i, tr in enumerate(trajectories):
@@ -261,7 +345,7 @@ class Energy:
             per[f"{tr.name} #{i + 1}" if sum(t.name == tr.name for t in trajectories) > 1 else tr.name] = e
             total += e[self.metric]
             start = end
-        return total, per
+        return ObjectiveValue(total, per)
 
     def describe(self):
         return METRICS[self.metric]
@@ -270,7 +354,7 @@ class Energy:
 # --- strength (spec §10) ---------------------------------------------------------------------------
 
 @dataclass(frozen=True)
-class SafetyFactor:
+class SafetyFactor(ConstraintPiece):
     """Von Mises stress ≤ yield / factor in every link of every leg, at every sample and at `stations`
     evenly spaced stations along each link (those of structure.link_loads), from the beam loads of
     the inverse dynamics' reactions and the links' own weight and inertia (structure.strength_function,
@@ -310,7 +394,7 @@ class SafetyFactor:
         for k in range(3):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
             for j, section in enumerate(robot.sections):
                 rows = structure.margin_count(section.shape) * self.stations
-                blocks.append((f"safety factor of leg {k + 1} link {j + 1}", g[start:start + rows, :], 1.0))
+                blocks.append(Block(f"safety factor of leg {k + 1} link {j + 1}", g[start:start + rows, :], 1.0))
                 start += rows
         return blocks
 
@@ -325,7 +409,7 @@ class SafetyFactor:
 
 
 @dataclass(frozen=True)
-class TubeWall:
+class TubeWall(ConstraintPiece):
     """Link `link` (0-based)'s tube keeps a wall of at least `share` of its outer diameter:
     inner ≤ (1 − 2 share) outer; the design problem adds it where the bounds allow thinner tubes."""
 
@@ -343,8 +427,8 @@ class TubeWall:
         start = section_slices_of(tuple(s.shape for s in sections))[self.link].start
         outer, inner = d.dims[start], d.dims[start + 1]
         g = inner - (1 - 2 * self.share) * outer
-        return [(f"tube wall of link {self.link + 1}", g if d.symbolic else np.array([[g]]),
-                 sections[self.link].dims[0])]
+        return [Block(f"tube wall of link {self.link + 1}", g if d.symbolic else np.array([[g]]),
+                      sections[self.link].dims[0])]
 
     def describe(self):
         return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"
@@ -403,19 +487,36 @@ REGION_METRICS = {"gci": "maximise the mean of 3/κ_F over the region's samples 
                   "size": "minimise L1 + L2 + L3 (the mean of the three L3) for the region"}
 
 
+class RegionRows(NamedTuple):
+    """What decides a point of a region (region_function's rows, stacked in this order), each rows x
+    samples: the margins of sample_margins (cos²θ2 − (1 − δ)² and y² − (L3 − δ_y)², a row per leg),
+    the squared Frobenius condition number, and the signed direct and constraint singularity
+    measures of workspace.point_function (det ∂F/∂p over its rows' norms, det of the unit Hooke axes)."""
+
+    cos_theta2: Any
+    y: Any
+    kappa2: Any
+    direct: Any
+    constraint: Any
+
+
 @cache
-def region_function():
-    """(p, geom, branch, [δ, δ_y]) -> 9 values at one point: the margins of sample_margins (3 of
-    cos²θ2 − (1 − δ)², then 3 of y² − (L3 − δ_y)²), the squared Frobenius condition number, and
-    the signed direct and constraint singularity measures of workspace.point_function
-    (det ∂F/∂p over its rows' norms, det of the unit Hooke axes): everything a point decides."""
+def _region():
+    """region_function and the number of rows of each RegionRows entry in its output."""
     from ..analysis.workspace import point_function
 
     p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", 7), ca.SX.sym("branch", 2, 3), ca.SX.sym("delta", 2)
     margins = sample_margins()(p, geom, branch, delta)
     measures = point_function()(p, geom, branch)
-    g = ca.vertcat(margins[:, 0], margins[:, 1], condition_function()(p, geom, branch), measures[3], measures[4])
-    return ca.Function("rrrt_region_point", [p, geom, branch, delta], [g], ["p", "geom", "branch", "delta"], ["g"])
+    rows = RegionRows(margins[:, 0], margins[:, 1], condition_function()(p, geom, branch), measures[3], measures[4])
+    f = ca.Function("rrrt_region_point", [p, geom, branch, delta], [ca.vertcat(*rows)], ["p", "geom", "branch", "delta"],
+                    ["g"])
+    return f, [r.shape[0] for r in rows]
+
+
+def region_function():
+    """(p, geom, branch, [δ, δ_y]) -> g at one point: the RegionRows stacked, everything a point decides."""
+    return _region()[0]
 
 
 @cache
@@ -440,7 +541,7 @@ def _dexterity_at(d, points):
 
 
 @dataclass(frozen=True, eq=False)
-class RegionCoverage:
+class RegionCoverage(ConstraintPiece):
     """Every sample of a region (workspace.Cylinder or Box, sampled every `spacing`) reachable by
     every leg with the margins of `margins` (a Margins), its Frobenius condition number
     ≤ margins.max_condition (if set), and clear of the direct and constraint singularities: both
@@ -465,20 +566,24 @@ class RegionCoverage:
         object.__setattr__(self, "reference", int(np.argmin(np.sum((points - centre) ** 2, axis=1))))
 
     def rows(self, d):
-        """region_function at every sample: 9 x M, CasADi for a symbolic design, NumPy for a numeric one."""
+        """region_function at every sample, as RegionRows (each rows x M), CasADi for a symbolic design,
+        NumPy for a numeric one."""
         delta = [self.margins.cos_theta2, self.margins.y]
-        return _at_points(d, self.points, region_function(), _region_batch(), d.geom, d.problem.branch, delta)[0]
+        g = _at_points(d, self.points, region_function(), _region_batch(), d.geom, d.problem.branch, delta)[0]
+        sizes = _region()[1]
+        return RegionRows(*(g[end - n:end, :] for n, end in zip(sizes, np.cumsum(sizes).tolist())))
 
     def blocks(self, d):
-        g, m = self.rows(d), self.margins
-        blocks = [("region |cos θ2| margin", g[0:3, :], 1.0),
-                  ("region |y| margin", g[3:6, :], max(d.problem.robot.geometry.L3) ** 2)]
+        rows, m = self.rows(d), self.margins
+        blocks = [Block("region |cos θ2| margin", rows.cos_theta2, 1.0),
+                  Block("region |y| margin", rows.y, max(d.problem.robot.geometry.L3) ** 2)]
         if m.max_condition is not None:
-            blocks.append(("region condition-number bound", g[6:7, :] - m.max_condition ** 2, m.max_condition ** 2))
+            blocks.append(Block("region condition-number bound", rows.kappa2 - m.max_condition ** 2,
+                                m.max_condition ** 2))
         sign = ca.sign if d.symbolic else np.sign
-        for row, kind in ((7, "direct"), (8, "constraint")):
-            blocks.append((f"region {kind}-singularity margin", m.closure - sign(g[row, self.reference]) * g[row:row + 1, :],
-                           1.0))
+        for measure, kind in ((rows.direct, "direct"), (rows.constraint, "constraint")):
+            blocks.append(Block(f"region {kind}-singularity margin",
+                                m.closure - sign(measure[0, self.reference]) * measure, 1.0))
         return blocks
 
     def parts_report(self, d, tol=ACTIVE_TOL):
@@ -535,13 +640,13 @@ class RegionCoverage:
                 + f", |direct| and |constraint| singularity measures ≥ {m.closure:g} without a change of sign")
 
 
-def _no_slack(d):
-    """The NLP form of an objective without slack variables (see the module docstring)."""
-    return ca.MX.sym("s", 0, 1), [], [], lambda design: np.zeros(0)
+def _no_slack(objective):
+    """The NLP form of an objective without slack variables."""
+    return NLPForm(objective, ca.MX.sym("s", 0, 1), [], [], lambda design: np.zeros(0))
 
 
 @dataclass(frozen=True, eq=False)
-class Gci:
+class Gci(ObjectivePiece):
     """The region's global conditioning index, maximised (its negative minimised): the mean over
     the region's samples of 3/κ_F, κ_F = ||J||_F ||J⁻¹||_F. 3/κ_F is smooth where J is regular and
     lies in [1/κ, 3/κ] ∩ (0, 1] for the spec's 2-norm κ (1 exactly at isotropy, as 1/κ), while 1/κ
@@ -558,17 +663,17 @@ class Gci:
         return -ca.sum2(self._dexterity(d)) / len(self.coverage.points)
 
     def nlp(self, d):
-        return (self.exact(d), *_no_slack(d))
+        return _no_slack(self.exact(d))
 
     def value(self, d):
-        return -float(np.mean(self._dexterity(d))), {}
+        return ObjectiveValue(-float(np.mean(self._dexterity(d))), {})
 
     def describe(self):
         return REGION_METRICS["gci"]
 
 
 @dataclass(frozen=True)
-class Size:
+class Size(ObjectivePiece):
     """L1 + L2 + the mean of the three L3, minimised."""
 
     needs_drives = False
@@ -578,10 +683,10 @@ class Size:
         return g[0] + g[1] + (g[2] + g[3] + g[4]) / 3
 
     def nlp(self, d):
-        return (self.exact(d), *_no_slack(d))
+        return _no_slack(self.exact(d))
 
     def value(self, d):
-        return float(self.exact(d)), {}
+        return ObjectiveValue(float(self.exact(d)), {})
 
     def describe(self):
         return REGION_METRICS["size"]

@@ -126,9 +126,8 @@ class DesignProblem:
         if not self.trajectories and self.metric in METRICS:
             raise InputError(f"the energy metric '{self.metric}' needs at least one trajectory")
         self._check_sections()
-        for piece in self.constraints:
-            if hasattr(piece, "check"):  # a piece that needs something of the robot says so up front
-                piece.check(self)
+        for piece in self.constraints:  # a piece that needs something of the robot says so up front
+            piece.check(self)
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
         smallest = self.robot.geometry.vector()[2:5].copy()
@@ -375,8 +374,8 @@ def evaluate(problem: "DesignProblem", x) -> "Evaluation":
         worst = max(worst, _worst(checks))
     if not worst <= FEASIBILITY_TOL:
         return Evaluation(d.x, False, None, {}, worst)
-    total, per = problem.objective.value(d)
-    return Evaluation(d.x, True, total, per, worst)
+    value = problem.objective.value(d)
+    return Evaluation(d.x, True, value.value, value.per_trajectory, worst)
 
 
 def _start(problem, x):
@@ -486,7 +485,7 @@ def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progr
     if problem.metric not in REGION_METRICS:
         without = optimize(replace(problem, region=None), progress=progress, **search)
         cost = result.energy - without.energy
-    return RegionOutcome(coverage.dexterity(d), coverage.parts_report(d), Size().value(d)[0], without, cost)
+    return RegionOutcome(coverage.dexterity(d), coverage.parts_report(d), Size().value(d).value, without, cost)
 
 
 class Design:
@@ -558,13 +557,12 @@ def _nlp(problem):
     # The same feasibility as evaluate(): every constraint piece on every sample.
     blocks = [block for piece in problem.constraint_pieces for block in piece.blocks(d)]
     g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
-    objective, slack, slack_lb, below, slack_start = problem.objective.nlp(d)
-    g = ca.vertcat(*g, *(ca.vec(c) for c in below))
-    n_slack_cols = slack.shape[1]
-    lbz = np.concatenate([problem.lower, np.tile(slack_lb, n_slack_cols)])
-    ubz = np.concatenate([problem.upper, np.full(slack.numel(), np.inf)])
-    nlp = {"x": ca.vertcat(x, ca.vec(slack)), "f": objective, "g": g}
-    return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: slack_start(Design(problem, x0))
+    form = problem.objective.nlp(d)
+    g = ca.vertcat(*g, *(ca.vec(c) for c in form.constraints))
+    lbz = np.concatenate([problem.lower, np.tile(form.slack_lower, form.slack.shape[1])])
+    ubz = np.concatenate([problem.upper, np.full(form.slack.numel(), np.inf)])
+    nlp = {"x": ca.vertcat(x, ca.vec(form.slack)), "f": form.objective, "g": g}
+    return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: form.slack_start(Design(problem, x0))
 
 
 def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
@@ -841,11 +839,10 @@ def _summary(outcomes):
 
 def _explain(problem, designs):
     """Where the constraints fail at the design nearest to feasible of `designs`, as the pieces that
-    can say it (an `explain(design)` method) put it; empty if none can."""
+    can say it (ConstraintPiece.explain) put it; empty if none can."""
     nearest = min((evaluate(problem, x) for x in designs), key=lambda e: e.worst_margin)
     d = Design(problem, nearest.x)
-    words = [text for piece in problem.constraint_pieces if hasattr(piece, "explain") for text in [piece.explain(d)]
-             if text]
+    words = [text for piece in problem.constraint_pieces for text in [piece.explain(d)] if text]
     return f"; at {np.round(nearest.x, 6).tolist()}, {'; '.join(words)}" if words else ""
 
 
