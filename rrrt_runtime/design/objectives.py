@@ -25,7 +25,7 @@ design); `value(design)` its exact value and a breakdown by trajectory (Objectiv
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
-from typing import Any, NamedTuple, Protocol
+from typing import Any, NamedTuple, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
@@ -51,9 +51,10 @@ class Block(NamedTuple):
     scale: float
 
 
+@runtime_checkable
 class ConstraintPiece(Protocol):
     """What a design problem needs of a constraint (the module docstring); subclass it for the
-    defaults of `per_sample`, `check` and `explain`."""
+    defaults of `per_sample`, `check` and `explain`. A problem takes any such piece beside its own."""
 
     #: whether it reads the dynamics along the trajectories
     needs_drives: bool
@@ -298,6 +299,11 @@ class Energy(ObjectivePiece):
 
     def __post_init__(self):
         choice("energy metric", self.metric, METRICS)
+
+    @classmethod
+    def of(cls, metric, problem):
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
+        return cls(metric)
 
     def _args(self, d):
         """The arguments of energy.terms and energy.exact_integrand at design d."""
@@ -655,6 +661,11 @@ class Gci(ObjectivePiece):
     coverage: RegionCoverage
     needs_drives = False
 
+    @classmethod
+    def of(cls, metric, problem):
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem` (which has a region)."""
+        return cls(problem.region_coverage)
+
     def _dexterity(self, d):
         kappa2, = _at_points(d, self.coverage.points, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return 3 / (ca.sqrt(kappa2) if d.symbolic else np.sqrt(kappa2))
@@ -678,6 +689,11 @@ class Size(ObjectivePiece):
 
     needs_drives = False
 
+    @classmethod
+    def of(cls, metric, problem):
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
+        return cls()
+
     def exact(self, d):
         g = d.geom
         return g[0] + g[1] + (g[2] + g[3] + g[4]) / 3
@@ -693,3 +709,8 @@ class Size(ObjectivePiece):
 
 
 CONSTRAINTS = (*CONSTRAINT_PIECES, RegionCoverage)
+
+#: Every objective a design problem's metric may name -> its piece's class, whose `of(metric,
+#: problem)` builds it: the energy metrics, then the region's.
+OBJECTIVES: dict[str, type[Energy] | type[Gci] | type[Size]] = {**dict.fromkeys(METRICS, Energy), "gci": Gci,
+                                                                   "size": Size}

@@ -18,7 +18,10 @@ The problem is assembled from pieces (objectives.py): one objective, the margins
 any further ones; the solver here only stacks what they build. With `compiled`, IPOPT runs instead
 through the problem's compiled design kernel on a smaller NLP with the same optimum (design_kernel.py).
 """
+import dataclasses
+import hashlib
 import numbers
+import pickle
 import signal
 import threading
 import time
@@ -53,9 +56,9 @@ from ..model.robot import SHAPES, Robot, section_slices_of, section_vector
 from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
+    ConstraintPiece,
+    OBJECTIVES,
     REGION_METRICS,
-    Energy,
-    Gci,
     Margins,
     RegionCoverage,
     Size,
@@ -77,55 +80,45 @@ PARAMETERS.update({name: () for name in SECTION_PARAMETERS})
 
 @dataclass(frozen=True)
 class DesignProblem:
-    """A design problem: the robot, the trajectories, the design parameters with their bounds, the
-    metric to minimise and the constraints (margins and bounds)."""
+    """A design problem: the design space (the robot, the design parameters with their bounds:
+    DesignSpace), the trajectories, the objectives and the constraints (margins and bounds).
+
+    `metric` names the objective (OBJECTIVES), or is a tuple of names for several (a Pareto front's);
+    optimize, evaluate and grid_search minimise a problem of one. `DesignProblem.over(space, ...)`
+    builds a problem on a given space.
+    """
 
     robot: Robot
     trajectories: tuple
     parameters: tuple = defaults.DESIGN_PARAMETERS
     lower: tuple = (defaults.DESIGN_LOWER,)
     upper: tuple = (defaults.DESIGN_UPPER,)
-    metric: str = DEFAULT_METRIC
+    metric: str | tuple = DEFAULT_METRIC
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
     constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
     region: object = None  # a workspace.Cylinder or Box every sample of which the design must cover
     region_spacing: float = defaults.REGION_SPACING  # its samples' spacing (Cylinder.samples, Box.samples)
-    #: TubeWall pieces where the bounds allow a tube's inner diameter to reach its outer one (set here)
-    section_pieces: tuple = field(init=False, default=(), repr=False)
+    #: the robot, parameters and bounds as a DesignSpace (set here)
+    space: "DesignSpace" = field(init=False, repr=False)
 
     def __post_init__(self):
         instance("robot", self.robot, Robot)
         self._normalise()
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
-        if drive is None and ("gear_ratio" in self.parameters or self.metric in ELECTRICAL or self.margins.ratings):
-            raise InputError(f"robot '{self.robot.name}' has no drive: the gear ratio, the electrical energies and "
-                             "the motor ratings need one", topic="no-drive")
+        if "gear_ratio" in self.parameters or set(self.metrics) & set(ELECTRICAL) or self.margins.ratings:
+            _require_drive(self.robot)
         if self.margins.ratings and not drive.ratings:
             raise InputError(f"robot '{self.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
                              "max_speed) to keep the motors within")
         self.robot.explicit_friction("the design optimisation (its NLP would need the fixed point inside)")
-        if self.metric in REGION_METRICS and self.region is None:
-            raise InputError(f"the metric '{self.metric}' is a property of a region: give one")
-        if not self.parameters:
-            raise InputError("at least one design parameter is needed")
-        for name in self.parameters:
-            if name not in PARAMETERS:
-                raise InputError(f"unknown design parameter '{name}'; expected one of {', '.join(PARAMETERS)}")
-        used = [i for name in self.parameters for i in PARAMETERS[name]]
-        if len(used) != len(set(used)):
-            raise InputError(f"design parameters {', '.join(self.parameters)} set the same length twice")
-        for name in ("lower", "upper"):
-            finite_array(f"{name} bounds", getattr(self, name), (None,))  # numbers, in a sequence
-        if not (len(self.lower) == len(self.upper) == len(self.parameters)):
-            raise InputError("give one lower and one upper bound per design parameter")
-        for name, lo, hi in zip(self.parameters, self.lower, self.upper):
-            if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
-                raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
-        if not self.trajectories and self.metric in METRICS:
-            raise InputError(f"the energy metric '{self.metric}' needs at least one trajectory")
-        self._check_sections()
+        for metric in self.metrics:
+            if metric in REGION_METRICS and self.region is None:
+                raise InputError(f"the metric '{metric}' is a property of a region: give one")
+            if not self.trajectories and metric in METRICS:
+                raise InputError(f"the energy metric '{metric}' needs at least one trajectory")
+        object.__setattr__(self, "space", DesignSpace(self.robot, self.parameters, self.lower, self.upper))
         for piece in self.constraints:  # a piece that needs something of the robot says so up front
             piece.check(self)
         object.__setattr__(self, "branch", as_branch(self.branch))
@@ -141,28 +134,173 @@ class DesignProblem:
     def _normalise(self):
         """Every field of the type it is used as: a lone trajectory, parameter name, bound or piece
         stands for a one-element tuple, a region may be given as parse_region's text."""
-        def several(name, kind, what):
-            value = getattr(self, name)
-            if isinstance(value, np.ndarray) and value.ndim == 1:  # e.g. bounds as an array
-                value = value.tolist()
-            if isinstance(value, kind):
-                value = (value,)
-            if not isinstance(value, (tuple, list)) or not all(isinstance(v, kind) for v in value):
-                raise InputError(f"{name} must be {what} or a tuple of them, got {describe(value)}")
-            object.__setattr__(self, name, tuple(value))
-
+        several = partial(_several, self)
         several("trajectories", Trajectory, "a Trajectory")
-        several("parameters", str, "a design parameter's name (a str)")
-        several("lower", numbers.Real, "a number")
-        several("upper", numbers.Real, "a number")
-        several("constraints", CONSTRAINTS, "a constraint piece (" + ", ".join(c.__name__ for c in CONSTRAINTS) + ")")
-        choice("metric", self.metric, [*METRICS, *REGION_METRICS])
+        _several_parameters(self)
+        several("constraints", ConstraintPiece,
+                "a constraint piece (" + ", ".join(c.__name__ for c in CONSTRAINTS) + ", or a ConstraintPiece of yours)")
+        if not isinstance(self.metric, str):
+            several("metric", str, "a metric's name (a str)")
+            if not self.metric:
+                raise InputError("metric must name at least one objective")
+            if len(set(self.metric)) < len(self.metric):
+                raise InputError(f"metric names an objective twice: {', '.join(self.metric)}")
+        for metric in self.metrics:
+            choice("metric", metric, OBJECTIVES)
         instance("margins", self.margins, Margins)
         if isinstance(self.region, str):
             object.__setattr__(self, "region", parse_region(self.region))
         if self.region is not None:
             instance("region", self.region, (Cylinder, Box))
         object.__setattr__(self, "region_spacing", finite_number("region spacing", self.region_spacing))
+
+    @classmethod
+    def over(cls, space: "DesignSpace", trajectories, **problem) -> "DesignProblem":
+        """The problem on design space `space` along `trajectories`; `problem`: the other fields (metric,
+        margins, constraints, region, ...)."""
+        instance("space", space, DesignSpace)
+        return cls(space.robot, trajectories, space.parameters, space.lower, space.upper, **problem)
+
+    @property
+    def metrics(self) -> tuple:
+        """The names of the objectives, in order (one for a single objective)."""
+        return (self.metric,) if isinstance(self.metric, str) else self.metric
+
+    @property
+    def objectives(self) -> tuple:
+        """The objective pieces (objectives.ObjectivePiece) the metrics name, in order."""
+        return tuple(OBJECTIVES[metric].of(metric, self) for metric in self.metrics)
+
+    @property
+    def objective(self):
+        """The one objective piece of a single-objective problem; InputError for several."""
+        if len(self.metrics) > 1:
+            raise InputError(f"this problem has {len(self.metrics)} objectives ({', '.join(self.metrics)}); "
+                             "optimize, evaluate and grid_search minimise one: expected a problem of one metric")
+        return self.objectives[0]
+
+    @cached_property
+    def region_coverage(self):
+        """The region's constraint piece (objectives.RegionCoverage), None without a region."""
+        return None if self.region is None else RegionCoverage(self.region, self.region_spacing, self.margins)
+
+    @property
+    def constraint_pieces(self):
+        """Every constraint g ≤ 0 of the problem: the margins' on the trajectories' samples (if any),
+        the region's, the sections' and the further ones."""
+        region = () if self.region_coverage is None else (self.region_coverage,)
+        return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.space.section_pieces,
+                *self.constraints)
+
+    def describe_constraints(self):
+        """The constraints in words, for messages."""
+        return "; ".join(piece.describe() for piece in self.constraint_pieces)
+
+    @property
+    def notes(self):
+        """Facts about the problem that a reader of its optimum needs."""
+        if {"R", "r"} <= set(self.parameters):
+            # The legs see only x_k's offset r − R (spec §3); the Hooke moment μ_k u_k is normal to
+            # every joint axis it could load (u_k ⊥ joints 1, 2, 5 and 3, 4), so τ ignores the arms r.
+            return ("R and r enter the model only through R − r (kinematics, torques and every constraint), "
+                    "so each design with the same R − r is as good: the optimum is a segment of the box, and the "
+                    "design reported one point of it",)
+        return ()
+
+    def dynamics_inputs(self, geom, dims=None):
+        """The inputs of torque_function after p, pd, pdd, for design geometry `geom` and sections `dims`
+        (section_dims; default the robot's)."""
+        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom, dims), self.branch)
+
+    @cached_property
+    def samples(self):
+        """All trajectories' samples stacked (p, pd, pdd: n x 3), with each trajectory's trapezoid
+        weights (n): what every design is evaluated on."""
+        t = self.trajectories
+        if not t:  # a problem of a region alone
+            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
+        return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
+                np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
+
+    # The space's API, as the problem has always offered it.
+    start = property(lambda self: self.space.start, doc="DesignSpace.start")
+    section_pieces = property(lambda self: self.space.section_pieces, doc="DesignSpace.section_pieces")
+
+    def geometry(self, x):
+        return self.space.geometry(x)
+
+    def section_dims(self, x):
+        return self.space.section_dims(x)
+
+    def drive(self, x):
+        return self.space.drive(x)
+
+    def drive_at(self, x):
+        return self.space.drive_at(x)
+
+    def robot_at(self, x):
+        return self.space.robot_at(x)
+
+
+def _require_drive(robot):
+    if robot.drive is None:
+        raise InputError(f"robot '{robot.name}' has no drive: the gear ratio, the electrical energies and "
+                         "the motor ratings need one", topic="no-drive")
+
+
+def _several(obj, name, kind, what):
+    """Field `name` of frozen `obj` as a tuple of `kind`: a lone one stands for a one-element tuple."""
+    value = getattr(obj, name)
+    if isinstance(value, np.ndarray) and value.ndim == 1:  # e.g. bounds as an array
+        value = value.tolist()
+    if isinstance(value, kind):
+        value = (value,)
+    if not isinstance(value, (tuple, list)) or not all(isinstance(v, kind) for v in value):
+        raise InputError(f"{name} must be {what} or a tuple of them, got {describe(value)}")
+    object.__setattr__(obj, name, tuple(value))
+
+
+def _several_parameters(obj):
+    """The parameters, lower and upper fields of `obj` (a DesignSpace or DesignProblem) as tuples."""
+    _several(obj, "parameters", str, "a design parameter's name (a str)")
+    _several(obj, "lower", numbers.Real, "a number")
+    _several(obj, "upper", numbers.Real, "a number")
+
+
+@dataclass(frozen=True)
+class DesignSpace:
+    """The design space: the design parameters of `robot` (PARAMETERS) with their bounds, and how a
+    design x (one value per parameter, numeric or symbolic) sets the robot's geometry, sections and
+    drive."""
+
+    robot: Robot
+    parameters: tuple = defaults.DESIGN_PARAMETERS
+    lower: tuple = (defaults.DESIGN_LOWER,)
+    upper: tuple = (defaults.DESIGN_UPPER,)
+    #: TubeWall pieces where the bounds allow a tube's inner diameter to reach its outer one (set here)
+    section_pieces: tuple = field(init=False, default=(), repr=False)
+
+    def __post_init__(self):
+        instance("robot", self.robot, Robot)
+        _several_parameters(self)
+        if "gear_ratio" in self.parameters:
+            _require_drive(self.robot)
+        if not self.parameters:
+            raise InputError("at least one design parameter is needed")
+        for name in self.parameters:
+            if name not in PARAMETERS:
+                raise InputError(f"unknown design parameter '{name}'; expected one of {', '.join(PARAMETERS)}")
+        used = [i for name in self.parameters for i in PARAMETERS[name]]
+        if len(used) != len(set(used)):
+            raise InputError(f"design parameters {', '.join(self.parameters)} set the same length twice")
+        for name in ("lower", "upper"):
+            finite_array(f"{name} bounds", getattr(self, name), (None,))  # numbers, in a sequence
+        if not (len(self.lower) == len(self.upper) == len(self.parameters)):
+            raise InputError("give one lower and one upper bound per design parameter")
+        for name, lo, hi in zip(self.parameters, self.lower, self.upper):
+            if not (np.isfinite(lo) and np.isfinite(hi) and 0 < lo < hi):
+                raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
+        self._check_sections()
 
     def _check_sections(self):
         """Section parameters name dimensions the robot's sections have, and some design in the box is a
@@ -201,41 +339,6 @@ class DesignProblem:
         object.__setattr__(self, "section_pieces", tuple(walls))
 
     @property
-    def objective(self):
-        """The objective piece (objectives.py) the metric names."""
-        if self.metric in REGION_METRICS:
-            return Gci(self.region_coverage) if self.metric == "gci" else Size()
-        return Energy(self.metric)
-
-    @cached_property
-    def region_coverage(self):
-        """The region's constraint piece (objectives.RegionCoverage), None without a region."""
-        return None if self.region is None else RegionCoverage(self.region, self.region_spacing, self.margins)
-
-    @property
-    def constraint_pieces(self):
-        """Every constraint g ≤ 0 of the problem: the margins' on the trajectories' samples (if any),
-        the region's, the sections' and the further ones."""
-        region = () if self.region_coverage is None else (self.region_coverage,)
-        return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.section_pieces,
-                *self.constraints)
-
-    def describe_constraints(self):
-        """The constraints in words, for messages."""
-        return "; ".join(piece.describe() for piece in self.constraint_pieces)
-
-    @property
-    def notes(self):
-        """Facts about the problem that a reader of its optimum needs."""
-        if {"R", "r"} <= set(self.parameters):
-            # The legs see only x_k's offset r − R (spec §3); the Hooke moment μ_k u_k is normal to
-            # every joint axis it could load (u_k ⊥ joints 1, 2, 5 and 3, 4), so τ ignores the arms r.
-            return ("R and r enter the model only through R − r (kinematics, torques and every constraint), "
-                    "so each design with the same R − r is as good: the optimum is a segment of the box, and the "
-                    "design reported one point of it",)
-        return ()
-
-    @property
     def start(self):
         """The robot's own design, clipped into the bounds."""
         g = self.robot.geometry.vector()
@@ -259,11 +362,6 @@ class DesignProblem:
         if "gear_ratio" in self.parameters:
             entries[DRIVE_NAMES.index("gear_ratio")] = x[self.parameters.index("gear_ratio")]
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
-
-    def dynamics_inputs(self, geom, dims=None):
-        """The inputs of torque_function after p, pd, pdd, for design geometry `geom` and sections `dims`
-        (section_dims; default the robot's)."""
-        return dynamics_inputs(self.robot, parameter_vector(self.robot, geom, dims), self.branch)
 
     def section_dims(self, x):
         """The sections' dimensions (robot.section_vector) with the design's substituted (numeric or
@@ -299,16 +397,6 @@ class DesignProblem:
         if self.robot.drive is None:
             return None
         return replace(self.robot.drive, gear_ratio=float(self.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
-
-    @cached_property
-    def samples(self):
-        """All trajectories' samples stacked (p, pd, pdd: n x 3), with each trajectory's trapezoid
-        weights (n): what every design is evaluated on."""
-        t = self.trajectories
-        if not t:  # a problem of a region alone
-            return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0)
-        return (np.concatenate([tr.p for tr in t]), np.concatenate([tr.pd for tr in t]),
-                np.concatenate([tr.pdd for tr in t]), np.concatenate([trapezoid_weights(tr.t) for tr in t]))
 
     def geometry(self, x):
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
@@ -720,10 +808,45 @@ def _require_dependent(problem, scanned):
                          "none is an optimum; expected a robot with masses and a trajectory that moves")
 
 
-#: The last few (problem, solve) built in this process, by id(problem), the path and the solver's
+#: The last few solves built in this process, by content_key(problem), the path and the solver's
 #: options: building them costs more than a warm solve.
 _SOLVERS: dict = {}
 _SOLVERS_KEPT = 8
+
+
+def content_key(value) -> str:
+    """A digest of `value`'s content: equal for equal problems (or robots, trajectories, pieces), however
+    distinct the objects, and different where any field, number or sample differs. Dataclasses by
+    their type and init fields (the others are derived from those), arrays by dtype, shape and bytes."""
+    digest = hashlib.sha256()
+
+    def feed(v):
+        if dataclasses.is_dataclass(v) and not isinstance(v, type):
+            digest.update(f"<{type(v).__module__}.{type(v).__qualname__}".encode())
+            for f in dataclasses.fields(v):
+                if f.init:
+                    digest.update(f"{f.name}=".encode())
+                    feed(getattr(v, f.name))
+            digest.update(b">")
+        elif isinstance(v, np.ndarray):
+            digest.update(f"<array {v.dtype.str} {v.shape}>".encode())
+            digest.update(np.ascontiguousarray(v).tobytes())
+        elif isinstance(v, (tuple, list)):
+            digest.update(f"<{type(v).__name__} {len(v)}>".encode())
+            for item in v:
+                feed(item)
+        elif isinstance(v, dict):
+            digest.update(f"<dict {len(v)}>".encode())
+            for k in sorted(v, key=repr):
+                feed(k)
+                feed(v[k])
+        elif v is None or isinstance(v, (bool, int, float, str, np.generic)):
+            digest.update(f"<{type(v).__name__} {v!r}>".encode())  # repr: a float's every bit
+        else:  # anything else by its pickle (a difference there at worst costs a second build)
+            digest.update(pickle.dumps(v))
+
+    feed(value)
+    return digest.hexdigest()
 
 
 def _solve(problem, tol, time_budget, compiled, progress):
@@ -738,23 +861,24 @@ def _solve(problem, tol, time_budget, compiled, progress):
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
     }
-    key = (id(problem), compiled, repr(sorted(options.items())))
+    content = content_key(problem)
+    key = (content, compiled, repr(sorted(options.items())))
     kept = _SOLVERS.get(key)
-    if kept is not None and kept[0] is problem:  # the problem itself is kept, so its id is not reused
-        return kept[1]
+    if kept is not None:
+        return kept
     with progress.start("setting up IPOPT: the NLP and its derivatives", unit=None):
         if compiled:
             from .design_kernel import DesignKernel, KernelSolve
 
             # Other options (a time budget, a tolerance) need no kernel of their own.
-            kernel = next((b.kernel for p, b in _SOLVERS.values() if p is problem and isinstance(b, KernelSolve)),
+            kernel = next((b.kernel for (c, *_), b in _SOLVERS.items() if c == content and isinstance(b, KernelSolve)),
                           None)
             if kernel is None:
                 kernel = DesignKernel(problem, Design)
             built = KernelSolve(problem, kernel, options)
         else:
             built = _FullSolve(problem, options)
-    _SOLVERS[key] = (problem, built)
+    _SOLVERS[key] = built
     while len(_SOLVERS) > _SOLVERS_KEPT:
         del _SOLVERS[next(iter(_SOLVERS))]
     return built
