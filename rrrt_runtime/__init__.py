@@ -30,7 +30,7 @@ _EXPORTS = {
     "analysis.sizing": ("Sizing", "size",),
     "analysis.forward": ("Simulation", "forward_dynamics_at", "forward_dynamics_function", "mass_matrix_function", "simulate",),
     "model.functions": ("functions",),
-    "design.optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "Evaluation", "Margins",
+    "design.optimize": ("PARAMETERS", "SECTION_PARAMETERS", "Design", "DesignProblem", "DesignSpace", "Evaluation", "Margins",
                  "OptimizationResult", "RegionOutcome", "evaluate", "grid_search", "optimize", "region_outcome",),
     "design.objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
                    "SafetyFactor", "Size", "TorqueBound", "TubeWall",),

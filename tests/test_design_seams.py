@@ -186,3 +186,58 @@ def test_every_piece_follows_the_protocol(robot):
     for i in (0, coverage.reference, len(coverage.points) - 1):
         J = rrrt.jacobian(robot, coverage.points[i]).J
         assert rows.kappa2[0, i] == pytest.approx(np.sum(J ** 2) * np.sum(np.linalg.inv(J) ** 2), rel=1e-9)
+
+
+# --- registries instead of string dispatch -----------------------------------------------------------
+
+def test_the_metric_registry_gives_each_metric_its_closed_form(rng):
+    from rrrt_runtime.model.energy import ENERGY_METRICS, MECHANICAL, energies
+
+    t = np.sort(rng.uniform(0.0, 2.0, 40))
+    tau, power = rng.normal(size=(40, 3)), rng.normal(size=(40, 3))
+
+    def trapezoid(y):
+        return float(np.sum((y[1:] + y[:-1]) / 2 * np.diff(t)))
+
+    closed = {"positive": trapezoid(np.maximum(power, 0).sum(axis=1)), "net": trapezoid(power.sum(axis=1)),
+              "absolute": trapezoid(np.abs(power).sum(axis=1)), "bus": trapezoid(np.maximum(power.sum(axis=1), 0)),
+              "quadratic": trapezoid((tau ** 2).sum(axis=1))}
+    assert set(MECHANICAL) == set(closed) and set(ENERGY_METRICS) - set(closed) == {"electrical", "electrical_bus"}
+    values = energies(t, tau, power)
+    for name, value in closed.items():
+        assert values[name] == pytest.approx(value, rel=1e-12, abs=1e-12)
+
+
+def test_the_command_line_lists_its_choices_from_the_registries():
+    import argparse
+
+    from rrrt_runtime.analysis.forward import CONTROLLERS
+    from rrrt_runtime.cli import plan as plan_command
+    from rrrt_runtime.cli import simulate as simulate_command
+    from rrrt_runtime.model.energy import METRICS
+
+    def choices(command, option):
+        parser = argparse.ArgumentParser()
+        command.add_parser(parser.add_subparsers())
+        sub = parser._subparsers._group_actions[0].choices
+        (action,) = [a for p in sub.values() for a in p._actions if option in a.option_strings]
+        return tuple(action.choices)
+
+    assert choices(plan_command, "--metric") == tuple(m for m in METRICS if m != "net")  # all but the net work
+    assert choices(simulate_command, "--controller") == CONTROLLERS == ("feedforward", "computed-torque", "pd", "none")
+
+
+@pytest.mark.parametrize("controller", ["feedforward", "computed-torque", "pd", "none"])
+def test_a_controller_takes_gains_and_a_model_as_its_law_reads_them(robot, controller):
+    from rrrt_runtime.analysis.forward import CONTROLLER_LAWS
+
+    law, tr = CONTROLLER_LAWS[controller], circle(samples=5)
+    if not law.feedback:
+        with pytest.raises(InputError, match="has no feedback"):
+            rrrt.simulate(robot, tr, controller=controller, kp=1.0, duration=0.01)
+    if not law.uses_model:
+        with pytest.raises(InputError, match="uses no model"):
+            rrrt.simulate(robot, tr, controller=controller, controller_robot=robot, duration=0.01)
+    # with the plant's own model, every law that uses it tracks the reference it starts on
+    sim = rrrt.simulate(robot, tr, controller=controller, duration=0.01)
+    assert (sim.max_error < 1e-6) == law.uses_model

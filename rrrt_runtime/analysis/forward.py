@@ -35,8 +35,10 @@ the plant.
 """
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -55,7 +57,6 @@ from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 
 METHODS = ("cvodes", "idas")
-CONTROLLERS = ("feedforward", "computed-torque", "pd", "none")
 #: Integrator steps per output interval at most: a smooth motion needs tens; thousands mean the
 #: motion runs into a singular configuration, where accelerations grow without bound.
 MAX_STEPS = 2000
@@ -189,25 +190,66 @@ def _reference(trajectory, t):
     return hermite_motion(trajectory)(t, ca), "quintic Hermite interpolation of the samples (C²)"
 
 
-def _torque_law(controller, controller_robot, branch, reference, t, x, kp, kd, torques):
-    """τ as an expression of t and the state x = (p, ṗ)."""
-    p, pd = x[:3], x[3:]
-    if controller == "torques":
-        samples_t, samples_tau = torques
-        return ca.vertcat(*(ca.interpolant(f"tau{k + 1}", "linear", [samples_t], samples_tau[:, k])(t)
-                            for k in range(3)))
-    if controller == "none":
-        return ca.SX.zeros(3)
-    params, extra = model_inputs(controller_robot)
-    friction = bool(extra)
-    pr, pdr, pddr = reference
-    if controller == "computed-torque":
-        return _inverse(friction, p, pd, pddr + kd * (pdr - pd) + kp * (pr - p), params, branch, extra)["tau"]
-    tau = _inverse(friction, pr, pdr, pddr, params, branch, extra)["tau"]
-    if controller == "pd":
-        A = mass_matrix_function(friction)(pr, pdr, params, branch, *extra)[2]
-        tau = tau + A @ (kp * (pr - p) + kd * (pdr - pd))
-    return tau
+class LawInputs(NamedTuple):
+    """What a controller's torque law may read: the controller's model, the branch, the reference
+    (p, ṗ, p̈ as expressions of t), the time t, the state x = (p, ṗ), the gains and given torques."""
+
+    robot: Robot
+    branch: np.ndarray
+    reference: tuple
+    t: ca.SX
+    x: ca.SX
+    kp: float
+    kd: float
+    torques: tuple | None
+
+
+def _given_torques(c):
+    samples_t, samples_tau = c.torques
+    return ca.vertcat(*(ca.interpolant(f"tau{k + 1}", "linear", [samples_t], samples_tau[:, k])(c.t)
+                        for k in range(3)))
+
+
+def _no_torques(c):
+    return ca.SX.zeros(3)
+
+
+def _feedforward(c):
+    params, extra = model_inputs(c.robot)
+    pr, pdr, pddr = c.reference
+    return _inverse(bool(extra), pr, pdr, pddr, params, c.branch, extra)["tau"]
+
+
+def _computed_torque(c):
+    params, extra = model_inputs(c.robot)
+    (pr, pdr, pddr), p, pd = c.reference, c.x[:3], c.x[3:]
+    return _inverse(bool(extra), p, pd, pddr + c.kd * (pdr - pd) + c.kp * (pr - p), params, c.branch, extra)["tau"]
+
+
+def _pd(c):
+    params, extra = model_inputs(c.robot)
+    (pr, pdr, _), p, pd = c.reference, c.x[:3], c.x[3:]
+    A = mass_matrix_function(bool(extra))(pr, pdr, params, c.branch, *extra)[2]
+    return _feedforward(c) + A @ (c.kp * (pr - p) + c.kd * (pdr - pd))
+
+
+@dataclass(frozen=True)
+class Controller:
+    """A torque law (the module docstring): τ as an expression of LawInputs, whether it feeds back
+    the state through the gains kp, kd, and whether it evaluates the controller's model."""
+
+    law: Callable
+    feedback: bool
+    uses_model: bool
+
+
+#: Every controller by name, "torques" (given torques, interpolated) last: not a choice of its own.
+CONTROLLER_LAWS = {"feedforward": Controller(_feedforward, feedback=False, uses_model=True),
+                   "computed-torque": Controller(_computed_torque, feedback=True, uses_model=True),
+                   "pd": Controller(_pd, feedback=True, uses_model=True),
+                   "none": Controller(_no_torques, feedback=False, uses_model=False),
+                   "torques": Controller(_given_torques, feedback=False, uses_model=False)}
+CONTROLLERS = tuple(name for name in CONTROLLER_LAWS if name != "torques")
 
 
 # --- simulation -------------------------------------------------------------------------------------
@@ -336,21 +378,22 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
         controller = "feedforward" if torques is None else "torques"
     elif torques is not None:
         raise InputError(f"given torques replace the controller; do not also ask for controller '{controller}'")
-    if controller not in CONTROLLERS + ("torques",):
+    if not isinstance(controller, str) or controller not in CONTROLLER_LAWS:
         raise InputError(f"controller must be one of {', '.join(CONTROLLERS)}, got {controller!r}")
-    if controller not in ("computed-torque", "pd") and (kp is not None or kd is not None):
+    law = CONTROLLER_LAWS[controller]
+    if not law.feedback and (kp is not None or kd is not None):
         raise InputError(f"controller '{controller}' has no feedback; the gains kp and kd apply to computed-torque "
                          "and pd only", topic="no-gains")
     kp, kd = (finite_number(name, default if v is None else v)
               for name, v, default in (("kp", kp, SIM_KP), ("kd", kd, SIM_KD)))
-    if controller in ("computed-torque", "pd") and not (kp > 0 and kd > 0):
+    if law.feedback and not (kp > 0 and kd > 0):
         raise InputError(f"the gains must be > 0 (kp in 1/s², kd in 1/s), got kp = {kp!r}, kd = {kd!r}",
                          topic="gains")
     if controller_robot is None:
         controller_robot = robot
     else:
         instance("controller_robot", controller_robot, Robot)
-        if controller in ("none", "torques"):
+        if not law.uses_model:
             raise InputError(f"controller '{controller}' uses no model; a controller robot makes no difference")
         if controller_robot.geometry != robot.geometry:
             raise InputError(f"the controller robot '{controller_robot.name}' has another geometry than the plant "
@@ -376,7 +419,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
 
     t, x = ca.SX.sym("t"), ca.SX.sym("x", 6)
     reference, how = _reference(trajectory, t)
-    tau = _torque_law(controller, controller_robot, branch, reference, t, x, kp, kd, torques)
+    tau = law.law(LawInputs(controller_robot, branch, reference, t, x, kp, kd, torques))
     params, extra = model_inputs(robot)
     pdd = forward_dynamics_function(bool(extra))(x[:3], x[3:], tau, params, branch, *extra)
     start, step, s = ca.SX.sym("t0"), ca.SX.sym("dt"), ca.SX.sym("s")
@@ -455,7 +498,7 @@ def _stall_cause(obs, controller, kp, kd):
         return _closest(obs)
     regular = (f"the configuration is regular there (|sin θ2| ≥ {sin2:.3g}, |cos θ3| ≥ {cos3:.3g}, parallel "
                f"|det| ≥ {closure:.3g})")
-    if controller in ("computed-torque", "pd"):
+    if CONTROLLER_LAWS[controller].feedback:
         scale = min(1 / math.sqrt(kp), 1 / kd)
         return (f"{regular}, but the gains kp = {kp:g} 1/s², kd = {kd:g} 1/s give the closed loop a time scale of "
                 f"{scale:.3g} s, too fast to integrate; lower the gains")

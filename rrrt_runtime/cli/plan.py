@@ -18,7 +18,7 @@ HELP = "optimal motion: the platform path and timing through waypoints of least 
 
 
 def add_parser(subparsers):
-    from ..model.energy import METRICS
+    from ..model.energy import MINIMISABLE
 
     p = subparsers.add_parser(
         "plan", help=HELP,
@@ -34,7 +34,7 @@ def add_parser(subparsers):
     how = p.add_mutually_exclusive_group(required=True)
     how.add_argument("--duration", type=finite_float, help="duration of the motion, s (minimise the energy)")
     how.add_argument("--time-optimal", action="store_true", help="minimise the duration under the bounds")
-    p.add_argument("--metric", choices=tuple(m for m in METRICS if m != "net"), default=defaults.METRIC,
+    p.add_argument("--metric", choices=MINIMISABLE, default=defaults.METRIC,
                    help=f"energy metric to minimise (default {defaults.METRIC})")
     p.add_argument("--max-torque", type=finite_float, help="bound on every drive torque, N·m")
     p.add_argument("--max-speed", type=finite_float, help="bound on every drive speed, rad/s")

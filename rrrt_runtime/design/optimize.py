@@ -227,18 +227,23 @@ class DesignProblem:
     section_pieces = property(lambda self: self.space.section_pieces, doc="DesignSpace.section_pieces")
 
     def geometry(self, x):
+        """DesignSpace.geometry."""
         return self.space.geometry(x)
 
     def section_dims(self, x):
+        """DesignSpace.section_dims."""
         return self.space.section_dims(x)
 
     def drive(self, x):
+        """DesignSpace.drive."""
         return self.space.drive(x)
 
     def drive_at(self, x):
+        """DesignSpace.drive_at."""
         return self.space.drive_at(x)
 
     def robot_at(self, x):
+        """DesignSpace.robot_at."""
         return self.space.robot_at(x)
 
 

@@ -49,7 +49,7 @@ from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
-from ..model.energy import METRICS, ZERO, energies, epigraph, epigraph_rows, terms
+from ..model.energy import ELECTRICAL, METRICS, MINIMISABLE, ZERO, energies, epigraph, epigraph_rows, terms
 from ..model.kinematics import inverse_kinematics_batch
 from ..model.pose import require_above_base
 from ..model.robot import Robot
@@ -103,11 +103,11 @@ class PlanProblem:
             value = getattr(self, name)
             if value is not None and not (math.isfinite(value) and value > 0):
                 raise InputError(f"{name.replace('_', ' ')} must be > 0, got {value!r}")
-        if self.metric in ("net",):
-            raise InputError("the net work cannot be minimised (it is the change of potential energy plus "
-                             "losses); choose positive, absolute, bus, quadratic or electrical")
+        if self.metric not in MINIMISABLE:
+            raise InputError(f"the {self.metric} work cannot be minimised (it is the change of potential energy "
+                             f"plus losses); choose {', '.join(MINIMISABLE[:-1])} or {MINIMISABLE[-1]}")
         self.robot.explicit_friction("motion planning (its NLP would need the fixed point inside)")
-        if self.metric.startswith("electrical") and self.robot.drive is None:
+        if self.metric in ELECTRICAL and self.robot.drive is None:
             raise InputError(f"the {self.metric} energy needs the robot's drive; robot '{self.robot.name}' has "
                              "none", topic="no-drive")
         if not (isinstance(self.intervals, (int, np.integer)) and len(W) - 1 <= self.intervals <= defaults.PLAN_MAX_INTERVALS):

@@ -11,6 +11,8 @@ Over a closed frictionless cycle the net work is zero, so it cannot be minimised
 (drives that cannot regenerate) is the default objective.
 """
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
 from functools import cache, reduce
 
 import casadi as ca
@@ -19,24 +21,54 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import InputError, describe, finite_array
 
-METRICS = {
-    "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
-    "net": "Σ_k ∫ P_k dt: signed work (zero over a closed cycle)",
-    "absolute": "Σ_k ∫ |P_k| dt: energy through the drives, both ways",
-    "bus": "∫ max(Σ_k P_k, 0) dt: drives sharing a DC bus",
-    "quadratic": "Σ_k ∫ τ_k² dt: copper-loss proxy",
-    "electrical": "what the supply delivers to the motors, Σ_k ∫ max(P_el,k, η_r P_el,k) dt "
-                  "(or the bus form if the drives share a DC bus): needs a [drive]",
-    "electrical_bus": "∫ max(Σ_k P_el,k, η_r Σ_k P_el,k) dt: motors sharing a DC bus; needs a [drive]",
-}
-UNITS = {"positive": "J", "net": "J", "absolute": "J", "bus": "J", "quadratic": "N²·m²·s", "electrical": "J",
-         "electrical_bus": "J"}
-#: Metrics of the motors' electrical power, defined only for a robot with a drive.
-ELECTRICAL = ("electrical", "electrical_bus")
-MECHANICAL = tuple(m for m in METRICS if m not in ELECTRICAL)
-DEFAULT_METRIC = defaults.METRIC
 #: A piece that is identically zero: in the epigraph form it becomes the bound s ≥ 0.
 ZERO = 0.0
+
+
+@dataclass(frozen=True)
+class Metric:
+    """An energy metric: what it integrates, its unit, and its integrand's terms, `terms(tau, P, E, back,
+    shared_bus)` with P and E the drives' mechanical and electrical power rows (E None for a
+    mechanical metric) and back(e) what braking power e returns (see `terms`)."""
+
+    description: str
+    unit: str
+    terms: Callable
+    electrical: bool = False  # of the motors' electrical power: defined only for a robot with a drive
+    minimisable: bool = True  # False where no motion minimises it (the net work: potential energy plus losses)
+
+
+def _sum(rows):
+    return rows[0] + rows[1] + rows[2]
+
+
+#: Every energy metric by name: the one definition its description, unit and integrand come from.
+ENERGY_METRICS = {
+    "positive": Metric("Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate", "J",
+                       lambda tau, P, E, back, bus: [(p, ZERO) for p in P]),
+    "net": Metric("Σ_k ∫ P_k dt: signed work (zero over a closed cycle)", "J",
+                  lambda tau, P, E, back, bus: [(_sum(P),)], minimisable=False),
+    "absolute": Metric("Σ_k ∫ |P_k| dt: energy through the drives, both ways", "J",
+                       lambda tau, P, E, back, bus: [(p, -p) for p in P]),
+    "bus": Metric("∫ max(Σ_k P_k, 0) dt: drives sharing a DC bus", "J",
+                  lambda tau, P, E, back, bus: [(_sum(P), ZERO)]),
+    "quadratic": Metric("Σ_k ∫ τ_k² dt: copper-loss proxy", "N²·m²·s",
+                        lambda tau, P, E, back, bus: [(tau[k, :] * tau[k, :],) for k in range(3)]),
+    "electrical": Metric("what the supply delivers to the motors, Σ_k ∫ max(P_el,k, η_r P_el,k) dt "
+                         "(or the bus form if the drives share a DC bus): needs a [drive]", "J",
+                         lambda tau, P, E, back, bus: [(_sum(E), back(_sum(E)))] if bus else [(e, back(e)) for e in E],
+                         electrical=True),
+    "electrical_bus": Metric("∫ max(Σ_k P_el,k, η_r Σ_k P_el,k) dt: motors sharing a DC bus; needs a [drive]", "J",
+                             lambda tau, P, E, back, bus: [(_sum(E), back(_sum(E)))], electrical=True),
+}
+METRICS = {name: m.description for name, m in ENERGY_METRICS.items()}
+UNITS = {name: m.unit for name, m in ENERGY_METRICS.items()}
+#: Metrics of the motors' electrical power, defined only for a robot with a drive.
+ELECTRICAL = tuple(name for name, m in ENERGY_METRICS.items() if m.electrical)
+MECHANICAL = tuple(m for m in METRICS if m not in ELECTRICAL)
+#: The metrics a motion can be planned to minimise.
+MINIMISABLE = tuple(name for name, m in ENERGY_METRICS.items() if m.minimisable)
+DEFAULT_METRIC = defaults.METRIC
 
 
 def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
@@ -45,28 +77,17 @@ def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=Fal
     tau, power, electrical (the motors' electrical power, for ELECTRICAL metrics): 3 x n (rows:
     drives), CasADi or NumPy; regeneration: η_r; pieces are 1 x n rows or ZERO.
     """
-    P = [power[k, :] for k in range(3)]
-    if metric == "positive":
-        return [(p, ZERO) for p in P]
-    if metric == "net":
-        return [(P[0] + P[1] + P[2],)]
-    if metric == "absolute":
-        return [(p, -p) for p in P]
-    if metric == "bus":
-        return [(P[0] + P[1] + P[2], ZERO)]
-    if metric == "quadratic":
-        return [(tau[k, :] * tau[k, :],) for k in range(3)]
-    if metric in ELECTRICAL:
+    if not isinstance(metric, str) or metric not in ENERGY_METRICS:
+        raise InputError(f"unknown metric '{metric}'; expected one of {', '.join(METRICS)}")
+    P, E, back = [power[k, :] for k in range(3)], None, None
+    if ENERGY_METRICS[metric].electrical:
         if electrical is None:
             raise InputError(f"the {metric} energy needs the robot's drive (gear and motor); it has none",
                              topic="no-drive")
         E = [electrical[k, :] for k in range(3)]
         # Braking power P < 0 comes back scaled by η_r: max(P, η_r P) for η_r in [0, 1].
         back = (lambda e: ZERO) if regeneration is ZERO else (lambda e: regeneration * e)
-        if metric == "electrical_bus" or shared_bus:
-            return [(E[0] + E[1] + E[2], back(E[0] + E[1] + E[2]))]
-        return [(e, back(e)) for e in E]
-    raise InputError(f"unknown metric '{metric}'; expected one of {', '.join(METRICS)}")
+    return ENERGY_METRICS[metric].terms(tau, P, E, back, shared_bus)
 
 
 def exact_integrand(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
