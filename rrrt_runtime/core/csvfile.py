@@ -12,31 +12,42 @@ import math
 import os
 import re
 
+from collections.abc import Mapping, Sequence
+from typing import Literal, overload
+
 import numpy as np
 
 from .errors import InputError
 from .files import check_input
+from .types import FloatArray, StrPath
 
 _LABELLED = re.compile(r"^(?P<name>.*?)\s*\[(?P<unit>[^\[\]]*)\]$")
 
 
-def label(name, unit):
+def label(name: str, unit: str) -> str:
     """The header field of a column: 'x [m]'."""
     return f"{name} [{unit}]"
 
 
-def header(columns):
+def header(columns: Sequence[tuple[str, str]]) -> str:
     """The header line (without newline) of (name, unit) columns."""
     return ",".join(label(name, unit) for name, unit in columns)
 
 
-def split_label(field):
+def split_label(field: str) -> tuple[str, str | None]:
     """(name, unit) of a header field; unit None when the field has no '[unit]'."""
     match = _LABELLED.match(field.strip())
     return (match["name"], match["unit"].strip()) if match else (field.strip(), None)
 
 
-def read_columns(path, what, columns, aliases=None, numbered=False):
+@overload
+def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None = None,
+                 numbered: Literal[False] = False) -> FloatArray: ...
+@overload
+def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None,
+                 numbered: Literal[True]) -> tuple[FloatArray, int]: ...
+def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None = None,
+                 numbered: bool = False) -> FloatArray | tuple[FloatArray, int]:
     """The `columns` ((name, unit) pairs) of the CSV file `path`, as an (N, len(columns)) array.
 
     what: the kind of file, for messages ("trajectory file"); aliases: {other name: name} also
@@ -78,7 +89,7 @@ def read_columns(path, what, columns, aliases=None, numbered=False):
                              f"[{unit}] (convert the column to {unit}, or label it '{label(name, unit)}')")
         index.append(i)
     last = found[-1][0]
-    rows = []
+    rows: list[list[float]] = []
     for number, line in enumerate(lines[n + 1:], start=n + 2):
         if not line.strip():
             raise InputError(f"{where}: line {number} is blank; expected a sample from column '{found[0][0]}' to "
@@ -100,7 +111,7 @@ def read_columns(path, what, columns, aliases=None, numbered=False):
     return (np.array(rows), n + 2) if numbered else np.array(rows)
 
 
-def _number(where, line, column, field):
+def _number(where: str, line: int, column: str, field: str) -> float:
     try:
         value = float(field)
     except ValueError:

@@ -3,14 +3,21 @@ exits non-zero; nothing else is caught."""
 import math
 import numbers
 import reprlib
+from collections.abc import Collection
+from typing import TypeVar
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+from .types import FloatArray
 
 #: Long values are abbreviated in messages (a million-element list is not echoed).
 _REPR = reprlib.Repr()
 _REPR.maxlist = _REPR.maxtuple = 8
 _REPR.maxstring = _REPR.maxother = 60
 _REPR.maxlevel = 3
+
+T = TypeVar("T")
 
 
 class RRRTError(ValueError):
@@ -20,7 +27,7 @@ class RRRTError(ValueError):
     the option that would help, to a message that speaks only of the library.
     """
 
-    def __init__(self, message: str, topic: str | None = None):
+    def __init__(self, message: str, topic: str | None = None) -> None:
         super().__init__(message)
         self.topic = topic
 
@@ -41,7 +48,7 @@ class RRRTWarning(UserWarning):
     """A result that is computed but deserves doubt (e.g. an inaccurate integral); the CLI prints it."""
 
 
-def describe(value):
+def describe(value: object) -> str:
     """A short repr of a value a user gave, for messages: NumPy scalars as plain numbers, long
     sequences abbreviated."""
     if isinstance(value, np.ndarray):
@@ -51,7 +58,7 @@ def describe(value):
     return _REPR.repr(value)
 
 
-def finite_number(where, value, limit=None):
+def finite_number(where: str, value: object, limit: float | None = None) -> float:
     """`value` as a float; InputError unless it is a finite number (at most `limit` in size)."""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise InputError(f"{where} must be a number, got {describe(value)}")
@@ -65,7 +72,7 @@ def finite_number(where, value, limit=None):
     return number
 
 
-def finite_array(where, value, shape, limit=None):
+def finite_array(where: str, value: ArrayLike, shape: tuple[int | None, ...], limit: float | None = None) -> FloatArray:
     """`value` as a float array of `shape` (None: any length on that axis); InputError unless every
     entry is a finite number (at most `limit` in size). The result is a copy: the caller's array is
     never aliased."""
@@ -83,11 +90,11 @@ def finite_array(where, value, shape, limit=None):
     return array
 
 
-def _shape(shape):
+def _shape(shape: tuple[int | None, ...]) -> str:
     return "(" + ", ".join("N" if n is None else str(n) for n in shape) + ("," if len(shape) == 1 else "") + ")"
 
 
-def instance(where, value, kind):
+def instance(where: str, value: T, kind: type | tuple[type, ...]) -> T:
     """`value` if it is a `kind` (a class or a tuple of classes), else InputError naming what was expected."""
     if not isinstance(value, kind):
         names = " or ".join(k.__name__ for k in (kind if isinstance(kind, tuple) else (kind,)))
@@ -95,7 +102,7 @@ def instance(where, value, kind):
     return value
 
 
-def count(where, value, low, high=None, why=""):
+def count(where: str, value: object, low: int, high: int | None = None, why: str = "") -> int:
     """`value` as an int; InputError unless it is an integer in [low, high] (`why`: the reason for
     `high`, added to the message)."""
     if (isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or value < low
@@ -105,19 +112,19 @@ def count(where, value, low, high=None, why=""):
     return int(value)
 
 
-def flag(where, value):
+def flag(where: str, value: object) -> bool:
     """`value` as a bool; InputError unless it is True or False (a string such as "no" is truthy)."""
     if not isinstance(value, (bool, np.bool_)):
         raise InputError(f"{where} must be True or False, got {describe(value)}")
     return bool(value)
 
 
-def optional_number(where, value):
+def optional_number(where: str, value: object) -> float | None:
     """None, or `value` as a finite float (finite_number)."""
     return None if value is None else finite_number(where, value)
 
 
-def choice(where, value, options):
+def choice(where: str, value: object, options: Collection[str]) -> str:
     """`value` if it is one of the names `options`, else InputError listing them."""
     if not isinstance(value, str) or value not in options:
         raise InputError(f"unknown {where} {describe(value)}; expected one of {', '.join(options)}")

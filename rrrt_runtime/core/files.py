@@ -15,18 +15,21 @@ link itself: writing through it would create a file somewhere else.
 import os
 import secrets
 import stat
+from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import IO, Any
 
 from .errors import InputError, flag, instance
+from .types import StrPath
 
 
-def _target(path):
+def _target(path: Path) -> Path:
     """The name a write to `path` replaces: where a link to an existing file points, else `path`."""
     return Path(os.path.realpath(path)) if path.is_symlink() and path.exists() else path
 
 
-def check_output(path, overwrite=False, remedy=None):
+def check_output(path: StrPath, overwrite: bool = False, remedy: str | None = None) -> Path:
     """`path` as a Path, once it is known that a file can be written there; InputError otherwise.
 
     The name's missing folders are created (make_directories). Refused: an existing file or link
@@ -70,7 +73,7 @@ def check_output(path, overwrite=False, remedy=None):
     return path
 
 
-def check_output_directory(directory, names, overwrite=False):
+def check_output_directory(directory: StrPath, names: Iterable[str], overwrite: bool = False) -> list[Path]:
     """The paths `names` in `directory`, once it is known that each can be written: InputError otherwise.
 
     `directory` and its missing parents are created (make_directories); an existing one (or a link
@@ -83,7 +86,7 @@ def check_output_directory(directory, names, overwrite=False):
     return [check_output(directory / name, overwrite) for name in names]
 
 
-def make_directories(directory):
+def make_directories(directory: StrPath) -> None:
     """Create `directory` and its missing parents, as `mkdir -p` does; InputError naming what is in
     the way (a file) or what is not allowed (no permission)."""
     directory = Path(directory)
@@ -103,7 +106,7 @@ def make_directories(directory):
         raise InputError(f"cannot create the directory {directory}: {exc.strerror}") from None
 
 
-def refuse_inputs(path, inputs, option):
+def refuse_inputs(path: StrPath, inputs: Iterable[StrPath | None], option: str) -> None:
     """InputError if the output `path` (named by `option`) is one of the files `inputs` being read:
     replacing it would destroy the input (links followed)."""
     if os.path.exists(path) and any(f is not None and os.path.exists(f) and os.path.samefile(path, f)
@@ -111,7 +114,7 @@ def refuse_inputs(path, inputs, option):
         raise InputError(f"{option} {path} is a file this command reads; choose another file for the output")
 
 
-def check_input(path, what, expected):
+def check_input(path: StrPath, what: str, expected: str) -> StrPath:
     """`path`, unless it names something other than a regular file (a directory, a device, a pipe
     that would block the read forever): then InputError "<what> <path> is not a regular file;
     expected <expected>". A missing file is left to the reader's own message."""
@@ -121,13 +124,13 @@ def check_input(path, what, expected):
     return path
 
 
-def _temporary_name(directory, what):
+def _temporary_name(directory: Path, what: str) -> Path:
     # Hidden and random: never mistaken for an output, never clashing with a concurrent writer.
     return directory / f".rrrt-{secrets.token_hex(6)}{what}"
 
 
 @contextmanager
-def atomic_write(path, mode="w", **open_options):
+def atomic_write(path: StrPath, mode: str = "w", **open_options: Any) -> Iterator[IO[Any]]:
     """A file object open on a temporary file beside `path`; renamed to `path` when the block ends.
 
     On any exception (including KeyboardInterrupt) the temporary is removed and `path` is left as

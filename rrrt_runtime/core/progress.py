@@ -15,8 +15,10 @@ variable): work on another thread (a build ahead of time) reports nothing unless
 >>> with SILENT.start("scan", total=3, unit="design") as bar:
 ...     bar.update(1, "f = 1.5")
 """
+from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
+from typing import Any
 
 from .errors import InputError, describe
 
@@ -24,28 +26,28 @@ from .errors import InputError, describe
 class Bar:
     """One phase's progress; this one reports nothing."""
 
-    def update(self, n=1, postfix=None):
+    def update(self, n: float = 1, postfix: str | None = None) -> None:
         """Advance by `n` (steps, or a float quantity such as seconds); `postfix`: a short status."""
 
-    def close(self):
+    def close(self) -> None:
         """The phase is over."""
 
-    def __enter__(self):
+    def __enter__(self) -> "Bar":
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.close()
 
 
 class Progress:
     """Where long work reports; this one reports nothing (SILENT)."""
 
-    def start(self, label, total=None, unit="it"):
+    def start(self, label: str, total: float | None = None, unit: str | None = "it") -> Bar:
         """A Bar for a phase `label` of `total` units (None: not known in advance); `unit` None: a
         phase without steps (a compile), whose time alone can be shown."""
         return Bar()
 
-    def note(self, message):
+    def note(self, message: str) -> None:
         """A one-off event worth a line, e.g. which part of a command runs now."""
 
 
@@ -53,18 +55,18 @@ SILENT = Progress()
 _current: ContextVar[Progress] = ContextVar("rrrt_progress", default=SILENT)
 
 
-def current():
+def current() -> Progress:
     """The Progress set by the innermost `reporting` of this thread, or SILENT."""
     return _current.get()
 
 
-def resolve(progress):
+def resolve(progress: Progress | None) -> Progress:
     """`progress`, or current() for None: what a function's `progress=None` means; InputError for
     anything without a Progress's start and note."""
     return current() if progress is None else _checked(progress)
 
 
-def _checked(progress):
+def _checked(progress: Any) -> Progress:
     if not all(callable(getattr(progress, name, None)) for name in ("start", "note")):
         raise InputError(f"progress must be a Progress (with start and note methods) or None, got "
                          f"{describe(progress)}")
@@ -72,7 +74,7 @@ def _checked(progress):
 
 
 @contextmanager
-def reporting(progress):
+def reporting(progress: Progress | None) -> Iterator[Progress]:
     """Make `progress` current() for the block (None: SILENT); InputError for anything else that is
     not a Progress."""
     progress = SILENT if progress is None else _checked(progress)
