@@ -49,16 +49,19 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core.errors import InputError, describe
+from ..core.types import FloatArray
 from ..core.progress import current
 from . import kernel
 
@@ -101,25 +104,25 @@ log = logging.getLogger("rrrt.batch")
 class _Process:
     """What is worked out once per process: tests replace it to simulate a new run."""
 
-    def __init__(self):
-        self.warned = set()
-        self.compilers = {}  # CC value -> (argv, version line) or None
-        self.locations = {}  # RRRT_CACHE_DIR value -> (directory or None, is the fallback)
-        self.private = None
-        self.differentiable = {}  # id(Function) -> (Function, its compiled twin or the Function itself)
+    def __init__(self) -> None:
+        self.warned: set[str] = set()
+        self.compilers: dict[str, tuple[tuple[str, ...], str] | None] = {}  # CC value -> (argv, version line) or None
+        self.locations: dict[str | None, tuple[Path | None, bool]] = {}  # RRRT_CACHE_DIR value -> (directory or None, is the fallback)
+        self.private: Path | None = None
+        self.differentiable: dict[int, tuple[ca.Function, ca.Function]] = {}  # id(Function) -> (Function, its compiled twin or the Function itself)
 
 
 _process = _Process()
 
 
-def _warn(topic, message):
+def _warn(topic: str, message: str) -> None:
     """Log `message` unless a warning on `topic` was already given in this process."""
     if topic not in _process.warned:
         _process.warned.add(topic)
         log.warning("rrrt: warning: %s", message)
 
 
-def default_threads():
+def default_threads() -> int:
     """RRRT_THREADS, or the number of CPUs when it is unset; InputError unless 1..MAX_THREADS."""
     value = os.environ.get("RRRT_THREADS")
     if value is None:
@@ -130,11 +133,11 @@ def default_threads():
 
 
 @cache
-def _cpus():
+def _cpus() -> int:
     return os.cpu_count() or 1
 
 
-def as_threads(value):
+def as_threads(value: object) -> int:
     """A thread count given to the API: a whole number from 1 to MAX_THREADS, else InputError."""
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not 1 <= value <= MAX_THREADS:
         raise InputError(f"threads must be a whole number from 1 to {MAX_THREADS} (or None: all cores), "
@@ -142,20 +145,21 @@ def as_threads(value):
     return int(value)
 
 
-def cache_dir():
+def cache_dir() -> Path | None:
     """The cache directory in use (see the module docstring); None if not even a temporary one can be made."""
     return _cache_location()[0]
 
 
-def _cache_location():
+def _cache_location() -> tuple[Path | None, bool]:
     value = os.environ.get("RRRT_CACHE_DIR")
     if value not in _process.locations:
         _process.locations[value] = _resolve_cache(value)
     return _process.locations[value]
 
 
-def _resolve_cache(value):
-    path = None
+def _resolve_cache(value: str | None) -> tuple[Path | None, bool]:
+    path: Path | None = None
+    problem: str | None
     if value is None:
         try:
             path = Path.home() / ".cache" / "rrrt"
@@ -183,7 +187,7 @@ def _resolve_cache(value):
     return private, True
 
 
-def _unusable(path, label):
+def _unusable(path: Path, label: str) -> str | None:
     """Why `path` cannot hold the cache, or None if it can (it is created and written to)."""
     try:
         path.mkdir(parents=True, exist_ok=True)
@@ -196,7 +200,7 @@ def _unusable(path, label):
     return None
 
 
-def _private_cache():
+def _private_cache() -> Path | None:
     if _process.private is None:
         try:
             _process.private = Path(tempfile.mkdtemp(prefix="rrrt-cache-"))
@@ -223,8 +227,8 @@ class Batch:
     (4,)
     """
 
-    def __init__(self, function, shared=(), sequential=False, samples_per_thread=MIN_SAMPLES_PER_THREAD,
-                 quick=False):
+    def __init__(self, function: ca.Function, shared: Collection[str] = (), sequential: bool = False,
+                 samples_per_thread: int = MIN_SAMPLES_PER_THREAD, quick: bool = False) -> None:
         self.function = function
         self.samples_per_thread = samples_per_thread
         self.shared = tuple(function.name_in(i) in shared for i in range(function.n_in()))
@@ -242,7 +246,8 @@ class Batch:
         self._out_stride = (ctypes.c_long * len(self._out_sizes))(*self._out_sizes)
         self._in_total = sum(self._in_sizes)
 
-    def __call__(self, *args, threads=None, out=None):
+    def __call__(self, *args: ArrayLike, threads: int | None = None, out: FloatArray | None = None
+                 ) -> tuple[FloatArray, ...]:
         """The outputs at the samples. out: a float64 array of at least n * out_size values to write them
         into (e.g. the last one's, so that chunks of a long run reuse one buffer; the outputs are then
         views of it, overwritten by the next call), sharing no memory with the inputs; default a new one."""
@@ -273,13 +278,13 @@ class Batch:
                 self._run_casadi(arrays, outs, n, threads)
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
 
-    def threads(self, n, threads=None):
+    def threads(self, n: int, threads: int | None = None) -> int:
         """The threads a batch of n samples runs on: `threads` (default RRRT_THREADS), each with at
         least samples_per_thread samples."""
         return max(1, min(default_threads() if threads is None else as_threads(threads), n // self.samples_per_thread))
 
     @property
-    def compiled_loop(self):
+    def compiled_loop(self) -> tuple[int | None, ctypes.Array[ctypes.c_long], ctypes.Array[ctypes.c_long]] | None:
         """(the address of the compiled rrrt_batch(in, in_stride, out, out_stride, n, threads), in_stride,
         out_stride (ctypes arrays: values per sample, 0 for shared inputs)), for C that calls it
         directly on buffers laid out as __call__ lays them (matrices column-major); None if interpreted."""
@@ -287,7 +292,7 @@ class Batch:
             return None
         return ctypes.cast(self._lib.rrrt_batch, ctypes.c_void_p).value, self._in_stride, self._out_stride
 
-    def scan(self, *args):
+    def scan(self, *args: ArrayLike) -> tuple[FloatArray, ...]:
         """The samples in order, each one's input 0 the output 0 of the sample before (same size); input 0
         (shared) is the first sample's. Outputs as __call__'s; needs `sequential` (at construction)."""
         arrays, n = self._inputs(args)
@@ -305,7 +310,7 @@ class Batch:
                 o[:] = np.asarray(r).T
         return tuple(_shape(o, rc) for o, rc in zip(outs, self._out_shapes))
 
-    def _inputs(self, args):
+    def _inputs(self, args: Sequence[ArrayLike]) -> tuple[list[FloatArray], int]:
         if len(args) != len(self._in_sizes):
             raise TypeError(f"{self.function.name()} takes {len(self._in_sizes)} inputs, got {len(args)}")
         n = None
@@ -330,7 +335,8 @@ class Batch:
             raise ValueError("at least one input must be batched")
         return arrays, n
 
-    def _run_compiled(self, arrays, buffer, outs, n, threads):
+    def _run_compiled(self, arrays: list[FloatArray], buffer: FloatArray, outs: list[FloatArray], n: int,
+                      threads: int) -> None:
         if n * self._in_total <= PACK_INPUTS:  # one address to look up (a microsecond each), not one per input
             packed = np.concatenate([a.reshape(-1) for a in arrays])
             addresses, address = [], packed.ctypes.data
@@ -341,25 +347,26 @@ class Batch:
         else:
             in_ptr = (ctypes.c_void_p * len(arrays))(*[a.ctypes.data for a in arrays])
         out_ptr = (ctypes.c_void_p * len(outs))(*_offsets(buffer.ctypes.data, self._out_sizes, n))
+        assert self._lib is not None  # __call__ runs the compiled loop only when there is one
         if self._lib.rrrt_batch(in_ptr, self._in_stride, out_ptr, self._out_stride, ctypes.c_long(n),
                                 ctypes.c_int(threads)):
             raise RuntimeError(f"{self.function.name()} failed on some sample")
 
-    def _vectors(self):
+    def _vectors(self) -> ca.Function:
         """The Function with vectors in and out, so that a map's column-per-sample layout fits every input."""
         f = self.function
         xs = [ca.MX.sym(f.name_in(i), f.numel_in(i)) for i in range(f.n_in())]
         ys = f.call([ca.reshape(x, f.size_in(i)) for i, x in enumerate(xs)])
         return ca.Function(f.name(), xs, [ca.vec(y) for y in ys])
 
-    def _run_casadi(self, arrays, outs, n, threads):
+    def _run_casadi(self, arrays: list[FloatArray], outs: list[FloatArray], n: int, threads: int) -> None:
         mapped = self._vectors().map(n, "thread", threads)
         results = mapped.call([a.reshape(-1, 1) if s else a.T for a, s in zip(arrays, self.shared)])
         for o, r in zip(outs, results):
             o[:] = np.asarray(r).T
 
 
-def _offsets(base, sizes, n):
+def _offsets(base: int, sizes: Sequence[int], n: int) -> list[int]:
     """Addresses of the outputs in one buffer at `base`: each n * size doubles after the last."""
     out, address = [], base
     for size in sizes:
@@ -368,7 +375,7 @@ def _offsets(base, sizes, n):
     return out
 
 
-def _shape(flat, rc):
+def _shape(flat: FloatArray, rc: tuple[int, int]) -> FloatArray:
     r, c = rc
     n = flat.shape[0]
     if c == 1:
@@ -376,7 +383,8 @@ def _shape(flat, rc):
     return flat.reshape(n, c, r).transpose(0, 2, 1)
 
 
-def _write_source(payload, key, folder):
+def _write_source(payload: tuple[ca.Function, Sequence[bool], bool, bool], key: str, folder: Path
+                  ) -> tuple[tuple[str, ...], ...]:
     """Write `<name>.c` into `folder`, signed with `key`: the vectorised loop of kernel.source, or
     else CasADi's C for the function and the per-sample driver; the flag sets to try, in turn."""
     function, shared, vectorise, quick = payload
@@ -394,7 +402,7 @@ def _write_source(payload, key, folder):
     return flags, tuple(f for f in flags if f != OPENMP)
 
 
-def _generate(name, functions, folder):
+def _generate(name: str, functions: Sequence[ca.Function], folder: Path) -> None:
     """CasADi's C for `functions` as `<name>.c` in `folder`."""
     gen = ca.CodeGenerator(f"{name}.c", {"with_header": False})
     for function in functions:
@@ -403,17 +411,17 @@ def _generate(name, functions, folder):
 
 
 @cache
-def _driver():
+def _driver() -> str:
     return resources.files(__package__).joinpath("batch_driver.c").read_text()
 
 
 @cache
-def _kernel_source():
+def _kernel_source() -> str:
     return resources.files(__package__).joinpath("kernel.py").read_text()
 
 
 @cache
-def _cflags(quick=False):
+def _cflags(quick: bool = False) -> tuple[str, ...]:
     """CFLAGS (-O3 replaced by QUICK_OPTIMISATION if `quick`) and the widest vector instructions this CPU
     has that GCC's libmvec variants use (read from /proc/cpuinfo, so that the flags, hence the cache
     key, say what the library needs)."""
@@ -426,7 +434,7 @@ def _cflags(quick=False):
     return base + next((isa for need, isa in VECTOR_ISA if set(need) <= set(words)), ())
 
 
-def _open_batch(path, key, payload):
+def _open_batch(path: Path, key: str, payload: object) -> ctypes.CDLL | None:
     """The batch library at `path` if it loads and carries the signature of `key`, else None."""
     lib = _signed(path, key)
     if lib is None or not hasattr(lib, "rrrt_batch"):
@@ -442,8 +450,8 @@ class _Target:
     to try in turn), how it is loaded (load(path, key, payload) -> object or None), what is used
     where no library can be had, and what a build with a later flag set loses."""
 
-    write: Callable
-    load: Callable
+    write: Callable[[Any, str, Path], tuple[tuple[str, ...], ...]]
+    load: Callable[[Path, str, Any], Any]
     fallback: str
     degraded: str = ""
 
@@ -458,7 +466,7 @@ BATCH = _Target(_write_source, _open_batch, "batch evaluation uses CasADi's inte
 DERIVATIVE_CFLAGS = ("-O0", "-fPIC", "-shared", "-fno-math-errno")
 
 
-def _write_derivatives(function, key, folder):
+def _write_derivatives(function: ca.Function, key: str, folder: Path) -> tuple[tuple[str, ...], ...]:
     """`<name>_derivatives.c`: `function` with the derivatives an NLP asks of it (forward, reverse and
     forward-over-reverse, one direction each; CasADi repeats them for more), signed with `key`."""
     name = function.name() + DERIVATIVES_SUFFIX
@@ -467,13 +475,13 @@ def _write_derivatives(function, key, folder):
     return (DERIVATIVE_CFLAGS,)
 
 
-def _sign(source, key):
+def _sign(source: Path, key: str) -> None:
     """Append `rrrt_signature()`, which returns the key, to the C file `source`."""
     with open(source, "a") as f:
         f.write(f'\nconst char *rrrt_signature(void) {{ return "{SIGNATURE_PREFIX.decode()}{key}"; }}\n')
 
 
-def _load_derivatives(path, key, function):
+def _load_derivatives(path: Path, key: str, function: ca.Function) -> ca.Function | None:
     """The compiled `function` with its derivatives (casadi.external) if the library at `path` is signed for `key`."""
     if _signed(path, key) is None:
         return None
@@ -503,15 +511,15 @@ def differentiable(function: ca.Function) -> ca.Function:
     return entry[1]
 
 
-def _key(source, compiler):
+def _key(source: Sequence[str], compiler: tuple[Sequence[str], str]) -> str:
     """What the library must be rebuilt for: `source` (strings that determine its C and flags, such as a
     serialized Function, cheaper than the C), the compiler, CasADi's version, the platform."""
     argv, version = compiler
-    parts = (*source, *argv, version, ca.__version__, sys.platform, platform.machine())
+    parts = (*source, *argv, version, ca.__version__, sys.platform, platform.machine())  # type: ignore[attr-defined]  # casadi's stubs omit it
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:20]
 
 
-def _run(argv, timeout, cwd=None):
+def _run(argv: Sequence[str], timeout: float, cwd: Path | None = None) -> tuple[int, str]:
     """(exit status, output) of `argv`; the whole process group is killed on a timeout (gcc runs cc1, as, ld)."""
     with subprocess.Popen(argv, cwd=cwd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                           text=True, errors="replace", start_new_session=True) as proc:
@@ -524,7 +532,7 @@ def _run(argv, timeout, cwd=None):
     return proc.returncode, out
 
 
-def _compiler():
+def _compiler() -> tuple[tuple[str, ...], str] | None:
     """(argv, first line of `--version`) for $CC, probed once per process; None (warned) if it is unusable."""
     value = os.environ.get("CC", "").strip() or "gcc"
     if value not in _process.compilers:
@@ -532,7 +540,7 @@ def _compiler():
     return _process.compilers[value]
 
 
-def _probe(value):
+def _probe(value: str) -> tuple[tuple[str, ...], str] | None:
     try:
         argv = shlex.split(value)
         status, out = _run([*argv, "--version"], VERSION_TIMEOUT)
@@ -551,12 +559,13 @@ def _probe(value):
     return None
 
 
-def _last_line(output):
+def _last_line(output: str) -> str:
     lines = output.strip().splitlines()
     return f": {lines[-1][:200]}" if lines else " and printed nothing"
 
 
-def _build(function, shared, vectorise=True, quick=False):
+def _build(function: ca.Function, shared: Sequence[bool], vectorise: bool = True, quick: bool = False
+           ) -> ctypes.CDLL | None:
     """The loaded batch library for `function` from the cache, built if need be; None (warned) for the
     interpreter. Its key: the Function (serialized, cheaper than its C), which inputs are shared, the
     code generators (driver and kernel.py) and the flags (which say `quick`) with the vector instruction set."""
@@ -564,7 +573,7 @@ def _build(function, shared, vectorise=True, quick=False):
     return _build_entry(function.name(), source, BATCH, (function, shared, vectorise, quick))
 
 
-def _build_entry(name, source, target, payload):
+def _build_entry(name: str, source: Sequence[str], target: _Target, payload: Any) -> Any:
     """The loaded entry `<name>-<key>.so` (key from `source`) from the cache, built by `target` from
     `payload` if need be (a phase of core.progress.current(): it takes seconds); None (warned) for the
     fallback."""
@@ -588,7 +597,7 @@ def _build_entry(name, source, target, payload):
         return _rebuild(compiler[0], payload, lib_path, key, target)
 
 
-def _load_entry(lib_path, key, target, payload):
+def _load_entry(lib_path: Path, key: str, target: _Target, payload: Any) -> Any:
     """The cached library at `lib_path` if it is intact and is the one for `key`, else None."""
     try:
         st = lib_path.stat()
@@ -600,12 +609,12 @@ def _load_entry(lib_path, key, target, payload):
     return target.load(lib_path, key, payload)
 
 
-def _sha256(path):
+def _sha256(path: Path) -> str:
     with open(path, "rb") as f:
         return hashlib.file_digest(f, "sha256").hexdigest()
 
 
-def _signed(path, key):
+def _signed(path: Path, key: str) -> ctypes.CDLL | None:
     """The library at `path` (ctypes) if it loads and carries the signature of `key`, else None."""
     try:
         lib = ctypes.CDLL(str(path))
@@ -618,7 +627,7 @@ def _signed(path, key):
     return lib
 
 
-def _rebuild(argv, payload, lib_path, key, target):
+def _rebuild(argv: Sequence[str], payload: Any, lib_path: Path, key: str, target: _Target) -> Any:
     """Build `lib_path` from `payload` by `target` (its flag sets in turn); None and a .failed marker on failure."""
     cache, name = lib_path.parent, lib_path.name.rsplit("-", 1)[0]
     _remove_stale_builds(cache)
@@ -628,7 +637,7 @@ def _rebuild(argv, payload, lib_path, key, target):
         _warn("cache", f"cannot build in the cache directory {cache} ({exc.strerror or exc}); {target.fallback}")
         return None
     try:
-        failures = []
+        failures: list[tuple[str, str, str]] = []
         for flags in target.write(payload, key, tmp):
             # Relative paths: the build folder's name must not end up in the library.
             command = [*argv, *flags, f"{name}.c", "-o", lib_path.name, "-lm"]
@@ -665,7 +674,7 @@ def _rebuild(argv, payload, lib_path, key, target):
     return None
 
 
-def _compile(command, library):
+def _compile(command: Sequence[str], library: Path) -> tuple[str | None, bool, str]:
     """(what went wrong in one line, or None if `library` was written; whether it hung; the compiler's output).
 
     Runs in the library's folder."""
@@ -682,7 +691,7 @@ def _compile(command, library):
     return None, False, out
 
 
-def _publish(built, lib_path):
+def _publish(built: Path, lib_path: Path) -> None:
     """Move a checked library into the cache with its .sum; atomic renames, so readers never see half a file."""
     st = built.stat()
     summary = built.with_suffix(".sum")
@@ -691,7 +700,7 @@ def _publish(built, lib_path):
     os.replace(summary, lib_path.with_suffix(".sum"))
 
 
-def _remove_stale_builds(cache):
+def _remove_stale_builds(cache: Path) -> None:
     cutoff = time.time() - STALE_BUILD_SECONDS
     for path in cache.glob(BUILD_PREFIX + "*"):
         try:
@@ -706,7 +715,7 @@ def _remove_stale_builds(cache):
 LIBRARY_CFLAGS = ("-Og", "-fPIC", "-shared", "-fno-math-errno")
 
 
-def compiled_library(name, source, write_source):
+def compiled_library(name: str, source: Sequence[str], write_source: Callable[[Path], None]) -> Path | None:
     """The path of a shared library `<name>-<key>.so` in the cache, built if need be (at LIBRARY_CFLAGS)
     from the C file `<name>.c` that `write_source(folder)` writes into `folder`, by the evaluators'
     rules (signed, checked, published atomically, a .failed marker after a failed build); None
@@ -716,28 +725,28 @@ def compiled_library(name, source, write_source):
     return _build_entry(name, (*source, *LIBRARY_CFLAGS), _LIBRARY, (name, write_source))
 
 
-def _write_library(payload, key, folder):
+def _write_library(payload: tuple[str, Callable[[Path], None]], key: str, folder: Path) -> tuple[tuple[str, ...], ...]:
     name, write_source = payload
     write_source(folder)
     _sign(folder / f"{name}.c", key)
     return (LIBRARY_CFLAGS,)
 
 
-def _library_path(path, key, payload):
+def _library_path(path: Path, key: str, payload: object) -> Path | None:
     return path if _signed(path, key) is not None else None
 
 
 _LIBRARY = _Target(_write_library, _library_path, "CasADi's interpreter is used instead (slower)")
 
 
-def cache_info():
+def cache_info() -> dict[str, Any]:
     """The cache for `rrrt cache`: location, whether it is the private fallback, entries, failure markers, size.
 
     Entries are valid when their .sum matches (the whole file is hashed) and they embed the
     signature of the key in their name. Build folders are those of running or killed builds.
     """
     location, fallback = _cache_location()
-    info = {"location": None if location is None else str(location), "fallback": fallback,
+    info: dict[str, Any] = {"location": None if location is None else str(location), "fallback": fallback,
             "entries": [], "failed": [], "builds": [], "total_size": 0}
     for path in _own_files(location):
         try:
@@ -758,7 +767,7 @@ def cache_info():
     return info
 
 
-def _intact(lib_path, key):
+def _intact(lib_path: Path, key: str) -> bool:
     try:
         digest, size, _ = lib_path.with_suffix(".sum").read_text().split()
         data = lib_path.read_bytes()
@@ -768,7 +777,7 @@ def _intact(lib_path, key):
             and SIGNATURE_PREFIX + key.encode() in data)
 
 
-def clear_cache():
+def clear_cache() -> int:
     """Remove what rrrt put in the cache directory (libraries, .sum, .failed, build folders); the number removed."""
     removed = 0
     for path in _own_files(cache_dir()):
@@ -783,7 +792,7 @@ def clear_cache():
     return removed
 
 
-def _own_files(location):
+def _own_files(location: Path | None) -> list[Path]:
     if location is None or not location.is_dir():
         return []
     return sorted(p for p in location.iterdir()

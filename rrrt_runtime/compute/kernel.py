@@ -15,6 +15,7 @@ _OPS); batch.py then uses CasADi's code generator and its per-sample driver.
 """
 import math
 import re
+from collections.abc import Callable, Sequence
 
 import casadi as ca
 
@@ -82,7 +83,7 @@ static inline double rrrt_fmin(double x, double y) { return x <= y ? x : (y != y
 """
 
 
-def _constant(x):
+def _constant(x: float) -> str:
     if math.isnan(x):
         return "NAN"
     if math.isinf(x):
@@ -95,7 +96,7 @@ def _constant(x):
 VECTOR_FROM = 64
 
 
-def _block(doubles):
+def _block(doubles: int) -> int:
     """Samples per block: the block's inputs and outputs fit in 32 KiB (L1), 8 to 64 of them."""
     return max(8, min(64, 4096 // max(doubles, 1) // 8 * 8))
 
@@ -106,12 +107,13 @@ _VECTOR_MATH = ("sin", "cos", "exp", "log", "pow", "atan2", "tan", "asin", "acos
 _VECTOR_CALL = re.compile(r"\b(" + "|".join(_VECTOR_MATH) + r")\(")
 
 
-def _scalar_libm():
+def _scalar_libm() -> str:
     return "".join(f"double rrrt_libm_{name}({'double, double' if name in ('pow', 'atan2') else 'double'})"
                    f' __asm__("{name}");\n' for name in _VECTOR_MATH)
 
 
-def _body(f, operand, result, constant_input):
+def _body(f: ca.Function, operand: Callable[[int, int], str], result: Callable[[int, int], str],
+          constant_input: Callable[[int], bool]) -> list[str] | None:
     """The instructions of `f` as C statements on locals w<slot>; operand(j, nz) and result(j, nz) are
     where input and output nonzeros live; constant_input(j) says whether input j is shared."""
     lines = []
@@ -135,7 +137,7 @@ def _body(f, operand, result, constant_input):
     return [f"double {', '.join(f'w{s}' for s in range(slots))};"] + lines
 
 
-def source(function, shared, signature, scalar=True):
+def source(function: ca.Function, shared: Sequence[bool], signature: str, scalar: bool = True) -> str | None:
     """The C of `rrrt_batch` (batch_driver.c's interface) for an SX `function`, or None.
 
     shared: per input, whether it is the same for every sample (stride 0). Batches of VECTOR_FROM
@@ -159,7 +161,7 @@ def source(function, shared, signature, scalar=True):
     vector = _body(f, lambda j, nz: f"x{j}[{nz * block} + b]", lambda j, nz: f"y{j}[{nz * block} + b]", is_shared)
     scalar_lines = _body(f, lambda j, nz: f"in{j}[i * {sizes_in[j]} + {nz}]",
                          lambda j, nz: f"out{j}[i * {sizes_out[j]} + {nz}]", is_shared) if scalar else []
-    if vector is None:
+    if vector is None or scalar_lines is None:  # both None or neither: the same instructions
         return None
     scalar_lines = [_VECTOR_CALL.sub(r"rrrt_libm_\1(", line) for line in scalar_lines]
     hoisted = sorted({f"  const double s{f.instruction_input(k)[0]}_{f.instruction_input(k)[1]} = "
