@@ -13,20 +13,22 @@ from functools import cache
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..compute.batch import Batch
+from ..core.types import FloatArray
 from .robot import Drive
 
 #: The drive input of the functions below: [n, η_g, J_m, k_t, R_w, η_r].
 DRIVE_NAMES = ("gear_ratio", "gear_efficiency", "rotor_inertia", "torque_constant", "resistance", "regeneration")
 
 
-def drive_vector(drive: Drive) -> np.ndarray:
+def drive_vector(drive: Drive) -> FloatArray:
     """The drive parameters in the order of DRIVE_NAMES."""
     return np.array([getattr(drive, name) for name in DRIVE_NAMES], dtype=float)
 
 
-def motor_side(tau, qd1, qdd1, drive):
+def motor_side(tau: ca.SX, qd1: ca.SX, qdd1: ca.SX, drive: ca.SX) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
     """Motor torque, speed, current and electrical power (CasADi, elementwise over the legs).
 
     tau: joint-side drive torque (N·m), qd1, qdd1: θ̇1 (rad/s), θ̈1 (rad/s²); drive: DRIVE_NAMES.
@@ -40,7 +42,7 @@ def motor_side(tau, qd1, qdd1, drive):
 
 
 @cache
-def drive_function():
+def drive_function() -> ca.Function:
     """(tau, qd1, qdd1 (3 each), drive (6)) -> motor_torque, motor_speed, current, electrical_power (3 each)."""
     tau, qd1, qdd1 = (ca.SX.sym(name, 3) for name in ("tau", "qd1", "qdd1"))
     drive = ca.SX.sym("drive", len(DRIVE_NAMES))
@@ -53,7 +55,7 @@ MOTOR_OUTPUTS = {"motor_torque": "N·m", "motor_speed": "rad/s", "current": "A",
 
 
 @cache
-def _batch():
+def _batch() -> Batch:
     return Batch(drive_function(), shared=("drive",))
 
 
@@ -66,12 +68,12 @@ class MotorOutputs:
     current: np.ndarray
     electrical_power: np.ndarray
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in MOTOR_OUTPUTS:
             getattr(self, name).setflags(write=False)
 
 
-def motor_outputs(drive: Drive, tau, qd1, qdd1) -> MotorOutputs:
+def motor_outputs(drive: Drive, tau: ArrayLike, qd1: ArrayLike, qdd1: ArrayLike) -> MotorOutputs:
     """The motor side of the drives for joint-side torques τ and motions θ̇1, θ̈1 ((N, 3) each)."""
     return MotorOutputs(*_batch()(tau, qd1, qdd1, drive_vector(drive)))
 

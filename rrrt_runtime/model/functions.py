@@ -28,9 +28,14 @@ Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angle
 >>> ca.DM(out["tau"]).shape
 (3, 1)
 """
+from collections.abc import Callable, Mapping
+from typing import Any
+
 import casadi as ca
 
+
 from ..core.errors import InputError, instance
+from ..core.types import FloatArray
 from . import assembly as model
 from .drives import drive_function, drive_vector
 from .dynamics import inverse_dynamics_function, parameter_vector
@@ -38,7 +43,7 @@ from .energy import integrand_function
 from .robot import Robot
 
 
-def _joint_motion():
+def _joint_motion() -> ca.Function:
     p, pd, pdd, geom, branch = (ca.SX.sym(n, *s) for n, s in (("p", (3,)), ("pd", (3,)), ("pdd", (3,)),
                                                                ("geom", (7,)), ("branch", (2, 3))))
     motion = model.leg_function("leg_joint_motion")
@@ -48,29 +53,29 @@ def _joint_motion():
                        ["p", "pd", "pdd", "geom", "branch"], ["q", "qd", "qdd"])
 
 
-def _bind(function, values):
+def _bind(function: ca.Function, values: Mapping[str, FloatArray]) -> ca.Function:
     """`function` with the inputs named in `values` replaced by those constants (an SX Function again)."""
     free = [function.sx_in(i) for i in range(function.n_in()) if function.name_in(i) not in values]
     names = [function.name_in(i) for i in range(function.n_in()) if function.name_in(i) not in values]
-    args = dict(zip(names, free), **{name: ca.DM(value) for name, value in values.items()})
+    args: dict[str, ca.SX | ca.DM] = dict(zip(names, free), **{name: ca.DM(value) for name, value in values.items()})
     out = function.call(args)
     return ca.Function(function.name(), free, [out[n] for n in function.name_out()], names, function.name_out())
 
 
-class BoundFunctions(dict):
+class BoundFunctions(dict[str, ca.Function]):
     """functions(robot): a dict whose missing entries say why the robot has none (InputError)."""
 
-    def __init__(self, functions, missing):
+    def __init__(self, functions: Mapping[str, ca.Function], missing: dict[str, Callable[[], Any]]) -> None:
         super().__init__(functions)
         self.missing = missing  # {name: the check that refuses it}
 
-    def __missing__(self, name):
+    def __missing__(self, name: str) -> ca.Function:
         if name in self.missing:
             self.missing[name]()
         raise InputError(f"no function '{name}'; expected one of {', '.join(self)}")
 
 
-def functions(robot: Robot | None = None) -> dict:
+def functions(robot: Robot | None = None) -> dict[str, ca.Function]:
     """The model's named CasADi Functions (see the module docstring for their inputs and outputs).
 
     Without `robot` every parameter is an input; with it, the robot's are bound. A robot's
