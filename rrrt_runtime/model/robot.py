@@ -41,12 +41,16 @@ import math
 import numbers
 import os
 import tomllib
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
+
+from ..core.types import FloatArray, StrPath
 
 from ..core.defaults import GRAVITY, PLATFORM_FORCE
 from ..core.errors import InputError, count, describe, finite_array, finite_number, instance
@@ -90,7 +94,7 @@ class Geometry:
     R: float
     r: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * 3
         if len(L3) != 3:
             raise InputError(f"L3 must be one number or a list of 3 (one per leg), got {len(L3)} values")
@@ -101,11 +105,11 @@ class Geometry:
             raise InputError(f"the robot's size L1 + L2 + max L3 + R + r = {self.scale:g} is below {MIN_ROBOT_SIZE:g}: "
                              "the squares of its lengths underflow double precision; expected lengths in a larger unit")
 
-    def vector(self) -> np.ndarray:
+    def vector(self) -> FloatArray:
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
         return np.array([self.L1, self.L2, *self.L3, self.R, self.r])
 
-    def leg(self, k: int) -> np.ndarray:
+    def leg(self, k: int) -> FloatArray:
         """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
         k = count("leg index k (0-based)", k, 0, 2)
         return np.array([self.L1, self.L2, self.L3[k], self.R, self.r, PHI[k]])
@@ -125,7 +129,7 @@ class Inertial:
     com: tuple = (None, None, None)  # per link: (3,) in frame j, or None for (L_j/2, 0, 0)
     inertia: tuple = (None, None, None)  # per link: (3, 3) about the COM in frame j, or None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # Tuples throughout: the description is immutable and hashable (it keys cached Functions).
         if not isinstance(self.masses, (tuple, list, np.ndarray)) or len(self.masses) != 3:
             raise InputError(f"masses must be 3 numbers (link1, link2, link3), got {describe(self.masses)}")
@@ -161,7 +165,7 @@ class Friction:
     mu: float = 0.0  # coefficient of the load-dependent Coulomb part
     pin_radius: float = 0.0  # ρ, m
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("actuated_coulomb", "actuated_viscous", "passive_coulomb", "passive_viscous", "mu",
                      "pin_radius"):
             value = finite_number(f"friction {name}", getattr(self, name), MAX_MAGNITUDE)
@@ -178,7 +182,7 @@ class Friction:
         """Whether the Coulomb part grows with the joint load (the dynamics is then implicit)."""
         return self.mu * self.pin_radius > 0
 
-    def vector(self):
+    def vector(self) -> FloatArray:
         """[F_c0 actuated, F_v actuated, F_c0 passive, F_v passive, ω_s, μ ρ]: the dynamics' friction input."""
         return np.array([self.actuated_coulomb, self.actuated_viscous, self.passive_coulomb,
                          self.passive_viscous, self.smoothing, self.mu * self.pin_radius])
@@ -200,7 +204,7 @@ class Drive:
     peak_torque: float | None = None  # N·m, motor side
     max_speed: float | None = None  # rad/s, motor side
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         checks = {"gear_ratio": "> 0", "gear_efficiency": "in (0, 1]", "rotor_inertia": ">= 0",
                   "torque_constant": "> 0", "resistance": ">= 0", "regeneration": "in [0, 1]"}
         for name, rule in checks.items():
@@ -226,7 +230,7 @@ class Drive:
                              "rating what it gives continuously")
 
     @property
-    def ratings(self) -> dict:
+    def ratings(self) -> dict[str, float]:
         """{name: value} of the ratings given (rated_torque, peak_torque, max_speed)."""
         return {name: getattr(self, name) for name in ("rated_torque", "peak_torque", "max_speed")
                 if getattr(self, name) is not None}
@@ -240,7 +244,7 @@ class Section:
     shape: str
     dims: tuple  # the dimensions SHAPES names for the shape, m
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.shape, str) or self.shape not in SHAPES:
             raise InputError(f"section shape must be one of {', '.join(SHAPES)}, got {describe(self.shape)}")
         names = SHAPES[self.shape]
@@ -253,38 +257,40 @@ class Section:
         object.__setattr__(self, "dims", dims)
 
     @property
-    def area(self):
+    def area(self) -> float:
         return section_area(self.shape, self.dims)
 
     @property
-    def second_moments(self):
+    def second_moments(self) -> tuple[float, float]:
         """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴: bending about frame j's y and z axes."""
         return section_second_moments(self.shape, self.dims)
 
     @property
-    def torsion_constant(self):
+    def torsion_constant(self) -> float:
         return section_torsion_constant(self.shape, self.dims)
 
     @property
-    def outer_fibre(self):
+    def outer_fibre(self) -> tuple[float, float]:
         """(c_y, c_z): the largest |y| and |z| of the section, m."""
         return section_outer_fibre(self.shape, self.dims)
 
 
 # The section formulas take NumPy or CasADi dimensions alike: the design NLP differentiates them.
+#: A dimension: a number, or a CasADi expression in the design parameters.
+Dimension = TypeVar("Dimension", float, ca.SX, ca.MX)
 
-def _symbolic(*values):
+def _symbolic(*values: object) -> bool:
     return any(isinstance(v, (ca.SX, ca.MX)) for v in values)
 
 
-def section_area(shape, dims):
+def section_area(shape: str, dims: Sequence[Dimension]) -> Dimension:
     if shape == "rectangle":
         return dims[0] * dims[1]
     D, d = dims[0], dims[1] if shape == "tube" else 0.0
     return math.pi * (D ** 2 - d ** 2) / 4
 
 
-def section_second_moments(shape, dims):
+def section_second_moments(shape: str, dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴."""
     if shape == "rectangle":
         b, h = dims[0], dims[1]
@@ -294,35 +300,35 @@ def section_second_moments(shape, dims):
     return I, I
 
 
-def section_torsion_constant(shape, dims):
+def section_torsion_constant(shape: str, dims: Sequence[Dimension]) -> Dimension:
     """Saint-Venant's J, m⁴: the polar moment for round sections; for a rectangle with sides
     a >= b, a b³ (1/3 − 0.21 (b/a)(1 − (b/a)⁴/12)) (Roark, within 0.5 %)."""
     if shape != "rectangle":
-        return sum(section_second_moments(shape, dims))
+        return sum(section_second_moments(shape, dims))  # type: ignore[return-value]  # 0 + I_y + I_z
     a, b = rectangle_sides(dims)
     return a * b ** 3 * (1 / 3 - 0.21 * (b / a) * (1 - (b / a) ** 4 / 12))
 
 
-def rectangle_sides(dims):
+def rectangle_sides(dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """A rectangle's (longer, shorter) side."""
     if _symbolic(dims[0], dims[1]):
         return ca.fmax(dims[0], dims[1]), ca.fmin(dims[0], dims[1])
     return max(dims[0], dims[1]), min(dims[0], dims[1])
 
 
-def section_outer_fibre(shape, dims):
+def section_outer_fibre(shape: str, dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """(c_y, c_z): the largest |y| and |z| of the section, m."""
     if shape == "rectangle":
         return dims[0] / 2, dims[1] / 2
     return dims[0] / 2, dims[0] / 2
 
 
-def section_vector(sections):
+def section_vector(sections: Iterable["Section"]) -> FloatArray:
     """The dimensions of the three links' sections, concatenated (the design's section input)."""
     return np.array([v for s in sections for v in s.dims])
 
 
-def section_slices_of(shapes):
+def section_slices_of(shapes: Iterable[str]) -> list[slice]:
     """Per link of the given section shapes, the slice of section_vector holding its dimensions."""
     out, start = [], 0
     for shape in shapes:
@@ -331,7 +337,8 @@ def section_slices_of(shapes):
     return out
 
 
-def beam_inertial(shape, dims, density, L, mass=None):
+def beam_inertial(shape: str, dims: Sequence[Dimension], density: float, L: Dimension,
+                  mass: Dimension | None = None) -> tuple[Dimension, tuple[Dimension, Dimension, Dimension]]:
     """(m, (I_xx, I_yy, I_zz)) of a uniform beam along x of length L: m = ρ A L (unless given),
     inertia m ((I_y + I_z) / A, L²/12 + I_y / A, L²/12 + I_z / A) about its centre; NumPy or CasADi."""
     A = section_area(shape, dims)
@@ -349,7 +356,7 @@ class Material:
     density: float | None = None  # kg/m³: needed for masses from sections
     yield_strength: float | None = None  # Pa: needed for safety factors
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("E", "G", "density", "yield_strength"):
             value = getattr(self, name)
             if value is None and name in ("density", "yield_strength"):
@@ -360,14 +367,16 @@ class Material:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_nu(cls, E, nu, density=None, yield_strength=None):
+    def from_nu(cls, E: float, nu: float, density: float | None = None, yield_strength: float | None = None
+                ) -> "Material":
         nu = finite_number("material nu", nu)
         if not -1 < nu <= 0.5:
             raise InputError(f"material nu (Poisson's ratio) must be in (-1, 0.5], got {nu!r}")
         return cls(E, finite_number("material E", E, MAX_MAGNITUDE) / (2 * (1 + nu)), density, yield_strength)
 
 
-def section_inertial(sections, density, lengths, platform_mass, given=None):
+def section_inertial(sections: Sequence[Section], density: float, lengths: Sequence[float], platform_mass: float,
+                     given: Sequence[tuple[Any, Any, Any]] | None = None) -> Inertial:
     """Inertial data of uniform beams along x with the given sections (beam_inertial), centre of mass
     at L/2. `given`: per link (mass, com, inertia) whose non-None entries win; a given mass scales the
     section's inertia (the same beam, of another density)."""
@@ -400,7 +409,7 @@ class Robot:
     #: derived here, so a copy with other lengths or sections has consistent dynamics.
     given_inertial: tuple | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise InputError(f"robot name must be a string, got {describe(self.name)}")
         if not isinstance(self.geometry, Geometry):
@@ -439,24 +448,24 @@ class Robot:
                 for m, c, I in given))
             self._derive_inertial()
 
-    def _derive_inertial(self):
-        if self.sections is None or self.material.density is None:
+    def _derive_inertial(self) -> None:
+        if self.sections is None or self.material.density is None:  # type: ignore[union-attr]  # sections need one
             # A copy without sections (rigid links) or without a density keeps the data last derived.
             object.__setattr__(self, "given_inertial", None)
             return
         g = self.geometry
-        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:
+        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:  # type: ignore[index]  # called with it
             raise InputError(f"robot '{self.name}': link3's mass cannot follow from its section with a different L3 "
                              "per leg (the legs share their inertial data); give [masses] link3")
         platform = 0.0 if self.inertial is None else self.inertial.platform_mass
-        object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,
+        object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,  # type: ignore[union-attr]
                                                               (g.L1, g.L2, g.L3[0]), platform, self.given_inertial))
 
-    def with_sections(self, sections) -> "Robot":
+    def with_sections(self, sections: tuple[Section, ...]) -> "Robot":
         """A copy with other link sections (3 Sections); derived inertial data follow them."""
         return replace(self, sections=sections)
 
-    def with_geometry(self, **changes) -> "Robot":
+    def with_geometry(self, **changes: Any) -> "Robot":
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
         unknown = [name for name in changes if name not in values]
@@ -472,7 +481,7 @@ class Robot:
                 "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic="no-inertial")
         return self.inertial
 
-    def explicit_friction(self, what):
+    def explicit_friction(self, what: str) -> Friction | None:
         """self.friction (None without), unless its Coulomb part is load-dependent: that friction's
         torques depend on the joint loads, which depend on the torques, so only the runtime's
         fixed-point iteration (inverse_dynamics) solves it; InputError naming `what` cannot."""
@@ -485,14 +494,14 @@ class Robot:
         return friction
 
 
-def _require_positive(name, value):
+def _require_positive(name: str, value: object) -> float:
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (
             math.isfinite(float(value)) and 0 < float(value) <= MAX_MAGNITUDE):
         raise InputError(f"{name} must be a finite length > 0 (and at most {MAX_MAGNITUDE:g}), got {describe(value)}")
     return float(value)
 
 
-def _checked_inertia(name, I):
+def _checked_inertia(name: str, I: Any) -> FloatArray:
     """A physical inertia tensor about the centre of mass: symmetric, positive semidefinite, and
     with principal moments obeying the triangle inequality (each at most the sum of the other two,
     as for every real body; equality for a rod or a lamina)."""
@@ -512,17 +521,17 @@ def _checked_inertia(name, I):
     return I
 
 
-def _number(where, value):
+def _number(where: str, value: object) -> float:
     return finite_number(where, value, MAX_MAGNITUDE)
 
 
-def _vector(where, value, n=3):
+def _vector(where: str, value: Any, n: int = 3) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
         raise InputError(f"{where} must be a list of {n} numbers, got {describe(value)}")
     return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
 
 
-def robot_from_dict(data, name, origin):
+def robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot":
     """Validate a parsed TOML document; `origin` names the file in messages."""
     try:
         return _robot_from_dict(data, name, origin)
@@ -531,7 +540,7 @@ def robot_from_dict(data, name, origin):
         raise InputError(message if message.startswith(origin) else f"{origin}: {message}") from None
 
 
-def _robot_from_dict(data, name, origin):
+def _robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot":
     for section, body in data.items():
         if section not in _SCHEMA:
             raise InputError(f"{origin}: unknown section [{section}]; expected one of {', '.join(_SCHEMA)}")
@@ -551,8 +560,8 @@ def _robot_from_dict(data, name, origin):
     L3 = geo["L3"]
     L3 = _vector(f"{origin}: [geometry] L3", L3) if isinstance(L3, list) else (
         _number(f"{origin}: [geometry] L3", L3),) * 3
-    geometry = Geometry(
-        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),
+    geometry = Geometry(  # type: ignore[call-arg]
+        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),  # type: ignore[arg-type]
         L3,
         *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("R", "r")),
     )
@@ -560,7 +569,7 @@ def _robot_from_dict(data, name, origin):
     material = _material(origin, data["material"]) if "material" in data else None
     if sections is not None and material is None:
         raise InputError(f"{origin}: [sections] needs a [material] section (E, and nu or G)")
-    from_sections = sections is not None and material.density is not None
+    from_sections = sections is not None and material.density is not None  # type: ignore[union-attr]
     inertial = None
     if "masses" in data or from_sections:
         masses = data.get("masses", {})
@@ -599,7 +608,7 @@ def _robot_from_dict(data, name, origin):
     )
 
 
-def _sections(origin, table):
+def _sections(origin: str, table: Mapping[str, Any]) -> tuple[Section, ...]:
     missing = [k for k in LINKS if k not in table]
     if missing:
         raise InputError(f"{origin}: [sections] is missing {', '.join(missing)} (give every link a section, or none)")
@@ -623,7 +632,7 @@ def _sections(origin, table):
     return tuple(out)
 
 
-def _material(origin, table):
+def _material(origin: str, table: Mapping[str, Any]) -> Material:
     if "E" not in table or ("nu" in table) == ("G" in table):
         raise InputError(f"{origin}: [material] needs E and exactly one of nu and G")
     optional = {"density": "density", "yield": "yield_strength"}
@@ -635,7 +644,7 @@ def _material(origin, table):
     return Material(E, _number(f"{origin}: [material] G", table["G"]), **extra)
 
 
-def _friction(origin, table):
+def _friction(origin: str, table: Mapping[str, Any]) -> Friction:
     values = {}
     for key, fields in _FRICTION_TABLES.items():
         if key not in table:
@@ -655,20 +664,20 @@ def _friction(origin, table):
     return Friction(**values)
 
 
-def _drive(origin, table):
-    values = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
+def _drive(origin: str, table: Mapping[str, Any]) -> Drive:
+    values: dict[str, Any] = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
               for key, value in table.items()}
     return Drive(**values)
 
 
-def _inertia_matrix(where, value):
+def _inertia_matrix(where: str, value: Any) -> tuple[tuple[float, ...], ...]:
     if isinstance(value, list) and len(value) == 3 and all(isinstance(v, list) for v in value):
         return tuple(_vector(f"{where}[{i}]", row) for i, row in enumerate(value))
     diag = _vector(where + " (a 3x3 list or a diagonal of 3)", value)
     return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
 
 
-def load_robot(path: str | os.PathLike) -> Robot:
+def load_robot(path: StrPath) -> Robot:
     """Read and validate a robot TOML file.
 
     >>> load_robot("robot.toml")  # doctest: +SKIP
