@@ -11,30 +11,31 @@ import numpy as np
 from rrrt_runtime._generated import dynamics, kinematics
 
 from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
+from ..core.types import Symbolic
 from .pose import above_base
 from .robot import PHI
 
 
-def leg_geometry(geom, k):
+def leg_geometry(geom: Symbolic, k: int) -> Symbolic:
     """[L1, L2, L3_k, R, r, phi_k] from the robot geometry vector, for the generated leg functions."""
     return ca.vertcat(geom[0], geom[1], geom[2 + k], geom[5], geom[6], PHI[k])
 
 
 @cache
-def leg_function(name):
+def leg_function(name: str) -> ca.Function:
     """A generated leg Function (e.g. 'leg_ik', 'leg_newton_euler'), built on first use."""
     module = dynamics if hasattr(dynamics, name) else kinematics
     return getattr(module, name)()
 
 
-def geometry_scale(geom):
+def geometry_scale(geom: Symbolic) -> Symbolic:
     """L1 + L2 + max L3 + R + r of a geometry vector (CasADi): Geometry.scale, summed in the same
     order, so that computations in units of the robot's size round alike everywhere."""
     return geom[0] + geom[1] + ca.fmax(ca.fmax(geom[2], geom[3]), geom[4]) + geom[5] + geom[6]
 
 
 @cache
-def robot_ik():
+def robot_ik() -> ca.Function:
     """(p, geom, branch 2x3: elbow and wrist signs per leg) -> q 3x5 (NaN where unreachable),
     reach 3x2 (sin θ3, cos θ2), status 3x1 per leg: 0 unreachable, 1 reachable, 2 singular.
 
@@ -57,7 +58,7 @@ def robot_ik():
 
 
 @cache
-def robot_ik_above_base():
+def robot_ik_above_base() -> ca.Function:
     """robot_ik with every leg unreachable (q NaN, status 0) where p3 ≤ 0: below the base is the
     mirror assembly, outside W+ (spec §8). What the batch IK, the public and the exported functions
     give; the workspace grid takes robot_ik itself, to count W+'s closure (p3 ≥ 0)."""
@@ -70,7 +71,7 @@ def robot_ik_above_base():
 
 
 @cache
-def robot_ik_batch():
+def robot_ik_batch() -> ca.Function:
     """robot_ik_above_base for batch IK: p in the robot's unit with its size `scale` (p / scale is what
     it sees, divided here rather than in a pass of its own over the poses), and without `reach`:
     batch IK writes only what it returns."""
@@ -82,7 +83,7 @@ def robot_ik_batch():
 
 
 @cache
-def robot_fk_constraint():
+def robot_fk_constraint() -> ca.Function:
     """(p, theta1 (3), geom, wrist (3)) -> (F (3), dF/dp (3x3), dF/dtheta1 (3)): F(p, θ1) = 0 per leg."""
     p, theta1, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", 7), ca.SX.sym("wrist", 3)
     rows = [leg_function("leg_fk_constraint")(p, theta1[k], leg_geometry(geom, k), wrist[k]) for k in range(3)]
@@ -92,7 +93,7 @@ def robot_fk_constraint():
 
 
 @cache
-def robot_fk_residual():
+def robot_fk_residual() -> ca.Function:
     """(p, cs (6): cos θ1, sin θ1 of legs 1..3, geom, wrist (3)) -> (F (3), dF/dp (3x3)): the FK
     constraint with θ1's cosines and sines given, so that Newton in p computes them once."""
     p, cs, geom, wrist = ca.SX.sym("p", 3), ca.SX.sym("cs", 6), ca.SX.sym("geom", 7), ca.SX.sym("wrist", 3)
@@ -102,13 +103,13 @@ def robot_fk_residual():
                        ["F", "dF_dp"])
 
 
-def cos_sin(theta1):
+def cos_sin(theta1: Symbolic) -> Symbolic:
     """robot_fk_residual's cs of θ1 (3)."""
     return ca.vertcat(*(e for k in range(3) for e in (ca.cos(theta1[k]), ca.sin(theta1[k]))))
 
 
 @cache
-def robot_jacobian():
+def robot_jacobian() -> ca.Function:
     """(p, theta1, geom, wrist) -> J (3x3) with θ̇1 = J ṗ, from implicit differentiation of F = 0."""
     p, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("geom", 7), ("wrist", 3)))
     _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
@@ -118,7 +119,7 @@ def robot_jacobian():
 
 
 @cache
-def fk_newton(steps):
+def fk_newton(steps: int) -> ca.Function:
     """`steps` plain Newton steps on F(p, θ1) = 0 from p0; also returns F at the result."""
     p0, theta1, geom, wrist = (ca.SX.sym(n, s) for n, s in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3)))
     p = p0
@@ -130,14 +131,14 @@ def fk_newton(steps):
                        ["p0", "theta1", "geom", "wrist"], ["p", "F"])
 
 
-def fk_residual(F):
+def fk_residual(F: Symbolic) -> Symbolic:
     """max |F_k|, +inf where F is undefined (|y_k| > L3): C's fmax would ignore a NaN, so an
     undefined F is caught first (NaN < inf is false)."""
     defined = ca.fabs(F[0]) + ca.fabs(F[1]) + ca.fabs(F[2]) < ca.inf
     return ca.if_else(defined, ca.mmax(ca.fabs(F)), ca.inf)
 
 
-def _newton_direction(p, cs, geom, wrist):
+def _newton_direction(p: ca.SX, cs: ca.SX, geom: ca.SX, wrist: ca.SX) -> ca.SX:
     """The Newton step -dF/dp⁻¹ F at p. Where dF/dp is exactly singular or not finite, non-finite
     entries count as 0 (NaN) or ±DBL_MAX and 1e-12 is added to its diagonal, so that it exists."""
     F, J = robot_fk_residual()(p, cs, geom, wrist)
@@ -160,7 +161,7 @@ FK_STEP_GROUPS = (1, 4, 8, 16)
 _FK_C = 17
 
 
-def _fk_symbols():
+def _fk_symbols() -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, ca.SX, ca.SX]:
     """x = (p, r, iterations, more) and c = (cs, geom, wrist, max_iter) of an FK step, with c's parts."""
     x, cs, geom, wrist, max_iter = (ca.SX.sym(n, k) for n, k in (("x", 6), ("cs", 6), ("geom", 7),
                                                                   ("wrist", 3), ("max_iter", 1)))
@@ -168,13 +169,13 @@ def _fk_symbols():
 
 
 @cache
-def _fk_direction():
+def _fk_direction() -> ca.Function:
     x, c, cs, geom, wrist, _ = _fk_symbols()
     return ca.Function("rrrt_fk_direction", [x, c], [_newton_direction(x[:3], cs, geom, wrist)])
 
 
 @cache
-def _fk_lengths(first, end):
+def _fk_lengths(first: int, end: int) -> ca.Function:
     """(x, c, Newton step) -> (some length lowered r, the state after the longest that did): the
     lengths 2^-k, k = first .. end - 1; one more iteration; `more` while the step moved, r > FK_TOL
     and iterations < max_iter."""
@@ -195,7 +196,7 @@ def _fk_lengths(first, end):
 
 
 @cache
-def fk_step(halvings):
+def fk_step(halvings: int) -> ca.Function:
     """One damped Newton step on F(p, θ1) = 0 in units of the robot's size (geom / its scale), as
     an MX Function of x = (p, r, iterations, more) and c = (cs, geom, wrist, max_iter), r =
     fk_residual at p: the longest of 1, 1/2, ..., 2^-(halvings - 1) times the Newton step that
@@ -216,7 +217,7 @@ def fk_step(halvings):
 
 
 @cache
-def fk_step_unrolled(halvings):
+def fk_step_unrolled(halvings: int) -> ca.Function:
     """fk_step as one SX Function, every length evaluated (no branch; for code that must be straight:
     the C export unrolls it), and x unchanged where its `more` is not set."""
     x, c, *_ = _fk_symbols()
@@ -225,7 +226,8 @@ def fk_step_unrolled(halvings):
                        ["x_next"])
 
 
-def fk_state(p0, theta1, geom, wrist, max_iter, pull=True):
+def fk_state(p0: ca.SX, theta1: ca.SX, geom: ca.SX, wrist: ca.SX, max_iter: ca.SX, pull: bool = True
+             ) -> tuple[ca.SX, ca.SX]:
     """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does (unless not `pull`: then a
     start where F is undefined has r = inf and is not moved)."""
     cs = cos_sin(theta1)
@@ -236,7 +238,7 @@ def fk_state(p0, theta1, geom, wrist, max_iter, pull=True):
     return ca.vertcat(p, r, 0, ca.logic_and(r > FK_TOL, max_iter >= 1)), ca.vertcat(cs, geom, wrist, max_iter)
 
 
-def fk_iterate(step, budget):
+def fk_iterate(step: ca.Function, budget: int) -> ca.Function:
     """`step` (fk_step) repeated up to `budget` times while x's `more` is set: nested folds of FK_FOLD,
     a finished inner fold skipped whole, so that after convergence at most 2 FK_FOLD branches are left."""
     x = ca.MX.sym("x", 6)
@@ -257,7 +259,7 @@ FK_HALVINGS = 31
 FK_FOLD = 10
 
 
-def _fk_start(p0, cs, geom, wrist):
+def _fk_start(p0: ca.SX, cs: ca.SX, geom: ca.SX, wrist: ca.SX) -> list[ca.SX]:
     """The start, pulled towards the z axis where F is undefined there (|y_k| >= L3): the first of
     the shrink factors 0.9, 0.8, ..., 0 (of x and y) where F is defined, which 0 always is."""
     constraint = robot_fk_residual()
@@ -270,7 +272,7 @@ def _fk_start(p0, cs, geom, wrist):
     return ca.cse([p, fk_residual(constraint(p, cs, geom, wrist)[0])])  # the trials share the geometry terms
 
 
-def fk_measures(p, theta1, geom, wrist):
+def fk_measures(p: ca.SX, theta1: ca.SX, geom: ca.SX, wrist: ca.SX) -> tuple[ca.SX, ca.SX]:
     """(direct, inverse) unit-free singularity measures (kinematics.FKSolution) at a solution p, in
     units of the robot's size; 0 where a gradient is zero or not finite (no direction at all)."""
     _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
@@ -284,7 +286,7 @@ def fk_measures(p, theta1, geom, wrist):
 
 
 @cache
-def fk_solve(budget):
+def fk_solve(budget: int) -> ca.Function:
     """Damped Newton to convergence, in one compiled call: (p0, theta1, geom, wrist, max_iter) ->
     (p, residual, iterations, direct, inverse), in units of the robot's size.
 
@@ -301,6 +303,6 @@ def fk_solve(budget):
                          [x[:3], x[3], x[4], *fk_measures(x[:3], theta1, geom, wrist)])
     inputs = [ca.MX.sym(n, k) for n, k in (("p0", 3), ("theta1", 3), ("geom", 7), ("wrist", 3), ("max_iter", 1))]
     final = fk_iterate(fk_step(FK_HALVINGS), budget)(*start(*inputs))
-    return ca.Function(f"rrrt_fk_solve{budget}", inputs, finish(final, *inputs[1:4]),
+    return ca.Function(f"rrrt_fk_solve{budget}", inputs, finish(final, *inputs[1:4]),  # type: ignore[call-overload]  # a tuple of outputs (the stubs: one)
                        ["p0", "theta1", "geom", "wrist", "max_iter"],
                        ["p", "residual", "iterations", "direct", "inverse"])

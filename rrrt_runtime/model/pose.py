@@ -3,16 +3,14 @@
 Below the base (p3 ≤ 0) every leg may still reach, but that is the mirror assembly, another robot:
 every path that takes a pose or a trajectory refuses it here, with this one message.
 """
-from typing import TypeVar, overload
+from typing import overload
 
 import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..core.errors import UnreachableError
-from ..core.types import FloatArray
-
-Symbolic = TypeVar("Symbolic", ca.SX, ca.MX)
+from ..core.types import FloatArray, Symbolic
 
 
 #: What is wrong with such a position, for every message that reports one.
