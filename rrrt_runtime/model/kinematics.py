@@ -12,8 +12,10 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..compute.batch import Batch
+from ..core.types import FloatArray
 from ..core.defaults import FK_MAX_ITER
 from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
@@ -42,35 +44,35 @@ class IKSolution:
     legs: tuple  # of LegSolution
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return any(leg.singular for leg in self.legs)
 
-    def actuated(self, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    def actuated(self, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)) -> FloatArray:
         """θ1 of each leg for one branch combination (one of the 8 solutions of the thesis)."""
         elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
         return np.array([_pick(leg, e, w).q[0] for leg, e, w in zip(self.legs, elbow, wrist)])
 
 
-def _pick(leg, elbow, wrist):
+def _pick(leg: LegSolution, elbow: float, wrist: float) -> Branch:
     for b in leg.branches:
         if b.elbow == elbow and b.wrist == wrist:
             return b
     raise InputError(f"leg {leg.leg} has no reachable branch elbow {int(elbow):+d}, wrist {int(wrist):+d}")
 
 
-def as_pose(p, what="pose"):
+def as_pose(p: ArrayLike, what: str = "pose") -> FloatArray:
     """A position given to the API: three finite numbers (x, y, z), copied."""
     return _three(p, f"{what} must be three finite numbers (x, y, z)")
 
 
-def _three(value, expected):
+def _three(value: ArrayLike, expected: str) -> FloatArray:
     try:
         return finite_array("", value, (3,))
     except InputError:
         raise InputError(f"{expected}, got {describe(value)}") from None
 
 
-def as_signs(what, value):
+def as_signs(what: str, value: ArrayLike) -> FloatArray:
     """Branch signs given to the API: one +1 or -1 per leg."""
     signs = finite_array(what, value, (3,))
     if not set(signs.tolist()) <= {1.0, -1.0}:
@@ -78,14 +80,14 @@ def as_signs(what, value):
     return signs
 
 
-def _count(what, value, least):
+def _count(what: str, value: object, least: int) -> int:
     """A whole number >= least given to the API."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
         raise InputError(f"{what} must be a whole number >= {least}, got {describe(value)}")
     return int(value)
 
 
-def _unit(robot):
+def _unit(robot: Robot) -> tuple[float, FloatArray]:
     """(s, geometry vector / s): the robot's size (Geometry ensures it is >= MIN_ROBOT_SIZE) and its
     geometry in units of it."""
     s = robot.geometry.scale
@@ -93,16 +95,16 @@ def _unit(robot):
 
 
 @cache
-def _ik():
+def _ik() -> Batch:
     return Batch(model.robot_ik(), shared=("geom", "branch"))
 
 
 @cache
-def _ik_batch():
+def _ik_batch() -> Batch:
     return Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
 
 
-def _why_unreachable(robot, p, k, s3, c2, wrist):
+def _why_unreachable(robot: Robot, p: FloatArray, k: int, s3: float, c2: float, wrist: int) -> str:
     g = robot.geometry
     y = s3 * g.L3[k]
     if abs(s3) > 1 + REACH_TOL:
@@ -113,7 +115,8 @@ def _why_unreachable(robot, p, k, s3, c2, wrist):
             f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
 
 
-def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base: bool = False) -> "IKSolution":
+def inverse_kinematics(robot: Robot, p: ArrayLike, negative_cos3: bool = False, below_base: bool = False
+                       ) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
     Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
@@ -157,12 +160,12 @@ class IKBatch:
     singular: np.ndarray  # (N, 3) bool
 
     @property
-    def ok(self):
+    def ok(self) -> NDArray[np.bool_]:
         """(N,) True where every leg reaches the pose."""
-        return self.reachable.all(axis=1)
+        return self.reachable.all(axis=1)  # type: ignore[return-value]  # of a 2-D array: an array
 
 
-def as_branch(branch):
+def as_branch(branch: ArrayLike) -> FloatArray:
     """A 2x3 array of branch signs (elbow row, wrist row), each +1 or -1."""
     b = finite_array("branch (elbow and wrist sign of each leg)", branch, (2, 3))
     if not np.all(np.abs(b) == 1):
@@ -170,8 +173,8 @@ def as_branch(branch):
     return b
 
 
-def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
-                             threads: int | None = None, out: np.ndarray | None = None) -> "IKBatch":
+def inverse_kinematics_batch(robot: Robot, P: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1),
+                             threads: int | None = None, out: FloatArray | None = None) -> "IKBatch":
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
 
     out: a C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
@@ -198,7 +201,7 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
 
 
 @cache
-def _fk_constraint():
+def _fk_constraint() -> Batch:
     return Batch(model.robot_fk_constraint(), shared=("geom", "wrist"))
 
 
@@ -219,17 +222,18 @@ class FKSolution:
     inverse: float
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return not (self.direct > FK_SINGULAR and self.inverse > FK_SINGULAR)
 
 
 @cache
-def _fk_solver(budget):
+def _fk_solver(budget: int) -> Batch:
     # About 10 µs a start: a second thread pays off from a few dozen starts.
     return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"), samples_per_thread=32)
 
 
-def _newton(robot, theta1, P0, wrist, max_iter):
+def _newton(robot: Robot, theta1: FloatArray, P0: ArrayLike, wrist: ArrayLike, max_iter: int
+            ) -> tuple[FloatArray, FloatArray, NDArray[np.int_], FloatArray, FloatArray]:
     """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)), compiled
     (model.fk_solve: one call for every start and iteration).
 
@@ -248,18 +252,19 @@ def _newton(robot, theta1, P0, wrist, max_iter):
     return P * s, res, iters.astype(int), direct, inverse
 
 
-def as_angles(theta1):
+def as_angles(theta1: ArrayLike) -> FloatArray:
     """Actuated angles given to the API: three finite numbers (rad), copied."""
     return _three(theta1, "actuated angles must be three finite numbers")
 
 
-def default_guess(robot: Robot) -> np.ndarray:
+def default_guess(robot: Robot) -> FloatArray:
     """The platform above the base, legs half folded: the assembly mode a user usually means."""
     g = robot.geometry
     return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
 
 
-def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_iter: int = FK_MAX_ITER) -> "FKSolution":
+def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None = None, wrist: ArrayLike = (1, 1, 1),
+                       max_iter: int = FK_MAX_ITER) -> "FKSolution":
     """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
 
     Raises ConvergenceError if Newton does not reach the residual tolerance.
@@ -283,7 +288,7 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
-def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
+def fk_starts(robot: Robot, starts_per_axis: int) -> FloatArray:
     """forward_kinematics_all's starts (M, 3): a grid filling the prism where every leg's sideways
     offset |y_k| < L3 (F is defined there), z from -s to s (s = L1 + L2 + max L3)."""
     g = robot.geometry
@@ -296,7 +301,8 @@ def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
     return np.column_stack([np.tile(xy, (len(z), 1)), np.repeat(z, len(xy))])  # xy at each z in turn
 
 
-def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:
+def forward_kinematics_all(robot: Robot, theta1: ArrayLike, wrist: ArrayLike = (1, 1, 1), starts_per_axis: int = 6
+                           ) -> list["FKSolution"]:
     """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
 
     Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
@@ -309,7 +315,7 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
                                              FK_MAX_ITER)
     ok = res <= FK_TOL
     P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
-    found: list = []
+    found: list[FKSolution] = []
     # Highest first; each mode found takes along every later solution within FK_DISTINCT of it.
     left = np.argsort(-P[:, 2], kind="stable")
     while left.size:
@@ -319,7 +325,8 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     return found
 
 
-def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), steps: int = 3) -> np.ndarray:
+def forward_kinematics_trajectory(robot: Robot, theta1: ArrayLike, p0: ArrayLike, wrist: ArrayLike = (1, 1, 1),
+                                  steps: int = 3) -> FloatArray:
     """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
 
     p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
@@ -343,7 +350,7 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
 
 
 @cache
-def _tracker(steps):
+def _tracker(steps: int) -> Batch:
     # Each sample's solution is the next one's start, in one compiled call (Batch.scan).
     return Batch(model.fk_newton(steps), shared=("p0", "geom", "wrist"), sequential=True)
 
@@ -356,11 +363,12 @@ class JacobianReport:
     cond: float  # 2-norm condition number of J, inf at an inverse singularity
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return not np.isfinite(self.cond) or self.cond > JACOBIAN_SINGULAR_COND
 
 
-def jacobian(robot: Robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)) -> "JacobianReport":
+def jacobian(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)
+             ) -> "JacobianReport":
     """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
     elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
     sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))
