@@ -12,11 +12,16 @@ A_k f_k = β_k (2x3). Hence f_k = f_k⁰ + s_k d_k with the minimum-norm f_k⁰ 
 spanning the null space; Newton's equation Σ f_k = known gives s (3x3), then Euler's gives μ (3x3).
 """
 import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import Any, overload
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
+
+from ..core.types import FloatArray, Symbolic
 
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
@@ -26,7 +31,7 @@ from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
-from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
+from .robot import PHI, Drive, Friction, Inertial, Robot, beam_inertial, section_slices_of, section_vector
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
@@ -45,7 +50,14 @@ N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BL
 DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
 
 
-def parameter_vector(robot: Robot, geom=None, dims=None):
+@overload
+def parameter_vector(robot: Robot, geom: Symbolic, dims: ArrayLike | None = None) -> Symbolic: ...
+@overload
+def parameter_vector(robot: Robot, geom: ArrayLike | None, dims: Symbolic) -> Symbolic: ...
+@overload
+def parameter_vector(robot: Robot, geom: ArrayLike | None = None, dims: ArrayLike | None = None) -> FloatArray: ...
+def parameter_vector(robot: Robot, geom: ArrayLike | None = None, dims: ArrayLike | None = None
+                     ) -> FloatArray | ca.SX | ca.MX:
     """The `params` input of the dynamics functions: NumPy for numeric `geom` and `dims`, else CasADi.
 
     `geom` (7; default the robot's) sets the lengths; the slender-rod defaults of the COMs and
@@ -66,16 +78,17 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     if derived is None:
         dims = np.zeros(0)  # the sections do not enter the inertial data
     elif dims is None:
-        dims = section_vector(robot.sections)
+        dims = section_vector(robot.sections)  # type: ignore[arg-type]  # derived: it has sections
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
-        return f(geom, dims)
+        return f(geom, dims)  # type: ignore[return-value, arg-type]  # SX or MX in, the same out
     geom = np.asarray(geom, dtype=float).ravel() if isinstance(geom, ca.DM) else geom
     return np.asarray(f(finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
                         np.asarray(dims, dtype=float))).ravel()
 
 
 @cache
-def _parameter_function(inertial, gravity, platform_force, derived=None):
+def _parameter_function(inertial: Inertial, gravity: tuple[float, ...], platform_force: tuple[float, ...],
+                        derived: tuple[tuple[str, ...], float, tuple[Any, ...]] | None = None) -> ca.Function:
     """derived: (shapes, density, given) of a robot whose links' inertial data follow their sections
     (Robot.given_inertial), else None."""
     geom = ca.SX.sym("geom", N_GEOM)
@@ -90,7 +103,7 @@ def _parameter_function(inertial, gravity, platform_force, derived=None):
         for j, shape in enumerate(shapes):
             beams[j] = (shape, dims[slices[j]])
             L = geom[j] if j < 2 else geom[2]  # the legs share link3's mass: one L3 (Robot checks)
-            m[j] = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]
+            m[j] = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]  # type: ignore[arg-type]  # an SX vector indexes like a sequence
             com_of[j], inertia_of[j] = given[j][1], given[j][2]
     parts = [geom, ca.vertcat(*m, inertial.platform_mass), ca.DM(gravity), ca.DM(platform_force)]
     for k in range(3):
@@ -103,7 +116,7 @@ def _parameter_function(inertial, gravity, platform_force, derived=None):
             if I is not None:
                 inertias.append(ca.DM([I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]))
             elif j in beams:
-                inertias.append(ca.vertcat(*beam_inertial(*beams[j], density, lengths[j], m[j])[1], 0, 0, 0))
+                inertias.append(ca.vertcat(*beam_inertial(*beams[j], density, lengths[j], m[j])[1], 0, 0, 0))  # type: ignore[arg-type]
             else:
                 rod = m[j] * lengths[j] ** 2 / 12
                 inertias.append(ca.vertcat(0, rod, rod, 0, 0, 0))
@@ -111,7 +124,7 @@ def _parameter_function(inertial, gravity, platform_force, derived=None):
     return ca.Function("rrrt_parameters", [geom, dims], [ca.vertcat(*parts)], ["geom", "dims"], ["params"])
 
 
-def split_parameters(params):
+def split_parameters(params: Symbolic) -> tuple[Symbolic, Symbolic, Symbolic, Symbolic, list[Symbolic]]:
     """The blocks of PARAMETER_BLOCKS: geom, masses, gravity, force, [leg 1, leg 2, leg 3]."""
     blocks, start = {}, 0
     for block, names in PARAMETER_BLOCKS:
@@ -194,7 +207,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     # Euler about the platform centre: Σ_k arm_k × f_k + m_k + μ_k u_k = 0 (m_k: the Hooke joint's friction).
     mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) + leg[6] for a, fk, leg in zip(arms, f, legs)))
 
-    def stack(key):
+    def stack(key: str) -> ca.SX:
         # per leg 3 x cols blocks -> ((leg·cols + i) x 3)
         return ca.vertcat(*(leg[4][key].T for leg in legs))
 
@@ -230,7 +243,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
 N_FRICTION = 6
 
 
-def _friction_torques(qd, friction, load):
+def _friction_torques(qd: ca.SX, friction: ca.SX, load: ca.SX) -> ca.SX:
     """τ_f = −(F_c tanh(q̇ / ω_s) + F_v q̇) at joints 1..5 of a leg (spec §9), F_c = F_c0 + μ ρ |f|."""
     coulomb0 = ca.vertcat(friction[0], *([friction[2]] * 4))
     viscous = ca.vertcat(friction[1], *([friction[3]] * 4))
@@ -238,7 +251,8 @@ def _friction_torques(qd, friction, load):
     return -(coulomb * ca.tanh(qd / friction[4]) + viscous * qd)
 
 
-def _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau_f, m):
+def _hooke_friction_moment(newton_euler: ca.Function, q: ca.SX, qd: ca.SX, qdd: ca.SX, leg: ca.SX, inertial: ca.SX,
+                           gravity: ca.SX, tau_f: ca.SX, m: ca.SX) -> ca.SX:
     """The moment the Hooke joint's friction adds to the platform's wrench: the minimum-norm m
     (perpendicular to the free axis u = z4 × z5) whose torques about joints 4 and 5 are τ_f4, τ_f5.
 
@@ -250,7 +264,7 @@ def _hooke_friction_moment(newton_euler, q, qd, qdd, leg, inertial, gravity, tau
     return B.T @ ca.solve(B @ B.T, tau_f[3:5] - rest)
 
 
-def output_subset(outputs):
+def output_subset(outputs: Sequence[str]) -> tuple[str, ...]:
     """The output names in `outputs`, in the order of OUTPUTS, with closure added (every result is
     checked against it); InputError for a name that is not an output."""
     unknown = [name for name in outputs if name not in OUTPUT_NAMES]
@@ -260,7 +274,7 @@ def output_subset(outputs):
 
 
 @cache
-def inverse_dynamics_subset_function(names, friction=False):
+def inverse_dynamics_subset_function(names: tuple[str, ...], friction: bool = False) -> ca.Function:
     """inverse_dynamics_function(friction) with only the outputs `names` (from output_subset): what
     they do not need is not computed."""
     full = inverse_dynamics_function(friction)
@@ -273,11 +287,11 @@ def inverse_dynamics_subset_function(names, friction=False):
 
 
 @cache
-def _batch(names=OUTPUT_NAMES, friction=False):
+def _batch(names: tuple[str, ...] = OUTPUT_NAMES, friction: bool = False) -> Batch:
     return Batch(inverse_dynamics_subset_function(names, friction), shared=("params", "branch", "friction"))
 
 
-def _check_reachable(robot, P, branch, where):
+def _check_reachable(robot: Robot, P: FloatArray, branch: FloatArray, where: Callable[[int], str]) -> None:
     """Raise UnreachableError at the first sample some leg cannot reach, or reaches only singularly."""
     ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
     bad = ~ik.reachable | ik.singular
@@ -293,7 +307,7 @@ def _check_reachable(robot, P, branch, where):
         raise UnreachableError(f"{where(i)} leaves the workspace of the chosen branch of leg {k + 1}")
 
 
-def _check_finite(values, where):
+def _check_finite(values: Mapping[str, FloatArray], where: Callable[[int], str]) -> None:
     """Raise InputError at the first sample whose outputs overflowed (absurd input magnitudes)."""
     n = len(values["closure"])  # the one output always computed
     bad = np.zeros(n, dtype=bool)
@@ -305,7 +319,7 @@ def _check_finite(values, where):
                          "magnitudes of the motion and of the robot's masses, inertias and gravity")
 
 
-def _check_closure(closure, where):
+def _check_closure(closure: FloatArray, where: Callable[[int], str]) -> None:
     """Raise UnreachableError at the first sample near a parallel (actuation or constraint) singularity."""
     bad = ~(closure >= PARALLEL_SINGULAR_TOL)
     if bad.any():
@@ -316,7 +330,8 @@ def _check_closure(closure, where):
                                f"{PARALLEL_SINGULAR_TOL:g}); torques are unbounded there")
 
 
-def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES):
+def _solve(robot: Robot, P: FloatArray, PD: FloatArray, PDD: FloatArray, branch: ArrayLike, where: Callable[[int], str],
+           threads: int | None = None, outputs: Sequence[str] = OUTPUT_NAMES) -> tuple[dict[str, FloatArray], int]:
     """The outputs named (output_subset) at the samples (rows of P, PD, PDD), checked: {name: (N, ...)
     array}, and the fixed-point iterations of a load-dependent friction (0 without)."""
     names = output_subset(outputs)
@@ -332,7 +347,7 @@ def _solve(robot, P, PD, PDD, branch, where, threads=None, outputs=OUTPUT_NAMES)
     return values, iterations
 
 
-def _outputs(names, outs):
+def _outputs(names: Sequence[str], outs: Sequence[FloatArray]) -> dict[str, FloatArray]:
     values = {}
     for name, value in zip(names, outs):
         if value.ndim == 3 and value.shape[1] in (9, 15):  # stacked per-leg rows -> (N, leg, i, xyz)
@@ -341,7 +356,9 @@ def _outputs(names, outs):
     return values
 
 
-def _solve_with_friction(friction, names, P, PD, PDD, params, branch, where, threads):
+def _solve_with_friction(friction: Friction, names: tuple[str, ...], P: FloatArray, PD: FloatArray, PDD: FloatArray,
+                         params: FloatArray, branch: FloatArray, where: Callable[[int], str], threads: int | None
+                         ) -> tuple[dict[str, FloatArray], int]:
     """The dynamics with joint friction; a load-dependent Coulomb part makes it implicit: iterate the
     reaction magnitudes |f| it depends on to a fixed point (a contraction: the friction moments
     are small against the loads that cause them)."""
@@ -392,12 +409,12 @@ class DynamicsOutputs:
     wrench: np.ndarray | None = None
     closure: np.ndarray | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for value in self.values.values():
             value.setflags(write=False)
 
     @property
-    def values(self) -> dict:
+    def values(self) -> dict[str, np.ndarray]:
         """{output name: array} of the outputs computed, in the order of OUTPUTS."""
         return {name: getattr(self, name) for name in OUTPUT_NAMES if getattr(self, name) is not None}
 
@@ -411,19 +428,19 @@ class DynamicsResult(DynamicsOutputs):
     friction_iterations: int = 0  # fixed-point iterations of a load-dependent friction
     motor: MotorOutputs | None = None  # the motor side, for a robot with a drive
 
-    def _drive(self):
-        return None if self.motor is None else (self.robot.drive, self.motor.electrical_power)
+    def _drive(self) -> tuple[Drive, FloatArray] | None:
+        return None if self.motor is None else (self.robot.drive, self.motor.electrical_power)  # type: ignore[return-value]  # a motor: a drive
 
-    def energies(self) -> dict:
+    def energies(self) -> dict[str, float]:
         """Every energy metric of energy.METRICS over the trajectory, {name: value} (the electrical
         ones for a robot with a drive)."""
         return energies(self.trajectory.t, self.tau, self.power, self._drive())
 
-    def energy_errors(self) -> dict:
+    def energy_errors(self) -> dict[str, float]:
         """An estimate of each metric's integration error, {name: value} (energy.integration_errors)."""
         return integration_errors(self.trajectory.t, self.tau, self.power, self._drive())
 
-    def friction_dissipation(self) -> dict:
+    def friction_dissipation(self) -> dict[str, float]:
         """Energy the joints' friction turns into heat over the trajectory, J: {total, actuated,
         passive}; never negative, since friction opposes the motion (−τ_f q̇ ≥ 0)."""
         if self.tau_friction is None or self.qd is None:
@@ -432,13 +449,13 @@ class DynamicsResult(DynamicsOutputs):
         return dissipated(self.trajectory.t, friction_heat(self.tau_friction, self.qd))
 
 
-def friction_heat(tau_friction, qd):
+def friction_heat(tau_friction: FloatArray, qd: FloatArray) -> FloatArray:
     """The friction's heat power at each sample, W: (N, 2) for the actuated and the passive joints."""
     heat = -tau_friction * qd  # (N, leg, joint)
     return np.stack([heat[:, :, 0].sum(axis=1), heat[:, :, 1:].sum(axis=(1, 2))], axis=1)
 
 
-def dissipated(t, heat):
+def dissipated(t: FloatArray, heat: FloatArray) -> dict[str, float]:
     """{total, actuated, passive} J: friction_heat integrated over the sample times t (trapezoidal rule)."""
     actuated, passive = (float(v) for v in trapezoid_weights(t) @ heat)
     return {"total": actuated + passive, "actuated": actuated, "passive": passive}
@@ -454,8 +471,8 @@ class DynamicsState(DynamicsOutputs):
     friction_iterations: int = 0
 
 
-def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH,
-                     threads: int | None = None, outputs=OUTPUT_NAMES) -> "DynamicsResult":
+def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch: ArrayLike = DEFAULT_BRANCH,
+                     threads: int | None = None, outputs: str | Sequence[str] = OUTPUT_NAMES) -> "DynamicsResult":
     """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
 
     Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
@@ -476,7 +493,7 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
     if not isinstance(outputs, (tuple, list)) or not all(isinstance(name, str) for name in outputs):
         raise InputError(f"outputs must be names among {', '.join(OUTPUT_NAMES)}, got {describe(outputs)}")
 
-    def where(i):
+    def where(i: int) -> str:
         return (f"trajectory '{trajectory.name}' at sample {i + 1} of {len(trajectory.t)} "
                 f"(t = {trajectory.t[i]:.6g} s, "
                 f"p = {np.round(trajectory.p[i], 9).tolist()} m)")
@@ -489,7 +506,8 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch=DEFAULT_BRANCH
     return DynamicsResult(**values, robot=robot, trajectory=trajectory, friction_iterations=iterations, motor=motor)
 
 
-def inverse_dynamics_at(robot: Robot, p, pd, pdd, branch=DEFAULT_BRANCH) -> "DynamicsState":
+def inverse_dynamics_at(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH
+                        ) -> "DynamicsState":
     """The inverse dynamics at one state: the analogue of Pinocchio's rnea(model, data, q, v, a).
 
     Parameters: robot with inertial data (SI), platform position p (m), velocity pd (m/s) and
@@ -504,7 +522,7 @@ def inverse_dynamics_at(robot: Robot, p, pd, pdd, branch=DEFAULT_BRANCH) -> "Dyn
     instance("robot", robot, Robot)
     state = [finite_array(name, v, (3,))[None] for v, name in ((p, "p"), (pd, "pd"), (pdd, "pdd"))]
 
-    def where(_):
+    def where(_: int) -> str:
         return f"the state p = {state[0][0].tolist()} m"
 
     values, iterations = _solve(robot, state[0], state[1], state[2], branch, where, threads=1)
