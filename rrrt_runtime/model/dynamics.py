@@ -434,11 +434,11 @@ class DynamicsResult(DynamicsOutputs):
     def energies(self) -> dict[str, float]:
         """Every energy metric of energy.METRICS over the trajectory, {name: value} (the electrical
         ones for a robot with a drive)."""
-        return energies(self.trajectory.t, self.tau, self.power, self._drive())
+        return energies(self.trajectory.t, self.tau, self.power, self._drive())  # type: ignore[arg-type]  # None: InputError
 
     def energy_errors(self) -> dict[str, float]:
         """An estimate of each metric's integration error, {name: value} (energy.integration_errors)."""
-        return integration_errors(self.trajectory.t, self.tau, self.power, self._drive())
+        return integration_errors(self.trajectory.t, self.tau, self.power, self._drive())  # type: ignore[arg-type]
 
     def friction_dissipation(self) -> dict[str, float]:
         """Energy the joints' friction turns into heat over the trajectory, J: {total, actuated,

@@ -13,11 +13,23 @@ Over a closed frictionless cycle the net work is zero, so it cannot be minimised
 import math
 from functools import cache, reduce
 
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, TypeVar
+
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core import defaults
 from ..core.errors import InputError, describe, finite_array
+from ..core.types import FloatArray, Symbolic
+
+if TYPE_CHECKING:
+    from ..compute.batch import Batch
+    from .robot import Drive
+
+#: Rows of power, torque or a piece: NumPy or CasADi alike, one kind throughout a call.
+Rows = TypeVar("Rows", FloatArray, ca.SX, ca.MX)
 
 METRICS = {
     "positive": "Σ_k ∫ max(P_k, 0) dt: energy drawn by drives that cannot regenerate",
@@ -39,7 +51,8 @@ DEFAULT_METRIC = defaults.METRIC
 ZERO = 0.0
 
 
-def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
+def terms(metric: str, tau: Rows, power: Rows, electrical: Rows | None = None, regeneration: float | Rows = ZERO,
+          shared_bus: bool = False) -> list[tuple[Rows | float, ...]]:
     """The integrand of `metric` as a list of terms, each a tuple of pieces whose maximum it is.
 
     tau, power, electrical (the motors' electrical power, for ELECTRICAL metrics): 3 x n (rows:
@@ -69,12 +82,14 @@ def terms(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=Fal
     raise InputError(f"unknown metric '{metric}'; expected one of {', '.join(METRICS)}")
 
 
-def exact_integrand(metric, tau, power, electrical=None, regeneration=ZERO, shared_bus=False):
+def exact_integrand(metric: str, tau: Symbolic, power: Symbolic, electrical: Symbolic | None = None,
+                    regeneration: float | Symbolic = ZERO, shared_bus: bool = False) -> Symbolic:
     """Σ over the terms of the max of their pieces (1 x n), with CasADi's fmax: the exact metric."""
-    return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power, electrical, regeneration, shared_bus))
+    return sum(reduce(ca.fmax, pieces) for pieces in terms(metric, tau, power, electrical, regeneration, shared_bus))  # type: ignore[return-value, misc]
 
 
-def epigraph(pieces_of, w, slack):
+def epigraph(pieces_of: Sequence[tuple[Symbolic | float, ...]], w: Symbolic, slack: Symbolic
+             ) -> tuple[Symbolic | float, list[Symbolic], list[bool]]:
     """The smooth epigraph form of a metric's terms (`terms`): a term that is a max of pieces gets a
     row of slacks s ≥ each piece, and the objective integrates the slacks (and the single pieces).
 
@@ -82,7 +97,9 @@ def epigraph(pieces_of, w, slack):
     sample; w: the quadrature weights (1 x n). Returns the objective, the constraints piece − s ≤ 0
     (1 x n each), and per slack row whether s ≥ 0 holds as its bound (a ZERO piece).
     """
-    objective, constraints, nonnegative = 0, [], []
+    objective: Symbolic | float = 0
+    constraints: list[Symbolic] = []
+    nonnegative: list[bool] = []
     for pieces in pieces_of:
         if len(pieces) == 1:
             objective += ca.sum2(w * pieces[0])
@@ -94,7 +111,7 @@ def epigraph(pieces_of, w, slack):
     return objective, constraints, nonnegative
 
 
-def epigraph_rows(pieces_of):
+def epigraph_rows(pieces_of: Sequence[tuple[object, ...]]) -> int:
     """The slack rows `epigraph` needs: one per term of several pieces."""
     return sum(len(pieces) > 1 for pieces in pieces_of)
 
@@ -117,13 +134,13 @@ def integrand_function(shared_bus: bool | None = None) -> ca.Function:
 
 
 @cache
-def _integrand_batch(shared_bus=None):
+def _integrand_batch(shared_bus: bool | None = None) -> "Batch":
     from ..compute.batch import Batch
 
     return Batch(integrand_function(shared_bus), shared=("regeneration",))
 
 
-def trapezoid_weights(t) -> np.ndarray:
+def trapezoid_weights(t: ArrayLike) -> FloatArray:
     """w with Σ_i w_i y_i = the trapezoidal integral of samples y_i at times t_i."""
     t = np.asarray(t, dtype=float)
     dt = np.diff(t)
@@ -133,7 +150,8 @@ def trapezoid_weights(t) -> np.ndarray:
     return w
 
 
-def _integrand(tau, power, drive=None):
+def _integrand(tau: FloatArray, power: FloatArray, drive: "tuple[Drive, FloatArray] | None" = None
+               ) -> tuple[tuple[str, ...], FloatArray]:
     """(metric names, every metric's integrand at each sample (N, metrics)); the ELECTRICAL metrics
     only with `drive` = (Drive, electrical power (N, 3))."""
     if drive is None:
@@ -142,14 +160,15 @@ def _integrand(tau, power, drive=None):
     return MECHANICAL + ELECTRICAL, _integrand_batch(spec.shared_bus)(tau, power, electrical, spec.regeneration)[0]
 
 
-def _integrals(names, integrand, w):
+def _integrals(names: Sequence[str], integrand: FloatArray, w: FloatArray) -> dict[str, float]:
     """{name: the integral of its integrand column} with quadrature weights w."""
     with np.errstate(all="ignore"):
         values = w @ integrand
     return dict(zip(names, (float(v) for v in values)))
 
 
-def integration_errors(t, tau, power, drive=None) -> dict:
+def integration_errors(t: ArrayLike, tau: FloatArray, power: FloatArray, drive: "tuple[Drive, FloatArray] | None" = None
+                       ) -> dict[str, float]:
     """An estimate of each metric's integration error: the change when every other sample is dropped.
 
     For a smooth integrand the trapezoidal rule's error is a third of that change (Richardson);
@@ -173,7 +192,8 @@ def integration_errors(t, tau, power, drive=None) -> dict:
     return {name: abs(fine[name] - coarse[name]) + eps * rounding[name] for name in names}
 
 
-def energies(t, tau, power, drive=None, weights=None) -> dict:
+def energies(t: ArrayLike, tau: ArrayLike, power: ArrayLike, drive: "tuple[Drive, ArrayLike] | None" = None,
+             weights: ArrayLike | None = None) -> dict[str, float]:
     """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
     ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
     trapezoidal rule on t, unless quadrature `weights` (N,) are given."""

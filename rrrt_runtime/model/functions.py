@@ -99,7 +99,7 @@ def functions(robot: Robot | None = None) -> dict[str, ca.Function]:
     geom = robot.geometry.vector()
     bound = {name: _bind(out[name], {"geom": geom}) for name in ("ik", "jacobian", "fk_constraint", "joint_motion")}
     bound["energy_integrands"] = out["energy_integrands"]
-    missing = {}
+    missing: dict[str, Callable[[], Any]] = {}
     if robot.inertial is None:
         missing["inverse_dynamics"] = robot.require_inertial
     elif robot.friction is not None and robot.friction.load_dependent:
