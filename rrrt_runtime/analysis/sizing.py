@@ -1,9 +1,12 @@
 """Motor sizing (spec §9): a drive's ratings against a cycle of trajectories, and the gear ratios
 that suit the cycle best (least RMS motor torque, least electrical energy)."""
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core import defaults
 from ..core.errors import InputError, finite_array, instance
@@ -12,7 +15,14 @@ from ..core.tolerances import GOLDEN_TOL, JOIN_TOL
 from ..model.drives import motor_outputs
 from ..model.dynamics import inverse_dynamics
 from ..model.energy import energies, trapezoid_weights
+from ..core.progress import Progress
+from ..core.types import FloatArray
+from ..model.dynamics import DynamicsResult
 from ..model.robot import Drive
+
+if TYPE_CHECKING:
+    from ..model.robot import Robot
+    from ..model.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -62,7 +72,7 @@ class Sizing:
     direct: bool = False
     search: tuple = (0.0, math.inf, "")  # (lower, upper) gear ratio searched, and what set the upper end
 
-    def at_limit(self, n) -> str | None:
+    def at_limit(self, n: float | None) -> str | None:
         """Where a best gear ratio n lies on an end of the search, what ends it there (the least is
         then beyond it, not found); None inside (and for a direct drive, which has none)."""
         if n is None:
@@ -83,7 +93,8 @@ class Sizing:
 DIRECT_DRIVE = Drive()
 
 
-def cycle(robot, trajectories):
+def cycle(robot: "Robot", trajectories: Sequence["Trajectory"]
+          ) -> tuple[list[DynamicsResult], FloatArray, FloatArray, FloatArray, FloatArray]:
     """Joint-side τ, θ̇1, θ̈1 and time weights of the trajectories run one after the other."""
     results = [inverse_dynamics(robot, tr) for tr in trajectories]
     stack = lambda f: np.concatenate([f(r) for r in results])  # noqa: E731
@@ -91,7 +102,8 @@ def cycle(robot, trajectories):
     return results, stack(lambda r: r.tau), stack(lambda r: r.qd[:, :, 0]), stack(lambda r: r.qdd[:, :, 0]), weights
 
 
-def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
+def size(robot: "Robot", trajectories: "Trajectory | Sequence[Trajectory]", cycles: int = 1,
+         gear_range: ArrayLike | None = None, progress: Progress | None = None) -> Sizing:
     """Check the robot's drive against the cycle formed by `trajectories`, repeated `cycles` times.
 
     The RMS and peak values of a repeated cycle are those of one cycle; energies are per cycle
@@ -116,7 +128,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     direct = robot.drive is None
     if direct:
         robot = replace(robot, drive=DIRECT_DRIVE)
-    drive = robot.drive
+    drive: Drive = robot.drive  # type: ignore[assignment]  # DIRECT_DRIVE where it had none
     if isinstance(cycles, bool) or not isinstance(cycles, (int, np.integer)) or cycles < 1:
         raise InputError(f"the number of cycles must be an integer >= 1, got {cycles}")
     _require_joined(robot, trajectories, cycles)
@@ -157,7 +169,7 @@ def size(robot, trajectories, cycles=1, gear_range=None, progress=None):
     return Sizing(robot, cycle_time, cycles, tuple(motors), total, n_rms, rms, n_energy, energy, search=(lo, hi, why))
 
 
-def _require_joined(robot, trajectories, cycles):
+def _require_joined(robot: "Robot", trajectories: Sequence["Trajectory"], cycles: int) -> None:
     """InputError where one trajectory of the cycle does not start where the one before it ends
     (position and velocity, to JOIN_TOL of the robot's size and of the cycle's top speed), the last
     back to the first too when the cycle repeats: the platform would have to jump there."""
@@ -177,21 +189,24 @@ def _require_joined(robot, trajectories, cycles):
                              "where the one before it ends")
 
 
-def _cycle_energies(drive, results, tau, qd1, qdd1):
+def _cycle_energies(drive: Drive, results: Sequence[DynamicsResult], tau: FloatArray, qd1: FloatArray,
+                    qdd1: FloatArray) -> dict[str, float]:
     """Every metric over the cycle for `drive` (each trajectory's samples integrated on their own)."""
     electrical = motor_outputs(drive, tau, qd1, qdd1).electrical_power
+    total: dict[str, float]
     total, start = {}, 0
     for r in results:
         end = start + len(r.trajectory.t)
-        part = energies(r.trajectory.t, tau[start:end], r.power, (drive, electrical[start:end]))
+        part = energies(r.trajectory.t, tau[start:end], r.power, (drive, electrical[start:end]))  # type: ignore[arg-type]
         total = {name: total.get(name, 0.0) + value for name, value in part.items()}
         start = end
     return total
 
 
-def _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi):
+def _least_rms_ratio(drive: Drive, tau: FloatArray, qd1: FloatArray, qdd1: FloatArray, w: FloatArray, lo: float,
+                     hi: float) -> tuple[float, float]:
     """The n in [lo, hi] minimising the largest leg's RMS motor torque, and that RMS (N·m)."""
-    def worst_rms(n):
+    def worst_rms(n: float) -> float:
         torque = motor_outputs(replace(drive, gear_ratio=n), tau, qd1, qdd1).motor_torque
         return math.sqrt(float((w @ torque ** 2).max()) / float(w.sum()))
 
@@ -200,7 +215,7 @@ def _least_rms_ratio(drive, tau, qd1, qdd1, w, lo, hi):
     return _golden_log(worst_rms, lo, hi)
 
 
-def _golden_log(f, lo, hi, rel=GOLDEN_TOL):
+def _golden_log(f: Callable[[float], float], lo: float, hi: float, rel: float = GOLDEN_TOL) -> tuple[float, float]:
     """(x, f(x)) minimising a unimodal f over [lo, hi] by golden-section search on log x."""
     a, b = math.log(lo), math.log(hi)
     ratio = (math.sqrt(5) - 1) / 2
