@@ -58,7 +58,7 @@ class MotorDuty:
 class Sizing:
     """The ratings check of a drive over a cycle, and the gear ratios that suit the cycle best."""
 
-    robot: object
+    robot: "Robot"
     cycle_time: float  # s, one cycle (the trajectories one after the other)
     cycles: int
     motors: tuple  # MotorDuty per leg

@@ -6,13 +6,13 @@ import numpy as np
 from ..core import defaults
 from ..core.errors import InputError
 from ..present.text import fmt_g, fmt_input, table
-from .common import Result, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
+from .common import Result, Subparsers, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "accuracy: sensitivity of the platform position to every leg's geometry, tolerances"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "accuracy", help=HELP,
         description="Sensitivity of the platform position to the 21 geometric parameters (L1_k, L2_k, L3_k, R_k, "
@@ -69,7 +69,7 @@ def tolerances_from_args(args):
     return Tolerances.from_mapping(table_, "tolerances")
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis import accuracy as acc
     from ..present.plots import ACCURACY_FIGURE, figure_paths, slice_figure
 

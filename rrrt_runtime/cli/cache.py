@@ -1,14 +1,15 @@
 """`rrrt cache`: where the compiled evaluators are cached, what is there, and clearing it."""
+import argparse
 import time
 
 from ..present.text import table
-from .common import Result, add_common_options
+from .common import Result, Subparsers, add_common_options
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "the compiled-evaluator cache: location and contents, or --clear"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "cache", help=HELP,
         description="Show where rrrt caches its compiled evaluators ($RRRT_CACHE_DIR, default ~/.cache/rrrt) and "
@@ -20,7 +21,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..compute.batch import cache_info, clear_cache
 
     removed = clear_cache() if args.clear else None

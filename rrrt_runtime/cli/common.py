@@ -27,6 +27,8 @@ from ..core import defaults
 from ..core.errors import InputError, RRRTError
 
 PROG = "rrrt"
+#: What a command's add_parser(subparsers) adds its parser to.
+Subparsers = argparse._SubParsersAction
 
 
 @dataclass

@@ -1,12 +1,14 @@
 """`rrrt demo`: the report of the thesis's examples recomputed from the model."""
 
-from .common import Result, add_common_options, file_name
+import argparse
+
+from .common import Result, Subparsers, add_common_options, file_name
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "the thesis's examples recomputed from the model, beside the thesis's numbers"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "demo", help=HELP,
         description="Print the report: each section recomputes the thesis's examples and compares them "
@@ -19,7 +21,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..present.report import build_report, render_text
 
     report = build_report(plot_dir=args.plot, force=args.force)

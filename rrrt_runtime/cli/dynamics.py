@@ -1,5 +1,7 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
 
+import argparse
+
 import numpy as np
 
 from ..core.csvfile import header as csv_header
@@ -9,6 +11,7 @@ from ..present.text import fmt
 from .common import (
     ArrayFile,
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     check_outputs,
@@ -25,7 +28,7 @@ from .common import (
 HELP = "inverse dynamics: drive torques, powers, joint reactions along a trajectory"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "dynamics", help=HELP,
         description="Newton-Euler inverse dynamics of the closed chain (spec section 6) at every sample of "
@@ -63,7 +66,7 @@ JSON_BYTES_PER_SAMPLE = {"full": 6860, "brief": 152}
 MAX_JSON_BYTES = 1_000_000_000
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..model.dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
     from ..model.energy import METRICS, UNITS
     from ..present.animate import animate

@@ -1,14 +1,16 @@
 """`rrrt export`: the robot's model for use outside Python (C for controllers, MJCF, URDF)."""
 
+import argparse
+
 from ..core.errors import InputError
 from ..export import FORMATS
-from .common import Result, add_common_options, file_name, finite_float, robot_from_args, robot_json
+from .common import Result, Subparsers, add_common_options, file_name, finite_float, robot_from_args, robot_json
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "write the model as standalone code (C), MJCF (MuJoCo) or URDF (RViz)"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     from ..export.c import PARAMETER_MODES
 
     p = subparsers.add_parser(
@@ -37,7 +39,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..core.files import refuse_inputs
     from ..export import export
     from ..export.c import FILES, dynamics_left_out

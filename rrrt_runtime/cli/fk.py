@@ -1,16 +1,18 @@
 """`rrrt fk`: platform position for three actuated angles, one assembly mode or all of them."""
+import argparse
+
 import numpy as np
 
 from ..core.errors import ConvergenceError
 from ..core.tolerances import FK_SINGULAR
 from ..present.text import fmt, fmt_g, fmt_input, table
-from .common import Result, add_common_options, angle_deg, finite_float, note, robot_from_args, robot_json, unit_of, warn
+from .common import Result, Subparsers, add_common_options, angle_deg, finite_float, note, robot_from_args, robot_json, unit_of, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "forward kinematics: platform position for three actuated angles"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "fk", help=HELP,
         description="Platform position for actuated angles T1 T2 T3 (degrees, in (-180, 180]), by Newton "
@@ -27,7 +29,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..model import kinematics as kin
     from ..model.pose import BELOW_BASE, above_base
 

@@ -1,17 +1,18 @@
 """`rrrt ik`: every inverse-kinematics branch of every leg at a platform position."""
+import argparse
 import math
 
 import numpy as np
 
 from ..core.tolerances import SINGULAR_TOL
 from ..present.text import fmt, fmt_input, table
-from .common import Result, add_common_options, finite_float, robot_from_args, robot_json, unit_of, warn
+from .common import Result, Subparsers, add_common_options, finite_float, robot_from_args, robot_json, unit_of, warn
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "inverse kinematics: actuated and passive joint angles for a platform position"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "ik", help=HELP,
         description="Every branch of every leg at platform position (X, Y, Z), in the robot's length "
@@ -36,7 +37,7 @@ def _why_singular(leg):
     return f"with |y_k| = L3 (theta3 = {math.degrees(q[2]):.6g} deg)"
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..model.kinematics import inverse_kinematics
 
     robot = robot_from_args(args)
@@ -55,7 +56,7 @@ def run(args):
             rows.append([leg.leg, sign[b.elbow], sign[b.wrist], *(fmt(x) for x in q),
                          "singular" if leg.singular else ""])
     if sol.singular:
-        reasons = {}
+        reasons: dict[str, list[str]] = {}
         for leg in sol.legs:
             if leg.singular:
                 reasons.setdefault(_why_singular(leg), []).append(str(leg.leg))

@@ -1,9 +1,12 @@
 """`rrrt loads`: internal loads and stresses of every link along a trajectory, and safety factors."""
 
+import argparse
+
 from ..core.defaults import LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS
 from ..present.text import fmt_g, table
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     file_name,
@@ -17,7 +20,7 @@ from .common import (
 HELP = "link loads: internal forces, moments and von Mises stress of every link, safety factors"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "loads", help=HELP,
         description="Each link as a straight beam along its D-H x axis: at every sample of the trajectory the "
@@ -37,7 +40,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis.structure import LOAD_NAMES, check_stations, link_loads
     from ..present.plots import DIAGRAM_FIGURE, STRESS_FIGURE, diagram_figure, figure_paths, stress_figure
 

@@ -1,4 +1,5 @@
 """`rrrt optimize`: energy-optimal link lengths (thesis §3.5), by IPOPT, beside a grid search."""
+import argparse
 import time
 
 import numpy as np
@@ -7,6 +8,7 @@ from ..core import defaults
 from ..core.errors import InputError
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     file_name,
@@ -22,7 +24,7 @@ from .common import (
 HELP = "energy-optimal design: link lengths that minimise the drives' energy"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     from ..design.objectives import REGION_METRICS
     from ..design.optimize import PARAMETERS
     from ..model.energy import METRICS
@@ -174,7 +176,7 @@ def _warn_if_coarse(problem):
                                [problem.metric])
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..design.objectives import REGION_METRICS
     from ..design.optimize import grid_search, optimize
     from ..model.energy import UNITS

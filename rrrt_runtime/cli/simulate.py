@@ -1,4 +1,6 @@
 """`rrrt simulate`: forward dynamics of the closed chain under a controller, along a reference."""
+import argparse
+
 import numpy as np
 
 from ..core import defaults
@@ -7,6 +9,7 @@ from ..core.files import atomic_write
 from ..present.text import fmt
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     check_outputs,
@@ -22,7 +25,7 @@ from .common import (
 HELP = "forward dynamics: simulate the robot under a controller along a reference"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     from ..analysis.forward import CONTROLLERS, METHODS
 
     p = subparsers.add_parser(
@@ -68,7 +71,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis.forward import read_torques, simulate
     from ..model.robot import load_robot
     from ..present.plots import SIMULATION_FIGURES, simulation_figures

@@ -1,6 +1,8 @@
 """`rrrt stiffness`: the platform's Cartesian compliance and stiffness, at a pose, along a trajectory
 or over a workspace slice."""
 
+import argparse
+
 import numpy as np
 
 from ..core import defaults
@@ -8,6 +10,7 @@ from ..core.errors import InputError
 from ..present.text import fmt_g, fmt_input, table
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     file_name,
@@ -26,7 +29,7 @@ HELP = "stiffness: the platform's compliance from elastic links and actuated joi
 UNIT = {"compliance": "m/N", "stiffness": "N/m", "deflection": "m", "load": "N"}
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "stiffness", help=HELP,
         description="The platform's 3x3 Cartesian compliance (m/N) and stiffness: the links as Euler-Bernoulli "
@@ -78,7 +81,7 @@ def _mode(args):
     return modes[0]
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis import structure
     from ..present.plots import DEFLECTION_FIGURE, STIFFNESS_FIGURE, deflection_figure, figure_paths, slice_figure
 

@@ -5,7 +5,7 @@ import math
 from ..core import defaults
 from ..core.errors import InputError
 from ..present.text import fmt, fmt_g
-from .common import Result, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
+from .common import Result, Subparsers, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cylinder)"
@@ -21,7 +21,7 @@ def sign(text):
     return SIGNS[text]
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "workspace", help=HELP,
         description="The reachable workspace W+ of the platform centre (p3 > 0, every leg reaches with the "
@@ -47,7 +47,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis.workspace import KINDS, workspace
     from ..present.plots import figure_paths, workspace_figure_names, workspace_figures
 
