@@ -13,6 +13,7 @@ The runtime evaluates CasADi functions derived by SymPy (`make derive`, see gene
 imports SymPy. Units: SI in dynamics, any consistent length unit in kinematics, radians inside.
 """
 import importlib
+from typing import Any
 
 #: Where each public name lives, module by module (a layer's subpackage, then the module). `import rrrt_runtime` stays cheap: a module is
 #: imported the first time one of its names is used (PEP 562).
@@ -50,7 +51,7 @@ from ._version import __version__  # noqa: E402  (cheap, and pyproject reads it)
 __all__ = ["__version__", *_MODULE]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     module = _MODULE.get(name)
     if module is None:
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -59,6 +60,6 @@ def __getattr__(name):
     return value
 
 
-def __dir__():
+def __dir__() -> list[str]:
     return sorted(set(globals()) | set(__all__))
 

@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> Result:
     return Result(data, "\n".join(lines))
 
 
-def _age(seconds):
+def _age(seconds: float) -> str:
     for unit, size in (("d", 86400), ("h", 3600), ("min", 60)):
         if seconds >= size:
             return f"{seconds / size:.0f} {unit}"

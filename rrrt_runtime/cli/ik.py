@@ -1,12 +1,16 @@
 """`rrrt ik`: every inverse-kinematics branch of every leg at a platform position."""
 import argparse
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.tolerances import SINGULAR_TOL
 from ..present.text import fmt, fmt_input, table
 from .common import Result, Subparsers, add_common_options, finite_float, robot_from_args, robot_json, unit_of, warn
+
+if TYPE_CHECKING:
+    from ..model.kinematics import LegSolution
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "inverse kinematics: actuated and passive joint angles for a platform position"
@@ -26,7 +30,7 @@ def add_parser(subparsers: Subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def _why_singular(leg):
+def _why_singular(leg: "LegSolution") -> str:
     """Which singularity a singular LegSolution is at: the test the IK flags it by (model.robot_ik:
     cos θ2 or sin θ3 within SINGULAR_TOL of ±1), on its first branch, with the angle it found."""
     q = leg.branches[0].q

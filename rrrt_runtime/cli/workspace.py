@@ -14,7 +14,7 @@ HELP = "reachable workspace, singularities and dexterity (volume, GCI, usable cy
 SIGNS = {"+": 1, "-": -1}
 
 
-def sign(text):
+def sign(text: str) -> int:
     """argparse type: '+' or '-'."""
     if text not in SIGNS:
         raise argparse.ArgumentTypeError(f"expected + or -, got {text!r}")

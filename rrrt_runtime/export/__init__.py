@@ -6,12 +6,18 @@ real-time controllers, into a directory), `mjcf` (rrrt_runtime.export.mjcf: the 
 for MuJoCo, one file) and `urdf` (rrrt_runtime.export.urdf: the spanning tree for RViz, one file).
 """
 import importlib
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ..core.types import StrPath
+    from ..model.robot import Robot
 
 #: Export formats, each a module rrrt_runtime.export.<name> with export_<name>(robot, output, ...).
 FORMATS = ("c", "mjcf", "urdf")
 
 
-def export(robot, output, format, **options):
+def export(robot: "Robot", output: "StrPath", format: str, **options: Any) -> list[Path]:
     """Write `robot` to `output` (c: a directory; mjcf, urdf: a file) in `format` (one of FORMATS);
     returns the written paths.
 
