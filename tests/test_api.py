@@ -11,6 +11,7 @@
 """
 import ast
 import importlib.metadata
+import inspect
 import json
 import re
 import shlex
@@ -41,6 +42,24 @@ def test_every_public_name_is_exported_and_documented():
         obj = getattr(rrrt, name)
         if callable(obj):
             assert obj.__doc__ and obj.__doc__.strip(), f"{name} has no docstring"
+
+
+#: Modules whose public functions do not have numpydoc sections yet (issue 23: after the design rewrite).
+_NUMPYDOC_PENDING = ("design.", "model.trajectory", "analysis.accuracy", "analysis.forward", "analysis.structure",
+                     "analysis.workspace")
+_NUMPYDOC = sorted(name for module, names in rrrt._EXPORTS.items() if not module.startswith(_NUMPYDOC_PENDING)
+                   for name in names if inspect.isfunction(getattr(rrrt, name)))
+
+
+@pytest.mark.parametrize("name", _NUMPYDOC)
+def test_public_functions_have_numpydoc_sections_naming_every_parameter(name):
+    # Parsed as the docs site parses them (griffe, mkdocstrings' numpy style).
+    griffe = pytest.importorskip("griffe")
+    function = inspect.unwrap(getattr(rrrt, name))
+    sections = {s.kind.value: s.value for s in griffe.Docstring(function.__doc__, parser="numpy").parse()}
+    assert {"parameters", "returns", "raises"} <= set(sections), f"{name}: sections {sorted(sections)}"
+    documented = [n.strip() for p in sections["parameters"] for n in p.name.split(",")]
+    assert documented == list(inspect.signature(function).parameters), f"{name} documents {documented}"
 
 
 def test_version_is_single_sourced():

@@ -114,6 +114,32 @@ def size(robot: "Robot", trajectories: "Trajectory | Sequence[Trajectory]", cycl
     `gear_range` (default defaults.GEAR_RATIO_RANGE) and below the ratio at which the motor would
     exceed its maximum speed. A robot without a [drive] gets DIRECT_DRIVE: the joint side's duty,
     no ratings to check, no gear ratios (Sizing.direct).
+
+    Parameters
+    ----------
+    robot : Robot
+        A robot with inertial data, with or without a drive.
+    trajectories : Trajectory or sequence of Trajectory
+        The cycle: each trajectory starts where the one before it ends.
+    cycles : int
+        How often the cycle repeats (then the last trajectory must end where the first starts).
+    gear_range : array_like, shape (2,), optional
+        The (lower, upper) gear ratios searched (default defaults.GEAR_RATIO_RANGE).
+    progress : Progress, optional
+        Where the searches report (default core.progress.current()).
+
+    Returns
+    -------
+    Sizing
+        Each motor's duty and ratings checks, the cycle's energies and the best gear ratios.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, the trajectories do not join, or no gear ratio in the range
+        keeps the motor within its maximum speed.
+    UnreachableError
+        If the robot cannot follow a trajectory.
     """
     from ..model.robot import Robot
     from ..model.trajectory import Trajectory

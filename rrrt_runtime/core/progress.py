@@ -75,8 +75,23 @@ def _checked(progress: Any) -> Progress:
 
 @contextmanager
 def reporting(progress: Progress | None) -> Iterator[Progress]:
-    """Make `progress` current() for the block (None: SILENT); InputError for anything else that is
-    not a Progress."""
+    """Make `progress` current() for the block.
+
+    Parameters
+    ----------
+    progress : Progress or None
+        Where long work in the block reports; None: SILENT.
+
+    Returns
+    -------
+    contextlib.AbstractContextManager of Progress
+        A context manager whose block sees `progress` as current(); it yields `progress`.
+
+    Raises
+    ------
+    InputError
+        If `progress` is neither None nor a Progress (with start and note methods).
+    """
     progress = SILENT if progress is None else _checked(progress)
     token = _current.set(progress)
     try:

@@ -60,10 +60,27 @@ def parameter_vector(robot: Robot, geom: ArrayLike | None = None, dims: ArrayLik
                      ) -> FloatArray | ca.SX | ca.MX:
     """The `params` input of the dynamics functions: NumPy for numeric `geom` and `dims`, else CasADi.
 
-    `geom` (7; default the robot's) sets the lengths; the slender-rod defaults of the COMs and
-    inertias follow it, so the optimiser can differentiate through them. `dims` (robot.section_vector
-    of its sections; default the robot's) sets the sections, from which the inertial data of a robot
-    with `given_inertial` follow (robot.beam_inertial) together with the lengths.
+    Parameters
+    ----------
+    robot : Robot
+        A robot with inertial data.
+    geom : array_like or casadi.SX or casadi.MX, shape (7,), optional
+        The lengths (default the robot's); the slender-rod defaults of the COMs and inertias follow
+        them, so the optimiser can differentiate through them.
+    dims : array_like or casadi.SX or casadi.MX, optional
+        The sections (robot.section_vector of its sections; default the robot's), from which the
+        inertial data of a robot with `given_inertial` follow (robot.beam_inertial) together with
+        the lengths.
+
+    Returns
+    -------
+    ndarray or casadi.SX or casadi.MX, shape (len(PARAMETER_NAMES),)
+        The parameter vector, in the order of PARAMETER_NAMES; CasADi if `geom` or `dims` is.
+
+    Raises
+    ------
+    InputError
+        If the robot has no inertial data, or `geom` or `dims` is malformed.
     """
     instance("robot", robot, Robot)
     derived = None
@@ -475,12 +492,34 @@ def inverse_dynamics(robot: Robot, trajectory: Trajectory, branch: ArrayLike = D
                      threads: int | None = None, outputs: str | Sequence[str] = OUTPUT_NAMES) -> "DynamicsResult":
     """Actuator torques, powers, joint motion and every joint's reaction along a trajectory.
 
-    Parameters: robot with inertial data (SI), trajectory (Trajectory), branch: 2x3 signs
-    (elbow, wrist) per leg, outputs: the names of OUTPUTS to compute (default all; closure is
-    always computed, the others are None in the result, which saves time and memory).
-    Returns a DynamicsResult; raises UnreachableError naming the first sample and leg that
-    cannot reach.
+    Parameters
+    ----------
+    robot : Robot
+        A robot with inertial data (SI).
+    trajectory : Trajectory
+        The platform's motion.
+    branch : array_like, shape (2, 3)
+        The elbow (row 0) and wrist (row 1) sign of each leg.
+    threads : int, optional
+        Threads to use (default RRRT_THREADS, else every CPU).
+    outputs : str or sequence of str
+        The names of OUTPUTS to compute (default all; closure is always computed, the others are
+        None in the result, which saves time and memory).
 
+    Returns
+    -------
+    DynamicsResult
+        The outputs at every sample, with the motor side for a robot with a drive.
+
+    Raises
+    ------
+    UnreachableError
+        Naming the first sample and leg that cannot reach, or that is singular.
+    InputError
+        If the robot has no inertial data, an argument is malformed or the dynamics overflows.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> from rrrt_runtime.model.trajectory import circle
     >>> res = inverse_dynamics(preset("thesis-dynamics"), circle(samples=5))
@@ -510,10 +549,29 @@ def inverse_dynamics_at(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLik
                         ) -> "DynamicsState":
     """The inverse dynamics at one state: the analogue of Pinocchio's rnea(model, data, q, v, a).
 
-    Parameters: robot with inertial data (SI), platform position p (m), velocity pd (m/s) and
-    acceleration pdd (m/s²), each (3,); branch: 2x3 signs (elbow, wrist) per leg.
-    Returns a DynamicsState (τ, powers, joint motion, every reaction, without a sample axis).
+    Parameters
+    ----------
+    robot : Robot
+        A robot with inertial data (SI).
+    p, pd, pdd : array_like, shape (3,)
+        The platform's position (m), velocity (m/s) and acceleration (m/s²).
+    branch : array_like, shape (2, 3)
+        The elbow (row 0) and wrist (row 1) sign of each leg.
 
+    Returns
+    -------
+    DynamicsState
+        τ, powers, joint motion and every reaction, without a sample axis.
+
+    Raises
+    ------
+    UnreachableError
+        If some leg cannot reach p, or reaches it only singularly.
+    InputError
+        If the robot has no inertial data or an argument is malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> state = inverse_dynamics_at(preset("thesis-dynamics"), [0.2, 0, 1], [0, 0.6, 0], [-2, 0, 0])
     >>> state.tau.shape, state.f.shape

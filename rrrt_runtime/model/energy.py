@@ -194,9 +194,29 @@ def integration_errors(t: ArrayLike, tau: FloatArray, power: FloatArray, drive: 
 
 def energies(t: ArrayLike, tau: ArrayLike, power: ArrayLike, drive: "tuple[Drive, ArrayLike] | None" = None,
              weights: ArrayLike | None = None) -> dict[str, float]:
-    """Every metric of METRICS over the samples, from τ (N, 3) and P (N, 3), as {name: value}; the
-    ELECTRICAL metrics only with `drive` = (Drive, the motors' electrical power (N, 3)). The
-    trapezoidal rule on t, unless quadrature `weights` (N,) are given."""
+    """Every metric of METRICS over the samples, by the trapezoidal rule on t unless `weights` are given.
+
+    Parameters
+    ----------
+    t : array_like, shape (N,)
+        The sample times, s.
+    tau, power : array_like, shape (N, 3)
+        The drive torques (N·m) and powers (W).
+    drive : (Drive, array_like of shape (N, 3)), optional
+        The drive and the motors' electrical power (W): adds the ELECTRICAL metrics.
+    weights : array_like, shape (N,), optional
+        Quadrature weights in place of the trapezoidal rule's.
+
+    Returns
+    -------
+    dict of str to float
+        {metric name: value}, in the units of UNITS.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, or a metric overflows double precision.
+    """
     t = finite_array("t", t, (None,))
     tau, power = (finite_array(name, v, (len(t), 3)) for name, v in (("tau", tau), ("power", power)))
     w = trapezoid_weights(t) if weights is None else finite_array("quadrature weights", weights, (len(t),))

@@ -78,10 +78,23 @@ class BoundFunctions(dict[str, ca.Function]):
 def functions(robot: Robot | None = None) -> dict[str, ca.Function]:
     """The model's named CasADi Functions (see the module docstring for their inputs and outputs).
 
-    Without `robot` every parameter is an input; with it, the robot's are bound. A robot's
-    `inverse_dynamics` is missing without masses, and with a load-dependent friction, whose torques
-    only the runtime's fixed point solves (a `load` input left at its default would silently drop
-    it): asking for it raises the robot's own refusal.
+    Parameters
+    ----------
+    robot : Robot, optional
+        Without it every parameter is an input; with it, the robot's are bound.
+
+    Returns
+    -------
+    dict of str to casadi.Function
+        The Functions by name. A robot's `inverse_dynamics` is missing without masses, and with a
+        load-dependent friction, whose torques only the runtime's fixed point solves (a `load`
+        input left at its default would silently drop it): asking for it raises the robot's own
+        refusal.
+
+    Raises
+    ------
+    InputError
+        If `robot` is not a Robot, or on asking a bound robot for a function it has none of.
     """
     out = {
         "ik": model.robot_ik_above_base(),

@@ -119,11 +119,32 @@ def inverse_kinematics(robot: Robot, p: ArrayLike, negative_cos3: bool = False, 
                        ) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
-    Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
-    branches with cos θ3 < 0, which the thesis excludes; below_base: also solve where p3 ≤ 0, the
-    mirror assembly outside W+ (refused otherwise), as the thesis's own Table 2-6 does.
-    Returns an IKSolution; raises UnreachableError naming the leg and why.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    p : array_like, shape (3,)
+        The platform position, in the robot's length unit.
+    negative_cos3 : bool
+        Also return the branches with cos θ3 < 0, which the thesis excludes.
+    below_base : bool
+        Also solve where p3 ≤ 0, the mirror assembly outside W+ (refused otherwise), as the
+        thesis's own Table 2-6 does.
 
+    Returns
+    -------
+    IKSolution
+        Every reachable branch of every leg, and whether the pose is singular.
+
+    Raises
+    ------
+    UnreachableError
+        If some leg cannot reach p (naming the leg and why), or p is below the base.
+    InputError
+        If `robot` or `p` is malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> sol = inverse_kinematics(preset("thesis-kinematics"), [0, 0, 0.495])  # every leg stretched
     >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 4)
@@ -177,11 +198,34 @@ def inverse_kinematics_batch(robot: Robot, P: ArrayLike, elbow: ArrayLike = (1, 
                              threads: int | None = None, out: FloatArray | None = None) -> "IKBatch":
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
 
-    out: a C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
-    compute into instead of new memory, like a NumPy ufunc's out= (a buffer reused for the chunks
-    of a long run saves the first touch of 144 bytes a pose); q is then a view of it, overwritten
-    when it is used again. Not the poses' memory.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    P : array_like, shape (N, 3)
+        The platform positions, in the robot's length unit; NaN rows are unreachable.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+    threads : int, optional
+        Threads to use (default RRRT_THREADS, else every CPU).
+    out : ndarray, optional
+        A C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
+        compute into instead of new memory, like a NumPy ufunc's out= (a buffer reused for the
+        chunks of a long run saves the first touch of 144 bytes a pose); q is then a view of it,
+        overwritten when it is used again. Not the poses' memory.
 
+    Returns
+    -------
+    IKBatch
+        q (N, 3, 5), NaN where unreachable, and per pose and leg whether it is reachable and singular.
+
+    Raises
+    ------
+    InputError
+        If the poses, the branch signs, `threads` or `out` are malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[0.06, 0.06, 0.3], [0, 0, 0.9]])
     >>> b.ok.tolist()
@@ -267,8 +311,33 @@ def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None 
                        max_iter: int = FK_MAX_ITER) -> "FKSolution":
     """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
 
-    Raises ConvergenceError if Newton does not reach the residual tolerance.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (3,)
+        The actuated angles, rad.
+    guess : array_like, shape (3,), optional
+        The start (default: default_guess, the platform above the base, legs half folded).
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    max_iter : int
+        The most Newton iterations.
 
+    Returns
+    -------
+    FKSolution
+        The platform position, its residual, the iterations and the singularity measures.
+
+    Raises
+    ------
+    ConvergenceError
+        If Newton does not reach the residual tolerance from `guess`.
+    InputError
+        If an argument is malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> robot = preset("thesis-kinematics")
     >>> theta1 = inverse_kinematics(robot, [0.06, 0.06, 0.3]).actuated()
@@ -305,7 +374,26 @@ def forward_kinematics_all(robot: Robot, theta1: ArrayLike, wrist: ArrayLike = (
                            ) -> list["FKSolution"]:
     """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
 
-    Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (3,)
+        The actuated angles, rad.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    starts_per_axis : int
+        Starts per axis of the grid (fk_starts), at least 2.
+
+    Returns
+    -------
+    list of FKSolution
+        Highest platform first; empty if the angles reach no pose.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed.
     """
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
@@ -329,8 +417,32 @@ def forward_kinematics_trajectory(robot: Robot, theta1: ArrayLike, p0: ArrayLike
                                   steps: int = 3) -> FloatArray:
     """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
 
-    p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
-    steps do not converge are solved again by damped Newton; ConvergenceError if that fails too.
+    Samples where a few plain Newton steps do not converge are solved again by damped Newton.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (N, 3)
+        The actuated-angle samples, rad.
+    p0 : array_like, shape (3,)
+        The solution (or a close guess) for the first sample.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    steps : int
+        Plain Newton steps per sample, at least 1.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        The platform positions.
+
+    Raises
+    ------
+    ConvergenceError
+        If damped Newton too loses track at some sample.
+    InputError
+        If an argument is malformed.
     """
     instance("robot", robot, Robot)
     theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, 3))
@@ -369,7 +481,29 @@ class JacobianReport:
 
 def jacobian(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)
              ) -> "JacobianReport":
-    """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
+    """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    p : array_like, shape (3,)
+        The platform position, in the robot's length unit.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    JacobianReport
+        J (3, 3) with θ̇1 = J ṗ, the direct and inverse determinants and J's condition number.
+
+    Raises
+    ------
+    UnreachableError
+        If some leg cannot reach p.
+    InputError
+        If an argument is malformed, or the branch is not reachable at p.
+    """
     elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
     sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))
     theta1 = sol.actuated(elbow, wrist)

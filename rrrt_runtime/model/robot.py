@@ -680,6 +680,24 @@ def _inertia_matrix(where: str, value: Any) -> tuple[tuple[float, ...], ...]:
 def load_robot(path: StrPath) -> Robot:
     """Read and validate a robot TOML file.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The robot file (robot-files.md describes its sections).
+
+    Returns
+    -------
+    Robot
+        The validated robot, named after the file's stem.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not TOML, or a section, key or value is not what a robot
+        file holds (the message names the file and the key).
+
+    Examples
+    --------
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
     if not os.fspath(instance("robot file", path, (str, os.PathLike))):
@@ -705,6 +723,23 @@ def load_robot(path: StrPath) -> Robot:
 def preset(name: str) -> Robot:
     """One of the robots shipped with the package (PRESETS), every one in SI units.
 
+    Parameters
+    ----------
+    name : str
+        One of PRESETS.
+
+    Returns
+    -------
+    Robot
+        The preset robot.
+
+    Raises
+    ------
+    InputError
+        If `name` is not one of PRESETS.
+
+    Examples
+    --------
     >>> preset("thesis-kinematics").geometry.L1
     0.185
     """
