@@ -1,12 +1,13 @@
 """ctypes mirrors of C structs, read from the C source itself: a struct's layout is written once, in C."""
 import ctypes
 import re
+from typing import Any
 
 #: ctypes of the scalar field types; every pointer (a `*` or a function-pointer typedef) is c_void_p.
-SCALARS = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
+SCALARS: dict[str, type[ctypes._SimpleCData[Any]]] = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
 
 
-def structure(source, name):
+def structure(source: str, name: str) -> type[ctypes.Structure]:
     """A ctypes.Structure with the fields of `typedef struct { ... } name;` in the C `source`, in order.
 
     A field's type is a scalar of SCALARS or a pointer; ValueError for the struct missing or any other type."""
@@ -14,7 +15,7 @@ def structure(source, name):
     if body is None:
         raise ValueError(f"no `typedef struct {{ ... }} {name};` in the C source")
     function_pointers = set(re.findall(r"typedef\s[^;(]*\(\s*\*\s*(\w+)\s*\)", source))
-    fields = []
+    fields: list[tuple[str, type[ctypes._SimpleCData[Any]]]] = []
     for declaration in re.sub(r"/\*.*?\*/|//[^\n]*", "", body.group(1), flags=re.S).split(";"):
         if not declaration.strip():
             continue

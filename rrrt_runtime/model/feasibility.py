@@ -5,11 +5,20 @@ Below the base (p3 ≤ 0) every leg may still reach, but that is the mirror asse
 every path that takes a pose or a trajectory refuses it here, with this one message.
 """
 from enum import IntEnum
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, overload
 
+import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ..core.errors import UnreachableError
+from ..core.types import FloatArray, Symbolic
 from ..core.tolerances import PARALLEL_SINGULAR_TOL, REACH_TOL
+
+if TYPE_CHECKING:  # both import this module
+    from .kinematics import IKBatch
+    from .robot import Robot
 
 
 #: What is wrong with such a position, for every message that reports one.
@@ -30,12 +39,16 @@ class LegStatus(IntEnum):
     SINGULAR = 2  # reachable, its branches merged
 
 
-def above_base(z):
+@overload
+def above_base(z: FloatArray) -> NDArray[np.bool_]: ...
+@overload
+def above_base(z: Symbolic) -> Symbolic: ...
+def above_base(z: FloatArray | ca.SX | ca.MX) -> NDArray[np.bool_] | ca.SX | ca.MX:
     """True where the height z (NumPy array or CasADi expression) is above the base plane."""
     return z > 0
 
 
-def require_above_base(P, what="the pose"):
+def require_above_base(P: ArrayLike, what: str = "the pose") -> None:
     """UnreachableError naming `what` and the first of the positions P ((3,) or (N, 3)) with p3 ≤ 0."""
     P = np.atleast_2d(np.asarray(P, dtype=float))
     below = np.flatnonzero(~above_base(P[:, 2]))
@@ -46,7 +59,7 @@ def require_above_base(P, what="the pose"):
                                "expected p3 > 0")
 
 
-def why_unreachable(robot, p, k, s3, c2, wrist):
+def why_unreachable(robot: "Robot", p: FloatArray, k: int, s3: float, c2: float, wrist: float) -> str:
     """Why leg k (from 0) cannot reach p, from its IK's sin θ3 = s3 and cos θ2 = c2 on wrist `wrist`."""
     g = robot.geometry
     y = s3 * g.L3[k]
@@ -58,13 +71,13 @@ def why_unreachable(robot, p, k, s3, c2, wrist):
             f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
 
 
-def inverse_measures(q):
+def inverse_measures(q: FloatArray) -> tuple[FloatArray, FloatArray]:
     """|sin θ2| and |cos θ3| of the joint angles q (..., 5): 0 at an inverse singularity of the leg
     (the det of its chain Jacobian is −L1 b L3 sin θ2 cos θ3)."""
     return np.abs(np.sin(q[..., 1])), np.abs(np.cos(q[..., 2]))
 
 
-def leg_fault(status):
+def leg_fault(status: ArrayLike) -> tuple[int, str] | None:
     """(leg index, what is wrong with it) for the first leg whose status (per leg, LegStatus values) is
     not REACHABLE, or None if every leg is."""
     status = np.asarray(status).ravel()
@@ -76,12 +89,13 @@ def leg_fault(status):
                f"is singular ({INVERSE_SINGULARITY})")
 
 
-def regular(ik):
+def regular(ik: "IKBatch") -> NDArray[np.bool_]:
     """(N,) True where every leg of an IK batch (kinematics.IKBatch) reaches the pose, none singularly."""
     return ik.ok & ~ik.singular.any(axis=1)
 
 
-def require_regular(ik, P, where, solve):
+def require_regular(ik: "IKBatch", P: FloatArray, where: Callable[[int], str], solve: Callable[[FloatArray], Any]
+                    ) -> None:
     """UnreachableError at the first of the poses P (N, 3) that some leg cannot reach on the branches of
     their batch IK `ik` (kinematics.IKBatch), or reaches only singularly; `where(i)` names sample i,
     `solve(p)` (kinematics.inverse_kinematics, which imports this module) says why a leg cannot reach."""
@@ -98,12 +112,12 @@ def require_regular(ik, P, where, solve):
         raise UnreachableError(f"{where(i)} leaves the workspace of the chosen branch of leg {k + 1}")
 
 
-def parallel_singularity(kind):
+def parallel_singularity(kind: int) -> str:
     """The parallel singularity of closure column `kind` in words: which it is and what it means."""
     return f"parallel {PARALLEL_KINDS[kind]} singularity: {PARALLEL_MEANINGS[kind]}"
 
 
-def require_clear_of_parallel(closure, where):
+def require_clear_of_parallel(closure: FloatArray, where: Callable[[int], str]) -> None:
     """UnreachableError at the first sample of the closure measures (N, 2) near a parallel singularity;
     `where(i)` names sample i."""
     bad = ~(closure >= PARALLEL_SINGULAR_TOL)
