@@ -103,13 +103,14 @@ def _interrupted_while(args, running, sig):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_stops_optimize_with_status_130(sig):
     """Ctrl-C or kill (as a hang-up) while IPOPT runs ends the command (CasADi would turn it into a failed
-    start and go on). 4001 samples: an IPOPT start takes seconds (3-6 s here), so the signal arrives
-    while it runs; a 3-point grid is enough to start it."""
-    code, out, err = _interrupted_while(["optimize", "--samples", "4001", "--grid-step", "0.5"],
+    start and go on). 1001 samples: an IPOPT start takes about 30 iterations of 0.1-0.3 s here, so the
+    signal arrives while it runs (its bar of starts never completes); a 3-point grid is enough to start it.
+    (4001 samples tripled the set-up's cost before IPOPT and checked nothing more.)"""
+    code, out, err = _interrupted_while(["optimize", "--samples", "1001", "--grid-step", "0.5"],
                                         "IPOPT from start 1", sig)
     assert code == 130, err
     assert err.rstrip().endswith("rrrt: interrupted") and "no start converged" not in err
-    assert "IPOPT from start 2" not in err and out == ""
+    assert "IPOPT from start 2" not in err and "starts: 100%" not in err and out == ""
 
 
 def test_a_signal_stops_plan_with_status_130(sig=signal.SIGTERM):
