@@ -8,10 +8,13 @@ export of thesis-kinematics (no masses) likewise. Skipped only without a C
 compiler.
 """
 import dataclasses
+import hashlib
 import json
 import os
 import shutil
 import subprocess
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -152,18 +155,37 @@ class Build:
 
 
 def _build(robot, parameters, compiler, tmp_path_factory):
-    """Export `robot`, build it with its Makefile and the driver over the functions rrrt.h declares."""
+    """Export `robot`, build it with its Makefile and the driver over the functions rrrt.h declares.
+
+    The build's products are kept in the test cache (conftest's RRRT_CACHE_DIR, a temporary folder) under
+    a hash of every source, the flags and the compiler's version: a later run whose export writes the
+    same bytes copies what the same compiler made of them, instead of compiling again (about 14 s)."""
     directory = tmp_path_factory.mktemp(f"export-{robot.name}-{parameters}")
     export_c(robot, directory, parameters=parameters)
     flags = CFLAGS_BY_PARAMETERS[parameters]
+    names = [*KINEMATICS, *(("rrrt_inverse_dynamics", "rrrt_inverse_dynamics_reactions") if robot.inertial else ())]
+    (directory / "driver.c").write_text(DRIVER.replace("@ENTRIES@", ", ".join(f"ENTRY({n})" for n in names)))
+    sources = sorted(directory.iterdir())
+    version = subprocess.run([compiler, "--version"], capture_output=True, text=True, check=True).stdout
+    key = hashlib.sha256(repr([(p.name, p.read_bytes()) for p in sources] + [flags, compiler, version]).encode())
+    cached = Path(os.environ["RRRT_CACHE_DIR"]) / "test-export-c" / key.hexdigest()[:20]
+    if cached.is_dir():
+        shutil.copytree(cached, directory, dirs_exist_ok=True)
+        return Build(directory, robot, parameters)
     make = subprocess.run(["make", "-C", str(directory), f"CC={compiler}", f"CFLAGS={flags}"],
                           capture_output=True, text=True)
     assert make.returncode == 0, make.stdout + make.stderr
-    names = [*KINEMATICS, *(("rrrt_inverse_dynamics", "rrrt_inverse_dynamics_reactions") if robot.inertial else ())]
-    (directory / "driver.c").write_text(DRIVER.replace("@ENTRIES@", ", ".join(f"ENTRY({n})" for n in names)))
     cc = subprocess.run([compiler, *flags.split(), "-o", str(directory / "driver"), str(directory / "driver.c"),
                          str(directory / "librrrt.a"), "-lm"], capture_output=True, text=True)
     assert cc.returncode == 0, cc.stderr
+    cached.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(dir=cached.parent))  # complete or absent: filled, then renamed into place
+    for product in set(directory.iterdir()) - set(sources):
+        shutil.copy2(product, staging)
+    try:
+        os.replace(staging, cached)
+    except OSError:  # another run has put it there meanwhile
+        shutil.rmtree(staging)
     return Build(directory, robot, parameters)
 
 
