@@ -4,7 +4,7 @@ import re
 from typing import Any
 
 #: ctypes of the scalar field types; every pointer (a `*` or a function-pointer typedef) is c_void_p.
-SCALARS: dict[str, type[ctypes._SimpleCData[Any]]] = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
+SCALARS: "dict[str, type[ctypes._SimpleCData[Any]]]" = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
 
 
 def structure(source: str, name: str) -> type[ctypes.Structure]:
@@ -15,7 +15,7 @@ def structure(source: str, name: str) -> type[ctypes.Structure]:
     if body is None:
         raise ValueError(f"no `typedef struct {{ ... }} {name};` in the C source")
     function_pointers = set(re.findall(r"typedef\s[^;(]*\(\s*\*\s*(\w+)\s*\)", source))
-    fields: list[tuple[str, type[ctypes._SimpleCData[Any]]]] = []
+    fields: "list[tuple[str, type[ctypes._SimpleCData[Any]]]]" = []
     for declaration in re.sub(r"/\*.*?\*/|//[^\n]*", "", body.group(1), flags=re.S).split(";"):
         if not declaration.strip():
             continue

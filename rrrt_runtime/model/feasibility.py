@@ -6,7 +6,7 @@ every path that takes a pose or a trajectory refuses it here, with this one mess
 """
 from enum import IntEnum
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any, overload
+from typing import TYPE_CHECKING, Any, Protocol, overload
 
 import casadi as ca
 import numpy as np
@@ -16,9 +16,21 @@ from ..core.errors import UnreachableError
 from ..core.types import FloatArray, Symbolic
 from ..core.tolerances import PARALLEL_SINGULAR_TOL, REACH_TOL
 
-if TYPE_CHECKING:  # both import this module
-    from .kinematics import IKBatch
+if TYPE_CHECKING:
     from .robot import Robot
+
+
+class IKFlags(Protocol):
+    """What the checks read of a batch IK (kinematics.IKBatch, which imports this module)."""
+
+    @property
+    def reachable(self) -> NDArray[np.bool_]: ...  # (N, legs)
+
+    @property
+    def singular(self) -> NDArray[np.bool_]: ...  # (N, legs)
+
+    @property
+    def ok(self) -> NDArray[np.bool_]: ...
 
 
 #: What is wrong with such a position, for every message that reports one.
@@ -89,12 +101,12 @@ def leg_fault(status: ArrayLike) -> tuple[int, str] | None:
                f"is singular ({INVERSE_SINGULARITY})")
 
 
-def regular(ik: "IKBatch") -> NDArray[np.bool_]:
+def regular(ik: IKFlags) -> NDArray[np.bool_]:
     """(N,) True where every leg of an IK batch (kinematics.IKBatch) reaches the pose, none singularly."""
     return ik.ok & ~ik.singular.any(axis=1)
 
 
-def require_regular(ik: "IKBatch", P: FloatArray, where: Callable[[int], str], solve: Callable[[FloatArray], Any]
+def require_regular(ik: IKFlags, P: FloatArray, where: Callable[[int], str], solve: Callable[[FloatArray], Any]
                     ) -> None:
     """UnreachableError at the first of the poses P (N, 3) that some leg cannot reach on the branches of
     their batch IK `ik` (kinematics.IKBatch), or reaches only singularly; `where(i)` names sample i,
