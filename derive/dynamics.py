@@ -24,10 +24,11 @@ wrench = sp.Matrix(sp.symbols("wf1:4", real=True) + sp.symbols("wn1:4", real=Tru
 elbow, wrist = sp.symbols("elbow wrist", real=True)
 
 LINK_COUNT = 3
-masses = sp.symbols("m1:4", real=True)
-coms = [sp.Matrix(sp.symbols(f"c{j}x c{j}y c{j}z", real=True)) for j in range(1, 4)]
 _inertia_names = ("xx", "yy", "zz", "xy", "xz", "yz")
-inertias = [sp.symbols(" ".join(f"I{j}{n}" for n in _inertia_names), real=True) for j in range(1, 4)]
+# Barycentric parameters of link j, in frame j: torques are linear in them (the regressor's columns).
+masses = sp.symbols("m1:4", real=True)
+first_moments = [sp.Matrix(sp.symbols(f"hx{j} hy{j} hz{j}", real=True)) for j in range(1, 4)]  # h = m c
+inertias = [sp.symbols(" ".join(f"I{n}{j}" for n in _inertia_names), real=True) for j in range(1, 4)]  # about O_j
 
 
 def inertia_matrix(I):
@@ -36,8 +37,31 @@ def inertia_matrix(I):
 
 
 def inertial_vector():
-    """Per-leg inertial parameters: m1..m3, COMs c1..c3 (frame j), inertias (xx yy zz xy xz yz) 1..3."""
-    return sp.Matrix(list(masses) + [c for com in coms for c in com] + [i for I in inertias for i in I])
+    """Per-leg inertial parameters, 10 per link j = 1..3 (frame j): mass m_j, first moment
+    h_j = m_j c_j (hx, hy, hz) and the inertia about frame j's origin (Ixx Iyy Izz Ixy Ixz Iyz)."""
+    return sp.Matrix([x for j in range(LINK_COUNT) for x in (masses[j], *first_moments[j], *inertias[j])])
+
+
+def link_wrench(m, h, I, omega, omegad, vd):
+    """Inertial force F and moment N about the frame origin O of a body with mass m, first moment
+    h and inertia I about O, moving with ω, ω̇ and origin acceleration v̇ (all in its frame)."""
+    F = m * vd + omegad.cross(h) + omega.cross(omega.cross(h))
+    N = I * omegad + omega.cross(I * omega) + h.cross(vd)
+    return F, N
+
+
+def prove_barycentric():
+    """link_wrench with h = m c and I_O = I_C + m (c·c E − c cᵀ) is the COM form of thesis eq. 3-17:
+    F = m v̇_c and N_O = I_C ω̇ + ω × I_C ω + c × F. The backward pass adds N_O where the COM form
+    adds N_C + c × F, so τ, f and n of the two recursions are equal."""
+    omega, omegad, vd, c = (sp.Matrix(sp.symbols(f"{n}1:4", real=True)) for n in ("w", "wd", "a", "c"))
+    m = sp.Symbol("m", real=True)
+    I_c = inertia_matrix(sp.symbols("Jxx Jyy Jzz Jxy Jxz Jyz", real=True))
+    I_o = I_c + m * (c.dot(c) * sp.eye(3) - c * c.T)
+    F, N = link_wrench(m, m * c, I_o, omega, omegad, vd)
+    F_com = m * (omegad.cross(c) + omega.cross(omega.cross(c)) + vd)
+    if not (matrix_vanishes(F - F_com) and matrix_vanishes(N - (I_c * omegad + omega.cross(I_c * omega) + c.cross(F_com)))):
+        raise AssertionError("the barycentric link wrench is not the centre-of-mass one")
 
 
 def jacobian_inverse(theta):
@@ -87,9 +111,10 @@ def joint_motion():
 def newton_euler(a_mats):
     """Thesis eq. 3-17 for joints 1..5 with bodies 1..3 massive; the platform wrench at frame 5.
 
-    Forward: ω, ω̇, v̇ of every frame (gravity as a base acceleration −g), then the inertial force
-    F = m v̇_c and moment N = I ω̇ + ω × I ω of each link. Backward: f_i, n_i, the force and moment
-    body i−1 exerts on body i at joint i (frame i), and τ_i = n_i · z_i.
+    Forward: ω, ω̇, v̇ of every frame (gravity as a base acceleration −g), then each link's force F
+    and moment N about its frame origin from its barycentric parameters (link_wrench; equal to the
+    thesis's COM form, prove_barycentric). Backward: f_i, n_i, the force and moment body i−1
+    exerts on body i at joint i (frame i, n about its origin), and τ_i = n_i · z_i.
     """
     z = sp.Matrix([0, 0, 1])
     rots = [A[:3, :3] for A in a_mats[:5]]  # R_{i-1,i}
@@ -105,10 +130,9 @@ def newton_euler(a_mats):
         omega = Rt * omega + qd[i] * z
         omegas.append(omega)
         if i < LINK_COUNT:
-            vc = omegad.cross(coms[i]) + omega.cross(omega.cross(coms[i])) + vd
-            I = inertia_matrix(inertias[i])
-            Fs.append(masses[i] * vc)
-            Ns.append(I * omegad + omega.cross(I * omega))
+            F, N = link_wrench(masses[i], first_moments[i], inertia_matrix(inertias[i]), omega, omegad, vd)
+            Fs.append(F)
+            Ns.append(N)
     # Frames 0..5 in the base: rotations to express the tip wrench and report base-frame values.
     frame_rot = [base * T[:3, :3] for T in frames_in_leg(a_mats)[:5]]
     f_next = -(frame_rot[4].T * wrench[:3, 0])  # what body 5 exerts on the platform
@@ -118,15 +142,17 @@ def newton_euler(a_mats):
     for i in reversed(range(5)):
         F = Fs[i] if i < LINK_COUNT else sp.zeros(3, 1)
         N = Ns[i] if i < LINK_COUNT else sp.zeros(3, 1)
-        c = coms[i] if i < LINK_COUNT else sp.zeros(3, 1)
         f = R_next * f_next + F
-        n = N + R_next * n_next + c.cross(F) + P_next.cross(R_next * f_next)
+        n = N + R_next * n_next + P_next.cross(R_next * f_next)
         f_out[i], n_out[i] = f, n
         f_next, n_next = f, n
         R_next, P_next = rots[i], offsets[i]
     tau = sp.Matrix([n[2] for n in n_out])
-    # Fs carry the weight through the base acceleration −g; the inertial force itself is m a_c.
-    inertial_forces = [F + masses[i] * frame_rot[i].T * gravity for i, F in enumerate(Fs)]
+    # Fs, Ns carry the weight through the base acceleration −g; the inertial force itself is m a_c,
+    # the inertial moment about the origin I_O ω̇ + ω × I_O ω + h × a_O.
+    weights = [frame_rot[i].T * gravity for i in range(LINK_COUNT)]
+    inertial_forces = [F + masses[i] * weights[i] for i, F in enumerate(Fs)]
+    inertial_moments = [N + first_moments[i].cross(weights[i]) for i, N in enumerate(Ns)]
     f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
     n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
     hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
@@ -139,9 +165,9 @@ def newton_euler(a_mats):
         "tau": tau,
         "f": sp.Matrix.hstack(*f_out), "n": sp.Matrix.hstack(*n_out),
         "f_base": f_base, "n_base": n_base,
-        "F": sp.Matrix.hstack(*inertial_forces), "N": sp.Matrix.hstack(*Ns),
+        "F": sp.Matrix.hstack(*inertial_forces), "N": sp.Matrix.hstack(*inertial_moments),
         "F_base": sp.Matrix.hstack(*(frame_rot[i] * F for i, F in enumerate(inertial_forces))),
-        "N_base": sp.Matrix.hstack(*(frame_rot[i] * Ns[i] for i in range(LINK_COUNT))),
+        "N_base": sp.Matrix.hstack(*(frame_rot[i] * N for i, N in enumerate(inertial_moments))),
         "hooke_axis": hooke_axis,
     }
 
@@ -151,6 +177,7 @@ def derive():
     chain_position(frames_in_leg(a_mats)[-1])  # proves hooke_local, which joint_motion differentiates
     leg = sp.Matrix(LEG_GEOMETRY)
     q_out, qd_out, qdd_out = joint_motion()
+    prove_barycentric()
     ne = newton_euler(a_mats)
     ne_inputs = (("q", q), ("qd", qd), ("qdd", qdd), ("leg", leg), ("inertial", inertial_vector()),
                  ("gravity", gravity), ("wrench", wrench))
@@ -164,8 +191,9 @@ def derive():
         FunctionSpec(
             "leg_newton_euler",
             "Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke "
-            "centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base), link "
-            "inertial forces/moments F, N (3x3), and the Hooke cross's moment axis z4 x z5 (base).",
+            "centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about "
+            "frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke "
+            "cross's moment axis z4 x z5 (base). The inertial input is barycentric (linear in tau).",
             ne_inputs,
             tuple((name, ne[name]) for name in
                   ("tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis")),

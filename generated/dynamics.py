@@ -122,8 +122,8 @@ def leg_joint_motion() -> ca.Function:
 
 
 def leg_newton_euler() -> ca.Function:
-    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base), link inertial forces/moments F, N (3x3), and the Hooke cross's moment axis z4 x z5 (base)."""
-    # Total ops: 744
+    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric (linear in tau)."""
+    # Total ops: 765
     # Inputs
     q = ca.SX.sym("q", 5)
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
@@ -134,308 +134,319 @@ def leg_newton_euler() -> ca.Function:
     leg = ca.SX.sym("leg", 6)
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     inertial = ca.SX.sym("inertial", 30)
-    m1, m2, m3, c1x, c1y, c1z, c2x, c2y, c2z, c3x, c3y, c3z, I1xx, I1yy, I1zz, I1xy, I1xz, I1yz, I2xx, I2yy, I2zz, I2xy, I2xz, I2yz, I3xx, I3yy, I3zz, I3xy, I3xz, I3yz = ca.vertsplit(inertial)
+    m1, hx1, hy1, hz1, Ixx1, Iyy1, Izz1, Ixy1, Ixz1, Iyz1, m2, hx2, hy2, hz2, Ixx2, Iyy2, Izz2, Ixy2, Ixz2, Iyz2, m3, hx3, hy3, hz3, Ixx3, Iyy3, Izz3, Ixy3, Ixz3, Iyz3 = ca.vertsplit(inertial)
     gravity = ca.SX.sym("gravity", 3)
     g1, g2, g3 = ca.vertsplit(gravity)
     wrench = ca.SX.sym("wrench", 6)
     wf1, wf2, wf3, wn1, wn2, wn3 = ca.vertsplit(wrench)
-    # Intermediate terms (173)
-    x0 = I1zz*ddtheta1
-    x1 = ca.cos(theta2)
-    x2 = ddtheta1 + ddtheta2
-    x3 = dtheta1 + dtheta2
-    x4 = x3**2
-    x5 = ca.cos(theta1)
-    x6 = ca.sin(theta1)
-    x7 = ca.cos(phi)
-    x8 = g1*x7
-    x9 = ca.sin(phi)
-    x10 = g2*x9
-    x11 = -x10 - x8
-    x12 = g3*x5 + x11*x6
-    x13 = L1*ddtheta1 - x12
-    x14 = ca.sin(theta2)
-    x15 = dtheta1**2
-    x16 = g3*x6
-    x17 = -x11*x5 + x16
-    x18 = -L1*x15 - x17
-    x19 = x1*x13 - x14*x18
-    x20 = m2*(c2x*x2 - c2y*x4 + x19)
-    x21 = ca.sin(theta3)
-    x22 = ca.cos(theta3)
-    x23 = x22*x3
-    x24 = -dtheta3*x23 - x2*x21
-    x25 = x21*x3
-    x26 = dtheta3*x25 - x2*x22
-    x27 = -c3y*dtheta3 - c3z*x23
-    x28 = c3x*dtheta3 + c3z*x25
-    x29 = m3*(L2*x2 - c3x*x26 + c3y*x24 + x19 + x23*x27 - x25*x28)
-    x30 = ca.sin(theta5)
-    x31 = x1*x5 - x14*x6
-    x32 = ca.cos(theta5)
-    x33 = x1*x6 + x14*x5
-    x34 = ca.sin(theta4)
-    x35 = x21*x34
-    x36 = ca.cos(theta4)
-    x37 = x22*x33*x36 - x33*x35
-    x38 = x30*x31 + x32*x37
-    x39 = x21*x36
-    x40 = x22*x34
-    x41 = x39 + x40
-    x42 = x41*x7
-    x43 = -x33
-    x44 = x22*x31*x36 - x31*x35
-    x45 = x30*x43 + x32*x44
-    x46 = x32*x42 + x45*x9
-    x47 = x41*x9
-    x48 = -x32*x47 + x45*x7
-    x49 = -wf1*x48 - wf2*x46 - wf3*x38
-    x50 = -x30*x37 + x31*x32
-    x51 = -x30*x44 + x32*x43
-    x52 = x30*x47 + x51*x7
-    x53 = -x30*x42 + x51*x9
-    x54 = -wf1*x52 - wf2*x53 - wf3*x50
-    x55 = x30*x49 + x32*x54
-    x56 = x29 + x55
-    x57 = x20 + x56
-    x58 = m2*(-c2x*x4 - c2y*x2 + x1*x18 + x13*x14)
-    x59 = g1*x9
-    x60 = g2*x7 - x59
-    x61 = c3x*x23 - c3y*x25
-    x62 = -L2*x4 + x1*x18 + x13*x14
-    x63 = m3*(-c3y*ddtheta3 + c3z*x26 - dtheta3*x28 - x21*x60 + x22*x62 - x23*x61)
-    x64 = x33*x39 + x33*x40
-    x65 = -x22*x36 + x35
-    x66 = x31*x39 + x31*x40
-    x67 = x65*x7 + x66*x9
-    x68 = -x65*x9 + x66*x7
-    x69 = wf1*x68 + wf2*x67 + wf3*x64
-    x70 = -x30*x54 + x32*x49
-    x71 = -x34*x69 + x36*x70 + x63
-    x72 = x22*x71
-    x73 = m3*(c3x*ddtheta3 - c3z*x24 + dtheta3*x27 - x21*x62 - x22*x60 + x25*x61)
-    x74 = x34*x70 + x36*x69
-    x75 = x73 + x74
-    x76 = x21*x75
-    x77 = x58 + x72 - x76
-    x78 = x1*x57 + x14*x77
-    x79 = c1x*ddtheta1 - c1y*x15 - x12
-    x80 = m1*x79
-    x81 = m1*(-c1x*x15 - c1y*ddtheta1 - x17)
-    x82 = I2zz*x2
-    x83 = -wn1*x48 - wn2*x46 - wn3*x38
-    x84 = -wn1*x52 - wn2*x53 - wn3*x50
-    x85 = -x30*x84 + x32*x83
-    x86 = wn1*x68 + wn2*x67 + wn3*x64
-    x87 = -I3xy*x25 - I3yy*x23 + I3yz*dtheta3
-    x88 = -I3xz*x25 - I3yz*x23 + I3zz*dtheta3
-    x89 = I3xx*x24 + I3xy*x26 + I3xz*ddtheta3 - dtheta3*x87 - x23*x88
-    x90 = c3y*x29 - c3z*x73 - x34*x86 + x36*x85 + x89
-    x91 = -I3xx*x25 - I3xy*x23 + I3xz*dtheta3
-    x92 = I3xy*x24 + I3yy*x26 + I3yz*ddtheta3 + dtheta3*x91 + x25*x88
-    x93 = -L3*x55 - c3x*x29 + c3z*x63 + x34*x85 + x36*x86 + x92
-    x94 = L2*x56 + c2x*x20 - c2y*x58 - x21*x90 - x22*x93 + x82
-    x95 = L1*x78 + c1x*x80 - c1y*x81 + x0 + x94
-    x96 = x30*x83 + x32*x84
-    x97 = I3xz*x24 + I3yz*x26 + I3zz*ddtheta3 + x23*x91 - x25*x87
-    x98 = L3*x74 + c3x*x73 - c3y*x63 + x96 + x97
-    x99 = -x86
-    x100 = x1*x77 - x14*x57 + x81
-    x101 = x78 + x80
-    x102 = m1*x60
-    x103 = m2*x60
-    x104 = x21*x71
-    x105 = x22*x75
-    x106 = x102 + x103 - x104 - x105
-    x107 = x104 + x105
-    x108 = m2*x60 - x107
-    x109 = -x69
-    x110 = x22*x90
-    x111 = x21*x93
-    x112 = I2xz*x2 - I2yz*x4
-    x113 = c2y*x103 - c2z*x20 + x110 - x111 + x112
-    x114 = I2xz*x4 + I2yz*x2
-    x115 = L2*x107 - c2x*x103 + c2z*x58 + x114 + x98
-    x116 = I1xz*ddtheta1 - I1yz*x15
-    x117 = c1y*x102 - c1z*x80 + x1*x113 - x115*x14 + x116
-    x118 = I1xz*x15 + I1yz*ddtheta1
-    x119 = -L1*x108 - c1x*x102 + c1z*x81 + x1*x115 + x113*x14 + x118
-    x120 = x101*x6
-    x121 = x43*x57
-    x122 = x31*x77
-    x123 = x43*x56
-    x124 = x21*x9
-    x125 = -x124 + x22*x31*x7
-    x126 = x22*x9
-    x127 = x21*x7
-    x128 = -x126 - x127*x31
-    x129 = x126*x31 + x127
-    x130 = -x124*x31 + x22*x7
-    x131 = -x65
-    x132 = -x66
-    x133 = -x131*x9 + x132*x7
-    x134 = x43*x55
-    x135 = x44*x7 - x47
-    x136 = x131*x7 + x132*x9
-    x137 = x42 + x44*x9
-    x138 = -x64
-    x139 = x119*x6
-    x140 = x113*x31
-    x141 = x115*x43
-    x142 = x43*x98
-    x143 = x43*x96
-    x144 = m1*x5
-    x145 = m1*x16 + x10*x144 + x144*x8 + x81
-    x146 = m1*x6
-    x147 = g3*m1*x5 + m1*x79 - x10*x146 - x146*x8
-    x148 = g2*x7
-    x149 = -m1*x148 + m1*x59 + x102
-    x150 = g3*m2
-    x151 = m2*x31
-    x152 = x10*x151 + x150*x33 + x151*x8 + x58
-    x153 = m2*x43
-    x154 = x10*x153 + x150*x31 + x153*x8 + x20
-    x155 = -m2*x148 + m2*x59 + x103
-    x156 = g3*m3
-    x157 = x22*x33
-    x158 = g2*m3
-    x159 = g1*m3
-    x160 = x125*x159 + x129*x158 + x156*x157 + x63
-    x161 = x21*x33
-    x162 = x128*x159 + x130*x158 - x156*x161 + x73
-    x163 = m3*x43
-    x164 = x10*x163 + x156*x31 + x163*x8 + x29
-    x165 = x147*x6
-    x166 = x152*x31
-    x167 = x154*x43
-    x168 = x164*x43
-    x169 = x118*x6
-    x170 = x112*x31
-    x171 = x114*x43
-    x172 = x43*x97
+    # Intermediate terms (184)
+    x0 = ca.cos(theta2)
+    x1 = ddtheta1 + ddtheta2
+    x2 = ca.cos(theta1)
+    x3 = g3*x2
+    x4 = ca.sin(theta1)
+    x5 = ca.cos(phi)
+    x6 = g1*x5
+    x7 = ca.sin(phi)
+    x8 = g2*x7
+    x9 = -x6 - x8
+    x10 = x3 + x4*x9
+    x11 = L1*ddtheta1 - x10
+    x12 = ca.sin(theta2)
+    x13 = dtheta1**2
+    x14 = g3*x4
+    x15 = x14 - x2*x9
+    x16 = -L1*x13 - x15
+    x17 = x0*x11 - x12*x16
+    x18 = dtheta1 + dtheta2
+    x19 = x18**2
+    x20 = hx2*x1 - hy2*x19 + m2*x17
+    x21 = ca.sin(theta5)
+    x22 = x0*x2 - x12*x4
+    x23 = ca.cos(theta5)
+    x24 = x0*x4 + x12*x2
+    x25 = ca.sin(theta3)
+    x26 = ca.sin(theta4)
+    x27 = x25*x26
+    x28 = ca.cos(theta3)
+    x29 = ca.cos(theta4)
+    x30 = -x24*x27 + x24*x28*x29
+    x31 = x21*x22 + x23*x30
+    x32 = x25*x29
+    x33 = x26*x28
+    x34 = x32 + x33
+    x35 = x34*x5
+    x36 = -x24
+    x37 = -x22*x27 + x22*x28*x29
+    x38 = x21*x36 + x23*x37
+    x39 = x23*x35 + x38*x7
+    x40 = x34*x7
+    x41 = -x23*x40 + x38*x5
+    x42 = -wf1*x41 - wf2*x39 - wf3*x31
+    x43 = -x21*x30 + x22*x23
+    x44 = -x21*x37 + x23*x36
+    x45 = x21*x40 + x44*x5
+    x46 = -x21*x35 + x44*x7
+    x47 = -wf1*x45 - wf2*x46 - wf3*x43
+    x48 = x21*x42 + x23*x47
+    x49 = x18*x28
+    x50 = -dtheta3*x49 - x1*x25
+    x51 = L2*x1 + x17
+    x52 = x18*x25
+    x53 = dtheta3*x52 - x1*x28
+    x54 = -dtheta3*hy3 - hz3*x49
+    x55 = dtheta3*hx3 + hz3*x52
+    x56 = -hx3*x53 + hy3*x50 + m3*x51 + x49*x54 - x52*x55
+    x57 = x48 + x56
+    x58 = x20 + x57
+    x59 = x24*x32 + x24*x33
+    x60 = x27 - x28*x29
+    x61 = x22*x32 + x22*x33
+    x62 = x5*x60 + x61*x7
+    x63 = x5*x61 - x60*x7
+    x64 = wf1*x63 + wf2*x62 + wf3*x59
+    x65 = -x21*x47 + x23*x42
+    x66 = x26*x65 + x29*x64
+    x67 = g1*x7 - g2*x5
+    x68 = -x67
+    x69 = x0*x16 + x11*x12
+    x70 = -L2*x19 + x69
+    x71 = -x25*x70 - x28*x68
+    x72 = hx3*x49 - hy3*x52
+    x73 = ddtheta3*hx3 + dtheta3*x54 - hz3*x50 + m3*x71 + x52*x72
+    x74 = x66 + x73
+    x75 = x25*x74
+    x76 = -x25*x68 + x28*x70
+    x77 = ddtheta3*hy3 + dtheta3*x55 - hz3*x53 - m3*x76 + x49*x72
+    x78 = -x26*x64 + x29*x65 - x77
+    x79 = hx2*x19 + hy2*x1 - m2*x69
+    x80 = x28*x78 - x75 - x79
+    x81 = x0*x58 + x12*x80
+    x82 = -x10
+    x83 = -x15
+    x84 = Izz1*ddtheta1 + hx1*x82 - hy1*x83
+    x85 = -wn1*x41 - wn2*x39 - wn3*x31
+    x86 = -wn1*x45 - wn2*x46 - wn3*x43
+    x87 = -x21*x86 + x23*x85
+    x88 = wn1*x63 + wn2*x62 + wn3*x59
+    x89 = -Ixy3*x52 - Iyy3*x49 + Iyz3*dtheta3
+    x90 = -Ixz3*x52 - Iyz3*x49 + Izz3*dtheta3
+    x91 = Ixx3*x50 + Ixy3*x53 + Ixz3*ddtheta3 - dtheta3*x89 + hy3*x51 - hz3*x71 - x49*x90
+    x92 = -x26*x88 + x29*x87 + x91
+    x93 = -Ixx3*x52 - Ixy3*x49 + Ixz3*dtheta3
+    x94 = Ixy3*x50 + Iyy3*x53 + Iyz3*ddtheta3 + dtheta3*x93 - hx3*x51 + hz3*x76 + x52*x90
+    x95 = -L3*x48 + x26*x87 + x29*x88 + x94
+    x96 = Izz2*x1 + hx2*x17 - hy2*x69
+    x97 = L2*x57 - x25*x92 - x28*x95 + x96
+    x98 = L1*x81 + x84 + x97
+    x99 = x21*x85 + x23*x86
+    x100 = Ixz3*x50 + Iyz3*x53 + Izz3*ddtheta3 + hx3*x71 - hy3*x76 + x49*x93 - x52*x89
+    x101 = L3*x66 + x100 + x99
+    x102 = -x88
+    x103 = ddtheta1*hy1 + hx1*x13 - m1*x83
+    x104 = x0*x80 - x103 - x12*x58
+    x105 = ddtheta1*hx1 - hy1*x13 + m1*x82
+    x106 = x105 + x81
+    x107 = m1*x68
+    x108 = m2*x68
+    x109 = x25*x78
+    x110 = x28*x74
+    x111 = x107 + x108 - x109 - x110
+    x112 = x109 + x110
+    x113 = m2*x68 - x112
+    x114 = -x64
+    x115 = x28*x92
+    x116 = x25*x95
+    x117 = Ixz2*x1 - Iyz2*x19 + hy2*x68 - hz2*x17
+    x118 = x115 - x116 + x117
+    x119 = Ixz2*x19 + Iyz2*x1 - hx2*x68 + hz2*x69
+    x120 = L2*x112 + x101 + x119
+    x121 = Ixz1*ddtheta1 - Iyz1*x13 + hy1*x68 - hz1*x82
+    x122 = x0*x118 - x12*x120 + x121
+    x123 = Ixz1*x13 + Iyz1*ddtheta1 - hx1*x68 + hz1*x83
+    x124 = -L1*x113 + x0*x120 + x118*x12 + x123
+    x125 = x106*x4
+    x126 = x36*x58
+    x127 = x22*x80
+    x128 = x36*x57
+    x129 = x25*x7
+    x130 = -x129 + x22*x28*x5
+    x131 = x28*x7
+    x132 = x25*x5
+    x133 = -x131 - x132*x22
+    x134 = x131*x22 + x132
+    x135 = -x129*x22 + x28*x5
+    x136 = -x60
+    x137 = -x61
+    x138 = -x136*x7 + x137*x5
+    x139 = x36*x48
+    x140 = x37*x5 - x40
+    x141 = x136*x5 + x137*x7
+    x142 = x35 + x37*x7
+    x143 = -x59
+    x144 = x124*x4
+    x145 = x118*x22
+    x146 = x120*x36
+    x147 = x101*x36
+    x148 = x36*x99
+    x149 = x14 + x2*x6 + x2*x8
+    x150 = m1*x149 - x103
+    x151 = x3 - x4*x6 - x4*x8
+    x152 = m1*x151 + x105
+    x153 = m1*x67 + x107
+    x154 = g3*x24
+    x155 = x154 + x22*x6 + x22*x8
+    x156 = m2*x155 - x79
+    x157 = g3*x22 + x36*x6 + x36*x8
+    x158 = m2*x157 + x20
+    x159 = m2*x67 + x108
+    x160 = g1*x130 + g2*x134 + x154*x28
+    x161 = m3*x160 - x77
+    x162 = g1*x133 + g2*x135 - x154*x25
+    x163 = m3*x162 + x73
+    x164 = m3*x157 + x56
+    x165 = hy1*x67 - hz1*x151 + x121
+    x166 = -hx1*x67 + hz1*x149 + x123
+    x167 = hx1*x151 - hy1*x149 + x84
+    x168 = hy2*x67 - hz2*x157 + x117
+    x169 = -hx2*x67 + hz2*x155 + x119
+    x170 = hx2*x157 - hy2*x155 + x96
+    x171 = hy3*x157 - hz3*x162 + x91
+    x172 = -hx3*x157 + hz3*x160 + x94
+    x173 = hx3*x162 - hy3*x160 + x100
+    x174 = x152*x4
+    x175 = x156*x22
+    x176 = x158*x36
+    x177 = x164*x36
+    x178 = x24*x28
+    x179 = x24*x25
+    x180 = x166*x4
+    x181 = x169*x36
+    x182 = x168*x22
+    x183 = x173*x36
     # Outputs
     tau = ca.densify(ca.vertcat(
-        x95,
-        x94,
         x98,
-        x96,
+        x97,
+        x101,
         x99,
+        x102,
     ))
     f = ca.densify(ca.reshape(ca.vertcat(
-        x100,
-        x101,
+        x104,
         x106,
-        x77,
+        x111,
+        x80,
+        x58,
+        x113,
+        x78,
+        x74,
         x57,
-        x108,
-        x71,
-        x75,
-        x56,
-        x70,
-        x69,
-        x55,
-        x49,
-        x54,
-        x109,
+        x65,
+        x64,
+        x48,
+        x42,
+        x47,
+        x114,
     ), 3, 5))
     n = ca.densify(ca.reshape(ca.vertcat(
-        x117,
-        x119,
-        x95,
-        x113,
-        x115,
-        x94,
-        x90,
-        x93,
+        x122,
+        x124,
         x98,
+        x118,
+        x120,
+        x97,
+        x92,
+        x95,
+        x101,
+        x87,
+        x88,
+        x99,
         x85,
         x86,
-        x96,
-        x83,
-        x84,
-        x99,
+        x102,
     ), 3, 5))
     f_base = ca.densify(ca.reshape(ca.vertcat(
-        x100*x5*x7 + x106*x9 - x120*x7,
-        x100*x5*x9 - x106*x7 - x120*x9,
-        x100*x6 + x101*x5,
-        x108*x9 + x121*x7 + x122*x7,
-        -x108*x7 + x121*x9 + x122*x9,
-        x31*x57 + x33*x77,
-        x123*x7 + x125*x71 + x128*x75,
-        x123*x9 + x129*x71 + x130*x75,
-        x31*x56 + x33*x72 - x33*x76,
-        x133*x69 + x134*x7 + x135*x70,
-        x134*x9 + x136*x69 + x137*x70,
-        x138*x69 + x31*x55 + x37*x70,
-        x109*x68 + x48*x49 + x52*x54,
-        x109*x67 + x46*x49 + x53*x54,
-        x109*x64 + x38*x49 + x50*x54,
+        x104*x2*x5 + x111*x7 - x125*x5,
+        x104*x2*x7 - x111*x5 - x125*x7,
+        x104*x4 + x106*x2,
+        x113*x7 + x126*x5 + x127*x5,
+        -x113*x5 + x126*x7 + x127*x7,
+        x22*x58 + x24*x80,
+        x128*x5 + x130*x78 + x133*x74,
+        x128*x7 + x134*x78 + x135*x74,
+        x22*x57 + x24*x28*x78 - x24*x75,
+        x138*x64 + x139*x5 + x140*x65,
+        x139*x7 + x141*x64 + x142*x65,
+        x143*x64 + x22*x48 + x30*x65,
+        x114*x63 + x41*x42 + x45*x47,
+        x114*x62 + x39*x42 + x46*x47,
+        x114*x59 + x31*x42 + x43*x47,
     ), 3, 5))
     n_base = ca.densify(ca.reshape(ca.vertcat(
-        x117*x5*x7 - x139*x7 + x9*x95,
-        x117*x5*x9 - x139*x9 - x7*x95,
-        x117*x6 + x119*x5,
-        x140*x7 + x141*x7 + x9*x94,
-        x140*x9 + x141*x9 - x7*x94,
-        x113*x33 + x115*x31,
-        x125*x90 + x128*x93 + x142*x7,
-        x129*x90 + x130*x93 + x142*x9,
-        x110*x33 - x111*x33 + x31*x98,
-        x133*x86 + x135*x85 + x143*x7,
-        x136*x86 + x137*x85 + x143*x9,
-        x138*x86 + x31*x96 + x37*x85,
-        x48*x83 + x52*x84 + x68*x99,
-        x46*x83 + x53*x84 + x67*x99,
-        x38*x83 + x50*x84 + x64*x99,
+        x122*x2*x5 - x144*x5 + x7*x98,
+        x122*x2*x7 - x144*x7 - x5*x98,
+        x122*x4 + x124*x2,
+        x145*x5 + x146*x5 + x7*x97,
+        x145*x7 + x146*x7 - x5*x97,
+        x118*x24 + x120*x22,
+        x130*x92 + x133*x95 + x147*x5,
+        x134*x92 + x135*x95 + x147*x7,
+        x101*x22 + x115*x24 - x116*x24,
+        x138*x88 + x140*x87 + x148*x5,
+        x141*x88 + x142*x87 + x148*x7,
+        x143*x88 + x22*x99 + x30*x87,
+        x102*x63 + x41*x85 + x45*x86,
+        x102*x62 + x39*x85 + x46*x86,
+        x102*x59 + x31*x85 + x43*x86,
     ), 3, 5))
     F = ca.densify(ca.reshape(ca.vertcat(
-        x145,
-        x147,
-        x149,
+        x150,
         x152,
-        x154,
-        x155,
-        x160,
-        x162,
+        x153,
+        x156,
+        x158,
+        x159,
+        x161,
+        x163,
         x164,
     ), 3, 3))
     N = ca.densify(ca.reshape(ca.vertcat(
-        x116,
-        x118,
-        x0,
-        x112,
-        x114,
-        x82,
-        x89,
-        x92,
-        x97,
+        x165,
+        x166,
+        x167,
+        x168,
+        x169,
+        x170,
+        x171,
+        x172,
+        x173,
     ), 3, 3))
     F_base = ca.densify(ca.reshape(ca.vertcat(
-        x145*x5*x7 + x149*x9 - x165*x7,
-        x145*x5*x9 - x149*x7 - x165*x9,
-        x145*x6 + x147*x5,
-        x155*x9 + x166*x7 + x167*x7,
-        -x155*x7 + x166*x9 + x167*x9,
-        x152*x33 + x154*x31,
-        x125*x160 + x128*x162 + x168*x7,
-        x129*x160 + x130*x162 + x168*x9,
-        x157*x160 - x161*x162 + x164*x31,
+        x150*x2*x5 + x153*x7 - x174*x5,
+        x150*x2*x7 - x153*x5 - x174*x7,
+        x150*x4 + x152*x2,
+        x159*x7 + x175*x5 + x176*x5,
+        -x159*x5 + x175*x7 + x176*x7,
+        x156*x24 + x158*x22,
+        x130*x161 + x133*x163 + x177*x5,
+        x134*x161 + x135*x163 + x177*x7,
+        x161*x178 - x163*x179 + x164*x22,
     ), 3, 3))
     N_base = ca.densify(ca.reshape(ca.vertcat(
-        x0*x9 + x116*x5*x7 - x169*x7,
-        -x0*x7 + x116*x5*x9 - x169*x9,
-        x116*x6 + x118*x5,
-        x170*x7 + x171*x7 + x82*x9,
-        x170*x9 + x171*x9 - x7*x82,
-        x112*x33 + x114*x31,
-        x125*x89 + x128*x92 + x172*x7,
-        x129*x89 + x130*x92 + x172*x9,
-        x157*x89 - x161*x92 + x31*x97,
+        x165*x2*x5 + x167*x7 - x180*x5,
+        x165*x2*x7 - x167*x5 - x180*x7,
+        x165*x4 + x166*x2,
+        x170*x7 + x181*x5 + x182*x5,
+        -x170*x5 + x181*x7 + x182*x7,
+        x168*x24 + x169*x22,
+        x130*x171 + x133*x172 + x183*x5,
+        x134*x171 + x135*x172 + x183*x7,
+        x171*x178 - x172*x179 + x173*x22,
     ), 3, 3))
     hooke_axis = ca.densify(ca.vertcat(
-        -x31*x67 + x43*x64*x9,
-        x31*x68 - x43*x64*x7,
-        x43*x67*x7 - x43*x68*x9,
+        -x22*x62 + x36*x59*x7,
+        x22*x63 - x36*x5*x59,
+        x36*x5*x62 - x36*x63*x7,
     ))
     return ca.Function("rrrt_leg_newton_euler", [q, qd, qdd, leg, inertial, gravity, wrench], [tau, f, n, f_base, n_base, F, N, F_base, N_base, hooke_axis], ["q", "qd", "qdd", "leg", "inertial", "gravity", "wrench"], ["tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis"])

@@ -10,6 +10,7 @@ import math
 import os
 import pickle
 import tempfile
+import tomllib
 import types
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import pytest
 from rrrt_runtime import Geometry, Robot, preset
 from rrrt_runtime.core.progress import Bar, Progress, reporting
 from rrrt_runtime.model.kinematics import inverse_kinematics_batch
+from rrrt_runtime.model.robot import robot_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Leg angles about the base z axis, written again from spec section 1 (not imported).
@@ -204,6 +206,32 @@ def thesis_kinematics():
 def thesis_dynamics():
     """The thesis's dynamics example (SI, Table 3-1)."""
     return preset("thesis-dynamics")
+
+
+#: Table 3-1's robot with per-leg link data, in each of the robot file's per-leg forms.
+PER_LEG_TOML = """\
+[geometry]
+L1 = 0.4
+L2 = 0.1
+L3 = 0.8
+R = 0.4
+r = 0.1
+[masses]
+link1 = [2.0, 2.6, 1.5]
+link2 = { leg1 = 0.5, leg2 = 0.4, leg3 = 0.7 }
+link3 = 2.0
+platform = 3.0
+[centre_of_mass]
+link1 = { leg1 = [0.2, 0.0, 0.0], leg2 = [0.23, 0.02, -0.01], leg3 = [0.15, -0.01, 0.02] }
+link3 = [0.35, 0.01, 0.0]
+[inertia]
+link1 = { leg1 = [0.0, 0.0267, 0.0267], leg2 = [[0.002, 0.0003, 0.0], [0.0003, 0.035, 0.0], [0.0, 0.0, 0.034]], leg3 = [0.001, 0.02, 0.021] }
+"""
+
+
+def per_leg_robot():
+    """The robot of PER_LEG_TOML."""
+    return robot_from_dict(tomllib.loads(PER_LEG_TOML), "per-leg", "PER_LEG_TOML")
 
 
 class RecordedBar(Bar):

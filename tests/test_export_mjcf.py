@@ -11,6 +11,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
+from conftest import per_leg_robot  # noqa: E402
 from rrrt_runtime import cli, preset  # noqa: E402
 from rrrt_runtime.analysis.structure import leg_frames  # noqa: E402
 from rrrt_runtime.core.errors import InputError, UnreachableError  # noqa: E402
@@ -35,6 +36,7 @@ from rrrt_runtime.model.robot import Inertial  # noqa: E402
 from rrrt_runtime.model.trajectory import circle  # noqa: E402
 
 ROBOT = preset("thesis-dynamics")
+PER_LEG = per_leg_robot()
 #: τ relative to the largest |τ| of the sample.
 TAU_RTOL = 1e-9
 #: Poses for the keyframe: the default and two others inside the workspace.
@@ -108,9 +110,10 @@ def _mujoco_tau(model, data, res, i):
     return x[:3]
 
 
-def test_mujoco_inverse_dynamics_gives_the_projects_tau_on_the_circle():
-    res = inverse_dynamics(ROBOT, circle(samples=9))
-    model = _dense(_model())
+@pytest.mark.parametrize("robot", [ROBOT, PER_LEG], ids=["thesis-dynamics", "per-leg"])
+def test_mujoco_inverse_dynamics_gives_the_projects_tau_on_the_circle(robot):
+    res = inverse_dynamics(robot, circle(samples=9))
+    model = _dense(_model(robot=robot))
     data = mujoco.MjData(model)
     for i in range(len(res.tau) - 1):  # the last sample repeats the first
         tau = _mujoco_tau(model, data, res, i)
@@ -129,7 +132,7 @@ def test_standins_change_the_projects_tau_by_less_than_1e_9():
     for k in (1, 2, 3):
         for j in (1, 2, 3):
             for axis in ("xx", "yy", "zz"):
-                standin[names.index(f"leg{k}_link{j}_I{axis}")] += STANDIN_INERTIA * (2 if j == 2 else 1)
+                standin[names.index(f"leg{k}_I{axis}{j}")] += STANDIN_INERTIA * (2 if j == 2 else 1)
     traj = circle(samples=21)
     f = inverse_dynamics_function()
     for i in range(len(traj.t)):

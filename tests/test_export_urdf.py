@@ -7,6 +7,7 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
+from conftest import per_leg_robot  # noqa: E402
 from rrrt_runtime import cli, preset  # noqa: E402
 from rrrt_runtime.analysis.structure import leg_frames  # noqa: E402
 from rrrt_runtime.core.errors import InputError  # noqa: E402
@@ -15,6 +16,8 @@ from rrrt_runtime.export.mjcf import home_configuration  # noqa: E402
 from rrrt_runtime.export.urdf import urdf  # noqa: E402
 from rrrt_runtime.model.dynamics import PARAMETER_NAMES, parameter_vector  # noqa: E402
 from rrrt_runtime.model.robot import Friction  # noqa: E402
+
+PER_LEG = per_leg_robot()
 
 #: (robot, poses in its unit) away from singularities.
 CASES = (("thesis-dynamics", ([0.2, 0.0, 1.0], [-0.1, 0.15, 0.9], [0.05, -0.2, 1.1])),
@@ -55,17 +58,18 @@ def test_pinocchio_forward_kinematics_matches_the_model(name, poses):
             assert np.allclose(closure.rotation, frames[4][:3, :3], rtol=0, atol=1e-12)
 
 
-def test_inertials_are_the_models():
-    robot = preset("thesis-dynamics")
+@pytest.mark.parametrize("robot", [preset("thesis-dynamics"), PER_LEG], ids=["thesis-dynamics", "per-leg"])
+def test_inertials_are_the_models(robot):
+    """Pinocchio's own barycentric parameters of each link (toDynamicParameters: m, m c, inertia
+    about the body origin) read from the URDF are the dynamics' params, leg by leg."""
     model = pin.buildModelFromXML(urdf(robot))
     values = dict(zip(PARAMETER_NAMES, parameter_vector(robot)))
+    order = ("m", "hx", "hy", "hz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")  # Pinocchio's
     for k in (1, 2, 3):
         for j in (1, 2, 3):
             inertia = model.inertias[model.getJointId(f"leg{k}_theta{j}")]
-            assert inertia.mass == values[f"m{j}"]
-            assert np.array_equal(inertia.lever, [values[f"leg{k}_link{j}_com_{c}"] for c in "xyz"])
-            assert np.allclose(np.diag(inertia.inertia), [values[f"leg{k}_link{j}_I{c}"] for c in ("xx", "yy", "zz")],
-                               rtol=1e-15, atol=0)
+            expected = [values[f"leg{k}_{name}{j}"] for name in order]
+            assert np.allclose(inertia.toDynamicParameters(), expected, rtol=1e-14, atol=1e-16), (k, j)
     assert model.inertias[model.getJointId("platform_z")].mass == values["m_platform"]
 
 

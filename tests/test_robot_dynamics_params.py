@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import Inertial, InputError, UnreachableError, load_robot
-from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics, parameter_vector
+from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics, link_parameters, parameter_vector
 from rrrt_runtime.model.trajectory import Trajectory, circle
 
 # The thesis's Table 3-1 robot, as a TOML file; the tests append sections to it or replace lines.
@@ -116,11 +116,11 @@ def test_valid_inertia_from_a_file_reaches_the_params(tmp_path):
     path = write(tmp_path, BASE_TOML + f"[inertia]\nlink1 = {toml_matrix(full)}\nlink3 = [0.001, 0.1, 0.1005]\n"
                  "[centre_of_mass]\nlink2 = [0.05, -0.01, 0.015]\n")
     robot = load_robot(path)
-    params = np.asarray(parameter_vector(robot)).ravel()
-    for k in (1, 2, 3):
-        np.testing.assert_array_equal(entries(params, f"leg{k}_link2_com_", "xyz"), [0.05, -0.01, 0.015])
-        np.testing.assert_array_equal(entries(params, f"leg{k}_link1_I", INERTIA), [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
-        np.testing.assert_array_equal(entries(params, f"leg{k}_link3_I", INERTIA), [0.001, 0.1, 0.1005, 0.0, 0.0, 0.0])
+    for coms, inertias in _blocks(robot):
+        np.testing.assert_array_equal(coms[1], [0.05, -0.01, 0.015])
+        np.testing.assert_array_equal(inertias[0], [0.003, 0.03, 0.028, 1e-4, 2e-4, 3e-4])
+        np.testing.assert_array_equal(inertias[2], [0.001, 0.1, 0.1005, 0.0, 0.0, 0.0])
+    assert_barycentric(robot)
 
 
 # --- robots and trajectories the dynamics cannot use -----------------------------------------------
@@ -165,12 +165,24 @@ def test_trajectory_through_a_singular_pose_is_refused(thesis_dynamics):
 
 # --- slender-rod defaults in the parameter vector --------------------------------------------------
 
-def _blocks(params):
-    """Per leg: COMs (3, 3) and inertias (3, 6: xx yy zz xy xz yz) of links 1..3, found by name."""
-    params = np.asarray(params, dtype=float).ravel()
-    assert params.shape == (len(PARAMETER_NAMES),)
-    return [(np.array([entries(params, f"leg{k}_link{j}_com_", "xyz") for j in (1, 2, 3)]),
-             np.array([entries(params, f"leg{k}_link{j}_I", INERTIA) for j in (1, 2, 3)])) for k in (1, 2, 3)]
+def _blocks(robot, geom=None):
+    """Per leg: COMs (3, 3) and inertias about them (3, 6: xx yy zz xy xz yz) of links 1..3."""
+    links = link_parameters(robot, geom)
+    return [(links[k, :, 1:4], links[k, :, 4:]) for k in range(3)]
+
+
+def assert_barycentric(robot, geom=None):
+    """params holds, per leg and link, m, m c and the inertia about the frame origin, by the
+    parallel-axis theorem I_O = I_C + m (|c|^2 E - c c^T) from link_parameters' m, c, I_C."""
+    params = parameter_vector(robot, geom)
+    for k in (1, 2, 3):
+        for j, (m, *rest) in enumerate(link_parameters(robot, geom)[k - 1], start=1):
+            c, (xx, yy, zz, xy, xz, yz) = np.array(rest[:3]), rest[3:]
+            I_O = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) + m * (c @ c * np.eye(3) - np.outer(c, c))
+            names = ["m", "hx", "hy", "hz"] + ["I" + n for n in INERTIA]
+            np.testing.assert_allclose(entries(params, f"leg{k}_", [n + str(j) for n in names]),
+                                       [m, *(m * c), *I_O[[0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]],
+                                       rtol=1e-15, atol=1e-17)
 
 
 def rod(m, L):
@@ -183,22 +195,26 @@ def test_default_coms_and_inertias_follow_the_lengths(thesis_dynamics):
     params = np.asarray(parameter_vector(robot)).ravel()
     np.testing.assert_array_equal(entries(params, "", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
                                   [0.4, 0.1, 0.9, 0.9, 0.9, 0.4, 0.1])
-    np.testing.assert_array_equal(entries(params, "", ("m1", "m2", "m3", "m_platform")), [2.0, 0.5, 2.0, 3.0])
+    for k in (1, 2, 3):
+        np.testing.assert_array_equal(entries(params, f"leg{k}_", ("m1", "m2", "m3")), [2.0, 0.5, 2.0])
+    np.testing.assert_array_equal(entries(params, "", ("m_platform",)), [3.0])
     np.testing.assert_array_equal(entries(params, "gravity_", "xyz"), [0, 0, -9.81])
     np.testing.assert_array_equal(entries(params, "platform_force_", "xyz"), [0, 0, 0])
-    for coms, inertias in _blocks(params):
+    assert_barycentric(robot)
+    for coms, inertias in _blocks(robot):
         for j, L in enumerate((0.4, 0.1, 0.9)):
             com, inertia = rod(MASSES[j], L)
             np.testing.assert_allclose(coms[j], com, rtol=1e-15, atol=0)
             np.testing.assert_allclose(inertias[j], inertia, rtol=1e-15, atol=0)
     # link 3: COM at 0.45 m, inertia 2 kg * 0.81 m^2 / 12 = 0.135 kg m^2
-    assert _blocks(params)[0][0][2, 0] == pytest.approx(0.45, rel=1e-15)
-    assert _blocks(params)[0][1][2, 1] == pytest.approx(0.135, rel=1e-15)
+    assert _blocks(robot)[0][0][2, 0] == pytest.approx(0.45, rel=1e-15)
+    assert _blocks(robot)[0][1][2, 1] == pytest.approx(0.135, rel=1e-15)
 
 
 def test_default_coms_and_inertias_follow_each_legs_own_L3(thesis_dynamics):
     robot = thesis_dynamics.with_geometry(L3=(0.7, 0.8, 0.9))
-    for k, (coms, inertias) in enumerate(_blocks(parameter_vector(robot))):
+    assert_barycentric(robot)
+    for k, (coms, inertias) in enumerate(_blocks(robot)):
         com, inertia = rod(MASSES[2], (0.7, 0.8, 0.9)[k])
         np.testing.assert_allclose(coms[2], com, rtol=1e-15, atol=0)
         np.testing.assert_allclose(inertias[2], inertia, rtol=1e-15, atol=0)
@@ -207,7 +223,8 @@ def test_default_coms_and_inertias_follow_each_legs_own_L3(thesis_dynamics):
 def test_default_coms_and_inertias_follow_a_given_or_symbolic_geometry(thesis_dynamics):
     """parameter_vector(robot, geom): the defaults follow geom (the optimiser differentiates them)."""
     geom = ca.DM([0.5, 0.2, 1.0, 1.1, 1.2, 0.4, 0.1])
-    for k, (coms, inertias) in enumerate(_blocks(parameter_vector(thesis_dynamics, geom))):
+    assert_barycentric(thesis_dynamics, geom)
+    for k, (coms, inertias) in enumerate(_blocks(thesis_dynamics, geom)):
         for j, L in enumerate((0.5, 0.2, (1.0, 1.1, 1.2)[k])):
             com, inertia = rod(MASSES[j], L)
             np.testing.assert_allclose(coms[j], com, rtol=1e-15, atol=0)
@@ -216,8 +233,9 @@ def test_default_coms_and_inertias_follow_a_given_or_symbolic_geometry(thesis_dy
     params = parameter_vector(thesis_dynamics, sym)
     d = ca.Function("d", [sym], [ca.jacobian(params, sym)])(ca.DM(thesis_dynamics.geometry.vector()))
     d = np.asarray(d)
-    row, L3 = PARAMETER_NAMES.index("leg2_link3_Iyy"), [PARAMETER_NAMES.index(f"L3_{k}") for k in (1, 2, 3)]
-    assert d[row, L3[1]] == pytest.approx(2 * MASSES[2] * 0.8 / 12, rel=1e-15)  # d(m L^2/12)/dL3_2
+    row, L3 = PARAMETER_NAMES.index("leg2_Iyy3"), [PARAMETER_NAMES.index(f"L3_{k}") for k in (1, 2, 3)]
+    # about the origin, m L^2/12 + m (L/2)^2 = m L^2/3: d/dL3_2 = 2 m L3_2 / 3
+    assert d[row, L3[1]] == pytest.approx(2 * MASSES[2] * 0.8 / 3, rel=1e-15)
     assert d[row, L3[0]] == 0.0 and d[row, L3[2]] == 0.0  # not the other legs' L3
 
 
@@ -227,7 +245,8 @@ def test_given_coms_and_inertias_do_not_follow_the_lengths(thesis_dynamics):
         "given", thesis_dynamics.geometry, Inertial(MASSES, 3.0, com=((0.1, 0.01, 0.0), None, None),
                                                     inertia=(I1, None, None)))
     for geom in (None, ca.DM([0.5, 0.2, 1.0, 1.0, 1.0, 0.4, 0.1])):
-        for coms, inertias in _blocks(parameter_vector(robot, geom)):
+        assert_barycentric(robot, geom)
+        for coms, inertias in _blocks(robot, geom):
             np.testing.assert_array_equal(coms[0], [0.1, 0.01, 0.0])
             np.testing.assert_array_equal(inertias[0], [0.003, 0.03, 0.028, 1e-4, 0.0, 0.0])
 

@@ -291,7 +291,7 @@ def sample_loads_function(stations=LOAD_STATIONS):
     evenly spaced stations s ∈ [0, L_j] (spec §10; link_loads says how)."""
     q, qd, qdd = (ca.SX.sym(name, 3, 5) for name in ("q", "qd", "qdd"))
     f_base, n_base, params = ca.SX.sym("f_base", 15, 3), ca.SX.sym("n_base", 15, 3), ca.SX.sym("params", N_PARAMS)
-    geom, masses, g, _, legs = split_parameters(params)
+    geom, _, g, _, legs = split_parameters(params)
     fraction = ca.DM(np.linspace(0.0, 1.0, stations)).T
     ones = ca.DM.ones(1, stations)
     rows = []
@@ -301,14 +301,15 @@ def sample_loads_function(stations=LOAD_STATIONS):
         motion = _link_motion(frames, qd[k, :].T, qdd[k, :].T)
         for j in range(3):
             omega, alpha, acc = motion[j]
-            R, L, m = frames[j][:3, :3], leg[j], masses[j]
+            R, L, m = frames[j][:3, :3], leg[j], legs[k][10 * j]
             x = R[:, 0]
             mu = m / L
             b = ca.cross(alpha, x) + ca.cross(omega, ca.cross(omega, x))
-            I6 = legs[k][9 + 6 * j:15 + 6 * j]  # xx, yy, zz, xy, xz, yz
+            I6 = legs[k][10 * j + 4:10 * j + 10]  # about the origin: xx, yy, zz, xy, xz, yz
             I = ca.vertcat(ca.horzcat(I6[0], I6[3], I6[4]), ca.horzcat(I6[3], I6[1], I6[5]),
                            ca.horzcat(I6[4], I6[5], I6[2]))
-            rod = ca.diag(ca.vertcat(0, m * L ** 2 / 12, m * L ** 2 / 12))
+            # the line of mass's inertia about the origin (the COM is at L/2: require_structure)
+            rod = ca.diag(ca.vertcat(0, m * L ** 2 / 3, m * L ** 2 / 3))
             dI_base = R @ (I - rod) @ R.T
             rotary = -(dI_base @ alpha + ca.cross(omega, dI_base @ omega)) / L
             f, nm = f_base[5 * k + j, :].T, n_base[5 * k + j, :].T
@@ -365,8 +366,8 @@ def require_structure(robot):
     if robot.material.yield_strength is None:
         raise InputError(f"robot '{robot.name}': [material] has no yield strength (yield, Pa) for the safety factors")
     inertial = robot.require_inertial()
-    if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for c, L in
-           zip(inertial.com, (robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[0]))):
+    if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for k in range(3) for c, L in
+           zip(inertial.leg(k).com, robot.geometry.leg(k)[:3])):
         raise InputError(f"robot '{robot.name}': link loads assume uniform links (centre of mass at (L/2, 0, 0)); "
                          "its [centre_of_mass] places one elsewhere")
     return inertial

@@ -59,8 +59,10 @@ from ..model.dynamics import (
     DEFAULT_BRANCH,
     N_FRICTION,
     N_GEOM,
+    N_LEG_INERTIAL,
     N_PARAMS,
     OUTPUTS,
+    PARAMETER_NAMES,
     inverse_dynamics_function,
     parameter_vector,
 )
@@ -283,15 +285,16 @@ def _function_doc(f, what):
 
 
 def _params_layout():
-    per_leg = ([f"com{j} (3): centre of mass of link {j}, frame {j}, m" for j in (1, 2, 3)]
-               + [f"I{j} (6): inertia of link {j} about its centre of mass, frame {j}: xx yy zz xy xz yz, kg m^2"
-                  for j in (1, 2, 3)])
+    per_leg = [f"[{10 * (j - 1)}..{10 * j - 1}] link {j}, frame {j}: mass m (kg), first moment m c (3, kg m), inertia "
+               f"about the frame's origin (6: xx yy zz xy xz yz, kg m^2)" for j in (1, 2, 3)]
+    start = PARAMETER_NAMES.index("leg1_m1")
     return (["params layout (argument mode), 0-based; rrrt_runtime.parameter_vector(robot) fills it:",
              "  [0..6]   geom: L1, L2, L3_1, L3_2, L3_3, R, r (m)",
-             "  [7..10]  masses of links 1, 2, 3 (every leg) and of the platform, kg",
-             "  [11..13] gravity, base frame, m/s^2",
-             "  [14..16] external force on the platform at its centre, base frame, N",
-             "  [17 + 27 (k - 1) ..] leg k = 1, 2, 3, 27 values each:"]
+             "  [7]      mass of the platform, kg",
+             "  [8..10]  gravity, base frame, m/s^2",
+             "  [11..13] external force on the platform at its centre, base frame, N",
+             f"  [{start} + {N_LEG_INERTIAL} (k - 1) ..] leg k = 1, 2, 3, {N_LEG_INERTIAL} values each "
+             "(barycentric: the torques are linear in them):"]
             + [f"    {line}" for line in per_leg]
             + ["friction layout (argument mode), 0-based; rrrt_runtime.export.c.friction_vector(robot) fills it",
                "(tau_f = -(F_c tanh(qdot / omega_s) + F_v qdot) at every joint, spec section 9):",

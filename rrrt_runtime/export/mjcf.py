@@ -22,7 +22,7 @@
   timestep="TIMESTEP" integrator="RK4">` and each weld's `solref` (WELD_TIMECONST, critically
   damped) and `solimp` (WELD_IMPEDANCE); the reasons are at the constants.
 
-Masses, centres of mass and inertias are dynamics.parameter_vector's. MuJoCo refuses a moving
+Masses, centres of mass and inertias are dynamics.link_parameters' (per leg). MuJoCo refuses a moving
 body without mass or with a singular inertia, so every body gets stand-ins: STANDIN_MASS where
 the robot's mass is zero (the Hooke cross, the fork, a massless link or platform) and
 STANDIN_INERTIA added to every principal moment (the slender rods' zero axial inertia). The fork
@@ -44,7 +44,7 @@ from ..analysis.structure import leg_frames
 from ..core.errors import InputError, instance
 from ..core.files import check_output
 from ..model import kinematics as kin
-from ..model.dynamics import PARAMETER_NAMES, parameter_vector
+from ..model.dynamics import link_parameters
 from ..model.robot import PHI, Robot
 from ..model.trajectory import circle
 from .c import output_path, write_files
@@ -96,13 +96,9 @@ def joint_offsets(robot, k):
 
 def link_inertials(robot, k):
     """Leg k's (0-based) links 1..3: (mass kg, COM in frame j m, inertia 3x3 about the COM kg·m²)."""
-    values = dict(zip(PARAMETER_NAMES, parameter_vector(robot)))
     out = []
-    for j in (1, 2, 3):
-        prefix = f"leg{k + 1}_link{j}_"
-        xx, yy, zz, xy, xz, yz = (values[prefix + "I" + c] for c in ("xx", "yy", "zz", "xy", "xz", "yz"))
-        out.append((values[f"m{j}"], np.array([values[prefix + "com_" + c] for c in "xyz"]),
-                    np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])))
+    for m, *com, xx, yy, zz, xy, xz, yz in link_parameters(robot)[k]:
+        out.append((m, np.array(com), np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])))
     return out
 
 

@@ -12,7 +12,7 @@ URDF describes trees only, so the three loops stay open and their closure frames
   when the robot is assembled. The loops are closed where `leg{k}_hooke` and `platform_leg{k}`
   coincide (their poses agree for the IK joint angles; see tests/test_export_urdf.py).
 
-A robot with inertial data gets URDF <inertial> elements (dynamics.parameter_vector's masses,
+A robot with inertial data gets URDF <inertial> elements (dynamics.link_parameters' masses,
 COMs and inertias, without MuJoCo's stand-ins: URDF takes zero mass and inertia); a robot without
 is exported for kinematics only. A robot with joint friction gets URDF <dynamics> on the legs'
 joints: `friction` its Coulomb torque F_c (N·m), `damping` its viscous coefficient F_v (N·m·s/rad),

@@ -30,15 +30,15 @@ from .robot import PHI, Robot, beam_inertial, section_slices_of, section_vector
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
-#: Per leg: the COMs of links 1..3 (frame j), then their inertias about the COM (frame j).
+#: Per leg k, link j = 1..3 (frame j): the barycentric parameters of the generated leg_newton_euler
+#: (mass, first moment h = m c, inertia about frame j's origin), legk_ + its names.
+_LINK_INERTIAL = ("m", "hx", "hy", "hz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 PARAMETER_BLOCKS = (
     ("geom", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
-    ("masses", ("m1", "m2", "m3", "m_platform")),
+    ("platform", ("m_platform",)),
     ("gravity", ("gravity_x", "gravity_y", "gravity_z")),
     ("force", ("platform_force_x", "platform_force_y", "platform_force_z")),
-) + tuple((f"leg{k}", tuple(f"leg{k}_link{j}_com_{c}" for j in (1, 2, 3) for c in "xyz")
-                       + tuple(f"leg{k}_link{j}_I{c}" for j in (1, 2, 3) for c in ("xx", "yy", "zz", "xy", "xz", "yz")))
-          for k in (1, 2, 3))
+) + tuple((f"leg{k}", tuple(f"leg{k}_{name}{j}" for j in (1, 2, 3) for name in _LINK_INERTIAL)) for k in (1, 2, 3))
 #: The name of every entry of `params`, in order: the index of a parameter is PARAMETER_NAMES.index(name).
 PARAMETER_NAMES = tuple(name for _, names in PARAMETER_BLOCKS for name in names)
 N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BLOCKS[-1][1]), len(PARAMETER_NAMES)
@@ -53,6 +53,17 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     of its sections; default the robot's) sets the sections, from which the inertial data of a robot
     with `given_inertial` follow (robot.beam_inertial) together with the lengths.
     """
+    return _parameters(robot, geom, dims, "params")
+
+
+def link_parameters(robot: Robot, geom=None) -> np.ndarray:
+    """(leg, link, 10): the mass (kg), centre of mass (frame j, m) and inertia about it (xx yy zz xy
+    xz yz, kg m²) of every link, from which parameter_vector(robot, geom) makes its barycentric
+    entries (barycentric)."""
+    return _parameters(robot, geom, None, "links").reshape(3, 3, 10)
+
+
+def _parameters(robot, geom, dims, output):
     instance("robot", robot, Robot)
     derived = None
     if robot.given_inertial is not None:
@@ -68,56 +79,68 @@ def parameter_vector(robot: Robot, geom=None, dims=None):
     elif dims is None:
         dims = section_vector(robot.sections)
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
-        return f(geom, dims)
+        return f(geom=geom, dims=dims)[output]
     geom = np.asarray(geom, dtype=float).ravel() if isinstance(geom, ca.DM) else geom
-    return np.asarray(f(finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
-                        np.asarray(dims, dtype=float))).ravel()
+    return np.asarray(f(geom=finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
+                        dims=np.asarray(dims, dtype=float))[output]).ravel()
+
+
+def barycentric(m, com, inertia):
+    """A link's (mass, centre of mass c, 3x3 inertia about it) as its barycentric parameters (10):
+    m, h = m c and the inertia about the frame origin, I_C + m (c·c E − c cᵀ), xx yy zz xy xz yz."""
+    I = inertia + m * (ca.dot(com, com) * ca.DM.eye(3) - com @ com.T)
+    return ca.vertcat(m, m * com, I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2])
 
 
 @cache
 def _parameter_function(inertial, gravity, platform_force, derived=None):
     """derived: (shapes, density, given) of a robot whose links' inertial data follow their sections
-    (Robot.given_inertial), else None."""
+    (Robot.given_inertial), else None. Outputs params, and links: (mass, COM, inertia about it) per
+    leg and link, 10 each."""
     geom = ca.SX.sym("geom", N_GEOM)
     shapes = () if derived is None else derived[0]
     slices = section_slices_of(shapes)
     dims = ca.SX.sym("dims", slices[-1].stop if slices else 0)
-    m = list(inertial.masses)
-    com_of, inertia_of = list(inertial.com), list(inertial.inertia)
+    legs = [inertial.leg(k) for k in range(3)]  # per-leg values; the same on every leg with sections (Robot)
+    m = [list(leg.masses) for leg in legs]
+    com_of, inertia_of = [list(leg.com) for leg in legs], [list(leg.inertia) for leg in legs]
     beams = {}
     if derived is not None:
         _, density, given = derived
         for j, shape in enumerate(shapes):
             beams[j] = (shape, dims[slices[j]])
             L = geom[j] if j < 2 else geom[2]  # the legs share link3's mass: one L3 (Robot checks)
-            m[j] = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]
-            com_of[j], inertia_of[j] = given[j][1], given[j][2]
-    parts = [geom, ca.vertcat(*m, inertial.platform_mass), ca.DM(gravity), ca.DM(platform_force)]
+            mass = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]
+            for k in range(3):
+                m[k][j], com_of[k][j], inertia_of[k][j] = mass, given[j][1], given[j][2]
+    parts = [geom, ca.DM(inertial.platform_mass), ca.DM(gravity), ca.DM(platform_force)]
+    links = []
     for k in range(3):
         lengths = (geom[0], geom[1], geom[2 + k])
-        coms, inertias = [], []
         for j in range(3):
-            com = com_of[j]
-            coms.append(ca.vertcat(lengths[j] / 2, 0, 0) if com is None else ca.DM(com))
-            I = inertia_of[j]
+            com = com_of[k][j]
+            com = ca.vertcat(lengths[j] / 2, 0, 0) if com is None else ca.DM(com)
+            I = inertia_of[k][j]
             if I is not None:
-                inertias.append(ca.DM([I[0][0], I[1][1], I[2][2], I[0][1], I[0][2], I[1][2]]))
+                I = ca.DM(I)
             elif j in beams:
-                inertias.append(ca.vertcat(*beam_inertial(*beams[j], density, lengths[j], m[j])[1], 0, 0, 0))
+                I = ca.diag(ca.vertcat(*beam_inertial(*beams[j], density, lengths[j], m[k][j])[1]))
             else:
-                rod = m[j] * lengths[j] ** 2 / 12
-                inertias.append(ca.vertcat(0, rod, rod, 0, 0, 0))
-        parts += coms + inertias
-    return ca.Function("rrrt_parameters", [geom, dims], [ca.vertcat(*parts)], ["geom", "dims"], ["params"])
+                rod = m[k][j] * lengths[j] ** 2 / 12
+                I = ca.diag(ca.vertcat(0, rod, rod))
+            links.append(ca.vertcat(m[k][j], com, I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]))
+            parts.append(barycentric(m[k][j], com, I))
+    return ca.Function("rrrt_parameters", [geom, dims], [ca.vertcat(*parts), ca.vertcat(*links)], ["geom", "dims"],
+                       ["params", "links"])
 
 
 def split_parameters(params):
-    """The blocks of PARAMETER_BLOCKS: geom, masses, gravity, force, [leg 1, leg 2, leg 3]."""
+    """The blocks of PARAMETER_BLOCKS: geom, platform mass, gravity, force, [leg 1, leg 2, leg 3]."""
     blocks, start = {}, 0
     for block, names in PARAMETER_BLOCKS:
         blocks[block] = params[start:start + len(names)]
         start += len(names)
-    return blocks["geom"], blocks["masses"], blocks["gravity"], blocks["force"], [blocks[f"leg{k}"] for k in (1, 2, 3)]
+    return blocks["geom"], blocks["platform"], blocks["gravity"], blocks["force"], [blocks[f"leg{k}"] for k in (1, 2, 3)]
 
 
 OUTPUTS = (
@@ -134,7 +157,8 @@ OUTPUTS = (
     ("f_base", "the same forces in the base frame (15x3), N"),
     ("n_base", "the same moments in the base frame (15x3), N·m"),
     ("F_inertial", "inertial force m v̇_c of links 1-3, frame j ((leg·3 + link) x 3), N"),
-    ("N_inertial", "inertial moment I ω̇ + ω × I ω of links 1-3, frame j (9x3), N·m"),
+    ("N_inertial", "inertial moment of links 1-3 about frame j's origin O_j, I_O ω̇ + ω × I_O ω + m c × a_O "
+                   "(= I_C ω̇ + ω × I_C ω + c × m v̇_c), frame j (9x3), N·m"),
     ("F_inertial_base", "inertial forces in the base frame (9x3), N"),
     ("N_inertial_base", "inertial moments in the base frame (9x3), N·m"),
     ("wrench", "force and moment the platform exerts on leg k at its Hooke centre, base frame (3x6)"),
@@ -160,7 +184,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     p, pd, pdd = (ca.SX.sym(n, 3) for n in ("p", "pd", "pdd"))
     params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
     friction_in, load = ca.SX.sym("friction", N_FRICTION), ca.SX.sym("load", 3, 5)
-    geom, masses, gravity, force, leg_inertial = split_parameters(params)
+    geom, m_platform, gravity, force, leg_inertial = split_parameters(params)
     motion, newton_euler = leg_function("leg_joint_motion"), leg_function("leg_newton_euler")
 
     f_sym, mu_sym = ca.SX.sym("f", 3, 3), ca.SX.sym("mu", 3)  # column k: leg k's unknowns
@@ -169,7 +193,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
     for k in range(3):
         leg = leg_geometry(geom, k)
         q, qd, qdd = motion(p, pd, pdd, leg, branch[:, k])
-        inertial = ca.vertcat(masses[:3], leg_inertial[k])
+        inertial = leg_inertial[k]
         tau_f = _friction_torques(qd, friction_in, load[k, :].T) if friction else ca.SX.zeros(5)
         # The Hooke axis depends on q only: this call's other outputs are unused and pruned.
         axis = newton_euler(q, qd, qdd, leg, inertial, gravity, ca.SX.zeros(6))[-1]
@@ -189,7 +213,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
         ca.dot(null[0], ca.cross(null[1], null[2])) / (ca.norm_2(null[0]) * ca.norm_2(null[1]) * ca.norm_2(null[2])),
         ca.dot(axes[0], ca.cross(axes[1], axes[2]))))
     # Newton: Σ_k f_k = F_ext + m_p g − m_p p̈ (f_k acts on the leg, −f_k on the platform).
-    s = ca.solve(ca.horzcat(*null), force + masses[3] * (gravity - pdd) - sum(particular))
+    s = ca.solve(ca.horzcat(*null), force + m_platform * (gravity - pdd) - sum(particular))
     f = [particular[k] + s[k] * null[k] for k in range(3)]
     # Euler about the platform centre: Σ_k arm_k × f_k + m_k + μ_k u_k = 0 (m_k: the Hooke joint's friction).
     mu = ca.solve(ca.horzcat(*axes), -sum(ca.cross(a, fk) + leg[6] for a, fk, leg in zip(arms, f, legs)))

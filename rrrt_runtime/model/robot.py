@@ -12,10 +12,11 @@ robot for kinematics only may use any one consistent length unit):
     [masses]            # kg; needed for dynamics only
     link1 = 2.0
     link2 = 0.5
-    link3 = 2.0
+    link3 = [2.0, 2.1, 1.9]   # per leg: a list of three (legs 1..3), or a table as below
     platform = 3.0
     [centre_of_mass]    # optional, frame j of link j; default (L_j/2, 0, 0)
     link1 = [0.2, 0.0, 0.0]
+    link2 = { leg1 = [0.05, 0.0, 0.0], leg2 = [0.05, 0.01, 0.0], leg3 = [0.05, 0.0, 0.0] }  # per leg
     [inertia]           # optional, kg m^2 about the centre of mass, frame j; a 3x3 list or a
     link1 = [0.0, 0.0267, 0.0267]   # diagonal; default diag(0, m L^2/12, m L^2/12)
     [environment]
@@ -34,6 +35,8 @@ robot for kinematics only may use any one consistent length unit):
 With [sections] and a density, a link's mass, centre of mass and inertia follow from its section
 (a uniform beam along x) unless [masses], [centre_of_mass] or [inertia] give them (a given mass
 scales the section's inertia); the platform's mass is then [masses] platform, or 0 kg without it.
+Any link's entry of [masses], [centre_of_mass] or [inertia] may be a table { leg1, leg2, leg3 }
+of per-leg values (except with [sections] and a density, which every leg shares).
 Derived data follow the lengths and sections of every copy (Robot.given_inertial: with_geometry,
 with_sections) and, as CasADi expressions, of a design (dynamics.parameter_vector).
 """
@@ -118,9 +121,14 @@ class Geometry:
 
 @dataclass(frozen=True)
 class Inertial:
-    """Masses (kg), centres of mass and inertias per link; None means the slender-rod default."""
+    """Masses (kg), centres of mass and inertias per link; None means the slender-rod default.
 
-    masses: tuple  # (m1, m2, m3), the same on every leg
+    Each link's entry is one value for every leg, or a tuple of three (legs 1..3): masses
+    (2.0, (0.5, 0.55, 0.5), 2.0) give link2 a mass per leg; com and inertia likewise, a per-leg
+    tuple holding a value (or None) per leg. `leg(k)` is leg k's values, one per link.
+    """
+
+    masses: tuple  # (m1, m2, m3)
     platform_mass: float
     com: tuple = (None, None, None)  # per link: (3,) in frame j, or None for (L_j/2, 0, 0)
     inertia: tuple = (None, None, None)  # per link: (3, 3) about the COM in frame j, or None
@@ -129,22 +137,62 @@ class Inertial:
         # Tuples throughout: the description is immutable and hashable (it keys cached Functions).
         if not isinstance(self.masses, (tuple, list, np.ndarray)) or len(self.masses) != 3:
             raise InputError(f"masses must be 3 numbers (link1, link2, link3), got {describe(self.masses)}")
-        masses = [finite_number(f"mass of {name}", m, MAX_MAGNITUDE) for name, m in zip(LINKS, self.masses)]
         platform = finite_number("mass of platform", self.platform_mass, MAX_MAGNITUDE)
-        for name, m in zip(LINKS + ("platform",), (*masses, platform)):
-            if not m >= 0:
-                raise InputError(f"mass of {name} must be a finite number >= 0 kg, got {m!r}")
+        if not platform >= 0:
+            raise InputError(f"mass of platform must be a finite number >= 0 kg, got {platform!r}")
         com, inertia = (tuple(value) if isinstance(value, (tuple, list)) else value for value in (self.com, self.inertia))
         if not (isinstance(com, tuple) and len(com) == 3 and isinstance(inertia, tuple) and len(inertia) == 3):
             raise InputError("centres of mass and inertias are needed for exactly 3 links (None for a default), "
                              f"got {describe(self.com)} and {describe(self.inertia)}")
-        object.__setattr__(self, "masses", tuple(float(m) for m in masses))
+        object.__setattr__(self, "masses", tuple(_per_leg(m, 0, _checked_mass, f"mass of {name}")
+                                                 for name, m in zip(LINKS, self.masses)))
         object.__setattr__(self, "platform_mass", platform)
-        object.__setattr__(self, "com", tuple(
-            None if c is None else tuple(finite_array(f"centre of mass of {name}", c, (3,), MAX_MAGNITUDE).tolist())
-            for name, c in zip(LINKS, com)))
-        object.__setattr__(self, "inertia", tuple(
-            None if I is None else tuple(map(tuple, _checked_inertia(name, I).tolist())) for name, I in zip(LINKS, inertia)))
+        object.__setattr__(self, "com", tuple(_per_leg(c, 1, _checked_com, f"centre of mass of {name}")
+                                              for name, c in zip(LINKS, com)))
+        object.__setattr__(self, "inertia", tuple(_per_leg(I, 2, _checked_inertia, f"inertia of {name}")
+                                                  for name, I in zip(LINKS, inertia)))
+
+    @property
+    def per_leg(self) -> bool:
+        """Whether some link's values are given per leg."""
+        return any(self.leg(k) != self.leg(0) for k in (1, 2))
+
+    def leg(self, k: int) -> "Inertial":
+        """Leg k's (0-based) values: every link's entry a single value."""
+        k = count("leg index k (0-based)", k, 0, 2)
+        pick = [tuple(value[k] if isinstance(value, PerLeg) else value for value in values)
+                for values in (self.masses, self.com, self.inertia)]
+        return Inertial(pick[0], self.platform_mass, pick[1], pick[2])
+
+
+class PerLeg(tuple):
+    """A link's value per leg (legs 1..3), as Inertial holds it."""
+
+
+def _per_leg(value, ndim, check, where):
+    """`value` checked by check(where, value) (None passes), or, where it is 3 values of `ndim`
+    dimensions (or None), a PerLeg of them, each checked."""
+    if isinstance(value, (tuple, list, np.ndarray)) and len(value) == 3 and (
+            ndim == 0 or any(v is None or _depth(v) == ndim for v in value)):
+        return PerLeg(None if v is None else check(f"{where} on leg {k + 1}", v) for k, v in enumerate(value))
+    return None if value is None else check(where, value)
+
+
+def _depth(value):
+    """How deep lists nest in `value` (0 for a number), along the first entries."""
+    return 1 + _depth(value[0]) if isinstance(value, (tuple, list, np.ndarray)) and len(value) else int(
+        isinstance(value, (tuple, list, np.ndarray)))
+
+
+def _checked_mass(where, m):
+    m = finite_number(where, m, MAX_MAGNITUDE)
+    if not m >= 0:
+        raise InputError(f"{where} must be a finite number >= 0 kg, got {m!r}")
+    return float(m)
+
+
+def _checked_com(where, c):
+    return tuple(finite_array(where, c, (3,), MAX_MAGNITUDE).tolist())
 
 
 @dataclass(frozen=True)
@@ -492,24 +540,24 @@ def _require_positive(name, value):
     return float(value)
 
 
-def _checked_inertia(name, I):
+def _checked_inertia(where, I):
     """A physical inertia tensor about the centre of mass: symmetric, positive semidefinite, and
     with principal moments obeying the triangle inequality (each at most the sum of the other two,
     as for every real body; equality for a rod or a lamina)."""
-    I = finite_array(f"inertia of {name}", I, (3, 3), MAX_MAGNITUDE)
+    I = finite_array(where, I, (3, 3), MAX_MAGNITUDE)
     tol = INERTIA_TOL * max(np.abs(I).max(), 1e-300)
     if np.abs(I - I.T).max() > tol:
-        raise InputError(f"inertia of {name} must be symmetric, got {I.tolist()}")
+        raise InputError(f"{where} must be symmetric, got {I.tolist()}")
     eig = np.linalg.eigvalsh(I)
     if eig.min() < -tol:
         raise InputError(
-            f"inertia of {name} must be positive semidefinite, got eigenvalues {eig.tolist()} kg m^2"
+            f"{where} must be positive semidefinite, got eigenvalues {eig.tolist()} kg m^2"
         )
     if eig[2] > eig[0] + eig[1] + tol:
         raise InputError(
-            f"inertia of {name} is not a body's: its largest principal moment {eig[2]:.6g} kg m^2 exceeds the sum "
+            f"{where} is not a body's: its largest principal moment {eig[2]:.6g} kg m^2 exceeds the sum "
             f"of the other two ({eig[0]:.6g} + {eig[1]:.6g}); a rigid body has I1 <= I2 + I3 for every axis")
-    return I
+    return tuple(map(tuple, I.tolist()))
 
 
 def _number(where, value):
@@ -570,10 +618,17 @@ def _robot_from_dict(data, name, origin):
             raise InputError(f"{origin}: [masses] is missing {', '.join(missing)}")
         com = data.get("centre_of_mass", {})
         inertia = data.get("inertia", {})
-        given = [(_number(f"{origin}: [masses] {k}", masses[k]) if k in masses else None,
-                  _vector(f"{origin}: [centre_of_mass] {k}", com[k]) if k in com else None,
-                  _inertia_matrix(f"{origin}: [inertia] {k}", inertia[k]) if k in inertia else None) for k in LINKS]
+        given = [(_legs(f"{origin}: [masses] {k}", masses[k], _number, lists=True) if k in masses else None,
+                  _legs(f"{origin}: [centre_of_mass] {k}", com[k], _vector) if k in com else None,
+                  _legs(f"{origin}: [inertia] {k}", inertia[k], _inertia_matrix) if k in inertia else None)
+                 for k in LINKS]
         platform = _number(f"{origin}: [masses] platform", masses["platform"]) if "platform" in masses else 0.0
+        per_leg = [f"{section} {k}" for k, link in zip(LINKS, given)
+                   for section, value in zip(("[masses]", "[centre_of_mass]", "[inertia]"), link) if isinstance(value, PerLeg)]
+        if from_sections and per_leg:
+            raise InputError(f"{origin}: {per_leg[0]} is given per leg, but the links' inertial data follow their "
+                             "[sections], which every leg shares; expected one value for every leg with [sections] "
+                             "and a density")
         if from_sections:
             inertial = Inertial((0.0,) * 3, platform)  # the links' entries are derived by Robot
         else:
@@ -659,6 +714,21 @@ def _drive(origin, table):
     values = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
               for key, value in table.items()}
     return Drive(**values)
+
+
+def _legs(where, value, parse, lists=False):
+    """A [masses], [centre_of_mass] or [inertia] entry: one value (parse(where, value)) for every
+    leg, or a table { leg1 = ..., leg2 = ..., leg3 = ... } of one per leg (for masses also a list
+    of three); a PerLeg of them."""
+    if lists and isinstance(value, list):
+        return PerLeg(_vector(where + " (a mass, or a list of 3: one per leg)", value))
+    if not isinstance(value, dict):
+        return parse(where, value)
+    keys = [f"leg{k}" for k in (1, 2, 3)]
+    if sorted(value) != keys:
+        raise InputError(f"{where}: per-leg values need exactly the keys leg1, leg2, leg3, got "
+                         f"{', '.join(value) or 'none'}")
+    return PerLeg(parse(f"{where}.{key}", value[key]) for key in keys)
 
 
 def _inertia_matrix(where, value):

@@ -40,9 +40,17 @@ def _dh_fixed(alpha, a):
 
 
 def _resolve(params):
-    """Fill the optional parameters with the conventions' defaults; per-leg lists of bodies."""
+    """Fill the optional parameters with the conventions' defaults; per-leg lists of bodies.
+
+    m, com and inertia are per link (the same on every leg) or, with "per_leg": true, per leg
+    (legs 1..3) of per link."""
     L1, L2, L3 = float(params["L1"]), float(params["L2"]), [float(x) for x in params["L3"]]
-    m = [float(x) for x in params["m"]]
+    per_leg = params.get("per_leg", False)
+
+    def of_leg(key, k):
+        return params[key][k - 1] if per_leg else params[key]
+
+    m = {k: [float(x) for x in of_leg("m", k)] for k in LEGS}
     res = {"L1": L1, "L2": L2, "L3": L3, "R": float(params["R"]), "r": float(params["r"]),
            "m": m, "mp": float(params["mp"]),
            "gravity": np.asarray(params.get("gravity", [0.0, 0.0, -9.81]), dtype=float),
@@ -50,10 +58,10 @@ def _resolve(params):
     com, inertia = {}, {}
     for k in LEGS:
         lengths = (L1, L2, L3[k - 1])
-        com[k] = [np.asarray(params["com"][j], dtype=float) if "com" in params
+        com[k] = [np.asarray(of_leg("com", k)[j], dtype=float) if "com" in params
                   else np.array([lengths[j] / 2.0, 0.0, 0.0]) for j in range(3)]
-        inertia[k] = [np.asarray(params["inertia"][j], dtype=float) if "inertia" in params
-                      else np.diag([0.0, 1.0, 1.0]) * m[j] * lengths[j] ** 2 / 12.0
+        inertia[k] = [np.asarray(of_leg("inertia", k)[j], dtype=float) if "inertia" in params
+                      else np.diag([0.0, 1.0, 1.0]) * m[k][j] * lengths[j] ** 2 / 12.0
                       for j in range(3)]
     res["com"], res["inertia"] = com, inertia
     return res
@@ -83,7 +91,7 @@ def build_model(params):
             # Bodies 4 and 5 are massless: addJoint already gives them a zero inertia.
             if j <= 3:
                 model.appendBodyToJoint(parent, pin.Inertia(
-                    P["m"][j - 1], P["com"][k][j - 1], P["inertia"][k][j - 1]), pin.SE3.Identity())
+                    P["m"][k][j - 1], P["com"][k][j - 1], P["inertia"][k][j - 1]), pin.SE3.Identity())
         a6 = _dh_fixed(np.pi / 2, P["r"])
         if k == 1:
             model.appendBodyToJoint(parent, pin.Inertia(P["mp"], np.zeros(3), np.zeros((3, 3))), a6)
