@@ -111,21 +111,23 @@ def joint_motion():
 def newton_euler(a_mats):
     """Thesis eq. 3-17 for joints 1..5 with bodies 1..3 massive; the platform wrench at frame 5.
 
-    Forward: ω, ω̇, v̇ of every frame (gravity as a base acceleration −g), then each link's force F
-    and moment N about its frame origin from its barycentric parameters (link_wrench; equal to the
-    thesis's COM form, prove_barycentric). Backward: f_i, n_i, the force and moment body i−1
-    exerts on body i at joint i (frame i, n about its origin), and τ_i = n_i · z_i.
+    Forward: ω, ω̇, v̇ and gravity g of every frame, then each link's inertial force F and moment N
+    about its frame origin from its barycentric parameters (link_wrench; equal to the thesis's COM
+    form, prove_barycentric). Backward: f_i, n_i, the force and moment body i−1 exerts on body i at
+    joint i (frame i, n about its origin), with each link's weight (m g at its COM: m g, h × g about
+    the origin), and τ_i = n_i · z_i.
     """
     z = sp.Matrix([0, 0, 1])
     rots = [A[:3, :3] for A in a_mats[:5]]  # R_{i-1,i}
     offsets = [A[:3, 3] for A in a_mats[:5]]  # origin of frame i in frame i-1
     base = rot_z(phi)[:3, :3]
     omega, omegad = sp.zeros(3, 1), sp.zeros(3, 1)
-    vd = base.T * (-gravity)
-    Fs, Ns, omegas = [], [], []
+    vd, g = sp.zeros(3, 1), base.T * gravity
+    Fs, Ns, weights, omegas = [], [], [], []
     for i in range(5):
         Rt = rots[i].T  # R_{i,i-1}
         vd = Rt * (omegad.cross(offsets[i]) + omega.cross(omega.cross(offsets[i])) + vd)
+        g = Rt * g
         omegad = Rt * omegad + (Rt * omega).cross(qd[i] * z) + qdd[i] * z
         omega = Rt * omega + qd[i] * z
         omegas.append(omega)
@@ -133,6 +135,7 @@ def newton_euler(a_mats):
             F, N = link_wrench(masses[i], first_moments[i], inertia_matrix(inertias[i]), omega, omegad, vd)
             Fs.append(F)
             Ns.append(N)
+            weights.append((masses[i] * g, first_moments[i].cross(g)))
     # Frames 0..5 in the base: rotations to express the tip wrench and report base-frame values.
     frame_rot = [base * T[:3, :3] for T in frames_in_leg(a_mats)[:5]]
     f_next = -(frame_rot[4].T * wrench[:3, 0])  # what body 5 exerts on the platform
@@ -140,19 +143,14 @@ def newton_euler(a_mats):
     R_next, P_next = sp.eye(3), sp.zeros(3, 1)  # the tip wrench acts at frame 5's origin
     f_out, n_out = [None] * 5, [None] * 5
     for i in reversed(range(5)):
-        F = Fs[i] if i < LINK_COUNT else sp.zeros(3, 1)
-        N = Ns[i] if i < LINK_COUNT else sp.zeros(3, 1)
+        F = Fs[i] - weights[i][0] if i < LINK_COUNT else sp.zeros(3, 1)  # link_wrench is linear in v̇ − g
+        N = Ns[i] - weights[i][1] if i < LINK_COUNT else sp.zeros(3, 1)
         f = R_next * f_next + F
         n = N + R_next * n_next + P_next.cross(R_next * f_next)
         f_out[i], n_out[i] = f, n
         f_next, n_next = f, n
         R_next, P_next = rots[i], offsets[i]
     tau = sp.Matrix([n[2] for n in n_out])
-    # Fs, Ns carry the weight through the base acceleration −g; the inertial force itself is m a_c,
-    # the inertial moment about the origin I_O ω̇ + ω × I_O ω + h × a_O.
-    weights = [frame_rot[i].T * gravity for i in range(LINK_COUNT)]
-    inertial_forces = [F + masses[i] * weights[i] for i, F in enumerate(Fs)]
-    inertial_moments = [N + first_moments[i].cross(weights[i]) for i, N in enumerate(Ns)]
     f_base = sp.Matrix.hstack(*(Rb * f for Rb, f in zip(frame_rot, f_out)))
     n_base = sp.Matrix.hstack(*(Rb * n for Rb, n in zip(frame_rot, n_out)))
     hooke_axis = frame_rot[3][:, 2].cross(frame_rot[4][:, 2])  # z4 × z5: the moment the cross carries
@@ -165,9 +163,9 @@ def newton_euler(a_mats):
         "tau": tau,
         "f": sp.Matrix.hstack(*f_out), "n": sp.Matrix.hstack(*n_out),
         "f_base": f_base, "n_base": n_base,
-        "F": sp.Matrix.hstack(*inertial_forces), "N": sp.Matrix.hstack(*inertial_moments),
-        "F_base": sp.Matrix.hstack(*(frame_rot[i] * F for i, F in enumerate(inertial_forces))),
-        "N_base": sp.Matrix.hstack(*(frame_rot[i] * N for i, N in enumerate(inertial_moments))),
+        "F": sp.Matrix.hstack(*Fs), "N": sp.Matrix.hstack(*Ns),
+        "F_base": sp.Matrix.hstack(*(frame_rot[i] * F for i, F in enumerate(Fs))),
+        "N_base": sp.Matrix.hstack(*(frame_rot[i] * N for i, N in enumerate(Ns))),
         "hooke_axis": hooke_axis,
     }
 
@@ -193,7 +191,7 @@ def derive():
             "Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke "
             "centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about "
             "frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke "
-            "cross's moment axis z4 x z5 (base). The inertial input is barycentric (linear in tau).",
+            "cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it.",
             ne_inputs,
             tuple((name, ne[name]) for name in
                   ("tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis")),

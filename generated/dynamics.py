@@ -122,8 +122,8 @@ def leg_joint_motion() -> ca.Function:
 
 
 def leg_newton_euler() -> ca.Function:
-    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric (linear in tau)."""
-    # Total ops: 765
+    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it."""
+    # Total ops: 716
     # Inputs
     q = ca.SX.sym("q", 5)
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
@@ -139,314 +139,286 @@ def leg_newton_euler() -> ca.Function:
     g1, g2, g3 = ca.vertsplit(gravity)
     wrench = ca.SX.sym("wrench", 6)
     wf1, wf2, wf3, wn1, wn2, wn3 = ca.vertsplit(wrench)
-    # Intermediate terms (184)
-    x0 = ca.cos(theta2)
-    x1 = ddtheta1 + ddtheta2
-    x2 = ca.cos(theta1)
-    x3 = g3*x2
-    x4 = ca.sin(theta1)
+    # Intermediate terms (156)
+    x0 = Izz1*ddtheta1
+    x1 = ca.cos(theta2)
+    x2 = ca.sin(theta2)
+    x3 = ca.sin(theta1)
+    x4 = ca.cos(theta1)
     x5 = ca.cos(phi)
-    x6 = g1*x5
-    x7 = ca.sin(phi)
-    x8 = g2*x7
-    x9 = -x6 - x8
-    x10 = x3 + x4*x9
-    x11 = L1*ddtheta1 - x10
-    x12 = ca.sin(theta2)
-    x13 = dtheta1**2
-    x14 = g3*x4
-    x15 = x14 - x2*x9
-    x16 = -L1*x13 - x15
-    x17 = x0*x11 - x12*x16
-    x18 = dtheta1 + dtheta2
-    x19 = x18**2
-    x20 = hx2*x1 - hy2*x19 + m2*x17
-    x21 = ca.sin(theta5)
-    x22 = x0*x2 - x12*x4
-    x23 = ca.cos(theta5)
-    x24 = x0*x4 + x12*x2
-    x25 = ca.sin(theta3)
-    x26 = ca.sin(theta4)
-    x27 = x25*x26
-    x28 = ca.cos(theta3)
-    x29 = ca.cos(theta4)
-    x30 = -x24*x27 + x24*x28*x29
-    x31 = x21*x22 + x23*x30
-    x32 = x25*x29
-    x33 = x26*x28
-    x34 = x32 + x33
-    x35 = x34*x5
-    x36 = -x24
-    x37 = -x22*x27 + x22*x28*x29
-    x38 = x21*x36 + x23*x37
-    x39 = x23*x35 + x38*x7
-    x40 = x34*x7
-    x41 = -x23*x40 + x38*x5
-    x42 = -wf1*x41 - wf2*x39 - wf3*x31
-    x43 = -x21*x30 + x22*x23
-    x44 = -x21*x37 + x23*x36
-    x45 = x21*x40 + x44*x5
-    x46 = -x21*x35 + x44*x7
-    x47 = -wf1*x45 - wf2*x46 - wf3*x43
-    x48 = x21*x42 + x23*x47
-    x49 = x18*x28
-    x50 = -dtheta3*x49 - x1*x25
-    x51 = L2*x1 + x17
-    x52 = x18*x25
-    x53 = dtheta3*x52 - x1*x28
-    x54 = -dtheta3*hy3 - hz3*x49
-    x55 = dtheta3*hx3 + hz3*x52
-    x56 = -hx3*x53 + hy3*x50 + m3*x51 + x49*x54 - x52*x55
-    x57 = x48 + x56
-    x58 = x20 + x57
-    x59 = x24*x32 + x24*x33
-    x60 = x27 - x28*x29
-    x61 = x22*x32 + x22*x33
-    x62 = x5*x60 + x61*x7
-    x63 = x5*x61 - x60*x7
-    x64 = wf1*x63 + wf2*x62 + wf3*x59
-    x65 = -x21*x47 + x23*x42
-    x66 = x26*x65 + x29*x64
-    x67 = g1*x7 - g2*x5
-    x68 = -x67
-    x69 = x0*x16 + x11*x12
-    x70 = -L2*x19 + x69
-    x71 = -x25*x70 - x28*x68
-    x72 = hx3*x49 - hy3*x52
-    x73 = ddtheta3*hx3 + dtheta3*x54 - hz3*x50 + m3*x71 + x52*x72
-    x74 = x66 + x73
-    x75 = x25*x74
-    x76 = -x25*x68 + x28*x70
-    x77 = ddtheta3*hy3 + dtheta3*x55 - hz3*x53 - m3*x76 + x49*x72
-    x78 = -x26*x64 + x29*x65 - x77
-    x79 = hx2*x19 + hy2*x1 - m2*x69
-    x80 = x28*x78 - x75 - x79
-    x81 = x0*x58 + x12*x80
-    x82 = -x10
-    x83 = -x15
-    x84 = Izz1*ddtheta1 + hx1*x82 - hy1*x83
-    x85 = -wn1*x41 - wn2*x39 - wn3*x31
-    x86 = -wn1*x45 - wn2*x46 - wn3*x43
-    x87 = -x21*x86 + x23*x85
-    x88 = wn1*x63 + wn2*x62 + wn3*x59
-    x89 = -Ixy3*x52 - Iyy3*x49 + Iyz3*dtheta3
-    x90 = -Ixz3*x52 - Iyz3*x49 + Izz3*dtheta3
-    x91 = Ixx3*x50 + Ixy3*x53 + Ixz3*ddtheta3 - dtheta3*x89 + hy3*x51 - hz3*x71 - x49*x90
-    x92 = -x26*x88 + x29*x87 + x91
-    x93 = -Ixx3*x52 - Ixy3*x49 + Ixz3*dtheta3
-    x94 = Ixy3*x50 + Iyy3*x53 + Iyz3*ddtheta3 + dtheta3*x93 - hx3*x51 + hz3*x76 + x52*x90
-    x95 = -L3*x48 + x26*x87 + x29*x88 + x94
-    x96 = Izz2*x1 + hx2*x17 - hy2*x69
-    x97 = L2*x57 - x25*x92 - x28*x95 + x96
-    x98 = L1*x81 + x84 + x97
-    x99 = x21*x85 + x23*x86
-    x100 = Ixz3*x50 + Iyz3*x53 + Izz3*ddtheta3 + hx3*x71 - hy3*x76 + x49*x93 - x52*x89
-    x101 = L3*x66 + x100 + x99
-    x102 = -x88
-    x103 = ddtheta1*hy1 + hx1*x13 - m1*x83
-    x104 = x0*x80 - x103 - x12*x58
-    x105 = ddtheta1*hx1 - hy1*x13 + m1*x82
-    x106 = x105 + x81
-    x107 = m1*x68
-    x108 = m2*x68
-    x109 = x25*x78
-    x110 = x28*x74
-    x111 = x107 + x108 - x109 - x110
-    x112 = x109 + x110
-    x113 = m2*x68 - x112
-    x114 = -x64
-    x115 = x28*x92
-    x116 = x25*x95
-    x117 = Ixz2*x1 - Iyz2*x19 + hy2*x68 - hz2*x17
-    x118 = x115 - x116 + x117
-    x119 = Ixz2*x19 + Iyz2*x1 - hx2*x68 + hz2*x69
-    x120 = L2*x112 + x101 + x119
-    x121 = Ixz1*ddtheta1 - Iyz1*x13 + hy1*x68 - hz1*x82
-    x122 = x0*x118 - x12*x120 + x121
-    x123 = Ixz1*x13 + Iyz1*ddtheta1 - hx1*x68 + hz1*x83
-    x124 = -L1*x113 + x0*x120 + x118*x12 + x123
-    x125 = x106*x4
-    x126 = x36*x58
-    x127 = x22*x80
-    x128 = x36*x57
-    x129 = x25*x7
-    x130 = -x129 + x22*x28*x5
-    x131 = x28*x7
-    x132 = x25*x5
-    x133 = -x131 - x132*x22
-    x134 = x131*x22 + x132
-    x135 = -x129*x22 + x28*x5
+    x6 = ca.sin(phi)
+    x7 = g1*x5 + g2*x6
+    x8 = g3*x3 + x4*x7
+    x9 = g3*x4 - x3*x7
+    x10 = x1*x9 - x2*x8
+    x11 = ddtheta1 + ddtheta2
+    x12 = dtheta1 + dtheta2
+    x13 = x12**2
+    x14 = L1*ddtheta1
+    x15 = dtheta1**2
+    x16 = L1*x15
+    x17 = x1*x14 + x16*x2
+    x18 = hx2*x11 - hy2*x13 + m2*x17
+    x19 = ca.sin(theta5)
+    x20 = x1*x4 - x2*x3
+    x21 = ca.cos(theta5)
+    x22 = x1*x3 + x2*x4
+    x23 = ca.sin(theta3)
+    x24 = ca.sin(theta4)
+    x25 = x23*x24
+    x26 = ca.cos(theta3)
+    x27 = ca.cos(theta4)
+    x28 = -x22*x25 + x22*x26*x27
+    x29 = x19*x20 + x21*x28
+    x30 = x23*x27
+    x31 = x24*x26
+    x32 = x30 + x31
+    x33 = x32*x5
+    x34 = -x22
+    x35 = -x20*x25 + x20*x26*x27
+    x36 = x19*x34 + x21*x35
+    x37 = x21*x33 + x36*x6
+    x38 = x32*x6
+    x39 = -x21*x38 + x36*x5
+    x40 = -wf1*x39 - wf2*x37 - wf3*x29
+    x41 = -x19*x28 + x20*x21
+    x42 = -x19*x35 + x21*x34
+    x43 = x19*x38 + x42*x5
+    x44 = -x19*x33 + x42*x6
+    x45 = -wf1*x43 - wf2*x44 - wf3*x41
+    x46 = x19*x40 + x21*x45
+    x47 = x12*x23
+    x48 = dtheta3*x47 - x11*x26
+    x49 = x12*x26
+    x50 = -dtheta3*x49 - x11*x23
+    x51 = dtheta3*hx3 + hz3*x47
+    x52 = -dtheta3*hy3 - hz3*x49
+    x53 = L2*x11 + x17
+    x54 = -hx3*x48 + hy3*x50 + m3*x53 - x47*x51 + x49*x52
+    x55 = -m3*x10 + x46 + x54
+    x56 = -m2*x10 + x18 + x55
+    x57 = x1*x8 + x2*x9
+    x58 = g1*x6 - g2*x5
+    x59 = -x23*x57 - x26*x58
+    x60 = x22*x30 + x22*x31
+    x61 = x25 - x26*x27
+    x62 = x20*x30 + x20*x31
+    x63 = x5*x61 + x6*x62
+    x64 = x5*x62 - x6*x61
+    x65 = wf1*x64 + wf2*x63 + wf3*x60
+    x66 = -x19*x45 + x21*x40
+    x67 = x24*x66 + x27*x65
+    x68 = hx3*x49 - hy3*x47
+    x69 = x1*x16
+    x70 = L1*ddtheta1*x2 - L2*x13 - x69
+    x71 = ddtheta3*hx3 + dtheta3*x52 - hz3*x50 - m3*x23*x70 + x47*x68
+    x72 = -m3*x59 + x67 + x71
+    x73 = x23*x72
+    x74 = -x23*x58 + x26*x57
+    x75 = ddtheta3*hy3 + dtheta3*x51 - hz3*x48 - m3*x26*x70 + x49*x68
+    x76 = -m3*x74 - x24*x65 + x27*x66 - x75
+    x77 = x14*x2 - x69
+    x78 = hx2*x13 + hy2*x11 - m2*x77
+    x79 = -m2*x57 + x26*x76 - x73 - x78
+    x80 = x1*x56 + x2*x79
+    x81 = -wn1*x39 - wn2*x37 - wn3*x29
+    x82 = -wn1*x43 - wn2*x44 - wn3*x41
+    x83 = -x19*x82 + x21*x81
+    x84 = wn1*x64 + wn2*x63 + wn3*x60
+    x85 = -Ixy3*x47 - Iyy3*x49 + Iyz3*dtheta3
+    x86 = hz3*x70
+    x87 = -Ixz3*x47 - Iyz3*x49 + Izz3*dtheta3
+    x88 = Ixx3*x50 + Ixy3*x48 + Ixz3*ddtheta3 - dtheta3*x85 + hy3*x53 + x23*x86 - x49*x87
+    x89 = -hy3*x10 + hz3*x59 - x24*x84 + x27*x83 + x88
+    x90 = -Ixx3*x47 - Ixy3*x49 + Ixz3*dtheta3
+    x91 = Ixy3*x50 + Iyy3*x48 + Iyz3*ddtheta3 + dtheta3*x90 - hx3*x53 + x26*x86 + x47*x87
+    x92 = -L3*x46 + hx3*x10 - hz3*x74 + x24*x83 + x27*x84 + x91
+    x93 = Izz2*x11 + hx2*x17 - hy2*x77
+    x94 = L2*x55 - hx2*x10 + hy2*x57 - x23*x89 - x26*x92 + x93
+    x95 = L1*x80 - hx1*x9 + hy1*x8 + x0 + x94
+    x96 = x19*x81 + x21*x82
+    x97 = Ixz3*x50 + Iyz3*x48 + Izz3*ddtheta3 - hx3*x23*x70 - hy3*x26*x70 - x47*x85 + x49*x90
+    x98 = L3*x67 - hx3*x59 + hy3*x74 + x96 + x97
+    x99 = -x84
+    x100 = ddtheta1*hy1 + hx1*x15
+    x101 = -m1*x8 + x1*x79 - x100 - x2*x56
+    x102 = ddtheta1*hx1 - hy1*x15
+    x103 = -m1*x9 + x102 + x80
+    x104 = x23*x76 + x26*x72
+    x105 = m2*x58 + x104
+    x106 = -m1*x58 - x105
+    x107 = -x105
+    x108 = -x65
+    x109 = x23*x92
+    x110 = -Ixz2*x11 + Iyz2*x13 + hz2*x17
+    x111 = -hy2*x58 + hz2*x10 - x109 - x110 + x26*x89
+    x112 = Ixz2*x13 + Iyz2*x11 + hz2*x77
+    x113 = L2*x104 + hx2*x58 - hz2*x57 + x112 + x98
+    x114 = Ixz1*ddtheta1 - Iyz1*x15
+    x115 = -hy1*x58 + hz1*x9 + x1*x111 - x113*x2 + x114
+    x116 = Ixz1*x15 + Iyz1*ddtheta1
+    x117 = -L1*x107 + hx1*x58 - hz1*x8 + x1*x113 + x111*x2 + x116
+    x118 = x103*x3
+    x119 = x34*x56
+    x120 = x20*x79
+    x121 = x34*x55
+    x122 = x23*x6
+    x123 = -x122 + x20*x26*x5
+    x124 = x26*x6
+    x125 = x23*x5
+    x126 = -x124 - x125*x20
+    x127 = x124*x20 + x125
+    x128 = -x122*x20 + x26*x5
+    x129 = -x61
+    x130 = -x62
+    x131 = -x129*x6 + x130*x5
+    x132 = x34*x46
+    x133 = x35*x5 - x38
+    x134 = x129*x5 + x130*x6
+    x135 = x33 + x35*x6
     x136 = -x60
-    x137 = -x61
-    x138 = -x136*x7 + x137*x5
-    x139 = x36*x48
-    x140 = x37*x5 - x40
-    x141 = x136*x5 + x137*x7
-    x142 = x35 + x37*x7
-    x143 = -x59
-    x144 = x124*x4
-    x145 = x118*x22
-    x146 = x120*x36
-    x147 = x101*x36
-    x148 = x36*x99
-    x149 = x14 + x2*x6 + x2*x8
-    x150 = m1*x149 - x103
-    x151 = x3 - x4*x6 - x4*x8
-    x152 = m1*x151 + x105
-    x153 = m1*x67 + x107
-    x154 = g3*x24
-    x155 = x154 + x22*x6 + x22*x8
-    x156 = m2*x155 - x79
-    x157 = g3*x22 + x36*x6 + x36*x8
-    x158 = m2*x157 + x20
-    x159 = m2*x67 + x108
-    x160 = g1*x130 + g2*x134 + x154*x28
-    x161 = m3*x160 - x77
-    x162 = g1*x133 + g2*x135 - x154*x25
-    x163 = m3*x162 + x73
-    x164 = m3*x157 + x56
-    x165 = hy1*x67 - hz1*x151 + x121
-    x166 = -hx1*x67 + hz1*x149 + x123
-    x167 = hx1*x151 - hy1*x149 + x84
-    x168 = hy2*x67 - hz2*x157 + x117
-    x169 = -hx2*x67 + hz2*x155 + x119
-    x170 = hx2*x157 - hy2*x155 + x96
-    x171 = hy3*x157 - hz3*x162 + x91
-    x172 = -hx3*x157 + hz3*x160 + x94
-    x173 = hx3*x162 - hy3*x160 + x100
-    x174 = x152*x4
-    x175 = x156*x22
-    x176 = x158*x36
-    x177 = x164*x36
-    x178 = x24*x28
-    x179 = x24*x25
-    x180 = x166*x4
-    x181 = x169*x36
-    x182 = x168*x22
-    x183 = x173*x36
+    x137 = x117*x3
+    x138 = x111*x20
+    x139 = x113*x34
+    x140 = x34*x98
+    x141 = x34*x96
+    x142 = -x100
+    x143 = -x78
+    x144 = -x75
+    x145 = -x110
+    x146 = x102*x3
+    x147 = x18*x34
+    x148 = x143*x20
+    x149 = x34*x54
+    x150 = x22*x26
+    x151 = x22*x23
+    x152 = x116*x3
+    x153 = x145*x20
+    x154 = x112*x34
+    x155 = x34*x97
     # Outputs
     tau = ca.densify(ca.vertcat(
+        x95,
+        x94,
         x98,
-        x97,
-        x101,
+        x96,
         x99,
-        x102,
     ))
     f = ca.densify(ca.reshape(ca.vertcat(
-        x104,
+        x101,
+        x103,
         x106,
-        x111,
-        x80,
-        x58,
-        x113,
-        x78,
-        x74,
-        x57,
+        x79,
+        x56,
+        x107,
+        x76,
+        x72,
+        x55,
+        x66,
         x65,
-        x64,
-        x48,
-        x42,
-        x47,
-        x114,
+        x46,
+        x40,
+        x45,
+        x108,
     ), 3, 5))
     n = ca.densify(ca.reshape(ca.vertcat(
-        x122,
-        x124,
-        x98,
-        x118,
-        x120,
-        x97,
-        x92,
+        x115,
+        x117,
         x95,
-        x101,
-        x87,
-        x88,
+        x111,
+        x113,
+        x94,
+        x89,
+        x92,
+        x98,
+        x83,
+        x84,
+        x96,
+        x81,
+        x82,
         x99,
-        x85,
-        x86,
-        x102,
     ), 3, 5))
     f_base = ca.densify(ca.reshape(ca.vertcat(
-        x104*x2*x5 + x111*x7 - x125*x5,
-        x104*x2*x7 - x111*x5 - x125*x7,
-        x104*x4 + x106*x2,
-        x113*x7 + x126*x5 + x127*x5,
-        -x113*x5 + x126*x7 + x127*x7,
-        x22*x58 + x24*x80,
-        x128*x5 + x130*x78 + x133*x74,
-        x128*x7 + x134*x78 + x135*x74,
-        x22*x57 + x24*x28*x78 - x24*x75,
-        x138*x64 + x139*x5 + x140*x65,
-        x139*x7 + x141*x64 + x142*x65,
-        x143*x64 + x22*x48 + x30*x65,
-        x114*x63 + x41*x42 + x45*x47,
-        x114*x62 + x39*x42 + x46*x47,
-        x114*x59 + x31*x42 + x43*x47,
+        x101*x4*x5 + x106*x6 - x118*x5,
+        x101*x4*x6 - x106*x5 - x118*x6,
+        x101*x3 + x103*x4,
+        x107*x6 + x119*x5 + x120*x5,
+        -x107*x5 + x119*x6 + x120*x6,
+        x20*x56 + x22*x79,
+        x121*x5 + x123*x76 + x126*x72,
+        x121*x6 + x127*x76 + x128*x72,
+        x20*x55 + x22*x26*x76 - x22*x73,
+        x131*x65 + x132*x5 + x133*x66,
+        x132*x6 + x134*x65 + x135*x66,
+        x136*x65 + x20*x46 + x28*x66,
+        x108*x64 + x39*x40 + x43*x45,
+        x108*x63 + x37*x40 + x44*x45,
+        x108*x60 + x29*x40 + x41*x45,
     ), 3, 5))
     n_base = ca.densify(ca.reshape(ca.vertcat(
-        x122*x2*x5 - x144*x5 + x7*x98,
-        x122*x2*x7 - x144*x7 - x5*x98,
-        x122*x4 + x124*x2,
-        x145*x5 + x146*x5 + x7*x97,
-        x145*x7 + x146*x7 - x5*x97,
-        x118*x24 + x120*x22,
-        x130*x92 + x133*x95 + x147*x5,
-        x134*x92 + x135*x95 + x147*x7,
-        x101*x22 + x115*x24 - x116*x24,
-        x138*x88 + x140*x87 + x148*x5,
-        x141*x88 + x142*x87 + x148*x7,
-        x143*x88 + x22*x99 + x30*x87,
-        x102*x63 + x41*x85 + x45*x86,
-        x102*x62 + x39*x85 + x46*x86,
-        x102*x59 + x31*x85 + x43*x86,
+        x115*x4*x5 - x137*x5 + x6*x95,
+        x115*x4*x6 - x137*x6 - x5*x95,
+        x115*x3 + x117*x4,
+        x138*x5 + x139*x5 + x6*x94,
+        x138*x6 + x139*x6 - x5*x94,
+        x111*x22 + x113*x20,
+        x123*x89 + x126*x92 + x140*x5,
+        x127*x89 + x128*x92 + x140*x6,
+        -x109*x22 + x20*x98 + x22*x26*x89,
+        x131*x84 + x133*x83 + x141*x5,
+        x134*x84 + x135*x83 + x141*x6,
+        x136*x84 + x20*x96 + x28*x83,
+        x39*x81 + x43*x82 + x64*x99,
+        x37*x81 + x44*x82 + x63*x99,
+        x29*x81 + x41*x82 + x60*x99,
     ), 3, 5))
     F = ca.densify(ca.reshape(ca.vertcat(
-        x150,
-        x152,
-        x153,
-        x156,
-        x158,
-        x159,
-        x161,
-        x163,
-        x164,
+        x142,
+        x102,
+        0,
+        x143,
+        x18,
+        0,
+        x144,
+        x71,
+        x54,
     ), 3, 3))
     N = ca.densify(ca.reshape(ca.vertcat(
-        x165,
-        x166,
-        x167,
-        x168,
-        x169,
-        x170,
-        x171,
-        x172,
-        x173,
+        x114,
+        x116,
+        x0,
+        x145,
+        x112,
+        x93,
+        x88,
+        x91,
+        x97,
     ), 3, 3))
     F_base = ca.densify(ca.reshape(ca.vertcat(
-        x150*x2*x5 + x153*x7 - x174*x5,
-        x150*x2*x7 - x153*x5 - x174*x7,
-        x150*x4 + x152*x2,
-        x159*x7 + x175*x5 + x176*x5,
-        -x159*x5 + x175*x7 + x176*x7,
-        x156*x24 + x158*x22,
-        x130*x161 + x133*x163 + x177*x5,
-        x134*x161 + x135*x163 + x177*x7,
-        x161*x178 - x163*x179 + x164*x22,
+        x142*x4*x5 - x146*x5,
+        x142*x4*x6 - x146*x6,
+        x102*x4 + x142*x3,
+        x147*x5 + x148*x5,
+        x147*x6 + x148*x6,
+        x143*x22 + x18*x20,
+        x123*x144 + x126*x71 + x149*x5,
+        x127*x144 + x128*x71 + x149*x6,
+        x144*x150 - x151*x71 + x20*x54,
     ), 3, 3))
     N_base = ca.densify(ca.reshape(ca.vertcat(
-        x165*x2*x5 + x167*x7 - x180*x5,
-        x165*x2*x7 - x167*x5 - x180*x7,
-        x165*x4 + x166*x2,
-        x170*x7 + x181*x5 + x182*x5,
-        -x170*x5 + x181*x7 + x182*x7,
-        x168*x24 + x169*x22,
-        x130*x171 + x133*x172 + x183*x5,
-        x134*x171 + x135*x172 + x183*x7,
-        x171*x178 - x172*x179 + x173*x22,
+        x0*x6 + x114*x4*x5 - x152*x5,
+        -x0*x5 + x114*x4*x6 - x152*x6,
+        x114*x3 + x116*x4,
+        x153*x5 + x154*x5 + x6*x93,
+        x153*x6 + x154*x6 - x5*x93,
+        x112*x20 + x145*x22,
+        x123*x88 + x126*x91 + x155*x5,
+        x127*x88 + x128*x91 + x155*x6,
+        x150*x88 - x151*x91 + x20*x97,
     ), 3, 3))
     hooke_axis = ca.densify(ca.vertcat(
-        -x22*x62 + x36*x59*x7,
-        x22*x63 - x36*x5*x59,
-        x36*x5*x62 - x36*x63*x7,
+        -x20*x63 + x34*x6*x60,
+        x20*x64 - x34*x5*x60,
+        x34*x5*x63 - x34*x6*x64,
     ))
     return ca.Function("rrrt_leg_newton_euler", [q, qd, qdd, leg, inertial, gravity, wrench], [tau, f, n, f_base, n_base, F, N, F_base, N_base, hooke_axis], ["q", "qd", "qdd", "leg", "inertial", "gravity", "wrench"], ["tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis"])
