@@ -60,7 +60,8 @@ def prove_barycentric():
     I_o = I_c + m * (c.dot(c) * sp.eye(3) - c * c.T)
     F, N = link_wrench(m, m * c, I_o, omega, omegad, vd)
     F_com = m * (omegad.cross(c) + omega.cross(omega.cross(c)) + vd)
-    if not (matrix_vanishes(F - F_com) and matrix_vanishes(N - (I_c * omegad + omega.cross(I_c * omega) + c.cross(F_com)))):
+    N_com = I_c * omegad + omega.cross(I_c * omega) + c.cross(F_com)
+    if not (matrix_vanishes(F - F_com) and matrix_vanishes(N - N_com)):
         raise AssertionError("the barycentric link wrench is not the centre-of-mass one")
 
 

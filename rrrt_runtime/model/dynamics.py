@@ -140,7 +140,8 @@ def split_parameters(params):
     for block, names in PARAMETER_BLOCKS:
         blocks[block] = params[start:start + len(names)]
         start += len(names)
-    return blocks["geom"], blocks["platform"], blocks["gravity"], blocks["force"], [blocks[f"leg{k}"] for k in (1, 2, 3)]
+    legs = [blocks[f"leg{k}"] for k in (1, 2, 3)]
+    return blocks["geom"], blocks["platform"], blocks["gravity"], blocks["force"], legs
 
 
 OUTPUTS = (

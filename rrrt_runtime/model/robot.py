@@ -624,7 +624,8 @@ def _robot_from_dict(data, name, origin):
                  for k in LINKS]
         platform = _number(f"{origin}: [masses] platform", masses["platform"]) if "platform" in masses else 0.0
         per_leg = [f"{section} {k}" for k, link in zip(LINKS, given)
-                   for section, value in zip(("[masses]", "[centre_of_mass]", "[inertia]"), link) if isinstance(value, PerLeg)]
+                   for section, value in zip(("[masses]", "[centre_of_mass]", "[inertia]"), link)
+                   if isinstance(value, PerLeg)]
         if from_sections and per_leg:
             raise InputError(f"{origin}: {per_leg[0]} is given per leg, but the links' inertial data follow their "
                              "[sections], which every leg shares; expected one value for every leg with [sections] "
