@@ -122,8 +122,8 @@ def leg_joint_motion() -> ca.Function:
 
 
 def leg_newton_euler() -> ca.Function:
-    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base), link inertial forces/moments F, N (3x3), and the Hooke cross's moment axis z4 x z5 (base)."""
-    # Total ops: 744
+    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it."""
+    # Total ops: 716
     # Inputs
     q = ca.SX.sym("q", 5)
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
@@ -134,185 +134,168 @@ def leg_newton_euler() -> ca.Function:
     leg = ca.SX.sym("leg", 6)
     L1, L2, L3, R, r, phi = ca.vertsplit(leg)
     inertial = ca.SX.sym("inertial", 30)
-    m1, m2, m3, c1x, c1y, c1z, c2x, c2y, c2z, c3x, c3y, c3z, I1xx, I1yy, I1zz, I1xy, I1xz, I1yz, I2xx, I2yy, I2zz, I2xy, I2xz, I2yz, I3xx, I3yy, I3zz, I3xy, I3xz, I3yz = ca.vertsplit(inertial)
+    m1, hx1, hy1, hz1, Ixx1, Iyy1, Izz1, Ixy1, Ixz1, Iyz1, m2, hx2, hy2, hz2, Ixx2, Iyy2, Izz2, Ixy2, Ixz2, Iyz2, m3, hx3, hy3, hz3, Ixx3, Iyy3, Izz3, Ixy3, Ixz3, Iyz3 = ca.vertsplit(inertial)
     gravity = ca.SX.sym("gravity", 3)
     g1, g2, g3 = ca.vertsplit(gravity)
     wrench = ca.SX.sym("wrench", 6)
     wf1, wf2, wf3, wn1, wn2, wn3 = ca.vertsplit(wrench)
-    # Intermediate terms (173)
-    x0 = I1zz*ddtheta1
+    # Intermediate terms (156)
+    x0 = Izz1*ddtheta1
     x1 = ca.cos(theta2)
-    x2 = ddtheta1 + ddtheta2
-    x3 = dtheta1 + dtheta2
-    x4 = x3**2
-    x5 = ca.cos(theta1)
-    x6 = ca.sin(theta1)
-    x7 = ca.cos(phi)
-    x8 = g1*x7
-    x9 = ca.sin(phi)
-    x10 = g2*x9
-    x11 = -x10 - x8
-    x12 = g3*x5 + x11*x6
-    x13 = L1*ddtheta1 - x12
-    x14 = ca.sin(theta2)
+    x2 = ca.sin(theta2)
+    x3 = ca.sin(theta1)
+    x4 = ca.cos(theta1)
+    x5 = ca.cos(phi)
+    x6 = ca.sin(phi)
+    x7 = g1*x5 + g2*x6
+    x8 = g3*x3 + x4*x7
+    x9 = g3*x4 - x3*x7
+    x10 = x1*x9 - x2*x8
+    x11 = ddtheta1 + ddtheta2
+    x12 = dtheta1 + dtheta2
+    x13 = x12**2
+    x14 = L1*ddtheta1
     x15 = dtheta1**2
-    x16 = g3*x6
-    x17 = -x11*x5 + x16
-    x18 = -L1*x15 - x17
-    x19 = x1*x13 - x14*x18
-    x20 = m2*(c2x*x2 - c2y*x4 + x19)
-    x21 = ca.sin(theta3)
-    x22 = ca.cos(theta3)
-    x23 = x22*x3
-    x24 = -dtheta3*x23 - x2*x21
-    x25 = x21*x3
-    x26 = dtheta3*x25 - x2*x22
-    x27 = -c3y*dtheta3 - c3z*x23
-    x28 = c3x*dtheta3 + c3z*x25
-    x29 = m3*(L2*x2 - c3x*x26 + c3y*x24 + x19 + x23*x27 - x25*x28)
-    x30 = ca.sin(theta5)
-    x31 = x1*x5 - x14*x6
-    x32 = ca.cos(theta5)
-    x33 = x1*x6 + x14*x5
-    x34 = ca.sin(theta4)
-    x35 = x21*x34
-    x36 = ca.cos(theta4)
-    x37 = x22*x33*x36 - x33*x35
-    x38 = x30*x31 + x32*x37
-    x39 = x21*x36
-    x40 = x22*x34
-    x41 = x39 + x40
-    x42 = x41*x7
-    x43 = -x33
-    x44 = x22*x31*x36 - x31*x35
-    x45 = x30*x43 + x32*x44
-    x46 = x32*x42 + x45*x9
-    x47 = x41*x9
-    x48 = -x32*x47 + x45*x7
-    x49 = -wf1*x48 - wf2*x46 - wf3*x38
-    x50 = -x30*x37 + x31*x32
-    x51 = -x30*x44 + x32*x43
-    x52 = x30*x47 + x51*x7
-    x53 = -x30*x42 + x51*x9
-    x54 = -wf1*x52 - wf2*x53 - wf3*x50
-    x55 = x30*x49 + x32*x54
-    x56 = x29 + x55
-    x57 = x20 + x56
-    x58 = m2*(-c2x*x4 - c2y*x2 + x1*x18 + x13*x14)
-    x59 = g1*x9
-    x60 = g2*x7 - x59
-    x61 = c3x*x23 - c3y*x25
-    x62 = -L2*x4 + x1*x18 + x13*x14
-    x63 = m3*(-c3y*ddtheta3 + c3z*x26 - dtheta3*x28 - x21*x60 + x22*x62 - x23*x61)
-    x64 = x33*x39 + x33*x40
-    x65 = -x22*x36 + x35
-    x66 = x31*x39 + x31*x40
-    x67 = x65*x7 + x66*x9
-    x68 = -x65*x9 + x66*x7
-    x69 = wf1*x68 + wf2*x67 + wf3*x64
-    x70 = -x30*x54 + x32*x49
-    x71 = -x34*x69 + x36*x70 + x63
-    x72 = x22*x71
-    x73 = m3*(c3x*ddtheta3 - c3z*x24 + dtheta3*x27 - x21*x62 - x22*x60 + x25*x61)
-    x74 = x34*x70 + x36*x69
-    x75 = x73 + x74
-    x76 = x21*x75
-    x77 = x58 + x72 - x76
-    x78 = x1*x57 + x14*x77
-    x79 = c1x*ddtheta1 - c1y*x15 - x12
-    x80 = m1*x79
-    x81 = m1*(-c1x*x15 - c1y*ddtheta1 - x17)
-    x82 = I2zz*x2
-    x83 = -wn1*x48 - wn2*x46 - wn3*x38
-    x84 = -wn1*x52 - wn2*x53 - wn3*x50
-    x85 = -x30*x84 + x32*x83
-    x86 = wn1*x68 + wn2*x67 + wn3*x64
-    x87 = -I3xy*x25 - I3yy*x23 + I3yz*dtheta3
-    x88 = -I3xz*x25 - I3yz*x23 + I3zz*dtheta3
-    x89 = I3xx*x24 + I3xy*x26 + I3xz*ddtheta3 - dtheta3*x87 - x23*x88
-    x90 = c3y*x29 - c3z*x73 - x34*x86 + x36*x85 + x89
-    x91 = -I3xx*x25 - I3xy*x23 + I3xz*dtheta3
-    x92 = I3xy*x24 + I3yy*x26 + I3yz*ddtheta3 + dtheta3*x91 + x25*x88
-    x93 = -L3*x55 - c3x*x29 + c3z*x63 + x34*x85 + x36*x86 + x92
-    x94 = L2*x56 + c2x*x20 - c2y*x58 - x21*x90 - x22*x93 + x82
-    x95 = L1*x78 + c1x*x80 - c1y*x81 + x0 + x94
-    x96 = x30*x83 + x32*x84
-    x97 = I3xz*x24 + I3yz*x26 + I3zz*ddtheta3 + x23*x91 - x25*x87
-    x98 = L3*x74 + c3x*x73 - c3y*x63 + x96 + x97
-    x99 = -x86
-    x100 = x1*x77 - x14*x57 + x81
-    x101 = x78 + x80
-    x102 = m1*x60
-    x103 = m2*x60
-    x104 = x21*x71
-    x105 = x22*x75
-    x106 = x102 + x103 - x104 - x105
-    x107 = x104 + x105
-    x108 = m2*x60 - x107
-    x109 = -x69
-    x110 = x22*x90
-    x111 = x21*x93
-    x112 = I2xz*x2 - I2yz*x4
-    x113 = c2y*x103 - c2z*x20 + x110 - x111 + x112
-    x114 = I2xz*x4 + I2yz*x2
-    x115 = L2*x107 - c2x*x103 + c2z*x58 + x114 + x98
-    x116 = I1xz*ddtheta1 - I1yz*x15
-    x117 = c1y*x102 - c1z*x80 + x1*x113 - x115*x14 + x116
-    x118 = I1xz*x15 + I1yz*ddtheta1
-    x119 = -L1*x108 - c1x*x102 + c1z*x81 + x1*x115 + x113*x14 + x118
-    x120 = x101*x6
-    x121 = x43*x57
-    x122 = x31*x77
-    x123 = x43*x56
-    x124 = x21*x9
-    x125 = -x124 + x22*x31*x7
-    x126 = x22*x9
-    x127 = x21*x7
-    x128 = -x126 - x127*x31
-    x129 = x126*x31 + x127
-    x130 = -x124*x31 + x22*x7
-    x131 = -x65
-    x132 = -x66
-    x133 = -x131*x9 + x132*x7
-    x134 = x43*x55
-    x135 = x44*x7 - x47
-    x136 = x131*x7 + x132*x9
-    x137 = x42 + x44*x9
-    x138 = -x64
-    x139 = x119*x6
-    x140 = x113*x31
-    x141 = x115*x43
-    x142 = x43*x98
-    x143 = x43*x96
-    x144 = m1*x5
-    x145 = m1*x16 + x10*x144 + x144*x8 + x81
-    x146 = m1*x6
-    x147 = g3*m1*x5 + m1*x79 - x10*x146 - x146*x8
-    x148 = g2*x7
-    x149 = -m1*x148 + m1*x59 + x102
-    x150 = g3*m2
-    x151 = m2*x31
-    x152 = x10*x151 + x150*x33 + x151*x8 + x58
-    x153 = m2*x43
-    x154 = x10*x153 + x150*x31 + x153*x8 + x20
-    x155 = -m2*x148 + m2*x59 + x103
-    x156 = g3*m3
-    x157 = x22*x33
-    x158 = g2*m3
-    x159 = g1*m3
-    x160 = x125*x159 + x129*x158 + x156*x157 + x63
-    x161 = x21*x33
-    x162 = x128*x159 + x130*x158 - x156*x161 + x73
-    x163 = m3*x43
-    x164 = x10*x163 + x156*x31 + x163*x8 + x29
-    x165 = x147*x6
-    x166 = x152*x31
-    x167 = x154*x43
-    x168 = x164*x43
-    x169 = x118*x6
-    x170 = x112*x31
-    x171 = x114*x43
-    x172 = x43*x97
+    x16 = L1*x15
+    x17 = x1*x14 + x16*x2
+    x18 = hx2*x11 - hy2*x13 + m2*x17
+    x19 = ca.sin(theta5)
+    x20 = x1*x4 - x2*x3
+    x21 = ca.cos(theta5)
+    x22 = x1*x3 + x2*x4
+    x23 = ca.sin(theta3)
+    x24 = ca.sin(theta4)
+    x25 = x23*x24
+    x26 = ca.cos(theta3)
+    x27 = ca.cos(theta4)
+    x28 = -x22*x25 + x22*x26*x27
+    x29 = x19*x20 + x21*x28
+    x30 = x23*x27
+    x31 = x24*x26
+    x32 = x30 + x31
+    x33 = x32*x5
+    x34 = -x22
+    x35 = -x20*x25 + x20*x26*x27
+    x36 = x19*x34 + x21*x35
+    x37 = x21*x33 + x36*x6
+    x38 = x32*x6
+    x39 = -x21*x38 + x36*x5
+    x40 = -wf1*x39 - wf2*x37 - wf3*x29
+    x41 = -x19*x28 + x20*x21
+    x42 = -x19*x35 + x21*x34
+    x43 = x19*x38 + x42*x5
+    x44 = -x19*x33 + x42*x6
+    x45 = -wf1*x43 - wf2*x44 - wf3*x41
+    x46 = x19*x40 + x21*x45
+    x47 = x12*x23
+    x48 = dtheta3*x47 - x11*x26
+    x49 = x12*x26
+    x50 = -dtheta3*x49 - x11*x23
+    x51 = dtheta3*hx3 + hz3*x47
+    x52 = -dtheta3*hy3 - hz3*x49
+    x53 = L2*x11 + x17
+    x54 = -hx3*x48 + hy3*x50 + m3*x53 - x47*x51 + x49*x52
+    x55 = -m3*x10 + x46 + x54
+    x56 = -m2*x10 + x18 + x55
+    x57 = x1*x8 + x2*x9
+    x58 = g1*x6 - g2*x5
+    x59 = -x23*x57 - x26*x58
+    x60 = x22*x30 + x22*x31
+    x61 = x25 - x26*x27
+    x62 = x20*x30 + x20*x31
+    x63 = x5*x61 + x6*x62
+    x64 = x5*x62 - x6*x61
+    x65 = wf1*x64 + wf2*x63 + wf3*x60
+    x66 = -x19*x45 + x21*x40
+    x67 = x24*x66 + x27*x65
+    x68 = hx3*x49 - hy3*x47
+    x69 = x1*x16
+    x70 = L1*ddtheta1*x2 - L2*x13 - x69
+    x71 = ddtheta3*hx3 + dtheta3*x52 - hz3*x50 - m3*x23*x70 + x47*x68
+    x72 = -m3*x59 + x67 + x71
+    x73 = x23*x72
+    x74 = -x23*x58 + x26*x57
+    x75 = ddtheta3*hy3 + dtheta3*x51 - hz3*x48 - m3*x26*x70 + x49*x68
+    x76 = -m3*x74 - x24*x65 + x27*x66 - x75
+    x77 = x14*x2 - x69
+    x78 = hx2*x13 + hy2*x11 - m2*x77
+    x79 = -m2*x57 + x26*x76 - x73 - x78
+    x80 = x1*x56 + x2*x79
+    x81 = -wn1*x39 - wn2*x37 - wn3*x29
+    x82 = -wn1*x43 - wn2*x44 - wn3*x41
+    x83 = -x19*x82 + x21*x81
+    x84 = wn1*x64 + wn2*x63 + wn3*x60
+    x85 = -Ixy3*x47 - Iyy3*x49 + Iyz3*dtheta3
+    x86 = hz3*x70
+    x87 = -Ixz3*x47 - Iyz3*x49 + Izz3*dtheta3
+    x88 = Ixx3*x50 + Ixy3*x48 + Ixz3*ddtheta3 - dtheta3*x85 + hy3*x53 + x23*x86 - x49*x87
+    x89 = -hy3*x10 + hz3*x59 - x24*x84 + x27*x83 + x88
+    x90 = -Ixx3*x47 - Ixy3*x49 + Ixz3*dtheta3
+    x91 = Ixy3*x50 + Iyy3*x48 + Iyz3*ddtheta3 + dtheta3*x90 - hx3*x53 + x26*x86 + x47*x87
+    x92 = -L3*x46 + hx3*x10 - hz3*x74 + x24*x83 + x27*x84 + x91
+    x93 = Izz2*x11 + hx2*x17 - hy2*x77
+    x94 = L2*x55 - hx2*x10 + hy2*x57 - x23*x89 - x26*x92 + x93
+    x95 = L1*x80 - hx1*x9 + hy1*x8 + x0 + x94
+    x96 = x19*x81 + x21*x82
+    x97 = Ixz3*x50 + Iyz3*x48 + Izz3*ddtheta3 - hx3*x23*x70 - hy3*x26*x70 - x47*x85 + x49*x90
+    x98 = L3*x67 - hx3*x59 + hy3*x74 + x96 + x97
+    x99 = -x84
+    x100 = ddtheta1*hy1 + hx1*x15
+    x101 = -m1*x8 + x1*x79 - x100 - x2*x56
+    x102 = ddtheta1*hx1 - hy1*x15
+    x103 = -m1*x9 + x102 + x80
+    x104 = x23*x76 + x26*x72
+    x105 = m2*x58 + x104
+    x106 = -m1*x58 - x105
+    x107 = -x105
+    x108 = -x65
+    x109 = x23*x92
+    x110 = -Ixz2*x11 + Iyz2*x13 + hz2*x17
+    x111 = -hy2*x58 + hz2*x10 - x109 - x110 + x26*x89
+    x112 = Ixz2*x13 + Iyz2*x11 + hz2*x77
+    x113 = L2*x104 + hx2*x58 - hz2*x57 + x112 + x98
+    x114 = Ixz1*ddtheta1 - Iyz1*x15
+    x115 = -hy1*x58 + hz1*x9 + x1*x111 - x113*x2 + x114
+    x116 = Ixz1*x15 + Iyz1*ddtheta1
+    x117 = -L1*x107 + hx1*x58 - hz1*x8 + x1*x113 + x111*x2 + x116
+    x118 = x103*x3
+    x119 = x34*x56
+    x120 = x20*x79
+    x121 = x34*x55
+    x122 = x23*x6
+    x123 = -x122 + x20*x26*x5
+    x124 = x26*x6
+    x125 = x23*x5
+    x126 = -x124 - x125*x20
+    x127 = x124*x20 + x125
+    x128 = -x122*x20 + x26*x5
+    x129 = -x61
+    x130 = -x62
+    x131 = -x129*x6 + x130*x5
+    x132 = x34*x46
+    x133 = x35*x5 - x38
+    x134 = x129*x5 + x130*x6
+    x135 = x33 + x35*x6
+    x136 = -x60
+    x137 = x117*x3
+    x138 = x111*x20
+    x139 = x113*x34
+    x140 = x34*x98
+    x141 = x34*x96
+    x142 = -x100
+    x143 = -x78
+    x144 = -x75
+    x145 = -x110
+    x146 = x102*x3
+    x147 = x18*x34
+    x148 = x143*x20
+    x149 = x34*x54
+    x150 = x22*x26
+    x151 = x22*x23
+    x152 = x116*x3
+    x153 = x145*x20
+    x154 = x112*x34
+    x155 = x34*x97
     # Outputs
     tau = ca.densify(ca.vertcat(
         x95,
@@ -322,120 +305,120 @@ def leg_newton_euler() -> ca.Function:
         x99,
     ))
     f = ca.densify(ca.reshape(ca.vertcat(
-        x100,
         x101,
+        x103,
         x106,
-        x77,
-        x57,
-        x108,
-        x71,
-        x75,
+        x79,
         x56,
-        x70,
-        x69,
+        x107,
+        x76,
+        x72,
         x55,
-        x49,
-        x54,
-        x109,
+        x66,
+        x65,
+        x46,
+        x40,
+        x45,
+        x108,
     ), 3, 5))
     n = ca.densify(ca.reshape(ca.vertcat(
-        x117,
-        x119,
-        x95,
-        x113,
         x115,
+        x117,
+        x95,
+        x111,
+        x113,
         x94,
-        x90,
-        x93,
+        x89,
+        x92,
         x98,
-        x85,
-        x86,
-        x96,
         x83,
         x84,
+        x96,
+        x81,
+        x82,
         x99,
     ), 3, 5))
     f_base = ca.densify(ca.reshape(ca.vertcat(
-        x100*x5*x7 + x106*x9 - x120*x7,
-        x100*x5*x9 - x106*x7 - x120*x9,
-        x100*x6 + x101*x5,
-        x108*x9 + x121*x7 + x122*x7,
-        -x108*x7 + x121*x9 + x122*x9,
-        x31*x57 + x33*x77,
-        x123*x7 + x125*x71 + x128*x75,
-        x123*x9 + x129*x71 + x130*x75,
-        x31*x56 + x33*x72 - x33*x76,
-        x133*x69 + x134*x7 + x135*x70,
-        x134*x9 + x136*x69 + x137*x70,
-        x138*x69 + x31*x55 + x37*x70,
-        x109*x68 + x48*x49 + x52*x54,
-        x109*x67 + x46*x49 + x53*x54,
-        x109*x64 + x38*x49 + x50*x54,
+        x101*x4*x5 + x106*x6 - x118*x5,
+        x101*x4*x6 - x106*x5 - x118*x6,
+        x101*x3 + x103*x4,
+        x107*x6 + x119*x5 + x120*x5,
+        -x107*x5 + x119*x6 + x120*x6,
+        x20*x56 + x22*x79,
+        x121*x5 + x123*x76 + x126*x72,
+        x121*x6 + x127*x76 + x128*x72,
+        x20*x55 + x22*x26*x76 - x22*x73,
+        x131*x65 + x132*x5 + x133*x66,
+        x132*x6 + x134*x65 + x135*x66,
+        x136*x65 + x20*x46 + x28*x66,
+        x108*x64 + x39*x40 + x43*x45,
+        x108*x63 + x37*x40 + x44*x45,
+        x108*x60 + x29*x40 + x41*x45,
     ), 3, 5))
     n_base = ca.densify(ca.reshape(ca.vertcat(
-        x117*x5*x7 - x139*x7 + x9*x95,
-        x117*x5*x9 - x139*x9 - x7*x95,
-        x117*x6 + x119*x5,
-        x140*x7 + x141*x7 + x9*x94,
-        x140*x9 + x141*x9 - x7*x94,
-        x113*x33 + x115*x31,
-        x125*x90 + x128*x93 + x142*x7,
-        x129*x90 + x130*x93 + x142*x9,
-        x110*x33 - x111*x33 + x31*x98,
-        x133*x86 + x135*x85 + x143*x7,
-        x136*x86 + x137*x85 + x143*x9,
-        x138*x86 + x31*x96 + x37*x85,
-        x48*x83 + x52*x84 + x68*x99,
-        x46*x83 + x53*x84 + x67*x99,
-        x38*x83 + x50*x84 + x64*x99,
+        x115*x4*x5 - x137*x5 + x6*x95,
+        x115*x4*x6 - x137*x6 - x5*x95,
+        x115*x3 + x117*x4,
+        x138*x5 + x139*x5 + x6*x94,
+        x138*x6 + x139*x6 - x5*x94,
+        x111*x22 + x113*x20,
+        x123*x89 + x126*x92 + x140*x5,
+        x127*x89 + x128*x92 + x140*x6,
+        -x109*x22 + x20*x98 + x22*x26*x89,
+        x131*x84 + x133*x83 + x141*x5,
+        x134*x84 + x135*x83 + x141*x6,
+        x136*x84 + x20*x96 + x28*x83,
+        x39*x81 + x43*x82 + x64*x99,
+        x37*x81 + x44*x82 + x63*x99,
+        x29*x81 + x41*x82 + x60*x99,
     ), 3, 5))
     F = ca.densify(ca.reshape(ca.vertcat(
-        x145,
-        x147,
-        x149,
-        x152,
-        x154,
-        x155,
-        x160,
-        x162,
-        x164,
+        x142,
+        x102,
+        0,
+        x143,
+        x18,
+        0,
+        x144,
+        x71,
+        x54,
     ), 3, 3))
     N = ca.densify(ca.reshape(ca.vertcat(
-        x116,
-        x118,
-        x0,
-        x112,
         x114,
-        x82,
-        x89,
-        x92,
+        x116,
+        x0,
+        x145,
+        x112,
+        x93,
+        x88,
+        x91,
         x97,
     ), 3, 3))
     F_base = ca.densify(ca.reshape(ca.vertcat(
-        x145*x5*x7 + x149*x9 - x165*x7,
-        x145*x5*x9 - x149*x7 - x165*x9,
-        x145*x6 + x147*x5,
-        x155*x9 + x166*x7 + x167*x7,
-        -x155*x7 + x166*x9 + x167*x9,
-        x152*x33 + x154*x31,
-        x125*x160 + x128*x162 + x168*x7,
-        x129*x160 + x130*x162 + x168*x9,
-        x157*x160 - x161*x162 + x164*x31,
+        x142*x4*x5 - x146*x5,
+        x142*x4*x6 - x146*x6,
+        x102*x4 + x142*x3,
+        x147*x5 + x148*x5,
+        x147*x6 + x148*x6,
+        x143*x22 + x18*x20,
+        x123*x144 + x126*x71 + x149*x5,
+        x127*x144 + x128*x71 + x149*x6,
+        x144*x150 - x151*x71 + x20*x54,
     ), 3, 3))
     N_base = ca.densify(ca.reshape(ca.vertcat(
-        x0*x9 + x116*x5*x7 - x169*x7,
-        -x0*x7 + x116*x5*x9 - x169*x9,
-        x116*x6 + x118*x5,
-        x170*x7 + x171*x7 + x82*x9,
-        x170*x9 + x171*x9 - x7*x82,
-        x112*x33 + x114*x31,
-        x125*x89 + x128*x92 + x172*x7,
-        x129*x89 + x130*x92 + x172*x9,
-        x157*x89 - x161*x92 + x31*x97,
+        x0*x6 + x114*x4*x5 - x152*x5,
+        -x0*x5 + x114*x4*x6 - x152*x6,
+        x114*x3 + x116*x4,
+        x153*x5 + x154*x5 + x6*x93,
+        x153*x6 + x154*x6 - x5*x93,
+        x112*x20 + x145*x22,
+        x123*x88 + x126*x91 + x155*x5,
+        x127*x88 + x128*x91 + x155*x6,
+        x150*x88 - x151*x91 + x20*x97,
     ), 3, 3))
     hooke_axis = ca.densify(ca.vertcat(
-        -x31*x67 + x43*x64*x9,
-        x31*x68 - x43*x64*x7,
-        x43*x67*x7 - x43*x68*x9,
+        -x20*x63 + x34*x6*x60,
+        x20*x64 - x34*x5*x60,
+        x34*x5*x63 - x34*x6*x64,
     ))
     return ca.Function("rrrt_leg_newton_euler", [q, qd, qdd, leg, inertial, gravity, wrench], [tau, f, n, f_base, n_base, F, N, F_base, N_base, hooke_axis], ["q", "qd", "qdd", "leg", "inertial", "gravity", "wrench"], ["tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis"])

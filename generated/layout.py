@@ -23,7 +23,7 @@ LEG_ANGLE = 'phi'
 #: The robot's geometry vector (Geometry.vector(), `geom`).
 GEOMETRY = ('L1', 'L2', 'L3_1', 'L3_2', 'L3_3', 'R', 'r')
 #: A leg's inertial parameters (`inertial`).
-INERTIAL = ('m1', 'm2', 'm3', 'c1x', 'c1y', 'c1z', 'c2x', 'c2y', 'c2z', 'c3x', 'c3y', 'c3z', 'I1xx', 'I1yy', 'I1zz', 'I1xy', 'I1xz', 'I1yz', 'I2xx', 'I2yy', 'I2zz', 'I2xy', 'I2xz', 'I2yz', 'I3xx', 'I3yy', 'I3zz', 'I3xy', 'I3xz', 'I3yz')
+INERTIAL = ('m1', 'hx1', 'hy1', 'hz1', 'Ixx1', 'Iyy1', 'Izz1', 'Ixy1', 'Ixz1', 'Iyz1', 'm2', 'hx2', 'hy2', 'hz2', 'Ixx2', 'Iyy2', 'Izz2', 'Ixy2', 'Ixz2', 'Iyz2', 'm3', 'hx3', 'hy3', 'hz3', 'Ixx3', 'Iyy3', 'Izz3', 'Ixy3', 'Ixz3', 'Iyz3')
 #: Rows of the branch array: a sign per leg each.
 BRANCH = ('elbow', 'wrist')
 #: Shape of the robot's branch array.
