@@ -168,6 +168,7 @@ def newton_euler(a_mats):
         "F": sp.Matrix.hstack(*Fs), "N": sp.Matrix.hstack(*Ns),
         "F_base": sp.Matrix.hstack(*(frame_rot[i] * F for i, F in enumerate(Fs))),
         "N_base": sp.Matrix.hstack(*(frame_rot[i] * N for i, N in enumerate(Ns))),
+        "h_base": sp.Matrix.hstack(*(frame_rot[i] * first_moments[i] for i in range(LINK_COUNT))),
         "hooke_axis": hooke_axis,
     }
 
@@ -192,10 +193,11 @@ def derive():
             "leg_newton_euler",
             "Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke "
             "centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about "
-            "frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke "
-            "cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it.",
+            "frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), the links' first "
+            "moments m c in the base frame h_base (3x3), and the Hooke cross's moment axis z4 x z5 (base). The "
+            "inertial input is barycentric: tau, f, n are linear in it.",
             ne_inputs,
             tuple((name, ne[name]) for name in
-                  ("tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis")),
+                  ("tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "h_base", "hooke_axis")),
         ),
     ]

@@ -122,8 +122,8 @@ def leg_joint_motion() -> ca.Function:
 
 
 def leg_newton_euler() -> ca.Function:
-    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it."""
-    # Total ops: 716
+    """Newton-Euler recursion of one leg with the platform's wrench (f, n; base frame, at the Hooke centre) on it: joint torques tau (5), joint forces/moments f, n (3x5, frame i and base; n about frame i's origin), link inertial forces/moments F, N (3x3; N about frame j's origin), the links' first moments m c in the base frame h_base (3x3), and the Hooke cross's moment axis z4 x z5 (base). The inertial input is barycentric: tau, f, n are linear in it."""
+    # Total ops: 763
     # Inputs
     q = ca.SX.sym("q", 5)
     theta1, theta2, theta3, theta4, theta5 = ca.vertsplit(q)
@@ -139,7 +139,7 @@ def leg_newton_euler() -> ca.Function:
     g1, g2, g3 = ca.vertsplit(gravity)
     wrench = ca.SX.sym("wrench", 6)
     wf1, wf2, wf3, wn1, wn2, wn3 = ca.vertsplit(wrench)
-    # Intermediate terms (156)
+    # Intermediate terms (160)
     x0 = Izz1*ddtheta1
     x1 = ca.cos(theta2)
     x2 = ca.sin(theta2)
@@ -296,6 +296,10 @@ def leg_newton_euler() -> ca.Function:
     x153 = x145*x20
     x154 = x112*x34
     x155 = x34*x97
+    x156 = hy1*x3
+    x157 = hx2*x20
+    x158 = hy2*x34
+    x159 = hz3*x34
     # Outputs
     tau = ca.densify(ca.vertcat(
         x95,
@@ -416,9 +420,20 @@ def leg_newton_euler() -> ca.Function:
         x127*x88 + x128*x91 + x155*x6,
         x150*x88 - x151*x91 + x20*x97,
     ), 3, 3))
+    h_base = ca.densify(ca.reshape(ca.vertcat(
+        hx1*x4*x5 + hz1*x6 - x156*x5,
+        hx1*x4*x6 - hz1*x5 - x156*x6,
+        hx1*x3 + hy1*x4,
+        hz2*x6 + x157*x5 + x158*x5,
+        -hz2*x5 + x157*x6 + x158*x6,
+        hx2*x22 + hy2*x20,
+        hx3*x123 + hy3*x126 + x159*x5,
+        hx3*x127 + hy3*x128 + x159*x6,
+        hx3*x150 - hy3*x151 + hz3*x20,
+    ), 3, 3))
     hooke_axis = ca.densify(ca.vertcat(
         -x20*x63 + x34*x6*x60,
         x20*x64 - x34*x5*x60,
         x34*x5*x63 - x34*x6*x64,
     ))
-    return ca.Function("rrrt_leg_newton_euler", [q, qd, qdd, leg, inertial, gravity, wrench], [tau, f, n, f_base, n_base, F, N, F_base, N_base, hooke_axis], ["q", "qd", "qdd", "leg", "inertial", "gravity", "wrench"], ["tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "hooke_axis"])
+    return ca.Function("rrrt_leg_newton_euler", [q, qd, qdd, leg, inertial, gravity, wrench], [tau, f, n, f_base, n_base, F, N, F_base, N_base, h_base, hooke_axis], ["q", "qd", "qdd", "leg", "inertial", "gravity", "wrench"], ["tau", "f", "n", "f_base", "n_base", "F", "N", "F_base", "N_base", "h_base", "hooke_axis"])

@@ -423,25 +423,23 @@ def test_every_link_obeys_newton_with_the_reported_reactions(recursion_states):
 
 
 def test_every_link_obeys_euler_with_the_reported_reactions(recursion_states):
-    """About link j's frame origin o_j: n_j - n_{j+1} - (o_{j+1} - o_j) x f_{j+1} + (c_j - o_j) x m_j g
-    = N_inertial_base_j (the moment about o_j of the link's weight, which acts at c_j)."""
+    """About link j's centre of mass c_j: n_j + (o_j - c_j) x f_j - n_{j+1} - (o_{j+1} - c_j) x f_{j+1}
+    = N_inertial_base_j (gravity acts at c_j and has no moment about it)."""
     for robot, _, states in recursion_states:
         com = [np.array(c) for c in robot.inertial.com]
-        m, g = robot.inertial.masses, np.array(robot.gravity)
         for p, pd, pdd, v, frames, f_scale, n_scale in states:
             for k, (Rm, o) in enumerate(frames):
                 fb, nb = v["f_base"][k], v["n_base"][k]
                 for j in range(3):
-                    moment = (nb[j] - nb[j + 1] - np.cross(o[j + 1] - o[j], fb[j + 1])
-                              + np.cross(Rm[j] @ com[j], m[j] * g))
+                    c = o[j] + Rm[j] @ com[j]
+                    moment = nb[j] + np.cross(o[j] - c, fb[j]) - nb[j + 1] - np.cross(o[j + 1] - c, fb[j + 1])
                     assert np.abs(moment - v["N_inertial_base"][k, j]).max() <= REL * n_scale, (k, j)
 
 
 def test_inertial_forces_and_moments_match_the_reference_body_motion(recursion_states):
-    """F_inertial_base = m a_c and N_inertial_base = I alpha + omega x I omega + (c - o) x m a_c (base
-    frame, I about the COM: the moment about the frame origin o), with a_c, omega, alpha the exact AD
-    derivatives of the virtual-work reference's body kinematics: an independent check of the
-    recursion's forward pass."""
+    """F_inertial_base = m a_c and N_inertial_base = I alpha + omega x I omega (base frame, I about the
+    COM), with a_c, omega, alpha the exact AD derivatives of the virtual-work reference's body
+    kinematics: an independent check of the recursion's forward pass."""
     import casadi as ca
 
     for robot, params, states in recursion_states:
@@ -457,7 +455,7 @@ def test_inertial_forces_and_moments_match_the_reference_body_motion(recursion_s
                 for j in range(3):
                     b = 3 * k + j
                     I = Rm[j] @ np.array(robot.inertial.inertia[j]) @ Rm[j].T
-                    N = I @ alpha[b] + np.cross(w[b], I @ w[b]) + np.cross(Rm[j] @ robot.inertial.com[j], m[j] * a[b])
+                    N = I @ alpha[b] + np.cross(w[b], I @ w[b])
                     assert np.abs(v["N_inertial_base"][k, j] - N).max() <= REL * n_scale, (k, j)
             for k in range(3):
                 for j in range(3):

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ..core.types import FloatArray, Symbolic
 
-from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, JOINT_COUNT, LEGS, LINK_COUNT
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, INERTIAL, JOINT_COUNT, LEGS, LINK_COUNT
 
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
@@ -40,13 +40,12 @@ from .trajectory import Trajectory
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
 #: Per leg k, link j = 1..3 (frame j): the barycentric parameters of the generated leg_newton_euler
 #: (mass, first moment h = m c, inertia about frame j's origin), legk_ + its names.
-_LINK_INERTIAL = ("m", "hx", "hy", "hz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 PARAMETER_BLOCKS = (
-    ("geom", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
+    ("geom", GEOMETRY),
     ("platform", ("m_platform",)),
     ("gravity", ("gravity_x", "gravity_y", "gravity_z")),
     ("force", ("platform_force_x", "platform_force_y", "platform_force_z")),
-) + tuple((f"leg{k}", tuple(f"leg{k}_{name}{j}" for j in (1, 2, 3) for name in _LINK_INERTIAL)) for k in (1, 2, 3))
+) + tuple((f"leg{k}", tuple(f"leg{k}_{name}" for name in INERTIAL)) for k in range(1, LEGS + 1))
 #: The name of every entry of `params`, in order: the index of a parameter is PARAMETER_NAMES.index(name).
 PARAMETER_NAMES = tuple(name for _, names in PARAMETER_BLOCKS for name in names)
 N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BLOCKS[-1][1]), len(PARAMETER_NAMES)
@@ -191,8 +190,7 @@ OUTPUTS = (
     ("f_base", "the same forces in the base frame (15x3), N"),
     ("n_base", "the same moments in the base frame (15x3), N·m"),
     ("F_inertial", "inertial force m v̇_c of links 1-3, frame j ((leg·3 + link) x 3), N"),
-    ("N_inertial", "inertial moment of links 1-3 about frame j's origin O_j, I_O ω̇ + ω × I_O ω + m c × a_O "
-                   "(= I_C ω̇ + ω × I_C ω + c × m v̇_c), frame j (9x3), N·m"),
+    ("N_inertial", "inertial moment I ω̇ + ω × I ω of links 1-3 about their centres of mass, frame j (9x3), N·m"),
     ("F_inertial_base", "inertial forces in the base frame (9x3), N"),
     ("N_inertial_base", "inertial moments in the base frame (9x3), N·m"),
     ("wrench", "force and moment the platform exerts on leg k at its Hooke centre, base frame (3x6)"),
@@ -235,6 +233,7 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
             if friction else ca.SX.zeros(3)
         wrench = ca.vertcat(f_sym[:, k], hooke_moment + mu_sym[k] * axis)
         out = dict(zip(newton_euler.name_out(), newton_euler(q, qd, qdd, leg, inertial, gravity, wrench)))
+        out["N"], out["N_base"] = _about_centres(out, inertial)
         passive = out["tau"][1:3] - tau_f[1:3]
         A = ca.jacobian(passive, f_sym[:, k])  # the torques are affine in f_k
         beta = -ca.substitute(passive, ca.vertcat(f_sym[:, k], mu_sym[k]), ca.SX.zeros(4))
@@ -295,6 +294,20 @@ def _friction_torques(qd: ca.SX, friction: ca.SX, load: ca.SX) -> ca.SX:
     viscous = ca.vertcat(friction[1], *([friction[3]] * 4))
     coulomb = coulomb0 + friction[5] * load
     return -(coulomb * ca.tanh(qd / friction[4]) + viscous * qd)
+
+
+def _about_centres(out: dict[str, ca.SX], inertial: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """The links' inertial moments about their centres of mass c = h / m, N_C = N_O − c × F (frame j and
+    base), from the recursion's moments about the frame origins (barycentric, hence linear in the
+    parameters); a massless link (h = 0, F = 0) keeps N_O."""
+    moments, moments_base = [], []
+    for j in range(LINK_COUNT):
+        m = inertial[INERTIAL.index(f"m{j + 1}")]
+        h = ca.vertcat(*(inertial[INERTIAL.index(f"h{axis}{j + 1}")] for axis in "xyz"))
+        per_mass = ca.if_else(m > 0, 1 / m, 0)  # if_else gives exactly 0 where m = 0, not 0 · inf
+        moments.append(out["N"][:, j] - ca.cross(per_mass * h, out["F"][:, j]))
+        moments_base.append(out["N_base"][:, j] - ca.cross(per_mass * out["h_base"][:, j], out["F_base"][:, j]))
+    return ca.horzcat(*moments), ca.horzcat(*moments_base)
 
 
 def _hooke_friction_moment(newton_euler: ca.Function, q: ca.SX, qd: ca.SX, qdd: ca.SX, leg: ca.SX, inertial: ca.SX,
