@@ -150,11 +150,17 @@ def _check_state(robot, p, branch, where):
         raise UnreachableError(f"{where}: leg {k + 1} {what} the platform at p = {np.round(p, 9).tolist()} m")
     params, extra = model_inputs(robot)
     M = np.asarray(mass_matrix_function(bool(extra))(p, np.zeros(3), params, branch, *extra)[0])
+    require_positive_definite(robot, M, where, "M p̈ = Jᵀ τ − h then determines no acceleration; the forward dynamics")
+
+
+def require_positive_definite(robot, M, where, consequence):
+    """InputError unless the mass matrix M (3x3, kg) is positive definite; `consequence` says what
+    fails without it and what needs it (the message adds: "needs masses > 0")."""
     eig = np.linalg.eigvalsh((M + M.T) / 2)
     if not eig[0] > MASS_MATRIX_TOL * eig[-1]:
         raise InputError(f"robot '{robot.name}': the mass matrix at {where} is not positive definite (eigenvalues "
-                         f"{np.round(eig, 12).tolist()} kg): M p̈ = Jᵀ τ − h then determines no acceleration; the "
-                         "forward dynamics needs masses > 0 ([masses]: the platform's or the links')")
+                         f"{np.round(eig, 12).tolist()} kg): {consequence} needs masses > 0 ([masses]: the "
+                         "platform's or the links')")
 
 
 # --- the reference and the torque laws -------------------------------------------------------------
