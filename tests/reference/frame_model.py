@@ -3,6 +3,12 @@
 hinges and a rigid platform as linear constraints on the nodal displacements (Lagrange
 multipliers). It shares no code with rrrt_runtime.
 
+Modal analysis: point masses on nodes and beam masses, either "consistent" (Przemieniecki §11:
+linear axial and cubic Hermite bending shape functions, no rotary or torsional inertia: a slender
+rod's mass) or "rigid" (the translations interpolated linearly between the ends: exactly a slender
+rod's kinetic energy while the element moves rigidly, its bending carrying no inertia of its own);
+the constrained eigenproblem K u = ω² M u on the null space of the constraints.
+
 Nodal unknowns: (u, θ), 6 per node, global axes. A beam joins two nodes; its local x axis runs
 from the first to the second, its local y and z axes are given (the section's axes).
 """
@@ -30,14 +36,34 @@ def beam_stiffness_local(L, E, G, A, Iy, Iz, J):
     return k
 
 
+def beam_mass_local(L, m, kind):
+    """12x12 mass of a beam of mass m in its local axes (DOFs as beam_stiffness_local); kind
+    "consistent" or "rigid" (the module docstring says which is which)."""
+    M = np.zeros((12, 12))
+    bar = m / 6 * np.array([[2.0, 1.0], [1.0, 2.0]])
+    if kind == "rigid":
+        for a in range(3):
+            M[np.ix_([a, 6 + a], [a, 6 + a])] = bar
+        return M
+    M[np.ix_([0, 6], [0, 6])] = bar
+    hermite = m / 420 * np.array([[156, 22 * L, 54, -13 * L], [22 * L, 4 * L ** 2, 13 * L, -3 * L ** 2],
+                                  [54, 13 * L, 156, -22 * L], [-13 * L, -3 * L ** 2, -22 * L, 4 * L ** 2]])
+    M[np.ix_([1, 5, 7, 11], [1, 5, 7, 11])] = hermite
+    flip = np.diag([1.0, -1.0, 1.0, -1.0])  # w' = −θy (a positive θy turns +x towards −z)
+    M[np.ix_([2, 4, 8, 10], [2, 4, 8, 10])] = flip @ hermite @ flip
+    return M
+
+
 class Frame:
-    """Nodes, beams, springs and constraints; solve() for nodal loads."""
+    """Nodes, beams, springs, masses and constraints; solve() for nodal loads, modes() for vibration."""
 
     def __init__(self):
         self.nodes = []
         self.beams = []  # (i, j, local axes 3x3 rows x, y, z, E, G, A, Iy, Iz, J)
         self.springs = []  # (node, axis, rotational stiffness): to the ground
         self.rows = []  # constraint rows: list of {dof index: coefficient}
+        self.point_masses = []  # (node, mass): on its translations
+        self.beam_masses = []  # (index into beams, mass, kind)
 
     def node(self, x):
         self.nodes.append(np.asarray(x, dtype=float))
@@ -49,6 +75,12 @@ class Frame:
         y = np.asarray(y_axis, dtype=float) - np.dot(y_axis, x) * x
         y /= np.linalg.norm(y)
         self.beams.append((i, j, np.vstack([x, y, np.cross(x, y)]), E, G, A, Iy, Iz, J))
+
+    def beam_mass(self, beam, m, kind):
+        self.beam_masses.append((beam, m, kind))
+
+    def point_mass(self, i, m):
+        self.point_masses.append((i, m))
 
     def fix(self, i, dofs=range(6)):
         for d in dofs:
@@ -99,14 +131,45 @@ class Frame:
             K[6 * i + 3:6 * i + 6, 6 * i + 3:6 * i + 6] += k * np.outer(axis, axis)
         return K
 
+    def mass(self):
+        n = 6 * len(self.nodes)
+        M = np.zeros((n, n))
+        for beam, m, kind in self.beam_masses:
+            i, j, axes = self.beams[beam][:3]
+            T = np.kron(np.eye(4), axes)
+            idx = np.r_[6 * i:6 * i + 6, 6 * j:6 * j + 6]
+            M[np.ix_(idx, idx)] += T.T @ beam_mass_local(np.linalg.norm(self.nodes[j] - self.nodes[i]), m, kind) @ T
+        for i, m in self.point_masses:
+            M[6 * i:6 * i + 3, 6 * i:6 * i + 3] += m * np.eye(3)
+        return M
+
+    def constraints(self):
+        G = np.zeros((len(self.rows), 6 * len(self.nodes)))
+        for r, row in enumerate(self.rows):
+            for dof, value in row.items():
+                G[r, dof] += value
+        return G
+
+    def modes(self, count):
+        """The `count` lowest natural frequencies (Hz) and their mode shapes (count, nodes, 6), from
+        M u = μ K u on the constraints' null space (K is positive definite there, M only semi-definite:
+        massless DOFs give μ = 0), ω² = 1/μ."""
+        _, sv, Vt = np.linalg.svd(self.constraints())
+        Z = Vt[np.sum(sv > 1e-12 * sv[0]):].T
+        K, M = Z.T @ self.stiffness() @ Z, Z.T @ self.mass() @ Z
+        # M v = μ K v through K's Cholesky factor: a standard symmetric eigenproblem.
+        L = np.linalg.cholesky((K + K.T) / 2)
+        A = np.linalg.solve(L, np.linalg.solve(L, M).T)
+        mu, W = np.linalg.eigh((A + A.T) / 2)
+        mu, W = mu[::-1][:count], W[:, ::-1][:, :count]
+        shapes = Z @ np.linalg.solve(L.T, W)
+        return 1 / (2 * np.pi * np.sqrt(mu)), shapes.T.reshape(count, -1, 6)
+
     def solve(self, loads):
         """Nodal displacements (nodes, 6) under loads {node: (f, m)}."""
         K = self.stiffness()
         n = K.shape[0]
-        G = np.zeros((len(self.rows), n))
-        for r, row in enumerate(self.rows):
-            for dof, value in row.items():
-                G[r, dof] += value
+        G = self.constraints()
         f = np.zeros(n)
         for i, load in loads.items():
             f[6 * i:6 * i + 6] = load
@@ -139,19 +202,27 @@ def section_properties(shape, dims):
     return np.pi * (D ** 2 - d ** 2) / 4, I, I, 2 * I
 
 
-def parallel_robot_compliance(legs, platform_centre, k_theta, E, G, sections):
-    """3x3 compliance of the platform centre under forces, for legs given as
-    {"joints": (5, 3) joint centres (joint 4 = joint 5: the Hooke joint), "axes": (5, 3) joint axes,
-    "y_axes": (3, 3) each link's section y axis}; sections: (A, Iy, Iz, J) per link."""
+def parallel_robot(legs, platform_centre, k_theta, E, G, sections, link_masses=None, platform_mass=0.0,
+                   elements=1, mass_kind="consistent"):
+    """(Frame, platform node) of the robot, for legs given as {"joints": (5, 3) joint centres (joint
+    4 = joint 5: the Hooke joint), "axes": (5, 3) joint axes, "y_axes": (3, 3) each link's section y
+    axis}; sections: (A, Iy, Iz, J) per link. Each link is `elements` beams in a row; with
+    link_masses (3, kg) their masses are spread evenly over them (mass_kind, beam_mass_local), and
+    the platform is a point mass."""
     frame = Frame()
     centre = frame.node(platform_centre)
+    frame.point_mass(centre, platform_mass)
     for leg in legs:
         joints, axes = np.asarray(leg["joints"]), np.asarray(leg["axes"])
         ends = []
         for j in range(3):
-            start, end = frame.node(joints[j]), frame.node(joints[j + 1])
-            frame.beam(start, end, leg["y_axes"][j], E, G, *sections[j])
-            ends.append((start, end))
+            chain = [frame.node(joints[j] + s * (joints[j + 1] - joints[j]))
+                     for s in np.linspace(0.0, 1.0, elements + 1)]
+            for a, b in zip(chain, chain[1:]):
+                frame.beam(a, b, leg["y_axes"][j], E, G, *sections[j])
+                if link_masses is not None:
+                    frame.beam_mass(len(frame.beams) - 1, link_masses[j] / elements, mass_kind)
+            ends.append((chain[0], chain[-1]))
         base = ends[0][0]
         # Actuated joint: the link's start turns only about the joint axis, against the spring.
         frame.fix(base, range(3))
@@ -161,6 +232,12 @@ def parallel_robot_compliance(legs, platform_centre, k_theta, E, G, sections):
         frame.hinge(ends[0][1], ends[1][0], axes[1])
         frame.hinge(ends[1][1], ends[2][0], axes[2])
         frame.rigid_hooke(ends[2][1], centre, (axes[3], axes[4]))
+    return frame, centre
+
+
+def parallel_robot_compliance(legs, platform_centre, k_theta, E, G, sections):
+    """3x3 compliance of the platform centre under forces (legs and sections as parallel_robot)."""
+    frame, centre = parallel_robot(legs, platform_centre, k_theta, E, G, sections)
     C = np.zeros((3, 3))
     for a in range(3):
         load = np.zeros(6)
