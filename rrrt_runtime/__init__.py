@@ -39,6 +39,7 @@ _EXPORTS = {
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
+    "analysis.vibration": ("Modes", "lowest_frequency", "modes",),
     "analysis.workspace": ("Box", "Cylinder", "PointMeasures", "WorkspaceResult", "measures", "parse_region", "workspace",),
     "core.errors": ("ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",),
     "core.progress": ("Bar", "Progress", "SILENT", "reporting",),
