@@ -37,7 +37,7 @@ from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
-            "loads", "export", "demo", "cache")
+            "modes", "loads", "export", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic).
 HINTS = {
     "exists": "use --force to replace it",
