@@ -15,7 +15,7 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
-           "Gci", "Size", "Ratings", "Design"}
+           "Gci", "Size", "Ratings", "Design", "Modes"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
 SLOW = {"optimize", "plan", "region_outcome"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
@@ -58,6 +58,7 @@ def valid_calls(tmp):
         "sensitivity": ((robot, pose), {}), "tolerance_analysis": ((sens, tol), {}),
         "compliance": ((robot, pose), {}), "link_loads": ((robot, circle), {}),
         "stiffness_map": ((robot, 1.0), {"grid": 5}), "trajectory_deflection": ((robot, circle), {}),
+        "modes": ((robot, pose), {}), "lowest_frequency": ((robot, [pose]), {}),
         "Box": ((-0.1, 0.1, -0.1, 0.1, 0.9, 1.0), {}), "Cylinder": ((0.1, 0.9, 1.0), {}),
         "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
         "workspace": ((robot,), {"resolution": 10}),
