@@ -7,9 +7,10 @@ and the actuated joints as torsional springs, spec §10) and M_x the closed chai
 matrix, T = ½ ṗᵀ M_x ṗ. M_x comes from the inverse dynamics' dependence on the platform acceleration
 (forward.mass_matrix_function: M = Jᵀ ∂τ/∂p̈, which at ṗ = 0 is the kinetic energy's Hessian, since
 the drives' power τᵀ θ̇1 = ṗᵀ Jᵀ τ balances dT/dt), plus the rotors through the gear: a rotor of
-inertia J_m turns at n θ̇1, so it adds n² J_m Jᵀ J. Gravity and friction do not enter: gravity is
-constant (its stiffness effect on a translating platform is nil) and friction damps, it does not
-change the undamped frequencies.
+inertia J_m turns at n θ̇1, so it adds n² J_m Jᵀ J. Friction, which damps, does not enter the
+undamped frequencies. Nor does gravity (spec §12: K_x is the elastic stiffness alone): the curvature
+of the links' potential energy, their centres moving non-linearly with p, is tens of N/m on
+thesis-dynamics against K_x's 1e4 to 1e5 N/m (at (0.2, 0, 1) it would move the frequencies by < 0.1 %).
 
 The links' distributed mass enters M_x only through their rigid motion (a lumped model): the links'
 own bending modes are not part of it (LUMPED_NOTE, wherever the frequencies are reported).
