@@ -21,10 +21,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..core.errors import InputError, RRRTError, finite_array, instance
+from ..core.errors import InputError, RRRTError, Topic, finite_array, instance
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model import kinematics as kin
 from ..model.dynamics import parameter_vector
+from ..model.feasibility import INVERSE_SINGULARITY, parallel_singularity
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
 from .forward import mass_matrix_function, require_positive_definite
@@ -90,27 +91,49 @@ def _analyse(robot: Robot, P: np.ndarray, elbow: ArrayLike, wrist: ArrayLike,
     M, closure = _mass_matrices(robot, P, np.array([elbow, wrist]))
     for i in range(len(P)):
         if singular[i].any():
-            raise RRRTError(f"{what(i)}: leg {int(np.argmax(singular[i])) + 1} is singular (fully stretched or "
-                            "folded, or |y_k| = L3): its joint rates, and so the mass matrix, are unbounded there",
-                            topic="singular")
+            raise RRRTError(f"{what(i)}: leg {int(np.argmax(singular[i])) + 1} is singular ({INVERSE_SINGULARITY}): "
+                            "its joint rates, and so the mass matrix, are unbounded there", topic=Topic.SINGULAR)
         if not (closure[i] >= PARALLEL_SINGULAR_TOL).all():
-            raise RRRTError(f"{what(i)} is at a parallel singularity (closure |det| = {closure[i].min():.3g} < "
-                            f"{PARALLEL_SINGULAR_TOL:g}): the platform's mass matrix is unbounded there",
-                            topic="singular")
+            kind = int(np.argmin(closure[i]))
+            raise RRRTError(f"{what(i)} is at a {parallel_singularity(kind)} (|det| = {closure[i, kind]:.3g} < "
+                            f"{PARALLEL_SINGULAR_TOL:g}); the platform's mass matrix is unbounded there",
+                            topic=Topic.SINGULAR)
         require_positive_definite(robot, M[i], what(i), "some direction has no inertia, so its frequency is "
                                   "unbounded; the natural frequencies")
     return (*_solve((K + K.transpose(0, 2, 1)) / 2, M), K, M)
 
 
 def modes(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)) -> "Modes":
-    """The platform's natural frequencies (Hz, lowest first) and unit mode directions (base frame)
-    at position p (m), for the given branches: K_x v = ω² M_x v (the module docstring says how K_x
-    and M_x are obtained; a lumped model, LUMPED_NOTE).
+    """The platform's natural frequencies and unit mode directions at position p: K_x v = ω² M_x v
+    (the module docstring says how K_x and M_x are obtained; a lumped model, LUMPED_NOTE).
 
-    Needs the robot's masses and its [stiffness] (and [sections] with [material] for elastic links;
-    without them the links are rigid and K_x = Jᵀ k J). InputError without them, UnreachableError
-    where a leg cannot reach p, RRRTError at a singular pose.
+    Parameters
+    ----------
+    robot : Robot
+        The robot, SI, with [masses] and [stiffness]; with [sections] and [material] its links are
+        elastic beams, without them rigid (then K_x = Jᵀ k J).
+    p : array_like, shape (3,)
+        The platform position, m.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
 
+    Returns
+    -------
+    Modes
+        The frequencies (Hz, lowest first), their unit directions (base frame), K_x and M_x.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, or the robot has no masses or no stiffness, or its mass matrix at
+        p is not positive definite.
+    UnreachableError
+        If some leg cannot reach p (or p lies below the base).
+    RRRTError
+        If p is a singular pose (topic Topic.SINGULAR).
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> m = modes(preset("thesis-dynamics"), [0.2, 0.0, 1.0])
     >>> m.frequencies.shape, bool((np.diff(m.frequencies) >= 0).all())
@@ -123,11 +146,31 @@ def modes(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: Array
 
 def lowest_frequency(robot: Robot, points: ArrayLike | Trajectory, elbow: ArrayLike = (1, 1, 1),
                      wrist: ArrayLike = (1, 1, 1)) -> float:
-    """The least natural frequency (Hz) of the platform over positions (N, 3) (m), or a
-    Trajectory's poses: what a design's frequency objective or constraint takes over a region's
-    samples or along a motion. The mass matrices are evaluated in one batch. Errors as `modes`,
-    naming the first point at fault.
+    """The least natural frequency of the platform over many positions: what a design's frequency
+    objective or constraint takes over a region's samples or along a motion. The mass matrices are
+    evaluated in one batch.
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot, as for `modes`.
+    points : array_like, shape (N, 3), or Trajectory
+        The platform positions, m (a Trajectory: its poses).
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    float
+        The least of the lowest frequencies at the points, Hz.
+
+    Raises
+    ------
+    InputError, UnreachableError, RRRTError
+        As `modes`, naming the first point at fault; InputError also for no points.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> robot = preset("thesis-dynamics")
     >>> points = [[0.2, 0.0, 1.0], [0.0, 0.1, 0.9]]

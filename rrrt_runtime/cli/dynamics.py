@@ -1,5 +1,7 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
 
+import argparse
+
 import numpy as np
 
 from rrrt_runtime._generated.layout import LEGS
@@ -7,10 +9,13 @@ from rrrt_runtime._generated.layout import LEGS
 from ..core.csvfile import header as csv_header
 from ..core.errors import InputError
 from ..core.files import atomic_write
+from ..core.tolerances import NEAR_SINGULAR
+from ..model.feasibility import PARALLEL_KINDS, inverse_measures
 from ..present.text import fmt
 from .common import (
     ArrayFile,
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     check_outputs,
@@ -27,7 +32,7 @@ from .common import (
 HELP = "inverse dynamics: drive torques, powers, joint reactions along a trajectory"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "dynamics", help=HELP,
         description="Newton-Euler inverse dynamics of the closed chain (spec section 6) at every sample of "
@@ -65,7 +70,7 @@ JSON_BYTES_PER_SAMPLE = {"full": 6860, "brief": 152}
 MAX_JSON_BYTES = 1_000_000_000
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..model.dynamics import OUTPUT_NAMES, OUTPUTS, dissipated
     from ..model.energy import METRICS, UNITS
     from ..present.animate import animate
@@ -216,20 +221,14 @@ def _refuse_huge_json(samples):
             f"printed at most; use --brief (about {JSON_BYTES_PER_SAMPLE['brief']} bytes a sample) or --csv FILE")
 
 
-#: Below this the joint motion or the closed-chain solve is ill-conditioned: say so.
-NEAR_SINGULAR = 1e-3
-
-
 def _nearest_singularities(result):
     """{measure: (smallest value, its sample, where)} of the measures of closeness to a singularity."""
-    q = result.q
-    # det of the leg's chain Jacobian is −L1 b L3 sin θ2 cos θ3; closure holds the parallel measures.
-    measures = {"|sin θ2|": np.abs(np.sin(q[:, :, 1])), "|cos θ3|": np.abs(np.cos(q[:, :, 2])),
-                "parallel |det|": result.closure}
+    sin2, cos3 = inverse_measures(result.q)
+    measures = {"|sin θ2|": sin2, "|cos θ3|": cos3, "parallel |det|": result.closure}
     nearest = {}
     for name, values in measures.items():
         i, k = np.unravel_index(np.argmin(values), values.shape)
-        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else ("actuation", "constraint")[k])
+        nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else PARALLEL_KINDS[k])
     return nearest
 
 
@@ -245,7 +244,7 @@ def _warn_if_near_singular(traj, nearest):
 def _label(name, idx):
     """Column suffix for entry idx of an output: leg, then joint or link, then component."""
     if name == "closure":  # not per leg: the actuation and the constraint singularity measures
-        return ("actuation", "constraint")[idx[0]]
+        return PARALLEL_KINDS[idx[0]]
     parts = [f"leg{idx[0] + 1}"]
     if len(idx) > 1:
         if name == "wrench":

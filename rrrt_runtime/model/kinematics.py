@@ -12,15 +12,17 @@ from dataclasses import dataclass
 from functools import cache
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import BRANCH_SHAPE, LEGS
 
 from ..compute.batch import Batch
+from ..core.types import FloatArray
 from ..core.defaults import FK_MAX_ITER
-from ..core.errors import ConvergenceError, InputError, UnreachableError, describe, finite_array, flag, instance
-from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND, REACH_TOL
+from ..core.errors import ConvergenceError, InputError, Topic, UnreachableError, describe, finite_array, flag, instance
+from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND
 from . import assembly as model
-from .pose import require_above_base
+from .feasibility import LegStatus, require_above_base, why_unreachable
 from .robot import PHI, Robot
 
 
@@ -44,35 +46,35 @@ class IKSolution:
     legs: tuple  # of LegSolution
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return any(leg.singular for leg in self.legs)
 
-    def actuated(self, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+    def actuated(self, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)) -> FloatArray:
         """θ1 of each leg for one branch combination (one of the 8 solutions of the thesis)."""
         elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
         return np.array([_pick(leg, e, w).q[0] for leg, e, w in zip(self.legs, elbow, wrist)])
 
 
-def _pick(leg, elbow, wrist):
+def _pick(leg: LegSolution, elbow: float, wrist: float) -> Branch:
     for b in leg.branches:
         if b.elbow == elbow and b.wrist == wrist:
             return b
     raise InputError(f"leg {leg.leg} has no reachable branch elbow {int(elbow):+d}, wrist {int(wrist):+d}")
 
 
-def as_pose(p, what="pose"):
+def as_pose(p: ArrayLike, what: str = "pose") -> FloatArray:
     """A position given to the API: three finite numbers (x, y, z), copied."""
     return _three(p, f"{what} must be three finite numbers (x, y, z)")
 
 
-def _three(value, expected):
+def _three(value: ArrayLike, expected: str) -> FloatArray:
     try:
         return finite_array("", value, (3,))
     except InputError:
         raise InputError(f"{expected}, got {describe(value)}") from None
 
 
-def as_signs(what, value):
+def as_signs(what: str, value: ArrayLike) -> FloatArray:
     """Branch signs given to the API: one +1 or -1 per leg."""
     signs = finite_array(what, value, (LEGS,))
     if not set(signs.tolist()) <= {1.0, -1.0}:
@@ -80,14 +82,14 @@ def as_signs(what, value):
     return signs
 
 
-def _count(what, value, least):
+def _count(what: str, value: object, least: int) -> int:
     """A whole number >= least given to the API."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
         raise InputError(f"{what} must be a whole number >= {least}, got {describe(value)}")
     return int(value)
 
 
-def _unit(robot):
+def _unit(robot: Robot) -> tuple[float, FloatArray]:
     """(s, geometry vector / s): the robot's size (Geometry ensures it is >= MIN_ROBOT_SIZE) and its
     geometry in units of it."""
     s = robot.geometry.scale
@@ -95,34 +97,45 @@ def _unit(robot):
 
 
 @cache
-def _ik():
+def _ik() -> Batch:
     return Batch(model.robot_ik(), shared=("geom", "branch"))
 
 
 @cache
-def _ik_batch():
+def _ik_batch() -> Batch:
     return Batch(model.robot_ik_batch(), shared=("scale", "geom", "branch"))
 
 
-def _why_unreachable(robot, p, k, s3, c2, wrist):
-    g = robot.geometry
-    y = s3 * g.L3[k]
-    if abs(s3) > 1 + REACH_TOL:
-        return (f"leg {k + 1} cannot reach p = {p.tolist()}: its sideways offset |y| = {float(abs(y))!r} "
-                f"exceeds L3 = {g.L3[k]!r}")
-    side = "too far from" if c2 > 1 else "too close to"
-    return (f"leg {k + 1} cannot reach p = {p.tolist()} (wrist {'+' if wrist > 0 else '-'}): the platform "
-            f"joint is {side} the base joint (cos θ2 = {float(c2)!r}, outside [-1, 1])")
-
-
-def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base: bool = False) -> "IKSolution":
+def inverse_kinematics(robot: Robot, p: ArrayLike, negative_cos3: bool = False, below_base: bool = False
+                       ) -> "IKSolution":
     """Every branch of every leg at platform position p.
 
-    Parameters: robot (Robot), p (3,) in the robot's length unit, negative_cos3: also return the
-    branches with cos θ3 < 0, which the thesis excludes; below_base: also solve where p3 ≤ 0, the
-    mirror assembly outside W+ (refused otherwise), as the thesis's own Table 2-6 does.
-    Returns an IKSolution; raises UnreachableError naming the leg and why.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    p : array_like, shape (3,)
+        The platform position, in the robot's length unit.
+    negative_cos3 : bool
+        Also return the branches with cos θ3 < 0, which the thesis excludes.
+    below_base : bool
+        Also solve where p3 ≤ 0, the mirror assembly outside W+ (refused otherwise), as the
+        thesis's own Table 2-6 does.
 
+    Returns
+    -------
+    IKSolution
+        Every reachable branch of every leg, and whether the pose is singular.
+
+    Raises
+    ------
+    UnreachableError
+        If some leg cannot reach p (naming the leg and why), or p is below the base.
+    InputError
+        If `robot` or `p` is malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> sol = inverse_kinematics(preset("thesis-kinematics"), [0, 0, 0.495])  # every leg stretched
     >>> sol.singular, round(float(np.degrees(sol.actuated()[0])), 4)
@@ -141,11 +154,11 @@ def inverse_kinematics(robot: Robot, p, negative_cos3: bool = False, below_base:
     for k in range(LEGS):
         branches, singular, reasons = [], False, []
         for (e, w), (q, reach, status) in zip(combos, solved):
-            if status[k] > 0:
+            if status[k] >= LegStatus.REACHABLE:
                 branches.append(Branch(e, w, q[k].copy()))
-                singular |= bool(status[k] > 1)
+                singular |= bool(status[k] >= LegStatus.SINGULAR)
             elif e == 1:
-                reasons.append(_why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
+                reasons.append(why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
         if not branches:
             raise UnreachableError("; ".join(reasons))
         legs.append(LegSolution(k + 1, tuple(branches), singular))
@@ -159,12 +172,12 @@ class IKBatch:
     singular: np.ndarray  # (N, 3) bool
 
     @property
-    def ok(self):
+    def ok(self) -> NDArray[np.bool_]:
         """(N,) True where every leg reaches the pose."""
-        return self.reachable.all(axis=1)
+        return self.reachable.all(axis=1)  # type: ignore[return-value]  # of a 2-D array: an array
 
 
-def as_branch(branch):
+def as_branch(branch: ArrayLike) -> FloatArray:
     """A 2x3 array of branch signs (elbow row, wrist row), each +1 or -1."""
     b = finite_array("branch (elbow and wrist sign of each leg)", branch, BRANCH_SHAPE)
     if not np.all(np.abs(b) == 1):
@@ -172,15 +185,38 @@ def as_branch(branch):
     return b
 
 
-def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
-                             threads: int | None = None, out: np.ndarray | None = None) -> "IKBatch":
+def inverse_kinematics_batch(robot: Robot, P: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1),
+                             threads: int | None = None, out: FloatArray | None = None) -> "IKBatch":
     """One branch of the IK for N poses; unreachable poses are marked, not fatal.
 
-    out: a C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
-    compute into instead of new memory, like a NumPy ufunc's out= (a buffer reused for the chunks
-    of a long run saves the first touch of 144 bytes a pose); q is then a view of it, overwritten
-    when it is used again. Not the poses' memory.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    P : array_like, shape (N, 3)
+        The platform positions, in the robot's length unit; NaN rows are unreachable.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+    threads : int, optional
+        Threads to use (default RRRT_THREADS, else every CPU).
+    out : ndarray, optional
+        A C-contiguous float64 array of at least 18 values per pose (15 of q, 3 of the flags) to
+        compute into instead of new memory, like a NumPy ufunc's out= (a buffer reused for the
+        chunks of a long run saves the first touch of 144 bytes a pose); q is then a view of it,
+        overwritten when it is used again. Not the poses' memory.
 
+    Returns
+    -------
+    IKBatch
+        q (N, 3, 5), NaN where unreachable, and per pose and leg whether it is reachable and singular.
+
+    Raises
+    ------
+    InputError
+        If the poses, the branch signs, `threads` or `out` are malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> b = inverse_kinematics_batch(preset("thesis-kinematics"), [[0.06, 0.06, 0.3], [0, 0, 0.9]])
     >>> b.ok.tolist()
@@ -196,11 +232,11 @@ def inverse_kinematics_batch(robot: Robot, P, elbow=(1, 1, 1), wrist=(1, 1, 1),
     branch = np.array([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
     q, status = _ik_batch()(P, s, geom, branch, threads=threads, out=out)
-    return IKBatch(q, status > 0, status > 1)
+    return IKBatch(q, status >= LegStatus.REACHABLE, status >= LegStatus.SINGULAR)
 
 
 @cache
-def _fk_constraint():
+def _fk_constraint() -> Batch:
     return Batch(model.robot_fk_constraint(), shared=("geom", "wrist"))
 
 
@@ -221,17 +257,18 @@ class FKSolution:
     inverse: float
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return not (self.direct > FK_SINGULAR and self.inverse > FK_SINGULAR)
 
 
 @cache
-def _fk_solver(budget):
+def _fk_solver(budget: int) -> Batch:
     # About 10 µs a start: a second thread pays off from a few dozen starts.
     return Batch(model.fk_solve(budget), shared=("geom", "wrist", "max_iter"), samples_per_thread=32)
 
 
-def _newton(robot, theta1, P0, wrist, max_iter):
+def _newton(robot: Robot, theta1: FloatArray, P0: ArrayLike, wrist: ArrayLike, max_iter: int
+            ) -> tuple[FloatArray, FloatArray, NDArray[np.int_], FloatArray, FloatArray]:
     """Damped Newton on F(p, θ1) = 0 for M starts at once (rows of P0, θ1 (M, 3)), compiled
     (model.fk_solve: one call for every start and iteration).
 
@@ -250,22 +287,48 @@ def _newton(robot, theta1, P0, wrist, max_iter):
     return P * s, res, iters.astype(int), direct, inverse
 
 
-def as_angles(theta1):
+def as_angles(theta1: ArrayLike) -> FloatArray:
     """Actuated angles given to the API: three finite numbers (rad), copied."""
     return _three(theta1, "actuated angles must be three finite numbers")
 
 
-def default_guess(robot: Robot) -> np.ndarray:
+def default_guess(robot: Robot) -> FloatArray:
     """The platform above the base, legs half folded: the assembly mode a user usually means."""
     g = robot.geometry
     return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
 
 
-def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_iter: int = FK_MAX_ITER) -> "FKSolution":
+def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None = None, wrist: ArrayLike = (1, 1, 1),
+                       max_iter: int = FK_MAX_ITER) -> "FKSolution":
     """Platform position for actuated angles θ1 (3,) rad, by Newton iteration from `guess`.
 
-    Raises ConvergenceError if Newton does not reach the residual tolerance.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (3,)
+        The actuated angles, rad.
+    guess : array_like, shape (3,), optional
+        The start (default: default_guess, the platform above the base, legs half folded).
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    max_iter : int
+        The most Newton iterations.
 
+    Returns
+    -------
+    FKSolution
+        The platform position, its residual, the iterations and the singularity measures.
+
+    Raises
+    ------
+    ConvergenceError
+        If Newton does not reach the residual tolerance from `guess`.
+    InputError
+        If an argument is malformed.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> robot = preset("thesis-kinematics")
     >>> theta1 = inverse_kinematics(robot, [0.06, 0.06, 0.3]).actuated()
@@ -281,11 +344,11 @@ def forward_kinematics(robot: Robot, theta1, guess=None, wrist=(1, 1, 1), max_it
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
             f"{np.degrees(theta1).round(6).tolist()} deg (scaled residual {res[0]:.3g} after {iters[0]} "
             "iterations): the angles may place no platform; try another guess, or search every "
-            "assembly mode (forward_kinematics_all)", topic="fk-guess")
+            "assembly mode (forward_kinematics_all)", topic=Topic.FK_GUESS)
     return FKSolution(P[0], float(res[0]), int(iters[0]), float(direct[0]), float(inverse[0]))
 
 
-def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
+def fk_starts(robot: Robot, starts_per_axis: int) -> FloatArray:
     """forward_kinematics_all's starts (M, 3): a grid filling the prism where every leg's sideways
     offset |y_k| < L3 (F is defined there), z from -s to s (s = L1 + L2 + max L3)."""
     g = robot.geometry
@@ -298,10 +361,30 @@ def fk_starts(robot: Robot, starts_per_axis: int) -> np.ndarray:
     return np.column_stack([np.tile(xy, (len(z), 1)), np.repeat(z, len(xy))])  # xy at each z in turn
 
 
-def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axis: int = 6) -> list:
+def forward_kinematics_all(robot: Robot, theta1: ArrayLike, wrist: ArrayLike = (1, 1, 1), starts_per_axis: int = 6
+                           ) -> list["FKSolution"]:
     """Every assembly mode Newton finds from a grid of starts around the robot, each verified.
 
-    Returns a list of FKSolution, highest platform first; empty if the angles reach no pose.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (3,)
+        The actuated angles, rad.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    starts_per_axis : int
+        Starts per axis of the grid (fk_starts), at least 2.
+
+    Returns
+    -------
+    list of FKSolution
+        Highest platform first; empty if the angles reach no pose.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed.
     """
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
@@ -311,7 +394,7 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
                                              FK_MAX_ITER)
     ok = res <= FK_TOL
     P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
-    found: list = []
+    found: list[FKSolution] = []
     # Highest first; each mode found takes along every later solution within FK_DISTINCT of it.
     left = np.argsort(-P[:, 2], kind="stable")
     while left.size:
@@ -321,11 +404,36 @@ def forward_kinematics_all(robot: Robot, theta1, wrist=(1, 1, 1), starts_per_axi
     return found
 
 
-def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), steps: int = 3) -> np.ndarray:
+def forward_kinematics_trajectory(robot: Robot, theta1: ArrayLike, p0: ArrayLike, wrist: ArrayLike = (1, 1, 1),
+                                  steps: int = 3) -> FloatArray:
     """Platform positions along actuated-angle samples θ1 (N, 3), each started from the previous one.
 
-    p0 is the solution (or a close guess) for the first sample. Samples where a few plain Newton
-    steps do not converge are solved again by damped Newton; ConvergenceError if that fails too.
+    Samples where a few plain Newton steps do not converge are solved again by damped Newton.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    theta1 : array_like, shape (N, 3)
+        The actuated-angle samples, rad.
+    p0 : array_like, shape (3,)
+        The solution (or a close guess) for the first sample.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    steps : int
+        Plain Newton steps per sample, at least 1.
+
+    Returns
+    -------
+    ndarray, shape (N, 3)
+        The platform positions.
+
+    Raises
+    ------
+    ConvergenceError
+        If damped Newton too loses track at some sample.
+    InputError
+        If an argument is malformed.
     """
     instance("robot", robot, Robot)
     theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, LEGS))
@@ -345,7 +453,7 @@ def forward_kinematics_trajectory(robot: Robot, theta1, p0, wrist=(1, 1, 1), ste
 
 
 @cache
-def _tracker(steps):
+def _tracker(steps: int) -> Batch:
     # Each sample's solution is the next one's start, in one compiled call (Batch.scan).
     return Batch(model.fk_newton(steps), shared=("p0", "geom", "wrist"), sequential=True)
 
@@ -358,12 +466,35 @@ class JacobianReport:
     cond: float  # 2-norm condition number of J, inf at an inverse singularity
 
     @property
-    def singular(self):
+    def singular(self) -> bool:
         return not np.isfinite(self.cond) or self.cond > JACOBIAN_SINGULAR_COND
 
 
-def jacobian(robot: Robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)) -> "JacobianReport":
-    """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p."""
+def jacobian(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)
+             ) -> "JacobianReport":
+    """Jacobian from platform velocity to actuated-joint velocity, and singularity measures at p.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    p : array_like, shape (3,)
+        The platform position, in the robot's length unit.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    JacobianReport
+        J (3, 3) with θ̇1 = J ṗ, the direct and inverse determinants and J's condition number.
+
+    Raises
+    ------
+    UnreachableError
+        If some leg cannot reach p.
+    InputError
+        If an argument is malformed, or the branch is not reachable at p.
+    """
     elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
     sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))
     theta1 = sol.actuated(elbow, wrist)

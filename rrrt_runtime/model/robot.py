@@ -41,24 +41,27 @@ import math
 import numbers
 import os
 import tomllib
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
+from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
 
 from rrrt_runtime._generated.layout import GEOMETRY, LEG_ANGLE, LEG_GEOMETRY, LEGS, LINKS, PHI
+from ..core.types import FloatArray, StrPath, Symbolic
 
 from ..core.defaults import GRAVITY, PLATFORM_FORCE
-from ..core.errors import InputError, count, describe, finite_array, finite_number, instance
+from ..core.errors import InputError, Topic, count, describe, finite_array, finite_number, instance
 from ..core.files import check_input
 from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
 # PHI (the legs' angular positions about the base z axis, spec §1) and LINKS come from the derivation.
 
 
-def _geometry_index(name, k):
+def _geometry_index(name: str, k: int) -> int:
     """Index in the robot's geometry vector (GEOMETRY) of leg k's LEG_GEOMETRY entry `name`."""
     return GEOMETRY.index(name) if name in GEOMETRY else GEOMETRY.index(f"{name}_{k + 1}")
 
@@ -70,7 +73,7 @@ LEG_GEOMETRY_INDEX = tuple(tuple(None if name == LEG_ANGLE else _geometry_index(
 L3_ENTRIES = slice(GEOMETRY.index("L3_1"), GEOMETRY.index(f"L3_{LEGS}") + 1)
 
 
-def leg_entries(geom, k):
+def leg_entries(geom: Symbolic | FloatArray, k: int) -> list[Any]:
     """Leg k's LEG_GEOMETRY entries (a list) from a robot geometry vector `geom` (NumPy or CasADi)."""
     return [PHI[k] if i is None else geom[i] for i in LEG_GEOMETRY_INDEX[k]]
 
@@ -108,7 +111,7 @@ class Geometry:
     R: float
     r: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * LEGS
         if len(L3) != LEGS:
             raise InputError(f"L3 must be one number or a list of {LEGS} (one per leg), got {len(L3)} values")
@@ -119,17 +122,17 @@ class Geometry:
             raise InputError(f"the robot's size L1 + L2 + max L3 + R + r = {self.scale:g} is below {MIN_ROBOT_SIZE:g}: "
                              "the squares of its lengths underflow double precision; expected lengths in a larger unit")
 
-    def vector(self) -> np.ndarray:
+    def vector(self) -> FloatArray:
         """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
         return np.array([self._entry(name) for name in GEOMETRY])
 
-    def _entry(self, name):
+    def _entry(self, name: str) -> float:
         """The geometry vector's entry `name` (GEOMETRY): an attribute, or L3_k of leg k."""
         attribute, _, leg = name.partition("_")
         value = getattr(self, attribute)
         return value[int(leg) - 1] if leg else value
 
-    def leg(self, k: int) -> np.ndarray:
+    def leg(self, k: int) -> FloatArray:
         """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
         k = count("leg index k (0-based)", k, 0, LEGS - 1)
         return np.array(leg_entries(self.vector(), k))
@@ -149,7 +152,7 @@ class Inertial:
     com: tuple = (None, None, None)  # per link: (3,) in frame j, or None for (L_j/2, 0, 0)
     inertia: tuple = (None, None, None)  # per link: (3, 3) about the COM in frame j, or None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # Tuples throughout: the description is immutable and hashable (it keys cached Functions).
         if not isinstance(self.masses, (tuple, list, np.ndarray)) or len(self.masses) != 3:
             raise InputError(f"masses must be 3 numbers (link1, link2, link3), got {describe(self.masses)}")
@@ -185,7 +188,7 @@ class Friction:
     mu: float = 0.0  # coefficient of the load-dependent Coulomb part
     pin_radius: float = 0.0  # ρ, m
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("actuated_coulomb", "actuated_viscous", "passive_coulomb", "passive_viscous", "mu",
                      "pin_radius"):
             value = finite_number(f"friction {name}", getattr(self, name), MAX_MAGNITUDE)
@@ -202,7 +205,7 @@ class Friction:
         """Whether the Coulomb part grows with the joint load (the dynamics is then implicit)."""
         return self.mu * self.pin_radius > 0
 
-    def vector(self):
+    def vector(self) -> FloatArray:
         """[F_c0 actuated, F_v actuated, F_c0 passive, F_v passive, ω_s, μ ρ]: the dynamics' friction input."""
         return np.array([self.actuated_coulomb, self.actuated_viscous, self.passive_coulomb,
                          self.passive_viscous, self.smoothing, self.mu * self.pin_radius])
@@ -224,7 +227,7 @@ class Drive:
     peak_torque: float | None = None  # N·m, motor side
     max_speed: float | None = None  # rad/s, motor side
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         checks = {"gear_ratio": "> 0", "gear_efficiency": "in (0, 1]", "rotor_inertia": ">= 0",
                   "torque_constant": "> 0", "resistance": ">= 0", "regeneration": "in [0, 1]"}
         for name, rule in checks.items():
@@ -250,7 +253,7 @@ class Drive:
                              "rating what it gives continuously")
 
     @property
-    def ratings(self) -> dict:
+    def ratings(self) -> dict[str, float]:
         """{name: value} of the ratings given (rated_torque, peak_torque, max_speed)."""
         return {name: getattr(self, name) for name in ("rated_torque", "peak_torque", "max_speed")
                 if getattr(self, name) is not None}
@@ -264,7 +267,7 @@ class Section:
     shape: str
     dims: tuple  # the dimensions SHAPES names for the shape, m
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.shape, str) or self.shape not in SHAPES:
             raise InputError(f"section shape must be one of {', '.join(SHAPES)}, got {describe(self.shape)}")
         names = SHAPES[self.shape]
@@ -277,38 +280,40 @@ class Section:
         object.__setattr__(self, "dims", dims)
 
     @property
-    def area(self):
+    def area(self) -> float:
         return section_area(self.shape, self.dims)
 
     @property
-    def second_moments(self):
+    def second_moments(self) -> tuple[float, float]:
         """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴: bending about frame j's y and z axes."""
         return section_second_moments(self.shape, self.dims)
 
     @property
-    def torsion_constant(self):
+    def torsion_constant(self) -> float:
         return section_torsion_constant(self.shape, self.dims)
 
     @property
-    def outer_fibre(self):
+    def outer_fibre(self) -> tuple[float, float]:
         """(c_y, c_z): the largest |y| and |z| of the section, m."""
         return section_outer_fibre(self.shape, self.dims)
 
 
 # The section formulas take NumPy or CasADi dimensions alike: the design NLP differentiates them.
+#: A dimension: a number, or a CasADi expression in the design parameters.
+Dimension = TypeVar("Dimension", float, ca.SX, ca.MX)
 
-def _symbolic(*values):
+def _symbolic(*values: object) -> bool:
     return any(isinstance(v, (ca.SX, ca.MX)) for v in values)
 
 
-def section_area(shape, dims):
+def section_area(shape: str, dims: Sequence[Dimension]) -> Dimension:
     if shape == "rectangle":
         return dims[0] * dims[1]
     D, d = dims[0], dims[1] if shape == "tube" else 0.0
     return math.pi * (D ** 2 - d ** 2) / 4
 
 
-def section_second_moments(shape, dims):
+def section_second_moments(shape: str, dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """(I_y, I_z) = (∫z² dA, ∫y² dA), m⁴."""
     if shape == "rectangle":
         b, h = dims[0], dims[1]
@@ -318,35 +323,35 @@ def section_second_moments(shape, dims):
     return I, I
 
 
-def section_torsion_constant(shape, dims):
+def section_torsion_constant(shape: str, dims: Sequence[Dimension]) -> Dimension:
     """Saint-Venant's J, m⁴: the polar moment for round sections; for a rectangle with sides
     a >= b, a b³ (1/3 − 0.21 (b/a)(1 − (b/a)⁴/12)) (Roark, within 0.5 %)."""
     if shape != "rectangle":
-        return sum(section_second_moments(shape, dims))
+        return sum(section_second_moments(shape, dims))  # type: ignore[return-value]  # 0 + I_y + I_z
     a, b = rectangle_sides(dims)
     return a * b ** 3 * (1 / 3 - 0.21 * (b / a) * (1 - (b / a) ** 4 / 12))
 
 
-def rectangle_sides(dims):
+def rectangle_sides(dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """A rectangle's (longer, shorter) side."""
     if _symbolic(dims[0], dims[1]):
         return ca.fmax(dims[0], dims[1]), ca.fmin(dims[0], dims[1])
     return max(dims[0], dims[1]), min(dims[0], dims[1])
 
 
-def section_outer_fibre(shape, dims):
+def section_outer_fibre(shape: str, dims: Sequence[Dimension]) -> tuple[Dimension, Dimension]:
     """(c_y, c_z): the largest |y| and |z| of the section, m."""
     if shape == "rectangle":
         return dims[0] / 2, dims[1] / 2
     return dims[0] / 2, dims[0] / 2
 
 
-def section_vector(sections):
+def section_vector(sections: Iterable["Section"]) -> FloatArray:
     """The dimensions of the three links' sections, concatenated (the design's section input)."""
     return np.array([v for s in sections for v in s.dims])
 
 
-def section_slices_of(shapes):
+def section_slices_of(shapes: Iterable[str]) -> list[slice]:
     """Per link of the given section shapes, the slice of section_vector holding its dimensions."""
     out, start = [], 0
     for shape in shapes:
@@ -355,7 +360,8 @@ def section_slices_of(shapes):
     return out
 
 
-def beam_inertial(shape, dims, density, L, mass=None):
+def beam_inertial(shape: str, dims: Sequence[Dimension], density: float, L: Dimension,
+                  mass: Dimension | None = None) -> tuple[Dimension, tuple[Dimension, Dimension, Dimension]]:
     """(m, (I_xx, I_yy, I_zz)) of a uniform beam along x of length L: m = ρ A L (unless given),
     inertia m ((I_y + I_z) / A, L²/12 + I_y / A, L²/12 + I_z / A) about its centre; NumPy or CasADi."""
     A = section_area(shape, dims)
@@ -373,7 +379,7 @@ class Material:
     density: float | None = None  # kg/m³: needed for masses from sections
     yield_strength: float | None = None  # Pa: needed for safety factors
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("E", "G", "density", "yield_strength"):
             value = getattr(self, name)
             if value is None and name in ("density", "yield_strength"):
@@ -384,14 +390,16 @@ class Material:
             object.__setattr__(self, name, value)
 
     @classmethod
-    def from_nu(cls, E, nu, density=None, yield_strength=None):
+    def from_nu(cls, E: float, nu: float, density: float | None = None, yield_strength: float | None = None
+                ) -> "Material":
         nu = finite_number("material nu", nu)
         if not -1 < nu <= 0.5:
             raise InputError(f"material nu (Poisson's ratio) must be in (-1, 0.5], got {nu!r}")
         return cls(E, finite_number("material E", E, MAX_MAGNITUDE) / (2 * (1 + nu)), density, yield_strength)
 
 
-def section_inertial(sections, density, lengths, platform_mass, given=None):
+def section_inertial(sections: Sequence[Section], density: float, lengths: Sequence[float], platform_mass: float,
+                     given: Sequence[tuple[Any, Any, Any]] | None = None) -> Inertial:
     """Inertial data of uniform beams along x with the given sections (beam_inertial), centre of mass
     at L/2. `given`: per link (mass, com, inertia) whose non-None entries win; a given mass scales the
     section's inertia (the same beam, of another density)."""
@@ -424,7 +432,7 @@ class Robot:
     #: derived here, so a copy with other lengths or sections has consistent dynamics.
     given_inertial: tuple | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise InputError(f"robot name must be a string, got {describe(self.name)}")
         if not isinstance(self.geometry, Geometry):
@@ -463,24 +471,24 @@ class Robot:
                 for m, c, I in given))
             self._derive_inertial()
 
-    def _derive_inertial(self):
-        if self.sections is None or self.material.density is None:
+    def _derive_inertial(self) -> None:
+        if self.sections is None or self.material.density is None:  # type: ignore[union-attr]  # sections need one
             # A copy without sections (rigid links) or without a density keeps the data last derived.
             object.__setattr__(self, "given_inertial", None)
             return
         g = self.geometry
-        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:
+        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:  # type: ignore[index]  # called with it
             raise InputError(f"robot '{self.name}': link3's mass cannot follow from its section with a different L3 "
                              "per leg (the legs share their inertial data); give [masses] link3")
         platform = 0.0 if self.inertial is None else self.inertial.platform_mass
-        object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,
+        object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,  # type: ignore[union-attr]
                                                               (g.L1, g.L2, g.L3[0]), platform, self.given_inertial))
 
-    def with_sections(self, sections) -> "Robot":
+    def with_sections(self, sections: tuple[Section, ...]) -> "Robot":
         """A copy with other link sections (3 Sections); derived inertial data follow them."""
         return replace(self, sections=sections)
 
-    def with_geometry(self, **changes) -> "Robot":
+    def with_geometry(self, **changes: Any) -> "Robot":
         """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
         values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
         unknown = [name for name in changes if name not in values]
@@ -493,10 +501,10 @@ class Robot:
         if self.inertial is None:
             raise InputError(
                 f"robot '{self.name}' has no [masses] section: dynamics needs the link and platform "
-                "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic="no-inertial")
+                "masses (kg) and SI lengths (the preset thesis-dynamics has them)", topic=Topic.NO_INERTIAL)
         return self.inertial
 
-    def explicit_friction(self, what):
+    def explicit_friction(self, what: str) -> Friction | None:
         """self.friction (None without), unless its Coulomb part is load-dependent: that friction's
         torques depend on the joint loads, which depend on the torques, so only the runtime's
         fixed-point iteration (inverse_dynamics) solves it; InputError naming `what` cannot."""
@@ -509,14 +517,14 @@ class Robot:
         return friction
 
 
-def _require_positive(name, value):
+def _require_positive(name: str, value: object) -> float:
     if not isinstance(value, numbers.Real) or isinstance(value, (bool, np.bool_)) or not (
             math.isfinite(float(value)) and 0 < float(value) <= MAX_MAGNITUDE):
         raise InputError(f"{name} must be a finite length > 0 (and at most {MAX_MAGNITUDE:g}), got {describe(value)}")
     return float(value)
 
 
-def _checked_inertia(name, I):
+def _checked_inertia(name: str, I: Any) -> FloatArray:
     """A physical inertia tensor about the centre of mass: symmetric, positive semidefinite, and
     with principal moments obeying the triangle inequality (each at most the sum of the other two,
     as for every real body; equality for a rod or a lamina)."""
@@ -536,17 +544,17 @@ def _checked_inertia(name, I):
     return I
 
 
-def _number(where, value):
+def _number(where: str, value: object) -> float:
     return finite_number(where, value, MAX_MAGNITUDE)
 
 
-def _vector(where, value, n=3):
+def _vector(where: str, value: Any, n: int = 3) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
         raise InputError(f"{where} must be a list of {n} numbers, got {describe(value)}")
     return tuple(_number(f"{where}[{i}]", v) for i, v in enumerate(value))
 
 
-def robot_from_dict(data, name, origin):
+def robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot":
     """Validate a parsed TOML document; `origin` names the file in messages."""
     try:
         return _robot_from_dict(data, name, origin)
@@ -555,7 +563,7 @@ def robot_from_dict(data, name, origin):
         raise InputError(message if message.startswith(origin) else f"{origin}: {message}") from None
 
 
-def _robot_from_dict(data, name, origin):
+def _robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot":
     for section, body in data.items():
         if section not in _SCHEMA:
             raise InputError(f"{origin}: unknown section [{section}]; expected one of {', '.join(_SCHEMA)}")
@@ -575,8 +583,8 @@ def _robot_from_dict(data, name, origin):
     L3 = geo["L3"]
     L3 = _vector(f"{origin}: [geometry] L3", L3, LEGS) if isinstance(L3, list) else (
         _number(f"{origin}: [geometry] L3", L3),) * LEGS
-    geometry = Geometry(
-        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),
+    geometry = Geometry(  # type: ignore[call-arg]
+        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),  # type: ignore[arg-type]
         L3,
         *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("R", "r")),
     )
@@ -584,7 +592,7 @@ def _robot_from_dict(data, name, origin):
     material = _material(origin, data["material"]) if "material" in data else None
     if sections is not None and material is None:
         raise InputError(f"{origin}: [sections] needs a [material] section (E, and nu or G)")
-    from_sections = sections is not None and material.density is not None
+    from_sections = sections is not None and material.density is not None  # type: ignore[union-attr]
     inertial = None
     if "masses" in data or from_sections:
         masses = data.get("masses", {})
@@ -623,7 +631,7 @@ def _robot_from_dict(data, name, origin):
     )
 
 
-def _sections(origin, table):
+def _sections(origin: str, table: Mapping[str, Any]) -> tuple[Section, ...]:
     missing = [k for k in LINKS if k not in table]
     if missing:
         raise InputError(f"{origin}: [sections] is missing {', '.join(missing)} (give every link a section, or none)")
@@ -647,7 +655,7 @@ def _sections(origin, table):
     return tuple(out)
 
 
-def _material(origin, table):
+def _material(origin: str, table: Mapping[str, Any]) -> Material:
     if "E" not in table or ("nu" in table) == ("G" in table):
         raise InputError(f"{origin}: [material] needs E and exactly one of nu and G")
     optional = {"density": "density", "yield": "yield_strength"}
@@ -659,7 +667,7 @@ def _material(origin, table):
     return Material(E, _number(f"{origin}: [material] G", table["G"]), **extra)
 
 
-def _friction(origin, table):
+def _friction(origin: str, table: Mapping[str, Any]) -> Friction:
     values = {}
     for key, fields in _FRICTION_TABLES.items():
         if key not in table:
@@ -679,22 +687,40 @@ def _friction(origin, table):
     return Friction(**values)
 
 
-def _drive(origin, table):
-    values = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
+def _drive(origin: str, table: Mapping[str, Any]) -> Drive:
+    values: dict[str, Any] = {key: value if key == "shared_bus" else _number(f"{origin}: [drive] {key}", value)
               for key, value in table.items()}
     return Drive(**values)
 
 
-def _inertia_matrix(where, value):
+def _inertia_matrix(where: str, value: Any) -> tuple[tuple[float, ...], ...]:
     if isinstance(value, list) and len(value) == 3 and all(isinstance(v, list) for v in value):
         return tuple(_vector(f"{where}[{i}]", row) for i, row in enumerate(value))
     diag = _vector(where + " (a 3x3 list or a diagonal of 3)", value)
     return tuple(tuple(diag[i] if i == j else 0.0 for j in range(3)) for i in range(3))
 
 
-def load_robot(path: str | os.PathLike) -> Robot:
+def load_robot(path: StrPath) -> Robot:
     """Read and validate a robot TOML file.
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The robot file (robot-files.md describes its sections).
+
+    Returns
+    -------
+    Robot
+        The validated robot, named after the file's stem.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not TOML, or a section, key or value is not what a robot
+        file holds (the message names the file and the key).
+
+    Examples
+    --------
     >>> load_robot("robot.toml")  # doctest: +SKIP
     """
     if not os.fspath(instance("robot file", path, (str, os.PathLike))):
@@ -720,6 +746,23 @@ def load_robot(path: str | os.PathLike) -> Robot:
 def preset(name: str) -> Robot:
     """One of the robots shipped with the package (PRESETS), every one in SI units.
 
+    Parameters
+    ----------
+    name : str
+        One of PRESETS.
+
+    Returns
+    -------
+    Robot
+        The preset robot.
+
+    Raises
+    ------
+    InputError
+        If `name` is not one of PRESETS.
+
+    Examples
+    --------
     >>> preset("thesis-kinematics").geometry.L1
     0.185
     """
