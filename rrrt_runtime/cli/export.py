@@ -1,11 +1,19 @@
 """`rrrt export`: the robot's model for use outside Python (C for controllers, MJCF, URDF)."""
 
 import argparse
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from ..core.errors import InputError
 from ..export import FORMATS
+if TYPE_CHECKING:
+    from ..model.robot import Robot
+
 from .common import Result, Subparsers, add_common_options, file_name, finite_float, robot_from_args, robot_json
 
+#: The formats' own options (export.Format.options), each an option --NAME of the command.
+OPTIONS = ("parameters", "pose")
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "write the model as standalone code (C), MJCF (MuJoCo) or URDF (RViz)"
 
@@ -23,8 +31,8 @@ def add_parser(subparsers: Subparsers) -> None:
                     "motors on the θ1 joints, keyframe home at --pose). urdf: the spanning tree for RViz "
                     "in the file OUTPUT (URDF has no loops; the closure frames are named links). Existing "
                     "files are replaced only with --force.")
-    p.add_argument("--format", required=True, choices=FORMATS,
-                   help="what to write: c (standalone C), mjcf (MuJoCo), urdf (RViz, Pinocchio)")
+    p.add_argument("--format", required=True, choices=tuple(FORMATS),
+                   help="what to write: " + ", ".join(f"{name} ({f.description})" for name, f in FORMATS.items()))
     p.add_argument("--output", required=True, metavar="OUTPUT", type=file_name,
                    help="c: directory to write into (created with its missing parents); mjcf, urdf: the "
                         "file to write")
@@ -41,33 +49,51 @@ def add_parser(subparsers: Subparsers) -> None:
 
 def run(args: argparse.Namespace) -> Result:
     from ..core.files import refuse_inputs
-    from ..export import export
-    from ..export.c import FILES, dynamics_left_out
+    from ..export.c import FILES
 
-    for option, value, format in (("--parameters", args.parameters, "c"), ("--pose", args.pose, "mjcf")):
-        if value is not None and args.format != format:
-            raise InputError(f"{option} applies to --format {format} only, got --format {args.format}")
+    fmt = FORMATS[args.format]
+    for option in OPTIONS:
+        if getattr(args, option) is not None and option not in fmt.options:
+            owners = " or ".join(name for name, f in FORMATS.items() if option in f.options)
+            raise InputError(f"--{option} applies to --format {owners} only, got --format {args.format}")
     robot = robot_from_args(args)
-    for path in [args.output / name for name in FILES] if args.format == "c" else [args.output]:
+    for path in [args.output / name for name in FILES] if fmt.directory else [args.output]:
         refuse_inputs(path, [args.robot], "--output")  # --force would replace the robot file being read
-    data = {"robot": robot_json(args, robot), "format": args.format}
-    if args.format == "c":
-        parameters = args.parameters or "baked"
-        written = export(robot, args.output, "c", parameters=parameters, force=args.force)
-        data["parameters"] = parameters
-        left_out = dynamics_left_out(robot)
-        text = [f"Exported robot {robot.name} as c (parameters {parameters}) into {args.output}:",
-                *(f"  {path}" for path in written), *([left_out] if left_out else []), "",
-                f"Build with: make -C {args.output}"]
-    elif args.format == "mjcf":
-        written = export(robot, args.output, "mjcf", pose=args.pose, force=args.force)
-        from ..export.mjcf import default_pose
-
-        pose = default_pose() if args.pose is None else args.pose
-        data["pose"] = [float(x) for x in pose]
-        text = [f"Exported robot {robot.name} as mjcf (keyframe home at p = {data['pose']} m) to {written[0]}"]
-    else:
-        written = export(robot, args.output, "urdf", force=args.force)
-        text = [f"Exported robot {robot.name} as urdf to {written[0]}"]
+    data: dict[str, Any] = {"robot": robot_json(args, robot), "format": args.format}
+    written, text = WRITERS[args.format](args, robot, data)
     data["files"] = [str(path) for path in written]
     return Result(data, "\n".join(text))
+
+
+def _write_c(args: argparse.Namespace, robot: "Robot", data: dict[str, Any]) -> tuple[list[Path], list[str]]:
+    from ..export import export
+    from ..export.c import dynamics_left_out
+
+    parameters = args.parameters or "baked"
+    written = export(robot, args.output, "c", parameters=parameters, force=args.force)
+    data["parameters"] = parameters
+    left_out = dynamics_left_out(robot)
+    return written, [f"Exported robot {robot.name} as c (parameters {parameters}) into {args.output}:",
+                     *(f"  {path}" for path in written), *([left_out] if left_out else []), "",
+                     f"Build with: make -C {args.output}"]
+
+
+def _write_mjcf(args: argparse.Namespace, robot: "Robot", data: dict[str, Any]) -> tuple[list[Path], list[str]]:
+    from ..export import export
+    from ..export.mjcf import default_pose
+
+    written = export(robot, args.output, "mjcf", pose=args.pose, force=args.force)
+    data["pose"] = [float(x) for x in (default_pose() if args.pose is None else args.pose)]
+    return written, [f"Exported robot {robot.name} as mjcf (keyframe home at p = {data['pose']} m) to {written[0]}"]
+
+
+def _write_urdf(args: argparse.Namespace, robot: "Robot", data: dict[str, Any]) -> tuple[list[Path], list[str]]:
+    from ..export import export
+
+    written = export(robot, args.output, "urdf", force=args.force)
+    return written, [f"Exported robot {robot.name} as urdf to {written[0]}"]
+
+
+#: How the command writes each format of export.FORMATS and what it says of it.
+WRITERS: dict[str, Callable[[argparse.Namespace, "Robot", dict[str, Any]], tuple[list[Path], list[str]]]] = {
+    "c": _write_c, "mjcf": _write_mjcf, "urdf": _write_urdf}
