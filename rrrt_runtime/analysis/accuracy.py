@@ -16,11 +16,14 @@ import os
 import tomllib
 import warnings
 from dataclasses import dataclass
+from collections.abc import Callable
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import LEGS
 
@@ -39,21 +42,23 @@ from ..core.errors import (
     instance,
 )
 from ..core.files import check_input
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
+from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
 from ..model.assembly import leg_function
 from ..model.feasibility import require_above_base
 from ..model.robot import Robot
 
 
-def check_grid(grid):
+def check_grid(grid: object) -> int:
     """Points per axis of an accuracy map as an int: from 2 to ACCURACY_MAX_GRID."""
     return count("grid (points per axis of the slice)", grid, 2, ACCURACY_MAX_GRID,
                  "an accuracy map needs about 0.75 KB a point, 1.7 GB at the limit")
 
 
-def slice_points(robot, z, extent=None, grid=ACCURACY_GRID, check=check_grid):
+def slice_points(robot: Robot, z: float, extent: float | None = None, grid: int = ACCURACY_GRID,
+                 check: Callable[[object], int] = check_grid) -> tuple[FloatArray, FloatArray, FloatArray]:
     """The grid of a horizontal slice for the maps: (x, y, P (grid², 3)) over |x|, |y| <= extent
     at height z (default extent: the smallest L3), validated (the grid by `check`)."""
     z = finite_number("slice height z", z)
@@ -67,7 +72,7 @@ def slice_points(robot, z, extent=None, grid=ACCURACY_GRID, check=check_grid):
     return x, y, P
 
 
-def require_reached(reachable, x, z):
+def require_reached(reachable: ArrayLike, x: FloatArray, z: float) -> None:
     """UnreachableError if no point of a slice map (axis values x, height z) is reached: the map
     would hold nothing but its grid."""
     if not np.any(reachable):
@@ -85,14 +90,14 @@ PASSIVE_JOINTS = 3
 _N = len(LEG_PARAMETERS)
 
 
-def nominal(robot):
+def nominal(robot: Robot) -> FloatArray:
     """ξ of the robot as designed (offsets zero), (21,)."""
     g = robot.geometry
     return np.concatenate([[*g.leg(k), 0.0] for k in range(LEGS)])
 
 
 @cache
-def _constraint():
+def _constraint() -> ca.Function:
     """(p, theta1, xi, wrist) -> F (3), dF/dp (3x3), dF/dxi (3x21)."""
     p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
     F = ca.vertcat(*(leg_function("leg_fk_constraint")(p, theta1[k] + xi[_N * k + _N - 1],
@@ -103,17 +108,17 @@ def _constraint():
 
 
 @cache
-def _batch():
+def _batch() -> Batch:
     return Batch(_constraint(), shared=("wrist",))
 
 
 @cache
-def _curvature_batch():
+def _curvature_batch() -> Batch:
     return Batch(_curvature(), shared=("wrist",))
 
 
 @cache
-def _curvature():
+def _curvature() -> ca.Function:
     """(p, theta1, xi, wrist) -> the Hessians of F_1, F_2, F_3 in z = (p, ξ), stacked (72 x 24)."""
     p, theta1, xi, wrist = (ca.SX.sym(n, s) for n, s in (("p", 3), ("theta1", 3), ("xi", 3 * _N), ("wrist", 3)))
     F = _constraint()(p, theta1, xi, wrist)[0]
@@ -131,7 +136,7 @@ class Tolerances:
     values: tuple
     clearance: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         values = np.asarray(self.values, dtype=float) if isinstance(self.values, (tuple, list, np.ndarray)) else None
         if values is None or values.shape != (len(PARAMETERS),):
             raise InputError(f"tolerances must be {len(PARAMETERS)} numbers ({', '.join(PARAMETERS)}), "
@@ -144,7 +149,7 @@ class Tolerances:
         object.__setattr__(self, "clearance", float(self.clearance))
 
     @classmethod
-    def from_mapping(cls, table, where="tolerances"):
+    def from_mapping(cls, table: dict[str, Any], where: str = "tolerances") -> "Tolerances":
         """From {name: value}: a name of LEG_PARAMETERS sets it on every leg, name_k on leg k only
         (overriding the former), `clearance` the passive joints' clearance; missing names are 0."""
         instance(where, table, dict)
@@ -161,7 +166,7 @@ class Tolerances:
         return cls(tuple(values.values()), finite_number(f"{where}: clearance", table.get("clearance", 0.0)))
 
 
-def check_tolerances(robot, tolerances):
+def check_tolerances(robot: Robot, tolerances: Tolerances) -> Tolerances:
     """InputError if a length's tolerance lets it reach zero or below: the analysis is over the
     robots with every parameter in [nominal − t, nominal + t], and a robot's lengths are > 0."""
     instance("robot", robot, Robot)
@@ -173,8 +178,25 @@ def check_tolerances(robot, tolerances):
     return tolerances
 
 
-def load_tolerances(path):
-    """A TOML file with a [tolerances] table (format: Tolerances.from_mapping)."""
+def load_tolerances(path: StrPath) -> Tolerances:
+    """The tolerances of a TOML file with a [tolerances] table.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file; its [tolerances] table is read as Tolerances.from_mapping reads a mapping.
+
+    Returns
+    -------
+    Tolerances
+        The half-widths of the 21 parameters and the clearance.
+
+    Raises
+    ------
+    InputError
+        If the file cannot be read, is not TOML, has sections other than [tolerances], or names an
+        unknown or malformed tolerance.
+    """
     path = check_input(Path(instance("tolerance file", path, (str, os.PathLike))), "tolerance file",
                        "a TOML file")
     try:
@@ -199,7 +221,8 @@ class Sensitivity:
     H: np.ndarray  # (3, 21, 21): ∂²p/∂ξ², the curvature the linear bound leaves out
 
 
-def _solve(p, theta1, xi, wrist):
+def _solve(p: FloatArray, theta1: FloatArray, xi: FloatArray, wrist: FloatArray
+           ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """S, the clearance matrices and ∂²p/∂ξ² for rows of p, θ1 (N, 3); NaN where ∂F/∂p is singular.
 
     ∂²p/∂ξ² of the implicit p(ξ) with F(p, ξ) = 0: differentiating F twice along z = (p(ξ), ξ),
@@ -216,14 +239,36 @@ def _solve(p, theta1, xi, wrist):
     Z = np.concatenate([S, np.broadcast_to(np.eye(m), (n, m, m))], axis=1)
     H = -np.einsum("nak,nkij->naij", inv, np.einsum("nzi,nkzy,nyj->nkij", Z, hessians, Z))
     S[~ok], G[~ok], H[~ok] = np.nan, np.nan, np.nan
-    return S, G, H, ok
+    return S, G, H, ok  # type: ignore[return-value]  # solve and inv of float64: float64
 
 
-def sensitivity(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+def sensitivity(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)
+                ) -> Sensitivity:
     """∂p/∂ξ at platform position p, with the actuated angles of the given branches held fixed.
 
-    Raises UnreachableError outside the workspace, RRRTError at a direct singularity (det ∂F/∂p = 0),
-    where the sensitivity is unbounded.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    p : array_like, shape (3,)
+        The platform position, in the robot's length unit.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    Sensitivity
+        ∂p/∂ξ (3, 21), the clearance matrices ∂p/∂δ_k (3, 3, 3) and the curvature ∂²p/∂ξ² (3, 21, 21)
+        at p, with the actuated angles held.
+
+    Raises
+    ------
+    UnreachableError
+        Outside the workspace.
+    RRRTError
+        At a direct singularity (det ∂F/∂p = 0), where the sensitivity is unbounded.
+    InputError
+        If `p` or the branch signs are malformed.
     """
     p, elbow, wrist = kin.as_pose(p), kin.as_signs("elbow", elbow), kin.as_signs("wrist", wrist)
     theta1 = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist)).actuated(elbow, wrist)
@@ -244,11 +289,30 @@ class ToleranceAnalysis:
     second_order: np.ndarray  # (3,) Σ |S_ai| t_i + ½ Σ_ij |H_aij| t_i t_j per axis
 
 
-def tolerance_analysis(sens, tolerances):
+def tolerance_analysis(sens: Sensitivity, tolerances: Tolerances) -> ToleranceAnalysis:
     """The error bounds of a Sensitivity under Tolerances: linear (worst case, std, covariance) and
     the bound of the second-order Taylor model over the tolerance box, which holds the linear one's
     place where the curvature is not small against the slope (a parameter whose first-order effect
-    nearly vanishes at the pose)."""
+    nearly vanishes at the pose).
+
+    Parameters
+    ----------
+    sens : Sensitivity
+        The sensitivity at a pose.
+    tolerances : Tolerances
+        The parameters' half-widths and the passive joints' clearance.
+
+    Returns
+    -------
+    ToleranceAnalysis
+        Per axis: the linear worst case, the std and covariance of uniform errors, the clearance's
+        worst case and the second-order bound.
+
+    Raises
+    ------
+    InputError
+        If `sens` or `tolerances` is of the wrong type.
+    """
     instance("sensitivity", sens, Sensitivity)
     instance("tolerances", tolerances, Tolerances)
     t = np.asarray(tolerances.values)
@@ -259,7 +323,7 @@ def tolerance_analysis(sens, tolerances):
                              linear + 0.5 * np.einsum("aij,i,j->a", np.abs(sens.H), t, t))
 
 
-def check_bounds(analysis, mc):
+def check_bounds(analysis: ToleranceAnalysis, mc: "MonteCarlo") -> None:
     """RRRTWarning for every axis whose Monte Carlo max exceeds a worst-case bound (each sample is a
     robot inside the tolerances, so an excess is no sampling error but a bound that does not hold),
     or whose sample std differs from the linear std by more than 4 of its standard errors."""
@@ -285,7 +349,8 @@ def check_bounds(analysis, mc):
 BOUND_SLACK = 1e-6
 
 
-def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER, progress=None):
+def perturbed_fk(robot: Robot, theta1: ArrayLike, xi: ArrayLike, p0: ArrayLike, wrist: ArrayLike = (1, 1, 1),
+                 max_iter: int = FK_MAX_ITER, progress: Progress | None = None) -> FloatArray:
     """Platform positions of robots with parameters ξ (N, 21) at actuated angles θ1 (3,), by Newton
     from p0 (3,); ConvergenceError if some sample does not converge. `progress`: a
     core.progress.Progress (default its current()): the robots converged, a Newton step at a time."""
@@ -304,7 +369,7 @@ def perturbed_fk(robot, theta1, xi, p0, wrist=(1, 1, 1), max_iter=FK_MAX_ITER, p
             if converged == n:
                 return P
             # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
-            lost = ~np.isfinite(F).all(axis=1)
+            lost: NDArray[np.bool_] = ~np.isfinite(F).all(axis=1)  # type: ignore[assignment]  # 2-D in: an array
             with np.errstate(all="ignore"):
                 P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
                                         np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
@@ -322,21 +387,56 @@ class MonteCarlo:
     std_error: np.ndarray  # (3,) standard error of std: std √((kurtosis − 1) / 4n), the sample's kurtosis
 
 
-def check_samples(samples):
+def check_samples(samples: object) -> int:
     """Monte Carlo samples as an int: from 2 to ACCURACY_MAX_SAMPLES."""
     return count("Monte Carlo samples", samples, 2, ACCURACY_MAX_SAMPLES,
                  "about 1.5 KB each, 1.5 GB at the limit")
 
 
-def check_seed(seed):
+def check_seed(seed: object) -> int:
     """A random seed as an int: NumPy's generators take integers >= 0."""
     return count("random seed", seed, 0)
 
 
-def monte_carlo(robot, sens, tolerances, samples=ACCURACY_SAMPLES, seed=0, wrist=(1, 1, 1), progress=None):
+def monte_carlo(robot: Robot, sens: Sensitivity, tolerances: Tolerances, samples: int = ACCURACY_SAMPLES,
+                seed: int = 0, wrist: ArrayLike = (1, 1, 1), progress: Progress | None = None) -> MonteCarlo:
     """Errors of the platform position of robots with uniform parameter errors in [−t_i, t_i],
-    through the full nonlinear FK at the sensitivity's actuated angles (perturbed_fk, which reports
-    to `progress`)."""
+    through the full nonlinear FK at the sensitivity's actuated angles.
+
+    Parameters
+    ----------
+    robot : Robot
+        The nominal robot.
+    sens : Sensitivity
+        The sensitivity at the pose, whose actuated angles are held.
+    tolerances : Tolerances
+        The half-widths of the uniform parameter errors.
+    samples : int
+        Robots to draw, from 2 to ACCURACY_MAX_SAMPLES.
+    seed : int
+        The seed of NumPy's generator, >= 0.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    progress : Progress, optional
+        Told of the robots converged, a Newton step at a time (default: the current one).
+
+    Returns
+    -------
+    MonteCarlo
+        The errors of every sample, their largest magnitude, std and its standard error per axis.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, or a length's tolerance reaches its nominal value.
+    ConvergenceError
+        If the forward kinematics of some perturbed robot does not converge.
+
+    Warns
+    -----
+    RRRTWarning
+        If the samples exceed a worst-case bound, or their std departs from the linear one.
+    """
     samples = check_samples(samples)
     check_tolerances(robot, tolerances)
     instance("sensitivity", sens, Sensitivity)
@@ -366,10 +466,39 @@ class AccuracyMap:
     second_order: np.ndarray  # (ny, nx) the same with the second-order bound (tolerance_analysis)
 
 
-def accuracy_map(robot, tolerances, z, extent=None, grid=ACCURACY_GRID, elbow=(1, 1, 1), wrist=(1, 1, 1)):
+def accuracy_map(robot: Robot, tolerances: Tolerances, z: float, extent: float | None = None,
+                 grid: int = ACCURACY_GRID, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)
+                 ) -> AccuracyMap:
     """The worst-case error bounds (parameters and clearance, norm over the axes), linear and
-    second-order (tolerance_analysis), on the slice |x|, |y| <= extent at height z (default extent:
-    the smallest L3). UnreachableError if no point of the slice is reached."""
+    second-order (tolerance_analysis), on a horizontal slice.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    tolerances : Tolerances
+        The parameters' half-widths and the passive joints' clearance.
+    z : float
+        The slice's height, > 0.
+    extent : float, optional
+        The slice covers |x|, |y| <= extent (default: the smallest L3).
+    grid : int
+        Points per axis, from 2 to ACCURACY_MAX_GRID.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    AccuracyMap
+        The bounds on the grid (NaN where unreachable), and where it is reached and singular.
+
+    Raises
+    ------
+    UnreachableError
+        If no point of the slice is reached.
+    InputError
+        If an argument is malformed, or a length's tolerance reaches its nominal value.
+    """
     check_tolerances(robot, tolerances)
     x, y, P = slice_points(robot, z, extent, grid)
     ik = kin.inverse_kinematics_batch(robot, P, elbow, wrist)

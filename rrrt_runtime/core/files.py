@@ -18,7 +18,7 @@ import stat
 from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, overload
 
 from .errors import InputError, Topic, flag, instance
 from .types import StrPath
@@ -114,6 +114,10 @@ def refuse_inputs(path: StrPath, inputs: Iterable[StrPath | None], option: str) 
         raise InputError(f"{option} {path} is a file this command reads; choose another file for the output")
 
 
+@overload
+def check_input(path: Path, what: str, expected: str) -> Path: ...
+@overload
+def check_input(path: StrPath, what: str, expected: str) -> StrPath: ...
 def check_input(path: StrPath, what: str, expected: str) -> StrPath:
     """`path`, unless it names something other than a regular file (a directory, a device, a pipe
     that would block the read forever): then InputError "<what> <path> is not a regular file;
