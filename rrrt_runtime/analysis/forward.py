@@ -35,21 +35,24 @@ the plant.
 """
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cache
+from types import ModuleType
 from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import LEGS
 
 from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
 from ..core.errors import InputError, Topic, UnreachableError, describe, finite_array, finite_number, flag, instance
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
 from ..core.tolerances import MASS_MATRIX_TOL, PARALLEL_SINGULAR_TOL
+from ..core.types import FloatArray, StrPath
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
@@ -64,32 +67,51 @@ METHODS = ("cvodes", "idas")
 MAX_STEPS = 2000
 #: Halvings of an output interval where the integrator fails, to locate the failure (to 1/64).
 BISECTIONS = 6
+#: A motion of time, motion(t, xp) -> (p, pd, pdd), in the namespace xp (casadi).
+Motion = Callable[[ca.SX, ModuleType], tuple[ca.SX, ca.SX, ca.SX]]
 
 
-def _symbols(friction):
+def _symbols(friction: bool) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX, list[ca.SX]]:
     p, pd = ca.SX.sym("p", 3), ca.SX.sym("pd", 3)
     params, branch = ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
     extra = [ca.SX.sym("friction", N_FRICTION)] if friction else []
     return p, pd, params, branch, extra
 
 
-def _inverse(friction, p, pd, pdd, params, branch, extra):
+def _inverse(friction: bool, p: ca.SX, pd: ca.SX, pdd: ca.SX, params: ca.SX | FloatArray, branch: ca.SX | FloatArray,
+             extra: Sequence[ca.SX | FloatArray]) -> dict[str, ca.SX]:
     """Every output of the inverse dynamics as expressions ({name: SX}); no load-dependent friction."""
-    args = dict(p=p, pd=pd, pdd=pdd, params=params, branch=branch)
+    args: dict[str, ca.SX | ca.DM | FloatArray] = dict(p=p, pd=pd, pdd=pdd, params=params, branch=branch)
     if friction:
         args.update(friction=extra[0], load=ca.DM.zeros(3, 5))
     return inverse_dynamics_function(friction).call(args)
 
 
-def mass_matrix_function(friction=False):
+def mass_matrix_function(friction: bool = False) -> ca.Function:
     """(p, pd, params, branch 2x3[, friction]) -> M, h, A, b, J, closure: M p̈ + h = Jᵀ τ with
     M = Jᵀ A, h = Jᵀ b, τ = A p̈ + b the inverse dynamics' torques and θ̇1 = J ṗ; closure as in
-    the inverse dynamics (zero at a parallel singularity). Every parameter is symbolic."""
+    the inverse dynamics (zero at a parallel singularity). Every parameter is symbolic.
+
+    Parameters
+    ----------
+    friction : bool
+        Take the friction coefficients as a last input (joint-speed friction only).
+
+    Returns
+    -------
+    casadi.Function
+        rrrt_mass_matrix (rrrt_mass_matrix_friction with friction), built once.
+
+    Raises
+    ------
+    InputError
+        If `friction` is not a bool.
+    """
     return _mass_matrix_function(flag("friction", friction))
 
 
 @cache
-def _mass_matrix_function(friction):
+def _mass_matrix_function(friction: bool) -> ca.Function:
     p, pd, params, branch, extra = _symbols(friction)
     pdd = ca.SX.sym("pdd", 3)
     out = _inverse(friction, p, pd, pdd, params, branch, extra)
@@ -102,13 +124,29 @@ def _mass_matrix_function(friction):
                        [p, pd, params, branch, *extra], values, names, ["M", "h", "A", "b", "J", "closure"])
 
 
-def forward_dynamics_function(friction=False):
-    """(p, pd, tau, params, branch 2x3[, friction]) -> pdd = M⁻¹ (Jᵀ τ − h), differentiable."""
+def forward_dynamics_function(friction: bool = False) -> ca.Function:
+    """(p, pd, tau, params, branch 2x3[, friction]) -> pdd = M⁻¹ (Jᵀ τ − h), differentiable.
+
+    Parameters
+    ----------
+    friction : bool
+        Take the friction coefficients as a last input (joint-speed friction only).
+
+    Returns
+    -------
+    casadi.Function
+        rrrt_forward_dynamics (rrrt_forward_dynamics_friction with friction), built once.
+
+    Raises
+    ------
+    InputError
+        If `friction` is not a bool.
+    """
     return _forward_dynamics_function(flag("friction", friction))
 
 
 @cache
-def _forward_dynamics_function(friction):
+def _forward_dynamics_function(friction: bool) -> ca.Function:
     p, pd, params, branch, extra = _symbols(friction)
     tau = ca.SX.sym("tau", 3)
     M, h, _, _, J, _ = mass_matrix_function(friction)(p, pd, params, branch, *extra)
@@ -117,16 +155,43 @@ def _forward_dynamics_function(friction):
                        [p, pd, tau, params, branch, *extra], [ca.solve(M, J.T @ tau - h)], names, ["pdd"])
 
 
-def model_inputs(robot):
+def model_inputs(robot: Robot) -> tuple[FloatArray, list[FloatArray]]:
     """(params, [friction vector]) of a robot for the functions above; refuses load-dependent friction."""
     instance("robot", robot, Robot)
     friction = robot.explicit_friction("the forward dynamics (it needs the torques affine in the acceleration)")
     return parameter_vector(robot), ([] if friction is None else [friction.vector()])
 
 
-def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
+def forward_dynamics_at(robot: Robot, p: ArrayLike, pd: ArrayLike, tau: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH
+                        ) -> FloatArray:
     """The platform acceleration p̈ (3,) under drive torques tau (3,) at the state (p, pd).
 
+    Parameters
+    ----------
+    robot : Robot
+        The robot (no load-dependent friction).
+    p, pd : array_like, shape (3,)
+        The platform position (m) and velocity (m/s).
+    tau : array_like, shape (3,)
+        The torques at the actuated joints, N·m.
+    branch : array_like, shape (2, 3)
+        The elbow and wrist sign of each leg.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        p̈, m/s².
+
+    Raises
+    ------
+    UnreachableError
+        If p is below the base, or a leg cannot reach it or is singular there.
+    InputError
+        If an argument is malformed, the friction is load-dependent, or the mass matrix at p is not
+        positive definite.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset, inverse_dynamics_at
     >>> robot = preset("thesis-dynamics")
     >>> tau = inverse_dynamics_at(robot, [0.2, 0, 1], [0, 0.6, 0], [-2, 0, 0]).tau
@@ -139,7 +204,7 @@ def forward_dynamics_at(robot, p, pd, tau, branch=DEFAULT_BRANCH):
     return np.asarray(forward_dynamics_function(bool(extra))(p, pd, tau, params, as_branch(branch), *extra)).ravel()
 
 
-def _check_state(robot, p, branch, where):
+def _check_state(robot: Robot, p: FloatArray, branch: FloatArray, where: str) -> None:
     """UnreachableError where p is outside W+ or singular; InputError where the mass matrix there is
     not positive definite (M p̈ = Jᵀ τ − h then gives no p̈)."""
     require_above_base(p, where)
@@ -159,7 +224,7 @@ def _check_state(robot, p, branch, where):
 
 # --- the reference and the torque laws -------------------------------------------------------------
 
-def hermite_motion(trajectory):
+def hermite_motion(trajectory: Trajectory) -> Motion:
     """motion(t, casadi) of a sampled trajectory: per interval the quintic matching p, ṗ, p̈ at both
     ends, so p, ṗ and p̈ are continuous (C²) and the samples are reproduced exactly."""
     t, P, V, A = (np.asarray(getattr(trajectory, f)) for f in ("t", "p", "pd", "pdd"))
@@ -169,8 +234,8 @@ def hermite_motion(trajectory):
     coeffs = [P[:-1], v0, a0 / 2, 10 * dp - 6 * v0 - 4 * v1 - (3 * a0 - a1) / 2,
               -15 * dp + 8 * v0 + 7 * v1 + (3 * a0 - 2 * a1) / 2, 6 * dp - 3 * (v0 + v1) - (a0 - a1) / 2]
 
-    def motion(time, xp):
-        def lookup(values):  # the interval's value, piecewise constant in time
+    def motion(time: ca.SX, xp: ModuleType) -> tuple[ca.SX, ca.SX, ca.SX]:
+        def lookup(values: FloatArray) -> ca.SX:  # the interval's value, piecewise constant in time
             return xp.pw_const(time, xp.DM(t[1:-1]), xp.DM(values))
 
         step = lookup(h[:, 0])
@@ -184,9 +249,9 @@ def hermite_motion(trajectory):
     return motion
 
 
-def _reference(trajectory, t):
+def _reference(trajectory: Trajectory, t: ca.SX) -> tuple[tuple[ca.SX, ca.SX, ca.SX], str]:
     """(p_ref, pd_ref, pdd_ref) as expressions of t, and whether they are the trajectory's own."""
-    if trajectory.motion is not None:
+    if callable(trajectory.motion):  # a Trajectory's motion is None or a function
         return trajectory.motion(t, ca), "exact"
     return hermite_motion(trajectory)(t, ca), "quintic Hermite interpolation of the samples (C²)"
 
@@ -205,29 +270,29 @@ class LawInputs(NamedTuple):
     torques: tuple | None
 
 
-def _given_torques(c):
-    samples_t, samples_tau = c.torques
+def _given_torques(c: LawInputs) -> ca.SX:
+    samples_t, samples_tau = c.torques  # type: ignore[misc]  # this law is chosen with torques
     return ca.vertcat(*(ca.interpolant(f"tau{k + 1}", "linear", [samples_t], samples_tau[:, k])(c.t)
                         for k in range(LEGS)))
 
 
-def _no_torques(c):
+def _no_torques(c: LawInputs) -> ca.SX:
     return ca.SX.zeros(LEGS)
 
 
-def _feedforward(c):
+def _feedforward(c: LawInputs) -> ca.SX:
     params, extra = model_inputs(c.robot)
     pr, pdr, pddr = c.reference
     return _inverse(bool(extra), pr, pdr, pddr, params, c.branch, extra)["tau"]
 
 
-def _computed_torque(c):
+def _computed_torque(c: LawInputs) -> ca.SX:
     params, extra = model_inputs(c.robot)
     (pr, pdr, pddr), p, pd = c.reference, c.x[:3], c.x[3:]
     return _inverse(bool(extra), p, pd, pddr + c.kd * (pdr - pd) + c.kp * (pr - p), params, c.branch, extra)["tau"]
 
 
-def _pd(c):
+def _pd(c: LawInputs) -> ca.SX:
     params, extra = model_inputs(c.robot)
     (pr, pdr, _), p, pd = c.reference, c.x[:3], c.x[3:]
     A = mass_matrix_function(bool(extra))(pr, pdr, params, c.branch, *extra)[2]
@@ -239,7 +304,7 @@ class Controller:
     """A torque law (the module docstring): τ as an expression of LawInputs, whether it feeds back
     the state through the gains kp, kd, and whether it evaluates the controller's model."""
 
-    law: Callable
+    law: Callable[[LawInputs], ca.SX]
     feedback: bool
     uses_model: bool
 
@@ -273,24 +338,24 @@ class Simulation:
     integrator: dict  # method, rtol, atol, steps
 
     @property
-    def error(self):
+    def error(self) -> FloatArray:
         """‖p − p_ref‖ per sample, m."""
         return np.linalg.norm(self.p - self.p_ref, axis=1)
 
     @property
-    def max_error(self):
+    def max_error(self) -> float:
         return float(self.error.max())
 
     @property
-    def rms_error(self):
+    def rms_error(self) -> float:
         """The root mean square of the error over the samples, m."""
         return float(np.sqrt(np.mean(self.error ** 2)))
 
     @property
-    def power(self):
+    def power(self) -> FloatArray:
         return self.tau * self.theta1d
 
-    def energies(self):
+    def energies(self) -> dict[str, float]:
         """Every mechanical energy metric of the applied torques (energy.energies, trapezoidal rule)."""
         return energies(self.t, self.tau, self.power)
 
@@ -301,27 +366,30 @@ TORQUE_COLUMNS = (("t", "s"),) + tuple((f"tau_leg{k}", "N*m") for k in (1, 2, 3)
 TORQUE_ALIASES = {f"tau{k}": f"tau_leg{k}" for k in (1, 2, 3)}
 
 
-def read_torques(path):
+def read_torques(path: StrPath) -> "TorqueFile":
     """(t (N,), tau (N, 3)) from a CSV file with the columns t, tau_leg1..3 (s, N·m) among any others,
     as a TorqueFile: the checks of simulate name the file's lines."""
     data, first = read_columns(path, "torque file", TORQUE_COLUMNS, TORQUE_ALIASES, numbered=True)
     return TorqueFile(data[:, 0], data[:, 1:], os.fspath(path), first)
 
 
-class TorqueFile(tuple):
+class TorqueFile(tuple[FloatArray, FloatArray]):
     """(t, tau) read from a file, which also knows the file and the line of its first sample, so that
     the checks of simulate name the file's lines (1-based, counting the header and comments)."""
 
-    def __new__(cls, t, tau, path, first_line):
+    path: str
+    first_line: int
+
+    def __new__(cls, t: FloatArray, tau: FloatArray, path: str, first_line: int) -> "TorqueFile":
         self = super().__new__(cls, (t, tau))
         self.path, self.first_line = path, first_line
         return self
 
-    def where(self, i):
+    def where(self, i: int) -> str:
         return f"{self.path}: line {self.first_line + i}"
 
 
-def _checked_torques(torques, t0, t1):
+def _checked_torques(torques: object, t0: float, t1: float) -> tuple[FloatArray, FloatArray]:
     if not (isinstance(torques, (tuple, list)) and len(torques) == 2):
         raise InputError(f"torques must be a pair (t (M,), tau (M, 3)), got {describe(torques)}")
     where = torques.where if isinstance(torques, TorqueFile) else (lambda i: f"torque sample {i + 1}")
@@ -329,7 +397,7 @@ def _checked_torques(torques, t0, t1):
     tau = finite_array("torques", torques[1], (len(t), 3))
     if len(t) < 2:
         raise InputError(f"given torques need at least 2 samples, got {len(t)}")
-    bad = np.flatnonzero(np.diff(t) <= 0)
+    bad: NDArray[np.intp] = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
         raise InputError(f"{where(i)}: t = {t[i]!r} s does not follow the previous t = {t[i - 1]!r} s; expected "
@@ -346,20 +414,62 @@ def _checked_torques(torques, t0, t1):
     return t, tau
 
 
-def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offset=(0.0, 0.0, 0.0),
-             controller_robot=None, torques=None, duration=None, method=SIM_METHOD, rtol=SIM_RTOL,
-             atol=SIM_ATOL, branch=DEFAULT_BRANCH, progress=None):
+def simulate(robot: Robot, trajectory: Trajectory, controller: str | None = None, kp: float | None = None,
+             kd: float | None = None, initial_offset: ArrayLike = (0.0, 0.0, 0.0),
+             controller_robot: Robot | None = None, torques: tuple[ArrayLike, ArrayLike] | None = None,
+             duration: float | None = None, method: str = SIM_METHOD, rtol: float = SIM_RTOL,
+             atol: float = SIM_ATOL, branch: ArrayLike = DEFAULT_BRANCH, progress: Progress | None = None
+             ) -> Simulation:
     """Simulate the robot tracking `trajectory` (the reference) under a controller (module docstring).
 
-    controller: one of CONTROLLERS (default feedforward), or None with `torques` = (t (M,), tau (M, 3))
-    to apply given torques; kp (1/s², default SIM_KP), kd (1/s, default SIM_KD) > 0, for computed-torque
-    and pd only; initial_offset: p(0) − p_ref(0), m (the plant
-    starts at rest relative to the reference: ṗ(0) = ṗ_ref(0)); controller_robot: the controller's
-    model (same geometry; other masses, inertias, gravity or friction); duration (s, default the
-    trajectory's); output at the trajectory's sample times (evenly spaced over `duration` if given).
-    progress: a core.progress.Progress (default its current()): the simulated time, in s.
-    Raises UnreachableError naming the time and the leg if the motion meets a singular configuration.
+    Parameters
+    ----------
+    robot : Robot
+        The plant (no load-dependent friction); its [drive] is not part of it.
+    trajectory : Trajectory
+        The reference; output at its sample times (evenly spaced over `duration` if given).
+    controller : str, optional
+        One of CONTROLLERS (default feedforward), or None with `torques` to apply given torques.
+    kp : float, optional
+        Position gain, 1/s², > 0 (default SIM_KP); computed-torque and pd only.
+    kd : float, optional
+        Velocity gain, 1/s, > 0 (default SIM_KD); computed-torque and pd only.
+    initial_offset : array_like, shape (3,)
+        p(0) − p_ref(0), m; the plant starts at rest relative to the reference: ṗ(0) = ṗ_ref(0).
+    controller_robot : Robot, optional
+        The controller's model (same geometry; other masses, inertias, gravity or friction);
+        default the plant.
+    torques : tuple of array_like, optional
+        (t (M,), tau (M, 3)) in s and N·m, interpolated linearly; a TorqueFile (read_torques) names
+        its file's lines in messages.
+    duration : float, optional
+        Seconds to simulate (default the trajectory's).
+    method : str
+        The integrator, one of METHODS.
+    rtol, atol : float
+        The integrator's tolerances, 0 < rtol < 1, atol > 0.
+    branch : array_like, shape (2, 3)
+        The elbow and wrist sign of each leg.
+    progress : Progress, optional
+        Told of the simulated time, in s (default: the current one).
 
+    Returns
+    -------
+    Simulation
+        The state, reference, torques and actuated joint motion at the output times.
+
+    Raises
+    ------
+    UnreachableError
+        Naming the time and the leg if the motion meets a singular configuration, leaves the
+        workspace or the integrator cannot continue.
+    InputError
+        If an argument is malformed or contradicts another (gains without feedback, a controller
+        robot of another geometry, torques that do not cover the duration), or the torques become
+        unusable.
+
+    Examples
+    --------
     >>> from rrrt_runtime import preset
     >>> from rrrt_runtime.model.trajectory import circle
     >>> sim = simulate(preset("thesis-dynamics"), circle(samples=11), duration=0.2)
@@ -435,7 +545,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
     observe = ca.Function("rrrt_observe", [t, x], [tau, ik[0][:, 0], mm[4] @ x[3:], ik[0], ik[2], mm[5],
                                                    ca.vertcat(*reference)])
 
-    def look(ti, xi):
+    def look(ti: float, xi: FloatArray) -> list[FloatArray]:
         return [np.asarray(v) for v in observe(ti, xi)]
 
     p0 = np.asarray(ca.Function("rrrt_reference", [t], [ca.vertcat(*reference)])(grid[0])).ravel()
@@ -443,7 +553,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
     _check_state(robot, state[:3], branch, f"the initial state (reference plus offset {offset.tolist()} m)")
     steps = 0
 
-    def advance(ta, tb, xa, depth=BISECTIONS):
+    def advance(ta: float, tb: float, xa: FloatArray, depth: int = BISECTIONS) -> FloatArray:
         """The state at tb from xa at ta; where the integrator fails, halve the interval to locate it."""
         nonlocal steps
         try:
@@ -475,7 +585,7 @@ def simulate(robot, trajectory, controller=None, kp=None, kd=None, initial_offse
                       {"method": method, "rtol": rtol, "atol": atol, "steps": steps})
 
 
-def _closest(obs):
+def _closest(obs: Sequence[FloatArray]) -> str:
     """Which leg is closest to a singular configuration, for a message."""
     q = obs[3]
     if not np.isfinite(q).all():
@@ -487,7 +597,7 @@ def _closest(obs):
             f"|cos θ3| = {cos3[k]:.3g}; parallel |det| = {np.asarray(obs[5]).ravel().min():.3g})")
 
 
-def _stall_cause(obs, controller, kp, kd):
+def _stall_cause(obs: Sequence[FloatArray], controller: str, kp: float, kd: float) -> str:
     """Why the integrator may have stopped, for a message: a singular configuration only if the
     state is near one; at a regular one, a closed loop too fast for it (the gains), or else the
     dynamics' own time scale."""
@@ -511,7 +621,7 @@ def _stall_cause(obs, controller, kp, kd):
 STALL_NEAR_SINGULAR = 1e-2
 
 
-def _check_sample(obs, t, controller, state):
+def _check_sample(obs: Sequence[FloatArray], t: float, controller: str, state: FloatArray) -> None:
     """Stop at a sample below the base, where a leg cannot reach or is singular, or where the torques
     are unusable."""
     require_above_base(state[:3], f"the simulation stopped at t = {t:.6g} s: the platform")
