@@ -11,22 +11,29 @@ rigid platform's twist at O_k), and its Cartesian compliance the force-to-transl
 inverse: the platform may tilt elastically, no moment acts on it. With rigid links the legs admit
 no tilt and the compliance is J⁻¹ K_θ⁻¹ J⁻ᵀ (J: the Jacobian, θ̇1 = J ṗ).
 """
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated.layout import LEGS, LINK_COUNT
 
 from ..core.defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
 from ..core.errors import InputError, RRRTError, Topic, count, describe, finite_array, instance
 from ..core.tolerances import MAX_MAGNITUDE, STIFFNESS_SINGULAR_COND
+from ..core.types import FloatArray
 from ..model import kinematics as kin
 from ..model.assembly import leg_function, leg_geometry
 from ..model.dynamics import N_PARAMS, split_parameters, inverse_dynamics, inverse_dynamics_function, parameter_vector
 from ..model.robot import (
+    Inertial,
+    Material,
     Robot,
+    Section,
     rectangle_sides,
     section_area,
     section_outer_fibre,
@@ -37,8 +44,13 @@ from ..model.robot import (
 from ..model.trajectory import Trajectory
 from .accuracy import require_reached, slice_points
 
+#: A load or stress: NumPy for link_loads, CasADi for the design NLP, one kind throughout a call.
+Expr = TypeVar("Expr", FloatArray, ca.SX)
+#: A section's dimension, of the same kind (the design's are an SX vector, which indexes like a sequence).
+Dims = TypeVar("Dims", float, ca.SX)
 
-def _require_stiffness(robot):
+
+def _require_stiffness(robot: Robot) -> float:
     instance("robot", robot, Robot)
     if robot.actuated_stiffness is None:
         raise InputError(f"robot '{robot.name}' has no [stiffness] section: the compliance needs the actuated "
@@ -46,11 +58,11 @@ def _require_stiffness(robot):
     return robot.actuated_stiffness
 
 
-def _cross(d):
+def _cross(d: FloatArray) -> FloatArray:
     return np.array([[0.0, -d[2], d[1]], [d[2], 0.0, -d[0]], [-d[1], d[0], 0.0]])
 
 
-def _transfer(d):
+def _transfer(d: FloatArray) -> FloatArray:
     """A(d): wrench (f, m about O) to the same wrench about O + d; its transpose maps the twist at
     O + d to the twist at O."""
     A = np.eye(6)
@@ -58,7 +70,7 @@ def _transfer(d):
     return A
 
 
-def cantilever_compliance(section, material, L):
+def cantilever_compliance(section: Section, material: Material, L: float) -> FloatArray:
     """6x6 compliance of a beam clamped at s = 0, at s = L (its x axis along the beam), for a wrench
     (f, m) there: twist (v, ω) = C (f, m), Euler–Bernoulli bending, Saint-Venant torsion."""
     E, G = material.E, material.G
@@ -73,23 +85,23 @@ def cantilever_compliance(section, material, L):
     return C
 
 
-def leg_frames(robot, q, k):
+def leg_frames(robot: Robot, q: FloatArray, k: int) -> FloatArray:
     """Poses (6, 4, 4) of D-H frames 1..6 of leg k (0-based) in the base frame at joint angles q (5,)."""
     frames = leg_function("leg_frames")(q, robot.geometry.leg(k))
     return np.array([np.asarray(T) for T in frames])
 
 
-def _leg_stiffness(robot, frames, k):
+def _leg_stiffness(robot: Robot, frames: FloatArray, k: int) -> FloatArray:
     """6x6 stiffness of leg k at its Hooke-joint centre (frame 4's origin), base frame."""
     o, z = frames[:, :3, 3], frames[:, :3, 2]
     O = o[3]
     twist = [np.concatenate([np.cross(z[j], O - o[j]), z[j]]) for j in range(5)]  # unit rotation about joint j
     C = np.outer(twist[0], twist[0]) / _require_stiffness(robot)
     g = robot.geometry
-    for j, (section, L) in enumerate(zip(robot.sections, (g.L1, g.L2, g.L3[k]))):
+    for j, (section, L) in enumerate(zip(robot.sections, (g.L1, g.L2, g.L3[k]))):  # type: ignore[arg-type]  # called with them
         Rb = np.kron(np.eye(2), frames[j, :3, :3])
         A = _transfer(o[j + 1] - O)
-        C += A.T @ Rb @ cantilever_compliance(section, robot.material, L) @ Rb.T @ A
+        C += A.T @ Rb @ cantilever_compliance(section, robot.material, L) @ Rb.T @ A  # type: ignore[arg-type]  # sections need one
     Jq = np.column_stack(twist[1:])
     kkt = np.block([[C, Jq], [Jq.T, np.zeros((4, 4))]])
     return np.linalg.inv(kkt)[:6, :6]
@@ -102,18 +114,18 @@ class Stiffness:
     singular: bool  # a singularity: the compliance is unbounded
 
     @property
-    def stiffness(self):
+    def stiffness(self) -> FloatArray:
         return np.full((3, 3), np.nan) if self.singular else np.linalg.inv(self.compliance)
 
     @property
-    def principal(self):
+    def principal(self) -> tuple[FloatArray, FloatArray]:
         """(stiffnesses (3,) ascending, N/m; directions (3, 3) as columns, unit)."""
         if self.singular:
             return np.full(3, np.nan), np.full((3, 3), np.nan)
         values, vectors = np.linalg.eigh(self.stiffness)
         return values, vectors
 
-    def deflection(self, load):
+    def deflection(self, load: ArrayLike) -> FloatArray:
         """Platform displacement (3,) under a force (3,) at its centre (at most MAX_MAGNITUDE N), m."""
         with np.errstate(over="ignore"):  # an overflow is refused below
             d = self.compliance @ finite_array("load", load, (3,), MAX_MAGNITUDE)
@@ -123,11 +135,33 @@ class Stiffness:
         return d
 
 
-def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
-    """The platform's Cartesian compliance at position p (SI) for the given branches."""
+def compliance(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)) -> Stiffness:
+    """The platform's Cartesian compliance at position p (SI) for the given branches.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, with a [stiffness] section; with [sections] the links are beams, else rigid.
+    p : array_like, shape (3,)
+        The platform position, m.
+    elbow, wrist : array_like, shape (3,)
+        The branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    Stiffness
+        The 3x3 compliance, m/N (NaN, and `singular`, at a singularity).
+
+    Raises
+    ------
+    InputError
+        If the robot has no [stiffness] section, or an argument is malformed.
+    UnreachableError
+        If some leg cannot reach p.
+    """
     instance("robot", robot, Robot)
     k_theta = _require_stiffness(robot)
-    p = kin.as_pose(p)
+    p, elbow, wrist = kin.as_pose(p), kin.as_signs("elbow", elbow), kin.as_signs("wrist", wrist)
     jac = kin.jacobian(robot, p, elbow, wrist)
     if jac.singular:
         return Stiffness(p, np.full((3, 3), np.nan), True)
@@ -149,7 +183,7 @@ def compliance(robot, p, elbow=(1, 1, 1), wrist=(1, 1, 1)):
     return Stiffness(p, (C + C.T) / 2, False)
 
 
-def require_regular(result):
+def require_regular(result: Stiffness) -> Stiffness:
     """The result, or RRRTError if it is at a singularity."""
     if result.singular:
         raise RRRTError(f"p = {result.p.tolist()} is a singular pose: the platform's compliance is unbounded there",
@@ -165,8 +199,29 @@ class TrajectoryDeflection:
     least_stiffness: np.ndarray  # (N,) least principal stiffness, N/m
 
 
-def trajectory_deflection(robot, trajectory):
-    """Quasi-static deflection of the platform along a trajectory under its own inertial load."""
+def trajectory_deflection(robot: Robot, trajectory: Trajectory) -> TrajectoryDeflection:
+    """Quasi-static deflection of the platform along a trajectory under its own inertial load.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, with [stiffness] and inertial data.
+    trajectory : Trajectory
+        The motion, SI.
+
+    Returns
+    -------
+    TrajectoryDeflection
+        Per sample: the platform's load m_p (g − p̈) plus the external force, its deflection and
+        the least principal stiffness.
+
+    Raises
+    ------
+    InputError
+        If the robot has no [stiffness] section or inertial data, or an argument is malformed.
+    RRRTError
+        If a sample is at a singular pose.
+    """
     instance("robot", robot, Robot)
     instance("trajectory", trajectory, Trajectory)
     m = robot.require_inertial().platform_mass
@@ -186,15 +241,39 @@ class StiffnessMap:
     singular: np.ndarray  # (ny, nx) bool
 
 
-def check_grid(grid):
+def check_grid(grid: object) -> int:
     """Points per axis of a stiffness map as an int: from 2 to STIFFNESS_MAX_GRID."""
     return count("grid (points per axis of the slice)", grid, 2, STIFFNESS_MAX_GRID,
                  "a stiffness map takes about 0.6 ms a reachable point, 55 s at the limit")
 
 
-def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
-    """The least principal stiffness on the slice |x|, |y| <= extent at height z (default extent:
-    the smallest L3). UnreachableError if no point of the slice is reached."""
+def stiffness_map(robot: Robot, z: float, extent: float | None = None, grid: int = ACCURACY_GRID) -> StiffnessMap:
+    """The least principal stiffness on a horizontal slice.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, with a [stiffness] section.
+    z : float
+        The slice's height, m, > 0.
+    extent : float, optional
+        The slice covers |x|, |y| <= extent (default: the smallest L3).
+    grid : int
+        Points per axis, from 2 to STIFFNESS_MAX_GRID.
+
+    Returns
+    -------
+    StiffnessMap
+        The least principal stiffness on the grid, N/m (NaN outside or singular), and where it is
+        reached and singular.
+
+    Raises
+    ------
+    UnreachableError
+        If no point of the slice is reached.
+    InputError
+        If the robot has no [stiffness] section, or an argument is malformed.
+    """
     _require_stiffness(robot)
     x, y, P = slice_points(robot, z, extent, grid, check_grid)
     ok = kin.inverse_kinematics_batch(robot, P).ok
@@ -215,7 +294,7 @@ def stiffness_map(robot, z, extent=None, grid=ACCURACY_GRID):
 LOAD_NAMES = ("N", "Vy", "Vz", "T", "My", "Mz")
 
 
-def _torsion_stress_factor(shape, dims):
+def _torsion_stress_factor(shape: str, dims: Sequence[Dims]) -> Dims:
     """τ_max / T, 1/m³: c / J for round sections; (3a + 1.8b) / (a² b²) for a rectangle with sides
     a >= b (Roark, within 4 %)."""
     if shape != "rectangle":
@@ -224,7 +303,8 @@ def _torsion_stress_factor(shape, dims):
     return (3 * a + 1.8 * b) / (a ** 2 * b ** 2)
 
 
-def _stress_parts(shape, dims, N, T, My, Mz):
+def _stress_parts(shape: str, dims: Sequence[Dims], N: Expr, T: Expr, My: Expr, Mz: Expr
+                  ) -> tuple[Expr, Expr, Expr, Expr]:
     """(axial stress, the bending stresses from M_y and M_z at the outer fibre, the torsional shear
     there), NumPy or CasADi alike."""
     Iy, Iz = section_second_moments(shape, dims)
@@ -232,7 +312,7 @@ def _stress_parts(shape, dims, N, T, My, Mz):
     return N / section_area(shape, dims), My * cz / Iy, Mz * cy / Iz, T * _torsion_stress_factor(shape, dims)
 
 
-def section_von_mises(shape, dims, N, T, My, Mz):
+def section_von_mises(shape: str, dims: Sequence[Dims], N: Expr, T: Expr, My: Expr, Mz: Expr) -> Expr:
     """Von Mises stress (Pa) at the outer fibre: the largest axial-plus-bending stress there (at a
     corner of a rectangle), with the torsional shear at the outer fibre (the transverse shear vanishes
     at the outer fibre and is left out). NumPy or CasADi loads and dimensions."""
@@ -241,7 +321,8 @@ def section_von_mises(shape, dims, N, T, My, Mz):
     return ((abs(a) + bending) ** 2 + 3 * tau ** 2) ** 0.5
 
 
-def stress_margins(shape, dims, N, T, My, Mz, allowable):
+def stress_margins(shape: str, dims: Sequence[Dims], N: Expr, T: Expr, My: Expr, Mz: Expr,
+                   allowable: Expr) -> list[Expr]:
     """Smooth constraints g ≤ 0 (no |.|, no sqrt: polynomial in the loads), all of them holding exactly
     when section_von_mises ≤ allowable, in units of allowable².
 
@@ -258,17 +339,17 @@ def stress_margins(shape, dims, N, T, My, Mz, allowable):
     return [-D / s2, (4 * a2 * b2 - D ** 2) / s2 ** 2]
 
 
-def margin_count(shape):
+def margin_count(shape: str) -> int:
     """The number of stress_margins of a section shape."""
     return 4 if shape == "rectangle" else 2
 
 
-def von_mises(section, loads):
+def von_mises(section: Section, loads: FloatArray) -> FloatArray:
     """Von Mises stress (Pa) of a Section under internal loads (..., 6) (LOAD_NAMES)."""
     return section_von_mises(section.shape, section.dims, loads[..., 0], loads[..., 3], loads[..., 4], loads[..., 5])
 
 
-def _link_motion(frames, qd, qdd):
+def _link_motion(frames: Sequence[ca.SX], qd: ca.SX, qdd: ca.SX) -> list[tuple[ca.SX, ca.SX, ca.SX]]:
     """Angular velocity ω, acceleration α of links 1..3 and the acceleration of their origins, base
     frame, from the D-H frames (6 4x4) and the joint rates (5); CasADi. The dynamics outputs give
     each link's centre-of-mass acceleration only; the distributed inertia needs the acceleration
@@ -287,7 +368,7 @@ def _link_motion(frames, qd, qdd):
 
 
 @cache
-def sample_loads_function(stations=LOAD_STATIONS):
+def sample_loads_function(stations: int = LOAD_STATIONS) -> ca.Function:
     """(q, qd, qdd (3x5), f_base, n_base (15x3), params) -> loads (54 x stations): the internal loads
     (LOAD_NAMES, frame j) of every link, rows leg-major then link then LOAD_NAMES, at `stations`
     evenly spaced stations s ∈ [0, L_j] (spec §10; link_loads says how)."""
@@ -300,7 +381,7 @@ def sample_loads_function(stations=LOAD_STATIONS):
     for k in range(LEGS):
         leg = leg_geometry(geom, k)
         frames = leg_function("leg_frames")(q[k, :].T, leg)
-        motion = _link_motion(frames, qd[k, :].T, qdd[k, :].T)
+        motion = _link_motion(frames, qd[k, :].T, qdd[k, :].T)  # type: ignore[arg-type]  # every output (the stubs: one)
         for j in range(LINK_COUNT):
             omega, alpha, acc = motion[j]
             R, L, m = frames[j][:3, :3], leg[j], masses[j]
@@ -333,7 +414,7 @@ class LinkLoads:
     von_mises: np.ndarray  # (N, S) Pa
     deflection: np.ndarray  # (N,) largest bending deflection from the line through the ends, m
 
-    def worst(self):
+    def worst(self) -> tuple[int, int]:
         """(sample index, station index) of the largest von Mises stress."""
         i, j = np.unravel_index(np.argmax(self.von_mises), self.von_mises.shape)
         return int(i), int(j)
@@ -345,26 +426,26 @@ class Loads:
     links: tuple  # of LinkLoads, leg-major
     yield_strength: float
 
-    def safety_factor(self, link):
+    def safety_factor(self, link: LinkLoads) -> float:
         return self.yield_strength / link.von_mises.max()
 
     @property
-    def min_safety_factor(self):
+    def min_safety_factor(self) -> float:
         return self.safety_factor(self.critical)
 
     @property
-    def critical(self):
+    def critical(self) -> LinkLoads:
         """The LinkLoads of least safety factor."""
         return max(self.links, key=lambda link: link.von_mises.max())
 
 
-def require_structure(robot):
+def require_structure(robot: Robot) -> Inertial:
     """The robot's inertial data, or InputError if link stresses cannot be computed for it."""
     instance("robot", robot, Robot)
     if robot.sections is None:
         raise InputError(f"robot '{robot.name}' has no [sections]: link stresses need the links' cross-sections",
                          topic=Topic.NO_SECTIONS)
-    if robot.material.yield_strength is None:
+    if robot.material.yield_strength is None:  # type: ignore[union-attr]  # sections need one
         raise InputError(f"robot '{robot.name}': [material] has no yield strength (yield, Pa) for the safety factors")
     inertial = robot.require_inertial()
     if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for c, L in
@@ -374,7 +455,7 @@ def require_structure(robot):
     return inertial
 
 
-def check_stations(stations, samples=None):
+def check_stations(stations: object, samples: int | None = None) -> int:
     """Stations along each link as an int, >= 2, and (given the trajectory's samples) at most
     LOAD_MAX_STATION_SAMPLES evaluations in all."""
     stations = count("stations", stations, 2)
@@ -387,7 +468,7 @@ def check_stations(stations, samples=None):
     return stations
 
 
-def link_loads(robot, trajectory, stations=LOAD_STATIONS):
+def link_loads(robot: Robot, trajectory: Trajectory, stations: int = LOAD_STATIONS) -> Loads:
     """Internal loads and stresses of every link along a trajectory (spec §10), from the joint
     reactions of the inverse dynamics and each link's own weight and inertia, distributed uniformly.
 
@@ -395,6 +476,28 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     beyond s exerts on the part before it (N > 0: tension), from the balance of [0, s]: the
     reaction (f_j, n_j) of joint j at s = 0, the line load μ (g − a(s')) (μ = m / L), and a uniform
     rotary-inertia moment for the part of the link's inertia a line of mass lacks.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot, with [sections], a yield strength and uniform links.
+    trajectory : Trajectory
+        The motion, SI.
+    stations : int
+        Stations along each link, >= 2, at most LOAD_MAX_STATION_SAMPLES with the samples.
+
+    Returns
+    -------
+    Loads
+        The loads, von Mises stress and bending deflection of every link (leg-major), and the
+        yield strength for the safety factors.
+
+    Raises
+    ------
+    InputError
+        If the robot lacks what the stresses need, or an argument is malformed.
+    UnreachableError
+        If the trajectory leaves the workspace or meets a singularity.
     """
     require_structure(robot)
     instance("trajectory", trajectory, Trajectory)
@@ -402,24 +505,24 @@ def link_loads(robot, trajectory, stations=LOAD_STATIONS):
     stations = check_stations(stations, n)
     result = inverse_dynamics(robot, trajectory)
 
-    def columns(a):  # (n, r, c) -> the r x (c n) input of a map over the samples
+    def columns(a: FloatArray) -> FloatArray:  # (n, r, c) -> the r x (c n) input of a map over the samples
         return a.transpose(1, 0, 2).reshape(a.shape[1], -1)
 
-    loads = np.asarray(sample_loads_function(stations).map(n)(
-        columns(result.q), columns(result.qd), columns(result.qdd), columns(result.f_base.reshape(n, 15, 3)),
-        columns(result.n_base.reshape(n, 15, 3)), parameter_vector(robot)))
+    loads = np.asarray(sample_loads_function(stations).map(n)(  # every output of inverse_dynamics is there
+        columns(result.q), columns(result.qd), columns(result.qdd), columns(result.f_base.reshape(n, 15, 3)),  # type: ignore[arg-type, union-attr]
+        columns(result.n_base.reshape(n, 15, 3)), parameter_vector(robot)))  # type: ignore[union-attr]
     loads = loads.reshape(3, 3, 6, n, stations).transpose(0, 1, 3, 4, 2)  # leg, link, sample, station, load
     links = []
     for k in range(LEGS):
         for j, L in enumerate((robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[k])):
-            section, local, s = robot.sections[j], loads[k, j], np.linspace(0.0, L, stations)
+            section, local, s = robot.sections[j], loads[k, j], np.linspace(0.0, L, stations)  # type: ignore[index]
             links.append(LinkLoads(k + 1, j + 1, s, local, von_mises(section, local),
-                                   _bending_deflection(section, robot.material, s, local)))
-    return Loads(trajectory.t, tuple(links), robot.material.yield_strength)
+                                   _bending_deflection(section, robot.material, s, local)))  # type: ignore[arg-type]
+    return Loads(trajectory.t, tuple(links), robot.material.yield_strength)  # type: ignore[union-attr, arg-type]
 
 
 @cache
-def strength_function(shapes, stations=LOAD_STATIONS, friction=False):
+def strength_function(shapes: tuple[str, ...], stations: int = LOAD_STATIONS, friction: bool = False) -> ca.Function:
     """(p, pd, pdd, params, branch[, friction, load], dims, allowable) -> (g, von_mises) at one sample,
     for links of the given section shapes (dims: robot.section_vector): g (column) ≤ 0 exactly when
     every link of every leg has von Mises stress ≤ allowable at every station (stress_margins), and
@@ -437,13 +540,14 @@ def strength_function(shapes, stations=LOAD_STATIONS, friction=False):
         for j, shape in enumerate(shapes):
             block = loads[6 * (3 * k + j):6 * (3 * k + j) + 6, :]
             components = (shape, dims[slices[j]], block[0, :], block[3, :], block[4, :], block[5, :])
-            g += [row.T for row in stress_margins(*components, allowable)]
-            stress.append(section_von_mises(*components))
+            # an SX vector of dimensions indexes like a sequence
+            g += [row.T for row in stress_margins(*components, allowable)]  # type: ignore[arg-type]
+            stress.append(section_von_mises(*components))  # type: ignore[arg-type]
     return ca.Function("rrrt_strength", [*ins, dims, allowable], [ca.vertcat(*g), ca.vertcat(*stress)],
                        [*f.name_in(), "dims", "allowable"], ["g", "von_mises"])
 
 
-def _bending_deflection(section, material, s, loads):
+def _bending_deflection(section: Section, material: Material, s: FloatArray, loads: FloatArray) -> FloatArray:
     """Largest |w(s)| over the link from v'' = M_z / (E I_z), w'' = −M_y / (E I_y) with zero deflection
     at both ends (deflection relative to the line through the deformed ends), trapezoidal rule."""
     Iy, Iz = section.second_moments

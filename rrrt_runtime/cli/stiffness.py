@@ -113,18 +113,18 @@ def run(args: argparse.Namespace) -> Result:
     elif mode == "--trajectory":
         traj = trajectories_from_args(args)[0]
         note(f"stiffness: compliance at {len(traj.t)} samples of {traj.name}")
-        result = structure.trajectory_deflection(robot, traj)
-        norm = np.linalg.norm(result.deflection, axis=1)
+        deflected = structure.trajectory_deflection(robot, traj)
+        norm = np.linalg.norm(deflected.deflection, axis=1)
         i = int(np.argmax(norm))
-        data.update(trajectory=traj.name, t=result.t, load=result.load, deflection=result.deflection,
-                    least_stiffness=result.least_stiffness,
-                    max_deflection={"value": norm[i], "t": result.t[i], "vector": result.deflection[i]})
+        data.update(trajectory=traj.name, t=deflected.t, load=deflected.load, deflection=deflected.deflection,
+                    least_stiffness=deflected.least_stiffness,
+                    max_deflection={"value": norm[i], "t": deflected.t[i], "vector": deflected.deflection[i]})
         lines += [f"Quasi-static deflection of robot {robot.name} along {traj.name} ({links}), load m (g - a) + F:",
-                  f"  largest |δ| = {fmt_g(norm[i], 4)} m at t = {result.t[i]:.4g} s, δ = "
-                  f"{fmt_input(np.round(result.deflection[i], 12))} m",
-                  f"  least principal stiffness along the path {fmt_g(result.least_stiffness.min(), 4)} N/m"]
+                  f"  largest |δ| = {fmt_g(norm[i], 4)} m at t = {deflected.t[i]:.4g} s, δ = "
+                  f"{fmt_input(np.round(deflected.deflection[i], 12))} m",
+                  f"  least principal stiffness along the path {fmt_g(deflected.least_stiffness.min(), 4)} N/m"]
         if figure is not None:
-            deflection_figure(result, traj.name, figure)
+            deflection_figure(deflected, traj.name, figure)
     if mode == "--workspace" or (mode == "--pose" and figure is not None):
         z = args.workspace if mode == "--workspace" else args.pose[2]
         note(f"stiffness: least principal stiffness on the slice z = {z:g} m")
