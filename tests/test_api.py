@@ -45,8 +45,7 @@ def test_every_public_name_is_exported_and_documented():
 
 
 #: Modules whose public functions do not have numpydoc sections yet (issue 23: after the design rewrite).
-_NUMPYDOC_PENDING = ("design.", "model.trajectory",
-                     "analysis.workspace")
+_NUMPYDOC_PENDING = ("design.", "model.trajectory")
 _NUMPYDOC = sorted(name for module, names in rrrt._EXPORTS.items() if not module.startswith(_NUMPYDOC_PENDING)
                    for name in names if inspect.isfunction(getattr(rrrt, name)))
 

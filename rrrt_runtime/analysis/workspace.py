@@ -13,19 +13,23 @@ of largest volume.
 """
 import math
 import os
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import cache
+from typing import TypeVar
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
 
 from ..compute.batch import Batch
 from ..core import defaults
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, instance
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
 from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+from ..core.types import FloatArray
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch, as_signs
@@ -41,11 +45,14 @@ BYTES_PER_POINT = 120
 CHUNK = 1 << 20
 #: Fewer grid points along the longest side than this cannot resolve W+.
 MIN_RESOLUTION = 8
+#: Told of each stage's end, with a message.
+Report = Callable[[str], None]
+_Scalar = TypeVar("_Scalar", bound=np.generic)
 
 
 # --- per-point evaluation -------------------------------------------------------------------------
 
-def _condition_number(J):
+def _condition_number(J: ca.SX) -> ca.SX:
     """σmax/σmin of a 3x3 J in closed form: the largest eigenvalue of JᵀJ by the trigonometric
     method, the other two from det(JᵀJ) = det(J)², which keeps the smallest one accurate."""
     J = J / ca.mmax(ca.fabs(J))  # κ is scale-free; this avoids overflow in JᵀJ
@@ -60,7 +67,7 @@ def _condition_number(J):
     return ca.sqrt(lmax * lmid / pair_product)
 
 
-def _in_closure(p, status):
+def _in_closure(p: ca.SX, status: ca.SX) -> ca.SX:
     """Whether p lies in W+'s closure: every leg reaches (robot_ik's status) and p3 ≥ 0 (the base plane
     itself counted, as the grid's bottom layer is: the same volume; below it lies the mirror assembly)."""
     legs = ca.logic_and(ca.logic_and(status[0] > 0, status[1] > 0), status[2] > 0)
@@ -68,7 +75,7 @@ def _in_closure(p, status):
 
 
 @cache
-def point_function():
+def point_function() -> ca.Function:
     """(p, geom, branch 2x3) -> reachable, kappa, inverse, direct, constraint (one value each).
 
     reachable: 1 where p lies in W+'s closure (_in_closure), else 0.
@@ -105,7 +112,7 @@ def point_function():
 
 
 @cache
-def reach_function():
+def reach_function() -> ca.Function:
     """(p, geom, branch) -> 1 where every leg reaches p: the boundary refinement needs no more."""
     f = model.robot_ik()
     _, _, status = f.call(f.sx_in())
@@ -114,12 +121,12 @@ def reach_function():
 
 
 @cache
-def _point_batch():
+def _point_batch() -> Batch:
     return Batch(point_function(), shared=("geom", "branch"))
 
 
 @cache
-def _reach_batch():
+def _reach_batch() -> Batch:
     return Batch(reach_function(), shared=("geom", "branch"))
 
 
@@ -133,18 +140,43 @@ class PointMeasures:
     direct: np.ndarray
     constraint: np.ndarray
 
-    def measure(self, kind):
+    def measure(self, kind: str) -> FloatArray:
         return getattr(self, kind)
 
 
-def _branch(wrist, elbow):
+def _branch(wrist: int, elbow: ArrayLike) -> FloatArray:
     if isinstance(wrist, (bool, np.bool_)) or wrist not in (1, -1):
         raise InputError(f"wrist must be +1 (cos θ3 ≥ 0) or -1 (cos θ3 < 0), got {describe(wrist)}")
-    return as_branch([as_signs("elbow (one sign per leg)", elbow), [wrist] * 3])
+    return as_branch([as_signs("elbow (one sign per leg)", elbow), [wrist] * 3])  # type: ignore[arg-type]  # 2x3
 
 
-def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
-    """Reachability, κ and the singularity measures at the points P (N, 3), robot length unit."""
+def measures(robot: Robot, P: ArrayLike, wrist: int = 1, elbow: ArrayLike = (1, 1, 1), threads: int | None = None
+             ) -> PointMeasures:
+    """Reachability, κ and the singularity measures at the points P (N, 3), robot length unit.
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    P : array_like, shape (N, 3)
+        The points, in the robot's length unit.
+    wrist : int
+        +1 (cos θ3 ≥ 0, the thesis's) or -1, on every leg.
+    elbow : array_like, shape (3,)
+        The elbow sign of each leg: +1 or -1.
+    threads : int, optional
+        Threads to use (default RRRT_THREADS, else every CPU).
+
+    Returns
+    -------
+    PointMeasures
+        (N,) arrays: reachable, κ and the inverse, direct and constraint measures (point_function).
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed.
+    """
     instance("robot", robot, Robot)
     P = finite_array("points", P, (None, 3))
     branch, geom = _branch(wrist, elbow), robot.geometry.vector()
@@ -158,7 +190,7 @@ def measures(robot, P, wrist=1, elbow=(1, 1, 1), threads=None):
     return PointMeasures(reachable, kappa, *out[2:])
 
 
-def _reachable(robot, P, wrist, threads=None):
+def _reachable(robot: Robot, P: FloatArray, wrist: int, threads: int | None = None) -> NDArray[np.bool_]:
     branch, geom = _branch(wrist, (1, 1, 1)), robot.geometry.vector()
     out = np.empty(len(P), dtype=bool)
     for start in range(0, len(P), CHUNK):
@@ -176,14 +208,14 @@ class Cylinder:
     z_min: float
     z_max: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_extent("cylinder", [("radius", 0.0, self.radius), ("z", self.z_min, self.z_max)])
 
     @property
-    def volume(self):
+    def volume(self) -> float:
         return math.pi * self.radius ** 2 * (self.z_max - self.z_min)
 
-    def samples(self, spacing):
+    def samples(self, spacing: float) -> tuple[FloatArray, NDArray[np.str_]]:
         """Points filling the cylinder and covering its faces, at most `spacing` apart along z, radially
         and along every ring: (M, 3) and the part each lies on (PARTS order: faces before the inside)."""
         spacing = _check_spacing(spacing)
@@ -202,7 +234,7 @@ class Cylinder:
                                   np.where(np.tile(on_side, len(zs)), f"side r = {self.radius:g}", "inside")))
         return P, parts
 
-    def describe(self):
+    def describe(self) -> str:
         return (f"the cylinder r ≤ {self.radius:g}, {self.z_min:g} ≤ z ≤ {self.z_max:g} about the base axis "
                 "(the robot's length unit)")
 
@@ -218,14 +250,14 @@ class Box:
     z0: float
     z1: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_extent("box", [("x", self.x0, self.x1), ("y", self.y0, self.y1), ("z", self.z0, self.z1)])
 
     @property
-    def volume(self):
+    def volume(self) -> float:
         return (self.x1 - self.x0) * (self.y1 - self.y0) * (self.z1 - self.z0)
 
-    def samples(self, spacing):
+    def samples(self, spacing: float) -> tuple[FloatArray, NDArray[np.str_]]:
         """The lattice of the box with both ends of every side, at most `spacing` apart along each axis:
         (M, 3) and the part each point lies on (a face, first of x0, x1, y0, y1, z0, z1, or the inside)."""
         spacing = _check_spacing(spacing)
@@ -240,7 +272,7 @@ class Box:
                 parts[idx[:, i] == end] = f"face {'xyz'[i]} = {value:g}"
         return P, parts.astype(str)
 
-    def describe(self):
+    def describe(self) -> str:
         return (f"the box {self.x0:g} ≤ x ≤ {self.x1:g}, {self.y0:g} ≤ y ≤ {self.y1:g}, "
                 f"{self.z0:g} ≤ z ≤ {self.z1:g} (the robot's length unit)")
 
@@ -253,7 +285,7 @@ MIN_CELL_VOLUME = 1e-300
 REGION_ROUNDING = 1e-9
 
 
-def _check_extent(kind, extents):
+def _check_extent(kind: str, extents: Sequence[tuple[str, float, float]]) -> None:
     for name, lo, hi in extents:
         lo, hi = (finite_number(f"{kind}: {name}", v) for v in (lo, hi))
         if math.isfinite(lo) and math.isfinite(hi) and lo < hi:
@@ -263,29 +295,51 @@ def _check_extent(kind, extents):
         raise InputError(f"degenerate {kind}: expected finite {name} min < {name} max, got {lo!r} and {hi!r}")
 
 
-def _check_spacing(spacing):
+def _check_spacing(spacing: object) -> float:
     if isinstance(spacing, bool) or not isinstance(spacing, (int, float, np.floating, np.integer)) \
             or not (math.isfinite(spacing) and spacing > 0):
         raise InputError(f"the region's sample spacing must be a finite number > 0, got {spacing!r}")
     return float(spacing)
 
 
-def _intervals(length, spacing):
+def _intervals(length: float, spacing: float) -> int:
     """The fewest intervals of at most `spacing` that cover `length`: ⌈length/spacing⌉, where a
     quotient within 1e-9 above a whole number is that number (0.2 / 0.05 = 4.000000000000001 is 4)."""
     return math.ceil(length / spacing - REGION_ROUNDING)
 
 
-def _check_count(count, spacing):
+def _check_count(count: int, spacing: float) -> None:
     if count > MAX_REGION_SAMPLES:
         raise InputError(f"sampling the region every {spacing:g} needs {count:,} points, more than "
                          f"{MAX_REGION_SAMPLES:,}; expected a larger spacing")
 
 
-def parse_region(text):
-    """A region from `cylinder:RADIUS:ZMIN:ZMAX` or `box:X0:X1:Y0:Y1:Z0:Z1` (robot length unit)."""
+def parse_region(text: str) -> Cylinder | Box:
+    """A region from `cylinder:RADIUS:ZMIN:ZMAX` or `box:X0:X1:Y0:Y1:Z0:Z1` (robot length unit).
+
+    Parameters
+    ----------
+    text : str
+        The region, in one of the two forms.
+
+    Returns
+    -------
+    Cylinder or Box
+        The region.
+
+    Raises
+    ------
+    InputError
+        If the form is unknown, a number is missing or malformed, or the region is degenerate.
+
+    Examples
+    --------
+    >>> parse_region("cylinder:0.1:0.8:1.0").volume  # doctest: +ELLIPSIS
+    0.00628...
+    """
     kind, _, rest = str(text).partition(":")
-    kinds = {"cylinder": (Cylinder, "cylinder:RADIUS:ZMIN:ZMAX"), "box": (Box, "box:X0:X1:Y0:Y1:Z0:Z1")}
+    kinds: dict[str, tuple[type[Cylinder] | type[Box], str]] = {
+        "cylinder": (Cylinder, "cylinder:RADIUS:ZMIN:ZMAX"), "box": (Box, "box:X0:X1:Y0:Y1:Z0:Z1")}
     if kind not in kinds:
         raise InputError(f"unknown region {text!r}; expected {' or '.join(form for _, form in kinds.values())}")
     cls, form = kinds[kind]
@@ -337,23 +391,23 @@ class WorkspaceResult:
     cylinder_error: float | None  # estimate of the error of its volume (see _usable_cylinder)
     boundary: np.ndarray  # (M, 3) points on the boundary of W+ (centres of the finest cut cells)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, value in vars(self).items():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
 
     @property
-    def singular_counts(self):
+    def singular_counts(self) -> dict[str, int]:
         """{kind: number of singular grid points of W+}."""
         return {kind: int(self.singular[i].sum()) for i, kind in enumerate(KINDS)}
 
-    def points(self, mask=None):
+    def points(self, mask: ArrayLike | None = None) -> FloatArray:
         """Base-frame coordinates of the grid points (where `mask`, e.g. self.inside), (M, 3)."""
         P = _grid_points(self.u, self.v, self.z)
         return P if mask is None else P[np.asarray(mask).ravel()]
 
 
-def _box(robot, resolution):
+def _box(robot: Robot, resolution: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
     """Grid axes over a box that contains W+: |y_k| ≤ L3 bounds p1, p2 by the hexagon of
     circumradius 2 L3/√3, and p3 ≤ L1 + L2 + L3; widened so that no face touches W+."""
     g = robot.geometry
@@ -372,7 +426,7 @@ BOX_MARGIN = 0.01
 BOUNDARY_POINTS = 40_000
 
 
-def _check_resolution(robot, resolution):
+def _check_resolution(robot: Robot, resolution: object) -> None:
     if isinstance(resolution, bool) or not isinstance(resolution, (int, np.integer)) or resolution < MIN_RESOLUTION:
         raise InputError(f"resolution must be an integer of at least {MIN_RESOLUTION} grid points along the "
                          f"longest side of the box, got {resolution!r}")
@@ -388,14 +442,14 @@ def _check_resolution(robot, resolution):
                          f"about {largest}")
 
 
-def _available_memory():
+def _available_memory() -> int | None:
     try:
         return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):  # not every platform reports it
         return None
 
 
-def _check_condition(max_condition):
+def _check_condition(max_condition: object) -> float:
     if isinstance(max_condition, bool) or not isinstance(max_condition, (int, float, np.floating, np.integer)) \
             or not math.isfinite(max_condition) or max_condition < 1:
         raise InputError(f"the condition-number bound K must be a finite number >= 1 (κ = σmax/σmin is never "
@@ -408,7 +462,7 @@ def _check_condition(max_condition):
 GRID_ANGLE = math.radians(10.0)
 
 
-def to_base(Q):
+def to_base(Q: FloatArray) -> FloatArray:
     """Grid coordinates (u, v, z) of points (M, 3) to the base frame (x, y, z)."""
     c, s = math.cos(GRID_ANGLE), math.sin(GRID_ANGLE)
     P = np.empty(Q.shape)  # elementwise: a (M, 3) x (3, 3) BLAS product is slower here
@@ -418,13 +472,14 @@ def to_base(Q):
     return P
 
 
-def _grid_points(u, v, z):
+def _grid_points(u: FloatArray, v: FloatArray, z: FloatArray) -> FloatArray:
     """The grid points in the base frame, (u, v, z) order flattened, (M, 3)."""
     U, V, Z = np.meshgrid(u, v, z, indexing="ij")
     return to_base(np.column_stack([U.ravel(), V.ravel(), Z.ravel()]))
 
 
-def _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report):
+def _evaluate_grid(robot: Robot, u: FloatArray, v: FloatArray, z: FloatArray, wrist: int, elbow: ArrayLike,
+                   threads: int | None, report: Report) -> tuple[NDArray[np.bool_], dict[str, FloatArray]]:
     """point_function on every grid point, a few z layers at a time; {field: (nu, nv, nz)}."""
     shape = (len(u), len(v), len(z))
     fields = {name: np.empty(shape) for name in ("kappa", *KINDS)}
@@ -440,7 +495,7 @@ def _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report):
     return inside, fields
 
 
-def _corners(a):
+def _corners(a: NDArray[_Scalar]) -> dict[tuple[int, int, int], NDArray[_Scalar]]:
     """The 8 corner views of the cells of an n-d grid field, keyed by (dx, dy, dz)."""
     n = a.shape
     return {(i, j, k): a[i:n[0] - 1 + i, j:n[1] - 1 + j, k:n[2] - 1 + k]
@@ -452,7 +507,8 @@ _NEW = np.array([(a, b, c) for a in range(3) for b in range(3) for c in range(3)
                  if a % 2 or b % 2 or c % 2])
 
 
-def _refine(robot, wrist, origin, h, inside, levels, threads, report):
+def _refine(robot: Robot, wrist: int, origin: FloatArray, h: float, inside: NDArray[np.bool_], levels: int,
+            threads: int | None, report: Report) -> tuple[list[float], FloatArray, FloatArray, FloatArray]:
     """Split the cells cut by the boundary of W+ in eight, `levels` times.
 
     Returns (volumes after each level 0..levels, inside volume per level-0 cell (flat), points
@@ -461,13 +517,14 @@ def _refine(robot, wrist, origin, h, inside, levels, threads, report):
     estimate is its share of inside corners, so each level's total is a lattice count of W+ that is
     exact away from the boundary.
     """
-    counts = sum(c.astype(np.uint8) for c in _corners(inside).values())
+    # builtins.sum of arrays is an array (the stubs: or 0)
+    counts: NDArray[np.uint8] = sum(c.astype(np.uint8) for c in _corners(inside).values())  # type: ignore[assignment]
     cell_shape = counts.shape
     per_cell = np.where(counts == 8, h ** 3, 0.0).ravel()
     full = float(per_cell.sum())
     volumes = [float(counts.sum()) / 8 * h ** 3]
     idx = np.argwhere((counts > 0) & (counts < 8))
-    roots = np.ravel_multi_index(idx.T, cell_shape)
+    roots: NDArray[np.intp] = np.ravel_multi_index(idx.T, cell_shape)  # type: ignore[assignment]  # of an array
     corners = np.stack([inside[idx[:, 0] + i, idx[:, 1] + j, idx[:, 2] + k] for i, j, k in _OFFSETS],
                        axis=1).reshape(-1, 2, 2, 2).astype(np.uint8)
     step = h
@@ -485,7 +542,8 @@ def _refine(robot, wrist, origin, h, inside, levels, threads, report):
             sub = 2 * c_idx[:, None, :] + _NEW[None]  # (M, 19, 3) in units of the new step
             status = _reachable(robot, to_base(origin + sub.reshape(-1, 3) * step), wrist, threads)
             G[:, _NEW[:, 0], _NEW[:, 1], _NEW[:, 2]] = status.reshape(len(c_idx), -1)
-            child = sum(G[:, i:i + 2, j:j + 2, k:k + 2] for i, j, k in _OFFSETS)  # (M, 2, 2, 2) counts
+            child: NDArray[np.uint8] = sum(  # type: ignore[assignment]
+                G[:, i:i + 2, j:j + 2, k:k + 2] for i, j, k in _OFFSETS)  # (M, 2, 2, 2) counts
             per_cell += np.bincount(c_roots, (child == 8).sum(axis=(1, 2, 3)) * step ** 3, len(per_cell))
             m, a, b, c = np.nonzero((child > 0) & (child < 8))
             next_idx.append(2 * c_idx[m] + np.column_stack([a, b, c]))
@@ -514,7 +572,7 @@ _OFFSETS = np.array([(i, j, k) for i in (0, 1) for j in (0, 1) for k in (0, 1)])
 REFINE_CHUNK = 50_000
 
 
-def singular_mask(inside, measure):
+def singular_mask(inside: NDArray[np.bool_], measure: FloatArray) -> NDArray[np.bool_]:
     """Grid points of W+ where `measure` is below NEAR_SINGULAR or has the opposite sign at a
     neighbour along some axis (the zero lies between them); any number of dimensions."""
     mask = inside & (np.abs(measure) < NEAR_SINGULAR)
@@ -528,18 +586,19 @@ def singular_mask(inside, measure):
     return mask & inside
 
 
-def _gci(inside, kappa, per_cell, volume):
+def _gci(inside: NDArray[np.bool_], kappa: FloatArray, per_cell: FloatArray, volume: float) -> float:
     """∫(1/κ)dV / V with the corner average of 1/κ over the inside corners of each cell, weighted
     by the cell's inside volume (per_cell, flat)."""
     dexterity = np.where(inside, 1 / kappa, 0.0)  # 1/inf = 0 at inverse singularities
-    inside_corners = sum(c.astype(np.uint8) for c in _corners(inside).values())
-    corner_sum = sum(_corners(dexterity).values())
+    inside_corners: NDArray[np.uint8] = sum(  # type: ignore[assignment]
+        c.astype(np.uint8) for c in _corners(inside).values())
+    corner_sum: FloatArray = sum(_corners(dexterity).values())  # type: ignore[assignment]
     with np.errstate(invalid="ignore", divide="ignore"):
         cell_dexterity = np.where(inside_corners > 0, corner_sum / inside_corners, 0.0).ravel()
     return float(per_cell @ cell_dexterity / volume)
 
 
-def _axis_range(robot, wrist, top):
+def _axis_range(robot: Robot, wrist: int, top: float) -> FloatArray:
     """[zmin, zmax] of W+ on the base axis: a fine scan, then bisection of each transition."""
     z = np.linspace(0.0, top, AXIS_SAMPLES)
     line = lambda zs: _reachable(robot, np.column_stack([np.zeros_like(zs), np.zeros_like(zs), zs]), wrist)  # noqa: E731
@@ -567,7 +626,7 @@ AXIS_BISECTIONS = 50
 
 
 @cache
-def _extreme_solver(wrist):
+def _extreme_solver(wrist: int) -> tuple[ca.Function, dict[str, list[float]]]:
     """IPOPT on: maximise d·p over W+ (p3 ≥ 0), in units of the robot's size. Leg k reaches p when
     cos θ3 = c_k with y_k² + L3² c_k² = L3² (c_k of the wrist's sign) and, with b = L2 + L3 c_k, the
     distance of the platform joint from the actuated axis lies in [|L1 − b|, L1 + b] (|cos θ2| ≤ 1):
@@ -591,7 +650,7 @@ def _extreme_solver(wrist):
     return solver, bounds
 
 
-def _extreme(robot, wrist, start, axis, sign):
+def _extreme(robot: Robot, wrist: int, start: FloatArray, axis: int, sign: int) -> tuple[FloatArray, float | None]:
     """The largest sign·p[axis] over W+ near `start` (a point of W+): the optimum of _extreme_solver,
     drawn back towards `start` by bisection until the runtime's own reach test accepts it.
     Returns (a point of W+, how far the optimum lay beyond it along the axis, or None if IPOPT did
@@ -626,7 +685,7 @@ def _extreme(robot, wrist, start, axis, sign):
 EXTREME_NUDGE = np.array([6e-4, 4e-4, -1e-3])
 
 
-def _refine_bounds(robot, wrist, extremes, step):
+def _refine_bounds(robot: Robot, wrist: int, extremes: FloatArray, step: float) -> tuple[FloatArray, FloatArray]:
     """The box of W+: each face moved from the most extreme of the given points of W+ to the
     extreme of W+ near it (_extreme). Returns (bounds 2x3, error 2x3): a face's error is how far
     beyond it the optimum lay, or `step` (the finest cells' size: the extreme lies in a cut cell)
@@ -643,14 +702,14 @@ def _refine_bounds(robot, wrist, extremes, step):
     return bounds, error
 
 
-def _layer_radii(good, rho, h):
+def _layer_radii(good: NDArray[np.bool_], rho: FloatArray, h: float) -> FloatArray:
     """Per z layer, the largest disc radius about the axis whose grid cells have only good corners:
     the nearest bad point's radius less one cell diagonal."""
     nearest_bad = np.where(good, np.inf, rho[:, :, None]).min(axis=(0, 1))
     return nearest_bad - h * math.sqrt(2)
 
 
-def _best_cylinder(radii, z):
+def _best_cylinder(radii: FloatArray, z: FloatArray) -> Cylinder | None:
     """The largest-volume cylinder over consecutive layers, each no wider than its layer allows."""
     best = None
     for k0 in range(len(z) - 1):
@@ -662,7 +721,7 @@ def _best_cylinder(radii, z):
     return None if best is None else best[1]
 
 
-def cylinder_samples(cylinder, n_radial=6, n_angle=36, n_z=41):
+def cylinder_samples(cylinder: Cylinder, n_radial: int = 6, n_angle: int = 36, n_z: int = 41) -> FloatArray:
     """Points filling a cylinder and covering its surface, for checking it: (M, 3)."""
     radii = cylinder.radius * np.linspace(0.0, 1.0, n_radial)
     angles = np.linspace(0.0, 2 * np.pi, n_angle, endpoint=False)
@@ -671,7 +730,8 @@ def cylinder_samples(cylinder, n_radial=6, n_angle=36, n_z=41):
     return np.column_stack([(R * np.cos(A)).ravel(), (R * np.sin(A)).ravel(), Z.ravel()])
 
 
-def _failures(robot, P, wrist, elbow, max_condition, reference=None):
+def _failures(robot: Robot, P: FloatArray, wrist: int, elbow: ArrayLike, max_condition: float,
+              reference: FloatArray | None = None) -> NDArray[np.bool_]:
     """Which sample points of a candidate cylinder are not usable: unreachable, κ > K, near a
     singularity, or on the other side of a singular surface than `reference` (a point; default the
     first of P)."""
@@ -683,11 +743,12 @@ def _failures(robot, P, wrist, elbow, max_condition, reference=None):
     return bad if reference is None else bad[1:]
 
 
-def _ray_limits(robot, wrist, elbow, max_condition, angle, z, lo, hi, reference):
+def _ray_limits(robot: Robot, wrist: int, elbow: ArrayLike, max_condition: float, angle: FloatArray, z: FloatArray,
+                lo: FloatArray, hi: FloatArray, reference: FloatArray) -> FloatArray:
     """Along the rays from the axis at heights z in directions `angle` ((n,) each), the radius at which
     each first leaves the usable set: bisection (CYLINDER_BISECTIONS steps) between lo (taken as
     usable) and hi; hi itself where that is usable (the search's limit)."""
-    def bad(rho):
+    def bad(rho: FloatArray) -> NDArray[np.bool_]:
         P = np.column_stack([rho * np.cos(angle), rho * np.sin(angle), z])
         return _failures(robot, P, wrist, elbow, max_condition, reference)
 
@@ -705,7 +766,9 @@ CYLINDER_RAYS = 120
 CYLINDER_BISECTIONS = 14
 
 
-def _checked_cylinder(robot, wrist, elbow, max_condition, radii, z, narrow, reference=None):
+def _checked_cylinder(robot: Robot, wrist: int, elbow: ArrayLike, max_condition: float, radii: FloatArray,
+                      z: FloatArray, narrow: Callable[[FloatArray], FloatArray], reference: FloatArray | None = None
+                      ) -> Cylinder | None:
     """The largest-volume cylinder within the layer radii (at heights z), checked on samples between
     the layers; the layers of a failing sample p are narrowed to narrow(P) (the failing samples, (M, 3)),
     until every sample passes. None if none does."""
@@ -724,7 +787,8 @@ def _checked_cylinder(robot, wrist, elbow, max_condition, radii, z, narrow, refe
     return None
 
 
-def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
+def _usable_cylinder(robot: Robot, wrist: int, elbow: ArrayLike, max_condition: float, u: FloatArray, v: FloatArray,
+                     z: FloatArray, h: float, good: NDArray[np.bool_]) -> tuple[Cylinder | None, float | None]:
     """The largest-volume usable cylinder and an estimate of its volume's error.
 
     First on the grid: per layer, the nearest unusable grid point's radius less a cell diagonal, a
@@ -757,7 +821,7 @@ def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
     limits[rows, cols] = _ray_limits(robot, wrist, elbow, max_condition, angles[cols], zs[rows], lo[rows], hi[rows],
                                      reference)
 
-    def narrow(P):  # a sample between the rays: its own ray's limit, from the axis
+    def narrow(P: FloatArray) -> FloatArray:  # a sample between the rays: its own ray's limit, from the axis
         return _ray_limits(robot, wrist, elbow, max_condition, np.arctan2(P[:, 1], P[:, 0]), P[:, 2],
                            np.zeros(len(P)), np.hypot(P[:, 0], P[:, 1]), reference)
 
@@ -775,36 +839,60 @@ def _usable_cylinder(robot, wrist, elbow, max_condition, u, v, z, h, good):
 CYLINDER_CHECKS = 20
 
 
-def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RESOLUTION,
-              max_condition=defaults.MAX_CONDITION, levels=defaults.WORKSPACE_LEVELS, progress=None,
-              threads=None):
+def workspace(robot: Robot, wrist: int = 1, elbow: ArrayLike = (1, 1, 1), resolution: int = defaults.WORKSPACE_RESOLUTION,
+              max_condition: float = defaults.MAX_CONDITION, levels: int = defaults.WORKSPACE_LEVELS,
+              progress: Progress | None = None, threads: int | None = None) -> WorkspaceResult:
     """The reachable workspace W+ of the platform centre and its singularities and dexterity.
 
-    Parameters: robot; wrist: +1 (cos θ3 ≥ 0, the thesis's) or -1, decides reachability; elbow:
-    the sign of each leg's elbow for the Jacobian; resolution: grid points along the longest
-    side of the box that contains W+ (cubic cells); max_condition K ≥ 1 for the usable
-    cylinder; levels: boundary refinements (cut cells split in eight each time);
-    progress: a core.progress.Progress (default its current()): the grid's layers and the refinements.
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    wrist : int
+        +1 (cos θ3 ≥ 0, the thesis's) or -1: decides reachability.
+    elbow : array_like, shape (3,)
+        The sign of each leg's elbow, for the Jacobian.
+    resolution : int
+        Grid points along the longest side of the box that contains W+ (cubic cells), at least
+        MIN_RESOLUTION and within the memory available.
+    max_condition : float
+        The bound K ≥ 1 on κ for the usable cylinder.
+    levels : int
+        Boundary refinements (cut cells split in eight each time), >= 1.
+    progress : Progress, optional
+        Told of the grid's layers and the refinements (default: the current one).
+    threads : int, optional
+        Threads to use (default RRRT_THREADS, else every CPU).
 
-    Returns a WorkspaceResult:
-    - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
-      change in the last level, |V_L − V_{L−1}|, and its change from the same count on a grid of
-      half the resolution; each bounds the error its refinement leaves when it at least halves it;
-    - bounds: the box of W+, each face the extreme of W+ found by IPOPT from the grid's most extreme
-      point, drawn back into W+ (the runtime's reach test) by bisection: W+ reaches every face;
-      bounds_error: how far W+ may reach beyond each face (see _refine_bounds);
-    - z_axis (by bisection along the axis); the grid points of W+ with κ, the measures
-      and the singular points of each kind (KINDS; `singular_mask`);
-    - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
-      refined inside volume; gci_error: its change from the half-resolution grid (it errs by
-      O(step²), so the change bounds the error once the grid resolves W+); condition: min,
-      median, max of κ over the grid points of W+;
-    - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
-      in W+ with κ ≤ K and no measure below NEAR_SINGULAR or changing sign: every grid cell it
-      touches has only such corners, and samples between the grid points are checked (a failing
-      one narrows it), then refined along rays from the axis (_usable_cylinder); None if there is
-      none; cylinder_error: an estimate of its volume's error.
-    Raises UnreachableError if no grid point is in W+.
+    Returns
+    -------
+    WorkspaceResult
+        With these fields among others:
+        - volume: W+'s volume (robot unit³) after the last refinement; volume_error: the larger of its
+          change in the last level, |V_L − V_{L−1}|, and its change from the same count on a grid of
+          half the resolution; each bounds the error its refinement leaves when it at least halves it;
+        - bounds: the box of W+, each face the extreme of W+ found by IPOPT from the grid's most extreme
+          point, drawn back into W+ (the runtime's reach test) by bisection: W+ reaches every face;
+          bounds_error: how far W+ may reach beyond each face (see _refine_bounds);
+        - z_axis (by bisection along the axis); the grid points of W+ with κ, the measures
+          and the singular points of each kind (KINDS; `singular_mask`);
+        - gci: ∫(1/κ)dV / ∫dV with corner averages of 1/κ per cell, cut cells weighted by their
+          refined inside volume; gci_error: its change from the half-resolution grid (it errs by
+          O(step²), so the change bounds the error once the grid resolves W+); condition: min,
+          median, max of κ over the grid points of W+;
+        - cylinder: the usable workspace, the upright cylinder about the base axis of largest volume
+          in W+ with κ ≤ K and no measure below NEAR_SINGULAR or changing sign: every grid cell it
+          touches has only such corners, and samples between the grid points are checked (a failing
+          one narrows it), then refined along rays from the axis (_usable_cylinder); None if there is
+          none; cylinder_error: an estimate of its volume's error.
+
+    Raises
+    ------
+    UnreachableError
+        If no grid point is in W+.
+    InputError
+        If an argument is malformed, or the grid would not fit in memory or its refined cells
+        underflow double precision.
     """
     instance("robot", robot, Robot)
     branch = _branch(wrist, elbow)
@@ -823,7 +911,9 @@ def workspace(robot, wrist=1, elbow=(1, 1, 1), resolution=defaults.WORKSPACE_RES
                           lambda message: bar.update(1, message))
 
 
-def _workspace(robot, wrist, elbow, resolution, max_condition, levels, threads, u, v, z, h, report):
+def _workspace(robot: Robot, wrist: int, elbow: tuple[int, ...], resolution: int, max_condition: float, levels: int,
+               threads: int | None, u: FloatArray, v: FloatArray, z: FloatArray, h: float, report: Report
+               ) -> WorkspaceResult:
     """workspace() on the box's grid u, v, z of step h; `report(message)` after each stage."""
     inside, fields = _evaluate_grid(robot, u, v, z, wrist, elbow, threads, report)
     if not inside.any():
