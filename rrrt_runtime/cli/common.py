@@ -18,8 +18,10 @@ import math
 import re
 import sys
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -350,9 +352,9 @@ MAX_SAMPLES = 1_000_000
 
 
 #: Options of each planned trajectory: (option, attribute, default).
-PLANNED_OPTIONS = {
+PLANNED_OPTIONS: dict[str, tuple[tuple[str, str, float | str], ...]] = {
     "circle": tuple((f"--{a}", a, defaults.CIRCLE[a]) for a in ("radius", "omega", "duration")),
-    "pick-and-place": tuple((f"--{a.replace('_', '-')}", a, defaults.PICK_AND_PLACE[a])
+    "pick-and-place": tuple((f"--{a.replace('_', '-')}", a, cast(Mapping[str, float | str], defaults.PICK_AND_PLACE)[a])
                             for a in ("lift", "span", "cycle_time", "law")),
 }
 

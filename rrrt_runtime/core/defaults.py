@@ -3,6 +3,7 @@
 Units: SI (m, s, rad) except where a name says otherwise.
 """
 import math
+from typing import TypedDict
 
 #: Gravity in the base frame, z up (spec §6).
 GRAVITY = (0.0, 0.0, -9.81)
@@ -19,8 +20,20 @@ CIRCLE = {"radius": 0.2, "height": 1.0, "omega": math.pi, "duration": 2.0}
 #: The pose of an analysis at one pose when none is given (rrrt accuracy, stiffness): the thesis
 #: circle's centre, m.
 POSE = (0.0, 0.0, CIRCLE["height"])
+
+
+class PickAndPlace(TypedDict):
+    """The pick-and-place cycle's defaults, by their parameters' names (trajectory.pick_and_place)."""
+
+    lift: float
+    span: float
+    height: float
+    cycle_time: float
+    law: str
+
+
 #: Pick-and-place cycle: 25 mm up, 305 mm across, 25 mm down and back, 1 s, cycloidal law.
-PICK_AND_PLACE = {"lift": 0.025, "span": 0.305, "height": 1.0, "cycle_time": 1.0, "law": "cycloidal"}
+PICK_AND_PLACE: PickAndPlace = {"lift": 0.025, "span": 0.305, "height": 1.0, "cycle_time": 1.0, "law": "cycloidal"}
 
 #: Design bounds of every parameter, m (the thesis searches L3 in [0.5, 1.5] m).
 DESIGN_LOWER, DESIGN_UPPER = 0.5, 1.5

@@ -18,14 +18,19 @@ import os
 import warnings
 from dataclasses import dataclass, field, fields
 from pathlib import Path
+from types import ModuleType
+from typing import Any, Protocol, overload
 
+import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core.defaults import CIRCLE, PICK_AND_PLACE, PICK_AND_PLACE_SAMPLES, SAMPLES
 from ..core.errors import InputError, RRRTWarning, describe, finite_number, instance
 from ..core.csvfile import header, read_columns
 from ..core.files import atomic_write, check_output
 from ..core.tolerances import MAX_MAGNITUDE, TRAJECTORY_ACCELERATION_TOL, TRAJECTORY_VELOCITY_TOL
+from ..core.types import FloatArray, StrPath, Symbolic
 from .feasibility import require_above_base
 
 #: The columns of a trajectory file: (name, unit) (core.csvfile's convention).
@@ -33,6 +38,16 @@ COLUMNS = (("t", "s"), ("x", "m"), ("y", "m"), ("z", "m"), ("vx", "m/s"), ("vy",
            ("ax", "m/s^2"), ("ay", "m/s^2"), ("az", "m/s^2"))
 HEADER = header(COLUMNS)
 LAWS = ("cycloidal", "quintic")
+
+
+class MotionFunction(Protocol):
+    """A planned trajectory's motion as a function of time: motion(t, xp) -> (p, pd, pdd), (N, 3)
+    arrays at times t (N,) for xp = numpy, 3x1 expressions of a symbolic t for xp = casadi."""
+
+    @overload
+    def __call__(self, t: FloatArray, xp: ModuleType) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    @overload
+    def __call__(self, t: Symbolic, xp: ModuleType) -> tuple[Symbolic, Symbolic, Symbolic]: ...
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value; compare with np.array_equal
@@ -47,9 +62,19 @@ class Trajectory:
         Sample times in s, strictly increasing, N >= 2.
     p, pd, pdd : array_like, shape (N, 3)
         Platform position (m), velocity (m/s) and acceleration (m/s^2) in the base frame.
+    motion : MotionFunction or None
+        The motion as a function of time, for a planned trajectory (circle, pick_and_place); None
+        for samples alone (a file's).
 
-    Example
-    -------
+    Raises
+    ------
+    InputError
+        If a field is malformed: t not strictly increasing, arrays of the wrong shape, or not finite.
+    UnreachableError
+        If a sample lies on or below the base plane (p3 <= 0).
+
+    Examples
+    --------
     >>> tr = Trajectory("still", [0.0, 1.0], [[0, 0, 1]] * 2, [[0, 0, 0]] * 2, [[0, 0, 0]] * 2)
     >>> tr.duration
     1.0
@@ -64,9 +89,9 @@ class Trajectory:
     #: (None for samples from a file): xp = numpy gives (N, 3) arrays at times t (N,), xp = casadi
     #: 3x1 expressions of a symbolic t (the forward dynamics' reference). Planned motions are data
     #: (CircleMotion, PointToPointMotion), so a trajectory pickles.
-    motion: object = field(default=None, repr=False)
+    motion: MotionFunction | None = field(default=None, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.name, str):
             raise InputError(f"trajectory name must be a string, got {describe(self.name)}")
         where = f"trajectory '{self.name}'"
@@ -95,14 +120,14 @@ class Trajectory:
             )
         require_above_base(self.p, where)
 
-    def __setstate__(self, state):
+    def __setstate__(self, state: dict[str, Any]) -> None:
         """Unpickled: the arrays read-only again (pickle restores them writeable)."""
         for name, value in state.items():
             if isinstance(value, np.ndarray):
                 value.setflags(write=False)
             object.__setattr__(self, name, value)
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         return f"Trajectory(name={self.name!r}, samples={self.t.size}, t=[{self.t[0]:g}, {self.t[-1]:g}] s)"
 
     def part(self, start: int, stop: int) -> "Trajectory":
@@ -122,7 +147,7 @@ class Trajectory:
         """Time from the first to the last sample, in s."""
         return float(self.t[-1] - self.t[0])
 
-    def inconsistency(self) -> dict:
+    def inconsistency(self) -> dict[str, tuple[float, int]]:
         """How far the velocities and accelerations contradict the positions and velocities.
 
         Returns {"velocity": (relative mismatch, sample i), "acceleration": (..., i)}: the largest
@@ -137,7 +162,7 @@ class Trajectory:
         residuals = (steps[0] - h * (self.pd[1:] + self.pd[:-1]) / 2 + h ** 2 * (self.pdd[1:] - self.pdd[:-1]) / 12,
                      steps[1] - h * (self.pdd[1:] + self.pdd[:-1]) / 2)
         rates = (h * np.abs(self.pd).max(), h * np.abs(self.pdd).max())
-        out = {}
+        out: dict[str, tuple[float, int]] = {}
         for name, step, residual, rate in zip(("velocity", "acceleration"), steps, residuals, rates):
             scale = max(np.abs(step).max(), rate.max(), np.finfo(float).tiny)
             worst = np.abs(residual).max(axis=1)
@@ -146,7 +171,7 @@ class Trajectory:
         return out
 
 
-def evenly_spaced(t0: float, t1: float, samples: int) -> np.ndarray:
+def evenly_spaced(t0: float, t1: float, samples: int) -> FloatArray:
     """Sample times from t0 to t1, both included.
 
     Parameters
@@ -171,8 +196,9 @@ def evenly_spaced(t0: float, t1: float, samples: int) -> np.ndarray:
     return np.linspace(t0, t1, _samples(samples))
 
 
-def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega"], duration=CIRCLE["duration"],
-           samples=SAMPLES, centre=(0.0, 0.0)):
+def circle(radius: float = CIRCLE["radius"], height: float = CIRCLE["height"], omega: float = CIRCLE["omega"],
+           duration: float = CIRCLE["duration"], samples: int = SAMPLES, centre: tuple[float, float] = (0.0, 0.0)
+           ) -> "Trajectory":
     """The thesis circle (spec §6): x = cx + radius cos(omega t), y = cy + radius sin(omega t), z = height.
 
     The defaults are the thesis example: one revolution of radius 0.2 m at z = 1 m in 2 s.
@@ -197,8 +223,15 @@ def circle(radius=CIRCLE["radius"], height=CIRCLE["height"], omega=CIRCLE["omega
     Trajectory
         Named "circle", with the exact velocity and acceleration.
 
-    Example
-    -------
+    Raises
+    ------
+    InputError
+        If a parameter is not a finite number in its range, or `samples` not an integer >= 2.
+    UnreachableError
+        If the circle reaches down to the base plane (height <= 0).
+
+    Examples
+    --------
     >>> tr = circle()
     >>> tr.p.shape, tr.duration
     ((201, 3), 2.0)
@@ -224,7 +257,11 @@ class CircleMotion:
     cx: float
     cy: float
 
-    def __call__(self, t, xp):
+    @overload
+    def __call__(self, t: FloatArray, xp: ModuleType) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    @overload
+    def __call__(self, t: Symbolic, xp: ModuleType) -> tuple[Symbolic, Symbolic, Symbolic]: ...
+    def __call__(self, t: FloatArray | ca.SX | ca.MX, xp: ModuleType) -> tuple[Any, Any, Any]:
         """(p, pd, pdd) at times t: (N, 3) arrays for xp = numpy, 3x1 expressions for xp = casadi."""
         radius, omega = self.radius, self.omega
         c, s = xp.cos(omega * t), xp.sin(omega * t)
@@ -234,7 +271,7 @@ class CircleMotion:
                 _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
 
 
-def _planned(name, t, motion):
+def _planned(name: str, t: FloatArray, motion: MotionFunction) -> Trajectory:
     """The Trajectory of motion(t, np): the samples, computed here, are frozen and handed over rather
     than copied (a million samples are 72 MB)."""
     samples = motion(t, np)
@@ -243,14 +280,15 @@ def _planned(name, t, motion):
     return Trajectory(name, t, *samples, motion=motion)
 
 
-def _stack(xp, *components):
+def _stack(xp: ModuleType, *components: FloatArray | ca.SX | ca.MX) -> FloatArray | ca.SX | ca.MX:
     """Components (N,) as columns of an (N, 3) array (NumPy), or scalar expressions as a 3x1 (CasADi)."""
     return np.column_stack(components) if xp is np else xp.vertcat(*components)
 
 
-def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], height=PICK_AND_PLACE["height"],
-                   cycle_time=PICK_AND_PLACE["cycle_time"], samples=PICK_AND_PLACE_SAMPLES, law=PICK_AND_PLACE["law"],
-                   direction_deg=0.0, centre=(0.0, 0.0), vertical_share=0.25):
+def pick_and_place(lift: float = PICK_AND_PLACE["lift"], span: float = PICK_AND_PLACE["span"],
+                   height: float = PICK_AND_PLACE["height"], cycle_time: float = PICK_AND_PLACE["cycle_time"],
+                   samples: int = PICK_AND_PLACE_SAMPLES, law: str = PICK_AND_PLACE["law"], direction_deg: float = 0.0,
+                   centre: tuple[float, float] = (0.0, 0.0), vertical_share: float = 0.25) -> Trajectory:
     """The classic pick-and-place cycle: up `lift`, across `span`, down; then up, back, down.
 
     The path lies in the vertical plane through `centre` at angle `direction_deg` about z. It starts
@@ -291,8 +329,16 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
     Trajectory
         Named "pick_and_place", with the exact velocity and acceleration.
 
-    Example
-    -------
+    Raises
+    ------
+    InputError
+        If a parameter is not a finite number in its range, `law` not one of LAWS, or `samples` not an
+        integer >= 2.
+    UnreachableError
+        If the path reaches down to the base plane (height <= 0).
+
+    Examples
+    --------
     >>> tr = pick_and_place(law="quintic")
     >>> round(float(tr.p[:, 2].max() - tr.p[:, 2].min()), 12), round(float(tr.p[:, 0].max() - tr.p[:, 0].min()), 12)
     (0.025, 0.305)
@@ -313,8 +359,9 @@ def pick_and_place(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"], hei
                           "pick_and_place")
 
 
-def pick_and_place_waypoints(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["span"],
-                             height=PICK_AND_PLACE["height"], direction_deg=0.0, centre=(0.0, 0.0)):
+def pick_and_place_waypoints(lift: float = PICK_AND_PLACE["lift"], span: float = PICK_AND_PLACE["span"],
+                             height: float = PICK_AND_PLACE["height"], direction_deg: float = 0.0,
+                             centre: tuple[float, float] = (0.0, 0.0)) -> FloatArray:
     """The 7 corners (7, 3) of pick_and_place's path, in order: pick, up, across, down, up, back, down."""
     angle = math.radians(finite_number("direction_deg", direction_deg))
     cx, cy = _centre(centre)
@@ -325,7 +372,8 @@ def pick_and_place_waypoints(lift=PICK_AND_PLACE["lift"], span=PICK_AND_PLACE["s
     return np.array([pick, pick + up, place + up, place, place + up, pick + up, pick])
 
 
-def point_to_point(waypoints, durations, t, law="cycloidal", name="point_to_point"):
+def point_to_point(waypoints: ArrayLike, durations: ArrayLike, t: ArrayLike, law: str = "cycloidal",
+                   name: str = "point_to_point") -> Trajectory:
     """Straight moves from waypoint to waypoint, each by a motion law from rest to rest.
 
     waypoints (M + 1, 3) in m, durations (M,) of the moves in s, sampled at times t (from 0 to
@@ -342,20 +390,28 @@ class PointToPointMotion:
     """point_to_point's motion: straight moves between `waypoints` ((M + 1) x 3, m), each taking its
     entry of `durations` (M, s), by the motion `law` (LAWS) from rest to rest."""
 
-    waypoints: tuple
-    durations: tuple
+    waypoints: tuple[tuple[float, ...], ...]
+    durations: tuple[float, ...]
     law: str
 
-    def __call__(self, t, xp):
+    @overload
+    def __call__(self, t: FloatArray, xp: ModuleType) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    @overload
+    def __call__(self, t: Symbolic, xp: ModuleType) -> tuple[Symbolic, Symbolic, Symbolic]: ...
+    def __call__(self, t: Any, xp: ModuleType) -> tuple[Any, Any, Any]:  # t, start, ..: NumPy or CasADi, as xp
         """(p, pd, pdd) at times t: (N, 3) arrays for xp = numpy, 3x1 expressions for xp = casadi."""
         waypoints, durations = np.array(self.waypoints), np.array(self.durations)
         starts = np.concatenate([[0.0], np.cumsum(durations)[:-1]])
+        start: Any
+        T: Any
+        w: Any
+        delta: Any
         if xp is np:
             k = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, len(durations) - 1)
             t, start, T = t[:, None], starts[k][:, None], durations[k][:, None]
             w, delta = waypoints[k], waypoints[k + 1] - waypoints[k]
         else:  # the same move lookup as a piecewise-constant expression of t
-            def lookup(values):
+            def lookup(values: ArrayLike) -> ca.MX:
                 values = np.asarray(values, dtype=float).reshape(len(durations), -1)
                 return xp.vertcat(*(xp.pw_const(t, xp.DM(starts[1:]), xp.DM(values[:, i]))
                                     for i in range(values.shape[1])))
@@ -365,12 +421,12 @@ class PointToPointMotion:
         return w + delta * s, delta * (sd / T), delta * (sdd / T**2)
 
 
-def _cycloidal(tau, xp=np):
+def _cycloidal(tau: Any, xp: ModuleType = np) -> tuple[Any, Any, Any]:
     a = 2.0 * math.pi * tau
     return tau - xp.sin(a) / (2.0 * math.pi), 1.0 - xp.cos(a), 2.0 * math.pi * xp.sin(a)
 
 
-def _quintic(tau, xp=np):  # a polynomial: the same arithmetic in either namespace
+def _quintic(tau: Any, xp: ModuleType = np) -> tuple[Any, Any, Any]:  # a polynomial: the same arithmetic in either namespace
     return (tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2), 30.0 * tau**2 * (1.0 - tau) ** 2,
             60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau))
 
@@ -378,7 +434,7 @@ def _quintic(tau, xp=np):  # a polynomial: the same arithmetic in either namespa
 _LAW_FUNCTIONS = {"cycloidal": _cycloidal, "quintic": _quintic}
 
 
-def from_csv(path: str | os.PathLike) -> Trajectory:
+def from_csv(path: StrPath) -> Trajectory:
     """Read a trajectory from a CSV file (format in the module docstring).
 
     The columns t..az are looked up by name among any others (core.csvfile: the CSV of `rrrt
@@ -396,8 +452,20 @@ def from_csv(path: str | os.PathLike) -> Trajectory:
     Trajectory
         Named after the file stem.
 
-    Example
-    -------
+    Raises
+    ------
+    InputError
+        If the file cannot be read, or a column, a line or a value is wrong (the message names them).
+    UnreachableError
+        If a sample lies on or below the base plane (p3 <= 0).
+
+    Warns
+    -----
+    RRRTWarning
+        If the velocities or accelerations contradict the positions (wrong columns or units).
+
+    Examples
+    --------
     >>> tr = from_csv("circle.csv")  # doctest: +SKIP
     """
     data = read_columns(path, "trajectory file", COLUMNS)
@@ -406,7 +474,7 @@ def from_csv(path: str | os.PathLike) -> Trajectory:
     return trajectory
 
 
-def _warn_if_inconsistent(where, trajectory):
+def _warn_if_inconsistent(where: str, trajectory: Trajectory) -> None:
     """Warn when a file's velocities or accelerations contradict its positions (wrong columns, units)."""
     limits = {"velocity": TRAJECTORY_VELOCITY_TOL, "acceleration": TRAJECTORY_ACCELERATION_TOL}
     against = {"velocity": ("velocities", "positions"), "acceleration": ("accelerations", "velocities")}
@@ -421,7 +489,7 @@ def _warn_if_inconsistent(where, trajectory):
                 "far apart to resolve the motion", RRRTWarning, stacklevel=3)
 
 
-def to_csv(trajectory, path, overwrite=False):
+def to_csv(trajectory: Trajectory, path: StrPath, overwrite: bool = False) -> Path:
     """Write a trajectory as CSV (format in the module docstring), floats in full precision.
 
     `from_csv` reads the file back to exactly the same samples (the name becomes the file stem).
@@ -429,6 +497,7 @@ def to_csv(trajectory, path, overwrite=False):
     Parameters
     ----------
     trajectory : Trajectory
+        The trajectory to write.
     path : str or os.PathLike
         File to write; its missing folders are created (as mkdir -p), and its folder must be
         writable. It is written whole or not at all (files.atomic_write), checked first by
@@ -442,8 +511,14 @@ def to_csv(trajectory, path, overwrite=False):
     pathlib.Path
         The file written.
 
-    Example
-    -------
+    Raises
+    ------
+    InputError
+        If `trajectory` is not a Trajectory, the file exists without `overwrite`, or it cannot be
+        written there.
+
+    Examples
+    --------
     >>> to_csv(circle(), "circle.csv")  # doctest: +SKIP
     """
     instance("trajectory", trajectory, Trajectory)
@@ -457,7 +532,7 @@ def to_csv(trajectory, path, overwrite=False):
     return path
 
 
-def _float_array(where, field, value):
+def _float_array(where: str, field: str, value: object) -> FloatArray:
     if isinstance(value, np.ndarray) and value.dtype == np.float64 and value.base is None and not value.flags.writeable:
         return value  # frozen already and no view of other memory (a planned trajectory's, see _planned): kept
     try:
@@ -466,20 +541,20 @@ def _float_array(where, field, value):
         raise InputError(f"{where}: {field} must be an array of numbers, got {describe(value)}") from None
 
 
-def _positive(name, value):
+def _positive(name: str, value: object) -> float:
     value = finite_number(name, value, MAX_MAGNITUDE)
     if value <= 0:
         raise InputError(f"{name} must be > 0 s, got {value!r}")
     return value
 
 
-def _samples(value):
+def _samples(value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 2:
         raise InputError(f"samples must be an integer >= 2, got {describe(value)}")
     return int(value)
 
 
-def _centre(value):
+def _centre(value: tuple[float, float]) -> tuple[float, float]:
     try:
         cx, cy = value
     except (TypeError, ValueError):
