@@ -4,7 +4,8 @@ import re
 from typing import Any
 
 #: ctypes of the scalar field types; every pointer (a `*` or a function-pointer typedef) is c_void_p.
-SCALARS: dict[str, type[ctypes._SimpleCData[Any]]] = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
+#: (The type quoted: on Python 3.11 _SimpleCData is not subscriptable at run time.)
+SCALARS: dict[str, "type[ctypes._SimpleCData[Any]]"] = {"int": ctypes.c_int, "long": ctypes.c_long, "double": ctypes.c_double}
 
 
 def structure(source: str, name: str) -> type[ctypes.Structure]:
