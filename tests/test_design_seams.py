@@ -241,3 +241,13 @@ def test_a_controller_takes_gains_and_a_model_as_its_law_reads_them(robot, contr
     # with the plant's own model, every law that uses it tracks the reference it starts on
     sim = rrrt.simulate(robot, tr, controller=controller, duration=0.01)
     assert (sim.max_error < 1e-6) == law.uses_model
+
+
+def test_ratings_and_region_outcome_refuse_what_they_cannot_read(robot):
+    # thesis-dynamics has no drive: the ratings as a piece of one's own are refused as the margins' are
+    for margins, constraints in ((rrrt.Margins(ratings=True), ()), (rrrt.Margins(), (rrrt.Ratings(),))):
+        with pytest.raises(InputError, match="has no drive"):
+            DesignProblem(robot, (circle(samples=21),), margins=margins, constraints=constraints)
+    problem = DesignProblem(robot, (circle(samples=21),))
+    with pytest.raises(InputError, match="a problem with a region"):
+        rrrt.region_outcome(problem, optimize(problem, starts=[[0.8]], max_starts=1))

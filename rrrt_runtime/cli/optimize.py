@@ -205,7 +205,7 @@ def run(args: argparse.Namespace) -> Result:
     figure = None if args.plot is None else figure_paths(args.plot, [figure_name], args.force)[figure_name]
 
     grid, grid_seconds, starts = [], None, None
-    if single:
+    if values is not None:  # a single parameter
         # The grid comes first: its best feasible point also starts IPOPT (a global start in 1-D).
         begin = time.perf_counter()
         grid = grid_search(problem, values)
@@ -222,7 +222,7 @@ def run(args: argparse.Namespace) -> Result:
                                      UNITS[problem.metric], figure, claim))
     unit = UNITS.get(problem.metric, REGION_UNITS.get(problem.metric))
     feasible = [g for g in grid if g.feasible]
-    best = min(feasible, key=lambda g: g.energy) if feasible else None
+    best = min(feasible, key=lambda g: np.inf if g.energy is None else g.energy) if feasible else None  # feasible: an energy
     data = {
         "robot": robot_json(args, problem.robot),
         "trajectories": [t.name for t in problem.trajectories],
@@ -275,7 +275,7 @@ def run(args: argparse.Namespace) -> Result:
                   f"{result.iterations} IPOPT iterations, {result.status}; {result.seconds:.2f} s)"]
     if result.start.feasible and problem.metric in REGION_METRICS:
         lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}")
-    elif result.start.feasible:
+    elif result.start.feasible and result.saved is not None:  # feasible: an energy saved
         lines.append(f"  starting design {_design(problem, problem.start)}: {result.start.energy:.6f} {shown}; "
                      f"saved {result.saved:.6f} {shown} ({100 * result.saved / result.start.energy:.1f} %)"
                      if result.start.energy else f"  starting design: {result.start.energy:.6g} {shown}")

@@ -23,12 +23,13 @@ design); `value(design)` its exact value and a breakdown by trajectory (Objectiv
 `exact(design)` the exact value as a CasADi expression.
 """
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cache
-from typing import Any, NamedTuple, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
 
@@ -41,7 +42,12 @@ from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.feasibility import require_above_base
-from ..model.robot import L3_ENTRIES, section_slices_of
+from ..model.robot import L3_ENTRIES, Robot, section_slices_of
+from ..core.types import FloatArray
+
+if TYPE_CHECKING:  # optimize imports this module
+    from ..analysis.workspace import Box, Cylinder
+    from .optimize import Design, DesignProblem
 
 
 class Block(NamedTuple):
@@ -63,7 +69,7 @@ class ConstraintPiece(Protocol):
     #: whether each sample's columns depend on that sample alone (the design kernel takes only such pieces)
     per_sample: bool = False
 
-    def blocks(self, d) -> list[Block]:
+    def blocks(self, d: "Design") -> list[Block]:
         """Its blocks g ≤ 0 at design d."""
         ...
 
@@ -71,10 +77,11 @@ class ConstraintPiece(Protocol):
         """The constraint in words."""
         ...
 
-    def check(self, problem) -> None:
+    def check(self, problem: "DesignProblem") -> None:
         """Refuse (InputError) a problem this piece cannot serve; by default every one serves."""
+        return None
 
-    def explain(self, d) -> str | None:
+    def explain(self, d: "Design") -> str | None:
         """Where it fails at numeric design d, in words; None: nothing beyond its blocks' labels."""
         return None
 
@@ -86,9 +93,9 @@ class NLPForm(NamedTuple):
 
     objective: Any
     slack: Any
-    slack_lower: list
-    constraints: list
-    slack_start: Callable
+    slack_lower: list[float]
+    constraints: list[Any]
+    slack_start: Callable[["Design"], FloatArray]
 
 
 class ObjectiveValue(NamedTuple):
@@ -96,7 +103,7 @@ class ObjectiveValue(NamedTuple):
     value}} (empty where it has none)."""
 
     value: float
-    per_trajectory: dict
+    per_trajectory: dict[str, dict[str, float]]
 
 
 class ObjectivePiece(Protocol):
@@ -104,15 +111,15 @@ class ObjectivePiece(Protocol):
 
     needs_drives: bool
 
-    def nlp(self, d) -> NLPForm:
+    def nlp(self, d: "Design") -> NLPForm:
         """Its smooth NLP form at symbolic design d."""
         ...
 
-    def exact(self, d) -> Any:
+    def exact(self, d: "Design") -> ca.MX:
         """Its exact value as a CasADi expression of symbolic design d."""
         ...
 
-    def value(self, d) -> ObjectiveValue:
+    def value(self, d: "Design") -> ObjectiveValue:
         """Its exact value at numeric design d."""
         ...
 
@@ -121,14 +128,14 @@ class ObjectivePiece(Protocol):
         ...
 
 
-def _number(piece, name, where):
+def _number(piece: object, name: str, where: str) -> float:
     """Field `name` of a frozen piece as a float, set back on it; InputError unless a finite number."""
     value = finite_number(where, getattr(piece, name))
     object.__setattr__(piece, name, value)
     return value
 
 
-def scan_status(energies):
+def scan_status(energies: FloatArray) -> str:
     """The progress status of a scan of designs (optimize's and the design kernel's): the best of the
     exact metrics so far (+inf: infeasible)."""
     best = np.min(energies)
@@ -136,7 +143,7 @@ def scan_status(energies):
 
 
 @cache
-def sample_margins():
+def sample_margins() -> ca.Function:
     """(p, geom, branch, [δ, δ_y]) -> 3x2 margins per leg, feasible where ≤ 0."""
     p, geom, branch, delta = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE), ca.SX.sym("delta", 2)
     _, reach, _ = model.robot_ik()(p, geom, branch)
@@ -148,7 +155,7 @@ def sample_margins():
 
 
 @cache
-def condition_function():
+def condition_function() -> ca.Function:
     """(p, geom, branch) -> squared Frobenius condition number of θ̇1 = J ṗ."""
     p, geom, branch = ca.SX.sym("p", 3), ca.SX.sym("geom", len(GEOMETRY)), ca.SX.sym("branch", *BRANCH_SHAPE)
     q, _, _ = model.robot_ik()(p, geom, branch)
@@ -158,16 +165,16 @@ def condition_function():
 
 
 @cache
-def _margin_batch():
+def _margin_batch() -> Batch:
     return Batch(sample_margins(), shared=("geom", "branch", "delta"))
 
 
 @cache
-def _condition_batch():
+def _condition_batch() -> Batch:
     return Batch(condition_function(), shared=("geom", "branch"))
 
 
-def _at_points(d, points, function, batch, *shared):
+def _at_points(d: "Design", points: Any, function: ca.Function, batch: Batch, *shared: Any) -> list[Any]:
     """function(p, *shared) at every point (n x 3) for design d, symbolic (mapped) or numeric (the
     compiled batch): one rows x n matrix per column of its first output."""
     (rows, cols), n = function.size_out(0), points.shape[0]
@@ -189,18 +196,18 @@ class Reach(ConstraintPiece):
     needs_drives = False
     per_sample = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not 0 <= _number(self, "cos_theta2", "cos θ2 margin") < 1:
             raise InputError(f"cos θ2 margin must lie in [0, 1), got {self.cos_theta2}")
         if not _number(self, "y", "y margin") >= 0:
             raise InputError(f"y margin must be >= 0 (a length), got {self.y}")
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         cos2, y = _at_points(d, d.p, sample_margins(), _margin_batch(), d.geom, d.problem.branch,
                              [self.cos_theta2, self.y])
         return [Block("|cos θ2| margin", cos2, 1.0), Block("|y| margin", y, max(d.problem.robot.geometry.L3) ** 2)]
 
-    def describe(self):
+    def describe(self) -> str:
         return f"reachable with |cos θ2| ≤ {1 - self.cos_theta2:g} and |y_k| ≤ L3 − {self.y:g}"
 
 
@@ -212,16 +219,16 @@ class Condition(ConstraintPiece):
     needs_drives = False
     per_sample = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # ||J||_F ||J⁻¹||_F ≥ 3 for every 3x3 J (Cauchy–Schwarz on the singular values).
         if not _number(self, "bound", "condition-number bound") >= 3:
             raise InputError(f"condition-number bound must be >= 3 (the Frobenius bound's minimum), got {self.bound}")
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         kappa2, = _at_points(d, d.p, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return [Block("condition-number bound", kappa2 - self.bound ** 2, self.bound ** 2)]
 
-    def describe(self):
+    def describe(self) -> str:
         return f"Frobenius condition number ≤ {self.bound:g}"
 
 
@@ -233,15 +240,15 @@ class ParallelClearance(ConstraintPiece):
     needs_drives = True
     per_sample = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # |det| of three unit vectors is at most 1.
         if not 0 <= _number(self, "margin", "parallel-singularity margin") < 1:
             raise InputError(f"parallel-singularity margin must lie in [0, 1), got {self.margin}")
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         return [Block("parallel-singularity margin", self.margin - d.drives["closure"], 1.0)]
 
-    def describe(self):
+    def describe(self) -> str:
         return (f"|det| ≥ {self.margin:g} of the legs' unit force directions and Hooke axes "
                 "(clear of parallel singularities)")
 
@@ -254,14 +261,14 @@ class TorqueBound(ConstraintPiece):
     needs_drives = True
     per_sample = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not _number(self, "bound", "torque bound") > 0:
             raise InputError(f"torque bound must be > 0 N·m, got {self.bound}")
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         return [Block("torque bound", d.drives["tau"] ** 2 - self.bound ** 2, self.bound ** 2)]
 
-    def describe(self):
+    def describe(self) -> str:
         return f"|τ| ≤ {self.bound:g} N·m"
 
 
@@ -272,8 +279,17 @@ class Ratings(ConstraintPiece):
 
     needs_drives = True
 
-    def blocks(self, d):
+    def check(self, problem: "DesignProblem") -> None:
+        from .optimize import _require_drive
+
+        _require_drive(problem.robot)
+        if not problem.robot.drive.ratings:  # type: ignore[union-attr]  # a drive: just required
+            raise InputError(f"robot '{problem.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
+                             "max_speed) to keep the motors within")
+
+    def blocks(self, d: "Design") -> list[Block]:
         drive, torque, speed, w = d.problem.robot.drive, d.drives["motor_torque"], d.drives["motor_speed"], d.weights
+        assert drive is not None  # check() refused a robot without
         blocks = []
         if drive.peak_torque is not None:
             blocks.append(Block("motor peak-torque rating", torque ** 2 - drive.peak_torque ** 2, drive.peak_torque ** 2))
@@ -284,7 +300,7 @@ class Ratings(ConstraintPiece):
             blocks.append(Block("motor RMS-torque rating", mean_square - drive.rated_torque ** 2, drive.rated_torque ** 2))
         return blocks
 
-    def describe(self):
+    def describe(self) -> str:
         return "the motors within their rated RMS torque, peak torque and maximum speed"
 
 
@@ -299,15 +315,15 @@ class Energy(ObjectivePiece):
     metric: str
     needs_drives = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         choice("energy metric", self.metric, METRICS)
 
     @classmethod
-    def of(cls, metric, problem):
+    def of(cls, metric: str, problem: "DesignProblem") -> "Energy":
         """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
         return cls(metric)
 
-    def _args(self, d):
+    def _args(self, d: "Design") -> tuple[Any, ...]:
         """The arguments of energy.terms and energy.exact_integrand at design d."""
         drives, drive = d.drives, d.problem.robot.drive
         if drive is None:
@@ -315,11 +331,11 @@ class Energy(ObjectivePiece):
         return (self.metric, drives["tau"], drives["power"], drives["electrical_power"], drive.regeneration,
                 drive.shared_bus)
 
-    def pieces(self, d):
+    def pieces(self, d: "Design") -> list[tuple[Any, ...]]:
         """The metric's terms at design d, each a tuple of pieces whose maximum it is (energy.terms)."""
         return terms(*self._args(d))
 
-    def nlp(self, d):
+    def nlp(self, d: "Design") -> NLPForm:
         """The epigraph form (NLPForm) of the metric's terms at symbolic design d."""
         pieces_of = self.pieces(d)
         slack = ca.MX.sym("s", epigraph_rows(pieces_of), d.n)
@@ -327,7 +343,7 @@ class Energy(ObjectivePiece):
         return NLPForm(objective, slack, [0.0 if nn else -np.inf for nn in nonnegative], list(pieces_below),
                        self._slack_start)
 
-    def _slack_start(self, d):
+    def _slack_start(self, d: "Design") -> FloatArray:
         """Slacks strictly inside their epigraph at numeric design d (the max of each term's pieces,
         pushed in): an interior start saves IPOPT most of its iterations."""
         drives = d.drives
@@ -337,14 +353,15 @@ class Energy(ObjectivePiece):
                 for pieces in self.pieces(d) if len(pieces) > 1]
         return (np.vstack(rows) + push).ravel(order="F") if rows else np.zeros(0)
 
-    def exact(self, d):
+    def exact(self, d: "Design") -> ca.MX:
         """The exact metric as a CasADi expression of a symbolic design."""
         return ca.sum2(d.weights * exact_integrand(*self._args(d)))
 
-    def value(self, d):
+    def value(self, d: "Design") -> ObjectiveValue:
         """The exact metric and its values per trajectory (ObjectiveValue) at a numeric design."""
         drives, trajectories = d.drives, d.problem.trajectories
-        per, total, start = {}, 0.0, 0
+        per: dict[str, dict[str, float]] = {}
+        total, start = 0.0, 0
         for i, tr in enumerate(trajectories):
             end = start + len(tr.t)
             window = slice(start, end)
@@ -355,7 +372,7 @@ class Energy(ObjectivePiece):
             start = end
         return ObjectiveValue(total, per)
 
-    def describe(self):
+    def describe(self) -> str:
         return METRICS[self.metric]
 
 
@@ -372,30 +389,33 @@ class SafetyFactor(ConstraintPiece):
     stations: int = LOAD_STATIONS
     needs_drives = True
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         factor = finite_number("safety factor", self.factor)
         if not factor > 0:
             raise InputError(f"the minimum safety factor must be > 0, got {factor!r}")
         object.__setattr__(self, "factor", factor)
         object.__setattr__(self, "stations", structure.check_stations(self.stations))
 
-    def check(self, problem):
+    def check(self, problem: "DesignProblem") -> None:
         structure.require_structure(problem.robot)
         if not problem.trajectories:
             raise InputError("the safety factor is kept along the trajectories: give at least one")
         structure.check_stations(self.stations, sum(len(t.t) for t in problem.trajectories))  # as rrrt loads
 
-    def _function(self, robot):
+    def _function(self, robot: Robot) -> ca.Function:
         # Interpreted: its derivatives' C (6-18 MB for 11-41 stations) takes a minute to compile, for no gain.
+        assert robot.sections is not None  # check() refused a robot without
         return structure.strength_function(tuple(s.shape for s in robot.sections), self.stations,
                                            robot.friction is not None)
 
-    def _args(self, d):
+    def _args(self, d: "Design") -> tuple[Any, ...]:
         robot = d.problem.robot
+        assert robot.material is not None and robot.material.yield_strength is not None  # check() refused it
         return (*d.problem.dynamics_inputs(d.geom, d.dims), d.dims, robot.material.yield_strength / self.factor)
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         robot = d.problem.robot
+        assert robot.sections is not None  # check() refused a robot without
         g = self._function(robot).map(d.n)(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[0]
         g = g if d.symbolic else np.asarray(g)
         blocks, start = [], 0
@@ -406,13 +426,13 @@ class SafetyFactor(ConstraintPiece):
                 start += rows
         return blocks
 
-    def von_mises(self, d):
+    def von_mises(self, d: "Design") -> FloatArray | ca.MX:
         """The links' von Mises stresses (9 x stations per sample, stacked: 9 x stations n), Pa, at design d."""
         f = self._function(d.problem.robot).map(d.n)
         out = f(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[1]
         return out if d.symbolic else np.asarray(out)
 
-    def describe(self):
+    def describe(self) -> str:
         return f"von Mises stress ≤ yield / {self.factor:g} along every link"
 
 
@@ -425,20 +445,21 @@ class TubeWall(ConstraintPiece):
     share: float = MIN_TUBE_WALL
     needs_drives = False
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         count("tube wall's link (0-based)", self.link, 0, 2)
         if not 0 < _number(self, "share", "tube wall share") < 0.5:
             raise InputError(f"tube wall share must lie in (0, 0.5) of the outer diameter, got {self.share}")
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         sections = d.problem.robot.sections
+        assert sections is not None  # a DesignSpace adds it for a tube's bounds
         start = section_slices_of(tuple(s.shape for s in sections))[self.link].start
         outer, inner = d.dims[start], d.dims[start + 1]
         g = inner - (1 - 2 * self.share) * outer
         return [Block(f"tube wall of link {self.link + 1}", g if d.symbolic else np.array([[g]]),
                       sections[self.link].dims[0])]
 
-    def describe(self):
+    def describe(self) -> str:
         return f"link {self.link + 1}'s tube wall ≥ {100 * self.share:g} % of its outer diameter"
 
 
@@ -453,9 +474,9 @@ class Margins:
     parallel: float = defaults.MARGIN_PARALLEL  # |det| of unit force directions and Hooke axes ≥ this
     ratings: bool = False  # keep the motors within the drive's ratings (peak and RMS torque, speed)
 
-    def pieces(self):
+    def pieces(self) -> list[ConstraintPiece]:
         """The constraints these margins and bounds stand for (objectives.py)."""
-        pieces = [Reach(self.cos_theta2, self.y)]
+        pieces: list[ConstraintPiece] = [Reach(self.cos_theta2, self.y)]
         if self.max_torque is not None:
             pieces.append(TorqueBound(self.max_torque))
         if self.max_condition is not None:
@@ -464,16 +485,16 @@ class Margins:
             pieces.append(Ratings())
         return pieces + [ParallelClearance(self.closure)]
 
-    def describe(self):
+    def describe(self) -> str:
         """The constraints in words, for messages."""
         return "; ".join(piece.describe() for piece in self.pieces())
 
     @property
-    def closure(self):
+    def closure(self) -> float:
         """The least |det| accepted: the margin, never below where the closed-chain solve is singular."""
         return max(self.parallel, PARALLEL_SINGULAR_TOL)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name, where in (("cos_theta2", "cos θ2 margin"), ("y", "y margin"),
                             ("parallel", "parallel-singularity margin")):
             object.__setattr__(self, name, finite_number(where, getattr(self, name)))
@@ -509,7 +530,7 @@ class RegionRows(NamedTuple):
 
 
 @cache
-def _region():
+def _region() -> tuple[ca.Function, list[int]]:
     """region_function and the number of rows of each RegionRows entry in its output."""
     from ..analysis.workspace import point_function
 
@@ -522,17 +543,17 @@ def _region():
     return f, [r.shape[0] for r in rows]
 
 
-def region_function():
+def region_function() -> ca.Function:
     """(p, geom, branch, [δ, δ_y]) -> g at one point: the RegionRows stacked, everything a point decides."""
     return _region()[0]
 
 
 @cache
-def _region_batch():
+def _region_batch() -> Batch:
     return Batch(region_function(), shared=("geom", "branch", "delta"))
 
 
-def _dexterity_at(d, points):
+def _dexterity_at(d: "Design", points: FloatArray) -> dict[str, float | None]:
     """RegionCoverage.dexterity's means and maxima at numeric design d over `points`."""
     from ..analysis.workspace import measures
 
@@ -556,12 +577,17 @@ class RegionCoverage(ConstraintPiece):
     measures at least margins.closure in size, with the sign they have at the sample nearest the
     region's centre (a sign change between samples is a singular surface crossing the region)."""
 
-    region: object
+    region: "Cylinder | Box"
     spacing: float
-    margins: object
+    margins: Margins
     needs_drives = False
+    #: the region's samples (M x 3), the part of the region each lies in (M,), the sample nearest its
+    #: centre (set here)
+    points: FloatArray = field(init=False, repr=False)
+    parts: NDArray[np.object_] = field(init=False, repr=False)
+    reference: int = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         from ..analysis.workspace import Box, Cylinder
 
         instance("region", self.region, (Cylinder, Box))
@@ -573,7 +599,7 @@ class RegionCoverage(ConstraintPiece):
         centre = points.mean(axis=0)
         object.__setattr__(self, "reference", int(np.argmin(np.sum((points - centre) ** 2, axis=1))))
 
-    def rows(self, d):
+    def rows(self, d: "Design") -> RegionRows:
         """region_function at every sample, as RegionRows (each rows x M), CasADi for a symbolic design,
         NumPy for a numeric one."""
         delta = [self.margins.cos_theta2, self.margins.y]
@@ -581,7 +607,7 @@ class RegionCoverage(ConstraintPiece):
         sizes = _region()[1]
         return RegionRows(*(g[end - n:end, :] for n, end in zip(sizes, np.cumsum(sizes).tolist())))
 
-    def blocks(self, d):
+    def blocks(self, d: "Design") -> list[Block]:
         rows, m = self.rows(d), self.margins
         blocks = [Block("region |cos θ2| margin", rows.cos_theta2, 1.0),
                   Block("region |y| margin", rows.y, max(d.problem.robot.geometry.L3) ** 2)]
@@ -594,7 +620,7 @@ class RegionCoverage(ConstraintPiece):
                                 m.closure - sign(measure[0, self.reference]) * measure, 1.0))
         return blocks
 
-    def parts_report(self, d, tol=ACTIVE_TOL):
+    def parts_report(self, d: "Design", tol: float = ACTIVE_TOL) -> list[dict[str, Any]]:
         """Per part of the region (faces, inside) at numeric design d: its sample count, how many of
         them no leg configuration reaches (the constraints undefined there), and per constraint the
         worst g/scale over the others and where (None if none), how many of them fail it (g > FEASIBILITY_TOL)
@@ -616,7 +642,7 @@ class RegionCoverage(ConstraintPiece):
                            "constraints": constraints})
         return report
 
-    def dexterity(self, d):
+    def dexterity(self, d: "Design") -> dict[str, float | None]:
         """At numeric design d, over the samples: the spec's GCI (mean of 1/κ, 2-norm κ, zero where
         singular), its Frobenius twin (mean of 3/κ_F, the gci objective) and the largest κ and κ_F;
         the 2-norm values are None where the legs' wrist signs differ (workspace.measures takes one).
@@ -625,10 +651,11 @@ class RegionCoverage(ConstraintPiece):
         out = _dexterity_at(d, self.points)
         fine = _dexterity_at(d, self.region.samples(self.spacing / 2)[0])
         for name in ("gci", "gci_frobenius"):
-            out[f"{name}_error"] = None if out[name] is None else abs(fine[name] - out[name])
+            value, finer = out[name], fine[name]  # None for both or neither: the same wrists
+            out[f"{name}_error"] = None if value is None or finer is None else abs(finer - value)
         return out
 
-    def explain(self, d):
+    def explain(self, d: "Design") -> str | None:
         """Which parts of the region fail at numeric design d, in words (None if none)."""
         failing = []
         for entry in self.parts_report(d):
@@ -640,7 +667,7 @@ class RegionCoverage(ConstraintPiece):
                 failing.append(f"{entry['part']} ({', '.join(bad)})")
         return f"{self.region.describe()} fails on " + "; ".join(failing) if failing else None
 
-    def describe(self):
+    def describe(self) -> str:
         m = self.margins
         return (f"every sample of {self.region.describe()} (spacing {self.spacing:g} in the robot's length unit, {len(self.points)} samples) "
                 f"reachable with |cos θ2| ≤ {1 - m.cos_theta2:g} and |y_k| ≤ L3 − {m.y:g}"
@@ -648,7 +675,7 @@ class RegionCoverage(ConstraintPiece):
                 + f", |direct| and |constraint| singularity measures ≥ {m.closure:g} without a change of sign")
 
 
-def _no_slack(objective):
+def _no_slack(objective: ca.MX) -> NLPForm:
     """The NLP form of an objective without slack variables."""
     return NLPForm(objective, ca.MX.sym("s", 0, 1), [], [], lambda design: np.zeros(0))
 
@@ -664,24 +691,25 @@ class Gci(ObjectivePiece):
     needs_drives = False
 
     @classmethod
-    def of(cls, metric, problem):
+    def of(cls, metric: str, problem: "DesignProblem") -> "Gci":
         """The objective `metric` (OBJECTIVES) names, of design problem `problem` (which has a region)."""
+        assert problem.region_coverage is not None  # the problem refused a region metric without a region
         return cls(problem.region_coverage)
 
-    def _dexterity(self, d):
+    def _dexterity(self, d: "Design") -> Any:
         kappa2, = _at_points(d, self.coverage.points, condition_function(), _condition_batch(), d.geom, d.problem.branch)
         return 3 / (ca.sqrt(kappa2) if d.symbolic else np.sqrt(kappa2))
 
-    def exact(self, d):
+    def exact(self, d: "Design") -> ca.MX:
         return -ca.sum2(self._dexterity(d)) / len(self.coverage.points)
 
-    def nlp(self, d):
+    def nlp(self, d: "Design") -> NLPForm:
         return _no_slack(self.exact(d))
 
-    def value(self, d):
+    def value(self, d: "Design") -> ObjectiveValue:
         return ObjectiveValue(-float(np.mean(self._dexterity(d))), {})
 
-    def describe(self):
+    def describe(self) -> str:
         return REGION_METRICS["gci"]
 
 
@@ -692,21 +720,21 @@ class Size(ObjectivePiece):
     needs_drives = False
 
     @classmethod
-    def of(cls, metric, problem):
+    def of(cls, metric: str, problem: "DesignProblem") -> "Size":
         """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
         return cls()
 
-    def exact(self, d):
+    def exact(self, d: "Design") -> ca.MX:
         g = d.geom
         return g[0] + g[1] + (g[2] + g[3] + g[4]) / 3
 
-    def nlp(self, d):
+    def nlp(self, d: "Design") -> NLPForm:
         return _no_slack(self.exact(d))
 
-    def value(self, d):
+    def value(self, d: "Design") -> ObjectiveValue:
         return ObjectiveValue(float(self.exact(d)), {})
 
-    def describe(self):
+    def describe(self) -> str:
         return REGION_METRICS["size"]
 
 

@@ -25,12 +25,16 @@ import pickle
 import signal
 import threading
 import time
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field, replace
 from functools import cache, cached_property, partial
+from types import FrameType
+from typing import TYPE_CHECKING, Any, overload
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..analysis.workspace import Box, Cylinder, parse_region
 from ..compute.batch import Batch, differentiable
@@ -46,25 +50,32 @@ from ..core.errors import (
     flag,
     instance,
 )
-from ..core.progress import resolve
+from ..core.progress import Bar, Progress, resolve
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, FLAT_METRIC_TOL
+from ..core.types import FloatArray, Symbolic
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from ..model.kinematics import as_branch
-from ..model.robot import SHAPES, Robot, section_slices_of, section_vector
+from ..model.robot import SHAPES, Drive, Robot, section_slices_of, section_vector
 from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
     ConstraintPiece,
     OBJECTIVES,
     REGION_METRICS,
+    Block,
     Margins,
+    ObjectivePiece,
+    Ratings,
     RegionCoverage,
     Size,
     TubeWall,
     scan_status,
 )
+
+if TYPE_CHECKING:  # imported where a compiled solve is asked for
+    from .design_kernel import KernelSolve
 
 #: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
 #: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].
@@ -89,29 +100,28 @@ class DesignProblem:
     """
 
     robot: Robot
-    trajectories: tuple
-    parameters: tuple = defaults.DESIGN_PARAMETERS
-    lower: tuple = (defaults.DESIGN_LOWER,)
-    upper: tuple = (defaults.DESIGN_UPPER,)
-    metric: str | tuple = DEFAULT_METRIC
+    trajectories: tuple[Trajectory, ...]
+    parameters: tuple[str, ...] = defaults.DESIGN_PARAMETERS
+    lower: tuple[float, ...] = (defaults.DESIGN_LOWER,)
+    upper: tuple[float, ...] = (defaults.DESIGN_UPPER,)
+    metric: str | tuple[str, ...] = DEFAULT_METRIC
     margins: Margins = field(default_factory=Margins)
     branch: np.ndarray = field(default_factory=lambda: DEFAULT_BRANCH)
-    constraints: tuple = ()  # further constraint pieces (objectives.py) beside the margins' ones
-    region: object = None  # a workspace.Cylinder or Box every sample of which the design must cover
+    constraints: tuple[ConstraintPiece, ...] = ()  # further constraint pieces (objectives.py) beside the margins' ones
+    region: Cylinder | Box | str | None = None  # a workspace.Cylinder or Box every sample of which the design must cover
     region_spacing: float = defaults.REGION_SPACING  # its samples' spacing (Cylinder.samples, Box.samples)
     #: the robot, parameters and bounds as a DesignSpace (set here)
     space: "DesignSpace" = field(init=False, repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         instance("robot", self.robot, Robot)
         self._normalise()
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
-        if "gear_ratio" in self.parameters or set(self.metrics) & set(ELECTRICAL) or self.margins.ratings:
+        if "gear_ratio" in self.parameters or set(self.metrics) & set(ELECTRICAL):
             _require_drive(self.robot)
-        if self.margins.ratings and not drive.ratings:
-            raise InputError(f"robot '{self.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
-                             "max_speed) to keep the motors within")
+        if self.margins.ratings:
+            Ratings().check(self)
         self.robot.explicit_friction("the design optimisation (its NLP would need the fixed point inside)")
         for metric in self.metrics:
             if metric in REGION_METRICS and self.region is None:
@@ -131,7 +141,7 @@ class DesignProblem:
                              f"the smallest is {smallest.min():g}")
         self.region_coverage  # sampled now: a region below the base or too finely sampled fails here
 
-    def _normalise(self):
+    def _normalise(self) -> None:
         """Every field of the type it is used as: a lone trajectory, parameter name, bound or piece
         stands for a one-element tuple, a region may be given as parse_region's text."""
         several = partial(_several, self)
@@ -155,24 +165,24 @@ class DesignProblem:
         object.__setattr__(self, "region_spacing", finite_number("region spacing", self.region_spacing))
 
     @classmethod
-    def over(cls, space: "DesignSpace", trajectories, **problem) -> "DesignProblem":
+    def over(cls, space: "DesignSpace", trajectories: tuple[Trajectory, ...], **problem: Any) -> "DesignProblem":
         """The problem on design space `space` along `trajectories`; `problem`: the other fields (metric,
         margins, constraints, region, ...)."""
         instance("space", space, DesignSpace)
         return cls(space.robot, trajectories, space.parameters, space.lower, space.upper, **problem)
 
     @property
-    def metrics(self) -> tuple:
+    def metrics(self) -> tuple[str, ...]:
         """The names of the objectives, in order (one for a single objective)."""
         return (self.metric,) if isinstance(self.metric, str) else self.metric
 
     @property
-    def objectives(self) -> tuple:
+    def objectives(self) -> tuple[ObjectivePiece, ...]:
         """The objective pieces (objectives.ObjectivePiece) the metrics name, in order."""
         return tuple(OBJECTIVES[metric].of(metric, self) for metric in self.metrics)
 
     @property
-    def objective(self):
+    def objective(self) -> ObjectivePiece:
         """The one objective piece of a single-objective problem; InputError for several."""
         if len(self.metrics) > 1:
             raise InputError(f"this problem has {len(self.metrics)} objectives ({', '.join(self.metrics)}); "
@@ -180,24 +190,27 @@ class DesignProblem:
         return self.objectives[0]
 
     @cached_property
-    def region_coverage(self):
+    def region_coverage(self) -> RegionCoverage | None:
         """The region's constraint piece (objectives.RegionCoverage), None without a region."""
-        return None if self.region is None else RegionCoverage(self.region, self.region_spacing, self.margins)
+        if self.region is None:
+            return None
+        assert not isinstance(self.region, str)  # parsed by _normalise
+        return RegionCoverage(self.region, self.region_spacing, self.margins)
 
     @property
-    def constraint_pieces(self):
+    def constraint_pieces(self) -> tuple[ConstraintPiece, ...]:
         """Every constraint g ≤ 0 of the problem: the margins' on the trajectories' samples (if any),
         the region's, the sections' and the further ones."""
         region = () if self.region_coverage is None else (self.region_coverage,)
         return (*(self.margins.pieces() if self.trajectories else ()), *region, *self.space.section_pieces,
                 *self.constraints)
 
-    def describe_constraints(self):
+    def describe_constraints(self) -> str:
         """The constraints in words, for messages."""
         return "; ".join(piece.describe() for piece in self.constraint_pieces)
 
     @property
-    def notes(self):
+    def notes(self) -> tuple[str, ...]:
         """Facts about the problem that a reader of its optimum needs."""
         if {"R", "r"} <= set(self.parameters):
             # The legs see only x_k's offset r − R (spec §3); the Hooke moment μ_k u_k is normal to
@@ -207,13 +220,13 @@ class DesignProblem:
                     "design reported one point of it",)
         return ()
 
-    def dynamics_inputs(self, geom, dims=None):
+    def dynamics_inputs(self, geom: Any, dims: Any = None) -> list[Any]:
         """The inputs of torque_function after p, pd, pdd, for design geometry `geom` and sections `dims`
         (section_dims; default the robot's)."""
         return dynamics_inputs(self.robot, parameter_vector(self.robot, geom, dims), self.branch)
 
     @cached_property
-    def samples(self):
+    def samples(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """All trajectories' samples stacked (p, pd, pdd: n x 3), with each trajectory's trapezoid
         weights (n): what every design is evaluated on."""
         t = self.trajectories
@@ -226,34 +239,46 @@ class DesignProblem:
     start = property(lambda self: self.space.start, doc="DesignSpace.start")
     section_pieces = property(lambda self: self.space.section_pieces, doc="DesignSpace.section_pieces")
 
-    def geometry(self, x):
+    @overload
+    def geometry(self, x: Symbolic) -> Symbolic: ...
+    @overload
+    def geometry(self, x: ArrayLike) -> FloatArray: ...
+    def geometry(self, x: Any) -> Any:
         """DesignSpace.geometry."""
         return self.space.geometry(x)
 
-    def section_dims(self, x):
+    @overload
+    def section_dims(self, x: Symbolic) -> Symbolic: ...
+    @overload
+    def section_dims(self, x: ArrayLike) -> FloatArray: ...
+    def section_dims(self, x: Any) -> Any:
         """DesignSpace.section_dims."""
         return self.space.section_dims(x)
 
-    def drive(self, x):
+    @overload
+    def drive(self, x: Symbolic) -> Symbolic | None: ...
+    @overload
+    def drive(self, x: ArrayLike) -> FloatArray | None: ...
+    def drive(self, x: Any) -> Any:
         """DesignSpace.drive."""
         return self.space.drive(x)
 
-    def drive_at(self, x):
+    def drive_at(self, x: ArrayLike) -> Drive | None:
         """DesignSpace.drive_at."""
         return self.space.drive_at(x)
 
-    def robot_at(self, x):
+    def robot_at(self, x: ArrayLike) -> Robot:
         """DesignSpace.robot_at."""
         return self.space.robot_at(x)
 
 
-def _require_drive(robot):
+def _require_drive(robot: Robot) -> None:
     if robot.drive is None:
         raise InputError(f"robot '{robot.name}' has no drive: the gear ratio, the electrical energies and "
                          "the motor ratings need one", topic="no-drive")
 
 
-def _several(obj, name, kind, what):
+def _several(obj: object, name: str, kind: type | tuple[type, ...], what: str) -> None:
     """Field `name` of frozen `obj` as a tuple of `kind`: a lone one stands for a one-element tuple."""
     value = getattr(obj, name)
     if isinstance(value, np.ndarray) and value.ndim == 1:  # e.g. bounds as an array
@@ -265,7 +290,7 @@ def _several(obj, name, kind, what):
     object.__setattr__(obj, name, tuple(value))
 
 
-def _several_parameters(obj):
+def _several_parameters(obj: "DesignSpace | DesignProblem") -> None:
     """The parameters, lower and upper fields of `obj` (a DesignSpace or DesignProblem) as tuples."""
     _several(obj, "parameters", str, "a design parameter's name (a str)")
     _several(obj, "lower", numbers.Real, "a number")
@@ -279,13 +304,13 @@ class DesignSpace:
     drive."""
 
     robot: Robot
-    parameters: tuple = defaults.DESIGN_PARAMETERS
-    lower: tuple = (defaults.DESIGN_LOWER,)
-    upper: tuple = (defaults.DESIGN_UPPER,)
+    parameters: tuple[str, ...] = defaults.DESIGN_PARAMETERS
+    lower: tuple[float, ...] = (defaults.DESIGN_LOWER,)
+    upper: tuple[float, ...] = (defaults.DESIGN_UPPER,)
     #: TubeWall pieces where the bounds allow a tube's inner diameter to reach its outer one (set here)
-    section_pieces: tuple = field(init=False, default=(), repr=False)
+    section_pieces: tuple[TubeWall, ...] = field(init=False, default=(), repr=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         instance("robot", self.robot, Robot)
         _several_parameters(self)
         if "gear_ratio" in self.parameters:
@@ -307,7 +332,7 @@ class DesignSpace:
                 raise InputError(f"bounds of {name} must satisfy 0 < lower < upper, got [{lo}, {hi}]")
         self._check_sections()
 
-    def _check_sections(self):
+    def _check_sections(self) -> None:
         """Section parameters name dimensions the robot's sections have, and some design in the box is a
         valid section (a tube's inner diameter below its outer one; where the bounds also allow others, a
         TubeWall constraint keeps the tube a tube); a per-leg L3 keeps link3's mass."""
@@ -344,21 +369,27 @@ class DesignSpace:
         object.__setattr__(self, "section_pieces", tuple(walls))
 
     @property
-    def start(self):
+    def start(self) -> FloatArray:
         """The robot's own design, clipped into the bounds."""
         g = self.robot.geometry.vector()
 
-        def value(name):
+        def value(name: str) -> float:
             if name == "gear_ratio":
+                assert self.robot.drive is not None  # __post_init__ refused a gear ratio without a drive
                 return self.robot.drive.gear_ratio
             if name in SECTION_PARAMETERS:
                 link, _, i = SECTION_PARAMETERS[name]
+                assert self.robot.sections is not None  # _check_sections refused it without sections
                 return self.robot.sections[link].dims[i]
             return g[PARAMETERS[name][0]]
 
         return np.clip([value(n) for n in self.parameters], self.lower, self.upper)
 
-    def drive(self, x):
+    @overload
+    def drive(self, x: Symbolic) -> Symbolic | None: ...
+    @overload
+    def drive(self, x: ArrayLike) -> FloatArray | None: ...
+    def drive(self, x: Any) -> Any:
         """The drive parameters (drives.DRIVE_NAMES) with a gear-ratio design parameter from x
         (numeric or symbolic); None for a robot without a drive."""
         if self.robot.drive is None:
@@ -368,7 +399,11 @@ class DesignSpace:
             entries[DRIVE_NAMES.index("gear_ratio")] = x[self.parameters.index("gear_ratio")]
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
 
-    def section_dims(self, x):
+    @overload
+    def section_dims(self, x: Symbolic) -> Symbolic: ...
+    @overload
+    def section_dims(self, x: ArrayLike) -> FloatArray: ...
+    def section_dims(self, x: Any) -> Any:
         """The sections' dimensions (robot.section_vector) with the design's substituted (numeric or
         symbolic); empty for a robot without sections."""
         sections = self.robot.sections
@@ -383,7 +418,7 @@ class DesignSpace:
             return ca.vertcat(*entries) if entries else ca.DM.zeros(0)
         return np.array(entries, dtype=float)
 
-    def robot_at(self, x):
+    def robot_at(self, x: ArrayLike) -> Robot:
         """The robot of design x (numeric): its lengths, sections and gear ratio."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         g = self.geometry(x)
@@ -397,13 +432,18 @@ class DesignSpace:
             robot = replace(robot, drive=self.drive_at(x))
         return robot
 
-    def drive_at(self, x):
+    def drive_at(self, x: ArrayLike) -> Drive | None:
         """The robot's drive with the gear ratio of numeric design x (None for a robot without one)."""
-        if self.robot.drive is None:
+        drive = self.drive(x)
+        if self.robot.drive is None or drive is None:  # one without the other never
             return None
-        return replace(self.robot.drive, gear_ratio=float(self.drive(x)[DRIVE_NAMES.index("gear_ratio")]))
+        return replace(self.robot.drive, gear_ratio=float(drive[DRIVE_NAMES.index("gear_ratio")]))
 
-    def geometry(self, x):
+    @overload
+    def geometry(self, x: Symbolic) -> Symbolic: ...
+    @overload
+    def geometry(self, x: ArrayLike) -> FloatArray: ...
+    def geometry(self, x: Any) -> Any:
         """Geometry vector with the design parameters x substituted (numeric or symbolic)."""
         entries = list(self.robot.geometry.vector())
         for j, name in enumerate(self.parameters):
@@ -412,7 +452,7 @@ class DesignSpace:
         return ca.vertcat(*entries) if isinstance(x, (ca.SX, ca.MX)) else np.array(entries, dtype=float)
 
 
-def dynamics_inputs(robot, params, branch):
+def dynamics_inputs(robot: Robot, params: Any, branch: Any) -> list[Any]:
     """The inputs of torque_function(robot.friction is not None) after p, pd, pdd: params, branch and,
     with friction, its vector and a zero load (a load-dependent part is refused by the callers)."""
     args = [params, branch]
@@ -422,7 +462,7 @@ def dynamics_inputs(robot, params, branch):
 
 
 @cache
-def torque_function(friction=False):
+def torque_function(friction: bool = False) -> ca.Function:
     """(p, pd, pdd, params, branch[, friction, load]) -> (tau, power, closure, qd1, qdd1): what energies,
     feasibility and the drives need (qd1, qdd1: the actuated joints' θ̇1, θ̈1)."""
     f = inverse_dynamics_function(friction)
@@ -438,40 +478,42 @@ class Evaluation:
     x: np.ndarray
     feasible: bool
     energy: float | None  # exact metric, None where infeasible
-    per_trajectory: dict  # name -> {metric: value}
+    per_trajectory: dict[str, dict[str, float]]  # name -> {metric: value}
     worst_margin: float  # max of the constraints g ≤ 0
 
 
 @cache
-def _torque_batch(friction=False):
+def _torque_batch(friction: bool = False) -> Batch:
     return Batch(torque_function(friction), shared=("params", "branch", "friction", "load"))
 
 
-def design_vector(problem, x, what="design"):
+def design_vector(problem: "DesignProblem", x: ArrayLike, what: str = "design") -> FloatArray:
     """x as a design of `problem`: one finite value per design parameter (a number for one), or InputError."""
-    return finite_array(f"{what} ({', '.join(problem.parameters)})", [x] if np.ndim(x) == 0 else x,
+    return finite_array(f"{what} ({', '.join(problem.parameters)})", [x] if np.ndim(x) == 0 else x,  # type: ignore[arg-type]  # a number: one
                         (len(problem.parameters),))
 
 
-def evaluate(problem: "DesignProblem", x) -> "Evaluation":
+def evaluate(problem: "DesignProblem", x: ArrayLike) -> "Evaluation":
     """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
     instance("problem", problem, DesignProblem)
-    d = Design(problem, design_vector(problem, x))
+    x = design_vector(problem, x)
+    d = Design(problem, x)
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
     worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
-    if worst <= FEASIBILITY_TOL and any(p.needs_drives for p in (*problem.constraint_pieces, problem.objective)):
+    pieces: list[ConstraintPiece | ObjectivePiece] = [*problem.constraint_pieces, problem.objective]
+    if worst <= FEASIBILITY_TOL and any(p.needs_drives for p in pieces):
         # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
         checks = [np.where(np.isfinite(d.drives["power"]), -1.0, np.inf)]
         checks += [g for piece in problem.constraint_pieces if piece.needs_drives for _, g, _ in piece.blocks(d)]
         worst = max(worst, _worst(checks))
     if not worst <= FEASIBILITY_TOL:
-        return Evaluation(d.x, False, None, {}, worst)
+        return Evaluation(x, False, None, {}, worst)
     value = problem.objective.value(d)
-    return Evaluation(d.x, True, value.value, value.per_trajectory, worst)
+    return Evaluation(x, True, value.value, value.per_trajectory, worst)
 
 
-def _start(problem, x):
+def _start(problem: "DesignProblem", x: ArrayLike) -> FloatArray:
     """A given start: a design within the problem's bounds, or InputError."""
     x = design_vector(problem, x, "start")
     outside = [f"{name} = {float(v)!r} outside [{float(lo)!r}, {float(hi)!r}]" for name, v, lo, hi in
@@ -481,7 +523,7 @@ def _start(problem, x):
     return x
 
 
-def _worst(arrays):
+def _worst(arrays: Sequence[ArrayLike]) -> float:
     """The largest constraint value; +inf if any is not finite (NaN must not pass as feasible)."""
     values = np.concatenate([np.ravel(a) for a in arrays])
     return float(values.max()) if np.all(np.isfinite(values)) else np.inf
@@ -494,7 +536,7 @@ class GridPoint:
     feasible: bool
 
 
-def grid_search(problem: "DesignProblem", values, progress=None) -> list:
+def grid_search(problem: "DesignProblem", values: ArrayLike, progress: Progress | None = None) -> "list[GridPoint]":
     """The exact metric at each value of the single design parameter; infeasible points get None.
     `progress`: a core.progress.Progress (default its current())."""
     instance("problem", problem, DesignProblem)
@@ -523,7 +565,7 @@ class StartOutcome:
     energy: float | None  # exact metric at x, None where x is infeasible
 
     @property
-    def accepted(self):
+    def accepted(self) -> bool:
         """Converged to a feasible design."""
         return self.success and self.energy is not None
 
@@ -537,18 +579,18 @@ class OptimizationResult:
     iterations: int  # IPOPT iterations of the start that gave x (0 for a scanned design)
     seconds: float
     start: Evaluation
-    active: tuple  # names of the active bounds and constraints
+    active: tuple[str, ...]  # names of the active bounds and constraints
     status: str  # IPOPT's status of the start that gave x, or SCANNED
-    starts: tuple = ()  # StartOutcome of every start run, in order
-    unexplored: tuple = ()  # start designs left untried when the time or start budget ran out
+    starts: tuple[StartOutcome, ...] = ()  # StartOutcome of every start run, in order
+    unexplored: tuple[FloatArray, ...] = ()  # start designs left untried when the time or start budget ran out
     note: str | None = None  # why x is a scanned design and not an IPOPT optimum
 
     @property
-    def from_scan(self):
+    def from_scan(self) -> bool:
         return self.status == SCANNED
 
     @property
-    def saved(self):
+    def saved(self) -> float | None:
         """Energy saved against the starting design (None if that design is infeasible)."""
         return None if self.start.energy is None else self.start.energy - self.energy
 
@@ -560,20 +602,24 @@ class RegionOutcome:
     size (L1 + L2 + mean L3, m) at the optimum; for an energy metric also the optimum without the
     region and the energy covering the region costs (None otherwise)."""
 
-    dexterity: dict
-    parts: list
+    dexterity: dict[str, float | None]
+    parts: list[dict[str, Any]]
     size: float
     without: "OptimizationResult | None"
     cost: float | None
 
 
-def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progress=None, **search) -> RegionOutcome:
+def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progress: Progress | None = None,
+                   **search: Any) -> RegionOutcome:
     """RegionOutcome of `result`, an optimum of `problem` (which has a region); `progress` and `search`
     (time_budget, max_starts) serve the search without the region."""
     instance("problem", problem, DesignProblem)
     instance("result", result, OptimizationResult)
     d = Design(problem, result.x)
     coverage = problem.region_coverage
+    if coverage is None:
+        raise InputError("region_outcome reports on a problem with a region, and this one has none; expected "
+                         "the problem and the result of optimize on it with region=...")
     without = cost = None
     if problem.metric not in REGION_METRICS:
         without = optimize(replace(problem, region=None), progress=progress, **search)
@@ -585,14 +631,22 @@ class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""
 
-    def __init__(self, problem, x, sample=None):
+    def __init__(self, problem: DesignProblem, x: FloatArray | ca.MX | ca.SX, sample: Sequence[ca.SX] | None = None
+                 ) -> None:
+        # x and what follows from it: NumPy for a numeric design, CasADi for a symbolic one (`symbolic`
+        # says which; the pieces read either alike)
+        self.x: Any
         self.problem, self.x = problem, x
         self.symbolic = isinstance(x, (ca.MX, ca.SX))
         #: one symbolic sample (p, pd, pdd: 1 x 3 SX, x an SX) in place of the trajectories': the
         #: pieces' per-sample part, which design_kernel compiles
         self.per_sample = sample is not None
-        self.geom = problem.geometry(x)
-        self.dims = problem.section_dims(x)
+        self.geom: Any = problem.geometry(x)
+        self.dims: Any = problem.section_dims(x)
+        self.p: Any
+        self.pd: Any
+        self.pdd: Any
+        self.weights: Any
         if sample is None:
             self.p, self.pd, self.pdd, w = problem.samples
             self.weights = ca.DM(w).T if self.symbolic else w[None, :]
@@ -601,29 +655,29 @@ class Design:
         self.n = self.p.shape[0]
         #: the robot's drive with the design's gear ratio (numeric designs; None without a drive)
         self.drive = None if self.symbolic else problem.drive_at(x)
-        self._drives = None
+        self._drives: dict[str, Any] | None = None
 
     @property
-    def drives(self):
+    def drives(self) -> dict[str, Any]:
         """tau, power (3 x n), closure (2 x n) along every sample and, for a robot with a drive,
         motor_torque, motor_speed and electrical_power (3 x n); rows legs."""
         if self._drives is None:
             self._drives = self._symbolic_drives() if self.symbolic else self._numeric_drives()
         return self._drives
 
-    def _symbolic_drives(self):
+    def _symbolic_drives(self) -> dict[str, Any]:
         problem = self.problem
         f = torque_function(problem.robot.friction is not None)
         f = f if self.per_sample else differentiable(f).map(self.n)
         tau, power, closure, qd1, qdd1 = f(self.p.T, self.pd.T, self.pdd.T,
                                            *problem.dynamics_inputs(self.geom, self.dims))
         out = {"tau": tau, "power": power, "closure": closure}
-        if problem.robot.drive is not None:
-            out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(
-                tau, qd1, qdd1, problem.drive(self.x))
+        drive = problem.drive(self.x)
+        if drive is not None:
+            out["motor_torque"], out["motor_speed"], _, out["electrical_power"] = motor_side(tau, qd1, qdd1, drive)
         return out
 
-    def _numeric_drives(self):
+    def _numeric_drives(self) -> dict[str, FloatArray]:
         problem = self.problem
         tau, power, closure, qd1, qdd1 = _torque_batch(problem.robot.friction is not None)(
             self.p, self.pd, self.pdd, *problem.dynamics_inputs(self.geom, self.dims))
@@ -642,7 +696,8 @@ def energy_function(problem: "DesignProblem") -> ca.Function:
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
-def _nlp(problem):
+def _nlp(problem: DesignProblem
+         ) -> tuple[dict[str, ca.MX], FloatArray, FloatArray, FloatArray, Callable[[FloatArray], FloatArray]]:
     """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds and
     the slack start (numeric design -> slacks)."""
     x = ca.MX.sym("x", len(problem.parameters))
@@ -658,8 +713,8 @@ def _nlp(problem):
     return nlp, lbz, ubz, np.zeros(g.shape[0]), lambda x0: form.slack_start(Design(problem, x0))
 
 
-def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
-                   per_parameter=defaults.SCAN_POINTS_PER_PARAMETER):
+def default_starts(problem: DesignProblem, samples: int = defaults.SCAN_SAMPLES, progress: Progress | None = None,
+                   per_parameter: int = defaults.SCAN_POINTS_PER_PARAMETER) -> list[FloatArray]:
     """Start designs for IPOPT: the feasible points of a scan of the box, best first.
 
     One parameter: `samples` evenly spaced values (the thesis's own 0.1 m grid over [0.5, 1.5]
@@ -671,7 +726,8 @@ def default_starts(problem, samples=defaults.SCAN_SAMPLES, progress=None,
     return [e.x for e in _scan(problem, _candidates(problem, samples, per_parameter), progress)[0]]
 
 
-def _candidates(problem, samples=defaults.SCAN_SAMPLES, per_parameter=defaults.SCAN_POINTS_PER_PARAMETER):
+def _candidates(problem: DesignProblem, samples: int = defaults.SCAN_SAMPLES,
+                per_parameter: int = defaults.SCAN_POINTS_PER_PARAMETER) -> FloatArray:
     """default_starts' scan of the box (without the robot's own design)."""
     lo, hi = np.asarray(problem.lower), np.asarray(problem.upper)
     n = len(lo)
@@ -691,7 +747,7 @@ class _Scanned:
     energy: float
 
 
-def _energies(problem, designs, progress=None):
+def _energies(problem: DesignProblem, designs: FloatArray, progress: Progress | None = None) -> FloatArray:
     """The exact metric at each of `designs`, +inf where one is infeasible (evaluate, one by one)."""
     out = np.full(len(designs), np.inf)
     with resolve(progress).start("scan of the box", len(designs), "design") as bar:
@@ -703,7 +759,8 @@ def _energies(problem, designs, progress=None):
     return out
 
 
-def _scan(problem, candidates, progress=None, energies=None):
+def _scan(problem: DesignProblem, candidates: FloatArray, progress: Progress | None = None,
+          energies: Callable[[FloatArray, Progress | None], FloatArray] | None = None) -> tuple[list[_Scanned], int]:
     """The robot's own design and `candidates` scored by `energies(designs, progress)` (default
     _energies): (the feasible ones (_Scanned), one per valley first (the designs no feasible
     design within SCAN_VALLEY of each range improves on, best first) and then the others, best
@@ -727,7 +784,8 @@ def _scan(problem, candidates, progress=None, energies=None):
 SCANNED = "best scanned design"
 
 
-def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = defaults.IPOPT_TOL,
+def optimize(problem: DesignProblem, starts: Sequence[ArrayLike] | None = None, progress: Progress | None = None,
+             tol: float = defaults.IPOPT_TOL,
              time_budget: float = defaults.OPTIMIZE_TIME_BUDGET,
              max_starts: int = defaults.OPTIMIZE_MAX_STARTS, compiled: bool = False) -> "OptimizationResult":
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
@@ -762,37 +820,39 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
         # From a scan: the best start, with several parameters also the best of a second valley if
         # there is one; further starts only if those fail.
         known, valleys = _scan(problem, _candidates(problem), progress, solve.energies)
-        starts = [e.x for e in known]
+        designs = [e.x for e in known]
         enough = 1 if len(problem.parameters) == 1 else min(2, max(valleys, 1))
     else:
-        starts = [_start(problem, s) for s in starts]
-        known = [e for e in (evaluate(problem, x) for x in [problem.start, *starts]) if e.feasible]
+        designs = [_start(problem, s) for s in starts]
+        # feasible: with an energy
+        known = [_Scanned(e.x, e.energy) for e in (evaluate(problem, x) for x in [problem.start, *designs])
+                 if e.energy is not None]
         enough = None
     _require_dependent(problem, known)
-    infeasible_scan = not starts
+    infeasible_scan = not designs
     if infeasible_scan:  # a feasible window may lie between scan points: let IPOPT look for it
-        starts = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
-    outcomes, unexplored, objectives = _run_starts(problem, solve, starts, progress, enough, begin + time_budget,
+        designs = [(np.asarray(problem.lower) + np.asarray(problem.upper)) / 2]
+    outcomes, unexplored, objectives = _run_starts(problem, solve, designs, progress, enough, begin + time_budget,
                                                    max_starts)
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}]" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
-    best_known = min(known, key=lambda e: np.inf if e.energy is None else e.energy, default=None)
+    best_known = min(known, key=lambda e: e.energy, default=None)
     accepted = [o for o in outcomes if o.accepted]
-    best = min(accepted, key=lambda o: o.energy, default=None)
+    best = min(accepted, key=lambda o: np.inf if o.energy is None else o.energy, default=None)
     start_eval = evaluate(problem, problem.start)
-    if best is not None and (best_known is None or best.energy <= best_known.energy):
+    # (an accepted start has its energy)
+    if best is not None and best.energy is not None and (best_known is None or best.energy <= best_known.energy):
         return OptimizationResult(problem, best.x, best.energy, objectives[id(best)], best.iterations,
                                   time.perf_counter() - begin, start_eval, _active(problem, best.x),
                                   best.status, tuple(outcomes), tuple(unexplored))
     if best_known is None:
         # Only an empty scan says something of the whole box; given starts speak only for themselves.
         tried = ("no scanned design does" if infeasible_scan else
-                 f"neither the robot's own design nor any of the {len(starts)} start designs given does")
+                 f"neither the robot's own design nor any of the {len(designs)} start designs given does")
         error = UnreachableError if infeasible_scan else ConvergenceError
         raise error(f"no design found with {box} that meets every constraint on every sample "
                     f"({problem.describe_constraints()}): {tried}, and {_summary(outcomes)}"
                     + _explain(problem, [problem.start, *(o.x for o in outcomes)]))
     x, energy = best_known.x, best_known.energy
-    assert energy is not None  # a feasible evaluation has its energy
     note = (f"no IPOPT start improved on the best feasible start ({best_known.energy:.6g}, exact metric): "
             f"{_summary(outcomes)}" + (f"; {len(unexplored)} start(s) left unexplored" if unexplored else ""))
     # With the slacks at their optimum the NLP's objective is the exact metric.
@@ -801,7 +861,7 @@ def optimize(problem: DesignProblem, starts=None, progress=None, tol: float = de
                               tuple(unexplored), note)
 
 
-def _require_dependent(problem, scanned):
+def _require_dependent(problem: DesignProblem, scanned: Sequence[_Scanned]) -> None:
     """InputError where the metric is the same at every feasible scanned design: it then does not
     depend on the design, every design is optimal and none is an optimum to report."""
     values = [e.energy for e in scanned]
@@ -815,17 +875,17 @@ def _require_dependent(problem, scanned):
 
 #: The last few solves built in this process, by content_key(problem), the path and the solver's
 #: options: building them costs more than a warm solve.
-_SOLVERS: dict = {}
+_SOLVERS: "dict[tuple[str, bool, str], _FullSolve | KernelSolve]" = {}
 _SOLVERS_KEPT = 8
 
 
-def content_key(value) -> str:
+def content_key(value: object) -> str:
     """A digest of `value`'s content: equal for equal problems (or robots, trajectories, pieces), however
     distinct the objects, and different where any field, number or sample differs. Dataclasses by
     their type and init fields (the others are derived from those), arrays by dtype, shape and bytes."""
     digest = hashlib.sha256()
 
-    def feed(v):
+    def feed(v: object) -> None:
         if dataclasses.is_dataclass(v) and not isinstance(v, type):
             digest.update(f"<{type(v).__module__}.{type(v).__qualname__}".encode())
             for f in dataclasses.fields(v):
@@ -854,7 +914,8 @@ def content_key(value) -> str:
     return digest.hexdigest()
 
 
-def _solve(problem, tol, time_budget, compiled, progress):
+def _solve(problem: DesignProblem, tol: float, time_budget: float, compiled: bool, progress: Progress
+           ) -> "_FullSolve | KernelSolve":
     """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
     per problem, path and set of options (a phase of `progress`: seconds for a large NLP)."""
     options = {
@@ -880,7 +941,7 @@ def _solve(problem, tol, time_budget, compiled, progress):
                           None)
             if kernel is None:
                 kernel = DesignKernel(problem, Design)
-            built = KernelSolve(problem, kernel, options)
+            built: _FullSolve | KernelSolve = KernelSolve(problem, kernel, options)
         else:
             built = _FullSolve(problem, options)
     _SOLVERS[key] = built
@@ -895,26 +956,26 @@ class IterationReport(ca.Callback):
     `report_to` set for the solve with the objective f as its status (the start point, iteration 0,
     shows only f)."""
 
-    def __init__(self, name, nx, ng, np_=0):
+    def __init__(self, name: str, nx: int, ng: int, np_: int = 0) -> None:
         ca.Callback.__init__(self)
         self._sizes = {"x": nx, "f": 1, "g": ng, "lam_x": nx, "lam_g": ng, "lam_p": np_}
         self.report_to(None)
         self.construct(name, {})
 
-    def report_to(self, bar):
+    def report_to(self, bar: Bar | None) -> None:
         """Report the next solve's iterations to `bar` (a core.progress.Bar; None: nowhere)."""
         self.bar, self.calls = bar, 0
 
-    def get_n_in(self):
+    def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
 
-    def get_n_out(self):
+    def get_n_out(self) -> int:
         return 1
 
-    def get_sparsity_in(self, i):
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
 
-    def eval(self, arg):
+    def eval(self, arg: Sequence[ca.DM]) -> list[int]:
         if self.bar is not None:
             self.bar.update(1 if self.calls else 0, f"f = {float(arg[1]):.6g}")
         self.calls += 1
@@ -924,7 +985,7 @@ class IterationReport(ca.Callback):
 class _FullSolve:
     """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time."""
 
-    def __init__(self, problem, options):
+    def __init__(self, problem: DesignProblem, options: dict[str, Any]) -> None:
         self.n = len(problem.parameters)
         nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
         self.iterations = IterationReport("rrrt_design_iterations", nlp["x"].numel(), nlp["g"].numel())
@@ -932,7 +993,7 @@ class _FullSolve:
         #: the exact metric at designs (rows), +inf where infeasible: evaluate, one by one
         self.energies = partial(_energies, problem)
 
-    def run(self, x0, deadline, bar):
+    def run(self, x0: FloatArray, deadline: float, bar: Bar) -> tuple[FloatArray, str, bool, int, float]:
         """x0 -> (x, IPOPT's status, success, iterations, NLP objective), each iteration a step of `bar`
         (a core.progress.Bar); the deadline is the options'."""
         with np.errstate(all="ignore"):
@@ -949,15 +1010,15 @@ class _FullSolve:
                 int(stats["iter_count"]), float(sol["f"]))
 
 
-def _summary(outcomes):
+def _summary(outcomes: Sequence[StartOutcome]) -> str:
     """What the IPOPT starts came to, in words."""
     if not outcomes:
         return "no IPOPT start ran"
-    counts = {}
+    counts: dict[str, int] = {}
     for o in outcomes:
         counts[o.status] = counts.get(o.status, 0) + 1
     text = f"{len(outcomes)} IPOPT start(s) ended " + ", ".join(f"{n} × {status}" for status, n in counts.items())
-    worse = [o.energy for o in outcomes if o.accepted]
+    worse = [o.energy for o in outcomes if o.accepted and o.energy is not None]  # accepted: with an energy
     failed = sum(o.success and o.energy is None for o in outcomes)
     if worse:
         text += f"; the converged ones reached {', '.join(f'{e:.6g}' for e in sorted(worse))} (local optima, no better)"
@@ -966,7 +1027,7 @@ def _summary(outcomes):
     return text
 
 
-def _explain(problem, designs):
+def _explain(problem: DesignProblem, designs: Sequence[ArrayLike]) -> str:
     """Where the constraints fail at the design nearest to feasible of `designs`, as the pieces that
     can say it (ConstraintPiece.explain) put it; empty if none can."""
     nearest = min((evaluate(problem, x) for x in designs), key=lambda e: e.worst_margin)
@@ -975,14 +1036,17 @@ def _explain(problem, designs):
     return f"; at {np.round(nearest.x, 6).tolist()}, {'; '.join(words)}" if words else ""
 
 
-def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
+def _run_starts(problem: DesignProblem, solve: "_FullSolve | KernelSolve", starts: Sequence[FloatArray],
+                progress: Progress, enough: int | None, deadline: float, max_starts: int
+                ) -> tuple[list[StartOutcome], Sequence[FloatArray], dict[int, float]]:
     """IPOPT (`solve`) from the starts in turn: (StartOutcome per start run, start designs left
     unexplored, {id(outcome): NLP objective} of the accepted ones).
 
     With `enough`, stop once that many starts have run and one of them is accepted; past the
     deadline or `max_starts` the remaining starts are unexplored.
     """
-    outcomes, objectives = [], {}
+    outcomes: list[StartOutcome] = []
+    objectives: dict[int, float] = {}
     with progress.start("IPOPT starts", min(enough or len(starts), len(starts), max_starts), "start") as bar:
         for i, x0 in enumerate(starts):
             if enough is not None and i >= enough and objectives:
@@ -997,7 +1061,7 @@ def _run_starts(problem, solve, starts, progress, enough, deadline, max_starts):
             outcomes.append(outcome)
             if outcome.accepted:
                 objectives[id(outcome)] = objective
-            best = min((o.energy for o in outcomes if o.accepted), default=None)
+            best = min((o.energy for o in outcomes if o.accepted and o.energy is not None), default=None)
             bar.update(1, "none converged yet" if best is None else f"best {best:.6g}")
     return outcomes, [], objectives
 
@@ -1008,7 +1072,7 @@ INTERRUPTS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 
 
 @contextmanager
-def interrupts_raised():
+def interrupts_raised() -> Iterator[None]:
     """Around an IPOPT solve through CasADi: an interrupt (INTERRUPTS, where a Python handler is set)
     during the block is raised again as KeyboardInterrupt when it ends. CasADi catches the one raised
     inside IPOPT's callbacks and ends the solve as NonIpopt_Exception_Thrown, which would otherwise
@@ -1016,9 +1080,10 @@ def interrupts_raised():
     noted = []
     main = threading.current_thread() is threading.main_thread()
     previous = {s: signal.getsignal(s) for s in INTERRUPTS} if main else {}
-    handlers = {s: h for s, h in previous.items() if callable(h)}  # not ignored, not left to the OS
+    handlers: dict[int, Callable[[int, FrameType | None], Any]] = {
+        s: h for s, h in previous.items() if callable(h)}  # not ignored, not left to the OS
 
-    def note(signum, frame):
+    def note(signum: int, frame: FrameType | None) -> None:
         noted.append(signum)
         handlers[signum](signum, frame)
 
@@ -1033,7 +1098,7 @@ def interrupts_raised():
         raise KeyboardInterrupt
 
 
-def _active(problem, x, tol=ACTIVE_TOL):
+def _active(problem: DesignProblem, x: FloatArray, tol: float = ACTIVE_TOL) -> tuple[str, ...]:
     """Bounds and design constraints that hold with equality at feasible design x."""
     names = []
     for j, name in enumerate(problem.parameters):
