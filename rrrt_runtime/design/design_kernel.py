@@ -24,24 +24,32 @@ import time
 from functools import cache
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from ..compute.batch import Batch, compiled_library
 from ..compute.cstruct import structure
 from ..core import defaults
 from ..core.errors import InputError
-from ..core.progress import resolve
+from ..core.progress import Bar, Progress, resolve
 from ..core.tolerances import FEASIBILITY_TOL
+from ..core.types import FloatArray
 from ..model.energy import ZERO
 from .objectives import Energy, scan_status
+
+if TYPE_CHECKING:  # optimize imports this module
+    from .optimize import Design, DesignProblem
+
+BoolArray = NDArray[np.bool_]
 
 #: A scan through the values kernel runs this many samples (designs x trajectory samples) a call.
 SCAN_CHUNK_SAMPLES = 20000
 
 
-def check(problem):
+def check(problem: "DesignProblem") -> None:
     """Refuse a problem the kernel cannot serve: it takes an energy metric along trajectories and
     constraints whose samples are independent (objectives: per_sample)."""
     others = [piece.describe() for piece in problem.constraint_pieces if not piece.per_sample]
@@ -57,7 +65,7 @@ class DesignKernel:
     """The compiled per-sample part of a design problem, evaluated over all its samples; `design`
     is optimize.Design (passed in: optimize imports this module)."""
 
-    def __init__(self, problem, design):
+    def __init__(self, problem: "DesignProblem", design: "type[Design]") -> None:
         check(problem)
         n = len(problem.parameters)
         x = ca.SX.sym("x", n)
@@ -70,11 +78,14 @@ class DesignKernel:
                 scales += [scale] * g.numel()
         #: rows of y that are constraints g ≤ 0, and what counts as near for each
         self.scales = np.array(scales, dtype=float)
-        pieces = problem.objective.pieces(d)
+        objective = problem.objective
+        assert isinstance(objective, Energy)  # check() refused the others
+        pieces = objective.pieces(d)
         #: the row of y that is 0 (ZERO pieces), after the constraints and the non-ZERO pieces
         self.zero_row = len(scales) + sum(piece is not ZERO for term in pieces for piece in term)
         # Per term its pieces' rows in y, padded with its first piece (a max it does not change).
-        terms, rows = [], len(scales)
+        terms: list[list[int]] = []
+        rows = len(scales)
         for term in pieces:
             terms.append([])
             for piece in term:
@@ -118,7 +129,7 @@ class DesignKernel:
         self._views = (self._outputs[0].reshape(N, self.m), self._outputs[1].reshape(N, n, self.m).transpose(0, 2, 1),
                        self._outputs[2].reshape(N, pairs, self.m).transpose(0, 2, 1))
 
-    def at(self, x):
+    def at(self, x: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """(y (N x m), jac (N x m x n), hess (N x m x pairs)) at design x: views of the kernel's buffers,
         which the next call at another design (IPOPT's included) overwrites; one kernel call, none
         if x is the last design."""
@@ -127,7 +138,7 @@ class DesignKernel:
             raise RuntimeError(f"the design kernel failed at {x.tolist()}")
         return self._views
 
-    def energies(self, designs, progress=None):
+    def energies(self, designs: FloatArray, progress: Progress | None = None) -> FloatArray:
         """The exact metric at each of `designs` (rows), +inf where one is infeasible: every constraint
         and every piece finite, every g ≤ FEASIBILITY_TOL (as optimize.evaluate decides); `progress`: a
         core.progress.Progress (default its current())."""
@@ -147,7 +158,7 @@ class DesignKernel:
                 bar.update(len(X), scan_status(out[:start + len(X)]))
         return out
 
-    def piece_values(self, y):
+    def piece_values(self, y: FloatArray) -> FloatArray:
         """Every term's pieces at every sample (N x terms x pieces) from y, or with their gradients
         (N x terms x pieces x n) from jac."""
         return y[:, self.terms]
@@ -171,15 +182,19 @@ _Design = structure(_SOURCE, "rrrt_design")
 
 
 @cache
-def _native():
+def _native() -> tuple[ctypes.CDLL, ctypes.CDLL]:
     """(design_solve.c built into the cache (a second's compile), IPOPT 3.14's C library as CasADi
     ships it), with their signatures; InputError if either cannot be had."""
-    path = compiled_library(SOLVER_NAME, (_SOURCE,), lambda folder: (folder / f"{SOLVER_NAME}.c").write_text(_SOURCE))
+    def write_source(folder: Path) -> None:
+        (folder / f"{SOLVER_NAME}.c").write_text(_SOURCE)
+
+    path = compiled_library(SOLVER_NAME, (_SOURCE,), write_source)
+    version: tuple[int, ...] | None
     try:
         ipopt = ctypes.CDLL(str(Path(ca.__file__).parent / "libipopt.so.3"))
-        version = [ctypes.c_int() for _ in range(3)]
-        ipopt.GetIpoptVersion(*(ctypes.byref(v) for v in version))
-        version = tuple(v.value for v in version)
+        numbers = [ctypes.c_int() for _ in range(3)]
+        ipopt.GetIpoptVersion(*(ctypes.byref(v) for v in numbers))
+        version = tuple(v.value for v in numbers)
     except (OSError, AttributeError):
         version = None
     if path is None or version is None or version[:2] != (3, 14):
@@ -208,7 +223,7 @@ def _native():
     return lib, ipopt
 
 
-def _address(array):
+def _address(array: np.ndarray) -> int:
     return array.ctypes.data
 
 
@@ -221,23 +236,23 @@ class _IterationWatch:
     iterations that design_solve.c's intermediate callback counts in `design`, with its objective:
     progress without a call into Python from IPOPT."""
 
-    def __init__(self, design, bar):
+    def __init__(self, design: ctypes.Structure, bar: Bar) -> None:
         self.design, self.bar, self.seen = design, bar, 0
         self._done = threading.Event()
         self._thread = threading.Thread(target=self._watch, daemon=True)
         self._thread.start()
 
-    def _watch(self):
+    def _watch(self) -> None:
         while not self._done.wait(WATCH_PERIOD):
             self._report()
 
-    def _report(self):
+    def _report(self) -> None:
         count = self.design.iterations
         if count > self.seen:
             self.bar.update(count - self.seen, f"f = {self.design.objective:.6g}")
             self.seen = count
 
-    def stop(self):
+    def stop(self) -> None:
         """The last iterations reported, the thread gone."""
         self._done.set()
         self._thread.join()
@@ -247,7 +262,7 @@ class _IterationWatch:
 class KernelSolve:
     """IPOPT through `kernel` on the smaller NLP, from one start to a verified KKT point of the full one."""
 
-    def __init__(self, problem, kernel, options):
+    def __init__(self, problem: "DesignProblem", kernel: DesignKernel, options: dict[str, Any]) -> None:
         self.kernel, self.options = kernel, options
         #: the exact metric at designs (rows), +inf where infeasible: the values kernel, in one call
         self.energies = kernel.energies
@@ -256,7 +271,7 @@ class KernelSolve:
                            for f in ("f", "g", "grad_f", "jac_g", "h")]
         self._intermediate = ctypes.cast(kernel.lib.rrrt_intermediate, ctypes.c_void_p)
 
-    def run(self, x0, deadline, bar):
+    def run(self, x0: FloatArray, deadline: float, bar: Bar) -> tuple[FloatArray, str, bool, int, float]:
         """x0 -> (x, IPOPT's status, success, iterations (all rounds), NLP objective), each iteration a
         step of `bar` (a core.progress.Bar)."""
         kernel, x0 = self.kernel, np.asarray(x0, dtype=float)
@@ -290,7 +305,8 @@ class KernelSolve:
             constraints = self._near_active(y, jac, x, constraints | violated)
         return x, "design kernel: the NLP's active set kept changing", False, iterations, objective
 
-    def _round(self, constraints, slack, x, warm, deadline, bar):
+    def _round(self, constraints: BoolArray, slack: BoolArray, x: FloatArray, warm: bool, deadline: float, bar: Bar
+               ) -> tuple[FloatArray, float, str, int, str | None, BoolArray]:
         """IPOPT (its C interface, design_solve.c's callbacks: no Python between its iterations) from
         z = design and slacks x on the NLP with `constraints` (N x c) and the `slack` terms (N x
         terms) (the others as their largest piece), next to the solution if `warm`, until
@@ -348,7 +364,7 @@ class KernelSolve:
         stop = {0: None, 1: "kink", 2: "deadline"}[d.stop]
         return z, objective.value, IPOPT_STATUS.get(status, f"IPOPT status {status}"), d.iterations, stop, crossed
 
-    def _near_active(self, y, jac, x, constraints):
+    def _near_active(self, y: FloatArray, jac: FloatArray, x: FloatArray, constraints: BoolArray) -> BoolArray:
         """`constraints` with, for each constraint, the samples where its linearisation at design x is
         largest at the corners, edge midpoints or centre of the trust box around x, wherever it is
         within NEAR_ACTIVE of its scale of active there (a sample below the largest there holds if
@@ -365,12 +381,12 @@ class KernelSolve:
         return added
 
     @staticmethod
-    def _term_scale(values):
+    def _term_scale(values: FloatArray) -> FloatArray:
         """Per term, the largest magnitude of its pieces over the samples (1 if all are zero)."""
         scale = np.max(np.abs(values), axis=(0, 2))
         return np.where(scale > 0, scale, 1.0)
 
-    def _unclear(self, values, gradients):
+    def _unclear(self, values: FloatArray, gradients: FloatArray) -> BoolArray:
         """Terms whose largest piece another may overtake in the trust box around the design, as their
         linearisations predict, unless the two agree with their gradients too (a drive at rest: P = 0
         in every design); values: N x terms x pieces, gradients: N x terms x pieces x n."""
@@ -381,6 +397,6 @@ class KernelSolve:
         others = ~((gap == 0) & np.all(closing == 0, axis=-1))
         return np.any(others & (gap <= reach), axis=2)
 
-    def _slack_start(self, values):
+    def _slack_start(self, values: FloatArray) -> FloatArray:
         """Every term's slack strictly above its pieces (as Energy's start): the largest piece, pushed in."""
         return values.max(axis=2) + defaults.KERNEL_SLACK_PUSH * self._term_scale(values)

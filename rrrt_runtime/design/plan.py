@@ -28,9 +28,12 @@ import math
 import os
 import time
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import casadi as ca
 import numpy as np
+from numpy.typing import NDArray
 
 from ..compute.batch import compiled_library
 from ..core import defaults
@@ -44,8 +47,9 @@ from ..core.errors import (
     instance,
     optional_number,
 )
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
+from ..core.types import FloatArray
 from ..model import assembly as model
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, inverse_dynamics, parameter_vector
@@ -74,7 +78,7 @@ class PlanProblem:
     intervals: int = defaults.PLAN_INTERVALS
     rest: bool = False  # at rest (v = a = 0) at the first and last waypoint
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         instance("robot", self.robot, Robot)
         for name in ("duration", "max_torque", "max_speed"):
             object.__setattr__(self, name, optional_number(name.replace("_", " "), getattr(self, name)))
@@ -131,7 +135,7 @@ class PlanProblem:
                                    f"{1 - defaults.MARGIN_COS_THETA2:g}; |y_k| = {y[i].max():.6g} m, at most L3 − "
                                    f"{defaults.MARGIN_Y:g} m); expected a waypoint further inside the workspace")
 
-    def segment_intervals(self):
+    def segment_intervals(self) -> NDArray[np.int_]:
         """Intervals per segment: proportional to the reference's time on it, at least one each."""
         weights = np.sqrt(np.linalg.norm(np.diff(self.waypoints, axis=0), axis=1))
         n = np.maximum(1, np.floor(weights / weights.sum() * self.intervals)).astype(int)
@@ -150,7 +154,7 @@ class PlanResult:
     duration: float  # s
     iterations: int
     seconds: float
-    active: tuple  # the bounds that hold with equality somewhere (by IPOPT's multipliers)
+    active: tuple[str, ...]  # the bounds that hold with equality somewhere (by IPOPT's multipliers)
     status: str
     reference: Trajectory  # the cycloidal motion through the same waypoints, at the same knots
     reference_energy: float | None  # None where no like-for-like comparison exists (comparison says why)
@@ -158,14 +162,14 @@ class PlanResult:
     reference_motion: "Motion | None"  # the same for the reference (None where it is not compared)
     comparison: str  # why the reference is or is not compared
     quadrature_energy: float  # the NLP's objective: Simpson's rule over the knots and midpoints
-    kkt: dict | None = None  # first-order optimality residuals, with plan(..., check_kkt=True)
+    kkt: dict[str, float] | None = None  # first-order optimality residuals, with plan(..., check_kkt=True)
 
-    def resample(self, samples):
+    def resample(self, samples: int) -> Trajectory:
         """The planned continuous motion (linear acceleration between knots) at `samples` times."""
         return _resample(self.trajectory, samples)
 
 
-def _resample(knots, samples):
+def _resample(knots: Trajectory, samples: int) -> Trajectory:
     """The motion of linear acceleration between the knots of `knots` (every other sample: the
     others are the midpoints) at `samples` evenly spaced times."""
     tr = Trajectory(knots.name, knots.t[::2], knots.p[::2], knots.pd[::2], knots.pdd[::2])
@@ -193,20 +197,23 @@ class Motion:
     peak_torque: float  # N·m
     peak_speed: float  # rad/s
     peak_platform_speed: float  # m/s
-    excess: dict  # {"torque": ..., "speed": ...} for the bounds given
+    excess: dict[str, float]  # {"torque": ..., "speed": ...} for the bounds given
 
 
-def evaluate_motion(problem, trajectory):
+def evaluate_motion(problem: PlanProblem, trajectory: Trajectory) -> Motion:
     """Motion of `trajectory` (sampled PLAN_DENSE_SAMPLES per interval, an even number of intervals)."""
     res = inverse_dynamics(problem.robot, trajectory)
+    assert res.tau is not None and res.power is not None and res.qd is not None  # every output: the default
     torque, speed = res.tau, res.qd[:, :, 0]
     if res.motor is not None:
         torque, speed = res.motor.motor_torque, res.motor.motor_speed
-    drive = None if res.motor is None else (problem.robot.drive, res.motor.electrical_power)
+    # (a motor side exactly for a robot with a drive)
+    drive = None if res.motor is None or problem.robot.drive is None else (problem.robot.drive,
+                                                                           res.motor.electrical_power)
     t = trajectory.t
 
-    def simpson(step):
-        T, tau, power = t[::step], res.tau[::step], res.power[::step]
+    def simpson(step: int) -> dict[str, float]:
+        T, tau, power = t[::step], res.tau[::step], res.power[::step]  # type: ignore[index]  # asserted above
         d = None if drive is None else (drive[0], drive[1][::step])
         return energies(T, tau, power, d, np.asarray(_simpson_weights((len(T) - 1) // 2, T[2] - T[0])).ravel())
 
@@ -218,14 +225,14 @@ def evaluate_motion(problem, trajectory):
                   float(np.linalg.norm(trajectory.pd, axis=1).max()), excess)
 
 
-def reference(problem, t):
+def reference(problem: PlanProblem, t: FloatArray) -> Trajectory:
     """The cycloidal motion through the waypoints at times t (0..T), rest at every waypoint, each move
     taking the time of its share of intervals."""
     n = problem.segment_intervals()
     return point_to_point(problem.waypoints, n / n.sum() * t[-1], t, "cycloidal", "cycloidal")
 
 
-def _require_reachable_start(problem, P):
+def _require_reachable_start(problem: PlanProblem, P: FloatArray) -> None:
     """UnreachableError if the start's path P (2N + 1, 3) leaves the workspace: IPOPT cannot start from
     a point where the model is undefined (it would end in Invalid_Number_Detected)."""
     ik = inverse_kinematics_batch(problem.robot, P, elbow=DEFAULT_BRANCH[0], wrist=DEFAULT_BRANCH[1])
@@ -237,11 +244,13 @@ def _require_reachable_start(problem, P):
                                "add waypoints that keep it inside the workspace")
 
 
-def _require_physical_duration(problem, ref):
+def _require_physical_duration(problem: PlanProblem, ref: Trajectory) -> None:
     """InputError if even the reference motion (cycloidal moves, ref) needs torques beyond any drive
     in the duration: the plan would be a numerical exercise (IPOPT fails on accelerations of
     1e10 m/s², and a bound is not what is wrong)."""
-    peak = float(np.abs(inverse_dynamics(problem.robot, ref, outputs=("tau",)).tau).max())
+    tau = inverse_dynamics(problem.robot, ref, outputs=("tau",)).tau
+    assert tau is not None and problem.duration is not None  # asked for; called for a fixed duration only
+    peak = float(np.abs(tau).max())
     if not peak <= defaults.SIM_TORQUE_LIMIT:
         # the inertial torques grow as 1/T²: this is about where the reference stays within it
         shortest = problem.duration * math.sqrt(peak / defaults.SIM_TORQUE_LIMIT)
@@ -251,7 +260,8 @@ def _require_physical_duration(problem, ref):
                          f"{shortest:.2g} s")
 
 
-def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | None = None) -> PlanResult:
+def plan(problem: PlanProblem, progress: Progress | None = None, check_kkt: bool = False, compiled: bool | None = None
+         ) -> PlanResult:
     """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
 
     `compiled`: evaluate the NLP with its compiled functions (built into the cache on first use,
@@ -320,7 +330,7 @@ def plan(problem: PlanProblem, progress=None, check_kkt=False, compiled: bool | 
                       quadrature[problem.metric], kkt_residuals(nlp, x, p, sol) if check_kkt else None)
 
 
-def _active(g, lam):
+def _active(g: FloatArray, lam: FloatArray) -> bool:
     """Whether a bound g ≤ 0 (scaled, per sample) holds with equality somewhere: where its scaled
     multiplier exceeds its slack. At IPOPT's solution λ (−g) is about the barrier parameter for every
     row, so an active row has λ ≫ −g and an inactive one −g ≫ λ; a fixed tolerance on g alone
@@ -345,10 +355,10 @@ class _NLP:
     bound_rows: slice  # the sample bounds' rows within g (sample after sample)
     theta: slice  # θ within p
     slack_rows: int
-    bounds: tuple  # (label, rows of the sample's g, scale) for reporting the active ones
+    bounds: tuple[tuple[str, slice, float], ...]  # (label, rows of the sample's g, scale) for reporting the active ones
 
 
-def _transcribe(problem):
+def _transcribe(problem: PlanProblem) -> _NLP:
     """The NLP of `problem`. Every nonlinear function (dynamics, margins, bounds) acts on one sample's
     own variables, so the Lagrangian's Hessian is block diagonal, 9 x 9 per sample (the midpoints are
     variables tied to their knots by linear equations); the energy's epigraph is linear in τ and P."""
@@ -380,7 +390,7 @@ def _transcribe(problem):
                                                                        robot.drive.shared_bus)
         pieces_of = terms(problem.metric, tau, power, *drive_terms)
         S = ca.MX.sym("slack", epigraph_rows(pieces_of), n)
-        f, pieces_below, nonnegative = epigraph(pieces_of, _simpson_weights(N, h), S)
+        f, pieces_below, nonnegative = epigraph(pieces_of, _simpson_weights(N, h), S)  # type: ignore[assignment]  # an MX: S enters it
         # s ≥ 0 as constraints, not as bounds on s: bounds change IPOPT's path, to other local optima
         # of this non-convex problem
         inequalities += pieces_below + [-S[i, :] for i, nn in enumerate(nonnegative) if nn]
@@ -398,7 +408,7 @@ def _transcribe(problem):
                 slice(p.numel() - theta.numel(), p.numel()), S.shape[0], bounds)
 
 
-def _theta(problem):
+def _theta(problem: PlanProblem) -> dict[str, FloatArray]:
     """θ's blocks, in order: the dynamics' params, friction, drive, the torque and speed bounds, each
     empty where the problem has none."""
     robot = problem.robot
@@ -409,19 +419,19 @@ def _theta(problem):
             "max_speed": np.array([] if problem.max_speed is None else [problem.max_speed])}
 
 
-def _theta_blocks(problem):
+def _theta_blocks(problem: PlanProblem) -> dict[str, slice]:
     """Where each block of _theta lies in θ."""
     ends = np.cumsum([len(v) for v in _theta(problem).values()])
     return {name: slice(int(end - len(v)), int(end)) for (name, v), end in zip(_theta(problem).items(), ends)}
 
 
-def _parameters(problem):
+def _parameters(problem: PlanProblem) -> FloatArray:
     """The numeric p of _transcribe's NLP: waypoints, duration (fixed), then θ (_theta)."""
     duration = [] if problem.duration is None else [problem.duration]
     return np.concatenate([problem.waypoints.ravel(), duration, *_theta(problem).values()])
 
 
-def _sample_function(problem):
+def _sample_function(problem: PlanProblem) -> tuple[ca.Function, tuple[tuple[str, slice, float], ...]]:
     """One sample's nonlinear functions, (z = (p, ṗ, p̈), θ) -> (the bounds g ≤ 0, τ, P, the
     motors' electrical power (0 x 1 without a drive)); the bounds' labels, rows of g and scales."""
     robot = problem.robot
@@ -430,7 +440,7 @@ def _sample_function(problem):
     blocks = _theta_blocks(problem)
     theta = ca.SX.sym("theta", blocks["max_speed"].stop)
     params, friction_in, drive_in, max_torque, max_speed = (theta[b] for b in blocks.values())
-    inputs = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])
+    inputs: list[Any] = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])  # SX, NumPy, DM
     tau, power, closure, qd1, qdd1 = torque_function(friction)(z[0:3], z[3:6], z[6:9], *inputs)
     geom = params[:N_GEOM]
     L3 = geom[L3_ENTRIES]
@@ -459,11 +469,11 @@ def _sample_function(problem):
 
 # show_eval_warnings: a NaN at a trial point is IPOPT's to handle (it shortens the step); CasADi
 # would print a line for each, by the thousand
-_OPTIONS = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+_OPTIONS: dict[str, bool | int | float | str] = {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
             "ipopt.max_iter": defaults.IPOPT_MAX_ITER, "ipopt.tol": defaults.PLAN_TOL}
 
 
-def prepare(problem: PlanProblem, compiled: bool | None = None):
+def prepare(problem: PlanProblem, compiled: bool | None = None) -> Path | None:
     """Build the compiled NLP that `plan(problem, compiled=compiled)` uses into the cache, if it is
     not there, and return its path (None where that plan is interpreted, or without a compiler): a
     caller with other work can build it ahead, on another thread, while the compiler runs on
@@ -471,15 +481,15 @@ def prepare(problem: PlanProblem, compiled: bool | None = None):
     return _library(_transcribe(problem)) if _compiles(problem, compiled) else None
 
 
-def _compiles(problem, compiled):
+def _compiles(problem: PlanProblem, compiled: bool | None) -> bool:
     """Whether `plan(problem, compiled=compiled)` evaluates a compiled NLP (None: from
     defaults.PLAN_COMPILE_INTERVALS intervals on)."""
     return problem.intervals >= defaults.PLAN_COMPILE_INTERVALS if compiled is None else compiled
 
 
-def _library(nlp):
+def _library(nlp: _NLP) -> Path | None:
     """The compiled NLP's library in the cache, built on first use; None without a compiler."""
-    def write_source(folder):
+    def write_source(folder: Path) -> None:
         solver = ca.nlpsol(SOLVER_NAME, "ipopt", _problem(nlp), {**_OPTIONS, "expand": False})
         gen = ca.CodeGenerator(f"{SOLVER_NAME}.c", {"with_header": False})
         for f in (solver.oracle(), *(solver.get_function(name) for name in solver.get_function())):
@@ -490,11 +500,11 @@ def _library(nlp):
     return compiled_library(SOLVER_NAME, (source,), write_source)
 
 
-def _problem(nlp):
+def _problem(nlp: _NLP) -> dict[str, ca.MX]:
     return {"x": nlp.x, "p": nlp.p, "f": nlp.f, "g": nlp.g}
 
 
-def _solver(nlp, compiled, iterations):
+def _solver(nlp: _NLP, compiled: bool, iterations: IterationReport) -> ca.Function:
     """IPOPT on the NLP, its functions from the compiled cache, or CasADi's interpreter without one;
     `iterations`: its iteration callback (optimize.IterationReport)."""
     library = _library(nlp) if compiled else None
@@ -505,7 +515,7 @@ def _solver(nlp, compiled, iterations):
     return ca.nlpsol(SOLVER_NAME, "ipopt", _problem(nlp), {**_OPTIONS, "expand": False, "iteration_callback": iterations})
 
 
-def kkt_residuals(nlp, x, p, sol):
+def kkt_residuals(nlp: _NLP, x: FloatArray, p: FloatArray, sol: dict[str, ca.DM]) -> dict[str, float]:
     """First-order optimality at IPOPT's solution: the stationarity ‖∇f + Jᵀλ_g + λ_x‖∞ relative to
     ‖∇f‖∞, the largest violation of a constraint or bound, and the largest |λ_i g_i| of the
     inequalities and bounds (complementarity, g measured from its nearest bound), from the NLP's own
@@ -527,7 +537,7 @@ def kkt_residuals(nlp, x, p, sol):
     return {"stationarity": float(np.abs(stationarity).max() / max(np.abs(gradient).max(), 1e-300)), **residuals}
 
 
-def _midpoints(knots, h):
+def _midpoints(knots: Any, h: Any) -> Any:  # CasADi or NumPy, as knots
     """p, ṗ, p̈ half-way through each interval (9 x N) of the motion of linear acceleration between
     the knots (9 x N + 1: p, ṗ, p̈); CasADi or NumPy."""
     P, V, A = knots[0:3, :], knots[3:6, :], knots[6:9, :]
@@ -538,21 +548,21 @@ def _midpoints(knots, h):
     return ca.vertcat(Pm, Vm, Am) if isinstance(knots, ca.MX) else np.vstack([Pm, Vm, Am])
 
 
-def _interleave(knots, mids):
+def _interleave(knots: FloatArray, mids: FloatArray) -> FloatArray:
     """Knots and midpoints in time order (NumPy columns)."""
     out = np.empty((knots.shape[0], knots.shape[1] + mids.shape[1]))
     out[:, 0::2], out[:, 1::2] = knots, mids
     return out
 
 
-def _simpson_weights(n, h):
+def _simpson_weights(n: int, h: float | ca.MX) -> ca.DM | ca.MX:
     """Simpson's rule over n intervals with their midpoints: h/6 (1, 4, 2, 4, ..., 4, 1)."""
     pattern = np.ones(2 * n + 1)
     pattern[1::2], pattern[2:-1:2] = 4.0, 2.0
     return h / 6 * ca.DM(pattern).T
 
 
-def _describe_bounds(problem):
+def _describe_bounds(problem: PlanProblem) -> str:
     side = "motor side" if problem.robot.drive is not None else "joint side"
     parts = ["every knot reachable with the margins", "clear of parallel singularities"]
     if problem.max_torque is not None:
@@ -562,7 +572,7 @@ def _describe_bounds(problem):
     return "; ".join(parts)
 
 
-def _compare(problem, ref):
+def _compare(problem: PlanProblem, ref: Trajectory) -> tuple[Motion | None, str]:
     """(the reference's Motion on the plan's dense samples, or None where it is no like-for-like
     comparison; a sentence saying which)."""
     if problem.time_optimal:
