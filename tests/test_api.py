@@ -45,7 +45,7 @@ def test_every_public_name_is_exported_and_documented():
 
 
 #: Modules whose public functions do not have numpydoc sections yet (issue 23: after the design rewrite).
-_NUMPYDOC_PENDING = ("design.", "model.trajectory", "analysis.accuracy", "analysis.forward", "analysis.structure",
+_NUMPYDOC_PENDING = ("analysis.accuracy", "analysis.forward", "analysis.structure",
                      "analysis.workspace")
 _NUMPYDOC = sorted(name for module, names in rrrt._EXPORTS.items() if not module.startswith(_NUMPYDOC_PENDING)
                    for name in names if inspect.isfunction(getattr(rrrt, name)))
@@ -87,11 +87,18 @@ def _modules():
     return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
 
 
-def _imports(name, path, modules):
-    """The package modules that `name` imports explicitly (anywhere in its source)."""
+def _imports(name, path, modules, typing=True):
+    """The package modules that `name` imports explicitly (anywhere in its source; without `typing`,
+    not those under `if TYPE_CHECKING:`, which the type checker alone reads)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    checking = {id(inner) for node in ast.walk(tree) if isinstance(node, ast.If)
+                and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
+                for statement in node.body for inner in ast.walk(statement)}
+    for node in ast.walk(tree):
+        if not typing and id(node) in checking:
+            continue
         if isinstance(node, ast.Import):
             targets = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -146,7 +153,8 @@ def test_the_library_never_imports_the_cli():
 
 def test_no_import_circle():
     modules = _modules()
-    graph = {name: _imports(name, path, modules) for name, path in modules.items()}
+    # Annotations may name each other's types (objectives' Design, optimize's pieces): no import runs there.
+    graph = {name: _imports(name, path, modules, typing=False) for name, path in modules.items()}
     state = {}
 
     def visit(node, stack):

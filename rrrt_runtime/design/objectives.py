@@ -128,6 +128,13 @@ class ObjectivePiece(Protocol):
         ...
 
 
+def require_drive(robot: Robot) -> None:
+    """InputError unless `robot` has a drive (what a gear ratio, an electrical energy and the ratings need)."""
+    if robot.drive is None:
+        raise InputError(f"robot '{robot.name}' has no drive: the gear ratio, the electrical energies and "
+                         "the motor ratings need one", topic="no-drive")
+
+
 def _number(piece: object, name: str, where: str) -> float:
     """Field `name` of a frozen piece as a float, set back on it; InputError unless a finite number."""
     value = finite_number(where, getattr(piece, name))
@@ -280,9 +287,7 @@ class Ratings(ConstraintPiece):
     needs_drives = True
 
     def check(self, problem: "DesignProblem") -> None:
-        from .optimize import _require_drive
-
-        _require_drive(problem.robot)
+        require_drive(problem.robot)
         if not problem.robot.drive.ratings:  # type: ignore[union-attr]  # a drive: just required
             raise InputError(f"robot '{problem.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
                              "max_speed) to keep the motors within")

@@ -71,6 +71,7 @@ from .objectives import (
     RegionCoverage,
     Size,
     TubeWall,
+    require_drive,
     scan_status,
 )
 
@@ -119,7 +120,7 @@ class DesignProblem:
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
         if "gear_ratio" in self.parameters or set(self.metrics) & set(ELECTRICAL):
-            _require_drive(self.robot)
+            require_drive(self.robot)
         if self.margins.ratings:
             Ratings().check(self)
         self.robot.explicit_friction("the design optimisation (its NLP would need the fixed point inside)")
@@ -272,12 +273,6 @@ class DesignProblem:
         return self.space.robot_at(x)
 
 
-def _require_drive(robot: Robot) -> None:
-    if robot.drive is None:
-        raise InputError(f"robot '{robot.name}' has no drive: the gear ratio, the electrical energies and "
-                         "the motor ratings need one", topic="no-drive")
-
-
 def _several(obj: object, name: str, kind: type | tuple[type, ...], what: str) -> None:
     """Field `name` of frozen `obj` as a tuple of `kind`: a lone one stands for a one-element tuple."""
     value = getattr(obj, name)
@@ -314,7 +309,7 @@ class DesignSpace:
         instance("robot", self.robot, Robot)
         _several_parameters(self)
         if "gear_ratio" in self.parameters:
-            _require_drive(self.robot)
+            require_drive(self.robot)
         if not self.parameters:
             raise InputError("at least one design parameter is needed")
         for name in self.parameters:
@@ -494,7 +489,33 @@ def design_vector(problem: "DesignProblem", x: ArrayLike, what: str = "design") 
 
 
 def evaluate(problem: "DesignProblem", x: ArrayLike) -> "Evaluation":
-    """The exact metric at design x, or infeasible; numeric, through the compiled functions."""
+    """The exact metric at design x, or infeasible; numeric, through the compiled functions.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem, of one objective.
+    x : array_like, shape (n,)
+        One value per design parameter (a number for one parameter).
+
+    Returns
+    -------
+    Evaluation
+        Whether x meets every constraint on every sample, the exact metric there (None where not)
+        and its values per trajectory, and the largest constraint value g (≤ 0 feasible).
+
+    Raises
+    ------
+    InputError
+        If `problem` is not a DesignProblem of one objective, or x not one finite number per parameter.
+
+    Examples
+    --------
+    >>> import rrrt_runtime as rrrt
+    >>> problem = rrrt.DesignProblem(rrrt.preset("thesis-dynamics"), (rrrt.circle(samples=21),))
+    >>> rrrt.evaluate(problem, [0.8]).feasible
+    True
+    """
     instance("problem", problem, DesignProblem)
     x = design_vector(problem, x)
     d = Design(problem, x)
@@ -538,7 +559,26 @@ class GridPoint:
 
 def grid_search(problem: "DesignProblem", values: ArrayLike, progress: Progress | None = None) -> "list[GridPoint]":
     """The exact metric at each value of the single design parameter; infeasible points get None.
-    `progress`: a core.progress.Progress (default its current())."""
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem, of one design parameter and one objective.
+    values : array_like, shape (m,)
+        The parameter's values.
+    progress : Progress or None
+        Where the search reports (default core.progress.current()).
+
+    Returns
+    -------
+    list of GridPoint
+        Per value: the value, the exact metric (None where infeasible) and whether it is feasible.
+
+    Raises
+    ------
+    InputError
+        If the problem has more than one design parameter, or a value is not a finite number.
+    """
     instance("problem", problem, DesignProblem)
     if len(problem.parameters) != 1:
         raise InputError("a grid search varies one design parameter")
@@ -611,8 +651,30 @@ class RegionOutcome:
 
 def region_outcome(problem: "DesignProblem", result: "OptimizationResult", progress: Progress | None = None,
                    **search: Any) -> RegionOutcome:
-    """RegionOutcome of `result`, an optimum of `problem` (which has a region); `progress` and `search`
-    (time_budget, max_starts) serve the search without the region."""
+    """RegionOutcome of `result`, an optimum of `problem` (which has a region).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem, with a region.
+    result : OptimizationResult
+        optimize's result on it.
+    progress : Progress or None
+        Where the search without the region reports (default core.progress.current()).
+    search : Any
+        optimize's time_budget and max_starts (keywords), for the search without the region.
+
+    Returns
+    -------
+    RegionOutcome
+        The region's dexterity and its parts' constraints at the optimum, the links' size and, for an
+        energy metric, the optimum without the region and what covering the region costs.
+
+    Raises
+    ------
+    InputError
+        If `problem` or `result` is of the wrong type, or the problem has no region.
+    """
     instance("problem", problem, DesignProblem)
     instance("result", result, OptimizationResult)
     d = Design(problem, result.x)
@@ -790,20 +852,47 @@ def optimize(problem: DesignProblem, starts: Sequence[ArrayLike] | None = None, 
              max_starts: int = defaults.OPTIMIZE_MAX_STARTS, compiled: bool = False) -> "OptimizationResult":
     """Minimise the metric over the design parameters with IPOPT, from one or several starts.
 
-    starts: list of start designs (default: a coarse scan of the box, one start per valley of it: the
-    best scanned design and, with several parameters, the best of a second valley if there is one).
     Starts run in turn while fewer than `max_starts` have run and less than `time_budget` seconds
     have passed (the first always runs; each is cut off at the budget); the rest are reported
     as unexplored. The result is never worse than the feasible starts and the robot's own
     design (all evaluated exactly): if no IPOPT start beats the best of them, that design is
     returned with status SCANNED and a note saying why.
-    progress: a core.progress.Progress (default its current()): the scan, the starts and IPOPT's
-    iterations with the objective.
-    compiled: solve through the problem's compiled design kernel (design_kernel.py; an energy metric
-    with per-sample constraints): the same optimum, several times faster once the kernel is in the
-    cache, which costs a compile of seconds to tens of seconds once per problem structure.
-    Raises UnreachableError if the default scan finds no feasible design and IPOPT finds none
-    either, ConvergenceError if neither the given starts nor IPOPT's results are feasible.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem, of one objective.
+    starts : sequence of array_like, or None
+        Start designs (default: a coarse scan of the box, one start per valley of it: the best
+        scanned design and, with several parameters, the best of a second valley if there is one).
+    progress : Progress or None
+        Where the scan, the starts and IPOPT's iterations (with the objective) report (default
+        core.progress.current()).
+    tol : float
+        IPOPT's tolerance, > 0.
+    time_budget : float
+        Seconds after which no further start runs, and a running one stops; > 0.
+    max_starts : int
+        At most this many IPOPT starts, >= 1.
+    compiled : bool
+        Solve through the problem's compiled design kernel (design_kernel.py; an energy metric with
+        per-sample constraints): the same optimum, several times faster once the kernel is in the
+        cache, which costs a compile of seconds to tens of seconds once per problem structure.
+
+    Returns
+    -------
+    OptimizationResult
+        The optimum, its exact metric, the active bounds and constraints, and every start's outcome.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, a start lies outside the bounds, or the metric does not depend
+        on the design.
+    UnreachableError
+        If the default scan finds no feasible design and IPOPT finds none either.
+    ConvergenceError
+        If neither the given starts nor IPOPT's results are feasible.
     """
     instance("problem", problem, DesignProblem)
     time_budget, compiled = finite_number("time budget", time_budget), flag("compiled", compiled)

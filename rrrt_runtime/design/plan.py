@@ -262,13 +262,37 @@ def _require_physical_duration(problem: PlanProblem, ref: Trajectory) -> None:
 
 def plan(problem: PlanProblem, progress: Progress | None = None, check_kkt: bool = False, compiled: bool | None = None
          ) -> PlanResult:
-    """Plan the motion (see the module docstring); raises ConvergenceError if IPOPT finds no feasible motion.
+    """Plan the motion (see the module docstring).
 
-    `compiled`: evaluate the NLP with its compiled functions (built into the cache on first use,
-    which takes seconds), or with CasADi's interpreter (the same NLP, slower); None: compiled from
-    defaults.PLAN_COMPILE_INTERVALS intervals on. With `check_kkt`, the result's `kkt` holds the
-    first-order optimality residuals at the solution (see kkt_residuals). `progress`: a
-    core.progress.Progress (default its current()): IPOPT's iterations with the objective."""
+    Parameters
+    ----------
+    problem : PlanProblem
+        What to plan.
+    progress : Progress or None
+        Where IPOPT's iterations (with the objective) report (default core.progress.current()).
+    check_kkt : bool
+        Also give the first-order optimality residuals at the solution (the result's `kkt`, see
+        kkt_residuals).
+    compiled : bool or None
+        Evaluate the NLP with its compiled functions (built into the cache on first use, which takes
+        seconds), or with CasADi's interpreter (the same NLP, slower); None: compiled from
+        defaults.PLAN_COMPILE_INTERVALS intervals on.
+
+    Returns
+    -------
+    PlanResult
+        The planned motion, its energy and duration, the active bounds, and the comparison with
+        cycloidal moves through the same waypoints.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, or the duration is outside the physical range.
+    UnreachableError
+        If the straight path between the waypoints, where the plan starts, leaves the workspace.
+    ConvergenceError
+        If IPOPT finds no feasible motion.
+    """
     instance("problem", problem, PlanProblem)
     check_kkt = flag("check_kkt", check_kkt)
     if compiled is not None:
