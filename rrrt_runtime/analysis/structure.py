@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rrrt_runtime._generated.layout import LEGS, LINK_COUNT
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS, LINK_COUNT
 
 from ..core.defaults import ACCURACY_GRID, LOAD_MAX_STATION_SAMPLES, LOAD_STATIONS, STIFFNESS_MAX_GRID
 from ..core.errors import InputError, RRRTError, Topic, count, describe, finite_array, instance
@@ -95,7 +95,7 @@ def _leg_stiffness(robot: Robot, frames: FloatArray, k: int) -> FloatArray:
     """6x6 stiffness of leg k at its Hooke-joint centre (frame 4's origin), base frame."""
     o, z = frames[:, :3, 3], frames[:, :3, 2]
     O = o[3]
-    twist = [np.concatenate([np.cross(z[j], O - o[j]), z[j]]) for j in range(5)]  # unit rotation about joint j
+    twist = [np.concatenate([np.cross(z[j], O - o[j]), z[j]]) for j in range(JOINT_COUNT)]  # unit rotation about joint j
     C = np.outer(twist[0], twist[0]) / _require_stiffness(robot)
     g = robot.geometry
     for j, (section, L) in enumerate(zip(robot.sections, (g.L1, g.L2, g.L3[k]))):  # type: ignore[arg-type]  # called with them
@@ -372,8 +372,9 @@ def sample_loads_function(stations: int = LOAD_STATIONS) -> ca.Function:
     """(q, qd, qdd (3x5), f_base, n_base (15x3), params) -> loads (54 x stations): the internal loads
     (LOAD_NAMES, frame j) of every link, rows leg-major then link then LOAD_NAMES, at `stations`
     evenly spaced stations s ∈ [0, L_j] (spec §10; link_loads says how)."""
-    q, qd, qdd = (ca.SX.sym(name, 3, 5) for name in ("q", "qd", "qdd"))
-    f_base, n_base, params = ca.SX.sym("f_base", 15, 3), ca.SX.sym("n_base", 15, 3), ca.SX.sym("params", N_PARAMS)
+    q, qd, qdd = (ca.SX.sym(name, LEGS, JOINT_COUNT) for name in ("q", "qd", "qdd"))
+    f_base, n_base = (ca.SX.sym(name, LEGS * JOINT_COUNT, 3) for name in ("f_base", "n_base"))
+    params = ca.SX.sym("params", N_PARAMS)
     geom, _, g, _, legs = split_parameters(params)
     fraction = ca.DM(np.linspace(0.0, 1.0, stations)).T
     ones = ca.DM.ones(1, stations)

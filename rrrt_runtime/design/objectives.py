@@ -22,9 +22,10 @@ lower bounds, constraints g ≤ 0 on them, a function giving an interior slack s
 design); `value(design)` its exact value and a breakdown by trajectory (ObjectiveValue);
 `exact(design)` the exact value as a CasADi expression.
 """
+import operator
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from functools import cache
+from functools import cache, reduce
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol, runtime_checkable
 
 import casadi as ca
@@ -731,7 +732,8 @@ class Size(ObjectivePiece):
 
     def exact(self, d: "Design") -> ca.MX:
         g = d.geom
-        return g[0] + g[1] + (g[2] + g[3] + g[4]) / 3
+        L3 = [g[i] for i in range(L3_ENTRIES.start, L3_ENTRIES.stop)]
+        return g[GEOMETRY.index("L1")] + g[GEOMETRY.index("L2")] + reduce(operator.add, L3) / LEGS
 
     def nlp(self, d: "Design") -> NLPForm:
         return _no_slack(self.exact(d))

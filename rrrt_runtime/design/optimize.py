@@ -36,6 +36,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+
 from ..analysis.workspace import Box, Cylinder, parse_region
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
@@ -57,7 +59,7 @@ from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
 from ..model.kinematics import as_branch
-from ..model.robot import SHAPES, Drive, Robot, section_slices_of, section_vector
+from ..model.robot import L3_ENTRIES, SHAPES, Drive, Robot, geometry_fields, section_slices_of, section_vector
 from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
@@ -134,9 +136,10 @@ class DesignProblem:
             piece.check(self)
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
-        smallest = self.robot.geometry.vector()[2:5].copy()
+        smallest = self.robot.geometry.vector()[L3_ENTRIES].copy()
+        first, stop = L3_ENTRIES.start, L3_ENTRIES.stop
         for name, lo in zip(self.parameters, self.lower):
-            smallest[[i - 2 for i in PARAMETERS[name] if 2 <= i <= 4]] = lo
+            smallest[[i - first for i in PARAMETERS[name] if first <= i < stop]] = lo
         if not np.all(smallest > self.margins.y):
             raise InputError(f"every L3 in the range must exceed the y margin {self.margins.y:g}; "
                              f"the smallest is {smallest.min():g}")
@@ -417,7 +420,7 @@ class DesignSpace:
         """The robot of design x (numeric): its lengths, sections and gear ratio."""
         x = np.atleast_1d(np.asarray(x, dtype=float))
         g = self.geometry(x)
-        robot = self.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+        robot = self.robot.with_geometry(**geometry_fields(g))
         if robot.sections is not None:
             dims = self.section_dims(x)
             slices = section_slices_of(tuple(s.shape for s in robot.sections))
@@ -452,7 +455,7 @@ def dynamics_inputs(robot: Robot, params: Any, branch: Any) -> list[Any]:
     with friction, its vector and a zero load (a load-dependent part is refused by the callers)."""
     args = [params, branch]
     if robot.friction is not None:
-        args += [robot.friction.vector(), np.zeros((3, 5))]
+        args += [robot.friction.vector(), np.zeros((LEGS, JOINT_COUNT))]
     return args
 
 

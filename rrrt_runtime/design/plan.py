@@ -35,6 +35,8 @@ import casadi as ca
 import numpy as np
 from numpy.typing import NDArray
 
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+
 from ..compute.batch import compiled_library
 from ..core import defaults
 from ..core.errors import (
@@ -464,7 +466,7 @@ def _sample_function(problem: PlanProblem) -> tuple[ca.Function, tuple[tuple[str
     blocks = _theta_blocks(problem)
     theta = ca.SX.sym("theta", blocks["max_speed"].stop)
     params, friction_in, drive_in, max_torque, max_speed = (theta[b] for b in blocks.values())
-    inputs: list[Any] = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(3, 5)] if friction else [])  # SX, NumPy, DM
+    inputs: list[Any] = [params, DEFAULT_BRANCH] + ([friction_in, ca.DM.zeros(LEGS, JOINT_COUNT)] if friction else [])  # SX, NumPy, DM
     tau, power, closure, qd1, qdd1 = torque_function(friction)(z[0:3], z[3:6], z[6:9], *inputs)
     geom = params[:N_GEOM]
     L3 = geom[L3_ENTRIES]

@@ -34,7 +34,7 @@ from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .feasibility import require_clear_of_parallel, require_regular
 from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
-from .robot import PHI, Drive, Friction, Inertial, Robot, beam_inertial, section_slices_of, section_vector
+from .robot import PHI, Drive, Friction, Inertial, Robot, beam_inertial, link_lengths, section_slices_of, section_vector
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
@@ -49,7 +49,7 @@ PARAMETER_BLOCKS = (
 #: The name of every entry of `params`, in order: the index of a parameter is PARAMETER_NAMES.index(name).
 PARAMETER_NAMES = tuple(name for _, names in PARAMETER_BLOCKS for name in names)
 N_GEOM, N_LEG_INERTIAL, N_PARAMS = len(PARAMETER_BLOCKS[0][1]), len(PARAMETER_BLOCKS[-1][1]), len(PARAMETER_NAMES)
-DEFAULT_BRANCH = np.array([[1.0] * 3, [1.0] * 3])  # elbow +, cos θ3 ≥ 0 on every leg
+DEFAULT_BRANCH = np.ones(BRANCH_SHAPE)  # elbow +, cos θ3 ≥ 0 on every leg
 
 
 @overload
@@ -133,7 +133,7 @@ def _parameter_function(inertial: Inertial, gravity: tuple[float, ...], platform
     shapes = () if derived is None else derived[0]
     slices = section_slices_of(shapes)
     dims = ca.SX.sym("dims", slices[-1].stop if slices else 0)
-    legs = [inertial.leg(k) for k in range(3)]  # per-leg values; the same on every leg with sections (Robot)
+    legs = [inertial.leg(k) for k in range(LEGS)]  # per-leg values; the same on every leg with sections (Robot)
     m = [list(leg.masses) for leg in legs]
     com_of, inertia_of = [list(leg.com) for leg in legs], [list(leg.inertia) for leg in legs]
     beams = {}
@@ -141,15 +141,15 @@ def _parameter_function(inertial: Inertial, gravity: tuple[float, ...], platform
         _, density, given = derived
         for j, shape in enumerate(shapes):
             beams[j] = (shape, dims[slices[j]])
-            L = geom[j] if j < 2 else geom[2]  # the legs share link3's mass: one L3 (Robot checks)
+            L = link_lengths(geom, 0)[j]  # the legs share link3's mass: one L3 (Robot checks)
             mass = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]  # type: ignore[arg-type]  # an SX vector indexes like a sequence
             for k in range(LEGS):
                 m[k][j], com_of[k][j], inertia_of[k][j] = mass, given[j][1], given[j][2]
     parts = [geom, ca.DM(inertial.platform_mass), ca.DM(gravity), ca.DM(platform_force)]
     links = []
-    for k in range(3):
-        lengths = (geom[0], geom[1], geom[2 + k])
-        for j in range(3):
+    for k in range(LEGS):
+        lengths = link_lengths(geom, k)
+        for j in range(LINK_COUNT):
             com = com_of[k][j]
             com = ca.vertcat(lengths[j] / 2, 0, 0) if com is None else ca.DM(com)
             I = inertia_of[k][j]

@@ -46,12 +46,14 @@ import os
 import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
+from dataclasses import fields as dataclass_fields
 from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
 
 import casadi as ca
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated.layout import GEOMETRY, LEG_ANGLE, LEG_GEOMETRY, LEGS, LINKS, PHI
 from ..core.types import FloatArray, StrPath, Symbolic
@@ -79,6 +81,20 @@ L3_ENTRIES = slice(GEOMETRY.index("L3_1"), GEOMETRY.index(f"L3_{LEGS}") + 1)
 def leg_entries(geom: Symbolic | FloatArray, k: int) -> list[Any]:
     """Leg k's LEG_GEOMETRY entries (a list) from a robot geometry vector `geom` (NumPy or CasADi)."""
     return [PHI[k] if i is None else geom[i] for i in LEG_GEOMETRY_INDEX[k]]
+
+
+def link_lengths(geom: Symbolic | FloatArray, k: int) -> tuple[Any, ...]:
+    """Leg k's link lengths L1, L2, L3_k, link j's along frame j's x axis (NumPy or CasADi entries)."""
+    entries = dict(zip(LEG_GEOMETRY, leg_entries(geom, k)))
+    return tuple(entries[f"L{j + 1}"] for j in range(len(LINKS)))
+
+
+def geometry_fields(geom: ArrayLike) -> dict[str, Any]:
+    """Geometry's fields from a geometry vector (GEOMETRY), the inverse of Geometry.vector()."""
+    g = np.asarray(geom, dtype=float)
+    return {f.name: float(g[GEOMETRY.index(f.name)]) if f.name in GEOMETRY
+            else tuple(float(g[GEOMETRY.index(f"{f.name}_{k + 1}")]) for k in range(LEGS))  # per leg
+            for f in dataclass_fields(Geometry)}
 
 PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
 #: The robot of every command that is given none (the CLI's --preset default).
