@@ -36,6 +36,7 @@ _EXPORTS = {
     "design.objectives": ("Condition", "Energy", "Gci", "ParallelClearance", "Ratings", "Reach", "RegionCoverage",
                    "SafetyFactor", "Size", "TorqueBound", "TubeWall",),
     "design.plan": ("PlanProblem", "PlanResult", "plan",),
+    "design.distributed": ("DaskEvaluator", "Evaluator", "SerialEvaluator", "evaluate_batch", "evaluator_for",),
     "analysis.accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",

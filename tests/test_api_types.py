@@ -17,7 +17,9 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
            "Gci", "Size", "Ratings", "Design", "Modes"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
-SLOW = {"optimize", "plan", "region_outcome"}
+SLOW = {"optimize", "plan", "region_outcome", "DaskEvaluator"}
+#: Protocols: types to implement, not to call.
+PROTOCOLS = {"Evaluator"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
 
 
@@ -64,6 +66,7 @@ def valid_calls(tmp):
         "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
         "workspace": ((robot,), {"resolution": 10}),
         "Progress": ((), {}), "Bar": ((), {}), "reporting": ((rrrt.SILENT,), {}),
+        "SerialEvaluator": ((), {}), "evaluator_for": ((1, None), {}), "evaluate_batch": ((problem, [[0.8]]), {}),
     }
 
 
@@ -74,7 +77,7 @@ def calls(tmp_path_factory):
 
 def test_every_public_callable_is_covered(calls):
     public = {name for name in rrrt.__all__ if callable(getattr(rrrt, name))}
-    assert public - OUTPUTS - SLOW - set(calls) == set()
+    assert public - OUTPUTS - SLOW - PROTOCOLS - set(calls) == set()
 
 
 def test_wrong_arguments_are_rrrt_errors(calls, tmp_path, monkeypatch):

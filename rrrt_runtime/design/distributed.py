@@ -74,7 +74,7 @@ def scheduler_address(value: object) -> str:
     if match is None or not 1 <= int(match[2]) <= 65535:
         raise InputError(f"scheduler address must be tcp://HOST:PORT with a port from 1 to 65535 (e.g. "
                          f"tcp://127.0.0.1:8786, what `dask scheduler` prints), got {describe(value)}")
-    return value  # type: ignore[return-value]  # matched, so a str
+    return match[0]
 
 
 def worker_count(value: object) -> int:
@@ -122,7 +122,7 @@ class DaskEvaluator:
 
         with current().start(f"starting a local Dask cluster of {workers} worker processes", unit=None):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
-                                   dashboard_address=None, env=WORKER_ENV, silence_logs=logging.ERROR)
+                                   dashboard_address=f"{LOOPBACK}:0", env=WORKER_ENV, silence_logs=logging.ERROR)
             try:
                 client = Client(cluster, set_as_default=False)
             except BaseException:
