@@ -18,6 +18,7 @@ MODULES = (
     "export_c",
     "plan",
     "startup",
+    "distributed",
 )
 
 
