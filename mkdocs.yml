@@ -37,6 +37,7 @@ nav:
       - Robot files: robot-files.md
       - Conventions: conventions.md
       - Files, environment and cache: files.md
+      - Running on a cluster: cluster.md
   - Gallery: gallery.md
   - Performance: performance.md
   - Validation: validation.md
