@@ -132,7 +132,8 @@ def thesis():
 
 
 @pytest.mark.parametrize("compiled", [False, True])
-def test_optimize_reports_the_scan_the_starts_and_every_ipopt_iteration(thesis, recorded, compiled):
+def test_optimize_reports_the_scan_the_starts_and_every_ipopt_iteration(thesis, recorded, compiled, monkeypatch):
+    monkeypatch.setattr(design, "_SOLVERS", {})  # whatever ran before in this process, the set-up is reported
     result = design.optimize(thesis, compiled=compiled)
     assert all(bar.closed for bar in recorded.bars)
     # the solver's set-up (first for this problem and path), compiles into the cache within it
