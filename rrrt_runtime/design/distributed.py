@@ -276,6 +276,12 @@ def evaluate_batch(problem: DesignProblem, designs: ArrayLike) -> list[Evaluatio
     list of Evaluation
         One per design, in order.
 
+    Raises
+    ------
+    InputError
+        If `problem` is not a DesignProblem, or `designs` is not a finite (N, parameters) array; as
+        evaluate() for a design outside the bounds.
+
     Examples
     --------
     >>> import rrrt_runtime as rrrt
