@@ -17,14 +17,16 @@ own bending modes are not part of it (LUMPED_NOTE, wherever the frequencies are 
 """
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cache
 
+import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..core.errors import InputError, RRRTError, Topic, finite_array, instance
 from ..core.tolerances import PARALLEL_SINGULAR_TOL
 from ..model import kinematics as kin
-from ..model.dynamics import parameter_vector
+from ..model.dynamics import N_PARAMS, parameter_vector
 from ..model.feasibility import INVERSE_SINGULARITY, parallel_singularity
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
@@ -47,16 +49,32 @@ class Modes:
     mass_matrix: np.ndarray  # (3, 3) M_x, kg
 
 
+@cache
+def task_space_function() -> ca.Function:
+    """(p, params, branch 2x3, k_theta, rotor) -> K, M, closure at rest: the rigid-link stiffness
+    K_x = k_θ Jᵀ J (N/m), the mass matrix M_x (kg) with the rotors' `rotor` = n² J_m (kg m²) through
+    Jᵀ J, symmetric, and the closure measures; every input symbolic, so a design's derivatives of K_x
+    and M_x come from CasADi."""
+    p, params, branch = ca.SX.sym("p", 3), ca.SX.sym("params", N_PARAMS), ca.SX.sym("branch", 2, 3)
+    k_theta, rotor = ca.SX.sym("k_theta"), ca.SX.sym("rotor")
+    M, _, _, _, J, closure = mass_matrix_function()(p, ca.DM.zeros(3), params, branch)
+    M = M + rotor * J.T @ J
+    return ca.Function("rrrt_task_space_matrices", [p, params, branch, k_theta, rotor],
+                       [k_theta * J.T @ J, (M + M.T) / 2, closure], ["p", "params", "branch", "k_theta", "rotor"],
+                       ["K", "M", "closure"])
+
+
+def rotor_inertia(robot: Robot) -> float:
+    """n² J_m of the robot's drive, kg m² (0 without a drive): the rotor's inertia seen at the joint."""
+    return 0.0 if robot.drive is None else robot.drive.gear_ratio ** 2 * robot.drive.rotor_inertia
+
+
 def _mass_matrices(robot: Robot, P: np.ndarray, branch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """M_x (N, 3, 3), kg, and the closure measures (N, 2) at the positions P (N, 3)."""
     n = len(P)
-    outs = mass_matrix_function().map(n)(P.T, np.zeros((3, n)), parameter_vector(robot), branch)
-    M, J, closure = (np.asarray(outs[i]) for i in (0, 4, 5))
-    M, J = (a.reshape(3, n, 3).transpose(1, 0, 2) for a in (M, J))
-    if robot.drive is not None:
-        d = robot.drive
-        M = M + d.gear_ratio ** 2 * d.rotor_inertia * np.einsum("nki,nkj->nij", J, J)
-    return (M + M.transpose(0, 2, 1)) / 2, closure.T
+    _, M, closure = (np.asarray(out) for out in task_space_function().map(n)(
+        P.T, parameter_vector(robot), branch, 0.0, rotor_inertia(robot)))
+    return M.reshape(3, n, 3).transpose(1, 0, 2), closure.T
 
 
 def _solve(K: np.ndarray, M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -178,10 +196,41 @@ def lowest_frequency(robot: Robot, points: ArrayLike | Trajectory, elbow: ArrayL
     >>> bool(abs(lowest_frequency(robot, points) / least - 1) < 1e-12)
     True
     """
+    return float(frequencies_at(robot, points, elbow, wrist)[0][:, 0].min())
+
+
+def frequencies_at(robot: Robot, points: ArrayLike | Trajectory, elbow: ArrayLike = (1, 1, 1),
+                   wrist: ArrayLike = (1, 1, 1)) -> tuple[np.ndarray, np.ndarray]:
+    """The natural frequencies and unit mode directions at many positions, in one batch.
+
+    Parameters
+    ----------
+    robot, points, elbow, wrist
+        As for `lowest_frequency`.
+
+    Returns
+    -------
+    frequencies : ndarray, shape (N, 3)
+        Hz, each row ascending.
+    directions : ndarray, shape (N, 3, 3)
+        Column i of entry n: mode i's unit direction at point n (base frame).
+
+    Raises
+    ------
+    InputError, UnreachableError, RRRTError
+        As `lowest_frequency`.
+
+    Examples
+    --------
+    >>> from rrrt_runtime import preset
+    >>> f, V = frequencies_at(preset("thesis-dynamics"), [[0.2, 0.0, 1.0]])
+    >>> f.shape, V.shape
+    ((1, 3), (1, 3, 3))
+    """
     if isinstance(points, Trajectory):
         points = points.p
     P = finite_array("points (platform positions, N x 3, m)", points, (None, 3))
     if not len(P):
         raise InputError("points is empty: expected at least one platform position (N x 3, m)")
-    f, *_ = _analyse(robot, P, elbow, wrist, lambda i: f"point {i + 1} of {len(P)} (p = {P[i].tolist()} m)")
-    return float(f[:, 0].min())
+    f, V, _, _ = _analyse(robot, P, elbow, wrist, lambda i: f"point {i + 1} of {len(P)} (p = {P[i].tolist()} m)")
+    return f, V
