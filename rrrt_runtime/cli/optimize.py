@@ -77,6 +77,10 @@ def add_parser(subparsers: Subparsers) -> None:
     p.add_argument("--min-safety-factor", type=finite_float, metavar="S",
                    help="keep the von Mises stress <= yield / S in every link at every sample (a robot with "
                         "[sections] and a yield strength; the loads of rrrt loads)")
+    p.add_argument("--min-frequency", type=finite_float, metavar="HZ",
+                   help="keep the platform's lowest natural frequency >= HZ, Hz, at every sample of the trajectories "
+                        "and the region (rrrt modes: a robot with [stiffness]; lumped model); its derivative is "
+                        "exact for rigid links, by central differences for links with [sections]")
     p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
                    help="seconds after which no further IPOPT start runs, and a running one stops "
                         f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
@@ -125,12 +129,14 @@ def _default_range(name):
 
 def problem_from_args(args):
     from ..analysis.workspace import parse_region
-    from ..design.objectives import REGION_METRICS, SafetyFactor
+    from ..design.objectives import REGION_METRICS, MinFrequency, SafetyFactor
     from ..design.optimize import DesignProblem, Margins
 
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
     lower, upper = zip(*(_default_range(name) for name in parameters))
     constraints = () if args.min_safety_factor is None else (SafetyFactor(args.min_safety_factor),)
+    if args.min_frequency is not None:
+        constraints += (MinFrequency(args.min_frequency),)
     if args.metric in REGION_METRICS and args.workspace is None:
         raise InputError(f"--metric {args.metric} is a property of a region: give one with --workspace")
     if args.region_spacing is not None and args.workspace is None:
@@ -255,6 +261,8 @@ def run(args: argparse.Namespace) -> Result:
     strength = _strength(problem, result.x) if args.min_safety_factor is not None else None
     if strength is not None:
         data["strength"] = strength
+    frequency = _lowest_frequency(problem, result.x) if args.min_frequency is not None else None
+    data["lowest_frequency"] = frequency
     names = ", ".join(problem.parameters)
     quantity = {"gci": "−GCI", "size": "L1 + L2 + L3"}.get(problem.metric, "energy")  # what the metric measures
     shown = unit or "(unit-free)"
@@ -285,6 +293,11 @@ def run(args: argparse.Namespace) -> Result:
         lines.append(f"  least safety factor {strength['min_safety_factor']:.6g} (at least {args.min_safety_factor:g}), "
                      f"leg {strength['leg']} link {strength['link']}; link masses "
                      + ", ".join(f"{m:.4g}" for m in strength["link_masses"]) + " kg")
+    if frequency is not None:
+        from ..analysis.vibration import LUMPED_NOTE
+
+        lines.append(f"  lowest natural frequency {frequency:.6g} Hz (at least {args.min_frequency:g} Hz) over the "
+                     f"samples; {LUMPED_NOTE}")
     lines.append("  active constraints: " + ("; ".join(result.active) if result.active else "none (interior optimum)"))
     lines += ["", f"IPOPT starts ({len(result.starts)} run, {len(result.unexplored)} left unexplored by the budget):"]
     for i, o in enumerate(result.starts, 1):
@@ -392,6 +405,14 @@ def _strength(problem, x):
     worst = min((link_loads(robot, t) for t in problem.trajectories), key=lambda loads: loads.min_safety_factor)
     return {"min_safety_factor": worst.min_safety_factor, "leg": worst.critical.leg, "link": worst.critical.link,
             "link_masses": list(robot.require_inertial().masses)}
+
+
+def _lowest_frequency(problem, x):
+    """The least natural frequency, Hz, of design x over the samples MinFrequency keeps (rrrt modes's)."""
+    from ..analysis.vibration import lowest_frequency
+    from ..design.objectives import frequency_points
+
+    return lowest_frequency(problem.robot_at(x), frequency_points(problem), problem.branch[0], problem.branch[1])
 
 
 def evaluate_per_trajectory(problem, x):

@@ -36,7 +36,7 @@ from ..analysis import structure
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
 from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
-from ..core.errors import InputError, choice, count, finite_number, flag, instance, optional_number
+from ..core.errors import InputError, Topic, choice, count, finite_number, flag, instance, optional_number
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
@@ -710,9 +710,171 @@ class Size(ObjectivePiece):
         return REGION_METRICS["size"]
 
 
-CONSTRAINTS = (*CONSTRAINT_PIECES, RegionCoverage)
+# --- natural frequencies (spec §12) ----------------------------------------------------------------
+
+def frequency_points(problem):
+    """Where a design's natural frequencies count: every sample of the trajectories and of the region
+    (m, N x 3); InputError for a problem with neither, or a robot without the stiffness and masses."""
+    robot = problem.robot
+    if robot.actuated_stiffness is None:
+        raise InputError(f"robot '{robot.name}' has no [stiffness] section: the natural frequencies need the "
+                         "actuated joints' torsional stiffness (actuated, N·m/rad)", topic=Topic.NO_STIFFNESS)
+    robot.require_inertial()
+    region = np.zeros((0, 3)) if problem.region_coverage is None else problem.region_coverage.points
+    points = np.vstack([problem.samples[0], region])
+    if not len(points):
+        raise InputError("the natural frequencies are taken over the trajectories' and the region's samples: "
+                         "give a trajectory or a region")
+    return points
+
+
+def _lowest_frequencies(d, points):
+    """The lowest natural frequency at each of `points` (1 x N, Hz) at design d: the CasADi function of
+    design.frequency for a symbolic one, analysis.vibration for a numeric one (NaN where undefined)."""
+    from . import frequency
+
+    if d.symbolic:
+        return frequency.frequencies(d.problem, points)(d.x)
+    return frequency.lowest_at(d.problem, d.x, points)[0][None, :]
+
+
+@dataclass(frozen=True)
+class MinFrequency(ConstraintPiece):
+    """The platform's lowest natural frequency ≥ `hz`, Hz, at every sample of the trajectories and of
+    the region (spec §12; a lumped model: vibration.LUMPED_NOTE). Derivatives: design.frequency
+    (exact for rigid links, central differences for elastic ones)."""
+
+    hz: float
+    needs_drives = True  # evaluated only where the kinematic constraints hold, as the dynamics
+
+    def __post_init__(self):
+        if not _number(self, "hz", "minimum natural frequency") > 0:
+            raise InputError(f"the minimum natural frequency must be > 0 Hz, got {self.hz}")
+
+    def check(self, problem):
+        frequency_points(problem)
+
+    def blocks(self, d):
+        f = _lowest_frequencies(d, frequency_points(d.problem))
+        return [Block("minimum natural frequency", self.hz - f, self.hz)]
+
+    def describe(self):
+        return f"lowest natural frequency ≥ {self.hz:g} Hz on every sample (lumped model)"
+
+
+@dataclass(frozen=True, eq=False)
+class Frequency(ObjectivePiece):
+    """The least of the platform's lowest natural frequencies over the samples of the trajectories and
+    the region, maximised (its negative, Hz, minimised). Its NLP form is the epigraph: minimise −s
+    subject to s ≤ f_i at every sample i, smooth where each f_i is."""
+
+    points: np.ndarray
+    needs_drives = True
+
+    @classmethod
+    def of(cls, metric, problem):
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
+        return cls(frequency_points(problem))
+
+    def exact(self, d):
+        return -ca.mmin(_lowest_frequencies(d, self.points))
+
+    def nlp(self, d):
+        s = ca.MX.sym("s", 1, 1)
+        return NLPForm(-s, s, [-np.inf], [s - _lowest_frequencies(d, self.points)], self._slack_start)
+
+    def _slack_start(self, d):
+        # Inside the epigraph: a little below the least frequency.
+        return np.array([0.99 * np.min(_lowest_frequencies(d, self.points))])
+
+    def value(self, d):
+        return ObjectiveValue(-float(np.min(_lowest_frequencies(d, self.points))), {})
+
+    def describe(self):
+        return OTHER_METRICS["frequency"]
+
+
+# --- catalogue drives -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class CatalogueDrive(ConstraintPiece):
+    """The robot's drive is motor `motor` with gearbox `gearbox` of `catalogue` (model.catalogue; 0-based
+    indices), kept within the parts' ratings: the motor's (Ratings: RMS and peak torque, speed) and the
+    gearbox's output torque, |τ| ≤ max_torque at every sample. The cost objective reads its price."""
+
+    catalogue: object
+    motor: int
+    gearbox: int
+    needs_drives = True
+
+    def __post_init__(self):
+        from ..model.catalogue import Catalogue
+
+        instance("catalogue", self.catalogue, Catalogue)
+        count("motor index", self.motor, 0, len(self.catalogue.motors) - 1)
+        count("gearbox index", self.gearbox, 0, len(self.catalogue.gearboxes) - 1)
+
+    def check(self, problem):
+        if "gear_ratio" in problem.parameters:
+            raise InputError("a catalogue gearbox fixes the gear ratio: drop the design parameter gear_ratio")
+        if problem.robot.drive != self.catalogue.drive(self.motor, self.gearbox, problem.robot.drive):
+            raise InputError(f"robot '{problem.robot.name}' does not have the drive of {self.names}: build the problem "
+                             "with design.catalogue.catalogue_problem")
+
+    @property
+    def names(self):
+        """The chosen motor and gearbox, in words."""
+        return (f"motor {self.catalogue.motor(self.motor).name!r} with gearbox "
+                f"{self.catalogue.gearbox(self.gearbox).name!r} ({self.catalogue.origin})")
+
+    def blocks(self, d):
+        limit = self.catalogue.gearbox(self.gearbox).max_torque
+        return Ratings().blocks(d) + [b._replace(label="gearbox output-torque rating")
+                                      for b in TorqueBound(limit).blocks(d)]
+
+    def describe(self):
+        limit = self.catalogue.gearbox(self.gearbox).max_torque
+        return f"{self.names} within the motor's ratings and the gearbox's |τ| ≤ {limit:g} N·m"
+
+
+@dataclass(frozen=True)
+class Cost(ObjectivePiece):
+    """The catalogue price of the drives (Catalogue.cost: motor and gearbox, times the three legs, nothing
+    else), minimised: a constant of the continuous design, set by the discrete choice of CatalogueDrive."""
+
+    price: float
+    needs_drives = False
+
+    @classmethod
+    def of(cls, metric, problem):
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem` (with a CatalogueDrive)."""
+        choice_ = next((c for c in problem.constraints if isinstance(c, CatalogueDrive)), None)
+        if choice_ is None:
+            raise InputError("the cost objective is the price of catalogue drives: build the problem with "
+                             "design.catalogue.catalogue_problem (a CatalogueDrive constraint)")
+        return cls(choice_.catalogue.cost(choice_.motor, choice_.gearbox))
+
+    def exact(self, d):
+        return ca.MX(self.price)
+
+    def nlp(self, d):
+        return _no_slack(self.exact(d))
+
+    def value(self, d):
+        return ObjectiveValue(self.price, {})
+
+    def describe(self):
+        return OTHER_METRICS["cost"]
+
+
+#: The objectives beside the energy metrics and the region's: their names and what they minimise or maximise.
+OTHER_METRICS = {"frequency": "maximise the least lowest natural frequency (Hz) over the samples of the "
+                              "trajectories and the region",
+                 "cost": "minimise the catalogue price of the drives (motor and gearbox, three legs)"}
+
+CONSTRAINTS = (*CONSTRAINT_PIECES, RegionCoverage, MinFrequency, CatalogueDrive)
 
 #: Every objective a design problem's metric may name -> its piece's class, whose `of(metric,
 #: problem)` builds it: the energy metrics, then the region's.
-OBJECTIVES: dict[str, type[Energy] | type[Gci] | type[Size]] = {**dict.fromkeys(METRICS, Energy), "gci": Gci,
-                                                                   "size": Size}
+OBJECTIVES: dict[str, type[Energy] | type[Gci] | type[Size] | type[Frequency] | type[Cost]] = {
+    **dict.fromkeys(METRICS, Energy), "gci": Gci, "size": Size, "frequency": Frequency, "cost": Cost}

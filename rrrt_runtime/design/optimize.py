@@ -121,6 +121,7 @@ class DesignProblem:
         object.__setattr__(self, "space", DesignSpace(self.robot, self.parameters, self.lower, self.upper))
         for piece in self.constraints:  # a piece that needs something of the robot says so up front
             piece.check(self)
+        self.objectives  # so does an objective (frequency needs the stiffness, cost a catalogue drive)
         object.__setattr__(self, "branch", as_branch(self.branch))
         # y² ≤ (L3 − δ_y)² is the margin only while L3 > δ_y: every L3 in the box must exceed it.
         smallest = self.robot.geometry.vector()[2:5].copy()
