@@ -13,6 +13,7 @@ x (NaN where a point is singular or unreachable, which IPOPT backs off from). It
 
 The Hessian of the Lagrangian takes the derivative's own derivative by CasADi's finite differences.
 """
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import casadi as ca
@@ -62,7 +63,7 @@ class _Jacobian(ca.Callback):
         ca.Callback.__init__(self)
         self.problem, self.points = problem, points
         self.n, self.N = len(problem.parameters), len(points)
-        self.exact = problem.robot.sections is None
+        self.exact = problem.robot.sections is None  # else K_x is NumPy's: differences
         self.sensitivity = _sensitivity(problem, points) if self.exact else None
         self.construct("rrrt_frequency_jacobian", {"enable_fd": True})
 
@@ -78,7 +79,7 @@ class _Jacobian(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(self.N, self.n)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[ca.DM]) -> list:
         x = np.asarray(arg[0], dtype=float).ravel()
         return [self.jacobian_at(x)]
 
@@ -89,6 +90,7 @@ class _Jacobian(ca.Callback):
             columns = [(lowest_at(self.problem, x + e, self.points)[0] - lowest_at(self.problem, x - e, self.points)[0])
                        / (2 * h) for e, h in zip(np.diag(step), step)]
             return np.column_stack(columns)
+        assert self.sensitivity is not None  # built for rigid links, which take this path
         f, v = lowest_at(self.problem, x, self.points)
         lam = (2 * np.pi * f) ** 2
         dform, mass = (np.asarray(a) for a in self.sensitivity(x, v.T, lam[None, :]))
@@ -102,7 +104,7 @@ class _Frequencies(ca.Callback):
         ca.Callback.__init__(self)
         self.problem, self.points = problem, points
         self.n, self.N = len(problem.parameters), len(points)
-        self.jacobian = _Jacobian(problem, points)
+        self.derivative = _Jacobian(problem, points)
         self.construct("rrrt_lowest_frequencies", {})
 
     def get_n_in(self) -> int:
@@ -117,15 +119,16 @@ class _Frequencies(ca.Callback):
     def get_sparsity_out(self, i: int) -> ca.Sparsity:
         return ca.Sparsity.dense(1, self.N)
 
-    def eval(self, arg: list) -> list:
+    def eval(self, arg: Sequence[ca.DM]) -> list:
         return [lowest_at(self.problem, np.asarray(arg[0], dtype=float).ravel(), self.points)[0][None, :]]
 
     def has_jacobian(self) -> bool:
         return True
 
-    def get_jacobian(self, name: str, inames: list, onames: list, opts: dict) -> ca.Function:
+    def get_jacobian(self, name: str, inames: Sequence[str], onames: Sequence[str],
+                     opts: Mapping[str, Any]) -> ca.Function:
         x, f = ca.MX.sym("x", self.n), ca.MX.sym("f", 1, self.N)
-        return ca.Function(name, [x, f], [self.jacobian(x, f)], inames, onames, opts)
+        return ca.Function(name, [x, f], [self.derivative.call([x, f])[0]], inames, onames, opts)
 
 
 def frequencies(problem: Any, points: np.ndarray) -> ca.Function:

@@ -249,7 +249,13 @@ def load_catalogue(path: StrPath) -> Catalogue:
 
 
 def example_catalogue() -> Catalogue:
-    """The illustrative catalogue shipped with the package (presets/catalogue-example.toml)."""
+    """The illustrative catalogue shipped with the package (presets/catalogue-example.toml).
+
+    Examples
+    --------
+    >>> len(example_catalogue().motors) > 0
+    True
+    """
     from importlib import resources
 
     text = resources.files("rrrt_runtime").joinpath("presets", "catalogue-example.toml").read_text(encoding="utf-8")
