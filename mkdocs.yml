@@ -27,6 +27,7 @@ nav:
       - Design (optimize): design.md
       - Workspace: workspace.md
       - Drives and sizing: drives.md
+      - Catalogue drives: catalogue.md
       - Structure and accuracy: structure.md
       - Simulation and exports: simulation.md
       - Planning: planning.md
