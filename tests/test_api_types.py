@@ -3,6 +3,7 @@ README's promise), never a raw Python exception: each argument of a valid call i
 by values of the wrong kind (issue 22)."""
 import inspect
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,7 +16,9 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
-           "Gci", "Size", "Ratings", "Design", "Modes"}
+           "Gci", "Size", "Ratings", "Design", "Modes",
+           # built by load_catalogue, which checks every entry
+           "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
 SLOW = {"optimize", "plan", "region_outcome"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
@@ -29,6 +32,7 @@ def valid_calls(tmp):
     sens = rrrt.sensitivity(robot, pose)
     tol = rrrt.Tolerances.from_mapping({"L1": 1e-4})
     problem = rrrt.DesignProblem(robot, (circle,))
+    catalogue = rrrt.load_catalogue(Path(rrrt.__file__).parent / "presets" / "catalogue-example.toml")
     return {
         "Drive": ((), {}), "Friction": ((), {}), "Geometry": ((0.4, 0.1, 0.8, 0.4, 0.1), {}),
         "Inertial": (((2.0, 0.5, 2.0), 3.0), {}), "Material": ((2.1e11, 8e10), {}),
@@ -64,6 +68,10 @@ def valid_calls(tmp):
         "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
         "workspace": ((robot,), {"resolution": 10}),
         "Progress": ((), {}), "Bar": ((), {}), "reporting": ((rrrt.SILENT,), {}),
+        "frequencies_at": ((robot, [pose]), {}), "load_catalogue": ((str(tmp / "none.toml"),), {}),
+        "MinFrequency": ((5.0,), {}), "Frequency": (([pose],), {}), "Cost": ((100.0,), {}),
+        "CatalogueDrive": ((catalogue, 0, 1), {}), "catalogue_robot": ((robot, catalogue, 0, 1), {}),
+        "catalogue_problem": ((problem, catalogue, 0, 1), {}),
     }
 
 

@@ -36,7 +36,17 @@ from ..analysis import structure
 from ..compute.batch import Batch, differentiable
 from ..core import defaults
 from ..core.defaults import LOAD_STATIONS, MIN_TUBE_WALL
-from ..core.errors import InputError, Topic, choice, count, finite_number, flag, instance, optional_number
+from ..core.errors import (
+    InputError,
+    Topic,
+    choice,
+    count,
+    finite_array,
+    finite_number,
+    flag,
+    instance,
+    optional_number,
+)
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, PARALLEL_SINGULAR_TOL
 from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
@@ -771,6 +781,9 @@ class Frequency(ObjectivePiece):
     points: np.ndarray
     needs_drives = True
 
+    def __post_init__(self):
+        object.__setattr__(self, "points", finite_array("frequency points (N x 3, m)", self.points, (None, 3)))
+
     @classmethod
     def of(cls, metric, problem):
         """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
@@ -844,6 +857,10 @@ class Cost(ObjectivePiece):
 
     price: float
     needs_drives = False
+
+    def __post_init__(self):
+        if not _number(self, "price", "drive price") >= 0:
+            raise InputError(f"the drive price must be >= 0, got {self.price}")
 
     @classmethod
     def of(cls, metric, problem):
