@@ -20,7 +20,10 @@ cannot serve.
 The objective's `nlp(design)` gives its smooth NLP form (NLPForm: objective, slack variables, their
 lower bounds, constraints g ≤ 0 on them, a function giving an interior slack start at a numeric
 design); `value(design)` its exact value and a breakdown by trajectory (ObjectiveValue);
-`exact(design)` the exact value as a CasADi expression.
+`exact(design)` the exact value as a CasADi expression. An objective with `per_sample = True` also
+gives `sample_rows(design)`, its per-sample quantity at a one-sample symbolic design, and
+`reduce(values, weights)`, the objective of each design from those values at every sample
+(designs x samples x rows): the Pareto search's batched evaluation (pareto.py) computes it so.
 """
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -355,6 +358,17 @@ class Energy(ObjectivePiece):
             start = end
         return ObjectiveValue(total, per)
 
+    per_sample = True
+
+    def sample_rows(self, d: Any) -> Any:
+        """The metric's integrand at a one-sample symbolic design (1 x 1)."""
+        return exact_integrand(*self._args(d))
+
+    @staticmethod
+    def reduce(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The metric of each design from its integrand at the samples (designs x samples x 1 -> designs)."""
+        return values[:, :, 0] @ weights
+
     def describe(self):
         return METRICS[self.metric]
 
@@ -648,6 +662,11 @@ class RegionCoverage(ConstraintPiece):
                 + f", |direct| and |constraint| singularity measures ≥ {m.closure:g} without a change of sign")
 
 
+def _first_sample(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """A design quantity that every sample repeats: its value at the first (designs x samples x 1 -> designs)."""
+    return values[:, 0, 0]
+
+
 def _no_slack(objective):
     """The NLP form of an objective without slack variables."""
     return NLPForm(objective, ca.MX.sym("s", 0, 1), [], [], lambda design: np.zeros(0))
@@ -662,6 +681,7 @@ class Gci(ObjectivePiece):
 
     coverage: RegionCoverage
     needs_drives = False
+    per_sample = False
 
     @classmethod
     def of(cls, metric, problem):
@@ -706,13 +726,103 @@ class Size(ObjectivePiece):
     def value(self, d):
         return ObjectiveValue(float(self.exact(d)), {})
 
+    per_sample = True
+
+    def sample_rows(self, d: Any) -> Any:
+        """Its value at a one-sample symbolic design (the same at every sample)."""
+        return self.exact(d)
+
+    reduce = staticmethod(_first_sample)
+
     def describe(self):
         return REGION_METRICS["size"]
 
 
+@dataclass(frozen=True)
+class Mass(ObjectivePiece):
+    """The moving mass, kg, minimised: the three legs' links and the platform (the base's motors
+    stay on the base). It follows the lengths and sections where the robot's links take their
+    masses from their sections and a density; otherwise it is the constant the robot file gives."""
+
+    needs_drives = False
+    per_sample = True
+
+    @classmethod
+    def of(cls, metric: str, problem: Any) -> "Mass":
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem`."""
+        return cls()
+
+    def exact(self, d: Any) -> Any:
+        from ..model.dynamics import PARAMETER_NAMES, parameter_vector
+
+        params = parameter_vector(d.problem.robot, d.geom, d.dims)
+        names = ["m_platform", *(f"leg{k + 1}_m{j + 1}" for k in range(LEGS) for j in range(3))]
+        return sum(params[PARAMETER_NAMES.index(name)] for name in names)
+
+    def nlp(self, d: Any) -> NLPForm:
+        return _no_slack(self.exact(d))
+
+    def value(self, d: Any) -> ObjectiveValue:
+        return ObjectiveValue(float(self.exact(d)), {})
+
+    def sample_rows(self, d: Any) -> Any:
+        """Its value at a one-sample symbolic design (the same at every sample)."""
+        return self.exact(d)
+
+    reduce = staticmethod(_first_sample)
+
+    def describe(self) -> str:
+        return DESIGN_METRICS["mass"]
+
+
+@dataclass(frozen=True)
+class PeakTorque(ObjectivePiece):
+    """The largest motor-side torque |τ_m|, N·m, over every sample and leg (spec §9), minimised; it
+    needs a drive. Its NLP form is the epigraph of the max: minimise s subject to ±τ_m ≤ s."""
+
+    needs_drives = True
+    per_sample = True
+
+    @classmethod
+    def of(cls, metric: str, problem: Any) -> "PeakTorque":
+        """The objective `metric` (OBJECTIVES) names, of design problem `problem` (which has a drive)."""
+        return cls()
+
+    def exact(self, d: Any) -> Any:
+        return ca.mmax(ca.fabs(d.drives["motor_torque"]))
+
+    def nlp(self, d: Any) -> NLPForm:
+        slack, torque = ca.MX.sym("s", 1, 1), d.drives["motor_torque"]
+        return NLPForm(slack, slack, [0.0], [torque - slack, -torque - slack],
+                       lambda design: np.array([1.05 * np.max(np.abs(design.drives["motor_torque"]))]))
+
+    def value(self, d: Any) -> ObjectiveValue:
+        return ObjectiveValue(float(np.max(np.abs(d.drives["motor_torque"]))), {})
+
+    def sample_rows(self, d: Any) -> Any:
+        """The motor torques at a one-sample symbolic design (a row per leg)."""
+        return d.drives["motor_torque"]
+
+    @staticmethod
+    def reduce(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+        """The largest |τ_m| of each design (designs x samples x legs -> designs)."""
+        return np.max(np.abs(values), axis=(1, 2))
+
+    def describe(self) -> str:
+        return DESIGN_METRICS["peak_torque"]
+
+
 CONSTRAINTS = (*CONSTRAINT_PIECES, RegionCoverage)
 
+#: The objectives beside the energy metrics and the region's: their names and what they minimise.
+DESIGN_METRICS = {"mass": "minimise the moving mass (the legs' links and the platform), kg",
+                  "peak_torque": "minimise the largest motor-side torque |τ_m| over every sample and leg, N·m"}
+#: The objectives that need a region (a design problem refuses them without one) and a drive.
+NEEDS_REGION = {"gci"}
+NEEDS_DRIVE = {*ELECTRICAL, "peak_torque"}
+
 #: Every objective a design problem's metric may name -> its piece's class, whose `of(metric,
-#: problem)` builds it: the energy metrics, then the region's.
-OBJECTIVES: dict[str, type[Energy] | type[Gci] | type[Size]] = {**dict.fromkeys(METRICS, Energy), "gci": Gci,
-                                                                   "size": Size}
+#: problem)` builds it: the energy metrics, the region's, then the others. A new objective joins
+#: here (and NEEDS_REGION, NEEDS_DRIVE where it needs them); rrrt pareto and optimize then offer it.
+OBJECTIVES: dict[str, Any] = {**dict.fromkeys(METRICS, Energy), "gci": Gci, "size": Size, "mass": Mass,
+                              "peak_torque": PeakTorque}

@@ -50,12 +50,14 @@ from ..core.progress import resolve
 from ..core.tolerances import ACTIVE_TOL, FEASIBILITY_TOL, FLAT_METRIC_TOL
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
-from ..model.energy import DEFAULT_METRIC, ELECTRICAL, METRICS, trapezoid_weights
+from ..model.energy import DEFAULT_METRIC, METRICS, trapezoid_weights
 from ..model.kinematics import as_branch
 from ..model.robot import SHAPES, Robot, section_slices_of, section_vector
 from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
+    NEEDS_DRIVE,
+    NEEDS_REGION,
     ConstraintPiece,
     OBJECTIVES,
     REGION_METRICS,
@@ -107,17 +109,18 @@ class DesignProblem:
         self._normalise()
         self.robot.require_inertial()
         drive, friction = self.robot.drive, self.robot.friction
-        if "gear_ratio" in self.parameters or set(self.metrics) & set(ELECTRICAL) or self.margins.ratings:
+        if "gear_ratio" in self.parameters or set(self.metrics) & NEEDS_DRIVE or self.margins.ratings:
             _require_drive(self.robot)
         if self.margins.ratings and not drive.ratings:
             raise InputError(f"robot '{self.robot.name}': its drive has no ratings (rated_torque, peak_torque, "
                              "max_speed) to keep the motors within")
         self.robot.explicit_friction("the design optimisation (its NLP would need the fixed point inside)")
         for metric in self.metrics:
-            if metric in REGION_METRICS and self.region is None:
+            if metric in NEEDS_REGION and self.region is None:
                 raise InputError(f"the metric '{metric}' is a property of a region: give one")
-            if not self.trajectories and metric in METRICS:
-                raise InputError(f"the energy metric '{metric}' needs at least one trajectory")
+            if not self.trajectories and OBJECTIVES[metric].needs_drives:
+                what = "energy metric" if metric in METRICS else "metric"
+                raise InputError(f"the {what} '{metric}' is taken along trajectories: it needs at least one trajectory")
         object.__setattr__(self, "space", DesignSpace(self.robot, self.parameters, self.lower, self.upper))
         for piece in self.constraints:  # a piece that needs something of the robot says so up front
             piece.check(self)
@@ -854,10 +857,10 @@ def content_key(value) -> str:
     return digest.hexdigest()
 
 
-def _solve(problem, tol, time_budget, compiled, progress):
-    """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
-    per problem, path and set of options (a phase of `progress`: seconds for a large NLP)."""
-    options = {
+def ipopt_options(tol: float, time_budget: float) -> dict:
+    """nlpsol's options for a design NLP: IPOPT quiet, to `tol`, within the bounds exactly, cut off
+    after `time_budget` seconds."""
+    return {
         "ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes", "ipopt.tol": tol,
         "ipopt.constr_viol_tol": FEASIBILITY_TOL, "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
         "ipopt.mu_strategy": "adaptive",
@@ -866,6 +869,12 @@ def _solve(problem, tol, time_budget, compiled, progress):
         # IPOPT backs off from trial points where the model is undefined; that is not news.
         "show_eval_warnings": False,
     }
+
+
+def _solve(problem, tol, time_budget, compiled, progress):
+    """The IPOPT solve of `problem` (_FullSolve, or design_kernel.KernelSolve if `compiled`), built once
+    per problem, path and set of options (a phase of `progress`: seconds for a large NLP)."""
+    options = ipopt_options(tol, time_budget)
     content = content_key(problem)
     key = (content, compiled, repr(sorted(options.items())))
     kept = _SOLVERS.get(key)

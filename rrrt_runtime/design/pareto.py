@@ -1,0 +1,548 @@
+"""Pareto fronts of a design problem: pymoo explores, IPOPT polishes (issue 24).
+
+Two to four objectives (objectives.OBJECTIVES; "energy" stands for the problem's energy metric)
+are minimised together under every constraint piece of the problem. NSGA-II (two objectives) or
+NSGA-III (three or four, on Das–Dennis reference directions) explores the box; each constraint
+block is one pymoo inequality, its worst value over the samples over its scale. Then IPOPT
+polishes every point of the last front in the continuous variables: an ε-constraint solve from
+the point, minimising the first objective subject to the others at most their values there and to
+every constraint, with exact derivatives of the pieces' NLP forms (NLPForm). A polished point
+that does not weakly dominate its GA point (within POLISH_RTOL) is reported as not polished, with
+the reason; the front is the non-dominated set of the points so obtained.
+
+A generation's designs are evaluated through an Evaluator (distributed.py) in batches of
+BATCH_DESIGNS: `evaluate_batch` on (the pickled problem, designs), which any process can run.
+Along trajectories, the per-sample pieces and objectives come from one compiled function of
+(sample, design), a design per row (compute.batch.Batch): a generation is a few C calls.
+
+The hypervolume of each generation's feasible front is taken against a reference point fixed for
+the run: the nadir of the first generation with feasible designs (their worst value of each
+objective) plus REFERENCE_MARGIN of their range in each objective. Objectives are reported as
+minimised: the gci objective is −GCI (the mean of 3/κ_F over the region's samples).
+"""
+import hashlib
+import math
+import pickle
+import random
+import time
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from ..compute.batch import Batch
+from ..core.errors import InputError, choice, count, describe, instance
+from ..core.files import atomic_write, check_input, check_output
+from ..core.progress import Progress, resolve
+from ..core.tolerances import FEASIBILITY_TOL
+from ..core.types import FloatArray, StrPath
+from ..model.energy import DEFAULT_METRIC, METRICS
+from .distributed import Evaluator, SerialEvaluator
+from .objectives import OBJECTIVES, Block
+from .optimize import Design, DesignProblem, content_key, interrupts_raised, ipopt_options
+
+#: The name that stands for the problem's energy metric (its `metric`, or DEFAULT_METRIC).
+ENERGY = "energy"
+#: Designs per item an Evaluator maps (a batch's compiled calls amortise over them).
+BATCH_DESIGNS = 64
+#: The pymoo inequality of a constraint that is not defined at a design (NaN: an unreachable sample).
+UNDEFINED = 1.0
+#: A polished point counts as dominating its GA point if each objective is at most the GA's plus
+#: this share of its magnitude (IPOPT meets the ε bounds to its constraint tolerance, not exactly).
+POLISH_RTOL = 1e-7
+#: The reference point lies this share of the first feasible generation's range beyond its nadir.
+REFERENCE_MARGIN = 0.1
+DEFAULT_POPULATION = 40
+DEFAULT_GENERATIONS = 30
+#: IPOPT's tolerance and seconds per polishing solve.
+POLISH_TOL = 1e-8
+POLISH_TIME_BUDGET = 60.0
+CHECKPOINT_FORMAT = "rrrt-pareto-checkpoint-1"
+#: The settings a resumed run must share with the checkpoint's.
+_SETTINGS = ("problem", "objectives", "population", "generations", "seed")
+
+
+def objective_names(problem: DesignProblem, objectives: Sequence[str]) -> tuple[str, ...]:
+    """The objectives' names as the problem's metrics: ENERGY resolved, each known, two to four, none twice."""
+    if isinstance(objectives, str) or not isinstance(objectives, (tuple, list)):
+        raise InputError(f"objectives must be a list of 2 to 4 names, got {describe(objectives)}")
+    known = (ENERGY, *OBJECTIVES)
+    energy = problem.metric if isinstance(problem.metric, str) and problem.metric in METRICS else DEFAULT_METRIC
+    names = tuple(energy if choice("objective", name, known) == ENERGY else name for name in objectives)
+    if not 2 <= len(names) <= 4:
+        raise InputError(f"a Pareto front needs 2 to 4 objectives, got {len(names)} ({', '.join(names) or 'none'})")
+    if len(set(names)) < len(names):
+        raise InputError(f"an objective is named twice: {', '.join(names)} (energy stands for '{energy}')")
+    return names
+
+
+# --- evaluation of batches of designs --------------------------------------------------------------
+
+class BatchEvaluation:
+    """A problem's objectives (F, designs x objectives) and constraint margins (designs x blocks: the
+    worst g over each block's samples over its scale, feasible ≤ 0) at many designs at once."""
+
+    def __init__(self, problem: DesignProblem) -> None:
+        self.problem = problem
+        along = bool(problem.trajectories)
+        self.pieces = problem.constraint_pieces
+        self.objectives = problem.objectives
+        self.sample_pieces = [p for p in self.pieces if along and p.per_sample]
+        self.sample_objectives = [o for o in self.objectives if along and getattr(o, "per_sample", False)]
+        # The labels and scales of the blocks of the other pieces, in order, from the robot's own design.
+        start = Design(problem, np.asarray(problem.start, dtype=float))
+        self._other_blocks = [[(label, scale) for label, _, scale in piece.blocks(start)]
+                              for piece in self.pieces if piece not in self.sample_pieces]
+        compiled: tuple[Batch | None, list, list] = self._compile() if along else (None, [], [])
+        self._batch, self._sample_blocks, self._objective_rows = compiled
+        blocks = [(label, scale) for label, _, scale in self._sample_blocks]
+        blocks += [b for piece in self._other_blocks for b in piece]
+        #: per constraint column its label (unique) and scale; the last column: "objectives defined"
+        self.labels = tuple(_unique([label for label, _ in blocks]) + ["objectives defined"])
+        self.scales = np.array([scale for _, scale in blocks] + [1.0])
+
+    def _compile(self) -> tuple[Batch, list, list]:
+        problem = self.problem
+        x = ca.SX.sym("x", len(problem.parameters))
+        sample = [ca.SX.sym(name, 3) for name in ("p", "pd", "pdd")]
+        d = Design(problem, x, sample=[s.T for s in sample])
+        rows, blocks, objective_rows, start = [], [], [], 0
+        for piece in self.sample_pieces:
+            for label, g, scale in piece.blocks(d):
+                blocks.append((label, range(start, start + g.numel()), scale))
+                rows.append(ca.vec(g))
+                start += g.numel()
+        for objective in self.sample_objectives:
+            value = ca.vec(objective.sample_rows(d))
+            objective_rows.append(range(start, start + value.numel()))
+            rows.append(value)
+            start += value.numel()
+        f = ca.Function("rrrt_pareto_sample", [*sample, x], [ca.densify(ca.vertcat(*rows))], ["p", "pd", "pdd", "x"],
+                        ["y"])
+        return Batch(f, quick=True), blocks, objective_rows
+
+    def __call__(self, X: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(F, margins) at the designs X (rows); F is +inf where a design is infeasible."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        B, problem = len(X), self.problem
+        F = np.full((B, len(self.objectives)), np.nan)
+        margins = np.full((B, len(self.labels)), np.nan)
+        column = 0
+        if self._batch is not None:
+            p, pd, pdd, w = problem.samples
+            n = len(p)
+            y, = self._batch(*(np.tile(a, (B, 1)) for a in (p, pd, pdd)), np.repeat(X, n, axis=0))
+            y = y.reshape(B, n, -1)
+            for label, rows, scale in self._sample_blocks:
+                margins[:, column] = _worst(y[:, :, rows.start:rows.stop]) / scale
+                column += 1
+            for objective, rows in zip(self.sample_objectives, self._objective_rows):
+                with np.errstate(invalid="ignore"):
+                    F[:, self.objectives.index(objective)] = objective.reduce(y[:, :, rows.start:rows.stop], w)
+        others = [p for p in self.pieces if p not in self.sample_pieces]
+        rest = [o for o in self.objectives if o not in self.sample_objectives]
+        if others or rest:
+            for i, x in enumerate(X):
+                d, c = Design(problem, x), column
+                for piece, blocks in zip(others, self._other_blocks):
+                    for (_, g, scale), _ in zip(piece.blocks(d), blocks):
+                        margins[i, c] = _worst(np.asarray(g, dtype=float)[None])[0] / scale
+                        c += 1
+                for objective in rest:
+                    F[i, self.objectives.index(objective)] = objective.value(d).value
+        margins[:, -1] = np.where(np.all(np.isfinite(F), axis=1), 0.0, np.nan)
+        feasible = np.all(margins <= FEASIBILITY_TOL / self.scales, axis=1)
+        F[~feasible] = np.inf
+        return F, margins
+
+    def inequalities(self, margins: FloatArray) -> FloatArray:
+        """pymoo's inequalities G ≤ 0 from the margins: the same feasibility as optimize.evaluate (every g
+        ≤ FEASIBILITY_TOL), UNDEFINED where a margin is not defined."""
+        G = margins - FEASIBILITY_TOL / self.scales
+        return np.where(np.isfinite(G), G, UNDEFINED)
+
+
+def _unique(labels: list[str]) -> list[str]:
+    """The labels, a repeated one numbered."""
+    seen: dict[str, int] = {}
+    out = []
+    for label in labels:
+        seen[label] = seen.get(label, 0) + 1
+        out.append(label if seen[label] == 1 else f"{label} ({seen[label]})")
+    return out
+
+
+def _worst(g: FloatArray) -> FloatArray:
+    """The largest value of each design's block (designs x ...), NaN where any is not finite."""
+    flat = g.reshape(len(g), -1)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.all(np.isfinite(flat), axis=1), flat.max(axis=1, initial=-np.inf), np.nan)
+
+
+#: BatchEvaluations of the problems last seen by this process, by the digest of their pickle.
+_EVALUATIONS: dict[str, BatchEvaluation] = {}
+_EVALUATIONS_KEPT = 4
+
+
+def evaluation_of(blob: bytes) -> BatchEvaluation:
+    """The BatchEvaluation of the pickled problem `blob`, built once per process."""
+    key = hashlib.sha256(blob).hexdigest()
+    if key not in _EVALUATIONS:
+        _EVALUATIONS[key] = BatchEvaluation(pickle.loads(blob))
+        while len(_EVALUATIONS) > _EVALUATIONS_KEPT:
+            del _EVALUATIONS[next(iter(_EVALUATIONS))]
+    return _EVALUATIONS[key]
+
+
+def evaluate_batch(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """(F, margins) of the designs of item = (pickled problem, designs): what an Evaluator maps."""
+    blob, X = item
+    return evaluation_of(blob)(X)
+
+
+def _evaluate(evaluator: Evaluator, blob: bytes, X: FloatArray) -> tuple[FloatArray, FloatArray]:
+    items = [(blob, X[i:i + BATCH_DESIGNS]) for i in range(0, len(X), BATCH_DESIGNS)]
+    results = evaluator.map(evaluate_batch, items)
+    return np.vstack([F for F, _ in results]), np.vstack([m for _, m in results])
+
+
+# --- results ---------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """A point of the front: the design, its objectives (as minimised) and constraint margins
+    (label -> worst g over scale, ≤ 0 feasible), whether IPOPT polished it (and converged: kkt),
+    why not (None if it did), and the GA point it came from."""
+
+    x: FloatArray
+    objectives: FloatArray
+    constraints: dict
+    polished: bool
+    kkt: bool
+    reason: str | None
+    ga_x: FloatArray
+    ga_objectives: FloatArray
+
+
+@dataclass(frozen=True)
+class ParetoResult:
+    """rrrt.pareto's result: the polished front (sorted by the first objective), the GA's last front,
+    the hypervolume per generation and of the polished front (against `reference`), and the run's
+    settings and counts."""
+
+    problem: DesignProblem
+    objectives: tuple
+    front: tuple
+    ga_front: tuple
+    hypervolume: tuple
+    polished_hypervolume: float
+    reference: FloatArray | None
+    seed: int
+    population: int
+    generations: int
+    evaluations: int
+    algorithm: str
+    seconds: float
+
+
+def non_dominated(F: FloatArray) -> FloatArray:
+    """Mask of the rows of F (minimised) that no other row dominates (a duplicate keeps its first)."""
+    F = np.asarray(F, dtype=float)
+    keep = np.ones(len(F), dtype=bool)
+    for i in range(len(F)):
+        others = np.delete(np.arange(len(F)), i)
+        dominated = np.all(F[others] <= F[i], axis=1) & np.any(F[others] < F[i], axis=1)
+        duplicate = np.all(F[others] == F[i], axis=1) & (others < i)
+        keep[i] = not np.any(dominated | duplicate)
+    return keep
+
+
+def hypervolume(F: FloatArray, reference: FloatArray | None) -> float:
+    """pymoo's hypervolume of the points F (minimised) dominated by `reference`; 0 for none."""
+    from pymoo.indicators.hv import HV
+
+    F = np.asarray(F, dtype=float).reshape(-1, 0 if reference is None else len(reference))
+    if reference is None or not len(F):
+        return 0.0
+    inside = F[np.all(F < reference, axis=1)]
+    return float(HV(ref_point=reference)(inside)) if len(inside) else 0.0
+
+
+def reference_point(F: FloatArray) -> FloatArray:
+    """The run's reference point from the feasible designs F of its first generation with any."""
+    nadir, ideal = F.max(axis=0), F.min(axis=0)
+    span = np.where(nadir > ideal, nadir - ideal, np.maximum(np.abs(nadir), 1.0))
+    return nadir + REFERENCE_MARGIN * span
+
+
+# --- the search ------------------------------------------------------------------------------------
+
+@dataclass
+class _State:
+    """What a checkpoint holds: the algorithm (population included), the generations done, the RNG
+    states pymoo draws from (NumPy's and Python's global ones), the hypervolume history, the
+    evaluation count and the reference point; `settings` identify the run."""
+
+    settings: dict
+    algorithm: Any
+    generation: int
+    rng: tuple
+    hypervolume: list
+    evaluations: int
+    reference: FloatArray | None
+
+
+@contextmanager
+def _rng(state: _State) -> Iterator[None]:
+    """pymoo draws from the global RNGs: the run's own states inside, the caller's kept outside."""
+    outside = np.random.get_state(), random.getstate()
+    np.random.set_state(state.rng[0])
+    random.setstate(state.rng[1])
+    try:
+        yield
+    finally:
+        state.rng = np.random.get_state(), random.getstate()
+        np.random.set_state(outside[0])
+        random.setstate(outside[1])
+
+
+def _algorithm(n_objectives: int, population: int) -> Any:
+    from pymoo.algorithms.moo.nsga2 import NSGA2
+    from pymoo.algorithms.moo.nsga3 import NSGA3
+    from pymoo.util.ref_dirs import get_reference_directions
+
+    if n_objectives == 2:
+        return NSGA2(pop_size=population)
+    # As many Das–Dennis directions as the population holds.
+    partitions = max(p for p in range(1, population + 1) if math.comb(p + n_objectives - 1, n_objectives - 1) <= population)
+    return NSGA3(get_reference_directions("das-dennis", n_objectives, n_partitions=partitions), pop_size=population)
+
+
+def _new_state(settings: dict, problem: DesignProblem, evaluation: BatchEvaluation) -> _State:
+    from pymoo.core.problem import Problem
+
+    algorithm = _algorithm(len(settings["objectives"]), settings["population"])
+    outside = np.random.get_state(), random.getstate()
+    shape = Problem(n_var=len(problem.parameters), n_obj=len(settings["objectives"]),
+                    n_ieq_constr=len(evaluation.labels), xl=np.asarray(problem.lower, dtype=float),
+                    xu=np.asarray(problem.upper, dtype=float))
+    algorithm.setup(shape, termination=("n_gen", settings["generations"]), seed=settings["seed"], verbose=False)
+    state = _State(settings, algorithm, 0, (np.random.get_state(), random.getstate()), [], 0, None)
+    np.random.set_state(outside[0])
+    random.setstate(outside[1])
+    return state
+
+
+def _load(resume: StrPath, settings: dict) -> _State:
+    """The state of checkpoint `resume`, refused unless it is one of this very run."""
+    path = check_input(resume, "checkpoint", "a checkpoint written by rrrt pareto --checkpoint")
+    try:
+        with open(path, "rb") as fh:
+            state = pickle.load(fh)
+    except FileNotFoundError:
+        raise InputError(f"checkpoint {path} does not exist; expected a file written by --checkpoint") from None
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+        raise InputError(f"checkpoint {path} cannot be read ({exc}); expected a file written by --checkpoint") from None
+    if not (isinstance(state, dict) and state.get("format") == CHECKPOINT_FORMAT):
+        raise InputError(f"{path} is not a checkpoint of rrrt pareto (format {CHECKPOINT_FORMAT})")
+    state = state["state"]
+    differ = [name for name in _SETTINGS if state.settings[name] != settings[name]]
+    if differ:
+        raise InputError(f"checkpoint {path} is of another run: its {', '.join(differ)} differ; resume with the "
+                         "problem, objectives, population, generations and seed it was written with")
+    return state
+
+
+def _save(path: Path, state: _State) -> None:
+    with atomic_write(path, "wb") as fh:
+        pickle.dump({"format": CHECKPOINT_FORMAT, "state": state}, fh, protocol=pickle.HIGHEST_PROTOCOL)
+
+
+def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = DEFAULT_POPULATION,
+           generations: int = DEFAULT_GENERATIONS, seed: int = 0, evaluator: Evaluator | None = None,
+           checkpoint: StrPath | None = None, resume: StrPath | None = None, progress: Progress | None = None,
+           overwrite: bool = False) -> ParetoResult:
+    """The Pareto front of `objectives` over the design problem's box, under all its constraints.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The design space, trajectories, region and constraint pieces; its metric names the energy
+        metric that "energy" stands for.
+    objectives : sequence of str
+        2 to 4 names of objectives.OBJECTIVES (or "energy"), all minimised (gci as −GCI).
+    population, generations : int
+        NSGA-II's (2 objectives) or NSGA-III's (3-4) population and number of generations.
+    seed : int
+        The seed (≥ 0) of pymoo's random draws: the same seed gives the same front.
+    evaluator : Evaluator, optional
+        Where the generations' batches are evaluated (default: a SerialEvaluator, in this process).
+    checkpoint : path, optional
+        A file the run's state is written to, atomically, after each generation.
+    resume : path, optional
+        A checkpoint of the same run (problem, objectives, population, generations, seed) to go on from.
+    progress : core.progress.Progress, optional
+        Reports each generation (the hypervolume as its status) and each polishing solve.
+    overwrite : bool
+        Whether an existing `checkpoint` (other than `resume`) may be replaced.
+
+    Returns
+    -------
+    ParetoResult
+
+    Raises
+    ------
+    InputError
+        Before any work, for an unknown objective, fewer than 2 or more than 4, an objective the
+        problem cannot serve (a drive's or a region's without one), a bad count or seed, or a
+        checkpoint that exists or is of another run.
+
+    Examples
+    --------
+    >>> import rrrt_runtime as rrrt
+    >>> from rrrt_runtime.model.trajectory import circle
+    >>> problem = rrrt.DesignProblem(rrrt.preset("thesis-dynamics"), circle(samples=21), ("L1", "L3"),
+    ...                              (0.3, 0.6), (0.6, 1.2))
+    >>> result = rrrt.pareto(problem, ["energy", "size"], population=8, generations=2)  # doctest: +SKIP
+    """
+    begin = time.perf_counter()
+    instance("problem", problem, DesignProblem)
+    names = objective_names(problem, objectives)
+    problem = replace(problem, metric=names)
+    population = count("population", population, 4, 100_000)
+    generations = count("generations", generations, 1, 100_000)
+    seed = count("seed", seed, 0, 2 ** 32 - 1)
+    if evaluator is not None and not isinstance(evaluator, Evaluator):
+        raise InputError(f"evaluator must have map(function, items) and close(), got {describe(evaluator)}")
+    target = None
+    if checkpoint is not None:
+        same = resume is not None and Path(resume).exists() and Path(checkpoint).exists() and \
+            Path(checkpoint).samefile(resume)
+        target = check_output(checkpoint, overwrite or same, "give --force to replace it, or --resume it")
+    settings = {"problem": content_key(problem), "objectives": names, "population": population,
+                "generations": generations, "seed": seed}
+    loaded = None if resume is None else _load(resume, settings)
+    progress = resolve(progress)
+    evaluation = BatchEvaluation(problem)
+    state = loaded or _new_state(settings, problem, evaluation)
+    blob = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+    own = evaluator is None
+    evaluator = SerialEvaluator() if evaluator is None else evaluator
+    kind = "NSGA-II" if len(names) == 2 else "NSGA-III"
+    try:
+        with progress.start(f"{kind} generations", generations, "generation") as bar:
+            bar.update(state.generation, f"resumed at generation {state.generation}" if loaded else None)
+            while state.generation < generations:
+                _generation(state, evaluation, evaluator, blob)
+                if target is not None:
+                    _save(target, state)
+                bar.update(1, f"hypervolume {state.hypervolume[-1]:.6g}, {len(_ga_front(state)[0])} on the front")
+        X, F = _ga_front(state)
+        front = _polish(problem, evaluation, X, F, progress)
+    finally:
+        if own:
+            evaluator.close()
+    reference = state.reference
+    return ParetoResult(problem, names, tuple(front), tuple(zip(X, F)), tuple(state.hypervolume),
+                        hypervolume(np.array([p.objectives for p in front]), reference), reference, seed, population,
+                        generations, state.evaluations, kind, time.perf_counter() - begin)
+
+
+def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator, blob: bytes) -> None:
+    """One generation: pymoo asks, the evaluator evaluates, pymoo tells; the hypervolume noted."""
+    with _rng(state):
+        offspring = state.algorithm.ask()
+    X = offspring.get("X")
+    F, margins = _evaluate(evaluator, blob, X)
+    offspring.set("F", F, "G", evaluation.inequalities(margins))
+    with _rng(state):
+        state.algorithm.tell(infills=offspring)
+    state.generation += 1
+    state.evaluations += len(X)
+    feasible = F[np.all(np.isfinite(F), axis=1)]
+    if state.reference is None and len(feasible):
+        state.reference = reference_point(feasible)
+    state.hypervolume.append(hypervolume(_ga_front(state)[1], state.reference))
+
+
+def _ga_front(state: _State) -> tuple[FloatArray, FloatArray]:
+    """The feasible non-dominated designs of the algorithm's population and their objectives."""
+    opt = state.algorithm.opt
+    if opt is None or not len(opt):
+        return np.zeros((0, state.algorithm.problem.n_var)), np.zeros((0, state.algorithm.problem.n_obj))
+    X, F = opt.get("X"), opt.get("F")
+    keep = np.all(np.isfinite(F), axis=1)
+    X, F = X[keep], F[keep]
+    keep = non_dominated(F)
+    return X[keep], F[keep]
+
+
+# --- polishing -------------------------------------------------------------------------------------
+
+class _Polish:
+    """IPOPT's ε-constraint NLP: minimise the first objective over [x, slacks] subject to every
+    constraint piece, each objective's NLP form, and the others' objectives ≤ ε (a parameter)."""
+
+    def __init__(self, problem: DesignProblem) -> None:
+        self.problem, self.n = problem, len(problem.parameters)
+        x = ca.MX.sym("x", self.n)
+        d = Design(problem, x)
+        forms = [o.nlp(d) for o in problem.objectives]
+        eps = ca.MX.sym("eps", len(forms) - 1)
+        g = [ca.vec(b.g) for piece in problem.constraint_pieces for b in piece.blocks(d)]
+        g += [ca.vec(c) for form in forms for c in form.constraints]
+        g += [forms[j].objective - eps[j - 1] for j in range(1, len(forms))]
+        self.forms = forms
+        self.lbz = np.concatenate([problem.lower, *(np.tile(f.slack_lower, f.slack.shape[1]) for f in forms)])
+        self.ubz = np.concatenate([problem.upper, np.full(len(self.lbz) - self.n, np.inf)])
+        z = ca.vertcat(x, *(ca.vec(f.slack) for f in forms))
+        gg = ca.vertcat(*g)
+        self.ng = gg.shape[0]
+        self.solver = ca.nlpsol("rrrt_pareto_polish", "ipopt", {"x": z, "f": forms[0].objective, "g": gg, "p": eps},
+                                ipopt_options(POLISH_TOL, POLISH_TIME_BUDGET))
+
+    def run(self, x0: FloatArray, f0: FloatArray) -> tuple[FloatArray, str, bool]:
+        """(x, IPOPT's status, success) of the solve from x0 with ε the other objectives' values f0[1:]."""
+        d = Design(self.problem, x0)
+        with np.errstate(all="ignore"):
+            starts = [np.asarray(f.slack_start(d), dtype=float).ravel() for f in self.forms]
+        s0 = np.concatenate(starts) if starts else np.zeros(0)
+        if not np.all(np.isfinite(s0)):
+            s0 = np.zeros(len(self.lbz) - self.n)
+        with interrupts_raised():
+            sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=np.zeros(self.ng),
+                              p=f0[1:])
+        stats = self.solver.stats()
+        return np.asarray(sol["x"]).ravel()[:self.n], str(stats["return_status"]), bool(stats["success"])
+
+
+def _polish(problem: DesignProblem, evaluation: BatchEvaluation, X: FloatArray, F: FloatArray,
+            progress: Progress) -> list[FrontPoint]:
+    """Every GA point polished (or not, with the reason), the non-dominated ones by the first objective."""
+    names = problem.metrics
+    if not len(X):
+        return []
+    with progress.start("setting up IPOPT: the ε-constraint NLP", unit=None):
+        solve = _Polish(problem)
+    points = []
+    with progress.start("IPOPT polishing the front", len(X), "point") as bar:
+        for x0, f0 in zip(X, F):
+            x, status, success = solve.run(np.asarray(x0, dtype=float), f0)
+            (f,), (margins,) = evaluation(x[None])
+            worse = [f"worse in {name} ({a:.6g} > {b:.6g})" for name, a, b in zip(names, f, f0)
+                     if not a <= b + POLISH_RTOL * max(abs(b), 1.0)]
+            reason = (f"IPOPT: {status}" if not success else "infeasible at the exact check" if not np.all(np.isfinite(f))
+                      else "; ".join(worse) if worse else None)
+            if reason is not None:
+                x, f = np.asarray(x0, dtype=float), f0
+                (_,), (margins,) = evaluation(x[None])
+            points.append(FrontPoint(x, np.asarray(f, dtype=float), dict(zip(evaluation.labels[:-1], margins[:-1].tolist())),
+                                     reason is None, reason is None and success, reason, np.asarray(x0, dtype=float),
+                                     np.asarray(f0, dtype=float)))
+            bar.update(1, "polished" if reason is None else reason)
+    keep = non_dominated(np.array([p.objectives for p in points]))
+    return sorted((p for p, k in zip(points, keep) if k), key=lambda p: tuple(p.objectives))
