@@ -36,7 +36,7 @@ from .common import PROG, Parser, add_quiet_option, to_stderr, warn, write_json
 from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
-COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
+COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "pareto", "size", "plan", "accuracy", "stiffness",
             "modes", "loads", "export", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic): one for every Topic.
 HINTS = {

@@ -25,10 +25,6 @@ HELP = "energy-optimal design: link lengths that minimise the drives' energy"
 
 
 def add_parser(subparsers: Subparsers) -> None:
-    from ..design.objectives import REGION_METRICS
-    from ..design.optimize import PARAMETERS
-    from ..model.energy import METRICS
-
     p = subparsers.add_parser(
         "optimize", help=HELP,
         description="Minimise an energy metric of the drives along the trajectories over design parameters "
@@ -37,6 +33,31 @@ def add_parser(subparsers: Subparsers) -> None:
                     "parameter, a grid search over the same range is reported beside the optimum.")
     add_common_options(p, robot=True)
     add_trajectory_options(p, multiple=True)
+    add_problem_options(p)
+    p.add_argument("--grid-step", type=finite_float, default=None,
+                   help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
+    p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
+                   help="seconds after which no further IPOPT start runs, and a running one stops "
+                        f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
+    p.add_argument("--max-starts", type=int, default=defaults.OPTIMIZE_MAX_STARTS,
+                   help=f"at most this many IPOPT starts (default {defaults.OPTIMIZE_MAX_STARTS})")
+    p.add_argument("--compiled", action="store_true",
+                   help="solve through the problem's compiled design kernel: the same optimum, several times "
+                        "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
+                        "energy metrics with per-sample constraints only")
+    p.add_argument("--plot", metavar="DIR", type=file_name,
+                   help="write the energy against the parameter as a PNG file (L3 on the thesis circle: its figure 3-11)")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def add_problem_options(p: argparse.ArgumentParser) -> None:
+    """The options of a design problem (problem_from_args): parameters, bounds, metric, region, margins
+    and bounds; rrrt optimize and rrrt pareto share them."""
+    from ..design.objectives import REGION_METRICS
+    from ..design.optimize import PARAMETERS
+    from ..model.energy import METRICS
+
     p.add_argument("--parameter", action="append", choices=tuple(PARAMETERS),
                    help="design parameter (default L3: all three legs; L3_1..L3_3 one leg each; a section dimension "
                         "SHAPE_DIMENSION_LINK, e.g. tube_outer_3, rod_diameter_1, rectangle_height_2, the same on "
@@ -59,8 +80,6 @@ def add_parser(subparsers: Subparsers) -> None:
                         "and clear of direct and constraint singularities")
     p.add_argument("--region-spacing", type=finite_float, metavar="M",
                    help=f"largest distance between neighbouring samples of the region, m (default {defaults.REGION_SPACING:g})")
-    p.add_argument("--grid-step", type=finite_float, default=None,
-                   help="step of the grid search reported beside the optimum, m (default: 1/100 of the range)")
     p.add_argument("--margin-cos", type=finite_float, default=defaults.MARGIN_COS_THETA2,
                    help=f"keep |cos theta2| <= 1 - margin on every sample (default {defaults.MARGIN_COS_THETA2:g})")
     p.add_argument("--margin-y", type=finite_float, default=defaults.MARGIN_Y,
@@ -77,19 +96,6 @@ def add_parser(subparsers: Subparsers) -> None:
     p.add_argument("--min-safety-factor", type=finite_float, metavar="S",
                    help="keep the von Mises stress <= yield / S in every link at every sample (a robot with "
                         "[sections] and a yield strength; the loads of rrrt loads)")
-    p.add_argument("--time-budget", type=finite_float, default=defaults.OPTIMIZE_TIME_BUDGET,
-                   help="seconds after which no further IPOPT start runs, and a running one stops "
-                        f"(default {defaults.OPTIMIZE_TIME_BUDGET:g})")
-    p.add_argument("--max-starts", type=int, default=defaults.OPTIMIZE_MAX_STARTS,
-                   help=f"at most this many IPOPT starts (default {defaults.OPTIMIZE_MAX_STARTS})")
-    p.add_argument("--compiled", action="store_true",
-                   help="solve through the problem's compiled design kernel: the same optimum, several times "
-                        "faster once compiled (seconds to tens of seconds, once per problem structure, cached); "
-                        "energy metrics with per-sample constraints only")
-    p.add_argument("--plot", metavar="DIR", type=file_name,
-                   help="write the energy against the parameter as a PNG file (L3 on the thesis circle: its figure 3-11)")
-    p.add_argument("--force", action="store_true", help="overwrite existing output files")
-    p.set_defaults(handler=run)
 
 
 def _unit(parameter):
@@ -123,24 +129,27 @@ def _default_range(name):
     return defaults.SECTION_RANGE if name in SECTION_PARAMETERS else (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER)
 
 
-def problem_from_args(args):
+def problem_from_args(args, metric=None, along=None):
+    """The DesignProblem of the options: of `metric` (default --metric; a tuple for several objectives),
+    along the trajectories given or, if `along` (default: unless the metric is a region's), the default one."""
     from ..analysis.workspace import parse_region
     from ..design.objectives import REGION_METRICS, SafetyFactor
     from ..design.optimize import DesignProblem, Margins
 
+    metric = args.metric if metric is None else metric
     parameters = tuple(args.parameter or defaults.DESIGN_PARAMETERS)
     lower, upper = zip(*(_default_range(name) for name in parameters))
     constraints = () if args.min_safety_factor is None else (SafetyFactor(args.min_safety_factor),)
-    if args.metric in REGION_METRICS and args.workspace is None:
-        raise InputError(f"--metric {args.metric} is a property of a region: give one with --workspace")
+    if isinstance(metric, str) and metric in REGION_METRICS and args.workspace is None:
+        raise InputError(f"--metric {metric} is a property of a region: give one with --workspace")
     if args.region_spacing is not None and args.workspace is None:
         raise InputError("--region-spacing applies to the region of --workspace, which is not given")
     # A region's own metrics need no trajectory: only those given are kept.
-    given = args.trajectory or args.trajectory_file or args.metric not in REGION_METRICS
+    given = args.trajectory or args.trajectory_file or (metric not in REGION_METRICS if along is None else along)
     return DesignProblem(
         robot_from_args(args), tuple(trajectories_from_args(args)) if given else (), parameters,
         _bounds(args.lower, lower, "lower"), _bounds(args.upper, upper, "upper"),
-        args.metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
+        metric, Margins(args.margin_cos, args.margin_y, args.max_torque, args.max_condition,
                              args.margin_parallel, args.ratings),
         region=None if args.workspace is None else parse_region(args.workspace), region_spacing=defaults.REGION_SPACING if args.region_spacing is None else args.region_spacing,
         constraints=constraints)

@@ -66,12 +66,24 @@ CHECKPOINT_FORMAT = "rrrt-pareto-checkpoint-1"
 _SETTINGS = ("problem", "objectives", "population", "generations", "seed")
 
 
-def objective_names(problem: DesignProblem, objectives: Sequence[str]) -> tuple[str, ...]:
-    """The objectives' names as the problem's metrics: ENERGY resolved, each known, two to four, none twice."""
+#: The units of the objectives other than the energy metrics' (model.energy.UNITS), as minimised.
+UNITS = {"gci": "1", "size": "m", "mass": "kg", "peak_torque": "N·m"}
+
+
+def objective_unit(name: str) -> str:
+    """The unit objective `name` is reported in."""
+    from ..model.energy import UNITS as ENERGY_UNITS
+
+    return ENERGY_UNITS.get(name, UNITS.get(name, "1"))
+
+
+def objective_names(metric: str | tuple, objectives: Sequence[str]) -> tuple[str, ...]:
+    """The objectives' names as a problem's metrics: ENERGY resolved to `metric` (a problem's) if that is an
+    energy metric, else to DEFAULT_METRIC; each known, two to four, none twice."""
     if isinstance(objectives, str) or not isinstance(objectives, (tuple, list)):
         raise InputError(f"objectives must be a list of 2 to 4 names, got {describe(objectives)}")
     known = (ENERGY, *OBJECTIVES)
-    energy = problem.metric if isinstance(problem.metric, str) and problem.metric in METRICS else DEFAULT_METRIC
+    energy = metric if isinstance(metric, str) and metric in METRICS else DEFAULT_METRIC
     names = tuple(energy if choice("objective", name, known) == ENERGY else name for name in objectives)
     if not 2 <= len(names) <= 4:
         raise InputError(f"a Pareto front needs 2 to 4 objectives, got {len(names)} ({', '.join(names) or 'none'})")
@@ -241,6 +253,8 @@ class ParetoResult:
     hypervolume: tuple
     polished_hypervolume: float
     reference: FloatArray | None
+    #: the objectives at the robot's own design (DesignSpace.start), None if it is infeasible
+    start: FloatArray | None
     seed: int
     population: int
     generations: int
@@ -411,7 +425,7 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
     """
     begin = time.perf_counter()
     instance("problem", problem, DesignProblem)
-    names = objective_names(problem, objectives)
+    names = objective_names(problem.metric, objectives)
     problem = replace(problem, metric=names)
     population = count("population", population, 4, 100_000)
     generations = count("generations", generations, 1, 100_000)
@@ -447,8 +461,10 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
         if own:
             evaluator.close()
     reference = state.reference
+    (start,), _ = evaluation(np.asarray(problem.start, dtype=float)[None])
     return ParetoResult(problem, names, tuple(front), tuple(zip(X, F)), tuple(state.hypervolume),
-                        hypervolume(np.array([p.objectives for p in front]), reference), reference, seed, population,
+                        hypervolume(np.array([p.objectives for p in front]), reference), reference,
+                        start if np.all(np.isfinite(start)) else None, seed, population,
                         generations, state.evaluations, kind, time.perf_counter() - begin)
 
 

@@ -1,0 +1,172 @@
+"""`rrrt pareto`: the trade-off between 2 to 4 design objectives, explored by pymoo and polished by IPOPT."""
+import argparse
+import tomllib
+from importlib import resources
+from typing import Any
+
+import numpy as np
+
+from ..core.errors import InputError
+from .common import (
+    Result,
+    Subparsers,
+    add_common_options,
+    add_trajectory_options,
+    file_name,
+    robot_json,
+)
+from .optimize import add_problem_options, problem_from_args
+
+#: The one-line help of the command (rrrt --help lists it without importing the command's library).
+HELP = "Pareto fronts: the trade-off between 2 to 4 design objectives (NSGA-II/III, polished by IPOPT)"
+
+
+def add_parser(subparsers: Subparsers) -> None:
+    from ..design.objectives import OBJECTIVES
+    from ..design.pareto import DEFAULT_GENERATIONS, DEFAULT_POPULATION, ENERGY
+
+    p = subparsers.add_parser(
+        "pareto", help=HELP,
+        description="The Pareto front of 2 to 4 objectives over the design parameters, under every constraint "
+                    "of rrrt optimize: NSGA-II (2 objectives) or NSGA-III (3-4) explores the box, then IPOPT "
+                    "polishes each front point (an epsilon-constraint solve: the first objective minimised with "
+                    "the others at most their values there, exact derivatives). Objectives are minimised; gci "
+                    "is reported as -GCI. SI units.")
+    add_common_options(p, robot=True)
+    add_trajectory_options(p, multiple=True)
+    p.add_argument("--objective", action="append", choices=(ENERGY, *OBJECTIVES), required=True,
+                   help="an objective (repeat, 2 to 4): energy (the --metric), an energy metric by name, size "
+                        "(L1 + L2 + L3, m), gci (with --workspace), mass (moving mass, kg), peak_torque (motor "
+                        "side, N·m, a robot with a [drive])")
+    add_problem_options(p)
+    p.add_argument("--population", type=int, default=DEFAULT_POPULATION,
+                   help=f"designs per generation (default {DEFAULT_POPULATION})")
+    p.add_argument("--generations", type=int, default=DEFAULT_GENERATIONS,
+                   help=f"generations (default {DEFAULT_GENERATIONS})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the genetic search: the same seed, the same front "
+                                                       "(default 0)")
+    p.add_argument("--workers", type=int, default=1, help="processes evaluating the generations (only 1, this "
+                                                          "process, for now)")
+    p.add_argument("--checkpoint", metavar="FILE", type=file_name,
+                   help="write the search's state to FILE after each generation (atomically)")
+    p.add_argument("--resume", metavar="FILE", type=file_name,
+                   help="go on from a checkpoint of the same run (the same options)")
+    p.add_argument("--plot", metavar="DIR", type=file_name,
+                   help="write the front, the designs' parallel coordinates and the hypervolume history as PNG files")
+    p.add_argument("--export-design", nargs=2, metavar=("K", "FILE.toml"),
+                   help="write front point K (1 = the first of the front, by the first objective) as a robot file")
+    p.add_argument("--force", action="store_true", help="overwrite existing output files")
+    p.set_defaults(handler=run)
+
+
+def _export_target(args: argparse.Namespace) -> tuple[int, Any] | None:
+    """(K, the checked path) of --export-design, None without it."""
+    from ..core.files import check_output
+
+    if args.export_design is None:
+        return None
+    k, path = args.export_design
+    if not k.isdigit() or int(k) < 1:
+        raise InputError(f"--export-design K must be a whole number >= 1 (a front point), got {k!r}")
+    return int(k), check_output(path, args.force)
+
+
+def _robot_source(args: argparse.Namespace) -> dict:
+    """The parsed robot file of --robot or --preset."""
+    from ..model.robot import DEFAULT_PRESET
+
+    if getattr(args, "robot", None) is not None:
+        with open(args.robot, "rb") as fh:
+            return tomllib.load(fh)
+    name = args.preset or DEFAULT_PRESET
+    return tomllib.loads(resources.files("rrrt_runtime").joinpath("presets", f"{name}.toml").read_text("utf-8"))
+
+
+def run(args: argparse.Namespace) -> Result:
+    from ..design.objectives import OBJECTIVES
+    from ..design.pareto import ENERGY, objective_names, objective_unit, pareto
+    from ..present.pareto_plots import FIGURES, pareto_figures
+    from ..present.plots import figure_paths
+
+    if args.workers != 1:
+        raise InputError(f"--workers {args.workers}: only --workers 1 (this process) is available so far")
+    named = [name for name in args.objective if name != ENERGY]
+    along = (bool(args.trajectory or args.trajectory_file) or ENERGY in args.objective
+             or any(OBJECTIVES[name].needs_drives for name in named))
+    if "gci" in args.objective and args.workspace is None:
+        raise InputError("--objective gci is a property of a region: give one with --workspace")
+    names = objective_names(args.metric, args.objective)
+    problem = problem_from_args(args, metric=names, along=along)  # refuses what the objectives need and lack
+    export = _export_target(args)
+    figures = None if args.plot is None else figure_paths(args.plot, FIGURES, args.force)
+    result = pareto(problem, names, population=args.population, generations=args.generations, seed=args.seed,
+                    checkpoint=args.checkpoint, resume=args.resume, overwrite=args.force)
+    front = result.front
+    written = []
+    if export is not None:
+        k, path = export
+        if k > len(front):
+            raise InputError(f"--export-design {k}: the front has {len(front)} point(s)")
+        written.append(_export(args, problem, front[k - 1], path, names))
+    if figures is not None:
+        written += pareto_figures(result, figures)
+    units = {name: objective_unit(name) for name in names}
+    data = {
+        "robot": robot_json(args, problem.robot),
+        "trajectories": [t.name for t in problem.trajectories],
+        "parameters": list(problem.parameters),
+        "objectives": list(names),
+        "units": units,
+        "algorithm": result.algorithm,
+        "front": [{"x": dict(zip(problem.parameters, p.x.tolist())),
+                   "objectives": dict(zip(names, p.objectives.tolist())), "constraints": p.constraints,
+                   "kkt": p.kkt, "polished": p.polished, "reason": p.reason,
+                   "ga_objectives": dict(zip(names, p.ga_objectives.tolist()))} for p in front],
+        "hypervolume": list(result.hypervolume),
+        "polished_hypervolume": result.polished_hypervolume,
+        "start": {"x": dict(zip(problem.parameters, problem.start.tolist())),
+                  "objectives": None if result.start is None else dict(zip(names, result.start.tolist()))},
+        "reference_point": None if result.reference is None else dict(zip(names, result.reference.tolist())),
+        "seed": result.seed,
+        "population": result.population,
+        "generations": result.generations,
+        "evaluations": result.evaluations,
+        "seconds": result.seconds,
+        "files": [str(p) for p in written],
+    }
+    shown = [f"{name} ({units[name]})" for name in names]
+    lines = [f"Pareto front of {', '.join(names)} over {', '.join(problem.parameters)} of robot {problem.robot.name}"
+             + (f" along {', '.join(repr(t.name) for t in problem.trajectories)}" if problem.trajectories else "")
+             + (f", covering {problem.region.describe()}" if problem.region is not None else ""),
+             f"  {result.algorithm}, population {result.population}, {result.generations} generations, seed "
+             f"{result.seed}: {result.evaluations} designs evaluated in {result.seconds:.1f} s",
+             f"  hypervolume {result.hypervolume[-1]:.6g} after the last generation, {result.polished_hypervolume:.6g} "
+             "polished (reference point: the first feasible generation's nadir + 10 % of its range)"
+             if result.hypervolume else "  no generation ran", "",
+             "  " + "  ".join(f"{n:>12s}" for n in problem.parameters) + "  " + "  ".join(f"{s:>16s}" for s in shown)
+             + "  polished"]
+    for p in front:
+        lines.append("  " + "  ".join(f"{v:12.6f}" for v in p.x) + "  " + "  ".join(f"{v:16.6g}" for v in p.objectives)
+                     + ("  yes" if p.polished else f"  no: {p.reason}"))
+    if not front:
+        lines.append("  no feasible design found")
+    lines.append("  (design parameters in m, a gear ratio unit-free; objectives minimised"
+                 + (", gci as −GCI)" if "gci" in names else ")"))
+    if written:
+        lines += ["", "Files written:"] + [f"  {p}" for p in written]
+    return Result(data, "\n".join(lines))
+
+
+def _export(args: argparse.Namespace, problem: Any, point: Any, path: Any, names: tuple) -> Any:
+    """Write front point `point` as a robot file at `path` (checked); its path."""
+    from ..core.files import atomic_write
+    from ..export.robot_file import design_robot_file
+
+    values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names, point.objectives))
+    design = ", ".join(f"{n} = {v:.9g}" for n, v in zip(problem.parameters, point.x))
+    header = (f"A design of rrrt pareto from robot {problem.robot.name}: {design}.\n"
+              f"Its objectives (minimised): {values}.")
+    with atomic_write(path) as fh:
+        fh.write(design_robot_file(_robot_source(args), problem.robot_at(np.asarray(point.x)), header))
+    return path
+

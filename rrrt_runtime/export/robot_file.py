@@ -1,0 +1,41 @@
+"""A robot file (TOML, docs/robot-files.md) for a design: the file it came from with the design's
+lengths, sections and gear ratio in place, so that every command reads it as that design."""
+import json
+from collections.abc import Mapping
+from typing import Any
+
+from ..core.errors import InputError
+from ..model.robot import SHAPES, Robot
+
+
+def _value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return json.dumps(v, ensure_ascii=False)  # a TOML basic string is a JSON string
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value(item) for item in v) + "]"
+    if isinstance(v, Mapping):
+        return "{ " + ", ".join(f"{k} = {_value(item)}" for k, item in v.items()) + " }"
+    raise InputError(f"a robot file holds numbers, strings, booleans, lists and tables, got {type(v).__name__}")
+
+
+def design_robot_file(source: Mapping[str, Any], robot: Robot, header: str) -> str:
+    """The TOML text of robot file `source` (a parsed robot file) with the geometry, sections and
+    drive gear ratio of `robot` (the design), opened by `header` (comment lines, without '#')."""
+    data = {section: dict(body) for section, body in source.items()}
+    g = robot.geometry
+    data["geometry"] = {"L1": g.L1, "L2": g.L2, "L3": g.L3[0] if len(set(g.L3)) == 1 else list(g.L3),
+                        "R": g.R, "r": g.r, **{k: v for k, v in data.get("geometry", {}).items()
+                                                 if k not in ("L1", "L2", "L3", "R", "r")}}
+    if robot.sections is not None:
+        data["sections"] = {f"link{i + 1}": {"shape": s.shape, **dict(zip(SHAPES[s.shape], s.dims))}
+                            for i, s in enumerate(robot.sections)}
+    if robot.drive is not None and "drive" in data:
+        data["drive"]["gear_ratio"] = robot.drive.gear_ratio
+    lines = [f"# {line}" for line in header.splitlines()]
+    for section, body in data.items():
+        lines += ["", f"[{section}]"] + [f"{key} = {_value(value)}" for key, value in body.items()]
+    return "\n".join(lines) + "\n"

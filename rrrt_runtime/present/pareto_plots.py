@@ -1,0 +1,118 @@
+"""Figures of a Pareto front (design.pareto.ParetoResult): the front, the designs' parallel
+coordinates and the hypervolume history, as PNG files."""
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .plots import _save, pyplot
+
+#: The figure files `pareto_figures` writes, in order.
+FIGURES = ("pareto_front.png", "pareto_designs.png", "pareto_hypervolume.png")
+
+
+def _label(result: Any, i: int) -> str:
+    from ..design.pareto import objective_unit
+
+    name = result.objectives[i]
+    return f"{'−GCI' if name == 'gci' else name} ({objective_unit(name)})"
+
+
+def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
+    """Objective j against objective i: the GA's last front, the polished front, the robot's own
+    design and the front's least value of each objective (its single-objective optima)."""
+    ga = np.array([f for _, f in result.ga_front]).reshape(-1, len(result.objectives))
+    front = np.array([p.objectives for p in result.front]).reshape(-1, len(result.objectives))
+    ax.plot(ga[:, i], ga[:, j], "o", mfc="none", color="0.55", label="GA front (last generation)")
+    order = np.argsort(front[:, i])
+    ax.plot(front[order, i], front[order, j], "o-", color="C0", ms=4, label="polished front (IPOPT)")
+    for k, marker in zip(range(len(result.objectives)), "s^vD"):
+        if len(front):
+            best = front[np.argmin(front[:, k])]
+            ax.plot(best[i], best[j], marker, color=f"C{k + 1}", ms=9, mfc="none", mew=2,
+                    label=f"least {result.objectives[k]} on the front")
+    if result.start is not None:
+        ax.plot(result.start[i], result.start[j], "*", color="C3", ms=14, label="the robot's own design")
+    ax.set_xlabel(_label(result, i))
+    ax.set_ylabel(_label(result, j))
+    ax.grid(True, alpha=0.3)
+
+
+def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
+    """The figures FIGURES names at `paths` (present.plots.figure_paths, checked); returns the paths written.
+
+    Parameters
+    ----------
+    result : design.pareto.ParetoResult
+        A Pareto search's result.
+    paths : dict
+        The path of each of FIGURES.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    InputError
+        If a file cannot be written.
+    """
+    plt = pyplot()
+    k = len(result.objectives)
+    names = result.problem.parameters
+    # The front: one panel for two objectives, every pair (the projections) for three or four.
+    pairs = [(i, j) for i in range(k) for j in range(i + 1, k)]
+    cols = min(len(pairs), 3)
+    rows = -(-len(pairs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 4.8 * rows), squeeze=False)
+    for ax, (i, j) in zip(axes.flat, pairs):
+        _front_axes(result, ax, i, j)
+    for ax in list(axes.flat)[len(pairs):]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(f"Pareto front of robot {result.problem.robot.name} ({result.algorithm}, "
+                 f"{len(result.front)} points)")
+    fig.tight_layout()
+    _save(fig, paths[FIGURES[0]])
+
+    # Parallel coordinates: each design's parameters within their bounds, then its objectives within the front's range.
+    front = result.front
+    fig, ax = plt.subplots(figsize=(1.6 * (len(names) + k) + 2, 4.8))
+    if front:
+        X = np.array([p.x for p in front])
+        F = np.array([p.objectives for p in front])
+        lo, hi = np.asarray(result.problem.lower), np.asarray(result.problem.upper)
+        span = np.where(F.max(0) > F.min(0), F.max(0) - F.min(0), 1.0)
+        values = np.hstack([(X - lo) / (hi - lo), (F - F.min(0)) / span])
+        colour = plt.get_cmap("viridis")((F[:, 0] - F[:, 0].min()) / span[0])
+        for row, c in zip(values, colour):
+            ax.plot(range(values.shape[1]), row, "-o", color=c, ms=3, lw=1)
+        sm = plt.cm.ScalarMappable(cmap="viridis", norm=plt.Normalize(F[:, 0].min(), F[:, 0].max()))
+        fig.colorbar(sm, ax=ax, label=_label(result, 0))
+    labels = [f"{n} (m)\n[{lo:g}, {hi:g}]" if n != "gear_ratio" else f"{n} (1)\n[{lo:g}, {hi:g}]"
+              for n, lo, hi in zip(names, result.problem.lower, result.problem.upper)]
+    labels += [f"{_label(result, i)}\nfront's range" for i in range(k)]
+    ax.set_xticks(range(len(labels)), labels, fontsize=8)
+    ax.set_ylabel("position within the range (1)")
+    ax.set_ylim(-0.05, 1.05)
+    ax.plot([], [], "-o", color="C0", ms=3, label="a polished front design (colour: its first objective)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.set_title("Designs of the front: parameters within their bounds, objectives within the front's range")
+    ax.grid(True, axis="x", alpha=0.3)
+    fig.tight_layout()
+    _save(fig, paths[FIGURES[1]])
+
+    fig, ax = plt.subplots()
+    generations = np.arange(1, len(result.hypervolume) + 1)
+    ax.plot(generations, result.hypervolume, "o-", ms=3, label="GA front of each generation")
+    ax.axhline(result.polished_hypervolume, color="C1", ls="--", label="polished front")
+    units = " · ".join(f"{u}" for u in (_label(result, i).split(" (", 1)[1].rstrip(")") for i in range(k)))
+    ax.set_xlabel("generation")
+    ax.set_ylabel(f"hypervolume ({units})")
+    ax.set_title("Hypervolume against the reference point (first feasible nadir + 10 %)")
+    ax.legend()
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    _save(fig, paths[FIGURES[2]])
+    return [paths[name] for name in FIGURES]
