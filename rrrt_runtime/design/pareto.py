@@ -266,13 +266,10 @@ class ParetoResult:
 def non_dominated(F: FloatArray) -> FloatArray:
     """Mask of the rows of F (minimised) that no other row dominates (a duplicate keeps its first)."""
     F = np.asarray(F, dtype=float)
-    keep = np.ones(len(F), dtype=bool)
-    for i in range(len(F)):
-        others = np.delete(np.arange(len(F)), i)
-        dominated = np.all(F[others] <= F[i], axis=1) & np.any(F[others] < F[i], axis=1)
-        duplicate = np.all(F[others] == F[i], axis=1) & (others < i)
-        keep[i] = not np.any(dominated | duplicate)
-    return keep
+    below, under = F[:, None, :] <= F[None, :, :], F[:, None, :] < F[None, :, :]  # [j, i]: row j against row i
+    dominates = np.all(below, axis=2) & np.any(under, axis=2)
+    earlier_twin = np.all(F[:, None, :] == F[None, :, :], axis=2) & np.tri(len(F), k=-1, dtype=bool).T
+    return ~np.any(dominates | earlier_twin, axis=0)
 
 
 def hypervolume(F: FloatArray, reference: FloatArray | None) -> float:
@@ -451,10 +448,10 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
         with progress.start(f"{kind} generations", generations, "generation") as bar:
             bar.update(state.generation, f"resumed at generation {state.generation}" if loaded else None)
             while state.generation < generations:
-                _generation(state, evaluation, evaluator, blob)
+                size = _generation(state, evaluation, evaluator, blob)
                 if target is not None:
                     _save(target, state)
-                bar.update(1, f"hypervolume {state.hypervolume[-1]:.6g}, {len(_ga_front(state)[0])} on the front")
+                bar.update(1, f"hypervolume {state.hypervolume[-1]:.6g}, {size} on the front")
         X, F = _ga_front(state)
         front = _polish(problem, evaluation, X, F, progress)
     finally:
@@ -468,8 +465,9 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
                         generations, state.evaluations, kind, time.perf_counter() - begin)
 
 
-def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator, blob: bytes) -> None:
-    """One generation: pymoo asks, the evaluator evaluates, pymoo tells; the hypervolume noted."""
+def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator, blob: bytes) -> int:
+    """One generation: pymoo asks, the evaluator evaluates, pymoo tells; the hypervolume noted. Returns
+    the size of the front."""
     with _rng(state):
         offspring = state.algorithm.ask()
     X = offspring.get("X")
@@ -482,7 +480,9 @@ def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator
     feasible = F[np.all(np.isfinite(F), axis=1)]
     if state.reference is None and len(feasible):
         state.reference = reference_point(feasible)
-    state.hypervolume.append(hypervolume(_ga_front(state)[1], state.reference))
+    front = _ga_front(state)[1]
+    state.hypervolume.append(hypervolume(front, state.reference))
+    return len(front)
 
 
 def _ga_front(state: _State) -> tuple[FloatArray, FloatArray]:
