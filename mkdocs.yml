@@ -25,6 +25,7 @@ nav:
       - Kinematics: kinematics.md
       - Dynamics: dynamics.md
       - Design (optimize): design.md
+      - Pareto fronts (pareto): pareto.md
       - Workspace: workspace.md
       - Drives and sizing: drives.md
       - Structure and accuracy: structure.md

@@ -53,12 +53,20 @@ def planning(out):
     assert number("planned positive energy", out) <= number("same waypoints:", out)
 
 
+def pareto(out):
+    energies = [float(e) for e in re.findall(r"positive energy ([-+0-9.e]+) J", out)]
+    gcis = [float(g) for g in re.findall(r"GCI ([-+0-9.e]+)", out)]
+    assert len(energies) >= 3 and "figures: pareto_front.png" in out
+    # A front: ordered by energy, the dexterity rises with it.
+    assert energies == sorted(energies) and gcis == sorted(gcis)
+
+
 def casadi_functions(out):
     assert "static sweet spot: p =" in out and "inverse_dynamics" in out
 
 
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, casadi_functions]
+          simulation_and_exports, planning, pareto, casadi_functions]
 
 
 def test_every_example_is_checked():
