@@ -18,7 +18,7 @@ from rrrt_runtime.present import plots
 def drawn(monkeypatch):
     """The figures the code under test saves, kept open (and unsaved) to be inspected."""
     figures = []
-    monkeypatch.setattr(plots, "_save", lambda fig, path: figures.append(fig) or path)
+    monkeypatch.setattr(plots, "save_figure", lambda fig, path: figures.append(fig) or path)
     yield figures
     plt = plots.pyplot()
     for fig in figures:

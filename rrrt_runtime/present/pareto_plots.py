@@ -5,7 +5,7 @@ from typing import Any
 
 import numpy as np
 
-from .plots import _save, pyplot
+from .plots import pyplot, save_figure
 
 #: The figure files `pareto_figures` writes, in order.
 FIGURES = ("pareto_front.png", "pareto_designs.png", "pareto_hypervolume.png")
@@ -74,7 +74,7 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
     fig.suptitle(f"Pareto front of robot {result.problem.robot.name} ({result.algorithm}, "
                  f"{len(result.front)} points)")
     fig.tight_layout()
-    _save(fig, paths[FIGURES[0]])
+    save_figure(fig, paths[FIGURES[0]])
 
     # Parallel coordinates: each design's parameters within their bounds, then its objectives within the front's range.
     front = result.front
@@ -101,7 +101,7 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
     ax.set_title("Front designs: parameters within their bounds, objectives within the front's range", fontsize=10)
     ax.grid(True, axis="x", alpha=0.3)
     fig.tight_layout()
-    _save(fig, paths[FIGURES[1]])
+    save_figure(fig, paths[FIGURES[1]])
 
     fig, ax = plt.subplots()
     generations = np.arange(1, len(result.hypervolume) + 1)
@@ -114,5 +114,5 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
     ax.legend()
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
-    _save(fig, paths[FIGURES[2]])
+    save_figure(fig, paths[FIGURES[2]])
     return [paths[name] for name in FIGURES]

@@ -89,7 +89,7 @@ def figure_paths(directory, names, force):
     return dict(zip(names, paths))
 
 
-def _save(fig, path):
+def save_figure(fig, path):
     """Draw `fig` into `path` whole or not at all (files.atomic_write), then free it."""
     plt = pyplot()
     try:
@@ -128,7 +128,7 @@ def dynamics_figures(result, directory):
         ax.set_title(f"{heading} {quantity} of leg {k + 1} — {result.trajectory.name}")
         ax.grid(True, alpha=0.3)
         fig.tight_layout()
-        paths.append(_save(fig, directory(name)))
+        paths.append(save_figure(fig, directory(name)))
     return paths
 
 
@@ -159,7 +159,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 MOTOR_FIGURE = "motor_operating_points.png"
@@ -219,7 +219,7 @@ def motor_figure(sizing, motor_samples, path):
     fig.legend(handles=whole.get_legend_handles_labels()[0], loc="outside lower center", ncol=3, fontsize=8,
                frameon=False)
     fig.suptitle(f"Motor operating points over the cycle, gear ratio {drive.gear_ratio:g}", fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 PLAN_FIGURES = ("plan_path.png", "plan_profiles.png")
@@ -253,7 +253,7 @@ def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     fig.suptitle(title, fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plan_figures(result, paths):
@@ -291,7 +291,7 @@ def plan_figures(result, paths):
         ax.legend(fontsize=8, ncol=2)
         ax.grid(True, alpha=0.3)
     fig.suptitle(heading[0].upper() + heading[1:], fontsize=10)
-    _save(fig, paths[PLAN_FIGURES[1]])
+    save_figure(fig, paths[PLAN_FIGURES[1]])
     return [Path(paths[name]) for name in PLAN_FIGURES]
 
 
@@ -420,7 +420,7 @@ def workspace_figures(result, directory, unit):
     _kappa_colorbar(fig, mesh, K, ax=axes, shrink=0.8)
     fig.suptitle(f"W+ of {result.robot.name}: horizontal slices coloured by κ; singular points by kind")
     path = Path(directory(WORKSPACE_FIGURES[0]))
-    _save(fig, path)
+    save_figure(fig, path)
     paths.append(path)
 
     # vertical slice through the axis, plane y = 0
@@ -439,7 +439,7 @@ def workspace_figures(result, directory, unit):
     fig.legend(handles=handles, loc="outside lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(f"W+ of {result.robot.name}")
     path = Path(directory(WORKSPACE_FIGURES[1]))
-    _save(fig, path)
+    save_figure(fig, path)
     paths.append(path)
 
     # 3-D view of the boundary surface, whole and cut open at y = 0
@@ -460,7 +460,7 @@ def workspace_figures(result, directory, unit):
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     path = Path(directory(WORKSPACE_FIGURES[3]))
-    _save(fig, path)
+    save_figure(fig, path)
     paths.append(path)
     return paths
 
@@ -609,7 +609,7 @@ def _surface_figure(result, unit, cyl, cyl_label, path):
     fig.legend(handles=handles, loc="lower center", ncol=2, fontsize=8, frameon=False)
     fig.suptitle(f"W+ of {result.robot.name}: its boundary surface (marching tetrahedra on the grid of W+)", fontsize=10)
     fig.subplots_adjust(left=0.02, right=0.98, bottom=0.08, top=0.92, wspace=0.05)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 #: The report's region design: the optimum's workspace slices with the region drawn in.
@@ -658,7 +658,7 @@ def region_figure(result, region, path, unit, title):
                frameon=False)
     fig.suptitle(title, fontsize=10)
     _kappa_colorbar(fig, mesh, K, ax=(side, top), shrink=0.9)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_path.png")
@@ -677,7 +677,7 @@ def simulation_figures(sim, paths):
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, paths[SIMULATION_FIGURES[0]])
+    save_figure(fig, paths[SIMULATION_FIGURES[0]])
 
     fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
     plot_curves(ax, [(sim.t, sim.tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(LEGS)])
@@ -688,7 +688,7 @@ def simulation_figures(sim, paths):
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, paths[SIMULATION_FIGURES[1]])
+    save_figure(fig, paths[SIMULATION_FIGURES[1]])
 
     path_figure([(sim.t, sim.p_ref, "reference", {"ls": "--", "color": "0.4"}),
                  (sim.t, sim.p, "simulated", {"color": "C0"})],
@@ -716,7 +716,7 @@ def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
     ax.set_aspect("equal")
     ax.set_title(f"{title}, z = {z:.4g} {unit}\n(blank: outside the workspace or singular)", fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 STIFFNESS_FIGURE = "stiffness_slice.png"
@@ -737,7 +737,7 @@ def deflection_figure(result, name, path):
     ax.set_title(f"Quasi-static deflection under the platform's inertial load — {name}", fontsize=10)
     fig.legend(fontsize=8, ncol=4, loc="outside lower center")
     ax.grid(True, alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 STRESS_FIGURE = "link_stress.png"
@@ -757,7 +757,7 @@ def stress_figure(loads, name, path):
     axes[-1].set_xlabel("time t (s)")
     fig.suptitle(f"Largest von Mises stress along each link — {name} (yield {loads.yield_strength / 1e6:.4g} MPa)",
                  fontsize=10)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def diagram_figure(link, sample, t, path):
@@ -778,4 +778,4 @@ def diagram_figure(link, sample, t, path):
     top.set_title(f"Internal loads of leg {link.leg}, link {link.link} at t = {t:.4g} s (its worst instant)",
                   fontsize=10)
     fig.tight_layout()
-    return _save(fig, path)
+    return save_figure(fig, path)
