@@ -15,9 +15,10 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
-           "Gci", "Size", "Ratings", "Design", "Modes"}
+           "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint",
+           "Evaluator"}  # a Protocol: what an evaluator must offer, never called
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
-SLOW = {"optimize", "plan", "region_outcome"}
+SLOW = {"optimize", "plan", "region_outcome", "pareto"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
 
 
@@ -64,6 +65,7 @@ def valid_calls(tmp):
         "measures": ((robot, [pose]), {}), "parse_region": (("cylinder:0.1:0.9:1",), {}),
         "workspace": ((robot,), {"resolution": 10}),
         "Progress": ((), {}), "Bar": ((), {}), "reporting": ((rrrt.SILENT,), {}),
+        "Mass": ((), {}), "PeakTorque": ((), {}), "SerialEvaluator": ((), {}),
     }
 
 
@@ -102,9 +104,9 @@ def test_wrong_arguments_are_rrrt_errors(calls, tmp_path, monkeypatch):
 
 
 def test_slow_callables_check_their_problem():
-    for function in (rrrt.optimize, rrrt.plan, rrrt.evaluate):
+    for function in (rrrt.optimize, rrrt.plan, rrrt.evaluate, rrrt.pareto):
         with pytest.raises(rrrt.InputError, match="problem must be a"):
-            function("problem", *([[0.8]] if function is rrrt.evaluate else []))
+            function("problem", *({rrrt.evaluate: [[0.8]], rrrt.pareto: [["energy", "size"]]}.get(function, [])))
 
 
 @pytest.mark.parametrize("build, fragment", [

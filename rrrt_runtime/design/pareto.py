@@ -35,7 +35,7 @@ import casadi as ca
 import numpy as np
 
 from ..compute.batch import Batch
-from ..core.errors import InputError, choice, count, describe, instance
+from ..core.errors import InputError, choice, count, describe, flag, instance
 from ..core.files import atomic_write, check_input, check_output
 from ..core.progress import Progress, resolve
 from ..core.tolerances import FEASIBILITY_TOL
@@ -427,6 +427,7 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
     population = count("population", population, 4, 100_000)
     generations = count("generations", generations, 1, 100_000)
     seed = count("seed", seed, 0, 2 ** 32 - 1)
+    overwrite = flag("overwrite", overwrite)
     if evaluator is not None and not isinstance(evaluator, Evaluator):
         raise InputError(f"evaluator must have map(function, items) and close(), got {describe(evaluator)}")
     target = None
