@@ -16,11 +16,11 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
-           "Gci", "Size", "Ratings", "Design", "Modes",
+           "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint",
            # built by load_catalogue, which checks every entry
            "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
-SLOW = {"optimize", "plan", "region_outcome", "DaskEvaluator"}
+SLOW = {"optimize", "plan", "region_outcome", "DaskEvaluator", "pareto"}
 #: Protocols: types to implement, not to call.
 PROTOCOLS = {"Evaluator"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]
@@ -75,6 +75,7 @@ def valid_calls(tmp):
         "MinFrequency": ((5.0,), {}), "Frequency": (([pose],), {}), "Cost": ((100.0,), {}),
         "CatalogueDrive": ((catalogue, 0, 1), {}), "catalogue_robot": ((robot, catalogue, 0, 1), {}),
         "catalogue_problem": ((problem, catalogue, 0, 1), {}),
+        "Mass": ((), {}), "PeakTorque": ((), {}),
     }
 
 
@@ -113,9 +114,9 @@ def test_wrong_arguments_are_rrrt_errors(calls, tmp_path, monkeypatch):
 
 
 def test_slow_callables_check_their_problem():
-    for function in (rrrt.optimize, rrrt.plan, rrrt.evaluate):
+    for function in (rrrt.optimize, rrrt.plan, rrrt.evaluate, rrrt.pareto):
         with pytest.raises(rrrt.InputError, match="problem must be a"):
-            function("problem", *([[0.8]] if function is rrrt.evaluate else []))
+            function("problem", *({rrrt.evaluate: [[0.8]], rrrt.pareto: [["energy", "size"]]}.get(function, [])))
 
 
 @pytest.mark.parametrize("build, fragment", [

@@ -141,6 +141,23 @@ class KillOnFirstResult(Progress):
         return KillingBar()
 
 
+def test_a_pareto_front_on_the_cluster_is_the_serial_one_to_the_last_digit(cli_cluster):
+    """rrrt.pareto with its generations evaluated by the CLI-started workers gives the front, the
+    GA's front and the hypervolume history of the in-process run, bit for bit."""
+    from rrrt_runtime import pareto
+
+    evaluator, _, _ = cli_cluster
+    problem = DesignProblem(preset("thesis-dynamics"), circle(samples=21), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5))
+    runs = [pareto(problem, ["energy", "size"], population=12, generations=3, seed=5, evaluator=e)
+            for e in (None, evaluator)]
+    serial, spread = runs
+    assert serial.hypervolume == spread.hypervolume and serial.evaluations == spread.evaluations
+    for mine, theirs in ((serial.front, spread.front), (serial.ga_front, spread.ga_front)):
+        assert len(mine) == len(theirs) > 0
+        for a, b in zip(mine, theirs):
+            assert a.x.tobytes() == b.x.tobytes() and a.objectives.tobytes() == b.objectives.tobytes()
+
+
 def test_workers_compiling_into_one_cache_and_one_killed_mid_run_change_no_result(cli_cluster, problem, designs,
                                                                                   reference, monkeypatch):
     evaluator, workers, cache = cli_cluster

@@ -19,7 +19,7 @@ import logging
 import os
 import re
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Protocol, TypeVar
+from typing import TYPE_CHECKING, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -35,6 +35,7 @@ Item = TypeVar("Item")
 Out = TypeVar("Out")
 
 
+@runtime_checkable
 class Evaluator(Protocol):
     """Maps a function over items, order kept."""
 
