@@ -152,10 +152,10 @@ def test_a_pareto_front_on_the_cluster_is_the_serial_one_to_the_last_digit(cli_c
             for e in (None, evaluator)]
     serial, spread = runs
     assert serial.hypervolume == spread.hypervolume and serial.evaluations == spread.evaluations
-    for mine, theirs in ((serial.front, spread.front), (serial.ga_front, spread.ga_front)):
-        assert len(mine) == len(theirs) > 0
-        for a, b in zip(mine, theirs):
-            assert a.x.tobytes() == b.x.tobytes() and a.objectives.tobytes() == b.objectives.tobytes()
+    assert [np.asarray(a).tobytes() for a in serial.ga_front] == [np.asarray(b).tobytes() for b in spread.ga_front]
+    assert len(serial.front) == len(spread.front) > 0
+    for a, b in zip(serial.front, spread.front):
+        assert a.x.tobytes() == b.x.tobytes() and a.objectives.tobytes() == b.objectives.tobytes()
 
 
 def test_workers_compiling_into_one_cache_and_one_killed_mid_run_change_no_result(cli_cluster, problem, designs,
