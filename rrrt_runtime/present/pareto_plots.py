@@ -11,11 +11,22 @@ from .plots import pyplot, save_figure
 FIGURES = ("pareto_front.png", "pareto_designs.png", "pareto_hypervolume.png")
 
 
+def _short(name: str) -> str:
+    """An objective in a few words: what is best of it (the GCI is maximised, the rest minimised)."""
+    from ..model.energy import METRICS
+
+    return ("GCI (the largest)" if name == "gci" else f"{name} energy (the least)" if name in METRICS
+            else f"{name.replace('_', ' ')} (the {'largest' if name == 'frequency' else 'least'})")
+
+
 def _label(result: Any, i: int) -> str:
     from ..design.pareto import objective_unit
 
+    from ..model.energy import METRICS
+
     name = result.objectives[i]
-    return f"{'−GCI' if name == 'gci' else name} ({objective_unit(name)})"
+    what = "−GCI" if name == "gci" else f"energy, {name} metric" if name in METRICS else name.replace("_", " ")
+    return f"{what} ({objective_unit(name)})"
 
 
 def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
@@ -30,7 +41,7 @@ def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
         if len(front):
             best = front[np.argmin(front[:, k])]
             ax.plot(best[i], best[j], marker, color=f"C{k + 1}", ms=9, mfc="none", mew=2,
-                    label=f"least {result.objectives[k]} on the front")
+                    label=f"best {_short(result.objectives[k])} on the front")
     if result.start is not None:
         ax.plot(result.start[i], result.start[j], "*", color="C3", ms=14, label="the robot's own design")
     ax.set_xlabel(_label(result, i))
