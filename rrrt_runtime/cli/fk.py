@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> Result:
     rows = [[i + 1, *(fmt(x) for x in s.p), fmt_g(s.residual, 2), s.iterations]
             for i, s in enumerate(solutions)]
     unit = unit_of(args, robot)
-    start = "every assembly mode (--all)" if args.all else f"Newton from {fmt_input(guess)} {unit}"
+    start = "every assembly mode (--all)" if guess is None else f"Newton from {fmt_input(guess)} {unit}"
     text = "\n".join([
         f"FK of robot {robot.name} for theta1 = {fmt_input(theta_deg)} deg, {start}",
         "",
