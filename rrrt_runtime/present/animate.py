@@ -5,18 +5,25 @@ origins of D-H frames 1..4 (the model's own joint positions: generated leg_frame
 triangle through the Hooke centres, and the platform path traced so far (and a reference path, dashed).
 """
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import LEGS
 
 from ..core.defaults import ANIMATION_FRAMES
 from ..core.errors import InputError, UnreachableError
 from ..core.files import atomic_write
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
+from ..core.types import FloatArray, StrPath
 from ..model.assembly import leg_function
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.kinematics import inverse_kinematics_batch
+from ..model.robot import Robot
+
+if TYPE_CHECKING:  # matplotlib is imported on first drawing
+    from matplotlib.artist import Artist
 
 
 #: GIF frame delays are whole centiseconds, and viewers slow down delays under 20 ms: frames are
@@ -26,12 +33,12 @@ MIN_FRAME_S, FRAME_S = 0.02, 0.04
 SIZE_PX = (960, 800)
 
 
-def frame_indices(n, max_frames=ANIMATION_FRAMES):
+def frame_indices(n: int, max_frames: int = ANIMATION_FRAMES) -> NDArray[np.int_]:
     """At most max_frames sample indices, evenly spread, first and last included."""
     return np.unique(np.linspace(0, n - 1, min(n, max_frames)).round().astype(int))
 
 
-def frame_timing(t, max_frames=ANIMATION_FRAMES):
+def frame_timing(t: ArrayLike, max_frames: int = ANIMATION_FRAMES) -> tuple[NDArray[np.int_], NDArray[np.int_], float]:
     """The frames of a real-time GIF of samples at times t: (sample indices, delays in ms, speed factor).
 
     Frames are evenly spread, about FRAME_S apart (fewer if the samples or max_frames are fewer);
@@ -49,7 +56,7 @@ def frame_timing(t, max_frames=ANIMATION_FRAMES):
     return frames, np.maximum(delays, 10 * round(100 * MIN_FRAME_S)), slow
 
 
-def joint_positions(robot, P, branch=DEFAULT_BRANCH):
+def joint_positions(robot: Robot, P: FloatArray, branch: FloatArray = DEFAULT_BRANCH) -> FloatArray:
     """Origins of D-H frames 1..6 of every leg at the platform positions P (N, 3): (N, leg, frame, xyz)."""
     ik = inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1])
     if not ik.ok.all():
@@ -67,7 +74,8 @@ def joint_positions(robot, P, branch=DEFAULT_BRANCH):
 class StickAnimation:
     """The figure and its per-frame drawing; `draw(j)` sets frame j, `save(path)` writes the GIF."""
 
-    def __init__(self, robot, t, P, reference=None, title="", branch=DEFAULT_BRANCH, max_frames=ANIMATION_FRAMES):
+    def __init__(self, robot: Robot, t: ArrayLike, P: ArrayLike, reference: ArrayLike | None = None, title: str = "",
+                 branch: FloatArray = DEFAULT_BRANCH, max_frames: int = ANIMATION_FRAMES) -> None:
         from .plots import pyplot
 
         plt = pyplot()
@@ -98,7 +106,7 @@ class StickAnimation:
         ax.legend(fontsize=9, loc="upper left")
         self.draw(0)
 
-    def draw(self, j):
+    def draw(self, j: int) -> list["Artist"]:
         """Set the lines to frame j (an index into `frames`); returns the artists."""
         J = self.joints[j]
         base = J[:, 0][[0, 1, 2, 0]]
@@ -111,7 +119,7 @@ class StickAnimation:
         self.title.set_text(f"{self.heading}  t = {self.t[self.frames[j]]:.3f} s")
         return list(self.lines.values()) + [self.title]
 
-    def save(self, path, progress=None):
+    def save(self, path: StrPath, progress: Progress | None = None) -> Path:
         """Write the GIF, in real time (delays: frame_timing), looping; its frames reported to
         `progress` (a core.progress.Progress, default its current())."""
         from PIL import Image
@@ -136,7 +144,8 @@ class StickAnimation:
         return Path(path)
 
 
-def animate(robot, t, P, path, reference=None, title="", branch=DEFAULT_BRANCH, progress=None):
+def animate(robot: Robot, t: ArrayLike, P: ArrayLike, path: StrPath, reference: ArrayLike | None = None,
+            title: str = "", branch: FloatArray = DEFAULT_BRANCH, progress: Progress | None = None) -> Path:
     """Write the stick-model animation of the platform motion P (N, 3) at times t to `path` (.gif),
     its frames reported to `progress` (a core.progress.Progress, default its current())."""
     return StickAnimation(robot, t, P, reference, title, branch).save(path, progress=progress)
