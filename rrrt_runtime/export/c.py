@@ -45,6 +45,7 @@ import os
 import re
 import tempfile
 import textwrap
+from collections.abc import Iterable
 from functools import cache
 from pathlib import Path
 
@@ -54,6 +55,7 @@ from .._version import __version__
 from ..core.errors import InputError, instance
 from ..core.files import atomic_write, check_output_directory
 from ..core.tolerances import FK_TOL, PARALLEL_SINGULAR_TOL
+from ..core.types import FloatArray, StrPath
 from ..model import assembly as model
 from ..model.dynamics import (
     DEFAULT_BRANCH,
@@ -92,12 +94,12 @@ _ID_STATUS = ("0 some leg cannot reach p, or p is below the base (p3 <= 0); 1 va
               "outputs valid only where 1")
 
 
-def _flat(matrix):
+def _flat(matrix: ca.SX) -> ca.SX:
     """A matrix as a dense row-major vector (C's natural layout)."""
     return ca.vec(ca.densify(matrix).T)
 
 
-def _ik():
+def _ik() -> ca.Function:
     p, geom = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM)
     ik = model.robot_ik_above_base()
     s = model.geometry_scale(geom)  # in units of the robot's size, as the runtime's IK
@@ -107,7 +109,7 @@ def _ik():
     return ca.Function("rrrt_ik", [p, geom], [theta1, status], ["p", "geom"], ["theta1", "status"])
 
 
-def _jacobian():
+def _jacobian() -> ca.Function:
     p, theta1, geom = ca.SX.sym("p", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM)
     _, dF_dp, dF_dt = model.robot_fk_constraint()(p, theta1, geom, _WRIST)
     J = model.robot_jacobian()(p, theta1, geom, _WRIST)
@@ -116,7 +118,7 @@ def _jacobian():
                        ["p", "theta1", "geom"], ["J", "det_direct", "det_inverse"])
 
 
-def _fk():
+def _fk() -> ca.Function:
     """The runtime's damped Newton step (model.fk_step_unrolled, with FK_HALVINGS step lengths)
     FK_STEPS times, for a bounded time; none once the residual is below FK_TOL or no length lowers
     it; in units of the robot's size, as the runtime. A start where F is undefined is not moved."""
@@ -131,7 +133,7 @@ def _fk():
                        ["p0", "theta1", "geom"], ["p", "residual", "status"])
 
 
-def _dynamics_status(p, params, closure):
+def _dynamics_status(p: ca.SX, params: ca.SX, closure: ca.SX) -> ca.SX:
     legs = model.robot_ik_above_base()(p, params[:N_GEOM], ca.DM(DEFAULT_BRANCH))[2]
     unreachable = ca.logic_or(ca.logic_or(legs[0] == LegStatus.UNREACHABLE, legs[1] == LegStatus.UNREACHABLE),
                               legs[2] == LegStatus.UNREACHABLE)
@@ -143,30 +145,30 @@ def _dynamics_status(p, params, closure):
     return ca.if_else(unreachable, LegStatus.UNREACHABLE, ca.if_else(singular, LegStatus.SINGULAR, LegStatus.REACHABLE))
 
 
-def friction_vector(robot):
+def friction_vector(robot: Robot) -> FloatArray:
     """The dynamics functions' `friction` input for `robot`: Friction.vector(), or no friction."""
     return (robot.friction or Friction()).vector()
 
 
-def _dynamics(reactions, friction):
+def _dynamics(reactions: bool, friction: bool) -> ca.Function:
     """With `friction`, a friction input (the frictionless form is the smaller code: CasADi does not
     fold the friction terms' zeros away, and a call costs 1.6 µs instead of 0.95)."""
     p, pd, pdd, params = ca.SX.sym("p", 3), ca.SX.sym("pd", 3), ca.SX.sym("pdd", 3), ca.SX.sym("params", N_PARAMS)
     inputs, names_in = [p, pd, pdd, params], ["p", "pd", "pdd", "params"]
     f = inverse_dynamics_function(friction=friction)
-    args = [p, pd, pdd, params, ca.DM(DEFAULT_BRANCH)]
+    args: list[ca.SX | ca.DM] = [p, pd, pdd, params, ca.DM(DEFAULT_BRANCH)]
     if friction:
         inputs, names_in = inputs + [ca.SX.sym("friction", N_FRICTION)], names_in + ["friction"]
         # load = 0: the Coulomb part does not depend on the joint loads (functions refuses a robot whose does)
         args += [inputs[-1], ca.DM.zeros(3, 5)]
-    outs = dict(zip(f.name_out(), f(*args)))
+    outs = dict(zip(f.name_out(), f.call(args)))
     status = _dynamics_status(p, params, outs["closure"])
     names = [name for name, _ in OUTPUTS] if reactions else ["tau"]
     return ca.Function("rrrt_inverse_dynamics" + ("_reactions" if reactions else ""),
                        inputs, [_flat(outs[n]) for n in names] + [status], names_in, names + ["status"])
 
 
-def _reaction_docs():
+def _reaction_docs() -> dict[str, str]:
     """dynamics.OUTPUTS' descriptions, with the row-major layout of the matrices."""
     f = inverse_dynamics_function()
     return {name: text + (f"; {f.size_out(name)[0]}x{f.size_out(name)[1]} row-major" if f.size_out(name)[1] > 1
@@ -174,7 +176,7 @@ def _reaction_docs():
 
 
 @cache
-def docs():
+def docs() -> dict[str, tuple[str, dict[str, str], dict[str, str]]]:
     """Per function: what it computes, and a line per input and output (unit, layout); built on
     first use, since the reactions' shapes come from the dynamics Function."""
     return {
@@ -225,7 +227,7 @@ _BUILDERS = {"rrrt_ik": lambda friction: _ik(), "rrrt_jacobian": lambda friction
 _PARAMETER_INPUTS = ("geom", "params", "friction")
 
 
-def _ascii(text):
+def _ascii(text: str) -> str:
     """Comment text for a C header: Unicode symbols of the library's descriptions spelled out."""
     for symbol, word in (("τ", "tau"), ("θ̇", "thetadot"), ("θ", "theta"), ("ω̇", "omegadot"), ("ω", "omega"),
                          ("μ", "mu"), ("v̇", "vdot"), ("·", "*"), ("²", "^2"), ("×", "x"), ("−", "-"), ("Σ", "sum")):
@@ -233,7 +235,7 @@ def _ascii(text):
     return text
 
 
-def functions(robot, parameters="baked"):
+def functions(robot: Robot, parameters: str = "baked") -> dict[str, ca.Function]:
     """The exported CasADi Functions, by name (KINEMATICS only for a robot without inertial data);
     with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
@@ -256,7 +258,7 @@ def functions(robot, parameters="baked"):
     return out
 
 
-def _generated(funcs):
+def _generated(funcs: dict[str, ca.Function]) -> tuple[str, str]:
     """(rrrt.c text, CasADi's declarations of rrrt.h) for the Functions."""
     gen = ca.CodeGenerator("rrrt.c", {"with_header": True, "casadi_real": "double"})
     for f in funcs.values():
@@ -266,7 +268,7 @@ def _generated(funcs):
         return Path(tmp, "rrrt.c").read_text(), Path(tmp, "rrrt.h").read_text()
 
 
-def _comment(lines, width=100):
+def _comment(lines: Iterable[str], width: int = 100) -> str:
     """A C block comment; long lines wrap under their own indentation, plus 4."""
     out = []
     for line in lines:
@@ -275,7 +277,7 @@ def _comment(lines, width=100):
     return "/*\n" + "".join(f" * {line}".rstrip() + "\n" for line in out) + " */\n"
 
 
-def _function_doc(f, what):
+def _function_doc(f: ca.Function, what: tuple[str, dict[str, str], dict[str, str]]) -> list[str]:
     summary, inputs, outputs = what
     lines = [f"{f.name()}: {summary}", "", "inputs (arg[i]):"]
     for i, name in enumerate(f.name_in()):
@@ -286,7 +288,7 @@ def _function_doc(f, what):
     return lines
 
 
-def _params_layout():
+def _params_layout() -> list[str]:
     per_leg = [f"[{10 * (j - 1)}..{10 * j - 1}] link {j}, frame {j}: mass m (kg), first moment m c (3, kg m), inertia "
                f"about the frame's origin (6: xx yy zz xy xz yz, kg m^2)" for j in (1, 2, 3)]
     start = PARAMETER_NAMES.index("leg1_m1")
@@ -304,7 +306,7 @@ def _params_layout():
                "  [3] their F_v, N m s/rad; [4] omega_s, rad/s (> 0); [5] 0 (a load-dependent F_c is not exported)"])
 
 
-def dynamics_left_out(robot):
+def dynamics_left_out(robot: Robot) -> str | None:
     """Why the C export of `robot` has no dynamics (no inertial data), or None where it has them."""
     if robot.inertial is None:
         return (f"Kinematics only: robot '{robot.name}' has no inertial data (no [masses] section), so the "
@@ -313,7 +315,7 @@ def dynamics_left_out(robot):
     return None
 
 
-def _mode_text(robot, parameters):
+def _mode_text(robot: Robot, parameters: str) -> str:
     if parameters == "baked":
         return "baked: the robot's numbers are constants in the code"
     if robot.inertial is None:
@@ -321,12 +323,12 @@ def _mode_text(robot, parameters):
     return "argument: the geometry (geom), the dynamics parameters (params) and the friction are inputs"
 
 
-def _header(robot, parameters, funcs, declarations):
+def _header(robot: Robot, parameters: str, funcs: dict[str, ca.Function], declarations: str) -> str:
     g = robot.geometry
     left_out = dynamics_left_out(robot)
     units = "lengths in the robot's unit" if left_out else "SI units"
     lines = [f"rrrt.h: standalone C for the 3-RRRT robot '{robot.name}', exported by rrrt {__version__} "
-             f"(CasADi {ca.__version__}).",
+             f"(CasADi {ca.__version__}).",  # type: ignore[attr-defined]  # casadi's stubs omit it
              *([left_out, "Lengths are in the robot's own unit (need not be m, which the descriptions below say)."]
                if left_out else []),
              f"Parameters {_mode_text(robot, parameters)}.",
@@ -352,7 +354,7 @@ def _header(robot, parameters, funcs, declarations):
     return text + tail + "#endif /* RRRT_H */\n"
 
 
-def _split_declarations(declarations, names):
+def _split_declarations(declarations: str, names: list[str]) -> tuple[str, dict[str, str], str]:
     """CasADi's header as (preamble, {function: its declarations}, the rest)."""
     start = declarations.index("#ifdef __cplusplus")
     end = declarations.rindex("#ifdef __cplusplus")
@@ -543,7 +545,7 @@ _README_DYNAMICS = """;
 - `rrrt_inverse_dynamics_reactions`: every joint's reaction, inertial loads and joint motion too."""
 
 
-def _initialiser(values):
+def _initialiser(values: Iterable[float]) -> str:
     return textwrap.fill(", ".join(repr(float(v)) for v in values), 98,  # repr round-trips
                          initial_indent="  ", subsequent_indent="  ")
 
@@ -566,7 +568,7 @@ _EXAMPLE_PARTS = {
 }
 
 
-def _example(robot, parameters):
+def _example(robot: Robot, parameters: str) -> str:
     text = _EXAMPLE.replace("@ROBOT@", robot.name)
     for key, parts in _EXAMPLE_PARTS.items():
         text = text.replace(key, parts[robot.inertial is not None])
@@ -584,7 +586,7 @@ def _example(robot, parameters):
             .replace("@ID_INPUTS@", "x, x + 3, x + 6, params, friction"))
 
 
-def _readme(robot, parameters):
+def _readme(robot: Robot, parameters: str) -> str:
     left_out = dynamics_left_out(robot)
     if parameters == "baked":
         mode = "baked: the robot's numbers are constants in the code; export again to change them."
@@ -603,25 +605,25 @@ def _readme(robot, parameters):
             .replace("@DYNAMICS@", "." if left_out else _README_DYNAMICS))
 
 
-def _makefile(robot):
+def _makefile(robot: Robot) -> str:
     left_out = dynamics_left_out(robot)
     return _MAKEFILE.replace("@LEFT_OUT@", textwrap.fill(left_out, 100, initial_indent="# ", subsequent_indent="# ")
                              + "\n" if left_out else "")
 
 
-def output_path(value):
+def output_path(value: StrPath) -> Path:
     """An export's output (a file or directory name) as a Path, or InputError."""
     return Path(instance("output", value, (str, os.PathLike)))
 
 
-def write_files(paths, texts):
+def write_files(paths: Iterable[Path], texts: Iterable[str]) -> None:
     """Write each text to its path (checked by files.check_output) whole or not at all."""
     for path, text in zip(paths, texts):
         with atomic_write(path, "w", encoding="utf-8") as f:
             f.write(text)
 
 
-def export_c(robot, directory, parameters="baked", force=False):
+def export_c(robot: Robot, directory: StrPath, parameters: str = "baked", force: bool = False) -> list[Path]:
     """Write the C export of `robot` into `directory` (created with its missing parents): the
     kinematics and, for a robot with inertial data, the dynamics (dynamics_left_out says why not).
 

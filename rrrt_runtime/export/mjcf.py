@@ -36,15 +36,18 @@ Written with ElementTree, not mujoco.MjSpec: the export needs no MuJoCo (a dev d
 and MjSpec.to_xml (MuJoCo 3.3.7) writes 6 significant digits, which opens the keyframe's loops by
 3e-6 m (here: 1e-15 m).
 """
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 
 from ..analysis.structure import leg_frames
 from ..core.errors import InputError, instance
 from ..core.files import check_output
+from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
 from ..model.dynamics import link_parameters
 from ..model.robot import PHI, Robot
@@ -71,32 +74,34 @@ WELD_TIMECONST = 2 * TIMESTEP
 #: MuJoCo enforces, the rest softening it; MuJoCo's largest (mjMAXIMP). Constant, so solimp's
 #: width, midpoint and power do not matter.
 WELD_IMPEDANCE = 0.9999
+#: A link's (mass kg, COM in its frame m, inertia 3x3 about the COM kg·m²).
+LinkInertial = tuple[float, FloatArray, FloatArray]
 
 
-def xml_numbers(values):
+def xml_numbers(values: ArrayLike) -> str:
     """Numbers as MJCF and URDF attributes take them: space-separated, each with every digit (repr)."""
     return " ".join(repr(float(v)) for v in np.ravel(values))
 
 
-def default_pose():
+def default_pose() -> FloatArray:
     """The thesis circle's start, p = (0.2, 0, 1) m."""
     return circle(samples=2).p[0].copy()
 
 
-def home_configuration(robot, pose=None):
+def home_configuration(robot: Robot, pose: ArrayLike | None = None) -> tuple[FloatArray, FloatArray]:
     """(q 3x5, p): the joint angles at `pose` (default default_pose()), elbow +, cos θ3 ≥ 0 per leg."""
     p = default_pose() if pose is None else kin.as_pose(pose)
     solution = kin.inverse_kinematics(robot, p)  # raises UnreachableError naming the leg and why
     return np.array([kin._pick(leg, 1, 1).q for leg in solution.legs]), p
 
 
-def joint_offsets(robot, k):
+def joint_offsets(robot: Robot, k: int) -> list[FloatArray]:
     """Frames 1..6 of leg k (0-based) relative to their parents at q = 0: Rz(phi_k) A1(0), A2(0), .., A6."""
     T = leg_frames(robot, np.zeros(5), k)
     return [T[0]] + [np.linalg.solve(T[j - 1], T[j]) for j in range(1, 6)]
 
 
-def link_inertials(robot, k):
+def link_inertials(robot: Robot, k: int) -> list[LinkInertial]:
     """Leg k's (0-based) links 1..3: (mass kg, COM in frame j m, inertia 3x3 about the COM kg·m²)."""
     out = []
     for m, *com, xx, yy, zz, xy, xz, yz in link_parameters(robot)[k]:
@@ -104,7 +109,7 @@ def link_inertials(robot, k):
     return out
 
 
-def _require_exportable(robot):
+def _require_exportable(robot: Robot) -> None:
     robot.require_inertial()
     if robot.friction is not None:
         raise InputError(f"robot '{robot.name}' has joint friction, which the MJCF export does not model; "
@@ -114,18 +119,19 @@ def _require_exportable(robot):
                          "cannot hold; expected none (apply it through MuJoCo's data.xfrc_applied)")
 
 
-def _frame(element, T):
+def _frame(element: ET.Element, T: FloatArray) -> None:
     element.set("pos", xml_numbers(T[:3, 3]))
     element.set("xyaxes", xml_numbers(T[:3, :2].T))
 
 
-def _inertial(body, mass, com, inertia, standin_inertia=STANDIN_INERTIA):
+def _inertial(body: ET.Element, mass: float, com: ArrayLike, inertia: ArrayLike,
+              standin_inertia: float = STANDIN_INERTIA) -> None:
     I = np.asarray(inertia) + standin_inertia * np.eye(3)
     ET.SubElement(body, "inertial", pos=xml_numbers(com), mass=repr(float(mass) if mass > 0 else STANDIN_MASS),
                   fullinertia=xml_numbers([I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]))
 
 
-def _leg(parent, robot, k):
+def _leg(parent: ET.Element, robot: Robot, k: int) -> None:
     offsets, links = joint_offsets(robot, k), link_inertials(robot, k)
     lengths = robot.geometry.leg(k)[:3]
     body = parent
@@ -145,7 +151,7 @@ def _leg(parent, robot, k):
             ET.SubElement(body, "site", name=f"leg{k + 1}_hooke")
 
 
-def mjcf(robot, pose=None):
+def mjcf(robot: Robot, pose: ArrayLike | None = None) -> str:
     """The MJCF text of `robot` with keyframe `home` at `pose` (see the module's description)."""
     instance("robot", robot, Robot)
     _require_exportable(robot)
@@ -162,7 +168,7 @@ def mjcf(robot, pose=None):
     for axis, name in zip(np.eye(3), "xyz"):
         ET.SubElement(platform, "joint", name=f"platform_{name}", type="slide", axis=xml_numbers(axis))
     # It only translates: its rotational inertia never matters (spec §6).
-    _inertial(platform, robot.inertial.platform_mass, np.zeros(3), np.zeros((3, 3)))
+    _inertial(platform, robot.require_inertial().platform_mass, np.zeros(3), np.zeros((3, 3)))
     ET.SubElement(platform, "geom", type="cylinder", size=xml_numbers([robot.geometry.r, LINK_RADIUS / 2]))
     equality, actuator = ET.SubElement(root, "equality"), ET.SubElement(root, "actuator")
     for k in range(LEGS):
@@ -184,7 +190,7 @@ def mjcf(robot, pose=None):
     return comment + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def export_mjcf(robot, path, pose=None, force=False):
+def export_mjcf(robot: Robot, path: StrPath, pose: ArrayLike | None = None, force: bool = False) -> list[Path]:
     """Write the MJCF of `robot` (with inertial data, SI) to the file `path`; returns [path].
 
     pose: the platform position of keyframe `home`, m (default the thesis circle's start). An

@@ -20,32 +20,36 @@ actuated and passive joints each their own (URDF's static friction is a plain Co
 model's tanh smoothing below ω_s is the simulator's business); a load-dependent Coulomb part has
 no URDF counterpart and is refused. Lengths are written in the robot's unit; URDF tools expect m.
 """
+from pathlib import Path
 from xml.etree import ElementTree as ET
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 
 from ..core.errors import instance
 from ..core.files import check_output
+from ..core.types import FloatArray, StrPath
 from ..model.robot import PHI, Robot
 from .c import output_path, write_files
-from .mjcf import LINK_RADIUS, xml_numbers, joint_offsets, link_inertials
+from .mjcf import LINK_RADIUS, LinkInertial, xml_numbers, joint_offsets, link_inertials
 
 #: Orientation of the spec's platform frame P (§2: P = [-1 0 0 p1; 0 -1 0 p2; 0 0 1 p3]).
 PLATFORM_ROTATION = np.diag([-1.0, -1.0, 1.0])
 
 
-def _rpy(R):
+def _rpy(R: FloatArray) -> list[float]:
     """URDF's fixed-axis roll, pitch, yaw of R = Rz(yaw) Ry(pitch) Rx(roll); the frames here have |pitch| < 90°."""
     return [np.arctan2(R[2, 1], R[2, 2]), np.arctan2(-R[2, 0], np.hypot(R[2, 1], R[2, 2])), np.arctan2(R[1, 0], R[0, 0])]
 
 
-def _origin(parent, T):
+def _origin(parent: ET.Element, T: FloatArray) -> None:
     ET.SubElement(parent, "origin", xyz=xml_numbers(T[:3, 3]), rpy=xml_numbers(_rpy(T[:3, :3])))
 
 
-def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None, friction=None):
+def _joint(root: ET.Element, name: str, kind: str, parent: str, child: str, T: FloatArray = np.eye(4),
+           axis: ArrayLike | None = None, friction: tuple[float, float] | None = None) -> None:
     """friction: (Coulomb torque, viscous coefficient) of the joint, or None."""
     joint = ET.SubElement(root, "joint", name=name, type=kind)
     _origin(joint, T)
@@ -59,15 +63,16 @@ def _joint(root, name, kind, parent, child, T=np.eye(4), axis=None, friction=Non
         ET.SubElement(joint, "limit", lower="-1e3", upper="1e3", effort="0", velocity="0")
 
 
-def _link(root, name, length=None, inertial=None):
+def _link(root: ET.Element, name: str, length: float | None = None, inertial: LinkInertial | None = None
+          ) -> ET.Element:
     link = ET.SubElement(root, "link", name=name)
     if inertial is not None:
         mass, com, I = inertial
         element = ET.SubElement(link, "inertial")
         ET.SubElement(element, "origin", xyz=xml_numbers(com), rpy="0 0 0")
         ET.SubElement(element, "mass", value=repr(float(mass)))
-        ET.SubElement(element, "inertia", **{f"i{'xyz'[a]}{'xyz'[b]}": repr(float(I[a, b]))
-                                             for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))})
+        ET.SubElement(element, "inertia", {f"i{'xyz'[a]}{'xyz'[b]}": repr(float(I[a, b]))
+                                           for a, b in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2))})
     if length is not None:  # a rod along x from the frame's origin (spec §10)
         visual = ET.SubElement(link, "visual")
         ET.SubElement(visual, "origin", xyz=xml_numbers([length / 2, 0, 0]), rpy=xml_numbers([0, np.pi / 2, 0]))
@@ -75,12 +80,12 @@ def _link(root, name, length=None, inertial=None):
     return link
 
 
-def _rz(angle):
+def _rz(angle: float) -> FloatArray:
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def urdf(robot):
+def urdf(robot: Robot) -> str:
     """The URDF text of `robot` (see the module's description)."""
     instance("robot", robot, Robot)
     friction = robot.explicit_friction("URDF")
@@ -121,7 +126,7 @@ def urdf(robot):
             + ET.tostring(root, encoding="unicode") + "\n")
 
 
-def export_urdf(robot, path, force=False):
+def export_urdf(robot: Robot, path: StrPath, force: bool = False) -> list[Path]:
     """Write the URDF of `robot` to the file `path`; returns [path]. An existing file is replaced only with `force`."""
     path = check_output(output_path(path), force)
     text = urdf(robot)

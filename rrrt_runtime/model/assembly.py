@@ -236,7 +236,7 @@ def fk_step_unrolled(halvings: int) -> ca.Function:
                        ["x_next"])
 
 
-def fk_state(p0: ca.SX, theta1: ca.SX, geom: ca.SX, wrist: ca.SX, max_iter: ca.SX, pull: bool = True
+def fk_state(p0: ca.SX, theta1: ca.SX, geom: ca.SX, wrist: ca.SX | ca.DM, max_iter: ca.SX | int, pull: bool = True
              ) -> tuple[ca.SX, ca.SX]:
     """(x, c) of fk_step at a start p0 (SX), pulled in as _fk_start does (unless not `pull`: then a
     start where F is undefined has r = inf and is not moved)."""
@@ -269,7 +269,7 @@ FK_HALVINGS = 31
 FK_FOLD = 10
 
 
-def _fk_start(p0: ca.SX, cs: ca.SX, geom: ca.SX, wrist: ca.SX) -> list[ca.SX]:
+def _fk_start(p0: ca.SX, cs: ca.SX, geom: ca.SX, wrist: ca.SX | ca.DM) -> list[ca.SX]:
     """The start, pulled towards the z axis where F is undefined there (|y_k| >= L3): the first of
     the shrink factors 0.9, 0.8, ..., 0 (of x and y) where F is defined, which 0 always is."""
     constraint = robot_fk_residual()
