@@ -362,7 +362,7 @@ class WorkspaceResult:
     are NaN outside W+, inverse is negative there. `singular` is (3, nx, ny, nz) in KINDS order.
     """
 
-    robot: object
+    robot: Robot
     wrist: int
     elbow: tuple
     resolution: int

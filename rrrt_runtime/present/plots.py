@@ -1,10 +1,43 @@
 """Figures as PNG files (matplotlib, no screen needed): the thesis's figures 3-4..3-9 and 3-11 (on
 the thesis circle only: other motions' figures carry no thesis numbers) and the others."""
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, Literal
 
 from rrrt_runtime._generated.layout import LEGS
 
 from ..core.files import atomic_write, check_output_directory
+from ..core.types import FloatArray, StrPath
+
+if TYPE_CHECKING:  # matplotlib, NumPy and the layers below are imported on first drawing
+    import numpy as np
+    from matplotlib.axes import Axes
+    from matplotlib.collections import QuadMesh
+    from matplotlib.colorbar import Colorbar
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
+    from matplotlib.patheffects import AbstractPathEffect
+    from numpy.typing import ArrayLike, NDArray
+
+    from ..analysis.forward import Simulation
+    from ..analysis.sizing import Sizing
+    from ..analysis.structure import LinkLoads, Loads, TrajectoryDeflection
+    from ..analysis.workspace import Box, Cylinder, WorkspaceResult
+    from ..design.optimize import GridPoint
+    from ..design.plan import PlanResult
+    from ..model.drives import MotorOutputs
+    from ..model.dynamics import DynamicsResult
+    from ..model.robot import Drive
+    from ..model.trajectory import Trajectory
+
+#: A curve for plot_curves: (x, y, label, matplotlib's line style keywords).
+Curve = tuple["ArrayLike", "ArrayLike", str, dict[str, Any]]
+#: A platform track for path_figure: (t, p (N, 3) m, label, line style keywords).
+Track = tuple[FloatArray, FloatArray, str, dict[str, Any]]
+#: Where a figure goes, by its file name (the caller decides about overwriting).
+Destination = Callable[[str], StrPath]
 
 #: Thesis figure numbers of the torque and power plots of legs 1..3.
 TORQUE_FIGURES = ("3-4", "3-5", "3-6")
@@ -14,7 +47,7 @@ ENERGY_FIGURE = "fig3-11_energy.png"
 PLAIN_ENERGY_FIGURE = "energy.png"
 
 
-def is_thesis_circle(trajectory):
+def is_thesis_circle(trajectory: "Trajectory") -> bool:
     """Whether `trajectory` is the thesis's circle of chapter 3 (its figures' motion), at any sampling."""
     import numpy as np
 
@@ -27,19 +60,19 @@ def is_thesis_circle(trajectory):
                 and np.allclose(trajectory.p, thesis.p, rtol=0, atol=1e-12))
 
 
-def _dynamics_figures(thesis):
+def _dynamics_figures(thesis: bool) -> list[tuple[str, str, str, int]]:
     """(file name, title's first words, quantity, leg index) of the six torque and power figures."""
     return [(f"fig{figs[k]}_{quantity}_leg{k + 1}.png" if thesis else f"{quantity}_leg{k + 1}.png",
              f"Fig. {figs[k]}: drive" if thesis else "Drive", quantity, k)
             for k in range(LEGS) for quantity, figs in (("torque", TORQUE_FIGURES), ("power", POWER_FIGURES))]
 
 
-def dynamics_figure_names(trajectory=None):
+def dynamics_figure_names(trajectory: "Trajectory | None" = None) -> list[str]:
     """The torque and power figures' file names: the thesis's numbers only for its circle (the default)."""
     return [name for name, *_ in _dynamics_figures(trajectory is None or is_thesis_circle(trajectory))]
 
 
-def energy_figure_name(trajectories, parameter):
+def energy_figure_name(trajectories: Sequence["Trajectory"], parameter: str) -> str:
     """ENERGY_FIGURE for the thesis's problem (L3 over its circle alone), else PLAIN_ENERGY_FIGURE."""
     thesis = parameter == "L3" and len(trajectories) == 1 and is_thesis_circle(trajectories[0])
     return ENERGY_FIGURE if thesis else PLAIN_ENERGY_FIGURE
@@ -50,7 +83,7 @@ def energy_figure_name(trajectories, parameter):
 COINCIDENT = 1e-3
 
 
-def plot_curves(ax, curves):
+def plot_curves(ax: "Axes", curves: Sequence[Curve]) -> list["Line2D"]:
     """Draw `curves`, (x, y, label, style) each, on `ax`. One that coincides with an earlier curve
     (within COINCIDENT: legs 2 and 3 on a path symmetric about the x axis, zero loads) would hide
     under it: it is drawn on top dashed (a marker-only one hollow), offset so several copies all
@@ -61,11 +94,12 @@ def plot_curves(ax, curves):
     tol = [COINCIDENT * (max(float(np.nanmax(d[a])) for d in data) - min(float(np.nanmin(d[a])) for d in data))
            for a in (0, 1)]
 
-    def same(a, b):
+    def same(a: tuple[FloatArray, FloatArray], b: tuple[FloatArray, FloatArray]) -> bool:
         return all(u.shape == v.shape and np.allclose(u, v, rtol=0, atol=e, equal_nan=True)
                    for u, v, e in zip(a, b, tol))
 
-    lines, copies = [], {}
+    lines: list["Line2D"] = []
+    copies: dict[int, int] = {}  # curve index -> copies of it drawn so far
     for j, ((x, y), (_, _, label, style)) in enumerate(zip(data, curves)):
         root = next((i for i in range(j) if same(data[i], (x, y))), None)
         style = dict(style)
@@ -81,7 +115,7 @@ def plot_curves(ax, curves):
     return lines
 
 
-def figure_paths(directory, names, force):
+def figure_paths(directory: StrPath, names: Sequence[str], force: bool) -> dict[str, Path]:
     """Paths for `names` in the figure directory, checked before anything is drawn
     (files.check_output_directory: created with its missing parents; an existing file is replaced
     only with `force`)."""
@@ -89,7 +123,7 @@ def figure_paths(directory, names, force):
     return dict(zip(names, paths))
 
 
-def _save(fig, path):
+def _save(fig: "Figure", path: StrPath) -> Path:
     """Draw `fig` into `path` whole or not at all (files.atomic_write), then free it."""
     plt = pyplot()
     try:
@@ -100,7 +134,7 @@ def _save(fig, path):
     return Path(path)
 
 
-def pyplot():
+def pyplot() -> ModuleType:
     """matplotlib.pyplot on the Agg backend (files only: no display is needed)."""
     import matplotlib
 
@@ -110,7 +144,7 @@ def pyplot():
     return plt
 
 
-def dynamics_figures(result, directory):
+def dynamics_figures(result: "DynamicsResult", directory: Destination) -> list[Path]:
     """Torque and power of each leg against time (names: dynamics_figure_names); returns the paths.
 
     `directory` is a callable name -> Path (so the caller decides about overwriting).
@@ -119,7 +153,8 @@ def dynamics_figures(result, directory):
     t = result.trajectory.t
     paths = []
     for name, heading, quantity, k in _dynamics_figures(is_thesis_circle(result.trajectory)):
-        unit, values, symbol = ("N·m", result.tau, "τ") if quantity == "torque" else ("W", result.power, "P")
+        unit, values, symbol = (("N·m", result.values["tau"], "τ") if quantity == "torque"
+                                else ("W", result.values["power"], "P"))
         fig, ax = plt.subplots(figsize=(6.4, 3.6), dpi=120)
         ax.plot(t, values[:, k], color="C0")
         ax.axhline(0, color="0.6", lw=0.8, zorder=1)
@@ -132,7 +167,8 @@ def dynamics_figures(result, directory):
     return paths
 
 
-def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=None):
+def energy_figure(grid: Sequence["GridPoint"], optimum: tuple[float, float], parameter: str, metric: str, unit: str,
+                  path: StrPath, thesis_claim: float | None = None) -> Path:
     """Energy against the design parameter, infeasible ranges shaded, optimum marked; with the
     thesis's claimed optimum `thesis_claim` (its problem: energy_figure_name) it is the thesis's Fig. 3-11."""
     ratio = parameter == "gear_ratio"  # the only design parameter that is not a length
@@ -165,7 +201,7 @@ def energy_figure(grid, optimum, parameter, metric, unit, path, thesis_claim=Non
 MOTOR_FIGURE = "motor_operating_points.png"
 
 
-def motor_envelope(drive, motor_samples):
+def motor_envelope(drive: "Drive", motor_samples: "MotorOutputs") -> tuple[float, float]:
     """(speed, torque) half-widths of the drive's envelope: its peak (else rated) torque up to its
     maximum speed; a rating the drive lacks is replaced by the samples' extreme."""
     import numpy as np
@@ -174,7 +210,7 @@ def motor_envelope(drive, motor_samples):
     return drive.max_speed or float(np.abs(motor_samples.motor_speed).max()), torque
 
 
-def motor_figure(sizing, motor_samples, path):
+def motor_figure(sizing: "Sizing", motor_samples: "MotorOutputs", path: StrPath) -> Path:
     """The motors' operating points over the cycle on the torque–speed plane, one colour per leg,
     within the drive's continuous (rated torque) and peak limits up to its maximum speed: on the left
     the whole envelope, on the right the points framed by themselves with the limits they come near.
@@ -183,7 +219,7 @@ def motor_figure(sizing, motor_samples, path):
     import numpy as np
 
     plt = pyplot()
-    drive = sizing.robot.drive
+    drive: Drive = sizing.robot.drive  # type: ignore[assignment]  # a Sizing's robot has one (DIRECT_DRIVE if not)
     speed, torque = motor_envelope(drive, motor_samples)
     fig, (whole, zoom) = plt.subplots(1, 2, figsize=(12, 5.2), dpi=120, layout="constrained")
     w, tau = motor_samples.motor_speed, motor_samples.motor_torque
@@ -228,7 +264,8 @@ DEMO_PLAN_FIGURES = {goal: {name: f"pick_and_place_{goal}_{name}" for name in PL
                      for goal in ("energy", "time")}
 
 
-def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
+def path_figure(tracks: Sequence[Track], title: str, path: StrPath, marks: "ArrayLike | None" = None,
+                marks_label: str = "waypoints") -> Path:
     """A platform path seen from above (x, y at one scale) and its height z against time, beside each
     other: a move in a plane with a small lift, flat in any 3-D view, reads on both. `tracks`:
     (t, p (N, 3) in m, label, style) each; the points `marks` (M, 3), if given, are marked on the top view."""
@@ -256,7 +293,7 @@ def path_figure(tracks, title, path, marks=None, marks_label="waypoints"):
     return _save(fig, path)
 
 
-def plan_figures(result, paths):
+def plan_figures(result: "PlanResult", paths: Mapping[str, StrPath]) -> list[Path]:
     """The planned platform path against the cycloidal reference's (path_figure), and the speed and
     drive torque profiles of both; `paths` maps PLAN_FIGURES names to files. Returns the paths written."""
     import numpy as np
@@ -279,7 +316,7 @@ def plan_figures(result, paths):
     for ax, tr, label, style in ((torques[0], planned, "planned", {"color": "k"}),
                                  (torques[1], ref, "cycloidal", {"ls": "--", "color": "0.5"})):
         speed.plot(tr.t, np.linalg.norm(tr.pd, axis=1), label=label, **style)
-        tau = inverse_dynamics(robot, tr).tau
+        tau = inverse_dynamics(robot, tr).values["tau"]
         plot_curves(ax, [(tr.t, tau[:, k], f"leg {k + 1}", {"color": f"C{k}"}) for k in range(LEGS)])
         if bound is not None and robot.drive is None:  # with a drive it bounds the motor's torque, not τ
             for sign in (1, -1):
@@ -306,11 +343,12 @@ SINGULAR_STYLE = {"inverse": ("k", "inverse (leg stretched/folded, |y_k| = L3)")
                   "constraint": ("C0", "constraint (Hooke axes coplanar)")}
 
 
-def workspace_figure_names():
+def workspace_figure_names() -> list[str]:
     return list(WORKSPACE_FIGURES)
 
 
-def _slice(result, U, V, plane):
+def _slice(result: "WorkspaceResult", U: FloatArray, V: FloatArray, plane: float | Literal["xz"]
+           ) -> tuple["NDArray[np.bool_]", FloatArray, dict[str, "NDArray[np.bool_]"]]:
     """Measures on a plane grid (U, V in the plane's coordinates): (inside, kappa, singular masks)."""
     import numpy as np
 
@@ -326,16 +364,16 @@ def _slice(result, U, V, plane):
 
 
 #: The line of κ = K (the bound of the usable workspace): white, outlined so it shows on any colour.
-BOUND_STYLE = {"color": "w", "lw": 1.3}
+BOUND_STYLE: dict[str, Any] = {"color": "w", "lw": 1.3}
 
 
-def _outlined():
+def _outlined() -> list["AbstractPathEffect"]:
     from matplotlib import patheffects
 
     return [patheffects.withStroke(linewidth=2.6, foreground="k")]
 
 
-def _kappa_handles(bound):
+def _kappa_handles(bound: float) -> list["Line2D"]:
     """Legend entries of the κ slices: the singular points by kind, the bound's contour."""
     from matplotlib.lines import Line2D
 
@@ -344,14 +382,14 @@ def _kappa_handles(bound):
     return handles + [Line2D([], [], **BOUND_STYLE, path_effects=_outlined(), label=f"κ = K = {bound:g} (the bound)")]
 
 
-def _kappa_colorbar(fig, mesh, bound, **where):
+def _kappa_colorbar(fig: "Figure", mesh: "QuadMesh", bound: float, **where: Any) -> "Colorbar":
     """The κ colour bar with the bound K marked as on the slices."""
     bar = fig.colorbar(mesh, **where, label=f"condition number κ of J (log scale); line: K = {bound:g}", extend="max")
     bar.ax.axhline(bound, **BOUND_STYLE, path_effects=_outlined())
     return bar
 
 
-def _heights(lo, hi):
+def _heights(lo: FloatArray, hi: FloatArray) -> FloatArray:
     """The heights of a vertical slice: W+'s z range and a margin, not below the base plane."""
     import numpy as np
 
@@ -359,7 +397,9 @@ def _heights(lo, hi):
     return np.linspace(max(0.0, lo[2] - margin), hi[2] + margin, SLICE_POINTS)
 
 
-def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title, bound):
+def _kappa_panel(ax: "Axes", U: FloatArray, V: FloatArray, kappa: FloatArray,
+                 singular: Mapping[str, "NDArray[np.bool_]"], norm: "Normalize", label_u: str, label_v: str, title: str,
+                 bound: float) -> "QuadMesh":
     """A slice coloured by κ, the singular points by kind, and the contour κ = bound."""
     import numpy as np
 
@@ -378,7 +418,7 @@ def _kappa_panel(ax, U, V, kappa, singular, norm, label_u, label_v, title, bound
     return mesh
 
 
-def workspace_figures(result, directory, unit):
+def workspace_figures(result: "WorkspaceResult", directory: Destination, unit: str) -> list[Path]:
     """Slices coloured by κ with the singular points and the usable cylinder, a 3-D view of the
     boundary of W+, and a histogram of 1/κ (names: workspace_figure_names); returns the paths.
 
@@ -470,7 +510,7 @@ def workspace_figures(result, directory, unit):
 _TETRAHEDRA = ((0, 1, 3, 7), (0, 3, 2, 7), (0, 2, 6, 7), (0, 6, 4, 7), (0, 4, 5, 7), (0, 5, 1, 7))
 
 
-def marching_tetrahedra(values, origin, step, level=0.5):
+def marching_tetrahedra(values: "ArrayLike", origin: "ArrayLike", step: float, level: float = 0.5) -> FloatArray:
     """The closed surface values = level of a field sampled on the grid origin + step (i, j, k).
 
     values: (nx, ny, nz), above `level` inside; points beyond the grid count as outside. Every cube
@@ -500,7 +540,7 @@ def marching_tetrahedra(values, origin, step, level=0.5):
             v = np.take_along_axis(value[chosen], order, 1)
             q = origin + step * np.take_along_axis(index[chosen], order[..., None], 1)
 
-            def cut(a, b):
+            def cut(a: int, b: int) -> FloatArray:
                 w = (v[:, a] / (v[:, a] - v[:, b]))[:, None]
                 return q[:, a] + w * (q[:, b] - q[:, a])
 
@@ -519,7 +559,7 @@ def marching_tetrahedra(values, origin, step, level=0.5):
     return np.concatenate(triangles) if triangles else np.empty((0, 3, 3))
 
 
-def enclosed_volume(triangles):
+def enclosed_volume(triangles: "ArrayLike") -> float:
     """The volume a closed, outward-facing triangle surface encloses (divergence theorem)."""
     import numpy as np
 
@@ -527,7 +567,7 @@ def enclosed_volume(triangles):
     return float(np.einsum("ij,ij->i", t[:, 0], np.cross(t[:, 1], t[:, 2])).sum() / 6)
 
 
-def workspace_surface(result, stride=1):
+def workspace_surface(result: "WorkspaceResult", stride: int = 1) -> FloatArray:
     """The boundary surface of W+ in the base frame, cut at the base plane z = 0 as W+ is: (T, 3, 3)
     triangles, by marching_tetrahedra on every `stride`-th grid point's inside flag, smoothed by a
     binomial filter [1, 2, 1]/4 along each axis (a surface through the edges' midpoints is a
@@ -556,7 +596,8 @@ def workspace_surface(result, stride=1):
 SURFACE_TRIANGLES = 60_000
 
 
-def _surface_figure(result, unit, cyl, cyl_label, path):
+def _surface_figure(result: "WorkspaceResult", unit: str, cyl: "Cylinder | None", cyl_label: str | None,
+                    path: StrPath) -> Path:
     """W+ as its boundary surface, shaded, seen whole and cut open along the plane y = 0."""
     import numpy as np
     from matplotlib.colors import LightSource
@@ -616,7 +657,7 @@ def _surface_figure(result, unit, cyl, cyl_label, path):
 REGION_FIGURE = "region_design_slices.png"
 
 
-def region_figure(result, region, path, unit, title):
+def region_figure(result: "WorkspaceResult", region: "Cylinder | Box", path: StrPath, unit: str, title: str) -> Path:
     """Two slices of the W+ of `result` (a WorkspaceResult) coloured by κ with the singular points:
     the vertical plane y = 0 and the horizontal plane through the middle of `region` (a
     workspace.Cylinder or Box), with the region's section drawn on both."""
@@ -631,8 +672,7 @@ def region_figure(result, region, path, unit, title):
     u = np.linspace(-half, half, SLICE_POINTS)
     finite = result.kappa[result.inside & np.isfinite(result.kappa)]
     norm = LogNorm(vmin=max(1.0, finite.min()), vmax=10 * result.max_condition)
-    cylinder = isinstance(region, Cylinder)
-    z_lo, z_hi = (region.z_min, region.z_max) if cylinder else (region.z0, region.z1)
+    z_lo, z_hi = (region.z_min, region.z_max) if isinstance(region, Cylinder) else (region.z0, region.z1)
     z_mid = 0.5 * (z_lo + z_hi)
     fig, (side, top) = plt.subplots(1, 2, figsize=(12, 5.6), dpi=120, layout="constrained")
     K = result.max_condition
@@ -645,7 +685,7 @@ def region_figure(result, region, path, unit, title):
     _kappa_panel(top, U, V, kappa, singular, norm, f"x ({unit})", f"y ({unit})", f"horizontal slice z = {z_mid:.4g} {unit}",
                  K)
     style = dict(fill=False, ls="--", ec="C1", lw=2, label="prescribed region")
-    if cylinder:
+    if isinstance(region, Cylinder):
         side.add_patch(plt.Rectangle((-region.radius, z_lo), 2 * region.radius, z_hi - z_lo, **style))
         top.add_patch(plt.Circle((0.0, 0.0), region.radius, **style))
     else:
@@ -664,7 +704,7 @@ def region_figure(result, region, path, unit, title):
 SIMULATION_FIGURES = ("simulate_error.png", "simulate_torques.png", "simulate_path.png")
 
 
-def simulation_figures(sim, paths):
+def simulation_figures(sim: "Simulation", paths: Mapping[str, StrPath]) -> list[Path]:
     """The tracking error against time, the applied drive torques, and the platform path against the
     reference (path_figure); `paths` maps SIMULATION_FIGURES names to files. Returns the paths written."""
     plt = pyplot()
@@ -699,7 +739,8 @@ def simulation_figures(sim, paths):
 ACCURACY_FIGURE = "accuracy_slice.png"
 
 
-def slice_figure(x, y, values, z, unit, quantity, title, path, pose=None):
+def slice_figure(x: "ArrayLike", y: "ArrayLike", values: "ArrayLike", z: float, unit: str, quantity: str, title: str,
+                 path: StrPath, pose: FloatArray | None = None) -> Path:
     """A scalar map on the horizontal slice at height z: colour for `values` (ny, nx; NaN blank,
     outside the workspace or singular), labelled `quantity`, the pose marked if given."""
     import numpy as np
@@ -723,7 +764,7 @@ STIFFNESS_FIGURE = "stiffness_slice.png"
 DEFLECTION_FIGURE = "deflection.png"
 
 
-def deflection_figure(result, name, path):
+def deflection_figure(result: "TrajectoryDeflection", name: str, path: StrPath) -> Path:
     """Quasi-static platform deflection (components and magnitude, µm) against time."""
     import numpy as np
 
@@ -744,7 +785,7 @@ STRESS_FIGURE = "link_stress.png"
 DIAGRAM_FIGURE = "critical_link_diagrams.png"
 
 
-def stress_figure(loads, name, path):
+def stress_figure(loads: "Loads", name: str, path: StrPath) -> Path:
     """The largest von Mises stress along each link against time, one panel per leg, yield marked."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(7.6, 7.0), dpi=120, sharex=True, layout="constrained")
@@ -760,7 +801,7 @@ def stress_figure(loads, name, path):
     return _save(fig, path)
 
 
-def diagram_figure(link, sample, t, path):
+def diagram_figure(link: "LinkLoads", sample: int, t: float, path: StrPath) -> Path:
     """Internal forces and moments along a link at one sample (frame j)."""
     plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 5.6), dpi=120, sharex=True)
