@@ -146,9 +146,20 @@ MIN_TUBE_WALL = 0.01
 #: Sample spacing of a design's prescribed region, m (Cylinder.samples, Box.samples): the demo's
 #: cylinder r 0.25 m, 0.2 m high gets 5 levels of 6 rings (98 points), 490 samples.
 REGION_SPACING = 0.05
+class DemoRegion(TypedDict):
+    """The report's region design: a cylinder (m) and the design parameters with their bounds (m)."""
+
+    radius: float
+    z_min: float
+    z_max: float
+    parameters: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+
+
 #: The report's region design: the thesis circle and this cylinder (radius, z_min, z_max, m) with
 #: L1, L2 and L3 free over these bounds, m.
-DEMO_REGION = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
+DEMO_REGION: DemoRegion = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
                "lower": (0.2, 0.05, 0.5), "upper": (0.8, 0.5, 1.5)}
 
 #: Compiled design kernel (design_kernel.py): the trust box around a start is ± this fraction of

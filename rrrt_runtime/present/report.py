@@ -21,19 +21,28 @@ the section waits for it with `ctx.ready(name)`. Keep imports of heavy modules
 import itertools
 import math
 import threading
+from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated.layout import LEGS
 
 from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTError
-from ..core.progress import resolve
+from ..core.progress import Progress, resolve
+from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
+from ..model.kinematics import LegSolution
+from ..model.robot import Robot
 from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap_deg
 from .thesis import THESIS_LENGTH, thesis_examples
+
+if TYPE_CHECKING:  # imported by the sections that use them
+    from ..design.plan import PlanProblem, PlanResult
 
 # --- the framework --------------------------------------------------------------------------------
 
@@ -49,21 +58,21 @@ class Section:
 class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
-    def __init__(self, path=None, force=False):
+    def __init__(self, path: StrPath | None = None, force: bool = False) -> None:
         from .plots import DEMO_PLAN_FIGURES, ENERGY_FIGURE, REGION_FIGURE, dynamics_figure_names, figure_paths
 
         self.root = None if path is None else Path(path)
-        self.written = []  # paths handed out, in order
+        self.written: list[Path] = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
         names = (dynamics_figure_names() + [ENERGY_FIGURE, REGION_FIGURE]
                  + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()])
         self._paths = {} if path is None else figure_paths(path, names, force)
 
     @property
-    def enabled(self):
+    def enabled(self) -> bool:
         return self.root is not None
 
-    def path(self, name):
+    def path(self, name: str) -> Path:
         """Path for the figure file `name` (a plain file name such as 'ik-workspace.png')."""
         if self.root is None:
             raise InputError("the report has no figure directory; check figures.enabled before drawing")
@@ -76,10 +85,10 @@ class FigureDir:
 @dataclass
 class ReportContext:
     figures: FigureDir = field(default_factory=FigureDir)
-    progress: object = lambda message: None  # callable(str): the running section's status
+    progress: Callable[[str], None] = lambda message: None  # the running section's status
     ahead: dict = field(default_factory=dict)  # section name -> _Ahead, its AHEAD work
 
-    def ready(self, name):
+    def ready(self, name: str) -> None:
         """Wait for the AHEAD work of section `name`, if it has any (its error, if it failed)."""
         if name in self.ahead:
             self.ahead.pop(name).wait()
@@ -88,18 +97,18 @@ class ReportContext:
 class _Ahead:
     """Work started on a daemon thread (an interrupted report does not wait for it at exit)."""
 
-    def __init__(self, work):
-        self._error = None
+    def __init__(self, work: Callable[[], object]) -> None:
+        self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=(work,), daemon=True)
         self._thread.start()
 
-    def _run(self, work):
+    def _run(self, work: Callable[[], object]) -> None:
         try:
             work()
         except BaseException as exc:  # raised where the section waits for it
             self._error = exc
 
-    def wait(self):
+    def wait(self) -> None:
         self._thread.join()
         if self._error is not None:
             raise self._error
@@ -110,13 +119,14 @@ class Report:
     sections: list  # of (name, Section)
     figures: list  # of Path
 
-    def data(self):
+    def data(self) -> dict[str, Any]:
         return {"sections": [{"name": name, "title": s.title, "text": s.text, "data": s.data}
                              for name, s in self.sections],
                 "figures": [str(p) for p in self.figures]}
 
 
-def build_report(plot_dir=None, progress=None, only=None, force=False):
+def build_report(plot_dir: StrPath | None = None, progress: Progress | None = None, only: Collection[str] | None = None,
+                 force: bool = False) -> Report:
     """Run every section (or those named in `only`) and collect their text, data and figures;
     `progress`: a core.progress.Progress (default its current()), a step per section."""
     chosen = [(n, f) for n, f in SECTIONS if only is None or n in only]
@@ -134,7 +144,7 @@ def build_report(plot_dir=None, progress=None, only=None, force=False):
     return Report(sections, list(ctx.figures.written))
 
 
-def render_text(report):
+def render_text(report: Report) -> str:
     parts = []
     for _, s in report.sections:
         parts.append(f"{s.title}\n{'=' * len(s.title)}\n\n{s.text.rstrip()}\n")
@@ -143,7 +153,7 @@ def render_text(report):
 
 # --- kinematics -----------------------------------------------------------------------------------
 
-def kinematics_section(ctx):
+def kinematics_section(ctx: ReportContext) -> Section:
     """Thesis chapter 2: IK table, singular pose, FK examples, Table 2-6 and Jacobians, vs the thesis."""
     from ..model.robot import preset
 
@@ -158,7 +168,7 @@ def kinematics_section(ctx):
              f"L3 = {fmt(mm(g.L3[0]), 0)}, R = {fmt(mm(g.R), 0)}, r = {fmt(mm(g.r), 0)} mm. The preset is in m: "
              "the thesis's positions (mm) are divided by 1000 for the model and its results multiplied by 1000 "
              "to print them beside the thesis's, in mm. Angles in deg.", ""]
-    result = {"robot": robot.name, "length_unit": "mm"}
+    result: dict[str, Any] = {"robot": robot.name, "length_unit": "mm"}
     parts = (("ik", "inverse kinematics table", _ik_table), ("singular_pose", "singular pose", _singular_pose),
              ("fk", "forward kinematics", _fk_examples), ("ik_check", "Table 2-6", _ik_check),
              ("jacobian", "Jacobians", _jacobians))
@@ -169,7 +179,7 @@ def kinematics_section(ctx):
     return Section("Kinematics (thesis chapter 2)", "\n".join(lines), result)
 
 
-def _ik_table(robot, data, _):
+def _ik_table(robot: Robot, data: dict[str, Any], _: dict[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
     decimals = data["ik"]["decimals"]
     tol = 0.5 * 10.0 ** -decimals
     rows, out = [], []
@@ -211,7 +221,7 @@ def _ik_table(robot, data, _):
     return text, out
 
 
-def _singular_pose(robot, data, _):
+def _singular_pose(robot: Robot, data: dict[str, Any], _: dict[str, Any]) -> tuple[list[str], dict[str, Any]]:
     ex = next(e for e in data["ik"]["examples"] if e.get("singular"))
     sol = kin.inverse_kinematics(robot, metres(ex["p"]))
     g = robot.geometry
@@ -229,7 +239,7 @@ def _singular_pose(robot, data, _):
                   "legs_singular": [leg.singular for leg in sol.legs]}
 
 
-def _fk_examples(robot, data, _):
+def _fk_examples(robot: Robot, data: dict[str, Any], _: dict[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
     g = robot.geometry
     text, out = ["Forward kinematics (thesis Tables 2-3, 2-4, 2-5)"], []
     for n, ex in enumerate(data["fk"]["examples"], 1):
@@ -268,6 +278,7 @@ def _fk_examples(robot, data, _):
             text.append("   No assembly mode found.")
             entry["nearest"] = None
         else:
+            assert best is not None  # there are modes
             rows = [[i + 1, fmt(p[0]), fmt(p[1]), fmt(p[2]), fmt_g(d),
                      "<- nearest the thesis's result" if i == best else ""]
                     for i, (p, d) in enumerate(zip(modes, dist))]
@@ -279,7 +290,8 @@ def _fk_examples(robot, data, _):
     return text, out
 
 
-def _nearest_commentary(robot, ex, p_model, distance, entry):
+def _nearest_commentary(robot: Robot, ex: dict[str, Any], p_model: FloatArray, distance: float, entry: dict[str, Any]
+                        ) -> list[str]:
     """What the nearest mode says about the thesis's result: rounding bound, branches, IK of its point.
     Lengths in mm (p_model, distance), as the thesis's."""
     theta = np.radians(ex["theta1_deg"])
@@ -327,7 +339,7 @@ def _nearest_commentary(robot, ex, p_model, distance, entry):
     return text + [para(msg)]
 
 
-def _ik_check(robot, data, done):
+def _ik_check(robot: Robot, data: dict[str, Any], done: dict[str, Any]) -> tuple[list[str], dict[str, Any]]:
     chk = data["ik_check"]
     at_thesis = kin.inverse_kinematics(robot, metres(chk["p"]), below_base=True)
     solved = next((e["nearest"] for e in done.get("fk", []) if e["thesis_p"] == chk["p"] and e["nearest"]), None)
@@ -357,7 +369,7 @@ def _ik_check(robot, data, done):
                   "nearest_difference_deg": nearest_diffs or None}
 
 
-def _jacobians(robot, data, _):
+def _jacobians(robot: Robot, data: dict[str, Any], _: dict[str, Any]) -> tuple[list[str], list[dict[str, Any]]]:
     rows, out = [], []
     for ex in data["ik"]["examples"]:
         rep = kin.jacobian(robot, metres(ex["p"]))
@@ -378,41 +390,41 @@ def _jacobians(robot, data, _):
     return text, out
 
 
-def mm(length):
+def mm(length: ArrayLike) -> FloatArray:
     """A length of the model (m) in the thesis's unit (mm), to print beside the thesis's numbers."""
     return np.asarray(length, dtype=float) / THESIS_LENGTH
 
 
-def metres(length):
+def metres(length: ArrayLike) -> FloatArray:
     """A length the thesis prints (mm) in the model's unit (m)."""
     return np.asarray(length, dtype=float) * THESIS_LENGTH
 
 
-def _singular_at(robot, p):
+def _singular_at(robot: Robot, p: ArrayLike) -> bool:
     try:
         return kin.inverse_kinematics(robot, p, below_base=True).singular
     except RRRTError:
         return False
 
 
-def _theta1(leg):
+def _theta1(leg: LegSolution) -> list[float]:
     """theta1 of a LegSolution's cos theta3 >= 0 branches, elbow + first, in degrees."""
     return [float(np.degrees(b.q[0])) for b in leg.branches if b.wrist == 1]
 
 
-def _paired(thesis, model):
+def _paired(thesis: Sequence[float], model: Sequence[float]) -> list[float]:
     """model - thesis for the pairing of the two lists (any order) with the least total difference."""
     pairings = ([model[i] - t for i, t in zip(order, thesis)] for order in itertools.permutations(range(len(model))))
     return min(pairings, key=lambda ds: sum(abs(d) for d in ds))
 
 
-def _values(js):
+def _values(js: Sequence[int]) -> str:
     return ("values " if len(js) > 1 else "value ") + " and ".join(str(j) for j in js)
 
 
 # --- dynamics -------------------------------------------------------------------------------------
 
-def dynamics_section(ctx):
+def dynamics_section(ctx: ReportContext) -> Section:
     """Thesis §3.4: drive torques and powers of the Table 3-1 robot along the thesis circle."""
     from ..model.dynamics import inverse_dynamics
     from ..model.energy import METRICS, UNITS
@@ -420,14 +432,14 @@ def dynamics_section(ctx):
     from ..model.trajectory import circle
 
     robot = preset("thesis-dynamics")
-    g, m = robot.geometry, robot.inertial
+    g, m = robot.geometry, robot.require_inertial()
     traj = circle()
     c = defaults.CIRCLE
     ctx.progress("dynamics: inverse dynamics along the thesis circle")
     res = inverse_dynamics(robot, traj)
-    tau, power = res.tau, res.power
+    tau, power = res.values["tau"], res.values["power"]
     # Leg k lags leg 1 by k/3 of the period: 100 k samples of 301 over one period.
-    tau301 = inverse_dynamics(robot, circle(samples=301)).tau
+    tau301 = inverse_dynamics(robot, circle(samples=301)).values["tau"]
     shift = max(float(np.max(np.abs(tau301[100 * k:, k] - tau301[:301 - 100 * k, 0]))) for k in (1, 2))
     lines = [
         f"Robot: preset {robot.name} (thesis Table 3-1): L1 = {g.L1}, L2 = {g.L2}, L3 = {g.L3[0]}, R = {g.R}, "
@@ -444,14 +456,14 @@ def dynamics_section(ctx):
         para("The thesis prints these curves without numbers, so they cannot be compared value by value. "
               "Checks that hold here: the three legs' torques are copies of each other shifted by a third of "
               f"the period (largest difference {fmt_g(shift, 2)} N·m), the passive joints carry no torque "
-              f"(largest {fmt_g(np.abs(res.tau_joint[:, :, 1:]).max(), 2)} N·m), and the net work over the closed "
-              "cycle is zero, as it must be without friction.", 0),
+              f"(largest {fmt_g(np.abs(res.values['tau_joint'][:, :, 1:]).max(), 2)} N·m), and the net work over "
+              "the closed cycle is zero, as it must be without friction.", 0),
         "",
         "Energies over the circle (trapezoidal rule, spec §7):",
     ]
     energies = res.energies()
     lines += [f"  {name:10s} {energies[name]:12.6g} {UNITS[name]:8s}  {METRICS[name]}" for name in energies]
-    f0 = res.f_base[0, :, 0]
+    f0 = res.values["f_base"][0, :, 0]
     lines += ["", "Reaction forces the base exerts on link 1 at t = 0 (base frame, N):"]
     lines += [f"  leg {k + 1}: {fmt_vec(f0[k])}" for k in range(LEGS)]
     data = {"robot": robot.name, "samples": len(traj.t), "energy": energies,
@@ -466,7 +478,7 @@ def dynamics_section(ctx):
 
 # --- optimisation ---------------------------------------------------------------------------------
 
-def optimisation_section(ctx):
+def optimisation_section(ctx: ReportContext) -> Section:
     """Thesis §3.5: the L3 that minimises the drives' energy on the circle, and beyond the thesis."""
     from ..design.optimize import DesignProblem, evaluate, grid_search, optimize
     from ..model.energy import METRICS, UNITS
@@ -476,11 +488,13 @@ def optimisation_section(ctx):
     claim = thesis_examples()["optimisation"]["L3"]
     robot = preset("thesis-dynamics")
     problem = DesignProblem(robot, (circle(),))
+    assert isinstance(problem.metric, str)  # one objective
     lo, hi, unit = problem.lower[0], problem.upper[0], UNITS[problem.metric]
     ctx.progress("optimisation: L3 on the thesis circle (IPOPT)")
     result = optimize(problem)
     thesis_grid = grid_search(problem, np.linspace(lo, hi, defaults.SCAN_SAMPLES))
     at_claim = evaluate(problem, [claim])
+    assert at_claim.energy is not None  # the thesis's L3 is feasible
     m = problem.margins
     lines = [
         para(f"The thesis searches L3 in [{lo:g}, {hi:g}] m on a {(hi - lo) / (defaults.SCAN_SAMPLES - 1):g} m grid "
@@ -531,7 +545,7 @@ def optimisation_section(ctx):
 
 # --- design for a prescribed region ---------------------------------------------------------------
 
-def region_section(ctx):
+def region_section(ctx: ReportContext) -> Section:
     """Beyond the thesis (issue 10): the energy-optimal L1, L2, L3 on the thesis circle that also
     cover a cylinder about the axis, against the optimum without it."""
     from ..analysis.workspace import Cylinder, workspace
@@ -544,6 +558,7 @@ def region_section(ctx):
     region = Cylinder(spec["radius"], spec["z_min"], spec["z_max"])
     problem = DesignProblem(robot, (circle(),), spec["parameters"], spec["lower"], spec["upper"],
                             margins=Margins(max_condition=defaults.MAX_CONDITION), region=region)
+    assert isinstance(problem.metric, str)  # one objective
     unit, names = UNITS[problem.metric], spec["parameters"]
     ctx.progress("region: L1, L2, L3 on the circle covering the cylinder (IPOPT)")
     result = optimize(problem)
@@ -551,9 +566,10 @@ def region_section(ctx):
     outcome = region_outcome(problem, result)
     coverage, free, cost, dexterity, parts = (problem.region_coverage, outcome.without, outcome.cost,
                                               outcome.dexterity, outcome.parts)
+    assert coverage is not None and free is not None and cost is not None  # a region, solved both ways
     box = ", ".join(f"{n} in [{lo:g}, {hi:g}] m" for n, lo, hi in zip(names, problem.lower, problem.upper))
 
-    def design(x):
+    def design(x: FloatArray) -> str:
         return ", ".join(f"{n} = {v:.6f} m" for n, v in zip(names, x))
 
     lines = [
@@ -594,7 +610,7 @@ def region_section(ctx):
 
 # --- motion planning ------------------------------------------------------------------------------
 
-def planning_section(ctx):
+def planning_section(ctx: ReportContext) -> Section:
     """Beyond the thesis: the pick-and-place's motion planned for least energy at its cycle time, and
     for least time under a torque bound (rrrt plan), against cycloidal moves through the same points."""
     from ..design.plan import plan, reference
@@ -605,15 +621,17 @@ def planning_section(ctx):
     least_problem, fastest_problem = _plan_problems()
     robot, W, metric, N = least_problem.robot, least_problem.waypoints, least_problem.metric, least_problem.intervals
     pp, T, bound, unit = defaults.PICK_AND_PLACE, least_problem.duration, fastest_problem.max_torque, UNITS[metric]
+    assert T is not None and bound is not None  # _plan_problems sets both
     ctx.ready("planning")
     ctx.progress("planning: the least-energy pick-and-place")
     least = plan(least_problem)
     ctx.progress("planning: the fastest pick-and-place under the torque bound")
     fastest = plan(fastest_problem)
+    assert least.reference_energy is not None and least.reference_motion is not None  # compared at the same duration
 
-    def cycloidal_peak(duration):  # finely sampled: the bound must hold between the plan's samples too
+    def cycloidal_peak(duration: float) -> float:  # finely sampled: the bound must hold between the plan's samples too
         samples = reference(least.problem, np.linspace(0.0, duration, 20 * N + 1))
-        return float(np.abs(inverse_dynamics(robot, samples).tau).max())
+        return float(np.abs(inverse_dynamics(robot, samples).values["tau"]).max())
 
     lo, hi = 0.01 * T, 10 * T  # the cycloidal moves' peak torque falls with their duration: bisect
     for _ in range(60):
@@ -664,7 +682,7 @@ def planning_section(ctx):
     return Section("Motion planning: the pick-and-place (beyond the thesis)", "\n".join(lines), data)
 
 
-def _plan_data(result):
+def _plan_data(result: "PlanResult") -> dict[str, Any]:
     tr, motion = result.trajectory, result.motion
     return {"energy": result.energy, "energy_error": motion.energy_error, "quadrature_energy": result.quadrature_energy,
             "peak_torque": motion.peak_torque, "peak_speed": motion.peak_speed, "bound_excess": motion.excess,
@@ -674,7 +692,7 @@ def _plan_data(result):
 
 
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
-def _plan_problems():
+def _plan_problems() -> tuple["PlanProblem", "PlanProblem"]:
     """The planning section's problems: least energy at the cycle time, least time under the bound."""
     from ..design.plan import PlanProblem
     from ..model.robot import preset
@@ -686,7 +704,7 @@ def _plan_problems():
                         intervals=N, rest=True))
 
 
-def _prepare_plans():
+def _prepare_plans() -> None:
     from ..design.plan import prepare
 
     for problem in _plan_problems():
