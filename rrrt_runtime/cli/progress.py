@@ -4,9 +4,13 @@ import os
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING, TextIO
 
 from ..core.progress import Bar, Progress
 from .common import PROG, to_stderr
+
+if TYPE_CHECKING:  # drawn only on a terminal: imported there
+    from tqdm import tqdm
 
 
 #: Seconds between two drawings of the open bars when nothing reports.
@@ -20,7 +24,10 @@ class TerminalProgress(Progress):
     and gone when it ends; elsewhere (a log, a pipe) a line as each outermost phase ends (_LineBar).
     Notes are a line either way. `quiet`: nothing at all."""
 
-    def __init__(self, stream=None, quiet=False):
+    open: list["tqdm"]
+    _ticker: threading.Thread | None
+
+    def __init__(self, stream: TextIO | None = None, quiet: bool = False) -> None:
         self.stream = sys.stderr if stream is None else stream
         self.quiet = quiet
         try:
@@ -36,7 +43,7 @@ class TerminalProgress(Progress):
         # 24, where tqdm would draw nothing
         self.size = {"dynamic_ncols": True} if self.tty and _columns(self.stream) else {"ncols": 80, "nrows": 24}
 
-    def start(self, label, total=None, unit="it"):
+    def start(self, label: str, total: float | None = None, unit: str | None = "it") -> Bar:
         if self.quiet or self.stream is None:
             return Bar()
         if not self.tty:
@@ -46,7 +53,7 @@ class TerminalProgress(Progress):
             self._ticker.start()
         return _TerminalBar(self, label, total, unit)
 
-    def _tick(self):
+    def _tick(self) -> None:
         """Draw the open bars again every TICK s: a step that takes minutes (IPOPT's first iteration on a
         large NLP) still shows its time going on. CasADi and IPOPT let go of the GIL while they compute."""
         while True:
@@ -55,12 +62,12 @@ class TerminalProgress(Progress):
                 for bar in self.open:
                     bar.refresh()
 
-    def note(self, message):
+    def note(self, message: str) -> None:
         if not self.quiet:
             to_stderr(f"{PROG}: {message}", self.stream)
 
 
-def _columns(stream):
+def _columns(stream: TextIO) -> int:
     """The width of the terminal `stream` is on (0 if it does not say)."""
     try:
         return os.get_terminal_size(stream.fileno()).columns
@@ -69,7 +76,7 @@ def _columns(stream):
 
 
 class _TerminalBar(Bar):
-    def __init__(self, owner, label, total, unit):
+    def __init__(self, owner: TerminalProgress, label: str, total: float | None, unit: str | None) -> None:
         from tqdm import tqdm
 
         self.owner = owner
@@ -83,14 +90,14 @@ class _TerminalBar(Bar):
         with owner.lock:
             owner.open.append(self.bar)
 
-    def update(self, n=1, postfix=None):
+    def update(self, n: float = 1, postfix: str | None = None) -> None:
         if self.bar is None:
             return
         if postfix is not None:  # a status alone (n = 0) is drawn at once; tqdm's update(0) would not
             self.bar.set_postfix_str(postfix, refresh=n == 0)
         self.bar.update(n)
 
-    def close(self):
+    def close(self) -> None:
         if self.bar is not None:
             with self.owner.lock:
                 self.owner.open.remove(self.bar)
@@ -104,21 +111,24 @@ class _LineBar(Bar):
     when it ends in an error (the error says what happened). A phase without steps (a compile, the
     set-up of a large NLP) is a line when it ends if it took LONG s or more, nested or not."""
 
-    def __init__(self, owner, label, total, unit):
+    n: float
+    postfix: str | None
+
+    def __init__(self, owner: TerminalProgress, label: str, total: float | None, unit: str | None) -> None:
         self.owner, self.label, self.total, self.unit = owner, label, total, unit
         self.outermost = owner.depth == 0
         self.n, self.postfix, self.begin, self.open = 0, None, time.perf_counter(), True
         owner.depth += 1
 
-    def update(self, n=1, postfix=None):
+    def update(self, n: float = 1, postfix: str | None = None) -> None:
         self.n += n
         if postfix is not None:
             self.postfix = postfix
 
-    def __exit__(self, kind, *rest):
+    def __exit__(self, kind: object = None, *rest: object) -> None:
         self.close(line=kind is None)
 
-    def close(self, line=True):
+    def close(self, line: bool = True) -> None:
         if not self.open:
             return
         self.open = False
