@@ -26,20 +26,23 @@ import signal
 import sys
 import threading
 import warnings
+from collections.abc import Iterator, Sequence
+from types import FrameType
+from typing import NoReturn, TextIO
 
 import numpy as np
 
 from .._version import __version__
 from ..core.errors import RRRTError, RRRTWarning, Topic
 from ..core.progress import reporting
-from .common import PROG, Parser, add_quiet_option, to_stderr, warn, write_json
+from .common import PROG, Parser, Result, add_quiet_option, to_stderr, warn, write_json
 from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "size", "plan", "accuracy", "stiffness",
             "modes", "loads", "export", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic): one for every Topic.
-HINTS = {
+HINTS: dict[Topic | None, str] = {
     Topic.EXISTS: "use --force to replace it",
     Topic.FK_GUESS: "give --guess X Y Z near the pose you expect, or --all for every assembly mode",
     Topic.NO_INERTIAL: "use --preset thesis-dynamics, or a --robot file with a [masses] section",
@@ -57,7 +60,8 @@ HINTS = {
 }
 
 
-def _show_warning(message, category, filename, lineno, file=None, line=None):
+def _show_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
+                  file: TextIO | None = None, line: str | None = None) -> None:
     """Warnings as `rrrt: warning: ...` lines, without the source location."""
     warn(str(message))
 
@@ -66,12 +70,12 @@ class _StderrLog(logging.Handler):
     """The library's log records (the evaluator cache's warnings) as to_stderr lines: above the
     progress bars on a terminal, where logging's own last resort would write into a bar's line."""
 
-    def emit(self, record):
+    def emit(self, record: logging.LogRecord) -> None:
         to_stderr(self.format(record))
 
 
 @contextlib.contextmanager
-def _logged_as_ours():
+def _logged_as_ours() -> Iterator[None]:
     """The `rrrt` loggers' records through _StderrLog while a command runs."""
     logger, handler = logging.getLogger("rrrt"), _StderrLog()
     logger.addHandler(handler)
@@ -81,7 +85,7 @@ def _logged_as_ours():
         logger.removeHandler(handler)
 
 
-def build_parser(argv=()):
+def build_parser(argv: Sequence[str] = ()) -> Parser:
     """The parser. When `argv` names a command, only that command's module is imported and its
     full arguments defined (which may import its library); otherwise (--help, --version, no or an
     unknown command) every command gets its one-line help. Start-up stays cheap either way."""
@@ -103,7 +107,7 @@ def build_parser(argv=()):
     return parser
 
 
-def main(argv=None):
+def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0, 2 for a user error, 130 when interrupted)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(argv)
@@ -136,7 +140,7 @@ def main(argv=None):
         return 130
 
 
-def console():
+def console() -> NoReturn:
     """The `rrrt` program (and `python -m rrrt_runtime`): main(), then the exit functions (the private
     cache's removal, logging's flush) and the flush of stdout and stderr, then the end of the process
     without the interpreter's teardown, which frees every module's objects one by one (CasADi's and
@@ -158,7 +162,7 @@ def console():
     os._exit(status)
 
 
-def _print(result, as_json):
+def _print(result: Result, as_json: bool) -> int:
     """Write the result on stdout (JSON streamed: common.write_json); the exit status."""
     try:
         if as_json:
@@ -178,7 +182,7 @@ def _print(result, as_json):
 
 
 @contextlib.contextmanager
-def _terminate_as_interrupt():
+def _terminate_as_interrupt() -> Iterator[None]:
     """Ctrl-C, SIGTERM (kill, timeout) and SIGHUP raise KeyboardInterrupt, again every second until
     it is handled (CasADi's argument conversion swallows exceptions raised while it runs), so that
     partial output files are removed. Signals ignored on entry (nohup, background jobs) stay
@@ -188,7 +192,7 @@ def _terminate_as_interrupt():
         return
     timers = []
 
-    def interrupt(signum, frame):
+    def interrupt(signum: int, frame: FrameType | None) -> NoReturn:
         timers.append(threading.Timer(1.0, os.kill, (os.getpid(), signum)))
         timers[-1].daemon = True
         timers[-1].start()

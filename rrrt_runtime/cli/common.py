@@ -284,6 +284,9 @@ class Parser(argparse.ArgumentParser):
     abbreviated options: `--region X` would silently be `--region-spacing X` (optimize's --workspace
     is the region), and a new option would change what an old abbreviation means."""
 
+    #: the program's: each command's name -> its parser (cli.build_parser)
+    commands: dict[str, "Parser"]
+
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **{"allow_abbrev": False, **kwargs})
         # argparse only recognises -5 and -.5 as negative numbers; -1e3, -inf and -nan would be taken
