@@ -1,6 +1,8 @@
 """`rrrt dynamics`: inverse dynamics along a trajectory (thesis §3.4)."""
 
 import argparse
+from collections.abc import Callable, Mapping, Sequence
+from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
@@ -27,6 +29,17 @@ from .common import (
     warn,
     warn_if_inaccurate,
 )
+
+if TYPE_CHECKING:
+    from ..core.types import FloatArray
+    from ..model.dynamics import DynamicsResult
+    from ..model.robot import Robot
+    from ..model.trajectory import Trajectory
+
+    #: What receives each chunk's result (_dynamics).
+    Sink = Callable[[DynamicsResult], None]
+    #: {measure: (smallest value, its sample, where)}.
+    Nearest = dict[str, tuple[float, np.integer, str]]
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "inverse dynamics: drive torques, powers, joint reactions along a trajectory"
@@ -154,7 +167,8 @@ def run(args: argparse.Namespace) -> Result:
     return Result(data, "\n".join(lines))
 
 
-def _dynamics(robot, traj, outputs, sinks=()):
+def _dynamics(robot: "Robot", traj: "Trajectory", outputs: Sequence[str], sinks: Sequence["Sink"] = ()
+              ) -> tuple["DynamicsResult", float, "FloatArray | None"]:
     """inverse_dynamics(robot, traj, outputs=outputs), CHUNK_SAMPLES samples at a time, so that memory
     stays bounded: (result, largest passive-joint torque), warning near singular samples.
 
@@ -169,10 +183,11 @@ def _dynamics(robot, traj, outputs, sinks=()):
     edges = list(range(0, n, CHUNK_SAMPLES)) + [n]
     if len(edges) > 2 and edges[-1] - edges[-2] < 2:  # a trajectory has at least 2 samples
         del edges[-2]
-    kept = {name: None for name in ("tau", "power", "closure")}
+    kept: dict[str, FloatArray | None] = {name: None for name in ("tau", "power", "closure")}
     motor = {name: np.empty((n, 3)) for name in MOTOR_OUTPUTS} if robot.drive is not None else None
     heat = np.empty((n, 2)) if robot.friction is not None else None
-    passive, nearest = 0.0, {}
+    passive = 0.0
+    nearest: Nearest = {}
     for start, stop in zip(edges[:-1], edges[1:]):
         part = traj if stop - start == n else traj.part(start, stop)
         try:
@@ -186,32 +201,32 @@ def _dynamics(robot, traj, outputs, sinks=()):
         for name in kept:
             if kept[name] is None:
                 kept[name] = np.empty((n, *result.values[name].shape[1:]))
-            kept[name][start:stop] = result.values[name]
+            kept[name][start:stop] = result.values[name]  # type: ignore[index]  # allocated above
         if motor is not None:
             for name in motor:
                 motor[name][start:stop] = getattr(result.motor, name)
         if heat is not None:
-            heat[start:stop] = friction_heat(result.tau_friction, result.qd)
-        passive = max(passive, float(np.max(np.abs(result.tau_joint[:, :, 1:]))))
+            heat[start:stop] = friction_heat(result.tau_friction, result.qd)  # type: ignore[arg-type]  # asked for with friction
+        passive = max(passive, float(np.max(np.abs(result.tau_joint[:, :, 1:]))))  # type: ignore[index]  # always asked for
         for name, (value, i, where) in _nearest_singularities(result).items():
             if name not in nearest or value < nearest[name][0]:
                 nearest[name] = (value, start + i, where)
     _warn_if_near_singular(traj, nearest)
     if len(edges) > 2:
-        result = DynamicsResult(**kept, robot=robot, trajectory=traj,
+        result = DynamicsResult(**kept, robot=robot, trajectory=traj,  # type: ignore[arg-type]  # arrays, every one filled
                                 motor=None if motor is None else MotorOutputs(**motor))
     return result, passive, heat
 
 
-def _storer(files):
+def _storer(files: Mapping[str, ArrayFile]) -> "Sink":
     """A sink for _dynamics that appends each chunk's outputs to their ArrayFile in `files`."""
-    def store(result):
+    def store(result: "DynamicsResult") -> None:
         for name, file in files.items():
             file.append(result.values[name])
     return store
 
 
-def _refuse_huge_json(samples):
+def _refuse_huge_json(samples: int) -> None:
     """InputError, before any work, when the full JSON document would be larger than MAX_JSON_BYTES."""
     size = samples * JSON_BYTES_PER_SAMPLE["full"]
     if size > MAX_JSON_BYTES:
@@ -221,18 +236,18 @@ def _refuse_huge_json(samples):
             f"printed at most; use --brief (about {JSON_BYTES_PER_SAMPLE['brief']} bytes a sample) or --csv FILE")
 
 
-def _nearest_singularities(result):
+def _nearest_singularities(result: "DynamicsResult") -> "Nearest":
     """{measure: (smallest value, its sample, where)} of the measures of closeness to a singularity."""
-    sin2, cos3 = inverse_measures(result.q)
-    measures = {"|sin θ2|": sin2, "|cos θ3|": cos3, "parallel |det|": result.closure}
-    nearest = {}
+    sin2, cos3 = inverse_measures(result.q)  # type: ignore[arg-type]  # always asked for
+    measures: dict[str, FloatArray] = {"|sin θ2|": sin2, "|cos θ3|": cos3, "parallel |det|": result.closure}  # type: ignore[dict-item]  # always computed
+    nearest: Nearest = {}
     for name, values in measures.items():
         i, k = np.unravel_index(np.argmin(values), values.shape)
         nearest[name] = (values[i, k], i, f"leg {k + 1}" if name != "parallel |det|" else PARALLEL_KINDS[k])
     return nearest
 
 
-def _warn_if_near_singular(traj, nearest):
+def _warn_if_near_singular(traj: "Trajectory", nearest: "Nearest") -> None:
     """Warn when a sample is close to (not at) a singular configuration: torques grow without bound."""
     for name, (value, i, where) in nearest.items():
         if value < NEAR_SINGULAR:
@@ -241,7 +256,7 @@ def _warn_if_near_singular(traj, nearest):
                  "ill-conditioned and may be very large")
 
 
-def _label(name, idx):
+def _label(name: str, idx: tuple[int, ...]) -> str:
     """Column suffix for entry idx of an output: leg, then joint or link, then component."""
     if name == "closure":  # not per leg: the actuation and the constraint singularity measures
         return PARALLEL_KINDS[idx[0]]
@@ -260,7 +275,7 @@ def _label(name, idx):
 CSV_CHUNK_VALUES = 1 << 18
 
 
-def csv_columns(result):
+def csv_columns(result: "DynamicsResult") -> list[tuple[str, str]]:
     """The CSV header's (name, unit) columns: the trajectory's, then each output's entries (see _label)."""
     from ..model.dynamics import OUTPUT_UNITS
     from ..model.trajectory import COLUMNS
@@ -268,19 +283,19 @@ def csv_columns(result):
     cols = list(COLUMNS)
     for name, value in result.values.items():
         for idx in np.ndindex(*value.shape[1:]):
-            unit = OUTPUT_UNITS[name] if name != "wrench" else OUTPUT_UNITS[name][idx[1]]
+            unit: str = OUTPUT_UNITS[name] if name != "wrench" else OUTPUT_UNITS[name][idx[1]]  # type: ignore[assignment]  # one str, but the wrench's
             cols.append((f"{name}_{_label(name, idx)}", unit))
     return cols
 
 
-def _csv_writer(fh):
+def _csv_writer(fh: IO[str]) -> "Sink":
     """A function that writes each chunk's DynamicsResult as CSV rows to `fh`, the header first.
 
     Every output per sample, one row per sample, SI units named in the header (core.csvfile).
     """
-    header = []
+    header: list[tuple[str, str]] = []
 
-    def rows(result):
+    def rows(result: "DynamicsResult") -> None:
         traj, n = result.trajectory, len(result.trajectory.t)
         if not header:
             header[:] = csv_columns(result)
