@@ -1,8 +1,12 @@
 """`rrrt size`: the drives' ratings against a cycle, and the gear ratios that suit it best."""
 
+import argparse
+from typing import TYPE_CHECKING
+
 from ..present.text import fmt, table
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     add_trajectory_options,
     file_name,
@@ -11,11 +15,15 @@ from .common import (
     trajectories_from_args,
 )
 
+if TYPE_CHECKING:
+    from ..analysis.sizing import Sizing
+    from ..model.robot import Drive
+
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "motor sizing: peak and RMS motor torque, speed and power against the drive's ratings"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "size", help=HELP,
         description="Run the trajectories one after the other as a cycle (repeated --cycles times) through the "
@@ -38,7 +46,7 @@ UNITS = {"rated_torque": "N·m", "peak_torque": "N·m", "max_speed": "rad/s"}
 NEEDS = {"rated_torque": "RMS torque", "peak_torque": "peak torque", "max_speed": "peak speed"}
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..analysis.sizing import size
     from ..core.errors import InputError
     from ..model.drives import motor_outputs
@@ -51,12 +59,12 @@ def run(args):
                          "to check the cycle against")
     figure = None if args.plot is None else figure_paths(args.plot, [MOTOR_FIGURE], args.force)[MOTOR_FIGURE]
     sizing = size(robot, trajectories, args.cycles)
-    drive = sizing.robot.drive  # the ideal direct drive for a robot without one
+    drive: Drive = sizing.robot.drive  # type: ignore[assignment]  # the ideal direct drive for a robot without one
     written = []
     if figure is not None:
-        from ..analysis.sizing import cycle
+        from ..analysis.sizing import cycle as cycle_samples  # `cycle` names the text below
 
-        _, tau, qd1, qdd1, _ = cycle(sizing.robot, trajectories)
+        _, tau, qd1, qdd1, _ = cycle_samples(sizing.robot, trajectories)
         written.append(motor_figure(sizing, motor_outputs(drive, tau, qd1, qdd1), figure))
     motors = [{"leg": m.leg, "peak_torque": m.peak_torque, "rms_torque": m.rms_torque, "peak_speed": m.peak_speed,
                "peak_power": m.peak_power, "mean_power": m.mean_power,
@@ -110,6 +118,6 @@ def run(args):
     return Result(data, "\n".join(lines))
 
 
-def _limit(sizing, n):
+def _limit(sizing: "Sizing", n: float | None) -> str:
     where = sizing.at_limit(n)
     return "" if where is None else f": at {where}, so no least within the search; it lies beyond, or there is none"
