@@ -1,5 +1,6 @@
 """`rrrt accuracy`: sensitivity of the platform position to the legs' geometry, and tolerance analysis."""
 import argparse
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -7,6 +8,9 @@ from ..core import defaults
 from ..core.errors import InputError
 from ..present.text import fmt_g, fmt_input, table
 from .common import Result, Subparsers, add_common_options, file_name, finite_float, note, robot_from_args, robot_json, unit_of
+
+if TYPE_CHECKING:
+    from ..analysis.accuracy import Tolerances
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "accuracy: sensitivity of the platform position to every leg's geometry, tolerances"
@@ -48,7 +52,7 @@ def add_parser(subparsers: Subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def tolerances_from_args(args):
+def tolerances_from_args(args: argparse.Namespace) -> "Tolerances":
     from ..analysis.accuracy import PARAMETERS, Tolerances, load_tolerances
 
     table_ = {}

@@ -1,10 +1,13 @@
 """`rrrt plan`: energy- or time-optimal platform motion through waypoints."""
 
+import argparse
+
 import numpy as np
 
 from ..core import defaults
 from .common import (
     Result,
+    Subparsers,
     add_common_options,
     check_outputs,
     file_name,
@@ -17,7 +20,7 @@ from .common import (
 HELP = "optimal motion: the platform path and timing through waypoints of least energy or time"
 
 
-def add_parser(subparsers):
+def add_parser(subparsers: Subparsers) -> None:
     from ..model.energy import MINIMISABLE
 
     p = subparsers.add_parser(
@@ -49,7 +52,7 @@ def add_parser(subparsers):
     p.set_defaults(handler=run)
 
 
-def run(args):
+def run(args: argparse.Namespace) -> Result:
     from ..design.plan import PlanProblem, plan
     from ..model.trajectory import to_csv
     from ..present.plots import PLAN_FIGURES, plan_figures
@@ -103,7 +106,7 @@ def run(args):
                  f"{result.reference_energy:.6g} J, peaks {result.reference_motion.peak_torque:.4g} N·m, "
                  f"{result.reference_motion.peak_speed:.4g} rad/s ({result.comparison})"
                  + (f"; the plan saves {100 * saving:.1f} %" if saving is not None else "")
-                 if result.reference_energy is not None else result.comparison),
+                 if result.reference_motion is not None else result.comparison),  # with its energy, or neither
              "  active bounds: " + (", ".join(result.active) if result.active else "none")]
     if excess:
         lines.append("  between the knots the motion exceeds the " + ", the ".join(excess))

@@ -1,5 +1,7 @@
 """`rrrt simulate`: forward dynamics of the closed chain under a controller, along a reference."""
 import argparse
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -22,6 +24,9 @@ from .common import (
     robot_json,
     trajectories_from_args,
 )
+
+if TYPE_CHECKING:
+    from ..analysis.forward import Simulation
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "forward dynamics: simulate the robot under a controller along a reference"
@@ -136,7 +141,7 @@ CSV_COLUMNS = ([("t", "s")] + [(a, "m") for a in ("x", "y", "z")] + [(f"v{a}", "
                + [(f"tau_leg{k}", "N*m") for k in (1, 2, 3)] + [(f"theta1_leg{k}", "rad") for k in (1, 2, 3)])
 
 
-def write_csv(sim, path):
+def write_csv(sim: "Simulation", path: Path) -> Path:
     """One row per output time, SI units; written whole or not at all."""
     table = np.column_stack([sim.t, sim.p, sim.pd, sim.p_ref, sim.error, sim.tau, sim.theta1])
     with atomic_write(path, "w", encoding="utf-8") as fh:

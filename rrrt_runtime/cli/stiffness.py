@@ -7,6 +7,7 @@ import numpy as np
 
 from ..core import defaults
 from ..core.errors import InputError
+from ..core.types import FloatArray
 from ..present.text import fmt_g, fmt_input, table
 from .common import (
     Result,
@@ -60,7 +61,7 @@ def add_parser(subparsers: Subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def _mode(args):
+def _mode(args: argparse.Namespace) -> str:
     trajectory = bool(args.trajectory or args.trajectory_file)
     modes = [name for name, given in (("--pose", args.pose is not None), ("--workspace", args.workspace is not None),
                                       ("--trajectory", trajectory)) if given]
@@ -150,5 +151,5 @@ def run(args: argparse.Namespace) -> Result:
     return Result(data, "\n".join(lines))
 
 
-def _matrix(M):
+def _matrix(M: FloatArray) -> str:
     return "\n".join("  " + "  ".join(f"{fmt_g(v, 6):>13}" for v in row) for row in M)
