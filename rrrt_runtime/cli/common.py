@@ -18,15 +18,21 @@ import math
 import re
 import sys
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, Any, NoReturn, TextIO, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core import defaults
 from ..core.errors import InputError, RRRTError
+from ..core.types import FloatArray, StrPath
+
+if TYPE_CHECKING:
+    from ..model.robot import Robot
+    from ..model.trajectory import Trajectory
 
 PROG = "rrrt"
 #: What a command's add_parser(subparsers) adds its parser to.
@@ -43,7 +49,7 @@ class Result:
 
 # --- output helpers -------------------------------------------------------------------------------
 
-def to_stderr(line, stream=None):
+def to_stderr(line: str, stream: TextIO | None = None) -> None:
     """Print a line on stderr (or `stream`). A stream that is closed or cannot be written (a full
     disk) must neither stop the command nor, as print(file=None) would, send the line into stdout."""
     stream = sys.stderr if stream is None else stream
@@ -59,18 +65,18 @@ def to_stderr(line, stream=None):
         pass
 
 
-def warn(message):
+def warn(message: str) -> None:
     to_stderr(f"{PROG}: warning: {message}")
 
 
-def note(message):
+def note(message: str) -> None:
     """A line about long work (core.progress: the current Progress's note; none with --quiet)."""
     from ..core.progress import current
 
     current().note(message)
 
 
-def jsonable(obj):
+def jsonable(obj: object) -> object:
     """A copy of obj that json.dumps accepts: NumPy values converted, nan/inf replaced by None.
 
     Producers should add a flag beside a value that can be non-finite (e.g. "cond_infinite");
@@ -102,18 +108,20 @@ class ArrayFile:
     a chunk of samples at a time (`append`) and streamed back by write_json the same way, so that a
     document of many large arrays never holds them in memory. `name` is for messages."""
 
-    def __init__(self, name):
+    shape: tuple[int, ...]
+
+    def __init__(self, name: str) -> None:
         self.name, self.shape, self.rows = name, (), 0
         try:
             self._file = tempfile.TemporaryFile()
         except OSError as exc:
             raise self._error(exc) from None
 
-    def _error(self, exc):
+    def _error(self, exc: OSError) -> RRRTError:
         return RRRTError(f"cannot keep the {self.name} output in a temporary file in {tempfile.gettempdir()} "
                          f"({exc.strerror or exc}); free some space there or set TMPDIR to another directory")
 
-    def append(self, values):
+    def append(self, values: ArrayLike) -> None:
         """Add samples: an array (samples, *shape), every call of the same shape per sample."""
         values = np.ascontiguousarray(values, dtype=float)
         self.shape = values.shape[1:]
@@ -123,14 +131,14 @@ class ArrayFile:
             raise self._error(exc) from None
         self.rows += len(values)
 
-    def chunks(self, rows):
+    def chunks(self, rows: int) -> Iterator[FloatArray]:
         """The array, `rows` samples at a time."""
         self._file.seek(0)
         size = 8 * math.prod(self.shape)
         for start in range(0, self.rows, rows):
             yield np.frombuffer(self._file.read(size * min(rows, self.rows - start))).reshape(-1, *self.shape)
 
-    def read(self):
+    def read(self) -> FloatArray:
         """The whole array."""
         return np.concatenate([*self.chunks(max(1, self.rows)), np.empty((0, *self.shape))])
 
@@ -139,7 +147,7 @@ class ArrayFile:
 JSON_CHUNK_VALUES = 1 << 16
 
 
-def write_json(obj, out, indent=""):
+def write_json(obj: object, out: TextIO, indent: str = "") -> None:
     """Write jsonable(obj) as one strict JSON document (no NaN) to the text stream `out`.
 
     The layout is json.dumps(..., indent=2)'s, except that a NumPy array of numbers (or an
@@ -166,12 +174,12 @@ def write_json(obj, out, indent=""):
         out.write(json.dumps(jsonable(obj), indent=2, allow_nan=False).replace("\n", "\n" + indent))
 
 
-def _json_rows(shape):
+def _json_rows(shape: tuple[int, ...]) -> int:
     """Rows of a shape formatted at a time: about JSON_CHUNK_VALUES values."""
     return max(1, JSON_CHUNK_VALUES // max(1, math.prod(shape)))
 
 
-def _write_rows(chunks, ndim, out, indent):
+def _write_rows(chunks: Iterable[np.ndarray], ndim: int, out: TextIO, indent: str) -> None:
     """The JSON array of the rows of `chunks` (arrays of ndim dimensions), one row per line."""
     import orjson
 
@@ -188,7 +196,7 @@ def _write_rows(chunks, ndim, out, indent):
     out.write("\n" + indent + "]")
 
 
-def refuse_overwrite(path, force):
+def refuse_overwrite(path: StrPath, force: bool) -> Path:
     """`path` as a Path, checked before any work (files.check_output): an existing file is
     refused unless --force was given, and so is a name that cannot be written."""
     from ..core.files import check_output
@@ -196,14 +204,15 @@ def refuse_overwrite(path, force):
     return check_output(path, overwrite=force)
 
 
-def checked_animation_path(path, force):
+def checked_animation_path(path: Path, force: bool) -> Path:
     """--animate FILE.gif, checked before any work: a .gif, not existing unless --force."""
     if path.suffix.lower() != ".gif":
         raise InputError(f"--animate {path}: an animation is written as GIF; expected a file name ending in .gif")
     return refuse_overwrite(path, force)
 
 
-def check_outputs(args, figure_names):
+def check_outputs(args: argparse.Namespace, figure_names: Sequence[str]
+                  ) -> tuple[Path | None, dict[str, Path] | None, Path | None]:
     """Every output file of --csv, --plot and --animate (those the command has), checked before any work,
     none naming another or a file the command reads: (csv, figures, gif)."""
     from ..core.files import refuse_inputs
@@ -226,14 +235,15 @@ def check_outputs(args, figure_names):
     return csv, figures, gif
 
 
-def warn_if_inaccurate(traj, energies, errors, metrics=None):
+def warn_if_inaccurate(traj: "Trajectory", energies: Mapping[str, float], errors: dict[str, float],
+                       metrics: Iterable[str] | None = None) -> dict[str, float]:
     """Warn when the sampling leaves an energy's integration error above ENERGY_ERROR_WARN of it (of
     the `metrics` named, default every one), with the remedy that applies (samples without a motion
     are a file's rows, whatever its name: --samples does not apply to them); returns `errors`."""
     from ..core.defaults import ENERGY_ERROR_WARN
     from ..model.energy import UNITS
 
-    def relative(name):
+    def relative(name: str) -> float:
         # the net work of a closed cycle is near zero: measure it against the energy through the drives
         scale = abs(energies["absolute"]) if UNITS[name] == "J" else abs(energies[name])
         return errors[name] / scale if scale > 0 else (0.0 if errors[name] == 0 else np.inf)
@@ -250,14 +260,14 @@ def warn_if_inaccurate(traj, energies, errors, metrics=None):
 
 # --- argument types -------------------------------------------------------------------------------
 
-def file_name(text):
+def file_name(text: str) -> Path:
     """argparse type: a path, not empty (Path("") is the working directory, ".")."""
     if not text:
         raise argparse.ArgumentTypeError("expected a file or directory name, got an empty one")
     return Path(text)
 
 
-def finite_float(text):
+def finite_float(text: str) -> float:
     """argparse type: a finite number."""
     try:
         value = float(text)
@@ -268,7 +278,7 @@ def finite_float(text):
     return value
 
 
-def angle_deg(text):
+def angle_deg(text: str) -> float:
     """argparse type: an angle in degrees in (-180, 180]."""
     value = finite_float(text)
     if not -180.0 < value <= 180.0:
@@ -287,21 +297,21 @@ class Parser(argparse.ArgumentParser):
     #: the program's: each command's name -> its parser (cli.build_parser)
     commands: dict[str, "Parser"]
 
-    def __init__(self, *args, **kwargs):
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **{"allow_abbrev": False, **kwargs})
         # argparse only recognises -5 and -.5 as negative numbers; -1e3, -inf and -nan would be taken
         # for options. (Private attribute; harmless if a future argparse drops it.)
         self._negative_number_matcher = re.compile(
             r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^-(inf|infinity|nan)$", re.IGNORECASE)
 
-    def error(self, message):
+    def error(self, message: str) -> NoReturn:
         self.print_usage(sys.stderr)
         self.exit(2, f"{PROG}: error: {message} (see '{self.prog} --help')\n")
 
 
 # --- robot options, shared by every command that takes a robot ------------------------------------
 
-def add_common_options(parser, robot=False):
+def add_common_options(parser: argparse.ArgumentParser, robot: bool = False) -> None:
     """--json and --quiet, and for a command that takes a robot (`robot`) --preset NAME | --robot
     FILE.toml (mutually exclusive; neither: every command's one default robot, robot.DEFAULT_PRESET)."""
     if robot:
@@ -316,13 +326,13 @@ def add_common_options(parser, robot=False):
     add_quiet_option(parser)
 
 
-def add_quiet_option(parser, default=argparse.SUPPRESS):
+def add_quiet_option(parser: argparse.ArgumentParser, default: bool | str = argparse.SUPPRESS) -> None:
     """--quiet; a command's default is SUPPRESS, so that it does not undo the program's `rrrt --quiet`."""
     parser.add_argument("--quiet", action="store_true", default=default,
                         help="no progress on stderr (warnings and errors stay)")
 
 
-def robot_from_args(args):
+def robot_from_args(args: argparse.Namespace) -> "Robot":
     """The Robot chosen by --preset / --robot (or the default robot)."""
     from ..model.robot import DEFAULT_PRESET, load_robot, preset
 
@@ -331,7 +341,7 @@ def robot_from_args(args):
     return preset(args.preset or DEFAULT_PRESET)
 
 
-def unit_of(args, robot):
+def unit_of(args: argparse.Namespace, robot: "Robot") -> str:
     """The name of the robot's length unit, for labels: m for a preset (all SI) and for a robot file
     with masses (dynamics is SI), else the file's own."""
     if getattr(args, "robot", None) is not None and robot.inertial is None:
@@ -339,7 +349,7 @@ def unit_of(args, robot):
     return "m"
 
 
-def robot_json(args, robot):
+def robot_json(args: argparse.Namespace, robot: "Robot") -> dict[str, object]:
     """How the robot is named in JSON output: its name, where it came from and its geometry."""
     g = robot.geometry
     source = ({"file": str(args.robot)} if getattr(args, "robot", None) is not None
@@ -362,7 +372,7 @@ PLANNED_OPTIONS: dict[str, tuple[tuple[str, str, float | str], ...]] = {
 }
 
 
-def add_trajectory_options(parser, multiple=False):
+def add_trajectory_options(parser: argparse.ArgumentParser, multiple: bool = False) -> None:
     """--trajectory NAME | --trajectory-file F.csv, the circle's and the pick-and-place cycle's options."""
     from ..model.trajectory import LAWS
 
@@ -392,7 +402,7 @@ def add_trajectory_options(parser, multiple=False):
                                    help=f"{units[attribute]} (default {default:g})")
 
 
-def trajectory_options_given(args):
+def trajectory_options_given(args: argparse.Namespace) -> list[str]:
     """The trajectory options (add_trajectory_options) the user gave, by their names."""
     given = [option for option, dest in (("--trajectory", "trajectory"), ("--trajectory-file", "trajectory_file"),
                                          ("--samples", "samples"), ("--height", "height"))
@@ -401,14 +411,14 @@ def trajectory_options_given(args):
                     if getattr(args, attribute) is not None]
 
 
-def _planned(args, name):
+def _planned(args: argparse.Namespace, name: str) -> dict[str, float | str]:
     """The options of planned trajectory `name` that the user gave (the library has the defaults)."""
     given = {attribute: getattr(args, attribute) for _, attribute, _ in PLANNED_OPTIONS[name]}
     given.update(height=args.height, samples=args.samples)
     return {key: value for key, value in given.items() if value is not None}
 
 
-def trajectories_from_args(args):
+def trajectories_from_args(args: argparse.Namespace) -> list["Trajectory"]:
     """The trajectories the options name, in the order given (circle if none)."""
     from ..model import trajectory
 
@@ -428,7 +438,7 @@ def trajectories_from_args(args):
         given = [option for option, attribute, _ in options if getattr(args, attribute) is not None]
         if given and other not in names:
             raise InputError(f"{', '.join(given)} applies to --trajectory {other}, which is not used here")
-    planned = {"circle": trajectory.circle, "pick-and-place": trajectory.pick_and_place}
+    planned: dict[str, Callable[..., Trajectory]] = {"circle": trajectory.circle, "pick-and-place": trajectory.pick_and_place}
     out = [planned[name](**_planned(args, name)) for name in names]
     out += [trajectory.from_csv(f) for f in files]
     return out

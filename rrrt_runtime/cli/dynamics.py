@@ -2,7 +2,7 @@
 
 import argparse
 from collections.abc import Callable, Mapping, Sequence
-from typing import IO, TYPE_CHECKING
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> Result:
         written.append(animate(robot, traj.t, traj.p, gif, title=f"'{traj.name}'"))
     v = result.values
     errors = warn_if_inaccurate(traj, energies, result.energy_errors())
-    data = {
+    data: dict[str, Any] = {  # a JSON document
         "robot": robot_json(args, robot),
         "trajectory": traj.name,
         "t": traj.t,
