@@ -1,8 +1,11 @@
 """`rrrt optimize`: energy-optimal link lengths (thesis §3.5), by IPOPT, beside a grid search."""
 import argparse
 import time
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..core import defaults
 from ..core.errors import InputError
@@ -19,6 +22,10 @@ from .common import (
     trajectories_from_args,
     warn_if_inaccurate,
 )
+
+if TYPE_CHECKING:
+    from ..core.types import FloatArray
+    from ..design.optimize import DesignProblem, GridPoint, OptimizationResult
 
 #: The one-line help of the command (rrrt --help lists it without importing the command's library).
 HELP = "energy-optimal design: link lengths that minimise the drives' energy"
@@ -92,17 +99,17 @@ def add_parser(subparsers: Subparsers) -> None:
     p.set_defaults(handler=run)
 
 
-def _unit(parameter):
+def _unit(parameter: str) -> str:
     """The unit a design parameter is printed with (lengths in m; the gear ratio has none)."""
     return "" if parameter == "gear_ratio" else " m"
 
 
-def _design(problem, x):
+def _design(problem: "DesignProblem", x: ArrayLike) -> str:
     """A design's parameters with their units: 'L1 = 0.4 m, L3 = 0.8 m'."""
     return ", ".join(f"{name} = {v:.6g}{_unit(name)}" for name, v in zip(problem.parameters, np.asarray(x, float)))
 
 
-def _bounds(values, defaults_, name):
+def _bounds(values: list[float] | None, defaults_: Sequence[float], name: str) -> tuple[float, ...]:
     """One bound per parameter: as given (one for all, or one each), else each parameter's default."""
     n = len(defaults_)
     if not values:
@@ -114,7 +121,7 @@ def _bounds(values, defaults_, name):
     return tuple(values)
 
 
-def _default_range(name):
+def _default_range(name: str) -> tuple[float, float]:
     from ..design.optimize import SECTION_PARAMETERS
 
     # lengths in [0.5, 1.5] m by default, a gear ratio over the sizing's range
@@ -123,7 +130,7 @@ def _default_range(name):
     return defaults.SECTION_RANGE if name in SECTION_PARAMETERS else (defaults.DESIGN_LOWER, defaults.DESIGN_UPPER)
 
 
-def problem_from_args(args):
+def problem_from_args(args: argparse.Namespace) -> "DesignProblem":
     from ..analysis.workspace import parse_region
     from ..design.objectives import REGION_METRICS, SafetyFactor
     from ..design.optimize import DesignProblem, Margins
@@ -146,17 +153,17 @@ def problem_from_args(args):
         constraints=constraints)
 
 
-def _grid_minima(grid):
+def _grid_minima(grid: Sequence["GridPoint"]) -> list["GridPoint"]:
     """The grid's local minima among its feasible points (no feasible neighbour lower), best first:
     one start per valley (the thesis circle has two), not two neighbours of the same minimum."""
-    def energy(i):
-        return grid[i].energy if 0 <= i < len(grid) and grid[i].feasible else np.inf
+    def energy(i: int) -> float:
+        return grid[i].energy if 0 <= i < len(grid) and grid[i].feasible else np.inf  # type: ignore[return-value]  # feasible: an energy
 
     minima = [g for i, g in enumerate(grid) if g.feasible and energy(i) <= min(energy(i - 1), energy(i + 1))]
-    return sorted(minima, key=lambda g: g.energy)
+    return sorted(minima, key=lambda g: g.energy)  # type: ignore[arg-type, return-value]  # feasible: an energy
 
 
-def _warn_if_coarse(problem):
+def _warn_if_coarse(problem: "DesignProblem") -> None:
     """The dynamics command's warning for a sampling too coarse for the metric, at the robot's own
     design (where the model is defined there): an energy of 0 J from 2 samples is no optimum."""
     from ..design.optimize import Design
@@ -184,6 +191,7 @@ def run(args: argparse.Namespace) -> Result:
     from ..present.thesis import thesis_examples
 
     problem = problem_from_args(args)
+    assert isinstance(problem.metric, str)  # --metric names one
     # Checked here too so that a bad budget fails before the grid search, in the options' words.
     if not args.time_budget > 0:
         raise InputError(f"--time-budget must be > 0 s, got {args.time_budget:g}")
@@ -249,7 +257,7 @@ def run(args: argparse.Namespace) -> Result:
         "unexplored": [np.asarray(x).tolist() for x in result.unexplored],
         "files": [str(p) for p in written],
     }
-    region_lines = []
+    region_lines: list[str] = []
     if problem.region is not None:
         data["value"], data["region"], region_lines = _region_report(problem, result, args)
     strength = _strength(problem, result.x) if args.min_safety_factor is not None else None
@@ -261,7 +269,7 @@ def run(args: argparse.Namespace) -> Result:
     lines = [f"Energy-optimal {names} of robot {problem.robot.name} along "
              f"{', '.join(repr(t.name) for t in problem.trajectories)}, metric '{problem.metric}'", ""]
     if problem.metric in REGION_METRICS:
-        lines = [f"{names} of robot {problem.robot.name} for {problem.region.describe()}, metric '{problem.metric}' "
+        lines = [f"{names} of robot {problem.robot.name} for {problem.region.describe()}, metric '{problem.metric}' "  # type: ignore[union-attr]  # a region's metric: a region
                  f"({REGION_METRICS[problem.metric]}; minimised: {quantity})"
                  + (f", trajectories {', '.join(repr(t.name) for t in problem.trajectories)} kept reachable"
                     if problem.trajectories else ""), ""]
@@ -319,7 +327,7 @@ SHOWN_UNEXPLORED = 5
 MAX_GRID_POINTS = 100_001
 
 
-def _grid_values(problem, step):
+def _grid_values(problem: "DesignProblem", step: float | None) -> "FloatArray":
     lo, hi = problem.lower[0], problem.upper[0]
     if step is None:
         return np.linspace(lo, hi, defaults.GRID_POINTS)
@@ -339,7 +347,8 @@ def _grid_values(problem, step):
 REGION_UNITS = {"gci": "", "size": "m"}
 
 
-def _region_report(problem, result, args):
+def _region_report(problem: "DesignProblem", result: "OptimizationResult", args: argparse.Namespace
+                   ) -> tuple[float | None, dict[str, Any], list[str]]:
     """(the region metric's value or None, the JSON `region` entry, text lines) at the optimum; for an
     energy metric, also the optimum without the region and what covering the region costs."""
     from ..design.objectives import REGION_METRICS
@@ -348,15 +357,16 @@ def _region_report(problem, result, args):
     from ..present.text import fmt_g
 
     coverage = problem.region_coverage
+    assert isinstance(problem.metric, str) and coverage is not None  # one --metric; run reports a region
     if problem.metric not in REGION_METRICS:
         note("optimize: the same problem without the region")
     outcome = region_outcome(problem, result, time_budget=args.time_budget, max_starts=args.max_starts)
     dexterity, size, free, cost = outcome.dexterity, outcome.size, outcome.without, outcome.cost
     value = {"gci": dexterity["gci_frobenius"], "size": size}.get(problem.metric)
-    entry = {"kind": type(problem.region).__name__.lower(), "description": problem.region.describe(),
+    entry: dict[str, Any] = {"kind": type(problem.region).__name__.lower(), "description": coverage.region.describe(),
              "spacing": problem.region_spacing, "samples": len(coverage.points), **dexterity, "size": size,
              "parts": outcome.parts, "without_region": None, "energy_cost": None, "energy_cost_relative": None}
-    lines = ["", f"Region: {problem.region.describe()}, {len(coverage.points)} samples (spacing {problem.region_spacing:g} m)",
+    lines = ["", f"Region: {coverage.region.describe()}, {len(coverage.points)} samples (spacing {problem.region_spacing:g} m)",
              f"  at the optimum: GCI {_plus_minus(dexterity, 'gci')} (mean 1/κ, 2-norm), "
              f"{_plus_minus(dexterity, 'gci_frobenius')} (mean 3/κ_F; ± the change at half the spacing); largest κ {fmt_g(dexterity['max_condition'], 6)}, κ_F {dexterity['max_condition_frobenius']:.6g}; "
              f"L1 + L2 + L3 = {size:.6f} m"]
@@ -365,6 +375,7 @@ def _region_report(problem, result, args):
                   for label, c in part["constraints"].items() if c["active"]]
         lines.append(f"  {part['part']} ({part['samples']} samples): active " + ("; ".join(active) if active else "none"))
     if free is not None:
+        assert cost is not None  # it comes with the optimum without the region
         entry.update(without_region={"optimum": free.x.tolist(), "energy": free.energy, "status": free.status,
                                      "active_constraints": list(free.active)},
                      energy_cost=cost, energy_cost_relative=cost / free.energy if free.energy else None)
@@ -375,7 +386,7 @@ def _region_report(problem, result, args):
     return value, entry, lines
 
 
-def _plus_minus(values, name):
+def _plus_minus(values: Mapping[str, float | None], name: str) -> str:
     """`name`'s value ± its `name_error`, for the text ('-' where it is not defined for these wrists)."""
     from ..present.text import fmt_g
 
@@ -383,7 +394,7 @@ def _plus_minus(values, name):
     return fmt_g(value, 6) if value is None else f"{fmt_g(value, 6)} ± {fmt_g(error, 2)}"
 
 
-def _strength(problem, x):
+def _strength(problem: "DesignProblem", x: "FloatArray") -> dict[str, Any]:
     """The link loads of the optimum, by rrrt loads's computation: the least safety factor over the
     trajectories, where, and the links' masses."""
     from ..analysis.structure import link_loads
@@ -394,7 +405,7 @@ def _strength(problem, x):
             "link_masses": list(robot.require_inertial().masses)}
 
 
-def evaluate_per_trajectory(problem, x):
+def evaluate_per_trajectory(problem: "DesignProblem", x: ArrayLike) -> dict[str, dict[str, float]]:
     from ..design.optimize import evaluate
 
     return evaluate(problem, x).per_trajectory
