@@ -4,18 +4,19 @@ The CLI imports the library; no module of the library imports the CLI.
 
 Adding a command: write a module `rrrt_runtime/cli/<name>.py` with
 
-    def add_parser(subparsers):
+    def add_parser(subparsers: Subparsers) -> None:
         p = subparsers.add_parser("name", help="...", description="...")
         add_common_options(p, robot=True)   # --preset | --robot, --json, --quiet
         p.add_argument(...)                                       # angle_deg, finite_float, ...
         p.set_defaults(handler=run)
 
-    def run(args):                    # -> Result(data, text); raise RRRTError for user errors
+    def run(args: argparse.Namespace) -> Result:   # Result(data, text); raise RRRTError for user errors
         robot = robot_from_args(args)
         ...
         return Result({"robot": robot_json(args, robot), ...}, text)
 
-and add its name to COMMANDS. `add_parser` must be cheap: import heavy modules inside `run`.
+and add its name to COMMANDS, and the module to the strict mypy modules in pyproject.toml. `add_parser`
+must be cheap: import heavy modules inside `run`.
 """
 import atexit
 import contextlib
