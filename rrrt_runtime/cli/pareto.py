@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> Result:
     shown = [f"{name} ({units[name]})" for name in names]
     lines = [f"Pareto front of {', '.join(names)} over {', '.join(problem.parameters)} of robot {problem.robot.name}"
              + (f" along {', '.join(repr(t.name) for t in problem.trajectories)}" if problem.trajectories else "")
-             + (f", covering {problem.region.describe()}" if problem.region is not None else ""),
+             + (f", covering {problem.region_coverage.region.describe()}" if problem.region_coverage is not None else ""),
              f"  {result.algorithm}, population {result.population}, {result.generations} generations, seed "
              f"{result.seed}: {result.evaluations} designs evaluated in {result.seconds:.1f} s",
              f"  hypervolume {result.hypervolume[-1]:.6g} after the last generation, {result.polished_hypervolume:.6g} "
