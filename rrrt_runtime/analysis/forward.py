@@ -45,7 +45,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rrrt_runtime._generated.layout import LEGS
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 
 from ..core.csvfile import read_columns
 from ..core.defaults import SIM_ATOL, SIM_KD, SIM_KP, SIM_METHOD, SIM_RTOL, SIM_TORQUE_LIMIT
@@ -83,7 +83,7 @@ def _inverse(friction: bool, p: ca.SX, pd: ca.SX, pdd: ca.SX, params: ca.SX | Fl
     """Every output of the inverse dynamics as expressions ({name: SX}); no load-dependent friction."""
     args: dict[str, ca.SX | ca.DM | FloatArray] = dict(p=p, pd=pd, pdd=pdd, params=params, branch=branch)
     if friction:
-        args.update(friction=extra[0], load=ca.DM.zeros(3, 5))
+        args.update(friction=extra[0], load=ca.DM.zeros(LEGS, JOINT_COUNT))
     return inverse_dynamics_function(friction).call(args)
 
 

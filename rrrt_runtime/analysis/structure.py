@@ -34,6 +34,7 @@ from ..model.robot import (
     Material,
     Robot,
     Section,
+    link_lengths,
     rectangle_sides,
     section_area,
     section_outer_fibre,
@@ -450,8 +451,8 @@ def require_structure(robot: Robot) -> Inertial:
     if robot.material.yield_strength is None:  # type: ignore[union-attr]  # sections need one
         raise InputError(f"robot '{robot.name}': [material] has no yield strength (yield, Pa) for the safety factors")
     inertial = robot.require_inertial()
-    if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for k in range(3) for c, L in
-           zip(inertial.leg(k).com, robot.geometry.leg(k)[:3])):
+    if any(c is not None and not np.allclose(c, (L / 2, 0, 0)) for k in range(LEGS) for c, L in
+           zip(inertial.leg(k).com, link_lengths(robot.geometry.vector(), k))):
         raise InputError(f"robot '{robot.name}': link loads assume uniform links (centre of mass at (L/2, 0, 0)); "
                          "its [centre_of_mass] places one elsewhere")
     return inertial

@@ -816,7 +816,7 @@ class Mass(ObjectivePiece):
         from ..model.dynamics import PARAMETER_NAMES, parameter_vector
 
         params = parameter_vector(d.problem.robot, d.geom, d.dims)
-        names = ["m_platform", *(f"leg{k + 1}_m{j + 1}" for k in range(LEGS) for j in range(3))]
+        names = ["m_platform", *(f"leg{k + 1}_m{j + 1}" for k in range(LEGS) for j in range(LINK_COUNT))]
         return sum(params[PARAMETER_NAMES.index(name)] for name in names)
 
     def nlp(self, d: Any) -> NLPForm:

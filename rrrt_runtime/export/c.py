@@ -51,6 +51,8 @@ from pathlib import Path
 
 import casadi as ca
 
+from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+
 from .._version import __version__
 from ..core.errors import InputError, instance
 from ..core.files import atomic_write, check_output_directory
@@ -160,7 +162,7 @@ def _dynamics(reactions: bool, friction: bool) -> ca.Function:
     if friction:
         inputs, names_in = inputs + [ca.SX.sym("friction", N_FRICTION)], names_in + ["friction"]
         # load = 0: the Coulomb part does not depend on the joint loads (functions refuses a robot whose does)
-        args += [inputs[-1], ca.DM.zeros(3, 5)]
+        args += [inputs[-1], ca.DM.zeros(LEGS, JOINT_COUNT)]
     outs = dict(zip(f.name_out(), f.call(args)))
     status = _dynamics_status(p, params, outs["closure"])
     names = [name for name, _ in OUTPUTS] if reactions else ["tau"]
