@@ -167,14 +167,17 @@ def _cli(*args, **kwargs):
 
 def test_an_interrupted_run_resumed_from_its_checkpoint_gives_the_uninterrupted_front(tmp_path):
     # No trajectory (size against dexterity): generations of milliseconds, so that many run.
-    args = [*CLI[:2], "size", *CLI[3:], "--generations", "60", "--population", "8", "--seed", "2", "--json"]
+    args = [*CLI[:2], "size", *CLI[3:], "--generations", "150", "--population", "8", "--seed", "2", "--json"]
     args = [a for a in args if a != "--samples" and a != "41"]
     whole = _cli(*args)
     assert whole.returncode == 0, whole.stderr
     checkpoint = tmp_path / "run.ckpt"
     env = {**os.environ, "RRRT_THREADS": "1"}
+    # At the lowest priority, so that on a loaded machine this test sees the first checkpoint (and
+    # interrupts) long before the run could end.
     run = subprocess.Popen([sys.executable, "-m", "rrrt_runtime", *args, "--checkpoint", str(checkpoint)],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                           preexec_fn=lambda: os.nice(19))
     deadline = time.monotonic() + 60
     while not checkpoint.exists() and time.monotonic() < deadline and run.poll() is None:
         time.sleep(0.005)
