@@ -15,6 +15,14 @@ BATCH_DESIGNS: `evaluate_batch` on (the pickled problem, designs), which any pro
 Along trajectories, the per-sample pieces and objectives come from one compiled function of
 (sample, design), a design per row (compute.batch.Batch): a generation is a few C calls.
 
+With a catalogue (model.catalogue) the motor and the gearbox, the same on every leg, are two more
+variables, integers (indices into the catalogue's motors and gearboxes) beside the continuous
+parameters: pymoo's mixed-variable sampling and mating (Integer and Real variables) inside
+NSGA-II/III's survival. Each pair (motor, gearbox) is its own design problem
+(catalogue.catalogue_problem: the pair's drive, its ratings as the CatalogueDrive constraint, its
+price as the `cost` objective); a generation's designs are evaluated grouped by their pair, each
+group in batches, and IPOPT polishes a front point in the continuous variables with its pair fixed.
+
 The hypervolume of each generation's feasible front is taken against a reference point fixed for
 the run: the nadir of the first generation with feasible designs (their worst value of each
 objective) plus REFERENCE_MARGIN of their range in each objective. Objectives are reported as
@@ -41,8 +49,10 @@ from ..core.progress import Progress, resolve
 from ..core.tolerances import FEASIBILITY_TOL
 from ..core.types import FloatArray, StrPath
 from ..model.energy import DEFAULT_METRIC, METRICS
+from ..model.catalogue import Catalogue
+from .catalogue import catalogue_problem
 from .distributed import Evaluator, SerialEvaluator
-from .objectives import OBJECTIVES, Block
+from .objectives import OBJECTIVES, Block, CatalogueDrive, Cost
 from .optimize import Design, DesignProblem, content_key, interrupts_raised, ipopt_options
 
 #: The name that stands for the problem's energy metric (its `metric`, or DEFAULT_METRIC).
@@ -63,17 +73,23 @@ POLISH_TOL = 1e-8
 POLISH_TIME_BUDGET = 60.0
 CHECKPOINT_FORMAT = "rrrt-pareto-checkpoint-1"
 #: The settings a resumed run must share with the checkpoint's.
-_SETTINGS = ("problem", "objectives", "population", "generations", "seed")
+_SETTINGS = ("problem", "catalogue", "objectives", "population", "generations", "seed")
+#: The names of a catalogue search's discrete variables: indices into its motors and gearboxes.
+DRIVE_VARIABLES = ("motor", "gearbox")
+#: A catalogue choice: (motor index, gearbox index), 0-based; None for a search without a catalogue.
+Pair = tuple[int, int] | None
 
 
 #: The units of the objectives other than the energy metrics' (model.energy.UNITS), as minimised.
 UNITS = {"gci": "1", "size": "m", "mass": "kg", "peak_torque": "N·m"}
 
 
-def objective_unit(name: str) -> str:
-    """The unit objective `name` is reported in."""
+def objective_unit(name: str, currency: str = "") -> str:
+    """The unit objective `name` is reported in; `cost` is in the catalogue's `currency` (if it names one)."""
     from ..model.energy import UNITS as ENERGY_UNITS
 
+    if name == "cost":
+        return currency or "price units"
     return ENERGY_UNITS.get(name, UNITS.get(name, "1"))
 
 
@@ -216,10 +232,87 @@ def evaluate_batch(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArr
     return evaluation_of(blob)(X)
 
 
-def _evaluate(evaluator: Evaluator, blob: bytes, X: FloatArray) -> tuple[FloatArray, FloatArray]:
-    items = [(blob, X[i:i + BATCH_DESIGNS]) for i in range(0, len(X), BATCH_DESIGNS)]
-    results = evaluator.map(evaluate_batch, items)
-    return np.vstack([F for F, _ in results]), np.vstack([m for _, m in results])
+def evaluate_inequalities(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """(F, pymoo's inequalities G) of the designs of item = (pickled problem, designs), in the worker: each
+    problem (a catalogue pair's) scales its own constraints."""
+    blob, X = item
+    evaluation = evaluation_of(blob)
+    F, margins = evaluation(X)
+    return F, evaluation.inequalities(margins)
+
+
+class _Search:
+    """The problems a search evaluates: `problem` itself, or with a catalogue one per (motor, gearbox)
+    pair (catalogue_problem of `problem`, which is pair (0, 0)'s), each built, pickled and compiled when
+    first needed."""
+
+    def __init__(self, problem: DesignProblem, catalogue: Catalogue | None) -> None:
+        self.problem, self.catalogue = problem, catalogue
+        self._problems: dict[Pair, DesignProblem] = {None: problem, **({(0, 0): problem} if catalogue else {})}
+        self._blobs: dict[Pair, bytes] = {}
+        self._evaluations: dict[Pair, BatchEvaluation] = {}
+
+    def of(self, pair: Pair) -> DesignProblem:
+        """The design problem of catalogue choice `pair` (None: the problem itself)."""
+        if pair not in self._problems:
+            assert self.catalogue is not None and pair is not None
+            self._problems[pair] = catalogue_problem(self.problem, self.catalogue, *pair)
+        return self._problems[pair]
+
+    def blob(self, pair: Pair) -> bytes:
+        """The pickle of pair's problem, which the workers evaluate."""
+        if pair not in self._blobs:
+            self._blobs[pair] = pickle.dumps(self.of(pair), protocol=pickle.HIGHEST_PROTOCOL)
+        return self._blobs[pair]
+
+    def evaluation(self, pair: Pair) -> BatchEvaluation:
+        """The BatchEvaluation of pair's problem in this process (polishing and the exact checks)."""
+        if pair not in self._evaluations:
+            self._evaluations[pair] = BatchEvaluation(self.of(pair))
+        return self._evaluations[pair]
+
+    def variables(self) -> dict[str, Any]:
+        """pymoo's variables of a catalogue search: a Real per design parameter, an Integer per part."""
+        from pymoo.core.variable import Integer, Real
+
+        assert self.catalogue is not None
+        problem = self.problem
+        reals = {name: Real(bounds=(lo, hi)) for name, lo, hi in zip(problem.parameters, problem.lower, problem.upper)}
+        parts = (len(self.catalogue.motors), len(self.catalogue.gearboxes))
+        return {**reals, **{name: Integer(bounds=(0, n - 1)) for name, n in zip(DRIVE_VARIABLES, parts)}}
+
+    def split(self, X: Any) -> tuple[FloatArray, np.ndarray | None]:
+        """pymoo's designs X as (the continuous variables, designs x parameters; the pairs, designs x 2 or
+        None without a catalogue)."""
+        n = len(self.problem.parameters)
+        if self.catalogue is None:
+            return np.asarray(X, dtype=float).reshape(len(X), n), None
+        continuous = np.array([[x[name] for name in self.problem.parameters] for x in X], dtype=float)
+        pairs = np.array([[x[name] for name in DRIVE_VARIABLES] for x in X], dtype=int)
+        return continuous.reshape(len(X), n), pairs.reshape(len(X), 2)
+
+    def groups(self, pairs: np.ndarray | None, size: int) -> list[tuple[Pair, np.ndarray]]:
+        """The designs' rows grouped by their pair, in the pairs' order (all rows for no catalogue)."""
+        if pairs is None:
+            return [(None, np.arange(size))]
+        return [((int(m), int(g)), np.flatnonzero(np.all(pairs == (m, g), axis=1))) for m, g in np.unique(pairs, axis=0)]
+
+
+def _evaluate(evaluator: Evaluator, search: _Search, X: FloatArray, pairs: np.ndarray | None,
+              shape: Any) -> tuple[FloatArray, FloatArray]:
+    """(F, G) of the designs X (their pairs `pairs`): each pair's designs in batches of BATCH_DESIGNS, all
+    batches in one map; `shape` is pymoo's problem (its numbers of objectives and constraints)."""
+    items, rows = [], []
+    for pair, index in search.groups(pairs, len(X)):
+        blob = search.blob(pair)
+        for i in range(0, len(index), BATCH_DESIGNS):
+            rows.append(index[i:i + BATCH_DESIGNS])
+            items.append((blob, X[rows[-1]]))
+    results = evaluator.map(evaluate_inequalities, items)
+    F, G = np.empty((len(X), shape.n_obj)), np.empty((len(X), shape.n_ieq_constr))
+    for index, (f, g) in zip(rows, results):
+        F[index], G[index] = f, g
+    return F, G
 
 
 # --- results ---------------------------------------------------------------------------------------
@@ -228,7 +321,8 @@ def _evaluate(evaluator: Evaluator, blob: bytes, X: FloatArray) -> tuple[FloatAr
 class FrontPoint:
     """A point of the front: the design, its objectives (as minimised) and constraint margins
     (label -> worst g over scale, ≤ 0 feasible), whether IPOPT polished it (and converged: kkt),
-    why not (None if it did), and the GA point it came from."""
+    why not (None if it did), and the GA point it came from; with a catalogue, the indices of its motor
+    and gearbox (the same for the GA point: polishing keeps them)."""
 
     x: FloatArray
     objectives: FloatArray
@@ -238,13 +332,15 @@ class FrontPoint:
     reason: str | None
     ga_x: FloatArray
     ga_objectives: FloatArray
+    motor: int | None = None
+    gearbox: int | None = None
 
 
 @dataclass(frozen=True)
 class ParetoResult:
-    """rrrt.pareto's result: the polished front (sorted by the first objective), the GA's last front,
-    the hypervolume per generation and of the polished front (against `reference`), and the run's
-    settings and counts."""
+    """rrrt.pareto's result: the polished front (sorted by the first objective), the GA's last front
+    (its continuous variables and objectives), the hypervolume per generation and of the polished front
+    (against `reference`), and the run's settings and counts; `catalogue` the parts searched, if any."""
 
     problem: DesignProblem
     objectives: tuple
@@ -253,7 +349,8 @@ class ParetoResult:
     hypervolume: tuple
     polished_hypervolume: float
     reference: FloatArray | None
-    #: the objectives at the robot's own design (DesignSpace.start), None if it is infeasible
+    #: the objectives at the robot's own design (DesignSpace.start), None if it is infeasible or the
+    #: drive is a catalogue's choice (the robot's own is none of them)
     start: FloatArray | None
     seed: int
     population: int
@@ -261,6 +358,7 @@ class ParetoResult:
     evaluations: int
     algorithm: str
     seconds: float
+    catalogue: Catalogue | None = None
 
 
 def non_dominated(F: FloatArray) -> FloatArray:
@@ -321,26 +419,44 @@ def _rng(state: _State) -> Iterator[None]:
         random.setstate(outside[1])
 
 
-def _algorithm(n_objectives: int, population: int) -> Any:
-    from pymoo.algorithms.moo.nsga2 import NSGA2
-    from pymoo.algorithms.moo.nsga3 import NSGA3
+def _algorithm(n_objectives: int, population: int, mixed: bool) -> Any:
+    """NSGA-II or NSGA-III; `mixed`: with pymoo's mixed-variable sampling, mating (SBX and polynomial
+    mutation, rounded for the integers) and duplicate elimination, under the algorithm's own selection
+    and survival."""
+    from pymoo.algorithms.moo.nsga2 import NSGA2, binary_tournament
+    from pymoo.algorithms.moo.nsga3 import NSGA3, comp_by_cv_then_random
+    from pymoo.core.mixed import MixedVariableDuplicateElimination, MixedVariableMating, MixedVariableSampling
+    from pymoo.operators.selection.tournament import TournamentSelection
     from pymoo.util.ref_dirs import get_reference_directions
 
+    def operators(compare: Any) -> dict[str, Any]:
+        if not mixed:
+            return {}
+        selection = TournamentSelection(func_comp=compare)
+        return {"sampling": MixedVariableSampling(), "eliminate_duplicates": MixedVariableDuplicateElimination(),
+                "mating": MixedVariableMating(selection=selection,
+                                              eliminate_duplicates=MixedVariableDuplicateElimination())}
+
     if n_objectives == 2:
-        return NSGA2(pop_size=population)
+        return NSGA2(pop_size=population, **operators(binary_tournament))
     # As many Das–Dennis directions as the population holds.
     partitions = max(p for p in range(1, population + 1) if math.comb(p + n_objectives - 1, n_objectives - 1) <= population)
-    return NSGA3(get_reference_directions("das-dennis", n_objectives, n_partitions=partitions), pop_size=population)
+    return NSGA3(get_reference_directions("das-dennis", n_objectives, n_partitions=partitions), pop_size=population,
+                 **operators(comp_by_cv_then_random))
 
 
-def _new_state(settings: dict, problem: DesignProblem, evaluation: BatchEvaluation) -> _State:
+def _new_state(settings: dict, search: _Search, evaluation: BatchEvaluation) -> _State:
     from pymoo.core.problem import Problem
 
-    algorithm = _algorithm(len(settings["objectives"]), settings["population"])
+    problem, mixed = search.problem, search.catalogue is not None
+    algorithm = _algorithm(len(settings["objectives"]), settings["population"], mixed)
     outside = np.random.get_state(), random.getstate()
-    shape = Problem(n_var=len(problem.parameters), n_obj=len(settings["objectives"]),
-                    n_ieq_constr=len(evaluation.labels), xl=np.asarray(problem.lower, dtype=float),
-                    xu=np.asarray(problem.upper, dtype=float))
+    n_obj, n_ieq_constr = len(settings["objectives"]), len(evaluation.labels)
+    if mixed:
+        shape = Problem(vars=search.variables(), n_obj=n_obj, n_ieq_constr=n_ieq_constr)
+    else:
+        shape = Problem(n_var=len(problem.parameters), n_obj=n_obj, n_ieq_constr=n_ieq_constr,
+                        xl=np.asarray(problem.lower, dtype=float), xu=np.asarray(problem.upper, dtype=float))
     algorithm.setup(shape, termination=("n_gen", settings["generations"]), seed=settings["seed"], verbose=False)
     state = _State(settings, algorithm, 0, (np.random.get_state(), random.getstate()), [], 0, None)
     np.random.set_state(outside[0])
@@ -376,7 +492,7 @@ def _save(path: Path, state: _State) -> None:
 def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = DEFAULT_POPULATION,
            generations: int = DEFAULT_GENERATIONS, seed: int = 0, evaluator: Evaluator | None = None,
            checkpoint: StrPath | None = None, resume: StrPath | None = None, progress: Progress | None = None,
-           overwrite: bool = False) -> ParetoResult:
+           overwrite: bool = False, catalogue: Catalogue | None = None) -> ParetoResult:
     """The Pareto front of `objectives` over the design problem's box, under all its constraints.
 
     Parameters
@@ -400,6 +516,12 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
         Reports each generation (the hypervolume as its status) and each polishing solve.
     overwrite : bool
         Whether an existing `checkpoint` (other than `resume`) may be replaced.
+    catalogue : Catalogue, optional
+        Motors and gearboxes (model.catalogue.load_catalogue) to choose from: the motor and the gearbox,
+        the same on every leg, become two integer variables beside the continuous ones, the chosen
+        parts' ratings constraints (CatalogueDrive) and `cost` an objective one may name. The problem
+        must not take gear_ratio as a design parameter (the gearbox fixes it); its robot's drive, if
+        any, gives only the electrical set-up (regeneration, shared bus).
 
     Returns
     -------
@@ -409,8 +531,9 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
     ------
     InputError
         Before any work, for an unknown objective, fewer than 2 or more than 4, an objective the
-        problem cannot serve (a drive's or a region's without one), a bad count or seed, or a
-        checkpoint that exists or is of another run.
+        problem cannot serve (a drive's or a region's without one, cost without a catalogue), a
+        gear_ratio parameter with a catalogue, a bad count or seed, or a checkpoint that exists or
+        is of another run.
 
     Examples
     --------
@@ -419,10 +542,19 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
     >>> problem = rrrt.DesignProblem(rrrt.preset("thesis-dynamics"), circle(samples=21), ("L1", "L3"),
     ...                              (0.3, 0.6), (0.6, 1.2))
     >>> result = rrrt.pareto(problem, ["energy", "size"], population=8, generations=2)  # doctest: +SKIP
+    >>> from rrrt_runtime.model.catalogue import example_catalogue
+    >>> result = rrrt.pareto(problem, ["energy", "cost"], catalogue=example_catalogue())  # doctest: +SKIP
+    >>> [(p.motor, p.gearbox) for p in result.front]  # doctest: +SKIP
     """
     begin = time.perf_counter()
     instance("problem", problem, DesignProblem)
     names = objective_names(problem.metric, objectives)
+    if catalogue is not None:
+        # The problem of the first pair stands for all: its checks are every pair's (the same pieces).
+        problem = catalogue_problem(problem, instance("catalogue", catalogue, Catalogue), 0, 0)
+    elif "cost" in names and not any(isinstance(c, CatalogueDrive) for c in problem.constraints):
+        raise InputError("the cost objective is the catalogue price of the drives: give a catalogue "
+                         "(rrrt pareto --catalogue FILE)")
     problem = replace(problem, metric=names)
     population = count("population", population, 4, 100_000)
     generations = count("generations", generations, 1, 100_000)
@@ -435,13 +567,13 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
         same = resume is not None and Path(resume).exists() and Path(checkpoint).exists() and \
             Path(checkpoint).samefile(resume)
         target = check_output(checkpoint, overwrite or same, "give --force to replace it, or --resume it")
-    settings = {"problem": content_key(problem), "objectives": names, "population": population,
-                "generations": generations, "seed": seed}
+    settings = {"problem": content_key(problem), "catalogue": None if catalogue is None else content_key(catalogue),
+                "objectives": names, "population": population, "generations": generations, "seed": seed}
     loaded = None if resume is None else _load(resume, settings)
     progress = resolve(progress)
-    evaluation = BatchEvaluation(problem)
-    state = loaded or _new_state(settings, problem, evaluation)
-    blob = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+    search = _Search(problem, catalogue)
+    evaluation = search.evaluation(None)
+    state = loaded or _new_state(settings, search, evaluation)
     own = evaluator is None
     evaluator = SerialEvaluator() if evaluator is None else evaluator
     kind = "NSGA-II" if len(names) == 2 else "NSGA-III"
@@ -449,31 +581,33 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
         with progress.start(f"{kind} generations", generations, "generation") as bar:
             bar.update(state.generation, f"resumed at generation {state.generation}" if loaded else None)
             while state.generation < generations:
-                size = _generation(state, evaluation, evaluator, blob)
+                size = _generation(state, search, evaluator)
                 if target is not None:
                     _save(target, state)
                 bar.update(1, f"hypervolume {state.hypervolume[-1]:.6g}, {size} on the front")
-        X, F = _ga_front(state)
-        front = _polish(problem, evaluation, X, F, progress)
+        X, pairs, F = _ga_front(state, search)
+        front = _polish(search, X, pairs, F, progress)
     finally:
         if own:
             evaluator.close()
     reference = state.reference
-    (start,), _ = evaluation(np.asarray(problem.start, dtype=float)[None])
+    start = None
+    if catalogue is None:
+        (start,), _ = evaluation(np.asarray(problem.start, dtype=float)[None])
     return ParetoResult(problem, names, tuple(front), tuple(zip(X, F)), tuple(state.hypervolume),
                         hypervolume(np.array([p.objectives for p in front]), reference), reference,
-                        start if np.all(np.isfinite(start)) else None, seed, population,
-                        generations, state.evaluations, kind, time.perf_counter() - begin)
+                        start if start is not None and np.all(np.isfinite(start)) else None, seed, population,
+                        generations, state.evaluations, kind, time.perf_counter() - begin, catalogue)
 
 
-def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator, blob: bytes) -> int:
+def _generation(state: _State, search: _Search, evaluator: Evaluator) -> int:
     """One generation: pymoo asks, the evaluator evaluates, pymoo tells; the hypervolume noted. Returns
     the size of the front."""
     with _rng(state):
         offspring = state.algorithm.ask()
-    X = offspring.get("X")
-    F, margins = _evaluate(evaluator, blob, X)
-    offspring.set("F", F, "G", evaluation.inequalities(margins))
+    X, pairs = search.split(offspring.get("X"))
+    F, G = _evaluate(evaluator, search, X, pairs, state.algorithm.problem)
+    offspring.set("F", F, "G", G)
     with _rng(state):
         state.algorithm.tell(infills=offspring)
     state.generation += 1
@@ -481,49 +615,52 @@ def _generation(state: _State, evaluation: BatchEvaluation, evaluator: Evaluator
     feasible = F[np.all(np.isfinite(F), axis=1)]
     if state.reference is None and len(feasible):
         state.reference = reference_point(feasible)
-    front = _ga_front(state)[1]
+    front = _ga_front(state, search)[2]
     state.hypervolume.append(hypervolume(front, state.reference))
     return len(front)
 
 
-def _ga_front(state: _State) -> tuple[FloatArray, FloatArray]:
-    """The feasible non-dominated designs of the algorithm's population and their objectives."""
+def _ga_front(state: _State, search: _Search) -> tuple[FloatArray, np.ndarray | None, FloatArray]:
+    """The feasible non-dominated designs of the algorithm's population: their continuous variables, their
+    pairs (None without a catalogue) and their objectives."""
     opt = state.algorithm.opt
-    if opt is None or not len(opt):
-        return np.zeros((0, state.algorithm.problem.n_var)), np.zeros((0, state.algorithm.problem.n_obj))
-    X, F = opt.get("X"), opt.get("F")
+    X, pairs = search.split(opt.get("X") if opt is not None else [])
+    F = opt.get("F") if opt is not None and len(opt) else np.zeros((0, state.algorithm.problem.n_obj))
     keep = np.all(np.isfinite(F), axis=1)
-    X, F = X[keep], F[keep]
-    keep = non_dominated(F)
-    return X[keep], F[keep]
+    keep[keep] = non_dominated(F[keep])
+    return X[keep], None if pairs is None else pairs[keep], F[keep]
 
 
 # --- polishing -------------------------------------------------------------------------------------
 
 class _Polish:
     """IPOPT's ε-constraint NLP: minimise the first objective over [x, slacks] subject to every
-    constraint piece, each objective's NLP form, and the others' objectives ≤ ε (a parameter)."""
+    constraint piece, each objective's NLP form, and the others' objectives ≤ ε (a parameter). The
+    cost of a catalogue choice is a constant of x: the first other objective is minimised in its
+    place, and it bounds nothing."""
 
     def __init__(self, problem: DesignProblem) -> None:
         self.problem, self.n = problem, len(problem.parameters)
         x = ca.MX.sym("x", self.n)
         d = Design(problem, x)
         forms = [o.nlp(d) for o in problem.objectives]
-        eps = ca.MX.sym("eps", len(forms) - 1)
+        varying = [j for j, o in enumerate(problem.objectives) if not isinstance(o, Cost)]
+        lead, self.bounded = varying[0], varying[1:]
+        eps = ca.MX.sym("eps", len(self.bounded))
         g = [ca.vec(b.g) for piece in problem.constraint_pieces for b in piece.blocks(d)]
         g += [ca.vec(c) for form in forms for c in form.constraints]
-        g += [forms[j].objective - eps[j - 1] for j in range(1, len(forms))]
+        g += [forms[j].objective - eps[i] for i, j in enumerate(self.bounded)]
         self.forms = forms
         self.lbz = np.concatenate([problem.lower, *(np.tile(f.slack_lower, f.slack.shape[1]) for f in forms)])
         self.ubz = np.concatenate([problem.upper, np.full(len(self.lbz) - self.n, np.inf)])
         z = ca.vertcat(x, *(ca.vec(f.slack) for f in forms))
         gg = ca.vertcat(*g)
         self.ng = gg.shape[0]
-        self.solver = ca.nlpsol("rrrt_pareto_polish", "ipopt", {"x": z, "f": forms[0].objective, "g": gg, "p": eps},
+        self.solver = ca.nlpsol("rrrt_pareto_polish", "ipopt", {"x": z, "f": forms[lead].objective, "g": gg, "p": eps},
                                 ipopt_options(POLISH_TOL, POLISH_TIME_BUDGET))
 
     def run(self, x0: FloatArray, f0: FloatArray) -> tuple[FloatArray, str, bool]:
-        """(x, IPOPT's status, success) of the solve from x0 with ε the other objectives' values f0[1:]."""
+        """(x, IPOPT's status, success) of the solve from x0 with ε the bounded objectives' values in f0."""
         d = Design(self.problem, x0)
         with np.errstate(all="ignore"):
             starts = [np.asarray(f.slack_start(d), dtype=float).ravel() for f in self.forms]
@@ -532,34 +669,42 @@ class _Polish:
             s0 = np.zeros(len(self.lbz) - self.n)
         with interrupts_raised():
             sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=np.zeros(self.ng),
-                              p=f0[1:])
+                              p=f0[self.bounded])
         stats = self.solver.stats()
         return np.asarray(sol["x"]).ravel()[:self.n], str(stats["return_status"]), bool(stats["success"])
 
 
-def _polish(problem: DesignProblem, evaluation: BatchEvaluation, X: FloatArray, F: FloatArray,
-            progress: Progress) -> list[FrontPoint]:
-    """Every GA point polished (or not, with the reason), the non-dominated ones by the first objective."""
-    names = problem.metrics
+def _polish(search: _Search, X: FloatArray, pairs: np.ndarray | None, F: FloatArray,
+             progress: Progress) -> list[FrontPoint]:
+    """Every GA point polished in its continuous variables, its pair kept (or not polished, with the
+    reason), the non-dominated ones by the first objective."""
+    names = search.problem.metrics
     if not len(X):
         return []
-    with progress.start("setting up IPOPT: the ε-constraint NLP", unit=None):
-        solve = _Polish(problem)
+    groups = search.groups(pairs, len(X))
+    solvers = {}
+    with progress.start("setting up IPOPT: the ε-constraint NLP", len(groups), "problem") as bar:
+        for pair, _ in groups:
+            solvers[pair] = _Polish(search.of(pair))
+            bar.update(1)
     points = []
     with progress.start("IPOPT polishing the front", len(X), "point") as bar:
-        for x0, f0 in zip(X, F):
-            x, status, success = solve.run(np.asarray(x0, dtype=float), f0)
-            (f,), (margins,) = evaluation(x[None])
-            worse = [f"worse in {name} ({a:.6g} > {b:.6g})" for name, a, b in zip(names, f, f0)
-                     if not a <= b + POLISH_RTOL * max(abs(b), 1.0)]
-            reason = (f"IPOPT: {status}" if not success else "infeasible at the exact check" if not np.all(np.isfinite(f))
-                      else "; ".join(worse) if worse else None)
-            if reason is not None:
-                x, f = np.asarray(x0, dtype=float), f0
-                (_,), (margins,) = evaluation(x[None])
-            points.append(FrontPoint(x, np.asarray(f, dtype=float), dict(zip(evaluation.labels[:-1], margins[:-1].tolist())),
-                                     reason is None, reason is None and success, reason, np.asarray(x0, dtype=float),
-                                     np.asarray(f0, dtype=float)))
-            bar.update(1, "polished" if reason is None else reason)
+        for pair, index in groups:
+            solve, evaluation = solvers[pair], search.evaluation(pair)
+            for x0, f0 in zip(X[index], F[index]):
+                x, status, success = solve.run(np.asarray(x0, dtype=float), f0)
+                (f,), (margins,) = evaluation(x[None])
+                worse = [f"worse in {name} ({a:.6g} > {b:.6g})" for name, a, b in zip(names, f, f0)
+                         if not a <= b + POLISH_RTOL * max(abs(b), 1.0)]
+                reason = (f"IPOPT: {status}" if not success else "infeasible at the exact check"
+                          if not np.all(np.isfinite(f)) else "; ".join(worse) if worse else None)
+                if reason is not None:
+                    x, f = np.asarray(x0, dtype=float), f0
+                    (_,), (margins,) = evaluation(x[None])
+                points.append(FrontPoint(x, np.asarray(f, dtype=float),
+                                         dict(zip(evaluation.labels[:-1], margins[:-1].tolist())), reason is None,
+                                         reason is None and success, reason, np.asarray(x0, dtype=float),
+                                         np.asarray(f0, dtype=float), *(pair or (None, None))))
+                bar.update(1, "polished" if reason is None else reason)
     keep = non_dominated(np.array([p.objectives for p in points]))
     return sorted((p for p, k in zip(points, keep) if k), key=lambda p: tuple(p.objectives))

@@ -26,7 +26,8 @@ def _label(result: Any, i: int) -> str:
 
     name = result.objectives[i]
     what = "−GCI" if name == "gci" else f"energy, {name} metric" if name in METRICS else name.replace("_", " ")
-    return f"{what} ({objective_unit(name)})"
+    currency = "" if result.catalogue is None else result.catalogue.currency
+    return f"{what} ({objective_unit(name, currency)})"
 
 
 def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
@@ -87,13 +88,16 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
     fig.tight_layout()
     save_figure(fig, paths[FIGURES[0]])
 
-    # Parallel coordinates: each design's parameters within their bounds, then its objectives within the front's range.
-    front = result.front
-    fig, ax = plt.subplots(figsize=(1.6 * (len(names) + k) + 2, 4.8))
+    # Parallel coordinates: each design's parameters within their bounds (a catalogue's parts by their index
+    # among the catalogue's), then its objectives within the front's range.
+    front, catalogue = result.front, result.catalogue
+    parts = [] if catalogue is None else [("motor", len(catalogue.motors)), ("gearbox", len(catalogue.gearboxes))]
+    fig, ax = plt.subplots(figsize=(1.6 * (len(names) + len(parts) + k) + 2, 4.8))
     if front:
-        X = np.array([p.x for p in front])
+        X = np.array([[*p.x, *((p.motor, p.gearbox) if parts else ())] for p in front], dtype=float)
         F = np.array([p.objectives for p in front])
-        lo, hi = np.asarray(result.problem.lower), np.asarray(result.problem.upper)
+        lo = np.array([*result.problem.lower, *(0 for _ in parts)], dtype=float)
+        hi = np.array([*result.problem.upper, *(max(n - 1, 1) for _, n in parts)], dtype=float)
         span = np.where(F.max(0) > F.min(0), F.max(0) - F.min(0), 1.0)
         values = np.hstack([(X - lo) / (hi - lo), (F - F.min(0)) / span])
         colour = plt.get_cmap("viridis")((F[:, 0] - F[:, 0].min()) / span[0])
@@ -103,6 +107,7 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
         fig.colorbar(sm, ax=ax, label=_label(result, 0))
     labels = [f"{n} (m)\n[{lo:g}, {hi:g}]" if n != "gear_ratio" else f"{n} (1)\n[{lo:g}, {hi:g}]"
               for n, lo, hi in zip(names, result.problem.lower, result.problem.upper)]
+    labels += [f"{part} (catalogue index)\n[0, {n - 1}]" for part, n in parts]
     labels += [f"{_label(result, i)}\nfront's range" for i in range(k)]
     ax.set_xticks(range(len(labels)), labels, fontsize=8)
     ax.set_ylabel("position within the range (1)")
