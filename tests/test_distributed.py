@@ -28,6 +28,7 @@ from rrrt_runtime.design.distributed import (
     evaluate_batch,
     evaluator_for,
 )
+from rrrt_runtime.model.catalogue import example_catalogue
 
 LOOPBACK = "tcp://127.0.0.1:"
 #: Designs per task: a few tens of milliseconds each, so that a task is still running when a worker dies.
@@ -141,14 +142,17 @@ class KillOnFirstResult(Progress):
         return KillingBar()
 
 
-def test_a_pareto_front_on_the_cluster_is_the_serial_one_to_the_last_digit(cli_cluster):
+@pytest.mark.parametrize("objectives, catalogue", [(["energy", "size"], None),
+                                                    (["electrical", "cost"], example_catalogue())])
+def test_a_pareto_front_on_the_cluster_is_the_serial_one_to_the_last_digit(cli_cluster, objectives, catalogue):
     """rrrt.pareto with its generations evaluated by the CLI-started workers gives the front, the
-    GA's front and the hypervolume history of the in-process run, bit for bit."""
+    GA's front and the hypervolume history of the in-process run, bit for bit (with a catalogue: the
+    designs of each (motor, gearbox) pair batched apart, and the same parts)."""
     from rrrt_runtime import pareto
 
     evaluator, _, _ = cli_cluster
     problem = DesignProblem(preset("thesis-dynamics"), circle(samples=21), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5))
-    runs = [pareto(problem, ["energy", "size"], population=12, generations=3, seed=5, evaluator=e)
+    runs = [pareto(problem, objectives, population=12, generations=3, seed=5, evaluator=e, catalogue=catalogue)
             for e in (None, evaluator)]
     serial, spread = runs
     assert serial.hypervolume == spread.hypervolume and serial.evaluations == spread.evaluations
@@ -156,6 +160,7 @@ def test_a_pareto_front_on_the_cluster_is_the_serial_one_to_the_last_digit(cli_c
     assert len(serial.front) == len(spread.front) > 0
     for a, b in zip(serial.front, spread.front):
         assert a.x.tobytes() == b.x.tobytes() and a.objectives.tobytes() == b.objectives.tobytes()
+        assert (a.motor, a.gearbox) == (b.motor, b.gearbox)
 
 
 def test_workers_compiling_into_one_cache_and_one_killed_mid_run_change_no_result(cli_cluster, problem, designs,

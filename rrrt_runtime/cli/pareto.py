@@ -108,6 +108,8 @@ def run(args: argparse.Namespace) -> Result:
         raise InputError("--objective gci is a property of a region: give one with --workspace")
     if "cost" in args.objective and args.catalogue is None:
         raise InputError("--objective cost is the catalogue price of the drives: give --catalogue FILE")
+    if args.catalogue is not None and "gear_ratio" in (args.parameter or ()):
+        raise InputError("a --catalogue gearbox fixes the gear ratio: drop --parameter gear_ratio")
     names = objective_names(args.metric, args.objective)
     catalogue = None if args.catalogue is None else load_catalogue(args.catalogue)
     if catalogue is None:

@@ -480,7 +480,7 @@ def _load(resume: StrPath, settings: dict) -> _State:
     differ = [name for name in _SETTINGS if state.settings[name] != settings[name]]
     if differ:
         raise InputError(f"checkpoint {path} is of another run: its {', '.join(differ)} differ; resume with the "
-                         "problem, objectives, population, generations and seed it was written with")
+                         "problem, catalogue, objectives, population, generations and seed it was written with")
     return state
 
 
