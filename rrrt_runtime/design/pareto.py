@@ -213,7 +213,7 @@ def _worst(g: FloatArray) -> FloatArray:
 
 #: BatchEvaluations of the problems last seen by this process, by the digest of their pickle.
 _EVALUATIONS: dict[str, BatchEvaluation] = {}
-_EVALUATIONS_KEPT = 4
+_EVALUATIONS_KEPT = 64  # a catalogue search has one problem per (motor, gearbox) pair
 
 
 def evaluation_of(blob: bytes) -> BatchEvaluation:
