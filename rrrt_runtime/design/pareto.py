@@ -232,7 +232,7 @@ def evaluate_batch(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArr
     return evaluation_of(blob)(X)
 
 
-def evaluate_inequalities(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
+def _evaluate_inequalities(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
     """(F, pymoo's inequalities G) of the designs of item = (pickled problem, designs), in the worker: each
     problem (a catalogue pair's) scales its own constraints."""
     blob, X = item
@@ -308,7 +308,7 @@ def _evaluate(evaluator: Evaluator, search: _Search, X: FloatArray, pairs: np.nd
         for i in range(0, len(index), BATCH_DESIGNS):
             rows.append(index[i:i + BATCH_DESIGNS])
             items.append((blob, X[rows[-1]]))
-    results = evaluator.map(evaluate_inequalities, items)
+    results = evaluator.map(_evaluate_inequalities, items)
     F, G = np.empty((len(X), shape.n_obj)), np.empty((len(X), shape.n_ieq_constr))
     for index, (f, g) in zip(rows, results):
         F[index], G[index] = f, g
