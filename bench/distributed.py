@@ -1,74 +1,89 @@
-"""Distributed design evaluation (issue 24, item 7): one population of designs evaluated serially
-in this process and on a LocalCluster of 2 worker processes (evaluator_for(2)), measured in the same
-run, interleaved, medians; the workers warm (evaluators loaded) before timing.
+"""Distributed design evaluation (issue 24, item 7): the Pareto benchmark's population (bench.pareto:
+energy (positive) and size with the reach margins on the thesis circle, 201 samples) evaluated as
+`rrrt pareto` evaluates a generation, through the batched evaluators (pareto.evaluate_batch on
+(pickled problem, designs) items), serially in this process and on a LocalCluster of 2 worker
+processes (evaluator_for(2)), measured in the same run, interleaved, medians; the workers warm
+(evaluators loaded) before timing.
 
-The population: POPULATION designs of L1 and L3 in the box of `rrrt optimize`'s example, energy
-(positive) and reach margins on the thesis circle (201 samples), through evaluate_batch. Target: the
-2 workers >= 1.7 x serial at BATCH designs a task. Printed beside: the same at SMALL_BATCH designs a
-task, where each task's transfer and scheduling (milliseconds) is no longer amortised, the load
-average (the machine is shared: 2 cores) and whether both give the same results bit for bit.
+Target: the 2 workers >= 1.7 x serial, at pareto.BATCH_DESIGNS designs a task, on a population of
+SCALE x the Pareto benchmark's (a generation worth sending to a cluster: at its own size, a
+generation is some 25 ms of work, of the order of the cluster's round trips). Printed beside: the
+Pareto benchmark's own population, the load average (the machine is shared: 2 cores) and whether
+every way gives the same results bit for bit.
 """
 import os
+import pickle
 import statistics
 import time
-from functools import partial
 
 import numpy as np
 
 from bench import line, verdict
+from bench.pareto import POPULATION, population
 from rrrt_runtime import DesignProblem, circle, preset
-from rrrt_runtime.design.distributed import SerialEvaluator, batches, evaluate_batch, evaluator_for
+from rrrt_runtime.design.distributed import SerialEvaluator, batches, evaluator_for
+from rrrt_runtime.design.pareto import BATCH_DESIGNS, evaluate_batch
 
-POPULATION = 1000
-BATCH = 125
-SMALL_BATCH = 5
+SCALE = 10
 WORKERS = 2
-REPEATS = 3
+REPEATS = 5
 TARGET = 1.7
 
 
-def _timed(evaluator, function, items):
+def _timed(evaluator, items):
     start = time.perf_counter()
-    results = evaluator.map(function, items)
+    results = evaluator.map(evaluate_batch, items)
     return time.perf_counter() - start, results
 
 
 def _bits(results):
-    return [(e.feasible, repr(e.energy), repr(e.worst_margin)) for batch in results for e in batch]
+    return [(f.tobytes(), g.tobytes()) for f, g in results]
 
 
 def run():
-    problem = DesignProblem(preset("thesis-dynamics"), (circle(),), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5))
-    lower, upper = np.asarray(problem.lower), np.asarray(problem.upper)
-    designs = lower + np.random.default_rng(0).random((POPULATION, 2)) * (upper - lower)
-    function = partial(evaluate_batch, problem)
+    threads = os.environ.get("RRRT_THREADS")
+    os.environ["RRRT_THREADS"] = "1"  # serial on one core, as each worker runs
+    try:
+        _run()
+    finally:
+        if threads is None:
+            del os.environ["RRRT_THREADS"]
+        else:
+            os.environ["RRRT_THREADS"] = threads
+
+
+def _run():
+    problem = DesignProblem(preset("thesis-dynamics"), (circle(),), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5),
+                            metric=("positive", "size"))
+    blob = pickle.dumps(problem, protocol=pickle.HIGHEST_PROTOCOL)
+    small = population(problem)
+    large = np.concatenate([small] * SCALE)
+    work = {"small": [(blob, x) for x in batches(small, BATCH_DESIGNS)],
+            "large": [(blob, x) for x in batches(large, BATCH_DESIGNS)]}
     serial = SerialEvaluator()
-    large, small = batches(designs, BATCH), batches(designs, SMALL_BATCH)
-    serial.map(function, large[:1])  # the evaluators compiled or loaded in this process
+    serial.map(evaluate_batch, work["small"][:1])  # the evaluators compiled or loaded in this process
     cluster = evaluator_for(WORKERS)
     try:
-        cluster.map(function, large[:WORKERS])  # and on each worker
-        times = {"serial": [], "large": [], "small": []}
+        cluster.map(evaluate_batch, work["small"][:WORKERS] * 4)  # and on each worker
+        times = {(way, size): [] for way in ("serial", "cluster") for size in work}
+        results = {}
         for _ in range(REPEATS):
-            t, reference = _timed(serial, function, large)
-            times["serial"].append(t)
-            t, distributed = _timed(cluster, function, large)
-            times["large"].append(t)
-            t, fine = _timed(cluster, function, small)
-            times["small"].append(t)
+            for size, items in work.items():
+                for way, evaluator in (("serial", serial), ("cluster", cluster)):
+                    t, results[way, size] = _timed(evaluator, items)
+                    times[way, size].append(t)
     finally:
         cluster.close()
-    t_serial, t_large, t_small = (statistics.median(times[k]) for k in ("serial", "large", "small"))
-    same = _bits(reference) == _bits(distributed) == _bits(fine)
+    t = {key: statistics.median(v) for key, v in times.items()}
+    same = all(_bits(results["serial", size]) == _bits(results["cluster", size]) for size in work)
     load = os.getloadavg()[0]
-    print(f"{POPULATION} design evaluations (L1, L3; energy and reach, thesis circle, 201 samples), medians of "
-          f"{REPEATS}, load average {load:.1f} on {os.cpu_count()} cores:")
-    line("serial, in this process", f"{t_serial * 1e3:.0f}", "ms", f"{POPULATION / t_serial:.0f} designs/s")
-    speedup = t_serial / t_large
-    line(f"{WORKERS} local workers, {BATCH} designs a task", f"{t_large * 1e3:.0f}", "ms",
-         f"{POPULATION / t_large:.0f} designs/s, {speedup:.2f} x serial; {verdict(speedup >= TARGET)} "
-         f"(target >= {TARGET:g} x)")
-    line(f"{WORKERS} local workers, {SMALL_BATCH} designs a task", f"{t_small * 1e3:.0f}", "ms",
-         f"{t_serial / t_small:.2f} x serial: {(t_small - t_large) / (len(small) - len(large)) * 1e3:.2f} ms more "
-         "per task")
+    print(f"Design evaluations as a Pareto generation (L1, L3; energy and size, reach, thesis circle, 201 samples), "
+          f"{BATCH_DESIGNS} designs a task, medians of {REPEATS}, load average {load:.1f} on {os.cpu_count()} cores:")
+    for size, n in (("large", len(large)), ("small", len(small))):
+        speedup = t["serial", size] / t["cluster", size]
+        target = f"; {verdict(speedup >= TARGET)} (target >= {TARGET:g} x)" if size == "large" else ""
+        line(f"{n} designs: serial, in this process", f"{t['serial', size] * 1e3:.1f}", "ms",
+             f"{n / t['serial', size]:,.0f} designs/s")
+        line(f"{n} designs: {WORKERS} local workers", f"{t['cluster', size] * 1e3:.1f}", "ms",
+             f"{n / t['cluster', size]:,.0f} designs/s, {speedup:.2f} x serial{target}")
     line("the same results, bit for bit", "yes" if same else "NO", "", verdict(same))

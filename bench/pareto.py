@@ -8,7 +8,6 @@
    its evaluations, NSGA-II on that problem. Target: <= 50 ms.
 """
 import os
-import pickle
 import time
 from dataclasses import replace
 
@@ -55,11 +54,16 @@ def run():
 def _run():
     problem = DesignProblem(preset("thesis-dynamics"), (circle(),), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5),
                             metric=("positive", "size"))
-    X = np.random.default_rng(1).uniform(problem.lower, problem.upper, (POPULATION, 2))
-    blob = pickle.dumps(problem)
+    X = population(problem)
+    search = pareto._Search(problem, None)
+    evaluation = search.evaluation(None)
+    settings = {"problem": "bench", "objectives": problem.metrics, "population": POPULATION,
+                "generations": GENERATIONS, "seed": 0}
+    state = pareto._new_state(settings, search, evaluation)
+    shape = state.algorithm.problem
     evaluator = SerialEvaluator()
-    pareto._evaluate(evaluator, blob, X)  # compile once
-    t_batch, (F, _) = median_time(lambda: pareto._evaluate(evaluator, blob, X), 5)
+    pareto._evaluate(evaluator, search, X, None, shape)  # compile once
+    t_batch, (F, _) = median_time(lambda: pareto._evaluate(evaluator, search, X, None, shape), 5)
     single = replace(problem, metric="positive")
     t_one, energies = median_time(lambda: [evaluate(single, x) for x in X], 3)
     same = all((e.energy is None) == (not np.isfinite(f)) and (e.energy is None or abs(e.energy - f) <= 1e-12 * abs(f))
@@ -67,22 +71,23 @@ def _run():
     rate, baseline = POPULATION / t_batch, POPULATION / t_one
     print(f"Pareto evaluations: energy (positive) + size, reach margins, thesis circle (201 samples), "
           f"{POPULATION} designs, 1 thread:")
-    line("batched (evaluate_batch, serial evaluator)", f"{rate:,.0f}", "designs/s",
+    line("batched (pareto's evaluation, serial evaluator)", f"{rate:,.0f}", "designs/s",
          f"{verdict(rate >= TARGET_RATE)} (target >= {TARGET_RATE:,.0f}); the same energies as evaluate: "
          f"{verdict(same)}")
     line("optimize.evaluate, design by design", f"{baseline:,.0f}", "designs/s",
          f"batched / one by one {rate / baseline:.1f} x")
 
-    evaluation = pareto.BatchEvaluation(problem)
-    settings = {"problem": "bench", "objectives": problem.metrics, "population": POPULATION,
-                "generations": GENERATIONS, "seed": 0}
-    state = pareto._new_state(settings, problem, evaluation)
     timed = _Timed()
     start = time.perf_counter()
     for _ in range(GENERATIONS):
-        pareto._generation(state, evaluation, timed, blob)
+        pareto._generation(state, search, timed)
     total = time.perf_counter() - start
     overhead = (total - timed.seconds) / GENERATIONS
     line(f"overhead per generation (NSGA-II, {POPULATION} designs)", f"{overhead * 1e3:.1f}", "ms",
          f"{verdict(overhead <= TARGET_OVERHEAD_S)} (target <= {TARGET_OVERHEAD_S * 1e3:g} ms); a generation "
          f"{total / GENERATIONS * 1e3:.1f} ms in all, hypervolume {state.hypervolume[-1]:.6g} J·m")
+
+
+def population(problem):
+    """POPULATION random designs in the problem's box (the same in bench.distributed)."""
+    return np.random.default_rng(1).uniform(problem.lower, problem.upper, (POPULATION, len(problem.parameters)))
