@@ -1,6 +1,6 @@
 """Distributed design evaluation (issue 24, item 7): the Pareto benchmark's population (bench.pareto:
 energy (positive) and size with the reach margins on the thesis circle, 201 samples) evaluated as
-`rrrt pareto` evaluates a generation, through the batched evaluators (pareto.evaluate_batch on
+`rrrt pareto` evaluates a generation, through the batched evaluators (pareto.evaluate_generation on
 (pickled problem, designs) items), serially in this process and on a LocalCluster of 2 worker
 processes (evaluator_for(2)), measured in the same run, interleaved, medians; the workers warm
 (evaluators loaded) before timing.
@@ -22,7 +22,7 @@ from bench import line, verdict
 from bench.pareto import POPULATION, population
 from rrrt_runtime import DesignProblem, circle, preset
 from rrrt_runtime.design.distributed import SerialEvaluator, batches, evaluator_for
-from rrrt_runtime.design.pareto import BATCH_DESIGNS, evaluate_batch
+from rrrt_runtime.design.pareto import BATCH_DESIGNS, evaluate_generation
 
 SCALE = 10
 WORKERS = 2
@@ -32,7 +32,7 @@ TARGET = 1.7
 
 def _timed(evaluator, items):
     start = time.perf_counter()
-    results = evaluator.map(evaluate_batch, items)
+    results = evaluator.map(evaluate_generation, items)
     return time.perf_counter() - start, results
 
 
@@ -61,10 +61,10 @@ def _run():
     work = {"small": [(blob, x) for x in batches(small, BATCH_DESIGNS)],
             "large": [(blob, x) for x in batches(large, BATCH_DESIGNS)]}
     serial = SerialEvaluator()
-    serial.map(evaluate_batch, work["small"][:1])  # the evaluators compiled or loaded in this process
+    serial.map(evaluate_generation, work["small"][:1])  # the evaluators compiled or loaded in this process
     cluster = evaluator_for(WORKERS)
     try:
-        cluster.map(evaluate_batch, work["small"][:WORKERS] * 4)  # and on each worker
+        cluster.map(evaluate_generation, work["small"][:WORKERS] * 4)  # and on each worker
         times = {(way, size): [] for way in ("serial", "cluster") for size in work}
         results = {}
         for _ in range(REPEATS):

@@ -2,7 +2,7 @@
 
 1. Design evaluations per second for energy (positive) and size with the reach margins on the thesis
    circle (201 samples), a population of POPULATION designs in batches through the SerialEvaluator
-   (pareto.evaluate_batch), against optimize.evaluate design by design in the same run. Target:
+   (pareto.evaluate_generation), against optimize.evaluate design by design in the same run. Target:
    >= 2,000 a second.
 2. Overhead per generation: a generation's wall time (pymoo's ask and tell, the hypervolume) beyond
    its evaluations, NSGA-II on that problem. Target: <= 50 ms.

@@ -11,7 +11,7 @@ that does not weakly dominate its GA point (within POLISH_RTOL) is reported as n
 the reason; the front is the non-dominated set of the points so obtained.
 
 A generation's designs are evaluated through an Evaluator (distributed.py) in batches of
-BATCH_DESIGNS: `evaluate_batch` on (the pickled problem, designs), which any process can run.
+BATCH_DESIGNS: `evaluate_generation` on (the pickled problem, designs), which any process can run.
 Along trajectories, the per-sample pieces and objectives come from one compiled function of
 (sample, design), a design per row (compute.batch.Batch): a generation is a few C calls.
 
@@ -226,15 +226,9 @@ def evaluation_of(blob: bytes) -> BatchEvaluation:
     return _EVALUATIONS[key]
 
 
-def evaluate_batch(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
-    """(F, margins) of the designs of item = (pickled problem, designs): what an Evaluator maps."""
-    blob, X = item
-    return evaluation_of(blob)(X)
-
-
-def _evaluate_inequalities(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
-    """(F, pymoo's inequalities G) of the designs of item = (pickled problem, designs), in the worker: each
-    problem (a catalogue pair's) scales its own constraints."""
+def evaluate_generation(item: tuple[bytes, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """(F, pymoo's inequalities G) of the designs of item = (pickled problem, designs), in the worker: what
+    an Evaluator maps over a generation; each problem (a catalogue pair's) scales its own constraints."""
     blob, X = item
     evaluation = evaluation_of(blob)
     F, margins = evaluation(X)
@@ -308,7 +302,7 @@ def _evaluate(evaluator: Evaluator, search: _Search, X: FloatArray, pairs: np.nd
         for i in range(0, len(index), BATCH_DESIGNS):
             rows.append(index[i:i + BATCH_DESIGNS])
             items.append((blob, X[rows[-1]]))
-    results = evaluator.map(_evaluate_inequalities, items)
+    results = evaluator.map(evaluate_generation, items)
     F, G = np.empty((len(X), shape.n_obj)), np.empty((len(X), shape.n_ieq_constr))
     for index, (f, g) in zip(rows, results):
         F[index], G[index] = f, g
