@@ -3,11 +3,12 @@ import sys
 import time
 from pathlib import Path
 
-from . import codegen, dynamics, kinematics, layout
+from . import codegen, dynamics, kinematics, layout, regressor
 
 MODULES = (
     ("kinematics", kinematics, "Kinematics of one 3-RRRT leg: D-H frames, closed-form IK, FK constraint."),
     ("dynamics", dynamics, "Dynamics of one cut-open 3-RRRT leg: joint motion from the platform's, Newton-Euler."),
+    ("regressor", regressor, "The dynamic regressor of the closed 3-RRRT chain: tau = Y pi, by virtual work."),
 )
 
 
@@ -21,6 +22,8 @@ def generate(out):
     (out / "__init__.py").write_text(codegen.banner("derive/__main__.py") + '"""CasADi builders derived by SymPy."""\n')
     (out / "_helpers.py").write_text(codegen.emit_helpers())
     (out / "layout.py").write_text(layout.emit())
+    (out / "parameters.py").write_text(layout.emit_constants("derive/regressor.py", regressor.PARAMETERS_DOC,
+                                                             regressor.parameter_constants()))
     specs = {}
     for name, module, doc in MODULES:
         start = time.perf_counter()
@@ -30,6 +33,9 @@ def generate(out):
         for fname, ops in counts.items():
             print(f"  rrrt_{fname}: {ops} ops")
         print(f"{name}: {time.perf_counter() - start:.1f} s -> {out / (name + '.py')}")
+    # the emitted regressor against the emitted cut-open legs, closed by a dense solve
+    print(f"regressor: Y pi + tau_force = the cut-chain inverse dynamics to {regressor.check_emitted(out):.1e} "
+          "(relative, random states)")
     return specs
 
 

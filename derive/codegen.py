@@ -77,7 +77,7 @@ class CasadiPrinter(StrPrinter):
     """Python source over `ca` (casadi) for the functions the derivations use."""
 
     _functions = {
-        "sin": "ca.sin", "cos": "ca.cos", "tan": "ca.tan", "atan2": "ca.atan2",
+        "sin": "ca.sin", "cos": "ca.cos", "tan": "ca.tan", "tanh": "ca.tanh", "atan2": "ca.atan2",
         "acos": "ca.acos", "asin": "ca.asin", "atan": "ca.atan", "exp": "ca.exp", "log": "ca.log",
         "Max": "ca.fmax", "Min": "ca.fmin", "Abs": "ca.fabs", "sign": "ca.sign",
     }

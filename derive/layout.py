@@ -39,7 +39,12 @@ def constants():
 
 def emit():
     """Text of generated/layout.py."""
-    lines = [banner("derive/layout.py") + f'"""{DOC}"""\n']
-    for name, value, comment in constants():
+    return emit_constants("derive/layout.py", DOC, constants())
+
+
+def emit_constants(source, doc, entries):
+    """A generated module of plain constants, each with its comment: (name, value, comment) entries."""
+    lines = [banner(source) + f'"""{doc}"""\n']
+    for name, value, comment in entries:
         lines.append(f"#: {comment[0].upper()}{comment[1:]}.\n{name} = {value!r}")
     return "\n".join(lines) + "\n"
