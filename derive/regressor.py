@@ -180,8 +180,8 @@ def grouping_rules():
     return rules
 
 
-def prove_grouping_rules():
-    """Each rule leaves the closed chain's torques unchanged; checked on the open-chain torques of one leg.
+def prove_grouping_rules(rules=None):
+    """Each rule (default grouping_rules()) leaves the closed chain's torques unchanged; checked on the open-chain torques of one leg.
 
     For a direction d = (d_leg, d_platform): Y_open d_leg = 0, or, for the tip, Y_open d_leg = J_hᵀ (a − g)
     with J_h = ∂h/∂θ of the Hooke centre h (kinematics.hooke_local), a = J_h θ̈ + J̇_h θ̇ its acceleration and g
@@ -195,14 +195,14 @@ def prove_grouping_rules():
     g_leg = rot_z(-phi)[:3, :3] * gravity
     accel = J * tdd + (J * td).jacobian(t) * td
     tip = (J.T * (accel - g_leg)).col_join(sp.zeros(len(q) - 3, 1))
-    for name, d in grouping_rules():
+    rules = grouping_rules() if rules is None else rules
+    for name, d in rules:
         expected = tip * -d[-1] if d[-1] != 0 else sp.zeros(len(q), 1)
         if not matrix_vanishes((Y * d[:-1, 0] - expected).xreplace(closure)):
             raise AssertionError(f"grouping rule '{name}' changes the torques")
     # the rules are independent: their count is the leg's share of the dependent parameters
-    numeric = np.array(sp.Matrix.hstack(*(d for _, d in grouping_rules())).subs({L1: 0.3, L2: 0.2, L3: 0.7}),
-                       dtype=float)
-    if np.linalg.matrix_rank(numeric) != len(grouping_rules()):
+    numeric = np.array(sp.Matrix.hstack(*(d for _, d in rules)).subs({L1: 0.3, L2: 0.2, L3: 0.7}), dtype=float)
+    if np.linalg.matrix_rank(numeric) != len(rules):
         raise AssertionError("the grouping rules are not independent")
 
 
