@@ -26,6 +26,8 @@ _EXPORTS = {
     "model.trajectory": ("Trajectory", "circle", "from_csv", "pick_and_place", "to_csv",),
     "model.dynamics": ("DEFAULT_BRANCH", "OUTPUTS", "PARAMETER_NAMES", "DynamicsOutputs", "DynamicsResult", "DynamicsState",
                  "inverse_dynamics", "inverse_dynamics_at", "parameter_vector",),
+    "model.regressor": ("DYNAMIC_PARAMETERS", "DYNAMIC_UNITS", "BaseParameters", "base_parameters", "dynamic_parameters",
+                  "force_torques", "regressor",),
     "model.energy": ("METRICS", "UNITS", "energies",),
     "model.drives": ("MotorOutputs",),
     "model.catalogue": ("Catalogue", "Gearbox", "Motor", "load_catalogue",),

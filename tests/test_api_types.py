@@ -16,7 +16,7 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "RegionOutcome", "PlanResult", "AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis",
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
-           "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint",
+           "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint", "BaseParameters",
            # built by load_catalogue, which checks every entry
            "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
@@ -76,6 +76,8 @@ def valid_calls(tmp):
         "CatalogueDrive": ((catalogue, 0, 1), {}), "catalogue_robot": ((robot, catalogue, 0, 1), {}),
         "catalogue_problem": ((problem, catalogue, 0, 1), {}),
         "Mass": ((), {}), "PeakTorque": ((), {}),
+        "regressor": ((robot, pose, [0, 0, 0], [0, 0, 0]), {}), "force_torques": ((robot, pose), {}),
+        "dynamic_parameters": ((robot,), {}), "base_parameters": ((robot,), {"states": 40}),
     }
 
 

@@ -396,8 +396,10 @@ def test_generated_is_up_to_date(derivation):
     assert not stale, ("generated/ differs from what derive/ writes; run `make derive` to update it:\n"
                        + "\n".join(_diff(f, out) for f in stale))
     # every function reports its op count (the banner promise of STYLE.md)
-    for name in ("leg_frames", "leg_platform_pose", "leg_ik", "leg_fk_constraint"):
+    for name in ("leg_frames", "leg_platform_pose", "leg_ik", "leg_fk_constraint", "regressor"):
         assert f"rrrt_{name}:" in derivation.stdout and " ops" in derivation.stdout
+    # and the emitted regressor was checked against the cut-chain inverse dynamics (derive/regressor.py)
+    assert "Y pi + tau_force = the cut-chain inverse dynamics to" in derivation.stdout
 
     # Load what was just generated and evaluate a known case: leg 2 at the thesis's (60, 60, 300)
     # mm has theta_21 = 20.60 deg printed (to 0.01 deg).
