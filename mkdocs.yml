@@ -32,6 +32,7 @@ nav:
       - Structure and accuracy: structure.md
       - Simulation and exports: simulation.md
       - Planning: planning.md
+      - Identification (regressor): identification.md
       - CasADi functions: casadi.md
   - Reference:
       - Command line: cli.md

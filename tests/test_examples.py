@@ -65,8 +65,13 @@ def casadi_functions(out):
     assert "static sweet spot: p =" in out and "inverse_dynamics" in out
 
 
+def identification(out):
+    assert number("Y pi vs inverse_dynamics:", out) < 1e-12  # two derivations of the same torques
+    assert "base parameters: 41 of 95" in out and number("fitted base parameters vs base.values(pi):", out) < 1e-9
+
+
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, pareto, casadi_functions]
+          simulation_and_exports, planning, pareto, casadi_functions, identification]
 
 
 def test_every_example_is_checked():

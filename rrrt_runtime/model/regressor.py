@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike
 
 from rrrt_runtime._generated import regressor as generated
 from rrrt_runtime._generated.layout import BRANCH_SHAPE, LEGS
-from rrrt_runtime._generated.parameters import BASE_ORDER, DYNAMIC_PARAMETERS, DYNAMIC_UNITS, FRICTION_PARAMETERS
+from rrrt_runtime._generated import parameters as layout
 
 from ..compute.batch import Batch
 from ..core.errors import InputError, RRRTWarning, count, finite_array, instance
@@ -35,6 +35,10 @@ from .feasibility import require_clear_of_parallel, require_regular
 from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
 from .robot import Friction, Robot
 
+#: The names of π's entries, in the order of Y's columns (written by derive/regressor.py).
+DYNAMIC_PARAMETERS: tuple[str, ...] = layout.DYNAMIC_PARAMETERS
+#: The SI unit of each entry of π.
+DYNAMIC_UNITS: tuple[str, ...] = layout.DYNAMIC_UNITS
 #: Entries of π.
 N_DYNAMIC = len(DYNAMIC_PARAMETERS)
 #: Random states base_parameters draws by default: 3 rows each, three times π's entries.
@@ -109,7 +113,7 @@ def dynamic_parameters(robot: Robot) -> FloatArray:
     if friction.load_dependent:
         warnings.warn("the robot's load-dependent Coulomb friction (mu, pin_radius) is not linear in the dynamic "
                       "parameters and not among them: Y pi leaves it out", RRRTWarning, stacklevel=2)
-    named.update({name: getattr(friction, name) for name in FRICTION_PARAMETERS})
+    named.update({name: getattr(friction, name) for name in layout.FRICTION_PARAMETERS})
     return np.array([named[name] for name in DYNAMIC_PARAMETERS])
 
 
@@ -341,7 +345,7 @@ def base_parameters(robot: Robot, states: int = BASE_STATES, seed: int = 0, bran
     W = _run(robot, P, PD, PDD, as_branch(branch))[0].reshape(-1, N_DYNAMIC)
     norms = np.linalg.norm(W, axis=0)
     zero = norms <= BASE_RANK_TOL * norms.max()
-    order = [j for j in BASE_ORDER if not zero[j]]
+    order = [j for j in layout.BASE_ORDER if not zero[j]]
     scaled = W[:, order] / norms[order]
     diagonal = np.abs(np.diag(np.linalg.qr(scaled, mode="r")))
     keep = diagonal > BASE_RANK_TOL
