@@ -20,6 +20,7 @@ MODULES = (
     "pareto",
     "startup",
     "distributed",
+    "regressor",
 )
 
 

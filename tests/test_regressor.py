@@ -283,7 +283,13 @@ def test_bad_input_is_reported():
 def test_base_parameters_results_check_their_input(base):
     with pytest.raises(rrrt.InputError, match=r"pi \(the dynamic parameters\) must have shape \(95,\)"):
         base.values(np.ones(94))
-    with pytest.raises(rrrt.InputError, match="Y must be a regressor with 95 columns"):
+    with pytest.raises(rrrt.InputError, match=r"Y must be a regressor: an array of numbers with 95 columns, got shape \(3, 41\)"):
         base.base_regressor(np.ones((3, 41)))
+    with pytest.raises(rrrt.InputError, match="with 95 columns, got 'x'"):
+        base.base_regressor("x")
+    with pytest.raises(rrrt.InputError, match="Y must be finite"):
+        base.base_regressor(np.full((3, 95), np.inf))
+    with pytest.raises(rrrt.InputError, match=r"p must be an array of numbers of shape \(N, 3\)"):
+        rrrt.force_torques(rrrt.preset("thesis-dynamics"), [[0.2, 0], [1.0]])
     with pytest.raises(ValueError, match="read-only"):
         rrrt.base_parameters(rrrt.preset("thesis-dynamics"), states=40).combination[0, 0] = 2.0

@@ -25,7 +25,7 @@ from rrrt_runtime._generated.layout import BRANCH_SHAPE, LEGS
 from rrrt_runtime._generated import parameters as layout
 
 from ..compute.batch import Batch
-from ..core.errors import InputError, RRRTWarning, count, finite_array, instance
+from ..core.errors import InputError, RRRTWarning, count, describe, finite_array, instance
 from ..core.tolerances import BASE_COEFFICIENT_TOL, BASE_RANK_TOL, BASE_SAMPLE_MARGIN
 from ..core.types import FloatArray
 from .assembly import leg_function, leg_geometry
@@ -117,9 +117,17 @@ def dynamic_parameters(robot: Robot) -> FloatArray:
     return np.array([named[name] for name in DYNAMIC_PARAMETERS])
 
 
+def _single(p: ArrayLike) -> bool:
+    """Whether p is one state (a vector) rather than N; a ragged p is neither, and finite_array says so."""
+    try:
+        return bool(np.ndim(p) == 1)
+    except ValueError:
+        return False
+
+
 def _states(p: ArrayLike, pd: ArrayLike, pdd: ArrayLike) -> tuple[list[FloatArray], bool]:
     """The states as (N, 3) arrays, and whether one state (shape (3,)) was given."""
-    single = np.ndim(p) == 1
+    single = _single(p)
     shape: tuple[int | None, ...] = (3,) if single else (None, 3)
     arrays = [finite_array(name, value, shape) for name, value in (("p", p), ("pd", pd), ("pdd", pdd))]
     if single:
@@ -227,8 +235,8 @@ def force_torques(robot: Robot, p: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH
     >>> bool(np.all(force_torques(preset("thesis-dynamics"), [0.2, 0, 1]) == 0))  # the preset has no force
     True
     """
-    zero = np.zeros(np.shape(p))
-    _, tau_force, single = _evaluate(robot, p, zero, zero, branch)
+    P = finite_array("p", p, (3,) if _single(p) else (None, 3))
+    _, tau_force, single = _evaluate(robot, P, np.zeros_like(P), np.zeros_like(P), branch)
     return tau_force[0] if single else tau_force
 
 
@@ -270,17 +278,46 @@ class BaseParameters:
 
     def base_regressor(self, Y: ArrayLike) -> FloatArray:
         """Y_b = Y[..., independent] of a regressor (..., N_DYNAMIC): τ = Y_b π_b."""
-        Y = np.asarray(Y, dtype=float)
-        if Y.ndim < 1 or Y.shape[-1] != N_DYNAMIC:
-            raise InputError(f"Y must be a regressor with {N_DYNAMIC} columns, got shape {Y.shape}")
-        return Y[..., list(self.independent)]
+        expected = f"Y must be a regressor: an array of numbers with {N_DYNAMIC} columns"
+        try:
+            array = np.asarray(Y, dtype=float)
+        except (TypeError, ValueError):
+            raise InputError(f"{expected}, got {describe(Y)}") from None
+        if array.ndim < 1 or array.shape[-1] != N_DYNAMIC:
+            raise InputError(f"{expected}, got shape {array.shape}")
+        return finite_array("Y", array, (None,) * array.ndim)[..., list(self.independent)]
 
 
 def random_states(robot: Robot, states: int, seed: int = 0, branch: ArrayLike = DEFAULT_BRANCH
                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """`states` random (p, pd, pdd), each (states, 3): poses drawn uniformly in the box of the robot's
-    size above the base, kept where every leg and the closed chain are clear of their singularities by
-    BASE_SAMPLE_MARGIN; speeds of about the robot's size per second and accelerations per second²."""
+    """Random states of the platform, clear of the singularities (base_parameters' sample).
+
+    Poses are drawn uniformly in the box of the robot's size above the base and kept where every leg
+    (|sin θ2|, |cos θ3|) and the closed chain (the parallel closure measures) are clear of their
+    singularities by BASE_SAMPLE_MARGIN; velocities and accelerations are normal, of about the
+    robot's size per second and per second².
+
+    Parameters
+    ----------
+    robot : Robot
+        The robot.
+    states : int
+        How many states, at least 1.
+    seed : int
+        The seed of the random generator (>= 0): the same seed gives the same states.
+    branch : array_like, shape (2, 3)
+        The elbow (row 0) and wrist (row 1) sign of each leg.
+
+    Returns
+    -------
+    tuple of ndarray
+        p (m), pd (m/s), pdd (m/s²), each of shape (states, 3).
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed, or too few regular poses are found (a workspace too thin to sample).
+    """
     instance("robot", robot, Robot)
     states = count("states", states, 1)
     branch = as_branch(branch)
