@@ -21,7 +21,7 @@ from rrrt_runtime._generated import parameters, regressor as generated_regressor
 from rrrt_runtime._generated.layout import GEOMETRY, INERTIAL, JOINT_COUNT, LEG_GEOMETRY
 from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics_function
 from rrrt_runtime.model.regressor import N_DYNAMIC, random_states
-from rrrt_runtime.model.robot import robot_from_dict
+from rrrt_runtime.model.robot import leg_entries, robot_from_dict
 
 from derive import regressor as derivation
 
@@ -184,10 +184,10 @@ def test_base_parameter_count_is_the_rank_of_y_at_other_states(base):
 
 def _rule_vectors(robot):
     """The grouping rules of derive/regressor.py for every leg, at the robot's geometry: (N_DYNAMIC, rules)."""
-    g = robot.geometry
     columns = []
     for k in range(3):
-        values = {derivation.L1: g.L1, derivation.L2: g.L2, derivation.L3: g.L3[k]}
+        leg = dict(zip(LEG_GEOMETRY, leg_entries(robot.geometry.vector(), k)))
+        values = {derivation.L1: leg["L1"], derivation.L2: leg["L2"], derivation.L3: leg["L3"]}
         for _, direction in derivation.grouping_rules():
             d = np.array(direction.subs(values), dtype=float).ravel()
             v = np.zeros(N_DYNAMIC)

@@ -23,6 +23,15 @@ PARALLEL_SINGULAR_TOL = 1e-6
 #: Below this a singularity measure (|sin θ2|, |cos θ3|, a parallel |det|) is close enough to
 #: zero to warn: torques there exceed a thousand times the load.
 NEAR_SINGULAR = 1e-3
+#: A column of the regressor stacked over random states whose distance from the span of the columns
+#: before it is below this (unit-norm columns, |R_jj| of their QR) is dependent: exact dependencies
+#: leave round-off near 1e-14, the weakest independent column of the thesis robot is at 0.009.
+BASE_RANK_TOL = 1e-8
+#: A base parameter's coefficient (of unit-norm columns) below this is the round-off of a zero.
+BASE_COEFFICIENT_TOL = 1e-9
+#: The base parameters' random poses keep |sin θ2|, |cos θ3| and the parallel closure measures at
+#: least this far from zero: near a singularity Y grows without bound and its columns lose accuracy.
+BASE_SAMPLE_MARGIN = 0.1
 #: Constraint violation accepted as feasible: IPOPT's own tolerance (the margins are squared
 #: dimensionless cosines or squared lengths).
 FEASIBILITY_TOL = 1e-9
@@ -67,12 +76,3 @@ MAX_MAGNITUDE = 1e100
 #: Below this size (Geometry.scale) the squares of a robot's lengths, which the kinematics compares
 #: (|p|², L1², ...), leave double precision's normal range (about 1e-308).
 MIN_ROBOT_SIZE = 1e-150
-#: A column of the regressor stacked over random states whose distance from the span of the columns
-#: before it is below this (unit-norm columns, |R_jj| of their QR) is dependent: exact dependencies
-#: leave round-off near 1e-14, the weakest independent column of the presets stays above 1e-4.
-BASE_RANK_TOL = 1e-8
-#: A base parameter's coefficient (of unit-norm columns) below this is the round-off of a zero.
-BASE_COEFFICIENT_TOL = 1e-9
-#: The base parameters' random poses keep |sin θ2|, |cos θ3| and the parallel closure measures at
-#: least this far from zero: near a singularity Y grows without bound and its columns lose accuracy.
-BASE_SAMPLE_MARGIN = 0.1
