@@ -36,15 +36,16 @@ def _torques_of(Y, pi):
 
 
 @pytest.mark.parametrize("name", DYNAMICS_PRESETS)
-def test_regressor_times_parameters_is_the_inverse_dynamics_on_the_presets(name):
+@pytest.mark.parametrize("branch", [rrrt.DEFAULT_BRANCH, [[1, -1, 1], [1, 1, 1]]], ids=["default", "elbow2-"])
+def test_regressor_times_parameters_is_the_inverse_dynamics_on_the_presets(name, branch):
     robot, trajectory = rrrt.preset(name), rrrt.circle(samples=41)
-    tau = rrrt.inverse_dynamics(robot, trajectory).tau
-    Y = rrrt.regressor(robot, trajectory.p, trajectory.pd, trajectory.pdd)
+    tau = rrrt.inverse_dynamics(robot, trajectory, branch=branch).tau
+    Y = rrrt.regressor(robot, trajectory.p, trajectory.pd, trajectory.pdd, branch=branch)
     assert Y.shape == (41, 3, N_DYNAMIC)
-    got = _torques_of(Y, rrrt.dynamic_parameters(robot)) + rrrt.force_torques(robot, trajectory.p)
+    got = _torques_of(Y, rrrt.dynamic_parameters(robot)) + rrrt.force_torques(robot, trajectory.p, branch=branch)
     assert np.abs(got - tau).max() <= AGREE * np.abs(tau).max()
     # one state is the trajectory's sample
-    np.testing.assert_array_equal(rrrt.regressor(robot, trajectory.p[7], trajectory.pd[7], trajectory.pdd[7]), Y[7])
+    np.testing.assert_array_equal(rrrt.regressor(robot, trajectory.p[7], trajectory.pd[7], trajectory.pdd[7], branch), Y[7])
 
 
 def _random_inertia(rng, mass):
