@@ -110,7 +110,8 @@ def test_regressor_at_random_parameter_vectors_and_geometries(rng, random_data):
         for i in range(len(P)):
             tau = np.array(dynamics(p=P[i], pd=PD[i], pdd=PDD[i], params=params, branch=np.ones((2, 3)),
                                     friction=friction, load=np.zeros((3, 5)))["tau"]).ravel()
-            assert np.abs(Y[i] @ pi + tau_force[i] - tau).max() <= 1e-10 * np.abs(tau).max(), (robot.geometry, P[i])
+            # 6e-13 at worst over 200 such states: the random robots come closer to their singularities
+            assert np.abs(Y[i] @ pi + tau_force[i] - tau).max() <= 1e-11 * np.abs(tau).max(), (robot.geometry, P[i])
 
 
 def test_parameter_layout_is_the_generated_functions():
