@@ -20,9 +20,9 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
+from rrrt_runtime._generated import parameters as layout
 from rrrt_runtime._generated import regressor as generated
 from rrrt_runtime._generated.layout import BRANCH_SHAPE, LEGS
-from rrrt_runtime._generated import parameters as layout
 
 from ..compute.batch import Batch
 from ..core.errors import InputError, RRRTWarning, count, describe, finite_array, instance
@@ -70,9 +70,13 @@ def _batch() -> Batch:
     return Batch(regressor_function(), shared=("geom", "branch", "gravity", "force", "smoothing"), quick=True)
 
 
+#: A robot without friction: every coefficient zero, the default smoothing.
+_NO_FRICTION = Friction()
+
+
 def _friction(robot: Robot) -> Friction:
-    """The robot's friction, or none (every coefficient zero, the default smoothing)."""
-    return robot.friction if robot.friction is not None else Friction()
+    """The robot's friction, or _NO_FRICTION."""
+    return robot.friction if robot.friction is not None else _NO_FRICTION
 
 
 def dynamic_parameters(robot: Robot) -> FloatArray:
