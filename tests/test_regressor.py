@@ -220,6 +220,21 @@ def test_grouping_rules_span_the_null_space_of_y(per_leg_L3, base):
     assert list(result.unidentifiable) == single
 
 
+@pytest.mark.parametrize("per_leg_L3", [False, True])
+def test_combinations_are_the_ones_the_grouping_rules_imply(per_leg_L3, base):
+    """With the rules' null directions N split into the base rows N_b and the dependent rows N_d,
+    K N = 0 and K_b = I give K_d = −N_b N_d⁻¹: the exact coefficients (L1², 1/L3, ...), here at the
+    robot's lengths, which the numerical combinations must equal."""
+    robot = rrrt.preset("thesis-dynamics")
+    result = base
+    if per_leg_L3:
+        robot = robot.with_geometry(L3=(0.78, 0.8, 0.84))
+        result = rrrt.base_parameters(robot, seed=3)
+    N = _rule_vectors(robot)
+    implied = -N[list(result.independent)] @ np.linalg.inv(N[list(result.dependent)])
+    np.testing.assert_allclose(result.combination[:, list(result.dependent)], implied, rtol=0, atol=1e-12)  # 5e-14 seen
+
+
 def test_base_parameters_fold_as_the_closed_forms_say(base):
     """Closed forms of the thesis robot (L1 = 0.4, L2 = 0.1, L3 = 0.8 m): link 1's Izz takes L1² of link
     2's mass, the platform mass the first moment of each link 3 over L3 (half of a rod's mass)."""
