@@ -94,7 +94,7 @@ def _robot_source(args: argparse.Namespace) -> dict:
 
 def run(args: argparse.Namespace) -> Result:
     from ..design.objectives import OBJECTIVES
-    from ..design.pareto import ENERGY, objective_names, objective_unit, pareto
+    from ..design.pareto import ENERGY, objective_names, pareto
     from ..model.catalogue import load_catalogue
     from ..model.energy import DEFAULT_METRIC
     from ..present.pareto_plots import FIGURES, pareto_figures
@@ -137,31 +137,9 @@ def run(args: argparse.Namespace) -> Result:
         written.append(_export(args, result, front[k - 1], path))
     if figures is not None:
         written += pareto_figures(result, figures)
-    units = {name: objective_unit(name, "" if catalogue is None else catalogue.currency) for name in names}
-    data = {
-        "robot": robot_json(args, problem.robot),
-        "trajectories": [t.name for t in problem.trajectories],
-        "parameters": list(problem.parameters),
-        "objectives": list(names),
-        "units": units,
-        "algorithm": result.algorithm,
-        "catalogue": args.catalogue,
-        "front": [{"x": {**dict(zip(problem.parameters, p.x.tolist())), **_parts(catalogue, p)},
-                   "objectives": dict(zip(names, p.objectives.tolist())), "constraints": p.constraints,
-                   "kkt": p.kkt, "polished": p.polished, "reason": p.reason,
-                   "ga_objectives": dict(zip(names, p.ga_objectives.tolist()))} for p in front],
-        "hypervolume": list(result.hypervolume),
-        "polished_hypervolume": result.polished_hypervolume,
-        "start": {"x": dict(zip(problem.parameters, problem.start.tolist())),
-                  "objectives": None if result.start is None else dict(zip(names, result.start.tolist()))},
-        "reference_point": None if result.reference is None else dict(zip(names, result.reference.tolist())),
-        "seed": result.seed,
-        "population": result.population,
-        "generations": result.generations,
-        "evaluations": result.evaluations,
-        "seconds": result.seconds,
-        "files": [str(p) for p in written],
-    }
+    data = {"robot": robot_json(args, problem.robot), **result.data(), "catalogue": args.catalogue,
+            "files": [str(p) for p in written]}
+    units = data["units"]
     shown = [f"{name} ({units[name]})" for name in names]
     parts = [] if catalogue is None else ["motor", "gearbox"]
     lines = [f"Pareto front of {', '.join(names)} over {', '.join(problem.parameters)} of robot {problem.robot.name}"
@@ -175,7 +153,7 @@ def run(args: argparse.Namespace) -> Result:
              "  " + "  ".join(f"{n:>12s}" for n in (*problem.parameters, *parts)) + "  "
              + "  ".join(f"{s:>16s}" for s in shown) + "  polished"]
     for p in front:
-        lines.append("  " + "  ".join([f"{v:12.6f}" for v in p.x] + [f"{v:>12s}" for v in _parts(catalogue, p).values()])
+        lines.append("  " + "  ".join([f"{v:12.6f}" for v in p.x] + [f"{v:>12s}" for v in result.parts(p).values()])
                      + "  " + "  ".join(f"{v:16.6g}" for v in p.objectives)
                      + ("  yes" if p.polished else f"  no: {p.reason}"))
     if not front:
@@ -185,13 +163,6 @@ def run(args: argparse.Namespace) -> Result:
     if written:
         lines += ["", "Files written:"] + [f"  {p}" for p in written]
     return Result(data, "\n".join(lines))
-
-
-def _parts(catalogue: Any, point: Any) -> dict[str, str]:
-    """The names of front point `point`'s motor and gearbox ({} without a catalogue)."""
-    if catalogue is None:
-        return {}
-    return {"motor": catalogue.motor(point.motor).name, "gearbox": catalogue.gearbox(point.gearbox).name}
 
 
 def _export(args: argparse.Namespace, result: Any, point: Any, path: Any) -> Any:
@@ -204,7 +175,7 @@ def _export(args: argparse.Namespace, result: Any, point: Any, path: Any) -> Any
     robot = problem.robot_at(np.asarray(point.x))
     values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(result.objectives, point.objectives))
     design = ", ".join([f"{n} = {v:.9g}" for n, v in zip(problem.parameters, point.x)]
-                       + [f"{kind} {name!r}" for kind, name in _parts(result.catalogue, point).items()])
+                       + [f"{kind} {name!r}" for kind, name in result.parts(point).items()])
     if result.catalogue is not None:
         robot = catalogue_robot(robot, result.catalogue, point.motor, point.gearbox)
         drive = dataclasses.asdict(result.catalogue.drive(point.motor, point.gearbox, problem.robot.drive))

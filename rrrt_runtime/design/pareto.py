@@ -354,6 +354,42 @@ class ParetoResult:
     seconds: float
     catalogue: Catalogue | None = None
 
+    def parts(self, point: FrontPoint) -> dict[str, str]:
+        """The names of front point `point`'s motor and gearbox ({} without a catalogue)."""
+        if self.catalogue is None:
+            return {}
+        assert point.motor is not None and point.gearbox is not None  # a catalogue search's point
+        return {"motor": self.catalogue.motor(point.motor).name, "gearbox": self.catalogue.gearbox(point.gearbox).name}
+
+    def data(self) -> dict[str, Any]:
+        """The result as JSON-ready data (rrrt pareto --json and the demo's section; docs/pareto.md, Output)."""
+        names, parameters = list(self.objectives), list(self.problem.parameters)
+        currency = "" if self.catalogue is None else self.catalogue.currency
+
+        def named(values: FloatArray) -> dict[str, float]:
+            return dict(zip(names, np.asarray(values, dtype=float).tolist()))
+
+        return {
+            "trajectories": [t.name for t in self.problem.trajectories],
+            "parameters": parameters,
+            "objectives": names,
+            "units": {name: objective_unit(name, currency) for name in names},
+            "algorithm": self.algorithm,
+            "front": [{"x": {**dict(zip(parameters, p.x.tolist())), **self.parts(p)}, "objectives": named(p.objectives),
+                       "constraints": p.constraints, "kkt": p.kkt, "polished": p.polished, "reason": p.reason,
+                       "ga_objectives": named(p.ga_objectives)} for p in self.front],
+            "hypervolume": list(self.hypervolume),
+            "polished_hypervolume": self.polished_hypervolume,
+            "start": {"x": dict(zip(parameters, np.asarray(self.problem.start, dtype=float).tolist())),
+                      "objectives": None if self.start is None else named(self.start)},
+            "reference_point": None if self.reference is None else named(self.reference),
+            "seed": self.seed,
+            "population": self.population,
+            "generations": self.generations,
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
+
 
 def non_dominated(F: FloatArray) -> FloatArray:
     """Mask of the rows of F (minimised) that no other row dominates (a duplicate keeps its first)."""
