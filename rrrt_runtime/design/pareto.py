@@ -630,6 +630,30 @@ def pareto(problem: DesignProblem, objectives: Sequence[str], population: int = 
                         generations, state.evaluations, kind, time.perf_counter() - begin, catalogue)
 
 
+def prepare(problem: DesignProblem, objectives: Sequence[str]) -> None:
+    """Compile into the cache the batched evaluation that `pareto(problem, objectives)` (without a
+    catalogue) evaluates its generations with, so that a caller can start the compile early (the demo
+    does, on another thread).
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem `pareto` will search.
+    objectives : sequence of str
+        The objectives it will be given.
+
+    Examples
+    --------
+    >>> import rrrt_runtime as rrrt
+    >>> from rrrt_runtime.design.pareto import prepare
+    >>> problem = rrrt.DesignProblem(rrrt.preset("thesis-dynamics"), rrrt.circle(samples=21), ("L1", "L3"),
+    ...                              (0.3, 0.6), (0.6, 1.2))
+    >>> prepare(problem, ["energy", "size"])  # doctest: +SKIP
+    """
+    BatchEvaluation(replace(instance("problem", problem, DesignProblem),
+                            metric=objective_names(problem.metric, objectives)))
+
+
 def _generation(state: _State, search: _Search, evaluator: Evaluator) -> int:
     """One generation: pymoo asks, the evaluator evaluates, pymoo tells; the hypervolume noted. Returns
     the size of the front."""
