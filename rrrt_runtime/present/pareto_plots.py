@@ -1,9 +1,11 @@
 """Figures of a Pareto front (design.pareto.ParetoResult): the front, the designs' parallel
 coordinates and the hypervolume history, as PNG files."""
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .plots import pyplot, save_figure
 
@@ -30,19 +32,23 @@ def _label(result: Any, i: int) -> str:
     return f"{what} ({objective_unit(name, currency)})"
 
 
-def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
+def _front_axes(result: Any, ax: Any, i: int, j: int, optima: Mapping[str, ArrayLike] | None) -> None:
     """Objective j against objective i: the GA's last front, the polished front, the robot's own
-    design and the front's least value of each objective (its single-objective optima)."""
+    design and, for each objective, its optimum alone (`optima`, by name: every objective there) or
+    else the front's least value of it."""
     ga = np.array([f for _, f in result.ga_front]).reshape(-1, len(result.objectives))
     front = np.array([p.objectives for p in result.front]).reshape(-1, len(result.objectives))
     ax.plot(ga[:, i], ga[:, j], "o", mfc="none", color="0.55", label="GA front (last generation)")
     order = np.argsort(front[:, i])
     ax.plot(front[order, i], front[order, j], "o-", color="C0", ms=4, label="polished front (IPOPT)")
-    for k, marker in zip(range(len(result.objectives)), "s^vD"):
-        if len(front):
-            best = front[np.argmin(front[:, k])]
-            ax.plot(best[i], best[j], marker, color=f"C{k + 1}", ms=9, mfc="none", mew=2,
-                    label=f"best {_short(result.objectives[k])} on the front")
+    for k, (name, marker) in enumerate(zip(result.objectives, "s^vD")):
+        if optima is not None:
+            best, label = np.asarray(optima[name], dtype=float), f"single-objective optimum (IPOPT): {_short(name)}"
+        elif len(front):
+            best, label = front[np.argmin(front[:, k])], f"best {_short(name)} on the front"
+        else:
+            continue
+        ax.plot(best[i], best[j], marker, color=f"C{k + 1}", ms=9, mfc="none", mew=2, label=label)
     if result.start is not None:
         ax.plot(result.start[i], result.start[j], "*", color="C3", ms=14, label="the robot's own design")
     ax.set_xlabel(_label(result, i))
@@ -50,15 +56,19 @@ def _front_axes(result: Any, ax: Any, i: int, j: int) -> None:
     ax.grid(True, alpha=0.3)
 
 
-def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
+def pareto_figures(result: Any, paths: Mapping[str, Path], optima: Mapping[str, ArrayLike] | None = None
+                   ) -> list[Path]:
     """The figures FIGURES names at `paths` (present.plots.figure_paths, checked); returns the paths written.
 
     Parameters
     ----------
     result : design.pareto.ParetoResult
         A Pareto search's result.
-    paths : dict
+    paths : mapping
         The path of each of FIGURES.
+    optima : mapping, optional
+        For each objective (by name) every objective's value at its optimum alone (e.g. rrrt.optimize's),
+        marked on the front in place of the front's least value of it.
 
     Returns
     -------
@@ -79,7 +89,7 @@ def pareto_figures(result: Any, paths: dict[str, Path]) -> list[Path]:
     rows = -(-len(pairs) // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(6.4 * cols, 4.8 * rows), squeeze=False)
     for ax, (i, j) in zip(axes.flat, pairs):
-        _front_axes(result, ax, i, j)
+        _front_axes(result, ax, i, j, optima)
     for ax in list(axes.flat)[len(pairs):]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=8)
