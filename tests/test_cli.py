@@ -290,7 +290,8 @@ def test_fk_default_guess_and_human_output():
 FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6)), ("power", (7, 8, 9)))
                   for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png", "region_design_slices.png"]
                  + [f"pick_and_place_{goal}_plan_{kind}.png" for goal in ("energy", "time")
-                    for kind in ("path", "profiles")])
+                    for kind in ("path", "profiles")]
+                 + [f"pareto_{kind}.png" for kind in ("front", "designs", "hypervolume")])
 
 
 @pytest.fixture(scope="module")

@@ -162,6 +162,29 @@ class DemoRegion(TypedDict):
 DEMO_REGION: DemoRegion = {"radius": 0.25, "z_min": 0.9, "z_max": 1.1, "parameters": ("L1", "L2", "L3"),
                "lower": (0.2, 0.05, 0.5), "upper": (0.8, 0.5, 1.5)}
 
+class DemoPareto(TypedDict):
+    """The report's Pareto front: its problem (m) and NSGA-II's settings."""
+
+    samples: int
+    region: str
+    region_spacing: float
+    parameters: tuple[str, ...]
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    objectives: tuple[str, ...]
+    population: int
+    generations: int
+    seed: int
+
+
+#: The report's Pareto front (docs/pareto.md's example): the drives' energy on the thesis circle
+#: (this many samples) against the dexterity over a cylinder the robot must cover (its radius and
+#: z range, m, sampled at this spacing, m), over L1 and L3 within these bounds, m. The population
+#: and generations are the demo's few seconds (the docs' validation runs 40 and 25).
+DEMO_PARETO: DemoPareto = {"samples": 41, "region": "cylinder:0.1:0.9:1.1", "region_spacing": 0.05,
+                           "parameters": ("L1", "L3"), "lower": (0.2, 0.5), "upper": (0.8, 1.5),
+                           "objectives": ("energy", "gci"), "population": 16, "generations": 12, "seed": 3}
+
 #: Compiled design kernel (design_kernel.py): the trust box around a start is ± this fraction of
 #: each parameter's range.
 KERNEL_TRUST = 0.1

@@ -42,6 +42,7 @@ from .text import finite_or_none, fmt, fmt_g, fmt_vec, indent, para, table, wrap
 from .thesis import THESIS_LENGTH, thesis_examples
 
 if TYPE_CHECKING:  # imported by the sections that use them
+    from ..design.optimize import DesignProblem
     from ..design.plan import PlanProblem, PlanResult
 
 # --- the framework --------------------------------------------------------------------------------
@@ -59,12 +60,13 @@ class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
     def __init__(self, path: StrPath | None = None, force: bool = False) -> None:
+        from .pareto_plots import FIGURES as PARETO_FIGURES
         from .plots import DEMO_PLAN_FIGURES, ENERGY_FIGURE, REGION_FIGURE, dynamics_figure_names, figure_paths
 
         self.root = None if path is None else Path(path)
         self.written: list[Path] = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
-        names = (dynamics_figure_names() + [ENERGY_FIGURE, REGION_FIGURE]
+        names = (dynamics_figure_names() + [ENERGY_FIGURE, REGION_FIGURE, *PARETO_FIGURES]
                  + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()])
         self._paths = {} if path is None else figure_paths(path, names, force)
 
@@ -608,6 +610,135 @@ def region_section(ctx: ReportContext) -> Section:
     return Section("Design for a prescribed workspace (beyond the thesis)", "\n".join(lines), data)
 
 
+# --- a Pareto front -------------------------------------------------------------------------------
+
+def pareto_section(ctx: ReportContext) -> Section:
+    """Beyond the thesis (issue 24): the trade-off between the drives' energy on the thesis circle and
+    the dexterity over a cylinder the robot must cover, as a Pareto front over L1 and L3 (rrrt pareto),
+    beside each objective's optimum alone (rrrt optimize) and the thesis's design."""
+    from dataclasses import replace
+
+    from ..design.optimize import evaluate, optimize
+    from ..design.pareto import pareto
+
+    spec, problem = defaults.DEMO_PARETO, _pareto_problem()
+    coverage = problem.region_coverage
+    assert coverage is not None  # the problem has a region
+    ctx.ready("pareto")
+    ctx.progress("pareto: NSGA-II over L1 and L3, then IPOPT polishing the front")
+    result = pareto(problem, spec["objectives"], population=spec["population"], generations=spec["generations"],
+                    seed=spec["seed"])
+    data = result.data()
+    names, units, front = result.objectives, data["units"], result.front
+    energy, gci = names  # the energy metric's name, and "gci"
+    optima: dict[str, Any] = {}
+    for k, name in enumerate(names):
+        ctx.progress(f"pareto: the {name} optimum alone (IPOPT)")
+        # From the front's best point of it (a scan of the box would cost more than the whole search).
+        ends = [min(front, key=lambda p: p.objectives[k]).x] if front else None
+        alone = optimize(replace(problem, metric=name), starts=ends)
+        optima[name] = {"x": dict(zip(problem.parameters, alone.x.tolist())), "status": alone.status,
+                        "active": list(alone.active),
+                        "objectives": {other: alone.energy if other == name else
+                                       evaluate(replace(problem, metric=other), alone.x).energy for other in names}}
+
+    def design(x: ArrayLike) -> str:
+        return ", ".join(f"{n} = {v:.4f} m" for n, v in zip(problem.parameters, np.asarray(x, dtype=float)))
+
+    def values(f: ArrayLike) -> str:  # the objectives as minimised, the GCI shown as itself
+        e, g = np.asarray(f, dtype=float)
+        return f"{energy} energy {e:.3f} {units[energy]}, GCI {-g:.4f}"
+
+    box = ", ".join(f"{n} in [{lo:g}, {hi:g}] m" for n, lo, hi in zip(problem.parameters, problem.lower, problem.upper))
+    lines = [
+        para(f"Beyond the thesis: how much energy does dexterity cost? The '{energy}' energy of the drives on the "
+             f"thesis circle ({spec['samples']} samples) against the GCI (the mean of 3/κ_F) over "
+             f"{coverage.region.describe()}, which every design must cover ({len(coverage.points)} samples, "
+             f"spacing {problem.region_spacing:g} m), {box}, robot {problem.robot.name}. Energy against size is "
+             "nearly degenerate on the circle (the smallest robot that reaches needs within a few per cent of "
+             "the least energy, docs/pareto.md); longer links are more dexterous over the cylinder and cost "
+             "energy on the circle.", 0),
+        "",
+        para(f"{result.algorithm}, population {result.population}, {result.generations} generations, seed "
+             f"{result.seed}: {result.evaluations} designs evaluated, then IPOPT polished each point of the last "
+             f"front (an ε-constraint solve: the least energy at no less GCI), {result.seconds:.1f} s in all. "
+             f"{sum(p.polished for p in front)} of the {len(front)} points are polished, {sum(p.kkt for p in front)} "
+             "at a KKT point of IPOPT:", 0),
+        "",
+        table(["", *(f"{n} (m)" for n in problem.parameters), f"energy ({units[energy]})", "GCI", "polished", "KKT"],
+              [[k, *(fmt(v, 4) for v in p.x), fmt(p.objectives[0], 3), fmt(-p.objectives[1], 4),
+                "yes" if p.polished else f"no: {p.reason}", "yes" if p.kkt else "no"]
+               for k, p in enumerate(front, 1)], "rrrrrll"),
+        "",
+    ]
+    if result.hypervolume:
+        assert result.reference is not None  # a generation found feasible designs
+        lines += [para(f"Hypervolume (the objective space the front dominates, {units[energy]} × 1; reference "
+                       f"point: {values(result.reference)}, the first feasible generation's worst + 10 % of its "
+                       f"range): {result.hypervolume[0]:.4g} after the first generation, {result.hypervolume[-1]:.4g} "
+                       f"after the last, {result.polished_hypervolume:.4g} polished.", 0), ""]
+    for name, what in ((energy, "the least energy"), (gci, "the largest GCI")):
+        o = optima[name]
+        lines.append(para(f"Alone, {what}: {design(list(o['x'].values()))}, {values(list(o['objectives'].values()))} "
+                          f"({o['status']}; active: {'; '.join(o['active']) or 'none'}).", 0))
+    if front:
+        F = np.array([p.objectives for p in front])
+        lines.append(para(f"The front's ends: {values(F[0])} ({100 * (F[0, 0] / optima[energy]['objectives'][energy] - 1):.1f} % "
+                          f"above the least energy) and {values(F[-1])} (the largest GCI alone is "
+                          f"{-optima[gci]['objectives'][gci]:.4f}).", 0))
+    if result.start is not None:
+        S, F = result.start, np.array([p.objectives for p in front]).reshape(-1, 2)
+        dominating = np.flatnonzero(np.all(F <= S, axis=1) & np.any(F < S, axis=1))
+        data["start"]["dominated_by"] = [int(k) + 1 for k in dominating]
+        text = f"The thesis's design ({design(problem.start)}): {values(S)}; "
+        if len(dominating):
+            cheapest = dominating[np.argmin(F[dominating, 0])]
+            text += (f"{len(dominating)} front point(s) dominate it; point {cheapest + 1} has at least its GCI "
+                     f"({-F[cheapest, 1]:.4f}) for {S[0] - F[cheapest, 0]:.3f} {units[energy]} "
+                     f"({100 * (1 - F[cheapest, 0] / S[0]):.1f} %) less energy.")
+        else:
+            # The front's points either side of its GCI (the front is sorted by energy: the GCI rises along it).
+            sides = [k for k in (np.flatnonzero(F[:, 1] > S[1])[-1:], np.flatnonzero(F[:, 1] <= S[1])[:1]) if len(k)]
+
+            def beside(k: int) -> str:
+                more, dexterous = F[k, 0] > S[0], F[k, 1] < S[1]
+                return (f"point {k + 1} needs {abs(F[k, 0] - S[0]):.3f} {units[energy]} {'more' if more else 'less'} "
+                        f"for {abs(F[k, 1] - S[1]):.4f} {'more' if dexterous else 'less'} GCI")
+
+            text += "no front point dominates it: " + ", ".join(beside(int(k[0])) for k in sides) + "."
+        lines.append(para(text, 0))
+    else:
+        lines.append(para(f"The thesis's design ({design(problem.start)}) does not cover the cylinder.", 0))
+    data.update({"robot": problem.robot.name, "samples": spec["samples"],
+                 "region": {"spec": spec["region"], "spacing": problem.region_spacing,
+                            "samples": len(coverage.points)},
+                 "lower": list(problem.lower), "upper": list(problem.upper), "optima": optima})
+    if ctx.figures.enabled:
+        from .pareto_plots import FIGURES, pareto_figures
+
+        ctx.progress("pareto: the figures")
+        pareto_figures(result, {name: ctx.figures.path(name) for name in FIGURES},
+                       {name: list(o["objectives"].values()) for name, o in optima.items()})
+    return Section("Pareto front: energy against dexterity (beyond the thesis)", "\n".join(lines), data)
+
+
+def _pareto_problem() -> "DesignProblem":
+    """The Pareto section's design problem (defaults.DEMO_PARETO)."""
+    from ..design.optimize import DesignProblem
+    from ..model.robot import preset
+    from ..model.trajectory import circle
+
+    spec = defaults.DEMO_PARETO
+    return DesignProblem(preset("thesis-dynamics"), (circle(samples=spec["samples"]),), spec["parameters"], spec["lower"],
+                         spec["upper"], region=spec["region"], region_spacing=spec["region_spacing"])
+
+
+def _prepare_pareto() -> None:
+    from ..design.pareto import prepare
+
+    prepare(_pareto_problem(), defaults.DEMO_PARETO["objectives"])
+
+
 # --- motion planning ------------------------------------------------------------------------------
 
 def planning_section(ctx: ReportContext) -> Section:
@@ -691,7 +822,6 @@ def _plan_data(result: "PlanResult") -> dict[str, Any]:
             "trajectory": {"t": tr.t.tolist(), "p": tr.p.tolist(), "pd": tr.pd.tolist(), "pdd": tr.pdd.tolist()}}
 
 
-#: The report's sections, in order: (name, function(ctx) -> Section | str).
 def _plan_problems() -> tuple["PlanProblem", "PlanProblem"]:
     """The planning section's problems: least energy at the cycle time, least time under the bound."""
     from ..design.plan import PlanProblem
@@ -711,9 +841,12 @@ def _prepare_plans() -> None:
         prepare(problem)
 
 
-#: Work started when the report starts, by section: the planning section's compiles (tens of seconds
-#: on first use) run on another core while the sections before it compute.
-AHEAD = {"planning": _prepare_plans}
+#: Work started when the report starts, by section: the Pareto section's batched evaluation (seconds
+#: on first use) and the planning section's compiles (tens of seconds) run on another core while the
+#: sections before them compute.
+AHEAD = {"pareto": _prepare_pareto, "planning": _prepare_plans}
 
+#: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
-            ("optimisation", optimisation_section), ("region", region_section), ("planning", planning_section))
+            ("optimisation", optimisation_section), ("region", region_section), ("pareto", pareto_section),
+            ("planning", planning_section))
