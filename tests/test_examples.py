@@ -54,11 +54,14 @@ def planning(out):
 
 
 def pareto(out):
-    energies = [float(e) for e in re.findall(r"positive energy ([-+0-9.e]+) J", out)]
-    gcis = [float(g) for g in re.findall(r"GCI ([-+0-9.e]+)", out)]
-    assert len(energies) >= 3 and "figures: pareto_front.png" in out
-    # A front: ordered by energy, the dexterity rises with it.
-    assert energies == sorted(energies) and gcis == sorted(gcis)
+    front = [tuple(map(float, m)) for m in re.findall(r"m: positive energy ([-+0-9.e]+) J, GCI ([-+0-9.e]+)", out)]
+    energies, gcis = zip(*front)
+    assert len(front) >= 3 and "figures: pareto_front.png" in out
+    # A front: ordered by energy, the dexterity rises with it; each objective alone does at least as well.
+    assert list(energies) == sorted(energies) and list(gcis) == sorted(gcis)
+    least = float(re.search(r"positive alone: .* positive energy ([-+0-9.e]+) J", out).group(1))
+    most = float(re.search(r"gci alone: .* GCI ([-+0-9.e]+)", out).group(1))
+    assert least <= min(energies) and most >= max(gcis)
 
 
 def casadi_functions(out):
