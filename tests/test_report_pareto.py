@@ -135,6 +135,6 @@ def test_the_text_prints_the_front_the_hypervolume_and_the_optima(data, section)
     for row, p in zip(rows, data["front"]):
         assert [float(v) for v in row[1:5]] == pytest.approx(
             [p["x"]["L1"], p["x"]["L3"], p["objectives"]["positive"], -p["objectives"]["gci"]], abs=5e-4)
-    assert f"{data['polished_hypervolume']:.4g} polished" in text
+    assert f"{data['polished_hypervolume']:.4f} polished" in text
     for name in data["objectives"]:
         assert f"positive energy {data['optima'][name]['objectives']['positive']:.3f} J" in text

@@ -675,8 +675,8 @@ def pareto_section(ctx: ReportContext) -> Section:
         assert result.reference is not None  # a generation found feasible designs
         lines += [para(f"Hypervolume (the objective space the front dominates, {units[energy]} × 1; reference "
                        f"point: {values(result.reference)}, the first feasible generation's worst + 10 % of its "
-                       f"range): {result.hypervolume[0]:.4g} after the first generation, {result.hypervolume[-1]:.4g} "
-                       f"after the last, {result.polished_hypervolume:.4g} polished.", 0), ""]
+                       f"range): {result.hypervolume[0]:.4f} after the first generation, {result.hypervolume[-1]:.4f} "
+                       f"after the last, {result.polished_hypervolume:.4f} polished.", 0), ""]
     for name, what in ((energy, "the least energy"), (gci, "the largest GCI")):
         o = optima[name]
         lines.append(para(f"Alone, {what}: {design(list(o['x'].values()))}, {values(list(o['objectives'].values()))} "
