@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import rrrt_runtime as rrrt
+from rrrt_runtime.core.tolerances import FEASIBILITY_TOL
 from rrrt_runtime.design.optimize import DesignProblem, evaluate
 from rrrt_runtime.model.trajectory import circle
 from test_cli import demo  # noqa: F401  (the demo's one run per test run, shared through `once`)
@@ -73,7 +74,7 @@ def test_the_front_is_feasible_non_dominated_and_evaluate_agrees(data, problems)
             single = evaluate(problem, x)
             assert single.feasible  # every constraint (the circle's reach, the cylinder's) at every sample
             assert single.energy == pytest.approx(p["objectives"][name], rel=1e-12)
-        assert max(p["constraints"].values()) <= 1e-9  # the margins reported: feasible is <= 0 over its scale
+        assert max(p["constraints"].values()) <= FEASIBILITY_TOL  # the margins reported (worst g over its scale)
         assert not dominated_by(np.delete(F, i, axis=0), F[i], 0)
     assert np.all(np.diff(F[:, 0]) > 0) and np.all(np.diff(F[:, 1]) < 0)  # a front: more energy, more GCI
     assert sum(p["polished"] and p["kkt"] for p in front) >= 0.9 * len(front)
