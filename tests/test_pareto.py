@@ -40,8 +40,9 @@ def problem(robot):
 
 
 @pytest.fixture(scope="module")
-def front(problem):
-    return pareto(problem, ["energy", "gci"], population=40, generations=25, seed=3)
+def front(problem, once):
+    """Once per run (the module's slowest step; its tests may run on both workers)."""
+    return once("pareto-front", lambda: pareto(problem, ["energy", "gci"], population=40, generations=25, seed=3))
 
 
 def hypervolume_2d(F, reference):
@@ -65,20 +66,24 @@ def dominated_by(F, f, tol):
 
 
 @pytest.fixture(scope="module")
-def grid(problem):
+def grid(problem, once):
     """The brute-force grid through evaluate, one single-metric problem per objective: its
-    non-dominated set (with a non-dominated filter of its own)."""
-    energy, gci = replace(problem, metric="positive"), replace(problem, metric="gci")
-    points = []
-    for L1 in np.linspace(0.2, 0.8, 31):
-        for L3 in np.linspace(0.5, 1.5, 41):
-            e = evaluate(energy, [L1, L3])
-            if e.feasible:
-                points.append((L1, L3, e.energy, evaluate(gci, [L1, L3]).energy))
-    P = np.array(points)
-    F = P[:, 2:]
-    keep = [not np.any(np.all(F <= f, axis=1) & np.any(F < f, axis=1)) for f in F]
-    return P[keep]
+    non-dominated set (with a non-dominated filter of its own); once per run."""
+
+    def produce():
+        energy, gci = replace(problem, metric="positive"), replace(problem, metric="gci")
+        points = []
+        for L1 in np.linspace(0.2, 0.8, 31):
+            for L3 in np.linspace(0.5, 1.5, 41):
+                e = evaluate(energy, [L1, L3])
+                if e.feasible:
+                    points.append((L1, L3, e.energy, evaluate(gci, [L1, L3]).energy))
+        P = np.array(points)
+        F = P[:, 2:]
+        keep = [not np.any(np.all(F <= f, axis=1) & np.any(F < f, axis=1)) for f in F]
+        return P[keep]
+
+    return once("pareto-grid", produce)
 
 
 def test_the_polished_front_matches_a_brute_force_grid(problem, front, grid):
@@ -165,6 +170,14 @@ def _cli(*args, **kwargs):
                           **kwargs)
 
 
+def _lowest_priority_interruptible():
+    """For the child: the lowest priority, so that on a loaded machine this test sees the first
+    checkpoint (and interrupts) long before the run could end; and SIGINT's default action, which a
+    shell without job control takes from its background jobs (`make test &`), and rrrt then ignores."""
+    os.nice(19)
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_an_interrupted_run_resumed_from_its_checkpoint_gives_the_uninterrupted_front(tmp_path):
     # No trajectory (size against dexterity): generations of milliseconds, so that many run.
     args = [*CLI[:2], "size", *CLI[3:], "--generations", "150", "--population", "8", "--seed", "2", "--json"]
@@ -173,14 +186,17 @@ def test_an_interrupted_run_resumed_from_its_checkpoint_gives_the_uninterrupted_
     assert whole.returncode == 0, whole.stderr
     checkpoint = tmp_path / "run.ckpt"
     env = {**os.environ, "RRRT_THREADS": "1"}
-    # At the lowest priority, so that on a loaded machine this test sees the first checkpoint (and
-    # interrupts) long before the run could end.
     run = subprocess.Popen([sys.executable, "-m", "rrrt_runtime", *args, "--checkpoint", str(checkpoint)],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-                           preexec_fn=lambda: os.nice(19))
-    deadline = time.monotonic() + 60
-    while not checkpoint.exists() and time.monotonic() < deadline and run.poll() is None:
+                           preexec_fn=_lowest_priority_interruptible)
+    # The signal waits for the first checkpoint however long the niced run takes to it under load (an
+    # interrupt before it would test nothing); the deadline only bounds a hang.
+    deadline = time.monotonic() + 600
+    while not checkpoint.exists() and run.poll() is None and time.monotonic() < deadline:
         time.sleep(0.005)
+    if not checkpoint.exists():
+        run.kill()
+        pytest.fail(f"no checkpoint before the run ended or 600 s passed: {run.communicate()[1]}")
     run.send_signal(signal.SIGINT)
     _, err = run.communicate(timeout=60)
     assert run.returncode == 130, err
