@@ -48,10 +48,10 @@ def robot():
 
 
 @pytest.fixture(scope="module")
-def plans(robot):
-    """The same plan on 6 and 12 intervals, with the KKT residuals."""
-    return {n: plan(PlanProblem(robot, WAYPOINTS, DURATION, intervals=n, rest=True), check_kkt=True)
-            for n in (6, 12)}
+def plans(robot, once):
+    """The same plan on 6 and 12 intervals, with the KKT residuals; once per run."""
+    return once("plan-plans", lambda: {n: plan(PlanProblem(robot, WAYPOINTS, DURATION, intervals=n, rest=True),
+                                               check_kkt=True) for n in (6, 12)})
 
 
 def test_the_plan_beats_the_cycloidal_moves(plans):
@@ -320,14 +320,18 @@ def test_a_start_outside_the_workspace_is_refused_before_ipopt(monkeypatch):
 # --- no answer that claims more than it knows (issue 22) -------------------------------------------------
 
 @pytest.fixture(scope="module")
-def fastest(robot):
+def fastest(robot, once):
     """Time-optimal under a torque and a speed bound, the speed bound just below the torque-bound plan's
-    peak speed, so that both bind."""
-    free = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, intervals=6, rest=True))
-    speed = 0.95 * free.motion.peak_speed
-    both = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, max_speed=speed, intervals=6,
-                            rest=True), check_kkt=True)
-    return free, both
+    peak speed, so that both bind; once per run."""
+
+    def produce():
+        free = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, intervals=6, rest=True))
+        speed = 0.95 * free.motion.peak_speed
+        both = plan(PlanProblem(robot, WAYPOINTS, time_optimal=True, max_torque=TORQUE_BOUND, max_speed=speed,
+                                intervals=6, rest=True), check_kkt=True)
+        return free, both
+
+    return once("plan-fastest", produce)
 
 
 def test_active_bounds_are_those_the_motion_reaches(fastest, robot):
