@@ -16,6 +16,10 @@ from pathlib import Path
 
 # Before anything compiles: the suite never writes into the user's cache, yet stays warm across runs.
 os.environ["RRRT_CACHE_DIR"] = os.path.join(tempfile.gettempdir(), f"rrrt-test-cache-{os.getuid()}")
+# Before NumPy (and CasADi's IPOPT) load OpenBLAS, here and in every command a test starts: pytest-xdist
+# runs a worker per core already, and OpenBLAS's own threads would only spin against the other worker
+# (about a tenth of the CPU time of the NumPy-heavy modules). A thread count given outside is kept.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 import pytest
