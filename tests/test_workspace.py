@@ -341,15 +341,24 @@ def test_gci_error_is_honest_and_small_on_a_resolved_workspace(fine, mc_sample, 
 
 def brute_force_cylinder(robot, max_condition, z_lo, z_hi, rho_max, n_z, n_rho, n_angle):
     """The largest-volume usable cylinder on a lattice of heights and radii: per height the largest
-    lattice radius whose discs, sampled on rings, are all usable, then the best run of heights."""
+    lattice radius whose discs, sampled on rings, are all usable, then the best run of heights.
+
+    The rings are tried outwards, each only at the heights whose smaller rings were all usable: the
+    first unusable ring is all a height's radius depends on (the points are judged one by one)."""
     zs, rhos = np.linspace(z_lo, z_hi, n_z), np.linspace(0, rho_max, n_rho)
     a = 2 * np.pi * np.arange(n_angle) / n_angle
-    Z, Rr, A = np.meshgrid(zs, rhos[1:], a, indexing="ij")
-    P = np.column_stack([(Rr * np.cos(A)).ravel(), (Rr * np.sin(A)).ravel(), Z.ravel()])
-    good = numpy_usable(robot, P, max_condition).reshape(n_z, n_rho - 1, n_angle).all(axis=2)
-    axis_good = numpy_usable(robot, np.column_stack([0 * zs, 0 * zs, zs]), max_condition)
-    ok = np.concatenate([axis_good[:, None], good], axis=1)
-    first_bad = np.where(ok.all(axis=1), n_rho, np.argmin(ok, axis=1))
+    first_bad = np.full(n_z, n_rho)  # the index of each height's first unusable ring (the axis is ring 0)
+    for j, rho in enumerate(rhos):
+        live = np.flatnonzero(first_bad == n_rho)
+        if not len(live):
+            break
+        if j == 0:
+            P = np.column_stack([0 * zs, 0 * zs, zs])
+        else:
+            Z, A = np.meshgrid(zs[live], a, indexing="ij")
+            P = np.column_stack([(rho * np.cos(A)).ravel(), (rho * np.sin(A)).ravel(), Z.ravel()])
+        ok = numpy_usable(robot, P, max_condition).reshape(len(live), -1).all(axis=1)
+        first_bad[live[~ok]] = j
     radius = np.where(first_bad > 0, rhos[np.maximum(first_bad - 1, 0)], -1.0)
     best = 0.0
     for i in range(n_z):
