@@ -76,7 +76,12 @@ def test_a_terminal_gets_progress_bars(argv, bars):
         assert re.search(r"\d\.\d\d/2\.00 \[[^]]*s/s", err), err
 
 
-@pytest.mark.parametrize("argv", [("--quiet", *OPTIMIZE), (*OPTIMIZE, "--quiet"), (*SIMULATE, "--quiet")])
+#: OPTIMIZE's phases (the scan, the IPOPT starts and their iterations) on a coarser circle: what --quiet
+#: silences does not depend on the trajectory's samples, and half the work is the default's 201.
+QUIET_OPTIMIZE = (*OPTIMIZE, "--samples", "41")
+
+
+@pytest.mark.parametrize("argv", [("--quiet", *QUIET_OPTIMIZE), (*QUIET_OPTIMIZE, "--quiet"), (*SIMULATE, "--quiet")])
 def test_quiet_prints_nothing_on_stderr_even_on_a_terminal(argv):
     status, out, err = run_cli(argv, terminal=True)
     assert status == 0 and out
