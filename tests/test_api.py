@@ -10,6 +10,7 @@
 - the README's Python example runs as printed, and the CasADi example's optimum is the least static torque.
 """
 import ast
+import functools
 import importlib.metadata
 import inspect
 import json
@@ -86,12 +87,18 @@ def _modules():
     return {_module_name(p): p for p in PACKAGE.rglob("*.py")}
 
 
+@functools.cache
+def _tree(path):
+    """The syntax tree of a module's source, parsed once per process: the import tests read every module."""
+    return ast.parse(path.read_text(), str(path))
+
+
 def _imports(name, path, modules, typing=True):
     """The package modules that `name` imports explicitly (anywhere in its source; without `typing`,
     not those under `if TYPE_CHECKING:`, which the type checker alone reads)."""
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     found = set()
-    tree = ast.parse(path.read_text(), str(path))
+    tree = _tree(path)
     checking = {id(inner) for node in ast.walk(tree) if isinstance(node, ast.If)
                 and isinstance(node.test, ast.Name) and node.test.id == "TYPE_CHECKING"
                 for statement in node.body for inner in ast.walk(statement)}
@@ -136,7 +143,7 @@ def test_each_layer_imports_only_the_layers_below_it():
 def test_no_module_imports_another_modules_private_names():
     """A name a module shares is public: `from .x import _name` reaches into x's insides."""
     for path in PACKAGE.rglob("*.py"):
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        for node in ast.walk(_tree(path)):
             if isinstance(node, ast.ImportFrom) and node.level and node.module not in ("_version",):
                 private = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
                 assert not private, f"{path.relative_to(ROOT)}:{node.lineno} imports {private} from {node.module}"
