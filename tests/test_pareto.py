@@ -12,6 +12,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from test_cli import assert_user_error, run
 
 import rrrt_runtime as rrrt
 from rrrt_runtime import InputError
@@ -242,9 +243,10 @@ def test_bad_counts_and_gci_without_a_region_are_refused(robot, tmp_path):
     (["--export-design", "0", "x.toml"], "K must be a whole number"),
     (["--population", "1"], "population"),
 ])
-def test_the_cli_refuses_bad_options_with_a_message(tmp_path, extra, match):
-    out = _cli(*CLI, "--population", "4", "--generations", "1", *extra, cwd=tmp_path)
-    assert out.returncode == 2 and match in out.stderr and "Traceback" not in out.stderr
+def test_the_cli_refuses_bad_options_with_a_message(tmp_path, monkeypatch, extra, match):
+    monkeypatch.chdir(tmp_path)  # in process: refused before any work, no command of its own needed
+    assert_user_error(*run(*CLI, "--population", "4", "--generations", "1", *extra), match)
+    assert not list(tmp_path.iterdir())
 
 
 def test_an_exported_design_is_a_robot_file_of_that_design(tmp_path, problem):
