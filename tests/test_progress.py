@@ -23,9 +23,10 @@ from rrrt_runtime.model.trajectory import circle
 
 design = importlib.import_module("rrrt_runtime.design.optimize")  # the package exports a function of that name
 
-#: The two-parameter design of issue 21 (about 400 scanned designs and two IPOPT starts).
+#: The two-parameter design of issue 21 (about 400 scanned designs and two IPOPT starts), on a 41-sample
+#: circle: the phases, the designs scanned and the starts are the default 201 samples' at half the cost.
 OPTIMIZE = ("optimize", "--parameter", "L1", "--parameter", "L3", "--lower", "0.2", "--lower", "0.5",
-            "--upper", "0.8", "--upper", "1.5")
+            "--upper", "0.8", "--upper", "1.5", "--samples", "41")
 SIMULATE = ("simulate", "--samples", "201")
 
 
@@ -76,12 +77,7 @@ def test_a_terminal_gets_progress_bars(argv, bars):
         assert re.search(r"\d\.\d\d/2\.00 \[[^]]*s/s", err), err
 
 
-#: OPTIMIZE's phases (the scan, the IPOPT starts and their iterations) on a coarser circle: what --quiet
-#: silences does not depend on the trajectory's samples, and half the work is the default's 201.
-QUIET_OPTIMIZE = (*OPTIMIZE, "--samples", "41")
-
-
-@pytest.mark.parametrize("argv", [("--quiet", *QUIET_OPTIMIZE), (*QUIET_OPTIMIZE, "--quiet"), (*SIMULATE, "--quiet")])
+@pytest.mark.parametrize("argv", [("--quiet", *OPTIMIZE), (*OPTIMIZE, "--quiet"), (*SIMULATE, "--quiet")])
 def test_quiet_prints_nothing_on_stderr_even_on_a_terminal(argv):
     status, out, err = run_cli(argv, terminal=True)
     assert status == 0 and out
