@@ -23,9 +23,10 @@ from rrrt_runtime.model.trajectory import circle
 
 design = importlib.import_module("rrrt_runtime.design.optimize")  # the package exports a function of that name
 
-#: The two-parameter design of issue 21 (about 400 scanned designs and two IPOPT starts).
+#: The two-parameter design of issue 21 (about 400 scanned designs and two IPOPT starts), on a 41-sample
+#: circle: the phases, the designs scanned and the starts are the default 201 samples' at half the cost.
 OPTIMIZE = ("optimize", "--parameter", "L1", "--parameter", "L3", "--lower", "0.2", "--lower", "0.5",
-            "--upper", "0.8", "--upper", "1.5")
+            "--upper", "0.8", "--upper", "1.5", "--samples", "41")
 SIMULATE = ("simulate", "--samples", "201")
 
 
