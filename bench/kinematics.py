@@ -51,7 +51,8 @@ PHI = np.radians([0.0, 120.0, 240.0])
 def numpy_ik(P, geometry):
     """Spec section 3 in vectorised NumPy: (N, 3, 5) joint vectors (elbow +, wrist +), NaN where
     unreachable; the same closed form, branch and angle range (-pi, pi] as the runtime."""
-    L1, L2, R, r = geometry.L1, geometry.L2, geometry.R, geometry.r
+    assert not geometry.per_leg  # the benchmarked presets' legs are identical
+    L1, L2, R, r = geometry.L1[0], geometry.L2[0], geometry.R[0], geometry.r[0]
     p1, p2, z = P[:, 0], P[:, 1], P[:, 2]
     out = np.empty((len(P), 3, 5))
     two_pi = 2 * np.pi
@@ -121,7 +122,8 @@ def bench_ik(robot, rng):
 def _fk_numpy(robot, theta1):
     """F(p) (3,) and its analytic Jacobian dF/dp (3, 3) for fsolve: spec section 4 in NumPy."""
     g = robot.geometry
-    L1, L2, L3, R, r = g.L1, g.L2, np.asarray(g.L3, dtype=float), g.R, g.r
+    assert not g.per_leg  # the benchmarked presets' legs are identical
+    L1, L2, L3, R, r = g.L1[0], g.L2[0], np.asarray(g.L3, dtype=float), g.R[0], g.r[0]
     c, s = np.cos(PHI), np.sin(PHI)
     ex = np.column_stack([c, s, np.zeros(3)])
     ey = np.column_stack([-s, c, np.zeros(3)])

@@ -36,17 +36,18 @@ def numpy_kappa(P, g):
     z = P[:, 2]
     with np.errstate(invalid="ignore", divide="ignore"):
         for k in range(3):
-            c, s, L3 = np.cos(PHI[k]), np.sin(PHI[k]), g.L3[k]
-            x = c * P[:, 0] + s * P[:, 1] + g.r - g.R
+            c, s = np.cos(PHI[k]), np.sin(PHI[k])
+            L1, L2, L3, R, r = g.L1[k], g.L2[k], g.L3[k], g.R[k], g.r[k]
+            x = c * P[:, 0] + s * P[:, 1] + r - R
             y = -s * P[:, 0] + c * P[:, 1]
             root = np.sqrt(L3 * L3 - y * y)
-            b = g.L2 + root
-            c2 = (x * x + z * z - g.L1 ** 2 - b * b) / (2 * g.L1 * b)
+            b = L2 + root
+            c2 = (x * x + z * z - L1 ** 2 - b * b) / (2 * L1 * b)
             ok &= (np.abs(y) <= L3) & (np.abs(c2) <= 1)
             s2 = np.sqrt(1 - c2 * c2)
-            t1 = np.arctan2(z, x) - np.arctan2(b * s2, g.L1 + b * c2)
-            ex, ez = x - g.L1 * np.cos(t1), z - g.L1 * np.sin(t1)
-            dF_dt = 2 * ex * g.L1 * np.sin(t1) - 2 * ez * g.L1 * np.cos(t1)
+            t1 = np.arctan2(z, x) - np.arctan2(b * s2, L1 + b * c2)
+            ex, ez = x - L1 * np.cos(t1), z - L1 * np.sin(t1)
+            dF_dt = 2 * ex * L1 * np.sin(t1) - 2 * ez * L1 * np.cos(t1)
             dy = 2 * b * y / root
             J[:, k, 0] = -(2 * ex * c - dy * s) / dF_dt
             J[:, k, 1] = -(2 * ex * s + dy * c) / dF_dt
@@ -61,7 +62,7 @@ def run():
     g = robot.geometry
     half = 2 * max(g.L3) / np.sqrt(3)
     axes = [np.linspace(-half, half, POINTS_PER_SIDE), np.linspace(-half, half, POINTS_PER_SIDE),
-            np.linspace(0.0, g.L1 + g.L2 + max(g.L3), POINTS_PER_SIDE)]
+            np.linspace(0.0, g.reach, POINTS_PER_SIDE)]
     P = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
     threads = default_threads()
     print(f"workspace benchmark ({robot.name}; {os.cpu_count()} CPUs, RRRT_THREADS="

@@ -15,7 +15,7 @@ def constants():
     """(name, value, comment) of every constant of generated/layout.py, in order."""
     legs = dh.LEG["legs"]
     geometry = tuple(s.name for s in dh.LEG_GEOMETRY)
-    robot_geometry = tuple(name_k for name in geometry if name != dh.phi.name
+    robot_geometry = tuple(name_k for name in geometry
                            for name_k in ([f"{name}_{k + 1}" for k in range(legs)]
                                           if name in dh.LEG["per_leg"] else [name]))
     branch = (kinematics.elbow.name, kinematics.wrist.name)

@@ -21,7 +21,7 @@ LEG_GEOMETRY = ('L1', 'L2', 'L3', 'R', 'r', 'phi')
 #: The leg's angle about the base axis, in LEG_GEOMETRY.
 LEG_ANGLE = 'phi'
 #: The robot's geometry vector (Geometry.vector(), `geom`).
-GEOMETRY = ('L1', 'L2', 'L3_1', 'L3_2', 'L3_3', 'R', 'r')
+GEOMETRY = ('L1_1', 'L1_2', 'L1_3', 'L2_1', 'L2_2', 'L2_3', 'L3_1', 'L3_2', 'L3_3', 'R_1', 'R_2', 'R_3', 'r_1', 'r_2', 'r_3', 'phi_1', 'phi_2', 'phi_3')
 #: A leg's inertial parameters (`inertial`).
 INERTIAL = ('m1', 'hx1', 'hy1', 'hz1', 'Ixx1', 'Iyy1', 'Izz1', 'Ixy1', 'Ixz1', 'Iyz1', 'm2', 'hx2', 'hy2', 'hz2', 'Ixx2', 'Iyy2', 'Izz2', 'Ixy2', 'Ixz2', 'Iyz2', 'm3', 'hx3', 'hy3', 'hz3', 'Ixx3', 'Iyy3', 'Izz3', 'Ixy3', 'Ixz3', 'Iyz3')
 #: Rows of the branch array: a sign per leg each.

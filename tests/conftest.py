@@ -126,8 +126,13 @@ def robot_ik(p, geometry, elbow=(1, 1, 1), wrist=(1, 1, 1)):
 
 
 def leg_vector(geometry, k):
-    """[L1, L2, L3_k, R, r, phi_k] for leg k = 0, 1, 2."""
-    return np.array([geometry.L1, geometry.L2, geometry.L3[k], geometry.R, geometry.r, PHI[k]])
+    """[L1_k, L2_k, L3_k, R_k, r_k, phi_k] for leg k = 0, 1, 2 of a geometry whose entries are per leg
+    (a robot's) or one number for every leg; phi the geometry's, else the spec's PHI."""
+    def of_leg(value):
+        return value[k] if isinstance(value, (tuple, list, np.ndarray)) else value
+
+    return np.array([of_leg(getattr(geometry, name)) for name in ("L1", "L2", "L3", "R", "r")]
+                    + [of_leg(getattr(geometry, "phi", PHI))])
 
 
 def fk_constraint(p, theta1, leg, wrist=1):
@@ -199,7 +204,7 @@ def thesis_kinematics():
     L1 = L2 = 185, L3 = 125, R = r = 87."""
     g = preset("thesis-kinematics").geometry
     return preset("thesis-kinematics").with_geometry(
-        **{name: MM_PER_M * (g.L3[0] if name == "L3" else getattr(g, name)) for name in ("L1", "L2", "L3", "R", "r")})
+        **{name: tuple(MM_PER_M * v for v in getattr(g, name)) for name in ("L1", "L2", "L3", "R", "r")})
 
 
 @pytest.fixture(scope="session")
@@ -320,7 +325,7 @@ def reachable_poses(robot, n, rng, inverse_margin=0.05, direct_margin=0.02, max_
     judged with the NumPy twin, not the runtime.
     """
     g = robot.geometry
-    reach = g.L1 + g.L2 + max(g.L3)
+    reach = max(np.add(np.add(g.L1, g.L2), g.L3))
     # every |y_k| <= L3_k lies in the hexagon of circumradius 2 L3 / sqrt(3)
     a = 2 * max(g.L3) / math.sqrt(3)
     found = []

@@ -26,6 +26,7 @@ import pytest
 
 import rrrt_runtime as rrrt
 from rrrt_runtime.model.dynamics import OUTPUT_NAMES, DynamicsOutputs
+from rrrt_runtime._generated.layout import GEOMETRY
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "rrrt_runtime"
@@ -274,10 +275,10 @@ def test_functions_are_the_runtimes_and_bind_the_robot(thesis_dynamics):
                                    getattr(expected, name), rtol=1e-12, atol=1e-12)
     # differentiable with respect to the design: dτ/dL3_1 by CasADi (the slender-rod COMs and
     # inertias follow the lengths through parameter_vector) against a central difference
-    geom = ca.SX.sym("geom", 7)
+    geom = ca.SX.sym("geom", len(GEOMETRY))
     tau = unbound["inverse_dynamics"](p=state[0], pd=state[1], pdd=state[2],
                                       params=rrrt.parameter_vector(thesis_dynamics, geom), branch=rrrt.DEFAULT_BRANCH)["tau"]
-    d = ca.Function("d", [geom], [ca.jacobian(tau, geom[2])])(thesis_dynamics.geometry.vector())
+    d = ca.Function("d", [geom], [ca.jacobian(tau, geom[GEOMETRY.index("L3_1")])])(thesis_dynamics.geometry.vector())
     h = 1e-6
     plus = rrrt.inverse_dynamics_at(thesis_dynamics.with_geometry(L3=(0.8 + h, 0.8, 0.8)), *state).tau
     minus = rrrt.inverse_dynamics_at(thesis_dynamics.with_geometry(L3=(0.8 - h, 0.8, 0.8)), *state).tau

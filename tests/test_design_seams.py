@@ -12,6 +12,7 @@ from rrrt_runtime.design import optimize as design
 from rrrt_runtime.design.objectives import Block, ConstraintPiece, Energy, RegionCoverage, Size
 from rrrt_runtime.design.optimize import DesignProblem, DesignSpace, content_key, evaluate, optimize
 from rrrt_runtime.design.plan import PlanProblem, evaluate_motion, plan, reference
+from rrrt_runtime._generated.layout import GEOMETRY
 from rrrt_runtime.model.trajectory import circle, pick_and_place
 
 REGION = "cylinder:0.1:0.9:1.1"
@@ -110,7 +111,7 @@ def test_a_problem_over_a_space_is_the_problem_of_its_fields(robot):
     assert content_key(over) == content_key(direct)
     x = np.array([0.45, 0.9])
     moved = space.robot_at(x)
-    assert (moved.geometry.L1, moved.geometry.L3) == (0.45, (0.9, 0.9, 0.9))
+    assert (moved.geometry.L1, moved.geometry.L3) == ((0.45,) * 3, (0.9,) * 3)
     # the energy of the design, from the robot the space sets, by the dynamics itself
     assert evaluate(over, x).energy == pytest.approx(rrrt.inverse_dynamics(moved, tr[0]).energies()["quadratic"],
                                                      rel=1e-12)
@@ -154,7 +155,7 @@ class ReachSum(ConstraintPiece):
     needs_drives = False
 
     def blocks(self, d):
-        g = d.geom[0] + d.geom[1] - self.limit
+        g = d.geom[GEOMETRY.index("L1_1")] + d.geom[GEOMETRY.index("L2_1")] - self.limit
         return [Block("L1 + L2 limit", g if d.symbolic else np.array([[g]]), self.limit)]
 
     def describe(self):
@@ -164,7 +165,7 @@ class ReachSum(ConstraintPiece):
 def test_a_constraint_piece_of_ones_own_joins_the_problem(robot):
     # feasible exactly where L1 + L2 ≤ 1.2 (the robot's L2 is 0.75 m): L1 ≤ 0.45
     problem = DesignProblem(robot, (circle(samples=21),), ("L1",), (0.3,), (0.6,), constraints=ReachSum(1.2))
-    L2 = robot.geometry.L2
+    L2 = robot.geometry.L2[0]
     for L1 in (0.40, 0.44, 0.46, 0.5):
         assert evaluate(problem, [L1]).feasible == (L1 + L2 <= 1.2)
     assert "L1 + L2 ≤ 1.2" in problem.describe_constraints()

@@ -147,7 +147,10 @@ class Build:
         robot = robot or self.robot
         if self.parameters == "argument":
             dynamics = name.startswith("rrrt_inverse_dynamics")
-            inputs += (parameter_vector(robot), friction_vector(robot)) if dynamics else (robot.geometry.vector(),)
+            inputs += ((parameter_vector(robot), friction_vector(robot)) if dynamics
+                       else (robot.geometry.vector(),))
+            if not name == "rrrt_inverse_dynamics":  # every function but the torques' gives or takes θ1
+                inputs += (robot.geometry.theta1_offset,)
         text = " ".join(repr(float(v)) for x in inputs for v in np.ravel(x))
         proc = subprocess.run([str(self.directory / "driver"), name], input=text, capture_output=True, text=True)
         assert proc.returncode == 0, proc.stderr
@@ -328,7 +331,10 @@ def test_id_status_where_python_refuses(build, p, status):
 
 @pytest.mark.parametrize("build", ["argument"], indirect=True)  # geometry and parameters are inputs there only
 def test_argument_mode_takes_another_robot(build):
-    other = rrrt.Robot("other", rrrt.Geometry(L1=0.45, L2=0.12, L3=(0.8, 0.85, 0.9), R=0.38, r=0.11),
+    # every geometric parameter per leg (spec §13), encoder offsets too
+    geometry = rrrt.Geometry(L1=(0.45, 0.43, 0.47), L2=(0.12, 0.11, 0.13), L3=(0.8, 0.85, 0.9), R=(0.38, 0.4, 0.37),
+                             r=(0.11, 0.1, 0.12), phi=(0.02, 2.1, 4.15), theta1_offset=(0.05, -0.03, 0.1))
+    other = rrrt.Robot("other", geometry,
                        rrrt.Inertial((2.5, 0.4, 1.8), 4.0, com=(None, (0.05, 0.01, 0.0), None),
                                      inertia=(None, None, ((0.1, 0.0, 0.01), (0.0, 0.12, 0.0), (0.01, 0.0, 0.05)))),
                        gravity=(0.5, 0.0, -9.7), platform_force=(1.0, -2.0, 3.0),

@@ -15,7 +15,7 @@ from rrrt_runtime.model.feasibility import (INVERSE_SINGULARITY, LegStatus, inve
 def _stretched(robot):
     """On the axis every leg has x_k = r - R, y_k = 0: stretched where x_k² + z² = (L1 + L2 + L3)² (spec §3)."""
     g = robot.geometry
-    return [0.0, 0.0, math.sqrt((g.L1 + g.L2 + g.L3[0]) ** 2 - (g.r - g.R) ** 2)]
+    return [0.0, 0.0, math.sqrt((g.L1[0] + g.L2[0] + g.L3[0]) ** 2 - (g.r[0] - g.R[0]) ** 2)]
 
 
 @pytest.mark.parametrize("where, expected", [("stretched", LegStatus.SINGULAR), ("regular", LegStatus.REACHABLE),
@@ -23,7 +23,7 @@ def _stretched(robot):
 def test_leg_status_at_closed_form_poses(thesis_dynamics, where, expected):
     g = thesis_dynamics.geometry
     p = {"stretched": _stretched(thesis_dynamics), "regular": [0.2, 0.0, 1.0],
-         "beyond": [0.0, 0.0, 1.01 * (g.L1 + g.L2 + max(g.L3))], "below": [0.2, 0.0, -1.0]}[where]
+         "beyond": [0.0, 0.0, 1.01 * (g.L1[0] + g.L2[0] + max(g.L3))], "below": [0.2, 0.0, -1.0]}[where]
     status = np.asarray(assembly.robot_ik_above_base()(p, g.vector(), np.ones((2, 3)))[2]).ravel()
     assert status.tolist() == [expected] * 3
     fault = leg_fault(status)

@@ -235,7 +235,7 @@ def test_animation_draws_the_models_joints_and_bounds_its_frames(thesis_dynamics
             hooke.append(expected[3])
         np.testing.assert_allclose(np.array(anim.lines["platform"].get_data_3d()).T[:3], hooke, atol=1e-12)
         # the Hooke centres sit at p + Rz(phi_k) (r, 0, 0) (spec section 2)
-        r = thesis_dynamics.geometry.r
+        r = thesis_dynamics.geometry.r[0]  # the same on every leg
         np.testing.assert_allclose(hooke, tr.p[i] + r * np.column_stack([np.cos(np_model.PHI), np.sin(np_model.PHI),
                                                                         np.zeros(3)]), atol=1e-12)
     path = anim.save(tmp_path / "a.gif")

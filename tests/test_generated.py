@@ -110,7 +110,7 @@ def _casadi(builder, *args):
 def _random_leg(rng, random_data):
     """[L1, L2, L3, R, r, phi] of a random geometry, with phi anywhere (not only the three legs)."""
     g = random_data.geometry(rng)
-    return np.array([g.L1, g.L2, g.L3[0], g.R, g.r, rng.uniform(-np.pi, np.pi)])
+    return np.array([g.L1[0], g.L2[0], g.L3[0], g.R[0], g.r[0], rng.uniform(-np.pi, np.pi)])
 
 
 def _scale(leg):

@@ -135,7 +135,7 @@ def pinocchio_params(robot):
     """pin_ref's per-leg params of a robot, its links resolved as robot_links does."""
     g = robot.geometry
     links = [robot_links(robot, k) for k in range(3)]
-    return {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r, "per_leg": True,
+    return {"L1": g.L1, "L2": g.L2, "L3": g.L3, "R": g.R, "r": g.r, "phi": g.phi, "per_leg": True,
             "m": [[m for m, _, _ in leg] for leg in links], "com": [[c for _, c, _ in leg] for leg in links],
             "inertia": [[I for _, _, I in leg] for leg in links], "mp": robot.inertial.platform_mass,
             "gravity": list(robot.gravity), "F_ext": list(robot.platform_force)}

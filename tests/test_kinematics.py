@@ -74,8 +74,8 @@ def test_thesis_examples_file_matches_the_spec(thesis, thesis_kinematics):
     assert [(f["theta1_deg"], f["p"]) for f in thesis["fk"]] == SPEC_FK
     robot = tomllib.loads(THESIS_FILE.read_text(encoding="utf-8"))["robot"]
     g = thesis_kinematics.geometry
-    assert (robot["L1"], robot["L2"], robot["L3"], robot["R"], robot["r"]) == (g.L1, g.L2, g.L3[0], g.R, g.r)
-    assert robot["preset"] == "thesis-kinematics" and len(set(g.L3)) == 1
+    assert (robot["L1"], robot["L2"], robot["L3"], robot["R"], robot["r"]) == (g.L1[0], g.L2[0], g.L3[0], g.R[0], g.r[0])
+    assert robot["preset"] == "thesis-kinematics" and not g.per_leg
 
 
 def test_thesis_ik_examples_and_errata(thesis, thesis_kinematics, np_model):
@@ -136,9 +136,9 @@ def test_thesis_fk_stretched(thesis, thesis_kinematics):
     example = thesis["fk"][0]
     assert example["theta1_deg"] == (90.0, 90.0, 90.0) and example["p"] == (0.0, 0.0, 495.0)
     g = thesis_kinematics.geometry
-    s, c = g.scale, (g.L2 + g.L3[0]) / g.L3[0]
+    s, c = g.scale, (g.L2[0] + g.L3[0]) / g.L3[0]
     u_max = 1.1 * s * math.sqrt(FK_TOL / (0.375 * (c - 1)))  # 10 % for the neglected quartic terms
-    dz_max = 1.1 * FK_TOL * s**2 * (1 + c / (0.375 * (c - 1))) / (2 * (g.L2 + g.L3[0])) + 4 * EPS * 495
+    dz_max = 1.1 * FK_TOL * s**2 * (1 + c / (0.375 * (c - 1))) / (2 * (g.L2[0] + g.L3[0])) + 4 * EPS * 495
     for guess in (example["start"] or (2.0, 2.0, 495.0), None):
         fk = forward_kinematics(thesis_kinematics, np.radians(example["theta1_deg"]), guess=guess)
         assert fk.residual <= FK_TOL
@@ -441,7 +441,7 @@ def test_geometry_rejects_bad_lengths(changes, message):
 
 def test_geometry_accepts_numpy_scalars():
     g = Geometry(np.float32(185.0), np.int64(185), (125.0,) * 3, 87.0, 87.0)
-    assert g.L1 == 185.0 and g.L2 == 185.0
+    assert g.L1 == (185.0,) * 3 and g.L2 == (185.0,) * 3
 
 
 def test_geometry_scalar_L3_means_the_same_on_every_leg():

@@ -58,14 +58,16 @@ def test_layout_names_the_generated_functions_inputs_and_outputs():
 @pytest.mark.parametrize("name", ["thesis-kinematics", "thesis-dynamics"])
 def test_geometry_vector_follows_the_layout(name):
     g = rrrt.preset(name).geometry
-    entries = {}  # the geometry vector by the leg file: the leg's lengths, the per-leg ones once per leg
+    entries = {}  # the geometry vector by the leg file: the leg's geometry, the per-leg entries once per leg
     for n in LEG["geometry"]:
         if n in LEG["per_leg"]:
             entries.update({f"{n}_{k + 1}": getattr(g, n)[k] for k in range(LEG["legs"])})
-        elif n != LEG["leg_angle"]:
+        else:
             entries[n] = getattr(g, n)
+    assert set(LEG["per_leg"]) == set(LEG["geometry"])  # spec §13: every parameter per leg
     assert layout.GEOMETRY == tuple(entries)
     assert g.vector().tolist() == list(entries.values())
+    assert g.phi == layout.PHI
     for k in range(layout.LEGS):
         leg = dict(zip(layout.LEG_GEOMETRY, g.leg(k).tolist()))
-        assert leg == {"L1": g.L1, "L2": g.L2, "L3": g.L3[k], "R": g.R, "r": g.r, "phi": layout.PHI[k]}
+        assert leg == {"L1": g.L1[k], "L2": g.L2[k], "L3": g.L3[k], "R": g.R[k], "r": g.r[k], "phi": layout.PHI[k]}

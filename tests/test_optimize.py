@@ -8,6 +8,7 @@ from rrrt_runtime import UnreachableError, preset
 from rrrt_runtime.cli import main
 from rrrt_runtime.design.optimize import DesignProblem, Margins, energy_function, evaluate, grid_search, optimize
 from rrrt_runtime.model.trajectory import circle, pick_and_place
+from rrrt_runtime.model.robot import L3_ENTRIES
 
 
 @pytest.fixture(scope="module")
@@ -63,13 +64,14 @@ def test_exact_reformulation_agrees_with_the_exact_metric_at_the_optimum(robot):
 def _cos_theta2_bound(problem, L3):
     """max over samples and legs of |cos θ2|, from the spec's closed form in plain NumPy."""
     g = problem.robot.geometry
+    L1, L2, R, r = g.L1[0], g.L2[0], g.R[0], g.r[0]  # the same on every leg
     worst, worst_y = 0.0, 0.0
     for phi in (0.0, 2 * np.pi / 3, 4 * np.pi / 3):
         p = problem.trajectories[0].p
-        x = np.cos(phi) * p[:, 0] + np.sin(phi) * p[:, 1] + g.r - g.R
+        x = np.cos(phi) * p[:, 0] + np.sin(phi) * p[:, 1] + r - R
         y = -np.sin(phi) * p[:, 0] + np.cos(phi) * p[:, 1]
-        b = g.L2 + np.sqrt(np.maximum(L3**2 - y**2, 0))
-        c2 = (x**2 + p[:, 2] ** 2 - g.L1**2 - b**2) / (2 * g.L1 * b)
+        b = L2 + np.sqrt(np.maximum(L3**2 - y**2, 0))
+        c2 = (x**2 + p[:, 2] ** 2 - L1**2 - b**2) / (2 * L1 * b)
         worst, worst_y = max(worst, np.abs(c2).max()), max(worst_y, np.abs(y).max())
     return worst, worst_y
 
@@ -129,7 +131,7 @@ def _peaks(problem, x):
     from rrrt_runtime.model.dynamics import inverse_dynamics
 
     geom = problem.geometry(np.atleast_1d(x))
-    robot = problem.robot.with_geometry(L3=tuple(geom[2:5]))
+    robot = problem.robot.with_geometry(L3=tuple(geom[L3_ENTRIES]))
     traj = problem.trajectories[0]
     tau = inverse_dynamics(robot, traj).tau
     kappa2 = Batch(condition_function(), shared=("geom", "branch"))(traj.p, geom, problem.branch)[0]

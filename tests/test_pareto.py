@@ -131,7 +131,7 @@ def test_batched_objectives_match_evaluate_and_the_dynamics(preset):
         assert np.max(m[:-1]) <= 0
         designed = problem.robot_at(x)
         g = designed.geometry
-        assert f[1] == pytest.approx(g.L1 + g.L2 + np.mean(g.L3), rel=1e-14)
+        assert f[1] == pytest.approx(np.mean(g.L1) + np.mean(g.L2) + np.mean(g.L3), rel=1e-14)
         assert f[2] == pytest.approx(3 * sum(designed.require_inertial().masses) +
                                      designed.require_inertial().platform_mass, rel=1e-12)
         if robot.drive:
@@ -238,7 +238,7 @@ def test_an_exported_design_is_a_robot_file_of_that_design(tmp_path, problem):
     point = json.loads(out.stdout)["front"][1]
     robot = load_robot(tmp_path / "design.toml")
     x = [point["x"]["L1"], point["x"]["L3"]]
-    assert (robot.geometry.L1, robot.geometry.L3[0]) == tuple(x)
+    assert (robot.geometry.L1, robot.geometry.L3) == ((x[0],) * 3, (x[1],) * 3)
     assert robot.geometry == problem.robot_at(x).geometry and robot.sections == problem.robot.sections
     tomllib.loads((tmp_path / "design.toml").read_text())  # plain TOML
     modes = _cli("modes", "--robot", str(tmp_path / "design.toml"), "--json")  # masses, sections, stiffness

@@ -15,7 +15,7 @@ def _twin_measures(np_model, robot, p, theta1):
     dF_dp, dF_dt = np_model.robot_fk_jacobians(np.asarray(p)[None], np.asarray(theta1)[None], robot.geometry)
     norms = np.linalg.norm(dF_dp[0], axis=1)
     direct = abs(np.linalg.det(dF_dp[0] / norms[:, None]))
-    inverse = (np.abs(dF_dt[0]) / (robot.geometry.L1 * norms)).min()
+    inverse = (np.abs(dF_dt[0]) / (np.asarray(robot.geometry.L1) * norms)).min()
     sv = np.linalg.svd(dF_dp[0], compute_uv=False)
     return direct, inverse, sv[-1] / sv[0]
 
@@ -36,7 +36,7 @@ def test_fk_singular_flag_belongs_to_the_solution_itself(np_model, thesis_kinema
     assert bool(ratio < FK_SINGULAR) is singular  # the twin's σ_min / σ_max of dF/dp agrees
     path = tmp_path / "mm.toml"  # the fixture's robot, in mm, as a file
     g = thesis_kinematics.geometry
-    path.write_text("[geometry]\n" + "".join(f"{k} = {getattr(g, k) if k != 'L3' else g.L3[0]!r}\n"
+    path.write_text("[geometry]\n" + "".join(f"{k} = {getattr(g, k)[0]!r}\n"
                                              for k in ("L1", "L2", "L3", "R", "r")), encoding="utf-8")
     data, _ = run_json("fk", *theta1_deg, "--guess", *guess, "--robot", path)
     assert data["singular"] == [singular]
@@ -62,8 +62,7 @@ def test_fk_measures_do_not_depend_on_the_length_unit(thesis_kinematics):
     base = forward_kinematics(thesis_kinematics, theta1, guess=[60, 60, 300])
     g = thesis_kinematics.geometry
     for s in (1e-3, 1e3):
-        robot = thesis_kinematics.with_geometry(L1=g.L1 * s, L2=g.L2 * s, L3=tuple(np.multiply(g.L3, s)),
-                                                R=g.R * s, r=g.r * s)
+        robot = _scaled(thesis_kinematics, s)
         sol = forward_kinematics(robot, theta1, guess=base.p * s)
         assert sol.direct == pytest.approx(base.direct, rel=1e-9)
         assert sol.inverse == pytest.approx(base.inverse, rel=1e-9)
@@ -215,7 +214,7 @@ from rrrt_runtime.model.kinematics import (  # noqa: E402
 
 def _scaled(robot, s):
     g = robot.geometry
-    return robot.with_geometry(L1=g.L1 * s, L2=g.L2 * s, L3=tuple(np.multiply(g.L3, s)), R=g.R * s, r=g.r * s)
+    return robot.with_geometry(**{name: tuple(np.multiply(getattr(g, name), s)) for name in ("L1", "L2", "L3", "R", "r")})
 
 
 @pytest.mark.parametrize("exponent", [-150, -120, -90, -60, -30, -3, 3, 30, 60, 90])
@@ -300,8 +299,8 @@ def test_base_radii_enter_only_as_their_difference(random_data, rng):
     base = preset("thesis-dynamics")
     for _ in range(3):
         g = random_data.geometry(rng)
-        scale = (base.geometry.L1 + base.geometry.L2) / (g.L1 + g.L2)  # SI lengths near the preset's
-        robot = base.with_geometry(L1=g.L1 * scale, L2=g.L2 * scale, L3=base.geometry.L3)
+        scale = (base.geometry.L1[0] + base.geometry.L2[0]) / (g.L1[0] + g.L2[0])  # SI lengths near the preset's
+        robot = base.with_geometry(L1=g.L1[0] * scale, L2=g.L2[0] * scale, L3=base.geometry.L3)
         problem = DesignProblem(robot, (circle(samples=21),), ("R", "r"), (0.1, 0.05), (1.0, 0.9),
                                 margins=Margins(parallel=0.0))
         assert problem.notes and "R − r" in problem.notes[0]

@@ -45,7 +45,7 @@ def test_every_shipped_robot_is_si(name):
 
 def test_the_kinematics_preset_is_table_2_2_in_metres():
     g = preset("thesis-kinematics").geometry
-    assert (g.L1, g.L2, g.L3, g.R, g.r) == (0.185, 0.185, (0.125,) * 3, 0.087, 0.087)
+    assert (g.L1, g.L2, g.L3, g.R, g.r) == ((0.185,) * 3, (0.185,) * 3, (0.125,) * 3, (0.087,) * 3, (0.087,) * 3)
 
 
 def test_sections_leave_the_thesis_dynamics_as_it_is():

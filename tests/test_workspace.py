@@ -28,21 +28,23 @@ SEED = 20161208
 
 
 def numpy_theta1(robot, P):
-    """θ1 of every leg (elbow +, wrist +) at points P (N, 3) from spec §3; NaN where unreachable."""
+    """True θ1 of every leg (elbow +, wrist +) at points P (N, 3) from spec §3 and §13 (each leg its own
+    parameters); NaN where unreachable."""
     g = robot.geometry
     out = np.full((len(P), 3), np.nan)
     with np.errstate(invalid="ignore"):
         for k in range(3):
-            c, s = np.cos(PHI[k]), np.sin(PHI[k])
-            x = c * P[:, 0] + s * P[:, 1] + g.r - g.R
+            L1, L2, L3, R, r = g.L1[k], g.L2[k], g.L3[k], g.R[k], g.r[k]
+            c, s = np.cos(g.phi[k]), np.sin(g.phi[k])
+            x = c * P[:, 0] + s * P[:, 1] + r - R
             y = -s * P[:, 0] + c * P[:, 1]
             z = P[:, 2]
-            s3 = y / g.L3[k]
-            b = g.L2 + g.L3[k] * np.sqrt(1 - s3 ** 2)
-            c2 = (x ** 2 + z ** 2 - g.L1 ** 2 - b ** 2) / (2 * g.L1 * b)
+            s3 = y / L3
+            b = L2 + L3 * np.sqrt(1 - s3 ** 2)
+            c2 = (x ** 2 + z ** 2 - L1 ** 2 - b ** 2) / (2 * L1 * b)
             ok = (np.abs(s3) <= 1) & (np.abs(c2) <= 1)
             s2 = np.sqrt(1 - c2 ** 2)
-            theta1 = np.arctan2(z, x) - np.arctan2(b * s2, g.L1 + b * c2)
+            theta1 = np.arctan2(z, x) - np.arctan2(b * s2, L1 + b * c2)
             out[:, k] = np.where(ok, theta1, np.nan)
     return out
 
@@ -66,7 +68,7 @@ def box_of(robot):
     """A box around W+ (from spec §3: |y_k| ≤ L3 and the leg's reach), for Monte Carlo."""
     g = robot.geometry
     half = 2 * max(g.L3) / math.sqrt(3)
-    return np.array([-half, -half, 0.0]), np.array([half, half, g.L1 + g.L2 + max(g.L3)])
+    return np.array([-half, -half, 0.0]), np.array([half, half, max(np.add(np.add(g.L1, g.L2), g.L3))])
 
 
 def monte_carlo(robot, n, rng):
@@ -121,9 +123,10 @@ def test_reachable_set_is_symmetric_under_120_degree_rotations(kin, coarse):
 
 def test_known_points_on_the_axis_and_outside_the_bounds(kin, coarse):
     g = kin.geometry
-    assert g.R == g.r
+    assert g.R == g.r and not g.per_leg
+    L1, L2, L3 = g.L1[0], g.L2[0], g.L3[0]
     # With R = r the legs stand upright on the axis: W+ spans z from L2 + L3 - L1 to L1 + L2 + L3.
-    np.testing.assert_allclose(coarse.z_axis, [g.L2 + g.L3[0] - g.L1, g.L1 + g.L2 + g.L3[0]], rtol=1e-9)
+    np.testing.assert_allclose(coarse.z_axis, [L2 + L3 - L1, L1 + L2 + L3], rtol=1e-9)
     assert coarse.bounds[1, 2] <= coarse.z_axis[1] * (1 + 1e-12)
     top, eps = coarse.z_axis[1], 1e-6 * g.scale
     inverse_kinematics(kin, [0, 0, top - eps])
@@ -282,7 +285,7 @@ def test_bounding_box_is_that_of_w_plus_not_of_its_grid_points():
     w = workspace(UNIT_KIN, resolution=40)
     g = UNIT_KIN.geometry
     exact = np.array([[-g.L3[0] / math.sin(math.pi / 3), -g.L3[0], 0.0],
-                      [g.L3[0] / math.sin(math.pi / 3), g.L3[0], g.L1 + g.L2 + g.L3[0]]])
+                      [g.L3[0] / math.sin(math.pi / 3), g.L3[0], g.L1[0] + g.L2[0] + g.L3[0]]])
     assert np.all(np.abs(w.bounds - exact) <= w.bounds_error + 1e-9 * g.scale), (w.bounds, w.bounds_error)
     assert w.bounds_error.max() < 1e-5 * g.scale
     # W+ reaches each face: IK at the x face, at its vertex y = 0, any z of W+ there

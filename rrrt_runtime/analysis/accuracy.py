@@ -91,9 +91,9 @@ _N = len(LEG_PARAMETERS)
 
 
 def nominal(robot: Robot) -> FloatArray:
-    """ξ of the robot as designed (offsets zero), (21,)."""
+    """ξ of the robot as described (its per-leg geometry and encoder offsets), (21,)."""
     g = robot.geometry
-    return np.concatenate([[*g.leg(k), 0.0] for k in range(LEGS)])
+    return np.concatenate([[*g.leg(k), g.theta1_offset[k]] for k in range(LEGS)])
 
 
 @cache

@@ -99,7 +99,7 @@ def _leg_stiffness(robot: Robot, frames: FloatArray, k: int) -> FloatArray:
     twist = [np.concatenate([np.cross(z[j], O - o[j]), z[j]]) for j in range(JOINT_COUNT)]  # unit rotation about joint j
     C = np.outer(twist[0], twist[0]) / _require_stiffness(robot)
     g = robot.geometry
-    for j, (section, L) in enumerate(zip(robot.sections, (g.L1, g.L2, g.L3[k]))):  # type: ignore[arg-type]  # called with them
+    for j, (section, L) in enumerate(zip(robot.sections, link_lengths(g.vector(), k))):  # type: ignore[arg-type]  # called with them
         Rb = np.kron(np.eye(2), frames[j, :3, :3])
         A = _transfer(o[j + 1] - O)
         C += A.T @ Rb @ cantilever_compliance(section, robot.material, L) @ Rb.T @ A  # type: ignore[arg-type]  # sections need one
@@ -171,8 +171,9 @@ def compliance(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: 
         return Stiffness(p, Jinv @ Jinv.T / k_theta, False)
     sol = kin.inverse_kinematics(robot, p, negative_cos3=any(w < 0 for w in wrist))
     K = np.zeros((6, 6))
-    for k, (leg, e, w) in enumerate(zip(sol.legs, elbow, wrist)):
-        frames = leg_frames(robot, kin._pick(leg, e, w).q, k)
+    q = kin.true_joints(robot, np.array([kin._pick(leg, e, w).q for leg, e, w in zip(sol.legs, elbow, wrist)]))
+    for k in range(LEGS):
+        frames = leg_frames(robot, q[k], k)
         B = _transfer(p - frames[3, :3, 3]).T  # twist of the platform at its centre -> at O_k
         K += B.T @ _leg_stiffness(robot, frames, k) @ B
     # Singular relative to the matrix's own scale: K mixes N/m, N and N·m/rad, and stiff links
@@ -512,12 +513,12 @@ def link_loads(robot: Robot, trajectory: Trajectory, stations: int = LOAD_STATIO
         return a.transpose(1, 0, 2).reshape(a.shape[1], -1)
 
     loads = np.asarray(sample_loads_function(stations).map(n)(  # every output of inverse_dynamics is there
-        columns(result.q), columns(result.qd), columns(result.qdd), columns(result.f_base.reshape(n, 15, 3)),  # type: ignore[arg-type, union-attr]
+        columns(kin.true_joints(robot, result.q)), columns(result.qd), columns(result.qdd), columns(result.f_base.reshape(n, 15, 3)),  # type: ignore[arg-type, union-attr]
         columns(result.n_base.reshape(n, 15, 3)), parameter_vector(robot)))  # type: ignore[union-attr]
     loads = loads.reshape(3, 3, 6, n, stations).transpose(0, 1, 3, 4, 2)  # leg, link, sample, station, load
     links = []
     for k in range(LEGS):
-        for j, L in enumerate((robot.geometry.L1, robot.geometry.L2, robot.geometry.L3[k])):
+        for j, L in enumerate(link_lengths(robot.geometry.vector(), k)):
             section, local, s = robot.sections[j], loads[k, j], np.linspace(0.0, L, stations)  # type: ignore[index]
             links.append(LinkLoads(k + 1, j + 1, s, local, von_mises(section, local),
                                    _bending_deflection(section, robot.material, s, local)))  # type: ignore[arg-type]

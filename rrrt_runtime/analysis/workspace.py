@@ -22,18 +22,18 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEG_GEOMETRY, LEGS
 
 from ..compute.batch import Batch
 from ..core import defaults
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, instance
 from ..core.progress import Progress, resolve
-from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+from ..core.tolerances import INVERSE_SINGULAR_TOL, LEG_SPACING_TOL, NEAR_SINGULAR
 from ..core.types import FloatArray
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch, as_signs
-from ..model.robot import L3_ENTRIES, PHI, Robot
+from ..model.robot import PHI, Robot, scaled_geometry
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
@@ -93,7 +93,7 @@ def point_function() -> ca.Function:
 
     _, dF_dp, dF_dt = model.robot_fk_constraint()(p, q[:, 0], geom, branch[1, :].T)
     J = -ca.diag(1 / dF_dt) @ dF_dp
-    scale = geom[0] + geom[1] + ca.mmax(geom[L3_ENTRIES]) + geom[5] + geom[6]  # Geometry.scale
+    scale = model.geometry_scale(geom)
     at_inverse = ca.mmin(ca.fabs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2
     kappa = ca.if_else(reachable, ca.if_else(at_inverse, ca.inf, _condition_number(J)), np.nan)
     rows = [ca.norm_2(dF_dp[k, :]) for k in range(LEGS)]
@@ -408,15 +408,21 @@ class WorkspaceResult:
 
 
 def _box(robot: Robot, resolution: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Grid axes over a box that contains W+: |y_k| ≤ L3 bounds p1, p2 by the hexagon of
-    circumradius 2 L3/√3, and p3 ≤ L1 + L2 + L3; widened so that no face touches W+."""
+    """Grid axes over a box that contains W+: |y_k| ≤ L3_k bounds p1, p2 by the hexagon of
+    circumradius 2 max L3/√3 where the legs are 120° apart; in any case, since leg k's platform joint
+    is within L1 + L2 + L3 of its base joint, |(p1, p2)| ≤ sqrt((|R_k − r_k| + L1 + L2 + L3)² + L3²) for
+    every k; and p3 ≤ Geometry.reach. Widened so that no face touches W+."""
     g = robot.geometry
-    half = 2 * max(g.L3) / math.sqrt(3) * (1 + BOX_MARGIN)
-    top = (g.L1 + g.L2 + max(g.L3)) * (1 + BOX_MARGIN)
+    bounds = [math.hypot(abs(R - r) + a + b + c, c) for a, b, c, R, r in zip(g.L1, g.L2, g.L3, g.R, g.r)]
+    spacing = np.angle(np.exp(1j * (np.array(g.phi) - g.phi[0] - np.array(PHI))))  # 0 for legs 120° apart
+    if np.all(np.abs(spacing) <= LEG_SPACING_TOL):
+        bounds.append(2 * max(g.L3) / math.sqrt(3))
+    half = min(bounds) * (1 + BOX_MARGIN)
+    top = g.reach * (1 + BOX_MARGIN)
     h = max(2 * half, top) / (resolution - 1)
     n_half = math.ceil(half / h)
-    uv = (np.arange(2 * n_half + 1) - n_half) * h  # odd count: the axis x = y = 0 is on the grid
-    z = np.arange(math.ceil(top / h) + 1) * h
+    uv = (np.arange(2 * n_half + 1, dtype=float) - n_half) * h  # odd count: the axis x = y = 0 is on the grid
+    z = np.arange(math.ceil(top / h) + 1, dtype=float) * h
     return uv, uv.copy(), z, h
 
 
@@ -631,11 +637,12 @@ def _extreme_solver(wrist: int) -> tuple[ca.Function, dict[str, list[float]]]:
     cos θ3 = c_k with y_k² + L3² c_k² = L3² (c_k of the wrist's sign) and, with b = L2 + L3 c_k, the
     distance of the platform joint from the actuated axis lies in [|L1 − b|, L1 + b] (|cos θ2| ≤ 1):
     polynomial constraints, defined everywhere (no square root to leave the reach)."""
-    x, prm = ca.SX.sym("x", 6), ca.SX.sym("prm", 10)  # x = (p, c); prm = (geom / scale, d)
-    p, c, geom, d = x[:3], x[3:], prm[:7], prm[7:]
+    # x = (p, c); prm = (geom in units of the robot's size, d)
+    x, prm = ca.SX.sym("x", 3 + LEGS), ca.SX.sym("prm", len(GEOMETRY) + 3)
+    p, c, geom, d = x[:3], x[3:], prm[:len(GEOMETRY)], prm[len(GEOMETRY):]
     g = []
     for k in range(LEGS):
-        L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[i] for i in range(6))
+        L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[LEG_GEOMETRY.index(name)] for name in ("L1", "L2", "L3", "R", "r", "phi"))
         xk = ca.cos(phi) * p[0] + ca.sin(phi) * p[1] + r - R
         yk = -ca.sin(phi) * p[0] + ca.cos(phi) * p[1]
         b = L2 + L3 * c[k]
@@ -662,8 +669,8 @@ def _extreme(robot: Robot, wrist: int, start: FloatArray, axis: int, sign: int) 
     d[axis] = sign
     for x0 in (start, start + EXTREME_NUDGE * scale):  # a start on a symmetry axis can stall IPOPT
         c0 = [wrist * math.sqrt(max(0.0, 1 - ((-math.sin(phi) * x0[0] + math.cos(phi) * x0[1]) / L3) ** 2))
-              for phi, L3 in zip(PHI, g.L3)]
-        sol = solver(x0=[*(x0 / scale), *c0], p=[*(g.vector() / scale), *d], **bounds)
+              for phi, L3 in zip(g.phi, g.L3)]
+        sol = solver(x0=[*(x0 / scale), *c0], p=[*scaled_geometry(g.vector(), scale), *d], **bounds)
         optimum = np.asarray(sol["x"]).ravel()[:3] * scale
         if solver.stats()["success"] and np.all(np.isfinite(optimum)):
             break

@@ -350,12 +350,13 @@ def unit_of(args: argparse.Namespace, robot: "Robot") -> str:
 
 
 def robot_json(args: argparse.Namespace, robot: "Robot") -> dict[str, object]:
-    """How the robot is named in JSON output: its name, where it came from and its geometry."""
-    g = robot.geometry
+    """How the robot is named in JSON output: its name, where it came from and its geometry (as
+    its robot file's [geometry], but L3 always a list of one per leg, as it has always been)."""
+    from ..export.robot_file import geometry_table
+
     source = ({"file": str(args.robot)} if getattr(args, "robot", None) is not None
               else {"preset": robot.name})
-    return {"name": robot.name, **source,
-            "geometry": {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r}}
+    return {"name": robot.name, **source, "geometry": {**geometry_table(robot), "L3": list(robot.geometry.L3)}}
 
 
 # --- trajectory options, shared by the commands that take a trajectory ------------------------------

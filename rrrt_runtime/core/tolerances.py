@@ -76,3 +76,6 @@ MAX_MAGNITUDE = 1e100
 #: Below this size (Geometry.scale) the squares of a robot's lengths, which the kinematics compares
 #: (|p|², L1², ...), leave double precision's normal range (about 1e-308).
 MIN_ROBOT_SIZE = 1e-150
+#: Legs whose angles phi_k are within this (rad) of 120° apart bound the workspace by the hexagon of
+#: their |y_k| ≤ L3_k strips (workspace grid box); others by each leg's reach alone.
+LEG_SPACING_TOL = 1e-12

@@ -57,7 +57,7 @@ from ..model import assembly as model
 from ..model.energy import ELECTRICAL, METRICS, energies, epigraph, epigraph_rows, exact_integrand, terms
 from ..model.feasibility import require_above_base
 from ..model.catalogue import Catalogue
-from ..model.robot import L3_ENTRIES, Robot, section_slices_of
+from ..model.robot import L3_ENTRIES, Robot, leg_slice, section_slices_of
 from ..core.types import FloatArray
 
 if TYPE_CHECKING:  # optimize imports this module
@@ -766,7 +766,7 @@ class Gci(ObjectivePiece):
 
 @dataclass(frozen=True)
 class Size(ObjectivePiece):
-    """L1 + L2 + the mean of the three L3, minimised."""
+    """The legs' mean L1 + L2 + L3 (each length's mean over the legs, summed), minimised."""
 
     needs_drives = False
 
@@ -777,8 +777,11 @@ class Size(ObjectivePiece):
 
     def exact(self, d: "Design") -> ca.MX:
         g = d.geom
-        L3 = [g[i] for i in range(L3_ENTRIES.start, L3_ENTRIES.stop)]
-        return g[GEOMETRY.index("L1")] + g[GEOMETRY.index("L2")] + reduce(operator.add, L3) / LEGS
+
+        def mean(name: str) -> Any:
+            return reduce(operator.add, [g[i] for i in range(leg_slice(name).start, leg_slice(name).stop)]) / LEGS
+
+        return mean("L1") + mean("L2") + mean("L3")
 
     def nlp(self, d: "Design") -> NLPForm:
         return _no_slack(self.exact(d))

@@ -36,7 +36,7 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+from rrrt_runtime._generated.layout import GEOMETRY, JOINT_COUNT, LEGS, LINKS
 
 from ..analysis.workspace import Box, Cylinder, parse_region
 from ..compute.batch import Batch, differentiable
@@ -59,7 +59,8 @@ from ..model.drives import DRIVE_NAMES, drive_vector, motor_outputs, motor_side
 from ..model.dynamics import DEFAULT_BRANCH, inverse_dynamics_function, parameter_vector
 from ..model.energy import DEFAULT_METRIC, METRICS, trapezoid_weights
 from ..model.kinematics import as_branch
-from ..model.robot import L3_ENTRIES, SHAPES, Drive, Robot, geometry_fields, section_slices_of, section_vector
+from ..model.robot import (L3_ENTRIES, LENGTHS, SHAPES, Drive, Robot, geometry_fields, leg_slice, section_slices_of,
+                           section_vector)
 from ..model.trajectory import Trajectory
 from .objectives import (
     CONSTRAINTS,
@@ -82,10 +83,18 @@ from .objectives import (
 if TYPE_CHECKING:  # imported where a compiled solve is asked for
     from .design_kernel import KernelSolve
 
-#: Design parameters and the entries of the geometry vector [L1, L2, L3_1, L3_2, L3_3, R, r] they set.
-#: gear_ratio (the drive's, every leg) sets none: it needs a robot with a [drive].
-PARAMETERS = {"L1": (0,), "L2": (1,), "L3": (2, 3, 4), "L3_1": (2,), "L3_2": (3,), "L3_3": (4,), "R": (5,), "r": (6,),
-              "gear_ratio": ()}
+#: Design parameters and the entries of the geometry vector (GEOMETRY) they set: a length by its
+#: name (L1, ..., r) sets it on every leg, name_k on leg k only. gear_ratio (the drive's, every
+#: leg) sets none: it needs a robot with a [drive]. The legs' angles phi_k are not design parameters.
+def _length_parameters() -> dict[str, tuple[int, ...]]:
+    out = {}
+    for name in LENGTHS:
+        out[name] = tuple(range(leg_slice(name).start, leg_slice(name).stop))
+        out.update({f"{name}_{k + 1}": (GEOMETRY.index(f"{name}_{k + 1}"),) for k in range(LEGS)})
+    return out
+
+
+PARAMETERS = {**_length_parameters(), "gear_ratio": ()}
 #: Section dimensions as design parameters, `{shape}_{dimension}_{link}` (robot.SHAPES; the same
 #: section on every leg) -> (link index, shape, index of the dimension): they set no geometry entry
 #: but the robot's sections, hence its section-derived inertial data and its stresses.
@@ -339,10 +348,13 @@ class DesignSpace:
         valid section (a tube's inner diameter below its outer one; where the bounds also allow others, a
         TubeWall constraint keeps the tube a tube); a per-leg L3 keeps link3's mass."""
         robot = self.robot
-        derived_link3 = robot.given_inertial is not None and robot.given_inertial[2][0] is None
-        if derived_link3 and {"L3_1", "L3_2", "L3_3"} & set(self.parameters):
-            raise InputError(f"robot '{robot.name}': link3's mass follows from its section, which needs one L3 on "
-                             "every leg; optimise L3 (all legs), or give [masses] link3")
+        for j, link in enumerate(LINKS):
+            derived = robot.given_inertial is not None and robot.given_inertial[j][0] is None
+            per_leg = [f"L{j + 1}_{k + 1}" for k in range(LEGS) if f"L{j + 1}_{k + 1}" in self.parameters]
+            if derived and per_leg:
+                raise InputError(f"robot '{robot.name}': {link}'s mass follows from its section, which needs one "
+                                 f"L{j + 1} on every leg, and {per_leg[0]} is one leg's; optimise L{j + 1} (all legs), "
+                                 f"or give [masses] {link}")
         ranges = {}
         for name, lo, hi in zip(self.parameters, self.lower, self.upper):
             if name not in SECTION_PARAMETERS:

@@ -51,7 +51,7 @@ from pathlib import Path
 
 import casadi as ca
 
-from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+from rrrt_runtime._generated.layout import GEOMETRY, JOINT_COUNT, LEGS
 
 from .._version import __version__
 from ..core.errors import InputError, instance
@@ -66,12 +66,13 @@ from ..model.dynamics import (
     N_LEG_INERTIAL,
     N_PARAMS,
     OUTPUTS,
+    PARAMETER_BLOCKS,
     PARAMETER_NAMES,
     inverse_dynamics_function,
     parameter_vector,
 )
 from ..model.feasibility import INVERSE_SINGULARITY, LegStatus
-from ..model.robot import Friction, Robot
+from ..model.robot import Friction, Robot, scaled_geometry
 
 #: How the robot's numbers enter the code: constants ("baked") or inputs ("argument").
 PARAMETER_MODES = ("baked", "argument")
@@ -86,7 +87,10 @@ FILES = ("rrrt.c", "rrrt.h", "Makefile", "example.c", "README.md")
 KINEMATICS = ("rrrt_ik", "rrrt_jacobian", "rrrt_fk")
 
 _WRIST = ca.DM.ones(3)  # cos θ3 ≥ 0 on every leg, the thesis's branch
-_GEOM_TEXT = "geometry [L1, L2, L3_1, L3_2, L3_3, R, r], m (argument mode only)"
+_GEOM_TEXT = (f"geometry ({N_GEOM}) [{', '.join(GEOMETRY)}]: leg k's (k = 1..3) lengths, m, and angle phi_k, rad "
+              "(argument mode only)")
+_OFFSET_TEXT = ("encoder offsets theta1_offset_k of legs 1..3, rad: the true actuated angle is the commanded one plus "
+                "it (argument mode only)")
 _PARAMS_TEXT = f"dynamics parameters ({N_PARAMS}, layout below), SI (argument mode only)"
 _FRICTION_TEXT = (f"joint friction ({N_FRICTION}): Coulomb torque of the actuated joints (N m), their viscous "
                   "coefficient (N m s/rad), the same two of the passive joints, the smoothing speed omega_s (rad/s, "
@@ -101,38 +105,50 @@ def _flat(matrix: ca.SX) -> ca.SX:
     return ca.vec(ca.densify(matrix).T)
 
 
+def _commanded(theta1: ca.SX, offset: ca.SX) -> ca.SX:
+    """Commanded angles (in (−π, π]) of true ones θ1 (3): kinematics.commanded_theta1, which returns
+    an angle there unchanged for a zero offset."""
+    angle = theta1 - offset
+    return angle - 2 * ca.pi * ca.ceil((angle - ca.pi) / (2 * ca.pi))
+
+
 def _ik() -> ca.Function:
-    p, geom = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM)
+    p, geom, offset = ca.SX.sym("p", 3), ca.SX.sym("geom", N_GEOM), ca.SX.sym("theta1_offset", LEGS)
     ik = model.robot_ik_above_base()
     s = model.geometry_scale(geom)  # in units of the robot's size, as the runtime's IK
-    q_plus, _, status = ik(p / s, geom / s, ca.DM([[1] * 3, [1] * 3]))
-    q_minus, _, _ = ik(p / s, geom / s, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
-    theta1 = _flat(ca.horzcat(q_plus[:, 0], q_minus[:, 0]))  # leg k: [2k] elbow +, [2k + 1] elbow -
-    return ca.Function("rrrt_ik", [p, geom], [theta1, status], ["p", "geom"], ["theta1", "status"])
+    unit = scaled_geometry(geom, s)
+    q_plus, _, status = ik(p / s, unit, ca.DM([[1] * 3, [1] * 3]))
+    q_minus, _, _ = ik(p / s, unit, ca.DM([[-1] * 3, [1] * 3]))  # the status does not depend on the elbow
+    # leg k: [2k] elbow +, [2k + 1] elbow -
+    theta1 = _flat(ca.horzcat(_commanded(q_plus[:, 0], offset), _commanded(q_minus[:, 0], offset)))
+    return ca.Function("rrrt_ik", [p, geom, offset], [theta1, status], ["p", "geom", "theta1_offset"],
+                       ["theta1", "status"])
 
 
 def _jacobian() -> ca.Function:
-    p, theta1, geom = ca.SX.sym("p", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM)
-    _, dF_dp, dF_dt = model.robot_fk_constraint()(p, theta1, geom, _WRIST)
-    J = model.robot_jacobian()(p, theta1, geom, _WRIST)
-    return ca.Function("rrrt_jacobian", [p, theta1, geom],
+    p, theta1, geom, offset = (ca.SX.sym("p", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM),
+                               ca.SX.sym("theta1_offset", LEGS))
+    _, dF_dp, dF_dt = model.robot_fk_constraint()(p, theta1 + offset, geom, _WRIST)
+    J = model.robot_jacobian()(p, theta1 + offset, geom, _WRIST)
+    return ca.Function("rrrt_jacobian", [p, theta1, geom, offset],
                        [_flat(J), ca.det(dF_dp), dF_dt[0] * dF_dt[1] * dF_dt[2]],
-                       ["p", "theta1", "geom"], ["J", "det_direct", "det_inverse"])
+                       ["p", "theta1", "geom", "theta1_offset"], ["J", "det_direct", "det_inverse"])
 
 
 def _fk() -> ca.Function:
     """The runtime's damped Newton step (model.fk_step_unrolled, with FK_HALVINGS step lengths)
     FK_STEPS times, for a bounded time; none once the residual is below FK_TOL or no length lowers
     it; in units of the robot's size, as the runtime. A start where F is undefined is not moved."""
-    p0, theta1, geom = ca.SX.sym("p0", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM)
+    p0, theta1, geom, offset = (ca.SX.sym("p0", 3), ca.SX.sym("theta1", 3), ca.SX.sym("geom", N_GEOM),
+                                ca.SX.sym("theta1_offset", LEGS))
     s = model.geometry_scale(geom)
-    x, c = model.fk_state(p0 / s, theta1, geom / s, _WRIST, FK_STEPS, pull=False)
+    x, c = model.fk_state(p0 / s, theta1 + offset, scaled_geometry(geom, s), _WRIST, FK_STEPS, pull=False)
     step = model.fk_step_unrolled(FK_HALVINGS)
     for _ in range(FK_STEPS):
         x = step(x, c)
     p, r = ca.cse([x[:3] * s, x[3]])  # the steps share sin θ1, cos θ1 and the geometry terms
-    return ca.Function("rrrt_fk", [p0, theta1, geom], [p, r, r <= FK_TOL],
-                       ["p0", "theta1", "geom"], ["p", "residual", "status"])
+    return ca.Function("rrrt_fk", [p0, theta1, geom, offset], [p, r, r <= FK_TOL],
+                       ["p0", "theta1", "geom", "theta1_offset"], ["p", "residual", "status"])
 
 
 def _dynamics_status(p: ca.SX, params: ca.SX, closure: ca.SX) -> ca.SX:
@@ -166,6 +182,10 @@ def _dynamics(reactions: bool, friction: bool) -> ca.Function:
     outs = dict(zip(f.name_out(), f.call(args)))
     status = _dynamics_status(p, params, outs["closure"])
     names = [name for name, _ in OUTPUTS] if reactions else ["tau"]
+    if reactions:  # its joint angles are the API's: θ1 commanded
+        offset = ca.SX.sym("theta1_offset", LEGS)
+        inputs, names_in = inputs + [offset], names_in + ["theta1_offset"]
+        outs["q"] = ca.horzcat(_commanded(outs["q"][:, 0], offset), outs["q"][:, 1:])
     return ca.Function("rrrt_inverse_dynamics" + ("_reactions" if reactions else ""),
                        inputs, [_flat(outs[n]) for n in names] + [status], names_in, names + ["status"])
 
@@ -184,16 +204,16 @@ def docs() -> dict[str, tuple[str, dict[str, str], dict[str, str]]]:
     return {
         "rrrt_ik": (
             "Inverse kinematics of one pose: theta1 of every leg on both elbow branches (cos theta3 >= 0).",
-            {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT},
-            {"theta1": "theta1 of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), [2k+1] elbow - (theta2 < 0); "
-                       "rad in (-pi, pi]; NaN where the leg cannot reach",
+            {"p": "platform centre (x, y, z), m", "geom": _GEOM_TEXT, "theta1_offset": _OFFSET_TEXT},
+            {"theta1": "commanded theta1 (true - theta1_offset) of leg k (k = 0, 1, 2): [2k] elbow + (theta2 >= 0), "
+                       "[2k+1] elbow - (theta2 < 0); rad in (-pi, pi]; NaN where the leg cannot reach",
              "status": "per leg: 0 unreachable or p below the base (p3 <= 0: the mirror assembly, outside the "
                        f"workspace), 1 reachable, 2 singular (the branches merge: the leg is {INVERSE_SINGULARITY})"}),
         "rrrt_jacobian": (
             "Jacobian thetadot1 = J pdot at a pose and its actuated angles (any elbow branch, cos theta3 >= 0), "
             "with the singularity measures.",
-            {"p": "platform centre, m", "theta1": "actuated angles of the legs (e.g. from rrrt_ik), rad",
-             "geom": _GEOM_TEXT},
+            {"p": "platform centre, m", "theta1": "commanded actuated angles of the legs (e.g. from rrrt_ik), rad",
+             "geom": _GEOM_TEXT, "theta1_offset": _OFFSET_TEXT},
             {"J": "3x3 row-major, J[3i + j] = d thetadot1_i / d pdot_j, rad/m; not finite where det_inverse = 0",
              "det_direct": "det dF/dp, m^3: zero at a direct (parallel, FK) singularity",
              "det_inverse": "prod_k dF_k/dtheta1_k, m^6: zero at an inverse (serial, IK) singularity"}),
@@ -202,9 +222,10 @@ def docs() -> dict[str, tuple[str, dict[str, str], dict[str, str]]]:
             f"(cos theta3 >= 0); each step takes the longest of the lengths 1, 1/2, ..., 2^-{FK_HALVINGS - 1} that "
             "lowers max |F|, and none once converged.",
             {"p0": "start, m, with |y_k| < L3 on every leg (e.g. the previous solution)",
-             "theta1": "actuated angles, rad", "geom": _GEOM_TEXT},
+             "theta1": "commanded actuated angles, rad", "geom": _GEOM_TEXT, "theta1_offset": _OFFSET_TEXT},
             {"p": "platform centre, m (p0 if no step lowered the residual)",
-             "residual": "max_k |F_k| / s^2 at p, dimensionless, s = L1 + L2 + max L3 + R + r; "
+             "residual": "max_k |F_k| / s^2 at p, dimensionless, s = the sum over L1, L2, L3, R, r of each "
+                         "one's largest value over the legs; "
                          "+inf where F is undefined",
              "status": f"1 converged (residual <= {FK_TOL:g}), 0 not converged"}),
         "rrrt_inverse_dynamics": (
@@ -216,7 +237,7 @@ def docs() -> dict[str, tuple[str, dict[str, str], dict[str, str]]]:
             "Inverse dynamics at one state, every output (elbow +, cos theta3 >= 0 on every leg). Per-joint rows "
             "are leg * 5 + joint, per-link rows leg * 3 + link (0-based).",
             {"p": "platform centre, m", "pd": "platform velocity, m/s", "pdd": "platform acceleration, m/s^2",
-             "params": _PARAMS_TEXT, "friction": _FRICTION_TEXT},
+             "params": _PARAMS_TEXT, "friction": _FRICTION_TEXT, "theta1_offset": _OFFSET_TEXT},
             {**_reaction_docs(), "status": _ID_STATUS}),
     }
 
@@ -226,7 +247,7 @@ _BUILDERS = {"rrrt_ik": lambda friction: _ik(), "rrrt_jacobian": lambda friction
              "rrrt_fk": lambda friction: _fk(),
              "rrrt_inverse_dynamics": lambda friction: _dynamics(False, friction),
              "rrrt_inverse_dynamics_reactions": lambda friction: _dynamics(True, friction)}
-_PARAMETER_INPUTS = ("geom", "params", "friction")
+_PARAMETER_INPUTS = ("geom", "theta1_offset", "params", "friction")
 
 
 def _ascii(text: str) -> str:
@@ -242,7 +263,7 @@ def functions(robot: Robot, parameters: str = "baked") -> dict[str, ca.Function]
     with `baked`, the robot's numbers replace geom and params."""
     if parameters not in PARAMETER_MODES:
         raise InputError(f"parameters must be one of {', '.join(PARAMETER_MODES)}, got {parameters!r}")
-    values = {"geom": robot.geometry.vector()}
+    values = {"geom": robot.geometry.vector(), "theta1_offset": robot.geometry.theta1_offset}
     if robot.inertial is not None:
         robot.explicit_friction("the C export")
         values.update(params=parameter_vector(robot), friction=friction_vector(robot))
@@ -294,11 +315,17 @@ def _params_layout() -> list[str]:
     per_leg = [f"[{10 * (j - 1)}..{10 * j - 1}] link {j}, frame {j}: mass m (kg), first moment m c (3, kg m), inertia "
                f"about the frame's origin (6: xx yy zz xy xz yz, kg m^2)" for j in (1, 2, 3)]
     start = PARAMETER_NAMES.index("leg1_m1")
+    blocks = {name: (PARAMETER_NAMES.index(names[0]), PARAMETER_NAMES.index(names[-1])) for name, names in PARAMETER_BLOCKS}
+
+    def at(name: str) -> str:
+        first, last = blocks[name]
+        return f"[{first}]" if first == last else f"[{first}..{last}]"
+
     return (["params layout (argument mode), 0-based; rrrt_runtime.parameter_vector(robot) fills it:",
-             "  [0..6]   geom: L1, L2, L3_1, L3_2, L3_3, R, r (m)",
-             "  [7]      mass of the platform, kg",
-             "  [8..10]  gravity, base frame, m/s^2",
-             "  [11..13] external force on the platform at its centre, base frame, N",
+             f"  {at('geom')} geom: {', '.join(GEOMETRY)} (lengths m, phi_k rad)",
+             f"  {at('platform')} mass of the platform, kg",
+             f"  {at('gravity')} gravity, base frame, m/s^2",
+             f"  {at('force')} external force on the platform at its centre, base frame, N",
              f"  [{start} + {N_LEG_INERTIAL} (k - 1) ..] leg k = 1, 2, 3, {N_LEG_INERTIAL} values each "
              "(barycentric: the torques are linear in them):"]
             + [f"    {line}" for line in per_leg]
@@ -321,8 +348,9 @@ def _mode_text(robot: Robot, parameters: str) -> str:
     if parameters == "baked":
         return "baked: the robot's numbers are constants in the code"
     if robot.inertial is None:
-        return "argument: the geometry (geom) is an input"
-    return "argument: the geometry (geom), the dynamics parameters (params) and the friction are inputs"
+        return "argument: the geometry (geom) and the encoder offsets (theta1_offset) are inputs"
+    return ("argument: the geometry (geom), the encoder offsets (theta1_offset), the dynamics parameters (params) and "
+            "the friction are inputs")
 
 
 def _header(robot: Robot, parameters: str, funcs: dict[str, ca.Function], declarations: str) -> str:
@@ -334,8 +362,9 @@ def _header(robot: Robot, parameters: str, funcs: dict[str, ca.Function], declar
              *([left_out, "Lengths are in the robot's own unit (need not be m, which the descriptions below say)."]
                if left_out else []),
              f"Parameters {_mode_text(robot, parameters)}.",
-             f"Robot: L1 = {g.L1!r}, L2 = {g.L2!r}, L3 = {list(g.L3)!r}, R = {g.R!r}, r = {g.r!r} "
-             f"{'(its length unit)' if left_out else 'm'}.",
+             f"Robot, legs 1..3: L1 = {list(g.L1)!r}, L2 = {list(g.L2)!r}, L3 = {list(g.L3)!r}, R = {list(g.R)!r}, "
+             f"r = {list(g.r)!r} {'(its length unit)' if left_out else 'm'}; phi = {list(g.phi)!r} rad; "
+             f"theta1_offset = {list(g.theta1_offset)!r} rad.",
              "",
              "Calling convention (CasADi's): int f(const casadi_real **arg, casadi_real **res, casadi_int *iw,",
              "casadi_real *w, int mem) returns 0 on success. Size arg, res, iw and w by f_work (or the",
@@ -576,15 +605,18 @@ def _example(robot: Robot, parameters: str) -> str:
         text = text.replace(key, parts[robot.inertial is not None])
     if parameters == "baked":
         return text.replace("@PARAMETERS@", "").replace("@IK_INPUTS@", "x").replace("@ID_INPUTS@", "x, x + 3, x + 6")
+    offsets = (f"static const casadi_real theta1_offset[{LEGS}] = {{\n"
+               f"{_initialiser(robot.geometry.theta1_offset)}}};\n")
     if robot.inertial is None:
-        constants = (f"\n/* The robot's geometry (layout in rrrt.h). */\nstatic const casadi_real geom[{N_GEOM}] = {{\n"
+        constants = ("\n/* The robot's geometry and encoder offsets (layouts in rrrt.h). */\n"
+                     f"static const casadi_real geom[{N_GEOM}] = {{\n"
                      f"{_initialiser(robot.geometry.vector())}}};\n")
-        return text.replace("@PARAMETERS@", constants).replace("@IK_INPUTS@", "x, geom")
-    constants = ("\n/* The robot's dynamics parameters and friction (layouts in rrrt.h); the geometry is the "
+        return text.replace("@PARAMETERS@", constants + offsets).replace("@IK_INPUTS@", "x, geom, theta1_offset")
+    constants = ("\n/* The robot's dynamics parameters, friction and encoder offsets (layouts in rrrt.h); the geometry is the "
                  f"first {N_GEOM} parameters. */\nstatic const casadi_real params[{N_PARAMS}] = {{\n"
                  f"{_initialiser(parameter_vector(robot))}}};\n"
                  f"static const casadi_real friction[{N_FRICTION}] = {{\n{_initialiser(friction_vector(robot))}}};\n")
-    return (text.replace("@PARAMETERS@", constants).replace("@IK_INPUTS@", "x, params")
+    return (text.replace("@PARAMETERS@", constants + offsets).replace("@IK_INPUTS@", "x, params, theta1_offset")
             .replace("@ID_INPUTS@", "x, x + 3, x + 6, params, friction"))
 
 
@@ -593,10 +625,11 @@ def _readme(robot: Robot, parameters: str) -> str:
     if parameters == "baked":
         mode = "baked: the robot's numbers are constants in the code; export again to change them."
     elif left_out:
-        mode = ("argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7; `example.c` "
-                "holds this robot's).")
+        mode = (f"argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` ({N_GEOM}) and the "
+                f"encoder offsets `theta1_offset` ({LEGS}; `example.c` holds this robot's).")
     else:
-        mode = ("argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` (7), the "
+        mode = (f"argument: `rrrt_ik`, `rrrt_jacobian` and `rrrt_fk` take the geometry `geom` ({N_GEOM}) and the "
+                f"encoder offsets `theta1_offset` ({LEGS}), the "
                 f"dynamics functions the parameter vector `params` ({N_PARAMS}) and the friction `friction` "
                 f"({N_FRICTION}; their layouts are in `rrrt.h`, and `example.c` holds this robot's).")
     return (_README.replace("@ROBOT@", robot.name).replace("@VERSION@", __version__).replace("@MODE@", parameters)

@@ -4,7 +4,9 @@
 
 - leg k (k = 1, 2, 3): bodies `leg{k}_link1` .. `leg{k}_link5` with hinges `leg{k}_theta1` ..
   `leg{k}_theta5` about their z axes, each body's frame the D-H frame j of spec §2 (Rz(phi_k) A1 ..
-  A5; the constant parts taken from the generated leg_frames at q = 0). Body 4 is the Hooke cross,
+  A5 with leg k's own geometry; the constant parts taken from the generated leg_frames at the
+  joints' zeros). `leg{k}_theta1` is the commanded angle, as everywhere in rrrt: its zero is the
+  encoder's, at the true angle theta1_offset_k. Body 4 is the Hooke cross,
   body 5 the platform-side fork; site `leg{k}_hooke` is at the Hooke centre in frame 5.
 - `platform`: three slides `platform_x`, `platform_y`, `platform_z` along the base axes, so
   qpos = p. Slides rather than a free joint because the platform only translates: a free body
@@ -42,7 +44,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 from numpy.typing import ArrayLike
 
-from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
+from rrrt_runtime._generated.layout import ACTUATED, JOINT_COUNT, LEGS
 
 from ..analysis.structure import leg_frames
 from ..core.errors import InputError, instance
@@ -50,7 +52,7 @@ from ..core.files import check_output
 from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
 from ..model.dynamics import link_parameters
-from ..model.robot import PHI, Robot
+from ..model.robot import Robot
 from ..model.trajectory import circle
 from .c import output_path, write_files
 
@@ -96,8 +98,12 @@ def home_configuration(robot: Robot, pose: ArrayLike | None = None) -> tuple[Flo
 
 
 def joint_offsets(robot: Robot, k: int) -> list[FloatArray]:
-    """Frames 1..6 of leg k (0-based) relative to their parents at q = 0: Rz(phi_k) A1(0), A2(0), .., A6."""
-    T = leg_frames(robot, np.zeros(5), k)
+    """Frames 1..6 of leg k (0-based) relative to their parents at the joints' zeros: Rz(phi_k)
+    A1(theta1_offset_k), A2(0), .., A6. θ1's zero is the encoder's, so that the exported joint
+    angle is the commanded one, as the runtime's (true θ1 = commanded + offset)."""
+    zero = np.zeros(JOINT_COUNT)
+    zero[ACTUATED] = robot.geometry.theta1_offset[k]
+    T = leg_frames(robot, zero, k)
     return [T[0]] + [np.linalg.solve(T[j - 1], T[j]) for j in range(1, 6)]
 
 
@@ -169,10 +175,10 @@ def mjcf(robot: Robot, pose: ArrayLike | None = None) -> str:
         ET.SubElement(platform, "joint", name=f"platform_{name}", type="slide", axis=xml_numbers(axis))
     # It only translates: its rotational inertia never matters (spec §6).
     _inertial(platform, robot.require_inertial().platform_mass, np.zeros(3), np.zeros((3, 3)))
-    ET.SubElement(platform, "geom", type="cylinder", size=xml_numbers([robot.geometry.r, LINK_RADIUS / 2]))
+    ET.SubElement(platform, "geom", type="cylinder", size=xml_numbers([max(robot.geometry.r), LINK_RADIUS / 2]))
     equality, actuator = ET.SubElement(root, "equality"), ET.SubElement(root, "actuator")
     for k in range(LEGS):
-        hooke = leg_frames(robot, q[k], k)[4]  # frame 5 at home, in the base frame
+        hooke = leg_frames(robot, kin.true_joints(robot, q)[k], k)[4]  # frame 5 at home, in the base frame
         site = ET.SubElement(platform, "site", name=f"platform_leg{k + 1}")
         _frame(site, np.vstack([np.hstack([hooke[:3, :3], (hooke[:3, 3] - p)[:, None]]), [0, 0, 0, 1]]))
         ET.SubElement(equality, "weld", name=f"leg{k + 1}_closure", site1=f"leg{k + 1}_hooke",
@@ -182,7 +188,7 @@ def mjcf(robot: Robot, pose: ArrayLike | None = None) -> str:
     ET.SubElement(ET.SubElement(root, "keyframe"), "key", name="home", qpos=xml_numbers(np.concatenate([q.ravel(), p])))
     ET.indent(root)
     comment = (f"<!-- rrrt: the 3-RRRT robot '{robot.name}' for MuJoCo (rrrt_runtime.export.mjcf). "
-               f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(PHI))} deg; SI units; keyframe home at p = {xml_numbers(p)} m. "
+               f"Legs at phi = {', '.join(f'{d:g}' for d in np.degrees(robot.geometry.phi))} deg; SI units; keyframe home at p = {xml_numbers(p)} m. "
                f"Stand-ins: mass {STANDIN_MASS:g} kg where the robot has none, {STANDIN_INERTIA:g} kg m^2 "
                f"added to every principal inertia, fork inertia {FORK_INERTIA:g} kg m^2. Time step "
                f"{TIMESTEP:g} s, RK4 and weld time constant {WELD_TIMECONST:g} s (at least 2 time steps): "

@@ -1,11 +1,12 @@
-"""A robot file (TOML, docs/robot-files.md) for a design: the file it came from with the design's
-lengths, sections and gear ratio in place, so that every command reads it as that design."""
+"""A robot file (TOML, docs/robot-files.md) for a design or a calibrated robot: the file it came
+from with the robot's per-leg geometry, sections and gear ratio in place, so that every command
+reads it as that robot."""
 import json
 from collections.abc import Mapping
 from typing import Any
 
 from ..core.errors import InputError
-from ..model.robot import SHAPES, Robot
+from ..model.robot import LEG_ANGLE, LENGTHS, OFFSET, PHI, SHAPES, Robot
 
 
 def _value(v: Any) -> str:
@@ -22,14 +23,25 @@ def _value(v: Any) -> str:
     raise InputError(f"a robot file holds numbers, strings, booleans, lists and tables, got {type(v).__name__}")
 
 
+def geometry_table(robot: Robot) -> dict[str, Any]:
+    """The [geometry] table of `robot`, per leg (spec §13): a length or offset the legs share as one
+    number, else a list of one per leg; phi only where it is not the default, the offsets only where
+    one is not zero. The file reads back as the same Geometry (floats round-trip through repr)."""
+    g = robot.geometry
+    table: dict[str, Any] = {name: getattr(g, name)[0] if len(set(getattr(g, name))) == 1 else list(getattr(g, name))
+                             for name in LENGTHS}
+    if g.phi != PHI:
+        table[LEG_ANGLE] = list(g.phi)
+    if any(g.theta1_offset):
+        table[OFFSET] = g.theta1_offset[0] if len(set(g.theta1_offset)) == 1 else list(g.theta1_offset)
+    return table
+
+
 def design_robot_file(source: Mapping[str, Any], robot: Robot, header: str) -> str:
     """The TOML text of robot file `source` (a parsed robot file) with the geometry, sections and
     drive gear ratio of `robot` (the design), opened by `header` (comment lines, without '#')."""
     data = {section: dict(body) for section, body in source.items()}
-    g = robot.geometry
-    data["geometry"] = {"L1": g.L1, "L2": g.L2, "L3": g.L3[0] if len(set(g.L3)) == 1 else list(g.L3),
-                        "R": g.R, "r": g.r, **{k: v for k, v in data.get("geometry", {}).items()
-                                                 if k not in ("L1", "L2", "L3", "R", "r")}}
+    data["geometry"] = geometry_table(robot)
     if robot.sections is not None:
         data["sections"] = {f"link{i + 1}": {"shape": s.shape, **dict(zip(SHAPES[s.shape], s.dims))}
                             for i, s in enumerate(robot.sections)}

@@ -3,8 +3,9 @@
 URDF describes trees only, so the three loops stay open and their closure frames are named:
 
 - `base` (the base frame); leg k (k = 1, 2, 3): continuous joints `leg{k}_theta1` .. `leg{k}_theta5`
-  about z, links `leg{k}_link1` .. `leg{k}_link5` with the D-H frames of spec §2 (the constant
-  parts from the generated leg_frames at q = 0, as in the MJCF export), and a fixed child link
+  about z, links `leg{k}_link1` .. `leg{k}_link5` with the D-H frames of spec §2 and leg k's own
+  geometry (the constant parts from the generated leg_frames at the joints' zeros, as in the MJCF
+  export: `leg{k}_theta1` is the commanded angle, zero at the true angle theta1_offset_k), and a fixed child link
   `leg{k}_hooke` at the Hooke centre (frame 5);
 - the platform: prismatic joints `platform_x`, `platform_y`, `platform_z` along the base axes
   (links `platform_x_link`, `platform_y_link`, then `platform` at p, base-aligned), and a fixed
@@ -31,7 +32,7 @@ from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 from ..core.errors import instance
 from ..core.files import check_output
 from ..core.types import FloatArray, StrPath
-from ..model.robot import PHI, Robot
+from ..model.robot import Robot
 from .c import output_path, write_files
 from .mjcf import LINK_RADIUS, LinkInertial, xml_numbers, joint_offsets, link_inertials
 
@@ -116,7 +117,7 @@ def urdf(robot: Robot) -> str:
     for k in range(LEGS):
         # Frame 6 of leg k is at p with orientation P Rz(phi_k) (spec §2); frame 5 = frame 6 A6⁻¹.
         frame6 = np.eye(4)
-        frame6[:3, :3] = PLATFORM_ROTATION @ _rz(PHI[k])
+        frame6[:3, :3] = PLATFORM_ROTATION @ _rz(robot.geometry.phi[k])
         _link(root, f"platform_leg{k + 1}")
         _joint(root, f"platform_leg{k + 1}_fixed", "fixed", "platform", f"platform_leg{k + 1}",
                frame6 @ np.linalg.inv(joint_offsets(robot, k)[5]))

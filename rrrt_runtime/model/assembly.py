@@ -1,9 +1,10 @@
 """Robot-level CasADi Functions assembled from the generated leg functions, built once per process.
 
-Geometry input `geom` = [L1, L2, L3_1, L3_2, L3_3, R, r] (Geometry.vector()); per-leg outputs are
-rows (leg 1, 2, 3).
+Geometry input `geom` = GEOMETRY, each leg's L1, L2, L3, R, r, phi (Geometry.vector()); per-leg
+outputs are rows (leg 1, 2, 3). Angles are the joints' true ones (encoder offsets are the API's).
 """
-from functools import cache
+import operator
+from functools import cache, reduce
 
 import casadi as ca
 import numpy as np
@@ -14,7 +15,7 @@ from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, JOINT_COUNT, 
 from ..core.tolerances import FK_TOL, REACH_TOL, SINGULAR_TOL
 from ..core.types import Symbolic
 from .feasibility import above_base
-from .robot import L3_ENTRIES, leg_entries
+from .robot import LENGTHS, leg_entries, leg_slice
 
 
 def leg_geometry(geom: Symbolic, k: int) -> Symbolic:
@@ -34,13 +35,10 @@ def leg_function(name: str) -> ca.Function:
 
 
 def geometry_scale(geom: Symbolic) -> Symbolic:
-    """L1 + L2 + max L3 + R + r of a geometry vector (CasADi): Geometry.scale, summed in the same
-    order, so that computations in units of the robot's size round alike everywhere."""
-    L3 = geom[L3_ENTRIES.start]
-    for k in range(1, LEGS):
-        L3 = ca.fmax(L3, geom[L3_ENTRIES.start + k])
-    return geom[GEOMETRY.index("L1")] + geom[GEOMETRY.index("L2")] + L3 + geom[GEOMETRY.index("R")] \
-        + geom[GEOMETRY.index("r")]
+    """The sum of each length's largest value over the legs of a geometry vector (CasADi):
+    Geometry.scale, summed in the same order, so that computations in units of the robot's size
+    round alike everywhere."""
+    return reduce(operator.add, [ca.mmax(geom[leg_slice(name)]) for name in LENGTHS])
 
 
 @cache
@@ -288,7 +286,7 @@ def fk_measures(p: ca.SX, theta1: ca.SX, geom: ca.SX, wrist: ca.SX) -> tuple[ca.
     _, dF_dp, dF_dt = robot_fk_constraint()(p, theta1, geom, wrist)
     norms = ca.sqrt(ca.sum2(dF_dp ** 2))
     direct = ca.fabs(ca.det(dF_dp / ca.repmat(norms, 1, 3)))
-    ratios = ca.fabs(dF_dt) / (geom[GEOMETRY.index("L1")] * norms)
+    ratios = ca.fabs(dF_dt) / (geom[leg_slice("L1")] * norms)
     # Any NaN makes the measure 0, as NumPy's min would propagate it (C's fmin would not).
     defined = ca.logic_and(ca.logic_and(ratios[0] == ratios[0], ratios[1] == ratios[1]), ratios[2] == ratios[2])
     inverse = ca.if_else(defined, ca.fmin(ca.fmin(ratios[0], ratios[1]), ratios[2]), 0)

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 
 from ..core.types import FloatArray, Symbolic
 
-from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, INERTIAL, JOINT_COUNT, LEGS, LINK_COUNT
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, INERTIAL, JOINT_COUNT, LEG_ANGLE, LEGS, LINK_COUNT
 
 from ..compute.batch import Batch
 from ..core.defaults import FRICTION_MAX_ITER
@@ -33,8 +33,9 @@ from .assembly import leg_function, leg_geometry
 from .drives import MotorOutputs, motor_outputs
 from .energy import energies, integration_errors, trapezoid_weights
 from .feasibility import require_clear_of_parallel, require_regular
-from .kinematics import as_branch, inverse_kinematics, inverse_kinematics_batch
-from .robot import PHI, Drive, Friction, Inertial, Robot, beam_inertial, link_lengths, section_slices_of, section_vector
+from .kinematics import as_branch, commanded_theta1, inverse_kinematics, inverse_kinematics_batch
+from .robot import (Drive, Friction, Inertial, Robot, beam_inertial, leg_slice, link_lengths, section_slices_of,
+                    section_vector)
 from .trajectory import Trajectory
 
 #: The layout of the dynamics' `params` input, block by block: (block, names of its entries).
@@ -66,7 +67,7 @@ def parameter_vector(robot: Robot, geom: ArrayLike | None = None, dims: ArrayLik
     ----------
     robot : Robot
         A robot with inertial data.
-    geom : array_like or casadi.SX or casadi.MX, shape (7,), optional
+    geom : array_like or casadi.SX or casadi.MX, shape (len(GEOMETRY),), optional
         The lengths (default the robot's); the slender-rod defaults of the COMs and inertias follow
         them, so the optimiser can differentiate through them.
     dims : array_like or casadi.SX or casadi.MX, optional
@@ -141,7 +142,7 @@ def _parameter_function(inertial: Inertial, gravity: tuple[float, ...], platform
         _, density, given = derived
         for j, shape in enumerate(shapes):
             beams[j] = (shape, dims[slices[j]])
-            L = link_lengths(geom, 0)[j]  # the legs share link3's mass: one L3 (Robot checks)
+            L = link_lengths(geom, 0)[j]  # the legs share the link's mass: one length (Robot checks)
             mass = beam_inertial(shape, beams[j][1], density, L, given[j][0])[0]  # type: ignore[arg-type]  # an SX vector indexes like a sequence
             for k in range(LEGS):
                 m[k][j], com_of[k][j], inertia_of[k][j] = mass, given[j][1], given[j][2]
@@ -180,7 +181,7 @@ OUTPUTS = (
     # name, rows x cols per sample, meaning
     ("tau", "actuator torques τ_k (3), N·m"),
     ("power", "drive powers P_k = τ_k θ̇_k1 (3), W"),
-    ("q", "joint angles (leg x joint, 3x5), rad"),
+    ("q", "joint angles (leg x joint, 3x5), rad; θ1 the commanded angle (true θ1 − theta1_offset)"),
     ("qd", "joint velocities (3x5), rad/s"),
     ("qdd", "joint accelerations (3x5), rad/s²"),
     ("tau_joint", "torque about every joint axis (3x5), N·m; joints 2-5 are passive: zero, or their friction"),
@@ -240,8 +241,8 @@ def inverse_dynamics_function(friction: bool = False) -> ca.Function:
         particular.append(A.T @ ca.solve(A @ A.T, beta))
         null.append(ca.cross(A[0, :].T, A[1, :].T))
         legs.append((q, qd, qdd, axis, out, tau_f, hooke_moment))
-    r = geom[GEOMETRY.index("r")]
-    arms = [ca.vertcat(r * np.cos(phi), r * np.sin(phi), 0) for phi in PHI]  # Hooke centre − p
+    r, phi = geom[leg_slice("r")], geom[leg_slice(LEG_ANGLE)]
+    arms = [ca.vertcat(r[k] * ca.cos(phi[k]), r[k] * ca.sin(phi[k]), 0) for k in range(LEGS)]  # Hooke centre − p
     axes = [leg[3] for leg in legs]  # unit vectors already
     closure = ca.fabs(ca.vertcat(
         ca.dot(null[0], ca.cross(null[1], null[2])) / (ca.norm_2(null[0]) * ca.norm_2(null[1]) * ca.norm_2(null[2])),
@@ -377,6 +378,8 @@ def _solve(robot: Robot, P: FloatArray, PD: FloatArray, PDD: FloatArray, branch:
         values, iterations = _solve_with_friction(robot.friction, names, P, PD, PDD, params, branch, where, threads)
     require_clear_of_parallel(values["closure"], where)
     _check_finite(values, where)
+    if "q" in values:  # the API's θ1 is the commanded angle (kinematics), the model's the true one
+        values["q"][..., 0] = commanded_theta1(robot, values["q"][..., 0])
     return values, iterations
 
 

@@ -2,7 +2,10 @@
 
 Conventions (spec §2-4): joint vector q = (θ1..θ5) per leg, angles in radians in (−π, π];
 branch signs per leg: elbow = +1 takes θ2 ≥ 0 (the default), wrist = +1 takes cos θ3 ≥ 0
-(the thesis's only choice).
+(the thesis's only choice). The actuated angle θ1 this module takes and returns is the commanded
+one, the encoder's reading: the joint's true angle is θ1 + theta1_offset of the leg (spec §13;
+Geometry.theta1_offset, 0 by default). θ2..θ5 are true angles; the model's CasADi functions
+(assembly) take true angles throughout (true_joints converts).
 
 The kinematics is homogeneous in length: the generated functions see positions and geometry in
 units of the robot's size (Geometry.scale), so squared and fourth powers of lengths neither
@@ -23,7 +26,7 @@ from ..core.errors import ConvergenceError, InputError, Topic, UnreachableError,
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND
 from . import assembly as model
 from .feasibility import LegStatus, require_above_base, why_unreachable
-from .robot import PHI, Robot
+from .robot import Robot, scaled_geometry
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,30 @@ def _unit(robot: Robot) -> tuple[float, FloatArray]:
     """(s, geometry vector / s): the robot's size (Geometry ensures it is >= MIN_ROBOT_SIZE) and its
     geometry in units of it."""
     s = robot.geometry.scale
-    return s, robot.geometry.vector() / s
+    return s, scaled_geometry(robot.geometry.vector(), s)
+
+
+def _wrap(angle: FloatArray) -> FloatArray:
+    """Angles into (−π, π], as the IK gives them (an angle there is returned unchanged)."""
+    return angle - 2 * np.pi * np.ceil((angle - np.pi) / (2 * np.pi))
+
+
+def commanded_theta1(robot: Robot, theta1: FloatArray) -> FloatArray:
+    """The commanded actuated angles (in (−π, π]) of true ones θ1 (..., 3): θ1 − theta1_offset."""
+    offset = np.asarray(robot.geometry.theta1_offset)
+    return _wrap(theta1 - offset) if offset.any() else theta1
+
+
+def true_theta1(robot: Robot, theta1: FloatArray) -> FloatArray:
+    """The true actuated angles of commanded ones θ1 (..., 3): θ1 + theta1_offset."""
+    return theta1 + np.asarray(robot.geometry.theta1_offset)
+
+
+def true_joints(robot: Robot, q: FloatArray) -> FloatArray:
+    """Joint angles q (..., 3, 5) of the API (θ1 commanded) as the model's: θ1 true (a copy)."""
+    q = np.array(q, dtype=float)
+    q[..., 0] = true_theta1(robot, q[..., 0])
+    return q
 
 
 @cache
@@ -155,7 +181,9 @@ def inverse_kinematics(robot: Robot, p: ArrayLike, negative_cos3: bool = False, 
         branches, singular, reasons = [], False, []
         for (e, w), (q, reach, status) in zip(combos, solved):
             if status[k] >= LegStatus.REACHABLE:
-                branches.append(Branch(e, w, q[k].copy()))
+                qk = q[k].copy()
+                qk[0] = commanded_theta1(robot, q[:, 0])[k]
+                branches.append(Branch(e, w, qk))
                 singular |= bool(status[k] >= LegStatus.SINGULAR)
             elif e == 1:
                 reasons.append(why_unreachable(robot, p, k, reach[k, 0], reach[k, 1], w))
@@ -232,6 +260,8 @@ def inverse_kinematics_batch(robot: Robot, P: ArrayLike, elbow: ArrayLike = (1, 
     branch = np.array([as_signs("elbow", elbow), as_signs("wrist", wrist)])
     s, geom = _unit(robot)
     q, status = _ik_batch()(P, s, geom, branch, threads=threads, out=out)
+    if any(robot.geometry.theta1_offset):
+        q[..., 0] = commanded_theta1(robot, q[..., 0])
     return IKBatch(q, status >= LegStatus.REACHABLE, status >= LegStatus.SINGULAR)
 
 
@@ -295,7 +325,7 @@ def as_angles(theta1: ArrayLike) -> FloatArray:
 def default_guess(robot: Robot) -> FloatArray:
     """The platform above the base, legs half folded: the assembly mode a user usually means."""
     g = robot.geometry
-    return np.array([0.0, 0.0, 0.75 * (g.L1 + g.L2 + min(g.L3))])
+    return np.array([0.0, 0.0, 0.75 * min(a + b + c for a, b, c in zip(g.L1, g.L2, g.L3))])
 
 
 def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None = None, wrist: ArrayLike = (1, 1, 1),
@@ -338,7 +368,8 @@ def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None 
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
     guess = default_guess(robot) if guess is None else as_pose(guess, "guess")
-    P, res, iters, direct, inverse = _newton(robot, theta1[None], guess[None], wrist, _count("max_iter", max_iter, 1))
+    P, res, iters, direct, inverse = _newton(robot, true_theta1(robot, theta1)[None], guess[None], wrist,
+                                             _count("max_iter", max_iter, 1))
     if not res[0] <= FK_TOL:
         raise ConvergenceError(
             f"forward kinematics did not converge from guess {guess.tolist()} for θ1 = "
@@ -350,12 +381,12 @@ def forward_kinematics(robot: Robot, theta1: ArrayLike, guess: ArrayLike | None 
 
 def fk_starts(robot: Robot, starts_per_axis: int) -> FloatArray:
     """forward_kinematics_all's starts (M, 3): a grid filling the prism where every leg's sideways
-    offset |y_k| < L3 (F is defined there), z from -s to s (s = L1 + L2 + max L3)."""
+    offset |y_k| < L3_k (F is defined there), z from -s to s (s = Geometry.reach)."""
     g = robot.geometry
-    s = g.L1 + g.L2 + max(g.L3)
+    s = g.reach
     a = 2 * min(g.L3) / np.sqrt(3)
     xy = np.stack(np.meshgrid(*[np.linspace(-a, a, starts_per_axis)] * 2, indexing="ij"), -1).reshape(-1, 2)
-    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in PHI]).T)
+    offsets = np.abs(xy @ np.array([[-np.sin(ph), np.cos(ph)] for ph in g.phi]).T)
     xy = xy[(offsets < np.array(g.L3)).all(axis=1)]
     z = np.linspace(-s, s, 2 * starts_per_axis + 1)
     return np.column_stack([np.tile(xy, (len(z), 1)), np.repeat(z, len(xy))])  # xy at each z in turn
@@ -389,9 +420,9 @@ def forward_kinematics_all(robot: Robot, theta1: ArrayLike, wrist: ArrayLike = (
     instance("robot", robot, Robot)
     theta1, wrist = as_angles(theta1), as_signs("wrist", wrist)
     starts = fk_starts(robot, _count("starts_per_axis", starts_per_axis, 2))
-    s = robot.geometry.L1 + robot.geometry.L2 + max(robot.geometry.L3)
-    P, res, iters, direct, inverse = _newton(robot, np.repeat(theta1[None], len(starts), 0), starts, wrist,
-                                             FK_MAX_ITER)
+    s = robot.geometry.reach
+    P, res, iters, direct, inverse = _newton(robot, np.repeat(true_theta1(robot, theta1)[None], len(starts), 0), starts,
+                                             wrist, FK_MAX_ITER)
     ok = res <= FK_TOL
     P, res, iters, direct, inverse = P[ok], res[ok], iters[ok], direct[ok], inverse[ok]
     found: list[FKSolution] = []
@@ -439,12 +470,13 @@ def forward_kinematics_trajectory(robot: Robot, theta1: ArrayLike, p0: ArrayLike
     theta1 = finite_array("actuated-angle samples θ1 (rad)", theta1, (None, LEGS))
     wrist, steps = as_signs("wrist", wrist), _count("steps", steps, 1)
     s, geom = _unit(robot)
-    P, F = _tracker(steps).scan(as_pose(p0, "p0") / s, theta1, geom, np.asarray(wrist, dtype=float))
+    true = true_theta1(robot, theta1)
+    P, F = _tracker(steps).scan(as_pose(p0, "p0") / s, true, geom, np.asarray(wrist, dtype=float))
     P = P * s
     res = np.abs(F).max(axis=1)  # F in units of the robot's size: the scaled residual
     for i in np.flatnonzero(~(res <= FK_TOL)):
         start = P[i - 1] if i > 0 else as_pose(p0, "p0")
-        Pi, ri, *_ = _newton(robot, theta1[i][None], start[None], wrist, FK_MAX_ITER)
+        Pi, ri, *_ = _newton(robot, true[i][None], start[None], wrist, FK_MAX_ITER)
         if not ri[0] <= FK_TOL:
             raise ConvergenceError(f"forward kinematics lost track at sample {i + 1} of {len(theta1)} (θ1 = "
                                    f"{np.degrees(theta1[i]).round(6).tolist()} deg)")
@@ -497,7 +529,7 @@ def jacobian(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: Ar
     """
     elbow, wrist = as_signs("elbow", elbow), as_signs("wrist", wrist)
     sol = inverse_kinematics(robot, p, negative_cos3=bool(np.any(wrist < 0)))
-    theta1 = sol.actuated(elbow, wrist)
+    theta1 = true_theta1(robot, sol.actuated(elbow, wrist))
     wrist = np.asarray(wrist, dtype=float)
     s, geom = _unit(robot)
     _, dF_dp, dF_dt = _fk_constraint()(sol.p[None] / s, theta1, geom, wrist)

@@ -3,12 +3,14 @@
 File format (every section but [geometry] is optional; units: SI, as in every shipped robot; a
 robot for kinematics only may use any one consistent length unit):
 
-    [geometry]
+    [geometry]          # each length one number for every leg, or a list of three (legs 1..3)
     L1 = 0.4            # link 1 (actuated crank)
     L2 = 0.1            # link 2
-    L3 = 0.8            # link 3, or a list of three for per-leg values
+    L3 = [0.8, 0.81, 0.79]  # link 3, here per leg
     R = 0.4             # radius of the base joint circle
     r = 0.1             # radius of the platform joint circle
+    phi = [0.0, 2.0944, 4.1888]     # optional, rad: the legs' angles about the base z axis (default 0, 2π/3, 4π/3)
+    theta1_offset = [0.0, 0.0, 0.0]  # optional, rad: encoder zeros, true θ1 = commanded θ1 + offset (default 0)
     [masses]            # kg; needed for dynamics only
     link1 = 2.0
     link2 = 0.5
@@ -63,45 +65,61 @@ from ..core.errors import InputError, Topic, count, describe, finite_array, fini
 from ..core.files import check_input
 from ..core.tolerances import INERTIA_TOL, MAX_MAGNITUDE, MIN_ROBOT_SIZE
 
-# PHI (the legs' angular positions about the base z axis, spec §1) and LINKS come from the derivation.
+# PHI (the legs' default angular positions about the base z axis, spec §1) and LINKS come from the derivation.
+
+#: Geometry's lengths per leg, by name: LEG_GEOMETRY but the leg angle.
+LENGTHS = tuple(name for name in LEG_GEOMETRY if name != LEG_ANGLE)
+#: The actuated joint's encoder zero per leg (spec §11, §13): the true angle is the commanded one plus it.
+OFFSET = "theta1_offset"
 
 
-def _geometry_index(name: str, k: int) -> int:
-    """Index in the robot's geometry vector (GEOMETRY) of leg k's LEG_GEOMETRY entry `name`."""
-    return GEOMETRY.index(name) if name in GEOMETRY else GEOMETRY.index(f"{name}_{k + 1}")
+def leg_slice(name: str) -> slice:
+    """The entries name_1 .. name_LEGS of LEG_GEOMETRY entry `name` in the geometry vector (GEOMETRY)."""
+    return slice(GEOMETRY.index(f"{name}_1"), GEOMETRY.index(f"{name}_{LEGS}") + 1)
 
 
-#: Per leg, the geometry vector's indices of its LEG_GEOMETRY entries (None: the leg angle, PHI[k]).
-LEG_GEOMETRY_INDEX = tuple(tuple(None if name == LEG_ANGLE else _geometry_index(name, k) for name in LEG_GEOMETRY)
-                           for k in range(LEGS))
+#: Per leg, the geometry vector's indices of its LEG_GEOMETRY entries.
+LEG_GEOMETRY_INDEX = tuple(tuple(GEOMETRY.index(f"{name}_{k + 1}") for name in LEG_GEOMETRY) for k in range(LEGS))
 #: The per-leg L3 entries of the geometry vector.
-L3_ENTRIES = slice(GEOMETRY.index("L3_1"), GEOMETRY.index(f"L3_{LEGS}") + 1)
+L3_ENTRIES = leg_slice("L3")
+
+
+#: Per entry of the geometry vector, whether it is a length (else an angle, phi_k).
+LENGTH_ENTRIES = np.array([name.rpartition("_")[0] in LENGTHS for name in GEOMETRY])
+
+
+def scaled_geometry(geom: Symbolic | FloatArray, s: Any) -> Any:
+    """A geometry vector in units of the length `s`: its lengths divided by s, its angles kept
+    (NumPy, or CasADi where either is symbolic)."""
+    if isinstance(geom, (ca.SX, ca.MX)) or isinstance(s, (ca.SX, ca.MX)):
+        return ca.vertcat(*(geom[i] / s if length else geom[i] for i, length in enumerate(LENGTH_ENTRIES)))
+    g = np.asarray(geom, dtype=float)
+    return np.where(LENGTH_ENTRIES, g / s, g)
 
 
 def leg_entries(geom: Symbolic | FloatArray, k: int) -> list[Any]:
     """Leg k's LEG_GEOMETRY entries (a list) from a robot geometry vector `geom` (NumPy or CasADi)."""
-    return [PHI[k] if i is None else geom[i] for i in LEG_GEOMETRY_INDEX[k]]
+    return [geom[i] for i in LEG_GEOMETRY_INDEX[k]]
 
 
 def link_lengths(geom: Symbolic | FloatArray, k: int) -> tuple[Any, ...]:
-    """Leg k's link lengths L1, L2, L3_k, link j's along frame j's x axis (NumPy or CasADi entries)."""
+    """Leg k's link lengths L1_k, L2_k, L3_k, link j's along frame j's x axis (NumPy or CasADi entries)."""
     entries = dict(zip(LEG_GEOMETRY, leg_entries(geom, k)))
     return tuple(entries[f"L{j + 1}"] for j in range(len(LINKS)))
 
 
 def geometry_fields(geom: ArrayLike) -> dict[str, Any]:
-    """Geometry's fields from a geometry vector (GEOMETRY), the inverse of Geometry.vector()."""
+    """Geometry's fields of a geometry vector (GEOMETRY), per leg: the inverse of Geometry.vector()
+    (the encoder offsets, which are not in it, excepted)."""
     g = np.asarray(geom, dtype=float)
-    return {f.name: float(g[GEOMETRY.index(f.name)]) if f.name in GEOMETRY
-            else tuple(float(g[GEOMETRY.index(f"{f.name}_{k + 1}")]) for k in range(LEGS))  # per leg
-            for f in dataclass_fields(Geometry)}
+    return {name: tuple(float(v) for v in g[leg_slice(name)]) for name in LEG_GEOMETRY}
 
 PRESETS = ("thesis-kinematics", "thesis-dynamics", "thesis-dynamics-servo")
 #: The robot of every command that is given none (the CLI's --preset default).
 DEFAULT_PRESET = "thesis-dynamics"
 
 _SCHEMA = {
-    "geometry": ("L1", "L2", "L3", "R", "r"),
+    "geometry": LENGTHS + (LEG_ANGLE, OFFSET),
     "masses": LINKS + ("platform",),
     "centre_of_mass": LINKS,
     "inertia": LINKS,
@@ -122,44 +140,77 @@ _FRICTION_TABLES = {"actuated": ("coulomb", "viscous"), "passive": ("coulomb", "
 
 @dataclass(frozen=True)
 class Geometry:
-    """Link lengths and joint-circle radii; L3 per leg (all equal in the thesis)."""
+    """Per leg (legs 1..3, spec §11 and §13): link lengths L1, L2, L3, joint-circle radii R, r, the
+    leg's angle phi about the base z axis (rad) and the actuated joint's encoder offset (rad: the
+    true θ1 is the commanded one plus it). A length or offset given as one number is every leg's;
+    phi defaults to PHI (0, 2π/3, 4π/3), the offsets to 0. Every field is kept as a tuple of 3."""
 
-    L1: float
-    L2: float
-    L3: tuple
-    R: float
-    r: float
+    L1: Any
+    L2: Any
+    L3: Any
+    R: Any
+    r: Any
+    phi: Any = PHI
+    theta1_offset: Any = (0.0,) * LEGS
 
     def __post_init__(self) -> None:
-        L3 = self.L3 if isinstance(self.L3, (tuple, list, np.ndarray)) else (self.L3,) * LEGS
-        if len(L3) != LEGS:
-            raise InputError(f"L3 must be one number or a list of {LEGS} (one per leg), got {len(L3)} values")
-        for name in ("L1", "L2", "R", "r"):
-            object.__setattr__(self, name, _require_positive(name, getattr(self, name)))
-        object.__setattr__(self, "L3", tuple(_require_positive(f"L3 of leg {k + 1}", v) for k, v in enumerate(L3)))
+        for name in LENGTHS:
+            values = _legs_of(name, getattr(self, name), scalar=True)
+            object.__setattr__(self, name, tuple(
+                _require_positive(name if len(set(values)) == 1 else f"{name} of leg {k + 1}", v)
+                for k, v in enumerate(values)))
+        for name, what in ((LEG_ANGLE, "angle"), (OFFSET, "offset")):
+            values = _legs_of(name, getattr(self, name), scalar=name == OFFSET)
+            object.__setattr__(self, name, tuple(finite_number(f"{name} of leg {k + 1} ({what}, rad)", v, MAX_MAGNITUDE)
+                                                 for k, v in enumerate(values)))
         if self.scale < MIN_ROBOT_SIZE:
-            raise InputError(f"the robot's size L1 + L2 + max L3 + R + r = {self.scale:g} is below {MIN_ROBOT_SIZE:g}: "
-                             "the squares of its lengths underflow double precision; expected lengths in a larger unit")
+            raise InputError(f"the robot's size max L1 + max L2 + max L3 + max R + max r = {self.scale:g} is below "
+                             f"{MIN_ROBOT_SIZE:g}: the squares of its lengths underflow double precision; expected "
+                             "lengths in a larger unit")
 
     def vector(self) -> FloatArray:
-        """The geometry input of the generated functions: [L1, L2, L3_1, L3_2, L3_3, R, r]."""
+        """The geometry input `geom` of the robot's functions: GEOMETRY (L1_1, L1_2, L1_3, L2_1, ..., phi_3)."""
         return np.array([self._entry(name) for name in GEOMETRY])
 
     def _entry(self, name: str) -> float:
-        """The geometry vector's entry `name` (GEOMETRY): an attribute, or L3_k of leg k."""
-        attribute, _, leg = name.partition("_")
-        value = getattr(self, attribute)
-        return value[int(leg) - 1] if leg else value
+        """The geometry vector's entry `name` (GEOMETRY): leg k's value of the field, name_k."""
+        attribute, _, leg = name.rpartition("_")
+        return float(getattr(self, attribute)[int(leg) - 1])
 
     def leg(self, k: int) -> FloatArray:
-        """The leg input of the generated leg functions: [L1, L2, L3_k, R, r, phi_k] (k = 0, 1, 2)."""
+        """The leg input of the generated leg functions: [L1_k, L2_k, L3_k, R_k, r_k, phi_k] (k = 0, 1, 2)."""
         k = count("leg index k (0-based)", k, 0, LEGS - 1)
         return np.array(leg_entries(self.vector(), k))
 
     @property
+    def per_leg(self) -> bool:
+        """Whether the legs differ from the thesis's identical ones at PHI without offsets."""
+        return (any(len(set(getattr(self, name))) > 1 for name in LENGTHS) or self.phi != PHI
+                or any(self.theta1_offset))
+
+    @property
     def scale(self) -> float:
-        """A length of the robot's size, for tolerances that must not depend on the unit."""
-        return self.L1 + self.L2 + max(self.L3) + self.R + self.r
+        """A length of the robot's size, for tolerances that must not depend on the unit: the sum
+        of each length's largest value over the legs (L1 + L2 + L3 + R + r for identical legs)."""
+        return max(self.L1) + max(self.L2) + max(self.L3) + max(self.R) + max(self.r)
+
+    @property
+    def reach(self) -> float:
+        """The longest leg's L1 + L2 + L3: the platform is at most this far from a base joint."""
+        return max(a + b + c for a, b, c in zip(self.L1, self.L2, self.L3))
+
+
+def _legs_of(name: str, value: Any, scalar: bool) -> tuple[Any, ...]:
+    """Geometry entry `name` as LEGS values: a list of LEGS, or (where `scalar`) one for every leg."""
+    if isinstance(value, (tuple, list, np.ndarray)):
+        values = tuple(value.tolist() if isinstance(value, np.ndarray) else value)  # an entry of a list fails its check
+        if len(values) != LEGS:
+            raise InputError(f"{name} must be {'one number or ' if scalar else ''}a list of {LEGS} (one per leg, "
+                             f"legs 1..{LEGS}), got {describe(value)}")
+        return values
+    if not scalar:
+        raise InputError(f"{name} must be a list of {LEGS} values (rad, one per leg), got {describe(value)}")
+    return (value,) * LEGS
 
 
 @dataclass(frozen=True)
@@ -540,21 +591,23 @@ class Robot:
             # A copy without sections (rigid links) or without a density keeps the data last derived.
             object.__setattr__(self, "given_inertial", None)
             return
-        g = self.geometry
-        if len(set(g.L3)) > 1 and self.given_inertial[2][0] is None:  # type: ignore[index]  # called with it
-            raise InputError(f"robot '{self.name}': link3's mass cannot follow from its section with a different L3 "
-                             "per leg (the legs share their inertial data); give [masses] link3")
+        lengths = link_lengths(self.geometry.vector(), 0)
+        for j, link in enumerate(LINKS):
+            if len(set(getattr(self.geometry, f"L{j + 1}"))) > 1 and self.given_inertial[j][0] is None:  # type: ignore[index]  # called with it
+                raise InputError(f"robot '{self.name}': {link}'s mass cannot follow from its section with a different "
+                                 f"L{j + 1} per leg (the legs share their inertial data); give [masses] {link}")
         platform = 0.0 if self.inertial is None else self.inertial.platform_mass
         object.__setattr__(self, "inertial", section_inertial(self.sections, self.material.density,  # type: ignore[union-attr]
-                                                              (g.L1, g.L2, g.L3[0]), platform, self.given_inertial))
+                                                              lengths, platform, self.given_inertial))
 
     def with_sections(self, sections: tuple[Section, ...]) -> "Robot":
         """A copy with other link sections (3 Sections); derived inertial data follow them."""
         return replace(self, sections=sections)
 
     def with_geometry(self, **changes: Any) -> "Robot":
-        """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9)."""
-        values = {f: getattr(self.geometry, f) for f in ("L1", "L2", "L3", "R", "r")}
+        """A copy with some geometry replaced, e.g. robot.with_geometry(L3=0.9) (every leg's) or
+        robot.with_geometry(L1=(0.4, 0.41, 0.39)) (per leg)."""
+        values = {f.name: getattr(self.geometry, f.name) for f in dataclass_fields(Geometry)}
         unknown = [name for name in changes if name not in values]
         if unknown:
             raise InputError(f"unknown geometry '{unknown[0]}'; expected one of {', '.join(values)}")
@@ -641,17 +694,11 @@ def _robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot"
     geo = data.get("geometry")
     if geo is None:
         raise InputError(f"{origin}: missing section [geometry] with keys L1, L2, L3, R, r")
-    missing = [k for k in _SCHEMA["geometry"] if k not in geo]
+    missing = [k for k in LENGTHS if k not in geo]
     if missing:
         raise InputError(f"{origin}: [geometry] is missing {', '.join(missing)}")
-    L3 = geo["L3"]
-    L3 = _vector(f"{origin}: [geometry] L3", L3, LEGS) if isinstance(L3, list) else (
-        _number(f"{origin}: [geometry] L3", L3),) * LEGS
-    geometry = Geometry(  # type: ignore[call-arg]
-        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("L1", "L2")),  # type: ignore[arg-type]
-        L3,
-        *(_number(f"{origin}: [geometry] {k}", geo[k]) for k in ("R", "r")),
-    )
+    geometry = Geometry(**{key: _geometry_entry(f"{origin}: [geometry] {key}", geo[key], key != LEG_ANGLE)
+                           for key in _SCHEMA["geometry"] if key in geo})
     sections = _sections(origin, data["sections"]) if "sections" in data else None
     material = _material(origin, data["material"]) if "material" in data else None
     if sections is not None and material is None:
@@ -701,6 +748,14 @@ def _robot_from_dict(data: Mapping[str, Any], name: str, origin: str) -> "Robot"
         _number(f"{origin}: [stiffness] actuated", stiffness["actuated"]) if "actuated" in stiffness else None,
         tuple(tuple(g) for g in given) if from_sections else None,
     )
+
+
+def _geometry_entry(where: str, value: Any, scalar: bool) -> float | tuple[float, ...]:
+    """A [geometry] entry: a list of one number per leg (legs 1..3), or (where `scalar`) one number
+    for every leg."""
+    if isinstance(value, list) or not scalar:
+        return _vector(where, value, LEGS)
+    return _number(where, value)
 
 
 def _sections(origin: str, table: Mapping[str, Any]) -> tuple[Section, ...]:
@@ -850,8 +905,8 @@ def preset(name: str) -> Robot:
 
     Examples
     --------
-    >>> preset("thesis-kinematics").geometry.L1
-    0.185
+    >>> preset("thesis-kinematics").geometry.L1  # per leg
+    (0.185, 0.185, 0.185)
     """
     if name not in PRESETS:
         raise InputError(f"unknown preset '{name}'; expected one of {', '.join(PRESETS)}")

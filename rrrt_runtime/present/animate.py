@@ -19,7 +19,7 @@ from ..core.progress import Progress, resolve
 from ..core.types import FloatArray, StrPath
 from ..model.assembly import leg_function
 from ..model.dynamics import DEFAULT_BRANCH
-from ..model.kinematics import inverse_kinematics_batch
+from ..model.kinematics import inverse_kinematics_batch, true_joints
 from ..model.robot import Robot
 
 if TYPE_CHECKING:  # matplotlib is imported on first drawing
@@ -66,7 +66,7 @@ def joint_positions(robot: Robot, P: FloatArray, branch: FloatArray = DEFAULT_BR
     frames = leg_function("leg_frames").map(len(P))
     out = np.empty((len(P), 3, 6, 3))
     for k in range(LEGS):
-        T = frames(ik.q[:, k, :].T, robot.geometry.leg(k))
+        T = frames(true_joints(robot, ik.q)[:, k, :].T, robot.geometry.leg(k))
         out[:, k] = np.stack([np.asarray(Tj)[:3, 3::4].T for Tj in T], axis=1)
     return out
 

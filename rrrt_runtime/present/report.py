@@ -160,12 +160,13 @@ def kinematics_section(ctx: ReportContext) -> Section:
     data = thesis_examples()
     robot = preset(data["robot"]["preset"])
     g = robot.geometry
-    for key in ("L1", "L2", "L3", "R", "r"):
-        value = mm(g.L3[0] if key == "L3" else getattr(g, key))
-        if not math.isclose(value, data["robot"][key], rel_tol=1e-12):
-            raise InputError(f"preset {robot.name}: {key} = {value} mm differs from Table 2-2 ({data['robot'][key]} mm)")
-    lines = [f"Robot: preset {robot.name} (thesis Table 2-2): L1 = {fmt(mm(g.L1), 0)}, L2 = {fmt(mm(g.L2), 0)}, "
-             f"L3 = {fmt(mm(g.L3[0]), 0)}, R = {fmt(mm(g.R), 0)}, r = {fmt(mm(g.r), 0)} mm. The preset is in m: "
+    for key in ("L1", "L2", "L3", "R", "r"):  # the thesis's legs are identical: every leg's value
+        for value in map(mm, getattr(g, key)):
+            if not math.isclose(value, data["robot"][key], rel_tol=1e-12):
+                raise InputError(f"preset {robot.name}: {key} = {value} mm differs from Table 2-2 "
+                                 f"({data['robot'][key]} mm)")
+    lines = [f"Robot: preset {robot.name} (thesis Table 2-2): L1 = {fmt(mm(g.L1[0]), 0)}, L2 = {fmt(mm(g.L2[0]), 0)}, "
+             f"L3 = {fmt(mm(g.L3[0]), 0)}, R = {fmt(mm(g.R[0]), 0)}, r = {fmt(mm(g.r[0]), 0)} mm. The preset is in m: "
              "the thesis's positions (mm) are divided by 1000 for the model and its results multiplied by 1000 "
              "to print them beside the thesis's, in mm. Angles in deg.", ""]
     result: dict[str, Any] = {"robot": robot.name, "length_unit": "mm"}
@@ -229,7 +230,7 @@ def _singular_pose(robot: Robot, data: dict[str, Any], _: dict[str, Any]) -> tup
     merged = all(np.allclose(leg.branches[0].q, leg.branches[1].q, atol=1e-6)
                  for leg in sol.legs if len(leg.branches) > 1)
     text = [para(
-        f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(mm(g.L1 + g.L2 + g.L3[0]), 0)} mm, every "
+        f"Singular pose p = {fmt_vec(ex['p'], 0)}: z = L1 + L2 + L3 = {fmt(mm(g.reach), 0)} mm, every "
         f"leg fully stretched (theta2 = {', '.join(fmt(x[1], 4) for x in q)}; theta3 = "
         f"{', '.join(fmt(x[2], 4) for x in q)}). The elbow + and - branches "
         + ("merge" if merged else "do NOT merge")
@@ -442,8 +443,8 @@ def dynamics_section(ctx: ReportContext) -> Section:
     tau301 = inverse_dynamics(robot, circle(samples=301)).values["tau"]
     shift = max(float(np.max(np.abs(tau301[100 * k:, k] - tau301[:301 - 100 * k, 0]))) for k in (1, 2))
     lines = [
-        f"Robot: preset {robot.name} (thesis Table 3-1): L1 = {g.L1}, L2 = {g.L2}, L3 = {g.L3[0]}, R = {g.R}, "
-        f"r = {g.r} m; M1 = {m.masses[0]}, M2 = {m.masses[1]}, M3 = {m.masses[2]}, m_p = {m.platform_mass} kg; "
+        f"Robot: preset {robot.name} (thesis Table 3-1): L1 = {g.L1[0]}, L2 = {g.L2[0]}, L3 = {g.L3[0]}, R = {g.R[0]}, "
+        f"r = {g.r[0]} m; M1 = {m.masses[0]}, M2 = {m.masses[1]}, M3 = {m.masses[2]}, m_p = {m.platform_mass} kg; "
         f"g = {list(robot.gravity)} m/s².",
         f"Trajectory: the thesis circle x = {c['radius']:g} cos({c['omega']:.6g} t), y = {c['radius']:g} "
         f"sin({c['omega']:.6g} t), z = {c['height']:g} m, 0 ≤ t ≤ {c['duration']:g} s, "

@@ -39,25 +39,34 @@ def _dh_fixed(alpha, a):
     return pin.SE3(_rot_x(alpha), np.array([a, 0.0, 0.0]))
 
 
+def _legs(value):
+    """A geometry entry as one float per leg: a list of three, or one number for every leg."""
+    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value] * len(LEGS)
+    assert len(values) == len(LEGS), values
+    return [float(v) for v in values]
+
+
 def _resolve(params):
     """Fill the optional parameters with the conventions' defaults; per-leg lists of bodies.
 
+    L1, L2, L3, R, r and phi (default PHI) are one number for every leg or a list of one per leg.
     m, com and inertia are per link (the same on every leg) or, with "per_leg": true, per leg
     (legs 1..3) of per link."""
-    L1, L2, L3 = float(params["L1"]), float(params["L2"]), [float(x) for x in params["L3"]]
+    L1, L2, L3, R, r = (_legs(params[key]) for key in ("L1", "L2", "L3", "R", "r"))
+    phi = _legs(params.get("phi", [PHI[k] for k in LEGS]))
     per_leg = params.get("per_leg", False)
 
     def of_leg(key, k):
         return params[key][k - 1] if per_leg else params[key]
 
     m = {k: [float(x) for x in of_leg("m", k)] for k in LEGS}
-    res = {"L1": L1, "L2": L2, "L3": L3, "R": float(params["R"]), "r": float(params["r"]),
+    res = {"L1": L1, "L2": L2, "L3": L3, "R": R, "r": r, "phi": phi,
            "m": m, "mp": float(params["mp"]),
            "gravity": np.asarray(params.get("gravity", [0.0, 0.0, -9.81]), dtype=float),
            "F_ext": np.asarray(params.get("F_ext", [0.0, 0.0, 0.0]), dtype=float)}
     com, inertia = {}, {}
     for k in LEGS:
-        lengths = (L1, L2, L3[k - 1])
+        lengths = (L1[k - 1], L2[k - 1], L3[k - 1])
         com[k] = [np.asarray(of_leg("com", k)[j], dtype=float) if "com" in params
                   else np.array([lengths[j] / 2.0, 0.0, 0.0]) for j in range(3)]
         inertia[k] = [np.asarray(of_leg("inertia", k)[j], dtype=float) if "inertia" in params
@@ -79,20 +88,20 @@ def build_model(params):
     model.gravity = pin.Motion(P["gravity"], np.zeros(3))
     frames = {}
     for k in LEGS:
-        dh = [(np.pi / 2, P["R"]), (0.0, P["L1"]), (-np.pi / 2, P["L2"]),
+        dh = [(np.pi / 2, P["R"][k - 1]), (0.0, P["L1"][k - 1]), (-np.pi / 2, P["L2"][k - 1]),
               (0.0, P["L3"][k - 1]), (np.pi / 2, 0.0)]
         parent = 0
         for j, (alpha, a) in enumerate(dh, start=1):
             placement = _dh_fixed(alpha, a)
             if j == 1:
-                placement = pin.SE3(_rot_z(PHI[k]), np.zeros(3)) * placement
+                placement = pin.SE3(_rot_z(P["phi"][k - 1]), np.zeros(3)) * placement
             parent = model.addJoint(parent, pin.JointModelRZ(), placement, f"leg{k}_joint{j}")
             assert model.joints[parent].idx_q == 5 * (k - 1) + (j - 1)
             # Bodies 4 and 5 are massless: addJoint already gives them a zero inertia.
             if j <= 3:
                 model.appendBodyToJoint(parent, pin.Inertia(
                     P["m"][k][j - 1], P["com"][k][j - 1], P["inertia"][k][j - 1]), pin.SE3.Identity())
-        a6 = _dh_fixed(np.pi / 2, P["r"])
+        a6 = _dh_fixed(np.pi / 2, P["r"][k - 1])
         if k == 1:
             model.appendBodyToJoint(parent, pin.Inertia(P["mp"], np.zeros(3), np.zeros((3, 3))), a6)
         frames[k] = model.addFrame(pin.Frame(f"leg{k}_frame6", parent, a6, pin.FrameType.OP_FRAME))
@@ -104,7 +113,7 @@ class Prepared:
     model: pin.Model
     data: pin.Data
     frames: dict
-    geometry: dict        # L1, L2, L3 (per leg), R, r
+    geometry: dict        # L1, L2, L3, R, r, phi: lists per leg
     F_ext: np.ndarray
     platform_joint: int   # leg 1's joint 5, which carries the platform
     S: np.ndarray         # (15, 3) selection of the actuated joints (joint 1 of each leg)
@@ -123,17 +132,16 @@ def prepare(params):
         fext = pin.StdVec_Force()
         fext.extend(pin.Force.Zero() for _ in range(model.njoints))
     return Prepared(model, data, frames,
-                    {key: P[key] for key in ("L1", "L2", "L3", "R", "r")}, P["F_ext"],
+                    {key: P[key] for key in ("L1", "L2", "L3", "R", "r", "phi")}, P["F_ext"],
                     model.getJointId("leg1_joint5"), S, fext)
 
 
 def inverse_kinematics(geometry, p):
     """Closed-form IK, elbow "+" and cos t3 >= 0 on every leg; q (15,) in model order."""
-    L1, L2, R, r = geometry["L1"], geometry["L2"], geometry["R"], geometry["r"]
     q = np.empty(15)
     for k in LEGS:
-        L3 = geometry["L3"][k - 1]
-        c, s = np.cos(PHI[k]), np.sin(PHI[k])
+        L1, L2, L3, R, r, phi = (geometry[key][k - 1] for key in ("L1", "L2", "L3", "R", "r", "phi"))
+        c, s = np.cos(phi), np.sin(phi)
         x = c * p[0] + s * p[1] + r - R
         y = -s * p[0] + c * p[1]
         z = p[2]
@@ -187,7 +195,7 @@ def inverse_dynamics_prepared(prep, p, pd, pdd):
     for i, k in enumerate((2, 3)):
         f, n_centre = x[3 + 6 * i:6 + 6 * i], x[6 + 6 * i:9 + 6 * i]
         # Moment about the Hooke centre h = c + Rz(phi_k)(r, 0, 0): n_h = n_c + (c - h) x f.
-        arm = _rot_z(PHI[k]) @ np.array([prep.geometry["r"], 0.0, 0.0])
+        arm = _rot_z(prep.geometry["phi"][k - 1]) @ np.array([prep.geometry["r"][k - 1], 0.0, 0.0])
         wrench[k] = (f.copy(), n_centre - np.cross(arm, f))
     return {"tau": x[:3].copy(), "q": q.reshape(3, 5), "qd": qd.reshape(3, 5),
             "qdd": qdd.reshape(3, 5), "wrench": wrench}

@@ -125,7 +125,7 @@ def test_platform_wrench_moments_are_normal_to_hooke_axes(params):
         pin.forwardKinematics(model, data, out["q"].ravel())
         for k in (2, 3):
             f, n = out["wrench"][k]
-            scale = np.linalg.norm(n) + np.linalg.norm(f) * prep.geometry["r"]
+            scale = np.linalg.norm(n) + np.linalg.norm(f) * prep.geometry["r"][k - 1]
             for j in (4, 5):
                 z = data.oMi[model.getJointId(f"leg{k}_joint{j}")].rotation[:, 2]
                 assert abs(n @ z) < 1e-12 * scale
@@ -168,7 +168,7 @@ def test_external_force_matches_jacobian_transpose():
         for i, k in enumerate((2, 3)):
             df = out["wrench"][k][0] - out0["wrench"][k][0]
             dn = out["wrench"][k][1] - out0["wrench"][k][1]
-            arm = pin.rpy.rpyToMatrix(0, 0, PHI[k]) @ np.array([prep.geometry["r"], 0, 0])
+            arm = pin.rpy.rpyToMatrix(0, 0, PHI[k]) @ np.array([prep.geometry["r"][k - 1], 0, 0])
             assert np.allclose(df, dx[3 + 6 * i:6 + 6 * i], rtol=0, atol=1e-10)
             assert np.allclose(dn, dx[6 + 6 * i:9 + 6 * i] - np.cross(arm, df), rtol=0, atol=1e-10)
 
