@@ -64,7 +64,7 @@ def test_shared_parameters_match_the_full_fk(name):
     """A parameter shared by the legs moves p by the sum of its per-leg sensitivities."""
     pose = POSES[0]
     sens = acc.sensitivity(ROBOT, pose)
-    value = getattr(ROBOT.geometry, name)
+    value = getattr(ROBOT.geometry, name)[0]  # the same on every leg
     h = H * value
     fk = [rrrt.forward_kinematics(ROBOT.with_geometry(**{name: value + s}), sens.theta1, guess=pose).p
           for s in (h, -h)]

@@ -63,11 +63,12 @@ def _edge_poses(robot, rng, n):
     """Poses across the workspace and beyond it: reachable, unreachable, near the reach and
     singularity thresholds (stretched legs, |y_k| = L3), and non-finite rows."""
     g = robot.geometry
-    s = g.L1 + g.L2 + max(g.L3)
+    assert len({*g.L1}) == len({*g.L2}) == len({*g.R}) == len({*g.r}) == 1  # the legs differ in L3 at most
+    s, R, r = g.L1[0] + g.L2[0] + max(g.L3), g.R[0], g.r[0]
     P = rng.uniform(-1, 1, (n, 3)) * [g.L3[0] * 1.2, g.L3[0] * 1.2, s * 1.1]
     m = n // 4
     P[:m, 2] = np.abs(P[:m, 2])
-    P[m:2 * m] = [0.0, 0.0, s - g.R + g.r] * rng.uniform(0.999999, 1.000001, (m, 1))  # stretched
+    P[m:2 * m] = [0.0, 0.0, s - R + r] * rng.uniform(0.999999, 1.000001, (m, 1))  # stretched
     z = 0.6 * s  # a height every leg reaches
     P[2 * m:2 * m + 5] = [[np.nan, 0, z], [0, np.inf, z], [0, 0, -np.inf], [0, g.L3[0], z],
                              [-g.L3[1] * np.sin(2 * np.pi / 3), g.L3[1] * np.cos(2 * np.pi / 3), z]]

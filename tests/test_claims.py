@@ -79,10 +79,10 @@ def test_the_batch_ik_and_the_public_ik_mark_poses_below_the_base_unreachable(ro
     exported = c_export._ik()
     for p in mirror:
         assert np.asarray(ik(p=p, branch=rrrt.DEFAULT_BRANCH)["status"]).ravel().tolist() == [0, 0, 0]
-        theta1, status = (np.asarray(v).ravel() for v in exported(p, robot.geometry.vector()))
+        theta1, status = (np.asarray(v).ravel() for v in exported(p, robot.geometry.vector(), robot.geometry.theta1_offset))
         assert status.tolist() == [0, 0, 0] and np.isnan(theta1).all()
     for p in above:
-        assert np.asarray(exported(p, robot.geometry.vector())[1]).ravel().tolist() == [1, 1, 1]
+        assert np.asarray(exported(p, robot.geometry.vector(), robot.geometry.theta1_offset)[1]).ravel().tolist() == [1, 1, 1]
     from rrrt_runtime.analysis.workspace import measures
 
     assert measures(robot, np.vstack([above, mirror])).reachable.tolist() == [True] * 3 + [False] * 3

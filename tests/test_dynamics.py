@@ -102,9 +102,11 @@ def random_case(rng, general=True, unequal_L3=None):
 
 
 def reference_params(robot):
-    """The references' params dict of a runtime Robot with default COMs and inertias."""
+    """The references' params dict of a runtime Robot with default COMs and inertias (legs that differ
+    in L3 at most: the virtual-work reference takes one L1, L2, R, r)."""
     g = robot.geometry
-    return {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r,
+    assert len({*g.L1}) == len({*g.L2}) == len({*g.R}) == len({*g.r}) == 1 and g.phi == Geometry(1, 1, 1, 1, 1).phi
+    return {"L1": g.L1[0], "L2": g.L2[0], "L3": list(g.L3), "R": g.R[0], "r": g.r[0],
             "m": list(robot.inertial.masses), "mp": robot.inertial.platform_mass,
             "gravity": list(robot.gravity), "F_ext": list(robot.platform_force)}
 
@@ -115,7 +117,7 @@ def reachable_states(robot, rng, n, np_model):
     (|sin theta2| >= 0.15, cos theta3 >= 0.3, and sigma_min/sigma_max >= 0.05 of the direct
     kinematics' dF/dp, judged by the conftest NumPy twin). |pd| ~ 1 m/s, |pdd| ~ 5 m/s^2."""
     g = robot.geometry
-    height = g.L1 + g.L2 + min(g.L3)
+    height = g.L1[0] + g.L2[0] + min(g.L3)
     found = []
     for _ in range(100):
         m = 8 * n
@@ -228,7 +230,7 @@ def test_matches_pinocchio_torques_joint_motion_and_platform_wrenches(random_cas
     worst = dict(tau=0.0, q=0.0, qd=0.0, qdd=0.0, force=0.0, moment=0.0)
     for robot, params, (P, PD, PDD) in random_cases_with_states:
         prep = pin_ref.prepare(params)
-        arm = robot.geometry.r
+        arm = robot.geometry.r[0]
         for i in range(len(P)):
             out = runtime_state(robot, P[i], PD[i], PDD[i])
             ref = pin_ref.inverse_dynamics_prepared(prep, P[i], PD[i], PDD[i])
@@ -477,7 +479,7 @@ def test_massless_bodies_and_the_platform_balance(recursion_states):
             for k, (Rm, o) in enumerate(frames):
                 fb, nb, w = v["f_base"][k], v["n_base"][k], v["wrench"][k]
                 phi = 2 * math.pi * k / 3
-                hooke = p + robot.geometry.r * np.array([math.cos(phi), math.sin(phi), 0.0])
+                hooke = p + robot.geometry.r[k] * np.array([math.cos(phi), math.sin(phi), 0.0])
                 # frames 4 and 5 share their origin, the Hooke centre p + Rz(phi_k)(r, 0, 0)
                 assert np.abs(o[3] - hooke).max() <= 1e-12 * robot.geometry.scale
                 assert np.abs(o[4] - hooke).max() <= 1e-12 * robot.geometry.scale

@@ -53,8 +53,7 @@ def energy_problem(robot):
 
 
 def design_robot(problem, x):
-    g = problem.geometry(x)
-    return problem.robot.with_geometry(L1=g[0], L2=g[1], L3=tuple(g[2:5]), R=g[5], r=g[6])
+    return problem.robot_at(x)
 
 
 def spec_check(np_model, robot, P, margins, max_condition):

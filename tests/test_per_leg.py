@@ -18,6 +18,7 @@ import pytest
 import rrrt_runtime as rrrt
 from rrrt_runtime import Geometry, Inertial, InputError, Robot
 from rrrt_runtime.analysis import accuracy
+from rrrt_runtime.analysis.workspace import GRID_ANGLE
 from rrrt_runtime.export import c as c_export
 from rrrt_runtime.export.robot_file import design_robot_file
 from rrrt_runtime.model.robot import robot_from_dict
@@ -72,19 +73,18 @@ def chain(q, leg):
 
 
 def spec_theta1(p, leg):
-    """Leg k's true θ1 at p (elbow +, cos θ3 ≥ 0), spec §13 and §3; NaN where it cannot reach."""
+    """Leg k's true θ1 at p (3,) or (N, 3) (elbow +, cos θ3 ≥ 0), spec §13 and §3; NaN where it cannot
+    reach."""
     L1, L2, L3, R, r, phi = leg
-    x = math.cos(phi) * p[0] + math.sin(phi) * p[1] + r - R
-    y = -math.sin(phi) * p[0] + math.cos(phi) * p[1]
-    z = p[2]
-    if abs(y) > L3:
-        return math.nan
-    b = L2 + math.sqrt(L3 ** 2 - y ** 2)
-    c2 = (x ** 2 + z ** 2 - L1 ** 2 - b ** 2) / (2 * L1 * b)
-    if abs(c2) > 1:
-        return math.nan
-    t2 = math.acos(c2)
-    return math.atan2(z, x) - math.atan2(b * math.sin(t2), L1 + b * math.cos(t2))
+    p = np.asarray(p, dtype=float)
+    x = math.cos(phi) * p[..., 0] + math.sin(phi) * p[..., 1] + r - R
+    y = -math.sin(phi) * p[..., 0] + math.cos(phi) * p[..., 1]
+    z = p[..., 2]
+    with np.errstate(invalid="ignore"):
+        b = L2 + np.sqrt(L3 ** 2 - y ** 2)  # NaN where |y| > L3
+        c2 = (x ** 2 + z ** 2 - L1 ** 2 - b ** 2) / (2 * L1 * b)
+        t2 = np.arccos(c2)  # NaN where |cos θ2| > 1
+    return np.arctan2(z, x) - np.arctan2(b * np.sin(t2), L1 + b * np.cos(t2))
 
 
 def wrap(a):
@@ -218,21 +218,43 @@ def test_torques_of_per_leg_geometry_match_pinocchio(seed):
         true_q = out.q.copy()
         true_q[:, 0] += g.theta1_offset
         np.testing.assert_allclose(wrap(true_q - ref["q"]), 0, atol=1e-12)
+        # the platform's wrench on legs 2 and 3 at their Hooke centres: its moments balance the
+        # platform about its centre through each leg's own arm r_k (spec §2), which τ does not see
+        for k in (2, 3):
+            f, n = ref["wrench"][k]
+            scale = np.linalg.norm(f)
+            np.testing.assert_allclose(out.wrench[k - 1, :3], f, rtol=0, atol=1e-9 * scale)
+            np.testing.assert_allclose(out.wrench[k - 1, 3:], n, rtol=0, atol=1e-9 * (np.linalg.norm(n) + scale))
 
 
-def test_workspace_grid_is_the_spec_ik_reach_on_legs_not_120_degrees_apart():
-    robot = random_robot(3, masses=False)
+@pytest.mark.parametrize("robot", [random_robot(3, masses=False),
+                                   # legs at 45°, 135°, 225° with a short L3: the strips |y_k| ≤ L3 leave a
+                                   # square on its corner, wider along x and y than the hexagon that bounds
+                                   # legs 120° apart
+                                   Robot("square", Geometry(1.0, 1.0, 0.3, 0.5, 0.5,
+                                                            phi=(math.pi / 4, 3 * math.pi / 4, 5 * math.pi / 4)))],
+                         ids=["perturbed", "square"])
+def test_workspace_grid_is_the_spec_ik_reach_on_legs_not_120_degrees_apart(robot):
     w = rrrt.workspace(robot, resolution=18)
     P = w.points()
     legs = legs_of(robot.geometry)
     # W+'s closure, as the grid counts it: the base plane's layer too (p3 ≥ 0)
-    reach = np.array([all(np.isfinite(spec_theta1(p, leg)) for leg in legs) and p[2] >= 0 for p in P])
+    reach = np.all([np.isfinite(spec_theta1(P, leg)) for leg in legs], axis=0) & (P[:, 2] >= 0)
     assert reach.any()
     assert np.array_equal(w.inside.ravel(), reach)
-    # the grid's box contains W+: no point of a face is inside
+    # the grid's box contains W+: no point of a face is inside, and every point the spec's IK reaches,
+    # sampled at random, lies within the box (in the grid's axes, turned by GRID_ANGLE about z)
     inside = w.inside
     for face in (inside[0], inside[-1], inside[:, 0], inside[:, -1], inside[:, :, -1]):
         assert not face.any()
+    rng = np.random.default_rng(4)
+    reach = max(np.add(np.add(robot.geometry.L1, robot.geometry.L2), robot.geometry.L3))
+    P = rng.uniform([-reach, -reach, 0.0], [reach, reach, reach], (200_000, 3))
+    P = P[np.all([np.isfinite(spec_theta1(P, leg)) for leg in legs], axis=0)]
+    assert len(P) > 100
+    c, s = math.cos(GRID_ANGLE), math.sin(GRID_ANGLE)
+    u, v = c * P[:, 0] + s * P[:, 1], -s * P[:, 0] + c * P[:, 1]
+    assert np.abs(u).max() < w.u[-1] and np.abs(v).max() < w.v[-1] and P[:, 2].max() < w.z[-1]
 
 
 # --- robot files, bad input, design parameters ----------------------------------------------------------

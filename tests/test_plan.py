@@ -285,8 +285,9 @@ def test_cli_refuses_both_duration_and_time_optimal_and_too_few_waypoints():
 
 
 @pytest.mark.parametrize("options, message", [
-    # 4 ms: the start meets every constraint (no bound given), IPOPT fails on the scaling alone
-    (["--duration", "0.004"], "a numerical failure, not a bound that is too tight"),
+    # 2 ms: the start meets every constraint (no bound given), IPOPT fails on the scaling alone (4 ms,
+    # on that edge, converged once the geometry's angles became parameters: round-off moved IPOPT's path)
+    (["--duration", "0.002"], "a numerical failure, not a bound that is too tight"),
     (["--duration", "1", "--max-torque", "0.01"], "no feasible motion found"),
 ])
 def test_a_failing_plan_prints_no_raw_casadi_warnings(options, message):

@@ -12,7 +12,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from rrrt_runtime import Inertial, InputError, UnreachableError, load_robot
+from rrrt_runtime import Geometry, Inertial, InputError, UnreachableError, load_robot
+from rrrt_runtime._generated.layout import GEOMETRY
 from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics, link_parameters, parameter_vector
 from rrrt_runtime.model.trajectory import Trajectory, circle
 
@@ -193,8 +194,9 @@ def rod(m, L):
 def test_default_coms_and_inertias_follow_the_lengths(thesis_dynamics):
     robot = thesis_dynamics.with_geometry(L3=0.9)
     params = np.asarray(parameter_vector(robot)).ravel()
-    np.testing.assert_array_equal(entries(params, "", ("L1", "L2", "L3_1", "L3_2", "L3_3", "R", "r")),
-                                  [0.4, 0.1, 0.9, 0.9, 0.9, 0.4, 0.1])
+    np.testing.assert_array_equal(entries(params, "", [f"{name}_{k}" for name in ("L1", "L2", "L3", "R", "r", "phi")
+                                                       for k in (1, 2, 3)]),
+                                  [0.4] * 3 + [0.1] * 3 + [0.9] * 3 + [0.4] * 3 + [0.1] * 3 + list(robot.geometry.phi))
     for k in (1, 2, 3):
         np.testing.assert_array_equal(entries(params, f"leg{k}_", ("m1", "m2", "m3")), [2.0, 0.5, 2.0])
     np.testing.assert_array_equal(entries(params, "", ("m_platform",)), [3.0])
@@ -222,14 +224,14 @@ def test_default_coms_and_inertias_follow_each_legs_own_L3(thesis_dynamics):
 
 def test_default_coms_and_inertias_follow_a_given_or_symbolic_geometry(thesis_dynamics):
     """parameter_vector(robot, geom): the defaults follow geom (the optimiser differentiates them)."""
-    geom = ca.DM([0.5, 0.2, 1.0, 1.1, 1.2, 0.4, 0.1])
+    geom = ca.DM(Geometry((0.5, 0.52, 0.47), 0.2, (1.0, 1.1, 1.2), 0.4, 0.1).vector())  # L1 and L3 per leg
     assert_barycentric(thesis_dynamics, geom)
     for k, (coms, inertias) in enumerate(_blocks(thesis_dynamics, geom)):
-        for j, L in enumerate((0.5, 0.2, (1.0, 1.1, 1.2)[k])):
+        for j, L in enumerate(((0.5, 0.52, 0.47)[k], 0.2, (1.0, 1.1, 1.2)[k])):
             com, inertia = rod(MASSES[j], L)
             np.testing.assert_allclose(coms[j], com, rtol=1e-15, atol=0)
             np.testing.assert_allclose(inertias[j], inertia, rtol=1e-15, atol=0)
-    sym = ca.SX.sym("geom", 7)
+    sym = ca.SX.sym("geom", len(GEOMETRY))
     params = parameter_vector(thesis_dynamics, sym)
     d = ca.Function("d", [sym], [ca.jacobian(params, sym)])(ca.DM(thesis_dynamics.geometry.vector()))
     d = np.asarray(d)
@@ -244,7 +246,7 @@ def test_given_coms_and_inertias_do_not_follow_the_lengths(thesis_dynamics):
     robot = type(thesis_dynamics)(
         "given", thesis_dynamics.geometry, Inertial(MASSES, 3.0, com=((0.1, 0.01, 0.0), None, None),
                                                     inertia=(I1, None, None)))
-    for geom in (None, ca.DM([0.5, 0.2, 1.0, 1.0, 1.0, 0.4, 0.1])):
+    for geom in (None, ca.DM(Geometry(0.5, 0.2, 1.0, 0.4, 0.1).vector())):
         assert_barycentric(robot, geom)
         for coms, inertias in _blocks(robot, geom):
             np.testing.assert_array_equal(coms[0], [0.1, 0.01, 0.0])

@@ -261,7 +261,7 @@ def test_kinematics_is_the_same_at_every_scale(thesis_kinematics, exponent):
 @pytest.mark.parametrize("s", [1e-160, 1e-300, 1e-320])
 def test_a_robot_too_small_for_doubles_is_refused(thesis_kinematics, s):
     """The squares of its lengths would underflow: FK found 1 assembly mode of 2 at 1e-300."""
-    with pytest.raises(InputError, match="size L1 \\+ L2 \\+ max L3 \\+ R \\+ r = .* is below 1e-150"):
+    with pytest.raises(InputError, match="size max L1 \\+ max L2 \\+ max L3 \\+ max R \\+ max r = .* is below 1e-150"):
         _scaled(thesis_kinematics, s)
 
 

@@ -272,9 +272,9 @@ def test_internal_loads_equal_the_joint_reactions_at_both_ends():
 def test_static_horizontal_link_carries_the_parabola_of_its_weight():
     """Link 1 of leg 1 horizontal (θ1 = 0) at rest: relative to the chord of its end moments, the bending
     moment is the uniformly loaded beam's w s (L − s) / 2, w = m g / L; the shear falls linearly by w L."""
-    L1, L23 = ROBOT.geometry.L1, ROBOT.geometry.L2 + ROBOT.geometry.L3[0]
+    L1, L23 = ROBOT.geometry.L1[0], ROBOT.geometry.L2[0] + ROBOT.geometry.L3[0]
     z = 0.8
-    x = ROBOT.geometry.R + L1 - ROBOT.geometry.r - math.sqrt(L23 ** 2 - z ** 2)
+    x = ROBOT.geometry.R[0] + L1 - ROBOT.geometry.r[0] - math.sqrt(L23 ** 2 - z ** 2)
     p = [[x, 0.0, z]] * 2
     assert abs(rrrt.inverse_kinematics(ROBOT, p[0]).actuated()[0]) < 1e-12
     still = rrrt.Trajectory("still", [0.0, 1.0], p, [[0.0] * 3] * 2, [[0.0] * 3] * 2)

@@ -58,7 +58,7 @@ def central_difference(f, p):
 
 def pinocchio_modes(robot, p):
     g = robot.geometry
-    params = {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r, "m": list(robot.inertial.masses),
+    params = {"L1": g.L1, "L2": g.L2, "L3": g.L3, "R": g.R, "r": g.r, "phi": g.phi, "m": list(robot.inertial.masses),
               "mp": robot.inertial.platform_mass}
     prep = pin_ref.prepare(params)
     p = np.asarray(p, dtype=float)

@@ -56,7 +56,7 @@ from ..core.types import FloatArray, StrPath
 from ..model.assembly import robot_ik
 from ..model.dynamics import DEFAULT_BRANCH, N_FRICTION, N_PARAMS, inverse_dynamics_function, parameter_vector
 from ..model.energy import energies
-from ..model.kinematics import as_branch
+from ..model.kinematics import as_branch, commanded_theta1
 from ..model.feasibility import LegStatus, inverse_measures, leg_fault, parallel_singularity, require_above_base
 from ..model.robot import Robot
 from ..model.trajectory import Trajectory
@@ -339,7 +339,7 @@ class Simulation:
     pd: np.ndarray  # (N, 3) m/s
     p_ref: np.ndarray  # (N, 3) m
     tau: np.ndarray  # (N, 3) N·m, the torques applied
-    theta1: np.ndarray  # (N, 3) rad
+    theta1: np.ndarray  # (N, 3) rad, commanded (the true angle less theta1_offset)
     theta1d: np.ndarray  # (N, 3) rad/s
     integrator: dict  # method, rtol, atol, steps
 
@@ -587,7 +587,8 @@ def simulate(robot: Robot, trajectory: Trajectory, controller: str | None = None
     obs = [look(ti, xi) for ti, xi in zip(grid, X)]
     tau_s, theta1, theta1d = (np.array([o[j].ravel() for o in obs]) for j in range(3))
     p_ref = np.array([o[6].ravel()[:3] for o in obs])
-    return Simulation(robot, trajectory, controller, how, grid, X[:, :3], X[:, 3:], p_ref, tau_s, theta1, theta1d,
+    return Simulation(robot, trajectory, controller, how, grid, X[:, :3], X[:, 3:], p_ref, tau_s,
+                      commanded_theta1(robot, theta1), theta1d,
                       {"method": method, "rtol": rtol, "atol": atol, "steps": steps})
 
 

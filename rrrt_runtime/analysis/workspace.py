@@ -33,7 +33,7 @@ from ..core.types import FloatArray
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch, as_signs
-from ..model.robot import PHI, Robot, scaled_geometry
+from ..model.robot import PHI, Geometry, Robot, scaled_geometry
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
@@ -407,16 +407,33 @@ class WorkspaceResult:
         return P if mask is None else P[np.asarray(mask).ravel()]
 
 
+def _strips_extent(g: Geometry) -> float:
+    """The largest |(p1, p2)| where every leg's |y_k| ≤ L3_k (inf if the strips are parallel): at a
+    vertex of their polygon, where two legs' bounds meet within the third's; a radius, so that it
+    bounds the turned grid's u and v too."""
+    normals = np.array([[-math.sin(phi), math.cos(phi)] for phi in g.phi])  # y_k = n_k · (p1, p2)
+    L3 = np.array(g.L3)
+    extent = 0.0
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        A = normals[[i, j]]
+        if abs(np.linalg.det(A)) <= LEG_SPACING_TOL:
+            continue
+        for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            vertex = np.linalg.solve(A, [si * L3[i], sj * L3[j]])
+            if np.all(np.abs(normals @ vertex) <= L3 * (1 + LEG_SPACING_TOL)):
+                extent = max(extent, float(np.linalg.norm(vertex)))
+    return extent if extent > 0 else math.inf
+
+
 def _box(robot: Robot, resolution: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Grid axes over a box that contains W+: |y_k| ≤ L3_k bounds p1, p2 by the hexagon of
-    circumradius 2 max L3/√3 where the legs are 120° apart; in any case, since leg k's platform joint
-    is within L1 + L2 + L3 of its base joint, |(p1, p2)| ≤ sqrt((|R_k − r_k| + L1 + L2 + L3)² + L3²) for
-    every k; and p3 ≤ Geometry.reach. Widened so that no face touches W+."""
+    """Grid axes over a box that contains W+: |y_k| ≤ L3_k bounds p1, p2 by the polygon those strips
+    leave (the hexagon of circumradius 2 max L3/√3 where the legs are 120° apart); since leg k's platform
+    joint is within L1 + L2 + L3 of its base joint, also |(p1, p2)| ≤ sqrt((|R_k − r_k| + L1 + L2 + L3)² +
+    L3²) for every k; and p3 ≤ Geometry.reach. Widened so that no face touches W+."""
     g = robot.geometry
     bounds = [math.hypot(abs(R - r) + a + b + c, c) for a, b, c, R, r in zip(g.L1, g.L2, g.L3, g.R, g.r)]
     spacing = np.angle(np.exp(1j * (np.array(g.phi) - g.phi[0] - np.array(PHI))))  # 0 for legs 120° apart
-    if np.all(np.abs(spacing) <= LEG_SPACING_TOL):
-        bounds.append(2 * max(g.L3) / math.sqrt(3))
+    bounds.append(2 * max(g.L3) / math.sqrt(3) if np.all(np.abs(spacing) <= LEG_SPACING_TOL) else _strips_extent(g))
     half = min(bounds) * (1 + BOX_MARGIN)
     top = g.reach * (1 + BOX_MARGIN)
     h = max(2 * half, top) / (resolution - 1)

@@ -17,7 +17,8 @@ def add_parser(subparsers: Subparsers) -> None:
         "fk", help=HELP,
         description="Platform position for actuated angles T1 T2 T3 (degrees, in (-180, 180]), by Newton "
                     "iteration from --guess (default: the platform above the base, legs half folded), or "
-                    "every assembly mode with --all. cos theta3 >= 0 on every leg.")
+                    "every assembly mode with --all. cos theta3 >= 0 on every leg. The angles are the "
+                    "commanded ones (encoder readings): the true angle is theta1 + the leg's theta1_offset.")
     for name in ("T1", "T2", "T3"):
         p.add_argument(name, type=angle_deg, help=f"theta1 of leg {name[1]}, deg")
     how = p.add_mutually_exclusive_group()

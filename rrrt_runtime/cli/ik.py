@@ -21,7 +21,8 @@ def add_parser(subparsers: Subparsers) -> None:
         "ik", help=HELP,
         description="Every branch of every leg at platform position (X, Y, Z), in the robot's length "
                     "unit. Angles are printed in degrees in (-180, 180]. The elbow + branch (theta2 >= 0) "
-                    "comes first; the thesis's branches have cos theta3 >= 0.")
+                    "comes first; the thesis's branches have cos theta3 >= 0. theta1 is the commanded angle "
+                    "(the encoder's reading): the true one less the leg's theta1_offset.")
     for name in ("X", "Y", "Z"):
         p.add_argument(name, type=finite_float, help=f"platform centre {name.lower()}, m (the robot's length unit)")
     p.add_argument("--negative-cos3", action="store_true",

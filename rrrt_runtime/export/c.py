@@ -39,7 +39,7 @@ be SI (m, kg, s, rad, N, N·m).
 >>> list(f)
 ['rrrt_ik', 'rrrt_jacobian', 'rrrt_fk', 'rrrt_inverse_dynamics', 'rrrt_inverse_dynamics_reactions']
 >>> f["rrrt_ik"].name_in(), f["rrrt_ik"].name_out()
-(['p', 'geom'], ['theta1', 'status'])
+(['p', 'geom', 'theta1_offset'], ['theta1', 'status'])
 """
 import os
 import re

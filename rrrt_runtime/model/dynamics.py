@@ -113,7 +113,7 @@ def _parameters(robot: Robot, geom: Any, dims: Any, output: str) -> Any:
     if isinstance(geom, (ca.SX, ca.MX)) or isinstance(dims, (ca.SX, ca.MX)):
         return f(geom=geom, dims=dims)[output]
     geom = np.asarray(geom, dtype=float).ravel() if isinstance(geom, ca.DM) else geom
-    return np.asarray(f(geom=finite_array("geom (L1, L2, L3_1, L3_2, L3_3, R, r)", geom, (N_GEOM,)),
+    return np.asarray(f(geom=finite_array(f"geom ({', '.join(GEOMETRY)})", geom, (N_GEOM,)),
                         dims=np.asarray(dims, dtype=float))[output]).ravel()
 
 

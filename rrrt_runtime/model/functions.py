@@ -6,8 +6,9 @@ inertias, gravity, platform force, friction and drive), leaving the state and th
 
 Inputs and outputs (SI in dynamics; the robot's length unit in kinematics; angles in rad):
 
-- `ik`: p (3), geom (7) [L1, L2, L3_1, L3_2, L3_3, R, r], branch (2x3: elbow and wrist sign per leg)
-  -> q (3x5: θ1..θ5 per leg, NaN where unreachable), reach (3x2: sin θ3, cos θ2), status (3: 0
+- `ik`: p (3), geom (18: GEOMETRY, each leg's L1, L2, L3, R, r and phi: L1_1, L1_2, L1_3, L2_1, ...,
+  phi_3), branch (2x3: elbow and wrist sign per leg) -> q (3x5: θ1..θ5 per leg, the joints' true
+  angles: these Functions know no encoder offset; NaN where unreachable), reach (3x2: sin θ3, cos θ2), status (3: 0
   unreachable or below the base (p3 ≤ 0: the mirror assembly, outside W+), 1 reachable, 2 singular).
 - `jacobian`: p, theta1 (3), geom, wrist (3) -> J (3x3) with θ̇1 = J ṗ (rad per length unit).
 - `fk_constraint`: p, theta1, geom, wrist -> F (3), dF_dp (3x3), dF_dtheta1 (3): F(p, θ1) = 0.
