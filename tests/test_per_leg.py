@@ -7,6 +7,7 @@ spec §2, P = Rz(phi_k) A1 ⋯ A6 Rz(−phi_k), with the leg's own lengths, at t
 differences. Dynamics are checked against Pinocchio (tests/reference/pinocchio_3rrrt.py, which
 takes per-leg geometry), the exports against MuJoCo, Pinocchio's URDF parser and the chain.
 """
+import dataclasses
 import math
 import sys
 import tomllib
@@ -398,3 +399,14 @@ def test_urdf_of_a_per_leg_robot_closes_at_the_ik_angles():
         closure = data.oMf[model.getFrameId(f"platform_leg{k + 1}")]
         np.testing.assert_allclose(leg_end.translation, closure.translation, rtol=0, atol=1e-12)
         np.testing.assert_allclose(leg_end.rotation, closure.rotation, rtol=0, atol=1e-12)
+
+
+def test_regressor_of_per_leg_geometry_gives_the_inverse_dynamics():
+    """τ = Y π + τ_F (the regressor, derived by virtual work apart from the Newton-Euler dynamics) on a
+    robot with every geometric parameter per leg, a platform force and a tilted gravity."""
+    robot = dataclasses.replace(random_robot(2), gravity=(0.5, -0.3, -9.7), platform_force=(3.0, -2.0, 5.0))
+    tr = rrrt.circle(samples=21)
+    tau = rrrt.inverse_dynamics(robot, tr).tau
+    Y = rrrt.regressor(robot, tr.p, tr.pd, tr.pdd)
+    rebuilt = np.einsum("nkj,j->nk", Y, rrrt.dynamic_parameters(robot)) + rrrt.force_torques(robot, tr.p)
+    np.testing.assert_allclose(rebuilt, tau, rtol=0, atol=1e-11 * np.abs(tau).max())
