@@ -45,6 +45,8 @@ _EXPORTS = {
     "design.distributed": ("DaskEvaluator", "Evaluator", "SerialEvaluator", "evaluate_batch", "evaluator_for",),
     "analysis.accuracy": ("AccuracyMap", "MonteCarlo", "Sensitivity", "ToleranceAnalysis", "Tolerances", "accuracy_map",
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
+    "identify.calibration": ("Calibration", "PosePlan", "Unidentifiable", "calibrate", "calibration_poses",
+                             "read_measurements",),
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
     "analysis.vibration": ("Modes", "frequencies_at", "lowest_frequency", "modes",),

@@ -115,7 +115,7 @@ def _imports(name, path, modules, typing=True):
 
 
 #: The layers, floor first: a module may import its own layer and the layers before it.
-LAYERS = ("core", "compute", "model", "analysis", "design", "export", "present", "cli")
+LAYERS = ("core", "compute", "model", "analysis", "design", "identify", "export", "present", "cli")
 #: Modules at the package's top: the version is the floor, `python -m rrrt_runtime` runs the CLI; the
 #: front door imports its names lazily (importlib), so it has no edge the graph could check.
 TOP = {"rrrt_runtime._version": "core", "rrrt_runtime.__main__": "cli", "rrrt_runtime": "cli"}

@@ -42,7 +42,7 @@ from ..core.errors import (
     instance,
 )
 from ..core.files import check_input
-from ..core.progress import Progress, resolve
+from ..core.progress import Bar, Progress, resolve
 from ..core.tolerances import FK_TOL, JACOBIAN_SINGULAR_COND
 from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
@@ -221,19 +221,53 @@ class Sensitivity:
     H: np.ndarray  # (3, 21, 21): ∂²p/∂ξ², the curvature the linear bound leaves out
 
 
+def parameter_sensitivity(p: ArrayLike, theta1: ArrayLike, xi: ArrayLike, wrist: ArrayLike = (1, 1, 1)
+                          ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+    """∂p/∂ξ at closures F(p, θ1; ξ) = 0, by implicit differentiation: −(∂F/∂p)⁻¹ ∂F/∂ξ.
+
+    Parameters
+    ----------
+    p : array_like, shape (N, 3)
+        Platform positions that close the chains, robot length unit.
+    theta1 : array_like, shape (N, 3) or (3,)
+        The commanded actuated angles, rad (the true ones are θ1 + theta1_offset_k of ξ).
+    xi : array_like, shape (N, 21) or (21,)
+        The parameters, PARAMETERS' order.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+
+    Returns
+    -------
+    S : ndarray, shape (N, 3, 21)
+        ∂p/∂ξ; NaN where ∂F/∂p is singular.
+    dF_dp : ndarray, shape (N, 3, 3)
+        ∂F/∂p; the identity where it is singular.
+    dF_dxi : ndarray, shape (N, 3, 21)
+        ∂F/∂ξ.
+    ok : ndarray of bool, shape (N,)
+        Where ∂F/∂p is regular (no direct singularity).
+    """
+    p = np.atleast_2d(np.asarray(p, dtype=float))
+    theta1 = np.broadcast_to(np.asarray(theta1, dtype=float), p.shape)
+    xi = np.broadcast_to(np.asarray(xi, dtype=float), (len(p), len(PARAMETERS)))
+    _, dF_dp, dF_dxi = _batch()(p, theta1, xi, np.asarray(wrist, dtype=float))
+    ok = np.linalg.cond(dF_dp) < JACOBIAN_SINGULAR_COND
+    A = np.where(ok[:, None, None], dF_dp, np.eye(3))
+    S = -np.linalg.solve(A, dF_dxi)
+    S[~ok] = np.nan
+    return S, A, dF_dxi, ok  # type: ignore[return-value]  # solve of float64: float64
+
+
 def _solve(p: FloatArray, theta1: FloatArray, xi: FloatArray, wrist: FloatArray
            ) -> tuple[FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]:
     """S, the clearance matrices and ∂²p/∂ξ² for rows of p, θ1 (N, 3); NaN where ∂F/∂p is singular.
 
     ∂²p/∂ξ² of the implicit p(ξ) with F(p, ξ) = 0: differentiating F twice along z = (p(ξ), ξ),
     ∂F/∂p ∂²p/∂ξ² + Zᵀ ∇²F_k Z = 0 with Z = ∂z/∂ξ = [S; I]."""
+    S, A, _, ok = parameter_sensitivity(p, theta1, xi, wrist)
     xi = np.broadcast_to(xi, (len(p), xi.size))
-    _, dF_dp, dF_dxi = _batch()(p, theta1, xi, wrist)
-    ok = np.linalg.cond(dF_dp) < JACOBIAN_SINGULAR_COND
-    A = np.where(ok[:, None, None], dF_dp, np.eye(3))
-    S = -np.linalg.solve(A, dF_dxi)
     inv = np.linalg.inv(A)
-    G = np.einsum("nak,nkb->nkab", inv, dF_dp)  # (∂F/∂p)⁻¹ e_k ∂F_k/∂p
+    G = np.einsum("nak,nkb->nkab", inv, A)  # (∂F/∂p)⁻¹ e_k ∂F_k/∂p
     n, m = xi.shape
     hessians = _curvature_batch()(p, theta1, xi, wrist)[0].reshape(n, 3, 3 + m, 3 + m)
     Z = np.concatenate([S, np.broadcast_to(np.eye(m), (n, m, m))], axis=1)
@@ -349,33 +383,70 @@ def check_bounds(analysis: ToleranceAnalysis, mc: "MonteCarlo") -> None:
 BOUND_SLACK = 1e-6
 
 
+def closure_fk(robot: Robot, theta1: ArrayLike, xi: ArrayLike, p0: ArrayLike, wrist: ArrayLike = (1, 1, 1),
+               max_iter: int = FK_MAX_ITER, bar: Bar | None = None) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Platform positions closing F(p, θ1; ξ) = 0, by Newton from p0, for rows of θ1, ξ and p0
+    broadcast together.
+
+    Parameters
+    ----------
+    robot : Robot
+        Gives the length scale of the residual tolerance (FK_TOL of its size squared).
+    theta1 : array_like, shape (N, 3) or (3,)
+        The commanded actuated angles, rad.
+    xi : array_like, shape (N, 21) or (21,)
+        The parameters, PARAMETERS' order.
+    p0 : array_like, shape (N, 3) or (3,)
+        The starts, robot length unit.
+    wrist : array_like, shape (3,)
+        The wrist branch of each leg: +1 or -1.
+    max_iter : int
+        The most Newton steps.
+    bar : Bar, optional
+        Told of the rows converged, a step at a time.
+
+    Returns
+    -------
+    p : ndarray, shape (N, 3)
+        The positions (the last iterate where a row did not converge).
+    converged : ndarray of bool, shape (N,)
+        Where the residual met the tolerance.
+    """
+    theta1, xi, P = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (theta1, xi, p0))
+    n = max(len(theta1), len(xi), len(P))
+    theta, xi, P = (np.array(np.broadcast_to(a, (n, a.shape[1]))) for a in (theta1, xi, P))
+    wrist, scale2 = np.asarray(wrist, dtype=float), robot.geometry.scale ** 2
+    converged = 0
+    for step in range(max_iter):
+        F, dF_dp, _ = _batch()(P, theta, xi, wrist)
+        res = np.abs(F).max(axis=1) / scale2
+        done: NDArray[np.bool_] = res <= FK_TOL
+        if bar is not None:
+            bar.update(int(done.sum()) - converged, f"Newton step {step + 1}")
+        converged = int(done.sum())
+        if converged == n:
+            break
+        # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
+        lost: NDArray[np.bool_] = ~np.isfinite(F).all(axis=1)  # type: ignore[assignment]  # 2-D in: an array
+        with np.errstate(all="ignore"):
+            P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
+                                    np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
+    return P, done
+
+
 def perturbed_fk(robot: Robot, theta1: ArrayLike, xi: ArrayLike, p0: ArrayLike, wrist: ArrayLike = (1, 1, 1),
                  max_iter: int = FK_MAX_ITER, progress: Progress | None = None) -> FloatArray:
     """Platform positions of robots with parameters ξ (N, 21) at actuated angles θ1 (3,), by Newton
     from p0 (3,); ConvergenceError if some sample does not converge. `progress`: a
     core.progress.Progress (default its current()): the robots converged, a Newton step at a time."""
     xi = np.atleast_2d(np.asarray(xi, dtype=float))
-    n, scale2 = len(xi), robot.geometry.scale ** 2
-    P, theta = np.tile(kin.as_pose(p0, "p0"), (n, 1)), np.tile(kin.as_angles(theta1), (n, 1))
-    wrist = np.asarray(wrist, dtype=float)
-    with resolve(progress).start("Monte Carlo: forward kinematics of perturbed robots", n, "robot") as bar:
-        converged = 0
-        for step in range(max_iter):
-            F, dF_dp, _ = _batch()(P, theta, xi, wrist)
-            res = np.abs(F).max(axis=1) / scale2
-            now = int(np.count_nonzero(res <= FK_TOL))
-            bar.update(now - converged, f"Newton step {step + 1}")
-            converged = now
-            if converged == n:
-                return P
-            # A sample whose leg no longer reaches has NaN F: it takes no step (and cannot converge).
-            lost: NDArray[np.bool_] = ~np.isfinite(F).all(axis=1)  # type: ignore[assignment]  # 2-D in: an array
-            with np.errstate(all="ignore"):
-                P = P - np.linalg.solve(np.where(lost[:, None, None], np.eye(3), np.nan_to_num(dF_dp)),
-                                        np.where(lost[:, None], 0.0, F)[..., None])[..., 0]
-    bad = int(np.count_nonzero(~(res <= FK_TOL)))
-    raise ConvergenceError(f"forward kinematics of {bad} of {n} perturbed robots did not converge: the tolerances "
-                           "are too large for the pose (a perturbed leg may no longer reach it)")
+    with resolve(progress).start("Monte Carlo: forward kinematics of perturbed robots", len(xi), "robot") as bar:
+        P, converged = closure_fk(robot, kin.as_angles(theta1), xi, kin.as_pose(p0, "p0"), wrist, max_iter, bar)
+    if converged.all():
+        return P
+    raise ConvergenceError(f"forward kinematics of {int(np.count_nonzero(~converged))} of {len(xi)} perturbed robots "
+                           "did not converge: the tolerances are too large for the pose (a perturbed leg may no "
+                           "longer reach it)")
 
 
 @dataclass(frozen=True)

@@ -443,6 +443,13 @@ def _box(robot: Robot, resolution: int) -> tuple[FloatArray, FloatArray, FloatAr
     return uv, uv.copy(), z, h
 
 
+def box_points(robot: Robot, resolution: int) -> FloatArray:
+    """The points of the workspace grid (`resolution` points along the box's longest side) over the
+    box that contains W+, base frame, (M, 3); those at p3 = 0 included."""
+    u, v, z, _ = _box(robot, resolution)
+    return _grid_points(u, v, z)
+
+
 #: Relative widening of the box beyond the bounds of W+.
 BOX_MARGIN = 0.01
 #: Boundary points kept for figures (an even subsample of the finest cut cells).

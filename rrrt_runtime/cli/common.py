@@ -341,6 +341,21 @@ def robot_from_args(args: argparse.Namespace) -> "Robot":
     return preset(args.preset or DEFAULT_PRESET)
 
 
+def robot_source(args: argparse.Namespace) -> dict[str, Any]:
+    """The parsed robot file of --robot or --preset (the default robot's without either), for a
+    command that writes a robot file from it (export.robot_file)."""
+    import tomllib
+    from importlib import resources
+
+    from ..model.robot import DEFAULT_PRESET
+
+    if getattr(args, "robot", None) is not None:
+        with open(args.robot, "rb") as fh:
+            return tomllib.load(fh)
+    name = args.preset or DEFAULT_PRESET
+    return tomllib.loads(resources.files("rrrt_runtime").joinpath("presets", f"{name}.toml").read_text("utf-8"))
+
+
 def unit_of(args: argparse.Namespace, robot: "Robot") -> str:
     """The name of the robot's length unit, for labels: m for a preset (all SI) and for a robot file
     with masses (dynamics is SI), else the file's own."""

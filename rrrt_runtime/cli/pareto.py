@@ -1,8 +1,6 @@
 """`rrrt pareto`: the trade-off between 2 to 4 design objectives, explored by pymoo and polished by IPOPT."""
 import argparse
 import dataclasses
-import tomllib
-from importlib import resources
 from typing import Any
 
 import numpy as np
@@ -15,6 +13,7 @@ from .common import (
     add_trajectory_options,
     file_name,
     robot_json,
+    robot_source,
 )
 from .optimize import add_problem_options, problem_from_args
 from .distribution import add_distribution_options, evaluator_from_args
@@ -79,17 +78,6 @@ def _export_target(args: argparse.Namespace) -> tuple[int, Any] | None:
     if not k.isdigit() or int(k) < 1:
         raise InputError(f"--export-design K must be a whole number >= 1 (a front point), got {k!r}")
     return int(k), check_output(path, args.force)
-
-
-def _robot_source(args: argparse.Namespace) -> dict:
-    """The parsed robot file of --robot or --preset."""
-    from ..model.robot import DEFAULT_PRESET
-
-    if getattr(args, "robot", None) is not None:
-        with open(args.robot, "rb") as fh:
-            return tomllib.load(fh)
-    name = args.preset or DEFAULT_PRESET
-    return tomllib.loads(resources.files("rrrt_runtime").joinpath("presets", f"{name}.toml").read_text("utf-8"))
 
 
 def run(args: argparse.Namespace) -> Result:
@@ -200,7 +188,7 @@ def _export(args: argparse.Namespace, result: Any, point: Any, path: Any) -> Any
     from ..design.catalogue import catalogue_robot
     from ..export.robot_file import design_robot_file
 
-    problem, source = result.problem, _robot_source(args)
+    problem, source = result.problem, robot_source(args)
     robot = problem.robot_at(np.asarray(point.x))
     values = ", ".join(f"{n} = {v:.6g}" for n, v in zip(result.objectives, point.objectives))
     design = ", ".join([f"{n} = {v:.9g}" for n, v in zip(problem.parameters, point.x)]

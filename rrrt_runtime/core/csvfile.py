@@ -42,18 +42,20 @@ def split_label(field: str) -> tuple[str, str | None]:
 
 @overload
 def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None = None,
-                 numbered: Literal[False] = False) -> FloatArray: ...
+                 numbered: Literal[False] = False, timed: bool = True, least: int = 2) -> FloatArray: ...
 @overload
 def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None,
-                 numbered: Literal[True]) -> tuple[FloatArray, int]: ...
+                 numbered: Literal[True], timed: bool = True, least: int = 2) -> tuple[FloatArray, int]: ...
 def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], aliases: Mapping[str, str] | None = None,
-                 numbered: bool = False) -> FloatArray | tuple[FloatArray, int]:
+                 numbered: bool = False, timed: bool = True, least: int = 2) -> FloatArray | tuple[FloatArray, int]:
     """The `columns` ((name, unit) pairs) of the CSV file `path`, as an (N, len(columns)) array.
 
     what: the kind of file, for messages ("trajectory file"); aliases: {other name: name} also
     accepted for a column; numbered: also return the file's line of the first sample (1-based; the
-    samples are on consecutive lines), for later checks to name lines. The first column must be 't'
-    (strictly increasing). Every error raises InputError naming the file, the line and the column.
+    samples are on consecutive lines), for later checks to name lines; timed: the first column is 't'
+    (strictly increasing; a file of samples that are not in time, such as measurements, has
+    timed=False); least: the fewest samples. Every error raises InputError naming the file, the line
+    and the column.
     """
     expected = header(columns)
     where = os.fspath(check_input(path, what, f"a CSV with the columns '{expected}'"))
@@ -69,7 +71,8 @@ def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], a
     while lines and not lines[-1].strip():
         lines.pop()
     if not lines:
-        raise InputError(f"{where}: the file is empty; expected the header '{expected}' and at least 2 samples")
+        raise InputError(f"{where}: the file is empty; expected the header '{expected}' and at least {least} "
+                         f"sample{'s' if least > 1 else ''}")
     n = 0  # index of the header line
     while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
         n += 1
@@ -102,12 +105,13 @@ def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], a
             raise InputError(f"{where}: line {number}: extra field '{fields[len(found)]}' after column '{last}'; "
                              f"found {len(fields)} fields, expected {len(found)} as in the header")
         row = [_number(where, number, name, fields[i]) for (name, _), i in zip(columns, index)]
-        if rows and row[0] <= rows[-1][0]:
+        if timed and rows and row[0] <= rows[-1][0]:
             raise InputError(f"{where}: line {number}, column 't': t = {row[0]!r} s does not follow the previous "
                              f"t = {rows[-1][0]!r} s; expected strictly increasing times")
         rows.append(row)
-    if len(rows) < 2:
-        raise InputError(f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a {what} needs at least 2")
+    if len(rows) < least:
+        raise InputError(f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a {what} needs at least "
+                         f"{least}")
     return (np.array(rows), n + 2) if numbered else np.array(rows)
 
 

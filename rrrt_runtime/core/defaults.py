@@ -177,3 +177,16 @@ KERNEL_FLIPS = 2
 KERNEL_SLACK_PUSH = 0.05
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8
+
+#: Kinematic calibration (rrrt calibrate): the measurements' standard deviation on each axis when
+#: none is given, m (a laser tracker's, about 10 µm at a metre), and the most LM iterations.
+CALIBRATION_SIGMA = 1e-5
+CALIBRATION_MAX_ITER = 100
+#: Pose planning: candidate grid points along the longest side of the box around W+ (about 3000
+#: in W+ for the thesis robot), its limit, the largest κ of a candidate, the most poses and the
+#: exchange algorithm's passes at most.
+CALIBRATION_GRID = 25
+CALIBRATION_MAX_GRID = 80
+CALIBRATION_MAX_CONDITION = 20.0
+CALIBRATION_MAX_POSES = 10_000
+CALIBRATION_PLAN_PASSES = 50

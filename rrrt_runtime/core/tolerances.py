@@ -79,3 +79,23 @@ MIN_ROBOT_SIZE = 1e-150
 #: Legs whose angles phi_k are within this (rad) of 120° apart bound the workspace by the hexagon of
 #: their |y_k| ≤ L3_k strips (workspace grid box); others by each leg's reach alone.
 LEG_SPACING_TOL = 1e-12
+
+#: Kinematic calibration (identify.calibration). A direction of the column-scaled identification
+#: Jacobian with a singular value below IDENTIFIABLE_RCOND of the largest is unidentifiable: the
+#: structural ones (R_k and r_k together) sit at rounding, 1e-15; a direction this weak would have
+#: a standard error 1e9 times the best-determined one's, no estimate at all.
+IDENTIFIABLE_RCOND = 1e-9
+#: LM stops when the χ² decrease its step predicts is below CALIBRATION_TOL times χ²/dof (the
+#: step moves the parameters by about 1e-5 of their standard errors), or than CALIBRATION_FLOOR
+#: times that where the data fit exactly (no noise).
+CALIBRATION_TOL = 1e-10
+CALIBRATION_FLOOR = 1e-20
+#: LM's starting damping, in units of the column-scaled JᵀJ's diagonal (1), and the damping beyond
+#: which no step lowers χ²: it is then at its minimum to rounding.
+CALIBRATION_DAMPING = 1e-3
+CALIBRATION_MAX_DAMPING = 1e16
+#: Ridge of the pose plan's greedy start, relative to the candidates' mean information eigenvalue:
+#: the first poses cannot give full rank, and their determinants must still compare.
+PLAN_RIDGE = 1e-9
+#: A swap of the exchange algorithm must raise log det by this at least (rounding must not make it cycle).
+PLAN_GAIN_TOL = 1e-10
