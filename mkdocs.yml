@@ -30,6 +30,7 @@ nav:
       - Drives and sizing: drives.md
       - Catalogue drives: catalogue.md
       - Structure and accuracy: structure.md
+      - Kinematic calibration: calibration.md
       - Simulation and exports: simulation.md
       - Planning: planning.md
       - Identification (regressor): identification.md

@@ -61,6 +61,11 @@ def pareto(out):
     assert energies == sorted(energies) and gcis == sorted(gcis)
 
 
+def calibration(out):
+    assert number("after", out) < number("before", out) / 100 and "R_1 + r_1, R_2 + r_2, R_3 + r_3" in out
+    assert number("calibrated robot's FK against the model:", out) < 1e-12 and number("rank", out) == 18
+
+
 def casadi_functions(out):
     assert "static sweet spot: p =" in out and "inverse_dynamics" in out
 
@@ -71,7 +76,7 @@ def identification(out):
 
 
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, pareto, casadi_functions, identification]
+          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification]
 
 
 def test_every_example_is_checked():

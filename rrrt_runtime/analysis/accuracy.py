@@ -273,7 +273,7 @@ def _solve(p: FloatArray, theta1: FloatArray, xi: FloatArray, wrist: FloatArray
     Z = np.concatenate([S, np.broadcast_to(np.eye(m), (n, m, m))], axis=1)
     H = -np.einsum("nak,nkij->naij", inv, np.einsum("nzi,nkzy,nyj->nkij", Z, hessians, Z))
     S[~ok], G[~ok], H[~ok] = np.nan, np.nan, np.nan
-    return S, G, H, ok  # type: ignore[return-value]  # solve and inv of float64: float64
+    return S, G, H, ok
 
 
 def sensitivity(robot: Robot, p: ArrayLike, elbow: ArrayLike = (1, 1, 1), wrist: ArrayLike = (1, 1, 1)

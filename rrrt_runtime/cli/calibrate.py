@@ -186,8 +186,8 @@ def _calibration_text(robot: "Robot", result: "Calibration", source: Path, unit:
 
 def combination_words(direction: dict[str, float]) -> str:
     """A direction {name: c} in words: 'R_1 and r_1 by the same amount', or the ratios."""
-    names = list(direction)
-    if len(names) == 2 and np.isclose(*direction.values()):
+    names, values = list(direction), list(direction.values())
+    if len(names) == 2 and np.isclose(values[0], values[1]):
         return f"{names[0]} and {names[1]} by the same amount"
     return ", ".join(f"{name} by {c:.4g}" for name, c in direction.items()) + " (times any amount)"
 

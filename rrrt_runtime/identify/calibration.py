@@ -191,7 +191,7 @@ class Calibration:
 
     def residuals(self, after: bool = True) -> FloatArray:
         """p_measured − the model's positions (N, 3), after calibration or (after=False) before."""
-        return self.p_measured - (self.p_after if after else self.p_before)  # type: ignore[no-any-return]
+        return self.p_measured - (self.p_after if after else self.p_before)
 
     def rms(self, after: bool = True) -> float:
         """Root mean square of the position errors' norms."""
@@ -334,7 +334,7 @@ def calibrate(robot: Robot, theta1: ArrayLike, p_measured: ArrayLike, sigma: Arr
     before = model.copy()
 
     def weighted(q: FloatArray) -> FloatArray:
-        return ((p - q) / sigma_).ravel()  # type: ignore[no-any-return]
+        return ((p - q) / sigma_).ravel()
 
     r = weighted(model)
     chi2, lam, nu, accepted = float(r @ r), CALIBRATION_DAMPING, 2.0, 0
@@ -418,7 +418,7 @@ def _logdet_gain(G: FloatArray, M: FloatArray) -> FloatArray:
     """log det(M + G_cᵀ G_c) − log det M for every candidate block G_c (C, 3, r): the determinant
     lemma, log det(I + G_c M⁻¹ G_cᵀ)."""
     inner = np.eye(3) + np.einsum("cai,ij,cbj->cab", G, np.linalg.inv(M), G)
-    return np.linalg.slogdet(inner)[1]  # type: ignore[no-any-return]
+    return np.linalg.slogdet(inner)[1]
 
 
 def calibration_poses(robot: Robot, n: int, parameters: Sequence[str] | None = None, sigma: ArrayLike | None = None,
