@@ -17,6 +17,7 @@ MODULES = (
     "workspace",
     "export_c",
     "plan",
+    "calibrate",
     "pareto",
     "startup",
     "distributed",

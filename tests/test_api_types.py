@@ -17,6 +17,7 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
            "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint", "BaseParameters",
+           "Calibration", "PosePlan", "Unidentifiable",
            # built by load_catalogue, which checks every entry
            "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
@@ -34,6 +35,7 @@ def valid_calls(tmp):
     sens = rrrt.sensitivity(robot, pose)
     tol = rrrt.Tolerances.from_mapping({"L1": 1e-4})
     problem = rrrt.DesignProblem(robot, (circle,))
+    ring = [[0.3 * np.cos(a), 0.3 * np.sin(a), z] for a in (0.0, 2.0, 4.0) for z in (0.8, 1.0)] + [pose, [0.0, 0.1, 0.9]]
     catalogue = rrrt.load_catalogue(Path(rrrt.__file__).parent / "presets" / "catalogue-example.toml")
     return {
         "Drive": ((), {}), "Friction": ((), {}), "Geometry": ((0.4, 0.1, 0.8, 0.4, 0.1), {}),
@@ -78,6 +80,8 @@ def valid_calls(tmp):
         "Mass": ((), {}), "PeakTorque": ((), {}),
         "regressor": ((robot, pose, [0, 0, 0], [0, 0, 0]), {}), "force_torques": ((robot, pose), {}),
         "dynamic_parameters": ((robot,), {}), "base_parameters": ((robot,), {"states": 40}),
+        "calibrate": ((robot, rrrt.inverse_kinematics_batch(robot, ring).q[:, :, 0], ring), {}),
+        "calibration_poses": ((robot, 8), {"grid": 8}), "read_measurements": ((str(tmp / "none.csv"),), {}),
     }
 
 
