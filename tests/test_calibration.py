@@ -214,6 +214,7 @@ def test_parameters_not_asked_keep_their_values(rng):
     result = cal.calibrate(ROBOT, THETA1, measured(xi, rng), SIGMA, ["L3_2", "theta1_offset_1"])
     others = [i for i, name in enumerate(acc.PARAMETERS) if name not in ("L3_2", "theta1_offset_1")]
     assert np.array_equal(result.xi[others], NOMINAL[others]) and result.std_error.shape == (2,)
+    assert cal.check_parameters(["phi", "L1_2"]) == ("phi_1", "L1_2", "phi_2", "phi_3")  # leg-major; phi: every leg's
 
 
 # --- pose planning ----------------------------------------------------------------------------------------
@@ -338,6 +339,7 @@ def test_bad_measurement_files_are_refused_with_a_message(tmp_path, content, exp
 @pytest.mark.parametrize("argv, expected", [
     (["--parameter", "L4_1"], "unknown parameter 'L4_1'"),
     (["--parameter", "L1_1", "--parameter", "L1_1"], "named twice"),
+    (["--parameter", "L1", "--parameter", "L1_2"], "'L1_2' is named twice"),
     (["--sigma", "1e-5", "0", "1e-5"], "sigma must be > 0"),
     (["--grid", "10"], "--grid applies to --plan"),
 ])

@@ -50,7 +50,7 @@ def add_parser(subparsers: Subparsers) -> None:
                    help="the measurements' standard deviation per axis, the robot's length unit (default "
                         f"{defaults.CALIBRATION_SIGMA:g} on every axis: 10 µm, a laser tracker's, for an SI robot)")
     p.add_argument("--parameter", action="append", metavar="NAME",
-                   help="a parameter to identify, e.g. L1_2 (repeat; default: all 21)")
+                   help="a parameter to identify, e.g. L1_2, or L1 for every leg's (repeat; default: all 21)")
     p.add_argument("--output", metavar="FILE.toml", type=file_name,
                    help="write the calibrated robot (per-leg [geometry]) as a robot file")
     p.add_argument("--csv", metavar="FILE.csv", type=file_name,

@@ -30,6 +30,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from rrrt_runtime._generated.layout import LEGS
+
 from ..analysis import accuracy as acc
 from ..analysis.workspace import box_points, measures
 from ..core import defaults
@@ -46,18 +48,23 @@ PARAMETERS = acc.PARAMETERS
 
 
 def check_parameters(parameters: Sequence[str] | None) -> tuple[str, ...]:
-    """The parameter names to identify, in PARAMETERS' order (None: every one); InputError for an
-    unknown or repeated name, or none."""
+    """The parameter names to identify, in PARAMETERS' order (None: every one); a leg parameter's
+    name without its leg (L1, phi, ...) names it on every leg. InputError for an unknown or
+    repeated name, or none."""
     if parameters is None:
         return PARAMETERS
     if isinstance(parameters, str) or not isinstance(parameters, Sequence):
         raise InputError(f"parameters must be a list of names ({', '.join(PARAMETERS)}), got {parameters!r}")
-    names = list(parameters)
-    for name in names:
-        if name not in PARAMETERS:
-            raise InputError(f"unknown parameter {name!r}; expected one of {', '.join(PARAMETERS)}")
-        if names.count(name) > 1:
-            raise InputError(f"parameter {name!r} is named twice; name each parameter once")
+    names: list[str] = []
+    for name in parameters:
+        legs = [f"{name}_{k + 1}" for k in range(LEGS)] if name in acc.LEG_PARAMETERS else [name]
+        for leg in legs:
+            if leg not in PARAMETERS:
+                raise InputError(f"unknown parameter {name!r}; expected one of {', '.join(PARAMETERS)}, or one of "
+                                 f"{', '.join(acc.LEG_PARAMETERS)} for every leg's")
+            if leg in names:
+                raise InputError(f"parameter {leg!r} is named twice; name each parameter once")
+            names.append(leg)
     if not names:
         raise InputError("no parameters to identify; name at least one, or none for all of them")
     return tuple(name for name in PARAMETERS if name in names)
