@@ -268,7 +268,7 @@ def _named(names: Sequence[str], v: FloatArray) -> dict[str, float]:
 
 def _unidentifiable(names: Sequence[str], D: FloatArray, s: FloatArray, Vt: FloatArray, rank: int
                     ) -> tuple[Unidentifiable, ...]:
-    null = _rref(Vt[rank:])  # a sparse basis of the null space: a combination per pair R_k, r_k
+    null = _rref(Vt[rank:])  # a sparse basis of the null space (from positions: R_k + r_k on every leg)
     # ‖J D v‖ / ‖v‖ of each basis vector v, from its coordinates in the singular vectors
     values = np.sqrt(np.sum((null @ Vt[rank:].T) ** 2 * s[rank:] ** 2, axis=1)) / np.linalg.norm(null, axis=1)
     return tuple(Unidentifiable(_named(names, v * D), _named(names, v / D), float(sv / s[0]))
