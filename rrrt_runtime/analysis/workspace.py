@@ -22,18 +22,18 @@ import casadi as ca
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEGS
+from rrrt_runtime._generated.layout import BRANCH_SHAPE, GEOMETRY, LEG_GEOMETRY, LEGS
 
 from ..compute.batch import Batch
 from ..core import defaults
 from ..core.errors import InputError, UnreachableError, describe, finite_array, finite_number, instance
 from ..core.progress import Progress, resolve
-from ..core.tolerances import INVERSE_SINGULAR_TOL, NEAR_SINGULAR
+from ..core.tolerances import INVERSE_SINGULAR_TOL, LEG_SPACING_TOL, NEAR_SINGULAR
 from ..core.types import FloatArray
 from ..model import assembly as model
 from ..model.assembly import leg_function, leg_geometry
 from ..model.kinematics import as_branch, as_signs
-from ..model.robot import L3_ENTRIES, PHI, Robot
+from ..model.robot import PHI, Geometry, Robot, scaled_geometry
 
 #: The singularity kinds of spec §8, in the order of every per-kind array.
 KINDS = ("inverse", "direct", "constraint")
@@ -93,7 +93,7 @@ def point_function() -> ca.Function:
 
     _, dF_dp, dF_dt = model.robot_fk_constraint()(p, q[:, 0], geom, branch[1, :].T)
     J = -ca.diag(1 / dF_dt) @ dF_dp
-    scale = geom[0] + geom[1] + ca.mmax(geom[L3_ENTRIES]) + geom[5] + geom[6]  # Geometry.scale
+    scale = model.geometry_scale(geom)
     at_inverse = ca.mmin(ca.fabs(dF_dt)) <= INVERSE_SINGULAR_TOL * scale ** 2
     kappa = ca.if_else(reachable, ca.if_else(at_inverse, ca.inf, _condition_number(J)), np.nan)
     rows = [ca.norm_2(dF_dp[k, :]) for k in range(LEGS)]
@@ -407,17 +407,47 @@ class WorkspaceResult:
         return P if mask is None else P[np.asarray(mask).ravel()]
 
 
+def _strips_extent(g: Geometry) -> float:
+    """The largest |(p1, p2)| where every leg's |y_k| ≤ L3_k (inf if the strips are parallel): at a
+    vertex of their polygon, where two legs' bounds meet within the third's; a radius, so that it
+    bounds the turned grid's u and v too."""
+    normals = np.array([[-math.sin(phi), math.cos(phi)] for phi in g.phi])  # y_k = n_k · (p1, p2)
+    L3 = np.array(g.L3)
+    extent = 0.0
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        A = normals[[i, j]]
+        if abs(np.linalg.det(A)) <= LEG_SPACING_TOL:
+            continue
+        for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+            vertex = np.linalg.solve(A, [si * L3[i], sj * L3[j]])
+            if np.all(np.abs(normals @ vertex) <= L3 * (1 + LEG_SPACING_TOL)):
+                extent = max(extent, float(np.linalg.norm(vertex)))
+    return extent if extent > 0 else math.inf
+
+
 def _box(robot: Robot, resolution: int) -> tuple[FloatArray, FloatArray, FloatArray, float]:
-    """Grid axes over a box that contains W+: |y_k| ≤ L3 bounds p1, p2 by the hexagon of
-    circumradius 2 L3/√3, and p3 ≤ L1 + L2 + L3; widened so that no face touches W+."""
+    """Grid axes over a box that contains W+: |y_k| ≤ L3_k bounds p1, p2 by the polygon those strips
+    leave (the hexagon of circumradius 2 max L3/√3 where the legs are 120° apart); since leg k's platform
+    joint is within L1 + L2 + L3 of its base joint, also |(p1, p2)| ≤ sqrt((|R_k − r_k| + L1 + L2 + L3)² +
+    L3²) for every k; and p3 ≤ Geometry.reach. Widened so that no face touches W+."""
     g = robot.geometry
-    half = 2 * max(g.L3) / math.sqrt(3) * (1 + BOX_MARGIN)
-    top = (g.L1 + g.L2 + max(g.L3)) * (1 + BOX_MARGIN)
+    bounds = [math.hypot(abs(R - r) + a + b + c, c) for a, b, c, R, r in zip(g.L1, g.L2, g.L3, g.R, g.r)]
+    spacing = np.angle(np.exp(1j * (np.array(g.phi) - g.phi[0] - np.array(PHI))))  # 0 for legs 120° apart
+    bounds.append(2 * max(g.L3) / math.sqrt(3) if np.all(np.abs(spacing) <= LEG_SPACING_TOL) else _strips_extent(g))
+    half = min(bounds) * (1 + BOX_MARGIN)
+    top = g.reach * (1 + BOX_MARGIN)
     h = max(2 * half, top) / (resolution - 1)
     n_half = math.ceil(half / h)
-    uv = (np.arange(2 * n_half + 1) - n_half) * h  # odd count: the axis x = y = 0 is on the grid
-    z = np.arange(math.ceil(top / h) + 1) * h
+    uv = (np.arange(2 * n_half + 1, dtype=float) - n_half) * h  # odd count: the axis x = y = 0 is on the grid
+    z = np.arange(math.ceil(top / h) + 1, dtype=float) * h
     return uv, uv.copy(), z, h
+
+
+def box_points(robot: Robot, resolution: int) -> FloatArray:
+    """The points of the workspace grid (`resolution` points along the box's longest side) over the
+    box that contains W+, base frame, (M, 3); those at p3 = 0 included."""
+    u, v, z, _ = _box(robot, resolution)
+    return _grid_points(u, v, z)
 
 
 #: Relative widening of the box beyond the bounds of W+.
@@ -631,11 +661,12 @@ def _extreme_solver(wrist: int) -> tuple[ca.Function, dict[str, list[float]]]:
     cos θ3 = c_k with y_k² + L3² c_k² = L3² (c_k of the wrist's sign) and, with b = L2 + L3 c_k, the
     distance of the platform joint from the actuated axis lies in [|L1 − b|, L1 + b] (|cos θ2| ≤ 1):
     polynomial constraints, defined everywhere (no square root to leave the reach)."""
-    x, prm = ca.SX.sym("x", 6), ca.SX.sym("prm", 10)  # x = (p, c); prm = (geom / scale, d)
-    p, c, geom, d = x[:3], x[3:], prm[:7], prm[7:]
+    # x = (p, c); prm = (geom in units of the robot's size, d)
+    x, prm = ca.SX.sym("x", 3 + LEGS), ca.SX.sym("prm", len(GEOMETRY) + 3)
+    p, c, geom, d = x[:3], x[3:], prm[:len(GEOMETRY)], prm[len(GEOMETRY):]
     g = []
     for k in range(LEGS):
-        L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[i] for i in range(6))
+        L1, L2, L3, R, r, phi = (leg_geometry(geom, k)[LEG_GEOMETRY.index(name)] for name in ("L1", "L2", "L3", "R", "r", "phi"))
         xk = ca.cos(phi) * p[0] + ca.sin(phi) * p[1] + r - R
         yk = -ca.sin(phi) * p[0] + ca.cos(phi) * p[1]
         b = L2 + L3 * c[k]
@@ -662,8 +693,8 @@ def _extreme(robot: Robot, wrist: int, start: FloatArray, axis: int, sign: int) 
     d[axis] = sign
     for x0 in (start, start + EXTREME_NUDGE * scale):  # a start on a symmetry axis can stall IPOPT
         c0 = [wrist * math.sqrt(max(0.0, 1 - ((-math.sin(phi) * x0[0] + math.cos(phi) * x0[1]) / L3) ** 2))
-              for phi, L3 in zip(PHI, g.L3)]
-        sol = solver(x0=[*(x0 / scale), *c0], p=[*(g.vector() / scale), *d], **bounds)
+              for phi, L3 in zip(g.phi, g.L3)]
+        sol = solver(x0=[*(x0 / scale), *c0], p=[*scaled_geometry(g.vector(), scale), *d], **bounds)
         optimum = np.asarray(sol["x"]).ravel()[:3] * scale
         if solver.stats()["success"] and np.all(np.isfinite(optimum)):
             break

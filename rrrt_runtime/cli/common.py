@@ -341,6 +341,21 @@ def robot_from_args(args: argparse.Namespace) -> "Robot":
     return preset(args.preset or DEFAULT_PRESET)
 
 
+def robot_source(args: argparse.Namespace) -> dict[str, Any]:
+    """The parsed robot file of --robot or --preset (the default robot's without either), for a
+    command that writes a robot file from it (export.robot_file)."""
+    import tomllib
+    from importlib import resources
+
+    from ..model.robot import DEFAULT_PRESET
+
+    if getattr(args, "robot", None) is not None:
+        with open(args.robot, "rb") as fh:
+            return tomllib.load(fh)
+    name = args.preset or DEFAULT_PRESET
+    return tomllib.loads(resources.files("rrrt_runtime").joinpath("presets", f"{name}.toml").read_text("utf-8"))
+
+
 def unit_of(args: argparse.Namespace, robot: "Robot") -> str:
     """The name of the robot's length unit, for labels: m for a preset (all SI) and for a robot file
     with masses (dynamics is SI), else the file's own."""
@@ -350,12 +365,13 @@ def unit_of(args: argparse.Namespace, robot: "Robot") -> str:
 
 
 def robot_json(args: argparse.Namespace, robot: "Robot") -> dict[str, object]:
-    """How the robot is named in JSON output: its name, where it came from and its geometry."""
-    g = robot.geometry
+    """How the robot is named in JSON output: its name, where it came from and its geometry (as
+    its robot file's [geometry], but L3 always a list of one per leg, as it has always been)."""
+    from ..export.robot_file import geometry_table
+
     source = ({"file": str(args.robot)} if getattr(args, "robot", None) is not None
               else {"preset": robot.name})
-    return {"name": robot.name, **source,
-            "geometry": {"L1": g.L1, "L2": g.L2, "L3": list(g.L3), "R": g.R, "r": g.r}}
+    return {"name": robot.name, **source, "geometry": {**geometry_table(robot), "L3": list(robot.geometry.L3)}}
 
 
 # --- trajectory options, shared by the commands that take a trajectory ------------------------------
