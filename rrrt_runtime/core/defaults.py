@@ -177,3 +177,8 @@ KERNEL_FLIPS = 2
 KERNEL_SLACK_PUSH = 0.05
 #: IPOPT runs on the smaller NLP at most this many times per start, each with what the last broke.
 KERNEL_MAX_ROUNDS = 8
+#: The default path's active set of a lazy constraint (a safety factor's stress entries): an entry
+#: enters where its row is largest and within ACTIVE_SET_NEAR of its scale of active (others join where
+#: the solution fails them); at most ACTIVE_SET_ROUNDS IPOPT runs per start.
+ACTIVE_SET_NEAR = 0.1
+ACTIVE_SET_ROUNDS = 8

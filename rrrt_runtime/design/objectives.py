@@ -13,7 +13,11 @@ design and NumPy for a numeric one; `scale` sets what counts as active (g within
 of zero). `needs_drives` says whether it reads the dynamics along the trajectories (evaluated
 only where the kinematic constraints hold). `per_sample = True` says that each sample's columns
 depend on that sample alone and `blocks` also serves a Design of one symbolic sample (the compiled
-design kernel, design_kernel.py, takes only such pieces). `describe()` is the constraint in words,
+design kernel, design_kernel.py, takes only such pieces). `lazy = True` says that its blocks' columns
+are the trajectories' samples, each depending on that sample alone, and that they are too costly to
+take all into IPOPT's NLP: optimize's default path takes their entries only where they may be active,
+until the solution meets all of them, and its scan tries them first at the samples where they were
+largest. `describe()` is the constraint in words,
 `explain(design)` where it fails (None: nothing to add), `check(problem)` refuses a problem the piece
 cannot serve.
 
@@ -83,6 +87,8 @@ class ConstraintPiece(Protocol):
     needs_drives: bool
     #: whether each sample's columns depend on that sample alone (the design kernel takes only such pieces)
     per_sample: bool = False
+    #: whether its columns are the trajectories' samples, too many to take all into the NLP (the module docstring)
+    lazy: bool = False
 
     def blocks(self, d: "Design") -> list[Block]:
         """Its blocks g ≤ 0 at design d."""
@@ -433,6 +439,9 @@ class SafetyFactor(ConstraintPiece):
     factor: float
     stations: int = LOAD_STATIONS
     needs_drives = True
+    # 984 rows per sample at 41 stations: 200 000 entries on 201 samples, which IPOPT's linear algebra
+    # takes minutes over, where a few hundred of them decide the optimum
+    lazy = True
 
     def __post_init__(self) -> None:
         factor = finite_number("safety factor", self.factor)

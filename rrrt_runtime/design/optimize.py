@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any, overload
 
 import casadi as ca
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 
@@ -524,21 +524,42 @@ def evaluate(problem: "DesignProblem", x: ArrayLike) -> "Evaluation":
     True
     """
     instance("problem", problem, DesignProblem)
-    x = design_vector(problem, x)
+    evaluation, _ = _evaluate(problem, design_vector(problem, x))
+    assert evaluation is not None  # nothing screened
+    return evaluation
+
+
+def _evaluate(problem: "DesignProblem", x: FloatArray, screen: NDArray[np.intp] | None = None
+              ) -> tuple["Evaluation | None", NDArray[np.intp] | None]:
+    """(evaluate(problem, x), the samples where the lazy pieces' blocks have their largest entries
+    there (one per block; None without lazy pieces, or where they are not finite)). With `screen`
+    (sample indices), (None, None) as soon as a lazy piece fails at those samples: those entries are
+    among the full check's, so x is infeasible, and the rest is not evaluated (a scan's shortcut)."""
     d = Design(problem, x)
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
     worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
+    lazy = [piece for piece in problem.constraint_pieces if piece.lazy]
+    if screen is not None and worst <= FEASIBILITY_TOL:
+        part = Design(problem, x, columns=screen)
+        if not _worst([g for piece in lazy for _, g, _ in piece.blocks(part)]) <= FEASIBILITY_TOL:
+            return None, None
     pieces: list[ConstraintPiece | ObjectivePiece] = [*problem.constraint_pieces, problem.objective]
+    largest = None
     if worst <= FEASIBILITY_TOL and any(p.needs_drives for p in pieces):
         # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
         checks = [np.where(np.isfinite(d.drives["power"]), -1.0, np.inf)]
-        checks += [g for piece in problem.constraint_pieces if piece.needs_drives for _, g, _ in piece.blocks(d)]
+        blocks = [(piece, block) for piece in problem.constraint_pieces if piece.needs_drives
+                  for block in piece.blocks(d)]
+        checks += [g for _, (_, g, _) in blocks]
         worst = max(worst, _worst(checks))
+        lazy_values = [np.asarray(g) for piece, (_, g, _) in blocks if piece.lazy]
+        if lazy_values and all(np.all(np.isfinite(g)) for g in lazy_values):
+            largest = np.unique([np.unravel_index(np.argmax(g), g.shape)[1] for g in lazy_values])
     if not worst <= FEASIBILITY_TOL:
-        return Evaluation(x, False, None, {}, worst)
+        return Evaluation(x, False, None, {}, worst), largest
     value = problem.objective.value(d)
-    return Evaluation(x, True, value.value, value.per_trajectory, worst)
+    return Evaluation(x, True, value.value, value.per_trajectory, worst), largest
 
 
 def _start(problem: "DesignProblem", x: ArrayLike) -> FloatArray:
@@ -700,15 +721,16 @@ class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""
 
-    def __init__(self, problem: DesignProblem, x: FloatArray | ca.MX | ca.SX, sample: Sequence[ca.SX] | None = None
-                 ) -> None:
+    def __init__(self, problem: DesignProblem, x: FloatArray | ca.MX | ca.SX, sample: Sequence[ca.SX] | None = None,
+                 columns: ArrayLike | None = None) -> None:
         # x and what follows from it: NumPy for a numeric design, CasADi for a symbolic one (`symbolic`
         # says which; the pieces read either alike)
         self.x: Any
         self.problem, self.x = problem, x
         self.symbolic = isinstance(x, (ca.MX, ca.SX))
         #: one symbolic sample (p, pd, pdd: 1 x 3 SX, x an SX) in place of the trajectories': the
-        #: pieces' per-sample part, which design_kernel compiles
+        #: pieces' per-sample part, which design_kernel compiles; or `columns`, the indices of some of
+        #: the trajectories' samples in place of all: where a lazy piece enters the NLP or is screened
         self.per_sample = sample is not None
         self.geom: Any = problem.geometry(x)
         self.dims: Any = problem.section_dims(x)
@@ -717,7 +739,8 @@ class Design:
         self.pdd: Any
         self.weights: Any
         if sample is None:
-            self.p, self.pd, self.pdd, w = problem.samples
+            self.p, self.pd, self.pdd, w = (a if columns is None else a[np.asarray(columns, dtype=int)]
+                                            for a in problem.samples)
             self.weights = ca.DM(w).T if self.symbolic else w[None, :]
         else:
             (self.p, self.pd, self.pdd), self.weights = sample, None
@@ -765,15 +788,34 @@ def energy_function(problem: "DesignProblem") -> ca.Function:
     return ca.Function("rrrt_energy", [x], [energy, ca.gradient(energy, x)], ["x"], ["energy", "gradient"])
 
 
-def _nlp(problem: DesignProblem
+#: Where the lazy pieces' blocks enter the NLP: per lazy piece (by its index in
+#: DesignProblem.constraint_pieces), per block, a mask of its columns (the samples), each entering
+#: whole (a safety factor's margins hold together: one alone admits stresses far above the allowable).
+Selection = dict[int, list[NDArray[np.bool_]]]
+
+
+def _nlp(problem: DesignProblem, selection: Selection | None = None
          ) -> tuple[dict[str, ca.MX], FloatArray, FloatArray, FloatArray, Callable[[FloatArray], FloatArray]]:
     """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds and
-    the slack start (numeric design -> slacks)."""
+    the slack start (numeric design -> slacks). Every constraint piece's blocks enter in full, but
+    those of the pieces `selection` names, which enter at the columns it selects (those samples alone
+    evaluated): the full NLP without it."""
     x = ca.MX.sym("x", len(problem.parameters))
     d = Design(problem, x)
     # The same feasibility as evaluate(): every constraint piece on every sample.
-    blocks = [block for piece in problem.constraint_pieces for block in piece.blocks(d)]
-    g = [ca.vec(expr) for _, expr, _ in blocks]  # design constraints first: _active reads them
+    g = []
+    for i, piece in enumerate(problem.constraint_pieces):
+        masks = None if selection is None else selection.get(i)
+        if masks is None:
+            g += [ca.vec(expr) for _, expr, _ in piece.blocks(d)]
+            continue
+        columns = np.flatnonzero(np.any(masks, axis=0))
+        if not columns.size:
+            continue
+        for (_, expr, _), mask in zip(piece.blocks(Design(problem, x, columns=columns)), masks):
+            kept = np.flatnonzero(mask[columns])
+            if kept.size:
+                g.append(ca.vec(expr[:, kept.tolist()]))
     form = problem.objective.nlp(d)
     g = ca.vertcat(*g, *(ca.vec(c) for c in form.constraints))
     lbz = np.concatenate([problem.lower, np.tile(form.slack_lower, form.slack.shape[1])])
@@ -819,11 +861,15 @@ class _Scanned:
 def _energies(problem: DesignProblem, designs: FloatArray, progress: Progress | None = None) -> FloatArray:
     """The exact metric at each of `designs`, +inf where one is infeasible (evaluate, one by one)."""
     out = np.full(len(designs), np.inf)
+    # Lazy pieces are tried first at the samples where they were largest at the first design that
+    # reached them: most designs that fail them fail there (and the others are evaluated in full).
+    screen = None
     with resolve(progress).start("scan of the box", len(designs), "design") as bar:
         for i, x in enumerate(designs):
-            e = evaluate(problem, x)
-            if e.feasible:
+            e, largest = _evaluate(problem, design_vector(problem, x), screen)
+            if e is not None and e.feasible:
                 out[i] = e.energy
+            screen = largest if screen is None else screen
             bar.update(1, scan_status(out[:i + 1]))
     return out
 
@@ -1056,7 +1102,7 @@ class IterationReport(ca.Callback):
     """IPOPT's intermediate callback (nlpsol's `iteration_callback`, which CasADi calls with the
     iterate as nlpsol's outputs x, f, g, lam_x, lam_g, lam_p): each iteration advances the bar that
     `report_to` set for the solve with the objective f as its status (the start point, iteration 0,
-    shows only f)."""
+    shows only f), and past the deadline it set, stops IPOPT (User_Requested_Stop)."""
 
     def __init__(self, name: str, nx: int, ng: int, np_: int = 0) -> None:
         ca.Callback.__init__(self)
@@ -1064,9 +1110,10 @@ class IterationReport(ca.Callback):
         self.report_to(None)
         self.construct(name, {})
 
-    def report_to(self, bar: Bar | None) -> None:
-        """Report the next solve's iterations to `bar` (a core.progress.Bar; None: nowhere)."""
-        self.bar, self.calls = bar, 0
+    def report_to(self, bar: Bar | None, deadline: float = np.inf) -> None:
+        """Report the next solve's iterations to `bar` (a core.progress.Bar; None: nowhere) and stop it
+        after `deadline` (time.perf_counter; default never)."""
+        self.bar, self.calls, self.deadline = bar, 0, deadline
 
     def get_n_in(self) -> int:
         return ca.nlpsol_n_out()
@@ -1081,35 +1128,113 @@ class IterationReport(ca.Callback):
         if self.bar is not None:
             self.bar.update(1 if self.calls else 0, f"f = {float(arg[1]):.6g}")
         self.calls += 1
-        return [0]  # 0: go on
+        return [int(time.perf_counter() > self.deadline)]  # 0: go on
 
 
-class _FullSolve:
-    """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time."""
+class _NLPSolve:
+    """IPOPT on one NLP of a problem (_nlp with `selection`), each start cut off at the options' wall time."""
 
-    def __init__(self, problem: DesignProblem, options: dict[str, Any]) -> None:
+    def __init__(self, problem: DesignProblem, options: dict[str, Any], selection: Selection | None = None) -> None:
         self.n = len(problem.parameters)
-        nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem)
+        nlp, self.lbz, self.ubz, self.g_ub, self.slack_start = _nlp(problem, selection)
         self.iterations = IterationReport("rrrt_design_iterations", nlp["x"].numel(), nlp["g"].numel())
         self.solver = ca.nlpsol("rrrt_design", "ipopt", nlp, {**options, "iteration_callback": self.iterations})
-        #: the exact metric at designs (rows), +inf where infeasible: evaluate, one by one
-        self.energies = partial(_energies, problem)
 
-    def run(self, x0: FloatArray, deadline: float, bar: Bar) -> tuple[FloatArray, str, bool, int, float]:
+    def run(self, x0: FloatArray, bar: Bar, deadline: float = np.inf) -> tuple[FloatArray, str, bool, int, float]:
         """x0 -> (x, IPOPT's status, success, iterations, NLP objective), each iteration a step of `bar`
-        (a core.progress.Bar); the deadline is the options'."""
+        (a core.progress.Bar), stopped after `deadline` (as well as at the options' wall time)."""
         with np.errstate(all="ignore"):
             s0 = self.slack_start(x0)
         if not np.all(np.isfinite(s0)):
             s0 = np.zeros(len(self.lbz) - self.n)
-        self.iterations.report_to(bar)
+        self.iterations.report_to(bar, deadline)
         try:
             sol = self.solver(x0=np.concatenate([x0, s0]), lbx=self.lbz, ubx=self.ubz, ubg=self.g_ub)
         finally:
             self.iterations.report_to(None)
         stats = self.solver.stats()
-        return (np.asarray(sol["x"]).ravel()[:self.n], stats["return_status"], bool(stats["success"]),
-                int(stats["iter_count"]), float(sol["f"]))
+        status = "Maximum_WallTime_Exceeded" if stats["return_status"] == "User_Requested_Stop" else stats["return_status"]
+        return np.asarray(sol["x"]).ravel()[:self.n], status, bool(stats["success"]), int(stats["iter_count"]), float(sol["f"])
+
+
+class _FullSolve:
+    """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time (and at the deadline).
+
+    A problem with lazy pieces (objectives.ConstraintPiece.lazy) is solved on an active set of their
+    blocks' columns (samples): per block the column of its largest entry at the start enters, and per
+    row the column where it is largest, if that entry is within ACTIVE_SET_NEAR of its scale of active. Where IPOPT's solution fails
+    an entry left out, each failing row's largest column joins (with the near-active ones there), and
+    IPOPT starts again from the start (from its solution, where the new entries fail, it can wander off
+    for hundreds of iterations). Every entry left out holds at the point returned, so it is a KKT
+    point of the full NLP (the left-out ones with zero multipliers), without IPOPT's linear algebra over
+    all of them.
+    """
+
+    def __init__(self, problem: DesignProblem, options: dict[str, Any]) -> None:
+        self.problem, self.options = problem, options
+        #: the lazy pieces, by index in problem.constraint_pieces
+        self.lazy = [i for i, piece in enumerate(problem.constraint_pieces) if piece.lazy]
+        #: the NLP without lazy pieces; else those of the last few active sets, by their entries
+        self._full = None if self.lazy else _NLPSolve(problem, options)
+        self._solves: dict[bytes, _NLPSolve] = {}
+        #: the exact metric at designs (rows), +inf where infeasible: evaluate, one by one
+        self.energies = partial(_energies, problem)
+
+    @property
+    def solver(self) -> Any:
+        """The nlpsol of the last solve (of the NLP without lazy pieces: the one built)."""
+        return (self._full or next(reversed(self._solves.values()))).solver
+
+    def run(self, x0: FloatArray, deadline: float, bar: Bar) -> tuple[FloatArray, str, bool, int, float]:
+        """x0 -> (x, IPOPT's status, success, iterations (all rounds), NLP objective), each iteration a step
+        of `bar` (a core.progress.Bar), stopped after `deadline` (time.perf_counter)."""
+        if self._full is not None:
+            return self._full.run(x0, bar)
+        selection, _ = self._near_active(x0, None)
+        iterations = 0
+        for _ in range(defaults.ACTIVE_SET_ROUNDS):
+            x, status, success, count, objective = self._solve(selection).run(x0, bar, deadline)
+            iterations += count
+            if not success:
+                return x, status, False, iterations, objective
+            grown, holds = self._near_active(x, selection)
+            if holds:
+                return x, status, True, iterations, objective
+            if self._key(grown) == self._key(selection):  # IPOPT's solution fails entries it had
+                return x, status + ", failing constraints of its own NLP", False, iterations, objective
+            selection = grown
+        return x, "the NLP's active set of lazy constraints kept changing", False, iterations, objective
+
+    def _solve(self, selection: Selection) -> _NLPSolve:
+        """The NLP of `selection`, built once (a few kept)."""
+        key = self._key(selection)
+        if key not in self._solves:
+            self._solves[key] = _NLPSolve(self.problem, self.options, selection)
+            while len(self._solves) > _SOLVERS_KEPT:
+                del self._solves[next(iter(self._solves))]
+        return self._solves[key]
+
+    def _key(self, selection: Selection) -> bytes:
+        return b"".join(np.packbits(m).tobytes() for i in self.lazy for m in selection[i])
+
+    def _near_active(self, x: FloatArray, selection: Selection | None) -> tuple[Selection, bool]:
+        """(`selection` (default none) with, per lazy block, the column of its largest entry at design x
+        and per row the column of its largest entry if that is within ACTIVE_SET_NEAR of its scale of
+        active; whether every lazy entry holds at x)."""
+        d, holds = Design(self.problem, x), True
+        out: Selection = {}
+        for i in self.lazy:
+            out[i] = []
+            for k, (_, g, scale) in enumerate(self.problem.constraint_pieces[i].blocks(d)):
+                g = np.where(np.isfinite(g), g, np.inf)  # a non-finite entry fails, and joins
+                holds = holds and bool(np.all(g <= FEASIBILITY_TOL))
+                largest = np.argmax(g, axis=1)
+                rows = np.flatnonzero(g[np.arange(len(g)), largest] > -defaults.ACTIVE_SET_NEAR * scale)
+                mask = np.zeros(g.shape[1], dtype=bool) if selection is None else selection[i][k].copy()
+                mask[largest[rows]] = True
+                mask[np.unravel_index(np.argmax(g), g.shape)[1]] = True
+                out[i].append(mask)
+        return out, holds
 
 
 def _summary(outcomes: Sequence[StartOutcome]) -> str:
