@@ -14,6 +14,7 @@ MODULES = (
     "kinematics",
     "dynamics",
     "optimize",
+    "strength",
     "workspace",
     "export_c",
     "plan",

@@ -132,6 +132,49 @@ def test_lightest_link_that_holds_meets_the_safety_factor_exactly():
     assert result.energy < evaluate(problem, [0.02]).energy
 
 
+def test_active_set_optimum_is_a_kkt_point_of_the_full_nlp():
+    """The default path takes a safety factor's stress entries into IPOPT's NLP on an active set of samples
+    (optimize._FullSolve). Its optimum must meet every entry (every sample, leg, link, station), be a KKT
+    point of the full NLP (all of them; multipliers by non-negative least squares on the active ones and
+    the bounds), and be the optimum IPOPT reaches on the full NLP itself from the same start."""
+    from scipy.optimize import nnls
+
+    from rrrt_runtime import SILENT
+    from rrrt_runtime.core import defaults
+    from rrrt_runtime.core.tolerances import FEASIBILITY_TOL
+    from rrrt_runtime.design.optimize import _nlp, _solve, ipopt_options
+
+    problem = DesignProblem(ROBOT, (TRAJ,), ("L3", "rod_diameter_3"), (0.7, 0.003), (1.0, 0.03), metric="quadratic",
+                            constraints=(SafetyFactor(4.0, STATIONS),))
+    result = optimize(problem, starts=[[0.8, 0.02]])
+    assert not result.from_scan and any(a.startswith("safety factor of leg") for a in result.active)
+    nlp, lbz, ubz, g_ub, _ = _nlp(problem)
+    z = nlp["x"]
+    assert z.numel() == 2  # the quadratic metric has no slacks: the KKT conditions are in x alone
+    full = ca.Function("full", [z], [nlp["f"], ca.gradient(nlp["f"], z), nlp["g"], ca.jacobian(nlp["g"], z)])
+    f, grad, g, J = (np.asarray(v) for v in full(result.x))
+    grad, g = grad.ravel(), g.ravel()
+    assert g.max() <= FEASIBILITY_TOL and evaluate(problem, result.x).feasible
+    # The active set's NLP took the stress at fewer than half the samples: what the test is about.
+    solve = _solve(problem, defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET, False, SILENT)
+    others = sum(np.size(b.g) for piece in problem.constraint_pieces if not piece.lazy
+                 for b in piece.blocks(Design(problem, result.x)))
+    assert solve.solver.size1_out("g") - others < (len(g) - others) / 2
+    active = g > -1e-7
+    bounds = [-np.eye(2)[j] for j in range(2) if result.x[j] - lbz[j] <= 1e-9] + \
+             [np.eye(2)[j] for j in range(2) if ubz[j] - result.x[j] <= 1e-9]
+    M = np.column_stack([J[active].T, *bounds]) if bounds else J[active].T
+    multipliers, residual = nnls(M, -grad)
+    assert residual <= 1e-7 * np.linalg.norm(grad)
+    assert multipliers[:active.sum()].max() > 0  # a stress entry holds the optimum
+    # IPOPT on the full NLP from the same start reaches the same optimum.
+    solver = ca.nlpsol("full", "ipopt", nlp, ipopt_options(defaults.IPOPT_TOL, defaults.OPTIMIZE_TIME_BUDGET))
+    reference = solver(x0=[0.8, 0.02], lbx=lbz, ubx=ubz, ubg=g_ub)
+    assert solver.stats()["success"]
+    assert np.allclose(result.x, np.asarray(reference["x"]).ravel(), rtol=0, atol=1e-7)
+    assert result.energy == pytest.approx(float(reference["f"]), rel=1e-9)
+
+
 def test_gradients_in_a_section_parameter_match_central_differences():
     problem = DesignProblem(ROBOT, (TRAJ,), ("tube_outer_1", "rod_diameter_3"), (0.027, 0.005), (0.05, 0.04),
                             metric="quadratic", constraints=(SafetyFactor(2.0, STATIONS),))

@@ -789,33 +789,25 @@ def energy_function(problem: "DesignProblem") -> ca.Function:
 
 
 #: Where the lazy pieces' blocks enter the NLP: per lazy piece (by its index in
-#: DesignProblem.constraint_pieces), per block, a mask of its columns (the samples), each entering
-#: whole (a safety factor's margins hold together: one alone admits stresses far above the allowable).
-Selection = dict[int, list[NDArray[np.bool_]]]
+#: DesignProblem.constraint_pieces) a mask of the samples whose columns of all its blocks enter.
+Selection = dict[int, NDArray[np.bool_]]
 
 
 def _nlp(problem: DesignProblem, selection: Selection | None = None
          ) -> tuple[dict[str, ca.MX], FloatArray, FloatArray, FloatArray, Callable[[FloatArray], FloatArray]]:
     """The NLP in variables z = [x, vec(slacks)]: its dict, bounds of z, constraint upper bounds and
     the slack start (numeric design -> slacks). Every constraint piece's blocks enter in full, but
-    those of the pieces `selection` names, which enter at the columns it selects (those samples alone
+    those of the pieces `selection` names, which enter at the samples it selects (those alone
     evaluated): the full NLP without it."""
     x = ca.MX.sym("x", len(problem.parameters))
     d = Design(problem, x)
     # The same feasibility as evaluate(): every constraint piece on every sample.
     g = []
     for i, piece in enumerate(problem.constraint_pieces):
-        masks = None if selection is None else selection.get(i)
-        if masks is None:
-            g += [ca.vec(expr) for _, expr, _ in piece.blocks(d)]
-            continue
-        columns = np.flatnonzero(np.any(masks, axis=0))
-        if not columns.size:
-            continue
-        for (_, expr, _), mask in zip(piece.blocks(Design(problem, x, columns=columns)), masks):
-            kept = np.flatnonzero(mask[columns])
-            if kept.size:
-                g.append(ca.vec(expr[:, kept.tolist()]))
+        samples = None if selection is None else selection.get(i)
+        if samples is None or samples.any():
+            on = d if samples is None else Design(problem, x, columns=np.flatnonzero(samples))
+            g += [ca.vec(expr) for _, expr, _ in piece.blocks(on)]
     form = problem.objective.nlp(d)
     g = ca.vertcat(*g, *(ca.vec(c) for c in form.constraints))
     lbz = np.concatenate([problem.lower, np.tile(form.slack_lower, form.slack.shape[1])])
@@ -1161,13 +1153,14 @@ class _FullSolve:
     """IPOPT on the full NLP (_nlp), each start cut off at the options' wall time (and at the deadline).
 
     A problem with lazy pieces (objectives.ConstraintPiece.lazy) is solved on an active set of their
-    blocks' columns (samples): per block the column of its largest entry at the start enters, and per
-    row the column where it is largest, if that entry is within ACTIVE_SET_NEAR of its scale of active. Where IPOPT's solution fails
-    an entry left out, each failing row's largest column joins (with the near-active ones there), and
-    IPOPT starts again from the start (from its solution, where the new entries fail, it can wander off
-    for hundreds of iterations). Every entry left out holds at the point returned, so it is a KKT
-    point of the full NLP (the left-out ones with zero multipliers), without IPOPT's linear algebra over
-    all of them.
+    samples, where all their blocks enter: per block the sample of its largest entry at the start, and
+    per row the sample where it is largest, if that entry is within ACTIVE_SET_NEAR of its scale of
+    active. Where IPOPT fails, or its solution fails an entry left out, the samples so chosen there
+    join and IPOPT starts again from the start (from its solution, where the new entries fail, it can
+    wander off for hundreds of iterations). Every entry left out holds at the point returned, so it
+    is a KKT point of the full NLP (the left-out ones with zero multipliers), without IPOPT's linear
+    algebra over all of them. (All blocks at a sample, since the sample is evaluated anyway: with only
+    the rows near active there, IPOPT stalled at the optimum, Search_Direction_Becomes_Too_Small.)
     """
 
     def __init__(self, problem: DesignProblem, options: dict[str, Any]) -> None:
@@ -1195,14 +1188,13 @@ class _FullSolve:
         for _ in range(defaults.ACTIVE_SET_ROUNDS):
             x, status, success, count, objective = self._solve(selection).run(x0, bar, deadline)
             iterations += count
-            if not success:
-                return x, status, False, iterations, objective
             grown, holds = self._near_active(x, selection)
-            if holds:
+            if success and holds:
                 return x, status, True, iterations, objective
-            if self._key(grown) == self._key(selection):  # IPOPT's solution fails entries it had
-                return x, status + ", failing constraints of its own NLP", False, iterations, objective
-            selection = grown
+            if self._key(grown) == self._key(selection) or time.perf_counter() >= deadline:
+                return x, status if not success else status + ", failing constraints of its own NLP", False, \
+                    iterations, objective
+            selection = grown  # failed, or fails entries left out: again with those near active at x
         return x, "the NLP's active set of lazy constraints kept changing", False, iterations, objective
 
     def _solve(self, selection: Selection) -> _NLPSolve:
@@ -1215,25 +1207,23 @@ class _FullSolve:
         return self._solves[key]
 
     def _key(self, selection: Selection) -> bytes:
-        return b"".join(np.packbits(m).tobytes() for i in self.lazy for m in selection[i])
+        return b"".join(np.packbits(selection[i]).tobytes() for i in self.lazy)
 
     def _near_active(self, x: FloatArray, selection: Selection | None) -> tuple[Selection, bool]:
-        """(`selection` (default none) with, per lazy block, the column of its largest entry at design x
-        and per row the column of its largest entry if that is within ACTIVE_SET_NEAR of its scale of
+        """(`selection` (default none) with, per lazy block, the sample of its largest entry at design x
+        and per row the sample of its largest entry if that is within ACTIVE_SET_NEAR of its scale of
         active; whether every lazy entry holds at x)."""
         d, holds = Design(self.problem, x), True
         out: Selection = {}
         for i in self.lazy:
-            out[i] = []
-            for k, (_, g, scale) in enumerate(self.problem.constraint_pieces[i].blocks(d)):
+            samples = np.zeros(d.n, dtype=bool) if selection is None else selection[i].copy()
+            for _, g, scale in self.problem.constraint_pieces[i].blocks(d):
                 g = np.where(np.isfinite(g), g, np.inf)  # a non-finite entry fails, and joins
                 holds = holds and bool(np.all(g <= FEASIBILITY_TOL))
                 largest = np.argmax(g, axis=1)
-                rows = np.flatnonzero(g[np.arange(len(g)), largest] > -defaults.ACTIVE_SET_NEAR * scale)
-                mask = np.zeros(g.shape[1], dtype=bool) if selection is None else selection[i][k].copy()
-                mask[largest[rows]] = True
-                mask[np.unravel_index(np.argmax(g), g.shape)[1]] = True
-                out[i].append(mask)
+                samples[largest[g[np.arange(len(g)), largest] > -defaults.ACTIVE_SET_NEAR * scale]] = True
+                samples[np.unravel_index(np.argmax(g), g.shape)[1]] = True
+            out[i] = samples
         return out, holds
 
 
