@@ -14,10 +14,11 @@ of zero). `needs_drives` says whether it reads the dynamics along the trajectori
 only where the kinematic constraints hold). `per_sample = True` says that each sample's columns
 depend on that sample alone and `blocks` also serves a Design of one symbolic sample (the compiled
 design kernel, design_kernel.py, takes only such pieces). `lazy = True` says that its blocks' columns
-are the trajectories' samples, each depending on that sample alone, and that they are too costly to
-take all into IPOPT's NLP: optimize's default path takes their entries only where they may be active,
-until the solution meets all of them, and its scan tries them first at the samples where they were
-largest. `describe()` is the constraint in words,
+are the trajectories' samples, each depending on that sample alone, too many to take all into IPOPT's
+NLP where a few decide the optimum: `blocks_at(design, columns)` evaluates its blocks at those
+columns alone, optimize's default path takes them only where they may be active until the solution
+meets all of them, and its scan tries a lazy piece that needs the dynamics first at the samples where
+it was largest. `describe()` is the constraint in words,
 `explain(design)` where it fails (None: nothing to add), `check(problem)` refuses a problem the piece
 cannot serve.
 
@@ -93,6 +94,11 @@ class ConstraintPiece(Protocol):
     def blocks(self, d: "Design") -> list[Block]:
         """Its blocks g ≤ 0 at design d."""
         ...
+
+    def blocks_at(self, d: "Design", columns: NDArray[np.intp]) -> list[Block]:
+        """Its blocks at design d at the columns `columns` (indices, ascending) alone; by default those
+        columns of all of them (a lazy piece evaluates those alone)."""
+        return [Block(label, g[:, columns], scale) for label, g, scale in self.blocks(d)]
 
     def describe(self) -> str:
         """The constraint in words."""
@@ -468,9 +474,13 @@ class SafetyFactor(ConstraintPiece):
         return (*d.problem.dynamics_inputs(d.geom, d.dims), d.dims, robot.material.yield_strength / self.factor)
 
     def blocks(self, d: "Design") -> list[Block]:
+        return self.blocks_at(d, np.arange(d.n))
+
+    def blocks_at(self, d: "Design", columns: NDArray[np.intp]) -> list[Block]:
         robot = d.problem.robot
         assert robot.sections is not None  # check() refused a robot without
-        g = self._function(robot).map(d.n)(d.p.T, d.pd.T, d.pdd.T, *self._args(d))[0]
+        p, pd, pdd = (a[columns].T for a in (d.p, d.pd, d.pdd))
+        g = self._function(robot).map(len(columns))(p, pd, pdd, *self._args(d))[0]
         g = g if d.symbolic else np.asarray(g)
         blocks, start = [], 0
         for k in range(LEGS):  # one block per leg and link, rows its stations' margins (leg, link, margin, station)
@@ -660,6 +670,9 @@ class RegionCoverage(ConstraintPiece):
         g = _at_points(d, self.points, region_function(), _region_batch(), d.geom, d.problem.branch, delta)[0]
         sizes = _region()[1]
         return RegionRows(*(g[end - n:end, :] for n, end in zip(sizes, np.cumsum(sizes).tolist())))
+
+    # Not lazy: on an active set of its samples IPOPT took twice the iterations on the demo's cylinder
+    # (a third cheaper each), for the same optimum.
 
     def blocks(self, d: "Design") -> list[Block]:
         rows, m = self.rows(d), self.margins

@@ -529,37 +529,41 @@ def evaluate(problem: "DesignProblem", x: ArrayLike) -> "Evaluation":
     return evaluation
 
 
-def _evaluate(problem: "DesignProblem", x: FloatArray, screen: NDArray[np.intp] | None = None
-              ) -> tuple["Evaluation | None", NDArray[np.intp] | None]:
-    """(evaluate(problem, x), the samples where the lazy pieces' blocks have their largest entries
-    there (one per block; None without lazy pieces, or where they are not finite)). With `screen`
-    (sample indices), (None, None) as soon as a lazy piece fails at those samples: those entries are
-    among the full check's, so x is infeasible, and the rest is not evaluated (a scan's shortcut)."""
+def _evaluate(problem: "DesignProblem", x: FloatArray, screen: "Screen | None" = None
+              ) -> tuple["Evaluation | None", "Screen | None"]:
+    """(evaluate(problem, x), per lazy piece that needs the dynamics (by its index in
+    problem.constraint_pieces) the samples where its blocks have their largest entries there, one per
+    block (None without such pieces, or where they are not all finite)). With `screen` (such samples per
+    piece), (None, None) as soon as a piece fails at its samples: those entries are among the full
+    check's, so x is infeasible, and the rest is not evaluated (a scan's shortcut)."""
     d = Design(problem, x)
     # The kinematic constraints first: where they fail the dynamics is not defined.
     kinematic = [piece for piece in problem.constraint_pieces if not piece.needs_drives]
     worst = _worst([g for piece in kinematic for _, g, _ in piece.blocks(d)])
-    lazy = [piece for piece in problem.constraint_pieces if piece.lazy]
+    pieces = problem.constraint_pieces
     if screen is not None and worst <= FEASIBILITY_TOL:
-        part = Design(problem, x, columns=screen)
-        if not _worst([g for piece in lazy for _, g, _ in piece.blocks(part)]) <= FEASIBILITY_TOL:
+        if not _worst([g for i, columns in screen.items() for _, g, _ in pieces[i].blocks_at(d, columns)]
+                      ) <= FEASIBILITY_TOL:
             return None, None
-    pieces: list[ConstraintPiece | ObjectivePiece] = [*problem.constraint_pieces, problem.objective]
     largest = None
-    if worst <= FEASIBILITY_TOL and any(p.needs_drives for p in pieces):
+    if worst <= FEASIBILITY_TOL and (problem.objective.needs_drives or any(p.needs_drives for p in pieces)):
         # Non-finite dynamics (a parallel singularity on the path) is infeasible, never an energy.
         checks = [np.where(np.isfinite(d.drives["power"]), -1.0, np.inf)]
-        blocks = [(piece, block) for piece in problem.constraint_pieces if piece.needs_drives
-                  for block in piece.blocks(d)]
-        checks += [g for _, (_, g, _) in blocks]
+        blocks = {i: piece.blocks(d) for i, piece in enumerate(pieces) if piece.needs_drives}
+        checks += [g for b in blocks.values() for _, g, _ in b]
         worst = max(worst, _worst(checks))
-        lazy_values = [np.asarray(g) for piece, (_, g, _) in blocks if piece.lazy]
-        if lazy_values and all(np.all(np.isfinite(g)) for g in lazy_values):
-            largest = np.unique([np.unravel_index(np.argmax(g), g.shape)[1] for g in lazy_values])
+        lazy = {i: [np.asarray(g) for _, g, _ in b] for i, b in blocks.items() if pieces[i].lazy}
+        if lazy and all(np.all(np.isfinite(g)) for values in lazy.values() for g in values):
+            largest = {i: np.unique([np.unravel_index(np.argmax(g), g.shape)[1] for g in values])
+                       for i, values in lazy.items()}
     if not worst <= FEASIBILITY_TOL:
         return Evaluation(x, False, None, {}, worst), largest
     value = problem.objective.value(d)
     return Evaluation(x, True, value.value, value.per_trajectory, worst), largest
+
+
+#: Samples at which a scan tries lazy pieces first: per piece, by its index in DesignProblem.constraint_pieces.
+Screen = dict[int, NDArray[np.intp]]
 
 
 def _start(problem: "DesignProblem", x: ArrayLike) -> FloatArray:
@@ -721,16 +725,15 @@ class Design:
     """A design point and what the pieces (objectives.py) evaluate at it: symbolic (x an MX) for the
     NLP, numeric (x an array) through the compiled functions for checks."""
 
-    def __init__(self, problem: DesignProblem, x: FloatArray | ca.MX | ca.SX, sample: Sequence[ca.SX] | None = None,
-                 columns: ArrayLike | None = None) -> None:
+    def __init__(self, problem: DesignProblem, x: FloatArray | ca.MX | ca.SX, sample: Sequence[ca.SX] | None = None
+                 ) -> None:
         # x and what follows from it: NumPy for a numeric design, CasADi for a symbolic one (`symbolic`
         # says which; the pieces read either alike)
         self.x: Any
         self.problem, self.x = problem, x
         self.symbolic = isinstance(x, (ca.MX, ca.SX))
         #: one symbolic sample (p, pd, pdd: 1 x 3 SX, x an SX) in place of the trajectories': the
-        #: pieces' per-sample part, which design_kernel compiles; or `columns`, the indices of some of
-        #: the trajectories' samples in place of all: where a lazy piece enters the NLP or is screened
+        #: pieces' per-sample part, which design_kernel compiles
         self.per_sample = sample is not None
         self.geom: Any = problem.geometry(x)
         self.dims: Any = problem.section_dims(x)
@@ -739,8 +742,7 @@ class Design:
         self.pdd: Any
         self.weights: Any
         if sample is None:
-            self.p, self.pd, self.pdd, w = (a if columns is None else a[np.asarray(columns, dtype=int)]
-                                            for a in problem.samples)
+            self.p, self.pd, self.pdd, w = problem.samples
             self.weights = ca.DM(w).T if self.symbolic else w[None, :]
         else:
             (self.p, self.pd, self.pdd), self.weights = sample, None
@@ -789,7 +791,7 @@ def energy_function(problem: "DesignProblem") -> ca.Function:
 
 
 #: Where the lazy pieces' blocks enter the NLP: per lazy piece (by its index in
-#: DesignProblem.constraint_pieces) a mask of the samples whose columns of all its blocks enter.
+#: DesignProblem.constraint_pieces) a mask of its columns (samples) at which all its blocks enter.
 Selection = dict[int, NDArray[np.bool_]]
 
 
@@ -806,8 +808,8 @@ def _nlp(problem: DesignProblem, selection: Selection | None = None
     for i, piece in enumerate(problem.constraint_pieces):
         samples = None if selection is None else selection.get(i)
         if samples is None or samples.any():
-            on = d if samples is None else Design(problem, x, columns=np.flatnonzero(samples))
-            g += [ca.vec(expr) for _, expr, _ in piece.blocks(on)]
+            blocks = piece.blocks(d) if samples is None else piece.blocks_at(d, np.flatnonzero(samples))
+            g += [ca.vec(expr) for _, expr, _ in blocks]
     form = problem.objective.nlp(d)
     g = ca.vertcat(*g, *(ca.vec(c) for c in form.constraints))
     lbz = np.concatenate([problem.lower, np.tile(form.slack_lower, form.slack.shape[1])])
@@ -853,8 +855,9 @@ class _Scanned:
 def _energies(problem: DesignProblem, designs: FloatArray, progress: Progress | None = None) -> FloatArray:
     """The exact metric at each of `designs`, +inf where one is infeasible (evaluate, one by one)."""
     out = np.full(len(designs), np.inf)
-    # Lazy pieces are tried first at the samples where they were largest at the first design that
-    # reached them: most designs that fail them fail there (and the others are evaluated in full).
+    # Lazy pieces that need the dynamics are tried first at the samples where they were largest at the
+    # first design that reached them: most designs that fail them fail there (the others are
+    # evaluated in full).
     screen = None
     with resolve(progress).start("scan of the box", len(designs), "design") as bar:
         for i, x in enumerate(designs):
@@ -1216,8 +1219,9 @@ class _FullSolve:
         d, holds = Design(self.problem, x), True
         out: Selection = {}
         for i in self.lazy:
-            samples = np.zeros(d.n, dtype=bool) if selection is None else selection[i].copy()
-            for _, g, scale in self.problem.constraint_pieces[i].blocks(d):
+            blocks = self.problem.constraint_pieces[i].blocks(d)
+            samples = np.zeros(blocks[0].g.shape[1], dtype=bool) if selection is None else selection[i].copy()
+            for _, g, scale in blocks:
                 g = np.where(np.isfinite(g), g, np.inf)  # a non-finite entry fails, and joins
                 holds = holds and bool(np.all(g <= FEASIBILITY_TOL))
                 largest = np.argmax(g, axis=1)
