@@ -213,3 +213,9 @@ CALIBRATION_MAX_GRID = 80
 CALIBRATION_MAX_CONDITION = 20.0
 CALIBRATION_MAX_POSES = 10_000
 CALIBRATION_PLAN_PASSES = 50
+
+#: The default path's active set of a lazy constraint (a safety factor's stress entries): an entry
+#: enters where its row is largest and within ACTIVE_SET_NEAR of its scale of active (others join where
+#: the solution fails them); at most ACTIVE_SET_ROUNDS IPOPT runs per start.
+ACTIVE_SET_NEAR = 0.1
+ACTIVE_SET_ROUNDS = 8
