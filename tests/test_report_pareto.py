@@ -120,7 +120,7 @@ def test_the_thesis_design_is_placed_against_the_front(data, problems, section):
     start = data["start"]
     x = [start["x"][n] for n in data["parameters"]]
     robot = rrrt.preset(data["robot"])
-    assert x == [robot.geometry.L1, robot.geometry.L3[0]]
+    assert x == [robot.geometry.L1[0], robot.geometry.L3[0]]
     for name, problem in problems.items():
         assert evaluate(problem, x).energy == pytest.approx(start["objectives"][name], rel=1e-12)
     s, F = objectives(start, data), np.array([objectives(p, data) for p in data["front"]])
