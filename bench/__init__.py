@@ -1,6 +1,8 @@
 """Benchmarks, run by `make bench` (`python -m bench`): each module in bench.__main__.MODULES has a
 `run()` that prints its figures as aligned text lines, and `verdict` for each figure that has a
 target: `python -m bench` ends with one line counting the targets passed and failed."""
+import contextlib
+import os
 import statistics
 import time
 
@@ -27,3 +29,17 @@ def median_time(fn, repeats=5):
         result = fn()
         times.append(time.perf_counter() - start)
     return statistics.median(times), result
+
+
+@contextlib.contextmanager
+def one_thread():
+    """RRRT_THREADS=1 inside (figures per core, as each worker runs), the caller's setting after."""
+    threads = os.environ.get("RRRT_THREADS")
+    os.environ["RRRT_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        if threads is None:
+            del os.environ["RRRT_THREADS"]
+        else:
+            os.environ["RRRT_THREADS"] = threads

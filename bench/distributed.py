@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from bench import line, verdict
+from bench import line, one_thread, verdict
 from bench.pareto import POPULATION, population
 from rrrt_runtime import DesignProblem, circle, preset
 from rrrt_runtime.design.distributed import SerialEvaluator, batches, evaluator_for
@@ -41,15 +41,8 @@ def _bits(results):
 
 
 def run():
-    threads = os.environ.get("RRRT_THREADS")
-    os.environ["RRRT_THREADS"] = "1"  # serial on one core, as each worker runs
-    try:
+    with one_thread():
         _run()
-    finally:
-        if threads is None:
-            del os.environ["RRRT_THREADS"]
-        else:
-            os.environ["RRRT_THREADS"] = threads
 
 
 def _run():

@@ -7,13 +7,12 @@
 2. Overhead per generation: a generation's wall time (pymoo's ask and tell, the hypervolume) beyond
    its evaluations, NSGA-II on that problem. Target: <= 50 ms.
 """
-import os
 import time
 from dataclasses import replace
 
 import numpy as np
 
-from bench import line, median_time, verdict
+from bench import line, median_time, one_thread, verdict
 from rrrt_runtime import preset
 from rrrt_runtime.design import pareto
 from rrrt_runtime.design.distributed import SerialEvaluator
@@ -40,15 +39,8 @@ class _Timed(SerialEvaluator):
 
 
 def run():
-    threads = os.environ.get("RRRT_THREADS")
-    os.environ["RRRT_THREADS"] = "1"
-    try:
+    with one_thread():
         _run()
-    finally:
-        if threads is None:
-            del os.environ["RRRT_THREADS"]
-        else:
-            os.environ["RRRT_THREADS"] = threads
 
 
 def _run():
