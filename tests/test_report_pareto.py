@@ -137,5 +137,9 @@ def test_the_text_prints_the_front_the_hypervolume_and_the_optima(data, section)
         assert [float(v) for v in row[1:5]] == pytest.approx(
             [p["x"]["L1"], p["x"]["L3"], p["objectives"]["positive"], -p["objectives"]["gci"]], abs=5e-4)
     assert f"{data['polished_hypervolume']:.4f} polished" in text
+    # The generations where the GA's hypervolume falls, as the history shows them (none: no sentence).
+    falls = [k + 1 for k in np.flatnonzero(np.diff(data["hypervolume"]) < 0) + 1]
+    said = re.search(r"It falls at generation ([\d, ]+):", " ".join(text.split()))
+    assert ([int(g) for g in said.group(1).split(", ")] if said else []) == falls
     for name in data["objectives"]:
         assert f"positive energy {data['optima'][name]['objectives']['positive']:.3f} J" in text

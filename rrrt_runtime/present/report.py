@@ -43,6 +43,7 @@ from .thesis import THESIS_LENGTH, thesis_examples
 
 if TYPE_CHECKING:  # imported by the sections that use them
     from ..design.optimize import DesignProblem
+    from ..design.pareto import ParetoResult
     from ..design.plan import PlanProblem, PlanResult
 
 # --- the framework --------------------------------------------------------------------------------
@@ -613,6 +614,16 @@ def region_section(ctx: ReportContext) -> Section:
 
 # --- a Pareto front -------------------------------------------------------------------------------
 
+def _falls(result: "ParetoResult") -> str:
+    """Where the GA's hypervolume falls between generations, and why (empty where it never does)."""
+    falls = [k + 2 for k, (a, b) in enumerate(zip(result.hypervolume, result.hypervolume[1:])) if b < a]
+    if not falls:
+        return ""
+    return (f" It falls at generation {', '.join(map(str, falls))}: NSGA-II keeps at most the population "
+            f"({result.population}) of its non-dominated designs and drops the most crowded, which need not "
+            "keep the largest hypervolume.")
+
+
 def pareto_section(ctx: ReportContext) -> Section:
     """Beyond the thesis (issue 24): the trade-off between the drives' energy on the thesis circle and
     the dexterity over a cylinder the robot must cover, as a Pareto front over L1 and L3 (rrrt pareto),
@@ -677,7 +688,7 @@ def pareto_section(ctx: ReportContext) -> Section:
         lines += [para(f"Hypervolume (the objective space the front dominates, {units[energy]} × 1; reference "
                        f"point: {values(result.reference)}, the first feasible generation's worst + 10 % of its "
                        f"range): {result.hypervolume[0]:.4f} after the first generation, {result.hypervolume[-1]:.4f} "
-                       f"after the last, {result.polished_hypervolume:.4f} polished.", 0), ""]
+                       f"after the last, {result.polished_hypervolume:.4f} polished.{_falls(result)}", 0), ""]
     for name, what in ((energy, "the least energy"), (gci, "the largest GCI")):
         o = optima[name]
         lines.append(para(f"Alone, {what}: {design(list(o['x'].values()))}, {values(list(o['objectives'].values()))} "
