@@ -13,6 +13,7 @@ from .common import (
     Result,
     Subparsers,
     add_common_options,
+    check_outputs,
     file_name,
     finite_float,
     refuse_overwrite,
@@ -53,6 +54,10 @@ def add_parser(subparsers: Subparsers) -> None:
                    help="a parameter to identify, e.g. L1_2, or L1 for every leg's (repeat; default: all 21)")
     p.add_argument("--output", metavar="FILE.toml", type=file_name,
                    help="write the calibrated robot (per-leg [geometry]) as a robot file")
+    p.add_argument("--plot", metavar="DIR", type=file_name,
+                   help="with --measurements: write the residuals before and after against the measured poses, "
+                        "and the identified parameters against the nominal with ±2 standard errors, as PNG files "
+                        "(calibration_residuals.png, calibration_parameters.png)")
     p.add_argument("--csv", metavar="FILE.csv", type=file_name,
                    help="with --plan: write the poses and their commanded angles (the measurement file's columns)")
     p.add_argument("--grid", type=int,
@@ -69,7 +74,7 @@ def run(args: argparse.Namespace) -> Result:
     from ..identify.calibration import check_parameters, check_sigma
 
     planning = args.plan is not None
-    wrong = ([o for o, v in (("--output", args.output),) if v is not None] if planning else
+    wrong = ([o for o, v in (("--output", args.output), ("--plot", args.plot)) if v is not None] if planning else
              [o for o, v in (("--csv", args.csv), ("--grid", args.grid), ("--max-condition", args.max_condition))
               if v is not None])
     if wrong:
@@ -98,12 +103,17 @@ def _calibrate(args: argparse.Namespace, robot: "Robot", names: tuple[str, ...],
     from ..core.files import atomic_write
     from ..export.robot_file import design_robot_file
     from ..identify.calibration import calibrate, read_measurements
+    from ..present.calibration_plots import FIGURES, calibration_figures
 
     output = _checked_output(args, args.output)
+    _, figures, _ = check_outputs(args, FIGURES)
+    if output is not None and figures is not None and output.resolve() in {f.resolve() for f in figures.values()}:
+        raise InputError(f"--output {output} is also the name of a --plot figure; choose another file")
     theta1, p = read_measurements(args.measurements)
     result = calibrate(robot, theta1, p, sigma, names)
     data = {"robot": robot_json(args, robot), "unit": unit, **_calibration_json(result)}
     lines = _calibration_text(robot, result, args.measurements, unit)
+    written = []
     if output is not None:
         calibrated = result.robot(robot)
         header = (f"Calibrated by rrrt calibrate from robot {robot.name} and {len(p)} measurements in "
@@ -111,16 +121,18 @@ def _calibrate(args: argparse.Namespace, robot: "Robot", names: tuple[str, ...],
                   f"{result.rms(False):.6g} before, {result.rms():.6g} after ({unit}).")
         with atomic_write(output) as fh:
             fh.write(design_robot_file(robot_source(args), calibrated, header))
-        data["files"] = [str(output)]
-        lines += ["", "Files written:", f"  {output}"]
+        written.append(output)
+    if figures is not None:
+        written += calibration_figures(result, figures, unit)
+    if written:
+        data["files"] = [str(path) for path in written]
+        lines += ["", "Files written:", *(f"  {path}" for path in written)]
     return Result(data, "\n".join(lines))
 
 
 def _differences(result: "Calibration") -> dict[str, tuple[float, float]]:
-    """{'r_k − R_k': (value, standard error)} of every leg whose R_k and r_k were both identified:
-    the combination that enters the kinematics (spec §13)."""
-    return {f"r_{k} - R_{k}": result.estimate_of({f"r_{k}": 1.0, f"R_{k}": -1.0}) for k in (1, 2, 3)
-            if {f"r_{k}", f"R_{k}"} <= set(result.parameters)}
+    """{'r_k - R_k': (value, standard error)} of Calibration.differences."""
+    return {name: result.estimate_of(c) for name, c in result.differences().items()}
 
 
 def _calibration_json(result: "Calibration") -> dict[str, Any]:

@@ -87,6 +87,11 @@ def _check_measurements(theta1: ArrayLike, p_measured: ArrayLike, unknowns: int)
     if len(theta) != len(p):
         raise InputError(f"{len(theta)} rows of commanded angles but {len(p)} measured positions; expected one "
                          "position per row of angles")
+    wide = np.flatnonzero(np.any(np.abs(theta) > 2 * np.pi, axis=1))
+    if wide.size:  # no actuated angle needs more than a turn: these are degrees
+        raise InputError(f"the commanded angles of measurement(s) {_rows(wide)} exceed 2π in magnitude (up to "
+                         f"{np.abs(theta[wide]).max():.6g}): expected radians, not degrees (multiply degrees by "
+                         "π/180)")
     if 3 * len(p) <= unknowns:
         raise InputError(f"{len(p)} measurement(s) give {3 * len(p)} coordinates, too few for {unknowns} parameters: "
                          f"expected more coordinates than parameters (at least {unknowns // 3 + 1} measurements), so "
@@ -217,6 +222,12 @@ class Calibration:
         c = np.array([coefficients.get(name, 0.0) for name in self.parameters])
         return float(c @ self.xi[[PARAMETERS.index(name) for name in self.parameters]]), \
             float(np.sqrt(c @ self.covariance @ c))
+
+    def differences(self) -> dict[str, dict[str, float]]:
+        """{'r_k - R_k': {name: coefficient}} of every leg whose R_k and r_k were both identified: the
+        combination that enters the kinematics (spec §13), identifiable whatever the gauge."""
+        return {f"r_{k} - R_{k}": {f"r_{k}": 1.0, f"R_{k}": -1.0} for k in range(1, LEGS + 1)
+                if {f"r_{k}", f"R_{k}"} <= set(self.parameters)}
 
     def robot(self, robot: Robot) -> Robot:
         """`robot` with the calibrated per-leg geometry and encoder offsets."""
