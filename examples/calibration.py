@@ -1,8 +1,11 @@
-"""Kinematic calibration of the thesis robot: plan the poses, measure a robot with per-leg errors
-(simulated, with 10 µm noise), identify its geometry and check the calibrated robot."""
+"""Kinematic calibration: plan poses, measure a robot with per-leg errors (simulated), identify it, draw it."""
+import sys
+from pathlib import Path
+
 import numpy as np
 
 import rrrt_runtime as rrrt
+from rrrt_runtime.present.calibration_plots import FIGURES, calibration_figures
 
 robot = rrrt.preset("thesis-dynamics")
 
@@ -31,3 +34,7 @@ for name in ("L1_1", "phi_2", "theta1_offset_3"):
 calibrated = result.robot(robot)
 fk = np.array([rrrt.forward_kinematics(calibrated, t, guess=g).p for t, g in zip(plan.theta1, result.p_after)])
 print(f"calibrated robot's FK against the model: {np.abs(fk - result.p_after).max():.1e} m")
+
+# The residuals against the poses; the parameters against the nominal and the robot as built (the truth).
+paths = {name: Path(sys.argv[1] if len(sys.argv) > 1 else ".") / name for name in FIGURES}
+print("figures:", ", ".join(p.name for p in calibration_figures(result, paths, truth=built)))

@@ -13,11 +13,13 @@ import numpy as np
 import pytest
 from scipy import stats
 from scipy.optimize import least_squares
+from test_figures import _overhang
 
 import rrrt_runtime as rrrt
 from rrrt_runtime import cli
 from rrrt_runtime.analysis import accuracy as acc
 from rrrt_runtime.identify import calibration as cal
+from rrrt_runtime.present import calibration_plots
 
 _REFERENCE = str(Path(__file__).resolve().parent / "reference")
 if _REFERENCE not in sys.path:
@@ -328,6 +330,7 @@ def test_the_plan_command_writes_a_measurement_file(tmp_path):
     ("theta1_1 [deg],theta1_2,theta1_3,x,y,z\n0.1,0.2,0.3,0,0,1\n", "the unit is [deg]"),
     ("theta1_1,theta1_2,theta1_3,x,y,z\n0.5,0.5,0.5,0,0,1\n", "too few for 21 parameters"),
     ("theta1_1,theta1_2,theta1_3,x,y,z\n", "0 sample(s)"),
+    (cal.poses_csv(np.degrees(THETA1), POSES), f"up to {np.degrees(np.abs(THETA1)).max():.6g}): expected radians"),
 ])
 def test_bad_measurement_files_are_refused_with_a_message(tmp_path, content, expected):
     path = tmp_path / "m.csv"
@@ -356,3 +359,106 @@ def test_measurements_of_another_robot_are_refused(tmp_path):
     path.write_text(cal.poses_csv(THETA1, POSES * 1000))
     code, _, err = run("calibrate", "--measurements", path)
     assert code == 2 and "places no platform near measurement(s) 1, 2, 3, 4, 5 and 16 more" in err, err
+
+
+def test_angles_in_degrees_are_refused_by_the_library_too():
+    with pytest.raises(rrrt.InputError, match=r"measurement\(s\) 1, 2, 3, 4, 5 and 16 more exceed 2π .* expected "
+                                             "radians, not degrees"):
+        cal.calibrate(ROBOT, np.degrees(THETA1), POSES)
+
+
+# --- the figures ---------------------------------------------------------------------------------------------
+
+def _robot_of(xi):
+    """The preset with per-leg parameters ξ (written here from the leg-major order, not Calibration.robot)."""
+    legs = xi.reshape(3, len(dh_chain.NAMES))
+    return ROBOT.with_geometry(**{name: tuple(legs[:, i]) for i, name in enumerate(dh_chain.NAMES)})
+
+
+@pytest.fixture
+def kept(monkeypatch):
+    """The figures calibration_figures saves, kept open (and unsaved) to be inspected."""
+    figures = []
+    monkeypatch.setattr(calibration_plots, "save_figure", lambda fig, path: figures.append(fig) or path)
+    yield figures
+    for fig in figures:
+        calibration_plots.pyplot().close(fig)
+
+
+def test_the_figures_draw_the_residuals_and_parameters_of_the_result(rng, kept):
+    """What the figures receive and draw: the residuals against the reference's positions of the
+    nominal and the identified ξ, the changes from the nominal against ξ, the truth's parameters
+    read from its robot, the standard errors of the identifiable quantities, R_k and r_k marked."""
+    xi = truth(rng)
+    p = measured(xi, rng)
+    result = cal.calibrate(ROBOT, THETA1, p, SIGMA)
+    data = calibration_plots.calibration_plot(result, _robot_of(xi))
+    assert np.array_equal(data.p, p) and np.array_equal(data.sigma, SIGMA)
+    np.testing.assert_allclose(data.before, p - dh_chain.forward(NOMINAL, THETA1, POSES), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(data.after, p - dh_chain.forward(result.xi, THETA1, POSES), rtol=0, atol=1e-12)
+    differences = [f"r_{k} - R_{k}" for k in (1, 2, 3)]
+    assert data.names == (*acc.PARAMETERS, *differences)
+    i, j = ([acc.PARAMETERS.index(f"{n}_{k}") for k in (1, 2, 3)] for n in ("r", "R"))
+    np.testing.assert_allclose(data.change, np.concatenate([result.xi - NOMINAL, (result.xi[i] - result.xi[j])
+                                                            - (NOMINAL[i] - NOMINAL[j])]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(data.truth, np.concatenate([xi - NOMINAL, (xi[i] - xi[j]) - (NOMINAL[i] - NOMINAL[j])]),
+                               rtol=0, atol=1e-15)
+    _, se = identified_errors(result, xi)
+    shown = [data.names.index(name) for name in IDENTIFIABLE + differences]
+    np.testing.assert_allclose(data.std_error[shown], se, rtol=1e-12)
+    assert [name for name, g in zip(data.names, data.gauge) if g] == sorted(GAUGE, key=acc.PARAMETERS.index)
+    assert [name for name, a in zip(data.names, data.angle) if a] == [n for n in acc.PARAMETERS
+                                                                      if n[:3] in ("phi", "the")]
+    assert data.held == ("R_1 + r_1", "R_2 + r_2", "R_3 + r_3")
+
+    written = calibration_plots.calibration_figures(result, {name: name for name in calibration_plots.FIGURES},
+                                                    truth=_robot_of(xi))
+    assert written == list(calibration_plots.FIGURES) and len(kept) == 2
+    residuals, parameters = kept
+    assert all(max(_overhang(fig)) <= 0.01 for fig in kept)  # no text clipped at the edges
+    main, twins = residuals.axes[:9], residuals.axes[9:]
+    for a in range(3):
+        for c in range(3):
+            before, after = main[3 * a + c].lines[0], twins[3 * a + c].lines[0]
+            assert np.array_equal(before.get_xdata(), p[:, c]) and np.array_equal(after.get_xdata(), p[:, c])
+            np.testing.assert_allclose(before.get_ydata(), 1e3 * data.before[:, a], rtol=1e-15)  # mm
+            np.testing.assert_allclose(after.get_ydata(), 1e6 * data.after[:, a], rtol=1e-15)  # µm
+    lengths, angles, length_errors, angle_errors = parameters.axes[:4]
+    is_length = ~data.angle
+    np.testing.assert_allclose(lengths.containers[0].lines[0].get_ydata(), 1e3 * data.change[is_length])
+    np.testing.assert_allclose(angles.containers[0].lines[0].get_ydata(), 1e3 * data.change[data.angle])  # mrad
+    identifiable = is_length & ~data.gauge  # the gauge-dependent R_k, r_k estimate no truth: not drawn
+    np.testing.assert_allclose(length_errors.containers[0].lines[0].get_ydata(),
+                               1e6 * (data.change - data.truth)[identifiable])  # µm
+    np.testing.assert_allclose(angle_errors.containers[0].lines[0].get_ydata(),
+                               1e6 * (data.change - data.truth)[data.angle])  # µrad
+
+
+def test_the_figures_of_a_subset_without_truth(rng, kept):
+    result = cal.calibrate(ROBOT, THETA1, measured(truth(rng), rng), SIGMA, ["L3", "phi_2"])
+    data = calibration_plots.calibration_plot(result)
+    assert data.names == ("L3_1", "L3_2", "phi_2", "L3_3")  # leg-major; no r_k − R_k without R_k and r_k
+    assert data.truth is None and not data.gauge.any()
+    calibration_plots.calibration_figures(result, {name: name for name in calibration_plots.FIGURES})
+    assert len(kept[1].axes) == 2  # lengths and angles, no error against a truth
+    with pytest.raises(rrrt.InputError, match="truth must be a Robot"):
+        calibration_plots.calibration_plot(result, "truth")
+
+
+def test_the_command_writes_the_figures(rng, tmp_path):
+    path = tmp_path / "measurements.csv"
+    path.write_text(cal.poses_csv(THETA1, measured(truth(rng), rng)))
+    figures = tmp_path / "new" / "figures"
+    code, out, err = run("calibrate", "--measurements", path, "--plot", figures, "--json")
+    assert code == 0, err
+    expected = [figures / name for name in calibration_plots.FIGURES]
+    assert json.loads(out)["files"] == [str(p) for p in expected]
+    for png in expected:
+        assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    code, _, err = run("calibrate", "--measurements", path, "--plot", figures)
+    assert code == 2 and "exists" in err and "--force" in err
+    code, _, err = run("calibrate", "--measurements", path, "--plot", figures, "--force", "--output",
+                       figures / calibration_plots.FIGURES[1])
+    assert code == 2 and "also the name of a --plot figure" in err, err
+    code, _, err = run("calibrate", "--plan", 8, "--plot", figures)
+    assert code == 2 and "--plot applies to --measurements" in err

@@ -67,6 +67,7 @@ def pareto(out):
 def calibration(out):
     assert number("after", out) < number("before", out) / 100 and "R_1 + r_1, R_2 + r_2, R_3 + r_3" in out
     assert number("calibrated robot's FK against the model:", out) < 1e-12 and number("rank", out) == 18
+    assert "figures: calibration_residuals.png, calibration_parameters.png" in out
 
 
 def casadi_functions(out):
