@@ -462,3 +462,25 @@ def test_the_command_writes_the_figures(rng, tmp_path):
     assert code == 2 and "also the name of a --plot figure" in err, err
     code, _, err = run("calibrate", "--plan", 8, "--plot", figures)
     assert code == 2 and "--plot applies to --measurements" in err
+
+
+def test_the_demo_section_identifies_the_robot_it_built(tmp_path):
+    """`rrrt demo`'s calibration section (the documentation's figures): its measurements are the built
+    robot's positions in the reference model with noise of the stated σ, its residuals the reference's,
+    and the identifiable parameters within 4 standard errors of the built robot's."""
+    from rrrt_runtime.present.report import build_report
+
+    report = build_report(plot_dir=tmp_path, only=["calibration"])
+    data = report.sections[0][1].data
+    assert report.figures == [tmp_path / name for name in calibration_plots.FIGURES]
+    theta1, p = np.array(data["theta1"]), np.array(data["p_measured"])
+    built, identified = (np.array([data[key][name] for name in acc.PARAMETERS]) for key in ("truth", "identified"))
+    noise = (p - dh_chain.forward(built, theta1, p)) / data["noise"]
+    assert abs(np.std(noise) - 1) < 4 / math.sqrt(2 * noise.size) and abs(np.mean(noise)) < 4 / math.sqrt(noise.size)
+    for xi, rms in ((NOMINAL, data["rms_before"]), (identified, data["rms_after"])):
+        e = p - dh_chain.forward(xi, theta1, p)
+        assert math.isclose(math.sqrt(np.mean(np.sum(e ** 2, axis=1))), rms, rel_tol=1e-6)
+    singles = [name for name in acc.PARAMETERS if name not in GAUGE]
+    z = [(data["identified"][n] - data["truth"][n]) / data["std_error"][n] for n in singles]
+    np.testing.assert_allclose([data["standardised_errors"][n] for n in singles], z, rtol=1e-9)
+    assert max(abs(v) for v in data["standardised_errors"].values()) < 4 and data["rank"] == 18

@@ -291,7 +291,8 @@ FIGURES = sorted([f"fig3-{n}_{q}_leg{k}.png" for q, ns in (("torque", (4, 5, 6))
                   for k, n in zip((1, 2, 3), ns)] + ["fig3-11_energy.png", "region_design_slices.png"]
                  + [f"pick_and_place_{goal}_plan_{kind}.png" for goal in ("energy", "time")
                     for kind in ("path", "profiles")]
-                 + [f"pareto_{kind}.png" for kind in ("front", "designs", "hypervolume")])
+                 + [f"pareto_{kind}.png" for kind in ("front", "designs", "hypervolume")]
+                 + ["calibration_residuals.png", "calibration_parameters.png"])
 
 
 @pytest.fixture(scope="module")

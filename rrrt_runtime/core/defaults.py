@@ -214,6 +214,21 @@ CALIBRATION_MAX_CONDITION = 20.0
 CALIBRATION_MAX_POSES = 10_000
 CALIBRATION_PLAN_PASSES = 50
 
+
+class DemoCalibration(TypedDict):
+    """The report's calibration: its poses, the built robot's errors, the noise and their seed."""
+
+    poses: int
+    errors: float
+    noise: float
+    seed: int
+
+
+#: The report's calibration (docs/calibration.md's figures, examples/calibration.py's setting): poses
+#: planned, the built robot's errors (standard deviation, m on lengths and rad on angles), the
+#: measurements' noise (m, every axis) and the seed of both.
+DEMO_CALIBRATION: DemoCalibration = {"poses": 25, "errors": 1e-3, "noise": 1e-5, "seed": 7}
+
 #: The default path's active set of a lazy constraint (a safety factor's stress entries): an entry
 #: enters where its row is largest and within ACTIVE_SET_NEAR of its scale of active (others join where
 #: the solution fails them); at most ACTIVE_SET_ROUNDS IPOPT runs per start.

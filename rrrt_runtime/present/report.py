@@ -60,6 +60,7 @@ class FigureDir:
     """The --plot directory: created on first use; hands out paths for files a section names."""
 
     def __init__(self, path: StrPath | None = None, force: bool = False) -> None:
+        from .calibration_plots import FIGURES as CALIBRATION_FIGURES
         from .pareto_plots import FIGURES as PARETO_FIGURES
         from .plots import DEMO_PLAN_FIGURES, ENERGY_FIGURE, REGION_FIGURE, dynamics_figure_names, figure_paths
 
@@ -67,7 +68,7 @@ class FigureDir:
         self.written: list[Path] = []  # paths handed out, in order
         # Every figure the report may draw is checked before any work starts.
         names = (dynamics_figure_names() + [ENERGY_FIGURE, REGION_FIGURE, *PARETO_FIGURES]
-                 + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()])
+                 + [n for goal in DEMO_PLAN_FIGURES.values() for n in goal.values()] + list(CALIBRATION_FIGURES))
         self._paths = {} if path is None else figure_paths(path, names, force)
 
     @property
@@ -842,6 +843,58 @@ def _prepare_plans() -> None:
         prepare(problem)
 
 
+# --- kinematic calibration ------------------------------------------------------------------------
+
+def calibration_section(ctx: ReportContext) -> Section:
+    """Beyond the thesis (issue 25): a robot built with per-leg errors, measured with noise at the
+    poses rrrt calibrate --plan chooses, identified by rrrt calibrate, against its known errors."""
+    from ..analysis.accuracy import LEG_PARAMETERS, PARAMETERS, nominal
+    from ..identify.calibration import calibrate, calibration_poses
+    from ..model.kinematics import forward_kinematics
+    from ..model.robot import preset
+
+    spec = defaults.DEMO_CALIBRATION
+    robot, rng = preset("thesis-dynamics"), np.random.default_rng(spec["seed"])
+    ctx.progress(f"calibration: planning {spec['poses']} poses")
+    plan = calibration_poses(robot, spec["poses"])
+    built = robot.with_geometry(**{n: tuple(np.add(getattr(robot.geometry, n), rng.normal(0, spec["errors"], LEGS)))
+                                   for n in LEG_PARAMETERS})
+    p = np.array([forward_kinematics(built, t, guess=g).p for t, g in zip(plan.theta1, plan.p)])
+    p += rng.normal(0, spec["noise"], p.shape)
+    ctx.progress("calibration: identifying the 21 parameters")
+    result = calibrate(robot, plan.theta1, p, np.full(3, spec["noise"]))
+    truth = nominal(built)
+    held = {name for u in result.unidentifiable for name in u.held}
+    quantities = {name: {name: 1.0} for name in result.parameters if name not in held} | result.differences()
+    standardised = {}
+    for name, c in quantities.items():
+        value, se = result.estimate_of(c)
+        standardised[name] = (value - sum(k * truth[PARAMETERS.index(n)] for n, k in c.items())) / se
+    worst = max(standardised, key=lambda name: abs(standardised[name]))
+    lines = [para(
+        f"Beyond the thesis: kinematic calibration (`rrrt calibrate`, docs/calibration.md; the setting of "
+        f"examples/calibration.py). Robot {robot.name} as built, every leg's lengths, radii, angle and encoder "
+        f"zero off by N(0, {1e3 * spec['errors']:g} mm or mrad) (seed {spec['seed']}), is measured at the "
+        f"{len(plan.p)} poses `rrrt calibrate --plan {len(plan.p)}` chooses from {plan.candidates} candidates "
+        f"(O1 = {plan.o1:.4g}), with {1e6 * spec['noise']:g} µm Gaussian noise per axis. The "
+        f"{len(result.parameters)} parameters have rank {result.rank} "
+        f"({', '.join(u.describe() for u in result.unidentifiable)} held at the nominal): position error RMS "
+        f"{1e3 * result.rms(False):.4g} mm before, {1e6 * result.rms():.4g} µm after; χ²/dof = "
+        f"{result.residual_variance:.3f} ({result.dof} degrees of freedom). Against the built robot, the "
+        f"{len(quantities)} identifiable quantities lie within {abs(standardised[worst]):.2f} standard errors "
+        f"(the largest: {worst}).", 0)]
+    data = {"robot": robot.name, **spec, "theta1": plan.theta1.tolist(), "p_measured": p.tolist(),
+            "truth": dict(zip(PARAMETERS, truth.tolist())), "identified": result.estimates,
+            "std_error": dict(zip(result.parameters, result.std_error.tolist())), "rank": result.rank,
+            "held": [u.describe() for u in result.unidentifiable], "chi2": result.chi2, "dof": result.dof,
+            "rms_before": result.rms(False), "rms_after": result.rms(), "standardised_errors": standardised}
+    if ctx.figures.enabled:
+        from .calibration_plots import FIGURES, calibration_figures
+
+        calibration_figures(result, {name: ctx.figures.path(name) for name in FIGURES}, truth=built)
+    return Section("Kinematic calibration (beyond the thesis)", "\n".join(lines), data)
+
+
 #: Work started when the report starts, by section: the Pareto section's batched evaluation (seconds
 #: on first use) and the planning section's compiles (tens of seconds) run on another core while the
 #: sections before them compute.
@@ -850,4 +903,4 @@ AHEAD = {"pareto": _prepare_pareto, "planning": _prepare_plans}
 #: The report's sections, in order: (name, function(ctx) -> Section | str).
 SECTIONS = (("kinematics", kinematics_section), ("dynamics", dynamics_section),
             ("optimisation", optimisation_section), ("region", region_section), ("pareto", pareto_section),
-            ("planning", planning_section))
+            ("planning", planning_section), ("calibration", calibration_section))
