@@ -6,6 +6,8 @@
   pointing at the module that defines it today, so the page survives modules moving;
 - gallery.md: the figures found in out/figures (written by `make demo`) beside the page's own text;
   none found (a clean clone) is a note on the page, not an error.
+- any page's image of `figures/NAME.png` (a figure of `make demo`) that out/figures lacks becomes a note
+  naming the command that draws it, so that a clean clone's build has no broken image.
 
 Docstrings' doctest lines (`>>> ...`) are fenced as Python sessions; Markdown would read them as quotes.
 """
@@ -134,9 +136,20 @@ def on_files(files, config):
     return files
 
 
+#: An image of a demo figure on a page: ![caption](figures/NAME.png)
+_FIGURE = re.compile(r"!\[([^\]]*)\]\(figures/([^)/]+\.png)\)")
+
+
+def _missing_figure(match):
+    if (FIGURES / match.group(2)).exists():
+        return match.group(0)
+    return (f"!!! note \"Figure not built: {match.group(2)}\"\n    `make demo` draws it into `out/figures`; build the "
+            "documentation again (`make docs`) to show it here.")
+
+
 def on_page_markdown(markdown, page, config, files):
     if page.file.src_uri != "gallery.md":
-        return markdown
+        return _FIGURE.sub(_missing_figure, markdown)
     figures = sorted(FIGURES.glob("*.png"))
     if not figures:
         return markdown + ("\n!!! note \"No figures yet\"\n    `make demo` writes the demo's figures into "
