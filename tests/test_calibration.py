@@ -441,6 +441,13 @@ def test_the_figures_of_a_subset_without_truth(rng, kept):
     assert data.truth is None and not data.gauge.any()
     calibration_plots.calibration_figures(result, {name: name for name in calibration_plots.FIGURES})
     assert len(kept[1].axes) == 2  # lengths and angles, no error against a truth
+    # A robot file's own length unit: drawn as it is, its long name in the titles only, nothing clipped.
+    unit = "length unit of " + "/a/long/directory" * 8 + "/robot.toml"
+    calibration_plots.calibration_figures(result, {name: name for name in calibration_plots.FIGURES}, unit)
+    residuals = kept[2]
+    np.testing.assert_allclose(residuals.axes[0].lines[0].get_ydata(), data.before[:, 0], rtol=1e-15)
+    assert residuals.axes[6].get_xlabel() == "measured platform x (length unit)"
+    assert all(max(_overhang(fig)) <= 0.01 for fig in kept[2:])
     with pytest.raises(rrrt.InputError, match="truth must be a Robot"):
         calibration_plots.calibration_plot(result, "truth")
 

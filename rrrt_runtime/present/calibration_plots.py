@@ -75,10 +75,21 @@ def calibration_plot(result: "Calibration", truth: Robot | None = None) -> Calib
         tuple(u.describe() for u in result.unidentifiable))
 
 
+#: The label of a length in a unit other than m (the title names the unit).
+OTHER_UNIT = "length unit"
+
+
 def _scales(unit: str) -> tuple[tuple[float, str], tuple[float, str]]:
     """(factor, label) of a robot length in large (mm) and small (µm) figures: m is rescaled, any other
-    unit is shown as it is."""
-    return ((1e3, "mm"), (1e6, "µm")) if unit == "m" else ((1.0, unit), (1.0, unit))
+    unit is shown as it is, labelled OTHER_UNIT."""
+    return ((1e3, "mm"), (1e6, "µm")) if unit == "m" else ((1.0, OTHER_UNIT), (1.0, OTHER_UNIT))
+
+
+def _title(text: str, unit: str) -> str:
+    """A figure's title; for a unit other than m, a line naming it, wrapped to the figure's width."""
+    import textwrap
+
+    return text if unit == "m" else text + "\n" + textwrap.fill(f"({OTHER_UNIT}: {unit})", 130)
 
 
 def _symmetric(ax: Any, values: FloatArray) -> None:
@@ -118,10 +129,10 @@ def _residual_figure(data: CalibrationPlot, unit: str, title: str) -> Any:
             if j == 2:
                 twin.set_ylabel(f"e{AXES[a]} after ({small_unit})", color="C0")
             if a == 2:
-                ax.set_xlabel(f"measured platform {AXES[j]} ({unit})")
+                ax.set_xlabel(f"measured platform {AXES[j]} ({'m' if unit == 'm' else OTHER_UNIT})")
     handles = [h for ax in (axes[0, 0], twins[0][0]) for h in ax.get_legend_handles_labels()[0]]
     fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(_title(title, unit), fontsize=10)
     return fig
 
 
@@ -170,7 +181,7 @@ def _parameter_figure(data: CalibrationPlot, unit: str, title: str) -> Any:
         for h, label in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(label, h)
     fig.legend(list(seen.values()), list(seen), loc="outside lower center", ncol=2, fontsize=8)
-    fig.suptitle(title, fontsize=10)
+    fig.suptitle(_title(title, unit), fontsize=10)
     return fig
 
 
@@ -185,7 +196,7 @@ def calibration_figures(result: "Calibration", paths: Mapping[str, Path], unit: 
     paths : mapping
         The path of each of FIGURES.
     unit : str
-        The robot's length unit: "m" is drawn in mm and µm, any other as it is.
+        The robot's length unit: "m" is drawn in mm and µm, any other as it is (named in the titles).
     truth : Robot, optional
         The robot the measurements were simulated from: its parameters are drawn beside the
         identified ones, and the identified ones' errors against it.
@@ -205,7 +216,7 @@ def calibration_figures(result: "Calibration", paths: Mapping[str, Path], unit: 
     small, small_unit = _scales(unit)[1]
     rms = f"RMS |e| {big * result.rms(False):.4g} {big_unit} before, {small * result.rms():.4g} {small_unit} after"
     save_figure(_residual_figure(data, unit, f"Position residuals (measured − model) at the {len(data.p)} measured "
-                                             f"poses, per axis, against the pose; {rms}"), paths[FIGURES[0]])
+                                             f"poses, per axis, against the pose\n{rms}"), paths[FIGURES[0]])
     save_figure(_parameter_figure(data, unit, f"{len(result.parameters)} parameters identified (rank "
                                               f"{result.rank}), χ²/dof = {result.residual_variance:.3g}: the "
                                               "change from the nominal" + ("" if truth is None else
