@@ -159,7 +159,9 @@ def _index(name: str) -> int:
 
 
 def _unit_of(name: str, unit: str) -> str:
-    return "rad" if name.startswith(("phi", "theta1_offset")) else unit
+    from ..identify.calibration import is_angle
+
+    return "rad" if is_angle(name) else unit
 
 
 def _calibration_text(robot: "Robot", result: "Calibration", source: Path, unit: str) -> list[str]:

@@ -47,6 +47,11 @@ from ..model.robot import Robot
 PARAMETERS = acc.PARAMETERS
 
 
+def is_angle(name: str) -> bool:
+    """Whether parameter `name` (of PARAMETERS) is an angle, in rad (phi_k, theta1_offset_k), not a length."""
+    return name.startswith(("phi_", "theta1_offset_"))
+
+
 def check_parameters(parameters: Sequence[str] | None) -> tuple[str, ...]:
     """The parameter names to identify, in PARAMETERS' order (None: every one); a leg parameter's
     name without its leg (L1, phi, ...) names it on every leg. InputError for an unknown or

@@ -50,27 +50,43 @@ class CalibrationPlot:
 
 
 def calibration_plot(result: "Calibration", truth: Robot | None = None) -> CalibrationPlot:
-    """The numbers the calibration figures draw (CalibrationPlot), from `result` and, if given, the
-    robot the measurements were simulated from."""
+    """The numbers the calibration figures draw.
+
+    Parameters
+    ----------
+    result : identify.calibration.Calibration
+        A calibration's result.
+    truth : Robot, optional
+        The robot the measurements were simulated from.
+
+    Returns
+    -------
+    CalibrationPlot
+        The residuals and the parameter panel's entries (the identified parameters, then each leg's
+        r_k − R_k), with their standard errors and, given `truth`, its values.
+
+    Raises
+    ------
+    InputError
+        If `truth` is not a Robot.
+    """
     from ..analysis.accuracy import PARAMETERS, nominal
+    from ..identify.calibration import is_angle
 
     if truth is not None:
         instance("truth", truth, Robot)
     rows = {name: {name: 1.0} for name in result.parameters} | result.differences()
     held = {name for u in result.unidentifiable for name in u.held}
-    estimates = [result.estimate_of(c) for c in rows.values()]
+    estimates = np.array([result.estimate_of(c) for c in rows.values()]).reshape(-1, 2)
 
-    def value(xi: FloatArray, c: dict[str, float]) -> float:
-        return sum(k * float(xi[PARAMETERS.index(name)]) for name, k in c.items())
+    def values(xi: FloatArray) -> FloatArray:
+        return np.array([sum(k * float(xi[PARAMETERS.index(name)]) for name, k in c.items()) for c in rows.values()])
 
-    xi_truth = None if truth is None else nominal(truth)
+    start = values(result.start)
     return CalibrationPlot(
         result.p_measured, result.residuals(False), result.residuals(), result.sigma, tuple(rows),
-        np.array([v for v, _ in estimates]) - [value(result.start, c) for c in rows.values()],
-        np.array([e for _, e in estimates]),
-        None if xi_truth is None else np.array([value(xi_truth, c) for c in rows.values()])
-        - [value(result.start, c) for c in rows.values()],
-        np.array([name.startswith(("phi", "theta1_offset")) for name in rows]),
+        estimates[:, 0] - start, estimates[:, 1], None if truth is None else values(nominal(truth)) - start,
+        np.array([is_angle(name) for name in rows]),
         np.array([len(c) == 1 and name in held for name, c in rows.items()]),
         tuple(u.describe() for u in result.unidentifiable))
 
@@ -212,8 +228,7 @@ def calibration_figures(result: "Calibration", paths: Mapping[str, Path], unit: 
         If `truth` is not a Robot or a file cannot be written.
     """
     data = calibration_plot(result, truth)
-    big, big_unit = _scales(unit)[0]
-    small, small_unit = _scales(unit)[1]
+    (big, big_unit), (small, small_unit) = _scales(unit)
     rms = f"RMS |e| {big * result.rms(False):.4g} {big_unit} before, {small * result.rms():.4g} {small_unit} after"
     save_figure(_residual_figure(data, unit, f"Position residuals (measured − model) at the {len(data.p)} measured "
                                              f"poses, per axis, against the pose\n{rms}"), paths[FIGURES[0]])

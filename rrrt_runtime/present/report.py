@@ -852,6 +852,7 @@ def calibration_section(ctx: ReportContext) -> Section:
     from ..identify.calibration import calibrate, calibration_poses
     from ..model.kinematics import forward_kinematics
     from ..model.robot import preset
+    from .calibration_plots import FIGURES, calibration_figures, calibration_plot
 
     spec = defaults.DEMO_CALIBRATION
     robot, rng = preset("thesis-dynamics"), np.random.default_rng(spec["seed"])
@@ -863,13 +864,10 @@ def calibration_section(ctx: ReportContext) -> Section:
     p += rng.normal(0, spec["noise"], p.shape)
     ctx.progress("calibration: identifying the 21 parameters")
     result = calibrate(robot, plan.theta1, p, np.full(3, spec["noise"]))
-    truth = nominal(built)
-    held = {name for u in result.unidentifiable for name in u.held}
-    quantities = {name: {name: 1.0} for name in result.parameters if name not in held} | result.differences()
-    standardised = {}
-    for name, c in quantities.items():
-        value, se = result.estimate_of(c)
-        standardised[name] = (value - sum(k * truth[PARAMETERS.index(n)] for n, k in c.items())) / se
+    drawn = calibration_plot(result, built)
+    assert drawn.truth is not None  # given
+    z = (drawn.change - drawn.truth) / drawn.std_error
+    standardised = {name: float(v) for name, v, gauge in zip(drawn.names, z, drawn.gauge) if not gauge}
     worst = max(standardised, key=lambda name: abs(standardised[name]))
     lines = [para(
         f"Beyond the thesis: kinematic calibration (`rrrt calibrate`, docs/calibration.md; the setting of "
@@ -881,16 +879,14 @@ def calibration_section(ctx: ReportContext) -> Section:
         f"({', '.join(u.describe() for u in result.unidentifiable)} held at the nominal): position error RMS "
         f"{1e3 * result.rms(False):.4g} mm before, {1e6 * result.rms():.4g} µm after; χ²/dof = "
         f"{result.residual_variance:.3f} ({result.dof} degrees of freedom). Against the built robot, the "
-        f"{len(quantities)} identifiable quantities lie within {abs(standardised[worst]):.2f} standard errors "
+        f"{len(standardised)} identifiable quantities lie within {abs(standardised[worst]):.2f} standard errors "
         f"(the largest: {worst}).", 0)]
     data = {"robot": robot.name, **spec, "theta1": plan.theta1.tolist(), "p_measured": p.tolist(),
-            "truth": dict(zip(PARAMETERS, truth.tolist())), "identified": result.estimates,
+            "truth": dict(zip(PARAMETERS, nominal(built).tolist())), "identified": result.estimates,
             "std_error": dict(zip(result.parameters, result.std_error.tolist())), "rank": result.rank,
             "held": [u.describe() for u in result.unidentifiable], "chi2": result.chi2, "dof": result.dof,
             "rms_before": result.rms(False), "rms_after": result.rms(), "standardised_errors": standardised}
     if ctx.figures.enabled:
-        from .calibration_plots import FIGURES, calibration_figures
-
         calibration_figures(result, {name: ctx.figures.path(name) for name in FIGURES}, truth=built)
     return Section("Kinematic calibration (beyond the thesis)", "\n".join(lines), data)
 
