@@ -1,4 +1,4 @@
-"""Kinematic calibration: plan poses, measure a robot with per-leg errors (simulated), identify it, draw it."""
+"""Kinematic calibration: plan poses, measure a robot with per-leg errors (simulated), identify it, draw figures."""
 import sys
 from pathlib import Path
 
