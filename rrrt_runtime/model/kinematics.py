@@ -26,7 +26,7 @@ from ..core.errors import ConvergenceError, InputError, Topic, UnreachableError,
 from ..core.tolerances import FK_DISTINCT, FK_SINGULAR, FK_TOL, INVERSE_SINGULAR_TOL, JACOBIAN_SINGULAR_COND
 from . import assembly as model
 from .feasibility import LegStatus, require_above_base, why_unreachable
-from .robot import Robot, scaled_geometry
+from .robot import Robot
 
 
 @dataclass(frozen=True)
@@ -95,8 +95,7 @@ def _count(what: str, value: object, least: int) -> int:
 def _unit(robot: Robot) -> tuple[float, FloatArray]:
     """(s, geometry vector / s): the robot's size (Geometry ensures it is >= MIN_ROBOT_SIZE) and its
     geometry in units of it."""
-    s = robot.geometry.scale
-    return s, scaled_geometry(robot.geometry.vector(), s)
+    return robot.geometry.scaled()
 
 
 def _wrap(angle: FloatArray) -> FloatArray:

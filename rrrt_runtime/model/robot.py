@@ -49,6 +49,7 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from dataclasses import fields as dataclass_fields
+from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any, TypeVar
@@ -170,7 +171,29 @@ class Geometry:
 
     def vector(self) -> FloatArray:
         """The geometry input `geom` of the robot's functions: GEOMETRY (L1_1, L1_2, L1_3, L2_1, ..., phi_3)."""
-        return np.array([self._entry(name) for name in GEOMETRY])
+        return self._vector.copy()
+
+    def scaled(self) -> tuple[float, FloatArray]:
+        """(scale, the geometry vector in units of it), read-only: the kinematics' unit-free inputs."""
+        return self.scale, self._scaled
+
+    def __getstate__(self) -> dict[str, Any]:
+        # The fields alone: the cached values below are rebuilt (and read-only) after unpickling.
+        return {f.name: getattr(self, f.name) for f in dataclass_fields(self)}
+
+    # Built once per Geometry (fields are frozen): a single FK or IK call costs about 70 µs, and
+    # building these from the fields took a quarter of it.
+    @cached_property
+    def _vector(self) -> FloatArray:
+        v = np.array([self._entry(name) for name in GEOMETRY])
+        v.flags.writeable = False
+        return v
+
+    @cached_property
+    def _scaled(self) -> FloatArray:
+        v = scaled_geometry(self._vector, self.scale)
+        v.flags.writeable = False
+        return v
 
     def _entry(self, name: str) -> float:
         """The geometry vector's entry `name` (GEOMETRY): leg k's value of the field, name_k."""
@@ -188,7 +211,7 @@ class Geometry:
         return (any(len(set(getattr(self, name))) > 1 for name in LENGTHS) or self.phi != PHI
                 or any(self.theta1_offset))
 
-    @property
+    @cached_property
     def scale(self) -> float:
         """A length of the robot's size, for tolerances that must not depend on the unit: the sum
         of each length's largest value over the legs (L1 + L2 + L3 + R + r for identical legs)."""
