@@ -15,6 +15,7 @@ MODULES = (
     "dynamics",
     "optimize",
     "strength",
+    "region",
     "workspace",
     "export_c",
     "plan",

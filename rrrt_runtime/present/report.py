@@ -554,15 +554,12 @@ def region_section(ctx: ReportContext) -> Section:
     """Beyond the thesis (issue 10): the energy-optimal L1, L2, L3 on the thesis circle that also
     cover a cylinder about the axis, against the optimum without it."""
     from ..analysis.workspace import Cylinder, workspace
-    from ..design.optimize import DesignProblem, Margins, optimize, region_outcome
+    from ..design.optimize import optimize, region_outcome
     from ..model.energy import UNITS
-    from ..model.robot import preset
-    from ..model.trajectory import circle
 
-    spec, robot = defaults.DEMO_REGION, preset("thesis-dynamics")
-    region = Cylinder(spec["radius"], spec["z_min"], spec["z_max"])
-    problem = DesignProblem(robot, (circle(),), spec["parameters"], spec["lower"], spec["upper"],
-                            margins=Margins(max_condition=defaults.MAX_CONDITION), region=region)
+    spec, problem = defaults.DEMO_REGION, region_problem()
+    region = problem.region
+    assert isinstance(region, Cylinder)  # region_problem's
     assert isinstance(problem.metric, str)  # one objective
     unit, names = UNITS[problem.metric], spec["parameters"]
     ctx.progress("region: L1, L2, L3 on the circle covering the cylinder (IPOPT)")
@@ -599,7 +596,7 @@ def region_section(ctx: ReportContext) -> Section:
                           for label, c in part["constraints"].items() if c["active"])
                 or "-"] for part in parts]),
     ]
-    data = {"robot": robot.name, "region": {"radius": region.radius, "z_min": region.z_min, "z_max": region.z_max},
+    data = {"robot": problem.robot.name, "region": {"radius": region.radius, "z_min": region.z_min, "z_max": region.z_max},
             "parameters": list(names), "optimum": result.x.tolist(), "energy": result.energy,
             "active": list(result.active), "without_region": {"optimum": free.x.tolist(), "energy": free.energy,
                                                               "active": list(free.active)},
@@ -733,6 +730,20 @@ def pareto_section(ctx: ReportContext) -> Section:
         pareto_figures(result, {name: ctx.figures.path(name) for name in FIGURES},
                        {name: list(o["objectives"].values()) for name, o in optima.items()})
     return Section("Pareto front: energy against dexterity (beyond the thesis)", "\n".join(lines), data)
+
+
+def region_problem() -> "DesignProblem":
+    """The region section's design problem (defaults.DEMO_REGION): L1, L2, L3 on the thesis circle,
+    covering a cylinder (bench/region.py times it)."""
+    from ..analysis.workspace import Cylinder
+    from ..design.optimize import DesignProblem, Margins
+    from ..model.robot import preset
+    from ..model.trajectory import circle
+
+    spec = defaults.DEMO_REGION
+    return DesignProblem(preset("thesis-dynamics"), (circle(),), spec["parameters"], spec["lower"], spec["upper"],
+                         margins=Margins(max_condition=defaults.MAX_CONDITION),
+                         region=Cylinder(spec["radius"], spec["z_min"], spec["z_max"]))
 
 
 def _pareto_problem() -> "DesignProblem":
