@@ -58,26 +58,7 @@ def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], a
     and the column.
     """
     expected = header(columns)
-    where = os.fspath(check_input(path, what, f"a CSV with the columns '{expected}'"))
-    try:
-        with open(path, encoding="utf-8-sig") as f:
-            lines = [line.rstrip("\r\n") for line in f]
-    except FileNotFoundError:
-        raise InputError(f"{where}: no such file; expected a {what}: a CSV with the columns '{expected}'") from None
-    except UnicodeDecodeError as e:
-        raise InputError(f"{where}: not a UTF-8 text file ({e.reason}); expected a {what} (CSV)") from None
-    except OSError as e:
-        raise InputError(f"{where}: cannot read the file ({e.strerror}); expected a {what} (CSV)") from None
-    while lines and not lines[-1].strip():
-        lines.pop()
-    if not lines:
-        raise InputError(f"{where}: the file is empty; expected the header '{expected}' and at least {least} "
-                         f"sample{'s' if least > 1 else ''}")
-    n = 0  # index of the header line
-    while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
-        n += 1
-    if n == len(lines):
-        raise InputError(f"{where}: the file has only comments and no header; expected the header '{expected}'")
+    where, lines, n = _header(path, what, expected, least)
     found = [split_label(field) for field in lines[n].split(",")]
     names = [(aliases or {}).get(name, name) for name, _ in found]
     shown = lines[n].strip() if len(lines[n].strip()) <= 200 else lines[n].strip()[:200] + "..."
@@ -113,6 +94,40 @@ def read_columns(path: StrPath, what: str, columns: Sequence[tuple[str, str]], a
         raise InputError(f"{where}: line {n + 1}: {len(rows)} sample(s) after the header; a {what} needs at least "
                          f"{least}")
     return (np.array(rows), n + 2) if numbered else np.array(rows)
+
+
+def _header(path: StrPath, what: str, expected: str, least: int) -> tuple[str, list[str], int]:
+    """(the file's name for messages, its lines, the index of its header line); InputError if the
+    file cannot be read or has no header."""
+    where = os.fspath(check_input(path, what, f"a CSV with the columns '{expected}'"))
+    try:
+        with open(path, encoding="utf-8-sig") as f:
+            lines = [line.rstrip("\r\n") for line in f]
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file; expected a {what}: a CSV with the columns '{expected}'") from None
+    except UnicodeDecodeError as e:
+        raise InputError(f"{where}: not a UTF-8 text file ({e.reason}); expected a {what} (CSV)") from None
+    except OSError as e:
+        raise InputError(f"{where}: cannot read the file ({e.strerror}); expected a {what} (CSV)") from None
+    while lines and not lines[-1].strip():
+        lines.pop()
+    if not lines:
+        raise InputError(f"{where}: the file is empty; expected the header '{expected}' and at least {least} "
+                         f"sample{'s' if least > 1 else ''}")
+    n = 0  # index of the header line
+    while n < len(lines) and (not lines[n].strip() or lines[n].lstrip().startswith("#")):
+        n += 1
+    if n == len(lines):
+        raise InputError(f"{where}: the file has only comments and no header; expected the header '{expected}'")
+    return where, lines, n
+
+
+def column_names(path: StrPath, what: str, columns: Sequence[tuple[str, str]]) -> set[str]:
+    """The names of the columns of CSV file `path` (its header's, without units), so that a reader
+    can ask read_columns for optional columns that are there; InputError as read_columns (columns:
+    the ones it needs, for messages)."""
+    _, lines, n = _header(path, what, header(columns), 1)
+    return {split_label(field)[0] for field in lines[n].split(",")}
 
 
 def _number(where: str, line: int, column: str, field: str) -> float:

@@ -219,3 +219,16 @@ CALIBRATION_PLAN_PASSES = 50
 #: the solution fails them); at most ACTIVE_SET_ROUNDS IPOPT runs per start.
 ACTIVE_SET_NEAR = 0.1
 ACTIVE_SET_ROUNDS = 8
+
+#: Dynamic identification (rrrt identify): the zero-phase Butterworth low-pass applied in parallel
+#: to the positions and torques when velocities or accelerations are derived, cut-off (Hz) and
+#: order (of each pass; filtfilt doubles it). 10 Hz keeps the first harmonics of an exciting
+#: trajectory (fundamental about 0.1-1 Hz) and removes the noise above them.
+IDENTIFY_CUTOFF = 10.0
+IDENTIFY_FILTER_ORDER = 4
+#: The physically consistent fit: IPOPT's most iterations, and the weight of its pull toward the
+#: nominal robot's parameters (relative to χ² per unit relative change of every link parameter):
+#: it fixes the combinations the torques do not see, and moves the base parameters by far less
+#: than their standard errors.
+IDENTIFY_MAX_ITER = 500
+IDENTIFY_REGULARISATION = 1e-6

@@ -99,3 +99,10 @@ CALIBRATION_MAX_DAMPING = 1e16
 PLAN_RIDGE = 1e-9
 #: A swap of the exchange algorithm must raise log det by this at least (rounding must not make it cycle).
 PLAN_GAIN_TOL = 1e-10
+
+#: Dynamic identification: sample times closer to uniform than this fraction of their mean step
+#: count as uniform sampling (the low-pass filter needs it); and the physically consistent fit keeps
+#: each link's pseudo-inertia's Cholesky diagonal at least this fraction of its nominal scale (so
+#: that the masses stay > 0 and the inertias positive definite, strictly).
+IDENTIFY_UNIFORM_TOL = 0.01
+IDENTIFY_CHOLESKY_FLOOR = 1e-2

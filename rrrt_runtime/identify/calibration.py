@@ -42,6 +42,7 @@ from ..core.csvfile import header, read_columns
 from ..core.types import FloatArray, StrPath
 from ..model import kinematics as kin
 from ..model.robot import Robot
+from .leastsq import covariance, scaled_svd
 
 #: The parameters ξ, leg-major (analysis.accuracy's names): L1_1, L2_1, ..., theta1_offset_3.
 PARAMETERS = acc.PARAMETERS
@@ -233,15 +234,6 @@ def _weighted_jacobian(p: FloatArray, theta: FloatArray, xi: FloatArray, wrist: 
     return (S[:, :, columns] / sigma[None, :, None]).reshape(-1, len(columns)), ok
 
 
-def _scaled_svd(J: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
-    """(D, U, s, Vt, rank) of J D = U diag(s) Vt, D scaling J's columns to unit norm (1 for a zero one)."""
-    norms = np.linalg.norm(J, axis=0)
-    D = np.where(norms > 0, 1 / np.where(norms > 0, norms, 1.0), 1.0)
-    U, s, Vt = np.linalg.svd(J * D, full_matrices=False)
-    rank = int(np.count_nonzero(s > IDENTIFIABLE_RCOND * s[0])) if s[0] > 0 else 0
-    return D, U, s, Vt, rank
-
-
 def _rref(A: FloatArray) -> FloatArray:
     """The reduced row echelon form of A (partial pivoting): a sparse basis of A's row space."""
     A = A.copy()
@@ -351,7 +343,7 @@ def calibrate(robot: Robot, theta1: ArrayLike, p_measured: ArrayLike, sigma: Arr
             raise RRRTError(f"measurement(s) {_rows(np.flatnonzero(~regular))} lie at a direct singularity of the "
                             "model (∂F/∂p singular): the platform position does not determine the parameters there; "
                             "leave them out", topic=Topic.SINGULAR)
-        D, U, s, Vt, rank = _scaled_svd(J)
+        D, U, s, Vt, rank = scaled_svd(J)
         g = U[:, :rank].T @ r
         while True:
             delta = Vt[:rank].T @ (s[:rank] * g / (s[:rank] ** 2 + lam))
@@ -378,11 +370,10 @@ def calibrate(robot: Robot, theta1: ArrayLike, p_measured: ArrayLike, sigma: Arr
                                f"(χ² = {chi2:.6g}): the measurements may not fit this robot (check the units, the "
                                "base frame, and that the commanded angles match the positions row by row)")
     J, _ = _weighted_jacobian(model, theta, xi, wrist_, columns, sigma_)
-    D, U, s, Vt, rank = _scaled_svd(J)
+    D, U, s, Vt, rank = scaled_svd(J)
     dof = len(r) - rank
-    V = Vt[:rank].T * D[:, None]
-    covariance = chi2 / dof * (V / s[:rank] ** 2) @ V.T
-    return Calibration(names, start, xi, np.sqrt(np.diag(covariance)), covariance, s, rank,
+    cov = covariance(D, s, Vt, rank, chi2 / dof)
+    return Calibration(names, start, xi, np.sqrt(np.diag(cov)), cov, s, rank,
                        _unidentifiable(names, D, s, Vt, rank), sigma_, theta, p, before, model, chi2, dof, accepted)
 
 
@@ -487,7 +478,7 @@ def calibration_poses(robot: Robot, n: int, parameters: Sequence[str] | None = N
                          f"fewer than the {n} asked; expected a finer grid or a larger max_condition")
     P, theta = P[regular], theta[regular]
     J = J.reshape(len(regular), 3, -1)[regular]
-    D, _, _, Vt, rank = _scaled_svd(J.reshape(-1, len(columns)))
+    D, _, _, Vt, rank = scaled_svd(J.reshape(-1, len(columns)))
     G = (J * D) @ Vt[:rank].T  # (C, 3, r): the candidates in the identifiable subspace
     total = np.einsum("cai,caj->ij", G, G)
     ridge = np.eye(rank) * np.trace(total) / rank * PLAN_RIDGE  # lets the first poses be compared
