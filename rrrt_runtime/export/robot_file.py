@@ -51,3 +51,28 @@ def design_robot_file(source: Mapping[str, Any], robot: Robot, header: str) -> s
     for section, body in data.items():
         lines += ["", f"[{section}]"] + [f"{key} = {_value(value)}" for key, value in body.items()]
     return "\n".join(lines) + "\n"
+
+
+def identified_robot_file(source: Mapping[str, Any], robot: Robot, header: str) -> str:
+    """The TOML text of robot file `source` with the inertial data and friction coefficients of
+    `robot` (an identified one), every link's per leg; a [material]'s density is left out, since the
+    links' data no longer follow their sections (which every leg shares), and the friction's
+    smoothing and load-dependent part are kept as they were."""
+    inertial = robot.require_inertial()
+    data = {section: dict(body) for section, body in source.items()}
+    legs = [inertial.leg(k) for k in range(3)]
+    names = [f"link{j + 1}" for j in range(3)]
+    data["masses"] = {**{name: [leg.masses[j] for leg in legs] for j, name in enumerate(names)},
+                      "platform": inertial.platform_mass}
+    data["centre_of_mass"] = {name: {f"leg{k + 1}": list(leg.com[j]) for k, leg in enumerate(legs)}
+                              for j, name in enumerate(names)}
+    data["inertia"] = {name: {f"leg{k + 1}": [list(row) for row in leg.inertia[j]] for k, leg in enumerate(legs)}
+                       for j, name in enumerate(names)}
+    if robot.friction is not None:
+        f = robot.friction
+        data["friction"] = {**data.get("friction", {}),
+                            "actuated": {"coulomb": f.actuated_coulomb, "viscous": f.actuated_viscous},
+                            "passive": {"coulomb": f.passive_coulomb, "viscous": f.passive_viscous}}
+    if "density" in data.get("material", {}):
+        del data["material"]["density"]
+    return design_robot_file(data, robot, header)

@@ -6,8 +6,11 @@ Data: times t, positions p and torques τ; velocities and accelerations if measu
 them is not given (or a cut-off is), positions and torques pass through the same zero-phase
 Butterworth low-pass (scipy.signal.filtfilt), "parallel filtering": Y and τ then see the same
 filter, so its attenuation and (zero) phase do not bias the fit. ṗ and p̈ are the central
-differences of the filtered positions (of the filtered ṗ); a cut-off period's samples are trimmed
-at each end, where filtfilt's start-up transient and the one-sided differences are.
+differences of the filtered positions (of the filtered ṗ); three cut-off periods' samples are
+trimmed at each end, where filtfilt's start-up transient and the one-sided differences are. Then
+every k-th sample is kept, k = ⌊f_s / (2 f_c)⌋ (decimation, as Gautier's practice has it): the
+filtered noise is correlated over about 1 / (2 f_c), and the samples kept are about independent, so
+that the standard errors, which assume independent residuals, hold.
 
 Fit: weighted least squares on the stacked base regressor. The weights are 1/σ_k per actuator k,
 σ_k² = ‖r_k‖² / (N − b/3) from an ordinary least-squares pass (r_k its residuals of joint k, b the
@@ -49,6 +52,8 @@ TORQUE_COLUMNS = tuple((f"tau_leg{k + 1}", "N*m") for k in range(LEGS))
 REQUIRED_COLUMNS = TRAJECTORY_COLUMNS[:4] + TORQUE_COLUMNS
 #: The optional columns, in groups of three: the velocities and the accelerations.
 VELOCITY_COLUMNS, ACCELERATION_COLUMNS = TRAJECTORY_COLUMNS[4:7], TRAJECTORY_COLUMNS[7:10]
+#: Cut-off periods trimmed at each end of filtered data.
+EDGE_PERIODS = 3
 #: Entries of a link's barycentric parameters (m, h, I about the frame's origin xx yy zz xy xz yz).
 _LINK = 10
 _LINKS = LEGS * len(LINKS)
@@ -108,8 +113,9 @@ def read_dynamic_measurements(path: StrPath) -> Measurements:
 
 @dataclass(frozen=True)
 class Samples:
-    """The states and torques the fit uses: after filtering and trimming when derivatives were
-    derived (cutoff: the low-pass cut-off, Hz; None without filtering), trimmed samples at each end."""
+    """The states and torques the fit uses: after filtering, trimming and decimation when derivatives
+    were derived (cutoff: the low-pass cut-off, Hz, None without filtering; trimmed: samples dropped at
+    each end; step: every step-th sample kept)."""
 
     t: np.ndarray
     p: np.ndarray
@@ -118,6 +124,7 @@ class Samples:
     tau: np.ndarray
     cutoff: float | None
     trimmed: int
+    step: int
 
 
 def _check_times(t: FloatArray) -> None:
@@ -132,7 +139,7 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
                     pdd: ArrayLike | None = None, cutoff: float | None = None) -> Samples:
     """The states and torques for the fit: as given when pd and pdd are and no cut-off is; else
     positions, torques (and given derivatives) low-passed in parallel (module docstring), the missing
-    derivatives by central differences, and a cut-off period trimmed at each end.
+    derivatives by central differences, three cut-off periods trimmed at each end, then decimated.
 
     Parameters
     ----------
@@ -167,7 +174,7 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
     P, TAU, PD, PDD = arrays
     assert P is not None and TAU is not None
     if PD is not None and PDD is not None and cutoff is None:
-        return Samples(times, P, PD, PDD, TAU, None, 0)
+        return Samples(times, P, PD, PDD, TAU, None, 0, 1)
     fc = defaults.IDENTIFY_CUTOFF if cutoff is None else finite_number("cutoff (Hz)", cutoff)
     steps = np.diff(times)
     dt = float(np.mean(steps))
@@ -182,19 +189,23 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
     from scipy.signal import butter, filtfilt
 
     b, a = butter(defaults.IDENTIFY_FILTER_ORDER, fc, fs=1 / dt)
-    trim = math.ceil(1 / (fc * dt)) + 1  # a cut-off period: filtfilt's transient and the one-sided differences
-    if n - 2 * trim < 2:
-        raise InputError(f"{n} samples at {1 / dt:.6g} Hz leave none after trimming {trim} at each end (a period "
-                         f"of the {fc:g} Hz cut-off); expected a longer record or a higher cut-off")
+    # Three cut-off periods: where filtfilt's start-up transient (and the one-sided differences) has decayed
+    # below a thousandth of the signal's second derivative (measured on a Fourier path).
+    trim = math.ceil(EDGE_PERIODS / (fc * dt))
+    step = max(1, math.floor(0.5 / (fc * dt)))
+    if n - 2 * trim < 2 * step:
+        raise InputError(f"{n} samples at {1 / dt:.6g} Hz leave fewer than 2 after trimming {trim} at each end "
+                         f"({EDGE_PERIODS} periods of the {fc:g} Hz cut-off) and keeping every {step}th; expected a "
+                         "longer record or a higher cut-off")
 
     def low(x: FloatArray) -> FloatArray:
-        return np.asarray(filtfilt(b, a, x, axis=0))
+        return np.asarray(filtfilt(b, a, x, axis=0, padlen=min(trim, n - 1)))
 
     Pf = low(P)
     PDf = low(PD) if PD is not None else np.gradient(Pf, times, axis=0)
     PDDf = low(PDD) if PDD is not None else np.gradient(PDf, times, axis=0)
-    keep = slice(trim, n - trim)
-    return Samples(times[keep], Pf[keep], PDf[keep], PDDf[keep], low(TAU)[keep], fc, trim)
+    keep = slice(trim, n - trim, step)
+    return Samples(times[keep], Pf[keep], PDf[keep], PDDf[keep], low(TAU)[keep], fc, trim, step)
 
 
 @dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
