@@ -230,5 +230,5 @@ IDENTIFY_FILTER_ORDER = 4
 #: nominal robot's parameters (relative to χ² per unit relative change of every link parameter):
 #: it fixes the combinations the torques do not see, and moves the base parameters by far less
 #: than their standard errors.
-IDENTIFY_MAX_ITER = 500
+IDENTIFY_MAX_ITER = 1000
 IDENTIFY_REGULARISATION = 1e-6

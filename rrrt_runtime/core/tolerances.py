@@ -106,3 +106,8 @@ PLAN_GAIN_TOL = 1e-10
 #: that the masses stay > 0 and the inertias positive definite, strictly).
 IDENTIFY_UNIFORM_TOL = 0.01
 IDENTIFY_CHOLESKY_FLOOR = 1e-2
+#: IPOPT stops the physically consistent fit when χ² has changed by less than IDENTIFY_CHI2_CHANGE a
+#: step for IDENTIFY_CHI2_STEADY steps running: far below one, χ²'s statistical resolution (on the
+#: slender rods' boundary the last digits would crawl for thousands of steps).
+IDENTIFY_CHI2_CHANGE = 0.01
+IDENTIFY_CHI2_STEADY = 10

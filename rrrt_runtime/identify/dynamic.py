@@ -38,7 +38,7 @@ from rrrt_runtime._generated.layout import LEGS, LINKS
 from ..core import defaults
 from ..core.csvfile import column_names, read_columns
 from ..core.errors import ConvergenceError, InputError, finite_array, finite_number, instance
-from ..core.tolerances import IDENTIFY_CHOLESKY_FLOOR, IDENTIFY_UNIFORM_TOL
+from ..core.tolerances import IDENTIFY_CHI2_CHANGE, IDENTIFY_CHI2_STEADY, IDENTIFY_CHOLESKY_FLOOR, IDENTIFY_UNIFORM_TOL
 from ..core.types import FloatArray, StrPath
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.regressor import DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, base_parameters, dynamic_parameters, force_torques, regressor
@@ -511,15 +511,16 @@ def _physical_fit(robot: Robot, base: BaseParameters, A: FloatArray, w: FloatArr
     D, U, sv, Vt = svd
     e = ca.mtimes(ca.DM((sv[:, None] * Vt / D[None, :]) @ base.combination), pi) - ca.DM(U.T @ w)
     pull = x[:_LINKS * _LINK] - ca.DM(x0)
-    objective = (ca.dot(e, e) + defaults.IDENTIFY_REGULARISATION * dof * ca.dot(pull, pull)) / dof
+    objective = (chi2 + ca.dot(e, e) + defaults.IDENTIFY_REGULARISATION * dof * ca.dot(pull, pull)) / dof
     lower = np.full(N_DYNAMIC, -np.inf)
     lower[_LINKS * _LINK:] = 0.0  # m_platform ≥ 0 and friction ≥ 0
     solver = ca.nlpsol("rrrt_physical_identification", "ipopt", {"x": x, "f": objective},
                        {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
                         "ipopt.max_iter": defaults.IDENTIFY_MAX_ITER, "ipopt.tol": 1e-10,
-                        # the objective is χ²/dof beyond the WLS fit's: a change below 1e-9 of it is none
-                        "ipopt.acceptable_tol": 1e-4, "ipopt.acceptable_iter": 5,
-                        "ipopt.acceptable_obj_change_tol": 1e-9})
+                        # the objective is χ²/dof: it stops when χ² changes by less than IDENTIFY_CHI2_CHANGE
+                        # a step for IDENTIFY_CHI2_STEADY steps running
+                        "ipopt.acceptable_tol": 1.0, "ipopt.acceptable_iter": IDENTIFY_CHI2_STEADY,
+                        "ipopt.acceptable_obj_change_tol": IDENTIFY_CHI2_CHANGE / max(chi2, 1.0)})
     out = solver(x0=np.concatenate([x0, pi0[_LINKS * _LINK:]]), lbx=lower, ubx=np.inf)
     stats = solver.stats()
     if not stats["success"]:
