@@ -17,7 +17,7 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
            "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint", "BaseParameters",
-           "Calibration", "PosePlan", "Unidentifiable",
+           "Calibration", "PosePlan", "Unidentifiable", "Identification", "Measurements", "PhysicalFit", "Samples",
            # built by load_catalogue, which checks every entry
            "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
@@ -36,6 +36,8 @@ def valid_calls(tmp):
     tol = rrrt.Tolerances.from_mapping({"L1": 1e-4})
     problem = rrrt.DesignProblem(robot, (circle,))
     ring = [[0.3 * np.cos(a), 0.3 * np.sin(a), z] for a in (0.0, 2.0, 4.0) for z in (0.8, 1.0)] + [pose, [0.0, 0.1, 0.9]]
+    path = rrrt.fourier_path(rate=100.0)
+    torques = rrrt.inverse_dynamics(robot, path).tau
     catalogue = rrrt.load_catalogue(Path(rrrt.__file__).parent / "presets" / "catalogue-example.toml")
     return {
         "Drive": ((), {}), "Friction": ((), {}), "Geometry": ((0.4, 0.1, 0.8, 0.4, 0.1), {}),
@@ -82,6 +84,11 @@ def valid_calls(tmp):
         "dynamic_parameters": ((robot,), {}), "base_parameters": ((robot,), {"states": 40}),
         "calibrate": ((robot, rrrt.inverse_kinematics_batch(robot, ring).q[:, :, 0], ring), {}),
         "calibration_poses": ((robot, 8), {"grid": 8}), "read_measurements": ((str(tmp / "none.csv"),), {}),
+        "fourier_path": ((), {"duration": 0.5}), "prepare_samples": ((path.t, path.p, torques), {}),
+        "identify": ((robot, path.t, path.p, torques, path.pd, path.pdd), {}),
+        "predict": ((robot, np.zeros(41), rrrt.base_parameters(robot), [pose], [[0, 0, 0]], [[0, 0, 0]]), {}),
+        "pseudo_inertia": ((np.arange(10.0),), {}), "read_dynamic_measurements": ((str(tmp / "none.csv"),), {}),
+        "robot_with_parameters": ((robot, rrrt.dynamic_parameters(robot)), {}),
     }
 
 

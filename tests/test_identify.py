@@ -30,26 +30,11 @@ SIGMA = np.array([0.05, 0.03, 0.04])
 RATE = 500.0  # Hz
 
 
-def fourier_path(seed, duration=4.0, rate=RATE, f0=0.5, harmonics=5, centre=(0.0, 0.0, 1.0),
-                 amplitude=(0.12, 0.12, 0.08)):
-    """A hand-written exciting trajectory: per axis a Fourier series of `harmonics` harmonics of f0
-    with random coefficients (falling as 1/h) scaled so that the path stays within `amplitude` of
-    `centre` (inside the thesis robot's workspace, clear of its singularities), and its exact
-    derivatives. (To be swapped for `rrrt excite`'s optimised trajectory: the `exciting` fixture.)"""
-    rng = np.random.default_rng(seed)
-    t = np.arange(0, duration, 1 / rate)
-    w = 2 * np.pi * f0 * np.arange(1, harmonics + 1)
-    a = rng.normal(size=(2, harmonics, 3)) / np.arange(1, harmonics + 1)[None, :, None]
-    a *= np.asarray(amplitude) / np.sum(np.abs(a), axis=(0, 1))
-    s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
-    return rrrt.Trajectory(f"fourier-{seed}", t, centre + s @ a[0] + c @ a[1], (c * w) @ a[0] - (s * w) @ a[1],
-                           -(s * w ** 2) @ a[0] - (c * w ** 2) @ a[1])
-
-
 @pytest.fixture(scope="module")
 def exciting():
-    """The identification trajectory and a held-out one."""
-    return fourier_path(1), fourier_path(2)
+    """The identification trajectory and a held-out one: hand-written Fourier paths of 4 s at RATE (to
+    be swapped for `rrrt excite`'s optimised trajectory)."""
+    return dynamic.fourier_path(1, rate=RATE), dynamic.fourier_path(2, rate=RATE)
 
 
 def mujoco_torques(trajectory, robot=ROBOT):

@@ -227,8 +227,8 @@ ACTIVE_SET_ROUNDS = 8
 IDENTIFY_CUTOFF = 10.0
 IDENTIFY_FILTER_ORDER = 4
 #: The physically consistent fit: IPOPT's most iterations, and the weight of its pull toward the
-#: nominal robot's parameters (relative to χ² per unit relative change of every link parameter):
-#: it fixes the combinations the torques do not see, and moves the base parameters by far less
-#: than their standard errors.
+#: nominal robot's log-Cholesky variables (relative to χ² per unit change of every one): it fixes the
+#: combinations the torques do not see, and moves the base parameters by far less than their
+#: standard errors.
 IDENTIFY_MAX_ITER = 1000
 IDENTIFY_REGULARISATION = 1e-6

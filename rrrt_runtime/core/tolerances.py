@@ -101,11 +101,11 @@ PLAN_RIDGE = 1e-9
 PLAN_GAIN_TOL = 1e-10
 
 #: Dynamic identification: sample times closer to uniform than this fraction of their mean step
-#: count as uniform sampling (the low-pass filter needs it); and the physically consistent fit keeps
-#: each link's pseudo-inertia's Cholesky diagonal at least this fraction of its nominal scale (so
-#: that the masses stay > 0 and the inertias positive definite, strictly).
+#: count as uniform sampling (the low-pass filter needs it); and the physically consistent fit starts
+#: from the nominal links' pseudo-inertias plus IDENTIFY_NUDGE² of their scale (a slender rod's is
+#: singular, and the log-Cholesky variables need a definite one).
 IDENTIFY_UNIFORM_TOL = 0.01
-IDENTIFY_CHOLESKY_FLOOR = 1e-2
+IDENTIFY_NUDGE = 1e-2
 #: IPOPT stops the physically consistent fit when χ² has changed by less than IDENTIFY_CHI2_CHANGE a
 #: step for IDENTIFY_CHI2_STEADY steps running: far below one, χ²'s statistical resolution (on the
 #: slender rods' boundary the last digits would crawl for thousands of steps).

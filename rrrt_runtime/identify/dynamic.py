@@ -20,11 +20,13 @@ standard errors hold whatever the weights' scale.
 
 Physically consistent fit: π with every link's pseudo-inertia J = [[½ tr(I) E − I, h], [hᵀ, m]]
 (I about the frame's origin) positive definite, which is m > 0 and the inertia about the centre of
-mass positive definite with the triangle inequality (Wensing, Kim and Slotine 2017), through its
-Cholesky factor J = U Uᵀ (U upper triangular, diagonal ≥ a floor); the platform mass and the
-friction coefficients ≥ 0. CasADi and IPOPT minimise the same weighted χ² (through the QR of A, so
-the problem's size does not grow with N) plus a small pull toward the nominal robot, which fixes the
-combinations the torques do not see.
+mass positive definite with the triangle inequality (Wensing, Kim and Slotine 2017), through the
+log-Cholesky parameterisation J = U Uᵀ, U upper triangular with diagonal exp(α) (Rucker and Wensing
+2022): every value of the variables is a physical body. The platform mass and the friction
+coefficients are bounded ≥ 0. CasADi and IPOPT minimise the same weighted χ² (through the SVD of the
+weighted regressor, so the problem's size does not grow with N) plus a weak pull of the variables
+toward the nominal robot's, which fixes the combinations the torques do not see; IPOPT stops when
+χ² has settled (core.tolerances).
 """
 import math
 from dataclasses import dataclass, replace
@@ -37,13 +39,14 @@ from rrrt_runtime._generated.layout import LEGS, LINKS
 
 from ..core import defaults
 from ..core.csvfile import column_names, read_columns
-from ..core.errors import ConvergenceError, InputError, finite_array, finite_number, instance
-from ..core.tolerances import IDENTIFY_CHI2_CHANGE, IDENTIFY_CHI2_STEADY, IDENTIFY_CHOLESKY_FLOOR, IDENTIFY_UNIFORM_TOL
+from ..core.errors import ConvergenceError, InputError, count, finite_array, finite_number, instance
+from ..core.tolerances import IDENTIFY_CHI2_CHANGE, IDENTIFY_CHI2_STEADY, IDENTIFY_NUDGE, IDENTIFY_UNIFORM_TOL
 from ..core.types import FloatArray, StrPath
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.regressor import DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, base_parameters, dynamic_parameters, force_torques, regressor
 from ..model.robot import Friction, Inertial, Robot
 from ..model.trajectory import COLUMNS as TRAJECTORY_COLUMNS
+from ..model.trajectory import Trajectory
 from .leastsq import covariance, scaled_svd
 
 #: The measured torques' columns: those `rrrt dynamics --csv` writes.
@@ -57,6 +60,59 @@ EDGE_PERIODS = 3
 #: Entries of a link's barycentric parameters (m, h, I about the frame's origin xx yy zz xy xz yz).
 _LINK = 10
 _LINKS = LEGS * len(LINKS)
+
+
+def fourier_path(seed: int = 0, duration: float = 4.0, rate: float = 500.0, fundamental: float = 0.5,
+                 harmonics: int = 5, centre: ArrayLike = (0.0, 0.0, 1.0), amplitude: ArrayLike = (0.12, 0.12, 0.08)
+                 ) -> Trajectory:
+    """A hand-written exciting trajectory: per axis a Fourier series of `harmonics` harmonics with
+    random coefficients (falling as 1/h, drawn with `seed`), scaled so that the platform stays within
+    `amplitude` of `centre`; exact velocities and accelerations. The defaults keep the thesis robot
+    inside its workspace and clear of its singularities. (Not optimised: `rrrt excite` chooses the
+    coefficients that condition the regressor best.)
+
+    Parameters
+    ----------
+    seed : int
+        The coefficients' random seed (>= 0).
+    duration : float
+        Seconds, > 0.
+    rate : float
+        Samples per second, > 0.
+    fundamental : float
+        The first harmonic's frequency, Hz, > 0.
+    harmonics : int
+        Harmonics per axis, >= 1.
+    centre, amplitude : array_like, shape (3,)
+        The path's centre (m) and its largest excursion per axis (m, >= 0).
+
+    Returns
+    -------
+    Trajectory
+        The path, sampled at `rate`.
+
+    Raises
+    ------
+    InputError
+        If an argument is malformed.
+    """
+    rng = np.random.default_rng(count("seed", seed, 0))
+    duration, rate, f0 = (finite_number(name, value) for name, value in
+                          (("duration (s)", duration), ("rate (Hz)", rate), ("fundamental (Hz)", fundamental)))
+    if not (duration > 0 and rate > 0 and f0 > 0 and duration * rate >= 2):
+        raise InputError(f"duration, rate and fundamental must be > 0 with at least 2 samples, got {duration!r} s, "
+                         f"{rate!r} Hz and {f0!r} Hz")
+    h = np.arange(1, count("harmonics", harmonics, 1, 1000) + 1)
+    c0, size = finite_array("centre (m)", centre, (3,)), finite_array("amplitude (m)", amplitude, (3,))
+    if not np.all(size >= 0):
+        raise InputError(f"amplitude must be >= 0 on every axis, got {size.tolist()}")
+    t = np.arange(int(duration * rate)) / rate
+    w = 2 * np.pi * f0 * h
+    a = rng.normal(size=(2, len(h), 3)) / h[None, :, None]
+    a *= size / np.sum(np.abs(a), axis=(0, 1))  # Σ|a| bounds the excursion
+    s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
+    return Trajectory(f"fourier-{seed}", t, c0 + s @ a[0] + c @ a[1], (c * w) @ a[0] - (s * w) @ a[1],
+                      -(s * w ** 2) @ a[0] - (c * w ** 2) @ a[1])
 
 
 @dataclass(frozen=True)
@@ -415,7 +471,7 @@ def identify(robot: Robot, t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: Array
     residual = w - A @ values
     chi2, dof = float(residual @ residual), 3 * n - b
     cov = covariance(D, sv, Vt, rank, chi2 / dof)
-    singular = np.linalg.svd(A, compute_uv=False)
+    singular = np.linalg.svd(sv[:, None] * Vt / D[None, :], compute_uv=False)  # A's: A = U diag(s) Vᵀ D⁻¹
     tau_model = samples.tau - residual.reshape(n, 3) * s
     nominal = base.values(dynamic_parameters(robot)) if robot.inertial is not None else None
     fit = _physical_fit(robot, base, A, w, (D, U, sv, Vt), chi2, dof, samples, y, Yb) if physical else None
@@ -488,14 +544,14 @@ def _physical_fit(robot: Robot, base: BaseParameters, A: FloatArray, w: FloatArr
     length = robot.geometry.scale
     # The start and the pull's target: each nominal link's, its pseudo-inertia nudged to definite (a slender rod's
     # is not).
-    nudge = np.diag([mass * length ** 2] * 3 + [mass]) * IDENTIFY_CHOLESKY_FLOOR ** 2
+    nudge = np.diag([mass * length ** 2] * 3 + [mass]) * IDENTIFY_NUDGE ** 2
     # Log-Cholesky variables (Rucker and Wensing 2022): U's entries in units of the nominal scales (of
     # order one), the diagonal's as logarithms, so that every value is a physical body and IPOPT meets
     # no bound; U's row i scales as the root of J_ii.
     root = np.sqrt(np.array([mass * length ** 2] * 3 + [mass]))
     unit = root[np.triu_indices(4)[0]]
     diagonal = np.isin(np.arange(_LINK), _DIAGONAL)
-    x0 = []
+    x0: list[float] = []
     for link in links0:
         L = np.linalg.cholesky(np.flip(pseudo_inertia(link) + nudge))  # flip: U upper with J = U Uᵀ
         v = np.flip(L)[np.triu_indices(4)] / unit

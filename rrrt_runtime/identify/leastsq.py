@@ -13,7 +13,7 @@ def scaled_svd(J: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, Float
     above IDENTIFIABLE_RCOND of the largest."""
     norms = np.linalg.norm(J, axis=0)
     D = np.where(norms > 0, 1 / np.where(norms > 0, norms, 1.0), 1.0)
-    U, s, Vt = np.linalg.svd(J * D, full_matrices=False)
+    U, s, Vt = _svd(J * D)
     rank = int(np.count_nonzero(s > IDENTIFIABLE_RCOND * s[0])) if s[0] > 0 else 0
     return D, U, s, Vt, rank
 
@@ -23,3 +23,26 @@ def covariance(D: FloatArray, s: FloatArray, Vt: FloatArray, rank: int, variance
     the least-squares estimate when the residuals have this variance (χ² / dof)."""
     V = Vt[:rank].T * D[:, None]
     return variance * (V / s[:rank] ** 2) @ V.T
+
+
+def _svd(B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """The thin SVD of B. A tall B (many more rows than columns, such as a regressor stacked over
+    thousands of samples) is first reduced by CholeskyQR2 (B = Q R from the Cholesky factor of BᵀB,
+    twice, which makes Q orthonormal to rounding for κ(B) up to about 1e8; Yamamoto et al. 2015),
+    then R's SVD gives B's. Its products are einsum's loops: LAPACK's tall QR or SVD, and BLAS's
+    threaded products of this shape, are ten to a hundred times slower on a loaded two-core machine.
+    A B too ill-conditioned for it falls back to LAPACK's SVD."""
+    rows, columns = B.shape
+    if rows > 4 * columns:
+        try:
+            Q, R = B, np.eye(columns)
+            for _ in range(2):
+                C = np.linalg.cholesky(np.einsum("ij,ik->jk", Q, Q)).T
+                Q, R = np.einsum("ij,jk->ik", Q, np.linalg.inv(C)), C @ R
+            if np.all(np.isfinite(Q)):
+                u, s, vt = np.linalg.svd(R)
+                return np.einsum("ij,jk->ik", Q, u), s, vt
+        except np.linalg.LinAlgError:
+            pass
+    U, s, Vt = np.linalg.svd(B, full_matrices=False)
+    return U, s, Vt
