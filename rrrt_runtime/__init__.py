@@ -60,6 +60,12 @@ _EXPORTS = {
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
 
 from ._version import __version__  # noqa: E402  (cheap, and pyproject reads it)
+from . import identify as _identify_layer  # noqa: E402,F401  (a docstring: cheap)
+
+# Importing a subpackage binds its name here, and the layer `identify` shares its name with the function
+# rrrt.identify: the layer is imported first, once, and its binding dropped, so that the name is the
+# function's (from __getattr__); `rrrt_runtime.identify.x` modules are still imported by their dotted names.
+del globals()["identify"]
 
 __all__ = ["__version__", *_MODULE]
 

@@ -224,11 +224,9 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
     if n < 2:
         raise InputError(f"{n} sample(s); expected at least 2 (and more than the base parameters / 3)")
     _check_times(times)
-    arrays = [finite_array(name, value, (n, 3)) if value is not None else None
-              for name, value in (("p (positions, m)", p), ("tau (torques, N·m)", tau), ("pd (velocities, m/s)", pd),
-                                  ("pdd (accelerations, m/s²)", pdd))]
-    P, TAU, PD, PDD = arrays
-    assert P is not None and TAU is not None
+    P, TAU = finite_array("p (positions, m)", p, (n, 3)), finite_array("tau (torques, N·m)", tau, (n, 3))
+    PD, PDD = (finite_array(name, value, (n, 3)) if value is not None else None
+               for name, value in (("pd (velocities, m/s)", pd), ("pdd (accelerations, m/s²)", pdd)))
     if PD is not None and PDD is not None and cutoff is None:
         return Samples(times, P, PD, PDD, TAU, None, 0, 1)
     fc = defaults.IDENTIFY_CUTOFF if cutoff is None else finite_number("cutoff (Hz)", cutoff)
