@@ -78,8 +78,15 @@ def identification(out):
     assert "base parameters: 41 of 95" in out and number("fitted base parameters vs base.values(pi):", out) < 1e-9
 
 
+def identify(out):
+    assert abs(number("chi2/dof", out) - 1) < 0.2 and number("least pseudo-inertia eigenvalue of the physical fit:", out) > 0
+    noise = number("(the filtered noise's", out)  # the held-out residuals: about the noise's, friction's bias aside
+    assert number("held-out torque residual RMS (WLS):", out) < 2 * noise
+    assert number("held-out torque residual RMS (physical):", out) < 2 * noise
+
+
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification]
+          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification, identify]
 
 
 def test_every_example_is_checked():

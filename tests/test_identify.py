@@ -14,6 +14,7 @@ from scipy import stats
 from test_cli import assert_user_error, run, run_json
 
 import rrrt_runtime as rrrt
+from rrrt_runtime.core import defaults as rrrt_defaults
 from rrrt_runtime.core.csvfile import header
 from rrrt_runtime.core.errors import InputError
 from rrrt_runtime.identify import dynamic
@@ -251,7 +252,7 @@ def test_cli_reports_the_fit_and_writes_a_robot_file_every_command_reads(measure
                        "--plot", tmp_path / "figures")
     base, values = truth
     assert data["base_parameters"] == list(base.base_names) and data["samples"] == len(data["t"])
-    assert data["filter"]["cutoff"] == 10.0
+    assert data["filter"]["cutoff"] == rrrt_defaults.IDENTIFY_CUTOFF
     z = (np.array(list(data["identified"].values())) - values) / np.array(list(data["std_error"].values()))
     assert np.abs(z).max() < 5
     identified = rrrt.load_robot(out)
@@ -269,7 +270,7 @@ def test_cli_text_names_the_numbers(measurement_file):
     code, out, err = run("identify", "--measurements", measurement_file)
     assert code == 0, err
     assert "Weighted least squares on 41 base parameters" in out and "Condition number" in out
-    assert "m_platform" in out and "low-passed at 10 Hz" in out
+    assert "m_platform" in out and f"low-passed at {rrrt_defaults.IDENTIFY_CUTOFF:g} Hz" in out
 
 
 # --- refused input ------------------------------------------------------------------------------------

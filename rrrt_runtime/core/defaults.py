@@ -222,9 +222,12 @@ ACTIVE_SET_ROUNDS = 8
 
 #: Dynamic identification (rrrt identify): the zero-phase Butterworth low-pass applied in parallel
 #: to the positions and torques when velocities or accelerations are derived, cut-off (Hz) and
-#: order (of each pass; filtfilt doubles it). 10 Hz keeps the first harmonics of an exciting
-#: trajectory (fundamental about 0.1-1 Hz) and removes the noise above them.
-IDENTIFY_CUTOFF = 10.0
+#: order (of each pass; filtfilt doubles it). 20 Hz: about ten times an exciting trajectory's band
+#: (harmonics up to a few Hz), Gautier's rule of thumb, so that the filter does not distort the
+#: motion, nor much the Coulomb friction's sign changes, which no filter passes undistorted (on the
+#: example's servo robot 10 Hz biases its coefficient twice as much); higher, the differentiated
+#: position noise grows as fc².
+IDENTIFY_CUTOFF = 20.0
 IDENTIFY_FILTER_ORDER = 4
 #: The physically consistent fit: IPOPT's most iterations, and the weight of its pull toward the
 #: nominal robot's log-Cholesky variables (relative to χ² per unit change of every one): it fixes the
