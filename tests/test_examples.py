@@ -79,7 +79,8 @@ def identification(out):
 
 
 def identify(out):
-    assert abs(number("chi2/dof", out) - 1) < 0.2 and number("least pseudo-inertia eigenvalue of the physical fit:", out) > 0
+    assert abs(number("chi2/dof", out) - 1) < 0.2
+    assert number("least pseudo-inertia eigenvalue of the physical fit:", out) > 0
     noise = number("(the filtered noise's", out)  # the held-out residuals: about the noise's, friction's bias aside
     assert number("held-out torque residual RMS (WLS):", out) < 2 * noise
     assert number("held-out torque residual RMS (physical):", out) < 2 * noise

@@ -188,8 +188,8 @@ def solid_robot():
     pseudo-inertia is positive definite, so the consistent fit need not sit on a boundary."""
     masses, lengths = (2.0, 0.5, 2.0), (0.4, 0.1, 0.8)
     com = tuple((L / 2, 0.01, -0.005) for L in lengths)
-    inertia = tuple(np.diag([m * 0.02 ** 2, m * L ** 2 / 12 + m * 0.01 ** 2, m * L ** 2 / 12 + 2 * m * 0.01 ** 2]).tolist()
-                    for m, L in zip(masses, lengths))
+    inertia = tuple(np.diag([m * 0.02 ** 2, m * L ** 2 / 12 + m * 0.01 ** 2, m * L ** 2 / 12 + 2 * m * 0.01 ** 2])
+                    .tolist() for m, L in zip(masses, lengths))
     return rrrt.Robot("solid", ROBOT.geometry, rrrt.Inertial(masses, 3.0, com, inertia),
                       friction=rrrt.Friction(0.2, 0.05, 0.02, 0.01))
 
@@ -203,7 +203,7 @@ def test_the_physical_fit_keeps_its_constraints_and_agrees_with_wls_on_a_consist
     result = dynamic.identify(start, traj.t, traj.p, tau, traj.pd, traj.pdd, physical=True)
     fit = result.physical
     assert np.all(fit.least_eigenvalue > 0)
-    for link in fit.pi[:90].reshape(9, 10):  # each link: m > 0, the inertia about the CoM PD with the triangle inequality
+    for link in fit.pi[:90].reshape(9, 10):  # each link: m > 0, the inertia about the CoM PD, the triangle inequality
         m, c = link[0], link[1:4] / link[0]
         xx, yy, zz, xy, xz, yz = link[4:]
         I_C = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]]) - m * (c @ c * np.eye(3) - np.outer(c, c))

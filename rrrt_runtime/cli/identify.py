@@ -145,7 +145,8 @@ def _text(robot: "Robot", result: "Identification", source: Path) -> list[str]:
         lines += [f"Physically consistent fit (IPOPT, {f.iterations} iterations): χ² = {f.chi2:.6g} against "
                   f"{result.chi2:.6g} unconstrained; least pseudo-inertia eigenvalue {f.least_eigenvalue.min():.3g} "
                   "(every link a physical body)", ""]
-    lines.append("Base parameters (SI: kg, kg·m, kg·m², N·m, N·m·s/rad; standard errors scaled by the residual variance):")
+    lines.append("Base parameters (SI: kg, kg·m, kg·m², N·m, N·m·s/rad; standard errors scaled by the residual "
+                 "variance):")
     columns = ["base parameter", "identified", "std error", "relative"]
     columns += ["nominal"] * (result.nominal is not None) + ["physical"] * (result.physical is not None)
     rows = []

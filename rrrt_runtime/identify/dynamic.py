@@ -43,7 +43,8 @@ from ..core.errors import ConvergenceError, InputError, count, finite_array, fin
 from ..core.tolerances import IDENTIFY_CHI2_CHANGE, IDENTIFY_CHI2_STEADY, IDENTIFY_NUDGE, IDENTIFY_UNIFORM_TOL
 from ..core.types import FloatArray, StrPath
 from ..model.dynamics import DEFAULT_BRANCH
-from ..model.regressor import DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, base_parameters, dynamic_parameters, force_torques, regressor
+from ..model.regressor import (DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, base_parameters, dynamic_parameters,
+                               force_torques, regressor)
 from ..model.robot import Friction, Inertial, Robot
 from ..model.trajectory import COLUMNS as TRAJECTORY_COLUMNS
 from ..model.trajectory import Trajectory
