@@ -33,7 +33,7 @@ nav:
       - Kinematic calibration: calibration.md
       - Simulation and exports: simulation.md
       - Planning: planning.md
-      - Identification (regressor): identification.md
+      - Identification (regressor, identify): identification.md
       - CasADi functions: casadi.md
   - Reference:
       - Command line: cli.md
