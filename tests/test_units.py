@@ -19,7 +19,8 @@ from test_cli import assert_user_error, run, run_json
 REQUIRED = {"ik": ["0", "0", "1"], "fk": ["45", "45", "45"], "plan": ["--waypoint", "0", "0", "1", "--waypoint",
                                                                        "0.1", "0", "1", "--duration", "1"],
             "export": ["--format", "urdf", "--output", "robot.urdf"],
-            "pareto": ["--objective", "energy", "--objective", "size"], "calibrate": ["--plan", "10"]}
+            "pareto": ["--objective", "energy", "--objective", "size"], "calibrate": ["--plan", "10"],
+            "identify": ["--measurements", "m.csv"]}
 #: A negative zero as a number on its own: '-0', '-0.0', '-0.000' (not '-0.5' or '-0e-3').
 NEGATIVE_ZERO = re.compile(r"(?<![\w.])-0(\.0*)?(?![\w.])")
 
