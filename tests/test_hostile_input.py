@@ -80,6 +80,7 @@ def test_files_that_are_not_regular_files(tmp_path):
     ("dynamics", "--trajectory-file", "FIFO"),
     ("accuracy", "--pose", 0.2, 0, 1, "--tolerances", "FIFO"),
     ("simulate", "--samples", 11, "--torques", "FIFO"),
+    ("identify", "--measurements", "FIFO"),
 ])
 def test_named_pipes_are_refused_without_reading(tmp_path, argv):
     """A read of a FIFO waits for a writer: one that opens it and writes nothing stands by, so that a
@@ -159,6 +160,15 @@ def test_csv_naming_the_robot_file_is_refused_even_with_force(tmp_path, command)
     before = robot.read_text()
     assert_user_error(*run(*command, "--robot", robot, "--csv", robot, "--force"), "is a file this command reads")
     assert robot.read_text() == before
+
+
+def test_identify_output_naming_its_measurements_is_refused_even_with_force(tmp_path):
+    measured = tmp_path / "m.csv"
+    measured.write_text("t [s],x [m],y [m],z [m],tau_leg1 [N*m],tau_leg2 [N*m],tau_leg3 [N*m]\n0,0,0,1,0,0,0\n")
+    before = measured.read_text()
+    assert_user_error(*run("identify", "--measurements", measured, "--physical", "--output", measured, "--force"),
+                      "is a file this command reads")
+    assert measured.read_text() == before
 
 
 def test_overflowing_energies_are_errors():

@@ -458,11 +458,9 @@ def identify(robot: Robot, t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: Array
                          f"of {b} (column-scaled singular values down to {sv[-1] / sv[0]:.2g} of the largest); "
                          "expected an exciting trajectory (rich in velocity and acceleration, over the workspace)")
     if sigma is None:
-        first = _solve(D, U, sv, Vt, y.ravel()).reshape(-1)
-        r = y - Yb @ first
+        r = y - Yb @ _solve(D, U, sv, Vt, y.ravel())
         s = np.sqrt(np.sum(r ** 2, axis=0) / (n - b / 3))
-        if not np.all(s > 0):
-            s = np.where(s > 0, s, max(float(s.max()), np.finfo(float).tiny))  # exact data: any weight fits
+        s = np.where(s > 0, s, s.max() if s.max() > 0 else 1.0)  # a joint fitted exactly: any weight fits it
     A = (Yb / s[None, :, None]).reshape(-1, b)
     w = (y / s).ravel()
     D, U, sv, Vt, rank = scaled_svd(A)
