@@ -320,3 +320,16 @@ def test_filter_settings_and_sampling_are_checked(tmp_path, exciting):
                       "--output needs --physical")
     assert not (tmp_path / "r.toml").exists()
     assert_user_error(*run("identify", "--measurements", path, "--sigma", "0.1", "0", "0.1"), "sigma must be > 0")
+
+
+def test_a_dynamics_csv_is_a_measurement_file(tmp_path, exciting, truth):
+    """`rrrt dynamics --csv` writes the columns identify reads (positions, derivatives, tau_leg1..3):
+    its noise-free torques give the base parameters back, through both commands' files."""
+    trajectory, out = tmp_path / "path.csv", tmp_path / "dynamics.csv"
+    rrrt.to_csv(exciting[0], trajectory)
+    code, _, err = run("dynamics", "--trajectory-file", trajectory, "--csv", out)
+    assert code == 0, err
+    data, _ = run_json("identify", "--measurements", out)
+    assert data["filter"] is None and data["samples"] == len(exciting[0].t)
+    _, values = truth
+    assert np.abs(np.array(list(data["identified"].values())) - values).max() < 1e-8 * np.abs(values).max()
