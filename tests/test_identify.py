@@ -333,3 +333,20 @@ def test_a_dynamics_csv_is_a_measurement_file(tmp_path, exciting, truth):
     assert data["filter"] is None and data["samples"] == len(exciting[0].t)
     _, values = truth
     assert np.abs(np.array(list(data["identified"].values())) - values).max() < 1e-8 * np.abs(values).max()
+
+
+def test_the_figures_are_labelled_and_not_clipped(measurement_file, tmp_path, monkeypatch):
+    from test_figures import _overhang
+
+    from rrrt_runtime.present import identification, plots
+
+    drawn = []
+    monkeypatch.setattr(identification, "save_figure", lambda fig, path: drawn.append(fig) or path)
+    code, _, err = run("identify", "--measurements", measurement_file, "--physical", "--plot", tmp_path)
+    assert code == 0, err
+    assert len(drawn) == 2
+    for fig in drawn:
+        assert max(_overhang(fig)) <= 0.01
+        assert all(ax.get_ylabel().endswith(")") for ax in fig.axes)  # every quantity with its unit
+        assert fig.axes[-1].get_xlabel() and fig.axes[0].get_legend() is not None
+        plots.pyplot().close(fig)
