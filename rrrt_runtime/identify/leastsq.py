@@ -6,6 +6,10 @@ import numpy as np
 from ..core.tolerances import IDENTIFIABLE_RCOND
 from ..core.types import FloatArray
 
+#: CholeskyQR2 makes Q orthonormal to rounding for κ up to about 1e8 (Yamamoto et al. 2015): a
+#: matrix beyond this κ goes to LAPACK's SVD (a calibration's unidentifiable combinations, say).
+CHOLESKY_QR_COND = 1e7
+
 
 def scaled_svd(J: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, int]:
     """(D, U, s, Vt, rank) of J D = U diag(s) Vt, D scaling J's columns to unit norm (1 for a zero
@@ -31,17 +35,18 @@ def _svd(B: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     twice, which makes Q orthonormal to rounding for κ(B) up to about 1e8; Yamamoto et al. 2015),
     then R's SVD gives B's. Its products are einsum's loops: LAPACK's tall QR or SVD, and BLAS's
     threaded products of this shape, are ten to a hundred times slower on a loaded two-core machine.
-    A B too ill-conditioned for it falls back to LAPACK's SVD."""
+    A B too ill-conditioned for it (κ above CHOLESKY_QR_COND) falls back to LAPACK's SVD."""
     rows, columns = B.shape
     if rows > 4 * columns:
         try:
             Q, R = B, np.eye(columns)
             for _ in range(2):
                 C = np.linalg.cholesky(np.einsum("ij,ik->jk", Q, Q)).T
+                if np.linalg.cond(C) > CHOLESKY_QR_COND:  # (nearly) rank-deficient: Q would not be orthonormal
+                    raise np.linalg.LinAlgError
                 Q, R = np.einsum("ij,jk->ik", Q, np.linalg.inv(C)), C @ R
-            if np.all(np.isfinite(Q)):
-                u, s, vt = np.linalg.svd(R)
-                return np.einsum("ij,jk->ik", Q, u), s, vt
+            u, s, vt = np.linalg.svd(R)
+            return np.einsum("ij,jk->ik", Q, u), s, vt
         except np.linalg.LinAlgError:
             pass
     U, s, Vt = np.linalg.svd(B, full_matrices=False)
