@@ -135,6 +135,27 @@ def test_the_errors_lie_within_their_standard_errors_as_often_as_statistics_says
     assert abs(np.mean(mahalanobis) - f.mean()) < 4 * f.std() / math.sqrt(seeds), np.mean(mahalanobis)
 
 
+def test_filtered_estimates_are_covered_as_often_and_the_filters_bias_is_small(exciting, mujoco_data, truth):
+    """Without measured derivatives (1 µm of position noise), 60 noisy copies: each parameter's
+    standardised error falls within ±1 as often as P(|t| < 1) (the binomial band of 4 standard
+    deviations, one parameter per seed): the decimation leaves samples whose noise is about
+    independent, as the standard errors assume. The filtering and differentiation of noise-free data leave
+    a deterministic error below a quarter of a standard error on every parameter (measured: 0.17) —
+    summed over all 41 it is what lifts the Mahalanobis distance d² / 41 to about 1.3, so that is not
+    asserted here."""
+    seeds, (traj, _), (tau, _), (_, values) = 60, exciting, mujoco_data, truth
+    rng = np.random.default_rng(2018)
+    inside = 0
+    for seed in range(seeds):
+        result = dynamic.identify(ROBOT, traj.t, traj.p + rng.normal(0, 1e-6, traj.p.shape), noisy(tau, rng))
+        i = seed % len(values)
+        inside += abs((result.values[i] - values[i]) / result.std_error[i]) < 1
+    expected = stats.t.cdf(1, result.dof) - stats.t.cdf(-1, result.dof)
+    assert abs(inside - seeds * expected) < 4 * math.sqrt(seeds * expected * (1 - expected)), inside
+    exact = dynamic.identify(ROBOT, traj.t, traj.p, tau, sigma=result.sigma)
+    assert np.abs((exact.values - values) / result.std_error).max() < 0.25
+
+
 # --- the base parameters' count, independently --------------------------------------------------------
 
 def test_the_base_parameter_count_is_the_rank_of_pinocchios_projected_tree_regressor():
