@@ -19,7 +19,7 @@ from rrrt_runtime.identify.dynamic import TORQUE_COLUMNS
 from rrrt_runtime.model.trajectory import COLUMNS, to_csv
 
 from . import line, verdict
-from .startup import _interleaved
+from .startup import interleaved
 
 SAMPLES = 3000
 TARGET_S = 2.0
@@ -40,7 +40,7 @@ def run():
         commands = {"identify": [rrrt, "identify", "--measurements", str(measured), "--json"],
                     "identify, filtered": [rrrt, "identify", "--measurements", str(positions), "--json"],
                     "dynamics": [rrrt, "dynamics", "--trajectory-file", str(trajectory), "--json", "--brief"]}
-        medians = _interleaved(commands, {**os.environ}, RUNS)
+        medians = interleaved(commands, {**os.environ}, RUNS)
     print(f"rrrt identify, {SAMPLES} samples, whole process (median of {RUNS} interleaved runs, warm):")
     line("rrrt dynamics --trajectory-file (baseline)", f"{medians['dynamics']:.2f}", "s")
     line("rrrt identify, velocities and accelerations given", f"{medians['identify']:.2f}", "s",

@@ -47,7 +47,7 @@ def _peak(argv, env):
     return int(proc.stdout) / 1024  # ru_maxrss is in KiB on Linux
 
 
-def _interleaved(commands, env, runs):
+def interleaved(commands, env, runs):
     """{label: median wall seconds} of the commands run in turn, `runs` rounds after one warm-up round."""
     times = {label: [] for label in commands}
     for round in range(runs + 1):
@@ -66,12 +66,12 @@ def run():
     with tempfile.TemporaryDirectory(prefix="rrrt-bench-pycache-") as pycache:
         env = {**base, "PYTHONPYCACHEPREFIX": pycache}
         print(f"Whole processes, start-up (median of {RUNS} interleaved runs, bytecode cached):")
-        medians = _interleaved(commands, env, RUNS)
+        medians = interleaved(commands, env, RUNS)
         ik, imports = medians.values()
         line("python -c 'import numpy, casadi'", f"{imports * 1e3:.1f}", "ms")
         line("rrrt ik 0.06 0.06 0.3", f"{ik * 1e3:.1f}", "ms", f"ratio {ik / imports:.2f}  "
              f"{verdict(ik <= IK_RATIO * imports)} (target <= {IK_RATIO}x)")
-        ik, imports = _interleaved(commands, {**base, "PYTHONDONTWRITEBYTECODE": "1"}, RUNS).values()
+        ik, imports = interleaved(commands, {**base, "PYTHONDONTWRITEBYTECODE": "1"}, RUNS).values()
         line("the same without bytecode (PYTHONDONTWRITEBYTECODE=1)", f"{ik * 1e3:.1f}", "ms",
              f"ratio {ik / imports:.2f} (imports {imports * 1e3:.1f} ms)")
 
