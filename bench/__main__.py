@@ -24,6 +24,7 @@ MODULES = (
     "startup",
     "distributed",
     "regressor",
+    "identify",
 )
 
 

@@ -47,6 +47,9 @@ _EXPORTS = {
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "identify.calibration": ("Calibration", "PosePlan", "Unidentifiable", "calibrate", "calibration_poses",
                              "read_measurements",),
+    "identify.dynamic": ("Identification", "Measurements", "PhysicalFit", "Samples", "fourier_path", "identify",
+                         "predict", "prepare_samples", "pseudo_inertia", "read_dynamic_measurements",
+                         "robot_with_parameters",),
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
     "analysis.vibration": ("Modes", "frequencies_at", "lowest_frequency", "modes",),
@@ -57,6 +60,12 @@ _EXPORTS = {
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
 
 from ._version import __version__  # noqa: E402  (cheap, and pyproject reads it)
+from . import identify as _identify_layer  # noqa: E402,F401  (a docstring: cheap)
+
+# Importing a subpackage binds its name here, and the layer `identify` shares its name with the function
+# rrrt.identify: the layer is imported first, once, and its binding dropped, so that the name is the
+# function's (from __getattr__); `rrrt_runtime.identify.x` modules are still imported by their dotted names.
+del globals()["identify"]
 
 __all__ = ["__version__", *_MODULE]
 
