@@ -41,7 +41,11 @@ def identification_figures(result: "Identification", paths: Mapping[str, Path]) 
     if reference is not None:
         top.plot(index, reference, "x", ms=6, color="C3", label="nominal (the robot given)")
     scale = float(np.min(np.abs(result.values)[np.abs(result.values) > 0], initial=1.0))
-    top.set_yscale("symlog", linthresh=max(scale, 1e-6))
+    linthresh = max(scale, 1e-6)
+    top.set_yscale("symlog", linthresh=linthresh)
+    top.set_ylim(*top.get_ylim())  # the ticks below must not move the limits
+    # ±linthresh stand too close to 0 to be labelled beside it
+    top.set_yticks([t for t in top.get_yticks() if t == 0 or abs(t) > 1.5 * linthresh])
     top.set_ylabel("value (kg, kg·m, kg·m², N·m, N·m·s/rad)")
     top.set_title(f"Base parameters from {len(result.samples.t)} samples", pad=24)
     top.grid(True, alpha=0.3)
