@@ -43,15 +43,20 @@ def run():
         _run()
 
 
-def _run():
+def search_state():
+    """The benchmark's search (energy and size, reach margins, the thesis circle) and a fresh state."""
     problem = DesignProblem(preset("thesis-dynamics"), (circle(),), ("L1", "L3"), (0.2, 0.5), (0.8, 1.5),
                             metric=("positive", "size"))
-    X = population(problem)
     search = pareto._Search(problem, None)
-    evaluation = search.evaluation(None)
     settings = {"problem": "bench", "objectives": problem.metrics, "population": POPULATION,
                 "generations": GENERATIONS, "seed": 0}
-    state = pareto._new_state(settings, search, evaluation)
+    return search, pareto._new_state(settings, search, search.evaluation(None))
+
+
+def _run():
+    search, state = search_state()
+    problem = search.problem
+    X = population(problem)
     shape = state.algorithm.problem
     evaluator = SerialEvaluator()
     pareto._evaluate(evaluator, search, X, None, shape)  # compile once

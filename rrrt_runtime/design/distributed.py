@@ -43,6 +43,11 @@ class Evaluator(Protocol):
         """`[function(item) for item in items]`."""
         ...
 
+    @property
+    def workers(self) -> int:
+        """The processes that compute now (how many items a map may run at once)."""
+        ...
+
     def close(self) -> None:
         """Release the evaluator's resources."""
         ...
@@ -54,6 +59,11 @@ class SerialEvaluator:
     def map(self, function: Callable[[Item], Out], items: Sequence[Item]) -> list[Out]:
         """`[function(item) for item in items]`."""
         return [function(item) for item in items]
+
+    @property
+    def workers(self) -> int:
+        """One: this process."""
+        return 1
 
     def close(self) -> None:
         """Nothing to release."""

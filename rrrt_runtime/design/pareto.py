@@ -10,8 +10,9 @@ every constraint, with exact derivatives of the pieces' NLP forms (NLPForm). A p
 that does not weakly dominate its GA point (within POLISH_RTOL) is reported as not polished, with
 the reason; the front is the non-dominated set of the points so obtained.
 
-A generation's designs are evaluated through an Evaluator (distributed.py) in batches of
-BATCH_DESIGNS: `evaluate_generation` on (the pickled problem, designs), which any process can run.
+A generation's designs are evaluated through an Evaluator (distributed.py) in batches (task_size:
+BATCH_DESIGNS at the least, a few per worker): `evaluate_generation` on (the pickled problem,
+designs), which any process can run.
 Along trajectories, the per-sample pieces and objectives come from one compiled function of
 (sample, design), a design per row (compute.batch.Batch): a generation is a few C calls.
 
@@ -57,8 +58,17 @@ from .optimize import Design, DesignProblem, content_key, interrupts_raised, ipo
 
 #: The name that stands for the problem's energy metric (its `metric`, or DEFAULT_METRIC).
 ENERGY = "energy"
-#: Designs per item an Evaluator maps (a batch's compiled calls amortise over them).
+#: Designs per item an Evaluator maps, at the least (a batch's compiled calls amortise over them);
+#: and items per worker, at the most: a task's round trip on a cluster costs as much as tens of
+#: designs, so a large generation goes in fewer, larger tasks (a few per worker, for the balance).
 BATCH_DESIGNS = 64
+TASKS_PER_WORKER = 4
+
+
+def task_size(designs: int, workers: int) -> int:
+    """Designs per item for `designs` designs on `workers` workers (evaluate_generation's items).
+    The results do not depend on it: a design's are the same bits in any batch."""
+    return max(BATCH_DESIGNS, math.ceil(designs / (TASKS_PER_WORKER * workers)))
 #: The pymoo inequality of a constraint that is not defined at a design (NaN: an unreachable sample).
 UNDEFINED = 1.0
 #: A polished point counts as dominating its GA point if each objective is at most the GA's plus
@@ -294,13 +304,13 @@ class _Search:
 
 def _evaluate(evaluator: Evaluator, search: _Search, X: FloatArray, pairs: np.ndarray | None,
               shape: Any) -> tuple[FloatArray, FloatArray]:
-    """(F, G) of the designs X (their pairs `pairs`): each pair's designs in batches of BATCH_DESIGNS, all
+    """(F, G) of the designs X (their pairs `pairs`): each pair's designs in batches (task_size), all
     batches in one map; `shape` is pymoo's problem (its numbers of objectives and constraints)."""
-    items, rows = [], []
+    items, rows, workers = [], [], evaluator.workers
     for pair, index in search.groups(pairs, len(X)):
-        blob = search.blob(pair)
-        for i in range(0, len(index), BATCH_DESIGNS):
-            rows.append(index[i:i + BATCH_DESIGNS])
+        blob, size = search.blob(pair), task_size(len(index), workers)
+        for i in range(0, len(index), size):
+            rows.append(index[i:i + size])
             items.append((blob, X[rows[-1]]))
     results = evaluator.map(evaluate_generation, items)
     F, G = np.empty((len(X), shape.n_obj)), np.empty((len(X), shape.n_ieq_constr))
