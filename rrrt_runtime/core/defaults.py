@@ -99,6 +99,18 @@ PLAN_DEMO_MAX_TORQUE = 75.0
 #: Plans on this many intervals or more compile their NLP (once per structure, 10-30 s): the
 #: interpreter takes about 0.15 s per interval per solve, the compiled NLP a tenth of that.
 PLAN_COMPILE_INTERVALS = 20
+#: Excitation trajectories (identify.excitation): the Fourier series' period, s, and harmonics (the
+#: highest at 1.25 Hz), its samples over one period (both ends: the period closes), IPOPT starts.
+EXCITATION_PERIOD = 4.0
+EXCITATION_HARMONICS = 5
+EXCITATION_SAMPLES = 101
+EXCITATION_STARTS = 2
+#: IPOPT iterations per start of an excitation (quasi-Newton steps: excitation's docstring says why).
+EXCITATION_MAX_ITER = 150
+#: IPOPT's optimality tolerance for excitations (of the objective, a log of the condition number).
+EXCITATION_TOL = 1e-6
+#: The least platform height of an excitation's samples, m: above the base plane (W+, spec §8).
+EXCITATION_MIN_HEIGHT = 0.01
 #: Workspace grid: points along the longest side of the box around W+ (about 10^6 points).
 WORKSPACE_RESOLUTION = 100
 #: Boundary refinements of the workspace grid (each halves the cut cells' size; a third costs
