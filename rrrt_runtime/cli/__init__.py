@@ -41,7 +41,7 @@ from .progress import TerminalProgress
 
 #: The commands, in the order of `rrrt --help`.
 COMMANDS = ("ik", "fk", "workspace", "dynamics", "simulate", "optimize", "pareto", "size", "plan", "accuracy", "calibrate",
-            "stiffness", "modes", "loads", "export", "demo", "cache")
+            "excite", "stiffness", "modes", "loads", "export", "demo", "cache")
 #: What the command line adds to a library error of each topic (RRRTError.topic): one for every Topic.
 HINTS: dict[Topic | None, str] = {
     Topic.EXISTS: "use --force to replace it",

@@ -37,6 +37,7 @@ so each is a random feasible path; the best solution is kept and compared with i
 """
 import math
 import time
+import warnings
 from dataclasses import dataclass
 from functools import cache, cached_property
 from types import ModuleType
@@ -50,7 +51,7 @@ from rrrt_runtime._generated.layout import JOINT_COUNT, LEGS
 
 from ..compute.batch import differentiable
 from ..core import defaults
-from ..core.errors import ConvergenceError, InputError, count, finite_number, flag, instance, optional_number
+from ..core.errors import ConvergenceError, InputError, RRRTWarning, count, finite_number, flag, instance, optional_number
 from ..core.progress import Progress, resolve
 from ..core.tolerances import FEASIBILITY_TOL
 from ..core.types import FloatArray, Symbolic
@@ -70,6 +71,8 @@ SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: A start's coefficients are shrunk by this factor until the path meets every limit, at most
 #: START_SHRINKS times.
 SHRINK, START_SHRINKS = 0.7, 30
+#: Points per interval between the samples at which the result's limits are checked once more.
+BETWEEN = 8
 #: Harmonics and samples accepted (each harmonic adds 6 variables, each sample a regressor evaluation).
 MAX_HARMONICS, MAX_SAMPLES, MAX_STARTS = 50, 5000, 100
 
@@ -131,6 +134,7 @@ class ExcitationStart:
 class ExcitationResult:
     """An excitation trajectory and how well it conditions the base regressor."""
 
+    robot: Robot
     trajectory: Trajectory  # one period's samples (both ends), with the Fourier motion as its motion
     motion: FourierMotion
     condition: float  # cond of the column-scaled stacked base regressor at the trajectory's samples
@@ -141,6 +145,7 @@ class ExcitationResult:
     limits: dict[str, float]  # {"torque", "speed", "rms_torque"}: those imposed (N·m, rad/s)
     side: str  # "motor" (a robot with a drive: the limits act on the motor side) or "joint"
     peaks: dict[str, float]  # the largest |torque|, |speed| (on `side`) and RMS torque over the samples
+    between: float  # the largest scaled limit g (≤ 0: met) at BETWEEN points per interval (_between_samples)
     status: str
     iterations: int
     seconds: float
@@ -258,11 +263,12 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
     n, k = len(t), 2 * harmonics + 1
     x = ca.MX.sym("x", 3 * k)
     X = ca.reshape(x, k, 3)
-    basis = np.vstack(_basis(t, period, harmonics))  # 3n x k: P, Ṗ, P̈ stacked
-    lifted = ca.mtimes(ca.DM(basis), X)  # 3n x 3
-    Z = ca.vertcat(*(lifted[j * n:(j + 1) * n, :].T for j in range(3)))  # 9 x n
+    Z = _states(X, t, period, harmonics)
+    # the limits also half-way between the samples: a path that meets them at the samples alone can leave
+    # the workspace between them
+    checked = np.linspace(0.0, period, 2 * n - 1)
     sample = differentiable(_sample_function(robot.friction is not None, robot.drive is not None))
-    g_samples, torque, speed = sample.map(n)(Z, _theta(robot, limits))
+    g_samples, torque, speed = sample.map(len(checked))(_states(X, checked, period, harmonics), _theta(robot, limits))
     # the regressor apart: the constraints' Jacobian need not differentiate it, nor the objective's gradient them
     friction = robot.friction if robot.friction is not None else Friction()
     Y = differentiable(regressor_function()).map(n)(Z[0:3, :], Z[3:6, :], Z[6:9, :], robot.geometry.vector(),
@@ -282,7 +288,7 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
         equalities += [ca.sum1(X[1:harmonics + 1, :]).T, ca.mtimes(l, X[harmonics + 1:, :]).T]
     inequalities = [ca.vec(g_samples)]
     if "rms_torque" in limits:
-        inequalities.append(ca.sum2(torque ** 2) / n / limits["rms_torque"] ** 2 - 1)
+        inequalities.append(ca.sum2(torque ** 2) / len(checked) / limits["rms_torque"] ** 2 - 1)
     eq, ineq = ca.vertcat(*equalities) if equalities else ca.MX(0, 1), ca.vertcat(*inequalities)
     g = ca.vertcat(eq, ineq)
     lbg = np.concatenate([np.zeros(eq.numel()), np.full(ineq.numel(), -np.inf)])
@@ -290,6 +296,26 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
     torques = ca.Function("rrrt_excitation_torques", [x], [torque.T, speed.T], ["x"], ["torque", "speed"])
     return _NLP(x, ca.MX.sym("p", 0), f, g, np.full(x.numel(), -np.inf), np.full(x.numel(), np.inf), lbg,
                 np.zeros(g.numel()), evaluate, torques)
+
+
+def _states(X: Any, t: FloatArray, period: float, harmonics: int) -> Any:
+    """z = (p, ṗ, p̈) (9 x n) at the times t of the coefficients X (2N + 1 x 3; CasADi or NumPy)."""
+    n, basis = len(t), np.vstack(_basis(t, period, harmonics))  # 3n x 2N + 1: P, Ṗ, P̈ stacked
+    if isinstance(X, ca.MX):
+        lifted = ca.mtimes(ca.DM(basis), X)
+        return ca.vertcat(*(lifted[j * n:(j + 1) * n, :].T for j in range(3)))
+    return np.vstack([(basis @ X)[j * n:(j + 1) * n].T for j in range(3)])
+
+
+def _between_samples(robot: Robot, motion: FourierMotion, limits: dict[str, float], samples: int) -> float:
+    """The largest of the per-sample limits g ≤ 0 (scaled as the NLP's: 0 is the limit; NaN, out of
+    reach: inf) at BETWEEN samples per interval of the `samples`: > 0 where the path breaks a
+    limit between the points the NLP checks (the samples and their midpoints)."""
+    t = np.linspace(0.0, motion.period, BETWEEN * (samples - 1) + 1)
+    X = np.vstack([motion.p0, motion.a.T, motion.b.T])
+    sample = _sample_function(robot.friction is not None, robot.drive is not None)
+    g = sample.map(len(t))(_states(X, t, motion.period, motion.harmonics), _theta(robot, limits))[0]
+    return float(np.nanmax(np.where(np.isnan(np.asarray(g)), np.inf, np.asarray(g))))
 
 
 def _log_trace_power(M: ca.MX) -> ca.MX:
@@ -472,6 +498,10 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
     torque, speed = (np.asarray(v) for v in nlp.torques(x))
     peaks = {"torque": float(np.abs(torque).max()), "speed": float(np.abs(speed).max()),
              "rms_torque": float(np.sqrt((torque ** 2).mean(axis=0)).max())}
-    return ExcitationResult(trajectory, motion, reached, start_condition, math.exp(f), tuple(runs), base, limits,
-                            "motor" if robot.drive is not None else "joint", peaks, status, iterations,
+    between = _between_samples(robot, motion, limits, samples)
+    if between > 0:
+        warnings.warn(f"the excitation breaks a limit between its samples (by {between:.3g} of the limit, scaled as "
+                      f"the NLP's, at {BETWEEN} points per interval); give more samples", RRRTWarning, stacklevel=2)
+    return ExcitationResult(robot, trajectory, motion, reached, start_condition, math.exp(f), tuple(runs), base, limits,
+                            "motor" if robot.drive is not None else "joint", peaks, between, status, iterations,
                             time.perf_counter() - begin, kkt)
