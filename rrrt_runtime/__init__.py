@@ -47,6 +47,7 @@ _EXPORTS = {
                  "load_tolerances", "monte_carlo", "sensitivity", "tolerance_analysis",),
     "identify.calibration": ("Calibration", "PosePlan", "Unidentifiable", "calibrate", "calibration_poses",
                              "read_measurements",),
+    "identify.excitation": ("ExcitationResult", "ExcitationStart", "FourierMotion", "excitation",),
     "analysis.structure": ("LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "compliance", "link_loads",
                   "stiffness_map", "trajectory_deflection",),
     "analysis.vibration": ("Modes", "frequencies_at", "lowest_frequency", "modes",),

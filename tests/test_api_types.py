@@ -17,11 +17,11 @@ OUTPUTS = {"FKSolution", "IKBatch", "IKSolution", "JacobianReport", "DynamicsOut
            "LinkLoads", "Loads", "Stiffness", "StiffnessMap", "TrajectoryDeflection", "PointMeasures",
            "WorkspaceResult", "ConvergenceError", "InputError", "RRRTError", "RRRTWarning", "UnreachableError",
            "Gci", "Size", "Ratings", "Design", "Modes", "ParetoResult", "FrontPoint", "BaseParameters",
-           "Calibration", "PosePlan", "Unidentifiable",
+           "Calibration", "PosePlan", "Unidentifiable", "ExcitationResult", "ExcitationStart", "FourierMotion",
            # built by load_catalogue, which checks every entry
            "Catalogue", "Motor", "Gearbox"}
 #: Too slow to call some hundred times with arguments that may be accepted; checked by hand.
-SLOW = {"optimize", "plan", "region_outcome", "DaskEvaluator", "pareto"}
+SLOW = {"optimize", "plan", "region_outcome", "DaskEvaluator", "pareto", "excitation"}
 #: Protocols: types to implement, not to call.
 PROTOCOLS = {"Evaluator"}
 WRONG = ["x", object(), None, -1.0, float("nan"), [1.0, 2.0], True, 0]

@@ -71,6 +71,8 @@ SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: A start's coefficients are shrunk by this factor until the path meets every limit, at most
 #: START_SHRINKS times.
 SHRINK, START_SHRINKS = 0.7, 30
+#: The largest condition number of a start's scaled regressor (the objective inverts its square).
+START_MAX_CONDITION = 1e6
 #: Points per interval between the samples at which the result's limits are checked once more.
 BETWEEN = 8
 #: Harmonics and samples accepted (each harmonic adds 6 variables, each sample a regressor evaluation).
@@ -144,7 +146,8 @@ class ExcitationResult:
     base: BaseParameters
     limits: dict[str, float]  # {"torque", "speed", "rms_torque"}: those imposed (N·m, rad/s)
     side: str  # "motor" (a robot with a drive: the limits act on the motor side) or "joint"
-    peaks: dict[str, float]  # the largest |torque|, |speed| (on `side`) and RMS torque over the samples
+    peaks: dict[str, float]  # the largest |torque|, |speed| (on `side`) at the samples and midpoints; the RMS
+    # torque over the samples
     between: float  # the largest scaled limit g (≤ 0: met) at BETWEEN points per interval (_between_samples)
     status: str
     iterations: int
@@ -288,7 +291,8 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
         equalities += [ca.sum1(X[1:harmonics + 1, :]).T, ca.mtimes(l, X[harmonics + 1:, :]).T]
     inequalities = [ca.vec(g_samples)]
     if "rms_torque" in limits:
-        inequalities.append(ca.sum2(torque ** 2) / len(checked) / limits["rms_torque"] ** 2 - 1)
+        # over the samples alone (the checked points' even ones): the RMS of the file's torques
+        inequalities.append(ca.sum2(torque[:, ::2] ** 2) / n / limits["rms_torque"] ** 2 - 1)
     eq, ineq = ca.vertcat(*equalities) if equalities else ca.MX(0, 1), ca.vertcat(*inequalities)
     g = ca.vertcat(eq, ineq)
     lbg = np.concatenate([np.zeros(eq.numel()), np.full(ineq.numel(), -np.inf)])
@@ -342,35 +346,43 @@ def _project_rest(X: FloatArray, harmonics: int) -> FloatArray:
 
 def _random_starts(robot: Robot, nlp: _NLP, starts: int, seed: int, period: float, harmonics: int, rest: bool,
                    ) -> list[FloatArray]:
-    """`starts` random feasible x (the module docstring); InputError if the robot cannot even stand
-    still within the limits at any of the regular poses tried."""
+    """Up to `starts` random feasible x (the module docstring) whose scaled regressor's condition number
+    is below START_MAX_CONDITION (A = D Wᵀ W D's below its square: invertible in double precision);
+    InputError if the robot cannot even stand still within the limits at any of the regular poses
+    tried, ConvergenceError if no random path met the limits."""
     rng = np.random.default_rng(seed)
-    poses = random_states(robot, 4 * starts, seed)[0]
+    poses = random_states(robot, 4 * starts + 8, seed)[0]
     omega, scale = 2 * math.pi / period, robot.geometry.scale
-    out, worst = [], []
+    out, still_ok, least = [], 0, math.inf
     for p0 in poses:
         still = np.zeros((2 * harmonics + 1, 3))
         still[0] = p0
-        g = np.asarray(nlp.evaluate(still.ravel(order="F"))[0]).ravel()
-        worst.append(float(g.max()))
-        if not g.max() < 0:
+        g = float(np.asarray(nlp.evaluate(still.ravel(order="F"))[0]).max())
+        least = min(least, g)
+        if not g < 0:
             continue
+        still_ok += 1
         coefficients = rng.normal(0.0, 0.1 * scale * omega / math.sqrt(harmonics), (2 * harmonics, 3))
         for _ in range(START_SHRINKS):
             X = np.vstack([p0, coefficients])
-            X = _project_rest(X, harmonics) if rest else X
-            x = X.ravel(order="F")
-            if np.asarray(nlp.evaluate(x)[0]).max() < 0:
-                out.append(x)
+            x = (_project_rest(X, harmonics) if rest else X).ravel(order="F")
+            g_x, WD = nlp.evaluate(x)
+            if np.asarray(g_x).max() < 0:
+                if condition(WD) < START_MAX_CONDITION:
+                    out.append(x)
                 break
             coefficients = SHRINK * coefficients
         if len(out) == starts:
-            return out
-    if not out:
+            break
+    if not still_ok:
         raise InputError(f"no path meets the limits: even standing still at {len(poses)} regular poses of the "
-                         f"workspace breaks one (the largest scaled limit is at least {min(worst):.3g} above its bound; "
-                         "scaled so that 0 is the bound): expected limits the robot can hold its own weight within "
-                         "(a higher torque limit, or wider margins of the workspace)")
+                         f"workspace breaks one (by at least {least:.3g} of it, the limits scaled so that 0 is the "
+                         "bound and 1 twice it): expected limits the robot can hold its own weight within (a higher "
+                         "torque limit)")
+    if not out:
+        raise ConvergenceError(f"none of the random Fourier paths about {still_ok} regular poses met the limits with a "
+                               f"regressor of condition number below {START_MAX_CONDITION:g}; try another seed, "
+                               "a longer period or more samples")
     return out
 
 
@@ -497,7 +509,7 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
     trajectory = Trajectory("excitation", t, *motion(t, np), motion=motion)
     torque, speed = (np.asarray(v) for v in nlp.torques(x))
     peaks = {"torque": float(np.abs(torque).max()), "speed": float(np.abs(speed).max()),
-             "rms_torque": float(np.sqrt((torque ** 2).mean(axis=0)).max())}
+             "rms_torque": float(np.sqrt((torque[::2] ** 2).mean(axis=0)).max())}  # over the samples
     between = _between_samples(robot, motion, limits, samples)
     if between > 0:
         warnings.warn(f"the excitation breaks a limit between its samples (by {between:.3g} of the limit, scaled as "
