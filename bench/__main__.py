@@ -23,6 +23,7 @@ MODULES = (
     "startup",
     "distributed",
     "regressor",
+    "excite",
 )
 
 

@@ -12,6 +12,10 @@ from .common import Result, Subparsers, add_common_options, file_name, finite_fl
 HELP = "excitation trajectory for dynamic identification: a Fourier path that conditions the base regressor best"
 
 
+#: IPOPT's statuses that need words here.
+_STATUS = {"User_Requested_Stop": "stopped at its share of the time budget"}
+
+
 def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "excite", help=HELP,
@@ -41,6 +45,9 @@ def add_parser(subparsers: Subparsers) -> None:
     p.add_argument("--no-rest", action="store_true", help="do not start and end at rest (free ṗ(0), p̈(0))")
     p.add_argument("--max-iter", type=int, default=defaults.EXCITATION_MAX_ITER,
                    help=f"IPOPT iterations per start (default {defaults.EXCITATION_MAX_ITER})")
+    p.add_argument("--time-budget", type=finite_float, default=defaults.EXCITATION_TIME_BUDGET,
+                   help=f"seconds for all the IPOPT starts together; each stops at its share and its best feasible "
+                        f"iterate counts (default {defaults.EXCITATION_TIME_BUDGET:g})")
     p.add_argument("--exact-hessian", action="store_true",
                    help="IPOPT with the exact Hessian (converges to KKT points; about 10 times slower per iteration)")
     p.add_argument("--output", metavar="FILE.csv", type=file_name,
@@ -68,7 +75,8 @@ def run(args: argparse.Namespace) -> Result:
         output = refuse_overwrite(args.output, args.force)
     figures = None if args.plot is None else figure_paths(args.plot, EXCITATION_FIGURES, args.force)
     result = excitation(robot, args.period, args.harmonics, args.samples, args.starts, args.seed, args.max_torque,
-                        args.max_speed, not args.no_rest, args.max_iter, args.exact_hessian)
+                        args.max_speed, not args.no_rest, args.max_iter, args.exact_hessian,
+                        args.time_budget)
     written = []
     if output is not None:
         written.append(to_csv(result.trajectory, output, overwrite=True))  # checked above, before the work
@@ -95,7 +103,7 @@ def run(args: argparse.Namespace) -> Result:
              f"  condition number of the scaled base regressor ({result.base.count} columns): {result.condition:.6g} "
              f"(its random feasible start: {result.start_condition:.6g}; the smooth bound minimised: "
              f"{result.bound:.6g})",
-             f"  IPOPT: {result.status}, {result.iterations} iterations; {len(result.starts)} starts, "
+             f"  IPOPT: {_STATUS.get(result.status, result.status)}, {result.iterations} iterations; {len(result.starts)} starts, "
              f"{result.seconds:.1f} s" + ("" if result.kkt is not None else
                                          "; the result is the best feasible iterate, not IPOPT's end point"),
              "  per start (random start -> reached): " + ", ".join(

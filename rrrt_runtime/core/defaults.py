@@ -103,10 +103,12 @@ PLAN_COMPILE_INTERVALS = 20
 #: highest at 1.25 Hz), its samples over one period (both ends: the period closes), IPOPT starts.
 EXCITATION_PERIOD = 4.0
 EXCITATION_HARMONICS = 5
-EXCITATION_SAMPLES = 101
+EXCITATION_SAMPLES = 81
 EXCITATION_STARTS = 2
 #: IPOPT iterations per start of an excitation (quasi-Newton steps: excitation's docstring says why).
-EXCITATION_MAX_ITER = 150
+EXCITATION_MAX_ITER = 100
+#: Seconds for all of an excitation's IPOPT starts (`rrrt excite` with its defaults: about 45 s in all).
+EXCITATION_TIME_BUDGET = 36.0
 #: IPOPT's optimality tolerance for excitations (of the objective, a log of the condition number).
 EXCITATION_TOL = 1e-6
 #: The least platform height of an excitation's samples, m: above the base plane (W+, spec §8).

@@ -66,8 +66,6 @@ from ..model.trajectory import Trajectory
 
 #: The Schatten norm's order p of the objective (the module docstring): cond within n^(1/p).
 SCHATTEN = 16
-#: IPOPT return statuses that count as a solution.
-SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 #: A start's coefficients are shrunk by this factor until the path meets every limit, at most
 #: START_SHRINKS times.
 SHRINK, START_SHRINKS = 0.7, 30
@@ -390,7 +388,7 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
                samples: int = defaults.EXCITATION_SAMPLES, starts: int = defaults.EXCITATION_STARTS, seed: int = 0,
                max_torque: float | None = None, max_speed: float | None = None, rest: bool = True,
                max_iter: int = defaults.EXCITATION_MAX_ITER, exact_hessian: bool = False,
-               progress: Progress | None = None) -> ExcitationResult:
+               time_budget: float = defaults.EXCITATION_TIME_BUDGET, progress: Progress | None = None) -> ExcitationResult:
     """An excitation trajectory: the periodic Fourier path within the robot's workspace and limits
     whose stacked, column-scaled base regressor has the least condition number IPOPT finds (module
     docstring).
@@ -420,6 +418,9 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
         IPOPT with the exact Hessian of the Lagrangian in place of the quasi-Newton one: it converges
         (to KKT points) where the quasi-Newton iterates stop at max_iter, at about 10 times the cost
         per iteration (the module docstring).
+    time_budget : float
+        Seconds for all the IPOPT starts together (> 0): each start stops at its share (a start that
+        ends early leaves its rest to the next), and its best feasible iterate counts.
     progress : Progress or None
         Where IPOPT's iterations are reported (None: core.progress.current()).
 
@@ -456,6 +457,9 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
     seed = count("seed", seed, 0)
     max_iter = count("max_iter", max_iter, 1)
     exact_hessian = flag("exact_hessian", exact_hessian)
+    time_budget = finite_number("time budget", time_budget)
+    if not time_budget > 0:
+        raise InputError(f"the time budget must be > 0 s, got {time_budget!r}")
     limits_given = {}
     for name, value in (("max torque", max_torque), ("max speed", max_speed)):
         value = optional_number(name, value)
@@ -480,10 +484,12 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
                         "iteration_callback": report})
     runs: list[ExcitationStart] = []
     best: tuple[float, float, FloatArray, str, int, dict[str, float] | None, float] | None = None
+    solving = time.perf_counter()
     for i, x0 in enumerate(xs):
         start_condition = condition(nlp.evaluate(x0)[1])
         with progress.start(f"excitation: IPOPT start {i + 1} of {len(xs)}", max_iter, "it") as bar:
-            report.report_to(bar)
+            # each start its share of the budget, what an earlier one left over included
+            report.report_to(bar, solving + time_budget * (i + 1) / len(xs))
             sol = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         status, iterations = solver.stats()["return_status"], int(solver.stats()["iter_count"])
         final = np.asarray(sol["x"]).ravel()
