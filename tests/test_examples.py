@@ -78,8 +78,14 @@ def identification(out):
     assert "base parameters: 41 of 95" in out and number("fitted base parameters vs base.values(pi):", out) < 1e-9
 
 
+def excitation(out):
+    reached, start = number("condition number:", out), number("its random feasible start:", out)
+    assert reached < start and number("condition number", out.split("NumPy's SVD")[1]) == reached
+    assert number("peak motor torque", out) <= number("rating", out)
+
+
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification]
+          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification, excitation]
 
 
 def test_every_example_is_checked():

@@ -36,7 +36,7 @@ def run(*argv):
 
 @pytest.fixture(scope="module")
 def result(once):
-    return once("excitation", lambda: rrrt.excitation(rrrt.preset(ROBOT), harmonics=3, samples=41, starts=1))
+    return once("excitation", lambda: rrrt.excitation(rrrt.preset(ROBOT), harmonics=3, samples=61, starts=1))
 
 
 @pytest.fixture(scope="module")
