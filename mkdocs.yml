@@ -34,6 +34,7 @@ nav:
       - Simulation and exports: simulation.md
       - Planning: planning.md
       - Identification (regressor): identification.md
+      - Excitation trajectories: excitation.md
       - CasADi functions: casadi.md
   - Reference:
       - Command line: cli.md

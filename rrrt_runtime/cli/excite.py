@@ -49,7 +49,7 @@ def add_parser(subparsers: Subparsers) -> None:
                    help=f"seconds for all the IPOPT starts together; each stops at its share and its best feasible "
                         f"iterate counts (default {defaults.EXCITATION_TIME_BUDGET:g})")
     p.add_argument("--exact-hessian", action="store_true",
-                   help="IPOPT with the exact Hessian (converges to KKT points; about 10 times slower per iteration)")
+                   help="IPOPT with the exact Hessian (converges to KKT points; about five times slower per iteration)")
     p.add_argument("--output", metavar="FILE.csv", type=file_name,
                    help="write the trajectory's samples (one period, both ends) as a trajectory file, which "
                         "--trajectory-file of rrrt dynamics, simulate and optimize reads")

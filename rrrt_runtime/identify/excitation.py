@@ -22,18 +22,29 @@ Schatten-norm bound of it instead: with A = D Wᵀ W D (trace n, n columns) and 
 (A⁻¹ scaled by its mean eigenvalue first, against overflow) and the condition number reported is
 the exact one of the result (the SVD of W D).
 
-Constraints at every sample: every leg reaches the pose with the design margins (|cos θ2| ≤ 1 − δ,
-|y_k| ≤ L3 − δ_y: design.objectives.sample_margins), clear of the parallel singularities (the
-inverse dynamics' closure measures ≥ Margins().closure), above the base (p3 ≥ EXCITATION_MIN_HEIGHT,
-W+ of spec §8); the drives' limits: with a drive its ratings on the motor side (peak torque and
-speed at every sample, the rated torque as the RMS over the samples), each replaced by max_torque /
-max_speed where given; without a drive max_torque / max_speed on the joint side, none by default.
+Constraints at every sample and half-way between the samples (a path that meets them at the samples
+alone can leave the workspace between them): every leg reaches the pose with the design margins
+(|cos θ2| ≤ 1 − δ, |y_k| ≤ L3 − δ_y: design.objectives.sample_margins), clear of the parallel
+singularities (the inverse dynamics' closure measures ≥ Margins().closure), above the base
+(p3 ≥ EXCITATION_MIN_HEIGHT, W+ of spec §8); the drives' limits, as −1 ≤ τ / limit ≤ 1 (linear in
+τ, where the squares would grow with the fourth power of the amplitude): with a drive its ratings on
+the motor side (peak torque and speed, and the rated torque as the RMS over the samples), each
+replaced by max_torque / max_speed where given; without a drive max_torque / max_speed on the joint
+side, none by default. After the solve the limits are checked at BETWEEN points per interval
+(ExcitationResult.between; a warning where broken).
 
-IPOPT gets exact first derivatives (CasADi's algorithmic differentiation) and a limited-memory
-quasi-Newton Hessian: the exact Hessian of f, through 41 × 41 matrix powers and the regressor at
-every sample, costs about a second per iteration, against 30 ms for the gradient. Several starts:
-random Fourier coefficients (seeded) around random regular poses, shrunk until every limit holds,
-so each is a random feasible path; the best solution is kept and compared with its start.
+IPOPT gets exact first derivatives (CasADi's algorithmic differentiation, the sample functions
+compiled with their derivatives: batch.differentiable) and by default a limited-memory
+quasi-Newton Hessian: the exact one (`exact_hessian`) takes about 0.55 s per iteration at 101
+samples and 5 harmonics against 0.1 s for the rest of an iteration (measured), so its starts would
+not fit the time budget. The
+quasi-Newton iterates rarely meet IPOPT's tolerance before max_iter (the Coulomb columns
+tanh(q̇ / ω_s), nearly sign functions of the joint speeds, make the objective steep where a speed
+crosses zero at a sample); every start's iterate of least objective that meets every constraint is
+kept (_BestFeasible), and the result says which of these it is (`kkt` None: the best feasible
+iterate; else IPOPT's end point and its KKT residuals). Several starts: random Fourier coefficients
+(seeded) around random regular poses, shrunk until every limit holds, so each is a random feasible
+path; each start stops at its share of the time budget; the best is kept and compared with its start.
 """
 import math
 import time
@@ -416,8 +427,8 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
         IPOPT iterations per start.
     exact_hessian : bool
         IPOPT with the exact Hessian of the Lagrangian in place of the quasi-Newton one: it converges
-        (to KKT points) where the quasi-Newton iterates stop at max_iter, at about 10 times the cost
-        per iteration (the module docstring).
+        (to KKT points) where the quasi-Newton iterates stop at max_iter, at about five times the
+        cost per iteration (the module docstring).
     time_budget : float
         Seconds for all the IPOPT starts together (> 0): each start stops at its share (a start that
         ends early leaves its rest to the next), and its best feasible iterate counts.
