@@ -25,6 +25,7 @@ MODULES = (
     "distributed",
     "regressor",
     "identify",
+    "excite",
 )
 
 

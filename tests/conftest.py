@@ -25,6 +25,7 @@ import numpy as np
 import pytest
 
 from rrrt_runtime import Geometry, Robot, preset
+from rrrt_runtime import excitation as rrrt_excitation
 from rrrt_runtime.core.progress import Bar, Progress, reporting
 from rrrt_runtime.model.kinematics import inverse_kinematics_batch
 from rrrt_runtime.model.robot import robot_from_dict
@@ -193,6 +194,14 @@ def once(tmp_path_factory):
 
     return run
 
+
+
+@pytest.fixture(scope="session")
+def excitation(once):
+    """An optimised excitation trajectory of the servo robot (rrrt.excitation, small: 3 harmonics,
+    61 samples, one start): test_excite checks it, test_identify measures along it."""
+    return once("excitation", lambda: rrrt_excitation(preset("thesis-dynamics-servo"), harmonics=3, samples=61,
+                                                      starts=1))
 
 # --- presets and random data ---------------------------------------------------------------------
 

@@ -87,8 +87,17 @@ def identify(out):
     assert number("held-out torque residual RMS (physical):", out) < 2 * noise
 
 
+
+def excitation(out):
+    reached, start = number("condition number:", out), number("its random feasible start:", out)
+    assert reached < start and number("condition number", out.split("NumPy's SVD")[1]) == reached
+    assert number("peak motor torque", out) <= number("rating", out)
+
+
+
 CHECKS = [kinematics, dynamics, design, workspace, drives_and_sizing, structure_and_accuracy,
-          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification, identify]
+          simulation_and_exports, planning, pareto, calibration, casadi_functions, identification, identify,
+          excitation]
 
 
 def test_every_example_is_checked():

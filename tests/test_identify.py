@@ -1,5 +1,5 @@
 """Dynamic identification (identify.dynamic, rrrt identify) against data no one here wrote: torques
-from MuJoCo's inverse dynamics of the exported MJCF along an exciting trajectory, with Gaussian
+from MuJoCo's inverse dynamics of the exported MJCF along `rrrt excite`'s trajectory, with Gaussian
 noise; the number of base parameters against the rank of Pinocchio's joint-torque regressor of the
 spanning tree projected through the loop closure; exact recovery from the cut-open Newton–Euler
 inverse dynamics (a second derivation beside the regressor's virtual work); the statistics of the
@@ -32,10 +32,14 @@ RATE = 500.0  # Hz
 
 
 @pytest.fixture(scope="module")
-def exciting():
-    """The identification trajectory and a held-out one: hand-written Fourier paths of 4 s at RATE (to
-    be swapped for `rrrt excite`'s optimised trajectory)."""
-    return dynamic.fourier_path(1, rate=RATE), dynamic.fourier_path(2, rate=RATE)
+def exciting(excitation):
+    """The identification trajectory, one period of `rrrt excite`'s optimised motion (of the servo
+    robot, the same mechanism within its drives' limits) at RATE, and a held-out one: a
+    hand-written Fourier path of 4 s."""
+    motion = excitation.motion
+    t = np.arange(round(motion.period * RATE)) / RATE
+    return (rrrt.Trajectory("excitation", t, *motion(t, np), motion=motion),
+            dynamic.fourier_path(2, duration=4.0, rate=RATE))
 
 
 def mujoco_torques(trajectory, robot=ROBOT):

@@ -47,7 +47,7 @@ from ..model.regressor import (DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, ba
                                force_torques, regressor)
 from ..model.robot import Friction, Inertial, Robot
 from ..model.trajectory import COLUMNS as TRAJECTORY_COLUMNS
-from ..model.trajectory import Trajectory
+from ..model.trajectory import FourierMotion, Trajectory
 from .leastsq import covariance, scaled_svd
 
 #: The measured torques' columns: those `rrrt dynamics --csv` writes.
@@ -108,12 +108,11 @@ def fourier_path(seed: int = 0, duration: float = 4.0, rate: float = 500.0, fund
     if not np.all(size >= 0):
         raise InputError(f"amplitude must be >= 0 on every axis, got {size.tolist()}")
     t = np.arange(int(duration * rate)) / rate
-    w = 2 * np.pi * f0 * h
-    a = rng.normal(size=(2, len(h), 3)) / h[None, :, None]
+    a = rng.normal(size=(2, len(h), 3)) / h[None, :, None]  # of sin and cos in p, per harmonic and axis
     a *= size / np.sum(np.abs(a), axis=(0, 1))  # Σ|a| bounds the excursion
-    s, c = np.sin(np.outer(t, w)), np.cos(np.outer(t, w))
-    return Trajectory(f"fourier-{seed}", t, c0 + s @ a[0] + c @ a[1], (c * w) @ a[0] - (s * w) @ a[1],
-                      -(s * w ** 2) @ a[0] - (c * w ** 2) @ a[1])
+    w = 2 * np.pi * f0 * h[:, None]
+    motion = FourierMotion(1 / f0, c0, (a[0] * w).T, (-a[1] * w).T)  # Swevers' a_l, b_l: ωl times these
+    return Trajectory(f"fourier-{seed}", t, *motion(t, np), motion=motion)
 
 
 @dataclass(frozen=True)

@@ -271,6 +271,56 @@ class CircleMotion:
                 _stack(xp, -radius * omega**2 * c, -radius * omega**2 * s, zero))
 
 
+@dataclass(frozen=True, eq=False)  # eq=False: arrays have no truth value
+class FourierMotion:
+    """A finite Fourier series per axis (Swevers' form), period T, ω = 2π/T, N harmonics:
+
+        p(t) = p0 + Σ_{l=1..N} a_l/(ωl) sin(ωlt) − b_l/(ωl) cos(ωlt)
+        ṗ(t) = Σ a_l cos(ωlt) + b_l sin(ωlt),    p̈(t) = Σ −a_l ωl sin(ωlt) + b_l ωl cos(ωlt)
+
+    p0 (3,) m, a and b (3, N) m/s (held read-only); periodic by construction, ṗ and p̈ exact."""
+
+    period: float  # s
+    p0: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("p0", "a", "b"):
+            value = np.array(getattr(self, name), dtype=float)
+            value.setflags(write=False)
+            object.__setattr__(self, name, value)
+
+    @property
+    def harmonics(self) -> int:
+        return int(self.a.shape[1])
+
+    @overload
+    def __call__(self, t: FloatArray, xp: ModuleType) -> tuple[FloatArray, FloatArray, FloatArray]: ...
+    @overload
+    def __call__(self, t: Symbolic, xp: ModuleType) -> tuple[Symbolic, Symbolic, Symbolic]: ...
+    def __call__(self, t: Any, xp: ModuleType) -> tuple[Any, Any, Any]:
+        """(p, ṗ, p̈) at times t: (n, 3) arrays for xp = numpy, 3x1 expressions of a scalar t for xp = casadi."""
+        X = np.vstack([self.p0, self.a.T, self.b.T])  # (2N + 1, 3): the decision variables, axis by axis
+        if xp is np:
+            return tuple(B @ X for B in fourier_basis(np.asarray(t, dtype=float), self.period, self.harmonics))
+        return tuple(ca.mtimes(B, ca.DM(X)).T for B in fourier_basis(t, self.period, self.harmonics, ca))
+
+
+def fourier_basis(t: Any, period: float, harmonics: int, xp: ModuleType = np) -> tuple[Any, Any, Any]:
+    """The matrices (n x 2N + 1) that give p, ṗ, p̈ (n x 3) from X = [p0; a_1..a_N; b_1..b_N]
+    (2N + 1 x 3, one column per axis): P = Bp X, Ṗ = Bv X, P̈ = Ba X; NumPy, or CasADi rows of a
+    symbolic scalar t."""
+    omega = 2 * math.pi / period
+    wl = omega * np.arange(1, harmonics + 1)
+    if xp is np:
+        s, c = np.sin(np.outer(t, wl)), np.cos(np.outer(t, wl))
+        one, zero = np.ones((len(t), 1)), np.zeros((len(t), 1))
+        return np.hstack([one, s / wl, -c / wl]), np.hstack([zero, c, s]), np.hstack([zero, -s * wl, c * wl])
+    s, c = ca.sin(t * ca.DM(wl).T), ca.cos(t * ca.DM(wl).T)
+    inv = ca.DM(1 / wl).T
+    return (ca.horzcat(1, s * inv, -c * inv), ca.horzcat(0, c, s), ca.horzcat(0, -s * ca.DM(wl).T, c * ca.DM(wl).T))
+
 def _planned(name: str, t: FloatArray, motion: MotionFunction) -> Trajectory:
     """The Trajectory of motion(t, np): the samples, computed here, are frozen and handed over rather
     than copied (a million samples are 72 MB)."""
