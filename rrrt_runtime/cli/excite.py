@@ -12,10 +12,6 @@ from .common import Result, Subparsers, add_common_options, file_name, finite_fl
 HELP = "excitation trajectory for dynamic identification: a Fourier path that conditions the base regressor best"
 
 
-#: IPOPT's statuses that need words here.
-_STATUS = {"User_Requested_Stop": "stopped at its share of the time budget"}
-
-
 def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "excite", help=HELP,
@@ -61,11 +57,14 @@ def add_parser(subparsers: Subparsers) -> None:
 
 def run(args: argparse.Namespace) -> Result:
     from ..core.files import refuse_inputs
-    from ..identify.excitation import excitation
+    from ..identify.excitation import RESTORATION_STOP, excitation
     from ..model.trajectory import to_csv
     from ..present.excitation_plots import EXCITATION_FIGURES, excitation_figures
     from ..present.plots import figure_paths
 
+    # IPOPT's statuses that need words here
+    statuses = {"User_Requested_Stop": "stopped at its share of the time budget",
+                RESTORATION_STOP: "stopped where it would enter its restoration phase"}
     robot = robot_from_args(args)
     output = None
     if args.output is not None:
@@ -103,7 +102,7 @@ def run(args: argparse.Namespace) -> Result:
              f"  condition number of the scaled base regressor ({result.base.count} columns): {result.condition:.6g} "
              f"(its random feasible start: {result.start_condition:.6g}; the smooth bound minimised: "
              f"{result.bound:.6g})",
-             f"  IPOPT: {_STATUS.get(result.status, result.status)}, {result.iterations} iterations; {len(result.starts)} starts, "
+             f"  IPOPT: {statuses.get(result.status, result.status)}, {result.iterations} iterations; {len(result.starts)} starts, "
              f"{result.seconds:.1f} s" + ("" if result.kkt is not None else
                                          "; the result is the best feasible iterate, not IPOPT's end point"),
              "  per start (random start -> reached): " + ", ".join(

@@ -45,7 +45,8 @@ crosses zero at a sample); every start's iterate of least objective that meets e
 kept (_BestFeasible), and the result says which of these it is (`kkt` None: the best feasible
 iterate; else IPOPT's end point and its KKT residuals). Several starts: random Fourier coefficients
 (seeded) around random regular poses, shrunk until every limit holds, so each is a random feasible
-path; each start stops at its share of the time budget; the best is kept and compared with its start.
+path; each start stops at its share of the time budget, or where IPOPT would enter its restoration
+phase (MAX_RESTORATION); the best is kept and compared with its start.
 """
 import math
 import time
@@ -81,6 +82,12 @@ SCHATTEN = 16
 #: A start's coefficients are shrunk by this factor until the path meets every limit, at most
 #: START_SHRINKS times.
 SHRINK, START_SHRINKS = 0.7, 30
+#: IPOPT's restoration iterations in a row before it gives up a start (its best feasible iterate counts),
+#: and the status it then gets. None: the restoration phase calls no iteration callback, so the time
+#: budget cannot stop it; with the quasi-Newton Hessian its iterations took 1 to 5 s each here (a linear
+#: solve per column of the low-rank update, on n + 2m variables), and from the quasi-Newton
+#: iterates' excursions out of the limits it did not come back (measured: 43 of them, 60 s).
+MAX_RESTORATION, RESTORATION_STOP = 0, "Restoration_Phase_Not_Entered"
 #: The largest condition number of a start's scaled regressor (the objective inverts its square).
 START_MAX_CONDITION = 1e6
 #: Points per interval between the samples at which the result's limits are checked once more.
@@ -452,7 +459,7 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
                        {"print_time": False, "show_eval_warnings": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
                         "ipopt.max_iter": max_iter, "ipopt.tol": defaults.EXCITATION_TOL,
                         "ipopt.hessian_approximation": "exact" if exact_hessian else "limited-memory",
-                        "iteration_callback": report})
+                        "ipopt.max_resto_iter": MAX_RESTORATION, "iteration_callback": report})
     runs: list[ExcitationStart] = []
     best: tuple[float, float, FloatArray, str, int, dict[str, float] | None, float] | None = None
     solving = time.perf_counter()
@@ -463,6 +470,8 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
             report.report_to(bar, solving + time_budget * (i + 1) / len(xs))
             sol = solver(x0=x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg, ubg=nlp.ubg)
         status, iterations = solver.stats()["return_status"], int(solver.stats()["iter_count"])
+        if status == "Maximum_Iterations_Exceeded" and iterations < max_iter:  # at MAX_RESTORATION
+            status = RESTORATION_STOP
         final = np.asarray(sol["x"]).ravel()
         if report.feasible(final):  # IPOPT's end point: its KKT residuals say how near optimal it is
             x, f, kkt = final, float(sol["f"]), kkt_residuals(nlp, final, np.zeros(0), sol)  # type: ignore[arg-type]  # it reads the fields _NLP has
