@@ -15,7 +15,7 @@ HELP = "excitation trajectory for dynamic identification: a Fourier path that co
 def add_parser(subparsers: Subparsers) -> None:
     p = subparsers.add_parser(
         "excite", help=HELP,
-        description="A periodic platform path for identifying the dynamic parameters (docs/identification.md): "
+        description="A periodic platform path for identifying the dynamic parameters (docs/excitation.md): "
                     "a finite Fourier series per axis (period --period, --harmonics), whose coefficients IPOPT "
                     "chooses (CasADi, exact first derivatives) to minimise the condition number of the base "
                     "regressor stacked over --samples samples of one period, columns scaled to unit norm. Every "
