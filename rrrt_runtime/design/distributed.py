@@ -77,6 +77,9 @@ LOOPBACK = "127.0.0.1"
 ADDRESS = re.compile(r"tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9](?:[A-Za-z0-9.-]*[A-Za-z0-9])?):([0-9]{1,5})")
 #: What each local worker process sees: one thread per batch (the process is the unit of parallelism).
 WORKER_ENV = {"RRRT_THREADS": "1"}
+#: The local workers' Dask settings: no statistical profiler (a thread sampling the task's stack every
+#: 10 ms for a dashboard nobody opens here: 8 % of a 2-worker generation, measured by bench distributed).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 
 def scheduler_address(value: object) -> str:
@@ -129,9 +132,11 @@ class DaskEvaluator:
         [1, 2]
         """
         workers = worker_count(workers)
+        import dask
         from distributed import Client, LocalCluster
 
-        with current().start(f"starting a local Dask cluster of {workers} worker processes", unit=None):
+        with (current().start(f"starting a local Dask cluster of {workers} worker processes", unit=None),
+              dask.config.set(WORKER_CONFIG)):  # the nannies hand it to their workers
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host=LOOPBACK,
                                    dashboard_address=f"{LOOPBACK}:0", env=WORKER_ENV, silence_logs=logging.ERROR)
             try:
