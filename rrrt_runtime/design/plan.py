@@ -365,9 +365,9 @@ def _active(g: FloatArray, lam: FloatArray) -> bool:
 
 
 @dataclass(frozen=True)
-class _NLP:
-    """The transcription: x = [Z (9 x 2N + 1: p, ṗ, p̈ of every sample, column by column), slacks
-    (rows x 2N + 1), T (time-optimal)], p = [waypoints, T (fixed duration), θ (robot and bounds)]."""
+class NLP:
+    """An NLP as nlpsol takes it, with its bounds: min f(x, p) subject to lbg ≤ g ≤ ubg, lbx ≤ x ≤ ubx
+    (what kkt_residuals reads)."""
 
     x: ca.MX
     p: ca.MX
@@ -377,6 +377,13 @@ class _NLP:
     ubx: np.ndarray
     lbg: np.ndarray
     ubg: np.ndarray
+
+
+@dataclass(frozen=True)
+class _NLP(NLP):
+    """The transcription: x = [Z (9 x 2N + 1: p, ṗ, p̈ of every sample, column by column), slacks
+    (rows x 2N + 1), T (time-optimal)], p = [waypoints, T (fixed duration), θ (robot and bounds)]."""
+
     sample: ca.Function  # (z, θ) -> (bounds g ≤ 0, τ, P, electrical power), one sample
     bound_rows: slice  # the sample bounds' rows within g (sample after sample)
     theta: slice  # θ within p
@@ -541,7 +548,7 @@ def _solver(nlp: _NLP, compiled: bool, iterations: IterationReport) -> ca.Functi
     return ca.nlpsol(SOLVER_NAME, "ipopt", _problem(nlp), {**_OPTIONS, "expand": False, "iteration_callback": iterations})
 
 
-def kkt_residuals(nlp: _NLP, x: FloatArray, p: FloatArray, sol: dict[str, ca.DM]) -> dict[str, float]:
+def kkt_residuals(nlp: NLP, x: FloatArray, p: FloatArray, sol: dict[str, ca.DM]) -> dict[str, float]:
     """First-order optimality at IPOPT's solution: the stationarity ‖∇f + Jᵀλ_g + λ_x‖∞ relative to
     ‖∇f‖∞, the largest violation of a constraint or bound, and the largest |λ_i g_i| of the
     inequalities and bounds (complementarity, g measured from its nearest bound), from the NLP's own

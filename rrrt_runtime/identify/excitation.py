@@ -70,7 +70,7 @@ from ..core.tolerances import FEASIBILITY_TOL
 from ..core.types import FloatArray, Symbolic
 from ..design.objectives import Margins, sample_margins
 from ..design.optimize import IterationReport, torque_function
-from ..design.plan import kkt_residuals
+from ..design.plan import NLP, kkt_residuals
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, N_PARAMS, parameter_vector
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
 from ..model.regressor import N_DYNAMIC, BaseParameters, base_parameters, random_states, regressor_function
@@ -133,18 +133,10 @@ class ExcitationResult:
 
 
 @dataclass(frozen=True)
-class _NLP:
-    """The NLP in x = vec(X) (_transcribe), no parameters (p empty), for nlpsol and
-    kkt_residuals; `evaluate` (x) -> (g of the sample limits, W D), numerically."""
+class _NLP(NLP):
+    """The NLP in x = vec(X) (_transcribe), no parameters (p empty); `evaluate` (x) -> (g of the
+    sample limits, W D), numerically."""
 
-    x: ca.MX
-    p: ca.MX
-    f: ca.MX
-    g: ca.MX
-    lbx: np.ndarray
-    ubx: np.ndarray
-    lbg: np.ndarray
-    ubg: np.ndarray
     evaluate: ca.Function
     torques: ca.Function  # x -> (torque, speed) (samples x 3) on the limits' side
 
@@ -474,7 +466,7 @@ def excitation(robot: Robot, period: float = defaults.EXCITATION_PERIOD, harmoni
             status = RESTORATION_STOP
         final = np.asarray(sol["x"]).ravel()
         if report.feasible(final):  # IPOPT's end point: its KKT residuals say how near optimal it is
-            x, f, kkt = final, float(sol["f"]), kkt_residuals(nlp, final, np.zeros(0), sol)  # type: ignore[arg-type]  # it reads the fields _NLP has
+            x, f, kkt = final, float(sol["f"]), kkt_residuals(nlp, final, np.zeros(0), sol)
         elif report.best is not None:  # an infeasible end (iteration limit): the best feasible iterate
             (f, x), kkt = report.best, None
         else:
