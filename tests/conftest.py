@@ -199,9 +199,10 @@ def once(tmp_path_factory):
 @pytest.fixture(scope="session")
 def excitation(once):
     """An optimised excitation trajectory of the servo robot (rrrt.excitation, small: 3 harmonics,
-    61 samples, one start): test_excite checks it, test_identify measures along it."""
+    61 samples, one start): test_excite checks it, test_identify measures along it. No time budget to
+    speak of: it stops at max_iter or where IPOPT would restore, the same trajectory on any machine."""
     return once("excitation", lambda: rrrt_excitation(preset("thesis-dynamics-servo"), harmonics=3, samples=61,
-                                                      starts=1))
+                                                      starts=1, time_budget=1e6))
 
 # --- presets and random data ---------------------------------------------------------------------
 

@@ -132,7 +132,8 @@ def test_the_motion_is_a_periodic_fourier_series_from_rest(result):
 
 
 def test_with_the_exact_hessian_ipopt_ends_at_a_kkt_point(robot):
-    result = rrrt.excitation(robot, harmonics=2, samples=21, starts=1, exact_hessian=True, max_iter=300)
+    result = rrrt.excitation(robot, harmonics=2, samples=21, starts=1, exact_hessian=True, max_iter=300,
+                             time_budget=1e6)  # to its KKT point, however slow the machine
     assert result.status == "Solve_Succeeded" and result.starts[0].condition == result.condition
     kkt = result.kkt
     assert kkt["stationarity"] < 1e-8 and kkt["violation"] <= 1e-9 and kkt["complementarity"] < 1e-6, kkt
