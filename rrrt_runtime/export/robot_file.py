@@ -5,6 +5,8 @@ import json
 from collections.abc import Mapping
 from typing import Any
 
+from rrrt_runtime._generated.layout import LEGS, LINKS
+
 from ..core.errors import InputError
 from ..model.robot import LEG_ANGLE, LENGTHS, OFFSET, PHI, SHAPES, Robot
 
@@ -43,8 +45,8 @@ def design_robot_file(source: Mapping[str, Any], robot: Robot, header: str) -> s
     data = {section: dict(body) for section, body in source.items()}
     data["geometry"] = geometry_table(robot)
     if robot.sections is not None:
-        data["sections"] = {f"link{i + 1}": {"shape": s.shape, **dict(zip(SHAPES[s.shape], s.dims))}
-                            for i, s in enumerate(robot.sections)}
+        data["sections"] = {name: {"shape": s.shape, **dict(zip(SHAPES[s.shape], s.dims))}
+                            for name, s in zip(LINKS, robot.sections, strict=True)}
     if robot.drive is not None and "drive" in data:
         data["drive"]["gear_ratio"] = robot.drive.gear_ratio
     lines = [f"# {line}" for line in header.splitlines()]
@@ -60,14 +62,13 @@ def identified_robot_file(source: Mapping[str, Any], robot: Robot, header: str) 
     smoothing and load-dependent part are kept as they were."""
     inertial = robot.require_inertial()
     data = {section: dict(body) for section, body in source.items()}
-    legs = [inertial.leg(k) for k in range(3)]
-    names = [f"link{j + 1}" for j in range(3)]
-    data["masses"] = {**{name: [leg.masses[j] for leg in legs] for j, name in enumerate(names)},
+    legs = [inertial.leg(k) for k in range(LEGS)]
+    data["masses"] = {**{name: [leg.masses[j] for leg in legs] for j, name in enumerate(LINKS)},
                       "platform": inertial.platform_mass}
     data["centre_of_mass"] = {name: {f"leg{k + 1}": list(leg.com[j]) for k, leg in enumerate(legs)}
-                              for j, name in enumerate(names)}
+                              for j, name in enumerate(LINKS)}
     data["inertia"] = {name: {f"leg{k + 1}": [list(row) for row in leg.inertia[j]] for k, leg in enumerate(legs)}
-                       for j, name in enumerate(names)}
+                       for j, name in enumerate(LINKS)}
     if robot.friction is not None:
         f = robot.friction
         data["friction"] = {**data.get("friction", {}),
