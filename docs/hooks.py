@@ -13,7 +13,6 @@ Docstrings' doctest lines (`>>> ...`) are fenced as Python sessions; Markdown wo
 """
 import argparse
 import html
-import importlib
 import inspect
 import re
 from pathlib import Path

@@ -53,7 +53,7 @@ from ..model.energy import DEFAULT_METRIC, METRICS
 from ..model.catalogue import Catalogue
 from .catalogue import catalogue_problem
 from .distributed import Evaluator, SerialEvaluator
-from .objectives import OBJECTIVES, Block, CatalogueDrive, Cost
+from .objectives import OBJECTIVES, CatalogueDrive, Cost
 from .optimize import Design, DesignProblem, content_key, interrupts_raised, ipopt_options
 
 #: The name that stands for the problem's energy metric (its `metric`, or DEFAULT_METRIC).

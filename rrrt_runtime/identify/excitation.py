@@ -53,8 +53,7 @@ import time
 import warnings
 from dataclasses import dataclass
 from functools import cache, cached_property
-from types import ModuleType
-from typing import Any, overload
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -67,7 +66,7 @@ from ..core import defaults
 from ..core.errors import ConvergenceError, InputError, RRRTWarning, count, finite_number, flag, instance, optional_number
 from ..core.progress import Progress, resolve
 from ..core.tolerances import FEASIBILITY_TOL
-from ..core.types import FloatArray, Symbolic
+from ..core.types import FloatArray
 from ..design.objectives import Margins, sample_margins
 from ..design.optimize import IterationReport, torque_function
 from ..design.plan import NLP, kkt_residuals
@@ -83,10 +82,10 @@ SCHATTEN = 16
 #: START_SHRINKS times.
 SHRINK, START_SHRINKS = 0.7, 30
 #: IPOPT's restoration iterations in a row before it gives up a start (its best feasible iterate counts),
-#: and the status it then gets. None: the restoration phase calls no iteration callback, so the time
-#: budget cannot stop it; with the quasi-Newton Hessian its iterations took 1 to 5 s each here (a linear
-#: solve per column of the low-rank update, on n + 2m variables), and from the quasi-Newton
-#: iterates' excursions out of the limits it did not come back (measured: 43 of them, 60 s).
+#: and the status it then gets. None at all: the restoration phase calls no iteration callback, so the
+#: time budget cannot stop it, and with the quasi-Newton Hessian its iterations took 1 to 5 s each here
+#: (nearly all in IPOPT's augmented-system solves) without coming back from the quasi-Newton iterates'
+#: excursions out of the limits (measured: 43 of them, 60 s).
 MAX_RESTORATION, RESTORATION_STOP = 0, "Restoration_Phase_Not_Entered"
 #: The largest condition number of a start's scaled regressor (the objective inverts its square).
 START_MAX_CONDITION = 1e6
