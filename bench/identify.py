@@ -4,7 +4,8 @@ accelerations in the file (every sample fitted) and without (filtered and decima
 baseline `rrrt dynamics` on the same samples (the same regressor-sized work: the inverse dynamics
 of every sample), timed interleaved in the same run, warm.
 
-Target (issue 25): `rrrt identify --measurements F.csv` with the derivatives given at most 2 s.
+Target (issue 25): `rrrt identify --measurements F.csv` at most 2 s, with the derivatives given and
+without them (filtered).
 """
 import os
 import sys
@@ -43,8 +44,8 @@ def run():
         medians = interleaved(commands, {**os.environ}, RUNS)
     print(f"rrrt identify, {SAMPLES} samples, whole process (median of {RUNS} interleaved runs, warm):")
     line("rrrt dynamics --trajectory-file (baseline)", f"{medians['dynamics']:.2f}", "s")
-    line("rrrt identify, velocities and accelerations given", f"{medians['identify']:.2f}", "s",
-         f"ratio {medians['identify'] / medians['dynamics']:.2f}  {verdict(medians['identify'] <= TARGET_S)} "
-         f"(target <= {TARGET_S:g} s)")
-    line("rrrt identify, filtered and differentiated", f"{medians['identify, filtered']:.2f}", "s",
-         f"ratio {medians['identify, filtered'] / medians['dynamics']:.2f}")
+    for key, label in (("identify", "velocities and accelerations given"), ("identify, filtered",
+                                                                           "filtered and differentiated")):
+        line(f"rrrt identify, {label}", f"{medians[key]:.2f}", "s",
+             f"ratio {medians[key] / medians['dynamics']:.2f}  {verdict(medians[key] <= TARGET_S)} "
+             f"(target <= {TARGET_S:g} s)")
