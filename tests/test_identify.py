@@ -163,17 +163,19 @@ def test_filtered_estimates_are_covered_as_often_and_the_filters_bias_is_small(e
 # --- the base parameters' count, independently --------------------------------------------------------
 
 @pytest.mark.parametrize(("order", "cutoff", "rate", "padlen"), [(4, 20.0, 500.0, 75), (1, 10.0, 300.0, 3),
-                                                              (2, 5.0, 100.0, 999), (6, 100.0, 1000.0, 200)])
-def test_the_low_pass_is_scipys_butter_and_filtfilt(order, cutoff, rate, padlen):
+                                                              (2, 5.0, 100.0, 999), (6, 100.0, 1000.0, 200),
+                                                              (4, 0.2, 1000.0, 3000), (8, 1.0, 1000.0, 3000),
+                                                              (5, 240.0, 500.0, 10)])
+def test_the_low_pass_is_scipys_butter_and_sosfiltfilt(order, cutoff, rate, padlen):
     signal = pytest.importorskip("scipy.signal")
     from rrrt_runtime.identify import lowpass
 
-    b, a = lowpass.butterworth(order, cutoff, rate)
-    b_ref, a_ref = signal.butter(order, cutoff, fs=rate)
-    assert np.allclose(b, b_ref, rtol=1e-12, atol=0) and np.allclose(a, a_ref, rtol=1e-12, atol=1e-15)
-    x = np.random.default_rng(order).normal(size=(1000, 3)).cumsum(axis=0)  # a random walk, of every frequency
-    y, y_ref = lowpass.filtfilt(b, a, x, padlen), signal.filtfilt(b_ref, a_ref, x, axis=0, padlen=padlen)
-    assert np.abs(y - y_ref).max() < 1e-12 * np.abs(y_ref).max()
+    x = np.random.default_rng(order).normal(size=(5000, 2)).cumsum(axis=0)  # a random walk, of every frequency
+    y = lowpass.filtfilt(lowpass.butterworth(order, cutoff, rate), x, padlen)
+    y_ref = signal.sosfiltfilt(signal.butter(order, cutoff, fs=rate, output="sos"), x, axis=0, padlen=padlen)
+    # Rounding grows as the poles near z = 1, by about (rate / cutoff)²: SciPy filtering these very
+    # sections differs from SciPy's own sections by 3e-11 at cutoff / rate = 2e-4
+    assert np.abs(y - y_ref).max() < max(1e-13, 1e-16 * (rate / cutoff) ** 2) * np.abs(y_ref).max()
 
 
 def test_the_base_parameter_count_is_the_rank_of_pinocchios_projected_tree_regressor():

@@ -4,7 +4,7 @@ optionally a physically consistent full π.
 
 Data: times t, positions p and torques τ; velocities and accelerations if measured. When one of
 them is not given (or a cut-off is), positions and torques pass through the same zero-phase
-Butterworth low-pass (identify.lowpass: scipy.signal's filtfilt in NumPy), "parallel filtering":
+Butterworth low-pass (identify.lowpass: scipy.signal's sosfiltfilt in NumPy), "parallel filtering":
 Y and τ then see the same filter, so its attenuation and (zero) phase do not bias the fit. ṗ and
 p̈ are the central differences of the filtered positions (of the filtered ṗ); three cut-off
 periods' samples are trimmed at each end, where filtfilt's start-up transient and the one-sided
@@ -242,7 +242,7 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
     if not 0 < fc < nyquist:
         raise InputError(f"the cut-off must be > 0 and below the Nyquist frequency {nyquist:.6g} Hz of the "
                          f"{1 / dt:.6g} Hz sampling, got {fc!r} Hz")
-    b, a = butterworth(defaults.IDENTIFY_FILTER_ORDER, fc, 1 / dt)
+    sos = butterworth(defaults.IDENTIFY_FILTER_ORDER, fc, 1 / dt)
     # Three cut-off periods: where filtfilt's start-up transient (and the one-sided differences) has decayed
     # below a thousandth of the signal's second derivative (measured on a Fourier path).
     trim = math.ceil(EDGE_PERIODS / (fc * dt))
@@ -253,7 +253,7 @@ def prepare_samples(t: ArrayLike, p: ArrayLike, tau: ArrayLike, pd: ArrayLike | 
                          "longer record or a higher cut-off")
 
     def low(x: FloatArray) -> FloatArray:
-        return filtfilt(b, a, x, min(trim, n - 1))
+        return filtfilt(sos, x, min(trim, n - 1))
 
     Pf = low(P)
     PDf = low(PD) if PD is not None else np.gradient(Pf, times, axis=0)

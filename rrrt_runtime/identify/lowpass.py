@@ -1,8 +1,8 @@
-"""A zero-phase Butterworth low-pass filter in NumPy: the design and the forward-backward filtering
-of scipy.signal's butter and filtfilt (odd extension at the ends, the steady-state initial
-conditions of lfilter_zi), for measured data. `import scipy.signal` alone takes about 1.5 s (it
-imports scipy.stats and parses docstrings), more than `rrrt identify` spends on the fit; the tests
-compare these with SciPy's.
+"""A zero-phase Butterworth low-pass filter in NumPy, as scipy.signal's butter(output="sos") and
+sosfiltfilt compute it: second-order sections (a transfer function's coefficients lose all accuracy
+at low cut-offs), the ends extended by odd reflection, each pass started at the steady state of its
+first sample. `import scipy.signal` alone takes about 1.5 s (it imports scipy.stats and parses
+docstrings), more than `rrrt identify` spends on the fit; the tests compare these with SciPy's.
 """
 import math
 
@@ -10,51 +10,56 @@ import numpy as np
 
 from ..core.types import FloatArray
 
-#: Samples filtered by one matrix product (_lfilter).
+#: Samples a section filters by one matrix product (_section).
 BLOCK = 64
 
 
-def butterworth(order: int, cutoff: float, rate: float) -> tuple[FloatArray, FloatArray]:
-    """(b, a): the digital Butterworth low-pass of `order` with its -3 dB point at `cutoff` Hz, for
-    samples at `rate` Hz (0 < cutoff < rate / 2): the analog prototype's poles, prewarped, through the
-    bilinear transform (all zeros at z = −1), normalised to unit gain at DC."""
+def butterworth(order: int, cutoff: float, rate: float) -> FloatArray:
+    """The digital Butterworth low-pass of `order` with its -3 dB point at `cutoff` Hz, for samples at
+    `rate` Hz (0 < cutoff < rate / 2), as second-order sections (⌈order / 2⌉, 6): rows b0 b1 b2 1 a1
+    a2, the gain in the first. The analog prototype's poles, prewarped, through the bilinear
+    transform; all zeros at z = −1."""
     warped = 4 * math.tan(math.pi * cutoff / rate)  # the analog cut-off for the bilinear transform at fs = 2
     poles = warped * -np.exp(1j * math.pi * np.arange(-order + 1, order, 2) / (2 * order))
     z_poles = (4 + poles) / (4 - poles)
     gain = warped ** order * np.real(1 / np.prod(4 - poles))
-    return gain * np.real(np.poly(-np.ones(order))), np.real(np.poly(z_poles))
+    rows = []
+    for p in z_poles[z_poles.imag > 0]:  # a conjugate pair: one section
+        rows.append([1.0, 2.0, 1.0, 1.0, -2 * p.real, abs(p) ** 2])
+    if order % 2:  # the real pole: a first-order section
+        rows.append([1.0, 1.0, 0.0, 1.0, -z_poles[z_poles.imag == 0][0].real, 0.0])
+    sos = np.array(rows)
+    sos[0, :3] *= gain
+    return sos
 
 
-def filtfilt(b: FloatArray, a: FloatArray, x: FloatArray, padlen: int) -> FloatArray:
-    """x (n, m) filtered forward and backward along axis 0 by b/a (zero phase, the magnitude
-    squared), each end extended by `padlen` (< n) samples of its odd reflection, each pass started
-    at the steady state of its first sample."""
+def filtfilt(sos: FloatArray, x: FloatArray, padlen: int) -> FloatArray:
+    """x (n, m) filtered forward and backward along axis 0 by the sections (zero phase, the
+    magnitude squared), each end extended by `padlen` (< n) samples of its odd reflection, each pass
+    started at the steady state of its first sample."""
     x = np.asarray(x, dtype=float)
-    ext = np.concatenate([2 * x[:1] - x[padlen:0:-1], x, 2 * x[-1:] - x[-2:-padlen - 2:-1]])
-    zi = _steady_state(b, a)
-    y = _lfilter(b, a, ext, zi, ext[0])
-    y = _lfilter(b, a, y[::-1], zi, y[-1])[::-1]
+    y = np.concatenate([2 * x[:1] - x[padlen:0:-1], x, 2 * x[-1:] - x[-2:-padlen - 2:-1]])
+    for reverse in (False, True):
+        y = y[::-1] if reverse else y
+        level = y[0]  # each section's input at the steady state: the gain of those before times y[0]
+        for section in sos:
+            b, a = section[:3], section[3:]
+            start = level.copy()
+            level = level * b.sum() / a.sum()
+            y = _section(b, a, y, start)
+        y = y[::-1] if reverse else y
     return y[padlen:len(y) - padlen]
 
 
-def _steady_state(b: FloatArray, a: FloatArray) -> FloatArray:
-    """The direct-form-II-transposed state (order,) of a unit step's steady state (lfilter_zi)."""
-    b, a = b / a[0], a / a[0]
-    companion = np.diag(np.ones(len(a) - 2), -1)
-    companion[0] = -a[1:]
-    return np.linalg.solve(np.eye(len(a) - 1) - companion.T, b[1:] - a[1:] * b[0])
-
-
-def _lfilter(b: FloatArray, a: FloatArray, x: FloatArray, zi: FloatArray, x0: FloatArray) -> FloatArray:
-    """Direct form II transposed along axis 0 of x (n, m), the state starting at zi times x0 (m,):
-    as its state space s' = A s + B x, y = C s + D x, BLOCK samples at a time (one matrix product
-    a block instead of a Python step a sample)."""
-    b, a = b / a[0], a / a[0]
-    order = len(a) - 1
-    A = np.diag(np.ones(order - 1), 1)  # the state shifts up ...
-    A[:, 0] -= a[1:]  # ... and feeds back y = s_0 + b_0 x
+def _section(b: FloatArray, a: FloatArray, x: FloatArray, x0: FloatArray) -> FloatArray:
+    """One second-order section (direct form II transposed, a[0] = 1) along axis 0 of x (n, m), its
+    state starting at the steady state of a constant input x0 (m,): as its state space
+    s' = A s + B x, y = C s + D x, BLOCK samples at a time (one matrix product a block instead of a
+    Python step a sample)."""
+    A = np.array([[-a[1], 1.0], [-a[2], 0.0]])  # the state shifts up and feeds back y = s_0 + b_0 x
     B = b[1:] - a[1:] * b[0]
-    powers = [np.eye(order)]
+    steady = np.linalg.solve(np.eye(2) - A, B)  # s = A s + B: the state under a unit input
+    powers = [np.eye(2)]
     for _ in range(BLOCK):
         powers.append(A @ powers[-1])
     # y_k = C A^k s + Σ_{j<k} C A^(k-1-j) B x_j + D x_k, and the state after the block
@@ -66,7 +71,7 @@ def _lfilter(b: FloatArray, a: FloatArray, x: FloatArray, zi: FloatArray, x0: Fl
     n = len(x)
     padded = np.concatenate([x, np.zeros((-n % BLOCK, x.shape[1]))])
     y = np.empty_like(padded)
-    s = zi[:, None] * x0
+    s = steady[:, None] * x0
     for start in range(0, len(padded), BLOCK):
         block = padded[start:start + BLOCK]
         y[start:start + BLOCK] = lower @ block + free @ s
