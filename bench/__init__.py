@@ -31,6 +31,19 @@ def median_time(fn, repeats=5):
     return statistics.median(times), result
 
 
+def interleaved_times(fns, repeats=5):
+    """{label: median wall time} of the callables in `fns` ({label: fn}) called in turn, `repeats` rounds
+    after one untimed round: each sees the machine as the others do, and none pays a first call's costs."""
+    times = {label: [] for label in fns}
+    for round in range(repeats + 1):
+        for label, fn in fns.items():
+            start = time.perf_counter()
+            fn()
+            if round:
+                times[label].append(time.perf_counter() - start)
+    return {label: statistics.median(t) for label, t in times.items()}
+
+
 @contextlib.contextmanager
 def one_thread():
     """RRRT_THREADS=1 inside (figures per core, as each worker runs), the caller's setting after."""

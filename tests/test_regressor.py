@@ -20,7 +20,7 @@ import rrrt_runtime as rrrt
 from rrrt_runtime._generated import parameters, regressor as generated_regressor
 from rrrt_runtime._generated.layout import GEOMETRY, INERTIAL, JOINT_COUNT, LEG_GEOMETRY
 from rrrt_runtime.model.dynamics import PARAMETER_NAMES, inverse_dynamics_function
-from rrrt_runtime.model.regressor import N_DYNAMIC, random_states
+from rrrt_runtime.model.regressor import N_DYNAMIC, OUT_VALUES, _batch, random_states
 from rrrt_runtime.model.robot import leg_entries, robot_from_dict
 
 from derive import regressor as derivation
@@ -278,6 +278,22 @@ def test_emitted_check_rejects_a_wrong_regressor(tmp_path):
 
 
 # --- bad input -------------------------------------------------------------------------------------
+
+def test_regressor_into_a_callers_buffer():
+    """out= gives Y bit for bit as a new array, in the scalar (< 64 states) and the vector loop, as a
+    view of out; OUT_VALUES a state suffice (the batch's own count) and fewer do not."""
+    robot = rrrt.preset("thesis-dynamics-servo")
+    trajectory = rrrt.circle(samples=200)
+    assert _batch().out_size == OUT_VALUES
+    out = np.full(OUT_VALUES * 200, -1.0)
+    for n in (5, 200, 30):  # the last reuses the larger buffer for a shorter chunk
+        states = trajectory.p[:n], trajectory.pd[:n], trajectory.pdd[:n]
+        into = rrrt.regressor(robot, *states, out=out)
+        assert np.shares_memory(into, out)
+        np.testing.assert_array_equal(into, rrrt.regressor(robot, *states))
+    with pytest.raises(rrrt.InputError, match=f"out must be .* at least {OUT_VALUES * 200} values"):
+        rrrt.regressor(robot, trajectory.p, trajectory.pd, trajectory.pdd, out=np.empty(OUT_VALUES * 200 - 1))
+
 
 def test_bad_input_is_reported():
     robot = rrrt.preset("thesis-dynamics")

@@ -41,6 +41,8 @@ DYNAMIC_PARAMETERS: tuple[str, ...] = layout.DYNAMIC_PARAMETERS
 DYNAMIC_UNITS: tuple[str, ...] = layout.DYNAMIC_UNITS
 #: Entries of π.
 N_DYNAMIC = len(DYNAMIC_PARAMETERS)
+#: Values per state of regressor's out= buffer: Y, then the force torques (3) and the closure measures (2).
+OUT_VALUES = 3 * N_DYNAMIC + 3 + 2
 #: Random states base_parameters draws by default: 3 rows each, three times π's entries.
 BASE_STATES = N_DYNAMIC
 
@@ -142,8 +144,8 @@ def _states(p: ArrayLike, pd: ArrayLike, pdd: ArrayLike) -> tuple[list[FloatArra
     return arrays, False
 
 
-def _evaluate(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike
-              ) -> tuple[FloatArray, FloatArray, bool]:
+def _evaluate(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike,
+              out: FloatArray | None = None) -> tuple[FloatArray, FloatArray, bool]:
     """Y (N, 3, N_DYNAMIC) and tau_force (N, 3) at the states, checked as the inverse dynamics checks
     them (reach, inverse and parallel singularities); and whether one state was given."""
     instance("robot", robot, Robot)
@@ -155,20 +157,20 @@ def _evaluate(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch:
 
     require_regular(inverse_kinematics_batch(robot, P, elbow=branch[0], wrist=branch[1]), P, where,
                     lambda p: inverse_kinematics(robot, p))
-    Y, tau_force, closure = _run(robot, P, PD, PDD, branch)
+    Y, tau_force, closure = _run(robot, P, PD, PDD, branch, out)
     require_clear_of_parallel(closure, where)
     return Y, tau_force, single
 
 
-def _run(robot: Robot, P: FloatArray, PD: FloatArray, PDD: FloatArray, branch: FloatArray
-         ) -> tuple[FloatArray, ...]:
-    """The regressor function's outputs at the (unchecked) states."""
+def _run(robot: Robot, P: FloatArray, PD: FloatArray, PDD: FloatArray, branch: FloatArray,
+         out: FloatArray | None = None) -> tuple[FloatArray, ...]:
+    """The regressor function's outputs at the (unchecked) states, into `out` (Batch's) if given."""
     return _batch()(P, PD, PDD, robot.geometry.vector(), branch, np.asarray(robot.gravity, dtype=float),
-                    np.asarray(robot.platform_force, dtype=float), _friction(robot).smoothing)
+                    np.asarray(robot.platform_force, dtype=float), _friction(robot).smoothing, out=out)
 
 
-def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH
-              ) -> FloatArray:
+def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH,
+              out: FloatArray | None = None) -> FloatArray:
     """The dynamic regressor Y: the actuator torques are τ = Y π + force_torques(robot, p).
 
     Parameters
@@ -179,6 +181,11 @@ def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch:
         The platform's position (m), velocity (m/s) and acceleration (m/s²), at one state or N.
     branch : array_like, shape (2, 3)
         The elbow (row 0) and wrist (row 1) sign of each leg.
+    out : ndarray, optional
+        A C-contiguous float64 array of at least OUT_VALUES values per state to compute into instead
+        of new memory, like a NumPy ufunc's out= (one buffer for the chunks of a long record: Y is
+        2.3 GB at 10^6 states, and fresh memory must be touched first); Y is then a view of it,
+        overwritten when it is used again.
 
     Returns
     -------
@@ -191,7 +198,7 @@ def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch:
     UnreachableError
         If some leg cannot reach a pose, or reaches it singularly, or the pose is at a parallel singularity.
     InputError
-        If an argument is malformed.
+        If an argument (`out` included) is malformed.
 
     Examples
     --------
@@ -204,7 +211,7 @@ def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch:
     >>> bool(np.allclose(Y @ dynamic_parameters(robot), inverse_dynamics_at(robot, *state).tau, rtol=1e-12, atol=0))
     True
     """
-    Y, _, single = _evaluate(robot, p, pd, pdd, branch)
+    Y, _, single = _evaluate(robot, p, pd, pdd, branch, out)
     return Y[0] if single else Y
 
 
