@@ -200,7 +200,9 @@ def once(tmp_path_factory):
 def excitation(once):
     """An optimised excitation trajectory of the servo robot (rrrt.excitation, small: 3 harmonics,
     61 samples, one start): test_excite checks it, test_identify measures along it. No time budget to
-    speak of: it stops at max_iter or where IPOPT would restore, the same trajectory on any machine."""
+    speak of: it stops at max_iter or where IPOPT would restore, so that it does not depend on the
+    machine's speed. It does depend on rounding (another vector width, BLAS thread count or derivation
+    can take IPOPT to another local optimum), and the tests that use it must hold on any such path."""
     return once("excitation", lambda: rrrt_excitation(preset("thesis-dynamics-servo"), harmonics=3, samples=61,
                                                       starts=1, time_budget=1e6))
 

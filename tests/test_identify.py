@@ -29,6 +29,11 @@ ROBOT = rrrt.preset("thesis-dynamics")
 #: The torques' measurement noise per joint, N·m: unequal, so that the weighting matters.
 SIGMA = np.array([0.05, 0.03, 0.04])
 RATE = 500.0  # Hz
+#: The filtered fit's cut-off, Hz. The optimised excitation brushes the legs' singularity margin, where the
+#: torques are not band-limited at the default 20 Hz: noise-free, the filtered torques of one of the
+#: optimiser's paths differed from the torques of the filtered motion by 0.15 N·m rms (1.2 at the
+#: nearest pass) at 20 Hz, 0.007 at 40 Hz; higher cut-offs pass more of the differentiated position noise.
+FILTERED_CUTOFF = 40.0
 
 
 @pytest.fixture(scope="module")
@@ -86,26 +91,42 @@ def test_noise_free_newton_euler_torques_give_the_base_parameters_exactly(exciti
 
 
 @pytest.mark.parametrize("derivatives", ["measured", "filtered"])
-def test_mujoco_torques_identified_reproduce_a_held_out_trajectory_to_the_noise_level(exciting, mujoco_data,
+def test_mujoco_torques_identified_reproduce_a_held_out_trajectory_to_the_noise_level(exciting, mujoco_data, truth,
                                                                                        derivatives):
     """Fit on noisy MuJoCo torques of one exciting path; on another, held out, with its own noise, the
     residual e = τ_measured − Y_b π̂_b of joint k has variance σ_k² + y_b Cov y_bᵀ (noise plus the
     estimate's). T_k = Σ e² / that variance over the N held-out samples is about χ²_N: T_k / N lies
     within 1 ± 5 √(2 / N). Filtered: the velocities and accelerations are not given; positions carry
-    1 µm of noise; the held-out residuals are then of the filtered samples' torques (the filter does
-    not change the motion's band), and their noise variance is the filtered noise's."""
+    1 µm of noise. The noise level σ_k is then the residual the true parameters leave on the filtered
+    held-out samples; on that gentle path it is the noises' alone (the torque noise filtered, and the
+    torques the position noise moves through the filtered states: within 10 %), so the filtering adds
+    no error of its own there; and the fit's estimate of it on its own path is within 10 % of the true
+    parameters' residual there."""
     rng = np.random.default_rng(11)
     (fit, held), (tau_fit, tau_held) = exciting, mujoco_data
+    base, values = truth
+
+    def true_torques(samples):
+        return base.base_regressor(rrrt.regressor(ROBOT, samples.p, samples.pd, samples.pdd)) @ values
+
+    def rms(tau, samples):  # what the true parameters leave of the torques tau at the samples' states
+        return np.sqrt(np.mean((tau - true_torques(samples)) ** 2, axis=0))
+
     if derivatives == "measured":
         result = dynamic.identify(ROBOT, fit.t, fit.p, noisy(tau_fit, rng), fit.pd, fit.pdd)
         s = dynamic.prepare_samples(held.t, held.p, noisy(tau_held, rng), held.pd, held.pdd)
         noise = SIGMA ** 2
     else:
-        result = dynamic.identify(ROBOT, fit.t, fit.p + rng.normal(0, 1e-6, fit.p.shape), noisy(tau_fit, rng))
-        s = dynamic.prepare_samples(held.t, held.p + rng.normal(0, 1e-6, held.p.shape), noisy(tau_held, rng))
-        noise = result.sigma ** 2  # the filtered noise's, estimated by the fit (checked against SIGMA below)
-        # Butterworth filtfilt passes white noise's variance times its bandwidth 2 fc / fs (about; order 4)
-        assert np.all(np.abs(result.sigma / (SIGMA * math.sqrt(2 * s.cutoff / RATE)) - 1) < 0.3), result.sigma
+        result = dynamic.identify(ROBOT, fit.t, fit.p + rng.normal(0, 1e-6, fit.p.shape), noisy(tau_fit, rng),
+                                  cutoff=FILTERED_CUTOFF)
+        assert np.all(np.abs(result.sigma / rms(result.samples.tau, result.samples) - 1) < 0.1)
+        position_noise, torque_noise = rng.normal(0, 1e-6, held.p.shape), noisy(np.zeros_like(tau_held), rng)
+        s = dynamic.prepare_samples(held.t, held.p + position_noise, tau_held + torque_noise, cutoff=FILTERED_CUTOFF)
+        noise = rms(s.tau, s) ** 2
+        clean = dynamic.prepare_samples(held.t, held.p, tau_held, cutoff=FILTERED_CUTOFF)
+        filtered_noise = dynamic.prepare_samples(held.t, held.p, torque_noise, cutoff=FILTERED_CUTOFF).tau
+        noise_alone = rms(true_torques(clean) + filtered_noise, s)
+        assert np.all(np.abs(np.sqrt(noise) / noise_alone - 1) < 0.1), (np.sqrt(noise), noise_alone)
     Yb = result.base.base_regressor(rrrt.regressor(ROBOT, s.p, s.pd, s.pdd))
     e = s.tau - Yb @ result.values
     variance = noise + np.einsum("nki,ij,nkj->nk", Yb, result.covariance, Yb)
