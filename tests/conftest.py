@@ -202,7 +202,7 @@ def excitation(once):
     61 samples, one start): test_excite checks it, test_identify measures along it. No time budget to
     speak of: it stops at max_iter or where IPOPT would restore, so that it does not depend on the
     machine's speed. It does depend on rounding (another vector width, BLAS thread count or derivation
-    can take IPOPT to another local optimum), and the tests that use it must hold on any such path."""
+    can take IPOPT to another local optimum), and the tests that use it should hold on any such path."""
     return once("excitation", lambda: rrrt_excitation(preset("thesis-dynamics-servo"), harmonics=3, samples=61,
                                                       starts=1, time_budget=1e6))
 

@@ -167,7 +167,9 @@ def test_filtered_estimates_are_covered_as_often_and_the_filters_bias_is_small(e
     independent, as the standard errors assume. The filtering and differentiation of noise-free data leave
     a deterministic error below a quarter of a standard error on every parameter (measured: 0.17) —
     summed over all 41 it is what lifts the Mahalanobis distance d² / 41 to about 1.3, so that is not
-    asserted here."""
+    asserted here. Both depend on the path at the default 20 Hz: on an optimised path that passed nearer
+    a leg's singularity margin (|sin θ2| 0.127, from a reassociated derivation's rounding) the bias was
+    2.3 standard errors, and at FILTERED_CUTOFF the coverage 59 of 60."""
     seeds, (traj, _), (tau, _), (_, values) = 60, exciting, mujoco_data, truth
     rng = np.random.default_rng(2018)
     inside = 0
