@@ -45,7 +45,7 @@ from ..core.tolerances import IDENTIFY_CHI2_CHANGE, IDENTIFY_CHI2_STEADY, IDENTI
 from ..core.types import FloatArray, StrPath
 from ..model.dynamics import DEFAULT_BRANCH
 from ..model.regressor import (DYNAMIC_PARAMETERS, N_DYNAMIC, BaseParameters, base_parameters, dynamic_parameters,
-                               force_torques, regressor)
+                               force_torques, friction_of, regressor)
 from ..model.robot import Friction, Inertial, Robot
 from ..model.trajectory import COLUMNS as TRAJECTORY_COLUMNS
 from ..model.trajectory import FourierMotion, Trajectory
@@ -629,8 +629,7 @@ def robot_with_parameters(robot: Robot, pi: ArrayLike) -> Robot:
         com.append(tuple(cs))
         inertia.append(tuple(Is))
     rest = dict(zip(DYNAMIC_PARAMETERS[_LINKS * _LINK:], values[_LINKS * _LINK:]))
-    smoothing = robot.friction.smoothing if robot.friction is not None else Friction().smoothing
     friction = Friction(rest["actuated_coulomb"], rest["actuated_viscous"], rest["passive_coulomb"],
-                        rest["passive_viscous"], smoothing)
+                        rest["passive_viscous"], friction_of(robot).smoothing)
     return replace(robot, inertial=Inertial(tuple(masses), float(rest["m_platform"]), tuple(com), tuple(inertia)),
                    friction=friction, given_inertial=None)

@@ -72,8 +72,9 @@ from ..design.optimize import IterationReport, torque_function
 from ..design.plan import NLP, kkt_residuals
 from ..model.dynamics import DEFAULT_BRANCH, N_GEOM, N_PARAMS, parameter_vector
 from ..model.drives import DRIVE_NAMES, drive_vector, motor_side
-from ..model.regressor import N_DYNAMIC, BaseParameters, base_parameters, random_states, regressor_function
-from ..model.robot import Friction, Robot
+from ..model.regressor import (N_DYNAMIC, BaseParameters, base_parameters, random_states, regressor_function,
+                               regressor_inputs)
+from ..model.robot import Robot
 from ..model.trajectory import FourierMotion, Trajectory, fourier_basis
 
 #: The Schatten norm's order p of the objective (the module docstring): cond within n^(1/p).
@@ -240,10 +241,8 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
     sample = differentiable(_sample_function(robot.friction is not None, robot.drive is not None))
     g_samples, torque, speed = sample.map(len(checked))(_states(X, checked, period, harmonics), _theta(robot, limits))
     # the regressor apart: the constraints' Jacobian need not differentiate it, nor the objective's gradient them
-    friction = robot.friction if robot.friction is not None else Friction()
-    Y = differentiable(regressor_function()).map(n)(Z[0:3, :], Z[3:6, :], Z[6:9, :], robot.geometry.vector(),
-                                                     DEFAULT_BRANCH, np.asarray(robot.gravity, dtype=float),
-                                                     np.asarray(robot.platform_force, dtype=float), friction.smoothing)[0]
+    Y = differentiable(regressor_function()).map(n)(Z[0:3, :], Z[3:6, :], Z[6:9, :],
+                                                     *regressor_inputs(robot, DEFAULT_BRANCH))[0]
     columns = list(base.independent)
     W = ca.vertcat(*(Y[:, i * N_DYNAMIC:(i + 1) * N_DYNAMIC][:, columns] for i in range(n)))  # 3n x count
     A = ca.mtimes(W.T, W)
@@ -269,13 +268,11 @@ def _transcribe(robot: Robot, base: BaseParameters, limits: dict[str, float], t:
                 np.zeros(g.numel()), evaluate, torques)
 
 
-def _states(X: Any, t: FloatArray, period: float, harmonics: int) -> Any:
-    """z = (p, ṗ, p̈) (9 x n) at the times t of the coefficients X (2N + 1 x 3; CasADi or NumPy)."""
+def _states(X: ca.MX, t: FloatArray, period: float, harmonics: int) -> ca.MX:
+    """z = (p, ṗ, p̈) (9 x n) at the times t of the symbolic coefficients X (2N + 1 x 3)."""
     n, basis = len(t), np.vstack(fourier_basis(t, period, harmonics))  # 3n x 2N + 1: P, Ṗ, P̈ stacked
-    if isinstance(X, ca.MX):
-        lifted = ca.mtimes(ca.DM(basis), X)
-        return ca.vertcat(*(lifted[j * n:(j + 1) * n, :].T for j in range(3)))
-    return np.vstack([(basis @ X)[j * n:(j + 1) * n].T for j in range(3)])
+    lifted = ca.mtimes(ca.DM(basis), X)
+    return ca.vertcat(*(lifted[j * n:(j + 1) * n, :].T for j in range(3)))
 
 
 def _between_samples(robot: Robot, motion: FourierMotion, limits: dict[str, float], samples: int) -> float:
@@ -283,9 +280,8 @@ def _between_samples(robot: Robot, motion: FourierMotion, limits: dict[str, floa
     reach: inf) at BETWEEN samples per interval of the `samples`: > 0 where the path breaks a
     limit between the points the NLP checks (the samples and their midpoints)."""
     t = np.linspace(0.0, motion.period, BETWEEN * (samples - 1) + 1)
-    X = np.vstack([motion.p0, motion.a.T, motion.b.T])
     sample = _sample_function(robot.friction is not None, robot.drive is not None)
-    g = sample.map(len(t))(_states(X, t, motion.period, motion.harmonics), _theta(robot, limits))[0]
+    g = sample.map(len(t))(np.hstack(motion(t, np)).T, _theta(robot, limits))[0]
     return float(np.nanmax(np.where(np.isnan(np.asarray(g)), np.inf, np.asarray(g))))
 
 

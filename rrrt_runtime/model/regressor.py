@@ -76,9 +76,16 @@ def _batch() -> Batch:
 _NO_FRICTION = Friction()
 
 
-def _friction(robot: Robot) -> Friction:
-    """The robot's friction, or _NO_FRICTION."""
+def friction_of(robot: Robot) -> Friction:
+    """The robot's friction, or one of zero coefficients with the default smoothing (a robot without)."""
     return robot.friction if robot.friction is not None else _NO_FRICTION
+
+
+def regressor_inputs(robot: Robot, branch: FloatArray) -> tuple[FloatArray | float, ...]:
+    """The inputs of regressor_function after the states, the same for every state: the robot's
+    geometry, `branch`, gravity, platform force and friction smoothing."""
+    return (robot.geometry.vector(), branch, np.asarray(robot.gravity, dtype=float),
+            np.asarray(robot.platform_force, dtype=float), friction_of(robot).smoothing)
 
 
 def dynamic_parameters(robot: Robot) -> FloatArray:
@@ -115,7 +122,7 @@ def dynamic_parameters(robot: Robot) -> FloatArray:
     instance("robot", robot, Robot)
     # The links' and the platform's entries are the dynamics' own, by name; friction's the robot's Friction fields.
     named = dict(zip(PARAMETER_NAMES, parameter_vector(robot)))
-    friction = _friction(robot)
+    friction = friction_of(robot)
     if friction.load_dependent:
         warnings.warn("the robot's load-dependent Coulomb friction (mu, pin_radius) is not linear in the dynamic "
                       "parameters and not among them: Y pi leaves it out", RRRTWarning, stacklevel=2)
@@ -165,8 +172,7 @@ def _evaluate(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch:
 def _run(robot: Robot, P: FloatArray, PD: FloatArray, PDD: FloatArray, branch: FloatArray,
          out: FloatArray | None = None) -> tuple[FloatArray, ...]:
     """The regressor function's outputs at the (unchecked) states, into `out` (Batch's) if given."""
-    return _batch()(P, PD, PDD, robot.geometry.vector(), branch, np.asarray(robot.gravity, dtype=float),
-                    np.asarray(robot.platform_force, dtype=float), _friction(robot).smoothing, out=out)
+    return _batch()(P, PD, PDD, *regressor_inputs(robot, branch), out=out)
 
 
 def regressor(robot: Robot, p: ArrayLike, pd: ArrayLike, pdd: ArrayLike, branch: ArrayLike = DEFAULT_BRANCH,
