@@ -61,7 +61,7 @@ def excitation_figures(result: "ExcitationResult", robot_name: str, paths: Mappi
     ax.set_ylabel(f"{side}-side drive torque (N·m)")
     ax.set_title(f"Drive torques along the excitation ({side} side; inverse dynamics, {DENSE} samples)", fontsize=9)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8, ncol=3)
+    fig.legend(fontsize=8, ncol=5, loc="outside lower center")  # below: not over the limit lines
     save_figure(fig, paths[EXCITATION_FIGURES[1]])
 
     fig, ax = plt.subplots(figsize=(7, 4.4), dpi=120, layout="constrained")
