@@ -16,9 +16,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from functools import partial
 from pathlib import Path
 
-from bench import line, verdict
+from bench import interleaved_times, line, verdict
 
 IK_RATIO = 1.3
 DYNAMICS_S = 3.0
@@ -48,14 +49,9 @@ def _peak(argv, env):
 
 
 def interleaved(commands, env, runs):
-    """{label: median wall seconds} of the commands run in turn, `runs` rounds after one warm-up round."""
-    times = {label: [] for label in commands}
-    for round in range(runs + 1):
-        for label, argv in commands.items():
-            seconds = _run(argv, env)
-            if round:
-                times[label].append(seconds)
-    return {label: statistics.median(t) for label, t in times.items()}
+    """{label: median wall seconds} of the commands ({label: argv}) run in turn, `runs` rounds after one
+    warm-up round (interleaved_times)."""
+    return interleaved_times({label: partial(_run, argv, env) for label, argv in commands.items()}, runs)
 
 
 def run():
